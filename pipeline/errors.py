@@ -1,0 +1,17 @@
+"""The exception types of the package, defined once.
+
+Every error the package raises on purpose derives from :class:`PipelineError`
+and also from the built-in it resembles, so callers may catch either.
+"""
+
+
+class PipelineError(Exception):
+    """Base class of every error raised on purpose by ``pipeline``."""
+
+
+class InputError(PipelineError, ValueError):
+    """An argument's value is unusable: wrong shape, non-finite, degenerate."""
+
+
+class ReferenceUnavailable(PipelineError, RuntimeError):
+    """No reference OpenGL (OSMesa or EGL/llvmpipe) could be started."""

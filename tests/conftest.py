@@ -1,0 +1,22 @@
+"""Shared fixtures and hypothesis settings.
+
+- ``rng``: a NumPy generator seeded per test, so failures reproduce.
+- hypothesis profile "default": 300 examples per property, no deadline
+  (the 2-core CI machines are noisy; speed is checked by benchmarks).
+"""
+
+import zlib
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
+
+settings.register_profile("default", max_examples=300, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("default")
+
+
+@pytest.fixture
+def rng(request: pytest.FixtureRequest) -> np.random.Generator:
+    """A generator seeded from the test's name: the same draws on every run."""
+    return np.random.default_rng(zlib.crc32(request.node.nodeid.encode()))
