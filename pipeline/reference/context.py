@@ -1,0 +1,157 @@
+"""A headless moderngl context on Mesa's llvmpipe: the reference OpenGL.
+
+OSMesa is the first choice: it renders in this process with no display and
+no GPU. Mesa 25.1 removed OSMesa, so where ``libOSMesa`` is absent the same
+llvmpipe rasteriser is reached through EGL on the surfaceless platform.
+Both give an OpenGL 3.3 (or later) core profile context; the pipeline's own
+output is compared against what this context renders.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import os
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from functools import lru_cache
+from typing import Literal
+
+import moderngl
+
+from pipeline.errors import ReferenceUnavailable
+
+Backend = Literal["osmesa", "egl"]
+
+# Attribute tokens of OSMesaCreateContextAttribs, from GL/osmesa.h.
+_OSMESA_FORMAT = 0x22
+_OSMESA_DEPTH_BITS = 0x30
+_OSMESA_STENCIL_BITS = 0x31
+_OSMESA_ACCUM_BITS = 0x32
+_OSMESA_PROFILE = 0x33
+_OSMESA_CORE_PROFILE = 0x34
+_OSMESA_CONTEXT_MAJOR_VERSION = 0x36
+_OSMESA_CONTEXT_MINOR_VERSION = 0x37
+_GL_RGBA = 0x1908
+_GL_UNSIGNED_BYTE = 0x1401
+
+
+class _OSMesaLoader:
+    """Owns an OSMesa context made current on a 1x1 buffer.
+
+    moderngl asks a loader for GL entry points by name
+    (``load_opengl_function``); here they come from ``OSMesaGetProcAddress``.
+    All rendering then goes to framebuffer objects, so the tiny default
+    buffer never matters.
+    """
+
+    def __init__(self, major: int, minor: int) -> None:
+        name = ctypes.util.find_library("OSMesa") or "libOSMesa.so.8"
+        try:
+            lib = ctypes.CDLL(name)
+        except OSError as exc:
+            raise ReferenceUnavailable(f"OSMesa library {name!r} not found: {exc}") from exc
+        lib.OSMesaCreateContextAttribs.restype = ctypes.c_void_p
+        lib.OSMesaCreateContextAttribs.argtypes = [ctypes.POINTER(ctypes.c_int), ctypes.c_void_p]
+        lib.OSMesaMakeCurrent.restype = ctypes.c_ubyte
+        lib.OSMesaMakeCurrent.argtypes = [
+            ctypes.c_void_p, ctypes.c_void_p, ctypes.c_uint, ctypes.c_int, ctypes.c_int,
+        ]
+        lib.OSMesaGetProcAddress.restype = ctypes.c_void_p
+        lib.OSMesaGetProcAddress.argtypes = [ctypes.c_char_p]
+        attribs = (ctypes.c_int * 15)(
+            _OSMESA_FORMAT, _GL_RGBA,
+            _OSMESA_DEPTH_BITS, 24,
+            _OSMESA_STENCIL_BITS, 8,
+            _OSMESA_ACCUM_BITS, 0,
+            _OSMESA_PROFILE, _OSMESA_CORE_PROFILE,
+            _OSMESA_CONTEXT_MAJOR_VERSION, major,
+            _OSMESA_CONTEXT_MINOR_VERSION, minor,
+            0,
+        )
+        self._lib = lib
+        self._handle = lib.OSMesaCreateContextAttribs(attribs, None)
+        if not self._handle:
+            raise ReferenceUnavailable(f"OSMesa could not create an OpenGL {major}.{minor} core context")
+        self._buffer = (ctypes.c_ubyte * 4)()
+        if not lib.OSMesaMakeCurrent(self._handle, self._buffer, _GL_UNSIGNED_BYTE, 1, 1):
+            raise ReferenceUnavailable("OSMesaMakeCurrent failed")
+
+    def load_opengl_function(self, name: str) -> int:
+        """Address of the GL entry point ``name`` (0 when unknown)."""
+        return self._lib.OSMesaGetProcAddress(name.encode()) or 0
+
+    def release(self) -> None:
+        """Nothing to do: the context lives as long as the process."""
+
+
+def _osmesa_context(major: int, minor: int) -> moderngl.Context:
+    loader = _OSMesaLoader(major, minor)
+    moderngl.init_context(loader=loader)
+    ctx = moderngl.get_context()
+    ctx.extra = {"backend": "osmesa", "loader": loader}
+    return ctx
+
+
+def _egl_context(major: int, minor: int) -> moderngl.Context:
+    # Surfaceless EGL with Mesa's software driver: llvmpipe, no display.
+    os.environ.setdefault("EGL_PLATFORM", "surfaceless")
+    os.environ.setdefault("LIBGL_ALWAYS_SOFTWARE", "1")
+    os.environ.setdefault("GALLIUM_DRIVER", "llvmpipe")
+    try:
+        ctx = moderngl.create_context(standalone=True, backend="egl", require=major * 100 + minor * 10)
+    except Exception as exc:  # glcontext raises bare Exception subclasses
+        raise ReferenceUnavailable(f"EGL context creation failed: {exc}") from exc
+    ctx.extra = {"backend": "egl"}
+    return ctx
+
+
+@lru_cache(maxsize=None)
+def reference_context(backend: Backend | None = None, version: tuple[int, int] = (3, 3)) -> moderngl.Context:
+    """The process-wide reference context, created on first use.
+
+    ``backend=None`` takes OSMesa where the library exists and EGL otherwise;
+    the environment variable ``PIPELINE_GL_BACKEND`` (``osmesa`` or ``egl``)
+    overrides that choice. The context is cached: OSMesa contexts cannot be
+    destroyed safely under moderngl, and one is all a process needs.
+    """
+    major, minor = version
+    chosen = backend or os.environ.get("PIPELINE_GL_BACKEND") or None
+    if chosen not in (None, "osmesa", "egl"):
+        raise ValueError(f"backend must be 'osmesa' or 'egl', got {chosen!r}")
+    if chosen == "osmesa":
+        return _osmesa_context(major, minor)
+    if chosen == "egl":
+        return _egl_context(major, minor)
+    try:
+        return _osmesa_context(major, minor)
+    except ReferenceUnavailable:
+        return _egl_context(major, minor)
+
+
+def describe(ctx: moderngl.Context) -> str:
+    """One line naming backend, renderer and GL version, for reports."""
+    info = ctx.info
+    return f"{ctx.extra['backend']}: {info['GL_RENDERER']} (GL {info['GL_VERSION']})"
+
+
+@contextmanager
+def offscreen(ctx: moderngl.Context, size: tuple[int, int],
+              colors: Sequence[tuple[int, str]] = ((4, "f1"),)) -> Iterator[moderngl.Framebuffer]:
+    """A framebuffer of colour textures, each (components, dtype), bound for the ``with`` block.
+
+    Afterwards framebuffer 0 is bound again and everything is released.
+    moderngl remembers the last framebuffer used as ``ctx.fbo`` and rebinds
+    it when it makes the next one, so a released framebuffer must never be
+    the one left bound (GL_INVALID_OPERATION would follow).
+    """
+    textures = [ctx.texture(size, components, dtype=dtype) for components, dtype in colors]
+    fbo = ctx.framebuffer(color_attachments=textures)
+    try:
+        fbo.use()
+        yield fbo
+    finally:
+        ctx.detect_framebuffer(0).use()
+        fbo.release()
+        for texture in textures:
+            texture.release()
