@@ -1,0 +1,124 @@
+"""What a shader exchanges with the pipeline: inputs, outputs, uniforms, built-ins.
+
+Read from the SPIR-V module's variables, names and decorations. Uniform
+names are flattened the way moderngl (and glGetUniformLocation) spell them:
+``m``, ``light.color``, ``lights[2].color``; an array of non-structs is one
+name taking a sequence.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.glsl.module import Module, Type, Variable
+
+# SPIR-V BuiltIn decoration -> GLSL name, for the built-ins GLSL 3.30 has.
+BUILTIN_NAMES = {
+    "Position": "gl_Position", "PointSize": "gl_PointSize", "ClipDistance": "gl_ClipDistance",
+    "VertexId": "gl_VertexID", "VertexIndex": "gl_VertexID", "InstanceId": "gl_InstanceID",
+    "InstanceIndex": "gl_InstanceID", "FragCoord": "gl_FragCoord", "FrontFacing": "gl_FrontFacing",
+    "FragDepth": "gl_FragDepth", "PrimitiveId": "gl_PrimitiveID", "PointCoord": "gl_PointCoord",
+}
+
+
+@dataclass(frozen=True)
+class Slot:
+    """One named thing a shader reads or writes.
+
+    ``glsl_type`` is GLSL's spelling ("vec3", "mat4", "float[3]"); ``shape`` is
+    the per-invocation NumPy shape a caller gives or gets, matrices written
+    ``m[row, col]``; ``interpolation`` is "smooth", "flat" or "noperspective".
+    """
+
+    name: str
+    glsl_type: str
+    location: int | None
+    shape: tuple[int, ...]
+    dtype: np.dtype
+    builtin: str | None = None
+    interpolation: str = "smooth"
+
+
+@dataclass(frozen=True)
+class Interface:
+    """The shader's inputs, outputs and uniforms, each by GLSL name."""
+
+    stage: str
+    inputs: dict[str, Slot]
+    outputs: dict[str, Slot]
+    uniforms: dict[str, Slot]
+
+
+def user_shape(t: Type) -> tuple[int, ...]:
+    """The shape a person writes for one value: a matrix as (rows, cols)."""
+    if t.kind == "matrix":
+        return (t.element.count, t.count)  # type: ignore[union-attr]
+    if t.kind == "array":
+        return (t.count,) + user_shape(t.element)  # type: ignore[arg-type]
+    return t.shape
+
+
+def _interpolation(decorations: dict) -> str:
+    if "Flat" in decorations:
+        return "flat"
+    if "NoPerspective" in decorations:
+        return "noperspective"
+    return "smooth"
+
+
+def _slot(name: str, t: Type, var: Variable | None, builtin: str | None = None, decorations=None) -> Slot:
+    decorations = decorations if decorations is not None else (var.decorations if var else {})
+    location = decorations.get("Location", [None])[0]
+    return Slot(name, t.glsl, location, user_shape(t), t.dtype, builtin, _interpolation(decorations))
+
+
+def uniform_leaves(name: str, t: Type, module: Module) -> list[tuple[str, Type]]:
+    """The moderngl-style names of a uniform's settable parts, with their types."""
+    if t.kind == "struct":
+        out = []
+        for i, member in enumerate(t.members):
+            member_name = module.member_names.get((t.id, i), f"member{i}")
+            out += uniform_leaves(f"{name}.{member_name}", member, module)
+        return out
+    if t.kind == "array" and _contains_struct(t):
+        out = []
+        for i in range(t.count):
+            out += uniform_leaves(f"{name}[{i}]", t.element, module)  # type: ignore[arg-type]
+        return out
+    return [(name, t)]
+
+
+def _contains_struct(t: Type) -> bool:
+    while t.kind == "array":
+        t = t.element  # type: ignore[assignment]
+    return t.kind == "struct"
+
+
+def read_interface(module: Module, stage: str) -> Interface:
+    """The :class:`Interface` of a compiled module."""
+    inputs, outputs, uniforms = {}, {}, {}
+    for var in module.variables.values():
+        if var.storage == "UniformConstant":
+            for leaf_name, t in uniform_leaves(var.name, var.type, module):
+                uniforms[leaf_name] = _slot(leaf_name, t, var)
+            continue
+        if var.storage not in ("Input", "Output"):
+            continue
+        table = inputs if var.storage == "Input" else outputs
+        if var.type.kind == "struct" and any((var.type.id, i) in module.member_decorations
+                                             for i in range(len(var.type.members))):
+            for i, member in enumerate(var.type.members):
+                builtin = module.member_decorations.get((var.type.id, i), {}).get("BuiltIn")
+                if builtin:
+                    gl_name = BUILTIN_NAMES.get(builtin[0][0], module.member_names.get((var.type.id, i), ""))
+                    table[gl_name] = _slot(gl_name, member, None, gl_name, {})
+            continue
+        builtin = var.decorations.get("BuiltIn")
+        if builtin:
+            gl_name = BUILTIN_NAMES.get(builtin[0][0], var.name)
+            table[gl_name] = _slot(gl_name, var.type, var, gl_name)
+        else:
+            table[var.name] = _slot(var.name, var.type, var)
+    return Interface(stage, inputs, outputs, uniforms)

@@ -1,0 +1,254 @@
+"""``compile_shader`` and :class:`Shader`: real GLSL, run on NumPy arrays.
+
+    vs = compile_shader("shaders/mvp.vert", "vertex")
+    out = vs.run({"vPosition": positions}, {"mM": model, "mV": view, "mP": proj})
+    out["gl_Position"]            # (N, 4) float32, clip space
+
+Matrices are given and returned the way they are written, ``m[row, col]``;
+the shader sees exactly that matrix.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pipeline.errors import InputError
+from pipeline.glsl.compiler import GLSLSource, Stage, compile_to_spirv
+from pipeline.glsl.executor import Execution, Tracer
+from pipeline.glsl.grammar import decode
+from pipeline.glsl.interface import BUILTIN_NAMES, Interface, read_interface, uniform_leaves, user_shape
+from pipeline.glsl.module import Module, Type, Variable
+from pipeline.glsl.values import Value, stack, zeros
+
+# Defaults for built-in inputs a caller does not give.
+_BUILTIN_DEFAULTS = {"gl_InstanceID": 0, "gl_FrontFacing": True, "gl_PrimitiveID": 0}
+
+
+class Outputs(dict):
+    """A shader's outputs by GLSL name; ``discarded`` marks invocations that ran ``discard``."""
+
+    discarded: np.ndarray
+
+
+@dataclass(frozen=True)
+class TraceStep:
+    """One GLSL line one invocation executed, and its named variables just after it."""
+
+    file: str
+    line: int
+    source: str
+    variables: dict[str, Any]
+
+    def __str__(self) -> str:
+        shown = ", ".join(f"{k}={_short(v)}" for k, v in self.variables.items())
+        return f"{self.file}:{self.line}: {self.source.strip()}    [{shown}]"
+
+
+def _short(v: Any) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list):
+        return "(" + ", ".join(_short(x) for x in v) + ")"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_short(x)}" for k, x in v.items()) + "}"
+    return str(v)
+
+
+class Shader:
+    """A compiled vertex or fragment shader: its GLSL, SPIR-V module and interface."""
+
+    def __init__(self, source: GLSLSource, stage: Stage, spirv: bytes) -> None:
+        self.source = source
+        self.stage = stage
+        self.spirv = spirv
+        self.module: Module = _build(spirv, source.name)
+        self.interface: Interface = read_interface(self.module, stage)
+
+    def __repr__(self) -> str:
+        return f"Shader({self.source.name!r}, {self.stage!r})"
+
+    # --- running ---------------------------------------------------------
+    def run(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
+            builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None) -> Outputs:
+        """Run every invocation at once; inputs are (N, ...) arrays, one row per invocation.
+
+        ``builtins`` gives built-in inputs (``gl_VertexID`` defaults to 0..N-1,
+        ``gl_InstanceID`` to 0; a fragment shader reading ``gl_FragCoord``
+        needs it). ``count`` sets N when no input array does.
+        """
+        execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None)
+        return self._execute(execution)
+
+    def trace(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
+              invocation: int = 0, builtins: Mapping[str, ArrayLike] | None = None) -> list[TraceStep]:
+        """The GLSL lines invocation ``invocation`` executes, in order, with its named variables after each."""
+        inputs, builtins = dict(inputs or {}), dict(builtins or {})
+        n = _count(self.interface, inputs, builtins, None)
+        if not 0 <= invocation < n:
+            raise InputError(f"invocation must be in [0, {n}), got {invocation}")
+        one = {k: np.asarray(v)[invocation:invocation + 1] for k, v in inputs.items()}
+        one_builtins = {k: (np.asarray(v)[invocation:invocation + 1] if np.ndim(v) else v)
+                        for k, v in builtins.items()}
+        if "gl_VertexID" in self.interface.inputs and "gl_VertexID" not in one_builtins:
+            one_builtins["gl_VertexID"] = np.array([invocation])
+        tracer = Tracer(self.module)
+        execution = self._prepare(one, uniforms or {}, one_builtins, 1, tracer)
+        self._execute(execution)
+        if tracer.last is not None:
+            tracer.events.append((*tracer.last, execution.snapshot()))
+        lines = self.source.text.splitlines()
+        return [TraceStep(f, line, lines[line - 1] if 0 < line <= len(lines) else "", variables)
+                for f, line, variables in tracer.events]
+
+    def _prepare(self, inputs, uniforms, builtins, count, tracer) -> Execution:
+        n = _count(self.interface, inputs, builtins, count)
+        unknown = set(inputs) - {k for k, s in self.interface.inputs.items() if not s.builtin}
+        if unknown:
+            raise InputError(f"{self.source.name}: no input named {sorted(unknown)[0]!r}; "
+                             f"the shader's inputs are {sorted(k for k, s in self.interface.inputs.items() if not s.builtin)}")
+        unknown = set(uniforms) - set(self.interface.uniforms)
+        if unknown:
+            raise InputError(f"{self.source.name}: no uniform named {sorted(unknown)[0]!r}; "
+                             f"the shader's uniforms are {sorted(self.interface.uniforms)}")
+        unknown = set(builtins) - {k for k, s in self.interface.inputs.items() if s.builtin} - {"gl_VertexID"}
+        if unknown:
+            raise InputError(f"{self.source.name}: the shader reads no built-in {sorted(unknown)[0]!r}")
+        storage: dict[int, list] = {}
+        for var in self.module.variables.values():
+            storage[var.id] = [self._initial(var, inputs, uniforms, builtins, n)]
+        return Execution(self.module, n, storage, tracer)
+
+    def _execute(self, execution: Execution) -> Outputs:
+        with np.errstate(all="ignore"):   # GLSL defines no exceptions: inf, NaN and wrap-around flow on
+            execution.call(self.module.functions[self.module.entry_point], [], None)
+        out = Outputs()
+        n = execution.lanes
+        for var in self.module.variables.values():
+            if var.storage != "Output":
+                continue
+            value = execution.globals[var.id][0]
+            if var.type.kind == "struct":      # gl_PerVertex
+                for i, member in enumerate(var.type.members):
+                    name = self._builtin_member(var, i)
+                    if name in self.interface.outputs:
+                        out[name] = _to_user(value[i], member, n)
+            else:
+                out[_variable_name(var)] = _to_user(value, var.type, n)
+        alive = execution.alive
+        out.discarded = np.zeros(n, dtype=bool) if alive is None else ~np.broadcast_to(alive, (n,))
+        return out
+
+    def _builtin_member(self, var: Variable, i: int) -> str:
+        builtin = self.module.member_decorations.get((var.type.id, i), {}).get("BuiltIn")
+        fallback = self.module.member_names.get((var.type.id, i), "")
+        return BUILTIN_NAMES.get(builtin[0][0], fallback) if builtin else fallback
+
+    def _initial(self, var: Variable, inputs, uniforms, builtins, n) -> Value:
+        if var.storage == "Input":
+            if "BuiltIn" in var.decorations:
+                return self._builtin_input(_variable_name(var), var.type, builtins, n)
+            if var.name not in inputs:
+                raise InputError(f"{self.source.name}: input {var.name!r} ({var.type.glsl}) is not given")
+            return _from_user(f"input {var.name!r}", inputs[var.name], var.type, n)
+        if var.storage == "UniformConstant":
+            return self._uniform_value(var.name, var.type, uniforms)
+        if var.initializer is not None:
+            from pipeline.glsl.executor import constant_values
+
+            return constant_values(self.module)[var.initializer]
+        return zeros(var.type, 1)
+
+    def _builtin_input(self, name: str, t: Type, builtins, n: int) -> Value:
+        if name in builtins:
+            return _from_user(f"built-in {name!r}", builtins[name], t, n, allow_scalar=True)
+        if name == "gl_VertexID":
+            return np.arange(n, dtype=np.int32)
+        if name in _BUILTIN_DEFAULTS:
+            return np.full(1, _BUILTIN_DEFAULTS[name], dtype=t.dtype)
+        raise InputError(f"{self.source.name}: built-in {name!r} ({t.glsl}) is read by the shader but not given")
+
+    def _uniform_value(self, name: str, t: Type, uniforms) -> Value:
+        if t.kind == "struct":
+            return [self._uniform_value(leaf, m, uniforms)
+                    for leaf, m in zip(_member_names(name, t, self.module), t.members)]
+        if t.kind == "array" and any(True for _ in uniform_leaves(name, t, self.module)) and \
+                uniform_leaves(name, t, self.module)[0][0] != name:
+            return stack([self._uniform_value(f"{name}[{i}]", t.element, uniforms) for i in range(t.count)])
+        if name not in uniforms:
+            raise InputError(f"{self.source.name}: uniform {name!r} ({t.glsl}) is not given")
+        return _from_user(f"uniform {name!r}", uniforms[name], t, 1, allow_scalar=True)
+
+
+def _variable_name(var: Variable) -> str:
+    """GLSL's name of a variable: ``gl_...`` for built-ins."""
+    builtin = var.decorations.get("BuiltIn")
+    return BUILTIN_NAMES.get(builtin[0][0], var.name) if builtin else var.name
+
+
+def _member_names(name: str, t: Type, module: Module) -> list[str]:
+    return [f"{name}.{module.member_names.get((t.id, i), f'member{i}')}" for i in range(len(t.members))]
+
+
+def _build(spirv: bytes, name: str) -> Module:
+    from pipeline.glsl.module import build_module
+
+    instructions = decode(np.frombuffer(spirv, dtype="<u4").tolist())
+    for inst in instructions:        # glslang saw a temporary file: name the user's instead
+        if inst.name == "OpString":
+            inst.operands[0] = name
+    return build_module(instructions)
+
+
+def _count(interface: Interface, inputs, builtins, count) -> int:
+    sizes = {k: np.shape(v)[0] for k, v in inputs.items() if np.ndim(v) > 0}
+    sizes.update({k: np.shape(v)[0] for k, v in builtins.items() if np.ndim(v) > 0})
+    distinct = set(sizes.values())
+    if len(distinct) > 1:
+        raise InputError(f"inputs disagree on the number of invocations: {sizes}")
+    if count is not None:
+        if distinct and distinct != {count}:
+            raise InputError(f"count={count} but the inputs have {distinct.pop()} rows")
+        return count
+    if not distinct:
+        raise InputError("no input array gives the number of invocations: pass count=")
+    return distinct.pop()
+
+
+def _from_user(what: str, value: ArrayLike, t: Type, n: int, allow_scalar: bool = False) -> np.ndarray:
+    """A caller's array (N, *user_shape) or, for uniforms, (*user_shape) as a lane-major leaf."""
+    arr = np.asarray(value)
+    want = user_shape(t)
+    if arr.dtype.kind not in "biuf":
+        raise InputError(f"{what} must be numeric, got {arr.dtype}")
+    if n == 1 and arr.shape == want and allow_scalar:
+        arr = arr[None]
+    elif arr.shape == want and allow_scalar:
+        arr = arr[None]
+    elif want == () and arr.shape == (n, 1):
+        arr = arr[:, 0]
+    if arr.shape[1:] != want:
+        expect = f"({n}, {', '.join(map(str, want))})" if want else f"({n},)"
+        raise InputError(f"{what} is {t.glsl} and must have shape {expect}"
+                         f"{' (m[row, col])' if t.kind == 'matrix' else ''}, got shape {np.shape(value)}")
+    if t.kind == "matrix" or (t.kind == "array" and t.element.kind == "matrix"):  # type: ignore[union-attr]
+        arr = np.swapaxes(arr, -1, -2)
+    return np.ascontiguousarray(arr, dtype=t.dtype)
+
+
+def _to_user(v: np.ndarray, t: Type, n: int) -> np.ndarray:
+    arr = np.broadcast_to(v, (n,) + v.shape[1:])
+    if t.kind == "matrix":
+        arr = np.swapaxes(arr, -1, -2)
+    return np.ascontiguousarray(arr)
+
+
+def compile_shader(source_or_path: str | os.PathLike[str], stage: Stage) -> Shader:
+    """Compile GLSL (text or a file path) for ``stage`` ("vertex" or "fragment") with glslang."""
+    source = GLSLSource.load(source_or_path)
+    return Shader(source, stage, compile_to_spirv(source, stage))

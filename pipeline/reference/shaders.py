@@ -1,0 +1,168 @@
+"""The same GLSL run on the reference GL, for comparison with our executor.
+
+``run_vertex_shader`` captures gl_Position and every output varying per
+vertex with transform feedback. ``run_fragment_shader`` draws one point per
+fragment, each on its own pixel, with the given values as flat inputs, and
+reads every colour output back from float32 (or integer) attachments.
+Uniforms are given exactly as to :meth:`pipeline.glsl.Shader.run`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import moderngl
+import numpy as np
+
+from pipeline.glsl.compiler import GLSLSource
+from pipeline.glsl.interface import Slot
+from pipeline.glsl.shader import Shader
+from pipeline.reference.context import offscreen, reference_context
+
+_GL_TYPE = {("float", 1): "float", ("float", 2): "vec2", ("float", 3): "vec3", ("float", 4): "vec4",
+            ("int", 1): "int", ("int", 2): "ivec2", ("int", 3): "ivec3", ("int", 4): "ivec4",
+            ("uint", 1): "uint", ("uint", 2): "uvec2", ("uint", 3): "uvec3", ("uint", 4): "uvec4"}
+_KIND = {"f": "float", "i": "int", "u": "uint"}
+_FORMAT = {"f": "f", "i": "i", "u": "u"}
+
+
+def set_uniforms(program: moderngl.Program, shader: Shader, uniforms: Mapping[str, Any]) -> None:
+    """Upload uniforms given as to ``Shader.run``: matrices m[row, col], sent column-major."""
+    for name, slot in shader.interface.uniforms.items():
+        if name not in uniforms:
+            continue
+        key = name if name in program else f"{name}[0]"
+        if key not in program:
+            continue   # optimised away by the GL compiler: nothing to set
+        value = np.asarray(uniforms[name])
+        if slot.glsl_type.startswith("mat") or "mat" in slot.glsl_type:
+            value = np.swapaxes(value, -1, -2)           # to column-major
+        dtype = {"f": "f4", "i": "i4", "u": "u4", "b": "i4"}[slot.dtype.kind]
+        program[key].write(np.ascontiguousarray(value, dtype=dtype).tobytes())
+
+
+def _components(slot: Slot) -> int:
+    return int(np.prod(slot.shape)) if slot.shape else 1
+
+
+def run_vertex_shader(shader: Shader, inputs: Mapping[str, np.ndarray], uniforms: Mapping[str, Any],
+                      ctx: moderngl.Context | None = None) -> dict[str, np.ndarray]:
+    """gl_Position and the output varyings of every vertex, captured by transform feedback."""
+    ctx = ctx or reference_context()
+    source = shader.source.compiled_text
+    outputs = [s for s in shader.interface.outputs.values()
+               if s.builtin is None or s.name == "gl_Position"]
+    names = [s.name for s in outputs]
+    n = len(next(iter(inputs.values()))) if inputs else 1
+    fragment = "#version 330 core\nout vec4 c;\nvoid main() { c = vec4(0.0); }\n"
+    program = ctx.program(vertex_shader=source, fragment_shader=fragment, varyings=names,
+                          varyings_capture_mode="interleaved")
+    try:
+        set_uniforms(program, shader, uniforms)
+        buffers, content = [], []
+        for name, slot in shader.interface.inputs.items():
+            if slot.builtin or name not in program:
+                continue
+            data = np.ascontiguousarray(inputs[name], dtype=slot.dtype.newbyteorder("<"))
+            buf = ctx.buffer(data.tobytes())
+            buffers.append(buf)
+            kind = "f" if slot.dtype.kind == "f" else slot.dtype.kind
+            content.append((buf, f"{_components(slot)}{kind}", name))
+        sizes = [_components(s) for s in outputs]
+        stride = 4 * sum(sizes)
+        out = ctx.buffer(reserve=max(stride * n, 4))
+        vao = ctx.vertex_array(program, content) if content else ctx.vertex_array(program, [])
+        try:
+            vao.transform(out, mode=moderngl.POINTS, vertices=n)
+            raw = np.frombuffer(out.read(), dtype=np.uint8).reshape(n, stride)
+        finally:
+            vao.release()
+            out.release()
+            for buf in buffers:
+                buf.release()
+        result, offset = {}, 0
+        for slot, size in zip(outputs, sizes):
+            chunk = raw[:, offset:offset + 4 * size].copy().view(slot.dtype if slot.dtype.kind != "b" else np.int32)
+            shape = (n,) + slot.shape
+            if slot.glsl_type.startswith("mat"):
+                chunk = np.swapaxes(chunk.reshape((n,) + slot.shape[::-1]), -1, -2)
+            result[slot.name] = chunk.reshape(shape)
+            offset += 4 * size
+        return result
+    finally:
+        program.release()
+
+
+def run_fragment_shader(shader: Shader, inputs: Mapping[str, np.ndarray], uniforms: Mapping[str, Any],
+                        ctx: moderngl.Context | None = None, width: int = 256) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+    """Each fragment's outputs, one point per pixel, inputs passed through flat.
+
+    Returns (outputs by name, gl_FragCoord given to each fragment (N, 4),
+    discarded (N,) bool, known from an alpha-channel sentinel).
+    """
+    ctx = ctx or reference_context()
+    n = len(next(iter(inputs.values()))) if inputs else 1
+    height = (n + width - 1) // width
+    frag_inputs = [s for s in shader.interface.inputs.values() if s.builtin is None]
+    decl, copy = [], []
+    for s in frag_inputs:
+        glsl = s.glsl_type
+        decl.append(f"in {glsl} a_{s.name};\nflat out {glsl} {s.name};")
+        copy.append(f"    {s.name} = a_{s.name};")
+    vertex = "\n".join(["#version 330 core", "in vec2 a_pixel;", *decl, "void main() {",
+                        "    gl_Position = vec4(a_pixel, 0.5, 1.0);", "    gl_PointSize = 1.0;", *copy, "}"])
+    # The fragment shader's own inputs must be flat to match the pass-through (GLSL 3.30 rule).
+    frag_source = shader.source.compiled_text
+    for s in frag_inputs:
+        if s.interpolation != "flat":
+            frag_source = _make_flat(frag_source, s.name)
+    program = ctx.program(vertex_shader=vertex, fragment_shader=frag_source)
+    outputs = sorted((s for s in shader.interface.outputs.values() if s.builtin is None),
+                     key=lambda s: s.location or 0)
+    index = np.arange(n)
+    px, py = index % width, index // width
+    pixel = np.stack([(px + 0.5) / width * 2 - 1, (py + 0.5) / height * 2 - 1], axis=1).astype("f4")
+    frag_coord = np.stack([px + 0.5, py + 0.5, np.full(n, 0.75), np.ones(n)], axis=1).astype("f4")
+    try:
+        set_uniforms(program, shader, uniforms)
+        buffers = [ctx.buffer(pixel.tobytes())]
+        content = [(buffers[0], "2f", "a_pixel")]
+        for s in frag_inputs:
+            if f"a_{s.name}" not in program:
+                continue
+            data = np.ascontiguousarray(inputs[s.name], dtype=s.dtype)
+            buffers.append(ctx.buffer(data.tobytes()))
+            content.append((buffers[-1], f"{_components(s)}{_FORMAT[s.dtype.kind]}", f"a_{s.name}"))
+        colors = [(4, {"f": "f4", "i": "i4", "u": "u4"}[s.dtype.kind]) for s in outputs]
+        vao = ctx.vertex_array(program, content)
+        result = {}
+        with offscreen(ctx, (width, height), colors) as fbo:
+            for i, s in enumerate(outputs):
+                sentinel = {"f": np.float32(-12345.0), "i": -12345, "u": 12345}[s.dtype.kind]
+                fbo.color_attachments[i].write(np.full((height, width, 4), sentinel,
+                                                       dtype=colors[i][1]).tobytes())
+            ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND)
+            vao.render(moderngl.POINTS, vertices=n)
+            discarded = np.ones(n, dtype=bool)
+            for i, s in enumerate(outputs):
+                raw = np.frombuffer(fbo.read(components=4, attachment=i, dtype=colors[i][1]),
+                                    dtype=colors[i][1]).reshape(height * width, 4)[:n]
+                sentinel = {"f": np.float32(-12345.0), "i": -12345, "u": 12345}[s.dtype.kind]
+                discarded &= np.all(raw == sentinel, axis=1)
+                comps = _components(s)
+                result[s.name] = raw[:, :comps].reshape((n,) + s.shape)
+        vao.release()
+        for buf in buffers:
+            buf.release()
+        return result, frag_coord, discarded
+    finally:
+        program.release()
+
+
+def _make_flat(source: str, name: str) -> str:
+    """Declare input ``name`` flat: points give every fragment the vertex's value anyway."""
+    import re
+
+    pattern = re.compile(rf"^(\s*)((?:smooth\s+|noperspective\s+)?)(in\s+\w+\s+{re.escape(name)}\s*;)", re.MULTILINE)
+    return pattern.sub(lambda m: f"{m.group(1)}flat {m.group(3)}", source, count=1)

@@ -1,0 +1,100 @@
+"""Every corpus shader through our executor and through llvmpipe, outputs compared.
+
+Integers and booleans must be equal; floats within the case's bound (see
+``tests/glsl_corpus.py``). Fragment shaders also agree on which fragments
+were discarded.
+"""
+
+import zlib
+
+import numpy as np
+import pytest
+
+from pipeline.glsl import compile_shader
+from pipeline.reference.shaders import run_fragment_shader, run_vertex_shader
+from pipeline.ulp import ulp_distance
+from tests.glsl_corpus import Bound, Case, corpus, values
+
+CASES = corpus()
+
+
+def make_inputs(case: Case, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    return {name: values(kind, glsl, case.n, rng) for name, (glsl, kind) in case.inputs.items()}
+
+
+def make_uniforms(shader, rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Random values for every uniform the shader declares, matrices m[row, col]."""
+    out = {}
+    for name, slot in shader.interface.uniforms.items():
+        if slot.dtype.kind == "f":
+            out[name] = rng.uniform(-2, 2, size=slot.shape).astype(np.float32)
+        elif slot.dtype.kind in "iu":
+            out[name] = rng.integers(0, 10, size=slot.shape).astype(slot.dtype)
+        else:
+            out[name] = rng.integers(0, 2, size=slot.shape).astype(bool)
+    return out
+
+
+def flush_denormals(inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Inputs with float denormals read as (signed) zero, as llvmpipe's arithmetic does."""
+    tiny = np.finfo(np.float32).tiny
+    return {k: np.where(np.abs(v) < tiny, np.copysign(np.float32(0), v), v) if v.dtype.kind == "f" else v
+            for k, v in inputs.items()}
+
+
+def mismatches(ours: np.ndarray, ref: np.ndarray, bound: Bound) -> np.ndarray:
+    """Indices of invocations whose outputs differ beyond ``bound``."""
+    if ours.dtype.kind != "f":
+        return np.nonzero(np.any((ours != ref).reshape(len(ours), -1), axis=1))[0]
+    # GLSL 3.30 (4.1.10) lets denormals be flushed to zero, and llvmpipe does.
+    tiny = np.finfo(np.float32).tiny
+    ours_ftz = np.where(np.abs(ours) < tiny, np.float32(0), ours)
+    ref_ftz = np.where(np.abs(ref) < tiny, np.float32(0), ref)
+    with np.errstate(invalid="ignore"):
+        diff = np.abs(ours_ftz.astype(np.float64) - ref_ftz.astype(np.float64))
+        ok = (ulp_distance(ours_ftz, ref_ftz) <= bound.ulp) | (
+            diff <= bound.abs + bound.rel * np.abs(ref_ftz.astype(np.float64)))
+    return np.nonzero(~np.all(ok.reshape(len(ours), -1), axis=1))[0]
+
+
+def assert_close(name: str, ours: np.ndarray, ref: np.ndarray, bound: Bound, inputs: dict,
+                 ours_daz: np.ndarray | None = None) -> None:
+    """Outputs agree within ``bound``; where they do not, ours with denormal inputs flushed may agree instead."""
+    assert ours.shape == ref.shape, f"{name}: shape {ours.shape} vs reference {ref.shape}"
+    bad = mismatches(ours, ref, bound)
+    if len(bad) and ours_daz is not None:
+        bad = np.intersect1d(bad, mismatches(ours_daz, ref, bound))
+    if len(bad):
+        i = bad[0]
+        shown = {k: v[i].tolist() for k, v in inputs.items()}
+        pytest.fail(f"{name}: {len(bad)} of {len(ours)} invocations differ; first #{i}: ours {ours[i].tolist()} "
+                    f"llvmpipe {ref[i].tolist()} for inputs {shown} (bound {bound})")
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_corpus_shader_matches_llvmpipe(case: Case):
+    rng = np.random.default_rng(zlib.crc32(case.name.encode()))
+    shader = compile_shader(case.source, case.stage)
+    inputs = make_inputs(case, rng)
+    uniforms = make_uniforms(shader, rng)
+    if case.stage == "vertex":
+        ours = shader.run(inputs, uniforms)
+        ours_daz = shader.run(flush_denormals(inputs), uniforms)
+        ref = run_vertex_shader(shader, inputs, uniforms)
+        for name, slot in shader.interface.outputs.items():
+            if slot.builtin is None:
+                assert_close(name, ours[name], ref[name], case.bound, inputs, ours_daz[name])
+        return
+    ref, frag_coord, discarded = run_fragment_shader(shader, inputs, uniforms)
+    builtins = {"gl_FragCoord": frag_coord, "gl_FrontFacing": np.ones(case.n, dtype=bool)}
+    builtins = {k: v for k, v in builtins.items() if k in shader.interface.inputs}
+    ours = shader.run(inputs, uniforms, builtins=builtins)
+    np.testing.assert_array_equal(ours.discarded, discarded, err_msg="discarded fragments differ")
+    kept = ~discarded
+    for name in ref:
+        assert_close(name, ours[name][kept], ref[name][kept], case.bound, {k: v[kept] for k, v in inputs.items()})
+
+
+def test_corpus_is_large_enough():
+    assert len(CASES) >= 300
+    assert len({c.name for c in CASES}) == len(CASES)
