@@ -1,0 +1,8 @@
+#version 330 core
+// The interpolated per-vertex colour (also the fragment half of Gouraud shading).
+in vec3 v_color;
+out vec4 frag_color;
+
+void main() {
+    frag_color = vec4(v_color, 1.0);
+}

@@ -1,0 +1,101 @@
+"""compile_shader and Shader: interface, matrix convention, errors, trace."""
+
+import numpy as np
+import pytest
+
+from pipeline.glsl import ShaderCompileError, UnsupportedInstruction, compile_shader
+from pipeline.reference.shaders import run_vertex_shader
+
+MVP = "in vec4 p;\nuniform mat4 m;\nout vec4 col0;\nvoid main() {\n    col0 = m * vec4(1.0, 0.0, 0.0, 0.0);\n    gl_Position = m * p;\n}\n"
+
+
+def test_matrix_uniform_is_written_as_on_paper():
+    """m[row, col] in NumPy is m[col][row] in GLSL: the shader sees the matrix as written."""
+    m = np.arange(16, dtype=np.float32).reshape(4, 4)      # not symmetric
+    shader = compile_shader(MVP, "vertex")
+    p = np.array([[1.0, 2.0, 3.0, 1.0]], dtype=np.float32)
+    ours = shader.run({"p": p}, {"m": m})
+    np.testing.assert_array_equal(ours["col0"][0], m[:, 0])          # m * e_x is the first column
+    np.testing.assert_array_equal(ours["gl_Position"][0], m @ p[0])
+    ref = run_vertex_shader(shader, {"p": p}, {"m": m})              # moderngl gets m.T.tobytes()
+    np.testing.assert_array_equal(ref["col0"], ours["col0"])
+    np.testing.assert_array_equal(ref["gl_Position"], ours["gl_Position"])
+
+
+def test_interface_lists_names_types_locations():
+    shader = compile_shader("in vec3 a;\nin float b;\nflat out int k;\nout vec2 t;\n"
+                            "struct L { vec3 c; float w; };\nuniform L lights[2];\nuniform mat3 n;\n"
+                            "void main() { k = 1; t = vec2(b) + lights[1].c.xy * lights[0].w + (n * a).xy;"
+                            " gl_Position = vec4(a, 1.0); }", "vertex")
+    i = shader.interface
+    assert (i.inputs["a"].glsl_type, i.inputs["a"].shape) == ("vec3", (3,))
+    assert i.inputs["gl_VertexID"].builtin == "gl_VertexID"
+    assert i.outputs["k"].interpolation == "flat" and i.outputs["k"].dtype == np.int32
+    assert i.outputs["gl_Position"].builtin == "gl_Position"
+    assert set(i.uniforms) == {"lights[0].c", "lights[0].w", "lights[1].c", "lights[1].w", "n"}
+    assert i.uniforms["n"].shape == (3, 3)
+    assert {i.inputs["a"].location, i.inputs["b"].location} == {0, 1}
+
+
+def test_compile_error_names_file_and_line(tmp_path):
+    path = tmp_path / "broken.frag"
+    path.write_text("out vec4 c;\nvoid main() {\n    c = vec4(1.0);\n    c.x = undefined_thing;\n}\n")
+    with pytest.raises(ShaderCompileError, match=r"broken\.frag:4: 'undefined_thing' : undeclared identifier") as err:
+        compile_shader(path, "fragment")
+    assert err.value.line == 4 and err.value.file == str(path)
+    assert "ERROR" in err.value.log
+
+
+def test_compile_error_from_a_string_and_with_version():
+    with pytest.raises(ShaderCompileError, match=r"<string>:3: .*syntax error"):
+        compile_shader("#version 330 core\nvoid main() {\n    float x = ;\n}\n", "vertex")
+
+
+def test_missing_input_uniform_and_unknown_names():
+    shader = compile_shader(MVP, "vertex")
+    p = np.zeros((2, 4), np.float32)
+    with pytest.raises(ValueError, match=r"input 'p' \(vec4\) is not given"):
+        shader.run({}, {"m": np.eye(4)}, count=2)
+    with pytest.raises(ValueError, match=r"uniform 'm' \(mat4\) is not given"):
+        shader.run({"p": p}, {})
+    with pytest.raises(ValueError, match=r"no uniform named 'mvp'; the shader's uniforms are \['m'\]"):
+        shader.run({"p": p}, {"m": np.eye(4), "mvp": np.eye(4)})
+    with pytest.raises(ValueError, match=r"no input named 'q'"):
+        shader.run({"p": p, "q": p}, {"m": np.eye(4)})
+    with pytest.raises(ValueError, match=r"input 'p' is vec4 and must have shape \(2, 4\), got shape \(2, 3\)"):
+        shader.run({"p": np.zeros((2, 3))}, {"m": np.eye(4)})
+    with pytest.raises(ValueError, match=r"uniform 'm' is mat4 and must have shape .*\(m\[row, col\]\)"):
+        shader.run({"p": p}, {"m": np.eye(3)})
+
+
+def test_fragment_shader_needs_frag_coord_when_it_reads_it():
+    shader = compile_shader("out vec4 c;\nvoid main() { c = gl_FragCoord; }", "fragment")
+    with pytest.raises(ValueError, match=r"built-in 'gl_FragCoord' \(vec4\) is read by the shader but not given"):
+        shader.run(count=4)
+    coords = np.arange(16, dtype=np.float32).reshape(4, 4)
+    np.testing.assert_array_equal(shader.run(builtins={"gl_FragCoord": coords})["c"], coords)
+
+
+def test_unsupported_instruction_names_opcode_and_line():
+    src = "uniform sampler2D tex;\nin vec2 uv;\nout vec4 c;\nvoid main() {\n    c = texture(tex, uv);\n}\n"
+    with pytest.raises(UnsupportedInstruction, match=r"OpTypeImage|OpImageSampleImplicitLod|sampler"):
+        compile_shader(src, "fragment").run({"uv": np.zeros((1, 2), np.float32)}, {})
+
+
+def test_trace_follows_one_invocation():
+    src = ("in float a;\nout float r;\nvoid main() {\n    float acc = 0.0;\n"
+           "    for (int k = 0; k < 3; k++) {\n        if (a > float(k)) acc += a;\n    }\n"
+           "    r = acc;\n    gl_Position = vec4(0.0);\n}\n")
+    shader = compile_shader(src, "vertex")
+    a = np.array([0.5, 2.5], np.float32)
+    steps = shader.trace({"a": a}, {}, invocation=1)
+    lines = [s.line for s in steps]
+    assert lines[0] == 4 and 8 in lines
+    assert lines.count(6) == 3                     # a = 2.5 > k for k = 0, 1, 2: the if body each time
+    final = steps[-1].variables
+    assert final["acc"] == pytest.approx(7.5) and final["r"] == pytest.approx(7.5)
+    first = shader.trace({"a": a}, {}, invocation=0)
+    assert first[-1].variables["r"] == pytest.approx(0.5)
+    assert "acc=" in str(steps[-1]) and "r = acc;" in str(steps[-2]) + str(steps[-1])
+    with pytest.raises(ValueError, match=r"invocation must be in \[0, 2\), got 5"):
+        shader.trace({"a": a}, {}, invocation=5)
