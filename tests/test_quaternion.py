@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import assume, given
 from hypothesis import strategies as st
 from pyglm import glm
 from scipy.spatial.transform import Rotation, Slerp
@@ -110,6 +110,8 @@ def test_angle_to(a, b):
 
 @given(unit_quat_xyzw, unit_quat_xyzw, st.floats(0.0, 1.0))
 def test_slerp_matches_scipy(a, b, t):
+    # Rotations exactly 180 degrees apart (dot = 0) have two shortest arcs; either is right.
+    assume(abs(np.dot(a, b)) > 1e-6)
     expected = Slerp([0.0, 1.0], Rotation.from_quat([a, b]))([t]).as_quat()[0]
     assert same_rotation(slerp(Quat(a), Quat(b), t), Quat(expected), atol=1e-7)
 
