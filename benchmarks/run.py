@@ -1,0 +1,8 @@
+"""All benchmarks, one after the other (``make bench``)."""
+
+import runpy
+from pathlib import Path
+
+for script in ("glsl_vertex.py",):
+    print(f"== {script}")
+    runpy.run_path(str(Path(__file__).resolve().parent / script), run_name="__main__")
