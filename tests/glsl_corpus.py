@@ -119,14 +119,16 @@ def values(kind: str, glsl: str, n: int, rng: np.random.Generator) -> np.ndarray
 
 # --- templates -----------------------------------------------------------------
 
-def vertex_case(name, out_type, expr, inputs, bound=EXACT, prelude="", body=None, uniforms=None, n=97) -> Case:
-    """A vertex shader computing ``r = expr`` from the named inputs."""
+def vertex_case(name, out_type, expr, inputs, bound=EXACT, prelude="", body=None, uniforms=None, n=97,
+                version="") -> Case:
+    """A vertex shader computing ``r = expr`` from the named inputs (GLSL 3.30 unless ``version`` says)."""
     ins = "\n".join(f"in {t} {k};" for k, (t, _) in inputs.items())
     flat = "flat " if out_type.startswith(("i", "u", "b")) else ""
     out_decl = f"{flat}out {out_type} r;" if not out_type.startswith("b") else "flat out int r;"
     assign = body if body is not None else f"    r = {expr};"
     uni = "".join(f"uniform {t} {k};\n" for k, (t, _) in (uniforms or {}).items())
-    src = f"{ins}\n{uni}{out_decl}\n{prelude}\nvoid main() {{\n{assign}\n    gl_Position = vec4(0.0, 0.0, 0.0, 1.0);\n}}\n"
+    header = f"#version {version} core\n" if version else ""
+    src = f"{header}{ins}\n{uni}{out_decl}\n{prelude}\nvoid main() {{\n{assign}\n    gl_Position = vec4(0.0, 0.0, 0.0, 1.0);\n}}\n"
     return Case(name, "vertex", src, inputs, bound, {k: v for k, (_, v) in (uniforms or {}).items()}, n)
 
 
@@ -334,6 +336,41 @@ def corpus() -> list[Case]:
     for name, body in cf.items():
         add(vertex_case(f"cf_{name}", "float", "", {"a": ("float", "any"), "b": ("float", "any"), "i": ("int", "small")},
                         Bound(ulp=4, abs=1e-5), prelude=preludes.get(name, ""), body=body))
+
+    # GLSL 4.x built-ins (fma, frexp, bit operations, packing), compiled at #version 420.
+    v420 = [
+        ("fma", "float", "fma(a, b, a)", {"a": ("float", "any"), "b": ("float", "any")}, Bound(ulp=2, abs=1e-6)),
+        ("frexp", "vec2", "", {"a": ("float", "any")}, EXACT, "    int e;\n    float m = frexp(a, e);\n    r = vec2(m, float(e));"),
+        ("ldexp", "float", "ldexp(a, i)", {"a": ("float", "unit"), "i": ("int", "small")}, EXACT),
+        ("findLSB", "int", "findLSB(i)", {"i": ("int", "any")}, EXACT),
+        ("findMSB_int", "int", "findMSB(i)", {"i": ("int", "any")}, EXACT),
+        ("findMSB_uint", "int", "findMSB(u)", {"u": ("uint", "any")}, EXACT),
+        ("bitCount", "int", "bitCount(i)", {"i": ("int", "any")}, EXACT),
+        ("bitfieldReverse", "uint", "bitfieldReverse(u)", {"u": ("uint", "any")}, EXACT),
+        ("bitfieldExtract_int", "int", "bitfieldExtract(i, 3, 9)", {"i": ("int", "any")}, EXACT),
+        ("bitfieldExtract_uint", "uint", "bitfieldExtract(u, 5, 20)", {"u": ("uint", "any")}, EXACT),
+        ("bitfieldInsert", "uint", "bitfieldInsert(u, w, 4, 11)", {"u": ("uint", "any"), "w": ("uint", "any")}, EXACT),
+        ("packUnorm2x16", "uint", "packUnorm2x16(a)", {"a": ("vec2", "mix01")}, EXACT),
+        ("packSnorm2x16", "uint", "packSnorm2x16(a)", {"a": ("vec2", "unit")}, EXACT),
+        ("packUnorm4x8", "uint", "packUnorm4x8(a)", {"a": ("vec4", "mix01")}, EXACT),
+        ("packSnorm4x8", "uint", "packSnorm4x8(a)", {"a": ("vec4", "unit")}, EXACT),
+        ("unpackUnorm4x8", "vec4", "unpackUnorm4x8(u)", {"u": ("uint", "any")}, Bound(ulp=1)),
+        ("unpackSnorm2x16", "vec2", "unpackSnorm2x16(u)", {"u": ("uint", "any")}, Bound(ulp=1)),
+        ("unpackSnorm4x8", "vec4", "unpackSnorm4x8(u)", {"u": ("uint", "any")}, Bound(ulp=1)),
+        ("unpackUnorm2x16", "vec2", "unpackUnorm2x16(u)", {"u": ("uint", "any")}, Bound(ulp=1)),
+        ("packHalf2x16", "uint", "packHalf2x16(a)", {"a": ("vec2", "unit")}, EXACT),
+        ("unpackHalf2x16", "vec2", "unpackHalf2x16(u & 0x3bff3bffu)", {"u": ("uint", "any")}, EXACT),
+    ]
+    for name, out_t, expr, ins, bound, *body in v420:
+        add(vertex_case(f"glsl420_{name}", out_t, expr, ins, bound, body=body[0] if body else None, version="420"))
+    add(vertex_case("modf", "vec2", "", {"a": ("float", "any")}, EXACT,
+                    body="    float whole;\n    float frac = modf(a, whole);\n    r = vec2(frac, whole);"))
+    add(vertex_case("private_global", "float", "", {"a": ("float", "any")}, BOUNDS["arith"],
+                    prelude="float counter = 1.0;\nvoid bump(float x) { counter = counter * 2.0 + x; }",
+                    body="    bump(a);\n    if (a > 0.0) bump(1.0);\n    r = counter;"))
+    add(vertex_case("const_array", "float", "", {"i": ("int", "small")}, EXACT,
+                    prelude="const float table[4] = float[4](0.5, 1.5, -2.0, 8.0);",
+                    body="    r = table[abs(i) % 4] + table[3];"))
 
     # Random arithmetic expression trees.
     rng = np.random.default_rng(2026)

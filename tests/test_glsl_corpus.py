@@ -5,17 +5,36 @@ Integers and booleans must be equal; floats within the case's bound (see
 were discarded.
 """
 
+import functools
 import zlib
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from pipeline.glsl import compile_shader
+from pipeline.glsl import arith, compile_shader, std450
+from pipeline.glsl.executor import _HANDLERS
+from pipeline.glsl.grammar import decode, grammar
 from pipeline.reference.shaders import run_fragment_shader, run_vertex_shader
 from pipeline.ulp import ulp_distance
 from tests.glsl_corpus import Bound, Case, corpus, values
 
 CASES = corpus()
+SHADERS = Path(__file__).resolve().parent.parent / "shaders"
+
+# Implemented, but GLSL has no spelling that makes glslang emit them: tests/test_spirv_ops.py
+# runs them from assembled SPIR-V instead.
+NOT_FROM_GLSL = {"OpFRem", "OpSRem", "OpFOrdNotEqual", "OpFUnordEqual", "OpFUnordLessThan",
+                 "OpFUnordGreaterThan", "OpFUnordLessThanEqual", "OpFUnordGreaterThanEqual",
+                 "OpLogicalOr", "OpLogicalEqual", "OpVectorExtractDynamic", "OpVectorInsertDynamic",
+                 "OpCompositeInsert", "OpCopyObject", "OpUndef", "OpInBoundsAccessChain"}
+STD450_NOT_FROM_GLSL = {"ModfStruct", "Frexp"}   # glslang emits Modf and FrexpStruct
+
+
+@functools.lru_cache(maxsize=None)
+def compiled(source: str, stage: str):
+    """Compile each corpus source once per session (the coverage test reuses them)."""
+    return compile_shader(source, stage)
 
 
 def make_inputs(case: Case, rng: np.random.Generator) -> dict[str, np.ndarray]:
@@ -74,7 +93,7 @@ def assert_close(name: str, ours: np.ndarray, ref: np.ndarray, bound: Bound, inp
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
 def test_corpus_shader_matches_llvmpipe(case: Case):
     rng = np.random.default_rng(zlib.crc32(case.name.encode()))
-    shader = compile_shader(case.source, case.stage)
+    shader = compiled(case.source, case.stage)
     inputs = make_inputs(case, rng)
     uniforms = make_uniforms(shader, rng)
     if case.stage == "vertex":
@@ -98,3 +117,21 @@ def test_corpus_shader_matches_llvmpipe(case: Case):
 def test_corpus_is_large_enough():
     assert len(CASES) >= 300
     assert len({c.name for c in CASES}) == len(CASES)
+
+
+def test_corpus_exercises_every_implemented_instruction():
+    """Each instruction the executor implements is emitted by some corpus or shaders/ shader."""
+    used, functions = set(), set()
+    sources = [(c.source, c.stage) for c in CASES]
+    sources += [(p.read_text(), "vertex" if p.suffix == ".vert" else "fragment") for p in sorted(SHADERS.iterdir())]
+    for source, stage in sources:
+        for inst in decode(np.frombuffer(compiled(source, stage).spirv, dtype="<u4").tolist()):
+            used.add(inst.name)
+            if inst.name == "OpExtInst":
+                functions.add(grammar().glsl_std_450[inst.operands[1]])
+    implemented = (set(arith.BINARY) | set(arith.UNARY) | set(arith.TERNARY) | set(arith.QUATERNARY)
+                   | set(arith.CONVERT) | set(_HANDLERS))
+    assert implemented - used - NOT_FROM_GLSL == set()
+    assert NOT_FROM_GLSL <= implemented
+    implemented_std450 = set(std450.FUNCTIONS) | set(std450.WITH_OUTPUT) | set(std450.STRUCT_RESULT)
+    assert implemented_std450 - functions - STD450_NOT_FROM_GLSL == set()

@@ -161,9 +161,6 @@ CONVERT: dict[str, Callable[[np.ndarray, np.dtype], np.ndarray]] = {
     "OpConvertSToF": lambda x, dt: x.view(np.int32).astype(np.float32),
     "OpConvertUToF": lambda x, dt: x.view(np.uint32).astype(np.float32),
     "OpBitcast": lambda x, dt: x.view(dt),
-    "OpSConvert": lambda x, dt: x.astype(dt),
-    "OpUConvert": lambda x, dt: x.astype(dt),
-    "OpFConvert": lambda x, dt: x.astype(dt),
     "OpCopyObject": lambda x, dt: x,
 }
 

@@ -395,12 +395,6 @@ def _access_chain(ex: Execution, inst, values, mask, rtype):
     return Pointer(base.cell, base.key, base.members + members, base.indices + rest, t)
 
 
-def _copy_memory(ex: Execution, inst, values, mask, rtype):
-    src: Pointer = values[inst.operands[1]]
-    store_through(ex, values[inst.operands[0]], gather(_subtree(src.cell[src.key], src.members), src.indices),
-                  _m_and(mask, ex.alive))
-
-
 def _composite_construct(ex, inst, values, mask, rtype):
     return construct(rtype, [values[i] for i in inst.operands])
 
@@ -539,16 +533,11 @@ def _op_undef(ex, inst, values, mask, rtype):
     return zeros(rtype, 1)
 
 
-def _op_copy_logical(ex, inst, values, mask, rtype):
-    return values[inst.operands[0]]
-
-
 _HANDLERS: dict[str, Any] = {
     "OpLoad": _load,
     "OpStore": _store,
     "OpAccessChain": _access_chain,
     "OpInBoundsAccessChain": _access_chain,
-    "OpCopyMemory": _copy_memory,
     "OpCompositeConstruct": _composite_construct,
     "OpCompositeExtract": _composite_extract,
     "OpCompositeInsert": _composite_insert,
@@ -569,5 +558,4 @@ _HANDLERS: dict[str, Any] = {
     "OpExtInst": _op_ext_inst,
     "OpFunctionCall": _op_function_call,
     "OpUndef": _op_undef,
-    "OpCopyLogical": _op_copy_logical,
 }

@@ -73,6 +73,11 @@ class Shader:
     def __repr__(self) -> str:
         return f"Shader({self.source.name!r}, {self.stage!r})"
 
+    @classmethod
+    def from_spirv(cls, spirv: bytes, stage: Stage, name: str = "<spirv>") -> Shader:
+        """A shader from a SPIR-V binary that has no GLSL source at hand (traces then show no text)."""
+        return cls(GLSLSource("", name), stage, spirv)
+
     # --- running ---------------------------------------------------------
     def run(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
             builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None) -> Outputs:
