@@ -135,10 +135,44 @@ def describe(ctx: moderngl.Context) -> str:
     return f"{ctx.extra['backend']}: {info['GL_RENDERER']} (GL {info['GL_VERSION']})"
 
 
+_GL_TEXTURE_2D = 0x0DE1
+_GL_DEPTH_COMPONENT32F = 0x8CAC
+_GL_DEPTH_COMPONENT = 0x1902
+_GL_FLOAT = 0x1406
+
+
+def gl_function(ctx: moderngl.Context, name: str, restype, *argtypes):
+    """A raw GL entry point of the reference context, for the few calls moderngl does not wrap."""
+    loader = ctx.extra.get("loader")
+    if loader is not None:
+        address = loader.load_opengl_function(name)
+    else:
+        egl = ctypes.CDLL(ctypes.util.find_library("EGL") or "libEGL.so.1")
+        egl.eglGetProcAddress.restype = ctypes.c_void_p
+        egl.eglGetProcAddress.argtypes = [ctypes.c_char_p]
+        address = egl.eglGetProcAddress(name.encode())
+    if not address:
+        raise ReferenceUnavailable(f"GL function {name} not found")
+    return ctypes.CFUNCTYPE(restype, *argtypes)(address)
+
+
+def float_depth_texture(ctx: moderngl.Context, size: tuple[int, int]) -> moderngl.Texture:
+    """A depth texture stored as 32-bit floats (moderngl's own is 24-bit fixed point)."""
+    texture = ctx.depth_texture(size)
+    tex_image = gl_function(ctx, "glTexImage2D", None, ctypes.c_uint, ctypes.c_int, ctypes.c_int, ctypes.c_int,
+                            ctypes.c_int, ctypes.c_int, ctypes.c_uint, ctypes.c_uint, ctypes.c_void_p)
+    bind = gl_function(ctx, "glBindTexture", None, ctypes.c_uint, ctypes.c_uint)
+    bind(_GL_TEXTURE_2D, texture.glo)
+    tex_image(_GL_TEXTURE_2D, 0, _GL_DEPTH_COMPONENT32F, size[0], size[1], 0, _GL_DEPTH_COMPONENT, _GL_FLOAT, None)
+    bind(_GL_TEXTURE_2D, 0)
+    return texture
+
+
 @contextmanager
 def offscreen(ctx: moderngl.Context, size: tuple[int, int],
-              colors: Sequence[tuple[int, str]] = ((4, "f1"),)) -> Iterator[moderngl.Framebuffer]:
-    """A framebuffer of colour textures, each (components, dtype), bound for the ``with`` block.
+              colors: Sequence[tuple[int, str]] = ((4, "f1"),), depth: bool = False) -> Iterator[moderngl.Framebuffer]:
+    """A framebuffer of colour textures, each (components, dtype), and a float32 depth texture if asked,
+    bound for the ``with`` block.
 
     Afterwards framebuffer 0 is bound again and everything is released.
     moderngl remembers the last framebuffer used as ``ctx.fbo`` and rebinds
@@ -146,12 +180,13 @@ def offscreen(ctx: moderngl.Context, size: tuple[int, int],
     the one left bound (GL_INVALID_OPERATION would follow).
     """
     textures = [ctx.texture(size, components, dtype=dtype) for components, dtype in colors]
-    fbo = ctx.framebuffer(color_attachments=textures)
+    depth_texture = float_depth_texture(ctx, size) if depth else None
+    fbo = ctx.framebuffer(color_attachments=textures, depth_attachment=depth_texture)
     try:
         fbo.use()
         yield fbo
     finally:
         ctx.detect_framebuffer(0).use()
         fbo.release()
-        for texture in textures:
+        for texture in textures + ([depth_texture] if depth_texture is not None else []):
             texture.release()

@@ -1,0 +1,160 @@
+"""``draw``: one GL draw call, stage by stage, into a Framebuffer.
+
+    fb = Framebuffer(640, 480); fb.clear()
+    trace = draw(fb, program, {"position": p, "normal": n}, uniforms, indices=faces.ravel(), trace=True)
+    trace.clipped.pos_clip        # every record of every stage, to read in a debugger
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pipeline.errors import InputError, PipelineError
+from pipeline.framebuffer import Framebuffer
+from pipeline.program import Program
+from pipeline.stages import records as r
+from pipeline.stages.assembly import assemble
+from pipeline.stages.clip import clip_triangles
+from pipeline.stages.cull import cull
+from pipeline.stages.fetch import fetch
+from pipeline.stages.fragment import shade_fragments, writes_depth_or_discards
+from pipeline.stages.interpolate import interpolate
+from pipeline.stages.ndc import perspective_divide
+from pipeline.stages.per_fragment import depth_test, write_colors
+from pipeline.stages.raster import ONE, rasterize, snap
+from pipeline.stages.vertex import shade_vertices
+from pipeline.stages.viewport import viewport_transform
+from pipeline.state import RenderState
+
+# Fragment work is cut into chunks of whole triangles of about this many
+# fragments, so memory stays bounded at 4K and with millions of triangles.
+CHUNK_FRAGMENTS = 2_000_000
+
+
+@dataclass
+class DrawTrace:
+    """The records of one draw. With ``trace=False`` only the counts are kept."""
+
+    counts: dict[str, int] = field(default_factory=dict)
+    vertices: r.Vertices | None = None
+    shaded: r.ShadedVertices | None = None
+    primitives: r.Primitives | None = None
+    clipped: r.ClipTriangles | None = None
+    ndc: r.NDCTriangles | None = None
+    window: r.WindowTriangles | None = None
+    culled: r.WindowTriangles | None = None
+    coverage: list[r.Coverage] = field(default_factory=list)          # one per chunk
+    fragments: list[r.Fragments] = field(default_factory=list)
+    shaded_fragments: list[r.ShadedFragments] = field(default_factory=list)
+    depth_passed: list[np.ndarray] = field(default_factory=list)
+
+    def __str__(self) -> str:
+        return "draw: " + ", ".join(f"{k} {v}" for k, v in self.counts.items())
+
+
+def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
+         uniforms: Mapping[str, Any] | None = None, indices: ArrayLike | None = None,
+         mode: str = "triangles", state: RenderState | None = None, trace: bool = False,
+         first: int = 0, count: int | None = None) -> DrawTrace:
+    """Run one draw call into ``fb`` and return what each stage produced."""
+    state = state or RenderState()
+    uniforms = dict(uniforms or {})
+    unknown = set(uniforms) - program.uniforms
+    if unknown:
+        raise InputError(f"no uniform named {sorted(unknown)[0]!r} in {program!r}; it has {sorted(program.uniforms)}")
+    vs_uniforms = {k: v for k, v in uniforms.items() if k in program.vertex.interface.uniforms}
+    fs_uniforms = {k: v for k, v in uniforms.items() if k in program.fragment.interface.uniforms}
+    out = DrawTrace()
+    vertices = fetch(attributes, indices, first, count)
+    shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
+    primitives = assemble(shaded, mode)
+    out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
+    if trace:
+        out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
+    if primitives.mode != "triangles":
+        raise PipelineError(f"mode {mode!r}: rasterising {primitives.mode} is not implemented yet "
+                            "(GL's diamond-exit and point rules come later); triangle modes work")
+    return draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out)
+
+
+def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices, primitives: r.Primitives,
+                    fs_uniforms: Mapping[str, Any], state: RenderState, trace: bool = False,
+                    out: DrawTrace | None = None) -> DrawTrace:
+    """Stages 4 to 11 for triangles already assembled: clip, divide, viewport, cull, rasterise, shade, write.
+
+    Separate from :func:`draw` so that a comparison can start here with another
+    implementation's clip coordinates (``pipeline.reference.diff``, isolated mode).
+    """
+    out = out if out is not None else DrawTrace()
+    interpolation = program.interpolation
+    flat = {k for k, v in interpolation.items() if v == "flat"}
+    shaded = r.ShadedVertices(shaded.pos_clip, {k: v for k, v in shaded.varyings.items() if k in interpolation},
+                              shaded.elements)
+    clipped = clip_triangles(shaded, primitives, flat)
+    ndc = perspective_divide(clipped)
+    viewport = state.viewport or (0, 0, fb.width, fb.height)
+    window = viewport_transform(ndc, viewport, state.depth_range)
+    culled = cull(window, state.cull, state.front_face)
+    out.counts.update(dropped_nonfinite=len(clipped.dropped_nonfinite), clipped_triangles=len(clipped.primitive_id),
+                      culled=len(culled.culled), rasterised_triangles=len(culled.primitive_id))
+    if trace:
+        out.clipped, out.ndc, out.window, out.culled = clipped, ndc, window, culled
+    vx, vy, vw, vh = viewport
+    bounds = (max(vx, 0), max(vy, 0), min(vx + vw, fb.width), min(vy + vh, fb.height))
+    early_z = not writes_depth_or_discards(program.fragment)
+    fragments_total = shaded_total = 0
+    for lo, hi in _chunks(culled):
+        part = _take(culled, lo, hi)
+        coverage = rasterize(part, bounds)
+        fragments = interpolate(coverage, part, interpolation)
+        fragments_total += len(fragments.x)
+        if early_z:
+            passed = depth_test(fb, fragments.x, fragments.y, fragments.depth, state)
+            survivors = _select(fragments, passed)
+            shaded_frags = shade_fragments(survivors, program.fragment, fs_uniforms)
+            write_colors(fb, survivors.x, survivors.y, shaded_frags.color, state)
+            shaded_total += len(survivors.x)
+        else:
+            shaded_frags = shade_fragments(fragments, program.fragment, fs_uniforms)
+            shaded_total += len(fragments.x)
+            kept = ~shaded_frags.discarded
+            passed = np.zeros(len(fragments.x), dtype=bool)
+            passed[kept] = depth_test(fb, fragments.x[kept], fragments.y[kept], shaded_frags.depth[kept], state)
+            write_colors(fb, fragments.x[passed], fragments.y[passed], shaded_frags.color[passed], state)
+        if trace:
+            out.coverage.append(coverage)
+            out.fragments.append(fragments)
+            out.shaded_fragments.append(shaded_frags)
+            out.depth_passed.append(passed)
+    out.counts.update(fragments=fragments_total, shaded_fragments=shaded_total)
+    return out
+
+
+def _chunks(tris: r.WindowTriangles) -> list[tuple[int, int]]:
+    """Ranges of triangles whose bounding boxes hold about CHUNK_FRAGMENTS pixels together."""
+    if len(tris.primitive_id) == 0:
+        return []
+    x, y = snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])
+    area = ((x.max(1) - x.min(1)) // ONE + 2) * ((y.max(1) - y.min(1)) // ONE + 2)
+    total = np.cumsum(area)
+    cuts = np.searchsorted(total, np.arange(CHUNK_FRAGMENTS, total[-1], CHUNK_FRAGMENTS), side="right")
+    edges = np.unique(np.r_[0, cuts, len(area)])
+    edges = edges[edges <= len(area)]
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a] or [(0, len(area))]
+
+
+def _take(tris: r.WindowTriangles, lo: int, hi: int) -> r.WindowTriangles:
+    s = slice(lo, hi)
+    return r.WindowTriangles(tris.pos_window[s], tris.inv_w[s], tris.front_facing[s],
+                             {k: v[s] for k, v in tris.varyings.items()},
+                             {k: v[s] for k, v in tris.provoking.items()}, tris.primitive_id[s])
+
+
+def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
+    return r.Fragments(f.x[keep], f.y[keep], f.depth[keep], f.frag_coord[keep], f.front_facing[keep],
+                       f.primitive_id[keep], {k: v[keep] for k, v in f.varyings.items()})

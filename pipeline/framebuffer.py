@@ -1,0 +1,50 @@
+"""The framebuffer: RGBA8 colour and float32 depth, in GL window order (row 0 at the bottom)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pipeline.errors import InputError
+
+# Larger than any GL implementation's GL_MAX_RENDERBUFFER_SIZE of today; and a
+# 16384^2 colour + depth buffer is already 2 GiB.
+MAX_SIZE = 16384
+
+
+class Framebuffer:
+    """``fb.color`` (H, W, 4) uint8 and ``fb.depth`` (H, W) float32; ``fb.image()`` is top-down for files."""
+
+    def __init__(self, width: int, height: int) -> None:
+        for name, value in (("width", width), ("height", height)):
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
+                raise InputError(f"framebuffer {name} must be an integer, got {value!r}")
+            if not 1 <= value <= MAX_SIZE:
+                raise InputError(f"framebuffer {name} must be in [1, {MAX_SIZE}], got {value}")
+        self.width, self.height = int(width), int(height)
+        self.color = np.zeros((self.height, self.width, 4), dtype=np.uint8)
+        self.depth = np.ones((self.height, self.width), dtype=np.float32)
+
+    def __repr__(self) -> str:
+        return f"Framebuffer({self.width}, {self.height})"
+
+    def clear(self, color: ArrayLike | None = (0.0, 0.0, 0.0, 1.0), depth: float | None = 1.0) -> None:
+        """glClear: colour given as floats in [0, 1] (clamped), depth clamped to [0, 1]; None leaves it."""
+        if color is not None:
+            c = np.asarray(color, dtype=np.float64)
+            if c.shape != (4,) or not np.all(np.isfinite(c)):
+                raise InputError(f"clear color must be 4 finite floats, got {color!r}")
+            self.color[...] = to_unorm8(c)
+        if depth is not None:
+            if not np.isfinite(depth):
+                raise InputError(f"clear depth must be finite, got {depth!r}")
+            self.depth[...] = np.float32(min(max(float(depth), 0.0), 1.0))
+
+    def image(self) -> np.ndarray:
+        """The colour buffer top row first, as image files store it."""
+        return self.color[::-1].copy()
+
+
+def to_unorm8(c: np.ndarray) -> np.ndarray:
+    """Float colour to 8-bit unsigned normalised, as GL converts: clamp, scale by 255, round."""
+    return np.floor(np.clip(np.nan_to_num(c, nan=0.0), 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)

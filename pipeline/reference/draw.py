@@ -1,0 +1,173 @@
+"""The same draw on the reference GL (llvmpipe): colour, depth, coverage and clip coordinates."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import moderngl
+import numpy as np
+
+from pipeline.program import Program
+from pipeline.reference.context import offscreen, reference_context
+from pipeline.reference.shaders import set_uniforms
+from pipeline.state import RenderState
+
+_GL_MODES = {"points": moderngl.POINTS, "lines": moderngl.LINES, "line_strip": moderngl.LINE_STRIP,
+             "line_loop": moderngl.LINE_LOOP, "triangles": moderngl.TRIANGLES,
+             "triangle_strip": moderngl.TRIANGLE_STRIP, "triangle_fan": moderngl.TRIANGLE_FAN}
+_DEPTH_FUNCS = {"never": "0", "less": "<", "equal": "==", "lequal": "<=", "greater": ">",
+                "notequal": "!=", "gequal": ">=", "always": "1"}
+_FACTORS = {"zero": moderngl.ZERO, "one": moderngl.ONE, "src_color": moderngl.SRC_COLOR,
+            "one_minus_src_color": moderngl.ONE_MINUS_SRC_COLOR, "dst_color": moderngl.DST_COLOR,
+            "one_minus_dst_color": moderngl.ONE_MINUS_DST_COLOR, "src_alpha": moderngl.SRC_ALPHA,
+            "one_minus_src_alpha": moderngl.ONE_MINUS_SRC_ALPHA, "dst_alpha": moderngl.DST_ALPHA,
+            "one_minus_dst_alpha": moderngl.ONE_MINUS_DST_ALPHA}
+_EQUATIONS = {"add": moderngl.FUNC_ADD, "subtract": moderngl.FUNC_SUBTRACT,
+              "reverse_subtract": moderngl.FUNC_REVERSE_SUBTRACT, "min": moderngl.MIN, "max": moderngl.MAX}
+
+COVERAGE_FRAGMENT = """#version 330 core
+layout(location = 0) out uint primitive;
+layout(location = 1) out float count;
+void main() {
+    primitive = uint(gl_PrimitiveID + 1);
+    count = 1.0;
+}
+"""
+
+
+@dataclass(frozen=True)
+class ReferenceImages:
+    """What llvmpipe drew: colour (H, W, 4) uint8, depth (H, W) float32, both row 0 at the bottom."""
+
+    color: np.ndarray
+    depth: np.ndarray
+
+
+@dataclass(frozen=True)
+class ReferenceCoverage:
+    """Per pixel: the last primitive drawn there (-1 for none) and how many fragments it got."""
+
+    primitive: np.ndarray               # (H, W) int64
+    count: np.ndarray                   # (H, W) int64
+
+
+def _apply_state(ctx: moderngl.Context, state: RenderState, fb_size: tuple[int, int]) -> None:
+    flags = 0
+    if state.depth_test is not None:
+        flags |= moderngl.DEPTH_TEST
+        ctx.depth_func = _DEPTH_FUNCS[state.depth_test]
+    if state.cull != "none":
+        flags |= moderngl.CULL_FACE
+        ctx.cull_face = {"back": "back", "front": "front", "both": "front_and_back"}[state.cull]
+    ctx.front_face = state.front_face
+    if state.blend is not None:
+        flags |= moderngl.BLEND
+        b = state.blend
+        ctx.blend_func = (_FACTORS[b.src_rgb], _FACTORS[b.dst_rgb], _FACTORS[b.src_alpha], _FACTORS[b.dst_alpha])
+        ctx.blend_equation = (_EQUATIONS[b.equation_rgb], _EQUATIONS[b.equation_alpha])
+    ctx.enable_only(flags)
+    ctx.viewport = state.viewport or (0, 0, *fb_size)
+
+
+def _vertex_array(ctx, program: moderngl.Program, shader, attributes, indices):
+    buffers, content = [], []
+    for name, slot in shader.interface.inputs.items():
+        if slot.builtin or name not in program:
+            continue
+        data = np.ascontiguousarray(attributes[name], dtype=slot.dtype)
+        buffers.append(ctx.buffer(data.tobytes()))
+        comps = int(np.prod(slot.shape)) if slot.shape else 1
+        content.append((buffers[-1], f"{comps}{ {'f': 'f', 'i': 'i', 'u': 'u'}[slot.dtype.kind]}", name))
+    index_buffer = None
+    if indices is not None:
+        index_buffer = ctx.buffer(np.ascontiguousarray(indices, dtype=np.uint32).tobytes())
+        buffers.append(index_buffer)
+    vao = ctx.vertex_array(program, content, index_buffer=index_buffer, index_element_size=4)
+    return vao, buffers
+
+
+def _render(ctx, vertex_source: str, fragment_source: str, vertex_shader, uniforms, attributes, indices,
+            mode, state, size, colors, depth, clear, first, count, extra_setup=None):
+    program = ctx.program(vertex_shader=vertex_source, fragment_shader=fragment_source)
+    try:
+        set_uniforms(program, vertex_shader, uniforms)
+        vao, buffers = _vertex_array(ctx, program, vertex_shader, attributes, indices)
+        with offscreen(ctx, size, colors, depth=depth) as fbo:
+            ctx.depth_mask = True
+            fbo.clear(*clear[0], depth=clear[1])
+            _apply_state(ctx, state, size)
+            ctx.depth_mask = state.depth_write
+            if extra_setup:
+                extra_setup(program)
+            n = count if count is not None else (len(indices) if indices is not None else len(next(iter(attributes.values())))) - first
+            vao.render(_GL_MODES[mode], vertices=n, first=first)
+            ctx.depth_mask = True
+            images = [np.frombuffer(fbo.read(components=c, attachment=i, dtype=d), dtype=d).reshape(size[1], size[0], c)
+                      for i, (c, d) in enumerate(colors)]
+            depth_image = (np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4"), np.float32).reshape(size[1], size[0])
+                           if depth else None)
+        vao.release()
+        for buf in buffers:
+            buf.release()
+        return images, depth_image
+    finally:
+        ctx.enable_only(0)
+        program.release()
+
+
+def reference_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, np.ndarray],
+                   uniforms: Mapping[str, Any] | None = None, indices: np.ndarray | None = None,
+                   mode: str = "triangles", state: RenderState | None = None,
+                   clear_color=(0.0, 0.0, 0.0, 1.0), clear_depth: float = 1.0,
+                   first: int = 0, count: int | None = None, ctx: moderngl.Context | None = None) -> ReferenceImages:
+    """Colour and depth as llvmpipe renders the draw into an RGBA8 + float32 depth framebuffer."""
+    ctx = ctx or reference_context()
+    state = state or RenderState()
+    uniforms = dict(uniforms or {})
+
+    def fragment_uniforms(prog):
+        set_uniforms(prog, program.fragment, uniforms)
+
+    (color,), depth = _render(ctx, program.vertex.source.compiled_text, program.fragment.source.compiled_text,
+                              program.vertex, uniforms, attributes, indices, mode, state, size, [(4, "f1")],
+                              True, (clear_color, clear_depth), first, count, fragment_uniforms)
+    return ReferenceImages(color.copy(), depth.copy())
+
+
+def reference_coverage(size: tuple[int, int], program: Program, attributes: Mapping[str, np.ndarray],
+                       uniforms: Mapping[str, Any] | None = None, indices: np.ndarray | None = None,
+                       mode: str = "triangles", state: RenderState | None = None,
+                       first: int = 0, count: int | None = None,
+                       ctx: moderngl.Context | None = None) -> ReferenceCoverage:
+    """Which pixels llvmpipe covers: the last primitive id per pixel and the number of fragments.
+
+    The user's vertex shader runs, then a fragment shader that writes
+    gl_PrimitiveID + 1 to an R32UI target and adds 1 to a float counter;
+    depth testing is off and a depth buffer is attached, so llvmpipe clips
+    fully (it uses a guard band only without one).
+    """
+    ctx = ctx or reference_context()
+    state = state or RenderState()
+    counting = RenderState(depth_test=None, cull=state.cull, front_face=state.front_face,
+                           blend=_additive(), viewport=state.viewport, depth_range=state.depth_range)
+    (ids, counts), _ = _render(ctx, program.vertex.source.compiled_text, COVERAGE_FRAGMENT, program.vertex,
+                               dict(uniforms or {}), attributes, indices, mode, counting, size,
+                               [(1, "u4"), (1, "f4")], True, ((0.0, 0.0, 0.0, 0.0), 1.0), first, count)
+    return ReferenceCoverage(ids[..., 0].astype(np.int64) - 1, np.rint(counts[..., 0]).astype(np.int64))
+
+
+def _additive():
+    from pipeline.state import Blend
+
+    return Blend("one", "one", "one", "one")
+
+
+def reference_clip_positions(program: Program, attributes: Mapping[str, np.ndarray],
+                             uniforms: Mapping[str, Any] | None = None) -> dict[str, np.ndarray]:
+    """gl_Position and the varyings of every vertex as llvmpipe's vertex shader computes them."""
+    from pipeline.reference.shaders import run_vertex_shader
+
+    vs_uniforms = {k: v for k, v in (uniforms or {}).items() if k in program.vertex.interface.uniforms}
+    return run_vertex_shader(program.vertex, attributes, vs_uniforms)

@@ -1,0 +1,142 @@
+"""Stage 4, clipping in homogeneous clip space against the six planes of the view volume.
+
+Sutherland-Hodgman, vectorised over all triangles that cross a plane, in
+float32 with the operand order of Mesa's draw module (so that new vertices
+round as llvmpipe's do): the distance to a plane is dp = w +- coordinate, a
+vertex is inside when dp >= 0, and a new vertex on an edge from ``a`` to
+``b`` is ``b + t (a - b)`` with t taken from the side that keeps it small.
+Varyings are interpolated with the same t, linearly in clip space. Vertices
+with w <= 0 are outside the near or a side plane, so they are always clipped
+away and never divided by. The clipped polygon is cut into a fan whose
+triangles keep the provoking vertex's flat varyings.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.stages.records import ClipTriangles, Primitives, ShadedVertices
+
+# (sign, axis): dp = w + sign * pos[axis]; in Mesa's order x <= w, x >= -w, y <= w, y >= -w, z >= -w, z <= w.
+PLANES = ((-1, 0), (1, 0), (-1, 1), (1, 1), (1, 2), (-1, 2))
+MAX_VERTICES = 3 + len(PLANES)
+F32 = np.float32
+
+
+def _distance(pos: np.ndarray, plane: tuple[int, int]) -> np.ndarray:
+    sign, axis = plane
+    coord = pos[..., axis] if sign > 0 else -pos[..., axis]
+    return (coord + pos[..., 3]).astype(F32)
+
+
+def clip_triangles(shaded: ShadedVertices, primitives: Primitives, flat: set[str]) -> ClipTriangles:
+    """The triangles of ``primitives`` clipped to the view volume; non-finite ones are dropped."""
+    v = primitives.vertices
+    pos = shaded.pos_clip[v]                                          # (P, 3, 4)
+    smooth = {k: a[v] for k, a in shaded.varyings.items() if k not in flat}
+    provoking = {k: a[v[:, 2]] for k, a in shaded.varyings.items() if k in flat}
+    finite = np.all(np.isfinite(pos), axis=(1, 2))
+    for a in smooth.values():
+        finite &= np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
+    dropped = primitives.primitive_id[~finite]
+    pos, prim = pos[finite], primitives.primitive_id[finite]
+    smooth = {k: a[finite] for k, a in smooth.items()}
+    provoking = {k: a[finite] for k, a in provoking.items()}
+
+    outside = np.zeros(pos.shape[:2], dtype=np.int32)                 # per-vertex outcodes
+    for bit, plane in enumerate(PLANES):
+        outside |= (_distance(pos, plane) < 0).astype(np.int32) << bit
+    rejected = np.bitwise_and.reduce(outside, axis=1) != 0
+    crossing = ~rejected & (np.bitwise_or.reduce(outside, axis=1) != 0)
+    inside = ~rejected & ~crossing
+
+    out_pos = [pos[inside]]
+    out_var = {k: [a[inside]] for k, a in smooth.items()}
+    out_prov = {k: [a[inside]] for k, a in provoking.items()}
+    out_prim = [prim[inside]]
+    if crossing.any():
+        c_pos, c_var, c_prim = _clip_polygons(pos[crossing], {k: a[crossing] for k, a in smooth.items()},
+                                              prim[crossing])
+        out_pos.append(c_pos)
+        for k in smooth:
+            out_var[k].append(c_var[k])
+        owner = np.searchsorted(prim[crossing], c_prim)
+        for k, a in provoking.items():
+            out_prov[k].append(a[crossing][owner])
+        out_prim.append(c_prim)
+    order = np.argsort(np.concatenate(out_prim), kind="stable")      # back into draw order
+    return ClipTriangles(
+        np.concatenate(out_pos)[order].astype(F32),
+        {k: np.concatenate(parts)[order] for k, parts in out_var.items()},
+        np.concatenate(out_prim)[order],
+        {k: np.concatenate(parts)[order] for k, parts in out_prov.items()},
+        dropped,
+    )
+
+
+def _lerp(t: np.ndarray, out: np.ndarray, inn: np.ndarray) -> np.ndarray:
+    """Mesa's LINTERP(t, out, in) = out + t * (in - out), in float32."""
+    t = t.reshape(t.shape + (1,) * (out.ndim - t.ndim))
+    with np.errstate(invalid="ignore", over="ignore"):    # unused slots may hold anything
+        return (out + t * (inn - out)).astype(out.dtype)
+
+
+def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.ndarray):
+    """Clip triangles that cross planes; return the fan triangles of what is left."""
+    m = len(pos)
+    names = list(varyings)
+    # Polygons as fixed-size vertex lists: data[:, slot] with a count per polygon.
+    poly = {"pos": np.zeros((m, MAX_VERTICES, 4), F32)}
+    poly["pos"][:, :3] = pos
+    for k in names:
+        a = varyings[k]
+        poly[k] = np.zeros((m, MAX_VERTICES) + a.shape[2:], a.dtype)
+        poly[k][:, :3] = a
+    count = np.full(m, 3)
+    rows = np.arange(m)
+    for plane in PLANES:
+        dp_all = _distance(poly["pos"], plane)                        # (m, MAX)
+        new = {k: np.zeros_like(a) for k, a in poly.items()}
+        new_count = np.zeros(m, dtype=np.int64)
+        for i in range(MAX_VERTICES):
+            # Mesa's walk: edges (0 -> 1), (1 -> 2), ..., (n-1 -> 0); for each, the start
+            # vertex if inside, then the crossing point if the edge crosses the plane.
+            active = i < count
+            prev_slot = np.full(m, i)
+            cur = np.where(i + 1 < count, i + 1, 0)
+            dp_prev = dp_all[:, i]
+            dp = dp_all[rows, cur]
+            keep_prev = active & (dp_prev >= 0)
+            cross = active & (((dp_prev >= 0) & (dp < 0)) | ((dp_prev < 0) & ~(dp < 0)))
+            for k in poly:
+                new[k][rows[keep_prev], new_count[keep_prev]] = poly[k][rows[keep_prev], prev_slot[keep_prev]]
+            new_count += keep_prev
+            if cross.any():
+                denom = (dp - dp_prev).astype(F32)
+                going_out = dp < 0
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    # Which end plays "out" in LINTERP, as Mesa chooses it to keep t small.
+                    from_vert = np.where(going_out, -dp < dp_prev, ~(-dp_prev < dp))
+                    t = np.where(from_vert, dp / denom, -dp_prev / denom).astype(F32)
+                for k in poly:
+                    cur_v = poly[k][rows, cur]
+                    prev_v = poly[k][:, i]
+                    a_out = np.where(_bcast(from_vert, cur_v), cur_v, prev_v)
+                    a_in = np.where(_bcast(from_vert, cur_v), prev_v, cur_v)
+                    value = _lerp(t, a_out, a_in)
+                    new[k][rows[cross], new_count[cross]] = value[cross]
+                new_count += cross
+        poly, count = new, new_count
+    keep = count >= 3
+    tri_counts = np.where(keep, count - 2, 0)
+    owner = np.repeat(rows, tri_counts)
+    k_index = np.arange(tri_counts.sum()) - np.repeat(np.cumsum(tri_counts) - tri_counts, tri_counts) + 2
+    # GL (provoking vertex last): fan triangle i is (v[i-1], v[i], v[0]).
+    slots = np.stack([k_index - 1, k_index, np.zeros_like(k_index)], axis=1)
+    out_pos = poly["pos"][owner[:, None], slots]
+    out_var = {k: poly[k][owner[:, None], slots] for k in names}
+    return out_pos, out_var, prim[owner]
+
+
+def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
+    return mask.reshape(mask.shape + (1,) * (like.ndim - 1))

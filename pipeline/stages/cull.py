@@ -1,0 +1,38 @@
+"""Stage 7, face culling from the signed area in window space; zero-area triangles are dropped."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.stages.raster import snap
+from pipeline.stages.records import WindowTriangles
+
+
+def signed_area(tris: WindowTriangles) -> np.ndarray:
+    """Twice the signed area of each triangle on the rasteriser's 1/256-pixel grid (> 0: counter-clockwise)."""
+    x, y = snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])
+    return (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
+
+
+def cull(tris: WindowTriangles, mode: str, front_face: str) -> WindowTriangles:
+    """Keep the triangles that face the camera as ``mode`` asks, and mark each front or back facing.
+
+    Facing comes from the winding in window coordinates (y up): counter-clockwise
+    is front when ``front_face`` is "ccw". Area is measured on the snapped grid,
+    as the rasteriser sees the triangle, so a triangle that snaps to zero area
+    is dropped here whatever the mode.
+    """
+    area = signed_area(tris)
+    front = (area > 0) if front_face == "ccw" else (area < 0)
+    keep = area != 0
+    if mode == "back":
+        keep &= front
+    elif mode == "front":
+        keep &= ~front
+    elif mode == "both":
+        keep &= False
+    culled = tris.primitive_id[~keep]
+    return WindowTriangles(tris.pos_window[keep], tris.inv_w[keep], front[keep],
+                           {k: a[keep] for k, a in tris.varyings.items()},
+                           {k: a[keep] for k, a in tris.provoking.items()},
+                           tris.primitive_id[keep], np.concatenate([tris.culled, culled]))

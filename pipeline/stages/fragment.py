@@ -1,0 +1,49 @@
+"""Stage 10, the fragment shader: the GLSL executor over every fragment at once, discard honoured."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from pipeline.glsl import Shader
+from pipeline.stages.records import Fragments, ShadedFragments
+
+_BUILTINS = {"gl_FragCoord": "frag_coord", "gl_FrontFacing": "front_facing", "gl_PrimitiveID": "primitive_id"}
+
+
+def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str, Any]) -> ShadedFragments:
+    """Colour (output location 0) and depth of every fragment; ``discarded`` marks those that ran discard."""
+    n = len(fragments.x)
+    inputs = {name: fragments.varyings[name] for name, slot in shader.interface.inputs.items() if not slot.builtin}
+    builtins = {name: getattr(fragments, field) for name, field in _BUILTINS.items()
+                if name in shader.interface.inputs}
+    if "gl_PrimitiveID" in builtins:
+        builtins["gl_PrimitiveID"] = builtins["gl_PrimitiveID"].astype(np.int32)
+    out = shader.run(inputs, uniforms, builtins=builtins, count=n)
+    color_name = color_output(shader)
+    color = np.zeros((n, 4), np.float32)
+    if color_name is not None:
+        value = np.asarray(out[color_name], dtype=np.float32).reshape(n, -1)
+        color[:, : value.shape[1]] = value
+        if value.shape[1] < 4:
+            color[:, 3] = 1.0            # a vec3 output leaves alpha at 1, as Mesa does
+    depth = out["gl_FragDepth"].astype(np.float32) if "gl_FragDepth" in out else fragments.depth
+    return ShadedFragments(fragments, color, depth, out.discarded)
+
+
+def color_output(shader: Shader) -> str | None:
+    """The output written to colour attachment 0: location 0, or the only colour output."""
+    outputs = [s for s in shader.interface.outputs.values() if s.builtin is None]
+    for s in outputs:
+        if s.location in (0, None):
+            return s.name
+    return outputs[0].name if outputs else None
+
+
+def writes_depth_or_discards(shader: Shader) -> bool:
+    """Whether early depth testing would be wrong for this shader (it discards or writes gl_FragDepth)."""
+    names = {inst.name for fn in shader.module.functions.values() for b in fn.blocks.values()
+             for inst in ([b.terminator] if b.terminator else [])}
+    return "OpKill" in names or "gl_FragDepth" in shader.interface.outputs

@@ -1,0 +1,64 @@
+"""RenderState: the fixed-function settings of a draw, as GL names them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pipeline.errors import InputError
+
+DEPTH_FUNCS = ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
+CULL_MODES = ("none", "back", "front", "both")
+BLEND_FACTORS = ("zero", "one", "src_color", "one_minus_src_color", "dst_color", "one_minus_dst_color",
+                 "src_alpha", "one_minus_src_alpha", "dst_alpha", "one_minus_dst_alpha")
+BLEND_EQUATIONS = ("add", "subtract", "reverse_subtract", "min", "max")
+
+
+@dataclass(frozen=True)
+class Blend:
+    """glBlendFuncSeparate and glBlendEquationSeparate: colour = src * src_factor (op) dst * dst_factor."""
+
+    src_rgb: str = "src_alpha"
+    dst_rgb: str = "one_minus_src_alpha"
+    src_alpha: str = "one"
+    dst_alpha: str = "one_minus_src_alpha"
+    equation_rgb: str = "add"
+    equation_alpha: str = "add"
+
+    def __post_init__(self) -> None:
+        for name in ("src_rgb", "dst_rgb", "src_alpha", "dst_alpha"):
+            if getattr(self, name) not in BLEND_FACTORS:
+                raise InputError(f"blend {name} must be one of {', '.join(BLEND_FACTORS)}, got {getattr(self, name)!r}")
+        for name in ("equation_rgb", "equation_alpha"):
+            if getattr(self, name) not in BLEND_EQUATIONS:
+                raise InputError(f"blend {name} must be one of {', '.join(BLEND_EQUATIONS)}, got {getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
+class RenderState:
+    """Depth test, culling, blending, masks, viewport and depth range of one draw.
+
+    ``depth_test=None`` turns the depth test off (and with it depth writes,
+    as in GL); ``cull="none"`` draws both faces. ``viewport`` is
+    (x, y, width, height) in pixels, the whole framebuffer when None.
+    """
+
+    depth_test: str | None = "less"
+    depth_write: bool = True
+    cull: str = "back"
+    front_face: str = "ccw"
+    blend: Blend | None = None
+    color_mask: tuple[bool, bool, bool, bool] = (True, True, True, True)
+    viewport: tuple[int, int, int, int] | None = None
+    depth_range: tuple[float, float] = (0.0, 1.0)
+
+    def __post_init__(self) -> None:
+        if self.depth_test is not None and self.depth_test not in DEPTH_FUNCS:
+            raise InputError(f"depth_test must be None or one of {', '.join(DEPTH_FUNCS)}, got {self.depth_test!r}")
+        if self.cull not in CULL_MODES:
+            raise InputError(f"cull must be one of {', '.join(CULL_MODES)}, got {self.cull!r}")
+        if self.front_face not in ("ccw", "cw"):
+            raise InputError(f"front_face must be 'ccw' or 'cw', got {self.front_face!r}")
+        if self.viewport is not None and (len(self.viewport) != 4 or self.viewport[2] < 0 or self.viewport[3] < 0):
+            raise InputError(f"viewport must be (x, y, width, height) with width, height >= 0, got {self.viewport!r}")
+        if len(self.color_mask) != 4:
+            raise InputError(f"color_mask must have 4 booleans, got {self.color_mask!r}")
