@@ -104,8 +104,9 @@ def _render(ctx, vertex_source: str, fragment_source: str, vertex_shader, unifor
             n = count if count is not None else (len(indices) if indices is not None else len(next(iter(attributes.values())))) - first
             vao.render(_GL_MODES[mode], vertices=n, first=first)
             ctx.depth_mask = True
-            images = [np.frombuffer(fbo.read(components=c, attachment=i, dtype=d), dtype=d).reshape(size[1], size[0], c)
-                      for i, (c, d) in enumerate(colors)]
+            numpy_dtype = {"f1": np.uint8, "f4": np.float32, "u4": np.uint32, "i4": np.int32}
+            images = [np.frombuffer(fbo.read(components=c, attachment=i, dtype=d), dtype=numpy_dtype[d])
+                      .reshape(size[1], size[0], c) for i, (c, d) in enumerate(colors)]
             depth_image = (np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4"), np.float32).reshape(size[1], size[0])
                            if depth else None)
         vao.release()

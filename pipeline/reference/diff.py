@@ -1,0 +1,240 @@
+"""Stage-by-stage comparison of one draw: our pipeline against llvmpipe.
+
+``diff_draw`` runs the draw both ways and reports, per stage, how many
+elements were compared, how many differ, the largest and mean error and
+the first differing elements:
+
+- clip coordinates and varyings per vertex (llvmpipe's by transform feedback),
+- NDC and window coordinates derived from them, and how many window
+  positions land on a different point of the 1/256-pixel grid,
+- coverage: the last primitive id per pixel and the number of fragments,
+- interpolated varyings and depth of the visible fragment per pixel,
+- the final colour.
+
+In ``isolated`` mode our clipper and everything after it start from
+llvmpipe's own clip coordinates and varyings, so that a difference is pinned
+on the stage that makes it; end to end, ours start from our vertex shader.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pipeline.draw import DrawTrace, draw, draw_primitives
+from pipeline.framebuffer import Framebuffer
+from pipeline.program import Program
+from pipeline.reference.context import offscreen, reference_context
+from pipeline.reference.draw import _render, reference_coverage, reference_draw
+from pipeline.reference.shaders import run_vertex_shader
+from pipeline.stages import records as r
+from pipeline.stages.assembly import assemble
+from pipeline.stages.fetch import fetch
+from pipeline.stages.raster import snap
+from pipeline.stages.vertex import shade_vertices
+from pipeline.state import RenderState
+from pipeline.ulp import ulp_distance
+
+
+@dataclass
+class StageDiff:
+    """One stage's comparison. Errors are in ``unit``: "ulp", "abs", "1/255" or "pixels"."""
+
+    stage: str
+    compared: int
+    differing: int
+    max_error: float
+    mean_error: float
+    unit: str
+    first: list[tuple[Any, Any, Any]] = field(default_factory=list)   # (index, ours, llvmpipe)
+
+    def __str__(self) -> str:
+        head = (f"{self.stage:<28} {self.compared:>9} {self.differing:>9} "
+                f"{self.max_error:>12.4g} {self.mean_error:>12.4g} {self.unit}")
+        return head + "".join(f"\n    at {i}: ours {o} llvmpipe {t}" for i, o, t in self.first)
+
+
+@dataclass
+class DiffReport:
+    """Every stage's :class:`StageDiff`, in pipeline order."""
+
+    mode: str
+    stages: list[StageDiff]
+    ours: Framebuffer
+    notes: list[str] = field(default_factory=list)
+
+    def stage(self, name: str) -> StageDiff:
+        return next(s for s in self.stages if s.stage == name)
+
+    def __str__(self) -> str:
+        lines = [f"diff against llvmpipe ({self.mode})",
+                 f"{'stage':<28} {'compared':>9} {'differing':>9} {'max error':>12} {'mean error':>12} unit"]
+        lines += [str(s) for s in self.stages]
+        lines += self.notes
+        return "\n".join(lines)
+
+
+def _float_diff(stage: str, ours: np.ndarray, theirs: np.ndarray, tolerance_ulp: int = 0) -> StageDiff:
+    """Element-wise ULP comparison of two float arrays with a leading element axis."""
+    a, b = np.asarray(ours, np.float32), np.asarray(theirs, np.float32)
+    n = len(a)
+    if n == 0:
+        return StageDiff(stage, 0, 0, 0.0, 0.0, "ulp")
+    ulps = ulp_distance(a, b).reshape(n, -1).max(axis=1).astype(np.float64)
+    bad = np.nonzero(ulps > tolerance_ulp)[0]
+    first = [(int(i), a[i].tolist(), b[i].tolist()) for i in bad[:3]]
+    return StageDiff(stage, n, len(bad), float(ulps.max()), float(ulps.mean()), "ulp", first)
+
+
+def _window(pos_clip: np.ndarray, viewport, depth_range) -> tuple[np.ndarray, np.ndarray]:
+    """NDC and window coordinates of clip positions, with the pipeline's own float32 stages."""
+    from pipeline.stages.ndc import perspective_divide
+    from pipeline.stages.viewport import viewport_transform
+
+    clip = r.ClipTriangles(pos_clip[:, None, :], {}, np.arange(len(pos_clip)), {})
+    ndc = perspective_divide(clip)
+    win = viewport_transform(ndc, viewport, depth_range)
+    return ndc.pos_ndc[:, 0], win.pos_window[:, 0]
+
+
+def _visible(trace: DrawTrace, size: tuple[int, int]) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """Per pixel, from our trace: the last fragment that passed the depth test (index -1 for none)."""
+    w, h = size
+    depth = np.full((h, w), np.nan, np.float32)
+    values: dict[str, np.ndarray] = {}
+    covered = np.zeros((h, w), bool)
+    for frags, shaded, passed in zip(trace.fragments, trace.shaded_fragments, trace.depth_passed):
+        f = shaded.fragments
+        keep = passed if len(passed) == len(f.x) else np.ones(len(f.x), bool)
+        x, y = f.x[keep], f.y[keep]
+        depth[y, x] = shaded.depth[keep]
+        covered[y, x] = True
+        for name, v in f.varyings.items():
+            img = values.setdefault(name, np.full((h, w) + v.shape[1:], np.nan, np.float32))
+            img[y, x] = v[keep]
+    return depth, values, covered
+
+
+def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mode, state, size):
+    """llvmpipe's interpolated varyings of the visible fragment, from float32 attachments."""
+    inputs = [(n, s) for n, s in program.fragment.interface.inputs.items() if not s.builtin and s.dtype.kind == "f"]
+    if not inputs:
+        return {}
+    decl = [f"{'' if s.interpolation == 'smooth' else s.interpolation + ' '}in {s.glsl_type} {n};" for n, s in inputs]
+    outs = [f"layout(location = {i}) out vec4 pipeline_out{i};" for i in range(len(inputs))]
+    body = []
+    for i, (n, s) in enumerate(inputs):
+        comps = int(np.prod(s.shape)) if s.shape else 1
+        pad = ", ".join(["0.0"] * (4 - comps))
+        body.append(f"    pipeline_out{i} = vec4({n}{', ' + pad if pad else ''});")
+    source = "\n".join(["#version 330 core", *decl, *outs, "void main() {", *body, "}"])
+    images, _ = _render(ctx, program.vertex.source.compiled_text, source, program.vertex, uniforms, attributes,
+                        indices, mode, RenderState(state.depth_test, state.depth_write, state.cull, state.front_face,
+                                                   None, viewport=state.viewport, depth_range=state.depth_range),
+                        size, [(4, "f4")] * len(inputs), True, ((0.0, 0.0, 0.0, 0.0), 1.0), 0, None)
+    result = {}
+    for (n, s), img in zip(inputs, images):
+        comps = int(np.prod(s.shape)) if s.shape else 1
+        result[n] = img[..., :comps].reshape(img.shape[:2] + s.shape)
+    return result
+
+
+def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, np.ndarray],
+              uniforms: Mapping[str, Any] | None = None, indices: np.ndarray | None = None,
+              mode: str = "triangles", state: RenderState | None = None, isolated: bool = False,
+              clear_color=(0.0, 0.0, 0.0, 1.0), clear_depth: float = 1.0) -> DiffReport:
+    """Run the draw in our pipeline and in llvmpipe and compare every stage (see the module docstring)."""
+    ctx = reference_context()
+    state = state or RenderState()
+    uniforms = dict(uniforms or {})
+    width, height = size
+    attributes = {k: np.asarray(v) for k, v in attributes.items()}
+    stages: list[StageDiff] = []
+    notes: list[str] = []
+
+    # Vertex stage: ours against transform feedback, per fetched vertex.
+    vertices = fetch(attributes, indices)
+    vs_uniforms = {k: v for k, v in uniforms.items() if k in program.vertex.interface.uniforms}
+    fs_uniforms = {k: v for k, v in uniforms.items() if k in program.fragment.interface.uniforms}
+    shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
+    gl = run_vertex_shader(program.vertex, vertices.attributes, vs_uniforms)
+    stages.append(_float_diff("clip coordinates", shaded.pos_clip, gl["gl_Position"]))
+    for name in shaded.varyings:
+        if name in gl and shaded.varyings[name].dtype.kind == "f":
+            stages.append(_float_diff(f"varying {name}", shaded.varyings[name], gl[name]))
+    viewport = state.viewport or (0, 0, width, height)
+    finite = np.all(np.isfinite(shaded.pos_clip), axis=1) & np.all(np.isfinite(gl["gl_Position"]), axis=1)
+    front = (shaded.pos_clip[:, 3] > 0) & (gl["gl_Position"][:, 3] > 0) & finite
+    ndc_ours, win_ours = _window(shaded.pos_clip[front], viewport, state.depth_range)
+    ndc_gl, win_gl = _window(gl["gl_Position"][front].astype(np.float32), viewport, state.depth_range)
+    stages.append(_float_diff("NDC (w > 0)", ndc_ours, ndc_gl))
+    stages.append(_float_diff("window (w > 0)", win_ours, win_gl))
+    snapped_apart = np.any(snap(win_ours[:, :2]) != snap(win_gl[:, :2]), axis=1)
+    max_px = float(np.abs(win_ours[:, :2].astype(np.float64) - win_gl[:, :2]).max()) if len(win_ours) else 0.0
+    stages.append(StageDiff("window on the 1/256 grid", len(win_ours), int(snapped_apart.sum()), max_px * 256,
+                            0.0, "1/256 px", [(int(i), win_ours[i].tolist(), win_gl[i].tolist())
+                                              for i in np.nonzero(snapped_apart)[0][:3]]))
+
+    # Our pipeline from the clipper on, fed our own or (isolated) llvmpipe's vertex outputs.
+    if isolated:
+        shaded = r.ShadedVertices(gl["gl_Position"].astype(np.float32),
+                                  {k: gl[k] for k in shaded.varyings if k in gl}, shaded.elements)
+    primitives = assemble(shaded, mode)
+    fb = Framebuffer(width, height)
+    fb.clear(clear_color, clear_depth)
+    trace = draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace=True)
+
+    # Coverage: last primitive id and fragment count per pixel, depth test off.
+    cover_state = RenderState(depth_test=None, cull=state.cull, front_face=state.front_face,
+                              viewport=state.viewport, depth_range=state.depth_range)
+    cover_fb = Framebuffer(width, height)
+    cover = draw_primitives(cover_fb, program, shaded, primitives, fs_uniforms, cover_state, trace=True)
+    ids = np.full((height, width), -1, np.int64)
+    counts = np.zeros((height, width), np.int64)
+    for cov in cover.coverage:
+        np.add.at(counts, (cov.y, cov.x), 1)
+        ids[cov.y, cov.x] = cover.culled.primitive_id[cov.triangle]
+    ref_cov = reference_coverage(size, program, attributes, uniforms, indices, mode, state)
+    wrong = (ids != ref_cov.primitive) | (counts != ref_cov.count)
+    ys, xs = np.nonzero(wrong)
+    stages.append(StageDiff("coverage", width * height, int(wrong.sum()), float(wrong.sum()), float(wrong.mean()),
+                            "pixels", [((int(x), int(y)), (int(ids[y, x]), int(counts[y, x])),
+                                        (int(ref_cov.primitive[y, x]), int(ref_cov.count[y, x])))
+                                       for x, y in zip(xs[:3], ys[:3])]))
+
+    # Visible fragment: depth and interpolated varyings, then colour.
+    depth, values, covered = _visible(trace, size)
+    ref = reference_draw(size, program, attributes, uniforms, indices, mode, state, clear_color, clear_depth)
+    ref_vary = _reference_varyings(ctx, program, attributes, uniforms, indices, mode, state, size)
+    both = covered & (ref.depth != np.float32(clear_depth)) if state.depth_test else covered
+    err = np.abs(fb.depth.astype(np.float64) - ref.depth)[both]
+    bad = np.nonzero(both & (np.abs(fb.depth.astype(np.float64) - ref.depth) > 2.0 ** -22))
+    stages.append(StageDiff("depth", int(both.sum()), len(bad[0]), float(err.max()) if err.size else 0.0,
+                            float(err.mean()) if err.size else 0.0, "abs",
+                            [((int(x), int(y)), float(fb.depth[y, x]), float(ref.depth[y, x]))
+                             for y, x in zip(*bad)][:3]))
+    for name, img in values.items():
+        if name not in ref_vary:
+            continue
+        same_pixels = both & ~wrong
+        a, b = img[same_pixels].reshape(int(same_pixels.sum()), -1), ref_vary[name][same_pixels].reshape(int(same_pixels.sum()), -1)
+        if len(a) == 0:
+            continue
+        ulps = ulp_distance(a, b).max(axis=1)
+        tol = (ulps <= 4) | np.all(np.abs(a.astype(np.float64) - b) <= 1e-6, axis=1)
+        idx = np.nonzero(~tol)[0]
+        stages.append(StageDiff(f"interpolated {name}", len(a), len(idx), float(ulps.max()), float(ulps.mean()), "ulp",
+                                [(int(i), a[i].tolist(), b[i].tolist()) for i in idx[:3]]))
+    color_err = np.abs(fb.color.astype(np.int64) - ref.color).max(axis=2)
+    cbad = np.nonzero(color_err > 1)
+    stages.append(StageDiff("colour", width * height, len(cbad[0]), float(color_err.max()), float(color_err.mean()),
+                            "1/255", [((int(x), int(y)), fb.color[y, x].tolist(), ref.color[y, x].tolist())
+                                      for y, x in zip(*cbad)][:3]))
+    if wrong.any():
+        notes.append(f"coverage differs on {int(wrong.sum())} pixels ({wrong.mean():.4%}); "
+                     f"{int(snapped_apart.sum())} vertices snap to a different 1/256-pixel grid point "
+                     f"(largest window difference {max_px * 256:.3g}/256 px)")
+    return DiffReport("isolated" if isolated else "end to end", stages, fb, notes)
