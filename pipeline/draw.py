@@ -126,8 +126,8 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
             passed = np.zeros(len(fragments.x), dtype=bool)
             passed[kept] = depth_test(fb, fragments.x[kept], fragments.y[kept], shaded_frags.depth[kept], state)
             write_colors(fb, fragments.x[passed], fragments.y[passed], shaded_frags.color[passed], state)
-        if trace:
-            out.coverage.append(coverage)
+        if trace:   # triangle indices of the whole culled record, not of this chunk
+            out.coverage.append(r.Coverage(coverage.triangle + lo, coverage.x, coverage.y))
             out.fragments.append(fragments)
             out.shaded_fragments.append(shaded_frags)
             out.depth_passed.append(passed)

@@ -25,7 +25,8 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
     color_name = color_output(shader)
     color = np.zeros((n, 4), np.float32)
     if color_name is not None:
-        value = np.asarray(out[color_name], dtype=np.float32).reshape(n, -1)
+        slot = shader.interface.outputs[color_name]
+        value = np.asarray(out[color_name], dtype=np.float32).reshape(n, int(np.prod(slot.shape or (1,))))
         color[:, : value.shape[1]] = value
         if value.shape[1] < 4:
             color[:, 3] = 1.0            # a vec3 output leaves alpha at 1, as Mesa does

@@ -78,7 +78,7 @@ class WindowTriangles:
 class Coverage:
     """After rasterisation: one entry per covered pixel centre, grouped by triangle in draw order."""
 
-    triangle: np.ndarray                # (F,) row of WindowTriangles
+    triangle: np.ndarray                # (F,) row of the WindowTriangles rasterised
     x: np.ndarray                       # (F,) int32 pixel column
     y: np.ndarray                       # (F,) int32 pixel row (0 at the bottom)
 

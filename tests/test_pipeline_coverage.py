@@ -1,0 +1,127 @@
+"""Coverage against llvmpipe on 1,200 generated soups and meshes, pixel for pixel.
+
+Isolated mode feeds llvmpipe's clip coordinates into our clipper and
+rasteriser; the vertex shader here is one matrix-vector product, which ours
+computes bit-identically to llvmpipe, so end to end is checked as well in
+the same runs. Coverage is compared as the last primitive id per pixel and
+the number of fragments per pixel, so a pixel covered twice or missed by
+any triangle shows.
+"""
+
+import numpy as np
+import pytest
+
+from pipeline.draw import draw_primitives
+from pipeline.framebuffer import Framebuffer
+from pipeline.program import Program
+from pipeline.reference.draw import reference_coverage
+from pipeline.reference.shaders import run_vertex_shader
+from pipeline.stages.assembly import assemble
+from pipeline.stages.fetch import fetch
+from pipeline.stages.records import ShadedVertices
+from pipeline.stages.vertex import shade_vertices
+from pipeline.state import RenderState
+from tests.coverage_corpus import GENERATORS, H, W
+
+PROGRAM = Program("in vec4 pos;\nuniform mat4 m;\nvoid main() { gl_Position = m * pos; }",
+                  "out vec4 c;\nvoid main() { c = vec4(1.0); }")
+SOUPS_PER_GENERATOR = 100
+
+
+def our_coverage(shaded: ShadedVertices, mode: str, state: RenderState) -> tuple[np.ndarray, np.ndarray]:
+    fb = Framebuffer(W, H)
+    trace = draw_primitives(fb, PROGRAM, shaded, assemble(shaded, mode), {}, state, trace=True)
+    ids = np.full((H, W), -1, np.int64)
+    counts = np.zeros((H, W), np.int64)
+    for cov in trace.coverage:
+        np.add.at(counts, (cov.y, cov.x), 1)
+        ids[cov.y, cov.x] = trace.culled.primitive_id[cov.triangle]
+    return ids, counts
+
+
+@pytest.mark.parametrize("generator", GENERATORS, ids=[g.__name__ for g in GENERATORS])
+def test_coverage_identical_to_llvmpipe(generator):
+    rng = np.random.default_rng(sum(map(ord, generator.__name__)))
+    for k in range(SOUPS_PER_GENERATOR):
+        pos, mode = generator(rng)
+        m = np.eye(4, dtype=np.float32)
+        if k % 2:   # a non-trivial but exactly reproduced transform
+            m[:3, :3] = np.float32(rng.uniform(0.8, 1.2)) * np.eye(3, dtype=np.float32)
+        cull = ["none", "back", "front"][k % 3]
+        state = RenderState(depth_test=None, cull=cull, front_face="ccw" if k % 4 < 2 else "cw")
+        attributes = {"pos": pos}
+        vertices = fetch(attributes)
+        ours_vs = shade_vertices(vertices, PROGRAM.vertex, {"m": m})
+        gl_vs = run_vertex_shader(PROGRAM.vertex, vertices.attributes, {"m": m})
+        isolated = ShadedVertices(gl_vs["gl_Position"], {}, ours_vs.elements)
+        ref = reference_coverage((W, H), PROGRAM, attributes, {"m": m}, mode=mode, state=state)
+        for name, shaded in (("isolated", isolated), ("end to end", ours_vs)):
+            ids, counts = our_coverage(shaded, mode, state)
+            wrong = (ids != ref.primitive) | (counts != ref.count)
+            if wrong.any():
+                y, x = map(int, np.argwhere(wrong)[0])
+                pytest.fail(f"{generator.__name__} soup {k} ({name}, mode {mode}, cull {cull}): {int(wrong.sum())} "
+                            f"pixels differ; first ({x}, {y}): ours prim {ids[y, x]} x{counts[y, x]}, "
+                            f"llvmpipe prim {ref.primitive[y, x]} x{ref.count[y, x]}")
+
+
+@pytest.mark.parametrize("generator_name", ["grid", "fan", "strip"])
+def test_shared_edges_cover_each_pixel_once(generator_name):
+    generator = next(g for g in GENERATORS if g.__name__ == generator_name)
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        pos, mode = generator(rng)
+        vertices = fetch({"pos": pos})
+        shaded = shade_vertices(vertices, PROGRAM.vertex, {"m": np.eye(4)})
+        _, counts = our_coverage(shaded, mode, RenderState(depth_test=None, cull="none"))
+        assert counts.max() <= 1
+        assert counts.sum() > 0
+
+
+def _distance_to_edges(px: np.ndarray, tris: np.ndarray) -> np.ndarray:
+    """Distance (pixels) from each pixel centre (K, 2) to the nearest edge line of triangles (T, 3, 2)."""
+    a, b = tris, np.roll(tris, -1, axis=1)
+    d = b - a
+    p = px[:, None, None, :] - a[None]
+    cross = d[None, ..., 0] * p[..., 1] - d[None, ..., 1] * p[..., 0]
+    return (np.abs(cross) / np.linalg.norm(d, axis=-1)[None]).min(axis=(1, 2))
+
+
+def test_coverage_at_high_resolution_with_clipping():
+    """At 1024x768 the float32 rounding of clipped vertices shows on the 1/256 grid.
+
+    Unclipped triangles match llvmpipe exactly; for clipped ones a few edge
+    pixels in a million can still differ (an open difference in how Mesa's
+    clipper rounds, see the issue notes). This asserts how few, and that each
+    lies within 1/100 pixel of an edge of a clipped triangle.
+    """
+    width, height = 1024, 768
+    rng = np.random.default_rng(11)
+    state = RenderState(depth_test=None, cull="none")
+    differing = 0
+    draws = 3
+    for k in range(draws):
+        n = 300
+        w = rng.uniform(0.3, 3.0, (3 * n, 1))
+        xy = rng.uniform(-1.6, 1.6, (3 * n, 2))
+        z = rng.uniform(-1.8, 1.8, (3 * n, 1))
+        pos = np.concatenate([xy * w, z * w, w], axis=1).astype(np.float32)
+        vertices = fetch({"pos": pos})
+        gl_vs = run_vertex_shader(PROGRAM.vertex, vertices.attributes, {"m": np.eye(4)})
+        shaded = ShadedVertices(gl_vs["gl_Position"], {}, vertices.elements)
+        fb = Framebuffer(width, height)
+        trace = draw_primitives(fb, PROGRAM, shaded, assemble(shaded, "triangles"), {}, state, trace=True)
+        counts = np.zeros((height, width), np.int64)
+        for cov in trace.coverage:
+            np.add.at(counts, (cov.y, cov.x), 1)
+        ref = reference_coverage((width, height), PROGRAM, {"pos": pos}, {"m": np.eye(4)}, state=state)
+        wrong = np.argwhere(counts != ref.count)
+        differing += len(wrong)
+        if len(wrong):
+            clip = pos.reshape(-1, 3, 4)
+            crosses = np.any(np.abs(clip[..., :3]) > clip[..., 3:], axis=(1, 2))
+            clipped_ids = np.nonzero(crosses)[0]
+            window = trace.culled.pos_window[np.isin(trace.culled.primitive_id, clipped_ids), :, :2]
+            near = _distance_to_edges(wrong[:, ::-1] + 0.5, window.astype(np.float64))
+            assert np.all(near < 0.01), f"draw {k}: a differing pixel is not on a clipped triangle's edge"
+    assert differing <= draws * width * height * 2e-6, f"{differing} of {draws * width * height} pixels differ"
