@@ -46,5 +46,11 @@ class Framebuffer:
 
 
 def to_unorm8(c: np.ndarray) -> np.ndarray:
-    """Float colour to 8-bit unsigned normalised, as GL converts: clamp, scale by 255, round."""
-    return np.floor(np.clip(np.nan_to_num(c, nan=0.0), 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+    """Float colour to 8-bit unsigned normalised: clamp to [0, 1], scale by 255, round to nearest even.
+
+    Done as Mesa (util_format, llvmpipe's blend code) does it, in float32:
+    x * 255/256 + 2^15 puts round(255 x) in the low 8 bits of the mantissa.
+    """
+    x = np.clip(np.nan_to_num(np.asarray(c, dtype=np.float32), nan=0.0), 0.0, 1.0).astype(np.float32)
+    magic = (x * np.float32(255.0 / 256.0)).astype(np.float32) + np.float32(32768.0)
+    return (magic.astype(np.float32).view(np.uint32) & np.uint32(0xFF)).astype(np.uint8)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -10,7 +11,7 @@ import moderngl
 import numpy as np
 
 from pipeline.program import Program
-from pipeline.reference.context import offscreen, reference_context
+from pipeline.reference.context import gl_function, offscreen, reference_context
 from pipeline.reference.shaders import set_uniforms
 from pipeline.state import RenderState
 
@@ -69,6 +70,13 @@ def _apply_state(ctx: moderngl.Context, state: RenderState, fb_size: tuple[int, 
         ctx.blend_equation = (_EQUATIONS[b.equation_rgb], _EQUATIONS[b.equation_alpha])
     ctx.enable_only(flags)
     ctx.viewport = state.viewport or (0, 0, *fb_size)
+    set_depth_range(ctx, state.depth_range)
+
+
+def set_depth_range(ctx: moderngl.Context, depth_range: tuple[float, float]) -> None:
+    """glDepthRange (moderngl only sets it together with depth clamping, which changes clipping)."""
+    gl_depth_range = gl_function(ctx, "glDepthRange", None, ctypes.c_double, ctypes.c_double)
+    gl_depth_range(float(depth_range[0]), float(depth_range[1]))
 
 
 def _vertex_array(ctx, program: moderngl.Program, shader, attributes, indices):
@@ -95,15 +103,17 @@ def _render(ctx, vertex_source: str, fragment_source: str, vertex_shader, unifor
         set_uniforms(program, vertex_shader, uniforms)
         vao, buffers = _vertex_array(ctx, program, vertex_shader, attributes, indices)
         with offscreen(ctx, size, colors, depth=depth) as fbo:
-            ctx.depth_mask = True
             fbo.clear(*clear[0], depth=clear[1])
             _apply_state(ctx, state, size)
-            ctx.depth_mask = state.depth_write
+            # moderngl keeps the write masks on the framebuffer and applies them on use().
+            fbo.depth_mask = state.depth_write
+            mask = tuple(bool(c) for c in state.color_mask)
+            fbo.color_mask = mask if len(colors) == 1 else (mask,) * len(colors)
+            fbo.use()
             if extra_setup:
                 extra_setup(program)
             n = count if count is not None else (len(indices) if indices is not None else len(next(iter(attributes.values())))) - first
             vao.render(_GL_MODES[mode], vertices=n, first=first)
-            ctx.depth_mask = True
             numpy_dtype = {"f1": np.uint8, "f4": np.float32, "u4": np.uint32, "i4": np.int32}
             images = [np.frombuffer(fbo.read(components=c, attachment=i, dtype=d), dtype=numpy_dtype[d])
                       .reshape(size[1], size[0], c) for i, (c, d) in enumerate(colors)]
@@ -115,6 +125,7 @@ def _render(ctx, vertex_source: str, fragment_source: str, vertex_shader, unifor
         return images, depth_image
     finally:
         ctx.enable_only(0)
+        set_depth_range(ctx, (0.0, 1.0))
         program.release()
 
 

@@ -1,5 +1,8 @@
 """Stage 11, per-fragment operations in GL order: depth test, blending, colour mask, write.
 
+Blending is done as llvmpipe does it for RGBA8 targets: the fragment colour
+is converted to 8 bits first and the blend equation runs in 8-bit fixed point.
+
 The result is what GL's sequential primitive order gives. Fragments are
 sorted by pixel, keeping draw order within a pixel; then the k-th fragment
 of every pixel is handled together, for k = 0, 1, ..., so each one sees the
@@ -51,34 +54,49 @@ def depth_test(fb: Framebuffer, x: np.ndarray, y: np.ndarray, z: np.ndarray, sta
     return passed
 
 
+def _mul8(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a * b / 255 for 8-bit values, rounded as llvmpipe's normalised multiply: (t + (t >> 8) + 128) >> 8."""
+    t = a.astype(np.int32) * b.astype(np.int32)
+    return (t + (t >> 8) + 128) >> 8
+
+
 def _factor(name: str, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
-    one = np.ones_like(src)
+    """A blend factor per channel, in 8-bit units (0..255)."""
+    one = np.full_like(src, 255)
+    src_a = np.repeat(src[:, 3:4], 4, axis=1)
+    dst_a = np.repeat(dst[:, 3:4], 4, axis=1)
     table = {
         "zero": np.zeros_like(src), "one": one, "src_color": src, "one_minus_src_color": one - src,
         "dst_color": dst, "one_minus_dst_color": one - dst,
-        "src_alpha": np.repeat(src[:, 3:4], 4, axis=1), "one_minus_src_alpha": one - src[:, 3:4],
-        "dst_alpha": np.repeat(dst[:, 3:4], 4, axis=1), "one_minus_dst_alpha": one - dst[:, 3:4],
+        "src_alpha": src_a, "one_minus_src_alpha": one - src_a,
+        "dst_alpha": dst_a, "one_minus_dst_alpha": one - dst_a,
     }
     return table[name]
 
 
 def _equation(name: str, s: np.ndarray, d: np.ndarray, sf: np.ndarray, df: np.ndarray) -> np.ndarray:
-    if name == "add":
-        return s * sf + d * df
-    if name == "subtract":
-        return s * sf - d * df
-    if name == "reverse_subtract":
-        return d * df - s * sf
     if name == "min":
         return np.minimum(s, d)
-    return np.maximum(s, d)
+    if name == "max":
+        return np.maximum(s, d)
+    a, b = _mul8(s, sf), _mul8(d, df)
+    if name == "add":
+        return np.minimum(a + b, 255)
+    if name == "subtract":
+        return np.maximum(a - b, 0)
+    return np.maximum(b - a, 0)                                  # reverse_subtract
 
 
 def blend(src: np.ndarray, dst: np.ndarray, b: Blend) -> np.ndarray:
-    """GL blending of float colours (F, 4) in [0, 1]: RGB and alpha with their own factors and equations."""
-    rgb = _equation(b.equation_rgb, src, dst, _factor(b.src_rgb, src, dst), _factor(b.dst_rgb, src, dst))
-    alpha = _equation(b.equation_alpha, src, dst, _factor(b.src_alpha, src, dst), _factor(b.dst_alpha, src, dst))
-    return np.concatenate([rgb[:, :3], alpha[:, 3:]], axis=1)
+    """GL blending on an RGBA8 target, in 8-bit fixed point as llvmpipe does it.
+
+    ``src`` and ``dst`` are (F, 4) integers 0..255 (the fragment colour already
+    converted to 8 bits); RGB and alpha use their own factors and equations.
+    """
+    s, d = src.astype(np.int32), dst.astype(np.int32)
+    rgb = _equation(b.equation_rgb, s, d, _factor(b.src_rgb, s, d), _factor(b.dst_rgb, s, d))
+    alpha = _equation(b.equation_alpha, s, d, _factor(b.src_alpha, s, d), _factor(b.dst_alpha, s, d))
+    return np.concatenate([rgb[:, :3], alpha[:, 3:]], axis=1).astype(np.uint8)
 
 
 def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarray, state: RenderState) -> None:
@@ -88,18 +106,16 @@ def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarra
     mask = np.array(state.color_mask, dtype=bool)
     flat = fb.color.reshape(-1, 4)
     pixel = y.astype(np.int64) * fb.width + x
-    src = np.clip(color.astype(np.float64), 0.0, 1.0)     # fixed-point targets clamp the source colour
+    src = to_unorm8(color)                                 # clamped and converted before blending
+    order, rank = _layers(pixel)
+    channels = np.nonzero(mask)[0][None, :]
     if state.blend is None:
-        order, rank = _layers(pixel)
         last = np.r_[rank[1:] == 0, True]                  # the last fragment on each pixel wins
         idx = order[last]
-        new = to_unorm8(src[idx])
-        flat[pixel[idx][:, None], np.nonzero(mask)[0][None, :]] = new[:, mask]
+        flat[pixel[idx][:, None], channels] = src[idx][:, mask]
         return
-    order, rank = _layers(pixel)
     for k in range(int(rank.max()) + 1):
         idx = order[rank == k]
         p = pixel[idx]
-        dst = flat[p].astype(np.float64) / 255.0
-        out = to_unorm8(blend(src[idx], dst, state.blend))
-        flat[p[:, None], np.nonzero(mask)[0][None, :]] = out[:, mask]
+        out = blend(src[idx], flat[p], state.blend)
+        flat[p[:, None], channels] = out[:, mask]
