@@ -7,7 +7,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -33,7 +35,7 @@ from pipeline.state import RenderState
 
 # Fragment work is cut into chunks of whole triangles of about this many
 # fragments, so memory stays bounded at 4K and with millions of triangles.
-CHUNK_FRAGMENTS = 2_000_000
+CHUNK_FRAGMENTS = 1_000_000
 
 
 @dataclass
@@ -41,6 +43,7 @@ class DrawTrace:
     """The records of one draw. With ``trace=False`` only the counts are kept."""
 
     counts: dict[str, int] = field(default_factory=dict)
+    seconds: dict[str, float] = field(default_factory=dict)          # wall time per stage
     vertices: r.Vertices | None = None
     shaded: r.ShadedVertices | None = None
     primitives: r.Primitives | None = None
@@ -56,6 +59,15 @@ class DrawTrace:
     def __str__(self) -> str:
         return "draw: " + ", ".join(f"{k} {v}" for k, v in self.counts.items())
 
+    @contextmanager
+    def timed(self, stage: str) -> Iterator[None]:
+        """Add the wall time of the ``with`` block to ``seconds[stage]``."""
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - t0
+
 
 def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
          uniforms: Mapping[str, Any] | None = None, indices: ArrayLike | None = None,
@@ -70,9 +82,12 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     vs_uniforms = {k: v for k, v in uniforms.items() if k in program.vertex.interface.uniforms}
     fs_uniforms = {k: v for k, v in uniforms.items() if k in program.fragment.interface.uniforms}
     out = DrawTrace()
-    vertices = fetch(attributes, indices, first, count)
-    shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
-    primitives = assemble(shaded, mode)
+    with out.timed("fetch"):
+        vertices = fetch(attributes, indices, first, count)
+    with out.timed("vertex shader"):
+        shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
+    with out.timed("assembly"):
+        primitives = assemble(shaded, mode)
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
     if trace:
         out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
@@ -95,11 +110,14 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     flat = {k for k, v in interpolation.items() if v == "flat"}
     shaded = r.ShadedVertices(shaded.pos_clip, {k: v for k, v in shaded.varyings.items() if k in interpolation},
                               shaded.elements)
-    clipped = clip_triangles(shaded, primitives, flat)
-    ndc = perspective_divide(clipped)
-    viewport = state.viewport or (0, 0, fb.width, fb.height)
-    window = viewport_transform(ndc, viewport, state.depth_range)
-    culled = cull(window, state.cull, state.front_face)
+    with out.timed("clip"):
+        clipped = clip_triangles(shaded, primitives, flat)
+    with out.timed("divide + viewport"):
+        ndc = perspective_divide(clipped)
+        viewport = state.viewport or (0, 0, fb.width, fb.height)
+        window = viewport_transform(ndc, viewport, state.depth_range)
+    with out.timed("cull"):
+        culled = cull(window, state.cull, state.front_face)
     out.counts.update(dropped_nonfinite=len(clipped.dropped_nonfinite), clipped_triangles=len(clipped.primitive_id),
                       culled=len(culled.culled), rasterised_triangles=len(culled.primitive_id))
     if trace:
@@ -110,22 +128,30 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     fragments_total = shaded_total = 0
     for lo, hi in _chunks(culled):
         part = _take(culled, lo, hi)
-        coverage = rasterize(part, bounds)
-        fragments = interpolate(coverage, part, interpolation)
+        with out.timed("rasterise"):
+            coverage = rasterize(part, bounds)
+        with out.timed("interpolate"):
+            fragments = interpolate(coverage, part, interpolation)
         fragments_total += len(fragments.x)
         if early_z:
-            passed = depth_test(fb, fragments.x, fragments.y, fragments.depth, state)
-            survivors = _select(fragments, passed)
-            shaded_frags = shade_fragments(survivors, program.fragment, fs_uniforms)
-            write_colors(fb, survivors.x, survivors.y, shaded_frags.color, state)
+            with out.timed("depth test"):
+                passed = depth_test(fb, fragments.x, fragments.y, fragments.depth, state)
+                survivors = _select(fragments, passed)
+            with out.timed("fragment shader"):
+                shaded_frags = shade_fragments(survivors, program.fragment, fs_uniforms)
+            with out.timed("blend + write"):
+                write_colors(fb, survivors.x, survivors.y, shaded_frags.color, state)
             shaded_total += len(survivors.x)
         else:
-            shaded_frags = shade_fragments(fragments, program.fragment, fs_uniforms)
+            with out.timed("fragment shader"):
+                shaded_frags = shade_fragments(fragments, program.fragment, fs_uniforms)
             shaded_total += len(fragments.x)
             kept = ~shaded_frags.discarded
             passed = np.zeros(len(fragments.x), dtype=bool)
-            passed[kept] = depth_test(fb, fragments.x[kept], fragments.y[kept], shaded_frags.depth[kept], state)
-            write_colors(fb, fragments.x[passed], fragments.y[passed], shaded_frags.color[passed], state)
+            with out.timed("depth test"):
+                passed[kept] = depth_test(fb, fragments.x[kept], fragments.y[kept], shaded_frags.depth[kept], state)
+            with out.timed("blend + write"):
+                write_colors(fb, fragments.x[passed], fragments.y[passed], shaded_frags.color[passed], state)
         if trace:   # triangle indices of the whole culled record, not of this chunk
             out.coverage.append(r.Coverage(coverage.triangle + lo, coverage.x, coverage.y))
             out.fragments.append(fragments)

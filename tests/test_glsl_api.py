@@ -99,3 +99,22 @@ def test_trace_follows_one_invocation():
     assert "acc=" in str(steps[-1]) and "r = acc;" in str(steps[-2]) + str(steps[-1])
     with pytest.raises(ValueError, match=r"invocation must be in \[0, 2\), got 5"):
         shader.trace({"a": a}, {}, invocation=5)
+
+
+def test_zero_invocations_run_and_return_empty_outputs():
+    shader = compile_shader("in vec3 n;\nout vec4 c;\nvoid main() { c = vec4(normalize(n) * 0.5 + 0.5, 1.0); }",
+                            "fragment")
+    out = shader.run({"n": np.zeros((0, 3), np.float32)})
+    assert out["c"].shape == (0, 4)
+
+
+def test_spec_constants_take_their_default_value():
+    """layout(constant_id) (SPIR-V only, so GLSL 4.50) runs with the default, as a plain const does on llvmpipe."""
+    spec = ("#version 450\nlayout(constant_id = 3) const int K = 5;\nlayout(constant_id = 4) const float S = 0.25;\n"
+            "layout(location = 0) in float a;\nlayout(location = 0) out float r;\n"
+            "void main() { r = a * float(K) + S; gl_Position = vec4(0.0); }")
+    plain = "in float a;\nout float r;\nvoid main() { r = a * float(5) + 0.25; gl_Position = vec4(0.0); }"
+    a = np.linspace(-3, 3, 13, dtype=np.float32)
+    ours = compile_shader(spec, "vertex").run({"a": a})["r"]
+    reference = run_vertex_shader(compile_shader(plain, "vertex"), {"a": a}, {})["r"]
+    np.testing.assert_array_equal(ours, reference)

@@ -228,3 +228,25 @@ def test_framebuffer_image_is_top_down():
     fb = Framebuffer(4, 3)
     fb.color[0] = 255                                  # GL row 0: the bottom
     assert np.all(fb.image()[-1] == 255) and np.all(fb.image()[0] == 0)
+
+
+def test_a_draw_hidden_entirely_behind_the_last_shades_nothing():
+    program = Program(COLOR_VS, COLOR_FS)
+    quad = {"pos": np.array([[-1, -1, 0, 1], [3, -1, 0, 1], [-1, 3, 0, 1]], np.float32), "col": np.ones((3, 4), np.float32)}
+    fb = Framebuffer(16, 16)
+    fb.clear()
+    draw(fb, program, quad, state=RenderState(cull="none"))
+    again = draw(fb, program, quad, state=RenderState(cull="none"))      # every fragment fails "less"
+    assert again.counts["fragments"] == 256 and again.counts["shaded_fragments"] == 0
+
+
+def test_frag_depth_written_by_the_shader_is_what_the_depth_test_uses(rng):
+    fs = ("in vec4 v_col;\nout vec4 c;\n"
+          "void main() { c = v_col; gl_FragDepth = 0.3 + 0.05 * float(gl_PrimitiveID % 8); }")
+    program = Program(COLOR_VS, fs)
+    attributes = layers(rng)
+    state = RenderState(depth_test="less", cull="none")
+    fb = ours(program, attributes, state)
+    ref = reference_draw((W, H), program, attributes, state=state, clear_color=(0.1, 0.2, 0.3, 0.4), clear_depth=0.75)
+    assert np.abs(fb.depth - ref.depth).max() <= 2.0 ** -22
+    assert np.abs(fb.color.astype(int) - ref.color).max() <= 1

@@ -87,7 +87,8 @@ def stack(values: list[Value]) -> Value:
     """Array construction: elements stacked on axis 1 (struct elements member by member)."""
     if isinstance(values[0], list):
         return [stack([v[i] for v in values]) for i in range(len(values[0]))]
-    lanes = max(v.shape[0] for v in values)
+    counts = [v.shape[0] for v in values]
+    lanes = 0 if 0 in counts else max(counts)
     return np.stack([np.broadcast_to(v, (lanes,) + v.shape[1:]) for v in values], axis=1)
 
 
@@ -141,8 +142,9 @@ def scatter(leaf: np.ndarray, indices: tuple[int | np.ndarray, ...], value: np.n
 
 
 def broadcast_lanes(*arrays: np.ndarray) -> list[np.ndarray]:
-    """Arrays brought to a common lane count (1 or N) on axis 0, other axes untouched."""
-    lanes = max(a.shape[0] for a in arrays)
+    """Arrays brought to a common lane count (1 or N, N may be 0) on axis 0, other axes untouched."""
+    counts = [a.shape[0] for a in arrays]
+    lanes = 0 if 0 in counts else max(counts)
     return [a if a.shape[0] == lanes else np.broadcast_to(a, (lanes,) + a.shape[1:]) for a in arrays]
 
 

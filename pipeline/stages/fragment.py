@@ -16,6 +16,8 @@ _BUILTINS = {"gl_FragCoord": "frag_coord", "gl_FrontFacing": "front_facing", "gl
 def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str, Any]) -> ShadedFragments:
     """Colour (output location 0) and depth of every fragment; ``discarded`` marks those that ran discard."""
     n = len(fragments.x)
+    if n == 0:
+        return ShadedFragments(fragments, np.zeros((0, 4), np.float32), fragments.depth, np.zeros(0, bool))
     inputs = {name: fragments.varyings[name] for name, slot in shader.interface.inputs.items() if not slot.builtin}
     builtins = {name: getattr(fragments, field) for name, field in _BUILTINS.items()
                 if name in shader.interface.inputs}

@@ -24,7 +24,13 @@ _COMPARE = {
 
 
 def _layers(pixel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A stable order by pixel, and each fragment's rank among those on its pixel (in that order)."""
+    """A stable order by pixel, and each fragment's rank among those on its pixel (in that order).
+
+    When no pixel has two fragments (a closed mesh after culling, say) every
+    rank is 0 and the order is the draw order: no sort is needed.
+    """
+    if len(pixel) == 0 or np.bincount(pixel).max() <= 1:
+        return np.arange(len(pixel)), np.zeros(len(pixel), dtype=np.int64)
     order = np.argsort(pixel, kind="stable")
     sorted_pixels = pixel[order]
     starts = np.r_[0, np.nonzero(np.diff(sorted_pixels))[0] + 1]

@@ -1,0 +1,138 @@
+"""Frame time of our pipeline against llvmpipe, measured in the same run.
+
+A sphere with the normals shader (mesh.vert + normals.frag), depth test and
+back-face culling on: our draw() against llvmpipe rendering the same
+buffers (render + glFinish; buffers uploaded once, as a real application
+does). Prints the ratio, where our time goes per stage, peak memory, and the
+scaling with triangle count and resolution.
+
+Run: ``.venv/bin/python benchmarks/pipeline_frame.py [--quick]``.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import tracemalloc
+from pathlib import Path
+
+import moderngl
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timing import best_of  # noqa: E402
+
+from pipeline import camera  # noqa: E402
+from pipeline import transforms as tf  # noqa: E402
+from pipeline.draw import draw  # noqa: E402
+from pipeline.framebuffer import Framebuffer  # noqa: E402
+from pipeline.program import Program  # noqa: E402
+from pipeline.reference import describe, reference_context  # noqa: E402
+from pipeline.reference.context import offscreen  # noqa: E402
+from pipeline.reference.draw import _apply_state  # noqa: E402
+from pipeline.reference.shaders import set_uniforms  # noqa: E402
+from pipeline.state import RenderState  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def sphere(triangles: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """A UV sphere of about ``triangles`` triangles: positions, normals, colours and indices."""
+    n_theta = max(int(np.sqrt(triangles / 2)), 3)
+    n_phi = max(triangles // (2 * n_theta), 2)
+    theta = np.linspace(0, 2 * np.pi, n_theta + 1)
+    phi = np.linspace(0, np.pi, n_phi + 1)
+    t, p = np.meshgrid(theta, phi)
+    pos = np.stack([np.sin(p) * np.cos(t), np.cos(p), np.sin(p) * np.sin(t)], -1).reshape(-1, 3).astype(np.float32)
+    i, j = np.meshgrid(np.arange(n_phi), np.arange(n_theta), indexing="ij")
+    a = (i * (n_theta + 1) + j).ravel()
+    b, c, d = a + 1, a + n_theta + 1, a + n_theta + 2
+    faces = np.concatenate([np.stack([a, c, b], 1), np.stack([b, c, d], 1)]).ravel().astype(np.int64)
+    return {"position": pos, "normal": pos.copy(), "color": np.abs(pos)}, faces
+
+
+def uniforms(aspect: float) -> dict:
+    model = tf.rotate([0, 1, 0], 25)
+    return {"mM": model, "mV": camera.look_at([0, 0.4, 2.6], [0, 0, 0]), "mP": camera.perspective(50, aspect, 0.1, 10),
+            "mN": tf.normal_matrix(model)}
+
+
+def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int) -> float:
+    prog = ctx.program(vertex_shader=program.vertex.source.compiled_text,
+                       fragment_shader=program.fragment.source.compiled_text)
+    set_uniforms(prog, program.vertex, u)
+    bufs = [ctx.buffer(attributes[k].tobytes()) for k in ("position", "normal", "color")]
+    content = [(b, "3f", k) for b, k in zip(bufs, ("position", "normal", "color")) if k in prog]
+    ibo = ctx.buffer(faces.astype(np.uint32).tobytes())
+    vao = ctx.vertex_array(prog, content, index_buffer=ibo, index_element_size=4)
+    with offscreen(ctx, size, depth=True) as fbo:
+        _apply_state(ctx, RenderState(), size)
+
+        def frame():
+            fbo.clear(0, 0, 0, 1, depth=1.0)
+            vao.render(moderngl.TRIANGLES)
+            ctx.finish()
+        seconds = best_of(frame, repeat)
+    ctx.enable_only(0)
+    for obj in (vao, ibo, *bufs, prog):
+        obj.release()
+    return seconds
+
+
+def our_frame(program, attributes, faces, u, size, repeat: int):
+    fb = Framebuffer(*size)
+    last = {}
+
+    def frame():
+        fb.clear()
+        last["trace"] = draw(fb, program, attributes, u, indices=faces)
+    seconds = best_of(frame, repeat)
+    tracemalloc.start()
+    frame()
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    return seconds, last["trace"], peak
+
+
+def main() -> None:
+    quick = "--quick" in sys.argv
+    ctx = reference_context()
+    program = Program(ROOT / "shaders" / "mesh.vert", ROOT / "shaders" / "normals.frag")
+    print(f"reference: {describe(ctx)}")
+
+    size = (1920, 1080)
+    attributes, faces = sphere(100_000)
+    u = uniforms(size[0] / size[1])
+    ours, trace, peak = our_frame(program, attributes, faces, u, size, 3)
+    theirs = gl_frame(ctx, program, attributes, faces, u, size, 5)
+    print(f"\n{len(faces) // 3} triangles at {size[0]}x{size[1]}, normals shader:")
+    print(f"  ours {ours * 1e3:8.1f} ms   llvmpipe {theirs * 1e3:8.1f} ms   ratio {ours / theirs:6.2f}x   "
+          f"peak memory {peak / 2**20:.0f} MiB")
+    print("  where our time goes:")
+    total = sum(trace.seconds.values())
+    for stage, seconds in sorted(trace.seconds.items(), key=lambda kv: -kv[1]):
+        print(f"    {stage:<18} {seconds * 1e3:8.1f} ms  {seconds / total:6.1%}")
+    print(f"  {trace}")
+
+    print("\nscaling with triangle count (1920x1080):")
+    counts = (1_000, 10_000, 100_000) if quick else (1_000, 10_000, 100_000, 1_000_000)
+    for n in counts:
+        attributes, faces = sphere(n)
+        ours, _, peak = our_frame(program, attributes, faces, u, size, 1 if n >= 1_000_000 else 3)
+        theirs = gl_frame(ctx, program, attributes, faces, u, size, 3)
+        print(f"  {len(faces) // 3:>9} triangles: ours {ours * 1e3:9.1f} ms  llvmpipe {theirs * 1e3:8.1f} ms  "
+              f"ratio {ours / theirs:6.2f}x  peak {peak / 2**20:6.0f} MiB")
+
+    print("\nscaling with resolution (100,000 triangles):")
+    attributes, faces = sphere(100_000)
+    sizes = ((256, 256), (1024, 1024), (1920, 1080)) if quick else ((256, 256), (1024, 1024), (1920, 1080), (3840, 2160))
+    for size in sizes:
+        u = uniforms(size[0] / size[1])
+        ours, trace, peak = our_frame(program, attributes, faces, u, size, 1 if size[0] > 2000 else 3)
+        theirs = gl_frame(ctx, program, attributes, faces, u, size, 3)
+        print(f"  {size[0]:>5}x{size[1]:<5}: ours {ours * 1e3:9.1f} ms  llvmpipe {theirs * 1e3:8.1f} ms  "
+              f"ratio {ours / theirs:6.2f}x  fragments {trace.counts['fragments']:>9}  peak {peak / 2**20:6.0f} MiB")
+
+
+if __name__ == "__main__":
+    main()
