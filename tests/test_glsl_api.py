@@ -94,6 +94,7 @@ def test_trace_follows_one_invocation():
     assert lines.count(6) == 3                     # a = 2.5 > k for k = 0, 1, 2: the if body each time
     final = steps[-1].variables
     assert final["acc"] == pytest.approx(7.5) and final["r"] == pytest.approx(7.5)
+    assert final["gl_Position"] == [0.0, 0.0, 0.0, 0.0]
     first = shader.trace({"a": a}, {}, invocation=0)
     assert first[-1].variables["r"] == pytest.approx(0.5)
     assert "acc=" in str(steps[-1]) and "r = acc;" in str(steps[-2]) + str(steps[-1])

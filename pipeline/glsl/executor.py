@@ -271,9 +271,18 @@ class Execution:
         out = {}
         for name, cell, t in self.named_locals:
             out[name] = to_python(cell[0], t, member)
+        from pipeline.glsl.interface import BUILTIN_NAMES
+
         for vid, cell in self.globals.items():
             var = self.module.variables[vid]
-            if var.storage in ("Output", "Private") and var.name:
+            if var.storage not in ("Output", "Private"):
+                continue
+            if var.type.kind == "struct" and not var.name:      # gl_PerVertex: its members by GLSL name
+                for i, member_type in enumerate(var.type.members):
+                    builtin = self.module.member_decorations.get((var.type.id, i), {}).get("BuiltIn")
+                    if builtin and builtin[0][0] in ("Position", "PointSize"):
+                        out[BUILTIN_NAMES[builtin[0][0]]] = to_python(cell[0][i], member_type, member)
+            elif var.name:
                 out[var.name] = to_python(cell[0], var.type, member)
         return out
 
