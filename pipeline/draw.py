@@ -170,8 +170,7 @@ def _chunks(tris: r.WindowTriangles) -> list[tuple[int, int]]:
     total = np.cumsum(area)
     cuts = np.searchsorted(total, np.arange(CHUNK_FRAGMENTS, total[-1], CHUNK_FRAGMENTS), side="right")
     edges = np.unique(np.r_[0, cuts, len(area)])
-    edges = edges[edges <= len(area)]
-    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:]) if b > a] or [(0, len(area))]
+    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
 def _take(tris: r.WindowTriangles, lo: int, hi: int) -> r.WindowTriangles:

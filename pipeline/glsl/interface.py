@@ -82,7 +82,7 @@ def uniform_leaves(name: str, t: Type, module: Module) -> list[tuple[str, Type]]
             member_name = module.member_names.get((t.id, i), f"member{i}")
             out += uniform_leaves(f"{name}.{member_name}", member, module)
         return out
-    if t.kind == "array" and _contains_struct(t):
+    if t.kind == "array" and contains_struct(t):
         out = []
         for i in range(t.count):
             out += uniform_leaves(f"{name}[{i}]", t.element, module)  # type: ignore[arg-type]
@@ -90,7 +90,8 @@ def uniform_leaves(name: str, t: Type, module: Module) -> list[tuple[str, Type]]
     return [(name, t)]
 
 
-def _contains_struct(t: Type) -> bool:
+def contains_struct(t: Type) -> bool:
+    """Whether ``t`` is a struct or an array (of arrays) of structs."""
     while t.kind == "array":
         t = t.element  # type: ignore[assignment]
     return t.kind == "struct"

@@ -22,7 +22,7 @@ from pipeline.errors import InputError
 from pipeline.glsl.compiler import GLSLSource, Stage, compile_to_spirv
 from pipeline.glsl.executor import Execution, Tracer
 from pipeline.glsl.grammar import decode
-from pipeline.glsl.interface import BUILTIN_NAMES, Interface, read_interface, uniform_leaves, user_shape
+from pipeline.glsl.interface import BUILTIN_NAMES, Interface, contains_struct, read_interface, user_shape
 from pipeline.glsl.module import Module, Type, Variable
 from pipeline.glsl.values import Value, stack, zeros
 
@@ -182,8 +182,7 @@ class Shader:
         if t.kind == "struct":
             return [self._uniform_value(leaf, m, uniforms)
                     for leaf, m in zip(_member_names(name, t, self.module), t.members)]
-        if t.kind == "array" and any(True for _ in uniform_leaves(name, t, self.module)) and \
-                uniform_leaves(name, t, self.module)[0][0] != name:
+        if t.kind == "array" and contains_struct(t):      # set element by element: "lights[2].color"
             return stack([self._uniform_value(f"{name}[{i}]", t.element, uniforms) for i in range(t.count)])
         if name not in uniforms:
             raise InputError(f"{self.source.name}: uniform {name!r} ({t.glsl}) is not given")
@@ -231,9 +230,7 @@ def _from_user(what: str, value: ArrayLike, t: Type, n: int, allow_scalar: bool 
     want = user_shape(t)
     if arr.dtype.kind not in "biuf":
         raise InputError(f"{what} must be numeric, got {arr.dtype}")
-    if n == 1 and arr.shape == want and allow_scalar:
-        arr = arr[None]
-    elif arr.shape == want and allow_scalar:
+    if arr.shape == want and allow_scalar:         # one value for all invocations
         arr = arr[None]
     elif want == () and arr.shape == (n, 1):
         arr = arr[:, 0]

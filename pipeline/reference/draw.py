@@ -13,7 +13,7 @@ import numpy as np
 from pipeline.program import Program
 from pipeline.reference.context import gl_function, offscreen, reference_context
 from pipeline.reference.shaders import set_uniforms
-from pipeline.state import RenderState
+from pipeline.state import Blend, RenderState
 
 _GL_MODES = {"points": moderngl.POINTS, "lines": moderngl.LINES, "line_strip": moderngl.LINE_STRIP,
              "line_loop": moderngl.LINE_LOOP, "triangles": moderngl.TRIANGLES,
@@ -163,17 +163,11 @@ def reference_coverage(size: tuple[int, int], program: Program, attributes: Mapp
     ctx = ctx or reference_context()
     state = state or RenderState()
     counting = RenderState(depth_test=None, cull=state.cull, front_face=state.front_face,
-                           blend=_additive(), viewport=state.viewport, depth_range=state.depth_range)
+                           blend=Blend("one", "one", "one", "one"), viewport=state.viewport, depth_range=state.depth_range)
     (ids, counts), _ = _render(ctx, program.vertex.source.compiled_text, COVERAGE_FRAGMENT, program.vertex,
                                dict(uniforms or {}), attributes, indices, mode, counting, size,
                                [(1, "u4"), (1, "f4")], True, ((0.0, 0.0, 0.0, 0.0), 1.0), first, count)
     return ReferenceCoverage(ids[..., 0].astype(np.int64) - 1, np.rint(counts[..., 0]).astype(np.int64))
-
-
-def _additive():
-    from pipeline.state import Blend
-
-    return Blend("one", "one", "one", "one")
 
 
 def reference_clip_positions(program: Program, attributes: Mapping[str, np.ndarray],
