@@ -34,8 +34,10 @@ from pipeline.stages.viewport import viewport_transform
 from pipeline.state import RenderState
 
 # Fragment work is cut into chunks of whole triangles of about this many
-# fragments, so memory stays bounded at 4K and with millions of triangles.
-CHUNK_FRAGMENTS = 1_000_000
+# fragments, so memory stays bounded at 4K and with millions of triangles;
+# it also keeps temporaries under glibc's 32 MiB mmap threshold, so they are
+# reused from the heap instead of page-faulted in afresh.
+CHUNK_FRAGMENTS = 200_000
 
 
 @dataclass

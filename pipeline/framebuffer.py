@@ -24,6 +24,7 @@ class Framebuffer:
         self.width, self.height = int(width), int(height)
         self.color = np.zeros((self.height, self.width, 4), dtype=np.uint8)
         self.depth = np.ones((self.height, self.width), dtype=np.float32)
+        self._scratch: np.ndarray | None = None
 
     def __repr__(self) -> str:
         return f"Framebuffer({self.width}, {self.height})"
@@ -39,6 +40,12 @@ class Framebuffer:
             if not np.isfinite(depth):
                 raise InputError(f"clear depth must be finite, got {depth!r}")
             self.depth[...] = np.float32(min(max(float(depth), 0.0), 1.0))
+
+    def scratch(self) -> np.ndarray:
+        """A reusable int64 array of one entry per pixel, for the per-fragment stage's bookkeeping."""
+        if self._scratch is None:
+            self._scratch = np.empty(self.width * self.height, dtype=np.int64)
+        return self._scratch
 
     def image(self) -> np.ndarray:
         """The colour buffer top row first, as image files store it."""

@@ -23,14 +23,19 @@ _COMPARE = {
 }
 
 
-def _layers(pixel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _layers(fb: Framebuffer, pixel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """A stable order by pixel, and each fragment's rank among those on its pixel (in that order).
 
     When no pixel has two fragments (a closed mesh after culling, say) every
-    rank is 0 and the order is the draw order: no sort is needed.
+    rank is 0 and the order is the draw order: no sort is needed. That is
+    found by writing each fragment's index to its pixel in a scratch buffer
+    and reading it back: a pixel written twice keeps only the later index.
     """
-    if len(pixel) == 0 or np.bincount(pixel).max() <= 1:
-        return np.arange(len(pixel)), np.zeros(len(pixel), dtype=np.int64)
+    index = np.arange(len(pixel))
+    scratch = fb.scratch()
+    scratch[pixel] = index
+    if np.array_equal(scratch[pixel], index):
+        return index, np.zeros(len(pixel), dtype=np.int64)
     order = np.argsort(pixel, kind="stable")
     sorted_pixels = pixel[order]
     starts = np.r_[0, np.nonzero(np.diff(sorted_pixels))[0] + 1]
@@ -48,7 +53,7 @@ def depth_test(fb: Framebuffer, x: np.ndarray, y: np.ndarray, z: np.ndarray, sta
     compare = _COMPARE[state.depth_test]
     flat_depth = fb.depth.reshape(-1)
     pixel = y.astype(np.int64) * fb.width + x
-    order, rank = _layers(pixel)
+    order, rank = _layers(fb, pixel)
     passed = np.zeros(len(x), dtype=bool)
     for k in range(int(rank.max()) + 1 if len(rank) else 0):
         idx = order[rank == k]                       # at most one fragment per pixel
@@ -113,7 +118,7 @@ def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarra
     flat = fb.color.reshape(-1, 4)
     pixel = y.astype(np.int64) * fb.width + x
     src = to_unorm8(color)                                 # clamped and converted before blending
-    order, rank = _layers(pixel)
+    order, rank = _layers(fb, pixel)
     channels = np.nonzero(mask)[0][None, :]
     if state.blend is None:
         last = np.r_[rank[1:] == 0, True]                  # the last fragment on each pixel wins
