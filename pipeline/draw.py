@@ -183,5 +183,7 @@ def _take(tris: r.WindowTriangles, lo: int, hi: int) -> r.WindowTriangles:
 
 
 def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
+    if keep.all():
+        return f
     return r.Fragments(f.x[keep], f.y[keep], f.depth[keep], f.frag_coord[keep], f.front_facing[keep],
                        f.primitive_id[keep], {k: v[keep] for k, v in f.varyings.items()})

@@ -121,6 +121,9 @@ def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarra
     order, rank = _layers(fb, pixel)
     channels = np.nonzero(mask)[0][None, :]
     if state.blend is None:
+        if not rank.any() and mask.all():                  # one fragment per pixel: write rows as they are
+            flat[pixel] = src
+            return
         last = np.r_[rank[1:] == 0, True]                  # the last fragment on each pixel wins
         idx = order[last]
         flat[pixel[idx][:, None], channels] = src[idx][:, mask]

@@ -67,13 +67,12 @@ def rasterize(tris: WindowTriangles, bounds: tuple[int, int, int, int]) -> Cover
     for k in range(3):
         a = c[tri, k] + dx[tri, k] * Y                   # E at column 0 of this row
         b = dy[tri, k] * ONE                             # E decreases by b per column
-        # E(px) = a - b * px > 0
-        pos_b, neg_b = b > 0, b < 0
-        safe = np.where(b == 0, 1, b)
-        hi = np.where(pos_b, np.minimum(hi, (a - 1) // safe), hi)
-        lo = np.where(neg_b, np.maximum(lo, (-a) // (-safe) + 1), lo)
-        dead = (b == 0) & (a <= 0)
-        hi = np.where(dead, lo - 1, hi)
+        # E(px) = a - b px > 0: px <= floor((a - 1) / b) when b > 0, px >= floor(-a / -b) + 1
+        # when b < 0, and every column or none when b == 0. One division serves both signs.
+        q = np.where(b > 0, a - 1, -a) // np.where(b == 0, 1, np.abs(b))
+        hi = np.where(b > 0, np.minimum(hi, q), hi)
+        lo = np.where(b < 0, np.maximum(lo, q + 1), lo)
+        hi = np.where((b == 0) & (a <= 0), lo - 1, hi)
     width = np.maximum(hi - lo + 1, 0)
     frag_tri = np.repeat(tri, width)
     start = np.cumsum(width) - width
