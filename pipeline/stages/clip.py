@@ -50,6 +50,8 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, flat: set[str
     crossing = ~rejected & (np.bitwise_or.reduce(outside, axis=1) != 0)
     inside = ~rejected & ~crossing
 
+    if not crossing.any() and not rejected.any():            # nothing to clip: keep the arrays as they are
+        return ClipTriangles(pos.astype(F32), smooth, prim, provoking, dropped)
     out_pos = [pos[inside]]
     out_var = {k: [a[inside]] for k, a in smooth.items()}
     out_prov = {k: [a[inside]] for k, a in provoking.items()}

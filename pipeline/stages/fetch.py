@@ -43,5 +43,8 @@ def fetch(attributes: Mapping[str, ArrayLike], indices: ArrayLike | None = None,
         if bad.any():
             i = int(np.argmax(bad))
             raise InputError(f"index {int(sequence[i])} at position {first + i} is out of range for {n} vertices")
+    if len(sequence) and np.bincount(sequence, minlength=n).all():
+        # Every vertex is used (the usual indexed mesh): keep the arrays, no sort.
+        return Vertices(arrays, np.arange(n, dtype=np.int32), sequence)
     used, elements = np.unique(sequence, return_inverse=True)
     return Vertices({name: a[used] for name, a in arrays.items()}, used.astype(np.int32), elements.astype(np.int64))
