@@ -12,7 +12,6 @@ Run: ``.venv/bin/python benchmarks/pipeline_frame.py [--quick]``.
 from __future__ import annotations
 
 import sys
-import time
 import tracemalloc
 from pathlib import Path
 

@@ -18,8 +18,3 @@ def ulp_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     both_nan = np.isnan(a32) & np.isnan(b32)
     one_nan = np.isnan(a32) ^ np.isnan(b32)
     return np.where(both_nan, 0, np.where(one_nan, np.iinfo(np.int64).max, d))
-
-
-def ulp_of(x: np.ndarray) -> np.ndarray:
-    """The spacing of float32 at |x|: the size of one ULP there."""
-    return np.spacing(np.abs(np.asarray(x, dtype=np.float32))).astype(np.float64)

@@ -260,7 +260,7 @@ def corpus() -> list[Case]:
                         uniforms={"m": (name, "matrix")}))
         add(vertex_case(f"vec_mat_{name}", f"vec{cols}", "w * m", {"w": (f"vec{rows}", "any")}, Bound(ulp=2, abs=1e-4),
                         uniforms={"m": (name, "matrix")}))
-        add(vertex_case(f"transpose_{name}", f"vec{cols}", f"transpose(m) * w", {"w": (f"vec{rows}", "any")},
+        add(vertex_case(f"transpose_{name}", f"vec{cols}", "transpose(m) * w", {"w": (f"vec{rows}", "any")},
                         Bound(ulp=2, abs=1e-4), uniforms={"m": (name, "matrix")}))
         add(vertex_case(f"outer_{name}", f"vec{rows}", f"outerProduct(a, b)[{cols - 1}] + outerProduct(a, b)[0]",
                         {"a": (f"vec{rows}", "any"), "b": (f"vec{cols}", "any")}, Bound(ulp=2, abs=1e-4)))
@@ -273,9 +273,9 @@ def corpus() -> list[Case]:
         add(vertex_case(f"determinant_{name}", "float", f"determinant({build})", {"v": ("vec4", "unit")}, BOUNDS["matrix"]))
         add(vertex_case(f"inverse_{name}", f"vec{n}", f"inverse({build} + {name}(4.0))[0]", {"v": ("vec4", "unit")},
                         BOUNDS["matrix"]))
-        add(vertex_case(f"mat_mat_{name}", f"vec{n}", f"(m * m)[1]", {"s": ("float", "any")},
+        add(vertex_case(f"mat_mat_{name}", f"vec{n}", "", {"s": ("float", "any")},
                         Bound(abs=1e-4, rel=1e-5), uniforms={"m": (name, "matrix")},
-                        body=f"    r = (m * m)[1] * s;"))
+                        body="    r = (m * m)[1] * s;"))
 
     # Composites: swizzles, constructors, arrays with dynamic indices, structs.
     add(vertex_case("swizzle", "vec4", "a.wzyx + a.xxyy * b.yyzz", {"a": ("vec4", "any"), "b": ("vec4", "any")}, BOUNDS["arith"]))

@@ -22,7 +22,7 @@ import numpy as np
 from pipeline.glsl import arith, std450
 from pipeline.glsl.grammar import Instruction
 from pipeline.glsl.module import Function, Module, Type, UnsupportedInstruction
-from pipeline.glsl.values import Mask, Value, broadcast_lanes, gather, leaves, scatter, stack, tree_map, where, zeros
+from pipeline.glsl.values import Mask, Value, broadcast_lanes, gather, scatter, stack, where, zeros
 
 
 @dataclass

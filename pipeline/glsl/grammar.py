@@ -69,14 +69,6 @@ def opcode(name: str) -> int:
     raise KeyError(name)
 
 
-@lru_cache(maxsize=None)
-def enum_value(kind: str, name: str) -> int:
-    """The number of enumerant ``name`` of operand kind ``kind`` (e.g. "StorageClass", "Output")."""
-    for value, e in grammar().enumerants[kind].items():
-        if e["enumerant"] == name:
-            return value
-    raise KeyError(f"{kind}.{name}")
-
 
 @dataclass
 class Instruction:

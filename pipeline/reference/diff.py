@@ -24,10 +24,10 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.draw import DrawTrace, draw, draw_primitives
+from pipeline.draw import DrawTrace, draw_primitives
 from pipeline.framebuffer import Framebuffer
 from pipeline.program import Program
-from pipeline.reference.context import offscreen, reference_context
+from pipeline.reference.context import reference_context
 from pipeline.reference.draw import _render, reference_coverage, reference_draw
 from pipeline.reference.shaders import run_vertex_shader
 from pipeline.stages import records as r

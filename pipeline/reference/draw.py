@@ -168,12 +168,3 @@ def reference_coverage(size: tuple[int, int], program: Program, attributes: Mapp
                                dict(uniforms or {}), attributes, indices, mode, counting, size,
                                [(1, "u4"), (1, "f4")], True, ((0.0, 0.0, 0.0, 0.0), 1.0), first, count)
     return ReferenceCoverage(ids[..., 0].astype(np.int64) - 1, np.rint(counts[..., 0]).astype(np.int64))
-
-
-def reference_clip_positions(program: Program, attributes: Mapping[str, np.ndarray],
-                             uniforms: Mapping[str, Any] | None = None) -> dict[str, np.ndarray]:
-    """gl_Position and the varyings of every vertex as llvmpipe's vertex shader computes them."""
-    from pipeline.reference.shaders import run_vertex_shader
-
-    vs_uniforms = {k: v for k, v in (uniforms or {}).items() if k in program.vertex.interface.uniforms}
-    return run_vertex_shader(program.vertex, attributes, vs_uniforms)

@@ -15,15 +15,10 @@ from typing import Any
 import moderngl
 import numpy as np
 
-from pipeline.glsl.compiler import GLSLSource
 from pipeline.glsl.interface import Slot
 from pipeline.glsl.shader import Shader
 from pipeline.reference.context import offscreen, reference_context
 
-_GL_TYPE = {("float", 1): "float", ("float", 2): "vec2", ("float", 3): "vec3", ("float", 4): "vec4",
-            ("int", 1): "int", ("int", 2): "ivec2", ("int", 3): "ivec3", ("int", 4): "ivec4",
-            ("uint", 1): "uint", ("uint", 2): "uvec2", ("uint", 3): "uvec3", ("uint", 4): "uvec4"}
-_KIND = {"f": "float", "i": "int", "u": "uint"}
 _FORMAT = {"f": "f", "i": "i", "u": "u"}
 
 
