@@ -28,7 +28,7 @@ from pipeline.stages.fragment import shade_fragments, writes_depth_or_discards
 from pipeline.stages.interpolate import interpolate
 from pipeline.stages.ndc import perspective_divide
 from pipeline.stages.per_fragment import depth_test, write_colors
-from pipeline.stages.raster import ONE, rasterize, snap
+from pipeline.stages.raster import ONE, rasterize
 from pipeline.stages.vertex import shade_vertices
 from pipeline.stages.viewport import viewport_transform
 from pipeline.state import RenderState
@@ -167,7 +167,8 @@ def _chunks(tris: r.WindowTriangles) -> list[tuple[int, int]]:
     """Ranges of triangles whose bounding boxes hold about CHUNK_FRAGMENTS pixels together."""
     if len(tris.primitive_id) == 0:
         return []
-    x, y = snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])
+    fixed = tris.pos_fixed
+    x, y = fixed[..., 0], fixed[..., 1]
     area = ((x.max(1) - x.min(1)) // ONE + 2) * ((y.max(1) - y.min(1)) // ONE + 2)
     total = np.cumsum(area)
     cuts = np.searchsorted(total, np.arange(CHUNK_FRAGMENTS, total[-1], CHUNK_FRAGMENTS), side="right")
@@ -179,7 +180,8 @@ def _take(tris: r.WindowTriangles, lo: int, hi: int) -> r.WindowTriangles:
     s = slice(lo, hi)
     return r.WindowTriangles(tris.pos_window[s], tris.inv_w[s], tris.front_facing[s],
                              {k: v[s] for k, v in tris.varyings.items()},
-                             {k: v[s] for k, v in tris.provoking.items()}, tris.primitive_id[s])
+                             {k: v[s] for k, v in tris.provoking.items()}, tris.primitive_id[s],
+                             pos_fixed=tris.pos_fixed[s])
 
 
 def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:

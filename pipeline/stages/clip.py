@@ -26,32 +26,33 @@ F32 = np.float32
 def _distance(pos: np.ndarray, plane: tuple[int, int]) -> np.ndarray:
     sign, axis = plane
     coord = pos[..., axis] if sign > 0 else -pos[..., axis]
-    return (coord + pos[..., 3]).astype(F32)
+    return (coord + pos[..., 3]).astype(F32, copy=False)
 
 
 def clip_triangles(shaded: ShadedVertices, primitives: Primitives, flat: set[str]) -> ClipTriangles:
     """The triangles of ``primitives`` clipped to the view volume; non-finite ones are dropped."""
+    # Finiteness and outcodes (a bit per plane the vertex is outside) per vertex, then per triangle.
+    vertex_finite = np.all(np.isfinite(shaded.pos_clip), axis=1)
+    for k, a in shaded.varyings.items():
+        if k not in flat:
+            vertex_finite &= np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
+    vertex_code = np.zeros(len(shaded.pos_clip), dtype=np.uint8)
+    for bit, plane in enumerate(PLANES):
+        vertex_code |= (_distance(shaded.pos_clip, plane) < 0).astype(np.uint8) << np.uint8(bit)
     v = primitives.vertices
+    finite = vertex_finite[v].all(axis=1)
+    dropped = primitives.primitive_id[~finite]
+    v, prim = v[finite], primitives.primitive_id[finite]
     pos = shaded.pos_clip[v]                                          # (P, 3, 4)
     smooth = {k: a[v] for k, a in shaded.varyings.items() if k not in flat}
     provoking = {k: a[v[:, 2]] for k, a in shaded.varyings.items() if k in flat}
-    finite = np.all(np.isfinite(pos), axis=(1, 2))
-    for a in smooth.values():
-        finite &= np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
-    dropped = primitives.primitive_id[~finite]
-    pos, prim = pos[finite], primitives.primitive_id[finite]
-    smooth = {k: a[finite] for k, a in smooth.items()}
-    provoking = {k: a[finite] for k, a in provoking.items()}
-
-    outside = np.zeros(pos.shape[:2], dtype=np.int32)                 # per-vertex outcodes
-    for bit, plane in enumerate(PLANES):
-        outside |= (_distance(pos, plane) < 0).astype(np.int32) << bit
-    rejected = np.bitwise_and.reduce(outside, axis=1) != 0
-    crossing = ~rejected & (np.bitwise_or.reduce(outside, axis=1) != 0)
+    codes = vertex_code[v]
+    rejected = (codes[:, 0] & codes[:, 1] & codes[:, 2]) != 0
+    crossing = ~rejected & ((codes[:, 0] | codes[:, 1] | codes[:, 2]) != 0)
     inside = ~rejected & ~crossing
 
     if not crossing.any() and not rejected.any():            # nothing to clip: keep the arrays as they are
-        return ClipTriangles(pos.astype(F32), smooth, prim, provoking, dropped)
+        return ClipTriangles(pos.astype(F32, copy=False), smooth, prim, provoking, dropped)
     out_pos = [pos[inside]]
     out_var = {k: [a[inside]] for k, a in smooth.items()}
     out_prov = {k: [a[inside]] for k, a in provoking.items()}
@@ -68,7 +69,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, flat: set[str
         out_prim.append(c_prim)
     order = np.argsort(np.concatenate(out_prim), kind="stable")      # back into draw order
     return ClipTriangles(
-        np.concatenate(out_pos)[order].astype(F32),
+        np.concatenate(out_pos)[order].astype(F32, copy=False),
         {k: np.concatenate(parts)[order] for k, parts in out_var.items()},
         np.concatenate(out_prim)[order],
         {k: np.concatenate(parts)[order] for k, parts in out_prov.items()},
@@ -114,12 +115,12 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
                 new[k][rows[keep_prev], new_count[keep_prev]] = poly[k][rows[keep_prev], prev_slot[keep_prev]]
             new_count += keep_prev
             if cross.any():
-                denom = (dp - dp_prev).astype(F32)
+                denom = (dp - dp_prev).astype(F32, copy=False)
                 going_out = dp < 0
                 with np.errstate(divide="ignore", invalid="ignore"):
                     # Which end plays "out" in LINTERP, as Mesa chooses it to keep t small.
                     from_vert = np.where(going_out, -dp < dp_prev, ~(-dp_prev < dp))
-                    t = np.where(from_vert, dp / denom, -dp_prev / denom).astype(F32)
+                    t = np.where(from_vert, dp / denom, -dp_prev / denom).astype(F32, copy=False)
                 for k in poly:
                     cur_v = poly[k][rows, cur]
                     prev_v = poly[k][:, i]

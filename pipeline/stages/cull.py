@@ -8,9 +8,9 @@ from pipeline.stages.raster import snap
 from pipeline.stages.records import WindowTriangles
 
 
-def signed_area(tris: WindowTriangles) -> np.ndarray:
-    """Twice the signed area of each triangle on the rasteriser's 1/256-pixel grid (> 0: counter-clockwise)."""
-    x, y = snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])
+def signed_area(fixed: np.ndarray) -> np.ndarray:
+    """Twice the signed area of triangles (T, 3, 2) on the 1/256-pixel grid (> 0: counter-clockwise)."""
+    x, y = fixed[..., 0], fixed[..., 1]
     return (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
 
 
@@ -22,7 +22,8 @@ def cull(tris: WindowTriangles, mode: str, front_face: str) -> WindowTriangles:
     as the rasteriser sees the triangle, so a triangle that snaps to zero area
     is dropped here whatever the mode.
     """
-    area = signed_area(tris)
+    fixed = np.stack([snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])], axis=-1)
+    area = signed_area(fixed)
     front = (area > 0) if front_face == "ccw" else (area < 0)
     keep = area != 0
     if mode == "back":
@@ -35,4 +36,4 @@ def cull(tris: WindowTriangles, mode: str, front_face: str) -> WindowTriangles:
     return WindowTriangles(tris.pos_window[keep], tris.inv_w[keep], front[keep],
                            {k: a[keep] for k, a in tris.varyings.items()},
                            {k: a[keep] for k, a in tris.provoking.items()},
-                           tris.primitive_id[keep], np.concatenate([tris.culled, culled]))
+                           tris.primitive_id[keep], np.concatenate([tris.culled, culled]), fixed[keep])

@@ -14,5 +14,5 @@ def perspective_divide(tris: ClipTriangles) -> NDCTriangles:
 
     Clipping has removed every vertex with w <= 0, so the divide is safe.
     """
-    inv_w = (F32(1.0) / tris.pos_clip[..., 3]).astype(F32)
-    return NDCTriangles((tris.pos_clip[..., :3] * inv_w[..., None]).astype(F32), inv_w, tris)
+    inv_w = (F32(1.0) / tris.pos_clip[..., 3]).astype(F32, copy=False)
+    return NDCTriangles((tris.pos_clip[..., :3] * inv_w[..., None]).astype(F32, copy=False), inv_w, tris)

@@ -31,7 +31,7 @@ F32 = np.float32
 
 def snap(coord: np.ndarray) -> np.ndarray:
     """Window coordinates to the fixed-point grid: round((c - 0.5) * 256), in float32, ties to even."""
-    return np.rint(((coord.astype(F32) - F32(0.5)) * F32(ONE)).astype(F32)).astype(np.int64)
+    return np.rint(((coord.astype(F32, copy=False) - F32(0.5)) * F32(ONE)).astype(F32, copy=False)).astype(np.int64)
 
 
 def rasterize(tris: WindowTriangles, bounds: tuple[int, int, int, int]) -> Coverage:
@@ -40,7 +40,10 @@ def rasterize(tris: WindowTriangles, bounds: tuple[int, int, int, int]) -> Cover
     empty = Coverage(np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0, np.int32))
     if len(tris.primitive_id) == 0 or x1b <= x0b or y1b <= y0b:
         return empty
-    x, y = snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])
+    if tris.pos_fixed is not None:
+        x, y = tris.pos_fixed[..., 0].copy(), tris.pos_fixed[..., 1].copy()
+    else:
+        x, y = snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])
     area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
     # Wind every triangle clockwise (y up) by swapping vertices 1 and 2 of the others.
     ccw = area > 0

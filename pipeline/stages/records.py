@@ -72,6 +72,7 @@ class WindowTriangles:
     provoking: Varyings                 # name -> (T, ...)
     primitive_id: np.ndarray            # (T,)
     culled: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))   # primitive ids culled here
+    pos_fixed: np.ndarray | None = None  # (T, 3, 2) int64 x, y on the rasteriser's 1/256 grid (set by cull)
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ def viewport_transform(tris: NDCTriangles, viewport: tuple[int, int, int, int],
     n, f = (min(max(float(v), 0.0), 1.0) for v in depth_range)
     scale = np.array([w / 2, h / 2, (f - n) / 2], dtype=F32)
     translate = np.array([x + w / 2, y + h / 2, (f + n) / 2], dtype=F32)
-    pos = (tris.pos_ndc * scale + translate).astype(F32)
+    pos = (tris.pos_ndc * scale + translate).astype(F32, copy=False)
     src = tris.source
     return WindowTriangles(pos, tris.inv_w, np.ones(len(pos), dtype=bool), src.varyings, src.provoking,
                            src.primitive_id)
