@@ -7,10 +7,9 @@ import sys
 
 
 def _render(args: argparse.Namespace) -> int:
-    print(f"pipeline render: cannot render {args.scene} yet: scene files and the NumPy "
-          "rasteriser arrive with the stage-by-stage pipeline (issue #4). "
-          "The math library (pipeline.transforms, .orientation, .quaternion, .sqt, .camera) "
-          "and the reference GL context are ready.", file=sys.stderr)
+    print(f"pipeline render: cannot render {args.scene} yet: scene files are not supported yet. "
+          "From Python, pipeline.draw.draw() already renders any mesh through the whole pipeline "
+          "(see the README).", file=sys.stderr)
     return 2
 
 

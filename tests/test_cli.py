@@ -16,5 +16,6 @@ def test_render_says_it_is_not_there_yet_and_writes_nothing(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "render", "scenes/default.toml", "-o", str(out)],
                           capture_output=True, text=True)
     assert proc.returncode == 2
-    assert "issue #4" in proc.stderr
+    assert "scene files are not supported yet" in proc.stderr
+    assert "pipeline.draw.draw()" in proc.stderr
     assert not out.exists()
