@@ -59,7 +59,6 @@ def where_line(inst: Instruction) -> str:
 class Tracer:
     """Records, for one invocation, each GLSL line executed and the named variables after it."""
 
-    module: Module
     events: list[tuple[str, int, dict[str, Any]]] = field(default_factory=list)
     last: tuple[str, int] | None = None
 
@@ -456,10 +455,6 @@ def _select(ex, inst, values, mask, rtype):
     return where(cond, a, b)
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return std450._dot(a, b)
-
-
 def _matrix_times_vector(m: np.ndarray, v: np.ndarray) -> np.ndarray:
     """(L, C, R) x (L, C) -> (L, R): the columns weighted by the vector's components, summed in order."""
     acc = m[:, 0] * v[:, 0:1]
@@ -484,7 +479,7 @@ def _op_matrix_times_vector(ex, inst, values, mask, rtype):
 
 def _op_vector_times_matrix(ex, inst, values, mask, rtype):
     v, m = values[inst.operands[0]], values[inst.operands[1]]
-    return np.stack([_dot(*broadcast_lanes(v, m[:, c])) for c in range(m.shape[1])], axis=1)
+    return np.stack([std450.dot(*broadcast_lanes(v, m[:, c])) for c in range(m.shape[1])], axis=1)
 
 
 def _op_matrix_times_matrix(ex, inst, values, mask, rtype):
@@ -498,7 +493,7 @@ def _op_outer_product(ex, inst, values, mask, rtype):
 
 
 def _op_dot(ex, inst, values, mask, rtype):
-    return _dot(*broadcast_lanes(values[inst.operands[0]], values[inst.operands[1]]))
+    return std450.dot(*broadcast_lanes(values[inst.operands[0]], values[inst.operands[1]]))
 
 
 def _op_transpose(ex, inst, values, mask, rtype):

@@ -102,7 +102,7 @@ class Shader:
                         for k, v in builtins.items()}
         if "gl_VertexID" in self.interface.inputs and "gl_VertexID" not in one_builtins:
             one_builtins["gl_VertexID"] = np.array([invocation])
-        tracer = Tracer(self.module)
+        tracer = Tracer()
         execution = self._prepare(one, uniforms or {}, one_builtins, 1, tracer)
         self._execute(execution)
         if tracer.last is not None:

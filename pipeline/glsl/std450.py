@@ -18,7 +18,7 @@ def _f(x: np.ndarray) -> np.ndarray:
     return np.asarray(x, dtype=F32)
 
 
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Sum of products in component order, in float32."""
     if a.ndim == 1:
         return a * b
@@ -29,7 +29,7 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _length(x: np.ndarray) -> np.ndarray:
-    return np.abs(x) if x.ndim == 1 else np.sqrt(_dot(x, x))
+    return np.abs(x) if x.ndim == 1 else np.sqrt(dot(x, x))
 
 
 def _expand(s: np.ndarray, like: np.ndarray) -> np.ndarray:
@@ -43,15 +43,15 @@ def _smoothstep(e0: np.ndarray, e1: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 def _faceforward(n: np.ndarray, i: np.ndarray, nref: np.ndarray) -> np.ndarray:
-    return np.where(_expand(_dot(nref, i), n) < 0, n, -n)
+    return np.where(_expand(dot(nref, i), n) < 0, n, -n)
 
 
 def _reflect(i: np.ndarray, n: np.ndarray) -> np.ndarray:
-    return _f(i - F32(2) * _expand(_dot(n, i), i) * n)
+    return _f(i - F32(2) * _expand(dot(n, i), i) * n)
 
 
 def _refract(i: np.ndarray, n: np.ndarray, eta: np.ndarray) -> np.ndarray:
-    d = _dot(n, i)
+    d = dot(n, i)
     k = F32(1) - eta * eta * (F32(1) - d * d)
     out = _expand(eta, i) * i - _expand(eta * d + np.sqrt(np.maximum(k, F32(0))), i) * n
     return _f(np.where(_expand(k < 0, i), F32(0), out))
