@@ -109,11 +109,10 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     """
     out = out if out is not None else DrawTrace()
     interpolation = program.interpolation
-    flat = {k for k, v in interpolation.items() if v == "flat"}
     shaded = r.ShadedVertices(shaded.pos_clip, {k: v for k, v in shaded.varyings.items() if k in interpolation},
                               shaded.elements)
     with out.timed("clip"):
-        clipped = clip_triangles(shaded, primitives, flat)
+        clipped = clip_triangles(shaded, primitives, interpolation)
     with out.timed("divide + viewport"):
         ndc = perspective_divide(clipped)
         viewport = state.viewport or (0, 0, fb.width, fb.height)

@@ -78,29 +78,17 @@ def test_shared_edges_cover_each_pixel_once(generator_name):
         assert counts.sum() > 0
 
 
-def _distance_to_edges(px: np.ndarray, tris: np.ndarray) -> np.ndarray:
-    """Distance (pixels) from each pixel centre (K, 2) to the nearest edge line of triangles (T, 3, 2)."""
-    a, b = tris, np.roll(tris, -1, axis=1)
-    d = b - a
-    p = px[:, None, None, :] - a[None]
-    cross = d[None, ..., 0] * p[..., 1] - d[None, ..., 1] * p[..., 0]
-    return (np.abs(cross) / np.linalg.norm(d, axis=-1)[None]).min(axis=(1, 2))
-
-
 def test_coverage_at_high_resolution_with_clipping():
-    """At 1024x768 the float32 rounding of clipped vertices shows on the 1/256 grid.
+    """At 1024x768 the float32 rounding of every window position shows on the 1/256 grid.
 
-    Unclipped triangles match llvmpipe exactly; for clipped ones a few edge
-    pixels in a million can still differ (an open difference in how Mesa's
-    clipper rounds, see the issue notes). This asserts how few, and that each
-    lies within 1/100 pixel of an edge of a clipped triangle.
+    Clipped and unclipped triangles both: llvmpipe rounds the viewport transform
+    of the vertices its clipper makes differently (no fused multiply-add) from
+    that of the others, and the coverage matches only when ours does the same.
     """
     width, height = 1024, 768
     rng = np.random.default_rng(11)
     state = RenderState(depth_test=None, cull="none")
-    differing = 0
-    draws = 3
-    for k in range(draws):
+    for k in range(3):
         n = 300
         w = rng.uniform(0.3, 3.0, (3 * n, 1))
         xy = rng.uniform(-1.6, 1.6, (3 * n, 2))
@@ -111,17 +99,10 @@ def test_coverage_at_high_resolution_with_clipping():
         shaded = ShadedVertices(gl_vs["gl_Position"], {}, vertices.elements)
         fb = Framebuffer(width, height)
         trace = draw_primitives(fb, PROGRAM, shaded, assemble(shaded, "triangles"), {}, state, trace=True)
+        assert trace.clipped.clipper_made.any(), "the draw should exercise the clipper"
         counts = np.zeros((height, width), np.int64)
         for cov in trace.coverage:
             np.add.at(counts, (cov.y, cov.x), 1)
         ref = reference_coverage((width, height), PROGRAM, {"pos": pos}, {"m": np.eye(4)}, state=state)
         wrong = np.argwhere(counts != ref.count)
-        differing += len(wrong)
-        if len(wrong):
-            clip = pos.reshape(-1, 3, 4)
-            crosses = np.any(np.abs(clip[..., :3]) > clip[..., 3:], axis=(1, 2))
-            clipped_ids = np.nonzero(crosses)[0]
-            window = trace.culled.pos_window[np.isin(trace.culled.primitive_id, clipped_ids), :, :2]
-            near = _distance_to_edges(wrong[:, ::-1] + 0.5, window.astype(np.float64))
-            assert np.all(near < 0.01), f"draw {k}: a differing pixel is not on a clipped triangle's edge"
-    assert differing <= draws * width * height * 2e-6, f"{differing} of {draws * width * height} pixels differ"
+        assert len(wrong) == 0, f"draw {k}: {len(wrong)} pixels differ, first (y, x) {wrong[:3].tolist()}"

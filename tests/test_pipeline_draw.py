@@ -110,15 +110,40 @@ def test_flat_and_noperspective_interpolation_match_llvmpipe(rng):
     attributes = {"pos": pos, "a": rng.uniform(0, 1, (3 * n, 3)).astype(np.float32)}
     report = diff_draw((W, H), program, attributes, state=RenderState(depth_test="less", cull="none"))
     assert report.stage("coverage").differing == 0
-    for name in ("f", "l", "s"):
-        stage = report.stage(f"interpolated {name}")
+    # Interpolation follows llvmpipe's float32 setup and evaluation order, so every
+    # varying and every depth value is llvmpipe's to the bit.
+    for name in ("f", "l", "s", "depth"):
+        stage = report.stage(name if name == "depth" else f"interpolated {name}")
         assert stage.compared > 100
-        assert stage.differing <= stage.compared * 0.02, str(stage)
-    assert report.stage("interpolated f").max_error == 0          # flat: the provoking vertex's value, exactly
-    # llvmpipe interpolates depth with float32 plane equations; under strong perspective a
-    # pixel in a few hundred can differ from our (more exact) value by a little over 2^-22.
-    depth = report.stage("depth")
-    assert depth.differing <= depth.compared * 0.005 and depth.max_error <= 2.0 ** -21, str(depth)
+        assert stage.differing == 0 and stage.max_error == 0, str(stage)
+
+
+def test_clipped_interpolation_matches_llvmpipe_to_the_bit(rng):
+    """Triangles crossing every plane: the clipper's new vertices and their varyings are llvmpipe's.
+
+    Except where llvmpipe is wrong: Mesa's clipper gives a noperspective varying
+    NaN on edges that run along a side plane; ours is finite there, and the
+    report leaves those pixels out and says how many there were.
+    """
+    vs = ("in vec4 pos;\nin vec3 a;\nflat out vec3 f;\nnoperspective out vec3 l;\nout vec3 s;\n"
+          "void main() { gl_Position = pos; f = a; l = a; s = a; }")
+    fs = "flat in vec3 f;\nnoperspective in vec3 l;\nin vec3 s;\nout vec4 c;\nvoid main() { c = vec4(f + l - s, 1.0); }"
+    program = Program(vs, fs)
+    n = 40
+    w = rng.uniform(0.2, 3.0, (3 * n, 1))
+    pos = np.concatenate([rng.uniform(-1.6, 1.6, (3 * n, 2)) * w, rng.uniform(-1.6, 1.6, (3 * n, 1)) * w, w], 1)
+    attributes = {"pos": pos.astype(np.float32), "a": rng.uniform(0, 1, (3 * n, 3)).astype(np.float32)}
+    state = RenderState(depth_test="less", cull="none")
+    fb = Framebuffer(320, 240)
+    trace = draw(fb, program, attributes, state=state, trace=True)
+    assert trace.clipped.clipper_made.sum() > 20
+    assert all(np.isfinite(f.varyings["l"]).all() for f in trace.fragments)
+    report = diff_draw((320, 240), program, attributes, state=state)
+    assert report.stage("coverage").differing == 0
+    for name in ("depth", "interpolated f", "interpolated l", "interpolated s"):
+        stage = report.stage(name)
+        assert stage.compared > 10_000 and stage.differing == 0 and stage.max_error == 0, str(stage)
+    assert any("llvmpipe gives NaN" in note for note in report.notes), report.notes
 
 
 def test_discard_and_early_z(rng):
@@ -165,6 +190,12 @@ def test_shader_set_renders_a_lit_sphere_like_llvmpipe():
             assert report.stage("coverage").differing == 0, (vert, frag, str(report))
             assert report.stage("depth").differing == 0, (vert, frag)
             assert report.stage("colour").differing == 0, (vert, frag, str(report))
+        # Fed llvmpipe's own vertex outputs, every interpolated varying is llvmpipe's exactly.
+        report = diff_draw((W, H), program, attributes, u, indices=faces, isolated=True,
+                           state=RenderState(depth_test="less", cull="back"))
+        interpolated = [s for s in report.stages if s.stage.startswith("interpolated") or s.stage == "depth"]
+        assert len(interpolated) == 1 + len(program.interpolation), (vert, frag)
+        assert all(s.differing == 0 and s.max_error == 0 for s in interpolated), (vert, frag, str(report))
 
 
 def test_nonfinite_positions_drop_the_primitive_and_the_trace_says_so():

@@ -11,6 +11,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pipeline.float32 import fma
+
 F32 = np.float32
 
 
@@ -174,7 +176,7 @@ FUNCTIONS: dict[str, Callable[..., np.ndarray]] = {
     "FMix": lambda x, y, a: _f(x * (F32(1) - a) + y * a),
     "Step": lambda edge, x: _f(np.where(x < edge, F32(0), F32(1))),
     "SmoothStep": _smoothstep,
-    "Fma": lambda a, b, c: _f(a.astype(np.float64) * b + c),
+    "Fma": fma,
     "Ldexp": lambda x, e: _f(np.ldexp(x, e.astype(np.int32))),
     "Length": _length, "Distance": lambda a, b: _length(_f(a - b)),
     "Cross": _cross, "Normalize": _normalize, "FaceForward": _faceforward,

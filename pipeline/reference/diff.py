@@ -223,11 +223,22 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
         a, b = img[same_pixels].reshape(int(same_pixels.sum()), -1), ref_vary[name][same_pixels].reshape(int(same_pixels.sum()), -1)
         if len(a) == 0:
             continue
+        # Mesa's clipper gives noperspective varyings NaN on edges along a side plane
+        # (see pipeline.stages.clip._screen_t); ours stay finite there, and such
+        # pixels are counted apart rather than compared.
+        mesa_nan = np.isnan(b).any(axis=1) & np.isfinite(a).all(axis=1)
+        a, b = a[~mesa_nan], b[~mesa_nan]
+        if len(a) == 0:
+            continue
         ulps = ulp_distance(a, b).max(axis=1)
         tol = (ulps <= 4) | np.all(np.abs(a.astype(np.float64) - b) <= 1e-6, axis=1)
         idx = np.nonzero(~tol)[0]
         stages.append(StageDiff(f"interpolated {name}", len(a), len(idx), float(ulps.max()), float(ulps.mean()), "ulp",
                                 [(int(i), a[i].tolist(), b[i].tolist()) for i in idx[:3]]))
+        if mesa_nan.any():
+            notes.append(f"interpolated {name}: llvmpipe gives NaN on {int(mesa_nan.sum())} pixels where ours is "
+                         "finite (Mesa's clipper divides 0 by 0 for noperspective varyings on side-plane edges); "
+                         "those pixels are left out of the comparison")
     color_err = np.abs(fb.color.astype(np.int64) - ref.color).max(axis=2)
     cbad = np.nonzero(color_err > 1)
     stages.append(StageDiff("colour", width * height, len(cbad[0]), float(color_err.max()), float(color_err.mean()),

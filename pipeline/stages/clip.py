@@ -5,13 +5,18 @@ float32 with the operand order of Mesa's draw module (so that new vertices
 round as llvmpipe's do): the distance to a plane is dp = w +- coordinate, a
 vertex is inside when dp >= 0, and a new vertex on an edge from ``a`` to
 ``b`` is ``b + t (a - b)`` with t taken from the side that keeps it small.
-Varyings are interpolated with the same t, linearly in clip space. Vertices
+Smooth varyings are interpolated with the same t, linearly in clip space;
+``noperspective`` ones with the t of the new vertex's place between the two
+in window space, so that they stay linear on the screen (GL 4.6, 13.7).
+Vertices
 with w <= 0 are outside the near or a side plane, so they are always clipped
 away and never divided by. The clipped polygon is cut into a fan whose
 triangles keep the provoking vertex's flat varyings.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -29,8 +34,14 @@ def _distance(pos: np.ndarray, plane: tuple[int, int]) -> np.ndarray:
     return (coord + pos[..., 3]).astype(F32, copy=False)
 
 
-def clip_triangles(shaded: ShadedVertices, primitives: Primitives, flat: set[str]) -> ClipTriangles:
-    """The triangles of ``primitives`` clipped to the view volume; non-finite ones are dropped."""
+def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str]) -> ClipTriangles:
+    """The triangles of ``primitives`` clipped to the view volume; non-finite ones are dropped.
+
+    ``interpolation`` maps each varying to its qualifier ("smooth", "flat" or
+    "noperspective"); a varying missing from it is smooth.
+    """
+    flat = {k for k, v in interpolation.items() if v == "flat"}
+    linear = {k for k, v in interpolation.items() if v == "noperspective"}
     # Finiteness and outcodes (a bit per plane the vertex is outside) per vertex, then per triangle.
     vertex_finite = np.all(np.isfinite(shaded.pos_clip), axis=1)
     for k, a in shaded.varyings.items():
@@ -57,10 +68,12 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, flat: set[str
     out_var = {k: [a[inside]] for k, a in smooth.items()}
     out_prov = {k: [a[inside]] for k, a in provoking.items()}
     out_prim = [prim[inside]]
+    out_made = [np.zeros((int(inside.sum()), 3), bool)]
     if crossing.any():
-        c_pos, c_var, c_prim = _clip_polygons(pos[crossing], {k: a[crossing] for k, a in smooth.items()},
-                                              prim[crossing])
+        c_pos, c_var, c_prim, c_made = _clip_polygons(pos[crossing], {k: a[crossing] for k, a in smooth.items()},
+                                                      prim[crossing], linear)
         out_pos.append(c_pos)
+        out_made.append(c_made)
         for k in smooth:
             out_var[k].append(c_var[k])
         owner = np.searchsorted(prim[crossing], c_prim)
@@ -74,6 +87,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, flat: set[str
         np.concatenate(out_prim)[order],
         {k: np.concatenate(parts)[order] for k, parts in out_prov.items()},
         dropped,
+        np.concatenate(out_made)[order],
     )
 
 
@@ -84,13 +98,35 @@ def _lerp(t: np.ndarray, out: np.ndarray, inn: np.ndarray) -> np.ndarray:
         return (out + t * (inn - out)).astype(out.dtype)
 
 
-def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.ndarray):
-    """Clip triangles that cross planes; return the fan triangles of what is left."""
+def _screen_t(t: np.ndarray, out: np.ndarray, inn: np.ndarray, new: np.ndarray) -> np.ndarray:
+    """Where the new clip position ``new`` lies between ``out`` and ``inn`` in window space.
+
+    Measured on x/w, or on y/w where the two ends have the same x/w, in Mesa's
+    float32 arithmetic; where both are equal the clip-space ``t`` stands.
+    Mesa picks the axis by comparing clip-space x instead, so an edge along a
+    side plane (x = w at both ends, as the clipper's own vertices often are)
+    gives it 0/0 and a NaN varying; here such an edge measures on y.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        coord = [(p[..., :2] / p[..., 3:4]).astype(F32, copy=False) for p in (out, inn, new)]
+        screen = ((coord[2] - coord[0]) / (coord[1] - coord[0])).astype(F32, copy=False)
+    use_x = coord[0][..., 0] != coord[1][..., 0]
+    use_y = ~use_x & (coord[0][..., 1] != coord[1][..., 1])
+    return np.where(use_x, screen[..., 0], np.where(use_y, screen[..., 1], t)).astype(F32, copy=False)
+
+
+def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.ndarray, linear: set[str]):
+    """Clip triangles that cross planes; return the fan triangles of what is left.
+
+    Returns positions (F, 3, 4), varyings, primitive ids (F,) and which fan
+    vertices the clipper made (F, 3).
+    """
     m = len(pos)
     names = list(varyings)
     # Polygons as fixed-size vertex lists: data[:, slot] with a count per polygon.
     poly = {"pos": np.zeros((m, MAX_VERTICES, 4), F32)}
     poly["pos"][:, :3] = pos
+    poly["made"] = np.zeros((m, MAX_VERTICES), bool)        # rides along: True for every new vertex
     for k in names:
         a = varyings[k]
         poly[k] = np.zeros((m, MAX_VERTICES) + a.shape[2:], a.dtype)
@@ -121,13 +157,18 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
                     # Which end plays "out" in LINTERP, as Mesa chooses it to keep t small.
                     from_vert = np.where(going_out, -dp < dp_prev, ~(-dp_prev < dp))
                     t = np.where(from_vert, dp / denom, -dp_prev / denom).astype(F32, copy=False)
-                for k in poly:
+                ends = {}
+                for k in ["pos"] + names:
                     cur_v = poly[k][rows, cur]
                     prev_v = poly[k][:, i]
-                    a_out = np.where(_bcast(from_vert, cur_v), cur_v, prev_v)
-                    a_in = np.where(_bcast(from_vert, cur_v), prev_v, cur_v)
-                    value = _lerp(t, a_out, a_in)
+                    ends[k] = (np.where(_bcast(from_vert, cur_v), cur_v, prev_v),
+                               np.where(_bcast(from_vert, cur_v), prev_v, cur_v))
+                new_pos = _lerp(t, *ends["pos"])
+                t_screen = _screen_t(t, *ends["pos"], new_pos) if linear & set(names) else t
+                for k in ["pos"] + names:
+                    value = new_pos if k == "pos" else _lerp(t_screen if k in linear else t, *ends[k])
                     new[k][rows[cross], new_count[cross]] = value[cross]
+                new["made"][rows[cross], new_count[cross]] = True
                 new_count += cross
         poly, count = new, new_count
     keep = count >= 3
@@ -138,7 +179,7 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
     slots = np.stack([k_index - 1, k_index, np.zeros_like(k_index)], axis=1)
     out_pos = poly["pos"][owner[:, None], slots]
     out_var = {k: poly[k][owner[:, None], slots] for k in names}
-    return out_pos, out_var, prim[owner]
+    return out_pos, out_var, prim[owner], poly["made"][owner[:, None], slots]
 
 
 def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:

@@ -50,6 +50,7 @@ class ClipTriangles:
     primitive_id: np.ndarray            # (T,) the primitive each came from
     provoking: Varyings                 # name -> (T, ...) flat varyings: the provoking (last) vertex's value
     dropped_nonfinite: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # primitive ids
+    clipper_made: np.ndarray | None = None  # (T, 3) bool: vertex made by the clipper (None: no such vertex)
 
 
 @dataclass(frozen=True)

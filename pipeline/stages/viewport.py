@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pipeline.float32 import fma
 from pipeline.stages.records import NDCTriangles, WindowTriangles
 
 F32 = np.float32
@@ -15,12 +16,18 @@ def viewport_transform(tris: NDCTriangles, viewport: tuple[int, int, int, int],
 
     scale = (w/2, h/2, (f-n)/2) and translate = (x + w/2, y + h/2, (f+n)/2); the
     same products and sums that :func:`pipeline.camera.viewport` writes as a matrix.
+    Rounded as llvmpipe rounds them, which matters on the 1/256-pixel grid: its
+    vertex-shader epilogue uses a fused multiply-add, while Mesa's clipper (C code)
+    rounds the product and the sum apart for the vertices it makes.
     """
     x, y, w, h = viewport
     n, f = (min(max(float(v), 0.0), 1.0) for v in depth_range)
     scale = np.array([w / 2, h / 2, (f - n) / 2], dtype=F32)
     translate = np.array([x + w / 2, y + h / 2, (f + n) / 2], dtype=F32)
-    pos = (tris.pos_ndc * scale + translate).astype(F32, copy=False)
+    pos = fma(tris.pos_ndc, scale, translate)
+    made = tris.source.clipper_made
+    if made is not None and made.any():
+        pos[made] = tris.pos_ndc[made] * scale + translate
     src = tris.source
     return WindowTriangles(pos, tris.inv_w, np.ones(len(pos), dtype=bool), src.varyings, src.provoking,
                            src.primitive_id)
