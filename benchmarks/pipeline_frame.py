@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def sphere(triangles: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """A UV sphere of about ``triangles`` triangles: positions, normals, colours and indices."""
+    """A UV sphere of about ``triangles`` triangles, wound counter-clockwise seen from outside."""
     n_theta = max(int(np.sqrt(triangles / 2)), 3)
     n_phi = max(triangles // (2 * n_theta), 2)
     theta = np.linspace(0, 2 * np.pi, n_theta + 1)
@@ -46,7 +46,7 @@ def sphere(triangles: int) -> tuple[dict[str, np.ndarray], np.ndarray]:
     i, j = np.meshgrid(np.arange(n_phi), np.arange(n_theta), indexing="ij")
     a = (i * (n_theta + 1) + j).ravel()
     b, c, d = a + 1, a + n_theta + 1, a + n_theta + 2
-    faces = np.concatenate([np.stack([a, c, b], 1), np.stack([b, c, d], 1)]).ravel().astype(np.int64)
+    faces = np.concatenate([np.stack([a, b, c], 1), np.stack([b, d, c], 1)]).ravel().astype(np.int64)
     return {"position": pos, "normal": pos.copy(), "color": np.abs(pos)}, faces
 
 
@@ -79,18 +79,20 @@ def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int) -> 
 
 
 def our_frame(program, attributes, faces, u, size, repeat: int):
+    """Best frame time, the trace of that fastest frame (per-stage seconds), and peak traced memory."""
     fb = Framebuffer(*size)
-    last = {}
+    traces = []
 
     def frame():
         fb.clear()
-        last["trace"] = draw(fb, program, attributes, u, indices=faces)
+        traces.append(draw(fb, program, attributes, u, indices=faces))
     seconds = best_of(frame, repeat)
+    fastest = min(traces, key=lambda t: sum(t.seconds.values()))
     tracemalloc.start()
     frame()
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    return seconds, last["trace"], peak
+    return seconds, fastest, peak
 
 
 def main() -> None:

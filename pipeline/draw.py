@@ -22,7 +22,7 @@ from pipeline.program import Program
 from pipeline.stages import records as r
 from pipeline.stages.assembly import assemble
 from pipeline.stages.clip import clip_triangles
-from pipeline.stages.cull import cull
+from pipeline.stages.cull import cull, signed_area
 from pipeline.stages.fetch import fetch
 from pipeline.stages.fragment import shade_fragments, writes_depth_or_discards
 from pipeline.stages.interpolate import interpolate
@@ -37,7 +37,7 @@ from pipeline.state import RenderState
 # fragments, so memory stays bounded at 4K and with millions of triangles;
 # it also keeps temporaries under glibc's 32 MiB mmap threshold, so they are
 # reused from the heap instead of page-faulted in afresh.
-CHUNK_FRAGMENTS = 200_000
+CHUNK_FRAGMENTS = 100_000
 
 
 @dataclass
@@ -163,12 +163,17 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
 
 
 def _chunks(tris: r.WindowTriangles) -> list[tuple[int, int]]:
-    """Ranges of triangles whose bounding boxes hold about CHUNK_FRAGMENTS pixels together."""
+    """Ranges of triangles that cover about CHUNK_FRAGMENTS pixels together.
+
+    A triangle covers at most its area plus its bounding box's half-perimeter
+    (and one) pixels, which is close for small triangles as well as large ones.
+    """
     if len(tris.primitive_id) == 0:
         return []
     fixed = tris.pos_fixed
     x, y = fixed[..., 0], fixed[..., 1]
-    area = ((x.max(1) - x.min(1)) // ONE + 2) * ((y.max(1) - y.min(1)) // ONE + 2)
+    area = np.abs(signed_area(fixed)) // (2 * ONE * ONE)
+    area += (x.max(1) - x.min(1) + y.max(1) - y.min(1)) // ONE + 2
     total = np.cumsum(area)
     cuts = np.searchsorted(total, np.arange(CHUNK_FRAGMENTS, total[-1], CHUNK_FRAGMENTS), side="right")
     edges = np.unique(np.r_[0, cuts, len(area)])
@@ -186,5 +191,5 @@ def _take(tris: r.WindowTriangles, lo: int, hi: int) -> r.WindowTriangles:
 def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
     if keep.all():
         return f
-    return r.Fragments(f.x[keep], f.y[keep], f.depth[keep], f.frag_coord[keep], f.front_facing[keep],
+    return r.Fragments(f.x[keep], f.y[keep], f.depth[keep], f.inv_w[keep], f.front_facing[keep],
                        f.primitive_id[keep], {k: v[keep] for k, v in f.varyings.items()})

@@ -15,4 +15,5 @@ def fma(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
     one only when that sum lands exactly halfway between two float32 values,
     which is rare enough (about 2^-29 of random operands) to leave alone.
     """
-    return (np.asarray(a, np.float64) * b + c).astype(F32)
+    product = np.multiply(a, b, dtype=np.float64)
+    return np.add(product, c, out=np.empty(product.shape, F32), dtype=np.float64, casting="unsafe")

@@ -35,16 +35,16 @@ class Framebuffer:
             c = np.asarray(color, dtype=np.float64)
             if c.shape != (4,) or not np.all(np.isfinite(c)):
                 raise InputError(f"clear color must be 4 finite floats, got {color!r}")
-            self.color[...] = to_unorm8(c)
+            self.color.view(np.uint32)[...] = to_unorm8(c).view(np.uint32)   # one 32-bit word per pixel
         if depth is not None:
             if not np.isfinite(depth):
                 raise InputError(f"clear depth must be finite, got {depth!r}")
             self.depth[...] = np.float32(min(max(float(depth), 0.0), 1.0))
 
     def scratch(self) -> np.ndarray:
-        """A reusable int64 array of one entry per pixel, for the per-fragment stage's bookkeeping."""
+        """A reusable int32 array of one entry per pixel, for the per-fragment stage's bookkeeping."""
         if self._scratch is None:
-            self._scratch = np.empty(self.width * self.height, dtype=np.int64)
+            self._scratch = np.empty(self.width * self.height, dtype=np.int32)
         return self._scratch
 
     def image(self) -> np.ndarray:
@@ -58,6 +58,8 @@ def to_unorm8(c: np.ndarray) -> np.ndarray:
     Done as Mesa (util_format, llvmpipe's blend code) does it, in float32:
     x * 255/256 + 2^15 puts round(255 x) in the low 8 bits of the mantissa.
     """
-    x = np.clip(np.nan_to_num(np.asarray(c, dtype=np.float32), nan=0.0), 0.0, 1.0).astype(np.float32)
-    magic = (x * np.float32(255.0 / 256.0)).astype(np.float32) + np.float32(32768.0)
-    return (magic.astype(np.float32).view(np.uint32) & np.uint32(0xFF)).astype(np.uint8)
+    c = np.asarray(c, dtype=np.float32)
+    x = np.fmin(np.fmax(c, np.float32(0.0)), np.float32(1.0))       # fmax takes NaN to 0
+    x *= np.float32(255.0 / 256.0)
+    x += np.float32(32768.0)
+    return np.ascontiguousarray(x.view(np.uint8)[..., ::4])          # the low byte of each (little-endian) word

@@ -29,39 +29,33 @@ from pipeline.stages.records import Coverage, Fragments, WindowTriangles
 F32 = np.float32
 
 
-def setup_order(tris: WindowTriangles) -> np.ndarray:
-    """(T, 3) vertex order of llvmpipe's triangle setup: (1, 0, 2) for counter-clockwise triangles."""
+def counter_clockwise(tris: WindowTriangles) -> np.ndarray:
+    """(T,) bool: wound counter-clockwise (y up) on the rasteriser's grid; llvmpipe sets these up as (v1, v0, v2)."""
     fixed = tris.pos_fixed
     if fixed is None:
         fixed = np.stack([snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])], axis=-1)
     x, y = fixed[..., 0], fixed[..., 1]
-    ccw = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0]) > 0
-    order = np.empty((len(ccw), 3), np.intp)
-    order[:] = (0, 1, 2)
-    order[ccw] = (1, 0, 2)
-    return order
+    return (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0]) > 0
 
 
-def planes(pos_window: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Plane coefficients (T, 3, P) = (a0, dadx, dady) of per-vertex values (T, 3, P), in float32.
+def planes(x: np.ndarray, y: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Plane coefficients (3, P, T) = (a0, dadx, dady) of per-vertex ``values`` (3, P, T), in float32.
 
-    ``pos_window`` (T, 3, >=2) and ``values`` are in setup order; the planes are
-    over the integer pixel index, as :func:`interpolate` evaluates them.
+    ``x`` and ``y`` (3, T) are window positions; vertices are in setup order along
+    the first axis. The planes are over the integer pixel index, as
+    :func:`interpolate` evaluates them.
     """
-    p = pos_window.astype(F32, copy=False)
-    v = values.astype(F32, copy=False)
-    x0c, y0c = p[:, 0, 0] - F32(0.5), p[:, 0, 1] - F32(0.5)
-    dx01, dy01 = p[:, 0, 0] - p[:, 1, 0], p[:, 0, 1] - p[:, 1, 1]
-    dx20, dy20 = p[:, 2, 0] - p[:, 0, 0], p[:, 2, 1] - p[:, 0, 1]
+    x, y, v = (a.astype(F32, copy=False) for a in (x, y, values))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):   # zero-area: never sampled
+        dx01, dy01 = x[0] - x[1], y[0] - y[1]
+        dx20, dy20 = x[2] - x[0], y[2] - y[0]
         ooa = F32(1) / (dx01 * dy20 - dy01 * dx20)
-        dx20o, dy20o = (dx20 * ooa)[:, None], (dy20 * ooa)[:, None]
-        dx01o, dy01o = (dx01 * ooa)[:, None], (dy01 * ooa)[:, None]
-        da01, da20 = v[:, 0] - v[:, 1], v[:, 2] - v[:, 0]
-        coef = np.empty((len(v), 3, v.shape[2]), F32)
-        coef[:, 1] = da01 * dy20o - da20 * dy01o
-        coef[:, 2] = da20 * dx01o - da01 * dx20o
-        coef[:, 0] = v[:, 0] - (coef[:, 1] * x0c[:, None] + coef[:, 2] * y0c[:, None])
+        dx20, dy20, dx01, dy01 = dx20 * ooa, dy20 * ooa, dx01 * ooa, dy01 * ooa
+        da01, da20 = v[0] - v[1], v[2] - v[0]
+        coef = np.empty(v.shape, F32)
+        coef[1] = da01 * dy20 - da20 * dy01
+        coef[2] = da20 * dx01 - da01 * dx20
+        coef[0] = v[0] - (coef[1] * (x[0] - F32(0.5)) + coef[2] * (y[0] - F32(0.5)))
     return coef
 
 
@@ -69,35 +63,41 @@ def interpolate(coverage: Coverage, tris: WindowTriangles, interpolation: dict[s
     """Fragments of ``coverage`` with every varying interpolated as its qualifier says."""
     t = coverage.triangle
     n_tri = len(tris.primitive_id)
-    inv_w = tris.inv_w.astype(F32, copy=False)[:, :, None]
-    # Columns of one value table per triangle vertex: z, 1/w, then each varying's components.
-    columns = [tris.pos_window[:, :, 2:3], inv_w]
+    # One value table, component-major (3 vertices, P columns, T triangles), so that
+    # NumPy's inner loops run along triangles and fragments: z, 1/w, then each
+    # varying's components (times 1/w where perspective-correct).
+    inv_w = tris.inv_w.T.astype(F32)
+    columns = [tris.pos_window[:, :, 2].T[:, None], inv_w[:, None]]
     layout = []
     offset = 2
     for name, per_vertex in tris.varyings.items():
-        flat = per_vertex.reshape(n_tri, 3, -1).astype(F32, copy=False)
+        flat = per_vertex.reshape(n_tri, 3, -1).astype(F32, copy=False).transpose(1, 2, 0)
         perspective = interpolation.get(name, "smooth") != "noperspective"
-        columns.append(flat * inv_w if perspective else flat)
-        layout.append((name, offset, flat.shape[2], perspective, per_vertex))
-        offset += flat.shape[2]
-    rows = np.arange(n_tri)[:, None]
-    order = setup_order(tris)
-    coef = planes(tris.pos_window[rows, order], np.concatenate(columns, axis=2)[rows, order])[t]   # (F, 3, P)
-    px = coverage.x.astype(F32)[:, None]
-    py = coverage.y.astype(F32)[:, None]
-    values = fma(coef[:, 2], py, fma(coef[:, 1], px, coef[:, 0]))                                 # (F, P)
-    depth = values[:, 0].copy()
-    oow = values[:, 1]
+        columns.append(flat * inv_w[:, None] if perspective else flat)
+        layout.append((name, offset, flat.shape[1], perspective, per_vertex))
+        offset += flat.shape[1]
+    table = np.concatenate(columns, axis=1)
+    x, y = tris.pos_window[:, :, 0].T, tris.pos_window[:, :, 1].T
+    ccw = counter_clockwise(tris)
+    x = np.stack([np.where(ccw, x[1], x[0]), np.where(ccw, x[0], x[1]), x[2]])
+    y = np.stack([np.where(ccw, y[1], y[0]), np.where(ccw, y[0], y[1]), y[2]])
+    table = np.stack([np.where(ccw, table[1], table[0]), np.where(ccw, table[0], table[1]), table[2]])
+    coef = np.take(planes(x, y, table), t, axis=2)                                               # (3, P, F)
+    px = coverage.x.astype(np.float64)
+    py = coverage.y.astype(np.float64)
+    values = fma(coef[2], py, fma(coef[1], px, coef[0]))                                         # (P, F)
+    depth = values[0]
+    oow = values[1]
     with np.errstate(divide="ignore"):
         w = F32(1) / oow
     varyings = {}
     for name, start, width, perspective, per_vertex in layout:
-        v = values[:, start:start + width]
+        v = values[start:start + width]
         if perspective:
             with np.errstate(invalid="ignore", over="ignore"):
-                v = v * w[:, None]
-        varyings[name] = v.reshape((len(t),) + per_vertex.shape[2:]).astype(per_vertex.dtype, copy=False)
+                v = v * w
+        v = np.ascontiguousarray(v.T).reshape((len(t),) + per_vertex.shape[2:])
+        varyings[name] = v.astype(per_vertex.dtype, copy=False)
     for name, provoking in tris.provoking.items():
         varyings[name] = provoking[t]
-    frag_coord = np.stack([px[:, 0] + F32(0.5), py[:, 0] + F32(0.5), depth, oow], axis=1)
-    return Fragments(coverage.x, coverage.y, depth, frag_coord, tris.front_facing[t], tris.primitive_id[t], varyings)
+    return Fragments(coverage.x, coverage.y, depth, oow, tris.front_facing[t], tris.primitive_id[t], varyings)

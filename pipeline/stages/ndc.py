@@ -14,5 +14,9 @@ def perspective_divide(tris: ClipTriangles) -> NDCTriangles:
 
     Clipping has removed every vertex with w <= 0, so the divide is safe.
     """
-    inv_w = (F32(1.0) / tris.pos_clip[..., 3]).astype(F32, copy=False)
-    return NDCTriangles((tris.pos_clip[..., :3] * inv_w[..., None]).astype(F32, copy=False), inv_w, tris)
+    clip = tris.pos_clip.astype(F32, copy=False)
+    inv_w = F32(1.0) / clip[..., 3]
+    ndc = np.empty(clip.shape[:-1] + (3,), F32)
+    for axis in range(3):              # one axis at a time: long loops for NumPy
+        np.multiply(clip[..., axis], inv_w, out=ndc[..., axis])
+    return NDCTriangles(ndc, inv_w, tris)

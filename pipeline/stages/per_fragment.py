@@ -31,7 +31,7 @@ def _layers(fb: Framebuffer, pixel: np.ndarray) -> tuple[np.ndarray, np.ndarray]
     found by writing each fragment's index to its pixel in a scratch buffer
     and reading it back: a pixel written twice keeps only the later index.
     """
-    index = np.arange(len(pixel))
+    index = np.arange(len(pixel), dtype=np.int32)
     scratch = fb.scratch()
     scratch[pixel] = index
     if np.array_equal(scratch[pixel], index):
@@ -49,11 +49,16 @@ def depth_test(fb: Framebuffer, x: np.ndarray, y: np.ndarray, z: np.ndarray, sta
     if state.depth_test is None:
         return np.ones(len(x), dtype=bool)
     lo, hi = sorted(state.depth_range)
-    z = np.clip(z, np.float32(lo), np.float32(hi)).astype(np.float32)
+    z = np.minimum(np.maximum(z, np.float32(lo)), np.float32(hi)).astype(np.float32, copy=False)
     compare = _COMPARE[state.depth_test]
     flat_depth = fb.depth.reshape(-1)
     pixel = y.astype(np.int64) * fb.width + x
     order, rank = _layers(fb, pixel)
+    if len(rank) and not rank.any():                  # one fragment per pixel: one pass, in draw order
+        passed = compare(z, flat_depth[pixel])
+        if state.depth_write:
+            flat_depth[pixel[passed]] = z[passed]
+        return passed
     passed = np.zeros(len(x), dtype=bool)
     for k in range(int(rank.max()) + 1 if len(rank) else 0):
         idx = order[rank == k]                       # at most one fragment per pixel
@@ -121,8 +126,8 @@ def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarra
     order, rank = _layers(fb, pixel)
     channels = np.nonzero(mask)[0][None, :]
     if state.blend is None:
-        if not rank.any() and mask.all():                  # one fragment per pixel: write rows as they are
-            flat[pixel] = src
+        if not rank.any() and mask.all():                  # one fragment per pixel: write them as they are
+            fb.color.view(np.uint32).reshape(-1)[pixel] = src.view(np.uint32).reshape(-1)
             return
         last = np.r_[rank[1:] == 0, True]                  # the last fragment on each pixel wins
         idx = order[last]

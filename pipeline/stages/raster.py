@@ -11,8 +11,9 @@ bottom edges (dy == 0, dx > 0) [#fill]_, so two triangles sharing an edge
 cover each pixel on it exactly once.
 
 Work is per (triangle, row): the three edge functions are linear in the
-column, so each row's covered columns are one span found with exact integer
-division, vectorised over every row of every triangle.
+column, so each row's covered columns are one span, found by division in
+float64 (exact here: every edge value is an integer below 2^53), vectorised
+over every row of every triangle.
 
 .. [#fill] "left and bottom edges are inside": what llvmpipe's rules come to
    for a framebuffer whose rows grow upwards, as GL's window coordinates do.
@@ -31,7 +32,9 @@ F32 = np.float32
 
 def snap(coord: np.ndarray) -> np.ndarray:
     """Window coordinates to the fixed-point grid: round((c - 0.5) * 256), in float32, ties to even."""
-    return np.rint(((coord.astype(F32, copy=False) - F32(0.5)) * F32(ONE)).astype(F32, copy=False)).astype(np.int64)
+    grid = coord.astype(F32, copy=False) - F32(0.5)      # in float32, as llvmpipe computes it
+    grid *= F32(ONE)
+    return np.rint(grid, out=grid).astype(np.int64)
 
 
 def rasterize(tris: WindowTriangles, bounds: tuple[int, int, int, int]) -> Coverage:
@@ -40,44 +43,45 @@ def rasterize(tris: WindowTriangles, bounds: tuple[int, int, int, int]) -> Cover
     empty = Coverage(np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0, np.int32))
     if len(tris.primitive_id) == 0 or x1b <= x0b or y1b <= y0b:
         return empty
-    if tris.pos_fixed is not None:
-        x, y = tris.pos_fixed[..., 0].copy(), tris.pos_fixed[..., 1].copy()
-    else:
-        x, y = snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])
-    area = (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
+    fixed = tris.pos_fixed
+    if fixed is None:
+        fixed = np.stack([snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])], axis=-1)
+    # Component-major (3 vertices, T triangles), so NumPy's loops run along triangles.
+    x, y = fixed[..., 0].T, fixed[..., 1].T
+    area = (x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0])
     # Wind every triangle clockwise (y up) by swapping vertices 1 and 2 of the others.
     ccw = area > 0
-    x[ccw, 1], x[ccw, 2] = x[ccw, 2].copy(), x[ccw, 1].copy()
-    y[ccw, 1], y[ccw, 2] = y[ccw, 2].copy(), y[ccw, 1].copy()
-    nxt = [1, 2, 0]
-    dx = x - x[:, nxt]                                   # (T, 3) per edge k: v_k -> v_k+1
-    dy = y - y[:, nxt]
-    c = dy * x - dx * y
-    c += (dy < 0) | ((dy == 0) & (dx > 0))               # the tie rule: left and bottom edges are inside
-    row_lo = np.maximum(-((-y.min(axis=1)) // ONE), y0b)    # ceil(min y / 256)
-    row_hi = np.minimum(y.max(axis=1) // ONE, y1b - 1)
-    col_lo = np.maximum(-((-x.min(axis=1)) // ONE), x0b)
-    col_hi = np.minimum(x.max(axis=1) // ONE, x1b - 1)
+    x = np.stack([x[0], np.where(ccw, x[2], x[1]), np.where(ccw, x[1], x[2])])
+    y = np.stack([y[0], np.where(ccw, y[2], y[1]), np.where(ccw, y[1], y[2])])
+    dx = x - x[[1, 2, 0]]                                # (3, T) per edge k: v_k -> v_k+1
+    dy = y - y[[1, 2, 0]]
+    c = dy * x - dx * y + ((dy < 0) | ((dy == 0) & (dx > 0)))   # the tie rule: left and bottom edges are inside
+    row_lo = np.maximum(-((-y.min(axis=0)) // ONE), y0b)        # ceil(min y / 256)
+    row_hi = np.minimum(y.max(axis=0) // ONE, y1b - 1)
     rows = np.maximum(row_hi - row_lo + 1, 0)
     rows[area == 0] = 0
-    tri = np.repeat(np.arange(len(rows)), rows)
-    if len(tri) == 0:
+    n_rows = int(rows.sum())
+    if n_rows == 0:
         return empty
+    tri = np.repeat(np.arange(len(rows)), rows)
     first = np.cumsum(rows) - rows
-    py = row_lo[tri] + (np.arange(len(tri)) - first[tri])
-    lo, hi = col_lo[tri].copy(), col_hi[tri].copy()
-    Y = py * ONE
-    for k in range(3):
-        a = c[tri, k] + dx[tri, k] * Y                   # E at column 0 of this row
-        b = dy[tri, k] * ONE                             # E decreases by b per column
-        # E(px) = a - b px > 0: px <= floor((a - 1) / b) when b > 0, px >= floor(-a / -b) + 1
-        # when b < 0, and every column or none when b == 0. One division serves both signs.
-        q = np.where(b > 0, a - 1, -a) // np.where(b == 0, 1, np.abs(b))
-        hi = np.where(b > 0, np.minimum(hi, q), hi)
-        lo = np.where(b < 0, np.maximum(lo, q + 1), lo)
-        hi = np.where((b == 0) & (a <= 0), lo - 1, hi)
-    width = np.maximum(hi - lo + 1, 0)
+    py = np.arange(n_rows) + np.repeat(row_lo - first, rows)
+    # Column spans in float64: every edge value is an integer below 2^53, so the
+    # quotients' floor and ceiling are exact.
+    lo = np.repeat(np.maximum(-((-x.min(axis=0)) // ONE), x0b).astype(np.float64), rows)
+    hi = np.repeat(np.minimum(x.max(axis=0) // ONE, x1b - 1).astype(np.float64), rows)
+    Y = (py * ONE).astype(np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for k in range(3):
+            a = np.repeat(c[k].astype(np.float64), rows) + np.repeat(dx[k].astype(np.float64), rows) * Y
+            b = np.repeat((dy[k] * ONE).astype(np.float64), rows)   # E(px) = a - b px decreases by b per column
+            q = a / b
+            hi = np.where(b > 0, np.minimum(hi, np.ceil(q) - 1), hi)     # E > 0: px < a / b
+            lo = np.where(b < 0, np.maximum(lo, np.floor(q) + 1), lo)    # E > 0: px > a / b
+            hi = np.where((b == 0) & (a <= 0), -1.0, hi)                 # E constant along the row
+    width = np.maximum(hi - lo + 1, 0).astype(np.int64)
+    n_frag = int(width.sum())
     frag_tri = np.repeat(tri, width)
     start = np.cumsum(width) - width
-    px = np.repeat(lo, width) + (np.arange(len(frag_tri)) - np.repeat(start, width))
-    return Coverage(frag_tri, px.astype(np.int32), np.repeat(py, width).astype(np.int32))
+    px = np.arange(n_frag, dtype=np.int64) - np.repeat(start - lo.astype(np.int64), width)
+    return Coverage(frag_tri, px.astype(np.int32), np.repeat(py.astype(np.int32), width))

@@ -92,10 +92,20 @@ class Fragments:
     x: np.ndarray                       # (F,) int32
     y: np.ndarray                       # (F,) int32
     depth: np.ndarray                   # (F,) float32 window z
-    frag_coord: np.ndarray              # (F, 4) float32: x + 0.5, y + 0.5, z, 1/w
+    inv_w: np.ndarray                   # (F,) float32 1/w_clip, interpolated linearly in window space
     front_facing: np.ndarray            # (F,) bool
     primitive_id: np.ndarray            # (F,)
     varyings: Varyings                  # name -> (F, ...)
+
+    @property
+    def frag_coord(self) -> np.ndarray:
+        """(F, 4) float32 gl_FragCoord: x + 0.5, y + 0.5, z, 1/w (built when asked for)."""
+        out = np.empty((len(self.x), 4), np.float32)
+        out[:, 0] = self.x + np.float32(0.5)
+        out[:, 1] = self.y + np.float32(0.5)
+        out[:, 2] = self.depth
+        out[:, 3] = self.inv_w
+        return out
 
 
 @dataclass(frozen=True)

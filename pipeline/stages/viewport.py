@@ -24,10 +24,13 @@ def viewport_transform(tris: NDCTriangles, viewport: tuple[int, int, int, int],
     n, f = (min(max(float(v), 0.0), 1.0) for v in depth_range)
     scale = np.array([w / 2, h / 2, (f - n) / 2], dtype=F32)
     translate = np.array([x + w / 2, y + h / 2, (f + n) / 2], dtype=F32)
-    pos = fma(tris.pos_ndc, scale, translate)
+    ndc = tris.pos_ndc
+    pos = np.empty(ndc.shape, F32)
+    for axis in range(3):              # one axis at a time: long loops for NumPy
+        pos[..., axis] = fma(ndc[..., axis], scale[axis], translate[axis])
     made = tris.source.clipper_made
     if made is not None and made.any():
-        pos[made] = tris.pos_ndc[made] * scale + translate
+        pos[made] = ndc[made] * scale + translate
     src = tris.source
     return WindowTriangles(pos, tris.inv_w, np.ones(len(pos), dtype=bool), src.varyings, src.provoking,
                            src.primitive_id)
