@@ -191,5 +191,7 @@ def _take(tris: r.WindowTriangles, lo: int, hi: int) -> r.WindowTriangles:
 def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
     if keep.all():
         return f
-    return r.Fragments(f.x[keep], f.y[keep], f.depth[keep], f.inv_w[keep], f.front_facing[keep],
-                       f.primitive_id[keep], {k: v[keep] for k, v in f.varyings.items()})
+    def kept(a: np.ndarray) -> np.ndarray:
+        return np.compress(keep, a, axis=0)
+    return r.Fragments(kept(f.x), kept(f.y), kept(f.depth), kept(f.inv_w), kept(f.front_facing),
+                       kept(f.primitive_id), {k: kept(v) for k, v in f.varyings.items()})

@@ -51,13 +51,17 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     for bit, plane in enumerate(PLANES):
         vertex_code |= (_distance(shaded.pos_clip, plane) < 0).astype(np.uint8) << np.uint8(bit)
     v = primitives.vertices
-    finite = vertex_finite[v].all(axis=1)
+    finite = np.take(vertex_finite, v).all(axis=1)
     dropped = primitives.primitive_id[~finite]
-    v, prim = v[finite], primitives.primitive_id[finite]
-    pos = shaded.pos_clip[v]                                          # (P, 3, 4)
-    smooth = {k: a[v] for k, a in shaded.varyings.items() if k not in flat}
-    provoking = {k: a[v[:, 2]] for k, a in shaded.varyings.items() if k in flat}
-    codes = vertex_code[v]
+    if not finite.all():
+        v, prim = np.compress(finite, v, axis=0), np.compress(finite, primitives.primitive_id)
+    else:
+        prim = primitives.primitive_id
+    # np.take rather than fancy indexing: the same rows, several times faster.
+    pos = np.take(shaded.pos_clip, v, axis=0)                         # (P, 3, 4)
+    smooth = {k: np.take(a, v, axis=0) for k, a in shaded.varyings.items() if k not in flat}
+    provoking = {k: np.take(a, v[:, 2], axis=0) for k, a in shaded.varyings.items() if k in flat}
+    codes = np.take(vertex_code, v)
     rejected = (codes[:, 0] & codes[:, 1] & codes[:, 2]) != 0
     crossing = ~rejected & ((codes[:, 0] | codes[:, 1] | codes[:, 2]) != 0)
     inside = ~rejected & ~crossing

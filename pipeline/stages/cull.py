@@ -33,7 +33,9 @@ def cull(tris: WindowTriangles, mode: str, front_face: str) -> WindowTriangles:
     elif mode == "both":
         keep &= False
     culled = tris.primitive_id[~keep]
-    return WindowTriangles(tris.pos_window[keep], tris.inv_w[keep], front[keep],
-                           {k: a[keep] for k, a in tris.varyings.items()},
-                           {k: a[keep] for k, a in tris.provoking.items()},
-                           tris.primitive_id[keep], np.concatenate([tris.culled, culled]), fixed[keep])
+    def kept(a: np.ndarray) -> np.ndarray:
+        return np.compress(keep, a, axis=0)              # as a[keep], several times faster for 2-d rows
+    return WindowTriangles(kept(tris.pos_window), kept(tris.inv_w), kept(front),
+                           {k: kept(a) for k, a in tris.varyings.items()},
+                           {k: kept(a) for k, a in tris.provoking.items()},
+                           kept(tris.primitive_id), np.concatenate([tris.culled, culled]), kept(fixed))
