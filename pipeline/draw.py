@@ -27,7 +27,7 @@ from pipeline.stages.fetch import fetch
 from pipeline.stages.fragment import shade_fragments, writes_depth_or_discards
 from pipeline.stages.interpolate import interpolate
 from pipeline.stages.ndc import perspective_divide
-from pipeline.stages.per_fragment import depth_test, write_colors
+from pipeline.stages.per_fragment import depth_test, pixel_layers, write_colors
 from pipeline.stages.raster import ONE, rasterize
 from pipeline.stages.vertex import shade_vertices
 from pipeline.stages.viewport import viewport_transform
@@ -136,12 +136,13 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
         fragments_total += len(fragments.x)
         if early_z:
             with out.timed("depth test"):
-                passed = depth_test(fb, fragments.x, fragments.y, fragments.depth, state)
+                layers = pixel_layers(fb, fragments.x, fragments.y)
+                passed = depth_test(fb, fragments.x, fragments.y, fragments.depth, state, layers)
                 survivors = _select(fragments, passed)
             with out.timed("fragment shader"):
                 shaded_frags = shade_fragments(survivors, program.fragment, fs_uniforms)
             with out.timed("blend + write"):
-                write_colors(fb, survivors.x, survivors.y, shaded_frags.color, state)
+                write_colors(fb, survivors.x, survivors.y, shaded_frags.color, state, layers.select(passed))
             shaded_total += len(survivors.x)
         else:
             with out.timed("fragment shader"):

@@ -457,6 +457,16 @@ def _select(ex, inst, values, mask, rtype):
 
 def _matrix_times_vector(m: np.ndarray, v: np.ndarray) -> np.ndarray:
     """(L, C, R) x (L, C) -> (L, R): the columns weighted by the vector's components, summed in order."""
+    if m.shape[0] == 1 and v.shape[0] > 1:
+        # A uniform matrix: one output component at a time, so NumPy's loops run
+        # along the lanes (the same products and sums, in the same order).
+        out = np.empty((v.shape[0], m.shape[2]), np.result_type(m, v))
+        for r in range(m.shape[2]):
+            row = m[0, 0, r] * v[:, 0]
+            for c in range(1, m.shape[1]):
+                row = row + m[0, c, r] * v[:, c]
+            out[:, r] = row
+        return out
     acc = m[:, 0] * v[:, 0:1]
     for c in range(1, m.shape[1]):
         acc = acc + m[:, c] * v[:, c:c + 1]

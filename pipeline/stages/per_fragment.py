@@ -11,6 +11,8 @@ depth and colour that all earlier fragments on its pixel left behind.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from pipeline.framebuffer import Framebuffer, to_unorm8
@@ -23,44 +25,67 @@ _COMPARE = {
 }
 
 
-def _layers(fb: Framebuffer, pixel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A stable order by pixel, and each fragment's rank among those on its pixel (in that order).
+@dataclass(frozen=True)
+class PixelLayers:
+    """Fragments grouped by pixel: which pixel each covers, and the order to visit them in.
 
-    When no pixel has two fragments (a closed mesh after culling, say) every
-    rank is 0 and the order is the draw order: no sort is needed. That is
-    found by writing each fragment's index to its pixel in a scratch buffer
-    and reading it back: a pixel written twice keeps only the later index.
+    ``order`` is a stable order by pixel and ``rank`` each fragment's place among
+    those on its pixel; both are None when no pixel has two fragments (a closed
+    mesh after culling, say), so that the draw order serves as it is.
     """
+
+    pixel: np.ndarray                   # (F,) int64 y * width + x
+    order: np.ndarray | None
+    rank: np.ndarray | None
+
+    def select(self, keep: np.ndarray) -> PixelLayers | None:
+        """The layers of the fragments ``keep`` marks, when that needs no new sort (else None)."""
+        return PixelLayers(self.pixel[keep], None, None) if self.order is None else None
+
+
+def pixel_layers(fb: Framebuffer, x: np.ndarray, y: np.ndarray) -> PixelLayers:
+    """Group fragments by pixel (see :class:`PixelLayers`).
+
+    Whether a pixel has two fragments is found by writing each fragment's index
+    to its pixel in a scratch buffer and reading it back: a pixel written twice
+    keeps only the later index. Only then is a sort needed.
+    """
+    pixel = y.astype(np.int64) * fb.width + x
     index = np.arange(len(pixel), dtype=np.int32)
     scratch = fb.scratch()
     scratch[pixel] = index
     if np.array_equal(scratch[pixel], index):
-        return index, np.zeros(len(pixel), dtype=np.int64)
+        return PixelLayers(pixel, None, None)
     order = np.argsort(pixel, kind="stable")
     sorted_pixels = pixel[order]
     starts = np.r_[0, np.nonzero(np.diff(sorted_pixels))[0] + 1]
     group = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(sorted_pixels)]))
     rank = np.arange(len(sorted_pixels)) - starts[group]
-    return order, rank
+    return PixelLayers(pixel, order, rank)
 
 
-def depth_test(fb: Framebuffer, x: np.ndarray, y: np.ndarray, z: np.ndarray, state: RenderState) -> np.ndarray:
-    """Which fragments pass, in draw order; passing ones write their depth when depth writes are on."""
+def depth_test(fb: Framebuffer, x: np.ndarray, y: np.ndarray, z: np.ndarray, state: RenderState,
+               layers: PixelLayers | None = None) -> np.ndarray:
+    """Which fragments pass, in draw order; passing ones write their depth when depth writes are on.
+
+    ``layers``, if given, is :func:`pixel_layers` of these same fragments.
+    """
     if state.depth_test is None:
         return np.ones(len(x), dtype=bool)
     lo, hi = sorted(state.depth_range)
     z = np.minimum(np.maximum(z, np.float32(lo)), np.float32(hi)).astype(np.float32, copy=False)
     compare = _COMPARE[state.depth_test]
     flat_depth = fb.depth.reshape(-1)
-    pixel = y.astype(np.int64) * fb.width + x
-    order, rank = _layers(fb, pixel)
-    if len(rank) and not rank.any():                  # one fragment per pixel: one pass, in draw order
+    layers = layers or pixel_layers(fb, x, y)
+    pixel = layers.pixel
+    if layers.order is None:                          # one fragment per pixel: one pass, in draw order
         passed = compare(z, flat_depth[pixel])
         if state.depth_write:
             flat_depth[pixel[passed]] = z[passed]
         return passed
+    order, rank = layers.order, layers.rank
     passed = np.zeros(len(x), dtype=bool)
-    for k in range(int(rank.max()) + 1 if len(rank) else 0):
+    for k in range(int(rank.max()) + 1):
         idx = order[rank == k]                       # at most one fragment per pixel
         p = pixel[idx]
         ok = compare(z[idx], flat_depth[p])
@@ -115,20 +140,28 @@ def blend(src: np.ndarray, dst: np.ndarray, b: Blend) -> np.ndarray:
     return np.concatenate([rgb[:, :3], alpha[:, 3:]], axis=1).astype(np.uint8)
 
 
-def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarray, state: RenderState) -> None:
-    """Blend (if on) and write colours of fragments given in draw order, honouring the colour mask."""
+def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarray, state: RenderState,
+                 layers: PixelLayers | None = None) -> None:
+    """Blend (if on) and write colours of fragments given in draw order, honouring the colour mask.
+
+    ``layers``, if given, is :func:`pixel_layers` of these same fragments.
+    """
     if len(x) == 0:
         return
     mask = np.array(state.color_mask, dtype=bool)
     flat = fb.color.reshape(-1, 4)
-    pixel = y.astype(np.int64) * fb.width + x
     src = to_unorm8(color)                                 # clamped and converted before blending
-    order, rank = _layers(fb, pixel)
+    layers = layers or pixel_layers(fb, x, y)
+    pixel = layers.pixel
+    if layers.order is None and state.blend is None and mask.all():   # one fragment per pixel: write as they are
+        fb.color.view(np.uint32).reshape(-1)[pixel] = src.view(np.uint32).reshape(-1)
+        return
+    if layers.order is None:
+        order, rank = np.arange(len(pixel)), np.zeros(len(pixel), np.int64)
+    else:
+        order, rank = layers.order, layers.rank
     channels = np.nonzero(mask)[0][None, :]
     if state.blend is None:
-        if not rank.any() and mask.all():                  # one fragment per pixel: write them as they are
-            fb.color.view(np.uint32).reshape(-1)[pixel] = src.view(np.uint32).reshape(-1)
-            return
         last = np.r_[rank[1:] == 0, True]                  # the last fragment on each pixel wins
         idx = order[last]
         flat[pixel[idx][:, None], channels] = src[idx][:, mask]

@@ -83,5 +83,5 @@ def rasterize(tris: WindowTriangles, bounds: tuple[int, int, int, int]) -> Cover
     n_frag = int(width.sum())
     frag_tri = np.repeat(tri, width)
     start = np.cumsum(width) - width
-    px = np.arange(n_frag, dtype=np.int64) - np.repeat(start - lo.astype(np.int64), width)
-    return Coverage(frag_tri, px.astype(np.int32), np.repeat(py.astype(np.int32), width))
+    px = np.arange(n_frag, dtype=np.int32) - np.repeat((start - lo.astype(np.int64)).astype(np.int32), width)
+    return Coverage(frag_tri, px, np.repeat(py.astype(np.int32), width))
