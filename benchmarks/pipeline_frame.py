@@ -95,6 +95,16 @@ def our_frame(program, attributes, faces, u, size, repeat: int):
     return seconds, fastest, peak
 
 
+def stage_profile(program, attributes, faces, u, size, repeat: int = 3):
+    """The trace of the fastest of ``repeat`` sequential draws (trace=True: no stage overlaps another)."""
+    fb = Framebuffer(*size)
+    traces = []
+    for _ in range(repeat):
+        fb.clear()
+        traces.append(draw(fb, program, attributes, u, indices=faces, trace=True))
+    return min(traces, key=lambda t: sum(t.seconds.values()))
+
+
 def main() -> None:
     quick = "--quick" in sys.argv
     ctx = reference_context()
@@ -109,8 +119,9 @@ def main() -> None:
     print(f"\n{len(faces) // 3} triangles at {size[0]}x{size[1]}, normals shader:")
     print(f"  ours {ours * 1e3:8.1f} ms   llvmpipe {theirs * 1e3:8.1f} ms   ratio {ours / theirs:6.2f}x   "
           f"peak memory {peak / 2**20:.0f} MiB")
-    print("  where our time goes:")
+    trace = stage_profile(program, attributes, faces, u, size)
     total = sum(trace.seconds.values())
+    print(f"  where our time goes, every stage in turn on one thread (trace=True): {total * 1e3:.1f} ms")
     for stage, seconds in sorted(trace.seconds.items(), key=lambda kv: -kv[1]):
         print(f"    {stage:<18} {seconds * 1e3:8.1f} ms  {seconds / total:6.1%}")
     print(f"  {trace}")

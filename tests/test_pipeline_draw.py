@@ -5,6 +5,7 @@ import pytest
 
 from pipeline import camera
 from pipeline import transforms as tf
+import pipeline.draw
 from pipeline.draw import draw
 from pipeline.errors import PipelineError
 from pipeline.framebuffer import Framebuffer
@@ -196,6 +197,25 @@ def test_shader_set_renders_a_lit_sphere_like_llvmpipe():
         interpolated = [s for s in report.stages if s.stage.startswith("interpolated") or s.stage == "depth"]
         assert len(interpolated) == 1 + len(program.interpolation), (vert, frag)
         assert all(s.differing == 0 and s.max_error == 0 for s in interpolated), (vert, frag, str(report))
+
+
+@pytest.mark.parametrize("discard", [False, True], ids=["early-z", "discard"])
+def test_chunks_rasterised_ahead_in_a_thread_keep_primitive_order(monkeypatch, rng, discard):
+    """Many chunks, each next one rasterised in a worker thread: ties and blending still go in primitive order."""
+    monkeypatch.setattr(pipeline.draw, "CHUNK_FRAGMENTS", 300)
+    fs = COLOR_FS.replace("{ c", "{ if (v_col.g > 0.8) discard; c") if discard else COLOR_FS
+    program = Program(COLOR_VS, fs)
+    attributes = layers(rng, 24)
+    state = RenderState(depth_test="lequal", cull="none", blend=Blend())
+    fb = ours(program, attributes, state)                                 # trace=False: overlapped
+    sequential = Framebuffer(W, H)
+    sequential.clear((0.1, 0.2, 0.3, 0.4), 0.75)
+    trace = draw(sequential, program, attributes, state=state, trace=True)
+    assert len(trace.fragments) >= 10
+    assert np.array_equal(fb.color, sequential.color) and np.array_equal(fb.depth, sequential.depth)
+    ref = reference_draw((W, H), program, attributes, state=state, clear_color=(0.1, 0.2, 0.3, 0.4), clear_depth=0.75)
+    assert np.abs(fb.color.astype(int) - ref.color).max() <= 1
+    assert np.abs(fb.depth - ref.depth).max() <= 2.0 ** -22
 
 
 def test_nonfinite_positions_drop_the_primitive_and_the_trace_says_so():
