@@ -81,7 +81,7 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     """Run one draw call into ``fb`` and return what each stage produced.
 
     With ``trace=False`` each chunk's rasterisation and interpolation run in a
-    worker thread ahead of the per-fragment work (same image, about 1.2x
+    worker thread ahead of the per-fragment work (same image, 1.1-1.4x
     faster on two cores); ``trace=True`` runs every stage in turn on the
     calling thread, to step through in a debugger.
     """
