@@ -11,7 +11,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -22,7 +22,7 @@ from pipeline.framebuffer import Framebuffer
 from pipeline.program import Program
 from pipeline.stages import records as r
 from pipeline.stages.assembly import assemble
-from pipeline.stages.clip import clip_triangles
+from pipeline.stages.clip import clip_points, clip_triangles
 from pipeline.stages.cull import cull, signed_area
 from pipeline.stages.fetch import fetch
 from pipeline.stages.fragment import shade_fragments, writes_depth_or_discards
@@ -30,6 +30,7 @@ from pipeline.stages.interpolate import interpolate
 from pipeline.stages.ndc import perspective_divide
 from pipeline.stages.per_fragment import depth_test, pixel_layers, write_colors
 from pipeline.stages.raster import ONE, rasterize
+from pipeline.stages.setup import point_squares
 from pipeline.stages.vertex import shade_vertices
 from pipeline.stages.viewport import viewport_transform
 from pipeline.state import RenderState
@@ -52,10 +53,11 @@ class DrawTrace:
     vertices: r.Vertices | None = None
     shaded: r.ShadedVertices | None = None
     primitives: r.Primitives | None = None
-    clipped: r.ClipTriangles | None = None
-    ndc: r.NDCTriangles | None = None
-    window: r.WindowTriangles | None = None
-    culled: r.WindowTriangles | None = None
+    clipped: r.ClipPrimitives | None = None
+    ndc: r.NDCPrimitives | None = None
+    window: r.WindowPrimitives | None = None
+    rasterised: r.WindowPrimitives | None = None   # triangles after culling, or the squares of points
+
     coverage: list[r.Coverage] = field(default_factory=list)          # one per chunk
     fragments: list[r.Fragments] = field(default_factory=list)
     shaded_fragments: list[r.ShadedFragments] = field(default_factory=list)
@@ -102,41 +104,52 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
     if trace:
         out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
-    if primitives.mode != "triangles":
-        raise PipelineError(f"mode {mode!r}: rasterising {primitives.mode} is not implemented yet "
-                            "(GL's diamond-exit and point rules come later); triangle modes work")
+    if primitives.mode == "lines":
+        raise PipelineError(f"mode {mode!r}: rasterising lines is not implemented yet "
+                            "(GL's diamond-exit rule comes later); triangle modes and points work")
     return draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out)
 
 
 def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices, primitives: r.Primitives,
                     fs_uniforms: Mapping[str, Any], state: RenderState, trace: bool = False,
                     out: DrawTrace | None = None) -> DrawTrace:
-    """Stages 4 to 11 for triangles already assembled: clip, divide, viewport, cull, rasterise, shade, write.
+    """Stages 4 to 11 for primitives already assembled: clip, divide, viewport, cull or set up, rasterise,
+    shade, write.
 
     Separate from :func:`draw` so that a comparison can start here with another
     implementation's clip coordinates (``pipeline.reference.diff``, isolated mode).
     """
     out = out if out is not None else DrawTrace()
     interpolation = program.interpolation
-    shaded = r.ShadedVertices(shaded.pos_clip, {k: v for k, v in shaded.varyings.items() if k in interpolation},
-                              shaded.elements)
+    shaded = replace(shaded, varyings={k: v for k, v in shaded.varyings.items() if k in interpolation})
+    viewport = state.viewport or (0, 0, fb.width, fb.height)
+    points = primitives.mode == "points"
     with out.timed("clip"):
-        clipped = clip_triangles(shaded, primitives, interpolation)
+        clipped = (clip_points if points else clip_triangles)(shaded, primitives, interpolation)
     with out.timed("divide + viewport"):
         ndc = perspective_divide(clipped)
-        viewport = state.viewport or (0, 0, fb.width, fb.height)
         window = viewport_transform(ndc, viewport, state.depth_range)
-    with out.timed("cull"):
-        culled = cull(window, state.cull, state.front_face)
-    out.counts.update(dropped_nonfinite=len(clipped.dropped_nonfinite), clipped_triangles=len(clipped.primitive_id),
-                      culled=len(culled.culled), rasterised_triangles=len(culled.primitive_id))
-    if trace:
-        out.clipped, out.ndc, out.window, out.culled = clipped, ndc, window, culled
+    if points:
+        with out.timed("setup"):
+            size = clipped.point_size if state.program_point_size and clipped.point_size is not None \
+                else np.float32(state.point_size)
+            rasterised = point_squares(window, size)
+    else:
+        with out.timed("cull"):
+            rasterised = cull(window, state.cull, state.front_face)
     vx, vy, vw, vh = viewport
     bounds = (max(vx, 0), max(vy, 0), min(vx + vw, fb.width), min(vy + vh, fb.height))
+    if points and not state.program_point_size:
+        # A point is kept or dropped by its centre, and llvmpipe lets a wide one of
+        # glPointSize cover pixels outside the viewport (one of gl_PointSize it does not).
+        bounds = (0, 0, fb.width, fb.height)
+    out.counts.update(dropped_nonfinite=len(clipped.dropped_nonfinite), clipped_primitives=len(clipped.primitive_id),
+                      culled=len(rasterised.culled), rasterised_triangles=len(rasterised.primitive_id))
+    if trace:
+        out.clipped, out.ndc, out.window, out.rasterised = clipped, ndc, window, rasterised
     early_z = not writes_depth_or_discards(program.fragment)
     fragments_total = shaded_total = 0
-    for lo, coverage, fragments in _fragment_chunks(culled, bounds, interpolation, out, overlap=not trace):
+    for lo, coverage, fragments in _fragment_chunks(rasterised, bounds, interpolation, out, overlap=not trace):
         fragments_total += len(fragments.x)
         if early_z:
             with out.timed("depth test"):
@@ -158,7 +171,7 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
                 passed[kept] = depth_test(fb, fragments.x[kept], fragments.y[kept], shaded_frags.depth[kept], state)
             with out.timed("blend + write"):
                 write_colors(fb, fragments.x[passed], fragments.y[passed], shaded_frags.color[passed], state)
-        if trace:   # triangle indices of the whole culled record, not of this chunk
+        if trace:   # triangle indices of the whole rasterised record, not of this chunk
             out.coverage.append(r.Coverage(coverage.triangle + lo, coverage.x, coverage.y))
             out.fragments.append(fragments)
             out.shaded_fragments.append(shaded_frags)
@@ -167,7 +180,7 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     return out
 
 
-def _fragment_chunks(culled: r.WindowTriangles, bounds: tuple[int, int, int, int],
+def _fragment_chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
                      interpolation: Mapping[str, str], out: DrawTrace,
                      overlap: bool) -> Iterator[tuple[int, r.Coverage, r.Fragments]]:
     """Rasterise and interpolate the triangles chunk by chunk: (first triangle, coverage, fragments).
@@ -181,14 +194,14 @@ def _fragment_chunks(culled: r.WindowTriangles, bounds: tuple[int, int, int, int
     memory stays bounded.
     """
     def prepare(lo: int, hi: int) -> tuple[int, r.Coverage, r.Fragments]:
-        part = _take(culled, lo, hi)
+        part = _take(tris, lo, hi)
         with out.timed("rasterise"):
             coverage = rasterize(part, bounds)
         with out.timed("interpolate"):
             fragments = interpolate(coverage, part, interpolation)
         return lo, coverage, fragments
 
-    chunks = _chunks(culled)
+    chunks = _chunks(tris)
     if not overlap or len(chunks) < 2:
         yield from (prepare(lo, hi) for lo, hi in chunks)
         return
@@ -201,7 +214,7 @@ def _fragment_chunks(culled: r.WindowTriangles, bounds: tuple[int, int, int, int
         yield pending.result()
 
 
-def _chunks(tris: r.WindowTriangles) -> list[tuple[int, int]]:
+def _chunks(tris: r.WindowPrimitives) -> list[tuple[int, int]]:
     """Ranges of triangles that cover about CHUNK_FRAGMENTS pixels together.
 
     A triangle covers at most its area plus its bounding box's half-perimeter
@@ -219,12 +232,13 @@ def _chunks(tris: r.WindowTriangles) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
-def _take(tris: r.WindowTriangles, lo: int, hi: int) -> r.WindowTriangles:
+def _take(tris: r.WindowPrimitives, lo: int, hi: int) -> r.WindowPrimitives:
     s = slice(lo, hi)
-    return r.WindowTriangles(tris.pos_window[s], tris.inv_w[s], tris.front_facing[s],
+    return r.WindowPrimitives(tris.pos_window[s], tris.inv_w[s], tris.front_facing[s],
                              {k: v[s] for k, v in tris.varyings.items()},
                              {k: v[s] for k, v in tris.provoking.items()}, tris.primitive_id[s],
-                             pos_fixed=tris.pos_fixed[s])
+                             pos_fixed=tris.pos_fixed[s],
+                             point_coord=None if tris.point_coord is None else tris.point_coord[s])
 
 
 def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
@@ -233,4 +247,5 @@ def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
     def kept(a: np.ndarray) -> np.ndarray:
         return np.compress(keep, a, axis=0)
     return r.Fragments(kept(f.x), kept(f.y), kept(f.depth), kept(f.inv_w), kept(f.front_facing),
-                       kept(f.primitive_id), {k: kept(v) for k, v in f.varyings.items()})
+                       kept(f.primitive_id), {k: kept(v) for k, v in f.varyings.items()},
+                       None if f.point_coord is None else kept(f.point_coord))

@@ -11,6 +11,7 @@ CULL_MODES = ("none", "back", "front", "both")
 BLEND_FACTORS = ("zero", "one", "src_color", "one_minus_src_color", "dst_color", "one_minus_dst_color",
                  "src_alpha", "one_minus_src_alpha", "dst_alpha", "one_minus_dst_alpha")
 BLEND_EQUATIONS = ("add", "subtract", "reverse_subtract", "min", "max")
+MAX_POINT_SIZE = 255.0      # GL_POINT_SIZE_RANGE's top, as llvmpipe reports it
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,8 @@ class RenderState:
     ``depth_test=None`` turns the depth test off (and with it depth writes,
     as in GL); ``cull="none"`` draws both faces. ``viewport`` is
     (x, y, width, height) in pixels, the whole framebuffer when None.
+    ``point_size`` is glPointSize, in pixels; with ``program_point_size``
+    (GL_PROGRAM_POINT_SIZE) the vertex shader's gl_PointSize is used instead.
     """
 
     depth_test: str | None = "less"
@@ -50,6 +53,8 @@ class RenderState:
     color_mask: tuple[bool, bool, bool, bool] = (True, True, True, True)
     viewport: tuple[int, int, int, int] | None = None
     depth_range: tuple[float, float] = (0.0, 1.0)
+    point_size: float = 1.0
+    program_point_size: bool = False
 
     def __post_init__(self) -> None:
         if self.depth_test is not None and self.depth_test not in DEPTH_FUNCS:
@@ -60,5 +65,7 @@ class RenderState:
             raise InputError(f"front_face must be 'ccw' or 'cw', got {self.front_face!r}")
         if self.viewport is not None and (len(self.viewport) != 4 or self.viewport[2] < 0 or self.viewport[3] < 0):
             raise InputError(f"viewport must be (x, y, width, height) with width, height >= 0, got {self.viewport!r}")
+        if not (isinstance(self.point_size, (int, float)) and 0 < self.point_size <= MAX_POINT_SIZE):
+            raise InputError(f"point_size must be in (0, {MAX_POINT_SIZE:g}] pixels, got {self.point_size!r}")
         if len(self.color_mask) != 4:
             raise InputError(f"color_mask must have 4 booleans, got {self.color_mask!r}")

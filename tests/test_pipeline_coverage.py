@@ -35,7 +35,7 @@ def our_coverage(shaded: ShadedVertices, mode: str, state: RenderState) -> tuple
     counts = np.zeros((H, W), np.int64)
     for cov in trace.coverage:
         np.add.at(counts, (cov.y, cov.x), 1)
-        ids[cov.y, cov.x] = trace.culled.primitive_id[cov.triangle]
+        ids[cov.y, cov.x] = trace.rasterised.primitive_id[cov.triangle]
     return ids, counts
 
 

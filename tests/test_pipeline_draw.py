@@ -256,7 +256,7 @@ def test_bad_input_is_refused_clearly():
         Program("in vec4 pos;\nvoid main() { gl_Position = pos; }", COLOR_FS)
 
 
-def test_points_and_lines_say_they_are_not_rasterised_yet():
+def test_lines_say_they_are_not_rasterised_yet():
     program = Program(COLOR_VS, COLOR_FS)
     with pytest.raises(PipelineError, match=r"rasterising lines is not implemented yet"):
         draw(Framebuffer(8, 8), program, {"pos": np.zeros((2, 4), np.float32), "col": np.zeros((2, 4), np.float32)},

@@ -19,7 +19,7 @@ on the stage that makes it; end to end, ours start from our vertex shader.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -94,7 +94,7 @@ def _window(pos_clip: np.ndarray, viewport, depth_range) -> tuple[np.ndarray, np
     from pipeline.stages.ndc import perspective_divide
     from pipeline.stages.viewport import viewport_transform
 
-    clip = r.ClipTriangles(pos_clip[:, None, :], {}, np.arange(len(pos_clip)), {})
+    clip = r.ClipPrimitives(pos_clip[:, None, :], {}, np.arange(len(pos_clip)), {})
     ndc = perspective_divide(clip)
     win = viewport_transform(ndc, viewport, depth_range)
     return ndc.pos_ndc[:, 0], win.pos_window[:, 0]
@@ -132,8 +132,7 @@ def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mo
         body.append(f"    pipeline_out{i} = vec4({n}{', ' + pad if pad else ''});")
     source = "\n".join(["#version 330 core", *decl, *outs, "void main() {", *body, "}"])
     images, _ = _render(ctx, program.vertex.source.compiled_text, source, program.vertex, uniforms, attributes,
-                        indices, mode, RenderState(state.depth_test, state.depth_write, state.cull, state.front_face,
-                                                   None, viewport=state.viewport, depth_range=state.depth_range),
+                        indices, mode, replace(state, blend=None, color_mask=(True,) * 4),
                         size, [(4, "f4")] * len(inputs), True, ((0.0, 0.0, 0.0, 0.0), 1.0), 0, None)
     result = {}
     for (n, s), img in zip(inputs, images):
@@ -180,23 +179,22 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
 
     # Our pipeline from the clipper on, fed our own or (isolated) llvmpipe's vertex outputs.
     if isolated:
-        shaded = r.ShadedVertices(gl["gl_Position"].astype(np.float32),
-                                  {k: gl[k] for k in shaded.varyings if k in gl}, shaded.elements)
+        shaded = r.ShadedVertices(gl["gl_Position"].astype(np.float32),     # (point sizes stay ours)
+                                  {k: gl[k] for k in shaded.varyings if k in gl}, shaded.elements, shaded.point_size)
     primitives = assemble(shaded, mode)
     fb = Framebuffer(width, height)
     fb.clear(clear_color, clear_depth)
     trace = draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace=True)
 
     # Coverage: last primitive id and fragment count per pixel, depth test off.
-    cover_state = RenderState(depth_test=None, cull=state.cull, front_face=state.front_face,
-                              viewport=state.viewport, depth_range=state.depth_range)
+    cover_state = replace(state, depth_test=None, blend=None, color_mask=(True,) * 4)
     cover_fb = Framebuffer(width, height)
     cover = draw_primitives(cover_fb, program, shaded, primitives, fs_uniforms, cover_state, trace=True)
     ids = np.full((height, width), -1, np.int64)
     counts = np.zeros((height, width), np.int64)
     for cov in cover.coverage:
         np.add.at(counts, (cov.y, cov.x), 1)
-        ids[cov.y, cov.x] = cover.culled.primitive_id[cov.triangle]
+        ids[cov.y, cov.x] = cover.rasterised.primitive_id[cov.triangle]
     ref_cov = reference_coverage(size, program, attributes, uniforms, indices, mode, state)
     wrong = (ids != ref_cov.primitive) | (counts != ref_cov.count)
     ys, xs = np.nonzero(wrong)

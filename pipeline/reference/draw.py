@@ -40,7 +40,7 @@ void main() {
 
 @dataclass(frozen=True)
 class ReferenceImages:
-    """What llvmpipe drew: colour (H, W, 4) uint8, depth (H, W) float32, both row 0 at the bottom."""
+    """What llvmpipe drew: colour (H, W, 4) uint8 (or float32), depth (H, W) float32, both row 0 at the bottom."""
 
     color: np.ndarray
     depth: np.ndarray
@@ -68,6 +68,9 @@ def _apply_state(ctx: moderngl.Context, state: RenderState, fb_size: tuple[int, 
         b = state.blend
         ctx.blend_func = (_FACTORS[b.src_rgb], _FACTORS[b.dst_rgb], _FACTORS[b.src_alpha], _FACTORS[b.dst_alpha])
         ctx.blend_equation = (_EQUATIONS[b.equation_rgb], _EQUATIONS[b.equation_alpha])
+    if state.program_point_size:
+        flags |= moderngl.PROGRAM_POINT_SIZE
+    ctx.point_size = state.point_size
     ctx.enable_only(flags)
     ctx.viewport = state.viewport or (0, 0, *fb_size)
     set_depth_range(ctx, state.depth_range)
@@ -133,8 +136,13 @@ def reference_draw(size: tuple[int, int], program: Program, attributes: Mapping[
                    uniforms: Mapping[str, Any] | None = None, indices: np.ndarray | None = None,
                    mode: str = "triangles", state: RenderState | None = None,
                    clear_color=(0.0, 0.0, 0.0, 1.0), clear_depth: float = 1.0,
-                   first: int = 0, count: int | None = None, ctx: moderngl.Context | None = None) -> ReferenceImages:
-    """Colour and depth as llvmpipe renders the draw into an RGBA8 + float32 depth framebuffer."""
+                   first: int = 0, count: int | None = None, ctx: moderngl.Context | None = None,
+                   float_color: bool = False) -> ReferenceImages:
+    """Colour and depth as llvmpipe renders the draw into an RGBA8 + float32 depth framebuffer.
+
+    With ``float_color`` the colour target is RGBA32F instead, so that shader
+    outputs can be compared unrounded.
+    """
     ctx = ctx or reference_context()
     state = state or RenderState()
     uniforms = dict(uniforms or {})
@@ -143,7 +151,8 @@ def reference_draw(size: tuple[int, int], program: Program, attributes: Mapping[
         set_uniforms(prog, program.fragment, uniforms)
 
     (color,), depth = _render(ctx, program.vertex.source.compiled_text, program.fragment.source.compiled_text,
-                              program.vertex, uniforms, attributes, indices, mode, state, size, [(4, "f1")],
+                              program.vertex, uniforms, attributes, indices, mode, state, size,
+                              [(4, "f4" if float_color else "f1")],
                               True, (clear_color, clear_depth), first, count, fragment_uniforms)
     return ReferenceImages(color.copy(), depth.copy())
 
@@ -163,7 +172,8 @@ def reference_coverage(size: tuple[int, int], program: Program, attributes: Mapp
     ctx = ctx or reference_context()
     state = state or RenderState()
     counting = RenderState(depth_test=None, cull=state.cull, front_face=state.front_face,
-                           blend=Blend("one", "one", "one", "one"), viewport=state.viewport, depth_range=state.depth_range)
+                           blend=Blend("one", "one", "one", "one"), viewport=state.viewport, depth_range=state.depth_range,
+                           point_size=state.point_size, program_point_size=state.program_point_size)
     (ids, counts), _ = _render(ctx, program.vertex.source.compiled_text, COVERAGE_FRAGMENT, program.vertex,
                                dict(uniforms or {}), attributes, indices, mode, counting, size,
                                [(1, "u4"), (1, "f4")], True, ((0.0, 0.0, 0.0, 0.0), 1.0), first, count)

@@ -20,7 +20,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from pipeline.stages.records import ClipTriangles, Primitives, ShadedVertices
+from pipeline.stages.records import ClipPrimitives, Primitives, ShadedVertices
 
 # (sign, axis): dp = w + sign * pos[axis]; in Mesa's order x <= w, x >= -w, y <= w, y >= -w, z >= -w, z <= w.
 PLANES = ((-1, 0), (1, 0), (-1, 1), (1, 1), (1, 2), (-1, 2))
@@ -34,7 +34,7 @@ def _distance(pos: np.ndarray, plane: tuple[int, int]) -> np.ndarray:
     return (coord + pos[..., 3]).astype(F32, copy=False)
 
 
-def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str]) -> ClipTriangles:
+def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str]) -> ClipPrimitives:
     """The triangles of ``primitives`` clipped to the view volume; non-finite ones are dropped.
 
     ``interpolation`` maps each varying to its qualifier ("smooth", "flat" or
@@ -67,7 +67,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     inside = ~rejected & ~crossing
 
     if not crossing.any() and not rejected.any():            # nothing to clip: keep the arrays as they are
-        return ClipTriangles(pos.astype(F32, copy=False), smooth, prim, provoking, dropped)
+        return ClipPrimitives(pos.astype(F32, copy=False), smooth, prim, provoking, dropped)
     out_pos = [pos[inside]]
     out_var = {k: [a[inside]] for k, a in smooth.items()}
     out_prov = {k: [a[inside]] for k, a in provoking.items()}
@@ -85,7 +85,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
             out_prov[k].append(a[crossing][owner])
         out_prim.append(c_prim)
     order = np.argsort(np.concatenate(out_prim), kind="stable")      # back into draw order
-    return ClipTriangles(
+    return ClipPrimitives(
         np.concatenate(out_pos)[order].astype(F32, copy=False),
         {k: np.concatenate(parts)[order] for k, parts in out_var.items()},
         np.concatenate(out_prim)[order],
@@ -188,3 +188,30 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
 
 def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
     return mask.reshape(mask.shape + (1,) * (like.ndim - 1))
+
+
+def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str]) -> ClipPrimitives:
+    """The points of ``primitives`` whose vertex lies in the view volume; non-finite ones are dropped.
+
+    A point is kept or discarded whole, by its centre (GL 4.6, 13.7.1), as
+    llvmpipe does; a wide point near the border still covers pixels outside
+    the viewport (the rasteriser bounds it by the framebuffer). A vertex with
+    w <= 0 is outside at least one plane (or, at the origin, dropped as such).
+    """
+    flat = {k for k, v in interpolation.items() if v == "flat"}
+    v = primitives.vertices[:, 0]
+    pos = np.take(shaded.pos_clip, v, axis=0)
+    finite = np.all(np.isfinite(pos), axis=1)
+    for k, a in shaded.varyings.items():
+        if k not in flat:
+            finite &= np.all(np.isfinite(np.take(a, v, axis=0).reshape(len(v), -1)), axis=1)
+    inside = finite & (pos[:, 3] > 0)
+    for plane in PLANES:
+        inside &= _distance(pos, plane) >= 0
+    keep = np.take(v, np.nonzero(inside)[0])
+    sizes = None if shaded.point_size is None else np.take(shaded.point_size, keep)
+    return ClipPrimitives(np.take(shaded.pos_clip, keep, axis=0)[:, None].astype(F32, copy=False),
+                          {k: np.take(a, keep, axis=0)[:, None] for k, a in shaded.varyings.items() if k not in flat},
+                          primitives.primitive_id[inside],
+                          {k: np.take(a, keep, axis=0) for k, a in shaded.varyings.items() if k in flat},
+                          primitives.primitive_id[~finite], point_size=sizes)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.stages.raster import snap
-from pipeline.stages.records import WindowTriangles
+from pipeline.stages.records import WindowPrimitives
 
 
 def signed_area(fixed: np.ndarray) -> np.ndarray:
@@ -14,7 +14,7 @@ def signed_area(fixed: np.ndarray) -> np.ndarray:
     return (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
 
 
-def cull(tris: WindowTriangles, mode: str, front_face: str) -> WindowTriangles:
+def cull(tris: WindowPrimitives, mode: str, front_face: str) -> WindowPrimitives:
     """Keep the triangles that face the camera as ``mode`` asks, and mark each front or back facing.
 
     Facing comes from the winding in window coordinates (y up): counter-clockwise
@@ -35,7 +35,7 @@ def cull(tris: WindowTriangles, mode: str, front_face: str) -> WindowTriangles:
     culled = tris.primitive_id[~keep]
     def kept(a: np.ndarray) -> np.ndarray:
         return np.compress(keep, a, axis=0)              # as a[keep], several times faster for 2-d rows
-    return WindowTriangles(kept(tris.pos_window), kept(tris.inv_w), kept(front),
+    return WindowPrimitives(kept(tris.pos_window), kept(tris.inv_w), kept(front),
                            {k: kept(a) for k, a in tris.varyings.items()},
                            {k: kept(a) for k, a in tris.provoking.items()},
                            kept(tris.primitive_id), np.concatenate([tris.culled, culled]), kept(fixed))

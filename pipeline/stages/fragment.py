@@ -21,6 +21,9 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
     inputs = {name: fragments.varyings[name] for name, slot in shader.interface.inputs.items() if not slot.builtin}
     builtins = {name: getattr(fragments, field) for name, field in _BUILTINS.items()
                 if name in shader.interface.inputs}
+    if "gl_PointCoord" in shader.interface.inputs:      # undefined in GL for lines and triangles: 0 here
+        builtins["gl_PointCoord"] = (fragments.point_coord if fragments.point_coord is not None
+                                     else np.zeros((n, 2), np.float32))
     if "gl_PrimitiveID" in builtins:
         builtins["gl_PrimitiveID"] = builtins["gl_PrimitiveID"].astype(np.int32)
     out = shader.run(inputs, uniforms, builtins=builtins, count=n)

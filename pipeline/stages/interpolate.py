@@ -24,12 +24,12 @@ import numpy as np
 
 from pipeline.float32 import fma
 from pipeline.stages.raster import snap
-from pipeline.stages.records import Coverage, Fragments, WindowTriangles
+from pipeline.stages.records import Coverage, Fragments, WindowPrimitives
 
 F32 = np.float32
 
 
-def counter_clockwise(tris: WindowTriangles) -> np.ndarray:
+def counter_clockwise(tris: WindowPrimitives) -> np.ndarray:
     """(T,) bool: wound counter-clockwise (y up) on the rasteriser's grid; llvmpipe sets these up as (v1, v0, v2)."""
     fixed = tris.pos_fixed
     if fixed is None:
@@ -59,7 +59,7 @@ def planes(x: np.ndarray, y: np.ndarray, values: np.ndarray) -> np.ndarray:
     return coef
 
 
-def interpolate(coverage: Coverage, tris: WindowTriangles, interpolation: dict[str, str]) -> Fragments:
+def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: dict[str, str]) -> Fragments:
     """Fragments of ``coverage`` with every varying interpolated as its qualifier says."""
     t = coverage.triangle
     n_tri = len(tris.primitive_id)
@@ -100,4 +100,11 @@ def interpolate(coverage: Coverage, tris: WindowTriangles, interpolation: dict[s
         varyings[name] = v.astype(per_vertex.dtype, copy=False)
     for name, provoking in tris.provoking.items():
         varyings[name] = provoking[t]
-    return Fragments(coverage.x, coverage.y, depth, oow, tris.front_facing[t], tris.primitive_id[t], varyings)
+    point_coord = None
+    if tris.point_coord is not None:
+        coef = np.take(tris.point_coord, t, axis=0)                                          # (F, 2, 3)
+        plane = fma(coef[..., 2], py[:, None], fma(coef[..., 1], px[:, None], coef[..., 0]))
+        with np.errstate(invalid="ignore", over="ignore"):
+            point_coord = plane * w[:, None]
+    return Fragments(coverage.x, coverage.y, depth, oow, tris.front_facing[t], tris.primitive_id[t], varyings,
+                     point_coord)

@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.stages.records import ClipTriangles, NDCTriangles
+from pipeline.stages.records import ClipPrimitives, NDCPrimitives
 
 F32 = np.float32
 
 
-def perspective_divide(tris: ClipTriangles) -> NDCTriangles:
+def perspective_divide(tris: ClipPrimitives) -> NDCPrimitives:
     """NDC = xyz * (1 / w), in float32 as llvmpipe computes it (a reciprocal, then a product).
 
     Clipping has removed every vertex with w <= 0, so the divide is safe.
@@ -19,4 +19,4 @@ def perspective_divide(tris: ClipTriangles) -> NDCTriangles:
     ndc = np.empty(clip.shape[:-1] + (3,), F32)
     for axis in range(3):              # one axis at a time: long loops for NumPy
         np.multiply(clip[..., axis], inv_w, out=ndc[..., axis])
-    return NDCTriangles(ndc, inv_w, tris)
+    return NDCPrimitives(ndc, inv_w, tris)

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.stages.records import Coverage, WindowTriangles
+from pipeline.stages.records import Coverage, WindowPrimitives
 
 SUBPIXEL_BITS = 8
 ONE = 1 << SUBPIXEL_BITS
@@ -37,7 +37,7 @@ def snap(coord: np.ndarray) -> np.ndarray:
     return np.rint(grid, out=grid).astype(np.int64)
 
 
-def rasterize(tris: WindowTriangles, bounds: tuple[int, int, int, int]) -> Coverage:
+def rasterize(tris: WindowPrimitives, bounds: tuple[int, int, int, int]) -> Coverage:
     """Covered pixels of every triangle inside ``bounds`` = (x0, y0, x1, y1), half-open, in draw order."""
     x0b, y0b, x1b, y1b = bounds
     empty = Coverage(np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0, np.int32))

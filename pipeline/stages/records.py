@@ -30,6 +30,7 @@ class ShadedVertices:
     pos_clip: np.ndarray                # (N, 4) float32
     varyings: Varyings                  # name -> (N, ...)
     elements: np.ndarray                # (M,) as in Vertices
+    point_size: np.ndarray | None = None  # (N,) float32 gl_PointSize, where the shader writes it
 
 
 @dataclass(frozen=True)
@@ -42,45 +43,55 @@ class Primitives:
 
 
 @dataclass(frozen=True)
-class ClipTriangles:
-    """Triangles in homogeneous clip space, after clipping against the view volume."""
+class ClipPrimitives:
+    """Primitives in homogeneous clip space, after clipping against the view volume.
 
-    pos_clip: np.ndarray                # (T, 3, 4) float32
-    varyings: Varyings                  # name -> (T, 3, ...)
+    ``k`` vertices each: 3 for triangles, 2 for lines, 1 for points.
+    """
+
+    pos_clip: np.ndarray                # (T, k, 4) float32
+    varyings: Varyings                  # name -> (T, k, ...)
     primitive_id: np.ndarray            # (T,) the primitive each came from
     provoking: Varyings                 # name -> (T, ...) flat varyings: the provoking (last) vertex's value
     dropped_nonfinite: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # primitive ids
-    clipper_made: np.ndarray | None = None  # (T, 3) bool: vertex made by the clipper (None: no such vertex)
+    clipper_made: np.ndarray | None = None  # (T, k) bool: vertex made by the clipper (None: no such vertex)
+    point_size: np.ndarray | None = None  # (T,) points only: gl_PointSize, where the shader writes it
 
 
 @dataclass(frozen=True)
-class NDCTriangles:
+class NDCPrimitives:
     """After the perspective divide: normalised device coordinates and 1/w."""
 
-    pos_ndc: np.ndarray                 # (T, 3, 3) float32, in [-1, 1] inside the view volume
-    inv_w: np.ndarray                   # (T, 3) float32, 1 / w_clip
-    source: ClipTriangles
+    pos_ndc: np.ndarray                 # (T, k, 3) float32, in [-1, 1] inside the view volume
+    inv_w: np.ndarray                   # (T, k) float32, 1 / w_clip
+    source: ClipPrimitives
 
 
 @dataclass(frozen=True)
-class WindowTriangles:
-    """After the viewport transform (and culling): window coordinates, facing, area."""
+class WindowPrimitives:
+    """After the viewport transform: window coordinates and facing, k vertices per primitive.
 
-    pos_window: np.ndarray              # (T, 3, 3) float32: x, y in pixels (y up), z in the depth range
-    inv_w: np.ndarray                   # (T, 3) float32
+    What the rasteriser takes is triangles (k = 3): after culling for
+    triangles, and the two triangles covering each point's square or each
+    line's parallelogram for those (``pipeline.stages.setup``).
+    """
+
+    pos_window: np.ndarray              # (T, k, 3) float32: x, y in pixels (y up), z in the depth range
+    inv_w: np.ndarray                   # (T, k) float32
     front_facing: np.ndarray            # (T,) bool
-    varyings: Varyings                  # name -> (T, 3, ...)
+    varyings: Varyings                  # name -> (T, k, ...)
     provoking: Varyings                 # name -> (T, ...)
     primitive_id: np.ndarray            # (T,)
     culled: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))   # primitive ids culled here
-    pos_fixed: np.ndarray | None = None  # (T, 3, 2) int64 x, y on the rasteriser's 1/256 grid (set by cull)
+    pos_fixed: np.ndarray | None = None  # (T, 3, 2) int64 x, y on the rasteriser's 1/256 grid (set by cull or setup)
+    point_coord: np.ndarray | None = None  # (T, 2, 3) float32 planes (a0, dadx, dady) of gl_PointCoord, times 1/w
 
 
 @dataclass(frozen=True)
 class Coverage:
     """After rasterisation: one entry per covered pixel centre, grouped by triangle in draw order."""
 
-    triangle: np.ndarray                # (F,) row of the WindowTriangles rasterised
+    triangle: np.ndarray                # (F,) row of the WindowPrimitives rasterised
     x: np.ndarray                       # (F,) int32 pixel column
     y: np.ndarray                       # (F,) int32 pixel row (0 at the bottom)
 
@@ -96,6 +107,7 @@ class Fragments:
     front_facing: np.ndarray            # (F,) bool
     primitive_id: np.ndarray            # (F,)
     varyings: Varyings                  # name -> (F, ...)
+    point_coord: np.ndarray | None = None  # (F, 2) float32 gl_PointCoord, points only
 
     @property
     def frag_coord(self) -> np.ndarray:

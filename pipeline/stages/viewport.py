@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.float32 import fma
-from pipeline.stages.records import NDCTriangles, WindowTriangles
+from pipeline.stages.records import NDCPrimitives, WindowPrimitives
 
 F32 = np.float32
 
 
-def viewport_transform(tris: NDCTriangles, viewport: tuple[int, int, int, int],
-                       depth_range: tuple[float, float]) -> WindowTriangles:
+def viewport_transform(tris: NDCPrimitives, viewport: tuple[int, int, int, int],
+                       depth_range: tuple[float, float]) -> WindowPrimitives:
     """window = ndc * scale + translate per axis, in float32, with y up and z in the depth range.
 
     scale = (w/2, h/2, (f-n)/2) and translate = (x + w/2, y + h/2, (f+n)/2); the
@@ -32,5 +32,5 @@ def viewport_transform(tris: NDCTriangles, viewport: tuple[int, int, int, int],
     if made is not None and made.any():
         pos[made] = ndc[made] * scale + translate
     src = tris.source
-    return WindowTriangles(pos, tris.inv_w, np.ones(len(pos), dtype=bool), src.varyings, src.provoking,
+    return WindowPrimitives(pos, tris.inv_w, np.ones(len(pos), dtype=bool), src.varyings, src.provoking,
                            src.primitive_id)
