@@ -17,12 +17,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError, PipelineError
+from pipeline.errors import InputError
 from pipeline.framebuffer import Framebuffer
 from pipeline.program import Program
 from pipeline.stages import records as r
 from pipeline.stages.assembly import assemble
-from pipeline.stages.clip import clip_points, clip_triangles
+from pipeline.stages.clip import clip_lines, clip_points, clip_triangles
 from pipeline.stages.cull import cull, signed_area
 from pipeline.stages.fetch import fetch
 from pipeline.stages.fragment import shade_fragments, writes_depth_or_discards
@@ -30,7 +30,7 @@ from pipeline.stages.interpolate import interpolate
 from pipeline.stages.ndc import perspective_divide
 from pipeline.stages.per_fragment import depth_test, pixel_layers, write_colors
 from pipeline.stages.raster import ONE, rasterize
-from pipeline.stages.setup import point_squares
+from pipeline.stages.setup import line_parallelograms, point_squares
 from pipeline.stages.vertex import shade_vertices
 from pipeline.stages.viewport import viewport_transform
 from pipeline.state import RenderState
@@ -56,7 +56,7 @@ class DrawTrace:
     clipped: r.ClipPrimitives | None = None
     ndc: r.NDCPrimitives | None = None
     window: r.WindowPrimitives | None = None
-    rasterised: r.WindowPrimitives | None = None   # triangles after culling, or the squares of points
+    rasterised: r.WindowPrimitives | None = None   # triangles after culling, or those covering points and lines
 
     coverage: list[r.Coverage] = field(default_factory=list)          # one per chunk
     fragments: list[r.Fragments] = field(default_factory=list)
@@ -104,9 +104,6 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
     if trace:
         out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
-    if primitives.mode == "lines":
-        raise PipelineError(f"mode {mode!r}: rasterising lines is not implemented yet "
-                            "(GL's diamond-exit rule comes later); triangle modes and points work")
     return draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out)
 
 
@@ -124,8 +121,9 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     shaded = replace(shaded, varyings={k: v for k, v in shaded.varyings.items() if k in interpolation})
     viewport = state.viewport or (0, 0, fb.width, fb.height)
     points = primitives.mode == "points"
+    clipper = {"points": clip_points, "lines": clip_lines, "triangles": clip_triangles}[primitives.mode]
     with out.timed("clip"):
-        clipped = (clip_points if points else clip_triangles)(shaded, primitives, interpolation)
+        clipped = clipper(shaded, primitives, interpolation)
     with out.timed("divide + viewport"):
         ndc = perspective_divide(clipped)
         window = viewport_transform(ndc, viewport, state.depth_range)
@@ -134,6 +132,9 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
             size = clipped.point_size if state.program_point_size and clipped.point_size is not None \
                 else np.float32(state.point_size)
             rasterised = point_squares(window, size)
+    elif primitives.mode == "lines":
+        with out.timed("setup"):
+            rasterised = line_parallelograms(window, state.line_width, interpolation)
     else:
         with out.timed("cull"):
             rasterised = cull(window, state.cull, state.front_face)
@@ -238,7 +239,8 @@ def _take(tris: r.WindowPrimitives, lo: int, hi: int) -> r.WindowPrimitives:
                              {k: v[s] for k, v in tris.varyings.items()},
                              {k: v[s] for k, v in tris.provoking.items()}, tris.primitive_id[s],
                              pos_fixed=tris.pos_fixed[s],
-                             point_coord=None if tris.point_coord is None else tris.point_coord[s])
+                             point_coord=None if tris.point_coord is None else tris.point_coord[s],
+                             planes=None if tris.planes is None else tris.planes[..., s])
 
 
 def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:

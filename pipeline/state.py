@@ -12,6 +12,7 @@ BLEND_FACTORS = ("zero", "one", "src_color", "one_minus_src_color", "dst_color",
                  "src_alpha", "one_minus_src_alpha", "dst_alpha", "one_minus_dst_alpha")
 BLEND_EQUATIONS = ("add", "subtract", "reverse_subtract", "min", "max")
 MAX_POINT_SIZE = 255.0      # GL_POINT_SIZE_RANGE's top, as llvmpipe reports it
+MAX_LINE_WIDTH = 255.0      # GL_ALIASED_LINE_WIDTH_RANGE's top
 
 
 @dataclass(frozen=True)
@@ -43,6 +44,7 @@ class RenderState:
     (x, y, width, height) in pixels, the whole framebuffer when None.
     ``point_size`` is glPointSize, in pixels; with ``program_point_size``
     (GL_PROGRAM_POINT_SIZE) the vertex shader's gl_PointSize is used instead.
+    ``line_width`` is glLineWidth, rounded to whole pixels as for aliased lines.
     """
 
     depth_test: str | None = "less"
@@ -55,6 +57,7 @@ class RenderState:
     depth_range: tuple[float, float] = (0.0, 1.0)
     point_size: float = 1.0
     program_point_size: bool = False
+    line_width: float = 1.0
 
     def __post_init__(self) -> None:
         if self.depth_test is not None and self.depth_test not in DEPTH_FUNCS:
@@ -67,5 +70,7 @@ class RenderState:
             raise InputError(f"viewport must be (x, y, width, height) with width, height >= 0, got {self.viewport!r}")
         if not (isinstance(self.point_size, (int, float)) and 0 < self.point_size <= MAX_POINT_SIZE):
             raise InputError(f"point_size must be in (0, {MAX_POINT_SIZE:g}] pixels, got {self.point_size!r}")
+        if not (isinstance(self.line_width, (int, float)) and 0 < self.line_width <= MAX_LINE_WIDTH):
+            raise InputError(f"line_width must be in (0, {MAX_LINE_WIDTH:g}] pixels, got {self.line_width!r}")
         if len(self.color_mask) != 4:
             raise InputError(f"color_mask must have 4 booleans, got {self.color_mask!r}")

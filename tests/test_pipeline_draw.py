@@ -7,7 +7,6 @@ from pipeline import camera
 from pipeline import transforms as tf
 import pipeline.draw
 from pipeline.draw import draw
-from pipeline.errors import PipelineError
 from pipeline.framebuffer import Framebuffer
 from pipeline.program import LinkError, Program
 from pipeline.reference.diff import diff_draw
@@ -254,13 +253,6 @@ def test_bad_input_is_refused_clearly():
         Blend("src_alpha_saturate")
     with pytest.raises(LinkError, match=r"input 'v_col' \(vec4\) is not written"):
         Program("in vec4 pos;\nvoid main() { gl_Position = pos; }", COLOR_FS)
-
-
-def test_lines_say_they_are_not_rasterised_yet():
-    program = Program(COLOR_VS, COLOR_FS)
-    with pytest.raises(PipelineError, match=r"rasterising lines is not implemented yet"):
-        draw(Framebuffer(8, 8), program, {"pos": np.zeros((2, 4), np.float32), "col": np.zeros((2, 4), np.float32)},
-             mode="lines")
 
 
 def test_trace_keeps_every_stage_record(rng):

@@ -71,6 +71,7 @@ def _apply_state(ctx: moderngl.Context, state: RenderState, fb_size: tuple[int, 
     if state.program_point_size:
         flags |= moderngl.PROGRAM_POINT_SIZE
     ctx.point_size = state.point_size
+    ctx.line_width = state.line_width
     ctx.enable_only(flags)
     ctx.viewport = state.viewport or (0, 0, *fb_size)
     set_depth_range(ctx, state.depth_range)
@@ -173,7 +174,8 @@ def reference_coverage(size: tuple[int, int], program: Program, attributes: Mapp
     state = state or RenderState()
     counting = RenderState(depth_test=None, cull=state.cull, front_face=state.front_face,
                            blend=Blend("one", "one", "one", "one"), viewport=state.viewport, depth_range=state.depth_range,
-                           point_size=state.point_size, program_point_size=state.program_point_size)
+                           point_size=state.point_size, program_point_size=state.program_point_size,
+                           line_width=state.line_width)
     (ids, counts), _ = _render(ctx, program.vertex.source.compiled_text, COVERAGE_FRAGMENT, program.vertex,
                                dict(uniforms or {}), attributes, indices, mode, counting, size,
                                [(1, "u4"), (1, "f4")], True, ((0.0, 0.0, 0.0, 0.0), 1.0), first, count)

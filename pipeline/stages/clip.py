@@ -215,3 +215,57 @@ def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: M
                           primitives.primitive_id[inside],
                           {k: np.take(a, keep, axis=0) for k, a in shaded.varyings.items() if k in flat},
                           primitives.primitive_id[~finite], point_size=sizes)
+
+
+def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str]) -> ClipPrimitives:
+    """The lines of ``primitives`` cut to the view volume (Mesa's do_clip_line); non-finite ones are dropped.
+
+    Each plane an end lies outside moves that end in along the line, by the
+    largest fraction any plane asks for (t0 for the first end, t1 for the
+    second); a line with t0 + t1 >= 1 is outside and dropped. A moved end is
+    ``end + t (other - end)`` in float32, its varyings with the same t
+    (noperspective ones with the t of its place on the screen).
+    """
+    flat = {k for k, v in interpolation.items() if v == "flat"}
+    linear = {k for k, v in interpolation.items() if v == "noperspective"}
+    v = primitives.vertices
+    finite = np.all(np.isfinite(shaded.pos_clip), axis=1)
+    for k, a in shaded.varyings.items():
+        if k not in flat:
+            finite &= np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
+    finite = np.take(finite, v).all(axis=1)
+    dropped = primitives.primitive_id[~finite]
+    v, prim = v[finite], primitives.primitive_id[finite]
+    pos = np.take(shaded.pos_clip, v, axis=0).astype(F32, copy=False)         # (L, 2, 4)
+    smooth = {k: np.take(a, v, axis=0) for k, a in shaded.varyings.items() if k not in flat}
+    provoking = {k: np.take(a, v[:, 1], axis=0) for k, a in shaded.varyings.items() if k in flat}
+    t = np.zeros((len(v), 2), F32)                          # how far each end moves towards the other
+    keep = np.ones(len(v), bool)
+    outside = np.zeros((len(v), 2), bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for plane in PLANES:                                # Mesa's plane order, t0 + t1 checked after each
+            dp = _distance(pos, plane)                      # (L, 2)
+            out = dp < 0
+            outside |= out
+            keep &= ~(out.any(axis=1) & ~np.isfinite(dp).all(axis=1))      # as Mesa: an infinite distance drops it
+            for end in (0, 1):
+                other = 1 - end
+                step = (dp[:, end] / (dp[:, end] - dp[:, other])).astype(F32, copy=False)
+                t[:, end] = np.where(out[:, end], np.maximum(t[:, end], step), t[:, end])
+            keep &= (t[:, 0] + t[:, 1] < 1) | ~outside.any(axis=1)
+    keep &= ~np.isnan(t).any(axis=1)
+    pos, t, outside, prim = pos[keep], t[keep], outside[keep], prim[keep]
+    smooth = {k: a[keep] for k, a in smooth.items()}
+    provoking = {k: a[keep] for k, a in provoking.items()}
+    new_pos = pos.copy()
+    new_var = {k: a.copy() for k, a in smooth.items()}
+    for end in (0, 1):
+        moved = outside[:, end]
+        if not moved.any():
+            continue
+        te, start, towards = t[moved, end], pos[moved, end], pos[moved, 1 - end]
+        new_pos[moved, end] = _lerp(te, start, towards)
+        t_screen = _screen_t(te, start, towards, new_pos[moved, end]) if linear & set(smooth) else te
+        for k, a in smooth.items():
+            new_var[k][moved, end] = _lerp(t_screen if k in linear else te, a[moved, end], a[moved, 1 - end])
+    return ClipPrimitives(new_pos, new_var, prim, provoking, dropped, outside)

@@ -22,11 +22,25 @@ from __future__ import annotations
 
 import numpy as np
 
+from collections.abc import Mapping
+from typing import NamedTuple
+
 from pipeline.float32 import fma
 from pipeline.stages.raster import snap
 from pipeline.stages.records import Coverage, Fragments, WindowPrimitives
 
 F32 = np.float32
+
+
+class Column(NamedTuple):
+    """Where one varying sits in the value table, and how it comes back out."""
+
+    name: str
+    start: int
+    width: int
+    perspective: bool
+    shape: tuple[int, ...]
+    dtype: np.dtype
 
 
 def counter_clockwise(tris: WindowPrimitives) -> np.ndarray:
@@ -59,30 +73,45 @@ def planes(x: np.ndarray, y: np.ndarray, values: np.ndarray) -> np.ndarray:
     return coef
 
 
-def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: dict[str, str]) -> Fragments:
-    """Fragments of ``coverage`` with every varying interpolated as its qualifier says."""
-    t = coverage.triangle
-    n_tri = len(tris.primitive_id)
-    # One value table, component-major (3 vertices, P columns, T triangles), so that
-    # NumPy's inner loops run along triangles and fragments: z, 1/w, then each
-    # varying's components (times 1/w where perspective-correct).
+def vertex_values(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> tuple[np.ndarray, list[Column]]:
+    """Every value to interpolate, as one table (k vertices, P columns, T primitives) in float32.
+
+    Component-major, so that NumPy's inner loops run along primitives and
+    fragments: z, 1/w, then each varying's components (times 1/w where
+    perspective-correct). The layout says where each varying's columns are.
+    """
+    n, k = tris.inv_w.shape
     inv_w = tris.inv_w.T.astype(F32)
     columns = [tris.pos_window[:, :, 2].T[:, None], inv_w[:, None]]
     layout = []
     offset = 2
     for name, per_vertex in tris.varyings.items():
-        flat = per_vertex.reshape(n_tri, 3, -1).astype(F32, copy=False).transpose(1, 2, 0)
+        flat = per_vertex.reshape(n, k, -1).astype(F32, copy=False).transpose(1, 2, 0)
         perspective = interpolation.get(name, "smooth") != "noperspective"
         columns.append(flat * inv_w[:, None] if perspective else flat)
-        layout.append((name, offset, flat.shape[1], perspective, per_vertex))
+        layout.append(Column(name, offset, flat.shape[1], perspective, per_vertex.shape[2:], per_vertex.dtype))
         offset += flat.shape[1]
-    table = np.concatenate(columns, axis=1)
+    return np.concatenate(columns, axis=1), layout
+
+
+def triangle_planes(tris: WindowPrimitives, table: np.ndarray) -> np.ndarray:
+    """(3, P, T) planes of the per-vertex ``table`` over each triangle, set up in llvmpipe's vertex order."""
     x, y = tris.pos_window[:, :, 0].T, tris.pos_window[:, :, 1].T
     ccw = counter_clockwise(tris)
     x = np.stack([np.where(ccw, x[1], x[0]), np.where(ccw, x[0], x[1]), x[2]])
     y = np.stack([np.where(ccw, y[1], y[0]), np.where(ccw, y[0], y[1]), y[2]])
     table = np.stack([np.where(ccw, table[1], table[0]), np.where(ccw, table[0], table[1]), table[2]])
-    coef = np.take(planes(x, y, table), t, axis=2)                                               # (3, P, F)
+    return planes(x, y, table)
+
+
+def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mapping[str, str]) -> Fragments:
+    """Fragments of ``coverage`` with every varying interpolated as its qualifier says.
+
+    The planes are the triangles' own, or those a line's setup gave (``tris.planes``).
+    """
+    t = coverage.triangle
+    table, layout = vertex_values(tris, interpolation)
+    coef = np.take(tris.planes if tris.planes is not None else triangle_planes(tris, table), t, axis=2)  # (3, P, F)
     px = coverage.x.astype(np.float64)
     py = coverage.y.astype(np.float64)
     values = fma(coef[2], py, fma(coef[1], px, coef[0]))                                         # (P, F)
@@ -91,13 +120,12 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: dict[
     with np.errstate(divide="ignore"):
         w = F32(1) / oow
     varyings = {}
-    for name, start, width, perspective, per_vertex in layout:
-        v = values[start:start + width]
-        if perspective:
+    for c in layout:
+        v = values[c.start:c.start + c.width]
+        if c.perspective:
             with np.errstate(invalid="ignore", over="ignore"):
                 v = v * w
-        v = np.ascontiguousarray(v.T).reshape((len(t),) + per_vertex.shape[2:])
-        varyings[name] = v.astype(per_vertex.dtype, copy=False)
+        varyings[c.name] = np.ascontiguousarray(v.T).reshape((len(t),) + c.shape).astype(c.dtype, copy=False)
     for name, provoking in tris.provoking.items():
         varyings[name] = provoking[t]
     point_coord = None

@@ -37,6 +37,18 @@ def snap(coord: np.ndarray) -> np.ndarray:
     return np.rint(grid, out=grid).astype(np.int64)
 
 
+def subpixel_snap(value: np.ndarray) -> np.ndarray:
+    """``value`` (pixels, float32) to the 1/256 grid as llvmpipe's C setup of points and lines does it.
+
+    util_iround on x86-64: (int)(f + 0.5f) for f >= 0, else (int)(f - 0.5f),
+    in float32, so halves round away from zero (triangles, set up with SSE,
+    round them to even: :func:`snap`).
+    """
+    f = value.astype(F32, copy=False) * F32(ONE)
+    with np.errstate(invalid="ignore"):
+        return np.trunc(np.where(f >= 0, f + F32(0.5), f - F32(0.5))).astype(np.int64)
+
+
 def rasterize(tris: WindowPrimitives, bounds: tuple[int, int, int, int]) -> Coverage:
     """Covered pixels of every triangle inside ``bounds`` = (x0, y0, x1, y1), half-open, in draw order."""
     x0b, y0b, x1b, y1b = bounds
