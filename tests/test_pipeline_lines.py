@@ -88,3 +88,13 @@ def test_line_width_is_checked():
     for bad in (0, -2, 300, float("nan")):
         with pytest.raises(InputError, match=r"line_width must be in \(0, 255\] pixels, got"):
             RenderState(line_width=bad)
+
+
+def test_non_finite_lines_are_dropped_and_the_trace_says_so():
+    program = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }", "out vec4 c;\nvoid main() { c = vec4(1.0); }")
+    pos = np.array([[-0.5, 0, 0, 1], [0.5, 0, 0, 1], [np.inf, 0, 0, 1], [0, 0.5, 0, 1], [0, 0, 0, 1], [0, 0, 0, 1],
+                    [-0.5, -0.5, 0, 1], [0.5, np.nan, 0, 1]], np.float32)
+    t = draw(Framebuffer(32, 32), program, {"pos": pos}, mode="lines", state=RenderState(depth_test=None), trace=True)
+    assert t.clipped.dropped_nonfinite.tolist() == [1, 3]
+    assert t.clipped.primitive_id.tolist() == [0, 2]          # line 2 has no length: set up, then dropped
+    assert set(t.rasterised.primitive_id.tolist()) == {0} and t.counts["fragments"] == 16

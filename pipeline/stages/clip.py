@@ -1,5 +1,8 @@
 """Stage 4, clipping in homogeneous clip space against the six planes of the view volume.
 
+Triangles here; lines are cut along their length and points kept or dropped
+whole (:func:`clip_lines`, :func:`clip_points`).
+
 Sutherland-Hodgman, vectorised over all triangles that cross a plane, in
 float32 with the operand order of Mesa's draw module (so that new vertices
 round as llvmpipe's do): the distance to a plane is dp = w +- coordinate, a

@@ -16,6 +16,10 @@ interpolated value is the one llvmpipe computes, bit for bit:
   from vertex 0 (``a0 = a_0 - (dadx (x0 - 0.5) + dady (y0 - 0.5))``);
 - each fragment evaluates fma(dady, Y, fma(dadx, X, a0)) (lp_bld_interp.c),
   and a perspective-correct varying is that times 1 / (1/w plane).
+
+Points and lines reach here as the triangles covering them; a line brings
+the planes its setup made (``pipeline.stages.setup``), and a point's
+triangles carry its values at every corner, so their planes are constant.
 """
 
 from __future__ import annotations
