@@ -47,7 +47,7 @@ def point_squares(points: WindowPrimitives, size: np.ndarray) -> WindowPrimitive
     centre = subpixel_snap(points.pos_window[:, 0, :2] - F32(0.5))                  # (P, 2) on the grid
     corner = centre - (width // 2)[:, None]                                      # bottom left
     corners = corner[:, None] + _CORNERS[None] * width[:, None, None]           # (P, 4, 2)
-    fixed = corners[:, _TRIANGLES].reshape(2 * n, 3, 2)
+    fixed = _split(corners)
     pos = np.empty((2 * n, 3, 3), F32)
     pos[..., :2] = (fixed + ONE // 2) / F32(ONE)     # window position of each corner (for reading only)
     pos[..., 2] = np.repeat(points.pos_window[:, 0, 2], 2)[:, None]
@@ -62,6 +62,15 @@ def point_squares(points: WindowPrimitives, size: np.ndarray) -> WindowPrimitive
                             {k: np.repeat(a, 2, axis=0) for k, a in points.provoking.items()},
                             np.repeat(points.primitive_id, 2), pos_fixed=fixed,
                             point_coord=np.repeat(coord, 2, axis=0))
+
+
+def _split(quads: np.ndarray) -> np.ndarray:
+    """(N, 4, 2) corners to (2N, 3, 2) triangles (0, 1, 2) and (0, 2, 3), wound as the corners are."""
+    out = np.empty((len(quads), 2, 3, 2), quads.dtype)
+    for t, corners in enumerate(_TRIANGLES):          # six column copies: long loops for NumPy
+        for slot, corner in enumerate(corners):
+            out[:, t, slot] = quads[:, corner]
+    return out.reshape(-1, 3, 2)
 
 
 def point_coord_planes(pos_window: np.ndarray, inv_w: np.ndarray, width: np.ndarray) -> np.ndarray:
@@ -118,7 +127,7 @@ def line_parallelograms(lines: WindowPrimitives, width: float,
     planes = line_planes(lines, dx, dy, x_major, interpolation)
     idx = np.nonzero(keep)[0]
     n = len(idx)
-    tri = quad[idx][:, _TRIANGLES].reshape(2 * n, 3, 2)                            # clockwise, as the quad
+    tri = _split(quad[idx])                                                         # clockwise, as the quad
     pos = np.empty((2 * n, 3, 3), F32)
     pos[..., :2] = (tri + ONE // 2) / F32(ONE)       # window position of each corner (for reading only)
     pos[..., 2] = np.repeat(lines.pos_window[idx, 0, 2], 2)[:, None]
