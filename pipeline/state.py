@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from numbers import Real
+
+import numpy as np
 
 from pipeline.errors import InputError
 
@@ -68,9 +71,14 @@ class RenderState:
             raise InputError(f"front_face must be 'ccw' or 'cw', got {self.front_face!r}")
         if self.viewport is not None and (len(self.viewport) != 4 or self.viewport[2] < 0 or self.viewport[3] < 0):
             raise InputError(f"viewport must be (x, y, width, height) with width, height >= 0, got {self.viewport!r}")
-        if not (isinstance(self.point_size, (int, float)) and 0 < self.point_size <= MAX_POINT_SIZE):
+        if not (_is_number(self.point_size) and 0 < self.point_size <= MAX_POINT_SIZE):
             raise InputError(f"point_size must be in (0, {MAX_POINT_SIZE:g}] pixels, got {self.point_size!r}")
-        if not (isinstance(self.line_width, (int, float)) and 0 < self.line_width <= MAX_LINE_WIDTH):
+        if not (_is_number(self.line_width) and 0 < self.line_width <= MAX_LINE_WIDTH):
             raise InputError(f"line_width must be in (0, {MAX_LINE_WIDTH:g}] pixels, got {self.line_width!r}")
         if len(self.color_mask) != 4:
             raise InputError(f"color_mask must have 4 booleans, got {self.color_mask!r}")
+
+
+def _is_number(value: object) -> bool:
+    """A real number (NumPy scalars included), not a bool."""
+    return isinstance(value, Real) and not isinstance(value, (bool, np.bool_))
