@@ -6,6 +6,7 @@ import pytest
 from pipeline import camera
 from pipeline import transforms as tf
 import pipeline.draw
+import pipeline.stages.per_fragment
 from pipeline.draw import draw
 from pipeline.framebuffer import Framebuffer
 from pipeline.program import LinkError, Program
@@ -215,6 +216,22 @@ def test_chunks_rasterised_ahead_in_a_thread_keep_primitive_order(monkeypatch, r
     ref = reference_draw((W, H), program, attributes, state=state, clear_color=(0.1, 0.2, 0.3, 0.4), clear_depth=0.75)
     assert np.abs(fb.color.astype(int) - ref.color).max() <= 1
     assert np.abs(fb.depth - ref.depth).max() <= 2.0 ** -22
+
+
+@pytest.mark.parametrize("peeled", [0, 2, 8])
+@pytest.mark.parametrize("depth_test", ["lequal", "greater", "notequal"])
+def test_deep_stacks_resolve_in_primitive_order(monkeypatch, rng, peeled, depth_test):
+    """40 layers per pixel, peeled off one by one or (past ``PEELED_LAYERS``) sorted: ties and blending in order."""
+    monkeypatch.setattr(pipeline.stages.per_fragment, "PEELED_LAYERS", peeled)
+    program = Program(COLOR_VS, COLOR_FS)
+    attributes = layers(rng, 40)
+    for state in (RenderState(depth_test=depth_test, cull="none", blend=Blend()),
+                  RenderState(depth_test=depth_test, cull="none", color_mask=(True, False, True, True))):
+        fb = ours(program, attributes, state)
+        ref = reference_draw((W, H), program, attributes, state=state, clear_color=(0.1, 0.2, 0.3, 0.4),
+                             clear_depth=0.75)
+        assert np.abs(fb.color.astype(int) - ref.color).max() <= 1
+        assert np.abs(fb.depth - ref.depth).max() <= 2.0 ** -22
 
 
 def test_nonfinite_positions_drop_the_primitive_and_the_trace_says_so():

@@ -4,9 +4,9 @@ Blending is done as llvmpipe does it for RGBA8 targets: the fragment colour
 is converted to 8 bits first and the blend equation runs in 8-bit fixed point.
 
 The result is what GL's sequential primitive order gives. Fragments are
-sorted by pixel, keeping draw order within a pixel; then the k-th fragment
-of every pixel is handled together, for k = 0, 1, ..., so each one sees the
-depth and colour that all earlier fragments on its pixel left behind.
+grouped into layers, the k-th fragment of every pixel in layer k, and the
+layers are handled in turn, so each fragment sees the depth and colour that
+all earlier fragments on its pixel left behind.
 """
 
 from __future__ import annotations
@@ -25,43 +25,75 @@ _COMPARE = {
 }
 
 
+# Layers peeled off with the scratch buffer before the rest is sorted: each peel is a
+# few passes over the fragments left, so deep stacks on one pixel fall to the sort.
+PEELED_LAYERS = 8
+
+
 @dataclass(frozen=True)
 class PixelLayers:
-    """Fragments grouped by pixel: which pixel each covers, and the order to visit them in.
+    """Fragments grouped by pixel into layers: every pixel's first fragment, then its second, ...
 
-    ``order`` is a stable order by pixel and ``rank`` each fragment's place among
-    those on its pixel; both are None when no pixel has two fragments (a closed
-    mesh after culling, say), so that the draw order serves as it is.
+    Each layer holds fragment indices in draw order, at most one per pixel.
+    ``layers`` is None when no pixel has two fragments (a closed mesh after
+    culling, say), so that the draw order serves as it is.
     """
 
     pixel: np.ndarray                   # (F,) int64 y * width + x
-    order: np.ndarray | None
-    rank: np.ndarray | None
+    layers: list[np.ndarray] | None
 
     def select(self, keep: np.ndarray) -> PixelLayers | None:
-        """The layers of the fragments ``keep`` marks, when that needs no new sort (else None)."""
-        return PixelLayers(self.pixel[keep], None, None) if self.order is None else None
+        """The layers of the fragments ``keep`` marks, when that needs no new grouping (else None)."""
+        return PixelLayers(self.pixel[keep], None) if self.layers is None else None
 
 
 def pixel_layers(fb: Framebuffer, x: np.ndarray, y: np.ndarray) -> PixelLayers:
     """Group fragments by pixel (see :class:`PixelLayers`).
 
-    Whether a pixel has two fragments is found by writing each fragment's index
-    to its pixel in a scratch buffer and reading it back: a pixel written twice
-    keeps only the later index. Only then is a sort needed.
+    A scratch buffer with one entry per pixel does the work: writing each
+    fragment's index to its pixel and reading it back tells whether any pixel
+    has two fragments (one of them reads back another's index); the smallest
+    index per pixel (``np.minimum.at``) is every pixel's first fragment, one
+    layer peeled off. Past ``PEELED_LAYERS`` the rest is sorted by pixel.
     """
     pixel = y.astype(np.int64) * fb.width + x
     index = np.arange(len(pixel), dtype=np.int32)
     scratch = fb.scratch()
     scratch[pixel] = index
     if np.array_equal(scratch[pixel], index):
-        return PixelLayers(pixel, None, None)
-    order = np.argsort(pixel, kind="stable")
+        return PixelLayers(pixel, None)
+    layers = []
+    rest = index
+    while len(rest) and len(layers) < PEELED_LAYERS:
+        p = pixel[rest]
+        scratch[p] = len(pixel)
+        np.minimum.at(scratch, p, rest)               # the earliest fragment left on each pixel
+        first = scratch[p] == rest
+        layers.append(rest[first])
+        rest = rest[~first]
+    if len(rest):
+        layers.extend(_sorted_layers(pixel, rest))
+    return PixelLayers(pixel, layers)
+
+
+def _last_on_each_pixel(fb: Framebuffer, pixel: np.ndarray) -> np.ndarray:
+    """Indices of the last fragment on each pixel, in draw order."""
+    index = np.arange(len(pixel), dtype=np.int32)
+    scratch = fb.scratch()
+    scratch[pixel] = -1
+    np.maximum.at(scratch, pixel, index)
+    return np.nonzero(scratch[pixel] == index)[0]
+
+
+def _sorted_layers(pixel: np.ndarray, index: np.ndarray) -> list[np.ndarray]:
+    """Layers of the fragments ``index`` (in draw order) by a stable sort on pixel, then on rank."""
+    order = index[np.argsort(pixel[index], kind="stable")]
     sorted_pixels = pixel[order]
     starts = np.r_[0, np.nonzero(np.diff(sorted_pixels))[0] + 1]
     group = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(sorted_pixels)]))
     rank = np.arange(len(sorted_pixels)) - starts[group]
-    return PixelLayers(pixel, order, rank)
+    by_layer = order[np.argsort(rank, kind="stable")]
+    return [np.sort(layer) for layer in np.split(by_layer, np.cumsum(np.bincount(rank))[:-1])]
 
 
 def depth_test(fb: Framebuffer, x: np.ndarray, y: np.ndarray, z: np.ndarray, state: RenderState,
@@ -78,20 +110,19 @@ def depth_test(fb: Framebuffer, x: np.ndarray, y: np.ndarray, z: np.ndarray, sta
     flat_depth = fb.depth.reshape(-1)
     layers = layers or pixel_layers(fb, x, y)
     pixel = layers.pixel
-    if layers.order is None:                          # one fragment per pixel: one pass, in draw order
+    if layers.layers is None:                         # one fragment per pixel: one pass, in draw order
         passed = compare(z, flat_depth[pixel])
         if state.depth_write:
             flat_depth[pixel[passed]] = z[passed]
         return passed
-    order, rank = layers.order, layers.rank
+    if not state.depth_write:                         # the depth buffer stays as it is: one pass
+        return compare(z, flat_depth[pixel])
     passed = np.zeros(len(x), dtype=bool)
-    for k in range(int(rank.max()) + 1):
-        idx = order[rank == k]                       # at most one fragment per pixel
+    for idx in layers.layers:                        # at most one fragment per pixel each
         p = pixel[idx]
         ok = compare(z[idx], flat_depth[p])
         passed[idx] = ok
-        if state.depth_write:
-            flat_depth[p[ok]] = z[idx][ok]
+        flat_depth[p[ok]] = z[idx][ok]
     return passed
 
 
@@ -153,21 +184,17 @@ def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarra
     src = to_unorm8(color)                                 # clamped and converted before blending
     layers = layers or pixel_layers(fb, x, y)
     pixel = layers.pixel
-    if layers.order is None and state.blend is None and mask.all():   # one fragment per pixel: write as they are
-        fb.color.view(np.uint32).reshape(-1)[pixel] = src.view(np.uint32).reshape(-1)
+    if state.blend is None:                           # without blending the last fragment on each pixel wins
+        if layers.layers is not None:
+            last = _last_on_each_pixel(fb, pixel)
+            pixel, src = pixel[last], src[last]
+        if mask.all():
+            fb.color.view(np.uint32).reshape(-1)[pixel] = src.view(np.uint32).reshape(-1)
+        else:
+            flat[pixel[:, None], np.nonzero(mask)[0][None, :]] = src[:, mask]
         return
-    if layers.order is None:
-        order, rank = np.arange(len(pixel)), np.zeros(len(pixel), np.int64)
-    else:
-        order, rank = layers.order, layers.rank
     channels = np.nonzero(mask)[0][None, :]
-    if state.blend is None:
-        last = np.r_[rank[1:] == 0, True]                  # the last fragment on each pixel wins
-        idx = order[last]
-        flat[pixel[idx][:, None], channels] = src[idx][:, mask]
-        return
-    for k in range(int(rank.max()) + 1):
-        idx = order[rank == k]
+    for idx in (layers.layers if layers.layers is not None else [slice(None)]):
         p = pixel[idx]
         out = blend(src[idx], flat[p], state.blend)
         flat[p[:, None], channels] = out[:, mask]
