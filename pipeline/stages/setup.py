@@ -11,6 +11,10 @@ square. Every vertex of the two triangles carries the point's own depth,
 1/w and varyings, so their planes are constant: each fragment gets the
 point's values (times w over w for perspective-correct ones, as llvmpipe
 computes them). gl_PointCoord gets planes of its own.
+
+Lines (:func:`line_parallelograms`) become llvmpipe's diamond-exit
+parallelograms, split the same way, and bring the planes llvmpipe sets up
+along them, which the rasterised triangles' corners could not give.
 """
 
 from __future__ import annotations
@@ -49,7 +53,7 @@ def point_squares(points: WindowPrimitives, size: np.ndarray) -> WindowPrimitive
     corners = corner[:, None] + _CORNERS[None] * width[:, None, None]           # (P, 4, 2)
     fixed = _split(corners)
     pos = np.empty((2 * n, 3, 3), F32)
-    pos[..., :2] = (fixed + ONE // 2) / F32(ONE)     # window position of each corner (for reading only)
+    pos[..., :2] = (fixed + ONE // 2) / F32(ONE)     # each corner's window position (constant planes: any will do)
     pos[..., 2] = np.repeat(points.pos_window[:, 0, 2], 2)[:, None]
 
     def doubled(a: np.ndarray) -> np.ndarray:        # the point's value at all three corners of both triangles
@@ -129,7 +133,7 @@ def line_parallelograms(lines: WindowPrimitives, width: float,
     n = len(idx)
     tri = _split(quad[idx])                                                         # clockwise, as the quad
     pos = np.empty((2 * n, 3, 3), F32)
-    pos[..., :2] = (tri + ONE // 2) / F32(ONE)       # window position of each corner (for reading only)
+    pos[..., :2] = (tri + ONE // 2) / F32(ONE)       # each corner's window position (to read; planes are given)
     pos[..., 2] = np.repeat(lines.pos_window[idx, 0, 2], 2)[:, None]
     pair = np.repeat(idx, 2)
 
