@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import moderngl
@@ -172,10 +172,7 @@ def reference_coverage(size: tuple[int, int], program: Program, attributes: Mapp
     """
     ctx = ctx or reference_context()
     state = state or RenderState()
-    counting = RenderState(depth_test=None, cull=state.cull, front_face=state.front_face,
-                           blend=Blend("one", "one", "one", "one"), viewport=state.viewport, depth_range=state.depth_range,
-                           point_size=state.point_size, program_point_size=state.program_point_size,
-                           line_width=state.line_width)
+    counting = replace(state, depth_test=None, blend=Blend("one", "one", "one", "one"), color_mask=(True,) * 4)
     (ids, counts), _ = _render(ctx, program.vertex.source.compiled_text, COVERAGE_FRAGMENT, program.vertex,
                                dict(uniforms or {}), attributes, indices, mode, counting, size,
                                [(1, "u4"), (1, "f4")], True, ((0.0, 0.0, 0.0, 0.0), 1.0), first, count)

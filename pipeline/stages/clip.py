@@ -31,6 +31,15 @@ MAX_VERTICES = 3 + len(PLANES)
 F32 = np.float32
 
 
+def _finite_vertices(shaded: ShadedVertices, flat: set[str]) -> np.ndarray:
+    """(N,) bool: the vertex's position and every varying it interpolates are finite."""
+    finite = np.all(np.isfinite(shaded.pos_clip), axis=1)
+    for k, a in shaded.varyings.items():
+        if k not in flat:
+            finite &= np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
+    return finite
+
+
 def _distance(pos: np.ndarray, plane: tuple[int, int]) -> np.ndarray:
     sign, axis = plane
     coord = pos[..., axis] if sign > 0 else -pos[..., axis]
@@ -46,10 +55,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     flat = {k for k, v in interpolation.items() if v == "flat"}
     linear = {k for k, v in interpolation.items() if v == "noperspective"}
     # Finiteness and outcodes (a bit per plane the vertex is outside) per vertex, then per triangle.
-    vertex_finite = np.all(np.isfinite(shaded.pos_clip), axis=1)
-    for k, a in shaded.varyings.items():
-        if k not in flat:
-            vertex_finite &= np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
+    vertex_finite = _finite_vertices(shaded, flat)
     vertex_code = np.zeros(len(shaded.pos_clip), dtype=np.uint8)
     for bit, plane in enumerate(PLANES):
         vertex_code |= (_distance(shaded.pos_clip, plane) < 0).astype(np.uint8) << np.uint8(bit)
@@ -204,10 +210,7 @@ def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: M
     flat = {k for k, v in interpolation.items() if v == "flat"}
     v = primitives.vertices[:, 0]
     pos = np.take(shaded.pos_clip, v, axis=0)
-    finite = np.all(np.isfinite(pos), axis=1)
-    for k, a in shaded.varyings.items():
-        if k not in flat:
-            finite &= np.all(np.isfinite(np.take(a, v, axis=0).reshape(len(v), -1)), axis=1)
+    finite = np.take(_finite_vertices(shaded, flat), v)
     inside = finite & (pos[:, 3] > 0)
     for plane in PLANES:
         inside &= _distance(pos, plane) >= 0
@@ -232,11 +235,7 @@ def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Ma
     flat = {k for k, v in interpolation.items() if v == "flat"}
     linear = {k for k, v in interpolation.items() if v == "noperspective"}
     v = primitives.vertices
-    finite = np.all(np.isfinite(shaded.pos_clip), axis=1)
-    for k, a in shaded.varyings.items():
-        if k not in flat:
-            finite &= np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
-    finite = np.take(finite, v).all(axis=1)
+    finite = np.take(_finite_vertices(shaded, flat), v).all(axis=1)
     dropped = primitives.primitive_id[~finite]
     v, prim = v[finite], primitives.primitive_id[finite]
     pos = np.take(shaded.pos_clip, v, axis=0).astype(F32, copy=False)         # (L, 2, 4)

@@ -24,10 +24,10 @@ triangles carry its values at every corner, so their planes are constant.
 
 from __future__ import annotations
 
-import numpy as np
-
 from collections.abc import Mapping
 from typing import NamedTuple
+
+import numpy as np
 
 from pipeline.float32 import fma
 from pipeline.stages.raster import snap
@@ -87,15 +87,23 @@ def vertex_values(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> t
     n, k = tris.inv_w.shape
     inv_w = tris.inv_w.T.astype(F32)
     columns = [tris.pos_window[:, :, 2].T[:, None], inv_w[:, None]]
+    layout = value_layout(tris, interpolation)
+    for c in layout:
+        flat = tris.varyings[c.name].reshape(n, k, -1).astype(F32, copy=False).transpose(1, 2, 0)
+        columns.append(flat * inv_w[:, None] if c.perspective else flat)
+    return np.concatenate(columns, axis=1), layout
+
+
+def value_layout(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> list[Column]:
+    """Where each varying's columns sit in the value table: after z and 1/w, in the record's order."""
     layout = []
     offset = 2
     for name, per_vertex in tris.varyings.items():
-        flat = per_vertex.reshape(n, k, -1).astype(F32, copy=False).transpose(1, 2, 0)
+        width = int(np.prod(per_vertex.shape[2:], dtype=np.int64))
         perspective = interpolation.get(name, "smooth") != "noperspective"
-        columns.append(flat * inv_w[:, None] if perspective else flat)
-        layout.append(Column(name, offset, flat.shape[1], perspective, per_vertex.shape[2:], per_vertex.dtype))
-        offset += flat.shape[1]
-    return np.concatenate(columns, axis=1), layout
+        layout.append(Column(name, offset, width, perspective, per_vertex.shape[2:], per_vertex.dtype))
+        offset += width
+    return layout
 
 
 def triangle_planes(tris: WindowPrimitives, table: np.ndarray) -> np.ndarray:
@@ -114,8 +122,12 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
     The planes are the triangles' own, or those a line's setup gave (``tris.planes``).
     """
     t = coverage.triangle
-    table, layout = vertex_values(tris, interpolation)
-    coef = np.take(tris.planes if tris.planes is not None else triangle_planes(tris, table), t, axis=2)  # (3, P, F)
+    if tris.planes is not None:
+        tri_planes, layout = tris.planes, value_layout(tris, interpolation)
+    else:
+        table, layout = vertex_values(tris, interpolation)
+        tri_planes = triangle_planes(tris, table)
+    coef = np.take(tri_planes, t, axis=2)                                                        # (3, P, F)
     px = coverage.x.astype(np.float64)
     py = coverage.y.astype(np.float64)
     values = fma(coef[2], py, fma(coef[1], px, coef[0]))                                         # (P, F)

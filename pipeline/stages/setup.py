@@ -52,9 +52,7 @@ def point_squares(points: WindowPrimitives, size: np.ndarray) -> WindowPrimitive
     corner = centre - (width // 2)[:, None]                                      # bottom left
     corners = corner[:, None] + _CORNERS[None] * width[:, None, None]           # (P, 4, 2)
     fixed = _split(corners)
-    pos = np.empty((2 * n, 3, 3), F32)
-    pos[..., :2] = (fixed + ONE // 2) / F32(ONE)     # each corner's window position (constant planes: any will do)
-    pos[..., 2] = np.repeat(points.pos_window[:, 0, 2], 2)[:, None]
+    pos = _corner_positions(fixed, points.pos_window[:, 0, 2])     # constant planes: any position will do
 
     def doubled(a: np.ndarray) -> np.ndarray:        # the point's value at all three corners of both triangles
         one = np.repeat(a[:, 0], 2, axis=0)
@@ -75,6 +73,14 @@ def _split(quads: np.ndarray) -> np.ndarray:
         for slot, corner in enumerate(corners):
             out[:, t, slot] = quads[:, corner]
     return out.reshape(-1, 3, 2)
+
+
+def _corner_positions(fixed: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """(2N, 3, 3) window positions of the triangles' grid corners ``fixed``, at each primitive's depth ``z`` (N,)."""
+    pos = np.empty(fixed.shape[:2] + (3,), F32)
+    pos[..., :2] = (fixed + ONE // 2) / F32(ONE)
+    pos[..., 2] = np.repeat(z, 2)[:, None]
+    return pos
 
 
 def point_coord_planes(pos_window: np.ndarray, inv_w: np.ndarray, width: np.ndarray) -> np.ndarray:
@@ -132,9 +138,7 @@ def line_parallelograms(lines: WindowPrimitives, width: float,
     idx = np.nonzero(keep)[0]
     n = len(idx)
     tri = _split(quad[idx])                                                         # clockwise, as the quad
-    pos = np.empty((2 * n, 3, 3), F32)
-    pos[..., :2] = (tri + ONE // 2) / F32(ONE)       # each corner's window position (to read; planes are given)
-    pos[..., 2] = np.repeat(lines.pos_window[idx, 0, 2], 2)[:, None]
+    pos = _corner_positions(tri, lines.pos_window[idx, 0, 2])      # to read: the planes are given
     pair = np.repeat(idx, 2)
 
     def first_end(a: np.ndarray) -> np.ndarray:      # placeholders: the planes above are what counts
