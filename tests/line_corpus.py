@@ -12,19 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-W, H = 48, 36
-
-
-def _clip(xy: np.ndarray, z: np.ndarray | None = None, w: np.ndarray | None = None) -> np.ndarray:
-    n = len(xy)
-    z = np.zeros((n, 1)) if z is None else z
-    w = np.ones((n, 1)) if w is None else w
-    return np.concatenate([xy * w, z * w, w], axis=1).astype(np.float32)
-
-
-def _to_ndc(px: np.ndarray) -> np.ndarray:
-    return px / [W / 2, H / 2] - 1
-
+from tests.coverage_corpus import H, W, _clip, _to_ndc
 
 def soup(rng):
     n = rng.integers(3, 15)

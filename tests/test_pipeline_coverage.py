@@ -39,6 +39,26 @@ def our_coverage(shaded: ShadedVertices, mode: str, state: RenderState) -> tuple
     return ids, counts
 
 
+def compare_coverage(pos: np.ndarray, m: np.ndarray, mode: str, state: RenderState):
+    """llvmpipe's coverage of a draw of ``pos`` through PROGRAM, and how ours differs (None if it does not).
+
+    Ours runs twice, isolated (from llvmpipe's clip coordinates) and end to end.
+    """
+    vertices = fetch({"pos": pos})
+    ours_vs = shade_vertices(vertices, PROGRAM.vertex, {"m": m})
+    gl_vs = run_vertex_shader(PROGRAM.vertex, vertices.attributes, {"m": m})
+    isolated = ShadedVertices(gl_vs["gl_Position"], {}, ours_vs.elements)
+    ref = reference_coverage((W, H), PROGRAM, {"pos": pos}, {"m": m}, mode=mode, state=state)
+    for name, shaded in (("isolated", isolated), ("end to end", ours_vs)):
+        ids, counts = our_coverage(shaded, mode, state)
+        wrong = (ids != ref.primitive) | (counts != ref.count)
+        if wrong.any():
+            y, x = map(int, np.argwhere(wrong)[0])
+            return ref, (f"{name}: {int(wrong.sum())} pixels differ; first ({x}, {y}): ours prim {ids[y, x]} "
+                         f"x{counts[y, x]}, llvmpipe prim {ref.primitive[y, x]} x{ref.count[y, x]}")
+    return ref, None
+
+
 @pytest.mark.parametrize("generator", GENERATORS, ids=[g.__name__ for g in GENERATORS])
 def test_coverage_identical_to_llvmpipe(generator):
     rng = np.random.default_rng(sum(map(ord, generator.__name__)))
@@ -49,20 +69,9 @@ def test_coverage_identical_to_llvmpipe(generator):
             m[:3, :3] = np.float32(rng.uniform(0.8, 1.2)) * np.eye(3, dtype=np.float32)
         cull = ["none", "back", "front"][k % 3]
         state = RenderState(depth_test=None, cull=cull, front_face="ccw" if k % 4 < 2 else "cw")
-        attributes = {"pos": pos}
-        vertices = fetch(attributes)
-        ours_vs = shade_vertices(vertices, PROGRAM.vertex, {"m": m})
-        gl_vs = run_vertex_shader(PROGRAM.vertex, vertices.attributes, {"m": m})
-        isolated = ShadedVertices(gl_vs["gl_Position"], {}, ours_vs.elements)
-        ref = reference_coverage((W, H), PROGRAM, attributes, {"m": m}, mode=mode, state=state)
-        for name, shaded in (("isolated", isolated), ("end to end", ours_vs)):
-            ids, counts = our_coverage(shaded, mode, state)
-            wrong = (ids != ref.primitive) | (counts != ref.count)
-            if wrong.any():
-                y, x = map(int, np.argwhere(wrong)[0])
-                pytest.fail(f"{generator.__name__} soup {k} ({name}, mode {mode}, cull {cull}): {int(wrong.sum())} "
-                            f"pixels differ; first ({x}, {y}): ours prim {ids[y, x]} x{counts[y, x]}, "
-                            f"llvmpipe prim {ref.primitive[y, x]} x{ref.count[y, x]}")
+        _, failure = compare_coverage(pos, m, mode, state)
+        if failure:
+            pytest.fail(f"{generator.__name__} soup {k} (mode {mode}, cull {cull}), {failure}")
 
 
 @pytest.mark.parametrize("generator_name", ["grid", "fan", "strip"])

@@ -9,13 +9,9 @@ from pipeline.framebuffer import Framebuffer
 from pipeline.program import Program
 from pipeline.reference.diff import diff_draw
 from pipeline.reference.draw import reference_coverage
-from pipeline.reference.shaders import run_vertex_shader
-from pipeline.stages.fetch import fetch
-from pipeline.stages.records import ShadedVertices
-from pipeline.stages.vertex import shade_vertices
 from pipeline.state import RenderState
-from tests.line_corpus import GENERATORS, H, W
-from tests.test_pipeline_coverage import PROGRAM, our_coverage
+from tests.line_corpus import GENERATORS
+from tests.test_pipeline_coverage import compare_coverage
 
 DRAWS_PER_GENERATOR = 40
 VS = ("in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nflat out vec4 f_col;\nnoperspective out vec2 n;\n"
@@ -31,20 +27,10 @@ def test_line_coverage_identical_to_llvmpipe(generator):
     for k in range(DRAWS_PER_GENERATOR):
         pos, mode = generator(rng)
         state = RenderState(depth_test=None, cull="none", line_width=(1, 1, 2, 3)[k % 4])
-        vertices = fetch({"pos": pos})
-        ours_vs = shade_vertices(vertices, PROGRAM.vertex, {"m": m})
-        gl_vs = run_vertex_shader(PROGRAM.vertex, vertices.attributes, {"m": m})
-        isolated = ShadedVertices(gl_vs["gl_Position"], {}, ours_vs.elements)
-        ref = reference_coverage((W, H), PROGRAM, {"pos": pos}, {"m": m}, mode=mode, state=state)
+        ref, failure = compare_coverage(pos, m, mode, state)
         assert ref.count.sum() > 0 or generator.__name__ in ("near_plane", "leaving", "short")
-        for name, shaded in (("isolated", isolated), ("end to end", ours_vs)):
-            ids, counts = our_coverage(shaded, mode, state)
-            wrong = (ids != ref.primitive) | (counts != ref.count)
-            if wrong.any():
-                y, x = map(int, np.argwhere(wrong)[0])
-                pytest.fail(f"{generator.__name__} draw {k} ({name}, {mode}, width {state.line_width}): "
-                            f"{int(wrong.sum())} pixels differ; first ({x}, {y}): ours prim {ids[y, x]} "
-                            f"x{counts[y, x]}, llvmpipe prim {ref.primitive[y, x]} x{ref.count[y, x]}")
+        if failure:
+            pytest.fail(f"{generator.__name__} draw {k} ({mode}, width {state.line_width}), {failure}")
 
 
 @pytest.mark.parametrize("mode", ["lines", "line_strip", "line_loop"])
