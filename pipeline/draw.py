@@ -42,6 +42,25 @@ from pipeline.state import RenderState
 CHUNK_FRAGMENTS = 100_000
 
 
+@dataclass(frozen=True)
+class DrawCall:
+    """One draw call's inputs besides the framebuffer: what :func:`draw` and the reference GL both take."""
+
+    program: Program
+    attributes: Mapping[str, np.ndarray]
+    uniforms: Mapping[str, Any] = field(default_factory=dict)
+    indices: np.ndarray | None = None
+    mode: str = "triangles"
+    state: RenderState = RenderState()
+    first: int = 0
+    count: int | None = None
+
+    def run(self, fb: Framebuffer, trace: bool = False) -> DrawTrace:
+        """:func:`draw` this call into ``fb``."""
+        return draw(fb, self.program, self.attributes, self.uniforms, self.indices, self.mode, self.state,
+                    trace, self.first, self.count)
+
+
 @dataclass
 class DrawTrace:
     """The records of one draw. With ``trace=False`` only the counts are kept."""
@@ -51,6 +70,7 @@ class DrawTrace:
     # after it, so the stages can add up to more than the draw took.
     seconds: dict[str, float] = field(default_factory=dict)
     vertices: r.Vertices | None = None
+    geometry: r.GeometryVertices | None = None   # model, world, view, clip space, where the matrices are known
     shaded: r.ShadedVertices | None = None
     primitives: r.Primitives | None = None
     clipped: r.ClipPrimitives | None = None

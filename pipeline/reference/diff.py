@@ -24,11 +24,11 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.draw import DrawTrace, draw_primitives
+from pipeline.draw import DrawCall, DrawTrace, draw_primitives
 from pipeline.framebuffer import Framebuffer
 from pipeline.program import Program
 from pipeline.reference.context import reference_context
-from pipeline.reference.draw import _render, reference_coverage, reference_draw
+from pipeline.reference.draw import GLPass, _render, reference_coverage, reference_draw
 from pipeline.reference.shaders import run_vertex_shader
 from pipeline.stages import records as r
 from pipeline.stages.assembly import assemble
@@ -131,9 +131,9 @@ def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mo
         pad = ", ".join(["0.0"] * (4 - comps))
         body.append(f"    pipeline_out{i} = vec4({n}{', ' + pad if pad else ''});")
     source = "\n".join(["#version 330 core", *decl, *outs, "void main() {", *body, "}"])
-    images, _ = _render(ctx, program.vertex.source.compiled_text, source, program.vertex, uniforms, attributes,
-                        indices, mode, replace(state, blend=None, color_mask=(True,) * 4),
-                        size, [(4, "f4")] * len(inputs), True, ((0.0, 0.0, 0.0, 0.0), 1.0), 0, None)
+    call = DrawCall(program, attributes, uniforms, indices, mode, state)
+    images, _ = _render(ctx, size, [(4, "f4")] * len(inputs), True, ((0.0, 0.0, 0.0, 0.0), 1.0),
+                        [GLPass.of(call, source, replace(state, blend=None, color_mask=(True,) * 4))])
     result = {}
     for (n, s), img in zip(inputs, images):
         comps = int(np.prod(s.shape)) if s.shape else 1

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import ctypes
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
 import moderngl
 import numpy as np
 
+from pipeline.draw import DrawCall
+from pipeline.glsl import Shader
 from pipeline.program import Program
 from pipeline.reference.context import gl_function, offscreen, reference_context
 from pipeline.reference.shaders import set_uniforms
@@ -100,37 +102,83 @@ def _vertex_array(ctx, program: moderngl.Program, shader, attributes, indices):
     return vao, buffers
 
 
-def _render(ctx, vertex_source: str, fragment_source: str, vertex_shader, uniforms, attributes, indices,
-            mode, state, size, colors, depth, clear, first, count, extra_setup=None):
-    program = ctx.program(vertex_shader=vertex_source, fragment_shader=fragment_source)
+@dataclass(frozen=True)
+class GLPass:
+    """One draw call as the reference GL is given it: GLSL text, uniforms of both stages, vertex data, state.
+
+    ``fragment_shader`` is the compiled fragment stage whose uniforms are
+    set too (None for the probe shaders made here, which have none).
+    """
+
+    vertex_source: str
+    fragment_source: str
+    vertex_shader: Shader
+    fragment_shader: Shader | None
+    uniforms: Mapping[str, Any]
+    attributes: Mapping[str, np.ndarray]
+    indices: np.ndarray | None
+    mode: str
+    state: RenderState
+    first: int = 0
+    count: int | None = None
+
+    @classmethod
+    def of(cls, call: DrawCall, fragment_source: str | None = None, state: RenderState | None = None) -> GLPass:
+        """A pipeline draw call as a pass, optionally with another fragment shader (which sets no uniforms)."""
+        program = call.program
+        return cls(program.vertex.source.compiled_text, fragment_source or program.fragment.source.compiled_text,
+                   program.vertex, None if fragment_source else program.fragment, dict(call.uniforms),
+                   call.attributes, call.indices, call.mode, state or call.state, call.first, call.count)
+
+
+def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int, int], n_colors: int,
+               p: GLPass) -> None:
+    program = ctx.program(vertex_shader=p.vertex_source, fragment_shader=p.fragment_source)
     try:
-        set_uniforms(program, vertex_shader, uniforms)
-        vao, buffers = _vertex_array(ctx, program, vertex_shader, attributes, indices)
-        with offscreen(ctx, size, colors, depth=depth) as fbo:
-            fbo.clear(*clear[0], depth=clear[1])
-            _apply_state(ctx, state, size)
-            # moderngl keeps the write masks on the framebuffer and applies them on use().
-            fbo.depth_mask = state.depth_write
-            mask = tuple(bool(c) for c in state.color_mask)
-            fbo.color_mask = mask if len(colors) == 1 else (mask,) * len(colors)
-            fbo.use()
-            if extra_setup:
-                extra_setup(program)
-            n = count if count is not None else (len(indices) if indices is not None else len(next(iter(attributes.values())))) - first
-            vao.render(_GL_MODES[mode], vertices=n, first=first)
-            numpy_dtype = {"f1": np.uint8, "f4": np.float32, "u4": np.uint32, "i4": np.int32}
-            images = [np.frombuffer(fbo.read(components=c, attachment=i, dtype=d), dtype=numpy_dtype[d])
-                      .reshape(size[1], size[0], c) for i, (c, d) in enumerate(colors)]
-            depth_image = (np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4"), np.float32).reshape(size[1], size[0])
-                           if depth else None)
+        set_uniforms(program, p.vertex_shader, p.uniforms)
+        if p.fragment_shader is not None:
+            set_uniforms(program, p.fragment_shader, p.uniforms)
+        vao, buffers = _vertex_array(ctx, program, p.vertex_shader, p.attributes, p.indices)
+        _apply_state(ctx, p.state, size)
+        # moderngl keeps the write masks on the framebuffer and applies them on use().
+        fbo.depth_mask = p.state.depth_write
+        mask = tuple(bool(c) for c in p.state.color_mask)
+        fbo.color_mask = mask if n_colors == 1 else (mask,) * n_colors
+        fbo.use()
+        total = len(p.indices) if p.indices is not None else len(next(iter(p.attributes.values())))
+        vao.render(_GL_MODES[p.mode], vertices=p.count if p.count is not None else total - p.first, first=p.first)
         vao.release()
         for buf in buffers:
             buf.release()
-        return images, depth_image
     finally:
         ctx.enable_only(0)
         set_depth_range(ctx, (0.0, 1.0))
         program.release()
+
+
+def _render(ctx: moderngl.Context, size: tuple[int, int], colors: Sequence[tuple[int, str]], depth: bool,
+            clear: tuple[Any, float], passes: Sequence[GLPass]) -> tuple[list[np.ndarray], np.ndarray | None]:
+    """Clear an off-screen framebuffer, run the passes into it in order, and read every attachment back."""
+    with offscreen(ctx, size, colors, depth=depth) as fbo:
+        fbo.clear(*clear[0], depth=clear[1])
+        for p in passes:
+            _draw_pass(ctx, fbo, size, len(colors), p)
+        numpy_dtype = {"f1": np.uint8, "f4": np.float32, "u4": np.uint32, "i4": np.int32}
+        images = [np.frombuffer(fbo.read(components=c, attachment=i, dtype=d), dtype=numpy_dtype[d])
+                  .reshape(size[1], size[0], c).copy() for i, (c, d) in enumerate(colors)]
+        depth_image = (np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4"), np.float32)
+                       .reshape(size[1], size[0]).copy() if depth else None)
+    return images, depth_image
+
+
+def reference_frame(size: tuple[int, int], calls: Sequence[DrawCall], clear_color=(0.0, 0.0, 0.0, 1.0),
+                    clear_depth: float = 1.0, ctx: moderngl.Context | None = None,
+                    float_color: bool = False) -> ReferenceImages:
+    """Colour and depth of several draw calls into one RGBA8 (or RGBA32F) + float32 depth framebuffer."""
+    ctx = ctx or reference_context()
+    (color,), depth = _render(ctx, size, [(4, "f4" if float_color else "f1")], True, (clear_color, clear_depth),
+                              [GLPass.of(call) for call in calls])
+    return ReferenceImages(color, depth)
 
 
 def reference_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, np.ndarray],
@@ -144,18 +192,8 @@ def reference_draw(size: tuple[int, int], program: Program, attributes: Mapping[
     With ``float_color`` the colour target is RGBA32F instead, so that shader
     outputs can be compared unrounded.
     """
-    ctx = ctx or reference_context()
-    state = state or RenderState()
-    uniforms = dict(uniforms or {})
-
-    def fragment_uniforms(prog):
-        set_uniforms(prog, program.fragment, uniforms)
-
-    (color,), depth = _render(ctx, program.vertex.source.compiled_text, program.fragment.source.compiled_text,
-                              program.vertex, uniforms, attributes, indices, mode, state, size,
-                              [(4, "f4" if float_color else "f1")],
-                              True, (clear_color, clear_depth), first, count, fragment_uniforms)
-    return ReferenceImages(color.copy(), depth.copy())
+    call = DrawCall(program, attributes, uniforms or {}, indices, mode, state or RenderState(), first, count)
+    return reference_frame(size, [call], clear_color, clear_depth, ctx, float_color)
 
 
 def reference_coverage(size: tuple[int, int], program: Program, attributes: Mapping[str, np.ndarray],
@@ -173,7 +211,7 @@ def reference_coverage(size: tuple[int, int], program: Program, attributes: Mapp
     ctx = ctx or reference_context()
     state = state or RenderState()
     counting = replace(state, depth_test=None, blend=Blend("one", "one", "one", "one"), color_mask=(True,) * 4)
-    (ids, counts), _ = _render(ctx, program.vertex.source.compiled_text, COVERAGE_FRAGMENT, program.vertex,
-                               dict(uniforms or {}), attributes, indices, mode, counting, size,
-                               [(1, "u4"), (1, "f4")], True, ((0.0, 0.0, 0.0, 0.0), 1.0), first, count)
+    call = DrawCall(program, attributes, uniforms or {}, indices, mode, state, first, count)
+    (ids, counts), _ = _render(ctx, size, [(1, "u4"), (1, "f4")], True, ((0.0, 0.0, 0.0, 0.0), 1.0),
+                               [GLPass.of(call, COVERAGE_FRAGMENT, counting)])
     return ReferenceCoverage(ids[..., 0].astype(np.int64) - 1, np.rint(counts[..., 0]).astype(np.int64))
