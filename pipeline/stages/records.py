@@ -24,6 +24,23 @@ class Vertices:
 
 
 @dataclass(frozen=True)
+class GeometryVertices:
+    """Each fetched vertex in every space before clip space, where the draw's matrices are known.
+
+    Rows line up with :class:`Vertices`; ``pos_clip`` is what the matrices
+    give, to read next to the vertex shader's own gl_Position.
+    """
+
+    pos_model: np.ndarray               # (N, 4) float32, w = 1
+    pos_world: np.ndarray               # (N, 4) float32, mM * model
+    pos_view: np.ndarray                # (N, 4) float32, mV * world; the camera at the origin looking down -z
+    pos_clip: np.ndarray                # (N, 4) float32, mP * view
+    model: np.ndarray                   # (4, 4) float32 mM, m[row, col]
+    view: np.ndarray                    # (4, 4) float32 mV
+    projection: np.ndarray              # (4, 4) float32 mP
+
+
+@dataclass(frozen=True)
 class ShadedVertices:
     """After the vertex shader: clip-space position and output varyings per vertex."""
 
