@@ -1,3 +1,42 @@
-"""pipeline: an OpenGL-style graphics pipeline emulated in NumPy."""
+"""pipeline: an OpenGL-style graphics pipeline emulated in NumPy.
+
+    import pipeline as pl
+    frame = pl.render("scenes/default.toml")       # or pl.render() for the bundled default scene
+    frame.save("default.png")
+
+The names below are the public surface; their modules (``pipeline.draw``,
+``pipeline.scene``...) stay importable as well. Importing the package loads
+only what is used: the GLSL compiler, the scene loader (and pyvista behind
+it) and the reference GL are imported on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
 
 __version__ = "0.1.0"
+
+_EXPORTS = {
+    "draw": "pipeline.draw", "DrawCall": "pipeline.draw", "DrawTrace": "pipeline.draw",
+    "Program": "pipeline.program", "Framebuffer": "pipeline.framebuffer",
+    "RenderState": "pipeline.state", "Blend": "pipeline.state",
+    "load_scene": "pipeline.scene", "render": "pipeline.scene", "Scene": "pipeline.scene", "Frame": "pipeline.scene",
+    "shader_path": "pipeline.data", "scene_path": "pipeline.data",
+    "PipelineError": "pipeline.errors", "SceneError": "pipeline.errors",
+}
+_MODULES = ("camera", "transforms", "orientation", "quaternion", "sqt")
+
+__all__ = sorted(_EXPORTS) + list(_MODULES)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    if name in _MODULES:
+        return importlib.import_module(f"pipeline.{name}")
+    raise AttributeError(f"module 'pipeline' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -1,16 +1,133 @@
-"""The ``pipeline`` command line: ``pipeline render``, ``pipeline info``."""
+"""The ``pipeline`` command line: ``render``, ``diff`` and ``info``.
+
+A user's mistake (a bad scene, a missing file, an unwritable output) is
+one line on stderr and exit status 2, with nothing written; ``--debug``
+shows the traceback as well.
+"""
 
 from __future__ import annotations
 
 import argparse
+import os
+import re
 import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from pipeline.errors import PipelineError
+
+EXIT_USER_ERROR = 2
+
+
+class UsageError(PipelineError, ValueError):
+    """A command-line argument is unusable."""
+
+
+def _size(text: str) -> tuple[int, int]:
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", text)
+    if not m:
+        raise argparse.ArgumentTypeError(f"size must be WIDTHxHEIGHT, e.g. 1280x720, got {text!r}")
+    return int(m[1]), int(m[2])
+
+
+def _frames(text: str) -> range:
+    m = re.fullmatch(r"\s*(\d+)\s*:\s*(\d+)\s*(?::\s*(\d+)\s*)?", text)
+    if not m or int(m[3] or 1) == 0 or int(m[2]) <= int(m[1]):
+        raise argparse.ArgumentTypeError(f"frames must be A:B or A:B:STEP with A < B and STEP > 0 "
+                                         f"(B excluded, as in Python), got {text!r}")
+    return range(int(m[1]), int(m[2]), int(m[3] or 1))
+
+
+def _numbered(output: Path, frame: int) -> Path:
+    """out.png -> out_0007.png: one file per frame of a sequence."""
+    return output.with_name(f"{output.stem}_{frame:04d}{output.suffix}")
+
+
+def _check_writable(path: Path) -> None:
+    if not path.parent.is_dir():
+        raise UsageError(f"{path}: the folder {str(path.parent)!r} does not exist")
+    if not os.access(path.parent, os.W_OK):
+        raise UsageError(f"{path}: the folder {str(path.parent)!r} is not writable")
+    if path.is_dir():
+        raise UsageError(f"{path}: is a folder, not an image file")
+
+
+# Set in each worker process of --jobs: the scene, loaded once per process.
+_worker_scene = None
+
+
+def _render_frame(job: tuple[int | None, float | None, str, Path, Path | None]) -> tuple[int | None, object]:
+    """Render one frame (in this process or a worker) and write its files; returns the image for animations."""
+    from pipeline.scene import render
+
+    frame, time, backend, output, depth = job
+    result = render(_worker_scene, time, backend=backend)
+    result.save(output)
+    if depth is not None:
+        result.save(depth, depth=True)
+    return frame, result.image()
+
+
+def _start_worker(scene: object) -> None:
+    global _worker_scene
+    _worker_scene = scene
 
 
 def _render(args: argparse.Namespace) -> int:
-    print(f"pipeline render: cannot render {args.scene} yet: scene files are not supported yet. "
-          "From Python, pipeline.draw.draw() already renders any mesh through the whole pipeline "
-          "(see the README).", file=sys.stderr)
-    return 2
+    from pipeline.scene import load_scene
+
+    scene = load_scene(args.scene)
+    if args.size:
+        scene = scene.resized(*args.size)
+    output = Path(args.output or (Path(args.scene).stem if args.scene else "default") + ".png")
+    if args.frames is None:
+        jobs = [(None, args.time, args.backend, output, Path(args.depth) if args.depth else None)]
+    else:
+        depth = Path(args.depth) if args.depth else None
+        jobs = [(f, scene.frame_time(f), args.backend, _numbered(output, f), depth and _numbered(depth, f))
+                for f in args.frames]
+    for path in [output] + ([Path(args.depth)] if args.depth else []) + ([Path(args.gif)] if args.gif else []):
+        _check_writable(path)
+    _start_worker(scene)
+    images = dict(_run_jobs(jobs, args.jobs))
+    for frame, _, _, path, depth in jobs:
+        print(path if depth is None else f"{path} {depth}")
+    if args.gif:
+        from pipeline.image_io import write_frames
+
+        write_frames(args.gif, [images[f] for f, *_ in jobs], fps=scene.spec.animation.fps)
+        print(args.gif)
+    return 0
+
+
+def _run_jobs(jobs: list, workers: int) -> list:
+    """Each job rendered in turn, or over ``workers`` processes; a progress bar on a terminal."""
+    from tqdm import tqdm
+
+    bar = dict(total=len(jobs), unit="frame", disable=len(jobs) < 2 or not sys.stderr.isatty(), leave=False)
+    if workers <= 1 or len(jobs) < 2:
+        return [_render_frame(job) for job in tqdm(jobs, **bar)]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    # fork: the workers start with the scene already loaded and its shaders compiled.
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
+                             initializer=_start_worker, initargs=(_worker_scene,)) as pool:
+        return list(tqdm(pool.map(_render_frame, jobs), **bar))
+
+
+def _diff(args: argparse.Namespace) -> int:
+    from pipeline.scene import load_scene
+    from pipeline.scene.diff import diff_scene
+
+    scene = load_scene(args.scene)
+    if args.size:
+        scene = scene.resized(*args.size)
+    for name, report in diff_scene(scene, args.time):
+        print(f"== {name} ==")
+        print(report)
+        print()
+    return 0
 
 
 def _info(args: argparse.Namespace) -> int:
@@ -20,20 +137,59 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``pipeline`` console script."""
-    parser = argparse.ArgumentParser(prog="pipeline", description=__doc__)
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="pipeline", description="An OpenGL-style pipeline in NumPy, "
+                                     "checked against Mesa's llvmpipe.")
+    parser.add_argument("--debug", action="store_true", help="show the traceback of an error")
     commands = parser.add_subparsers(dest="command", required=True)
-    render = commands.add_parser("render", help="render a scene file to a PNG")
-    render.add_argument("scene", help="scene file (.toml)")
-    render.add_argument("-o", "--output", required=True, help="PNG to write")
+
+    render = commands.add_parser("render", help="render a scene file to a PNG",
+                                 description="Render a scene file (the bundled default scene if none is given).")
+    render.add_argument("scene", nargs="?", help="scene file (.toml); default: the bundled default scene")
+    render.add_argument("-o", "--output", help="image to write (default: SCENE.png in this folder); "
+                        "with --frames, OUT_0000.png and so on")
+    render.add_argument("--backend", choices=["numpy", "gl"], default="numpy",
+                        help="numpy: our pipeline (default); gl: the reference OpenGL (llvmpipe)")
+    render.add_argument("--size", type=_size, metavar="WxH", help="image size, overriding [output]")
+    render.add_argument("--time", type=float, metavar="T", help="animation time in seconds "
+                        "(default: the scene's [animation] time, else 0)")
+    render.add_argument("--frames", type=_frames, metavar="A:B[:STEP]",
+                        help="render frames A to B-1 (at the scene's fps) as a numbered sequence")
+    render.add_argument("--gif", metavar="OUT.gif", help="with --frames: also write an animated GIF")
+    render.add_argument("--depth", metavar="OUT.exr", help="also write the depth buffer (EXR keeps float32)")
+    render.add_argument("--jobs", type=int, default=1, metavar="N", help="render frames in N processes")
     render.set_defaults(run=_render)
+
+    diff = commands.add_parser("diff", help="compare every stage of a scene's draws with llvmpipe")
+    diff.add_argument("scene", nargs="?", help="scene file (.toml); default: the bundled default scene")
+    diff.add_argument("--size", type=_size, metavar="WxH", help="image size, overriding [output]")
+    diff.add_argument("--time", type=float, metavar="T", help="animation time in seconds")
+    diff.set_defaults(run=_diff)
+
     info = commands.add_parser("info", help="show the reference OpenGL this machine provides")
     info.add_argument("--backend", choices=["osmesa", "egl"], default=None,
                       help="force a backend (default: OSMesa if present, else EGL)")
     info.set_defaults(run=_info)
-    args = parser.parse_args(argv)
-    return args.run(args)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``pipeline`` console script and of ``python -m pipeline``."""
+    args = _parser().parse_args(argv)
+    if getattr(args, "gif", None) and getattr(args, "frames", None) is None:
+        _parser().error("--gif needs --frames")
+    if getattr(args, "jobs", 1) < 1:
+        _parser().error(f"--jobs must be at least 1, got {args.jobs}")
+    try:
+        return args.run(args)
+    except (PipelineError, OSError) as exc:
+        if args.debug:
+            raise
+        print(f"pipeline {args.command}: {exc}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print(f"pipeline {args.command}: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

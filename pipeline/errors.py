@@ -15,3 +15,14 @@ class InputError(PipelineError, ValueError):
 
 class ReferenceUnavailable(PipelineError, RuntimeError):
     """No reference OpenGL (OSMesa or EGL/llvmpipe) could be started."""
+
+
+class SceneError(PipelineError, ValueError):
+    """A scene file is unusable; ``str()`` is ``file: key.path: what is wrong (value)``.
+
+    ``file`` and ``key`` are kept apart too, for tools that point at them.
+    """
+
+    def __init__(self, file: str, key: str, message: str) -> None:
+        self.file, self.key, self.message = file, key, message
+        super().__init__(f"{file}: {key}: {message}" if key else f"{file}: {message}")

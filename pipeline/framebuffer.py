@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -50,6 +53,22 @@ class Framebuffer:
     def image(self) -> np.ndarray:
         """The colour buffer top row first, as image files store it."""
         return self.color[::-1].copy()
+
+    def depth_image(self) -> np.ndarray:
+        """The depth buffer (H, W, 1) float32, top row first."""
+        return self.depth[::-1, :, None].copy()
+
+    def save(self, path: str | os.PathLike[str], depth: bool = False) -> Path:
+        """Write the colour buffer (or with ``depth`` the depth buffer, e.g. to EXR) to an image file."""
+        from pipeline.image_io import write_image
+
+        return write_image(path, self.depth_image() if depth else self.image())
+
+    def _repr_png_(self) -> bytes:
+        """The colour buffer as a PNG, so notebooks show the framebuffer as a picture."""
+        from pipeline.image_io import png_bytes
+
+        return png_bytes(self.image())
 
 
 def to_unorm8(c: np.ndarray) -> np.ndarray:

@@ -77,7 +77,7 @@ class DiffReport:
         return "\n".join(lines)
 
 
-def _float_diff(stage: str, ours: np.ndarray, theirs: np.ndarray, tolerance_ulp: int = 0) -> StageDiff:
+def float_diff(stage: str, ours: np.ndarray, theirs: np.ndarray, tolerance_ulp: int = 0) -> StageDiff:
     """Element-wise ULP comparison of two float arrays with a leading element axis."""
     a, b = np.asarray(ours, np.float32), np.asarray(theirs, np.float32)
     n = len(a)
@@ -160,17 +160,17 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
     fs_uniforms = {k: v for k, v in uniforms.items() if k in program.fragment.interface.uniforms}
     shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
     gl = run_vertex_shader(program.vertex, vertices.attributes, vs_uniforms)
-    stages.append(_float_diff("clip coordinates", shaded.pos_clip, gl["gl_Position"]))
+    stages.append(float_diff("clip coordinates", shaded.pos_clip, gl["gl_Position"]))
     for name in shaded.varyings:
         if name in gl and shaded.varyings[name].dtype.kind == "f":
-            stages.append(_float_diff(f"varying {name}", shaded.varyings[name], gl[name]))
+            stages.append(float_diff(f"varying {name}", shaded.varyings[name], gl[name]))
     viewport = state.viewport or (0, 0, width, height)
     finite = np.all(np.isfinite(shaded.pos_clip), axis=1) & np.all(np.isfinite(gl["gl_Position"]), axis=1)
     front = (shaded.pos_clip[:, 3] > 0) & (gl["gl_Position"][:, 3] > 0) & finite
     ndc_ours, win_ours = _window(shaded.pos_clip[front], viewport, state.depth_range)
     ndc_gl, win_gl = _window(gl["gl_Position"][front].astype(np.float32), viewport, state.depth_range)
-    stages.append(_float_diff("NDC (w > 0)", ndc_ours, ndc_gl))
-    stages.append(_float_diff("window (w > 0)", win_ours, win_gl))
+    stages.append(float_diff("NDC (w > 0)", ndc_ours, ndc_gl))
+    stages.append(float_diff("window (w > 0)", win_ours, win_gl))
     snapped_apart = np.any(snap(win_ours[:, :2]) != snap(win_gl[:, :2]), axis=1)
     max_px = float(np.abs(win_ours[:, :2].astype(np.float64) - win_gl[:, :2]).max()) if len(win_ours) else 0.0
     stages.append(StageDiff("window on the 1/256 grid", len(win_ours), int(snapped_apart.sum()), max_px * 256,

@@ -1,0 +1,338 @@
+"""A loaded scene: its meshes read, its shaders compiled and linked, every name and uniform checked.
+
+:func:`load_scene` does everything that can fail because of the file, so a
+scene that loads renders at any time and size. :meth:`Scene.draw_calls`
+then gives, for one moment of the animation, each object's
+:class:`~pipeline.draw.DrawCall`: the same calls that the NumPy pipeline
+and the reference GL both draw.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline import transforms as tf
+from pipeline.data import data_dir, scene_path
+from pipeline.draw import DrawCall
+from pipeline.errors import PipelineError, SceneError
+from pipeline.program import Program
+from pipeline.scene import poses
+from pipeline.scene import schema as s
+from pipeline.scene.load import parse_scene, read_scene_file
+from pipeline.scene.meshes import Mesh, builtin, example, read
+from pipeline.state import Blend, RenderState
+
+DEFAULT_SCENE = "default.toml"
+
+# What a vertex shader input may be called to get each of a mesh's arrays.
+ATTRIBUTE_NAMES = {
+    "positions": ("vPosition", "position"),
+    "normals": ("vNormal", "normal"),
+    "colors": ("vColor", "color"),
+    "texcoords": ("vTexCoord", "texcoord", "uv"),
+}
+# The uniforms the renderer fills in for every object whose shaders declare them.
+RENDERER_UNIFORMS = ("mM", "mV", "mP", "mN", "eye_world", "light_direction", "light_color", "point_position",
+                     "point_color", "ambient", "albedo", "specular", "shininess", "color")
+_DEFAULT_ATTRIBUTE = np.array([0.0, 0.0, 0.0, 1.0], np.float32)   # GL's current vertex attribute value
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """One object of a scene, ready to draw: its mesh, program, vertex data and state."""
+
+    name: str
+    key: str                            # where it is in the file, e.g. "objects[2]"
+    spec: s.SceneObject
+    mesh: Mesh
+    program: Program
+    attributes: dict[str, np.ndarray]   # by vertex shader input name
+    indices: np.ndarray | None          # the mesh's triangles, or edges for lines; None for points
+    state: RenderState
+    transform: np.ndarray               # (4, 4) the file's transform; keyframes act inside it
+    parent: int | None                  # index of the parent object
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A scene file's content with everything resolved. ``size`` is (width, height) in pixels."""
+
+    file: str
+    spec: s.SceneFile
+    objects: tuple[SceneObject, ...]
+    size: tuple[int, int]
+
+    @property
+    def background(self) -> tuple[float, float, float, float]:
+        """The clear colour, RGBA."""
+        b = self.spec.output.background
+        return (*b, 1.0) if len(b) == 3 else tuple(b)  # type: ignore[return-value]
+
+    def resized(self, width: int, height: int) -> Scene:
+        """The same scene rendered at another size (the aspect ratio follows)."""
+        for name, value in (("width", width), ("height", height)):
+            if not 1 <= value <= s.MAX_SIZE:
+                raise SceneError(self.file, f"output.{name}", f"must be in [1, {s.MAX_SIZE}], got {value}")
+        return replace(self, size=(width, height))
+
+    def model_matrix(self, index: int, t: float = 0.0) -> np.ndarray:
+        """mM of object ``index`` at time ``t``: its parents' world matrices times its own model matrix."""
+        obj = self.objects[index]
+        m = obj.transform
+        if obj.spec.keyframes:
+            m = m @ poses.keyed_pose(obj.spec.keyframes, obj.spec.rotation_interpolation, t)
+        return m if obj.parent is None else self.model_matrix(obj.parent, t) @ m
+
+    def view_matrix(self, t: float = 0.0) -> np.ndarray:
+        """mV at time ``t``."""
+        return poses.view_matrix(self.spec.camera, t)
+
+    def projection_matrix(self) -> np.ndarray:
+        """mP for this scene's output size."""
+        return poses.projection_matrix(self.spec.camera, self.size[0] / self.size[1])
+
+    def frame_time(self, frame: int) -> float:
+        """The time of frame number ``frame`` at the scene's frame rate."""
+        return frame / self.spec.animation.fps
+
+    def uniforms(self, index: int, t: float = 0.0) -> dict[str, Any]:
+        """Every uniform object ``index``'s program declares, at time ``t``: the renderer's, then the file's."""
+        obj = self.objects[index]
+        model, view = self.model_matrix(index, t), self.view_matrix(t)
+        lights, spec = self.spec.lights, obj.spec
+        rgba = (*spec.color, 1.0) if len(spec.color) == 3 else tuple(spec.color)
+        given = {"mM": model, "mV": view, "mP": self.projection_matrix(), "mN": tf.normal_matrix(model),
+                 "eye_world": tf.inverse_affine(view)[:3, 3], "light_direction": lights.directional.direction,
+                 "light_color": lights.directional.color, "point_position": lights.point.position,
+                 "point_color": lights.point.color, "ambient": lights.ambient, "albedo": spec.color[:3],
+                 "specular": spec.specular, "shininess": spec.shininess, "color": rgba}
+        declared = obj.program.uniforms
+        out: dict[str, Any] = {}
+        for name in declared & set(given):
+            value = np.asarray(given[name], np.float64)
+            slot = _uniform_slot(obj.program, name)
+            if value.ndim == 1 and slot.shape != value.shape and len(slot.shape) == 1:
+                value = value[:slot.shape[0]] if slot.shape[0] <= len(value) else np.r_[value, rgba[len(value):]]
+            out[name] = value
+        out.update(_user_uniforms(obj))
+        return out
+
+    def draw_calls(self, t: float = 0.0) -> list[DrawCall]:
+        """Each object's draw call at time ``t``, in the file's order."""
+        return [DrawCall(obj.program, obj.attributes, self.uniforms(i, t), obj.indices, obj.spec.state.mode, obj.state)
+                for i, obj in enumerate(self.objects)]
+
+
+def load_scene(path: str | os.PathLike[str] | None = None, *, text: str | None = None) -> Scene:
+    """Read, check and prepare a scene file (the bundled default scene when neither is given).
+
+    ``text`` is scene TOML itself; relative paths in it are then taken from
+    the current folder. Raises :class:`~pipeline.errors.SceneError` naming
+    the file, key and value of the first problem found.
+    """
+    if text is not None:
+        spec, file, folder = parse_scene(text), "<scene>", Path.cwd()
+    else:
+        p = Path(path) if path is not None else scene_path(DEFAULT_SCENE)
+        spec, file, folder = read_scene_file(p), str(p), p.parent
+    names = _object_names(spec, file)
+    parents = _parents(spec, names, file)
+    _check_keyframes(spec, file)
+    objects = tuple(_prepare(spec.objects[i], i, names[i], parents[i], folder, file) for i in range(len(spec.objects)))
+    scene = Scene(file, spec, objects, (spec.output.width, spec.output.height))
+    for i, obj in enumerate(objects):
+        _check_model_matrix(scene, i, file)
+    return scene
+
+
+def _object_names(spec: s.SceneFile, file: str) -> list[str]:
+    names: list[str] = []
+    for i, obj in enumerate(spec.objects):
+        name = obj.name or f"objects[{i}]"
+        if name in names:
+            raise SceneError(file, f"objects[{i}].name", f"{name!r} is already the name of objects[{names.index(name)}]")
+        names.append(name)
+    return names
+
+
+def _parents(spec: s.SceneFile, names: list[str], file: str) -> list[int | None]:
+    parents: list[int | None] = []
+    for i, obj in enumerate(spec.objects):
+        if obj.parent is None:
+            parents.append(None)
+            continue
+        if obj.parent not in names:
+            raise SceneError(file, f"objects[{i}].parent", f"no object is named {obj.parent!r}; "
+                             f"the names are {', '.join(repr(n) for n in names)}")
+        parents.append(names.index(obj.parent))
+    for i in range(len(parents)):
+        seen, j = [i], parents[i]
+        while j is not None:
+            if j in seen:
+                cycle = " -> ".join(repr(names[k]) for k in seen[seen.index(j):] + [j])
+                raise SceneError(file, f"objects[{i}].parent", f"the parents make a cycle: {cycle}")
+            seen.append(j)
+            j = parents[j]
+    return parents
+
+
+def _check_keyframes(spec: s.SceneFile, file: str) -> None:
+    keyed: list[tuple[str, list[Any]]] = [("camera.keyframes", spec.camera.keyframes)]
+    keyed += [(f"objects[{i}].keyframes", o.keyframes) for i, o in enumerate(spec.objects)]
+    for key, keys in keyed:
+        times = [k.time for k in keys]
+        for j in range(1, len(times)):
+            if times[j] <= times[j - 1]:
+                raise SceneError(file, f"{key}[{j}].time", f"keyframe times must increase, got {times[j - 1]:g} "
+                                 f"then {times[j]:g}")
+        for j, k in enumerate(keys):
+            rot = getattr(k, "rotate", None)
+            if rot is not None and (rot.about is not None or rot.form == "line"):
+                raise SceneError(file, f"{key}[{j}].rotate", "keyframe rotations turn about the origin: "
+                                 "leave out 'about' and 'line' (put the centre in the transform)")
+    for i, obj in enumerate(spec.objects):
+        if obj.rotation_interpolation != "euler":
+            continue
+        forms = {(k.rotate.form, k.rotate.order) for k in obj.keyframes if k.rotate is not None}
+        if len(forms) > 1 or any(f not in ("euler", "fixed") for f, _ in forms):
+            raise SceneError(file, f"objects[{i}].rotation_interpolation", "'euler' interpolates angles, so every "
+                             f"keyframe's rotate must be euler or fixed angles of one order; got {sorted(forms)}")
+
+
+def _prepare(spec: s.SceneObject, index: int, name: str, parent: int | None, folder: Path,
+             file: str) -> SceneObject:
+    key = f"objects[{index}]"
+    mesh = _mesh(spec.mesh, folder, file, f"{key}.mesh")
+    program = _program(spec, folder, file, key)
+    attributes = _attributes(mesh, spec, program, file, key)
+    _check_user_uniforms(spec, program, file, key)
+    mode = spec.state.mode
+    indices = mesh.triangles.reshape(-1) if mode == "triangles" else (mesh.edges().reshape(-1) if mode == "lines" else None)
+    st = spec.state
+    blend = None if st.blend is False else (Blend() if st.blend is True else Blend(**st.blend.model_dump()))
+    state = RenderState(depth_test=None if st.depth_test == "none" else st.depth_test, depth_write=st.depth_write,
+                        cull=st.cull, front_face=st.front_face, blend=blend, point_size=st.point_size,
+                        line_width=st.line_width)
+    return SceneObject(name, key, spec, mesh, program, attributes, indices, state,
+                       poses.transform_matrix(spec.transform), parent)
+
+
+def _mesh(source: str | s.MeshSource, folder: Path, file: str, key: str) -> Mesh:
+    if isinstance(source, str):
+        source = s.MeshSource(shape=source) if source in s.BUILTIN_MESHES else s.MeshSource(file=source)
+    try:
+        if source.shape is not None:
+            return _builtin(source.shape, source.resolution)
+        if source.example is not None:
+            return example(source.example)
+        return read(folder / source.file)  # type: ignore[operator]
+    except PipelineError as exc:
+        raise SceneError(file, key, str(exc)) from None
+
+
+@lru_cache(maxsize=32)
+def _builtin(shape: str, resolution: int | None) -> Mesh:
+    return builtin(shape, resolution)
+
+
+def _shader_file(name: str, folder: Path) -> Path:
+    """A shader named in a scene: relative to the scene file's folder, else a bundled one."""
+    local = folder / name
+    return local if local.is_file() else data_dir("shaders") / name
+
+
+def _program(spec: s.SceneObject, folder: Path, file: str, key: str) -> Program:
+    paths = {}
+    for field in ("vertex_shader", "fragment_shader"):
+        path = _shader_file(getattr(spec, field), folder)
+        if not path.is_file():
+            raise SceneError(file, f"{key}.{field}", f"no shader file {getattr(spec, field)!r} next to the scene or "
+                             f"among the bundled shaders ({', '.join(sorted(p.name for p in data_dir('shaders').iterdir()))})")
+        paths[field] = path
+    try:
+        return _compiled(paths["vertex_shader"], paths["fragment_shader"])
+    except PipelineError as exc:
+        raise SceneError(file, key, str(exc)) from None
+
+
+@lru_cache(maxsize=64)
+def _compiled(vertex: Path, fragment: Path) -> Program:
+    return Program(vertex, fragment)
+
+
+def _attributes(mesh: Mesh, spec: s.SceneObject, program: Program, file: str, key: str) -> dict[str, np.ndarray]:
+    """The mesh's arrays under the names the vertex shader reads, with GL's (0, 0, 0, 1) filling missing components."""
+    n = len(mesh.positions)
+    color = np.asarray(spec.color, np.float32)
+    arrays = {"positions": mesh.positions, "normals": mesh.normals,
+              "colors": mesh.colors if mesh.colors is not None else np.broadcast_to(color, (n, len(color))),
+              "texcoords": mesh.texcoords if mesh.texcoords is not None else np.zeros((n, 2), np.float32)}
+    by_name = {name: arrays[kind] for kind, names in ATTRIBUTE_NAMES.items() for name in names}
+    out = {}
+    for name, slot in program.vertex.interface.inputs.items():
+        if slot.builtin:
+            continue
+        if name not in by_name or slot.dtype.kind != "f":
+            known = ", ".join(f"{'/'.join(v)}" for v in ATTRIBUTE_NAMES.values())
+            raise SceneError(file, f"{key}.vertex_shader", f"input {name!r} ({slot.glsl_type}) of "
+                             f"{program.vertex.source.name} is not one a scene mesh gives; it gives {known}")
+        comps = slot.shape[0] if slot.shape else 1
+        a = np.asarray(by_name[name], np.float32)
+        fitted = np.empty((n, comps), np.float32)
+        fitted[:] = _DEFAULT_ATTRIBUTE[:comps]
+        k = min(comps, a.shape[1])
+        fitted[:, :k] = a[:, :k]
+        out[name] = fitted if slot.shape else fitted[:, 0]
+    return out
+
+
+def _uniform_slot(program: Program, name: str):
+    interface = program.vertex.interface.uniforms
+    return interface[name] if name in interface else program.fragment.interface.uniforms[name]
+
+
+def _user_uniforms(obj: SceneObject) -> dict[str, np.ndarray]:
+    return {name: np.asarray(value, _uniform_slot(obj.program, name).dtype) for name, value in obj.spec.uniforms.items()}
+
+
+def _check_user_uniforms(spec: s.SceneObject, program: Program, file: str, key: str) -> None:
+    declared = program.uniforms
+    for name, value in spec.uniforms.items():
+        where = f"{key}.uniforms.{name}"
+        if name not in declared:
+            raise SceneError(file, where, f"neither {program.vertex.source.name} nor {program.fragment.source.name} "
+                             f"declares a uniform {name!r}; they declare {', '.join(sorted(declared))}")
+        slot = _uniform_slot(program, name)
+        try:
+            array = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise SceneError(file, where, f"{slot.glsl_type} needs numbers, got {value!r}") from None
+        if array.shape != slot.shape or not np.all(np.isfinite(array)) or (
+                slot.dtype.kind in "iub" and not np.all(array == np.round(array))):
+            shape = "one number" if slot.shape == () else f"shape {slot.shape}"
+            raise SceneError(file, where, f"{slot.glsl_type} needs {shape} of finite "
+                             f"{'integers' if slot.dtype.kind in 'iub' else 'numbers'}, got {value!r}")
+    missing = sorted(declared - set(RENDERER_UNIFORMS) - set(spec.uniforms))
+    if missing:
+        slot = _uniform_slot(program, missing[0])
+        raise SceneError(file, f"{key}.uniforms", f"the shaders declare uniform {missing[0]!r} ({slot.glsl_type}), "
+                         "which the renderer does not fill in: give its value here")
+
+
+def _check_model_matrix(scene: Scene, index: int, file: str) -> None:
+    """A model matrix that is singular, or looks transposed, is an error at load time rather than a blank image."""
+    m = scene.objects[index].transform
+    key = f"objects[{index}].transform"
+    if not np.all(np.isfinite(m)):
+        raise SceneError(file, key, "the transform is not finite")
+    if not np.allclose(m[3], [0, 0, 0, 1]) and np.allclose(m[:, 3], [0, 0, 0, 1]) and np.any(m[3, :3] != 0):
+        raise SceneError(file, key, f"the matrix's last row is {m[3].tolist()} and its last column (0, 0, 0, 1): "
+                         "it looks transposed (written column-major?); write it row by row, as on paper")
+    if abs(np.linalg.det(m[:3, :3])) < 1e-12 * max(1.0, float(np.abs(m[:3, :3]).max()) ** 3):
+        raise SceneError(file, key, f"the transform is singular (it flattens the object): {np.round(m, 6).tolist()}")

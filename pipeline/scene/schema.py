@@ -1,0 +1,311 @@
+"""The scene file's format, as pydantic models: one class per TOML table.
+
+The models only say what may be written and check each value on its own
+(types, ranges, the one-of choices); what a value means (matrices, meshes,
+shaders) is worked out in :mod:`pipeline.scene.build`. Every table forbids
+unknown keys, so a misspelt key is an error that names the nearest valid one.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, Strict, model_validator
+
+from pipeline.framebuffer import MAX_SIZE
+from pipeline.orientation import EULER_ORDERS
+from pipeline.state import BLEND_EQUATIONS, BLEND_FACTORS, CULL_MODES, DEPTH_FUNCS
+
+Number = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+Vec3 = tuple[Number, Number, Number]
+Vec4 = tuple[Number, Number, Number, Number]
+Unit = Annotated[float, Strict(), Field(ge=0.0, le=1.0)]
+Color = tuple[Unit, Unit, Unit] | tuple[Unit, Unit, Unit, Unit]
+Size = Annotated[int, Strict(), Field(ge=1, le=MAX_SIZE)]
+Matrix4 = tuple[Vec4, Vec4, Vec4, Vec4]
+
+BUILTIN_MESHES = ("cube", "sphere", "plane", "cylinder", "cone", "torus", "arrow", "axes")
+MODES = ("points", "lines", "line_strip", "line_loop", "triangles", "triangle_strip", "triangle_fan")
+
+
+class Table(BaseModel):
+    """A TOML table: unknown keys are errors."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _exactly_one(table: BaseModel, keys: tuple[str, ...], what: str) -> str:
+    given = [k for k in keys if getattr(table, k) is not None]
+    if len(given) != 1:
+        raise ValueError(f"{what} needs exactly one of {', '.join(keys)}; got "
+                         f"{', '.join(given) if given else 'none'}")
+    return given[0]
+
+
+class Rotation(Table):
+    """One rotation, in any of the lecture's forms, optionally about a point.
+
+    ``euler``: intrinsic angles (degrees) about the moving axes, in ``order``;
+    ``fixed``: extrinsic angles about the world's axes, in ``order``;
+    ``axis`` and ``angle``: axis-angle; ``quaternion``: (x, y, z, w);
+    ``line`` and ``angle``: about the line through two points, turning
+    counter-clockwise seen from the second point looking at the first;
+    ``x``, ``y`` or ``z``: about one coordinate axis. ``about`` moves the
+    centre of rotation from the origin to that point.
+    """
+
+    euler: Vec3 | None = None
+    fixed: Vec3 | None = None
+    order: Literal[EULER_ORDERS] = "xyz"   # type: ignore[valid-type]
+    axis: Vec3 | None = None
+    angle: Number | None = None
+    quaternion: Vec4 | None = None
+    line: tuple[Vec3, Vec3] | None = None
+    x: Number | None = None
+    y: Number | None = None
+    z: Number | None = None
+    about: Vec3 | None = None
+
+    @model_validator(mode="after")
+    def _one_form(self) -> Rotation:
+        form = _exactly_one(self, ("euler", "fixed", "axis", "quaternion", "line", "x", "y", "z"), "a rotation")
+        if form in ("axis", "line") and self.angle is None:
+            raise ValueError(f"a rotation about {'an axis' if form == 'axis' else 'a line'} needs 'angle' (degrees)")
+        if form not in ("axis", "line") and self.angle is not None:
+            raise ValueError("'angle' goes with 'axis' or 'line' only")
+        if form == "line" and self.about is not None:
+            raise ValueError("a rotation about a line already has its centre: leave out 'about'")
+        return self
+
+    @property
+    def form(self) -> str:
+        """Which of the forms this rotation is written in."""
+        return next(k for k in ("euler", "fixed", "axis", "quaternion", "line", "x", "y", "z")
+                    if getattr(self, k) is not None)
+
+
+class Scale(Table):
+    """A scale by ``factor`` (one number, or one per axis) about the point ``about`` (default the origin)."""
+
+    factor: Number | Vec3
+    about: Vec3 | None = None
+
+
+class Transform(Table):
+    """One step of a model transform: M = matrix, or T R S of the keys given (S first, as the lecture writes).
+
+    A list of steps composes as written: [A, B, C] is A B C, so C acts first.
+    ``matrix`` is written row by row, as on paper (m[row][col]).
+    """
+
+    translate: Vec3 | None = None
+    rotate: Rotation | None = None
+    scale: Number | Vec3 | Scale | None = None
+    matrix: Matrix4 | None = None
+
+    @model_validator(mode="after")
+    def _matrix_alone(self) -> Transform:
+        if self.matrix is not None and any(v is not None for v in (self.translate, self.rotate, self.scale)):
+            raise ValueError("'matrix' is a whole transform: give it in a step of its own")
+        return self
+
+
+class Perspective(Table):
+    """gluPerspective: vertical field of view in degrees; the aspect ratio comes from the output size."""
+
+    fovy: Annotated[float, Strict(), Field(gt=0.0, lt=180.0)] = 45.0
+    near: Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)] = 0.1
+    far: Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)] = 100.0
+
+    @model_validator(mode="after")
+    def _far_beyond_near(self) -> Perspective:
+        if self.far <= self.near:
+            raise ValueError(f"far ({self.far:g}) must be greater than near ({self.near:g})")
+        return self
+
+
+class Orthographic(Table):
+    """glOrtho: ``height`` of the view (width from the output's aspect), or left/right/bottom/top."""
+
+    height: Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)] | None = None
+    left: Number | None = None
+    right: Number | None = None
+    bottom: Number | None = None
+    top: Number | None = None
+    near: Number = 0.1
+    far: Number = 100.0
+
+    @model_validator(mode="after")
+    def _extents(self) -> Orthographic:
+        sides = [getattr(self, k) is not None for k in ("left", "right", "bottom", "top")]
+        if not ((self.height is not None and not any(sides)) or (self.height is None and all(sides))):
+            raise ValueError("an orthographic camera needs either 'height' or all of left, right, bottom, top")
+        if self.far == self.near:
+            raise ValueError("near and far must differ")
+        return self
+
+
+class CameraKey(Table):
+    """The camera at one time of an animation: eye and target (linear), or position and rotation (slerp)."""
+
+    time: Number
+    eye: Vec3 | None = None
+    target: Vec3 | None = None
+    position: Vec3 | None = None
+    rotate: Rotation | None = None
+
+
+class Camera(Table):
+    """Where the camera is: ``eye``/``target``/``up`` (look_at), or ``position`` and ``rotate``.
+
+    A camera posed by ``rotate`` looks down its own -z with +y up, as GL's
+    view space does; the view matrix is the inverse of that pose.
+    """
+
+    eye: Vec3 | None = None
+    target: Vec3 | None = None
+    up: Vec3 = (0.0, 1.0, 0.0)
+    position: Vec3 | None = None
+    rotate: Rotation | None = None
+    perspective: Perspective | None = None
+    orthographic: Orthographic | None = None
+    keyframes: list[CameraKey] = []
+
+    @model_validator(mode="after")
+    def _one_pose(self) -> Camera:
+        look = self.eye is not None or self.target is not None
+        posed = self.position is not None or self.rotate is not None
+        if look == posed:
+            raise ValueError("a camera needs either eye and target (look_at) or position and rotate")
+        if look and (self.eye is None or self.target is None):
+            raise ValueError("look_at needs both 'eye' and 'target'")
+        if self.perspective is not None and self.orthographic is not None:
+            raise ValueError("a camera is either perspective or orthographic, not both")
+        for i, key in enumerate(self.keyframes):
+            if look and (key.position is not None or key.rotate is not None):
+                raise ValueError(f"keyframes[{i}]: this camera is posed by eye and target; key those")
+            if posed and (key.eye is not None or key.target is not None):
+                raise ValueError(f"keyframes[{i}]: this camera is posed by position and rotate; key those")
+        return self
+
+
+class DirectionalLight(Table):
+    """Light from far away: ``direction`` is the way it travels, in world space."""
+
+    direction: Vec3 = (-1.0, -2.0, -1.5)
+    color: tuple[Number, Number, Number] = (1.0, 1.0, 1.0)
+
+
+class PointLight(Table):
+    """Light from a point in world space, falling off as 1 / (1 + d^2)."""
+
+    position: Vec3 = (0.0, 3.0, 3.0)
+    color: tuple[Number, Number, Number] = (0.0, 0.0, 0.0)
+
+
+class Lights(Table):
+    """The lights the bundled lit shaders read: ambient, one directional and one point light."""
+
+    ambient: tuple[Number, Number, Number] = (0.15, 0.15, 0.15)
+    directional: DirectionalLight = DirectionalLight()
+    point: PointLight = PointLight()
+
+
+class MeshSource(Table):
+    """Where an object's triangles come from: a built-in ``shape``, a ``file``, or a pyvista ``example``.
+
+    ``resolution`` sets the number of segments of a curved built-in shape.
+    """
+
+    shape: Literal[BUILTIN_MESHES] | None = None   # type: ignore[valid-type]
+    file: str | None = None
+    example: Literal["ant", "airplane", "nut", "sphere", "globe"] | None = None
+    resolution: Annotated[int, Strict(), Field(ge=3, le=4096)] | None = None
+
+    @model_validator(mode="after")
+    def _one_source(self) -> MeshSource:
+        source = _exactly_one(self, ("shape", "file", "example"), "a mesh")
+        if self.resolution is not None and source != "shape":
+            raise ValueError("'resolution' goes with a built-in 'shape' only")
+        return self
+
+
+class BlendSpec(Table):
+    """glBlendFuncSeparate and glBlendEquationSeparate, in GL's names (lower case)."""
+
+    src_rgb: Literal[BLEND_FACTORS] = "src_alpha"            # type: ignore[valid-type]
+    dst_rgb: Literal[BLEND_FACTORS] = "one_minus_src_alpha"  # type: ignore[valid-type]
+    src_alpha: Literal[BLEND_FACTORS] = "one"                # type: ignore[valid-type]
+    dst_alpha: Literal[BLEND_FACTORS] = "one_minus_src_alpha"  # type: ignore[valid-type]
+    equation_rgb: Literal[BLEND_EQUATIONS] = "add"           # type: ignore[valid-type]
+    equation_alpha: Literal[BLEND_EQUATIONS] = "add"         # type: ignore[valid-type]
+
+
+class StateSpec(Table):
+    """The render state of one object's draw (see :class:`pipeline.state.RenderState`)."""
+
+    mode: Literal[MODES] = "triangles"                       # type: ignore[valid-type]
+    depth_test: Literal[DEPTH_FUNCS + ("none",)] = "less"    # type: ignore[valid-type]
+    depth_write: bool = True
+    cull: Literal[CULL_MODES] = "back"                       # type: ignore[valid-type]
+    front_face: Literal["ccw", "cw"] = "ccw"
+    blend: bool | BlendSpec = False
+    point_size: Annotated[float, Strict(), Field(gt=0.0, le=255.0)] = 1.0
+    line_width: Annotated[float, Strict(), Field(gt=0.0, le=255.0)] = 1.0
+
+
+class ObjectKey(Table):
+    """An object's pose at one time of its animation (any key left out holds its identity value)."""
+
+    time: Number
+    translate: Vec3 | None = None
+    rotate: Rotation | None = None
+    scale: Number | Vec3 | None = None
+
+
+class SceneObject(Table):
+    """One mesh drawn with one program: its model matrix, parent, shaders, uniforms and state.
+
+    The model matrix is ``transform`` (a step or a list of steps), then,
+    when there are keyframes, the animated pose inside it:
+    M = transform * T(t) R(t) S(t). With a ``parent``, world = parent's world * M.
+    """
+
+    name: str | None = None
+    mesh: Literal[BUILTIN_MESHES] | MeshSource | str      # type: ignore[valid-type]
+    color: Color = (0.8, 0.8, 0.8)
+    specular: tuple[Number, Number, Number] = (0.3, 0.3, 0.3)
+    shininess: Annotated[float, Strict(), Field(gt=0.0, le=4096.0)] = 32.0
+    transform: Transform | list[Transform] = Transform()
+    parent: str | None = None
+    vertex_shader: str = "better.vert"
+    fragment_shader: str = "lit.frag"
+    uniforms: dict[str, Any] = {}
+    state: StateSpec = StateSpec()
+    keyframes: list[ObjectKey] = []
+    rotation_interpolation: Literal["slerp", "lerp", "euler"] = "slerp"
+
+
+class Output(Table):
+    """The image: size in pixels and the colour it is cleared to (RGB or RGBA in [0, 1])."""
+
+    width: Size = 640
+    height: Size = 480
+    background: Color = (0.08, 0.08, 0.1)
+
+
+class Animation(Table):
+    """Frame n (``--frames``) is at time n / fps seconds; a still image shows ``time``."""
+
+    fps: Annotated[float, Strict(), Field(gt=0.0, le=1000.0)] = 24.0
+    time: Number = 0.0
+
+
+class SceneFile(Table):
+    """A whole scene file."""
+
+    output: Output = Output()
+    camera: Camera
+    lights: Lights = Lights()
+    objects: Annotated[list[SceneObject], Field(min_length=1)]
+    animation: Animation = Animation()

@@ -1,0 +1,30 @@
+#version 330 core
+// The lecture's "better" vertex shader, passing on what fragment shaders use:
+// model -> world -> view -> clip space, each product in the order the
+// lecture reads it (mM first), with the position and normal in world space,
+// the vertex colour and the texture coordinates.
+in vec4 vPosition;  // the vertex in the model's own (local) coordinate system
+in vec3 vNormal;    // its normal, model space
+in vec3 vColor;     // its colour
+in vec2 vTexCoord;  // its texture coordinates
+
+uniform mat4 mM;    // the matrix for the pose of the model: model -> world
+uniform mat4 mV;    // the matrix for the pose of the camera: world -> view
+uniform mat4 mP;    // the projection matrix (perspective): view -> clip
+uniform mat3 mN;    // the normal matrix: inverse transpose of mM's upper 3x3
+
+out vec3 v_position_world;
+out vec3 v_normal_world;
+out vec3 v_color;
+out vec2 v_texcoord;
+out vec3 v_position_model;
+
+void main() {
+    vec4 world = mM * vPosition;
+    v_position_world = world.xyz;
+    v_normal_world = mN * vNormal;
+    v_color = vColor;
+    v_texcoord = vTexCoord;
+    v_position_model = vPosition.xyz;
+    gl_Position = mP * (mV * world);
+}
