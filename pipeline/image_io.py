@@ -57,6 +57,7 @@ def _write(tmp: str, frames: Sequence[np.ndarray], fps: float, shown: str) -> No
         h, w = pixels.shape[:2]
         channels = pixels.shape[2] if pixels.ndim == 3 else 1
         spec = oiio.ImageSpec(w, h, channels, "float" if pixels.dtype.kind == "f" else "uint8")
+        spec.attribute("oiio:UnassociatedAlpha", 1)    # GL's RGBA is straight alpha: store the bytes as they are
         if len(frames) > 1:
             spec.attribute("FramesPerSecond", oiio.TypeRational, (round(fps * 1000), 1000))
             spec.attribute("oiio:LoopCount", 0)
@@ -75,7 +76,9 @@ def _write(tmp: str, frames: Sequence[np.ndarray], fps: float, shown: str) -> No
 
 def read_image(path: str | os.PathLike[str]) -> np.ndarray:
     """An image file's pixels (H, W, C), top row first, in the file's own type (uint8 for 8-bit files)."""
-    inp = oiio.ImageInput.open(str(path))
+    config = oiio.ImageSpec()
+    config.attribute("oiio:UnassociatedAlpha", 1)      # the file's values as stored, not premultiplied
+    inp = oiio.ImageInput.open(str(path), config)
     if inp is None:
         raise PipelineError(f"{path}: cannot read image: {oiio.geterror()}")
     try:

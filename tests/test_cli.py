@@ -1,9 +1,19 @@
-"""The command line as a user runs it."""
+"""The command line as a user runs it: pipeline render, diff and info."""
 
 import subprocess
 import sys
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
 
 from pipeline.cli import main
+from pipeline.image_io import read_image
+from pipeline.scene import load_scene, render
+
+from image_checks import compare, covered
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_info_names_llvmpipe(capsys):
@@ -11,11 +21,77 @@ def test_info_names_llvmpipe(capsys):
     assert "llvmpipe" in capsys.readouterr().out
 
 
-def test_render_says_it_is_not_there_yet_and_writes_nothing(tmp_path):
-    out = tmp_path / "out.png"
-    proc = subprocess.run([sys.executable, "-m", "pipeline.cli", "render", "scenes/default.toml", "-o", str(out)],
-                          capture_output=True, text=True)
-    assert proc.returncode == 2
-    assert "scene files are not supported yet" in proc.stderr
-    assert "pipeline.draw.draw()" in proc.stderr
-    assert not out.exists()
+def test_readme_render_command_writes_the_default_scene_as_llvmpipe_draws_it(tmp_path):
+    out = tmp_path / "default.png"
+    proc = subprocess.run([sys.executable, "-m", "pipeline", "render", "scenes/default.toml", "-o", str(out)],
+                          cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == str(out)
+    image = read_image(out)
+    scene = load_scene(ROOT / "scenes" / "default.toml")
+    assert image.shape == (scene.size[1], scene.size[0], 4) and image.dtype == np.uint8
+    assert covered(image, scene.background).mean() > 0.3
+    gl = render(scene, backend="gl").image()
+    assert np.array_equal(covered(image, scene.background), covered(gl, scene.background))
+    assert compare(image, gl, fail=1.0 / 255 + 1e-6).nfail == 0
+
+
+def test_no_scene_renders_the_bundled_default_to_default_png(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["render", "--size", "64x48"]) == 0
+    assert read_image(tmp_path / "default.png").shape == (48, 64, 4)
+
+
+def test_gl_backend_size_and_depth_image(tmp_path, capsys):
+    out, depth = tmp_path / "gl.png", tmp_path / "depth.exr"
+    assert main(["render", str(ROOT / "scenes" / "default.toml"), "--backend", "gl", "--size", "80x60",
+                 "-o", str(out), "--depth", str(depth)]) == 0
+    d = read_image(depth)
+    assert d.shape == (60, 80, 1) and d.dtype == np.float32
+    expected = render(ROOT / "scenes" / "default.toml", backend="gl", size=(80, 60)).framebuffer
+    np.testing.assert_array_equal(d[..., 0], expected.depth[::-1])
+    np.testing.assert_array_equal(read_image(out), expected.image())
+
+
+def _subimages(path: Path) -> int:
+    inp = oiio.ImageInput.open(str(path))
+    n = 0
+    while inp.seek_subimage(n, 0):
+        n += 1
+    inp.close()
+    return n
+
+
+def test_frames_make_a_numbered_sequence_and_a_gif_the_same_with_several_jobs(tmp_path, capsys):
+    scene = str(ROOT / "scenes" / "scene_graph.toml")
+    one, two = tmp_path / "one", tmp_path / "two"
+    one.mkdir(), two.mkdir()
+    assert main(["render", scene, "--size", "64x48", "--frames", "0:24:8", "-o", str(one / "car.png"),
+                 "--gif", str(one / "car.gif")]) == 0
+    assert sorted(p.name for p in one.iterdir()) == ["car.gif", "car_0000.png", "car_0008.png", "car_0016.png"]
+    assert _subimages(one / "car.gif") == 3
+    assert main(["render", scene, "--size", "64x48", "--frames", "0:24:8", "-o", str(two / "car.png"),
+                 "--jobs", "2"]) == 0
+    for frame in (0, 8, 16):
+        np.testing.assert_array_equal(read_image(one / f"car_{frame:04d}.png"), read_image(two / f"car_{frame:04d}.png"))
+    assert not np.array_equal(read_image(one / "car_0000.png"), read_image(one / "car_0016.png"))
+    expected = render(scene, load_scene(scene).frame_time(8), size=(64, 48)).image()
+    np.testing.assert_array_equal(read_image(one / "car_0008.png"), expected)
+
+
+def test_bad_arguments_exit_2(tmp_path, capsys):
+    for argv in (["render", "--size", "big"], ["render", "--frames", "5:2"], ["render", "--gif", "x.gif"],
+                 ["render", "--jobs", "0"], ["render", "--backend", "vulkan"]):
+        try:
+            code = main(argv)
+        except SystemExit as exc:     # argparse's own usage errors
+            code = exc.code
+        assert code == 2, argv
+    assert not list(tmp_path.iterdir())
+
+
+def test_diff_prints_each_objects_stages(capsys):
+    assert main(["diff", str(ROOT / "scenes" / "translation.toml"), "--size", "64x48"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("diff against llvmpipe") == 6
+    assert "world coordinates" in out and "view coordinates" in out and "coverage" in out
