@@ -1,5 +1,5 @@
-# The two commands of the README's quick start. Each does its own set-up.
-.PHONY: render test bench setup
+# The two commands of the README's quick start (render, test); each does its own set-up.
+.PHONY: render test bench gallery setup
 
 setup:
 	@tools/bootstrap
@@ -8,7 +8,10 @@ render: setup
 	.venv/bin/pipeline render scenes/default.toml -o default.png
 
 test: setup
-	.venv/bin/python -m pytest
+	.venv/bin/python -m pytest -n auto
 
 bench: setup
 	.venv/bin/python benchmarks/run.py
+
+gallery: setup
+	.venv/bin/python tools/gallery
