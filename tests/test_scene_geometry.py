@@ -165,3 +165,16 @@ mesh = "cube"
     # The camera's own origin goes to the view-space origin, and its -z (pointing along world -x) stays -z.
     np.testing.assert_allclose(view @ [1, 2, 3, 1], [0, 0, 0, 1], atol=1e-12)
     np.testing.assert_allclose(view @ [0, 2, 3, 1], [0, 0, -1, 1], atol=1e-12)
+
+
+def test_camera_keyframes_move_the_eye_linearly():
+    scene = load_scene(text="""
+[camera]
+eye = [0, 0, 5]
+target = [0, 0, 0]
+keyframes = [{ time = 0, eye = [0, 0, 5] }, { time = 2, eye = [4, 0, 5] }]
+[[objects]]
+mesh = "cube"
+""")
+    view = scene.view_matrix(0.5)                   # the eye a quarter of the way: (1, 0, 5)
+    np.testing.assert_allclose(np.linalg.inv(view)[:3, 3], [1, 0, 5], atol=1e-12)

@@ -106,19 +106,18 @@ class Scene:
         obj = self.objects[index]
         model, view = self.model_matrix(index, t), self.view_matrix(t)
         lights, spec = self.spec.lights, obj.spec
-        rgba = (*spec.color, 1.0) if len(spec.color) == 3 else tuple(spec.color)
         given = {"mM": model, "mV": view, "mP": self.projection_matrix(), "mN": tf.normal_matrix(model),
                  "eye_world": tf.inverse_affine(view)[:3, 3], "light_direction": lights.directional.direction,
                  "light_color": lights.directional.color, "point_position": lights.point.position,
                  "point_color": lights.point.color, "ambient": lights.ambient, "albedo": spec.color[:3],
-                 "specular": spec.specular, "shininess": spec.shininess, "color": rgba}
+                 "specular": spec.specular, "shininess": spec.shininess, "color": _fit(np.array([spec.color]), 4)[0]}
         declared = obj.program.uniforms
         out: dict[str, Any] = {}
         for name in declared & set(given):
             value = np.asarray(given[name], np.float64)
             slot = _uniform_slot(obj.program, name)
-            if value.ndim == 1 and slot.shape != value.shape and len(slot.shape) == 1:
-                value = value[:slot.shape[0]] if slot.shape[0] <= len(value) else np.r_[value, rgba[len(value):]]
+            if value.ndim == 1 and len(slot.shape) == 1:      # e.g. the colour for a vec3 or a vec4
+                value = _fit(value[None], slot.shape[0])[0]
             out[name] = value
         out.update(_user_uniforms(obj))
         return out
@@ -146,7 +145,7 @@ def load_scene(path: str | os.PathLike[str] | None = None, *, text: str | None =
     _check_keyframes(spec, file)
     objects = tuple(_prepare(spec.objects[i], i, names[i], parents[i], folder, file) for i in range(len(spec.objects)))
     scene = Scene(file, spec, objects, (spec.output.width, spec.output.height))
-    for i, obj in enumerate(objects):
+    for i in range(len(objects)):
         _check_model_matrix(scene, i, file)
     return scene
 
@@ -282,14 +281,19 @@ def _attributes(mesh: Mesh, spec: s.SceneObject, program: Program, file: str, ke
             known = ", ".join(f"{'/'.join(v)}" for v in ATTRIBUTE_NAMES.values())
             raise SceneError(file, f"{key}.vertex_shader", f"input {name!r} ({slot.glsl_type}) of "
                              f"{program.vertex.source.name} is not one a scene mesh gives; it gives {known}")
-        comps = slot.shape[0] if slot.shape else 1
-        a = np.asarray(by_name[name], np.float32)
-        fitted = np.empty((n, comps), np.float32)
-        fitted[:] = _DEFAULT_ATTRIBUTE[:comps]
-        k = min(comps, a.shape[1])
-        fitted[:, :k] = a[:, :k]
+        fitted = _fit(by_name[name], slot.shape[0] if slot.shape else 1)
         out[name] = fitted if slot.shape else fitted[:, 0]
     return out
+
+
+def _fit(a: np.ndarray, n: int) -> np.ndarray:
+    """(N, k) values as (N, n) float32: extra components dropped, missing ones from GL's (0, 0, 0, 1)."""
+    a = np.asarray(a, np.float32)
+    fitted = np.empty((len(a), n), np.float32)
+    fitted[:] = _DEFAULT_ATTRIBUTE[:n]
+    k = min(n, a.shape[1])
+    fitted[:, :k] = a[:, :k]
+    return fitted
 
 
 def _uniform_slot(program: Program, name: str):
