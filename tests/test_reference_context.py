@@ -71,3 +71,30 @@ def test_default_backend_prefers_osmesa():
 def test_unknown_backend_is_an_error():
     with pytest.raises(ValueError, match=r"backend must be 'osmesa' or 'egl', got 'vulkan'"):
         ref.reference_context("vulkan")
+
+
+SECOND_CONTEXT = """
+import numpy as np
+from pipeline.glsl import compile_shader
+from pipeline.reference.context import reference_context
+from pipeline.reference.shaders import run_vertex_shader
+
+reference_context()                      # the default context
+reference_context("{other}")             # a second one, made current when it is created
+shader = compile_shader("in vec4 p;\\nvoid main() {{ gl_Position = p * 2.0; }}", "vertex")
+p = np.arange(12, dtype=np.float32).reshape(3, 4)
+assert np.array_equal(run_vertex_shader(shader, {{"p": p}}, {{}})["gl_Position"], p * 2)
+"""
+
+
+@pytest.mark.parametrize("other", [
+    pytest.param("osmesa", marks=pytest.mark.skipif(not HAS_OSMESA, reason="no libOSMesa (Mesa >= 25.1)")),
+    "egl",
+])
+def test_default_context_still_works_after_another_was_made_current(other):
+    """Mesa has one current-context slot per thread: the cached context must take it back on every use."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", SECOND_CONTEXT.format(other=other)], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr

@@ -77,6 +77,11 @@ class _OSMesaLoader:
         if not lib.OSMesaMakeCurrent(self._handle, self._buffer, _GL_UNSIGNED_BYTE, 1, 1):
             raise ReferenceUnavailable("OSMesaMakeCurrent failed")
 
+    def make_current(self) -> None:
+        """Make this context the calling thread's current GL context again."""
+        if not self._lib.OSMesaMakeCurrent(self._handle, self._buffer, _GL_UNSIGNED_BYTE, 1, 1):
+            raise ReferenceUnavailable("OSMesaMakeCurrent failed")
+
     def load_opengl_function(self, name: str) -> int:
         """Address of the GL entry point ``name`` (0 when unknown)."""
         return self._lib.OSMesaGetProcAddress(name.encode()) or 0
@@ -106,15 +111,28 @@ def _egl_context(major: int, minor: int) -> moderngl.Context:
     return ctx
 
 
-@lru_cache(maxsize=None)
 def reference_context(backend: Backend | None = None, version: tuple[int, int] = (3, 3)) -> moderngl.Context:
-    """The process-wide reference context, created on first use.
+    """The process-wide reference context, created on first use and made current on every call.
 
     ``backend=None`` takes OSMesa where the library exists and EGL otherwise;
     the environment variable ``PIPELINE_GL_BACKEND`` (``osmesa`` or ``egl``)
     overrides that choice. The context is cached: OSMesa contexts cannot be
-    destroyed safely under moderngl, and one is all a process needs.
+    destroyed safely under moderngl, and one is all a process needs. OSMesa
+    and EGL share Mesa's one current-context slot, so once another context
+    (of either kind) has been made current, this one's objects would be
+    looked up in that other context: hence making it current each time.
     """
+    ctx = _cached_context(backend, version)
+    loader = ctx.extra.get("loader")
+    if loader is not None:
+        loader.make_current()
+    else:
+        ctx.__enter__()        # glcontext's eglMakeCurrent
+    return ctx
+
+
+@lru_cache(maxsize=None)
+def _cached_context(backend: Backend | None, version: tuple[int, int]) -> moderngl.Context:
     major, minor = version
     chosen = backend or os.environ.get("PIPELINE_GL_BACKEND") or None
     if chosen not in (None, "osmesa", "egl"):
