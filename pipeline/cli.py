@@ -1,4 +1,4 @@
-"""The ``pipeline`` command line: ``render``, ``diff`` and ``info``.
+"""The ``pipeline`` command line: ``render``, ``diff``, ``compare`` and ``info``.
 
 A user's mistake (a bad scene, a missing file, an unwritable output) is
 one line on stderr and exit status 2, with nothing written; ``--debug``
@@ -130,6 +130,24 @@ def _diff(args: argparse.Namespace) -> int:
     return 0
 
 
+def _compare(args: argparse.Namespace) -> int:
+    from pipeline.compare import FILE_ERROR, ImageFileError, Thresholds, compare_images, diff_image
+    from pipeline.image_io import write_image
+
+    thresholds = Thresholds(args.fail, args.failpercent, args.hardfail, args.warn, args.warnpercent, args.hardwarn,
+                            args.allowfailures)
+    try:
+        result = compare_images(args.a, args.b, thresholds, args.metric)
+    except ImageFileError as exc:
+        print(f"pipeline compare: {exc}", file=sys.stderr)
+        return FILE_ERROR
+    print(result.report(args.a, args.b))
+    if args.diff and result.actual.shape == result.expected.shape:
+        write_image(args.diff, diff_image(result))
+        print(f"diff image: {args.diff}")
+    return result.status
+
+
 def _info(args: argparse.Namespace) -> int:
     from pipeline.reference import describe, reference_context
 
@@ -165,6 +183,23 @@ def _parser() -> argparse.ArgumentParser:
     diff.add_argument("--size", type=_size, metavar="WxH", help="image size, overriding [output]")
     diff.add_argument("--time", type=float, metavar="T", help="animation time in seconds")
     diff.set_defaults(run=_diff)
+
+    compare = commands.add_parser("compare", help="compare two images as OpenImageIO's idiff does",
+                                  description="Compare image A with image B (the expected one). Exit status as "
+                                  "idiff's: 0 pass, 1 warning, 2 failure, 3 size mismatch, 4 file error.")
+    compare.add_argument("a", help="image to check")
+    compare.add_argument("b", help="expected image")
+    compare.add_argument("--fail", type=float, default=1e-6, help="a pixel fails above this error (1e-6)")
+    compare.add_argument("--failpercent", type=float, default=0.0, help="allow this %% of pixels to fail (0)")
+    compare.add_argument("--hardfail", type=float, default=float("inf"), help="fail if any pixel's error exceeds this")
+    compare.add_argument("--allowfailures", type=int, default=0, help="allow this many failing pixels (0)")
+    compare.add_argument("--warn", type=float, default=1e-6, help="a pixel warns above this error (1e-6)")
+    compare.add_argument("--warnpercent", type=float, default=0.0, help="allow this %% of pixels to warn (0)")
+    compare.add_argument("--hardwarn", type=float, default=float("inf"), help="warn if any pixel's error exceeds this")
+    compare.add_argument("--diff", metavar="OUT.png", help="write a heat map of the differences over the expected image")
+    compare.add_argument("--metric", choices=["rms", "flip"], default="rms",
+                         help="per-pixel error: largest channel difference (rms, default) or NVIDIA's FLIP")
+    compare.set_defaults(run=_compare)
 
     info = commands.add_parser("info", help="show the reference OpenGL this machine provides")
     info.add_argument("--backend", choices=["osmesa", "egl"], default=None,

@@ -1,6 +1,7 @@
 """Shared fixtures and hypothesis settings.
 
 - ``rng``: a NumPy generator seeded per test, so failures reproduce.
+- ``pytester`` (pytest's own), to run the image-regression plugin in a pytest of its own.
 - hypothesis profile "default": 300 examples per property, no deadline
   (the 2-core CI machines are noisy; speed is checked by benchmarks).
 """
@@ -10,6 +11,8 @@ import zlib
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
+
+pytest_plugins = ["pytester"]   # for the image-regression plugin's own tests
 
 settings.register_profile("default", max_examples=300, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])
