@@ -1,9 +1,13 @@
 """Comparing two images as OpenImageIO's ``idiff`` does: thresholds, verdicts, statistics and a diff picture.
 
-Both images are brought to float RGBA-or-whatever in [0, 1] (8- and 16-bit
-integers scaled, as OpenImageIO reads files) and compared by
-``ImageBufAlgo.compare``. A pixel *fails* when any channel differs by more
-than ``fail`` and *warns* above ``warn``; the verdict follows idiff:
+Values are in [0, 1] units, 8- and 16-bit integers scaled as OpenImageIO
+scales them. The numbers are those of OpenImageIO's ``ImageBufAlgo.compare``
+(mean, RMS, PSNR, the largest error and where, failing and warning pixels;
+the tests hold them to it), computed here in NumPy over bands of rows, on the
+images' own integers where both have the same type: a 4K comparison takes a
+fraction of what ``ImageBufAlgo.compare`` takes on two cores, and allocates
+no float copy of either image. A pixel *fails* when any channel differs by
+more than ``fail`` and *warns* above ``warn``; the verdict follows idiff:
 
 - failure when more than ``failpercent`` % of the pixels (and more than
   ``allowfailures`` pixels) fail, or one pixel differs by more than ``hardfail``;
@@ -56,7 +60,7 @@ class Comparison:
 
     status: int                          # OK, WARNING, FAILURE or DIFFERENT_SIZE
     reason: str                          # why, in a few words
-    actual: np.ndarray                   # (H, W, C) float32, as compared
+    actual: np.ndarray                   # (H, W, C) as compared: uint8, uint16 or float32
     expected: np.ndarray
     thresholds: Thresholds
     metric: str = "rms"
@@ -92,8 +96,8 @@ class Comparison:
         line = f"  Max error  = {self.max_error:.6g}"
         if self.max_error > 0:
             name = "RGBA"[ch] if c in (3, 4) and ch < 4 else f"channel {ch}"
-            line += (f" @ ({x}, {y}, {name})  values are {_values(self.actual[y, x])} vs "
-                     f"{_values(self.expected[y, x])}")
+            line += (f" @ ({x}, {y}, {name})  values are {_values(_unit(self.actual[y, x]))} vs "
+                     f"{_values(_unit(self.expected[y, x]))}")
         lines.append(line)
         if self.flip_mean is not None:
             lines.append(f"  Mean FLIP = {self.flip_mean:.6g}")
@@ -107,107 +111,169 @@ def _values(pixel: np.ndarray) -> str:
     return ", ".join(f"{v:.4g}" for v in pixel)
 
 
-def as_float_image(image: Any) -> np.ndarray:
-    """An image as (H, W, C) float32 in [0, 1], top row first.
+def load_image(image: Any) -> np.ndarray:
+    """An image as (H, W, C) pixels, top row first, in its own type: uint8, uint16 or float32.
 
     Takes an image file's path, a :class:`~pipeline.framebuffer.Framebuffer`
     (its colour buffer), anything with an ``image()`` method (a rendered
-    Frame), or an array: uint8 and uint16 are scaled to [0, 1], floats kept.
+    Frame), or an array.
     """
     if isinstance(image, (str, os.PathLike)):
-        return _read_float(Path(image))
+        return _read(Path(image))
     if hasattr(image, "image") and callable(image.image):
         image = image.image()
     a = np.asarray(image)
     if a.ndim == 2:
         a = a[..., None]
-    if a.ndim != 3 or a.shape[2] < 1:
-        raise PipelineError(f"an image must have shape (H, W) or (H, W, C), got {a.shape}")
+    if a.ndim != 3 or a.shape[2] < 1 or a.shape[0] * a.shape[1] == 0:
+        raise PipelineError(f"an image must have shape (H, W) or (H, W, C) with H, W, C >= 1, got {a.shape}")
+    if a.dtype in (np.uint8, np.uint16, np.float32):
+        return a
+    if a.dtype.kind in "ui":
+        return as_float_image(a)
+    return a.astype(np.float32)
+
+
+def as_float_image(image: Any) -> np.ndarray:
+    """An image as (H, W, C) float32 in [0, 1]: integers divided by their type's largest value."""
+    a = load_image(image) if not isinstance(image, np.ndarray) or image.ndim != 3 else image
     if a.dtype.kind in "ui":
         return (a / np.float32(np.iinfo(a.dtype).max)).astype(np.float32)
-    if a.dtype.kind == "b":
-        return a.astype(np.float32)
     return a.astype(np.float32, copy=False)
 
 
-def _read_float(path: Path) -> np.ndarray:
+def _read(path: Path) -> np.ndarray:
     import OpenImageIO as oiio
 
     if not path.is_file():
         raise ImageFileError(f"{path}: no such image file")
     config = oiio.ImageSpec()
-    config.attribute("oiio:UnassociatedAlpha", 1)
+    config.attribute("oiio:UnassociatedAlpha", 1)      # the values as stored, not premultiplied
     inp = oiio.ImageInput.open(str(path), config)
     if inp is None:
         raise ImageFileError(f"{path}: cannot read image: {oiio.geterror().strip()}")
     try:
         spec = inp.spec()
-        # 8- and 16-bit files are read as integers and scaled here, exactly as arrays are,
-        # so a file and the array it was written from compare equal to the bit.
         native = {"uint8": "uint8", "uint16": "uint16"}.get(str(spec.format), "float")
         pixels = inp.read_image(0, 0, 0, spec.nchannels, native)
     finally:
         inp.close()
     if pixels is None:
         raise ImageFileError(f"{path}: cannot read image pixels")
-    return as_float_image(np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels))
+    return np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels)
 
 
-def _match_channels(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, str | None]:
-    """RGB against RGBA compares as if the RGB image were opaque; other channel counts must agree."""
+def _match(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, str | None]:
+    """The two images in one type and one channel count, or why they cannot be.
+
+    RGB against RGBA compares as if the RGB image were opaque; two different
+    integer types (8 against 16 bits) or an integer against a float image
+    compare as floats in [0, 1].
+    """
+    if a.dtype != b.dtype:
+        a, b = as_float_image(a), as_float_image(b)
     ca, cb = a.shape[2], b.shape[2]
     if ca == cb:
         return a, b, None
     if {ca, cb} == {3, 4}:
-        opaque = lambda x: np.concatenate([x, np.ones(x.shape[:2] + (1,), np.float32)], axis=2)  # noqa: E731
+        def opaque(x: np.ndarray) -> np.ndarray:
+            one = np.iinfo(x.dtype).max if x.dtype.kind == "u" else 1.0
+            return np.concatenate([x, np.full(x.shape[:2] + (1,), one, x.dtype)], axis=2)
         return (opaque(a), b, None) if ca == 3 else (a, opaque(b), None)
     return a, b, f"channel counts differ: {ca} against {cb}"
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    """Values in [0, 1] units (float64): integers divided by their type's largest value."""
+    return x / float(np.iinfo(x.dtype).max) if x.dtype.kind == "u" else x.astype(np.float64)
+
+
+# Rows are compared in bands of about this many values, so temporaries stay small and are reused.
+BAND_VALUES = 1 << 20
+
+
+@dataclass(frozen=True)
+class _Errors:
+    mean: float
+    rms: float
+    psnr: float
+    max: float
+    max_at: tuple[int, int, int]
+    failing: int
+    warning: int
+
+
+def _errors(a: np.ndarray, b: np.ndarray, fail: float, warn: float) -> _Errors:
+    """ImageBufAlgo.compare's numbers for two images of one shape and type, band by band."""
+    h, w, c = a.shape
+    integer = a.dtype.kind == "u"
+    scale = float(np.iinfo(a.dtype).max) if integer else 1.0
+    total = total_sq = 0.0
+    failing = warning = 0
+    peak, at = 0.0, (0, 0, 0)
+    rows = max(1, BAND_VALUES // (w * c))
+    for y0 in range(0, h, rows):
+        pa, pb = a[y0:y0 + rows], b[y0:y0 + rows]
+        if integer:
+            # Exact, in the images' own type: |a - b| = max - min, and its sums from a histogram.
+            d = np.maximum(pa, pb)
+            d -= np.minimum(pa, pb)
+            counts = np.bincount(d.reshape(-1), minlength=int(scale) + 1).astype(np.float64)
+            levels = np.arange(len(counts), dtype=np.float64)
+            total += float(counts @ levels)
+            total_sq += float(counts @ (levels * levels))
+        else:
+            d = np.abs(pa.astype(np.float64) - pb)
+            total += float(d.sum())
+            total_sq += float(np.einsum("ijk,ijk->", d, d))
+        largest = d[..., 0].copy()                 # the largest channel difference of each pixel
+        for ch in range(1, c):
+            np.maximum(largest, d[..., ch], out=largest)
+        per_pixel = largest / scale
+        failing += int(np.count_nonzero(per_pixel > fail))
+        warning += int(np.count_nonzero(per_pixel > warn))
+        i = int(np.argmax(d))                      # the first largest, in row, column, channel order
+        value = float(d.flat[i]) / scale
+        if value > peak:
+            y, x, ch = np.unravel_index(i, d.shape)
+            peak, at = value, (int(x), int(y0 + y), int(ch))
+    n = h * w * c
+    rms = math.sqrt(total_sq / scale ** 2 / n)
+    return _Errors(total / scale / n, rms, 20 * math.log10(1 / rms) if rms > 0 else math.inf, peak, at,
+                   failing, warning)
 
 
 def compare_images(actual: Any, expected: Any, thresholds: Thresholds | None = None,
                    metric: str = "rms") -> Comparison:
     """Compare two images (paths, arrays, framebuffers) as idiff does; see the module docstring."""
-    import OpenImageIO as oiio
-
     if metric not in METRICS:
         raise PipelineError(f"metric must be one of {', '.join(METRICS)}, got {metric!r}")
     t = thresholds or Thresholds()
-    a, b = as_float_image(actual), as_float_image(expected)
+    a, b = load_image(actual), load_image(expected)
     if a.shape[:2] != b.shape[:2]:
         return Comparison(DIFFERENT_SIZE, f"sizes differ: {a.shape[1]} x {a.shape[0]} against "
                           f"{b.shape[1]} x {b.shape[0]}", a, b, t, metric)
-    a, b, channels = _match_channels(a, b)
+    a, b, channels = _match(a, b)
     if channels:
         return Comparison(DIFFERENT_SIZE, channels, a, b, t, metric)
-    if metric == "flip":
-        error, flip_mean = _flip(a, b)
-        err_a, err_b = error, np.zeros_like(error)      # the per-pixel FLIP error, compared against zero
-    else:
-        err_a, err_b, flip_mean = a, b, None
-    cr = oiio.ImageBufAlgo.compare(_buf(err_a), _buf(err_b), t.fail, t.warn)
-    stats = oiio.ImageBufAlgo.compare(_buf(a), _buf(b), t.fail, t.warn) if metric == "flip" else cr
+    stats = _errors(a, b, t.fail, t.warn)
+    flip_mean = None
+    counted = stats
+    if metric == "flip":      # pixels pass, warn and fail by their FLIP error instead
+        error, flip_mean = _flip(as_float_image(a), as_float_image(b))
+        counted = _errors(error, np.zeros_like(error), t.fail, t.warn)
     npels = a.shape[0] * a.shape[1]
     allowed = max(t.failpercent / 100.0 * npels, t.allowfailures)
-    if cr.nfail > allowed or cr.maxerror > t.hardfail:
+    if counted.failing > allowed or counted.max > t.hardfail:
         status = FAILURE
-        reason = (f"{cr.nfail} pixels over {t.fail:g}, {allowed:g} allowed" if cr.nfail > allowed
-                  else f"max error {cr.maxerror:.6g} over the hard limit {t.hardfail:g}")
-    elif cr.nwarn > t.warnpercent / 100.0 * npels or cr.maxerror > t.hardwarn:
-        status, reason = WARNING, f"{cr.nwarn} pixels over {t.warn:g}"
+        reason = (f"{counted.failing} pixels over {t.fail:g}, {allowed:g} allowed" if counted.failing > allowed
+                  else f"max error {counted.max:.6g} over the hard limit {t.hardfail:g}")
+    elif counted.warning > t.warnpercent / 100.0 * npels or counted.max > t.hardwarn:
+        status, reason = WARNING, f"{counted.warning} pixels over {t.warn:g}"
     else:
         status, reason = OK, "within the thresholds"
-    return Comparison(status, reason, a, b, t, metric, float(stats.meanerror), float(stats.rms_error),
-                      float(stats.PSNR), float(cr.maxerror), (int(cr.maxx), int(cr.maxy), int(cr.maxc)),
-                      int(cr.nfail), int(cr.nwarn), flip_mean)
-
-
-def _buf(pixels: np.ndarray):
-    import OpenImageIO as oiio
-
-    h, w, c = pixels.shape
-    buf = oiio.ImageBuf(oiio.ImageSpec(w, h, c, "float"))
-    buf.set_pixels(oiio.ROI(), np.ascontiguousarray(pixels, np.float32))
-    return buf
+    return Comparison(status, reason, a, b, t, metric, stats.mean, stats.rms, stats.psnr, counted.max,
+                      counted.max_at, counted.failing, counted.warning, flip_mean)
 
 
 def _flip(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
@@ -216,8 +282,11 @@ def _flip(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, float]:
         import flip_evaluator
     except ImportError as exc:
         raise PipelineError("metric 'flip' needs NVIDIA's FLIP: pip install flip-evaluator") from exc
-    rgb = lambda x: np.ascontiguousarray(np.clip(x[..., :3] if x.shape[2] >= 3 else np.repeat(x[..., :1], 3, 2),  # noqa: E731
-                                                 0.0, 1.0), np.float32)
+
+    def rgb(x: np.ndarray) -> np.ndarray:
+        x = x[..., :3] if x.shape[2] >= 3 else np.repeat(x[..., :1], 3, axis=2)
+        return np.ascontiguousarray(np.clip(x, 0.0, 1.0), np.float32)
+
     error, mean, _ = flip_evaluator.evaluate(rgb(b), rgb(a), "LDR", applyMagma=False)
     return np.asarray(error, np.float32).reshape(a.shape[0], a.shape[1], 1), float(mean)
 
@@ -229,7 +298,7 @@ def diff_image(result: Comparison) -> np.ndarray:
     colour rises through red and yellow to white at the largest error, so a
     one-step difference in one pixel is as easy to find as a large one.
     """
-    a, b = result.actual, result.expected
+    a, b = as_float_image(result.actual), as_float_image(result.expected)
     error = np.abs(a - b).max(axis=2)
     grey = b[..., :3].mean(axis=2) if b.shape[2] >= 3 else b[..., 0]
     out = np.repeat((0.25 * np.clip(grey, 0, 1))[..., None], 3, axis=2)

@@ -62,9 +62,10 @@ def _write_results(result: Comparison, folder: Path) -> dict[str, Path]:
 
 
 def _to_file(pixels: Any) -> Any:
+    """Integer images as they are; float ones (in [0, 1]) as 8-bit."""
     import numpy as np
 
-    return np.round(np.clip(pixels, 0, 1) * 255).astype(np.uint8)
+    return pixels if pixels.dtype.kind == "u" else np.round(np.clip(pixels, 0, 1) * 255).astype(np.uint8)
 
 
 class ImageRegression:
@@ -87,13 +88,13 @@ class ImageRegression:
 
     def check(self, actual: Any, name: str | None = None, *, metric: str = "rms", **thresholds: float) -> None:
         """Compare ``actual`` with the golden image, or write it there under ``--image-update``."""
-        from pipeline.compare import as_float_image
+        from pipeline.compare import load_image
         from pipeline.image_io import write_image
 
         golden = self.golden(name)
         if self.update:
             golden.parent.mkdir(parents=True, exist_ok=True)
-            write_image(golden, _to_file(as_float_image(actual)))
+            write_image(golden, _to_file(load_image(actual)))
             # Reports carry user properties from pytest-xdist's workers to the terminal summary.
             self._request.node.user_properties.append((_GOLDEN, str(golden)))
             return

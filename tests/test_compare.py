@@ -37,7 +37,7 @@ def test_one_pixel_off_by_one_step(picture):
     other[7, 11, 1] ^= 1                        # one channel of one pixel, one step
     r = compare_images(other, picture)
     cr = oiio_numbers(other, picture)
-    assert (r.mean_error, r.rms_error, r.psnr, r.max_error) == (cr.meanerror, cr.rms_error, cr.PSNR, cr.maxerror)
+    assert (r.mean_error, r.rms_error, r.psnr, r.max_error) == pytest.approx((cr.meanerror, cr.rms_error, cr.PSNR, cr.maxerror), rel=1e-6)
     assert r.max_error == pytest.approx(1 / 255, rel=1e-6)
     assert r.max_at == (11, 7, 1) and r.failing == 1
     assert r.mean_error == pytest.approx(1 / 255 / picture.size, rel=1e-5)     # worked out by hand
@@ -54,8 +54,9 @@ def test_one_percent_of_pixels_off_by_a_half(rng):
     b[rows, cols] = 0.5
     r = compare_images(b, a, Thresholds(fail=0.1))
     cr = oiio.ImageBufAlgo.compare(image_buf(b), image_buf(a), 0.1, 1e-6)
-    assert (r.mean_error, r.rms_error, r.psnr, r.max_error, r.failing) == \
-           (cr.meanerror, cr.rms_error, cr.PSNR, cr.maxerror, cr.nfail)
+    assert (r.mean_error, r.rms_error, r.psnr, r.max_error) == \
+           pytest.approx((cr.meanerror, cr.rms_error, cr.PSNR, cr.maxerror), rel=1e-6)
+    assert r.failing == cr.nfail
     assert r.failing == 100 and r.mean_error == pytest.approx(0.5 * 0.01) and r.rms_error == pytest.approx(0.05)
     assert r.psnr == pytest.approx(20 * math.log10(1 / 0.05), rel=1e-6)
     assert r.status == FAILURE
@@ -143,3 +144,25 @@ def test_compare_command_exit_codes(picture, tmp_path, capsys):
     (tmp_path / "junk.png").write_bytes(b"not a png")
     code, out = run(capsys, "compare", tmp_path / "junk.png", tmp_path / "a.png")
     assert code == FILE_ERROR and "Traceback" not in out
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])
+def test_numbers_are_imagebufalgo_compares_on_random_pairs(dtype, rng):
+    top = 1.0 if dtype == np.float32 else np.iinfo(dtype).max
+    for _ in range(4):
+        h, w, c = rng.integers(1, 70), rng.integers(1, 90), rng.choice([1, 3, 4])
+        a = (rng.random((h, w, c)) * top).astype(dtype)
+        b = a.copy()
+        noisy = rng.random((h, w)) < 0.2
+        step = (rng.integers(1, 4, (h, w, c)) * (1e-3 if dtype == np.float32 else 1)).astype(dtype)
+        b[noisy] = np.clip(a[noisy].astype(np.float64) + step[noisy], 0, top).astype(dtype)
+        y, x = rng.integers(0, h), rng.integers(0, w)
+        b[y, x, c - 1] = 0 if a[y, x, c - 1] > top / 2 else top     # one clearly largest difference
+        fail, warn = 2.5e-3 if dtype == np.float32 else 2.5 / top, 1.5e-3 if dtype == np.float32 else 1.5 / top
+        r = compare_images(b, a, Thresholds(fail=fail, warn=warn))
+        cr = oiio.ImageBufAlgo.compare(image_buf(b.astype(np.float32) / np.float32(top)),
+                                       image_buf(a.astype(np.float32) / np.float32(top)), fail, warn)
+        assert (r.mean_error, r.rms_error, r.psnr, r.max_error) == \
+               pytest.approx((cr.meanerror, cr.rms_error, cr.PSNR, cr.maxerror), rel=1e-5)
+        assert r.max_at == (cr.maxx, cr.maxy, cr.maxc) == (x, y, c - 1)
+        assert (r.failing, r.warning) == (cr.nfail, cr.nwarn)
