@@ -54,11 +54,12 @@ class DrawCall:
     state: RenderState = RenderState()
     first: int = 0
     count: int | None = None
+    current: Mapping[str, Any] = field(default_factory=dict)   # glVertexAttrib4f values of inputs given no array
 
     def run(self, fb: Framebuffer, trace: bool = False) -> DrawTrace:
         """:func:`draw` this call into ``fb``."""
         return draw(fb, self.program, self.attributes, self.uniforms, self.indices, self.mode, self.state,
-                    trace, self.first, self.count)
+                    trace, self.first, self.count, self.current)
 
 
 @dataclass
@@ -99,8 +100,12 @@ class DrawTrace:
 def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
          uniforms: Mapping[str, Any] | None = None, indices: ArrayLike | None = None,
          mode: str = "triangles", state: RenderState | None = None, trace: bool = False,
-         first: int = 0, count: int | None = None) -> DrawTrace:
+         first: int = 0, count: int | None = None, current: Mapping[str, Any] | None = None) -> DrawTrace:
     """Run one draw call into ``fb`` and return what each stage produced.
+
+    Vertex shader inputs are bound as GL binds them (:mod:`pipeline.stages.fetch`):
+    an input with no array reads ``current[name]``, else (0, 0, 0, 1); an
+    array with fewer components is completed from (0, 0, 0, 1).
 
     With ``trace=False`` each chunk's rasterisation and interpolation run in a
     worker thread ahead of the per-fragment work (same image, 1.1-1.4x
@@ -116,7 +121,7 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     fs_uniforms = {k: v for k, v in uniforms.items() if k in program.fragment.interface.uniforms}
     out = DrawTrace()
     with out.timed("fetch"):
-        vertices = fetch(attributes, indices, first, count)
+        vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current)
     with out.timed("vertex shader"):
         shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
     with out.timed("assembly"):

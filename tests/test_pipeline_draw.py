@@ -252,8 +252,6 @@ def test_bad_input_is_refused_clearly():
     fb = Framebuffer(8, 8)
     with pytest.raises(ValueError, match=r"attribute arrays must have the same number of vertices"):
         draw(fb, program, {"pos": pos, "col": col[:2]})
-    with pytest.raises(ValueError, match=r"input 'pos' is vec4 and must have shape \(3, 4\), got shape \(3, 3\)"):
-        draw(fb, program, {"pos": pos[:, :3], "col": col})
     with pytest.raises(ValueError, match=r"index 7 at position 2 is out of range for 3 vertices"):
         draw(fb, program, {"pos": pos, "col": col}, indices=np.array([0, 1, 7]))
     with pytest.raises(ValueError, match=r"mode must be one of"):

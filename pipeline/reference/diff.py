@@ -155,7 +155,7 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
     notes: list[str] = []
 
     # Vertex stage: ours against transform feedback, per fetched vertex.
-    vertices = fetch(attributes, indices)
+    vertices = fetch(attributes, indices, inputs=program.vertex.interface.inputs)
     vs_uniforms = {k: v for k, v in uniforms.items() if k in program.vertex.interface.uniforms}
     fs_uniforms = {k: v for k, v in uniforms.items() if k in program.fragment.interface.uniforms}
     shaded = shade_vertices(vertices, program.vertex, vs_uniforms)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import ctypes
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import moderngl
@@ -14,7 +14,7 @@ from pipeline.draw import DrawCall
 from pipeline.glsl import Shader
 from pipeline.program import Program
 from pipeline.reference.context import gl_function, offscreen, reference_context
-from pipeline.reference.shaders import set_uniforms
+from pipeline.reference.shaders import set_uniforms, vertex_inputs
 from pipeline.state import Blend, RenderState
 
 _GL_MODES = {"points": moderngl.POINTS, "lines": moderngl.LINES, "line_strip": moderngl.LINE_STRIP,
@@ -85,15 +85,8 @@ def set_depth_range(ctx: moderngl.Context, depth_range: tuple[float, float]) -> 
     gl_depth_range(float(depth_range[0]), float(depth_range[1]))
 
 
-def _vertex_array(ctx, program: moderngl.Program, shader, attributes, indices):
-    buffers, content = [], []
-    for name, slot in shader.interface.inputs.items():
-        if slot.builtin or name not in program:
-            continue
-        data = np.ascontiguousarray(attributes[name], dtype=slot.dtype)
-        buffers.append(ctx.buffer(data.tobytes()))
-        comps = int(np.prod(slot.shape)) if slot.shape else 1
-        content.append((buffers[-1], f"{comps}{ {'f': 'f', 'i': 'i', 'u': 'u'}[slot.dtype.kind]}", name))
+def _vertex_array(ctx, program: moderngl.Program, shader, attributes, indices, current):
+    buffers, content = vertex_inputs(ctx, program, shader, attributes, current)
     index_buffer = None
     if indices is not None:
         index_buffer = ctx.buffer(np.ascontiguousarray(indices, dtype=np.uint32).tobytes())
@@ -121,6 +114,7 @@ class GLPass:
     state: RenderState
     first: int = 0
     count: int | None = None
+    current: Mapping[str, Any] = field(default_factory=dict)
 
     @classmethod
     def of(cls, call: DrawCall, fragment_source: str | None = None, state: RenderState | None = None) -> GLPass:
@@ -128,7 +122,7 @@ class GLPass:
         program = call.program
         return cls(program.vertex.source.compiled_text, fragment_source or program.fragment.source.compiled_text,
                    program.vertex, None if fragment_source else program.fragment, dict(call.uniforms),
-                   call.attributes, call.indices, call.mode, state or call.state, call.first, call.count)
+                   call.attributes, call.indices, call.mode, state or call.state, call.first, call.count, call.current)
 
 
 def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int, int], n_colors: int,
@@ -138,15 +132,18 @@ def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int
         set_uniforms(program, p.vertex_shader, p.uniforms)
         if p.fragment_shader is not None:
             set_uniforms(program, p.fragment_shader, p.uniforms)
-        vao, buffers = _vertex_array(ctx, program, p.vertex_shader, p.attributes, p.indices)
+        vao, buffers = _vertex_array(ctx, program, p.vertex_shader, p.attributes, p.indices, p.current)
         _apply_state(ctx, p.state, size)
         # moderngl keeps the write masks on the framebuffer and applies them on use().
         fbo.depth_mask = p.state.depth_write
         mask = tuple(bool(c) for c in p.state.color_mask)
         fbo.color_mask = mask if n_colors == 1 else (mask,) * n_colors
         fbo.use()
-        total = len(p.indices) if p.indices is not None else len(next(iter(p.attributes.values())))
-        vao.render(_GL_MODES[p.mode], vertices=p.count if p.count is not None else total - p.first, first=p.first)
+        if p.count is not None:
+            n = p.count
+        else:
+            n = (np.size(p.indices) if p.indices is not None else len(next(iter(p.attributes.values())))) - p.first
+        vao.render(_GL_MODES[p.mode], vertices=n, first=p.first)
         vao.release()
         for buf in buffers:
             buf.release()
@@ -186,13 +183,14 @@ def reference_draw(size: tuple[int, int], program: Program, attributes: Mapping[
                    mode: str = "triangles", state: RenderState | None = None,
                    clear_color=(0.0, 0.0, 0.0, 1.0), clear_depth: float = 1.0,
                    first: int = 0, count: int | None = None, ctx: moderngl.Context | None = None,
-                   float_color: bool = False) -> ReferenceImages:
+                   float_color: bool = False, current: Mapping[str, Any] | None = None) -> ReferenceImages:
     """Colour and depth as llvmpipe renders the draw into an RGBA8 + float32 depth framebuffer.
 
     With ``float_color`` the colour target is RGBA32F instead, so that shader
     outputs can be compared unrounded.
     """
-    call = DrawCall(program, attributes, uniforms or {}, indices, mode, state or RenderState(), first, count)
+    call = DrawCall(program, attributes, uniforms or {}, indices, mode, state or RenderState(), first, count,
+                    current or {})
     return reference_frame(size, [call], clear_color, clear_depth, ctx, float_color)
 
 

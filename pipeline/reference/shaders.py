@@ -9,6 +9,7 @@ Uniforms are given exactly as to :meth:`pipeline.glsl.Shader.run`.
 
 from __future__ import annotations
 
+import ctypes
 from collections.abc import Mapping
 from typing import Any
 
@@ -17,7 +18,7 @@ import numpy as np
 
 from pipeline.glsl.interface import Slot
 from pipeline.glsl.shader import Shader
-from pipeline.reference.context import offscreen, reference_context
+from pipeline.reference.context import gl_function, offscreen, reference_context
 
 _FORMAT = {"f": "f", "i": "i", "u": "u"}
 
@@ -35,6 +36,39 @@ def set_uniforms(program: moderngl.Program, shader: Shader, uniforms: Mapping[st
             value = np.swapaxes(value, -1, -2)           # to column-major
         dtype = {"f": "f4", "i": "i4", "u": "u4", "b": "i4"}[slot.dtype.kind]
         program[key].write(np.ascontiguousarray(value, dtype=dtype).tobytes())
+
+
+def vertex_inputs(ctx: moderngl.Context, program: moderngl.Program, shader: Shader,
+                  attributes: Mapping[str, np.ndarray], current: Mapping[str, Any] | None = None) -> tuple[list, list]:
+    """Buffers and moderngl vertex-array content for a program's inputs, bound as GL binds them.
+
+    Each array keeps its own component count (GL completes it from (0, 0, 0,
+    1)); an input given no array gets its current value (glVertexAttrib4f or
+    I4i), ``current[name]`` or (0, 0, 0, 1).
+    """
+    current = current or {}
+    buffers, content = [], []
+    for name, slot in shader.interface.inputs.items():
+        if slot.builtin or name not in program:
+            continue
+        kind = {"f": "f", "i": "i", "u": "u"}[slot.dtype.kind]
+        if name not in attributes:
+            value = [*np.asarray(current.get(name, (0.0, 0.0, 0.0, 1.0)), np.float64).reshape(-1)]
+            value += [0.0, 0.0, 0.0, 1.0][len(value):]
+            c_type = ctypes.c_float if kind == "f" else (ctypes.c_int if kind == "i" else ctypes.c_uint)
+            setter = gl_function(ctx, {"f": "glVertexAttrib4f", "i": "glVertexAttribI4i", "u": "glVertexAttribI4ui"}[kind],
+                                 None, ctypes.c_uint, c_type, c_type, c_type, c_type)
+            setter(program[name].location, *[c_type(v if kind == "f" else int(v)) for v in value])
+            continue
+        data = np.asarray(attributes[name])
+        comps = int(np.prod(data.shape[1:])) if data.ndim > 1 else 1
+        if len(slot.shape) == 1:
+            comps = min(comps, 4)
+            data = data.reshape(len(data), -1)[:, :comps]
+        data = np.ascontiguousarray(data, dtype=slot.dtype.newbyteorder("<"))
+        buffers.append(ctx.buffer(data.tobytes()))
+        content.append((buffers[-1], f"{comps}{kind}", name))
+    return buffers, content
 
 
 def _components(slot: Slot) -> int:
@@ -55,15 +89,7 @@ def run_vertex_shader(shader: Shader, inputs: Mapping[str, np.ndarray], uniforms
                           varyings_capture_mode="interleaved")
     try:
         set_uniforms(program, shader, uniforms)
-        buffers, content = [], []
-        for name, slot in shader.interface.inputs.items():
-            if slot.builtin or name not in program:
-                continue
-            data = np.ascontiguousarray(inputs[name], dtype=slot.dtype.newbyteorder("<"))
-            buf = ctx.buffer(data.tobytes())
-            buffers.append(buf)
-            kind = "f" if slot.dtype.kind == "f" else slot.dtype.kind
-            content.append((buf, f"{_components(slot)}{kind}", name))
+        buffers, content = vertex_inputs(ctx, program, shader, inputs)
         sizes = [_components(s) for s in outputs]
         stride = 4 * sum(sizes)
         out = ctx.buffer(reserve=max(stride * n, 4))

@@ -26,6 +26,7 @@ from pipeline.scene import poses
 from pipeline.scene import schema as s
 from pipeline.scene.load import parse_scene, read_scene_file
 from pipeline.scene.meshes import Mesh, builtin, example, read
+from pipeline.stages.fetch import DEFAULT_CURRENT
 from pipeline.state import Blend, RenderState
 
 DEFAULT_SCENE = "default.toml"
@@ -40,7 +41,6 @@ ATTRIBUTE_NAMES = {
 # The uniforms the renderer fills in for every object whose shaders declare them.
 RENDERER_UNIFORMS = ("mM", "mV", "mP", "mN", "eye_world", "light_direction", "light_color", "point_position",
                      "point_color", "ambient", "albedo", "specular", "shininess", "color")
-_DEFAULT_ATTRIBUTE = np.array([0.0, 0.0, 0.0, 1.0], np.float32)   # GL's current vertex attribute value
 
 
 @dataclass(frozen=True)
@@ -266,7 +266,7 @@ def _compiled(vertex: Path, fragment: Path) -> Program:
 
 
 def _attributes(mesh: Mesh, spec: s.SceneObject, program: Program, file: str, key: str) -> dict[str, np.ndarray]:
-    """The mesh's arrays under the names the vertex shader reads, with GL's (0, 0, 0, 1) filling missing components."""
+    """The mesh's arrays under the names the vertex shader reads (vertex fetch completes components as GL does)."""
     n = len(mesh.positions)
     color = np.asarray(spec.color, np.float32)
     arrays = {"positions": mesh.positions, "normals": mesh.normals,
@@ -281,16 +281,15 @@ def _attributes(mesh: Mesh, spec: s.SceneObject, program: Program, file: str, ke
             known = ", ".join(f"{'/'.join(v)}" for v in ATTRIBUTE_NAMES.values())
             raise SceneError(file, f"{key}.vertex_shader", f"input {name!r} ({slot.glsl_type}) of "
                              f"{program.vertex.source.name} is not one a scene mesh gives; it gives {known}")
-        fitted = _fit(by_name[name], slot.shape[0] if slot.shape else 1)
-        out[name] = fitted if slot.shape else fitted[:, 0]
+        out[name] = by_name[name]
     return out
 
 
 def _fit(a: np.ndarray, n: int) -> np.ndarray:
-    """(N, k) values as (N, n) float32: extra components dropped, missing ones from GL's (0, 0, 0, 1)."""
+    """(N, k) values as (N, n) float32: extra components dropped, missing ones from (0, 0, 0, 1), as for attributes."""
     a = np.asarray(a, np.float32)
     fitted = np.empty((len(a), n), np.float32)
-    fitted[:] = _DEFAULT_ATTRIBUTE[:n]
+    fitted[:] = np.asarray(DEFAULT_CURRENT[:n], np.float32)
     k = min(n, a.shape[1])
     fitted[:, :k] = a[:, :k]
     return fitted
