@@ -74,5 +74,9 @@ EULER_ORDERS = ("xyz", "xzy", "yxz", "yzx", "zxy", "zyx",   # Tait-Bryan: three 
 def euler_order(order: str) -> tuple[int, int, int]:
     """The axis indices (0 = x, 1 = y, 2 = z) of one of the 12 Euler orders."""
     if not isinstance(order, str) or order not in EULER_ORDERS:
-        raise InputError(f"order must be one of {', '.join(EULER_ORDERS)}, got {order!r}")
+        hint = ""
+        if isinstance(order, str) and order.lower() in EULER_ORDERS:
+            hint = (f"; scipy's {order!r} is order={order.lower()!r} with intrinsic="
+                    f"{order.isupper()} here (upper case is intrinsic there, lower case extrinsic)")
+        raise InputError(f"order must be one of {', '.join(EULER_ORDERS)} (lower case), got {order!r}{hint}")
     return tuple("xyz".index(c) for c in order)  # type: ignore[return-value]

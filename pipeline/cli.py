@@ -123,11 +123,14 @@ def _diff(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene)
     if args.size:
         scene = scene.resized(*args.size)
-    for name, report in diff_scene(scene, args.time):
+    reports = diff_scene(scene, args.time)
+    for name, report in reports:
         print(f"== {name} ==")
         print(report)
         print()
-    return 0
+    failed = [name for name, report in reports if not report.passed]
+    print(f"FAIL: {', '.join(failed)}" if failed else f"PASS: all {len(reports)} objects within tolerance")
+    return 1 if failed else 0
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -178,7 +181,9 @@ def _parser() -> argparse.ArgumentParser:
     render.add_argument("--jobs", type=int, default=1, metavar="N", help="render frames in N processes")
     render.set_defaults(run=_render)
 
-    diff = commands.add_parser("diff", help="compare every stage of a scene's draws with llvmpipe")
+    diff = commands.add_parser("diff", help="compare every stage of a scene's draws with llvmpipe",
+                               description="Compare every stage of every object's draw with llvmpipe. Exit status "
+                               "0 when every stage of every object is within its tolerance, 1 otherwise.")
     diff.add_argument("scene", nargs="?", help="scene file (.toml); default: the bundled default scene")
     diff.add_argument("--size", type=_size, metavar="WxH", help="image size, overriding [output]")
     diff.add_argument("--time", type=float, metavar="T", help="animation time in seconds")

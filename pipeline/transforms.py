@@ -161,16 +161,24 @@ def compose(*matrices: ArrayLike) -> np.ndarray:
     return reduce(np.matmul, checked)
 
 
-def point(x: ArrayLike, y: ArrayLike, z: ArrayLike) -> np.ndarray:
-    """The homogeneous point (x, y, z, 1): translations move it."""
+def _homogeneous(name: str, w: float, x: ArrayLike, y: ArrayLike | None, z: ArrayLike | None) -> np.ndarray:
+    if y is None and z is None:          # one (..., 3) array of rows
+        xyz = _checks.finite(name, x, last=3)
+        x, y, z = xyz[..., 0], xyz[..., 1], xyz[..., 2]
+    elif y is None or z is None:
+        raise InputError(f"{name} takes x, y and z, or one (..., 3) array")
     x, y, z = _stack(x, y, z)
-    return _checks.finite("point", np.stack([x, y, z, np.ones_like(x, dtype=np.float64)], axis=-1))
+    return _checks.finite(name, np.stack([x, y, z, np.full_like(x, w, dtype=np.float64)], axis=-1))
 
 
-def vector(x: ArrayLike, y: ArrayLike, z: ArrayLike) -> np.ndarray:
-    """The homogeneous vector (x, y, z, 0): translations leave it alone."""
-    x, y, z = _stack(x, y, z)
-    return _checks.finite("vector", np.stack([x, y, z, np.zeros_like(x, dtype=np.float64)], axis=-1))
+def point(x: ArrayLike, y: ArrayLike | None = None, z: ArrayLike | None = None) -> np.ndarray:
+    """The homogeneous point (x, y, z, 1): translations move it. ``point(xyz)`` takes (..., 3) rows."""
+    return _homogeneous("point", 1.0, x, y, z)
+
+
+def vector(x: ArrayLike, y: ArrayLike | None = None, z: ArrayLike | None = None) -> np.ndarray:
+    """The homogeneous vector (x, y, z, 0): translations leave it alone. ``vector(xyz)`` takes (..., 3) rows."""
+    return _homogeneous("vector", 0.0, x, y, z)
 
 
 def apply(m: ArrayLike, xyz_or_xyzw: ArrayLike) -> np.ndarray:

@@ -235,12 +235,33 @@ def _from_user(what: str, value: ArrayLike, t: Type, n: int, allow_scalar: bool 
     elif want == () and arr.shape == (n, 1):
         arr = arr[:, 0]
     if arr.shape[1:] != want:
-        expect = f"({n}, {', '.join(map(str, want))})" if want else f"({n},)"
+        if allow_scalar and n == 1:    # a uniform: one value, shaped as GLSL's type
+            expect = f"({', '.join(map(str, want))}{',' if len(want) == 1 else ''})" if want else "() (one number)"
+        else:
+            expect = f"({n}, {', '.join(map(str, want))})" if want else f"({n},)"
         raise InputError(f"{what} is {t.glsl} and must have shape {expect}"
                          f"{' (m[row, col])' if t.kind == 'matrix' else ''}, got shape {np.shape(value)}")
+    if t.kind == "matrix" and want == (4, 4) and allow_scalar:
+        _warn_if_transposed(what, arr)
     if t.kind == "matrix" or (t.kind == "array" and t.element.kind == "matrix"):  # type: ignore[union-attr]
         arr = np.swapaxes(arr, -1, -2)
     return np.ascontiguousarray(arr, dtype=t.dtype)
+
+
+class TransposedMatrixWarning(UserWarning):
+    """A mat4 looks transposed: its last column is (0, 0, 0, 1) but its last row is not."""
+
+
+def _warn_if_transposed(what: str, m: np.ndarray) -> None:
+    """Warn about an affine matrix given column-major (translation in the last row), a common slip."""
+    last_row, last_col = m[..., 3, :], m[..., :, 3]
+    if np.any(last_row[..., :3] != 0) and np.all(last_col == (0, 0, 0, 1)):
+        import warnings
+
+        warnings.warn(f"{what}: its last row is {np.asarray(last_row).reshape(-1, 4)[0].tolist()} and its last "
+                      "column (0, 0, 0, 1): it looks transposed (given column-major?). Matrices are given "
+                      "m[row, col], as written on paper; pass m.T if it came from a column-major source",
+                      TransposedMatrixWarning, stacklevel=4)
 
 
 def _to_user(v: np.ndarray, t: Type, n: int) -> np.ndarray:

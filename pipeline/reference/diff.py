@@ -28,7 +28,7 @@ from pipeline.draw import DrawCall, DrawTrace, draw_primitives
 from pipeline.framebuffer import Framebuffer
 from pipeline.program import Program
 from pipeline.reference.context import reference_context
-from pipeline.reference.draw import GLPass, _render, reference_coverage, reference_draw
+from pipeline.reference.draw import GLPass, ReferenceImages, _render, reference_coverage, reference_draw
 from pipeline.reference.shaders import run_vertex_shader
 from pipeline.stages import records as r
 from pipeline.stages.assembly import assemble
@@ -41,7 +41,13 @@ from pipeline.ulp import ulp_distance
 
 @dataclass
 class StageDiff:
-    """One stage's comparison. Errors are in ``unit``: "ulp", "abs", "1/255" or "pixels"."""
+    """One stage's comparison. Errors are in ``unit``: "ulp", "abs", "1/255" or "pixels".
+
+    ``differing`` counts, in every row alike, the elements (vertices,
+    pixels) whose error is beyond the row's ``tolerance``; the row passes
+    when there are none. ``max_error`` and ``mean_error`` are over all
+    compared elements, so a row can pass with a non-zero largest error.
+    """
 
     stage: str
     compared: int
@@ -50,43 +56,71 @@ class StageDiff:
     mean_error: float
     unit: str
     first: list[tuple[Any, Any, Any]] = field(default_factory=list)   # (index, ours, llvmpipe)
+    tolerance: str = "exact"
+
+    @property
+    def passed(self) -> bool:
+        return self.differing == 0
 
     def __str__(self) -> str:
-        head = (f"{self.stage:<28} {self.compared:>9} {self.differing:>9} "
-                f"{self.max_error:>12.4g} {self.mean_error:>12.4g} {self.unit}")
+        head = (f"{self.stage:<28} {self.compared:>9} {self.differing:>9} {self.max_error:>12.4g} "
+                f"{self.mean_error:>12.4g} {self.unit:<9} {self.tolerance:<20} {'pass' if self.passed else 'FAIL'}")
         return head + "".join(f"\n    at {i}: ours {o} llvmpipe {t}" for i, o, t in self.first)
 
 
 @dataclass
 class DiffReport:
-    """Every stage's :class:`StageDiff`, in pipeline order."""
+    """Every stage's :class:`StageDiff`, in pipeline order, and both pictures.
+
+    ``ours`` is our framebuffer, ``reference`` llvmpipe's colour and depth
+    (row 0 at the bottom, as GL's); ``passed`` is True when every stage is
+    within its tolerance.
+    """
 
     mode: str
     stages: list[StageDiff]
     ours: Framebuffer
+    reference: ReferenceImages | None = None
     notes: list[str] = field(default_factory=list)
 
     def stage(self, name: str) -> StageDiff:
         return next(s for s in self.stages if s.stage == name)
 
+    @property
+    def passed(self) -> bool:
+        return all(s.passed for s in self.stages)
+
     def __str__(self) -> str:
         lines = [f"diff against llvmpipe ({self.mode})",
-                 f"{'stage':<28} {'compared':>9} {'differing':>9} {'max error':>12} {'mean error':>12} unit"]
+                 f"{'stage':<28} {'compared':>9} {'differing':>9} {'max error':>12} {'mean error':>12} "
+                 f"{'unit':<9} {'tolerance':<20} verdict"]
         lines += [str(s) for s in self.stages]
         lines += self.notes
+        failed = [s.stage for s in self.stages if not s.passed]
+        lines.append("PASS: every stage within its tolerance" if not failed else f"FAIL: {', '.join(failed)}")
         return "\n".join(lines)
 
 
-def float_diff(stage: str, ours: np.ndarray, theirs: np.ndarray, tolerance_ulp: int = 0) -> StageDiff:
-    """Element-wise ULP comparison of two float arrays with a leading element axis."""
+# Per-vertex and per-fragment float values: within 4 ULP, or 1e-6 where values cancel to near zero
+# (the GLSL corpus's bound for products and sums; two implementations may round differently).
+ULP_TOLERANCE, ABS_TOLERANCE = 4, 1e-6
+
+
+def float_diff(stage: str, ours: np.ndarray, theirs: np.ndarray, tolerance_ulp: int = ULP_TOLERANCE,
+               tolerance_abs: float = ABS_TOLERANCE) -> StageDiff:
+    """Element-wise comparison of two float arrays with a leading element axis: ULP distance, and an
+    element differs when any component is beyond both ``tolerance_ulp`` and ``tolerance_abs``."""
     a, b = np.asarray(ours, np.float32), np.asarray(theirs, np.float32)
     n = len(a)
+    tolerance = f"<= {tolerance_ulp} ulp or {tolerance_abs:g}" if tolerance_abs else f"<= {tolerance_ulp} ulp"
     if n == 0:
-        return StageDiff(stage, 0, 0, 0.0, 0.0, "ulp")
-    ulps = ulp_distance(a, b).reshape(n, -1).max(axis=1).astype(np.float64)
-    bad = np.nonzero(ulps > tolerance_ulp)[0]
+        return StageDiff(stage, 0, 0, 0.0, 0.0, "ulp", tolerance=tolerance)
+    ulps = ulp_distance(a, b).reshape(n, -1)
+    close = (ulps <= tolerance_ulp) | (np.abs(a.astype(np.float64) - b).reshape(n, -1) <= tolerance_abs)
+    bad = np.nonzero(~close.all(axis=1))[0]
+    worst = ulps.max(axis=1).astype(np.float64)
     first = [(int(i), a[i].tolist(), b[i].tolist()) for i in bad[:3]]
-    return StageDiff(stage, n, len(bad), float(ulps.max()), float(ulps.mean()), "ulp", first)
+    return StageDiff(stage, n, len(bad), float(worst.max()), float(worst.mean()), "ulp", first, tolerance)
 
 
 def _window(pos_clip: np.ndarray, viewport, depth_range) -> tuple[np.ndarray, np.ndarray]:
@@ -175,7 +209,7 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
     max_px = float(np.abs(win_ours[:, :2].astype(np.float64) - win_gl[:, :2]).max()) if len(win_ours) else 0.0
     stages.append(StageDiff("window on the 1/256 grid", len(win_ours), int(snapped_apart.sum()), max_px * 256,
                             0.0, "1/256 px", [(int(i), win_ours[i].tolist(), win_gl[i].tolist())
-                                              for i in np.nonzero(snapped_apart)[0][:3]]))
+                                              for i in np.nonzero(snapped_apart)[0][:3]], "same grid point"))
 
     # Our pipeline from the clipper on, fed our own or (isolated) llvmpipe's vertex outputs.
     if isolated:
@@ -201,7 +235,7 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
     stages.append(StageDiff("coverage", width * height, int(wrong.sum()), float(wrong.sum()), float(wrong.mean()),
                             "pixels", [((int(x), int(y)), (int(ids[y, x]), int(counts[y, x])),
                                         (int(ref_cov.primitive[y, x]), int(ref_cov.count[y, x])))
-                                       for x, y in zip(xs[:3], ys[:3])]))
+                                       for x, y in zip(xs[:3], ys[:3])], "identical"))
 
     # Visible fragment: depth and interpolated varyings, then colour.
     depth, values, covered = _visible(trace, size)
@@ -213,7 +247,7 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
     stages.append(StageDiff("depth", int(both.sum()), len(bad[0]), float(err.max()) if err.size else 0.0,
                             float(err.mean()) if err.size else 0.0, "abs",
                             [((int(x), int(y)), float(fb.depth[y, x]), float(ref.depth[y, x]))
-                             for y, x in zip(*bad)][:3]))
+                             for y, x in zip(*bad)][:3], "<= 2^-22"))
     for name, img in values.items():
         if name not in ref_vary:
             continue
@@ -228,11 +262,7 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
         a, b = a[~mesa_nan], b[~mesa_nan]
         if len(a) == 0:
             continue
-        ulps = ulp_distance(a, b).max(axis=1)
-        tol = (ulps <= 4) | np.all(np.abs(a.astype(np.float64) - b) <= 1e-6, axis=1)
-        idx = np.nonzero(~tol)[0]
-        stages.append(StageDiff(f"interpolated {name}", len(a), len(idx), float(ulps.max()), float(ulps.mean()), "ulp",
-                                [(int(i), a[i].tolist(), b[i].tolist()) for i in idx[:3]]))
+        stages.append(float_diff(f"interpolated {name}", a, b))
         if mesa_nan.any():
             notes.append(f"interpolated {name}: llvmpipe gives NaN on {int(mesa_nan.sum())} pixels where ours is "
                          "finite (Mesa's clipper divides 0 by 0 for noperspective varyings on side-plane edges); "
@@ -241,9 +271,9 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
     cbad = np.nonzero(color_err > 1)
     stages.append(StageDiff("colour", width * height, len(cbad[0]), float(color_err.max()), float(color_err.mean()),
                             "1/255", [((int(x), int(y)), fb.color[y, x].tolist(), ref.color[y, x].tolist())
-                                      for y, x in zip(*cbad)][:3]))
+                                      for y, x in zip(*cbad)][:3], "<= 1/255"))
     if wrong.any():
         notes.append(f"coverage differs on {int(wrong.sum())} pixels ({wrong.mean():.4%}); "
                      f"{int(snapped_apart.sum())} vertices snap to a different 1/256-pixel grid point "
                      f"(largest window difference {max_px * 256:.3g}/256 px)")
-    return DiffReport("isolated" if isolated else "end to end", stages, fb, notes)
+    return DiffReport("isolated" if isolated else "end to end", stages, fb, ref, notes)
