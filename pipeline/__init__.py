@@ -18,14 +18,15 @@ from typing import Any
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "draw": "pipeline.draw", "DrawCall": "pipeline.draw", "DrawTrace": "pipeline.draw",
+    "DrawCall": "pipeline.draw", "DrawTrace": "pipeline.draw",
     "Program": "pipeline.program", "Framebuffer": "pipeline.framebuffer",
     "RenderState": "pipeline.state", "Blend": "pipeline.state",
     "load_scene": "pipeline.scene", "render": "pipeline.scene", "Scene": "pipeline.scene", "Frame": "pipeline.scene",
     "shader_path": "pipeline.data", "scene_path": "pipeline.data",
     "PipelineError": "pipeline.errors", "SceneError": "pipeline.errors",
 }
-_MODULES = ("camera", "transforms", "orientation", "quaternion", "sqt")
+# pipeline.draw is a module that can be called as its draw() function.
+_MODULES = ("camera", "transforms", "orientation", "quaternion", "sqt", "draw")
 
 __all__ = sorted(_EXPORTS) + list(_MODULES)
 

@@ -7,7 +7,9 @@
 
 from __future__ import annotations
 
+import sys
 import time
+import types
 from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
@@ -276,3 +278,19 @@ def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
     return r.Fragments(kept(f.x), kept(f.y), kept(f.depth), kept(f.inv_w), kept(f.front_facing),
                        kept(f.primitive_id), {k: kept(v) for k, v in f.varyings.items()},
                        None if f.point_coord is None else kept(f.point_coord))
+
+
+class _CallableModule(types.ModuleType):
+    """``pipeline.draw`` is this module and, when called, its :func:`draw`.
+
+    Importing the submodule makes ``pipeline.draw`` the module; this keeps
+    ``pl.draw(fb, program, ...)`` a draw call all the same, while
+    ``pipeline.draw.DrawTrace`` and ``from pipeline.draw import draw`` work as
+    for any module.
+    """
+
+    def __call__(self, *args: Any, **kwargs: Any) -> DrawTrace:
+        return draw(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

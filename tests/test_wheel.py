@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from pipeline.image_io import read_image
 from pipeline.scene import load_scene
@@ -12,7 +13,10 @@ from pipeline.scene import load_scene
 from test_cli import ROOT
 
 
-def test_wheel_installed_outside_the_repository_renders_the_default_scene(tmp_path):
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """The package's wheel, built from this checkout and installed into a folder of its own: (site, work)."""
+    tmp_path = tmp_path_factory.mktemp("wheel")
     wheels, site, work = tmp_path / "wheels", tmp_path / "site", tmp_path / "work"
     work.mkdir()
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(wheels),
@@ -21,6 +25,11 @@ def test_wheel_installed_outside_the_repository_renders_the_default_scene(tmp_pa
     # Only the wheel itself is installed; its dependencies are the ones this environment already has.
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(wheel)],
                    check=True, capture_output=True)
+    return site, work
+
+
+def test_wheel_installed_outside_the_repository_renders_the_default_scene(installed):
+    site, work = installed
     env = {**os.environ, "PYTHONPATH": str(site)}
     where = subprocess.run([sys.executable, "-c", "import pipeline, pipeline.data as d; "
                             "print(pipeline.__file__); print(d.shader_path('better.vert'))"],
@@ -33,3 +42,69 @@ def test_wheel_installed_outside_the_repository_renders_the_default_scene(tmp_pa
     scene = load_scene(ROOT / "scenes" / "default.toml")
     assert image.shape == (scene.size[1], scene.size[0], 4)
     assert len(np.unique(image.reshape(-1, 4), axis=0)) > 100       # a lit picture, not a blank one
+
+
+EXERCISES = '''
+import numpy as np
+import pipeline as pl
+from pipeline import transforms as tf
+from pipeline.quaternion import Quat, slerp
+
+# 1. Transforms, and why their order matters.
+T, R, S = tf.translate(2, 0, 0), tf.rotate_z(90), tf.scale(3)
+p = tf.point(1, 0, 0)
+assert np.allclose(tf.compose(T, R, S) @ p, [2, 3, 0, 1]) and np.allclose(tf.compose(S, R, T) @ p, [0, 9, 0, 1])
+
+# 2. Orientations and their interpolation.
+a, b = Quat.from_euler([0, 0, 0], "xyz"), Quat.from_euler([0, 90, 0], "xyz")
+assert np.allclose(slerp(a, b, 0.5).to_matrix(), tf.rotate_y(45)[:3, :3])
+
+# 3. A lit cube to a PNG, with the bundled shaders only.
+scene = pl.load_scene(text="""
+[camera]
+eye = [2, 1.5, 3]
+target = [0, 0, 0]
+[[objects]]
+mesh = "cube"
+color = [0.9, 0.4, 0.2]
+""")
+frame = pl.render(scene, trace=True)
+frame.save("cube.png")
+
+# 4. The same cube on llvmpipe, diffed.
+from pipeline.testing import assert_images_match
+assert_images_match(frame, pl.render(scene, backend="gl"), fail=1 / 255 + 1e-6)
+
+# 5. One vertex through the stages, and its vertex shader traced.
+trace = frame.objects[0].trace
+g = trace.geometry
+assert np.array_equal(g.pos_clip[0], trace.shaded.pos_clip[0])
+call = frame.objects[0].call
+vs = call.program.vertex
+steps = list(vs.trace({k: v for k, v in trace.vertices.attributes.items()},
+                      {k: v for k, v in call.uniforms.items() if k in vs.interface.uniforms}, invocation=0))
+assert any("gl_Position" in str(s) for s in steps)
+
+# 6. Coordinate axes as coloured lines.
+program = pl.Program(pl.shader_path("better.vert"), pl.shader_path("vertex_color.frag"))
+ends = np.array([[0, 0, 0], [1, 0, 0], [0, 0, 0], [0, 1, 0], [0, 0, 0], [0, 0, 1]], np.float32)
+colours = np.repeat(np.eye(3, dtype=np.float32), 2, axis=0)
+fb = pl.Framebuffer(64, 64)
+fb.clear()
+pl.draw(fb, program, {"vPosition": ends, "vColor": colours},
+        {"mM": np.eye(4), "mV": scene.view_matrix(), "mP": scene.projection_matrix(), "mN": np.eye(3)},
+        mode="lines", state=pl.RenderState(line_width=2))
+fb.save("axes.png")
+drawn = fb.color[..., :3].reshape(-1, 3)
+assert all((drawn == 255 * np.eye(3, dtype=np.uint8)[i]).all(axis=1).any() for i in range(3))
+print("six exercises done")
+'''
+
+
+def test_six_first_hour_exercises_with_the_installed_package(installed):
+    site, work = installed
+    proc = subprocess.run([sys.executable, "-c", EXERCISES], cwd=work, env={**os.environ, "PYTHONPATH": str(site)},
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().endswith("six exercises done")
+    assert (work / "cube.png").is_file() and (work / "axes.png").is_file()
