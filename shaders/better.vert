@@ -1,8 +1,7 @@
 #version 330 core
-// The lecture's "better" vertex shader, passing on what fragment shaders use:
-// model -> world -> view -> clip space, each product in the order the
-// lecture reads it (mM first), with the position and normal in world space,
-// the vertex colour and the texture coordinates.
+// The lecture's "better" vertex shader, passing on position, normal, colour and texture coordinates.
+// Model -> world -> view -> clip space, each product in the order the lecture
+// reads it (mM first).
 in vec4 vPosition;  // the vertex in the model's own (local) coordinate system
 in vec3 vNormal;    // its normal, model space
 in vec3 vColor;     // its colour

@@ -1,6 +1,6 @@
 #version 330 core
-// Blinn-Phong lighting per fragment with the vertex colour as albedo: an
-// ambient term, a directional light and a point light, both sides lit.
+// Blinn-Phong lighting per fragment, with the vertex colour as albedo.
+// Ambient, a directional light and a point light; both sides lit.
 in vec3 v_position_world;
 in vec3 v_normal_world;
 in vec3 v_color;

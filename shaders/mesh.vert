@@ -1,6 +1,6 @@
 #version 330 core
-// The scene vertex shader: positions and normals from model space to world
-// and clip space, with the varyings the fragment shaders below need.
+// A scene vertex shader: position and normal to world space, position to clip space.
+// (better.vert is the same with the lecture's names.)
 in vec3 position;        // model space
 in vec3 normal;          // model space
 in vec3 color;
