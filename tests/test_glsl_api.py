@@ -54,8 +54,11 @@ def test_compile_error_from_a_string_and_with_version():
 def test_missing_input_uniform_and_unknown_names():
     shader = compile_shader(MVP, "vertex")
     p = np.zeros((2, 4), np.float32)
-    with pytest.raises(ValueError, match=r"input 'p' \(vec4\) is not given"):
-        shader.run({}, {"m": np.eye(4)}, count=2)
+    # As in GL, a vertex input given no array reads the current value (0, 0, 0, 1).
+    np.testing.assert_array_equal(shader.run({}, {"m": 2 * np.eye(4)}, count=2)["gl_Position"], [[0, 0, 0, 2]] * 2)
+    fragment = compile_shader("in vec4 v;\nout vec4 c;\nvoid main() { c = v; }", "fragment")
+    with pytest.raises(ValueError, match=r"input 'v' \(vec4\) is not given"):
+        fragment.run({}, {}, count=2)
     with pytest.raises(ValueError, match=r"uniform 'm' \(mat4\) is not given"):
         shader.run({"p": p}, {})
     with pytest.raises(ValueError, match=r"no uniform named 'mvp'; the shader's uniforms are \['m'\]"):
@@ -119,3 +122,25 @@ def test_spec_constants_take_their_default_value():
     ours = compile_shader(spec, "vertex").run({"a": a})["r"]
     reference = run_vertex_shader(compile_shader(plain, "vertex"), {"a": a}, {})["r"]
     np.testing.assert_array_equal(ours, reference)
+
+
+def test_trace_shows_what_it_was_given_and_each_lines_computed_values():
+    import pipeline as pl
+    from pipeline import transforms as tf
+
+    vs = compile_shader(pl.shader_path("better.vert"), "vertex")
+    positions = np.array([[0, 0, 0, 1], [1, 2, 3, 1]], np.float32)
+    uniforms = {"mM": tf.translate(1, 0, 0), "mV": tf.translate(0, 0, -5), "mP": np.diag([2.0, 2, 1, 1]),
+                "mN": np.eye(3)}
+    trace = vs.trace({"vPosition": positions}, uniforms, invocation=1)
+    text = str(trace)
+    assert text.splitlines()[:3] == ["invocation 1", "  in      vPosition = (1, 2, 3, 1)",
+                                     "  uniform mM = ((1, 0, 0, 1), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))"]
+    last = trace[-1]
+    assert last.source.strip() == "gl_Position = mP * (mV * world);"
+    assert dict(last.computed) == {"mV * world": [2.0, 2.0, -2.0, 1.0], "mP * (mV * world)": [4.0, 4.0, -2.0, 1.0]}
+    assert "        mP * (mV * world) = (4, 4, -2, 1)" in text
+    fs = compile_shader("in float x;\nout vec4 c;\nvoid main() { c = vec4(1.0 / (1.0 + x * x)); }", "fragment")
+    step, = fs.trace({"x": np.array([2.0], np.float32)}, {})
+    assert [t for t, _ in step.computed][:3] == ["x * x", "1.0 + (x * x)", "1.0 / (1.0 + (x * x))"]
+    assert dict(step.computed)["1.0 / (1.0 + (x * x))"] == pytest.approx(0.2)

@@ -55,12 +55,26 @@ def where_line(inst: Instruction) -> str:
     return f"{inst.line[0]}:{inst.line[1]}" if inst.line else "<unknown line>"
 
 
+def _short_value(v: Any, t: Type) -> str:
+    """A constant as GLSL writes it: 1.0, vec3(0.5, 0.5, 0.5)."""
+    def one(x: Any) -> str:
+        return f"{x:.6g}" + (".0" if isinstance(x, float) and float(x).is_integer() and abs(x) < 1e16 else "") \
+            if isinstance(x, float) else str(x).lower() if isinstance(x, bool) else str(x)
+    return f"{t.glsl}({', '.join(one(x) for x in v)})" if isinstance(v, list) else one(v)
+
+
 @dataclass
 class Tracer:
-    """Records, for one invocation, each GLSL line executed and the named variables after it."""
+    """Records, for one invocation, each GLSL line executed, the values it computed and the named variables after it.
 
-    events: list[tuple[str, int, dict[str, Any]]] = field(default_factory=list)
+    ``events`` holds (file, line, named variables, [(expression, value), ...]);
+    ``texts`` the GLSL-like text of every value so far, by SPIR-V id.
+    """
+
+    events: list[tuple[str, int, dict[str, Any], list[tuple[str, Any]]]] = field(default_factory=list)
     last: tuple[str, int] | None = None
+    texts: dict[int, str] = field(default_factory=dict)
+    computed: list[tuple[str, Any]] = field(default_factory=list)
 
 
 class Execution:
@@ -162,6 +176,8 @@ class Execution:
             result = self._execute(inst, values, mask)
             if inst.result is not None and result is not None:
                 self._define(values, inst.result, result, mask)
+                if self.tracer is not None:
+                    self._note(inst, values[inst.result])
             if inst.name == "OpFunctionCall" and self.alive is not None:
                 mask = self._normal(_m_and(mask, self.alive))
                 if mask is False:
@@ -258,8 +274,45 @@ class Execution:
         if inst.line is None or inst.line == tracer.last:  # type: ignore[union-attr]
             return
         if tracer.last is not None:  # type: ignore[union-attr]
-            tracer.events.append((*tracer.last, self.snapshot()))  # type: ignore[union-attr,arg-type]
+            tracer.events.append((*tracer.last, self.snapshot(), tracer.computed))  # type: ignore[union-attr,arg-type]
         tracer.last = inst.line  # type: ignore[union-attr]
+        tracer.computed = []  # type: ignore[union-attr]
+
+    def _note(self, inst: Instruction, value: Any) -> None:
+        """Record the GLSL-like text of a result and, unless it only moves a value, the value itself."""
+        from pipeline.glsl import expressions
+        from pipeline.glsl.grammar import grammar
+        from pipeline.glsl.values import to_python
+
+        tracer = self.tracer
+        text = expressions.describe(inst, self._text, self.module, grammar().glsl_std_450)
+        if text is None:
+            return
+        tracer.texts[inst.result] = text  # type: ignore[union-attr]
+        t = self.module.value_types.get(inst.result)
+        if inst.name in expressions.QUIET or t is None or t.kind in ("pointer", "struct", "void"):
+            return
+        names = self.module.member_names
+        tracer.computed.append((text, to_python(value, t, lambda st, i: names.get((st.id, i), f"member{i}"))))  # type: ignore[union-attr]
+
+    def _text(self, value_id: int) -> str:
+        """An operand's text: an expression seen before, a variable's name, or a constant's value."""
+        from pipeline.glsl.values import to_python
+
+        known = self.tracer.texts.get(value_id)  # type: ignore[union-attr]
+        if known is not None:
+            return known
+        if value_id in self.module.variables:
+            var = self.module.variables[value_id]
+            return var.name or ("gl_PerVertex" if var.type.kind == "struct" else f"%{value_id}")
+        name = self.module.names.get(value_id)
+        if name:
+            return name
+        t = self.module.value_types.get(value_id)
+        if value_id in self.constants and t is not None and t.kind in ("bool", "int", "float", "vector"):
+            v = to_python(self.constants[value_id], t, lambda st, i: "")
+            return _short_value(v, t)
+        return f"%{value_id}"
 
     def snapshot(self) -> dict[str, Any]:
         """The named local and output variables of invocation 0, as Python values."""

@@ -23,6 +23,9 @@ BUILTIN_NAMES = {
 }
 
 
+# GL's initial current vertex attribute value: what a vertex shader input given no array reads.
+DEFAULT_CURRENT = (0.0, 0.0, 0.0, 1.0)
+
 @dataclass(frozen=True)
 class Slot:
     """One named thing a shader reads or writes.

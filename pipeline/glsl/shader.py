@@ -22,7 +22,7 @@ from pipeline.errors import InputError
 from pipeline.glsl.compiler import GLSLSource, Stage, compile_to_spirv
 from pipeline.glsl.executor import Execution, Tracer
 from pipeline.glsl.grammar import decode
-from pipeline.glsl.interface import BUILTIN_NAMES, Interface, contains_struct, read_interface, user_shape
+from pipeline.glsl.interface import BUILTIN_NAMES, DEFAULT_CURRENT, Interface, contains_struct, read_interface, user_shape
 from pipeline.glsl.module import Module, Type, Variable
 from pipeline.glsl.values import Value, stack, zeros
 
@@ -38,16 +38,39 @@ class Outputs(dict):
 
 @dataclass(frozen=True)
 class TraceStep:
-    """One GLSL line one invocation executed, and its named variables just after it."""
+    """One GLSL line one invocation executed: the values it computed, and its named variables just after it.
+
+    ``computed`` holds (expression, value) for each value the line computed,
+    the expression rebuilt from the SPIR-V (``mV * world``).
+    """
 
     file: str
     line: int
     source: str
     variables: dict[str, Any]
+    computed: tuple[tuple[str, Any], ...] = ()
 
     def __str__(self) -> str:
         shown = ", ".join(f"{k}={_short(v)}" for k, v in self.variables.items())
-        return f"{self.file}:{self.line}: {self.source.strip()}    [{shown}]"
+        head = f"{self.file}:{self.line}: {self.source.strip()}    [{shown}]"
+        return head + "".join(f"\n        {text} = {_short(v)}" for text, v in self.computed)
+
+
+class ShaderTrace(list):
+    """The steps of one invocation (a list of :class:`TraceStep`), with what it was given.
+
+    ``str()`` shows the inputs and uniforms first, then each line.
+    """
+
+    def __init__(self, steps: list[TraceStep], invocation: int, inputs: dict[str, str], uniforms: dict[str, str]):
+        super().__init__(steps)
+        self.invocation, self.inputs, self.uniforms = invocation, inputs, uniforms
+
+    def __str__(self) -> str:
+        lines = [f"invocation {self.invocation}"]
+        lines += [f"  in      {k} = {v}" for k, v in self.inputs.items()]
+        lines += [f"  uniform {k} = {v}" for k, v in self.uniforms.items()]
+        return "\n".join(lines + [str(step) for step in self])
 
 
 def _short(v: Any) -> str:
@@ -91,8 +114,9 @@ class Shader:
         return self._execute(execution)
 
     def trace(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
-              invocation: int = 0, builtins: Mapping[str, ArrayLike] | None = None) -> list[TraceStep]:
-        """The GLSL lines invocation ``invocation`` executes, in order, with its named variables after each."""
+              invocation: int = 0, builtins: Mapping[str, ArrayLike] | None = None) -> ShaderTrace:
+        """The GLSL lines invocation ``invocation`` executes, in order: the values each computes and the
+        named variables after it. ``print()`` of the result starts with the inputs and uniforms."""
         inputs, builtins = dict(inputs or {}), dict(builtins or {})
         n = _count(self.interface, inputs, builtins, None)
         if not 0 <= invocation < n:
@@ -106,10 +130,13 @@ class Shader:
         execution = self._prepare(one, uniforms or {}, one_builtins, 1, tracer)
         self._execute(execution)
         if tracer.last is not None:
-            tracer.events.append((*tracer.last, execution.snapshot()))
+            tracer.events.append((*tracer.last, execution.snapshot(), tracer.computed))
         lines = self.source.text.splitlines()
-        return [TraceStep(f, line, lines[line - 1] if 0 < line <= len(lines) else "", variables)
-                for f, line, variables in tracer.events]
+        steps = [TraceStep(f, line, lines[line - 1] if 0 < line <= len(lines) else "", variables, tuple(computed))
+                 for f, line, variables, computed in tracer.events]
+        given = {name: _short(np.asarray(v)[0].tolist()) for name, v in one.items()}
+        given.update({name: _short(np.asarray(v).tolist()) for name, v in (uniforms or {}).items()})
+        return ShaderTrace(steps, invocation, {k: given[k] for k in one}, {k: given[k] for k in (uniforms or {})})
 
     def _prepare(self, inputs, uniforms, builtins, count, tracer) -> Execution:
         n = _count(self.interface, inputs, builtins, count)
@@ -158,6 +185,11 @@ class Shader:
         if var.storage == "Input":
             if "BuiltIn" in var.decorations:
                 return self._builtin_input(_variable_name(var), var.type, builtins, n)
+            if var.name not in inputs and self.stage == "vertex" and var.type.kind in ("float", "int", "vector"):
+                # As in GL: an attribute given no array reads the current value, (0, 0, 0, 1).
+                comps = var.type.count if var.type.kind == "vector" else 1
+                return _from_user(f"input {var.name!r}", np.array([DEFAULT_CURRENT[:comps]]).reshape((1,) + var.type.shape)
+                                  .repeat(n, axis=0).astype(var.type.dtype), var.type, n)
             if var.name not in inputs:
                 raise InputError(f"{self.source.name}: input {var.name!r} ({var.type.glsl}) is not given")
             return _from_user(f"input {var.name!r}", inputs[var.name], var.type, n)

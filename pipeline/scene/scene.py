@@ -26,7 +26,7 @@ from pipeline.scene import poses
 from pipeline.scene import schema as s
 from pipeline.scene.load import parse_scene, read_scene_file
 from pipeline.scene.meshes import Mesh, builtin, example, read
-from pipeline.stages.fetch import DEFAULT_CURRENT
+from pipeline.glsl.interface import DEFAULT_CURRENT
 from pipeline.state import Blend, RenderState
 
 DEFAULT_SCENE = "default.toml"

@@ -16,11 +16,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError
-from pipeline.glsl.interface import Slot
+from pipeline.glsl.interface import DEFAULT_CURRENT, Slot
 from pipeline.stages.records import Vertices
-
-# GL's initial current vertex attribute value.
-DEFAULT_CURRENT = (0.0, 0.0, 0.0, 1.0)
 
 
 def fetch(attributes: Mapping[str, ArrayLike], indices: ArrayLike | None = None,
