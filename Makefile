@@ -1,5 +1,5 @@
 # The two commands of the README's quick start (render, test); each does its own set-up.
-.PHONY: render test bench gallery setup
+.PHONY: render test bench gallery docs setup
 
 setup:
 	@tools/bootstrap
@@ -15,3 +15,7 @@ bench: setup
 
 gallery: setup
 	.venv/bin/python tools/gallery
+
+docs: setup
+	.venv/bin/python -m sphinx -q -W --keep-going -b html docs/api docs/api/_build/html
+	@echo "API reference: docs/api/_build/html/index.html"

@@ -1,8 +1,9 @@
 """pipeline: an OpenGL-style graphics pipeline emulated in NumPy.
 
-    import pipeline as pl
-    frame = pl.render("scenes/default.toml")       # or pl.render() for the bundled default scene
-    frame.save("default.png")
+>>> import pipeline as pl
+>>> frame = pl.render(pl.scene_path("default.toml"), size=(64, 48))   # pl.render() is the same scene
+>>> frame.image().shape            # frame.save("default.png") writes it
+(48, 64, 4)
 
 The names below are the public surface; their modules (``pipeline.draw``,
 ``pipeline.scene``...) stay importable as well. Importing the package loads

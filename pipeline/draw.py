@@ -1,8 +1,16 @@
 """``draw``: one GL draw call, stage by stage, into a Framebuffer.
 
-    fb = Framebuffer(640, 480); fb.clear()
-    trace = draw(fb, program, {"position": p, "normal": n}, uniforms, indices=faces.ravel(), trace=True)
-    trace.clipped.pos_clip        # every record of every stage, to read in a debugger
+>>> import numpy as np
+>>> import pipeline as pl
+>>> program = pl.Program(pl.shader_path("lecture_old.vert"), pl.shader_path("lecture_red.frag"))
+>>> fb = pl.Framebuffer(8, 8)
+>>> fb.clear()
+>>> triangle = np.array([[-1, -1, 0, 1], [1, -1, 0, 1], [-1, 1, 0, 1]], np.float32)
+>>> trace = pl.draw(fb, program, {"vPosition": triangle}, trace=True)
+>>> trace.clipped.pos_clip.shape  # every record of every stage, to read in a debugger
+(1, 3, 4)
+>>> fb.image()[7, 0].tolist(), fb.image()[0, 7].tolist()   # bottom-left inside, top-right not
+([255, 0, 0, 255], [0, 0, 0, 255])
 """
 
 from __future__ import annotations

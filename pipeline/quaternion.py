@@ -146,15 +146,15 @@ class Quat:
         return Quat(-self.xyzw)
 
     def dot(self, other: Quat) -> np.ndarray:
-        """The 4D dot product; |dot| = 1 for the same rotation (q or -q)."""
+        """The 4D dot product; ``abs(dot) == 1`` for the same rotation (q or -q)."""
         return np.sum(self.xyzw * other.xyzw, axis=-1)
 
     def conjugate(self) -> Quat:
-        """q* = (-x, -y, -z, w): the inverse rotation when |q| = 1."""
+        """q* = (-x, -y, -z, w): the inverse rotation when ``norm(q) == 1``."""
         return Quat(self.xyzw * np.array([-1.0, -1.0, -1.0, 1.0]))
 
     def norm(self) -> np.ndarray:
-        """|q| = sqrt(x^2 + y^2 + z^2 + w^2)."""
+        """The length sqrt(x^2 + y^2 + z^2 + w^2)."""
         return np.linalg.norm(self.xyzw, axis=-1)
 
     def _nonzero_norm(self) -> np.ndarray:
@@ -164,11 +164,11 @@ class Quat:
         return n
 
     def normalized(self) -> Quat:
-        """q / |q|; the zero quaternion is an error."""
+        """q / norm(q); the zero quaternion is an error."""
         return Quat(self.xyzw / self._nonzero_norm()[..., None])
 
     def inverse(self) -> Quat:
-        """q^-1 = q* / |q|^2, so that q q^-1 = 1."""
+        """q^-1 = q* / norm(q)^2, so that q q^-1 = 1."""
         n = self._nonzero_norm()
         return Quat(self.conjugate().xyzw / (n * n)[..., None])
 
@@ -255,6 +255,10 @@ def slerp(a: Quat, b: Quat, t: ArrayLike) -> Quat:
     w_a = sin((1 - t) theta) / sin(theta), w_b = sin(t theta) / sin(theta).
     Nearly equal quaternions, whose sin(theta) would be a tiny divisor, fall
     back to :func:`lerp`, which agrees with slerp to second order there.
+
+    >>> half = slerp(Quat.identity(), Quat.from_axis_angle([0, 0, 1], 90), 0.5)
+    >>> half.to_axis_angle()[1].round(6)
+    np.float64(45.0)
     """
     qa, qb, t = _interpolation_inputs(a, b, t)
     d = np.clip(np.sum(qa * qb, axis=-1, keepdims=True), -1.0, 1.0)

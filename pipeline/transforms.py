@@ -119,7 +119,7 @@ def rotate(axis: ArrayLike, angle: ArrayLike, about: ArrayLike | None = None) ->
 def rotate_about_line(p: ArrayLike, q: ArrayLike, angle: ArrayLike) -> np.ndarray:
     """Rotation by ``angle`` about the line through P and Q, built as the lecture does.
 
-    The axis direction is v = (Q - P) / |Q - P|; the angle is counter-clockwise
+    The axis direction is v = (Q - P) / length(Q - P); the angle is counter-clockwise
     seen from Q looking towards P. The matrix is
 
         T(P) R_y(-theta_y) R_x(-theta_x) R_z(theta) R_x(theta_x) R_y(theta_y) T(-P)
@@ -154,6 +154,9 @@ def compose(*matrices: ArrayLike) -> np.ndarray:
 
     ``compose(T, R, S) @ p == T @ (R @ (S @ p))``: scale, then rotate, then
     translate.
+
+    >>> compose(translate(1, 0, 0), rotate_z(90), scale(2)) @ point(1, 0, 0)
+    array([1., 2., 0., 1.])
     """
     if not matrices:
         raise InputError("compose needs at least one matrix, got none")

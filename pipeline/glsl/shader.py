@@ -1,8 +1,13 @@
 """``compile_shader`` and :class:`Shader`: real GLSL, run on NumPy arrays.
 
-    vs = compile_shader("shaders/mvp.vert", "vertex")
-    out = vs.run({"vPosition": positions}, {"mM": model, "mV": view, "mP": proj})
-    out["gl_Position"]            # (N, 4) float32, clip space
+>>> import numpy as np
+>>> from pipeline import shader_path, transforms as tf
+>>> vs = compile_shader(shader_path("lecture_better.vert"), "vertex")
+>>> positions = np.array([[0, 0, 0, 1], [1, 0, 0, 1]], np.float32)
+>>> out = vs.run({"vPosition": positions}, {"mM": tf.translate(0, 2, 0), "mV": np.eye(4), "mP": np.eye(4)})
+>>> out["gl_Position"]            # (N, 4) float32, clip space
+array([[0., 2., 0., 1.],
+       [1., 2., 0., 1.]], dtype=float32)
 
 Matrices are given and returned the way they are written, ``m[row, col]``;
 the shader sees exactly that matrix.

@@ -106,8 +106,8 @@ def line_parallelograms(lines: WindowPrimitives, width: float,
     """Two triangles per line (rows 2l and 2l + 1), covering llvmpipe's parallelogram for it, with its planes.
 
     llvmpipe (lp_setup_line.c, lines that are not "rectangular", as GL's
-    aliased lines are) follows the diamond-exit rule: a line along x (|dx| >=
-    |dy|) is a parallelogram one width tall, whose vertical ends are moved
+    aliased lines are) follows the diamond-exit rule: a line along x (``abs(dx) >=
+    abs(dy)``) is a parallelogram one width tall, whose vertical ends are moved
     by half a pixel where the diamond test of each end point says the pixel
     there should (or should not) be drawn; a line along y likewise with the
     axes swapped. Zero-length lines, and those whose ends cross over when
