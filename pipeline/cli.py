@@ -1,4 +1,4 @@
-"""The ``pipeline`` command line: ``render``, ``diff``, ``compare`` and ``info``.
+"""The ``pipeline`` command line: ``render``, ``diff``, ``debug``, ``compare`` and ``info``.
 
 A user's mistake (a bad scene, a missing file, an unwritable output) is
 one line on stderr and exit status 2, with nothing written; ``--debug``
@@ -151,6 +151,28 @@ def _compare(args: argparse.Namespace) -> int:
     return result.status
 
 
+def _debug(args: argparse.Namespace) -> int:
+    from pipeline.debugger import Debugger
+    from pipeline.scene import load_scene, render
+
+    scene = load_scene(args.scene)
+    if args.size:
+        scene = scene.resized(*args.size)
+    frame = render(scene, args.time, trace=True)
+    if args.script:
+        try:
+            script = open(args.script, encoding="utf-8")
+        except OSError as exc:
+            raise UsageError(f"{args.script}: cannot read the script: {exc.strerror}") from exc
+        with script:
+            Debugger(frame, stdin=script).cmdloop(intro="")
+    elif not sys.stdin.isatty():
+        Debugger(frame, stdin=sys.stdin).cmdloop(intro="")
+    else:
+        Debugger(frame).cmdloop()
+    return 0
+
+
 def _info(args: argparse.Namespace) -> int:
     from pipeline.reference import describe, reference_context
 
@@ -205,6 +227,15 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--metric", choices=["rms", "flip"], default="rms",
                          help="per-pixel error: largest channel difference (rms, default) or NVIDIA's FLIP")
     compare.set_defaults(run=_compare)
+
+    debug = commands.add_parser("debug", help="step through a scene's pipeline stages, vertices and pixels",
+                                description="An interactive stage debugger over a traced render of the scene; "
+                                "commands from --script FILE or standard input run the same way.")
+    debug.add_argument("scene", nargs="?", help="scene file (.toml); default: the bundled default scene")
+    debug.add_argument("--size", type=_size, metavar="WxH", help="image size, overriding [output]")
+    debug.add_argument("--time", type=float, metavar="T", help="animation time in seconds")
+    debug.add_argument("--script", metavar="FILE", help="run the commands in FILE instead of a prompt")
+    debug.set_defaults(run=_debug)
 
     info = commands.add_parser("info", help="show the reference OpenGL this machine provides")
     info.add_argument("--backend", choices=["osmesa", "egl"], default=None,

@@ -89,6 +89,8 @@ class DrawTrace:
     window: r.WindowPrimitives | None = None
     rasterised: r.WindowPrimitives | None = None   # triangles after culling, or those covering points and lines
 
+    state: RenderState | None = None                    # the draw's state, viewport resolved
+    before: tuple[np.ndarray, np.ndarray] | None = None  # (colour, depth) of the framebuffer before the draw
     coverage: list[r.Coverage] = field(default_factory=list)          # one per chunk
     fragments: list[r.Fragments] = field(default_factory=list)
     shaded_fragments: list[r.ShadedFragments] = field(default_factory=list)
@@ -183,6 +185,8 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
                       culled=len(rasterised.culled), rasterised_triangles=len(rasterised.primitive_id))
     if trace:
         out.clipped, out.ndc, out.window, out.rasterised = clipped, ndc, window, rasterised
+        out.state = replace(state, viewport=tuple(viewport))
+        out.before = (fb.color.copy(), fb.depth.copy())
     early_z = not writes_depth_or_discards(program.fragment)
     fragments_total = shaded_total = 0
     for lo, coverage, fragments in _fragment_chunks(rasterised, bounds, interpolation, out, overlap=not trace):
@@ -194,12 +198,16 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
                 survivors = _select(fragments, passed)
             with out.timed("fragment shader"):
                 shaded_frags = shade_fragments(survivors, program.fragment, fs_uniforms)
+            if trace:
+                shaded_frags = replace(shaded_frags, source=np.flatnonzero(passed))
             with out.timed("blend + write"):
                 write_colors(fb, survivors.x, survivors.y, shaded_frags.color, state, layers.select(passed))
             shaded_total += len(survivors.x)
         else:
             with out.timed("fragment shader"):
                 shaded_frags = shade_fragments(fragments, program.fragment, fs_uniforms)
+            if trace:
+                shaded_frags = replace(shaded_frags, source=np.arange(len(fragments.x)))
             shaded_total += len(fragments.x)
             kept = ~shaded_frags.discarded
             passed = np.zeros(len(fragments.x), dtype=bool)

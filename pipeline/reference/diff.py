@@ -141,8 +141,8 @@ def _visible(trace: DrawTrace, size: tuple[int, int]) -> tuple[np.ndarray, dict[
     values: dict[str, np.ndarray] = {}
     covered = np.zeros((h, w), bool)
     for frags, shaded, passed in zip(trace.fragments, trace.shaded_fragments, trace.depth_passed):
+        keep = passed[shaded.source]          # of the shaded fragments, those that passed the depth test
         f = shaded.fragments
-        keep = passed if len(passed) == len(f.x) else np.ones(len(f.x), bool)
         x, y = f.x[keep], f.y[keep]
         depth[y, x] = shaded.depth[keep]
         covered[y, x] = True

@@ -18,14 +18,7 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
     n = len(fragments.x)
     if n == 0:
         return ShadedFragments(fragments, np.zeros((0, 4), np.float32), fragments.depth, np.zeros(0, bool))
-    inputs = {name: fragments.varyings[name] for name, slot in shader.interface.inputs.items() if not slot.builtin}
-    builtins = {name: getattr(fragments, field) for name, field in _BUILTINS.items()
-                if name in shader.interface.inputs}
-    if "gl_PointCoord" in shader.interface.inputs:      # undefined in GL for lines and triangles: 0 here
-        builtins["gl_PointCoord"] = (fragments.point_coord if fragments.point_coord is not None
-                                     else np.zeros((n, 2), np.float32))
-    if "gl_PrimitiveID" in builtins:
-        builtins["gl_PrimitiveID"] = builtins["gl_PrimitiveID"].astype(np.int32)
+    inputs, builtins = shader_inputs(fragments, shader)
     out = shader.run(inputs, uniforms, builtins=builtins, count=n)
     color_name = color_output(shader)
     color = np.zeros((n, 4), np.float32)
@@ -37,6 +30,19 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
             color[:, 3] = 1.0            # a vec3 output leaves alpha at 1, as Mesa does
     depth = out["gl_FragDepth"].astype(np.float32) if "gl_FragDepth" in out else fragments.depth
     return ShadedFragments(fragments, color, depth, out.discarded)
+
+
+def shader_inputs(fragments: Fragments, shader: Shader) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The fragment shader's inputs and built-ins (gl_FragCoord, gl_FrontFacing...) for these fragments."""
+    inputs = {name: fragments.varyings[name] for name, slot in shader.interface.inputs.items() if not slot.builtin}
+    builtins = {name: getattr(fragments, field) for name, field in _BUILTINS.items()
+                if name in shader.interface.inputs}
+    if "gl_PointCoord" in shader.interface.inputs:      # undefined in GL for lines and triangles: 0 here
+        builtins["gl_PointCoord"] = (fragments.point_coord if fragments.point_coord is not None
+                                     else np.zeros((len(fragments.x), 2), np.float32))
+    if "gl_PrimitiveID" in builtins:
+        builtins["gl_PrimitiveID"] = builtins["gl_PrimitiveID"].astype(np.int32)
+    return inputs, builtins
 
 
 def color_output(shader: Shader) -> str | None:

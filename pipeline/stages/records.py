@@ -146,3 +146,4 @@ class ShadedFragments:
     color: np.ndarray                   # (F, 4) float32, output location 0
     depth: np.ndarray                   # (F,) float32, gl_FragDepth or the interpolated z
     discarded: np.ndarray               # (F,) bool
+    source: np.ndarray | None = None    # (F,) rows of the chunk's Fragments these were shaded from (set in traces)

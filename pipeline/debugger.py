@@ -1,0 +1,186 @@
+"""``pipeline debug SCENE``: the stage debugger as a command session (the standard library's cmd).
+
+The same commands run typed at the prompt (readline history and tab
+completion), from ``--script FILE``, or from standard input when it is not
+a terminal; a bad command prints one ``error:`` line and the session goes on.
+"""
+
+from __future__ import annotations
+
+import cmd
+import dataclasses
+import shlex
+from typing import IO, Any
+
+import numpy as np
+
+from pipeline import debug
+from pipeline.errors import PipelineError
+from pipeline.scene import Frame
+
+
+def summary(record: Any) -> str:
+    """What a stage's record holds: each field's shape and type, or the chunks' for per-fragment stages."""
+    if isinstance(record, list):
+        return f"{len(record)} chunk(s)" + ("" if not record else "; first: " + summary(record[0]))
+    if isinstance(record, np.ndarray):
+        return f"array {record.shape} {record.dtype}"
+    if not dataclasses.is_dataclass(record):
+        return repr(record)
+    parts = []
+    for f in dataclasses.fields(record):
+        value = getattr(record, f.name)
+        if isinstance(value, np.ndarray):
+            parts.append(f"{f.name} {value.shape} {value.dtype}")
+        elif isinstance(value, dict):
+            parts.append(f"{f.name} {{{', '.join(value)}}}")
+        elif value is not None and not dataclasses.is_dataclass(value):
+            parts.append(f"{f.name} {value!r}")
+    return f"{type(record).__name__}: " + "; ".join(parts)
+
+
+class Debugger(cmd.Cmd):
+    """Commands: objects, object, stages, step, back, stage, vertex, tri, pixel, shader, help, quit."""
+
+    intro = "pipeline debugger: 'help' lists the commands, 'quit' leaves."
+    prompt = "(pipeline) "
+
+    def __init__(self, frame: Frame, stdin: IO[str] | None = None, stdout: IO[str] | None = None) -> None:
+        super().__init__(stdin=stdin, stdout=stdout)
+        if stdin is not None:
+            self.use_rawinput = False
+        self.frame = frame
+        self.current = 0
+        self.steppers = [debug.Stepper(o.trace) for o in frame.objects]
+
+    # --- plumbing ----------------------------------------------------------
+    def _say(self, text: str) -> None:
+        self.stdout.write(text + "\n")
+
+    def precmd(self, line: str) -> str:
+        if not self.use_rawinput:         # from a script: show the command after the prompt, as a terminal does
+            self.stdout.write(line.rstrip("\n") + "\n")
+        return line
+
+    def onecmd(self, line: str) -> bool:
+        try:
+            return super().onecmd(line)
+        except (PipelineError, ValueError, IndexError) as exc:
+            self._say(f"error: {exc}")
+            return False
+
+    def default(self, line: str) -> None:
+        self._say(f"error: unknown command {line.split()[0]!r}; 'help' lists the commands")
+
+    def emptyline(self) -> None:
+        pass
+
+    def _ints(self, arg: str, names: tuple[str, ...]) -> list[int]:
+        words = shlex.split(arg)
+        if len(words) != len(names) or not all(w.lstrip("-").isdigit() for w in words):
+            raise ValueError(f"expected {' '.join(names)} as whole numbers, got {arg!r}")
+        return [int(w) for w in words]
+
+    @property
+    def _object(self):
+        return self.frame.objects[self.current]
+
+    @property
+    def _stepper(self) -> debug.Stepper:
+        return self.steppers[self.current]
+
+    def _show_stage(self) -> None:
+        self._say(repr(self._stepper))
+        self._say(f"  {self._stepper.stage}: {summary(self._stepper.record)}")
+
+    # --- commands -------------------------------------------------------------
+    def do_objects(self, arg: str) -> None:
+        """objects: list the scene's objects (the current one marked *)."""
+        for i, o in enumerate(self.frame.objects):
+            self._say(f"{'*' if i == self.current else ' '} {i}: {o.name}")
+
+    def do_object(self, arg: str) -> None:
+        """object N|NAME: make an object the current one (the stages, vertices and triangles are its)."""
+        names = [o.name for o in self.frame.objects]
+        if arg.strip() in names:
+            self.current = names.index(arg.strip())
+        else:
+            (i,) = self._ints(arg, ("N",))
+            if not 0 <= i < len(names):
+                raise ValueError(f"object {i} does not exist; there are {len(names)} (0 to {len(names) - 1})")
+            self.current = i
+        self._say(f"object {self.current}: {self._object.name}")
+
+    def do_stages(self, arg: str) -> None:
+        """stages: the current object's stages, the current one in brackets."""
+        self._show_stage()
+
+    def do_step(self, arg: str) -> None:
+        """step: go to the next stage and show its record."""
+        self._stepper.step()
+        self._show_stage()
+
+    def do_back(self, arg: str) -> None:
+        """back: go to the previous stage and show its record."""
+        self._stepper.back()
+        self._show_stage()
+
+    def do_stage(self, arg: str) -> None:
+        """stage NAME: go to the stage called NAME (see 'stages')."""
+        self._stepper.goto(arg.strip())
+        self._show_stage()
+
+    def complete_stage(self, text: str, *ignored: Any) -> list[str]:
+        return [s for s in self._stepper.stages if s.startswith(text)]
+
+    def do_vertex(self, arg: str) -> None:
+        """vertex I: vertex I of the current object in every coordinate space."""
+        (i,) = self._ints(arg, ("I",))
+        self._say(str(debug.vertex(self._object.trace, i)))
+
+    def do_tri(self, arg: str) -> None:
+        """tri K: primitive K of the current object: clipping, facing, culling, fragments."""
+        (k,) = self._ints(arg, ("K",))
+        self._say(str(debug.primitive(self._object.trace, k)))
+
+    def do_pixel(self, arg: str) -> None:
+        """pixel X Y: every fragment every object made on pixel (X, Y), y up, and the final colour."""
+        x, y = self._ints(arg, ("X", "Y"))
+        fb = self.frame.framebuffer
+        if not (0 <= x < fb.width and 0 <= y < fb.height):
+            raise ValueError(f"pixel ({x}, {y}) is outside the {fb.width} x {fb.height} framebuffer")
+        self._say(f"pixel ({x}, {y}) (window coordinates, row 0 at the bottom)")
+        for i, o in enumerate(self.frame.objects):
+            history = debug.pixel(o.trace, x, y)
+            if history.fragments:
+                self._say(f"object {i} ({o.name}):")
+                self._say("\n".join("  " + line for line in str(history).splitlines()[1:]))
+        self._say(f"framebuffer colour {fb.color[y, x].tolist()}, depth {float(fb.depth[y, x]):.7g}")
+
+    def do_shader(self, arg: str) -> None:
+        """shader vertex I | shader pixel X Y: the GLSL lines run for a vertex or a pixel, with their values."""
+        words = arg.split()
+        if words[:1] == ["vertex"]:
+            (i,) = self._ints(" ".join(words[1:]), ("I",))
+            self._say(str(debug.shader_trace(self._object.call, self._object.trace, vertex=i)))
+        elif words[:1] == ["pixel"]:
+            x, y = self._ints(" ".join(words[1:]), ("X", "Y"))
+            for o in reversed(self.frame.objects):      # the object drawn last on the pixel
+                try:
+                    trace = debug.shader_trace(o.call, o.trace, pixel=(x, y))
+                except PipelineError:
+                    continue
+                self._say(f"object {o.name}:\n{trace}")
+                return
+            raise ValueError(f"no object shaded a fragment at pixel ({x}, {y})")
+        else:
+            raise ValueError("use 'shader vertex I' or 'shader pixel X Y'")
+
+    def complete_shader(self, text: str, *ignored: Any) -> list[str]:
+        return [w for w in ("vertex", "pixel") if w.startswith(text)]
+
+    def do_quit(self, arg: str) -> bool:
+        """quit: leave the debugger."""
+        return True
+
+    do_EOF = do_quit

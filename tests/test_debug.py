@@ -1,0 +1,124 @@
+"""The stage debugger: a vertex in every space, a pixel's history, stepping, and the scripted session."""
+
+import numpy as np
+import pytest
+
+import pipeline as pl
+from pipeline.cli import main
+from pipeline.debug import Stepper, pixel, primitive, shader_trace, vertex
+from pipeline.reference.draw import reference_draw
+from pipeline.reference.shaders import run_vertex_shader
+
+CUBE_AT_FIVE = """
+[output]
+width = 100
+height = 100
+[camera]
+eye = [0, 0, 5]
+target = [0, 0, 0]
+perspective = { fovy = 90, near = 1, far = 10 }
+[[objects]]
+mesh = "cube"
+"""
+
+VS = "in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = pos; v_col = col; }"
+FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col; }"
+# Two triangles over the middle of a 16 x 16 target: the first nearer, the second drawn after it, farther.
+POS = np.array([[-1, -1, 0.2, 1], [1, -1, 0.2, 1], [0, 1, 0.2, 1], [-1, -1, 0.6, 1], [1, -1, 0.6, 1], [0, 1, 0.6, 1]],
+               np.float32)
+COL = np.array([[1, 0, 0, 0.5]] * 3 + [[0, 0, 1, 0.75]] * 3, np.float32)
+
+
+def test_vertex_0_in_every_space_matches_hand_worked_numbers_and_llvmpipe():
+    frame = pl.render(pl.load_scene(text=CUBE_AT_FIVE), trace=True)
+    obj = frame.objects[0]
+    report = vertex(obj.trace, 0)
+    spaces = dict(report.spaces)
+    x, y, z = spaces["model space"][:3].astype(float)
+    n, f = 1.0, 10.0
+    clip = np.array([x, y, (f + n) / (n - f) * (z - 5) + 2 * f * n / (n - f), 5 - z])
+    np.testing.assert_array_equal(spaces["world space"], [x, y, z, 1])
+    np.testing.assert_array_equal(spaces["view space (eye)"], [x, y, z - 5, 1])
+    np.testing.assert_allclose(spaces["clip space (gl_Position)"], clip, rtol=1e-6)
+    np.testing.assert_allclose(spaces["NDC"], clip[:3] / clip[3], rtol=1e-6)
+    np.testing.assert_allclose(spaces["window (pixels, depth)"],
+                               [(clip[0] / clip[3] + 1) * 50, (clip[1] / clip[3] + 1) * 50,
+                                (clip[2] / clip[3] + 1) / 2], rtol=1e-5)
+    vs = obj.call.program.vertex
+    gl = run_vertex_shader(vs, obj.trace.vertices.attributes,
+                           {k: v for k, v in obj.call.uniforms.items() if k in vs.interface.uniforms})
+    np.testing.assert_allclose(gl["gl_Position"][0], spaces["clip space (gl_Position)"], rtol=1e-6)
+    text = str(report)
+    for space in ("model space", "world space", "view space (eye)", "clip space (gl_Position)", "NDC", "window"):
+        assert space in text
+
+
+@pytest.mark.parametrize("blend", [None, pl.Blend()], ids=["depth test", "blending"])
+def test_pixel_history_lists_both_fragments_and_ends_at_the_framebuffers_colour(blend):
+    program = pl.Program(VS, FS)
+    state = pl.RenderState(cull="none", depth_test="less" if blend is None else None, blend=blend)
+    fb = pl.Framebuffer(16, 16)
+    fb.clear((0.1, 0.2, 0.3, 1.0))
+    trace = pl.draw(fb, program, {"pos": POS, "col": COL}, state=state, trace=True)
+    history = pixel(trace, 8, 6)
+    assert [f.primitive for f in history.fragments] == [0, 1]
+    np.testing.assert_array_equal(history.final, fb.color[6, 8])
+    ref = reference_draw((16, 16), program, {"pos": POS, "col": COL}, state=state, clear_color=(0.1, 0.2, 0.3, 1.0))
+    np.testing.assert_array_equal(history.final, ref.color[6, 8])
+    first, second = history.fragments
+    if blend is None:
+        assert first.depth_passed and not second.depth_passed and second.result is None
+        assert "FAILED" in str(history).splitlines()[3]
+    else:
+        np.testing.assert_array_equal(second.blended_from, first.result)      # each blend step shown
+        assert str(history).count("->") == 2
+
+
+def test_primitive_report_says_clipped_and_culled():
+    program = pl.Program(VS, FS)
+    pos = np.array([[-0.5, -0.5, 0, 1], [0.5, -0.5, 0, 1], [0, 0.5, 0, 1],       # front-facing, inside
+                    [-0.5, -0.5, 0, 1], [0, 0.5, 0, 1], [0.5, -0.5, 0, 1],       # back-facing: culled
+                    [-3, -0.5, 0, 1], [0.5, -0.5, 0, 1], [0, 0.5, 0, 1]], np.float32)  # crosses the left plane
+    trace = pl.draw(pl.Framebuffer(16, 16), program, {"pos": pos, "col": np.ones((9, 4), np.float32)},
+                    state=pl.RenderState(cull="back"), trace=True)
+    inside, back, crossing = (primitive(trace, k) for k in range(3))
+    assert not inside.culled and inside.facing == "front-facing" and inside.fragments > 0
+    assert back.culled and back.facing == "back-facing" and back.fragments == 0 and back.signed_area < 0
+    assert crossing.clipper_made > 0 and "made by the clipper" in str(crossing)
+
+
+def test_stepper_walks_the_stages_in_order():
+    trace = pl.draw(pl.Framebuffer(8, 8), pl.Program(VS, FS), {"pos": POS, "col": COL}, trace=True)
+    steps = Stepper(trace)
+    assert steps.stage == "fetch" and steps.record is trace.vertices
+    assert steps.step() == "vertex shader" and steps.record is trace.shaded
+    assert steps.goto("clip") == "clip" and steps.record is trace.clipped
+    assert steps.back() == "assembly"
+    with pytest.raises(ValueError, match="no stage 'geometry'"):
+        steps.goto("geometry")                     # a plain draw has no matrices to make one
+
+
+def test_shader_trace_of_a_pixel_runs_the_fragment_that_was_drawn():
+    program = pl.Program(VS, FS)
+    fb = pl.Framebuffer(16, 16)
+    trace = pl.draw(fb, program, {"pos": POS, "col": COL}, state=pl.RenderState(cull="none"), trace=True)
+    steps = shader_trace(pl.DrawCall(program, {"pos": POS, "col": COL}), trace, pixel=(8, 6))
+    assert steps.inputs == {"v_col": "(1, 0, 0, 0.5)"}                        # the nearer, red triangle
+
+
+def test_scripted_session_answers_each_command_and_survives_bad_ones(tmp_path, capsys):
+    script = tmp_path / "session.txt"
+    script.write_text("objects\nstage clip\nvertex 0\ntri 0\npixel 50 50\nshader vertex 0\n"
+                      "vertex 99999\ntri -1\npixel 100 0\nstage geometryy\nfrobnicate\nshader pixel 0 0\nquit\n")
+    scene = tmp_path / "cube.toml"
+    scene.write_text(CUBE_AT_FIVE)
+    assert main(["debug", str(scene), "--script", str(script)]) == 0
+    out = capsys.readouterr().out
+    assert "(pipeline) vertex 0\nvertex 0\n  model space" in out
+    assert "[clip]" in out and "primitive 0" in out and "framebuffer colour" in out and "invocation 0" in out
+    errors = [line for line in out.splitlines() if line.startswith("error:")]
+    assert len(errors) == 6, errors
+    assert "vertex 99999 is not in this draw" in errors[0]
+    assert "outside the 100 x 100 framebuffer" in errors[2]
+    assert "unknown command 'frobnicate'" in errors[4]
+    assert out.rstrip().endswith("(pipeline) quit")
