@@ -173,6 +173,25 @@ def _debug(args: argparse.Namespace) -> int:
     return 0
 
 
+def _stages(args: argparse.Namespace) -> int:
+    from pipeline.scene import load_scene, render
+    from pipeline.stage_pictures import write_stage_pictures
+
+    scene = load_scene(args.scene)
+    if args.size:
+        scene = scene.resized(*args.size)
+    names = [o.name for o in scene.objects]
+    if args.object is not None and args.object not in names:
+        raise UsageError(f"--object: no object named {args.object!r}; the objects are {', '.join(names)}")
+    out = Path(args.output)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"{out}: exists and is not a folder")
+    frame = render(scene, args.time, trace=True)
+    for path in write_stage_pictures(frame, scene, out, names.index(args.object) if args.object else 0):
+        print(path)
+    return 0
+
+
 def _info(args: argparse.Namespace) -> int:
     from pipeline.reference import describe, reference_context
 
@@ -236,6 +255,17 @@ def _parser() -> argparse.ArgumentParser:
     debug.add_argument("--time", type=float, metavar="T", help="animation time in seconds")
     debug.add_argument("--script", metavar="FILE", help="run the commands in FILE instead of a prompt")
     debug.set_defaults(run=_debug)
+
+    stages = commands.add_parser("stages", help="a picture of each coordinate space, and an index.html",
+                                 description="Write one picture per coordinate space (model, world, view, clip, "
+                                 "NDC, window), drawn off-screen by pyvista, and an index.html showing them in "
+                                 "pipeline order with the matrices between them.")
+    stages.add_argument("scene", nargs="?", help="scene file (.toml); default: the bundled default scene")
+    stages.add_argument("-o", "--output", default="stages", help="folder to write into (default: stages)")
+    stages.add_argument("--object", help="the object shown in model space (default: the first)")
+    stages.add_argument("--size", type=_size, metavar="WxH", help="image size, overriding [output]")
+    stages.add_argument("--time", type=float, metavar="T", help="animation time in seconds")
+    stages.set_defaults(run=_stages)
 
     info = commands.add_parser("info", help="show the reference OpenGL this machine provides")
     info.add_argument("--backend", choices=["osmesa", "egl"], default=None,

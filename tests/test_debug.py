@@ -122,3 +122,19 @@ def test_scripted_session_answers_each_command_and_survives_bad_ones(tmp_path, c
     assert "outside the 100 x 100 framebuffer" in errors[2]
     assert "unknown command 'frobnicate'" in errors[4]
     assert out.rstrip().endswith("(pipeline) quit")
+
+
+def test_stage_pictures_are_six_different_non_blank_images_and_an_index(tmp_path, capsys):
+    from pipeline.image_io import read_image
+
+    assert main(["stages", "--size", "160x120", "--object", "cube", "-o", str(tmp_path / "stages")]) == 0
+    names = ["1_model.png", "2_world.png", "3_view.png", "4_clip.png", "5_ndc.png", "6_window.png"]
+    assert sorted(p.name for p in (tmp_path / "stages").iterdir()) == sorted(names + ["index.html"])
+    pictures = [read_image(tmp_path / "stages" / n)[..., :3] for n in names]
+    for name, image in zip(names, pictures):
+        assert len(np.unique(image.reshape(-1, 3), axis=0)) > 20, f"{name} is (nearly) blank"
+    for i in range(len(pictures)):
+        for j in range(i + 1, len(pictures)):
+            assert not np.array_equal(pictures[i], pictures[j]), (names[i], names[j])
+    index = (tmp_path / "stages" / "index.html").read_text()
+    assert all(n in index for n in names) and "mM of cube" in index and "mP (view -&gt; clip)" in index
