@@ -165,9 +165,9 @@ def _debug(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise UsageError(f"{args.script}: cannot read the script: {exc.strerror}") from exc
         with script:
-            Debugger(frame, stdin=script).cmdloop(intro="")
+            Debugger(frame, stdin=script).cmdloop()
     elif not sys.stdin.isatty():
-        Debugger(frame, stdin=sys.stdin).cmdloop(intro="")
+        Debugger(frame, stdin=sys.stdin).cmdloop()
     else:
         Debugger(frame).cmdloop()
     return 0

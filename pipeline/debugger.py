@@ -8,7 +8,6 @@ a terminal; a bad command prints one ``error:`` line and the session goes on.
 from __future__ import annotations
 
 import cmd
-import dataclasses
 import shlex
 from typing import IO, Any
 
@@ -19,28 +18,27 @@ from pipeline.errors import PipelineError
 from pipeline.scene import Frame
 
 
+# Which rows of the diff report, and which coordinate space's picture, belong to each stage.
+_DIFF_ROWS = {"geometry": ("world", "view"), "fetch": (), "vertex shader": ("clip", "varying"),
+              "assembly": ("clip",), "clip": ("clip", "NDC"), "ndc": ("NDC",), "viewport": ("window",),
+              "rasterise": ("window on", "coverage"), "coverage": ("coverage",),
+              "fragments": ("depth", "interpolated"), "fragment shader": ("colour",), "depth test": ("depth", "colour")}
+_SPACE_OF_STAGE = {"geometry": "world", "fetch": "model", "vertex shader": "clip", "assembly": "clip", "clip": "clip",
+                   "ndc": "ndc", "viewport": "window", "rasterise": "window", "coverage": "window",
+                   "fragments": "window", "fragment shader": "window", "depth test": "window"}
+
+
 def summary(record: Any) -> str:
-    """What a stage's record holds: each field's shape and type, or the chunks' for per-fragment stages."""
+    """What a stage's record holds: each field's shape and type (the first chunk's for per-fragment stages)."""
     if isinstance(record, list):
         return f"{len(record)} chunk(s)" + ("" if not record else "; first: " + summary(record[0]))
     if isinstance(record, np.ndarray):
         return f"array {record.shape} {record.dtype}"
-    if not dataclasses.is_dataclass(record):
-        return repr(record)
-    parts = []
-    for f in dataclasses.fields(record):
-        value = getattr(record, f.name)
-        if isinstance(value, np.ndarray):
-            parts.append(f"{f.name} {value.shape} {value.dtype}")
-        elif isinstance(value, dict):
-            parts.append(f"{f.name} {{{', '.join(value)}}}")
-        elif value is not None and not dataclasses.is_dataclass(value):
-            parts.append(f"{f.name} {value!r}")
-    return f"{type(record).__name__}: " + "; ".join(parts)
+    return repr(record)
 
 
 class Debugger(cmd.Cmd):
-    """Commands: objects, object, stages, step, back, stage, vertex, tri, pixel, shader, help, quit."""
+    """Commands: objects, object, stages, step, back, stage, vertex, tri, pixel, shader, diff, show, help, quit."""
 
     intro = "pipeline debugger: 'help' lists the commands, 'quit' leaves."
     prompt = "(pipeline) "
@@ -178,6 +176,28 @@ class Debugger(cmd.Cmd):
 
     def complete_shader(self, text: str, *ignored: Any) -> list[str]:
         return [w for w in ("vertex", "pixel") if w.startswith(text)]
+
+    def do_diff(self, arg: str) -> None:
+        """diff: the current object's draw against llvmpipe, the rows of the current stage marked >."""
+        from pipeline.scene.diff import diff_scene
+
+        (name, report), = diff_scene(self.frame.scene, self.frame.time, only=self.current)
+        rows = _DIFF_ROWS.get(self._stepper.stage, ())
+        lines = str(report).splitlines()
+        marked = [("> " if any(line.startswith(r) for r in rows) else "  ") + line for line in lines]
+        self._say(f"object {self.current} ({name}), stage {self._stepper.stage}:\n" + "\n".join(marked))
+
+    def do_show(self, arg: str) -> None:
+        """show [FOLDER]: write a picture of the current stage's coordinate space (PNG) and print its path."""
+        from pathlib import Path
+
+        from pipeline.stage_pictures import write_space_picture
+
+        space = _SPACE_OF_STAGE[self._stepper.stage]
+        folder = Path(arg.strip() or ".")
+        path = folder / f"{self._object.name.replace(' ', '_').replace('/', '_')}_{space}.png"
+        write_space_picture(self.frame, self.frame.scene, space, path, self.current)
+        self._say(str(path))
 
     def do_quit(self, arg: str) -> bool:
         """quit: leave the debugger."""

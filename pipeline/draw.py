@@ -72,7 +72,7 @@ class DrawCall:
                     trace, self.first, self.count, self.current)
 
 
-@dataclass
+@dataclass(repr=False)
 class DrawTrace:
     """The records of one draw. With ``trace=False`` only the counts are kept."""
 
@@ -98,6 +98,8 @@ class DrawTrace:
 
     def __str__(self) -> str:
         return "draw: " + ", ".join(f"{k} {v}" for k, v in self.counts.items())
+
+    __repr__ = __str__        # the records themselves show their fields' shapes (pipeline.stages.records)
 
     @contextmanager
     def timed(self, stage: str) -> Iterator[None]:

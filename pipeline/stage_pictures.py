@@ -148,21 +148,37 @@ def _window_space(pv: Any, frame: Frame, out: Path) -> None:
     p.close()
 
 
-def write_stage_pictures(frame: Frame, scene: Scene, folder: str | os.PathLike[str], model_object: int = 0) -> list[Path]:
-    """Write 1_model.png ... 6_window.png and index.html into ``folder``; the frame must be traced."""
+def write_space_picture(frame: Frame, scene: Scene, space: str, path: str | os.PathLike[str],
+                        model_object: int = 0) -> Path:
+    """Write the picture of one coordinate space (one of :data:`SPACES`) to ``path``."""
+    _use_offscreen_window()
+    import pyvista as pv
+
+    path = Path(path)
+    if space == "model":
+        _model_space(pv, frame, scene, model_object, path)
+    elif space in ("world", "view", "clip"):
+        _scene_space(pv, frame, scene, space, path)
+    elif space == "ndc":
+        _ndc_space(pv, frame, scene, path)
+    else:
+        _window_space(pv, frame, path)
+    return path
+
+
+def _use_offscreen_window() -> None:
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
         # No display: VTK's off-screen Mesa window, rather than an X window that fails with a warning first.
         os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkOSOpenGLRenderWindow")
-    import pyvista as pv
 
+
+def write_stage_pictures(frame: Frame, scene: Scene, folder: str | os.PathLike[str], model_object: int = 0) -> list[Path]:
+    """Write 1_model.png ... 6_window.png and index.html into ``folder``; the frame must be traced."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = {space: folder / f"{i + 1}_{space}.png" for i, space in enumerate(SPACES)}
-    _model_space(pv, frame, scene, model_object, paths["model"])
-    for space in ("world", "view", "clip"):
-        _scene_space(pv, frame, scene, space, paths[space])
-    _ndc_space(pv, frame, scene, paths["ndc"])
-    _window_space(pv, frame, paths["window"])
+    for space, path in paths.items():
+        write_space_picture(frame, scene, space, path, model_object)
     index = folder / "index.html"
     index.write_text(_index_html(frame, scene, model_object, paths), encoding="utf-8")
     return [*paths.values(), index]

@@ -138,3 +138,70 @@ def test_stage_pictures_are_six_different_non_blank_images_and_an_index(tmp_path
             assert not np.array_equal(pictures[i], pictures[j]), (names[i], names[j])
     index = (tmp_path / "stages" / "index.html").read_text()
     assert all(n in index for n in names) and "mM of cube" in index and "mP (view -&gt; clip)" in index
+
+
+def _pty_session(argv: list[str], commands: list[str]) -> str:
+    """Run the command in a pseudo-terminal, typing each command after its prompt; the transcript, as shown."""
+    import os
+    import pty
+    import re
+    import select
+    import subprocess
+    import sys
+    import time
+
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline", *argv], stdin=slave, stdout=slave, stderr=slave,
+                            close_fds=True, env={**os.environ, "TERM": "dumb"})
+    os.close(slave)
+    out = b""
+
+    def read_until_prompt(limit: float = 120.0) -> None:
+        nonlocal out
+        end = time.monotonic() + limit
+        while not out.rstrip().endswith(b"(pipeline)") and time.monotonic() < end:
+            if select.select([master], [], [], 0.5)[0]:
+                try:
+                    out += os.read(master, 65536)
+                except OSError:
+                    return
+
+    for command in commands:
+        read_until_prompt()
+        os.write(master, (command + "\n").encode())
+    proc.wait(timeout=120)
+    while select.select([master], [], [], 0.2)[0]:
+        try:
+            chunk = os.read(master, 65536)
+        except OSError:
+            break
+        if not chunk:
+            break
+        out += chunk
+    os.close(master)
+    text = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", out.decode()).replace("\r\n", "\n").replace("\r", "")
+    return text
+
+
+def test_a_session_in_a_real_terminal_prints_what_the_script_prints(tmp_path, capsys):
+    commands = ["object cube", "stage clip", "vertex 0", "tri 2", "pixel 40 30", "nonsense", "quit"]
+    (tmp_path / "s.txt").write_text("\n".join(commands) + "\n")
+    argv = ["debug", "--size", "80x60"]
+    assert main(argv + ["--script", str(tmp_path / "s.txt")]) == 0
+    scripted = capsys.readouterr().out
+    interactive = _pty_session(argv, commands)
+    assert "model space" in interactive and "error: unknown command 'nonsense'" in interactive
+    assert interactive.strip() == scripted.strip()
+
+
+def test_diff_marks_the_current_stages_rows_and_show_writes_its_picture(tmp_path, capsys):
+    from pipeline.image_io import read_image
+
+    (tmp_path / "s.txt").write_text(f"object cube\nstage viewport\ndiff\nshow {tmp_path}\nquit\n")
+    assert main(["debug", "--size", "80x60", "--script", str(tmp_path / "s.txt")]) == 0
+    out = capsys.readouterr().out
+    marked = [line for line in out.splitlines() if line.startswith("> ")]
+    assert marked and all(line[2:].startswith("window") for line in marked)
+    assert "PASS: every stage within its tolerance" in out
+    picture = tmp_path / "cube_window.png"
+    assert str(picture) in out and read_image(picture).shape[:2] == (480, 640)

@@ -1,6 +1,7 @@
 """The built wheel carries everything a user needs: installed outside the repository, it renders the default scene."""
 
 import os
+import shutil
 import subprocess
 import sys
 
@@ -17,10 +18,17 @@ from test_cli import ROOT
 def installed(tmp_path_factory):
     """The package's wheel, built from this checkout and installed into a folder of its own: (site, work)."""
     tmp_path = tmp_path_factory.mktemp("wheel")
-    wheels, site, work = tmp_path / "wheels", tmp_path / "site", tmp_path / "work"
+    source, wheels, site, work = tmp_path / "source", tmp_path / "wheels", tmp_path / "site", tmp_path / "work"
     work.mkdir()
+    source.mkdir()
+    # Built from a copy of what the wheel is made of, so that builds in parallel workers (and the
+    # repository's own build/ and egg-info) never meet.
+    for part in ("pyproject.toml", "README.md", "pipeline", "shaders", "scenes"):
+        copy = shutil.copytree if (ROOT / part).is_dir() else shutil.copy2
+        copy(ROOT / part, source / part, **({"ignore": shutil.ignore_patterns("__pycache__")}
+                                            if (ROOT / part).is_dir() else {}))
     subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(wheels),
-                    str(ROOT)], check=True, cwd=tmp_path, capture_output=True)
+                    str(source)], check=True, cwd=tmp_path, capture_output=True)
     wheel, = wheels.glob("pipeline-*.whl")
     # Only the wheel itself is installed; its dependencies are the ones this environment already has.
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(wheel)],

@@ -31,13 +31,16 @@ void main() {
 """
 
 
-def diff_scene(scene: Scene, time: float | None = None) -> list[tuple[str, DiffReport]]:
-    """(object name, report) for every object of ``scene`` at ``time`` (None: the scene's still time)."""
+def diff_scene(scene: Scene, time: float | None = None, only: int | None = None) -> list[tuple[str, DiffReport]]:
+    """(object name, report) for every object of ``scene`` (or object ``only``) at ``time`` (None: the scene's
+    still time)."""
     time = scene.spec.animation.time if time is None else time
     probe = compile_shader(_PROBE, "vertex")
     view = scene.view_matrix(time)
     out = []
     for index, (obj, call) in enumerate(zip(scene.objects, scene.draw_calls(time))):
+        if only is not None and index != only:
+            continue
         model = scene.model_matrix(index, time)
         geometry = model_to_clip(obj.mesh.positions, model, view, scene.projection_matrix())
         gl = run_vertex_shader(probe, {"vPosition": geometry.pos_model}, {"mM": model, "mV": view})

@@ -41,6 +41,7 @@ class Frame:
     time: float
     backend: str
     objects: list[ObjectDraw] = field(default_factory=list)
+    scene: Scene | None = None          # the scene it was rendered from
 
     def image(self) -> np.ndarray:
         """The colour image (H, W, 4) uint8, top row first."""
@@ -78,7 +79,7 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
 
         images = reference_frame(scene.size, calls, scene.background)
         fb.color[...], fb.depth[...] = images.color, images.depth
-        return Frame(fb, time, backend, [ObjectDraw(o.name, c) for o, c in zip(scene.objects, calls)])
+        return Frame(fb, time, backend, [ObjectDraw(o.name, c) for o, c in zip(scene.objects, calls)], scene)
     fb.clear(scene.background, 1.0)
     drawn = []
     for index, (obj, call) in enumerate(zip(scene.objects, calls)):
@@ -92,4 +93,4 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
                                             u.get("mM", scene.model_matrix(index, time)),
                                             u.get("mV", scene.view_matrix(time)), u.get("mP", scene.projection_matrix()))
         drawn.append(ObjectDraw(obj.name, call, result if trace else None))
-    return Frame(fb, time, backend, drawn)
+    return Frame(fb, time, backend, drawn, scene)

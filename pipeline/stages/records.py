@@ -7,15 +7,33 @@ stages and each record holds everything that stage produced.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
 Varyings = dict[str, np.ndarray]
 
 
-@dataclass(frozen=True)
-class Vertices:
+class Record:
+    """Base of the records: ``repr()`` is one line per field with its shape and type, not the arrays."""
+
+    def __repr__(self) -> str:
+        parts = []
+        for f in fields(self):  # type: ignore[arg-type]
+            value = getattr(self, f.name)
+            if isinstance(value, np.ndarray):
+                parts.append(f"{f.name}={value.shape} {value.dtype}")
+            elif isinstance(value, dict):
+                parts.append(f"{f.name}={{{', '.join(f'{k}: {np.shape(v)}' for k, v in value.items())}}}")
+            elif isinstance(value, Record):
+                parts.append(f"{f.name}={type(value).__name__}(...)")
+            elif value is not None:
+                parts.append(f"{f.name}={value!r}")
+        return f"{type(self).__name__}(" + ", ".join(parts) + ")"
+
+
+@dataclass(frozen=True, repr=False)
+class Vertices(Record):
     """After vertex fetch: the attributes of each vertex the draw uses, once each."""
 
     attributes: dict[str, np.ndarray]   # name -> (N, ...) per fetched vertex
@@ -23,8 +41,8 @@ class Vertices:
     elements: np.ndarray                # (M,) the draw's vertex sequence, as rows of the arrays above
 
 
-@dataclass(frozen=True)
-class GeometryVertices:
+@dataclass(frozen=True, repr=False)
+class GeometryVertices(Record):
     """Each fetched vertex in every space before clip space, where the draw's matrices are known.
 
     Rows line up with :class:`Vertices`; ``pos_clip`` is what the matrices
@@ -40,8 +58,8 @@ class GeometryVertices:
     projection: np.ndarray              # (4, 4) float32 mP
 
 
-@dataclass(frozen=True)
-class ShadedVertices:
+@dataclass(frozen=True, repr=False)
+class ShadedVertices(Record):
     """After the vertex shader: clip-space position and output varyings per vertex."""
 
     pos_clip: np.ndarray                # (N, 4) float32
@@ -50,8 +68,8 @@ class ShadedVertices:
     point_size: np.ndarray | None = None  # (N,) float32 gl_PointSize, where the shader writes it
 
 
-@dataclass(frozen=True)
-class Primitives:
+@dataclass(frozen=True, repr=False)
+class Primitives(Record):
     """After primitive assembly: each primitive's vertices (rows of ShadedVertices)."""
 
     mode: str                           # "triangles" for every triangle mode, "lines", "points"
@@ -59,8 +77,8 @@ class Primitives:
     primitive_id: np.ndarray            # (P,) gl_PrimitiveID, in draw order
 
 
-@dataclass(frozen=True)
-class ClipPrimitives:
+@dataclass(frozen=True, repr=False)
+class ClipPrimitives(Record):
     """Primitives in homogeneous clip space, after clipping against the view volume.
 
     ``k`` vertices each: 3 for triangles, 2 for lines, 1 for points.
@@ -75,8 +93,8 @@ class ClipPrimitives:
     point_size: np.ndarray | None = None  # (T,) points only: gl_PointSize, where the shader writes it
 
 
-@dataclass(frozen=True)
-class NDCPrimitives:
+@dataclass(frozen=True, repr=False)
+class NDCPrimitives(Record):
     """After the perspective divide: normalised device coordinates and 1/w."""
 
     pos_ndc: np.ndarray                 # (T, k, 3) float32, in [-1, 1] inside the view volume
@@ -84,8 +102,8 @@ class NDCPrimitives:
     source: ClipPrimitives
 
 
-@dataclass(frozen=True)
-class WindowPrimitives:
+@dataclass(frozen=True, repr=False)
+class WindowPrimitives(Record):
     """After the viewport transform: window coordinates and facing, k vertices per primitive.
 
     What the rasteriser takes is triangles (k = 3): after culling for
@@ -105,8 +123,8 @@ class WindowPrimitives:
     planes: np.ndarray | None = None    # (3, P, T) float32 planes (a0, dadx, dady) set up for lines; None: from vertices
 
 
-@dataclass(frozen=True)
-class Coverage:
+@dataclass(frozen=True, repr=False)
+class Coverage(Record):
     """After rasterisation: one entry per covered pixel centre, grouped by triangle in draw order."""
 
     triangle: np.ndarray                # (F,) row of the WindowPrimitives rasterised
@@ -114,8 +132,8 @@ class Coverage:
     y: np.ndarray                       # (F,) int32 pixel row (0 at the bottom)
 
 
-@dataclass(frozen=True)
-class Fragments:
+@dataclass(frozen=True, repr=False)
+class Fragments(Record):
     """Interpolated fragment shader inputs, one row per covered pixel."""
 
     x: np.ndarray                       # (F,) int32
@@ -138,8 +156,8 @@ class Fragments:
         return out
 
 
-@dataclass(frozen=True)
-class ShadedFragments:
+@dataclass(frozen=True, repr=False)
+class ShadedFragments(Record):
     """After the fragment shader: colour outputs, depth, and which fragments were discarded."""
 
     fragments: Fragments
