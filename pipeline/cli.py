@@ -74,11 +74,7 @@ def _start_worker(scene: object) -> None:
 
 
 def _render(args: argparse.Namespace) -> int:
-    from pipeline.scene import load_scene
-
-    scene = load_scene(args.scene)
-    if args.size:
-        scene = scene.resized(*args.size)
+    scene = _loaded_scene(args)
     output = Path(args.output or (Path(args.scene).stem if args.scene else "default") + ".png")
     if args.frames is None:
         jobs = [(None, args.time, args.backend, output, Path(args.depth) if args.depth else None)]
@@ -117,12 +113,9 @@ def _run_jobs(jobs: list, workers: int) -> list:
 
 
 def _diff(args: argparse.Namespace) -> int:
-    from pipeline.scene import load_scene
     from pipeline.scene.diff import diff_scene
 
-    scene = load_scene(args.scene)
-    if args.size:
-        scene = scene.resized(*args.size)
+    scene = _loaded_scene(args)
     reports = diff_scene(scene, args.time)
     for name, report in reports:
         print(f"== {name} ==")
@@ -153,11 +146,9 @@ def _compare(args: argparse.Namespace) -> int:
 
 def _debug(args: argparse.Namespace) -> int:
     from pipeline.debugger import Debugger
-    from pipeline.scene import load_scene, render
+    from pipeline.scene import render
 
-    scene = load_scene(args.scene)
-    if args.size:
-        scene = scene.resized(*args.size)
+    scene = _loaded_scene(args)
     frame = render(scene, args.time, trace=True)
     if args.script:
         try:
@@ -174,12 +165,10 @@ def _debug(args: argparse.Namespace) -> int:
 
 
 def _stages(args: argparse.Namespace) -> int:
-    from pipeline.scene import load_scene, render
+    from pipeline.scene import render
     from pipeline.stage_pictures import write_stage_pictures
 
-    scene = load_scene(args.scene)
-    if args.size:
-        scene = scene.resized(*args.size)
+    scene = _loaded_scene(args)
     names = [o.name for o in scene.objects]
     if args.object is not None and args.object not in names:
         raise UsageError(f"--object: no object named {args.object!r}; the objects are {', '.join(names)}")
@@ -199,6 +188,22 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scene_arguments(command: argparse.ArgumentParser) -> None:
+    """The scene file, --size and --time, which every command on a scene takes."""
+    command.add_argument("scene", nargs="?", help="scene file (.toml); default: the bundled default scene")
+    command.add_argument("--size", type=_size, metavar="WxH", help="image size, overriding [output]")
+    command.add_argument("--time", type=float, metavar="T", help="animation time in seconds "
+                         "(default: the scene's [animation] time, else 0)")
+
+
+def _loaded_scene(args: argparse.Namespace):
+    """The scene the arguments name, at the size they ask for."""
+    from pipeline.scene import load_scene
+
+    scene = load_scene(args.scene)
+    return scene.resized(*args.size) if args.size else scene
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pipeline", description="An OpenGL-style pipeline in NumPy, "
                                      "checked against Mesa's llvmpipe.")
@@ -207,14 +212,11 @@ def _parser() -> argparse.ArgumentParser:
 
     render = commands.add_parser("render", help="render a scene file to a PNG",
                                  description="Render a scene file (the bundled default scene if none is given).")
-    render.add_argument("scene", nargs="?", help="scene file (.toml); default: the bundled default scene")
+    _scene_arguments(render)
     render.add_argument("-o", "--output", help="image to write (default: SCENE.png in this folder); "
                         "with --frames, OUT_0000.png and so on")
     render.add_argument("--backend", choices=["numpy", "gl"], default="numpy",
                         help="numpy: our pipeline (default); gl: the reference OpenGL (llvmpipe)")
-    render.add_argument("--size", type=_size, metavar="WxH", help="image size, overriding [output]")
-    render.add_argument("--time", type=float, metavar="T", help="animation time in seconds "
-                        "(default: the scene's [animation] time, else 0)")
     render.add_argument("--frames", type=_frames, metavar="A:B[:STEP]",
                         help="render frames A to B-1 (at the scene's fps) as a numbered sequence")
     render.add_argument("--gif", metavar="OUT.gif", help="with --frames: also write an animated GIF")
@@ -225,9 +227,7 @@ def _parser() -> argparse.ArgumentParser:
     diff = commands.add_parser("diff", help="compare every stage of a scene's draws with llvmpipe",
                                description="Compare every stage of every object's draw with llvmpipe. Exit status "
                                "0 when every stage of every object is within its tolerance, 1 otherwise.")
-    diff.add_argument("scene", nargs="?", help="scene file (.toml); default: the bundled default scene")
-    diff.add_argument("--size", type=_size, metavar="WxH", help="image size, overriding [output]")
-    diff.add_argument("--time", type=float, metavar="T", help="animation time in seconds")
+    _scene_arguments(diff)
     diff.set_defaults(run=_diff)
 
     compare = commands.add_parser("compare", help="compare two images as OpenImageIO's idiff does",
@@ -250,9 +250,7 @@ def _parser() -> argparse.ArgumentParser:
     debug = commands.add_parser("debug", help="step through a scene's pipeline stages, vertices and pixels",
                                 description="An interactive stage debugger over a traced render of the scene; "
                                 "commands from --script FILE or standard input run the same way.")
-    debug.add_argument("scene", nargs="?", help="scene file (.toml); default: the bundled default scene")
-    debug.add_argument("--size", type=_size, metavar="WxH", help="image size, overriding [output]")
-    debug.add_argument("--time", type=float, metavar="T", help="animation time in seconds")
+    _scene_arguments(debug)
     debug.add_argument("--script", metavar="FILE", help="run the commands in FILE instead of a prompt")
     debug.set_defaults(run=_debug)
 
@@ -260,11 +258,9 @@ def _parser() -> argparse.ArgumentParser:
                                  description="Write one picture per coordinate space (model, world, view, clip, "
                                  "NDC, window), drawn off-screen by pyvista, and an index.html showing them in "
                                  "pipeline order with the matrices between them.")
-    stages.add_argument("scene", nargs="?", help="scene file (.toml); default: the bundled default scene")
+    _scene_arguments(stages)
     stages.add_argument("-o", "--output", default="stages", help="folder to write into (default: stages)")
     stages.add_argument("--object", help="the object shown in model space (default: the first)")
-    stages.add_argument("--size", type=_size, metavar="WxH", help="image size, overriding [output]")
-    stages.add_argument("--time", type=float, metavar="T", help="animation time in seconds")
     stages.set_defaults(run=_stages)
 
     info = commands.add_parser("info", help="show the reference OpenGL this machine provides")

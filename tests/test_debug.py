@@ -9,17 +9,8 @@ from pipeline.debug import Stepper, pixel, primitive, shader_trace, vertex
 from pipeline.reference.draw import reference_draw
 from pipeline.reference.shaders import run_vertex_shader
 
-CUBE_AT_FIVE = """
-[output]
-width = 100
-height = 100
-[camera]
-eye = [0, 0, 5]
-target = [0, 0, 0]
-perspective = { fovy = 90, near = 1, far = 10 }
-[[objects]]
-mesh = "cube"
-"""
+from test_scene_geometry import CUBE_AT_FIVE
+
 
 VS = "in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = pos; v_col = col; }"
 FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col; }"
