@@ -31,11 +31,8 @@ from pipeline.stages.cull import signed_area
 from pipeline.stages.fragment import shader_inputs
 from pipeline.stages.per_fragment import blend
 
-# The records of a trace in pipeline order: (stage name, DrawTrace attribute).
-STAGES = (("geometry", "geometry"), ("fetch", "vertices"), ("vertex shader", "shaded"), ("assembly", "primitives"),
-          ("clip", "clipped"), ("ndc", "ndc"), ("viewport", "window"), ("rasterise", "rasterised"),
-          ("coverage", "coverage"), ("fragments", "fragments"), ("fragment shader", "shaded_fragments"),
-          ("depth test", "depth_passed"))
+# The stages in front of the draw's chain: (stage name, DrawTrace attribute of its record).
+FRONT = (("geometry", "geometry"), ("fetch", "vertices"), ("vertex shader", "shaded"), ("assembly", "primitives"))
 
 
 def _traced(trace: DrawTrace) -> None:
@@ -44,12 +41,20 @@ def _traced(trace: DrawTrace) -> None:
 
 
 class Stepper:
-    """Walks a traced draw's records in pipeline order: ``step()``, ``back()``, ``goto(name)``, ``stage``, ``record``."""
+    """Walks a traced draw's records in pipeline order: ``step()``, ``back()``, ``goto(name)``, ``stage``, ``record``.
+
+    The order is the draw's own chain (``trace.chain``: the clipper, culling or
+    point/line setup, and the depth test before or after the fragment shader
+    as that draw ran them), after the stages in front of it.
+    """
 
     def __init__(self, trace: DrawTrace) -> None:
         _traced(trace)
         self.trace = trace
-        self.stages = [name for name, attr in STAGES if getattr(trace, attr) is not None]
+        chain = [(s.name, s.record) for s in trace.chain.primitive_stages]
+        chain += [(name, record) for name, record in trace.chain.fragment_stages if record]
+        self._records = {name: attr for name, attr in (*FRONT, *chain) if getattr(trace, attr) is not None}
+        self.stages = list(self._records)
         self.index = 0
 
     @property
@@ -59,7 +64,7 @@ class Stepper:
     @property
     def record(self) -> Any:
         """The current stage's record (a list of one record per chunk for the per-fragment stages)."""
-        return getattr(self.trace, dict(STAGES)[self.stage])
+        return getattr(self.trace, self._records[self.stage])
 
     def step(self) -> str:
         """Go to the next stage (staying at the last) and return its name."""

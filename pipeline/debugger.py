@@ -19,13 +19,14 @@ from pipeline.scene import Frame
 
 
 # Which rows of the diff report, and which coordinate space's picture, belong to each stage.
+_SETUP = ("cull", "point setup", "line setup")
 _DIFF_ROWS = {"geometry": ("world", "view"), "fetch": (), "vertex shader": ("clip", "varying"),
               "assembly": ("clip",), "clip": ("clip", "NDC"), "ndc": ("NDC",), "viewport": ("window",),
-              "rasterise": ("window on", "coverage"), "coverage": ("coverage",),
-              "fragments": ("depth", "interpolated"), "fragment shader": ("colour",), "depth test": ("depth", "colour")}
+              **dict.fromkeys(_SETUP, ("window on", "coverage")), "rasterise": ("coverage",),
+              "interpolate": ("depth", "interpolated"), "fragment shader": ("colour",), "depth test": ("depth", "colour")}
 _SPACE_OF_STAGE = {"geometry": "world", "fetch": "model", "vertex shader": "clip", "assembly": "clip", "clip": "clip",
-                   "ndc": "ndc", "viewport": "window", "rasterise": "window", "coverage": "window",
-                   "fragments": "window", "fragment shader": "window", "depth test": "window"}
+                   "ndc": "ndc", **dict.fromkeys(_SETUP + ("viewport", "rasterise", "interpolate", "fragment shader",
+                                                          "depth test"), "window")}
 
 
 def summary(record: Any) -> str:

@@ -27,22 +27,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pipeline.chain import Chain, DrawContext, build_chain
 from pipeline.errors import InputError
 from pipeline.framebuffer import Framebuffer
 from pipeline.program import Program
 from pipeline.stages import records as r
 from pipeline.stages.assembly import assemble
-from pipeline.stages.clip import clip_lines, clip_points, clip_triangles
-from pipeline.stages.cull import cull, signed_area
+from pipeline.stages.cull import signed_area
 from pipeline.stages.fetch import fetch
-from pipeline.stages.fragment import shade_fragments, writes_depth_or_discards
+from pipeline.stages.fragment import shade_fragments
 from pipeline.stages.interpolate import interpolate
-from pipeline.stages.ndc import perspective_divide
 from pipeline.stages.per_fragment import depth_test, pixel_layers, write_colors
 from pipeline.stages.raster import ONE, rasterize
-from pipeline.stages.setup import line_parallelograms, point_squares
 from pipeline.stages.vertex import shade_vertices
-from pipeline.stages.viewport import viewport_transform
 from pipeline.state import RenderState
 
 # Fragment work is cut into chunks of whole triangles of about this many
@@ -89,6 +86,7 @@ class DrawTrace:
     window: r.WindowPrimitives | None = None
     rasterised: r.WindowPrimitives | None = None   # triangles after culling, or those covering points and lines
 
+    chain: Chain | None = None                          # the stages this draw ran, in order
     state: RenderState | None = None                    # the draw's state, viewport resolved
     before: tuple[np.ndarray, np.ndarray] | None = None  # (colour, depth) of the framebuffer before the draw
     coverage: list[r.Coverage] = field(default_factory=list)          # one per chunk
@@ -149,8 +147,9 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
 def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices, primitives: r.Primitives,
                     fs_uniforms: Mapping[str, Any], state: RenderState, trace: bool = False,
                     out: DrawTrace | None = None) -> DrawTrace:
-    """Stages 4 to 11 for primitives already assembled: clip, divide, viewport, cull or set up, rasterise,
-    shade, write.
+    """The stages after primitive assembly, as :func:`pipeline.chain.build_chain` orders them: clip, divide,
+    viewport, cull or set up, then per chunk rasterise, interpolate, depth test and shade (in the chain's
+    order), blend and write.
 
     Separate from :func:`draw` so that a comparison can start here with another
     implementation's clip coordinates (``pipeline.reference.diff``, isolated mode).
@@ -158,38 +157,28 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     out = out if out is not None else DrawTrace()
     interpolation = program.interpolation
     shaded = replace(shaded, varyings={k: v for k, v in shaded.varyings.items() if k in interpolation})
-    viewport = state.viewport or (0, 0, fb.width, fb.height)
-    points = primitives.mode == "points"
-    clipper = {"points": clip_points, "lines": clip_lines, "triangles": clip_triangles}[primitives.mode]
-    with out.timed("clip"):
-        clipped = clipper(shaded, primitives, interpolation)
-    with out.timed("divide + viewport"):
-        ndc = perspective_divide(clipped)
-        window = viewport_transform(ndc, viewport, state.depth_range)
-    if points:
-        with out.timed("setup"):
-            size = clipped.point_size if state.program_point_size and clipped.point_size is not None \
-                else np.float32(state.point_size)
-            rasterised = point_squares(window, size)
-    elif primitives.mode == "lines":
-        with out.timed("setup"):
-            rasterised = line_parallelograms(window, state.line_width, interpolation)
-    else:
-        with out.timed("cull"):
-            rasterised = cull(window, state.cull, state.front_face)
+    viewport = tuple(state.viewport or (0, 0, fb.width, fb.height))
+    chain = build_chain(primitives.mode, state, program)
+    ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
+    records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
+    for stage in chain.primitive_stages:
+        with out.timed(stage.name):
+            records[stage.record] = stage.run(ctx, records)
+    clipped, rasterised = records["clipped"], records["rasterised"]
     vx, vy, vw, vh = viewport
     bounds = (max(vx, 0), max(vy, 0), min(vx + vw, fb.width), min(vy + vh, fb.height))
-    if points and not state.program_point_size:
+    if primitives.mode == "points" and not state.program_point_size:
         # A point is kept or dropped by its centre, and llvmpipe lets a wide one of
         # glPointSize cover pixels outside the viewport (one of gl_PointSize it does not).
         bounds = (0, 0, fb.width, fb.height)
     out.counts.update(dropped_nonfinite=len(clipped.dropped_nonfinite), clipped_primitives=len(clipped.primitive_id),
                       culled=len(rasterised.culled), rasterised_triangles=len(rasterised.primitive_id))
+    out.chain = chain
     if trace:
-        out.clipped, out.ndc, out.window, out.rasterised = clipped, ndc, window, rasterised
-        out.state = replace(state, viewport=tuple(viewport))
+        out.clipped, out.ndc, out.window, out.rasterised = clipped, records["ndc"], records["window"], rasterised
+        out.state = ctx.state
         out.before = (fb.color.copy(), fb.depth.copy())
-    early_z = not writes_depth_or_discards(program.fragment)
+    early_z = chain.early_z
     fragments_total = shaded_total = 0
     for lo, coverage, fragments in _fragment_chunks(rasterised, bounds, interpolation, out, overlap=not trace):
         fragments_total += len(fragments.x)

@@ -196,3 +196,20 @@ def test_diff_marks_the_current_stages_rows_and_show_writes_its_picture(tmp_path
     assert "PASS: every stage within its tolerance" in out
     picture = tmp_path / "cube_window.png"
     assert str(picture) in out and read_image(picture).shape[:2] == (480, 640)
+
+
+def test_the_chain_is_built_from_mode_state_and_shader_and_the_stepper_walks_it():
+    from pipeline.chain import build_chain
+
+    plain = pl.Program(VS, FS)
+    discarding = pl.Program(VS, "in vec4 v_col;\nout vec4 c;\nvoid main() { if (v_col.a < 0.5) discard; c = v_col; }")
+    state = pl.RenderState()
+    assert str(build_chain("triangles", state, plain)) == ("clip -> ndc -> viewport -> cull -> rasterise -> "
+                                                           "interpolate -> depth test -> fragment shader -> blend + write")
+    late = build_chain("triangles", state, discarding)
+    assert not late.early_z and late.names.index("fragment shader") < late.names.index("depth test")
+    assert build_chain("points", state, plain).names[3] == "point setup"
+    assert build_chain("lines", state, plain).names[3] == "line setup"
+    trace = pl.draw(pl.Framebuffer(8, 8), discarding, {"pos": POS, "col": COL}, mode="lines", trace=True)
+    assert Stepper(trace).stages == ["fetch", "vertex shader", "assembly", "clip", "ndc", "viewport", "line setup",
+                                     "rasterise", "interpolate", "fragment shader", "depth test"]
