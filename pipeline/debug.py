@@ -159,6 +159,7 @@ class PrimitiveReport:
     culled: bool
     dropped_nonfinite: bool
     fragments: int
+    planes: list[str] = field(default_factory=list)   # the view-volume planes some vertex is outside of
 
     def __str__(self) -> str:
         rows = [("vertices (gl_VertexID)", ", ".join(map(str, self.vertex_ids)))]
@@ -168,6 +169,7 @@ class PrimitiveReport:
         else:
             rows.append(("clipping", "outside the view volume" if self.clipped_into == 0 else
                          f"{self.clipped_into} piece(s), {self.clipper_made} vertices made by the clipper"))
+            rows.append(("vertices outside", ", ".join(self.planes) or "none: inside the view volume"))
         if self.window is not None:
             rows += [(f"window, corner {i}", _fmt(p)) for i, p in enumerate(self.window)]
         if self.signed_area is not None:
@@ -193,13 +195,18 @@ def primitive(trace: DrawTrace, k: int) -> PrimitiveReport:
             area = float(np.asarray(signed_area(window[None, :, :2].astype(np.float64)))[0]) / 2
             front = (area > 0) == (trace.state.front_face == "ccw")      # y-up window coordinates, as GL's
             facing = "front-facing" if front else "back-facing"
+    clip = trace.shaded.pos_clip[rows].astype(np.float64)
+    x, y, z, w = clip.T
+    tests = {"x < -w": x < -w, "x > w": x > w, "y < -w": y < -w, "y > w": y > w, "z < -w (near)": z < -w,
+             "z > w (far)": z > w}
+    planes = [name for name, outside in tests.items() if outside.any()]
     triangles = np.flatnonzero(trace.rasterised.primitive_id == k)
     fragments = sum(int(np.isin(c.triangle, triangles).sum()) for c in trace.coverage)
     return PrimitiveReport(k, [int(trace.vertices.vertex_id[r]) for r in rows], trace.shaded.pos_clip[rows],
                            len(pieces), int(made[pieces].sum()) if made is not None and len(pieces) else 0,
                            window, area, facing, bool(np.isin(k, trace.window.culled if trace.rasterised is None
                                                                else trace.rasterised.culled)),
-                           bool(np.isin(k, trace.clipped.dropped_nonfinite)), fragments)
+                           bool(np.isin(k, trace.clipped.dropped_nonfinite)), fragments, planes)
 
 
 @dataclass(frozen=True)

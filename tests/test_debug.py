@@ -76,6 +76,7 @@ def test_primitive_report_says_clipped_and_culled():
     assert not inside.culled and inside.facing == "front-facing" and inside.fragments > 0
     assert back.culled and back.facing == "back-facing" and back.fragments == 0 and back.signed_area < 0
     assert crossing.clipper_made > 0 and "made by the clipper" in str(crossing)
+    assert crossing.planes == ["x < -w"] and inside.planes == [] and "x < -w" in str(crossing)
 
 
 def test_stepper_walks_the_stages_in_order():
