@@ -127,7 +127,8 @@ def _diff(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from pipeline.compare import FILE_ERROR, ImageFileError, Thresholds, compare_images, diff_image
+    from pipeline.compare import FILE_ERROR, Thresholds, compare_images, diff_image
+    from pipeline.image_io import ImageFileError
     from pipeline.image_io import write_image
 
     thresholds = Thresholds(args.fail, args.failpercent, args.hardfail, args.warn, args.warnpercent, args.hardwarn,

@@ -24,21 +24,17 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from pipeline.errors import PipelineError
+from pipeline.image_io import read_image
 
 # idiff's exit codes, which `pipeline compare` returns too.
 OK, WARNING, FAILURE, DIFFERENT_SIZE, FILE_ERROR = 0, 1, 2, 3, 4
 VERDICTS = {OK: "PASS", WARNING: "WARNING", FAILURE: "FAILURE", DIFFERENT_SIZE: "FAILURE (size)"}
 METRICS = ("rms", "flip")
-
-
-class ImageFileError(PipelineError, OSError):
-    """An image file is missing or unreadable."""
 
 
 @dataclass(frozen=True)
@@ -119,7 +115,7 @@ def load_image(image: Any) -> np.ndarray:
     Frame), or an array.
     """
     if isinstance(image, (str, os.PathLike)):
-        return _read(Path(image))
+        return read_image(image)
     if hasattr(image, "image") and callable(image.image):
         image = image.image()
     a = np.asarray(image)
@@ -140,27 +136,6 @@ def as_float_image(image: Any) -> np.ndarray:
     if a.dtype.kind in "ui":
         return (a / np.float32(np.iinfo(a.dtype).max)).astype(np.float32)
     return a.astype(np.float32, copy=False)
-
-
-def _read(path: Path) -> np.ndarray:
-    import OpenImageIO as oiio
-
-    if not path.is_file():
-        raise ImageFileError(f"{path}: no such image file")
-    config = oiio.ImageSpec()
-    config.attribute("oiio:UnassociatedAlpha", 1)      # the values as stored, not premultiplied
-    inp = oiio.ImageInput.open(str(path), config)
-    if inp is None:
-        raise ImageFileError(f"{path}: cannot read image: {oiio.geterror().strip()}")
-    try:
-        spec = inp.spec()
-        native = {"uint8": "uint8", "uint16": "uint16"}.get(str(spec.format), "float")
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, native)
-    finally:
-        inp.close()
-    if pixels is None:
-        raise ImageFileError(f"{path}: cannot read image pixels")
-    return np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels)
 
 
 def _match(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, str | None]:

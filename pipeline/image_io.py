@@ -18,6 +18,10 @@ import OpenImageIO as oiio
 from pipeline.errors import PipelineError
 
 
+class ImageFileError(PipelineError, OSError):
+    """An image file is missing or unreadable."""
+
+
 class ImageWriteError(PipelineError, OSError):
     """An image could not be written: the folder is missing, not writable, or the format is unknown."""
 
@@ -75,18 +79,27 @@ def _write(tmp: str, frames: Sequence[np.ndarray], fps: float, shown: str) -> No
 
 
 def read_image(path: str | os.PathLike[str]) -> np.ndarray:
-    """An image file's pixels (H, W, C), top row first, in the file's own type (uint8 for 8-bit files)."""
+    """An image file's pixels (H, W, C), top row first: uint8 and uint16 files as such, any other as float32.
+
+    Values are as stored (straight alpha, not premultiplied).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ImageFileError(f"{path}: no such image file")
     config = oiio.ImageSpec()
-    config.attribute("oiio:UnassociatedAlpha", 1)      # the file's values as stored, not premultiplied
+    config.attribute("oiio:UnassociatedAlpha", 1)
     inp = oiio.ImageInput.open(str(path), config)
     if inp is None:
-        raise PipelineError(f"{path}: cannot read image: {oiio.geterror()}")
+        raise ImageFileError(f"{path}: cannot read image: {oiio.geterror().strip()}")
     try:
         spec = inp.spec()
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, spec.format)
+        native = {"uint8": "uint8", "uint16": "uint16"}.get(str(spec.format), "float")
+        pixels = inp.read_image(0, 0, 0, spec.nchannels, native)
     finally:
         inp.close()
-    return np.asarray(pixels)
+    if pixels is None:
+        raise ImageFileError(f"{path}: cannot read image pixels")
+    return np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels)
 
 
 def png_bytes(pixels: np.ndarray) -> bytes:

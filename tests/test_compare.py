@@ -1,7 +1,6 @@
 """Image comparison as idiff does it, against ImageBufAlgo.compare's own numbers and numbers worked out here."""
 
 import math
-import time
 
 import numpy as np
 import OpenImageIO as oiio

@@ -9,7 +9,6 @@ by transform feedback.
 
 from __future__ import annotations
 
-import numpy as np
 
 from pipeline.glsl import compile_shader
 from pipeline.reference.diff import DiffReport, diff_draw, float_diff
