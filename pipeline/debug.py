@@ -30,6 +30,7 @@ from pipeline.glsl.shader import ShaderTrace
 from pipeline.stages.cull import signed_area
 from pipeline.stages.fragment import shader_inputs
 from pipeline.stages.per_fragment import blend
+from pipeline.stages.viewport import clip_to_window
 
 # The stages in front of the draw's chain: (stage name, DrawTrace attribute of its record).
 FRONT = (("geometry", "geometry"), ("fetch", "vertices"), ("vertex shader", "shaded"), ("assembly", "primitives"))
@@ -130,13 +131,10 @@ def vertex(trace: DrawTrace, index: int) -> VertexReport:
                    ("view space (eye)", g.pos_view[row]), ("clip space (mP * view)", g.pos_clip[row])]
     clip = trace.shaded.pos_clip[row].astype(np.float32)
     spaces.append(("clip space (gl_Position)", clip))
-    if clip[3] > 0:
-        ndc = clip[:3] / clip[3]
-        x, y, w, h = trace.state.viewport
-        n, f = trace.state.depth_range
-        spaces.append(("NDC", ndc))
-        spaces.append(("window (pixels, depth)", np.array([x + (ndc[0] + 1) * w / 2, y + (ndc[1] + 1) * h / 2,
-                                                           n + (ndc[2] + 1) * (f - n) / 2], np.float32)))
+    if clip[3] > 0:                    # the draw's own float32 divide and viewport transform
+        ndc, window = clip_to_window(clip[None], trace.state.viewport, trace.state.depth_range)
+        spaces.append(("NDC", ndc[0]))
+        spaces.append(("window (pixels, depth)", window[0]))
     else:
         spaces.append(("NDC", np.full(3, np.nan, np.float32)))    # w <= 0: behind the eye, only clipping helps
     used = trace.primitives.primitive_id[np.any(trace.shaded.elements[trace.primitives.vertices] == row, axis=1)]

@@ -35,6 +35,7 @@ from pipeline.stages.assembly import assemble
 from pipeline.stages.fetch import fetch
 from pipeline.stages.raster import snap
 from pipeline.stages.vertex import shade_vertices
+from pipeline.stages.viewport import clip_to_window
 from pipeline.state import RenderState
 from pipeline.ulp import ulp_distance
 
@@ -123,17 +124,6 @@ def float_diff(stage: str, ours: np.ndarray, theirs: np.ndarray, tolerance_ulp: 
     return StageDiff(stage, n, len(bad), float(worst.max()), float(worst.mean()), "ulp", first, tolerance)
 
 
-def _window(pos_clip: np.ndarray, viewport, depth_range) -> tuple[np.ndarray, np.ndarray]:
-    """NDC and window coordinates of clip positions, with the pipeline's own float32 stages."""
-    from pipeline.stages.ndc import perspective_divide
-    from pipeline.stages.viewport import viewport_transform
-
-    clip = r.ClipPrimitives(pos_clip[:, None, :], {}, np.arange(len(pos_clip)), {})
-    ndc = perspective_divide(clip)
-    win = viewport_transform(ndc, viewport, depth_range)
-    return ndc.pos_ndc[:, 0], win.pos_window[:, 0]
-
-
 def _visible(trace: DrawTrace, size: tuple[int, int]) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
     """Per pixel, from our trace: the last fragment that passed the depth test (index -1 for none)."""
     w, h = size
@@ -201,8 +191,8 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
     viewport = state.viewport or (0, 0, width, height)
     finite = np.all(np.isfinite(shaded.pos_clip), axis=1) & np.all(np.isfinite(gl["gl_Position"]), axis=1)
     front = (shaded.pos_clip[:, 3] > 0) & (gl["gl_Position"][:, 3] > 0) & finite
-    ndc_ours, win_ours = _window(shaded.pos_clip[front], viewport, state.depth_range)
-    ndc_gl, win_gl = _window(gl["gl_Position"][front].astype(np.float32), viewport, state.depth_range)
+    ndc_ours, win_ours = clip_to_window(shaded.pos_clip[front], viewport, state.depth_range)
+    ndc_gl, win_gl = clip_to_window(gl["gl_Position"][front], viewport, state.depth_range)
     stages.append(float_diff("NDC (w > 0)", ndc_ours, ndc_gl))
     stages.append(float_diff("window (w > 0)", win_ours, win_gl))
     snapped_apart = np.any(snap(win_ours[:, :2]) != snap(win_gl[:, :2]), axis=1)

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.float32 import fma
-from pipeline.stages.records import NDCPrimitives, WindowPrimitives
+from pipeline.stages.ndc import perspective_divide
+from pipeline.stages.records import ClipPrimitives, NDCPrimitives, WindowPrimitives
 
 F32 = np.float32
 
@@ -34,3 +35,15 @@ def viewport_transform(tris: NDCPrimitives, viewport: tuple[int, int, int, int],
     src = tris.source
     return WindowPrimitives(pos, tris.inv_w, np.ones(len(pos), dtype=bool), src.varyings, src.provoking,
                            src.primitive_id)
+
+
+def clip_to_window(pos_clip: np.ndarray, viewport: tuple[int, int, int, int],
+                   depth_range: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """NDC (N, 3) and window coordinates (N, 3) of single clip-space positions (N, 4), with w > 0.
+
+    The same float32 divide and viewport transform as a draw's, for a vertex
+    looked at on its own (the debugger, the comparison with llvmpipe).
+    """
+    clip = ClipPrimitives(np.asarray(pos_clip, np.float32)[:, None, :], {}, np.arange(len(pos_clip)), {})
+    ndc = perspective_divide(clip)
+    return ndc.pos_ndc[:, 0], viewport_transform(ndc, viewport, depth_range).pos_window[:, 0]
