@@ -110,13 +110,13 @@ class Scene:
                  "eye_world": tf.inverse_affine(view)[:3, 3], "light_direction": lights.directional.direction,
                  "light_color": lights.directional.color, "point_position": lights.point.position,
                  "point_color": lights.point.color, "ambient": lights.ambient, "albedo": spec.color[:3],
-                 "specular": spec.specular, "shininess": spec.shininess, "color": _fit(np.array([spec.color]), 4)[0]}
+                 "specular": spec.specular, "shininess": spec.shininess, "color": spec.color}
         declared = obj.program.uniforms
         out: dict[str, Any] = {}
         for name in declared & set(given):
             value = np.asarray(given[name], np.float64)
             slot = _uniform_slot(obj.program, name)
-            if value.ndim == 1 and len(slot.shape) == 1:      # e.g. the colour for a vec3 or a vec4
+            if value.ndim == 1 and len(slot.shape) == 1:      # the colour for a vec3, or a vec4 with alpha 1
                 value = _fit(value[None], slot.shape[0])[0]
             out[name] = value
         out.update(_user_uniforms(obj))
