@@ -55,7 +55,7 @@ class Stage:
 
 def _clip(clipper: Callable) -> Callable[[DrawContext, Mapping[str, Any]], r.ClipPrimitives]:
     def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.ClipPrimitives:
-        return clipper(records["shaded"], records["primitives"], ctx.interpolation)
+        return clipper(records["shaded"], records["primitives"], ctx.interpolation, ctx.state.clip_distances)
     return run
 
 

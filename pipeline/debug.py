@@ -299,7 +299,8 @@ def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,
     ``call`` is the draw's :class:`~pipeline.draw.DrawCall` (program and uniforms), ``trace`` its trace.
     """
     _traced(trace)
-    program, uniforms = call.program, call.uniforms
+    program = call.program
+    vs_uniforms, fs_uniforms = program.stage_uniforms(call.uniforms)
     if (vertex is None) == (pixel is None):
         raise InputError("shader_trace takes one of vertex= or pixel=")
     if vertex is not None:
@@ -309,7 +310,7 @@ def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,
         shader = program.vertex
         inputs = {k: v for k, v in trace.vertices.attributes.items() if k in shader.interface.inputs}
         builtins = {"gl_VertexID": trace.vertices.vertex_id} if "gl_VertexID" in shader.interface.inputs else {}
-        return shader.trace(inputs, _stage_uniforms(shader, uniforms), int(rows[0]), builtins)
+        return shader.trace(inputs, vs_uniforms, int(rows[0]), builtins)
     x, y = pixel
     shader = program.fragment
     last = None
@@ -321,8 +322,5 @@ def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,
         raise InputError(f"no fragment was shaded at pixel ({x}, {y})")
     fragments, row = last
     inputs, builtins = shader_inputs(fragments, shader)
-    return shader.trace(inputs, _stage_uniforms(shader, uniforms), row, builtins)
+    return shader.trace(inputs, fs_uniforms, row, builtins)
 
-
-def _stage_uniforms(shader: Shader, uniforms: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: v for k, v in uniforms.items() if k in shader.interface.uniforms}

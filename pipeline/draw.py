@@ -125,12 +125,7 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     calling thread, to step through in a debugger.
     """
     state = state or RenderState()
-    uniforms = dict(uniforms or {})
-    unknown = set(uniforms) - program.uniforms
-    if unknown:
-        raise InputError(f"no uniform named {sorted(unknown)[0]!r} in {program!r}; it has {sorted(program.uniforms)}")
-    vs_uniforms = {k: v for k, v in uniforms.items() if k in program.vertex.interface.uniforms}
-    fs_uniforms = {k: v for k, v in uniforms.items() if k in program.fragment.interface.uniforms}
+    vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms or {})
     out = DrawTrace()
     with out.timed("fetch"):
         vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current)
@@ -156,7 +151,9 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     """
     out = out if out is not None else DrawTrace()
     interpolation = program.interpolation
-    shaded = replace(shaded, varyings={k: v for k, v in shaded.varyings.items() if k in interpolation})
+    _check_clip_distances(state, shaded)
+    carried = set(interpolation) | ({"gl_ClipDistance"} if state.clip_distances else set())
+    shaded = replace(shaded, varyings={k: v for k, v in shaded.varyings.items() if k in carried})
     viewport = tuple(state.viewport or (0, 0, fb.width, fb.height))
     chain = build_chain(primitives.mode, state, program)
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
@@ -213,6 +210,18 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
             out.depth_passed.append(passed)
     out.counts.update(fragments=fragments_total, shaded_fragments=shaded_total)
     return out
+
+
+def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:
+    """Each enabled GL_CLIP_DISTANCEi must be one the vertex shader writes (GL leaves the others undefined)."""
+    if not state.clip_distances:
+        return
+    written = shaded.varyings["gl_ClipDistance"].shape[1] if "gl_ClipDistance" in shaded.varyings else 0
+    missing = [i for i in state.clip_distances if i >= written]
+    if missing:
+        raise InputError(f"clip_distances enables GL_CLIP_DISTANCE{missing[0]}, but the vertex shader's "
+                         f"gl_ClipDistance has {written} element{'s' if written != 1 else ''}: write "
+                         f"gl_ClipDistance[{missing[0]}] (or redeclare it with that size)")
 
 
 def _fragment_chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],

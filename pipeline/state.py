@@ -16,6 +16,7 @@ BLEND_FACTORS = ("zero", "one", "src_color", "one_minus_src_color", "dst_color",
 BLEND_EQUATIONS = ("add", "subtract", "reverse_subtract", "min", "max")
 MAX_POINT_SIZE = 255.0      # GL_POINT_SIZE_RANGE's top, as llvmpipe reports it
 MAX_LINE_WIDTH = 255.0      # GL_ALIASED_LINE_WIDTH_RANGE's top
+MAX_CLIP_DISTANCES = 8      # GL_MAX_CLIP_DISTANCES
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,8 @@ class RenderState:
     ``point_size`` is glPointSize, in pixels; with ``program_point_size``
     (GL_PROGRAM_POINT_SIZE) the vertex shader's gl_PointSize is used instead.
     ``line_width`` is glLineWidth, rounded to whole pixels as for aliased lines.
+    ``clip_distances`` are the i of each GL_CLIP_DISTANCEi enabled (glEnable):
+    primitives are clipped where the vertex shader's gl_ClipDistance[i] < 0.
     """
 
     depth_test: str | None = "less"
@@ -61,6 +64,7 @@ class RenderState:
     point_size: float = 1.0
     program_point_size: bool = False
     line_width: float = 1.0
+    clip_distances: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         if self.depth_test is not None and self.depth_test not in DEPTH_FUNCS:
@@ -75,6 +79,12 @@ class RenderState:
             raise InputError(f"point_size must be in (0, {MAX_POINT_SIZE:g}] pixels, got {self.point_size!r}")
         if not (_is_number(self.line_width) and 0 < self.line_width <= MAX_LINE_WIDTH):
             raise InputError(f"line_width must be in (0, {MAX_LINE_WIDTH:g}] pixels, got {self.line_width!r}")
+        if not (isinstance(self.clip_distances, (tuple, list)) and all(
+                isinstance(i, (int, np.integer)) and not isinstance(i, bool) and 0 <= i < MAX_CLIP_DISTANCES
+                for i in self.clip_distances) and len(set(self.clip_distances)) == len(self.clip_distances)):
+            raise InputError(f"clip_distances must be distinct plane numbers in [0, {MAX_CLIP_DISTANCES}) "
+                             f"(GL_CLIP_DISTANCE0...), got {self.clip_distances!r}")
+        object.__setattr__(self, "clip_distances", tuple(int(i) for i in self.clip_distances))
         if len(self.color_mask) != 4:
             raise InputError(f"color_mask must have 4 booleans, got {self.color_mask!r}")
 

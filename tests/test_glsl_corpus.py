@@ -54,35 +54,21 @@ def make_uniforms(shader, rng: np.random.Generator) -> dict[str, np.ndarray]:
     return out
 
 
-def flush_denormals(inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Inputs with float denormals read as (signed) zero, as llvmpipe's arithmetic does."""
-    tiny = np.finfo(np.float32).tiny
-    return {k: np.where(np.abs(v) < tiny, np.copysign(np.float32(0), v), v) if v.dtype.kind == "f" else v
-            for k, v in inputs.items()}
-
-
 def mismatches(ours: np.ndarray, ref: np.ndarray, bound: Bound) -> np.ndarray:
     """Indices of invocations whose outputs differ beyond ``bound``."""
     if ours.dtype.kind != "f":
         return np.nonzero(np.any((ours != ref).reshape(len(ours), -1), axis=1))[0]
-    # GLSL 3.30 (4.1.10) lets denormals be flushed to zero, and llvmpipe does.
-    tiny = np.finfo(np.float32).tiny
-    ours_ftz = np.where(np.abs(ours) < tiny, np.float32(0), ours)
-    ref_ftz = np.where(np.abs(ref) < tiny, np.float32(0), ref)
+    # Both flush denormals in arithmetic (pipeline.glsl.fpstate), so no allowance is made for them.
     with np.errstate(invalid="ignore"):
-        diff = np.abs(ours_ftz.astype(np.float64) - ref_ftz.astype(np.float64))
-        ok = (ulp_distance(ours_ftz, ref_ftz) <= bound.ulp) | (
-            diff <= bound.abs + bound.rel * np.abs(ref_ftz.astype(np.float64)))
+        diff = np.abs(ours.astype(np.float64) - ref.astype(np.float64))
+        ok = (ulp_distance(ours, ref) <= bound.ulp) | (diff <= bound.abs + bound.rel * np.abs(ref.astype(np.float64)))
     return np.nonzero(~np.all(ok.reshape(len(ours), -1), axis=1))[0]
 
 
-def assert_close(name: str, ours: np.ndarray, ref: np.ndarray, bound: Bound, inputs: dict,
-                 ours_daz: np.ndarray | None = None) -> None:
-    """Outputs agree within ``bound``; where they do not, ours with denormal inputs flushed may agree instead."""
+def assert_close(name: str, ours: np.ndarray, ref: np.ndarray, bound: Bound, inputs: dict) -> None:
+    """Outputs agree within ``bound``."""
     assert ours.shape == ref.shape, f"{name}: shape {ours.shape} vs reference {ref.shape}"
     bad = mismatches(ours, ref, bound)
-    if len(bad) and ours_daz is not None:
-        bad = np.intersect1d(bad, mismatches(ours_daz, ref, bound))
     if len(bad):
         i = bad[0]
         shown = {k: v[i].tolist() for k, v in inputs.items()}
@@ -98,11 +84,10 @@ def test_corpus_shader_matches_llvmpipe(case: Case):
     uniforms = make_uniforms(shader, rng)
     if case.stage == "vertex":
         ours = shader.run(inputs, uniforms)
-        ours_daz = shader.run(flush_denormals(inputs), uniforms)
         ref = run_vertex_shader(shader, inputs, uniforms)
         for name, slot in shader.interface.outputs.items():
             if slot.builtin is None:
-                assert_close(name, ours[name], ref[name], case.bound, inputs, ours_daz[name])
+                assert_close(name, ours[name], ref[name], case.bound, inputs)
         return
     ref, frag_coord, discarded = run_fragment_shader(shader, inputs, uniforms)
     builtins = {"gl_FragCoord": frag_coord, "gl_FrontFacing": np.ones(case.n, dtype=bool)}

@@ -25,6 +25,7 @@ STAGE_FLAGS = {"vertex": "vert", "fragment": "frag"}
 DEFAULT_VERSION = "#version 330 core"
 
 _VERSION_RE = re.compile(r"^\s*#\s*version\b", re.MULTILINE)
+_VERSION_NUMBER_RE = re.compile(r"^\s*#\s*version\s+(\d+)", re.MULTILINE)
 _ERROR_RE = re.compile(r"^ERROR: (?P<file>[^:\n]*):(?P<line>\d+): (?P<message>.*?)\s*$", re.MULTILINE)
 
 
@@ -48,6 +49,12 @@ class GLSLSource:
 
     text: str
     name: str
+
+    @property
+    def version(self) -> int:
+        """The number of its ``#version`` line (330 for a source without one, as it is compiled)."""
+        match = _VERSION_NUMBER_RE.search(self.text)
+        return int(match[1]) if match else 330
 
     @property
     def compiled_text(self) -> str:

@@ -100,6 +100,55 @@ def contains_struct(t: Type) -> bool:
     return t.kind == "struct"
 
 
+@dataclass(frozen=True)
+class Leaf:
+    """One non-struct part of an input or output variable, named as GL names it for linking and for
+    transform feedback: ``s.a``, ``sa[1].b`` for structs, ``Blk.x`` and ``Blk[1].z`` for members of
+    interface blocks (the block's name, not its instance's), ``y`` for a block with no instance name.
+
+    ``path`` leads from the variable's value to the leaf: ("member", i) or ("element", k) steps.
+    ``decorations`` are the variable's merged with those of each member on the way (Flat...).
+    """
+
+    name: str
+    path: tuple[tuple[str, int], ...]
+    type: Type
+    decorations: dict
+
+
+def is_builtin_block(t: Type, module: Module) -> bool:
+    """gl_PerVertex: a struct whose members are built-ins."""
+    return t.kind == "struct" and any("BuiltIn" in module.member_decorations.get((t.id, i), {})
+                                      for i in range(len(t.members)))
+
+
+def variable_leaves(var: Variable, module: Module) -> list[Leaf]:
+    """The leaves of a user input or output variable (one, itself, unless it is a struct or a block)."""
+    t = var.type
+    block = t.element if t.kind == "array" else t
+    if block.kind == "struct" and "Block" in module.decorations.get(block.id, {}):   # type: ignore[union-attr]
+        if t.kind == "array":
+            return [leaf for k in range(t.count)
+                    for leaf in _leaves(f"{block.name}[{k}]", block, (("element", k),), var.decorations, module)]
+        return _leaves(block.name if var.name else "", t, (), var.decorations, module)
+    return _leaves(var.name, t, (), var.decorations, module)
+
+
+def _leaves(name: str, t: Type, path: tuple, decorations: dict, module: Module) -> list[Leaf]:
+    if t.kind == "struct":
+        out = []
+        for i, member in enumerate(t.members):
+            member_name = module.member_names.get((t.id, i), f"member{i}")
+            merged = {**decorations, **module.member_decorations.get((t.id, i), {})}
+            out += _leaves(f"{name}.{member_name}" if name else member_name, member, path + (("member", i),),
+                           merged, module)
+        return out
+    if t.kind == "array" and contains_struct(t):
+        return [leaf for k in range(t.count)
+                for leaf in _leaves(f"{name}[{k}]", t.element, path + (("element", k),), decorations, module)]  # type: ignore[arg-type]
+    return [Leaf(name, path, t, decorations)]
+
+
 def read_interface(module: Module, stage: str) -> Interface:
     """The :class:`Interface` of a compiled module."""
     inputs, outputs, uniforms = {}, {}, {}
@@ -111,8 +160,7 @@ def read_interface(module: Module, stage: str) -> Interface:
         if var.storage not in ("Input", "Output"):
             continue
         table = inputs if var.storage == "Input" else outputs
-        if var.type.kind == "struct" and any((var.type.id, i) in module.member_decorations
-                                             for i in range(len(var.type.members))):
+        if is_builtin_block(var.type, module):
             for i, member in enumerate(var.type.members):
                 builtin = module.member_decorations.get((var.type.id, i), {}).get("BuiltIn")
                 if builtin:
@@ -123,6 +171,7 @@ def read_interface(module: Module, stage: str) -> Interface:
         if builtin:
             gl_name = BUILTIN_NAMES.get(builtin[0][0], var.name)
             table[gl_name] = _slot(gl_name, var.type, var, gl_name)
-        else:
-            table[var.name] = _slot(var.name, var.type, var)
+            continue
+        for leaf in variable_leaves(var, module):
+            table[leaf.name] = _slot(leaf.name, leaf.type, None, decorations=leaf.decorations)
     return Interface(stage, inputs, outputs, uniforms)

@@ -26,10 +26,12 @@ from numpy.typing import ArrayLike
 from pipeline.errors import InputError
 from pipeline.glsl.compiler import GLSLSource, Stage, compile_to_spirv
 from pipeline.glsl.executor import Execution, Tracer
+from pipeline.glsl.fpstate import Denormals, check_denormals, denormal_mode
 from pipeline.glsl.grammar import decode
-from pipeline.glsl.interface import BUILTIN_NAMES, DEFAULT_CURRENT, Interface, contains_struct, read_interface, user_shape
+from pipeline.glsl.interface import (BUILTIN_NAMES, DEFAULT_CURRENT, Interface, Leaf, contains_struct, is_builtin_block,
+                                     read_interface, user_shape, variable_leaves)
 from pipeline.glsl.module import Module, Type, Variable
-from pipeline.glsl.values import Value, stack, zeros
+from pipeline.glsl.values import Value, gather, stack, zeros
 
 # Defaults for built-in inputs a caller does not give.
 _BUILTIN_DEFAULTS = {"gl_InstanceID": 0, "gl_FrontFacing": True, "gl_PrimitiveID": 0}
@@ -91,12 +93,16 @@ def _short(v: Any) -> str:
 class Shader:
     """A compiled vertex or fragment shader: its GLSL, SPIR-V module and interface."""
 
-    def __init__(self, source: GLSLSource, stage: Stage, spirv: bytes) -> None:
+    def __init__(self, source: GLSLSource, stage: Stage, spirv: bytes, denormals: Denormals = "flush") -> None:
+        check_denormals(denormals)
         self.source = source
         self.stage = stage
         self.spirv = spirv
+        self.denormals: Denormals = denormals    # how float arithmetic treats denormals (pipeline.glsl.fpstate)
         self.module: Module = _build(spirv, source.name)
         self.interface: Interface = read_interface(self.module, stage)
+        self.uniform_defaults: dict[str, np.ndarray] = self._initializers()
+        self._writes: dict[str, bool] = {}
 
     def __repr__(self) -> str:
         return f"Shader({self.source.name!r}, {self.stage!r})"
@@ -105,6 +111,48 @@ class Shader:
     def from_spirv(cls, spirv: bytes, stage: Stage, name: str = "<spirv>") -> Shader:
         """A shader from a SPIR-V binary that has no GLSL source at hand (traces then show no text)."""
         return cls(GLSLSource("", name), stage, spirv)
+
+    def writes(self, builtin: str) -> bool:
+        """Whether the shader writes built-in output ``builtin`` (gl_ClipDistance...) anywhere: glslang
+        declares the whole gl_PerVertex block, written or not."""
+        if builtin not in self._writes:
+            self._writes[builtin] = self._find_write(builtin)
+        return self._writes[builtin]
+
+    def _find_write(self, builtin: str) -> bool:
+        from pipeline.glsl.executor import constant_values
+
+        for var in self.module.variables.values():
+            if var.storage != "Output":
+                continue
+            if not is_builtin_block(var.type, self.module):
+                if _variable_name(var) == builtin:
+                    return True
+                continue
+            members = [i for i in range(len(var.type.members)) if self._builtin_member(var, i) == builtin]
+            for fn in self.module.functions.values():
+                for block in fn.blocks.values():
+                    for inst in block.body:
+                        if inst.name in ("OpAccessChain", "OpInBoundsAccessChain") and inst.operands[0] == var.id:
+                            first = constant_values(self.module).get(inst.operands[1])
+                            if first is not None and int(first[0]) in members:
+                                return True
+                        elif inst.name == "OpStore" and inst.operands[0] == var.id:
+                            return bool(members)
+        return False
+
+    def _initializers(self) -> dict[str, np.ndarray]:
+        """The value of each uniform leaf that has an initializer (``uniform int u = 3;``), shaped as a
+        caller gives it: GL uses it until the application sets the uniform."""
+        from pipeline.glsl.executor import constant_values
+
+        out: dict[str, np.ndarray] = {}
+        for var in self.module.variables.values():
+            if var.storage == "UniformConstant" and var.initializer is not None:
+                value = constant_values(self.module)[var.initializer]
+                for name, t, leaf in _value_leaves(var.name, var.type, value, self.module):
+                    out[name] = _to_user(leaf, t, 1)[0]
+        return out
 
     # --- running ---------------------------------------------------------
     def run(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
@@ -162,7 +210,8 @@ class Shader:
         return Execution(self.module, n, storage, tracer)
 
     def _execute(self, execution: Execution) -> Outputs:
-        with np.errstate(all="ignore"):   # GLSL defines no exceptions: inf, NaN and wrap-around flow on
+        # GLSL defines no exceptions: inf, NaN and wrap-around flow on.
+        with np.errstate(all="ignore"), denormal_mode(self.denormals):
             execution.call(self.module.functions[self.module.entry_point], [], None)
         out = Outputs()
         n = execution.lanes
@@ -170,13 +219,16 @@ class Shader:
             if var.storage != "Output":
                 continue
             value = execution.globals[var.id][0]
-            if var.type.kind == "struct":      # gl_PerVertex
+            if is_builtin_block(var.type, self.module):      # gl_PerVertex
                 for i, member in enumerate(var.type.members):
                     name = self._builtin_member(var, i)
                     if name in self.interface.outputs:
                         out[name] = _to_user(value[i], member, n)
-            else:
+            elif "BuiltIn" in var.decorations:
                 out[_variable_name(var)] = _to_user(value, var.type, n)
+            else:                            # one array per leaf of a struct or block: "s.a", "Blk.x"
+                for leaf in variable_leaves(var, self.module):
+                    out[leaf.name] = _to_user(_follow(value, leaf.path), leaf.type, n)
         alive = execution.alive
         out.discarded = np.zeros(n, dtype=bool) if alive is None else ~np.broadcast_to(alive, (n,))
         return out
@@ -190,6 +242,9 @@ class Shader:
         if var.storage == "Input":
             if "BuiltIn" in var.decorations:
                 return self._builtin_input(_variable_name(var), var.type, builtins, n)
+            if contains_struct(var.type):    # a struct or block input: built from its leaves
+                given = {leaf.path: self._leaf_input(leaf, inputs, n) for leaf in variable_leaves(var, self.module)}
+                return _assemble(var.type, (), given)
             if var.name not in inputs and self.stage == "vertex" and var.type.kind in ("float", "int", "vector"):
                 # As in GL: an attribute given no array reads the current value, (0, 0, 0, 1).
                 comps = var.type.count if var.type.kind == "vector" else 1
@@ -206,6 +261,11 @@ class Shader:
             return constant_values(self.module)[var.initializer]
         return zeros(var.type, 1)
 
+    def _leaf_input(self, leaf: Leaf, inputs, n: int) -> np.ndarray:
+        if leaf.name not in inputs:
+            raise InputError(f"{self.source.name}: input {leaf.name!r} ({leaf.type.glsl}) is not given")
+        return _from_user(f"input {leaf.name!r}", inputs[leaf.name], leaf.type, n)
+
     def _builtin_input(self, name: str, t: Type, builtins, n: int) -> Value:
         if name in builtins:
             return _from_user(f"built-in {name!r}", builtins[name], t, n, allow_scalar=True)
@@ -221,15 +281,44 @@ class Shader:
                     for leaf, m in zip(_member_names(name, t, self.module), t.members)]
         if t.kind == "array" and contains_struct(t):      # set element by element: "lights[2].color"
             return stack([self._uniform_value(f"{name}[{i}]", t.element, uniforms) for i in range(t.count)])
-        if name not in uniforms:
-            raise InputError(f"{self.source.name}: uniform {name!r} ({t.glsl}) is not given")
-        return _from_user(f"uniform {name!r}", uniforms[name], t, 1, allow_scalar=True)
+        if name in uniforms:
+            return _from_user(f"uniform {name!r}", uniforms[name], t, 1, allow_scalar=True)
+        if name in self.uniform_defaults:
+            return _from_user(f"uniform {name!r}", self.uniform_defaults[name], t, 1, allow_scalar=True)
+        raise InputError(f"{self.source.name}: uniform {name!r} ({t.glsl}) is not given")
 
 
 def _variable_name(var: Variable) -> str:
     """GLSL's name of a variable: ``gl_...`` for built-ins."""
     builtin = var.decorations.get("BuiltIn")
     return BUILTIN_NAMES.get(builtin[0][0], var.name) if builtin else var.name
+
+
+def _value_leaves(name: str, t: Type, v: Value, module: Module) -> list[tuple[str, Type, np.ndarray]]:
+    """A value's settable parts, named as :func:`pipeline.glsl.interface.uniform_leaves` names them."""
+    if t.kind == "struct":
+        return [leaf for member, (m, mv) in zip(_member_names(name, t, module), zip(t.members, v))
+                for leaf in _value_leaves(member, m, mv, module)]
+    if t.kind == "array" and contains_struct(t):
+        return [leaf for i in range(t.count)
+                for leaf in _value_leaves(f"{name}[{i}]", t.element, gather(v, (i,)), module)]  # type: ignore[arg-type]
+    return [(name, t, v)]
+
+
+def _follow(v: Value, path: tuple[tuple[str, int], ...]) -> np.ndarray:
+    """The leaf of ``v`` at ``path`` (an array of structs is a struct of arrays: elements index axis 1)."""
+    for step, i in path:
+        v = v[i] if step == "member" else gather(v, (i,))
+    return v  # type: ignore[return-value]
+
+
+def _assemble(t: Type, path: tuple, given: dict[tuple, np.ndarray]) -> Value:
+    """A struct (or array of structs) value from its leaves by path: the inverse of :func:`_follow`."""
+    if t.kind == "struct":
+        return [_assemble(m, path + (("member", i),), given) for i, m in enumerate(t.members)]
+    if t.kind == "array" and contains_struct(t):
+        return stack([_assemble(t.element, path + (("element", k),), given) for k in range(t.count)])  # type: ignore[arg-type]
+    return given[path]
 
 
 def _member_names(name: str, t: Type, module: Module) -> list[str]:
@@ -303,12 +392,17 @@ def _warn_if_transposed(what: str, m: np.ndarray) -> None:
 
 def _to_user(v: np.ndarray, t: Type, n: int) -> np.ndarray:
     arr = np.broadcast_to(v, (n,) + v.shape[1:])
-    if t.kind == "matrix":
+    if t.kind == "matrix" or (t.kind == "array" and t.element.kind == "matrix"):  # type: ignore[union-attr]
         arr = np.swapaxes(arr, -1, -2)
     return np.ascontiguousarray(arr)
 
 
-def compile_shader(source_or_path: str | os.PathLike[str], stage: Stage) -> Shader:
-    """Compile GLSL (text or a file path) for ``stage`` ("vertex" or "fragment") with glslang."""
+def compile_shader(source_or_path: str | os.PathLike[str], stage: Stage, denormals: Denormals = "flush") -> Shader:
+    """Compile GLSL (text or a file path) for ``stage`` ("vertex" or "fragment") with glslang.
+
+    ``denormals="flush"`` makes float arithmetic flush denormals to zero as
+    llvmpipe does; ``"preserve"`` keeps them, as IEEE 754 says.
+    """
+    check_denormals(denormals)
     source = GLSLSource.load(source_or_path)
-    return Shader(source, stage, compile_to_spirv(source, stage))
+    return Shader(source, stage, compile_to_spirv(source, stage), denormals)

@@ -180,8 +180,7 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
 
     # Vertex stage: ours against transform feedback, per fetched vertex.
     vertices = fetch(attributes, indices, inputs=program.vertex.interface.inputs)
-    vs_uniforms = {k: v for k, v in uniforms.items() if k in program.vertex.interface.uniforms}
-    fs_uniforms = {k: v for k, v in uniforms.items() if k in program.fragment.interface.uniforms}
+    vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms)
     shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
     gl = run_vertex_shader(program.vertex, vertices.attributes, vs_uniforms)
     stages.append(float_diff("clip coordinates", shaded.pos_clip, gl["gl_Position"]))

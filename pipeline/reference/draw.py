@@ -15,7 +15,7 @@ from pipeline.glsl import Shader
 from pipeline.program import Program
 from pipeline.reference.context import gl_function, offscreen, reference_context
 from pipeline.reference.shaders import set_uniforms, vertex_inputs
-from pipeline.state import Blend, RenderState
+from pipeline.state import MAX_CLIP_DISTANCES, Blend, RenderState
 
 _GL_MODES = {"points": moderngl.POINTS, "lines": moderngl.LINES, "line_strip": moderngl.LINE_STRIP,
              "line_loop": moderngl.LINE_LOOP, "triangles": moderngl.TRIANGLES,
@@ -75,8 +75,20 @@ def _apply_state(ctx: moderngl.Context, state: RenderState, fb_size: tuple[int, 
     ctx.point_size = state.point_size
     ctx.line_width = state.line_width
     ctx.enable_only(flags)
+    _enable_clip_distances(ctx, state.clip_distances)
     ctx.viewport = state.viewport or (0, 0, *fb_size)
     set_depth_range(ctx, state.depth_range)
+
+
+_GL_CLIP_DISTANCE0 = 0x3000
+
+
+def _enable_clip_distances(ctx: moderngl.Context, enabled: Sequence[int]) -> None:
+    """glEnable(GL_CLIP_DISTANCEi) for the enabled planes and glDisable for the others (moderngl has no flag)."""
+    gl_enable = gl_function(ctx, "glEnable", None, ctypes.c_uint)
+    gl_disable = gl_function(ctx, "glDisable", None, ctypes.c_uint)
+    for i in range(MAX_CLIP_DISTANCES):
+        (gl_enable if i in enabled else gl_disable)(_GL_CLIP_DISTANCE0 + i)
 
 
 def set_depth_range(ctx: moderngl.Context, depth_range: tuple[float, float]) -> None:
@@ -149,6 +161,7 @@ def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int
             buf.release()
     finally:
         ctx.enable_only(0)
+        _enable_clip_distances(ctx, ())
         set_depth_range(ctx, (0.0, 1.0))
         program.release()
 

@@ -106,8 +106,8 @@ def run_vertex_shader(shader: Shader, inputs: Mapping[str, np.ndarray], uniforms
         for slot, size in zip(outputs, sizes):
             chunk = raw[:, offset:offset + 4 * size].copy().view(slot.dtype if slot.dtype.kind != "b" else np.int32)
             shape = (n,) + slot.shape
-            if slot.glsl_type.startswith("mat"):
-                chunk = np.swapaxes(chunk.reshape((n,) + slot.shape[::-1]), -1, -2)
+            if slot.glsl_type.startswith("mat"):       # matrices (and arrays of them) come column-major
+                chunk = np.swapaxes(chunk.reshape((n,) + slot.shape[:-2] + slot.shape[-2:][::-1]), -1, -2)
             result[slot.name] = chunk.reshape(shape)
             offset += 4 * size
         return result

@@ -24,41 +24,64 @@ from collections.abc import Mapping
 import numpy as np
 
 from pipeline.stages.records import ClipPrimitives, Primitives, ShadedVertices
+from pipeline.state import MAX_CLIP_DISTANCES
 
 # (sign, axis): dp = w + sign * pos[axis]; in Mesa's order x <= w, x >= -w, y <= w, y >= -w, z >= -w, z <= w.
 PLANES = ((-1, 0), (1, 0), (-1, 1), (1, 1), (1, 2), (-1, 2))
-MAX_VERTICES = 3 + len(PLANES)
+MAX_VERTICES = 3 + len(PLANES) + MAX_CLIP_DISTANCES
+CLIP_DISTANCE = "gl_ClipDistance"      # the varying that carries the vertex shader's clip distances
 F32 = np.float32
 
 
-def _finite_vertices(shaded: ShadedVertices, flat: set[str]) -> np.ndarray:
-    """(N,) bool: the vertex's position and every varying it interpolates are finite."""
+def _finite_vertices(shaded: ShadedVertices, flat: set[str], user_planes: tuple[int, ...]) -> np.ndarray:
+    """(N,) bool: the vertex's position, every varying it interpolates and each enabled clip distance are finite.
+
+    llvmpipe counts a non-finite clip distance as outside its plane and then
+    drops the primitive when it meets it while clipping: the same end.
+    """
     finite = np.all(np.isfinite(shaded.pos_clip), axis=1)
     for k, a in shaded.varyings.items():
-        if k not in flat:
+        if k not in flat and k != CLIP_DISTANCE:
             finite &= np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
+    if user_planes:
+        finite &= np.all(np.isfinite(shaded.varyings[CLIP_DISTANCE][:, list(user_planes)]), axis=1)
     return finite
 
 
-def _distance(pos: np.ndarray, plane: tuple[int, int]) -> np.ndarray:
+def _planes(user_planes: tuple[int, ...]) -> list[tuple[int, int]]:
+    """The planes to clip against, in Mesa's order: the view volume's six, then each enabled
+    GL_CLIP_DISTANCEi as (0, i)."""
+    return list(PLANES) + [(0, i) for i in sorted(user_planes)]
+
+
+def _distance(pos: np.ndarray, plane: tuple[int, int], clip_distance: np.ndarray | None = None) -> np.ndarray:
+    """Signed distance of each vertex to ``plane`` (inside when >= 0): w +- a coordinate, or the clip
+    distance the vertex shader wrote for a user plane (0, i)."""
     sign, axis = plane
+    if sign == 0:
+        return clip_distance[..., axis].astype(F32, copy=False)  # type: ignore[index]
     coord = pos[..., axis] if sign > 0 else -pos[..., axis]
     return (coord + pos[..., 3]).astype(F32, copy=False)
 
 
-def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str]) -> ClipPrimitives:
-    """The triangles of ``primitives`` clipped to the view volume; non-finite ones are dropped.
+def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
+                   user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
+    """The triangles of ``primitives`` clipped to the view volume and the enabled user clip planes
+    (``user_planes``: the i of each GL_CLIP_DISTANCEi, read from varying ``gl_ClipDistance``);
+    non-finite ones are dropped.
 
     ``interpolation`` maps each varying to its qualifier ("smooth", "flat" or
     "noperspective"); a varying missing from it is smooth.
     """
     flat = {k for k, v in interpolation.items() if v == "flat"}
     linear = {k for k, v in interpolation.items() if v == "noperspective"}
+    planes = _planes(user_planes)
+    clip_distance = shaded.varyings.get(CLIP_DISTANCE)
     # Finiteness and outcodes (a bit per plane the vertex is outside) per vertex, then per triangle.
-    vertex_finite = _finite_vertices(shaded, flat)
-    vertex_code = np.zeros(len(shaded.pos_clip), dtype=np.uint8)
-    for bit, plane in enumerate(PLANES):
-        vertex_code |= (_distance(shaded.pos_clip, plane) < 0).astype(np.uint8) << np.uint8(bit)
+    vertex_finite = _finite_vertices(shaded, flat, user_planes)
+    vertex_code = np.zeros(len(shaded.pos_clip), dtype=np.uint16)
+    for bit, plane in enumerate(planes):
+        vertex_code |= (_distance(shaded.pos_clip, plane, clip_distance) < 0).astype(np.uint16) << np.uint16(bit)
     v = primitives.vertices
     finite = np.take(vertex_finite, v).all(axis=1)
     dropped = primitives.primitive_id[~finite]
@@ -84,7 +107,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     out_made = [np.zeros((int(inside.sum()), 3), bool)]
     if crossing.any():
         c_pos, c_var, c_prim, c_made = _clip_polygons(pos[crossing], {k: a[crossing] for k, a in smooth.items()},
-                                                      prim[crossing], linear)
+                                                      prim[crossing], linear, planes)
         out_pos.append(c_pos)
         out_made.append(c_made)
         for k in smooth:
@@ -128,7 +151,8 @@ def _screen_t(t: np.ndarray, out: np.ndarray, inn: np.ndarray, new: np.ndarray) 
     return np.where(use_x, screen[..., 0], np.where(use_y, screen[..., 1], t)).astype(F32, copy=False)
 
 
-def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.ndarray, linear: set[str]):
+def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.ndarray, linear: set[str],
+                   planes: list[tuple[int, int]]):
     """Clip triangles that cross planes; return the fan triangles of what is left.
 
     Returns positions (F, 3, 4), varyings, primitive ids (F,) and which fan
@@ -146,8 +170,8 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
         poly[k][:, :3] = a
     count = np.full(m, 3)
     rows = np.arange(m)
-    for plane in PLANES:
-        dp_all = _distance(poly["pos"], plane)                        # (m, MAX)
+    for plane in planes:
+        dp_all = _distance(poly["pos"], plane, poly.get(CLIP_DISTANCE))       # (m, MAX)
         new = {k: np.zeros_like(a) for k, a in poly.items()}
         new_count = np.zeros(m, dtype=np.int64)
         for i in range(MAX_VERTICES):
@@ -199,7 +223,8 @@ def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
     return mask.reshape(mask.shape + (1,) * (like.ndim - 1))
 
 
-def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str]) -> ClipPrimitives:
+def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
+                user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
     """The points of ``primitives`` whose vertex lies in the view volume; non-finite ones are dropped.
 
     A point is kept or discarded whole, by its centre (GL 4.6, 13.7.1), as
@@ -210,10 +235,11 @@ def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: M
     flat = {k for k, v in interpolation.items() if v == "flat"}
     v = primitives.vertices[:, 0]
     pos = np.take(shaded.pos_clip, v, axis=0)
-    finite = np.take(_finite_vertices(shaded, flat), v)
+    finite = np.take(_finite_vertices(shaded, flat, user_planes), v)
     inside = finite & (pos[:, 3] > 0)
-    for plane in PLANES:
-        inside &= _distance(pos, plane) >= 0
+    clip_distance = None if CLIP_DISTANCE not in shaded.varyings else np.take(shaded.varyings[CLIP_DISTANCE], v, axis=0)
+    for plane in _planes(user_planes):
+        inside &= _distance(pos, plane, clip_distance) >= 0
     keep = np.take(v, np.nonzero(inside)[0])
     sizes = None if shaded.point_size is None else np.take(shaded.point_size, keep)
     return ClipPrimitives(np.take(shaded.pos_clip, keep, axis=0)[:, None].astype(F32, copy=False),
@@ -223,7 +249,8 @@ def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: M
                           primitives.primitive_id[~finite], point_size=sizes)
 
 
-def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str]) -> ClipPrimitives:
+def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
+               user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
     """The lines of ``primitives`` cut to the view volume (Mesa's do_clip_line); non-finite ones are dropped.
 
     Each plane an end lies outside moves that end in along the line, by the
@@ -235,9 +262,10 @@ def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Ma
     flat = {k for k, v in interpolation.items() if v == "flat"}
     linear = {k for k, v in interpolation.items() if v == "noperspective"}
     v = primitives.vertices
-    finite = np.take(_finite_vertices(shaded, flat), v).all(axis=1)
+    finite = np.take(_finite_vertices(shaded, flat, user_planes), v).all(axis=1)
     dropped = primitives.primitive_id[~finite]
     v, prim = v[finite], primitives.primitive_id[finite]
+    clip_distance = None if CLIP_DISTANCE not in shaded.varyings else np.take(shaded.varyings[CLIP_DISTANCE], v, axis=0)
     pos = np.take(shaded.pos_clip, v, axis=0).astype(F32, copy=False)         # (L, 2, 4)
     smooth = {k: np.take(a, v, axis=0) for k, a in shaded.varyings.items() if k not in flat}
     provoking = {k: np.take(a, v[:, 1], axis=0) for k, a in shaded.varyings.items() if k in flat}
@@ -245,8 +273,8 @@ def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Ma
     keep = np.ones(len(v), bool)
     outside = np.zeros((len(v), 2), bool)
     with np.errstate(divide="ignore", invalid="ignore"):
-        for plane in PLANES:                                # Mesa's plane order, t0 + t1 checked after each
-            dp = _distance(pos, plane)                      # (L, 2)
+        for plane in _planes(user_planes):                  # Mesa's plane order, t0 + t1 checked after each
+            dp = _distance(pos, plane, clip_distance)       # (L, 2)
             out = dp < 0
             outside |= out
             keep &= ~(out.any(axis=1) & ~np.isfinite(dp).all(axis=1))      # as Mesa: an infinite distance drops it

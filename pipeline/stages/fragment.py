@@ -40,6 +40,9 @@ def shader_inputs(fragments: Fragments, shader: Shader) -> tuple[dict[str, np.nd
     if "gl_PointCoord" in shader.interface.inputs:      # undefined in GL for lines and triangles: 0 here
         builtins["gl_PointCoord"] = (fragments.point_coord if fragments.point_coord is not None
                                      else np.zeros((len(fragments.x), 2), np.float32))
+    if "gl_ClipDistance" in shader.interface.inputs:    # interpolated as a varying; this shader's size of it
+        size = shader.interface.inputs["gl_ClipDistance"].shape[0]
+        builtins["gl_ClipDistance"] = np.ascontiguousarray(fragments.varyings["gl_ClipDistance"][:, :size])
     if "gl_PrimitiveID" in builtins:
         builtins["gl_PrimitiveID"] = builtins["gl_PrimitiveID"].astype(np.int32)
     return inputs, builtins
