@@ -27,7 +27,7 @@ from pipeline.draw import draw  # noqa: E402
 from pipeline.framebuffer import Framebuffer  # noqa: E402
 from pipeline.program import Program  # noqa: E402
 from pipeline.reference import describe, reference_context  # noqa: E402
-from pipeline.reference.context import offscreen  # noqa: E402
+from pipeline.reference.context import glsl_source, offscreen  # noqa: E402
 from pipeline.reference.draw import _apply_state  # noqa: E402
 from pipeline.reference.shaders import set_uniforms  # noqa: E402
 from pipeline.state import RenderState  # noqa: E402
@@ -57,8 +57,7 @@ def uniforms(aspect: float) -> dict:
 
 
 def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int) -> float:
-    prog = ctx.program(vertex_shader=program.vertex.source.compiled_text,
-                       fragment_shader=program.fragment.source.compiled_text)
+    prog = ctx.program(vertex_shader=glsl_source(ctx, program.vertex), fragment_shader=glsl_source(ctx, program.fragment))
     set_uniforms(prog, program.vertex, u)
     bufs = [ctx.buffer(attributes[k].tobytes()) for k in ("position", "normal", "color")]
     content = [(b, "3f", k) for b, k in zip(bufs, ("position", "normal", "color")) if k in prog]

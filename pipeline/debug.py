@@ -300,7 +300,7 @@ def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,
     """
     _traced(trace)
     program = call.program
-    vs_uniforms, fs_uniforms = program.stage_uniforms(call.uniforms)
+    vs_uniforms, fs_uniforms = program.stage_uniforms(call.uniforms, call.state.depth_range)
     if (vertex is None) == (pixel is None):
         raise InputError("shader_trace takes one of vertex= or pixel=")
     if vertex is not None:

@@ -125,7 +125,7 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     calling thread, to step through in a debugger.
     """
     state = state or RenderState()
-    vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms or {})
+    vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms or {}, state.depth_range)
     out = DrawTrace()
     with out.timed("fetch"):
         vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current)

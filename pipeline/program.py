@@ -10,6 +10,7 @@ import numpy as np
 
 from pipeline.errors import InputError, PipelineError
 from pipeline.glsl import Shader, compile_shader
+from pipeline.glsl.adapt import RESERVED_PREFIX, depth_range_uniforms
 from pipeline.glsl.fpstate import Denormals
 
 
@@ -55,20 +56,23 @@ class Program:
             out["gl_ClipDistance"] = "smooth"
         return out
 
-    def stage_uniforms(self, uniforms: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    def stage_uniforms(self, uniforms: Mapping[str, Any],
+                       depth_range: tuple[float, float] = (0.0, 1.0)) -> tuple[dict[str, Any], dict[str, Any]]:
         """A draw's uniforms split into the vertex and the fragment stage's, initializers filling in
-        those the application does not set (as GL uses them until it does)."""
+        those the application does not set (as GL uses them until it does), and gl_DepthRange's
+        stand-in set from the draw's ``depth_range``."""
         unknown = set(uniforms) - self.uniforms
         if unknown:
             raise InputError(f"no uniform named {sorted(unknown)[0]!r} in {self!r}; it has {sorted(self.uniforms)}")
-        merged = {**self.uniform_defaults, **uniforms}
+        merged = {**self.uniform_defaults, **uniforms, **depth_range_uniforms(depth_range)}
         return ({k: v for k, v in merged.items() if k in self.vertex.interface.uniforms},
                 {k: v for k, v in merged.items() if k in self.fragment.interface.uniforms})
 
     @property
     def uniforms(self) -> set[str]:
-        """The uniform names of both stages."""
-        return set(self.vertex.interface.uniforms) | set(self.fragment.interface.uniforms)
+        """The uniform names of both stages that an application sets (not those the pipeline fills in)."""
+        names = set(self.vertex.interface.uniforms) | set(self.fragment.interface.uniforms)
+        return {name for name in names if not name.startswith(RESERVED_PREFIX)}
 
     def __repr__(self) -> str:
         return f"Program({self.vertex.source.name!r}, {self.fragment.source.name!r})"

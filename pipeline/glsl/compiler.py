@@ -18,14 +18,12 @@ from pathlib import Path
 from typing import Literal
 
 from pipeline.errors import PipelineError
+from pipeline.glsl import adapt
 
 Stage = Literal["vertex", "fragment"]
 
 STAGE_FLAGS = {"vertex": "vert", "fragment": "frag"}
-DEFAULT_VERSION = "#version 330 core"
 
-_VERSION_RE = re.compile(r"^\s*#\s*version\b", re.MULTILINE)
-_VERSION_NUMBER_RE = re.compile(r"^\s*#\s*version\s+(\d+)", re.MULTILINE)
 _ERROR_RE = re.compile(r"^ERROR: (?P<file>[^:\n]*):(?P<line>\d+): (?P<message>.*?)\s*$", re.MULTILINE)
 
 
@@ -42,9 +40,9 @@ class ShaderCompileError(PipelineError, ValueError):
 class GLSLSource:
     """A shader's text as the user wrote it, and the text that is compiled.
 
-    Sources without ``#version`` get ``#version 330 core`` (the lecture's
-    shaders have none) followed by ``#line 1`` so that reported line numbers
-    stay those of the user's file.
+    ``compiled_text`` is what glslang is given (:mod:`pipeline.glsl.adapt`:
+    ``#version 330 core`` where there is none or where glslang needs it, a
+    stand-in for ``gl_DepthRange``); line numbers stay those of the user's file.
     """
 
     text: str
@@ -53,14 +51,18 @@ class GLSLSource:
     @property
     def version(self) -> int:
         """The number of its ``#version`` line (330 for a source without one, as it is compiled)."""
-        match = _VERSION_NUMBER_RE.search(self.text)
-        return int(match[1]) if match else 330
+        return adapt.version(self.text)
 
     @property
     def compiled_text(self) -> str:
-        if _VERSION_RE.search(self.text):
-            return self.text
-        return f"{DEFAULT_VERSION}\n#line 1\n{self.text}"
+        try:
+            return adapt.glslang_text(self.text)
+        except adapt.UnsupportedSource as exc:
+            raise ShaderCompileError(self.name, exc.line, exc.message, "") from None
+
+    def reference_text(self, max_version: int) -> str:
+        """What the reference GL compiles: the user's text (see :func:`pipeline.glsl.adapt.reference_text`)."""
+        return adapt.reference_text(self.text, max_version)
 
     @classmethod
     def load(cls, source_or_path: str | os.PathLike[str]) -> GLSLSource:
@@ -91,27 +93,36 @@ def glslang_executable() -> tuple[Path, dict[str, str]]:
 
 
 def compile_to_spirv(source: GLSLSource, stage: Stage) -> bytes:
-    """The SPIR-V binary of ``source`` for ``stage``; errors raise :class:`ShaderCompileError`."""
+    """The SPIR-V binary of ``source`` for ``stage``; errors raise :class:`ShaderCompileError`.
+
+    Kept per process by text, name and stage (glslang is deterministic and takes about 0.1 s a run,
+    mostly its own start-up), so a shader compiled again, as by every Program that shares it, is free.
+    """
     if stage not in STAGE_FLAGS:
         raise ValueError(f"stage must be 'vertex' or 'fragment', got {stage!r}")
+    return _compiled(source.compiled_text, source.name, stage)
+
+
+@lru_cache(maxsize=512)
+def _compiled(text: str, name: str, stage: Stage) -> bytes:
     exe, env = glslang_executable()
     with tempfile.TemporaryDirectory(prefix="pipeline-glsl-") as tmp:
         # The temporary file bears the user's file name, so glslang's
         # messages and the OpString in the debug info carry it.
-        base = Path(source.name).name if source.name != "<string>" else "shader"
+        base = Path(name).name if name != "<string>" else "shader"
         src = Path(tmp) / f"{base}.{STAGE_FLAGS[stage]}"
         out = Path(tmp) / "out.spv"
-        src.write_text(source.compiled_text)
+        src.write_text(text)
         proc = subprocess.run(
             [str(exe), "-G", "--auto-map-locations", "--auto-map-bindings", "-g",
              "-S", STAGE_FLAGS[stage], "-o", str(out), str(src)],
             capture_output=True, text=True, env=env, check=False)
-        log = (proc.stdout + proc.stderr).replace(str(src), source.name)
+        log = (proc.stdout + proc.stderr).replace(str(src), name)
         if proc.returncode != 0 or not out.exists():
             match = _ERROR_RE.search(log)
             if match:
-                raise ShaderCompileError(source.name, int(match["line"]), match["message"], log)
+                raise ShaderCompileError(name, int(match["line"]), match["message"], log)
             first = next((line[len("ERROR: "):] for line in log.splitlines() if line.startswith("ERROR: ")),
                          log.strip() or f"glslang exited with status {proc.returncode}")
-            raise ShaderCompileError(source.name, None, first, log)
+            raise ShaderCompileError(name, None, first, log)
         return out.read_bytes()

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.float32 import fma
 from pipeline.glsl import arith, std450
 from pipeline.glsl.grammar import Instruction
 from pipeline.glsl.module import Function, Module, Type, UnsupportedInstruction
@@ -567,6 +568,35 @@ def _op_any(ex, inst, values, mask, rtype):
     return values[inst.operands[0]].any(axis=1)
 
 
+def _wide_result(rtype: Type, low: np.ndarray, high: np.ndarray) -> list:
+    """A {low word, high word} struct result, each word in the member's integer type."""
+    return [low.astype(rtype.members[0].dtype), high.astype(rtype.members[1].dtype)]
+
+
+def _op_iadd_carry(ex, inst, values, mask, rtype):
+    """uaddCarry: the 32-bit sum and 1 where it wrapped."""
+    a, b = (v.astype(np.uint64) for v in broadcast_lanes(values[inst.operands[0]], values[inst.operands[1]]))
+    total = a + b
+    return _wide_result(rtype, total & 0xFFFFFFFF, total >> 32)
+
+
+def _op_isub_borrow(ex, inst, values, mask, rtype):
+    """usubBorrow: the 32-bit difference and 1 where a < b."""
+    a, b = (v.astype(np.uint64) for v in broadcast_lanes(values[inst.operands[0]], values[inst.operands[1]]))
+    return _wide_result(rtype, (a - b) & 0xFFFFFFFF, (a < b).astype(np.uint64))
+
+
+def _op_mul_extended(ex, inst, values, mask, rtype):
+    """umulExtended / imulExtended: the 64-bit product's low and high words (exact in int64/uint64 arithmetic)."""
+    a, b = broadcast_lanes(values[inst.operands[0]], values[inst.operands[1]])
+    signed = inst.name == "OpSMulExtended"
+    wide = np.int64 if signed else np.uint64
+    product = a.astype(wide) * b.astype(wide)
+    bits = product.view(np.uint64)
+    return _wide_result(rtype, (bits & 0xFFFFFFFF).view(np.int64) if signed else bits & 0xFFFFFFFF,
+                        (product >> 32) if signed else bits >> 32)
+
+
 def _op_all(ex, inst, values, mask, rtype):
     return values[inst.operands[0]].all(axis=1)
 
@@ -579,6 +609,8 @@ def _op_ext_inst(ex, inst, values, mask, rtype):
 
     name = grammar().glsl_std_450.get(inst.operands[1], str(inst.operands[1]))
     args = [values[i] for i in inst.operands[2:]]
+    if name == "Fma" and "NoContraction" in ex.module.decorations.get(inst.result, {}):
+        return _as(fma(*broadcast_lanes(*args)), rtype)     # precise: one operation, one rounding (GLSL 4.60, 8.3)
     if name in std450.FUNCTIONS:
         arrays = broadcast_lanes(*args)
         return _as(std450.FUNCTIONS[name](*arrays), rtype)
@@ -622,6 +654,8 @@ _HANDLERS: dict[str, Any] = {
     "OpTranspose": _op_transpose,
     "OpAny": _op_any,
     "OpAll": _op_all,
+    "OpIAddCarry": _op_iadd_carry, "OpISubBorrow": _op_isub_borrow,
+    "OpUMulExtended": _op_mul_extended, "OpSMulExtended": _op_mul_extended,
     "OpExtInst": _op_ext_inst,
     "OpFunctionCall": _op_function_call,
     "OpUndef": _op_undef,

@@ -3,7 +3,9 @@
 Read from the SPIR-V module's variables, names and decorations. Uniform
 names are flattened the way moderngl (and glGetUniformLocation) spell them:
 ``m``, ``light.color``, ``lights[2].color``; an array of non-structs is one
-name taking a sequence.
+name taking a sequence. Members of uniform blocks and of struct or block
+varyings are named as GL names them too (:class:`Leaf`): ``Params.tint`` for
+a block with an instance name, ``tint`` for one without.
 """
 
 from __future__ import annotations
@@ -20,6 +22,9 @@ BUILTIN_NAMES = {
     "VertexId": "gl_VertexID", "VertexIndex": "gl_VertexID", "InstanceId": "gl_InstanceID",
     "InstanceIndex": "gl_InstanceID", "FragCoord": "gl_FragCoord", "FrontFacing": "gl_FrontFacing",
     "FragDepth": "gl_FragDepth", "PrimitiveId": "gl_PrimitiveID", "PointCoord": "gl_PointCoord",
+    "SampleId": "gl_SampleID", "SamplePosition": "gl_SamplePosition", "SampleMask": "gl_SampleMaskIn",
+    "HelperInvocation": "gl_HelperInvocation", "Layer": "gl_Layer", "ViewportIndex": "gl_ViewportIndex",
+    "BaseVertex": "gl_BaseVertex", "BaseInstance": "gl_BaseInstance", "DrawIndex": "gl_DrawID",
 }
 
 
@@ -156,6 +161,10 @@ def read_interface(module: Module, stage: str) -> Interface:
         if var.storage == "UniformConstant":
             for leaf_name, t in uniform_leaves(var.name, var.type, module):
                 uniforms[leaf_name] = _slot(leaf_name, t, var)
+            continue
+        if var.storage == "Uniform":          # a uniform block: its members, named as for varyings
+            for leaf in variable_leaves(var, module):
+                uniforms[leaf.name] = _slot(leaf.name, leaf.type, None, decorations=leaf.decorations)
             continue
         if var.storage not in ("Input", "Output"):
             continue

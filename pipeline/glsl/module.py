@@ -285,7 +285,8 @@ def _make_type(inst: Instruction, types: dict[int, Type], names: dict[int, str],
         return Type(rid, "int", width=32, signed=bool(ops[1]))
     if op == "OpTypeFloat":
         if ops[0] != 32:
-            raise UnsupportedInstruction(f"{ops[0]}-bit floats are not supported (GLSL 3.30 has float only)")
+            raise UnsupportedInstruction(f"{ops[0]}-bit floats (GLSL 4.00's double, dvec, dmat) are not supported: "
+                                         "use float")
         return Type(rid, "float", width=32)
     if op == "OpTypeVector":
         return Type(rid, "vector", element=types[ops[0]], count=ops[1])
@@ -300,4 +301,6 @@ def _make_type(inst: Instruction, types: dict[int, Type], names: dict[int, str],
         return Type(rid, "pointer", storage=ops[0][0], element=types[ops[1]])
     if op == "OpTypeFunction":
         return Type(rid, "function", element=types[ops[0]], members=tuple(types[i] for i in ops[1:]))
-    raise UnsupportedInstruction(f"{op} (samplers and textures come in a later issue)")
+    if op == "OpTypeRuntimeArray":
+        raise UnsupportedInstruction("shader storage blocks (buffer { ... }) and runtime-sized arrays are not supported")
+    raise UnsupportedInstruction(f"{op}: samplers, images and textures are not supported yet")

@@ -24,17 +24,22 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError
+from pipeline.glsl.adapt import depth_range_uniforms
 from pipeline.glsl.compiler import GLSLSource, Stage, compile_to_spirv
 from pipeline.glsl.executor import Execution, Tracer
 from pipeline.glsl.fpstate import Denormals, check_denormals, denormal_mode
 from pipeline.glsl.grammar import decode
 from pipeline.glsl.interface import (BUILTIN_NAMES, DEFAULT_CURRENT, Interface, Leaf, contains_struct, is_builtin_block,
                                      read_interface, user_shape, variable_leaves)
-from pipeline.glsl.module import Module, Type, Variable
+from pipeline.glsl.module import Module, Type, UnsupportedInstruction, Variable
 from pipeline.glsl.values import Value, gather, stack, zeros
 
 # Defaults for built-in inputs a caller does not give.
-_BUILTIN_DEFAULTS = {"gl_InstanceID": 0, "gl_FrontFacing": True, "gl_PrimitiveID": 0}
+# Defaults for built-in inputs a caller does not give: one instance, a single-sampled framebuffer of one
+# layer and viewport, a draw with no base vertex or instance.
+_BUILTIN_DEFAULTS = {"gl_InstanceID": 0, "gl_FrontFacing": True, "gl_PrimitiveID": 0, "gl_SampleID": 0,
+                     "gl_SamplePosition": (0.5, 0.5), "gl_SampleMaskIn": (1,), "gl_HelperInvocation": False,
+                     "gl_Layer": 0, "gl_ViewportIndex": 0, "gl_BaseVertex": 0, "gl_BaseInstance": 0, "gl_DrawID": 0}
 
 
 class Outputs(dict):
@@ -152,6 +157,9 @@ class Shader:
                 value = constant_values(self.module)[var.initializer]
                 for name, t, leaf in _value_leaves(var.name, var.type, value, self.module):
                     out[name] = _to_user(leaf, t, 1)[0]
+        # gl_DepthRange's stand-in (pipeline.glsl.adapt) starts as GL's default glDepthRange(0, 1).
+        out.update({name: np.float32(v) for name, v in depth_range_uniforms((0.0, 1.0)).items()
+                    if name in self.interface.uniforms})
         return out
 
     # --- running ---------------------------------------------------------
@@ -255,6 +263,12 @@ class Shader:
             return _from_user(f"input {var.name!r}", inputs[var.name], var.type, n)
         if var.storage == "UniformConstant":
             return self._uniform_value(var.name, var.type, uniforms)
+        if var.storage == "Uniform":           # a uniform block, set member by member
+            return _assemble(var.type, (), {leaf.path: self._uniform_value(leaf.name, leaf.type, uniforms)
+                                            for leaf in variable_leaves(var, self.module)})
+        if var.storage not in ("Private", "Output"):
+            raise UnsupportedInstruction(f"{self.source.name}: {var.storage} variables ({var.name or var.type.glsl}) "
+                                         "are not supported")
         if var.initializer is not None:
             from pipeline.glsl.executor import constant_values
 
@@ -272,7 +286,7 @@ class Shader:
         if name == "gl_VertexID":
             return np.arange(n, dtype=np.int32)
         if name in _BUILTIN_DEFAULTS:
-            return np.full(1, _BUILTIN_DEFAULTS[name], dtype=t.dtype)
+            return np.asarray(_BUILTIN_DEFAULTS[name], dtype=t.dtype).reshape((1,) + t.shape)
         raise InputError(f"{self.source.name}: built-in {name!r} ({t.glsl}) is read by the shader but not given")
 
     def _uniform_value(self, name: str, t: Type, uniforms) -> Value:

@@ -11,7 +11,6 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pipeline.float32 import fma
 
 F32 = np.float32
 
@@ -176,7 +175,9 @@ FUNCTIONS: dict[str, Callable[..., np.ndarray]] = {
     "FMix": lambda x, y, a: _f(x * (F32(1) - a) + y * a),
     "Step": lambda edge, x: _f(np.where(x < edge, F32(0), F32(1))),
     "SmoothStep": _smoothstep,
-    "Fma": fma,
+    # fma() not consumed by a precise variable may round twice (GLSL 4.60, 8.3), and llvmpipe's does: a
+    # multiply, then an add. A precise one is fused (executor.py), where llvmpipe still rounds twice.
+    "Fma": lambda a, b, c: _f(a * b + c),
     "Ldexp": lambda x, e: _f(np.ldexp(x, e.astype(np.int32))),
     "Length": _length, "Distance": lambda a, b: _length(_f(a - b)),
     "Cross": _cross, "Normalize": _normalize, "FaceForward": _faceforward,

@@ -147,6 +147,12 @@ def _cached_context(backend: Backend | None, version: tuple[int, int]) -> modern
         return _egl_context(major, minor)
 
 
+def glsl_source(ctx: moderngl.Context, shader) -> str:
+    """The text of ``shader`` (a :class:`pipeline.glsl.Shader`) as this context compiles it: the user's own
+    GLSL, its version capped at the context's (GL 3.3 and later: GLSL version = GL version)."""
+    return shader.source.reference_text(ctx.version_code)
+
+
 def describe(ctx: moderngl.Context) -> str:
     """One line naming backend, renderer and GL version, for reports."""
     info = ctx.info

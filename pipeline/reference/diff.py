@@ -143,8 +143,14 @@ def _visible(trace: DrawTrace, size: tuple[int, int]) -> tuple[np.ndarray, dict[
 
 
 def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mode, state, size):
-    """llvmpipe's interpolated varyings of the visible fragment, from float32 attachments."""
-    inputs = [(n, s) for n, s in program.fragment.interface.inputs.items() if not s.builtin and s.dtype.kind == "f"]
+    """llvmpipe's interpolated varyings of the visible fragment, from float32 attachments.
+
+    Only varyings that are a variable of their own with at most four components: the probe shader
+    redeclares each by its name, which a struct member or block member ("s.f", "Blk.x") is not, and
+    reads it back as one vec4 (their values are still compared after the vertex stage).
+    """
+    inputs = [(n, s) for n, s in program.fragment.interface.inputs.items()
+              if not s.builtin and s.dtype.kind == "f" and n.isidentifier() and int(np.prod(s.shape)) <= 4]
     if not inputs:
         return {}
     decl = [f"{'' if s.interpolation == 'smooth' else s.interpolation + ' '}in {s.glsl_type} {n};" for n, s in inputs]
@@ -180,7 +186,7 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
 
     # Vertex stage: ours against transform feedback, per fetched vertex.
     vertices = fetch(attributes, indices, inputs=program.vertex.interface.inputs)
-    vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms)
+    vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms, state.depth_range)
     shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
     gl = run_vertex_shader(program.vertex, vertices.attributes, vs_uniforms)
     stages.append(float_diff("clip coordinates", shaded.pos_clip, gl["gl_Position"]))

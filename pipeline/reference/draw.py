@@ -13,7 +13,7 @@ import numpy as np
 from pipeline.draw import DrawCall
 from pipeline.glsl import Shader
 from pipeline.program import Program
-from pipeline.reference.context import gl_function, offscreen, reference_context
+from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context
 from pipeline.reference.shaders import set_uniforms, vertex_inputs
 from pipeline.state import MAX_CLIP_DISTANCES, Blend, RenderState
 
@@ -131,8 +131,8 @@ class GLPass:
     @classmethod
     def of(cls, call: DrawCall, fragment_source: str | None = None, state: RenderState | None = None) -> GLPass:
         """A pipeline draw call as a pass, optionally with another fragment shader (which sets no uniforms)."""
-        program = call.program
-        return cls(program.vertex.source.compiled_text, fragment_source or program.fragment.source.compiled_text,
+        program, ctx = call.program, reference_context()
+        return cls(glsl_source(ctx, program.vertex), fragment_source or glsl_source(ctx, program.fragment),
                    program.vertex, None if fragment_source else program.fragment, dict(call.uniforms),
                    call.attributes, call.indices, call.mode, state or call.state, call.first, call.count, call.current)
 
@@ -141,10 +141,11 @@ def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int
                p: GLPass) -> None:
     program = ctx.program(vertex_shader=p.vertex_source, fragment_shader=p.fragment_source)
     try:
-        set_uniforms(program, p.vertex_shader, p.uniforms)
+        blocks = set_uniforms(program, p.vertex_shader, p.uniforms)
         if p.fragment_shader is not None:
-            set_uniforms(program, p.fragment_shader, p.uniforms)
+            blocks += set_uniforms(program, p.fragment_shader, p.uniforms)
         vao, buffers = _vertex_array(ctx, program, p.vertex_shader, p.attributes, p.indices, p.current)
+        buffers += blocks
         _apply_state(ctx, p.state, size)
         # moderngl keeps the write masks on the framebuffer and applies them on use().
         fbo.depth_mask = p.state.depth_write

@@ -16,15 +16,18 @@ from typing import Any
 import moderngl
 import numpy as np
 
-from pipeline.glsl.interface import Slot
+from pipeline.glsl.interface import Slot, contains_struct
 from pipeline.glsl.shader import Shader
-from pipeline.reference.context import gl_function, offscreen, reference_context
+from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context
 
 _FORMAT = {"f": "f", "i": "i", "u": "u"}
 
 
-def set_uniforms(program: moderngl.Program, shader: Shader, uniforms: Mapping[str, Any]) -> None:
-    """Upload uniforms given as to ``Shader.run``: matrices m[row, col], sent column-major."""
+def set_uniforms(program: moderngl.Program, shader: Shader, uniforms: Mapping[str, Any]) -> list[moderngl.Buffer]:
+    """Upload uniforms given as to ``Shader.run``: matrices m[row, col], sent column-major; uniform blocks as
+    buffers laid out as the SPIR-V says (std140 offsets and strides). Returns the buffers, to release after
+    the draw."""
+    buffers = _uniform_blocks(program, shader, uniforms)
     for name, slot in shader.interface.uniforms.items():
         if name not in uniforms:
             continue
@@ -36,6 +39,100 @@ def set_uniforms(program: moderngl.Program, shader: Shader, uniforms: Mapping[st
             value = np.swapaxes(value, -1, -2)           # to column-major
         dtype = {"f": "f4", "i": "i4", "u": "u4", "b": "i4"}[slot.dtype.kind]
         program[key].write(np.ascontiguousarray(value, dtype=dtype).tobytes())
+    return buffers
+
+
+_GL_INVALID_INDEX = 0xFFFFFFFF
+_GL_UNIFORM_BLOCK_DATA_SIZE = 0x8A40
+_GL_UNIFORM_OFFSET, _GL_UNIFORM_ARRAY_STRIDE, _GL_UNIFORM_MATRIX_STRIDE, _GL_UNIFORM_IS_ROW_MAJOR = (
+    0x8A3B, 0x8A3C, 0x8A3D, 0x8A3E)
+
+
+def _uniform_blocks(program: moderngl.Program, shader: Shader, uniforms: Mapping[str, Any]) -> list[moderngl.Buffer]:
+    """One buffer per uniform block instance of ``shader`` that the GL program kept, laid out as that GL lays
+    it out (offsets and strides queried, since a block without ``std140`` is laid out as the implementation
+    likes), bound at binding point = the block's index in the program."""
+    ctx = program.ctx
+    c_uint, c_int = ctypes.c_uint, ctypes.c_int
+    block_index = gl_function(ctx, "glGetUniformBlockIndex", c_uint, c_uint, ctypes.c_char_p)
+    block_iv = gl_function(ctx, "glGetActiveUniformBlockiv", None, c_uint, c_uint, c_uint, ctypes.POINTER(c_int))
+    block_binding = gl_function(ctx, "glUniformBlockBinding", None, c_uint, c_uint, c_uint)
+    indices_of = gl_function(ctx, "glGetUniformIndices", None, c_uint, c_int, ctypes.POINTER(ctypes.c_char_p),
+                             ctypes.POINTER(c_uint))
+    uniform_iv = gl_function(ctx, "glGetActiveUniformsiv", None, c_uint, c_int, ctypes.POINTER(c_uint), c_uint,
+                             ctypes.POINTER(c_int))
+
+    def member(name: str, pname: int) -> int:
+        index = c_uint()
+        indices_of(program.glo, 1, (ctypes.c_char_p * 1)(name.encode()), ctypes.byref(index))
+        if index.value == _GL_INVALID_INDEX:
+            return -1
+        value = c_int()
+        uniform_iv(program.glo, 1, ctypes.byref(index), pname, ctypes.byref(value))
+        return value.value
+
+    buffers = []
+    for var in shader.module.variables.values():
+        if var.storage != "Uniform":
+            continue
+        block = var.type.element if var.type.kind == "array" else var.type
+        instances = ([f"{block.name}[{k}]" for k in range(var.type.count)] if var.type.kind == "array"
+                     else [block.name])
+        for gl_name in instances:
+            index = block_index(program.glo, gl_name.encode())
+            if index == _GL_INVALID_INDEX:
+                continue            # optimised away
+            size = c_int()
+            block_iv(program.glo, index, _GL_UNIFORM_BLOCK_DATA_SIZE, ctypes.byref(size))
+            data = bytearray(size.value)
+            prefix = gl_name if var.name else ""
+            for leaf, t in _block_leaves(shader.module, block, prefix):
+                if leaf not in uniforms:
+                    continue
+                gl_member = leaf.replace(gl_name, block.name, 1) if var.type.kind == "array" else leaf
+                gl_member += "[0]" if t.kind == "array" else ""
+                offset = member(gl_member, _GL_UNIFORM_OFFSET)
+                if offset < 0:
+                    continue        # optimised away
+                layout = (member(gl_member, _GL_UNIFORM_ARRAY_STRIDE), member(gl_member, _GL_UNIFORM_MATRIX_STRIDE),
+                          member(gl_member, _GL_UNIFORM_IS_ROW_MAJOR) == 1)
+                _write(data, offset, t, np.asarray(uniforms[leaf]), layout)
+            buffer = ctx.buffer(bytes(data))
+            block_binding(program.glo, index, index)
+            buffer.bind_to_uniform_block(index)
+            buffers.append(buffer)
+    return buffers
+
+
+def _block_leaves(module, t, name: str):
+    """(leaf name, type) of each leaf of a block's type, named as ``variable_leaves`` names them."""
+    if t.kind == "struct":
+        for i, member in enumerate(t.members):
+            member_name = module.member_names.get((t.id, i), f"member{i}")
+            yield from _block_leaves(module, member, f"{name}.{member_name}" if name else member_name)
+    elif t.kind == "array" and contains_struct(t):
+        for k in range(t.count):
+            yield from _block_leaves(module, t.element, f"{name}[{k}]")
+    else:
+        yield name, t
+
+
+def _write(data: bytearray, offset: int, t, value: np.ndarray, layout: tuple[int, int, bool]) -> None:
+    """Put one leaf's value (as a caller gives it: matrices m[row, col]) into a block's bytes, at GL's
+    ``offset`` with its (array stride, matrix stride, row-major)."""
+    array_stride, matrix_stride, row_major = layout
+    if t.kind == "array":
+        for k in range(t.count):
+            _write(data, offset + k * array_stride, t.element, value[k], layout)
+        return
+    dtype = {"f": "<f4", "i": "<i4", "u": "<u4", "b": "<u4"}[t.dtype.kind]
+    if t.kind == "matrix":
+        for c, vector in enumerate(value if row_major else value.T):   # rows, or columns, one stride apart
+            raw = np.ascontiguousarray(vector, dtype=dtype).tobytes()
+            data[offset + c * matrix_stride: offset + c * matrix_stride + len(raw)] = raw
+        return
+    raw = np.ascontiguousarray(value, dtype=dtype).tobytes()
+    data[offset:offset + len(raw)] = raw
 
 
 def vertex_inputs(ctx: moderngl.Context, program: moderngl.Program, shader: Shader,
@@ -79,7 +176,7 @@ def run_vertex_shader(shader: Shader, inputs: Mapping[str, np.ndarray], uniforms
                       ctx: moderngl.Context | None = None) -> dict[str, np.ndarray]:
     """gl_Position and the output varyings of every vertex, captured by transform feedback."""
     ctx = ctx or reference_context()
-    source = shader.source.compiled_text
+    source = glsl_source(ctx, shader)
     outputs = [s for s in shader.interface.outputs.values()
                if s.builtin is None or s.name == "gl_Position"]
     names = [s.name for s in outputs]
@@ -88,8 +185,9 @@ def run_vertex_shader(shader: Shader, inputs: Mapping[str, np.ndarray], uniforms
     program = ctx.program(vertex_shader=source, fragment_shader=fragment, varyings=names,
                           varyings_capture_mode="interleaved")
     try:
-        set_uniforms(program, shader, uniforms)
+        blocks = set_uniforms(program, shader, uniforms)
         buffers, content = vertex_inputs(ctx, program, shader, inputs)
+        buffers += blocks
         sizes = [_components(s) for s in outputs]
         stride = 4 * sum(sizes)
         out = ctx.buffer(reserve=max(stride * n, 4))
@@ -134,7 +232,7 @@ def run_fragment_shader(shader: Shader, inputs: Mapping[str, np.ndarray], unifor
     vertex = "\n".join(["#version 330 core", "in vec2 a_pixel;", *decl, "void main() {",
                         "    gl_Position = vec4(a_pixel, 0.5, 1.0);", "    gl_PointSize = 1.0;", *copy, "}"])
     # The fragment shader's own inputs must be flat to match the pass-through (GLSL 3.30 rule).
-    frag_source = shader.source.compiled_text
+    frag_source = glsl_source(ctx, shader)
     for s in frag_inputs:
         if s.interpolation != "flat":
             frag_source = _make_flat(frag_source, s.name)
@@ -146,8 +244,8 @@ def run_fragment_shader(shader: Shader, inputs: Mapping[str, np.ndarray], unifor
     pixel = np.stack([(px + 0.5) / width * 2 - 1, (py + 0.5) / height * 2 - 1], axis=1).astype("f4")
     frag_coord = np.stack([px + 0.5, py + 0.5, np.full(n, 0.75), np.ones(n)], axis=1).astype("f4")
     try:
-        set_uniforms(program, shader, uniforms)
-        buffers = [ctx.buffer(pixel.tobytes())]
+        blocks = set_uniforms(program, shader, uniforms)
+        buffers = [ctx.buffer(pixel.tobytes()), *blocks]
         content = [(buffers[0], "2f", "a_pixel")]
         for s in frag_inputs:
             if f"a_{s.name}" not in program:

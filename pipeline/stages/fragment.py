@@ -24,7 +24,10 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
     color = np.zeros((n, 4), np.float32)
     if color_name is not None:
         slot = shader.interface.outputs[color_name]
-        value = np.asarray(out[color_name], dtype=np.float32).reshape(n, int(np.prod(slot.shape or (1,))))
+        value = np.asarray(out[color_name], dtype=np.float32)
+        if len(slot.shape) == 2:            # an array (gl_FragData, out vec4 o[2]): element 0 is location 0
+            value = value[:, 0]
+        value = value.reshape(n, -1)
         color[:, : value.shape[1]] = value
         if value.shape[1] < 4:
             color[:, 3] = 1.0            # a vec3 output leaves alpha at 1, as Mesa does

@@ -1,0 +1,143 @@
+"""The user's GLSL as glslang is given it, where OpenGL SPIR-V differs from the GLSL that GL compiles.
+
+glslang compiles desktop GLSL to SPIR-V for OpenGL (``-G``, ARB_gl_spirv),
+which the GLSL specification and Mesa's own compiler do not restrict in
+the same ways. Each adaptation keeps the user's line numbers:
+
+- **No ``#version``**: compiled as ``#version 330 core`` (the lecture's
+  shaders have none), with ``#line 1`` after it. GLSL would read such a
+  source as 1.10; its 3.30 features (``in``/``out``) would then not compile.
+- **``#version 110`` to ``150``, and any ``compatibility`` profile**: glslang
+  takes only 330 and later, core profile, for OpenGL SPIR-V. The version line
+  is rewritten in place to ``#version 330 core``; glslang still accepts
+  ``attribute``, ``varying``, ``gl_FragColor`` and ``gl_FragData`` there, so
+  ordinary older shaders compile unchanged. Compatibility-profile built-ins
+  (``gl_ModelViewMatrix``, ``gl_Vertex``, ``ftransform()``...) have no
+  SPIR-V equivalent: a shader using one is refused with a message naming it.
+- **``gl_DepthRange``**: a built-in uniform of core GLSL (4.60, 7.4) that
+  OpenGL SPIR-V drops. It is renamed to ``pipeline_DepthRange``, declared as
+  a uniform struct of the same members, and filled in from the draw's
+  ``RenderState.depth_range``.
+- **OpenGL ES (``#version 100``, ``300 es``...)** is refused: this pipeline
+  runs desktop GLSL.
+
+The reference GL (llvmpipe) is given the user's own text (:func:`reference_text`).
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+DEFAULT_VERSION = "#version 330 core"
+DEPTH_RANGE = "pipeline_DepthRange"          # what gl_DepthRange is renamed to
+DEPTH_RANGE_MEMBERS = ("near", "far", "diff")
+RESERVED_PREFIX = "pipeline_"                # uniforms the pipeline fills in itself
+
+_VERSION_LINE_RE = re.compile(r"^[ \t]*#[ \t]*version[ \t]+(?P<number>\d+)(?:[ \t]+(?P<profile>\w+))?[ \t]*$",
+                              re.MULTILINE)
+_EXTENSION_RE = re.compile(r"^[ \t]*#[ \t]*extension\b.*$", re.MULTILINE)
+_DEPTH_RANGE_RE = re.compile(r"\bgl_DepthRange\b")
+
+# Compatibility-profile built-ins (GLSL 4.60, 7.1.1 and 7.4.1) and what to use instead.
+COMPATIBILITY_BUILTINS = {
+    **{name: "an input of your own (in vec4 ...)" for name in (
+        "gl_Vertex", "gl_Normal", "gl_Color", "gl_SecondaryColor", "gl_FogCoord",
+        *(f"gl_MultiTexCoord{i}" for i in range(8)))},
+    **{name: "a uniform of your own" for name in (
+        "gl_ModelViewMatrix", "gl_ProjectionMatrix", "gl_ModelViewProjectionMatrix", "gl_TextureMatrix",
+        "gl_NormalMatrix", "gl_ModelViewMatrixInverse", "gl_ProjectionMatrixInverse",
+        "gl_ModelViewProjectionMatrixInverse", "gl_ModelViewMatrixTranspose", "gl_NormalScale",
+        "gl_ClipPlane", "gl_Point", "gl_FrontMaterial", "gl_BackMaterial", "gl_LightSource",
+        "gl_LightModel", "gl_FrontLightModelProduct", "gl_BackLightModelProduct", "gl_FrontLightProduct",
+        "gl_BackLightProduct", "gl_TextureEnvColor", "gl_EyePlaneS", "gl_EyePlaneT", "gl_ObjectPlaneS",
+        "gl_ObjectPlaneT", "gl_Fog")},
+    **{name: "an output (vertex) or input (fragment) of your own" for name in (
+        "gl_FrontColor", "gl_BackColor", "gl_FrontSecondaryColor", "gl_BackSecondaryColor", "gl_TexCoord",
+        "gl_FogFragCoord")},
+    "gl_ClipVertex": "gl_ClipDistance",
+    "ftransform": "a uniform model-view-projection matrix times your position input",
+}
+_COMPATIBILITY_RE = re.compile(r"\b(" + "|".join(sorted(COMPATIBILITY_BUILTINS, key=len, reverse=True)) + r")\b")
+
+
+class UnsupportedSource(ValueError):
+    """The source cannot be compiled for OpenGL SPIR-V at all; ``line`` is where (1-based) or None."""
+
+    def __init__(self, line: int | None, message: str) -> None:
+        self.line, self.message = line, message
+        super().__init__(message)
+
+
+def version(text: str) -> int:
+    """The number of a source's ``#version`` line (330 when it has none, as it is compiled)."""
+    match = _VERSION_LINE_RE.search(text)
+    return int(match["number"]) if match else 330
+
+
+def glslang_text(text: str) -> str:
+    """``text`` as glslang is given it (see the module docstring); raises :class:`UnsupportedSource`."""
+    code = _strip_comments(text)
+    match = _VERSION_LINE_RE.search(text)
+    if match is None:
+        out = f"{DEFAULT_VERSION}\n#line 1\n{text}"
+        offset = 2                    # lines glslang sees before the user's first
+    else:
+        number, profile = int(match["number"]), match["profile"]
+        line = text.count("\n", 0, match.start()) + 1
+        if number == 100 or profile == "es":
+            raise UnsupportedSource(line, f"OpenGL ES GLSL ('{match[0].strip()}') is not supported: this pipeline "
+                                          "runs desktop GLSL 1.10 to 4.60; write '#version 330 core' or later")
+        out = text
+        if number < 330 or profile == "compatibility":
+            out = text[:match.start()] + DEFAULT_VERSION + text[match.end():]
+        offset = 0
+    found = _COMPATIBILITY_RE.search(code)
+    if found:
+        line = code.count("\n", 0, found.start()) + 1
+        name = found[1]
+        raise UnsupportedSource(line, f"'{name}' is a compatibility-profile built-in, which OpenGL SPIR-V (and the "
+                                      f"core profile) does not have: use {COMPATIBILITY_BUILTINS[name]}")
+    if _DEPTH_RANGE_RE.search(code):
+        out = _declare_depth_range(out, offset)
+    return out
+
+
+def reference_text(text: str, max_version: int) -> str:
+    """``text`` as the reference GL is given it: the user's own, but ``#version 330 core`` added where it has
+    none (as glslang sees it) and a version above the GL's ``max_version`` lowered to it (llvmpipe in
+    Mesa 22.3 has GLSL 4.50, not 4.60)."""
+    match = _VERSION_LINE_RE.search(text)
+    if match is None:
+        return f"{DEFAULT_VERSION}\n#line 1\n{text}"
+    if int(match["number"]) > max_version:
+        lowered = f"#version {max_version}" + (f" {match['profile']}" if match["profile"] else "")
+        return text[:match.start()] + lowered + text[match.end():]
+    return text
+
+
+def depth_range_uniforms(depth_range: tuple[float, float]) -> dict[str, float]:
+    """The values of gl_DepthRange's stand-in for glDepthRange(near, far), by uniform name."""
+    near, far = (float(v) for v in depth_range)
+    values = {"near": near, "far": far, "diff": float(np.float32(far) - np.float32(near))}
+    return {f"{DEPTH_RANGE}.{member}": values[member] for member in DEPTH_RANGE_MEMBERS}
+
+
+def _declare_depth_range(text: str, offset: int) -> str:
+    """Rename gl_DepthRange and declare its stand-in after the directives that must come first."""
+    text = _DEPTH_RANGE_RE.sub(DEPTH_RANGE, text)
+    anchors = [m.end() for m in _EXTENSION_RE.finditer(text)] + [m.end() for m in _VERSION_LINE_RE.finditer(text)]
+    at = max(anchors)
+    next_line = text.count("\n", 0, at) + 2 - offset
+    members = " ".join(f"float {m};" for m in DEPTH_RANGE_MEMBERS)
+    declaration = (f"\nstruct {DEPTH_RANGE}Parameters {{ {members} }};\nuniform {DEPTH_RANGE}Parameters {DEPTH_RANGE};"
+                   f"\n#line {next_line}")
+    return text[:at] + declaration + text[at:]
+
+
+def _strip_comments(text: str) -> str:
+    """``text`` with comments blanked out, newlines kept, so that a name in a comment is not a use."""
+    def blank(m: re.Match) -> str:
+        return re.sub(r"[^\n]", " ", m[0])
+    return re.sub(r"//[^\n]*|/\*.*?\*/", blank, text, flags=re.DOTALL)
