@@ -58,13 +58,51 @@ def rotation(name: str, value: ArrayLike) -> np.ndarray:
     return r
 
 
-def unit(name: str, value: ArrayLike) -> np.ndarray:
-    """``value`` (..., 3) normalised; a zero-length vector is an error."""
-    arr = finite(name, value, last=3)
-    length = np.linalg.norm(arr, axis=-1, keepdims=True)
-    if np.any(length < ZERO_LENGTH):
+def unit(name: str, value: ArrayLike, last: int = 3) -> np.ndarray:
+    """``value`` (..., last) normalised; the zero vector is an error.
+
+    Scaled by its largest component first, so that no square overflows or
+    underflows: (1e200, 1e200, 0) and (1e-200, 0, 0) are directions too.
+    """
+    arr = finite(name, value, last=last)
+    if np.any(np.max(np.abs(arr), axis=-1) == 0):
         raise InputError(f"{name} must have non-zero length, got {show(value)}")
-    return arr / length
+    return normalize(arr)
+
+
+def normalize(arr: np.ndarray) -> np.ndarray:
+    """Non-zero vectors (..., n) divided by their length, scaled first so that no square overflows."""
+    scaled = arr / np.max(np.abs(arr), axis=-1, keepdims=True)
+    return scaled / np.linalg.norm(scaled, axis=-1, keepdims=True)
+
+
+def length(arr: np.ndarray) -> np.ndarray:
+    """The lengths of vectors (..., n), exact where squaring the components would overflow or underflow."""
+    scale = np.max(np.abs(arr), axis=-1)
+    safe = np.where(scale > 0, scale, 1.0)
+    return scale * np.linalg.norm(arr / safe[..., None], axis=-1)
+
+
+def close_points(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Whether points are the same to within rounding of their magnitude (1e-12 relative)."""
+    size = np.maximum(np.max(np.abs(p), axis=-1), np.max(np.abs(q), axis=-1))
+    return length(q - p) <= ZERO_LENGTH * np.maximum(size, 1.0)
+
+
+def inverse3(name: str, a: np.ndarray) -> np.ndarray:
+    """The inverse of 3x3 matrices (..., 3, 3); singular ones are an error.
+
+    Singular is judged on the matrix with its columns scaled to unit length
+    (|det| below 1e-12 there), so that scale(1e-150) is invertible and a
+    matrix of tiny, parallel columns is not.
+    """
+    norms = length(np.swapaxes(a, -1, -2))                        # (..., 3) column lengths
+    if np.any(norms == 0):
+        raise InputError(f"{name} must be invertible, its upper 3x3 is singular (a zero column): {show(a)}")
+    columns = a / norms[..., None, :]
+    if np.any(np.abs(np.linalg.det(columns)) < ZERO_LENGTH):
+        raise InputError(f"{name} must be invertible, its upper 3x3 is singular: {show(a)}")
+    return np.linalg.inv(columns) / norms[..., :, None]
 
 
 EULER_ORDERS = ("xyz", "xzy", "yxz", "yzx", "zxy", "zyx",   # Tait-Bryan: three distinct axes

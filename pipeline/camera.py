@@ -33,12 +33,11 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 1.0, 0.0)) 
     eye = _checks.finite("eye", eye, last=3)
     target = _checks.finite("target", target, last=3)
     up = _checks.finite("up", up, last=3)
-    if np.linalg.norm(target - eye) < _checks.ZERO_LENGTH:
+    if _checks.close_points(eye, target):
         raise InputError(f"eye and target must differ, both are {_checks.show(eye)}")
-    if np.linalg.norm(up) < _checks.ZERO_LENGTH:
-        raise InputError(f"up must have non-zero length, got {_checks.show(up)}")
-    forward = (target - eye) / np.linalg.norm(target - eye)
-    side = np.cross(forward, up / np.linalg.norm(up))
+    up = _checks.unit("up", up)
+    forward = _checks.normalize(target - eye)
+    side = np.cross(forward, up)
     if np.linalg.norm(side) < PARALLEL_TOLERANCE:
         raise InputError(f"up {_checks.show(up)} is parallel to the view direction {_checks.show(forward)}")
     side /= np.linalg.norm(side)

@@ -13,6 +13,10 @@ class InputError(PipelineError, ValueError):
     """An argument's value is unusable: wrong shape, non-finite, degenerate."""
 
 
+class InputTypeError(PipelineError, TypeError):
+    """An argument has the wrong type: a float where GL takes an integer, a string where it takes a flag."""
+
+
 class ReferenceUnavailable(PipelineError, RuntimeError):
     """No reference OpenGL (OSMesa or EGL/llvmpipe) could be started."""
 

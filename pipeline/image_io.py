@@ -36,7 +36,10 @@ def write_frames(path: str | os.PathLike[str], frames: Sequence[np.ndarray], fps
     path = Path(path)
     if not path.parent.is_dir():
         raise ImageWriteError(f"{path}: the folder {str(path.parent)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
+    except OSError as exc:
+        raise ImageWriteError(f"{path}: cannot write in {str(path.parent)!r}: {exc.strerror}") from None
     os.close(fd)
     try:
         _write(tmp, frames, fps, str(path))

@@ -154,18 +154,19 @@ class Quat:
         return Quat(self.xyzw * np.array([-1.0, -1.0, -1.0, 1.0]))
 
     def norm(self) -> np.ndarray:
-        """The length sqrt(x^2 + y^2 + z^2 + w^2)."""
-        return np.linalg.norm(self.xyzw, axis=-1)
+        """The length sqrt(x^2 + y^2 + z^2 + w^2), scaled so that no square overflows."""
+        return _checks.length(self.xyzw)
 
     def _nonzero_norm(self) -> np.ndarray:
         n = self.norm()
-        if np.any(n < _checks.ZERO_LENGTH):
+        if np.any(n == 0):
             raise InputError(f"q must be a non-zero quaternion, got {_checks.show(self.xyzw)}")
         return n
 
     def normalized(self) -> Quat:
-        """q / norm(q); the zero quaternion is an error."""
-        return Quat(self.xyzw / self._nonzero_norm()[..., None])
+        """q / norm(q), scaled first (Quat(1e200, 0, 0, 1e200) is a rotation too); the zero quaternion is an error."""
+        self._nonzero_norm()
+        return Quat(_checks.normalize(self.xyzw))
 
     def inverse(self) -> Quat:
         """q^-1 = q* / norm(q)^2, so that q q^-1 = 1."""

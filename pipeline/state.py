@@ -7,7 +7,7 @@ from numbers import Real
 
 import numpy as np
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, InputTypeError
 
 DEPTH_FUNCS = ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
 CULL_MODES = ("none", "back", "front", "both")
@@ -17,6 +17,8 @@ BLEND_EQUATIONS = ("add", "subtract", "reverse_subtract", "min", "max")
 MAX_POINT_SIZE = 255.0      # GL_POINT_SIZE_RANGE's top, as llvmpipe reports it
 MAX_LINE_WIDTH = 255.0      # GL_ALIASED_LINE_WIDTH_RANGE's top
 MAX_CLIP_DISTANCES = 8      # GL_MAX_CLIP_DISTANCES
+MAX_VIEWPORT_DIMS = 16384   # GL_MAX_VIEWPORT_DIMS
+VIEWPORT_BOUNDS = (-32768, 32767)   # GL_VIEWPORT_BOUNDS_RANGE
 
 
 @dataclass(frozen=True)
@@ -67,26 +69,60 @@ class RenderState:
     clip_distances: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
+        """Check every field now, so that a bad value is named here and not found at draw time."""
         if self.depth_test is not None and self.depth_test not in DEPTH_FUNCS:
             raise InputError(f"depth_test must be None or one of {', '.join(DEPTH_FUNCS)}, got {self.depth_test!r}")
+        _check_bool("depth_write", self.depth_write)
         if self.cull not in CULL_MODES:
             raise InputError(f"cull must be one of {', '.join(CULL_MODES)}, got {self.cull!r}")
         if self.front_face not in ("ccw", "cw"):
             raise InputError(f"front_face must be 'ccw' or 'cw', got {self.front_face!r}")
-        if self.viewport is not None and (len(self.viewport) != 4 or self.viewport[2] < 0 or self.viewport[3] < 0):
-            raise InputError(f"viewport must be (x, y, width, height) with width, height >= 0, got {self.viewport!r}")
+        if self.blend is not None and not isinstance(self.blend, Blend):
+            raise InputTypeError(f"blend must be None or a Blend, got {self.blend!r}")
+        if not (isinstance(self.color_mask, (tuple, list)) and len(self.color_mask) == 4
+                and all(isinstance(c, (bool, np.bool_)) for c in self.color_mask)):
+            raise InputError(f"color_mask must be 4 booleans (red, green, blue, alpha), got {self.color_mask!r}")
+        object.__setattr__(self, "color_mask", tuple(bool(c) for c in self.color_mask))
+        if self.viewport is not None:
+            object.__setattr__(self, "viewport", _viewport(self.viewport))
+        if not (isinstance(self.depth_range, (tuple, list)) and len(self.depth_range) == 2
+                and all(_is_number(v) and np.isfinite(v) for v in self.depth_range)):
+            raise InputError(f"depth_range must be (near, far), two finite numbers, got {self.depth_range!r}")
+        # glDepthRange clamps both to [0, 1].
+        object.__setattr__(self, "depth_range", tuple(min(max(float(v), 0.0), 1.0) for v in self.depth_range))
         if not (_is_number(self.point_size) and 0 < self.point_size <= MAX_POINT_SIZE):
             raise InputError(f"point_size must be in (0, {MAX_POINT_SIZE:g}] pixels, got {self.point_size!r}")
+        _check_bool("program_point_size", self.program_point_size)
         if not (_is_number(self.line_width) and 0 < self.line_width <= MAX_LINE_WIDTH):
             raise InputError(f"line_width must be in (0, {MAX_LINE_WIDTH:g}] pixels, got {self.line_width!r}")
         if not (isinstance(self.clip_distances, (tuple, list)) and all(
-                isinstance(i, (int, np.integer)) and not isinstance(i, bool) and 0 <= i < MAX_CLIP_DISTANCES
-                for i in self.clip_distances) and len(set(self.clip_distances)) == len(self.clip_distances)):
+                _is_integer(i) and 0 <= i < MAX_CLIP_DISTANCES for i in self.clip_distances)
+                and len(set(self.clip_distances)) == len(self.clip_distances)):
             raise InputError(f"clip_distances must be distinct plane numbers in [0, {MAX_CLIP_DISTANCES}) "
                              f"(GL_CLIP_DISTANCE0...), got {self.clip_distances!r}")
         object.__setattr__(self, "clip_distances", tuple(int(i) for i in self.clip_distances))
-        if len(self.color_mask) != 4:
-            raise InputError(f"color_mask must have 4 booleans, got {self.color_mask!r}")
+
+
+def _viewport(viewport: object) -> tuple[int, int, int, int]:
+    """glViewport's arguments, whole numbers, clamped as GL clamps them: width and height to
+    [0, GL_MAX_VIEWPORT_DIMS], x and y to GL_VIEWPORT_BOUNDS_RANGE (llvmpipe's values)."""
+    if not (isinstance(viewport, (tuple, list)) and len(viewport) == 4 and all(_is_integer(v) for v in viewport)):
+        raise InputError(f"viewport must be (x, y, width, height), four whole numbers, got {viewport!r}")
+    x, y, w, h = (int(v) for v in viewport)
+    if w < 0 or h < 0:
+        raise InputError(f"viewport width and height must be >= 0 (GL_INVALID_VALUE), got {viewport!r}")
+    lo, hi = VIEWPORT_BOUNDS
+    return (min(max(x, lo), hi), min(max(y, lo), hi), min(w, MAX_VIEWPORT_DIMS), min(h, MAX_VIEWPORT_DIMS))
+
+
+def _check_bool(name: str, value: object) -> None:
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputTypeError(f"{name} must be True or False, got {value!r}")
+
+
+def _is_integer(value: object) -> bool:
+    """A whole number given as an integer type (NumPy's included), not a bool or a float."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
 def _is_number(value: object) -> bool:

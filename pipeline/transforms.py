@@ -132,7 +132,7 @@ def rotate_about_line(p: ArrayLike, q: ArrayLike, angle: ArrayLike) -> np.ndarra
     """
     p = _checks.finite("p", p, last=3)
     q = _checks.finite("q", q, last=3)
-    if np.any(np.linalg.norm(q - p, axis=-1) < _checks.ZERO_LENGTH):
+    if np.any(_checks.close_points(p, q)):
         raise InputError(f"p and q must be distinct points, got p={_checks.show(p)} q={_checks.show(q)}")
     v = _checks.unit("q - p", q - p)
     vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
@@ -213,10 +213,7 @@ def inverse_affine(m: ArrayLike) -> np.ndarray:
     m = _checks.matrix("m", m)
     if not np.allclose(m[..., 3, :], [0.0, 0.0, 0.0, 1.0]):
         raise InputError(f"m must be affine (bottom row 0 0 0 1), got bottom row {_checks.show(m[..., 3, :])}")
-    a = m[..., :3, :3]
-    if np.any(np.abs(np.linalg.det(a)) < 1e-300):
-        raise InputError("m must be invertible, its upper 3x3 is singular")
-    a_inv = np.linalg.inv(a)
+    a_inv = _checks.inverse3("m", m[..., :3, :3])
     out = _identity(m.shape[:-2])
     out[..., :3, :3] = a_inv
     out[..., :3, 3] = -(a_inv @ m[..., :3, 3:])[..., 0]
@@ -237,6 +234,4 @@ def normal_matrix(m: ArrayLike) -> np.ndarray:
     the model matrix itself would tilt them.
     """
     a = _checks.matrix("m", m, sizes=(3, 4))[..., :3, :3]
-    if np.any(np.abs(np.linalg.det(a)) < 1e-300):
-        raise InputError("m must be invertible, its upper 3x3 is singular")
-    return np.swapaxes(np.linalg.inv(a), -1, -2)
+    return np.swapaxes(_checks.inverse3("m", a), -1, -2)

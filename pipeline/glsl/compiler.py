@@ -17,7 +17,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Literal
 
-from pipeline.errors import PipelineError
+from pipeline.errors import InputError, InputTypeError, PipelineError
 from pipeline.glsl import adapt
 
 Stage = Literal["vertex", "fragment"]
@@ -66,16 +66,36 @@ class GLSLSource:
 
     @classmethod
     def load(cls, source_or_path: str | os.PathLike[str]) -> GLSLSource:
-        """From a path to a file (``.vert``, ``.frag``, ``.glsl``...) or from GLSL text itself."""
-        if isinstance(source_or_path, os.PathLike) or (
-                "\n" not in str(source_or_path) and Path(str(source_or_path)).suffix
-                and Path(str(source_or_path)).is_file()):
-            path = Path(source_or_path)
-            try:
-                return cls(path.read_text(), str(path))
-            except OSError as exc:
-                raise ShaderCompileError(str(path), None, f"cannot read shader: {exc.strerror}", "") from exc
-        return cls(str(source_or_path), "<string>")
+        """From a path (an ``os.PathLike``, or a one-line string naming a ``.vert``, ``.frag``, ``.glsl``... file,
+        which must exist) or from GLSL text itself (any other string)."""
+        if not isinstance(source_or_path, (str, os.PathLike)):
+            raise InputTypeError(f"a shader is GLSL text or a path, got {type(source_or_path).__name__}")
+        if isinstance(source_or_path, str) and not _looks_like_a_path(source_or_path):
+            return cls(source_or_path, "<string>")
+        path = Path(source_or_path)
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            reason = "no such file" if isinstance(exc, FileNotFoundError) else exc.strerror
+            raise ShaderCompileError(str(path), None, f"cannot read shader: {reason} (a shader given as a "
+                                     "one-line string that names a .vert/.frag/... file is read as a path)",
+                                     "") from exc
+        try:
+            return cls(data.decode("utf-8"), str(path))
+        except UnicodeDecodeError as exc:
+            raise ShaderCompileError(str(path), data.count(b"\n", 0, exc.start) + 1,
+                                     f"not UTF-8 text: byte 0x{data[exc.start]:02x} at offset {exc.start}", "") from None
+
+
+SHADER_SUFFIXES = (".vert", ".frag", ".glsl", ".vs", ".fs", ".vsh", ".fsh", ".vertex", ".fragment")
+
+
+def _looks_like_a_path(text: str) -> bool:
+    """A one-line string that is a file, or names a shader file: GLSL itself always has a newline or a
+    ``;`` or a brace, a path has neither."""
+    if "\n" in text or any(c in text for c in ";{}"):
+        return False
+    return Path(text).suffix.lower() in SHADER_SUFFIXES or Path(text).is_file()
 
 
 @lru_cache(maxsize=1)
@@ -99,7 +119,7 @@ def compile_to_spirv(source: GLSLSource, stage: Stage) -> bytes:
     mostly its own start-up), so a shader compiled again, as by every Program that shares it, is free.
     """
     if stage not in STAGE_FLAGS:
-        raise ValueError(f"stage must be 'vertex' or 'fragment', got {stage!r}")
+        raise InputError(f"stage must be 'vertex' or 'fragment' (the two stages this pipeline runs), got {stage!r}")
     return _compiled(source.compiled_text, source.name, stage)
 
 

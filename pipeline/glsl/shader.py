@@ -296,9 +296,9 @@ class Shader:
         if t.kind == "array" and contains_struct(t):      # set element by element: "lights[2].color"
             return stack([self._uniform_value(f"{name}[{i}]", t.element, uniforms) for i in range(t.count)])
         if name in uniforms:
-            return _from_user(f"uniform {name!r}", uniforms[name], t, 1, allow_scalar=True)
+            return _from_user(f"uniform {name!r}", uniforms[name], t, 1, uniform=True)
         if name in self.uniform_defaults:
-            return _from_user(f"uniform {name!r}", self.uniform_defaults[name], t, 1, allow_scalar=True)
+            return _from_user(f"uniform {name!r}", self.uniform_defaults[name], t, 1, uniform=True)
         raise InputError(f"{self.source.name}: uniform {name!r} ({t.glsl}) is not given")
 
 
@@ -364,28 +364,63 @@ def _count(interface: Interface, inputs, builtins, count) -> int:
     return distinct.pop()
 
 
-def _from_user(what: str, value: ArrayLike, t: Type, n: int, allow_scalar: bool = False) -> np.ndarray:
-    """A caller's array (N, *user_shape) or, for uniforms, (*user_shape) as a lane-major leaf."""
+def _from_user(what: str, value: ArrayLike, t: Type, n: int, allow_scalar: bool = False,
+               uniform: bool = False) -> np.ndarray:
+    """A caller's array (N, *user_shape), or one value (*user_shape) for all invocations where
+    ``allow_scalar``, or exactly one for a ``uniform``, as a lane-major leaf of ``t``'s dtype.
+
+    Integer types take whole numbers within their range only, booleans 0 and 1: GL's glUniform1i
+    takes a GLint, and a silent truncation or wrap-around would draw a different picture.
+    """
     arr = np.asarray(value)
     want = user_shape(t)
     if arr.dtype.kind not in "biuf":
         raise InputError(f"{what} must be numeric, got {arr.dtype}")
-    if arr.shape == want and allow_scalar:         # one value for all invocations
+    if uniform and arr.shape != want:
+        expect = f"({', '.join(map(str, want))}{',' if len(want) == 1 else ''})" if want else "() (one number)"
+        raise InputError(f"{what} is {t.glsl} and must have shape {expect}"
+                         f"{' (m[row, col])' if t.kind == 'matrix' else ''}, got shape {np.shape(value)}")
+    _check_representable(what, arr, t.dtype)
+    if arr.shape == want and (allow_scalar or uniform):         # one value for all invocations
         arr = arr[None]
     elif want == () and arr.shape == (n, 1):
         arr = arr[:, 0]
     if arr.shape[1:] != want:
-        if allow_scalar and n == 1:    # a uniform: one value, shaped as GLSL's type
+        if allow_scalar and n == 1:    # one value, shaped as GLSL's type
             expect = f"({', '.join(map(str, want))}{',' if len(want) == 1 else ''})" if want else "() (one number)"
         else:
             expect = f"({n}, {', '.join(map(str, want))})" if want else f"({n},)"
         raise InputError(f"{what} is {t.glsl} and must have shape {expect}"
                          f"{' (m[row, col])' if t.kind == 'matrix' else ''}, got shape {np.shape(value)}")
-    if t.kind == "matrix" and want == (4, 4) and allow_scalar:
+    if t.kind == "matrix" and want == (4, 4) and uniform:
         _warn_if_transposed(what, arr)
     if t.kind == "matrix" or (t.kind == "array" and t.element.kind == "matrix"):  # type: ignore[union-attr]
         arr = np.swapaxes(arr, -1, -2)
     return np.ascontiguousarray(arr, dtype=t.dtype)
+
+
+def _check_representable(what: str, arr: np.ndarray, dtype: np.dtype) -> None:
+    """Refuse values an integer or boolean type cannot hold exactly: 2.7 for an int, 2**31, -1 for a uint."""
+    if dtype.kind not in "iub" or arr.size == 0 or arr.dtype.kind == "b":
+        return
+    if dtype.kind == "b":
+        bad = (arr != 0) & (arr != 1)
+        rule = "a bool takes True, False, 0 or 1"
+    else:
+        info = np.iinfo(dtype)
+        if arr.dtype.kind == "f":
+            wide = arr.astype(np.float64)
+        else:                                     # uint64 is beyond int64: compare as Python integers
+            wide = arr.astype(object if arr.dtype == np.uint64 else np.int64)
+        with np.errstate(invalid="ignore"):
+            bad = ~((wide >= info.min) & (wide <= info.max))
+            if arr.dtype.kind == "f":
+                bad |= ~np.isfinite(wide) | (np.floor(np.where(np.isfinite(wide), wide, 0)) != wide)
+        rule = f"{'an int' if dtype.kind == 'i' else 'a uint'} takes whole numbers in [{info.min}, {info.max}]"
+    bad = np.asarray(bad, dtype=bool)
+    if bad.any():
+        first = arr.reshape(-1)[int(np.argmax(bad.reshape(-1)))]
+        raise InputError(f"{what}: {rule}, got {first.item()!r}")
 
 
 class TransposedMatrixWarning(UserWarning):

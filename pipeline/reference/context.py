@@ -136,7 +136,8 @@ def _cached_context(backend: Backend | None, version: tuple[int, int]) -> modern
     major, minor = version
     chosen = backend or os.environ.get("PIPELINE_GL_BACKEND") or None
     if chosen not in (None, "osmesa", "egl"):
-        raise ValueError(f"backend must be 'osmesa' or 'egl', got {chosen!r}")
+        source = "backend" if backend else "PIPELINE_GL_BACKEND"
+        raise ReferenceUnavailable(f"{source} must be 'osmesa' or 'egl', got {chosen!r}")
     if chosen == "osmesa":
         return _osmesa_context(major, minor)
     if chosen == "egl":
