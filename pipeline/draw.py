@@ -28,8 +28,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.chain import Chain, DrawContext, build_chain
-from pipeline.errors import InputError
+from pipeline.errors import InputError, InputTypeError
 from pipeline.framebuffer import Framebuffer
+from pipeline.glsl.watchdog import Watchdog, budget
 from pipeline.program import Program
 from pipeline.stages import records as r
 from pipeline.stages.assembly import assemble
@@ -112,7 +113,8 @@ class DrawTrace:
 def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
          uniforms: Mapping[str, Any] | None = None, indices: ArrayLike | None = None,
          mode: str = "triangles", state: RenderState | None = None, trace: bool = False,
-         first: int = 0, count: int | None = None, current: Mapping[str, Any] | None = None) -> DrawTrace:
+         first: int = 0, count: int | None = None, current: Mapping[str, Any] | None = None,
+         watchdog: Watchdog | None = None) -> DrawTrace:
     """Run one draw call into ``fb`` and return what each stage produced.
 
     Vertex shader inputs are bound as GL binds them (:mod:`pipeline.stages.fetch`):
@@ -123,7 +125,22 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     worker thread ahead of the per-fragment work (same image, 1.1-1.4x
     faster on two cores); ``trace=True`` runs every stage in turn on the
     calling thread, to step through in a debugger.
+
+    All the draw's shader runs share one ``watchdog`` budget (default: a
+    million loop passes or 30 s); past it, :class:`~pipeline.glsl.watchdog.ShaderTimeout`.
     """
+    with budget(watchdog):
+        return _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current)
+
+
+def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current) -> DrawTrace:
+    for name, value, kind in (("fb", fb, Framebuffer), ("program", program, Program),
+                              ("state", state or RenderState(), RenderState)):
+        if not isinstance(value, kind):
+            raise InputTypeError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
+    if not isinstance(attributes, Mapping) or (uniforms is not None and not isinstance(uniforms, Mapping)):
+        raise InputTypeError("attributes and uniforms must be mappings of names to values "
+                             f"(dicts), got {type(attributes).__name__} and {type(uniforms).__name__}")
     state = state or RenderState()
     vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms or {}, state.depth_range)
     out = DrawTrace()
@@ -237,43 +254,66 @@ def _fragment_chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]
     by one thread and the image is the same. One chunk is prepared ahead, so
     memory stays bounded.
     """
-    def prepare(lo: int, hi: int) -> tuple[int, r.Coverage, r.Fragments]:
+    def prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> tuple[int, r.Coverage, r.Fragments]:
         part = _take(tris, lo, hi)
         with out.timed("rasterise"):
-            coverage = rasterize(part, bounds)
+            coverage = rasterize(part, (bounds[0], row_lo, bounds[2], row_hi))
         with out.timed("interpolate"):
             fragments = interpolate(coverage, part, interpolation)
         return lo, coverage, fragments
 
-    chunks = _chunks(tris)
+    chunks = _chunks(tris, bounds)
     if not overlap or len(chunks) < 2:
-        yield from (prepare(lo, hi) for lo, hi in chunks)
+        yield from (prepare(*chunk) for chunk in chunks)
         return
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pipeline-raster") as worker:
         pending = worker.submit(prepare, *chunks[0])
-        for lo, hi in chunks[1:]:
+        for chunk in chunks[1:]:
             ready = pending.result()
-            pending = worker.submit(prepare, lo, hi)
+            pending = worker.submit(prepare, *chunk)
             yield ready
         yield pending.result()
 
 
-def _chunks(tris: r.WindowPrimitives) -> list[tuple[int, int]]:
-    """Ranges of triangles that cover about CHUNK_FRAGMENTS pixels together.
+def _chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list[tuple[int, int, int, int]]:
+    """Pieces of the work of about CHUNK_FRAGMENTS pixels each: (first, end triangle, first, end row).
 
-    A triangle covers at most its area plus its bounding box's half-perimeter
-    (and one) pixels, which is close for small triangles as well as large ones.
+    Runs of small triangles go together, all rows; a triangle that alone covers
+    more is cut into bands of rows, so that memory is set by the chunk and not
+    by the size of any triangle. A triangle covers at most its area plus its
+    bounding box's half-perimeter (and one) pixels, and at most its bounding
+    box within ``bounds``: close for small triangles as well as large ones.
+
+    No integer here or in the rasteriser can overflow: the viewport is clamped
+    to GL's limits (RenderState) and primitives are clipped to it, so window
+    coordinates lie within 2^16 pixels of the origin, 2^24 on the 1/256 grid,
+    and products of two stay below 2^53, exact in float64 too.
     """
-    if len(tris.primitive_id) == 0:
+    n = len(tris.primitive_id)
+    if n == 0:
         return []
-    fixed = tris.pos_fixed
-    x, y = fixed[..., 0], fixed[..., 1]
-    area = np.abs(signed_area(fixed)) // (2 * ONE * ONE)
-    area += (x.max(1) - x.min(1) + y.max(1) - y.min(1)) // ONE + 2
-    total = np.cumsum(area)
-    cuts = np.searchsorted(total, np.arange(CHUNK_FRAGMENTS, total[-1], CHUNK_FRAGMENTS), side="right")
-    edges = np.unique(np.r_[0, cuts, len(area)])
-    return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+    x0b, y0b, x1b, y1b = bounds
+    x, y = tris.pos_fixed[..., 0], tris.pos_fixed[..., 1]
+    cols = np.clip(x.max(1) // ONE + 1, x0b, x1b) - np.clip(-((-x.min(1)) // ONE), x0b, x1b)
+    row_lo = np.clip(-((-y.min(1)) // ONE), y0b, y1b)
+    row_hi = np.clip(y.max(1) // ONE + 1, y0b, y1b)
+    box = np.maximum(cols, 0) * np.maximum(row_hi - row_lo, 0)
+    area = np.abs(signed_area(tris.pos_fixed)) // (2 * ONE * ONE) + (x.max(1) - x.min(1) + y.max(1) - y.min(1)) // ONE + 2
+    estimate = np.minimum(area, box + 1)
+    chunks: list[tuple[int, int, int, int]] = []
+    start = 0
+    for big in [*np.flatnonzero(estimate > CHUNK_FRAGMENTS).tolist(), n]:
+        if big > start:                                   # the small triangles before it, grouped
+            total = np.cumsum(estimate[start:big])
+            cuts = start + np.searchsorted(total, np.arange(CHUNK_FRAGMENTS, total[-1], CHUNK_FRAGMENTS), side="right")
+            edges = np.unique(np.r_[start, cuts, big])
+            chunks += [(int(a), int(b), y0b, y1b) for a, b in zip(edges[:-1], edges[1:])]
+        if big < n:                                       # the big one, in bands of rows
+            band = max(1, CHUNK_FRAGMENTS // max(int(cols[big]), 1))
+            chunks += [(big, big + 1, r, min(r + band, int(row_hi[big])))
+                       for r in range(int(row_lo[big]), int(row_hi[big]), band)]
+            start = big + 1
+    return chunks
 
 
 def _take(tris: r.WindowPrimitives, lo: int, hi: int) -> r.WindowPrimitives:

@@ -24,6 +24,7 @@ from pipeline.glsl import arith, std450
 from pipeline.glsl.grammar import Instruction
 from pipeline.glsl.module import Function, Module, Type, UnsupportedInstruction
 from pipeline.glsl.values import Mask, Value, broadcast_lanes, gather, scatter, stack, where, zeros
+from pipeline.glsl.watchdog import DEFAULT, Budget, ShaderTimeout
 
 
 @dataclass
@@ -81,8 +82,10 @@ class Tracer:
 class Execution:
     """One run of a module's entry point over ``lanes`` invocations."""
 
-    def __init__(self, module: Module, lanes: int, globals_: dict[int, list], tracer: Tracer | None = None):
+    def __init__(self, module: Module, lanes: int, globals_: dict[int, list], tracer: Tracer | None = None,
+                 budget: Budget | None = None):
         self.module = module
+        self.budget = budget or Budget(DEFAULT)
         self.lanes = lanes
         self.globals = globals_          # variable id -> [value] (a one-cell storage list)
         self.alive: Mask = None          # lanes not discarded
@@ -146,9 +149,20 @@ class Execution:
             back = frame.back_edges.pop(header)
             if not back:
                 return
+            reason = self.budget.spent()
+            if reason is not None:
+                raise self._timeout(frame.fn.blocks[header].merge, back, reason)
             for label in body:
                 frame.incoming.pop(label, None)
             frame.incoming[header] = back
+
+    def _timeout(self, merge: Instruction | None, back: dict[int, Mask], reason: str) -> ShaderTimeout:
+        """The error for a loop (its OpLoopMerge) that ran out of budget, naming a lane still in it."""
+        looping = np.zeros(self.lanes, dtype=bool)
+        for mask in back.values():
+            looping |= True if mask is None else np.broadcast_to(mask, (self.lanes,))
+        file, line = merge.line if merge is not None and merge.line else ("<shader>", None)
+        return ShaderTimeout(file, line, int(np.argmax(looping)), reason)
 
     def _run_block(self, frame: _Frame, label: int, loop: int | None) -> None:
         edges = frame.incoming.get(label)

@@ -33,6 +33,7 @@ from pipeline.glsl.interface import (BUILTIN_NAMES, DEFAULT_CURRENT, Interface, 
                                      read_interface, user_shape, variable_leaves)
 from pipeline.glsl.module import Module, Type, UnsupportedInstruction, Variable
 from pipeline.glsl.values import Value, gather, stack, zeros
+from pipeline.glsl.watchdog import Budget, Watchdog, budget
 
 # Defaults for built-in inputs a caller does not give.
 # Defaults for built-in inputs a caller does not give: one instance, a single-sampled framebuffer of one
@@ -164,15 +165,19 @@ class Shader:
 
     # --- running ---------------------------------------------------------
     def run(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
-            builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None) -> Outputs:
+            builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None,
+            watchdog: Watchdog | None = None) -> Outputs:
         """Run every invocation at once; inputs are (N, ...) arrays, one row per invocation.
 
         ``builtins`` gives built-in inputs (``gl_VertexID`` defaults to 0..N-1,
         ``gl_InstanceID`` to 0; a fragment shader reading ``gl_FragCoord``
-        needs it). ``count`` sets N when no input array does.
+        needs it). ``count`` sets N when no input array does. A loop that runs
+        past ``watchdog`` (:mod:`pipeline.glsl.watchdog`; inside a draw, the
+        draw's) raises :class:`~pipeline.glsl.watchdog.ShaderTimeout`.
         """
-        execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None)
-        return self._execute(execution)
+        with budget(watchdog) as b:
+            execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b)
+            return self._execute(execution)
 
     def trace(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
               invocation: int = 0, builtins: Mapping[str, ArrayLike] | None = None) -> ShaderTrace:
@@ -188,8 +193,9 @@ class Shader:
         if "gl_VertexID" in self.interface.inputs and "gl_VertexID" not in one_builtins:
             one_builtins["gl_VertexID"] = np.array([invocation])
         tracer = Tracer()
-        execution = self._prepare(one, uniforms or {}, one_builtins, 1, tracer)
-        self._execute(execution)
+        with budget() as b:
+            execution = self._prepare(one, uniforms or {}, one_builtins, 1, tracer, b)
+            self._execute(execution)
         if tracer.last is not None:
             tracer.events.append((*tracer.last, execution.snapshot(), tracer.computed))
         lines = self.source.text.splitlines()
@@ -199,7 +205,7 @@ class Shader:
         given.update({name: _short(np.asarray(v).tolist()) for name, v in (uniforms or {}).items()})
         return ShaderTrace(steps, invocation, {k: given[k] for k in one}, {k: given[k] for k in (uniforms or {})})
 
-    def _prepare(self, inputs, uniforms, builtins, count, tracer) -> Execution:
+    def _prepare(self, inputs, uniforms, builtins, count, tracer, run_budget: Budget) -> Execution:
         n = _count(self.interface, inputs, builtins, count)
         unknown = set(inputs) - {k for k, s in self.interface.inputs.items() if not s.builtin}
         if unknown:
@@ -215,7 +221,7 @@ class Shader:
         storage: dict[int, list] = {}
         for var in self.module.variables.values():
             storage[var.id] = [self._initial(var, inputs, uniforms, builtins, n)]
-        return Execution(self.module, n, storage, tracer)
+        return Execution(self.module, n, storage, tracer, run_budget)
 
     def _execute(self, execution: Execution) -> Outputs:
         # GLSL defines no exceptions: inf, NaN and wrap-around flow on.

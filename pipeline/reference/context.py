@@ -12,14 +12,14 @@ from __future__ import annotations
 import ctypes
 import ctypes.util
 import os
+import threading
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from functools import lru_cache
 from typing import Literal
 
 import moderngl
 
-from pipeline.errors import ReferenceUnavailable
+from pipeline.errors import InputError, ReferenceUnavailable
 
 Backend = Literal["osmesa", "egl"]
 
@@ -112,17 +112,25 @@ def _egl_context(major: int, minor: int) -> moderngl.Context:
 
 
 def reference_context(backend: Backend | None = None, version: tuple[int, int] = (3, 3)) -> moderngl.Context:
-    """The process-wide reference context, created on first use and made current on every call.
+    """The calling thread's reference context, created on its first use there and made current on every call.
 
     ``backend=None`` takes OSMesa where the library exists and EGL otherwise;
     the environment variable ``PIPELINE_GL_BACKEND`` (``osmesa`` or ``egl``)
-    overrides that choice. The context is cached: OSMesa contexts cannot be
-    destroyed safely under moderngl, and one is all a process needs. OSMesa
-    and EGL share Mesa's one current-context slot, so once another context
-    (of either kind) has been made current, this one's objects would be
-    looked up in that other context: hence making it current each time.
+    overrides that choice. A GL context is current in one thread at a time,
+    so each thread gets its own, made once even when threads race for it
+    (a lock). They are kept for the life of the process: OSMesa contexts
+    cannot be destroyed safely under moderngl. OSMesa and EGL share Mesa's
+    one current-context slot per thread, so once another context (of either
+    kind) has been made current, this one's objects would be looked up in
+    that other context: hence making it current each time.
     """
-    ctx = _cached_context(backend, version)
+    key = (threading.get_ident(), backend, version)
+    ctx = _contexts.get(key)
+    if ctx is None:
+        with _creating:
+            ctx = _contexts.get(key)
+            if ctx is None:
+                ctx = _contexts[key] = _new_context(backend, version)
     loader = ctx.extra.get("loader")
     if loader is not None:
         loader.make_current()
@@ -131,13 +139,16 @@ def reference_context(backend: Backend | None = None, version: tuple[int, int] =
     return ctx
 
 
-@lru_cache(maxsize=None)
-def _cached_context(backend: Backend | None, version: tuple[int, int]) -> moderngl.Context:
+_contexts: dict[tuple[int, Backend | None, tuple[int, int]], moderngl.Context] = {}
+_creating = threading.Lock()
+
+
+def _new_context(backend: Backend | None, version: tuple[int, int]) -> moderngl.Context:
     major, minor = version
     chosen = backend or os.environ.get("PIPELINE_GL_BACKEND") or None
     if chosen not in (None, "osmesa", "egl"):
         source = "backend" if backend else "PIPELINE_GL_BACKEND"
-        raise ReferenceUnavailable(f"{source} must be 'osmesa' or 'egl', got {chosen!r}")
+        raise InputError(f"{source} must be 'osmesa' or 'egl', got {chosen!r}")
     if chosen == "osmesa":
         return _osmesa_context(major, minor)
     if chosen == "egl":

@@ -106,8 +106,9 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     out_prim = [prim[inside]]
     out_made = [np.zeros((int(inside.sum()), 3), bool)]
     if crossing.any():
+        clipmask = codes[crossing, 0] | codes[crossing, 1] | codes[crossing, 2]
         c_pos, c_var, c_prim, c_made = _clip_polygons(pos[crossing], {k: a[crossing] for k, a in smooth.items()},
-                                                      prim[crossing], linear, planes)
+                                                      prim[crossing], linear, planes, clipmask)
         out_pos.append(c_pos)
         out_made.append(c_made)
         for k in smooth:
@@ -152,7 +153,7 @@ def _screen_t(t: np.ndarray, out: np.ndarray, inn: np.ndarray, new: np.ndarray) 
 
 
 def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.ndarray, linear: set[str],
-                   planes: list[tuple[int, int]]):
+                   planes: list[tuple[int, int]], clipmask: np.ndarray):
     """Clip triangles that cross planes; return the fan triangles of what is left.
 
     Returns positions (F, 3, 4), varyings, primitive ids (F,) and which fan
@@ -170,8 +171,16 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
         poly[k][:, :3] = a
     count = np.full(m, 3)
     rows = np.arange(m)
-    for plane in planes:
+    for bit, plane in enumerate(planes):
         dp_all = _distance(poly["pos"], plane, poly.get(CLIP_DISTANCE))       # (m, MAX)
+        # As Mesa's do_clip_tri: only the planes some vertex of the triangle was outside of are
+        # clipped against (the others leave the polygon as it is), and a polygon whose first
+        # vertex is at an infinite or NaN distance from one of them (coordinates near float32's
+        # limit overflow w - x) is dropped.
+        in_mask = ((clipmask >> bit) & 1).astype(bool)
+        with np.errstate(invalid="ignore"):
+            count = np.where(in_mask & ~np.isfinite(dp_all[:, 0]), 0, count)
+        dp_all = np.where(in_mask[:, None], dp_all, F32(1))
         new = {k: np.zeros_like(a) for k, a in poly.items()}
         new_count = np.zeros(m, dtype=np.int64)
         for i in range(MAX_VERTICES):

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.glsl import Shader
+from pipeline.glsl.watchdog import ShaderTimeout
 from pipeline.stages.records import Fragments, ShadedFragments
 
 _BUILTINS = {"gl_FragCoord": "frag_coord", "gl_FrontFacing": "front_facing", "gl_PrimitiveID": "primitive_id"}
@@ -19,7 +20,10 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
     if n == 0:
         return ShadedFragments(fragments, np.zeros((0, 4), np.float32), fragments.depth, np.zeros(0, bool))
     inputs, builtins = shader_inputs(fragments, shader)
-    out = shader.run(inputs, uniforms, builtins=builtins, count=n)
+    try:
+        out = shader.run(inputs, uniforms, builtins=builtins, count=n)
+    except ShaderTimeout as exc:
+        raise exc.at_pixel(int(fragments.x[exc.invocation]), int(fragments.y[exc.invocation])) from None
     color_name = color_output(shader)
     color = np.zeros((n, 4), np.float32)
     if color_name is not None:

@@ -1,0 +1,259 @@
+"""Hostile input: no hang, bounded memory, no silent difference from GL, a named error instead of a traceback."""
+
+from __future__ import annotations
+
+import threading
+import time
+import tracemalloc
+
+import numpy as np
+import pytest
+
+import pipeline as pl
+from pipeline import Framebuffer, Program, RenderState, draw
+from pipeline import camera, transforms as tf
+from pipeline import draw as draw_module
+from pipeline.errors import InputError, InputTypeError, PipelineError
+from pipeline.glsl import compile_shader
+from pipeline.glsl.compiler import ShaderCompileError
+from pipeline.glsl.watchdog import ShaderTimeout, Watchdog
+from pipeline.quaternion import Quat
+from pipeline.reference import context as ref
+from pipeline.reference.draw import reference_coverage, reference_draw
+
+PASS_VS = "#version 330 core\nin vec4 p;\nvoid main() { gl_Position = p; }\n"
+WHITE_FS = "#version 330 core\nout vec4 o;\nvoid main() { o = vec4(1.0); }\n"
+BIG = np.array([[-1, -1, 0, 1], [3, -1, 0, 1], [-1, 3, 0, 1]], np.float32)     # covers the whole viewport
+
+
+@pytest.fixture(scope="module")
+def white():
+    return Program(PASS_VS, WHITE_FS)
+
+
+# --- the watchdog ---------------------------------------------------------------------------------------
+
+LOOPS_FS = """#version 330 core
+uniform int n;
+out vec4 o;
+void main() {
+    float s = 0.0;
+    for (int i = 0; i < n; i++) {
+        s += 1.0;
+    }
+    o = vec4(s);
+}
+"""
+
+
+def test_a_loop_bounded_by_a_huge_uniform_stops_with_a_named_error():
+    program = Program(PASS_VS, LOOPS_FS)
+    t0 = time.perf_counter()
+    with pytest.raises(ShaderTimeout) as err:
+        draw(Framebuffer(8, 8), program, {"p": BIG}, {"n": 2**31 - 1}, state=RenderState(cull="none"),
+             watchdog=Watchdog(iterations=2000))
+    assert time.perf_counter() - t0 < 10
+    assert err.value.line == 6 and err.value.pixel == (0, 0)
+    assert str(err.value).startswith("<string>:6: this loop was still running in the fragment at pixel (0, 0) "
+                                     "after 2,000 loop passes")
+    assert isinstance(err.value, PipelineError) and isinstance(err.value, TimeoutError)
+
+
+def test_an_endless_loop_stops_by_the_clock():
+    shader = compile_shader("#version 330 core\nin float a;\nout float r;\nvoid main() {\n    r = a;\n"
+                            "    while (true) { r += 1.0; if (r < -1.0) break; }\n}\n", "vertex")
+    t0 = time.perf_counter()
+    with pytest.raises(ShaderTimeout, match=r"<string>:6: .* invocation 0 after 0.5 s"):
+        shader.run({"a": np.zeros(4, np.float32)}, watchdog=Watchdog(seconds=0.5))
+    assert time.perf_counter() - t0 < 5
+
+
+def test_the_default_budget_lets_ordinary_loops_run(white):
+    program = Program(PASS_VS, LOOPS_FS)
+    fb = Framebuffer(8, 8)
+    draw(fb, program, {"p": BIG}, {"n": 300}, state=RenderState(cull="none"))
+    assert fb.color[0, 0].tolist() == [255, 255, 255, 255]
+    for bad in [dict(iterations=0), dict(iterations=1.5), dict(seconds=-1), dict(seconds="1")]:
+        with pytest.raises(InputError, match="Watchdog"):
+            Watchdog(**bad)
+
+
+# --- bounded memory ---------------------------------------------------------------------------------------
+
+def test_one_big_triangle_is_cut_into_bands_of_rows(monkeypatch, white):
+    fb_size = (640, 480)
+    trace = draw(Framebuffer(*fb_size), white, {"p": BIG}, state=RenderState(cull="none"), trace=True)
+    chunks = draw_module._chunks(trace.rasterised, (0, 0, *fb_size))
+    band = draw_module.CHUNK_FRAGMENTS // fb_size[0]
+    assert all(hi - lo == 1 and row_hi - row_lo <= band for lo, hi, row_lo, row_hi in chunks)   # one triangle, a band
+    assert len(chunks) >= fb_size[1] // band
+    assert all(len(c.x) <= draw_module.CHUNK_FRAGMENTS for c in trace.coverage)
+    assert sum(len(c.x) for c in trace.coverage) == fb_size[0] * fb_size[1]
+    # The same picture as in one piece.
+    monkeypatch.setattr(draw_module, "CHUNK_FRAGMENTS", 10**9)
+    whole = draw(Framebuffer(*fb_size), white, {"p": BIG}, state=RenderState(cull="none"), trace=True)
+    assert len(whole.coverage) == 1
+    assert np.array_equal(np.sort(whole.coverage[0].y * 1000 + whole.coverage[0].x),
+                          np.sort(np.concatenate([c.y * 1000 + c.x for c in trace.coverage])))
+
+
+def test_peak_memory_of_a_full_screen_triangle_is_set_by_the_chunk(white):
+    """2048 x 2048: 4M fragments in one triangle; the draw's own peak stays near a chunk's worth.
+
+    Measured on the second draw: the first also makes the framebuffer's one-int-per-pixel scratch
+    array (16 MiB here), which belongs with the framebuffer, as its colour and depth do."""
+    program = Program(PASS_VS.replace("void main() { gl_Position = p; }",
+                                      "out vec4 v;\nvoid main() { v = p; gl_Position = p; }"),
+                      "#version 330 core\nin vec4 v;\nout vec4 o;\nvoid main() { o = v; }\n")
+    fb = Framebuffer(2048, 2048)
+    draw(fb, program, {"p": BIG}, state=RenderState(cull="none"))
+    tracemalloc.start()
+    draw(fb, program, {"p": BIG}, state=RenderState(cull="none"))
+    peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    assert peak < 48 * 2**20, f"peak {peak / 2**20:.0f} MiB"        # 25 MiB; in one piece, 800 MiB
+
+
+# --- the viewport, the depth range and coordinates at the limits, against llvmpipe --------------------------
+
+CORNER = np.array([[-1, -1, 0.5, 1], [-0.999, -1, 0.5, 1], [-1, -0.999, 0.5, 1]], np.float32)
+
+
+@pytest.mark.parametrize("viewport", [(-50000, -50000, 100000, 100000), (-20000, -20000, 40000, 40000),
+                                      (0, 0, 30000, 40000), (-32768, -32768, 16384, 16384), (2**40, 0, 10, 10),
+                                      (-3, -3, 16384, 16384)])
+def test_huge_viewports_are_clamped_as_llvmpipe_clamps_them(white, viewport):
+    state = RenderState(cull="none", depth_test=None, viewport=viewport)
+    attributes = {"p": np.concatenate([CORNER, BIG])}
+    trace = draw(Framebuffer(48, 40), white, attributes, state=state, trace=True)
+    ours = np.zeros((40, 48), np.int64)
+    for f in trace.fragments:
+        np.add.at(ours, (f.y, f.x), 1)
+    assert np.array_equal(ours, reference_coverage((48, 40), white, attributes, state=state).count)
+    x, y, w, h = state.viewport
+    assert -32768 <= x <= 32767 and -32768 <= y <= 32767 and w <= 16384 and h <= 16384
+
+
+@pytest.mark.parametrize("scale", [1e5, 1e15, 1e30])
+def test_far_flung_triangles_cover_what_llvmpipe_covers(white, rng, scale):
+    p = rng.uniform(-1, 1, (90, 4)) * scale
+    p[:, 3] = np.abs(p[:, 3])
+    attributes = {"p": p.astype(np.float32)}
+    state = RenderState(cull="none", depth_test=None)
+    trace = draw(Framebuffer(48, 40), white, attributes, state=state, trace=True)
+    ours = np.zeros((40, 48), np.int64)
+    for f in trace.fragments:
+        np.add.at(ours, (f.y, f.x), 1)
+    ref_count = reference_coverage((48, 40), white, attributes, state=state).count
+    assert ref_count.sum() > 100 and np.array_equal(ours, ref_count)
+
+
+@pytest.mark.parametrize("depth_range", [(0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (-5.0, 7.0), (0.25, 0.25)])
+def test_depth_ranges_at_the_edges_match_llvmpipe(rng, depth_range):
+    program = Program(PASS_VS, WHITE_FS)
+    p = np.concatenate([rng.uniform(-1, 1, (30, 3)), np.ones((30, 1))], 1).astype(np.float32)
+    state = RenderState(cull="none", depth_test="always", depth_range=depth_range)
+    fb = Framebuffer(32, 32)
+    fb.clear()
+    draw(fb, program, {"p": p}, state=state)
+    ref_depth = reference_draw((32, 32), program, {"p": p}, state=state).depth
+    assert np.array_equal(fb.depth, ref_depth)
+
+
+# --- strict, early validation --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("fields, message", [
+    (dict(viewport=(0.5, 0, 10, 10)), "viewport must be .* four whole numbers"),
+    (dict(viewport=(float("nan"), 0, 10, 10)), "viewport must be"),
+    (dict(viewport=(0, 0, -1, 10)), "width and height must be >= 0"),
+    (dict(depth_range=(float("nan"), 1)), "depth_range must be .* two finite numbers"),
+    (dict(depth_range=(0, 1, 2)), "depth_range must be"),
+    (dict(color_mask="rgba"), "color_mask must be 4 booleans"),
+    (dict(color_mask=(1, 1, 1, 1)), "color_mask must be 4 booleans"),
+    (dict(depth_write="yes"), "depth_write must be True or False"),
+    (dict(program_point_size=1), "program_point_size must be True or False"),
+    (dict(blend="add"), "blend must be None or a Blend"),
+    (dict(cull="sideways"), "cull must be one of"),
+    (dict(point_size=float("inf")), "point_size must be in"),
+])
+def test_render_state_names_the_bad_field_when_made(fields, message):
+    with pytest.raises(PipelineError, match=message) as err:
+        RenderState(**fields)
+    assert isinstance(err.value, (ValueError, TypeError))
+
+
+@pytest.mark.parametrize("kwargs, error, message", [
+    (dict(first=0.5), InputError, "first must be an integer"),
+    (dict(count=2.5), InputError, "count must be an integer"),
+    (dict(uniforms={"k": 2.7}), InputError, r"uniform 'k': an int takes whole numbers .*, got 2.7"),
+    (dict(uniforms={"k": 2**31}), InputError, r"uniform 'k': an int takes whole numbers .*, got 2147483648"),
+    (dict(uniforms={"m": np.zeros((3, 4, 4))}), InputError, r"uniform 'm' is mat4 and must have shape \(4, 4\)"),
+    (dict(uniforms={"w": [1.0, 2.0]}), InputError, r"uniform 'w' is float\[3\] and must have shape \(3,\)"),
+    (dict(state="cull none"), InputTypeError, "state must be a RenderState"),
+])
+def test_draw_checks_every_argument(kwargs, error, message):
+    program = Program("#version 330 core\nin vec4 p;\nuniform int k;\nuniform mat4 m;\nuniform float w[3];\n"
+                      "void main() { gl_Position = m * p * float(k) * w[0]; }", WHITE_FS)
+    args = dict(kwargs)
+    args["uniforms"] = {"k": 1, "m": np.eye(4), "w": [1.0, 2.0, 3.0], **kwargs.get("uniforms", {})}
+    with pytest.raises(error, match=message):
+        draw(Framebuffer(4, 4), program, {"p": BIG}, **args)
+
+
+def test_a_path_and_glsl_text_cannot_be_confused(tmp_path):
+    with pytest.raises(ShaderCompileError, match=r"^shaders/nope.vert: cannot read shader: no such file"):
+        compile_shader("shaders/nope.vert", "vertex")
+    raw = tmp_path / "latin1.frag"
+    raw.write_bytes(b"#version 330 core\n// caf\xe9\nout vec4 o;\nvoid main() { o = vec4(1.0); }\n")
+    with pytest.raises(ShaderCompileError, match=r"latin1.frag:2: not UTF-8 text: byte 0xe9 at offset 24"):
+        compile_shader(raw, "fragment")
+    with pytest.raises(InputError, match="stage must be 'vertex' or 'fragment'"):
+        compile_shader(PASS_VS, "geometry")
+    assert compile_shader("void main() { gl_Position = vec4(0.0); }", "vertex").source.name == "<string>"
+
+
+# --- the reference context from any thread -------------------------------------------------------------------
+
+def test_the_reference_context_works_from_other_threads(white):
+    expected = reference_draw((8, 8), white, {"p": BIG}, state=RenderState(cull="none")).color
+    results, errors = [], []
+
+    def work():
+        try:
+            results.append(reference_draw((8, 8), white, {"p": BIG}, state=RenderState(cull="none")).color)
+        except Exception as exc:       # report it in the main thread
+            errors.append(exc)
+
+    threads = [threading.Thread(target=work) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == [] and len(results) == 3
+    assert all(np.array_equal(r, expected) for r in results)
+    contexts = {id(c) for key, c in ref._contexts.items()}
+    assert len(contexts) == len(ref._contexts) >= 2          # one per thread, each made once
+
+
+def test_a_bogus_backend_is_a_named_error(monkeypatch):
+    monkeypatch.setenv("PIPELINE_GL_BACKEND", "vulkan")
+    with pytest.raises(PipelineError, match="PIPELINE_GL_BACKEND must be 'osmesa' or 'egl', got 'vulkan'"):
+        ref.reference_context(version=(3, 2))
+
+
+# --- math at the edges ------------------------------------------------------------------------------------
+
+def test_math_helpers_stay_right_at_extreme_magnitudes():
+    np.testing.assert_allclose(tf.rotate([1e200, 1e200, 0], 90), tf.rotate([1, 1, 0], 90), atol=1e-15)
+    np.testing.assert_allclose(tf.rotate([1e-200, 0, 0], 90), tf.rotate_x(90), atol=1e-15)
+    np.testing.assert_allclose(Quat(1e200, 0, 0, 1e200).normalized().xyzw, [2**-0.5, 0, 0, 2**-0.5])
+    np.testing.assert_allclose(tf.inverse_affine(tf.scale(1e-150)) @ tf.scale(1e-150), np.eye(4))
+    view = camera.look_at([1e200, 0, 0], [0, 0, 0])
+    np.testing.assert_allclose(view[:3, :3], camera.look_at([1, 0, 0], [0, 0, 0])[:3, :3], atol=1e-15)
+    with pytest.raises(InputError, match="singular"):
+        tf.inverse_affine(np.diag([1.0, 1e-3, 1.0, 1.0]) @ tf.rotate_z(0) @ np.array(
+            [[1, 1, 0, 0], [1, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], float))
+
+
+def test_the_top_level_names_the_watchdog():
+    assert pl.Watchdog is Watchdog and pl.ShaderTimeout is ShaderTimeout
