@@ -1,5 +1,5 @@
 # The two commands of the README's quick start (render, test); each does its own set-up.
-.PHONY: render test bench gallery docs setup
+.PHONY: render test bench fuzz gallery docs setup
 
 setup:
 	@tools/bootstrap
@@ -12,6 +12,10 @@ test: setup
 
 bench: setup
 	.venv/bin/python benchmarks/run.py
+
+# Thousands of hostile draws (tests/test_fuzz.py); the test suite runs a short slice of the same.
+fuzz: setup
+	PIPELINE_FUZZ_EXAMPLES=10000 .venv/bin/python -m pytest -n auto -p no:cacheprovider tests/test_fuzz.py
 
 gallery: setup
 	.venv/bin/python tools/gallery

@@ -129,7 +129,9 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     All the draw's shader runs share one ``watchdog`` budget (default: a
     million loop passes or 30 s); past it, :class:`~pipeline.glsl.watchdog.ShaderTimeout`.
     """
-    with budget(watchdog):
+    # GL has no floating-point exceptions: NaN and inf in the geometry flow through (and are dropped
+    # or clipped where GL says), without NumPy's warnings.
+    with budget(watchdog), np.errstate(all="ignore"):
         return _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current)
 
 
@@ -255,6 +257,10 @@ def _fragment_chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]
     memory stays bounded.
     """
     def prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> tuple[int, r.Coverage, r.Fragments]:
+        with np.errstate(all="ignore"):         # also in the worker thread, which has its own settings
+            return _prepare(lo, hi, row_lo, row_hi)
+
+    def _prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> tuple[int, r.Coverage, r.Fragments]:
         part = _take(tris, lo, hi)
         with out.timed("rasterise"):
             coverage = rasterize(part, (bounds[0], row_lo, bounds[2], row_hi))

@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline import _checks
-from pipeline.errors import InputError
+from pipeline.errors import InputError, InputTypeError
 
 # Above this |dot| two unit quaternions are "nearly equal" and slerp's
 # sin(theta) denominator is too small to trust: slerp falls back to lerp.
@@ -125,12 +125,12 @@ class Quat:
 
     def __len__(self) -> int:
         if not self.shape:
-            raise TypeError("a single Quat has no len()")
+            raise InputTypeError("a single Quat has no len()")
         return self.shape[0]
 
     def __getitem__(self, index: object) -> Quat:
         if not self.shape:
-            raise TypeError("a single Quat cannot be indexed; use .xyzw")
+            raise InputTypeError("a single Quat cannot be indexed; use .xyzw")
         return Quat(self.xyzw[index])
 
     def __repr__(self) -> str:

@@ -26,6 +26,7 @@ from typing import Any
 import pytest
 
 from pipeline.compare import Comparison, Thresholds, compare_images, diff_image
+from pipeline.errors import InputTypeError
 
 __all__ = ["ImageRegression", "assert_images_match"]
 
@@ -42,7 +43,7 @@ def assert_images_match(actual: Any, expected: Any, *, results: str | os.PathLik
     known = {f.name for f in fields(Thresholds)}
     unknown = set(thresholds) - known
     if unknown:
-        raise TypeError(f"unknown threshold {sorted(unknown)[0]!r}; the thresholds are {', '.join(sorted(known))}")
+        raise InputTypeError(f"unknown threshold {sorted(unknown)[0]!r}; the thresholds are {', '.join(sorted(known))}")
     result = compare_images(actual, expected, Thresholds(**thresholds), metric)
     if not result.passed:
         folder = Path(results) if results is not None else Path(tempfile.mkdtemp(prefix="pipeline-image-"))

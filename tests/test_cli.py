@@ -21,6 +21,29 @@ def test_info_names_llvmpipe(capsys):
     assert "llvmpipe" in capsys.readouterr().out
 
 
+NO_GL = """
+import ctypes, sys
+import moderngl
+real = ctypes.CDLL
+def missing(name, *args, **kwargs):
+    if "OSMesa" in str(name) or "EGL" in str(name):
+        raise OSError(f"{name}: cannot open shared object file: No such file or directory")
+    return real(name, *args, **kwargs)
+def no_egl(*args, **kwargs):
+    raise Exception("libEGL.so.1: cannot open shared object file")
+ctypes.CDLL, moderngl.create_context = missing, no_egl
+from pipeline.cli import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_info_without_osmesa_or_egl_says_so_in_one_line():
+    proc = subprocess.run([sys.executable, "-c", NO_GL, "info"], cwd=ROOT, capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert proc.stderr.startswith("pipeline info: EGL context creation failed: libEGL.so.1")
+
+
 def test_readme_render_command_writes_the_default_scene_as_llvmpipe_draws_it(tmp_path):
     out = tmp_path / "default.png"
     proc = subprocess.run([sys.executable, "-m", "pipeline", "render", "scenes/default.toml", "-o", str(out)],

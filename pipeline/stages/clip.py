@@ -42,7 +42,7 @@ def _finite_vertices(shaded: ShadedVertices, flat: set[str], user_planes: tuple[
     finite = np.all(np.isfinite(shaded.pos_clip), axis=1)
     for k, a in shaded.varyings.items():
         if k not in flat and k != CLIP_DISTANCE:
-            finite &= np.all(np.isfinite(a.reshape(len(a), -1)), axis=1)
+            finite &= np.all(np.isfinite(a.reshape(len(a), int(np.prod(a.shape[1:])))), axis=1)
     if user_planes:
         finite &= np.all(np.isfinite(shaded.varyings[CLIP_DISTANCE][:, list(user_planes)]), axis=1)
     return finite

@@ -97,7 +97,7 @@ def _bind(arrays: dict[str, np.ndarray], n: int, inputs: Mapping[str, Slot],
             continue
         comps = slot.shape[0] if slot.shape else 1
         if name in arrays:
-            a = arrays[name].reshape(n, -1)
+            a = arrays[name].reshape(n, int(np.prod(arrays[name].shape[1:])))
             if slot.dtype.kind in "iu" and a.dtype.kind in "fb":
                 raise InputError(f"input {name!r} is {slot.glsl_type}, which takes integer data "
                                  f"(glVertexAttribIPointer); got dtype {a.dtype}")

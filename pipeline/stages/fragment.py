@@ -31,7 +31,7 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
         value = np.asarray(out[color_name], dtype=np.float32)
         if len(slot.shape) == 2:            # an array (gl_FragData, out vec4 o[2]): element 0 is location 0
             value = value[:, 0]
-        value = value.reshape(n, -1)
+        value = value.reshape(n, int(np.prod(value.shape[1:])))
         color[:, : value.shape[1]] = value
         if value.shape[1] < 4:
             color[:, 3] = 1.0            # a vec3 output leaves alpha at 1, as Mesa does

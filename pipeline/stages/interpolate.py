@@ -89,7 +89,7 @@ def vertex_values(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> t
     columns = [tris.pos_window[:, :, 2].T[:, None], inv_w[:, None]]
     layout = value_layout(tris, interpolation)
     for c in layout:
-        flat = tris.varyings[c.name].reshape(n, k, -1).astype(F32, copy=False).transpose(1, 2, 0)
+        flat = tris.varyings[c.name].reshape(n, k, c.width).astype(F32, copy=False).transpose(1, 2, 0)
         columns.append(flat * inv_w[:, None] if c.perspective else flat)
     return np.concatenate(columns, axis=1), layout
 

@@ -15,8 +15,10 @@ def perspective_divide(tris: ClipPrimitives) -> NDCPrimitives:
     Clipping has removed every vertex with w <= 0, so the divide is safe.
     """
     clip = tris.pos_clip.astype(F32, copy=False)
-    inv_w = F32(1.0) / clip[..., 3]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        inv_w = F32(1.0) / clip[..., 3]
     ndc = np.empty(clip.shape[:-1] + (3,), F32)
-    for axis in range(3):              # one axis at a time: long loops for NumPy
-        np.multiply(clip[..., axis], inv_w, out=ndc[..., axis])
+    with np.errstate(invalid="ignore", over="ignore"):
+        for axis in range(3):          # one axis at a time: long loops for NumPy
+            np.multiply(clip[..., axis], inv_w, out=ndc[..., axis])
     return NDCPrimitives(ndc, inv_w, tris)

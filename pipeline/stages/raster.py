@@ -32,9 +32,10 @@ F32 = np.float32
 
 def snap(coord: np.ndarray) -> np.ndarray:
     """Window coordinates to the fixed-point grid: round((c - 0.5) * 256), in float32, ties to even."""
-    grid = coord.astype(F32, copy=False) - F32(0.5)      # in float32, as llvmpipe computes it
-    grid *= F32(ONE)
-    return np.rint(grid, out=grid).astype(np.int64)
+    with np.errstate(invalid="ignore", over="ignore"):     # NaN or huge: such triangles cover nothing
+        grid = coord.astype(F32, copy=False) - F32(0.5)    # in float32, as llvmpipe computes it
+        grid *= F32(ONE)
+        return np.rint(grid, out=grid).astype(np.int64)
 
 
 def subpixel_snap(value: np.ndarray) -> np.ndarray:
@@ -72,6 +73,8 @@ def rasterize(tris: WindowPrimitives, bounds: tuple[int, int, int, int]) -> Cove
     row_hi = np.minimum(y.max(axis=0) // ONE, y1b - 1)
     rows = np.maximum(row_hi - row_lo + 1, 0)
     rows[area == 0] = 0
+    # A vertex at the clip-space origin (w = 0) has no window position (0 / 0): it covers nothing.
+    rows[~np.isfinite(tris.pos_window[..., :2]).all(axis=(1, 2))] = 0
     n_rows = int(rows.sum())
     if n_rows == 0:
         return empty
