@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike
 from pipeline.chain import Chain, DrawContext, build_chain
 from pipeline.errors import InputError, InputTypeError
 from pipeline.framebuffer import Framebuffer
+from pipeline.glsl.fpstate import denormal_mode
 from pipeline.glsl.watchdog import Watchdog, budget
 from pipeline.program import Program
 from pipeline.stages import records as r
@@ -130,8 +131,10 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     million loop passes or 30 s); past it, :class:`~pipeline.glsl.watchdog.ShaderTimeout`.
     """
     # GL has no floating-point exceptions: NaN and inf in the geometry flow through (and are dropped
-    # or clipped where GL says), without NumPy's warnings.
-    with budget(watchdog), np.errstate(all="ignore"):
+    # or clipped where GL says), without NumPy's warnings. Denormals are flushed, as everywhere in
+    # llvmpipe's draw (its generated code sets the CPU's FTZ and DAZ bits and its C clipper and setup
+    # run after it): a vertex with w above 2^126 has 1/w = 0 and lands on the viewport's centre.
+    with budget(watchdog), np.errstate(all="ignore"), denormal_mode("flush"):
         return _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current)
 
 
@@ -167,7 +170,13 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
 
     Separate from :func:`draw` so that a comparison can start here with another
     implementation's clip coordinates (``pipeline.reference.diff``, isolated mode).
+    Runs, as :func:`draw` does, with denormals flushed and without NumPy's float warnings.
     """
+    with np.errstate(all="ignore"), denormal_mode("flush"):
+        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out)
+
+
+def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out) -> DrawTrace:
     out = out if out is not None else DrawTrace()
     interpolation = program.interpolation
     _check_clip_distances(state, shaded)
@@ -257,7 +266,7 @@ def _fragment_chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]
     memory stays bounded.
     """
     def prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> tuple[int, r.Coverage, r.Fragments]:
-        with np.errstate(all="ignore"):         # also in the worker thread, which has its own settings
+        with np.errstate(all="ignore"), denormal_mode("flush"):   # the worker thread has its own settings
             return _prepare(lo, hi, row_lo, row_hi)
 
     def _prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> tuple[int, r.Coverage, r.Fragments]:

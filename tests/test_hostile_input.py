@@ -134,7 +134,7 @@ def test_huge_viewports_are_clamped_as_llvmpipe_clamps_them(white, viewport):
     assert -32768 <= x <= 32767 and -32768 <= y <= 32767 and w <= 16384 and h <= 16384
 
 
-@pytest.mark.parametrize("scale", [1e5, 1e15, 1e30])
+@pytest.mark.parametrize("scale", [1e5, 1e15, 1e30, 1e38, 3.4e38])
 def test_far_flung_triangles_cover_what_llvmpipe_covers(white, rng, scale):
     p = rng.uniform(-1, 1, (90, 4)) * scale
     p[:, 3] = np.abs(p[:, 3])
@@ -145,7 +145,22 @@ def test_far_flung_triangles_cover_what_llvmpipe_covers(white, rng, scale):
     for f in trace.fragments:
         np.add.at(ours, (f.y, f.x), 1)
     ref_count = reference_coverage((48, 40), white, attributes, state=state).count
-    assert ref_count.sum() > 100 and np.array_equal(ours, ref_count)
+    assert (ref_count.sum() > 100 or scale > 1e38) and np.array_equal(ours, ref_count)
+
+
+@pytest.mark.parametrize("scales", [(1, 1, 1e38), (1, 1e38, 1e38), (1e38, 1, 1), (1, 1, 8.4e37), (1, 1, 8.6e37)])
+@pytest.mark.parametrize("stretch", [1, 3])
+def test_a_vertex_with_w_above_2_126_lands_on_the_centre_as_in_llvmpipe(white, scales, stretch):
+    """Scaling a vertex by s leaves its place on the screen alone, unless 1/w is a denormal: llvmpipe flushes
+    it (its whole draw runs with FTZ and DAZ), and so do we."""
+    base = np.array([[-0.5, -0.5, 0, 1], [0.5, -0.5, 0, 1], [0, 0.5, 0, 1]], np.float32) * [stretch, 1, 1, 1]
+    attributes = {"p": (base * np.array(scales, np.float32)[:, None]).astype(np.float32)}
+    state = RenderState(cull="none", depth_test=None)
+    trace = draw(Framebuffer(32, 32), white, attributes, state=state, trace=True)
+    ours = np.zeros((32, 32), np.int64)
+    for f in trace.fragments:
+        np.add.at(ours, (f.y, f.x), 1)
+    assert np.array_equal(ours, reference_coverage((32, 32), white, attributes, state=state).count)
 
 
 @pytest.mark.parametrize("depth_range", [(0.0, 0.0), (1.0, 1.0), (1.0, 0.0), (-5.0, 7.0), (0.25, 0.25)])

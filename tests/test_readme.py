@@ -1,13 +1,15 @@
 """Every Python example of the README runs as written, in order, from a folder outside the repository."""
 
 import re
+import textwrap
 from pathlib import Path
 
 
 import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+# A block inside a list item is indented with it: dedented, as Markdown reads it.
+BLOCKS = [textwrap.dedent(block) for block in re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)]
 
 
 def test_the_readme_has_python_examples():

@@ -12,7 +12,9 @@ F32 = np.float32
 def perspective_divide(tris: ClipPrimitives) -> NDCPrimitives:
     """NDC = xyz * (1 / w), in float32 as llvmpipe computes it (a reciprocal, then a product).
 
-    Clipping has removed every vertex with w <= 0, so the divide is safe.
+    Clipping has removed every vertex with w <= 0, so the divide is safe. A
+    draw runs with denormals flushed, as llvmpipe's does (:func:`pipeline.draw.draw`),
+    so a w above 2^126 gives 1/w = 0 and a vertex on the viewport's centre.
     """
     clip = tris.pos_clip.astype(F32, copy=False)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
