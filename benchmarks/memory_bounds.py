@@ -2,10 +2,10 @@
 
 The rasteriser cuts a triangle that covers more than a chunk (about 100k
 fragments) into bands of rows, so a draw's peak is set by the chunk, not by
-the triangle. Printed for one full-screen triangle at 1080p, 4K and
-16384 x 16384 (GL_MAX_VIEWPORT_DIMS; that one takes a minute or two), and
+the triangle. Printed for one full-screen triangle at 1080p and 4K, and
 for a 4K full-screen quad with four vec4 varyings, beside the 100k-triangle
-sphere at 4K. Peaks are measured (tracemalloc) on a second draw into the
+sphere at 4K; ``--huge`` adds 16384 x 16384 (GL_MAX_VIEWPORT_DIMS: two draws
+of 268M fragments, about 7 minutes on this machine). Peaks are measured (tracemalloc) on a second draw into the
 same framebuffer, so that the framebuffer's own arrays (colour, depth, a
 scratch index per pixel) are not counted: they scale with the framebuffer
 for any draw.
@@ -44,7 +44,7 @@ def peak(fb: Framebuffer, *args, **kwargs) -> tuple[float, float]:
 
 
 def main() -> None:
-    full = "--quick" not in sys.argv
+    huge = "--huge" in sys.argv
     size = (3840, 2160)
     program = Program(ROOT / "shaders" / "mesh.vert", ROOT / "shaders" / "normals.frag")
     attributes, faces = sphere(100_000)
@@ -54,7 +54,7 @@ def main() -> None:
     cases = [("full-screen triangle, 1080p", (1920, 1080), FOUR_VARYINGS, TRIANGLE, None),
              ("full-screen triangle, 4K", size, FOUR_VARYINGS, TRIANGLE, None),
              ("4K quad, four vec4 varyings", size, FOUR_VARYINGS, QUAD, np.array([0, 1, 2, 0, 2, 3]))]
-    if full:
+    if huge:
         cases.append(("full-screen triangle, 16384 x 16384", (16384, 16384), FOUR_VARYINGS, TRIANGLE, None))
     for name, fb_size, prog, p, indices in cases:
         mib, seconds = peak(Framebuffer(*fb_size), prog, {"p": p}, indices=indices, state=state)

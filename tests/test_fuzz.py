@@ -4,7 +4,7 @@ A short slice runs with the suite; ``make fuzz`` runs thousands of cases
 (``PIPELINE_FUZZ_EXAMPLES``, default 40 here). Geometry includes NaN, inf,
 huge, tiny and w <= 0; state, uniforms and attribute shapes are drawn from
 good and bad values alike. Against llvmpipe, random triangles anywhere up to
-float32's maximum must cover the same pixels.
+1e37 in clip space must cover the same pixels.
 """
 
 from __future__ import annotations
@@ -110,8 +110,10 @@ def test_draw_draws_or_raises_a_pipeline_error(data):
     assert np.all((fb.depth >= 0) & (fb.depth <= 1))      # a depth buffer never holds NaN or leaves [0, 1]
 
 
-far = st.one_of(st.floats(-1e30, 1e30).map(lambda v: float(np.float32(v))), st.floats(-3.4e38, 3.4e38, width=32),
-                st.sampled_from([8.6e37, -8.6e37, 1e38, 3.4028235e38, -3.4028235e38]))
+# Far, but not so far that w + x or a clipper's denominator overflows float32: there llvmpipe's
+# vertices go to INT32_MIN on its fixed-point grid, and its pictures follow (README, hostile input).
+far = st.one_of(st.floats(-1e30, 1e30).map(lambda v: float(np.float32(v))),
+                st.floats(-1e37, 1e37).map(lambda v: float(np.float32(v))))
 
 
 @pytest.mark.parametrize("scale", ["near", "far"])

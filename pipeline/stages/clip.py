@@ -28,7 +28,7 @@ from pipeline.state import MAX_CLIP_DISTANCES
 
 # (sign, axis): dp = w + sign * pos[axis]; in Mesa's order x <= w, x >= -w, y <= w, y >= -w, z >= -w, z <= w.
 PLANES = ((-1, 0), (1, 0), (-1, 1), (1, 1), (1, 2), (-1, 2))
-MAX_VERTICES = 3 + len(PLANES) + MAX_CLIP_DISTANCES
+MAX_VERTICES = 2 * (len(PLANES) + MAX_CLIP_DISTANCES) + 1     # Mesa's MAX_CLIPPED_VERTICES
 CLIP_DISTANCE = "gl_ClipDistance"      # the varying that carries the vertex shader's clip distances
 F32 = np.float32
 
@@ -174,12 +174,13 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
     for bit, plane in enumerate(planes):
         dp_all = _distance(poly["pos"], plane, poly.get(CLIP_DISTANCE))       # (m, MAX)
         # As Mesa's do_clip_tri: only the planes some vertex of the triangle was outside of are
-        # clipped against (the others leave the polygon as it is), and a polygon whose first
-        # vertex is at an infinite or NaN distance from one of them (coordinates near float32's
-        # limit overflow w - x) is dropped.
+        # clipped against (the others leave the polygon as it is), and a polygon with a vertex at
+        # an infinite or NaN distance from one of them (coordinates near float32's limit overflow
+        # w + x) is dropped.
         in_mask = ((clipmask >> bit) & 1).astype(bool)
+        live = np.arange(MAX_VERTICES)[None, :] < count[:, None]
         with np.errstate(invalid="ignore"):
-            count = np.where(in_mask & ~np.isfinite(dp_all[:, 0]), 0, count)
+            count = np.where(in_mask & np.any(live & ~np.isfinite(dp_all), axis=1), 0, count)
         dp_all = np.where(in_mask[:, None], dp_all, F32(1))
         new = {k: np.zeros_like(a) for k, a in poly.items()}
         new_count = np.zeros(m, dtype=np.int64)
@@ -192,7 +193,10 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
             dp_prev = dp_all[:, i]
             dp = dp_all[rows, cur]
             keep_prev = active & (dp_prev >= 0)
-            cross = active & (((dp_prev >= 0) & (dp < 0)) | ((dp_prev < 0) & ~(dp < 0)))
+            # Mesa's DIFFERENT_SIGNS(dp, dp_prev): dp * dp_prev <= 0 and dp - dp_prev != 0, which is
+            # also true where one is zero (a duplicate vertex, no area) and false where one is NaN.
+            with np.errstate(invalid="ignore", over="ignore"):
+                cross = active & (dp * dp_prev <= 0) & (dp - dp_prev != 0)
             for k in poly:
                 new[k][rows[keep_prev], new_count[keep_prev]] = poly[k][rows[keep_prev], prev_slot[keep_prev]]
             new_count += keep_prev
