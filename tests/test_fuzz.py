@@ -4,7 +4,7 @@ A short slice runs with the suite; ``make fuzz`` runs thousands of cases
 (``PIPELINE_FUZZ_EXAMPLES``, default 40 here). Geometry includes NaN, inf,
 huge, tiny and w <= 0; state, uniforms and attribute shapes are drawn from
 good and bad values alike. Against llvmpipe, random triangles anywhere up to
-1e37 in clip space must cover the same pixels.
+1e30 in clip space must cover the same pixels.
 """
 
 from __future__ import annotations
@@ -110,10 +110,10 @@ def test_draw_draws_or_raises_a_pipeline_error(data):
     assert np.all((fb.depth >= 0) & (fb.depth <= 1))      # a depth buffer never holds NaN or leaves [0, 1]
 
 
-# Far, but not so far that w + x or a clipper's denominator overflows float32: there llvmpipe's
-# vertices go to INT32_MIN on its fixed-point grid, and its pictures follow (README, hostile input).
-far = st.one_of(st.floats(-1e30, 1e30).map(lambda v: float(np.float32(v))),
-                st.floats(-1e37, 1e37).map(lambda v: float(np.float32(v))))
+# Far, but not so far that float32's range runs out in the clipper: there Mesa's clipper can leave a
+# new vertex outside the view volume, whose window position overflows llvmpipe's fixed-point grid,
+# and its pictures follow (README, hostile input; the limits are tested on their own).
+far = st.floats(-1e30, 1e30).map(lambda v: float(np.float32(v)))
 
 
 @pytest.mark.parametrize("scale", ["near", "far"])
