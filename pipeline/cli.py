@@ -182,6 +182,21 @@ def _stages(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check(args: argparse.Namespace) -> int:
+    from pipeline.debug import check_draw
+    from pipeline.scene import render
+
+    frame = render(_loaded_scene(args), args.time, trace=True)
+    found = 0
+    for obj in frame.objects:
+        findings = check_draw(obj.call, obj.trace)
+        found += len(findings)
+        for finding in findings:
+            print(f"{obj.name}: {finding}")
+    print(f"{found} finding{'s' if found != 1 else ''} in {len(frame.objects)} objects")
+    return 1 if found else 0
+
+
 def _info(args: argparse.Namespace) -> int:
     from pipeline.reference import describe, reference_context
 
@@ -263,6 +278,14 @@ def _parser() -> argparse.ArgumentParser:
     stages.add_argument("-o", "--output", default="stages", help="folder to write into (default: stages)")
     stages.add_argument("--object", help="the object shown in model space (default: the first)")
     stages.set_defaults(run=_stages)
+
+    check = commands.add_parser("check", help="find undefined behaviour in every object's shaders over a frame",
+                                description="Run every object's vertex and fragment shaders over the frame and report "
+                                "undefined behaviour (integer division by zero, shifts out of range, indices out of "
+                                "range, sqrt of a negative number...) and NaN or infinity made from finite values, "
+                                "per GLSL line. Exit status 0 when clean, 1 when something was found, 2 on error.")
+    _scene_arguments(check)
+    check.set_defaults(run=_check)
 
     info = commands.add_parser("info", help="show the reference OpenGL this machine provides")
     info.add_argument("--backend", choices=["osmesa", "egl"], default=None,

@@ -26,6 +26,7 @@ from pipeline.draw import DrawCall, DrawTrace
 from pipeline.errors import InputError
 from pipeline.framebuffer import to_unorm8
 from pipeline.glsl import Shader
+from pipeline.glsl.check import EXAMPLES, Finding
 from pipeline.glsl.shader import ShaderTrace
 from pipeline.stages.cull import signed_area
 from pipeline.stages.fragment import shader_inputs
@@ -324,3 +325,31 @@ def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,
     inputs, builtins = shader_inputs(fragments, shader)
     return shader.trace(inputs, fs_uniforms, row, builtins)
 
+
+
+def check_draw(call: DrawCall, trace: DrawTrace) -> list[Finding]:
+    """Undefined behaviour and suspicious values in a traced draw's shaders, over every vertex and every
+    fragment it shaded (:mod:`pipeline.glsl.check`). Fragment findings give pixels as examples."""
+    _traced(trace)
+    program = call.program
+    vs_uniforms, fs_uniforms = program.stage_uniforms(call.uniforms, call.state.depth_range)
+    shader = program.vertex
+    inputs = {k: v for k, v in trace.vertices.attributes.items() if k in shader.interface.inputs}
+    builtins = {"gl_VertexID": trace.vertices.vertex_id} if "gl_VertexID" in shader.interface.inputs else {}
+    findings = shader.check(inputs, vs_uniforms, builtins, count=len(trace.vertices.vertex_id))
+    merged: dict[tuple, Finding] = {}
+    for shaded in trace.shaded_fragments:
+        fragments = shaded.fragments
+        if len(fragments.x) == 0:
+            continue
+        frag_inputs, frag_builtins = shader_inputs(fragments, program.fragment)
+        for f in program.fragment.check(frag_inputs, fs_uniforms, frag_builtins, count=len(fragments.x)):
+            pixels = [(int(fragments.x[i]), int(fragments.y[i])) for i in f.examples]
+            key = (f.rule, f.file, f.line)
+            if key in merged:
+                merged[key].count += f.count
+                merged[key].examples = (merged[key].examples + pixels)[:EXAMPLES]
+            else:
+                f.examples = pixels
+                merged[key] = f
+    return findings + sorted(merged.values(), key=lambda f: (f.file, f.line or 0, f.rule))

@@ -37,6 +37,7 @@ class Program:
     state: dict[str, Any] = field(default_factory=dict)
     mode: str = "triangles"
     known: str = ""          # a documented difference from llvmpipe (README, "GLSL on the CPU"): why
+    suspicious: bool = False # makes NaN or infinity from finite values on purpose (pipeline check reports it)
 
     @property
     def id(self) -> str:
@@ -148,8 +149,8 @@ def _types() -> list[Program]:
                  "    o = vec4(q.inner[k].p * q.scale, float(q.inner[1 - k].id));",
                  decl="struct Inner { vec3 p; int id; };\nstruct Outer { Inner inner[2]; float scale; };",
                  bound=BOUNDS["arith"]),
-        fragment(c, "struct_equality", "    S s = S(va.xy, via.xy); S t = S(va.xy, via.xy + ivec2(0, via.z % 2));\n"
-                 "    o = vec4(s == t ? 1.0 : 0.0, s != t ? 1.0 : 0.0, float(via.z % 2), 0.0);",
+        fragment(c, "struct_equality", "    S s = S(va.xy, via.xy); S t = S(va.xy, via.xy + ivec2(0, abs(via.z) % 2));\n"
+                 "    o = vec4(s == t ? 1.0 : 0.0, s != t ? 1.0 : 0.0, float(abs(via.z) % 2), 0.0);",
                  decl="struct S { vec2 v; ivec2 k; };"),
         fragment(c, "implicit_conversions", "    int i = via.x; uint u = vua.x; float f = i; float g = u;\n"
                  "    vec2 v = ivec2(i, 2); uint w = i + u;\n"
@@ -435,7 +436,7 @@ def _builtin_functions() -> list[Program]:
         fragment(c, "float_bits", "    ivec4 k = floatBitsToInt(va); uvec4 u = floatBitsToUint(vb);\n"
                  "    o = intBitsToFloat(k) + uintBitsToFloat(u) + vec4(k & 0xff) + vec4(u >> 24u);", bound=BOUNDS["arith"]),
         fragment(c, "isnan_isinf", "    float z = va.x - va.x; float inf = 1.0 / z;\n"
-                 "    o = vec4(isnan(z / z), isinf(inf), isnan(va.y), isinf(va.z));"),
+                 "    o = vec4(isnan(z / z), isinf(inf), isnan(va.y), isinf(va.z));", suspicious=True),
         fragment(c, "geometric", "    vec3 n = normalize(vb.xyz + 2.5);\n"
                  "    o = vec4(length(va.xyz), dot(va.xyz, n), reflect(va.xyz, n).x, cross(va.xyz, n).y);",
                  bound=BOUNDS["geometric"]),

@@ -127,7 +127,8 @@ def test_triangles_anywhere_cover_what_llvmpipe_covers(scale, data):
     # the clip-space origin) may reach w = 0 at x = y = z = 0, by itself or by clipping, which divides
     # 0 by 0: llvmpipe then covers pixels around the NaN window position, we cover none (README).
     for tri in p.reshape(-1, 3, 4):
-        if np.linalg.matrix_rank(tri.astype(np.float64)) < 3:
+        while np.linalg.matrix_rank(tri.astype(np.float64)) < 3:    # also when an edge passes the origin
+            tri[:, 0] += np.float32([0, 1, 2])
             tri[:, 3] += np.float32([1, 2, 3])
     viewport = data.draw(st.one_of(st.none(), st.tuples(st.integers(-40, 40), st.integers(-40, 40),
                                                         st.integers(0, 80), st.integers(0, 80))))

@@ -15,6 +15,8 @@ import numpy as np
 import pytest
 
 from pipeline import Framebuffer, Program, RenderState, draw
+from pipeline.debug import check_draw
+from pipeline.draw import DrawCall
 from pipeline.reference.draw import reference_draw
 from pipeline.ulp import ulp_distance
 from tests.language_corpus import CHAPTERS, VERSIONS, corpus
@@ -77,6 +79,9 @@ def test_program_matches_llvmpipe(case):
                          clear_color=(SENTINEL,) * 4, float_color=True).color
     written_ours, written_ref = np.any(ours != SENTINEL, -1), np.any(ref != SENTINEL, -1)
     assert written_ref.sum() > 0, "llvmpipe drew nothing: the case tests nothing"
+    # No undefined behaviour in the corpus itself (pipeline check), but where a case means it.
+    findings = check_draw(DrawCall(program, attributes, case.uniforms, indices, case.mode, state), trace)
+    assert bool(findings) == case.suspicious, [str(f) for f in findings]
     assert np.array_equal(written_ours, written_ref), (
         f"{(written_ours != written_ref).sum()} pixels written by one side only")
     a, b = ours[written_ref], ref[written_ref]

@@ -83,8 +83,9 @@ class Execution:
     """One run of a module's entry point over ``lanes`` invocations."""
 
     def __init__(self, module: Module, lanes: int, globals_: dict[int, list], tracer: Tracer | None = None,
-                 budget: Budget | None = None):
+                 budget: Budget | None = None, checker: Any = None):
         self.module = module
+        self.checker = checker           # a pipeline.glsl.check.Checker, or None
         self.budget = budget or Budget(DEFAULT)
         self.lanes = lanes
         self.globals = globals_          # variable id -> [value] (a one-cell storage list)
@@ -189,6 +190,8 @@ class Execution:
             if self.tracer is not None:
                 self._trace(inst)
             result = self._execute(inst, values, mask)
+            if self.checker is not None:
+                self.checker.inspect(self, inst, values, result, mask)
             if inst.result is not None and result is not None:
                 self._define(values, inst.result, result, mask)
                 if self.tracer is not None:

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError
 from pipeline.glsl.adapt import depth_range_uniforms
+from pipeline.glsl.check import Checker, Finding
 from pipeline.glsl.compiler import GLSLSource, Stage, compile_to_spirv
 from pipeline.glsl.executor import Execution, Tracer
 from pipeline.glsl.fpstate import Denormals, check_denormals, denormal_mode
@@ -178,6 +179,18 @@ class Shader:
         with budget(watchdog) as b:
             execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b)
             return self._execute(execution)
+
+    def check(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
+              builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None) -> list[Finding]:
+        """Run every invocation and report undefined behaviour and suspicious values per GLSL line
+        (:mod:`pipeline.glsl.check`): each :class:`~pipeline.glsl.check.Finding` has ``.line``,
+        ``.rule``, ``.count`` (invocations) and ``.examples`` (their indices)."""
+        checker = Checker(self.source.text.splitlines())
+        with budget() as b:
+            execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b)
+            execution.checker = checker
+            self._execute(execution)
+        return checker.results()
 
     def trace(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
               invocation: int = 0, builtins: Mapping[str, ArrayLike] | None = None) -> ShaderTrace:

@@ -184,7 +184,7 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
         dp_all = np.where(in_mask[:, None], dp_all, F32(1))
         new = {k: np.zeros_like(a) for k, a in poly.items()}
         new_count = np.zeros(m, dtype=np.int64)
-        for i in range(MAX_VERTICES):
+        for i in range(int(count.max(initial=0))):          # the longest polygon's vertices, no more
             # Mesa's walk: edges (0 -> 1), (1 -> 2), ..., (n-1 -> 0); for each, the start
             # vertex if inside, then the crossing point if the edge crosses the plane.
             active = i < count
