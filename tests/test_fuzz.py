@@ -4,7 +4,7 @@ A short slice runs with the suite; ``make fuzz`` runs thousands of cases
 (``PIPELINE_FUZZ_EXAMPLES``, default 40 here). Geometry includes NaN, inf,
 huge, tiny and w <= 0; state, uniforms and attribute shapes are drawn from
 good and bad values alike. Against llvmpipe, random triangles anywhere up to
-1e30 in clip space must cover the same pixels.
+1e6 in clip space must cover the same pixels.
 """
 
 from __future__ import annotations
@@ -110,10 +110,10 @@ def test_draw_draws_or_raises_a_pipeline_error(data):
     assert np.all((fb.depth >= 0) & (fb.depth <= 1))      # a depth buffer never holds NaN or leaves [0, 1]
 
 
-# Far, but not so far that float32's range runs out in the clipper: there Mesa's clipper can leave a
-# new vertex outside the view volume, whose window position overflows llvmpipe's fixed-point grid,
-# and its pictures follow (README, hostile input; the limits are tested on their own).
-far = st.floats(-1e30, 1e30).map(lambda v: float(np.float32(v)))
+# Far outside the view volume, with magnitudes mixed up to 1e6: where one triangle mixes magnitudes
+# some 1e12 apart, float32 runs out in the clipper and Mesa's rounding and ours part ways (README,
+# hostile input); triangles of one scale are tested up to float32's maximum on their own.
+far = st.floats(-1e6, 1e6).map(lambda v: float(np.float32(v)))
 
 
 @pytest.mark.parametrize("scale", ["near", "far"])
@@ -127,9 +127,9 @@ def test_triangles_anywhere_cover_what_llvmpipe_covers(scale, data):
     # the clip-space origin) may reach w = 0 at x = y = z = 0, by itself or by clipping, which divides
     # 0 by 0: llvmpipe then covers pixels around the NaN window position, we cover none (README).
     for tri in p.reshape(-1, 3, 4):
-        while np.linalg.matrix_rank(tri.astype(np.float64)) < 3:    # also when an edge passes the origin
-            tri[:, 0] += np.float32([0, 1, 2])
-            tri[:, 3] += np.float32([1, 2, 3])
+        if np.linalg.matrix_rank(tri.astype(np.float64)) < 3:        # also when an edge passes the origin
+            scale = max(1.0, float(np.abs(tri).max()))
+            tri[:] = np.float32([[-1, -1, 0, 1], [1, -1, 0, 2], [0, 1, 0, 3]]) * np.float32(scale)
     viewport = data.draw(st.one_of(st.none(), st.tuples(st.integers(-40, 40), st.integers(-40, 40),
                                                         st.integers(0, 80), st.integers(0, 80))))
     state = RenderState(cull="none", depth_test=None, viewport=viewport)
