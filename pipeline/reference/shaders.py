@@ -16,7 +16,7 @@ from typing import Any
 import moderngl
 import numpy as np
 
-from pipeline.glsl.interface import Slot, contains_struct
+from pipeline.glsl.interface import Slot, variable_leaves
 from pipeline.glsl.shader import Shader
 from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context
 
@@ -78,15 +78,18 @@ def _uniform_blocks(program: moderngl.Program, shader: Shader, uniforms: Mapping
         block = var.type.element if var.type.kind == "array" else var.type
         instances = ([f"{block.name}[{k}]" for k in range(var.type.count)] if var.type.kind == "array"
                      else [block.name])
-        for gl_name in instances:
+        leaves = variable_leaves(var, shader.module)          # named as the executor names them
+        for k, gl_name in enumerate(instances):
             index = block_index(program.glo, gl_name.encode())
             if index == _GL_INVALID_INDEX:
                 continue            # optimised away
             size = c_int()
             block_iv(program.glo, index, _GL_UNIFORM_BLOCK_DATA_SIZE, ctypes.byref(size))
             data = bytearray(size.value)
-            prefix = gl_name if var.name else ""
-            for leaf, t in _block_leaves(shader.module, block, prefix):
+            for leaf_record in leaves:
+                if var.type.kind == "array" and leaf_record.path[0] != ("element", k):
+                    continue                       # another instance's member
+                leaf, t = leaf_record.name, leaf_record.type
                 if leaf not in uniforms:
                     continue
                 gl_member = leaf.replace(gl_name, block.name, 1) if var.type.kind == "array" else leaf
@@ -102,19 +105,6 @@ def _uniform_blocks(program: moderngl.Program, shader: Shader, uniforms: Mapping
             buffer.bind_to_uniform_block(index)
             buffers.append(buffer)
     return buffers
-
-
-def _block_leaves(module, t, name: str):
-    """(leaf name, type) of each leaf of a block's type, named as ``variable_leaves`` names them."""
-    if t.kind == "struct":
-        for i, member in enumerate(t.members):
-            member_name = module.member_names.get((t.id, i), f"member{i}")
-            yield from _block_leaves(module, member, f"{name}.{member_name}" if name else member_name)
-    elif t.kind == "array" and contains_struct(t):
-        for k in range(t.count):
-            yield from _block_leaves(module, t.element, f"{name}[{k}]")
-    else:
-        yield name, t
 
 
 def _write(data: bytearray, offset: int, t, value: np.ndarray, layout: tuple[int, int, bool]) -> None:
