@@ -16,7 +16,6 @@ from (``Coverage.triangle``, ``ShadedFragments.source``), so nothing is guessed.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,7 +24,6 @@ import numpy as np
 from pipeline.draw import DrawCall, DrawTrace
 from pipeline.errors import InputError
 from pipeline.framebuffer import to_unorm8
-from pipeline.glsl import Shader
 from pipeline.glsl.check import EXAMPLES, Finding
 from pipeline.glsl.shader import ShaderTrace
 from pipeline.stages.cull import signed_area
