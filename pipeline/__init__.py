@@ -25,6 +25,7 @@ _EXPORTS = {
     "load_scene": "pipeline.scene", "render": "pipeline.scene", "Scene": "pipeline.scene", "Frame": "pipeline.scene",
     "shader_path": "pipeline.data", "scene_path": "pipeline.data",
     "PipelineError": "pipeline.errors", "SceneError": "pipeline.errors",
+    "Texture": "pipeline.texture",
     "Watchdog": "pipeline.glsl.watchdog", "ShaderTimeout": "pipeline.glsl.watchdog",
 }
 # pipeline.draw is a module that can be called as its draw() function.

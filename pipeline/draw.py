@@ -40,6 +40,7 @@ from pipeline.stages.fetch import fetch
 from pipeline.stages.fragment import shade_fragments
 from pipeline.stages.interpolate import interpolate
 from pipeline.stages.per_fragment import depth_test, pixel_layers, write_colors
+from pipeline.stages.quads import needs_quads, quad_coverage
 from pipeline.stages.raster import ONE, rasterize
 from pipeline.stages.vertex import shade_vertices
 from pipeline.state import RenderState
@@ -205,27 +206,40 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.before = (fb.color.copy(), fb.depth.copy())
     early_z = chain.early_z
     fragments_total = shaded_total = 0
-    for lo, coverage, fragments in _fragment_chunks(rasterised, bounds, interpolation, out, overlap=not trace):
-        fragments_total += len(fragments.x)
+    chunks = _fragment_chunks(rasterised, bounds, interpolation, out, overlap=not trace,
+                              quads=needs_quads(program.fragment))
+    for lo, coverage, fragments in chunks:
+        helper = fragments.helper            # rows of 2x2 quads that no triangle covers: shaded, never written
+        fragments_total += len(fragments.x) if helper is None else int((~helper).sum())
         if early_z:
             with out.timed("depth test"):
-                layers = pixel_layers(fb, fragments.x, fragments.y)
-                passed = depth_test(fb, fragments.x, fragments.y, fragments.depth, state, layers)
-                survivors = _select(fragments, passed)
+                live = slice(None) if helper is None else ~helper
+                layers = pixel_layers(fb, fragments.x[live], fragments.y[live])
+                passed = np.zeros(len(fragments.x), dtype=bool)
+                passed[live] = depth_test(fb, fragments.x[live], fragments.y[live], fragments.depth[live], state,
+                                          layers)
+                layers = layers.select(passed[live])
+                # A quad runs while any of its fragments passed; the others run as helpers.
+                shaded_rows = passed if helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
+                survivors = _select(fragments, shaded_rows)
+                if helper is not None:
+                    survivors = replace(survivors, helper=~passed[shaded_rows])
             with out.timed("fragment shader"):
                 shaded_frags = shade_fragments(survivors, program.fragment, fs_uniforms)
             if trace:
-                shaded_frags = replace(shaded_frags, source=np.flatnonzero(passed))
+                shaded_frags = replace(shaded_frags, source=np.flatnonzero(shaded_rows))
+            written = slice(None) if helper is None else ~survivors.helper
             with out.timed("blend + write"):
-                write_colors(fb, survivors.x, survivors.y, shaded_frags.color, state, layers.select(passed))
-            shaded_total += len(survivors.x)
+                write_colors(fb, survivors.x[written], survivors.y[written], shaded_frags.color[written], state,
+                             layers)
+            shaded_total += int(shaded_rows.sum())
         else:
             with out.timed("fragment shader"):
                 shaded_frags = shade_fragments(fragments, program.fragment, fs_uniforms)
             if trace:
                 shaded_frags = replace(shaded_frags, source=np.arange(len(fragments.x)))
             shaded_total += len(fragments.x)
-            kept = ~shaded_frags.discarded
+            kept = ~shaded_frags.discarded if helper is None else ~shaded_frags.discarded & ~helper
             passed = np.zeros(len(fragments.x), dtype=bool)
             with out.timed("depth test"):
                 passed[kept] = depth_test(fb, fragments.x[kept], fragments.y[kept], shaded_frags.depth[kept], state)
@@ -254,8 +268,11 @@ def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:
 
 def _fragment_chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
                      interpolation: Mapping[str, str], out: DrawTrace,
-                     overlap: bool) -> Iterator[tuple[int, r.Coverage, r.Fragments]]:
+                     overlap: bool, quads: bool) -> Iterator[tuple[int, r.Coverage, r.Fragments]]:
     """Rasterise and interpolate the triangles chunk by chunk: (first triangle, coverage, fragments).
+
+    With ``quads`` the fragments are whole 2x2 quads (:mod:`pipeline.stages.quads`),
+    ``Fragments.helper`` marking the rows the coverage does not hold.
 
     With ``overlap`` the next chunk is rasterised in a worker thread while the
     caller runs the per-fragment work of this one (NumPy lets go of the GIL
@@ -273,9 +290,14 @@ def _fragment_chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]
         part = _take(tris, lo, hi)
         with out.timed("rasterise"):
             coverage = rasterize(part, (bounds[0], row_lo, bounds[2], row_hi))
+        if not quads:
+            with out.timed("interpolate"):
+                return lo, coverage, interpolate(coverage, part, interpolation)
+        with out.timed("quads"):
+            grown, helper = quad_coverage(coverage)
         with out.timed("interpolate"):
-            fragments = interpolate(coverage, part, interpolation)
-        return lo, coverage, fragments
+            fragments = interpolate(grown, part, interpolation)
+        return lo, coverage, replace(fragments, helper=helper)
 
     chunks = _chunks(tris, bounds)
     if not overlap or len(chunks) < 2:
@@ -348,7 +370,8 @@ def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
         return np.compress(keep, a, axis=0)
     return r.Fragments(kept(f.x), kept(f.y), kept(f.depth), kept(f.inv_w), kept(f.front_facing),
                        kept(f.primitive_id), {k: kept(v) for k, v in f.varyings.items()},
-                       None if f.point_coord is None else kept(f.point_coord))
+                       None if f.point_coord is None else kept(f.point_coord),
+                       None if f.helper is None else kept(f.helper))
 
 
 class _CallableModule(types.ModuleType):

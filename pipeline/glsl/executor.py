@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.float32 import fma
-from pipeline.glsl import arith, std450
+from pipeline.glsl import arith, derivatives, images, std450
 from pipeline.glsl.grammar import Instruction
 from pipeline.glsl.module import Function, Module, Type, UnsupportedInstruction
 from pipeline.glsl.values import Mask, Value, broadcast_lanes, gather, scatter, stack, where, zeros
@@ -83,8 +83,9 @@ class Execution:
     """One run of a module's entry point over ``lanes`` invocations."""
 
     def __init__(self, module: Module, lanes: int, globals_: dict[int, list], tracer: Tracer | None = None,
-                 budget: Budget | None = None, checker: Any = None):
+                 budget: Budget | None = None, checker: Any = None, quads: bool = False):
         self.module = module
+        self.quads = quads               # lanes are 2x2 quads, four rows each (pipeline.stages.quads)
         self.checker = checker           # a pipeline.glsl.check.Checker, or None
         self.budget = budget or Budget(DEFAULT)
         self.lanes = lanes
@@ -213,7 +214,7 @@ class Execution:
         return result
 
     def _define(self, values: dict[int, Any], rid: int, v: Any, mask: Mask) -> None:
-        if mask is None or rid not in values or isinstance(v, Pointer):
+        if mask is None or rid not in values or not isinstance(v, (np.ndarray, list)):   # pointers, textures
             values[rid] = v
         else:
             values[rid] = where(mask, v, values[rid])
@@ -308,7 +309,7 @@ class Execution:
             return
         tracer.texts[inst.result] = text  # type: ignore[union-attr]
         t = self.module.value_types.get(inst.result)
-        if inst.name in expressions.QUIET or t is None or t.kind in ("pointer", "struct", "void"):
+        if inst.name in expressions.QUIET or t is None or t.kind in ("pointer", "struct", "void", "image", "sampled_image"):
             return
         names = self.module.member_names
         tracer.computed.append((text, to_python(value, t, lambda st, i: names.get((st.id, i), f"member{i}"))))  # type: ignore[union-attr]
@@ -677,3 +678,5 @@ _HANDLERS: dict[str, Any] = {
     "OpFunctionCall": _op_function_call,
     "OpUndef": _op_undef,
 }
+_HANDLERS.update(derivatives.HANDLERS)
+_HANDLERS.update(images.HANDLERS)

@@ -19,6 +19,28 @@ class UnsupportedInstruction(PipelineError, NotImplementedError):
     """The shader uses an instruction the executor does not implement; names it and the GLSL line."""
 
 
+@dataclass(frozen=True)
+class ImageType:
+    """OpTypeImage's operands: the GLSL sampler it is (sampler2D, isampler3D, sampler2DShadow...)."""
+
+    dim: str                             # "1D", "2D", "3D", "Cube"
+    depth: bool                          # a shadow sampler
+    arrayed: bool
+    multisampled: bool
+    sampled_kind: str                    # "float", "int", "uint"
+
+    @property
+    def target(self) -> str:
+        """The pipeline.Texture target this image reads."""
+        return {"1D": "1d", "2D": "2d", "3D": "3d", "Cube": "cube"}[self.dim] + ("_array" if self.arrayed else "")
+
+    @property
+    def glsl(self) -> str:
+        prefix = {"float": "", "int": "i", "uint": "u"}[self.sampled_kind]
+        return (f"{prefix}sampler{self.dim}{'MS' if self.multisampled else ''}{'Array' if self.arrayed else ''}"
+                f"{'Shadow' if self.depth else ''}")
+
+
 @dataclass(frozen=True, eq=False)
 class Type:
     """A SPIR-V type. ``kind`` is one of void, bool, int, float, vector, matrix, array, struct, pointer, function."""
@@ -32,6 +54,7 @@ class Type:
     members: tuple[Type, ...] = ()
     storage: str = ""                    # pointer storage class
     name: str = ""
+    image: ImageType | None = None       # kind "image" or "sampled_image": what the image is
 
     @property
     def dtype(self) -> np.dtype:
@@ -45,12 +68,14 @@ class Type:
             return np.dtype(np.int32 if t.signed else np.uint32)
         if t.kind == "bool":
             return np.dtype(np.bool_)
+        if t.image is not None:              # a sampler's value is the Texture bound to it
+            return np.dtype(object)
         raise PipelineError(f"type {t.kind} has no scalar dtype")
 
     @property
     def shape(self) -> tuple[int, ...]:
         """Per-invocation shape of a non-struct value: () scalar, (n,) vector, (cols, rows) matrix."""
-        if self.kind in ("bool", "int", "float"):
+        if self.kind in ("bool", "int", "float") or self.image is not None:
             return ()
         if self.kind == "vector":
             return (self.count,)
@@ -78,6 +103,8 @@ class Type:
             return f"{self.element.glsl}[{self.count}]"  # type: ignore[union-attr]
         if self.kind == "struct":
             return self.name or "struct"
+        if self.image is not None:
+            return self.image.glsl
         return self.kind
 
 
@@ -303,4 +330,18 @@ def _make_type(inst: Instruction, types: dict[int, Type], names: dict[int, str],
         return Type(rid, "function", element=types[ops[0]], members=tuple(types[i] for i in ops[1:]))
     if op == "OpTypeRuntimeArray":
         raise UnsupportedInstruction("shader storage blocks (buffer { ... }) and runtime-sized arrays are not supported")
-    raise UnsupportedInstruction(f"{op}: samplers, images and textures are not supported yet")
+    if op == "OpTypeImage":
+        dim = ops[1][0]
+        sampled = types[ops[0]]
+        kind = "float" if sampled.kind == "float" else "int" if sampled.signed else "uint"
+        if dim not in ("1D", "2D", "3D", "Cube") or ops[5] == 2:
+            raise UnsupportedInstruction(f"images of dimension {dim}{' (image load/store)' if ops[5] == 2 else ''} "
+                                         "are not supported: samplers 1D, 2D, 3D, Cube and 2DArray are")
+        image = ImageType(dim, ops[2] == 1, bool(ops[3]), bool(ops[4]), kind)
+        if image.multisampled or (image.arrayed and dim != "2D"):
+            raise UnsupportedInstruction(f"{image.glsl} is not supported: samplers 1D, 2D, 3D, Cube and 2DArray are")
+        return Type(rid, "image", element=sampled, image=image)
+    if op == "OpTypeSampledImage":
+        return Type(rid, "sampled_image", element=types[ops[0]], image=types[ops[0]].image)
+    raise UnsupportedInstruction(f"{op}: separate samplers (Vulkan GLSL) are not supported: use combined "
+                                 "sampler uniforms (uniform sampler2D tex)")

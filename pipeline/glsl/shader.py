@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, InputTypeError
 from pipeline.glsl.adapt import depth_range_uniforms
 from pipeline.glsl.check import Checker, Finding
 from pipeline.glsl.compiler import GLSLSource, Stage, compile_to_spirv
@@ -167,7 +167,7 @@ class Shader:
     # --- running ---------------------------------------------------------
     def run(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
             builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None,
-            watchdog: Watchdog | None = None) -> Outputs:
+            watchdog: Watchdog | None = None, quads: bool = False) -> Outputs:
         """Run every invocation at once; inputs are (N, ...) arrays, one row per invocation.
 
         ``builtins`` gives built-in inputs (``gl_VertexID`` defaults to 0..N-1,
@@ -175,19 +175,25 @@ class Shader:
         needs it). ``count`` sets N when no input array does. A loop that runs
         past ``watchdog`` (:mod:`pipeline.glsl.watchdog`; inside a draw, the
         draw's) raises :class:`~pipeline.glsl.watchdog.ShaderTimeout`.
+
+        With ``quads`` (fragment shaders) the invocations are 2x2 quads, four
+        consecutive rows each in the order of :mod:`pipeline.stages.quads`,
+        and dFdx, dFdy, fwidth and texture()'s level of detail difference
+        them; without, derivatives are 0 and texture() reads the base level.
         """
         with budget(watchdog) as b:
-            execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b)
+            execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b, quads)
             return self._execute(execution)
 
     def check(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
-              builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None) -> list[Finding]:
+              builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None,
+              quads: bool = False) -> list[Finding]:
         """Run every invocation and report undefined behaviour and suspicious values per GLSL line
         (:mod:`pipeline.glsl.check`): each :class:`~pipeline.glsl.check.Finding` has ``.line``,
         ``.rule``, ``.count`` (invocations) and ``.examples`` (their indices)."""
         checker = Checker(self.source.text.splitlines())
         with budget() as b:
-            execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b)
+            execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b, quads)
             execution.checker = checker
             self._execute(execution)
         return checker.results()
@@ -218,8 +224,12 @@ class Shader:
         given.update({name: _short(np.asarray(v).tolist()) for name, v in (uniforms or {}).items()})
         return ShaderTrace(steps, invocation, {k: given[k] for k in one}, {k: given[k] for k in (uniforms or {})})
 
-    def _prepare(self, inputs, uniforms, builtins, count, tracer, run_budget: Budget) -> Execution:
+    def _prepare(self, inputs, uniforms, builtins, count, tracer, run_budget: Budget,
+                 quads: bool = False) -> Execution:
         n = _count(self.interface, inputs, builtins, count)
+        if quads and (self.stage != "fragment" or n % 4):
+            raise InputError(f"{self.source.name}: quads=True takes a fragment shader and whole 2x2 quads "
+                             f"(a multiple of 4 invocations), got a {self.stage} shader and {n}")
         unknown = set(inputs) - {k for k, s in self.interface.inputs.items() if not s.builtin}
         if unknown:
             raise InputError(f"{self.source.name}: no input named {sorted(unknown)[0]!r}; "
@@ -234,7 +244,7 @@ class Shader:
         storage: dict[int, list] = {}
         for var in self.module.variables.values():
             storage[var.id] = [self._initial(var, inputs, uniforms, builtins, n)]
-        return Execution(self.module, n, storage, tracer, run_budget)
+        return Execution(self.module, n, storage, tracer, run_budget, quads=quads)
 
     def _execute(self, execution: Execution) -> Outputs:
         # GLSL defines no exceptions: inf, NaN and wrap-around flow on.
@@ -314,11 +324,41 @@ class Shader:
                     for leaf, m in zip(_member_names(name, t, self.module), t.members)]
         if t.kind == "array" and contains_struct(t):      # set element by element: "lights[2].color"
             return stack([self._uniform_value(f"{name}[{i}]", t.element, uniforms) for i in range(t.count)])
+        if t.image is not None:
+            return _texture_value(f"{self.source.name}: uniform {name!r}", uniforms.get(name), t)
+        if t.kind == "array" and t.element.image is not None:  # type: ignore[union-attr]
+            raise UnsupportedInstruction(f"{self.source.name}: uniform {name!r} is an array of samplers "
+                                         f"({t.glsl}), which is not supported: declare one sampler each")
         if name in uniforms:
             return _from_user(f"uniform {name!r}", uniforms[name], t, 1, uniform=True)
         if name in self.uniform_defaults:
             return _from_user(f"uniform {name!r}", self.uniform_defaults[name], t, 1, uniform=True)
         raise InputError(f"{self.source.name}: uniform {name!r} ({t.glsl}) is not given")
+
+
+def _texture_value(what: str, value: Any, t: Type) -> Any:
+    """The :class:`~pipeline.texture.Texture` given for a sampler uniform, checked against the sampler's kind."""
+    from pipeline.texture import Texture
+
+    image = t.image
+    if value is None:
+        raise InputError(f"{what} ({image.glsl}) is not given: pass a pipeline.Texture as its value")  # type: ignore[union-attr]
+    if not isinstance(value, Texture):
+        raise InputTypeError(f"{what} is a {image.glsl} and takes a pipeline.Texture, got "  # type: ignore[union-attr]
+                             f"{type(value).__name__}")
+    if value.target != image.target:  # type: ignore[union-attr]
+        raise InputError(f"{what} is a {image.glsl}, which samples {image.target} textures; "  # type: ignore[union-attr]
+                         f"it was given a {value.target} texture ({value!r})")
+    kind = {"int": "int", "uint": "uint"}.get(value.fmt.kind, "float")
+    if kind != image.sampled_kind:  # type: ignore[union-attr]
+        want = {"float": "a normalised or float", "int": "a signed integer", "uint": "an unsigned integer"}
+        raise InputError(f"{what} is a {image.glsl}, which takes {want[image.sampled_kind]} format; "  # type: ignore[union-attr]
+                         f"it was given {value.format}"
+                         f"{' (use isampler/usampler for integer textures)' if kind != 'float' else ''}")
+    if image.depth and value.fmt.kind != "depth":  # type: ignore[union-attr]
+        raise InputError(f"{what} is a {image.glsl} (a shadow sampler): it takes a depth_component32f texture "  # type: ignore[union-attr]
+                         f"with compare_mode='compare_ref_to_texture', got {value.format}")
+    return value
 
 
 def _variable_name(var: Variable) -> str:

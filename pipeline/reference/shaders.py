@@ -18,6 +18,7 @@ import numpy as np
 
 from pipeline.glsl.interface import Slot, variable_leaves
 from pipeline.glsl.shader import Shader
+from pipeline.reference import textures
 from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context
 
 _FORMAT = {"f": "f", "i": "i", "u": "u"}
@@ -34,12 +35,37 @@ def set_uniforms(program: moderngl.Program, shader: Shader, uniforms: Mapping[st
         key = name if name in program else f"{name}[0]"
         if key not in program:
             continue   # optimised away by the GL compiler: nothing to set
+        if slot.dtype.kind == "O":           # a sampler: its texture on a unit of its own
+            buffers += _bind_sampler(program, key, uniforms[name])
+            continue
         value = np.asarray(uniforms[name])
         if slot.glsl_type.startswith("mat") or "mat" in slot.glsl_type:
             value = np.swapaxes(value, -1, -2)           # to column-major
         dtype = {"f": "f4", "i": "i4", "u": "u4", "b": "i4"}[slot.dtype.kind]
         program[key].write(np.ascontiguousarray(value, dtype=dtype).tobytes())
     return buffers
+
+
+class _BoundTexture:
+    """A texture made for one draw; released with the draw's buffers."""
+
+    def __init__(self, ctx: moderngl.Context, name: int) -> None:
+        self.ctx, self.name = ctx, name
+
+    def release(self) -> None:
+        textures.delete(self.ctx, self.name)
+
+
+def _bind_sampler(program: moderngl.Program, key: str, texture: Any) -> list[_BoundTexture]:
+    """Make ``texture`` on the next free unit and point sampler uniform ``key`` at it (once per program: a
+    sampler both stages declare is one uniform)."""
+    units = program.extra if isinstance(program.extra, dict) else {}
+    program.extra = units
+    if key in units:
+        return []
+    units[key] = unit = len(units)
+    program[key].value = unit
+    return [_BoundTexture(program.ctx, textures.bind_texture(program.ctx, texture, unit))]
 
 
 _GL_INVALID_INDEX = 0xFFFFFFFF

@@ -21,7 +21,7 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
         return ShadedFragments(fragments, np.zeros((0, 4), np.float32), fragments.depth, np.zeros(0, bool))
     inputs, builtins = shader_inputs(fragments, shader)
     try:
-        out = shader.run(inputs, uniforms, builtins=builtins, count=n)
+        out = shader.run(inputs, uniforms, builtins=builtins, count=n, quads=fragments.helper is not None)
     except ShaderTimeout as exc:
         raise exc.at_pixel(int(fragments.x[exc.invocation]), int(fragments.y[exc.invocation])) from None
     color_name = color_output(shader)
@@ -50,6 +50,9 @@ def shader_inputs(fragments: Fragments, shader: Shader) -> tuple[dict[str, np.nd
     if "gl_ClipDistance" in shader.interface.inputs:    # interpolated as a varying; this shader's size of it
         size = shader.interface.inputs["gl_ClipDistance"].shape[0]
         builtins["gl_ClipDistance"] = np.ascontiguousarray(fragments.varyings["gl_ClipDistance"][:, :size])
+    if "gl_HelperInvocation" in shader.interface.inputs:
+        builtins["gl_HelperInvocation"] = (fragments.helper if fragments.helper is not None
+                                           else np.zeros(len(fragments.x), bool))
     if "gl_PrimitiveID" in builtins:
         builtins["gl_PrimitiveID"] = builtins["gl_PrimitiveID"].astype(np.int32)
     return inputs, builtins

@@ -144,6 +144,7 @@ class Fragments(Record):
     primitive_id: np.ndarray            # (F,)
     varyings: Varyings                  # name -> (F, ...)
     point_coord: np.ndarray | None = None  # (F, 2) float32 gl_PointCoord, points only
+    helper: np.ndarray | None = None    # (F,) bool, in 2x2 quads (pipeline.stages.quads): not covered, never written
 
     @property
     def frag_coord(self) -> np.ndarray:

@@ -1,0 +1,475 @@
+"""Texture sampling over all invocations at once: level of detail, wrapping, filtering, comparison.
+
+GL 4.6's chapter 8 (8.13-8.14, 8.22-8.23) as llvmpipe computes it (gallivm's
+``lp_bld_sample*.c``). Every lane may read its own levels and texels: the
+levels of a texture are one flat table of texels and each lane's indices
+point into it, so nothing loops over fragments.
+
+A lookup goes: coordinates (projected, cube face chosen) -> level of detail
+(:mod:`pipeline.glsl.lod`) -> magnification or minification -> the level(s)
+-> texel indices and weights per level (:mod:`pipeline.glsl.wrap`) ->
+texels fetched, compared (shadow samplers) and blended.
+
+Like llvmpipe, two sets of arithmetic: 8-bit normalised formats under
+repeat and clamp_to_edge are filtered in 8-bit fixed point (weights on a
+1/256 grid, each lerp rounded to 8 bits), everything else in float32 with
+fused lerps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.float32 import fma
+from pipeline.glsl import lod, wrap
+from pipeline.texture import Texture
+
+F32 = np.float32
+
+
+@dataclass
+class Request:
+    """What one image instruction asks of a texture, per lane (L lanes, or 1 for all)."""
+
+    coords: np.ndarray                  # (L, n) float32 (int32 for texelFetch): s[, t[, r]][, layer]
+    lod: np.ndarray | None = None       # (L,) explicit level of detail (textureLod, texelFetch's level)
+    bias: np.ndarray | None = None      # (L,) texture(..., bias)
+    grad: tuple[np.ndarray, np.ndarray] | None = None  # dP/dx, dP/dy (L, m): textureGrad or the quad's
+    offset: np.ndarray | None = None    # (L, m) int32 texel offset
+    ref: np.ndarray | None = None       # (L,) depth reference of shadow lookups
+    component: int = 0                  # textureGather's component
+
+
+class Table:
+    """Every level of a texture as one flat texel table, with each level's size and first row.
+
+    ``texels`` are what the shader reads (float32, or integers); ``fixed``
+    the 8-bit texels of 8-bit normalised formats, completed with 0 and 255.
+    """
+
+    def __init__(self, tex: Texture) -> None:
+        self.texels = np.concatenate([t.reshape(-1, 4) for t in tex.texels])
+        self.fixed = None
+        if tex.fmt.kind == "unorm":
+            fixed = np.zeros((len(self.texels), 4), np.int32)
+            fixed[:, 3] = 255
+            fixed[:, :tex.fmt.components] = np.concatenate([r.reshape(-1, r.shape[-1]) for r in tex.raw])
+            self.fixed = fixed
+        shapes = np.array([t.shape[:3] for t in tex.texels], np.int64)      # (levels, 3): layers, h, w
+        self.layers, self.height, self.width = shapes[:, 0], shapes[:, 1], shapes[:, 2]
+        sizes = shapes.prod(1)
+        self.start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+
+    def fetch(self, level: np.ndarray, i: np.ndarray, j: np.ndarray, k: np.ndarray, fixed: bool = False) -> np.ndarray:
+        """Texels (L, 4) at column i, row j, layer (or depth slice, or cube face) k of each lane's level."""
+        row = self.start[level] + (k * self.height[level] + j) * self.width[level] + i
+        return (self.fixed if fixed else self.texels)[row]
+
+
+def tables(tex: Texture) -> Table:
+    """The texture's flat table, made once per texture."""
+    table = getattr(tex, "_table", None)
+    if table is None:
+        table = Table(tex)
+        tex._table = table  # type: ignore[attr-defined]
+    return table
+
+
+# --- coordinates ------------------------------------------------------------
+
+def cube_face(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(face, sc, tc, ma) of each direction (L, 3): GL 4.6 Table 8.19, ties going to z, then y, as in
+    llvmpipe's ``lp_build_cube_lookup``; ``ma`` is the major axis's signed value."""
+    x, y, z = direction[:, 0], direction[:, 1], direction[:, 2]
+    ax, ay, az = np.abs(x), np.abs(y), np.abs(z)
+    use_z = az >= np.maximum(ax, ay)
+    use_x = ~use_z & (ax > ay)
+    use_y = ~use_z & ~use_x
+    ma = np.where(use_x, x, np.where(use_y, y, z))
+    negative = np.signbit(ma)
+    face = np.where(use_x, 0, np.where(use_y, 2, 4)) + negative
+    sc = np.select([use_x & ~negative, use_x, use_y, ~negative], [-z, z, x, x], -x)
+    tc = np.select([use_x, use_y & ~negative, use_y], [-y, z, -z], -y)
+    return face.astype(np.int64), sc, tc, ma
+
+
+def cube_coords(sc: np.ndarray, tc: np.ndarray, ma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """s, t on the face: sc * (0.5 / |ma|) + 0.5, unfused."""
+    with np.errstate(divide="ignore"):
+        scale = np.where(ma == 0, F32(0), F32(0.5) / np.abs(ma)).astype(F32)
+    return ((sc * scale).astype(F32) + F32(0.5)).astype(F32), ((tc * scale).astype(F32) + F32(0.5)).astype(F32)
+
+
+def cube_rho(direction: np.ndarray, face_size: int, quads: bool, grad) -> np.ndarray:
+    """rho squared of a cube lookup: the fine derivatives of the direction carried onto the face
+    (d s = 0.5 (d sc - sc d ma / ma) / ma), the top-left fragment's for its whole quad."""
+    from pipeline.glsl.derivatives import ddx, ddy
+
+    if grad is not None:
+        dx, dy = (np.broadcast_to(g, direction.shape) for g in grad)
+    else:
+        dx, dy = ddx(direction, quads, fine=True), ddy(direction, quads, fine=True)
+    face, sc, tc, ma = cube_face(direction)
+    sums = []
+    for d in (dx, dy):
+        _, dsc, dtc, dma = _cube_select(face, d)
+        inv = (F32(1) / ma).astype(F32)
+        ds = (F32(0.5) * (dsc - (sc * (dma * inv)).astype(F32)) * inv).astype(F32) * F32(face_size)
+        dt = (F32(0.5) * (dtc - (tc * (dma * inv)).astype(F32)) * inv).astype(F32) * F32(face_size)
+        sums.append((ds * ds + dt * dt).astype(F32))
+    r = np.maximum(*sums)
+    if quads and grad is None:
+        r = np.repeat(r.reshape(-1, 4)[:, 0], 4)
+    return r
+
+
+def _cube_select(face: np.ndarray, v: np.ndarray) -> tuple[None, np.ndarray, np.ndarray, np.ndarray]:
+    """sc, tc and ma of vectors ``v`` by an already chosen face (for derivatives)."""
+    x, y, z = v[:, 0], v[:, 1], v[:, 2]
+    sc = np.choose(face, [-z, z, x, x, x, -x])
+    tc = np.choose(face, [-y, -y, z, -z, -y, -y])
+    ma = np.choose(face, [x, x, y, y, z, z])
+    return None, sc, tc, ma
+
+
+# --- filtering ----------------------------------------------------------------
+
+@dataclass
+class Lookup:
+    """One texture read's coordinates after projection and face selection, per lane."""
+
+    position: list[np.ndarray]          # s[, t[, r]] in normalised coordinates, float32
+    layer: np.ndarray                   # (L,) array layer or cube face (0 for others)
+    wraps: tuple[str, ...]              # the wrap mode of each axis (cube maps: clamp_to_edge)
+    offset: np.ndarray | None           # (L, dims) texel offsets
+
+
+def _axes(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool, fixed: bool):
+    """Per axis: ([(index, border) per corner], weight) at each lane's level."""
+    sizes = [table.width[level], table.height[level], table.layers[level]]
+    base = tex.size(0)
+    axes = []
+    for a, s in enumerate(look.position):
+        npot = bool(base[a] & (base[a] - 1)) if a < len(base) else True
+        off = None if look.offset is None else look.offset[:, a]
+        axis = (wrap.fixed_axis if fixed else wrap.float_axis)(s, sizes[a], look.wraps[a], linear, off, npot)
+        axes.append(axis)
+    while len(axes) < 2:
+        axes.append(([(np.zeros_like(level), None)], None))
+    if len(axes) < 3:
+        axes.append(([(look.layer, None)], None))
+    return axes
+
+
+def _texel(tex: Texture, table: Table, level: np.ndarray, corner: tuple, fixed: bool,
+           ref: np.ndarray | None) -> np.ndarray:
+    (i, bi), (j, bj), (k, bk) = corner
+    value = table.fetch(level, i, j, k, fixed)
+    border = None
+    for b in (bi, bj, bk):
+        if b is not None:
+            border = b if border is None else border | b
+    if border is not None:
+        value = np.where(border[:, None], border_color(tex).astype(value.dtype), value)
+    return value if ref is None else compare(tex, ref, value)
+
+
+def _filtered(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool, fixed: bool,
+              ref: np.ndarray | None) -> np.ndarray:
+    """The texel value at each lane's level: one texel (nearest) or 2, 4 or 8 blended (linear), s first."""
+    axes = _axes(tex, table, level, look, linear, fixed)
+
+    def blend(axis: int, chosen: tuple) -> np.ndarray:
+        if axis < 0:
+            return _texel(tex, table, level, chosen, fixed, ref)
+        corners, weight = axes[axis]
+        parts = [blend(axis - 1, (*chosen[:axis], c, *chosen[axis + 1:])) for c in corners]
+        if weight is None:
+            return parts[0]
+        if fixed:
+            return lerp8(weight, parts[0], parts[1])
+        if ref is not None and axis == 0:           # shadow: the passing texels' weights, summed
+            return ((F32(1) - weight)[:, None] * parts[0] + weight[:, None] * parts[1]).astype(F32)
+        return lerp(weight, parts[0], parts[1])
+
+    return blend(2, (None, None, None))
+
+
+def lerp(w: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a + w (b - a) with one rounding, per lane (``lp_build_lerp``: llvm.fmuladd, an FMA here)."""
+    return fma(w[:, None], (b - a).astype(F32), a)
+
+
+def lerp8(w: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """8-bit lerp with weight w in 0..255: a + floor((w (b - a) + 128) / 256) (pmulhrsw)."""
+    return a + ((w[:, None] * (b - a) + 128) >> 8)
+
+
+def border_color(tex: Texture) -> np.ndarray:
+    """The border colour as a texel of the format: missing components as (0, 0, 0, 1), normalised
+    formats clamped to [0, 1] (Mesa's st_translate_color and gallivm's clamp), not quantised."""
+    color = tex.border_color.copy()
+    fmt = tex.fmt
+    if fmt.kind != "depth":
+        color[fmt.components:3] = 0
+        if fmt.components < 4:
+            color[3] = 1
+    if fmt.kind in ("unorm", "srgb"):
+        color = np.clip(color, 0, 1)
+    return color
+
+
+_COMPARE = {"never": lambda r, d: np.zeros(np.broadcast(r, d).shape, bool),
+            "always": lambda r, d: np.ones(np.broadcast(r, d).shape, bool),
+            "less": np.less, "lequal": np.less_equal, "greater": np.greater, "gequal": np.greater_equal,
+            "equal": np.equal, "notequal": np.not_equal}
+
+
+def compare(tex: Texture, ref: np.ndarray, texel: np.ndarray) -> np.ndarray:
+    """Shadow comparison, texel by texel before filtering: 1.0 where ``ref FUNC depth`` holds (the reference
+    is not clamped for a float depth format); GL's result with compare_mode "none" is the depth itself."""
+    if tex.compare_mode == "none":
+        return texel
+    passed = _COMPARE[tex.compare_func](ref, texel[:, 0]).astype(F32)
+    return np.repeat(passed[:, None], 4, axis=1)
+
+
+def _uses_fixed(tex: Texture, wraps: tuple[str, ...], ref, per_pixel_lod: bool) -> bool:
+    """llvmpipe's choice of its 8-bit path (``use_aos`` in lp_build_sample_soa_code)."""
+    if tex.fmt.kind != "unorm" or ref is not None:
+        return False
+    if any(w not in ("repeat", "clamp_to_edge") for w in wraps):
+        return False
+    min_image = tex.min_filter.split("_")[0]
+    return not per_pixel_lod or min_image == tex.mag_filter
+
+
+def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, arrayed: bool,
+           cube: bool) -> np.ndarray:
+    """texture(), textureLod(), textureGrad(), their offset, projective and shadow forms: (L, 4)."""
+    dtype = tex.texels[0].dtype if request.ref is None else np.dtype(F32)
+    if tex.incomplete() is not None:
+        return np.broadcast_to(np.array([0, 0, 0, 1], dtype), (lanes, 4)).copy()
+    coords = np.ascontiguousarray(np.broadcast_to(request.coords, (lanes,) + request.coords.shape[1:]), F32)
+    table = tables(tex)
+    state = lod.SamplerState.of(tex)
+    grad = request.grad
+    implicit = request.lod is None and grad is None
+    if implicit and not quads:
+        request = Request(request.coords, np.zeros(1, F32), request.bias, None, request.offset, request.ref)
+        implicit = False
+    if cube:
+        face, sc, tc, ma = cube_face(coords[:, :3])
+        s, t = cube_coords(sc, tc, ma)
+        look = Lookup([s, t], face, ("clamp_to_edge",) * 2, None)
+    else:
+        layer = (np.clip(np.rint(coords[:, dims]), 0, tex.layers - 1).astype(np.int64) if arrayed
+                 else np.zeros(lanes, np.int64))
+        offset = None if request.offset is None else np.broadcast_to(request.offset, (lanes, dims))
+        look = Lookup([coords[:, a] for a in range(dims)], layer, tex.wrap[:dims], offset)
+    rho_value = None
+    if request.lod is None:
+        if cube:
+            rho_value = cube_rho(coords[:, :3], tex.size(tex.base_level)[0], quads, grad)
+        else:
+            if grad is None:
+                dx, dy = lod.quad_derivatives(coords[:, :dims])
+            else:
+                dx, dy = (np.broadcast_to(g[:, :dims], (lanes, dims)).astype(F32) for g in grad)
+            rho_value = lod.rho(dx, dy, tex.size(tex.base_level))
+    bias = None if request.bias is None else np.broadcast_to(request.bias, (lanes,))
+    levels = lod.select(tex, state, lanes, 1 if (dims == 1 and not cube) else 2, rho_value, request.lod, bias)
+    ref = None if request.ref is None else np.broadcast_to(request.ref.astype(F32), (lanes,))
+    per_pixel = not implicit or bias is not None
+    fixed = _uses_fixed(tex, look.wraps, ref, per_pixel and (state.mip_filter != "none" or
+                                                            tex.min_filter.split("_")[0] != tex.mag_filter))
+    out = np.empty((lanes, 4), np.int64 if fixed else dtype)
+    for minified in (False, True):
+        rows = np.flatnonzero(levels.minified == minified)
+        if len(rows) == 0:
+            continue
+        sub = Lookup([p[rows] for p in look.position], look.layer[rows], look.wraps,
+                     None if look.offset is None else look.offset[rows])
+        sub_ref = None if ref is None else ref[rows]
+        image_filter = (tex.min_filter if minified else tex.mag_filter).split("_")[0]
+        linear = image_filter == "linear"
+        if not minified or state.mip_filter == "none":
+            level = np.full(len(rows), tex.base_level, np.int64)
+            out[rows] = _filtered(tex, table, level, sub, linear, fixed, sub_ref)
+            continue
+        level = levels.level[rows]
+        first = _filtered(tex, table, level, sub, linear, fixed, sub_ref)
+        if levels.level2 is None:
+            out[rows] = first
+            continue
+        weight = levels.weight[rows]
+        blend = np.flatnonzero(weight > 0)
+        result = first
+        if len(blend):
+            part = Lookup([p[blend] for p in sub.position], sub.layer[blend], sub.wraps,
+                          None if sub.offset is None else sub.offset[blend])
+            second = _filtered(tex, table, levels.level2[rows][blend], part, linear, fixed,
+                               None if sub_ref is None else sub_ref[blend])
+            w = weight[blend]
+            result = result.copy()
+            if fixed:
+                result[blend] = lerp8(np.trunc(w * F32(256)).astype(np.int64), first[blend], second)
+            else:
+                result[blend] = lerp(w, first[blend], second)
+        out[rows] = result
+    if fixed:
+        return (out.astype(F32) * F32(1 / 255)).astype(F32)
+    return out
+
+
+def query_lod(tex: Texture, request: Request, lanes: int, quads: bool, cube: bool, dims: int) -> np.ndarray:
+    """textureQueryLod: (the mipmap level read, relative to the base; lambda after the biases, before the
+    min/max clamp), llvmpipe's log2 of rho squared always (its path C); (0, 0) outside quads."""
+    out = np.zeros((lanes, 2), F32)
+    if not quads or tex.incomplete() is not None:
+        return out
+    coords = np.ascontiguousarray(np.broadcast_to(request.coords, (lanes,) + request.coords.shape[1:]), F32)
+    if cube:
+        r = cube_rho(coords[:, :3], tex.size(tex.base_level)[0], True, None)
+    else:
+        dx, dy = lod.quad_derivatives(coords[:, :dims])
+        r = lod.rho(dx, dy, tex.size(tex.base_level))
+        if dims == 1:
+            r = (r * r).astype(F32)
+    state = lod.SamplerState.of(tex)
+    raw = (F32(0.5) * lod.fast_log2(r)).astype(F32)
+    raw = lod.adjust(raw, lod.SamplerState(F32(-1000), F32(1000), state.bias, state.mip_filter), None)
+    clamped = lod.adjust(raw, lod.SamplerState(state.min_lod, state.max_lod, F32(0), state.mip_filter), None)
+    top = F32(min(tex.last_level(), tex.levels - 1) - tex.base_level)
+    if state.mip_filter == "none":
+        level = np.zeros(lanes, F32)
+    elif state.mip_filter == "nearest":
+        level = np.clip(np.rint(clamped), F32(0), top)
+    else:
+        level = np.clip(clamped, F32(0), top)
+    out[:, 0], out[:, 1] = level, raw
+    return out
+
+
+def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool, cube: bool) -> np.ndarray:
+    """textureGather: one component of the four texels a bilinear lookup of the base level would blend,
+    in GL's order (i0, j1), (i1, j1), (i1, j0), (i0, j0); compared with the reference for shadow samplers."""
+    dtype = tex.texels[0].dtype if request.ref is None else np.dtype(F32)
+    if tex.incomplete() is not None:
+        return np.zeros((lanes, 4), dtype)
+    coords = np.ascontiguousarray(np.broadcast_to(request.coords, (lanes,) + request.coords.shape[1:]), F32)
+    table = tables(tex)
+    if cube:
+        face, sc, tc, ma = cube_face(coords[:, :3])
+        s, t = cube_coords(sc, tc, ma)
+        look = Lookup([s, t], face, ("clamp_to_edge",) * 2, None)
+    else:
+        layer = (np.clip(np.rint(coords[:, dims]), 0, tex.layers - 1).astype(np.int64) if arrayed
+                 else np.zeros(lanes, np.int64))
+        offset = None if request.offset is None else np.broadcast_to(request.offset, (lanes, dims))
+        look = Lookup([coords[:, a] for a in range(dims)], layer, tex.wrap[:dims], offset)
+    level = np.full(lanes, tex.base_level, np.int64)
+    axes = []
+    for a in range(2):
+        if look.wraps[a] == "clamp_to_edge":
+            axes.append(_gather_edge(look.position[a], table.width[level] if a == 0 else table.height[level],
+                                     None if look.offset is None else look.offset[:, a]))
+        else:
+            axes.append(_axes(tex, table, level, look, True, False)[a][0])
+    ref = None if request.ref is None else np.broadcast_to(request.ref.astype(F32), (lanes,))
+    (i0, i1), (j0, j1) = axes
+    third = (look.layer, None)
+    out = np.empty((lanes, 4), dtype)
+    for slot, (ci, cj) in enumerate(((i0, j1), (i1, j1), (i1, j0), (i0, j0))):
+        texel = _texel(tex, table, level, (ci, cj, third), False, ref)
+        out[:, slot] = texel[:, request.component]
+    return out
+
+
+def _gather_edge(s: np.ndarray, size: np.ndarray, offset: np.ndarray | None) -> list[tuple]:
+    """clamp_to_edge in textureGather: c = clamp(s size, 0, size), i0 = trunc(c - 0.5), i1 = trunc(c + 0.5)."""
+    u = (s * size.astype(F32)).astype(F32)
+    if offset is not None:
+        u = (u + offset.astype(F32)).astype(F32)
+    c = np.clip(u, F32(0), size.astype(F32))
+    i0 = np.trunc((c - F32(0.5)).astype(F32)).astype(np.int64)
+    i1 = np.minimum(np.trunc((c + F32(0.5)).astype(F32)).astype(np.int64), size - 1)
+    return [(np.maximum(i0, 0), None), (i1, None)]
+
+
+def fetch(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: int, offset: np.ndarray | None) -> np.ndarray:
+    """texelFetch: the texel at integer coordinates of a level (from the base level), unfiltered; out of
+    range, the format's zero texel (0, 0, 0, 1 for fewer than four components), as llvmpipe returns."""
+    dtype = tex.texels[0].dtype
+    zero = np.array([0, 0, 0, 1 if tex.fmt.components < 4 else 0], dtype)
+    if tex.incomplete() is not None:
+        return np.broadcast_to(np.array([0, 0, 0, 1], dtype), (lanes, 4)).copy()
+    coords = np.broadcast_to(coords, (lanes,) + coords.shape[1:]).astype(np.int64)
+    level = np.broadcast_to(level, (lanes,)).astype(np.int64) + tex.base_level
+    if offset is not None:
+        coords = coords.copy()
+        coords[:, :offset.shape[1]] += np.broadcast_to(offset, (lanes, offset.shape[1]))
+    table = tables(tex)
+    last = min(tex.last_level(), tex.levels - 1) if tex.mipmapped else tex.levels - 1
+    valid = (level >= tex.base_level) & (level <= last)
+    safe_level = np.where(valid, level, 0)
+    sizes = [table.width[safe_level], table.height[safe_level], table.layers[safe_level]]
+    idx = [np.zeros(lanes, np.int64)] * 3
+    for a in range(coords.shape[1]):
+        valid &= (coords[:, a] >= 0) & (coords[:, a] < sizes[a])
+        idx[a] = coords[:, a]
+    idx = [np.where(valid, i, 0) for i in idx]
+    texel = table.fetch(safe_level, idx[0], idx[1], idx[2])
+    return np.where(valid[:, None], texel, zero)
+
+
+def generate_mipmaps(tex: Texture) -> list[np.ndarray]:
+    """Levels 1.. as glGenerateMipmap makes them on llvmpipe: a bilinear blit of the level before, each
+    texel sampled at its centre ((i + 0.5) / size), clamp_to_edge, with llvmpipe's arithmetic (8-bit
+    formats: two rounded halvings per 2x2 box)."""
+    from pipeline.texture import Texture as _Texture
+
+    levels: list[np.ndarray] = []
+    current = tex.raw[0]
+    three_d = tex.target == "3d"
+    while True:
+        layers, h, w, _ = current.shape
+        if max(h, w, layers if three_d else 1) == 1:
+            return levels
+        nw, nh, nd = max(1, w // 2), max(1, h // 2), max(1, layers // 2) if three_d else layers
+        source = _Texture(current if three_d else current[:, :, :, :], "3d" if three_d else "2d_array",
+                          tex.format, min_filter="linear", mag_filter="linear", wrap_s="clamp_to_edge",
+                          wrap_t="clamp_to_edge", wrap_r="clamp_to_edge")
+        k, j, i = np.meshgrid(np.arange(nd), np.arange(nh), np.arange(nw), indexing="ij")
+        s = ((i.ravel() + F32(0.5)) / F32(nw)).astype(F32)
+        t = ((j.ravel() + F32(0.5)) / F32(nh)).astype(F32)
+        if three_d:
+            r = ((k.ravel() + F32(0.5)) / F32(nd)).astype(F32)
+            coords = np.stack([s, t, r], axis=1)
+        else:
+            coords = np.stack([s, t, k.ravel().astype(F32)], axis=1)
+        n = len(s)
+        values = sample(source, Request(coords, lod=np.zeros(1, F32)), n, False, 3 if three_d else 2,
+                        not three_d, False)
+        levels.append(_encode(values[:, :tex.fmt.components], tex).reshape(nd, nh, nw, -1))
+        current = levels[-1]
+
+
+def _encode(values: np.ndarray, tex: Texture) -> np.ndarray:
+    """Filtered values back to the format's storage (what the blit writes)."""
+    kind = tex.fmt.kind
+    if kind == "unorm":
+        return np.rint(values * F32(255)).astype(np.uint8)
+    if kind == "srgb":
+        out = np.empty(values.shape, np.uint8)
+        out[:, :3] = np.rint(np.clip(linear_to_srgb(values[:, :3].astype(np.float64)), 0, 1) * 255)
+        out[:, 3] = np.rint(values[:, 3] * 255)
+        return out
+    return values.astype(tex.fmt.dtype)
+
+
+def linear_to_srgb(c: np.ndarray) -> np.ndarray:
+    """The sRGB transfer function (GL 4.6, 17.3.7), for mipmaps of sRGB textures."""
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(np.maximum(c, 0), 1 / 2.4) - 0.055)

@@ -1,0 +1,120 @@
+"""A :class:`pipeline.Texture` made on the reference GL with the GL calls it stands for.
+
+glTexImage per level (or level 0 and glGenerateMipmap, so that llvmpipe
+makes its own mipmaps) and glTexParameter for every piece of sampler
+state, through raw GL entry points: moderngl wraps only some targets,
+formats and parameters.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from ctypes import c_float, c_int, c_uint, c_void_p
+
+import moderngl
+import numpy as np
+
+from pipeline.reference.context import gl_function
+from pipeline.texture import Texture
+
+_TARGETS = {"1d": 0x0DE0, "2d": 0x0DE1, "3d": 0x806F, "cube": 0x8513, "2d_array": 0x8C1A}
+_CUBE_POSITIVE_X = 0x8515
+_FILTERS = {"nearest": 0x2600, "linear": 0x2601, "nearest_mipmap_nearest": 0x2700,
+            "linear_mipmap_nearest": 0x2701, "nearest_mipmap_linear": 0x2702, "linear_mipmap_linear": 0x2703}
+_WRAPS = {"repeat": 0x2901, "clamp_to_edge": 0x812F, "clamp_to_border": 0x812D, "mirrored_repeat": 0x8370}
+_COMPARE_FUNCS = {"never": 0x0200, "less": 0x0201, "equal": 0x0202, "lequal": 0x0203, "greater": 0x0204,
+                  "notequal": 0x0205, "gequal": 0x0206, "always": 0x0207}
+_MIN_FILTER, _MAG_FILTER, _WRAP_S, _WRAP_T, _WRAP_R = 0x2801, 0x2800, 0x2802, 0x2803, 0x8072
+_BORDER_COLOR, _MIN_LOD, _MAX_LOD, _BASE_LEVEL, _MAX_LEVEL, _LOD_BIAS = 0x1004, 0x813A, 0x813B, 0x813C, 0x813D, 0x8501
+_COMPARE_MODE, _COMPARE_FUNC, _COMPARE_REF_TO_TEXTURE = 0x884C, 0x884D, 0x884E
+_UNPACK_ALIGNMENT, _TEXTURE0 = 0x0CF5, 0x84C0
+# (components, integer?) -> pixel transfer format; dtype -> pixel transfer type.
+_PIXEL_FORMATS = {(1, False): 0x1903, (2, False): 0x8227, (3, False): 0x1907, (4, False): 0x1908,
+                  (1, True): 0x8D94, (4, True): 0x8D99}
+_DEPTH_COMPONENT = 0x1902
+_PIXEL_TYPES = {"u1": 0x1401, "f4": 0x1406, "f2": 0x140B, "i4": 0x1404, "u4": 0x1405}
+
+
+class _GL:
+    """The raw entry points used here, looked up once per context."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        f = lambda name, *args: gl_function(ctx, name, None, *args)
+        self.gen = f("glGenTextures", c_int, ctypes.POINTER(c_uint))
+        self.delete = f("glDeleteTextures", c_int, ctypes.POINTER(c_uint))
+        self.active = f("glActiveTexture", c_uint)
+        self.bind = f("glBindTexture", c_uint, c_uint)
+        self.pixel_store = f("glPixelStorei", c_uint, c_int)
+        self.image1d = f("glTexImage1D", c_uint, c_int, c_int, c_int, c_int, c_uint, c_uint, c_void_p)
+        self.image2d = f("glTexImage2D", c_uint, c_int, c_int, c_int, c_int, c_int, c_uint, c_uint, c_void_p)
+        self.image3d = f("glTexImage3D", c_uint, c_int, c_int, c_int, c_int, c_int, c_int, c_uint, c_uint, c_void_p)
+        self.parameter_i = f("glTexParameteri", c_uint, c_uint, c_int)
+        self.parameter_f = f("glTexParameterf", c_uint, c_uint, c_float)
+        self.parameter_fv = f("glTexParameterfv", c_uint, c_uint, ctypes.POINTER(c_float))
+        self.parameter_iiv = f("glTexParameterIiv", c_uint, c_uint, ctypes.POINTER(c_int))
+        self.parameter_iuiv = f("glTexParameterIuiv", c_uint, c_uint, ctypes.POINTER(c_uint))
+        self.generate_mipmap = f("glGenerateMipmap", c_uint)
+
+
+_gl_cache: dict[int, _GL] = {}
+
+
+def bind_texture(ctx: moderngl.Context, texture: Texture, unit: int) -> int:
+    """Make ``texture`` on ``ctx``, bound to texture unit ``unit``; returns its GL name (see :func:`delete`)."""
+    gl = _gl_cache.setdefault(id(ctx), _GL(ctx))
+    target = _TARGETS[texture.target]
+    name = c_uint(0)
+    gl.gen(1, ctypes.byref(name))
+    gl.active(_TEXTURE0 + unit)
+    gl.bind(target, name.value)
+    gl.pixel_store(_UNPACK_ALIGNMENT, 1)
+    fmt = texture.fmt
+    pixel_format = _DEPTH_COMPONENT if fmt.kind == "depth" else _PIXEL_FORMATS[(fmt.components, fmt.integer)]
+    generate = texture.generated
+    for level, raw in enumerate(texture.raw[:1] if generate else texture.raw):
+        _upload(gl, texture.target, target, level, fmt.gl_enum, pixel_format, _PIXEL_TYPES[raw.dtype.str[1:]], raw)
+    if generate:
+        gl.generate_mipmap(target)
+    gl.parameter_i(target, _MIN_FILTER, _FILTERS[texture.min_filter])
+    gl.parameter_i(target, _MAG_FILTER, _FILTERS[texture.mag_filter])
+    for pname, wrap in zip((_WRAP_S, _WRAP_T, _WRAP_R), texture.wrap):
+        gl.parameter_i(target, pname, _WRAPS[wrap])
+    border = texture.border_color
+    if fmt.kind == "int":
+        gl.parameter_iiv(target, _BORDER_COLOR, (c_int * 4)(*border.tolist()))
+    elif fmt.kind == "uint":
+        gl.parameter_iuiv(target, _BORDER_COLOR, (c_uint * 4)(*border.tolist()))
+    else:
+        gl.parameter_fv(target, _BORDER_COLOR, (c_float * 4)(*border.tolist()))
+    gl.parameter_i(target, _BASE_LEVEL, texture.base_level)
+    gl.parameter_i(target, _MAX_LEVEL, texture.max_level)
+    gl.parameter_f(target, _MIN_LOD, texture.min_lod)
+    gl.parameter_f(target, _MAX_LOD, texture.max_lod)
+    gl.parameter_f(target, _LOD_BIAS, texture.lod_bias)
+    gl.parameter_i(target, _COMPARE_MODE, _COMPARE_REF_TO_TEXTURE if texture.compare_mode != "none" else 0)
+    gl.parameter_i(target, _COMPARE_FUNC, _COMPARE_FUNCS[texture.compare_func])
+    gl.active(_TEXTURE0)
+    return name.value
+
+
+def delete(ctx: moderngl.Context, name: int) -> None:
+    """glDeleteTextures for a name :func:`bind_texture` made."""
+    gl = _gl_cache.setdefault(id(ctx), _GL(ctx))
+    gl.delete(1, ctypes.byref(c_uint(name)))
+
+
+def _upload(gl: _GL, kind: str, target: int, level: int, internal: int, pixel_format: int, pixel_type: int,
+            raw: np.ndarray) -> None:
+    data = np.ascontiguousarray(raw)
+    layers, h, w = data.shape[:3]
+    if kind == "1d":
+        gl.image1d(target, level, internal, w, 0, pixel_format, pixel_type, data.ctypes.data)
+    elif kind == "2d":
+        gl.image2d(target, level, internal, w, h, 0, pixel_format, pixel_type, data.ctypes.data)
+    elif kind == "cube":
+        for face in range(6):
+            face_data = np.ascontiguousarray(data[face])
+            gl.image2d(_CUBE_POSITIVE_X + face, level, internal, w, h, 0, pixel_format, pixel_type,
+                       face_data.ctypes.data)
+    else:
+        gl.image3d(target, level, internal, w, h, layers, 0, pixel_format, pixel_type, data.ctypes.data)
