@@ -86,6 +86,7 @@ class Execution:
                  budget: Budget | None = None, checker: Any = None, quads: bool = False):
         self.module = module
         self.quads = quads               # lanes are 2x2 quads, four rows each (pipeline.stages.quads)
+        self.vectors: np.ndarray | None = None   # each lane's llvmpipe SIMD vector (see Shader.run)
         self.checker = checker           # a pipeline.glsl.check.Checker, or None
         self.budget = budget or Budget(DEFAULT)
         self.lanes = lanes
@@ -96,6 +97,12 @@ class Execution:
         for vid, cell in globals_.items():      # module-scope variables are pointers to their storage
             self.constants[vid] = Pointer(cell, 0, (), (), module.variables[vid].type)
         self.named_locals: list[tuple[str, list, Type]] = []
+
+    def vector_ids(self) -> np.ndarray:
+        """Each lane's SIMD vector as llvmpipe would run it: given, or each quad, or 8 lanes in turn."""
+        if self.vectors is not None:
+            return self.vectors
+        return np.arange(self.lanes) // (4 if self.quads else 8)
 
     # --- masks -----------------------------------------------------------
     def _normal(self, mask: Mask) -> Mask | bool:

@@ -55,11 +55,12 @@ def _request(ex, inst, values, image: ImageType, coords: np.ndarray, first: int,
     coords = coords.astype(F32)
     if coords.ndim == 1:
         coords = coords[:, None]
-    if proj:                                   # textureProj: divide by the last component
-        q = coords[:, -1:]
+    if proj:                                   # textureProj: times 1 / the last component, as llvmpipe does
+        with np.errstate(divide="ignore"):
+            inverse = (F32(1) / coords[:, -1:]).astype(F32)
         if dref is not None:
-            dref = (dref.astype(F32) / q[:, 0]).astype(F32)
-        coords = (coords[:, :dims] / q).astype(F32)
+            dref = (dref.astype(F32) * inverse[:, 0]).astype(F32)
+        coords = (coords[:, :dims] * inverse).astype(F32)
     ops = _operands(ex, inst, first, values)
     offset = ops.get("ConstOffset", ops.get("Offset", [None]))[0]
     if offset is not None:
@@ -81,8 +82,9 @@ def _sample(ex, inst, values, mask, rtype, proj: bool = False, dref: bool = Fals
     lanes = _lanes(ex, request)
     if image.depth and request.ref is None:
         raise UnsupportedInstruction(f"a shadow sampler read without a reference at {_line(inst)}")
+    vectors = ex.vector_ids() if lanes == ex.lanes else None
     result = sampling.sample(tex, request, lanes, ex.quads and "Implicit" in inst.name, _DIMS[image.dim] if
-                             image.dim != "Cube" else 2, image.arrayed, image.dim == "Cube")
+                             image.dim != "Cube" else 2, image.arrayed, image.dim == "Cube", vectors)
     if dref:
         return result[:, 0].astype(rtype.dtype)
     return result.astype(rtype.dtype)
@@ -118,15 +120,17 @@ def _fetch(ex, inst, values, mask, rtype):
 def _query_size(ex, inst, values, mask, rtype):
     tex, image = _image(ex, inst, values)
     level = values[inst.operands[1]] if len(inst.operands) > 1 else np.zeros(1, np.int32)
-    lanes = level.shape[0]
-    out = np.zeros((lanes, rtype.count if rtype.kind == "vector" else 1), np.int32)
-    for lane_level in np.unique(level):
-        rows = level == lane_level
-        at = tex.base_level + int(lane_level)
-        if 0 <= at < tex.levels:
-            size = list(tex.size(at)) + ([tex.layers] if image.arrayed else [])
-            out[rows] = size[:out.shape[1]]
-    return out[:, 0] if rtype.kind != "vector" else out
+    # llvmpipe: max(1, size >> (lod + base level)) of level 0's size, for any lod; layers as they are.
+    # llvmpipe: max(1, size >> (lod + base level)) of level 0's size, 0 past the last level.
+    at = level.astype(np.int64) + tex.base_level
+    last = min(tex.last_level(), tex.levels - 1) if tex.mipmapped else tex.levels - 1
+    inside = (at >= tex.base_level) & (at <= last)
+    shift = np.clip(at, 0, 63)
+    sizes = [np.where(inside, np.maximum(1, np.int64(s) >> shift), 0) for s in tex.size(0)]
+    if image.arrayed:
+        sizes.append(np.where(inside, tex.layers, 0))
+    out = np.stack(sizes, axis=1).astype(np.int32)
+    return out[:, 0] if rtype.kind != "vector" else out[:, :rtype.count]
 
 
 def _query_levels(ex, inst, values, mask, rtype):

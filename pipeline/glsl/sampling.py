@@ -103,8 +103,8 @@ def cube_coords(sc: np.ndarray, tc: np.ndarray, ma: np.ndarray) -> tuple[np.ndar
 
 
 def cube_rho(direction: np.ndarray, face_size: int, quads: bool, grad) -> np.ndarray:
-    """rho squared of a cube lookup: the fine derivatives of the direction carried onto the face
-    (d s = 0.5 (d sc - sc d ma / ma) / ma), the top-left fragment's for its whole quad."""
+    """rho squared of a cube lookup, per pixel: the fine derivatives of the direction carried onto the
+    face (d s = 0.5 (d sc - sc d ma / ma) / ma)."""
     from pipeline.glsl.derivatives import ddx, ddy
 
     if grad is not None:
@@ -119,10 +119,7 @@ def cube_rho(direction: np.ndarray, face_size: int, quads: bool, grad) -> np.nda
         ds = (F32(0.5) * (dsc - (sc * (dma * inv)).astype(F32)) * inv).astype(F32) * F32(face_size)
         dt = (F32(0.5) * (dtc - (tc * (dma * inv)).astype(F32)) * inv).astype(F32) * F32(face_size)
         sums.append((ds * ds + dt * dt).astype(F32))
-    r = np.maximum(*sums)
-    if quads and grad is None:
-        r = np.repeat(r.reshape(-1, 4)[:, 0], 4)
-    return r
+    return np.maximum(*sums)
 
 
 def _cube_select(face: np.ndarray, v: np.ndarray) -> tuple[None, np.ndarray, np.ndarray, np.ndarray]:
@@ -144,6 +141,11 @@ class Lookup:
     layer: np.ndarray                   # (L,) array layer or cube face (0 for others)
     wraps: tuple[str, ...]              # the wrap mode of each axis (cube maps: clamp_to_edge)
     offset: np.ndarray | None           # (L, dims) texel offsets
+
+
+def _rows(look: Lookup, rows: np.ndarray) -> Lookup:
+    return Lookup([p[rows] for p in look.position], look.layer[rows], look.wraps,
+                  None if look.offset is None else look.offset[rows])
 
 
 def _axes(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool, fixed: bool):
@@ -177,9 +179,17 @@ def _texel(tex: Texture, table: Table, level: np.ndarray, corner: tuple, fixed: 
 
 
 def _filtered(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool, fixed: bool,
-              ref: np.ndarray | None) -> np.ndarray:
-    """The texel value at each lane's level: one texel (nearest) or 2, 4 or 8 blended (linear), s first."""
-    axes = _axes(tex, table, level, look, linear, fixed)
+              ref: np.ndarray | None, snapped: bool = False) -> np.ndarray:
+    """The texel value at each lane's level: one texel (nearest) or 2, 4 or 8 blended (linear), s first.
+
+    ``snapped`` is nearest filtering as llvmpipe's float path does it when lanes of one vector may be
+    magnified and minified with different filters (``lp_build_sample_mipmap_both``): the linear
+    filter's texels with weights 0 or 1 (frac > 0.5), so a texel can come back one ulp off as
+    a + (b - a).
+    """
+    axes = _axes(tex, table, level, look, linear or snapped, fixed)
+    if snapped:
+        axes = [(corners, None if w is None else (w > F32(0.5)).astype(F32)) for corners, w in axes]
 
     def blend(axis: int, chosen: tuple) -> np.ndarray:
         if axis < 0:
@@ -247,7 +257,7 @@ def _uses_fixed(tex: Texture, wraps: tuple[str, ...], ref, per_pixel_lod: bool) 
 
 
 def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, arrayed: bool,
-           cube: bool) -> np.ndarray:
+           cube: bool, vectors: np.ndarray | None = None) -> np.ndarray:
     """texture(), textureLod(), textureGrad(), their offset, projective and shadow forms: (L, 4)."""
     dtype = tex.texels[0].dtype if request.ref is None else np.dtype(F32)
     if tex.incomplete() is not None:
@@ -282,43 +292,41 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
     bias = None if request.bias is None else np.broadcast_to(request.bias, (lanes,))
     levels = lod.select(tex, state, lanes, 1 if (dims == 1 and not cube) else 2, rho_value, request.lod, bias)
     ref = None if request.ref is None else np.broadcast_to(request.ref.astype(F32), (lanes,))
-    per_pixel = not implicit or bias is not None
+    # Cube maps take their derivatives, and so their lod, per pixel.
+    per_pixel = not implicit or bias is not None or (cube and state.mip_filter != "none")
     fixed = _uses_fixed(tex, look.wraps, ref, per_pixel and (state.mip_filter != "none" or
                                                             tex.min_filter.split("_")[0] != tex.mag_filter))
+    # Where one SIMD vector holds magnified and minified lanes and their filters differ, llvmpipe's float
+    # path filters them all linearly, nearest lanes with weights of 0 or 1 (lp_build_sample_mipmap_both).
+    mixed = np.zeros(lanes, bool)
+    if not fixed and tex.min_filter.split("_")[0] != tex.mag_filter and lanes > 1:
+        vector = vectors if vectors is not None else np.arange(lanes) // 8
+        count = np.bincount(vector, minlength=vector.max() + 1)
+        minified_count = np.bincount(vector, weights=levels.minified, minlength=len(count))
+        mixed = ((minified_count > 0) & (minified_count < count))[vector]
     out = np.empty((lanes, 4), np.int64 if fixed else dtype)
-    for minified in (False, True):
-        rows = np.flatnonzero(levels.minified == minified)
+    for minified, snapped in ((False, False), (False, True), (True, False), (True, True)):
+        rows = np.flatnonzero((levels.minified == minified) & (mixed == snapped))
         if len(rows) == 0:
             continue
-        sub = Lookup([p[rows] for p in look.position], look.layer[rows], look.wraps,
-                     None if look.offset is None else look.offset[rows])
-        sub_ref = None if ref is None else ref[rows]
         image_filter = (tex.min_filter if minified else tex.mag_filter).split("_")[0]
         linear = image_filter == "linear"
-        if not minified or state.mip_filter == "none":
-            level = np.full(len(rows), tex.base_level, np.int64)
-            out[rows] = _filtered(tex, table, level, sub, linear, fixed, sub_ref)
-            continue
-        level = levels.level[rows]
-        first = _filtered(tex, table, level, sub, linear, fixed, sub_ref)
-        if levels.level2 is None:
+        look_here = _rows(look, rows)
+        ref_here = None if ref is None else ref[rows]
+        at = levels.level[rows] if minified and state.mip_filter != "none" else np.full(len(rows), tex.base_level)
+        first = _filtered(tex, table, at, look_here, linear, fixed, ref_here, snapped and not linear)
+        if not minified or levels.level2 is None:
             out[rows] = first
             continue
-        weight = levels.weight[rows]
-        blend = np.flatnonzero(weight > 0)
-        result = first
+        blend = np.flatnonzero(levels.weight[rows] > 0)         # the mip blend, where it weighs anything
         if len(blend):
-            part = Lookup([p[blend] for p in sub.position], sub.layer[blend], sub.wraps,
-                          None if sub.offset is None else sub.offset[blend])
-            second = _filtered(tex, table, levels.level2[rows][blend], part, linear, fixed,
-                               None if sub_ref is None else sub_ref[blend])
-            w = weight[blend]
-            result = result.copy()
-            if fixed:
-                result[blend] = lerp8(np.trunc(w * F32(256)).astype(np.int64), first[blend], second)
-            else:
-                result[blend] = lerp(w, first[blend], second)
-        out[rows] = result
+            second = _filtered(tex, table, levels.level2[rows][blend], _rows(look_here, blend), linear, fixed,
+                               None if ref_here is None else ref_here[blend], snapped and not linear)
+            w = levels.weight[rows][blend]
+            first = first.copy()
+            first[blend] = (lerp8(np.trunc(w * F32(256)).astype(np.int64), first[blend], second) if fixed
+                            else lerp(w, first[blend], second))
+        out[rows] = first
     if fixed:
         return (out.astype(F32) * F32(1 / 255)).astype(F32)
     return out
@@ -373,9 +381,12 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
     level = np.full(lanes, tex.base_level, np.int64)
     axes = []
     for a in range(2):
+        size = table.width[level] if a == 0 else table.height[level]
+        off = None if look.offset is None else look.offset[:, a]
         if look.wraps[a] == "clamp_to_edge":
-            axes.append(_gather_edge(look.position[a], table.width[level] if a == 0 else table.height[level],
-                                     None if look.offset is None else look.offset[:, a]))
+            axes.append(_gather_edge(look.position[a], size, off))
+        elif look.wraps[a] == "mirrored_repeat":
+            axes.append(_gather_mirror(look.position[a], size, off))
         else:
             axes.append(_axes(tex, table, level, look, True, False)[a][0])
     ref = None if request.ref is None else np.broadcast_to(request.ref.astype(F32), (lanes,))
@@ -397,6 +408,20 @@ def _gather_edge(s: np.ndarray, size: np.ndarray, offset: np.ndarray | None) -> 
     i0 = np.trunc((c - F32(0.5)).astype(F32)).astype(np.int64)
     i1 = np.minimum(np.trunc((c + F32(0.5)).astype(F32)).astype(np.int64), size - 1)
     return [(np.maximum(i0, 0), None), (i1, None)]
+
+
+def _gather_mirror(s: np.ndarray, size: np.ndarray, offset: np.ndarray | None) -> list[tuple]:
+    """mirrored_repeat in textureGather: GL's rule, each of floor(s size - 0.5) and the next index folded,
+    so the texels keep their unmirrored order (llvmpipe's integer path)."""
+    u = ((s * size.astype(F32)).astype(F32) - F32(0.5)).astype(F32)
+    if offset is not None:
+        u = (u + offset.astype(F32)).astype(F32)
+    i0 = np.floor(u).astype(np.int64)
+
+    def folded(i: np.ndarray) -> np.ndarray:
+        k = np.mod(i, 2 * size)
+        return np.where(k >= size, 2 * size - 1 - k, k)
+    return [(folded(i0), None), (folded(i0 + 1), None)]
 
 
 def fetch(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: int, offset: np.ndarray | None) -> np.ndarray:

@@ -167,7 +167,8 @@ class Shader:
     # --- running ---------------------------------------------------------
     def run(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
             builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None,
-            watchdog: Watchdog | None = None, quads: bool = False) -> Outputs:
+            watchdog: Watchdog | None = None, quads: bool = False,
+            vectors: np.ndarray | None = None) -> Outputs:
         """Run every invocation at once; inputs are (N, ...) arrays, one row per invocation.
 
         ``builtins`` gives built-in inputs (``gl_VertexID`` defaults to 0..N-1,
@@ -180,9 +181,15 @@ class Shader:
         consecutive rows each in the order of :mod:`pipeline.stages.quads`,
         and dFdx, dFdy, fwidth and texture()'s level of detail difference
         them; without, derivatives are 0 and texture() reads the base level.
+        ``vectors`` gives each invocation's SIMD vector in llvmpipe (two quads
+        side by side in a draw; default: each quad, or 8 invocations in turn),
+        which decides how texture lookups mixing magnification and
+        minification round (:mod:`pipeline.glsl.sampling`).
         """
         with budget(watchdog) as b:
             execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b, quads)
+            if vectors is not None:
+                execution.vectors = np.asarray(vectors)
             return self._execute(execution)
 
     def check(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,

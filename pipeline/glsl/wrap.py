@@ -98,12 +98,10 @@ def float_axis(s: np.ndarray, size: np.ndarray, mode: str, linear: bool, offset:
             outside = (i < 0) | (i > last)
             corners.append((np.clip(i, 0, last), outside))
         return corners, _fract(u)
-    m = _mirror(s, offset, size_f)
+    m = _mirror(s, offset, size_f)                     # mirrored_repeat: s folded into [0, 1] first
     u = ((m * size_f).astype(F32) - F32(0.5)).astype(F32)
     i0 = np.floor(u).astype(np.int64)
-    frac = _fract(u)
-    i0 = np.maximum(i0, 0)
-    return [(i0, None), (np.minimum(i0 + 1, last), None)], frac
+    return [(np.maximum(i0, 0), None), (np.minimum(i0 + 1, last), None)], _fract(u)
 
 
 def fixed_axis(s: np.ndarray, size: np.ndarray, mode: str, linear: bool, offset: np.ndarray | None,

@@ -76,11 +76,14 @@ def _apply_state(ctx: moderngl.Context, state: RenderState, fb_size: tuple[int, 
     ctx.line_width = state.line_width
     ctx.enable_only(flags)
     _enable_clip_distances(ctx, state.clip_distances)
+    # GL's default, which moderngl changes: cube maps filtered face by face (as pipeline.glsl.sampling does).
+    gl_function(ctx, "glDisable", None, ctypes.c_uint)(_GL_TEXTURE_CUBE_MAP_SEAMLESS)
     ctx.viewport = state.viewport or (0, 0, *fb_size)
     set_depth_range(ctx, state.depth_range)
 
 
 _GL_CLIP_DISTANCE0 = 0x3000
+_GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
 
 
 def _enable_clip_distances(ctx: moderngl.Context, enabled: Sequence[int]) -> None:

@@ -21,7 +21,8 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
         return ShadedFragments(fragments, np.zeros((0, 4), np.float32), fragments.depth, np.zeros(0, bool))
     inputs, builtins = shader_inputs(fragments, shader)
     try:
-        out = shader.run(inputs, uniforms, builtins=builtins, count=n, quads=fragments.helper is not None)
+        out = shader.run(inputs, uniforms, builtins=builtins, count=n, quads=fragments.helper is not None,
+                         vectors=simd_vectors(fragments))
     except ShaderTimeout as exc:
         raise exc.at_pixel(int(fragments.x[exc.invocation]), int(fragments.y[exc.invocation])) from None
     color_name = color_output(shader)
@@ -37,6 +38,14 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
             color[:, 3] = 1.0            # a vec3 output leaves alpha at 1, as Mesa does
     depth = out["gl_FragDepth"].astype(np.float32) if "gl_FragDepth" in out else fragments.depth
     return ShadedFragments(fragments, color, depth, out.discarded)
+
+
+def simd_vectors(fragments: Fragments) -> np.ndarray:
+    """llvmpipe's 8-lane vector of each fragment: two quads side by side (4x2 pixels, x a multiple of 4)
+    of one primitive; numbered 0, 1, ... (texture lookups round by it, :mod:`pipeline.glsl.sampling`)."""
+    x, y = fragments.x.astype(np.int64), fragments.y.astype(np.int64)
+    key = (fragments.primitive_id.astype(np.int64) * 65536 + (y >> 1)) * 65536 + (x >> 2)
+    return np.unique(key, return_inverse=True)[1].reshape(-1)
 
 
 def shader_inputs(fragments: Fragments, shader: Shader) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
