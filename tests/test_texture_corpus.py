@@ -69,6 +69,8 @@ def test_textured_draw_matches_llvmpipe(case):
     assert written_ref.sum() > 0.9 * SIZE[0] * SIZE[1]
     a, b = ours[written_ref], ref[written_ref]
     same = (a == b) | (np.isnan(a) & np.isnan(b))
+    differing = ~same.all(1)
+    assert differing.mean() <= case.share, f"{differing.sum()} of {len(a)} pixels differ"
     if case.tolerance == 0:
         bad = ~same.all(1)
         assert not bad.any(), (f"{bad.sum()} of {len(a)} pixels differ; first: ours {a[bad][0]} "

@@ -50,6 +50,7 @@ class Case:
     scale: float = 3.0                  # the range of the coordinates
     version: int = 400
     tolerance: float = 0.0              # largest difference allowed from llvmpipe (0: bit for bit)
+    share: float = 1.0                  # the most pixels that may differ at all (within the tolerance)
     known: str = ""                     # a documented difference: run as a strict xfail
 
     @property
@@ -73,6 +74,14 @@ def _data(rng: np.random.Generator, shape: tuple[int, ...], fmt: str) -> np.ndar
         return rng.uniform(0, 1, shape).astype(np.float32)
     return rng.uniform(-2, 2, shape).astype(np.float32)
 
+
+# Where a SIMD vector of llvmpipe's holds magnified and minified pixels and the two filters differ,
+# it filters nearest ones linearly with weights 0 and 1, which can be one float32 step off the
+# texel (pipeline.glsl.sampling copies this). Which pixels share a vector is known, except for the
+# pixels of a vector that the triangle does not cover, which llvmpipe shades too and we do not:
+# at triangle edges such a vector can be mixed for llvmpipe and not for us: a few pixels, each
+# within one rounding of a texel in [-2, 2].
+MIXED = {"tolerance": 2.4e-7, "share": 0.02}
 
 _COMPONENTS = {"r8": 1, "rg8": 2, "rgb8": 3, "rgba8": 4, "srgb8_alpha8": 4, "r32f": 1, "rg32f": 2, "rgba16f": 4,
                "rgba32f": 4, "r32i": 1, "r32ui": 1, "rgba8ui": 4, "depth_component32f": 1}
@@ -108,9 +117,11 @@ def corpus() -> list[Case]:
     for fmt in ("rgba8", "r8", "rg8", "rgb8", "srgb8_alpha8", "r32f", "rg32f", "rgba16f", "rgba32f"):
         for f in MIN_FILTERS:
             mip = "generate" if "mipmap" in f else None
+            # sRGB levels are generated through llvmpipe's approximate sRGB encode, which we do not copy:
+            # a texel of a generated level may be one step off, which moves a sample by up to 0.01.
             add(Case(f"filter-{fmt}-{f}", "sampler2D", "texture(tex, coord.xy)",
                      texture("2d", fmt, (16, 16), min_filter=f, mag_filter="linear" if "linear" in f else "nearest",
-                             mipmaps=mip), scale=4.0))
+                             mipmaps=mip), scale=4.0, tolerance=0.01 if fmt.startswith("srgb") and mip else 0.0))
     # Wrap modes, each axis, both filters, sizes a power of two and not.
     for mode, filt, size in itertools.product(WRAPS, ("nearest", "linear"), ((16, 8), (13, 7))):
         for fmt in ("rgba8", "rgba32f"):
@@ -159,7 +170,7 @@ def corpus() -> list[Case]:
                        ("proj-offset", "textureProjOffset(tex, vec3(coord.xy, 1.5), ivec2(2, 3))"),
                        ("fetch", "texelFetch(tex, ivec2(coord.xy * 4.0), int(coord.z + 1.5))"),
                        ("fetch-offset", "texelFetchOffset(tex, ivec2(coord.xy * 4.0), 1, ivec2(-1, 2))"),
-                       ("size", "vec4(textureSize(tex, 0), textureSize(tex, int(abs(coord.z) * 3.0))) / 16.0"),
+                       ("size", "vec4(textureSize(tex, 0), textureSize(tex, 3)) / 16.0"),
                        ("levels", "vec4(textureQueryLevels(tex)) / 8.0"),
                        ("query-lod", "vec4(textureQueryLod(tex, coord.xy), 0.0, 0.0)"),
                        ("gather", "textureGather(tex, coord.xy)"),
@@ -169,11 +180,14 @@ def corpus() -> list[Case]:
             add(Case(f"function-{name}-{label}", "sampler2D", expr, factory, scale=2.5,
                      version=430 if name == "levels" else 400))
         if name in ("lod", "bias", "grad"):
-            add(Case(f"function-{name}-mag-min", "sampler2D", expr, mag_min, scale=2.5))
+            add(Case(f"function-{name}-mag-min", "sampler2D", expr, mag_min, scale=2.5, **MIXED))
     for wrapping in ("repeat", "clamp_to_edge", "mirrored_repeat", "clamp_to_border"):
         add(Case(f"gather-{wrapping}", "sampler2D", "textureGather(tex, coord.xy, 0)",
                  texture("2d", "r32f", (9, 16), min_filter="linear", wrap_s=wrapping, wrap_t=wrapping,
                          border_color=(0.5, 0, 0, 0)), scale=2.0))
+    add(Case("size-per-invocation", "sampler2D", "vec4(textureSize(tex, int(abs(coord.z) * 3.0)), 0.0, 0.0) / 16.0",
+             mip, scale=2.5, known="llvmpipe answers textureSize for a SIMD vector with one lane's level; "
+             "GLSL lets each invocation ask its own, as we do"))
     add(Case("query-lod-nearest", "sampler2D", "vec4(textureQueryLod(tex, coord.xy), 0.0, 0.0)",
              texture("2d", "rgba8", (32, 32), min_filter="linear_mipmap_nearest", mipmaps="generate", lod_bias=0.5,
                      min_lod=0.5, max_lod=3.5), scale=4.0))
@@ -183,14 +197,16 @@ def corpus() -> list[Case]:
     for fmt in ("rgba8", "rgba32f"):
         for f in ("nearest", "linear", "linear_mipmap_linear", "nearest_mipmap_nearest"):
             mip = "generate" if "mipmap" in f else None
+            mixed = MIXED if f.startswith("nearest") else {}       # and mag_filter linear
             add(Case(f"1d-{fmt}-{f}", "sampler1D", "texture(tex, coord.x)",
-                     texture("1d", fmt, (16,), min_filter=f, mipmaps=mip), scale=3.0))
+                     texture("1d", fmt, (16,), min_filter=f, mipmaps=mip), scale=3.0, **mixed))
             add(Case(f"3d-{fmt}-{f}", "sampler3D", "texture(tex, coord.xyz)",
-                     texture("3d", fmt, (8, 8, 8), min_filter=f, mipmaps=mip, wrap_r="mirrored_repeat"), scale=2.0))
+                     texture("3d", fmt, (8, 8, 8), min_filter=f, mipmaps=mip, wrap_r="mirrored_repeat"), scale=2.0,
+                     **mixed))
             add(Case(f"array-{fmt}-{f}", "sampler2DArray", "texture(tex, vec3(coord.xy, coord.z * 2.0 + 1.5))",
-                     texture("2d_array", fmt, (8, 8, 4), min_filter=f, mipmaps=mip), scale=3.0))
+                     texture("2d_array", fmt, (8, 8, 4), min_filter=f, mipmaps=mip), scale=3.0, **mixed))
             add(Case(f"cube-{fmt}-{f}", "samplerCube", "texture(tex, coord.xyz)",
-                     texture("cube", fmt, (8,), min_filter=f, mipmaps=mip), scale=1.0))
+                     texture("cube", fmt, (8,), min_filter=f, mipmaps=mip), scale=1.0, **mixed))
     add(Case("1d-fetch-size", "sampler1D", "texelFetch(tex, int(coord.x * 8.0), 0) + float(textureSize(tex, 1))",
              texture("1d", "rgba8", (16,), min_filter="nearest"), scale=1.0))
     add(Case("3d-lod-offset", "sampler3D", "textureLodOffset(tex, coord.xyz, coord.w + 1.0, ivec3(1, -1, 2))",
@@ -236,6 +252,7 @@ def corpus() -> list[Case]:
     for name, sampler, expr in (
             ("proj", "sampler2DShadow", "textureProj(tex, vec4(coord.xy, coord.z * 0.5 + 0.5, 1.5))"),
             ("lod", "sampler2DShadow", "textureLod(tex, vec3(coord.xy, coord.z * 0.5 + 0.5), 1.0)"),
+            ("proj-lod", "sampler2DShadow", "textureProjLod(tex, vec4(coord.xy, coord.z * 0.5 + 0.5, 1.5), 1.0)"),
             ("offset", "sampler2DShadow", "textureOffset(tex, vec3(coord.xy, coord.z * 0.5 + 0.5), ivec2(1, 1))"),
             ("gather", "sampler2DShadow", "textureGather(tex, coord.xy, coord.z * 0.5 + 0.5)"),
             ("cube", "samplerCubeShadow", "texture(tex, vec4(coord.xyz, coord.w * 0.5 + 0.5))"),

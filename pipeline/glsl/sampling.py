@@ -492,7 +492,16 @@ def _encode(values: np.ndarray, tex: Texture) -> np.ndarray:
         out[:, :3] = np.rint(np.clip(linear_to_srgb(values[:, :3].astype(np.float64)), 0, 1) * 255)
         out[:, 3] = np.rint(values[:, 3] * 255)
         return out
+    if tex.fmt.dtype == np.float16:
+        return to_half_toward_zero(values)
     return values.astype(tex.fmt.dtype)
+
+
+def to_half_toward_zero(values: np.ndarray) -> np.ndarray:
+    """float32 to float16 rounded toward zero, as llvmpipe's blit stores half floats (measured)."""
+    half = values.astype(np.float16)
+    away = np.abs(half.astype(F32)) > np.abs(values)
+    return np.where(away, np.nextafter(half, np.float16(0)), half).astype(np.float16)
 
 
 def linear_to_srgb(c: np.ndarray) -> np.ndarray:
