@@ -149,6 +149,7 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
                              f"(dicts), got {type(attributes).__name__} and {type(uniforms).__name__}")
     state = state or RenderState()
     vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms or {}, state.depth_range)
+    program.fragment.check_uniforms(fs_uniforms)      # now, not after the depth test has written
     out = DrawTrace()
     with out.timed("fetch"):
         vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current)

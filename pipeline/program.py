@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -65,6 +66,7 @@ class Program:
         if unknown:
             raise InputError(f"no uniform named {sorted(unknown)[0]!r} in {self!r}; it has {sorted(self.uniforms)}")
         merged = {**self.uniform_defaults, **uniforms, **depth_range_uniforms(depth_range)}
+        warn_incomplete(merged)
         return ({k: v for k, v in merged.items() if k in self.vertex.interface.uniforms},
                 {k: v for k, v in merged.items() if k in self.fragment.interface.uniforms})
 
@@ -88,3 +90,16 @@ def _linked_defaults(vertex: Shader, fragment: Shader) -> dict[str, np.ndarray]:
                             f"but to {value.tolist()} in {fragment.source.name}")
         out[name] = value
     return out
+
+
+def warn_incomplete(uniforms: Mapping[str, Any]) -> None:
+    """Warn for each texture given to a sampler that GL would find incomplete: it samples as (0, 0, 0, 1),
+    the classic black texture, and GL says nothing about it."""
+    from pipeline.texture import IncompleteTextureWarning, Texture
+
+    for name, value in uniforms.items():
+        if isinstance(value, Texture):
+            reason = value.incomplete()
+            if reason is not None:
+                warnings.warn(f"uniform {name!r}: the texture is incomplete, so it samples as (0, 0, 0, 1): "
+                              f"{reason}", IncompleteTextureWarning, stacklevel=4)

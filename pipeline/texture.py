@@ -42,6 +42,10 @@ from numpy.typing import ArrayLike
 from pipeline.errors import InputError, InputTypeError
 
 
+class IncompleteTextureWarning(UserWarning):
+    """A sampler was given a texture GL calls incomplete (GL 4.6, 8.17): it reads (0, 0, 0, 1)."""
+
+
 @dataclass(frozen=True)
 class Format:
     """One internal format: components, how texels are stored and read, and GL's enum for it."""

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.glsl import arith, compile_shader, std450
+from pipeline.glsl import arith, compile_shader, derivatives, images, std450
 from pipeline.glsl.executor import _HANDLERS
 from pipeline.glsl.grammar import decode, grammar
 from pipeline.reference.shaders import run_fragment_shader, run_vertex_shader
@@ -114,8 +114,10 @@ def test_corpus_exercises_every_implemented_instruction():
             used.add(inst.name)
             if inst.name == "OpExtInst":
                 functions.add(grammar().glsl_std_450[inst.operands[1]])
+    # Texture lookups and derivatives have their own corpus and coverage test (tests/test_texture_corpus.py).
+    elsewhere = set(images.HANDLERS) | set(derivatives.HANDLERS)
     implemented = (set(arith.BINARY) | set(arith.UNARY) | set(arith.TERNARY) | set(arith.QUATERNARY)
-                   | set(arith.CONVERT) | set(_HANDLERS))
+                   | set(arith.CONVERT) | set(_HANDLERS)) - elsewhere
     assert implemented - used - NOT_FROM_GLSL == set()
     assert NOT_FROM_GLSL <= implemented
     implemented_std450 = set(std450.FUNCTIONS) | set(std450.WITH_OUTPUT) | set(std450.STRUCT_RESULT)

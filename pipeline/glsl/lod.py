@@ -4,7 +4,7 @@ that reads (GL 4.6, 8.14), as llvmpipe's ``lp_build_rho`` and ``lp_build_lod_sel
 - rho comes from the derivatives of the coordinates scaled by the base
   level's size; implicit ones are taken once per quad, from its top-left
   fragment (TR - TL, BL - TL). For 2D and 3D llvmpipe keeps rho squared:
-  rho^2 = max(|dP/dx|^2, |dP/dy|^2) in texels, with no square root.
+  the larger squared length of dP/dx and dP/dy in texels, no square root.
 - With GL's default sampler state and no bias (llvmpipe's "no post-adjust"
   case) a nearest-mipmap or non-mipmap lookup takes the level straight from
   the float exponent of rho^2; otherwise lambda = log2(rho^2) / 2 with

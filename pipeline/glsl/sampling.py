@@ -96,7 +96,7 @@ def cube_face(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 def cube_coords(sc: np.ndarray, tc: np.ndarray, ma: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """s, t on the face: sc * (0.5 / |ma|) + 0.5, unfused."""
+    """s, t on the face: sc * (0.5 / abs(ma)) + 0.5, unfused."""
     with np.errstate(divide="ignore"):
         scale = np.where(ma == 0, F32(0), F32(0.5) / np.abs(ma)).astype(F32)
     return ((sc * scale).astype(F32) + F32(0.5)).astype(F32), ((tc * scale).astype(F32) + F32(0.5)).astype(F32)

@@ -231,6 +231,17 @@ class Shader:
         given.update({name: _short(np.asarray(v).tolist()) for name, v in (uniforms or {}).items()})
         return ShaderTrace(steps, invocation, {k: given[k] for k in one}, {k: given[k] for k in (uniforms or {})})
 
+    def check_uniforms(self, uniforms: Mapping[str, Any]) -> None:
+        """Raise the error a run would raise for ``uniforms`` (a missing, misshapen or wrongly typed one,
+        a sampler given no texture or the wrong kind), before anything is drawn."""
+        unknown = set(uniforms) - set(self.interface.uniforms)
+        if unknown:
+            raise InputError(f"{self.source.name}: no uniform named {sorted(unknown)[0]!r}; "
+                             f"the shader's uniforms are {sorted(self.interface.uniforms)}")
+        for var in self.module.variables.values():
+            if var.storage in ("UniformConstant", "Uniform"):
+                self._initial(var, {}, uniforms, {}, 1)
+
     def _prepare(self, inputs, uniforms, builtins, count, tracer, run_budget: Budget,
                  quads: bool = False) -> Execution:
         n = _count(self.interface, inputs, builtins, count)
@@ -438,6 +449,10 @@ def _from_user(what: str, value: ArrayLike, t: Type, n: int, allow_scalar: bool 
     Integer types take whole numbers within their range only, booleans 0 and 1: GL's glUniform1i
     takes a GLint, and a silent truncation or wrap-around would draw a different picture.
     """
+    from pipeline.texture import Texture
+
+    if isinstance(value, Texture):
+        raise InputTypeError(f"{what} is a {t.glsl}, not a sampler: it cannot take a Texture")
     arr = np.asarray(value)
     want = user_shape(t)
     if arr.dtype.kind not in "biuf":
