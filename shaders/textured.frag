@@ -2,7 +2,7 @@
 // lit.frag with the albedo read from a texture: ambient, a directional and a point light, diffuse only.
 in vec3 v_position_world;
 in vec3 v_normal_world;
-in vec2 v_uv;
+in vec2 v_texcoord;
 
 uniform sampler2D tex;             // the albedo; texture() picks the mip level from the quad's derivatives
 uniform vec3 light_direction;      // directional light: the way it travels, world space
@@ -16,7 +16,7 @@ out vec4 frag_color;
 void main() {
     vec3 n = normalize(v_normal_world);
     if (!gl_FrontFacing) n = -n;
-    vec4 albedo = texture(tex, v_uv);
+    vec4 albedo = texture(tex, v_texcoord);
     vec3 to_point = point_position - v_position_world;
     float falloff = 1.0 / (1.0 + dot(to_point, to_point));
     vec3 light = ambient

@@ -9,7 +9,7 @@ from pipeline import camera, transforms
 
 def textured_cube() -> tuple[dict[str, np.ndarray], np.ndarray, dict[str, np.ndarray]]:
     """A unit cube with each face mapped to the whole texture, turned to show three faces, and the
-    uniforms textured.vert and textured.frag take: (attributes, indices, uniforms)."""
+    uniforms better.vert and textured.frag take: (attributes, indices, uniforms)."""
     positions, normals, uvs, indices = [], [], [], []
     corners_uv = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], np.float32)
     for axis in range(3):
@@ -34,6 +34,6 @@ def textured_cube() -> tuple[dict[str, np.ndarray], np.ndarray, dict[str, np.nda
                 "point_position": np.array([1.5, 2.0, 2.5], np.float32),
                 "point_color": np.array([1.0, 1.0, 1.0], np.float32),
                 "ambient": np.array([0.2, 0.2, 0.2], np.float32)}
-    attributes = {"position": np.array(positions, np.float32), "normal": np.array(normals, np.float32),
-                  "uv": np.array(uvs, np.float32)}
+    attributes = {"vPosition": np.array(positions, np.float32), "vNormal": np.array(normals, np.float32),
+                  "vTexCoord": np.array(uvs, np.float32)}
     return attributes, np.array(indices, np.uint32), uniforms

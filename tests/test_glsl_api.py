@@ -80,8 +80,9 @@ def test_fragment_shader_needs_frag_coord_when_it_reads_it():
 
 
 def test_unsupported_instruction_names_opcode_and_line():
-    src = "uniform sampler2D tex;\nin vec2 uv;\nout vec4 c;\nvoid main() {\n    c = texture(tex, uv);\n}\n"
-    with pytest.raises(UnsupportedInstruction, match=r"OpTypeImage|OpImageSampleImplicitLod|sampler"):
+    src = ("#version 400 core\nin vec2 uv;\nout vec4 c;\nvoid main() {\n    c = vec4(uv, 0.0, 1.0);\n"
+           "    c.x = interpolateAtOffset(uv, vec2(0.25)).x;\n}\n")
+    with pytest.raises(UnsupportedInstruction, match=r"<string>:6: GLSL.std.450 InterpolateAtOffset is not supported"):
         compile_shader(src, "fragment").run({"uv": np.zeros((1, 2), np.float32)}, {})
 
 

@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+import pipeline as pl
 from pipeline import camera
 from pipeline import transforms as tf
 from pipeline.glsl import compile_shader
@@ -26,6 +27,7 @@ def scene_uniforms(rng: np.random.Generator) -> dict[str, np.ndarray]:
         "point_position": [1.0, 2.0, 1.0], "point_color": [4.0, 3.0, 2.0], "ambient": [0.1, 0.1, 0.12],
         "albedo": [0.8, 0.5, 0.3], "specular": [0.5, 0.5, 0.5], "shininess": 32.0,
         "color": [0.2, 0.4, 0.6, 1.0], "cells_per_unit": 4.0, "color_a": [1.0, 1.0, 1.0], "color_b": [0.1, 0.1, 0.1],
+        "tex": pl.Texture(rng.integers(0, 256, (8, 8, 4), dtype=np.uint8), min_filter="linear"),
     }
 
 

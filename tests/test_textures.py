@@ -159,7 +159,7 @@ def test_textured_cube_from_an_image_file_matches_llvmpipe(tmp_path):
     write_image(tmp_path / "crate.png", picture)
     tex = pl.Texture.from_file(tmp_path / "crate.png", min_filter="linear_mipmap_linear", mipmaps="generate")
     assert tex.format == "rgb8" and (tex.raw[0][0, -1] == [255, 0, 0]).all()   # the file's top row is t = 1
-    program = pl.Program(pl.shader_path("textured.vert"), pl.shader_path("textured.frag"))
+    program = pl.Program(pl.shader_path("better.vert"), pl.shader_path("textured.frag"))
     attributes, indices, uniforms = textured_cube()
     uniforms = {**uniforms, "tex": tex}
     fb = pl.Framebuffer(96, 72)
