@@ -46,26 +46,49 @@ class Table:
     """Every level of a texture as one flat texel table, with each level's size and first row.
 
     ``texels`` are what the shader reads (float32, or integers); ``fixed``
-    the 8-bit texels of 8-bit normalised formats, completed with 0 and 255.
+    the 8-bit texels of 8-bit normalised formats, completed with 0 and 255,
+    one uint64 per texel with a 16-bit lane per component, so that the 8-bit
+    lerp runs on all four at once (:func:`lerp8`).
     """
 
     def __init__(self, tex: Texture) -> None:
         self.texels = np.concatenate([t.reshape(-1, 4) for t in tex.texels])
         self.fixed = None
         if tex.fmt.kind == "unorm":
-            fixed = np.zeros((len(self.texels), 4), np.int32)
+            fixed = np.zeros((len(self.texels), 4), np.uint64)
             fixed[:, 3] = 255
             fixed[:, :tex.fmt.components] = np.concatenate([r.reshape(-1, r.shape[-1]) for r in tex.raw])
-            self.fixed = fixed
-        shapes = np.array([t.shape[:3] for t in tex.texels], np.int64)      # (levels, 3): layers, h, w
+            self.fixed = (fixed << np.array([0, 16, 32, 48], np.uint64)).sum(1, dtype=np.uint64)
+        shapes = np.array([t.shape[:3] for t in tex.texels], np.int32)      # (levels, 3): layers, h, w
         self.layers, self.height, self.width = shapes[:, 0], shapes[:, 1], shapes[:, 2]
-        sizes = shapes.prod(1)
-        self.start = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        sizes = shapes.prod(1, dtype=np.int64)
+        self.start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64 if sizes.sum() >= 2**31 else np.int32)
 
     def fetch(self, level: np.ndarray, i: np.ndarray, j: np.ndarray, k: np.ndarray, fixed: bool = False) -> np.ndarray:
-        """Texels (L, 4) at column i, row j, layer (or depth slice, or cube face) k of each lane's level."""
-        row = self.start[level] + (k * self.height[level] + j) * self.width[level] + i
+        """Texels (L, 4) (packed (L,) for ``fixed``) at column i, row j, layer (or depth slice, or cube face) k
+        of each lane's level."""
+        return self.at(self.origin(level), i, j, k, fixed)
+
+    def origin(self, level: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Each lane's level as (first row, width, rows per layer), to address its texels with :meth:`at`."""
+        width = self.width[level]
+        return self.start[level], width, self.height[level] * width
+
+    def at(self, origin: tuple[np.ndarray, np.ndarray, np.ndarray], i: np.ndarray, j: np.ndarray, k: np.ndarray,
+           fixed: bool = False) -> np.ndarray:
+        start, width, plane = origin
+        row = start + i
+        if not isinstance(j, int):
+            row += j * width
+        if k is not None:
+            row += k * plane
         return (self.fixed if fixed else self.texels)[row]
+
+
+def unpack8(packed: np.ndarray) -> np.ndarray:
+    """(L,) texels of :attr:`Table.fixed` as (L, 4) float32 values, v * float32(1/255) as llvmpipe converts."""
+    lanes = packed.view(np.uint16).reshape(-1, 4)        # little-endian: component c is 16-bit lane c
+    return lanes.astype(F32) * F32(1 / 255)
 
 
 def tables(tex: Texture) -> Table:
@@ -138,14 +161,25 @@ class Lookup:
     """One texture read's coordinates after projection and face selection, per lane."""
 
     position: list[np.ndarray]          # s[, t[, r]] in normalised coordinates, float32
-    layer: np.ndarray                   # (L,) array layer or cube face (0 for others)
+    layer: np.ndarray | None            # (L,) array layer or cube face; None: layer 0 (other targets)
     wraps: tuple[str, ...]              # the wrap mode of each axis (cube maps: clamp_to_edge)
     offset: np.ndarray | None           # (L, dims) texel offsets
 
 
-def _rows(look: Lookup, rows: np.ndarray) -> Lookup:
-    return Lookup([p[rows] for p in look.position], look.layer[rows], look.wraps,
+def _rows(look: Lookup, rows: np.ndarray | slice) -> Lookup:
+    if isinstance(rows, slice):
+        return look
+    return Lookup([p[rows] for p in look.position], None if look.layer is None else look.layer[rows], look.wraps,
                   None if look.offset is None else look.offset[rows])
+
+
+def _select_rows(mask: np.ndarray) -> np.ndarray | slice:
+    """The lanes ``mask`` marks: all of them as a slice (no copies), else their indices."""
+    return slice(None) if mask.all() else np.flatnonzero(mask)
+
+
+def _count(rows: np.ndarray | slice, lanes: int) -> int:
+    return lanes if isinstance(rows, slice) else len(rows)
 
 
 def _axes(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool, fixed: bool):
@@ -159,16 +193,16 @@ def _axes(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: b
         axis = (wrap.fixed_axis if fixed else wrap.float_axis)(s, sizes[a], look.wraps[a], linear, off, npot)
         axes.append(axis)
     while len(axes) < 2:
-        axes.append(([(np.zeros_like(level), None)], None))
+        axes.append(([(0, None)], None))
     if len(axes) < 3:
-        axes.append(([(look.layer, None)], None))
+        axes.append(([(look.layer, None)], None))       # None: layer 0 of every lane
     return axes
 
 
-def _texel(tex: Texture, table: Table, level: np.ndarray, corner: tuple, fixed: bool,
+def _texel(tex: Texture, table: Table, origin: tuple, corner: tuple, fixed: bool,
            ref: np.ndarray | None) -> np.ndarray:
     (i, bi), (j, bj), (k, bk) = corner
-    value = table.fetch(level, i, j, k, fixed)
+    value = table.at(origin, i, j, k, fixed)
     border = None
     for b in (bi, bj, bk):
         if b is not None:
@@ -191,9 +225,11 @@ def _filtered(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linea
     if snapped:
         axes = [(corners, None if w is None else (w > F32(0.5)).astype(F32)) for corners, w in axes]
 
+    origin = table.origin(level)
+
     def blend(axis: int, chosen: tuple) -> np.ndarray:
         if axis < 0:
-            return _texel(tex, table, level, chosen, fixed, ref)
+            return _texel(tex, table, origin, chosen, fixed, ref)
         corners, weight = axes[axis]
         parts = [blend(axis - 1, (*chosen[:axis], c, *chosen[axis + 1:])) for c in corners]
         if weight is None:
@@ -212,9 +248,15 @@ def lerp(w: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return fma(w[:, None], (b - a).astype(F32), a)
 
 
+_ROUND8 = np.uint64(0x0080_0080_0080_0080)
+_LOW8 = np.uint64(0x00FF_00FF_00FF_00FF)
+
+
 def lerp8(w: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """8-bit lerp with weight w in 0..255: a + floor((w (b - a) + 128) / 256) (pmulhrsw)."""
-    return a + ((w[:, None] * (b - a) + 128) >> 8)
+    """llvmpipe's 8-bit lerp (pmulhrsw) with weight w in 0..255, a + floor((w (b - a) + 128) / 256), on
+    packed texels: that is floor((a (256 - w) + b w + 128) / 256), below 2^16 in every 16-bit lane."""
+    w = w.astype(np.uint64)
+    return ((a * (np.uint64(256) - w) + b * w + _ROUND8) >> np.uint64(8)) & _LOW8
 
 
 def border_color(tex: Texture) -> np.ndarray:
@@ -275,8 +317,7 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
         s, t = cube_coords(sc, tc, ma)
         look = Lookup([s, t], face, ("clamp_to_edge",) * 2, None)
     else:
-        layer = (np.clip(np.rint(coords[:, dims]), 0, tex.layers - 1).astype(np.int64) if arrayed
-                 else np.zeros(lanes, np.int64))
+        layer = np.clip(np.rint(coords[:, dims]), 0, tex.layers - 1).astype(np.int32) if arrayed else None
         offset = None if request.offset is None else np.broadcast_to(request.offset, (lanes, dims))
         look = Lookup([coords[:, a] for a in range(dims)], layer, tex.wrap[:dims], offset)
     rho_value = None
@@ -304,32 +345,36 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
         count = np.bincount(vector, minlength=vector.max() + 1)
         minified_count = np.bincount(vector, weights=levels.minified, minlength=len(count))
         mixed = ((minified_count > 0) & (minified_count < count))[vector]
-    out = np.empty((lanes, 4), np.int64 if fixed else dtype)
+    out = np.empty(lanes, np.uint64) if fixed else np.empty((lanes, 4), dtype)
     for minified, snapped in ((False, False), (False, True), (True, False), (True, True)):
-        rows = np.flatnonzero((levels.minified == minified) & (mixed == snapped))
-        if len(rows) == 0:
+        rows = _select_rows((levels.minified == minified) & (mixed == snapped))
+        if _count(rows, lanes) == 0:
             continue
         image_filter = (tex.min_filter if minified else tex.mag_filter).split("_")[0]
         linear = image_filter == "linear"
         look_here = _rows(look, rows)
         ref_here = None if ref is None else ref[rows]
-        at = levels.level[rows] if minified and state.mip_filter != "none" else np.full(len(rows), tex.base_level)
+        n = _count(rows, lanes)
+        at = levels.level[rows] if minified and state.mip_filter != "none" else np.full(n, tex.base_level)
         first = _filtered(tex, table, at, look_here, linear, fixed, ref_here, snapped and not linear)
         if not minified or levels.level2 is None:
             out[rows] = first
             continue
-        blend = np.flatnonzero(levels.weight[rows] > 0)         # the mip blend, where it weighs anything
-        if len(blend):
+        weight = levels.weight[rows]
+        blend = _select_rows(weight > 0)                       # the mip blend, where it weighs anything
+        if _count(blend, n):
             second = _filtered(tex, table, levels.level2[rows][blend], _rows(look_here, blend), linear, fixed,
                                None if ref_here is None else ref_here[blend], snapped and not linear)
-            w = levels.weight[rows][blend]
-            first = first.copy()
-            first[blend] = (lerp8(np.trunc(w * F32(256)).astype(np.int64), first[blend], second) if fixed
-                            else lerp(w, first[blend], second))
+            w = weight[blend]
+            mixed_in = (lerp8(np.trunc(w * F32(256)).astype(np.int64), first[blend], second) if fixed
+                        else lerp(w, first[blend], second))
+            if isinstance(blend, slice):
+                first = mixed_in
+            else:
+                first = first.copy()
+                first[blend] = mixed_in
         out[rows] = first
-    if fixed:
-        return (out.astype(F32) * F32(1 / 255)).astype(F32)
-    return out
+    return unpack8(out) if fixed else out
 
 
 def query_lod(tex: Texture, request: Request, lanes: int, quads: bool, cube: bool, dims: int) -> np.ndarray:
@@ -391,10 +436,11 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
             axes.append(_axes(tex, table, level, look, True, False)[a][0])
     ref = None if request.ref is None else np.broadcast_to(request.ref.astype(F32), (lanes,))
     (i0, i1), (j0, j1) = axes
-    third = (look.layer, None)
+    third = (look.layer, None)           # None: layer 0
     out = np.empty((lanes, 4), dtype)
+    origin = table.origin(level)
     for slot, (ci, cj) in enumerate(((i0, j1), (i1, j1), (i1, j0), (i0, j0))):
-        texel = _texel(tex, table, level, (ci, cj, third), False, ref)
+        texel = _texel(tex, table, origin, (ci, cj, third), False, ref)
         out[:, slot] = texel[:, request.component]
     return out
 

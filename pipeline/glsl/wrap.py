@@ -113,21 +113,21 @@ def fixed_axis(s: np.ndarray, size: np.ndarray, mode: str, linear: bool, offset:
         if mode == "repeat" and npot:
             f = np.minimum(_fract(_normalised(s, offset, size_f)), _BELOW_ONE)
             return [(_itrunc((f * size_f).astype(F32)), None)], None
-        i = np.floor((s * size_f).astype(F32)).astype(np.int64)
-        i = i if offset is None else i + offset
+        i = np.floor(s * size_f).astype(np.int32)
+        i = i if offset is None else i + offset.astype(np.int32)
         return [((i & last) if mode == "repeat" else np.clip(i, 0, last), None)], None
     if mode == "repeat" and npot:
-        f = _fract(_normalised(s, offset, size_f))
-        u = np.rint((f * (size_f * F32(256))).astype(F32)).astype(np.int64) - 128
-        weight = u & 255
-        i0 = u >> 8
-        i0 = np.minimum(np.where(i0 < 0, last, i0), last)
-        return [(i0, None), (np.where(i0 == last, 0, i0 + 1), None)], weight
-    u = np.rint((s * (size_f * F32(256))).astype(F32)).astype(np.int64) - 128
+        s = _fract(_normalised(s, offset, size_f))
+        offset = None
+    u = np.rint(s * (size_f * F32(256))).astype(np.int32)
+    u -= 128
     weight = u & 255
     i0 = u >> 8
     if offset is not None:
-        i0 = i0 + offset
+        i0 += offset.astype(np.int32)
+    if mode == "repeat" and npot:
+        i0 = np.minimum(np.where(i0 < 0, last, i0), last)
+        return [(i0, None), (np.where(i0 == last, 0, i0 + 1), None)], weight
     if mode == "repeat":
         return [(i0 & last, None), ((i0 + 1) & last, None)], weight
     inside = (i0 >= 0) & (i0 < last)

@@ -10,6 +10,7 @@ import numpy as np
 from pipeline.glsl import Shader
 from pipeline.glsl.watchdog import ShaderTimeout
 from pipeline.stages.records import Fragments, ShadedFragments
+from pipeline.texture import Texture
 
 _BUILTINS = {"gl_FragCoord": "frag_coord", "gl_FrontFacing": "front_facing", "gl_PrimitiveID": "primitive_id"}
 
@@ -21,8 +22,10 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
         return ShadedFragments(fragments, np.zeros((0, 4), np.float32), fragments.depth, np.zeros(0, bool))
     inputs, builtins = shader_inputs(fragments, shader)
     try:
+        # Only lookups that mix magnification and minification with different filters need llvmpipe's vectors.
+        mixed = any(isinstance(v, Texture) and v.min_filter.split("_")[0] != v.mag_filter for v in uniforms.values())
         out = shader.run(inputs, uniforms, builtins=builtins, count=n, quads=fragments.helper is not None,
-                         vectors=simd_vectors(fragments))
+                         vectors=simd_vectors(fragments) if mixed else None)
     except ShaderTimeout as exc:
         raise exc.at_pixel(int(fragments.x[exc.invocation]), int(fragments.y[exc.invocation])) from None
     color_name = color_output(shader)

@@ -40,20 +40,46 @@ def needs_quads(shader: Shader) -> bool:
 
 
 def quad_coverage(coverage: Coverage) -> tuple[Coverage, np.ndarray]:
-    """(coverage of whole quads, helper (4Q,) bool): four rows per quad, triangles in their order."""
+    """(coverage of whole quads, helper (4Q,) bool): four rows per quad, triangles in their order, each
+    triangle's quads by row, then column."""
     if len(coverage.x) == 0:
         return coverage, np.zeros(0, bool)
+    tri = coverage.triangle.astype(np.int64)
     x, y = coverage.x.astype(np.int64), coverage.y.astype(np.int64)
     qx, qy = x >> 1, y >> 1
+    position = (x & 1) + 2 * (y & 1)
+    # The rasteriser gives each triangle's pixels together: a dense grid of quads over each one's
+    # bounding box numbers them in order, without sorting (unless the boxes are mostly empty).
+    starts = np.flatnonzero(np.r_[True, tri[1:] != tri[:-1]])
+    if len(np.unique(tri[starts])) == len(starts):
+        x0, x1 = np.minimum.reduceat(qx, starts), np.maximum.reduceat(qx, starts)
+        y0 = np.minimum.reduceat(qy, starts)
+        height = np.maximum.reduceat(qy, starts) - y0 + 1
+        width = x1 - x0 + 1
+        boxes = width * height
+        if boxes.sum() <= 8 * len(x) + 4096:
+            offset = np.r_[0, np.cumsum(boxes)[:-1]]
+            run = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(x)]))
+            cell = offset[run] + (qy - y0[run]) * width[run] + (qx - x0[run])
+            covered = np.zeros((int(boxes.sum()), 4), bool)
+            covered[cell, position] = True
+            quads = np.flatnonzero(covered.any(1))
+            owner = np.searchsorted(offset, quads, side="right") - 1
+            local = quads - offset[owner]
+            qx_quad, qy_quad = x0[owner] + local % width[owner], y0[owner] + local // width[owner]
+            return _grown(tri[starts][owner], qx_quad, qy_quad, coverage), ~covered[quads].reshape(-1)
     width = int(qx.max()) + 1
     rows = int(qy.max()) + 1
-    key = (coverage.triangle.astype(np.int64) * rows + qy) * width + qx
+    key = (tri * rows + qy) * width + qx
     keys, quad = np.unique(key, return_inverse=True)
     covered = np.zeros((len(keys), 4), bool)
-    covered[quad.reshape(-1), (x & 1) + 2 * (y & 1)] = True
-    triangle = keys // (rows * width)
+    covered[quad.reshape(-1), position] = True
     rest = keys % (rows * width)
-    x0, y0 = (rest % width * 2).astype(np.int32), (rest // width * 2).astype(np.int32)
-    grown = Coverage(np.repeat(triangle, 4).astype(coverage.triangle.dtype),
-                     (x0[:, None] + _DX).reshape(-1), (y0[:, None] + _DY).reshape(-1))
-    return grown, ~covered.reshape(-1)
+    return _grown(keys // (rows * width), rest % width, rest // width, coverage), ~covered.reshape(-1)
+
+
+def _grown(triangle: np.ndarray, qx: np.ndarray, qy: np.ndarray, coverage: Coverage) -> Coverage:
+    """The four pixels of each quad (triangle, qx, qy), in quad order."""
+    x0, y0 = (qx * 2).astype(np.int32), (qy * 2).astype(np.int32)
+    return Coverage(np.repeat(triangle, 4).astype(coverage.triangle.dtype),
+                    (x0[:, None] + _DX).reshape(-1), (y0[:, None] + _DY).reshape(-1))
