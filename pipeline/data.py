@@ -30,9 +30,14 @@ def scene_path(name: str) -> Path:
     return _bundled("scenes", name)
 
 
+_SUFFIXES = {"shaders": (".vert", ".frag", ".glsl"), "scenes": (".toml",)}
+
+
 def bundled(kind: str) -> list[str]:
-    """The names of every bundled file of ``kind`` ("shaders" or "scenes")."""
-    return sorted(p.name for p in data_dir(kind).iterdir() if p.is_file() and not p.name.startswith("."))
+    """The names of every bundled shader or scene file (``kind`` "shaders" or "scenes"; the images the
+    scenes use are beside them but not listed)."""
+    return sorted(p.name for p in data_dir(kind).iterdir()
+                  if p.is_file() and not p.name.startswith(".") and p.suffix in _SUFFIXES[kind])
 
 
 def _bundled(kind: str, name: str) -> Path:

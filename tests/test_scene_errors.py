@@ -3,9 +3,11 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from pipeline.cli import main
+from pipeline.image_io import write_image
 
 GOOD = """
 [camera]
@@ -53,6 +55,20 @@ CASES = {
     "no objects": (GOOD.split("[[objects]]")[0], ["objects", "missing"]),
     "keyframes out of order": (GOOD + "keyframes = [{ time = 1.0 }, { time = 0.5 }]\n",
                                ["objects[0].keyframes[1].time", "increase"]),
+    "texture left unset": (GOOD + "fragment_shader = 'textured.frag'\n",
+                           ["objects[0].uniforms", "'tex' (sampler2D)", "an image file name"]),
+    "missing texture file": (GOOD + "fragment_shader = 'textured.frag'\nuniforms = { tex = 'nope.png' }\n",
+                             ["objects[0].uniforms.tex", "nope.png", "no such image file"]),
+    "unreadable texture file": (GOOD + "fragment_shader = 'textured.frag'\nuniforms = { tex = 'broken.png' }\n",
+                                ["objects[0].uniforms.tex", "broken.png", "cannot read image"]),
+    "texture given a number": (GOOD + "fragment_shader = 'textured.frag'\nuniforms = { tex = 3 }\n",
+                               ["objects[0].uniforms.tex", "image file name", "3"]),
+    "bad texture setting": (GOOD + "fragment_shader = 'textured.frag'\n"
+                            "uniforms = { tex = { file = 'grid.png', min_filter = 'trilinear' } }\n",
+                            ["objects[0].uniforms.tex", "min_filter", "'trilinear'"]),
+    "unknown texture setting": (GOOD + "fragment_shader = 'textured.frag'\n"
+                                "uniforms = { tex = { file = 'grid.png', filter = 'linear' } }\n",
+                                ["objects[0].uniforms.tex.filter", "not a texture setting"]),
 }
 
 
@@ -62,6 +78,8 @@ def folder(tmp_path):
 
     pv.Line().save(tmp_path / "line.vtp")
     (tmp_path / "bad.frag").write_text(BAD_FRAGMENT)
+    (tmp_path / "broken.png").write_bytes(b"\x89PNG\r\n\x1a\n not an image")
+    write_image(tmp_path / "grid.png", np.zeros((4, 4, 3), np.uint8))
     return tmp_path
 
 
@@ -83,7 +101,7 @@ def test_bad_scene_is_one_line_exit_2_and_nothing_written(case, folder, capsys):
     assert err.startswith(f"pipeline render: {scene}: "), err
     for word in words:
         assert word in err, f"{word!r} not in {err!r}"
-    assert sorted(p.name for p in folder.iterdir()) == sorted(["bad.frag", "line.vtp", "scene.toml"])
+    assert sorted(p.name for p in folder.iterdir()) == ["bad.frag", "broken.png", "grid.png", "line.vtp", "scene.toml"]
 
 
 @pytest.mark.parametrize("output, words", [("missing/out.png", ["does not exist"]), ("out.nosuchformat", ["cannot write"]),

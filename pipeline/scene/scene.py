@@ -10,7 +10,7 @@ and the reference GL both draw.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -28,6 +28,7 @@ from pipeline.scene.load import parse_scene, read_scene_file
 from pipeline.scene.meshes import Mesh, builtin, example, read
 from pipeline.glsl.interface import DEFAULT_CURRENT
 from pipeline.state import Blend, RenderState
+from pipeline.texture import Texture
 
 DEFAULT_SCENE = "default.toml"
 
@@ -57,6 +58,7 @@ class SceneObject:
     state: RenderState
     transform: np.ndarray               # (4, 4) the file's transform; keyframes act inside it
     parent: int | None                  # index of the parent object
+    textures: dict[str, Texture] = field(default_factory=dict)   # sampler uniforms, read from image files
 
 
 @dataclass(frozen=True)
@@ -210,7 +212,8 @@ def _prepare(spec: s.SceneObject, index: int, name: str, parent: int | None, fol
     mesh = _mesh(spec.mesh, folder, file, f"{key}.mesh")
     program = _program(spec, folder, file, key)
     attributes = _attributes(mesh, spec, program, file, key)
-    _check_user_uniforms(spec, program, file, key)
+    textures = _textures(spec, program, folder, file, key)
+    _check_user_uniforms(spec, program, file, key, set(textures))
     mode = spec.state.mode
     indices = mesh.triangles.reshape(-1) if mode == "triangles" else (mesh.edges().reshape(-1) if mode == "lines" else None)
     st = spec.state
@@ -219,7 +222,7 @@ def _prepare(spec: s.SceneObject, index: int, name: str, parent: int | None, fol
                         cull=st.cull, front_face=st.front_face, blend=blend, point_size=st.point_size,
                         line_width=st.line_width)
     return SceneObject(name, key, spec, mesh, program, attributes, indices, state,
-                       poses.transform_matrix(spec.transform), parent)
+                       poses.transform_matrix(spec.transform), parent, textures)
 
 
 def _mesh(source: str | s.MeshSource, folder: Path, file: str, key: str) -> Mesh:
@@ -300,17 +303,52 @@ def _uniform_slot(program: Program, name: str):
     return interface[name] if name in interface else program.fragment.interface.uniforms[name]
 
 
-def _user_uniforms(obj: SceneObject) -> dict[str, np.ndarray]:
-    return {name: np.asarray(value, _uniform_slot(obj.program, name).dtype) for name, value in obj.spec.uniforms.items()}
+def _user_uniforms(obj: SceneObject) -> dict[str, Any]:
+    return {name: obj.textures[name] if name in obj.textures else np.asarray(value, _uniform_slot(obj.program, name).dtype)
+            for name, value in obj.spec.uniforms.items()}
 
 
-def _check_user_uniforms(spec: s.SceneObject, program: Program, file: str, key: str) -> None:
+# What a scene may say of a texture besides its file: pipeline.Texture's own keywords.
+TEXTURE_KEYS = ("format", "min_filter", "mag_filter", "wrap_s", "wrap_t", "border_color", "mipmaps", "base_level",
+                "max_level", "min_lod", "max_lod", "lod_bias")
+
+
+def _textures(spec: s.SceneObject, program: Program, folder: Path, file: str, key: str) -> dict[str, Texture]:
+    """The sampler uniforms' textures: an image file name (next to the scene), or a table of its ``file``
+    and Texture's keywords; mipmaps are generated unless ``mipmaps = false``."""
+    out = {}
+    for name, value in spec.uniforms.items():
+        if name not in program.uniforms or _uniform_slot(program, name).dtype.kind != "O":
+            continue
+        where = f"{key}.uniforms.{name}"
+        table = {"file": value} if isinstance(value, str) else value
+        if not isinstance(table, dict) or not isinstance(table.get("file"), str):
+            raise SceneError(file, where, f"a {_uniform_slot(program, name).glsl_type} takes an image file name or a "
+                             f"table with 'file' and texture settings ({', '.join(TEXTURE_KEYS)}), got {value!r}")
+        unknown = sorted(set(table) - {"file", *TEXTURE_KEYS})
+        if unknown:
+            raise SceneError(file, f"{where}.{unknown[0]}", f"not a texture setting; they are {', '.join(TEXTURE_KEYS)}")
+        settings = {k: v for k, v in table.items() if k != "file"}
+        mipmaps = settings.pop("mipmaps", True)
+        if not isinstance(mipmaps, bool):
+            raise SceneError(file, f"{where}.mipmaps", f"true (generate them) or false, got {mipmaps!r}")
+        settings.setdefault("min_filter", "linear_mipmap_linear" if mipmaps else "linear")
+        try:
+            out[name] = Texture.from_file(folder / table["file"], mipmaps="generate" if mipmaps else None, **settings)
+        except (PipelineError, TypeError) as exc:
+            raise SceneError(file, where, str(exc)) from None
+    return out
+
+
+def _check_user_uniforms(spec: s.SceneObject, program: Program, file: str, key: str, textures: set[str]) -> None:
     declared = program.uniforms
     for name, value in spec.uniforms.items():
         where = f"{key}.uniforms.{name}"
         if name not in declared:
             raise SceneError(file, where, f"neither {program.vertex.source.name} nor {program.fragment.source.name} "
                              f"declares a uniform {name!r}; they declare {', '.join(sorted(declared))}")
+        if name in textures:
+            continue
         slot = _uniform_slot(program, name)
         try:
             array = np.asarray(value, dtype=np.float64)
@@ -321,11 +359,12 @@ def _check_user_uniforms(spec: s.SceneObject, program: Program, file: str, key: 
             shape = "one number" if slot.shape == () else f"shape {slot.shape}"
             raise SceneError(file, where, f"{slot.glsl_type} needs {shape} of finite "
                              f"{'integers' if slot.dtype.kind in 'iub' else 'numbers'}, got {value!r}")
-    missing = sorted(declared - set(RENDERER_UNIFORMS) - set(spec.uniforms))
+    missing = sorted(declared - set(RENDERER_UNIFORMS) - set(spec.uniforms) - set(program.uniform_defaults))
     if missing:
         slot = _uniform_slot(program, missing[0])
+        hint = "an image file name" if slot.dtype.kind == "O" else "its value"
         raise SceneError(file, f"{key}.uniforms", f"the shaders declare uniform {missing[0]!r} ({slot.glsl_type}), "
-                         "which the renderer does not fill in: give its value here")
+                         f"which the renderer does not fill in: give {hint} here")
 
 
 def _check_model_matrix(scene: Scene, index: int, file: str) -> None:
