@@ -268,7 +268,8 @@ def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
     history = PixelHistory(x, y, color0[y, x].copy(), state.depth_test)
     mask = np.array(state.color_mask, bool)
     for frags, shaded, passed in zip(trace.fragments, trace.shaded_fragments, trace.depth_passed):
-        rows = np.flatnonzero((frags.x == x) & (frags.y == y))
+        here = (frags.x == x) & (frags.y == y)
+        rows = np.flatnonzero(here if frags.helper is None else here & ~frags.helper)   # helpers are not fragments
         where_shaded = {int(s): i for i, s in enumerate(shaded.source)} if len(rows) else {}
         for row in rows:
             i = where_shaded.get(int(row))
@@ -314,14 +315,16 @@ def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,
     shader = program.fragment
     last = None
     for frags, shaded in zip(trace.fragments, trace.shaded_fragments):
-        rows = np.flatnonzero((shaded.fragments.x == x) & (shaded.fragments.y == y))
+        f = shaded.fragments
+        here = (f.x == x) & (f.y == y)
+        rows = np.flatnonzero(here if f.helper is None else here & ~f.helper)
         if len(rows):
-            last = (shaded.fragments, int(rows[-1]))
+            last = (f, int(rows[-1]))
     if last is None:
         raise InputError(f"no fragment was shaded at pixel ({x}, {y})")
     fragments, row = last
     inputs, builtins = shader_inputs(fragments, shader)
-    return shader.trace(inputs, fs_uniforms, row, builtins)
+    return shader.trace(inputs, fs_uniforms, row, builtins, quads=fragments.helper is not None)
 
 
 
@@ -341,8 +344,10 @@ def check_draw(call: DrawCall, trace: DrawTrace) -> list[Finding]:
         if len(fragments.x) == 0:
             continue
         frag_inputs, frag_builtins = shader_inputs(fragments, program.fragment)
-        for f in program.fragment.check(frag_inputs, fs_uniforms, frag_builtins, count=len(fragments.x)):
-            pixels = [(int(fragments.x[i]), int(fragments.y[i])) for i in f.examples]
+        quads = fragments.helper is not None
+        for f in program.fragment.check(frag_inputs, fs_uniforms, frag_builtins, count=len(fragments.x), quads=quads):
+            pixels = [(int(fragments.x[i]), int(fragments.y[i])) for i in f.examples
+                      if not quads or not fragments.helper[i]]
             key = (f.rule, f.file, f.line)
             if key in merged:
                 merged[key].count += f.count

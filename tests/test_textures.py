@@ -237,3 +237,34 @@ def test_texel_values_must_fit_the_format():
         pl.Texture(np.zeros((4, 4)))
     with pytest.raises(InputError, match=r"a cube map has 6 faces"):
         pl.Texture(np.zeros((5, 4, 4), np.uint8), "cube")
+
+
+def test_the_debugger_follows_a_textured_pixel_through_its_quad():
+    """pixel() lists fragments, not helpers; shader_trace runs the pixel's quad, so its texture lookup
+    (level chosen from the quad's derivatives) gives the framebuffer's colour."""
+    from pipeline.debug import check_draw, pixel, shader_trace
+    from pipeline.draw import DrawCall
+    from pipeline.framebuffer import to_unorm8
+    from tests.meshes_for_tests import textured_cube
+
+    attributes, indices, uniforms = textured_cube()
+    rng = np.random.default_rng(5)
+    tex = pl.Texture(rng.integers(0, 256, (64, 64, 4), dtype=np.uint8), mipmaps="generate")
+    call = DrawCall(pl.Program(pl.shader_path("better.vert"), pl.shader_path("textured.frag")), attributes,
+                    {**uniforms, "tex": tex}, indices)
+    fb = pl.Framebuffer(96, 72)
+    fb.clear()
+    trace = call.run(fb, trace=True)
+    checked = 0
+    for x, y in ((48, 36), (30, 40), (61, 20)):
+        history = pixel(trace, x, y)
+        if not history.fragments:
+            continue
+        assert all(step.shaded and step.primitive >= 0 for step in history.fragments)
+        assert np.array_equal(history.final, fb.color[y, x])
+        traced = shader_trace(call, trace, pixel=(x, y))
+        color = np.array(traced[-1].variables["frag_color"], np.float32)
+        assert np.array_equal(to_unorm8(color[None])[0], fb.color[y, x])
+        checked += 1
+    assert checked >= 2
+    assert check_draw(call, trace) == []

@@ -87,6 +87,7 @@ class Execution:
         self.module = module
         self.quads = quads               # lanes are 2x2 quads, four rows each (pipeline.stages.quads)
         self.vectors: np.ndarray | None = None   # each lane's llvmpipe SIMD vector (see Shader.run)
+        self.traced_lane = 0             # the lane a Tracer follows (another one of its quad's, in quads)
         self.checker = checker           # a pipeline.glsl.check.Checker, or None
         self.budget = budget or Budget(DEFAULT)
         self.lanes = lanes
@@ -319,7 +320,8 @@ class Execution:
         if inst.name in expressions.QUIET or t is None or t.kind in ("pointer", "struct", "void", "image", "sampled_image"):
             return
         names = self.module.member_names
-        tracer.computed.append((text, to_python(value, t, lambda st, i: names.get((st.id, i), f"member{i}"))))  # type: ignore[union-attr]
+        tracer.computed.append((text, to_python(self._traced(value), t,  # type: ignore[union-attr]
+                                                lambda st, i: names.get((st.id, i), f"member{i}"))))
 
     def _text(self, value_id: int) -> str:
         """An operand's text: an expression seen before, a variable's name, or a constant's value."""
@@ -340,15 +342,22 @@ class Execution:
             return _short_value(v, t)
         return f"%{value_id}"
 
+    def _traced(self, v: Value) -> Value:
+        """The traced invocation's lane of ``v`` (lane ``traced_lane``; values the same for all lanes as they are)."""
+        from pipeline.glsl.values import tree_map
+
+        lane = self.traced_lane
+        return v if lane == 0 else tree_map(lambda leaf: leaf[lane:lane + 1] if leaf.shape[0] > 1 else leaf, v)
+
     def snapshot(self) -> dict[str, Any]:
-        """The named local and output variables of invocation 0, as Python values."""
+        """The named local and output variables of the traced invocation, as Python values."""
         from pipeline.glsl.values import to_python
 
         names = self.module.member_names
         member = lambda t, i: names.get((t.id, i), f"member{i}")
         out = {}
         for name, cell, t in self.named_locals:
-            out[name] = to_python(cell[0], t, member)
+            out[name] = to_python(self._traced(cell[0]), t, member)
         from pipeline.glsl.interface import BUILTIN_NAMES
 
         for vid, cell in self.globals.items():
@@ -359,9 +368,9 @@ class Execution:
                 for i, member_type in enumerate(var.type.members):
                     builtin = self.module.member_decorations.get((var.type.id, i), {}).get("BuiltIn")
                     if builtin and builtin[0][0] in ("Position", "PointSize"):
-                        out[BUILTIN_NAMES[builtin[0][0]]] = to_python(cell[0][i], member_type, member)
+                        out[BUILTIN_NAMES[builtin[0][0]]] = to_python(self._traced(cell[0][i]), member_type, member)
             elif var.name:
-                out[var.name] = to_python(cell[0], var.type, member)
+                out[var.name] = to_python(self._traced(cell[0]), var.type, member)
         return out
 
 

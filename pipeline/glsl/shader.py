@@ -206,28 +206,35 @@ class Shader:
         return checker.results()
 
     def trace(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
-              invocation: int = 0, builtins: Mapping[str, ArrayLike] | None = None) -> ShaderTrace:
+              invocation: int = 0, builtins: Mapping[str, ArrayLike] | None = None,
+              quads: bool = False) -> ShaderTrace:
         """The GLSL lines invocation ``invocation`` executes, in order: the values each computes and the
-        named variables after it. ``print()`` of the result starts with the inputs and uniforms."""
+        named variables after it. ``print()`` of the result starts with the inputs and uniforms.
+
+        With ``quads`` (as for :meth:`run`) the invocation's whole 2x2 quad runs, so that its
+        derivatives and texture lookups are those of the draw; the trace follows the one invocation.
+        """
         inputs, builtins = dict(inputs or {}), dict(builtins or {})
         n = _count(self.interface, inputs, builtins, None)
         if not 0 <= invocation < n:
             raise InputError(f"invocation must be in [0, {n}), got {invocation}")
-        one = {k: np.asarray(v)[invocation:invocation + 1] for k, v in inputs.items()}
-        one_builtins = {k: (np.asarray(v)[invocation:invocation + 1] if np.ndim(v) else v)
+        first, count = (invocation - invocation % 4, 4) if quads else (invocation, 1)
+        one = {k: np.asarray(v)[first:first + count] for k, v in inputs.items()}
+        one_builtins = {k: (np.asarray(v)[first:first + count] if np.ndim(v) else v)
                         for k, v in builtins.items()}
         if "gl_VertexID" in self.interface.inputs and "gl_VertexID" not in one_builtins:
             one_builtins["gl_VertexID"] = np.array([invocation])
         tracer = Tracer()
         with budget() as b:
-            execution = self._prepare(one, uniforms or {}, one_builtins, 1, tracer, b)
+            execution = self._prepare(one, uniforms or {}, one_builtins, count, tracer, b, quads)
+            execution.traced_lane = invocation - first
             self._execute(execution)
         if tracer.last is not None:
             tracer.events.append((*tracer.last, execution.snapshot(), tracer.computed))
         lines = self.source.text.splitlines()
         steps = [TraceStep(f, line, lines[line - 1] if 0 < line <= len(lines) else "", variables, tuple(computed))
                  for f, line, variables, computed in tracer.events]
-        given = {name: _short(np.asarray(v)[0].tolist()) for name, v in one.items()}
+        given = {name: _short(np.asarray(v)[invocation - first].tolist()) for name, v in one.items()}
         given.update({name: _short(np.asarray(v).tolist()) for name, v in (uniforms or {}).items()})
         return ShaderTrace(steps, invocation, {k: given[k] for k in one}, {k: given[k] for k in (uniforms or {})})
 
