@@ -59,6 +59,7 @@ def _generated_levels_from_llvmpipe(tex: pl.Texture) -> list[np.ndarray]:
 @pytest.mark.parametrize("fmt, shape, target", [
     ("rgba8", (16, 16, 4), "2d"), ("rgba8", (7, 13, 4), "2d"), ("rg8", (10, 6, 2), "2d"),
     ("rgba32f", (8, 16, 4), "2d"), ("rgba16f", (16, 8, 4), "2d"), ("rgba8", (4, 8, 8, 4), "3d"),
+    ("srgb8_alpha8", (16, 32, 4), "2d"),
     pytest.param("rgba32f", (9, 12, 4), "2d", marks=pytest.mark.xfail(
         strict=True, reason="a non-power-of-two float level: llvmpipe's blit interpolates its texture "
         "coordinates across a rectangle, ours are (i + 0.5) / size; within float rounding"))])
@@ -268,3 +269,16 @@ def test_the_debugger_follows_a_textured_pixel_through_its_quad():
         checked += 1
     assert checked >= 2
     assert check_draw(call, trace) == []
+
+
+def test_diff_draw_compares_a_textured_draw_stage_by_stage():
+    from pipeline.reference.diff import diff_draw
+    from tests.meshes_for_tests import textured_cube
+
+    attributes, indices, uniforms = textured_cube()
+    rng = np.random.default_rng(9)
+    tex = pl.Texture(rng.integers(0, 256, (16, 16, 4), dtype=np.uint8), mipmaps="generate", wrap_s="mirrored_repeat")
+    program = pl.Program(pl.shader_path("better.vert"), pl.shader_path("textured.frag"))
+    report = diff_draw((96, 72), program, attributes, {**uniforms, "tex": tex, "uv_scale": [3.0, 2.0]}, indices)
+    assert report.passed, str(report)
+    assert any(row.stage == "colour" and row.compared == 96 * 72 for row in report.stages)

@@ -117,11 +117,9 @@ def corpus() -> list[Case]:
     for fmt in ("rgba8", "r8", "rg8", "rgb8", "srgb8_alpha8", "r32f", "rg32f", "rgba16f", "rgba32f"):
         for f in MIN_FILTERS:
             mip = "generate" if "mipmap" in f else None
-            # sRGB levels are generated through llvmpipe's approximate sRGB encode, which we do not copy:
-            # a texel of a generated level may be one step off, which moves a sample by up to 0.01.
             add(Case(f"filter-{fmt}-{f}", "sampler2D", "texture(tex, coord.xy)",
                      texture("2d", fmt, (16, 16), min_filter=f, mag_filter="linear" if "linear" in f else "nearest",
-                             mipmaps=mip), scale=4.0, tolerance=0.01 if fmt.startswith("srgb") and mip else 0.0))
+                             mipmaps=mip), scale=4.0))
     # Wrap modes, each axis, both filters, sizes a power of two and not.
     for mode, filt, size in itertools.product(WRAPS, ("nearest", "linear"), ((16, 8), (13, 7))):
         for fmt in ("rgba8", "rgba32f"):

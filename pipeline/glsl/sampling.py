@@ -535,8 +535,8 @@ def _encode(values: np.ndarray, tex: Texture) -> np.ndarray:
         return np.rint(values * F32(255)).astype(np.uint8)
     if kind == "srgb":
         out = np.empty(values.shape, np.uint8)
-        out[:, :3] = np.rint(np.clip(linear_to_srgb(values[:, :3].astype(np.float64)), 0, 1) * 255)
-        out[:, 3] = np.rint(values[:, 3] * 255)
+        out[:, :3] = linear_to_srgb8(values[:, :3])
+        out[:, 3] = np.rint(np.clip(values[:, 3], 0, 1) * F32(255))
         return out
     if tex.fmt.dtype == np.float16:
         return to_half_toward_zero(values)
@@ -550,6 +550,14 @@ def to_half_toward_zero(values: np.ndarray) -> np.ndarray:
     return np.where(away, np.nextafter(half, np.float16(0)), half).astype(np.float16)
 
 
-def linear_to_srgb(c: np.ndarray) -> np.ndarray:
-    """The sRGB transfer function (GL 4.6, 17.3.7), for mipmaps of sRGB textures."""
-    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(np.maximum(c, 0), 1 / 2.4) - 0.055)
+def linear_to_srgb8(c: np.ndarray) -> np.ndarray:
+    """Linear values to 8-bit sRGB as llvmpipe encodes them (``lp_build_linear_to_srgb``): 12.92 x 255 up
+    to 0.0031308, else a x^0.375 + b x^0.5 + c (its fit of GL's curve), rounded. llvmpipe takes the roots
+    with the CPU's reciprocal square root estimate; exact roots here, so a value can land one step away."""
+    x = np.clip(c.astype(F32), F32(0), F32(1))
+    x05 = np.sqrt(x).astype(F32)
+    x0375 = np.sqrt(np.sqrt((x05 * x).astype(F32))).astype(F32)
+    a, b, cc = F32(0.675 * 1.0622 * 255.0), F32(0.325 * 1.0622 * 255.0), F32(-0.0620 * 255.0)
+    curve = ((a * x0375).astype(F32) + fma(np.full(x.shape, b, F32), x05, np.full(x.shape, cc, F32))).astype(F32)
+    encoded = np.where(x <= F32(0.0031308), (x * F32(12.92 * 255.0)).astype(F32), curve)
+    return np.clip(np.rint(encoded), 0, 255).astype(np.uint8)
