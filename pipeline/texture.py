@@ -11,15 +11,15 @@ glGenerateMipmap leave it.
 ``data`` is laid out as glTexImage takes it: row 0 at t = 0 (the bottom of
 an image as GL sees it), components last. By target:
 
-=============  ==========================  ===========================================
-target         data shape                  GLSL sampler
-=============  ==========================  ===========================================
-``"1d"``       (width, C)                  sampler1D
-``"2d"``       (height, width, C)          sampler2D, sampler2DShadow
-``"3d"``       (depth, height, width, C)   sampler3D
-``"cube"``     (6, size, size, C)          samplerCube: faces +x, -x, +y, -y, +z, -z
-``"2d_array"`` (layers, height, width, C)  sampler2DArray
-=============  ==========================  ===========================================
+================  ==========================  ===========================================
+target            data shape                  GLSL sampler
+================  ==========================  ===========================================
+``"1d"``          (width, C)                  sampler1D
+``"2d"``          (height, width, C)          sampler2D, sampler2DShadow
+``"3d"``          (depth, height, width, C)   sampler3D
+``"cube"``        (6, size, size, C)          samplerCube: faces +x, -x, +y, -y, +z, -z
+``"2d_array"``    (layers, height, width, C)  sampler2DArray
+================  ==========================  ===========================================
 
 C may be left out for one-component formats. Every level is kept as
 (layers, height, width, 4) texels, components completed as GL completes

@@ -8,6 +8,7 @@ bit unless the case says otherwise.
 
 from __future__ import annotations
 
+import warnings
 import zlib
 
 import numpy as np
@@ -16,6 +17,7 @@ import pytest
 from pipeline import Framebuffer, Program, RenderState, draw
 from pipeline.glsl import derivatives, images
 from pipeline.reference.draw import reference_draw
+from pipeline.texture import IncompleteTextureWarning
 from tests.texture_corpus import VERTEX, corpus
 
 CASES = corpus()
@@ -46,7 +48,9 @@ def both_images(case) -> tuple[np.ndarray, np.ndarray]:
     attributes, indices = grid(rng, case.scale)
     uniforms = {"tex": case.make_texture()}
     state = RenderState(depth_test=None, cull="none")
-    trace = draw(Framebuffer(*SIZE), program, attributes, uniforms, indices, state=state, trace=True)
+    with warnings.catch_warnings():       # the corpus's incomplete texture is meant: test_textures checks the warning
+        warnings.simplefilter("ignore", IncompleteTextureWarning)
+        trace = draw(Framebuffer(*SIZE), program, attributes, uniforms, indices, state=state, trace=True)
     ours = np.full((SIZE[1], SIZE[0], 4), SENTINEL, np.float32)      # the shader's float colour, as written
     for shaded, passed in zip(trace.shaded_fragments, trace.depth_passed):
         f, written = shaded.fragments, passed[shaded.source]

@@ -12,8 +12,8 @@ Our executor's arithmetic is NumPy's, compiled to the same SSE/AVX
 instructions, so the same two bits give the same results, bit for bit, at
 no cost: :func:`denormal_mode` sets them (MXCSR, per thread) for the length of
 a shader run and restores them after. The register is read and written by
-two four-byte x86-64 routines (``stmxcsr``/``ldmxcsr``) placed in an
-executable page, since neither C nor NumPy exposes it. On other machines
+two four-byte x86-64 routines (``stmxcsr``/``ldmxcsr``, :mod:`pipeline.glsl.x86`),
+since neither C nor NumPy exposes it. On other machines
 the flags are not available and denormals are kept; :func:`flush_available`
 says which.
 """
@@ -21,12 +21,12 @@ says which.
 from __future__ import annotations
 
 import ctypes
-import mmap
-import platform
 from collections.abc import Iterator
 from contextlib import contextmanager
 from functools import lru_cache
 from typing import Literal
+
+from pipeline.glsl import x86
 
 Denormals = Literal["flush", "preserve"]
 DENORMAL_MODES = ("flush", "preserve")
@@ -38,18 +38,10 @@ _DAZ = 0x0040        # MXCSR bit 6: denormal operands are zero
 @lru_cache(maxsize=1)
 def _mxcsr_access():
     """(read, write) callables of the calling thread's MXCSR, or None off x86-64."""
-    if platform.machine().lower() not in ("x86_64", "amd64"):
+    read = x86.routine("stmxcsr", ctypes.POINTER(ctypes.c_uint32))
+    write = x86.routine("ldmxcsr", ctypes.POINTER(ctypes.c_uint32))
+    if read is None or write is None:
         return None
-    try:
-        page = mmap.mmap(-1, mmap.PAGESIZE, prot=mmap.PROT_READ | mmap.PROT_WRITE | mmap.PROT_EXEC)
-    except (OSError, ValueError):          # a system that refuses executable pages
-        return None
-    page.write(bytes([0x0F, 0xAE, 0x1F, 0xC3,      # stmxcsr [rdi]; ret
-                      0x0F, 0xAE, 0x17, 0xC3]))    # ldmxcsr [rdi]; ret
-    address = ctypes.addressof(ctypes.c_char.from_buffer(page))
-    routine = ctypes.CFUNCTYPE(None, ctypes.POINTER(ctypes.c_uint32))
-    read, write = routine(address), routine(address + 4)
-    _mxcsr_access.page = page               # type: ignore[attr-defined]  # keep the page mapped
 
     def get() -> int:
         value = ctypes.c_uint32()

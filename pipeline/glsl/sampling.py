@@ -24,6 +24,7 @@ import numpy as np
 
 from pipeline.float32 import fma
 from pipeline.glsl import lod, wrap
+from pipeline.glsl.x86 import rsqrt_estimate
 from pipeline.texture import Texture
 
 F32 = np.float32
@@ -552,11 +553,12 @@ def to_half_toward_zero(values: np.ndarray) -> np.ndarray:
 
 def linear_to_srgb8(c: np.ndarray) -> np.ndarray:
     """Linear values to 8-bit sRGB as llvmpipe encodes them (``lp_build_linear_to_srgb``): 12.92 x 255 up
-    to 0.0031308, else a x^0.375 + b x^0.5 + c (its fit of GL's curve), rounded. llvmpipe takes the roots
-    with the CPU's reciprocal square root estimate; exact roots here, so a value can land one step away."""
+    to 0.0031308, else a x^0.375 + b x^0.5 + c (its fit of GL's curve), rounded, the roots taken with
+    the CPU's reciprocal square root estimate as llvmpipe takes them (:func:`pipeline.glsl.x86.rsqrt_estimate`)."""
     x = np.clip(c.astype(F32), F32(0), F32(1))
-    x05 = np.sqrt(x).astype(F32)
-    x0375 = np.sqrt(np.sqrt((x05 * x).astype(F32))).astype(F32)
+    with np.errstate(invalid="ignore"):                 # 0 * inf at x = 0, where the linear part is taken
+        x05 = (x * rsqrt_estimate(x)).astype(F32)
+        x0375 = rsqrt_estimate(rsqrt_estimate((x05 * x).astype(F32)))
     a, b, cc = F32(0.675 * 1.0622 * 255.0), F32(0.325 * 1.0622 * 255.0), F32(-0.0620 * 255.0)
     curve = ((a * x0375).astype(F32) + fma(np.full(x.shape, b, F32), x05, np.full(x.shape, cc, F32))).astype(F32)
     encoded = np.where(x <= F32(0.0031308), (x * F32(12.92 * 255.0)).astype(F32), curve)
