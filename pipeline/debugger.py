@@ -39,7 +39,8 @@ def summary(record: Any) -> str:
 
 
 class Debugger(cmd.Cmd):
-    """Commands: objects, object, stages, step, back, stage, vertex, tri, pixel, shader, diff, show, help, quit."""
+    """Commands: objects, object, stages, step, back, stage, vertex, tri, pixel, shader, view, where, heat, diff,
+    show, help, quit."""
 
     intro = "pipeline debugger: 'help' lists the commands, 'quit' leaves."
     prompt = "(pipeline) "
@@ -199,6 +200,55 @@ class Debugger(cmd.Cmd):
         path = folder / f"{self._object.name.replace(' ', '_').replace('/', '_')}_{space}.png"
         write_space_picture(self.frame, self.frame.scene, space, path, self.current)
         self._say(str(path))
+
+    def _line_and_expression(self, arg: str, usage: str) -> tuple[str, int, str | None]:
+        """'EXPR at LINE [-o FILE]' -> (expression, line, file)."""
+        text, _, out = arg.partition(" -o ")
+        expression, at, line = text.rpartition(" at ")
+        if not at or not line.strip().isdigit() or not expression.strip():
+            raise ValueError(f"use '{usage}', e.g. '{usage.split()[0]} n.z at 21'")
+        return expression.strip(), int(line), out.strip() or None
+
+    def do_view(self, arg: str) -> None:
+        """view EXPR at LINE [-o FILE]: a watch (GLSL names) after fragment shader line LINE over the whole
+        frame, for the current object: a picture (scalars through a colour map), its range, and how many
+        fragments reached the line."""
+        from pipeline.frame_views import frame_view
+
+        expression, line, out = self._line_and_expression(arg, "view EXPR at LINE [-o FILE]")
+        o = self._object
+        view = frame_view(o.call, o.trace, expression, line)
+        legend = view.legend
+        span = f", from {legend[0]:.6g} (dark blue) to {legend[1]:.6g} (yellow)" if legend else ""
+        self._say(f"{expression} at line {line}: {view.count} fragments reached it{span}")
+        if out:
+            self._say(str(view.save(out)))
+
+    def do_where(self, arg: str) -> None:
+        """where COND at LINE [-o FILE]: the pixels whose fragment meets COND after line LINE (a global
+        breakpoint), and how many fragments did."""
+        from pipeline.frame_views import where
+
+        condition, line, out = self._line_and_expression(arg, "where COND at LINE [-o FILE]")
+        o = self._object
+        view = where(o.call, o.trace, condition, line)
+        self._say(f"{condition} at line {line}: {view.count} fragments met it; {int(view.values.sum())} of the "
+                  f"{int(view.reached.sum())} pixels that ran the line show one that did")
+        if out:
+            self._say(str(view.save(out)))
+
+    def do_heat(self, arg: str) -> None:
+        """heat [-o FILE]: instructions each pixel's fragments ran (a picture) and fragments per GLSL line."""
+        from pipeline.frame_views import heat_map
+
+        o = self._object
+        heat = heat_map(o.call, o.trace)
+        self._say(heat.table())
+        out = arg.replace("-o", "", 1).strip()
+        if out:
+            from pipeline.image_io import write_image
+
+            self._say(str(write_image(out, heat.image())))
 
     def do_quit(self, arg: str) -> bool:
         """quit: leave the debugger."""

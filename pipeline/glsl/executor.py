@@ -88,7 +88,7 @@ class Execution:
         self.quads = quads               # lanes are 2x2 quads, four rows each (pipeline.stages.quads)
         self.vectors: np.ndarray | None = None   # each lane's llvmpipe SIMD vector (see Shader.run)
         self.traced_lane = 0             # the lane a Tracer follows (another one of its quad's, in quads)
-        self.checker = checker           # a pipeline.glsl.check.Checker, or None
+        self.checker = checker           # a hook after each instruction (pipeline.glsl.check, .probe), or None
         self.budget = budget or Budget(DEFAULT)
         self.lanes = lanes
         self.globals = globals_          # variable id -> [value] (a one-cell storage list)
@@ -134,7 +134,7 @@ class Execution:
             cell = [init]
             values[var.result] = Pointer(cell, 0, (), (), t)  # type: ignore[arg-type]
             name = self.module.names.get(var.result)
-            if self.tracer is not None and name:
+            if name and (self.tracer is not None or getattr(self.checker, "wants_locals", False)):
                 self.named_locals.append((name, cell, t))  # type: ignore[arg-type]
         frame = _Frame(fn, values, {fn.order[0]: {None: mask}})
         self._run_region(frame, fn.order, loop=None)

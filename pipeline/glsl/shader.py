@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike
 from pipeline.errors import InputError, InputTypeError
 from pipeline.glsl.adapt import depth_range_uniforms
 from pipeline.glsl.check import Checker, Finding
+from pipeline.glsl.probe import LineProbe, Profiler
 from pipeline.glsl.compiler import GLSLSource, Stage, compile_to_spirv
 from pipeline.glsl.executor import Execution, Tracer
 from pipeline.glsl.fpstate import Denormals, check_denormals, denormal_mode
@@ -204,6 +205,37 @@ class Shader:
             execution.checker = checker
             self._execute(execution)
         return checker.results()
+
+    def view(self, line: int, watch: str, inputs: Mapping[str, ArrayLike] | None = None,
+             uniforms: Mapping[str, Any] | None = None, builtins: Mapping[str, ArrayLike] | None = None,
+             count: int | None = None, quads: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """(values, reached): watch expression ``watch`` (GLSL names, :mod:`pipeline.glsl.watch`) after GLSL
+        line ``line`` for every invocation, and which invocations ran that line; one run, all at once."""
+        probe = LineProbe(self.module, line, watch, self.source.name)
+        execution = self._watched(probe, inputs, uniforms, builtins, count, quads)
+        n = execution.lanes
+        if probe.reached is None:
+            return np.zeros(n), np.zeros(n, bool)
+        return probe.values, probe.reached
+
+    def profile(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
+                builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None,
+                quads: bool = False) -> Profiler:
+        """How much of the shader each invocation ran: ``.instructions`` (N,) SPIR-V instructions executed,
+        ``.lines`` {GLSL line: (N,) bool ran it}."""
+        profiler = Profiler()
+        execution = self._watched(profiler, inputs, uniforms, builtins, count, quads)
+        if profiler.instructions is None:
+            profiler.instructions = np.zeros(execution.lanes, np.int64)
+        return profiler
+
+    def _watched(self, hook: Any, inputs, uniforms, builtins, count, quads) -> Execution:
+        """One run with ``hook`` called after every instruction."""
+        with budget() as b:
+            execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b, quads)
+            execution.checker = hook
+            self._execute(execution)
+        return execution
 
     def trace(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
               invocation: int = 0, builtins: Mapping[str, ArrayLike] | None = None,
