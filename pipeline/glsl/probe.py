@@ -51,6 +51,20 @@ def variable_names(module: Module) -> set[str]:
     return {n for n in names if not n.startswith("gl_PerVertex")}
 
 
+def _line_ends(module: Module, line: int) -> list[Any]:
+    """The last instruction of ``line`` in each block that has one."""
+    ends = []
+    for fn in module.functions.values():
+        for block in fn.blocks.values():
+            last = None
+            for inst in block.body:
+                if inst.line is not None and inst.line[1] == line:
+                    last = inst
+            if last is not None:
+                ends.append(last)
+    return ends
+
+
 def _is_local(module: Module, vid: int) -> bool:
     return any(inst.result == vid for fn in module.functions.values() for inst in fn.local_vars)
 
@@ -71,18 +85,21 @@ class LineProbe:
             raise WatchError(f"{self.watch.text!r}: {source_name} has no variable {unknown[0]!r}; it has "
                              f"{', '.join(sorted(known))}")
         self.module, self.line = module, line
+        # The watch is read after the line's last instruction in each block (the line is done there).
+        self.ends = {id(last) for last in _line_ends(module, line)}
         self.values: np.ndarray | None = None       # (N, ...) the watch after the line, where reached
         self.reached: np.ndarray | None = None      # (N,) bool
 
     wants_locals = True
 
     def inspect(self, ex: Any, inst: Any, values: dict, result: Any, mask: Any) -> None:
-        if inst.line is None or inst.line[1] != self.line:
+        if id(inst) not in self.ends:
             return
         lanes = ex.lanes
-        running = np.ones(lanes, bool) if mask is None else np.broadcast_to(mask, (lanes,)).copy()
+        running = None if mask is None else np.broadcast_to(mask, (lanes,))
         if ex.alive is not None:
-            running &= np.broadcast_to(ex.alive, (lanes,))
+            alive = np.broadcast_to(ex.alive, (lanes,))
+            running = alive if running is None else running & alive
         if self.reached is None:
             self.reached = np.zeros(lanes, bool)
         variables = {name: v for name in self.watch.names if (v := lookup(ex, name)) is not None}
@@ -92,8 +109,13 @@ class LineProbe:
         value = np.broadcast_to(value, (lanes,) + value.shape[1:]) if value.ndim else np.full(lanes, value)
         if self.values is None or self.values.shape[1:] != value.shape[1:]:
             self.values = np.zeros(value.shape, value.dtype)
-        self.values[running] = value[running]
-        self.reached |= running
+        if running is None:                          # every lane: no masked copies
+            self.values[...] = value
+            self.reached[...] = True
+        else:
+            rows = np.flatnonzero(running)
+            self.values[rows] = value[rows]
+            self.reached[rows] = True
 
 
 def lookup(ex: Any, name: str) -> Any:
