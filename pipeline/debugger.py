@@ -15,6 +15,7 @@ import numpy as np
 
 from pipeline import debug
 from pipeline.errors import PipelineError
+from pipeline.glsl.stepping import ShaderSession
 from pipeline.scene import Frame
 
 
@@ -39,8 +40,8 @@ def summary(record: Any) -> str:
 
 
 class Debugger(cmd.Cmd):
-    """Commands: objects, object, stages, step, back, stage, vertex, tri, pixel, shader, view, where, heat, diff,
-    show, help, quit."""
+    """Commands: objects, object, stages, step, back, stage, vertex, tri, pixel, shader, glsl (then next,
+    finish, continue, break, clear, watch), view, where, heat, diff, show, help, quit."""
 
     intro = "pipeline debugger: 'help' lists the commands, 'quit' leaves."
     prompt = "(pipeline) "
@@ -52,6 +53,7 @@ class Debugger(cmd.Cmd):
         self.frame = frame
         self.current = 0
         self.steppers = [debug.Stepper(o.trace) for o in frame.objects]
+        self.session: ShaderSession | None = None      # stepping through one invocation's GLSL ('glsl')
 
     # --- plumbing ----------------------------------------------------------
     def _say(self, text: str) -> None:
@@ -116,14 +118,98 @@ class Debugger(cmd.Cmd):
         self._show_stage()
 
     def do_step(self, arg: str) -> None:
-        """step: go to the next stage and show its record."""
+        """step: go to the next stage and show its record (in a 'glsl' session: the next GLSL line)."""
+        if self.session is not None:
+            self.session.step()
+            self._say(str(self.session))
+            return
         self._stepper.step()
         self._show_stage()
 
     def do_back(self, arg: str) -> None:
-        """back: go to the previous stage and show its record."""
+        """back: go to the previous stage and show its record (in a 'glsl' session: the previous GLSL line)."""
+        if self.session is not None:
+            self.session.back()
+            self._say(str(self.session))
+            return
         self._stepper.back()
         self._show_stage()
+
+    # --- stepping through GLSL -------------------------------------------------
+    def do_glsl(self, arg: str) -> None:
+        """glsl pixel X Y | glsl vertex I | glsl end: step through the shader run for a pixel (the fragment
+        drawn last there) or a vertex of the current object: then step, next, finish, back, continue,
+        break LINE [if COND], clear LINE and watch EXPR act on it, until 'glsl end'."""
+        words = arg.split()
+        if words == ["end"]:
+            self.session = None
+            self._say("back to the stages")
+            return
+        if words[:1] == ["vertex"]:
+            (i,) = self._ints(" ".join(words[1:]), ("I",))
+            o = self._object
+            trace, shader = debug.shader_trace(o.call, o.trace, vertex=i), o.call.program.vertex
+        elif words[:1] == ["pixel"]:
+            x, y = self._ints(" ".join(words[1:]), ("X", "Y"))
+            for o in reversed(self.frame.objects):
+                try:
+                    trace = debug.shader_trace(o.call, o.trace, pixel=(x, y))
+                except PipelineError:
+                    continue
+                shader = o.call.program.fragment
+                break
+            else:
+                raise ValueError(f"no object shaded a fragment at pixel ({x}, {y})")
+        else:
+            raise ValueError("use 'glsl pixel X Y', 'glsl vertex I' or 'glsl end'")
+        self.session = ShaderSession(trace, shader)
+        self._say(f"{shader.source.name}: {len(trace)} lines run; 'step', 'next', 'finish', 'back', "
+                  "'continue', 'break LINE [if COND]', 'watch EXPR', 'glsl end'")
+
+    def complete_glsl(self, text: str, *ignored: Any) -> list[str]:
+        return [w for w in ("pixel", "vertex", "end") if w.startswith(text)]
+
+    def _in_session(self) -> ShaderSession:
+        if self.session is None:
+            raise ValueError("no GLSL session: start one with 'glsl pixel X Y' or 'glsl vertex I'")
+        return self.session
+
+    def do_next(self, arg: str) -> None:
+        """next: the next GLSL line in this function, over calls (in a 'glsl' session)."""
+        self._in_session().next()
+        self._say(str(self.session))
+
+    def do_finish(self, arg: str) -> None:
+        """finish: run until the current GLSL function returns (in a 'glsl' session)."""
+        self._in_session().finish()
+        self._say(str(self.session))
+
+    def do_continue(self, arg: str) -> None:
+        """continue: run to the next breakpoint whose condition holds, or to the end (in a 'glsl' session)."""
+        session = self._in_session()
+        step = session.continue_()
+        hit = step.line in session.breakpoints and session._stops(step)
+        self._say(("breakpoint at line " if hit else "ran to the end; last line ") + f"{step.line}")
+        self._say(str(session))
+
+    def do_break(self, arg: str) -> None:
+        """break LINE [if COND]: stop at GLSL line LINE, when COND (a watch) holds if given."""
+        line, _, condition = arg.partition(" if ")
+        (n,) = self._ints(line, ("LINE",))
+        self._in_session().break_at(n, condition.strip() or None)
+        self._say(f"breakpoint at line {n}" + (f" if {condition.strip()}" if condition.strip() else ""))
+
+    def do_clear(self, arg: str) -> None:
+        """clear LINE: remove the breakpoint at GLSL line LINE."""
+        (n,) = self._ints(arg, ("LINE",))
+        self._in_session().clear(n)
+        self._say(f"no breakpoint at line {n}")
+
+    def do_watch(self, arg: str) -> None:
+        """watch EXPR: show EXPR (GLSL names: 'n.z', 'length(v) > 1.0') at every line (in a 'glsl' session)."""
+        session = self._in_session()
+        session.watch(arg.strip())
+        self._say(f"watch {arg.strip()} = {session.values()[arg.strip()]}")
 
     def do_stage(self, arg: str) -> None:
         """stage NAME: go to the stage called NAME (see 'stages')."""

@@ -172,3 +172,23 @@ def test_the_debugger_commands(tmp_path):
     assert "n.y > 0.5 at line 18:" in text and "fragments met it" in text
     assert "error: 'nope'" in text and "has no code" in text and "error: 'n +*'" in text
     assert "vec4 albedo = texture(tex, v_texcoord * uv_scale);" in text
+
+
+def test_the_debugger_steps_through_a_pixels_glsl(tmp_path):
+    from pipeline.cli import main
+
+    script = tmp_path / "session.txt"
+    script.write_text("glsl pixel 320 120\nstep\nwatch albedo.r\nbreak 26 if albedo.r > 0.1\ncontinue\nback\n"
+                      "break 3\nwatch nope\nfinish\nglsl end\nnext\nquit\n")
+    import contextlib
+    import io
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        code = main(["debug", str(pl.scene_path("textured.toml")), "--script", str(script)])
+    text = buffer.getvalue()
+    assert code == 0
+    assert "main: line 18: vec3 n = normalize(v_normal_world);" in text
+    assert "breakpoint at line 26" in text and "watch albedo.r = " in text
+    assert "error: line 3 has no code" in text and "error: 'nope'" in text and "main has no caller" in text
+    assert "back to the stages" in text and "error: no GLSL session" in text

@@ -69,12 +69,13 @@ def _short_value(v: Any, t: Type) -> str:
 class Tracer:
     """Records, for one invocation, each GLSL line executed, the values it computed and the named variables after it.
 
-    ``events`` holds (file, line, named variables, [(expression, value), ...]);
+    ``events`` holds (file, line, named variables, [(expression, value), ...], call stack);
     ``texts`` the GLSL-like text of every value so far, by SPIR-V id.
     """
 
-    events: list[tuple[str, int, dict[str, Any], list[tuple[str, Any]]]] = field(default_factory=list)
+    events: list[tuple[str, int, dict[str, Any], list[tuple[str, Any]], tuple[str, ...]]] = field(default_factory=list)
     last: tuple[str, int] | None = None
+    stack: tuple[str, ...] = ()          # the GLSL call stack of the line ``last``
     texts: dict[int, str] = field(default_factory=dict)
     computed: list[tuple[str, Any]] = field(default_factory=list)
 
@@ -88,6 +89,7 @@ class Execution:
         self.quads = quads               # lanes are 2x2 quads, four rows each (pipeline.stages.quads)
         self.vectors: np.ndarray | None = None   # each lane's llvmpipe SIMD vector (see Shader.run)
         self.traced_lane = 0             # the lane a Tracer follows (another one of its quad's, in quads)
+        self.stack: list[str] = []       # the GLSL functions being run, outermost first
         self.checker = checker           # a hook after each instruction (pipeline.glsl.check, .probe), or None
         self.budget = budget or Budget(DEFAULT)
         self.lanes = lanes
@@ -137,7 +139,11 @@ class Execution:
             if name and (self.tracer is not None or getattr(self.checker, "wants_locals", False)):
                 self.named_locals.append((name, cell, t))  # type: ignore[arg-type]
         frame = _Frame(fn, values, {fn.order[0]: {None: mask}})
-        self._run_region(frame, fn.order, loop=None)
+        self.stack.append(fn.name.split("(")[0])
+        try:
+            self._run_region(frame, fn.order, loop=None)
+        finally:
+            self.stack.pop()
         return frame.returned
 
     def _run_region(self, frame: _Frame, labels: list[int], loop: int | None) -> None:
@@ -193,17 +199,19 @@ class Execution:
             results = [(inst.result, self._phi(inst, edges, values)) for inst in phis]
             for rid, v in results:
                 self._define(values, rid, v, mask)
+        # A trace follows one lane: the blocks it does not run (others of its quad do) are not its lines.
+        traced = self.tracer is not None and (mask is None or bool(np.broadcast_to(mask, (self.lanes,))[self.traced_lane]))
         for inst in block.body:
             if inst.name == "OpPhi":
                 continue
-            if self.tracer is not None:
+            if traced:
                 self._trace(inst)
             result = self._execute(inst, values, mask)
             if self.checker is not None:
                 self.checker.inspect(self, inst, values, result, mask)
             if inst.result is not None and result is not None:
                 self._define(values, inst.result, result, mask)
-                if self.tracer is not None:
+                if traced:
                     self._note(inst, values[inst.result])
             if inst.name == "OpFunctionCall" and self.alive is not None:
                 mask = self._normal(_m_and(mask, self.alive))
@@ -301,8 +309,9 @@ class Execution:
         if inst.line is None or inst.line == tracer.last:  # type: ignore[union-attr]
             return
         if tracer.last is not None:  # type: ignore[union-attr]
-            tracer.events.append((*tracer.last, self.snapshot(), tracer.computed))  # type: ignore[union-attr,arg-type]
+            tracer.events.append((*tracer.last, self.snapshot(), tracer.computed, tracer.stack))  # type: ignore[union-attr,arg-type]
         tracer.last = inst.line  # type: ignore[union-attr]
+        tracer.stack = tuple(self.stack)  # type: ignore[union-attr]
         tracer.computed = []  # type: ignore[union-attr]
 
     def _note(self, inst: Instruction, value: Any) -> None:

@@ -64,6 +64,7 @@ class TraceStep:
     source: str
     variables: dict[str, Any]
     computed: tuple[tuple[str, Any], ...] = ()
+    stack: tuple[str, ...] = ()          # the GLSL functions being run, outermost ("main") first
 
     def __str__(self) -> str:
         shown = ", ".join(f"{k}={_short(v)}" for k, v in self.variables.items())
@@ -77,9 +78,11 @@ class ShaderTrace(list):
     ``str()`` shows the inputs and uniforms first, then each line.
     """
 
-    def __init__(self, steps: list[TraceStep], invocation: int, inputs: dict[str, str], uniforms: dict[str, str]):
+    def __init__(self, steps: list[TraceStep], invocation: int, inputs: dict[str, str], uniforms: dict[str, str],
+                 given_values: dict[str, Any] | None = None):
         super().__init__(steps)
         self.invocation, self.inputs, self.uniforms = invocation, inputs, uniforms
+        self.given_values = given_values or {}     # inputs and uniforms as Python values, for watches
 
     def __str__(self) -> str:
         lines = [f"invocation {self.invocation}"]
@@ -262,13 +265,18 @@ class Shader:
             execution.traced_lane = invocation - first
             self._execute(execution)
         if tracer.last is not None:
-            tracer.events.append((*tracer.last, execution.snapshot(), tracer.computed))
+            tracer.events.append((*tracer.last, execution.snapshot(), tracer.computed, tracer.stack))
         lines = self.source.text.splitlines()
-        steps = [TraceStep(f, line, lines[line - 1] if 0 < line <= len(lines) else "", variables, tuple(computed))
-                 for f, line, variables, computed in tracer.events]
-        given = {name: _short(np.asarray(v)[invocation - first].tolist()) for name, v in one.items()}
-        given.update({name: _short(np.asarray(v).tolist()) for name, v in (uniforms or {}).items()})
-        return ShaderTrace(steps, invocation, {k: given[k] for k in one}, {k: given[k] for k in (uniforms or {})})
+        steps = [TraceStep(f, line, lines[line - 1] if 0 < line <= len(lines) else "", variables, tuple(computed),
+                           stack) for f, line, variables, computed, stack in tracer.events]
+        values = {name: np.asarray(v)[invocation - first].tolist() for name, v in {**one, **one_builtins}.items()
+                  if np.ndim(v)}
+        values.update({name: np.asarray(v).tolist() for name, v in (uniforms or {}).items()
+                       if np.asarray(v).dtype != object})
+        given = {name: _short(v) for name, v in values.items()}
+        given.update({name: repr(v) for name, v in (uniforms or {}).items() if name not in given})
+        return ShaderTrace(steps, invocation, {k: given[k] for k in one}, {k: given[k] for k in (uniforms or {})},
+                           values)
 
     def check_uniforms(self, uniforms: Mapping[str, Any]) -> None:
         """Raise the error a run would raise for ``uniforms`` (a missing, misshapen or wrongly typed one,
