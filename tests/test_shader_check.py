@@ -88,3 +88,32 @@ def test_pipeline_check_is_clean_on_the_default_scene_and_names_the_line_otherwi
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("ball: ") and "bad.frag:5: sqrt of a negative number (GLSL 4.60 8.2)" in out[0]
     assert out[-1] == "1 finding in 1 objects"
+
+
+def test_a_variable_read_before_it_is_written(rng):
+    d = _inputs(rng)
+    source = ("#version 330 core\nin float x;\nout float r;\nvoid main() {\n    float b;\n"
+              "    if (x > 0.5) b = 1.0;\n    r = b;\n    gl_Position = vec4(r);\n}\n")
+    findings = compile_shader(source, "vertex").check({"x": d["x"]})
+    assert [(f.line, f.rule, f.section) for f in findings] == [(7, "a variable read before it is written",
+                                                                "GLSL 4.60 4.3")]
+    assert findings[0].count == int((d["x"] <= 0.5).sum())
+    safe = source.replace("float b;", "float b = 0.0;")
+    assert compile_shader(safe, "vertex").check({"x": d["x"]}) == []
+
+
+def test_texel_fetch_outside_the_texture(rng):
+    import pipeline as pl
+
+    d = _inputs(rng)
+    source = ("#version 330 core\nuniform sampler2D tex;\nflat in int i;\nout vec4 c;\nvoid main() {\n"
+              "    c = texelFetch(tex, ivec2(i, 1), i / 20);\n}\n")
+    tex = pl.Texture(np.zeros((8, 8, 4), np.uint8), min_filter="nearest_mipmap_nearest", mipmaps="generate")
+    findings = compile_shader(source, "fragment").check({"i": d["i"]}, {"tex": tex})
+    level = d["i"] // 20 * (d["i"] >= 0) + np.trunc(d["i"] / 20).astype(int) * (d["i"] < 0)   # GLSL's / truncates
+    size = np.maximum(1, 8 >> np.clip(level, 0, 3))
+    outside = (level < 0) | (level > 3) | (d["i"] < 0) | (d["i"] >= size) | (1 >= size)
+    assert [(f.line, f.rule) for f in findings] == [(6, "texelFetch outside the texture's levels or size")]
+    assert findings[0].count == int(outside.sum()) > 0
+    safe = source.replace("ivec2(i, 1), i / 20", "ivec2(clamp(i, 0, 7), 1), 0")
+    assert compile_shader(safe, "fragment").check({"i": d["i"]}, {"tex": tex}) == []

@@ -85,6 +85,8 @@ _FLOAT_ARITHMETIC = {"OpFAdd", "OpFSub", "OpFMul", "OpFDiv", "OpFMod", "OpFRem",
                      "OpMatrixTimesMatrix", "OpDot", "OpOuterProduct", "OpExtInst"}
 NONFINITE = ("NaN or infinity from finite operands", "4.7.1")
 OUT_OF_RANGE = ("index out of range", "5.7")
+UNWRITTEN = ("a variable read before it is written", "4.3")
+FETCH_OUTSIDE = ("texelFetch outside the texture's levels or size", "8.9.2")
 
 
 class Checker:
@@ -94,6 +96,11 @@ class Checker:
         self.lines = source_lines
         self.findings: dict[tuple[str, str, int | None], Finding] = {}
         self.hits: dict[tuple[str, str, int | None], np.ndarray] = {}
+        self.written: dict[int, np.ndarray] = {}   # id of a local variable's storage -> lanes that wrote it
+
+    def declared(self, ex: Any, cell: list) -> None:
+        """A function's local variable came into being without an initializer: no lane has written it."""
+        self.written[id(cell)] = np.zeros(ex.lanes, bool)
 
     def inspect(self, ex: Any, inst: Instruction, values: dict[int, Any], result: Any, mask: Any) -> None:
         """Test the lanes running ``inst`` (``mask`` and alive) against the rules for its opcode."""
@@ -114,6 +121,10 @@ class Checker:
                 flagged |= self._report(ex, inst, mask, rule, section, _lanes(broken, ex.lanes))
         elif op in ("OpAccessChain", "OpInBoundsAccessChain", "OpVectorExtractDynamic", "OpVectorInsertDynamic"):
             self._check_indices(ex, inst, values, mask)
+        elif op in ("OpStore", "OpLoad"):
+            self._check_written(ex, inst, values, mask)
+        elif op == "OpImageFetch":
+            self._check_fetch(ex, inst, values, mask)
         if op in _FLOAT_ARITHMETIC and isinstance(result, np.ndarray) and result.dtype.kind == "f":
             operands = [values[i] for i in inst.operands[2 if op == "OpExtInst" else 0:]
                         if isinstance(values.get(i), np.ndarray)]
@@ -122,6 +133,42 @@ class Checker:
                 if a.dtype.kind == "f":
                     finite_in &= _lanes(np.isfinite(a), ex.lanes)
             self._report(ex, inst, mask, *NONFINITE, finite_in & ~flagged & ~_lanes(np.isfinite(result), ex.lanes))
+
+    def _check_written(self, ex: Any, inst: Instruction, values: dict[int, Any], mask: Any) -> None:
+        """Loads of a local variable by lanes that have not stored to it (any part of it counts as writing
+        it, so that a partly written struct or vector is never a false alarm)."""
+        pointer = values.get(inst.operands[0])
+        written = self.written.get(id(getattr(pointer, "cell", None)))
+        if written is None:
+            return
+        running = _running(ex, mask)
+        if inst.name == "OpStore":
+            written |= running
+        else:
+            self._report(ex, inst, mask, *UNWRITTEN, running & ~written)
+
+    def _check_fetch(self, ex: Any, inst: Instruction, values: dict[int, Any], mask: Any) -> None:
+        """texelFetch with a level outside the texture's levels or coordinates outside that level."""
+        from pipeline.glsl.images import _operands
+
+        tex = values[inst.operands[0]]
+        coords = np.asarray(values[inst.operands[1]]).astype(np.int64)
+        coords = coords[:, None] if coords.ndim == 1 else coords
+        ops = _operands(ex, inst, 2, values)
+        level = np.asarray(ops.get("Lod", [np.zeros(1, np.int32)])[0]).astype(np.int64) + tex.base_level
+        offset = ops.get("ConstOffset", ops.get("Offset", [None]))[0]
+        if offset is not None:
+            coords = coords + np.asarray(offset).reshape(len(offset), -1)[:, :coords.shape[1]]
+        last = min(tex.last_level(), tex.levels - 1) if tex.mipmapped else tex.levels - 1
+        lanes = ex.lanes
+        level = np.broadcast_to(level, (lanes,))
+        inside = (level >= tex.base_level) & (level <= last)
+        safe = np.clip(level, 0, tex.levels - 1)
+        sizes = np.array([list(tex.size(k)) + [tex.layers] * (3 - len(tex.size(k))) for k in range(tex.levels)])
+        coords = np.broadcast_to(coords, (lanes, coords.shape[1]))
+        for axis in range(coords.shape[1]):
+            inside &= (coords[:, axis] >= 0) & (coords[:, axis] < sizes[safe, axis])
+        self._report(ex, inst, mask, *FETCH_OUTSIDE, ~inside)
 
     def _check_indices(self, ex: Any, inst: Instruction, values: dict[int, Any], mask: Any) -> None:
         """Dynamic indices past the end of the array or vector they index."""
@@ -151,10 +198,7 @@ class Checker:
 
     def _report(self, ex: Any, inst: Instruction, mask: Any, rule: str, section: str, broken: np.ndarray) -> np.ndarray:
         """Count the running lanes in ``broken`` against ``rule`` at ``inst``'s line; return them."""
-        running = np.ones(ex.lanes, bool) if mask is None else np.broadcast_to(mask, (ex.lanes,))
-        if ex.alive is not None:
-            running = running & np.broadcast_to(ex.alive, (ex.lanes,))
-        broken = broken & running
+        broken = broken & _running(ex, mask)
         if not broken.any():
             return broken
         file, line = inst.line if inst.line else ("<shader>", None)
@@ -172,6 +216,14 @@ class Checker:
             lanes = np.flatnonzero(self.hits[key])
             finding.count, finding.examples = len(lanes), lanes[:EXAMPLES].tolist()
         return sorted(self.findings.values(), key=lambda f: (f.file, f.line or 0, f.rule))
+
+
+def _running(ex: Any, mask: Any) -> np.ndarray:
+    """The lanes running the current instruction: in the block's mask and not discarded."""
+    running = np.ones(ex.lanes, bool) if mask is None else np.broadcast_to(mask, (ex.lanes,)).copy()
+    if ex.alive is not None:
+        running &= np.broadcast_to(ex.alive, (ex.lanes,))
+    return running
 
 
 def _lanes(broken: np.ndarray, lanes: int) -> np.ndarray:

@@ -135,6 +135,8 @@ class Execution:
             init = zeros(t, 1) if len(var.operands) < 2 else values[var.operands[1]]
             cell = [init]
             values[var.result] = Pointer(cell, 0, (), (), t)  # type: ignore[arg-type]
+            if len(var.operands) < 2 and hasattr(self.checker, "declared"):
+                self.checker.declared(self, cell)
             name = self.module.names.get(var.result)
             if name and (self.tracer is not None or getattr(self.checker, "wants_locals", False)):
                 self.named_locals.append((name, cell, t))  # type: ignore[arg-type]
