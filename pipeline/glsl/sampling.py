@@ -225,6 +225,8 @@ def _filtered(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linea
     axes = _axes(tex, table, level, look, linear or snapped, fixed)
     if snapped:
         axes = [(corners, None if w is None else (w > F32(0.5)).astype(F32)) for corners, w in axes]
+    if fixed:                                       # each axis's 8-bit weight pair, made once for its lerps
+        axes = [(corners, None if w is None else weights8(w)) for corners, w in axes]
 
     origin = table.origin(level)
 
@@ -253,11 +255,22 @@ _ROUND8 = np.uint64(0x0080_0080_0080_0080)
 _LOW8 = np.uint64(0x00FF_00FF_00FF_00FF)
 
 
-def lerp8(w: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """llvmpipe's 8-bit lerp (pmulhrsw) with weight w in 0..255, a + floor((w (b - a) + 128) / 256), on
-    packed texels: that is floor((a (256 - w) + b w + 128) / 256), below 2^16 in every 16-bit lane."""
+def weights8(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(256 - w, w) as uint64, for :func:`lerp8`."""
     w = w.astype(np.uint64)
-    return ((a * (np.uint64(256) - w) + b * w + _ROUND8) >> np.uint64(8)) & _LOW8
+    return np.uint64(256) - w, w
+
+
+def lerp8(weights: tuple[np.ndarray, np.ndarray], a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """llvmpipe's 8-bit lerp (pmulhrsw) with weight w in 0..255, a + floor((w (b - a) + 128) / 256), on
+    packed texels: that is floor((a (256 - w) + b w + 128) / 256), below 2^16 in every 16-bit lane.
+    ``weights`` is (256 - w, w) (:func:`weights8`)."""
+    out = a * weights[0]
+    out += b * weights[1]
+    out += _ROUND8
+    out >>= np.uint64(8)
+    out &= _LOW8
+    return out
 
 
 def border_color(tex: Texture) -> np.ndarray:
@@ -367,7 +380,7 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
             second = _filtered(tex, table, levels.level2[rows][blend], _rows(look_here, blend), linear, fixed,
                                None if ref_here is None else ref_here[blend], snapped and not linear)
             w = weight[blend]
-            mixed_in = (lerp8(np.trunc(w * F32(256)).astype(np.int64), first[blend], second) if fixed
+            mixed_in = (lerp8(weights8(np.trunc(w * F32(256))), first[blend], second) if fixed
                         else lerp(w, first[blend], second))
             if isinstance(blend, slice):
                 first = mixed_in

@@ -24,15 +24,17 @@ back is as cheap as stepping on and nothing is run twice.
 (8, 'b * 2.0', {'b * 2.0': 6.0})
 """
 
-from __future__ import annotations
 
+# No "from __future__ import annotations" here: Sphinx then links the hints to the classes themselves
+# (Shader is documented both in pipeline.glsl and pipeline.glsl.shader).
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from pipeline.glsl.probe import code_lines, variable_names
-from pipeline.glsl.shader import Shader, ShaderTrace, TraceStep
+from pipeline.glsl import Shader, TraceStep
+from pipeline.glsl.shader import ShaderTrace
 from pipeline.glsl.watch import Watch, WatchError, parse_watch
 
 

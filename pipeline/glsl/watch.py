@@ -3,8 +3,8 @@ user (parsed here, never handed to Python's ``eval``) and evaluated for every in
 
 >>> import numpy as np
 >>> e = parse_watch("length(n.xy) > 0.5 && !(k == 2)")
->>> e.names
-{'n', 'k'}
+>>> sorted(e.names)
+['k', 'n']
 >>> e.evaluate({"n": np.array([[0.3, 0.4, 0.0], [0.6, 0.0, 1.0]]), "k": np.array([2, 1])}).tolist()
 [False, True]
 
