@@ -185,6 +185,11 @@ def test_a_sampler_given_no_texture_or_the_wrong_kind_is_named():
     cube = pl.Texture(np.zeros((6, 4, 4, 4), np.uint8), "cube", min_filter="linear")
     with pytest.raises(InputError, match=r"'tex' is a sampler2D, which samples 2d textures; it was given a cube"):
         pl.draw(fb, program, attributes, {"tex": cube}, QUAD_INDICES)
+    cube_program = pl.Program(VERTEX, FRAGMENT.replace("sampler2D", "samplerCube").replace("texture(tex, uv)",
+                                                                                          "texture(tex, uv.xyx)"))
+    flat = pl.Texture(np.zeros((4, 4, 4), np.uint8), min_filter="linear")
+    with pytest.raises(InputError, match=r"'tex' is a samplerCube, which samples cube textures; it was given a 2d"):
+        pl.draw(fb, cube_program, attributes, {"tex": flat}, QUAD_INDICES)
     integer = pl.Texture(np.zeros((4, 4), np.int32), min_filter="nearest", mag_filter="nearest")
     with pytest.raises(InputError, match=r"r32i \(use isampler/usampler"):
         pl.draw(fb, program, attributes, {"tex": integer}, QUAD_INDICES)

@@ -32,8 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.glsl.probe import code_lines, variable_names
 from pipeline.glsl import Shader, TraceStep
+from pipeline.glsl.probe import code_lines, variable_names
 from pipeline.glsl.shader import ShaderTrace
 from pipeline.glsl.watch import Watch, WatchError, parse_watch
 
