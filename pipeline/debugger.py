@@ -324,17 +324,19 @@ class Debugger(cmd.Cmd):
             self._say(str(view.save(out)))
 
     def do_heat(self, arg: str) -> None:
-        """heat [-o FILE]: instructions each pixel's fragments ran (a picture) and fragments per GLSL line."""
+        """heat [lines] [-o FILE]: SPIR-V instructions (or GLSL lines) each pixel's fragments ran, as a
+        picture, and fragments per GLSL line."""
         from pipeline.frame_views import heat_map
 
         o = self._object
         heat = heat_map(o.call, o.trace)
         self._say(heat.table())
-        out = arg.replace("-o", "", 1).strip()
-        if out:
+        words, _, out = arg.partition("-o")
+        if out.strip():
             from pipeline.image_io import write_image
 
-            self._say(str(write_image(out, heat.image())))
+            of = "lines" if words.strip() == "lines" else "instructions"
+            self._say(str(write_image(out.strip(), heat.image(of))))
 
     def do_quit(self, arg: str) -> bool:
         """quit: leave the debugger."""

@@ -92,17 +92,22 @@ class FrameView:
 
 @dataclass
 class HeatMap:
-    """SPIR-V instructions each pixel's fragments ran (``instructions`` (H, W), summed over its fragments,
-    row 0 at the bottom) and, per GLSL line, how many fragments ran it (``lines``)."""
+    """What each pixel's fragments ran, summed over them (row 0 at the bottom): ``instructions`` (H, W)
+    SPIR-V instructions, ``lines_run`` (H, W) GLSL lines (each line once per fragment); and per GLSL line,
+    how many fragments ran it (``lines``)."""
 
     instructions: np.ndarray
+    lines_run: np.ndarray
     lines: dict[int, int]
     source: list[str]
 
-    def image(self) -> np.ndarray:
-        """(H, W, 4) uint8, top row first, through the colour map from 0 to the most instructions."""
+    def image(self, of: str = "instructions") -> np.ndarray:
+        """(H, W, 4) uint8, top row first: ``instructions`` or ``lines`` per pixel through the colour map."""
+        counts = {"instructions": self.instructions, "lines": self.lines_run}.get(of)
+        if counts is None:
+            raise InputError(f"a heat map shows 'instructions' or 'lines', not {of!r}")
         covered = self.instructions > 0
-        return FrameView("instructions", 0, self.instructions, covered, int(covered.sum())).image()
+        return FrameView(of, 0, counts, covered, int(covered.sum())).image()
 
     def table(self) -> str:
         """Each line with code: fragments that ran it, and the line."""
@@ -175,11 +180,15 @@ def heat_map(call: DrawCall, trace: DrawTrace) -> HeatMap:
     h, w = _size(trace)
     shader = call.program.fragment
     instructions = np.zeros((h, w), np.int64)
+    lines_run = np.zeros((h, w), np.int64)
     lines: dict[int, int] = {}
     for f, inputs, builtins, uniforms in _chunks(call, trace):
         profile = shader.profile(inputs, uniforms, builtins, count=len(f.x), quads=f.helper is not None)
         live = np.ones(len(f.x), bool) if f.helper is None else ~f.helper
-        np.add.at(instructions, (f.y[live], f.x[live]), profile.instructions[live])
+        per_fragment = np.zeros(len(f.x), np.int64)
         for line, ran in profile.lines.items():
             lines[line] = lines.get(line, 0) + int((ran & live).sum())
-    return HeatMap(instructions, lines, shader.source.text.splitlines())
+            per_fragment += ran
+        np.add.at(instructions, (f.y[live], f.x[live]), profile.instructions[live])
+        np.add.at(lines_run, (f.y[live], f.x[live]), per_fragment[live])
+    return HeatMap(instructions, lines_run, lines, shader.source.text.splitlines())

@@ -107,6 +107,10 @@ def test_the_heat_map_counts_lines_and_instructions(drawn):
         covered[s.fragments.y, s.fragments.x] = True
     assert ((heat.instructions > 0) == covered).all()
     assert "total += bump(s.y);" in heat.table() and heat.image().shape == (30, 40, 4)
+    # A pixel's lines: main's straight lines, the loop's per iteration once, f's lines when it ran.
+    assert heat.lines_run[covered].min() >= 4 and heat.image("lines").shape == (30, 40, 4)
+    one = np.argwhere(covered)[0]
+    assert heat.instructions[tuple(one)] > heat.lines_run[tuple(one)]
 
 
 def test_a_view_runs_the_quads_of_a_textured_draw():
