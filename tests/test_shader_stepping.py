@@ -95,6 +95,8 @@ def test_conditional_breakpoints_and_watches(shader):
     fresh = _session(shader, 1.0)
     fresh.break_at(6)
     assert fresh.continue_().line == 6 and fresh.stack == ("main", "f")
+    fresh.watch("x - 2.0")                             # f's parameter, while f runs: a + 2 on the third call
+    assert fresh.values() == {"x - 2.0": 1.0} and "x" not in fresh.step().variables    # back in main
 
 
 @pytest.mark.parametrize("action, message", [

@@ -128,8 +128,16 @@ class Execution:
     # --- functions -------------------------------------------------------
     def call(self, fn: Function, args: list[Any], mask: Mask) -> Value | None:
         values: dict[int, Any] = dict(self.constants)
+        named = self.tracer is not None or getattr(self.checker, "wants_locals", False)
+        if self.tracer is not None and self.tracer.last is not None:
+            self._flush_trace()                  # the caller's line so far, before the callee's names exist
+        outer = len(self.named_locals)           # the callee's names are live until it returns
         for (pid, _), arg in zip(fn.params, args):
             values[pid] = arg
+            name = self.module.names.get(pid)
+            # glslang passes each argument through a temporary of its own: the parameter is that variable.
+            if named and name and isinstance(arg, Pointer) and not arg.members and not arg.indices:
+                self.named_locals.append((name, arg.cell, arg.type))
         for var in fn.local_vars:
             t = self.module.types[var.result_type].element
             init = zeros(t, 1) if len(var.operands) < 2 else values[var.operands[1]]
@@ -138,14 +146,17 @@ class Execution:
             if len(var.operands) < 2 and hasattr(self.checker, "declared"):
                 self.checker.declared(self, cell)
             name = self.module.names.get(var.result)
-            if name and (self.tracer is not None or getattr(self.checker, "wants_locals", False)):
+            if name and named:
                 self.named_locals.append((name, cell, t))  # type: ignore[arg-type]
         frame = _Frame(fn, values, {fn.order[0]: {None: mask}})
         self.stack.append(fn.name.split("(")[0])
         try:
             self._run_region(frame, fn.order, loop=None)
         finally:
+            if self.tracer is not None and self.tracer.last is not None:
+                self._flush_trace()              # the function's last line, with its variables still live
             self.stack.pop()
+            del self.named_locals[outer:]
         return frame.returned
 
     def _run_region(self, frame: _Frame, labels: list[int], loop: int | None) -> None:
@@ -306,12 +317,18 @@ class Execution:
             raise UnsupportedInstruction(
                 f"{where_line(inst)}: executing {op} failed: {type(exc).__name__}: {exc}") from exc
 
+    def _flush_trace(self) -> None:
+        """Record the line being traced, with the variables as they are now."""
+        tracer = self.tracer
+        tracer.events.append((*tracer.last, self.snapshot(), tracer.computed, tracer.stack))  # type: ignore[union-attr,arg-type]
+        tracer.last = None  # type: ignore[union-attr]
+
     def _trace(self, inst: Instruction) -> None:
         tracer = self.tracer
         if inst.line is None or inst.line == tracer.last:  # type: ignore[union-attr]
             return
         if tracer.last is not None:  # type: ignore[union-attr]
-            tracer.events.append((*tracer.last, self.snapshot(), tracer.computed, tracer.stack))  # type: ignore[union-attr,arg-type]
+            self._flush_trace()
         tracer.last = inst.line  # type: ignore[union-attr]
         tracer.stack = tuple(self.stack)  # type: ignore[union-attr]
         tracer.computed = []  # type: ignore[union-attr]

@@ -66,7 +66,9 @@ def _line_ends(module: Module, line: int) -> list[Any]:
 
 
 def _is_local(module: Module, vid: int) -> bool:
-    return any(inst.result == vid for fn in module.functions.values() for inst in fn.local_vars)
+    """A function's local variable or parameter."""
+    return any(inst.result == vid for fn in module.functions.values() for inst in fn.local_vars) or \
+        any(pid == vid for fn in module.functions.values() for pid, _ in fn.params)
 
 
 class LineProbe:
