@@ -14,50 +14,38 @@ from __future__ import annotations
 import numpy as np
 
 
-def _quads(v: np.ndarray) -> np.ndarray:
-    return v.reshape((-1, 4) + v.shape[1:])
+# The partner of each quad lane across x (TL<->TR, BL<->BR) and across y (TL<->BL, TR<->BR).
+_PAIRS = {"x": ([1, 1, 3, 3], [0, 0, 2, 2]), "y": ([2, 3, 2, 3], [0, 1, 0, 1])}
 
 
-def ddx(v: np.ndarray, quads: bool, fine: bool = True) -> np.ndarray:
+def difference(v: np.ndarray, quads: bool, axis: str) -> np.ndarray:
+    """d v / d ``axis`` ("x" or "y") per lane: each fragment's row (x) or column (y) of its quad."""
+    if not quads or v.shape[0] == 1:
+        return np.zeros_like(v)
+    q = v.reshape((-1, 4) + v.shape[1:])
+    far, near = _PAIRS[axis]
+    return (q[:, far] - q[:, near]).reshape(v.shape)
+
+
+def ddx(v: np.ndarray, quads: bool) -> np.ndarray:
     """d v / d x per lane."""
-    if not quads or v.shape[0] == 1:
-        return np.zeros_like(v)
-    q = _quads(v)
-    out = np.empty_like(q)
-    if fine:
-        out[:, 0] = out[:, 1] = q[:, 1] - q[:, 0]
-        out[:, 2] = out[:, 3] = q[:, 3] - q[:, 2]
-    else:
-        out[:] = (q[:, 1] - q[:, 0])[:, None]
-    return out.reshape(v.shape)
+    return difference(v, quads, "x")
 
 
-def ddy(v: np.ndarray, quads: bool, fine: bool = True) -> np.ndarray:
+def ddy(v: np.ndarray, quads: bool) -> np.ndarray:
     """d v / d y per lane."""
-    if not quads or v.shape[0] == 1:
-        return np.zeros_like(v)
-    q = _quads(v)
-    out = np.empty_like(q)
-    if fine:
-        out[:, 0] = out[:, 2] = q[:, 2] - q[:, 0]
-        out[:, 1] = out[:, 3] = q[:, 3] - q[:, 1]
-    else:
-        out[:] = (q[:, 2] - q[:, 0])[:, None]
-    return out.reshape(v.shape)
+    return difference(v, quads, "y")
 
 
-def _op(kind: str, fine: bool):
+def _op(kind: str):
     def run(ex, inst, values, mask, rtype):
         v = values[inst.operands[0]]
-        if kind == "x":
-            return ddx(v, ex.quads, fine)
-        if kind == "y":
-            return ddy(v, ex.quads, fine)
-        return np.abs(ddx(v, ex.quads, fine)) + np.abs(ddy(v, ex.quads, fine))
-    run.__doc__ = f"Op{'DPd' + kind if kind != 'w' else 'Fwidth'}{'Fine' if fine else ''}"
+        if kind == "w":
+            return np.abs(ddx(v, ex.quads)) + np.abs(ddy(v, ex.quads))
+        return difference(v, ex.quads, kind)
     return run
 
 
 # Every form is fine, as in llvmpipe.
-HANDLERS = {f"Op{name}{form}": _op(kind, True) for name, kind in (("DPdx", "x"), ("DPdy", "y"), ("Fwidth", "w"))
+HANDLERS = {f"Op{name}{form}": _op(kind) for name, kind in (("DPdx", "x"), ("DPdy", "y"), ("Fwidth", "w"))
             for form in ("", "Fine", "Coarse")}

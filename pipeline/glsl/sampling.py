@@ -134,7 +134,7 @@ def cube_rho(direction: np.ndarray, face_size: int, quads: bool, grad) -> np.nda
     if grad is not None:
         dx, dy = (np.broadcast_to(g, direction.shape) for g in grad)
     else:
-        dx, dy = ddx(direction, quads, fine=True), ddy(direction, quads, fine=True)
+        dx, dy = ddx(direction, quads), ddy(direction, quads)
     face, sc, tc, ma = cube_face(direction)
     sums = []
     for d in (dx, dy):
