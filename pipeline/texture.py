@@ -119,7 +119,9 @@ class Texture:
     down, at least 1). With GL's default ``min_filter`` a texture without
     mipmaps is incomplete: it samples as (0, 0, 0, 1) and :func:`pipeline.draw`
     warns. ``compare_mode="compare_ref_to_texture"`` (depth formats) makes
-    shadow samplers compare with ``compare_func``.
+    shadow samplers compare with ``compare_func``. ``cube_map_seamless`` filters
+    a cube map across its face edges (GL_TEXTURE_CUBE_MAP_SEAMLESS as a texture
+    parameter; off, GL's default, each face is clamped to its edges).
     """
 
     def __init__(self, data: ArrayLike, target: str = "2d", format: str | None = None, *,
@@ -128,7 +130,8 @@ class Texture:
                  border_color: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
                  mipmaps: str | Sequence[ArrayLike] | None = None, base_level: int = 0,
                  max_level: int = DEFAULT_MAX_LEVEL, min_lod: float = -1000.0, max_lod: float = 1000.0,
-                 lod_bias: float = 0.0, compare_mode: str = "none", compare_func: str = "lequal") -> None:
+                 lod_bias: float = 0.0, compare_mode: str = "none", compare_func: str = "lequal",
+                 cube_map_seamless: bool = False) -> None:
         self.target = _choice("target", target, TARGETS)
         level0 = np.asarray(data)
         self.format = _format(level0, self.target, format)
@@ -144,6 +147,9 @@ class Texture:
                                                       ("lod_bias", lod_bias)))
         self.compare_mode = _choice("compare_mode", compare_mode, ("none", "compare_ref_to_texture"))
         self.compare_func = _choice("compare_func", compare_func, COMPARE_FUNCS)
+        if not isinstance(cube_map_seamless, (bool, np.bool_)):
+            raise InputTypeError(f"cube_map_seamless must be True or False, got {cube_map_seamless!r}")
+        self.cube_map_seamless = bool(cube_map_seamless)   # ARB_seamless_cubemap_per_texture's parameter
         self.generated = isinstance(mipmaps, str) and mipmaps == "generate"   # made by glGenerateMipmap
         base = self._level(level0, "data")
         self.raw: list[np.ndarray] = [base]            # per level (layers, height, width, C) as given

@@ -217,6 +217,16 @@ def corpus() -> list[Case]:
              scale=1.0))
     add(Case("array-gather", "sampler2DArray", "textureGather(tex, vec3(coord.xy, coord.z * 2.0 + 1.5), 1)",
              texture("2d_array", "rgba8", (8, 8, 4), min_filter="linear"), scale=2.0))
+    for fmt in ("rgba8", "rgba32f"):
+        for f in ("nearest", "linear", "linear_mipmap_linear"):
+            mip = "generate" if "mipmap" in f else None
+            # Corners (three faces meet) switch llvmpipe's whole SIMD vector to a weighted sum: the same
+            # limit as MIXED below, for the lanes of a vector that the triangle does not cover.
+            add(Case(f"cube-seamless-{fmt}-{f}", "samplerCube", "texture(tex, coord.xyz)",
+                     texture("cube", fmt, (8,), min_filter=f, mag_filter="nearest" if f == "nearest" else "linear",
+                             mipmaps=mip, cube_map_seamless=True), scale=1.0, **(MIXED if f != "nearest" else {})))
+    add(Case("cube-seamless-small-faces", "samplerCube", "texture(tex, coord.xyz)",
+             texture("cube", "rgba32f", (2,), min_filter="linear", cube_map_seamless=True), scale=1.0, **MIXED))
     add(Case("cube-lod", "samplerCube", "textureLod(tex, coord.xyz, coord.w + 1.0)",
              texture("cube", "rgba8", (16,), min_filter="linear_mipmap_linear", mipmaps="generate"), scale=1.0))
     add(Case("cube-gather", "samplerCube", "textureGather(tex, coord.xyz, 0)",

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.float32 import fma
-from pipeline.glsl import lod, wrap
+from pipeline.glsl import lod, seamless, wrap
 from pipeline.glsl.x86 import rsqrt_estimate
 from pipeline.texture import Texture
 
@@ -165,6 +165,23 @@ class Lookup:
     layer: np.ndarray | None            # (L,) array layer or cube face; None: layer 0 (other targets)
     wraps: tuple[str, ...]              # the wrap mode of each axis (cube maps: clamp_to_edge)
     offset: np.ndarray | None           # (L, dims) texel offsets
+
+
+def _seamless(tex: Texture, table: Table, level: np.ndarray, look: Lookup, ref: np.ndarray | None,
+              vectors: np.ndarray | None) -> np.ndarray:
+    """Linear filtering of a cube map across its faces (:mod:`pipeline.glsl.seamless`)."""
+    origin = table.origin(level)
+
+    def fetch(face: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        texel = table.at(origin, x, y, face)
+        return texel if ref is None else compare(tex, ref, texel)
+
+    return seamless.seamless_linear(fetch, look.layer, look.position[0], look.position[1],
+                                    table.width[level], vectors, lerp)
+
+
+def _rows_of(values: np.ndarray | None, rows: np.ndarray | slice) -> np.ndarray | None:
+    return None if values is None else values[rows]
 
 
 def _rows(look: Lookup, rows: np.ndarray | slice) -> Lookup:
@@ -349,8 +366,11 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
     ref = None if request.ref is None else np.broadcast_to(request.ref.astype(F32), (lanes,))
     # Cube maps take their derivatives, and so their lod, per pixel.
     per_pixel = not implicit or bias is not None or (cube and state.mip_filter != "none")
+    seamless_cube = cube and tex.cube_map_seamless
     fixed = _uses_fixed(tex, look.wraps, ref, per_pixel and (state.mip_filter != "none" or
                                                             tex.min_filter.split("_")[0] != tex.mag_filter))
+    if seamless_cube and "linear" in (tex.min_filter.split("_")[0], tex.mag_filter):
+        fixed = False                                   # llvmpipe's 8-bit path has no seamless filtering
     # Where one SIMD vector holds magnified and minified lanes and their filters differ, llvmpipe's float
     # path filters them all linearly, nearest lanes with weights of 0 or 1 (lp_build_sample_mipmap_both).
     mixed = np.zeros(lanes, bool)
@@ -370,15 +390,19 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
         ref_here = None if ref is None else ref[rows]
         n = _count(rows, lanes)
         at = levels.level[rows] if minified and state.mip_filter != "none" else np.full(n, tex.base_level)
-        first = _filtered(tex, table, at, look_here, linear, fixed, ref_here, snapped and not linear)
+        across = seamless_cube and linear
+        vectors_here = _rows_of(vectors, rows)
+        filtered = (lambda lv, lk, rf, vec: _seamless(tex, table, lv, lk, rf, vec)) if across else \
+            (lambda lv, lk, rf, vec: _filtered(tex, table, lv, lk, linear, fixed, rf, snapped and not linear))
+        first = filtered(at, look_here, ref_here, vectors_here)
         if not minified or levels.level2 is None:
             out[rows] = first
             continue
         weight = levels.weight[rows]
         blend = _select_rows(weight > 0)                       # the mip blend, where it weighs anything
         if _count(blend, n):
-            second = _filtered(tex, table, levels.level2[rows][blend], _rows(look_here, blend), linear, fixed,
-                               None if ref_here is None else ref_here[blend], snapped and not linear)
+            second = filtered(levels.level2[rows][blend], _rows(look_here, blend),
+                              None if ref_here is None else ref_here[blend], _rows_of(vectors_here, blend))
             w = weight[blend]
             mixed_in = (lerp8(weights8(np.trunc(w * F32(256))), first[blend], second) if fixed
                         else lerp(w, first[blend], second))

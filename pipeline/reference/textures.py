@@ -28,6 +28,7 @@ _MIN_FILTER, _MAG_FILTER, _WRAP_S, _WRAP_T, _WRAP_R = 0x2801, 0x2800, 0x2802, 0x
 _BORDER_COLOR, _MIN_LOD, _MAX_LOD, _BASE_LEVEL, _MAX_LEVEL, _LOD_BIAS = 0x1004, 0x813A, 0x813B, 0x813C, 0x813D, 0x8501
 _COMPARE_MODE, _COMPARE_FUNC, _COMPARE_REF_TO_TEXTURE = 0x884C, 0x884D, 0x884E
 _UNPACK_ALIGNMENT, _TEXTURE0 = 0x0CF5, 0x84C0
+_CUBE_MAP_SEAMLESS = 0x884F          # ARB_seamless_cubemap_per_texture: a texture parameter too
 # (components, integer?) -> pixel transfer format; dtype -> pixel transfer type.
 _PIXEL_FORMATS = {(1, False): 0x1903, (2, False): 0x8227, (3, False): 0x1907, (4, False): 0x1908,
                   (1, True): 0x8D94, (4, True): 0x8D99}
@@ -93,6 +94,8 @@ def bind_texture(ctx: moderngl.Context, texture: Texture, unit: int) -> int:
     gl.parameter_f(target, _LOD_BIAS, texture.lod_bias)
     gl.parameter_i(target, _COMPARE_MODE, _COMPARE_REF_TO_TEXTURE if texture.compare_mode != "none" else 0)
     gl.parameter_i(target, _COMPARE_FUNC, _COMPARE_FUNCS[texture.compare_func])
+    if texture.target == "cube":
+        gl.parameter_i(target, _CUBE_MAP_SEAMLESS, int(texture.cube_map_seamless))
     gl.active(_TEXTURE0)
     return name.value
 

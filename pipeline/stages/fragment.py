@@ -22,8 +22,10 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
         return ShadedFragments(fragments, np.zeros((0, 4), np.float32), fragments.depth, np.zeros(0, bool))
     inputs, builtins = shader_inputs(fragments, shader)
     try:
-        # Only lookups that mix magnification and minification with different filters need llvmpipe's vectors.
-        mixed = any(isinstance(v, Texture) and v.min_filter.split("_")[0] != v.mag_filter for v in uniforms.values())
+        # Only lookups that mix magnification and minification with different filters, and seamless cube
+        # maps, round by llvmpipe's vectors.
+        mixed = any(isinstance(v, Texture) and (v.min_filter.split("_")[0] != v.mag_filter or v.cube_map_seamless)
+                    for v in uniforms.values())
         out = shader.run(inputs, uniforms, builtins=builtins, count=n, quads=fragments.helper is not None,
                          vectors=simd_vectors(fragments) if mixed else None)
     except ShaderTimeout as exc:
