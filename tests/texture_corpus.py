@@ -189,6 +189,10 @@ def corpus() -> list[Case]:
     add(Case("query-lod-nearest", "sampler2D", "vec4(textureQueryLod(tex, coord.xy), 0.0, 0.0)",
              texture("2d", "rgba8", (32, 32), min_filter="linear_mipmap_nearest", mipmaps="generate", lod_bias=0.5,
                      min_lod=0.5, max_lod=3.5), scale=4.0))
+    add(Case("query-lod-cube", "samplerCube", "vec4(textureQueryLod(tex, coord.xyz), 0.0, 0.0)",
+             texture("cube", "rgba32f", (8,), min_filter="linear_mipmap_linear", mipmaps="generate"), scale=1.0,
+             known="llvmpipe's textureQueryLod of a cube map is not the level of detail its own texture() uses "
+             "(which ours matches bit for bit, cube-*-linear_mipmap_linear); we give that one"))
     add(Case("query-lod-none", "sampler2D", "vec4(textureQueryLod(tex, coord.xy), 0.0, 0.0)",
              texture("2d", "rgba8", (32, 32), min_filter="linear"), scale=4.0))
     # Other targets.
