@@ -38,20 +38,13 @@ def _apply(table: list[tuple[int, int, int]], face: np.ndarray, m: np.ndarray, x
 def corner_texels(face: np.ndarray, x: np.ndarray, y: np.ndarray, size: np.ndarray) -> tuple:
     """(face, x, y) to read for texel (x, y) of ``face``, following the edges it is off."""
     m = size - 1
-    yc = np.clip(y, 0, m)
-    out_face, out_x, out_y = face.copy(), x.copy(), y.copy()
-    for direction, off in (("x-", x < 0), ("x+", x > m)):
-        if off.any():
-            rows = np.flatnonzero(off)
-            f, mm, xx, yy = face[rows], m[rows], x[rows], yc[rows]
-            out_face[rows] = np.array(_NEIGHBOUR[direction])[f]
-            out_x[rows] = _apply(_NEW_X[direction], f, mm, xx, yy)
-            out_y[rows] = _apply(_NEW_Y[direction], f, mm, xx, yy)
     inside_x = (x >= 0) & (x <= m)
-    for direction, off in (("y-", inside_x & (y < 0)), ("y+", inside_x & (y > m))):
-        if off.any():
-            rows = np.flatnonzero(off)
-            f, mm, xx, yy = face[rows], m[rows], x[rows], y[rows]
+    yc = np.clip(y, 0, m)                  # off in x: the neighbour in x, at the clamped y
+    out_face, out_x, out_y = face.copy(), x.copy(), y.copy()
+    for direction, off in (("x-", x < 0), ("x+", x > m), ("y-", inside_x & (y < 0)), ("y+", inside_x & (y > m))):
+        rows = np.flatnonzero(off)
+        if len(rows):
+            f, mm, xx, yy = face[rows], m[rows], x[rows], yc[rows]
             out_face[rows] = np.array(_NEIGHBOUR[direction])[f]
             out_x[rows] = _apply(_NEW_X[direction], f, mm, xx, yy)
             out_y[rows] = _apply(_NEW_Y[direction], f, mm, xx, yy)
