@@ -188,8 +188,7 @@ class Debugger(cmd.Cmd):
         """continue: run to the next breakpoint whose condition holds, or to the end (in a 'glsl' session)."""
         session = self._in_session()
         step = session.continue_()
-        hit = step.line in session.breakpoints and session._stops(step)
-        self._say(("breakpoint at line " if hit else "ran to the end; last line ") + f"{step.line}")
+        self._say(("breakpoint at line " if session.at_breakpoint else "ran to the end; last line ") + f"{step.line}")
         self._say(str(session))
 
     def do_break(self, arg: str) -> None:
@@ -203,7 +202,7 @@ class Debugger(cmd.Cmd):
         """clear LINE: remove the breakpoint at GLSL line LINE."""
         (n,) = self._ints(arg, ("LINE",))
         self._in_session().clear(n)
-        self._say(f"no breakpoint at line {n}")
+        self._say(f"cleared the breakpoint at line {n}")
 
     def do_watch(self, arg: str) -> None:
         """watch EXPR: show EXPR (GLSL names: 'n.z', 'length(v) > 1.0') at every line (in a 'glsl' session)."""

@@ -30,7 +30,7 @@ import numpy as np
 from pipeline.draw import DrawCall, DrawTrace
 from pipeline.errors import InputError
 from pipeline.glsl.probe import LineProbe
-from pipeline.stages.fragment import shader_inputs
+from pipeline.stages.fragment import shader_inputs, simd_vectors
 
 # A dark-blue to yellow colour map for scalars (five stops, like viridis), and the colour of masked pixels.
 _STOPS = np.array([[0.27, 0.0, 0.33], [0.23, 0.32, 0.55], [0.13, 0.57, 0.55], [0.37, 0.79, 0.38],
@@ -161,10 +161,13 @@ def _view(call: DrawCall, trace: DrawTrace, expression: str, line: int) -> tuple
     reached = np.zeros((h, w), bool)
     count = true = 0
     for f, inputs, builtins, uniforms in _chunks(call, trace):
-        v, r = shader.view(line, expression, inputs, uniforms, builtins, count=len(f.x), quads=f.helper is not None)
+        v, r = shader.view(line, expression, inputs, uniforms, builtins, count=len(f.x), quads=f.helper is not None,
+                           vectors=simd_vectors(f))
         if f.helper is not None:
             r = r & ~f.helper
-        if count == 0 and values.shape[2:] != v.shape[1:] or values.dtype != v.dtype:
+        if not r.any():
+            continue
+        if count == 0 and (values.shape[2:] != v.shape[1:] or values.dtype != v.dtype):
             values = np.zeros((h, w) + v.shape[1:], v.dtype)
         rows = np.flatnonzero(r)                         # in draw order: later fragments overwrite
         values[f.y[rows], f.x[rows]] = v[rows]
@@ -183,7 +186,8 @@ def heat_map(call: DrawCall, trace: DrawTrace) -> HeatMap:
     lines_run = np.zeros((h, w), np.int64)
     lines: dict[int, int] = {}
     for f, inputs, builtins, uniforms in _chunks(call, trace):
-        profile = shader.profile(inputs, uniforms, builtins, count=len(f.x), quads=f.helper is not None)
+        profile = shader.profile(inputs, uniforms, builtins, count=len(f.x), quads=f.helper is not None,
+                                 vectors=simd_vectors(f))
         live = np.ones(len(f.x), bool) if f.helper is None else ~f.helper
         per_fragment = np.zeros(len(f.x), np.int64)
         for line, ran in profile.lines.items():

@@ -226,6 +226,12 @@ class Texture:
         base = self.size(min(self.base_level, self.levels - 1))
         return min(self.base_level + int(math.floor(math.log2(max(base)))), self.max_level)
 
+    @property
+    def top_level(self) -> int:
+        """The last level lookups and fetches may read: GL's q for mipmapped filters (and the levels the
+        texture holds), else the last level given (texelFetch may name any)."""
+        return min(self.last_level(), self.levels - 1) if self.mipmapped else self.levels - 1
+
     def incomplete(self) -> str | None:
         """Why GL calls this texture incomplete (it then samples as (0, 0, 0, 1)), or None (GL 4.6, 8.17)."""
         if self.base_level >= self.levels or self.base_level > self.max_level:

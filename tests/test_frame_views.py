@@ -194,5 +194,40 @@ def test_the_debugger_steps_through_a_pixels_glsl(tmp_path):
     assert code == 0
     assert "main: line 18: vec3 n = normalize(v_normal_world);" in text
     assert "breakpoint at line 26" in text and "watch albedo.r = " in text
-    assert "error: line 3 has no code" in text and "error: 'nope'" in text and "main has no caller" in text
+    assert "textured.frag:3 has no code" in text and "error: 'nope'" in text and "main has no caller" in text
     assert "back to the stages" in text and "error: no GLSL session" in text
+
+
+def test_a_view_over_many_chunks_keeps_every_chunks_values(monkeypatch):
+    """A draw cut into chunks, some of which never reach the line: the view is the one-chunk view."""
+    import pipeline.draw as draw_module
+
+    fragment = ("#version 330 core\nin vec3 shade;\nout vec4 color;\nvoid main() {\n    float k = 0.0;\n"
+                "    if (shade.x > 0.5) {\n        k = shade.y * 4.0;\n    }\n    color = vec4(k);\n}\n")
+    rng = np.random.default_rng(8)
+    position = rng.uniform(-0.9, 0.9, (12, 4)).astype(np.float32)
+    position[:, 2:] = [0.0, 1.0]
+    shade = rng.uniform(0, 1, (12, 3)).astype(np.float32)
+    call = DrawCall(pl.Program(VERTEX, fragment), {"position": position, "shade_in": shade}, {},
+                    state=pl.RenderState(depth_test=None, cull="none"))
+    whole = frame_view(call, call.run(pl.Framebuffer(32, 24), trace=True), "k", line=7)
+    monkeypatch.setattr(draw_module, "CHUNK_FRAGMENTS", 20)
+    trace = call.run(pl.Framebuffer(32, 24), trace=True)
+    assert len(trace.shaded_fragments) > 3
+    cut = frame_view(call, trace, "k", line=7)
+    assert whole.count == cut.count > 0
+    assert (whole.reached == cut.reached).all() and np.array_equal(whole.values, cut.values)
+
+
+def test_a_watch_of_a_missing_struct_member_is_not_live_there():
+    from pipeline.glsl.stepping import ShaderSession
+
+    source = ("#version 330 core\nstruct S { float a; };\nin float x;\nout float r;\nvoid main() {\n"
+              "    S s = S(x);\n    r = s.a;\n    gl_Position = vec4(r);\n}\n")
+    shader = compile_shader(source, "vertex")
+    session = ShaderSession(shader.trace({"x": np.array([2.0], np.float32)}), shader)
+    session.step()
+    session.step()
+    session.watch("s.a * 2.0")
+    session.watch("s.b")
+    assert session.values() == {"s.a * 2.0": 4.0, "s.b": None}

@@ -100,8 +100,8 @@ def test_conditional_breakpoints_and_watches(shader):
 
 
 @pytest.mark.parametrize("action, message", [
-    (lambda s: s.break_at(3), r"line 3 has no code; lines near it with code: "),
-    (lambda s: s.watch("nope + 1.0"), r"no variable 'nope'; it has .*acc"),
+    (lambda s: s.break_at(3), r"<string>:3 has no code; lines near it with code: "),
+    (lambda s: s.watch("nope + 1.0"), r"<string> has no variable .nope.; it has .*acc"),
     (lambda s: s.watch("acc +"), r"ends too soon"),
     (lambda s: s.break_at(13, "acc >"), r"ends too soon"),
     (lambda s: s.back(), r"already at the first line"),

@@ -149,25 +149,11 @@ class Checker:
 
     def _check_fetch(self, ex: Any, inst: Instruction, values: dict[int, Any], mask: Any) -> None:
         """texelFetch with a level outside the texture's levels or coordinates outside that level."""
-        from pipeline.glsl.images import _operands
+        from pipeline.glsl.images import fetch_arguments
+        from pipeline.glsl.sampling import fetch_address
 
-        tex = values[inst.operands[0]]
-        coords = np.asarray(values[inst.operands[1]]).astype(np.int64)
-        coords = coords[:, None] if coords.ndim == 1 else coords
-        ops = _operands(ex, inst, 2, values)
-        level = np.asarray(ops.get("Lod", [np.zeros(1, np.int32)])[0]).astype(np.int64) + tex.base_level
-        offset = ops.get("ConstOffset", ops.get("Offset", [None]))[0]
-        if offset is not None:
-            coords = coords + np.asarray(offset).reshape(len(offset), -1)[:, :coords.shape[1]]
-        last = min(tex.last_level(), tex.levels - 1) if tex.mipmapped else tex.levels - 1
-        lanes = ex.lanes
-        level = np.broadcast_to(level, (lanes,))
-        inside = (level >= tex.base_level) & (level <= last)
-        safe = np.clip(level, 0, tex.levels - 1)
-        sizes = np.array([list(tex.size(k)) + [tex.layers] * (3 - len(tex.size(k))) for k in range(tex.levels)])
-        coords = np.broadcast_to(coords, (lanes, coords.shape[1]))
-        for axis in range(coords.shape[1]):
-            inside &= (coords[:, axis] >= 0) & (coords[:, axis] < sizes[safe, axis])
+        tex, coords, level, offset = fetch_arguments(inst, values)
+        inside = fetch_address(tex, coords, level, ex.lanes, offset)[0]
         self._report(ex, inst, mask, *FETCH_OUTSIDE, ~inside)
 
     def _check_indices(self, ex: Any, inst: Instruction, values: dict[int, Any], mask: Any) -> None:

@@ -84,13 +84,13 @@ class Execution:
     """One run of a module's entry point over ``lanes`` invocations."""
 
     def __init__(self, module: Module, lanes: int, globals_: dict[int, list], tracer: Tracer | None = None,
-                 budget: Budget | None = None, checker: Any = None, quads: bool = False):
+                 budget: Budget | None = None, quads: bool = False):
         self.module = module
         self.quads = quads               # lanes are 2x2 quads, four rows each (pipeline.stages.quads)
         self.vectors: np.ndarray | None = None   # each lane's llvmpipe SIMD vector (see Shader.run)
         self.traced_lane = 0             # the lane a Tracer follows (another one of its quad's, in quads)
         self.stack: list[str] = []       # the GLSL functions being run, outermost first
-        self.checker = checker           # a hook after each instruction (pipeline.glsl.check, .probe), or None
+        self.checker: Any = None         # a hook after each instruction (pipeline.glsl.check, .probe), set by callers
         self.budget = budget or Budget(DEFAULT)
         self.lanes = lanes
         self.globals = globals_          # variable id -> [value] (a one-cell storage list)

@@ -25,7 +25,7 @@ _PARAMETERS = {"Bias": 1, "Lod": 1, "Grad": 2, "ConstOffset": 1, "Offset": 1, "C
 _DIMS = {"1D": 1, "2D": 2, "3D": 3, "Cube": 3}
 
 
-def _operands(ex, inst, first: int, values) -> dict[str, list[Any]]:
+def _operands(inst, first: int, values) -> dict[str, list[Any]]:
     """The optional image operands after operand ``first``: name -> their values."""
     out: dict[str, list[Any]] = {}
     if len(inst.operands) <= first:
@@ -43,10 +43,8 @@ def _operands(ex, inst, first: int, values) -> dict[str, list[Any]]:
     return out
 
 
-def _image(ex, inst, values, index: int = 0) -> tuple[Texture, ImageType]:
-    tex = values[inst.operands[index]]
-    t = ex.module.value_types[inst.operands[index]]
-    return tex, t.image
+def _image(ex, inst, values) -> tuple[Texture, ImageType]:
+    return values[inst.operands[0]], ex.module.value_types[inst.operands[0]].image
 
 
 def _request(ex, inst, values, image: ImageType, coords: np.ndarray, first: int, proj: bool,
@@ -61,7 +59,7 @@ def _request(ex, inst, values, image: ImageType, coords: np.ndarray, first: int,
         if dref is not None:
             dref = (dref.astype(F32) * inverse[:, 0]).astype(F32)
         coords = (coords[:, :dims] * inverse).astype(F32)
-    ops = _operands(ex, inst, first, values)
+    ops = _operands(inst, first, values)
     offset = ops.get("ConstOffset", ops.get("Offset", [None]))[0]
     if offset is not None:
         offset = offset.reshape(offset.shape[0], -1).astype(np.int64)
@@ -104,15 +102,20 @@ def _line(inst) -> str:
     return f"{inst.line[0]}:{inst.line[1]}" if inst.line else "<unknown line>"
 
 
-def _fetch(ex, inst, values, mask, rtype):
-    tex, image = _image(ex, inst, values)
+def fetch_arguments(inst, values) -> tuple[Texture, np.ndarray, np.ndarray, np.ndarray | None]:
+    """texelFetch's texture, coordinates (L, n), level (L,) and offset (L, n) or None."""
     coords = values[inst.operands[1]]
     coords = coords[:, None] if coords.ndim == 1 else coords
-    ops = _operands(ex, inst, 2, values)
+    ops = _operands(inst, 2, values)
     level = ops.get("Lod", [np.zeros(1, np.int32)])[0]
     offset = ops.get("ConstOffset", ops.get("Offset", [None]))[0]
     if offset is not None:
         offset = offset.reshape(offset.shape[0], -1)
+    return values[inst.operands[0]], coords, level, offset
+
+
+def _fetch(ex, inst, values, mask, rtype):
+    tex, coords, level, offset = fetch_arguments(inst, values)
     lanes = max(coords.shape[0], level.shape[0])
     return sampling.fetch(tex, coords, level, lanes, offset).astype(rtype.dtype)
 
@@ -120,10 +123,9 @@ def _fetch(ex, inst, values, mask, rtype):
 def _query_size(ex, inst, values, mask, rtype):
     tex, image = _image(ex, inst, values)
     level = values[inst.operands[1]] if len(inst.operands) > 1 else np.zeros(1, np.int32)
-    # llvmpipe: max(1, size >> (lod + base level)) of level 0's size, for any lod; layers as they are.
     # llvmpipe: max(1, size >> (lod + base level)) of level 0's size, 0 past the last level.
     at = level.astype(np.int64) + tex.base_level
-    last = min(tex.last_level(), tex.levels - 1) if tex.mipmapped else tex.levels - 1
+    last = tex.top_level
     inside = (at >= tex.base_level) & (at <= last)
     shift = np.clip(at, 0, 63)
     sizes = [np.where(inside, np.maximum(1, np.int64(s) >> shift), 0) for s in tex.size(0)]
@@ -137,7 +139,7 @@ def _query_levels(ex, inst, values, mask, rtype):
     tex, _ = _image(ex, inst, values)
     if tex.incomplete() is not None:
         return np.zeros(1, np.int32)
-    levels = (min(tex.last_level(), tex.levels - 1) if tex.mipmapped else tex.levels - 1) - tex.base_level + 1
+    levels = tex.top_level - tex.base_level + 1
     return np.array([levels], np.int32)
 
 

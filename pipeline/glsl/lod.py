@@ -63,7 +63,6 @@ class Levels:
     level: np.ndarray                    # (L,) int64: the (first) level read when minified
     level2: np.ndarray | None = None     # (L,) second level of linear mipmapping
     weight: np.ndarray | None = None     # (L,) float32 in [0, 1): how much of level2
-    lod: np.ndarray | None = None        # (L,) float32 lambda where computed (path C), else None
 
 
 def fast_log2(x: np.ndarray) -> np.ndarray:
@@ -108,7 +107,7 @@ def select(tex: Texture, state: SamplerState, lanes: int, dims: int, rho_value: 
            explicit: np.ndarray | None, shader_bias: np.ndarray | None) -> Levels:
     """The levels each lane reads: from rho (implicit or textureGrad) or an explicit lod (textureLod)."""
     first = tex.base_level
-    last = min(tex.last_level(), tex.levels - 1)
+    last = tex.top_level                                      # read only with a mip filter
     if state.min_lod == state.max_lod:                        # llvmpipe's path A: a constant lod
         lod = np.full(lanes, state.min_lod, F32)
     elif (explicit is None and shader_bias is None and not state.bias and not state.apply_min
@@ -131,17 +130,17 @@ def select(tex: Texture, state: SamplerState, lanes: int, dims: int, rho_value: 
         lod = adjust(lod, state, shader_bias)
     minified = lod > F32(0)
     if state.mip_filter == "none":
-        return Levels(minified, np.full(lanes, first, np.int64), lod=lod)
+        return Levels(minified, np.full(lanes, first, np.int64))
     if state.mip_filter == "nearest":
         level = np.clip(first + np.rint(lod).astype(np.int64), first, last)
-        return Levels(minified, level, lod=lod)
+        return Levels(minified, level)
     floor = np.floor(lod)
     weight = np.maximum((lod - floor).astype(F32), F32(0))
     l0 = first + floor.astype(np.int64)
     low, high = l0 < first, l0 >= last
     weight = np.where(low | high, F32(0), weight).astype(F32)
     l0 = np.where(low, first, np.where(high, last, l0))
-    return Levels(minified, l0, np.where(low | high, l0, l0 + 1), weight, lod)
+    return Levels(minified, l0, np.where(low | high, l0, l0 + 1), weight)
 
 
 def adjust(lod: np.ndarray, state: SamplerState, shader_bias: np.ndarray | None) -> np.ndarray:

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.glsl.check import _running
 from pipeline.glsl.interface import BUILTIN_NAMES, is_builtin_block
 from pipeline.glsl.module import Module
 from pipeline.glsl.watch import Watch, WatchError, parse_watch
@@ -51,6 +52,24 @@ def variable_names(module: Module) -> set[str]:
     return {n for n in names if not n.startswith("gl_PerVertex")}
 
 
+def check_line(module: Module, line: int, source_name: str = "<shader>") -> None:
+    """Refuse a GLSL line without code, naming the nearest lines with code."""
+    lines = code_lines(module)
+    if line not in lines:
+        near = sorted(sorted(lines, key=lambda n: (abs(n - line), n))[:5])
+        raise WatchError(f"{source_name}:{line} has no code; lines near it with code: {', '.join(map(str, near))}")
+
+
+def check_names(module: Module, watch: Watch, source_name: str = "<shader>") -> Watch:
+    """``watch``, if every name it reads is a variable of the shader; else a WatchError listing them."""
+    known = variable_names(module)
+    unknown = sorted(watch.names - known)
+    if unknown:
+        raise WatchError(f"{watch.text!r}: {source_name} has no variable {unknown[0]!r}; it has "
+                         f"{', '.join(sorted(known))}")
+    return watch
+
+
 def _line_ends(module: Module, line: int) -> list[Any]:
     """The last instruction of ``line`` in each block that has one."""
     ends = []
@@ -75,17 +94,8 @@ class LineProbe:
     """The value of a watch after GLSL line ``line`` (a hook for :class:`~pipeline.glsl.executor.Execution`)."""
 
     def __init__(self, module: Module, line: int, watch: str | Watch, source_name: str = "<shader>") -> None:
-        self.watch = parse_watch(watch) if isinstance(watch, str) else watch
-        lines = code_lines(module)
-        if line not in lines:
-            near = sorted(lines, key=lambda n: (abs(n - line), n))[:5]
-            raise WatchError(f"{source_name}:{line} has no code; lines near it with code: "
-                             f"{', '.join(map(str, sorted(near)))}")
-        known = variable_names(module)
-        unknown = sorted(self.watch.names - known)
-        if unknown:
-            raise WatchError(f"{self.watch.text!r}: {source_name} has no variable {unknown[0]!r}; it has "
-                             f"{', '.join(sorted(known))}")
+        check_line(module, line, source_name)
+        self.watch = check_names(module, parse_watch(watch) if isinstance(watch, str) else watch, source_name)
         self.module, self.line = module, line
         # The watch is read after the line's last instruction in each block (the line is done there).
         self.ends = {id(last) for last in _line_ends(module, line)}
@@ -98,16 +108,13 @@ class LineProbe:
         if id(inst) not in self.ends:
             return
         lanes = ex.lanes
-        running = None if mask is None else np.broadcast_to(mask, (lanes,))
-        if ex.alive is not None:
-            alive = np.broadcast_to(ex.alive, (lanes,))
-            running = alive if running is None else running & alive
+        running = None if mask is None and ex.alive is None else _running(ex, mask)
         if self.reached is None:
             self.reached = np.zeros(lanes, bool)
         variables = {name: v for name in self.watch.names if (v := lookup(ex, name)) is not None}
         if len(variables) < len(self.watch.names):
             return                                   # a local not declared yet on this path
-        value = np.asarray(self.watch.evaluate(variables, _member))
+        value = np.asarray(self.watch.evaluate(variables, member))
         value = np.broadcast_to(value, (lanes,) + value.shape[1:]) if value.ndim else np.full(lanes, value)
         if self.values is None or self.values.shape[1:] != value.shape[1:]:
             self.values = np.zeros(value.shape, value.dtype)
@@ -149,7 +156,8 @@ def _python_tree(v: Any, t: Any, module: Module) -> Any:
     return v
 
 
-def _member(value: Any, name: str) -> Any:
+def member(value: Any, name: str) -> Any:
+    """Member ``name`` of a struct value (a dict), for watches."""
     if not isinstance(value, dict) or name not in value:
         raise WatchError(f"no member {name!r}; there are {', '.join(value) if isinstance(value, dict) else 'none'}")
     return value[name]
@@ -165,13 +173,9 @@ class Profiler:
         self.lines: dict[int, np.ndarray] = {}       # line -> (N,) bool: ran it
 
     def inspect(self, ex: Any, inst: Any, values: dict, result: Any, mask: Any) -> None:
-        lanes = ex.lanes
         if self.instructions is None:
-            self.instructions = np.zeros(lanes, np.int64)
-        running = None if mask is None else np.broadcast_to(mask, (lanes,))
-        if ex.alive is not None:
-            alive = np.broadcast_to(ex.alive, (lanes,))
-            running = alive if running is None else running & alive
+            self.instructions = np.zeros(ex.lanes, np.int64)
+        running = None if mask is None and ex.alive is None else _running(ex, mask)
         if running is None:
             self.instructions += 1
         else:
@@ -179,5 +183,5 @@ class Profiler:
         if inst.line is not None:
             ran = self.lines.get(inst.line[1])
             if ran is None:
-                ran = self.lines[inst.line[1]] = np.zeros(lanes, bool)
+                ran = self.lines[inst.line[1]] = np.zeros(ex.lanes, bool)
             ran |= True if running is None else running

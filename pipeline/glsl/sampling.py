@@ -65,10 +65,9 @@ class Table:
         sizes = shapes.prod(1, dtype=np.int64)
         self.start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64 if sizes.sum() >= 2**31 else np.int32)
 
-    def fetch(self, level: np.ndarray, i: np.ndarray, j: np.ndarray, k: np.ndarray, fixed: bool = False) -> np.ndarray:
-        """Texels (L, 4) (packed (L,) for ``fixed``) at column i, row j, layer (or depth slice, or cube face) k
-        of each lane's level."""
-        return self.at(self.origin(level), i, j, k, fixed)
+    def fetch(self, level: np.ndarray, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
+        """Texels (L, 4) at column i, row j, layer (or depth slice, or cube face) k of each lane's level."""
+        return self.at(self.origin(level), i, j, k)
 
     def origin(self, level: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Each lane's level as (first row, width, rows per layer), to address its texels with :meth:`at`."""
@@ -138,7 +137,7 @@ def cube_rho(direction: np.ndarray, face_size: int, quads: bool, grad) -> np.nda
     face, sc, tc, ma = cube_face(direction)
     sums = []
     for d in (dx, dy):
-        _, dsc, dtc, dma = _cube_select(face, d)
+        dsc, dtc, dma = _cube_select(face, d)
         inv = (F32(1) / ma).astype(F32)
         ds = (F32(0.5) * (dsc - (sc * (dma * inv)).astype(F32)) * inv).astype(F32) * F32(face_size)
         dt = (F32(0.5) * (dtc - (tc * (dma * inv)).astype(F32)) * inv).astype(F32) * F32(face_size)
@@ -146,13 +145,13 @@ def cube_rho(direction: np.ndarray, face_size: int, quads: bool, grad) -> np.nda
     return np.maximum(*sums)
 
 
-def _cube_select(face: np.ndarray, v: np.ndarray) -> tuple[None, np.ndarray, np.ndarray, np.ndarray]:
+def _cube_select(face: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """sc, tc and ma of vectors ``v`` by an already chosen face (for derivatives)."""
     x, y, z = v[:, 0], v[:, 1], v[:, 2]
     sc = np.choose(face, [-z, z, x, x, x, -x])
     tc = np.choose(face, [-y, -y, z, -z, -y, -y])
     ma = np.choose(face, [x, x, y, y, z, z])
-    return None, sc, tc, ma
+    return sc, tc, ma
 
 
 # --- filtering ----------------------------------------------------------------
@@ -367,18 +366,17 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
     # Cube maps take their derivatives, and so their lod, per pixel.
     per_pixel = not implicit or bias is not None or (cube and state.mip_filter != "none")
     seamless_cube = cube and tex.cube_map_seamless
-    fixed = _uses_fixed(tex, look.wraps, ref, per_pixel and (state.mip_filter != "none" or
-                                                            tex.min_filter.split("_")[0] != tex.mag_filter))
-    if seamless_cube and "linear" in (tex.min_filter.split("_")[0], tex.mag_filter):
+    min_image = tex.min_filter.split("_")[0]
+    fixed = _uses_fixed(tex, look.wraps, ref, per_pixel and (state.mip_filter != "none" or min_image != tex.mag_filter))
+    if seamless_cube and "linear" in (min_image, tex.mag_filter):
         fixed = False                                   # llvmpipe's 8-bit path has no seamless filtering
     # Where one SIMD vector holds magnified and minified lanes and their filters differ, llvmpipe's float
     # path filters them all linearly, nearest lanes with weights of 0 or 1 (lp_build_sample_mipmap_both).
     mixed = np.zeros(lanes, bool)
-    if not fixed and tex.min_filter.split("_")[0] != tex.mag_filter and lanes > 1:
-        vector = vectors if vectors is not None else np.arange(lanes) // 8
-        count = np.bincount(vector, minlength=vector.max() + 1)
-        minified_count = np.bincount(vector, weights=levels.minified, minlength=len(count))
-        mixed = ((minified_count > 0) & (minified_count < count))[vector]
+    if not fixed and min_image != tex.mag_filter and vectors is not None:
+        count = np.bincount(vectors, minlength=vectors.max() + 1)
+        minified_count = np.bincount(vectors, weights=levels.minified, minlength=len(count))
+        mixed = ((minified_count > 0) & (minified_count < count))[vectors]
     out = np.empty(lanes, np.uint64) if fixed else np.empty((lanes, 4), dtype)
     for minified, snapped in ((False, False), (False, True), (True, False), (True, True)):
         rows = _select_rows((levels.minified == minified) & (mixed == snapped))
@@ -392,8 +390,11 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
         at = levels.level[rows] if minified and state.mip_filter != "none" else np.full(n, tex.base_level)
         across = seamless_cube and linear
         vectors_here = _rows_of(vectors, rows)
-        filtered = (lambda lv, lk, rf, vec: _seamless(tex, table, lv, lk, rf, vec)) if across else \
-            (lambda lv, lk, rf, vec: _filtered(tex, table, lv, lk, linear, fixed, rf, snapped and not linear))
+
+        def filtered(lv, lk, rf, vec):
+            if across:
+                return _seamless(tex, table, lv, lk, rf, vec)
+            return _filtered(tex, table, lv, lk, linear, fixed, rf, snapped and not linear)
         first = filtered(at, look_here, ref_here, vectors_here)
         if not minified or levels.level2 is None:
             out[rows] = first
@@ -401,8 +402,8 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
         weight = levels.weight[rows]
         blend = _select_rows(weight > 0)                       # the mip blend, where it weighs anything
         if _count(blend, n):
-            second = filtered(levels.level2[rows][blend], _rows(look_here, blend),
-                              None if ref_here is None else ref_here[blend], _rows_of(vectors_here, blend))
+            second = filtered(levels.level2[rows][blend], _rows(look_here, blend), _rows_of(ref_here, blend),
+                              _rows_of(vectors_here, blend))
             w = weight[blend]
             mixed_in = (lerp8(weights8(np.trunc(w * F32(256))), first[blend], second) if fixed
                         else lerp(w, first[blend], second))
@@ -430,10 +431,9 @@ def query_lod(tex: Texture, request: Request, lanes: int, quads: bool, cube: boo
         if dims == 1:
             r = (r * r).astype(F32)
     state = lod.SamplerState.of(tex)
-    raw = (F32(0.5) * lod.fast_log2(r)).astype(F32)
-    raw = lod.adjust(raw, lod.SamplerState(F32(-1000), F32(1000), state.bias, state.mip_filter), None)
-    clamped = lod.adjust(raw, lod.SamplerState(state.min_lod, state.max_lod, F32(0), state.mip_filter), None)
-    top = F32(min(tex.last_level(), tex.levels - 1) - tex.base_level)
+    raw = (F32(0.5) * lod.fast_log2(r) + state.bias).astype(F32)
+    clamped = np.clip(raw, state.min_lod, state.max_lod).astype(F32)
+    top = F32(tex.top_level - tex.base_level)
     if state.mip_filter == "none":
         level = np.zeros(lanes, F32)
     elif state.mip_filter == "nearest":
@@ -462,6 +462,7 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
         offset = None if request.offset is None else np.broadcast_to(request.offset, (lanes, dims))
         look = Lookup([coords[:, a] for a in range(dims)], layer, tex.wrap[:dims], offset)
     level = np.full(lanes, tex.base_level, np.int64)
+    linear_axes = _axes(tex, table, level, look, True, False)
     axes = []
     for a in range(2):
         size = table.width[level] if a == 0 else table.height[level]
@@ -471,10 +472,10 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
         elif look.wraps[a] == "mirrored_repeat":
             axes.append(_gather_mirror(look.position[a], size, off))
         else:
-            axes.append(_axes(tex, table, level, look, True, False)[a][0])
+            axes.append(linear_axes[a][0])
     ref = None if request.ref is None else np.broadcast_to(request.ref.astype(F32), (lanes,))
     (i0, i1), (j0, j1) = axes
-    third = (look.layer, None)           # None: layer 0
+    third = (look.layer, None)           # the layer or face, never off the texture
     out = np.empty((lanes, 4), dtype)
     origin = table.origin(level)
     for slot, (ci, cj) in enumerate(((i0, j1), (i1, j1), (i1, j0), (i0, j0))):
@@ -515,31 +516,34 @@ def fetch(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: int, offse
     zero = np.array([0, 0, 0, 1 if tex.fmt.components < 4 else 0], dtype)
     if tex.incomplete() is not None:
         return np.broadcast_to(np.array([0, 0, 0, 1], dtype), (lanes, 4)).copy()
+    valid, level, coords = fetch_address(tex, coords, level, lanes, offset)
+    idx = [np.where(valid, coords[:, a], 0) if a < coords.shape[1] else 0 for a in range(3)]
+    texel = tables(tex).fetch(np.where(valid, level, 0), *idx)
+    return np.where(valid[:, None], texel, zero)
+
+
+def fetch_address(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: int,
+                  offset: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(inside (L,), absolute level (L,), texel coordinates (L, n)) of texelFetch arguments: inside where the
+    level is one the texture reads and the coordinates lie in it (GL 4.6, 8.6; outside is undefined)."""
     coords = np.broadcast_to(coords, (lanes,) + coords.shape[1:]).astype(np.int64)
     level = np.broadcast_to(level, (lanes,)).astype(np.int64) + tex.base_level
     if offset is not None:
         coords = coords.copy()
-        coords[:, :offset.shape[1]] += np.broadcast_to(offset, (lanes, offset.shape[1]))
+        coords[:, :offset.shape[1]] += np.broadcast_to(offset, (lanes, offset.shape[1]))[:, :coords.shape[1]]
     table = tables(tex)
-    last = min(tex.last_level(), tex.levels - 1) if tex.mipmapped else tex.levels - 1
-    valid = (level >= tex.base_level) & (level <= last)
-    safe_level = np.where(valid, level, 0)
-    sizes = [table.width[safe_level], table.height[safe_level], table.layers[safe_level]]
-    idx = [np.zeros(lanes, np.int64)] * 3
+    inside = (level >= tex.base_level) & (level <= tex.top_level)
+    safe = np.where(inside, level, 0)
+    sizes = [table.width[safe], table.height[safe], table.layers[safe]]
     for a in range(coords.shape[1]):
-        valid &= (coords[:, a] >= 0) & (coords[:, a] < sizes[a])
-        idx[a] = coords[:, a]
-    idx = [np.where(valid, i, 0) for i in idx]
-    texel = table.fetch(safe_level, idx[0], idx[1], idx[2])
-    return np.where(valid[:, None], texel, zero)
+        inside &= (coords[:, a] >= 0) & (coords[:, a] < sizes[a])
+    return inside, level, coords
 
 
 def generate_mipmaps(tex: Texture) -> list[np.ndarray]:
     """Levels 1.. as glGenerateMipmap makes them on llvmpipe: a bilinear blit of the level before, each
     texel sampled at its centre ((i + 0.5) / size), clamp_to_edge, with llvmpipe's arithmetic (8-bit
     formats: two rounded halvings per 2x2 box)."""
-    from pipeline.texture import Texture as _Texture
-
     levels: list[np.ndarray] = []
     current = tex.raw[0]
     three_d = tex.target == "3d"
@@ -548,7 +552,7 @@ def generate_mipmaps(tex: Texture) -> list[np.ndarray]:
         if max(h, w, layers if three_d else 1) == 1:
             return levels
         nw, nh, nd = max(1, w // 2), max(1, h // 2), max(1, layers // 2) if three_d else layers
-        source = _Texture(current if three_d else current[:, :, :, :], "3d" if three_d else "2d_array",
+        source = Texture(current, "3d" if three_d else "2d_array",
                           tex.format, min_filter="linear", mag_filter="linear", wrap_s="clamp_to_edge",
                           wrap_t="clamp_to_edge", wrap_r="clamp_to_edge")
         k, j, i = np.meshgrid(np.arange(nd), np.arange(nh), np.arange(nw), indexing="ij")

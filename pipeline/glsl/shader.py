@@ -211,11 +211,13 @@ class Shader:
 
     def view(self, line: int, watch: str, inputs: Mapping[str, ArrayLike] | None = None,
              uniforms: Mapping[str, Any] | None = None, builtins: Mapping[str, ArrayLike] | None = None,
-             count: int | None = None, quads: bool = False) -> tuple[np.ndarray, np.ndarray]:
+             count: int | None = None, quads: bool = False,
+             vectors: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(values, reached): watch expression ``watch`` (GLSL names, :mod:`pipeline.glsl.watch`) after GLSL
-        line ``line`` for every invocation, and which invocations ran that line; one run, all at once."""
+        line ``line`` for every invocation, and which invocations ran that line; one run, all at once.
+        ``quads`` and ``vectors`` as for :meth:`run`."""
         probe = LineProbe(self.module, line, watch, self.source.name)
-        execution = self._watched(probe, inputs, uniforms, builtins, count, quads)
+        execution = self._watched(probe, inputs, uniforms, builtins, count, quads, vectors)
         n = execution.lanes
         if probe.reached is None:
             return np.zeros(n), np.zeros(n, bool)
@@ -223,20 +225,22 @@ class Shader:
 
     def profile(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
                 builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None,
-                quads: bool = False) -> Profiler:
+                quads: bool = False, vectors: np.ndarray | None = None) -> Profiler:
         """How much of the shader each invocation ran: ``.instructions`` (N,) SPIR-V instructions executed,
         ``.lines`` {GLSL line: (N,) bool ran it}."""
         profiler = Profiler()
-        execution = self._watched(profiler, inputs, uniforms, builtins, count, quads)
+        execution = self._watched(profiler, inputs, uniforms, builtins, count, quads, vectors)
         if profiler.instructions is None:
             profiler.instructions = np.zeros(execution.lanes, np.int64)
         return profiler
 
-    def _watched(self, hook: Any, inputs, uniforms, builtins, count, quads) -> Execution:
+    def _watched(self, hook: Any, inputs, uniforms, builtins, count, quads, vectors=None) -> Execution:
         """One run with ``hook`` called after every instruction."""
         with budget() as b:
             execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b, quads)
             execution.checker = hook
+            if vectors is not None:
+                execution.vectors = np.asarray(vectors)
             self._execute(execution)
         return execution
 

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.glsl import Shader, TraceStep
-from pipeline.glsl.probe import code_lines, variable_names
+from pipeline.glsl.probe import check_line, check_names, member
 from pipeline.glsl.shader import ShaderTrace
 from pipeline.glsl.watch import Watch, WatchError, parse_watch
 
@@ -48,8 +48,6 @@ class ShaderSession:
         self.position = -1                           # before the first line
         self.breakpoints: dict[int, Watch | None] = {}
         self.watches: list[Watch] = []
-        self._lines = code_lines(shader.module)
-        self._names = variable_names(shader.module)
 
     # --- where we are --------------------------------------------------------
     @property
@@ -65,6 +63,11 @@ class ShaderSession:
     @property
     def finished(self) -> bool:
         return self.position >= len(self.trace) - 1
+
+    @property
+    def at_breakpoint(self) -> bool:
+        """Whether the current line is a breakpoint whose condition holds."""
+        return self.current is not None and self._stops(self.current)
 
     # --- moving ----------------------------------------------------------------
     def step(self) -> TraceStep:
@@ -116,9 +119,7 @@ class ShaderSession:
     # --- breakpoints and watches ---------------------------------------------
     def break_at(self, line: int, condition: str | None = None) -> None:
         """Stop at ``line`` (after it runs), when ``condition`` (a watch) holds if given."""
-        if line not in self._lines:
-            near = sorted(sorted(self._lines, key=lambda n: (abs(n - line), n))[:5])
-            raise WatchError(f"line {line} has no code; lines near it with code: {', '.join(map(str, near))}")
+        check_line(self.shader.module, line, self.shader.source.name)
         self.breakpoints[line] = self._checked(condition) if condition else None
 
     def clear(self, line: int) -> None:
@@ -143,12 +144,7 @@ class ShaderSession:
         return out
 
     def _checked(self, expression: str) -> Watch:
-        w = parse_watch(expression)
-        unknown = sorted(w.names - self._names)
-        if unknown:
-            raise WatchError(f"{expression!r}: the shader has no variable {unknown[0]!r}; it has "
-                             f"{', '.join(sorted(self._names))}")
-        return w
+        return check_names(self.shader.module, parse_watch(expression), self.shader.source.name)
 
     def _evaluate(self, w: Watch, step: TraceStep) -> Any:
         known = {**self.trace.given_values, **step.variables}
@@ -156,7 +152,7 @@ class ShaderSession:
         if len(variables) < len(w.names):
             missing = sorted(w.names - set(variables))[0]
             raise WatchError(f"{w.text!r}: {missing!r} is not live at line {step.line}")
-        return np.asarray(w.evaluate(variables, lambda value, name: value[name]))[0]
+        return np.asarray(w.evaluate(variables, member))[0]
 
     def __str__(self) -> str:
         step = self.current

@@ -60,9 +60,17 @@ class _GL:
 _gl_cache: dict[int, _GL] = {}
 
 
+def _gl(ctx: moderngl.Context) -> _GL:
+    """The entry points of ``ctx``, looked up on its first use."""
+    gl = _gl_cache.get(id(ctx))
+    if gl is None:
+        gl = _gl_cache[id(ctx)] = _GL(ctx)
+    return gl
+
+
 def bind_texture(ctx: moderngl.Context, texture: Texture, unit: int) -> int:
     """Make ``texture`` on ``ctx``, bound to texture unit ``unit``; returns its GL name (see :func:`delete`)."""
-    gl = _gl_cache.setdefault(id(ctx), _GL(ctx))
+    gl = _gl(ctx)
     target = _TARGETS[texture.target]
     name = c_uint(0)
     gl.gen(1, ctypes.byref(name))
@@ -102,8 +110,7 @@ def bind_texture(ctx: moderngl.Context, texture: Texture, unit: int) -> int:
 
 def delete(ctx: moderngl.Context, name: int) -> None:
     """glDeleteTextures for a name :func:`bind_texture` made."""
-    gl = _gl_cache.setdefault(id(ctx), _GL(ctx))
-    gl.delete(1, ctypes.byref(c_uint(name)))
+    _gl(ctx).delete(1, ctypes.byref(c_uint(name)))
 
 
 def _upload(gl: _GL, kind: str, target: int, level: int, internal: int, pixel_format: int, pixel_type: int,
