@@ -287,3 +287,25 @@ def test_diff_draw_compares_a_textured_draw_stage_by_stage():
     report = diff_draw((96, 72), program, attributes, {**uniforms, "tex": tex, "uv_scale": [3.0, 2.0]}, indices)
     assert report.passed, str(report)
     assert any(row.stage == "colour" and row.compared == 96 * 72 for row in report.stages)
+
+
+def test_glsl_1_texture_functions_run_as_their_core_replacements():
+    """texture2D, texture2DProj, textureCube... (GLSL 1.x) are compiled as texture, textureProj...; llvmpipe
+    compiles the original 1.20 source, and the pictures are the same."""
+    vertex = ("#version 120\nattribute vec4 position;\nattribute vec2 uv_in;\nvarying vec2 uv;\n"
+              "void main() { gl_Position = position; uv = uv_in; }\n")
+    fragment = ("#version 120\nuniform sampler2D tex;\nuniform samplerCube sky;\nvarying vec2 uv;\nvoid main() {\n"
+                "    gl_FragColor = texture2D(tex, uv) * 0.5 + texture2DProj(tex, vec3(uv, 2.0)) * 0.25\n"
+                "                 + textureCube(sky, vec3(uv, 1.0)) * 0.25;\n}\n")
+    program = pl.Program(vertex, fragment)
+    rng = np.random.default_rng(12)
+    uniforms = {"tex": pl.Texture(rng.integers(0, 256, (16, 16, 4), dtype=np.uint8), mipmaps="generate"),
+                "sky": pl.Texture(rng.integers(0, 256, (6, 8, 8, 4), dtype=np.uint8), "cube", min_filter="linear")}
+    attributes = {"position": QUAD, "uv_in": np.array([[0, 0], [3, 0], [0, 2], [3, 2]], np.float32)}
+    fb = pl.Framebuffer(32, 24)
+    fb.clear()
+    pl.draw(fb, program, attributes, uniforms, QUAD_INDICES, state=STATE)
+    ref = reference_draw((32, 24), program, attributes, uniforms, QUAD_INDICES, "triangles", STATE).color
+    assert np.array_equal(fb.color, ref)
+    with pytest.raises(pl.PipelineError, match=r"'shadow2D' \(GLSL 1.x\).*write vec4\(texture\(sampler, coord\)\)"):
+        pl.Program(vertex, fragment.replace("texture2D(tex, uv)", "shadow2D(tex, vec3(uv, 0.5))"))

@@ -14,6 +14,11 @@ the same ways. Each adaptation keeps the user's line numbers:
   ordinary older shaders compile unchanged. Compatibility-profile built-ins
   (``gl_ModelViewMatrix``, ``gl_Vertex``, ``ftransform()``...) have no
   SPIR-V equivalent: a shader using one is refused with a message naming it.
+  GLSL 1.x's texture functions (``texture2D``, ``textureCube``,
+  ``texture2DProj``, ``texture2DLod``...) are renamed to the overloaded ones
+  that replaced them (``texture``, ``textureProj``, ``textureLod``...), here
+  and in sources with no ``#version``; ``shadow2D`` and its kin, which
+  returned a vec4, are refused with the rewrite to make.
 - **``gl_DepthRange``**: a built-in uniform of core GLSL (4.60, 7.4) that
   OpenGL SPIR-V drops. It is renamed to ``pipeline_DepthRange``, declared as
   a uniform struct of the same members, and filled in from the draw's
@@ -61,6 +66,16 @@ COMPATIBILITY_BUILTINS = {
 }
 _COMPATIBILITY_RE = re.compile(r"\b(" + "|".join(sorted(COMPATIBILITY_BUILTINS, key=len, reverse=True)) + r")\b")
 
+# GLSL 1.x texture functions (removed from the core profile in 1.40) and the overloads that replaced them.
+LEGACY_TEXTURE_FUNCTIONS = {
+    **{f"texture{d}": "texture" for d in ("1D", "2D", "3D", "Cube")},
+    **{f"texture{d}Proj": "textureProj" for d in ("1D", "2D", "3D")},
+    **{f"texture{d}Lod": "textureLod" for d in ("1D", "2D", "3D", "Cube")},
+    **{f"texture{d}ProjLod": "textureProjLod" for d in ("1D", "2D", "3D")},
+}
+_LEGACY_TEXTURE_RE = re.compile(r"\b(" + "|".join(sorted(LEGACY_TEXTURE_FUNCTIONS, key=len, reverse=True)) + r")(?=\s*\()")
+_LEGACY_SHADOW_RE = re.compile(r"\b(shadow(?:1D|2D)(?:Proj)?(?:Lod)?)\s*\(")
+
 
 class UnsupportedSource(ValueError):
     """The source cannot be compiled for OpenGL SPIR-V at all; ``line`` is where (1-based) or None."""
@@ -93,6 +108,15 @@ def glslang_text(text: str) -> str:
         if number < 330 or profile == "compatibility":
             out = text[:match.start()] + DEFAULT_VERSION + text[match.end():]
         offset = 0
+    legacy = match is None or int(match["number"]) < 330 or match["profile"] == "compatibility"
+    if legacy:
+        shadow = _LEGACY_SHADOW_RE.search(code)
+        if shadow:
+            line = code.count("\n", 0, shadow.start()) + 1
+            raise UnsupportedSource(line, f"'{shadow[1]}' (GLSL 1.x) is not in the core profile, which OpenGL SPIR-V "
+                                          f"compiles: write vec4({'textureProj' if 'Proj' in shadow[1] else 'texture'}"
+                                          "(sampler, coord)) with a sampler*Shadow (it returns the float result)")
+        out = _LEGACY_TEXTURE_RE.sub(lambda m: LEGACY_TEXTURE_FUNCTIONS[m[1]], out)
     found = _COMPATIBILITY_RE.search(code)
     if found:
         line = code.count("\n", 0, found.start()) + 1
