@@ -190,6 +190,19 @@ def _rows(look: Lookup, rows: np.ndarray | slice) -> Lookup:
                   None if look.offset is None else look.offset[rows])
 
 
+def _lookup(tex: Texture, request: Request, coords: np.ndarray, lanes: int, dims: int, arrayed: bool,
+            cube: bool) -> Lookup:
+    """Where each lane reads: a cube map's face and face coordinates (clamped to its edges), or the
+    coordinates, rounded array layer and offset of the other targets."""
+    if cube:
+        face, sc, tc, ma = cube_face(coords[:, :3])
+        s, t = cube_coords(sc, tc, ma)
+        return Lookup([s, t], face, ("clamp_to_edge",) * 2, None)
+    layer = np.clip(np.rint(coords[:, dims]), 0, tex.layers - 1).astype(np.int32) if arrayed else None
+    offset = None if request.offset is None else np.broadcast_to(request.offset, (lanes, dims))
+    return Lookup([coords[:, a] for a in range(dims)], layer, tex.wrap[:dims], offset)
+
+
 def _select_rows(mask: np.ndarray) -> np.ndarray | slice:
     """The lanes ``mask`` marks: all of them as a slice (no copies), else their indices."""
     return slice(None) if mask.all() else np.flatnonzero(mask)
@@ -342,14 +355,7 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
     if implicit and not quads:
         request = Request(request.coords, np.zeros(1, F32), request.bias, None, request.offset, request.ref)
         implicit = False
-    if cube:
-        face, sc, tc, ma = cube_face(coords[:, :3])
-        s, t = cube_coords(sc, tc, ma)
-        look = Lookup([s, t], face, ("clamp_to_edge",) * 2, None)
-    else:
-        layer = np.clip(np.rint(coords[:, dims]), 0, tex.layers - 1).astype(np.int32) if arrayed else None
-        offset = None if request.offset is None else np.broadcast_to(request.offset, (lanes, dims))
-        look = Lookup([coords[:, a] for a in range(dims)], layer, tex.wrap[:dims], offset)
+    look = _lookup(tex, request, coords, lanes, dims, arrayed, cube)
     rho_value = None
     if request.lod is None:
         if cube:
@@ -452,15 +458,7 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
         return np.zeros((lanes, 4), dtype)
     coords = np.ascontiguousarray(np.broadcast_to(request.coords, (lanes,) + request.coords.shape[1:]), F32)
     table = tables(tex)
-    if cube:
-        face, sc, tc, ma = cube_face(coords[:, :3])
-        s, t = cube_coords(sc, tc, ma)
-        look = Lookup([s, t], face, ("clamp_to_edge",) * 2, None)
-    else:
-        layer = (np.clip(np.rint(coords[:, dims]), 0, tex.layers - 1).astype(np.int64) if arrayed
-                 else np.zeros(lanes, np.int64))
-        offset = None if request.offset is None else np.broadcast_to(request.offset, (lanes, dims))
-        look = Lookup([coords[:, a] for a in range(dims)], layer, tex.wrap[:dims], offset)
+    look = _lookup(tex, request, coords, lanes, dims, arrayed, cube)
     level = np.full(lanes, tex.base_level, np.int64)
     linear_axes = _axes(tex, table, level, look, True, False)
     axes = []
@@ -475,7 +473,7 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
             axes.append(linear_axes[a][0])
     ref = None if request.ref is None else np.broadcast_to(request.ref.astype(F32), (lanes,))
     (i0, i1), (j0, j1) = axes
-    third = (look.layer, None)           # the layer or face, never off the texture
+    third = (look.layer, None)           # the layer or face (None: layer 0), never off the texture
     out = np.empty((lanes, 4), dtype)
     origin = table.origin(level)
     for slot, (ci, cj) in enumerate(((i0, j1), (i1, j1), (i1, j0), (i0, j0))):
