@@ -41,7 +41,7 @@ from pipeline.stages.fragment import shade_fragments
 from pipeline.stages.interpolate import interpolate
 from pipeline.stages.per_fragment import depth_test, pixel_layers, write_colors
 from pipeline.stages.quads import needs_quads, quad_coverage
-from pipeline.stages.raster import ONE, rasterize
+from pipeline.stages.raster import ONE, covered, spans
 from pipeline.stages.vertex import shade_vertices
 from pipeline.state import RenderState
 
@@ -208,11 +208,23 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     early_z = chain.early_z
     fragments_total = shaded_total = 0
     chunks = _fragment_chunks(rasterised, bounds, interpolation, out, overlap=not trace,
-                              quads=needs_quads(program.fragment))
+                              quads=needs_quads(program.fragment), keep_coverage=trace)
     for lo, coverage, fragments in chunks:
         helper = fragments.helper            # rows of 2x2 quads that no triangle covers: shaded, never written
         fragments_total += len(fragments.x) if helper is None else int((~helper).sum())
-        if early_z:
+        if early_z and state.depth_test is None:      # every fragment passes: nothing to test or select
+            with out.timed("fragment shader"):
+                shaded_frags = shade_fragments(fragments, program.fragment, fs_uniforms)
+            if trace:
+                shaded_frags = replace(shaded_frags, source=np.arange(len(fragments.x)))
+            passed = np.ones(len(fragments.x), bool) if helper is None else ~helper
+            with out.timed("blend + write"):
+                if helper is None or not helper.any():
+                    write_colors(fb, fragments.x, fragments.y, shaded_frags.color, state)
+                else:
+                    write_colors(fb, fragments.x[passed], fragments.y[passed], shaded_frags.color[passed], state)
+            shaded_total += len(fragments.x)
+        elif early_z:
             with out.timed("depth test"):
                 live = slice(None) if helper is None else ~helper
                 layers = pixel_layers(fb, fragments.x[live], fragments.y[live])
@@ -269,11 +281,13 @@ def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:
 
 def _fragment_chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
                      interpolation: Mapping[str, str], out: DrawTrace,
-                     overlap: bool, quads: bool) -> Iterator[tuple[int, r.Coverage, r.Fragments]]:
+                     overlap: bool, quads: bool,
+                     keep_coverage: bool) -> Iterator[tuple[int, r.Coverage | None, r.Fragments]]:
     """Rasterise and interpolate the triangles chunk by chunk: (first triangle, coverage, fragments).
 
     With ``quads`` the fragments are whole 2x2 quads (:mod:`pipeline.stages.quads`),
-    ``Fragments.helper`` marking the rows the coverage does not hold.
+    ``Fragments.helper`` marking the rows the coverage does not hold; the
+    coverage itself is then made only with ``keep_coverage`` (for a trace).
 
     With ``overlap`` the next chunk is rasterised in a worker thread while the
     caller runs the per-fragment work of this one (NumPy lets go of the GIL
@@ -290,12 +304,13 @@ def _fragment_chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]
     def _prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> tuple[int, r.Coverage, r.Fragments]:
         part = _take(tris, lo, hi)
         with out.timed("rasterise"):
-            coverage = rasterize(part, (bounds[0], row_lo, bounds[2], row_hi))
+            rows = spans(part, (bounds[0], row_lo, bounds[2], row_hi))
+            coverage = covered(rows) if keep_coverage or not quads else None
         if not quads:
             with out.timed("interpolate"):
                 return lo, coverage, interpolate(coverage, part, interpolation)
         with out.timed("quads"):
-            grown, helper = quad_coverage(coverage)
+            grown, helper = quad_coverage(rows)
         with out.timed("interpolate"):
             fragments = interpolate(grown, part, interpolation)
         return lo, coverage, replace(fragments, helper=helper)

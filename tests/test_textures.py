@@ -129,6 +129,57 @@ def test_helper_invocations_never_write_and_know_they_are_helpers():
     assert np.array_equal(fb.color, ref.color) and np.array_equal(fb.depth, ref.depth)
 
 
+def _brute_force_quads(coverage):
+    """The quads of ``coverage`` the long way: every (triangle, quad row, quad column) touched, sorted."""
+    keys = sorted({(int(t), int(y) >> 1, int(x) >> 1) for t, x, y in zip(coverage.triangle, coverage.x, coverage.y)})
+    pixels = set(zip(coverage.triangle.tolist(), coverage.x.tolist(), coverage.y.tolist()))
+    lanes = [(t, 2 * qx + dx, 2 * qy + dy) for t, qy, qx in keys for dx, dy in ((0, 0), (1, 0), (0, 1), (1, 1))]
+    return lanes, [lane not in pixels for lane in lanes]
+
+
+def test_quads_from_spans_are_every_quad_the_coverage_touches():
+    """Slivers whose spans on a pair of rows lie far apart give two runs of quads; each quad's lanes in
+    llvmpipe's order, helpers where the pixel is not covered: checked against the coverage, pixel by pixel."""
+    from pipeline.stages.quads import quad_coverage
+    from pipeline.stages.raster import covered, snap, spans
+    from pipeline.stages.records import WindowPrimitives
+
+    rng = np.random.default_rng(7)
+    slivers = np.array([[[0.2, 0.1], [60.7, 2.9], [61.3, 3.4]], [[3.1, 9.2], [40.2, 10.1], [3.3, 9.9]]], np.float32)
+    window = np.concatenate([rng.uniform(0, 48, (40, 3, 2)).astype(np.float32), slivers])
+    pos = np.concatenate([window, np.zeros(window.shape[:2] + (1,), np.float32)], axis=2)
+    n = len(pos)
+    fixed = np.stack([snap(pos[..., 0]), snap(pos[..., 1])], axis=-1)
+    tris = WindowPrimitives(pos, np.ones((n, 3), np.float32), np.ones(n, bool), {}, {}, np.arange(n),
+                            pos_fixed=fixed)
+    rows = spans(tris, (0, 0, 64, 48))
+    grown, helper = quad_coverage(rows)
+    lanes, expected_helper = _brute_force_quads(covered(rows))
+    assert list(zip(grown.triangle.tolist(), grown.x.tolist(), grown.y.tolist())) == lanes
+    assert helper.tolist() == expected_helper
+    assert len(lanes) > 4 * len({(t, y >> 1) for t, _, y in lanes})     # some pairs of rows hold many quads
+
+
+def test_derivatives_on_slivers_match_llvmpipe():
+    """Thin triangles, whose quads come in two runs on some pairs of rows, difference like llvmpipe's."""
+    fragment = """#version 450 core
+    in vec2 uv;
+    out vec4 color;
+    void main() { color = vec4(dFdx(uv.x) * 4.0, dFdy(uv.y) * 4.0, fwidth(uv.x + uv.y), 1.0); }
+    """
+    program = pl.Program(VERTEX, fragment)
+    triangles = np.array([[-0.95, -0.9, 0.1, 1], [0.95, -0.75, 0.1, 1], [0.97, -0.72, 0.1, 1],
+                          [-0.8, 0.2, 0.3, 1], [0.9, 0.35, 0.3, 1], [-0.78, 0.3, 0.3, 1]], np.float32)
+    uv = np.array([[0, 0], [1, 0.2], [0.3, 1], [0.5, 0.1], [0.2, 0.9], [1, 1]], np.float32)
+    state = pl.RenderState(cull="none")
+    fb = pl.Framebuffer(64, 48)
+    fb.clear()
+    pl.draw(fb, program, {"position": triangles, "uv_in": uv}, {}, state=state)
+    ref = reference_draw((64, 48), program, {"position": triangles, "uv_in": uv}, {}, None, "triangles", state)
+    assert (fb.color != [0, 0, 0, 255]).any(axis=-1).sum() > 50
+    assert np.array_equal(fb.color, ref.color)
+
+
 def test_vertex_shader_lookups_read_the_base_level():
     vertex = """#version 330 core
     in vec4 position;

@@ -60,9 +60,21 @@ class Levels:
     """Per lane: minified or not, the level(s) read and the blend weight between two."""
 
     minified: np.ndarray                 # (L,) bool
-    level: np.ndarray                    # (L,) int64: the (first) level read when minified
-    level2: np.ndarray | None = None     # (L,) second level of linear mipmapping
+    level: np.ndarray | np.int64         # (L,) int64: the (first) level read when minified, or one for all
+    level2: np.ndarray | np.int64 | None = None  # (L,) second level of linear mipmapping, or one for all
     weight: np.ndarray | None = None     # (L,) float32 in [0, 1): how much of level2
+
+    def per_lane(self, lanes_per_value: int) -> Levels:
+        """These levels, chosen per quad (``lanes_per_value`` 4) or per lane (1), given to every lane; a
+        level that every lane reads becomes one integer, so that its size and address are worked out once."""
+        def spread(a: np.ndarray | None) -> np.ndarray | None:
+            return a if a is None or lanes_per_value == 1 else np.repeat(a, lanes_per_value)
+
+        def one(level: np.ndarray | None) -> np.ndarray | np.int64 | None:
+            if level is None or len(level) == 0 or level.min() != level.max():
+                return spread(level)
+            return np.int64(level[0])
+        return Levels(spread(self.minified), one(self.level), one(self.level2), spread(self.weight))
 
 
 def fast_log2(x: np.ndarray) -> np.ndarray:
@@ -81,11 +93,9 @@ def floor_log2(x: np.ndarray) -> np.ndarray:
 
 
 def quad_derivatives(coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """dP/dx = TR - TL and dP/dy = BL - TL of each quad, given to all four of its lanes."""
+    """dP/dx = TR - TL and dP/dy = BL - TL of each quad (Q, ...), for all four of its lanes."""
     q = coords.reshape((-1, 4) + coords.shape[1:])
-    dx = np.repeat(q[:, 1] - q[:, 0], 4, axis=0)
-    dy = np.repeat(q[:, 2] - q[:, 0], 4, axis=0)
-    return dx, dy
+    return q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
 
 
 def rho(dx: np.ndarray, dy: np.ndarray, size: tuple[int, ...]) -> np.ndarray:

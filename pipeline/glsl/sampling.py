@@ -169,6 +169,7 @@ class Lookup:
 def _seamless(tex: Texture, table: Table, level: np.ndarray, look: Lookup, ref: np.ndarray | None,
               vectors: np.ndarray | None) -> np.ndarray:
     """Linear filtering of a cube map across its faces (:mod:`pipeline.glsl.seamless`)."""
+    level = np.broadcast_to(level, look.position[0].shape)
     origin = table.origin(level)
 
     def fetch(face: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -179,8 +180,9 @@ def _seamless(tex: Texture, table: Table, level: np.ndarray, look: Lookup, ref: 
                                     table.width[level], vectors, lerp)
 
 
-def _rows_of(values: np.ndarray | None, rows: np.ndarray | slice) -> np.ndarray | None:
-    return None if values is None else values[rows]
+def _rows_of(values: np.ndarray | np.integer | None, rows: np.ndarray | slice) -> np.ndarray | np.integer | None:
+    """The lanes ``rows`` of per-lane values; None and one value for all lanes stay as they are."""
+    return values if values is None or np.ndim(values) == 0 else values[rows]
 
 
 def _rows(look: Lookup, rows: np.ndarray | slice) -> Lookup:
@@ -357,6 +359,9 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
         implicit = False
     look = _lookup(tex, request, coords, lanes, dims, arrayed, cube)
     rho_value = None
+    bias = None if request.bias is None else np.broadcast_to(request.bias, (lanes,))
+    # Implicit lookups without a bias have one lod per quad (its top-left's derivatives): chosen per quad.
+    per_quad = implicit and bias is None and not cube
     if request.lod is None:
         if cube:
             rho_value = cube_rho(coords[:, :3], tex.size(tex.base_level)[0], quads, grad)
@@ -366,8 +371,11 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
             else:
                 dx, dy = (np.broadcast_to(g[:, :dims], (lanes, dims)).astype(F32) for g in grad)
             rho_value = lod.rho(dx, dy, tex.size(tex.base_level))
-    bias = None if request.bias is None else np.broadcast_to(request.bias, (lanes,))
-    levels = lod.select(tex, state, lanes, 1 if (dims == 1 and not cube) else 2, rho_value, request.lod, bias)
+            if grad is None and not per_quad:
+                rho_value = np.repeat(rho_value, 4)
+    levels = lod.select(tex, state, lanes // 4 if per_quad else lanes, 1 if (dims == 1 and not cube) else 2,
+                        rho_value, request.lod, bias)
+    levels = levels.per_lane(4 if per_quad else 1)
     ref = None if request.ref is None else np.broadcast_to(request.ref.astype(F32), (lanes,))
     # Cube maps take their derivatives, and so their lod, per pixel.
     per_pixel = not implicit or bias is not None or (cube and state.mip_filter != "none")
@@ -393,7 +401,7 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
         look_here = _rows(look, rows)
         ref_here = None if ref is None else ref[rows]
         n = _count(rows, lanes)
-        at = levels.level[rows] if minified and state.mip_filter != "none" else np.full(n, tex.base_level)
+        at = _rows_of(levels.level, rows) if minified and state.mip_filter != "none" else np.int64(tex.base_level)
         across = seamless_cube and linear
         vectors_here = _rows_of(vectors, rows)
 
@@ -408,7 +416,8 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
         weight = levels.weight[rows]
         blend = _select_rows(weight > 0)                       # the mip blend, where it weighs anything
         if _count(blend, n):
-            second = filtered(levels.level2[rows][blend], _rows(look_here, blend), _rows_of(ref_here, blend),
+            second = filtered(_rows_of(_rows_of(levels.level2, rows), blend), _rows(look_here, blend),
+                              _rows_of(ref_here, blend),
                               _rows_of(vectors_here, blend))
             w = weight[blend]
             mixed_in = (lerp8(weights8(np.trunc(w * F32(256))), first[blend], second) if fixed
@@ -433,7 +442,7 @@ def query_lod(tex: Texture, request: Request, lanes: int, quads: bool, cube: boo
         r = cube_rho(coords[:, :3], tex.size(tex.base_level)[0], True, None)
     else:
         dx, dy = lod.quad_derivatives(coords[:, :dims])
-        r = lod.rho(dx, dy, tex.size(tex.base_level))
+        r = np.repeat(lod.rho(dx, dy, tex.size(tex.base_level)), 4)
         if dims == 1:
             r = (r * r).astype(F32)
     state = lod.SamplerState.of(tex)

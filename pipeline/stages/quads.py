@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.glsl import Shader
-from pipeline.stages.records import Coverage
+from pipeline.stages.records import Coverage, Spans
 
 # The SPIR-V instructions that read a neighbour in the quad.
 DERIVATIVE_OPS = frozenset({
@@ -29,57 +29,54 @@ DERIVATIVE_OPS = frozenset({
     "OpDPdyCoarse", "OpFwidthCoarse", "OpImageSampleImplicitLod", "OpImageSampleDrefImplicitLod",
     "OpImageSampleProjImplicitLod", "OpImageSampleProjDrefImplicitLod", "OpImageQueryLod"})
 
-_DX = np.array([0, 1, 0, 1], np.int32)
-_DY = np.array([0, 0, 1, 1], np.int32)
-
-
 def needs_quads(shader: Shader) -> bool:
     """Whether the fragment shader takes derivatives, explicitly or for a texture's level of detail."""
     return any(inst.name in DERIVATIVE_OPS for fn in shader.module.functions.values()
                for block in fn.blocks.values() for inst in block.body)
 
 
-def quad_coverage(coverage: Coverage) -> tuple[Coverage, np.ndarray]:
-    """(coverage of whole quads, helper (4Q,) bool): four rows per quad, triangles in their order, each
-    triangle's quads by row, then column."""
-    if len(coverage.x) == 0:
-        return coverage, np.zeros(0, bool)
-    tri = coverage.triangle.astype(np.int64)
-    x, y = coverage.x.astype(np.int64), coverage.y.astype(np.int64)
-    qx, qy = x >> 1, y >> 1
-    position = (x & 1) + 2 * (y & 1)
-    # The rasteriser gives each triangle's pixels together: a dense grid of quads over each one's
-    # bounding box numbers them in order, without sorting (unless the boxes are mostly empty).
-    starts = np.flatnonzero(np.r_[True, tri[1:] != tri[:-1]])
-    if len(np.unique(tri[starts])) == len(starts):
-        x0, x1 = np.minimum.reduceat(qx, starts), np.maximum.reduceat(qx, starts)
-        y0 = np.minimum.reduceat(qy, starts)
-        height = np.maximum.reduceat(qy, starts) - y0 + 1
-        width = x1 - x0 + 1
-        boxes = width * height
-        if boxes.sum() <= 8 * len(x) + 4096:
-            offset = np.r_[0, np.cumsum(boxes)[:-1]]
-            run = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(x)]))
-            cell = offset[run] + (qy - y0[run]) * width[run] + (qx - x0[run])
-            covered = np.zeros((int(boxes.sum()), 4), bool)
-            covered[cell, position] = True
-            quads = np.flatnonzero(covered.any(1))
-            owner = np.searchsorted(offset, quads, side="right") - 1
-            local = quads - offset[owner]
-            qx_quad, qy_quad = x0[owner] + local % width[owner], y0[owner] + local // width[owner]
-            return _grown(tri[starts][owner], qx_quad, qy_quad, coverage), ~covered[quads].reshape(-1)
-    width = int(qx.max()) + 1
-    rows = int(qy.max()) + 1
-    key = (tri * rows + qy) * width + qx
-    keys, quad = np.unique(key, return_inverse=True)
-    covered = np.zeros((len(keys), 4), bool)
-    covered[quad.reshape(-1), position] = True
-    rest = keys % (rows * width)
-    return _grown(keys // (rows * width), rest % width, rest // width, coverage), ~covered.reshape(-1)
+def quad_coverage(spans: Spans) -> tuple[Coverage, np.ndarray]:
+    """(coverage of whole quads, helper (4Q,) bool) from the rasteriser's spans: four rows per quad,
+    triangles in their order, each triangle's quads by row, then column.
 
-
-def _grown(triangle: np.ndarray, qx: np.ndarray, qy: np.ndarray, coverage: Coverage) -> Coverage:
-    """The four pixels of each quad (triangle, qx, qy), in quad order."""
-    x0, y0 = (qx * 2).astype(np.int32), (qy * 2).astype(np.int32)
-    return Coverage(np.repeat(triangle, 4).astype(coverage.triangle.dtype),
-                    (x0[:, None] + _DX).reshape(-1), (y0[:, None] + _DY).reshape(-1))
+    A triangle's quads on a pair of rows (2j, 2j + 1) are those its two spans
+    touch: one run of columns, or two where the spans are far apart (a thin
+    sliver), taken left to right. Each lane's pixel is a helper where its row's
+    span does not hold it.
+    """
+    none = np.zeros(0, np.int32)
+    if len(spans.y) == 0:
+        return Coverage(np.zeros(0, np.int64), none, none), np.zeros(0, bool)
+    big = np.int64(1) << 40
+    tri, qy, odd = spans.triangle, spans.y >> 1, (spans.y & 1).astype(bool)
+    new_pair = np.r_[True, (tri[1:] != tri[:-1]) | (qy[1:] != qy[:-1])]
+    pair = np.cumsum(new_pair) - 1
+    n_pairs = int(pair[-1]) + 1
+    row_lo, row_hi = np.full((2, n_pairs), big), np.full((2, n_pairs), -big)   # per parity; empty by default
+    filled = spans.hi >= spans.lo
+    row_lo[odd[filled].astype(np.int64), pair[filled]] = spans.lo[filled]
+    row_hi[odd[filled].astype(np.int64), pair[filled]] = spans.hi[filled]
+    qa, qb = row_lo >> 1, row_hi >> 1                                   # each row's run of quad columns
+    apart = (qa.max(0) > qb.min(0) + 1) & (row_hi >= row_lo).all(0)     # two runs with a gap between them
+    left = np.argmin(qa, axis=0)
+    # Up to two runs of quads per pair of rows, left one first: (pair, 2) starts and ends.
+    start = np.where(apart, qa[left, np.arange(n_pairs)], qa.min(0))
+    end = np.where(apart, qb[left, np.arange(n_pairs)], qb.max(0))
+    second_start = np.where(apart, qa[1 - left, np.arange(n_pairs)], 1)
+    second_end = np.where(apart, qb[1 - left, np.arange(n_pairs)], 0)
+    starts = np.stack([start, second_start], 1).reshape(-1)
+    count = np.maximum(np.stack([end, second_end], 1).reshape(-1) - starts + 1, 0)
+    keep = np.flatnonzero(count)
+    owner = keep >> 1                                                   # each run's pair
+    starts, count = starts[keep], count[keep]
+    lanes = 4 * count
+    first_quad = np.cumsum(count) - count
+    lane = np.arange(int(lanes.sum()), dtype=np.int64)
+    x = ((lane >> 2) << 1) + (lane & 1) + np.repeat(2 * (starts - first_quad), lanes)
+    upper = ((lane >> 1) & 1).astype(bool)                              # lanes 2 and 3: row 2j + 1
+    pair_tri = tri[np.flatnonzero(new_pair)]
+    y = np.repeat(2 * qy[np.flatnonzero(new_pair)][owner], lanes) + upper
+    lo = np.where(upper, np.repeat(row_lo[1, owner], lanes), np.repeat(row_lo[0, owner], lanes))
+    hi = np.where(upper, np.repeat(row_hi[1, owner], lanes), np.repeat(row_hi[0, owner], lanes))
+    helper = (x < lo) | (x > hi)
+    return Coverage(np.repeat(pair_tri[owner], lanes), x.astype(np.int32), y.astype(np.int32)), helper

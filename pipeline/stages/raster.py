@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.stages.records import Coverage, WindowPrimitives
+from pipeline.stages.records import Coverage, Spans, WindowPrimitives
 
 SUBPIXEL_BITS = 8
 ONE = 1 << SUBPIXEL_BITS
@@ -52,8 +52,14 @@ def subpixel_snap(value: np.ndarray) -> np.ndarray:
 
 def rasterize(tris: WindowPrimitives, bounds: tuple[int, int, int, int]) -> Coverage:
     """Covered pixels of every triangle inside ``bounds`` = (x0, y0, x1, y1), half-open, in draw order."""
+    return covered(spans(tris, bounds))
+
+
+def spans(tris: WindowPrimitives, bounds: tuple[int, int, int, int]) -> Spans:
+    """Each triangle's covered columns on each of its rows inside ``bounds`` (see the module's text)."""
     x0b, y0b, x1b, y1b = bounds
-    empty = Coverage(np.zeros(0, np.int64), np.zeros(0, np.int32), np.zeros(0, np.int32))
+    none = np.zeros(0, np.int64)
+    empty = Spans(none, none, none, none)
     if len(tris.primitive_id) == 0 or x1b <= x0b or y1b <= y0b:
         return empty
     fixed = tris.pos_fixed
@@ -94,9 +100,14 @@ def rasterize(tris: WindowPrimitives, bounds: tuple[int, int, int, int]) -> Cove
             hi = np.where(b > 0, np.minimum(hi, np.ceil(q) - 1), hi)     # E > 0: px < a / b
             lo = np.where(b < 0, np.maximum(lo, np.floor(q) + 1), lo)    # E > 0: px > a / b
             hi = np.where((b == 0) & (a <= 0), -1.0, hi)                 # E constant along the row
-    width = np.maximum(hi - lo + 1, 0).astype(np.int64)
+    lo = lo.astype(np.int64)
+    return Spans(tri, py, lo, np.maximum(hi.astype(np.int64), lo - 1))
+
+
+def covered(s: Spans) -> Coverage:
+    """The pixels of the spans, row by row."""
+    width = s.hi - s.lo + 1
     n_frag = int(width.sum())
-    frag_tri = np.repeat(tri, width)
     start = np.cumsum(width) - width
-    px = np.arange(n_frag, dtype=np.int32) - np.repeat((start - lo.astype(np.int64)).astype(np.int32), width)
-    return Coverage(frag_tri, px, np.repeat(py.astype(np.int32), width))
+    px = np.arange(n_frag, dtype=np.int32) - np.repeat((start - s.lo).astype(np.int32), width)
+    return Coverage(np.repeat(s.triangle, width), px, np.repeat(s.y.astype(np.int32), width))

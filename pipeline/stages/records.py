@@ -124,6 +124,17 @@ class WindowPrimitives(Record):
 
 
 @dataclass(frozen=True, repr=False)
+class Spans(Record):
+    """Inside rasterisation: what each triangle covers on each of its rows, the columns lo to hi
+    (none where lo > hi), rows grouped by triangle in draw order and rising within each."""
+
+    triangle: np.ndarray                # (R,) int64 row of the WindowPrimitives rasterised
+    y: np.ndarray                       # (R,) int64 pixel row
+    lo: np.ndarray                      # (R,) int64 first covered column
+    hi: np.ndarray                      # (R,) int64 last covered column
+
+
+@dataclass(frozen=True, repr=False)
 class Coverage(Record):
     """After rasterisation: one entry per covered pixel centre, grouped by triangle in draw order."""
 
