@@ -38,7 +38,7 @@ from pipeline.stages.assembly import assemble
 from pipeline.stages.cull import signed_area
 from pipeline.stages.fetch import fetch
 from pipeline.stages.fragment import shade_fragments
-from pipeline.stages.interpolate import interpolate
+from pipeline.stages.interpolate import interpolate, with_planes
 from pipeline.stages.per_fragment import depth_test, pixel_layers, write_colors
 from pipeline.stages.quads import needs_quads, quad_coverage
 from pipeline.stages.raster import ONE, covered, spans
@@ -212,22 +212,10 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     for lo, coverage, fragments in chunks:
         helper = fragments.helper            # rows of 2x2 quads that no triangle covers: shaded, never written
         fragments_total += len(fragments.x) if helper is None else int((~helper).sum())
-        if early_z and state.depth_test is None:      # every fragment passes: nothing to test or select
-            with out.timed("fragment shader"):
-                shaded_frags = shade_fragments(fragments, program.fragment, fs_uniforms)
-            if trace:
-                shaded_frags = replace(shaded_frags, source=np.arange(len(fragments.x)))
-            passed = np.ones(len(fragments.x), bool) if helper is None else ~helper
-            with out.timed("blend + write"):
-                if helper is None or not helper.any():
-                    write_colors(fb, fragments.x, fragments.y, shaded_frags.color, state)
-                else:
-                    write_colors(fb, fragments.x[passed], fragments.y[passed], shaded_frags.color[passed], state)
-            shaded_total += len(fragments.x)
-        elif early_z:
+        if early_z and state.depth_test is not None:
             with out.timed("depth test"):
                 live = slice(None) if helper is None else ~helper
-                layers = pixel_layers(fb, fragments.x[live], fragments.y[live])
+                layers = pixel_layers(fb, fragments.x[live], fragments.y[live], fragments.primitive_id[live])
                 passed = np.zeros(len(fragments.x), dtype=bool)
                 passed[live] = depth_test(fb, fragments.x[live], fragments.y[live], fragments.depth[live], state,
                                           layers)
@@ -246,18 +234,23 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                 write_colors(fb, survivors.x[written], survivors.y[written], shaded_frags.color[written], state,
                              layers)
             shaded_total += int(shaded_rows.sum())
-        else:
+        else:                                         # the depth test after the shader, or none
             with out.timed("fragment shader"):
                 shaded_frags = shade_fragments(fragments, program.fragment, fs_uniforms)
             if trace:
                 shaded_frags = replace(shaded_frags, source=np.arange(len(fragments.x)))
             shaded_total += len(fragments.x)
-            kept = ~shaded_frags.discarded if helper is None else ~shaded_frags.discarded & ~helper
-            passed = np.zeros(len(fragments.x), dtype=bool)
-            with out.timed("depth test"):
-                passed[kept] = depth_test(fb, fragments.x[kept], fragments.y[kept], shaded_frags.depth[kept], state)
+            passed = ~shaded_frags.discarded if helper is None else ~shaded_frags.discarded & ~helper
+            if state.depth_test is not None:
+                with out.timed("depth test"):
+                    kept = passed
+                    passed = np.zeros(len(fragments.x), dtype=bool)
+                    passed[kept] = depth_test(fb, fragments.x[kept], fragments.y[kept], shaded_frags.depth[kept],
+                                              state)
+            rows = slice(None) if passed.all() else passed
             with out.timed("blend + write"):
-                write_colors(fb, fragments.x[passed], fragments.y[passed], shaded_frags.color[passed], state)
+                write_colors(fb, fragments.x[rows], fragments.y[rows], shaded_frags.color[rows], state,
+                             primitive_id=fragments.primitive_id[rows])
         if trace:   # triangle indices of the whole rasterised record, not of this chunk
             out.coverage.append(r.Coverage(coverage.triangle + lo, coverage.x, coverage.y))
             out.fragments.append(fragments)
@@ -316,6 +309,7 @@ def _fragment_chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]
         return lo, coverage, replace(fragments, helper=helper)
 
     chunks = _chunks(tris, bounds)
+    tris = with_planes(tris, interpolation) if len(chunks) > 1 else tris
     if not overlap or len(chunks) < 2:
         yield from (prepare(*chunk) for chunk in chunks)
         return

@@ -77,8 +77,8 @@ def to_unorm8(c: np.ndarray) -> np.ndarray:
     Done as Mesa (util_format, llvmpipe's blend code) does it, in float32:
     x * 255/256 + 2^15 puts round(255 x) in the low 8 bits of the mantissa.
     """
-    c = np.asarray(c, dtype=np.float32)
-    x = np.fmin(np.fmax(c, np.float32(0.0)), np.float32(1.0))       # fmax takes NaN to 0
+    x = np.fmax(np.asarray(c, dtype=np.float32), np.float32(0.0))    # fmax takes NaN to 0
+    np.fmin(x, np.float32(1.0), out=x)
     x *= np.float32(255.0 / 256.0)
     x += np.float32(32768.0)
-    return np.ascontiguousarray(x.view(np.uint8)[..., ::4])          # the low byte of each (little-endian) word
+    return x.view(np.uint32).astype(np.uint8)                        # the low byte of each word

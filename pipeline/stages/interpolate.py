@@ -25,6 +25,7 @@ triangles carry its values at every corner, so their planes are constant.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -116,6 +117,14 @@ def triangle_planes(tris: WindowPrimitives, table: np.ndarray) -> np.ndarray:
     return planes(x, y, table)
 
 
+def with_planes(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> WindowPrimitives:
+    """``tris`` with their planes set up (``planes``), so that pieces of them interpolate without
+    setting up their triangles again."""
+    if tris.planes is not None or len(tris.primitive_id) == 0:
+        return tris
+    return replace(tris, planes=triangle_planes(tris, vertex_values(tris, interpolation)[0]))
+
+
 def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mapping[str, str]) -> Fragments:
     """Fragments of ``coverage`` with every varying interpolated as its qualifier says.
 
@@ -127,7 +136,8 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
     else:
         table, layout = vertex_values(tris, interpolation)
         tri_planes = triangle_planes(tris, table)
-    coef = np.take(tri_planes, t, axis=2)                                                        # (3, P, F)
+    # (3, P, F), or (3, P, 1) when the fragments are all one triangle's (a band of a big one)
+    coef = tri_planes[:, :, t[:1]] if len(t) and t[0] == t[-1] else np.take(tri_planes, t, axis=2)
     px = coverage.x.astype(np.float64)
     py = coverage.y.astype(np.float64)
     values = fma(coef[2], py, fma(coef[1], px, coef[0]))                                         # (P, F)

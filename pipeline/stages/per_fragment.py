@@ -47,16 +47,20 @@ class PixelLayers:
         return PixelLayers(self.pixel[keep], None) if self.layers is None else None
 
 
-def pixel_layers(fb: Framebuffer, x: np.ndarray, y: np.ndarray) -> PixelLayers:
+def pixel_layers(fb: Framebuffer, x: np.ndarray, y: np.ndarray, primitive_id: np.ndarray | None = None) -> PixelLayers:
     """Group fragments by pixel (see :class:`PixelLayers`).
 
-    A scratch buffer with one entry per pixel does the work: writing each
+    Fragments of one primitive (``primitive_id``, if given) are one layer as
+    they come: GL covers each pixel at most once per primitive, however it is
+    cut into triangles. Otherwise a scratch buffer with one entry per pixel does the work: writing each
     fragment's index to its pixel and reading it back tells whether any pixel
     has two fragments (one of them reads back another's index); the smallest
     index per pixel (``np.minimum.at``) is every pixel's first fragment, one
     layer peeled off. Past ``PEELED_LAYERS`` the rest is sorted by pixel.
     """
     pixel = y.astype(np.int64) * fb.width + x
+    if primitive_id is not None and len(primitive_id) and primitive_id.min() == primitive_id.max():
+        return PixelLayers(pixel, None)
     index = np.arange(len(pixel), dtype=np.int32)
     scratch = fb.scratch()
     scratch[pixel] = index
@@ -172,17 +176,18 @@ def blend(src: np.ndarray, dst: np.ndarray, b: Blend) -> np.ndarray:
 
 
 def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarray, state: RenderState,
-                 layers: PixelLayers | None = None) -> None:
+                 layers: PixelLayers | None = None, primitive_id: np.ndarray | None = None) -> None:
     """Blend (if on) and write colours of fragments given in draw order, honouring the colour mask.
 
-    ``layers``, if given, is :func:`pixel_layers` of these same fragments.
+    ``layers``, if given, is :func:`pixel_layers` of these same fragments (else made here, from
+    ``primitive_id`` too if given).
     """
     if len(x) == 0:
         return
     mask = np.array(state.color_mask, dtype=bool)
     flat = fb.color.reshape(-1, 4)
     src = to_unorm8(color)                                 # clamped and converted before blending
-    layers = layers or pixel_layers(fb, x, y)
+    layers = layers or pixel_layers(fb, x, y, primitive_id)
     pixel = layers.pixel
     if state.blend is None:                           # without blending the last fragment on each pixel wins
         if layers.layers is not None:
