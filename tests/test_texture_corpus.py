@@ -67,6 +67,31 @@ def _marked(case):
 
 @pytest.mark.parametrize("case", [_marked(c) for c in CASES])
 def test_textured_draw_matches_llvmpipe(case):
+    check(case)
+
+
+# Cases of llvmpipe's 8-bit path (8-bit formats under repeat and clamp_to_edge): every target, both
+# filters, sizes a power of two and not, offsets, mipmaps.
+EIGHT_BIT = ("wrap-repeat-linear-13x7-rgba8", "wrap-clamp_to_edge-linear-16x8-rgba8", "wrap-clamp_to_edge-linear-13x7-rgba8",
+             "wrap-repeat-nearest-16x8-rgba8", "filter-rg8-linear_mipmap_linear", "function-offset-rgba8",
+             "1d-rgba8-linear", "3d-lod-offset", "3d-rgba8-clamp-npot", "array-rgba8-linear", "cube-rgba8-linear")
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if c.id in EIGHT_BIT], ids=lambda c: c.id)
+def test_the_8_bit_path_without_its_block_tables(case, monkeypatch):
+    """Textures too big for 2x2 block tables read their four texels one by one: the same images."""
+    from pipeline.glsl import sampling
+
+    monkeypatch.setattr(sampling, "BLOCK_TEXELS", 0)
+    check(case)
+
+
+def test_every_8_bit_case_named_exists():
+    assert set(EIGHT_BIT) <= {c.id for c in CASES}
+
+
+def check(case) -> None:
+    """Our image of the case against llvmpipe's, as the case says: bit for bit, or within its limits."""
     ours, ref = both_images(case)
     written_ours, written_ref = np.any(ours != SENTINEL, -1), np.any(ref != SENTINEL, -1)
     assert (written_ours == written_ref).all(), f"{(written_ours != written_ref).sum()} pixels written by one only"

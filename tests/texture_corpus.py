@@ -213,6 +213,9 @@ def corpus() -> list[Case]:
              texture("1d", "rgba8", (16,), min_filter="nearest"), scale=1.0))
     add(Case("3d-lod-offset", "sampler3D", "textureLodOffset(tex, coord.xyz, coord.w + 1.0, ivec3(1, -1, 2))",
              texture("3d", "rgba8", (8, 8, 8), min_filter="linear_mipmap_linear", mipmaps="generate"), scale=2.0))
+    add(Case("3d-rgba8-clamp-npot", "sampler3D", "texture(tex, coord.xyz)",
+             texture("3d", "rgba8", (5, 6, 7), min_filter="linear", wrap_s="clamp_to_edge", wrap_t="clamp_to_edge",
+                     wrap_r="clamp_to_edge"), scale=2.0))
     add(Case("3d-fetch-size", "sampler3D", "texelFetch(tex, ivec3(coord.xyz * 4.0), 0) + "
              "vec4(textureSize(tex, 1), 0.0) / 8.0", texture("3d", "rgba32f", (8, 4, 8), min_filter="nearest",
                                                             mipmaps="generate"), scale=1.0))

@@ -94,8 +94,8 @@ def floor_log2(x: np.ndarray) -> np.ndarray:
 
 def quad_derivatives(coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """dP/dx = TR - TL and dP/dy = BL - TL of each quad (Q, ...), for all four of its lanes."""
-    q = coords.reshape((-1, 4) + coords.shape[1:])
-    return q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
+    q = coords.T.reshape(coords.shape[1:] + (-1, 4))          # component-major: each difference runs along quads
+    return (q[..., 1] - q[..., 0]).T, (q[..., 2] - q[..., 0]).T
 
 
 def rho(dx: np.ndarray, dy: np.ndarray, size: tuple[int, ...]) -> np.ndarray:

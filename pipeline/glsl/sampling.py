@@ -64,6 +64,23 @@ class Table:
         self.layers, self.height, self.width = shapes[:, 0], shapes[:, 1], shapes[:, 2]
         sizes = shapes.prod(1, dtype=np.int64)
         self.start = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64 if sizes.sum() >= 2**31 else np.int32)
+        self._blocks: dict[tuple[str, str], np.ndarray] = {}
+
+    def blocks(self, wraps: tuple[str, str]) -> np.ndarray | None:
+        """(N, 4) uint64: each 8-bit texel with its neighbours to the right, above and above right under
+        the wrap modes of s and t, so that a bilinear lookup reads its four texels in one gather.
+        Made once per pair of modes; None for tables too big to hold four times over."""
+        if len(self.fixed) > BLOCK_TEXELS:
+            return None
+        if wraps not in self._blocks:
+            parts = []
+            for start, layers, height, width in zip(self.start, self.layers, self.height, self.width):
+                level = self.fixed[start:start + layers * height * width].reshape(layers, height, width)
+                right = _neighbour(level, 2, wraps[0])
+                parts.append(np.stack([level, right, _neighbour(level, 1, wraps[1]), _neighbour(right, 1, wraps[1])],
+                                      axis=-1).reshape(-1, 4))
+            self._blocks[wraps] = np.concatenate(parts)
+        return self._blocks[wraps]
 
     def fetch(self, level: np.ndarray, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
         """Texels (L, 4) at column i, row j, layer (or depth slice, or cube face) k of each lane's level."""
@@ -83,6 +100,18 @@ class Table:
         if k is not None:
             row += k * plane
         return (self.fixed if fixed else self.texels)[row]
+
+
+# Tables of up to this many texels get 2x2 blocks (32 bytes a texel; 128 MiB at most).
+BLOCK_TEXELS = 1 << 22
+
+
+def _neighbour(level: np.ndarray, axis: int, mode: str) -> np.ndarray:
+    """Each texel's next one along ``axis``: wrapped around (repeat) or the edge itself (clamp_to_edge)."""
+    if mode == "repeat":
+        return np.roll(level, -1, axis=axis)
+    ahead = np.take(level, np.minimum(np.arange(1, level.shape[axis] + 1), level.shape[axis] - 1), axis=axis)
+    return ahead
 
 
 def unpack8(packed: np.ndarray) -> np.ndarray:
@@ -214,16 +243,15 @@ def _count(rows: np.ndarray | slice, lanes: int) -> int:
     return lanes if isinstance(rows, slice) else len(rows)
 
 
-def _axes(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool, fixed: bool):
-    """Per axis: ([(index, border) per corner], weight) at each lane's level."""
+def _axes(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool):
+    """Per axis: ([(index, border) per corner], weight) at each lane's level (the float path)."""
     sizes = [table.width[level], table.height[level], table.layers[level]]
     base = tex.size(0)
     axes = []
     for a, s in enumerate(look.position):
         npot = bool(base[a] & (base[a] - 1)) if a < len(base) else True
         off = None if look.offset is None else look.offset[:, a]
-        axis = (wrap.fixed_axis if fixed else wrap.float_axis)(s, sizes[a], look.wraps[a], linear, off, npot)
-        axes.append(axis)
+        axes.append(wrap.float_axis(s, sizes[a], look.wraps[a], linear, off, npot))
     while len(axes) < 2:
         axes.append(([(0, None)], None))
     if len(axes) < 3:
@@ -231,10 +259,9 @@ def _axes(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: b
     return axes
 
 
-def _texel(tex: Texture, table: Table, origin: tuple, corner: tuple, fixed: bool,
-           ref: np.ndarray | None) -> np.ndarray:
+def _texel(tex: Texture, table: Table, origin: tuple, corner: tuple, ref: np.ndarray | None) -> np.ndarray:
     (i, bi), (j, bj), (k, bk) = corner
-    value = table.at(origin, i, j, k, fixed)
+    value = table.at(origin, i, j, k)
     border = None
     for b in (bi, bj, bk):
         if b is not None:
@@ -244,37 +271,78 @@ def _texel(tex: Texture, table: Table, origin: tuple, corner: tuple, fixed: bool
     return value if ref is None else compare(tex, ref, value)
 
 
-def _filtered(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool, fixed: bool,
+def _filtered(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool,
               ref: np.ndarray | None, snapped: bool = False) -> np.ndarray:
-    """The texel value at each lane's level: one texel (nearest) or 2, 4 or 8 blended (linear), s first.
+    """The float path's value at each lane's level: one texel (nearest) or 2, 4 or 8 blended (linear),
+    s first.
 
     ``snapped`` is nearest filtering as llvmpipe's float path does it when lanes of one vector may be
     magnified and minified with different filters (``lp_build_sample_mipmap_both``): the linear
     filter's texels with weights 0 or 1 (frac > 0.5), so a texel can come back one ulp off as
     a + (b - a).
     """
-    axes = _axes(tex, table, level, look, linear or snapped, fixed)
+    axes = _axes(tex, table, level, look, linear or snapped)
     if snapped:
         axes = [(corners, None if w is None else (w > F32(0.5)).astype(F32)) for corners, w in axes]
-    if fixed:                                       # each axis's 8-bit weight pair, made once for its lerps
-        axes = [(corners, None if w is None else weights8(w)) for corners, w in axes]
 
     origin = table.origin(level)
 
     def blend(axis: int, chosen: tuple) -> np.ndarray:
         if axis < 0:
-            return _texel(tex, table, origin, chosen, fixed, ref)
+            return _texel(tex, table, origin, chosen, ref)
         corners, weight = axes[axis]
         parts = [blend(axis - 1, (*chosen[:axis], c, *chosen[axis + 1:])) for c in corners]
         if weight is None:
             return parts[0]
-        if fixed:
-            return lerp8(weight, parts[0], parts[1])
         if ref is not None and axis == 0:           # shadow: the passing texels' weights, summed
             return ((F32(1) - weight)[:, None] * parts[0] + weight[:, None] * parts[1]).astype(F32)
         return lerp(weight, parts[0], parts[1])
 
     return blend(2, (None, None, None))
+
+
+def _filtered8(tex: Texture, table: Table, level: np.ndarray | np.integer, look: Lookup, linear: bool) -> np.ndarray:
+    """The 8-bit path's value at each lane's level, packed as :attr:`Table.fixed`: one texel (nearest)
+    or 2, 4 or 8 blended by llvmpipe's 8-bit lerps, s first (a 3D texture's two slices last)."""
+    sizes = (table.width[level], table.height[level], table.layers[level])
+    base = tex.size(0)
+    dims = len(look.position)
+    start, width, plane = origin = table.origin(level)
+
+    def axis_args(a: int) -> tuple:
+        npot = bool(base[a] & (base[a] - 1))
+        return (look.position[a], sizes[a], look.wraps[a], None if look.offset is None else look.offset[:, a], npot)
+
+    if not linear:
+        i, j, k = [wrap.fixed_nearest(*axis_args(a)) for a in range(dims)] + [0, look.layer][dims - 1:]
+        return table.at(origin, i, j, k, fixed=True)
+    pairs = [wrap.fixed_linear(*axis_args(a)) for a in range(dims)]
+    (i0, wi), (j0, wj) = pairs[0], pairs[1] if dims > 1 else (0, None)
+    wi, wj = weights8(wi), None if wj is None else weights8(wj)
+    row = (i0 if dims == 1 else j0 * width + i0).astype(np.intp)
+    row += start
+    slices = ([look.layer] if dims < 3 else
+              [pairs[2][0], wrap.fixed_next(pairs[2][0], sizes[2], look.wraps[2])])
+    values = []
+    for k in slices:
+        a00, a01, a10, a11 = _square8(table, row if k is None else row + k * plane, i0, j0, sizes, width,
+                                      (look.wraps + ("repeat",))[:2])
+        value = lerp8(wi, a00, a01)
+        values.append(value if wj is None else lerp8(wj, value, lerp8(wi, a10, a11)))
+    return values[0] if len(values) == 1 else lerp8(weights8(pairs[2][1]), values[0], values[1])
+
+
+def _square8(table: Table, at: np.ndarray, i0: np.ndarray, j0: np.ndarray | int, sizes: tuple, width,
+             wraps: tuple[str, str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The 8-bit texels at (i0, j0) (row ``at`` of the table), right of it, above it and above right."""
+    blocks = table.blocks(wraps)
+    if blocks is not None:
+        square = np.take(blocks, at, axis=0)
+        return square[:, 0], square[:, 1], square[:, 2], square[:, 3]
+    right = wrap.fixed_next(i0, sizes[0], wraps[0]) - i0
+    up = (wrap.fixed_next(j0, sizes[1], wraps[1]) - j0) * width
+    texels = table.fixed
+    return texels[at], texels[at + right], texels[at + up], texels[at + right + up]
 
 
 def lerp(w: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -386,14 +454,17 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
         fixed = False                                   # llvmpipe's 8-bit path has no seamless filtering
     # Where one SIMD vector holds magnified and minified lanes and their filters differ, llvmpipe's float
     # path filters them all linearly, nearest lanes with weights of 0 or 1 (lp_build_sample_mipmap_both).
-    mixed = np.zeros(lanes, bool)
+    mixed = None
     if not fixed and min_image != tex.mag_filter and vectors is not None:
         count = np.bincount(vectors, minlength=vectors.max() + 1)
         minified_count = np.bincount(vectors, weights=levels.minified, minlength=len(count))
         mixed = ((minified_count > 0) & (minified_count < count))[vectors]
     out = np.empty(lanes, np.uint64) if fixed else np.empty((lanes, 4), dtype)
     for minified, snapped in ((False, False), (False, True), (True, False), (True, True)):
-        rows = _select_rows((levels.minified == minified) & (mixed == snapped))
+        if mixed is None and snapped:
+            continue
+        chosen = levels.minified == minified
+        rows = _select_rows(chosen if mixed is None else chosen & (mixed == snapped))
         if _count(rows, lanes) == 0:
             continue
         image_filter = (tex.min_filter if minified else tex.mag_filter).split("_")[0]
@@ -408,7 +479,9 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
         def filtered(lv, lk, rf, vec):
             if across:
                 return _seamless(tex, table, lv, lk, rf, vec)
-            return _filtered(tex, table, lv, lk, linear, fixed, rf, snapped and not linear)
+            if fixed:
+                return _filtered8(tex, table, lv, lk, linear)
+            return _filtered(tex, table, lv, lk, linear, rf, snapped and not linear)
         first = filtered(at, look_here, ref_here, vectors_here)
         if not minified or levels.level2 is None:
             out[rows] = first
@@ -469,7 +542,7 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
     table = tables(tex)
     look = _lookup(tex, request, coords, lanes, dims, arrayed, cube)
     level = np.full(lanes, tex.base_level, np.int64)
-    linear_axes = _axes(tex, table, level, look, True, False)
+    linear_axes = _axes(tex, table, level, look, True)
     axes = []
     for a in range(2):
         size = table.width[level] if a == 0 else table.height[level]
@@ -486,7 +559,7 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
     out = np.empty((lanes, 4), dtype)
     origin = table.origin(level)
     for slot, (ci, cj) in enumerate(((i0, j1), (i1, j1), (i1, j0), (i0, j0))):
-        texel = _texel(tex, table, origin, (ci, cj, third), False, ref)
+        texel = _texel(tex, table, origin, (ci, cj, third), ref)
         out[:, slot] = texel[:, request.component]
     return out
 

@@ -5,7 +5,7 @@ allows both: they differ only in rounding):
 
 - :func:`float_axis`, the float path (``lp_bld_sample_soa.c``):
   u = s * size in float32, floor and fraction for linear filtering;
-- :func:`fixed_axis`, the 8-bit path (``lp_bld_sample_aos.c``) that 8-bit
+- :func:`fixed_nearest` and :func:`fixed_linear`, the 8-bit path (``lp_bld_sample_aos.c``) that 8-bit
   normalised formats take under repeat and clamp_to_edge: s * size on a
   1/256 grid (rounded half to even), an 8-bit weight.
 
@@ -104,32 +104,47 @@ def float_axis(s: np.ndarray, size: np.ndarray, mode: str, linear: bool, offset:
     return [(np.maximum(i0, 0), None), (np.minimum(i0 + 1, last), None)], _fract(u)
 
 
-def fixed_axis(s: np.ndarray, size: np.ndarray, mode: str, linear: bool, offset: np.ndarray | None,
-               npot: bool) -> tuple[list[Corner], np.ndarray | None]:
-    """The 8-bit path's indices and 8-bit weight (0-255); ``mode`` is repeat or clamp_to_edge."""
+def fixed_nearest(s: np.ndarray, size: np.ndarray, mode: str, offset: np.ndarray | None, npot: bool) -> np.ndarray:
+    """The 8-bit path's texel index under nearest filtering; ``mode`` is repeat or clamp_to_edge."""
     size_f = size.astype(F32)
     last = size - 1
-    if not linear:
-        if mode == "repeat" and npot:
-            f = np.minimum(_fract(_normalised(s, offset, size_f)), _BELOW_ONE)
-            return [(_itrunc((f * size_f).astype(F32)), None)], None
-        i = np.floor(s * size_f).astype(np.int32)
-        i = i if offset is None else i + offset.astype(np.int32)
-        return [((i & last) if mode == "repeat" else np.clip(i, 0, last), None)], None
+    if mode == "repeat" and npot:
+        f = np.minimum(_fract(_normalised(s, offset, size_f)), _BELOW_ONE)
+        return _itrunc((f * size_f).astype(F32))
+    i = np.floor(s * size_f).astype(np.int64)
+    i = i if offset is None else i + offset
+    return (i & last) if mode == "repeat" else np.clip(i, 0, last)
+
+
+def fixed_linear(s: np.ndarray, size: np.ndarray, mode: str, offset: np.ndarray | None,
+                 npot: bool) -> tuple[np.ndarray, np.ndarray]:
+    """The 8-bit path's linear pair along one axis: (first texel i0, 8-bit weight 0-255 of the second).
+
+    The second texel is :func:`fixed_next` of the first. Where clamp_to_edge
+    puts both texels of the pair on the edge below 0 (i0 = -1), i0 is 0 and the
+    weight 0, which is the same value.
+    """
+    size_f = size.astype(F32)
+    last = size - 1
     if mode == "repeat" and npot:
         s = _fract(_normalised(s, offset, size_f))
         offset = None
-    u = np.rint(s * (size_f * F32(256))).astype(np.int32)
+    u = np.rint(s * (size_f * F32(256))).astype(np.int32)   # 32-bit lanes, as llvmpipe's
     u -= 128
     weight = u & 255
     i0 = u >> 8
     if offset is not None:
         i0 += offset.astype(np.int32)
     if mode == "repeat" and npot:
-        i0 = np.minimum(np.where(i0 < 0, last, i0), last)
-        return [(i0, None), (np.where(i0 == last, 0, i0 + 1), None)], weight
+        return np.minimum(np.where(i0 < 0, last, i0), last), weight
     if mode == "repeat":
-        return [(i0 & last, None), ((i0 + 1) & last, None)], weight
-    inside = (i0 >= 0) & (i0 < last)
-    i0c = np.clip(i0, 0, last)
-    return [(i0c, None), (np.where(inside, i0 + 1, i0c), None)], weight
+        i0 &= last
+        return i0, weight
+    below = i0 < 0
+    weight[below] = 0
+    return np.clip(i0, 0, last, out=i0), weight
+
+
+def fixed_next(i0: np.ndarray, size: np.ndarray, mode: str) -> np.ndarray:
+    """The second texel of a linear pair whose first is i0 (in [0, size)): wrapped around, or the edge."""
+    return np.where(i0 == size - 1, 0, i0 + 1) if mode == "repeat" else np.minimum(i0 + 1, size - 1)
