@@ -94,7 +94,7 @@ def floor_log2(x: np.ndarray) -> np.ndarray:
 
 def quad_derivatives(coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """dP/dx = TR - TL and dP/dy = BL - TL of each quad (Q, ...), for all four of its lanes."""
-    q = coords.T.reshape(coords.shape[1:] + (-1, 4))          # component-major: each difference runs along quads
+    q = np.ascontiguousarray(coords.T).reshape(coords.shape[1:] + (-1, 4))   # component-major: along quads
     return (q[..., 1] - q[..., 0]).T, (q[..., 2] - q[..., 0]).T
 
 

@@ -67,8 +67,8 @@ class Table:
         self._blocks: dict[tuple[str, str], np.ndarray] = {}
 
     def blocks(self, wraps: tuple[str, str]) -> np.ndarray | None:
-        """(N, 4) uint64: each 8-bit texel with its neighbours to the right, above and above right under
-        the wrap modes of s and t, so that a bilinear lookup reads its four texels in one gather.
+        """(4, N) uint64: each 8-bit texel, its neighbour to the right, above and above right under the
+        wrap modes of s and t, so that a bilinear lookup reads its four texels in one gather.
         Made once per pair of modes; None for tables too big to hold four times over."""
         if len(self.fixed) > BLOCK_TEXELS:
             return None
@@ -77,9 +77,9 @@ class Table:
             for start, layers, height, width in zip(self.start, self.layers, self.height, self.width):
                 level = self.fixed[start:start + layers * height * width].reshape(layers, height, width)
                 right = _neighbour(level, 2, wraps[0])
-                parts.append(np.stack([level, right, _neighbour(level, 1, wraps[1]), _neighbour(right, 1, wraps[1])],
-                                      axis=-1).reshape(-1, 4))
-            self._blocks[wraps] = np.concatenate(parts)
+                parts.append(np.stack([level, right, _neighbour(level, 1, wraps[1]), _neighbour(right, 1, wraps[1])])
+                             .reshape(4, -1))
+            self._blocks[wraps] = np.concatenate(parts, axis=1)
         return self._blocks[wraps]
 
     def fetch(self, level: np.ndarray, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
@@ -337,8 +337,7 @@ def _square8(table: Table, at: np.ndarray, i0: np.ndarray, j0: np.ndarray | int,
     """The 8-bit texels at (i0, j0) (row ``at`` of the table), right of it, above it and above right."""
     blocks = table.blocks(wraps)
     if blocks is not None:
-        square = np.take(blocks, at, axis=0)
-        return square[:, 0], square[:, 1], square[:, 2], square[:, 3]
+        return tuple(column[at] for column in blocks)
     right = wrap.fixed_next(i0, sizes[0], wraps[0]) - i0
     up = (wrap.fixed_next(j0, sizes[1], wraps[1]) - j0) * width
     texels = table.fixed
@@ -350,26 +349,24 @@ def lerp(w: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return fma(w[:, None], (b - a).astype(F32), a)
 
 
-_ROUND8 = np.uint64(0x0080_0080_0080_0080)
-_LOW8 = np.uint64(0x00FF_00FF_00FF_00FF)
+_LANES = np.uint64(0x0001_0001_0001_0001)
 
 
 def weights8(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(256 - w, w) as uint64, for :func:`lerp8`."""
-    w = w.astype(np.uint64)
-    return np.uint64(256) - w, w
+    """(256 - w, w) in every 16-bit lane of a uint64, for :func:`lerp8`."""
+    packed = w.astype(np.uint64) * _LANES
+    return np.uint64(256) * _LANES - packed, packed
 
 
 def lerp8(weights: tuple[np.ndarray, np.ndarray], a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """llvmpipe's 8-bit lerp (pmulhrsw) with weight w in 0..255, a + floor((w (b - a) + 128) / 256), on
-    packed texels: that is floor((a (256 - w) + b w + 128) / 256), below 2^16 in every 16-bit lane.
-    ``weights`` is (256 - w, w) (:func:`weights8`)."""
-    out = a * weights[0]
-    out += b * weights[1]
-    out += _ROUND8
-    out >>= np.uint64(8)
-    out &= _LOW8
-    return out
+    packed texels: that is floor((a (256 - w) + b w + 128) / 256), at most 65408 in each 16-bit lane, so
+    done lane by lane in uint16. ``weights`` is (256 - w, w) (:func:`weights8`)."""
+    out = a.view(np.uint16) * weights[0].view(np.uint16)
+    out += b.view(np.uint16) * weights[1].view(np.uint16)
+    out += np.uint16(128)
+    out >>= np.uint16(8)
+    return out.view(np.uint64)
 
 
 def border_color(tex: Texture) -> np.ndarray:
