@@ -211,7 +211,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                               quads=needs_quads(program.fragment), keep_coverage=trace)
     for lo, coverage, fragments in chunks:
         helper = fragments.helper            # rows of 2x2 quads that no triangle covers: shaded, never written
-        fragments_total += len(fragments.x) if helper is None else int((~helper).sum())
+        fragments_total += len(fragments.x) - (0 if helper is None else np.count_nonzero(helper))
         if early_z and state.depth_test is not None:
             with out.timed("depth test"):
                 live = slice(None) if helper is None else ~helper
@@ -229,10 +229,9 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                 shaded_frags = shade_fragments(survivors, program.fragment, fs_uniforms)
             if trace:
                 shaded_frags = replace(shaded_frags, source=np.flatnonzero(shaded_rows))
-            written = slice(None) if helper is None else ~survivors.helper
             with out.timed("blend + write"):
-                write_colors(fb, survivors.x[written], survivors.y[written], shaded_frags.color[written], state,
-                             layers)
+                write_colors(fb, survivors.x, survivors.y, shaded_frags.color, state, layers,
+                             keep=None if helper is None else ~survivors.helper)
             shaded_total += int(shaded_rows.sum())
         else:                                         # the depth test after the shader, or none
             with out.timed("fragment shader"):
@@ -247,10 +246,9 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                     passed = np.zeros(len(fragments.x), dtype=bool)
                     passed[kept] = depth_test(fb, fragments.x[kept], fragments.y[kept], shaded_frags.depth[kept],
                                               state)
-            rows = slice(None) if passed.all() else passed
             with out.timed("blend + write"):
-                write_colors(fb, fragments.x[rows], fragments.y[rows], shaded_frags.color[rows], state,
-                             primitive_id=fragments.primitive_id[rows])
+                write_colors(fb, fragments.x, fragments.y, shaded_frags.color, state,
+                             primitive_id=fragments.primitive_id, keep=passed)
         if trace:   # triangle indices of the whole rasterised record, not of this chunk
             out.coverage.append(r.Coverage(coverage.triangle + lo, coverage.x, coverage.y))
             out.fragments.append(fragments)

@@ -176,17 +176,23 @@ def blend(src: np.ndarray, dst: np.ndarray, b: Blend) -> np.ndarray:
 
 
 def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarray, state: RenderState,
-                 layers: PixelLayers | None = None, primitive_id: np.ndarray | None = None) -> None:
+                 layers: PixelLayers | None = None, primitive_id: np.ndarray | None = None,
+                 keep: np.ndarray | None = None) -> None:
     """Blend (if on) and write colours of fragments given in draw order, honouring the colour mask.
 
-    ``layers``, if given, is :func:`pixel_layers` of these same fragments (else made here, from
+    ``keep`` marks the fragments to write (None: all); ``layers``, if given, is
+    :func:`pixel_layers` of the written fragments (else made here, from
     ``primitive_id`` too if given).
     """
+    src = to_unorm8(color)                                 # clamped and converted before blending
+    if keep is not None and not keep.all():               # picked as 8-bit texels: a quarter of the bytes
+        rows = np.flatnonzero(keep)
+        x, y, src = x[rows], y[rows], src.view(np.uint32).reshape(-1)[rows].view(np.uint8).reshape(-1, 4)
+        primitive_id = None if primitive_id is None else primitive_id[rows]
     if len(x) == 0:
         return
     mask = np.array(state.color_mask, dtype=bool)
     flat = fb.color.reshape(-1, 4)
-    src = to_unorm8(color)                                 # clamped and converted before blending
     layers = layers or pixel_layers(fb, x, y, primitive_id)
     pixel = layers.pixel
     if state.blend is None:                           # without blending the last fragment on each pixel wins
