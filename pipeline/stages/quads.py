@@ -71,12 +71,15 @@ def quad_coverage(spans: Spans) -> tuple[Coverage, np.ndarray]:
     starts, count = starts[keep], count[keep]
     lanes = 4 * count
     first_quad = np.cumsum(count) - count
-    lane = np.arange(int(lanes.sum()), dtype=np.int64)
-    x = ((lane >> 2) << 1) + (lane & 1) + np.repeat(2 * (starts - first_quad), lanes)
+    # Window coordinates are below 2^16 (the viewport's limit) and spans are clamped to it: int32 lanes.
+    lane = np.arange(int(lanes.sum()), dtype=np.int32)
+    x = ((lane >> 2) << 1) + (lane & 1)
+    x += np.repeat((2 * (starts - first_quad)).astype(np.int32), lanes)
     upper = ((lane >> 1) & 1).astype(bool)                              # lanes 2 and 3: row 2j + 1
     pair_tri = tri[np.flatnonzero(new_pair)]
-    y = np.repeat(2 * qy[np.flatnonzero(new_pair)][owner], lanes) + upper
+    y = np.repeat((2 * qy[np.flatnonzero(new_pair)][owner]).astype(np.int32), lanes) + upper
+    row_lo, row_hi = np.clip(row_lo, -1, 1 << 30).astype(np.int32), np.clip(row_hi, -1, 1 << 30).astype(np.int32)
     lo = np.where(upper, np.repeat(row_lo[1, owner], lanes), np.repeat(row_lo[0, owner], lanes))
     hi = np.where(upper, np.repeat(row_hi[1, owner], lanes), np.repeat(row_hi[0, owner], lanes))
     helper = (x < lo) | (x > hi)
-    return Coverage(np.repeat(pair_tri[owner], lanes), x.astype(np.int32), y.astype(np.int32)), helper
+    return Coverage(np.repeat(pair_tri[owner], lanes), x, y), helper
