@@ -105,7 +105,7 @@ class Execution:
         """Each lane's SIMD vector as llvmpipe would run it: given, or each quad, or 8 lanes in turn."""
         if self.vectors is not None:
             return self.vectors
-        return np.arange(self.lanes) // (4 if self.quads else 8)
+        return np.arange(self.lanes) >> (2 if self.quads else 3)
 
     # --- masks -----------------------------------------------------------
     def _normal(self, mask: Mask) -> Mask | bool:
