@@ -49,7 +49,8 @@ class Table:
     ``texels`` are what the shader reads (float32, or integers); ``fixed``
     the 8-bit texels of 8-bit normalised formats, completed with 0 and 255,
     one uint64 per texel with a 16-bit lane per component, so that the 8-bit
-    lerp runs on all four at once (:func:`lerp8`).
+    lerp runs on all four at once (:func:`lerp8`); :meth:`blocks` holds them
+    again in 2x2 blocks for bilinear lookups.
     """
 
     def __init__(self, tex: Texture) -> None:
