@@ -117,6 +117,22 @@ def triangle_planes(tris: WindowPrimitives, table: np.ndarray) -> np.ndarray:
     return planes(x, y, table)
 
 
+def evaluate(coef: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """fma(dady, Y, fma(dadx, X, a0)) of planes ``coef`` (3, P, F or 1) at pixels (px, py) (F,): (P, F) float32.
+
+    Each fma is the float64 product and sum rounded once to float32 (:func:`pipeline.float32.fma`),
+    a value column at a time through one float64 row, so that no (P, F) float64 array is made.
+    """
+    out = np.empty((coef.shape[1], len(px)), F32)
+    row = np.empty(len(px), np.float64)
+    for p in range(coef.shape[1]):
+        np.multiply(coef[1, p], px, out=row, dtype=np.float64)
+        np.add(row, coef[0, p], out=out[p], dtype=np.float64, casting="unsafe")
+        np.multiply(coef[2, p], py, out=row, dtype=np.float64)
+        np.add(row, out[p], out=out[p], dtype=np.float64, casting="unsafe")
+    return out
+
+
 def with_planes(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> WindowPrimitives:
     """``tris`` with their planes set up (``planes``), so that pieces of them interpolate without
     setting up their triangles again."""
@@ -140,7 +156,7 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
     coef = tri_planes[:, :, t[:1]] if len(t) and t[0] == t[-1] else np.take(tri_planes, t, axis=2)
     px = coverage.x.astype(np.float64)
     py = coverage.y.astype(np.float64)
-    values = fma(coef[2], py, fma(coef[1], px, coef[0]))                                         # (P, F)
+    values = evaluate(coef, px, py)                                                              # (P, F)
     depth = values[0]
     oow = values[1]
     with np.errstate(divide="ignore"):
