@@ -111,8 +111,7 @@ def _neighbour(level: np.ndarray, axis: int, mode: str) -> np.ndarray:
     """Each texel's next one along ``axis``: wrapped around (repeat) or the edge itself (clamp_to_edge)."""
     if mode == "repeat":
         return np.roll(level, -1, axis=axis)
-    ahead = np.take(level, np.minimum(np.arange(1, level.shape[axis] + 1), level.shape[axis] - 1), axis=axis)
-    return ahead
+    return np.take(level, np.minimum(np.arange(1, level.shape[axis] + 1), level.shape[axis] - 1), axis=axis)
 
 
 def unpack8(packed: np.ndarray) -> np.ndarray:
@@ -244,15 +243,21 @@ def _count(rows: np.ndarray | slice, lanes: int) -> int:
     return lanes if isinstance(rows, slice) else len(rows)
 
 
+def _axis(tex: Texture, table: Table, level: np.ndarray | np.integer, look: Lookup, a: int) -> tuple:
+    """What :mod:`pipeline.glsl.wrap` takes for axis ``a`` at each lane's level: (coordinate, size, wrap
+    mode, offset, whether the base level's size is not a power of two)."""
+    size = (table.width, table.height, table.layers)[a][level]
+    base = tex.size(0)
+    npot = bool(base[a] & (base[a] - 1)) if a < len(base) else True
+    return look.position[a], size, look.wraps[a], None if look.offset is None else look.offset[:, a], npot
+
+
 def _axes(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool):
     """Per axis: ([(index, border) per corner], weight) at each lane's level (the float path)."""
-    sizes = [table.width[level], table.height[level], table.layers[level]]
-    base = tex.size(0)
     axes = []
-    for a, s in enumerate(look.position):
-        npot = bool(base[a] & (base[a] - 1)) if a < len(base) else True
-        off = None if look.offset is None else look.offset[:, a]
-        axes.append(wrap.float_axis(s, sizes[a], look.wraps[a], linear, off, npot))
+    for a in range(len(look.position)):
+        s, size, mode, off, npot = _axis(tex, table, level, look, a)
+        axes.append(wrap.float_axis(s, size, mode, linear, off, npot))
     while len(axes) < 2:
         axes.append(([(0, None)], None))
     if len(axes) < 3:
@@ -306,18 +311,13 @@ def _filtered8(tex: Texture, table: Table, level: np.ndarray | np.integer, look:
     """The 8-bit path's value at each lane's level, packed as :attr:`Table.fixed`: one texel (nearest)
     or 2, 4 or 8 blended by llvmpipe's 8-bit lerps, s first (a 3D texture's two slices last)."""
     sizes = (table.width[level], table.height[level], table.layers[level])
-    base = tex.size(0)
     dims = len(look.position)
     start, width, plane = origin = table.origin(level)
-
-    def axis_args(a: int) -> tuple:
-        npot = bool(base[a] & (base[a] - 1))
-        return (look.position[a], sizes[a], look.wraps[a], None if look.offset is None else look.offset[:, a], npot)
-
     if not linear:
-        i, j, k = [wrap.fixed_nearest(*axis_args(a)) for a in range(dims)] + [0, look.layer][dims - 1:]
+        i, j, k = ([wrap.fixed_nearest(*_axis(tex, table, level, look, a)) for a in range(dims)]
+                   + [0, look.layer][dims - 1:])
         return table.at(origin, i, j, k, fixed=True)
-    pairs = [wrap.fixed_linear(*axis_args(a)) for a in range(dims)]
+    pairs = [wrap.fixed_linear(*_axis(tex, table, level, look, a)) for a in range(dims)]
     (i0, wi), (j0, wj) = pairs[0], pairs[1] if dims > 1 else (0, None)
     wi, wj = weights8(wi), None if wj is None else weights8(wj)
     row = (i0 if dims == 1 else j0 * width + i0).astype(np.intp)

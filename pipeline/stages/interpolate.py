@@ -136,7 +136,7 @@ def evaluate(coef: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
 def with_planes(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> WindowPrimitives:
     """``tris`` with their planes set up (``planes``), so that pieces of them interpolate without
     setting up their triangles again."""
-    if tris.planes is not None or len(tris.primitive_id) == 0:
+    if tris.planes is not None:
         return tris
     return replace(tris, planes=triangle_planes(tris, vertex_values(tris, interpolation)[0]))
 
@@ -147,11 +147,7 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
     The planes are the triangles' own, or those a line's setup gave (``tris.planes``).
     """
     t = coverage.triangle
-    if tris.planes is not None:
-        tri_planes, layout = tris.planes, value_layout(tris, interpolation)
-    else:
-        table, layout = vertex_values(tris, interpolation)
-        tri_planes = triangle_planes(tris, table)
+    tri_planes, layout = with_planes(tris, interpolation).planes, value_layout(tris, interpolation)
     # (3, P, F), or (3, P, 1) when the fragments are all one triangle's (a band of a big one)
     coef = tri_planes[:, :, t[:1]] if len(t) and t[0] == t[-1] else np.take(tri_planes, t, axis=2)
     px = coverage.x.astype(np.float64)

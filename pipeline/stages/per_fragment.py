@@ -52,11 +52,12 @@ def pixel_layers(fb: Framebuffer, x: np.ndarray, y: np.ndarray, primitive_id: np
 
     Fragments of one primitive (``primitive_id``, if given) are one layer as
     they come: GL covers each pixel at most once per primitive, however it is
-    cut into triangles. Otherwise a scratch buffer with one entry per pixel does the work: writing each
-    fragment's index to its pixel and reading it back tells whether any pixel
-    has two fragments (one of them reads back another's index); the smallest
-    index per pixel (``np.minimum.at``) is every pixel's first fragment, one
-    layer peeled off. Past ``PEELED_LAYERS`` the rest is sorted by pixel.
+    cut into triangles. Otherwise a scratch buffer with one entry per pixel
+    does the work: writing each fragment's index to its pixel and reading it
+    back tells whether any pixel has two fragments (one of them reads back
+    another's index); the smallest index per pixel (``np.minimum.at``) is
+    every pixel's first fragment, one layer peeled off. Past
+    ``PEELED_LAYERS`` the rest is sorted by pixel.
     """
     pixel = y.astype(np.int64) * fb.width + x
     if primitive_id is not None and len(primitive_id) and primitive_id.min() == primitive_id.max():
@@ -185,7 +186,7 @@ def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarra
     ``primitive_id`` too if given).
     """
     src = to_unorm8(color)                                 # clamped and converted before blending
-    if keep is not None and not keep.all():               # picked as 8-bit texels: a quarter of the bytes
+    if keep is not None and not keep.all():               # picked as 8-bit colours: a quarter of the bytes
         rows = np.flatnonzero(keep)
         x, y, src = x[rows], y[rows], src.view(np.uint32).reshape(-1)[rows].view(np.uint8).reshape(-1, 4)
         primitive_id = None if primitive_id is None else primitive_id[rows]
