@@ -320,7 +320,12 @@ def _filtered8(tex: Texture, table: Table, level: np.ndarray | np.integer, look:
     pairs = [wrap.fixed_linear(*_axis(tex, table, level, look, a)) for a in range(dims)]
     (i0, wi), (j0, wj) = pairs[0], pairs[1] if dims > 1 else (0, None)
     wi, wj = weights8(wi), None if wj is None else weights8(wj)
-    row = (i0 if dims == 1 else j0 * width + i0).astype(np.intp)
+    if dims > 1:
+        row = j0 * width                  # int32 lanes, as the coordinates are
+        row += i0
+        row = row.astype(np.intp)
+    else:
+        row = i0.astype(np.intp)
     row += start
     slices = ([look.layer] if dims < 3 else
               [pairs[2][0], wrap.fixed_next(pairs[2][0], sizes[2], look.wraps[2])])
@@ -355,19 +360,26 @@ _LANES = np.uint64(0x0001_0001_0001_0001)
 
 def weights8(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(256 - w, w) in every 16-bit lane of a uint64, for :func:`lerp8`."""
-    packed = w.astype(np.uint64) * _LANES
-    return np.uint64(256) * _LANES - packed, packed
+    packed = np.multiply(w, _LANES, dtype=np.uint64, casting="unsafe")    # w is in 0..255
+    return np.subtract(np.uint64(256) * _LANES, packed), packed
 
 
 def lerp8(weights: tuple[np.ndarray, np.ndarray], a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """llvmpipe's 8-bit lerp (pmulhrsw) with weight w in 0..255, a + floor((w (b - a) + 128) / 256), on
     packed texels: that is floor((a (256 - w) + b w + 128) / 256), at most 65408 in each 16-bit lane, so
-    done lane by lane in uint16. ``weights`` is (256 - w, w) (:func:`weights8`)."""
-    out = a.view(np.uint16) * weights[0].view(np.uint16)
-    out += b.view(np.uint16) * weights[1].view(np.uint16)
+    done lane by lane in uint16. ``weights`` is (256 - w, w) (:func:`weights8`).
+
+    The lerp is worked out in place: ``a`` becomes the result and ``b`` is spent (both are fresh
+    gathers or results of earlier lerps, so nothing else reads them), which spares two temporaries
+    per lerp.
+    """
+    out, other = a.view(np.uint16), b.view(np.uint16)
+    out *= weights[0].view(np.uint16)
+    other *= weights[1].view(np.uint16)
+    out += other
     out += np.uint16(128)
     out >>= np.uint16(8)
-    return out.view(np.uint64)
+    return a
 
 
 def border_color(tex: Texture) -> np.ndarray:

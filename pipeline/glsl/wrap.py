@@ -129,10 +129,12 @@ def fixed_linear(s: np.ndarray, size: np.ndarray, mode: str, offset: np.ndarray 
     if mode == "repeat" and npot:
         s = _fract(_normalised(s, offset, size_f))
         offset = None
-    u = np.rint(s * (size_f * F32(256))).astype(np.int32)   # 32-bit lanes, as llvmpipe's
+    scaled = s * (size_f * F32(256))
+    u = np.rint(scaled, out=scaled).astype(np.int32)          # 32-bit lanes, as llvmpipe's
     u -= 128
     weight = u & 255
-    i0 = u >> 8
+    i0 = u
+    i0 >>= 8
     if offset is not None:
         i0 += offset.astype(np.int32)
     if mode == "repeat" and npot:
