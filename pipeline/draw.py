@@ -15,13 +15,17 @@
 
 from __future__ import annotations
 
+import contextvars
 import sys
+import threading
 import time
 import types
-from concurrent.futures import ThreadPoolExecutor
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections import deque
+from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -39,7 +43,7 @@ from pipeline.stages.cull import signed_area
 from pipeline.stages.fetch import fetch
 from pipeline.stages.fragment import shade_fragments
 from pipeline.stages.interpolate import interpolate, with_planes
-from pipeline.stages.per_fragment import depth_test, pixel_layers, write_colors
+from pipeline.stages.per_fragment import PixelLayers, depth_test, pixel_layers, write_colors
 from pipeline.stages.quads import needs_quads, quad_coverage
 from pipeline.stages.raster import ONE, covered, spans
 from pipeline.stages.vertex import shade_vertices
@@ -77,8 +81,8 @@ class DrawTrace:
     """The records of one draw. With ``trace=False`` only the counts are kept."""
 
     counts: dict[str, int] = field(default_factory=dict)
-    # Wall time per stage; with trace=False rasterisation overlaps the stages
-    # after it, so the stages can add up to more than the draw took.
+    # Wall time per stage, summed over the threads; with trace=False chunks are
+    # rasterised and shaded side by side, so the stages can add up to more than the draw took.
     seconds: dict[str, float] = field(default_factory=dict)
     vertices: r.Vertices | None = None
     geometry: r.GeometryVertices | None = None   # model, world, view, clip space, where the matrices are known
@@ -109,7 +113,11 @@ class DrawTrace:
         try:
             yield
         finally:
-            self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - t0
+            with _TIMING:
+                self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - t0
+
+
+_TIMING = threading.Lock()     # DrawTrace.timed is called from the draw's worker threads too
 
 
 def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
@@ -123,10 +131,11 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     an input with no array reads ``current[name]``, else (0, 0, 0, 1); an
     array with fewer components is completed from (0, 0, 0, 1).
 
-    With ``trace=False`` each chunk's rasterisation and interpolation run in a
-    worker thread ahead of the per-fragment work (same image, 1.1-1.4x
-    faster on two cores); ``trace=True`` runs every stage in turn on the
-    calling thread, to step through in a debugger.
+    With ``trace=False`` the chunks of a big draw are rasterised, interpolated
+    and shaded in worker threads, side by side, while the calling thread does
+    the depth tests and writes in primitive order (the same image);
+    ``trace=True`` runs every stage in turn on the calling thread, to step
+    through in a debugger.
 
     All the draw's shader runs share one ``watchdog`` budget (default: a
     million loop passes or 30 s); past it, :class:`~pipeline.glsl.watchdog.ShaderTimeout`.
@@ -205,57 +214,128 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.clipped, out.ndc, out.window, out.rasterised = clipped, records["ndc"], records["window"], rasterised
         out.state = ctx.state
         out.before = (fb.color.copy(), fb.depth.copy())
-    early_z = chain.early_z
-    fragments_total = shaded_total = 0
-    chunks = _fragment_chunks(rasterised, bounds, interpolation, out, overlap=not trace,
-                              quads=needs_quads(program.fragment), keep_coverage=trace)
-    for lo, coverage, fragments in chunks:
-        helper = fragments.helper            # rows of 2x2 quads that no triangle covers: shaded, never written
-        fragments_total += len(fragments.x) - (0 if helper is None else np.count_nonzero(helper))
-        if early_z and state.depth_test is not None:
-            with out.timed("depth test"):
-                live = slice(None) if helper is None else ~helper
-                layers = pixel_layers(fb, fragments.x[live], fragments.y[live], fragments.primitive_id[live])
-                passed = np.zeros(len(fragments.x), dtype=bool)
-                passed[live] = depth_test(fb, fragments.x[live], fragments.y[live], fragments.depth[live], state,
-                                          layers)
-                layers = layers.select(passed[live])
-                # A quad runs while any of its fragments passed; the others run as helpers.
-                shaded_rows = passed if helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
-                survivors = _select(fragments, shaded_rows)
-                if helper is not None:
-                    survivors = replace(survivors, helper=~passed[shaded_rows])
-            with out.timed("fragment shader"):
-                shaded_frags = shade_fragments(survivors, program.fragment, fs_uniforms)
-            if trace:
-                shaded_frags = replace(shaded_frags, source=np.flatnonzero(shaded_rows))
-            with out.timed("blend + write"):
-                write_colors(fb, survivors.x, survivors.y, shaded_frags.color, state, layers,
-                             keep=None if helper is None else ~survivors.helper)
-            shaded_total += int(shaded_rows.sum())
-        else:                                         # the depth test after the shader, or none
-            with out.timed("fragment shader"):
-                shaded_frags = shade_fragments(fragments, program.fragment, fs_uniforms)
-            if trace:
-                shaded_frags = replace(shaded_frags, source=np.arange(len(fragments.x)))
-            shaded_total += len(fragments.x)
-            passed = ~shaded_frags.discarded if helper is None else ~shaded_frags.discarded & ~helper
+    work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and state.depth_test is not None, out,
+                         trace)
+    chunks = _chunks(rasterised, bounds)
+    parallel = not trace and len(chunks) > 1
+    with ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="pipeline") if parallel else nullcontext() as pool:
+        run = partial(_submit, pool)
+        # In draw order: each chunk's early depth test, then (after the chunk before it is written) its
+        # colour writes; its rasterisation and shading run in the pool meanwhile.
+        written: Future | None = None
+        for chunk in _fragment_chunks(rasterised, chunks, bounds, interpolation, out, run, WORKERS if parallel else 0,
+                                      quads=needs_quads(program.fragment), keep_coverage=trace):
+            work.early_tests(chunk)
+            shading = run(work.shade, chunk)
+            if written is not None:
+                work.write(*written.result())
+            written = shading
+        if written is not None:
+            work.write(*written.result())
+    out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
+    return out
+
+
+# Threads that rasterise, interpolate and shade chunks (with trace=False): NumPy lets go of the GIL in
+# its loops, so they share the cores much as llvmpipe's threads do.
+WORKERS = 2
+
+
+def _submit(pool: ThreadPoolExecutor | None, fn: Callable[..., Any], *args: Any) -> Future:
+    """``fn(*args)`` in the pool, or now on this thread when there is none (a trace, or one chunk)."""
+    if pool is not None:
+        return pool.submit(contextvars.copy_context().run, _in_worker, fn, *args)   # the watchdog's budget
+    done: Future = Future()
+    done.set_result(fn(*args))
+    return done
+
+
+def _in_worker(fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)`` with the draw's float settings, which each thread has its own of."""
+    with np.errstate(all="ignore"), denormal_mode("flush"):
+        return fn(*args)
+
+
+@dataclass
+class _Chunk:
+    """One chunk's fragments on their way through the per-fragment stages."""
+
+    lo: int                                  # its first triangle in the rasterised record
+    coverage: r.Coverage | None
+    fragments: r.Fragments
+    shaded_rows: np.ndarray | None = None    # early depth test: the rows that run the shader
+    passed: np.ndarray | None = None         # early depth test: the rows that passed it
+    layers: PixelLayers | None = None
+
+
+class _FragmentWork:
+    """The per-fragment stages of one draw, chunk by chunk: the early depth test and the writes read and
+    write the framebuffer, so they run on the calling thread in draw order; shading reads only the
+    chunk, so it may run in any thread."""
+
+    def __init__(self, fb: Framebuffer, program: Program, uniforms: Mapping[str, Any], state: RenderState,
+                 early_z: bool, out: DrawTrace, trace: bool) -> None:
+        self.fb, self.program, self.uniforms, self.state = fb, program, uniforms, state
+        self.early_z, self.out, self.trace = early_z, out, trace
+        self.fragments = self.shaded = 0
+
+    def early_tests(self, chunk: _Chunk) -> None:
+        """The depth test before the shader (when the chain has it), which writes depth as it goes."""
+        fragments, helper = chunk.fragments, chunk.fragments.helper   # helper: rows no triangle covers
+        self.fragments += len(fragments.x) - (0 if helper is None else np.count_nonzero(helper))
+        if not self.early_z:
+            return
+        with self.out.timed("depth test"):
+            live = slice(None) if helper is None else ~helper
+            layers = pixel_layers(self.fb, fragments.x[live], fragments.y[live], fragments.primitive_id[live])
+            passed = np.zeros(len(fragments.x), dtype=bool)
+            passed[live] = depth_test(self.fb, fragments.x[live], fragments.y[live], fragments.depth[live],
+                                      self.state, layers)
+            chunk.layers = layers.select(passed[live])
+            # A quad runs while any of its fragments passed; the others run as helpers.
+            chunk.shaded_rows = passed if helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
+            chunk.passed = passed
+
+    def shade(self, chunk: _Chunk) -> tuple[_Chunk, r.Fragments, r.ShadedFragments]:
+        """The fragment shader over the chunk's fragments (those that passed an early depth test)."""
+        fragments = chunk.fragments
+        if chunk.shaded_rows is not None:
+            fragments = _select(fragments, chunk.shaded_rows)
+            if fragments.helper is not None:
+                fragments = replace(fragments, helper=~chunk.passed[chunk.shaded_rows])
+        with self.out.timed("fragment shader"):
+            shaded = shade_fragments(fragments, self.program.fragment, self.uniforms)
+        return chunk, fragments, shaded
+
+    def write(self, chunk: _Chunk, shaded_in: r.Fragments, shaded: r.ShadedFragments) -> None:
+        """The depth test after the shader (or none), blending and the colour writes."""
+        state, fragments, helper = self.state, chunk.fragments, chunk.fragments.helper
+        if chunk.shaded_rows is not None:
+            self.shaded += int(chunk.shaded_rows.sum())
+            passed = chunk.passed
+            with self.out.timed("blend + write"):
+                write_colors(self.fb, shaded_in.x, shaded_in.y, shaded.color, state, chunk.layers,
+                             keep=None if shaded_in.helper is None else ~shaded_in.helper)
+            source = np.flatnonzero(chunk.shaded_rows)
+        else:
+            self.shaded += len(fragments.x)
+            passed = ~shaded.discarded if helper is None else ~shaded.discarded & ~helper
             if state.depth_test is not None:
-                with out.timed("depth test"):
+                with self.out.timed("depth test"):
                     kept = passed
                     passed = np.zeros(len(fragments.x), dtype=bool)
-                    passed[kept] = depth_test(fb, fragments.x[kept], fragments.y[kept], shaded_frags.depth[kept],
+                    passed[kept] = depth_test(self.fb, fragments.x[kept], fragments.y[kept], shaded.depth[kept],
                                               state)
-            with out.timed("blend + write"):
-                write_colors(fb, fragments.x, fragments.y, shaded_frags.color, state,
+            with self.out.timed("blend + write"):
+                write_colors(self.fb, fragments.x, fragments.y, shaded.color, state,
                              primitive_id=fragments.primitive_id, keep=passed)
-        if trace:   # triangle indices of the whole rasterised record, not of this chunk
-            out.coverage.append(r.Coverage(coverage.triangle + lo, coverage.x, coverage.y))
+            source = np.arange(len(fragments.x))
+        if self.trace:   # triangle indices of the whole rasterised record, not of this chunk
+            out = self.out
+            out.coverage.append(r.Coverage(chunk.coverage.triangle + chunk.lo, chunk.coverage.x, chunk.coverage.y))
             out.fragments.append(fragments)
-            out.shaded_fragments.append(shaded_frags)
+            out.shaded_fragments.append(replace(shaded, source=source))
             out.depth_passed.append(passed)
-    out.counts.update(fragments=fragments_total, shaded_fragments=shaded_total)
-    return out
 
 
 def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:
@@ -270,54 +350,42 @@ def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:
                          f"gl_ClipDistance[{missing[0]}] (or redeclare it with that size)")
 
 
-def _fragment_chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
-                     interpolation: Mapping[str, str], out: DrawTrace,
-                     overlap: bool, quads: bool,
-                     keep_coverage: bool) -> Iterator[tuple[int, r.Coverage | None, r.Fragments]]:
-    """Rasterise and interpolate the triangles chunk by chunk: (first triangle, coverage, fragments).
+def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int, int]],
+                     bounds: tuple[int, int, int, int], interpolation: Mapping[str, str], out: DrawTrace,
+                     run: Callable[..., Future], ahead: int, quads: bool, keep_coverage: bool) -> Iterator[_Chunk]:
+    """Rasterise and interpolate the triangles chunk by chunk (``chunks``, from :func:`_chunks`).
 
     With ``quads`` the fragments are whole 2x2 quads (:mod:`pipeline.stages.quads`),
     ``Fragments.helper`` marking the rows the coverage does not hold; the
     coverage itself is then made only with ``keep_coverage`` (for a trace).
 
-    With ``overlap`` the next chunk is rasterised in a worker thread while the
-    caller runs the per-fragment work of this one (NumPy lets go of the GIL
-    in its loops, so the two share the cores much as llvmpipe's threads do).
-    Only rasterisation and interpolation run there: they read the triangles
-    and nothing else, so the framebuffer is still written in primitive order
-    by one thread and the image is the same. One chunk is prepared ahead, so
-    memory stays bounded.
+    Chunks are prepared by ``run`` (:func:`_submit`) at most ``ahead`` chunks
+    ahead of the caller, so memory stays bounded. Only the triangles are read, so the
+    framebuffer is still written in primitive order by one thread and the
+    image is the same whichever thread prepares a chunk.
     """
-    def prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> tuple[int, r.Coverage, r.Fragments]:
-        with np.errstate(all="ignore"), denormal_mode("flush"):   # the worker thread has its own settings
-            return _prepare(lo, hi, row_lo, row_hi)
-
-    def _prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> tuple[int, r.Coverage, r.Fragments]:
+    def prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> _Chunk:
         part = _take(tris, lo, hi)
         with out.timed("rasterise"):
             rows = spans(part, (bounds[0], row_lo, bounds[2], row_hi))
             coverage = covered(rows) if keep_coverage or not quads else None
         if not quads:
             with out.timed("interpolate"):
-                return lo, coverage, interpolate(coverage, part, interpolation)
+                return _Chunk(lo, coverage, interpolate(coverage, part, interpolation))
         with out.timed("quads"):
             grown, helper = quad_coverage(rows)
         with out.timed("interpolate"):
             fragments = interpolate(grown, part, interpolation)
-        return lo, coverage, replace(fragments, helper=helper)
+        return _Chunk(lo, coverage, replace(fragments, helper=helper))
 
-    chunks = _chunks(tris, bounds)
     tris = with_planes(tris, interpolation) if len(chunks) > 1 else tris
-    if not overlap or len(chunks) < 2:
-        yield from (prepare(*chunk) for chunk in chunks)
-        return
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="pipeline-raster") as worker:
-        pending = worker.submit(prepare, *chunks[0])
-        for chunk in chunks[1:]:
-            ready = pending.result()
-            pending = worker.submit(prepare, *chunk)
-            yield ready
-        yield pending.result()
+    pending: deque[Future] = deque()
+    for chunk in chunks:
+        pending.append(run(prepare, *chunk))
+        if len(pending) > ahead:
+            yield pending.popleft().result()
+    while pending:
+        yield pending.popleft().result()
 
 
 def _chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list[tuple[int, int, int, int]]:

@@ -199,11 +199,13 @@ def test_shader_set_renders_a_lit_sphere_like_llvmpipe():
         assert all(s.differing == 0 and s.max_error == 0 for s in interpolated), (vert, frag, str(report))
 
 
-@pytest.mark.parametrize("discard", [False, True], ids=["early-z", "discard"])
-def test_chunks_rasterised_ahead_in_a_thread_keep_primitive_order(monkeypatch, rng, discard):
-    """Many chunks, each next one rasterised in a worker thread: ties and blending still go in primitive order."""
+@pytest.mark.parametrize("shader", ["early-z", "discard", "quads"])
+def test_chunks_shaded_in_worker_threads_keep_primitive_order(monkeypatch, rng, shader):
+    """Many chunks, rasterised and shaded side by side in worker threads (early depth tests and writes on
+    the drawing thread): ties and blending still go in primitive order, helpers included."""
     monkeypatch.setattr(pipeline.draw, "CHUNK_FRAGMENTS", 300)
-    fs = COLOR_FS.replace("{ c", "{ if (v_col.g > 0.8) discard; c") if discard else COLOR_FS
+    fs = {"early-z": COLOR_FS, "discard": COLOR_FS.replace("{ c", "{ if (v_col.g > 0.8) discard; c"),
+          "quads": COLOR_FS.replace("c = v_col;", "c = v_col + vec4(fwidth(v_col.r) * 4.0);")}[shader]
     program = Program(COLOR_VS, fs)
     attributes = layers(rng, 24)
     state = RenderState(depth_test="lequal", cull="none", blend=Blend())
