@@ -50,7 +50,7 @@ def _image(ex, inst, values) -> tuple[Texture, ImageType]:
 def _request(ex, inst, values, image: ImageType, coords: np.ndarray, first: int, proj: bool,
              dref: np.ndarray | None) -> Request:
     dims = _DIMS[image.dim]
-    coords = coords.astype(F32)
+    coords = coords.astype(F32, copy=False)
     if coords.ndim == 1:
         coords = coords[:, None]
     if proj:                                   # textureProj: times 1 / the last component, as llvmpipe does
@@ -80,12 +80,12 @@ def _sample(ex, inst, values, mask, rtype, proj: bool = False, dref: bool = Fals
     lanes = _lanes(ex, request)
     if image.depth and request.ref is None:
         raise UnsupportedInstruction(f"a shadow sampler read without a reference at {_line(inst)}")
-    vectors = ex.vector_ids() if lanes == ex.lanes else None
+    vectors = ex.vector_ids() if lanes == ex.lanes and sampling.reads_vectors(tex) else None
     result = sampling.sample(tex, request, lanes, ex.quads and "Implicit" in inst.name, _DIMS[image.dim] if
                              image.dim != "Cube" else 2, image.arrayed, image.dim == "Cube", vectors)
     if dref:
         return result[:, 0].astype(rtype.dtype)
-    return result.astype(rtype.dtype)
+    return result.astype(rtype.dtype, copy=False)
 
 
 def _lanes(ex, request: Request) -> int:

@@ -116,8 +116,9 @@ def _neighbour(level: np.ndarray, axis: int, mode: str) -> np.ndarray:
 
 def unpack8(packed: np.ndarray) -> np.ndarray:
     """(L,) texels of :attr:`Table.fixed` as (L, 4) float32 values, v * float32(1/255) as llvmpipe converts."""
-    lanes = packed.view(np.uint16).reshape(-1, 4)        # little-endian: component c is 16-bit lane c
-    return lanes.astype(F32) * F32(1 / 255)
+    values = packed.view(np.uint16).reshape(-1, 4).astype(F32)   # little-endian: component c is lane c
+    values *= F32(1 / 255)
+    return values
 
 
 def tables(tex: Texture) -> Table:
@@ -342,8 +343,8 @@ def _square8(table: Table, at: np.ndarray, i0: np.ndarray, j0: np.ndarray | int,
              wraps: tuple[str, str]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The 8-bit texels at (i0, j0) (row ``at`` of the table), right of it, above it and above right."""
     blocks = table.blocks(wraps)
-    if blocks is not None:
-        return tuple(column[at] for column in blocks)
+    if blocks is not None:          # "clip" spares the bounds check: the rows are the texture's
+        return tuple(np.take(column, at, mode="clip") for column in blocks)
     right = wrap.fixed_next(i0, sizes[0], wraps[0]) - i0
     up = (wrap.fixed_next(j0, sizes[1], wraps[1]) - j0) * width
     texels = table.fixed
@@ -360,7 +361,8 @@ _LANES = np.uint64(0x0001_0001_0001_0001)
 
 def weights8(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(256 - w, w) in every 16-bit lane of a uint64, for :func:`lerp8`."""
-    packed = np.multiply(w, _LANES, dtype=np.uint64, casting="unsafe")    # w is in 0..255
+    packed = w.astype(np.uint64)
+    packed *= _LANES
     return np.subtract(np.uint64(256) * _LANES, packed), packed
 
 
@@ -409,6 +411,12 @@ def compare(tex: Texture, ref: np.ndarray, texel: np.ndarray) -> np.ndarray:
         return texel
     passed = _COMPARE[tex.compare_func](ref, texel[:, 0]).astype(F32)
     return np.repeat(passed[:, None], 4, axis=1)
+
+
+def reads_vectors(tex: Texture) -> bool:
+    """Whether lookups of ``tex`` depend on llvmpipe's SIMD vectors (``sample``'s ``vectors``): where
+    its magnification and minification filters differ, and in seamless cube maps."""
+    return tex.min_filter.split("_")[0] != tex.mag_filter or tex.cube_map_seamless
 
 
 def _uses_fixed(tex: Texture, wraps: tuple[str, ...], ref, per_pixel_lod: bool) -> bool:
@@ -493,24 +501,25 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
                 return _filtered8(tex, table, lv, lk, linear)
             return _filtered(tex, table, lv, lk, linear, rf, snapped and not linear)
         first = filtered(at, look_here, ref_here, vectors_here)
-        if not minified or levels.level2 is None:
+        if minified and levels.level2 is not None:
+            weight = levels.weight[rows]
+            blend = _select_rows(weight > 0)                       # the mip blend, where it weighs anything
+            if _count(blend, n):
+                second = filtered(_rows_of(_rows_of(levels.level2, rows), blend), _rows(look_here, blend),
+                                  _rows_of(ref_here, blend),
+                                  _rows_of(vectors_here, blend))
+                w = weight[blend]
+                mixed_in = (lerp8(weights8(np.trunc(w * F32(256))), first[blend], second) if fixed
+                            else lerp(w, first[blend], second))
+                if isinstance(blend, slice):
+                    first = mixed_in
+                else:
+                    first = first.copy()
+                    first[blend] = mixed_in
+        if isinstance(rows, slice) and first.dtype == out.dtype and first.shape == out.shape:
+            out = first                                         # every lane's: no copy
+        else:
             out[rows] = first
-            continue
-        weight = levels.weight[rows]
-        blend = _select_rows(weight > 0)                       # the mip blend, where it weighs anything
-        if _count(blend, n):
-            second = filtered(_rows_of(_rows_of(levels.level2, rows), blend), _rows(look_here, blend),
-                              _rows_of(ref_here, blend),
-                              _rows_of(vectors_here, blend))
-            w = weight[blend]
-            mixed_in = (lerp8(weights8(np.trunc(w * F32(256))), first[blend], second) if fixed
-                        else lerp(w, first[blend], second))
-            if isinstance(blend, slice):
-                first = mixed_in
-            else:
-                first = first.copy()
-                first[blend] = mixed_in
-        out[rows] = first
     return unpack8(out) if fixed else out
 
 

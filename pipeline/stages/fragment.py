@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.glsl import Shader
+from pipeline.glsl.sampling import reads_vectors
 from pipeline.glsl.watchdog import ShaderTimeout
 from pipeline.stages.records import Fragments, ShadedFragments
 from pipeline.texture import Texture
@@ -24,8 +25,7 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
     try:
         # Only lookups that mix magnification and minification with different filters, and seamless cube
         # maps, round by llvmpipe's vectors.
-        mixed = any(isinstance(v, Texture) and (v.min_filter.split("_")[0] != v.mag_filter or v.cube_map_seamless)
-                    for v in uniforms.values())
+        mixed = any(isinstance(v, Texture) and reads_vectors(v) for v in uniforms.values())
         out = shader.run(inputs, uniforms, builtins=builtins, count=n, quads=fragments.helper is not None,
                          vectors=simd_vectors(fragments) if mixed else None)
     except ShaderTimeout as exc:
@@ -38,7 +38,10 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
         if len(slot.shape) == 2:            # an array (gl_FragData, out vec4 o[2]): element 0 is location 0
             value = value[:, 0]
         value = value.reshape(n, int(np.prod(value.shape[1:])))
-        color[:, : value.shape[1]] = value
+        if value.shape[1] == 4 and value.flags.c_contiguous:
+            color = value                   # a vec4: the colour as it is (the shader's outputs are its own)
+        else:
+            color[:, : value.shape[1]] = value
         if value.shape[1] < 4:
             color[:, 3] = 1.0            # a vec3 output leaves alpha at 1, as Mesa does
     depth = out["gl_FragDepth"].astype(np.float32) if "gl_FragDepth" in out else fragments.depth

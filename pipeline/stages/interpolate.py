@@ -148,8 +148,8 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
     """
     t = coverage.triangle
     tri_planes, layout = with_planes(tris, interpolation).planes, value_layout(tris, interpolation)
-    # (3, P, F), or (3, P, 1) when the fragments are all one triangle's (a band of a big one)
-    coef = tri_planes[:, :, t[:1]] if len(t) and t[0] == t[-1] else np.take(tri_planes, t, axis=2)
+    one_triangle = len(t) > 0 and t[0] == t[-1]      # the fragments of a band of one big triangle (t is sorted)
+    coef = tri_planes[:, :, t[:1]] if one_triangle else np.take(tri_planes, t, axis=2)   # (3, P, F or 1)
     px = coverage.x.astype(np.float64)
     py = coverage.y.astype(np.float64)
     values = evaluate(coef, px, py)                                                              # (P, F)
@@ -162,7 +162,7 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
         v = values[c.start:c.start + c.width]
         if c.perspective:
             with np.errstate(invalid="ignore", over="ignore"):
-                v = v * w
+                v *= w                                   # in the table: each column is read once
         varyings[c.name] = np.ascontiguousarray(v.T).reshape((len(t),) + c.shape).astype(c.dtype, copy=False)
     for name, provoking in tris.provoking.items():
         varyings[name] = provoking[t]
@@ -172,5 +172,9 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
         plane = fma(coef[..., 2], py[:, None], fma(coef[..., 1], px[:, None], coef[..., 0]))
         with np.errstate(invalid="ignore", over="ignore"):
             point_coord = plane * w[:, None]
-    return Fragments(coverage.x, coverage.y, depth, oow, tris.front_facing[t], tris.primitive_id[t], varyings,
-                     point_coord)
+    if one_triangle:                                 # filled, not gathered
+        front_facing = np.full(len(t), tris.front_facing[t[0]])
+        primitive_id = np.full(len(t), tris.primitive_id[t[0]])
+    else:
+        front_facing, primitive_id = tris.front_facing[t], tris.primitive_id[t]
+    return Fragments(coverage.x, coverage.y, depth, oow, front_facing, primitive_id, varyings, point_coord)
