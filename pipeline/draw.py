@@ -53,7 +53,7 @@ from pipeline.state import RenderState
 # fragments, so memory stays bounded at 4K and with millions of triangles;
 # it also keeps temporaries under glibc's 32 MiB mmap threshold, so they are
 # reused from the heap instead of page-faulted in afresh.
-CHUNK_FRAGMENTS = 100_000
+CHUNK_FRAGMENTS = 200_000
 
 
 @dataclass(frozen=True)
@@ -218,20 +218,24 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                          trace)
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
+    ahead = WORKERS + 1 if parallel else 0
     with ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="pipeline") if parallel else nullcontext() as pool:
         run = partial(_submit, pool)
-        # In draw order: each chunk's early depth test, then (after the chunk before it is written) its
-        # colour writes; its rasterisation and shading run in the pool meanwhile.
-        written: Future | None = None
-        for chunk in _fragment_chunks(rasterised, chunks, bounds, interpolation, out, run, WORKERS if parallel else 0,
-                                      quads=needs_quads(program.fragment), keep_coverage=trace):
-            work.early_tests(chunk)
-            shading = run(work.shade, chunk)
-            if written is not None:
-                work.write(*written.result())
-            written = shading
-        if written is not None:
-            work.write(*written.result())
+        # Chunks in draw order: rasterised, interpolated and (without an early depth test) shaded in the
+        # pool; the early depth test and then, a few chunks behind, the writes on this thread.
+        shading: deque[Future] = deque()
+        for task in _fragment_chunks(rasterised, chunks, bounds, interpolation, out, run,
+                                     ahead if work.early_z else 0, then=None if work.early_z else work.shade,
+                                     quads=needs_quads(program.fragment), keep_coverage=trace):
+            if work.early_z:
+                chunk = task.result()
+                work.early_tests(chunk)
+                task = run(work.shade, chunk)
+            shading.append(task)
+            if len(shading) > ahead:
+                work.write(*shading.popleft().result())
+        while shading:
+            work.write(*shading.popleft().result())
     out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
     return out
 
@@ -280,11 +284,8 @@ class _FragmentWork:
         self.fragments = self.shaded = 0
 
     def early_tests(self, chunk: _Chunk) -> None:
-        """The depth test before the shader (when the chain has it), which writes depth as it goes."""
+        """The depth test before the shader, which writes depth as it goes."""
         fragments, helper = chunk.fragments, chunk.fragments.helper   # helper: rows no triangle covers
-        self.fragments += len(fragments.x) - (0 if helper is None else np.count_nonzero(helper))
-        if not self.early_z:
-            return
         with self.out.timed("depth test"):
             live = slice(None) if helper is None else ~helper
             layers = pixel_layers(self.fb, fragments.x[live], fragments.y[live], fragments.primitive_id[live])
@@ -310,6 +311,7 @@ class _FragmentWork:
     def write(self, chunk: _Chunk, shaded_in: r.Fragments, shaded: r.ShadedFragments) -> None:
         """The depth test after the shader (or none), blending and the colour writes."""
         state, fragments, helper = self.state, chunk.fragments, chunk.fragments.helper
+        self.fragments += len(fragments.x) - (0 if helper is None else np.count_nonzero(helper))
         if chunk.shaded_rows is not None:
             self.shaded += int(chunk.shaded_rows.sum())
             passed = chunk.passed
@@ -352,17 +354,19 @@ def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:
 
 def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int, int]],
                      bounds: tuple[int, int, int, int], interpolation: Mapping[str, str], out: DrawTrace,
-                     run: Callable[..., Future], ahead: int, quads: bool, keep_coverage: bool) -> Iterator[_Chunk]:
-    """Rasterise and interpolate the triangles chunk by chunk (``chunks``, from :func:`_chunks`).
+                     run: Callable[..., Future], ahead: int, then: Callable[[_Chunk], Any] | None,
+                     quads: bool, keep_coverage: bool) -> Iterator[Future]:
+    """Rasterise and interpolate the triangles chunk by chunk (``chunks``, from :func:`_chunks`), and pass
+    each chunk on to ``then`` if given: the tasks, in draw order.
 
     With ``quads`` the fragments are whole 2x2 quads (:mod:`pipeline.stages.quads`),
     ``Fragments.helper`` marking the rows the coverage does not hold; the
     coverage itself is then made only with ``keep_coverage`` (for a trace).
 
-    Chunks are prepared by ``run`` (:func:`_submit`) at most ``ahead`` chunks
-    ahead of the caller, so memory stays bounded. Only the triangles are read, so the
-    framebuffer is still written in primitive order by one thread and the
-    image is the same whichever thread prepares a chunk.
+    The tasks are started by ``run`` (:func:`_submit`) at most ``ahead``
+    chunks ahead of the caller, so memory stays bounded. They read the
+    triangles and nothing else, so whichever thread runs them, the caller
+    can write the framebuffer in primitive order and the image is the same.
     """
     def prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> _Chunk:
         part = _take(tris, lo, hi)
@@ -378,14 +382,17 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
             fragments = interpolate(grown, part, interpolation)
         return _Chunk(lo, coverage, replace(fragments, helper=helper))
 
+    def task(*chunk: int) -> Any:
+        prepared = prepare(*chunk)
+        return prepared if then is None else then(prepared)
+
     tris = with_planes(tris, interpolation) if len(chunks) > 1 else tris
     pending: deque[Future] = deque()
     for chunk in chunks:
-        pending.append(run(prepare, *chunk))
+        pending.append(run(task, *chunk))
         if len(pending) > ahead:
-            yield pending.popleft().result()
-    while pending:
-        yield pending.popleft().result()
+            yield pending.popleft()
+    yield from pending
 
 
 def _chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list[tuple[int, int, int, int]]:

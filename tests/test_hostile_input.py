@@ -81,6 +81,7 @@ def test_the_default_budget_lets_ordinary_loops_run(white):
 # --- bounded memory ---------------------------------------------------------------------------------------
 
 def test_one_big_triangle_is_cut_into_bands_of_rows(monkeypatch, white):
+    monkeypatch.setattr(draw_module, "CHUNK_FRAGMENTS", 100_000)     # 640 x 480 in several bands
     fb_size = (640, 480)
     trace = draw(Framebuffer(*fb_size), white, {"p": BIG}, state=RenderState(cull="none"), trace=True)
     chunks = draw_module._chunks(trace.rasterised, (0, 0, *fb_size))
@@ -98,7 +99,8 @@ def test_one_big_triangle_is_cut_into_bands_of_rows(monkeypatch, white):
 
 
 def test_peak_memory_of_a_full_screen_triangle_is_set_by_the_chunk(white):
-    """2048 x 2048: 4M fragments in one triangle; the draw's own peak stays near a chunk's worth.
+    """2048 x 2048: 4M fragments in one triangle; the draw's own peak stays near the worth of the few
+    chunks in flight in the worker threads.
 
     Measured on the second draw: the first also makes the framebuffer's one-int-per-pixel scratch
     array (16 MiB here), which belongs with the framebuffer, as its colour and depth do."""
@@ -111,7 +113,7 @@ def test_peak_memory_of_a_full_screen_triangle_is_set_by_the_chunk(white):
     draw(fb, program, {"p": BIG}, state=RenderState(cull="none"))
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    assert peak < 48 * 2**20, f"peak {peak / 2**20:.0f} MiB"        # 25 MiB; in one piece, 800 MiB
+    assert peak < 96 * 2**20, f"peak {peak / 2**20:.0f} MiB"        # 66 MiB; in one piece, 800 MiB
 
 
 # --- the viewport, the depth range and coordinates at the limits, against llvmpipe --------------------------
