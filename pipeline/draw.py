@@ -429,11 +429,33 @@ def _chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list
             edges = np.unique(np.r_[start, cuts, big])
             chunks += [(int(a), int(b), y0b, y1b) for a, b in zip(edges[:-1], edges[1:])]
         if big < n:                                       # the big one, in bands of rows
-            band = max(1, CHUNK_FRAGMENTS // max(int(cols[big]), 1))
-            chunks += [(big, big + 1, r, min(r + band, int(row_hi[big])))
-                       for r in range(int(row_lo[big]), int(row_hi[big]), band)]
+            chunks += [(big, big + 1, a, b) for a, b in _bands(_take(tris, big, big + 1),
+                                                                (x0b, int(row_lo[big]), x1b, int(row_hi[big])))]
             start = big + 1
     return chunks
+
+
+def _bands(tri: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list[tuple[int, int]]:
+    """Rows (first, end) of one triangle cut into bands of about equal numbers of covered pixels, at most
+    CHUNK_FRAGMENTS, by the widths of its rows (so that a narrow end is not a chunk of its own); each
+    starts on an even row, so that no 2x2 quad is split."""
+    rows = spans(tri, bounds)
+    y0, y1 = bounds[1], bounds[3]
+    if len(rows.y) == 0:
+        return [(y0, y1)]
+    widths = np.maximum(rows.hi - rows.lo + 1, 0)
+    covered_before = np.cumsum(widths)
+    total = int(covered_before[-1])
+    # Each band ends on the row pair where its share runs out, so it may hold up to two rows more.
+    bands = -(-total // max(CHUNK_FRAGMENTS - 2 * int(widths.max()), 1))
+    cuts = [y0]
+    for k in range(1, bands):
+        i = int(np.searchsorted(covered_before, k * total // bands, side="right"))
+        cut = max(int(rows.y[min(i, len(rows.y) - 1)]) & ~1, cuts[-1] + 2)
+        if cut >= y1:
+            break
+        cuts.append(cut)
+    return list(zip(cuts, cuts[1:] + [y1]))
 
 
 def _take(tris: r.WindowPrimitives, lo: int, hi: int) -> r.WindowPrimitives:

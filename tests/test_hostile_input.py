@@ -80,20 +80,26 @@ def test_the_default_budget_lets_ordinary_loops_run(white):
 
 # --- bounded memory ---------------------------------------------------------------------------------------
 
-def test_one_big_triangle_is_cut_into_bands_of_rows(monkeypatch, white):
-    monkeypatch.setattr(draw_module, "CHUNK_FRAGMENTS", 100_000)     # 640 x 480 in several bands
+# A right triangle in the lower left half: its rows narrow from the full width to nothing.
+HALF = np.array([[-1, -1, 0, 1], [1, -1, 0, 1], [-1, 1, 0, 1]], np.float32)
+
+
+@pytest.mark.parametrize("corners", [BIG, HALF], ids=["full", "half"])
+def test_one_big_triangle_is_cut_into_bands_of_rows(monkeypatch, white, corners):
+    monkeypatch.setattr(draw_module, "CHUNK_FRAGMENTS", 50_000)      # 640 x 480 in several bands
     fb_size = (640, 480)
-    trace = draw(Framebuffer(*fb_size), white, {"p": BIG}, state=RenderState(cull="none"), trace=True)
+    trace = draw(Framebuffer(*fb_size), white, {"p": corners}, state=RenderState(cull="none"), trace=True)
     chunks = draw_module._chunks(trace.rasterised, (0, 0, *fb_size))
-    band = draw_module.CHUNK_FRAGMENTS // fb_size[0]
-    assert all(hi - lo == 1 and row_hi - row_lo <= band for lo, hi, row_lo, row_hi in chunks)   # one triangle, a band
-    assert len(chunks) >= fb_size[1] // band
-    assert all(len(c.x) <= draw_module.CHUNK_FRAGMENTS for c in trace.coverage)
-    assert sum(len(c.x) for c in trace.coverage) == fb_size[0] * fb_size[1]
+    assert all(hi - lo == 1 for lo, hi, _, _ in chunks)                 # one triangle, in bands of rows
+    assert all(row_lo % 2 == 0 for _, _, row_lo, _ in chunks)           # that split no 2x2 quad
+    covered = sum(len(c.x) for c in trace.coverage)
+    assert len(chunks) >= covered / draw_module.CHUNK_FRAGMENTS
+    sizes = [len(c.x) for c in trace.coverage]
+    assert max(sizes) <= draw_module.CHUNK_FRAGMENTS and min(sizes) >= 0.9 * max(sizes)   # about equal
     # The same picture as in one piece.
     monkeypatch.setattr(draw_module, "CHUNK_FRAGMENTS", 10**9)
-    whole = draw(Framebuffer(*fb_size), white, {"p": BIG}, state=RenderState(cull="none"), trace=True)
-    assert len(whole.coverage) == 1
+    whole = draw(Framebuffer(*fb_size), white, {"p": corners}, state=RenderState(cull="none"), trace=True)
+    assert len(whole.coverage) == 1 and len(whole.coverage[0].x) == covered
     assert np.array_equal(np.sort(whole.coverage[0].y * 1000 + whole.coverage[0].x),
                           np.sort(np.concatenate([c.y * 1000 + c.x for c in trace.coverage])))
 
