@@ -43,7 +43,8 @@ from pipeline.stages.cull import signed_area
 from pipeline.stages.fetch import fetch
 from pipeline.stages.fragment import shade_fragments
 from pipeline.stages.interpolate import interpolate, with_planes
-from pipeline.stages.per_fragment import PixelLayers, depth_test, pixel_layers, write_colors
+from pipeline.stages.per_fragment import (ColorWrites, PixelLayers, color_writes, depth_test, pixel_layers,
+                                         write_colors)
 from pipeline.stages.quads import needs_quads, quad_coverage
 from pipeline.stages.raster import ONE, covered, spans
 from pipeline.stages.vertex import shade_vertices
@@ -233,9 +234,9 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                 task = run(work.shade, chunk)
             shading.append(task)
             if len(shading) > ahead:
-                work.write(*shading.popleft().result())
+                work.write(shading.popleft().result())
         while shading:
-            work.write(*shading.popleft().result())
+            work.write(shading.popleft().result())
     out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
     return out
 
@@ -297,47 +298,64 @@ class _FragmentWork:
             chunk.shaded_rows = passed if helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
             chunk.passed = passed
 
-    def shade(self, chunk: _Chunk) -> tuple[_Chunk, r.Fragments, r.ShadedFragments]:
-        """The fragment shader over the chunk's fragments (those that passed an early depth test)."""
-        fragments = chunk.fragments
+    def shade(self, chunk: _Chunk) -> _Shaded:
+        """The fragment shader over the chunk's fragments (those that passed an early depth test), and,
+        unless a depth test is still to come, the writes it makes."""
+        fragments, state = chunk.fragments, self.state
         if chunk.shaded_rows is not None:
             fragments = _select(fragments, chunk.shaded_rows)
             if fragments.helper is not None:
                 fragments = replace(fragments, helper=~chunk.passed[chunk.shaded_rows])
         with self.out.timed("fragment shader"):
-            shaded = shade_fragments(fragments, self.program.fragment, self.uniforms)
-        return chunk, fragments, shaded
+            shaded = _Shaded(chunk, fragments, shade_fragments(fragments, self.program.fragment, self.uniforms))
+        with self.out.timed("blend + write"):
+            if chunk.shaded_rows is not None:
+                shaded.passed = chunk.passed
+                shaded.writes = color_writes(self.fb, fragments.x, fragments.y, shaded.shaded.color,
+                                             keep=None if fragments.helper is None else ~fragments.helper)
+            else:
+                helper, discarded = fragments.helper, shaded.shaded.discarded
+                shaded.passed = ~discarded if helper is None else ~discarded & ~helper
+                if state.depth_test is None:
+                    shaded.writes = color_writes(self.fb, fragments.x, fragments.y, shaded.shaded.color,
+                                                 keep=shaded.passed, primitive_id=fragments.primitive_id)
+        return shaded
 
-    def write(self, chunk: _Chunk, shaded_in: r.Fragments, shaded: r.ShadedFragments) -> None:
-        """The depth test after the shader (or none), blending and the colour writes."""
-        state, fragments, helper = self.state, chunk.fragments, chunk.fragments.helper
+    def write(self, done: _Shaded) -> None:
+        """The depth test after the shader (if any), blending and the colour writes."""
+        state, chunk, fragments, shaded = self.state, done.chunk, done.chunk.fragments, done.shaded
+        helper = fragments.helper
         self.fragments += len(fragments.x) - (0 if helper is None else np.count_nonzero(helper))
-        if chunk.shaded_rows is not None:
-            self.shaded += int(chunk.shaded_rows.sum())
-            passed = chunk.passed
-            with self.out.timed("blend + write"):
-                write_colors(self.fb, shaded_in.x, shaded_in.y, shaded.color, state, chunk.layers,
-                             keep=None if shaded_in.helper is None else ~shaded_in.helper)
-            source = np.flatnonzero(chunk.shaded_rows)
-        else:
-            self.shaded += len(fragments.x)
-            passed = ~shaded.discarded if helper is None else ~shaded.discarded & ~helper
-            if state.depth_test is not None:
-                with self.out.timed("depth test"):
-                    kept = passed
-                    passed = np.zeros(len(fragments.x), dtype=bool)
-                    passed[kept] = depth_test(self.fb, fragments.x[kept], fragments.y[kept], shaded.depth[kept],
-                                              state)
-            with self.out.timed("blend + write"):
-                write_colors(self.fb, fragments.x, fragments.y, shaded.color, state,
-                             primitive_id=fragments.primitive_id, keep=passed)
-            source = np.arange(len(fragments.x))
+        self.shaded += len(done.fragments.x)
+        passed = done.passed
+        if done.writes is None:                     # the depth test after the shader
+            with self.out.timed("depth test"):
+                kept = passed
+                passed = np.zeros(len(fragments.x), dtype=bool)
+                passed[kept] = depth_test(self.fb, fragments.x[kept], fragments.y[kept], shaded.depth[kept], state)
+        with self.out.timed("blend + write"):
+            if done.writes is None:
+                done.writes = color_writes(self.fb, fragments.x, fragments.y, shaded.color, keep=passed,
+                                           primitive_id=fragments.primitive_id)
+            write_colors(self.fb, done.writes, state, chunk.layers)
         if self.trace:   # triangle indices of the whole rasterised record, not of this chunk
+            source = np.arange(len(fragments.x)) if chunk.shaded_rows is None else np.flatnonzero(chunk.shaded_rows)
             out = self.out
             out.coverage.append(r.Coverage(chunk.coverage.triangle + chunk.lo, chunk.coverage.x, chunk.coverage.y))
             out.fragments.append(fragments)
             out.shaded_fragments.append(replace(shaded, source=source))
             out.depth_passed.append(passed)
+
+
+@dataclass
+class _Shaded:
+    """One chunk after its fragment shader."""
+
+    chunk: _Chunk
+    fragments: r.Fragments                   # the chunk's fragments that ran the shader
+    shaded: r.ShadedFragments
+    passed: np.ndarray | None = None         # rows of the chunk's fragments written, or left to the depth test
+    writes: ColorWrites | None = None        # what the writes take, unless a depth test is still to come
 
 
 def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:

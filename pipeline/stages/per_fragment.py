@@ -59,7 +59,11 @@ def pixel_layers(fb: Framebuffer, x: np.ndarray, y: np.ndarray, primitive_id: np
     every pixel's first fragment, one layer peeled off. Past
     ``PEELED_LAYERS`` the rest is sorted by pixel.
     """
-    pixel = y.astype(np.int64) * fb.width + x
+    return _pixel_layers(fb, y.astype(np.int64) * fb.width + x, primitive_id)
+
+
+def _pixel_layers(fb: Framebuffer, pixel: np.ndarray, primitive_id: np.ndarray | None) -> PixelLayers:
+    """:func:`pixel_layers` of fragments given by their pixels (y * width + x)."""
     if primitive_id is not None and len(primitive_id) and primitive_id.min() == primitive_id.max():
         return PixelLayers(pixel, None)
     index = np.arange(len(pixel), dtype=np.int32)
@@ -176,26 +180,38 @@ def blend(src: np.ndarray, dst: np.ndarray, b: Blend) -> np.ndarray:
     return np.concatenate([rgb[:, :3], alpha[:, 3:]], axis=1).astype(np.uint8)
 
 
-def write_colors(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarray, state: RenderState,
-                 layers: PixelLayers | None = None, primitive_id: np.ndarray | None = None,
-                 keep: np.ndarray | None = None) -> None:
-    """Blend (if on) and write colours of fragments given in draw order, honouring the colour mask.
+@dataclass(frozen=True)
+class ColorWrites:
+    """The fragments to write, in draw order: their pixels and colours as the target takes them."""
 
-    ``keep`` marks the fragments to write (None: all); ``layers``, if given, is
-    :func:`pixel_layers` of the written fragments (else made here, from
-    ``primitive_id`` too if given).
-    """
-    src = to_unorm8(color)                                 # clamped and converted before blending
+    pixel: np.ndarray                   # (W,) int64 y * width + x
+    src: np.ndarray                     # (W, 4) uint8, clamped and converted (to_unorm8) before blending
+    primitive_id: np.ndarray | None     # (W,), to know when each pixel is written once
+
+
+def color_writes(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarray,
+                 keep: np.ndarray | None = None, primitive_id: np.ndarray | None = None) -> ColorWrites:
+    """The fragments ``keep`` marks (None: all) with their colours (F, 4) converted to 8 bits. Reads
+    nothing of the framebuffer but its width, so a draw's worker threads make these."""
+    src = to_unorm8(color)
     if keep is not None and not keep.all():               # picked as 8-bit colours: a quarter of the bytes
         rows = np.flatnonzero(keep)
         x, y, src = x[rows], y[rows], src.view(np.uint32).reshape(-1)[rows].view(np.uint8).reshape(-1, 4)
         primitive_id = None if primitive_id is None else primitive_id[rows]
-    if len(x) == 0:
+    return ColorWrites(y.astype(np.int64) * fb.width + x, src, primitive_id)
+
+
+def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layers: PixelLayers | None = None) -> None:
+    """Blend (if on) and write the colours of :func:`color_writes`, honouring the colour mask.
+
+    ``layers``, if given, is :func:`pixel_layers` of the written fragments.
+    """
+    pixel, src = writes.pixel, writes.src
+    if len(pixel) == 0:
         return
     mask = np.array(state.color_mask, dtype=bool)
     flat = fb.color.reshape(-1, 4)
-    layers = layers or pixel_layers(fb, x, y, primitive_id)
-    pixel = layers.pixel
+    layers = layers or _pixel_layers(fb, pixel, writes.primitive_id)
     if state.blend is None:                           # without blending the last fragment on each pixel wins
         if layers.layers is not None:
             last = _last_on_each_pixel(fb, pixel)
