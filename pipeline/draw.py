@@ -220,7 +220,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS + 1 if parallel else 0
-    with ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="pipeline") if parallel else nullcontext() as pool:
+    with _worker_pool() if parallel else nullcontext() as pool:
         run = partial(_submit, pool)
         # Chunks in draw order: rasterised, interpolated and (without an early depth test) shaded in the
         # pool; the early depth test and then, a few chunks behind, the writes on this thread.
@@ -244,6 +244,19 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
 # Threads that rasterise, interpolate and shade chunks (with trace=False): NumPy lets go of the GIL in
 # its loops, so they share the cores much as llvmpipe's threads do.
 WORKERS = 2
+
+
+@contextmanager
+def _worker_pool() -> Iterator[ThreadPoolExecutor]:
+    """The draw's worker threads; on an error (a shader's timeout, Ctrl-C) the chunks not yet started
+    are dropped rather than run."""
+    pool = ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="pipeline")
+    try:
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
 
 
 def _submit(pool: ThreadPoolExecutor | None, fn: Callable[..., Any], *args: Any) -> Future:

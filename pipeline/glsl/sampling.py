@@ -18,6 +18,7 @@ fused lerps.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,14 +75,19 @@ class Table:
         if len(self.fixed) > BLOCK_TEXELS:
             return None
         if wraps not in self._blocks:
-            parts = []
-            for start, layers, height, width in zip(self.start, self.layers, self.height, self.width):
-                level = self.fixed[start:start + layers * height * width].reshape(layers, height, width)
-                right = _neighbour(level, 2, wraps[0])
-                parts.append(np.stack([level, right, _neighbour(level, 1, wraps[1]), _neighbour(right, 1, wraps[1])])
-                             .reshape(4, -1))
-            self._blocks[wraps] = np.concatenate(parts, axis=1)
+            with _MAKING:
+                if wraps not in self._blocks:
+                    self._blocks[wraps] = self._make_blocks(wraps)
         return self._blocks[wraps]
+
+    def _make_blocks(self, wraps: tuple[str, str]) -> np.ndarray:
+        parts = []
+        for start, layers, height, width in zip(self.start, self.layers, self.height, self.width):
+            level = self.fixed[start:start + layers * height * width].reshape(layers, height, width)
+            right = _neighbour(level, 2, wraps[0])
+            parts.append(np.stack([level, right, _neighbour(level, 1, wraps[1]), _neighbour(right, 1, wraps[1])])
+                         .reshape(4, -1))
+        return np.concatenate(parts, axis=1)
 
     def fetch(self, level: np.ndarray, i: np.ndarray, j: np.ndarray, k: np.ndarray) -> np.ndarray:
         """Texels (L, 4) at column i, row j, layer (or depth slice, or cube face) k of each lane's level."""
@@ -122,12 +128,18 @@ def unpack8(packed: np.ndarray) -> np.ndarray:
 
 
 def tables(tex: Texture) -> Table:
-    """The texture's flat table, made once per texture."""
+    """The texture's flat table, made once per texture (a draw's worker threads share it)."""
     table = getattr(tex, "_table", None)
     if table is None:
-        table = Table(tex)
-        tex._table = table  # type: ignore[attr-defined]
+        with _MAKING:
+            table = getattr(tex, "_table", None)
+            if table is None:
+                table = Table(tex)
+                tex._table = table  # type: ignore[attr-defined]
     return table
+
+
+_MAKING = threading.RLock()      # tables and their block tables are made by one thread at a time
 
 
 # --- coordinates ------------------------------------------------------------
