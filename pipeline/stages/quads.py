@@ -75,11 +75,35 @@ def quad_coverage(spans: Spans) -> tuple[Coverage, np.ndarray]:
     lane = np.arange(int(lanes.sum()), dtype=np.int32)
     x = ((lane >> 2) << 1) + (lane & 1)
     x += np.repeat((2 * (starts - first_quad)).astype(np.int32), lanes)
-    upper = ((lane >> 1) & 1).astype(bool)                              # lanes 2 and 3: row 2j + 1
+    upper = (lane >> 1) & 1                                             # lanes 2 and 3: row 2j + 1
     pair_tri = tri[np.flatnonzero(new_pair)]
     y = np.repeat((2 * qy[np.flatnonzero(new_pair)][owner]).astype(np.int32), lanes) + upper
-    row_lo, row_hi = np.clip(row_lo, -1, 1 << 30).astype(np.int32), np.clip(row_hi, -1, 1 << 30).astype(np.int32)
-    lo = np.where(upper, np.repeat(row_lo[1, owner], lanes), np.repeat(row_lo[0, owner], lanes))
-    hi = np.where(upper, np.repeat(row_hi[1, owner], lanes), np.repeat(row_hi[0, owner], lanes))
-    helper = (x < lo) | (x > hi)
+    helper = _helpers(row_lo[:, owner], row_hi[:, owner], starts, count, first_quad, len(lane))
     return Coverage(np.repeat(pair_tri[owner], lanes), x, y), helper
+
+
+def _helpers(row_lo: np.ndarray, row_hi: np.ndarray, starts: np.ndarray, count: np.ndarray, first_quad: np.ndarray,
+             lanes: int) -> np.ndarray:
+    """(lanes,) bool: the lanes of runs of quads whose pixels their row's span does not hold.
+
+    Per run, and per lane k of its quads (x offset k & 1, row k >> 1), the helpers are the quads
+    before the span starts and those after it ends: ranges of quads worked out per run, so the
+    marking costs what there are of helpers, not a pass over the lanes.
+    """
+    helper = np.zeros(lanes, bool)
+    k = np.arange(4)
+    b, p = k & 1, k >> 1                                                # (4,): x offset, row of each lane
+    lo, hi = row_lo[p].T, row_hi[p].T                                   # (runs, 4) the lane's row's span
+    s, c = starts[:, None], count[:, None]
+    lead = np.clip(-((b - lo) // 2) - s, 0, c)                          # quads with 2 (s + q) + b < lo
+    trail = np.clip((hi - b) // 2 + 1 - s, 0, c)                        # quads from there on: past hi
+    first = np.stack([np.zeros_like(lead), trail], -1).reshape(-1)      # segments of quads [first, end)
+    end = np.stack([lead, np.broadcast_to(c, trail.shape)], -1).reshape(-1)
+    length = np.maximum(end - first, 0)
+    if not length.any():
+        return helper
+    base = (4 * np.repeat(first_quad, 8) + np.repeat(k, 2)[None, :].repeat(len(starts), 0).reshape(-1) + 4 * first)
+    total = int(length.sum())
+    step = np.arange(total) - np.repeat(np.cumsum(length) - length, length)
+    helper[np.repeat(base, length) + 4 * step] = True
+    return helper
