@@ -219,7 +219,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                          trace)
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
-    ahead = WORKERS + 1 if parallel else 0
+    ahead = WORKERS if parallel else 0
     with _worker_pool() if parallel else nullcontext() as pool:
         run = partial(_submit, pool)
         # Chunks in draw order: rasterised, interpolated and (without an early depth test) shaded in the

@@ -132,7 +132,7 @@ def test_peak_memory_of_a_full_screen_triangle_is_set_by_the_chunk(white):
     draw(fb, program, {"p": BIG}, state=RenderState(cull="none"))
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    assert peak < 96 * 2**20, f"peak {peak / 2**20:.0f} MiB"        # 66 MiB; in one piece, 800 MiB
+    assert peak < 96 * 2**20, f"peak {peak / 2**20:.0f} MiB"        # 64 MiB; in one piece, 800 MiB
 
 
 # --- the viewport, the depth range and coordinates at the limits, against llvmpipe --------------------------
