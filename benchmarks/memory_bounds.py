@@ -1,6 +1,6 @@
 """Peak memory of one big triangle, against the many-small-triangles frame: the target is within 2x.
 
-The rasteriser cuts a triangle that covers more than a chunk (about 100k
+The rasteriser cuts a triangle that covers more than a chunk (about 200k
 fragments) into bands of rows, so a draw's peak is set by the chunk, not by
 the triangle. Printed for one full-screen triangle at 1080p and 4K, and
 for a 4K full-screen quad with four vec4 varyings, beside the 100k-triangle

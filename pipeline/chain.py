@@ -87,7 +87,8 @@ class Chain:
 
     primitive_stages: tuple[Stage, ...]
     early_z: bool                        # depth test before the fragment shader
-    # Per chunk of triangles: these run in turn (pipeline.draw runs them, a worker thread ahead for the first two).
+    # Per chunk of triangles: these run in turn (pipeline.draw runs chunks side by side in worker threads, the
+    # depth test and the writes in draw order on the calling thread).
     fragment_stages: tuple[tuple[str, str], ...]   # (name, DrawTrace record)
 
     @property
