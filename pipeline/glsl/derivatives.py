@@ -14,17 +14,16 @@ from __future__ import annotations
 import numpy as np
 
 
-# The partner of each quad lane across x (TL<->TR, BL<->BR) and across y (TL<->BL, TR<->BR).
-_PAIRS = {"x": ([1, 1, 3, 3], [0, 0, 2, 2]), "y": ([2, 3, 2, 3], [0, 1, 0, 1])}
-
-
 def difference(v: np.ndarray, quads: bool, axis: str) -> np.ndarray:
-    """d v / d ``axis`` ("x" or "y") per lane: each fragment's row (x) or column (y) of its quad."""
+    """d v / d ``axis`` ("x" or "y") per lane: each fragment's row (x: right - left) or column (y:
+    bottom - top) of its quad, given to both fragments of that row or column."""
     if not quads or v.shape[0] == 1:
         return np.zeros_like(v)
-    q = v.reshape((-1, 4) + v.shape[1:])
-    far, near = _PAIRS[axis]
-    return (q[:, far] - q[:, near]).reshape(v.shape)
+    q = v.reshape((-1, 2, 2) + v.shape[1:])                  # quad, row (top, bottom), column (left, right)
+    d = (q[:, :, 1] - q[:, :, 0])[:, :, None] if axis == "x" else (q[:, 1] - q[:, 0])[:, None]
+    out = np.empty_like(q)
+    out[...] = d
+    return out.reshape(v.shape)
 
 
 def ddx(v: np.ndarray, quads: bool) -> np.ndarray:

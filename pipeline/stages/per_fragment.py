@@ -186,7 +186,7 @@ class ColorWrites:
 
     pixel: np.ndarray                   # (W,) int64 y * width + x
     src: np.ndarray                     # (W, 4) uint8, clamped and converted (to_unorm8) before blending
-    primitive_id: np.ndarray | None     # (W,), to know when each pixel is written once
+    one_primitive: bool = False         # all of one primitive, so on distinct pixels (see pixel_layers)
 
 
 def color_writes(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarray,
@@ -194,11 +194,11 @@ def color_writes(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarra
     """The fragments ``keep`` marks (None: all) with their colours (F, 4) converted to 8 bits. Reads
     nothing of the framebuffer but its width, so a draw's worker threads make these."""
     src = to_unorm8(color)
+    pixel = y.astype(np.int64) * fb.width + x
     if keep is not None and not keep.all():               # picked as 8-bit colours: a quarter of the bytes
-        rows = np.flatnonzero(keep)
-        x, y, src = x[rows], y[rows], src.view(np.uint32).reshape(-1)[rows].view(np.uint8).reshape(-1, 4)
-        primitive_id = None if primitive_id is None else primitive_id[rows]
-    return ColorWrites(y.astype(np.int64) * fb.width + x, src, primitive_id)
+        pixel, src = pixel[keep], src.view(np.uint32).reshape(-1)[keep].view(np.uint8).reshape(-1, 4)
+    one = primitive_id is not None and len(primitive_id) > 0 and primitive_id.min() == primitive_id.max()
+    return ColorWrites(pixel, src, bool(one))
 
 
 def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layers: PixelLayers | None = None) -> None:
@@ -211,7 +211,7 @@ def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layer
         return
     mask = np.array(state.color_mask, dtype=bool)
     flat = fb.color.reshape(-1, 4)
-    layers = layers or _pixel_layers(fb, pixel, writes.primitive_id)
+    layers = layers or (PixelLayers(pixel, None) if writes.one_primitive else _pixel_layers(fb, pixel, None))
     if state.blend is None:                           # without blending the last fragment on each pixel wins
         if layers.layers is not None:
             last = _last_on_each_pixel(fb, pixel)
