@@ -227,7 +227,9 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         shading: deque[Future] = deque()
         for task in _fragment_chunks(rasterised, chunks, bounds, interpolation, out, run,
                                      ahead if work.early_z else 0, then=None if work.early_z else work.shade,
-                                     quads=needs_quads(program.fragment), keep_coverage=trace):
+                                     quads=needs_quads(program.fragment), keep_coverage=trace,
+                                     depth=trace or state.depth_test is not None
+                                     or "gl_FragCoord" in program.fragment.interface.inputs):
             if work.early_z:
                 chunk = task.result()
                 work.early_tests(chunk)
@@ -386,13 +388,14 @@ def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:
 def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int, int]],
                      bounds: tuple[int, int, int, int], interpolation: Mapping[str, str], out: DrawTrace,
                      run: Callable[..., Future], ahead: int, then: Callable[[_Chunk], Any] | None,
-                     quads: bool, keep_coverage: bool) -> Iterator[Future]:
+                     quads: bool, keep_coverage: bool, depth: bool) -> Iterator[Future]:
     """Rasterise and interpolate the triangles chunk by chunk (``chunks``, from :func:`_chunks`), and pass
     each chunk on to ``then`` if given: the tasks, in draw order.
 
     With ``quads`` the fragments are whole 2x2 quads (:mod:`pipeline.stages.quads`),
     ``Fragments.helper`` marking the rows the coverage does not hold; the
     coverage itself is then made only with ``keep_coverage`` (for a trace).
+    Window z is interpolated only with ``depth`` (something reads it).
 
     The tasks are started by ``run`` (:func:`_submit`) at most ``ahead``
     chunks ahead of the caller, so memory stays bounded. They read the
@@ -406,11 +409,11 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
             coverage = covered(rows) if keep_coverage or not quads else None
         if not quads:
             with out.timed("interpolate"):
-                return _Chunk(lo, coverage, interpolate(coverage, part, interpolation))
+                return _Chunk(lo, coverage, interpolate(coverage, part, interpolation, depth))
         with out.timed("quads"):
             grown, helper = quad_coverage(rows)
         with out.timed("interpolate"):
-            fragments = interpolate(grown, part, interpolation)
+            fragments = interpolate(grown, part, interpolation, depth)
         return _Chunk(lo, coverage, replace(fragments, helper=helper))
 
     def task(*chunk: int) -> Any:
@@ -504,7 +507,8 @@ def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
         return f
     def kept(a: np.ndarray) -> np.ndarray:
         return np.compress(keep, a, axis=0)
-    return r.Fragments(kept(f.x), kept(f.y), kept(f.depth), kept(f.inv_w), kept(f.front_facing),
+    depth = None if f.depth is None else kept(f.depth)
+    return r.Fragments(kept(f.x), kept(f.y), depth, kept(f.inv_w), kept(f.front_facing),
                        kept(f.primitive_id), {k: kept(v) for k, v in f.varyings.items()},
                        None if f.point_coord is None else kept(f.point_coord),
                        None if f.helper is None else kept(f.helper))

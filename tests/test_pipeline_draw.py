@@ -99,6 +99,24 @@ def test_facing_and_primitive_id_reach_the_fragment_shader(rng):
     assert report.stage("colour").differing == 0, str(report)
 
 
+@pytest.mark.parametrize("reads_z", [True, False], ids=["frag-coord", "no-depth-read"])
+def test_window_z_is_interpolated_when_read_and_only_then(monkeypatch, rng, reads_z):
+    """Without a depth test a draw interpolates window z only for a shader that reads gl_FragCoord (in
+    many chunks, so in the worker threads): the image is llvmpipe's either way."""
+    monkeypatch.setattr(pipeline.draw, "CHUNK_FRAGMENTS", 500)
+    made = []
+    interpolate = pipeline.draw.interpolate
+    monkeypatch.setattr(pipeline.draw, "interpolate", lambda *a: made.append(a[-1]) or interpolate(*a))
+    z = "gl_FragCoord.z" if reads_z else "0.5"
+    program = Program(COLOR_VS, f"in vec4 v_col;\nout vec4 c;\nvoid main() {{ c = vec4(v_col.rg, {z}, 1.0); }}")
+    attributes = layers(rng, 12)
+    state = RenderState(depth_test=None, cull="none")
+    fb = ours(program, attributes, state)
+    assert len(made) > 4 and set(made) == {reads_z}
+    ref = reference_draw((W, H), program, attributes, state=state, clear_color=(0.1, 0.2, 0.3, 0.4), clear_depth=0.75)
+    assert np.array_equal(fb.color, ref.color)
+
+
 def test_flat_and_noperspective_interpolation_match_llvmpipe(rng):
     vs = ("in vec4 pos;\nin vec3 a;\nflat out vec3 f;\nnoperspective out vec3 l;\nout vec3 s;\n"
           "void main() { gl_Position = pos; f = a; l = a; s = a; }")

@@ -141,8 +141,10 @@ def with_planes(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> Win
     return replace(tris, planes=triangle_planes(tris, vertex_values(tris, interpolation)[0]))
 
 
-def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mapping[str, str]) -> Fragments:
-    """Fragments of ``coverage`` with every varying interpolated as its qualifier says.
+def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mapping[str, str],
+                depth: bool = True) -> Fragments:
+    """Fragments of ``coverage`` with every varying interpolated as its qualifier says, and their window
+    z unless ``depth`` is False (a draw with nothing to read it: its ``Fragments.depth`` is None).
 
     The planes are the triangles' own, or those a line's setup gave (``tris.planes``).
     """
@@ -152,14 +154,15 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
     coef = tri_planes[:, :, t[:1]] if one_triangle else np.take(tri_planes, t, axis=2)   # (3, P, F or 1)
     px = coverage.x.astype(np.float64)
     py = coverage.y.astype(np.float64)
-    values = evaluate(coef, px, py)                                                              # (P, F)
-    depth = values[0]
-    oow = values[1]
+    first = 0 if depth else 1                                   # row 0 of the planes is z
+    values = evaluate(coef[:, first:], px, py)                                               # (P, F)
+    z = values[0] if depth else None
+    oow = values[1 - first]
     with np.errstate(divide="ignore"):
         w = F32(1) / oow
     varyings = {}
     for c in layout:
-        v = values[c.start:c.start + c.width]
+        v = values[c.start - first:c.start - first + c.width]
         if c.perspective:
             with np.errstate(invalid="ignore", over="ignore"):
                 v *= w                                   # in the table: each column is read once
@@ -177,4 +180,4 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
         primitive_id = np.full(len(t), tris.primitive_id[t[0]])
     else:
         front_facing, primitive_id = tris.front_facing[t], tris.primitive_id[t]
-    return Fragments(coverage.x, coverage.y, depth, oow, front_facing, primitive_id, varyings, point_coord)
+    return Fragments(coverage.x, coverage.y, z, oow, front_facing, primitive_id, varyings, point_coord)

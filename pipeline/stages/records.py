@@ -149,7 +149,8 @@ class Fragments(Record):
 
     x: np.ndarray                       # (F,) int32
     y: np.ndarray                       # (F,) int32
-    depth: np.ndarray                   # (F,) float32 window z
+    depth: np.ndarray | None            # (F,) float32 window z; None in a draw that reads none (trace=False,
+                                        # no depth test, no gl_FragCoord)
     inv_w: np.ndarray                   # (F,) float32 1/w_clip, interpolated linearly in window space
     front_facing: np.ndarray            # (F,) bool
     primitive_id: np.ndarray            # (F,)
@@ -174,6 +175,6 @@ class ShadedFragments(Record):
 
     fragments: Fragments
     color: np.ndarray                   # (F, 4) float32, output location 0
-    depth: np.ndarray                   # (F,) float32, gl_FragDepth or the interpolated z
+    depth: np.ndarray | None            # (F,) float32, gl_FragDepth or the interpolated z (if made)
     discarded: np.ndarray               # (F,) bool
     source: np.ndarray | None = None    # (F,) rows of the chunk's Fragments these were shaded from (set in traces)
