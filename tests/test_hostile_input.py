@@ -46,30 +46,23 @@ void main() {
 """
 
 
-def test_a_loop_bounded_by_a_huge_uniform_stops_with_a_named_error():
-    program = Program(PASS_VS, LOOPS_FS)
-    t0 = time.perf_counter()
-    with pytest.raises(ShaderTimeout) as err:
-        draw(Framebuffer(8, 8), program, {"p": BIG}, {"n": 2**31 - 1}, state=RenderState(cull="none"),
-             watchdog=Watchdog(iterations=2000))
-    assert time.perf_counter() - t0 < 10
-    assert err.value.line == 6 and err.value.pixel == (0, 0)
-    assert str(err.value).startswith("<string>:6: this loop was still running in the fragment at pixel (0, 0) "
-                                     "after 2,000 loop passes")
-    assert isinstance(err.value, PipelineError) and isinstance(err.value, TimeoutError)
-
-
-def test_a_draw_in_many_chunks_shares_one_budget_across_its_worker_threads(monkeypatch):
-    """Chunks shaded side by side in the draw's worker threads count against the one budget of the draw,
-    and the error names a pixel of the first chunk, where it would stop if run in turn."""
+@pytest.mark.parametrize("size", [8, 128], ids=["one-chunk", "many-chunks"])
+def test_a_loop_bounded_by_a_huge_uniform_stops_with_a_named_error(monkeypatch, size):
+    """One chunk, or many shaded side by side in the draw's worker threads: they all count against the
+    draw's one budget, and the error names a pixel of the first chunk, where it would stop if run in turn."""
     monkeypatch.setattr(draw_module, "CHUNK_FRAGMENTS", 1_000)
     program = Program(PASS_VS, LOOPS_FS)
     t0 = time.perf_counter()
     with pytest.raises(ShaderTimeout) as err:
-        draw(Framebuffer(128, 128), program, {"p": BIG}, {"n": 2**31 - 1}, state=RenderState(cull="none"),
+        draw(Framebuffer(size, size), program, {"p": BIG}, {"n": 2**31 - 1}, state=RenderState(cull="none"),
              watchdog=Watchdog(iterations=2000))
     assert time.perf_counter() - t0 < 10
     assert err.value.line == 6 and err.value.pixel[1] < 16
+    if size == 8:
+        assert err.value.pixel == (0, 0)
+        assert str(err.value).startswith("<string>:6: this loop was still running in the fragment at pixel (0, 0) "
+                                         "after 2,000 loop passes")
+    assert isinstance(err.value, PipelineError) and isinstance(err.value, TimeoutError)
 
 
 def test_an_endless_loop_stops_by_the_clock():
