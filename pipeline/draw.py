@@ -326,15 +326,17 @@ class _FragmentWork:
         with self.out.timed("blend + write"):
             if chunk.shaded_rows is not None:
                 shaded.passed = chunk.passed
-                shaded.writes = color_writes(self.fb, fragments.x, fragments.y, shaded.shaded.color,
-                                             keep=None if fragments.helper is None else ~fragments.helper)
+                shaded.writes = self._writes(fragments, shaded.shaded,
+                                             None if fragments.helper is None else ~fragments.helper)
             else:
                 helper, discarded = fragments.helper, shaded.shaded.discarded
                 shaded.passed = ~discarded if helper is None else ~discarded & ~helper
                 if state.depth_test is None:
-                    shaded.writes = color_writes(self.fb, fragments.x, fragments.y, shaded.shaded.color,
-                                                 keep=shaded.passed, primitive_id=fragments.primitive_id)
+                    shaded.writes = self._writes(fragments, shaded.shaded, shaded.passed)
         return shaded
+
+    def _writes(self, fragments: r.Fragments, shaded: r.ShadedFragments, keep: np.ndarray | None) -> ColorWrites:
+        return color_writes(self.fb, fragments.x, fragments.y, shaded.color, keep, fragments.primitive_id)
 
     def write(self, done: _Shaded) -> None:
         """The depth test after the shader (if any), blending and the colour writes."""
@@ -349,10 +351,8 @@ class _FragmentWork:
                 passed = np.zeros(len(fragments.x), dtype=bool)
                 passed[kept] = depth_test(self.fb, fragments.x[kept], fragments.y[kept], shaded.depth[kept], state)
         with self.out.timed("blend + write"):
-            if done.writes is None:
-                done.writes = color_writes(self.fb, fragments.x, fragments.y, shaded.color, keep=passed,
-                                           primitive_id=fragments.primitive_id)
-            write_colors(self.fb, done.writes, state, chunk.layers)
+            writes = done.writes if done.writes is not None else self._writes(fragments, shaded, passed)
+            write_colors(self.fb, writes, state, chunk.layers)
         if self.trace:   # triangle indices of the whole rasterised record, not of this chunk
             source = np.arange(len(fragments.x)) if chunk.shaded_rows is None else np.flatnonzero(chunk.shaded_rows)
             out = self.out

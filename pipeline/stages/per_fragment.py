@@ -59,12 +59,17 @@ def pixel_layers(fb: Framebuffer, x: np.ndarray, y: np.ndarray, primitive_id: np
     every pixel's first fragment, one layer peeled off. Past
     ``PEELED_LAYERS`` the rest is sorted by pixel.
     """
-    return _pixel_layers(fb, y.astype(np.int64) * fb.width + x, primitive_id)
+    return _pixel_layers(fb, y.astype(np.int64) * fb.width + x, _one_primitive(primitive_id))
 
 
-def _pixel_layers(fb: Framebuffer, pixel: np.ndarray, primitive_id: np.ndarray | None) -> PixelLayers:
+def _one_primitive(primitive_id: np.ndarray | None) -> bool:
+    """Whether these fragments are all of one primitive (so on distinct pixels); False if not known."""
+    return primitive_id is not None and len(primitive_id) > 0 and bool(primitive_id.min() == primitive_id.max())
+
+
+def _pixel_layers(fb: Framebuffer, pixel: np.ndarray, one_primitive: bool) -> PixelLayers:
     """:func:`pixel_layers` of fragments given by their pixels (y * width + x)."""
-    if primitive_id is not None and len(primitive_id) and primitive_id.min() == primitive_id.max():
+    if one_primitive:
         return PixelLayers(pixel, None)
     index = np.arange(len(pixel), dtype=np.int32)
     scratch = fb.scratch()
@@ -197,8 +202,7 @@ def color_writes(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarra
     pixel = y.astype(np.int64) * fb.width + x
     if keep is not None and not keep.all():               # picked as 8-bit colours: a quarter of the bytes
         pixel, src = pixel[keep], src.view(np.uint32).reshape(-1)[keep].view(np.uint8).reshape(-1, 4)
-    one = primitive_id is not None and len(primitive_id) > 0 and primitive_id.min() == primitive_id.max()
-    return ColorWrites(pixel, src, bool(one))
+    return ColorWrites(pixel, src, _one_primitive(primitive_id))
 
 
 def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layers: PixelLayers | None = None) -> None:
@@ -211,7 +215,7 @@ def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layer
         return
     mask = np.array(state.color_mask, dtype=bool)
     flat = fb.color.reshape(-1, 4)
-    layers = layers or (PixelLayers(pixel, None) if writes.one_primitive else _pixel_layers(fb, pixel, None))
+    layers = layers or _pixel_layers(fb, pixel, writes.one_primitive)
     if state.blend is None:                           # without blending the last fragment on each pixel wins
         if layers.layers is not None:
             last = _last_on_each_pixel(fb, pixel)
