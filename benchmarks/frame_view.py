@@ -8,12 +8,13 @@ beside the plain draw (trace=False) of the same frame.
 
 import time
 
-from pipeline.draw import DrawCall, draw
-from pipeline.frame_views import frame_view
-from pipeline.framebuffer import Framebuffer
-from pipeline.program import Program
 from pipeline_frame import ROOT, sphere, uniforms
 from timing import best_of
+
+from pipeline.debug.frame_views import frame_view
+from pipeline.gl.draw import DrawCall, draw
+from pipeline.gl.framebuffer import Framebuffer
+from pipeline.gl.program import Program
 
 
 def main() -> None:

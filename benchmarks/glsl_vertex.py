@@ -13,13 +13,13 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from timing import best_of  # noqa: E402
+from timing import best_of
 
-from pipeline import camera  # noqa: E402
-from pipeline import transforms as tf  # noqa: E402
-from pipeline.glsl import compile_shader  # noqa: E402
-from pipeline.reference import describe, reference_context  # noqa: E402
-from pipeline.reference.shaders import run_vertex_shader  # noqa: E402
+from pipeline import camera
+from pipeline import transforms as tf
+from pipeline.glsl import compile_shader
+from pipeline.reference import describe, reference_context
+from pipeline.reference.shaders import run_vertex_shader
 
 SHADER = Path(__file__).resolve().parent.parent / "shaders" / "lecture_better.vert"
 
@@ -35,8 +35,8 @@ def main() -> None:
     for n in (1_000, 100_000, 1_000_000):
         positions = np.concatenate([rng.normal(size=(n, 3)), np.ones((n, 1))], axis=1).astype(np.float32)
         inputs = {"vPosition": positions}
-        ours = best_of(lambda: shader.run(inputs, uniforms), repeat=5 if n < 1_000_000 else 3)
-        theirs = best_of(lambda: run_vertex_shader(shader, inputs, uniforms, ctx), repeat=5 if n < 1_000_000 else 3)
+        ours = best_of(lambda inputs=inputs: shader.run(inputs, uniforms), repeat=5 if n < 1_000_000 else 3)
+        theirs = best_of(lambda inputs=inputs: run_vertex_shader(shader, inputs, uniforms, ctx), repeat=5 if n < 1_000_000 else 3)
         print(f"{n:>10} {ours:>10.4f} {theirs:>13.4f} {ours / theirs:>14.2f} {ours / n * 1e9:>13.1f} ns")
 
 

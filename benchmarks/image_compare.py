@@ -1,4 +1,4 @@
-"""Comparing two 4K RGBA images (8-bit, as PNG frames are): pipeline.compare against the target of 0.5 s.
+"""Comparing two 4K RGBA images (8-bit, as PNG frames are): pipeline.images.compare against the target of 0.5 s.
 
 The second image differs from the first by one step on 1% of its pixels.
 Both the whole comparison (conversion to float, ImageBufAlgo.compare,
@@ -6,9 +6,9 @@ verdict) and the diff picture are timed, best of five.
 """
 
 import numpy as np
-
-from pipeline.compare import Thresholds, compare_images, diff_image
 from timing import best_of
+
+from pipeline.images.compare import Thresholds, compare_images, diff_image
 
 
 def main() -> None:

@@ -16,12 +16,12 @@ import time
 import tracemalloc
 
 import numpy as np
-
-from pipeline.draw import draw
-from pipeline.framebuffer import Framebuffer
-from pipeline.program import Program
-from pipeline.state import RenderState
 from pipeline_frame import ROOT, sphere, uniforms
+
+from pipeline.gl.draw import draw
+from pipeline.gl.framebuffer import Framebuffer
+from pipeline.gl.program import Program
+from pipeline.gl.state import RenderState
 
 TRIANGLE = np.array([[-1, -1, 0, 1], [3, -1, 0, 1], [-1, 3, 0, 1]], np.float32)
 QUAD = np.array([[-1, -1, 0, 1], [1, -1, 0, 1], [1, 1, 0, 1], [-1, 1, 0, 1]], np.float32)

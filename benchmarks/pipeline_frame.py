@@ -19,18 +19,18 @@ import moderngl
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from timing import best_of  # noqa: E402
+from timing import best_of
 
-from pipeline import camera  # noqa: E402
-from pipeline import transforms as tf  # noqa: E402
-from pipeline.draw import draw  # noqa: E402
-from pipeline.framebuffer import Framebuffer  # noqa: E402
-from pipeline.program import Program  # noqa: E402
-from pipeline.reference import describe, reference_context  # noqa: E402
-from pipeline.reference.context import glsl_source, offscreen  # noqa: E402
-from pipeline.reference.draw import _apply_state  # noqa: E402
-from pipeline.reference.shaders import set_uniforms  # noqa: E402
-from pipeline.state import RenderState  # noqa: E402
+from pipeline import camera
+from pipeline import transforms as tf
+from pipeline.gl.draw import draw
+from pipeline.gl.framebuffer import Framebuffer
+from pipeline.gl.program import Program
+from pipeline.gl.state import RenderState
+from pipeline.reference import describe, reference_context
+from pipeline.reference.context import glsl_source, offscreen
+from pipeline.reference.draw import _apply_state
+from pipeline.reference.shaders import set_uniforms
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -6,11 +6,12 @@ pixel (about three fragments deep) and of a background pixel are timed.
 
 import time
 
-from pipeline.debug import pixel
-from pipeline.draw import draw
-from pipeline.framebuffer import Framebuffer
-from pipeline.program import Program
 from pipeline_frame import ROOT, sphere, uniforms
+
+from pipeline.debug.steps import pixel
+from pipeline.gl.draw import draw
+from pipeline.gl.framebuffer import Framebuffer
+from pipeline.gl.program import Program
 
 
 def main() -> None:

@@ -25,9 +25,9 @@ def main() -> None:
         times = {}
         for backend in ("numpy", "gl"):
             cmd = command(backend, Path(folder) / f"{backend}.png")
-            times[backend] = best_of(lambda: subprocess.run(cmd, check=True, capture_output=True), repeat=5)
+            times[backend] = best_of(lambda cmd=cmd: subprocess.run(cmd, check=True, capture_output=True), repeat=5)
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import pipeline.scene.meshes, pyvista, pipeline.draw"], check=True)
+        subprocess.run([sys.executable, "-c", "import pipeline.scene.meshes, pyvista, pipeline.gl.draw"], check=True)
         imports = time.perf_counter() - t0
     print(f"default scene at 1280x720, whole process:  numpy {times['numpy'] * 1e3:7.0f} ms   "
           f"gl {times['gl'] * 1e3:7.0f} ms   ratio {times['numpy'] / times['gl']:.2f}  (target < 2)")

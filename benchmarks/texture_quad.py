@@ -17,13 +17,13 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from timing import best_of  # noqa: E402
+from timing import best_of
 
-from pipeline import Framebuffer, Program, RenderState, Texture, draw  # noqa: E402
-from pipeline.reference import describe, reference_context  # noqa: E402
-from pipeline.reference.context import glsl_source, offscreen  # noqa: E402
-from pipeline.reference.draw import _apply_state, reference_draw  # noqa: E402
-from pipeline.reference.shaders import set_uniforms  # noqa: E402
+from pipeline import Framebuffer, Program, RenderState, Texture, draw
+from pipeline.reference import describe, reference_context
+from pipeline.reference.context import glsl_source, offscreen
+from pipeline.reference.draw import _apply_state, reference_draw
+from pipeline.reference.shaders import set_uniforms
 
 VERTEX = """#version 330 core
 in vec2 position;

@@ -5,8 +5,8 @@
 >>> frame.image().shape            # frame.save("default.png") writes it
 (48, 64, 4)
 
-The names below are the public surface; their modules (``pipeline.draw``,
-``pipeline.scene``...) stay importable as well. Importing the package loads
+The names below are the public surface; their modules (``pipeline.gl.draw``,
+``pipeline.scene``...) are importable as well. Importing the package loads
 only what is used: the GLSL compiler, the scene loader (and pyvista behind
 it) and the reference GL are imported on first use.
 """
@@ -19,26 +19,28 @@ from typing import Any
 __version__ = "0.1.0"
 
 _EXPORTS = {
-    "DrawCall": "pipeline.draw", "DrawTrace": "pipeline.draw",
-    "Program": "pipeline.program", "Framebuffer": "pipeline.framebuffer",
-    "RenderState": "pipeline.state", "Blend": "pipeline.state",
+    "DrawCall": "pipeline.gl.draw", "DrawTrace": "pipeline.gl.draw",
+    "Program": "pipeline.gl.program", "Framebuffer": "pipeline.gl.framebuffer",
+    "RenderState": "pipeline.gl.state", "Blend": "pipeline.gl.state",
     "load_scene": "pipeline.scene", "render": "pipeline.scene", "Scene": "pipeline.scene", "Frame": "pipeline.scene",
     "shader_path": "pipeline.data", "scene_path": "pipeline.data",
     "PipelineError": "pipeline.errors", "SceneError": "pipeline.errors",
-    "Texture": "pipeline.texture",
-    "Watchdog": "pipeline.glsl.watchdog", "ShaderTimeout": "pipeline.glsl.watchdog",
+    "Texture": "pipeline.textures.texture",
+    "Watchdog": "pipeline.glsl.executor.watchdog", "ShaderTimeout": "pipeline.glsl.executor.watchdog",
 }
-# pipeline.draw is a module that can be called as its draw() function.
-_MODULES = ("camera", "transforms", "orientation", "quaternion", "sqt", "draw")
+# The lecture's math modules, and pipeline.gl.draw: a module that can be called as its draw() function.
+_MODULES = {"camera": "pipeline.math.camera", "transforms": "pipeline.math.transforms",
+            "orientation": "pipeline.math.orientation", "quaternion": "pipeline.math.quaternion",
+            "sqt": "pipeline.math.sqt", "draw": "pipeline.gl.draw"}
 
-__all__ = sorted(_EXPORTS) + list(_MODULES)
+__all__ = sorted([*_EXPORTS, *_MODULES])
 
 
 def __getattr__(name: str) -> Any:
     if name in _EXPORTS:
         return getattr(importlib.import_module(_EXPORTS[name]), name)
     if name in _MODULES:
-        return importlib.import_module(f"pipeline.{name}")
+        return importlib.import_module(_MODULES[name])
     raise AttributeError(f"module 'pipeline' has no attribute {name!r}")
 
 

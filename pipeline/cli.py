@@ -86,10 +86,10 @@ def _render(args: argparse.Namespace) -> int:
         _check_writable(path)
     _start_worker(scene)
     images = dict(_run_jobs(jobs, args.jobs))
-    for frame, _, _, path, depth in jobs:
+    for _, _, _, path, depth in jobs:
         print(path if depth is None else f"{path} {depth}")
     if args.gif:
-        from pipeline.image_io import write_frames
+        from pipeline.images.files import write_frames
 
         write_frames(args.gif, [images[f] for f, *_ in jobs], fps=scene.spec.animation.fps)
         print(args.gif)
@@ -127,9 +127,8 @@ def _diff(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from pipeline.compare import FILE_ERROR, Thresholds, compare_images, diff_image
-    from pipeline.image_io import ImageFileError
-    from pipeline.image_io import write_image
+    from pipeline.images.compare import FILE_ERROR, Thresholds, compare_images, diff_image
+    from pipeline.images.files import ImageFileError, write_image
 
     thresholds = Thresholds(args.fail, args.failpercent, args.hardfail, args.warn, args.warnpercent, args.hardwarn,
                             args.allowfailures)
@@ -146,7 +145,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _debug(args: argparse.Namespace) -> int:
-    from pipeline.debugger import Debugger
+    from pipeline.debug.session import Debugger
     from pipeline.scene import render
 
     scene = _loaded_scene(args)
@@ -166,8 +165,8 @@ def _debug(args: argparse.Namespace) -> int:
 
 
 def _stages(args: argparse.Namespace) -> int:
+    from pipeline.debug.pictures import write_stage_pictures
     from pipeline.scene import render
-    from pipeline.stage_pictures import write_stage_pictures
 
     scene = _loaded_scene(args)
     names = [o.name for o in scene.objects]
@@ -183,7 +182,7 @@ def _stages(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from pipeline.debug import check_draw
+    from pipeline.debug.steps import check_draw
     from pipeline.scene import render
 
     frame = render(_loaded_scene(args), args.time, trace=True)

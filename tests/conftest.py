@@ -21,5 +21,6 @@ settings.load_profile("default")
 
 @pytest.fixture
 def rng(request: pytest.FixtureRequest) -> np.random.Generator:
-    """A generator seeded from the test's name: the same draws on every run."""
-    return np.random.default_rng(zlib.crc32(request.node.nodeid.encode()))
+    """A generator seeded from the test's file name and name: the same draws on every run, and the same
+    draws after the file moves to another folder of tests/ (seeded as ``tests/<file>::<test>``)."""
+    return np.random.default_rng(zlib.crc32(("tests/" + request.node.nodeid.rsplit("/", 1)[-1]).encode()))

@@ -6,12 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
+from image_checks import compare, covered
 
 from pipeline.cli import main
-from pipeline.image_io import read_image
+from pipeline.images.files import read_image
 from pipeline.scene import load_scene, render
-
-from image_checks import compare, covered
 
 ROOT = Path(__file__).resolve().parents[1]
 

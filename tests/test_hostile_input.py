@@ -10,14 +10,14 @@ import numpy as np
 import pytest
 
 import pipeline as pl
-from pipeline import Framebuffer, Program, RenderState, draw
-from pipeline import camera, transforms as tf
+from pipeline import Framebuffer, Program, RenderState, camera, draw
 from pipeline import draw as draw_module
+from pipeline import transforms as tf
 from pipeline.errors import InputError, InputTypeError, PipelineError
 from pipeline.glsl import compile_shader
-from pipeline.glsl.compiler import ShaderCompileError
-from pipeline.glsl.watchdog import ShaderTimeout, Watchdog
-from pipeline.quaternion import Quat
+from pipeline.glsl.executor.watchdog import ShaderTimeout, Watchdog
+from pipeline.glsl.frontend.compiler import ShaderCompileError
+from pipeline.math.quaternion import Quat
 from pipeline.reference import context as ref
 from pipeline.reference.draw import reference_coverage, reference_draw
 

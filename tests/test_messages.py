@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 
 import pipeline.reference.diff as diff_module
-from pipeline import orientation, transforms as tf
+from pipeline import orientation
+from pipeline import transforms as tf
+from pipeline.gl.program import Program
 from pipeline.glsl import compile_shader
 from pipeline.glsl.shader import TransposedMatrixWarning
-from pipeline.program import Program
 from pipeline.reference.diff import diff_draw
 
 VS = "in vec4 pos;\nuniform mat4 m;\nvoid main() { gl_Position = m * pos; }"

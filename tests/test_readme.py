@@ -4,7 +4,6 @@ import re
 import textwrap
 from pathlib import Path
 
-
 import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"

@@ -7,11 +7,10 @@ import sys
 
 import numpy as np
 import pytest
-
-from pipeline.image_io import read_image
-from pipeline.scene import load_scene
-
 from test_cli import ROOT
+
+from pipeline.images.files import read_image
+from pipeline.scene import load_scene
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +55,7 @@ EXERCISES = '''
 import numpy as np
 import pipeline as pl
 from pipeline import transforms as tf
-from pipeline.quaternion import Quat, slerp
+from pipeline.math.quaternion import Quat, slerp
 
 # 1. Transforms, and why their order matters.
 T, R, S = tf.translate(2, 0, 0), tf.rotate_z(90), tf.scale(3)
@@ -80,7 +79,7 @@ frame = pl.render(scene, trace=True)
 frame.save("cube.png")
 
 # 4. The same cube on llvmpipe, diffed.
-from pipeline.testing import assert_images_match
+from pipeline.images.plugin import assert_images_match
 assert_images_match(frame, pl.render(scene, backend="gl"), fail=1 / 255 + 1e-6)
 
 # 5. One vertex through the stages, and its vertex shader traced.

@@ -24,18 +24,27 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError
-from pipeline.glsl.adapt import depth_range_uniforms
-from pipeline.glsl.check import Checker, Finding
-from pipeline.glsl.probe import LineProbe, Profiler
-from pipeline.glsl.compiler import GLSLSource, Stage, compile_to_spirv
-from pipeline.glsl.executor import Execution, Tracer
-from pipeline.glsl.fpstate import Denormals, check_denormals, denormal_mode
-from pipeline.glsl.grammar import decode
-from pipeline.glsl.interface import (BUILTIN_NAMES, DEFAULT_CURRENT, Interface, Leaf, contains_struct, is_builtin_block,
-                                     read_interface, user_shape, variable_leaves)
-from pipeline.glsl.module import Module, Type, UnsupportedInstruction, Variable
-from pipeline.glsl.values import Value, gather, stack, zeros
-from pipeline.glsl.watchdog import Budget, Watchdog, budget
+from pipeline.glsl.executor.execution import Execution, Tracer
+from pipeline.glsl.executor.values import Value, gather, stack, zeros
+from pipeline.glsl.executor.watchdog import Budget, Watchdog, budget
+from pipeline.glsl.frontend.adapt import depth_range_uniforms
+from pipeline.glsl.frontend.compiler import GLSLSource, Stage, compile_to_spirv
+from pipeline.glsl.frontend.grammar import decode
+from pipeline.glsl.frontend.interface import (
+    BUILTIN_NAMES,
+    DEFAULT_CURRENT,
+    Interface,
+    Leaf,
+    contains_struct,
+    is_builtin_block,
+    read_interface,
+    user_shape,
+    variable_leaves,
+)
+from pipeline.glsl.frontend.module import Module, Type, UnsupportedInstruction, Variable
+from pipeline.glsl.observers.check import Checker, Finding
+from pipeline.glsl.observers.probe import LineProbe, Profiler
+from pipeline.simd.fpstate import Denormals, check_denormals, denormal_mode
 
 # Defaults for built-in inputs a caller does not give.
 # Defaults for built-in inputs a caller does not give: one instance, a single-sampled framebuffer of one
@@ -109,7 +118,7 @@ class Shader:
         self.source = source
         self.stage = stage
         self.spirv = spirv
-        self.denormals: Denormals = denormals    # how float arithmetic treats denormals (pipeline.glsl.fpstate)
+        self.denormals: Denormals = denormals    # how float arithmetic treats denormals (pipeline.simd.fpstate)
         self.module: Module = _build(spirv, source.name)
         self.interface: Interface = read_interface(self.module, stage)
         self.uniform_defaults: dict[str, np.ndarray] = self._initializers()
@@ -131,7 +140,7 @@ class Shader:
         return self._writes[builtin]
 
     def _find_write(self, builtin: str) -> bool:
-        from pipeline.glsl.executor import constant_values
+        from pipeline.glsl.executor.execution import constant_values
 
         for var in self.module.variables.values():
             if var.storage != "Output":
@@ -155,7 +164,7 @@ class Shader:
     def _initializers(self) -> dict[str, np.ndarray]:
         """The value of each uniform leaf that has an initializer (``uniform int u = 3;``), shaped as a
         caller gives it: GL uses it until the application sets the uniform."""
-        from pipeline.glsl.executor import constant_values
+        from pipeline.glsl.executor.execution import constant_values
 
         out: dict[str, np.ndarray] = {}
         for var in self.module.variables.values():
@@ -163,7 +172,7 @@ class Shader:
                 value = constant_values(self.module)[var.initializer]
                 for name, t, leaf in _value_leaves(var.name, var.type, value, self.module):
                     out[name] = _to_user(leaf, t, 1)[0]
-        # gl_DepthRange's stand-in (pipeline.glsl.adapt) starts as GL's default glDepthRange(0, 1).
+        # gl_DepthRange's stand-in (pipeline.glsl.frontend.adapt) starts as GL's default glDepthRange(0, 1).
         out.update({name: np.float32(v) for name, v in depth_range_uniforms((0.0, 1.0)).items()
                     if name in self.interface.uniforms})
         return out
@@ -178,17 +187,17 @@ class Shader:
         ``builtins`` gives built-in inputs (``gl_VertexID`` defaults to 0..N-1,
         ``gl_InstanceID`` to 0; a fragment shader reading ``gl_FragCoord``
         needs it). ``count`` sets N when no input array does. A loop that runs
-        past ``watchdog`` (:mod:`pipeline.glsl.watchdog`; inside a draw, the
-        draw's) raises :class:`~pipeline.glsl.watchdog.ShaderTimeout`.
+        past ``watchdog`` (:mod:`pipeline.glsl.executor.watchdog`; inside a draw, the
+        draw's) raises :class:`~pipeline.glsl.executor.watchdog.ShaderTimeout`.
 
         With ``quads`` (fragment shaders) the invocations are 2x2 quads, four
-        consecutive rows each in the order of :mod:`pipeline.stages.quads`,
+        consecutive rows each in the order of :mod:`pipeline.gl.stages.quads`,
         and dFdx, dFdy, fwidth and texture()'s level of detail difference
         them; without, derivatives are 0 and texture() reads the base level.
         ``vectors`` gives each invocation's SIMD vector in llvmpipe (two quads
         side by side in a draw; default: each quad, or 8 invocations in turn),
         which decides how texture lookups mixing magnification and
-        minification round (:mod:`pipeline.glsl.sampling`).
+        minification round (:mod:`pipeline.textures.sampling`).
         """
         with budget(watchdog) as b:
             execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b, quads)
@@ -200,7 +209,7 @@ class Shader:
               builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None,
               quads: bool = False) -> list[Finding]:
         """Run every invocation and report undefined behaviour and suspicious values per GLSL line
-        (:mod:`pipeline.glsl.check`): each :class:`~pipeline.glsl.check.Finding` has ``.line``,
+        (:mod:`pipeline.glsl.observers.check`): each :class:`~pipeline.glsl.observers.check.Finding` has ``.line``,
         ``.rule``, ``.count`` (invocations) and ``.examples`` (their indices)."""
         checker = Checker(self.source.text.splitlines())
         with budget() as b:
@@ -213,7 +222,7 @@ class Shader:
              uniforms: Mapping[str, Any] | None = None, builtins: Mapping[str, ArrayLike] | None = None,
              count: int | None = None, quads: bool = False,
              vectors: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """(values, reached): watch expression ``watch`` (GLSL names, :mod:`pipeline.glsl.watch`) after GLSL
+        """(values, reached): watch expression ``watch`` (GLSL names, :mod:`pipeline.glsl.observers.watch`) after GLSL
         line ``line`` for every invocation, and which invocations ran that line; one run, all at once.
         ``quads`` and ``vectors`` as for :meth:`run`."""
         probe = LineProbe(self.module, line, watch, self.source.name)
@@ -368,7 +377,7 @@ class Shader:
             raise UnsupportedInstruction(f"{self.source.name}: {var.storage} variables ({var.name or var.type.glsl}) "
                                          "are not supported")
         if var.initializer is not None:
-            from pipeline.glsl.executor import constant_values
+            from pipeline.glsl.executor.execution import constant_values
 
             return constant_values(self.module)[var.initializer]
         return zeros(var.type, 1)
@@ -406,8 +415,8 @@ class Shader:
 
 
 def _texture_value(what: str, value: Any, t: Type) -> Any:
-    """The :class:`~pipeline.texture.Texture` given for a sampler uniform, checked against the sampler's kind."""
-    from pipeline.texture import Texture
+    """The :class:`~pipeline.textures.texture.Texture` given for a sampler uniform, checked against the sampler's kind."""
+    from pipeline.textures.texture import Texture
 
     image = t.image
     if value is None:
@@ -437,7 +446,7 @@ def _variable_name(var: Variable) -> str:
 
 
 def _value_leaves(name: str, t: Type, v: Value, module: Module) -> list[tuple[str, Type, np.ndarray]]:
-    """A value's settable parts, named as :func:`pipeline.glsl.interface.uniform_leaves` names them."""
+    """A value's settable parts, named as :func:`pipeline.glsl.frontend.interface.uniform_leaves` names them."""
     if t.kind == "struct":
         return [leaf for member, (m, mv) in zip(_member_names(name, t, module), zip(t.members, v))
                 for leaf in _value_leaves(member, m, mv, module)]
@@ -468,7 +477,7 @@ def _member_names(name: str, t: Type, module: Module) -> list[str]:
 
 
 def _build(spirv: bytes, name: str) -> Module:
-    from pipeline.glsl.module import build_module
+    from pipeline.glsl.frontend.module import build_module
 
     instructions = decode(np.frombuffer(spirv, dtype="<u4").tolist())
     for inst in instructions:        # glslang saw a temporary file: name the user's instead
@@ -500,7 +509,7 @@ def _from_user(what: str, value: ArrayLike, t: Type, n: int, allow_scalar: bool 
     Integer types take whole numbers within their range only, booleans 0 and 1: GL's glUniform1i
     takes a GLint, and a silent truncation or wrap-around would draw a different picture.
     """
-    from pipeline.texture import Texture
+    from pipeline.textures.texture import Texture
 
     if isinstance(value, Texture):
         raise InputTypeError(f"{what} is a {t.glsl}, not a sampler: it cannot take a Texture")

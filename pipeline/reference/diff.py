@@ -24,20 +24,20 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.draw import DrawCall, DrawTrace, draw_primitives
-from pipeline.framebuffer import Framebuffer
-from pipeline.program import Program
+from pipeline.gl.draw import DrawCall, DrawTrace, draw_primitives
+from pipeline.gl.framebuffer import Framebuffer
+from pipeline.gl.program import Program
+from pipeline.gl.stages import records as r
+from pipeline.gl.stages.assembly import assemble
+from pipeline.gl.stages.fetch import fetch
+from pipeline.gl.stages.raster import snap
+from pipeline.gl.stages.vertex import shade_vertices
+from pipeline.gl.stages.viewport import clip_to_window
+from pipeline.gl.state import RenderState
 from pipeline.reference.context import reference_context
 from pipeline.reference.draw import GLPass, ReferenceImages, _render, reference_coverage, reference_draw
 from pipeline.reference.shaders import run_vertex_shader
-from pipeline.stages import records as r
-from pipeline.stages.assembly import assemble
-from pipeline.stages.fetch import fetch
-from pipeline.stages.raster import snap
-from pipeline.stages.vertex import shade_vertices
-from pipeline.stages.viewport import clip_to_window
-from pipeline.state import RenderState
-from pipeline.ulp import ulp_distance
+from pipeline.reference.ulp import ulp_distance
 
 
 @dataclass
@@ -130,7 +130,7 @@ def _visible(trace: DrawTrace, size: tuple[int, int]) -> tuple[np.ndarray, dict[
     depth = np.full((h, w), np.nan, np.float32)
     values: dict[str, np.ndarray] = {}
     covered = np.zeros((h, w), bool)
-    for frags, shaded, passed in zip(trace.fragments, trace.shaded_fragments, trace.depth_passed):
+    for shaded, passed in zip(trace.shaded_fragments, trace.depth_passed):
         keep = passed[shaded.source]          # of the shaded fragments, those that passed the depth test
         f = shaded.fragments
         x, y = f.x[keep], f.y[keep]
@@ -251,7 +251,7 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
         if len(a) == 0:
             continue
         # Mesa's clipper gives noperspective varyings NaN on edges along a side plane
-        # (see pipeline.stages.clip._screen_t); ours stay finite there, and such
+        # (see pipeline.gl.stages.clip._screen_t); ours stay finite there, and such
         # pixels are counted apart rather than compared.
         mesa_nan = np.isnan(b).any(axis=1) & np.isfinite(a).all(axis=1)
         a, b = a[~mesa_nan], b[~mesa_nan]

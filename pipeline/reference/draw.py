@@ -10,12 +10,12 @@ from typing import Any
 import moderngl
 import numpy as np
 
-from pipeline.draw import DrawCall
+from pipeline.gl.draw import DrawCall
+from pipeline.gl.program import Program
+from pipeline.gl.state import MAX_CLIP_DISTANCES, Blend, RenderState
 from pipeline.glsl import Shader
-from pipeline.program import Program
 from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context
 from pipeline.reference.shaders import set_uniforms, vertex_inputs
-from pipeline.state import MAX_CLIP_DISTANCES, Blend, RenderState
 
 _GL_MODES = {"points": moderngl.POINTS, "lines": moderngl.LINES, "line_strip": moderngl.LINE_STRIP,
              "line_loop": moderngl.LINE_LOOP, "triangles": moderngl.TRIANGLES,
@@ -76,7 +76,7 @@ def _apply_state(ctx: moderngl.Context, state: RenderState, fb_size: tuple[int, 
     ctx.line_width = state.line_width
     ctx.enable_only(flags)
     _enable_clip_distances(ctx, state.clip_distances)
-    # GL's default, which moderngl changes: cube maps filtered face by face (as pipeline.glsl.sampling does).
+    # GL's default, which moderngl changes: cube maps filtered face by face (as pipeline.textures.sampling does).
     gl_function(ctx, "glDisable", None, ctypes.c_uint)(_GL_TEXTURE_CUBE_MAP_SEAMLESS)
     ctx.viewport = state.viewport or (0, 0, *fb_size)
     set_depth_range(ctx, state.depth_range)

@@ -16,7 +16,7 @@ from typing import Any
 import moderngl
 import numpy as np
 
-from pipeline.glsl.interface import Slot, variable_leaves
+from pipeline.glsl.frontend.interface import Slot, variable_leaves
 from pipeline.glsl.shader import Shader
 from pipeline.reference import textures
 from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context

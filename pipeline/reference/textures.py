@@ -15,7 +15,7 @@ import moderngl
 import numpy as np
 
 from pipeline.reference.context import gl_function
-from pipeline.texture import Texture
+from pipeline.textures.texture import Texture
 
 _TARGETS = {"1d": 0x0DE0, "2d": 0x0DE1, "3d": 0x806F, "cube": 0x8513, "2d_array": 0x8C1A}
 _CUBE_POSITIVE_X = 0x8515

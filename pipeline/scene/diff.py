@@ -9,12 +9,11 @@ by transform feedback.
 
 from __future__ import annotations
 
-
+from pipeline.gl.stages.geometry import model_to_clip
 from pipeline.glsl import compile_shader
 from pipeline.reference.diff import DiffReport, diff_draw, float_diff
 from pipeline.reference.shaders import run_vertex_shader
 from pipeline.scene.scene import Scene
-from pipeline.stages.geometry import model_to_clip
 
 _PROBE = """#version 330 core
 in vec4 vPosition;

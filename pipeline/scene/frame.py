@@ -1,6 +1,6 @@
 """Rendering a scene: every object's draw call into one framebuffer, by our pipeline or by the reference GL.
 
-``backend="numpy"`` runs :func:`pipeline.draw.draw` for each object;
+``backend="numpy"`` runs :func:`pipeline.gl.draw.draw` for each object;
 ``backend="gl"`` gives the very same draw calls to llvmpipe through
 moderngl. With ``trace=True`` each object keeps its :class:`DrawTrace`,
 with the geometry stages (model, world, view and clip space, from the
@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from pipeline.draw import DrawCall, DrawTrace
 from pipeline.errors import InputError, PipelineError, SceneError
-from pipeline.framebuffer import Framebuffer
+from pipeline.gl.draw import DrawCall, DrawTrace
+from pipeline.gl.framebuffer import Framebuffer
+from pipeline.gl.stages.geometry import model_to_clip
 from pipeline.scene.scene import Scene, load_scene
-from pipeline.stages.geometry import model_to_clip
 
 BACKENDS = ("numpy", "gl")
 

@@ -1,7 +1,7 @@
 """What a scene file's transforms, rotations, cameras and keyframes mean, as 4x4 matrices.
 
-Everything is built with the math library (:mod:`pipeline.transforms`,
-:mod:`pipeline.orientation`, :mod:`pipeline.quaternion`, :mod:`pipeline.camera`)
+Everything is built with the math library (:mod:`pipeline.math.transforms`,
+:mod:`pipeline.math.orientation`, :mod:`pipeline.math.quaternion`, :mod:`pipeline.math.camera`)
 in float64, in the lecture's conventions: column vectors, M = T R S applies
 S first, angles in degrees.
 """
@@ -12,10 +12,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from pipeline import camera as cam
-from pipeline import transforms as tf
-from pipeline.orientation import euler_to_matrix
-from pipeline.quaternion import Quat, lerp, slerp
+from pipeline.math import camera as cam
+from pipeline.math import transforms as tf
+from pipeline.math.orientation import euler_to_matrix
+from pipeline.math.quaternion import Quat, lerp, slerp
 from pipeline.scene import schema as s
 
 

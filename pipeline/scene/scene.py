@@ -3,7 +3,7 @@
 :func:`load_scene` does everything that can fail because of the file, so a
 scene that loads renders at any time and size. :meth:`Scene.draw_calls`
 then gives, for one moment of the animation, each object's
-:class:`~pipeline.draw.DrawCall`: the same calls that the NumPy pipeline
+:class:`~pipeline.gl.draw.DrawCall`: the same calls that the NumPy pipeline
 and the reference GL both draw.
 """
 
@@ -17,18 +17,18 @@ from typing import Any
 
 import numpy as np
 
-from pipeline import transforms as tf
 from pipeline.data import data_dir, scene_path
-from pipeline.draw import DrawCall
 from pipeline.errors import PipelineError, SceneError
-from pipeline.program import Program
+from pipeline.gl.draw import DrawCall
+from pipeline.gl.program import Program
+from pipeline.gl.state import Blend, RenderState
+from pipeline.glsl.frontend.interface import DEFAULT_CURRENT
+from pipeline.math import transforms as tf
 from pipeline.scene import poses
 from pipeline.scene import schema as s
 from pipeline.scene.load import parse_scene, read_scene_file
 from pipeline.scene.meshes import Mesh, builtin, example, read
-from pipeline.glsl.interface import DEFAULT_CURRENT
-from pipeline.state import Blend, RenderState
-from pipeline.texture import Texture
+from pipeline.textures.texture import Texture
 
 DEFAULT_SCENE = "default.toml"
 
@@ -251,12 +251,12 @@ def _shader_file(name: str, folder: Path) -> Path:
 
 def _program(spec: s.SceneObject, folder: Path, file: str, key: str) -> Program:
     paths = {}
-    for field in ("vertex_shader", "fragment_shader"):
-        path = _shader_file(getattr(spec, field), folder)
+    for stage_key in ("vertex_shader", "fragment_shader"):
+        path = _shader_file(getattr(spec, stage_key), folder)
         if not path.is_file():
-            raise SceneError(file, f"{key}.{field}", f"no shader file {getattr(spec, field)!r} next to the scene or "
+            raise SceneError(file, f"{key}.{stage_key}", f"no shader file {getattr(spec, stage_key)!r} next to the scene or "
                              f"among the bundled shaders ({', '.join(sorted(p.name for p in data_dir('shaders').iterdir()))})")
-        paths[field] = path
+        paths[stage_key] = path
     try:
         return _compiled(paths["vertex_shader"], paths["fragment_shader"])
     except PipelineError as exc:

@@ -12,9 +12,9 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, Strict, model_validator
 
-from pipeline.framebuffer import MAX_SIZE
-from pipeline.orientation import EULER_ORDERS
-from pipeline.state import BLEND_EQUATIONS, BLEND_FACTORS, CULL_MODES, DEPTH_FUNCS
+from pipeline.gl.framebuffer import MAX_SIZE
+from pipeline.gl.state import BLEND_EQUATIONS, BLEND_FACTORS, CULL_MODES, DEPTH_FUNCS
+from pipeline.math.orientation import EULER_ORDERS
 
 Number = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 Vec3 = tuple[Number, Number, Number]
@@ -242,7 +242,7 @@ class BlendSpec(Table):
 
 
 class StateSpec(Table):
-    """The render state of one object's draw (see :class:`pipeline.state.RenderState`)."""
+    """The render state of one object's draw (see :class:`pipeline.gl.state.RenderState`)."""
 
     mode: Literal[MODES] = "triangles"                       # type: ignore[valid-type]
     depth_test: Literal[DEPTH_FUNCS + ("none",)] = "less"    # type: ignore[valid-type]

@@ -1,0 +1,358 @@
+"""Stepping through a traced draw: the stages in order, and one vertex, primitive or pixel followed through them.
+
+    trace = draw(fb, program, attributes, uniforms, trace=True)   # or render(..., trace=True).objects[i].trace
+    steps = Stepper(trace)
+    steps.stage, steps.record          # "fetch", the Vertices record
+    steps.step(); steps.goto("clip")   # walk it as a debugger would
+    print(vertex(trace, 0))            # the vertex in every coordinate space
+    print(primitive(trace, 3))         # clipped? culled, and why? how many fragments?
+    print(pixel(trace, 120, 80))       # every fragment on that pixel, its depth test and blend
+
+Each query returns a small record whose ``str()`` is an aligned table with
+the coordinate space named on every row. Everything is read from the
+:class:`~pipeline.gl.draw.DrawTrace`'s records, whose rows say where they came
+from (``Coverage.triangle``, ``ShadedFragments.source``), so nothing is guessed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pipeline.errors import InputError
+from pipeline.gl.draw import DrawCall, DrawTrace
+from pipeline.gl.framebuffer import to_unorm8
+from pipeline.gl.stages.cull import signed_area
+from pipeline.gl.stages.fragment import shader_inputs
+from pipeline.gl.stages.per_fragment import blend
+from pipeline.gl.stages.viewport import clip_to_window
+from pipeline.glsl.observers.check import EXAMPLES, Finding
+from pipeline.glsl.shader import ShaderTrace
+
+# The stages in front of the draw's chain: (stage name, DrawTrace attribute of its record).
+FRONT = (("geometry", "geometry"), ("fetch", "vertices"), ("vertex shader", "shaded"), ("assembly", "primitives"))
+
+
+def _traced(trace: DrawTrace) -> None:
+    if trace.vertices is None:
+        raise InputError("this DrawTrace kept no records: draw with trace=True")
+
+
+class Stepper:
+    """Walks a traced draw's records in pipeline order: ``step()``, ``back()``, ``goto(name)``, ``stage``, ``record``.
+
+    The order is the draw's own chain (``trace.chain``: the clipper, culling or
+    point/line setup, and the depth test before or after the fragment shader
+    as that draw ran them), after the stages in front of it.
+    """
+
+    def __init__(self, trace: DrawTrace) -> None:
+        _traced(trace)
+        self.trace = trace
+        chain = [(s.name, s.record) for s in trace.chain.primitive_stages]
+        chain += [(name, record) for name, record in trace.chain.fragment_stages if record]
+        self._records = {name: attr for name, attr in (*FRONT, *chain) if getattr(trace, attr) is not None}
+        self.stages = list(self._records)
+        self.index = 0
+
+    @property
+    def stage(self) -> str:
+        return self.stages[self.index]
+
+    @property
+    def record(self) -> Any:
+        """The current stage's record (a list of one record per chunk for the per-fragment stages)."""
+        return getattr(self.trace, self._records[self.stage])
+
+    def step(self) -> str:
+        """Go to the next stage (staying at the last) and return its name."""
+        self.index = min(self.index + 1, len(self.stages) - 1)
+        return self.stage
+
+    def back(self) -> str:
+        """Go to the previous stage (staying at the first) and return its name."""
+        self.index = max(self.index - 1, 0)
+        return self.stage
+
+    def goto(self, name: str) -> str:
+        """Go to the stage called ``name``."""
+        if name not in self.stages:
+            raise InputError(f"no stage {name!r} in this trace; the stages are {', '.join(self.stages)}")
+        self.index = self.stages.index(name)
+        return self.stage
+
+    def __repr__(self) -> str:
+        return " -> ".join(f"[{s}]" if i == self.index else s for i, s in enumerate(self.stages))
+
+
+def _fmt(v: Any) -> str:
+    a = np.asarray(v)
+    if a.dtype.kind == "f":
+        return "(" + ", ".join(f"{x:.6g}" for x in a.reshape(-1)) + ")" if a.ndim else f"{float(a):.6g}"
+    return str(a.tolist())
+
+
+def _table(title: str, rows: list[tuple[str, str]]) -> str:
+    width = max((len(k) for k, _ in rows), default=0)
+    return "\n".join([title] + [f"  {k:<{width}}  {v}" for k, v in rows])
+
+
+@dataclass(frozen=True)
+class VertexReport:
+    """One vertex in every coordinate space, its varyings, and the primitives that use it."""
+
+    index: int                           # the vertex number (gl_VertexID)
+    spaces: list[tuple[str, np.ndarray]]  # (space, position) in pipeline order
+    varyings: dict[str, np.ndarray]
+    primitives: list[int]
+
+    def __str__(self) -> str:
+        rows = [(space, _fmt(p)) for space, p in self.spaces]
+        rows += [(f"varying {k}", _fmt(v)) for k, v in self.varyings.items()]
+        rows.append(("used by primitives", ", ".join(map(str, self.primitives)) or "none"))
+        return _table(f"vertex {self.index}", rows)
+
+
+def vertex(trace: DrawTrace, index: int) -> VertexReport:
+    """Vertex ``index`` (its gl_VertexID) from model space to window coordinates."""
+    _traced(trace)
+    ids = trace.vertices.vertex_id
+    rows = np.flatnonzero(ids == index)
+    if len(rows) == 0:
+        raise InputError(f"vertex {index} is not in this draw; it fetched vertices {int(ids.min())} to {int(ids.max())}")
+    row = int(rows[0])
+    spaces: list[tuple[str, np.ndarray]] = []
+    g = trace.geometry
+    if g is not None:
+        spaces += [("model space", g.pos_model[row]), ("world space", g.pos_world[row]),
+                   ("view space (eye)", g.pos_view[row]), ("clip space (mP * view)", g.pos_clip[row])]
+    clip = trace.shaded.pos_clip[row].astype(np.float32)
+    spaces.append(("clip space (gl_Position)", clip))
+    if clip[3] > 0:                    # the draw's own float32 divide and viewport transform
+        ndc, window = clip_to_window(clip[None], trace.state.viewport, trace.state.depth_range)
+        spaces.append(("NDC", ndc[0]))
+        spaces.append(("window (pixels, depth)", window[0]))
+    else:
+        spaces.append(("NDC", np.full(3, np.nan, np.float32)))    # w <= 0: behind the eye, only clipping helps
+    used = trace.primitives.primitive_id[np.any(trace.shaded.elements[trace.primitives.vertices] == row, axis=1)]
+    return VertexReport(index, spaces, {k: v[row] for k, v in trace.shaded.varyings.items()},
+                        [int(p) for p in used])
+
+
+@dataclass(frozen=True)
+class PrimitiveReport:
+    """One primitive through clipping, culling and rasterisation."""
+
+    id: int
+    vertex_ids: list[int]
+    clip_space: np.ndarray               # (k, 4) of its vertices as the vertex shader wrote them
+    clipped_into: int                    # how many primitives the clipper made of it (0: outside the view volume)
+    clipper_made: int                    # how many of their vertices the clipper made
+    window: np.ndarray | None            # (k, 3) window coordinates of the first clipped piece
+    signed_area: float | None            # in pixels squared, counter-clockwise positive (triangles)
+    facing: str | None
+    culled: bool
+    dropped_nonfinite: bool
+    fragments: int
+    planes: list[str] = field(default_factory=list)   # the view-volume planes some vertex is outside of
+
+    def __str__(self) -> str:
+        rows = [("vertices (gl_VertexID)", ", ".join(map(str, self.vertex_ids)))]
+        rows += [(f"clip space, vertex {v}", _fmt(p)) for v, p in zip(self.vertex_ids, self.clip_space)]
+        if self.dropped_nonfinite:
+            rows.append(("clipping", "dropped: a coordinate is NaN or infinite"))
+        else:
+            rows.append(("clipping", "outside the view volume" if self.clipped_into == 0 else
+                         f"{self.clipped_into} piece(s), {self.clipper_made} vertices made by the clipper"))
+            rows.append(("vertices outside", ", ".join(self.planes) or "none: inside the view volume"))
+        if self.window is not None:
+            rows += [(f"window, corner {i}", _fmt(p)) for i, p in enumerate(self.window)]
+        if self.signed_area is not None:
+            rows.append(("signed area (window)", f"{self.signed_area:.6g} px^2, {self.facing}"))
+        rows.append(("culled", "yes" if self.culled else "no"))
+        rows.append(("fragments", str(self.fragments)))
+        return _table(f"primitive {self.id}", rows)
+
+
+def primitive(trace: DrawTrace, k: int) -> PrimitiveReport:
+    """Primitive ``k`` (its gl_PrimitiveID): its vertices, clipping, facing, culling and fragment count."""
+    _traced(trace)
+    ids = trace.primitives.primitive_id
+    if not 0 <= k < len(ids):
+        raise InputError(f"primitive {k} is not in this draw, which has primitives 0 to {len(ids) - 1}")
+    rows = trace.shaded.elements[trace.primitives.vertices[k]]
+    pieces = np.flatnonzero(trace.clipped.primitive_id == k)
+    made = trace.clipped.clipper_made
+    window = area = facing = None
+    if len(pieces):
+        window = trace.window.pos_window[pieces[0]]
+        if window.shape[0] == 3:                       # triangles have an area and a facing
+            area = float(np.asarray(signed_area(window[None, :, :2].astype(np.float64)))[0]) / 2
+            front = (area > 0) == (trace.state.front_face == "ccw")      # y-up window coordinates, as GL's
+            facing = "front-facing" if front else "back-facing"
+    clip = trace.shaded.pos_clip[rows].astype(np.float64)
+    x, y, z, w = clip.T
+    tests = {"x < -w": x < -w, "x > w": x > w, "y < -w": y < -w, "y > w": y > w, "z < -w (near)": z < -w,
+             "z > w (far)": z > w}
+    planes = [name for name, outside in tests.items() if outside.any()]
+    triangles = np.flatnonzero(trace.rasterised.primitive_id == k)
+    fragments = sum(int(np.isin(c.triangle, triangles).sum()) for c in trace.coverage)
+    return PrimitiveReport(k, [int(trace.vertices.vertex_id[r]) for r in rows], trace.shaded.pos_clip[rows],
+                           len(pieces), int(made[pieces].sum()) if made is not None and len(pieces) else 0,
+                           window, area, facing, bool(np.isin(k, trace.window.culled if trace.rasterised is None
+                                                               else trace.rasterised.culled)),
+                           bool(np.isin(k, trace.clipped.dropped_nonfinite)), fragments, planes)
+
+
+@dataclass(frozen=True)
+class FragmentStep:
+    """One fragment on a pixel, in primitive order."""
+
+    primitive: int
+    depth: float
+    depth_before: float
+    depth_passed: bool
+    discarded: bool
+    shaded: bool                         # run by the fragment shader (early z skips failing ones)
+    color: np.ndarray | None             # the shader's output, float
+    blended_from: np.ndarray | None      # the framebuffer's colour before this fragment (8-bit)
+    result: np.ndarray | None            # the colour written (8-bit), None when nothing was written
+
+
+@dataclass(frozen=True)
+class PixelHistory:
+    """Every fragment a draw made on one pixel, with the depth test, the shader output and the blend of each."""
+
+    x: int
+    y: int
+    before: np.ndarray                   # colour (8-bit) before the draw
+    depth_test: str | None = "less"
+    fragments: list[FragmentStep] = field(default_factory=list)
+    final: np.ndarray | None = None      # the framebuffer's colour after the draw
+
+    def __str__(self) -> str:
+        lines = [f"pixel ({self.x}, {self.y}) (window coordinates, row 0 at the bottom)",
+                 f"  before the draw       colour {self.before.tolist()}"]
+        for f in self.fragments:
+            test = "passed" if f.depth_passed else "FAILED"
+            head = (f"  primitive {f.primitive:<6} depth {f.depth:.7g} against {f.depth_before:.7g}: {test}"
+                    if self.depth_test else f"  primitive {f.primitive:<6} depth {f.depth:.7g} (no depth test)")
+            if f.discarded:
+                lines.append(head + ", discarded by the shader")
+                continue
+            if f.color is not None:
+                head += f"; shader colour {_fmt(f.color)}"
+            if f.result is not None:
+                head += f"; {f.blended_from.tolist()} -> {f.result.tolist()}"
+            lines.append(head)
+        lines.append(f"  final                 colour {self.final.tolist()}")
+        return "\n".join(lines)
+
+
+def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
+    """The history of pixel (x, y) (window coordinates, y up) in this draw.
+
+    The depth test is replayed against the depth each earlier fragment
+    left, and the blend against the colour it left, so the last ``result``
+    is the framebuffer's value (``final``), as a test checks.
+    """
+    _traced(trace)
+    color0, depth0 = trace.before
+    h, w = depth0.shape
+    if not (0 <= x < w and 0 <= y < h):
+        raise InputError(f"pixel ({x}, {y}) is outside the {w} x {h} framebuffer")
+    state = trace.state
+    color, depth = color0[y, x].copy(), float(depth0[y, x])
+    history = PixelHistory(x, y, color0[y, x].copy(), state.depth_test)
+    mask = np.array(state.color_mask, bool)
+    for frags, shaded, passed in zip(trace.fragments, trace.shaded_fragments, trace.depth_passed):
+        here = (frags.x == x) & (frags.y == y)
+        rows = np.flatnonzero(here if frags.helper is None else here & ~frags.helper)   # helpers are not fragments
+        where_shaded = {int(s): i for i, s in enumerate(shaded.source)} if len(rows) else {}
+        for row in rows:
+            i = where_shaded.get(int(row))
+            z = float(shaded.depth[i]) if i is not None else float(frags.depth[row])
+            discarded = bool(shaded.discarded[i]) if i is not None else False
+            ok = bool(passed[row])
+            step_color = result = before = None
+            if i is not None and not discarded:
+                step_color = shaded.color[i]
+            if ok:
+                before = color.copy()
+                src = to_unorm8(shaded.color[i][None])[0]
+                out = blend(src[None], color[None], state.blend)[0] if state.blend is not None else src
+                color = np.where(mask, out, color).astype(np.uint8)
+                result = color.copy()
+            history.fragments.append(FragmentStep(int(frags.primitive_id[row]), z, depth, ok, discarded,
+                                                  i is not None, step_color, before, result))
+            if ok and state.depth_test is not None and state.depth_write:
+                depth = np.float32(min(max(z, 0.0), 1.0))
+    return PixelHistory(x, y, history.before, state.depth_test, history.fragments, color)
+
+
+def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,
+                 pixel: tuple[int, int] | None = None) -> ShaderTrace:
+    """The vertex shader run for vertex ``vertex``, or the fragment shader for the last fragment drawn on ``pixel``.
+
+    ``call`` is the draw's :class:`~pipeline.gl.draw.DrawCall` (program and uniforms), ``trace`` its trace.
+    """
+    _traced(trace)
+    program = call.program
+    vs_uniforms, fs_uniforms = program.stage_uniforms(call.uniforms, call.state.depth_range)
+    if (vertex is None) == (pixel is None):
+        raise InputError("shader_trace takes one of vertex= or pixel=")
+    if vertex is not None:
+        rows = np.flatnonzero(trace.vertices.vertex_id == vertex)
+        if len(rows) == 0:
+            raise InputError(f"vertex {vertex} is not in this draw")
+        shader = program.vertex
+        inputs = {k: v for k, v in trace.vertices.attributes.items() if k in shader.interface.inputs}
+        builtins = {"gl_VertexID": trace.vertices.vertex_id} if "gl_VertexID" in shader.interface.inputs else {}
+        return shader.trace(inputs, vs_uniforms, int(rows[0]), builtins)
+    x, y = pixel
+    shader = program.fragment
+    last = None
+    for shaded in trace.shaded_fragments:
+        f = shaded.fragments
+        here = (f.x == x) & (f.y == y)
+        rows = np.flatnonzero(here if f.helper is None else here & ~f.helper)
+        if len(rows):
+            last = (f, int(rows[-1]))
+    if last is None:
+        raise InputError(f"no fragment was shaded at pixel ({x}, {y})")
+    fragments, row = last
+    inputs, builtins = shader_inputs(fragments, shader)
+    return shader.trace(inputs, fs_uniforms, row, builtins, quads=fragments.helper is not None)
+
+
+
+def check_draw(call: DrawCall, trace: DrawTrace) -> list[Finding]:
+    """Undefined behaviour and suspicious values in a traced draw's shaders, over every vertex and every
+    fragment it shaded (:mod:`pipeline.glsl.observers.check`). Fragment findings give pixels as examples."""
+    _traced(trace)
+    program = call.program
+    vs_uniforms, fs_uniforms = program.stage_uniforms(call.uniforms, call.state.depth_range)
+    shader = program.vertex
+    inputs = {k: v for k, v in trace.vertices.attributes.items() if k in shader.interface.inputs}
+    builtins = {"gl_VertexID": trace.vertices.vertex_id} if "gl_VertexID" in shader.interface.inputs else {}
+    findings = shader.check(inputs, vs_uniforms, builtins, count=len(trace.vertices.vertex_id))
+    merged: dict[tuple, Finding] = {}
+    for shaded in trace.shaded_fragments:
+        fragments = shaded.fragments
+        if len(fragments.x) == 0:
+            continue
+        frag_inputs, frag_builtins = shader_inputs(fragments, program.fragment)
+        quads = fragments.helper is not None
+        for f in program.fragment.check(frag_inputs, fs_uniforms, frag_builtins, count=len(fragments.x), quads=quads):
+            pixels = [(int(fragments.x[i]), int(fragments.y[i])) for i in f.examples
+                      if not quads or not fragments.helper[i]]
+            key = (f.rule, f.file, f.line)
+            if key in merged:
+                merged[key].count += f.count
+                merged[key].examples = (merged[key].examples + pixels)[:EXAMPLES]
+            else:
+                f.examples = pixels
+                merged[key] = f
+    return findings + sorted(merged.values(), key=lambda f: (f.file, f.line or 0, f.rule))

@@ -1,0 +1,536 @@
+"""``draw``: one GL draw call, stage by stage, into a Framebuffer.
+
+>>> import numpy as np
+>>> import pipeline as pl
+>>> program = pl.Program(pl.shader_path("lecture_old.vert"), pl.shader_path("lecture_red.frag"))
+>>> fb = pl.Framebuffer(8, 8)
+>>> fb.clear()
+>>> triangle = np.array([[-1, -1, 0, 1], [1, -1, 0, 1], [-1, 1, 0, 1]], np.float32)
+>>> trace = pl.draw(fb, program, {"vPosition": triangle}, trace=True)
+>>> trace.clipped.pos_clip.shape  # every record of every stage, to read in a debugger
+(1, 3, 4)
+>>> fb.image()[7, 0].tolist(), fb.image()[0, 7].tolist()   # bottom-left inside, top-right not
+([255, 0, 0, 255], [0, 0, 0, 255])
+"""
+
+from __future__ import annotations
+
+import contextvars
+import sys
+import threading
+import time
+import types
+from collections import deque
+from collections.abc import Callable, Iterator, Mapping
+from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass, field, replace
+from functools import partial
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pipeline.errors import InputError, InputTypeError
+from pipeline.gl.chain import Chain, DrawContext, build_chain
+from pipeline.gl.framebuffer import Framebuffer
+from pipeline.gl.program import Program
+from pipeline.gl.stages import records as r
+from pipeline.gl.stages.assembly import assemble
+from pipeline.gl.stages.cull import signed_area
+from pipeline.gl.stages.fetch import fetch
+from pipeline.gl.stages.fragment import shade_fragments
+from pipeline.gl.stages.interpolate import interpolate, with_planes
+from pipeline.gl.stages.per_fragment import (
+    ColorWrites,
+    PixelLayers,
+    color_writes,
+    depth_test,
+    pixel_layers,
+    write_colors,
+)
+from pipeline.gl.stages.quads import needs_quads, quad_coverage
+from pipeline.gl.stages.raster import ONE, covered, spans
+from pipeline.gl.stages.vertex import shade_vertices
+from pipeline.gl.state import RenderState
+from pipeline.glsl.executor.watchdog import Watchdog, budget
+from pipeline.simd.fpstate import denormal_mode
+
+# Fragment work is cut into chunks of whole triangles of about this many
+# fragments, so memory stays bounded at 4K and with millions of triangles;
+# it also keeps temporaries under glibc's 32 MiB mmap threshold, so they are
+# reused from the heap instead of page-faulted in afresh.
+CHUNK_FRAGMENTS = 200_000
+
+
+@dataclass(frozen=True)
+class DrawCall:
+    """One draw call's inputs besides the framebuffer: what :func:`draw` and the reference GL both take."""
+
+    program: Program
+    attributes: Mapping[str, np.ndarray]
+    uniforms: Mapping[str, Any] = field(default_factory=dict)
+    indices: np.ndarray | None = None
+    mode: str = "triangles"
+    state: RenderState = RenderState()
+    first: int = 0
+    count: int | None = None
+    current: Mapping[str, Any] = field(default_factory=dict)   # glVertexAttrib4f values of inputs given no array
+
+    def run(self, fb: Framebuffer, trace: bool = False) -> DrawTrace:
+        """:func:`draw` this call into ``fb``."""
+        return draw(fb, self.program, self.attributes, self.uniforms, self.indices, self.mode, self.state,
+                    trace, self.first, self.count, self.current)
+
+
+@dataclass(repr=False)
+class DrawTrace:
+    """The records of one draw. With ``trace=False`` only the counts are kept."""
+
+    counts: dict[str, int] = field(default_factory=dict)
+    # Wall time per stage, summed over the threads; with trace=False chunks are
+    # rasterised and shaded side by side, so the stages can add up to more than the draw took.
+    seconds: dict[str, float] = field(default_factory=dict)
+    vertices: r.Vertices | None = None
+    geometry: r.GeometryVertices | None = None   # model, world, view, clip space, where the matrices are known
+    shaded: r.ShadedVertices | None = None
+    primitives: r.Primitives | None = None
+    clipped: r.ClipPrimitives | None = None
+    ndc: r.NDCPrimitives | None = None
+    window: r.WindowPrimitives | None = None
+    rasterised: r.WindowPrimitives | None = None   # triangles after culling, or those covering points and lines
+
+    chain: Chain | None = None                          # the stages this draw ran, in order
+    state: RenderState | None = None                    # the draw's state, viewport resolved
+    before: tuple[np.ndarray, np.ndarray] | None = None  # (colour, depth) of the framebuffer before the draw
+    coverage: list[r.Coverage] = field(default_factory=list)          # one per chunk
+    fragments: list[r.Fragments] = field(default_factory=list)
+    shaded_fragments: list[r.ShadedFragments] = field(default_factory=list)
+    depth_passed: list[np.ndarray] = field(default_factory=list)
+
+    def __str__(self) -> str:
+        return "draw: " + ", ".join(f"{k} {v}" for k, v in self.counts.items())
+
+    __repr__ = __str__        # the records themselves show their fields' shapes (pipeline.gl.stages.records)
+
+    @contextmanager
+    def timed(self, stage: str) -> Iterator[None]:
+        """Add the wall time of the ``with`` block to ``seconds[stage]``."""
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            with _TIMING:
+                self.seconds[stage] = self.seconds.get(stage, 0.0) + time.perf_counter() - t0
+
+
+_TIMING = threading.Lock()     # DrawTrace.timed is called from the draw's worker threads too
+
+
+def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
+         uniforms: Mapping[str, Any] | None = None, indices: ArrayLike | None = None,
+         mode: str = "triangles", state: RenderState | None = None, trace: bool = False,
+         first: int = 0, count: int | None = None, current: Mapping[str, Any] | None = None,
+         watchdog: Watchdog | None = None) -> DrawTrace:
+    """Run one draw call into ``fb`` and return what each stage produced.
+
+    Vertex shader inputs are bound as GL binds them (:mod:`pipeline.gl.stages.fetch`):
+    an input with no array reads ``current[name]``, else (0, 0, 0, 1); an
+    array with fewer components is completed from (0, 0, 0, 1).
+
+    With ``trace=False`` the chunks of a big draw are rasterised, interpolated
+    and shaded in worker threads, side by side, while the calling thread does
+    the depth tests and writes in primitive order (the same image);
+    ``trace=True`` runs every stage in turn on the calling thread, to step
+    through in a debugger.
+
+    All the draw's shader runs share one ``watchdog`` budget (default: a
+    million loop passes or 30 s); past it, :class:`~pipeline.glsl.executor.watchdog.ShaderTimeout`.
+    """
+    # GL has no floating-point exceptions: NaN and inf in the geometry flow through (and are dropped
+    # or clipped where GL says), without NumPy's warnings. Denormals are flushed, as everywhere in
+    # llvmpipe's draw (its generated code sets the CPU's FTZ and DAZ bits and its C clipper and setup
+    # run after it): a vertex with w above 2^126 has 1/w = 0 and lands on the viewport's centre.
+    with budget(watchdog), np.errstate(all="ignore"), denormal_mode("flush"):
+        return _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current)
+
+
+def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current) -> DrawTrace:
+    for name, value, kind in (("fb", fb, Framebuffer), ("program", program, Program),
+                              ("state", state or RenderState(), RenderState)):
+        if not isinstance(value, kind):
+            raise InputTypeError(f"{name} must be a {kind.__name__}, got {type(value).__name__}")
+    if not isinstance(attributes, Mapping) or (uniforms is not None and not isinstance(uniforms, Mapping)):
+        raise InputTypeError("attributes and uniforms must be mappings of names to values "
+                             f"(dicts), got {type(attributes).__name__} and {type(uniforms).__name__}")
+    state = state or RenderState()
+    vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms or {}, state.depth_range)
+    program.fragment.check_uniforms(fs_uniforms)      # now, not after the depth test has written
+    out = DrawTrace()
+    with out.timed("fetch"):
+        vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current)
+    with out.timed("vertex shader"):
+        shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
+    with out.timed("assembly"):
+        primitives = assemble(shaded, mode)
+    out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
+    if trace:
+        out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
+    return draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out)
+
+
+def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices, primitives: r.Primitives,
+                    fs_uniforms: Mapping[str, Any], state: RenderState, trace: bool = False,
+                    out: DrawTrace | None = None) -> DrawTrace:
+    """The stages after primitive assembly, as :func:`pipeline.gl.chain.build_chain` orders them: clip, divide,
+    viewport, cull or set up, then per chunk rasterise, interpolate, depth test and shade (in the chain's
+    order), blend and write.
+
+    Separate from :func:`draw` so that a comparison can start here with another
+    implementation's clip coordinates (``pipeline.reference.diff``, isolated mode).
+    Runs, as :func:`draw` does, with denormals flushed and without NumPy's float warnings.
+    """
+    with np.errstate(all="ignore"), denormal_mode("flush"):
+        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out)
+
+
+def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out) -> DrawTrace:
+    out = out if out is not None else DrawTrace()
+    interpolation = program.interpolation
+    _check_clip_distances(state, shaded)
+    carried = set(interpolation) | ({"gl_ClipDistance"} if state.clip_distances else set())
+    shaded = replace(shaded, varyings={k: v for k, v in shaded.varyings.items() if k in carried})
+    viewport = tuple(state.viewport or (0, 0, fb.width, fb.height))
+    chain = build_chain(primitives.mode, state, program)
+    ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
+    records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
+    for stage in chain.primitive_stages:
+        with out.timed(stage.name):
+            records[stage.record] = stage.run(ctx, records)
+    clipped, rasterised = records["clipped"], records["rasterised"]
+    vx, vy, vw, vh = viewport
+    bounds = (max(vx, 0), max(vy, 0), min(vx + vw, fb.width), min(vy + vh, fb.height))
+    if primitives.mode == "points" and not state.program_point_size:
+        # A point is kept or dropped by its centre, and llvmpipe lets a wide one of
+        # glPointSize cover pixels outside the viewport (one of gl_PointSize it does not).
+        bounds = (0, 0, fb.width, fb.height)
+    out.counts.update(dropped_nonfinite=len(clipped.dropped_nonfinite), clipped_primitives=len(clipped.primitive_id),
+                      culled=len(rasterised.culled), rasterised_triangles=len(rasterised.primitive_id))
+    out.chain = chain
+    if trace:
+        out.clipped, out.ndc, out.window, out.rasterised = clipped, records["ndc"], records["window"], rasterised
+        out.state = ctx.state
+        out.before = (fb.color.copy(), fb.depth.copy())
+    work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and state.depth_test is not None, out,
+                         trace)
+    chunks = _chunks(rasterised, bounds)
+    parallel = not trace and len(chunks) > 1
+    ahead = WORKERS if parallel else 0
+    with _worker_pool() if parallel else nullcontext() as pool:
+        run = partial(_submit, pool)
+        # Chunks in draw order: rasterised, interpolated and (without an early depth test) shaded in the
+        # pool; the early depth test and then, a few chunks behind, the writes on this thread.
+        shading: deque[Future] = deque()
+        for task in _fragment_chunks(rasterised, chunks, bounds, interpolation, out, run,
+                                     ahead if work.early_z else 0, then=None if work.early_z else work.shade,
+                                     quads=needs_quads(program.fragment), keep_coverage=trace,
+                                     depth=trace or state.depth_test is not None
+                                     or "gl_FragCoord" in program.fragment.interface.inputs):
+            if work.early_z:
+                chunk = task.result()
+                work.early_tests(chunk)
+                task = run(work.shade, chunk)
+            shading.append(task)
+            if len(shading) > ahead:
+                work.write(shading.popleft().result())
+        while shading:
+            work.write(shading.popleft().result())
+    out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
+    return out
+
+
+# Threads that rasterise, interpolate and shade chunks (with trace=False): NumPy lets go of the GIL in
+# its loops, so they share the cores much as llvmpipe's threads do.
+WORKERS = 2
+
+
+@contextmanager
+def _worker_pool() -> Iterator[ThreadPoolExecutor]:
+    """The draw's worker threads; on an error (a shader's timeout, Ctrl-C) the chunks not yet started
+    are dropped rather than run."""
+    pool = ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="pipeline")
+    try:
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _submit(pool: ThreadPoolExecutor | None, fn: Callable[..., Any], *args: Any) -> Future:
+    """``fn(*args)`` in the pool, or now on this thread when there is none (a trace, or one chunk)."""
+    if pool is not None:
+        return pool.submit(contextvars.copy_context().run, _in_worker, fn, *args)   # the watchdog's budget
+    done: Future = Future()
+    done.set_result(fn(*args))
+    return done
+
+
+def _in_worker(fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)`` with the draw's float settings, which each thread has its own of."""
+    with np.errstate(all="ignore"), denormal_mode("flush"):
+        return fn(*args)
+
+
+@dataclass
+class _Chunk:
+    """One chunk's fragments on their way through the per-fragment stages."""
+
+    lo: int                                  # its first triangle in the rasterised record
+    coverage: r.Coverage | None
+    fragments: r.Fragments
+    shaded_rows: np.ndarray | None = None    # early depth test: the rows that run the shader
+    passed: np.ndarray | None = None         # early depth test: the rows that passed it
+    layers: PixelLayers | None = None
+
+
+class _FragmentWork:
+    """The per-fragment stages of one draw, chunk by chunk: the early depth test and the writes read and
+    write the framebuffer, so they run on the calling thread in draw order; shading reads only the
+    chunk, so it may run in any thread."""
+
+    def __init__(self, fb: Framebuffer, program: Program, uniforms: Mapping[str, Any], state: RenderState,
+                 early_z: bool, out: DrawTrace, trace: bool) -> None:
+        self.fb, self.program, self.uniforms, self.state = fb, program, uniforms, state
+        self.early_z, self.out, self.trace = early_z, out, trace
+        self.fragments = self.shaded = 0
+
+    def early_tests(self, chunk: _Chunk) -> None:
+        """The depth test before the shader, which writes depth as it goes."""
+        fragments, helper = chunk.fragments, chunk.fragments.helper   # helper: rows no triangle covers
+        with self.out.timed("depth test"):
+            live = slice(None) if helper is None else ~helper
+            layers = pixel_layers(self.fb, fragments.x[live], fragments.y[live], fragments.primitive_id[live])
+            passed = np.zeros(len(fragments.x), dtype=bool)
+            passed[live] = depth_test(self.fb, fragments.x[live], fragments.y[live], fragments.depth[live],
+                                      self.state, layers)
+            chunk.layers = layers.select(passed[live])
+            # A quad runs while any of its fragments passed; the others run as helpers.
+            chunk.shaded_rows = passed if helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
+            chunk.passed = passed
+
+    def shade(self, chunk: _Chunk) -> _Shaded:
+        """The fragment shader over the chunk's fragments (those that passed an early depth test), and,
+        unless a depth test is still to come, the writes it makes."""
+        fragments, state = chunk.fragments, self.state
+        if chunk.shaded_rows is not None:
+            fragments = _select(fragments, chunk.shaded_rows)
+            if fragments.helper is not None:
+                fragments = replace(fragments, helper=~chunk.passed[chunk.shaded_rows])
+        with self.out.timed("fragment shader"):
+            shaded = _Shaded(chunk, fragments, shade_fragments(fragments, self.program.fragment, self.uniforms))
+        with self.out.timed("blend + write"):
+            if chunk.shaded_rows is not None:
+                shaded.passed = chunk.passed
+                shaded.writes = self._writes(fragments, shaded.shaded,
+                                             None if fragments.helper is None else ~fragments.helper)
+            else:
+                helper, discarded = fragments.helper, shaded.shaded.discarded
+                shaded.passed = ~discarded if helper is None else ~discarded & ~helper
+                if state.depth_test is None:
+                    shaded.writes = self._writes(fragments, shaded.shaded, shaded.passed)
+        return shaded
+
+    def _writes(self, fragments: r.Fragments, shaded: r.ShadedFragments, keep: np.ndarray | None) -> ColorWrites:
+        return color_writes(self.fb, fragments.x, fragments.y, shaded.color, keep, fragments.primitive_id)
+
+    def write(self, done: _Shaded) -> None:
+        """The depth test after the shader (if any), blending and the colour writes."""
+        state, chunk, fragments, shaded = self.state, done.chunk, done.chunk.fragments, done.shaded
+        helper = fragments.helper
+        self.fragments += len(fragments.x) - (0 if helper is None else np.count_nonzero(helper))
+        self.shaded += len(done.fragments.x)
+        passed = done.passed
+        if done.writes is None:                     # the depth test after the shader
+            with self.out.timed("depth test"):
+                kept = passed
+                passed = np.zeros(len(fragments.x), dtype=bool)
+                passed[kept] = depth_test(self.fb, fragments.x[kept], fragments.y[kept], shaded.depth[kept], state)
+        with self.out.timed("blend + write"):
+            writes = done.writes if done.writes is not None else self._writes(fragments, shaded, passed)
+            write_colors(self.fb, writes, state, chunk.layers)
+        if self.trace:   # triangle indices of the whole rasterised record, not of this chunk
+            source = np.arange(len(fragments.x)) if chunk.shaded_rows is None else np.flatnonzero(chunk.shaded_rows)
+            out = self.out
+            out.coverage.append(r.Coverage(chunk.coverage.triangle + chunk.lo, chunk.coverage.x, chunk.coverage.y))
+            out.fragments.append(fragments)
+            out.shaded_fragments.append(replace(shaded, source=source))
+            out.depth_passed.append(passed)
+
+
+@dataclass
+class _Shaded:
+    """One chunk after its fragment shader."""
+
+    chunk: _Chunk
+    fragments: r.Fragments                   # the chunk's fragments that ran the shader
+    shaded: r.ShadedFragments
+    passed: np.ndarray | None = None         # rows of the chunk's fragments written, or left to the depth test
+    writes: ColorWrites | None = None        # what the writes take, unless a depth test is still to come
+
+
+def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:
+    """Each enabled GL_CLIP_DISTANCEi must be one the vertex shader writes (GL leaves the others undefined)."""
+    if not state.clip_distances:
+        return
+    written = shaded.varyings["gl_ClipDistance"].shape[1] if "gl_ClipDistance" in shaded.varyings else 0
+    missing = [i for i in state.clip_distances if i >= written]
+    if missing:
+        raise InputError(f"clip_distances enables GL_CLIP_DISTANCE{missing[0]}, but the vertex shader's "
+                         f"gl_ClipDistance has {written} element{'s' if written != 1 else ''}: write "
+                         f"gl_ClipDistance[{missing[0]}] (or redeclare it with that size)")
+
+
+def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int, int]],
+                     bounds: tuple[int, int, int, int], interpolation: Mapping[str, str], out: DrawTrace,
+                     run: Callable[..., Future], ahead: int, then: Callable[[_Chunk], Any] | None,
+                     quads: bool, keep_coverage: bool, depth: bool) -> Iterator[Future]:
+    """Rasterise and interpolate the triangles chunk by chunk (``chunks``, from :func:`_chunks`), and pass
+    each chunk on to ``then`` if given: the tasks, in draw order.
+
+    With ``quads`` the fragments are whole 2x2 quads (:mod:`pipeline.gl.stages.quads`),
+    ``Fragments.helper`` marking the rows the coverage does not hold; the
+    coverage itself is then made only with ``keep_coverage`` (for a trace).
+    Window z is interpolated only with ``depth`` (something reads it).
+
+    The tasks are started by ``run`` (:func:`_submit`) at most ``ahead``
+    chunks ahead of the caller, so memory stays bounded. They read the
+    triangles and nothing else, so whichever thread runs them, the caller
+    can write the framebuffer in primitive order and the image is the same.
+    """
+    def prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> _Chunk:
+        part = _take(tris, lo, hi)
+        with out.timed("rasterise"):
+            rows = spans(part, (bounds[0], row_lo, bounds[2], row_hi))
+            coverage = covered(rows) if keep_coverage or not quads else None
+        if not quads:
+            with out.timed("interpolate"):
+                return _Chunk(lo, coverage, interpolate(coverage, part, interpolation, depth))
+        with out.timed("quads"):
+            grown, helper = quad_coverage(rows)
+        with out.timed("interpolate"):
+            fragments = interpolate(grown, part, interpolation, depth)
+        return _Chunk(lo, coverage, replace(fragments, helper=helper))
+
+    def task(*chunk: int) -> Any:
+        prepared = prepare(*chunk)
+        return prepared if then is None else then(prepared)
+
+    tris = with_planes(tris, interpolation) if len(chunks) > 1 else tris
+    pending: deque[Future] = deque()
+    for chunk in chunks:
+        pending.append(run(task, *chunk))
+        if len(pending) > ahead:
+            yield pending.popleft()
+    yield from pending
+
+
+def _chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list[tuple[int, int, int, int]]:
+    """Pieces of the work of about CHUNK_FRAGMENTS pixels each: (first, end triangle, first, end row).
+
+    Runs of small triangles go together, all rows; a triangle that alone covers
+    more is cut into bands of rows, so that memory is set by the chunk and not
+    by the size of any triangle. A triangle covers at most its area plus its
+    bounding box's half-perimeter (and one) pixels, and at most its bounding
+    box within ``bounds``: close for small triangles as well as large ones.
+
+    No integer here or in the rasteriser can overflow: the viewport is clamped
+    to GL's limits (RenderState) and primitives are clipped to it, so window
+    coordinates lie within 2^16 pixels of the origin, 2^24 on the 1/256 grid,
+    and products of two stay below 2^53, exact in float64 too.
+    """
+    n = len(tris.primitive_id)
+    if n == 0:
+        return []
+    x0b, y0b, x1b, y1b = bounds
+    x, y = tris.pos_fixed[..., 0], tris.pos_fixed[..., 1]
+    cols = np.clip(x.max(1) // ONE + 1, x0b, x1b) - np.clip(-((-x.min(1)) // ONE), x0b, x1b)
+    row_lo = np.clip(-((-y.min(1)) // ONE), y0b, y1b)
+    row_hi = np.clip(y.max(1) // ONE + 1, y0b, y1b)
+    box = np.maximum(cols, 0) * np.maximum(row_hi - row_lo, 0)
+    area = np.abs(signed_area(tris.pos_fixed)) // (2 * ONE * ONE) + (x.max(1) - x.min(1) + y.max(1) - y.min(1)) // ONE + 2
+    estimate = np.minimum(area, box + 1)
+    chunks: list[tuple[int, int, int, int]] = []
+    start = 0
+    for big in [*np.flatnonzero(estimate > CHUNK_FRAGMENTS).tolist(), n]:
+        if big > start:                                   # the small triangles before it, grouped
+            total = np.cumsum(estimate[start:big])
+            cuts = start + np.searchsorted(total, np.arange(CHUNK_FRAGMENTS, total[-1], CHUNK_FRAGMENTS), side="right")
+            edges = np.unique(np.r_[start, cuts, big])
+            chunks += [(int(a), int(b), y0b, y1b) for a, b in zip(edges[:-1], edges[1:])]
+        if big < n:                                       # the big one, in bands of rows
+            chunks += [(big, big + 1, a, b) for a, b in _bands(_take(tris, big, big + 1),
+                                                                (x0b, int(row_lo[big]), x1b, int(row_hi[big])))]
+            start = big + 1
+    return chunks
+
+
+def _bands(tri: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list[tuple[int, int]]:
+    """Rows (first, end) of one triangle cut into bands of about equal numbers of covered pixels, at most
+    CHUNK_FRAGMENTS, by the widths of its rows (so that a narrow end is not a chunk of its own); each
+    starts on an even row, so that no 2x2 quad is split."""
+    rows = spans(tri, bounds)
+    y0, y1 = bounds[1], bounds[3]
+    if len(rows.y) == 0:
+        return [(y0, y1)]
+    widths = np.maximum(rows.hi - rows.lo + 1, 0)
+    covered_before = np.cumsum(widths)
+    total = int(covered_before[-1])
+    # Each band ends on the row pair where its share runs out, so it may hold up to two rows more.
+    bands = -(-total // max(CHUNK_FRAGMENTS - 2 * int(widths.max()), 1))
+    cuts = [y0]
+    for k in range(1, bands):
+        i = int(np.searchsorted(covered_before, k * total // bands, side="right"))
+        cut = max(int(rows.y[min(i, len(rows.y) - 1)]) & ~1, cuts[-1] + 2)
+        if cut >= y1:
+            break
+        cuts.append(cut)
+    return list(zip(cuts, cuts[1:] + [y1]))
+
+
+def _take(tris: r.WindowPrimitives, lo: int, hi: int) -> r.WindowPrimitives:
+    s = slice(lo, hi)
+    return r.WindowPrimitives(tris.pos_window[s], tris.inv_w[s], tris.front_facing[s],
+                             {k: v[s] for k, v in tris.varyings.items()},
+                             {k: v[s] for k, v in tris.provoking.items()}, tris.primitive_id[s],
+                             pos_fixed=tris.pos_fixed[s],
+                             point_coord=None if tris.point_coord is None else tris.point_coord[s],
+                             planes=None if tris.planes is None else tris.planes[..., s])
+
+
+def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
+    if keep.all():
+        return f
+    def kept(a: np.ndarray) -> np.ndarray:
+        return np.compress(keep, a, axis=0)
+    depth = None if f.depth is None else kept(f.depth)
+    return r.Fragments(kept(f.x), kept(f.y), depth, kept(f.inv_w), kept(f.front_facing),
+                       kept(f.primitive_id), {k: kept(v) for k, v in f.varyings.items()},
+                       None if f.point_coord is None else kept(f.point_coord),
+                       None if f.helper is None else kept(f.helper))
+
+
+class _CallableModule(types.ModuleType):
+    """``pipeline.gl.draw`` is this module and, when called, its :func:`draw`.
+
+    Importing the submodule makes ``pipeline.gl.draw`` the module; this keeps
+    ``pl.draw(fb, program, ...)`` a draw call all the same, while
+    ``pipeline.gl.draw.DrawTrace`` and ``from pipeline.gl.draw import draw`` work as
+    for any module.
+    """
+
+    def __call__(self, *args: Any, **kwargs: Any) -> DrawTrace:
+        return draw(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

@@ -1,0 +1,91 @@
+"""Stage 10, the fragment shader: the GLSL executor over every fragment at once, discard honoured."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from pipeline.gl.stages.records import Fragments, ShadedFragments
+from pipeline.glsl import Shader
+from pipeline.glsl.executor.watchdog import ShaderTimeout
+from pipeline.textures.sampling import reads_vectors
+from pipeline.textures.texture import Texture
+
+_BUILTINS = {"gl_FragCoord": "frag_coord", "gl_FrontFacing": "front_facing", "gl_PrimitiveID": "primitive_id"}
+
+
+def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str, Any]) -> ShadedFragments:
+    """Colour (output location 0) and depth of every fragment; ``discarded`` marks those that ran discard."""
+    n = len(fragments.x)
+    if n == 0:
+        return ShadedFragments(fragments, np.zeros((0, 4), np.float32), fragments.depth, np.zeros(0, bool))
+    inputs, builtins = shader_inputs(fragments, shader)
+    try:
+        # Only lookups that mix magnification and minification with different filters, and seamless cube
+        # maps, round by llvmpipe's vectors.
+        mixed = any(isinstance(v, Texture) and reads_vectors(v) for v in uniforms.values())
+        out = shader.run(inputs, uniforms, builtins=builtins, count=n, quads=fragments.helper is not None,
+                         vectors=simd_vectors(fragments) if mixed else None)
+    except ShaderTimeout as exc:
+        raise exc.at_pixel(int(fragments.x[exc.invocation]), int(fragments.y[exc.invocation])) from None
+    color_name = color_output(shader)
+    color = np.zeros((n, 4), np.float32)
+    if color_name is not None:
+        slot = shader.interface.outputs[color_name]
+        value = np.asarray(out[color_name], dtype=np.float32)
+        if len(slot.shape) == 2:            # an array (gl_FragData, out vec4 o[2]): element 0 is location 0
+            value = value[:, 0]
+        value = value.reshape(n, int(np.prod(value.shape[1:])))
+        if value.shape[1] == 4 and value.flags.c_contiguous:
+            color = value                   # a vec4: the colour as it is (the shader's outputs are its own)
+        else:
+            color[:, : value.shape[1]] = value
+        if value.shape[1] < 4:
+            color[:, 3] = 1.0            # a vec3 output leaves alpha at 1, as Mesa does
+    depth = out["gl_FragDepth"].astype(np.float32) if "gl_FragDepth" in out else fragments.depth
+    return ShadedFragments(fragments, color, depth, out.discarded)
+
+
+def simd_vectors(fragments: Fragments) -> np.ndarray:
+    """llvmpipe's 8-lane vector of each fragment: two quads side by side (4x2 pixels, x a multiple of 4)
+    of one primitive; numbered 0, 1, ... (texture lookups round by it, :mod:`pipeline.textures.sampling`)."""
+    x, y = fragments.x.astype(np.int64), fragments.y.astype(np.int64)
+    key = (fragments.primitive_id.astype(np.int64) * 65536 + (y >> 1)) * 65536 + (x >> 2)
+    return np.unique(key, return_inverse=True)[1].reshape(-1)
+
+
+def shader_inputs(fragments: Fragments, shader: Shader) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The fragment shader's inputs and built-ins (gl_FragCoord, gl_FrontFacing...) for these fragments."""
+    inputs = {name: fragments.varyings[name] for name, slot in shader.interface.inputs.items() if not slot.builtin}
+    builtins = {name: getattr(fragments, field) for name, field in _BUILTINS.items()
+                if name in shader.interface.inputs}
+    if "gl_PointCoord" in shader.interface.inputs:      # undefined in GL for lines and triangles: 0 here
+        builtins["gl_PointCoord"] = (fragments.point_coord if fragments.point_coord is not None
+                                     else np.zeros((len(fragments.x), 2), np.float32))
+    if "gl_ClipDistance" in shader.interface.inputs:    # interpolated as a varying; this shader's size of it
+        size = shader.interface.inputs["gl_ClipDistance"].shape[0]
+        builtins["gl_ClipDistance"] = np.ascontiguousarray(fragments.varyings["gl_ClipDistance"][:, :size])
+    if "gl_HelperInvocation" in shader.interface.inputs:
+        builtins["gl_HelperInvocation"] = (fragments.helper if fragments.helper is not None
+                                           else np.zeros(len(fragments.x), bool))
+    if "gl_PrimitiveID" in builtins:
+        builtins["gl_PrimitiveID"] = builtins["gl_PrimitiveID"].astype(np.int32)
+    return inputs, builtins
+
+
+def color_output(shader: Shader) -> str | None:
+    """The output written to colour attachment 0: location 0, or the only colour output."""
+    outputs = [s for s in shader.interface.outputs.values() if s.builtin is None]
+    for s in outputs:
+        if s.location in (0, None):
+            return s.name
+    return outputs[0].name if outputs else None
+
+
+def writes_depth_or_discards(shader: Shader) -> bool:
+    """Whether early depth testing would be wrong for this shader (it discards or writes gl_FragDepth)."""
+    names = {inst.name for fn in shader.module.functions.values() for b in fn.blocks.values()
+             for inst in ([b.terminator] if b.terminator else [])}
+    return "OpKill" in names or "gl_FragDepth" in shader.interface.outputs

@@ -1,0 +1,183 @@
+"""Stage 9, attribute interpolation at each covered pixel centre.
+
+Every triangle gets plane equations a(X, Y) = a0 + dadx X + dady Y over the
+integer pixel index (X, Y), whose centre is (X + 0.5, Y + 0.5). Depth, 1/w
+and ``noperspective`` varyings are planes (linear in window space); smooth
+varyings are planes of a / w, multiplied at each fragment by the reciprocal
+of the 1/w plane (perspective-correct); ``flat`` ones take the provoking
+(last) vertex's value. gl_FragCoord is (X + 0.5, Y + 0.5, z, 1/w).
+
+The arithmetic is llvmpipe's, in float32 and in its order, so that every
+interpolated value is the one llvmpipe computes, bit for bit:
+
+- setup (lp_state_setup.c) takes the vertices in the order its rasteriser
+  gets them: a triangle wound counter-clockwise (y up) arrives as (v1, v0, v2);
+- the planes are measured from the pixel grid's origin, with a0 moved there
+  from vertex 0 (``a0 = a_0 - (dadx (x0 - 0.5) + dady (y0 - 0.5))``);
+- each fragment evaluates fma(dady, Y, fma(dadx, X, a0)) (lp_bld_interp.c),
+  and a perspective-correct varying is that times 1 / (1/w plane).
+
+Points and lines reach here as the triangles covering them; a line brings
+the planes its setup made (``pipeline.gl.stages.setup``), and a point's
+triangles carry its values at every corner, so their planes are constant.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import NamedTuple
+
+import numpy as np
+
+from pipeline.gl.stages.raster import snap
+from pipeline.gl.stages.records import Coverage, Fragments, WindowPrimitives
+from pipeline.simd.float32 import fma
+
+F32 = np.float32
+
+
+class Column(NamedTuple):
+    """Where one varying sits in the value table, and how it comes back out."""
+
+    name: str
+    start: int
+    width: int
+    perspective: bool
+    shape: tuple[int, ...]
+    dtype: np.dtype
+
+
+def counter_clockwise(tris: WindowPrimitives) -> np.ndarray:
+    """(T,) bool: wound counter-clockwise (y up) on the rasteriser's grid; llvmpipe sets these up as (v1, v0, v2)."""
+    fixed = tris.pos_fixed
+    if fixed is None:
+        fixed = np.stack([snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])], axis=-1)
+    x, y = fixed[..., 0], fixed[..., 1]
+    return (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0]) > 0
+
+
+def planes(x: np.ndarray, y: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Plane coefficients (3, P, T) = (a0, dadx, dady) of per-vertex ``values`` (3, P, T), in float32.
+
+    ``x`` and ``y`` (3, T) are window positions; vertices are in setup order along
+    the first axis. The planes are over the integer pixel index, as
+    :func:`interpolate` evaluates them.
+    """
+    x, y, v = (a.astype(F32, copy=False) for a in (x, y, values))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):   # zero-area: never sampled
+        dx01, dy01 = x[0] - x[1], y[0] - y[1]
+        dx20, dy20 = x[2] - x[0], y[2] - y[0]
+        ooa = F32(1) / (dx01 * dy20 - dy01 * dx20)
+        dx20, dy20, dx01, dy01 = dx20 * ooa, dy20 * ooa, dx01 * ooa, dy01 * ooa
+        da01, da20 = v[0] - v[1], v[2] - v[0]
+        coef = np.empty(v.shape, F32)
+        coef[1] = da01 * dy20 - da20 * dy01
+        coef[2] = da20 * dx01 - da01 * dx20
+        coef[0] = v[0] - (coef[1] * (x[0] - F32(0.5)) + coef[2] * (y[0] - F32(0.5)))
+    return coef
+
+
+def vertex_values(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> tuple[np.ndarray, list[Column]]:
+    """Every value to interpolate, as one table (k vertices, P columns, T primitives) in float32.
+
+    Component-major, so that NumPy's inner loops run along primitives and
+    fragments: z, 1/w, then each varying's components (times 1/w where
+    perspective-correct). The layout says where each varying's columns are.
+    """
+    n, k = tris.inv_w.shape
+    inv_w = tris.inv_w.T.astype(F32)
+    columns = [tris.pos_window[:, :, 2].T[:, None], inv_w[:, None]]
+    layout = value_layout(tris, interpolation)
+    for c in layout:
+        flat = tris.varyings[c.name].reshape(n, k, c.width).astype(F32, copy=False).transpose(1, 2, 0)
+        columns.append(flat * inv_w[:, None] if c.perspective else flat)
+    return np.concatenate(columns, axis=1), layout
+
+
+def value_layout(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> list[Column]:
+    """Where each varying's columns sit in the value table: after z and 1/w, in the record's order."""
+    layout = []
+    offset = 2
+    for name, per_vertex in tris.varyings.items():
+        width = int(np.prod(per_vertex.shape[2:], dtype=np.int64))
+        perspective = interpolation.get(name, "smooth") != "noperspective"
+        layout.append(Column(name, offset, width, perspective, per_vertex.shape[2:], per_vertex.dtype))
+        offset += width
+    return layout
+
+
+def triangle_planes(tris: WindowPrimitives, table: np.ndarray) -> np.ndarray:
+    """(3, P, T) planes of the per-vertex ``table`` over each triangle, set up in llvmpipe's vertex order."""
+    x, y = tris.pos_window[:, :, 0].T, tris.pos_window[:, :, 1].T
+    ccw = counter_clockwise(tris)
+    x = np.stack([np.where(ccw, x[1], x[0]), np.where(ccw, x[0], x[1]), x[2]])
+    y = np.stack([np.where(ccw, y[1], y[0]), np.where(ccw, y[0], y[1]), y[2]])
+    table = np.stack([np.where(ccw, table[1], table[0]), np.where(ccw, table[0], table[1]), table[2]])
+    return planes(x, y, table)
+
+
+def evaluate(coef: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """fma(dady, Y, fma(dadx, X, a0)) of planes ``coef`` (3, P, F or 1) at pixels (px, py) (F,): (P, F) float32.
+
+    Each fma is the float64 product and sum rounded once to float32 (:func:`pipeline.simd.float32.fma`),
+    a value column at a time through one float64 row, so that no (P, F) float64 array is made.
+    """
+    out = np.empty((coef.shape[1], len(px)), F32)
+    row = np.empty(len(px), np.float64)
+    for p in range(coef.shape[1]):
+        np.multiply(coef[1, p], px, out=row, dtype=np.float64)
+        np.add(row, coef[0, p], out=out[p], dtype=np.float64, casting="unsafe")
+        np.multiply(coef[2, p], py, out=row, dtype=np.float64)
+        np.add(row, out[p], out=out[p], dtype=np.float64, casting="unsafe")
+    return out
+
+
+def with_planes(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> WindowPrimitives:
+    """``tris`` with their planes set up (``planes``), so that pieces of them interpolate without
+    setting up their triangles again."""
+    if tris.planes is not None:
+        return tris
+    return replace(tris, planes=triangle_planes(tris, vertex_values(tris, interpolation)[0]))
+
+
+def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mapping[str, str],
+                depth: bool = True) -> Fragments:
+    """Fragments of ``coverage`` with every varying interpolated as its qualifier says, and their window
+    z unless ``depth`` is False (a draw with nothing to read it: its ``Fragments.depth`` is None).
+
+    The planes are the triangles' own, or those a line's setup gave (``tris.planes``).
+    """
+    t = coverage.triangle
+    tri_planes, layout = with_planes(tris, interpolation).planes, value_layout(tris, interpolation)
+    one_triangle = len(t) > 0 and t[0] == t[-1]      # the fragments of a band of one big triangle (t is sorted)
+    coef = tri_planes[:, :, t[:1]] if one_triangle else np.take(tri_planes, t, axis=2)   # (3, P, F or 1)
+    px = coverage.x.astype(np.float64)
+    py = coverage.y.astype(np.float64)
+    first = 0 if depth else 1                                   # row 0 of the planes is z
+    values = evaluate(coef[:, first:], px, py)                                               # (P, F)
+    z = values[0] if depth else None
+    oow = values[1 - first]
+    with np.errstate(divide="ignore"):
+        w = F32(1) / oow
+    varyings = {}
+    for c in layout:
+        v = values[c.start - first:c.start - first + c.width]
+        if c.perspective:
+            with np.errstate(invalid="ignore", over="ignore"):
+                v *= w                                   # in the table: each column is read once
+        varyings[c.name] = np.ascontiguousarray(v.T).reshape((len(t),) + c.shape).astype(c.dtype, copy=False)
+    for name, provoking in tris.provoking.items():
+        varyings[name] = provoking[t]
+    point_coord = None
+    if tris.point_coord is not None:
+        coef = np.take(tris.point_coord, t, axis=0)                                          # (F, 2, 3)
+        plane = fma(coef[..., 2], py[:, None], fma(coef[..., 1], px[:, None], coef[..., 0]))
+        with np.errstate(invalid="ignore", over="ignore"):
+            point_coord = plane * w[:, None]
+    if one_triangle:                                 # filled, not gathered
+        front_facing = np.full(len(t), tris.front_facing[t[0]])
+        primitive_id = np.full(len(t), tris.primitive_id[t[0]])
+    else:
+        front_facing, primitive_id = tris.front_facing[t], tris.primitive_id[t]
+    return Fragments(coverage.x, coverage.y, z, oow, front_facing, primitive_id, varyings, point_coord)

@@ -1,0 +1,232 @@
+"""Stage 11, per-fragment operations in GL order: depth test, blending, colour mask, write.
+
+Blending is done as llvmpipe does it for RGBA8 targets: the fragment colour
+is converted to 8 bits first and the blend equation runs in 8-bit fixed point.
+
+The result is what GL's sequential primitive order gives. Fragments are
+grouped into layers, the k-th fragment of every pixel in layer k, and the
+layers are handled in turn, so each fragment sees the depth and colour that
+all earlier fragments on its pixel left behind.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.gl.framebuffer import Framebuffer, to_unorm8
+from pipeline.gl.state import Blend, RenderState
+
+_COMPARE = {
+    "never": lambda z, d: np.zeros(z.shape, bool), "less": np.less, "equal": np.equal,
+    "lequal": np.less_equal, "greater": np.greater, "notequal": np.not_equal,
+    "gequal": np.greater_equal, "always": lambda z, d: np.ones(z.shape, bool),
+}
+
+
+# Layers peeled off with the scratch buffer before the rest is sorted: each peel is a
+# few passes over the fragments left, so deep stacks on one pixel fall to the sort.
+PEELED_LAYERS = 8
+
+
+@dataclass(frozen=True)
+class PixelLayers:
+    """Fragments grouped by pixel into layers: every pixel's first fragment, then its second, ...
+
+    Each layer holds fragment indices in draw order, at most one per pixel.
+    ``layers`` is None when no pixel has two fragments (a closed mesh after
+    culling, say), so that the draw order serves as it is.
+    """
+
+    pixel: np.ndarray                   # (F,) int64 y * width + x
+    layers: list[np.ndarray] | None
+
+    def select(self, keep: np.ndarray) -> PixelLayers | None:
+        """The layers of the fragments ``keep`` marks, when that needs no new grouping (else None)."""
+        return PixelLayers(self.pixel[keep], None) if self.layers is None else None
+
+
+def pixel_layers(fb: Framebuffer, x: np.ndarray, y: np.ndarray, primitive_id: np.ndarray | None = None) -> PixelLayers:
+    """Group fragments by pixel (see :class:`PixelLayers`).
+
+    Fragments of one primitive (``primitive_id``, if given) are one layer as
+    they come: GL covers each pixel at most once per primitive, however it is
+    cut into triangles. Otherwise a scratch buffer with one entry per pixel
+    does the work: writing each fragment's index to its pixel and reading it
+    back tells whether any pixel has two fragments (one of them reads back
+    another's index); the smallest index per pixel (``np.minimum.at``) is
+    every pixel's first fragment, one layer peeled off. Past
+    ``PEELED_LAYERS`` the rest is sorted by pixel.
+    """
+    return _pixel_layers(fb, y.astype(np.int64) * fb.width + x, _one_primitive(primitive_id))
+
+
+def _one_primitive(primitive_id: np.ndarray | None) -> bool:
+    """Whether these fragments are all of one primitive (so on distinct pixels); False if not known."""
+    return primitive_id is not None and len(primitive_id) > 0 and bool(primitive_id.min() == primitive_id.max())
+
+
+def _pixel_layers(fb: Framebuffer, pixel: np.ndarray, one_primitive: bool) -> PixelLayers:
+    """:func:`pixel_layers` of fragments given by their pixels (y * width + x)."""
+    if one_primitive:
+        return PixelLayers(pixel, None)
+    index = np.arange(len(pixel), dtype=np.int32)
+    scratch = fb.scratch()
+    scratch[pixel] = index
+    if np.array_equal(scratch[pixel], index):
+        return PixelLayers(pixel, None)
+    layers = []
+    rest = index
+    while len(rest) and len(layers) < PEELED_LAYERS:
+        p = pixel[rest]
+        scratch[p] = len(pixel)
+        np.minimum.at(scratch, p, rest)               # the earliest fragment left on each pixel
+        first = scratch[p] == rest
+        layers.append(rest[first])
+        rest = rest[~first]
+    if len(rest):
+        layers.extend(_sorted_layers(pixel, rest))
+    return PixelLayers(pixel, layers)
+
+
+def _last_on_each_pixel(fb: Framebuffer, pixel: np.ndarray) -> np.ndarray:
+    """Indices of the last fragment on each pixel, in draw order."""
+    index = np.arange(len(pixel), dtype=np.int32)
+    scratch = fb.scratch()
+    scratch[pixel] = -1
+    np.maximum.at(scratch, pixel, index)
+    return np.nonzero(scratch[pixel] == index)[0]
+
+
+def _sorted_layers(pixel: np.ndarray, index: np.ndarray) -> list[np.ndarray]:
+    """Layers of the fragments ``index`` (in draw order) by a stable sort on pixel, then on rank."""
+    order = index[np.argsort(pixel[index], kind="stable")]
+    sorted_pixels = pixel[order]
+    starts = np.r_[0, np.nonzero(np.diff(sorted_pixels))[0] + 1]
+    group = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(sorted_pixels)]))
+    rank = np.arange(len(sorted_pixels)) - starts[group]
+    by_layer = order[np.argsort(rank, kind="stable")]
+    return [np.sort(layer) for layer in np.split(by_layer, np.cumsum(np.bincount(rank))[:-1])]
+
+
+def depth_test(fb: Framebuffer, x: np.ndarray, y: np.ndarray, z: np.ndarray, state: RenderState,
+               layers: PixelLayers | None = None) -> np.ndarray:
+    """Which fragments pass, in draw order; passing ones write their depth when depth writes are on.
+
+    ``layers``, if given, is :func:`pixel_layers` of these same fragments.
+    """
+    if state.depth_test is None:
+        return np.ones(len(x), dtype=bool)
+    lo, hi = sorted(state.depth_range)
+    z = np.minimum(np.maximum(z, np.float32(lo)), np.float32(hi)).astype(np.float32, copy=False)
+    compare = _COMPARE[state.depth_test]
+    flat_depth = fb.depth.reshape(-1)
+    layers = layers or pixel_layers(fb, x, y)
+    pixel = layers.pixel
+    if layers.layers is None:                         # one fragment per pixel: one pass, in draw order
+        passed = compare(z, flat_depth[pixel])
+        if state.depth_write:
+            flat_depth[pixel[passed]] = z[passed]
+        return passed
+    if not state.depth_write:                         # the depth buffer stays as it is: one pass
+        return compare(z, flat_depth[pixel])
+    passed = np.zeros(len(x), dtype=bool)
+    for idx in layers.layers:                        # at most one fragment per pixel each
+        p = pixel[idx]
+        ok = compare(z[idx], flat_depth[p])
+        passed[idx] = ok
+        flat_depth[p[ok]] = z[idx][ok]
+    return passed
+
+
+def _mul8(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a * b / 255 for 8-bit values, rounded as llvmpipe's normalised multiply: (t + (t >> 8) + 128) >> 8."""
+    t = a.astype(np.int32) * b.astype(np.int32)
+    return (t + (t >> 8) + 128) >> 8
+
+
+def _factor(name: str, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """A blend factor per channel, in 8-bit units (0..255)."""
+    one = np.full_like(src, 255)
+    src_a = np.repeat(src[:, 3:4], 4, axis=1)
+    dst_a = np.repeat(dst[:, 3:4], 4, axis=1)
+    table = {
+        "zero": np.zeros_like(src), "one": one, "src_color": src, "one_minus_src_color": one - src,
+        "dst_color": dst, "one_minus_dst_color": one - dst,
+        "src_alpha": src_a, "one_minus_src_alpha": one - src_a,
+        "dst_alpha": dst_a, "one_minus_dst_alpha": one - dst_a,
+    }
+    return table[name]
+
+
+def _equation(name: str, s: np.ndarray, d: np.ndarray, sf: np.ndarray, df: np.ndarray) -> np.ndarray:
+    if name == "min":
+        return np.minimum(s, d)
+    if name == "max":
+        return np.maximum(s, d)
+    a, b = _mul8(s, sf), _mul8(d, df)
+    if name == "add":
+        return np.minimum(a + b, 255)
+    if name == "subtract":
+        return np.maximum(a - b, 0)
+    return np.maximum(b - a, 0)                                  # reverse_subtract
+
+
+def blend(src: np.ndarray, dst: np.ndarray, b: Blend) -> np.ndarray:
+    """GL blending on an RGBA8 target, in 8-bit fixed point as llvmpipe does it.
+
+    ``src`` and ``dst`` are (F, 4) integers 0..255 (the fragment colour already
+    converted to 8 bits); RGB and alpha use their own factors and equations.
+    """
+    s, d = src.astype(np.int32), dst.astype(np.int32)
+    rgb = _equation(b.equation_rgb, s, d, _factor(b.src_rgb, s, d), _factor(b.dst_rgb, s, d))
+    alpha = _equation(b.equation_alpha, s, d, _factor(b.src_alpha, s, d), _factor(b.dst_alpha, s, d))
+    return np.concatenate([rgb[:, :3], alpha[:, 3:]], axis=1).astype(np.uint8)
+
+
+@dataclass(frozen=True)
+class ColorWrites:
+    """The fragments to write, in draw order: their pixels and colours as the target takes them."""
+
+    pixel: np.ndarray                   # (W,) int64 y * width + x
+    src: np.ndarray                     # (W, 4) uint8, clamped and converted (to_unorm8) before blending
+    one_primitive: bool = False         # all of one primitive, so on distinct pixels (see pixel_layers)
+
+
+def color_writes(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarray,
+                 keep: np.ndarray | None = None, primitive_id: np.ndarray | None = None) -> ColorWrites:
+    """The fragments ``keep`` marks (None: all) with their colours (F, 4) converted to 8 bits. Reads
+    nothing of the framebuffer but its width, so a draw's worker threads make these."""
+    src = to_unorm8(color)
+    pixel = y.astype(np.int64) * fb.width + x
+    if keep is not None and not keep.all():               # picked as 8-bit colours: a quarter of the bytes
+        pixel, src = pixel[keep], src.view(np.uint32).reshape(-1)[keep].view(np.uint8).reshape(-1, 4)
+    return ColorWrites(pixel, src, _one_primitive(primitive_id))
+
+
+def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layers: PixelLayers | None = None) -> None:
+    """Blend (if on) and write the colours of :func:`color_writes`, honouring the colour mask.
+
+    ``layers``, if given, is :func:`pixel_layers` of the written fragments.
+    """
+    pixel, src = writes.pixel, writes.src
+    if len(pixel) == 0:
+        return
+    mask = np.array(state.color_mask, dtype=bool)
+    flat = fb.color.reshape(-1, 4)
+    layers = layers or _pixel_layers(fb, pixel, writes.one_primitive)
+    if state.blend is None:                           # without blending the last fragment on each pixel wins
+        if layers.layers is not None:
+            last = _last_on_each_pixel(fb, pixel)
+            pixel, src = pixel[last], src[last]
+        if mask.all():
+            fb.color.view(np.uint32).reshape(-1)[pixel] = src.view(np.uint32).reshape(-1)
+        else:
+            flat[pixel[:, None], np.nonzero(mask)[0][None, :]] = src[:, mask]
+        return
+    channels = np.nonzero(mask)[0][None, :]
+    for idx in (layers.layers if layers.layers is not None else [slice(None)]):
+        p = pixel[idx]
+        out = blend(src[idx], flat[p], state.blend)
+        flat[p[:, None], channels] = out[:, mask]

@@ -1,0 +1,25 @@
+"""Stage 2, the vertex shader: the GLSL executor over every fetched vertex at once."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from pipeline.gl.stages.records import ShadedVertices, Vertices
+from pipeline.glsl import Shader
+
+
+def shade_vertices(vertices: Vertices, shader: Shader, uniforms: Mapping[str, Any]) -> ShadedVertices:
+    """Run ``shader`` on every vertex; keep gl_Position, gl_PointSize, the user outputs and gl_ClipDistance
+    (as a varying: the clipper reads it, and a fragment shader may)."""
+    inputs = {name: a for name, a in vertices.attributes.items()
+              if name in shader.interface.inputs and not shader.interface.inputs[name].builtin}
+    builtins = {"gl_VertexID": vertices.vertex_id} if "gl_VertexID" in shader.interface.inputs else {}
+    out = shader.run(inputs, uniforms, builtins=builtins, count=len(vertices.vertex_id))
+    varyings = {name: out[name] for name, slot in shader.interface.outputs.items() if slot.builtin is None}
+    if shader.writes("gl_ClipDistance"):
+        varyings["gl_ClipDistance"] = out["gl_ClipDistance"]
+    point_size = np.asarray(out["gl_PointSize"], np.float32).reshape(-1) if "gl_PointSize" in out else None
+    return ShadedVertices(np.asarray(out["gl_Position"], dtype=np.float32), varyings, vertices.elements, point_size)

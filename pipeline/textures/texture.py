@@ -1,0 +1,368 @@
+"""``Texture``: a GL texture object with its sampler state, as glTexImage*, glTexParameter and
+glGenerateMipmap leave it.
+
+>>> import numpy as np
+>>> import pipeline as pl
+>>> checker = (np.indices((8, 8)).sum(0) % 2 * 255).astype(np.uint8)    # (height, width): format r8
+>>> tex = pl.Texture(checker, mipmaps="generate", wrap_s="clamp_to_edge")
+>>> tex.format, tex.levels, tex.size(0), tex.size(3)
+('r8', 4, (8, 8), (1, 1))
+
+``data`` is laid out as glTexImage takes it: row 0 at t = 0 (the bottom of
+an image as GL sees it), components last. By target:
+
+================  ==========================  ===========================================
+target            data shape                  GLSL sampler
+================  ==========================  ===========================================
+``"1d"``          (width, C)                  sampler1D
+``"2d"``          (height, width, C)          sampler2D, sampler2DShadow
+``"3d"``          (depth, height, width, C)   sampler3D
+``"cube"``        (6, size, size, C)          samplerCube: faces +x, -x, +y, -y, +z, -z
+``"2d_array"``    (layers, height, width, C)  sampler2DArray
+================  ==========================  ===========================================
+
+C may be left out for one-component formats. Every level is kept as
+(layers, height, width, 4) texels, components completed as GL completes
+them (0, 0, 0, 1), normalised formats as float32 values, integer formats as
+integers; ``raw`` keeps the 8-bit texels of normalised formats too, which
+the 8-bit filtering arithmetic works on (``pipeline.textures.sampling``).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pipeline.errors import InputError, InputTypeError
+from pipeline.textures.formats import FORMATS, SRGB_TABLE, Format, encode
+from pipeline.textures.sampling import Request, sample
+
+F32 = np.float32
+
+
+class IncompleteTextureWarning(UserWarning):
+    """A sampler was given a texture GL calls incomplete (GL 4.6, 8.17): it reads (0, 0, 0, 1)."""
+
+
+# The format a NumPy array gets when none is named: by dtype and component count.
+_DEFAULT_FORMAT = {("u1", 1): "r8", ("u1", 2): "rg8", ("u1", 3): "rgb8", ("u1", 4): "rgba8",
+                   ("f4", 1): "r32f", ("f4", 2): "rg32f", ("f4", 4): "rgba32f", ("f2", 4): "rgba16f",
+                   ("i4", 1): "r32i", ("u4", 1): "r32ui"}
+
+TARGETS = ("1d", "2d", "3d", "cube", "2d_array")
+# Which axes of the data are the texture's size, in GL's order (width, height, depth).
+_DIMENSIONS = {"1d": 1, "2d": 2, "3d": 3, "cube": 2, "2d_array": 2}
+
+MIN_FILTERS = ("nearest", "linear", "nearest_mipmap_nearest", "linear_mipmap_nearest",
+               "nearest_mipmap_linear", "linear_mipmap_linear")
+MAG_FILTERS = ("nearest", "linear")
+WRAPS = ("repeat", "mirrored_repeat", "clamp_to_edge", "clamp_to_border")
+COMPARE_FUNCS = ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
+
+# glTexParameter's default max level and LOD range.
+DEFAULT_MAX_LEVEL = 1000
+
+
+class Texture:
+    """A texture object and its sampler state, named as GL names them, in lower case.
+
+    ``mipmaps`` is None (level 0 only), ``"generate"`` (glGenerateMipmap), or
+    the levels after ``data``, each half the size of the one before (rounded
+    down, at least 1). With GL's default ``min_filter`` a texture without
+    mipmaps is incomplete: it samples as (0, 0, 0, 1) and :func:`pipeline.gl.draw`
+    warns. ``compare_mode="compare_ref_to_texture"`` (depth formats) makes
+    shadow samplers compare with ``compare_func``. ``cube_map_seamless`` filters
+    a cube map across its face edges (GL_TEXTURE_CUBE_MAP_SEAMLESS as a texture
+    parameter; off, GL's default, each face is clamped to its edges).
+    """
+
+    def __init__(self, data: ArrayLike, target: str = "2d", format: str | None = None, *,
+                 min_filter: str = "nearest_mipmap_linear", mag_filter: str = "linear",
+                 wrap_s: str = "repeat", wrap_t: str = "repeat", wrap_r: str = "repeat",
+                 border_color: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
+                 mipmaps: str | Sequence[ArrayLike] | None = None, base_level: int = 0,
+                 max_level: int = DEFAULT_MAX_LEVEL, min_lod: float = -1000.0, max_lod: float = 1000.0,
+                 lod_bias: float = 0.0, compare_mode: str = "none", compare_func: str = "lequal",
+                 cube_map_seamless: bool = False) -> None:
+        self.target = _choice("target", target, TARGETS)
+        level0 = np.asarray(data)
+        self.format = _format(level0, self.target, format)
+        self.min_filter = _choice("min_filter", min_filter, MIN_FILTERS)
+        self.mag_filter = _choice("mag_filter", mag_filter, MAG_FILTERS)
+        self.wrap = tuple(_choice(name, value, WRAPS) for name, value in
+                          (("wrap_s", wrap_s), ("wrap_t", wrap_t), ("wrap_r", wrap_r)))
+        self.border_color = _border(border_color, self.fmt)
+        self.base_level = _integer("base_level", base_level, 0, DEFAULT_MAX_LEVEL)
+        self.max_level = _integer("max_level", max_level, 0, DEFAULT_MAX_LEVEL)
+        self.min_lod, self.max_lod, self.lod_bias = (_finite(n, v) for n, v in
+                                                     (("min_lod", min_lod), ("max_lod", max_lod),
+                                                      ("lod_bias", lod_bias)))
+        self.compare_mode = _choice("compare_mode", compare_mode, ("none", "compare_ref_to_texture"))
+        self.compare_func = _choice("compare_func", compare_func, COMPARE_FUNCS)
+        if not isinstance(cube_map_seamless, (bool, np.bool_)):
+            raise InputTypeError(f"cube_map_seamless must be True or False, got {cube_map_seamless!r}")
+        self.cube_map_seamless = bool(cube_map_seamless)   # ARB_seamless_cubemap_per_texture's parameter
+        self.generated = isinstance(mipmaps, str) and mipmaps == "generate"   # made by glGenerateMipmap
+        base = self._level(level0, "data")
+        self.raw: list[np.ndarray] = [base]            # per level (layers, height, width, C) as given
+        if isinstance(mipmaps, str):
+            if mipmaps != "generate":
+                raise InputError(f"mipmaps must be 'generate', None or a list of levels, got {mipmaps!r}")
+            if self.fmt.integer:
+                raise InputError(f"mipmaps='generate' on an integer format ({self.format}): "
+                                 "glGenerateMipmap does not filter integer textures; give the levels")
+            self.raw += _generate_mipmaps(self)
+        elif mipmaps is not None:
+            for i, level in enumerate(mipmaps, start=1):
+                self.raw.append(self._level(np.asarray(level), f"mipmaps[{i - 1}] (level {i})"))
+                want, got = self.size(i - 1, halved=True), self.size(i)
+                if got != want:
+                    raise InputError(f"mipmaps[{i - 1}] (level {i}) is {_size_text(got)}; level {i} of a "
+                                     f"{_size_text(self.size(0))} texture must be {_size_text(want)}")
+        self.texels: list[np.ndarray] = [self._decode(level) for level in self.raw]
+
+    @classmethod
+    def from_file(cls, path: str | os.PathLike[str], format: str | None = None, **state: Any) -> Texture:
+        """A 2D texture from an image file, read with OpenImageIO.
+
+        Image files store their top row first; GL's t = 0 is the bottom row,
+        so the rows are flipped on load (the image appears upright on a quad
+        whose t runs up). 8-bit files give r8 ... rgba8 (``format="srgb8_alpha8"``
+        for sRGB colour), others float32.
+        """
+        from pipeline.images.files import read_image
+
+        pixels = read_image(path)[::-1]
+        if pixels.dtype == np.uint16:
+            pixels = (pixels / np.float32(65535)).astype(np.float32)
+        if pixels.dtype == np.float32 and pixels.shape[2] == 3:
+            pixels = np.concatenate([pixels, np.ones_like(pixels[..., :1])], axis=2)
+        try:
+            return cls(np.ascontiguousarray(pixels), "2d", format, **state)
+        except InputError as exc:
+            raise InputError(f"{path}: {exc}") from None
+
+    # --- what GL derives from the state ------------------------------------
+    @property
+    def fmt(self) -> Format:
+        """The :class:`Format` record of ``format``."""
+        return FORMATS[self.format]
+
+    @property
+    def levels(self) -> int:
+        """How many mip levels the texture holds."""
+        return len(self.raw)
+
+    def size(self, level: int, halved: bool = False) -> tuple[int, ...]:
+        """(width[, height[, depth]]) of ``level`` (with ``halved``, of the level after it); layers and cube
+        faces are not part of the size, as in textureSize() (which adds the layer count for arrays)."""
+        dims = _DIMENSIONS[self.target]
+        layers, h, w = self.raw[level].shape[:3]
+        size = (w, h, layers)[:dims]
+        return tuple(max(1, s // 2) for s in size) if halved else size
+
+    @property
+    def layers(self) -> int:
+        """Array layers (1 for every target but 2d_array; 6 faces for cube)."""
+        return int(self.raw[0].shape[0])
+
+    @property
+    def mipmapped(self) -> bool:
+        """Whether the min filter reads mip levels."""
+        return "mipmap" in self.min_filter
+
+    def last_level(self) -> int:
+        """The last level a mipmapped filter may read: GL's q = min(p, max_level) (8.14.3)."""
+        base = self.size(min(self.base_level, self.levels - 1))
+        return min(self.base_level + int(math.floor(math.log2(max(base)))), self.max_level)
+
+    @property
+    def top_level(self) -> int:
+        """The last level lookups and fetches may read: GL's q for mipmapped filters (and the levels the
+        texture holds), else the last level given (texelFetch may name any)."""
+        return min(self.last_level(), self.levels - 1) if self.mipmapped else self.levels - 1
+
+    def incomplete(self) -> str | None:
+        """Why GL calls this texture incomplete (it then samples as (0, 0, 0, 1)), or None (GL 4.6, 8.17)."""
+        if self.base_level >= self.levels or self.base_level > self.max_level:
+            return (f"base_level {self.base_level} is not a level the texture has ({self.levels} "
+                    f"level{'s' if self.levels != 1 else ''})")
+        if self.fmt.integer and ("linear" in self.min_filter or self.mag_filter == "linear"):
+            return (f"an integer format ({self.format}) cannot be filtered linearly "
+                    f"(min_filter {self.min_filter!r}, mag_filter {self.mag_filter!r}): use 'nearest'")
+        if self.target == "cube" and self.size(0)[0] != self.size(0)[1]:
+            return "cube map faces must be square"
+        if self.mipmapped and self.last_level() >= self.levels:
+            return (f"min_filter {self.min_filter!r} reads mip levels {self.base_level}-{self.last_level()}, "
+                    f"but the texture has {self.levels} level{'s' if self.levels != 1 else ''}: "
+                    "pass mipmaps='generate', the levels, or min_filter='linear' (GL's default min filter "
+                    "needs mipmaps)")
+        return None
+
+    @property
+    def border_texel(self) -> np.ndarray:
+        """The border colour as a texel of the format: missing components as (0, 0, 0, 1), normalised
+        formats clamped to [0, 1] (Mesa's st_translate_color and gallivm's clamp), not quantised."""
+        color = self.border_color.copy()
+        fmt = self.fmt
+        if fmt.kind != "depth":
+            color[fmt.components:3] = 0
+            if fmt.components < 4:
+                color[3] = 1
+        if fmt.kind in ("unorm", "srgb"):
+            color = np.clip(color, 0, 1)
+        return color
+
+    def __repr__(self) -> str:
+        return (f"Texture({self.target}, {self.format}, {_size_text(self.size(0))}, {self.levels} level"
+                f"{'s' if self.levels != 1 else ''}, min {self.min_filter}, mag {self.mag_filter})")
+
+    # --- building ----------------------------------------------------------
+    def _level(self, data: np.ndarray, what: str) -> np.ndarray:
+        """One level's data as (layers, height, width, C), checked against the target and format."""
+        fmt = self.fmt
+        dims = _DIMENSIONS[self.target] + (self.target in ("cube", "2d_array"))
+        if data.ndim == dims and fmt.components == 1:
+            data = data[..., None]
+        if data.ndim != dims + 1 or data.shape[-1] != fmt.components:
+            raise InputError(f"{what}: a {self.target} texture of format {self.format} takes "
+                             f"{_layout(self.target, fmt.components)}, got shape {data.shape}")
+        if 0 in data.shape:
+            raise InputError(f"{what}: a texture level cannot be empty, got shape {data.shape}")
+        if self.target == "cube" and data.shape[0] != 6:
+            raise InputError(f"{what}: a cube map has 6 faces (+x, -x, +y, -y, +z, -z), got {data.shape[0]}")
+        if max(data.shape[:-1]) > 16384:
+            raise InputError(f"{what}: {data.shape[:-1]} is larger than GL_MAX_TEXTURE_SIZE (16384)")
+        _check_values(what, data, fmt)
+        shaped = data.reshape((1,) * (4 - data.ndim) + data.shape)
+        return np.ascontiguousarray(shaped.astype(fmt.dtype, copy=False))
+
+    def _decode(self, raw: np.ndarray) -> np.ndarray:
+        """Texels as the shader reads them: RGBA, completed with (0, 0, 0, 1)."""
+        fmt = self.fmt
+        dtype = {"int": np.int32, "uint": np.uint32}.get(fmt.kind, np.float32)
+        out = np.zeros(raw.shape[:3] + (4,), dtype)
+        out[..., 3] = 1
+        if fmt.kind == "unorm":
+            values = raw.astype(np.float32) * np.float32(1 / 255)   # llvmpipe scales by the float32 of 1/255
+        elif fmt.kind == "srgb":
+            values = np.empty(raw.shape, np.float32)
+            values[..., :3] = SRGB_TABLE[raw[..., :3]]
+            values[..., 3] = raw[..., 3].astype(np.float32) * np.float32(1 / 255)
+        else:
+            values = raw.astype(dtype)
+        out[..., :fmt.components] = values
+        return out
+
+
+def _generate_mipmaps(tex: Texture) -> list[np.ndarray]:
+    """Levels 1.. as glGenerateMipmap makes them on llvmpipe: a bilinear blit of the level before, each
+    texel sampled at its centre ((i + 0.5) / size), clamp_to_edge, with llvmpipe's arithmetic (8-bit
+    formats: two rounded halvings per 2x2 box)."""
+    levels: list[np.ndarray] = []
+    current = tex.raw[0]
+    three_d = tex.target == "3d"
+    while True:
+        layers, h, w, _ = current.shape
+        if max(h, w, layers if three_d else 1) == 1:
+            return levels
+        nw, nh, nd = max(1, w // 2), max(1, h // 2), max(1, layers // 2) if three_d else layers
+        source = Texture(current, "3d" if three_d else "2d_array",
+                          tex.format, min_filter="linear", mag_filter="linear", wrap_s="clamp_to_edge",
+                          wrap_t="clamp_to_edge", wrap_r="clamp_to_edge")
+        k, j, i = np.meshgrid(np.arange(nd), np.arange(nh), np.arange(nw), indexing="ij")
+        s = ((i.ravel() + F32(0.5)) / F32(nw)).astype(F32)
+        t = ((j.ravel() + F32(0.5)) / F32(nh)).astype(F32)
+        if three_d:
+            r = ((k.ravel() + F32(0.5)) / F32(nd)).astype(F32)
+            coords = np.stack([s, t, r], axis=1)
+        else:
+            coords = np.stack([s, t, k.ravel().astype(F32)], axis=1)
+        n = len(s)
+        values = sample(source, Request(coords, lod=np.zeros(1, F32)), n, False, 3 if three_d else 2,
+                        not three_d, False)
+        levels.append(encode(values[:, :tex.fmt.components], tex.fmt).reshape(nd, nh, nw, -1))
+        current = levels[-1]
+
+
+def _choice(name: str, value: Any, allowed: Sequence[str]) -> str:
+    if not isinstance(value, str) or value.lower() not in allowed:
+        raise InputError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
+    return value.lower()
+
+
+def _integer(name: str, value: Any, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise InputTypeError(f"{name} must be an integer, got {value!r}")
+    if not lo <= int(value) <= hi:
+        raise InputError(f"{name} must be in [{lo}, {hi}], got {value}")
+    return int(value)
+
+
+def _finite(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputTypeError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(float(value)):
+        raise InputError(f"{name} must be finite, got {value}")
+    return float(np.float32(value))
+
+
+def _format(data: np.ndarray, target: str, name: str | None) -> str:
+    if name is not None:
+        if not isinstance(name, str) or name.lower() not in FORMATS:
+            raise InputError(f"format must be one of {', '.join(FORMATS)}; got {name!r}")
+        return name.lower()
+    dims = _DIMENSIONS[target] + (target in ("cube", "2d_array"))
+    components = data.shape[-1] if data.ndim == dims + 1 else 1
+    key = (data.dtype.str[1:], components)
+    if key not in _DEFAULT_FORMAT:
+        raise InputError(f"no format for {data.dtype} data with {components} component"
+                         f"{'s' if components != 1 else ''} (shape {data.shape}): name one of "
+                         f"{', '.join(FORMATS)} (uint8 data gives r8-rgba8, float32 r32f, rg32f, rgba32f)")
+    return _DEFAULT_FORMAT[key]
+
+
+def _check_values(what: str, data: np.ndarray, fmt: Format) -> None:
+    """The data must fit the format without silent conversion."""
+    if fmt.kind in ("float", "depth"):
+        if data.dtype.kind not in "fiu":
+            raise InputTypeError(f"{what}: format {fmt.name} takes numbers, got {data.dtype}")
+        if fmt.kind == "depth" and data.dtype.kind == "f" and np.isfinite(data).all() and \
+                (data.min(initial=0) < 0 or data.max(initial=0) > 1):
+            raise InputError(f"{what}: depth values must be in [0, 1], got {data.min()} to {data.max()}")
+        return
+    if data.dtype.kind not in "iu":
+        raise InputTypeError(f"{what}: format {fmt.name} takes integers ({fmt.dtype}); got {data.dtype} "
+                             "(convert normalised floats with (x * 255).round().astype(np.uint8))")
+    info = np.iinfo(fmt.dtype)
+    if data.size and (data.min() < info.min or data.max() > info.max):
+        raise InputError(f"{what}: format {fmt.name} holds {info.min}..{info.max}, got values "
+                         f"{data.min()} to {data.max()}")
+
+
+def _border(color: Sequence[float], fmt: Format) -> np.ndarray:
+    try:
+        values = np.asarray(color, dtype=np.float64).reshape(4)
+    except (TypeError, ValueError):
+        raise InputError(f"border_color must be 4 numbers (r, g, b, a), got {color!r}") from None
+    if not np.isfinite(values).all():
+        raise InputError(f"border_color must be finite, got {tuple(values)}")
+    if fmt.integer:
+        return values.astype(np.int32 if fmt.kind == "int" else np.uint32)
+    return values.astype(np.float32)
+
+
+def _layout(target: str, components: int) -> str:
+    c = "" if components == 1 else f", {components}"
+    return {"1d": f"(width{c})", "2d": f"(height, width{c})", "3d": f"(depth, height, width{c})",
+            "cube": f"(6, size, size{c})", "2d_array": f"(layers, height, width{c})"}[target] + \
+        (" (or without the last axis)" if components == 1 else "")
+
+
+def _size_text(size: tuple[int, ...]) -> str:
+    return "x".join(str(s) for s in size)

@@ -1,0 +1,233 @@
+"""Whole-frame views of a fragment shader (pipeline.debug.frame_views) and the watch language under them,
+checked against the draw's own records and independent NumPy counts."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pipeline as pl
+from pipeline.debug.frame_views import frame_view, heat_map, where
+from pipeline.gl.draw import DrawCall
+from pipeline.glsl import compile_shader
+from pipeline.glsl.observers.watch import WatchError, parse_watch
+
+VERTEX = """#version 330 core
+in vec4 position;
+in vec3 shade_in;
+out vec3 shade;
+void main() { gl_Position = position; shade = shade_in; }
+"""
+FRAGMENT = """#version 330 core
+in vec3 shade;
+out vec4 color;
+float bump(float x) {
+    return x * x;
+}
+void main() {
+    vec3 s = shade * 2.0;
+    float total = 0.0;
+    for (int i = 0; i < int(s.x * 3.0); i++) {
+        total += bump(s.y);
+    }
+    if (s.z > 1.5) discard;
+    color = vec4(s, total);
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def drawn():
+    rng = np.random.default_rng(4)
+    position = np.array([[-0.9, -0.9, 0.1, 1], [0.9, -0.8, 0.5, 1.5], [-0.7, 0.9, 0.3, 0.8],
+                         [0.8, 0.7, -0.2, 1.2], [-0.2, -0.5, 0.0, 1.0], [0.5, 0.95, 0.9, 1.0]], np.float32)
+    attributes = {"position": position, "shade_in": rng.uniform(0, 1, (6, 3)).astype(np.float32)}
+    call = DrawCall(pl.Program(VERTEX, FRAGMENT), attributes, {}, np.array([0, 1, 2, 2, 1, 3, 4, 5, 1]),
+                    state=pl.RenderState(depth_test="less"))
+    fb = pl.Framebuffer(40, 30)
+    fb.clear()
+    return call, call.run(fb, trace=True)
+
+
+def _last_fragment_per_pixel(trace, values_of):
+    """Per pixel, the value of the last shaded fragment in draw order (an independent walk of the trace)."""
+    h, w = trace.before[1].shape
+    out, hit = {}, np.zeros((h, w), bool)
+    for shaded in trace.shaded_fragments:
+        f = shaded.fragments
+        values = values_of(f, shaded)
+        for i in range(len(f.x)):
+            out[(int(f.y[i]), int(f.x[i]))] = values[i]
+            hit[f.y[i], f.x[i]] = True
+    return out, hit
+
+
+def test_a_view_of_a_varying_is_the_interpolated_varying(drawn):
+    call, trace = drawn
+    view = frame_view(call, trace, "shade", line=8)
+    expected, hit = _last_fragment_per_pixel(trace, lambda f, s: f.varyings["shade"])
+    assert (view.reached == hit).all() and view.count == sum(len(s.fragments.x) for s in trace.shaded_fragments)
+    for (y, x), value in expected.items():
+        assert np.array_equal(view.values[y, x], value)
+    assert view.image().shape == (30, 40, 4)
+
+
+def test_a_view_after_a_loop_and_before_a_discard(drawn):
+    call, trace = drawn
+    total = frame_view(call, trace, "total", line=13)             # the if: after the loop
+    expected, hit = _last_fragment_per_pixel(trace, lambda f, s: np.array(
+        [np.float32(sum(np.float32(np.float32(2) * y) ** 2 for _ in range(int(np.float32(2) * x * np.float32(3)))))
+         for x, y in f.varyings["shade"][:, :2]], np.float32))
+    assert (total.reached == hit).all()
+    for (y, x), value in expected.items():
+        assert total.values[y, x] == pytest.approx(value, rel=1e-5)
+    after = frame_view(call, trace, "color.a", line=14)           # only fragments that did not discard get here
+    kept = sum(int((~s.discarded).sum()) for s in trace.shaded_fragments)
+    assert after.count == kept < total.count
+
+
+def test_a_global_breakpoint_counts_what_numpy_counts(drawn):
+    call, trace = drawn
+    met = where(call, trace, "s.x > 1.0 && s.y < 1.2", line=9)
+    shade = np.concatenate([s.fragments.varyings["shade"] for s in trace.shaded_fragments]) * np.float32(2)
+    assert met.count == int(((shade[:, 0] > 1.0) & (shade[:, 1] < 1.2)).sum()) > 0
+    assert met.values.dtype == bool and (met.values <= met.reached).all()
+    with pytest.raises(pl.PipelineError, match="not a condition"):
+        where(call, trace, "s.x", line=9)
+
+
+def test_the_heat_map_counts_lines_and_instructions(drawn):
+    call, trace = drawn
+    heat = heat_map(call, trace)
+    fragments = sum(len(s.fragments.x) for s in trace.shaded_fragments)
+    kept = sum(int((~s.discarded).sum()) for s in trace.shaded_fragments)
+    assert heat.lines[8] == fragments and heat.lines[14] == kept
+    covered = np.zeros(trace.before[1].shape, bool)
+    for s in trace.shaded_fragments:
+        covered[s.fragments.y, s.fragments.x] = True
+    assert ((heat.instructions > 0) == covered).all()
+    assert "total += bump(s.y);" in heat.table() and heat.image().shape == (30, 40, 4)
+    # A pixel's lines: main's straight lines, the loop's per iteration once, f's lines when it ran.
+    assert heat.lines_run[covered].min() >= 4 and heat.image("lines").shape == (30, 40, 4)
+    one = np.argwhere(covered)[0]
+    assert heat.instructions[tuple(one)] > heat.lines_run[tuple(one)]
+
+
+def test_a_view_runs_the_quads_of_a_textured_draw():
+    """dFdx in a view is the draw's (the quads are rerun), helpers never counted as fragments."""
+    fragment = ("#version 330 core\nin vec3 shade;\nout vec4 color;\nvoid main() {\n"
+                "    vec3 d = dFdx(shade);\n    color = vec4(d * 10.0, 1.0);\n}\n")
+    position = np.array([[-0.9, -0.9, 0, 1], [0.9, -0.8, 0, 1], [-0.7, 0.9, 0, 1]], np.float32)
+    shade = np.array([[0, 0, 0], [1, 0.5, 0], [0, 1, 1]], np.float32)
+    call = DrawCall(pl.Program(VERTEX, fragment), {"position": position, "shade_in": shade}, {})
+    trace = call.run(pl.Framebuffer(32, 24), trace=True)
+    view = frame_view(call, trace, "d", line=5)
+    f = trace.shaded_fragments[0].fragments
+    live = ~f.helper
+    assert view.count == int(live.sum())
+    q = f.varyings["shade"].reshape(-1, 4, 3)
+    ddx = np.stack([q[:, 1] - q[:, 0], q[:, 1] - q[:, 0], q[:, 3] - q[:, 2], q[:, 3] - q[:, 2]], 1).reshape(-1, 3)
+    assert np.array_equal(view.values[f.y[live], f.x[live]], ddx[live])
+
+
+@pytest.mark.parametrize("text, message", [
+    ("a +", "ends too soon"), ("a $ b", r"cannot read '\$' at column 3"), ("(a", r"'\)' expected"),
+    ("frob(a)", "no function 'frob'"), ("a.foo", r"\.foo is not a swizzle"), ("a.w", r"\.w of a value with 3 component"), ("", "a watch expression is needed")])
+def test_watches_that_do_not_parse_say_where(text, message):
+    with pytest.raises(WatchError, match=message):
+        parse_watch(text).evaluate({"a": np.zeros((2, 3))})
+
+
+def test_watches_follow_glsl_precedence_and_swizzles():
+    v = {"v": np.array([[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]), "k": np.array([1, 2])}
+    assert parse_watch("v.zy[1] + 2 * v.x").evaluate(v).tolist() == [4.0, 13.0]
+    assert parse_watch("v.x < 2.0 || k == 2 && false").evaluate(v).tolist() == [True, False]
+    assert parse_watch("max(v.x, k) - -1").evaluate(v).tolist() == [2.0, 5.0]
+    assert parse_watch("v[k]").evaluate(v).tolist() == [2.0, 6.0]
+
+
+def test_a_line_without_code_or_an_unknown_name_is_refused_up_front(drawn):
+    call, trace = drawn
+    with pytest.raises(WatchError, match=r":2 has no code; lines near it with code: "):
+        frame_view(call, trace, "s", line=2)
+    with pytest.raises(WatchError, match=r"has no variable 'q'; it has .*total"):
+        frame_view(call, trace, "q + 1.0", line=9)
+    shader = compile_shader(FRAGMENT, "fragment")
+    values, reached = shader.view(11, "s.y", {"shade": np.array([[0.5, 0.5, 0.1], [0.1, 0.7, 0.1]], np.float32)})
+    assert reached.tolist() == [True, False] and values[0] == 1.0       # the second runs the loop 0 times
+
+
+def test_the_debugger_commands(tmp_path):
+    from pipeline.cli import main
+
+    script = tmp_path / "session.txt"
+    out = tmp_path / "albedo.png"
+    script.write_text(f"view albedo.r at 20 -o {out}\nwhere n.y > 0.5 at 18\nview nope at 18\nview n at 3\nheat\n"
+                      "view n +* at 18\nquit\n")
+    import contextlib
+    import io
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        code = main(["debug", str(pl.scene_path("textured.toml")), "--script", str(script)])
+    text = buffer.getvalue()
+    assert code == 0 and out.is_file()
+    assert "albedo.r at line 20:" in text and "(dark blue)" in text
+    assert "n.y > 0.5 at line 18:" in text and "fragments met it" in text
+    assert "error: 'nope'" in text and "has no code" in text and "error: 'n +*'" in text
+    assert "vec4 albedo = texture(tex, v_texcoord * uv_scale);" in text
+
+
+def test_the_debugger_steps_through_a_pixels_glsl(tmp_path):
+    from pipeline.cli import main
+
+    script = tmp_path / "session.txt"
+    script.write_text("glsl pixel 320 120\nstep\nwatch albedo.r\nbreak 26 if albedo.r > 0.1\ncontinue\nback\n"
+                      "break 3\nwatch nope\nfinish\nglsl end\nnext\nquit\n")
+    import contextlib
+    import io
+
+    buffer = io.StringIO()
+    with contextlib.redirect_stdout(buffer):
+        code = main(["debug", str(pl.scene_path("textured.toml")), "--script", str(script)])
+    text = buffer.getvalue()
+    assert code == 0
+    assert "main: line 18: vec3 n = normalize(v_normal_world);" in text
+    assert "breakpoint at line 26" in text and "watch albedo.r = " in text
+    assert "textured.frag:3 has no code" in text and "error: 'nope'" in text and "main has no caller" in text
+    assert "back to the stages" in text and "error: no GLSL session" in text
+
+
+def test_a_view_over_many_chunks_keeps_every_chunks_values(monkeypatch):
+    """A draw cut into chunks, some of which never reach the line: the view is the one-chunk view."""
+    import pipeline.gl.draw as draw_module
+
+    fragment = ("#version 330 core\nin vec3 shade;\nout vec4 color;\nvoid main() {\n    float k = 0.0;\n"
+                "    if (shade.x > 0.5) {\n        k = shade.y * 4.0;\n    }\n    color = vec4(k);\n}\n")
+    rng = np.random.default_rng(8)
+    position = rng.uniform(-0.9, 0.9, (12, 4)).astype(np.float32)
+    position[:, 2:] = [0.0, 1.0]
+    shade = rng.uniform(0, 1, (12, 3)).astype(np.float32)
+    call = DrawCall(pl.Program(VERTEX, fragment), {"position": position, "shade_in": shade}, {},
+                    state=pl.RenderState(depth_test=None, cull="none"))
+    whole = frame_view(call, call.run(pl.Framebuffer(32, 24), trace=True), "k", line=7)
+    monkeypatch.setattr(draw_module, "CHUNK_FRAGMENTS", 20)
+    trace = call.run(pl.Framebuffer(32, 24), trace=True)
+    assert len(trace.shaded_fragments) > 3
+    cut = frame_view(call, trace, "k", line=7)
+    assert whole.count == cut.count > 0
+    assert (whole.reached == cut.reached).all() and np.array_equal(whole.values, cut.values)
+
+
+def test_a_watch_of_a_missing_struct_member_is_not_live_there():
+    from pipeline.debug.shader_steps import ShaderSession
+
+    source = ("#version 330 core\nstruct S { float a; };\nin float x;\nout float r;\nvoid main() {\n"
+              "    S s = S(x);\n    r = s.a;\n    gl_Position = vec4(r);\n}\n")
+    shader = compile_shader(source, "vertex")
+    session = ShaderSession(shader.trace({"x": np.array([2.0], np.float32)}), shader)
+    session.step()
+    session.step()
+    session.watch("s.a * 2.0")
+    session.watch("s.b")
+    assert session.values() == {"s.a * 2.0": 4.0, "s.b": None}

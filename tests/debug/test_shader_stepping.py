@@ -1,0 +1,113 @@
+"""Stepping through one invocation's GLSL (pipeline.debug.shader_steps): lines in the order they run, values after
+each, calls stepped into, over and out of, breakpoints and watches; the outputs are llvmpipe's."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.debug.shader_steps import ShaderSession
+from pipeline.glsl import compile_shader
+from pipeline.glsl.observers.watch import WatchError
+from pipeline.reference.shaders import run_fragment_shader
+
+SOURCE = """#version 330 core
+in float a;
+out vec4 c;
+float f(float x) {
+    if (x > 2.0) {
+        return x - 2.0;
+    }
+    return x * 0.5;
+}
+void main() {
+    float acc = 0.0;
+    for (int i = 0; i < 3; i++) {
+        acc += f(a + float(i));
+    }
+    if (acc < 0.0) discard;
+    c = vec4(acc);
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def shader():
+    return compile_shader(SOURCE, "fragment")
+
+
+def _session(shader, a: float) -> ShaderSession:
+    return ShaderSession(shader.trace({"a": np.array([a], np.float32)}), shader)
+
+
+def test_lines_and_values_follow_the_invocation(shader):
+    """a = 1: f(1) and f(2) take the late return (line 8), f(3) the early one (line 6); acc 0.5, 1.5, 2.5."""
+    session = _session(shader, 1.0)
+    steps = []
+    while not session.finished:
+        steps.append(session.step())
+    in_f = [s.line for s in steps if s.stack == ("main", "f")]
+    assert in_f == [5, 8, 5, 8, 5, 6]
+    assert all(s.stack == ("main",) for s in steps if s.line >= 11)
+    after_accumulating = [s.variables["acc"] for s in steps if s.line == 13 and s.stack == ("main",)]
+    assert [after_accumulating[i] for i in range(1, len(after_accumulating), 2)] == [0.5, 1.5, 2.5]
+    assert steps[0].line == 11 and steps[-1].line == 16 and steps[-1].variables["c"] == [2.5] * 4
+    reference, _, discarded = run_fragment_shader(shader, {"a": np.array([1.0], np.float32)}, {})
+    assert not discarded[0] and reference["c"][0].tolist() == steps[-1].variables["c"]
+
+
+def test_a_discarded_invocation_stops_at_the_discard(shader):
+    session = _session(shader, -5.0)
+    lines = [session.step().line]
+    while not session.finished:
+        lines.append(session.step().line)
+    assert lines[-1] == 15 and 16 not in lines
+    _, _, discarded = run_fragment_shader(shader, {"a": np.array([-5.0], np.float32)}, {})
+    assert discarded[0]
+
+
+def test_next_steps_over_calls_finish_leaves_them_and_back_returns(shader):
+    session = _session(shader, 1.0)
+    session.step()                                    # line 11
+    seen = [session.next().line for _ in range(4)]
+    assert seen[:2] == [12, 13] and all(line >= 11 for line in seen)
+    session = _session(shader, 1.0)
+    while session.step().stack != ("main", "f"):
+        pass
+    assert session.current.line == 5
+    assert session.finish().line == 13 and session.stack == ("main",)
+    position = session.position
+    assert session.back().stack == ("main", "f") and session.position == position - 1
+    assert session.finish().line == 13
+    with pytest.raises(WatchError, match="main has no caller"):
+        session.finish()
+
+
+def test_conditional_breakpoints_and_watches(shader):
+    session = _session(shader, 1.0)
+    session.break_at(13, "acc > 1.0")
+    session.watch("acc * 2.0")
+    hit = session.continue_()
+    assert hit.line == 13 and hit.variables["acc"] == 1.5
+    assert session.values() == {"acc * 2.0": 3.0}
+    session.clear(13)
+    assert session.continue_().line == 16
+    fresh = _session(shader, 1.0)
+    fresh.break_at(6)
+    assert fresh.continue_().line == 6 and fresh.stack == ("main", "f")
+    fresh.watch("x - 2.0")                             # f's parameter, while f runs: a + 2 on the third call
+    assert fresh.values() == {"x - 2.0": 1.0} and "x" not in fresh.step().variables    # back in main
+
+
+@pytest.mark.parametrize("action, message", [
+    (lambda s: s.break_at(3), r"<string>:3 has no code; lines near it with code: "),
+    (lambda s: s.watch("nope + 1.0"), r"<string> has no variable .nope.; it has .*acc"),
+    (lambda s: s.watch("acc +"), r"ends too soon"),
+    (lambda s: s.break_at(13, "acc >"), r"ends too soon"),
+    (lambda s: s.back(), r"already at the first line"),
+])
+def test_bad_requests_are_one_line_errors_and_the_session_goes_on(shader, action, message):
+    session = _session(shader, 1.0)
+    with pytest.raises(WatchError, match=message):
+        action(session)
+    assert session.step().line == 11

@@ -1,0 +1,58 @@
+"""Image files through OpenImageIO: what is written reads back the same, top row first, and never half-written."""
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+from pipeline.gl.framebuffer import Framebuffer
+from pipeline.images.files import ImageWriteError, read_image, write_frames, write_image
+
+
+def _fb(rng):
+    fb = Framebuffer(7, 5)
+    fb.color[...] = rng.integers(0, 256, fb.color.shape, dtype=np.uint8)
+    fb.depth[...] = rng.random(fb.depth.shape, dtype=np.float32)
+    return fb
+
+
+def test_framebuffer_save_writes_top_row_first_and_depth_as_float(tmp_path, rng):
+    """The PNG holds GL's bytes as they are (straight alpha), so random alpha must survive too."""
+    fb = _fb(rng)
+    fb.save(tmp_path / "c.png")
+    fb.save(tmp_path / "d.exr", depth=True)
+    color = read_image(tmp_path / "c.png")
+    depth = oiio.ImageBuf(str(tmp_path / "d.exr")).get_pixels(oiio.FLOAT)
+    np.testing.assert_array_equal(color, fb.color[::-1])        # GL's row 0 is the bottom row
+    np.testing.assert_array_equal(depth[..., 0], fb.depth[::-1])
+
+
+def test_repr_png_is_a_png_of_the_image(tmp_path, rng):
+    fb = _fb(rng)
+    data = fb._repr_png_()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    (tmp_path / "x.png").write_bytes(data)
+    np.testing.assert_array_equal(read_image(tmp_path / "x.png"), fb.image())
+
+
+def test_failed_write_leaves_nothing_behind(tmp_path, rng, monkeypatch):
+    target = tmp_path / "out.png"
+    target.write_bytes(b"the old file")
+
+    def broken(out_self, *args):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(oiio.ImageOutput, "write_image", broken)
+    with pytest.raises(RuntimeError):
+        write_image(target, _fb(rng).image())
+    assert target.read_bytes() == b"the old file"                 # untouched
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.png"]
+
+
+def test_several_frames_need_an_animated_format(tmp_path, rng):
+    frames = [_fb(rng).image() for _ in range(3)]
+    with pytest.raises(ImageWriteError, match="use .gif"):
+        write_frames(tmp_path / "a.png", frames)
+    write_frames(tmp_path / "a.gif", frames, fps=10)
+    inp = oiio.ImageInput.open(str(tmp_path / "a.gif"))
+    assert inp.seek_subimage(2, 0) and not inp.seek_subimage(3, 0)
+    inp.close()

@@ -1,0 +1,66 @@
+"""The image-regression plugin, run inside pytest runs of its own (pytester)."""
+
+import numpy as np
+
+from pipeline.images.files import read_image
+
+TEST = """
+import numpy as np
+
+def test_picture(image_regression):
+    picture = np.full((12, 16, 3), 100, np.uint8)
+    picture[3, 4] = {value}
+    image_regression.check(picture, fail=2 / 255)
+"""
+
+
+def test_missing_golden_fails_and_says_how_to_make_it(pytester):
+    pytester.makepyfile(test_pic=TEST.format(value=100))
+    result = pytester.runpytest()
+    result.assert_outcomes(failed=1)
+    result.stdout.fnmatch_lines(["*no golden image*test_pic*test_picture.png*",
+                                 "*pytest 'test_pic.py::test_picture' --image-update*"])
+
+
+def test_update_writes_the_golden_and_lists_it_then_the_test_passes(pytester):
+    pytester.makepyfile(test_pic=TEST.format(value=100))
+    result = pytester.runpytest("--image-update")
+    result.assert_outcomes(passed=1)
+    golden = pytester.path / "baseline" / "test_pic" / "test_picture.png"
+    result.stdout.fnmatch_lines(["*golden images written*", f"*{golden}"])
+    assert read_image(golden)[3, 4].tolist() == [100, 100, 100]
+    pytester.runpytest().assert_outcomes(passed=1)
+    pytester.makepyfile(test_pic=TEST.format(value=101))           # one step: within fail=2/255
+    pytester.runpytest().assert_outcomes(passed=1)
+
+
+def test_a_failure_reports_idiffs_numbers_and_writes_actual_expected_and_diff(pytester):
+    pytester.makepyfile(test_pic=TEST.format(value=100))
+    pytester.runpytest("--image-update").assert_outcomes(passed=1)
+    pytester.makepyfile(test_pic=TEST.format(value=200))
+    result = pytester.runpytest()
+    result.assert_outcomes(failed=1)
+    result.stdout.fnmatch_lines(["*Max error  = 0.392157 @ (4, 3, R)*", "*1 pixels (0.521%) over 0.00784314 (fail)*",
+                                 "*actual: *actual.png", "*expected: *expected.png", "*diff: *diff.png"])
+    folder = pytester.path / ".image-results" / "test_pic.py_test_picture"
+    assert sorted(p.name for p in folder.iterdir()) == ["actual.png", "diff.png", "expected.png"]
+    assert read_image(folder / "actual.png")[3, 4].tolist() == [200, 200, 200]
+    diff = read_image(folder / "diff.png")
+    assert (diff[..., 0] > 200).sum() == 1 and diff[3, 4, 0] > 200
+
+
+def test_assert_images_match_takes_arrays_framebuffers_and_files(tmp_path):
+    import pytest
+
+    from pipeline.gl.framebuffer import Framebuffer
+    from pipeline.images.plugin import assert_images_match
+
+    fb = Framebuffer(8, 4)
+    fb.clear((0.5, 0.25, 1.0, 1.0))
+    fb.save(tmp_path / "fb.png")
+    assert_images_match(fb, tmp_path / "fb.png")
+    assert_images_match(fb.image(), fb)
+    with pytest.raises(AssertionError, match="sizes differ"):
+        assert_images_match(np.zeros((4, 4, 4), np.uint8), fb, results=tmp_path / "r")
+    with pytest.raises(TypeError, match="unknown threshold 'fial'"):
+        assert_images_match(fb, fb, fial=0.1)

@@ -1,0 +1,133 @@
+"""Bad scenes and bad outputs: one line naming the file, key and value, exit status 2, and no file written."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pipeline.cli import main
+from pipeline.images.files import write_image
+
+GOOD = """
+[camera]
+eye = [0, 0, 5]
+target = [0, 0, 0]
+
+[[objects]]
+name = "box"
+mesh = "cube"
+"""
+
+BAD_FRAGMENT = """#version 330 core
+out vec4 frag_color;
+void main() {
+    frag_color = vec4(1.0, 0.0, 0.0);
+}
+"""
+
+# (scene text with {dir} for the test's folder, words the one-line message must hold)
+CASES = {
+    "toml syntax": (GOOD + "[[objects]\nmesh = 'cube'\n", ["TOML syntax error", "line 9, column 10"]),
+    "unknown key": (GOOD + "trnsform = { translate = [1, 0, 0] }\n", ["objects[0].trnsform", "did you mean 'transform'"]),
+    "wrong type": (GOOD + "color = 'red'\n", ["objects[0].color", "'red'"]),
+    "bad euler order": (GOOD + "transform = { rotate = { euler = [1, 2, 3], order = 'xzz' } }\n",
+                        ["objects[0].transform.rotate.order", "'xzz'", "'zyx'"]),
+    "missing mesh file": (GOOD.replace('"cube"', '"nope.ply"'), ["objects[0].mesh", "nope.ply", "does not exist"]),
+    "mesh without triangles": (GOOD.replace('"cube"', '"line.vtp"'), ["objects[0].mesh", "line.vtp", "no triangles"]),
+    "shader that does not compile": (GOOD + "fragment_shader = 'bad.frag'\n", ["objects[0]", "bad.frag:4:"]),
+    "uniform not declared": (GOOD + "uniforms = { glow = 2.0 }\n", ["objects[0].uniforms.glow", "declares"]),
+    "uniform of the wrong shape": (GOOD + "fragment_shader = 'checker.frag'\nuniforms = { cells_per_unit = [1, 2], "
+                                   "color_a = [1, 0, 0], color_b = [0, 0, 1] }\n",
+                                   ["objects[0].uniforms.cells_per_unit", "float", "[1, 2]"]),
+    "uniform left unset": (GOOD + "fragment_shader = 'checker.frag'\n", ["objects[0].uniforms", "cells_per_unit"]),
+    "negative size": ("[output]\nwidth = -4\n" + GOOD, ["output.width", "-4"]),
+    "absurd size": ("[output]\nheight = 1000000\n" + GOOD, ["output.height", "1000000", "16384"]),
+    "nan in a transform": (GOOD + "transform = { translate = [nan, 0, 0] }\n",
+                           ["objects[0].transform.translate[0]", "finite", "nan"]),
+    "singular transform": (GOOD + "transform = { scale = 0 }\n", ["objects[0].transform", "singular"]),
+    "transposed matrix": (GOOD + "transform = { matrix = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [2, 3, 4, 1]] }\n",
+                          ["objects[0].transform", "transposed"]),
+    "parent cycle": (GOOD.replace('name = "box"', 'name = "box"\nparent = "lid"') +
+                     '\n[[objects]]\nname = "lid"\nparent = "box"\nmesh = "cube"\n',
+                     ["objects[0].parent", "cycle", "'box' -> 'lid' -> 'box'"]),
+    "unknown parent": (GOOD.replace('name = "box"', 'name = "box"\nparent = "car"'), ["objects[0].parent", "'car'"]),
+    "no objects": (GOOD.split("[[objects]]")[0], ["objects", "missing"]),
+    "keyframes out of order": (GOOD + "keyframes = [{ time = 1.0 }, { time = 0.5 }]\n",
+                               ["objects[0].keyframes[1].time", "increase"]),
+    "texture left unset": (GOOD + "fragment_shader = 'textured.frag'\n",
+                           ["objects[0].uniforms", "'tex' (sampler2D)", "an image file name"]),
+    "missing texture file": (GOOD + "fragment_shader = 'textured.frag'\nuniforms = { tex = 'nope.png' }\n",
+                             ["objects[0].uniforms.tex", "nope.png", "no such image file"]),
+    "unreadable texture file": (GOOD + "fragment_shader = 'textured.frag'\nuniforms = { tex = 'broken.png' }\n",
+                                ["objects[0].uniforms.tex", "broken.png", "cannot read image"]),
+    "texture given a number": (GOOD + "fragment_shader = 'textured.frag'\nuniforms = { tex = 3 }\n",
+                               ["objects[0].uniforms.tex", "image file name", "3"]),
+    "bad texture setting": (GOOD + "fragment_shader = 'textured.frag'\n"
+                            "uniforms = { tex = { file = 'grid.png', min_filter = 'trilinear' } }\n",
+                            ["objects[0].uniforms.tex", "min_filter", "'trilinear'"]),
+    "unknown texture setting": (GOOD + "fragment_shader = 'textured.frag'\n"
+                                "uniforms = { tex = { file = 'grid.png', filter = 'linear' } }\n",
+                                ["objects[0].uniforms.tex.filter", "not a texture setting"]),
+}
+
+
+@pytest.fixture
+def folder(tmp_path):
+    import pyvista as pv
+
+    pv.Line().save(tmp_path / "line.vtp")
+    (tmp_path / "bad.frag").write_text(BAD_FRAGMENT)
+    (tmp_path / "broken.png").write_bytes(b"\x89PNG\r\n\x1a\n not an image")
+    write_image(tmp_path / "grid.png", np.zeros((4, 4, 3), np.uint8))
+    return tmp_path
+
+
+def run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    captured = capsys.readouterr()
+    return code, captured.err.strip()
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_bad_scene_is_one_line_exit_2_and_nothing_written(case, folder, capsys):
+    text, words = CASES[case]
+    scene = folder / "scene.toml"
+    scene.write_text(text)
+    out = folder / "out.png"
+    code, err = run(capsys, "render", scene, "-o", out)
+    assert code == 2
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith(f"pipeline render: {scene}: "), err
+    for word in words:
+        assert word in err, f"{word!r} not in {err!r}"
+    assert sorted(p.name for p in folder.iterdir()) == ["bad.frag", "broken.png", "grid.png", "line.vtp", "scene.toml"]
+
+
+@pytest.mark.parametrize("output, words", [("missing/out.png", ["does not exist"]), ("out.nosuchformat", ["cannot write"]),
+                                           (".", ["is a folder"])])
+def test_unwritable_output_is_one_line_exit_2_and_nothing_written(output, words, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "scene.toml").write_text(GOOD)
+    code, err = run(capsys, "render", "scene.toml", "-o", output)
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert all(w in err for w in words), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
+
+
+def test_missing_scene_file(tmp_path, capsys):
+    code, err = run(capsys, "render", tmp_path / "nope.toml", "-o", tmp_path / "out.png")
+    assert code == 2 and "nope.toml" in err and "cannot read" in err
+    assert not (tmp_path / "out.png").exists()
+
+
+def test_no_traceback_from_the_real_command_and_debug_shows_one(tmp_path):
+    (tmp_path / "scene.toml").write_text(GOOD + "colr = [1, 0, 0]\n")
+    plain = subprocess.run([sys.executable, "-m", "pipeline", "render", "scene.toml"], cwd=tmp_path,
+                           capture_output=True, text=True)
+    assert plain.returncode == 2
+    assert plain.stderr.strip() == "pipeline render: scene.toml: objects[0].colr: unknown key; did you mean 'color'?"
+    debug = subprocess.run([sys.executable, "-m", "pipeline", "--debug", "render", "scene.toml"], cwd=tmp_path,
+                           capture_output=True, text=True)
+    assert debug.returncode != 0 and "Traceback" in debug.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]

@@ -1,0 +1,179 @@
+"""The geometry stages and the scene's transforms, against numbers worked out independently."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation, Slerp
+
+from pipeline.reference.shaders import run_vertex_shader
+from pipeline.scene import load_scene, poses, render
+from pipeline.scene import schema as s
+from pipeline.scene.diff import diff_scene
+
+CUBE_AT_FIVE = """
+[output]
+width = 100
+height = 100
+[camera]
+eye = [0, 0, 5]
+target = [0, 0, 0]
+perspective = { fovy = 90, near = 1, far = 10 }
+[[objects]]
+mesh = "cube"
+"""
+
+
+def test_vertex_0_of_a_unit_cube_in_every_space():
+    frame = render(load_scene(text=CUBE_AT_FIVE), trace=True)
+    trace = frame.objects[0].trace
+    g = trace.geometry
+    x, y, z, w = g.pos_model[0].astype(np.float64)
+    assert w == 1 and max(abs(x), abs(y), abs(z)) == 0.5          # a corner of the unit cube
+    # World: mM is the identity. View: the camera at (0, 0, 5) looking down -z moves the world by -5 in z.
+    np.testing.assert_array_equal(g.pos_world[0], [x, y, z, 1])
+    np.testing.assert_array_equal(g.pos_view[0], [x, y, z - 5, 1])
+    # Clip: fovy 90 and aspect 1 give f = 1/tan(45) = 1; near 1, far 10.
+    n, f, zv = 1.0, 10.0, z - 5
+    expected_clip = [x, y, (f + n) / (n - f) * zv + 2 * f * n / (n - f), -zv]
+    np.testing.assert_allclose(g.pos_clip[0], expected_clip, rtol=1e-6, atol=1e-6)
+    # The vertex shader's own gl_Position is the same, to the bit (same products in the same order) ...
+    np.testing.assert_array_equal(trace.shaded.pos_clip, g.pos_clip)
+    # ... and llvmpipe's, by transform feedback, agrees.
+    call = frame.objects[0].call
+    vs = call.program.vertex
+    gl = run_vertex_shader(vs, call.attributes, {k: v for k, v in call.uniforms.items() if k in vs.interface.uniforms})
+    np.testing.assert_allclose(gl["gl_Position"][0], expected_clip, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(gl["v_position_world"][0], [x, y, z], rtol=0, atol=0)
+
+
+def test_scene_diff_reports_world_and_view_identical_to_llvmpipe():
+    (name, report), = diff_scene(load_scene(text=CUBE_AT_FIVE))
+    assert [st.stage for st in report.stages[:3]] == ["world coordinates", "view coordinates", "clip coordinates"]
+    for stage in ("world coordinates", "view coordinates", "coverage"):
+        assert report.stage(stage).compared > 0 and report.stage(stage).differing == 0, str(report)
+
+
+ORDERS = ["xyz", "zyx", "yxz", "xzx", "zyz"]
+
+
+@pytest.mark.parametrize("order", ORDERS)
+def test_euler_and_fixed_rotations_are_scipys_intrinsic_and_extrinsic(order, rng):
+    angles = rng.uniform(-180, 180, 3)
+    euler = poses.rotation_matrix(s.Rotation(euler=tuple(angles), order=order))
+    fixed = poses.rotation_matrix(s.Rotation(fixed=tuple(angles), order=order))
+    np.testing.assert_allclose(euler[:3, :3], Rotation.from_euler(order.upper(), angles, degrees=True).as_matrix(),
+                               atol=1e-12)
+    np.testing.assert_allclose(fixed[:3, :3], Rotation.from_euler(order, angles, degrees=True).as_matrix(), atol=1e-12)
+
+
+def test_axis_angle_quaternion_and_about_a_point(rng):
+    axis, angle = rng.normal(size=3), 37.0
+    expected = Rotation.from_rotvec(axis / np.linalg.norm(axis) * np.radians(angle)).as_matrix()
+    np.testing.assert_allclose(poses.rotation_matrix(s.Rotation(axis=tuple(axis), angle=angle))[:3, :3], expected,
+                               atol=1e-12)
+    q = Rotation.from_matrix(expected).as_quat()                  # scipy is (x, y, z, w), as we are
+    np.testing.assert_allclose(poses.rotation_matrix(s.Rotation(quaternion=tuple(q)))[:3, :3], expected, atol=1e-12)
+    pivot = np.array([1.0, 2.0, 3.0])
+    m = poses.rotation_matrix(s.Rotation(axis=tuple(axis), angle=angle, about=tuple(pivot)))
+    np.testing.assert_allclose(m[:3, :3] @ pivot + m[:3, 3], pivot, atol=1e-12)    # the pivot stays put
+    p = rng.normal(size=3)
+    np.testing.assert_allclose(m[:3, :3] @ p + m[:3, 3], expected @ (p - pivot) + pivot, atol=1e-12)
+
+
+def test_rotation_about_a_line_keeps_the_line_and_turns_counter_clockwise_seen_from_q():
+    p, q = np.array([1.0, 0.0, 0.0]), np.array([1.0, 0.0, 2.0])       # a line parallel to +z
+    m = poses.rotation_matrix(s.Rotation(line=(tuple(p), tuple(q)), angle=90))
+    for point in (p, q, (p + q) / 2):
+        np.testing.assert_allclose(m[:3, :3] @ point + m[:3, 3], point, atol=1e-12)
+    # Seen from q looking back towards p (down -z), counter-clockwise takes +x to +y about the line.
+    np.testing.assert_allclose(m[:3, :3] @ [2.0, 0.0, 1.0] + m[:3, 3], [1.0, 1.0, 1.0], atol=1e-12)
+
+
+def test_transform_lists_compose_as_written_and_a_table_is_t_r_s():
+    t, r, sc = s.Transform(translate=(1, 2, 3)), s.Transform(rotate=s.Rotation(z=90)), s.Transform(scale=(2, 1, 1))
+    p = np.array([1.0, 0.0, 0.0, 1.0])
+    trs = poses.transform_matrix([t, r, sc])
+    np.testing.assert_allclose(trs @ p, [1, 2 + 2, 3, 1], atol=1e-12)            # S: (2,0,0), R: (0,2,0), T
+    np.testing.assert_allclose(poses.transform_matrix(s.Transform(translate=(1, 2, 3), rotate=s.Rotation(z=90),
+                                                                   scale=(2, 1, 1))), trs, atol=1e-12)
+    srt = poses.transform_matrix([sc, r, t])
+    np.testing.assert_allclose(srt @ p, [2 * -2, 2, 3, 1], atol=1e-12)           # T: (2,2,3), R: (-2,2,3), S
+
+
+def test_scale_about_a_point_keeps_the_point():
+    m = poses.scale_matrix(s.Scale(factor=(2, 3, 4), about=(1, 1, 1)))
+    np.testing.assert_allclose(m @ [1, 1, 1, 1], [1, 1, 1, 1])
+    np.testing.assert_allclose(m @ [2, 2, 2, 1], [3, 4, 5, 1])
+
+
+def test_keyframes_slerp_lerp_and_euler_interpolation(rng):
+    a, b = (10.0, 20.0, 30.0), (100.0, -40.0, 150.0)
+    keys = [s.ObjectKey(time=0.0, translate=(0, 0, 0), rotate=s.Rotation(euler=a)),
+            s.ObjectKey(time=2.0, translate=(4, 0, 0), rotate=s.Rotation(euler=b), scale=3.0)]
+    t = 0.7
+    m = poses.keyed_pose(keys, "slerp", t)
+    ends = Rotation.from_euler("XYZ", [a, b], degrees=True)
+    np.testing.assert_allclose(m[:3, 3], [4 * t / 2, 0, 0])
+    scale = 1 + (3 - 1) * t / 2
+    np.testing.assert_allclose(m[:3, :3] / scale, Slerp([0, 2], ends)(t).as_matrix(), atol=1e-12)
+    euler = poses.keyed_pose(keys, "euler", t)
+    mid = np.array(a) + (np.array(b) - a) * t / 2
+    np.testing.assert_allclose(euler[:3, :3] / scale, Rotation.from_euler("XYZ", mid, degrees=True).as_matrix(),
+                               atol=1e-12)
+    lerped = poses.keyed_pose(keys, "lerp", t)[:3, :3] / scale
+    qa, qb = ends.as_quat()
+    qb = qb if np.dot(qa, qb) >= 0 else -qb
+    q = (1 - t / 2) * qa + t / 2 * qb
+    np.testing.assert_allclose(lerped, Rotation.from_quat(q / np.linalg.norm(q)).as_matrix(), atol=1e-12)
+    # Before the first key and after the last the pose holds.
+    np.testing.assert_allclose(poses.keyed_pose(keys, "slerp", -1.0), poses.keyed_pose(keys, "slerp", 0.0))
+    np.testing.assert_allclose(poses.keyed_pose(keys, "slerp", 9.0), poses.keyed_pose(keys, "slerp", 2.0))
+
+
+def test_parent_world_matrix_is_the_parents_times_the_childs():
+    scene = load_scene(text="""
+[camera]
+eye = [0, 0, 5]
+target = [0, 0, 0]
+[[objects]]
+name = "car"
+mesh = "cube"
+transform = { translate = [1, 0, 0], rotate = { y = 90 } }
+keyframes = [{ time = 0, translate = [0, 0, 0] }, { time = 1, translate = [0, 2, 0] }]
+[[objects]]
+name = "wheel"
+parent = "car"
+mesh = "cylinder"
+transform = { translate = [0.5, 0, 0], scale = 0.3 }
+""")
+    car, wheel = scene.model_matrix(0, 0.5), scene.model_matrix(1, 0.5)
+    # The keyframes act inside the transform: halfway, T(1, 0, 0) R_y(90) T(0, 1, 0) takes the origin to (1, 1, 0).
+    np.testing.assert_allclose(car @ [0, 0, 0, 1], [1, 1, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(car @ [1, 0, 0, 1], [1, 1, -1, 1], atol=1e-12)
+    np.testing.assert_allclose(wheel, car @ poses.transform_matrix(scene.spec.objects[1].transform), atol=1e-12)
+
+
+def test_camera_posed_by_position_and_rotation_is_the_inverse_of_its_pose():
+    scene = load_scene(text="""
+[camera]
+position = [1, 2, 3]
+rotate = { y = 90 }
+[[objects]]
+mesh = "cube"
+""")
+    view = scene.view_matrix()
+    # The camera's own origin goes to the view-space origin, and its -z (pointing along world -x) stays -z.
+    np.testing.assert_allclose(view @ [1, 2, 3, 1], [0, 0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(view @ [0, 2, 3, 1], [0, 0, -1, 1], atol=1e-12)
+
+
+def test_camera_keyframes_move_the_eye_linearly():
+    scene = load_scene(text="""
+[camera]
+eye = [0, 0, 5]
+target = [0, 0, 0]
+keyframes = [{ time = 0, eye = [0, 0, 5] }, { time = 2, eye = [4, 0, 5] }]
+[[objects]]
+mesh = "cube"
+""")
+    view = scene.view_matrix(0.5)                   # the eye a quarter of the way: (1, 0, 5)
+    np.testing.assert_allclose(np.linalg.inv(view)[:3, 3], [1, 0, 5], atol=1e-12)

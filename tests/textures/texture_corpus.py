@@ -1,0 +1,291 @@
+"""The texture corpus: draws that sample textures, for tests/textures/test_texture_corpus.py to check against llvmpipe.
+
+Each case is a fragment shader expression over ``coord`` (a vec4 varying,
+an affine map of the screen with noise, so that derivatives vary across
+quads) and a texture made from a seeded generator. Together the cases
+touch every target, format, filter, wrap mode, sampler parameter and
+image instruction the executor implements (tests/textures/test_texture_corpus.py
+checks that none is left out).
+"""
+
+from __future__ import annotations
+
+import itertools
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.textures.texture import MIN_FILTERS, WRAPS, Texture
+
+VERTEX = """#version 330 core
+in vec4 position;
+in vec4 coord_in;
+out vec4 coord;
+void main() {
+    gl_Position = position;
+    coord = coord_in;
+}
+"""
+
+FRAGMENT = """#version {version} core
+uniform {sampler} tex;
+in vec4 coord;
+out vec4 color;
+void main() {{
+    color = vec4({expr});
+}}
+"""
+
+
+@dataclass(frozen=True)
+class Case:
+    """One textured draw: ``expr`` (GLSL, a vec4 or what vec4() takes) reads ``tex`` at ``coord``."""
+
+    id: str
+    sampler: str
+    expr: str
+    texture: Callable[[np.random.Generator], Texture]
+    scale: float = 3.0                  # the range of the coordinates
+    version: int = 400
+    tolerance: float = 0.0              # largest difference allowed from llvmpipe (0: bit for bit)
+    share: float = 1.0                  # the most pixels that may differ at all (within the tolerance)
+    known: str = ""                     # a documented difference: run as a strict xfail
+
+    @property
+    def fragment(self) -> str:
+        return FRAGMENT.format(version=self.version, sampler=self.sampler, expr=self.expr)
+
+    def make_texture(self) -> Texture:
+        return self.texture(np.random.default_rng(zlib.crc32(self.id.encode())))
+
+
+def _data(rng: np.random.Generator, shape: tuple[int, ...], fmt: str) -> np.ndarray:
+    if fmt in ("r8", "rg8", "rgb8", "rgba8", "srgb8_alpha8", "rgba8ui"):
+        return rng.integers(0, 256, shape, dtype=np.uint8)
+    if fmt == "r32i":
+        return rng.integers(-2**31, 2**31, shape, dtype=np.int64).astype(np.int32)
+    if fmt == "r32ui":
+        return rng.integers(0, 2**32, shape, dtype=np.uint64).astype(np.uint32)
+    if fmt == "rgba16f":
+        return rng.uniform(-2, 2, shape).astype(np.float16)
+    if fmt == "depth_component32f":
+        return rng.uniform(0, 1, shape).astype(np.float32)
+    return rng.uniform(-2, 2, shape).astype(np.float32)
+
+
+# Where a SIMD vector of llvmpipe's holds magnified and minified pixels and the two filters differ,
+# it filters nearest ones linearly with weights 0 and 1, which can be one float32 step off the
+# texel (pipeline.textures.sampling copies this). Which pixels share a vector is known, except for the
+# pixels of a vector that the triangle does not cover, which llvmpipe shades too and we do not:
+# at triangle edges such a vector can be mixed for llvmpipe and not for us: a few pixels, each
+# within one rounding of a texel in [-2, 2].
+MIXED = {"tolerance": 2.4e-7, "share": 0.02}
+
+_COMPONENTS = {"r8": 1, "rg8": 2, "rgb8": 3, "rgba8": 4, "srgb8_alpha8": 4, "r32f": 1, "rg32f": 2, "rgba16f": 4,
+               "rgba32f": 4, "r32i": 1, "r32ui": 1, "rgba8ui": 4, "depth_component32f": 1}
+
+
+def texture(target: str = "2d", fmt: str = "rgba8", size: tuple[int, ...] = (16, 16), **state):
+    """A texture factory: random texels of ``fmt`` and ``size`` (width[, height[, depth or layers]]);
+    ``mipmaps="given"`` makes random levels below level 0 too."""
+    def shape(size: tuple[int, ...]) -> tuple[int, ...]:
+        c = _COMPONENTS[fmt]
+        spatial = {"1d": lambda w: (w,), "2d": lambda w, h: (h, w), "3d": lambda w, h, d: (d, h, w),
+                   "2d_array": lambda w, h, n: (n, h, w), "cube": lambda w: (6, w, w)}[target](*size)
+        return spatial + ((c,) if c > 1 else ())
+
+    def make(rng: np.random.Generator) -> Texture:
+        kw = dict(state)
+        if kw.get("mipmaps") == "given":
+            halving = 3 if target == "3d" else 1 if target == "1d" else 2     # array layers stay
+            levels, current = [], tuple(size)
+            while max(current[:halving]) > 1:
+                current = tuple(max(1, s // 2) for s in current[:halving]) + current[halving:]
+                levels.append(_data(rng, shape(current), fmt))
+            kw["mipmaps"] = levels
+        return Texture(_data(rng, shape(tuple(size)), fmt), target, fmt, **kw)
+    return make
+
+
+def corpus() -> list[Case]:
+    """Every case, in a fixed order."""
+    cases: list[Case] = []
+    add = cases.append
+    # Filters x formats on 2D, mipmapped (generated) where the filter reads levels.
+    for fmt in ("rgba8", "r8", "rg8", "rgb8", "srgb8_alpha8", "r32f", "rg32f", "rgba16f", "rgba32f"):
+        for f in MIN_FILTERS:
+            mip = "generate" if "mipmap" in f else None
+            add(Case(f"filter-{fmt}-{f}", "sampler2D", "texture(tex, coord.xy)",
+                     texture("2d", fmt, (16, 16), min_filter=f, mag_filter="linear" if "linear" in f else "nearest",
+                             mipmaps=mip), scale=4.0))
+    # Wrap modes, each axis, both filters, sizes a power of two and not.
+    for mode, filt, size in itertools.product(WRAPS, ("nearest", "linear"), ((16, 8), (13, 7))):
+        for fmt in ("rgba8", "rgba32f"):
+            add(Case(f"wrap-{mode}-{filt}-{size[0]}x{size[1]}-{fmt}", "sampler2D", "texture(tex, coord.xy)",
+                     texture("2d", fmt, size, min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
+                             border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
+    add(Case("wrap-mixed-axes", "sampler2D", "texture(tex, coord.xy)",
+             texture("2d", "rgba8", (8, 8), min_filter="linear", mag_filter="linear", wrap_s="mirrored_repeat",
+                     wrap_t="clamp_to_edge"), scale=3.0))
+    add(Case("border-rgb8-alpha", "sampler2D", "texture(tex, coord.xy)",
+             texture("2d", "rgb8", (8, 8), min_filter="linear", mag_filter="linear", wrap_s="clamp_to_border",
+                     wrap_t="clamp_to_border", border_color=(1.5, -0.5, 0.3, 0.2)), scale=3.0))
+    # Mipmaps: given level by level, generated of odd sizes, and the sampler's level and LOD parameters.
+    add(Case("mipmaps-given", "sampler2D", "texture(tex, coord.xy)",
+             texture("2d", "rgba8", (16, 8), min_filter="linear_mipmap_linear", mipmaps="given"), scale=6.0))
+    add(Case("mipmaps-given-float", "sampler2D", "texture(tex, coord.xy)",
+             texture("2d", "rgba32f", (16, 16), min_filter="nearest_mipmap_linear", mipmaps="given"), scale=6.0))
+    for size in ((13, 7), (12, 10), (16, 16)):
+        add(Case(f"generate-{size[0]}x{size[1]}", "sampler2D", "textureLod(tex, coord.xy, coord.z * 2.0 + 2.0)",
+                 texture("2d", "rgba8", size, min_filter="nearest_mipmap_nearest", mag_filter="nearest",
+                         mipmaps="generate"), scale=1.0))
+    add(Case("generate-float", "sampler2D", "textureLod(tex, coord.xy, coord.z * 2.0 + 2.0)",
+             texture("2d", "rgba32f", (16, 16), min_filter="nearest_mipmap_nearest", mag_filter="nearest",
+                     mipmaps="generate"), scale=1.0))
+    for name, state in (("base-level", dict(base_level=1)), ("max-level", dict(max_level=2)),
+                        ("min-lod", dict(min_lod=1.5)), ("max-lod", dict(max_lod=1.25)),
+                        ("lod-bias", dict(lod_bias=0.7)), ("lod-bias-negative", dict(lod_bias=-1.3)),
+                        ("min-max-lod-equal", dict(min_lod=2.0, max_lod=2.0))):
+        for f in ("linear_mipmap_linear", "nearest_mipmap_nearest"):
+            add(Case(f"{name}-{f}", "sampler2D", "texture(tex, coord.xy)",
+                     texture("2d", "rgba8", (32, 32), min_filter=f, mipmaps="generate", **state), scale=8.0))
+    # The lookup functions.
+    mip = texture("2d", "rgba8", (16, 16), min_filter="linear_mipmap_linear", mipmaps="generate")
+    mipf = texture("2d", "rgba32f", (16, 16), min_filter="linear_mipmap_linear", mipmaps="generate")
+    mag_min = texture("2d", "rgba8", (16, 16), min_filter="nearest_mipmap_nearest", mag_filter="linear",
+                      mipmaps="generate")
+    for name, expr in (("lod", "textureLod(tex, coord.xy, coord.z * 2.0 + 1.5)"),
+                       ("bias", "texture(tex, coord.xy, coord.w * 2.0)"),
+                       ("grad", "textureGrad(tex, coord.xy, coord.zw * 0.2, coord.wz * 0.1)"),
+                       ("offset", "textureOffset(tex, coord.xy, ivec2(-3, 2))"),
+                       ("lod-offset", "textureLodOffset(tex, coord.xy, coord.z + 1.0, ivec2(1, -8))"),
+                       ("grad-offset", "textureGradOffset(tex, coord.xy, coord.zw * 0.1, coord.wz * 0.3, ivec2(7, 0))"),
+                       ("proj3", "textureProj(tex, vec3(coord.xy, coord.z * 0.5 + 2.0))"),
+                       ("proj4", "textureProj(tex, vec4(coord.xy, 9.0, coord.w * 0.5 + 2.0))"),
+                       ("proj-lod", "textureProjLod(tex, vec3(coord.xy, 1.5), coord.z + 1.0)"),
+                       ("proj-offset", "textureProjOffset(tex, vec3(coord.xy, 1.5), ivec2(2, 3))"),
+                       ("fetch", "texelFetch(tex, ivec2(coord.xy * 4.0), int(coord.z + 1.5))"),
+                       ("fetch-offset", "texelFetchOffset(tex, ivec2(coord.xy * 4.0), 1, ivec2(-1, 2))"),
+                       ("size", "vec4(textureSize(tex, 0), textureSize(tex, 3)) / 16.0"),
+                       ("levels", "vec4(textureQueryLevels(tex)) / 8.0"),
+                       ("query-lod", "vec4(textureQueryLod(tex, coord.xy), 0.0, 0.0)"),
+                       ("gather", "textureGather(tex, coord.xy)"),
+                       ("gather-component", "textureGather(tex, coord.xy, 2)"),
+                       ("gather-offset", "textureGatherOffset(tex, coord.xy, ivec2(-2, 1), 1)")):
+        for label, factory in (("rgba8", mip), ("rgba32f", mipf)):
+            add(Case(f"function-{name}-{label}", "sampler2D", expr, factory, scale=2.5,
+                     version=430 if name == "levels" else 400))
+        if name in ("lod", "bias", "grad"):
+            add(Case(f"function-{name}-mag-min", "sampler2D", expr, mag_min, scale=2.5, **MIXED))
+    for wrapping in ("repeat", "clamp_to_edge", "mirrored_repeat", "clamp_to_border"):
+        add(Case(f"gather-{wrapping}", "sampler2D", "textureGather(tex, coord.xy, 0)",
+                 texture("2d", "r32f", (9, 16), min_filter="linear", wrap_s=wrapping, wrap_t=wrapping,
+                         border_color=(0.5, 0, 0, 0)), scale=2.0))
+    add(Case("size-per-invocation", "sampler2D", "vec4(textureSize(tex, int(abs(coord.z) * 3.0)), 0.0, 0.0) / 16.0",
+             mip, scale=2.5, known="llvmpipe answers textureSize for a SIMD vector with one lane's level; "
+             "GLSL lets each invocation ask its own, as we do"))
+    add(Case("query-lod-nearest", "sampler2D", "vec4(textureQueryLod(tex, coord.xy), 0.0, 0.0)",
+             texture("2d", "rgba8", (32, 32), min_filter="linear_mipmap_nearest", mipmaps="generate", lod_bias=0.5,
+                     min_lod=0.5, max_lod=3.5), scale=4.0))
+    add(Case("query-lod-cube", "samplerCube", "vec4(textureQueryLod(tex, coord.xyz), 0.0, 0.0)",
+             texture("cube", "rgba32f", (8,), min_filter="linear_mipmap_linear", mipmaps="generate"), scale=1.0,
+             known="llvmpipe's textureQueryLod of a cube map is not the level of detail its own texture() uses "
+             "(which ours matches bit for bit, cube-*-linear_mipmap_linear); we give that one"))
+    add(Case("query-lod-none", "sampler2D", "vec4(textureQueryLod(tex, coord.xy), 0.0, 0.0)",
+             texture("2d", "rgba8", (32, 32), min_filter="linear"), scale=4.0))
+    # Other targets.
+    for fmt in ("rgba8", "rgba32f"):
+        for f in ("nearest", "linear", "linear_mipmap_linear", "nearest_mipmap_nearest"):
+            mip = "generate" if "mipmap" in f else None
+            mixed = MIXED if f.startswith("nearest") else {}       # and mag_filter linear
+            add(Case(f"1d-{fmt}-{f}", "sampler1D", "texture(tex, coord.x)",
+                     texture("1d", fmt, (16,), min_filter=f, mipmaps=mip), scale=3.0, **mixed))
+            add(Case(f"3d-{fmt}-{f}", "sampler3D", "texture(tex, coord.xyz)",
+                     texture("3d", fmt, (8, 8, 8), min_filter=f, mipmaps=mip, wrap_r="mirrored_repeat"), scale=2.0,
+                     **mixed))
+            add(Case(f"array-{fmt}-{f}", "sampler2DArray", "texture(tex, vec3(coord.xy, coord.z * 2.0 + 1.5))",
+                     texture("2d_array", fmt, (8, 8, 4), min_filter=f, mipmaps=mip), scale=3.0, **mixed))
+            add(Case(f"cube-{fmt}-{f}", "samplerCube", "texture(tex, coord.xyz)",
+                     texture("cube", fmt, (8,), min_filter=f, mipmaps=mip), scale=1.0, **mixed))
+    add(Case("1d-fetch-size", "sampler1D", "texelFetch(tex, int(coord.x * 8.0), 0) + float(textureSize(tex, 1))",
+             texture("1d", "rgba8", (16,), min_filter="nearest"), scale=1.0))
+    add(Case("3d-lod-offset", "sampler3D", "textureLodOffset(tex, coord.xyz, coord.w + 1.0, ivec3(1, -1, 2))",
+             texture("3d", "rgba8", (8, 8, 8), min_filter="linear_mipmap_linear", mipmaps="generate"), scale=2.0))
+    add(Case("3d-rgba8-clamp-npot", "sampler3D", "texture(tex, coord.xyz)",
+             texture("3d", "rgba8", (5, 6, 7), min_filter="linear", wrap_s="clamp_to_edge", wrap_t="clamp_to_edge",
+                     wrap_r="clamp_to_edge"), scale=2.0))
+    add(Case("3d-fetch-size", "sampler3D", "texelFetch(tex, ivec3(coord.xyz * 4.0), 0) + "
+             "vec4(textureSize(tex, 1), 0.0) / 8.0", texture("3d", "rgba32f", (8, 4, 8), min_filter="nearest",
+                                                            mipmaps="generate"), scale=1.0))
+    add(Case("array-fetch-size", "sampler2DArray", "texelFetch(tex, ivec3(coord.xy * 4.0, coord.z * 2.0 + 1.5), 0) "
+             "+ vec4(textureSize(tex, 0), 0.0) / 8.0", texture("2d_array", "rgba8", (8, 8, 4), min_filter="nearest"),
+             scale=1.0))
+    add(Case("array-gather", "sampler2DArray", "textureGather(tex, vec3(coord.xy, coord.z * 2.0 + 1.5), 1)",
+             texture("2d_array", "rgba8", (8, 8, 4), min_filter="linear"), scale=2.0))
+    for fmt in ("rgba8", "rgba32f"):
+        for f in ("nearest", "linear", "linear_mipmap_linear"):
+            mip = "generate" if "mipmap" in f else None
+            # Corners (three faces meet) switch llvmpipe's whole SIMD vector to a weighted sum: the same
+            # limit as MIXED below, for the lanes of a vector that the triangle does not cover.
+            add(Case(f"cube-seamless-{fmt}-{f}", "samplerCube", "texture(tex, coord.xyz)",
+                     texture("cube", fmt, (8,), min_filter=f, mag_filter="nearest" if f == "nearest" else "linear",
+                             mipmaps=mip, cube_map_seamless=True), scale=1.0, **(MIXED if f != "nearest" else {})))
+    add(Case("cube-seamless-small-faces", "samplerCube", "texture(tex, coord.xyz)",
+             texture("cube", "rgba32f", (2,), min_filter="linear", cube_map_seamless=True), scale=1.0, **MIXED))
+    add(Case("cube-lod", "samplerCube", "textureLod(tex, coord.xyz, coord.w + 1.0)",
+             texture("cube", "rgba8", (16,), min_filter="linear_mipmap_linear", mipmaps="generate"), scale=1.0))
+    add(Case("cube-gather", "samplerCube", "textureGather(tex, coord.xyz, 0)",
+             texture("cube", "r32f", (8,), min_filter="linear"), scale=1.0))
+    add(Case("cube-size", "samplerCube", "vec4(textureSize(tex, 1), textureQueryLevels(tex), 0.0)",
+             texture("cube", "rgba8", (8,), min_filter="linear_mipmap_linear", mipmaps="generate"), scale=1.0,
+             version=430))
+    # Integer textures: exact texels.
+    for fmt, sampler in (("r32i", "isampler2D"), ("r32ui", "usampler2D"), ("rgba8ui", "usampler2D")):
+        add(Case(f"integer-{fmt}", sampler, "texture(tex, coord.xy)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest"), scale=3.0))
+        add(Case(f"integer-{fmt}-fetch", sampler, "texelFetch(tex, ivec2(coord.xy * 4.0), 0)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest"), scale=1.0))
+        add(Case(f"integer-{fmt}-gather", sampler, "textureGather(tex, coord.xy, 0)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest", wrap_s="clamp_to_edge"),
+                 scale=2.0))
+        add(Case(f"integer-{fmt}-border", sampler, "texture(tex, coord.xy)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest", wrap_s="clamp_to_border",
+                         wrap_t="clamp_to_border", border_color=(7, 3, 2, 9)), scale=3.0))
+    # Shadow samplers: every compare function, both filters, 2D, cube and array.
+    for func in ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always"):
+        add(Case(f"shadow-{func}", "sampler2DShadow", "texture(tex, vec3(coord.xy, coord.z * 0.5 + 0.5))",
+                 texture("2d", "depth_component32f", (8, 8), min_filter="linear", compare_mode="compare_ref_to_texture",
+                         compare_func=func), scale=2.0))
+    for f in ("nearest", "linear_mipmap_linear"):
+        mip = "generate" if "mipmap" in f else None
+        add(Case(f"shadow-filter-{f}", "sampler2DShadow", "texture(tex, vec3(coord.xy, coord.z * 0.5 + 0.5))",
+                 texture("2d", "depth_component32f", (16, 16), min_filter=f, mag_filter="nearest", mipmaps=mip,
+                         compare_mode="compare_ref_to_texture"), scale=4.0))
+    for name, sampler, expr in (
+            ("proj", "sampler2DShadow", "textureProj(tex, vec4(coord.xy, coord.z * 0.5 + 0.5, 1.5))"),
+            ("lod", "sampler2DShadow", "textureLod(tex, vec3(coord.xy, coord.z * 0.5 + 0.5), 1.0)"),
+            ("proj-lod", "sampler2DShadow", "textureProjLod(tex, vec4(coord.xy, coord.z * 0.5 + 0.5, 1.5), 1.0)"),
+            ("offset", "sampler2DShadow", "textureOffset(tex, vec3(coord.xy, coord.z * 0.5 + 0.5), ivec2(1, 1))"),
+            ("gather", "sampler2DShadow", "textureGather(tex, coord.xy, coord.z * 0.5 + 0.5)"),
+            ("cube", "samplerCubeShadow", "texture(tex, vec4(coord.xyz, coord.w * 0.5 + 0.5))"),
+            ("array", "sampler2DArrayShadow", "texture(tex, vec4(coord.xy, coord.z * 2.0 + 1.5, coord.w * 0.5 + 0.5))")):
+        target = {"samplerCubeShadow": "cube", "sampler2DArrayShadow": "2d_array"}.get(sampler, "2d")
+        size = {"cube": (8,), "2d_array": (8, 8, 4)}.get(target, (8, 8))
+        add(Case(f"shadow-{name}", sampler, expr,
+                 texture(target, "depth_component32f", size, min_filter="linear_mipmap_nearest", mipmaps="generate",
+                         compare_mode="compare_ref_to_texture", compare_func="less"), scale=2.0))
+    add(Case("depth-as-color", "sampler2D", "texture(tex, coord.xy)",
+             texture("2d", "depth_component32f", (8, 8), min_filter="linear"), scale=2.0))
+    # Incomplete: GL's default min filter and no mipmaps samples (0, 0, 0, 1).
+    add(Case("incomplete", "sampler2D", "texture(tex, coord.xy)", texture("2d", "rgba8", (8, 8)), scale=2.0))
+    # Derivatives of varyings, every form.
+    for fn in ("dFdx", "dFdy", "fwidth"):
+        add(Case(f"derivative-{fn}", "sampler2D", f"{fn}(coord * coord) * 10.0",
+                 texture("2d", "rgba8", (4, 4), min_filter="nearest"), scale=2.0))
+        for form in ("Fine", "Coarse"):
+            add(Case(f"derivative-{fn}{form}", "sampler2D", f"{fn}{form}(coord.xy * coord.zw), "
+                     f"{fn}{form}(coord.x), 1.0", texture("2d", "rgba8", (4, 4), min_filter="nearest"),
+                     scale=2.0, version=450))
+    return cases
