@@ -115,3 +115,30 @@ def test_six_first_hour_exercises_with_the_installed_package(installed):
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().endswith("six exercises done")
     assert (work / "cube.png").is_file() and (work / "axes.png").is_file()
+
+
+PLUGIN_TEST = '''
+import numpy as np
+
+
+def test_gradient(image_regression):
+    image = np.zeros((8, 8, 4), np.uint8)
+    image[..., 0] = np.arange(8)[None, :] * 32
+    image[..., 3] = 255
+    image_regression.check(image)
+'''
+
+
+def test_installed_wheel_registers_the_image_regression_plugin(installed):
+    """The pytest11 entry point of the wheel (pipeline.images.plugin) gives a user's tests the fixture."""
+    site, work = installed
+    folder = work / "plugin"
+    folder.mkdir()
+    (folder / "test_gradient.py").write_text(PLUGIN_TEST)
+    env = {**os.environ, "PYTHONPATH": str(site)}
+    run = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-p", "no:randomly", "test_gradient.py"]
+    first = subprocess.run([*run, "--image-update"], cwd=folder, env=env, capture_output=True, text=True)
+    assert first.returncode == 0, first.stdout + first.stderr
+    assert (folder / "baseline" / "test_gradient" / "test_gradient.png").is_file()
+    second = subprocess.run(run, cwd=folder, env=env, capture_output=True, text=True)
+    assert second.returncode == 0 and "1 passed" in second.stdout, second.stdout + second.stderr
