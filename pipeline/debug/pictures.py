@@ -28,7 +28,7 @@ SIZE = (640, 480)
 
 def _faces(trace: Any) -> np.ndarray:
     """(P, k) rows of the traced vertex arrays making each primitive."""
-    return trace.shaded.elements[trace.primitives.vertices]
+    return trace.primitives.vertices
 
 
 def _poly(pv: Any, points: np.ndarray, faces: np.ndarray) -> Any:

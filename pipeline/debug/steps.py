@@ -136,7 +136,7 @@ def vertex(trace: DrawTrace, index: int) -> VertexReport:
         spaces.append(("window (pixels, depth)", window[0]))
     else:
         spaces.append(("NDC", np.full(3, np.nan, np.float32)))    # w <= 0: behind the eye, only clipping helps
-    used = trace.primitives.primitive_id[np.any(trace.shaded.elements[trace.primitives.vertices] == row, axis=1)]
+    used = trace.primitives.primitive_id[np.any(trace.primitives.vertices == row, axis=1)]
     return VertexReport(index, spaces, {k: v[row] for k, v in trace.shaded.varyings.items()},
                         [int(p) for p in used])
 
@@ -182,7 +182,7 @@ def primitive(trace: DrawTrace, k: int) -> PrimitiveReport:
     ids = trace.primitives.primitive_id
     if not 0 <= k < len(ids):
         raise InputError(f"primitive {k} is not in this draw, which has primitives 0 to {len(ids) - 1}")
-    rows = trace.shaded.elements[trace.primitives.vertices[k]]
+    rows = trace.primitives.vertices[k]           # rows of the shaded vertices, as assembly made them
     pieces = np.flatnonzero(trace.clipped.primitive_id == k)
     made = trace.clipped.clipper_made
     window = area = facing = None

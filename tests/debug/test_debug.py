@@ -77,6 +77,25 @@ def test_primitive_report_says_clipped_and_culled():
     assert crossing.planes == ["x < -w"] and inside.planes == [] and "x < -w" in str(crossing)
 
 
+def test_indexed_draw_names_each_primitives_vertices_from_the_index_array(rng):
+    """An indexed draw with shuffled indices and unused vertices: primitive k is indices[3k:3k+3], its clip rows
+    are those vertices' gl_Position, and vertex i is used by exactly the triangles whose indices hold i."""
+    n = 12
+    pos = np.concatenate([rng.uniform(-0.9, 0.9, (n, 2)), rng.uniform(-0.5, 0.5, (n, 1)), np.ones((n, 1))],
+                         axis=1).astype(np.float32)
+    indices = rng.permutation(np.repeat(np.arange(1, n), 3))[:24].astype(np.uint32)   # vertex 0 is never used
+    trace = pl.draw(pl.Framebuffer(16, 16), pl.Program(VS, FS), {"pos": pos, "col": np.ones((n, 4), np.float32)},
+                    indices=indices, state=pl.RenderState(cull="none"), trace=True)
+    triangles = indices.reshape(-1, 3)
+    for k, ids in enumerate(triangles):
+        report = primitive(trace, k)
+        assert report.vertex_ids == ids.tolist()
+        np.testing.assert_array_equal(report.clip_space, pos[ids])
+    for i in range(1, n):
+        assert vertex(trace, i).primitives == np.flatnonzero((triangles == i).any(axis=1)).tolist()
+        np.testing.assert_array_equal(dict(vertex(trace, i).spaces)["clip space (gl_Position)"], pos[i])
+
+
 def test_stepper_walks_the_stages_in_order():
     trace = pl.draw(pl.Framebuffer(8, 8), pl.Program(VS, FS), {"pos": POS, "col": COL}, trace=True)
     steps = Stepper(trace)
