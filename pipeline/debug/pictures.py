@@ -83,19 +83,22 @@ def _scene_space(pv: Any, frame: Frame, scene: Scene, space: str, out: Path) -> 
     view, projection = scene.view_matrix(frame.time), scene.projection_matrix()
     # The frustum is drawn to a little beyond the farthest vertex, not to the far plane.
     depth = 1.2 * max(float((-o.trace.geometry.pos_view[:, 2]).max()) for o in frame.objects)
-    if space == "world":
-        p.add_mesh(_frustum(pv, projection, depth, view), color="black", line_width=2)
-        p.show_grid(color="grey")
-        p.add_axes_at_origin(labels_off=False)
-    elif space == "view":
-        p.add_mesh(_frustum(pv, projection, depth), color="black", line_width=2)
-        p.add_axes_at_origin(labels_off=False)
+    if space in ("world", "view"):
+        p.add_mesh(_frustum(pv, projection, depth, view if space == "world" else None), color="black", line_width=2)
+        _axes(p)
         p.show_grid(color="grey")
     else:
         p.show_grid(color="grey", xtitle="x_clip", ytitle="y_clip", ztitle="z_clip")
     _y_up(p)
     p.screenshot(out)
     p.close()
+
+
+def _axes(p: Any, fraction: float = 0.25) -> None:
+    """The space's x, y, z axes at its origin, ``fraction`` of the drawn extent long (so their labels stand apart)."""
+    x0, x1, y0, y1, z0, z1 = p.bounds
+    length = fraction * max(x1 - x0, y1 - y0, z1 - z0, 1e-6)
+    p.add_axes_at_origin(labels_off=False).SetTotalLength(length, length, length)
 
 
 def _y_up(p: Any) -> None:
@@ -110,8 +113,8 @@ def _model_space(pv: Any, frame: Frame, scene: Scene, index: int, out: Path) -> 
     obj, drawn = scene.objects[index], frame.objects[index]
     p = _plotter(pv, f"{TITLES['model']}: {obj.name}")
     p.add_mesh(_poly(pv, drawn.trace.geometry.pos_model[:, :3], _faces(drawn.trace)), color=_colour(obj),
-               point_size=6, line_width=2)
-    p.add_axes_at_origin(labels_off=False)
+               point_size=6, line_width=2, opacity=0.6)    # see-through: the axes start inside it
+    _axes(p, 0.8)
     p.show_grid(color="grey")
     _y_up(p)
     p.screenshot(out)
@@ -139,7 +142,8 @@ def _window_space(pv: Any, frame: Frame, out: Path) -> None:
     plane = pv.Plane(center=(fb.width / 2, fb.height / 2, 0), direction=(0, 0, 1), i_size=fb.width,
                      j_size=fb.height)
     plane.texture_map_to_plane(inplace=True)
-    p.add_mesh(plane, texture=pv.numpy_to_texture(np.ascontiguousarray(fb.color[..., :3])))
+    # A texture's rows run top first, as an image file's: fb.image(), not fb.color (bottom row first).
+    p.add_mesh(plane, texture=pv.numpy_to_texture(np.ascontiguousarray(fb.image()[..., :3])))
     x, y, w, h = frame.objects[0].trace.state.viewport
     rect = np.array([[x, y, 1], [x + w, y, 1], [x + w, y + h, 1], [x, y + h, 1]], float)
     p.add_mesh(pv.PolyData(rect, lines=[5, 0, 1, 2, 3, 0]), color="red", line_width=3)

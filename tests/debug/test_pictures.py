@@ -1,0 +1,58 @@
+"""The stage pictures (pipeline.debug.pictures) keep GL's +y up in every space, the window's as fb.image() shows it."""
+
+import numpy as np
+import pytest
+
+import pipeline as pl
+from pipeline.debug.pictures import write_space_picture
+from pipeline.images.files import read_image
+
+# A red cube above a blue one, seen from +z: in every space but model space red is drawn above blue.
+ABOVE_BELOW = """
+[output]
+width = 96
+height = 72
+[camera]
+eye = [0, 0, 8]
+target = [0, 0, 0]
+[[objects]]
+name = "above"
+mesh = "cube"
+color = [0.9, 0.1, 0.1]
+transform = { translate = [0, 1.5, 0] }
+[[objects]]
+name = "below"
+mesh = "cube"
+color = [0.1, 0.1, 0.9]
+transform = { translate = [0, -1.5, 0] }
+"""
+
+
+def _rows(image: np.ndarray) -> tuple[float, float]:
+    """Mean row (top = 0) of the reddish and of the bluish pixels."""
+    rgb = image[..., :3].astype(np.int32)
+    r, b = rgb[..., 0], rgb[..., 2]
+    red, blue = (r > 60) & (r > 2 * b), (b > 60) & (b > 2 * r)
+    assert red.sum() > 50 and blue.sum() > 50, "both cubes are in the picture"
+    rows = np.indices(red.shape)[0]
+    return float(rows[red].mean()), float(rows[blue].mean())
+
+
+@pytest.fixture(scope="module")
+def traced():
+    scene = pl.load_scene(text=ABOVE_BELOW)
+    return scene, pl.render(scene, trace=True)
+
+
+def test_the_frame_itself_has_red_above_blue(traced):
+    _, frame = traced
+    red, blue = _rows(frame.framebuffer.image())
+    assert red < blue
+
+
+@pytest.mark.parametrize("space", ["world", "view", "clip", "ndc", "window"])
+def test_each_space_is_drawn_with_y_up(traced, space, tmp_path):
+    scene, frame = traced
+    path = write_space_picture(frame, scene, space, tmp_path / f"{space}.png")
+    red, blue = _rows(read_image(path))
+    assert red < blue, f"the {space}-space picture is upside down"
