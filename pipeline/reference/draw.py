@@ -15,6 +15,7 @@ from pipeline.gl.program import Program
 from pipeline.gl.state import MAX_CLIP_DISTANCES, Blend, RenderState
 from pipeline.glsl import Shader
 from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context
+from pipeline.reference.defaults import reset_state
 from pipeline.reference.shaders import set_uniforms, vertex_inputs
 
 _GL_MODES = {"points": moderngl.POINTS, "lines": moderngl.LINES, "line_strip": moderngl.LINE_STRIP,
@@ -76,14 +77,11 @@ def _apply_state(ctx: moderngl.Context, state: RenderState, fb_size: tuple[int, 
     ctx.line_width = state.line_width
     ctx.enable_only(flags)
     _enable_clip_distances(ctx, state.clip_distances)
-    # GL's default, which moderngl changes: cube maps filtered face by face (as pipeline.textures.sampling does).
-    gl_function(ctx, "glDisable", None, ctypes.c_uint)(_GL_TEXTURE_CUBE_MAP_SEAMLESS)
     ctx.viewport = state.viewport or (0, 0, *fb_size)
     set_depth_range(ctx, state.depth_range)
 
 
 _GL_CLIP_DISTANCE0 = 0x3000
-_GL_TEXTURE_CUBE_MAP_SEAMLESS = 0x884F
 
 
 def _enable_clip_distances(ctx: moderngl.Context, enabled: Sequence[int]) -> None:
@@ -173,6 +171,7 @@ def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int
 def _render(ctx: moderngl.Context, size: tuple[int, int], colors: Sequence[tuple[int, str]], depth: bool,
             clear: tuple[Any, float], passes: Sequence[GLPass]) -> tuple[list[np.ndarray], np.ndarray | None]:
     """Clear an off-screen framebuffer, run the passes into it in order, and read every attachment back."""
+    reset_state(ctx)
     with offscreen(ctx, size, colors, depth=depth) as fbo:
         fbo.clear(*clear[0], depth=clear[1])
         for p in passes:

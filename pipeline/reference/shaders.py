@@ -20,6 +20,7 @@ from pipeline.glsl.frontend.interface import Slot, variable_leaves
 from pipeline.glsl.shader import Shader
 from pipeline.reference import textures
 from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context
+from pipeline.reference.defaults import reset_state
 
 _FORMAT = {"f": "f", "i": "i", "u": "u"}
 
@@ -192,6 +193,7 @@ def run_vertex_shader(shader: Shader, inputs: Mapping[str, np.ndarray], uniforms
                       ctx: moderngl.Context | None = None) -> dict[str, np.ndarray]:
     """gl_Position and the output varyings of every vertex, captured by transform feedback."""
     ctx = ctx or reference_context()
+    reset_state(ctx)
     source = glsl_source(ctx, shader)
     outputs = [s for s in shader.interface.outputs.values()
                if s.builtin is None or s.name == "gl_Position"]
@@ -237,6 +239,7 @@ def run_fragment_shader(shader: Shader, inputs: Mapping[str, np.ndarray], unifor
     discarded (N,) bool, known from an alpha-channel sentinel).
     """
     ctx = ctx or reference_context()
+    reset_state(ctx)
     n = len(next(iter(inputs.values()))) if inputs else 1
     height = (n + width - 1) // width
     frag_inputs = [s for s in shader.interface.inputs.values() if s.builtin is None]

@@ -55,6 +55,7 @@ class _GL:
         self.parameter_iiv = f("glTexParameterIiv", c_uint, c_uint, ctypes.POINTER(c_int))
         self.parameter_iuiv = f("glTexParameterIuiv", c_uint, c_uint, ctypes.POINTER(c_uint))
         self.generate_mipmap = f("glGenerateMipmap", c_uint)
+        self.finish = f("glFinish")
 
 
 _gl_cache: dict[int, _GL] = {}
@@ -84,6 +85,10 @@ def bind_texture(ctx: moderngl.Context, texture: Texture, unit: int) -> int:
         _upload(gl, texture.target, target, level, fmt.gl_enum, pixel_format, _PIXEL_TYPES[raw.dtype.str[1:]], raw)
     if generate:
         gl.generate_mipmap(target)
+        # llvmpipe makes the levels with a blit its rasteriser threads finish later; a vertex shader samples
+        # on the drawing thread without waiting for them (Mesa 22.3), so under load it read unfinished
+        # levels (zeros). Wait for the blit.
+        gl.finish()
     gl.parameter_i(target, _MIN_FILTER, _FILTERS[texture.min_filter])
     gl.parameter_i(target, _MAG_FILTER, _FILTERS[texture.mag_filter])
     for pname, wrap in zip((_WRAP_S, _WRAP_T, _WRAP_R), texture.wrap):
