@@ -7,17 +7,22 @@ Installing the package registers the plugin (the ``pytest11`` entry point)::
         image_regression.check(frame, fail=1 / 255)
 
 compares the frame with ``baseline/<test file>/<test name>.png`` next to the
-test. ``pytest --image-update`` writes (or refreshes) the golden images and
-lists them; a missing golden fails with the command that makes it. On a
+test. A golden keeps the image's own type: PNG for 8- and 16-bit images,
+OpenEXR (``.exr``, 32-bit float) for float ones, so a float image matches
+the golden it wrote. ``pytest --image-update`` writes (or refreshes) the
+golden images and lists them, after checking the thresholds as a comparing
+run does; a missing golden fails with the command that makes it. On a
 failure the actual, expected and diff images are written to
 ``--image-results`` (default ``.image-results/`` under pytest's rootdir) and
-the message says where, with idiff's numbers.
+the message says where, with idiff's numbers; a test that passes again
+removes its folder there.
 """
 
 from __future__ import annotations
 
 import os
 import re
+import shutil
 import tempfile
 from dataclasses import fields
 from pathlib import Path
@@ -40,16 +45,22 @@ def assert_images_match(actual: Any, expected: Any, *, results: str | os.PathLik
     to the folder ``results`` (a new temporary folder when None) and their
     paths end the message. Returns the :class:`~pipeline.images.compare.Comparison`.
     """
-    known = {f.name for f in fields(Thresholds)}
-    unknown = set(thresholds) - known
-    if unknown:
-        raise InputTypeError(f"unknown threshold {sorted(unknown)[0]!r}; the thresholds are {', '.join(sorted(known))}")
-    result = compare_images(actual, expected, Thresholds(**thresholds), metric)
+    __tracebackhide__ = True                # a failure shows the test's line and the numbers, not this
+    result = compare_images(actual, expected, _thresholds(thresholds), metric)
     if not result.passed:
         folder = Path(results) if results is not None else Path(tempfile.mkdtemp(prefix="pipeline-image-"))
         written = _write_results(result, folder)
         raise AssertionError(result.report() + "\n" + "\n".join(f"  {k}: {v}" for k, v in written.items()))
     return result
+
+
+def _thresholds(given: dict[str, float]) -> Thresholds:
+    """idiff's thresholds from keyword arguments, unknown names refused."""
+    known = {f.name for f in fields(Thresholds)}
+    unknown = set(given) - known
+    if unknown:
+        raise InputTypeError(f"unknown threshold {sorted(unknown)[0]!r}; the thresholds are {', '.join(sorted(known))}")
+    return Thresholds(**given)
 
 
 def _write_results(result: Comparison, folder: Path) -> dict[str, Path]:
@@ -82,28 +93,33 @@ class ImageRegression:
         results = config.getoption("image_results") or Path(str(config.rootpath)) / ".image-results"
         self.results = Path(results)
 
-    def golden(self, name: str | None = None) -> Path:
-        """The golden image's path for this test (and ``name``, for a test that checks several images)."""
+    def golden(self, name: str | None = None, kind: str = "u") -> Path:
+        """The golden image's path for this test (and ``name``, for a test that checks several images):
+        ``.png`` for an integer image (``kind`` "u"), ``.exr`` for a float one ("f")."""
         stem = _safe(self._request.node.name + (f"-{name}" if name else ""))
-        return self.baseline / f"{stem}.png"
+        return self.baseline / f"{stem}{'.exr' if kind == 'f' else '.png'}"
 
     def check(self, actual: Any, name: str | None = None, *, metric: str = "rms", **thresholds: float) -> None:
         """Compare ``actual`` with the golden image, or write it there under ``--image-update``."""
+        __tracebackhide__ = True
         from pipeline.images.compare import load_image
         from pipeline.images.files import write_image
 
-        golden = self.golden(name)
+        pixels = load_image(actual)
+        golden = self.golden(name, pixels.dtype.kind)
         if self.update:
+            compare_images(pixels, pixels, _thresholds(thresholds), metric)     # the checks of a comparing run
             golden.parent.mkdir(parents=True, exist_ok=True)
-            write_image(golden, _to_file(load_image(actual)))
+            write_image(golden, pixels)
             # Reports carry user properties from pytest-xdist's workers to the terminal summary.
             self._request.node.user_properties.append((_GOLDEN, str(golden)))
             return
         if not golden.is_file():
             pytest.fail(f"no golden image {golden}; make it with:\n  pytest '{self._request.node.nodeid}' "
                         "--image-update", pytrace=False)
-        folder = _safe(self._request.node.nodeid) + ("" if name is None else f"-{_safe(name)}")
-        assert_images_match(actual, golden, results=self.results / folder, metric=metric, **thresholds)
+        folder = self.results / (_safe(self._request.node.nodeid) + ("" if name is None else f"-{_safe(name)}"))
+        assert_images_match(pixels, golden, results=folder, metric=metric, **thresholds)
+        shutil.rmtree(folder, ignore_errors=True)       # an earlier failure's images are stale now
 
 
 def _safe(text: str) -> str:

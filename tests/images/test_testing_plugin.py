@@ -64,3 +64,53 @@ def test_assert_images_match_takes_arrays_framebuffers_and_files(tmp_path):
         assert_images_match(np.zeros((4, 4, 4), np.uint8), fb, results=tmp_path / "r")
     with pytest.raises(TypeError, match="unknown threshold 'fial'"):
         assert_images_match(fb, fb, fial=0.1)
+
+
+FLOAT_TEST = """
+import numpy as np
+
+def test_float_picture(image_regression):
+    rng = np.random.default_rng(7)
+    picture = rng.random((12, 16, 4)).astype(np.float32) * 4 - 1     # HDR: outside [0, 1] too
+    image_regression.check(picture, fail=1e-6)
+"""
+
+
+def test_a_float_image_keeps_its_values_in_an_exr_golden_and_matches_it(pytester):
+    pytester.makepyfile(test_float=FLOAT_TEST)
+    pytester.runpytest("--image-update").assert_outcomes(passed=1)
+    golden = pytester.path / "baseline" / "test_float" / "test_float_picture.exr"
+    expected = np.random.default_rng(7).random((12, 16, 4)).astype(np.float32) * 4 - 1
+    assert np.array_equal(read_image(golden), expected)
+    pytester.runpytest().assert_outcomes(passed=1)
+
+
+def test_update_checks_the_thresholds_as_a_comparing_run_does(pytester):
+    pytester.makepyfile(test_pic=TEST.format(value=100).replace("fail=2 / 255", "fial=2 / 255"))
+    result = pytester.runpytest("--image-update")
+    result.assert_outcomes(failed=1)
+    result.stdout.fnmatch_lines(["*unknown threshold 'fial'*"])
+    assert not (pytester.path / "baseline").exists()
+
+
+def test_a_failure_shows_the_numbers_not_the_plugins_source(pytester):
+    pytester.makepyfile(test_pic=TEST.format(value=100))
+    pytester.runpytest("--image-update").assert_outcomes(passed=1)
+    pytester.makepyfile(test_pic=TEST.format(value=200))
+    result = pytester.runpytest()
+    result.assert_outcomes(failed=1)
+    out = result.stdout.str()
+    assert "def check(" not in out and "def assert_images_match(" not in out and "plugin.py" not in out
+    assert "image_regression.check(picture, fail=2 / 255)" in out and "Max error" in out
+
+
+def test_a_test_that_passes_again_removes_its_stale_results(pytester):
+    pytester.makepyfile(test_pic=TEST.format(value=100))
+    pytester.runpytest("--image-update").assert_outcomes(passed=1)
+    pytester.makepyfile(test_pic=TEST.format(value=200))
+    pytester.runpytest().assert_outcomes(failed=1)
+    folder = pytester.path / ".image-results" / "test_pic.py_test_picture"
+    assert folder.is_dir()
+    pytester.makepyfile(test_pic=TEST.format(value=100))
+    pytester.runpytest().assert_outcomes(passed=1)
+    assert not folder.exists()
