@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.images.files import ImageWriteError
 from pipeline.scene import Frame, Scene
 
 SPACES = ("model", "world", "view", "clip", "ndc", "window")
@@ -155,10 +156,12 @@ def _window_space(pv: Any, frame: Frame, out: Path) -> None:
 def write_space_picture(frame: Frame, scene: Scene, space: str, path: str | os.PathLike[str],
                         model_object: int = 0) -> Path:
     """Write the picture of one coordinate space (one of :data:`SPACES`) to ``path``."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise ImageWriteError(f"{path}: the folder {str(path.parent)!r} does not exist")
     _use_offscreen_window()
     import pyvista as pv
 
-    path = Path(path)
     if space == "model":
         _model_space(pv, frame, scene, model_object, path)
     elif space in ("world", "view", "clip"):

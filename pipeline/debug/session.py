@@ -20,11 +20,11 @@ from pipeline.scene.frame import Frame
 
 # Which rows of the diff report, and which coordinate space's picture, belong to each stage.
 _SETUP = ("cull", "point setup", "line setup")
-_DIFF_ROWS = {"geometry": ("world", "view"), "fetch": (), "vertex shader": ("clip", "varying"),
+_DIFF_ROWS = {"world": ("world",), "view": ("view",), "fetch": (), "vertex shader": ("clip", "varying"),
               "assembly": ("clip",), "clip": ("clip", "NDC"), "ndc": ("NDC",), "viewport": ("window",),
               **dict.fromkeys(_SETUP, ("window on", "coverage")), "rasterise": ("coverage",),
               "interpolate": ("depth", "interpolated"), "fragment shader": ("colour",), "depth test": ("depth", "colour")}
-_SPACE_OF_STAGE = {"geometry": "world", "fetch": "model", "vertex shader": "clip", "assembly": "clip", "clip": "clip",
+_SPACE_OF_STAGE = {"fetch": "model", "world": "world", "view": "view", "vertex shader": "clip", "assembly": "clip", "clip": "clip",
                    "ndc": "ndc", **dict.fromkeys(_SETUP + ("viewport", "rasterise", "interpolate", "fragment shader",
                                                           "depth test"), "window")}
 
@@ -66,7 +66,7 @@ class Debugger(cmd.Cmd):
     def onecmd(self, line: str) -> bool:
         try:
             return super().onecmd(line)
-        except (PipelineError, ValueError, IndexError) as exc:
+        except (PipelineError, ValueError, IndexError, OSError) as exc:     # a file that cannot be written too
             self._say(f"error: {exc}")
             return False
 
@@ -274,14 +274,16 @@ class Debugger(cmd.Cmd):
         self._say(f"object {self.current} ({name}), stage {self._stepper.stage}:\n" + "\n".join(marked))
 
     def do_show(self, arg: str) -> None:
-        """show [FOLDER]: write a picture of the current stage's coordinate space (PNG) and print its path."""
+        """show [FOLDER | FILE.png]: write a picture of the current stage's coordinate space (PNG) and print
+        its path (in FOLDER, the current one by default, named after the object and the space)."""
         from pathlib import Path
 
         from pipeline.debug.pictures import write_space_picture
 
         space = _SPACE_OF_STAGE[self._stepper.stage]
-        folder = Path(arg.strip() or ".")
-        path = folder / f"{self._object.name.replace(' ', '_').replace('/', '_')}_{space}.png"
+        where = Path(arg.strip() or ".")
+        name = f"{self._object.name.replace(' ', '_').replace('/', '_')}_{space}.png"
+        path = where if where.suffix.lower() == ".png" else where / name
         write_space_picture(self.frame, self.frame.scene, space, path, self.current)
         self._say(str(path))
 

@@ -31,8 +31,11 @@ from pipeline.gl.stages.viewport import clip_to_window
 from pipeline.glsl.observers.check import EXAMPLES, Finding
 from pipeline.glsl.shader import ShaderTrace
 
-# The stages in front of the draw's chain: (stage name, DrawTrace attribute of its record).
-FRONT = (("geometry", "geometry"), ("fetch", "vertices"), ("vertex shader", "shaded"), ("assembly", "primitives"))
+# The stages in front of the draw's chain: (stage name, DrawTrace attribute of its record). World and view space
+# are the lecture's steps between fetch (model space) and the vertex shader (clip space): both read the
+# geometry record a scene render keeps (pos_model, pos_world, pos_view, pos_clip from mM, mV and mP).
+FRONT = (("fetch", "vertices"), ("world", "geometry"), ("view", "geometry"), ("vertex shader", "shaded"),
+         ("assembly", "primitives"))
 
 
 def _traced(trace: DrawTrace) -> None:

@@ -103,8 +103,8 @@ def test_stepper_walks_the_stages_in_order():
     assert steps.step() == "vertex shader" and steps.record is trace.shaded
     assert steps.goto("clip") == "clip" and steps.record is trace.clipped
     assert steps.back() == "assembly"
-    with pytest.raises(ValueError, match="no stage 'geometry'"):
-        steps.goto("geometry")                     # a plain draw has no matrices to make one
+    with pytest.raises(ValueError, match="no stage 'world'"):
+        steps.goto("world")                        # a plain draw has no matrices to make one
 
 
 def test_shader_trace_of_a_pixel_runs_the_fragment_that_was_drawn():
@@ -130,6 +130,26 @@ def test_scripted_session_answers_each_command_and_survives_bad_ones(tmp_path, c
     assert "vertex 99999 is not in this draw" in errors[0]
     assert "outside the 100 x 100 framebuffer" in errors[2]
     assert "unknown command 'frobnicate'" in errors[4]
+    assert out.rstrip().endswith("(pipeline) quit")
+
+
+def test_world_and_view_are_stages_and_show_draws_each_space_or_says_why_not(tmp_path, capsys):
+    """'stage world' and 'stage view' exist in a scene's trace, between fetch and the vertex shader; 'show'
+    draws the stage's space; a folder that does not exist is one error line, and the session goes on."""
+    from pipeline.images.files import read_image
+
+    scene = tmp_path / "cube.toml"
+    scene.write_text(CUBE_AT_FIVE)
+    script = tmp_path / "session.txt"
+    script.write_text(f"stage world\nshow {tmp_path}\nstage view\nshow {tmp_path / 'view.png'}\n"
+                      f"show {tmp_path / 'missing' / 'x.png'}\nshow {tmp_path / 'missing'}\nstages\nquit\n")
+    assert main(["debug", str(scene), "--script", str(script)]) == 0
+    out = capsys.readouterr().out
+    assert "fetch -> [world] -> view -> vertex shader" in out and "fetch -> world -> [view] -> vertex shader" in out
+    world, view = read_image(next(tmp_path.glob("*_world.png"))), read_image(tmp_path / "view.png")
+    assert world.shape == view.shape and not np.array_equal(world, view)
+    errors = [line for line in out.splitlines() if line.startswith("error:")]
+    assert len(errors) == 2 and all("does not exist" in e and "missing" in e for e in errors), errors
     assert out.rstrip().endswith("(pipeline) quit")
 
 
