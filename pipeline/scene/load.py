@@ -51,8 +51,10 @@ def _describe(exc: ValidationError, data: dict[str, Any]) -> tuple[str, str]:
     """(key path, message) of the most specific of pydantic's errors."""
     errors = exc.errors(include_url=False)
     # A value that fits none of a union's forms gets one error per form; the
-    # deepest one is where the user went wrong.
-    best = max(errors, key=lambda e: (len(_user_path(e["loc"], data)), e["type"] != "missing"))
+    # deepest one is where the user went wrong, and among equally deep ones a
+    # form's own check (a table of the right shape, wrongly filled) says most.
+    best = max(errors, key=lambda e: (len(_user_path(e["loc"], data)), e["type"] != "missing",
+                                      e["type"] == "value_error"))
     path = _user_path(best["loc"], data)
     key = _format_path(path)
     value = best.get("input")

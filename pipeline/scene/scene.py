@@ -9,6 +9,7 @@ and the reference GL both draw.
 
 from __future__ import annotations
 
+import difflib
 import os
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
@@ -23,6 +24,8 @@ from pipeline.gl.draw import DrawCall
 from pipeline.gl.program import Program
 from pipeline.gl.state import Blend, RenderState
 from pipeline.glsl.frontend.interface import DEFAULT_CURRENT
+from pipeline.math import camera as cam
+from pipeline.math import checks
 from pipeline.math import transforms as tf
 from pipeline.scene import poses
 from pipeline.scene import schema as s
@@ -45,28 +48,56 @@ RENDERER_UNIFORMS = ("mM", "mV", "mP", "mN", "eye_world", "light_direction", "li
 
 
 @dataclass(frozen=True)
-class SceneObject:
-    """One object of a scene, ready to draw: its mesh, program, vertex data and state."""
+class Node:
+    """One ``[[objects]]`` entry as a node of the scene graph: a drawn object, or a group node (no mesh).
+
+    A group draws nothing; the objects whose ``parent`` it is move with it,
+    so a car's body and wheels can hang from one node that drives.
+    """
 
     name: str
     key: str                            # where it is in the file, e.g. "objects[2]"
     spec: s.SceneObject
+    transform: np.ndarray               # (4, 4) the file's transform
+    parent: int | None                  # index of the parent node in Scene.nodes
+
+    def local_matrix(self, t: float = 0.0) -> np.ndarray:
+        """The node's model matrix at time ``t``, into its parent's space: the keyed pose inside the
+        transform (``keyframes_space = "model"``) or outside it, in the parent's space (``"parent"``)."""
+        spec = self.spec
+        if not spec.keyframes:
+            return self.transform
+        pose = poses.keyed_pose(spec.keyframes, spec.rotation_interpolation, t)
+        return pose @ self.transform if spec.keyframes_space == "parent" else self.transform @ pose
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """One drawn object of a scene, ready to draw: its mesh, program, vertex data and state."""
+
+    name: str
+    key: str                            # where it is in the file, e.g. "objects[2]"
+    spec: s.SceneObject
+    node: int                           # its node in Scene.nodes, which gives its model matrix
     mesh: Mesh
     program: Program
     attributes: dict[str, np.ndarray]   # by vertex shader input name
     indices: np.ndarray | None          # the mesh's triangles, or edges for lines; None for points
     state: RenderState
-    transform: np.ndarray               # (4, 4) the file's transform; keyframes act inside it
-    parent: int | None                  # index of the parent object
     textures: dict[str, Texture] = field(default_factory=dict)   # sampler uniforms, read from image files
 
 
 @dataclass(frozen=True)
 class Scene:
-    """A scene file's content with everything resolved. ``size`` is (width, height) in pixels."""
+    """A scene file's content with everything resolved. ``size`` is (width, height) in pixels.
+
+    ``nodes`` is the scene graph, every ``[[objects]]`` entry in the file's
+    order; ``objects`` are the ones drawn (those with a mesh), in the same order.
+    """
 
     file: str
     spec: s.SceneFile
+    nodes: tuple[Node, ...]
     objects: tuple[SceneObject, ...]
     size: tuple[int, int]
 
@@ -83,13 +114,15 @@ class Scene:
                 raise SceneError(self.file, f"output.{name}", f"must be in [1, {s.MAX_SIZE}], got {value}")
         return replace(self, size=(width, height))
 
+    def world_matrix(self, node: int, t: float = 0.0) -> np.ndarray:
+        """Node ``node``'s model-to-world matrix at time ``t``: its parent's world matrix times its own."""
+        n = self.nodes[node]
+        m = n.local_matrix(t)
+        return m if n.parent is None else self.world_matrix(n.parent, t) @ m
+
     def model_matrix(self, index: int, t: float = 0.0) -> np.ndarray:
-        """mM of object ``index`` at time ``t``: its parents' world matrices times its own model matrix."""
-        obj = self.objects[index]
-        m = obj.transform
-        if obj.spec.keyframes:
-            m = m @ poses.keyed_pose(obj.spec.keyframes, obj.spec.rotation_interpolation, t)
-        return m if obj.parent is None else self.model_matrix(obj.parent, t) @ m
+        """mM of drawn object ``index`` at time ``t``: the world matrix of its node."""
+        return self.world_matrix(self.objects[index].node, t)
 
     def view_matrix(self, t: float = 0.0) -> np.ndarray:
         """mV at time ``t``."""
@@ -125,7 +158,7 @@ class Scene:
         return out
 
     def draw_calls(self, t: float = 0.0) -> list[DrawCall]:
-        """Each object's draw call at time ``t``, in the file's order."""
+        """Each drawn object's draw call at time ``t``, in the file's order (group nodes draw nothing)."""
         return [DrawCall(obj.program, obj.attributes, self.uniforms(i, t), obj.indices, obj.spec.state.mode, obj.state)
                 for i, obj in enumerate(self.objects)]
 
@@ -144,12 +177,15 @@ def load_scene(path: str | os.PathLike[str] | None = None, *, text: str | None =
         spec, file, folder = read_scene_file(p), str(p), p.parent
     names = _object_names(spec, file)
     parents = _parents(spec, names, file)
+    _check_groups(spec, parents, file)
     _check_keyframes(spec, file)
-    objects = tuple(_prepare(spec.objects[i], i, names[i], parents[i], folder, file) for i in range(len(spec.objects)))
-    scene = Scene(file, spec, objects, (spec.output.width, spec.output.height))
-    for i in range(len(objects)):
-        _check_model_matrix(scene, i, file)
-    return scene
+    _check_camera(spec.camera, file)
+    nodes = tuple(Node(names[i], f"objects[{i}]", o, poses.transform_matrix(o.transform), parents[i])
+                  for i, o in enumerate(spec.objects))
+    for node in nodes:
+        _check_model_matrix(node, file)
+    objects = tuple(_prepare(node, i, folder, file) for i, node in enumerate(nodes) if node.spec.mesh is not None)
+    return Scene(file, spec, nodes, objects, (spec.output.width, spec.output.height))
 
 
 def _object_names(spec: s.SceneFile, file: str) -> list[str]:
@@ -183,6 +219,92 @@ def _parents(spec: s.SceneFile, names: list[str], file: str) -> list[int | None]
     return parents
 
 
+def _check_groups(spec: s.SceneFile, parents: list[int | None], file: str) -> None:
+    """A group node (no mesh) draws nothing: a key saying how to draw it, or a group with no children
+    (an object whose mesh was forgotten, most likely), is a mistake."""
+    for i, obj in enumerate(spec.objects):
+        if obj.mesh is not None:
+            continue
+        drawing = [k for k in s.DRAWING_KEYS if k in obj.model_fields_set]
+        if drawing:
+            raise SceneError(file, f"objects[{i}].{drawing[0]}", "this object has no mesh, so it is a group node "
+                             "that draws nothing: give it a mesh, or leave this key out")
+        if i not in parents:
+            raise SceneError(file, f"objects[{i}].mesh", "missing: without a mesh this object is a group node, and "
+                             "no object names it as its parent, so it would do nothing")
+
+
+def _check_camera(camera: s.Camera, file: str) -> None:
+    """A look_at camera must have a direction to look in, not along ``up``, at every moment it is shown:
+    checked here, along the keyframes' paths too, rather than at the frame that reaches a bad pose."""
+    if camera.eye is None:
+        return
+    up = checks.unit("up", camera.up)
+    if camera.keyframes:
+        _check_keyed_camera(camera, up, file)
+        return
+    eye, target = np.asarray(camera.eye, np.float64), np.asarray(camera.target, np.float64)
+    if checks.close_points(eye, target):
+        raise SceneError(file, "camera.target", f"{_plain(target)} is the eye's position too, so the camera "
+                         "looks in no direction; move the target off the eye")
+    if _along(target - eye, up):
+        raise SceneError(file, "camera.up", f"{_plain(camera.up)} is parallel to the view direction, target - eye = "
+                         f"{_plain(target - eye)}, so which way is up is undefined; give an up not along the view")
+
+
+def _check_keyed_camera(camera: s.Camera, up: np.ndarray, file: str) -> None:
+    """The checks of :func:`_check_camera` at each keyframe, then along the straight path between two."""
+    views = [(k.time, *_keyed_look(camera, k)) for k in camera.keyframes]
+    for j, (time, eye, target) in enumerate(views):
+        if checks.close_points(eye, target):
+            raise SceneError(file, f"camera.keyframes[{j}]", f"at time {time:g} the eye and the target are both "
+                             f"{_plain(eye)}, so the camera looks in no direction")
+        if _along(target - eye, up):
+            raise SceneError(file, f"camera.keyframes[{j}]", f"at time {time:g} the view direction, target - eye = "
+                             f"{_plain(target - eye)}, is parallel to camera.up {_plain(camera.up)}, so which way "
+                             "is up is undefined")
+    for j in range(len(views) - 1):
+        (ta, eye_a, target_a), (tb, eye_b, target_b) = views[j], views[j + 1]
+        da, db = target_a - eye_a, target_b - eye_b      # the view direction is linear in time between them
+        between = f"between keyframes[{j}] (time {ta:g}) and keyframes[{j + 1}] (time {tb:g})"
+        u = _zero_between(da, db)
+        if u is not None:
+            raise SceneError(file, "camera.keyframes", f"{between} the eye passes through the target, at time "
+                             f"{ta + u * (tb - ta):g}, where the camera looks in no direction")
+        u = _zero_between(np.cross(da, up), np.cross(db, up))
+        if u is not None:
+            raise SceneError(file, "camera.keyframes", f"{between} the view direction (target - eye) turns through "
+                             f"camera.up {_plain(camera.up)}, at time {ta + u * (tb - ta):g}, where which way is up "
+                             "is undefined")
+
+
+def _keyed_look(camera: s.Camera, key: s.CameraKey) -> tuple[np.ndarray, np.ndarray]:
+    """(eye, target) at one keyframe: its own, or the camera's where the keyframe leaves one out."""
+    eye = camera.eye if key.eye is None else key.eye
+    target = camera.target if key.target is None else key.target
+    return np.asarray(eye, np.float64), np.asarray(target, np.float64)
+
+
+def _along(direction: np.ndarray, up: np.ndarray) -> bool:
+    """Whether a view direction is parallel to the unit ``up``, as :func:`pipeline.math.camera.look_at` judges."""
+    return bool(np.linalg.norm(np.cross(checks.normalize(direction), up)) < cam.PARALLEL_TOLERANCE)
+
+
+def _zero_between(a: np.ndarray, b: np.ndarray) -> float | None:
+    """Where (0 to 1) the straight path between the non-zero vectors ``a`` and ``b`` passes through zero, if it does.
+
+    (1 - u) a + u b is zero only when ``a`` and ``b`` point opposite ways, at u = |a| / (|a| + |b|).
+    """
+    na, nb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    opposite = np.dot(a, b) < 0 and np.linalg.norm(np.cross(a / na, b / nb)) < cam.PARALLEL_TOLERANCE
+    return na / (na + nb) if opposite else None
+
+
+def _plain(vector: tuple[float, ...] | np.ndarray) -> str:
+    """A vector as an error message writes it: plain numbers, no -0, e.g. (0, -5, 0)."""
+    return "(" + ", ".join(f"{round(float(x), 9) + 0.0:g}" for x in vector) + ")"
+
+
 def _check_keyframes(spec: s.SceneFile, file: str) -> None:
     keyed: list[tuple[str, list[Any]]] = [("camera.keyframes", spec.camera.keyframes)]
     keyed += [(f"objects[{i}].keyframes", o.keyframes) for i, o in enumerate(spec.objects)]
@@ -206,10 +328,10 @@ def _check_keyframes(spec: s.SceneFile, file: str) -> None:
                              f"keyframe's rotate must be euler or fixed angles of one order; got {sorted(forms)}")
 
 
-def _prepare(spec: s.SceneObject, index: int, name: str, parent: int | None, folder: Path,
-             file: str) -> SceneObject:
-    key = f"objects[{index}]"
-    mesh = _mesh(spec.mesh, folder, file, f"{key}.mesh")
+def _prepare(node: Node, index: int, folder: Path, file: str) -> SceneObject:
+    """The drawn object of node ``index``: its mesh read, its program linked, its uniforms checked."""
+    spec, key = node.spec, node.key
+    mesh = _mesh(spec.mesh, folder, file, f"{key}.mesh")  # type: ignore[arg-type]
     program = _program(spec, folder, file, key)
     attributes = _attributes(mesh, spec, program, file, key)
     textures = _textures(spec, program, folder, file, key)
@@ -221,12 +343,13 @@ def _prepare(spec: s.SceneObject, index: int, name: str, parent: int | None, fol
     state = RenderState(depth_test=None if st.depth_test == "none" else st.depth_test, depth_write=st.depth_write,
                         cull=st.cull, front_face=st.front_face, blend=blend, point_size=st.point_size,
                         line_width=st.line_width)
-    return SceneObject(name, key, spec, mesh, program, attributes, indices, state,
-                       poses.transform_matrix(spec.transform), parent, textures)
+    return SceneObject(node.name, key, spec, index, mesh, program, attributes, indices, state, textures)
 
 
 def _mesh(source: str | s.MeshSource, folder: Path, file: str, key: str) -> Mesh:
     if isinstance(source, str):
+        if source not in s.BUILTIN_MESHES and not (folder / source).is_file():
+            raise SceneError(file, key, _no_mesh_named(source, folder))
         source = s.MeshSource(shape=source) if source in s.BUILTIN_MESHES else s.MeshSource(file=source)
     try:
         if source.shape is not None:
@@ -236,6 +359,13 @@ def _mesh(source: str | s.MeshSource, folder: Path, file: str, key: str) -> Mesh
         return read(folder / source.file)  # type: ignore[operator]
     except PipelineError as exc:
         raise SceneError(file, key, str(exc)) from None
+
+
+def _no_mesh_named(name: str, folder: Path) -> str:
+    """Why ``mesh = name`` names nothing, with the built-in meshes and the nearest of them to a bare name."""
+    near = [] if Path(name).suffix else difflib.get_close_matches(name, s.BUILTIN_MESHES, n=1)
+    hint = f" (did you mean {near[0]!r}?)" if near else ""
+    return f"no such file {str(folder / name)!r}; the built-in meshes are {', '.join(s.BUILTIN_MESHES)}{hint}"
 
 
 @lru_cache(maxsize=32)
@@ -367,10 +497,10 @@ def _check_user_uniforms(spec: s.SceneObject, program: Program, file: str, key: 
                          f"which the renderer does not fill in: give {hint} here")
 
 
-def _check_model_matrix(scene: Scene, index: int, file: str) -> None:
+def _check_model_matrix(node: Node, file: str) -> None:
     """A model matrix that is singular, or looks transposed, is an error at load time rather than a blank image."""
-    m = scene.objects[index].transform
-    key = f"objects[{index}].transform"
+    m = node.transform
+    key = f"{node.key}.transform"
     if not np.all(np.isfinite(m)):
         raise SceneError(file, key, "the transform is not finite")
     if not np.allclose(m[3], [0, 0, 0, 1]) and np.allclose(m[:, 3], [0, 0, 0, 1]) and np.any(m[3, :3] != 0):

@@ -2,7 +2,7 @@
 
 The models only say what may be written and check each value on its own
 (types, ranges, the one-of choices); what a value means (matrices, meshes,
-shaders) is worked out in :mod:`pipeline.scene.build`. Every table forbids
+shaders) is worked out in :mod:`pipeline.scene.scene`. Every table forbids
 unknown keys, so a misspelt key is an error that names the nearest valid one.
 """
 
@@ -10,10 +10,12 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, Strict, model_validator
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
 from pipeline.gl.framebuffer import MAX_SIZE
 from pipeline.gl.state import BLEND_EQUATIONS, BLEND_FACTORS, CULL_MODES, DEPTH_FUNCS
+from pipeline.math.checks import close_points
 from pipeline.math.orientation import EULER_ORDERS
 
 Number = Annotated[float, Strict(), Field(allow_inf_nan=False)]
@@ -65,6 +67,30 @@ class Rotation(Table):
     y: Number | None = None
     z: Number | None = None
     about: Vec3 | None = None
+
+    @field_validator("axis")
+    @classmethod
+    def _axis_has_length(cls, axis: Vec3 | None) -> Vec3 | None:
+        """A zero axis gives no direction to turn about (the math library would refuse it at render time)."""
+        if axis is not None and not any(axis):
+            raise ValueError("all 3 components are 0, so it gives no direction to turn about")
+        return axis
+
+    @field_validator("quaternion")
+    @classmethod
+    def _quaternion_has_length(cls, q: Vec4 | None) -> Vec4 | None:
+        """The zero quaternion is no rotation: only its direction in 4D, once normalised, is one."""
+        if q is not None and not any(q):
+            raise ValueError("all 4 components are 0, so it is no rotation (a quaternion needs a non-zero length)")
+        return q
+
+    @field_validator("line")
+    @classmethod
+    def _two_points(cls, value: tuple[Vec3, Vec3] | None) -> tuple[Vec3, Vec3] | None:
+        """A line needs two distinct points to have a direction."""
+        if value is not None and close_points(np.asarray(value[0]), np.asarray(value[1])):
+            raise ValueError("its two points are the same point, so they give no direction to turn about")
+        return value
 
     @model_validator(mode="after")
     def _one_form(self) -> Rotation:
@@ -171,6 +197,14 @@ class Camera(Table):
     orthographic: Orthographic | None = None
     keyframes: list[CameraKey] = []
 
+    @field_validator("up")
+    @classmethod
+    def _up_has_length(cls, up: Vec3) -> Vec3:
+        """The zero vector points nowhere, so it cannot say which way is up."""
+        if not any(up):
+            raise ValueError("all 3 components are 0, so it says no direction is up")
+        return up
+
     @model_validator(mode="after")
     def _one_pose(self) -> Camera:
         look = self.eye is not None or self.target is not None
@@ -263,16 +297,22 @@ class ObjectKey(Table):
     scale: Number | Vec3 | None = None
 
 
-class SceneObject(Table):
-    """One mesh drawn with one program: its model matrix, parent, shaders, uniforms and state.
+# The keys of an object that say how it is drawn: a group node (no mesh) draws nothing, so takes none of them.
+DRAWING_KEYS = ("color", "specular", "shininess", "vertex_shader", "fragment_shader", "uniforms", "state")
 
-    The model matrix is ``transform`` (a step or a list of steps), then,
-    when there are keyframes, the animated pose inside it:
-    M = transform * T(t) R(t) S(t). With a ``parent``, world = parent's world * M.
+
+class SceneObject(Table):
+    """One mesh drawn with one program, or, with no ``mesh``, a group node that draws nothing.
+
+    The model matrix is ``transform`` (a step or a list of steps) and, when
+    there are keyframes, the animated pose K(t) = T(t) R(t) S(t): inside the
+    transform (M = transform * K(t), ``keyframes_space = "model"``) or in the
+    parent's space, outside it (M = K(t) * transform, ``"parent"``). With a
+    ``parent``, world = parent's world * M, a group's children included.
     """
 
     name: str | None = None
-    mesh: Literal[BUILTIN_MESHES] | MeshSource | str      # type: ignore[valid-type]
+    mesh: Literal[BUILTIN_MESHES] | MeshSource | str | None = None      # type: ignore[valid-type]
     color: Color = (0.8, 0.8, 0.8)
     specular: tuple[Number, Number, Number] = (0.3, 0.3, 0.3)
     shininess: Annotated[float, Strict(), Field(gt=0.0, le=4096.0)] = 32.0
@@ -283,6 +323,7 @@ class SceneObject(Table):
     uniforms: dict[str, Any] = {}
     state: StateSpec = StateSpec()
     keyframes: list[ObjectKey] = []
+    keyframes_space: Literal["model", "parent"] = "model"
     rotation_interpolation: Literal["slerp", "lerp", "euler"] = "slerp"
 
 

@@ -33,7 +33,7 @@ CASES = {
     "wrong type": (GOOD + "color = 'red'\n", ["objects[0].color", "'red'"]),
     "bad euler order": (GOOD + "transform = { rotate = { euler = [1, 2, 3], order = 'xzz' } }\n",
                         ["objects[0].transform.rotate.order", "'xzz'", "'zyx'"]),
-    "missing mesh file": (GOOD.replace('"cube"', '"nope.ply"'), ["objects[0].mesh", "nope.ply", "does not exist"]),
+    "missing mesh file": (GOOD.replace('"cube"', '"nope.ply"'), ["objects[0].mesh", "nope.ply", "no such file"]),
     "mesh without triangles": (GOOD.replace('"cube"', '"line.vtp"'), ["objects[0].mesh", "line.vtp", "no triangles"]),
     "shader that does not compile": (GOOD + "fragment_shader = 'bad.frag'\n", ["objects[0]", "bad.frag:4:"]),
     "uniform not declared": (GOOD + "uniforms = { glow = 2.0 }\n", ["objects[0].uniforms.glow", "declares"]),
@@ -69,6 +69,30 @@ CASES = {
     "unknown texture setting": (GOOD + "fragment_shader = 'textured.frag'\n"
                                 "uniforms = { tex = { file = 'grid.png', filter = 'linear' } }\n",
                                 ["objects[0].uniforms.tex.filter", "not a texture setting"]),
+    "eye at the target": (GOOD.replace("[0, 0, 5]", "[0, 0, 0]"), ["camera.target", "(0, 0, 0)", "eye's position"]),
+    "up along the view": (GOOD.replace("[0, 0, 5]", "[0, 5, 0]"),
+                          ["camera.up", "(0, 1, 0) is parallel to the view direction", "(0, -5, 0)"]),
+    "camera keyframed through its target": (GOOD.replace("target = [0, 0, 0]", "target = [0, 0, 0]\nkeyframes = "
+                                                         "[{ time = 0 }, { time = 1, eye = [0, 0, -5] }]"),
+                                            ["camera.keyframes", "passes through the target, at time 0.5"]),
+    "zero up": (GOOD.replace("target = [0, 0, 0]", "target = [0, 0, 0]\nup = [0, 0, 0]"), ["camera.up", "0"]),
+    "zero rotation axis": (GOOD + "transform = { rotate = { axis = [0, 0, 0], angle = 30 } }\n",
+                           ["objects[0].transform.rotate.axis", "all 3 components are 0"]),
+    "zero quaternion": (GOOD.replace("eye = [0, 0, 5]\ntarget = [0, 0, 0]",
+                                     "position = [0, 0, 5]\nrotate = { quaternion = [0, 0, 0, 0] }"),
+                        ["camera.rotate.quaternion", "all 4 components are 0"]),
+    "line through one point": (GOOD + "transform = { rotate = { line = [[1, 2, 3], [1, 2, 3]], angle = 30 } }\n",
+                               ["objects[0].transform.rotate.line", "the same point"]),
+    "resolution of a mesh file": (GOOD.replace('"cube"', "{ file = 'ball.ply', resolution = 8 }"),
+                                  ["objects[0].mesh", "'resolution' goes with a built-in 'shape' only"]),
+    "misspelt built-in mesh": (GOOD.replace('"cube"', '"cones"'),
+                               ["objects[0].mesh", "no such file", "the built-in meshes are cube, sphere,",
+                                "(did you mean 'cone'?)"]),
+    "bad keyframes space": (GOOD + "keyframes_space = 'world'\n",
+                            ["objects[0].keyframes_space", "'model' or 'parent'", "'world'"]),
+    "group node with a colour": (GOOD.replace('name = "box"\nmesh = "cube"', 'name = "car"\ncolor = [1, 0, 0]') +
+                                 '\n[[objects]]\nparent = "car"\nmesh = "cube"\n',
+                                 ["objects[0].color", "no mesh", "group node"]),
 }
 
 
