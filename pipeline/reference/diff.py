@@ -14,6 +14,14 @@ the first differing elements:
 In ``isolated`` mode our clipper and everything after it start from
 llvmpipe's own clip coordinates and varyings, so that a difference is pinned
 on the stage that makes it; end to end, ours start from our vertex shader.
+
+NDC and window coordinates are not read back from llvmpipe: both sides'
+are derived from their own clip coordinates by the same float32 divide and
+viewport transform, so a vertex whose clip coordinates differ (within their
+tolerance, or not) can differ there by more. Such a difference is inherited,
+not made by the stage: it is counted in the row's ``inherited`` column, and
+only a difference on a vertex whose clip coordinates are identical fails
+those rows. Integer varyings (flat ``int``, ``uint``) are compared exactly.
 """
 
 from __future__ import annotations
@@ -58,14 +66,18 @@ class StageDiff:
     unit: str
     first: list[tuple[Any, Any, Any]] = field(default_factory=list)   # (index, ours, llvmpipe)
     tolerance: str = "exact"
+    inherited: int = 0              # beyond the tolerance, but on elements whose inputs already differed
 
     @property
     def passed(self) -> bool:
         return self.differing == 0
 
     def __str__(self) -> str:
+        verdict = "pass" if self.passed else "FAIL"
+        if self.inherited:
+            verdict += f" ({self.inherited} inherited)"
         head = (f"{self.stage:<28} {self.compared:>9} {self.differing:>9} {self.max_error:>12.4g} "
-                f"{self.mean_error:>12.4g} {self.unit:<9} {self.tolerance:<20} {'pass' if self.passed else 'FAIL'}")
+                f"{self.mean_error:>12.4g} {self.unit:<9} {self.tolerance:<20} {verdict}")
         return head + "".join(f"\n    at {i}: ours {o} llvmpipe {t}" for i, o, t in self.first)
 
 
@@ -108,9 +120,10 @@ ULP_TOLERANCE, ABS_TOLERANCE = 4, 1e-6
 
 
 def float_diff(stage: str, ours: np.ndarray, theirs: np.ndarray, tolerance_ulp: int = ULP_TOLERANCE,
-               tolerance_abs: float = ABS_TOLERANCE) -> StageDiff:
+               tolerance_abs: float = ABS_TOLERANCE, upstream: np.ndarray | None = None) -> StageDiff:
     """Element-wise comparison of two float arrays with a leading element axis: ULP distance, and an
-    element differs when any component is beyond both ``tolerance_ulp`` and ``tolerance_abs``."""
+    element differs when any component is beyond both ``tolerance_ulp`` and ``tolerance_abs``, unless
+    ``upstream`` (per element) says its inputs already differed: then it is counted as inherited."""
     a, b = np.asarray(ours, np.float32), np.asarray(theirs, np.float32)
     n = len(a)
     tolerance = f"<= {tolerance_ulp} ulp or {tolerance_abs:g}" if tolerance_abs else f"<= {tolerance_ulp} ulp"
@@ -118,10 +131,30 @@ def float_diff(stage: str, ours: np.ndarray, theirs: np.ndarray, tolerance_ulp: 
         return StageDiff(stage, 0, 0, 0.0, 0.0, "ulp", tolerance=tolerance)
     ulps = ulp_distance(a, b).reshape(n, -1)
     close = (ulps <= tolerance_ulp) | (np.abs(a.astype(np.float64) - b).reshape(n, -1) <= tolerance_abs)
-    bad = np.nonzero(~close.all(axis=1))[0]
+    beyond = ~close.all(axis=1)
+    inherited = beyond & upstream if upstream is not None else np.zeros(n, bool)
+    bad = np.nonzero(beyond & ~inherited)[0]
     worst = ulps.max(axis=1).astype(np.float64)
     first = [(int(i), a[i].tolist(), b[i].tolist()) for i in bad[:3]]
-    return StageDiff(stage, n, len(bad), float(worst.max()), float(worst.mean()), "ulp", first, tolerance)
+    return StageDiff(stage, n, len(bad), float(worst.max()), float(worst.mean()), "ulp", first, tolerance,
+                     int(inherited.sum()))
+
+
+def exact_diff(stage: str, ours: np.ndarray, theirs: np.ndarray) -> StageDiff:
+    """Element-wise comparison of two integer arrays with a leading element axis: any difference counts."""
+    a, b = np.asarray(ours), np.asarray(theirs)
+    n = len(a)
+    if n == 0:
+        return StageDiff(stage, 0, 0, 0.0, 0.0, "abs")
+    err = np.abs(a.astype(np.int64) - b.astype(np.int64)).reshape(n, -1).max(axis=1)
+    bad = np.nonzero(err)[0]
+    first = [(int(i), a[i].tolist(), b[i].tolist()) for i in bad[:3]]
+    return StageDiff(stage, n, len(bad), float(err.max()), float(err.mean()), "abs", first)
+
+
+def _compare(stage: str, ours: np.ndarray, theirs: np.ndarray) -> StageDiff:
+    """Floats within their ULP tolerance, integers exactly."""
+    return exact_diff(stage, ours, theirs) if np.asarray(ours).dtype.kind in "iu" else float_diff(stage, ours, theirs)
 
 
 def _visible(trace: DrawTrace, size: tuple[int, int]) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
@@ -137,9 +170,18 @@ def _visible(trace: DrawTrace, size: tuple[int, int]) -> tuple[np.ndarray, dict[
         depth[y, x] = shaded.depth[keep]
         covered[y, x] = True
         for name, v in f.varyings.items():
-            img = values.setdefault(name, np.full((h, w) + v.shape[1:], np.nan, np.float32))
+            integer = v.dtype.kind in "iu"                      # integer varyings keep their type
+            img = values.setdefault(name, np.full((h, w) + v.shape[1:], 0 if integer else np.nan,
+                                                  v.dtype if integer else np.float32))
             img[y, x] = v[keep]
     return depth, values, covered
+
+
+def comparable_inputs(program: Program) -> list[tuple[str, Any]]:
+    """The fragment shader's inputs read back after interpolation: variables of their own (a struct or block
+    member, "s.f", is not one the probe shader can redeclare) of at most four components."""
+    return [(n, s) for n, s in program.fragment.interface.inputs.items()
+            if not s.builtin and s.dtype.kind in "fiu" and n.isidentifier() and int(np.prod(s.shape)) <= 4]
 
 
 def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mode, state, size):
@@ -149,20 +191,22 @@ def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mo
     redeclares each by its name, which a struct member or block member ("s.f", "Blk.x") is not, and
     reads it back as one vec4 (their values are still compared after the vertex stage).
     """
-    inputs = [(n, s) for n, s in program.fragment.interface.inputs.items()
-              if not s.builtin and s.dtype.kind == "f" and n.isidentifier() and int(np.prod(s.shape)) <= 4]
+    inputs = [(n, s) for n, s in comparable_inputs(program)]
     if not inputs:
         return {}
     decl = [f"{'' if s.interpolation == 'smooth' else s.interpolation + ' '}in {s.glsl_type} {n};" for n, s in inputs]
-    outs = [f"layout(location = {i}) out vec4 pipeline_out{i};" for i in range(len(inputs))]
+    prefix = {"f": "", "i": "i", "u": "u"}
+    outs = [f"layout(location = {i}) out {prefix[s.dtype.kind]}vec4 pipeline_out{i};" for i, (_, s) in enumerate(inputs)]
     body = []
     for i, (n, s) in enumerate(inputs):
         comps = int(np.prod(s.shape)) if s.shape else 1
-        pad = ", ".join(["0.0"] * (4 - comps))
-        body.append(f"    pipeline_out{i} = vec4({n}{', ' + pad if pad else ''});")
+        zero = "0.0" if s.dtype.kind == "f" else "0" if s.dtype.kind == "i" else "0u"
+        pad = ", ".join([zero] * (4 - comps))
+        body.append(f"    pipeline_out{i} = {prefix[s.dtype.kind]}vec4({n}{', ' + pad if pad else ''});")
     source = "\n".join(["#version 330 core", *decl, *outs, "void main() {", *body, "}"])
     call = DrawCall(program, attributes, uniforms, indices, mode, state)
-    images, _ = _render(ctx, size, [(4, "f4")] * len(inputs), True, ((0.0, 0.0, 0.0, 0.0), 1.0),
+    targets = [(4, {"f": "f4", "i": "i4", "u": "u4"}[s.dtype.kind]) for _, s in inputs]
+    images, _ = _render(ctx, size, targets, True, ((0.0, 0.0, 0.0, 0.0), 1.0),
                         [GLPass.of(call, source, replace(state, blend=None, color_mask=(True,) * 4))])
     result = {}
     for (n, s), img in zip(inputs, images):
@@ -190,21 +234,27 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
     shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
     gl = run_vertex_shader(program.vertex, vertices.attributes, vs_uniforms)
     stages.append(float_diff("clip coordinates", shaded.pos_clip, gl["gl_Position"]))
-    for name in shaded.varyings:
-        if name in gl and shaded.varyings[name].dtype.kind == "f":
-            stages.append(float_diff(f"varying {name}", shaded.varyings[name], gl[name]))
+    for name, ours in shaded.varyings.items():
+        if name in gl:
+            stages.append(_compare(f"varying {name}", ours, gl[name]))
+        else:
+            notes.append(f"varying {name}: not captured by transform feedback, not compared after the vertex shader")
     viewport = state.viewport or (0, 0, width, height)
     finite = np.all(np.isfinite(shaded.pos_clip), axis=1) & np.all(np.isfinite(gl["gl_Position"]), axis=1)
     front = (shaded.pos_clip[:, 3] > 0) & (gl["gl_Position"][:, 3] > 0) & finite
+    clip_apart = np.any(shaded.pos_clip[front].view(np.int32) != gl["gl_Position"][front].astype(np.float32)
+                        .view(np.int32), axis=1)              # a difference the divide and viewport inherit
     ndc_ours, win_ours = clip_to_window(shaded.pos_clip[front], viewport, state.depth_range)
     ndc_gl, win_gl = clip_to_window(gl["gl_Position"][front], viewport, state.depth_range)
-    stages.append(float_diff("NDC (w > 0)", ndc_ours, ndc_gl))
-    stages.append(float_diff("window (w > 0)", win_ours, win_gl))
+    stages.append(float_diff("NDC (w > 0)", ndc_ours, ndc_gl, upstream=clip_apart))
+    stages.append(float_diff("window (w > 0)", win_ours, win_gl, upstream=clip_apart))
     snapped_apart = np.any(snap(win_ours[:, :2]) != snap(win_gl[:, :2]), axis=1)
     max_px = float(np.abs(win_ours[:, :2].astype(np.float64) - win_gl[:, :2]).max()) if len(win_ours) else 0.0
-    stages.append(StageDiff("window on the 1/256 grid", len(win_ours), int(snapped_apart.sum()), max_px * 256,
+    own = snapped_apart & ~clip_apart
+    stages.append(StageDiff("window on the 1/256 grid", len(win_ours), int(own.sum()), max_px * 256,
                             0.0, "1/256 px", [(int(i), win_ours[i].tolist(), win_gl[i].tolist())
-                                              for i in np.nonzero(snapped_apart)[0][:3]], "same grid point"))
+                                              for i in np.nonzero(own)[0][:3]], "same grid point",
+                            int((snapped_apart & clip_apart).sum())))
 
     # Our pipeline from the clipper on, fed our own or (isolated) llvmpipe's vertex outputs.
     if isolated:
@@ -245,6 +295,8 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
                              for y, x in zip(*bad)][:3], "<= 2^-22"))
     for name, img in values.items():
         if name not in ref_vary:
+            notes.append(f"interpolated {name}: a struct or block member, or over four components; compared "
+                         "after the vertex shader only")
             continue
         same_pixels = both & ~wrong
         a, b = img[same_pixels].reshape(int(same_pixels.sum()), -1), ref_vary[name][same_pixels].reshape(int(same_pixels.sum()), -1)
@@ -257,7 +309,7 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
         a, b = a[~mesa_nan], b[~mesa_nan]
         if len(a) == 0:
             continue
-        stages.append(float_diff(f"interpolated {name}", a, b))
+        stages.append(_compare(f"interpolated {name}", a, b))
         if mesa_nan.any():
             notes.append(f"interpolated {name}: llvmpipe gives NaN on {int(mesa_nan.sum())} pixels where ours is "
                          "finite (Mesa's clipper divides 0 by 0 for noperspective varyings on side-plane edges); "
