@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError
 from pipeline.glsl.executor.execution import Execution, Tracer
-from pipeline.glsl.executor.values import Value, gather, stack, zeros
+from pipeline.glsl.executor.values import Columns, Value, gather, stack, zeros
 from pipeline.glsl.executor.watchdog import Budget, Watchdog, budget
 from pipeline.glsl.frontend.adapt import depth_range_uniforms
 from pipeline.glsl.frontend.compiler import GLSLSource, Stage, compile_to_spirv
@@ -103,6 +103,8 @@ class ShaderTrace(list):
 def _short(v: Any) -> str:
     if isinstance(v, float):
         return f"{v:.6g}"
+    if isinstance(v, Columns):
+        return "columns (" + ", ".join(_short(list(x)) for x in v) + ")"
     if isinstance(v, list):
         return "(" + ", ".join(_short(x) for x in v) + ")"
     if isinstance(v, dict):
@@ -284,12 +286,21 @@ class Shader:
                            stack) for f, line, variables, computed, stack in tracer.events]
         values = {name: np.asarray(v)[invocation - first].tolist() for name, v in {**one, **one_builtins}.items()
                   if np.ndim(v)}
-        values.update({name: np.asarray(v).tolist() for name, v in (uniforms or {}).items()
+        values.update({name: self._as_glsl(name, v) for name, v in (uniforms or {}).items()
                        if np.asarray(v).dtype != object})
         given = {name: _short(v) for name, v in values.items()}
         given.update({name: repr(v) for name, v in (uniforms or {}).items() if name not in given})
         return ShaderTrace(steps, invocation, {k: given[k] for k in one}, {k: given[k] for k in (uniforms or {})},
                            values)
+
+    def _as_glsl(self, name: str, value: Any) -> Any:
+        """A uniform's value as the shader indexes it: a matrix given as m[row, col] becomes its columns."""
+        slot = self.interface.uniforms.get(name)
+        a = np.asarray(value)
+        if slot is None or "mat" not in slot.glsl_type or a.ndim < 2:
+            return a.tolist()
+        columns = np.swapaxes(a, -1, -2)
+        return Columns(columns.tolist()) if columns.ndim == 2 else [Columns(m.tolist()) for m in columns]
 
     def check_uniforms(self, uniforms: Mapping[str, Any]) -> None:
         """Raise the error a run would raise for ``uniforms`` (a missing, misshapen or wrongly typed one,

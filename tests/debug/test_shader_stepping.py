@@ -111,3 +111,37 @@ def test_bad_requests_are_one_line_errors_and_the_session_goes_on(shader, action
     with pytest.raises(WatchError, match=message):
         action(session)
     assert session.step().line == 11
+
+
+MATRICES = """#version 330 core
+uniform mat2 a;
+uniform mat2 b;
+in float s;
+out vec4 c;
+void main() {
+    mat2 m = a * b;
+    vec2 first = m[0];
+    c = vec4(first, a[0]) * s;
+}
+"""
+
+
+def test_matrices_read_as_glsl_indexes_them_labelled_columns_everywhere():
+    """A uniform given as m[row, col], a local matrix and a product are all shown as columns, and a watch
+    m[0] (GLSL's first column) agrees with the shader's own m[0] and with llvmpipe."""
+    shader = compile_shader(MATRICES, "fragment")
+    a, b = np.array([[1.0, 2.0], [3.0, 4.0]]), np.array([[0.0, 1.0], [5.0, 7.0]])
+    m = a @ b
+    one = {"s": np.ones(1, np.float32)}
+    trace = shader.trace(one, {"a": a, "b": b})
+    text = str(trace)
+    assert "uniform a = columns ((1, 3), (2, 4))" in text
+    assert f"m=columns (({m[0, 0]:g}, {m[1, 0]:g}), ({m[0, 1]:g}, {m[1, 1]:g}))" in text
+    session = ShaderSession(trace, shader)
+    session.watch("m[0]")
+    session.watch("a[0]")
+    session.break_at(9)
+    session.continue_()
+    assert session.values() == {"m[0]": [m[0, 0], m[1, 0]], "a[0]": [1.0, 3.0]}
+    gl, _, _ = run_fragment_shader(shader, one, {"a": a, "b": b})
+    np.testing.assert_array_equal(gl["c"][0], [m[0, 0], m[1, 0], 1.0, 3.0])

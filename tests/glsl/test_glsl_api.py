@@ -136,7 +136,7 @@ def test_trace_shows_what_it_was_given_and_each_lines_computed_values():
     trace = vs.trace({"vPosition": positions}, uniforms, invocation=1)
     text = str(trace)
     assert text.splitlines()[:3] == ["invocation 1", "  in      vPosition = (1, 2, 3, 1)",
-                                     "  uniform mM = ((1, 0, 0, 1), (0, 1, 0, 0), (0, 0, 1, 0), (0, 0, 0, 1))"]
+                                     "  uniform mM = columns ((1, 0, 0, 0), (0, 1, 0, 0), (0, 0, 1, 0), (1, 0, 0, 1))"]
     last = trace[-1]
     assert last.source.strip() == "gl_Position = mP * (mV * world);"
     assert dict(last.computed) == {"mV * world": [2.0, 2.0, -2.0, 1.0], "mP * (mV * world)": [4.0, 4.0, -2.0, 1.0]}

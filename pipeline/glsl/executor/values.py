@@ -148,8 +148,16 @@ def broadcast_lanes(*arrays: np.ndarray) -> list[np.ndarray]:
     return [a if a.shape[0] == lanes else np.broadcast_to(a, (lanes,) + a.shape[1:]) for a in arrays]
 
 
+class Columns(list):
+    """A matrix as GLSL indexes it: ``m[i]`` is column i. Traces label matrices so (a uniform given as
+    m[row, col] is shown transposed), so that every matrix in a trace reads the same way."""
+
+
 def to_python(v: Value, t: Type, member_names: Callable[[Type, int], str]) -> Any:
-    """One invocation's value (lane 0) as plain Python: numbers, lists, dicts for structs."""
+    """One invocation's value (lane 0) as plain Python: numbers, lists, dicts for structs, :class:`Columns`
+    for matrices."""
+    if t.kind == "matrix":
+        return Columns(np.asarray(v)[0].tolist())
     if t.kind == "struct":
         return {member_names(t, i): to_python(m, mt, member_names) for i, (m, mt) in enumerate(zip(v, t.members))}
     if t.kind == "array" and isinstance(v, list):
