@@ -30,3 +30,33 @@ class SceneError(PipelineError, ValueError):
     def __init__(self, file: str, key: str, message: str) -> None:
         self.file, self.key, self.message = file, key, message
         super().__init__(f"{file}: {key}: {message}" if key else f"{file}: {message}")
+
+
+def shown(value: object, limit: int = 120) -> str:
+    """``value`` as an error message shows it: numbers plainly (``1.5``, not ``np.float64(1.5)``; ``0.0``, not
+    ``-0.0``), sequences and arrays as tuples, strings quoted; cut to about ``limit`` characters."""
+    text = _plain(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _plain(value: object) -> str:
+    import numpy as np
+
+    if isinstance(value, (str, bytes)):
+        return repr(value)
+    if isinstance(value, (bool, np.bool_)):
+        return str(bool(value))
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, np.floating):
+        return str(value + value.dtype.type(0))      # the shortest text of its own precision; + 0 turns -0 into 0
+    if isinstance(value, float):
+        return repr(value + 0.0)
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf" and value.ndim == 0:
+        return _plain(value[()])
+    if isinstance(value, np.ndarray) and value.dtype.kind in "biuf" or isinstance(value, (list, tuple)):
+        items = list(value)
+        if len(items) > 12:
+            return "(" + ", ".join(_plain(v) for v in items[:6]) + ", ..., " + _plain(items[-1]) + ")"
+        return "(" + ", ".join(_plain(v) for v in items) + ("," if len(items) == 1 else "") + ")"
+    return repr(value)

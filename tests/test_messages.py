@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import pipeline as pl
 import pipeline.reference.diff as diff_module
 from pipeline import orientation
 from pipeline import transforms as tf
@@ -67,3 +68,29 @@ def test_diff_report_has_tolerances_a_verdict_and_both_images(monkeypatch):
     assert not report.passed and not report.stage("clip coordinates").passed
     assert report.stage("clip coordinates").differing == 3
     assert "FAIL: clip coordinates" in str(report).splitlines()[-1]
+
+
+@pytest.mark.parametrize("make", [
+    lambda: pl.RenderState(viewport=(0, 0, np.float64(-1.0), 4)),
+    lambda: pl.RenderState(depth_range=(np.float64(0.5), np.float64("nan"))),
+    lambda: pl.Texture(np.zeros((2, 2), np.uint8), border_color=np.array([np.nan, -0.0, 0, 0])),
+    lambda: pl.Framebuffer(4, 4).clear((np.float32(0.5), np.float32("inf"), -0.0, 1.0)),
+    lambda: tf.rotate(np.array([0.0, -0.0, 0.0]), 10),
+], ids=["viewport", "depth range", "border colour", "clear colour", "rotation axis"])
+def test_messages_show_numbers_plainly(make):
+    """Values given as NumPy scalars or arrays read as numbers: no np.float64(...), no -0., no [0. 0. 0.]."""
+    with pytest.raises(ValueError) as info:
+        make()
+    message = str(info.value)
+    assert "np." not in message and "-0." not in message and "[" not in message, message
+
+
+def test_debugger_reports_show_zero_without_a_sign():
+    from pipeline.debug.steps import vertex
+
+    pos = np.array([[-0.0, 0.5, -0.0, 1.0], [0.5, -0.5, 0.0, 1.0], [-0.5, -0.5, 0.0, 1.0]], np.float32)
+    program = pl.Program("in vec4 pos;\nout vec2 t;\nvoid main() { gl_Position = pos; t = -pos.xz; }",
+                         "in vec2 t;\nout vec4 c;\nvoid main() { c = vec4(t, 0.0, 1.0); }")
+    trace = pl.draw(pl.Framebuffer(8, 8), program, {"pos": pos}, trace=True)
+    text = str(vertex(trace, 1))
+    assert "(0.5, -0.5, 0, 1)" in text and "-0," not in text and "-0)" not in text, text

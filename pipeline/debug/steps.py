@@ -93,6 +93,7 @@ class Stepper:
 def _fmt(v: Any) -> str:
     a = np.asarray(v)
     if a.dtype.kind == "f":
+        a = a + a.dtype.type(0)                       # -0 shows as 0
         return "(" + ", ".join(f"{x:.6g}" for x in a.reshape(-1)) + ")" if a.ndim else f"{float(a):.6g}"
     return str(a.tolist())
 

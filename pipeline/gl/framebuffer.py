@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, shown
 
 # Larger than any GL implementation's GL_MAX_RENDERBUFFER_SIZE of today; and a
 # 16384^2 colour + depth buffer is already 2 GiB.
@@ -21,7 +21,7 @@ class Framebuffer:
     def __init__(self, width: int, height: int) -> None:
         for name, value in (("width", width), ("height", height)):
             if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
-                raise InputError(f"framebuffer {name} must be an integer, got {value!r}")
+                raise InputError(f"framebuffer {name} must be an integer, got {shown(value)}")
             if not 1 <= value <= MAX_SIZE:
                 raise InputError(f"framebuffer {name} must be in [1, {MAX_SIZE}], got {value}")
         self.width, self.height = int(width), int(height)
@@ -37,11 +37,11 @@ class Framebuffer:
         if color is not None:
             c = np.asarray(color, dtype=np.float64)
             if c.shape != (4,) or not np.all(np.isfinite(c)):
-                raise InputError(f"clear color must be 4 finite floats, got {color!r}")
+                raise InputError(f"clear color must be 4 finite floats, got {shown(color)}")
             self.color.view(np.uint32)[...] = to_unorm8(c).view(np.uint32)   # one 32-bit word per pixel
         if depth is not None:
             if not np.isfinite(depth):
-                raise InputError(f"clear depth must be finite, got {depth!r}")
+                raise InputError(f"clear depth must be finite, got {shown(depth)}")
             self.depth[...] = np.float32(min(max(float(depth), 0.0), 1.0))
 
     def scratch(self) -> np.ndarray:

@@ -7,7 +7,7 @@ from numbers import Real
 
 import numpy as np
 
-from pipeline.errors import InputError, InputTypeError
+from pipeline.errors import InputError, InputTypeError, shown
 
 DEPTH_FUNCS = ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
 CULL_MODES = ("none", "back", "front", "both")
@@ -81,25 +81,25 @@ class RenderState:
             raise InputTypeError(f"blend must be None or a Blend, got {self.blend!r}")
         if not (isinstance(self.color_mask, (tuple, list)) and len(self.color_mask) == 4
                 and all(isinstance(c, (bool, np.bool_)) for c in self.color_mask)):
-            raise InputError(f"color_mask must be 4 booleans (red, green, blue, alpha), got {self.color_mask!r}")
+            raise InputError(f"color_mask must be 4 booleans (red, green, blue, alpha), got {shown(self.color_mask)}")
         object.__setattr__(self, "color_mask", tuple(bool(c) for c in self.color_mask))
         if self.viewport is not None:
             object.__setattr__(self, "viewport", _viewport(self.viewport))
         if not (isinstance(self.depth_range, (tuple, list)) and len(self.depth_range) == 2
                 and all(_is_number(v) and np.isfinite(v) for v in self.depth_range)):
-            raise InputError(f"depth_range must be (near, far), two finite numbers, got {self.depth_range!r}")
+            raise InputError(f"depth_range must be (near, far), two finite numbers, got {shown(self.depth_range)}")
         # glDepthRange clamps both to [0, 1].
         object.__setattr__(self, "depth_range", tuple(min(max(float(v), 0.0), 1.0) for v in self.depth_range))
         if not (_is_number(self.point_size) and 0 < self.point_size <= MAX_POINT_SIZE):
-            raise InputError(f"point_size must be in (0, {MAX_POINT_SIZE:g}] pixels, got {self.point_size!r}")
+            raise InputError(f"point_size must be in (0, {MAX_POINT_SIZE:g}] pixels, got {shown(self.point_size)}")
         _check_bool("program_point_size", self.program_point_size)
         if not (_is_number(self.line_width) and 0 < self.line_width <= MAX_LINE_WIDTH):
-            raise InputError(f"line_width must be in (0, {MAX_LINE_WIDTH:g}] pixels, got {self.line_width!r}")
+            raise InputError(f"line_width must be in (0, {MAX_LINE_WIDTH:g}] pixels, got {shown(self.line_width)}")
         if not (isinstance(self.clip_distances, (tuple, list)) and all(
                 _is_integer(i) and 0 <= i < MAX_CLIP_DISTANCES for i in self.clip_distances)
                 and len(set(self.clip_distances)) == len(self.clip_distances)):
             raise InputError(f"clip_distances must be distinct plane numbers in [0, {MAX_CLIP_DISTANCES}) "
-                             f"(GL_CLIP_DISTANCE0...), got {self.clip_distances!r}")
+                             f"(GL_CLIP_DISTANCE0...), got {shown(self.clip_distances)}")
         object.__setattr__(self, "clip_distances", tuple(int(i) for i in self.clip_distances))
 
 
@@ -107,17 +107,17 @@ def _viewport(viewport: object) -> tuple[int, int, int, int]:
     """glViewport's arguments, whole numbers, clamped as GL clamps them: width and height to
     [0, GL_MAX_VIEWPORT_DIMS], x and y to GL_VIEWPORT_BOUNDS_RANGE (llvmpipe's values)."""
     if not (isinstance(viewport, (tuple, list)) and len(viewport) == 4 and all(_is_integer(v) for v in viewport)):
-        raise InputError(f"viewport must be (x, y, width, height), four whole numbers, got {viewport!r}")
+        raise InputError(f"viewport must be (x, y, width, height), four whole numbers, got {shown(viewport)}")
     x, y, w, h = (int(v) for v in viewport)
     if w < 0 or h < 0:
-        raise InputError(f"viewport width and height must be >= 0 (GL_INVALID_VALUE), got {viewport!r}")
+        raise InputError(f"viewport width and height must be >= 0 (GL_INVALID_VALUE), got {shown(viewport)}")
     lo, hi = VIEWPORT_BOUNDS
     return (min(max(x, lo), hi), min(max(y, lo), hi), min(w, MAX_VIEWPORT_DIMS), min(h, MAX_VIEWPORT_DIMS))
 
 
 def _check_bool(name: str, value: object) -> None:
     if not isinstance(value, (bool, np.bool_)):
-        raise InputTypeError(f"{name} must be True or False, got {value!r}")
+        raise InputTypeError(f"{name} must be True or False, got {shown(value)}")
 
 
 def _is_integer(value: object) -> bool:

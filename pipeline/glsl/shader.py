@@ -102,7 +102,7 @@ class ShaderTrace(list):
 
 def _short(v: Any) -> str:
     if isinstance(v, float):
-        return f"{v:.6g}"
+        return f"{v + 0.0:.6g}"                       # -0 shows as 0
     if isinstance(v, Columns):
         return "columns (" + ", ".join(_short(list(x)) for x in v) + ")"
     if isinstance(v, list):

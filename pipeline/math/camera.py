@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, shown
 from pipeline.math import checks
 
 # Below this |sin| between the view direction and ``up`` they are parallel.
@@ -24,7 +24,7 @@ PARALLEL_TOLERANCE = 1e-9
 def _scalar(name: str, value: float) -> float:
     arr = checks.finite(name, value)
     if arr.ndim != 0:
-        raise InputError(f"{name} must be a single number, got {checks.show(value)}")
+        raise InputError(f"{name} must be a single number, got {shown(value)}")
     return float(arr)
 
 
@@ -34,12 +34,12 @@ def look_at(eye: ArrayLike, target: ArrayLike, up: ArrayLike = (0.0, 1.0, 0.0)) 
     target = checks.finite("target", target, last=3)
     up = checks.finite("up", up, last=3)
     if checks.close_points(eye, target):
-        raise InputError(f"eye and target must differ, both are {checks.show(eye)}")
+        raise InputError(f"eye and target must differ, both are {shown(eye)}")
     up = checks.unit("up", up)
     forward = checks.normalize(target - eye)
     side = np.cross(forward, up)
     if np.linalg.norm(side) < PARALLEL_TOLERANCE:
-        raise InputError(f"up {checks.show(up)} is parallel to the view direction {checks.show(forward)}")
+        raise InputError(f"up {shown(up)} is parallel to the view direction {shown(forward)}")
     side /= np.linalg.norm(side)
     true_up = np.cross(side, forward)
     m = np.eye(4)

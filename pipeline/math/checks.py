@@ -11,16 +11,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, shown
 
 # Below this length an axis or a quaternion is treated as zero.
 ZERO_LENGTH = 1e-12
-
-
-def show(value: object) -> str:
-    """A short printable form of ``value`` for error messages."""
-    text = np.array2string(np.asarray(value), threshold=12) if not isinstance(value, str) else repr(value)
-    return text if len(text) <= 120 else text[:117] + "..."
 
 
 def finite(name: str, value: ArrayLike, last: int | None = None) -> np.ndarray:
@@ -28,11 +22,11 @@ def finite(name: str, value: ArrayLike, last: int | None = None) -> np.ndarray:
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise InputError(f"{name} must be numeric, got {show(value)}") from exc
+        raise InputError(f"{name} must be numeric, got {shown(value)}") from exc
     if last is not None and (arr.ndim == 0 or arr.shape[-1] != last):
-        raise InputError(f"{name} must have shape (..., {last}), got shape {arr.shape}: {show(value)}")
+        raise InputError(f"{name} must have shape (..., {last}), got shape {arr.shape}: {shown(value)}")
     if not np.all(np.isfinite(arr)):
-        raise InputError(f"{name} must be finite, got {show(value)}")
+        raise InputError(f"{name} must be finite, got {shown(value)}")
     return arr
 
 
@@ -54,7 +48,7 @@ def rotation(name: str, value: ArrayLike) -> np.ndarray:
     r = matrix(name, value, sizes=(3, 4))[..., :3, :3]
     err = np.abs(np.swapaxes(r, -1, -2) @ r - np.eye(3)).max(axis=(-1, -2))
     if np.any(err > ROTATION_TOLERANCE) or np.any(np.linalg.det(r) <= 0):
-        raise InputError(f"{name} must be a rotation (orthonormal, det +1), got {show(r)}")
+        raise InputError(f"{name} must be a rotation (orthonormal, det +1), got {shown(r)}")
     return r
 
 
@@ -66,7 +60,7 @@ def unit(name: str, value: ArrayLike, last: int = 3) -> np.ndarray:
     """
     arr = finite(name, value, last=last)
     if np.any(np.max(np.abs(arr), axis=-1) == 0):
-        raise InputError(f"{name} must have non-zero length, got {show(value)}")
+        raise InputError(f"{name} must have non-zero length, got {shown(value)}")
     return normalize(arr)
 
 
@@ -98,10 +92,10 @@ def inverse3(name: str, a: np.ndarray) -> np.ndarray:
     """
     norms = length(np.swapaxes(a, -1, -2))                        # (..., 3) column lengths
     if np.any(norms == 0):
-        raise InputError(f"{name} must be invertible, its upper 3x3 is singular (a zero column): {show(a)}")
+        raise InputError(f"{name} must be invertible, its upper 3x3 is singular (a zero column): {shown(a)}")
     columns = a / norms[..., None, :]
     if np.any(np.abs(np.linalg.det(columns)) < ZERO_LENGTH):
-        raise InputError(f"{name} must be invertible, its upper 3x3 is singular: {show(a)}")
+        raise InputError(f"{name} must be invertible, its upper 3x3 is singular: {shown(a)}")
     return np.linalg.inv(columns) / norms[..., :, None]
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError, InputTypeError
+from pipeline.errors import InputError, InputTypeError, shown
 from pipeline.math import checks
 
 # Above this |dot| two unit quaternions are "nearly equal" and slerp's
@@ -160,7 +160,7 @@ class Quat:
     def _nonzero_norm(self) -> np.ndarray:
         n = self.norm()
         if np.any(n == 0):
-            raise InputError(f"q must be a non-zero quaternion, got {checks.show(self.xyzw)}")
+            raise InputError(f"q must be a non-zero quaternion, got {shown(self.xyzw)}")
         return n
 
     def normalized(self) -> Quat:

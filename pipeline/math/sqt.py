@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, shown
 from pipeline.math import checks
 from pipeline.math.quaternion import Quat, slerp
 from pipeline.math.transforms import scale, translate
@@ -30,7 +30,7 @@ class SQT:
                  translation: ArrayLike = (0.0, 0.0, 0.0)) -> None:
         s = np.broadcast_to(checks.finite("scale", scale), (3,)).copy()
         if np.any(s == 0):
-            raise InputError(f"scale must be non-zero on every axis, got {checks.show(s)}")
+            raise InputError(f"scale must be non-zero on every axis, got {shown(s)}")
         r = Quat.identity() if rotation is None else rotation
         if not isinstance(r, Quat) or r.shape != ():
             raise InputError(f"rotation must be a single Quat, got {r!r}")
@@ -62,7 +62,7 @@ class SQT:
             return NotImplemented
         if not self.is_uniform:
             raise InputError(
-                f"left operand's scale must be uniform to compose SQTs, got {checks.show(self.scale)}; "
+                f"left operand's scale must be uniform to compose SQTs, got {shown(self.scale)}; "
                 "compose their matrices instead")
         return SQT(self.scale * other.scale, self.rotation * other.rotation,
                    self.apply(other.translation))
@@ -70,7 +70,7 @@ class SQT:
     def inverse(self) -> SQT:
         """The SQT undoing this one; needs a uniform scale, for the reason given in ``__mul__``."""
         if not self.is_uniform:
-            raise InputError(f"scale must be uniform to invert an SQT, got {checks.show(self.scale)}")
+            raise InputError(f"scale must be uniform to invert an SQT, got {shown(self.scale)}")
         r_inv = self.rotation.conjugate()
         s_inv = 1.0 / self.scale
         return SQT(s_inv, r_inv, -r_inv.rotate(self.translation) * s_inv)

@@ -15,7 +15,7 @@ from functools import reduce
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, shown
 from pipeline.math import checks
 
 
@@ -133,7 +133,7 @@ def rotate_about_line(p: ArrayLike, q: ArrayLike, angle: ArrayLike) -> np.ndarra
     p = checks.finite("p", p, last=3)
     q = checks.finite("q", q, last=3)
     if np.any(checks.close_points(p, q)):
-        raise InputError(f"p and q must be distinct points, got p={checks.show(p)} q={checks.show(q)}")
+        raise InputError(f"p and q must be distinct points, got p={shown(p)} q={shown(q)}")
     v = checks.unit("q - p", q - p)
     vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
     r = np.hypot(vx, vz)
@@ -212,7 +212,7 @@ def inverse_affine(m: ArrayLike) -> np.ndarray:
     """
     m = checks.matrix("m", m)
     if not np.allclose(m[..., 3, :], [0.0, 0.0, 0.0, 1.0]):
-        raise InputError(f"m must be affine (bottom row 0 0 0 1), got bottom row {checks.show(m[..., 3, :])}")
+        raise InputError(f"m must be affine (bottom row 0 0 0 1), got bottom row {shown(m[..., 3, :])}")
     a_inv = checks.inverse3("m", m[..., :3, :3])
     out = _identity(m.shape[:-2])
     out[..., :3, :3] = a_inv

@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError, InputTypeError
+from pipeline.errors import InputError, InputTypeError, shown
 from pipeline.textures.formats import FORMATS, SRGB_TABLE, Format, encode
 from pipeline.textures.sampling import Request, sample
 
@@ -105,7 +105,7 @@ class Texture:
         self.compare_mode = _choice("compare_mode", compare_mode, ("none", "compare_ref_to_texture"))
         self.compare_func = _choice("compare_func", compare_func, COMPARE_FUNCS)
         if not isinstance(cube_map_seamless, (bool, np.bool_)):
-            raise InputTypeError(f"cube_map_seamless must be True or False, got {cube_map_seamless!r}")
+            raise InputTypeError(f"cube_map_seamless must be True or False, got {shown(cube_map_seamless)}")
         self.cube_map_seamless = bool(cube_map_seamless)   # ARB_seamless_cubemap_per_texture's parameter
         self.generated = isinstance(mipmaps, str) and mipmaps == "generate"   # made by glGenerateMipmap
         base = self._level(level0, "data")
@@ -292,13 +292,13 @@ def _generate_mipmaps(tex: Texture) -> list[np.ndarray]:
 
 def _choice(name: str, value: Any, allowed: Sequence[str]) -> str:
     if not isinstance(value, str) or value.lower() not in allowed:
-        raise InputError(f"{name} must be one of {', '.join(allowed)}; got {value!r}")
+        raise InputError(f"{name} must be one of {', '.join(allowed)}; got {shown(value)}")
     return value.lower()
 
 
 def _integer(name: str, value: Any, lo: int, hi: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise InputTypeError(f"{name} must be an integer, got {value!r}")
+        raise InputTypeError(f"{name} must be an integer, got {shown(value)}")
     if not lo <= int(value) <= hi:
         raise InputError(f"{name} must be in [{lo}, {hi}], got {value}")
     return int(value)
@@ -306,7 +306,7 @@ def _integer(name: str, value: Any, lo: int, hi: int) -> int:
 
 def _finite(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputTypeError(f"{name} must be a number, got {value!r}")
+        raise InputTypeError(f"{name} must be a number, got {shown(value)}")
     if not math.isfinite(float(value)):
         raise InputError(f"{name} must be finite, got {value}")
     return float(np.float32(value))
@@ -349,9 +349,9 @@ def _border(color: Sequence[float], fmt: Format) -> np.ndarray:
     try:
         values = np.asarray(color, dtype=np.float64).reshape(4)
     except (TypeError, ValueError):
-        raise InputError(f"border_color must be 4 numbers (r, g, b, a), got {color!r}") from None
+        raise InputError(f"border_color must be 4 numbers (r, g, b, a), got {shown(color)}") from None
     if not np.isfinite(values).all():
-        raise InputError(f"border_color must be finite, got {tuple(values)}")
+        raise InputError(f"border_color must be finite, got {shown(values)}")
     if fmt.integer:
         return values.astype(np.int32 if fmt.kind == "int" else np.uint32)
     return values.astype(np.float32)

@@ -144,7 +144,7 @@ def test_lerp_takes_shortest_arc():
 
 
 @pytest.mark.parametrize("call, match", [
-    (lambda: Quat(0, 0, 0, 0).normalized(), r"q must be a non-zero quaternion, got \[0. 0. 0. 0.\]"),
+    (lambda: Quat(0, 0, 0, 0).normalized(), r"q must be a non-zero quaternion, got \(0.0, 0.0, 0.0, 0.0\)"),
     (lambda: Quat(0, 0, 0, 0).inverse(), r"non-zero quaternion"),
     (lambda: Quat(0, 0, 0, 0).rotate([1, 0, 0]), r"non-zero quaternion"),
     (lambda: Quat([1, 2, 3]), r"xyzw must have shape \(\.\.\., 4\), got shape \(3,\)"),

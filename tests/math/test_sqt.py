@@ -38,7 +38,7 @@ def test_inverse(s, q, t):
 def test_non_uniform_scale_cannot_compose_or_invert():
     a = SQT((1, 2, 1), Quat.identity(), (0, 0, 0))
     b = SQT(1, Quat.from_axis_angle([0, 0, 1], 45), (0, 0, 0))
-    with pytest.raises(ValueError, match=r"scale must be uniform to compose SQTs, got \[1. 2. 1.\]"):
+    with pytest.raises(ValueError, match=r"scale must be uniform to compose SQTs, got \(1.0, 2.0, 1.0\)"):
         a * b
     with pytest.raises(ValueError, match="scale must be uniform to invert"):
         a.inverse()

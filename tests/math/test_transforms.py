@@ -146,7 +146,7 @@ def test_normal_matrix_keeps_normals_perpendicular(rng):
 
 
 @pytest.mark.parametrize("call, match", [
-    (lambda: tf.rotate([0, 0, 0], 10), r"axis must have non-zero length, got \[0 0 0\]"),
+    (lambda: tf.rotate([0, 0, 0], 10), r"axis must have non-zero length, got \(0, 0, 0\)"),
     (lambda: tf.rotate([1, 0, 0], np.nan), r"angle must be finite, got nan"),
     (lambda: tf.translate(1, np.inf, 0), r"ty must be finite, got inf"),
     (lambda: tf.rotate_about_line([1, 2, 3], [1, 2, 3], 5), r"p and q must be distinct"),

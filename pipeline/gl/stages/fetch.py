@@ -15,7 +15,7 @@ from collections.abc import Mapping
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, shown
 from pipeline.gl.stages.records import Vertices
 from pipeline.glsl.frontend.interface import DEFAULT_CURRENT, Slot
 
@@ -59,7 +59,7 @@ def _sequence(n: int, indices: ArrayLike | None, first: int, count: int | None) 
     """The draw's vertex numbers, in order."""
     for name, value in (("first", first), ("count", count)):
         if value is not None and (not isinstance(value, (int, np.integer)) or isinstance(value, bool)):
-            raise InputError(f"{name} must be an integer, got {value!r}")
+            raise InputError(f"{name} must be an integer, got {shown(value)}")
     if indices is None:
         total = n - first if count is None else count
         if first < 0 or total < 0 or first + total > n:
@@ -104,7 +104,7 @@ def _bind(arrays: dict[str, np.ndarray], n: int, inputs: Mapping[str, Slot],
         else:
             value = np.asarray(current.get(name, DEFAULT_CURRENT[:comps]), np.float64).reshape(-1)
             if not 1 <= len(value) <= 4 or not np.all(np.isfinite(value)):
-                raise InputError(f"current value of {name!r} must be 1 to 4 finite numbers, got {current[name]!r}")
+                raise InputError(f"current value of {name!r} must be 1 to 4 finite numbers, got {shown(current[name])}")
             a = value[None, :]
         filled = np.empty((len(a), comps), slot.dtype)
         filled[:] = np.asarray(DEFAULT_CURRENT[:comps]).astype(slot.dtype)
