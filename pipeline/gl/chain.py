@@ -5,7 +5,11 @@ As Mesa's draw module validates its pipeline from the state
 clipper for the primitive kind, culling for triangles or the setup of
 points and lines, and the per-fragment order (the depth test before the
 fragment shader when the shader neither writes depth nor discards, after it
-otherwise). :func:`pipeline.gl.draw.draw_primitives` runs the chain, the
+otherwise). It also picks the engine of the per-fragment stages that have a
+compiled twin (:mod:`pipeline.gl.compiled`, bit for bit the NumPy stage's
+results): the NumPy stage for a traced draw (the debugger steps through the
+reference stages) or where Numba is missing or not wanted, the compiled one
+otherwise. :func:`pipeline.gl.draw.draw_primitives` runs the chain, the
 debugger's Stepper walks it, and ``print(chain)`` shows it.
 """
 
@@ -13,17 +17,22 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from pipeline.gl import compiled
+from pipeline.gl.compiled import Engine
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
+from pipeline.gl.stages import per_fragment, raster
 from pipeline.gl.stages import records as r
 from pipeline.gl.stages.clip import clip_lines, clip_points, clip_triangles
 from pipeline.gl.stages.cull import cull
 from pipeline.gl.stages.fragment import writes_depth_or_discards
+from pipeline.gl.stages.interpolate import PlaneValues, plane_values
 from pipeline.gl.stages.ndc import perspective_divide
+from pipeline.gl.stages.raster import Edges
 from pipeline.gl.stages.setup import line_parallelograms, point_squares
 from pipeline.gl.stages.viewport import viewport_transform
 from pipeline.gl.state import RenderState
@@ -81,6 +90,32 @@ def _line_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimiti
     return line_parallelograms(records["window"], ctx.state.line_width, ctx.interpolation)
 
 
+class FragmentOps(NamedTuple):
+    """The functions of the per-fragment stages that have compiled twins, as the chain picked them."""
+
+    row_spans: Callable[[Edges], r.Spans]                # rasterisation (stages.raster)
+    covered: Callable[[r.Spans], r.Coverage]
+    evaluate_planes: Callable[..., PlaneValues]          # interpolation (stages.interpolate.plane_values)
+    pixel_layers: Callable[..., Any]                     # the depth test and writes (stages.per_fragment)
+    depth_test: Callable[..., np.ndarray]
+    write_colors: Callable[..., None]
+
+
+NUMPY_OPS = FragmentOps(raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
+                        per_fragment.depth_test, per_fragment.write_colors)
+COMPILED_STAGES = ("rasterise", "interpolate", "depth test", "blend + write")
+
+
+def _compiled_ops() -> FragmentOps:
+    from pipeline.gl.compiled import interpolate
+    from pipeline.gl.compiled import per_fragment as compiled_per_fragment
+    from pipeline.gl.compiled import raster as compiled_raster
+
+    return FragmentOps(compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
+                       compiled_per_fragment.pixel_layers, compiled_per_fragment.depth_test,
+                       compiled_per_fragment.write_colors)
+
+
 @dataclass(frozen=True)
 class Chain:
     """The stages of one draw after assembly: those run once on primitives, then the per-fragment order."""
@@ -90,17 +125,23 @@ class Chain:
     # Per chunk of triangles: these run in turn (pipeline.gl.draw runs chunks side by side in worker threads, the
     # depth test and the writes in draw order on the calling thread).
     fragment_stages: tuple[tuple[str, str], ...]   # (name, DrawTrace record)
+    engine: Engine = "numpy"             # of the stages with a compiled twin
+    engine_reason: str = "the reference stages"
+    ops: FragmentOps | None = None       # those stages' functions (None: NUMPY_OPS)
 
     @property
     def names(self) -> list[str]:
         return [s.name for s in self.primitive_stages] + [name for name, _ in self.fragment_stages]
 
     def __str__(self) -> str:
-        return " -> ".join(self.names)
+        compiled = set(COMPILED_STAGES) if self.engine == "compiled" else set()
+        return " -> ".join(f"{n} (compiled)" if n in compiled else n for n in self.names)
 
 
-def build_chain(mode: str, state: RenderState, program: Program) -> Chain:
-    """The chain for primitives of ``mode`` ("points", "lines" or "triangles") under ``state``."""
+def build_chain(mode: str, state: RenderState, program: Program, engine: str | None = None,
+                trace: bool = False) -> Chain:
+    """The chain for primitives of ``mode`` ("points", "lines" or "triangles") under ``state``, on the engine
+    ``engine`` asks for (:func:`pipeline.gl.compiled.engine`; a traced draw runs the NumPy stages)."""
     clipper = {"points": clip_points, "lines": clip_lines, "triangles": clip_triangles}[mode]
     last = {"points": Stage("point setup", "rasterised", _point_setup),
             "lines": Stage("line setup", "rasterised", _line_setup),
@@ -111,5 +152,9 @@ def build_chain(mode: str, state: RenderState, program: Program) -> Chain:
     shading = [("depth test", "depth_passed"), ("fragment shader", "shaded_fragments")]
     if not early_z:
         shading.reverse()
+    chosen, reason = compiled.engine(engine)
+    if trace:
+        chosen, reason = "numpy", "a traced draw runs the reference stages"
     return Chain(primitive_stages, early_z,
-                 (("rasterise", "coverage"), ("interpolate", "fragments"), *shading, ("blend + write", "")))
+                 (("rasterise", "coverage"), ("interpolate", "fragments"), *shading, ("blend + write", "")),
+                 chosen, reason, _compiled_ops() if chosen == "compiled" else NUMPY_OPS)

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError
-from pipeline.gl.chain import Chain, DrawContext, build_chain
+from pipeline.gl.chain import NUMPY_OPS, Chain, DrawContext, FragmentOps, build_chain
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.stages import records as r
@@ -45,12 +45,9 @@ from pipeline.gl.stages.per_fragment import (
     ColorWrites,
     PixelLayers,
     color_writes,
-    depth_test,
-    pixel_layers,
-    write_colors,
 )
 from pipeline.gl.stages.quads import needs_quads, quad_coverage
-from pipeline.gl.stages.raster import ONE, covered, spans
+from pipeline.gl.stages.raster import ONE, spans
 from pipeline.gl.stages.vertex import shade_vertices
 from pipeline.gl.state import RenderState
 from pipeline.glsl.executor.watchdog import Watchdog, budget
@@ -131,7 +128,7 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
          uniforms: Mapping[str, Any] | None = None, indices: ArrayLike | None = None,
          mode: str = "triangles", state: RenderState | None = None, trace: bool = False,
          first: int = 0, count: int | None = None, current: Mapping[str, Any] | None = None,
-         watchdog: Watchdog | None = None) -> DrawTrace:
+         watchdog: Watchdog | None = None, engine: str | None = None) -> DrawTrace:
     """Run one draw call into ``fb`` and return what each stage produced.
 
     Vertex shader inputs are bound as GL binds them (:mod:`pipeline.gl.stages.fetch`):
@@ -146,16 +143,21 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
 
     All the draw's shader runs share one ``watchdog`` budget (default: a
     million loop passes or 30 s); past it, :class:`~pipeline.glsl.executor.watchdog.ShaderTimeout`.
+
+    ``engine`` ("auto", "numpy" or "compiled"; None: the ``PIPELINE_ENGINE``
+    environment variable, else "auto") picks the per-fragment stages' engine
+    (:mod:`pipeline.gl.compiled`): the same image either way, bit for bit.
     """
     # GL has no floating-point exceptions: NaN and inf in the geometry flow through (and are dropped
     # or clipped where GL says), without NumPy's warnings. Denormals are flushed, as everywhere in
     # llvmpipe's draw (its generated code sets the CPU's FTZ and DAZ bits and its C clipper and setup
     # run after it): a vertex with w above 2^126 has 1/w = 0 and lands on the viewport's centre.
     with budget(watchdog), np.errstate(all="ignore"), denormal_mode("flush"):
-        return _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current)
+        return _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current, engine)
 
 
-def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current) -> DrawTrace:
+def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current,
+          engine) -> DrawTrace:
     for name, value, kind in (("fb", fb, Framebuffer), ("program", program, Program),
                               ("state", state or RenderState(), RenderState)):
         if not isinstance(value, kind):
@@ -176,12 +178,12 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
     if trace:
         out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
-    return draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out)
+    return draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine)
 
 
 def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices, primitives: r.Primitives,
                     fs_uniforms: Mapping[str, Any], state: RenderState, trace: bool = False,
-                    out: DrawTrace | None = None) -> DrawTrace:
+                    out: DrawTrace | None = None, engine: str | None = None) -> DrawTrace:
     """The stages after primitive assembly, as :func:`pipeline.gl.chain.build_chain` orders them: clip, divide,
     viewport, cull or set up, then per chunk rasterise, interpolate, depth test and shade (in the chain's
     order), blend and write.
@@ -191,17 +193,17 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     Runs, as :func:`draw` does, with denormals flushed and without NumPy's float warnings.
     """
     with np.errstate(all="ignore"), denormal_mode("flush"):
-        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out)
+        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine)
 
 
-def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out) -> DrawTrace:
+def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine) -> DrawTrace:
     out = out if out is not None else DrawTrace()
     interpolation = program.interpolation
     _check_clip_distances(state, shaded)
     carried = set(interpolation) | ({"gl_ClipDistance"} if state.clip_distances else set())
     shaded = replace(shaded, varyings={k: v for k, v in shaded.varyings.items() if k in carried})
     viewport = tuple(state.viewport or (0, 0, fb.width, fb.height))
-    chain = build_chain(primitives.mode, state, program)
+    chain = build_chain(primitives.mode, state, program, engine, trace)
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:
@@ -221,8 +223,9 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.clipped, out.ndc, out.window, out.rasterised = clipped, records["ndc"], records["window"], rasterised
         out.state = ctx.state
         out.before = (fb.color.copy(), fb.depth.copy())
+    ops = chain.ops or NUMPY_OPS
     work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and state.depth_test is not None, out,
-                         trace)
+                         trace, ops)
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -231,7 +234,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         # Chunks in draw order: rasterised, interpolated and (without an early depth test) shaded in the
         # pool; the early depth test and then, a few chunks behind, the writes on this thread.
         shading: deque[Future] = deque()
-        for task in _fragment_chunks(rasterised, chunks, bounds, interpolation, out, run,
+        for task in _fragment_chunks(rasterised, chunks, bounds, interpolation, ops, out, run,
                                      ahead if work.early_z else 0, then=None if work.early_z else work.shade,
                                      quads=needs_quads(program.fragment), keep_coverage=trace,
                                      depth=trace or state.depth_test is not None
@@ -300,9 +303,9 @@ class _FragmentWork:
     chunk, so it may run in any thread."""
 
     def __init__(self, fb: Framebuffer, program: Program, uniforms: Mapping[str, Any], state: RenderState,
-                 early_z: bool, out: DrawTrace, trace: bool) -> None:
+                 early_z: bool, out: DrawTrace, trace: bool, ops: FragmentOps) -> None:
         self.fb, self.program, self.uniforms, self.state = fb, program, uniforms, state
-        self.early_z, self.out, self.trace = early_z, out, trace
+        self.early_z, self.out, self.trace, self.ops = early_z, out, trace, ops
         self.fragments = self.shaded = 0
 
     def early_tests(self, chunk: _Chunk) -> None:
@@ -310,11 +313,11 @@ class _FragmentWork:
         fragments, helper = chunk.fragments, chunk.fragments.helper   # helper: rows no triangle covers
         with self.out.timed("depth test"):
             live = slice(None) if helper is None else ~helper
-            layers = pixel_layers(self.fb, fragments.x[live], fragments.y[live], fragments.primitive_id[live])
+            layers = self.ops.pixel_layers(self.fb, fragments.x[live], fragments.y[live], fragments.primitive_id[live])
             passed = np.zeros(len(fragments.x), dtype=bool)
-            passed[live] = depth_test(self.fb, fragments.x[live], fragments.y[live], fragments.depth[live],
-                                      self.state, layers)
-            chunk.layers = layers.select(passed[live])
+            passed[live] = self.ops.depth_test(self.fb, fragments.x[live], fragments.y[live], fragments.depth[live],
+                                               self.state, layers)
+            chunk.layers = None if layers is None else layers.select(passed[live])
             # A quad runs while any of its fragments passed; the others run as helpers.
             chunk.shaded_rows = passed if helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
             chunk.passed = passed
@@ -355,10 +358,11 @@ class _FragmentWork:
             with self.out.timed("depth test"):
                 kept = passed
                 passed = np.zeros(len(fragments.x), dtype=bool)
-                passed[kept] = depth_test(self.fb, fragments.x[kept], fragments.y[kept], shaded.depth[kept], state)
+                passed[kept] = self.ops.depth_test(self.fb, fragments.x[kept], fragments.y[kept], shaded.depth[kept],
+                                                   state)
         with self.out.timed("blend + write"):
             writes = done.writes if done.writes is not None else self._writes(fragments, shaded, passed)
-            write_colors(self.fb, writes, state, chunk.layers)
+            self.ops.write_colors(self.fb, writes, state, chunk.layers)
         if self.trace:   # triangle indices of the whole rasterised record, not of this chunk
             source = np.arange(len(fragments.x)) if chunk.shaded_rows is None else np.flatnonzero(chunk.shaded_rows)
             out = self.out
@@ -392,7 +396,8 @@ def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:
 
 
 def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int, int]],
-                     bounds: tuple[int, int, int, int], interpolation: Mapping[str, str], out: DrawTrace,
+                     bounds: tuple[int, int, int, int], interpolation: Mapping[str, str],
+                     ops: FragmentOps, out: DrawTrace,
                      run: Callable[..., Future], ahead: int, then: Callable[[_Chunk], Any] | None,
                      quads: bool, keep_coverage: bool, depth: bool) -> Iterator[Future]:
     """Rasterise and interpolate the triangles chunk by chunk (``chunks``, from :func:`_chunks`), and pass
@@ -411,15 +416,15 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
     def prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> _Chunk:
         part = _take(tris, lo, hi)
         with out.timed("rasterise"):
-            rows = spans(part, (bounds[0], row_lo, bounds[2], row_hi))
-            coverage = covered(rows) if keep_coverage or not quads else None
+            rows = spans(part, (bounds[0], row_lo, bounds[2], row_hi), ops.row_spans)
+            coverage = ops.covered(rows) if keep_coverage or not quads else None
         if not quads:
             with out.timed("interpolate"):
-                return _Chunk(lo, coverage, interpolate(coverage, part, interpolation, depth))
+                return _Chunk(lo, coverage, interpolate(coverage, part, interpolation, depth, ops.evaluate_planes))
         with out.timed("quads"):
             grown, helper = quad_coverage(rows)
         with out.timed("interpolate"):
-            fragments = interpolate(grown, part, interpolation, depth)
+            fragments = interpolate(grown, part, interpolation, depth, ops.evaluate_planes)
         return _Chunk(lo, coverage, replace(fragments, helper=helper))
 
     def task(*chunk: int) -> Any:

@@ -242,8 +242,10 @@ def test_the_chain_is_built_from_mode_state_and_shader_and_the_stepper_walks_it(
     plain = pl.Program(VS, FS)
     discarding = pl.Program(VS, "in vec4 v_col;\nout vec4 c;\nvoid main() { if (v_col.a < 0.5) discard; c = v_col; }")
     state = pl.RenderState()
-    assert str(build_chain("triangles", state, plain)) == ("clip -> ndc -> viewport -> cull -> rasterise -> "
-                                                           "interpolate -> depth test -> fragment shader -> blend + write")
+    assert str(build_chain("triangles", state, plain, "numpy")) == (
+        "clip -> ndc -> viewport -> cull -> rasterise -> interpolate -> depth test -> fragment shader -> blend + write")
+    assert "interpolate (compiled) ->" in str(build_chain("triangles", state, plain, "compiled"))
+    assert build_chain("triangles", state, plain, "compiled", trace=True).engine == "numpy"
     late = build_chain("triangles", state, discarding)
     assert not late.early_z and late.names.index("fragment shader") < late.names.index("depth test")
     assert build_chain("points", state, plain).names[3] == "point setup"

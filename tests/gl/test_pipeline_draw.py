@@ -106,7 +106,7 @@ def test_window_z_is_interpolated_when_read_and_only_then(monkeypatch, rng, read
     monkeypatch.setattr(pipeline.gl.draw, "CHUNK_FRAGMENTS", 500)
     made = []
     interpolate = pipeline.gl.draw.interpolate
-    monkeypatch.setattr(pipeline.gl.draw, "interpolate", lambda *a: made.append(a[-1]) or interpolate(*a))
+    monkeypatch.setattr(pipeline.gl.draw, "interpolate", lambda *a: made.append(a[3]) or interpolate(*a))
     z = "gl_FragCoord.z" if reads_z else "0.5"
     program = Program(COLOR_VS, f"in vec4 v_col;\nout vec4 c;\nvoid main() {{ c = vec4(v_col.rg, {z}, 1.0); }}")
     attributes = layers(rng, 12)

@@ -24,7 +24,7 @@ triangles carry its values at every corner, so their planes are constant.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from typing import NamedTuple
 
@@ -141,21 +141,24 @@ def with_planes(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> Win
     return replace(tris, planes=triangle_planes(tris, vertex_values(tris, interpolation)[0]))
 
 
-def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mapping[str, str],
-                depth: bool = True) -> Fragments:
-    """Fragments of ``coverage`` with every varying interpolated as its qualifier says, and their window
-    z unless ``depth`` is False (a draw with nothing to read it: its ``Fragments.depth`` is None).
+class PlaneValues(NamedTuple):
+    """What the planes give at each fragment: window z (or None), 1/w, and each varying, shaped (F, ...)."""
 
-    The planes are the triangles' own, or those a line's setup gave (``tris.planes``).
-    """
-    t = coverage.triangle
-    tri_planes, layout = with_planes(tris, interpolation).planes, value_layout(tris, interpolation)
+    z: np.ndarray | None
+    oow: np.ndarray
+    w: np.ndarray
+    varyings: dict[str, np.ndarray]
+
+
+def plane_values(tri_planes: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarray, layout: list[Column],
+                 depth: bool) -> PlaneValues:
+    """The planes ``tri_planes`` (3, P, T) of triangle ``t`` (F,) of each fragment, evaluated at its pixel
+    (x, y): z (row 0, unless ``depth`` is False), 1/w (row 1), and the varyings of ``layout``, perspective-
+    correct ones times w = 1 / (1/w). (:mod:`pipeline.gl.compiled.interpolate` is its compiled twin.)"""
     one_triangle = len(t) > 0 and t[0] == t[-1]      # the fragments of a band of one big triangle (t is sorted)
     coef = tri_planes[:, :, t[:1]] if one_triangle else np.take(tri_planes, t, axis=2)   # (3, P, F or 1)
-    px = coverage.x.astype(np.float64)
-    py = coverage.y.astype(np.float64)
     first = 0 if depth else 1                                   # row 0 of the planes is z
-    values = evaluate(coef[:, first:], px, py)                                               # (P, F)
+    values = evaluate(coef[:, first:], x.astype(np.float64), y.astype(np.float64))       # (P, F)
     z = values[0] if depth else None
     oow = values[1 - first]
     with np.errstate(divide="ignore"):
@@ -167,15 +170,30 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
             with np.errstate(invalid="ignore", over="ignore"):
                 v *= w                                   # in the table: each column is read once
         varyings[c.name] = np.ascontiguousarray(v.T).reshape((len(t),) + c.shape).astype(c.dtype, copy=False)
+    return PlaneValues(z, oow, w, varyings)
+
+
+def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mapping[str, str],
+                depth: bool = True, evaluator: Callable[..., PlaneValues] = plane_values) -> Fragments:
+    """Fragments of ``coverage`` with every varying interpolated as its qualifier says, and their window
+    z unless ``depth`` is False (a draw with nothing to read it: its ``Fragments.depth`` is None).
+
+    The planes are the triangles' own, or those a line's setup gave (``tris.planes``); ``evaluator``
+    (:func:`plane_values`, or its compiled twin, as the draw's chain chose) evaluates them.
+    """
+    t = coverage.triangle
+    tri_planes, layout = with_planes(tris, interpolation).planes, value_layout(tris, interpolation)
+    z, oow, w, varyings = evaluator(tri_planes, t, coverage.x, coverage.y, layout, depth)
     for name, provoking in tris.provoking.items():
         varyings[name] = provoking[t]
     point_coord = None
     if tris.point_coord is not None:
+        px, py = coverage.x.astype(np.float64), coverage.y.astype(np.float64)
         coef = np.take(tris.point_coord, t, axis=0)                                          # (F, 2, 3)
         plane = fma(coef[..., 2], py[:, None], fma(coef[..., 1], px[:, None], coef[..., 0]))
         with np.errstate(invalid="ignore", over="ignore"):
             point_coord = plane * w[:, None]
-    if one_triangle:                                 # filled, not gathered
+    if len(t) > 0 and t[0] == t[-1]:                 # one triangle's fragments: filled, not gathered
         front_facing = np.full(len(t), tris.front_facing[t[0]])
         primitive_id = np.full(len(t), tris.primitive_id[t[0]])
     else:

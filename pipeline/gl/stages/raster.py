@@ -21,6 +21,9 @@ over every row of every triangle.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import NamedTuple
+
 import numpy as np
 
 from pipeline.gl.stages.records import Coverage, Spans, WindowPrimitives
@@ -55,13 +58,23 @@ def rasterize(tris: WindowPrimitives, bounds: tuple[int, int, int, int]) -> Cove
     return covered(spans(tris, bounds))
 
 
-def spans(tris: WindowPrimitives, bounds: tuple[int, int, int, int]) -> Spans:
-    """Each triangle's covered columns on each of its rows inside ``bounds`` (see the module's text)."""
+class Edges(NamedTuple):
+    """Each triangle's three edge functions (wound clockwise, y up) and the rows and columns it may cover."""
+
+    dx: np.ndarray                      # (3, T) int64 per edge k: x_k - x_k+1 (1/256 pixels)
+    dy: np.ndarray                      # (3, T) int64 y_k - y_k+1
+    c: np.ndarray                       # (3, T) int64 dy x_k - dx y_k, plus 1 on left and bottom edges
+    row_lo: np.ndarray                  # (T,) int64 its first row inside the bounds
+    rows: np.ndarray                    # (T,) int64 how many rows from there (0: it covers nothing)
+    col_lo: np.ndarray                  # (T,) int64 its columns' range inside the bounds
+    col_hi: np.ndarray
+
+
+def edges(tris: WindowPrimitives, bounds: tuple[int, int, int, int]) -> Edges | None:
+    """The edge functions of every triangle, and its rows and columns inside ``bounds`` (None: nothing)."""
     x0b, y0b, x1b, y1b = bounds
-    none = np.zeros(0, np.int64)
-    empty = Spans(none, none, none, none)
     if len(tris.primitive_id) == 0 or x1b <= x0b or y1b <= y0b:
-        return empty
+        return None
     fixed = tris.pos_fixed
     if fixed is None:
         fixed = np.stack([snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])], axis=-1)
@@ -81,27 +94,50 @@ def spans(tris: WindowPrimitives, bounds: tuple[int, int, int, int]) -> Spans:
     rows[area == 0] = 0
     # A vertex at the clip-space origin (w = 0) has no window position (0 / 0): it covers nothing.
     rows[~np.isfinite(tris.pos_window[..., :2]).all(axis=(1, 2))] = 0
+    col_lo = np.maximum(-((-x.min(axis=0)) // ONE), x0b)
+    col_hi = np.minimum(x.max(axis=0) // ONE, x1b - 1)
+    return Edges(dx, dy, c, row_lo, rows, col_lo, col_hi)
+
+
+def row_spans(e: Edges) -> Spans:
+    """The covered columns of every row of every triangle: where all three edge functions are > 0.
+
+    (:mod:`pipeline.gl.compiled.raster` is its compiled twin.)
+    """
+    rows = e.rows
     n_rows = int(rows.sum())
     if n_rows == 0:
-        return empty
+        return _EMPTY
     tri = np.repeat(np.arange(len(rows)), rows)
     first = np.cumsum(rows) - rows
-    py = np.arange(n_rows) + np.repeat(row_lo - first, rows)
+    py = np.arange(n_rows) + np.repeat(e.row_lo - first, rows)
     # Column spans in float64: every edge value is an integer below 2^53, so the
     # quotients' floor and ceiling are exact.
-    lo = np.repeat(np.maximum(-((-x.min(axis=0)) // ONE), x0b).astype(np.float64), rows)
-    hi = np.repeat(np.minimum(x.max(axis=0) // ONE, x1b - 1).astype(np.float64), rows)
+    lo = np.repeat(e.col_lo.astype(np.float64), rows)
+    hi = np.repeat(e.col_hi.astype(np.float64), rows)
     Y = (py * ONE).astype(np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
         for k in range(3):
-            a = np.repeat(c[k].astype(np.float64), rows) + np.repeat(dx[k].astype(np.float64), rows) * Y
-            b = np.repeat((dy[k] * ONE).astype(np.float64), rows)   # E(px) = a - b px decreases by b per column
+            a = np.repeat(e.c[k].astype(np.float64), rows) + np.repeat(e.dx[k].astype(np.float64), rows) * Y
+            b = np.repeat((e.dy[k] * ONE).astype(np.float64), rows)   # E(px) = a - b px decreases by b per column
             q = a / b
             hi = np.where(b > 0, np.minimum(hi, np.ceil(q) - 1), hi)     # E > 0: px < a / b
             lo = np.where(b < 0, np.maximum(lo, np.floor(q) + 1), lo)    # E > 0: px > a / b
             hi = np.where((b == 0) & (a <= 0), -1.0, hi)                 # E constant along the row
     lo = lo.astype(np.int64)
     return Spans(tri, py, lo, np.maximum(hi.astype(np.int64), lo - 1))
+
+
+def spans(tris: WindowPrimitives, bounds: tuple[int, int, int, int],
+          of_rows: Callable[[Edges], Spans] = row_spans) -> Spans:
+    """Each triangle's covered columns on each of its rows inside ``bounds`` (see the module's text);
+    ``of_rows`` (:func:`row_spans`, or its compiled twin, as the draw's chain chose) walks the rows."""
+    e = edges(tris, bounds)
+    return _EMPTY if e is None else of_rows(e)
+
+
+_NONE = np.zeros(0, np.int64)
+_EMPTY = Spans(_NONE, _NONE, _NONE, _NONE)
 
 
 def covered(s: Spans) -> Coverage:

@@ -1,0 +1,146 @@
+"""The compiled engine (pipeline.gl.compiled) against the NumPy stages: random draws, the same bits.
+
+Every draw runs twice, ``engine="numpy"`` and ``engine="compiled"``, into
+framebuffers cleared alike: colour and depth must be identical bit for bit,
+and the counts equal. Modes, interpolation qualifiers, depth tests and
+blending, gl_FragCoord, NaN/inf and huge coordinates and many chunks are
+drawn by hypothesis (``PIPELINE_FUZZ_EXAMPLES`` cases; ``make fuzz`` runs
+thousands).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import pipeline.gl.draw
+from pipeline import Blend, Framebuffer, Program, RenderState, draw
+from pipeline.gl.compiled import available, engine
+from pipeline.gl.stages import interpolate as numpy_stage
+
+pytestmark = pytest.mark.skipif(not available(), reason="Numba is not installed")
+
+EXAMPLES = int(os.environ.get("PIPELINE_FUZZ_EXAMPLES", "40"))
+fuzz = settings(max_examples=EXAMPLES, deadline=None, derandomize="PIPELINE_FUZZ_EXAMPLES" not in os.environ)
+
+VERTEX = """#version 330 core
+in vec4 p;
+in vec3 a;
+out vec3 smooth_v;
+noperspective out vec2 screen_v;
+flat out vec3 flat_v;
+out float single;
+void main() {
+    gl_Position = p;
+    gl_PointSize = 3.0;
+    smooth_v = a;
+    screen_v = a.yz * 2.0;
+    flat_v = a.zxy;
+    single = a.x - a.y;
+}
+"""
+FRAGMENT = """#version 330 core
+in vec3 smooth_v;
+noperspective in vec2 screen_v;
+flat in vec3 flat_v;
+in float single;
+out vec4 o;
+void main() {
+    o = vec4(smooth_v.x + flat_v.y, screen_v.y * single, {z}, 0.5 + 0.25 * smooth_v.z);
+}
+"""
+PROGRAMS = {z: Program(VERTEX, FRAGMENT.replace("{z}", z)) for z in ("gl_FragCoord.z", "gl_FragCoord.x / 64.0", "0.5")}
+MODES = ("triangles", "triangle_strip", "lines", "line_strip", "points")
+
+coordinate = st.one_of(st.floats(-1.5, 1.5, width=32), st.floats(-40, 40, width=32),
+                       st.sampled_from([0.0, -0.0, 1e-30, 1e30, float("inf"), float("nan")]))
+
+
+@st.composite
+def draws(draw_from):
+    n = draw_from(st.integers(3, 30))
+    xyz = np.array(draw_from(st.lists(coordinate, min_size=3 * n, max_size=3 * n)), np.float32).reshape(n, 3)
+    w = np.array(draw_from(st.lists(st.one_of(st.floats(0.0625, 4, width=32), st.sampled_from([1.0, -1.0, 0.0])),
+                                    min_size=n, max_size=n)), np.float32)[:, None]
+    values = np.array(draw_from(st.lists(st.floats(-4, 4, width=32), min_size=3 * n, max_size=3 * n)),
+                      np.float32).reshape(n, 3)
+    state = RenderState(depth_test=draw_from(st.sampled_from([None, "less", "lequal", "greater"])),
+                        cull=draw_from(st.sampled_from(["none", "back", "front"])),
+                        blend=draw_from(st.sampled_from([None, Blend()])), line_width=draw_from(st.sampled_from([1.0, 3.0])))
+    with np.errstate(invalid="ignore", over="ignore"):                  # inf * 0: a NaN coordinate, as meant
+        p = np.concatenate([xyz * np.abs(w), w], 1)
+    return (draw_from(st.sampled_from(sorted(PROGRAMS))), {"p": p, "a": values},
+            draw_from(st.sampled_from(MODES)), state, draw_from(st.sampled_from([200_000, 37])))
+
+
+def _both(program, attributes, mode, state, size=(64, 48), **kwargs):
+    images = []
+    for name in ("numpy", "compiled"):
+        fb = Framebuffer(*size)
+        fb.clear((0.1, 0.2, 0.3, 1.0))
+        out = draw(fb, program, attributes, mode=mode, state=state, engine=name, **kwargs)
+        images.append((fb.color.copy(), fb.depth.copy(), dict(out.counts)))
+    return images
+
+
+@fuzz
+@given(draws())
+def test_random_draws_are_the_same_bits_on_both_engines(case):
+    z, attributes, mode, state, chunk = case
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(pipeline.gl.draw, "CHUNK_FRAGMENTS", chunk)        # one chunk, or many in worker threads
+        (color_a, depth_a, counts_a), (color_b, depth_b, counts_b) = _both(PROGRAMS[z], attributes, mode, state)
+    assert np.array_equal(color_a, color_b)
+    assert np.array_equal(depth_a.view(np.uint32), depth_b.view(np.uint32))
+    assert counts_a == counts_b
+
+
+def test_scenes_render_the_same_bits_on_both_engines(monkeypatch):
+    """Lit and textured meshes, perspective, many triangles, through PIPELINE_ENGINE as a user would set it."""
+    import pipeline as pl
+
+    for name in ("default.toml", "textured.toml"):
+        scene = pl.load_scene(pl.scene_path(name))
+        frames = []
+        for chosen in ("numpy", "compiled"):
+            monkeypatch.setenv("PIPELINE_ENGINE", chosen)
+            frame = pl.render(scene, size=(240, 180))
+            frames.append((frame.framebuffer.color.copy(), frame.framebuffer.depth.view(np.uint32).copy()))
+        assert np.array_equal(frames[0][0], frames[1][0]) and np.array_equal(frames[0][1], frames[1][1]), name
+        assert len(np.unique(frames[0][0].reshape(-1, 4), axis=0)) > 100
+
+
+def test_the_evaluator_alone_is_the_numpy_one_bit_for_bit(rng):
+    """Plane evaluation over planes of every magnitude, zero 1/w planes (inf) and both depth settings."""
+    from pipeline.gl.compiled import interpolate as compiled_stage
+
+    planes = (rng.normal(size=(3, 9, 40)) * rng.choice([1e-30, 1e-3, 1.0, 1e3, 1e30], size=(3, 9, 40))).astype(np.float32)
+    planes[:, 1, 7] = 0
+    t = np.sort(rng.integers(0, 40, 5000))
+    x, y = rng.integers(0, 4096, 5000).astype(np.int32), rng.integers(0, 4096, 5000).astype(np.int32)
+    layout = [numpy_stage.Column("a", 2, 3, True, (3,), np.dtype(np.float32)),
+              numpy_stage.Column("b", 5, 2, False, (2,), np.dtype(np.float32)),
+              numpy_stage.Column("m", 7, 2, True, (2,), np.dtype(np.float32))]
+    for depth in (True, False):
+        ours, twin = (module.plane_values(planes, t, x, y, layout, depth) for module in (numpy_stage, compiled_stage))
+        for a, b in [(ours.oow, twin.oow), (ours.w, twin.w), *[(ours.varyings[k], twin.varyings[k]) for k in "abm"]]:
+            assert a.shape == b.shape and np.array_equal(a.view(np.uint32), b.view(np.uint32))
+        assert (ours.z is None) == (twin.z is None) and (ours.z is None or np.array_equal(ours.z, twin.z))
+
+
+def test_the_engine_is_chosen_once_and_says_why(monkeypatch):
+    assert engine("numpy") == ("numpy", "asked for (engine=numpy)")
+    assert engine("auto")[0] == "compiled"
+    monkeypatch.setenv("PIPELINE_ENGINE", "numpy")
+    assert engine() == ("numpy", "asked for (PIPELINE_ENGINE=numpy)")
+    monkeypatch.setenv("PIPELINE_ENGINE", "fast")
+    with pytest.raises(ValueError, match="PIPELINE_ENGINE must be one of auto, numpy, compiled, got 'fast'"):
+        engine()
+    monkeypatch.setattr("pipeline.gl.compiled.available", lambda: False)
+    assert engine("auto") == ("numpy", "Numba is not installed")
+    with pytest.raises(ValueError, match="engine=compiled needs Numba"):
+        engine("compiled")
