@@ -139,9 +139,10 @@ class Chain:
 
 
 def build_chain(mode: str, state: RenderState, program: Program, engine: str | None = None,
-                trace: bool = False) -> Chain:
-    """The chain for primitives of ``mode`` ("points", "lines" or "triangles") under ``state``, on the engine
-    ``engine`` asks for (:func:`pipeline.gl.compiled.engine`; a traced draw runs the NumPy stages)."""
+                trace: bool = False, pixels: int = 0, primitives: int = 0) -> Chain:
+    """The chain for ``primitives`` of ``mode`` ("points", "lines" or "triangles") into ``pixels`` under
+    ``state``, on the engine ``engine`` asks for (:func:`pipeline.gl.compiled.engine`; a traced draw runs
+    the NumPy stages)."""
     clipper = {"points": clip_points, "lines": clip_lines, "triangles": clip_triangles}[mode]
     last = {"points": Stage("point setup", "rasterised", _point_setup),
             "lines": Stage("line setup", "rasterised", _line_setup),
@@ -152,7 +153,7 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
     shading = [("depth test", "depth_passed"), ("fragment shader", "shaded_fragments")]
     if not early_z:
         shading.reverse()
-    chosen, reason = compiled.engine(engine)
+    chosen, reason = compiled.engine(engine, pixels, primitives)
     if trace:
         chosen, reason = "numpy", "a traced draw runs the reference stages"
     return Chain(primitive_stages, early_z,

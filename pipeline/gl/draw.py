@@ -203,7 +203,8 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     carried = set(interpolation) | ({"gl_ClipDistance"} if state.clip_distances else set())
     shaded = replace(shaded, varyings={k: v for k, v in shaded.varyings.items() if k in carried})
     viewport = tuple(state.viewport or (0, 0, fb.width, fb.height))
-    chain = build_chain(primitives.mode, state, program, engine, trace)
+    chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
+                        len(primitives.primitive_id))
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:

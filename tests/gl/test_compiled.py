@@ -134,7 +134,12 @@ def test_the_evaluator_alone_is_the_numpy_one_bit_for_bit(rng):
 
 def test_the_engine_is_chosen_once_and_says_why(monkeypatch):
     assert engine("numpy") == ("numpy", "asked for (engine=numpy)")
-    assert engine("auto")[0] == "compiled"
+    monkeypatch.setattr("pipeline.gl.compiled.loaded", lambda: False)
+    assert engine("auto", pixels=1920 * 1080) == ("compiled", "a big draw")
+    assert engine("auto", primitives=100_000) == ("compiled", "a big draw")
+    assert engine("auto", pixels=64 * 48, primitives=12)[0] == "numpy"
+    monkeypatch.setattr("pipeline.gl.compiled.loaded", lambda: True)
+    assert engine("auto", pixels=64 * 48, primitives=12) == ("compiled", "the compiled kernels are loaded")
     monkeypatch.setenv("PIPELINE_ENGINE", "numpy")
     assert engine() == ("numpy", "asked for (PIPELINE_ENGINE=numpy)")
     monkeypatch.setenv("PIPELINE_ENGINE", "fast")

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import sys
 from pathlib import Path
 from typing import Literal
 
@@ -24,25 +25,42 @@ Engine = Literal["numpy", "compiled"]
 ENGINES = ("auto", "numpy", "compiled")
 
 
+# Below these a draw is small: importing Numba and loading the kernels (about a second, once per process)
+# would cost more than they save, so "auto" keeps the NumPy stages, until the kernels are loaded anyway.
+BIG_DRAW_PIXELS = 1 << 19           # a framebuffer of 724 x 724
+BIG_DRAW_PRIMITIVES = 1 << 16
+
+
 def available() -> bool:
     """Whether Numba can be imported here."""
     return importlib.util.find_spec("numba") is not None
 
 
-def engine(requested: str | None = None) -> tuple[Engine, str]:
-    """The engine a draw asking for ``requested`` ("auto", "numpy", "compiled"; None: ``PIPELINE_ENGINE``, else
-    "auto") runs on, and why."""
+def loaded() -> bool:
+    """Whether this process has loaded the compiled kernels already (so using them costs nothing more)."""
+    return "pipeline.gl.compiled.per_fragment" in sys.modules
+
+
+def engine(requested: str | None = None, pixels: int = 0, primitives: int = 0) -> tuple[Engine, str]:
+    """The engine a draw of ``primitives`` into ``pixels`` asking for ``requested`` ("auto", "numpy",
+    "compiled"; None: ``PIPELINE_ENGINE``, else "auto") runs on, and why."""
     source = "engine" if requested is not None else "PIPELINE_ENGINE"
     chosen = requested if requested is not None else os.environ.get("PIPELINE_ENGINE", "auto")
     if chosen not in ENGINES:
         raise InputError(f"{source} must be one of {', '.join(ENGINES)}, got {chosen!r}")
     if chosen == "numpy":
         return "numpy", f"asked for ({source}=numpy)"
-    if available():
-        return "compiled", "Numba is installed" if chosen == "auto" else f"asked for ({source}=compiled)"
     if chosen == "compiled":
-        raise InputError(f"{source}=compiled needs Numba, which is not installed (pip install numba)")
-    return "numpy", "Numba is not installed"
+        if not available():
+            raise InputError(f"{source}=compiled needs Numba, which is not installed (pip install numba)")
+        return "compiled", f"asked for ({source}=compiled)"
+    if not available():
+        return "numpy", "Numba is not installed"
+    if loaded():
+        return "compiled", "the compiled kernels are loaded"
+    if pixels >= BIG_DRAW_PIXELS or primitives >= BIG_DRAW_PRIMITIVES:
+        return "compiled", "a big draw"
+    return "numpy", "a small draw: loading the compiled kernels would cost more than they save"
 
 
 def _cache_folder() -> None:
