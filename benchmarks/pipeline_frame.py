@@ -3,8 +3,9 @@
 A sphere with the normals shader (mesh.vert + normals.frag), depth test and
 back-face culling on: our draw() against llvmpipe rendering the same
 buffers (render + glFinish; buffers uploaded once, as a real application
-does). Prints the ratio, where our time goes per stage, peak memory, and the
-scaling with triangle count and resolution.
+does). Prints the ratio for each of our engines (the NumPy stages, and their
+compiled twins, pipeline.gl.compiled), where our time goes per stage, peak
+memory, and the scaling with triangle count and resolution.
 
 Run: ``.venv/bin/python benchmarks/pipeline_frame.py [--quick]``.
 """
@@ -77,14 +78,17 @@ def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int) -> 
     return seconds
 
 
-def our_frame(program, attributes, faces, u, size, repeat: int):
+ENGINES = ("numpy", "compiled")
+
+
+def our_frame(program, attributes, faces, u, size, repeat: int, engine: str = "compiled"):
     """Best frame time, the trace of that fastest frame (per-stage seconds), and peak traced memory."""
     fb = Framebuffer(*size)
     traces = []
 
     def frame():
         fb.clear()
-        traces.append(draw(fb, program, attributes, u, indices=faces))
+        traces.append(draw(fb, program, attributes, u, indices=faces, engine=engine))
     seconds = best_of(frame, repeat)
     fastest = min(traces, key=lambda t: sum(t.seconds.values()))
     tracemalloc.start()
@@ -113,11 +117,15 @@ def main() -> None:
     size = (1920, 1080)
     attributes, faces = sphere(100_000)
     u = uniforms(size[0] / size[1])
-    ours, trace, peak = our_frame(program, attributes, faces, u, size, 3)
     theirs = gl_frame(ctx, program, attributes, faces, u, size, 5)
     print(f"\n{len(faces) // 3} triangles at {size[0]}x{size[1]}, normals shader:")
-    print(f"  ours {ours * 1e3:8.1f} ms   llvmpipe {theirs * 1e3:8.1f} ms   ratio {ours / theirs:6.2f}x   "
-          f"peak memory {peak / 2**20:.0f} MiB")
+    for engine in ENGINES:
+        our_frame(program, attributes, faces, u, size, 1, engine)             # compiled: kernels loaded
+        ours, fastest, peak = our_frame(program, attributes, faces, u, size, 3, engine)
+        print(f"  ours ({engine:<8}) {ours * 1e3:8.1f} ms   llvmpipe {theirs * 1e3:8.1f} ms   "
+              f"ratio {ours / theirs:6.2f}x   peak memory {peak / 2**20:.0f} MiB")
+        busiest = sorted(fastest.seconds.items(), key=lambda kv: -kv[1])[:5]
+        print("    busiest stages, summed over threads: " + ", ".join(f"{s} {v * 1e3:.0f} ms" for s, v in busiest))
     trace = stage_profile(program, attributes, faces, u, size)
     total = sum(trace.seconds.values())
     print(f"  where our time goes, every stage in turn on one thread (trace=True): {total * 1e3:.1f} ms")
@@ -129,20 +137,22 @@ def main() -> None:
     counts = (1_000, 10_000, 100_000) if quick else (1_000, 10_000, 100_000, 1_000_000)
     for n in counts:
         attributes, faces = sphere(n)
-        ours, _, peak = our_frame(program, attributes, faces, u, size, 1 if n >= 1_000_000 else 3)
         theirs = gl_frame(ctx, program, attributes, faces, u, size, 3)
-        print(f"  {len(faces) // 3:>9} triangles: ours {ours * 1e3:9.1f} ms  llvmpipe {theirs * 1e3:8.1f} ms  "
-              f"ratio {ours / theirs:6.2f}x  peak {peak / 2**20:6.0f} MiB")
+        for engine in ENGINES:
+            ours, _, peak = our_frame(program, attributes, faces, u, size, 1 if n >= 1_000_000 else 3, engine)
+            print(f"  {len(faces) // 3:>9} triangles, {engine:<8}: ours {ours * 1e3:9.1f} ms  llvmpipe "
+                  f"{theirs * 1e3:8.1f} ms  ratio {ours / theirs:6.2f}x  peak {peak / 2**20:6.0f} MiB")
 
     print("\nscaling with resolution (100,000 triangles):")
     attributes, faces = sphere(100_000)
     sizes = ((256, 256), (1024, 1024), (1920, 1080)) if quick else ((256, 256), (1024, 1024), (1920, 1080), (3840, 2160))
     for size in sizes:
         u = uniforms(size[0] / size[1])
-        ours, trace, peak = our_frame(program, attributes, faces, u, size, 1 if size[0] > 2000 else 3)
         theirs = gl_frame(ctx, program, attributes, faces, u, size, 3)
-        print(f"  {size[0]:>5}x{size[1]:<5}: ours {ours * 1e3:9.1f} ms  llvmpipe {theirs * 1e3:8.1f} ms  "
-              f"ratio {ours / theirs:6.2f}x  fragments {trace.counts['fragments']:>9}  peak {peak / 2**20:6.0f} MiB")
+        for engine in ENGINES:
+            ours, trace, peak = our_frame(program, attributes, faces, u, size, 1 if size[0] > 2000 else 3, engine)
+            print(f"  {size[0]:>5}x{size[1]:<5} {engine:<8}: ours {ours * 1e3:9.1f} ms  llvmpipe {theirs * 1e3:8.1f} ms"
+                  f"  ratio {ours / theirs:6.2f}x  fragments {trace.counts['fragments']:>9}  peak {peak / 2**20:6.0f} MiB")
 
 
 if __name__ == "__main__":
