@@ -13,8 +13,12 @@ import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pipeline.errors import PipelineError
+
+if TYPE_CHECKING:
+    from pipeline.images.compare import Comparison
 
 EXIT_USER_ERROR = 2
 
@@ -127,21 +131,68 @@ def _diff(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from pipeline.images.compare import FILE_ERROR, Thresholds, compare_images, diff_image
-    from pipeline.images.files import ImageFileError, write_image
+    """idiff's run: "Comparing", the numbers on a warning or failure (or -v), the pictures asked for, the verdict."""
+    from dataclasses import fields
 
-    thresholds = Thresholds(args.fail, args.failpercent, args.hardfail, args.warn, args.warnpercent, args.hardwarn,
-                            args.allowfailures)
+    from pipeline.images.compare import FAILURE, FILE_ERROR, VERDICTS, Thresholds, compare_images, read_image_file
+    from pipeline.images.files import ImageFileError
+
+    if args.all_subimages:
+        raise UsageError("-a (every subimage and MIP level) is not offered: only the first subimage is compared")
+    if args.perceptual:
+        raise UsageError("-p (Yee's perceptual test) is not offered; --metric flip counts pixels by NVIDIA's "
+                         "perceptual FLIP error instead")
+    expected = os.path.join(args.b, os.path.basename(args.a)) if os.path.isdir(args.b) else args.b
+    if not args.quiet:
+        print(f'Comparing "{args.a}" and "{expected}"', flush=True)
     try:
-        result = compare_images(args.a, args.b, thresholds, args.metric)
+        files = read_image_file(args.a, associate_alpha=True), read_image_file(expected, associate_alpha=True)
     except ImageFileError as exc:
         print(f"pipeline compare: {exc}", file=sys.stderr)
         return FILE_ERROR
-    print(result.report(args.a, args.b))
-    if args.diff and result.actual.shape == result.expected.shape:
-        write_image(args.diff, diff_image(result))
-        print(f"diff image: {args.diff}")
+    if files[0].miplevels != files[1].miplevels and not args.quiet:
+        print("Files do not match in their number of MIPmap levels")
+    thresholds = Thresholds(**{f.name: getattr(args, f.name) for f in fields(Thresholds)})
+    result = compare_images(*files, thresholds, args.metric)
+    if args.verbose or (result.status and not args.quiet):
+        print("\n".join(result.idiff_lines()))
+    _compare_pictures(args, result)
+    if max(f.subimages for f in files) > 1 and not args.quiet:
+        print(f"Only compared the first subimage (of {files[0].subimages} and {files[1].subimages}, respectively)")
+    if not args.quiet or result.status == FAILURE:
+        print(VERDICTS[result.status], file=sys.stderr if args.quiet else sys.stdout)
     return result.status
+
+
+def _compare_pictures(args: argparse.Namespace, result: Comparison) -> None:
+    """Write idiff's -o difference image and our --diff heat map, as asked; a picture that cannot be written is
+    said on stderr and leaves the verdict as it is, as in idiff."""
+    from pipeline.images.compare import diff_image, difference_image, write_difference_image
+    from pipeline.images.files import ImageWriteError, write_image
+
+    try:
+        if args.difference and (result.max_error != 0 or not args.nonzero_only):
+            write_difference_image(args.difference, result, difference_image(result, args.absolute, args.scale))
+        if args.diff:
+            write_image(args.diff, diff_image(result))
+            if not args.quiet:
+                print(f"diff image: {args.diff}")
+    except ImageWriteError as exc:
+        print(f"pipeline compare: {exc}", file=sys.stderr)
+
+
+# idiff's thresholds, as `pipeline compare` takes them: name (a Thresholds field), type, default, metavar, help.
+_IDIFF_THRESHOLDS = (
+    ("fail", float, 1e-6, "VAL", "a pixel fails when a value differs by more"),
+    ("failrelative", float, 0.0, "VAL", "...and by more than this relative difference, |a-b| / mean(|a|, |b|)"),
+    ("failpercent", float, 0.0, "PERCENT", "allow this percentage of A's pixels to fail"),
+    ("hardfail", float, float("inf"), "VAL", "fail if one value differs by more (past -allowfailures)"),
+    ("allowfailures", int, 0, "N", "pass when at most N pixels fail, by any amount"),
+    ("warn", float, 1e-6, "VAL", "a pixel warns when a value differs by more"),
+    ("warnrelative", float, 0.0, "VAL", "...and by more than this relative difference"),
+    ("warnpercent", float, 0.0, "PERCENT", "allow this percentage of A's pixels to warn"),
+    ("hardwarn", float, float("inf"), "VAL", "warn if one value differs by more"),
+)
 
 
 def _debug(args: argparse.Namespace) -> int:
@@ -246,18 +297,27 @@ def _parser() -> argparse.ArgumentParser:
     diff.set_defaults(run=_diff)
 
     compare = commands.add_parser("compare", help="compare two images as OpenImageIO's idiff does",
-                                  description="Compare image A with image B (the expected one). Exit status as "
-                                  "idiff's: 0 pass, 1 warning, 2 failure, 3 size mismatch, 4 file error.")
+                                  allow_abbrev=False, description="Compare image A with image B (the expected one) "
+                                  "as OpenImageIO's idiff does, with its options (one dash or two) and exit status: "
+                                  "0 pass, 1 warning, 2 failure, 4 file error. A value that starts with '-' and is "
+                                  "not a plain number goes after '=': -fail=-1e-3.")
     compare.add_argument("a", help="image to check")
-    compare.add_argument("b", help="expected image")
-    compare.add_argument("--fail", type=float, default=1e-6, help="a pixel fails above this error (1e-6)")
-    compare.add_argument("--failpercent", type=float, default=0.0, help="allow this %% of pixels to fail (0)")
-    compare.add_argument("--hardfail", type=float, default=float("inf"), help="fail if any pixel's error exceeds this")
-    compare.add_argument("--allowfailures", type=int, default=0, help="allow this many failing pixels (0)")
-    compare.add_argument("--warn", type=float, default=1e-6, help="a pixel warns above this error (1e-6)")
-    compare.add_argument("--warnpercent", type=float, default=0.0, help="allow this %% of pixels to warn (0)")
-    compare.add_argument("--hardwarn", type=float, default=float("inf"), help="warn if any pixel's error exceeds this")
-    compare.add_argument("--diff", metavar="OUT.png", help="write a heat map of the differences over the expected image")
+    compare.add_argument("b", help="expected image, or a folder holding one named as A")
+    compare.add_argument("-v", dest="verbose", action="store_true", help="print the numbers on a pass too")
+    compare.add_argument("-q", dest="quiet", action="store_true", help="print nothing but FAILURE (on stderr)")
+    compare.add_argument("-a", dest="all_subimages", action="store_true", help="not offered: refused")
+    for name, kind, default, metavar, text in _IDIFF_THRESHOLDS:
+        compare.add_argument(f"-{name}", f"--{name}", type=kind, default=default, metavar=metavar,
+                             help=f"{text} (default: {default:g})")
+    compare.add_argument("-p", dest="perceptual", action="store_true", help="not offered: refused (see --metric)")
+    compare.add_argument("-o", dest="difference", metavar="FILENAME", help="write the difference image, A - B")
+    compare.add_argument("-od", "--od", dest="nonzero_only", action="store_true",
+                         help="with -o: write it only if the images differ")
+    compare.add_argument("-abs", "--abs", dest="absolute", action="store_true", help="with -o: write |A - B|")
+    compare.add_argument("-scale", "--scale", type=float, default=1.0, metavar="FACTOR",
+                         help="with -o: multiply the difference by FACTOR (default: 1)")
+    compare.add_argument("--diff", metavar="OUT.png",
+                         help="write a heat map of the differences over the expected image")
     compare.add_argument("--metric", choices=["rms", "flip"], default="rms",
                          help="per-pixel error: largest channel difference (rms, default) or NVIDIA's FLIP")
     compare.set_defaults(run=_compare)

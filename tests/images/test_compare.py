@@ -17,6 +17,8 @@ from pipeline.images.compare import (
     Thresholds,
     compare_images,
     diff_image,
+    difference_image,
+    read_image_file,
 )
 from pipeline.images.files import read_image, write_image
 
@@ -26,10 +28,18 @@ def picture(rng):
     return rng.integers(0, 256, (60, 80, 4), dtype=np.uint8)
 
 
-def oiio_numbers(a, b, fail=1e-6, warn=1e-6):
-    """ImageBufAlgo.compare on the two images as OpenImageIO itself holds them (floats in [0, 1])."""
-    return oiio.ImageBufAlgo.compare(image_buf(a.astype(np.float32) / 255), image_buf(b.astype(np.float32) / 255),
-                                     fail, warn)
+def oiio_numbers(a, b, fail=1e-6, warn=1e-6, failrelative=0.0, warnrelative=0.0):
+    """ImageBufAlgo.compare on the two arrays, each in its own type (OpenImageIO converts integers itself)."""
+    return oiio.ImageBufAlgo.compare(oiio.ImageBuf(np.ascontiguousarray(a)), oiio.ImageBuf(np.ascontiguousarray(b)),
+                                     fail, warn, failrelative, warnrelative)
+
+
+def same_numbers(r, cr):
+    """Our Comparison holds ImageBufAlgo.compare's numbers: the sums to rounding, the rest exactly."""
+    assert (r.mean_error, r.rms_error, r.psnr) == pytest.approx((cr.meanerror, cr.rms_error, cr.PSNR), rel=1e-9,
+                                                                 nan_ok=True)
+    assert r.max_error == pytest.approx(cr.maxerror, rel=0, abs=0, nan_ok=True)
+    assert (r.max_at, r.failing, r.warning) == ((cr.maxx, cr.maxy, cr.maxc), cr.nfail, cr.nwarn)
 
 
 def test_identical_images_pass_with_zero_error(picture):
@@ -42,15 +52,16 @@ def test_one_pixel_off_by_one_step(picture):
     other = picture.copy()
     other[7, 11, 1] ^= 1                        # one channel of one pixel, one step
     r = compare_images(other, picture)
-    cr = oiio_numbers(other, picture)
-    assert (r.mean_error, r.rms_error, r.psnr, r.max_error) == pytest.approx((cr.meanerror, cr.rms_error, cr.PSNR, cr.maxerror), rel=1e-6)
+    same_numbers(r, oiio_numbers(other, picture))
     assert r.max_error == pytest.approx(1 / 255, rel=1e-6)
     assert r.max_at == (11, 7, 1) and r.failing == 1
     assert r.mean_error == pytest.approx(1 / 255 / picture.size, rel=1e-5)     # worked out by hand
     assert r.status == FAILURE
-    assert compare_images(other, picture, Thresholds(fail=1.5 / 255, warn=0.5 / 255)).status == WARNING
-    assert compare_images(other, picture, Thresholds(fail=1.5 / 255, warn=1.5 / 255)).status == OK
-    assert compare_images(other, picture, Thresholds(allowfailures=1)).status in (OK, WARNING)
+    # idiff's verdict: at most allowfailures failing pixels pass, warnings or not; warnings need failpercent
+    assert compare_images(other, picture, Thresholds(fail=1.5 / 255, warn=0.5 / 255)).status == OK
+    assert compare_images(other, picture, Thresholds(failpercent=1, warn=0.5 / 255)).status == WARNING
+    assert compare_images(other, picture, Thresholds(failpercent=1, warnpercent=1)).status == OK
+    assert compare_images(other, picture, Thresholds(allowfailures=1, hardfail=0)).status == OK
 
 
 def test_one_percent_of_pixels_off_by_a_half(rng):
@@ -59,31 +70,69 @@ def test_one_percent_of_pixels_off_by_a_half(rng):
     rows, cols = np.unravel_index(rng.choice(10_000, 100, replace=False), (100, 100))
     b[rows, cols] = 0.5
     r = compare_images(b, a, Thresholds(fail=0.1))
-    cr = oiio.ImageBufAlgo.compare(image_buf(b), image_buf(a), 0.1, 1e-6)
-    assert (r.mean_error, r.rms_error, r.psnr, r.max_error) == \
-           pytest.approx((cr.meanerror, cr.rms_error, cr.PSNR, cr.maxerror), rel=1e-6)
-    assert r.failing == cr.nfail
+    same_numbers(r, oiio_numbers(b, a, 0.1))
     assert r.failing == 100 and r.mean_error == pytest.approx(0.5 * 0.01) and r.rms_error == pytest.approx(0.05)
     assert r.psnr == pytest.approx(20 * math.log10(1 / 0.05), rel=1e-6)
     assert r.status == FAILURE
-    assert compare_images(b, a, Thresholds(fail=0.1, failpercent=1.0)).status != FAILURE    # exactly 1% allowed
+    assert compare_images(b, a, Thresholds(fail=0.1, failpercent=1.0)).status == WARNING    # exactly 1% allowed
     assert compare_images(b, a, Thresholds(fail=0.1, failpercent=0.99)).status == FAILURE
-    assert compare_images(b, a, Thresholds(fail=0.6, warn=0.6, hardfail=0.4)).status == FAILURE
+    assert compare_images(b, a, Thresholds(fail=0.1, failpercent=2, hardfail=0.4)).status == FAILURE
+    assert compare_images(b, a, Thresholds(fail=0.6, hardfail=0.4)).status == OK    # no pixel fails: idiff passes
 
 
-def test_size_mismatch_is_its_own_verdict(picture):
-    r = compare_images(picture, picture[:30])
-    assert r.status == DIFFERENT_SIZE and "80 x 60 against 80 x 30" in r.reason
+def test_size_mismatch_compares_the_union_black_outside(picture):
+    r = compare_images(picture, picture[:30, :50])
+    same_numbers(r, oiio_numbers(picture, picture[:30, :50]))
+    assert r.status == FAILURE and r.failing == 60 * 80 - 30 * 50
+    assert "sizes differ: 80 x 60 x 4 against 50 x 30 x 4" in r.report()
+    assert compare_images(picture[:30, :50], picture).pixels == 30 * 50      # percentages are of the first image's
 
 
-def test_rgb_against_rgba_compares_as_opaque(picture):
+def test_missing_channels_are_black_as_in_idiff(picture):
     rgba = picture.copy()
     rgba[..., 3] = 255
-    assert compare_images(rgba[..., :3], rgba).status == OK
-    rgba[0, 0, 3] = 0                           # a transparent pixel does differ from an RGB one
-    r = compare_images(rgba[..., :3], rgba)
-    assert r.status == FAILURE and r.max_at == (0, 0, 3) and r.max_error == 1.0
-    assert compare_images(picture[..., :1], picture[..., :3]).status == DIFFERENT_SIZE
+    r = compare_images(rgba[..., :3], rgba)              # the RGB image's alpha is 0, not opaque
+    same_numbers(r, oiio_numbers(rgba[..., :3], rgba))
+    assert r.status == FAILURE and r.max_error == 1.0 and r.max_at == (0, 0, 3) and r.failing == 60 * 80
+    grey = compare_images(picture[..., :1], picture[..., :3])
+    same_numbers(grey, oiio_numbers(picture[..., :1], picture[..., :3]))
+    assert grey.channel_name(2) == "B" and grey.channel_name(0) == "Y"
+
+
+def test_a_nan_makes_the_largest_error_infinite_and_counts_nowhere(rng):
+    a = rng.random((6, 7, 3)).astype(np.float32)
+    b = a.copy()
+    b[2, 3, 1] = np.nan
+    r = compare_images(b, a)
+    same_numbers(r, oiio_numbers(b, a))
+    assert (r.max_error, r.max_at, r.mean_error, r.failing, r.status) == (math.inf, (3, 2, 1), 0.0, 0, OK)
+    assert compare_images(b, b).max_error == 0                    # NaN against NaN is equal
+    b[4, 4, 0], b[5, 5, 2] = np.nan, np.inf                       # once inf, the next mismatches are compared
+    same_numbers(compare_images(b, a), oiio_numbers(b, a))
+
+
+def test_relative_thresholds_are_imagebufalgo_compares(rng):
+    a = (rng.random((20, 30, 4)) * 4).astype(np.float32)
+    b = a * np.float32(1.01) + np.float32(0.001)
+    for fail, failrelative, warn, warnrelative in ((1e-6, 0.005, 1e-6, 0.02), (0.02, 0.0, 0.005, 0.1), (-1, -1, 0, 0)):
+        r = compare_images(b, a, Thresholds(fail=fail, failrelative=failrelative, warn=warn, warnrelative=warnrelative))
+        same_numbers(r, oiio_numbers(b, a, fail, warn, failrelative, warnrelative))
+
+
+def test_thresholds_are_float32_and_checked():
+    t = Thresholds(fail=1 / 255, hardfail=1e40)
+    assert t.fail == float(np.float32(1 / 255)) != 1 / 255 and t.hardfail == math.inf
+    with pytest.raises(TypeError, match="threshold warn must be a number, got '0.1'"):
+        Thresholds(warn="0.1")
+    with pytest.raises(TypeError, match="threshold allowfailures must be an integer, got 1.5"):
+        Thresholds(allowfailures=1.5)
+
+
+def test_integer_arrays_other_than_uint8_and_uint16_are_refused(picture):
+    with pytest.raises(TypeError, match="must be uint8 or uint16.*got int64; convert it"):
+        compare_images(picture.astype(np.int64), picture)
+    assert compare_images(picture.astype(np.float64) / 255, picture, Thresholds(fail=1e-6)).status == OK
+    assert compare_images(picture.astype(np.uint16) * 257, picture).status == OK
 
 
 @pytest.mark.parametrize("suffix", [".png", ".tif", ".exr"])
@@ -123,6 +172,33 @@ def test_diff_image_marks_every_differing_pixel_over_the_dimmed_expected(picture
     assert d[..., 0][~hot].max() <= 64         # the rest is the expected image at a quarter brightness
 
 
+def test_exit_codes_are_idiffs():
+    assert (OK, WARNING, FAILURE, DIFFERENT_SIZE, FILE_ERROR) == (0, 1, 2, 3, 4)     # idiff.cpp's idiffErrors
+
+
+@pytest.mark.parametrize("shapes", [((9, 7, 4), (9, 7, 4)), ((9, 7, 3), (6, 8, 4)), ((5, 7, 4), (9, 7, 1))])
+def test_difference_image_is_imagebufalgo_sub_and_absdiff(rng, shapes):
+    a, b = (rng.random(shape).astype(np.float32) for shape in shapes)
+    r = compare_images(a, b)
+    ba, bb = oiio.ImageBuf(a), oiio.ImageBuf(b)
+    np.testing.assert_array_equal(difference_image(r), oiio.ImageBufAlgo.sub(ba, bb).get_pixels())
+    scaled = oiio.ImageBufAlgo.mul(oiio.ImageBufAlgo.absdiff(ba, bb), 3.5).get_pixels()
+    np.testing.assert_array_equal(difference_image(r, absolute=True, scale=3.5), scaled)
+
+
+def test_files_are_read_premultiplied_as_idiff_reads_them_or_as_stored(tmp_path):
+    pixel = np.array([[[200, 100, 50, 128]]], np.uint8)
+    write_image(tmp_path / "p.png", pixel)
+    assert read_image_file(tmp_path / "p.png").pixels.tolist() == pixel.tolist()
+    premultiplied = read_image_file(tmp_path / "p.png", associate_alpha=True)
+    assert premultiplied.pixels.tolist() == [[[100, 50, 25, 128]]] and premultiplied.channels == ("R", "G", "B", "A")
+
+
+def test_diff_image_of_images_of_different_sizes_covers_both(picture):
+    d = diff_image(compare_images(picture[:40], picture[:, :50]))
+    assert d.shape == (60, 80, 3) and (d[50, 20] > 200).any() and (d[10, 70] > 200).any() and not d[50, 70].any()
+
+
 def run(capsys, *argv):
     code = main([str(a) for a in argv])
     out = capsys.readouterr()
@@ -130,45 +206,73 @@ def run(capsys, *argv):
 
 
 def test_compare_command_exit_codes(picture, tmp_path, capsys):
+    picture[..., 3] = 255
     write_image(tmp_path / "a.png", picture)
     near = picture.copy()
     near[1, 2, 0] ^= 1
     write_image(tmp_path / "near.png", near)
     write_image(tmp_path / "small.png", picture[:10])
-    assert run(capsys, "compare", tmp_path / "a.png", tmp_path / "a.png")[0] == OK
-    code, out = run(capsys, "compare", tmp_path / "near.png", tmp_path / "a.png", "--diff", tmp_path / "d.png")
-    assert code == FAILURE and "Max error  = 0.00392157 @ (2, 1, R)" in out and out.rstrip().splitlines()[-2].startswith("FAILURE")
+    a = tmp_path / "a.png"
+    assert run(capsys, "compare", a, a) == (OK, f'Comparing "{a}" and "{a}"\nPASS\n')
+    code, out = run(capsys, "compare", tmp_path / "near.png", tmp_path / "a.png", "--diff", tmp_path / "d.png",
+                    "-o", tmp_path / "o.exr")
+    assert code == FAILURE and "  Max error  = 0.00392157 @ (2, 1, R)  values are" in out
+    assert out.rstrip().splitlines()[-1] == "FAILURE"
     assert read_image(tmp_path / "d.png").shape == (60, 80, 3)
-    assert run(capsys, "compare", tmp_path / "near.png", tmp_path / "a.png", "--fail", "0.01")[0] == WARNING
-    assert run(capsys, "compare", tmp_path / "near.png", tmp_path / "a.png", "--fail", "0.01", "--warn", "0.01")[0] == OK
+    assert read_image(tmp_path / "o.exr")[1, 2].tolist() == pytest.approx([near[1, 2, 0] / 255 - picture[1, 2, 0] / 255,
+                                                                           0, 0, 0], abs=1e-7)
+    assert run(capsys, "compare", tmp_path / "near.png", tmp_path / "a.png", "-fail", "0.01")[0] == OK
+    assert run(capsys, "compare", tmp_path / "near.png", tmp_path / "a.png", "-failpercent", "1")[0] == WARNING
     assert run(capsys, "compare", tmp_path / "near.png", tmp_path / "a.png", "--warnpercent", "1",
                "--failpercent", "1")[0] == OK
     code, out = run(capsys, "compare", tmp_path / "small.png", tmp_path / "a.png")
-    assert code == DIFFERENT_SIZE and "sizes differ" in out
+    assert code == FAILURE and "4000 pixels (500%) over 1e-06" in out      # of the first image's 800 pixels
     code, out = run(capsys, "compare", tmp_path / "missing.png", tmp_path / "a.png")
-    assert code == FILE_ERROR and out.strip() == f"pipeline compare: {tmp_path / 'missing.png'}: no such image file"
+    assert code == FILE_ERROR
+    assert out.splitlines()[-1] == f"pipeline compare: {tmp_path / 'missing.png'}: no such image file"
     (tmp_path / "junk.png").write_bytes(b"not a png")
     code, out = run(capsys, "compare", tmp_path / "junk.png", tmp_path / "a.png")
     assert code == FILE_ERROR and "Traceback" not in out
 
 
+@pytest.mark.parametrize(("option", "message"), [
+    ("-p", "pipeline compare: -p (Yee's perceptual test) is not offered; --metric flip"),
+    ("-a", "pipeline compare: -a (every subimage and MIP level) is not offered"),
+])
+def test_options_we_do_not_offer_are_refused_clearly(picture, tmp_path, capsys, option, message):
+    write_image(tmp_path / "a.png", picture)
+    code, out = run(capsys, "compare", option, tmp_path / "a.png", tmp_path / "a.png")
+    assert code == 2 and out.startswith(message) and "Traceback" not in out
+
+
+def test_a_bad_threshold_is_named_with_its_value(picture, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["compare", "-fail", "abc", "a.png", "b.png"])
+    assert exc.value.code == 2 and "argument -fail/--fail: invalid float value: 'abc'" in capsys.readouterr().err
+    write_image(tmp_path / "a.png", picture)
+    assert run(capsys, "compare", "-fail=-1e-3", tmp_path / "a.png", tmp_path / "a.png")[0] == OK
+
+
+def test_an_unwritable_difference_image_is_said_and_the_verdict_kept(picture, tmp_path, capsys):
+    write_image(tmp_path / "a.png", picture)
+    code, out = run(capsys, "compare", "-o", tmp_path / "no" / "d.png", tmp_path / "a.png", tmp_path / "a.png")
+    assert code == OK and "pipeline compare: " in out and "d.png" in out and "Traceback" not in out
+
+
 @pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])
-def test_numbers_are_imagebufalgo_compares_on_random_pairs(dtype, rng):
+@pytest.mark.parametrize("noise", [0.05, 0.6])      # few values differ (only they are converted) and many
+def test_numbers_are_imagebufalgo_compares_on_random_pairs(dtype, noise, rng):
     top = 1.0 if dtype == np.float32 else np.iinfo(dtype).max
-    for _ in range(4):
+    for _ in range(6):
         h, w, c = rng.integers(1, 70), rng.integers(1, 90), rng.choice([1, 3, 4])
         a = (rng.random((h, w, c)) * top).astype(dtype)
         b = a.copy()
-        noisy = rng.random((h, w)) < 0.2
+        noisy = rng.random((h, w)) < noise
         step = (rng.integers(1, 4, (h, w, c)) * (1e-3 if dtype == np.float32 else 1)).astype(dtype)
         b[noisy] = np.clip(a[noisy].astype(np.float64) + step[noisy], 0, top).astype(dtype)
-        y, x = rng.integers(0, h), rng.integers(0, w)
-        b[y, x, c - 1] = 0 if a[y, x, c - 1] > top / 2 else top     # one clearly largest difference
+        if rng.random() < 0.3:
+            b = b[:rng.integers(1, h + 1), :rng.integers(1, w + 1), :rng.integers(1, c + 1)]
         fail, warn = 2.5e-3 if dtype == np.float32 else 2.5 / top, 1.5e-3 if dtype == np.float32 else 1.5 / top
-        r = compare_images(b, a, Thresholds(fail=fail, warn=warn))
-        cr = oiio.ImageBufAlgo.compare(image_buf(b.astype(np.float32) / np.float32(top)),
-                                       image_buf(a.astype(np.float32) / np.float32(top)), fail, warn)
-        assert (r.mean_error, r.rms_error, r.psnr, r.max_error) == \
-               pytest.approx((cr.meanerror, cr.rms_error, cr.PSNR, cr.maxerror), rel=1e-5)
-        assert r.max_at == (cr.maxx, cr.maxy, cr.maxc) == (x, y, c - 1)
-        assert (r.failing, r.warning) == (cr.nfail, cr.nwarn)
+        same_numbers(compare_images(b, a, Thresholds(fail=fail, warn=warn)), oiio_numbers(b, a, fail, warn))
+        every = Thresholds(fail=-1, failrelative=-1, warn=1 / top, warnrelative=0.01)    # equal values fail too
+        same_numbers(compare_images(b, a, every), oiio_numbers(b, a, -1, 1 / top, -1, 0.01))
