@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from pipeline.errors import PipelineError
+from pipeline.gl.compiled import BIG_DRAW_PIXELS, BIG_DRAW_PRIMITIVES, ENGINES, engine
 
 if TYPE_CHECKING:
     from pipeline.images.compare import Comparison
@@ -64,8 +65,8 @@ def _render_frame(job: tuple[int | None, float | None, str, Path, Path | None]) 
     """Render one frame (in this process or a worker) and write its files; returns the image for animations."""
     from pipeline.scene import render
 
-    frame, time, backend, output, depth = job
-    result = render(_worker_scene, time, backend=backend)
+    frame, time, backend, engine, output, depth = job
+    result = render(_worker_scene, time, backend=backend, engine=engine)
     result.save(output)
     if depth is not None:
         result.save(depth, depth=True)
@@ -81,16 +82,16 @@ def _render(args: argparse.Namespace) -> int:
     scene = _loaded_scene(args)
     output = Path(args.output or (Path(args.scene).stem if args.scene else "default") + ".png")
     if args.frames is None:
-        jobs = [(None, args.time, args.backend, output, Path(args.depth) if args.depth else None)]
+        jobs = [(None, args.time, args.backend, args.engine, output, Path(args.depth) if args.depth else None)]
     else:
         depth = Path(args.depth) if args.depth else None
-        jobs = [(f, scene.frame_time(f), args.backend, _numbered(output, f), depth and _numbered(depth, f))
+        jobs = [(f, scene.frame_time(f), args.backend, args.engine, _numbered(output, f), depth and _numbered(depth, f))
                 for f in args.frames]
     for path in [output] + ([Path(args.depth)] if args.depth else []) + ([Path(args.gif)] if args.gif else []):
         _check_writable(path)
     _start_worker(scene)
     images = dict(_run_jobs(jobs, args.jobs))
-    for _, _, _, path, depth in jobs:
+    for *_, path, depth in jobs:
         print(path if depth is None else f"{path} {depth}")
     if args.gif:
         from pipeline.images.files import write_frames
@@ -251,6 +252,17 @@ def _info(args: argparse.Namespace) -> int:
     from pipeline.reference import describe, reference_context
 
     print(f"reference GL: {describe(reference_context(args.backend))}")
+    big, reason = engine(pixels=BIG_DRAW_PIXELS)        # what a big draw runs on, and why
+    if big == "numpy":
+        print(f"engine: the NumPy stages ({reason})")
+        return 0
+    import numba
+
+    small, _ = engine()
+    which = ("every draw" if small == "compiled" else f"big draws (a {BIG_DRAW_PIXELS:,}-pixel framebuffer or "
+             f"{BIG_DRAW_PRIMITIVES:,} primitives) and every draw once loaded, the NumPy stages for small ones")
+    print(f"engine: compiled stages (Numba {numba.__version__}) for {which} ({reason}); traced draws run the "
+          "NumPy stages")
     return 0
 
 
@@ -288,6 +300,9 @@ def _parser() -> argparse.ArgumentParser:
     render.add_argument("--gif", metavar="OUT.gif", help="with --frames: also write an animated GIF")
     render.add_argument("--depth", metavar="OUT.exr", help="also write the depth buffer (EXR keeps float32)")
     render.add_argument("--jobs", type=int, default=1, metavar="N", help="render frames in N processes")
+    render.add_argument("--engine", choices=ENGINES, default=None,
+                        help="our stages on NumPy, or their compiled twins (the same image); default: "
+                        "PIPELINE_ENGINE, else auto (compiled where Numba is installed, for big draws)")
     render.set_defaults(run=_render)
 
     diff = commands.add_parser("diff", help="compare every stage of a scene's draws with llvmpipe",
@@ -350,6 +365,8 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("--backend", choices=["osmesa", "egl"], default=None,
                       help="force a backend (default: OSMesa if present, else EGL)")
     info.set_defaults(run=_info)
+    for command in commands.choices.values():      # --debug after the command too (pipeline render --debug)
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     return parser
 
 

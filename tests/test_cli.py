@@ -117,3 +117,31 @@ def test_diff_prints_each_objects_stages(capsys):
     out = capsys.readouterr().out
     assert out.count("diff against llvmpipe") == 6
     assert "world coordinates" in out and "view coordinates" in out and "coverage" in out
+
+
+def test_info_says_which_engine_runs_and_why(capsys, monkeypatch):
+    monkeypatch.setenv("PIPELINE_ENGINE", "numpy")
+    assert main(["info"]) == 0
+    assert "engine: the NumPy stages (asked for (PIPELINE_ENGINE=numpy))" in capsys.readouterr().out
+    monkeypatch.delenv("PIPELINE_ENGINE")
+    monkeypatch.setattr("pipeline.gl.compiled.available", lambda: False)
+    assert main(["info"]) == 0
+    assert "engine: the NumPy stages (Numba is not installed)" in capsys.readouterr().out
+
+
+def test_render_on_either_engine_writes_the_same_image(tmp_path):
+    paths = [tmp_path / f"{engine}.png" for engine in ("numpy", "compiled")]
+    for path in paths:
+        assert main(["render", "--size", "96x72", "--engine", path.stem, "-o", str(path)]) == 0
+    assert np.array_equal(read_image(paths[0]), read_image(paths[1]))
+
+
+def test_debug_flag_is_taken_after_the_command_too(tmp_path):
+    """--debug before or after the command shows the traceback of an error; without it, one line."""
+    missing = str(tmp_path / "missing.toml")
+    for argv in (["--debug", "render", missing], ["render", missing, "--debug"]):
+        proc = subprocess.run([sys.executable, "-m", "pipeline", *argv], cwd=tmp_path, capture_output=True, text=True)
+        assert proc.returncode != 0 and "Traceback" in proc.stderr, argv
+    proc = subprocess.run([sys.executable, "-m", "pipeline", "render", missing], cwd=tmp_path, capture_output=True,
+                          text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and len(proc.stderr.splitlines()) == 1

@@ -74,10 +74,10 @@ class DrawCall:
     count: int | None = None
     current: Mapping[str, Any] = field(default_factory=dict)   # glVertexAttrib4f values of inputs given no array
 
-    def run(self, fb: Framebuffer, trace: bool = False) -> DrawTrace:
-        """:func:`draw` this call into ``fb``."""
+    def run(self, fb: Framebuffer, trace: bool = False, engine: str | None = None) -> DrawTrace:
+        """:func:`draw` this call into ``fb`` (on ``engine``, as :func:`draw` takes it)."""
         return draw(fb, self.program, self.attributes, self.uniforms, self.indices, self.mode, self.state,
-                    trace, self.first, self.count, self.current)
+                    trace, self.first, self.count, self.current, engine=engine)
 
 
 @dataclass(repr=False)

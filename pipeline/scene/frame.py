@@ -56,10 +56,12 @@ class Frame:
 
 
 def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | None = None, *,
-           backend: str = "numpy", size: tuple[int, int] | None = None, trace: bool = False) -> Frame:
+           backend: str = "numpy", size: tuple[int, int] | None = None, trace: bool = False,
+           engine: str | None = None) -> Frame:
     """Render ``scene`` (a loaded Scene, a scene file, or None for the default scene) at ``time`` seconds.
 
-    ``time=None`` is the scene's still time (``[animation] time``, default 0).
+    ``time=None`` is the scene's still time (``[animation] time``, default 0); ``engine`` is
+    :func:`pipeline.gl.draw.draw`'s (the NumPy stages or their compiled twins: the same image).
     """
     if backend not in BACKENDS:
         raise InputError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
@@ -84,7 +86,7 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
     drawn = []
     for index, (obj, call) in enumerate(zip(scene.objects, calls)):
         try:
-            result = call.run(fb, trace)
+            result = call.run(fb, trace, engine)
         except PipelineError as exc:
             raise SceneError(scene.file, obj.key, str(exc)) from exc
         if trace:   # the matrices the shader was given (a scene may set its own mM, mV or mP)
