@@ -142,14 +142,15 @@ def test_world_and_view_are_stages_and_show_draws_each_space_or_says_why_not(tmp
     scene.write_text(CUBE_AT_FIVE)
     script = tmp_path / "session.txt"
     script.write_text(f"stage world\nshow {tmp_path}\nstage view\nshow {tmp_path / 'view.png'}\n"
-                      f"show {tmp_path / 'missing' / 'x.png'}\nshow {tmp_path / 'missing'}\nstages\nquit\n")
+                      f"show {tmp_path / 'missing' / 'x.png'}\nshow {tmp_path / 'missing'}\n"
+                      f"heat -o {tmp_path / 'missing' / 'heat.png'}\nstages\nquit\n")
     assert main(["debug", str(scene), "--script", str(script)]) == 0
     out = capsys.readouterr().out
     assert "fetch -> [world] -> view -> vertex shader" in out and "fetch -> world -> [view] -> vertex shader" in out
     world, view = read_image(next(tmp_path.glob("*_world.png"))), read_image(tmp_path / "view.png")
     assert world.shape == view.shape and not np.array_equal(world, view)
     errors = [line for line in out.splitlines() if line.startswith("error:")]
-    assert len(errors) == 2 and all("does not exist" in e and "missing" in e for e in errors), errors
+    assert len(errors) == 3 and all("does not exist" in e and "missing" in e for e in errors), errors
     assert out.rstrip().endswith("(pipeline) quit")
 
 
