@@ -16,7 +16,7 @@ that reads (GL 4.6, 8.14), as llvmpipe's ``lp_build_rho`` and ``lp_build_lod_sel
   the fraction as their blend weight.
 
 Mesa's state tracker turns the texture's state into the sampler's first:
-min LOD below 0 becomes 0, the LOD bias is cut to 1/256 steps in [-16, 16].
+min LOD below 0 becomes 0, the LOD bias is rounded to 1/256 steps in [-16, 16], halves away from zero.
 """
 
 from __future__ import annotations
@@ -44,7 +44,10 @@ class SamplerState:
         lo, hi = max(tex.min_lod, 0.0), tex.max_lod
         if hi < lo:
             lo, hi = hi, lo
-        bias = np.floor(np.clip(tex.lod_bias, -16.0, 16.0) * 256.0) / 256.0
+        # Mesa's st_convert_sampler: the float bias clamped to [-16, 16] and rounded to 1/256 steps with roundf
+        # (halves away from zero). In float64 the scaled float32 and its half-away rounding are exact.
+        scaled = np.float64(np.clip(F32(tex.lod_bias), F32(-16), F32(16))) * 256.0
+        bias = np.trunc(scaled + np.copysign(0.5, scaled)) / 256.0
         mip = "none" if "mipmap" not in tex.min_filter else tex.min_filter.rsplit("_", 1)[1]
         return cls(F32(lo), F32(hi), F32(bias), mip)
 

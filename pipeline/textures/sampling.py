@@ -413,6 +413,13 @@ def compare(tex: Texture, ref: np.ndarray, texel: np.ndarray) -> np.ndarray:
     return np.repeat(passed[:, None], 4, axis=1)
 
 
+def incomplete_texels(dtype: np.dtype, lanes: int) -> np.ndarray:
+    """What a lookup of an incomplete texture reads (GL 4.6, 8.17): (0, 0, 0, 1); for an integer texture
+    (0, 0, 0, the bits of 1.0f = 1065353216), as llvmpipe samples one (its stand-in texel is float)."""
+    w = F32(1).view(np.int32) if np.dtype(dtype).kind in "iu" else 1
+    return np.broadcast_to(np.array([0, 0, 0, w], dtype), (lanes, 4)).copy()
+
+
 def reads_vectors(tex: Texture) -> bool:
     """Whether lookups of ``tex`` depend on llvmpipe's SIMD vectors (``sample``'s ``vectors``): where
     its magnification and minification filters differ, and in seamless cube maps."""
@@ -434,7 +441,7 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
     """texture(), textureLod(), textureGrad(), their offset, projective and shadow forms: (L, 4)."""
     dtype = tex.texels[0].dtype if request.ref is None else np.dtype(F32)
     if tex.incomplete() is not None:
-        return np.broadcast_to(np.array([0, 0, 0, 1], dtype), (lanes, 4)).copy()
+        return incomplete_texels(dtype, lanes)
     coords = np.ascontiguousarray(np.broadcast_to(request.coords, (lanes,) + request.coords.shape[1:]), F32)
     table = tables(tex)
     state = lod.SamplerState.of(tex)
@@ -614,7 +621,7 @@ def fetch(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: int, offse
     dtype = tex.texels[0].dtype
     zero = np.array([0, 0, 0, 1 if tex.fmt.components < 4 else 0], dtype)
     if tex.incomplete() is not None:
-        return np.broadcast_to(np.array([0, 0, 0, 1], dtype), (lanes, 4)).copy()
+        return incomplete_texels(dtype, lanes)
     valid, level, coords = fetch_address(tex, coords, level, lanes, offset)
     idx = [np.where(valid, coords[:, a], 0) if a < coords.shape[1] else 0 for a in range(3)]
     texel = tables(tex).fetch(np.where(valid, level, 0), *idx)

@@ -39,6 +39,10 @@ void main() {{
 """
 
 
+INCOMPLETE_FETCH = ("texelFetch of an incomplete texture: GL 4.6 (8.17) reads (0, 0, 0, 1), as we do; llvmpipe "
+                    "gives (0, 0, 0, 0) on most texels and (0, 0, 0, 1) (integer: the bits of 1.0f) on others")
+
+
 @dataclass(frozen=True)
 class Case:
     """One textured draw: ``expr`` (GLSL, a vec4 or what vec4() takes) reads ``tex`` at ``coord``."""
@@ -151,6 +155,11 @@ def corpus() -> list[Case]:
         for f in ("linear_mipmap_linear", "nearest_mipmap_nearest"):
             add(Case(f"{name}-{f}", "sampler2D", "texture(tex, coord.xy)",
                      texture("2d", "rgba8", (32, 32), min_filter=f, mipmaps="generate", **state), scale=8.0))
+    # Biases off the 1/256 grid Mesa keeps them on (it rounds halves away from zero), and exact half steps.
+    for bias in (0.1, 0.3, -0.2, 1.5 / 256, -0.5 / 256, 2.5 / 256, -3.5 / 256):
+        add(Case(f"lod-bias-grid-{bias * 256:+.1f}", "sampler2D", "texture(tex, coord.xy)",
+                 texture("2d", "rgba8", (32, 32), min_filter="linear_mipmap_linear", mipmaps="generate",
+                         lod_bias=bias), scale=8.0))
     # The lookup functions.
     mip = texture("2d", "rgba8", (16, 16), min_filter="linear_mipmap_linear", mipmaps="generate")
     mipf = texture("2d", "rgba32f", (16, 16), min_filter="linear_mipmap_linear", mipmaps="generate")
@@ -253,6 +262,14 @@ def corpus() -> list[Case]:
         add(Case(f"integer-{fmt}-border", sampler, "texture(tex, coord.xy)",
                  texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest", wrap_s="clamp_to_border",
                          wrap_t="clamp_to_border", border_color=(7, 3, 2, 9)), scale=3.0))
+        # Incomplete (a linear filter on an integer texture): llvmpipe samples (0, 0, 0, the bits of 1.0f).
+        add(Case(f"integer-{fmt}-incomplete", sampler, "texture(tex, coord.xy)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="linear"), scale=1.0))
+        add(Case(f"integer-{fmt}-incomplete-fetch", sampler, "texelFetch(tex, ivec2(coord.xy * 4.0), 0)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="linear"), scale=1.0,
+                 known=INCOMPLETE_FETCH))
+    add(Case("incomplete-fetch", "sampler2D", "texelFetch(tex, ivec2(coord.xy * 4.0), 0)",
+             texture("2d", "rgba8", (8, 8)), scale=1.0, known=INCOMPLETE_FETCH))   # GL's default filter, no mipmaps
     # Shadow samplers: every compare function, both filters, 2D, cube and array.
     for func in ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always"):
         add(Case(f"shadow-{func}", "sampler2DShadow", "texture(tex, vec3(coord.xy, coord.z * 0.5 + 0.5))",
