@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.data import data_dir, scene_path
-from pipeline.errors import PipelineError, SceneError
+from pipeline.errors import PipelineError, SceneError, shown
 from pipeline.gl.draw import DrawCall
 from pipeline.gl.program import Program
 from pipeline.gl.state import Blend, RenderState
@@ -507,4 +507,4 @@ def _check_model_matrix(node: Node, file: str) -> None:
         raise SceneError(file, key, f"the matrix's last row is {m[3].tolist()} and its last column (0, 0, 0, 1): "
                          "it looks transposed (written column-major?); write it row by row, as on paper")
     if abs(np.linalg.det(m[:3, :3])) < 1e-12 * max(1.0, float(np.abs(m[:3, :3]).max()) ** 3):
-        raise SceneError(file, key, f"the transform is singular (it flattens the object): {np.round(m, 6).tolist()}")
+        raise SceneError(file, key, f"the transform is singular (it flattens the object): {shown(np.round(m, 6))}")
