@@ -98,11 +98,12 @@ class FragmentOps(NamedTuple):
     evaluate_planes: Callable[..., PlaneValues]          # interpolation (stages.interpolate.plane_values)
     pixel_layers: Callable[..., Any]                     # the depth test and writes (stages.per_fragment)
     depth_test: Callable[..., np.ndarray]
+    color_writes: Callable[..., per_fragment.ColorWrites]
     write_colors: Callable[..., None]
 
 
 NUMPY_OPS = FragmentOps(raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
-                        per_fragment.depth_test, per_fragment.write_colors)
+                        per_fragment.depth_test, per_fragment.color_writes, per_fragment.write_colors)
 COMPILED_STAGES = ("rasterise", "interpolate", "depth test", "blend + write")
 
 
@@ -113,7 +114,7 @@ def _compiled_ops() -> FragmentOps:
 
     return FragmentOps(compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
                        compiled_per_fragment.pixel_layers, compiled_per_fragment.depth_test,
-                       compiled_per_fragment.write_colors)
+                       compiled_per_fragment.color_writes, compiled_per_fragment.write_colors)
 
 
 @dataclass(frozen=True)

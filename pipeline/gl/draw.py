@@ -44,7 +44,6 @@ from pipeline.gl.stages.interpolate import interpolate, with_planes
 from pipeline.gl.stages.per_fragment import (
     ColorWrites,
     PixelLayers,
-    color_writes,
 )
 from pipeline.gl.stages.quads import needs_quads, quad_coverage
 from pipeline.gl.stages.raster import ONE, spans
@@ -346,7 +345,7 @@ class _FragmentWork:
         return shaded
 
     def _writes(self, fragments: r.Fragments, shaded: r.ShadedFragments, keep: np.ndarray | None) -> ColorWrites:
-        return color_writes(self.fb, fragments.x, fragments.y, shaded.color, keep, fragments.primitive_id)
+        return self.ops.color_writes(self.fb, fragments.x, fragments.y, shaded.color, keep, fragments.primitive_id)
 
     def write(self, done: _Shaded) -> None:
         """The depth test after the shader (if any), blending and the colour writes."""

@@ -70,7 +70,9 @@ def draws(draw_from):
                       np.float32).reshape(n, 3)
     state = RenderState(depth_test=draw_from(st.sampled_from([None, "less", "lequal", "greater"])),
                         cull=draw_from(st.sampled_from(["none", "back", "front"])),
-                        blend=draw_from(st.sampled_from([None, Blend()])), line_width=draw_from(st.sampled_from([1.0, 3.0])))
+                        blend=draw_from(st.sampled_from([None, Blend(), Blend("one", "one", equation_rgb="max")])),
+                        color_mask=draw_from(st.sampled_from([(True,) * 4, (True, False, True, False)])),
+                        depth_write=draw_from(st.booleans()), line_width=draw_from(st.sampled_from([1.0, 3.0])))
     with np.errstate(invalid="ignore", over="ignore"):                  # inf * 0: a NaN coordinate, as meant
         p = np.concatenate([xyz * np.abs(w), w], 1)
     return (draw_from(st.sampled_from(sorted(PROGRAMS))), {"p": p, "a": values},
@@ -149,3 +151,29 @@ def test_the_engine_is_chosen_once_and_says_why(monkeypatch):
     assert engine("auto") == ("numpy", "Numba is not installed")
     with pytest.raises(ValueError, match="engine=compiled needs Numba"):
         engine("compiled")
+
+
+def test_colour_conversion_and_writes_are_the_numpy_ones_bit_for_bit(rng):
+    """8-bit conversion of colours of every kind (NaN, negative, over 1, exact halves of a step) and the
+    writes through masks and blending, fragment by fragment against the NumPy stage's layers."""
+    from pipeline.gl.compiled import per_fragment as compiled_stage
+    from pipeline.gl.stages import per_fragment as numpy_stage
+
+    n = 4000
+    color = rng.choice(np.array([np.nan, -1.0, -0.0, 0.0, 0.5 / 255, 1.5 / 255, 0.5, 254.5 / 255, 1.0, 2.0,
+                                 np.inf], np.float32), size=(n, 4))
+    color[: n // 2] = rng.random((n // 2, 4)).astype(np.float32)
+    x, y = rng.integers(0, 16, n).astype(np.int32), rng.integers(0, 8, n).astype(np.int32)   # many per pixel
+    keep = rng.random(n) < 0.7
+    for state in (RenderState(), RenderState(blend=Blend()), RenderState(color_mask=(False, True, True, False)),
+                  RenderState(blend=Blend("dst_color", "one_minus_src_alpha", equation_rgb="reverse_subtract"))):
+        fbs = []
+        for module in (numpy_stage, compiled_stage):
+            fb = Framebuffer(16, 8)
+            fb.clear((0.2, 0.4, 0.6, 0.8))
+            writes = module.color_writes(fb, x, y, color, keep)
+            module.write_colors(fb, writes, state)
+            fbs.append((writes, fb.color))
+        (a, color_a), (b, color_b) = fbs
+        assert np.array_equal(a.pixel, b.pixel) and np.array_equal(a.src, b.src)
+        assert np.array_equal(color_a, color_b), state

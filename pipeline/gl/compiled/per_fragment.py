@@ -16,7 +16,8 @@ import numba
 import numpy as np
 
 from pipeline.gl.framebuffer import Framebuffer
-from pipeline.gl.stages.per_fragment import ColorWrites, PixelLayers
+from pipeline.gl.stages import per_fragment
+from pipeline.gl.stages.per_fragment import ColorWrites, PixelLayers, _one_primitive
 from pipeline.gl.state import BLEND_EQUATIONS, BLEND_FACTORS, DEPTH_FUNCS, RenderState
 
 # The state's names as the codes the kernels take (their positions in pipeline.gl.state's tuples).
@@ -160,3 +161,34 @@ def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layer
 def pixel_layers(fb: Framebuffer, x: np.ndarray, y: np.ndarray, primitive_id: np.ndarray | None = None) -> None:
     """No grouping: the compiled depth test and writes take the fragments in draw order."""
     return None
+
+
+@numba.njit(cache=True, nogil=True)
+def _color_writes(color, x, y, width, keep, pixel, src):  # pragma: no cover - compiled
+    """Fill pixel (N,) and src (N, 4) with the kept fragments' pixels and 8-bit colours; returns N."""
+    n = 0
+    for i in range(x.shape[0]):
+        if not keep[i]:
+            continue
+        pixel[n] = np.int64(y[i]) * width + x[i]
+        for c in range(4):
+            v = color[i, c]
+            if not v >= np.float32(0):                 # fmax(v, 0): NaN and negatives to 0
+                v = np.float32(0)
+            if v > np.float32(1):
+                v = np.float32(1)
+            v = v * np.float32(255.0 / 256.0) + np.float32(32768.0)   # round(255 v) in the low 8 mantissa bits
+            src[n, c] = np.uint8(np.int64((np.float64(v) - 32768.0) * 256.0))
+        n += 1
+    return n
+
+
+def color_writes(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarray,
+                 keep: np.ndarray | None = None, primitive_id: np.ndarray | None = None) -> ColorWrites:
+    """Bit for bit :func:`pipeline.gl.stages.per_fragment.color_writes`, in one compiled pass."""
+    if color.ndim != 2 or color.shape[1] != 4:
+        return per_fragment.color_writes(fb, x, y, color, keep, primitive_id)
+    keep = np.ones(len(x), np.bool_) if keep is None else keep
+    pixel, src = np.empty(len(x), np.int64), np.empty((len(x), 4), np.uint8)
+    n = _color_writes(np.ascontiguousarray(color, np.float32), x, y, fb.width, keep, pixel, src)
+    return ColorWrites(pixel[:n], src[:n], _one_primitive(primitive_id))
