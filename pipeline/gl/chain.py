@@ -72,8 +72,11 @@ def _ndc(ctx: DrawContext, records: Mapping[str, Any]) -> r.NDCPrimitives:
     return perspective_divide(records["clipped"])
 
 
-def _viewport(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
-    return viewport_transform(records["ndc"], ctx.state.viewport, ctx.state.depth_range)
+def _viewport(transform: Callable[..., r.WindowPrimitives]) -> Callable[[DrawContext, Mapping[str, Any]],
+                                                                        r.WindowPrimitives]:
+    def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+        return transform(records["ndc"], ctx.state.viewport, ctx.state.depth_range)
+    return run
 
 
 def _cull(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
@@ -91,8 +94,9 @@ def _line_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimiti
 
 
 class FragmentOps(NamedTuple):
-    """The functions of the per-fragment stages that have compiled twins, as the chain picked them."""
+    """The functions of the stages that have compiled twins, as the chain picked them."""
 
+    viewport_transform: Callable[..., r.WindowPrimitives]   # the viewport transform (stages.viewport)
     row_spans: Callable[[Edges], r.Spans]                # rasterisation (stages.raster)
     covered: Callable[[r.Spans], r.Coverage]
     evaluate_planes: Callable[..., PlaneValues]          # interpolation (stages.interpolate.plane_values)
@@ -102,17 +106,18 @@ class FragmentOps(NamedTuple):
     write_colors: Callable[..., None]
 
 
-NUMPY_OPS = FragmentOps(raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
+NUMPY_OPS = FragmentOps(viewport_transform, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
                         per_fragment.depth_test, per_fragment.color_writes, per_fragment.write_colors)
-COMPILED_STAGES = ("rasterise", "interpolate", "depth test", "blend + write")
+COMPILED_STAGES = ("viewport", "rasterise", "interpolate", "depth test", "blend + write")
 
 
 def _compiled_ops() -> FragmentOps:
     from pipeline.gl.compiled import interpolate
     from pipeline.gl.compiled import per_fragment as compiled_per_fragment
     from pipeline.gl.compiled import raster as compiled_raster
+    from pipeline.gl.compiled import viewport as compiled_viewport
 
-    return FragmentOps(compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
+    return FragmentOps(compiled_viewport.viewport_transform, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
                        compiled_per_fragment.pixel_layers, compiled_per_fragment.depth_test,
                        compiled_per_fragment.color_writes, compiled_per_fragment.write_colors)
 
@@ -144,19 +149,20 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
     """The chain for ``primitives`` of ``mode`` ("points", "lines" or "triangles") into ``pixels`` under
     ``state``, on the engine ``engine`` asks for (:func:`pipeline.gl.compiled.engine`; a traced draw runs
     the NumPy stages)."""
+    chosen, reason = compiled.engine(engine, pixels, primitives)
+    if trace:
+        chosen, reason = "numpy", "a traced draw runs the reference stages"
+    ops = _compiled_ops() if chosen == "compiled" else NUMPY_OPS
     clipper = {"points": clip_points, "lines": clip_lines, "triangles": clip_triangles}[mode]
     last = {"points": Stage("point setup", "rasterised", _point_setup),
             "lines": Stage("line setup", "rasterised", _line_setup),
             "triangles": Stage("cull", "rasterised", _cull)}[mode]
     primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc),
-                        Stage("viewport", "window", _viewport), last)
+                        Stage("viewport", "window", _viewport(ops.viewport_transform)), last)
     early_z = not writes_depth_or_discards(program.fragment)
     shading = [("depth test", "depth_passed"), ("fragment shader", "shaded_fragments")]
     if not early_z:
         shading.reverse()
-    chosen, reason = compiled.engine(engine, pixels, primitives)
-    if trace:
-        chosen, reason = "numpy", "a traced draw runs the reference stages"
     return Chain(primitive_stages, early_z,
                  (("rasterise", "coverage"), ("interpolate", "fragments"), *shading, ("blend + write", "")),
-                 chosen, reason, _compiled_ops() if chosen == "compiled" else NUMPY_OPS)
+                 chosen, reason, ops)

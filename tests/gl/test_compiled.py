@@ -177,3 +177,18 @@ def test_colour_conversion_and_writes_are_the_numpy_ones_bit_for_bit(rng):
         (a, color_a), (b, color_b) = fbs
         assert np.array_equal(a.pixel, b.pixel) and np.array_equal(a.src, b.src)
         assert np.array_equal(color_a, color_b), state
+
+
+def test_the_viewport_transform_is_the_numpy_one_bit_for_bit(rng):
+    """Vertices from the vertex shader (one rounding) and vertices the clipper made (two), any viewport."""
+    from pipeline.gl.compiled import viewport as compiled_stage
+    from pipeline.gl.stages import viewport as numpy_stage
+
+    pos = np.concatenate([rng.uniform(-3, 3, (300, 3)), rng.uniform(0.2, 2, (300, 1))], 1).astype(np.float32)
+    program = Program("in vec4 p;\nvoid main() { gl_Position = p; }", "out vec4 o;\nvoid main() { o = vec4(1.0); }")
+    trace = draw(Framebuffer(40, 30), program, {"p": pos}, state=RenderState(cull="none"), trace=True)
+    assert trace.ndc.source.clipper_made is not None and trace.ndc.source.clipper_made.any()
+    for viewport, depth_range in (((0, 0, 40, 30), (0.0, 1.0)), ((-7, 3, 123, 77), (0.9, 0.1)), ((5, 5, 1, 1), (2, -1))):
+        a = numpy_stage.viewport_transform(trace.ndc, viewport, depth_range).pos_window
+        b = compiled_stage.viewport_transform(trace.ndc, viewport, depth_range).pos_window
+        assert np.array_equal(a.view(np.uint32), b.view(np.uint32)), viewport

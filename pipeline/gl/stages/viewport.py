@@ -21,10 +21,7 @@ def viewport_transform(tris: NDCPrimitives, viewport: tuple[int, int, int, int],
     vertex-shader epilogue uses a fused multiply-add, while Mesa's clipper (C code)
     rounds the product and the sum apart for the vertices it makes.
     """
-    x, y, w, h = viewport
-    n, f = (min(max(float(v), 0.0), 1.0) for v in depth_range)
-    scale = np.array([w / 2, h / 2, (f - n) / 2], dtype=F32)
-    translate = np.array([x + w / 2, y + h / 2, (f + n) / 2], dtype=F32)
+    scale, translate = scale_and_translate(viewport, depth_range)
     ndc = tris.pos_ndc
     pos = np.empty(ndc.shape, F32)
     for axis in range(3):              # one axis at a time: long loops for NumPy
@@ -35,6 +32,15 @@ def viewport_transform(tris: NDCPrimitives, viewport: tuple[int, int, int, int],
     src = tris.source
     return WindowPrimitives(pos, tris.inv_w, np.ones(len(pos), dtype=bool), src.varyings, src.provoking,
                            src.primitive_id)
+
+
+def scale_and_translate(viewport: tuple[int, int, int, int],
+                        depth_range: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """(3,) float32 scale (w/2, h/2, (f-n)/2) and translate (x + w/2, y + h/2, (f+n)/2), the depth range
+    clamped to [0, 1] as glDepthRange does."""
+    x, y, w, h = viewport
+    n, f = (min(max(float(v), 0.0), 1.0) for v in depth_range)
+    return (np.array([w / 2, h / 2, (f - n) / 2], dtype=F32), np.array([x + w / 2, y + h / 2, (f + n) / 2], dtype=F32))
 
 
 def clip_to_window(pos_clip: np.ndarray, viewport: tuple[int, int, int, int],
