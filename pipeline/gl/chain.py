@@ -28,7 +28,7 @@ from pipeline.gl.program import Program
 from pipeline.gl.stages import per_fragment, raster
 from pipeline.gl.stages import records as r
 from pipeline.gl.stages.clip import clip_lines, clip_points, clip_triangles
-from pipeline.gl.stages.cull import cull
+from pipeline.gl.stages.cull import cull, snapped_area
 from pipeline.gl.stages.fragment import writes_depth_or_discards
 from pipeline.gl.stages.interpolate import PlaneValues, plane_values
 from pipeline.gl.stages.ndc import perspective_divide
@@ -79,8 +79,11 @@ def _viewport(transform: Callable[..., r.WindowPrimitives]) -> Callable[[DrawCon
     return run
 
 
-def _cull(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
-    return cull(records["window"], ctx.state.cull, ctx.state.front_face)
+def _cull(measure: Callable[..., tuple[np.ndarray, np.ndarray]]) -> Callable[[DrawContext, Mapping[str, Any]],
+                                                                            r.WindowPrimitives]:
+    def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+        return cull(records["window"], ctx.state.cull, ctx.state.front_face, measure)
+    return run
 
 
 def _point_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
@@ -97,6 +100,7 @@ class FragmentOps(NamedTuple):
     """The functions of the stages that have compiled twins, as the chain picked them."""
 
     viewport_transform: Callable[..., r.WindowPrimitives]   # the viewport transform (stages.viewport)
+    snapped_area: Callable[..., tuple[np.ndarray, np.ndarray]]   # culling's grid and area (stages.cull)
     row_spans: Callable[[Edges], r.Spans]                # rasterisation (stages.raster)
     covered: Callable[[r.Spans], r.Coverage]
     evaluate_planes: Callable[..., PlaneValues]          # interpolation (stages.interpolate.plane_values)
@@ -106,18 +110,19 @@ class FragmentOps(NamedTuple):
     write_colors: Callable[..., None]
 
 
-NUMPY_OPS = FragmentOps(viewport_transform, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
+NUMPY_OPS = FragmentOps(viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
                         per_fragment.depth_test, per_fragment.color_writes, per_fragment.write_colors)
-COMPILED_STAGES = ("viewport", "rasterise", "interpolate", "depth test", "blend + write")
+COMPILED_STAGES = ("viewport", "cull", "rasterise", "interpolate", "depth test", "blend + write")
 
 
 def _compiled_ops() -> FragmentOps:
+    from pipeline.gl.compiled import cull as compiled_cull
     from pipeline.gl.compiled import interpolate
     from pipeline.gl.compiled import per_fragment as compiled_per_fragment
     from pipeline.gl.compiled import raster as compiled_raster
     from pipeline.gl.compiled import viewport as compiled_viewport
 
-    return FragmentOps(compiled_viewport.viewport_transform, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
+    return FragmentOps(compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
                        compiled_per_fragment.pixel_layers, compiled_per_fragment.depth_test,
                        compiled_per_fragment.color_writes, compiled_per_fragment.write_colors)
 
@@ -156,7 +161,7 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
     clipper = {"points": clip_points, "lines": clip_lines, "triangles": clip_triangles}[mode]
     last = {"points": Stage("point setup", "rasterised", _point_setup),
             "lines": Stage("line setup", "rasterised", _line_setup),
-            "triangles": Stage("cull", "rasterised", _cull)}[mode]
+            "triangles": Stage("cull", "rasterised", _cull(ops.snapped_area))}[mode]
     primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc),
                         Stage("viewport", "window", _viewport(ops.viewport_transform)), last)
     early_z = not writes_depth_or_discards(program.fragment)

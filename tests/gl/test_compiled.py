@@ -192,3 +192,19 @@ def test_the_viewport_transform_is_the_numpy_one_bit_for_bit(rng):
         a = numpy_stage.viewport_transform(trace.ndc, viewport, depth_range).pos_window
         b = compiled_stage.viewport_transform(trace.ndc, viewport, depth_range).pos_window
         assert np.array_equal(a.view(np.uint32), b.view(np.uint32)), viewport
+
+
+def test_culling_measures_the_numpy_way_bit_for_bit(rng):
+    """Snapping to the 1/256 grid (halves to even, NaN and inf) and the int64 signed area, as the NumPy stage."""
+    from pipeline.gl.compiled import cull as compiled_stage
+    from pipeline.gl.stages import cull as numpy_stage
+    from pipeline.gl.stages.records import WindowPrimitives
+
+    n = 20_000
+    pos = (rng.normal(size=(n, 3, 3)) * rng.choice([1, 100, 1e5, 1e12], size=(n, 1, 1))).astype(np.float32)
+    pos[::7] = np.round(pos[::7] * 512) / 512 + np.float32(0.5 / 256)      # exactly half a grid step off
+    pos[::97, 1, 0], pos[::89, 2, 1], pos[::83, 0, 0] = np.nan, np.inf, -np.inf
+    tris = WindowPrimitives(pos, np.ones((n, 3), np.float32), np.ones(n, bool), {}, {}, np.arange(n))
+    with np.errstate(all="ignore"):
+        (fixed_a, area_a), (fixed_b, area_b) = numpy_stage.snapped_area(tris), compiled_stage.snapped_area(tris)
+    assert np.array_equal(fixed_a, fixed_b) and np.array_equal(area_a, area_b)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from pipeline.gl.stages.raster import snap
@@ -14,16 +16,24 @@ def signed_area(fixed: np.ndarray) -> np.ndarray:
     return (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0])
 
 
-def cull(tris: WindowPrimitives, mode: str, front_face: str) -> WindowPrimitives:
+def snapped_area(tris: WindowPrimitives) -> tuple[np.ndarray, np.ndarray]:
+    """Each triangle's vertices on the 1/256-pixel grid (T, 3, 2) int64 and twice its signed area there.
+    (:mod:`pipeline.gl.compiled.cull` is its compiled twin.)"""
+    fixed = np.stack([snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])], axis=-1)
+    return fixed, signed_area(fixed)
+
+
+def cull(tris: WindowPrimitives, mode: str, front_face: str,
+         measure: Callable[[WindowPrimitives], tuple[np.ndarray, np.ndarray]] = snapped_area) -> WindowPrimitives:
     """Keep the triangles that face the camera as ``mode`` asks, and mark each front or back facing.
 
     Facing comes from the winding in window coordinates (y up): counter-clockwise
     is front when ``front_face`` is "ccw". Area is measured on the snapped grid,
     as the rasteriser sees the triangle, so a triangle that snaps to zero area
-    is dropped here whatever the mode.
+    is dropped here whatever the mode. ``measure`` (:func:`snapped_area`, or its
+    compiled twin, as the draw's chain chose) snaps and measures.
     """
-    fixed = np.stack([snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])], axis=-1)
-    area = signed_area(fixed)
+    fixed, area = measure(tris)
     front = (area > 0) if front_face == "ccw" else (area < 0)
     keep = area != 0
     if mode == "back":
