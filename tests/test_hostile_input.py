@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import threading
 import time
 import tracemalloc
@@ -286,3 +288,82 @@ def test_math_helpers_stay_right_at_extreme_magnitudes():
 
 def test_the_top_level_names_the_watchdog():
     assert pl.Watchdog is Watchdog and pl.ShaderTimeout is ShaderTimeout
+
+
+# --- untrusted textures: GL's limits and glTexParameter's checks ------------------------------------------------
+
+TEXTURES_PAST_THE_LIMITS = """
+import itertools, time
+import numpy as np
+import pipeline as pl
+from pipeline.errors import InputError
+
+one = np.zeros((1, 1), np.uint8)
+for data, target, kwargs in [(np.broadcast_to(np.uint8(0), (16384,) * 3), "3d", {}),   # 4.4e12 texels, 1 byte
+                             (np.broadcast_to(np.uint8(0), (2048,) * 3), "3d", {}),    # GL's limit, 8.6e9 texels
+                             (one, "2d", {"mipmaps": itertools.repeat(one)})]:        # levels without end
+    start = time.perf_counter()
+    try:
+        pl.Texture(data, target, **kwargs)
+    except InputError as exc:
+        print(f"{time.perf_counter() - start:.3f} {exc}")
+"""
+
+
+def test_textures_past_gls_limits_are_refused_before_their_data_is_read():
+    """In a process of its own, with a time limit: before these checks the first computed min and max over 4e12
+    texels for hours, the second then tried to allocate 137 GB, and the third never ended."""
+    proc = subprocess.run([sys.executable, "-c", TEXTURES_PAST_THE_LIMITS], capture_output=True, text=True,
+                          timeout=120)
+    times, messages = zip(*(line.split(" ", 1) for line in proc.stdout.splitlines()))
+    assert list(messages) == [
+        "data: width 16384 is more than GL_MAX_3D_TEXTURE_SIZE (2048)",
+        "data: 2048x2048x2048 is 8,589,934,592 texels, more than the 268,435,456 (2^28) a level may hold here "
+        "(GL_OUT_OF_MEMORY)",
+        "mipmaps[14] (level 15): a 2d texture has levels 0 to 14 (log2 of GL_MAX_TEXTURE_SIZE, 16384), as "
+        "glTexImage takes them"], proc.stderr
+    assert max(map(float, times)) < 1
+
+
+@pytest.mark.parametrize("data, kwargs, message", [
+    (np.zeros((4096, 1, 1), np.uint8), dict(target="3d"), r"^data: depth 4096 is more than GL_MAX_3D_TEXTURE_SIZE"),
+    (np.zeros((4096, 1, 1), np.uint8), dict(target="2d_array"),
+     r"^data: layers 4096 is more than GL_MAX_ARRAY_TEXTURE_LAYERS \(2048\)$"),
+    (np.zeros((1, 1), np.uint8), dict(mipmaps=[np.zeros((1, 1), np.uint8)] * 15),
+     r"^mipmaps\[14\] \(level 15\): a 2d texture has levels 0 to 14"),
+    (np.zeros((8, 8), np.uint8), dict(border_color=[[1, 0], [0, 1]]),
+     r"^border_color must be 4 numbers \(r, g, b, a\), got \(\(1, 0\), \(0, 1\)\)$"),
+    (np.zeros((8, 8), np.uint8), dict(border_color=[1e39, 0, 0, 1]),
+     r"^border_color must be finite float32 numbers, got \(1e\+39, 0.0, 0.0, 1.0\)$"),
+    (np.zeros((8, 8), np.int32), dict(format="r32i", min_filter="nearest", border_color=(0.5, 0, 0, 1)),
+     r"^border_color of an r32i texture must be whole numbers in \[-2147483648, 2147483647\], got \(0.5, 0.0, "),
+    (np.zeros((8, 8), np.uint32), dict(format="r32ui", min_filter="nearest", border_color=(-1, 0, 0, 1)),
+     r"^border_color of an r32ui texture must be whole numbers in \[0, 4294967295\]"),
+    (np.zeros((8, 8), np.uint8), dict(lod_bias=1e39),
+     r"^lod_bias must be a float32 \(at most 3.4028235e\+38 in magnitude\), got 1e\+39$"),
+    (np.zeros((8, 8), np.uint8), dict(min_lod=-1e300), r"^min_lod must be a float32 .*, got -1e\+300$"),
+    (np.array([[0.5, np.nan]], np.float32), dict(format="depth_component32f"),
+     r"^data: depth values must be in \[0, 1\], got nan \(1 of 2 outside\)$"),
+    (np.array([[np.inf, 1.0]], np.float32), dict(format="depth_component32f"),
+     r"^data: depth values must be in \[0, 1\], got inf \(1 of 2 outside\)$"),
+])
+def test_texture_state_is_checked_as_gl_checks_it(data, kwargs, message):
+    """GL_INVALID_VALUE for a size past GL's limits and for a level past log2 of the largest size; glTexParameter
+    takes float32 (or, for integer formats' border, whole numbers of the format's type); and depth values must lie
+    in [0, 1], NaN included, as they must for every other value."""
+    with pytest.raises(InputError, match=message):
+        pl.Texture(data, **kwargs)
+
+
+def test_min_lod_above_max_lod_is_kept_as_gl_keeps_it(rng):
+    """GL 4.6, 8.14.1 leaves lambda undefined when min_lod > max_lod and glTexParameter takes both as given (no
+    error): the texture keeps them, and a draw that samples it runs to the end."""
+    tex = pl.Texture(rng.integers(0, 256, (16, 16, 4), dtype=np.uint8), min_filter="linear_mipmap_linear",
+                     mipmaps="generate", min_lod=3, max_lod=1, lod_bias=1e30)
+    assert (tex.min_lod, tex.max_lod, tex.lod_bias) == (3.0, 1.0, float(np.float32(1e30)))
+    program = Program("#version 330 core\nin vec4 p;\nout vec2 uv;\nvoid main() { gl_Position = p; uv = p.xy * 4.0; }\n",
+                      "#version 330 core\nuniform sampler2D tex;\nin vec2 uv;\nout vec4 o;\n"
+                      "void main() { o = texture(tex, uv); }\n")
+    fb = Framebuffer(16, 16)
+    draw(fb, program, {"p": BIG}, {"tex": tex}, state=RenderState(cull="none"))
+    assert fb.color.any()

@@ -46,7 +46,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from pipeline.errors import InputTypeError, PipelineError
-from pipeline.images.files import ImageFileError, ImageWriteError
+from pipeline.images.files import ImageFileError, ImageWriteError, check_decodable, open_image
 
 # idiff's exit codes, which `pipeline compare` returns too. idiff gives DIFFERENT_SIZE only for deep
 # against flat images and differing MIP levels under -a, which are not compared here; two plain images
@@ -108,18 +108,17 @@ def read_image_file(path: str | os.PathLike[str], associate_alpha: bool = False)
     With ``associate_alpha`` colour is multiplied by alpha where the format
     stores it straight (PNG, most TIFFs): OpenImageIO's default, and so how
     idiff reads files. Without, values are as stored, as frames hold them.
+    An image of more than ``MAX_IMAGE_VALUES`` values (2^28) is refused before
+    it is decoded (``pipeline.images.files.check_decodable``).
     """
     path = Path(path)
-    if not path.is_file():
-        raise ImageFileError(f"{path}: no such image file")
     config = oiio.ImageSpec()
     if not associate_alpha:
         config.attribute("oiio:UnassociatedAlpha", 1)
-    inp = oiio.ImageInput.open(str(path), config)
-    if inp is None:
-        raise ImageFileError(f"{path}: cannot read image: {oiio.geterror().strip()}")
+    inp = open_image(path, config)
     try:
         spec = inp.spec()
+        check_decodable(spec, path)
         native = {"uint8": "uint8", "uint16": "uint16"}.get(str(spec.format), "float")
         pixels = inp.read_image(0, 0, 0, spec.nchannels, native)
         subimages = _count(lambda n: inp.seek_subimage(n, 0))

@@ -1,8 +1,14 @@
-"""Image files, all through OpenImageIO: written whole or not at all.
+"""Image files, all through OpenImageIO: written whole or not at all, read within a memory budget.
 
 Every writer puts the pixels in a temporary file beside the target and
 renames it into place, so a failed or interrupted write never leaves a
 half-written image where the user asked for one.
+
+Image files are untrusted input, and a small file can declare a huge image
+(a PNG of 40000 x 40000 pixels takes a few hundred bytes and decodes to
+6.4 GB), so every reader reads the header first (:func:`read_header`,
+:func:`check_decodable`) and refuses, before a pixel is decoded, an image of
+more than :data:`MAX_IMAGE_VALUES` values.
 """
 
 from __future__ import annotations
@@ -10,7 +16,9 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import OpenImageIO as oiio
@@ -24,6 +32,58 @@ class ImageFileError(PipelineError, OSError):
 
 class ImageWriteError(PipelineError, OSError):
     """An image could not be written: the folder is missing, not writable, or the format is unknown."""
+
+
+# The most values (pixels x channels) a file may decode to: 2^28, 1 GiB as float32 (an 8192 x 8192 RGBA
+# image, a 16384 x 16384 grey one, 8 times a 4K frame's RGBA).
+MAX_IMAGE_VALUES = 2**28
+
+
+@dataclass(frozen=True)
+class ImageHeader:
+    """What an image file's header declares, read without its pixels."""
+
+    width: int
+    height: int
+    channels: int
+
+
+def read_header(path: str | os.PathLike[str]) -> ImageHeader:
+    """An image file's header alone (OpenImageIO's ImageInput reads the spec without the pixels), for a caller
+    to check against its own limits before reading the image."""
+    path = Path(path)
+    inp = open_image(path, oiio.ImageSpec())
+    try:
+        spec = inp.spec()
+    finally:
+        inp.close()
+    return ImageHeader(spec.width, spec.height, spec.nchannels)
+
+
+def check_decodable(spec: Any, path: Path) -> None:
+    """Refuse, from its spec and before a pixel is decoded, an image the readers here do not decode: a volume,
+    deep data, or more than MAX_IMAGE_VALUES values."""
+    if spec.depth > 1:
+        raise ImageFileError(f"{path}: a volume of {spec.width} x {spec.height} x {spec.depth} pixels; only 2D "
+                             "images are read")
+    if spec.deep:
+        raise ImageFileError(f"{path}: deep image data (several samples a pixel) is not read")
+    values = spec.width * spec.height * spec.nchannels
+    if values > MAX_IMAGE_VALUES:
+        raise ImageFileError(f"{path}: {spec.width} x {spec.height} pixels of {spec.nchannels} channels are "
+                             f"{values:,} values, more than the {MAX_IMAGE_VALUES:,} (2^28) an image may decode "
+                             "to; not decoded")
+
+
+def open_image(path: Path, config: Any) -> Any:
+    """An ImageInput for the file, with ``config`` (an ImageSpec of hints): its header read, none of its pixels;
+    OpenImageIO's reason, on one line, if it cannot open it."""
+    if not path.is_file():
+        raise ImageFileError(f"{path}: no such image file")
+    inp = oiio.ImageInput.open(str(path), config)
+    if inp is None:
+        raise ImageFileError(f"{path}: cannot read image: {' '.join(oiio.geterror().split())}")
+    return inp
 
 
 def write_image(path: str | os.PathLike[str], pixels: np.ndarray) -> Path:
@@ -84,18 +144,16 @@ def _write(tmp: str, frames: Sequence[np.ndarray], fps: float, shown: str) -> No
 def read_image(path: str | os.PathLike[str]) -> np.ndarray:
     """An image file's pixels (H, W, C), top row first: uint8 and uint16 files as such, any other as float32.
 
-    Values are as stored (straight alpha, not premultiplied).
+    Values are as stored (straight alpha, not premultiplied). An image of more
+    than MAX_IMAGE_VALUES values is refused before it is decoded.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ImageFileError(f"{path}: no such image file")
     config = oiio.ImageSpec()
     config.attribute("oiio:UnassociatedAlpha", 1)
-    inp = oiio.ImageInput.open(str(path), config)
-    if inp is None:
-        raise ImageFileError(f"{path}: cannot read image: {oiio.geterror().strip()}")
+    inp = open_image(path, config)
     try:
         spec = inp.spec()
+        check_decodable(spec, path)
         native = {"uint8": "uint8", "uint16": "uint16"}.get(str(spec.format), "float")
         pixels = inp.read_image(0, 0, 0, spec.nchannels, native)
     finally:

@@ -67,6 +67,25 @@ COMPARE_FUNCS = ("never", "less", "equal", "lequal", "greater", "notequal", "geq
 # glTexParameter's default max level and LOD range.
 DEFAULT_MAX_LEVEL = 1000
 
+# llvmpipe's limits, as its context reports them; glTexImage refuses a larger image (GL_INVALID_VALUE).
+MAX_TEXTURE_SIZE = 16384
+MAX_3D_TEXTURE_SIZE = 2048
+MAX_CUBE_MAP_TEXTURE_SIZE = 16384
+MAX_ARRAY_TEXTURE_LAYERS = 2048
+# Per axis of a target's size as _level sees it (width, height, then depth or layers): the limit, and its name.
+_SIZE_LIMITS = {
+    "1d": [(MAX_TEXTURE_SIZE, "GL_MAX_TEXTURE_SIZE")],
+    "2d": [(MAX_TEXTURE_SIZE, "GL_MAX_TEXTURE_SIZE")] * 2,
+    "3d": [(MAX_3D_TEXTURE_SIZE, "GL_MAX_3D_TEXTURE_SIZE")] * 3,
+    "cube": [(MAX_CUBE_MAP_TEXTURE_SIZE, "GL_MAX_CUBE_MAP_TEXTURE_SIZE")] * 2,
+    "2d_array": [(MAX_TEXTURE_SIZE, "GL_MAX_TEXTURE_SIZE")] * 2 + [(MAX_ARRAY_TEXTURE_LAYERS,
+                                                                    "GL_MAX_ARRAY_TEXTURE_LAYERS")],
+}
+# The most texels a level may hold here (all its layers or faces): each is kept decoded as 16 bytes, so this is
+# 4 GiB, and a full GL_MAX_TEXTURE_SIZE square fits; GL would answer a larger one with GL_OUT_OF_MEMORY.
+MAX_TEXELS = 2**28
+FLOAT32_MAX = float(np.finfo(np.float32).max)
+
 
 class Texture:
     """A texture object and its sampler state, named as GL names them, in lower case.
@@ -119,6 +138,7 @@ class Texture:
             self.raw += _generate_mipmaps(self)
         elif mipmaps is not None:
             for i, level in enumerate(mipmaps, start=1):
+                _check_level_number(i, self.target)
                 self.raw.append(self._level(np.asarray(level), f"mipmaps[{i - 1}] (level {i})"))
                 want, got = self.size(i - 1, halved=True), self.size(i)
                 if got != want:
@@ -135,8 +155,10 @@ class Texture:
         whose t runs up). 8-bit files give r8 ... rgba8 (``format="srgb8_alpha8"``
         for sRGB colour), others float32.
         """
-        from pipeline.images.files import read_image
+        from pipeline.images.files import read_header, read_image
 
+        header = read_header(path)      # GL's limits, checked before a pixel is decoded
+        _check_size(str(path), "2d", (header.width, header.height), header.width * header.height)
         pixels = read_image(path)[::-1]
         if pixels.dtype == np.uint16:
             pixels = (pixels / np.float32(65535)).astype(np.float32)
@@ -236,8 +258,7 @@ class Texture:
             raise InputError(f"{what}: a texture level cannot be empty, got shape {data.shape}")
         if self.target == "cube" and data.shape[0] != 6:
             raise InputError(f"{what}: a cube map has 6 faces (+x, -x, +y, -y, +z, -z), got {data.shape[0]}")
-        if max(data.shape[:-1]) > 16384:
-            raise InputError(f"{what}: {data.shape[:-1]} is larger than GL_MAX_TEXTURE_SIZE (16384)")
+        _check_size(what, self.target, data.shape[-2::-1], math.prod(data.shape[:-1]))
         _check_values(what, data, fmt)
         shaped = data.reshape((1,) * (4 - data.ndim) + data.shape)
         return np.ascontiguousarray(shaped.astype(fmt.dtype, copy=False))
@@ -305,11 +326,34 @@ def _integer(name: str, value: Any, lo: int, hi: int) -> int:
 
 
 def _finite(name: str, value: Any) -> float:
+    """A finite float32, as glTexParameterf takes one (a number past float32's range has none)."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InputTypeError(f"{name} must be a number, got {shown(value)}")
     if not math.isfinite(float(value)):
         raise InputError(f"{name} must be finite, got {value}")
+    if abs(float(value)) > FLOAT32_MAX:
+        raise InputError(f"{name} must be a float32 (at most {FLOAT32_MAX:.8g} in magnitude), got {shown(value)}")
     return float(np.float32(value))
+
+
+def _check_size(what: str, target: str, size: Sequence[int], texels: int) -> None:
+    """A level's size (width, height, then depth or layers) against GL's limits for the target, and its texels
+    against MAX_TEXELS: checked before the data is touched (a 16384^3 view of one value holds 4e12 texels)."""
+    for axis, (n, (limit, name)) in enumerate(zip(size, _SIZE_LIMITS[target])):
+        if n > limit:
+            noun = ("width", "height", "layers" if target == "2d_array" else "depth")[axis]
+            raise InputError(f"{what}: {noun} {n} is more than {name} ({limit})")
+    if texels > MAX_TEXELS:
+        raise InputError(f"{what}: {_size_text(tuple(size))} is {texels:,} texels, more than the {MAX_TEXELS:,} "
+                         "(2^28) a level may hold here (GL_OUT_OF_MEMORY)")
+
+
+def _check_level_number(level: int, target: str) -> None:
+    """glTexImage's level must be at most log2 of the target's largest size (GL_INVALID_VALUE)."""
+    limit, name = _SIZE_LIMITS[target][0]
+    if level > int(math.log2(limit)):
+        raise InputError(f"mipmaps[{level - 1}] (level {level}): a {target} texture has levels 0 to "
+                         f"{int(math.log2(limit))} (log2 of {name}, {limit}), as glTexImage takes them")
 
 
 def _format(data: np.ndarray, target: str, name: str | None) -> str:
@@ -332,9 +376,10 @@ def _check_values(what: str, data: np.ndarray, fmt: Format) -> None:
     if fmt.kind in ("float", "depth"):
         if data.dtype.kind not in "fiu":
             raise InputTypeError(f"{what}: format {fmt.name} takes numbers, got {data.dtype}")
-        if fmt.kind == "depth" and data.dtype.kind == "f" and np.isfinite(data).all() and \
-                (data.min(initial=0) < 0 or data.max(initial=0) > 1):
-            raise InputError(f"{what}: depth values must be in [0, 1], got {data.min()} to {data.max()}")
+        if fmt.kind == "depth" and data.dtype.kind == "f" and not ((data >= 0) & (data <= 1)).all():
+            bad = data[~((data >= 0) & (data <= 1))]
+            raise InputError(f"{what}: depth values must be in [0, 1], got {shown(bad.flat[0])} "
+                             f"({bad.size:,} of {data.size:,} outside)")
         return
     if data.dtype.kind not in "iu":
         raise InputTypeError(f"{what}: format {fmt.name} takes integers ({fmt.dtype}); got {data.dtype} "
@@ -346,14 +391,22 @@ def _check_values(what: str, data: np.ndarray, fmt: Format) -> None:
 
 
 def _border(color: Sequence[float], fmt: Format) -> np.ndarray:
+    """GL_TEXTURE_BORDER_COLOR: 4 values, float32 for glTexParameterfv, whole numbers of the format's integer
+    type for glTexParameterIiv / glTexParameterIuiv."""
     try:
-        values = np.asarray(color, dtype=np.float64).reshape(4)
+        values = np.asarray(color, dtype=np.float64)
     except (TypeError, ValueError):
-        raise InputError(f"border_color must be 4 numbers (r, g, b, a), got {shown(color)}") from None
-    if not np.isfinite(values).all():
-        raise InputError(f"border_color must be finite, got {shown(values)}")
+        values = np.zeros(0)
+    if values.shape != (4,):
+        raise InputError(f"border_color must be 4 numbers (r, g, b, a), got {shown(color)}")
+    if not (np.abs(values) <= FLOAT32_MAX).all():
+        raise InputError(f"border_color must be finite float32 numbers, got {shown(values)}")
     if fmt.integer:
-        return values.astype(np.int32 if fmt.kind == "int" else np.uint32)
+        info = np.iinfo(np.int32 if fmt.kind == "int" else np.uint32)
+        if not ((values == np.floor(values)) & (values >= info.min) & (values <= info.max)).all():
+            raise InputError(f"border_color of an {fmt.name} texture must be whole numbers in [{info.min}, "
+                             f"{info.max}], got {shown(values)}")
+        return values.astype(info.dtype)
     return values.astype(np.float32)
 
 
