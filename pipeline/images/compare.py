@@ -35,7 +35,6 @@ from __future__ import annotations
 import functools
 import math
 import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 from numbers import Integral, Real
@@ -46,7 +45,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from pipeline.errors import InputTypeError, PipelineError
-from pipeline.images.files import ImageFileError, ImageWriteError, check_decodable, open_image
+from pipeline.images.files import ImageFileError, ImageWriteError, check_decodable, open_image, write_atomically
 
 # idiff's exit codes, which `pipeline compare` returns too. idiff gives DIFFERENT_SIZE only for deep
 # against flat images and differing MIP levels under -a, which are not compared here; two plain images
@@ -594,20 +593,7 @@ def write_difference_image(path: str | os.PathLike[str], result: Comparison, dif
     spec = oiio.ImageSpec(diff.shape[1], diff.shape[0], diff.shape[2], "float")
     spec.channelnames = names
     spec.alpha_channel = names.index("A") if "A" in names else -1
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
-    except OSError as exc:
-        raise ImageWriteError(f"{path}: cannot write the difference image: {exc.strerror}") from None
-    os.close(fd)
-    try:
-        _write_float(tmp, spec, diff, str(path))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)       # mkstemp's 0600 is for the temporary file only
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-    return path
+    return write_atomically(path, lambda tmp, shown: _write_float(tmp, spec, diff, shown))
 
 
 def _write_float(tmp: str, spec: oiio.ImageSpec, pixels: np.ndarray, shown: str) -> None:

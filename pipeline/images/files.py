@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -93,6 +93,12 @@ def write_image(path: str | os.PathLike[str], pixels: np.ndarray) -> Path:
 
 def write_frames(path: str | os.PathLike[str], frames: Sequence[np.ndarray], fps: float = 24.0) -> Path:
     """Write one image, or several as the subimages of an animated file (GIF), to ``path``."""
+    return write_atomically(path, lambda tmp, shown: _write(tmp, frames, fps, shown))
+
+
+def write_atomically(path: str | os.PathLike[str], write: Callable[[str, str], None]) -> Path:
+    """``write(temporary file, path as shown)`` into a temporary file beside ``path``, then renamed into
+    place: whole or not at all, with the mode a new file gets (not mkstemp's 0600)."""
     path = Path(path)
     if not path.parent.is_dir():
         raise ImageWriteError(f"{path}: the folder {str(path.parent)!r} does not exist")
@@ -102,7 +108,7 @@ def write_frames(path: str | os.PathLike[str], frames: Sequence[np.ndarray], fps
         raise ImageWriteError(f"{path}: cannot write in {str(path.parent)!r}: {exc.strerror}") from None
     os.close(fd)
     try:
-        _write(tmp, frames, fps, str(path))
+        write(tmp, str(path))
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)       # mkstemp's 0600 is for the temporary file only
