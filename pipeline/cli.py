@@ -135,8 +135,8 @@ def _compare(args: argparse.Namespace) -> int:
     """idiff's run: "Comparing", the numbers on a warning or failure (or -v), the pictures asked for, the verdict."""
     from dataclasses import fields
 
-    from pipeline.images.compare import FAILURE, FILE_ERROR, VERDICTS, Thresholds, compare_images, read_image_file
-    from pipeline.images.files import ImageFileError
+    from pipeline.images.compare import FAILURE, FILE_ERROR, VERDICTS, Thresholds, compare_images
+    from pipeline.images.files import ImageFileError, read_image_file
 
     if args.all_subimages:
         raise UsageError("-a (every subimage and MIP level) is not offered: only the first subimage is compared")

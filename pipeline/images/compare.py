@@ -21,7 +21,7 @@ idiff's (OpenImageIO 3.2; the tests run the real idiff beside this module):
   more than ``allowfailures`` fails the images.
 
 Files given by path are read with their values as stored (straight alpha,
-as frames hold colour); ``read_image_file(path, associate_alpha=True)``
+as frames hold colour); ``pipeline.images.files.read_image_file(path, associate_alpha=True)``
 reads one as idiff does, colour premultiplied, which ``pipeline compare``
 uses. The work is done in NumPy over bands of rows, so no float copy of a
 whole image is made unless it holds NaNs or infinities, and of two integer
@@ -45,7 +45,7 @@ import numpy as np
 import OpenImageIO as oiio
 
 from pipeline.errors import InputTypeError, PipelineError
-from pipeline.images.files import ImageFileError, ImageWriteError, check_decodable, open_image, write_atomically
+from pipeline.images.files import ImageFile, ImageWriteError, read_image_file, write_atomically
 
 # idiff's exit codes, which `pipeline compare` returns too. idiff gives DIFFERENT_SIZE only for deep
 # against flat images and differing MIP levels under -a, which are not compared here; two plain images
@@ -85,57 +85,9 @@ class Thresholds:
             object.__setattr__(self, f.name, int(value) if kind is Integral else _float32(float(value)))
 
 
-@dataclass(frozen=True)
-class ImageFile:
-    """An image as idiff sees it: (H, W, C) pixels (uint8, uint16 or float32), channel names, and the file's
-    numbers of subimages and MIP levels (only the first of each is compared, as idiff does without -a)."""
-
-    pixels: np.ndarray
-    channels: tuple[str, ...]
-    subimages: int = 1
-    miplevels: int = 1
-
-
 def default_channels(count: int) -> tuple[str, ...]:
     """OpenImageIO's names for ``count`` channels with none given: Y; R, G; R, G, B; R, G, B, A; then channel4..."""
     return tuple(oiio.ImageSpec(1, 1, count, "uint8").channelnames)
-
-
-def read_image_file(path: str | os.PathLike[str], associate_alpha: bool = False) -> ImageFile:
-    """An image file's first subimage, top row first: uint8 and uint16 files as such, any other as float32.
-
-    With ``associate_alpha`` colour is multiplied by alpha where the format
-    stores it straight (PNG, most TIFFs): OpenImageIO's default, and so how
-    idiff reads files. Without, values are as stored, as frames hold them.
-    An image of more than ``MAX_IMAGE_VALUES`` values (2^28) is refused before
-    it is decoded (``pipeline.images.files.check_decodable``).
-    """
-    path = Path(path)
-    config = oiio.ImageSpec()
-    if not associate_alpha:
-        config.attribute("oiio:UnassociatedAlpha", 1)
-    inp = open_image(path, config)
-    try:
-        spec = inp.spec()
-        check_decodable(spec, path)
-        native = {"uint8": "uint8", "uint16": "uint16"}.get(str(spec.format), "float")
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, native)
-        subimages = _count(lambda n: inp.seek_subimage(n, 0))
-        miplevels = _count(lambda n: inp.seek_subimage(0, n))
-    finally:
-        inp.close()
-    if pixels is None:
-        raise ImageFileError(f"{path}: cannot read image pixels")
-    pixels = np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels)
-    return ImageFile(pixels, tuple(spec.channelnames), subimages, miplevels)
-
-
-def _count(exists: Any) -> int:
-    """How many of 0, 1, 2... ``exists`` accepts before it first refuses one."""
-    n = 1
-    while exists(n):
-        n += 1
-    return n
 
 
 def image_file(image: Any) -> ImageFile:

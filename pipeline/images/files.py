@@ -153,20 +153,55 @@ def read_image(path: str | os.PathLike[str]) -> np.ndarray:
     Values are as stored (straight alpha, not premultiplied). An image of more
     than MAX_IMAGE_VALUES values is refused before it is decoded.
     """
+    return read_image_file(path).pixels
+
+
+@dataclass(frozen=True)
+class ImageFile:
+    """An image as idiff sees it: (H, W, C) pixels (uint8, uint16 or float32), channel names, and the file's
+    numbers of subimages and MIP levels (only the first of each is compared, as idiff does without -a)."""
+
+    pixels: np.ndarray
+    channels: tuple[str, ...]
+    subimages: int = 1
+    miplevels: int = 1
+
+
+def read_image_file(path: str | os.PathLike[str], associate_alpha: bool = False) -> ImageFile:
+    """An image file's first subimage, top row first: uint8 and uint16 files as such, any other as float32.
+
+    With ``associate_alpha`` colour is multiplied by alpha where the format
+    stores it straight (PNG, most TIFFs): OpenImageIO's default, and so how
+    idiff reads files. Without, values are as stored, as frames hold them.
+    An image of more than ``MAX_IMAGE_VALUES`` values (2^28) is refused before
+    it is decoded (``pipeline.images.files.check_decodable``).
+    """
     path = Path(path)
     config = oiio.ImageSpec()
-    config.attribute("oiio:UnassociatedAlpha", 1)
+    if not associate_alpha:
+        config.attribute("oiio:UnassociatedAlpha", 1)
     inp = open_image(path, config)
     try:
         spec = inp.spec()
         check_decodable(spec, path)
         native = {"uint8": "uint8", "uint16": "uint16"}.get(str(spec.format), "float")
         pixels = inp.read_image(0, 0, 0, spec.nchannels, native)
+        subimages = _count(lambda n: inp.seek_subimage(n, 0))
+        miplevels = _count(lambda n: inp.seek_subimage(0, n))
     finally:
         inp.close()
     if pixels is None:
         raise ImageFileError(f"{path}: cannot read image pixels")
-    return np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels)
+    pixels = np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels)
+    return ImageFile(pixels, tuple(spec.channelnames), subimages, miplevels)
+
+
+def _count(exists: Any) -> int:
+    """How many of 0, 1, 2... ``exists`` accepts before it first refuses one."""
+    n = 1
+    while exists(n):
+        n += 1
+    return n
 
 
 def png_bytes(pixels: np.ndarray) -> bytes:

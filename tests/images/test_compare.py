@@ -18,9 +18,8 @@ from pipeline.images.compare import (
     compare_images,
     diff_image,
     difference_image,
-    read_image_file,
 )
-from pipeline.images.files import read_image, write_image
+from pipeline.images.files import read_image, read_image_file, write_image
 
 
 @pytest.fixture

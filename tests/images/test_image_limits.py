@@ -19,7 +19,6 @@ import pytest
 
 import pipeline as pl
 from pipeline.errors import InputError, SceneError
-from pipeline.images.compare import read_image_file
 from pipeline.images.files import (
     MAX_IMAGE_VALUES,
     ImageFileError,
@@ -27,6 +26,7 @@ from pipeline.images.files import (
     check_decodable,
     read_header,
     read_image,
+    read_image_file,
     write_image,
 )
 from pipeline.scene import load_scene
