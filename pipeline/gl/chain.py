@@ -96,7 +96,7 @@ def _line_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimiti
     return line_parallelograms(records["window"], ctx.state.line_width, ctx.interpolation)
 
 
-class FragmentOps(NamedTuple):
+class EngineOps(NamedTuple):
     """The functions of the stages that have compiled twins, as the chain picked them."""
 
     viewport_transform: Callable[..., r.WindowPrimitives]   # the viewport transform (stages.viewport)
@@ -110,19 +110,19 @@ class FragmentOps(NamedTuple):
     write_colors: Callable[..., None]
 
 
-NUMPY_OPS = FragmentOps(viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
+NUMPY_OPS = EngineOps(viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
                         per_fragment.depth_test, per_fragment.color_writes, per_fragment.write_colors)
 COMPILED_STAGES = ("viewport", "cull", "rasterise", "interpolate", "depth test", "blend + write")
 
 
-def _compiled_ops() -> FragmentOps:
+def _compiled_ops() -> EngineOps:
     from pipeline.gl.compiled import cull as compiled_cull
     from pipeline.gl.compiled import interpolate
     from pipeline.gl.compiled import per_fragment as compiled_per_fragment
     from pipeline.gl.compiled import raster as compiled_raster
     from pipeline.gl.compiled import viewport as compiled_viewport
 
-    return FragmentOps(compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
+    return EngineOps(compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
                        compiled_per_fragment.pixel_layers, compiled_per_fragment.depth_test,
                        compiled_per_fragment.color_writes, compiled_per_fragment.write_colors)
 
@@ -138,7 +138,7 @@ class Chain:
     fragment_stages: tuple[tuple[str, str], ...]   # (name, DrawTrace record)
     engine: Engine = "numpy"             # of the stages with a compiled twin
     engine_reason: str = "the reference stages"
-    ops: FragmentOps | None = None       # those stages' functions (None: NUMPY_OPS)
+    ops: EngineOps = NUMPY_OPS         # those stages' functions, of the engine
 
     @property
     def names(self) -> list[str]:

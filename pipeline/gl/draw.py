@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError
-from pipeline.gl.chain import NUMPY_OPS, Chain, DrawContext, FragmentOps, build_chain
+from pipeline.gl.chain import Chain, DrawContext, EngineOps, build_chain
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.stages import records as r
@@ -223,7 +223,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.clipped, out.ndc, out.window, out.rasterised = clipped, records["ndc"], records["window"], rasterised
         out.state = ctx.state
         out.before = (fb.color.copy(), fb.depth.copy())
-    ops = chain.ops or NUMPY_OPS
+    ops = chain.ops
     work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and state.depth_test is not None, out,
                          trace, ops)
     chunks = _chunks(rasterised, bounds)
@@ -303,7 +303,7 @@ class _FragmentWork:
     chunk, so it may run in any thread."""
 
     def __init__(self, fb: Framebuffer, program: Program, uniforms: Mapping[str, Any], state: RenderState,
-                 early_z: bool, out: DrawTrace, trace: bool, ops: FragmentOps) -> None:
+                 early_z: bool, out: DrawTrace, trace: bool, ops: EngineOps) -> None:
         self.fb, self.program, self.uniforms, self.state = fb, program, uniforms, state
         self.early_z, self.out, self.trace, self.ops = early_z, out, trace, ops
         self.fragments = self.shaded = 0
@@ -397,7 +397,7 @@ def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:
 
 def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int, int]],
                      bounds: tuple[int, int, int, int], interpolation: Mapping[str, str],
-                     ops: FragmentOps, out: DrawTrace,
+                     ops: EngineOps, out: DrawTrace,
                      run: Callable[..., Future], ahead: int, then: Callable[[_Chunk], Any] | None,
                      quads: bool, keep_coverage: bool, depth: bool) -> Iterator[Future]:
     """Rasterise and interpolate the triangles chunk by chunk (``chunks``, from :func:`_chunks`), and pass
