@@ -10,7 +10,9 @@ render: setup
 test: setup
 	.venv/bin/python -m pytest -n auto
 
+# The peers (DEODR, pixerise) come with the bench extra, installed once.
 bench: setup
+	@[ .venv/.bench-installed -nt pyproject.toml ] || { .venv/bin/python -m pip install -q -e '.[bench]' && touch .venv/.bench-installed; }
 	.venv/bin/python benchmarks/run.py
 
 # Thousands of hostile draws (tests/gl/test_fuzz.py); the test suite runs a short slice of the same.

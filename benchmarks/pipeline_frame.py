@@ -57,7 +57,7 @@ def uniforms(aspect: float) -> dict:
             "mN": tf.normal_matrix(model)}
 
 
-def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int) -> float:
+def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int, state: RenderState | None = None) -> float:
     prog = ctx.program(vertex_shader=glsl_source(ctx, program.vertex), fragment_shader=glsl_source(ctx, program.fragment))
     set_uniforms(prog, program.vertex, u)
     bufs = [ctx.buffer(attributes[k].tobytes()) for k in ("position", "normal", "color")]
@@ -65,7 +65,7 @@ def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int) -> 
     ibo = ctx.buffer(faces.astype(np.uint32).tobytes())
     vao = ctx.vertex_array(prog, content, index_buffer=ibo, index_element_size=4)
     with offscreen(ctx, size, depth=True) as fbo:
-        _apply_state(ctx, RenderState(), size)
+        _apply_state(ctx, state or RenderState(), size)
 
         def frame():
             fbo.clear(0, 0, 0, 1, depth=1.0)
@@ -81,14 +81,15 @@ def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int) -> 
 ENGINES = ("numpy", "compiled")
 
 
-def our_frame(program, attributes, faces, u, size, repeat: int, engine: str = "compiled"):
+def our_frame(program, attributes, faces, u, size, repeat: int, engine: str = "compiled",
+              state: RenderState | None = None):
     """Best frame time, the trace of that fastest frame (per-stage seconds), and peak traced memory."""
     fb = Framebuffer(*size)
     traces = []
 
     def frame():
         fb.clear()
-        traces.append(draw(fb, program, attributes, u, indices=faces, engine=engine))
+        traces.append(draw(fb, program, attributes, u, indices=faces, state=state, engine=engine))
     seconds = best_of(frame, repeat)
     fastest = min(traces, key=lambda t: sum(t.seconds.values()))
     tracemalloc.start()
