@@ -2,10 +2,13 @@
 
 - ``rng``: a NumPy generator seeded per test, so failures reproduce.
 - ``pytester`` (pytest's own), to run the image-regression plugin in a pytest of its own.
+- ``pipeline_engine``: runs a test once on each fixed-function engine (``PIPELINE_ENGINE``); the modules
+  that compare our pixels with llvmpipe's use it for all their tests (``pytestmark``).
 - hypothesis profile "default": 300 examples per property, no deadline
   (the 2-core CI machines are noisy; speed is checked by benchmarks).
 """
 
+import re
 import zlib
 
 import numpy as np
@@ -22,5 +25,18 @@ settings.load_profile("default")
 @pytest.fixture
 def rng(request: pytest.FixtureRequest) -> np.random.Generator:
     """A generator seeded from the test's file name and name: the same draws on every run, and the same
-    draws after the file moves to another folder of tests/ (seeded as ``tests/<file>::<test>``)."""
-    return np.random.default_rng(zlib.crc32(("tests/" + request.node.nodeid.rsplit("/", 1)[-1]).encode()))
+    draws after the file moves to another folder of tests/ (seeded as ``tests/<file>::<test>``), and the same
+    draws on both engines (``pipeline_engine``'s part of the id left out)."""
+    name = request.node.nodeid.rsplit("/", 1)[-1]
+    engine = getattr(request.node, "callspec", None) and request.node.callspec.params.get("pipeline_engine")
+    if engine:      # both engines draw the same data: the id without the engine's part
+        name = re.sub(rf"-{engine}(?=[\]-])|(?<=\[){engine}-", "", name).replace(f"[{engine}]", "")
+    return np.random.default_rng(zlib.crc32(("tests/" + name).encode()))
+
+
+@pytest.fixture(params=["numpy", "compiled"])
+def pipeline_engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """The test's draws on the NumPy stages, then on their compiled twins (``PIPELINE_ENGINE``): each engine
+    checked against llvmpipe on its own, not only against the other (tests/gl/test_compiled.py)."""
+    monkeypatch.setenv("PIPELINE_ENGINE", request.param)
+    return request.param

@@ -8,8 +8,9 @@ fragment shader when the shader neither writes depth nor discards, after it
 otherwise). It also picks the engine of the per-fragment stages that have a
 compiled twin (:mod:`pipeline.gl.compiled`, bit for bit the NumPy stage's
 results): the NumPy stage for a traced draw (the debugger steps through the
-reference stages) or where Numba is missing or not wanted, the compiled one
-otherwise. :func:`pipeline.gl.draw.draw_primitives` runs the chain, the
+reference stages, unless the compiled engine is asked for by name: the same
+records either way) or where Numba is missing or not wanted, the compiled
+one otherwise. :func:`pipeline.gl.draw.draw_primitives` runs the chain, the
 debugger's Stepper walks it, and ``print(chain)`` shows it.
 """
 
@@ -153,9 +154,9 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
                 trace: bool = False, pixels: int = 0, primitives: int = 0) -> Chain:
     """The chain for ``primitives`` of ``mode`` ("points", "lines" or "triangles") into ``pixels`` under
     ``state``, on the engine ``engine`` asks for (:func:`pipeline.gl.compiled.engine`; a traced draw runs
-    the NumPy stages)."""
+    the NumPy stages unless it names the compiled engine)."""
     chosen, reason = compiled.engine(engine, pixels, primitives)
-    if trace:
+    if trace and compiled.asked_for(engine) != "compiled":
         chosen, reason = "numpy", "a traced draw runs the reference stages"
     ops = _compiled_ops() if chosen == "compiled" else NUMPY_OPS
     clipper = {"points": clip_points, "lines": clip_lines, "triangles": clip_triangles}[mode]

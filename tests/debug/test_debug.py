@@ -246,7 +246,9 @@ def test_the_chain_is_built_from_mode_state_and_shader_and_the_stepper_walks_it(
     assert str(build_chain("triangles", state, plain, "numpy")) == (
         "clip -> ndc -> viewport -> cull -> rasterise -> interpolate -> depth test -> fragment shader -> blend + write")
     assert "interpolate (compiled) ->" in str(build_chain("triangles", state, plain, "compiled"))
-    assert build_chain("triangles", state, plain, "compiled", trace=True).engine == "numpy"
+    # A traced draw steps through the reference stages, unless it names the compiled engine (the same records).
+    assert build_chain("triangles", state, plain, "auto", trace=True, pixels=1 << 22).engine == "numpy"
+    assert build_chain("triangles", state, plain, "compiled", trace=True).engine == "compiled"
     late = build_chain("triangles", state, discarding)
     assert not late.early_z and late.names.index("fragment shader") < late.names.index("depth test")
     assert build_chain("points", state, plain).names[3] == "point setup"

@@ -21,6 +21,8 @@ from pipeline.errors import PipelineError
 from pipeline.glsl.executor.watchdog import Watchdog
 from pipeline.reference.draw import reference_coverage
 
+pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+
 EXAMPLES = int(os.environ.get("PIPELINE_FUZZ_EXAMPLES", "40"))
 fuzz = settings(max_examples=EXAMPLES, deadline=None, derandomize="PIPELINE_FUZZ_EXAMPLES" not in os.environ)
 

@@ -23,6 +23,8 @@ from pipeline.reference.draw import reference_coverage
 from pipeline.reference.shaders import run_vertex_shader
 from tests.gl.coverage_corpus import GENERATORS, H, W
 
+pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+
 PROGRAM = Program("in vec4 pos;\nuniform mat4 m;\nvoid main() { gl_Position = m * pos; }",
                   "out vec4 c;\nvoid main() { c = vec4(1.0); }")
 SOUPS_PER_GENERATOR = 100

@@ -14,6 +14,8 @@ from pipeline.gl.state import Blend, RenderState
 from pipeline.reference.diff import diff_draw
 from pipeline.reference.draw import reference_draw
 
+pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+
 W, H = 64, 48
 COLOR_VS = ("in vec4 pos;\nin vec4 col;\nout vec4 v_col;\n"
             "void main() { gl_Position = pos; v_col = col; }")

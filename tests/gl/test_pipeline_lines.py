@@ -13,6 +13,8 @@ from pipeline.reference.draw import reference_coverage
 from tests.gl.line_corpus import GENERATORS
 from tests.gl.test_pipeline_coverage import compare_coverage
 
+pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+
 DRAWS_PER_GENERATOR = 40
 VS = ("in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nflat out vec4 f_col;\nnoperspective out vec2 n;\n"
       "void main() { gl_Position = pos; v_col = col; f_col = col.wzyx; n = pos.xy; }")

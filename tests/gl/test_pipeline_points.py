@@ -11,6 +11,8 @@ from pipeline.gl.state import RenderState
 from pipeline.reference.diff import diff_draw
 from pipeline.reference.draw import reference_draw
 
+pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+
 W, H = 96, 64
 VS = ("in vec4 pos;\nin vec4 col;\nin float size;\n"
       "out vec4 v_col;\nflat out vec4 f_col;\nnoperspective out vec2 n;\n"

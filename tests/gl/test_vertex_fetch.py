@@ -10,6 +10,8 @@ from pipeline.gl.stages.fetch import fetch
 from pipeline.gl.state import RenderState
 from pipeline.reference.draw import reference_draw
 
+pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+
 VS = """#version 330 core
 in vec4 pos;
 in vec4 col;

@@ -1,4 +1,5 @@
-"""Every gallery scene, rendered by our pipeline and by llvmpipe (the gl backend), gives the same picture.
+"""Every gallery scene, rendered by our pipeline (on both engines, bit for bit the same) and by llvmpipe (the gl
+backend), gives the same picture.
 
 Both pictures are also checked against the scene's golden image in
 ``baseline/test_scene_gallery/`` by the package's own image-regression
@@ -31,8 +32,12 @@ ONE_STEP = 1.0 / 255 + 1e-6   # colour within 1/255
 @pytest.mark.parametrize("name", SCENES)
 def test_scene_renders_the_same_with_both_backends(name, image_regression):
     scene = load_scene(scene_path(name)).resized(*SIZE)
-    ours = render(scene).framebuffer
+    ours = render(scene, engine="numpy").framebuffer
+    compiled = render(scene, engine="compiled").framebuffer
     gl = render(scene, backend="gl").framebuffer
+    # Our two engines: the same bits (then one of them against llvmpipe and the golden image).
+    assert np.array_equal(ours.color, compiled.color) and np.array_equal(ours.depth.view(np.uint32),
+                                                                         compiled.depth.view(np.uint32))
     # Coverage: the same pixels drawn (depth written) and the same pixels left as background.
     assert np.array_equal(ours.depth != 1.0, gl.depth != 1.0)
     assert np.array_equal(covered(ours.color, scene.background), covered(gl.color, scene.background))

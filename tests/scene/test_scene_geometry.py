@@ -9,6 +9,8 @@ from pipeline.scene import load_scene, poses, render
 from pipeline.scene import schema as s
 from pipeline.scene.diff import diff_scene
 
+pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+
 CUBE_AT_FIVE = """
 [output]
 width = 100

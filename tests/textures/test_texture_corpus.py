@@ -20,6 +20,8 @@ from pipeline.reference.draw import reference_draw
 from pipeline.textures.texture import IncompleteTextureWarning
 from tests.textures.texture_corpus import VERTEX, corpus
 
+pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+
 CASES = corpus()
 SIZE = (48, 40)
 SENTINEL = -1234.5

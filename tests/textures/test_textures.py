@@ -15,6 +15,8 @@ from pipeline.images.files import ImageFileError, write_image
 from pipeline.reference.draw import reference_draw
 from pipeline.textures.texture import IncompleteTextureWarning
 
+pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+
 VERTEX = """#version 330 core
 in vec4 position;
 in vec2 uv_in;

@@ -41,11 +41,16 @@ def loaded() -> bool:
     return "pipeline.gl.compiled.per_fragment" in sys.modules
 
 
+def asked_for(requested: str | None = None) -> str:
+    """What a draw asks for: ``requested``, else ``PIPELINE_ENGINE``, else "auto" (not yet checked)."""
+    return requested if requested is not None else os.environ.get("PIPELINE_ENGINE", "auto")
+
+
 def engine(requested: str | None = None, pixels: int = 0, primitives: int = 0) -> tuple[Engine, str]:
     """The engine a draw of ``primitives`` into ``pixels`` asking for ``requested`` ("auto", "numpy",
     "compiled"; None: ``PIPELINE_ENGINE``, else "auto") runs on, and why."""
     source = "engine" if requested is not None else "PIPELINE_ENGINE"
-    chosen = requested if requested is not None else os.environ.get("PIPELINE_ENGINE", "auto")
+    chosen = asked_for(requested)
     if chosen not in ENGINES:
         raise InputError(f"{source} must be one of {', '.join(ENGINES)}, got {chosen!r}")
     if chosen == "numpy":
