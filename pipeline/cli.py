@@ -1,4 +1,4 @@
-"""The ``pipeline`` command line: ``render``, ``diff``, ``debug``, ``compare`` and ``info``.
+"""The ``pipeline`` command line: ``render``, ``diff``, ``debug``, ``serve``, ``compare`` and ``info``.
 
 A user's mistake (a bad scene, a missing file, an unwritable output) is
 one line on stderr and exit status 2, with nothing written; ``--debug``
@@ -233,6 +233,22 @@ def _stages(args: argparse.Namespace) -> int:
     return 0
 
 
+def _serve(args: argparse.Namespace) -> int:
+    from pipeline.scene import render
+    from pipeline.serve.server import Served
+
+    frame = render(_loaded_scene(args), args.time, trace=True)
+    served = Served(frame, args.host, args.port)
+    print(f"pipeline serve: the frame debugger of {frame.scene.file} is at\n    {served.url}\n"
+          "(Ctrl-C stops it)", flush=True)
+    if args.open:
+        import webbrowser
+
+        webbrowser.open(served.url)
+    served.run()
+    return 0
+
+
 def _check(args: argparse.Namespace) -> int:
     from pipeline.debug.steps import check_draw
     from pipeline.scene import render
@@ -352,6 +368,19 @@ def _parser() -> argparse.ArgumentParser:
     stages.add_argument("-o", "--output", default="stages", help="folder to write into (default: stages)")
     stages.add_argument("--object", help="the object shown in model space (default: the first)")
     stages.set_defaults(run=_stages)
+
+    serve = commands.add_parser("serve", help="the frame debugger as a local web page",
+                                description="Serve a traced render of the scene as a web page: the stages and their "
+                                "records, the framebuffer with each pixel's history, the coordinate spaces in 3D and "
+                                "the GLSL stepper. It listens on 127.0.0.1 only unless --host is given, and answers "
+                                "only requests carrying the token in the address it prints.")
+    _scene_arguments(serve)
+    serve.add_argument("--port", type=int, default=8765, metavar="P", help="port to listen on (default: 8765; "
+                       "0: any free one)")
+    serve.add_argument("--host", default="127.0.0.1", metavar="H",
+                       help="address to listen on (default: 127.0.0.1, this machine only)")
+    serve.add_argument("--open", action="store_true", help="open the page in the default web browser")
+    serve.set_defaults(run=_serve)
 
     check = commands.add_parser("check", help="find undefined behaviour in every object's shaders over a frame",
                                 description="Run every object's vertex and fragment shaders over the frame and report "

@@ -43,8 +43,12 @@ def _poly(pv: Any, points: np.ndarray, faces: np.ndarray) -> Any:
     return pv.PolyData(points, verts=cells)
 
 
-def _frustum(pv: Any, projection: np.ndarray, depth: float, view: np.ndarray | None = None) -> Any:
-    """The view volume's edges, cut at ``depth`` in front of the eye so the scene is not lost in it.
+FRUSTUM_EDGES = ((0, 1), (1, 3), (3, 2), (2, 0), (4, 5), (5, 7), (7, 6), (6, 4), (0, 4), (1, 5), (2, 6), (3, 7))
+
+
+def frustum_corners(projection: np.ndarray, depth: float, view: np.ndarray | None = None) -> np.ndarray:
+    """The view volume's 8 corners (near ones first, x fastest), cut at ``depth`` in front of the eye so the
+    scene is not lost in it; :data:`FRUSTUM_EDGES` joins them.
 
     The NDC cube's corners go back through mP^-1 into view space; the far
     corners slide along the frustum's edges (lines, for either projection)
@@ -59,8 +63,13 @@ def _frustum(pv: Any, projection: np.ndarray, depth: float, view: np.ndarray | N
     if view is not None:
         world = np.c_[points, np.ones(8)] @ np.linalg.inv(view).T
         points = world[:, :3]
-    edges = [(0, 1), (1, 3), (3, 2), (2, 0), (4, 5), (5, 7), (7, 6), (6, 4), (0, 4), (1, 5), (2, 6), (3, 7)]
-    return pv.PolyData(points, lines=np.hstack([[2, a, b] for a, b in edges]))
+    return points
+
+
+def _frustum(pv: Any, projection: np.ndarray, depth: float, view: np.ndarray | None = None) -> Any:
+    """The frustum's edges as lines (:func:`frustum_corners`)."""
+    points = frustum_corners(projection, depth, view)
+    return pv.PolyData(points, lines=np.hstack([[2, a, b] for a, b in FRUSTUM_EDGES]))
 
 
 def _colour(obj: Any) -> tuple[float, float, float]:
