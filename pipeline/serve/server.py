@@ -1,7 +1,7 @@
 """Serving the app: a socket on 127.0.0.1 (or the host asked for), a random token, uvicorn in this thread or another.
 
-The socket is bound before uvicorn starts, so the address printed is the one
-that answers (``port=0`` takes any free port) and a port in use is one line
+The socket is bound and listening before uvicorn starts, so the address
+printed is the one that answers (a browser opened at once waits for it) (``port=0`` takes any free port) and a port in use is one line
 of error, not a traceback.
 """
 
@@ -34,6 +34,7 @@ class Served:
         self.socket.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             self.socket.bind((host, port))
+            self.socket.listen()          # connections wait in the backlog until uvicorn takes them
         except OSError as exc:
             self.socket.close()
             hint = "; --port 0 takes any free port" if exc.errno in (98, 48) else ""

@@ -88,9 +88,9 @@ async function showFramebuffer() {
 
 function pixelUnder(event) {
   const img = $("fb");
-  const box = img.getBoundingClientRect();
-  const x = Math.floor((event.clientX - box.left) / box.width * state.width);
-  const row = Math.floor((event.clientY - box.top) / box.height * state.height);
+  const box = img.getBoundingClientRect();            // the picture inside its border
+  const x = Math.floor((event.clientX - box.left - img.clientLeft) / img.clientWidth * state.width);
+  const row = Math.floor((event.clientY - box.top - img.clientTop) / img.clientHeight * state.height);
   return [Math.min(Math.max(x, 0), state.width - 1), state.height - 1 - Math.min(Math.max(row, 0), state.height - 1)];
 }
 

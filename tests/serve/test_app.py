@@ -1,0 +1,239 @@
+"""The web app's endpoints, through Starlette's test client, against the pipeline.debug API called directly."""
+
+import subprocess
+import sys
+import urllib.error
+import urllib.request
+
+import numpy as np
+import pytest
+from conftest import overlapped_pixel
+from starlette.testclient import TestClient
+
+from pipeline.debug import steps
+from pipeline.debug.frame_views import frame_view
+from pipeline.debug.session import summary
+from pipeline.debug.shader_steps import ShaderSession
+from pipeline.images.files import read_image
+from pipeline.serve import spaces, tables
+from pipeline.serve.app import create_app
+from pipeline.serve.plain import plain
+from pipeline.serve.server import Served, ServeError
+
+TOKEN = "a-test-token"
+CUBE = 1
+
+
+@pytest.fixture(scope="module")
+def client(frame):
+    return TestClient(create_app(frame, TOKEN), headers={"X-Pipeline-Token": TOKEN})
+
+
+def get(client, path, **params):
+    response = client.get(path, params=params)
+    assert response.status_code == 200, response.text
+    return response.json()
+
+
+def png_pixels(content, tmp_path):
+    path = tmp_path / "got.png"
+    path.write_bytes(content)
+    return read_image(path)
+
+
+def test_a_request_without_the_token_or_with_another_is_refused(frame, client):
+    bare = TestClient(create_app(frame, TOKEN))
+    for path in ("/", "/api/scene", "/static/app.js", "/api/pixel?x=1&y=1"):
+        assert bare.get(path).status_code == 403
+        assert bare.get(path, params={"token": "wrong"}).status_code == 403
+    assert bare.get("/api/scene", params={"token": TOKEN}).status_code == 200
+    page = bare.get("/", params={"token": TOKEN}).text
+    assert f"static/app.js?token={TOKEN}" in page and "{{token}}" not in page     # the page's own files carry it
+
+
+def test_paths_out_of_the_static_folder_are_not_found(client):
+    assert client.get("/static/app.js").status_code == 200
+    for path in ("/static/%2e%2e/app.py", "/static/..%2fapp.py", "/static/%2e%2e/%2e%2e/cli.py", "/static//etc/passwd"):
+        assert client.get(path).status_code == 404, path
+
+
+def test_the_scene_lists_the_objects_and_each_draws_stages(frame, client):
+    scene = get(client, "/api/scene")
+    assert (scene["width"], scene["height"]) == (frame.framebuffer.width, frame.framebuffer.height)
+    assert [o["name"] for o in scene["objects"]] == [o.name for o in frame.objects]
+    assert [o["stages"] for o in scene["objects"]] == [steps.Stepper(o.trace).stages for o in frame.objects]
+    assert scene["objects"][CUBE]["counts"] == frame.objects[CUBE].trace.counts
+
+
+def test_every_stage_record_is_a_page_of_the_records_own_arrays(frame, client):
+    stepper = steps.Stepper(frame.objects[CUBE].trace)
+    for stage in stepper.stages:
+        stepper.goto(stage)
+        record = stepper.record[0] if isinstance(stepper.record, list) else stepper.record
+        page = get(client, f"/api/objects/{CUBE}/stages/{stage}", offset=3, limit=4)
+        assert page["summary"] == summary(record)
+        names = [c["name"] for c in page["columns"]]
+        assert names, stage
+        for j, name in enumerate(names):
+            value = record
+            for part in name.split("."):
+                value = value[part] if isinstance(value, dict) else (value if part == "value" else getattr(value, part))
+            assert [row[j] for row in page["data"]] == plain(value[3:7]), (stage, name)
+    clip = get(client, f"/api/objects/{CUBE}/stages/clip", limit=2)
+    assert clip["rows"] == len(frame.objects[CUBE].trace.clipped.pos_clip) and len(clip["data"]) == 2
+
+
+def test_a_page_is_never_more_than_the_most_rows_and_chunks_are_checked(frame, client):
+    floor = frame.objects[0].trace
+    page = get(client, "/api/objects/0/stages/interpolate", limit=10**9)
+    assert page["rows"] == len(floor.fragments[0].x) > tables.MOST_ROWS
+    assert len(page["data"]) == tables.MOST_ROWS
+    wrong = client.get("/api/objects/0/stages/interpolate", params={"chunk": page["chunks"]})
+    assert wrong.status_code == 400 and "chunk" in wrong.json()["error"]
+
+
+def test_the_framebuffer_before_and_after_a_draw_are_the_traces_own(frame, client, tmp_path):
+    cube, ball = frame.objects[CUBE].trace, frame.objects[CUBE + 1].trace
+    colour = client.get(f"/api/objects/{CUBE}/framebuffer.png", params={"stage": "clip", "buffer": "color"})
+    assert np.array_equal(png_pixels(colour.content, tmp_path), cube.before[0][::-1])
+    last = steps.Stepper(cube).stages[-1]
+    after = client.get(f"/api/objects/{CUBE}/framebuffer.png", params={"stage": last})
+    assert np.array_equal(png_pixels(after.content, tmp_path), ball.before[0][::-1])
+    info = get(client, f"/api/objects/{CUBE}/framebuffer", stage=last)
+    drawn = ball.before[1][ball.before[1] < 1]
+    assert info["written"] and info["depth_range"] == [float(drawn.min()), float(drawn.max())]
+    depth = png_pixels(client.get(f"/api/objects/{CUBE}/framebuffer.png", params={"stage": last, "buffer": "depth"})
+                       .content, tmp_path)
+    assert (depth[::-1][ball.before[1] == 1][:, 0] == 255).all() and (depth[::-1][ball.before[1] < 1][:, 0] < 235).all()
+    x, y = overlapped_pixel(frame)
+    value = get(client, f"/api/objects/{CUBE}/value", stage=last, x=x, y=y)
+    assert value["color"] == ball.before[0][y, x].tolist() and value["depth"] == float(ball.before[1][y, x])
+
+
+def test_a_pixels_history_is_the_debuggers(frame, client):
+    x, y = overlapped_pixel(frame)
+    got = get(client, "/api/pixel", x=x, y=y)
+    expected = [(i, steps.pixel(o.trace, x, y)) for i, o in enumerate(frame.objects)]
+    expected = [(i, h) for i, h in expected if h.fragments]
+    assert len(got["objects"]) == len(expected) >= 2
+    for entry, (i, history) in zip(got["objects"], expected):
+        assert entry["object"] == i and entry["text"] == str(history)
+        assert entry["fragments"] == plain(history.fragments) and entry["final"] == history.final.tolist()
+    assert got["color"] == frame.framebuffer.color[y, x].tolist()
+    assert client.get("/api/pixel", params={"x": 10**6, "y": 0}).json()["error"].startswith("pixel (1000000, 0)")
+
+
+def test_a_vertex_and_a_primitive_journey_are_the_debuggers(frame, client):
+    trace = frame.objects[CUBE].trace
+    vertex = get(client, f"/api/objects/{CUBE}/vertices/5")
+    report = steps.vertex(trace, 5)
+    assert vertex["text"] == str(report) and vertex["spaces"] == [[s, plain(p)] for s, p in report.spaces]
+    primitive = get(client, f"/api/objects/{CUBE}/primitives/3")
+    assert primitive["text"] == str(steps.primitive(trace, 3))
+    assert "not in this draw" in client.get(f"/api/objects/{CUBE}/vertices/9999").json()["error"]
+
+
+def test_the_spaces_are_the_records_positions_and_the_vertex_reports(frame, client):
+    trace = frame.objects[CUBE].trace
+    got = get(client, f"/api/objects/{CUBE}/spaces")
+    assert got["positions"]["world"] == plain(trace.geometry.pos_world[:, :3])
+    assert got["positions"]["clip"] == plain(trace.shaded.pos_clip[:, :3])
+    report = dict(steps.vertex(trace, 5).spaces)
+    row = got["vertex_id"].index(5)
+    assert got["positions"]["ndc"][row] == plain(report["NDC"])
+    assert got["positions"]["window"][row] == plain(report["window (pixels, depth)"])
+    camera = get(client, "/api/camera")
+    view = np.c_[np.array(camera["frustum"]["world"]), np.ones(8)] @ trace.geometry.view.astype(np.float64).T
+    assert np.allclose(view[:, :3], camera["frustum"]["view"], atol=1e-4)
+
+
+def test_a_big_mesh_sends_some_of_its_primitives_with_the_vertices_they_use(frame, client, monkeypatch):
+    monkeypatch.setattr(spaces, "MOST_PRIMITIVES", 100)
+    ball = frame.objects[2].trace
+    got = get(client, "/api/objects/2/spaces")
+    assert len(got["faces"]) == 100 and got["left_out"] == len(ball.primitives.vertices) - 100
+    ids = np.array(got["vertex_id"])[np.array(got["faces"])]
+    rows = ball.primitives.vertices[np.isin(ball.primitives.primitive_id, got["primitive_id"])]
+    assert np.array_equal(ids, ball.vertices.vertex_id[rows])
+
+
+def test_stepping_a_fragment_shader_follows_the_shader_session(frame, client):
+    x, y = overlapped_pixel(frame)
+    last = next(o for o in reversed(frame.objects) if steps.pixel(o.trace, x, y).fragments)
+    session = ShaderSession(steps.shader_trace(last.call, last.trace, pixel=(x, y)), last.call.program.fragment)
+    state = client.post("/api/shader/start", params={"x": x, "y": y}).json()
+    assert state["target"] == f"pixel ({x}, {y}) of {last.name}" and state["length"] == len(session.trace)
+    assert state["source"] == last.call.program.fragment.source.text.splitlines()
+    for _ in range(3):
+        state = client.post("/api/shader/move/step").json()
+        assert state["line"] == session.step().line
+    assert state["variables"] == plain(session.current.variables)
+    state = client.post("/api/shader/watches", params={"expression": "n.z"}).json()
+    session.watch("n.z")
+    assert state["watches"] == plain(session.values())
+    later = session.trace[-1].line
+    state = client.put(f"/api/shader/breakpoints/{later}", params={"condition": "n.z > -2.0"}).json()
+    session.break_at(later, "n.z > -2.0")
+    assert state["breakpoints"] == {str(later): "n.z > -2.0"}
+    state = client.post("/api/shader/move/continue").json()
+    assert state["line"] == session.continue_().line and state["at_breakpoint"] == session.at_breakpoint
+    assert client.post("/api/shader/move/back").json()["position"] == state["position"] - 1
+    bad = client.post("/api/shader/watches", params={"expression": "__import__('os')"})
+    assert bad.status_code == 400 and bad.json()["error"]
+    assert client.post("/api/shader/move/jump").status_code == 400
+
+
+def test_stepping_a_vertex_shader(frame, client):
+    o = frame.objects[CUBE]
+    session = ShaderSession(steps.shader_trace(o.call, o.trace, vertex=2), o.call.program.vertex)
+    state = client.post("/api/shader/start", params={"object": CUBE, "vertex": 2}).json()
+    assert state["target"] == "vertex 2 of cube" and state["stage"] == "vertex"
+    assert client.post("/api/shader/move/next").json()["line"] == session.next().line
+
+
+def test_a_frame_view_is_the_debuggers(frame, client, tmp_path):
+    o = frame.objects[CUBE]
+    line = next(i + 1 for i, text in enumerate(o.call.program.fragment.source.text.splitlines()) if "vec3 n =" in text)
+    got = get(client, f"/api/objects/{CUBE}/view", expression="n.z", line=line)
+    view = frame_view(o.call, o.trace, "n.z", line)
+    assert got["count"] == view.count and got["legend"] == list(view.legend)
+    import base64
+
+    assert np.array_equal(png_pixels(base64.b64decode(got["image"].split(",", 1)[1]), tmp_path), view.image())
+    assert "line" in client.get(f"/api/objects/{CUBE}/view", params={"expression": "n.z", "line": 9999}).json()["error"]
+
+
+def test_mistakes_answer_400_with_the_librarys_message(client):
+    assert "no stage 'clipping'" in client.get(f"/api/objects/{CUBE}/stages/clipping").json()["error"]
+    assert client.get("/api/pixel", params={"x": "ten", "y": 1}).json() == {"error": "x must be a whole number, got 'ten'"}
+    assert "object 99 does not exist" in client.get("/api/objects/99/spaces").json()["error"]
+
+
+def test_the_server_listens_on_localhost_and_wants_its_token(frame):
+    served = Served(frame).start()
+    try:
+        assert served.host == "127.0.0.1" and served.url.startswith(f"http://127.0.0.1:{served.port}/?token=")
+        with urllib.request.urlopen(served.url, timeout=10) as page:
+            assert page.status == 200
+        with pytest.raises(urllib.error.HTTPError) as refused:
+            urllib.request.urlopen(f"http://127.0.0.1:{served.port}/api/scene", timeout=10)
+        assert refused.value.code == 403
+        with pytest.raises(ServeError, match=f"cannot listen on 127.0.0.1:{served.port}"):
+            Served(frame, port=served.port)
+    finally:
+        served.stop()
+
+
+def test_pipeline_serve_prints_its_address_and_serves_it(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline", "serve", "--size", "32x24", "--port", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        lines = [proc.stdout.readline() for _ in range(2)]
+        assert lines[0].startswith("pipeline serve: the frame debugger of ") and "default.toml" in lines[0]
+        address = lines[1].strip()
+        assert address.startswith("http://127.0.0.1:") and "/?token=" in address
+        with urllib.request.urlopen(address.replace("/?", "/api/scene?"), timeout=20) as answer:
+            assert b'"width":32' in answer.read()
+    finally:
+        proc.terminate()
+        proc.wait(timeout=20)
