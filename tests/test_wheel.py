@@ -51,6 +51,27 @@ def test_wheel_installed_outside_the_repository_renders_the_default_scene(instal
     assert len(np.unique(image.reshape(-1, 4), axis=0)) > 100       # a lit picture, not a blank one
 
 
+
+SERVE_PAGE = """
+import pipeline as pl
+from starlette.testclient import TestClient
+from pipeline.serve.app import create_app
+client = TestClient(create_app(pl.render(size=(8, 6), trace=True), "t"))
+for path in ("/", "/static/app.js", "/static/spaces.js", "/static/style.css"):
+    answer = client.get(path, params={"token": "t"})
+    assert answer.status_code == 200 and len(answer.text) > 500, (path, answer.status_code)
+print(pl.serve.app.STATIC)
+"""
+
+
+def test_the_installed_wheel_serves_the_debuggers_page(installed):
+    """The page's HTML, JavaScript and CSS are package data: `pipeline serve` works from the wheel alone."""
+    site, work = installed
+    proc = subprocess.run([sys.executable, "-c", SERVE_PAGE], cwd=work, env={**os.environ, "PYTHONPATH": str(site)},
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().startswith(str(site))
+
 EXERCISES = '''
 import numpy as np
 import pipeline as pl

@@ -181,7 +181,7 @@ def create_app(frame: Frame, token: str) -> Starlette:
     def framebuffer(request: Request) -> dict[str, Any]:
         i = _path_int(request, "object")
         fb = framebuffer_at(frame, i, request.query_params.get("stage", ""))
-        return {"object": i, "written": fb.written, "depth_range": fb.depth_range,
+        return {"object": i, "written": fb.written, "depth_range": fb.depth_range, "covered": fb.covered is not None,
                 "width": frame.framebuffer.width, "height": frame.framebuffer.height}
 
     def framebuffer_png(request: Request) -> Response:

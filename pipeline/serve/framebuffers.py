@@ -4,6 +4,9 @@ A draw writes its fragments in its last stage (the depth test, or the
 fragment shader after an early depth test); until then the framebuffer is
 the one the draw started from (``DrawTrace.before``). What the draw left is
 the next draw's ``before``, or the frame's framebuffer after the last draw.
+At the per-fragment stages before the write, the pixels the draw covers
+(its ``Coverage`` records) are marked on the colour picture, as a frame
+debugger's overlay shows what a draw touches.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from pipeline.images.files import png_bytes
 from pipeline.scene.frame import Frame
 
 BUFFERS = ("color", "depth")
+OVERLAY = np.array([255, 0, 255], np.uint8)
 
 
 @dataclass(frozen=True)
@@ -27,6 +31,7 @@ class StageFramebuffer:
     color: np.ndarray
     depth: np.ndarray
     written: bool              # after the draw's last stage (True) or as the draw found it (False)
+    covered: np.ndarray | None = None   # (H, W) bool: the pixels the draw's fragments cover, marked in the picture
 
     @property
     def depth_range(self) -> tuple[float, float] | None:
@@ -38,7 +43,11 @@ class StageFramebuffer:
         """``color`` or ``depth`` as a PNG, top row first; depth in grey over :attr:`depth_range`, near dark and
         the cleared depth white."""
         if buffer == "color":
-            return png_bytes(self.color[::-1])
+            color = self.color
+            if self.covered is not None:                   # half way to magenta where the draw has fragments
+                color = color.copy()
+                color[self.covered, :3] = (color[self.covered, :3] // 2 + OVERLAY // 2).astype(np.uint8)
+            return png_bytes(color[::-1])
         if buffer != "depth":
             raise InputError(f"buffer must be one of {', '.join(BUFFERS)}, got {buffer!r}")
         lo, hi = self.depth_range or (0.0, 1.0)
@@ -52,11 +61,16 @@ def framebuffer_at(frame: Frame, index: int, stage: str) -> StageFramebuffer:
     if not 0 <= index < len(frame.objects):
         raise InputError(f"object {index} does not exist; there are {len(frame.objects)}")
     trace = frame.objects[index].trace
-    stages = Stepper(trace).stages
-    if stage not in stages:
-        raise InputError(f"no stage {stage!r} in this trace; the stages are {', '.join(stages)}")
+    stepper = Stepper(trace)
+    stepper.goto(stage)
+    stages = stepper.stages
     if stage != stages[-1]:
-        return StageFramebuffer(*trace.before, written=False)
+        covered = None
+        if isinstance(stepper.record, list):         # a per-fragment stage: its records are one per chunk
+            covered = np.zeros(trace.before[1].shape, bool)
+            for c in trace.coverage:
+                covered[c.y, c.x] = True
+        return StageFramebuffer(*trace.before, written=False, covered=covered)
     if index + 1 < len(frame.objects):
         return StageFramebuffer(*frame.objects[index + 1].trace.before, written=True)
     return StageFramebuffer(frame.framebuffer.color, frame.framebuffer.depth, written=True)

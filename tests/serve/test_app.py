@@ -96,6 +96,13 @@ def test_the_framebuffer_before_and_after_a_draw_are_the_traces_own(frame, clien
     cube, ball = frame.objects[CUBE].trace, frame.objects[CUBE + 1].trace
     colour = client.get(f"/api/objects/{CUBE}/framebuffer.png", params={"stage": "clip", "buffer": "color"})
     assert np.array_equal(png_pixels(colour.content, tmp_path), cube.before[0][::-1])
+    rasterised = png_pixels(client.get(f"/api/objects/{CUBE}/framebuffer.png", params={"stage": "rasterise"}).content,
+                            tmp_path)[::-1]
+    covered = np.zeros(cube.before[1].shape, bool)
+    for c in cube.coverage:
+        covered[c.y, c.x] = True
+    assert covered.any() and np.array_equal(rasterised[~covered], cube.before[0][~covered])
+    assert np.array_equal(rasterised[covered][:, :3], cube.before[0][covered][:, :3] // 2 + np.array([127, 0, 127]))
     last = steps.Stepper(cube).stages[-1]
     after = client.get(f"/api/objects/{CUBE}/framebuffer.png", params={"stage": last})
     assert np.array_equal(png_pixels(after.content, tmp_path), ball.before[0][::-1])

@@ -41,7 +41,8 @@ async function loadScene() {
   state.scene = await api("/api/scene");
   state.width = state.scene.width;
   state.height = state.scene.height;
-  $("scene-file").textContent = `${state.scene.file} (${state.width} x ${state.height})`;
+  $("scene-file").textContent = `${state.scene.file.split("/").pop()} (${state.width} x ${state.height})`;
+  $("scene-file").title = state.scene.file;
   const select = $("objects");
   state.scene.objects.forEach((o) => select.append(el("option", { value: o.index }, `${o.index}: ${o.name}`)));
   select.addEventListener("change", () => chooseObject(Number(select.value)));
@@ -59,7 +60,7 @@ async function chooseObject(index) {
     return b;
   }));
   await chooseStage(o.stages[o.stages.length - 1]);
-  spaces.load(index);
+  await spaces.load(index, state.scene.objects.length);
 }
 
 async function chooseStage(stage) {
@@ -79,7 +80,8 @@ async function showFramebuffer() {
   const path = `/api/objects/${state.object}/framebuffer`;
   const info = await api(path, { stage: state.stage });
   const range = info.depth_range ? `; depth picture from ${fmt(info.depth_range[0])} (dark) to ${fmt(info.depth_range[1])}` : "";
-  $("fb-when").textContent = (info.written ? "after the draw" : "as the draw found it") + range;
+  $("fb-when").textContent = (info.written ? "after the draw" : "as the draw found it") +
+    (info.covered ? ", the draw's fragments in magenta" : "") + range;
   const img = $("fb");
   img.src = url(`${path}.png`, { stage: state.stage, buffer: buffer() });
   img.style.width = `${state.width * Number($("zoom").value)}px`;
@@ -198,8 +200,8 @@ function showShader(s) {
   const row = (k, v) => { const tr = el("tr"); tr.append(el("td", {}, k), el("td", {}, fmt(v))); return tr; };
   $("shader-variables").replaceChildren(...Object.entries(s.variables).map(([k, v]) => row(k, v)));
   $("shader-watches").replaceChildren(...Object.entries(s.watches).map(([k, v]) => row(k, v === null ? "not live here" : v)));
-  const current = source.querySelector(".current");
-  if (current) current.scrollIntoView({ block: "nearest" });
+  const current = source.querySelector(".current");        // scroll the source, not the page
+  if (current) source.scrollTop = current.offsetTop - source.offsetTop - source.clientHeight / 3;
 }
 
 async function toggleBreakpoint(line, set) {
@@ -233,8 +235,8 @@ async function check() {
   c.findings.forEach((f) => {
     const li = el("li", { class: "finding" }, f.text);
     li.addEventListener("click", () => {
-      const line = $("shader-source").querySelector(`li[data-line="${f.line}"]`);
-      if (line) { line.classList.add("finding-line"); line.scrollIntoView({ block: "nearest" }); }
+      const source = $("shader-source"), line = source.querySelector(`li[data-line="${f.line}"]`);
+      if (line) { line.classList.add("finding-line"); source.scrollTop = line.offsetTop - source.offsetTop; }
     });
     list.append(li);
   });

@@ -7,7 +7,7 @@ class SpaceView {
   constructor(canvas, select, api, onPick) {
     Object.assign(this, { canvas, select, api, onPick });
     this.ctx = canvas.getContext("2d");
-    this.yaw = 0.6; this.pitch = 0.35; this.zoom = 1;
+    this.yaw = 0.6; this.pitch = 0.35; this.zoom = 1.6;
     this.data = null; this.camera = null; this.selected = {};
     for (const s of ["model", "world", "view", "clip", "ndc", "window"]) select.append(new Option(s, s));
     select.value = "world";
@@ -33,8 +33,13 @@ class SpaceView {
     }, { passive: false });
   }
 
-  async load(object) {
-    [this.data, this.camera] = await Promise.all([this.api(`/api/objects/${object}/spaces`), this.camera || this.api("/api/camera")]);
+  // Every object's vertices once (world space and on show them all, model space only the chosen one).
+  async load(object, count) {
+    if (!this.all) {
+      this.all = await Promise.all([...Array(count).keys()].map((i) => this.api(`/api/objects/${i}/spaces`)));
+      this.camera = await this.api("/api/camera");
+    }
+    this.data = this.all[object];
     this.selected = {};
     this.draw();
   }
@@ -44,13 +49,18 @@ class SpaceView {
     this.draw();
   }
 
-  // The space's points (x, y, z as numbers; NaN for none), window z stretched to the viewport's height to be seen.
-  points() {
+  // An object's points in the space (x, y, z as numbers; NaN for none), window z stretched to the viewport's
+  // height to be seen.
+  points(data) {
     const space = this.select.value;
-    const raw = this.data.positions[space].map((p) => p.map(Number));
+    const raw = data.positions[space].map((p) => p.map(Number));
     if (space !== "window") return raw;
     const h = this.camera.viewport[3];
     return raw.map(([x, y, z]) => [x, y, z * h]);
+  }
+
+  shown() {
+    return this.select.value === "model" ? [this.data] : this.all;
   }
 
   extras() {
@@ -91,30 +101,35 @@ class SpaceView {
 
   draw() {
     if (!this.data || !this.camera) return;
-    const ctx = this.ctx, points = this.points(), extras = this.extras();
-    const to = this.project(points, extras.flatMap(([a, b]) => [a, b]));
-    this.screen = points.map((p) => (p.every(Number.isFinite) ? to(p) : null));
+    const ctx = this.ctx, extras = this.extras();
+    const drawn = this.shown().map((data) => [data, this.points(data)]);
+    const to = this.project(drawn.flatMap(([, p]) => p), extras.flatMap(([a, b]) => [a, b]));
     ctx.clearRect(0, 0, this.canvas.width, this.canvas.height);
     ctx.lineWidth = 1;
-    ctx.strokeStyle = "rgba(40, 90, 170, 0.45)";
-    ctx.beginPath();
-    for (const face of this.data.faces) {
-      const s = face.map((i) => this.screen[i]);
-      if (s.some((v) => v === null)) continue;
-      ctx.moveTo(...s[0]);
-      for (const v of s.slice(1)) ctx.lineTo(...v);
-      if (s.length === 3) ctx.closePath();
+    for (const [data, points] of drawn) {
+      const screen = points.map((p) => (p.every(Number.isFinite) ? to(p) : null));
+      if (data === this.data) this.screen = screen;
+      ctx.strokeStyle = data === this.data ? "rgba(30, 70, 160, 0.55)" : "rgba(120, 120, 130, 0.3)";
+      ctx.beginPath();
+      for (const face of data.faces) {
+        const s = face.map((i) => screen[i]);
+        if (s.some((v) => v === null)) continue;
+        ctx.moveTo(...s[0]);
+        for (const v of s.slice(1)) ctx.lineTo(...v);
+        if (s.length === 3) ctx.closePath();
+      }
+      ctx.stroke();
     }
-    ctx.stroke();
     for (const [a, b, colour] of extras) {
       ctx.strokeStyle = colour;
       ctx.beginPath(); ctx.moveTo(...to(a)); ctx.lineTo(...to(b)); ctx.stroke();
     }
-    this.axes(to, points);
+    this.axes(to, this.points(this.data));
     this.highlight();
     ctx.fillStyle = "#000";
-    ctx.fillText(`${this.select.value} space: ${this.data.name}, ${this.data.primitives} primitives` +
-      (this.data.left_out ? ` (${this.data.left_out} not drawn)` : ""), 8, 14);
+    ctx.fillText(`${this.select.value} space: ${this.data.name} (${this.data.primitives} primitives` +
+      (this.data.left_out ? `, ${this.data.left_out} not drawn)` : ")") +
+      (this.select.value === "model" ? "" : ", the other objects in grey"), 8, 14);
   }
 
   axes(to, points) {
