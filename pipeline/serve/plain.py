@@ -16,9 +16,17 @@ def plain(value: Any) -> Any:
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, np.ndarray):
-        if value.dtype.kind == "f":
-            value = value + value.dtype.type(0)          # -0 shows as 0, as the prompt prints it
-        return plain(value.tolist())
+        if value.dtype.kind != "f":
+            return value.tolist() if value.dtype != object else plain(value.tolist())
+        value = value + value.dtype.type(0)              # -0 shows as 0, as the prompt prints it
+        finite = np.isfinite(value)
+        if finite.all():
+            return value.tolist()                        # whole arrays at NumPy's speed, not number by number
+        spelled = value.astype(object)
+        spelled[np.isnan(value)] = "NaN"
+        spelled[np.isposinf(value)] = "Infinity"
+        spelled[np.isneginf(value)] = "-Infinity"
+        return spelled.tolist()
     if isinstance(value, np.generic):
         return plain(value.item())
     if isinstance(value, dict):

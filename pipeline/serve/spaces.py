@@ -4,9 +4,11 @@
 The positions are the traced records' own arrays (``GeometryVertices`` for
 model, world, view and clip space; NDC and window coordinates by the draw's
 own float32 divide and viewport transform, per vertex, as
-:func:`pipeline.debug.steps.vertex` shows them). A big mesh sends at most
-:data:`MOST_PRIMITIVES` of its primitives (evenly spread) and only the
-vertices they use.
+:func:`pipeline.debug.steps.vertex` shows them), rounded to :data:`DECIMALS`
+decimals for the picture (a vertex's exact numbers are its journey's). A big
+mesh sends at most :data:`MOST_PRIMITIVES` of its primitives (evenly spread)
+and only the vertices they use, so a 100k-triangle sphere is a few
+megabytes, not twenty.
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ from pipeline.scene.frame import Frame
 from pipeline.serve.plain import plain
 
 SPACES = ("model", "world", "view", "clip", "ndc", "window")
-MOST_PRIMITIVES = 20000
+MOST_PRIMITIVES = 8000
+DECIMALS = 5
 
 
 def _positions(trace: Any, rows: np.ndarray) -> dict[str, np.ndarray]:
@@ -49,7 +52,8 @@ def object_spaces(frame: Frame, index: int) -> dict[str, Any]:
     return {"object": index, "name": frame.objects[index].name, "mode": trace.primitives.mode,
             "vertex_id": plain(trace.vertices.vertex_id[rows]), "primitive_id": plain(ids[shown]),
             "faces": plain(local.reshape(len(shown), -1)), "primitives": len(faces), "left_out": len(faces) - len(shown),
-            "positions": {space: plain(p) for space, p in _positions(trace, rows).items()}}
+            "positions": {space: plain(np.round(p.astype(np.float64), DECIMALS))
+                          for space, p in _positions(trace, rows).items()}}
 
 
 def camera(frame: Frame) -> dict[str, Any]:

@@ -143,12 +143,14 @@ def test_a_vertex_and_a_primitive_journey_are_the_debuggers(frame, client):
 def test_the_spaces_are_the_records_positions_and_the_vertex_reports(frame, client):
     trace = frame.objects[CUBE].trace
     got = get(client, f"/api/objects/{CUBE}/spaces")
-    assert got["positions"]["world"] == plain(trace.geometry.pos_world[:, :3])
-    assert got["positions"]["clip"] == plain(trace.shaded.pos_clip[:, :3])
+    shown = {space: np.array(p, np.float64) for space, p in got["positions"].items()}
+    assert np.array_equal(shown["world"], np.round(trace.geometry.pos_world[:, :3].astype(np.float64), 5))
+    assert np.allclose(shown["clip"], trace.shaded.pos_clip[:, :3], rtol=0, atol=5e-6)
     report = dict(steps.vertex(trace, 5).spaces)
     row = got["vertex_id"].index(5)
-    assert got["positions"]["ndc"][row] == plain(report["NDC"])
-    assert got["positions"]["window"][row] == plain(report["window (pixels, depth)"])
+    for space, name in (("model", "model space"), ("view", "view space (eye)"), ("ndc", "NDC"),
+                        ("window", "window (pixels, depth)")):
+        assert np.allclose(shown[space][row], report[name][:3], rtol=0, atol=5e-6), space
     camera = get(client, "/api/camera")
     view = np.c_[np.array(camera["frustum"]["world"]), np.ones(8)] @ trace.geometry.view.astype(np.float64).T
     assert np.allclose(view[:, :3], camera["frustum"]["view"], atol=1e-4)

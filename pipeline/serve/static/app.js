@@ -43,6 +43,7 @@ async function loadScene() {
   state.height = state.scene.height;
   $("scene-file").textContent = `${state.scene.file.split("/").pop()} (${state.width} x ${state.height})`;
   $("scene-file").title = state.scene.file;
+  if (state.width > 400) $("zoom").value = "1";          // a big frame at its own size
   const select = $("objects");
   state.scene.objects.forEach((o) => select.append(el("option", { value: o.index }, `${o.index}: ${o.name}`)));
   select.addEventListener("change", () => chooseObject(Number(select.value)));
