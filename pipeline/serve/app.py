@@ -6,7 +6,7 @@ stages and their records, :func:`~pipeline.debug.steps.vertex`,
 :func:`~pipeline.debug.steps.primitive` and :func:`~pipeline.debug.steps.pixel`
 for the journeys and histories, :class:`~pipeline.debug.shader_steps.ShaderSession`
 for stepping through GLSL, :mod:`pipeline.debug.frame_views` for the views of a
-whole frame. A mistake in a request (a stage that does not exist, a watch that
+whole frame, and the prompt's own ``diff`` for the stage diff against llvmpipe. A mistake in a request (a stage that does not exist, a watch that
 does not parse, a shader that runs past its time) answers 400 with the
 library's one-line message as ``{"error": ...}``; a request without the token
 answers 403.
@@ -15,6 +15,7 @@ answers 403.
 from __future__ import annotations
 
 import base64
+import io
 import secrets
 import threading
 from collections.abc import Callable
@@ -31,6 +32,7 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 
 from pipeline.debug import steps
 from pipeline.debug.frame_views import frame_view, heat_map
+from pipeline.debug.session import Debugger
 from pipeline.debug.shader_steps import ShaderSession
 from pipeline.errors import InputError, PipelineError
 from pipeline.images.files import png_bytes
@@ -93,7 +95,7 @@ class Workbench:
             for o in reversed(self.frame.objects):
                 try:
                     trace = steps.shader_trace(o.call, o.trace, pixel=pixel)
-                except PipelineError:
+                except InputError:                   # no fragment of this object there; a timeout is not that
                     continue
                 shader = o.call.program.fragment
                 self.target = f"pixel ({pixel[0]}, {pixel[1]}) of {o.name}"
@@ -277,6 +279,18 @@ def create_app(frame: Frame, token: str) -> Starlette:
         result = heat_map(o.call, o.trace)
         return {"table": result.table(), "lines": plain(result.lines), "image": _png_data(result.image())}
 
+    def diff(request: Request) -> dict[str, Any]:
+        """What 'diff' prints at a stage: the object's draw against llvmpipe, the stage's rows marked."""
+        i = _path_int(request, "object")
+        stepper = bench.stepper(i, request.query_params.get("stage", ""))
+        out = io.StringIO()
+        prompt = Debugger(frame, stdin=io.StringIO(), stdout=out)
+        prompt.current = i
+        prompt.steppers[i].goto(stepper.stage)
+        prompt.do_diff("")
+        title, *lines = out.getvalue().splitlines()
+        return {"title": title, "rows": [{"text": line[2:], "marked": line.startswith("> ")} for line in lines]}
+
     def check(request: Request) -> dict[str, Any]:
         o = bench.object(_path_int(request, "object"))
         return {"findings": [{"text": str(f), **plain(f)} for f in steps.check_draw(o.call, o.trace)]}
@@ -296,6 +310,7 @@ def create_app(frame: Frame, token: str) -> Starlette:
         Route("/api/objects/{object}/view", endpoint(view)),
         Route("/api/objects/{object}/heat", endpoint(heat)),
         Route("/api/objects/{object}/check", endpoint(check)),
+        Route("/api/objects/{object}/diff", endpoint(diff)),
         Route("/api/shader", endpoint(shader_state)),
         Route("/api/shader/start", endpoint(shader_start), methods=["POST"]),
         Route("/api/shader/move/{move}", endpoint(shader_move), methods=["POST"]),

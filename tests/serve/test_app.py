@@ -212,6 +212,27 @@ def test_a_frame_view_is_the_debuggers(frame, client, tmp_path):
     assert "line" in client.get(f"/api/objects/{CUBE}/view", params={"expression": "n.z", "line": 9999}).json()["error"]
 
 
+def test_the_stage_diff_is_the_prompts_with_the_stages_rows_marked(frame, client):
+    from pipeline.scene.diff import diff_scene
+
+    got = get(client, f"/api/objects/{CUBE}/diff", stage="ndc")
+    (name, report), = diff_scene(frame.scene, frame.time, only=CUBE)
+    assert got["title"] == f"object {CUBE} ({name}), stage ndc:"
+    assert [row["text"] for row in got["rows"]] == str(report).splitlines()
+    assert [row["text"].split()[0] for row in got["rows"] if row["marked"]] == ["NDC"]
+
+
+def test_a_shader_past_its_time_answers_with_its_error(frame, client, monkeypatch):
+    from pipeline.glsl.executor.watchdog import ShaderTimeout
+
+    def too_slow(*args, **kwargs):
+        raise ShaderTimeout("lit.frag", 30, 0, "30 s", pixel=(4, 5))
+
+    monkeypatch.setattr(steps, "shader_trace", too_slow)
+    answer = client.post("/api/shader/start", params={"x": 4, "y": 5})
+    assert answer.status_code == 400 and answer.json()["error"].startswith("lit.frag:30: this loop was still running")
+
+
 def test_mistakes_answer_400_with_the_librarys_message(client):
     assert "no stage 'clipping'" in client.get(f"/api/objects/{CUBE}/stages/clipping").json()["error"]
     assert client.get("/api/pixel", params={"x": "ten", "y": 1}).json() == {"error": "x must be a whole number, got 'ten'"}

@@ -91,10 +91,21 @@ def test_a_vertex_journey_and_its_place_in_the_spaces(page, frame):
     page.click("#show-vertex")
     page.wait_for_selector("#journey[data-vertex='5']")
     assert page.inner_text("#journey") == str(steps.vertex(frame.objects[CUBE].trace, 5))
-    for space in ("model", "ndc", "window"):
+    trace = frame.objects[CUBE].trace
+    for space in ("model", "ndc", "window", "world"):
         page.select_option("#space", space)
-    canvas = np.frombuffer(page.locator("#spaces").screenshot(type="png"), np.uint8)
-    assert canvas.size > 1000
+        # a click on another vertex in the picture follows that one (the cube's corners are 3 vertices each)
+        row = page.evaluate("spaces.data.vertex_id.indexOf(17)")
+        x, y = page.evaluate(f"spaces.screen[{row}]")
+        page.click("#spaces", position={"x": x, "y": y})
+        page.wait_for_function("document.getElementById('journey').dataset.vertex !== '5'")
+        picked = int(page.get_attribute("#journey", "data-vertex"))
+        assert page.inner_text("#journey") == str(steps.vertex(trace, picked))
+        at = page.evaluate(f"spaces.screen[spaces.data.vertex_id.indexOf({picked})]")
+        assert np.hypot(at[0] - x, at[1] - y) < 1.5
+        page.fill("#vertex-id", "5")
+        page.click("#show-vertex")
+        page.wait_for_selector("#journey[data-vertex='5']")
 
 
 def test_stepping_a_fragment_shader_three_lines_with_a_watch_and_a_breakpoint(page, frame):

@@ -174,8 +174,10 @@ async function showVertex(i) {
 }
 
 async function showPrimitive(k) {
+  $("primitive-id").value = k;
   const p = await api(`/api/objects/${state.object}/primitives/${k}`);
   $("journey").textContent = p.text;
+  $("journey").dataset.primitive = k;
   spaces.select({ primitive: k });
 }
 
@@ -244,6 +246,13 @@ async function check() {
   $("view-result").replaceChildren(el("p", {}, `${c.findings.length} findings`), list);
 }
 
+async function diff() {
+  const d = await api(`/api/objects/${state.object}/diff`, { stage: state.stage });
+  const rows = d.rows.map((r) => el("div", { class: r.marked ? "diff-row marked" : "diff-row" }, r.text));
+  $("view-result").replaceChildren(el("p", { id: "diff-title" }, `${d.title} (the stage's rows marked)`), el("pre", {}, ""));
+  $("view-result").lastChild.replaceChildren(...rows);
+}
+
 // --- wiring ---------------------------------------------------------------------------------------------------------
 function wire() {
   $("fb").addEventListener("mousemove", hover);
@@ -272,8 +281,9 @@ function wire() {
   $("view-form").addEventListener("submit", frameView);
   $("heat").addEventListener("click", heatMap);
   $("check").addEventListener("click", check);
+  $("diff").addEventListener("click", diff);
 }
 
-const spaces = new SpaceView($("spaces"), $("space"), api, (i) => showVertex(i));
+const spaces = new SpaceView($("spaces"), $("space"), api, (i) => showVertex(i), (k) => showPrimitive(k));
 wire();
 loadScene().then(() => document.body.dataset.ready = "yes");

@@ -4,8 +4,8 @@
 "use strict";
 
 class SpaceView {
-  constructor(canvas, select, api, onPick) {
-    Object.assign(this, { canvas, select, api, onPick });
+  constructor(canvas, select, api, onPick, onPickPrimitive) {
+    Object.assign(this, { canvas, select, api, onPick, onPickPrimitive });
     this.ctx = canvas.getContext("2d");
     this.yaw = 0.6; this.pitch = 0.35; this.zoom = 1.6;
     this.data = null; this.camera = null; this.selected = {};
@@ -178,6 +178,19 @@ class SpaceView {
       const d = (s[0] - x) ** 2 + (s[1] - y) ** 2;
       if (d < bestDistance) { best = i; bestDistance = d; }
     });
-    if (best >= 0) this.onPick(this.data.vertex_id[best]);
+    if (best >= 0) {
+      this.onPick(this.data.vertex_id[best]);
+      return;
+    }
+    const k = this.data.faces.findLastIndex((face) => face.length === 3 && face.every((i) => this.screen[i]) &&
+      inside([x, y], face.map((i) => this.screen[i])));
+    if (k >= 0) this.onPickPrimitive(this.data.primitive_id[k]);
   }
+}
+
+// Whether point p is inside the screen triangle t (either winding).
+function inside(p, t) {
+  const side = (a, b) => (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+  const s = [side(t[0], t[1]), side(t[1], t[2]), side(t[2], t[0])];
+  return s.every((v) => v >= 0) || s.every((v) => v <= 0);
 }
