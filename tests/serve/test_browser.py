@@ -126,6 +126,9 @@ def test_stepping_a_fragment_shader_three_lines_with_a_watch_and_a_breakpoint(pa
     assert page.locator("#shader-watches td").all_inner_texts()[0] == "n.z"
     assert float(page.locator("#shader-watches td").all_inner_texts()[1]) == pytest.approx(session.values()["n.z"],
                                                                                           rel=1e-5)
+    page.fill("#watch-input", "nope")                     # a mistake: the library's message at the foot
+    page.click("#watch-form button")
+    page.wait_for_function("document.getElementById('error').textContent.includes(\"no variable 'nope'\")")
     stop = session.trace[-1].line
     page.fill("#condition", "n.z > -2.0")
     page.click(f"#shader-source li[data-line='{stop}']")

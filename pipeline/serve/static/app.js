@@ -13,9 +13,10 @@ function url(path, params = {}) {
 
 async function api(path, params = {}, method = "GET") {
   const response = await fetch(url(path, params), { method });
-  const data = await response.json();
+  const json = (response.headers.get("content-type") || "").startsWith("application/json");
+  const data = json ? await response.json() : { error: `${response.status}: ${await response.text()}` };
   if (!response.ok) {
-    $("error").textContent = data.error || `${response.status}`;
+    $("error").textContent = data.error;
     throw new Error(data.error);
   }
   $("error").textContent = "";
