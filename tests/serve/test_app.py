@@ -7,7 +7,7 @@ import urllib.request
 
 import numpy as np
 import pytest
-from conftest import overlapped_pixel
+from serve_pixels import overlapped_pixel
 from starlette.testclient import TestClient
 
 from pipeline.debug import steps

@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 import pytest
-from conftest import overlapped_pixel
+from serve_pixels import overlapped_pixel
 
 from pipeline.debug import steps
 from pipeline.debug.session import summary
