@@ -64,7 +64,8 @@ class Stage:
 
 def _clip(clipper: Callable) -> Callable[[DrawContext, Mapping[str, Any]], r.ClipPrimitives]:
     def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.ClipPrimitives:
-        return clipper(records["shaded"], records["primitives"], ctx.interpolation, ctx.state.clip_distances)
+        return clipper(records["shaded"], records["primitives"], ctx.interpolation, ctx.state.clip_distances,
+                       ctx.state.provoking_vertex)
     return run
 
 

@@ -38,7 +38,7 @@ from pipeline.gl.program import Program
 from pipeline.gl.stages import records as r
 from pipeline.gl.stages.assembly import assemble
 from pipeline.gl.stages.cull import signed_area
-from pipeline.gl.stages.fetch import fetch
+from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
 from pipeline.gl.stages.interpolate import interpolate, with_planes
 from pipeline.gl.stages.per_fragment import (
@@ -69,14 +69,19 @@ class DrawCall:
     indices: np.ndarray | None = None
     mode: str = "triangles"
     state: RenderState = RenderState()
-    first: int = 0
-    count: int | None = None
+    first: Counts = 0                 # a sequence, with count's, for a multi-draw
+    count: Counts = None
     current: Mapping[str, Any] = field(default_factory=dict)   # glVertexAttrib4f values of inputs given no array
+    instances: int = 1
+    base_instance: int = 0
+    base_vertex: Counts = 0
+    divisors: Mapping[str, int] = field(default_factory=dict)  # glVertexAttribDivisor of instanced arrays
 
     def run(self, fb: Framebuffer, trace: bool = False, engine: str | None = None) -> DrawTrace:
         """:func:`draw` this call into ``fb`` (on ``engine``, as :func:`draw` takes it)."""
         return draw(fb, self.program, self.attributes, self.uniforms, self.indices, self.mode, self.state,
-                    trace, self.first, self.count, self.current, engine=engine)
+                    trace, self.first, self.count, self.current, engine=engine, instances=self.instances,
+                    base_instance=self.base_instance, base_vertex=self.base_vertex, divisors=self.divisors)
 
 
 @dataclass(repr=False)
@@ -126,13 +131,20 @@ _TIMING = threading.Lock()     # DrawTrace.timed is called from the draw's worke
 def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
          uniforms: Mapping[str, Any] | None = None, indices: ArrayLike | None = None,
          mode: str = "triangles", state: RenderState | None = None, trace: bool = False,
-         first: int = 0, count: int | None = None, current: Mapping[str, Any] | None = None,
-         watchdog: Watchdog | None = None, engine: str | None = None) -> DrawTrace:
+         first: Counts = 0, count: Counts = None, current: Mapping[str, Any] | None = None,
+         watchdog: Watchdog | None = None, engine: str | None = None, instances: int = 1,
+         base_instance: int = 0, base_vertex: Counts = 0, divisors: Mapping[str, int] | None = None) -> DrawTrace:
     """Run one draw call into ``fb`` and return what each stage produced.
 
     Vertex shader inputs are bound as GL binds them (:mod:`pipeline.gl.stages.fetch`):
     an input with no array reads ``current[name]``, else (0, 0, 0, 1); an
     array with fewer components is completed from (0, 0, 0, 1).
+
+    The call is any of GL 3.3's drawing commands (:mod:`pipeline.gl.stages.fetch`):
+    ``instances`` draws the vertices that many times, gl_InstanceID 0, 1, ...,
+    the arrays named in ``divisors`` advancing once every that many instances
+    from row ``base_instance``; ``base_vertex`` is added to every index;
+    ``first`` and ``count`` given as sequences make a multi-draw.
 
     With ``trace=False`` the chunks of a big draw are rasterised, interpolated
     and shaded in worker threads, side by side, while the calling thread does
@@ -152,11 +164,13 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     # llvmpipe's draw (its generated code sets the CPU's FTZ and DAZ bits and its C clipper and setup
     # run after it): a vertex with w above 2^126 has 1/w = 0 and lands on the viewport's centre.
     with budget(watchdog), np.errstate(all="ignore"), denormal_mode("flush"):
-        return _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current, engine)
+        return _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current, engine,
+                     dict(instances=instances, base_instance=base_instance, base_vertex=base_vertex,
+                          divisors=divisors))
 
 
 def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first, count, current,
-          engine) -> DrawTrace:
+          engine, command) -> DrawTrace:
     for name, value, kind in (("fb", fb, Framebuffer), ("program", program, Program),
                               ("state", state or RenderState(), RenderState)):
         if not isinstance(value, kind):
@@ -169,11 +183,13 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     program.fragment.check_uniforms(fs_uniforms)      # now, not after the depth test has written
     out = DrawTrace()
     with out.timed("fetch"):
-        vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current)
+        restart = restart_index(indices, state.primitive_restart, state.primitive_restart_fixed_index)
+        vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current,
+                         restart_index=restart, **command)
     with out.timed("vertex shader"):
         shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
     with out.timed("assembly"):
-        primitives = assemble(shaded, mode)
+        primitives = assemble(shaded, mode, state.provoking_vertex)
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
     if trace:
         out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
@@ -225,7 +241,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.before = (fb.color.copy(), fb.depth.copy())
     ops = chain.ops
     work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and state.depth_test is not None, out,
-                         trace, ops)
+                         trace, ops, primitives.gl_primitive_id)
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -303,9 +319,11 @@ class _FragmentWork:
     chunk, so it may run in any thread."""
 
     def __init__(self, fb: Framebuffer, program: Program, uniforms: Mapping[str, Any], state: RenderState,
-                 early_z: bool, out: DrawTrace, trace: bool, ops: EngineOps) -> None:
+                 early_z: bool, out: DrawTrace, trace: bool, ops: EngineOps,
+                 gl_primitive_id: np.ndarray | None = None) -> None:
         self.fb, self.program, self.uniforms, self.state = fb, program, uniforms, state
         self.early_z, self.out, self.trace, self.ops = early_z, out, trace, ops
+        self.gl_primitive_id = gl_primitive_id     # of each primitive of an instanced draw
         self.fragments = self.shaded = 0
 
     def early_tests(self, chunk: _Chunk) -> None:
@@ -331,7 +349,8 @@ class _FragmentWork:
             if fragments.helper is not None:
                 fragments = replace(fragments, helper=~chunk.passed[chunk.shaded_rows])
         with self.out.timed("fragment shader"):
-            shaded = _Shaded(chunk, fragments, shade_fragments(fragments, self.program.fragment, self.uniforms))
+            shaded = _Shaded(chunk, fragments, shade_fragments(fragments, self.program.fragment, self.uniforms,
+                                                               self.gl_primitive_id))
         with self.out.timed("blend + write"):
             if chunk.shaded_rows is not None:
                 shaded.passed = chunk.passed

@@ -19,6 +19,8 @@ MAX_LINE_WIDTH = 255.0      # GL_ALIASED_LINE_WIDTH_RANGE's top
 MAX_CLIP_DISTANCES = 8      # GL_MAX_CLIP_DISTANCES
 MAX_VIEWPORT_DIMS = 16384   # GL_MAX_VIEWPORT_DIMS
 VIEWPORT_BOUNDS = (-32768, 32767)   # GL_VIEWPORT_BOUNDS_RANGE
+PROVOKING_VERTICES = ("last", "first")   # GL_LAST_VERTEX_CONVENTION (the default), GL_FIRST_VERTEX_CONVENTION
+MAX_INDEX = 2**32 - 1       # glPrimitiveRestartIndex takes a GLuint
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,12 @@ class RenderState:
     ``line_width`` is glLineWidth, rounded to whole pixels as for aliased lines.
     ``clip_distances`` are the i of each GL_CLIP_DISTANCEi enabled (glEnable):
     primitives are clipped where the vertex shader's gl_ClipDistance[i] < 0.
+    ``provoking_vertex`` is glProvokingVertex: the vertex whose flat varyings a
+    primitive takes, its "last" (GL's default) or its "first".
+    ``primitive_restart`` is glPrimitiveRestartIndex with GL_PRIMITIVE_RESTART
+    enabled (None: disabled); ``primitive_restart_fixed_index`` enables
+    GL_PRIMITIVE_RESTART_FIXED_INDEX (the index type's largest value restarts,
+    and takes precedence). Both act on indexed draws only.
     """
 
     depth_test: str | None = "less"
@@ -67,6 +75,9 @@ class RenderState:
     program_point_size: bool = False
     line_width: float = 1.0
     clip_distances: tuple[int, ...] = ()
+    provoking_vertex: str = "last"
+    primitive_restart: int | None = None
+    primitive_restart_fixed_index: bool = False
 
     def __post_init__(self) -> None:
         """Check every field now, so that a bad value is named here and not found at draw time."""
@@ -101,6 +112,14 @@ class RenderState:
             raise InputError(f"clip_distances must be distinct plane numbers in [0, {MAX_CLIP_DISTANCES}) "
                              f"(GL_CLIP_DISTANCE0...), got {shown(self.clip_distances)}")
         object.__setattr__(self, "clip_distances", tuple(int(i) for i in self.clip_distances))
+        if self.provoking_vertex not in PROVOKING_VERTICES:
+            raise InputError(f"provoking_vertex must be one of {', '.join(PROVOKING_VERTICES)}, "
+                             f"got {shown(self.provoking_vertex)}")
+        if self.primitive_restart is not None and not (_is_integer(self.primitive_restart)
+                                                       and 0 <= self.primitive_restart <= MAX_INDEX):
+            raise InputError(f"primitive_restart must be None or an index in [0, {MAX_INDEX}] "
+                             f"(glPrimitiveRestartIndex), got {shown(self.primitive_restart)}")
+        _check_bool("primitive_restart_fixed_index", self.primitive_restart_fixed_index)
 
 
 def _viewport(viewport: object) -> tuple[int, int, int, int]:

@@ -14,13 +14,11 @@ from pipeline.gl.draw import DrawCall
 from pipeline.gl.program import Program
 from pipeline.gl.state import MAX_CLIP_DISTANCES, Blend, RenderState
 from pipeline.glsl import Shader
+from pipeline.reference import commands
 from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context
 from pipeline.reference.defaults import reset_state
 from pipeline.reference.shaders import set_uniforms, vertex_inputs
 
-_GL_MODES = {"points": moderngl.POINTS, "lines": moderngl.LINES, "line_strip": moderngl.LINE_STRIP,
-             "line_loop": moderngl.LINE_LOOP, "triangles": moderngl.TRIANGLES,
-             "triangle_strip": moderngl.TRIANGLE_STRIP, "triangle_fan": moderngl.TRIANGLE_FAN}
 _DEPTH_FUNCS = {"never": "0", "less": "<", "equal": "==", "lequal": "<=", "greater": ">",
                 "notequal": "!=", "gequal": ">=", "always": "1"}
 _FACTORS = {"zero": moderngl.ZERO, "one": moderngl.ONE, "src_color": moderngl.SRC_COLOR,
@@ -98,13 +96,15 @@ def set_depth_range(ctx: moderngl.Context, depth_range: tuple[float, float]) -> 
     gl_depth_range(float(depth_range[0]), float(depth_range[1]))
 
 
-def _vertex_array(ctx, program: moderngl.Program, shader, attributes, indices, current):
+def _vertex_array(ctx, program: moderngl.Program, shader, attributes, indices, current, divisors):
     buffers, content = vertex_inputs(ctx, program, shader, attributes, current)
-    index_buffer = None
+    index_buffer, size = None, 4
     if indices is not None:
-        index_buffer = ctx.buffer(np.ascontiguousarray(indices, dtype=np.uint32).tobytes())
+        data, size = commands.index_bytes(indices)
+        index_buffer = ctx.buffer(data)
         buffers.append(index_buffer)
-    vao = ctx.vertex_array(program, content, index_buffer=index_buffer, index_element_size=4)
+    vao = ctx.vertex_array(program, content, index_buffer=index_buffer, index_element_size=size)
+    commands.set_divisors(ctx, vao, program, shader, divisors)
     return vao, buffers
 
 
@@ -125,9 +125,13 @@ class GLPass:
     indices: np.ndarray | None
     mode: str
     state: RenderState
-    first: int = 0
-    count: int | None = None
+    first: Any = 0                  # int, or a multi-draw's sequence (as count)
+    count: Any = None
     current: Mapping[str, Any] = field(default_factory=dict)
+    instances: int = 1
+    base_instance: int = 0
+    base_vertex: Any = 0
+    divisors: Mapping[str, int] = field(default_factory=dict)
 
     @classmethod
     def of(cls, call: DrawCall, fragment_source: str | None = None, state: RenderState | None = None) -> GLPass:
@@ -135,7 +139,8 @@ class GLPass:
         program, ctx = call.program, reference_context()
         return cls(glsl_source(ctx, program.vertex), fragment_source or glsl_source(ctx, program.fragment),
                    program.vertex, None if fragment_source else program.fragment, dict(call.uniforms),
-                   call.attributes, call.indices, call.mode, state or call.state, call.first, call.count, call.current)
+                   call.attributes, call.indices, call.mode, state or call.state, call.first, call.count, call.current,
+                   call.instances, call.base_instance, call.base_vertex, dict(call.divisors))
 
 
 def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int, int], n_colors: int,
@@ -145,7 +150,7 @@ def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int
         blocks = set_uniforms(program, p.vertex_shader, p.uniforms)
         if p.fragment_shader is not None:
             blocks += set_uniforms(program, p.fragment_shader, p.uniforms)
-        vao, buffers = _vertex_array(ctx, program, p.vertex_shader, p.attributes, p.indices, p.current)
+        vao, buffers = _vertex_array(ctx, program, p.vertex_shader, p.attributes, p.indices, p.current, p.divisors)
         buffers += blocks
         _apply_state(ctx, p.state, size)
         # moderngl keeps the write masks on the framebuffer and applies them on use().
@@ -153,11 +158,8 @@ def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int
         mask = tuple(bool(c) for c in p.state.color_mask)
         fbo.color_mask = mask if n_colors == 1 else (mask,) * n_colors
         fbo.use()
-        if p.count is not None:
-            n = p.count
-        else:
-            n = (np.size(p.indices) if p.indices is not None else len(next(iter(p.attributes.values())))) - p.first
-        vao.render(_GL_MODES[p.mode], vertices=n, first=p.first)
+        commands.draw(ctx, program, vao, p.mode, p.state, p.indices, _vertices(p), p.first, p.count, p.instances,
+                      p.base_instance, p.base_vertex)
         vao.release()
         for buf in buffers:
             buf.release()
@@ -166,6 +168,14 @@ def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int
         _enable_clip_distances(ctx, ())
         set_depth_range(ctx, (0.0, 1.0))
         program.release()
+
+
+def _vertices(p: GLPass) -> int:
+    """How many indices, or vertices of the per-vertex arrays, the draw may read."""
+    if p.indices is not None:
+        return int(np.size(p.indices))
+    per_vertex = [a for name, a in p.attributes.items() if not p.divisors.get(name)]
+    return len(per_vertex[0]) if per_vertex else 0
 
 
 def _render(ctx: moderngl.Context, size: tuple[int, int], colors: Sequence[tuple[int, str]], depth: bool,
@@ -199,14 +209,16 @@ def reference_draw(size: tuple[int, int], program: Program, attributes: Mapping[
                    mode: str = "triangles", state: RenderState | None = None,
                    clear_color=(0.0, 0.0, 0.0, 1.0), clear_depth: float = 1.0,
                    first: int = 0, count: int | None = None, ctx: moderngl.Context | None = None,
-                   float_color: bool = False, current: Mapping[str, Any] | None = None) -> ReferenceImages:
+                   float_color: bool = False, current: Mapping[str, Any] | None = None,
+                   **command: Any) -> ReferenceImages:
     """Colour and depth as llvmpipe renders the draw into an RGBA8 + float32 depth framebuffer.
 
     With ``float_color`` the colour target is RGBA32F instead, so that shader
-    outputs can be compared unrounded.
+    outputs can be compared unrounded. ``command`` takes :class:`~pipeline.gl.draw.DrawCall`'s
+    ``instances``, ``base_instance``, ``base_vertex`` and ``divisors``.
     """
     call = DrawCall(program, attributes, uniforms or {}, indices, mode, state or RenderState(), first, count,
-                    current or {})
+                    current or {}, **command)
     return reference_frame(size, [call], clear_color, clear_depth, ctx, float_color)
 
 
@@ -214,18 +226,18 @@ def reference_coverage(size: tuple[int, int], program: Program, attributes: Mapp
                        uniforms: Mapping[str, Any] | None = None, indices: np.ndarray | None = None,
                        mode: str = "triangles", state: RenderState | None = None,
                        first: int = 0, count: int | None = None,
-                       ctx: moderngl.Context | None = None) -> ReferenceCoverage:
+                       ctx: moderngl.Context | None = None, **command: Any) -> ReferenceCoverage:
     """Which pixels llvmpipe covers: the last primitive id per pixel and the number of fragments.
 
     The user's vertex shader runs, then a fragment shader that writes
     gl_PrimitiveID + 1 to an R32UI target and adds 1 to a float counter;
     depth testing is off and a depth buffer is attached, so llvmpipe clips
-    fully (it uses a guard band only without one).
+    fully (it uses a guard band only without one). ``command`` as for :func:`reference_draw`.
     """
     ctx = ctx or reference_context()
     state = state or RenderState()
     counting = replace(state, depth_test=None, blend=Blend("one", "one", "one", "one"), color_mask=(True,) * 4)
-    call = DrawCall(program, attributes, uniforms or {}, indices, mode, state, first, count)
+    call = DrawCall(program, attributes, uniforms or {}, indices, mode, state, first, count, **command)
     (ids, counts), _ = _render(ctx, size, [(1, "u4"), (1, "f4")], True, ((0.0, 0.0, 0.0, 0.0), 1.0),
                                [GLPass.of(call, COVERAGE_FRAGMENT, counting)])
     return ReferenceCoverage(ids[..., 0].astype(np.int64) - 1, np.rint(counts[..., 0]).astype(np.int64))

@@ -18,7 +18,7 @@ import numpy as np
 
 from pipeline.glsl.frontend.interface import Slot, variable_leaves
 from pipeline.glsl.shader import Shader
-from pipeline.reference import textures
+from pipeline.reference import commands, textures
 from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context
 from pipeline.reference.defaults import reset_state
 
@@ -190,15 +190,19 @@ def _components(slot: Slot) -> int:
 
 
 def run_vertex_shader(shader: Shader, inputs: Mapping[str, np.ndarray], uniforms: Mapping[str, Any],
-                      ctx: moderngl.Context | None = None) -> dict[str, np.ndarray]:
-    """gl_Position and the output varyings of every vertex, captured by transform feedback."""
+                      ctx: moderngl.Context | None = None, instances: int = 1,
+                      divisors: Mapping[str, int] | None = None) -> dict[str, np.ndarray]:
+    """gl_Position and the output varyings of every vertex, captured by transform feedback: of each of
+    ``instances`` in turn (glDrawArraysInstanced), the inputs named in ``divisors`` instanced."""
     ctx = ctx or reference_context()
+    divisors = divisors or {}
     reset_state(ctx)
     source = glsl_source(ctx, shader)
     outputs = [s for s in shader.interface.outputs.values()
                if s.builtin is None or s.name == "gl_Position"]
     names = [s.name for s in outputs]
-    n = len(next(iter(inputs.values()))) if inputs else 1
+    per_vertex = [a for name, a in inputs.items() if not divisors.get(name)]
+    n = len(per_vertex[0]) if per_vertex else 1
     fragment = "#version 330 core\nout vec4 c;\nvoid main() { c = vec4(0.0); }\n"
     program = ctx.program(vertex_shader=source, fragment_shader=fragment, varyings=names,
                           varyings_capture_mode="interleaved")
@@ -208,10 +212,12 @@ def run_vertex_shader(shader: Shader, inputs: Mapping[str, np.ndarray], uniforms
         buffers += blocks
         sizes = [_components(s) for s in outputs]
         stride = 4 * sum(sizes)
-        out = ctx.buffer(reserve=max(stride * n, 4))
+        out = ctx.buffer(reserve=max(stride * n * instances, 4))
         vao = ctx.vertex_array(program, content) if content else ctx.vertex_array(program, [])
+        commands.set_divisors(ctx, vao, program, shader, divisors)
         try:
-            vao.transform(out, mode=moderngl.POINTS, vertices=n)
+            vao.transform(out, mode=moderngl.POINTS, vertices=n, instances=instances)
+            n *= instances
             raw = np.frombuffer(out.read(), dtype=np.uint8).reshape(n, stride)
         finally:
             vao.release()

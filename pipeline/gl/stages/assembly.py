@@ -1,4 +1,18 @@
-"""Stage 3, primitive assembly: the vertex sequence cut into points, lines or triangles, as GL does."""
+"""Stage 3, primitive assembly: the vertex sequence cut into points, lines or triangles, as GL does.
+
+Each run of the sequence (an instance, a draw of a multi-draw, the vertices
+between two primitive restarts) is cut on its own, and its incomplete
+trailing primitive dropped. The vertices of each primitive are ordered as
+Mesa's draw module orders them (``draw_decompose_tmp.h``), which keeps the
+winding and puts the provoking vertex last, or first with
+``provoking_vertex="first"`` (glProvokingVertex): a strip's odd triangle
+(i, i+1, i+2) is (i+1, i, i+2), or (i, i+2, i+1); a fan's triangle is
+(0, i+1, i+2), or (i+1, i+2, 0).
+
+gl_PrimitiveID counts the primitives of each instance from 0, and, as in
+llvmpipe, goes on counting across a restart and from one draw of a
+multi-draw to the next.
+"""
 
 from __future__ import annotations
 
@@ -10,33 +24,55 @@ from pipeline.gl.stages.records import Primitives, ShadedVertices
 MODES = ("points", "lines", "line_strip", "line_loop", "triangles", "triangle_strip", "triangle_fan")
 
 
-def assemble(shaded: ShadedVertices, mode: str) -> Primitives:
-    """Primitives of ``mode`` over the draw's vertex sequence; incomplete trailing primitives are dropped."""
+def assemble(shaded: ShadedVertices, mode: str, provoking_vertex: str = "last") -> Primitives:
+    """Primitives of ``mode`` over the draw's vertex sequence, run by run (module docstring)."""
+    if mode not in MODES:
+        raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
     e = shaded.elements
     n = len(e)
+    starts = np.asarray(shaded.runs, np.int64) if n else np.zeros(0, np.int64)
+    # Per element: the start of its run, its place j in it and the run's length.
+    lengths = np.diff(np.r_[starts, n])
+    run_start = np.repeat(starts, lengths)
+    j = np.arange(n, dtype=np.int64) - run_start
+    length = np.repeat(lengths, lengths)
+    first = provoking_vertex == "first"
     if mode == "points":
         v = e[:, None]
     elif mode == "lines":
-        v = e[: n - n % 2].reshape(-1, 2)
+        p = np.flatnonzero((j % 2 == 0) & (j + 1 < length))
+        v = np.stack([e[p], e[p + 1]], axis=1)
     elif mode == "line_strip":
-        v = np.stack([e[:-1], e[1:]], axis=1) if n >= 2 else np.zeros((0, 2), np.int64)
+        p = np.flatnonzero(j + 1 < length)
+        v = np.stack([e[p], e[p + 1]], axis=1)
     elif mode == "line_loop":
-        v = np.stack([e, np.roll(e, -1)], axis=1) if n >= 2 else np.zeros((0, 2), np.int64)
+        # Each run's segments, then the one from its last vertex back to its first.
+        p = np.flatnonzero(length >= 2)
+        nxt = np.where(j[p] + 1 < length[p], p + 1, run_start[p])
+        v = np.stack([e[p], e[nxt]], axis=1)
     elif mode == "triangles":
-        v = e[: n - n % 3].reshape(-1, 3)
+        p = np.flatnonzero((j % 3 == 0) & (j + 2 < length))
+        v = np.stack([e[p], e[p + 1], e[p + 2]], axis=1)
     elif mode == "triangle_strip":
-        # GL keeps the winding: triangle i is (i, i+1, i+2) for even i, (i+1, i, i+2) for odd i,
-        # so the provoking (last) vertex is always i + 2.
-        i = np.arange(max(n - 2, 0))
-        odd = (i % 2).astype(bool)
-        v = np.stack([np.where(odd, e[i + 1], e[i]) if n >= 3 else i,
-                      np.where(odd, e[i], e[i + 1]) if n >= 3 else i, e[i + 2] if n >= 3 else i], axis=1)
-    elif mode == "triangle_fan":
-        i = np.arange(1, max(n - 1, 1))
-        v = np.stack([np.full(len(i), e[0] if n else 0), e[i], e[i + 1]], axis=1) if n >= 3 \
-            else np.zeros((0, 3), np.int64)
-    else:
-        raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+        p = np.flatnonzero(j + 2 < length)
+        odd = (j[p] % 2 == 1)
+        a, b, c = e[p], e[p + 1], e[p + 2]
+        if first:       # the provoking vertex i stays first
+            v = np.stack([a, np.where(odd, c, b), np.where(odd, b, c)], axis=1)
+        else:           # the provoking vertex i + 2 stays last
+            v = np.stack([np.where(odd, b, a), np.where(odd, a, b), c], axis=1)
+    else:               # triangle_fan
+        p = np.flatnonzero((j >= 1) & (j + 1 < length))
+        hub, b, c = e[run_start[p]], e[p], e[p + 1]
+        v = np.stack([b, c, hub] if first else [hub, b, c], axis=1)
     kind = "points" if mode == "points" else "lines" if mode.startswith("line") else "triangles"
-    return Primitives(kind, v.astype(np.int64).reshape(-1, {"points": 1, "lines": 2, "triangles": 3}[kind]),
-                      np.arange(len(v), dtype=np.int64))
+    k = {"points": 1, "lines": 2, "triangles": 3}[kind]
+    v = v.astype(np.int64).reshape(-1, k)
+    count = len(v)
+    if shaded.instance_id is None or count == 0:
+        return Primitives(kind, v, np.arange(count, dtype=np.int64))
+    instance = np.asarray(shaded.instance_id)[v[:, 0]]
+    # Primitives come instance after instance: each instance's first one is gl_PrimitiveID 0.
+    begins = np.flatnonzero(np.r_[True, instance[1:] != instance[:-1]])
+    local = np.arange(count, dtype=np.int64) - np.repeat(begins, np.diff(np.r_[begins, count]))
+    return Primitives(kind, v, np.arange(count, dtype=np.int64), instance.astype(np.int32), local)

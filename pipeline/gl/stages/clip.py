@@ -65,17 +65,19 @@ def _distance(pos: np.ndarray, plane: tuple[int, int], clip_distance: np.ndarray
 
 
 def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
-                   user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
+                   user_planes: tuple[int, ...] = (), provoking_vertex: str = "last") -> ClipPrimitives:
     """The triangles of ``primitives`` clipped to the view volume and the enabled user clip planes
     (``user_planes``: the i of each GL_CLIP_DISTANCEi, read from varying ``gl_ClipDistance``);
     non-finite ones are dropped.
 
     ``interpolation`` maps each varying to its qualifier ("smooth", "flat" or
-    "noperspective"); a varying missing from it is smooth.
+    "noperspective"); a varying missing from it is smooth. The provoking
+    vertex is each triangle's last, or its first with ``provoking_vertex="first"``.
     """
     flat = {k for k, v in interpolation.items() if v == "flat"}
     linear = {k for k, v in interpolation.items() if v == "noperspective"}
     planes = _planes(user_planes)
+    first = provoking_vertex == "first"
     clip_distance = shaded.varyings.get(CLIP_DISTANCE)
     # Finiteness and outcodes (a bit per plane the vertex is outside) per vertex, then per triangle.
     vertex_finite = _finite_vertices(shaded, flat, user_planes)
@@ -92,7 +94,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     # np.take rather than fancy indexing: the same rows, several times faster.
     pos = np.take(shaded.pos_clip, v, axis=0)                         # (P, 3, 4)
     smooth = {k: np.take(a, v, axis=0) for k, a in shaded.varyings.items() if k not in flat}
-    provoking = {k: np.take(a, v[:, 2], axis=0) for k, a in shaded.varyings.items() if k in flat}
+    provoking = {k: np.take(a, v[:, 0 if first else 2], axis=0) for k, a in shaded.varyings.items() if k in flat}
     codes = np.take(vertex_code, v)
     rejected = (codes[:, 0] & codes[:, 1] & codes[:, 2]) != 0
     crossing = ~rejected & ((codes[:, 0] | codes[:, 1] | codes[:, 2]) != 0)
@@ -108,7 +110,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     if crossing.any():
         clipmask = codes[crossing, 0] | codes[crossing, 1] | codes[crossing, 2]
         c_pos, c_var, c_prim, c_made = _clip_polygons(pos[crossing], {k: a[crossing] for k, a in smooth.items()},
-                                                      prim[crossing], linear, planes, clipmask)
+                                                      prim[crossing], linear, planes, clipmask, first)
         out_pos.append(c_pos)
         out_made.append(c_made)
         for k in smooth:
@@ -153,8 +155,9 @@ def _screen_t(t: np.ndarray, out: np.ndarray, inn: np.ndarray, new: np.ndarray) 
 
 
 def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.ndarray, linear: set[str],
-                   planes: list[tuple[int, int]], clipmask: np.ndarray):
-    """Clip triangles that cross planes; return the fan triangles of what is left.
+                   planes: list[tuple[int, int]], clipmask: np.ndarray, first: bool = False):
+    """Clip triangles that cross planes; return the fan triangles of what is left, the polygon's
+    first vertex (where the provoking vertex's flat varyings go) last in each, or first with ``first``.
 
     Returns positions (F, 3, 4), varyings, primitive ids (F,) and which fan
     vertices the clipper made (F, 3).
@@ -225,8 +228,9 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
     tri_counts = np.where(keep, count - 2, 0)
     owner = np.repeat(rows, tri_counts)
     k_index = np.arange(tri_counts.sum()) - np.repeat(np.cumsum(tri_counts) - tri_counts, tri_counts) + 2
-    # GL (provoking vertex last): fan triangle i is (v[i-1], v[i], v[0]).
-    slots = np.stack([k_index - 1, k_index, np.zeros_like(k_index)], axis=1)
+    # As Mesa's emit_poly: fan triangle i is (v[i-1], v[i], v[0]), or (v[0], v[i-1], v[i]) provoking first.
+    hub = np.zeros_like(k_index)
+    slots = np.stack([hub, k_index - 1, k_index] if first else [k_index - 1, k_index, hub], axis=1)
     out_pos = poly["pos"][owner[:, None], slots]
     out_var = {k: poly[k][owner[:, None], slots] for k in names}
     return out_pos, out_var, prim[owner], poly["made"][owner[:, None], slots]
@@ -237,7 +241,7 @@ def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
 
 
 def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
-                user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
+                user_planes: tuple[int, ...] = (), provoking_vertex: str = "last") -> ClipPrimitives:
     """The points of ``primitives`` whose vertex lies in the view volume; non-finite ones are dropped.
 
     A point is kept or discarded whole, by its centre (GL 4.6, 13.7.1), as
@@ -263,7 +267,7 @@ def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: M
 
 
 def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
-               user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
+               user_planes: tuple[int, ...] = (), provoking_vertex: str = "last") -> ClipPrimitives:
     """The lines of ``primitives`` cut to the view volume (Mesa's do_clip_line); non-finite ones are dropped.
 
     Each plane an end lies outside moves that end in along the line, by the
@@ -281,7 +285,8 @@ def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Ma
     clip_distance = None if CLIP_DISTANCE not in shaded.varyings else np.take(shaded.varyings[CLIP_DISTANCE], v, axis=0)
     pos = np.take(shaded.pos_clip, v, axis=0).astype(F32, copy=False)         # (L, 2, 4)
     smooth = {k: np.take(a, v, axis=0) for k, a in shaded.varyings.items() if k not in flat}
-    provoking = {k: np.take(a, v[:, 1], axis=0) for k, a in shaded.varyings.items() if k in flat}
+    end = 0 if provoking_vertex == "first" else 1      # the provoking vertex's end
+    provoking = {k: np.take(a, v[:, end], axis=0) for k, a in shaded.varyings.items() if k in flat}
     t = np.zeros((len(v), 2), F32)                          # how far each end moves towards the other
     keep = np.ones(len(v), bool)
     outside = np.zeros((len(v), 2), bool)

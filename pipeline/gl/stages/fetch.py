@@ -6,11 +6,21 @@ no array reads the current vertex attribute value (glVertexAttrib4f; (0, 0,
 its input is completed from (0, 0, 0, 1), one with more gives its first
 components, integer data feeds float inputs as numbers (glVertexAttribPointer)
 and integer inputs take integer data only (glVertexAttribIPointer).
+
+The drawing commands of GL 3.3 are all one call here: glDrawArrays and
+glDrawElements, their ``Instanced`` forms (each instance runs the vertex
+shader again with its own gl_InstanceID; an attribute of divisor d,
+glVertexAttribDivisor, reads row ``base_instance + gl_InstanceID / d``),
+``BaseVertex`` (added to each index), ``BaseInstance`` (GL 4.2) and
+glMultiDrawArrays / glMultiDrawElements[BaseVertex] (``first`` and ``count``
+sequences). With a restart index (glPrimitiveRestartIndex or
+GL_PRIMITIVE_RESTART_FIXED_INDEX) an index equal to it, compared before the
+base vertex is added, ends the primitive there and starts another.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -19,69 +29,195 @@ from pipeline.errors import InputError, shown
 from pipeline.gl.stages.records import Vertices
 from pipeline.glsl.frontend.interface import DEFAULT_CURRENT, Slot
 
+Counts = int | Sequence[int] | None
+
+
+def index_type(indices: ArrayLike) -> np.dtype:
+    """The GL index type an index array is sent as: GL_UNSIGNED_BYTE or _SHORT for uint8 and uint16
+    arrays, GL_UNSIGNED_INT for every other integer type."""
+    dtype = np.asarray(indices).dtype
+    return dtype if dtype in (np.uint8, np.uint16) else np.dtype(np.uint32)
+
+
+def fixed_restart_index(indices: ArrayLike) -> int:
+    """GL_PRIMITIVE_RESTART_FIXED_INDEX's index: the largest value of the index type (255, 65535, 2^32 - 1)."""
+    return int(np.iinfo(index_type(indices)).max)
+
+
+def restart_index(indices: ArrayLike | None, primitive_restart: int | None, fixed_index: bool) -> int | None:
+    """The index that restarts primitives in a draw of ``indices`` (None: none does): the fixed index
+    when GL_PRIMITIVE_RESTART_FIXED_INDEX is on, else glPrimitiveRestartIndex's when GL_PRIMITIVE_RESTART is."""
+    if indices is None:
+        return None
+    return fixed_restart_index(indices) if fixed_index else primitive_restart
+
 
 def fetch(attributes: Mapping[str, ArrayLike], indices: ArrayLike | None = None,
-          first: int = 0, count: int | None = None, inputs: Mapping[str, Slot] | None = None,
-          current: Mapping[str, ArrayLike] | None = None) -> Vertices:
-    """glDrawArrays(first, count) or glDrawElements(indices[first:first + count]) as a Vertices record.
+          first: Counts = 0, count: Counts = None, inputs: Mapping[str, Slot] | None = None,
+          current: Mapping[str, ArrayLike] | None = None, instances: int = 1, base_instance: int = 0,
+          base_vertex: Counts = 0, divisors: Mapping[str, int] | None = None,
+          restart_index: int | None = None) -> Vertices:
+    """glDrawArrays(first, count) or glDrawElements(indices[first:first + count]), and their instanced,
+    base-vertex and multi-draw forms (module docstring), as a Vertices record.
 
     ``indices`` may have any shape ((F, 3) for triangles): they are read in
     C order. With ``inputs`` (the vertex shader's) the record holds exactly
     those inputs, bound by GL's rules (module docstring); ``current`` sets
-    the current value of inputs given no array.
+    the current value of inputs given no array. ``divisors`` maps attribute
+    names to glVertexAttribDivisor (0, per vertex, for those not named).
     """
     arrays = {name: np.asarray(a) for name, a in attributes.items()}
-    lengths = {name: a.shape[0] if a.ndim else 0 for name, a in arrays.items()}
-    if len(set(lengths.values())) > 1:
-        raise InputError(f"attribute arrays must have the same number of vertices, got {lengths}")
+    divisors = dict(divisors or {})
+    _check_instancing(instances, base_instance, divisors, arrays)
     for name, a in arrays.items():
         if a.ndim not in (1, 2):
             raise InputError(f"attribute {name!r} must have shape (N,) or (N, components), got {a.shape}")
         if a.dtype.kind not in "biuf":
             raise InputError(f"attribute {name!r} must be numeric, got dtype {a.dtype}")
-    if arrays:
+    per_vertex = {name: a for name, a in arrays.items() if not divisors.get(name)}
+    lengths = {name: a.shape[0] for name, a in per_vertex.items()}
+    if len(set(lengths.values())) > 1:
+        raise InputError(f"attribute arrays must have the same number of vertices, got {lengths}")
+    for name, d in divisors.items():
+        if d and name in arrays:
+            needed = base_instance + (instances - 1) // d + 1
+            if len(arrays[name]) < needed:
+                raise InputError(f"attribute {name!r} (divisor {d}) has {len(arrays[name])} rows; {instances} "
+                                 f"instances from base_instance {base_instance} read {needed}")
+    if per_vertex:
         n = next(iter(lengths.values()))
     elif indices is None and count is not None:
-        n = first + count                 # no arrays: every input reads its current value
+        n = int(np.max(np.add(first, count), initial=0))   # no per-vertex arrays: inputs read current values
     else:
         raise InputError("draw needs at least one vertex attribute array, or count= to draw without any")
-    sequence = _sequence(n, indices, first, count)
+    sequence, runs = _sequence(n, indices, first, count, base_vertex, restart_index)
     if inputs is not None:
-        arrays = _bind(arrays, n, inputs, current or {})
-    if len(sequence) and np.bincount(sequence, minlength=n).all():
+        arrays = _bind(arrays, n, inputs, current or {}, divisors)
+    if instances == 1 and base_instance == 0 and not any(divisors.values()) \
+            and len(sequence) and np.bincount(sequence, minlength=n).all():
         # Every vertex is used (the usual indexed mesh): keep the arrays, no sort.
-        return Vertices(arrays, np.arange(n, dtype=np.int32), sequence)
+        return Vertices(arrays, np.arange(n, dtype=np.int32), sequence, runs)
     used, elements = np.unique(sequence, return_inverse=True)
-    return Vertices({name: a[used] for name, a in arrays.items()}, used.astype(np.int32), elements.astype(np.int64))
+    rows = len(used)
+    instance = np.repeat(np.arange(instances, dtype=np.int32), rows)
+    fetched = {}
+    for name, a in arrays.items():
+        d = divisors.get(name, 0)
+        if d:
+            fetched[name] = a[base_instance + instance // d]
+        else:
+            fetched[name] = np.tile(a[used], (instances,) + (1,) * (a.ndim - 1)) if instances > 1 else a[used]
+    elements = elements.astype(np.int64).reshape(-1)
+    if instances > 1:
+        elements = (np.arange(instances, dtype=np.int64)[:, None] * rows + elements).reshape(-1)
+        runs = (np.arange(instances, dtype=np.int64)[:, None] * len(sequence) + runs).reshape(-1)
+    return Vertices(fetched, np.tile(used.astype(np.int32), instances), elements, runs,
+                    instance if instances > 1 else None)
 
 
-def _sequence(n: int, indices: ArrayLike | None, first: int, count: int | None) -> np.ndarray:
-    """The draw's vertex numbers, in order."""
-    for name, value in (("first", first), ("count", count)):
-        if value is not None and (not isinstance(value, (int, np.integer)) or isinstance(value, bool)):
-            raise InputError(f"{name} must be an integer, got {shown(value)}")
-    if indices is None:
-        total = n - first if count is None else count
-        if first < 0 or total < 0 or first + total > n:
-            raise InputError(f"first={first}, count={count} is outside the {n} vertices given")
-        return np.arange(first, first + total, dtype=np.int64)
-    idx = np.asarray(indices)
-    if idx.dtype.kind not in "iu":
-        raise InputError(f"indices must be integers, of any shape ((F*3,) or (F, 3)), got dtype {idx.dtype}")
-    idx = idx.reshape(-1)
-    total = len(idx) - first if count is None else count
-    if first < 0 or total < 0 or first + total > len(idx):
-        raise InputError(f"first={first}, count={count} is outside the {len(idx)} indices given")
-    sequence = idx[first:first + total].astype(np.int64)
-    bad = (sequence < 0) | (sequence >= n)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise InputError(f"index {int(sequence[i])} at position {first + i} is out of range for {n} vertices")
-    return sequence
+def _check_instancing(instances: object, base_instance: object, divisors: Mapping[str, object],
+                      arrays: Mapping[str, np.ndarray]) -> None:
+    for name, value, low in (("instances", instances, 1), ("base_instance", base_instance, 0)):
+        if not _is_integer(value) or value < low:   # type: ignore[operator]
+            raise InputError(f"{name} must be an integer >= {low}, got {shown(value)}")
+    for name, d in divisors.items():
+        if name not in arrays:
+            raise InputError(f"divisor of {name!r}: no attribute array of that name; the arrays are {sorted(arrays)}")
+        if not _is_integer(d) or d < 0:              # type: ignore[operator]
+            raise InputError(f"divisor of {name!r} must be an integer >= 0 (glVertexAttribDivisor), got {shown(d)}")
+
+
+def _is_integer(value: object) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
+def _draws(first: Counts, count: Counts, base_vertex: Counts) -> list[tuple[int, int | None, int]]:
+    """(first, count, base vertex) of each draw: one, or a multi-draw's, given as sequences."""
+    multi = [v for v in (first, count) if isinstance(v, (Sequence, np.ndarray)) and not isinstance(v, (str, bytes))]
+    if not multi:
+        if not _is_integer(base_vertex):
+            raise InputError(f"base_vertex must be an integer (or, in a multi-draw, one per draw), "
+                             f"got {shown(base_vertex)}")
+        for name, value in (("first", first), ("count", count)):
+            if value is not None and not _is_integer(value):
+                raise InputError(f"{name} must be an integer, got {shown(value)}")
+        return [(int(first), None if count is None else int(count), int(base_vertex))]   # type: ignore[arg-type]
+    size = None
+    for name, value in (("first", first), ("count", count), ("base_vertex", base_vertex)):
+        if not _is_integer(value):
+            if not isinstance(value, (Sequence, np.ndarray)) or isinstance(value, (str, bytes)) \
+                    or not all(_is_integer(v) for v in value):
+                raise InputError(f"{name} must be an integer or, in a multi-draw, a sequence of them, "
+                                 f"got {shown(value)}")
+            if size is not None and len(value) != size:
+                raise InputError(f"a multi-draw's first, count and base_vertex must have one entry per draw, "
+                                 f"got {shown(first)}, {shown(count)} and {shown(base_vertex)}")
+            size = len(value)
+    if count is None or _is_integer(count):
+        raise InputError(f"a multi-draw (glMultiDraw*) takes count as a sequence, one per draw, got {shown(count)}")
+
+    def each(v: Counts) -> list[int]:
+        return [int(v)] * size if _is_integer(v) else [int(x) for x in v]   # type: ignore[arg-type, union-attr]
+    return list(zip(each(first), each(count), each(base_vertex)))
+
+
+def _sequence(n: int, indices: ArrayLike | None, first: Counts, count: Counts, base_vertex: Counts,
+              restart_index: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """The draw's vertex numbers, in order, and where each run of them (a draw of a multi-draw, or a
+    primitive after a restart) starts."""
+    draws = _draws(first, count, base_vertex)
+    idx = None
+    if indices is not None:
+        idx = np.asarray(indices)
+        if idx.dtype.kind not in "iu":
+            raise InputError(f"indices must be integers, of any shape ((F*3,) or (F, 3)), got dtype {idx.dtype}")
+        idx = idx.reshape(-1)
+    elif any(b for _, _, b in draws):
+        raise InputError("base_vertex is added to indices (glDrawElementsBaseVertex); a draw without indices "
+                         "has none")
+    parts, starts, at = [], [], 0
+    for start, total, base in draws:
+        size = n if idx is None else len(idx)
+        total = size - start if total is None else total
+        if start < 0 or total < 0 or start + total > size:
+            what = f"the {n} vertices given" if idx is None else f"the {len(idx)} indices given"
+            raise InputError(f"first={start}, count={total} is outside {what}")
+        if idx is None:
+            parts.append(np.arange(start, start + total, dtype=np.int64))
+            starts.append(at)
+            at += total
+            continue
+        raw = idx[start:start + total].astype(np.int64)
+        if restart_index is not None:
+            # GL compares the index as its type holds it: a signed array's -1 is 2^32 - 1 as GL_UNSIGNED_INT.
+            restart = (raw & int(np.iinfo(index_type(idx)).max)) == restart_index
+            cuts = np.flatnonzero(restart)
+            bounds = np.r_[0, cuts + 1]
+            kept = ~restart
+            raw = raw[kept]
+            starts += (at + bounds - np.arange(len(bounds))).tolist()
+        else:
+            starts.append(at)
+        sequence = raw + base
+        bad = (sequence < 0) | (sequence >= n)
+        if bad.any():
+            i = int(np.argmax(bad))
+            where = int(np.flatnonzero(~restart)[i]) if restart_index is not None else i
+            shift = f" + base_vertex {base}" if base else ""
+            raise InputError(f"index {int(raw[i])}{shift} at position {start + where} is out of range for "
+                             f"{n} vertices")
+        parts.append(sequence)
+        at += len(sequence)
+    sequence = np.concatenate(parts) if parts else np.zeros(0, np.int64)
+    starts_arr = np.asarray(starts, np.int64)
+    # Runs with no vertices start no primitive: keep one start per distinct position below the end.
+    starts_arr = np.unique(starts_arr[starts_arr < len(sequence)]) if len(sequence) else np.zeros(1, np.int64)
+    return sequence, starts_arr
 
 
 def _bind(arrays: dict[str, np.ndarray], n: int, inputs: Mapping[str, Slot],
-          current: Mapping[str, ArrayLike]) -> dict[str, np.ndarray]:
+          current: Mapping[str, ArrayLike], divisors: Mapping[str, int]) -> dict[str, np.ndarray]:
+    """Each input's array as the shader reads it, n rows (an instanced array: its own rows)."""
     user = {name: slot for name, slot in inputs.items() if not slot.builtin}
     unknown = set(current) - set(user)
     if unknown:
@@ -97,7 +233,7 @@ def _bind(arrays: dict[str, np.ndarray], n: int, inputs: Mapping[str, Slot],
             continue
         comps = slot.shape[0] if slot.shape else 1
         if name in arrays:
-            a = arrays[name].reshape(n, int(np.prod(arrays[name].shape[1:])))
+            a = arrays[name].reshape(len(arrays[name]), int(np.prod(arrays[name].shape[1:])))
             if slot.dtype.kind in "iu" and a.dtype.kind in "fb":
                 raise InputError(f"input {name!r} is {slot.glsl_type}, which takes integer data "
                                  f"(glVertexAttribIPointer); got dtype {a.dtype}")
@@ -110,7 +246,7 @@ def _bind(arrays: dict[str, np.ndarray], n: int, inputs: Mapping[str, Slot],
         filled[:] = np.asarray(DEFAULT_CURRENT[:comps]).astype(slot.dtype)
         k = min(comps, a.shape[1])
         filled[:, :k] = a[:, :k]
-        if len(filled) != n:
+        if len(filled) != n and not divisors.get(name):
             filled = np.ascontiguousarray(np.broadcast_to(filled, (n, comps)))
         bound[name] = filled if slot.shape else filled[:, 0]
     return bound

@@ -16,12 +16,14 @@ from pipeline.textures.texture import Texture
 _BUILTINS = {"gl_FragCoord": "frag_coord", "gl_FrontFacing": "front_facing", "gl_PrimitiveID": "primitive_id"}
 
 
-def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str, Any]) -> ShadedFragments:
-    """Colour (output location 0) and depth of every fragment; ``discarded`` marks those that ran discard."""
+def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str, Any],
+                    gl_primitive_id: np.ndarray | None = None) -> ShadedFragments:
+    """Colour (output location 0) and depth of every fragment; ``discarded`` marks those that ran discard.
+    ``gl_primitive_id`` maps the draw's primitives to gl_PrimitiveID where the two differ (instances)."""
     n = len(fragments.x)
     if n == 0:
         return ShadedFragments(fragments, np.zeros((0, 4), np.float32), fragments.depth, np.zeros(0, bool))
-    inputs, builtins = shader_inputs(fragments, shader)
+    inputs, builtins = shader_inputs(fragments, shader, gl_primitive_id)
     try:
         # Only lookups that mix magnification and minification with different filters, and seamless cube
         # maps, round by llvmpipe's vectors.
@@ -56,8 +58,10 @@ def simd_vectors(fragments: Fragments) -> np.ndarray:
     return np.unique(key, return_inverse=True)[1].reshape(-1)
 
 
-def shader_inputs(fragments: Fragments, shader: Shader) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-    """The fragment shader's inputs and built-ins (gl_FragCoord, gl_FrontFacing...) for these fragments."""
+def shader_inputs(fragments: Fragments, shader: Shader,
+                  gl_primitive_id: np.ndarray | None = None) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The fragment shader's inputs and built-ins (gl_FragCoord, gl_FrontFacing...) for these fragments;
+    gl_PrimitiveID is ``gl_primitive_id[primitive]`` where given (:class:`~pipeline.gl.stages.records.Primitives`)."""
     inputs = {name: fragments.varyings[name] for name, slot in shader.interface.inputs.items() if not slot.builtin}
     builtins = {name: getattr(fragments, field) for name, field in _BUILTINS.items()
                 if name in shader.interface.inputs}
@@ -71,7 +75,8 @@ def shader_inputs(fragments: Fragments, shader: Shader) -> tuple[dict[str, np.nd
         builtins["gl_HelperInvocation"] = (fragments.helper if fragments.helper is not None
                                            else np.zeros(len(fragments.x), bool))
     if "gl_PrimitiveID" in builtins:
-        builtins["gl_PrimitiveID"] = builtins["gl_PrimitiveID"].astype(np.int32)
+        primitive = builtins["gl_PrimitiveID"]
+        builtins["gl_PrimitiveID"] = (primitive if gl_primitive_id is None else gl_primitive_id[primitive]).astype(np.int32)
     return inputs, builtins
 
 

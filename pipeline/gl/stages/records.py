@@ -36,9 +36,12 @@ class Record:
 class Vertices(Record):
     """After vertex fetch: the attributes of each vertex the draw uses, once each."""
 
-    attributes: dict[str, np.ndarray]   # name -> (N, ...) per fetched vertex
-    vertex_id: np.ndarray               # (N,) gl_VertexID: the index the vertex was fetched with
+    attributes: dict[str, np.ndarray]   # name -> (N, ...) per fetched vertex (of each instance)
+    vertex_id: np.ndarray               # (N,) gl_VertexID: the index the vertex was fetched with (base vertex added)
     elements: np.ndarray                # (M,) the draw's vertex sequence, as rows of the arrays above
+    runs: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))   # (R,) where each run of elements
+                                        # starts: an instance, a draw of a multi-draw, a primitive restart
+    instance_id: np.ndarray | None = None   # (N,) gl_InstanceID of each row (None: all 0)
 
 
 @dataclass(frozen=True, repr=False)
@@ -66,6 +69,8 @@ class ShadedVertices(Record):
     varyings: Varyings                  # name -> (N, ...)
     elements: np.ndarray                # (M,) as in Vertices
     point_size: np.ndarray | None = None  # (N,) float32 gl_PointSize, where the shader writes it
+    runs: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))   # (R,) as in Vertices
+    instance_id: np.ndarray | None = None   # (N,) as in Vertices
 
 
 @dataclass(frozen=True, repr=False)
@@ -73,8 +78,12 @@ class Primitives(Record):
     """After primitive assembly: each primitive's vertices (rows of ShadedVertices)."""
 
     mode: str                           # "triangles" for every triangle mode, "lines", "points"
-    vertices: np.ndarray                # (P, k) with k = 3, 2 or 1
-    primitive_id: np.ndarray            # (P,) gl_PrimitiveID, in draw order
+    vertices: np.ndarray                # (P, k) with k = 3, 2 or 1, the provoking vertex first or last
+    primitive_id: np.ndarray            # (P,) the primitive's number in the draw, in draw order (every record
+                                        # after this one names primitives by it)
+    instance_id: np.ndarray | None = None   # (P,) gl_InstanceID of the primitive (None: all 0)
+    gl_primitive_id: np.ndarray | None = None   # (P,) gl_PrimitiveID: counts from 0 in each instance (None:
+                                        # primitive_id, a draw of one instance)
 
 
 @dataclass(frozen=True, repr=False)

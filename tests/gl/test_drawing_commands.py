@@ -1,0 +1,185 @@
+"""GL 3.3's drawing commands against llvmpipe: instancing (gl_InstanceID, divisors, base instance), base
+vertex, primitive restart, multi-draw and the provoking vertex, each drawn by both and compared by colour
+(the flat varyings carry gl_VertexID and gl_InstanceID into it), coverage (gl_PrimitiveID per pixel) and,
+for the vertex stage, transform feedback."""
+
+import numpy as np
+import pytest
+
+from pipeline.errors import InputError
+from pipeline.gl.draw import DrawCall
+from pipeline.gl.framebuffer import Framebuffer
+from pipeline.gl.program import Program
+from pipeline.gl.stages.fetch import fetch
+from pipeline.gl.stages.vertex import shade_vertices
+from pipeline.gl.state import RenderState
+from pipeline.reference.draw import reference_coverage, reference_frame
+from pipeline.reference.shaders import run_vertex_shader
+
+VS = """#version 330 core
+in vec2 pos;
+in vec2 offset;
+in vec3 tint;
+out vec3 v_tint;
+flat out int v_vertex;
+flat out int v_instance;
+void main() {
+    gl_Position = vec4(pos * 0.3 + offset, float(gl_VertexID) * 0.01, 1.0);
+    v_tint = tint;
+    v_vertex = gl_VertexID;
+    v_instance = gl_InstanceID;
+}
+"""
+FS = """#version 330 core
+in vec3 v_tint;
+flat in int v_vertex;
+flat in int v_instance;
+out vec4 c;
+void main() { c = vec4(v_tint, float(v_vertex % 16) / 16.0 + float(v_instance % 4) / 64.0); }
+"""
+W, H = 48, 40
+STATE = RenderState(depth_test=None, cull="none")
+
+
+@pytest.fixture(scope="module")
+def program():
+    return Program(VS, FS)
+
+
+def grid(rng, n=12):
+    """``n`` vertices scattered over the view, some beyond it (to be clipped), and their tints."""
+    pos = rng.uniform(-1.6, 1.6, (n, 2)).astype(np.float32)
+    return {"pos": pos, "tint": rng.uniform(0, 1, (n, 3)).astype(np.float32)}
+
+
+def ours(call: DrawCall):
+    fb = Framebuffer(W, H)
+    fb.clear((0, 0, 0, 0))
+    trace = call.run(fb, trace=True)
+    ids = np.full((H, W), -1, np.int64)
+    counts = np.zeros((H, W), np.int64)
+    gl_ids = trace.primitives.gl_primitive_id
+    for cov in trace.coverage:
+        np.add.at(counts, (cov.y, cov.x), 1)
+        prim = trace.rasterised.primitive_id[cov.triangle]
+        ids[cov.y, cov.x] = prim if gl_ids is None else gl_ids[prim]
+    return fb.color, ids, counts, trace
+
+
+def compare(call: DrawCall):
+    """Colour and coverage of ``call``, ours and llvmpipe's; returns our trace."""
+    color, ids, counts, trace = ours(call)
+    ref = reference_frame((W, H), [call], clear_color=(0, 0, 0, 0))
+    cov = reference_coverage((W, H), call.program, call.attributes, call.uniforms, call.indices, call.mode, call.state,
+                             call.first, call.count, instances=call.instances, base_instance=call.base_instance,
+                             base_vertex=call.base_vertex, divisors=call.divisors, current=call.current)
+    assert counts.sum() > 0
+    np.testing.assert_array_equal(counts, cov.count)
+    np.testing.assert_array_equal(ids, cov.primitive)
+    np.testing.assert_array_equal(color, ref.color)
+    return trace
+
+
+MODES = ["points", "lines", "line_strip", "line_loop", "triangles", "triangle_strip", "triangle_fan"]
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_instanced_draws_with_divisors_and_base_instance(program, rng, mode):
+    attributes = grid(rng, 7)
+    offsets = rng.uniform(-0.6, 0.6, (8, 2)).astype(np.float32)
+    tints = rng.uniform(0, 1, (8, 3)).astype(np.float32)
+    indexed = mode in ("triangles", "lines", "line_loop")
+    call = DrawCall(program, {"pos": attributes["pos"], "offset": offsets, "tint": tints}, mode=mode,
+                    state=replace_state(point_size=3.0, line_width=2.0),
+                    indices=rng.integers(0, 7, 12).astype(np.uint16) if indexed else None,
+                    instances=5, base_instance=1, divisors={"offset": 1, "tint": 2})
+    trace = compare(call)
+    assert set(trace.vertices.instance_id.tolist()) == set(range(5))
+
+
+def replace_state(**kw):
+    from dataclasses import replace
+
+    return replace(STATE, **kw)
+
+
+def test_instanced_vertex_outputs_by_transform_feedback(program, rng):
+    attributes = grid(rng, 9)
+    attributes["offset"] = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
+    vertices = fetch(attributes, inputs=program.vertex.interface.inputs, instances=6, divisors={"offset": 2})
+    shaded = shade_vertices(vertices, program.vertex, {})
+    gl = run_vertex_shader(program.vertex, attributes, {}, instances=6, divisors={"offset": 2})
+    np.testing.assert_array_equal(shaded.pos_clip, gl["gl_Position"])
+    for name in ("v_tint", "v_vertex", "v_instance"):
+        np.testing.assert_array_equal(shaded.varyings[name], gl[name])
+    np.testing.assert_array_equal(gl["v_instance"], np.repeat(np.arange(6), 9))
+
+
+@pytest.mark.parametrize("mode", ["triangle_strip", "triangle_fan", "line_strip", "line_loop", "points"])
+@pytest.mark.parametrize("restart", ["fixed_uint8", "fixed_uint16", "fixed_uint32", "index"])
+def test_primitive_restart(program, rng, mode, restart):
+    attributes = grid(rng, 10)
+    dtype = {"fixed_uint8": np.uint8, "fixed_uint16": np.uint16}.get(restart, np.uint32)
+    indices = rng.integers(0, 10, 24).astype(dtype)
+    cut = np.iinfo(dtype).max if restart.startswith("fixed") else 3
+    indices[[0, 5, 6, 13, 23]] = cut                      # a restart first, two in a row, one last
+    state = replace_state(point_size=2.0, primitive_restart_fixed_index=restart.startswith("fixed"),
+                          primitive_restart=None if restart.startswith("fixed") else 3)
+    compare(DrawCall(program, attributes, indices=indices, mode=mode, state=state, instances=2,
+                     divisors={}, current={"offset": (0.1, -0.1)}))
+
+
+def test_restart_runs_and_primitive_ids_continue_across_them(program):
+    pos = np.zeros((6, 2), np.float32)
+    vertices = fetch({"pos": pos}, np.array([0, 1, 2, 9, 3, 4, 5, 9, 9], np.uint32), restart_index=9)
+    np.testing.assert_array_equal(vertices.runs, [0, 3])
+    np.testing.assert_array_equal(vertices.elements, [0, 1, 2, 3, 4, 5])
+
+
+@pytest.mark.parametrize("mode", ["triangles", "triangle_strip", "line_strip", "points"])
+def test_base_vertex_and_multi_draw(program, rng, mode):
+    attributes = grid(rng, 16)
+    indices = rng.integers(0, 8, 30).astype(np.uint32)
+    state = replace_state(point_size=2.0)
+    extra = {"current": {"offset": (0.05, 0.0)}}
+    compare(DrawCall(program, attributes, indices=indices, mode=mode, state=state, base_vertex=5, **extra))
+    compare(DrawCall(program, attributes, indices=indices, mode=mode, state=state, first=[0, 9, 20],
+                     count=[7, 9, 10], base_vertex=[0, 8, 3], **extra))
+    compare(DrawCall(program, attributes, mode=mode, state=state, first=[0, 4, 10], count=[5, 6, 6], **extra))
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_provoking_vertex_first_and_last(program, rng, mode):
+    attributes = grid(rng, 11)
+    attributes["pos"] *= 2.5                # some vertices beyond the view: clipped triangles keep the convention
+    images = []
+    for provoking in ("first", "last"):
+        state = replace_state(provoking_vertex=provoking, point_size=2.0, line_width=3.0)
+        trace = compare(DrawCall(program, attributes, mode=mode, state=state, current={"offset": (0.0, 0.0)}))
+        images.append(trace)
+    if mode != "points":                     # the flat gl_VertexID tells the two conventions apart
+        first, last = (np.concatenate([s.color for s in t.shaded_fragments]) for t in images)
+        assert not np.array_equal(first, last)
+
+
+def test_drawing_command_errors_name_the_value(program):
+    attributes = {"pos": np.zeros((4, 2), np.float32), "offset": np.zeros((2, 2), np.float32)}
+    fb = Framebuffer(4, 4)
+    cases = [
+        (dict(instances=0), r"instances must be an integer >= 1, got 0"),
+        (dict(instances=3, divisors={"offset": 1}), r"attribute 'offset' \(divisor 1\) has 2 rows; 3 instances"),
+        (dict(divisors={"offst": 1}), r"divisor of 'offst': no attribute array of that name"),
+        (dict(divisors={"offset": -1}), r"divisor of 'offset' must be an integer >= 0"),
+        (dict(base_vertex=2), r"base_vertex is added to indices"),
+        (dict(first=[0, 1], count=[2]), r"one entry per draw"),
+        (dict(indices=np.array([0, 1, 3], np.uint32), base_vertex=1, divisors={"offset": 1}),
+         r"index 3 \+ base_vertex 1 at position 2 is out of range for 4 vertices"),
+    ]
+    for kw, message in cases:
+        kw.setdefault("divisors", {"offset": 1})
+        with pytest.raises(InputError, match=message):
+            DrawCall(program, attributes, **kw).run(fb)
+    with pytest.raises(InputError, match=r"provoking_vertex must be one of last, first, got 'middle'"):
+        RenderState(provoking_vertex="middle")
+    with pytest.raises(InputError, match=r"primitive_restart must be None or an index in \[0, 4294967295\]"):
+        RenderState(primitive_restart=-1)
