@@ -85,6 +85,8 @@ class SceneObject:
     indices: np.ndarray | None          # the mesh's triangles, or edges for lines; None for points
     state: RenderState
     textures: dict[str, Texture] = field(default_factory=dict)   # sampler uniforms, read from image files
+    instances: int = 1
+    divisors: dict[str, int] = field(default_factory=dict)      # of the per-instance arrays in attributes
 
 
 @dataclass(frozen=True)
@@ -159,7 +161,8 @@ class Scene:
 
     def draw_calls(self, t: float = 0.0) -> list[DrawCall]:
         """Each drawn object's draw call at time ``t``, in the file's order (group nodes draw nothing)."""
-        return [DrawCall(obj.program, obj.attributes, self.uniforms(i, t), obj.indices, obj.spec.state.mode, obj.state)
+        return [DrawCall(obj.program, obj.attributes, self.uniforms(i, t), obj.indices, obj.spec.state.mode, obj.state,
+                         instances=obj.instances, divisors=obj.divisors)
                 for i, obj in enumerate(self.objects)]
 
 
@@ -333,7 +336,8 @@ def _prepare(node: Node, index: int, folder: Path, file: str) -> SceneObject:
     spec, key = node.spec, node.key
     mesh = _mesh(spec.mesh, folder, file, f"{key}.mesh")  # type: ignore[arg-type]
     program = _program(spec, folder, file, key)
-    attributes = _attributes(mesh, spec, program, file, key)
+    per_instance, divisors = _instance_attributes(spec, program, file, key)
+    attributes = _attributes(mesh, spec, program, file, key, set(per_instance)) | per_instance
     textures = _textures(spec, program, folder, file, key)
     _check_user_uniforms(spec, program, file, key, set(textures))
     mode = spec.state.mode
@@ -343,7 +347,8 @@ def _prepare(node: Node, index: int, folder: Path, file: str) -> SceneObject:
     state = RenderState(depth_test=None if st.depth_test == "none" else st.depth_test, depth_write=st.depth_write,
                         cull=st.cull, front_face=st.front_face, blend=blend, point_size=st.point_size,
                         line_width=st.line_width)
-    return SceneObject(node.name, key, spec, index, mesh, program, attributes, indices, state, textures)
+    return SceneObject(node.name, key, spec, index, mesh, program, attributes, indices, state, textures,
+                       1 if spec.instances is None else spec.instances.total, divisors)
 
 
 def _mesh(source: str | s.MeshSource, folder: Path, file: str, key: str) -> Mesh:
@@ -398,8 +403,43 @@ def _compiled(vertex: Path, fragment: Path) -> Program:
     return Program(vertex, fragment)
 
 
-def _attributes(mesh: Mesh, spec: s.SceneObject, program: Program, file: str, key: str) -> dict[str, np.ndarray]:
-    """The mesh's arrays under the names the vertex shader reads (vertex fetch completes components as GL does)."""
+def _instance_attributes(spec: s.SceneObject, program: Program, file: str,
+                         key: str) -> tuple[dict[str, np.ndarray], dict[str, int]]:
+    """The per-instance arrays of ``instances`` (a grid's ``iOffset`` included) and their divisors; each must be
+    an input of the vertex shader, with rows for every instance."""
+    inst = spec.instances
+    if inst is None:
+        return {}, {}
+    arrays: dict[str, np.ndarray] = {}
+    if inst.grid is not None:
+        nx, ny, nz = inst.grid
+        cells = np.stack(np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij"), -1)
+        cells = cells.transpose(2, 1, 0, 3).reshape(-1, 3)         # x fastest, then y, then z
+        arrays["iOffset"] = ((cells - (np.array(inst.grid) - 1) / 2) * np.array(inst.spacing)).astype(np.float32)
+    inputs = program.vertex.interface.inputs
+    for name, rows in inst.attributes.items():
+        where = f"{key}.instances.attributes.{name}"
+        if name not in inputs or inputs[name].builtin:
+            raise SceneError(file, where, f"not an input of {spec.vertex_shader}; its inputs are "
+                             f"{', '.join(n for n, sl in inputs.items() if not sl.builtin)}")
+        widths = {len(r) if isinstance(r, list) else 1 for r in rows}
+        if len(widths) != 1 or not 1 <= next(iter(widths)) <= 4:
+            raise SceneError(file, where, "each row must be a number or a list of the same 1 to 4 numbers")
+        divisor = inst.divisors.get(name, 1)
+        needed = -(-inst.total // divisor)
+        if len(rows) < needed:
+            raise SceneError(file, where, f"{len(rows)} rows; {inst.total} instances, a row per {divisor}, need {needed}")
+        arrays[name] = np.asarray(rows, np.float32).reshape(len(rows), -1)
+    if "iOffset" in arrays and "iOffset" not in inputs:
+        raise SceneError(file, f"{key}.instances.grid", f"{spec.vertex_shader} has no input iOffset to "
+                         "place each cell's instance with (the bundled instanced.vert has)")
+    return arrays, {name: inst.divisors.get(name, 1) for name in arrays}
+
+
+def _attributes(mesh: Mesh, spec: s.SceneObject, program: Program, file: str, key: str,
+                per_instance: set[str] | frozenset[str] = frozenset()) -> dict[str, np.ndarray]:
+    """The mesh's arrays under the names the vertex shader reads (vertex fetch completes components as GL does);
+    ``per_instance`` inputs come from the object's instances instead."""
     n = len(mesh.positions)
     color = np.asarray(spec.color, np.float32)
     arrays = {"positions": mesh.positions, "normals": mesh.normals,
@@ -408,7 +448,7 @@ def _attributes(mesh: Mesh, spec: s.SceneObject, program: Program, file: str, ke
     by_name = {name: arrays[kind] for kind, names in ATTRIBUTE_NAMES.items() for name in names}
     out = {}
     for name, slot in program.vertex.interface.inputs.items():
-        if slot.builtin:
+        if slot.builtin or name in per_instance:
             continue
         if name not in by_name or slot.dtype.kind != "f":
             known = ", ".join(f"{'/'.join(v)}" for v in ATTRIBUTE_NAMES.values())

@@ -288,6 +288,42 @@ class StateSpec(Table):
     line_width: Annotated[float, Strict(), Field(gt=0.0, le=255.0)] = 1.0
 
 
+MAX_INSTANCES = 1_000_000
+Row = Number | list[Number]
+
+
+class Instances(Table):
+    """Instancing (glDrawElementsInstanced): the mesh drawn ``count`` times, or once per cell of a ``grid``
+    of (x, y, z) cells ``spacing`` apart, centred on the model's origin, x fastest (the per-instance input
+    ``iOffset`` then holds each cell's centre). ``attributes`` are more per-instance inputs, one row per
+    instance, or per ``divisors[name]`` instances (glVertexAttribDivisor, default 1)."""
+
+    count: Annotated[int, Strict(), Field(ge=1, le=MAX_INSTANCES)] | None = None
+    grid: tuple[Annotated[int, Strict(), Field(ge=1, le=1000)], Annotated[int, Strict(), Field(ge=1, le=1000)],
+                Annotated[int, Strict(), Field(ge=1, le=1000)]] | None = None
+    spacing: Vec3 = (1.0, 1.0, 1.0)
+    attributes: dict[str, Annotated[list[Row], Field(min_length=1)]] = {}
+    divisors: dict[str, Annotated[int, Strict(), Field(ge=1)]] = {}
+
+    @model_validator(mode="after")
+    def _one_form(self) -> Instances:
+        _exactly_one(self, ("count", "grid"), "instances")
+        if self.grid is not None and int(np.prod(self.grid)) > MAX_INSTANCES:
+            raise ValueError(f"a grid of {self.grid} is more than {MAX_INSTANCES} instances")
+        if self.count is not None and "spacing" in self.model_fields_set:
+            raise ValueError("'spacing' goes with 'grid' only")
+        for name in self.divisors:
+            if name not in self.attributes:
+                raise ValueError(f"divisors names {name!r}, which is not one of the attributes "
+                                 f"({', '.join(self.attributes) or 'none'})")
+        return self
+
+    @property
+    def total(self) -> int:
+        """How many instances are drawn."""
+        return self.count if self.count is not None else int(np.prod(self.grid))   # type: ignore[arg-type]
+
+
 class ObjectKey(Table):
     """An object's pose at one time of its animation (any key left out holds its identity value)."""
 
@@ -298,7 +334,7 @@ class ObjectKey(Table):
 
 
 # The keys of an object that say how it is drawn: a group node (no mesh) draws nothing, so takes none of them.
-DRAWING_KEYS = ("color", "specular", "shininess", "vertex_shader", "fragment_shader", "uniforms", "state")
+DRAWING_KEYS = ("color", "specular", "shininess", "vertex_shader", "fragment_shader", "uniforms", "state", "instances")
 
 
 class SceneObject(Table):
@@ -322,6 +358,7 @@ class SceneObject(Table):
     fragment_shader: str = "lit.frag"
     uniforms: dict[str, Any] = {}
     state: StateSpec = StateSpec()
+    instances: Instances | None = None
     keyframes: list[ObjectKey] = []
     keyframes_space: Literal["model", "parent"] = "model"
     rotation_interpolation: Literal["slerp", "lerp", "euler"] = "slerp"
