@@ -145,9 +145,9 @@ class Debugger(cmd.Cmd):
             self._say("back to the stages")
             return
         if words[:1] == ["vertex"]:
-            (i,) = self._ints(" ".join(words[1:]), ("I",))
+            i, instance = self._vertex_and_instance(" ".join(words[1:]))
             o = self._object
-            trace, shader = steps.shader_trace(o.call, o.trace, vertex=i), o.call.program.vertex
+            trace, shader = steps.shader_trace(o.call, o.trace, vertex=i, instance=instance), o.call.program.vertex
         elif words[:1] == ["pixel"]:
             x, y = self._ints(" ".join(words[1:]), ("X", "Y"))
             for o in reversed(self.frame.objects):
@@ -218,9 +218,18 @@ class Debugger(cmd.Cmd):
         return [s for s in self._stepper.stages if s.startswith(text)]
 
     def do_vertex(self, arg: str) -> None:
-        """vertex I: vertex I of the current object in every coordinate space."""
+        """vertex I [INSTANCE]: vertex I (of instance INSTANCE, default 0) of the current object in every
+        coordinate space."""
+        i, instance = self._vertex_and_instance(arg)
+        self._say(str(steps.vertex(self._object.trace, i, instance)))
+
+    def _vertex_and_instance(self, arg: str) -> tuple[int, int]:
+        """``I`` or ``I INSTANCE``: a vertex and the instance it is of (0 when left out)."""
+        if len(shlex.split(arg)) == 2:
+            i, instance = self._ints(arg, ("I", "INSTANCE"))
+            return i, instance
         (i,) = self._ints(arg, ("I",))
-        self._say(str(steps.vertex(self._object.trace, i)))
+        return i, 0
 
     def do_tri(self, arg: str) -> None:
         """tri K: primitive K of the current object: clipping, facing, culling, fragments."""
@@ -245,8 +254,8 @@ class Debugger(cmd.Cmd):
         """shader vertex I | shader pixel X Y: the GLSL lines run for a vertex or a pixel, with their values."""
         words = arg.split()
         if words[:1] == ["vertex"]:
-            (i,) = self._ints(" ".join(words[1:]), ("I",))
-            self._say(str(steps.shader_trace(self._object.call, self._object.trace, vertex=i)))
+            i, instance = self._vertex_and_instance(" ".join(words[1:]))
+            self._say(str(steps.shader_trace(self._object.call, self._object.trace, vertex=i, instance=instance)))
         elif words[:1] == ["pixel"]:
             x, y = self._ints(" ".join(words[1:]), ("X", "Y"))
             for o in reversed(self.frame.objects):      # the object drawn last on the pixel

@@ -27,6 +27,7 @@ from pipeline.gl.framebuffer import to_unorm8
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fragment import shader_inputs
 from pipeline.gl.stages.per_fragment import blend
+from pipeline.gl.stages.vertex import vertex_builtins
 from pipeline.gl.stages.viewport import clip_to_window
 from pipeline.glsl.observers.check import EXAMPLES, Finding
 from pipeline.glsl.shader import ShaderTrace
@@ -111,22 +112,33 @@ class VertexReport:
     spaces: list[tuple[str, np.ndarray]]  # (space, position) in pipeline order
     varyings: dict[str, np.ndarray]
     primitives: list[int]
+    instance: int | None = None          # its gl_InstanceID, in an instanced draw
 
     def __str__(self) -> str:
         rows = [(space, _fmt(p)) for space, p in self.spaces]
         rows += [(f"varying {k}", _fmt(v)) for k, v in self.varyings.items()]
         rows.append(("used by primitives", ", ".join(map(str, self.primitives)) or "none"))
-        return _table(f"vertex {self.index}", rows)
+        title = f"vertex {self.index}" + ("" if self.instance is None else f" of instance {self.instance}")
+        return _table(title, rows)
 
 
-def vertex(trace: DrawTrace, index: int) -> VertexReport:
-    """Vertex ``index`` (its gl_VertexID) from model space to window coordinates."""
-    _traced(trace)
-    ids = trace.vertices.vertex_id
+def vertex_row(trace: DrawTrace, index: int, instance: int = 0) -> int:
+    """The row of the traced records that holds vertex ``index`` (gl_VertexID) of ``instance`` (gl_InstanceID)."""
+    ids, instances = trace.vertices.vertex_id, trace.vertices.instance_id
     rows = np.flatnonzero(ids == index)
     if len(rows) == 0:
         raise InputError(f"vertex {index} is not in this draw; it fetched vertices {int(ids.min())} to {int(ids.max())}")
-    row = int(rows[0])
+    count = 1 if instances is None else int(instances.max()) + 1
+    if not (isinstance(instance, (int, np.integer)) and 0 <= instance < count):
+        raise InputError(f"instance {instance} is not in this draw, which has instances 0 to {count - 1}")
+    return int(rows[0] if instances is None else rows[np.flatnonzero(instances[rows] == instance)[0]])
+
+
+def vertex(trace: DrawTrace, index: int, instance: int = 0) -> VertexReport:
+    """Vertex ``index`` (its gl_VertexID) of ``instance`` (gl_InstanceID) from model space to window coordinates."""
+    _traced(trace)
+    row = vertex_row(trace, index, instance)
+    instanced = trace.vertices.instance_id is not None
     spaces: list[tuple[str, np.ndarray]] = []
     g = trace.geometry
     if g is not None:
@@ -142,7 +154,7 @@ def vertex(trace: DrawTrace, index: int) -> VertexReport:
         spaces.append(("NDC", np.full(3, np.nan, np.float32)))    # w <= 0: behind the eye, only clipping helps
     used = trace.primitives.primitive_id[np.any(trace.primitives.vertices == row, axis=1)]
     return VertexReport(index, spaces, {k: v[row] for k, v in trace.shaded.varyings.items()},
-                        [int(p) for p in used])
+                        [int(p) for p in used], instance if instanced else None)
 
 
 @dataclass(frozen=True)
@@ -161,9 +173,14 @@ class PrimitiveReport:
     dropped_nonfinite: bool
     fragments: int
     planes: list[str] = field(default_factory=list)   # the view-volume planes some vertex is outside of
+    instance: int | None = None          # in an instanced draw: its gl_InstanceID and gl_PrimitiveID
+    gl_primitive_id: int | None = None
 
     def __str__(self) -> str:
         rows = [("vertices (gl_VertexID)", ", ".join(map(str, self.vertex_ids)))]
+        if self.instance is not None:
+            rows.append(("instance (gl_InstanceID)", str(self.instance)))
+            rows.append(("gl_PrimitiveID", str(self.gl_primitive_id)))
         rows += [(f"clip space, vertex {v}", _fmt(p)) for v, p in zip(self.vertex_ids, self.clip_space)]
         if self.dropped_nonfinite:
             rows.append(("clipping", "dropped: a coordinate is NaN or infinite"))
@@ -181,7 +198,8 @@ class PrimitiveReport:
 
 
 def primitive(trace: DrawTrace, k: int) -> PrimitiveReport:
-    """Primitive ``k`` (its gl_PrimitiveID): its vertices, clipping, facing, culling and fragment count."""
+    """Primitive ``k`` (its number in the draw; gl_PrimitiveID but in an instanced draw, which counts each
+    instance's from 0): its vertices, clipping, facing, culling and fragment count."""
     _traced(trace)
     ids = trace.primitives.primitive_id
     if not 0 <= k < len(ids):
@@ -207,7 +225,16 @@ def primitive(trace: DrawTrace, k: int) -> PrimitiveReport:
                            len(pieces), int(made[pieces].sum()) if made is not None and len(pieces) else 0,
                            window, area, facing, bool(np.isin(k, trace.window.culled if trace.rasterised is None
                                                                else trace.rasterised.culled)),
-                           bool(np.isin(k, trace.clipped.dropped_nonfinite)), fragments, planes)
+                           bool(np.isin(k, trace.clipped.dropped_nonfinite)), fragments, planes,
+                           *_instance_of(trace, k))
+
+
+def _instance_of(trace: DrawTrace, k: int) -> tuple[int | None, int | None]:
+    """Primitive ``k``'s gl_InstanceID and gl_PrimitiveID in an instanced draw; (None, None) otherwise."""
+    p = trace.primitives
+    if p.instance_id is None:
+        return None, None
+    return int(p.instance_id[k]), int(p.gl_primitive_id[k])   # type: ignore[index]
 
 
 @dataclass(frozen=True)
@@ -296,9 +323,10 @@ def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
     return PixelHistory(x, y, history.before, state.depth_test, history.fragments, color)
 
 
-def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,
+def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None, instance: int = 0,
                  pixel: tuple[int, int] | None = None) -> ShaderTrace:
-    """The vertex shader run for vertex ``vertex``, or the fragment shader for the last fragment drawn on ``pixel``.
+    """The vertex shader run for vertex ``vertex`` (of ``instance``), or the fragment shader for the last fragment
+    drawn on ``pixel``.
 
     ``call`` is the draw's :class:`~pipeline.gl.draw.DrawCall` (program and uniforms), ``trace`` its trace.
     """
@@ -308,13 +336,10 @@ def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,
     if (vertex is None) == (pixel is None):
         raise InputError("shader_trace takes one of vertex= or pixel=")
     if vertex is not None:
-        rows = np.flatnonzero(trace.vertices.vertex_id == vertex)
-        if len(rows) == 0:
-            raise InputError(f"vertex {vertex} is not in this draw")
+        row = vertex_row(trace, vertex, instance)
         shader = program.vertex
         inputs = {k: v for k, v in trace.vertices.attributes.items() if k in shader.interface.inputs}
-        builtins = {"gl_VertexID": trace.vertices.vertex_id} if "gl_VertexID" in shader.interface.inputs else {}
-        return shader.trace(inputs, vs_uniforms, int(rows[0]), builtins)
+        return shader.trace(inputs, vs_uniforms, row, vertex_builtins(trace.vertices, shader))
     x, y = pixel
     shader = program.fragment
     last = None
@@ -327,7 +352,7 @@ def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,
     if last is None:
         raise InputError(f"no fragment was shaded at pixel ({x}, {y})")
     fragments, row = last
-    inputs, builtins = shader_inputs(fragments, shader)
+    inputs, builtins = shader_inputs(fragments, shader, trace.primitives.gl_primitive_id)
     return shader.trace(inputs, fs_uniforms, row, builtins, quads=fragments.helper is not None)
 
 
@@ -340,14 +365,14 @@ def check_draw(call: DrawCall, trace: DrawTrace) -> list[Finding]:
     vs_uniforms, fs_uniforms = program.stage_uniforms(call.uniforms, call.state.depth_range)
     shader = program.vertex
     inputs = {k: v for k, v in trace.vertices.attributes.items() if k in shader.interface.inputs}
-    builtins = {"gl_VertexID": trace.vertices.vertex_id} if "gl_VertexID" in shader.interface.inputs else {}
-    findings = shader.check(inputs, vs_uniforms, builtins, count=len(trace.vertices.vertex_id))
+    findings = shader.check(inputs, vs_uniforms, vertex_builtins(trace.vertices, shader),
+                            count=len(trace.vertices.vertex_id))
     merged: dict[tuple, Finding] = {}
     for shaded in trace.shaded_fragments:
         fragments = shaded.fragments
         if len(fragments.x) == 0:
             continue
-        frag_inputs, frag_builtins = shader_inputs(fragments, program.fragment)
+        frag_inputs, frag_builtins = shader_inputs(fragments, program.fragment, trace.primitives.gl_primitive_id)
         quads = fragments.helper is not None
         for f in program.fragment.check(frag_inputs, fs_uniforms, frag_builtins, count=len(fragments.x), quads=quads):
             pixels = [(int(fragments.x[i]), int(fragments.y[i])) for i in f.examples

@@ -183,3 +183,23 @@ def test_drawing_command_errors_name_the_value(program):
         RenderState(provoking_vertex="middle")
     with pytest.raises(InputError, match=r"primitive_restart must be None or an index in \[0, 4294967295\]"):
         RenderState(primitive_restart=-1)
+
+
+def test_the_debugger_follows_one_instance_of_a_vertex(program, rng):
+    from pipeline.debug import steps
+
+    attributes = grid(rng, 6)
+    attributes["offset"] = np.array([[0.0, 0.0], [0.5, 0.0], [0.0, 0.5]], np.float32)
+    call = DrawCall(program, attributes, mode="triangles", state=STATE, instances=3, divisors={"offset": 1})
+    _, _, _, trace = ours(call)
+    report = steps.vertex(trace, 4, instance=2)
+    assert str(report).splitlines()[0] == "vertex 4 of instance 2"
+    gl = run_vertex_shader(program.vertex, attributes, {}, instances=3, divisors={"offset": 1})
+    np.testing.assert_array_equal(dict(report.spaces)["clip space (gl_Position)"], gl["gl_Position"][2 * 6 + 4])
+    assert report.varyings["v_instance"] == 2
+    vs_run = steps.shader_trace(call, trace, vertex=4, instance=2)
+    assert vs_run is not None
+    prim = steps.primitive(trace, 3)        # the second instance's second triangle
+    assert (prim.instance, prim.gl_primitive_id) == (1, 1)
+    with pytest.raises(InputError, match=r"instance 3 is not in this draw, which has instances 0 to 2"):
+        steps.vertex(trace, 4, instance=3)
