@@ -30,6 +30,10 @@ def assemble(shaded: ShadedVertices, mode: str, provoking_vertex: str = "last") 
         raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
     e = shaded.elements
     n = len(e)
+    if mode in ("triangles", "lines") and len(shaded.runs) <= 1 and shaded.instance_id is None:
+        k = 3 if mode == "triangles" else 2       # one run of independent primitives (the usual mesh): a view
+        v = e[: n - n % k].reshape(-1, k)
+        return Primitives(mode, v.astype(np.int64, copy=False), np.arange(len(v), dtype=np.int64))
     starts = np.asarray(shaded.runs, np.int64) if n else np.zeros(0, np.int64)
     # Per element: the start of its run, its place j in it and the run's length.
     lengths = np.diff(np.r_[starts, n])
