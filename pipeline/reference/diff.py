@@ -37,7 +37,7 @@ from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.stages import records as r
 from pipeline.gl.stages.assembly import assemble
-from pipeline.gl.stages.fetch import fetch
+from pipeline.gl.stages.fetch import fetch, restart_index
 from pipeline.gl.stages.raster import snap
 from pipeline.gl.stages.vertex import shade_vertices
 from pipeline.gl.stages.viewport import clip_to_window
@@ -184,7 +184,7 @@ def comparable_inputs(program: Program) -> list[tuple[str, Any]]:
             if not s.builtin and s.dtype.kind in "fiu" and n.isidentifier() and int(np.prod(s.shape)) <= 4]
 
 
-def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mode, state, size):
+def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mode, state, size, command):
     """llvmpipe's interpolated varyings of the visible fragment, from float32 attachments.
 
     Only varyings that are a variable of their own with at most four components: the probe shader
@@ -204,7 +204,7 @@ def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mo
         pad = ", ".join([zero] * (4 - comps))
         body.append(f"    pipeline_out{i} = {prefix[s.dtype.kind]}vec4({n}{', ' + pad if pad else ''});")
     source = "\n".join(["#version 330 core", *decl, *outs, "void main() {", *body, "}"])
-    call = DrawCall(program, attributes, uniforms, indices, mode, state)
+    call = DrawCall(program, attributes, uniforms, indices, mode, state, **command)
     targets = [(4, {"f": "f4", "i": "i4", "u": "u4"}[s.dtype.kind]) for _, s in inputs]
     images, _ = _render(ctx, size, targets, True, ((0.0, 0.0, 0.0, 0.0), 1.0),
                         [GLPass.of(call, source, replace(state, blend=None, color_mask=(True,) * 4))])
@@ -218,8 +218,12 @@ def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mo
 def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, np.ndarray],
               uniforms: Mapping[str, Any] | None = None, indices: np.ndarray | None = None,
               mode: str = "triangles", state: RenderState | None = None, isolated: bool = False,
-              clear_color=(0.0, 0.0, 0.0, 1.0), clear_depth: float = 1.0) -> DiffReport:
-    """Run the draw in our pipeline and in llvmpipe and compare every stage (see the module docstring)."""
+              clear_color=(0.0, 0.0, 0.0, 1.0), clear_depth: float = 1.0, **command: Any) -> DiffReport:
+    """Run the draw in our pipeline and in llvmpipe and compare every stage (see the module docstring).
+
+    ``command`` takes :class:`~pipeline.gl.draw.DrawCall`'s ``instances``, ``base_instance``, ``base_vertex``
+    and ``divisors``: the vertex stage is then compared per fetched row (vertex of an instance), its inputs
+    as fetched, so a shader reading gl_InstanceID or gl_VertexID is compared after the vertex stage only."""
     ctx = reference_context()
     state = state or RenderState()
     uniforms = dict(uniforms or {})
@@ -229,7 +233,9 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
     notes: list[str] = []
 
     # Vertex stage: ours against transform feedback, per fetched vertex.
-    vertices = fetch(attributes, indices, inputs=program.vertex.interface.inputs)
+    vertices = fetch(attributes, indices, inputs=program.vertex.interface.inputs,
+                     restart_index=restart_index(indices, state.primitive_restart, state.primitive_restart_fixed_index),
+                     **command)
     vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms, state.depth_range)
     shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
     gl = run_vertex_shader(program.vertex, vertices.attributes, vs_uniforms)
@@ -259,8 +265,9 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
     # Our pipeline from the clipper on, fed our own or (isolated) llvmpipe's vertex outputs.
     if isolated:
         shaded = r.ShadedVertices(gl["gl_Position"].astype(np.float32),     # (point sizes stay ours)
-                                  {k: gl[k] for k in shaded.varyings if k in gl}, shaded.elements, shaded.point_size)
-    primitives = assemble(shaded, mode)
+                                  {k: gl[k] for k in shaded.varyings if k in gl}, shaded.elements, shaded.point_size,
+                                  shaded.runs, shaded.instance_id)
+    primitives = assemble(shaded, mode, state.provoking_vertex)
     fb = Framebuffer(width, height)
     fb.clear(clear_color, clear_depth)
     trace = draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace=True)
@@ -274,7 +281,9 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
     for cov in cover.coverage:
         np.add.at(counts, (cov.y, cov.x), 1)
         ids[cov.y, cov.x] = cover.rasterised.primitive_id[cov.triangle]
-    ref_cov = reference_coverage(size, program, attributes, uniforms, indices, mode, state)
+    if primitives.gl_primitive_id is not None:          # instanced: compare gl_PrimitiveID, as llvmpipe writes it
+        ids = np.where(ids >= 0, primitives.gl_primitive_id[np.maximum(ids, 0)], -1)
+    ref_cov = reference_coverage(size, program, attributes, uniforms, indices, mode, state, **command)
     wrong = (ids != ref_cov.primitive) | (counts != ref_cov.count)
     ys, xs = np.nonzero(wrong)
     stages.append(StageDiff("coverage", width * height, int(wrong.sum()), float(wrong.sum()), float(wrong.mean()),
@@ -284,8 +293,9 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
 
     # Visible fragment: depth and interpolated varyings, then colour.
     depth, values, covered = _visible(trace, size)
-    ref = reference_draw(size, program, attributes, uniforms, indices, mode, state, clear_color, clear_depth)
-    ref_vary = _reference_varyings(ctx, program, attributes, uniforms, indices, mode, state, size)
+    ref = reference_draw(size, program, attributes, uniforms, indices, mode, state, clear_color, clear_depth,
+                         **command)
+    ref_vary = _reference_varyings(ctx, program, attributes, uniforms, indices, mode, state, size, command)
     both = covered & (ref.depth != np.float32(clear_depth)) if state.depth_test else covered
     err = np.abs(fb.depth.astype(np.float64) - ref.depth)[both]
     bad = np.nonzero(both & (np.abs(fb.depth.astype(np.float64) - ref.depth) > 2.0 ** -22))
