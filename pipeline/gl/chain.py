@@ -16,7 +16,7 @@ debugger's Stepper walks it, and ``print(chain)`` shows it.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -34,6 +34,7 @@ from pipeline.gl.stages.interpolate import PlaneValues, plane_values
 from pipeline.gl.stages.ndc import perspective_divide
 from pipeline.gl.stages.raster import Edges
 from pipeline.gl.stages.setup import line_parallelograms, point_squares
+from pipeline.gl.stages.unfilled import unfilled
 from pipeline.gl.stages.viewport import viewport_transform
 from pipeline.gl.state import RenderState
 
@@ -64,8 +65,9 @@ class Stage:
 
 def _clip(clipper: Callable) -> Callable[[DrawContext, Mapping[str, Any]], r.ClipPrimitives]:
     def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.ClipPrimitives:
+        edges = {"edge_flags": True} if clipper is clip_triangles and ctx.state.polygon_mode != "fill" else {}
         return clipper(records["shaded"], records["primitives"], ctx.interpolation, ctx.state.clip_distances,
-                       ctx.state.provoking_vertex)
+                       ctx.state.provoking_vertex, **edges)
     return run
 
 
@@ -83,8 +85,24 @@ def _viewport(transform: Callable[..., r.WindowPrimitives]) -> Callable[[DrawCon
 def _cull(measure: Callable[..., tuple[np.ndarray, np.ndarray]]) -> Callable[[DrawContext, Mapping[str, Any]],
                                                                             r.WindowPrimitives]:
     def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
-        return cull(records["window"], ctx.state.cull, ctx.state.front_face, measure)
+        window, edges = records["window"], records["clipped"].edges
+        return cull(window if edges is None else replace(window, edges=edges), ctx.state.cull, ctx.state.front_face,
+                    measure)
     return run
+
+
+def _unfilled(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+    return unfilled(records["culled"], ctx.state.polygon_mode)
+
+
+def _unfilled_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+    """The line or point setup of a triangle's edges or corners; the triangles culled before stay counted."""
+    polygons = records["unfilled"]
+    if ctx.state.polygon_mode == "line":
+        out = line_parallelograms(polygons, ctx.state.line_width, ctx.interpolation)
+    else:
+        out = point_squares(polygons, np.float32(ctx.state.point_size))
+    return replace(out, culled=polygons.culled)
 
 
 def _point_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
@@ -160,11 +178,14 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
         chosen, reason = "numpy", "a traced draw runs the reference stages"
     ops = _compiled_ops() if chosen == "compiled" else NUMPY_OPS
     clipper = {"points": clip_points, "lines": clip_lines, "triangles": clip_triangles}[mode]
-    last = {"points": Stage("point setup", "rasterised", _point_setup),
-            "lines": Stage("line setup", "rasterised", _line_setup),
-            "triangles": Stage("cull", "rasterised", _cull(ops.snapped_area))}[mode]
+    last: tuple[Stage, ...] = {"points": (Stage("point setup", "rasterised", _point_setup),),
+                               "lines": (Stage("line setup", "rasterised", _line_setup),),
+                               "triangles": (Stage("cull", "rasterised", _cull(ops.snapped_area)),)}[mode]
+    if mode == "triangles" and state.polygon_mode != "fill":      # glPolygonMode: edges or corners, after culling
+        last = (Stage("cull", "culled", _cull(ops.snapped_area)), Stage("polygon mode", "unfilled", _unfilled),
+                Stage(f"{state.polygon_mode} setup", "rasterised", _unfilled_setup))
     primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc),
-                        Stage("viewport", "window", _viewport(ops.viewport_transform)), last)
+                        Stage("viewport", "window", _viewport(ops.viewport_transform)), *last)
     early_z = not writes_depth_or_discards(program.fragment)
     shading = [("depth test", "depth_passed"), ("fragment shader", "shaded_fragments")]
     if not early_z:

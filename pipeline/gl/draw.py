@@ -100,6 +100,8 @@ class DrawTrace:
     ndc: r.NDCPrimitives | None = None
     window: r.WindowPrimitives | None = None
     rasterised: r.WindowPrimitives | None = None   # triangles after culling, or those covering points and lines
+    culled: r.WindowPrimitives | None = None       # polygon mode line or point: the triangles after culling,
+    unfilled: r.WindowPrimitives | None = None     # and the lines or points of their edges or corners
 
     chain: Chain | None = None                          # the stages this draw ran, in order
     state: RenderState | None = None                    # the draw's state, viewport resolved
@@ -228,7 +230,8 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     clipped, rasterised = records["clipped"], records["rasterised"]
     vx, vy, vw, vh = viewport
     bounds = (max(vx, 0), max(vy, 0), min(vx + vw, fb.width), min(vy + vh, fb.height))
-    if primitives.mode == "points" and not state.program_point_size:
+    if (primitives.mode == "points" or primitives.mode == "triangles" and state.polygon_mode == "point") \
+            and not state.program_point_size:
         # A point is kept or dropped by its centre, and llvmpipe lets a wide one of
         # glPointSize cover pixels outside the viewport (one of gl_PointSize it does not).
         bounds = (0, 0, fb.width, fb.height)
@@ -237,6 +240,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     out.chain = chain
     if trace:
         out.clipped, out.ndc, out.window, out.rasterised = clipped, records["ndc"], records["window"], rasterised
+        out.culled, out.unfilled = records.get("culled"), records.get("unfilled")
         out.state = ctx.state
         out.before = (fb.color.copy(), fb.depth.copy())
     ops = chain.ops

@@ -19,6 +19,7 @@ MAX_LINE_WIDTH = 255.0      # GL_ALIASED_LINE_WIDTH_RANGE's top
 MAX_CLIP_DISTANCES = 8      # GL_MAX_CLIP_DISTANCES
 MAX_VIEWPORT_DIMS = 16384   # GL_MAX_VIEWPORT_DIMS
 VIEWPORT_BOUNDS = (-32768, 32767)   # GL_VIEWPORT_BOUNDS_RANGE
+POLYGON_MODES = ("fill", "line", "point")   # GL_FILL (the default), GL_LINE, GL_POINT
 PROVOKING_VERTICES = ("last", "first")   # GL_LAST_VERTEX_CONVENTION (the default), GL_FIRST_VERTEX_CONVENTION
 MAX_INDEX = 2**32 - 1       # glPrimitiveRestartIndex takes a GLuint
 
@@ -61,6 +62,9 @@ class RenderState:
     enabled (None: disabled); ``primitive_restart_fixed_index`` enables
     GL_PRIMITIVE_RESTART_FIXED_INDEX (the index type's largest value restarts,
     and takes precedence). Both act on indexed draws only.
+    ``polygon_mode`` is glPolygonMode(GL_FRONT_AND_BACK, ...): triangles are
+    drawn filled ("fill"), as their edges ("line", ``line_width`` wide) or
+    their vertices ("point", ``point_size``), after culling.
     """
 
     depth_test: str | None = "less"
@@ -78,6 +82,7 @@ class RenderState:
     provoking_vertex: str = "last"
     primitive_restart: int | None = None
     primitive_restart_fixed_index: bool = False
+    polygon_mode: str = "fill"
 
     def __post_init__(self) -> None:
         """Check every field now, so that a bad value is named here and not found at draw time."""
@@ -120,6 +125,11 @@ class RenderState:
             raise InputError(f"primitive_restart must be None or an index in [0, {MAX_INDEX}] "
                              f"(glPrimitiveRestartIndex), got {shown(self.primitive_restart)}")
         _check_bool("primitive_restart_fixed_index", self.primitive_restart_fixed_index)
+        if self.polygon_mode not in POLYGON_MODES:
+            raise InputError(f"polygon_mode must be one of {', '.join(POLYGON_MODES)}, got {shown(self.polygon_mode)}")
+        if self.polygon_mode == "point" and self.program_point_size:
+            raise InputError("polygon_mode 'point' takes its size from point_size; with program_point_size "
+                             "(gl_PointSize) it is not modelled")
 
 
 def _viewport(viewport: object) -> tuple[int, int, int, int]:

@@ -5,7 +5,7 @@ command that takes all its parameters: glDrawArraysInstancedBaseInstance or
 glDrawElementsInstancedBaseVertexBaseInstance (GL 4.2, which llvmpipe has;
 with one instance and no bases they are glDrawArrays and glDrawElements),
 or, for a multi-draw, glMultiDrawArrays or glMultiDrawElementsBaseVertex.
-Around it: glVertexAttribDivisor for instanced arrays, glProvokingVertex,
+Around it: glVertexAttribDivisor for instanced arrays, glProvokingVertex, glPolygonMode,
 and GL_PRIMITIVE_RESTART (glPrimitiveRestartIndex) or
 GL_PRIMITIVE_RESTART_FIXED_INDEX.
 """
@@ -28,6 +28,8 @@ _MODES = {"points": 0x0000, "lines": 0x0001, "line_loop": 0x0002, "line_strip": 
 _INDEX_TYPES = {np.dtype(np.uint8): 0x1401, np.dtype(np.uint16): 0x1403, np.dtype(np.uint32): 0x1405}
 _PRIMITIVE_RESTART, _PRIMITIVE_RESTART_FIXED_INDEX = 0x8F9D, 0x8D69
 _FIRST_VERTEX_CONVENTION, _LAST_VERTEX_CONVENTION = 0x8E4D, 0x8E4E
+_FRONT_AND_BACK = 0x0408
+_POLYGON_MODES = {"point": 0x1B00, "line": 0x1B01, "fill": 0x1B02}
 
 
 class _Calls:
@@ -42,6 +44,7 @@ class _Calls:
         self.enable, self.disable = gl_function(ctx, "glEnable", None, u), gl_function(ctx, "glDisable", None, u)
         self.restart_index = gl_function(ctx, "glPrimitiveRestartIndex", None, u)
         self.provoking_vertex = gl_function(ctx, "glProvokingVertex", None, u)
+        self.polygon_mode = gl_function(ctx, "glPolygonMode", None, u, u)
         self.arrays = gl_function(ctx, "glDrawArraysInstancedBaseInstance", None, u, i, i, i, u)
         self.elements = gl_function(ctx, "glDrawElementsInstancedBaseVertexBaseInstance", None, u, i, u, p, i, i, u)
         self.multi_arrays = gl_function(ctx, "glMultiDrawArrays", None, u, pi, pi, i)
@@ -89,6 +92,7 @@ def draw(ctx: moderngl.Context, program: moderngl.Program, vao: moderngl.VertexA
     gl.use_program(program.glo)
     gl.bind_vertex_array(vao.glo)
     gl.provoking_vertex(_FIRST_VERTEX_CONVENTION if state.provoking_vertex == "first" else _LAST_VERTEX_CONVENTION)
+    gl.polygon_mode(_FRONT_AND_BACK, _POLYGON_MODES[state.polygon_mode])
     if indices is not None and state.primitive_restart_fixed_index:
         gl.enable(_PRIMITIVE_RESTART_FIXED_INDEX)
     elif indices is not None and state.primitive_restart is not None:
@@ -121,6 +125,7 @@ def draw(ctx: moderngl.Context, program: moderngl.Program, vao: moderngl.VertexA
         gl.disable(_PRIMITIVE_RESTART)
         gl.disable(_PRIMITIVE_RESTART_FIXED_INDEX)
         gl.provoking_vertex(_LAST_VERTEX_CONVENTION)
+        gl.polygon_mode(_FRONT_AND_BACK, _POLYGON_MODES["fill"])
         gl.bind_vertex_array(0)
 
 

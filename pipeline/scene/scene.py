@@ -346,7 +346,7 @@ def _prepare(node: Node, index: int, folder: Path, file: str) -> SceneObject:
     blend = None if st.blend is False else (Blend() if st.blend is True else Blend(**st.blend.model_dump()))
     state = RenderState(depth_test=None if st.depth_test == "none" else st.depth_test, depth_write=st.depth_write,
                         cull=st.cull, front_face=st.front_face, blend=blend, point_size=st.point_size,
-                        line_width=st.line_width)
+                        line_width=st.line_width, polygon_mode=st.polygon_mode, provoking_vertex=st.provoking_vertex)
     return SceneObject(node.name, key, spec, index, mesh, program, attributes, indices, state, textures,
                        1 if spec.instances is None else spec.instances.total, divisors)
 

@@ -14,7 +14,14 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
 from pipeline.gl.framebuffer import MAX_SIZE
-from pipeline.gl.state import BLEND_EQUATIONS, BLEND_FACTORS, CULL_MODES, DEPTH_FUNCS
+from pipeline.gl.state import (
+    BLEND_EQUATIONS,
+    BLEND_FACTORS,
+    CULL_MODES,
+    DEPTH_FUNCS,
+    POLYGON_MODES,
+    PROVOKING_VERTICES,
+)
 from pipeline.math.checks import close_points
 from pipeline.math.orientation import EULER_ORDERS
 
@@ -286,6 +293,8 @@ class StateSpec(Table):
     blend: bool | BlendSpec = False
     point_size: Annotated[float, Strict(), Field(gt=0.0, le=255.0)] = 1.0
     line_width: Annotated[float, Strict(), Field(gt=0.0, le=255.0)] = 1.0
+    polygon_mode: Literal[POLYGON_MODES] = "fill"                # type: ignore[valid-type]
+    provoking_vertex: Literal[PROVOKING_VERTICES] = "last"       # type: ignore[valid-type]
 
 
 MAX_INSTANCES = 1_000_000

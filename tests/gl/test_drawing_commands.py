@@ -203,3 +203,52 @@ def test_the_debugger_follows_one_instance_of_a_vertex(program, rng):
     assert (prim.instance, prim.gl_primitive_id) == (1, 1)
     with pytest.raises(InputError, match=r"instance 3 is not in this draw, which has instances 0 to 2"):
         steps.vertex(trace, 4, instance=3)
+
+
+@pytest.mark.parametrize("mode", ["triangles", "triangle_strip", "triangle_fan"])
+@pytest.mark.parametrize("polygon", ["line", "point"])
+def test_polygon_mode_draws_edges_or_corners_after_clipping_and_culling(program, rng, mode, polygon):
+    attributes = grid(rng, 12)
+    attributes["pos"] *= 2.5                # clipped triangles: their pieces along the view's planes are no edges
+    for provoking, cull, width in (("last", "none", 1.0), ("first", "back", 3.0)):
+        state = replace_state(polygon_mode=polygon, provoking_vertex=provoking, cull=cull, line_width=width,
+                              point_size=width)
+        trace = compare(DrawCall(program, attributes, mode=mode, state=state, current={"offset": (0.0, 0.0)}))
+        assert trace.chain.names[3:6] == ["cull", "polygon mode", f"{polygon} setup"]
+
+
+CLIP_VS = """#version 330 core
+in vec2 pos;
+flat out int v_vertex;
+void main() {
+    gl_Position = vec4(pos, 0.0, 1.0);
+    gl_ClipDistance[0] = pos.x + 0.3 * pos.y;
+    v_vertex = gl_VertexID;
+}
+"""
+FACING_FS = """#version 330 core
+flat in int v_vertex;
+out vec4 c;
+void main() { c = vec4(gl_FrontFacing ? 1.0 : 0.25, float(v_vertex % 8) / 8.0, 0.5, 1.0); }
+"""
+
+
+@pytest.mark.parametrize("polygon", ["line", "point"])
+def test_polygon_mode_keeps_the_facing_and_draws_edges_along_user_clip_planes(rng, polygon):
+    program = Program(CLIP_VS, FACING_FS)
+    attributes = {"pos": rng.uniform(-1.3, 1.3, (30, 2)).astype(np.float32)}
+    state = replace_state(polygon_mode=polygon, clip_distances=(0,), point_size=2.0, line_width=2.0)
+    trace = compare(DrawCall(program, attributes, mode="triangles", state=state))
+    assert trace.rasterised.front_facing.any() and not trace.rasterised.front_facing.all()
+
+
+def test_the_stepper_walks_a_polygon_mode_draw(program, rng):
+    from pipeline.debug import steps
+
+    call = DrawCall(program, grid(rng, 6), state=replace_state(polygon_mode="line"), current={"offset": (0.0, 0.0)})
+    _, _, _, trace = ours(call)
+    stepper = steps.Stepper(trace)
+    assert ["cull", "polygon mode", "line setup"] == [s for s in stepper.stages if s in
+                                                      ("cull", "polygon mode", "line setup")]
+    stepper.goto("polygon mode")
+    assert stepper.record.pos_window.shape == (3 * len(trace.culled.primitive_id), 2, 3)

@@ -52,3 +52,17 @@ def test_bad_instances_name_the_key(instances, shader, key, words):
     with pytest.raises(SceneError) as err:
         load_scene(text=scene(instances, shader))
     assert err.value.key == key and words in err.value.message, str(err.value)
+
+
+def test_an_objects_state_takes_polygon_mode_and_provoking_vertex_and_draws_as_llvmpipe():
+    text = HEAD + """
+[[objects]]
+mesh = "sphere"
+state = { polygon_mode = "line", provoking_vertex = "first", line_width = 2.0 }
+"""
+    s = load_scene(text=text)
+    assert (s.objects[0].state.polygon_mode, s.objects[0].state.provoking_vertex) == ("line", "first")
+    ours, gl = render(s), render(s, backend="gl")
+    np.testing.assert_array_equal(ours.framebuffer.color, gl.framebuffer.color)
+    with pytest.raises(SceneError, match=r"objects\[0\].state.polygon_mode"):
+        load_scene(text=text.replace('"line"', '"lines"'))

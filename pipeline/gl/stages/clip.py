@@ -65,7 +65,8 @@ def _distance(pos: np.ndarray, plane: tuple[int, int], clip_distance: np.ndarray
 
 
 def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
-                   user_planes: tuple[int, ...] = (), provoking_vertex: str = "last") -> ClipPrimitives:
+                   user_planes: tuple[int, ...] = (), provoking_vertex: str = "last",
+                   edge_flags: bool = False) -> ClipPrimitives:
     """The triangles of ``primitives`` clipped to the view volume and the enabled user clip planes
     (``user_planes``: the i of each GL_CLIP_DISTANCEi, read from varying ``gl_ClipDistance``);
     non-finite ones are dropped.
@@ -73,6 +74,9 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     ``interpolation`` maps each varying to its qualifier ("smooth", "flat" or
     "noperspective"); a varying missing from it is smooth. The provoking
     vertex is each triangle's last, or its first with ``provoking_vertex="first"``.
+    With ``edge_flags`` (polygon mode line or point) the result says which
+    edges (and their first vertices) the unfilled stage draws, as Mesa's
+    clipper flags them (:func:`_clip_polygons`).
     """
     flat = {k for k, v in interpolation.items() if v == "flat"}
     linear = {k for k, v in interpolation.items() if v == "noperspective"}
@@ -101,18 +105,21 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     inside = ~rejected & ~crossing
 
     if not crossing.any() and not rejected.any():            # nothing to clip: keep the arrays as they are
-        return ClipPrimitives(pos.astype(F32, copy=False), smooth, prim, provoking, dropped)
+        edges = np.ones((len(prim), 3), bool) if edge_flags else None
+        return ClipPrimitives(pos.astype(F32, copy=False), smooth, prim, provoking, dropped, edges=edges)
     out_pos = [pos[inside]]
     out_var = {k: [a[inside]] for k, a in smooth.items()}
     out_prov = {k: [a[inside]] for k, a in provoking.items()}
     out_prim = [prim[inside]]
     out_made = [np.zeros((int(inside.sum()), 3), bool)]
+    out_edges = [np.ones((int(inside.sum()), 3), bool)]
     if crossing.any():
         clipmask = codes[crossing, 0] | codes[crossing, 1] | codes[crossing, 2]
-        c_pos, c_var, c_prim, c_made = _clip_polygons(pos[crossing], {k: a[crossing] for k, a in smooth.items()},
+        c_pos, c_var, c_prim, c_made, c_edges = _clip_polygons(pos[crossing], {k: a[crossing] for k, a in smooth.items()},
                                                       prim[crossing], linear, planes, clipmask, first)
         out_pos.append(c_pos)
         out_made.append(c_made)
+        out_edges.append(c_edges)
         for k in smooth:
             out_var[k].append(c_var[k])
         owner = np.searchsorted(prim[crossing], c_prim)
@@ -127,6 +134,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
         {k: np.concatenate(parts)[order] for k, parts in out_prov.items()},
         dropped,
         np.concatenate(out_made)[order],
+        edges=np.concatenate(out_edges)[order] if edge_flags else None,
     )
 
 
@@ -159,8 +167,16 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
     """Clip triangles that cross planes; return the fan triangles of what is left, the polygon's
     first vertex (where the provoking vertex's flat varyings go) last in each, or first with ``first``.
 
-    Returns positions (F, 3, 4), varyings, primitive ids (F,) and which fan
-    vertices the clipper made (F, 3).
+    Returns positions (F, 3, 4), varyings, primitive ids (F,), which fan
+    vertices the clipper made (F, 3) and which fan edges polygon mode draws (F, 3).
+
+    The edges follow Mesa's do_clip_tri and emit_poly: each polygon vertex
+    carries the flag of the edge that starts at it and a vertex flag; a new
+    vertex on a view-volume plane gets the edge flag of the edge it cut and
+    no vertex flag where the polygon goes out (the piece along the plane is
+    not an edge of the triangle), the vertex flag of the edge's start where
+    it comes back in; on a user plane, both flags. A fan triangle draws its
+    outer edges only, each where both flags of its start are set.
     """
     m = len(pos)
     names = list(varyings)
@@ -168,6 +184,9 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
     poly = {"pos": np.zeros((m, MAX_VERTICES, 4), F32)}
     poly["pos"][:, :3] = pos
     poly["made"] = np.zeros((m, MAX_VERTICES), bool)        # rides along: True for every new vertex
+    poly["edge"] = np.zeros((m, MAX_VERTICES), bool)        # the edge from this vertex to the next is drawn
+    poly["edge"][:, :3] = True
+    poly["vflag"] = poly["edge"].copy()                     # the vertex's own edge flag
     for k in names:
         a = varyings[k]
         poly[k] = np.zeros((m, MAX_VERTICES) + a.shape[2:], a.dtype)
@@ -222,6 +241,9 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
                     value = new_pos if k == "pos" else _lerp(t_screen if k in linear else t, *ends[k])
                     new[k][rows[cross], new_count[cross]] = value[cross]
                 new["made"][rows[cross], new_count[cross]] = True
+                user = plane[0] == 0
+                new["edge"][rows[cross], new_count[cross]] = (poly["edge"][:, i] | (going_out & user))[cross]
+                new["vflag"][rows[cross], new_count[cross]] = np.where(going_out, user, poly["vflag"][:, i])[cross]
                 new_count += cross
         poly, count = new, new_count
     keep = count >= 3
@@ -233,7 +255,22 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
     slots = np.stack([hub, k_index - 1, k_index] if first else [k_index - 1, k_index, hub], axis=1)
     out_pos = poly["pos"][owner[:, None], slots]
     out_var = {k: poly[k][owner[:, None], slots] for k in names}
-    return out_pos, out_var, prim[owner], poly["made"][owner[:, None], slots]
+    return (out_pos, out_var, prim[owner], poly["made"][owner[:, None], slots],
+            _fan_edges(poly["edge"] & poly["vflag"], owner, k_index, count[owner], first))
+
+
+def _fan_edges(drawn: np.ndarray, owner: np.ndarray, i: np.ndarray, n: np.ndarray, first: bool) -> np.ndarray:
+    """(F, 3) bool: edge k of fan triangle i (slot k to slot k + 1) is an outer edge of its polygon of ``n``
+    vertices whose start is ``drawn`` (edge and vertex flags). As emit_poly: triangle i holds the polygon's
+    edge (i-1, i), the first one (0, 1) too and the last one (n-1, 0) the last."""
+    def edge(j: np.ndarray) -> np.ndarray:
+        return drawn[owner, j]
+
+    middle = edge(i - 1)
+    opening = (i == 2) & edge(np.zeros_like(i))
+    closing = (i == n - 1) & edge(i)
+    # Slots (v[i-1], v[i], v[0]) provoking last, (v[0], v[i-1], v[i]) first.
+    return np.stack([opening, middle, closing] if first else [middle, closing, opening], axis=1)
 
 
 def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:

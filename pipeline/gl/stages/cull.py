@@ -48,4 +48,5 @@ def cull(tris: WindowPrimitives, mode: str, front_face: str,
     return WindowPrimitives(kept(tris.pos_window), kept(tris.inv_w), kept(front),
                            {k: kept(a) for k, a in tris.varyings.items()},
                            {k: kept(a) for k, a in tris.provoking.items()},
-                           kept(tris.primitive_id), np.concatenate([tris.culled, culled]), kept(fixed))
+                           kept(tris.primitive_id), np.concatenate([tris.culled, culled]), kept(fixed),
+                           edges=None if tris.edges is None else kept(tris.edges))

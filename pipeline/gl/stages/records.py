@@ -100,6 +100,8 @@ class ClipPrimitives(Record):
     dropped_nonfinite: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # primitive ids
     clipper_made: np.ndarray | None = None  # (T, k) bool: vertex made by the clipper (None: no such vertex)
     point_size: np.ndarray | None = None  # (T,) points only: gl_PointSize, where the shader writes it
+    edges: np.ndarray | None = None     # (T, 3) bool, triangles in polygon mode line or point: edge k (vertex k
+                                        # to k + 1) is an edge of the primitive, and vertex k one of its vertices
 
 
 @dataclass(frozen=True, repr=False)
@@ -130,6 +132,7 @@ class WindowPrimitives(Record):
     pos_fixed: np.ndarray | None = None  # (T, 3, 2) int64 x, y on the rasteriser's 1/256 grid (set by cull or setup)
     point_coord: np.ndarray | None = None  # (T, 2, 3) float32 planes (a0, dadx, dady) of gl_PointCoord, times 1/w
     planes: np.ndarray | None = None    # (3, P, T) float32 planes (a0, dadx, dady): lines', or set up once for a draw in pieces
+    edges: np.ndarray | None = None     # (T, 3) bool: ClipPrimitives.edges, through culling (polygon mode)
 
 
 @dataclass(frozen=True, repr=False)

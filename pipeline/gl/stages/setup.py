@@ -59,7 +59,7 @@ def point_squares(points: WindowPrimitives, size: np.ndarray) -> WindowPrimitive
         return np.broadcast_to(one[:, None], (2 * n, 3) + one.shape[1:])
 
     coord = point_coord_planes(points.pos_window[:, 0], points.inv_w[:, 0], width)
-    return WindowPrimitives(pos, doubled(points.inv_w[..., None])[..., 0], np.ones(2 * n, bool),
+    return WindowPrimitives(pos, doubled(points.inv_w[..., None])[..., 0], np.repeat(points.front_facing, 2),
                             {k: doubled(a) for k, a in points.varyings.items()},
                             {k: np.repeat(a, 2, axis=0) for k, a in points.provoking.items()},
                             np.repeat(points.primitive_id, 2), pos_fixed=fixed,
@@ -144,7 +144,7 @@ def line_parallelograms(lines: WindowPrimitives, width: float,
     def first_end(a: np.ndarray) -> np.ndarray:      # placeholders: the planes above are what counts
         return np.broadcast_to(a[pair, :1], (2 * n, 3) + a.shape[2:])
 
-    return WindowPrimitives(pos, first_end(lines.inv_w[..., None])[..., 0], np.ones(2 * n, bool),
+    return WindowPrimitives(pos, first_end(lines.inv_w[..., None])[..., 0], lines.front_facing[pair],
                             {k: first_end(a) for k, a in lines.varyings.items()},
                             {k: a[pair] for k, a in lines.provoking.items()},
                             lines.primitive_id[pair], pos_fixed=tri, planes=np.take(planes, pair, axis=2))
