@@ -35,43 +35,58 @@ def assemble(shaded: ShadedVertices, mode: str, provoking_vertex: str = "last") 
         v = e[: n - n % k].reshape(-1, k)
         return Primitives(mode, v.astype(np.int64, copy=False), np.arange(len(v), dtype=np.int64))
     starts = np.asarray(shaded.runs, np.int64) if n else np.zeros(0, np.int64)
-    # Per element: the start of its run, its place j in it and the run's length.
-    lengths = np.diff(np.r_[starts, n])
-    run_start = np.repeat(starts, lengths)
-    j = np.arange(n, dtype=np.int64) - run_start
-    length = np.repeat(lengths, lengths)
     first = provoking_vertex == "first"
     if mode == "points":
         v = e[:, None]
-    elif mode == "lines":
+    else:
+        # Per element: its place j in its run, the run's length and the run's first element (scalars for one run).
+        if len(starts) <= 1:
+            j, length, run_start = np.arange(n, dtype=np.int64), n, np.zeros(n, np.int64)
+        else:
+            lengths = np.diff(np.r_[starts, n])
+            run_start = np.repeat(starts, lengths)
+            j = np.arange(n, dtype=np.int64) - run_start
+            length = np.repeat(lengths, lengths)
+        v = _cut(e, mode, j, length, run_start, first)
+    return _numbered(shaded, mode, v)
+
+
+def _cut(e: np.ndarray, mode: str, j: np.ndarray, length: np.ndarray | int, run_start: np.ndarray,
+         first: bool) -> np.ndarray:
+    """The vertices of each line or triangle of ``mode``: element ``p`` is at place ``j[p]`` of a run
+    ``length[p]`` long that starts at element ``run_start[p]``."""
+    if mode == "lines":
         p = np.flatnonzero((j % 2 == 0) & (j + 1 < length))
-        v = np.stack([e[p], e[p + 1]], axis=1)
-    elif mode == "line_strip":
+        return np.stack([e[p], e[p + 1]], axis=1)
+    if mode == "line_strip":
         p = np.flatnonzero(j + 1 < length)
-        v = np.stack([e[p], e[p + 1]], axis=1)
-    elif mode == "line_loop":
+        return np.stack([e[p], e[p + 1]], axis=1)
+    if mode == "line_loop":
         # Each run's segments, then the one from its last vertex back to its first.
-        p = np.flatnonzero(length >= 2)
-        nxt = np.where(j[p] + 1 < length[p], p + 1, run_start[p])
-        v = np.stack([e[p], e[nxt]], axis=1)
-    elif mode == "triangles":
+        p = np.flatnonzero(np.broadcast_to(length, j.shape) >= 2)
+        nxt = np.where(j[p] + 1 < np.broadcast_to(length, j.shape)[p], p + 1, run_start[p])
+        return np.stack([e[p], e[nxt]], axis=1)
+    if mode == "triangles":
         p = np.flatnonzero((j % 3 == 0) & (j + 2 < length))
-        v = np.stack([e[p], e[p + 1], e[p + 2]], axis=1)
-    elif mode == "triangle_strip":
+        return np.stack([e[p], e[p + 1], e[p + 2]], axis=1)
+    if mode == "triangle_strip":
         p = np.flatnonzero(j + 2 < length)
         odd = (j[p] % 2 == 1)
         a, b, c = e[p], e[p + 1], e[p + 2]
         if first:       # the provoking vertex i stays first
-            v = np.stack([a, np.where(odd, c, b), np.where(odd, b, c)], axis=1)
-        else:           # the provoking vertex i + 2 stays last
-            v = np.stack([np.where(odd, b, a), np.where(odd, a, b), c], axis=1)
-    else:               # triangle_fan
-        p = np.flatnonzero((j >= 1) & (j + 1 < length))
-        hub, b, c = e[run_start[p]], e[p], e[p + 1]
-        v = np.stack([b, c, hub] if first else [hub, b, c], axis=1)
+            return np.stack([a, np.where(odd, c, b), np.where(odd, b, c)], axis=1)
+        return np.stack([np.where(odd, b, a), np.where(odd, a, b), c], axis=1)   # i + 2 stays last
+    # triangle_fan
+    p = np.flatnonzero((j >= 1) & (j + 1 < length))
+    hub, b, c = e[run_start[p]], e[p], e[p + 1]
+    return np.stack([b, c, hub] if first else [hub, b, c], axis=1)
+
+
+def _numbered(shaded: ShadedVertices, mode: str, v: np.ndarray) -> Primitives:
+    """The primitives with their numbers in the draw and, instanced, their instance and gl_PrimitiveID."""
     kind = "points" if mode == "points" else "lines" if mode.startswith("line") else "triangles"
     k = {"points": 1, "lines": 2, "triangles": 3}[kind]
-    v = v.astype(np.int64).reshape(-1, k)
+    v = v.astype(np.int64, copy=False).reshape(-1, k)
     count = len(v)
     if shaded.instance_id is None or count == 0:
         return Primitives(kind, v, np.arange(count, dtype=np.int64))

@@ -116,7 +116,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     if crossing.any():
         clipmask = codes[crossing, 0] | codes[crossing, 1] | codes[crossing, 2]
         c_pos, c_var, c_prim, c_made, c_edges = _clip_polygons(pos[crossing], {k: a[crossing] for k, a in smooth.items()},
-                                                      prim[crossing], linear, planes, clipmask, first)
+                                                      prim[crossing], linear, planes, clipmask, first, edge_flags)
         out_pos.append(c_pos)
         out_made.append(c_made)
         out_edges.append(c_edges)
@@ -163,12 +163,13 @@ def _screen_t(t: np.ndarray, out: np.ndarray, inn: np.ndarray, new: np.ndarray) 
 
 
 def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.ndarray, linear: set[str],
-                   planes: list[tuple[int, int]], clipmask: np.ndarray, first: bool = False):
+                   planes: list[tuple[int, int]], clipmask: np.ndarray, first: bool = False,
+                   edge_flags: bool = False):
     """Clip triangles that cross planes; return the fan triangles of what is left, the polygon's
     first vertex (where the provoking vertex's flat varyings go) last in each, or first with ``first``.
 
     Returns positions (F, 3, 4), varyings, primitive ids (F,), which fan
-    vertices the clipper made (F, 3) and which fan edges polygon mode draws (F, 3).
+    vertices the clipper made (F, 3) and, with ``edge_flags``, which fan edges polygon mode draws (F, 3).
 
     The edges follow Mesa's do_clip_tri and emit_poly: each polygon vertex
     carries the flag of the edge that starts at it and a vertex flag; a new
@@ -184,9 +185,10 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
     poly = {"pos": np.zeros((m, MAX_VERTICES, 4), F32)}
     poly["pos"][:, :3] = pos
     poly["made"] = np.zeros((m, MAX_VERTICES), bool)        # rides along: True for every new vertex
-    poly["edge"] = np.zeros((m, MAX_VERTICES), bool)        # the edge from this vertex to the next is drawn
-    poly["edge"][:, :3] = True
-    poly["vflag"] = poly["edge"].copy()                     # the vertex's own edge flag
+    if edge_flags:
+        poly["edge"] = np.zeros((m, MAX_VERTICES), bool)    # the edge from this vertex to the next is drawn
+        poly["edge"][:, :3] = True
+        poly["vflag"] = poly["edge"].copy()                 # the vertex's own edge flag
     for k in names:
         a = varyings[k]
         poly[k] = np.zeros((m, MAX_VERTICES) + a.shape[2:], a.dtype)
@@ -241,9 +243,11 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
                     value = new_pos if k == "pos" else _lerp(t_screen if k in linear else t, *ends[k])
                     new[k][rows[cross], new_count[cross]] = value[cross]
                 new["made"][rows[cross], new_count[cross]] = True
-                user = plane[0] == 0
-                new["edge"][rows[cross], new_count[cross]] = (poly["edge"][:, i] | (going_out & user))[cross]
-                new["vflag"][rows[cross], new_count[cross]] = np.where(going_out, user, poly["vflag"][:, i])[cross]
+                if edge_flags:
+                    user = plane[0] == 0
+                    new["edge"][rows[cross], new_count[cross]] = (poly["edge"][:, i] | (going_out & user))[cross]
+                    new["vflag"][rows[cross], new_count[cross]] = np.where(going_out, user,
+                                                                           poly["vflag"][:, i])[cross]
                 new_count += cross
         poly, count = new, new_count
     keep = count >= 3
@@ -255,8 +259,8 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
     slots = np.stack([hub, k_index - 1, k_index] if first else [k_index - 1, k_index, hub], axis=1)
     out_pos = poly["pos"][owner[:, None], slots]
     out_var = {k: poly[k][owner[:, None], slots] for k in names}
-    return (out_pos, out_var, prim[owner], poly["made"][owner[:, None], slots],
-            _fan_edges(poly["edge"] & poly["vflag"], owner, k_index, count[owner], first))
+    edges = _fan_edges(poly["edge"] & poly["vflag"], owner, k_index, count[owner], first) if edge_flags else None
+    return out_pos, out_var, prim[owner], poly["made"][owner[:, None], slots], edges
 
 
 def _fan_edges(drawn: np.ndarray, owner: np.ndarray, i: np.ndarray, n: np.ndarray, first: bool) -> np.ndarray:
