@@ -88,11 +88,11 @@ def test_instanced_draws_with_divisors_and_base_instance(program, rng, mode):
     attributes = grid(rng, 7)
     offsets = rng.uniform(-0.6, 0.6, (8, 2)).astype(np.float32)
     tints = rng.uniform(0, 1, (8, 3)).astype(np.float32)
-    indexed = mode in ("triangles", "lines", "line_loop")
+    indexed = mode in ("triangles", "lines", "line_loop")      # glDrawElementsInstancedBaseVertex
     call = DrawCall(program, {"pos": attributes["pos"], "offset": offsets, "tint": tints}, mode=mode,
                     state=replace_state(point_size=3.0, line_width=2.0),
-                    indices=rng.integers(0, 7, 12).astype(np.uint16) if indexed else None,
-                    instances=5, base_instance=1, divisors={"offset": 1, "tint": 2})
+                    indices=rng.integers(0, 6, 12).astype(np.uint16) if indexed else None,
+                    base_vertex=1 if indexed else 0, instances=5, base_instance=1, divisors={"offset": 1, "tint": 2})
     trace = compare(call)
     assert set(trace.vertices.instance_id.tolist()) == set(range(5))
 
