@@ -179,6 +179,8 @@ def vertex_inputs(ctx: moderngl.Context, program: moderngl.Program, shader: Shad
         if len(slot.shape) == 1:
             comps = min(comps, 4)
             data = data.reshape(len(data), -1)[:, :comps]
+        elif len(slot.shape) == 2:                     # a matrix m[row, col], sent column by column
+            data = np.swapaxes(data, -1, -2)
         data = np.ascontiguousarray(data, dtype=slot.dtype.newbyteorder("<"))
         buffers.append(ctx.buffer(data.tobytes()))
         content.append((buffers[-1], f"{comps}{kind}", name))

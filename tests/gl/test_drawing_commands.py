@@ -252,3 +252,25 @@ def test_the_stepper_walks_a_polygon_mode_draw(program, rng):
                                                       ("cull", "polygon mode", "line setup")]
     stepper.goto("polygon mode")
     assert stepper.record.pos_window.shape == (3 * len(trace.culled.primitive_id), 2, 3)
+
+
+def test_a_matrix_per_instance(rng):
+    vs = """#version 330 core
+in vec2 pos;
+in mat4 model;
+in vec3 tint;
+out vec3 v_tint;
+flat out int v_vertex;
+flat out int v_instance;
+void main() {
+    gl_Position = model * vec4(pos * 0.3, 0.0, 1.0);
+    v_tint = tint;
+    v_vertex = gl_VertexID;
+    v_instance = gl_InstanceID;
+}
+"""
+    attributes = grid(rng, 6)
+    model = np.tile(np.eye(4, dtype=np.float32), (4, 1, 1))      # m[row, col]: a shear and a move each
+    model[:, 0, 3], model[:, 1, 3], model[:, 0, 1] = [-0.5, 0.5, -0.5, 0.5], [-0.5, -0.5, 0.5, 0.5], 0.3
+    attributes["model"] = model
+    compare(DrawCall(Program(vs, FS), attributes, state=STATE, instances=4, divisors={"model": 1}))

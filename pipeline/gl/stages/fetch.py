@@ -70,8 +70,9 @@ def fetch(attributes: Mapping[str, ArrayLike], indices: ArrayLike | None = None,
     divisors = dict(divisors or {})
     _check_instancing(instances, base_instance, divisors, arrays)
     for name, a in arrays.items():
-        if a.ndim not in (1, 2):
-            raise InputError(f"attribute {name!r} must have shape (N,) or (N, components), got {a.shape}")
+        if a.ndim not in (1, 2, 3):
+            raise InputError(f"attribute {name!r} must have shape (N,), (N, components) or, for a matrix input, "
+                             f"(N, rows, columns), got {a.shape}")
         if a.dtype.kind not in "biuf":
             raise InputError(f"attribute {name!r} must be numeric, got dtype {a.dtype}")
     per_vertex = {name: a for name, a in arrays.items() if not divisors.get(name)}
