@@ -274,3 +274,18 @@ void main() {
     model[:, 0, 3], model[:, 1, 3], model[:, 0, 1] = [-0.5, 0.5, -0.5, 0.5], [-0.5, -0.5, 0.5, 0.5], 0.3
     attributes["model"] = model
     compare(DrawCall(Program(vs, FS), attributes, state=STATE, instances=4, divisors={"model": 1}))
+
+
+@pytest.mark.parametrize("provoking", ["last", "first"])
+def test_assembly_of_many_runs_is_each_run_assembled_alone(rng, provoking):
+    from pipeline.gl.stages.assembly import assemble
+    from pipeline.gl.stages.records import ShadedVertices
+
+    e = rng.integers(0, 50, 200)
+    runs = np.unique(np.r_[0, rng.integers(1, 200, 30)])
+    pos = np.zeros((50, 4), np.float32)
+    for mode in MODES:
+        whole = assemble(ShadedVertices(pos, {}, e, runs=runs), mode, provoking).vertices
+        alone = [assemble(ShadedVertices(pos, {}, part), mode, provoking).vertices
+                 for part in np.split(e, runs[1:])]
+        np.testing.assert_array_equal(whole, np.concatenate(alone))

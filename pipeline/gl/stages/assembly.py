@@ -54,31 +54,42 @@ def assemble(shaded: ShadedVertices, mode: str, provoking_vertex: str = "last") 
 def _cut(e: np.ndarray, mode: str, j: np.ndarray, length: np.ndarray | int, run_start: np.ndarray,
          first: bool) -> np.ndarray:
     """The vertices of each line or triangle of ``mode``: element ``p`` is at place ``j[p]`` of a run
-    ``length[p]`` long that starts at element ``run_start[p]``."""
+    ``length[p]`` long that starts at element ``run_start[p]`` (one run: ``length`` is a number, and
+    the primitives of a strip, loop or fan start at consecutive elements, read as slices)."""
+    one = isinstance(length, int)
     if mode == "lines":
         p = np.flatnonzero((j % 2 == 0) & (j + 1 < length))
         return np.stack([e[p], e[p + 1]], axis=1)
-    if mode == "line_strip":
-        p = np.flatnonzero(j + 1 < length)
-        return np.stack([e[p], e[p + 1]], axis=1)
-    if mode == "line_loop":
-        # Each run's segments, then the one from its last vertex back to its first.
-        p = np.flatnonzero(np.broadcast_to(length, j.shape) >= 2)
-        nxt = np.where(j[p] + 1 < np.broadcast_to(length, j.shape)[p], p + 1, run_start[p])
-        return np.stack([e[p], e[nxt]], axis=1)
     if mode == "triangles":
         p = np.flatnonzero((j % 3 == 0) & (j + 2 < length))
         return np.stack([e[p], e[p + 1], e[p + 2]], axis=1)
+    start = {"line_strip": 0, "line_loop": 0, "triangle_strip": 0, "triangle_fan": 1}[mode]
+    stop = {"line_strip": 1, "line_loop": 0, "triangle_strip": 2, "triangle_fan": 1}[mode]   # places left after
+    if one:
+        p = np.arange(start, max(length - stop, start), dtype=np.int64) if not (mode == "line_loop" and length < 2) \
+            else np.zeros(0, np.int64)
+    else:
+        p = np.flatnonzero((j >= start) & (j + stop < length) & ((length >= 2) if mode == "line_loop" else True))
+
+    def at(offset: int) -> np.ndarray:               # the element ``offset`` after each primitive's first
+        return e[p[0] + offset: p[0] + offset + len(p)] if one and len(p) else e[p + offset]
+
+    if mode == "line_strip":
+        return np.stack([at(0), at(1)], axis=1)
+    if mode == "line_loop":
+        # Each run's segments, then the one from its last vertex back to its first.
+        if one:
+            return np.stack([at(0), np.roll(e, -1)[: len(p)]], axis=1)
+        ends = length[p]        # type: ignore[index]
+        return np.stack([at(0), e[np.where(j[p] + 1 < ends, p + 1, run_start[p])]], axis=1)
     if mode == "triangle_strip":
-        p = np.flatnonzero(j + 2 < length)
         odd = (j[p] % 2 == 1)
-        a, b, c = e[p], e[p + 1], e[p + 2]
+        a, b, c = at(0), at(1), at(2)
         if first:       # the provoking vertex i stays first
             return np.stack([a, np.where(odd, c, b), np.where(odd, b, c)], axis=1)
         return np.stack([np.where(odd, b, a), np.where(odd, a, b), c], axis=1)   # i + 2 stays last
     # triangle_fan
-    p = np.flatnonzero((j >= 1) & (j + 1 < length))
-    hub, b, c = e[run_start[p]], e[p], e[p + 1]
+    hub, b, c = e[run_start[p]], at(0), at(1)
     return np.stack([b, c, hub] if first else [hub, b, c], axis=1)
 
 
