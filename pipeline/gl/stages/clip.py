@@ -65,17 +65,23 @@ def _distance(pos: np.ndarray, plane: tuple[int, int], clip_distance: np.ndarray
 
 
 def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
-                   user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
+                   user_planes: tuple[int, ...] = (), provoking_vertex: str = "last",
+                   edge_flags: bool = False) -> ClipPrimitives:
     """The triangles of ``primitives`` clipped to the view volume and the enabled user clip planes
     (``user_planes``: the i of each GL_CLIP_DISTANCEi, read from varying ``gl_ClipDistance``);
     non-finite ones are dropped.
 
     ``interpolation`` maps each varying to its qualifier ("smooth", "flat" or
-    "noperspective"); a varying missing from it is smooth.
+    "noperspective"); a varying missing from it is smooth. The provoking
+    vertex is each triangle's last, or its first with ``provoking_vertex="first"``.
+    With ``edge_flags`` (polygon mode line or point) the result says which
+    edges (and their first vertices) the unfilled stage draws, as Mesa's
+    clipper flags them (:func:`_clip_polygons`).
     """
     flat = {k for k, v in interpolation.items() if v == "flat"}
     linear = {k for k, v in interpolation.items() if v == "noperspective"}
     planes = _planes(user_planes)
+    first = provoking_vertex == "first"
     clip_distance = shaded.varyings.get(CLIP_DISTANCE)
     # Finiteness and outcodes (a bit per plane the vertex is outside) per vertex, then per triangle.
     vertex_finite = _finite_vertices(shaded, flat, user_planes)
@@ -92,25 +98,28 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     # np.take rather than fancy indexing: the same rows, several times faster.
     pos = np.take(shaded.pos_clip, v, axis=0)                         # (P, 3, 4)
     smooth = {k: np.take(a, v, axis=0) for k, a in shaded.varyings.items() if k not in flat}
-    provoking = {k: np.take(a, v[:, 2], axis=0) for k, a in shaded.varyings.items() if k in flat}
+    provoking = {k: np.take(a, v[:, 0 if first else 2], axis=0) for k, a in shaded.varyings.items() if k in flat}
     codes = np.take(vertex_code, v)
     rejected = (codes[:, 0] & codes[:, 1] & codes[:, 2]) != 0
     crossing = ~rejected & ((codes[:, 0] | codes[:, 1] | codes[:, 2]) != 0)
     inside = ~rejected & ~crossing
 
     if not crossing.any() and not rejected.any():            # nothing to clip: keep the arrays as they are
-        return ClipPrimitives(pos.astype(F32, copy=False), smooth, prim, provoking, dropped)
+        edges = np.ones((len(prim), 3), bool) if edge_flags else None
+        return ClipPrimitives(pos.astype(F32, copy=False), smooth, prim, provoking, dropped, edges=edges)
     out_pos = [pos[inside]]
     out_var = {k: [a[inside]] for k, a in smooth.items()}
     out_prov = {k: [a[inside]] for k, a in provoking.items()}
     out_prim = [prim[inside]]
     out_made = [np.zeros((int(inside.sum()), 3), bool)]
+    out_edges = [np.ones((int(inside.sum()), 3), bool)]
     if crossing.any():
         clipmask = codes[crossing, 0] | codes[crossing, 1] | codes[crossing, 2]
-        c_pos, c_var, c_prim, c_made = _clip_polygons(pos[crossing], {k: a[crossing] for k, a in smooth.items()},
-                                                      prim[crossing], linear, planes, clipmask)
+        c_pos, c_var, c_prim, c_made, c_edges = _clip_polygons(pos[crossing], {k: a[crossing] for k, a in smooth.items()},
+                                                      prim[crossing], linear, planes, clipmask, first, edge_flags)
         out_pos.append(c_pos)
         out_made.append(c_made)
+        out_edges.append(c_edges)
         for k in smooth:
             out_var[k].append(c_var[k])
         owner = np.searchsorted(prim[crossing], c_prim)
@@ -125,6 +134,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
         {k: np.concatenate(parts)[order] for k, parts in out_prov.items()},
         dropped,
         np.concatenate(out_made)[order],
+        edges=np.concatenate(out_edges)[order] if edge_flags else None,
     )
 
 
@@ -153,11 +163,21 @@ def _screen_t(t: np.ndarray, out: np.ndarray, inn: np.ndarray, new: np.ndarray) 
 
 
 def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.ndarray, linear: set[str],
-                   planes: list[tuple[int, int]], clipmask: np.ndarray):
-    """Clip triangles that cross planes; return the fan triangles of what is left.
+                   planes: list[tuple[int, int]], clipmask: np.ndarray, first: bool = False,
+                   edge_flags: bool = False):
+    """Clip triangles that cross planes; return the fan triangles of what is left, the polygon's
+    first vertex (where the provoking vertex's flat varyings go) last in each, or first with ``first``.
 
-    Returns positions (F, 3, 4), varyings, primitive ids (F,) and which fan
-    vertices the clipper made (F, 3).
+    Returns positions (F, 3, 4), varyings, primitive ids (F,), which fan
+    vertices the clipper made (F, 3) and, with ``edge_flags``, which fan edges polygon mode draws (F, 3).
+
+    The edges follow Mesa's do_clip_tri and emit_poly: each polygon vertex
+    carries the flag of the edge that starts at it and a vertex flag; a new
+    vertex on a view-volume plane gets the edge flag of the edge it cut and
+    no vertex flag where the polygon goes out (the piece along the plane is
+    not an edge of the triangle), the vertex flag of the edge's start where
+    it comes back in; on a user plane, both flags. A fan triangle draws its
+    outer edges only, each where both flags of its start are set.
     """
     m = len(pos)
     names = list(varyings)
@@ -165,6 +185,10 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
     poly = {"pos": np.zeros((m, MAX_VERTICES, 4), F32)}
     poly["pos"][:, :3] = pos
     poly["made"] = np.zeros((m, MAX_VERTICES), bool)        # rides along: True for every new vertex
+    if edge_flags:
+        poly["edge"] = np.zeros((m, MAX_VERTICES), bool)    # the edge from this vertex to the next is drawn
+        poly["edge"][:, :3] = True
+        poly["vflag"] = poly["edge"].copy()                 # the vertex's own edge flag
     for k in names:
         a = varyings[k]
         poly[k] = np.zeros((m, MAX_VERTICES) + a.shape[2:], a.dtype)
@@ -219,17 +243,38 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
                     value = new_pos if k == "pos" else _lerp(t_screen if k in linear else t, *ends[k])
                     new[k][rows[cross], new_count[cross]] = value[cross]
                 new["made"][rows[cross], new_count[cross]] = True
+                if edge_flags:
+                    user = plane[0] == 0
+                    new["edge"][rows[cross], new_count[cross]] = (poly["edge"][:, i] | (going_out & user))[cross]
+                    new["vflag"][rows[cross], new_count[cross]] = np.where(going_out, user,
+                                                                           poly["vflag"][:, i])[cross]
                 new_count += cross
         poly, count = new, new_count
     keep = count >= 3
     tri_counts = np.where(keep, count - 2, 0)
     owner = np.repeat(rows, tri_counts)
     k_index = np.arange(tri_counts.sum()) - np.repeat(np.cumsum(tri_counts) - tri_counts, tri_counts) + 2
-    # GL (provoking vertex last): fan triangle i is (v[i-1], v[i], v[0]).
-    slots = np.stack([k_index - 1, k_index, np.zeros_like(k_index)], axis=1)
+    # As Mesa's emit_poly: fan triangle i is (v[i-1], v[i], v[0]), or (v[0], v[i-1], v[i]) provoking first.
+    hub = np.zeros_like(k_index)
+    slots = np.stack([hub, k_index - 1, k_index] if first else [k_index - 1, k_index, hub], axis=1)
     out_pos = poly["pos"][owner[:, None], slots]
     out_var = {k: poly[k][owner[:, None], slots] for k in names}
-    return out_pos, out_var, prim[owner], poly["made"][owner[:, None], slots]
+    edges = _fan_edges(poly["edge"] & poly["vflag"], owner, k_index, count[owner], first) if edge_flags else None
+    return out_pos, out_var, prim[owner], poly["made"][owner[:, None], slots], edges
+
+
+def _fan_edges(drawn: np.ndarray, owner: np.ndarray, i: np.ndarray, n: np.ndarray, first: bool) -> np.ndarray:
+    """(F, 3) bool: edge k of fan triangle i (slot k to slot k + 1) is an outer edge of its polygon of ``n``
+    vertices whose start is ``drawn`` (edge and vertex flags). As emit_poly: triangle i holds the polygon's
+    edge (i-1, i), the first one (0, 1) too and the last one (n-1, 0) the last."""
+    def edge(j: np.ndarray) -> np.ndarray:
+        return drawn[owner, j]
+
+    middle = edge(i - 1)
+    opening = (i == 2) & edge(np.zeros_like(i))
+    closing = (i == n - 1) & edge(i)
+    # Slots (v[i-1], v[i], v[0]) provoking last, (v[0], v[i-1], v[i]) first.
+    return np.stack([opening, middle, closing] if first else [middle, closing, opening], axis=1)
 
 
 def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
@@ -237,7 +282,7 @@ def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
 
 
 def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
-                user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
+                user_planes: tuple[int, ...] = (), provoking_vertex: str = "last") -> ClipPrimitives:
     """The points of ``primitives`` whose vertex lies in the view volume; non-finite ones are dropped.
 
     A point is kept or discarded whole, by its centre (GL 4.6, 13.7.1), as
@@ -263,7 +308,7 @@ def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: M
 
 
 def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
-               user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
+               user_planes: tuple[int, ...] = (), provoking_vertex: str = "last") -> ClipPrimitives:
     """The lines of ``primitives`` cut to the view volume (Mesa's do_clip_line); non-finite ones are dropped.
 
     Each plane an end lies outside moves that end in along the line, by the
@@ -281,7 +326,8 @@ def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Ma
     clip_distance = None if CLIP_DISTANCE not in shaded.varyings else np.take(shaded.varyings[CLIP_DISTANCE], v, axis=0)
     pos = np.take(shaded.pos_clip, v, axis=0).astype(F32, copy=False)         # (L, 2, 4)
     smooth = {k: np.take(a, v, axis=0) for k, a in shaded.varyings.items() if k not in flat}
-    provoking = {k: np.take(a, v[:, 1], axis=0) for k, a in shaded.varyings.items() if k in flat}
+    end = 0 if provoking_vertex == "first" else 1      # the provoking vertex's end
+    provoking = {k: np.take(a, v[:, end], axis=0) for k, a in shaded.varyings.items() if k in flat}
     t = np.zeros((len(v), 2), F32)                          # how far each end moves towards the other
     keep = np.ones(len(v), bool)
     outside = np.zeros((len(v), 2), bool)

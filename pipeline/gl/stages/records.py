@@ -36,9 +36,12 @@ class Record:
 class Vertices(Record):
     """After vertex fetch: the attributes of each vertex the draw uses, once each."""
 
-    attributes: dict[str, np.ndarray]   # name -> (N, ...) per fetched vertex
-    vertex_id: np.ndarray               # (N,) gl_VertexID: the index the vertex was fetched with
+    attributes: dict[str, np.ndarray]   # name -> (N, ...) per fetched vertex (of each instance)
+    vertex_id: np.ndarray               # (N,) gl_VertexID: the index the vertex was fetched with (base vertex added)
     elements: np.ndarray                # (M,) the draw's vertex sequence, as rows of the arrays above
+    runs: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))   # (R,) where each run of elements
+                                        # starts: an instance, a draw of a multi-draw, a primitive restart
+    instance_id: np.ndarray | None = None   # (N,) gl_InstanceID of each row (None: all 0)
 
 
 @dataclass(frozen=True, repr=False)
@@ -66,6 +69,8 @@ class ShadedVertices(Record):
     varyings: Varyings                  # name -> (N, ...)
     elements: np.ndarray                # (M,) as in Vertices
     point_size: np.ndarray | None = None  # (N,) float32 gl_PointSize, where the shader writes it
+    runs: np.ndarray = field(default_factory=lambda: np.zeros(1, np.int64))   # (R,) as in Vertices
+    instance_id: np.ndarray | None = None   # (N,) as in Vertices
 
 
 @dataclass(frozen=True, repr=False)
@@ -73,8 +78,12 @@ class Primitives(Record):
     """After primitive assembly: each primitive's vertices (rows of ShadedVertices)."""
 
     mode: str                           # "triangles" for every triangle mode, "lines", "points"
-    vertices: np.ndarray                # (P, k) with k = 3, 2 or 1
-    primitive_id: np.ndarray            # (P,) gl_PrimitiveID, in draw order
+    vertices: np.ndarray                # (P, k) with k = 3, 2 or 1, the provoking vertex first or last
+    primitive_id: np.ndarray            # (P,) the primitive's number in the draw, in draw order (every record
+                                        # after this one names primitives by it)
+    instance_id: np.ndarray | None = None   # (P,) gl_InstanceID of the primitive (None: all 0)
+    gl_primitive_id: np.ndarray | None = None   # (P,) gl_PrimitiveID: counts from 0 in each instance (None:
+                                        # primitive_id, a draw of one instance)
 
 
 @dataclass(frozen=True, repr=False)
@@ -91,6 +100,8 @@ class ClipPrimitives(Record):
     dropped_nonfinite: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # primitive ids
     clipper_made: np.ndarray | None = None  # (T, k) bool: vertex made by the clipper (None: no such vertex)
     point_size: np.ndarray | None = None  # (T,) points only: gl_PointSize, where the shader writes it
+    edges: np.ndarray | None = None     # (T, 3) bool, triangles in polygon mode line or point: edge k (vertex k
+                                        # to k + 1) is an edge of the primitive, and vertex k one of its vertices
 
 
 @dataclass(frozen=True, repr=False)
@@ -121,6 +132,7 @@ class WindowPrimitives(Record):
     pos_fixed: np.ndarray | None = None  # (T, 3, 2) int64 x, y on the rasteriser's 1/256 grid (set by cull or setup)
     point_coord: np.ndarray | None = None  # (T, 2, 3) float32 planes (a0, dadx, dady) of gl_PointCoord, times 1/w
     planes: np.ndarray | None = None    # (3, P, T) float32 planes (a0, dadx, dady): lines', or set up once for a draw in pieces
+    edges: np.ndarray | None = None     # (T, 3) bool: ClipPrimitives.edges, through culling (polygon mode)
 
 
 @dataclass(frozen=True, repr=False)
