@@ -16,6 +16,8 @@ from pipeline.gl.state import RenderState
 from pipeline.reference.draw import reference_coverage, reference_frame
 from pipeline.reference.shaders import run_vertex_shader
 
+pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+
 VS = """#version 330 core
 in vec2 pos;
 in vec2 offset;
