@@ -95,11 +95,11 @@ def _linked_defaults(vertex: Shader, fragment: Shader) -> dict[str, np.ndarray]:
 def warn_incomplete(uniforms: Mapping[str, Any]) -> None:
     """Warn for each texture given to a sampler that GL would find incomplete: it samples as (0, 0, 0, 1),
     the classic black texture, and GL says nothing about it."""
-    from pipeline.textures.texture import IncompleteTextureWarning, Texture
+    from pipeline.textures.texture import IncompleteTextureWarning, named_textures
 
-    for name, value in uniforms.items():
-        if isinstance(value, Texture):
-            reason = value.incomplete()
+    for given, value in uniforms.items():
+        for name, texture in named_textures(given, value):
+            reason = texture.incomplete()
             if reason is not None:
                 warnings.warn(f"uniform {name!r}: the texture is incomplete, so it samples as (0, 0, 0, 1): "
                               f"{reason}", IncompleteTextureWarning, stacklevel=4)

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError
 from pipeline.glsl.executor.execution import Execution, Tracer
-from pipeline.glsl.executor.values import Columns, Value, gather, stack, zeros
+from pipeline.glsl.executor.values import Columns, Value, gather, stack, tree_map, zeros
 from pipeline.glsl.executor.watchdog import Budget, Watchdog, budget
 from pipeline.glsl.frontend.adapt import depth_range_uniforms
 from pipeline.glsl.frontend.compiler import GLSLSource, Stage, compile_to_spirv
@@ -412,12 +412,12 @@ class Shader:
             return [self._uniform_value(leaf, m, uniforms)
                     for leaf, m in zip(_member_names(name, t, self.module), t.members)]
         if t.kind == "array" and contains_struct(t):      # set element by element: "lights[2].color"
-            return stack([self._uniform_value(f"{name}[{i}]", t.element, uniforms) for i in range(t.count)])
+            return stack([tree_map(_sampler_leaf, self._uniform_value(f"{name}[{i}]", t.element, uniforms))
+                          for i in range(t.count)])
         if t.image is not None:
             return _texture_value(f"{self.source.name}: uniform {name!r}", uniforms.get(name), t)
-        if t.kind == "array" and t.element.image is not None:  # type: ignore[union-attr]
-            raise UnsupportedInstruction(f"{self.source.name}: uniform {name!r} is an array of samplers "
-                                         f"({t.glsl}), which is not supported: declare one sampler each")
+        if _sampler_of(t) is not None:                    # an array (of arrays) of samplers
+            return _texture_array(f"{self.source.name}: uniform", name, uniforms.get(name), t)
         if name in uniforms:
             return _from_user(f"uniform {name!r}", uniforms[name], t, 1, uniform=True)
         if name in self.uniform_defaults:
@@ -448,6 +448,47 @@ def _texture_value(what: str, value: Any, t: Type) -> Any:
         raise InputError(f"{what} is a {image.glsl} (a shadow sampler): it takes a depth_component32f texture "  # type: ignore[union-attr]
                          f"with compare_mode='compare_ref_to_texture', got {value.format}")
     return value
+
+
+def _sampler_of(t: Type) -> Type | None:
+    """The sampler type of an array (of arrays) of samplers, or None."""
+    while t.kind == "array":
+        t = t.element  # type: ignore[assignment]
+    return t if t.image is not None else None
+
+
+def _sampler_leaf(value: Any) -> Any:
+    """A texture as a leaf of an array of structs (an object array of one lane, stacked as other leaves are)."""
+    if isinstance(value, np.ndarray) or isinstance(value, list):
+        return value
+    leaf = np.empty(1, object)
+    leaf[0] = value
+    return leaf
+
+
+def _texture_array(what: str, name: str, value: Any, t: Type) -> np.ndarray:
+    """The textures given for an array (of arrays) of samplers, one per element in GL's order, as an object
+    leaf (1, count[, count...]): indexing it is indexing any array (:mod:`pipeline.glsl.executor.values`)."""
+    shape = user_shape(t)
+    sampler = _sampler_of(t)
+    if value is None:
+        raise InputError(f"{what} {name!r} ({t.glsl}) is not given: pass a sequence of {shape[0]} pipeline.Texture "
+                         f"{'sequences ' if len(shape) > 1 else ''}(one per element, bound to units in order)")
+    out = np.empty((1,) + shape, object)
+
+    def fill(prefix: str, given: Any, index: tuple[int, ...], dims: tuple[int, ...]) -> None:
+        if not dims:
+            out[(0,) + index] = _texture_value(f"{what} {prefix!r}", given, sampler)  # type: ignore[arg-type]
+            return
+        if not isinstance(given, (list, tuple, np.ndarray)) or len(given) != dims[0]:
+            count = f"{len(given)} items" if isinstance(given, (list, tuple, np.ndarray)) else type(given).__name__
+            raise InputError(f"{what} {prefix!r} is {sampler.glsl}{''.join(f'[{d}]' for d in dims)} and "  # type: ignore[union-attr]
+                             f"takes a sequence of {dims[0]}, got {count}")
+        for k in range(dims[0]):
+            fill(f"{prefix}[{k}]", given[k], index + (k,), dims[1:])
+
+    fill(name, value, (), shape)
+    return out
 
 
 def _variable_name(var: Variable) -> str:

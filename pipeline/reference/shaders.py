@@ -21,6 +21,7 @@ from pipeline.glsl.shader import Shader
 from pipeline.reference import textures
 from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context
 from pipeline.reference.defaults import reset_state
+from pipeline.textures.texture import named_textures
 
 _FORMAT = {"f": "f", "i": "i", "u": "u"}
 
@@ -33,12 +34,13 @@ def set_uniforms(program: moderngl.Program, shader: Shader, uniforms: Mapping[st
     for name, slot in shader.interface.uniforms.items():
         if name not in uniforms:
             continue
+        if slot.dtype.kind == "O":           # a sampler, or an array of them: each texture on a unit of its own
+            for gl_name, texture in named_textures(name, uniforms[name]):
+                buffers += _bind_sampler(program, gl_name, texture)
+            continue
         key = name if name in program else f"{name}[0]"
         if key not in program:
             continue   # optimised away by the GL compiler: nothing to set
-        if slot.dtype.kind == "O":           # a sampler: its texture on a unit of its own
-            buffers += _bind_sampler(program, key, uniforms[name])
-            continue
         value = np.asarray(uniforms[name])
         if slot.glsl_type.startswith("mat") or "mat" in slot.glsl_type:
             value = np.swapaxes(value, -1, -2)           # to column-major
@@ -57,16 +59,20 @@ class _BoundTexture:
         textures.delete(self.ctx, self.name)
 
 
-def _bind_sampler(program: moderngl.Program, key: str, texture: Any) -> list[_BoundTexture]:
-    """Make ``texture`` on the next free unit and point sampler uniform ``key`` at it (once per program: a
-    sampler both stages declare is one uniform)."""
+def _bind_sampler(program: moderngl.Program, gl_name: str, texture: Any) -> list[_BoundTexture]:
+    """Make ``texture`` on the next free unit and point the sampler GL names ``gl_name`` (``tex``, ``s[2]``,
+    ``lights[1].shadow``) at it, once per program (a sampler both stages declare is one uniform); nothing
+    where the GL compiler optimised the sampler away."""
+    ctx = program.ctx
+    location = gl_function(ctx, "glGetUniformLocation", ctypes.c_int, ctypes.c_uint,
+                           ctypes.c_char_p)(program.glo, gl_name.encode())
     units = program.extra if isinstance(program.extra, dict) else {}
     program.extra = units
-    if key in units:
+    if location < 0 or gl_name in units:
         return []
-    units[key] = unit = len(units)
-    program[key].value = unit
-    return [_BoundTexture(program.ctx, textures.bind_texture(program.ctx, texture, unit))]
+    units[gl_name] = unit = len(units)
+    gl_function(ctx, "glProgramUniform1i", None, ctypes.c_uint, ctypes.c_int, ctypes.c_int)(program.glo, location, unit)
+    return [_BoundTexture(ctx, textures.bind_texture(ctx, texture, unit))]
 
 
 _GL_INVALID_INDEX = 0xFFFFFFFF

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
@@ -279,6 +279,16 @@ class Texture:
             values = raw.astype(dtype)
         out[..., :fmt.components] = values
         return out
+
+
+def named_textures(name: str, value: Any) -> Iterator[tuple[str, Texture]]:
+    """The textures a uniform's value holds, by GL's names: the value itself, or each element of a (nested)
+    sequence given to an array of samplers (``s[1]``, ``s[1][2]``)."""
+    if isinstance(value, Texture):
+        yield name, value
+    elif isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.dtype == object):
+        for k, element in enumerate(value):
+            yield from named_textures(f"{name}[{k}]", element)
 
 
 def _generate_mipmaps(tex: Texture) -> list[np.ndarray]:

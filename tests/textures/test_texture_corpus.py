@@ -46,7 +46,7 @@ def both_images(case) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(zlib.crc32(case.id.encode()))
     program = Program(VERTEX, case.fragment)
     attributes, indices = grid(rng, case.scale)
-    uniforms = {"tex": case.make_texture()}
+    uniforms = case.make_uniforms()
     state = RenderState(depth_test=None, cull="none")
     with warnings.catch_warnings():       # the corpus's incomplete texture is meant: test_textures checks the warning
         warnings.simplefilter("ignore", IncompleteTextureWarning)
@@ -128,8 +128,7 @@ def test_corpus_covers_every_sampler_state():
 
     seen: dict[str, set] = {"min": set(), "mag": set(), "wrap": set(), "format": set(), "target": set(),
                             "compare": set(), "mipmaps": set()}
-    for case in CASES:
-        tex = case.make_texture()
+    for tex in (t for case in CASES for t in case.textures()):
         seen["min"].add(tex.min_filter)
         seen["mag"].add(tex.mag_filter)
         seen["wrap"].update(tex.wrap)

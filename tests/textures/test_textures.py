@@ -246,6 +246,28 @@ def test_a_sampler_given_no_texture_or_the_wrong_kind_is_named():
         pl.draw(fb, program, attributes, {"tex": integer}, QUAD_INDICES)
 
 
+def test_arrays_of_samplers_name_the_element_given_wrongly():
+    fragment = """#version 430 core
+uniform sampler2D tex[2][3];
+in vec2 uv;
+out vec4 color;
+void main() { color = texture(tex[1][2], uv); }
+"""
+    program = pl.Program(VERTEX, fragment)
+    attributes = {"position": QUAD, "uv_in": np.zeros((4, 2), np.float32)}
+    fb = pl.Framebuffer(4, 4)
+    flat = pl.Texture(np.zeros((4, 4, 4), np.uint8), min_filter="linear")
+    with pytest.raises(InputError, match=r"uniform 'tex' \(sampler2D\[2\]\[3\]\) is not given"):
+        pl.draw(fb, program, attributes, {}, QUAD_INDICES)
+    with pytest.raises(InputError, match=r"uniform 'tex\[1\]' is sampler2D\[3\] and takes a sequence of 3, got 2"):
+        pl.draw(fb, program, attributes, {"tex": [[flat] * 3, [flat] * 2]}, QUAD_INDICES)
+    with pytest.raises(InputTypeError, match=r"uniform 'tex\[0\]\[1\]' is a sampler2D and takes a pipeline.Texture"):
+        pl.draw(fb, program, attributes, {"tex": [[flat, 1, flat], [flat] * 3]}, QUAD_INDICES)
+    black = pl.Texture(np.zeros((4, 4, 4), np.uint8))            # GL's default min filter, no mipmaps
+    with pytest.warns(IncompleteTextureWarning, match=r"uniform 'tex\[1\]\[2\]'"):
+        pl.draw(fb, program, attributes, {"tex": [[flat] * 3, [flat, flat, black]]}, QUAD_INDICES)
+
+
 def test_a_texture_given_to_a_non_sampler_uniform_is_named():
     fragment = "#version 330 core\nuniform vec4 tint;\nout vec4 color;\nvoid main() { color = tint; }\n"
     program = pl.Program(VERTEX, fragment)

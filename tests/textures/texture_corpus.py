@@ -14,10 +14,11 @@ import itertools
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from pipeline.textures.texture import MIN_FILTERS, WRAPS, Texture
+from pipeline.textures.texture import MIN_FILTERS, WRAPS, Texture, named_textures
 
 VERTEX = """#version 330 core
 in vec4 position;
@@ -30,7 +31,7 @@ void main() {
 """
 
 FRAGMENT = """#version {version} core
-uniform {sampler} tex;
+{declarations}
 in vec4 coord;
 out vec4 color;
 void main() {{
@@ -45,24 +46,35 @@ INCOMPLETE_FETCH = ("texelFetch of an incomplete texture: GL 4.6 (8.17) reads (0
 
 @dataclass(frozen=True)
 class Case:
-    """One textured draw: ``expr`` (GLSL, a vec4 or what vec4() takes) reads ``tex`` at ``coord``."""
+    """One textured draw: ``expr`` (GLSL, a vec4 or what vec4() takes) reads ``tex`` at ``coord``.
+
+    ``sampler`` is the type of ``tex``; or ``declarations`` declare the uniforms, and ``texture`` makes
+    the dict of their values (arrays of samplers, structs holding them).
+    """
 
     id: str
     sampler: str
     expr: str
-    texture: Callable[[np.random.Generator], Texture]
+    texture: Callable[[np.random.Generator], Texture | dict[str, Any]]
     scale: float = 3.0                  # the range of the coordinates
     version: int = 400
     tolerance: float = 0.0              # largest difference allowed from llvmpipe (0: bit for bit)
     share: float = 1.0                  # the most pixels that may differ at all (within the tolerance)
     known: str = ""                     # a documented difference: run as a strict xfail
+    declarations: str = ""              # the uniforms' GLSL, where not "uniform {sampler} tex;"
 
     @property
     def fragment(self) -> str:
-        return FRAGMENT.format(version=self.version, sampler=self.sampler, expr=self.expr)
+        return FRAGMENT.format(version=self.version, expr=self.expr,
+                               declarations=self.declarations or f"uniform {self.sampler} tex;")
 
-    def make_texture(self) -> Texture:
-        return self.texture(np.random.default_rng(zlib.crc32(self.id.encode())))
+    def make_uniforms(self) -> dict[str, Any]:
+        made = self.texture(np.random.default_rng(zlib.crc32(self.id.encode())))
+        return made if isinstance(made, dict) else {"tex": made}
+
+    def textures(self) -> list[Texture]:
+        """Every texture the case's uniforms hold."""
+        return [t for name, value in self.make_uniforms().items() for _, t in named_textures(name, value)]
 
 
 def _data(rng: np.random.Generator, shape: tuple[int, ...], fmt: str) -> np.ndarray:
@@ -111,6 +123,16 @@ def texture(target: str = "2d", fmt: str = "rgba8", size: tuple[int, ...] = (16,
             kw["mipmaps"] = levels
         return Texture(_data(rng, shape(tuple(size)), fmt), target, fmt, **kw)
     return make
+
+
+def uniforms(**values: Any) -> Callable[[np.random.Generator], dict[str, Any]]:
+    """A factory of a case's uniforms: texture factories (alone or in nested lists, for arrays of samplers)
+    called in order with the case's generator, other values as they are."""
+    def made(value: Any, rng: np.random.Generator) -> Any:
+        if isinstance(value, list):
+            return [made(v, rng) for v in value]
+        return value(rng) if callable(value) else value
+    return lambda rng: {name: made(value, rng) for name, value in values.items()}
 
 
 def corpus() -> list[Case]:
@@ -297,6 +319,44 @@ def corpus() -> list[Case]:
              texture("2d", "depth_component32f", (8, 8), min_filter="linear"), scale=2.0))
     # Incomplete: GL's default min filter and no mipmaps samples (0, 0, 0, 1).
     add(Case("incomplete", "sampler2D", "texture(tex, coord.xy)", texture("2d", "rgba8", (8, 8)), scale=2.0))
+    # Arrays of samplers (one texture per element, bound to units in order), arrays of arrays, structs
+    # holding samplers, indexed by constants, a uniform and an expression uniform in each quad.
+    flat = texture("2d", "rgba8", (8, 8), min_filter="linear")
+    mipped = texture("2d", "rgba8", (16, 16), min_filter="linear_mipmap_linear", mipmaps="generate")
+    floats = texture("2d", "rgba32f", (8, 4), min_filter="nearest", mag_filter="nearest", wrap_s="clamp_to_edge")
+    add(Case("sampler-array-constant", "", "texture(tex[0], coord.xy) + texture(tex[2], coord.zw) * 0.5",
+             uniforms(tex=[flat, mipped, floats]), declarations="uniform sampler2D tex[3];", scale=2.0))
+    add(Case("sampler-array-uniform-index", "", "texture(tex[which], coord.xy) - texture(tex[which - 1], coord.yx)",
+             uniforms(tex=[flat, mipped, floats], which=1), scale=2.0,
+             declarations="uniform sampler2D tex[3];\nuniform int which;"))
+    add(Case("sampler-array-per-quad", "", "texture(tex[(int(gl_FragCoord.x) / 8 + int(gl_FragCoord.y) / 4) % 3], "
+             "coord.xy)", uniforms(tex=[mipped, floats, flat]), declarations="uniform sampler2D tex[3];", scale=3.0))
+    add(Case("sampler-array-of-arrays", "", "texelFetch(tex[1][0], ivec2(coord.xy * 4.0), 0) + "
+             "texture(tex[0][int(coord.w > 0.0)], coord.xy) + vec4(textureSize(tex[1][1], 0), 0.0, 0.0) / 8.0",
+             uniforms(tex=[[flat, floats], [texture("2d", "rg32f", (8, 8), min_filter="nearest"), mipped]]),
+             declarations="uniform sampler2D tex[2][2];", version=430, scale=2.0))
+    add(Case("sampler-array-integer", "", "vec4(texture(tex[1], coord.xy)) / 255.0 + vec4(texelFetch(tex[0], "
+             "ivec2(coord.xy * 4.0), 0) % 7u)", uniforms(tex=[texture("2d", "r32ui", (8, 8), min_filter="nearest",
+                                                                      mag_filter="nearest"),
+                                                              texture("2d", "rgba8ui", (8, 8), min_filter="nearest",
+                                                                      mag_filter="nearest")]),
+             declarations="uniform usampler2D tex[2];", scale=2.0))
+    add(Case("sampler-array-shadow-in-function", "", "lit(tex[1], vec3(coord.xy, coord.z * 0.5 + 0.5)) + "
+             "lit(tex[0], vec3(coord.yx, 0.5))", uniforms(tex=[
+                 texture("2d", "depth_component32f", (8, 8), min_filter="linear",
+                         compare_mode="compare_ref_to_texture", compare_func=f) for f in ("less", "gequal")]),
+             declarations="uniform sampler2DShadow tex[2];\n"
+             "float lit(sampler2DShadow s, vec3 p) { return texture(s, p); }", scale=2.0))
+    add(Case("sampler-struct", "", "texture(light.map, coord.xy).xy * light.tint, texture(lights[1].map, coord.zw).x * "
+             "lights[0].tint, texture(lights[0].map, coord.xy).w",
+             uniforms(**{"light.map": mipped, "light.tint": np.float32(0.5), "lights[0].map": flat,
+                         "lights[0].tint": np.float32(2.0), "lights[1].map": floats, "lights[1].tint": np.float32(-1)}),
+             declarations="struct Light { sampler2D map; float tint; };\nuniform Light light;\n"
+             "uniform Light lights[2];", scale=2.0))
+    add(Case("sampler-struct-array-member", "", "texture(sets[which].maps[1], coord.xy) + "
+             "texture(sets[1 - which].maps[0], coord.yx)",
+             uniforms(**{"sets[0].maps": [flat, floats], "sets[1].maps": [mipped, flat], "which": 1}),
+             declarations="struct Set { sampler2D maps[2]; };\nuniform Set sets[2];\nuniform int which;", scale=2.0))
     # Derivatives of varyings, every form.
     for fn in ("dFdx", "dFdy", "fwidth"):
         add(Case(f"derivative-{fn}", "sampler2D", f"{fn}(coord * coord) * 10.0",

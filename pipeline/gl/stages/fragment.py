@@ -11,7 +11,7 @@ from pipeline.gl.stages.records import Fragments, ShadedFragments
 from pipeline.glsl import Shader
 from pipeline.glsl.executor.watchdog import ShaderTimeout
 from pipeline.textures.sampling import reads_vectors
-from pipeline.textures.texture import Texture
+from pipeline.textures.texture import named_textures
 
 _BUILTINS = {"gl_FragCoord": "frag_coord", "gl_FrontFacing": "front_facing", "gl_PrimitiveID": "primitive_id"}
 
@@ -25,7 +25,7 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
     try:
         # Only lookups that mix magnification and minification with different filters, and seamless cube
         # maps, round by llvmpipe's vectors.
-        mixed = any(isinstance(v, Texture) and reads_vectors(v) for v in uniforms.values())
+        mixed = any(reads_vectors(t) for name, v in uniforms.items() for _, t in named_textures(name, v))
         out = shader.run(inputs, uniforms, builtins=builtins, count=n, quads=fragments.helper is not None,
                          vectors=simd_vectors(fragments) if mixed else None)
     except ShaderTimeout as exc:

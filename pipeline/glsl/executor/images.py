@@ -4,7 +4,10 @@ Each SPIR-V instruction glslang emits for GLSL's texture functions is read
 into a :class:`~pipeline.textures.sampling.Request` (coordinates, level of
 detail or gradients, offset, depth reference) and answered by
 :mod:`pipeline.textures.sampling` for every lane at once. A sampler's value
-is the :class:`pipeline.Texture` given for its uniform.
+is the :class:`pipeline.Texture` given for its uniform; an element of an
+array of samplers (or a struct's sampler member in an array of structs) is
+an object leaf of one texture per lane, and an instruction whose lanes read
+different textures runs once per texture, each lane keeping its own.
 """
 
 from __future__ import annotations
@@ -43,8 +46,37 @@ def _operands(inst, first: int, values) -> dict[str, list[Any]]:
     return out
 
 
-def _image(ex, inst, values) -> tuple[Texture, ImageType]:
-    return values[inst.operands[0]], ex.module.value_types[inst.operands[0]].image
+def _image(ex, inst, tex: Texture) -> tuple[Texture, ImageType]:
+    return tex, ex.module.value_types[inst.operands[0]].image
+
+
+def textures_of(value: Texture | np.ndarray) -> list[tuple[Texture, np.ndarray | None]]:
+    """The textures a sampler value holds, each with the lanes that read it (None: every lane)."""
+    if isinstance(value, Texture):
+        return [(value, None)]
+    flat = value.reshape(-1)
+    first = flat[0]
+    if all(t is first for t in flat):
+        return [(first, None)]
+    ids = np.array([id(t) for t in flat])
+    distinct = {id(t): t for t in flat}
+    return [(tex, ids == key) for key, tex in distinct.items()]
+
+
+def _each_texture(handler):
+    """A handler taking the texture itself, run once per distinct texture its sampler operand holds."""
+    def run(ex, inst, values, mask, rtype):
+        parts = textures_of(values[inst.operands[0]])
+        if len(parts) == 1:
+            return handler(ex, inst, values, mask, rtype, parts[0][0])
+        out = None
+        for tex, lanes in parts:
+            result = handler(ex, inst, values, mask, rtype, tex)
+            result = np.broadcast_to(result, (len(lanes),) + result.shape[1:])
+            out = result.copy() if out is None else np.where(lanes.reshape((-1,) + (1,) * (result.ndim - 1)),
+                                                             result, out)
+        return out
+    return run
 
 
 def _request(ex, inst, values, image: ImageType, coords: np.ndarray, first: int, proj: bool,
@@ -71,8 +103,8 @@ def _request(ex, inst, values, image: ImageType, coords: np.ndarray, first: int,
                    offset=offset, ref=dref)
 
 
-def _sample(ex, inst, values, mask, rtype, proj: bool = False, dref: bool = False):
-    tex, image = _image(ex, inst, values)
+def _sample(ex, inst, values, mask, rtype, tex, proj: bool = False, dref: bool = False):
+    tex, image = _image(ex, inst, tex)
     coords = values[inst.operands[1]]
     ref = values[inst.operands[2]] if dref else None
     first = 3 if dref else 2
@@ -102,8 +134,8 @@ def _line(inst) -> str:
     return f"{inst.line[0]}:{inst.line[1]}" if inst.line else "<unknown line>"
 
 
-def fetch_arguments(inst, values) -> tuple[Texture, np.ndarray, np.ndarray, np.ndarray | None]:
-    """texelFetch's texture, coordinates (L, n), level (L,) and offset (L, n) or None."""
+def fetch_arguments(inst, values) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """texelFetch's coordinates (L, n), level (L,) and offset (L, n) or None."""
     coords = values[inst.operands[1]]
     coords = coords[:, None] if coords.ndim == 1 else coords
     ops = _operands(inst, 2, values)
@@ -111,17 +143,17 @@ def fetch_arguments(inst, values) -> tuple[Texture, np.ndarray, np.ndarray, np.n
     offset = ops.get("ConstOffset", ops.get("Offset", [None]))[0]
     if offset is not None:
         offset = offset.reshape(offset.shape[0], -1)
-    return values[inst.operands[0]], coords, level, offset
+    return coords, level, offset
 
 
-def _fetch(ex, inst, values, mask, rtype):
-    tex, coords, level, offset = fetch_arguments(inst, values)
+def _fetch(ex, inst, values, mask, rtype, tex):
+    coords, level, offset = fetch_arguments(inst, values)
     lanes = max(coords.shape[0], level.shape[0])
     return sampling.fetch(tex, coords, level, lanes, offset).astype(rtype.dtype)
 
 
-def _query_size(ex, inst, values, mask, rtype):
-    tex, image = _image(ex, inst, values)
+def _query_size(ex, inst, values, mask, rtype, tex):
+    tex, image = _image(ex, inst, tex)
     level = values[inst.operands[1]] if len(inst.operands) > 1 else np.zeros(1, np.int32)
     # llvmpipe: max(1, size >> (lod + base level)) of level 0's size, 0 past the last level.
     at = level.astype(np.int64) + tex.base_level
@@ -135,23 +167,22 @@ def _query_size(ex, inst, values, mask, rtype):
     return out[:, 0] if rtype.kind != "vector" else out[:, :rtype.count]
 
 
-def _query_levels(ex, inst, values, mask, rtype):
-    tex, _ = _image(ex, inst, values)
+def _query_levels(ex, inst, values, mask, rtype, tex):
     if tex.incomplete() is not None:
         return np.zeros(1, np.int32)
     levels = tex.top_level - tex.base_level + 1
     return np.array([levels], np.int32)
 
 
-def _query_lod(ex, inst, values, mask, rtype):
-    tex, image = _image(ex, inst, values)
+def _query_lod(ex, inst, values, mask, rtype, tex):
+    tex, image = _image(ex, inst, tex)
     request = _request(ex, inst, values, image, values[inst.operands[1]], 2, False, None)
     lanes = max(request.coords.shape[0], ex.lanes if ex.quads else 1)
     return sampling.query_lod(tex, request, lanes, ex.quads, image.dim == "Cube", _DIMS[image.dim])
 
 
-def _gather(ex, inst, values, mask, rtype, dref: bool = False):
-    tex, image = _image(ex, inst, values)
+def _gather(ex, inst, values, mask, rtype, tex, dref: bool = False):
+    tex, image = _image(ex, inst, tex)
     coords = values[inst.operands[1]]
     third = values[inst.operands[2]]
     request = _request(ex, inst, values, image, coords, 3, False, third if dref else None)
@@ -166,20 +197,20 @@ def _op_image(ex, inst, values, mask, rtype):
 
 
 HANDLERS = {
-    "OpImageSampleImplicitLod": _sample,
-    "OpImageSampleExplicitLod": _sample,
-    "OpImageSampleProjImplicitLod": lambda *a: _sample(*a, proj=True),
-    "OpImageSampleProjExplicitLod": lambda *a: _sample(*a, proj=True),
-    "OpImageSampleDrefImplicitLod": lambda *a: _sample(*a, dref=True),
-    "OpImageSampleDrefExplicitLod": lambda *a: _sample(*a, dref=True),
-    "OpImageSampleProjDrefImplicitLod": lambda *a: _sample(*a, proj=True, dref=True),
-    "OpImageSampleProjDrefExplicitLod": lambda *a: _sample(*a, proj=True, dref=True),
-    "OpImageFetch": _fetch,
-    "OpImageQuerySizeLod": _query_size,
-    "OpImageQuerySize": _query_size,
-    "OpImageQueryLevels": _query_levels,
-    "OpImageQueryLod": _query_lod,
-    "OpImageGather": _gather,
-    "OpImageDrefGather": lambda *a: _gather(*a, dref=True),
+    "OpImageSampleImplicitLod": _each_texture(_sample),
+    "OpImageSampleExplicitLod": _each_texture(_sample),
+    "OpImageSampleProjImplicitLod": _each_texture(lambda *a: _sample(*a, proj=True)),
+    "OpImageSampleProjExplicitLod": _each_texture(lambda *a: _sample(*a, proj=True)),
+    "OpImageSampleDrefImplicitLod": _each_texture(lambda *a: _sample(*a, dref=True)),
+    "OpImageSampleDrefExplicitLod": _each_texture(lambda *a: _sample(*a, dref=True)),
+    "OpImageSampleProjDrefImplicitLod": _each_texture(lambda *a: _sample(*a, proj=True, dref=True)),
+    "OpImageSampleProjDrefExplicitLod": _each_texture(lambda *a: _sample(*a, proj=True, dref=True)),
+    "OpImageFetch": _each_texture(_fetch),
+    "OpImageQuerySizeLod": _each_texture(_query_size),
+    "OpImageQuerySize": _each_texture(_query_size),
+    "OpImageQueryLevels": _each_texture(_query_levels),
+    "OpImageQueryLod": _each_texture(_query_lod),
+    "OpImageGather": _each_texture(_gather),
+    "OpImageDrefGather": _each_texture(lambda *a: _gather(*a, dref=True)),
     "OpImage": _op_image,
 }

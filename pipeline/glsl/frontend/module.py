@@ -99,8 +99,12 @@ class Type:
         if self.kind == "matrix":
             rows = self.element.count  # type: ignore[union-attr]
             return f"mat{self.count}" if rows == self.count else f"mat{self.count}x{rows}"
-        if self.kind == "array":
-            return f"{self.element.glsl}[{self.count}]"  # type: ignore[union-attr]
+        if self.kind == "array":                # outermost first: float a[2][3] is float[2][3]
+            counts, t = [], self
+            while t.kind == "array":
+                counts.append(t.count)
+                t = t.element  # type: ignore[assignment]
+            return t.glsl + "".join(f"[{c}]" for c in counts)
         if self.kind == "struct":
             return self.name or "struct"
         if self.image is not None:

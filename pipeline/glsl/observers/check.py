@@ -149,12 +149,15 @@ class Checker:
 
     def _check_fetch(self, ex: Any, inst: Instruction, values: dict[int, Any], mask: Any) -> None:
         """texelFetch with a level outside the texture's levels or coordinates outside that level."""
-        from pipeline.glsl.executor.images import fetch_arguments
+        from pipeline.glsl.executor.images import fetch_arguments, textures_of
         from pipeline.textures.sampling import fetch_address
 
-        tex, coords, level, offset = fetch_arguments(inst, values)
-        inside = fetch_address(tex, coords, level, ex.lanes, offset)[0]
-        self._report(ex, inst, mask, *FETCH_OUTSIDE, ~inside)
+        coords, level, offset = fetch_arguments(inst, values)
+        outside = np.zeros(ex.lanes, bool)
+        for tex, lanes in textures_of(values[inst.operands[0]]):       # each texture for the lanes reading it
+            missed = ~fetch_address(tex, coords, level, ex.lanes, offset)[0]
+            outside |= missed if lanes is None else missed & np.broadcast_to(lanes, missed.shape)
+        self._report(ex, inst, mask, *FETCH_OUTSIDE, outside)
 
     def _check_indices(self, ex: Any, inst: Instruction, values: dict[int, Any], mask: Any) -> None:
         """Dynamic indices past the end of the array or vector they index."""
