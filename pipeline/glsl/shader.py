@@ -445,7 +445,8 @@ def _texture_value(what: str, value: Any, t: Type) -> Any:
                          f"it was given {value.format}"
                          f"{' (use isampler/usampler for integer textures)' if kind != 'float' else ''}")
     if image.depth and value.fmt.kind != "depth":  # type: ignore[union-attr]
-        raise InputError(f"{what} is a {image.glsl} (a shadow sampler): it takes a depth_component32f texture "  # type: ignore[union-attr]
+        raise InputError(f"{what} is a {image.glsl} (a shadow sampler): it takes a texture of a depth format "  # type: ignore[union-attr]
+                         f"(depth_component16, depth_component24, depth24_stencil8, depth_component32f) "
                          f"with compare_mode='compare_ref_to_texture', got {value.format}")
     return value
 

@@ -15,7 +15,8 @@ import moderngl
 import numpy as np
 
 from pipeline.reference.context import gl_function
-from pipeline.textures.texture import Texture
+from pipeline.textures.formats import Format
+from pipeline.textures.texture import IDENTITY_SWIZZLE, Texture
 
 _TARGETS = {"1d": 0x0DE0, "2d": 0x0DE1, "3d": 0x806F, "cube": 0x8513, "2d_array": 0x8C1A}
 _CUBE_POSITIVE_X = 0x8515
@@ -29,11 +30,17 @@ _BORDER_COLOR, _MIN_LOD, _MAX_LOD, _BASE_LEVEL, _MAX_LEVEL, _LOD_BIAS = 0x1004, 
 _COMPARE_MODE, _COMPARE_FUNC, _COMPARE_REF_TO_TEXTURE = 0x884C, 0x884D, 0x884E
 _UNPACK_ALIGNMENT, _TEXTURE0 = 0x0CF5, 0x84C0
 _CUBE_MAP_SEAMLESS = 0x884F          # ARB_seamless_cubemap_per_texture: a texture parameter too
-# (components, integer?) -> pixel transfer format; dtype -> pixel transfer type.
+# (components, integer?) -> pixel transfer format; dtype -> pixel transfer type; packed layouts -> both.
 _PIXEL_FORMATS = {(1, False): 0x1903, (2, False): 0x8227, (3, False): 0x1907, (4, False): 0x1908,
-                  (1, True): 0x8D94, (4, True): 0x8D99}
+                  (1, True): 0x8D94, (2, True): 0x8228, (3, True): 0x8D98, (4, True): 0x8D99}
 _DEPTH_COMPONENT = 0x1902
-_PIXEL_TYPES = {"u1": 0x1401, "f4": 0x1406, "f2": 0x140B, "i4": 0x1404, "u4": 0x1405}
+_PIXEL_TYPES = {"i1": 0x1400, "u1": 0x1401, "i2": 0x1402, "u2": 0x1403, "i4": 0x1404, "u4": 0x1405, "f4": 0x1406,
+                "f2": 0x140B}
+_PACKED = {("rgb10_a2", False): (0x1908, 0x8368), ("rgb10_a2", True): (0x8D99, 0x8368),   # _2_10_10_10_REV
+           ("r11f_g11f_b10f", False): (0x1907, 0x8C3B), ("rgb9_e5", False): (0x1907, 0x8C3E),
+           ("depth24_stencil8", False): (0x84F9, 0x84FA)}                                  # DEPTH_STENCIL, _24_8
+_SWIZZLE_RGBA = 0x8E46
+_SWIZZLES = {"red": 0x1903, "green": 0x1904, "blue": 0x1905, "alpha": 0x1906, "zero": 0, "one": 1}
 
 
 class _GL:
@@ -52,6 +59,7 @@ class _GL:
         self.parameter_i = f("glTexParameteri", c_uint, c_uint, c_int)
         self.parameter_f = f("glTexParameterf", c_uint, c_uint, c_float)
         self.parameter_fv = f("glTexParameterfv", c_uint, c_uint, ctypes.POINTER(c_float))
+        self.parameter_iv = f("glTexParameteriv", c_uint, c_uint, ctypes.POINTER(c_int))
         self.parameter_iiv = f("glTexParameterIiv", c_uint, c_uint, ctypes.POINTER(c_int))
         self.parameter_iuiv = f("glTexParameterIuiv", c_uint, c_uint, ctypes.POINTER(c_uint))
         self.generate_mipmap = f("glGenerateMipmap", c_uint)
@@ -79,10 +87,9 @@ def bind_texture(ctx: moderngl.Context, texture: Texture, unit: int) -> int:
     gl.bind(target, name.value)
     gl.pixel_store(_UNPACK_ALIGNMENT, 1)
     fmt = texture.fmt
-    pixel_format = _DEPTH_COMPONENT if fmt.kind == "depth" else _PIXEL_FORMATS[(fmt.components, fmt.integer)]
     generate = texture.generated
     for level, raw in enumerate(texture.raw[:1] if generate else texture.raw):
-        _upload(gl, texture.target, target, level, fmt.gl_enum, pixel_format, _PIXEL_TYPES[raw.dtype.str[1:]], raw)
+        _upload(gl, texture.target, target, level, fmt.gl_enum, *_transfer(fmt, raw))
     if generate:
         gl.generate_mipmap(target)
         # llvmpipe makes the levels with a blit its rasteriser threads finish later; a vertex shader samples
@@ -109,8 +116,26 @@ def bind_texture(ctx: moderngl.Context, texture: Texture, unit: int) -> int:
     gl.parameter_i(target, _COMPARE_FUNC, _COMPARE_FUNCS[texture.compare_func])
     if texture.target == "cube":
         gl.parameter_i(target, _CUBE_MAP_SEAMLESS, int(texture.cube_map_seamless))
+    if texture.swizzle != IDENTITY_SWIZZLE:
+        gl.parameter_iv(target, _SWIZZLE_RGBA, (c_int * 4)(*(_SWIZZLES[s] for s in texture.swizzle)))
     gl.active(_TEXTURE0)
     return name.value
+
+
+def _transfer(fmt: Format, raw: np.ndarray) -> tuple[int, int, np.ndarray]:
+    """glTexImage's (pixel format, pixel type, data) for a level, so that GL stores the texels given
+    unchanged: packed words with their packed type; 24-bit depth as GL_UNSIGNED_INT with its bits
+    replicated into the low byte (v << 8 | v >> 16: v / (2^24 - 1) as a 32-bit fraction, which GL's
+    conversion to 24 bits gives back as v however it rounds)."""
+    if fmt.packing:
+        pixel_format, pixel_type = _PACKED[(fmt.packing, fmt.integer)]
+        return pixel_format, pixel_type, raw
+    pixel_type = _PIXEL_TYPES[raw.dtype.str[1:]]
+    if fmt.kind == "depth":
+        if fmt.bits == 24:
+            raw = (raw << np.uint32(8)) | (raw >> np.uint32(16))
+        return _DEPTH_COMPONENT, pixel_type, raw
+    return _PIXEL_FORMATS[(fmt.components, fmt.integer)], pixel_type, raw
 
 
 def delete(ctx: moderngl.Context, name: int) -> None:
@@ -120,6 +145,7 @@ def delete(ctx: moderngl.Context, name: int) -> None:
 
 def _upload(gl: _GL, kind: str, target: int, level: int, internal: int, pixel_format: int, pixel_type: int,
             raw: np.ndarray) -> None:
+    """glTexImage1D/2D/3D of one level (each face of a cube map)."""
     data = np.ascontiguousarray(raw)
     layers, h, w = data.shape[:3]
     if kind == "1d":

@@ -15,35 +15,140 @@ F32 = np.float32
 
 @dataclass(frozen=True)
 class Format:
-    """One internal format: components, how texels are stored and read, and GL's enum for it."""
+    """One internal format: components, how texels are stored and read, and GL's enum for it.
+
+    ``components`` and ``dtype`` are the caller's data per texel, laid out as glTexImage takes it; a
+    ``packing`` format takes one 32-bit word per texel in GL's packed layout (the pixel type named after
+    it: GL_UNSIGNED_INT_2_10_10_10_REV, _10F_11F_11F_REV, _5_9_9_9_REV, _24_8) and reads ``channels``
+    values out of it. ``bits`` is the width of a normalised (or fixed-point depth) channel.
+    """
 
     name: str
-    components: int
+    components: int            # per texel in the caller's data
     dtype: np.dtype            # what the caller's data holds
-    kind: str                  # "unorm", "srgb", "float", "int", "uint", "depth"
+    kind: str                  # "unorm", "snorm", "srgb", "float", "int", "uint", "depth"
     gl_enum: int
+    packing: str = ""          # "rgb10_a2", "r11f_g11f_b10f", "rgb9_e5", "depth24_stencil8", or "" (one value each)
+    bits: int = 0              # normalised channels: their width (0: the dtype's)
 
     @property
     def integer(self) -> bool:
         """Sampled by isampler / usampler, never filtered."""
         return self.kind in ("int", "uint")
 
+    @property
+    def channels(self) -> int:
+        """The values a shader reads of each texel, before GL completes them with (0, 0, 0, 1)."""
+        return {"rgb10_a2": 4, "r11f_g11f_b10f": 3, "rgb9_e5": 3, "depth24_stencil8": 1}.get(self.packing,
+                                                                                            self.components)
 
-FORMATS: dict[str, Format] = {f.name: f for f in (
-    Format("r8", 1, np.dtype(np.uint8), "unorm", 0x8229),
-    Format("rg8", 2, np.dtype(np.uint8), "unorm", 0x822B),
-    Format("rgb8", 3, np.dtype(np.uint8), "unorm", 0x8051),
-    Format("rgba8", 4, np.dtype(np.uint8), "unorm", 0x8058),
-    Format("srgb8_alpha8", 4, np.dtype(np.uint8), "srgb", 0x8C43),
-    Format("r32f", 1, np.dtype(np.float32), "float", 0x822E),
-    Format("rg32f", 2, np.dtype(np.float32), "float", 0x8230),
-    Format("rgba16f", 4, np.dtype(np.float16), "float", 0x881A),
-    Format("rgba32f", 4, np.dtype(np.float32), "float", 0x8814),
-    Format("r32i", 1, np.dtype(np.int32), "int", 0x8235),
-    Format("r32ui", 1, np.dtype(np.uint32), "uint", 0x8236),
-    Format("rgba8ui", 4, np.dtype(np.uint8), "uint", 0x8D7C),
-    Format("depth_component32f", 1, np.dtype(np.float32), "depth", 0x8CAC),
-)}
+    @property
+    def fits_8unorm(self) -> bool:
+        """Filtered on llvmpipe's 8-bit path (``util_format_fits_8unorm``): one byte per normalised channel."""
+        return self.kind == "unorm" and self.dtype == np.uint8 and not self.packing
+
+    @property
+    def fixed_depth(self) -> bool:
+        """A depth format stored in fixed point (depth16, depth24): the shadow compare clamps its reference."""
+        return self.kind == "depth" and self.dtype.kind != "f"
+
+    @property
+    def generates(self) -> bool:
+        """Whether glGenerateMipmap's levels are made here as llvmpipe makes them (8-bit, sRGB, float)."""
+        return (self.fits_8unorm or self.kind == "srgb" or self.dtype.kind == "f") and not self.packing
+
+
+def _formats() -> dict[str, Format]:
+    u1, i1, u2, i2, u4, i4 = (np.dtype(t) for t in (np.uint8, np.int8, np.uint16, np.int16, np.uint32, np.int32))
+    f2, f4 = np.dtype(np.float16), np.dtype(np.float32)
+    table = [
+        Format("r8", 1, u1, "unorm", 0x8229), Format("rg8", 2, u1, "unorm", 0x822B),
+        Format("rgb8", 3, u1, "unorm", 0x8051), Format("rgba8", 4, u1, "unorm", 0x8058),
+        Format("srgb8_alpha8", 4, u1, "srgb", 0x8C43),
+        Format("r16", 1, u2, "unorm", 0x822A), Format("rg16", 2, u2, "unorm", 0x822C),
+        Format("rgba16", 4, u2, "unorm", 0x805B),
+        Format("r8_snorm", 1, i1, "snorm", 0x8F94), Format("rg8_snorm", 2, i1, "snorm", 0x8F95),
+        Format("rgba8_snorm", 4, i1, "snorm", 0x8F97),
+        Format("r16_snorm", 1, i2, "snorm", 0x8F98), Format("rg16_snorm", 2, i2, "snorm", 0x8F99),
+        Format("rgba16_snorm", 4, i2, "snorm", 0x8F9B),
+        Format("rgb10_a2", 1, u4, "unorm", 0x8059, "rgb10_a2", 10),
+        Format("r16f", 1, f2, "float", 0x822D), Format("rg16f", 2, f2, "float", 0x822F),
+        Format("rgba16f", 4, f2, "float", 0x881A),
+        Format("r32f", 1, f4, "float", 0x822E), Format("rg32f", 2, f4, "float", 0x8230),
+        Format("rgba32f", 4, f4, "float", 0x8814),
+        Format("r11f_g11f_b10f", 1, u4, "float", 0x8C3A, "r11f_g11f_b10f"),
+        Format("rgb9_e5", 1, u4, "float", 0x8C3D, "rgb9_e5"),
+        Format("rgb10_a2ui", 1, u4, "uint", 0x906F, "rgb10_a2"),
+        Format("depth_component16", 1, u2, "depth", 0x81A5),
+        Format("depth_component24", 1, u4, "depth", 0x81A6, bits=24),
+        Format("depth24_stencil8", 1, u4, "depth", 0x88F0, "depth24_stencil8", 24),
+        Format("depth_component32f", 1, f4, "depth", 0x8CAC),
+    ]
+    # The integer formats: 8, 16 and 32 bits, signed and not, 1, 2 and 4 components.
+    enums = {("i", 1, 8): 0x8231, ("u", 1, 8): 0x8232, ("i", 1, 16): 0x8233, ("u", 1, 16): 0x8234,
+             ("i", 1, 32): 0x8235, ("u", 1, 32): 0x8236, ("i", 2, 8): 0x8237, ("u", 2, 8): 0x8238,
+             ("i", 2, 16): 0x8239, ("u", 2, 16): 0x823A, ("i", 2, 32): 0x823B, ("u", 2, 32): 0x823C,
+             ("u", 4, 32): 0x8D70, ("u", 4, 16): 0x8D76, ("u", 4, 8): 0x8D7C, ("i", 4, 32): 0x8D82,
+             ("i", 4, 16): 0x8D88, ("i", 4, 8): 0x8D8E}
+    for (sign, n, width), enum in enums.items():
+        table.append(Format(f"{'rgba'[:n]}{width}{sign}{'' if sign == 'i' else 'i'}", n,
+                            np.dtype(f"{sign}{width // 8}"), "int" if sign == "i" else "uint", enum))
+    return {f.name: f for f in table}
+
+
+FORMATS: dict[str, Format] = _formats()
+
+
+def decode(raw: np.ndarray, fmt: Format) -> np.ndarray:
+    """Stored texels (..., components) as the values a shader reads (..., channels), as llvmpipe converts
+    them (``lp_build_unpack_rgba_soa``): an n-bit unsigned normalised value times the float32 of
+    1 / (2^n - 1), a signed one times that of 1 / (2^(n-1) - 1), at least -1 (the most negative value,
+    -128 of an 8-bit one, reads -1), small floats exactly."""
+    if fmt.packing:
+        return _unpack(raw[..., 0], fmt)
+    if fmt.kind in ("unorm", "depth") and fmt.dtype.kind != "f":
+        return raw.astype(F32) * F32(1 / (2 ** (fmt.bits or 8 * fmt.dtype.itemsize) - 1))
+    if fmt.kind == "snorm":             # the most negative value would read below -1: clamped
+        return np.maximum(raw.astype(F32) * F32(1 / (2 ** (8 * fmt.dtype.itemsize - 1) - 1)), F32(-1))
+    if fmt.kind == "srgb":
+        values = np.empty(raw.shape, F32)
+        values[..., :3] = SRGB_TABLE[raw[..., :3]]
+        values[..., 3] = raw[..., 3].astype(F32) * F32(1 / 255)
+        return values
+    return raw.astype({"int": np.int32, "uint": np.uint32}.get(fmt.kind, F32))
+
+
+def _unpack(word: np.ndarray, fmt: Format) -> np.ndarray:
+    """The channels of packed 32-bit texels, GL's first channel in the lowest bits."""
+    word = word.astype(np.uint32)
+    if fmt.packing == "depth24_stencil8":               # GL_UNSIGNED_INT_24_8: depth in the high 24 bits
+        return ((word >> np.uint32(8)).astype(F32) * F32(1 / (2**24 - 1)))[..., None]
+    if fmt.packing == "rgb10_a2":
+        channels = np.stack([(word >> np.uint32(shift)) & np.uint32(mask) for shift, mask in
+                             ((0, 0x3FF), (10, 0x3FF), (20, 0x3FF), (30, 0x3))], axis=-1)
+        if fmt.kind == "uint":
+            return channels
+        values = channels.astype(F32)
+        values[..., :3] *= F32(1 / 1023)
+        values[..., 3] *= F32(1 / 3)
+        return values
+    if fmt.packing == "rgb9_e5":                        # value = mantissa 2^(exponent - 15 - 9)
+        scale = np.ldexp(1.0, (word >> np.uint32(27)).astype(np.int32) - 24)
+        return np.stack([((word >> np.uint32(shift)) & np.uint32(0x1FF)) * scale for shift in (0, 9, 18)],
+                        axis=-1).astype(F32)
+    return np.stack([_small_float(word >> np.uint32(0), 6), _small_float(word >> np.uint32(11), 6),
+                     _small_float(word >> np.uint32(22), 5)], axis=-1)
+
+
+def _small_float(bits: np.ndarray, mantissa_bits: int) -> np.ndarray:
+    """Unsigned 11- or 10-bit floats (5 exponent bits, bias 15) to float32, exactly; the exponent 31 is
+    infinity or NaN, as in half floats."""
+    mantissa = (bits & np.uint32((1 << mantissa_bits) - 1)).astype(np.float64)
+    exponent = ((bits >> np.uint32(mantissa_bits)) & np.uint32(0x1F)).astype(np.int32)
+    normal = np.ldexp(1.0 + mantissa / (1 << mantissa_bits), exponent - 15)
+    denormal = np.ldexp(mantissa / (1 << mantissa_bits), -14)
+    special = np.where(mantissa == 0, np.inf, np.nan)
+    return np.where(exponent == 31, special, np.where(exponent == 0, denormal, normal)).astype(F32)
 
 
 def srgb_to_linear(v: np.ndarray) -> np.ndarray:

@@ -59,7 +59,7 @@ class Table:
     def __init__(self, tex: Texture) -> None:
         self.texels = np.concatenate([t.reshape(-1, 4) for t in tex.texels])
         self.fixed = None
-        if tex.fmt.kind == "unorm":
+        if tex.fmt.fits_8unorm:
             fixed = np.zeros((len(self.texels), 4), np.uint64)
             fixed[:, 3] = 255
             fixed[:, :tex.fmt.components] = np.concatenate([r.reshape(-1, r.shape[-1]) for r in tex.raw])
@@ -406,9 +406,12 @@ _COMPARE = {"never": lambda r, d: np.zeros(np.broadcast(r, d).shape, bool),
 
 def compare(tex: Texture, ref: np.ndarray, texel: np.ndarray) -> np.ndarray:
     """Shadow comparison, texel by texel before filtering: 1.0 where ``ref FUNC depth`` holds (the reference
-    is not clamped for a float depth format); GL's result with compare_mode "none" is the depth itself."""
+    is clamped to [0, 1] for fixed-point depth formats, as GL 4.6, 8.23.1 says, not for a float one);
+    GL's result with compare_mode "none" is the depth itself."""
     if tex.compare_mode == "none":
         return texel
+    if tex.fmt.fixed_depth:             # llvmpipe clamps the reference of fixed-point depth to [0, 1], NaN to 0
+        ref = np.where(np.isnan(ref), F32(0), np.clip(ref, F32(0), F32(1))).astype(F32)
     passed = _COMPARE[tex.compare_func](ref, texel[:, 0]).astype(F32)
     return np.repeat(passed[:, None], 4, axis=1)
 
@@ -428,7 +431,7 @@ def reads_vectors(tex: Texture) -> bool:
 
 def _uses_fixed(tex: Texture, wraps: tuple[str, ...], ref, per_pixel_lod: bool) -> bool:
     """llvmpipe's choice of its 8-bit path (``use_aos`` in lp_build_sample_soa_code)."""
-    if tex.fmt.kind != "unorm" or ref is not None:
+    if not tex.fmt.fits_8unorm or ref is not None:
         return False
     if any(w not in ("repeat", "clamp_to_edge") for w in wraps):
         return False
@@ -527,7 +530,7 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
             out = first                                         # every lane's: no copy
         else:
             out[rows] = first
-    return unpack8(out) if fixed else out
+    return swizzled(tex, unpack8(out) if fixed else out)
 
 
 def query_lod(tex: Texture, request: Request, lanes: int, quads: bool, cube: bool, dims: int) -> np.ndarray:
@@ -584,9 +587,13 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
     third = (look.layer, None)           # the layer or face (None: layer 0), never off the texture
     out = np.empty((lanes, 4), dtype)
     origin = table.origin(level)
+    source = tex.swizzle[request.component] if ref is None else "red"     # the swizzled component
+    if source in ("zero", "one"):
+        out[:] = 1 if source == "one" else 0
+        return out
     for slot, (ci, cj) in enumerate(((i0, j1), (i1, j1), (i1, j0), (i0, j0))):
         texel = _texel(tex, table, origin, (ci, cj, third), ref)
-        out[:, slot] = texel[:, request.component]
+        out[:, slot] = texel[:, "rgba".index(source[0])]
     return out
 
 
@@ -619,13 +626,24 @@ def fetch(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: int, offse
     """texelFetch: the texel at integer coordinates of a level (from the base level), unfiltered; out of
     range, the format's zero texel (0, 0, 0, 1 for fewer than four components), as llvmpipe returns."""
     dtype = tex.texels[0].dtype
-    zero = np.array([0, 0, 0, 1 if tex.fmt.components < 4 else 0], dtype)
+    zero = np.array([0, 0, 0, 1 if tex.fmt.channels < 4 else 0], dtype)
     if tex.incomplete() is not None:
         return incomplete_texels(dtype, lanes)
     valid, level, coords = fetch_address(tex, coords, level, lanes, offset)
     idx = [np.where(valid, coords[:, a], 0) if a < coords.shape[1] else 0 for a in range(3)]
     texel = tables(tex).fetch(np.where(valid, level, 0), *idx)
-    return np.where(valid[:, None], texel, zero)
+    return swizzled(tex, np.where(valid[:, None], texel, zero))
+
+
+def swizzled(tex: Texture, texels: np.ndarray) -> np.ndarray:
+    """GL_TEXTURE_SWIZZLE_RGBA applied to filtered texels (L, 4): each component from another, or 0 or 1."""
+    if tex.swizzle == ("red", "green", "blue", "alpha"):
+        return texels
+    out = np.empty_like(texels)
+    for c, source in enumerate(tex.swizzle):
+        out[:, c] = texels[:, "rgba".index(source[0])] if source in ("red", "green", "blue", "alpha") else \
+            (1 if source == "one" else 0)
+    return out
 
 
 def fetch_address(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: int,

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError, shown
-from pipeline.textures.formats import FORMATS, SRGB_TABLE, Format, encode
+from pipeline.textures.formats import FORMATS, Format, decode, encode
 from pipeline.textures.sampling import Request, sample
 
 F32 = np.float32
@@ -63,6 +63,8 @@ MIN_FILTERS = ("nearest", "linear", "nearest_mipmap_nearest", "linear_mipmap_nea
 MAG_FILTERS = ("nearest", "linear")
 WRAPS = ("repeat", "mirrored_repeat", "clamp_to_edge", "clamp_to_border")
 COMPARE_FUNCS = ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
+SWIZZLES = ("red", "green", "blue", "alpha", "zero", "one")      # GL_TEXTURE_SWIZZLE_R/G/B/A's values
+IDENTITY_SWIZZLE = ("red", "green", "blue", "alpha")
 
 # glTexParameter's default max level and LOD range.
 DEFAULT_MAX_LEVEL = 1000
@@ -95,7 +97,8 @@ class Texture:
     down, at least 1). With GL's default ``min_filter`` a texture without
     mipmaps is incomplete: it samples as (0, 0, 0, 1) and :func:`pipeline.gl.draw`
     warns. ``compare_mode="compare_ref_to_texture"`` (depth formats) makes
-    shadow samplers compare with ``compare_func``. ``cube_map_seamless`` filters
+    shadow samplers compare with ``compare_func``. ``swizzle`` is GL_TEXTURE_SWIZZLE_RGBA: the source of
+    each of r, g, b, a ("red", "green", "blue", "alpha", "zero", "one"). ``cube_map_seamless`` filters
     a cube map across its face edges (GL_TEXTURE_CUBE_MAP_SEAMLESS as a texture
     parameter; off, GL's default, each face is clamped to its edges).
     """
@@ -107,7 +110,7 @@ class Texture:
                  mipmaps: str | Sequence[ArrayLike] | None = None, base_level: int = 0,
                  max_level: int = DEFAULT_MAX_LEVEL, min_lod: float = -1000.0, max_lod: float = 1000.0,
                  lod_bias: float = 0.0, compare_mode: str = "none", compare_func: str = "lequal",
-                 cube_map_seamless: bool = False) -> None:
+                 cube_map_seamless: bool = False, swizzle: Sequence[str] = IDENTITY_SWIZZLE) -> None:
         self.target = _choice("target", target, TARGETS)
         level0 = np.asarray(data)
         self.format = _format(level0, self.target, format)
@@ -126,6 +129,7 @@ class Texture:
         if not isinstance(cube_map_seamless, (bool, np.bool_)):
             raise InputTypeError(f"cube_map_seamless must be True or False, got {shown(cube_map_seamless)}")
         self.cube_map_seamless = bool(cube_map_seamless)   # ARB_seamless_cubemap_per_texture's parameter
+        self.swizzle = _swizzle(swizzle)
         self.generated = isinstance(mipmaps, str) and mipmaps == "generate"   # made by glGenerateMipmap
         base = self._level(level0, "data")
         self.raw: list[np.ndarray] = [base]            # per level (layers, height, width, C) as given
@@ -135,6 +139,9 @@ class Texture:
             if self.fmt.integer:
                 raise InputError(f"mipmaps='generate' on an integer format ({self.format}): "
                                  "glGenerateMipmap does not filter integer textures; give the levels")
+            if not self.fmt.generates:
+                raise InputError(f"mipmaps='generate' is offered for the 8-bit, sRGB and float formats, not "
+                                 f"{self.format}: give the levels")
             self.raw += _generate_mipmaps(self)
         elif mipmaps is not None:
             for i, level in enumerate(mipmaps, start=1):
@@ -233,11 +240,20 @@ class Texture:
         color = self.border_color.copy()
         fmt = self.fmt
         if fmt.kind != "depth":
-            color[fmt.components:3] = 0
-            if fmt.components < 4:
+            color[fmt.channels:3] = 0
+            if fmt.channels < 4:
                 color[3] = 1
-        if fmt.kind in ("unorm", "srgb"):
+        if fmt.kind in ("unorm", "srgb") or fmt.fixed_depth:
             color = np.clip(color, 0, 1)
+        elif fmt.kind == "snorm":
+            color = np.clip(color, -1, 1)
+        elif fmt.packing in ("r11f_g11f_b10f", "rgb9_e5"):      # unsigned floats
+            color = np.maximum(color, 0)
+        elif fmt.packing == "rgb10_a2":                          # rgb10_a2ui: 10-bit and 2-bit channels
+            color = np.minimum(color, np.array([1023, 1023, 1023, 3], color.dtype))
+        elif fmt.integer and fmt.dtype.itemsize < 4:            # the range of the format's channels
+            info = np.iinfo(fmt.dtype)
+            color = np.clip(color, info.min, info.max)
         return color
 
     def __repr__(self) -> str:
@@ -269,15 +285,7 @@ class Texture:
         dtype = {"int": np.int32, "uint": np.uint32}.get(fmt.kind, np.float32)
         out = np.zeros(raw.shape[:3] + (4,), dtype)
         out[..., 3] = 1
-        if fmt.kind == "unorm":
-            values = raw.astype(np.float32) * np.float32(1 / 255)   # llvmpipe scales by the float32 of 1/255
-        elif fmt.kind == "srgb":
-            values = np.empty(raw.shape, np.float32)
-            values[..., :3] = SRGB_TABLE[raw[..., :3]]
-            values[..., 3] = raw[..., 3].astype(np.float32) * np.float32(1 / 255)
-        else:
-            values = raw.astype(dtype)
-        out[..., :fmt.components] = values
+        out[..., :fmt.channels] = decode(raw, fmt)
         return out
 
 
@@ -325,6 +333,14 @@ def _choice(name: str, value: Any, allowed: Sequence[str]) -> str:
     if not isinstance(value, str) or value.lower() not in allowed:
         raise InputError(f"{name} must be one of {', '.join(allowed)}; got {shown(value)}")
     return value.lower()
+
+
+def _swizzle(value: Any) -> tuple[str, ...]:
+    """GL_TEXTURE_SWIZZLE_RGBA: where each of r, g, b, a comes from."""
+    if isinstance(value, str) or not isinstance(value, Sequence) or len(value) != 4:
+        raise InputError(f"swizzle must be 4 of {', '.join(SWIZZLES)} (the sources of r, g, b, a), "
+                         f"got {shown(value)}")
+    return tuple(_choice(f"swizzle[{i}]", v, SWIZZLES) for i, v in enumerate(value))
 
 
 def _integer(name: str, value: Any, lo: int, hi: int) -> int:
@@ -383,7 +399,7 @@ def _format(data: np.ndarray, target: str, name: str | None) -> str:
 
 def _check_values(what: str, data: np.ndarray, fmt: Format) -> None:
     """The data must fit the format without silent conversion."""
-    if fmt.kind in ("float", "depth"):
+    if fmt.kind in ("float", "depth") and not fmt.packing and fmt.dtype.kind == "f":
         if data.dtype.kind not in "fiu":
             raise InputTypeError(f"{what}: format {fmt.name} takes numbers, got {data.dtype}")
         if fmt.kind == "depth" and data.dtype.kind == "f" and not ((data >= 0) & (data <= 1)).all():
@@ -393,11 +409,30 @@ def _check_values(what: str, data: np.ndarray, fmt: Format) -> None:
         return
     if data.dtype.kind not in "iu":
         raise InputTypeError(f"{what}: format {fmt.name} takes integers ({fmt.dtype}); got {data.dtype} "
-                             "(convert normalised floats with (x * 255).round().astype(np.uint8))")
+                             f"({_conversion_hint(fmt)})")
     info = np.iinfo(fmt.dtype)
-    if data.size and (data.min() < info.min or data.max() > info.max):
-        raise InputError(f"{what}: format {fmt.name} holds {info.min}..{info.max}, got values "
-                         f"{data.min()} to {data.max()}")
+    low, high = info.min, (2**fmt.bits - 1 if fmt.bits and not fmt.packing else info.max)
+    if data.size and (data.min() < low or data.max() > high):
+        raise InputError(f"{what}: format {fmt.name} holds {low}..{high}"
+                         f"{f' (one packed 32-bit word a texel, {fmt.packing})' if fmt.packing else ''}, "
+                         f"got values {data.min()} to {data.max()}")
+
+
+def _conversion_hint(fmt: Format) -> str:
+    """How to make a format's integers from floats."""
+    if fmt.packing:
+        return (f"one 32-bit word a texel, packed as glTexImage's {_PACKED_TYPES[fmt.packing]} packs "
+                f"{fmt.name}")
+    if fmt.kind == "snorm":
+        return f"convert normalised floats with (x * {2 ** (8 * fmt.dtype.itemsize - 1) - 1}).round().astype(np.{fmt.dtype})"
+    if fmt.kind in ("unorm", "srgb", "depth"):
+        return f"convert normalised floats with (x * {2 ** (fmt.bits or 8 * fmt.dtype.itemsize) - 1}).round().astype(np.{fmt.dtype})"
+    return f"integer data of np.{fmt.dtype}"
+
+
+# glTexImage's pixel type of each packed layout.
+_PACKED_TYPES = {"rgb10_a2": "GL_UNSIGNED_INT_2_10_10_10_REV", "r11f_g11f_b10f": "GL_UNSIGNED_INT_10F_11F_11F_REV",
+                 "rgb9_e5": "GL_UNSIGNED_INT_5_9_9_9_REV", "depth24_stencil8": "GL_UNSIGNED_INT_24_8 (depth << 8 | stencil)"}
 
 
 def _border(color: Sequence[float], fmt: Format) -> np.ndarray:

@@ -123,12 +123,14 @@ def test_corpus_exercises_every_implemented_instruction():
 
 
 def test_corpus_covers_every_sampler_state():
-    """Every filter, wrap mode, format, target and compare function appears in some case's texture."""
-    from pipeline.textures.texture import COMPARE_FUNCS, FORMATS, MIN_FILTERS, TARGETS, WRAPS
+    """Every filter, wrap mode, format, target, compare function and swizzle source appears in some case's
+    texture (a swizzle source in a place of its own does not count)."""
+    from pipeline.textures.texture import COMPARE_FUNCS, FORMATS, MIN_FILTERS, SWIZZLES, TARGETS, WRAPS
 
     seen: dict[str, set] = {"min": set(), "mag": set(), "wrap": set(), "format": set(), "target": set(),
-                            "compare": set(), "mipmaps": set()}
+                            "compare": set(), "mipmaps": set(), "swizzle": set()}
     for tex in (t for case in CASES for t in case.textures()):
+        seen["swizzle"].update(source for c, source in enumerate(tex.swizzle) if source != SWIZZLES[c])
         seen["min"].add(tex.min_filter)
         seen["mag"].add(tex.mag_filter)
         seen["wrap"].update(tex.wrap)
@@ -140,3 +142,4 @@ def test_corpus_covers_every_sampler_state():
     assert seen["min"] == set(MIN_FILTERS) and seen["mag"] == {"nearest", "linear"}
     assert seen["wrap"] == set(WRAPS) and seen["format"] == set(FORMATS) and seen["target"] == set(TARGETS)
     assert seen["compare"] == set(COMPARE_FUNCS) and seen["mipmaps"] == {"generated", "given", "none"}
+    assert seen["swizzle"] == set(SWIZZLES)

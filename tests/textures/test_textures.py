@@ -297,6 +297,8 @@ def test_unreadable_image_files_are_named(tmp_path):
     (dict(target="2D"), None),
     (dict(target="4d"), r"target must be one of 1d, 2d, 3d, cube, 2d_array"),
     (dict(mipmaps="auto"), r"mipmaps must be 'generate', None or a list of levels"),
+    (dict(swizzle="rgba"), r"swizzle must be 4 of red, green, blue, alpha, zero, one"),
+    (dict(swizzle=("red", "green", "blue", "w")), r"swizzle\[3\] must be one of red, .*got 'w'"),
 ])
 def test_bad_texture_state_is_refused_by_name(kwargs, message):
     data = np.zeros((8, 8), np.uint8)
@@ -316,6 +318,16 @@ def test_texel_values_must_fit_the_format():
         pl.Texture(np.zeros((4, 4)))
     with pytest.raises(InputError, match=r"a cube map has 6 faces"):
         pl.Texture(np.zeros((5, 4, 4), np.uint8), "cube")
+    with pytest.raises(InputTypeError, match=r"format r16 takes integers \(uint16\); got float32 \(convert "
+                       r"normalised floats with \(x \* 65535\)"):
+        pl.Texture(np.zeros((4, 4), np.float32), format="r16")
+    with pytest.raises(InputError, match=r"format depth_component24 holds 0..16777215, got values 0 to 16777216"):
+        pl.Texture(np.array([[0, 2**24]], np.uint32), format="depth_component24")
+    with pytest.raises(InputTypeError, match=r"rgb9_e5 takes integers.*GL_UNSIGNED_INT_5_9_9_9_REV"):
+        pl.Texture(np.zeros((4, 4), np.float32), format="rgb9_e5")
+    with pytest.raises(InputError, match=r"mipmaps='generate' is offered for the 8-bit, sRGB and float formats, "
+                       r"not rgba16: give the levels"):
+        pl.Texture(np.zeros((4, 4, 4), np.uint16), format="rgba16", mipmaps="generate")
 
 
 def test_the_debugger_follows_a_textured_pixel_through_its_quad():

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.textures.formats import FORMATS
 from pipeline.textures.texture import MIN_FILTERS, WRAPS, Texture, named_textures
 
 VERTEX = """#version 330 core
@@ -78,17 +79,21 @@ class Case:
 
 
 def _data(rng: np.random.Generator, shape: tuple[int, ...], fmt: str) -> np.ndarray:
-    if fmt in ("r8", "rg8", "rgb8", "rgba8", "srgb8_alpha8", "rgba8ui"):
-        return rng.integers(0, 256, shape, dtype=np.uint8)
-    if fmt == "r32i":
-        return rng.integers(-2**31, 2**31, shape, dtype=np.int64).astype(np.int32)
-    if fmt == "r32ui":
-        return rng.integers(0, 2**32, shape, dtype=np.uint64).astype(np.uint32)
-    if fmt == "rgba16f":
-        return rng.uniform(-2, 2, shape).astype(np.float16)
-    if fmt == "depth_component32f":
+    f = FORMATS[fmt]
+    if f.packing == "r11f_g11f_b10f":          # finite small floats: no exponent of 31 (inf, NaN)
+        words = rng.integers(0, 2**32, shape, dtype=np.uint64).astype(np.uint32)
+        for shift in (6, 17, 27):                # each channel's lowest exponent bit
+            exponent = (words >> np.uint32(shift)) & np.uint32(0x1F)
+            words = np.where(exponent == 31, words & ~np.uint32(1 << shift), words)
+        return words
+    if f.packing or f.dtype.kind in "iu":
+        info = np.iinfo(f.dtype)
+        high = 2**f.bits if f.bits and not f.packing else int(info.max) + 1
+        drawn = np.uint8 if f.dtype == np.uint8 else np.uint64 if f.dtype == np.uint32 else np.int64
+        return rng.integers(int(info.min), high, shape, dtype=drawn).astype(f.dtype)
+    if f.kind == "depth":
         return rng.uniform(0, 1, shape).astype(np.float32)
-    return rng.uniform(-2, 2, shape).astype(np.float32)
+    return rng.uniform(-2, 2, shape).astype(f.dtype)
 
 
 # Where a SIMD vector of llvmpipe's holds magnified and minified pixels and the two filters differ,
@@ -99,15 +104,11 @@ def _data(rng: np.random.Generator, shape: tuple[int, ...], fmt: str) -> np.ndar
 # within one rounding of a texel in [-2, 2].
 MIXED = {"tolerance": 2.4e-7, "share": 0.02}
 
-_COMPONENTS = {"r8": 1, "rg8": 2, "rgb8": 3, "rgba8": 4, "srgb8_alpha8": 4, "r32f": 1, "rg32f": 2, "rgba16f": 4,
-               "rgba32f": 4, "r32i": 1, "r32ui": 1, "rgba8ui": 4, "depth_component32f": 1}
-
-
 def texture(target: str = "2d", fmt: str = "rgba8", size: tuple[int, ...] = (16, 16), **state):
     """A texture factory: random texels of ``fmt`` and ``size`` (width[, height[, depth or layers]]);
     ``mipmaps="given"`` makes random levels below level 0 too."""
     def shape(size: tuple[int, ...]) -> tuple[int, ...]:
-        c = _COMPONENTS[fmt]
+        c = FORMATS[fmt].components
         spatial = {"1d": lambda w: (w,), "2d": lambda w, h: (h, w), "3d": lambda w, h, d: (d, h, w),
                    "2d_array": lambda w, h, n: (n, h, w), "cube": lambda w: (6, w, w)}[target](*size)
         return spatial + ((c,) if c > 1 else ())
@@ -319,6 +320,56 @@ def corpus() -> list[Case]:
              texture("2d", "depth_component32f", (8, 8), min_filter="linear"), scale=2.0))
     # Incomplete: GL's default min filter and no mipmaps samples (0, 0, 0, 1).
     add(Case("incomplete", "sampler2D", "texture(tex, coord.xy)", texture("2d", "rgba8", (8, 8)), scale=2.0))
+    # The formats beyond the 8-bit and 32-bit float ones: each fetched (its texels exactly), filtered, and read
+    # past a border colour outside its range (llvmpipe clamps it to the format's); integer ones nearest.
+    wide_border = (1.5, -1.5, 0.25, 2.0)
+    for fmt in ("r16", "rg16", "rgba16", "r8_snorm", "rg8_snorm", "rgba8_snorm", "r16_snorm", "rg16_snorm",
+                "rgba16_snorm", "rgb10_a2", "r16f", "rg16f", "r11f_g11f_b10f", "rgb9_e5"):
+        add(Case(f"format-{fmt}-linear", "sampler2D", "texture(tex, coord.xy)",
+                 texture("2d", fmt, (8, 8), min_filter="linear", mag_filter="linear", wrap_s="clamp_to_border",
+                         border_color=wide_border), scale=3.0))
+        add(Case(f"format-{fmt}-fetch", "sampler2D", "texelFetch(tex, ivec2(coord.xy * 4.0), 0)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest"), scale=1.0))
+    add(Case("format-rgba16-mipmaps", "sampler2D", "texture(tex, coord.xy)",
+             texture("2d", "rgba16", (16, 16), min_filter="linear_mipmap_linear", mipmaps="given"), scale=6.0))
+    for fmt in ("r8i", "r8ui", "rg8i", "rg8ui", "rgba8i", "r16i", "r16ui", "rg16i", "rg16ui", "rgba16i", "rgba16ui",
+                "rg32i", "rg32ui", "rgba32i", "rgba32ui", "rgb10_a2ui"):
+        signed = not fmt.endswith("ui")
+        sampler = "isampler2D" if signed else "usampler2D"
+        border = (-7, -300, 70000, 9) if signed else (7, 300, 70000, 2**31)
+        add(Case(f"format-{fmt}", sampler, "texture(tex, coord.xy)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest", wrap_s="clamp_to_border",
+                         wrap_t="clamp_to_border", border_color=border), scale=3.0))
+        add(Case(f"format-{fmt}-fetch", sampler, "texelFetch(tex, ivec2(coord.xy * 4.0), 0)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest"), scale=1.0))
+    # Normalised depth: the shadow compare clamps the reference to [0, 1] (here it runs from -1 to 2);
+    # float depth does not.
+    for fmt in ("depth_component16", "depth_component24", "depth24_stencil8", "depth_component32f"):
+        for func in ("lequal", "greater", "equal"):
+            add(Case(f"depth-{fmt}-{func}", "sampler2DShadow", "texture(tex, vec3(coord.xy, coord.z * 0.75 + 0.5))",
+                     texture("2d", fmt, (8, 8), min_filter="linear", compare_mode="compare_ref_to_texture",
+                             compare_func=func, wrap_s="clamp_to_border", border_color=(1.5, 0, 0, 0)), scale=2.0))
+        add(Case(f"depth-{fmt}-as-color", "sampler2D", "texture(tex, coord.xy)",
+                 texture("2d", fmt, (8, 8), min_filter="linear"), scale=2.0))
+        add(Case(f"depth-{fmt}-fetch", "sampler2D", "texelFetch(tex, ivec2(coord.xy * 4.0), 0)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest"), scale=1.0))
+    # Texture swizzle: components from others, zero and one, on both filtering paths, fetches, gathers.
+    for name, fmt, sampler, expr, swizzle in (
+            ("8-bit", "rgba8", "sampler2D", "texture(tex, coord.xy)", ("blue", "zero", "red", "one")),
+            ("float", "rgba32f", "sampler2D", "texture(tex, coord.xy)", ("alpha", "alpha", "green", "zero")),
+            ("r8", "r8", "sampler2D", "texture(tex, coord.xy)", ("one", "red", "red", "red")),
+            ("fetch", "rg16", "sampler2D", "texelFetch(tex, ivec2(coord.xy * 4.0), 0)", ("green", "one", "red", "zero")),
+            ("gather", "rgba32f", "sampler2D", "textureGather(tex, coord.xy, 0)", ("blue", "red", "green", "alpha")),
+            ("gather-one", "rgba8", "sampler2D", "textureGather(tex, coord.xy, 1) + textureGather(tex, coord.xy, 2)",
+             ("blue", "one", "zero", "alpha")),
+            ("integer", "rgba16ui", "usampler2D", "texture(tex, coord.xy)", ("one", "zero", "alpha", "red")),
+            ("depth", "depth_component24", "sampler2D", "texture(tex, coord.xy)", ("one", "red", "zero", "red")),
+            ("shadow", "depth_component32f", "sampler2DShadow", "texture(tex, vec3(coord.xy, coord.z * 0.5 + 0.5))",
+             ("zero", "red", "one", "red"))):
+        filt = "nearest" if fmt.endswith("ui") else "linear"
+        state = dict(compare_mode="compare_ref_to_texture") if sampler.endswith("Shadow") else {}
+        add(Case(f"swizzle-{name}", sampler, expr, texture("2d", fmt, (8, 8), min_filter=filt, mag_filter=filt,
+                                                           swizzle=swizzle, **state), scale=2.0))
     # Arrays of samplers (one texture per element, bound to units in order), arrays of arrays, structs
     # holding samplers, indexed by constants, a uniform and an expression uniform in each quad.
     flat = texture("2d", "rgba8", (8, 8), min_filter="linear")
