@@ -18,7 +18,8 @@ from pipeline.reference.context import gl_function
 from pipeline.textures.formats import Format
 from pipeline.textures.texture import IDENTITY_SWIZZLE, Texture
 
-_TARGETS = {"1d": 0x0DE0, "2d": 0x0DE1, "3d": 0x806F, "cube": 0x8513, "2d_array": 0x8C1A}
+_TARGETS = {"1d": 0x0DE0, "2d": 0x0DE1, "3d": 0x806F, "cube": 0x8513, "2d_array": 0x8C1A, "1d_array": 0x8C18,
+            "rect": 0x84F5}
 _CUBE_POSITIVE_X = 0x8515
 _FILTERS = {"nearest": 0x2600, "linear": 0x2601, "nearest_mipmap_nearest": 0x2700,
             "linear_mipmap_nearest": 0x2701, "nearest_mipmap_linear": 0x2702, "linear_mipmap_linear": 0x2703}
@@ -150,7 +151,9 @@ def _upload(gl: _GL, kind: str, target: int, level: int, internal: int, pixel_fo
     layers, h, w = data.shape[:3]
     if kind == "1d":
         gl.image1d(target, level, internal, w, 0, pixel_format, pixel_type, data.ctypes.data)
-    elif kind == "2d":
+    elif kind == "1d_array":                 # the layers are the image's rows
+        gl.image2d(target, level, internal, w, layers, 0, pixel_format, pixel_type, data.ctypes.data)
+    elif kind in ("2d", "rect"):
         gl.image2d(target, level, internal, w, h, 0, pixel_format, pixel_type, data.ctypes.data)
     elif kind == "cube":
         for face in range(6):

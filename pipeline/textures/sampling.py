@@ -208,6 +208,7 @@ class Lookup:
     layer: np.ndarray | None            # (L,) array layer or cube face; None: layer 0 (other targets)
     wraps: tuple[str, ...]              # the wrap mode of each axis (cube maps: clamp_to_edge)
     offset: np.ndarray | None           # (L, dims) texel offsets
+    unnormalised: bool = False          # coordinates in texels (rectangle textures)
 
 
 def _seamless(tex: Texture, table: Table, level: np.ndarray, look: Lookup, ref: np.ndarray | None,
@@ -233,7 +234,7 @@ def _rows(look: Lookup, rows: np.ndarray | slice) -> Lookup:
     if isinstance(rows, slice):
         return look
     return Lookup([p[rows] for p in look.position], None if look.layer is None else look.layer[rows], look.wraps,
-                  None if look.offset is None else look.offset[rows])
+                  None if look.offset is None else look.offset[rows], look.unnormalised)
 
 
 def _lookup(tex: Texture, request: Request, coords: np.ndarray, lanes: int, dims: int, arrayed: bool,
@@ -246,7 +247,7 @@ def _lookup(tex: Texture, request: Request, coords: np.ndarray, lanes: int, dims
         return Lookup([s, t], face, ("clamp_to_edge",) * 2, None)
     layer = np.clip(np.rint(coords[:, dims]), 0, tex.layers - 1).astype(np.int32) if arrayed else None
     offset = None if request.offset is None else np.broadcast_to(request.offset, (lanes, dims))
-    return Lookup([coords[:, a] for a in range(dims)], layer, tex.wrap[:dims], offset)
+    return Lookup([coords[:, a] for a in range(dims)], layer, tex.wrap[:dims], offset, tex.target == "rect")
 
 
 def _select_rows(mask: np.ndarray) -> np.ndarray | slice:
@@ -260,19 +261,20 @@ def _count(rows: np.ndarray | slice, lanes: int) -> int:
 
 def _axis(tex: Texture, table: Table, level: np.ndarray | np.integer, look: Lookup, a: int) -> tuple:
     """What :mod:`pipeline.textures.wrap` takes for axis ``a`` at each lane's level: (coordinate, size, wrap
-    mode, offset, whether the base level's size is not a power of two)."""
+    mode, offset, whether the base level's size is not a power of two, whether the coordinate is in texels)."""
     size = (table.width, table.height, table.layers)[a][level]
     base = tex.size(0)
     npot = bool(base[a] & (base[a] - 1)) if a < len(base) else True
-    return look.position[a], size, look.wraps[a], None if look.offset is None else look.offset[:, a], npot
+    return (look.position[a], size, look.wraps[a], None if look.offset is None else look.offset[:, a], npot,
+            look.unnormalised)
 
 
 def _axes(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool):
     """Per axis: ([(index, border) per corner], weight) at each lane's level (the float path)."""
     axes = []
     for a in range(len(look.position)):
-        s, size, mode, off, npot = _axis(tex, table, level, look, a)
-        axes.append(wrap.float_axis(s, size, mode, linear, off, npot))
+        s, size, mode, off, npot, unnormalised = _axis(tex, table, level, look, a)
+        axes.append(wrap.float_axis(s, size, mode, linear, off, npot, unnormalised))
     while len(axes) < 2:
         axes.append(([(0, None)], None))
     if len(axes) < 3:
@@ -439,6 +441,13 @@ def _uses_fixed(tex: Texture, wraps: tuple[str, ...], ref, per_pixel_lod: bool) 
     return not per_pixel_lod or min_image == tex.mag_filter
 
 
+def lod_size(tex: Texture) -> tuple[int, ...]:
+    """What the derivatives are scaled by for the level of detail: the base level's size, a rectangle
+    texture's too, as llvmpipe scales them (GL 4.6, 8.14.1 takes a rectangle texture's derivatives in
+    texels as they are; there the level of detail only chooses between the min and mag filters)."""
+    return tex.size(tex.base_level)
+
+
 def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, arrayed: bool,
            cube: bool, vectors: np.ndarray | None = None) -> np.ndarray:
     """texture(), textureLod(), textureGrad(), their offset, projective and shadow forms: (L, 4)."""
@@ -466,7 +475,7 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
                 dx, dy = lod.quad_derivatives(coords[:, :dims])
             else:
                 dx, dy = (np.broadcast_to(g[:, :dims], (lanes, dims)).astype(F32) for g in grad)
-            rho_value = lod.rho(dx, dy, tex.size(tex.base_level))
+            rho_value = lod.rho(dx, dy, lod_size(tex))
             if grad is None and not per_quad:
                 rho_value = np.repeat(rho_value, 4)
     levels = lod.select(tex, state, lanes // 4 if per_quad else lanes, 1 if (dims == 1 and not cube) else 2,
@@ -544,7 +553,7 @@ def query_lod(tex: Texture, request: Request, lanes: int, quads: bool, cube: boo
         r = cube_rho(coords[:, :3], tex.size(tex.base_level)[0], True, None)
     else:
         dx, dy = lod.quad_derivatives(coords[:, :dims])
-        r = np.repeat(lod.rho(dx, dy, tex.size(tex.base_level)), 4)
+        r = np.repeat(lod.rho(dx, dy, lod_size(tex)), 4)
         if dims == 1:
             r = (r * r).astype(F32)
     state = lod.SamplerState.of(tex)
@@ -577,7 +586,7 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
         size = table.width[level] if a == 0 else table.height[level]
         off = None if look.offset is None else look.offset[:, a]
         if look.wraps[a] == "clamp_to_edge":
-            axes.append(_gather_edge(look.position[a], size, off))
+            axes.append(_gather_edge(look.position[a], size, off, look.unnormalised))
         elif look.wraps[a] == "mirrored_repeat":
             axes.append(_gather_mirror(look.position[a], size, off))
         else:
@@ -597,9 +606,9 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
     return out
 
 
-def _gather_edge(s: np.ndarray, size: np.ndarray, offset: np.ndarray | None) -> list[tuple]:
+def _gather_edge(s: np.ndarray, size: np.ndarray, offset: np.ndarray | None, unnormalised: bool) -> list[tuple]:
     """clamp_to_edge in textureGather: c = clamp(s size, 0, size), i0 = trunc(c - 0.5), i1 = trunc(c + 0.5)."""
-    u = (s * size.astype(F32)).astype(F32)
+    u = wrap.in_texels(s, size.astype(F32), unnormalised)
     if offset is not None:
         u = (u + offset.astype(F32)).astype(F32)
     c = np.clip(u, F32(0), size.astype(F32))
@@ -630,7 +639,7 @@ def fetch(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: int, offse
     if tex.incomplete() is not None:
         return incomplete_texels(dtype, lanes)
     valid, level, coords = fetch_address(tex, coords, level, lanes, offset)
-    idx = [np.where(valid, coords[:, a], 0) if a < coords.shape[1] else 0 for a in range(3)]
+    idx = [np.where(valid, coords[:, a], 0) if a < coords.shape[1] else 0 for a in _fetch_axes(tex)]
     texel = tables(tex).fetch(np.where(valid, level, 0), *idx)
     return swizzled(tex, np.where(valid[:, None], texel, zero))
 
@@ -659,8 +668,13 @@ def fetch_address(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: in
     inside = (level >= tex.base_level) & (level <= tex.top_level)
     safe = np.where(inside, level, 0)
     sizes = [table.width[safe], table.height[safe], table.layers[safe]]
-    for a in range(coords.shape[1]):
-        inside &= (coords[:, a] >= 0) & (coords[:, a] < sizes[a])
+    for a, axis in zip(range(coords.shape[1]), _fetch_axes(tex)):
+        inside &= (coords[:, a] >= 0) & (coords[:, a] < sizes[axis])
     return inside, level, coords
+
+
+def _fetch_axes(tex: Texture) -> tuple[int, ...]:
+    """The table axis (column, row, layer) of each texelFetch coordinate: a 1D array's second is its layer."""
+    return (0, 2, 1) if tex.target == "1d_array" else (0, 1, 2)
 
 

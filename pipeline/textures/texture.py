@@ -19,6 +19,8 @@ target            data shape                  GLSL sampler
 ``"3d"``          (depth, height, width, C)   sampler3D
 ``"cube"``        (6, size, size, C)          samplerCube: faces +x, -x, +y, -y, +z, -z
 ``"2d_array"``    (layers, height, width, C)  sampler2DArray
+``"1d_array"``    (layers, width, C)          sampler1DArray, sampler1DArrayShadow
+``"rect"``        (height, width, C)          sampler2DRect, sampler2DRectShadow: coordinates in texels
 ================  ==========================  ===========================================
 
 C may be left out for one-component formats. Every level is kept as
@@ -54,9 +56,14 @@ _DEFAULT_FORMAT = {("u1", 1): "r8", ("u1", 2): "rg8", ("u1", 3): "rgb8", ("u1", 
                    ("f4", 1): "r32f", ("f4", 2): "rg32f", ("f4", 4): "rgba32f", ("f2", 4): "rgba16f",
                    ("i4", 1): "r32i", ("u4", 1): "r32ui"}
 
-TARGETS = ("1d", "2d", "3d", "cube", "2d_array")
+TARGETS = ("1d", "2d", "3d", "cube", "2d_array", "1d_array", "rect")
 # Which axes of the data are the texture's size, in GL's order (width, height, depth).
-_DIMENSIONS = {"1d": 1, "2d": 2, "3d": 3, "cube": 2, "2d_array": 2}
+_DIMENSIONS = {"1d": 1, "2d": 2, "3d": 3, "cube": 2, "2d_array": 2, "1d_array": 1, "rect": 2}
+# The targets whose data has a first axis of layers (or faces) besides the size.
+_LAYERED = ("cube", "2d_array", "1d_array")
+# A rectangle texture has one level, is never repeated, and GL gives it other defaults (GL 4.6, 8.10).
+RECT_MIN_FILTERS = ("nearest", "linear")
+RECT_WRAPS = ("clamp_to_edge", "clamp_to_border")
 
 MIN_FILTERS = ("nearest", "linear", "nearest_mipmap_nearest", "linear_mipmap_nearest",
                "nearest_mipmap_linear", "linear_mipmap_linear")
@@ -74,6 +81,7 @@ MAX_TEXTURE_SIZE = 16384
 MAX_3D_TEXTURE_SIZE = 2048
 MAX_CUBE_MAP_TEXTURE_SIZE = 16384
 MAX_ARRAY_TEXTURE_LAYERS = 2048
+MAX_RECTANGLE_TEXTURE_SIZE = 16384
 # Per axis of a target's size as _level sees it (width, height, then depth or layers): the limit, and its name.
 _SIZE_LIMITS = {
     "1d": [(MAX_TEXTURE_SIZE, "GL_MAX_TEXTURE_SIZE")],
@@ -82,6 +90,8 @@ _SIZE_LIMITS = {
     "cube": [(MAX_CUBE_MAP_TEXTURE_SIZE, "GL_MAX_CUBE_MAP_TEXTURE_SIZE")] * 2,
     "2d_array": [(MAX_TEXTURE_SIZE, "GL_MAX_TEXTURE_SIZE")] * 2 + [(MAX_ARRAY_TEXTURE_LAYERS,
                                                                     "GL_MAX_ARRAY_TEXTURE_LAYERS")],
+    "1d_array": [(MAX_TEXTURE_SIZE, "GL_MAX_TEXTURE_SIZE"), (MAX_ARRAY_TEXTURE_LAYERS, "GL_MAX_ARRAY_TEXTURE_LAYERS")],
+    "rect": [(MAX_RECTANGLE_TEXTURE_SIZE, "GL_MAX_RECTANGLE_TEXTURE_SIZE")] * 2,
 }
 # The most texels a level may hold here (all its layers or faces): each is kept decoded as 16 bytes, so this is
 # 4 GiB, and a full GL_MAX_TEXTURE_SIZE square fits; GL would answer a larger one with GL_OUT_OF_MEMORY.
@@ -91,6 +101,11 @@ FLOAT32_MAX = float(np.finfo(np.float32).max)
 
 class Texture:
     """A texture object and its sampler state, named as GL names them, in lower case.
+
+    Left out, ``min_filter`` and the wrap modes are GL's defaults for the target:
+    ``nearest_mipmap_linear`` and ``repeat``, for ``"rect"`` ``linear`` and
+    ``clamp_to_edge`` (a rectangle texture has one level and takes only those
+    filters and the clamps).
 
     ``mipmaps`` is None (level 0 only), ``"generate"`` (glGenerateMipmap), or
     the levels after ``data``, each half the size of the one before (rounded
@@ -104,20 +119,24 @@ class Texture:
     """
 
     def __init__(self, data: ArrayLike, target: str = "2d", format: str | None = None, *,
-                 min_filter: str = "nearest_mipmap_linear", mag_filter: str = "linear",
-                 wrap_s: str = "repeat", wrap_t: str = "repeat", wrap_r: str = "repeat",
+                 min_filter: str | None = None, mag_filter: str = "linear",
+                 wrap_s: str | None = None, wrap_t: str | None = None, wrap_r: str | None = None,
                  border_color: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
                  mipmaps: str | Sequence[ArrayLike] | None = None, base_level: int = 0,
                  max_level: int = DEFAULT_MAX_LEVEL, min_lod: float = -1000.0, max_lod: float = 1000.0,
                  lod_bias: float = 0.0, compare_mode: str = "none", compare_func: str = "lequal",
                  cube_map_seamless: bool = False, swizzle: Sequence[str] = IDENTITY_SWIZZLE) -> None:
         self.target = _choice("target", target, TARGETS)
+        rect = self.target == "rect"
         level0 = np.asarray(data)
         self.format = _format(level0, self.target, format)
-        self.min_filter = _choice("min_filter", min_filter, MIN_FILTERS)
+        # GL's defaults: nearest_mipmap_linear and repeat; a rectangle texture's linear and clamp_to_edge.
+        default_min, default_wrap = ("linear", "clamp_to_edge") if rect else ("nearest_mipmap_linear", "repeat")
+        self.min_filter = _choice("min_filter", default_min if min_filter is None else min_filter,
+                                  RECT_MIN_FILTERS if rect else MIN_FILTERS, rect)
         self.mag_filter = _choice("mag_filter", mag_filter, MAG_FILTERS)
-        self.wrap = tuple(_choice(name, value, WRAPS) for name, value in
-                          (("wrap_s", wrap_s), ("wrap_t", wrap_t), ("wrap_r", wrap_r)))
+        self.wrap = tuple(_choice(name, default_wrap if value is None else value, RECT_WRAPS if rect else WRAPS, rect)
+                          for name, value in (("wrap_s", wrap_s), ("wrap_t", wrap_t), ("wrap_r", wrap_r)))
         self.border_color = _border(border_color, self.fmt)
         self.base_level = _integer("base_level", base_level, 0, DEFAULT_MAX_LEVEL)
         self.max_level = _integer("max_level", max_level, 0, DEFAULT_MAX_LEVEL)
@@ -131,6 +150,9 @@ class Texture:
         self.cube_map_seamless = bool(cube_map_seamless)   # ARB_seamless_cubemap_per_texture's parameter
         self.swizzle = _swizzle(swizzle)
         self.generated = isinstance(mipmaps, str) and mipmaps == "generate"   # made by glGenerateMipmap
+        if rect and (mipmaps is not None or base_level != 0):
+            raise InputError("a rectangle texture has one level: no mipmaps, base_level 0 "
+                             f"(got mipmaps={shown(mipmaps)}, base_level={shown(base_level)})")
         base = self._level(level0, "data")
         self.raw: list[np.ndarray] = [base]            # per level (layers, height, width, C) as given
         if isinstance(mipmaps, str):
@@ -197,7 +219,7 @@ class Texture:
 
     @property
     def layers(self) -> int:
-        """Array layers (1 for every target but 2d_array; 6 faces for cube)."""
+        """Array layers (1 for every target but the arrays; 6 faces for cube)."""
         return int(self.raw[0].shape[0])
 
     @property
@@ -264,7 +286,7 @@ class Texture:
     def _level(self, data: np.ndarray, what: str) -> np.ndarray:
         """One level's data as (layers, height, width, C), checked against the target and format."""
         fmt = self.fmt
-        dims = _DIMENSIONS[self.target] + (self.target in ("cube", "2d_array"))
+        dims = _DIMENSIONS[self.target] + (self.target in _LAYERED)
         if data.ndim == dims and fmt.components == 1:
             data = data[..., None]
         if data.ndim != dims + 1 or data.shape[-1] != fmt.components:
@@ -276,6 +298,8 @@ class Texture:
             raise InputError(f"{what}: a cube map has 6 faces (+x, -x, +y, -y, +z, -z), got {data.shape[0]}")
         _check_size(what, self.target, data.shape[-2::-1], math.prod(data.shape[:-1]))
         _check_values(what, data, fmt)
+        if self.target == "1d_array":                  # each layer a row of one
+            data = data[:, None]
         shaped = data.reshape((1,) * (4 - data.ndim) + data.shape)
         return np.ascontiguousarray(shaped.astype(fmt.dtype, copy=False))
 
@@ -329,9 +353,10 @@ def _generate_mipmaps(tex: Texture) -> list[np.ndarray]:
         current = levels[-1]
 
 
-def _choice(name: str, value: Any, allowed: Sequence[str]) -> str:
+def _choice(name: str, value: Any, allowed: Sequence[str], rect: bool = False) -> str:
     if not isinstance(value, str) or value.lower() not in allowed:
-        raise InputError(f"{name} must be one of {', '.join(allowed)}; got {shown(value)}")
+        raise InputError(f"{name} must be one of {', '.join(allowed)}{' for a rectangle texture' if rect else ''}; "
+                         f"got {shown(value)}")
     return value.lower()
 
 
@@ -367,7 +392,8 @@ def _check_size(what: str, target: str, size: Sequence[int], texels: int) -> Non
     against MAX_TEXELS: checked before the data is touched (a 16384^3 view of one value holds 4e12 texels)."""
     for axis, (n, (limit, name)) in enumerate(zip(size, _SIZE_LIMITS[target])):
         if n > limit:
-            noun = ("width", "height", "layers" if target == "2d_array" else "depth")[axis]
+            noun = ("width", "layers" if target == "1d_array" else "height",
+                    "layers" if target == "2d_array" else "depth")[axis]
             raise InputError(f"{what}: {noun} {n} is more than {name} ({limit})")
     if texels > MAX_TEXELS:
         raise InputError(f"{what}: {_size_text(tuple(size))} is {texels:,} texels, more than the {MAX_TEXELS:,} "
@@ -387,7 +413,7 @@ def _format(data: np.ndarray, target: str, name: str | None) -> str:
         if not isinstance(name, str) or name.lower() not in FORMATS:
             raise InputError(f"format must be one of {', '.join(FORMATS)}; got {name!r}")
         return name.lower()
-    dims = _DIMENSIONS[target] + (target in ("cube", "2d_array"))
+    dims = _DIMENSIONS[target] + (target in _LAYERED)
     components = data.shape[-1] if data.ndim == dims + 1 else 1
     key = (data.dtype.str[1:], components)
     if key not in _DEFAULT_FORMAT:
@@ -458,7 +484,8 @@ def _border(color: Sequence[float], fmt: Format) -> np.ndarray:
 def _layout(target: str, components: int) -> str:
     c = "" if components == 1 else f", {components}"
     return {"1d": f"(width{c})", "2d": f"(height, width{c})", "3d": f"(depth, height, width{c})",
-            "cube": f"(6, size, size{c})", "2d_array": f"(layers, height, width{c})"}[target] + \
+            "cube": f"(6, size, size{c})", "2d_array": f"(layers, height, width{c})",
+            "1d_array": f"(layers, width{c})", "rect": f"(height, width{c})"}[target] + \
         (" (or without the last axis)" if components == 1 else "")
 
 

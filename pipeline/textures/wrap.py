@@ -45,32 +45,37 @@ def _mirror(s: np.ndarray, offset: np.ndarray | None, size_f: np.ndarray) -> np.
     return np.abs(F32(2) * (c - np.rint(c))).astype(F32)
 
 
+def in_texels(s: np.ndarray, size_f: np.ndarray, unnormalised: bool) -> np.ndarray:
+    """u = s * size in float32; a rectangle texture's coordinates already are (``unnormalised``)."""
+    return s if unnormalised else (s * size_f).astype(F32)
+
+
 def float_axis(s: np.ndarray, size: np.ndarray, mode: str, linear: bool, offset: np.ndarray | None,
-               npot: bool) -> tuple[list[Corner], np.ndarray | None]:
+               npot: bool, unnormalised: bool = False) -> tuple[list[Corner], np.ndarray | None]:
     """Texel indices along one axis (one for nearest, two for linear) and the linear weight."""
     size_f = size.astype(F32)
     last = size - 1
     if not linear:
         if mode == "repeat" and not npot:
-            i = np.floor((s * size_f).astype(F32)).astype(np.int64)
+            i = np.floor(in_texels(s, size_f, unnormalised)).astype(np.int64)
             return [((i if offset is None else i + offset) & last, None)], None
         if mode == "repeat":
             f = np.minimum(_fract(_normalised(s, offset, size_f)), _BELOW_ONE)
             return [(_itrunc((f * size_f).astype(F32)), None)], None
         if mode == "clamp_to_edge":
-            u = (s * size_f).astype(F32)
+            u = in_texels(s, size_f, unnormalised)
             if offset is not None:
                 u = (u + offset.astype(F32)).astype(F32)
             return [(np.clip(_itrunc(u), 0, last), None)], None
         if mode == "clamp_to_border":
-            i = np.floor((s * size_f).astype(F32)).astype(np.int64)
+            i = np.floor(in_texels(s, size_f, unnormalised)).astype(np.int64)
             i = i if offset is None else i + offset
             outside = (i < 0) | (i > last)
             return [(np.clip(i, 0, last), outside)], None
         m = _mirror(s, offset, size_f)
         return [(np.minimum(_itrunc((m * size_f).astype(F32)), last), None)], None
     if mode == "repeat" and not npot:
-        u = ((s * size_f).astype(F32) - F32(0.5)).astype(F32)
+        u = (in_texels(s, size_f, unnormalised) - F32(0.5)).astype(F32)
         if offset is not None:
             u = (u + offset.astype(F32)).astype(F32)
         i0 = np.floor(u).astype(np.int64)
@@ -81,14 +86,14 @@ def float_axis(s: np.ndarray, size: np.ndarray, mode: str, linear: bool, offset:
         i0 = np.where(u < 0, last, i0)
         return [(i0, None), (np.where(i0 == last, 0, i0 + 1), None)], _fract(u)
     if mode == "clamp_to_edge":
-        u = (s * size_f).astype(F32)
+        u = in_texels(s, size_f, unnormalised)
         if offset is not None:
             u = (u + offset.astype(F32)).astype(F32)
         u = np.maximum((np.minimum(u, size_f) - F32(0.5)).astype(F32), F32(0))
         i0 = np.floor(u).astype(np.int64)
         return [(i0, None), (np.minimum(i0 + 1, last), None)], _fract(u)
     if mode == "clamp_to_border":
-        u = (s * size_f).astype(F32)
+        u = in_texels(s, size_f, unnormalised)
         if offset is not None:
             u = (u + offset.astype(F32)).astype(F32)
         u = (u - F32(0.5)).astype(F32)
@@ -104,20 +109,21 @@ def float_axis(s: np.ndarray, size: np.ndarray, mode: str, linear: bool, offset:
     return [(np.maximum(i0, 0), None), (np.minimum(i0 + 1, last), None)], _fract(u)
 
 
-def fixed_nearest(s: np.ndarray, size: np.ndarray, mode: str, offset: np.ndarray | None, npot: bool) -> np.ndarray:
+def fixed_nearest(s: np.ndarray, size: np.ndarray, mode: str, offset: np.ndarray | None, npot: bool,
+                  unnormalised: bool = False) -> np.ndarray:
     """The 8-bit path's texel index under nearest filtering; ``mode`` is repeat or clamp_to_edge."""
     size_f = size.astype(F32)
     last = size - 1
     if mode == "repeat" and npot:
         f = np.minimum(_fract(_normalised(s, offset, size_f)), _BELOW_ONE)
         return _itrunc((f * size_f).astype(F32))
-    i = np.floor(s * size_f).astype(np.int64)
+    i = np.floor(in_texels(s, size_f, unnormalised)).astype(np.int64)
     i = i if offset is None else i + offset
     return (i & last) if mode == "repeat" else np.clip(i, 0, last)
 
 
 def fixed_linear(s: np.ndarray, size: np.ndarray, mode: str, offset: np.ndarray | None,
-                 npot: bool) -> tuple[np.ndarray, np.ndarray]:
+                 npot: bool, unnormalised: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The 8-bit path's linear pair along one axis: (first texel i0, 8-bit weight 0-255 of the second).
 
     The second texel is :func:`fixed_next` of the first. Where clamp_to_edge
@@ -129,7 +135,7 @@ def fixed_linear(s: np.ndarray, size: np.ndarray, mode: str, offset: np.ndarray 
     if mode == "repeat" and npot:
         s = _fract(_normalised(s, offset, size_f))
         offset = None
-    scaled = s * (size_f * F32(256))
+    scaled = s * (F32(256) if unnormalised else size_f * F32(256))
     u = np.rint(scaled, out=scaled).astype(np.int32)          # 32-bit lanes, as llvmpipe's
     u -= 128
     weight = u & 255

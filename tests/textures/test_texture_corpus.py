@@ -117,8 +117,7 @@ def test_corpus_exercises_every_implemented_instruction():
         used |= {inst.name for fn in program.fragment.module.functions.values()
                  for block in fn.blocks.values() for inst in block.body}
     implemented = set(images.HANDLERS) | set(derivatives.HANDLERS)
-    # OpImageQuerySize is for images without levels (buffers, multisample): no sampler GLSL 4.x has here.
-    missing = implemented - used - {"OpImageQuerySize"}
+    missing = implemented - used
     assert not missing, f"implemented but exercised by no case: {sorted(missing)}"
 
 

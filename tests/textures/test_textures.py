@@ -298,6 +298,11 @@ def test_unreadable_image_files_are_named(tmp_path):
     (dict(target="4d"), r"target must be one of 1d, 2d, 3d, cube, 2d_array"),
     (dict(mipmaps="auto"), r"mipmaps must be 'generate', None or a list of levels"),
     (dict(swizzle="rgba"), r"swizzle must be 4 of red, green, blue, alpha, zero, one"),
+    (dict(target="rect", wrap_s="repeat"), r"wrap_s must be one of clamp_to_edge, clamp_to_border for a rectangle "
+     r"texture; got 'repeat'"),
+    (dict(target="rect", min_filter="linear_mipmap_linear"), r"min_filter must be one of nearest, linear for a "
+     r"rectangle texture"),
+    (dict(target="rect", mipmaps="generate"), r"a rectangle texture has one level: no mipmaps, base_level 0"),
     (dict(swizzle=("red", "green", "blue", "w")), r"swizzle\[3\] must be one of red, .*got 'w'"),
 ])
 def test_bad_texture_state_is_refused_by_name(kwargs, message):

@@ -110,13 +110,14 @@ def texture(target: str = "2d", fmt: str = "rgba8", size: tuple[int, ...] = (16,
     def shape(size: tuple[int, ...]) -> tuple[int, ...]:
         c = FORMATS[fmt].components
         spatial = {"1d": lambda w: (w,), "2d": lambda w, h: (h, w), "3d": lambda w, h, d: (d, h, w),
-                   "2d_array": lambda w, h, n: (n, h, w), "cube": lambda w: (6, w, w)}[target](*size)
+                   "2d_array": lambda w, h, n: (n, h, w), "cube": lambda w: (6, w, w), "1d_array": lambda w, n: (n, w),
+                   "rect": lambda w, h: (h, w)}[target](*size)
         return spatial + ((c,) if c > 1 else ())
 
     def make(rng: np.random.Generator) -> Texture:
         kw = dict(state)
         if kw.get("mipmaps") == "given":
-            halving = 3 if target == "3d" else 1 if target == "1d" else 2     # array layers stay
+            halving = {"3d": 3, "1d": 1, "1d_array": 1}.get(target, 2)       # array layers stay
             levels, current = [], tuple(size)
             while max(current[:halving]) > 1:
                 current = tuple(max(1, s // 2) for s in current[:halving]) + current[halving:]
@@ -273,6 +274,42 @@ def corpus() -> list[Case]:
     add(Case("cube-size", "samplerCube", "vec4(textureSize(tex, 1), textureQueryLevels(tex), 0.0)",
              texture("cube", "rgba8", (8,), min_filter="linear_mipmap_linear", mipmaps="generate"), scale=1.0,
              version=430))
+    # Rectangle textures: coordinates in texels, one level, the clamps only.
+    for fmt in ("rgba8", "rgba32f"):
+        for f in ("nearest", "linear"):
+            add(Case(f"rect-{fmt}-{f}", "sampler2DRect", "texture(tex, coord.xy * 4.0)",
+                     texture("rect", fmt, (13, 7), min_filter=f, mag_filter=f), scale=3.0))
+    rect_mixed = texture("rect", "rgba8", (13, 7), min_filter="nearest", mag_filter="linear", wrap_t="clamp_to_border",
+                         border_color=(0.5, 0.25, 1.0, 0.0))
+    for name, expr in (("mag-min", "texture(tex, coord.xy * 4.0)"),
+                       ("grad", "textureGrad(tex, coord.xy * 4.0, coord.zw, coord.wz * 3.0)"),
+                       ("proj", "textureProj(tex, vec3(coord.xy * 4.0, coord.z * 0.5 + 2.0))"),
+                       ("offset", "textureOffset(tex, coord.xy * 4.0, ivec2(1, -2))"),
+                       ("fetch-size", "texelFetch(tex, ivec2(coord.xy * 4.0)) + vec4(textureSize(tex), 0.0, 0.0) / 16.0"),
+                       ("gather", "textureGather(tex, coord.xy * 4.0, 1)")):
+        add(Case(f"rect-{name}", "sampler2DRect", expr, rect_mixed, scale=3.0, **(MIXED if name == "mag-min" else {})))
+    add(Case("rect-border-float", "sampler2DRect", "texture(tex, coord.xy * 4.0)",
+             texture("rect", "rgba32f", (5, 6), min_filter="linear", wrap_s="clamp_to_border",
+                     wrap_t="clamp_to_border", border_color=(0.5, -1.0, 2.0, 1.0)), scale=3.0))
+    add(Case("rect-shadow", "sampler2DRectShadow", "texture(tex, vec3(coord.xy * 4.0, coord.z * 0.75 + 0.5))",
+             texture("rect", "depth_component24", (9, 8), compare_mode="compare_ref_to_texture", compare_func="less"),
+             scale=3.0))
+    # 1D array textures: each layer a row, the layer rounded and clamped.
+    for fmt in ("rgba8", "rgba32f"):
+        for f in ("nearest", "linear", "linear_mipmap_linear"):
+            add(Case(f"1d-array-{fmt}-{f}", "sampler1DArray", "texture(tex, vec2(coord.x, coord.y * 2.0 + 1.5))",
+                     texture("1d_array", fmt, (16, 5), min_filter=f, mag_filter="linear" if f != "nearest" else f,
+                             mipmaps="generate" if "mipmap" in f else None), scale=3.0))
+    add(Case("1d-array-given-lod-offset", "sampler1DArray", "textureLodOffset(tex, vec2(coord.x, coord.y * 2.0 + 1.5), "
+             "coord.z + 1.0, -3) + texelFetch(tex, ivec2(coord.x * 8.0, coord.y * 2.0 + 1.5), 1) + "
+             "vec4(textureSize(tex, 1), 0.0, 0.0) / 8.0",
+             texture("1d_array", "rgba16", (16, 4), min_filter="linear_mipmap_linear", mipmaps="given"), scale=2.0))
+    for fmt, state in (("depth_component32f", dict(min_filter="linear_mipmap_nearest", mipmaps="generate")),
+                       ("depth_component16", dict(min_filter="linear"))):
+        add(Case(f"1d-array-shadow-{fmt}", "sampler1DArrayShadow",
+                 "texture(tex, vec3(coord.x, coord.y * 2.0 + 1.5, coord.z * 0.75 + 0.5))",
+                 texture("1d_array", fmt, (16, 4), compare_mode="compare_ref_to_texture", compare_func="lequal",
+                         **state), scale=3.0))
     # Integer textures: exact texels.
     for fmt, sampler in (("r32i", "isampler2D"), ("r32ui", "usampler2D"), ("rgba8ui", "usampler2D")):
         add(Case(f"integer-{fmt}", sampler, "texture(tex, coord.xy)",

@@ -23,7 +23,7 @@ class UnsupportedInstruction(PipelineError, NotImplementedError):
 class ImageType:
     """OpTypeImage's operands: the GLSL sampler it is (sampler2D, isampler3D, sampler2DShadow...)."""
 
-    dim: str                             # "1D", "2D", "3D", "Cube"
+    dim: str                             # "1D", "2D", "3D", "Cube", "Rect"
     depth: bool                          # a shadow sampler
     arrayed: bool
     multisampled: bool
@@ -32,7 +32,8 @@ class ImageType:
     @property
     def target(self) -> str:
         """The pipeline.Texture target this image reads."""
-        return {"1D": "1d", "2D": "2d", "3D": "3d", "Cube": "cube"}[self.dim] + ("_array" if self.arrayed else "")
+        return {"1D": "1d", "2D": "2d", "3D": "3d", "Cube": "cube", "Rect": "rect"}[self.dim] + (
+            "_array" if self.arrayed else "")
 
     @property
     def glsl(self) -> str:
@@ -338,12 +339,13 @@ def _make_type(inst: Instruction, types: dict[int, Type], names: dict[int, str],
         dim = ops[1][0]
         sampled = types[ops[0]]
         kind = "float" if sampled.kind == "float" else "int" if sampled.signed else "uint"
-        if dim not in ("1D", "2D", "3D", "Cube") or ops[5] == 2:
+        supported = "samplers 1D, 2D, 3D, Cube, 2DRect, 1DArray and 2DArray are"
+        if dim not in ("1D", "2D", "3D", "Cube", "Rect") or ops[5] == 2:
             raise UnsupportedInstruction(f"images of dimension {dim}{' (image load/store)' if ops[5] == 2 else ''} "
-                                         "are not supported: samplers 1D, 2D, 3D, Cube and 2DArray are")
+                                         f"are not supported: {supported}")
         image = ImageType(dim, ops[2] == 1, bool(ops[3]), bool(ops[4]), kind)
-        if image.multisampled or (image.arrayed and dim != "2D"):
-            raise UnsupportedInstruction(f"{image.glsl} is not supported: samplers 1D, 2D, 3D, Cube and 2DArray are")
+        if image.multisampled or (image.arrayed and dim not in ("1D", "2D")):
+            raise UnsupportedInstruction(f"{image.glsl} is not supported: {supported}")
         return Type(rid, "image", element=sampled, image=image)
     if op == "OpTypeSampledImage":
         return Type(rid, "sampled_image", element=types[ops[0]], image=types[ops[0]].image)
