@@ -553,4 +553,29 @@ def _compilers() -> list[Program]:
                  "    int i = 10;\n    o = vec4(s, float(i), 0.0, 1.0);"),
         fragment(c, "global_shadowed_by_local", "    float x = x + 1.0; o = vec4(x, g(), 0.0, 1.0);",
                  decl="float x = 1.0;\nfloat g() { return x; }"),
+        # glslang refuses these, Mesa takes them; the source adaptation makes glslang take them too.
+        fragment(c, "const_initialisers_glslang_does_not_fold",
+                 "    const float h = cosh(0.5) + tanh(0.25);\n    const int k = bitCount(0x7f) + findMSB(256);\n"
+                 "    o = vec4(m[0] * h, float(k) + determinant(m), float(floatBitsToInt(1.0) >> 20)) + va * 0.0;",
+                 decl="const mat2 m = transpose(matrixCompMult(mat2(1.0, 2.0, 3.0, 4.0), mat2(0.5)));",
+                 version="400 core", bound=BOUNDS["hyperbolic"]),
+        fragment(c, "do_while_condition_outside_the_body", "    int k = 0; int n = 0;\n    do { int k = 10; n++; } while (k < 3 && n < 8);\n"
+                 "    o = vec4(float(n), float(k), 0.0, 1.0) + va * 0.0;"),
+        fragment(c, "out_parameter_converted_index_changed_by_the_call", "    float w[3] = float[3](0.0, 0.0, 0.0);\n"
+                 "    g = 0;\n    f(w[g]);\n    o = vec4(w[0], w[1], w[2], float(g)) + va * 0.0;",
+                 decl="int g;\nvoid f(out int x) { x = 7; g = 2; }", version="400 core",
+                 known="glslang converts an out argument back (int to float here) after the call by evaluating the "
+                       "l-value again, so w[g] is w[2]; GLSL (6.1.1) and Mesa evaluate it once, before: w[0]"),
+        fragment(c, "int_of_folded_degrees", "    o = vec4(float(int(degrees(3.1415926535))), 0.0, 0.0, 1.0) + va * 0.0;",
+                 known="glslang folds degrees(3.1415926535) in double precision, 179.99999998, which int() makes 179; "
+                       "Mesa folds in float32 (the literal is 3.14159274): 180"),
+        fragment(c, "prototype_without_body_in_dead_code", "    o = vec4(1.0); if (false) { o = vec4(unused(1.0)); }",
+                 decl="float unused(float x);",
+                 known="glslang refuses to link a call of a function with no body, even in dead code; Mesa removes "
+                       "the dead call first and links"),
+        program(c, "line_continuation_at_330", vertex_source("330"),
+                fragment_source("330", "#define SCALE(x) \\\n    ((x) * 2.0 \\\n     + 1.0)", "    o = SCALE(va);")),
+        program(c, "location_on_blocks_at_420", vertex_source("420 core", "layout(location = 5) out Blk { vec2 q; } ifc;",
+                                                              "    ifc.q = b.xy;"),
+                fragment_source("420 core", "layout(location = 5) in Blk { vec2 q; } ifc;", "    o = vec4(ifc.q, va.xy);")),
     ]

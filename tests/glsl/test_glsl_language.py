@@ -170,6 +170,20 @@ def test_old_versions_compile_with_their_own_line_numbers():
     assert err.value.line == 6 and "undefined_name" in err.value.message
 
 
+@pytest.mark.parametrize("source, line", [
+    ("#version 330 core\n#define TWICE(x) \\\n    ((x) * \\\n     2.0)\nout vec4 o;\nvoid main() {\n    o = vec4(oops); }\n", 7),
+    ("#version 420 core\nlayout(location = 2) in Blk { vec4 v; } b;\nout vec4 o;\nvoid main() {\n    o = b.v + oops; }\n", 5),
+    ("#version 400 core\nconst mat2 m = transpose(mat2(1.0));\nout vec4 o;\nvoid main() {\n    o = m[0].xyxy + oops; }\n", 5),
+])
+def test_adapted_sources_keep_their_line_numbers(source, line):
+    """Line continuations, block locations and const initialisers glslang does not fold are adapted
+    (tests/glsl/language_corpus.py draws each against llvmpipe); errors still name the user's lines."""
+    compile_shader(source.replace("oops", "1.0"), "fragment")
+    with pytest.raises(ShaderCompileError) as err:
+        compile_shader(source, "fragment")
+    assert err.value.line == line and "oops" in err.value.message
+
+
 @pytest.mark.parametrize("source, message", [
     ("#version 300 es\nvoid main() {}", r"<string>:1: OpenGL ES GLSL \('#version 300 es'\) is not supported"),
     ("#version 120\n// gl_Vertex in a comment is fine\nvoid main() {\n  gl_Position = ftransform();\n}",

@@ -23,6 +23,20 @@ the same ways. Each adaptation keeps the user's line numbers:
   OpenGL SPIR-V drops. It is renamed to ``pipeline_DepthRange``, declared as
   a uniform struct of the same members, and filled in from the draw's
   ``RenderState.depth_range``.
+- **Line continuations** (a backslash ending a line, GLSL 4.20): glslang takes
+  them only from 4.20, Mesa in every version. Below 4.20 the continued lines
+  are joined, as the preprocessor joins them before anything else, and as
+  many empty lines follow the joined one as it swallowed.
+- **A location on an in/out block** (``layout(location = 1) out Blk {...}``):
+  glslang takes it from 4.40 (or with ARB_enhanced_layouts), Mesa in every
+  core version; below 4.40 the extension is enabled.
+- **``const`` initialisers that call built-ins glslang does not fold**
+  (``transpose``, ``matrixCompMult``, ``determinant``, ``inverse``, the
+  hyperbolic functions, ``fma``, ``ldexp``, bit casts, packing and bit
+  functions): GLSL 4.60 (4.3.3) makes such calls constant expressions, and
+  glslang refuses the initialiser. The declaration loses its ``const``: the
+  same value, computed when the shader runs (a name used where only a
+  constant expression may stand, an array size, still fails to compile).
 - **OpenGL ES (``#version 100``, ``300 es``...)** is refused: this pipeline
   runs desktop GLSL.
 
@@ -75,6 +89,17 @@ LEGACY_TEXTURE_FUNCTIONS = {
 }
 _LEGACY_TEXTURE_RE = re.compile(r"\b(" + "|".join(sorted(LEGACY_TEXTURE_FUNCTIONS, key=len, reverse=True)) + r")(?=\s*\()")
 _LEGACY_SHADOW_RE = re.compile(r"\b(shadow(?:1D|2D)(?:Proj)?(?:Lod)?)\s*\(")
+# A location qualifier on an in/out interface block (its block name, then a brace).
+_LOCATED_BLOCK_RE = re.compile(r"\blayout\s*\([^)]*\blocation\b[^)]*\)\s*(?:(?:flat|smooth|noperspective|centroid|"
+                               r"patch)\s+)*(?:in|out)\s+\w+\s*\{")
+# Built-ins whose calls GLSL counts as constant expressions but glslang 13 does not fold (measured).
+UNFOLDED_BUILTINS = ("transpose", "matrixCompMult", "determinant", "inverse", "cosh", "sinh", "tanh", "acosh", "asinh",
+                     "atanh", "fma", "ldexp", "floatBitsToInt", "floatBitsToUint", "intBitsToFloat", "uintBitsToFloat",
+                     "packUnorm2x16", "packSnorm2x16", "packUnorm4x8", "packSnorm4x8", "packHalf2x16", "unpackUnorm2x16",
+                     "unpackSnorm2x16", "unpackUnorm4x8", "unpackSnorm4x8", "unpackHalf2x16", "bitfieldExtract",
+                     "bitfieldInsert", "bitfieldReverse", "bitCount", "findLSB", "findMSB")
+# ``const`` of a declaration whose initialiser (up to its semicolon) calls one of them.
+_UNFOLDED_CONST_RE = re.compile(r"\bconst\s+(?=[^;{}()]*=[^;{}]*\b(?:" + "|".join(UNFOLDED_BUILTINS) + r")\s*\()")
 
 
 class UnsupportedSource(ValueError):
@@ -123,9 +148,31 @@ def glslang_text(text: str) -> str:
         name = found[1]
         raise UnsupportedSource(line, f"'{name}' is a compatibility-profile built-in, which OpenGL SPIR-V (and the "
                                       f"core profile) does not have: use {COMPATIBILITY_BUILTINS[name]}")
+    compiled = 330 if legacy else int(match["number"])  # type: ignore[index]
+    if compiled < 420:
+        out = _join_continued_lines(out)
+    if compiled < 440 and _LOCATED_BLOCK_RE.search(code):
+        out = _after_directives(out, offset, "#extension GL_ARB_enhanced_layouts : enable")
+    out = _UNFOLDED_CONST_RE.sub(lambda m: " " * len(m[0]), out)
     if _DEPTH_RANGE_RE.search(code):
         out = _declare_depth_range(out, offset)
     return out
+
+
+def _join_continued_lines(text: str) -> str:
+    """Lines ending in a backslash joined to the next (GLSL 4.60, 3.2), each joined line followed by as
+    many empty ones as it took in, so that the lines after it keep their numbers."""
+    if "\\\n" not in text:
+        return text
+    out, swallowed = [], 0
+    for line in text.split("\n"):
+        if line.endswith("\\"):
+            out.append(line[:-1])
+            swallowed += 1
+            continue
+        out.append(line + "\n" * swallowed + "\n")
+        swallowed = 0
+    return "".join(out)[:-1]
 
 
 def reference_text(text: str, max_version: int) -> str:
@@ -150,14 +197,19 @@ def depth_range_uniforms(depth_range: tuple[float, float]) -> dict[str, float]:
 
 def _declare_depth_range(text: str, offset: int) -> str:
     """Rename gl_DepthRange and declare its stand-in after the directives that must come first."""
-    text = _DEPTH_RANGE_RE.sub(DEPTH_RANGE, text)
+    members = " ".join(f"float {m};" for m in DEPTH_RANGE_MEMBERS)
+    return _after_directives(_DEPTH_RANGE_RE.sub(DEPTH_RANGE, text), offset,
+                             f"struct {DEPTH_RANGE}Parameters {{ {members} }};\nuniform {DEPTH_RANGE}Parameters "
+                             f"{DEPTH_RANGE};")
+
+
+def _after_directives(text: str, offset: int, lines: str) -> str:
+    """``lines`` inserted after the #version and #extension lines (which must come first), then a #line that
+    gives the user's next line its own number (``offset``: lines glslang sees before the user's first)."""
     anchors = [m.end() for m in _EXTENSION_RE.finditer(text)] + [m.end() for m in _VERSION_LINE_RE.finditer(text)]
     at = max(anchors)
     next_line = text.count("\n", 0, at) + 2 - offset
-    members = " ".join(f"float {m};" for m in DEPTH_RANGE_MEMBERS)
-    declaration = (f"\nstruct {DEPTH_RANGE}Parameters {{ {members} }};\nuniform {DEPTH_RANGE}Parameters {DEPTH_RANGE};"
-                   f"\n#line {next_line}")
-    return text[:at] + declaration + text[at:]
+    return text[:at] + f"\n{lines}\n#line {next_line}" + text[at:]
 
 
 def _strip_comments(text: str) -> str:
