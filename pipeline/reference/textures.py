@@ -19,7 +19,7 @@ from pipeline.textures.formats import Format
 from pipeline.textures.texture import IDENTITY_SWIZZLE, Texture
 
 _TARGETS = {"1d": 0x0DE0, "2d": 0x0DE1, "3d": 0x806F, "cube": 0x8513, "2d_array": 0x8C1A, "1d_array": 0x8C18,
-            "rect": 0x84F5}
+            "rect": 0x84F5, "buffer": 0x8C2A}
 _CUBE_POSITIVE_X = 0x8515
 _FILTERS = {"nearest": 0x2600, "linear": 0x2601, "nearest_mipmap_nearest": 0x2700,
             "linear_mipmap_nearest": 0x2701, "nearest_mipmap_linear": 0x2702, "linear_mipmap_linear": 0x2703}
@@ -64,10 +64,13 @@ class _GL:
         self.parameter_iiv = f("glTexParameterIiv", c_uint, c_uint, ctypes.POINTER(c_int))
         self.parameter_iuiv = f("glTexParameterIuiv", c_uint, c_uint, ctypes.POINTER(c_uint))
         self.generate_mipmap = f("glGenerateMipmap", c_uint)
+        self.buffer = f("glTexBuffer", c_uint, c_uint, c_uint)
         self.finish = f("glFinish")
 
 
 _gl_cache: dict[int, _GL] = {}
+# The buffer object behind each buffer texture, by (context, texture name): released with the texture.
+_buffers: dict[tuple[int, int], moderngl.Buffer] = {}
 
 
 def _gl(ctx: moderngl.Context) -> _GL:
@@ -88,6 +91,11 @@ def bind_texture(ctx: moderngl.Context, texture: Texture, unit: int) -> int:
     gl.bind(target, name.value)
     gl.pixel_store(_UNPACK_ALIGNMENT, 1)
     fmt = texture.fmt
+    if texture.target == "buffer":          # glTexBuffer: the texels are a buffer object's bytes, no sampler state
+        data = _buffers[(id(ctx), name.value)] = ctx.buffer(np.ascontiguousarray(texture.raw[0]).tobytes())
+        gl.buffer(target, fmt.gl_enum, data.glo)
+        gl.active(_TEXTURE0)
+        return name.value
     generate = texture.generated
     for level, raw in enumerate(texture.raw[:1] if generate else texture.raw):
         _upload(gl, texture.target, target, level, fmt.gl_enum, *_transfer(fmt, raw))
@@ -140,8 +148,11 @@ def _transfer(fmt: Format, raw: np.ndarray) -> tuple[int, int, np.ndarray]:
 
 
 def delete(ctx: moderngl.Context, name: int) -> None:
-    """glDeleteTextures for a name :func:`bind_texture` made."""
+    """glDeleteTextures for a name :func:`bind_texture` made (and the buffer object of a buffer texture)."""
     _gl(ctx).delete(1, ctypes.byref(c_uint(name)))
+    data = _buffers.pop((id(ctx), name), None)
+    if data is not None:
+        data.release()
 
 
 def _upload(gl: _GL, kind: str, target: int, level: int, internal: int, pixel_format: int, pixel_type: int,

@@ -21,6 +21,7 @@ target            data shape                  GLSL sampler
 ``"2d_array"``    (layers, height, width, C)  sampler2DArray
 ``"1d_array"``    (layers, width, C)          sampler1DArray, sampler1DArrayShadow
 ``"rect"``        (height, width, C)          sampler2DRect, sampler2DRectShadow: coordinates in texels
+``"buffer"``      (width, C)                  samplerBuffer: texelFetch and textureSize only
 ================  ==========================  ===========================================
 
 C may be left out for one-component formats. Every level is kept as
@@ -56,14 +57,18 @@ _DEFAULT_FORMAT = {("u1", 1): "r8", ("u1", 2): "rg8", ("u1", 3): "rgb8", ("u1", 
                    ("f4", 1): "r32f", ("f4", 2): "rg32f", ("f4", 4): "rgba32f", ("f2", 4): "rgba16f",
                    ("i4", 1): "r32i", ("u4", 1): "r32ui"}
 
-TARGETS = ("1d", "2d", "3d", "cube", "2d_array", "1d_array", "rect")
+TARGETS = ("1d", "2d", "3d", "cube", "2d_array", "1d_array", "rect", "buffer")
 # Which axes of the data are the texture's size, in GL's order (width, height, depth).
-_DIMENSIONS = {"1d": 1, "2d": 2, "3d": 3, "cube": 2, "2d_array": 2, "1d_array": 1, "rect": 2}
+_DIMENSIONS = {"1d": 1, "2d": 2, "3d": 3, "cube": 2, "2d_array": 2, "1d_array": 1, "rect": 2, "buffer": 1}
 # The targets whose data has a first axis of layers (or faces) besides the size.
 _LAYERED = ("cube", "2d_array", "1d_array")
 # A rectangle texture has one level, is never repeated, and GL gives it other defaults (GL 4.6, 8.10).
 RECT_MIN_FILTERS = ("nearest", "linear")
 RECT_WRAPS = ("clamp_to_edge", "clamp_to_border")
+# A buffer texture is a buffer object's data read by texelFetch (GL 4.6, 8.9): one level, no sampler state, and
+# the formats of Table 8.18 (no 3-component ones but the 32-bit, no sRGB, signed normalised, packed or depth).
+BUFFER_FORMATS = tuple(name for name, f in FORMATS.items() if f.kind not in ("srgb", "snorm", "depth")
+                       and not f.packing and name != "rgb8")
 
 MIN_FILTERS = ("nearest", "linear", "nearest_mipmap_nearest", "linear_mipmap_nearest",
                "nearest_mipmap_linear", "linear_mipmap_linear")
@@ -82,6 +87,7 @@ MAX_3D_TEXTURE_SIZE = 2048
 MAX_CUBE_MAP_TEXTURE_SIZE = 16384
 MAX_ARRAY_TEXTURE_LAYERS = 2048
 MAX_RECTANGLE_TEXTURE_SIZE = 16384
+MAX_TEXTURE_BUFFER_SIZE = 134217728
 # Per axis of a target's size as _level sees it (width, height, then depth or layers): the limit, and its name.
 _SIZE_LIMITS = {
     "1d": [(MAX_TEXTURE_SIZE, "GL_MAX_TEXTURE_SIZE")],
@@ -92,6 +98,7 @@ _SIZE_LIMITS = {
                                                                     "GL_MAX_ARRAY_TEXTURE_LAYERS")],
     "1d_array": [(MAX_TEXTURE_SIZE, "GL_MAX_TEXTURE_SIZE"), (MAX_ARRAY_TEXTURE_LAYERS, "GL_MAX_ARRAY_TEXTURE_LAYERS")],
     "rect": [(MAX_RECTANGLE_TEXTURE_SIZE, "GL_MAX_RECTANGLE_TEXTURE_SIZE")] * 2,
+    "buffer": [(MAX_TEXTURE_BUFFER_SIZE, "GL_MAX_TEXTURE_BUFFER_SIZE")],
 }
 # The most texels a level may hold here (all its layers or faces): each is kept decoded as 16 bytes, so this is
 # 4 GiB, and a full GL_MAX_TEXTURE_SIZE square fits; GL would answer a larger one with GL_OUT_OF_MEMORY.
@@ -130,8 +137,12 @@ class Texture:
         rect = self.target == "rect"
         level0 = np.asarray(data)
         self.format = _format(level0, self.target, format)
-        # GL's defaults: nearest_mipmap_linear and repeat; a rectangle texture's linear and clamp_to_edge.
-        default_min, default_wrap = ("linear", "clamp_to_edge") if rect else ("nearest_mipmap_linear", "repeat")
+        # GL's defaults: nearest_mipmap_linear and repeat; a rectangle texture's linear and clamp_to_edge (a
+        # buffer texture has no sampler state: nearest stands for it).
+        default_min, default_wrap = {"rect": ("linear", "clamp_to_edge"), "buffer": ("nearest", "clamp_to_edge")}.get(
+            self.target, ("nearest_mipmap_linear", "repeat"))
+        if self.target == "buffer" and self.format not in BUFFER_FORMATS:
+            raise InputError(f"a buffer texture takes one of {', '.join(BUFFER_FORMATS)}; got {self.format}")
         self.min_filter = _choice("min_filter", default_min if min_filter is None else min_filter,
                                   RECT_MIN_FILTERS if rect else MIN_FILTERS, rect)
         self.mag_filter = _choice("mag_filter", mag_filter, MAG_FILTERS)
@@ -150,8 +161,8 @@ class Texture:
         self.cube_map_seamless = bool(cube_map_seamless)   # ARB_seamless_cubemap_per_texture's parameter
         self.swizzle = _swizzle(swizzle)
         self.generated = isinstance(mipmaps, str) and mipmaps == "generate"   # made by glGenerateMipmap
-        if rect and (mipmaps is not None or base_level != 0):
-            raise InputError("a rectangle texture has one level: no mipmaps, base_level 0 "
+        if self.target in ("rect", "buffer") and (mipmaps is not None or base_level != 0):
+            raise InputError(f"a {'rectangle' if rect else 'buffer'} texture has one level: no mipmaps, base_level 0 "
                              f"(got mipmaps={shown(mipmaps)}, base_level={shown(base_level)})")
         base = self._level(level0, "data")
         self.raw: list[np.ndarray] = [base]            # per level (layers, height, width, C) as given
@@ -240,6 +251,8 @@ class Texture:
 
     def incomplete(self) -> str | None:
         """Why GL calls this texture incomplete (it then samples as (0, 0, 0, 1)), or None (GL 4.6, 8.17)."""
+        if self.target == "buffer":
+            return None                     # no sampler state to make it incomplete
         if self.base_level >= self.levels or self.base_level > self.max_level:
             return (f"base_level {self.base_level} is not a level the texture has ({self.levels} "
                     f"level{'s' if self.levels != 1 else ''})")
@@ -485,7 +498,7 @@ def _layout(target: str, components: int) -> str:
     c = "" if components == 1 else f", {components}"
     return {"1d": f"(width{c})", "2d": f"(height, width{c})", "3d": f"(depth, height, width{c})",
             "cube": f"(6, size, size{c})", "2d_array": f"(layers, height, width{c})",
-            "1d_array": f"(layers, width{c})", "rect": f"(height, width{c})"}[target] + \
+            "1d_array": f"(layers, width{c})", "rect": f"(height, width{c})", "buffer": f"(width{c})"}[target] + \
         (" (or without the last axis)" if components == 1 else "")
 
 

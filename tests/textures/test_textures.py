@@ -330,6 +330,10 @@ def test_texel_values_must_fit_the_format():
         pl.Texture(np.array([[0, 2**24]], np.uint32), format="depth_component24")
     with pytest.raises(InputTypeError, match=r"rgb9_e5 takes integers.*GL_UNSIGNED_INT_5_9_9_9_REV"):
         pl.Texture(np.zeros((4, 4), np.float32), format="rgb9_e5")
+    with pytest.raises(InputError, match=r"a buffer texture takes one of r8, rg8, rgba8, .*; got rgb8"):
+        pl.Texture(np.zeros((4, 3), np.uint8), "buffer")
+    with pytest.raises(InputError, match=r"a buffer texture has one level"):
+        pl.Texture(np.zeros(8, np.float32), "buffer", mipmaps="generate")
     with pytest.raises(InputError, match=r"mipmaps='generate' is offered for the 8-bit, sRGB and float formats, "
                        r"not rgba16: give the levels"):
         pl.Texture(np.zeros((4, 4, 4), np.uint16), format="rgba16", mipmaps="generate")

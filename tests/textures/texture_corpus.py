@@ -111,7 +111,7 @@ def texture(target: str = "2d", fmt: str = "rgba8", size: tuple[int, ...] = (16,
         c = FORMATS[fmt].components
         spatial = {"1d": lambda w: (w,), "2d": lambda w, h: (h, w), "3d": lambda w, h, d: (d, h, w),
                    "2d_array": lambda w, h, n: (n, h, w), "cube": lambda w: (6, w, w), "1d_array": lambda w, n: (n, w),
-                   "rect": lambda w, h: (h, w)}[target](*size)
+                   "rect": lambda w, h: (h, w), "buffer": lambda w: (w,)}[target](*size)
         return spatial + ((c,) if c > 1 else ())
 
     def make(rng: np.random.Generator) -> Texture:
@@ -310,6 +310,11 @@ def corpus() -> list[Case]:
                  "texture(tex, vec3(coord.x, coord.y * 2.0 + 1.5, coord.z * 0.75 + 0.5))",
                  texture("1d_array", fmt, (16, 4), compare_mode="compare_ref_to_texture", compare_func="lequal",
                          **state), scale=3.0))
+    # Buffer textures: texelFetch (past the end too) and textureSize.
+    for fmt, sampler in (("rgba8", "samplerBuffer"), ("r16f", "samplerBuffer"), ("rg32f", "samplerBuffer"),
+                         ("rgba16", "samplerBuffer"), ("r32ui", "usamplerBuffer"), ("rgba16i", "isamplerBuffer")):
+        add(Case(f"buffer-{fmt}", sampler, "vec4(texelFetch(tex, int(coord.x * 40.0))) + float(textureSize(tex)) / 64.0",
+                 texture("buffer", fmt, (37,)), scale=1.0))
     # Integer textures: exact texels.
     for fmt, sampler in (("r32i", "isampler2D"), ("r32ui", "usampler2D"), ("rgba8ui", "usampler2D")):
         add(Case(f"integer-{fmt}", sampler, "texture(tex, coord.xy)",

@@ -25,7 +25,7 @@ F32 = np.float32
 # Parameters each image operand takes (SPIR-V 3.14), in the order of its bits.
 _PARAMETERS = {"Bias": 1, "Lod": 1, "Grad": 2, "ConstOffset": 1, "Offset": 1, "ConstOffsets": 1, "Sample": 1,
                "MinLod": 1}
-_DIMS = {"1D": 1, "2D": 2, "3D": 3, "Cube": 3, "Rect": 2}
+_DIMS = {"1D": 1, "2D": 2, "3D": 3, "Cube": 3, "Rect": 2, "Buffer": 1}
 
 
 def _operands(inst, first: int, values) -> dict[str, list[Any]]:

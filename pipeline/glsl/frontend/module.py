@@ -23,7 +23,7 @@ class UnsupportedInstruction(PipelineError, NotImplementedError):
 class ImageType:
     """OpTypeImage's operands: the GLSL sampler it is (sampler2D, isampler3D, sampler2DShadow...)."""
 
-    dim: str                             # "1D", "2D", "3D", "Cube", "Rect"
+    dim: str                             # "1D", "2D", "3D", "Cube", "Rect", "Buffer"
     depth: bool                          # a shadow sampler
     arrayed: bool
     multisampled: bool
@@ -32,13 +32,14 @@ class ImageType:
     @property
     def target(self) -> str:
         """The pipeline.Texture target this image reads."""
-        return {"1D": "1d", "2D": "2d", "3D": "3d", "Cube": "cube", "Rect": "rect"}[self.dim] + (
+        return {"1D": "1d", "2D": "2d", "3D": "3d", "Cube": "cube", "Rect": "rect", "Buffer": "buffer"}[self.dim] + (
             "_array" if self.arrayed else "")
 
     @property
     def glsl(self) -> str:
         prefix = {"float": "", "int": "i", "uint": "u"}[self.sampled_kind]
-        return (f"{prefix}sampler{self.dim}{'MS' if self.multisampled else ''}{'Array' if self.arrayed else ''}"
+        dim = "2DRect" if self.dim == "Rect" else self.dim
+        return (f"{prefix}sampler{dim}{'MS' if self.multisampled else ''}{'Array' if self.arrayed else ''}"
                 f"{'Shadow' if self.depth else ''}")
 
 
@@ -339,8 +340,8 @@ def _make_type(inst: Instruction, types: dict[int, Type], names: dict[int, str],
         dim = ops[1][0]
         sampled = types[ops[0]]
         kind = "float" if sampled.kind == "float" else "int" if sampled.signed else "uint"
-        supported = "samplers 1D, 2D, 3D, Cube, 2DRect, 1DArray and 2DArray are"
-        if dim not in ("1D", "2D", "3D", "Cube", "Rect") or ops[5] == 2:
+        supported = "samplers 1D, 2D, 3D, Cube, 2DRect, Buffer, 1DArray and 2DArray are"
+        if dim not in ("1D", "2D", "3D", "Cube", "Rect", "Buffer") or ops[5] == 2:
             raise UnsupportedInstruction(f"images of dimension {dim}{' (image load/store)' if ops[5] == 2 else ''} "
                                          f"are not supported: {supported}")
         image = ImageType(dim, ops[2] == 1, bool(ops[3]), bool(ops[4]), kind)
