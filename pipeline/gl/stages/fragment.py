@@ -66,7 +66,12 @@ def shader_inputs(fragments: Fragments, shader: Shader) -> tuple[dict[str, np.nd
                                      else np.zeros((len(fragments.x), 2), np.float32))
     if "gl_ClipDistance" in shader.interface.inputs:    # interpolated as a varying; this shader's size of it
         size = shader.interface.inputs["gl_ClipDistance"].shape[0]
-        builtins["gl_ClipDistance"] = np.ascontiguousarray(fragments.varyings["gl_ClipDistance"][:, :size])
+        # Distances the vertex shader does not write are undefined in GL: 0 here, as llvmpipe reads them.
+        distances = np.zeros((len(fragments.x), size), np.float32)
+        written = fragments.varyings.get("gl_ClipDistance")
+        if written is not None:
+            distances[:, :min(size, written.shape[1])] = written[:, :size]
+        builtins["gl_ClipDistance"] = distances
     if "gl_HelperInvocation" in shader.interface.inputs:
         builtins["gl_HelperInvocation"] = (fragments.helper if fragments.helper is not None
                                            else np.zeros(len(fragments.x), bool))
