@@ -46,8 +46,9 @@ def _operands(inst, first: int, values) -> dict[str, list[Any]]:
     return out
 
 
-def _image(ex, inst, tex: Texture) -> tuple[Texture, ImageType]:
-    return tex, ex.module.value_types[inst.operands[0]].image
+def _image(ex, inst) -> ImageType:
+    """What sampler the instruction's first operand is."""
+    return ex.module.value_types[inst.operands[0]].image
 
 
 def textures_of(value: Texture | np.ndarray) -> list[tuple[Texture, np.ndarray | None]]:
@@ -104,7 +105,7 @@ def _request(ex, inst, values, image: ImageType, coords: np.ndarray, first: int,
 
 
 def _sample(ex, inst, values, mask, rtype, tex, proj: bool = False, dref: bool = False):
-    tex, image = _image(ex, inst, tex)
+    image = _image(ex, inst)
     coords = values[inst.operands[1]]
     ref = values[inst.operands[2]] if dref else None
     first = 3 if dref else 2
@@ -153,7 +154,7 @@ def _fetch(ex, inst, values, mask, rtype, tex):
 
 
 def _query_size(ex, inst, values, mask, rtype, tex):
-    tex, image = _image(ex, inst, tex)
+    image = _image(ex, inst)
     level = values[inst.operands[1]] if len(inst.operands) > 1 else np.zeros(1, np.int32)
     # llvmpipe: max(1, size >> (lod + base level)) of level 0's size, 0 past the last level.
     at = level.astype(np.int64) + tex.base_level
@@ -175,14 +176,14 @@ def _query_levels(ex, inst, values, mask, rtype, tex):
 
 
 def _query_lod(ex, inst, values, mask, rtype, tex):
-    tex, image = _image(ex, inst, tex)
+    image = _image(ex, inst)
     request = _request(ex, inst, values, image, values[inst.operands[1]], 2, False, None)
     lanes = max(request.coords.shape[0], ex.lanes if ex.quads else 1)
     return sampling.query_lod(tex, request, lanes, ex.quads, image.dim == "Cube", _DIMS[image.dim])
 
 
 def _gather(ex, inst, values, mask, rtype, tex, dref: bool = False):
-    tex, image = _image(ex, inst, tex)
+    image = _image(ex, inst)
     coords = values[inst.operands[1]]
     third = values[inst.operands[2]]
     request = _request(ex, inst, values, image, coords, 3, False, third if dref else None)
