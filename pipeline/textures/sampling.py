@@ -59,7 +59,7 @@ class Table:
     def __init__(self, tex: Texture) -> None:
         self.texels = np.concatenate([t.reshape(-1, 4) for t in tex.texels])
         self.fixed = None
-        if tex.fmt.kind == "unorm":
+        if tex.fmt.fits_8unorm:
             fixed = np.zeros((len(self.texels), 4), np.uint64)
             fixed[:, 3] = 255
             fixed[:, :tex.fmt.components] = np.concatenate([r.reshape(-1, r.shape[-1]) for r in tex.raw])
@@ -208,6 +208,7 @@ class Lookup:
     layer: np.ndarray | None            # (L,) array layer or cube face; None: layer 0 (other targets)
     wraps: tuple[str, ...]              # the wrap mode of each axis (cube maps: clamp_to_edge)
     offset: np.ndarray | None           # (L, dims) texel offsets
+    unnormalised: bool = False          # coordinates in texels (rectangle textures)
 
 
 def _seamless(tex: Texture, table: Table, level: np.ndarray, look: Lookup, ref: np.ndarray | None,
@@ -233,7 +234,7 @@ def _rows(look: Lookup, rows: np.ndarray | slice) -> Lookup:
     if isinstance(rows, slice):
         return look
     return Lookup([p[rows] for p in look.position], None if look.layer is None else look.layer[rows], look.wraps,
-                  None if look.offset is None else look.offset[rows])
+                  None if look.offset is None else look.offset[rows], look.unnormalised)
 
 
 def _lookup(tex: Texture, request: Request, coords: np.ndarray, lanes: int, dims: int, arrayed: bool,
@@ -246,7 +247,7 @@ def _lookup(tex: Texture, request: Request, coords: np.ndarray, lanes: int, dims
         return Lookup([s, t], face, ("clamp_to_edge",) * 2, None)
     layer = np.clip(np.rint(coords[:, dims]), 0, tex.layers - 1).astype(np.int32) if arrayed else None
     offset = None if request.offset is None else np.broadcast_to(request.offset, (lanes, dims))
-    return Lookup([coords[:, a] for a in range(dims)], layer, tex.wrap[:dims], offset)
+    return Lookup([coords[:, a] for a in range(dims)], layer, tex.wrap[:dims], offset, tex.target == "rect")
 
 
 def _select_rows(mask: np.ndarray) -> np.ndarray | slice:
@@ -260,19 +261,20 @@ def _count(rows: np.ndarray | slice, lanes: int) -> int:
 
 def _axis(tex: Texture, table: Table, level: np.ndarray | np.integer, look: Lookup, a: int) -> tuple:
     """What :mod:`pipeline.textures.wrap` takes for axis ``a`` at each lane's level: (coordinate, size, wrap
-    mode, offset, whether the base level's size is not a power of two)."""
+    mode, offset, whether the base level's size is not a power of two, whether the coordinate is in texels)."""
     size = (table.width, table.height, table.layers)[a][level]
     base = tex.size(0)
     npot = bool(base[a] & (base[a] - 1)) if a < len(base) else True
-    return look.position[a], size, look.wraps[a], None if look.offset is None else look.offset[:, a], npot
+    return (look.position[a], size, look.wraps[a], None if look.offset is None else look.offset[:, a], npot,
+            look.unnormalised)
 
 
 def _axes(tex: Texture, table: Table, level: np.ndarray, look: Lookup, linear: bool):
     """Per axis: ([(index, border) per corner], weight) at each lane's level (the float path)."""
     axes = []
     for a in range(len(look.position)):
-        s, size, mode, off, npot = _axis(tex, table, level, look, a)
-        axes.append(wrap.float_axis(s, size, mode, linear, off, npot))
+        s, size, mode, off, npot, unnormalised = _axis(tex, table, level, look, a)
+        axes.append(wrap.float_axis(s, size, mode, linear, off, npot, unnormalised))
     while len(axes) < 2:
         axes.append(([(0, None)], None))
     if len(axes) < 3:
@@ -406,9 +408,12 @@ _COMPARE = {"never": lambda r, d: np.zeros(np.broadcast(r, d).shape, bool),
 
 def compare(tex: Texture, ref: np.ndarray, texel: np.ndarray) -> np.ndarray:
     """Shadow comparison, texel by texel before filtering: 1.0 where ``ref FUNC depth`` holds (the reference
-    is not clamped for a float depth format); GL's result with compare_mode "none" is the depth itself."""
+    is clamped to [0, 1] for fixed-point depth formats, as GL 4.6, 8.23.1 says, not for a float one);
+    GL's result with compare_mode "none" is the depth itself."""
     if tex.compare_mode == "none":
         return texel
+    if tex.fmt.fixed_depth:             # llvmpipe clamps the reference of fixed-point depth to [0, 1], NaN to 0
+        ref = np.where(np.isnan(ref), F32(0), np.clip(ref, F32(0), F32(1))).astype(F32)
     passed = _COMPARE[tex.compare_func](ref, texel[:, 0]).astype(F32)
     return np.repeat(passed[:, None], 4, axis=1)
 
@@ -428,12 +433,19 @@ def reads_vectors(tex: Texture) -> bool:
 
 def _uses_fixed(tex: Texture, wraps: tuple[str, ...], ref, per_pixel_lod: bool) -> bool:
     """llvmpipe's choice of its 8-bit path (``use_aos`` in lp_build_sample_soa_code)."""
-    if tex.fmt.kind != "unorm" or ref is not None:
+    if not tex.fmt.fits_8unorm or ref is not None:
         return False
     if any(w not in ("repeat", "clamp_to_edge") for w in wraps):
         return False
     min_image = tex.min_filter.split("_")[0]
     return not per_pixel_lod or min_image == tex.mag_filter
+
+
+def lod_size(tex: Texture) -> tuple[int, ...]:
+    """What the derivatives are scaled by for the level of detail: the base level's size, a rectangle
+    texture's too, as llvmpipe scales them (GL 4.6, 8.14.1 takes a rectangle texture's derivatives in
+    texels as they are; there the level of detail only chooses between the min and mag filters)."""
+    return tex.size(tex.base_level)
 
 
 def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, arrayed: bool,
@@ -463,7 +475,7 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
                 dx, dy = lod.quad_derivatives(coords[:, :dims])
             else:
                 dx, dy = (np.broadcast_to(g[:, :dims], (lanes, dims)).astype(F32) for g in grad)
-            rho_value = lod.rho(dx, dy, tex.size(tex.base_level))
+            rho_value = lod.rho(dx, dy, lod_size(tex))
             if grad is None and not per_quad:
                 rho_value = np.repeat(rho_value, 4)
     levels = lod.select(tex, state, lanes // 4 if per_quad else lanes, 1 if (dims == 1 and not cube) else 2,
@@ -527,7 +539,7 @@ def sample(tex: Texture, request: Request, lanes: int, quads: bool, dims: int, a
             out = first                                         # every lane's: no copy
         else:
             out[rows] = first
-    return unpack8(out) if fixed else out
+    return swizzled(tex, unpack8(out) if fixed else out)
 
 
 def query_lod(tex: Texture, request: Request, lanes: int, quads: bool, cube: bool, dims: int) -> np.ndarray:
@@ -541,7 +553,7 @@ def query_lod(tex: Texture, request: Request, lanes: int, quads: bool, cube: boo
         r = cube_rho(coords[:, :3], tex.size(tex.base_level)[0], True, None)
     else:
         dx, dy = lod.quad_derivatives(coords[:, :dims])
-        r = np.repeat(lod.rho(dx, dy, tex.size(tex.base_level)), 4)
+        r = np.repeat(lod.rho(dx, dy, lod_size(tex)), 4)
         if dims == 1:
             r = (r * r).astype(F32)
     state = lod.SamplerState.of(tex)
@@ -574,7 +586,7 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
         size = table.width[level] if a == 0 else table.height[level]
         off = None if look.offset is None else look.offset[:, a]
         if look.wraps[a] == "clamp_to_edge":
-            axes.append(_gather_edge(look.position[a], size, off))
+            axes.append(_gather_edge(look.position[a], size, off, look.unnormalised))
         elif look.wraps[a] == "mirrored_repeat":
             axes.append(_gather_mirror(look.position[a], size, off))
         else:
@@ -584,15 +596,19 @@ def gather(tex: Texture, request: Request, lanes: int, dims: int, arrayed: bool,
     third = (look.layer, None)           # the layer or face (None: layer 0), never off the texture
     out = np.empty((lanes, 4), dtype)
     origin = table.origin(level)
+    source = tex.swizzle[request.component] if ref is None else "red"     # the swizzled component
+    if source in ("zero", "one"):
+        out[:] = 1 if source == "one" else 0
+        return out
     for slot, (ci, cj) in enumerate(((i0, j1), (i1, j1), (i1, j0), (i0, j0))):
         texel = _texel(tex, table, origin, (ci, cj, third), ref)
-        out[:, slot] = texel[:, request.component]
+        out[:, slot] = texel[:, "rgba".index(source[0])]
     return out
 
 
-def _gather_edge(s: np.ndarray, size: np.ndarray, offset: np.ndarray | None) -> list[tuple]:
+def _gather_edge(s: np.ndarray, size: np.ndarray, offset: np.ndarray | None, unnormalised: bool) -> list[tuple]:
     """clamp_to_edge in textureGather: c = clamp(s size, 0, size), i0 = trunc(c - 0.5), i1 = trunc(c + 0.5)."""
-    u = (s * size.astype(F32)).astype(F32)
+    u = wrap.in_texels(s, size.astype(F32), unnormalised)
     if offset is not None:
         u = (u + offset.astype(F32)).astype(F32)
     c = np.clip(u, F32(0), size.astype(F32))
@@ -619,13 +635,24 @@ def fetch(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: int, offse
     """texelFetch: the texel at integer coordinates of a level (from the base level), unfiltered; out of
     range, the format's zero texel (0, 0, 0, 1 for fewer than four components), as llvmpipe returns."""
     dtype = tex.texels[0].dtype
-    zero = np.array([0, 0, 0, 1 if tex.fmt.components < 4 else 0], dtype)
+    zero = np.array([0, 0, 0, 1 if tex.fmt.channels < 4 else 0], dtype)
     if tex.incomplete() is not None:
         return incomplete_texels(dtype, lanes)
     valid, level, coords = fetch_address(tex, coords, level, lanes, offset)
-    idx = [np.where(valid, coords[:, a], 0) if a < coords.shape[1] else 0 for a in range(3)]
+    idx = [np.where(valid, coords[:, a], 0) if a < coords.shape[1] else 0 for a in _fetch_axes(tex)]
     texel = tables(tex).fetch(np.where(valid, level, 0), *idx)
-    return np.where(valid[:, None], texel, zero)
+    return swizzled(tex, np.where(valid[:, None], texel, zero))
+
+
+def swizzled(tex: Texture, texels: np.ndarray) -> np.ndarray:
+    """GL_TEXTURE_SWIZZLE_RGBA applied to filtered texels (L, 4): each component from another, or 0 or 1."""
+    if tex.swizzle == ("red", "green", "blue", "alpha"):
+        return texels
+    out = np.empty_like(texels)
+    for c, source in enumerate(tex.swizzle):
+        out[:, c] = texels[:, "rgba".index(source[0])] if source in ("red", "green", "blue", "alpha") else \
+            (1 if source == "one" else 0)
+    return out
 
 
 def fetch_address(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: int,
@@ -641,8 +668,13 @@ def fetch_address(tex: Texture, coords: np.ndarray, level: np.ndarray, lanes: in
     inside = (level >= tex.base_level) & (level <= tex.top_level)
     safe = np.where(inside, level, 0)
     sizes = [table.width[safe], table.height[safe], table.layers[safe]]
-    for a in range(coords.shape[1]):
-        inside &= (coords[:, a] >= 0) & (coords[:, a] < sizes[a])
+    for a, axis in zip(range(coords.shape[1]), _fetch_axes(tex)):
+        inside &= (coords[:, a] >= 0) & (coords[:, a] < sizes[axis])
     return inside, level, coords
+
+
+def _fetch_axes(tex: Texture) -> tuple[int, ...]:
+    """The table axis (column, row, layer) of each texelFetch coordinate: a 1D array's second is its layer."""
+    return (0, 2, 1) if tex.target == "1d_array" else (0, 1, 2)
 
 

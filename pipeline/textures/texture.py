@@ -19,6 +19,9 @@ target            data shape                  GLSL sampler
 ``"3d"``          (depth, height, width, C)   sampler3D
 ``"cube"``        (6, size, size, C)          samplerCube: faces +x, -x, +y, -y, +z, -z
 ``"2d_array"``    (layers, height, width, C)  sampler2DArray
+``"1d_array"``    (layers, width, C)          sampler1DArray, sampler1DArrayShadow
+``"rect"``        (height, width, C)          sampler2DRect, sampler2DRectShadow: coordinates in texels
+``"buffer"``      (width, C)                  samplerBuffer: texelFetch and textureSize only
 ================  ==========================  ===========================================
 
 C may be left out for one-component formats. Every level is kept as
@@ -32,14 +35,14 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError, shown
-from pipeline.textures.formats import FORMATS, SRGB_TABLE, Format, encode
+from pipeline.textures.formats import FORMATS, Format, decode, encode
 from pipeline.textures.sampling import Request, sample
 
 F32 = np.float32
@@ -54,15 +57,26 @@ _DEFAULT_FORMAT = {("u1", 1): "r8", ("u1", 2): "rg8", ("u1", 3): "rgb8", ("u1", 
                    ("f4", 1): "r32f", ("f4", 2): "rg32f", ("f4", 4): "rgba32f", ("f2", 4): "rgba16f",
                    ("i4", 1): "r32i", ("u4", 1): "r32ui"}
 
-TARGETS = ("1d", "2d", "3d", "cube", "2d_array")
+TARGETS = ("1d", "2d", "3d", "cube", "2d_array", "1d_array", "rect", "buffer")
 # Which axes of the data are the texture's size, in GL's order (width, height, depth).
-_DIMENSIONS = {"1d": 1, "2d": 2, "3d": 3, "cube": 2, "2d_array": 2}
+_DIMENSIONS = {"1d": 1, "2d": 2, "3d": 3, "cube": 2, "2d_array": 2, "1d_array": 1, "rect": 2, "buffer": 1}
+# The targets whose data has a first axis of layers (or faces) besides the size.
+_LAYERED = ("cube", "2d_array", "1d_array")
+# A rectangle texture has one level, is never repeated, and GL gives it other defaults (GL 4.6, 8.10).
+RECT_MIN_FILTERS = ("nearest", "linear")
+RECT_WRAPS = ("clamp_to_edge", "clamp_to_border")
+# A buffer texture is a buffer object's data read by texelFetch (GL 4.6, 8.9): one level, no sampler state, and
+# the formats of Table 8.18 (no 3-component ones but the 32-bit, no sRGB, signed normalised, packed or depth).
+BUFFER_FORMATS = tuple(name for name, f in FORMATS.items() if f.kind not in ("srgb", "snorm", "depth")
+                       and not f.packing and name != "rgb8")
 
 MIN_FILTERS = ("nearest", "linear", "nearest_mipmap_nearest", "linear_mipmap_nearest",
                "nearest_mipmap_linear", "linear_mipmap_linear")
 MAG_FILTERS = ("nearest", "linear")
 WRAPS = ("repeat", "mirrored_repeat", "clamp_to_edge", "clamp_to_border")
 COMPARE_FUNCS = ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
+SWIZZLES = ("red", "green", "blue", "alpha", "zero", "one")      # GL_TEXTURE_SWIZZLE_R/G/B/A's values
+IDENTITY_SWIZZLE = ("red", "green", "blue", "alpha")
 
 # glTexParameter's default max level and LOD range.
 DEFAULT_MAX_LEVEL = 1000
@@ -72,6 +86,8 @@ MAX_TEXTURE_SIZE = 16384
 MAX_3D_TEXTURE_SIZE = 2048
 MAX_CUBE_MAP_TEXTURE_SIZE = 16384
 MAX_ARRAY_TEXTURE_LAYERS = 2048
+MAX_RECTANGLE_TEXTURE_SIZE = 16384
+MAX_TEXTURE_BUFFER_SIZE = 134217728
 # Per axis of a target's size as _level sees it (width, height, then depth or layers): the limit, and its name.
 _SIZE_LIMITS = {
     "1d": [(MAX_TEXTURE_SIZE, "GL_MAX_TEXTURE_SIZE")],
@@ -80,6 +96,9 @@ _SIZE_LIMITS = {
     "cube": [(MAX_CUBE_MAP_TEXTURE_SIZE, "GL_MAX_CUBE_MAP_TEXTURE_SIZE")] * 2,
     "2d_array": [(MAX_TEXTURE_SIZE, "GL_MAX_TEXTURE_SIZE")] * 2 + [(MAX_ARRAY_TEXTURE_LAYERS,
                                                                     "GL_MAX_ARRAY_TEXTURE_LAYERS")],
+    "1d_array": [(MAX_TEXTURE_SIZE, "GL_MAX_TEXTURE_SIZE"), (MAX_ARRAY_TEXTURE_LAYERS, "GL_MAX_ARRAY_TEXTURE_LAYERS")],
+    "rect": [(MAX_RECTANGLE_TEXTURE_SIZE, "GL_MAX_RECTANGLE_TEXTURE_SIZE")] * 2,
+    "buffer": [(MAX_TEXTURE_BUFFER_SIZE, "GL_MAX_TEXTURE_BUFFER_SIZE")],
 }
 # The most texels a level may hold here (all its layers or faces): each is kept decoded as 16 bytes, so this is
 # 4 GiB, and a full GL_MAX_TEXTURE_SIZE square fits; GL would answer a larger one with GL_OUT_OF_MEMORY.
@@ -90,31 +109,45 @@ FLOAT32_MAX = float(np.finfo(np.float32).max)
 class Texture:
     """A texture object and its sampler state, named as GL names them, in lower case.
 
+    Left out, ``min_filter`` and the wrap modes are GL's defaults for the target:
+    ``nearest_mipmap_linear`` and ``repeat``, for ``"rect"`` ``linear`` and
+    ``clamp_to_edge`` (a rectangle texture has one level and takes only those
+    filters and the clamps).
+
     ``mipmaps`` is None (level 0 only), ``"generate"`` (glGenerateMipmap), or
     the levels after ``data``, each half the size of the one before (rounded
     down, at least 1). With GL's default ``min_filter`` a texture without
     mipmaps is incomplete: it samples as (0, 0, 0, 1) and :func:`pipeline.gl.draw`
     warns. ``compare_mode="compare_ref_to_texture"`` (depth formats) makes
-    shadow samplers compare with ``compare_func``. ``cube_map_seamless`` filters
+    shadow samplers compare with ``compare_func``. ``swizzle`` is GL_TEXTURE_SWIZZLE_RGBA: the source of
+    each of r, g, b, a ("red", "green", "blue", "alpha", "zero", "one"). ``cube_map_seamless`` filters
     a cube map across its face edges (GL_TEXTURE_CUBE_MAP_SEAMLESS as a texture
     parameter; off, GL's default, each face is clamped to its edges).
     """
 
     def __init__(self, data: ArrayLike, target: str = "2d", format: str | None = None, *,
-                 min_filter: str = "nearest_mipmap_linear", mag_filter: str = "linear",
-                 wrap_s: str = "repeat", wrap_t: str = "repeat", wrap_r: str = "repeat",
+                 min_filter: str | None = None, mag_filter: str = "linear",
+                 wrap_s: str | None = None, wrap_t: str | None = None, wrap_r: str | None = None,
                  border_color: Sequence[float] = (0.0, 0.0, 0.0, 0.0),
                  mipmaps: str | Sequence[ArrayLike] | None = None, base_level: int = 0,
                  max_level: int = DEFAULT_MAX_LEVEL, min_lod: float = -1000.0, max_lod: float = 1000.0,
                  lod_bias: float = 0.0, compare_mode: str = "none", compare_func: str = "lequal",
-                 cube_map_seamless: bool = False) -> None:
+                 cube_map_seamless: bool = False, swizzle: Sequence[str] = IDENTITY_SWIZZLE) -> None:
         self.target = _choice("target", target, TARGETS)
+        rect = self.target == "rect"
         level0 = np.asarray(data)
         self.format = _format(level0, self.target, format)
-        self.min_filter = _choice("min_filter", min_filter, MIN_FILTERS)
+        # GL's defaults: nearest_mipmap_linear and repeat; a rectangle texture's linear and clamp_to_edge (a
+        # buffer texture has no sampler state: nearest stands for it).
+        default_min, default_wrap = {"rect": ("linear", "clamp_to_edge"), "buffer": ("nearest", "clamp_to_edge")}.get(
+            self.target, ("nearest_mipmap_linear", "repeat"))
+        if self.target == "buffer" and self.format not in BUFFER_FORMATS:
+            raise InputError(f"a buffer texture takes one of {', '.join(BUFFER_FORMATS)}; got {self.format}")
+        self.min_filter = _choice("min_filter", default_min if min_filter is None else min_filter,
+                                  RECT_MIN_FILTERS if rect else MIN_FILTERS, rect)
         self.mag_filter = _choice("mag_filter", mag_filter, MAG_FILTERS)
-        self.wrap = tuple(_choice(name, value, WRAPS) for name, value in
-                          (("wrap_s", wrap_s), ("wrap_t", wrap_t), ("wrap_r", wrap_r)))
+        self.wrap = tuple(_choice(name, default_wrap if value is None else value, RECT_WRAPS if rect else WRAPS, rect)
+                          for name, value in (("wrap_s", wrap_s), ("wrap_t", wrap_t), ("wrap_r", wrap_r)))
         self.border_color = _border(border_color, self.fmt)
         self.base_level = _integer("base_level", base_level, 0, DEFAULT_MAX_LEVEL)
         self.max_level = _integer("max_level", max_level, 0, DEFAULT_MAX_LEVEL)
@@ -126,7 +159,11 @@ class Texture:
         if not isinstance(cube_map_seamless, (bool, np.bool_)):
             raise InputTypeError(f"cube_map_seamless must be True or False, got {shown(cube_map_seamless)}")
         self.cube_map_seamless = bool(cube_map_seamless)   # ARB_seamless_cubemap_per_texture's parameter
+        self.swizzle = _swizzle(swizzle)
         self.generated = isinstance(mipmaps, str) and mipmaps == "generate"   # made by glGenerateMipmap
+        if self.target in ("rect", "buffer") and (mipmaps is not None or base_level != 0):
+            raise InputError(f"a {'rectangle' if rect else 'buffer'} texture has one level: no mipmaps, base_level 0 "
+                             f"(got mipmaps={shown(mipmaps)}, base_level={shown(base_level)})")
         base = self._level(level0, "data")
         self.raw: list[np.ndarray] = [base]            # per level (layers, height, width, C) as given
         if isinstance(mipmaps, str):
@@ -135,6 +172,9 @@ class Texture:
             if self.fmt.integer:
                 raise InputError(f"mipmaps='generate' on an integer format ({self.format}): "
                                  "glGenerateMipmap does not filter integer textures; give the levels")
+            if not self.fmt.generates:
+                raise InputError(f"mipmaps='generate' is offered for the 8-bit, sRGB and float formats, not "
+                                 f"{self.format}: give the levels")
             self.raw += _generate_mipmaps(self)
         elif mipmaps is not None:
             for i, level in enumerate(mipmaps, start=1):
@@ -190,7 +230,7 @@ class Texture:
 
     @property
     def layers(self) -> int:
-        """Array layers (1 for every target but 2d_array; 6 faces for cube)."""
+        """Array layers (1 for every target but the arrays; 6 faces for cube)."""
         return int(self.raw[0].shape[0])
 
     @property
@@ -211,6 +251,8 @@ class Texture:
 
     def incomplete(self) -> str | None:
         """Why GL calls this texture incomplete (it then samples as (0, 0, 0, 1)), or None (GL 4.6, 8.17)."""
+        if self.target == "buffer":
+            return None                     # no sampler state to make it incomplete
         if self.base_level >= self.levels or self.base_level > self.max_level:
             return (f"base_level {self.base_level} is not a level the texture has ({self.levels} "
                     f"level{'s' if self.levels != 1 else ''})")
@@ -233,11 +275,20 @@ class Texture:
         color = self.border_color.copy()
         fmt = self.fmt
         if fmt.kind != "depth":
-            color[fmt.components:3] = 0
-            if fmt.components < 4:
+            color[fmt.channels:3] = 0
+            if fmt.channels < 4:
                 color[3] = 1
-        if fmt.kind in ("unorm", "srgb"):
+        if fmt.kind in ("unorm", "srgb") or fmt.fixed_depth:
             color = np.clip(color, 0, 1)
+        elif fmt.kind == "snorm":
+            color = np.clip(color, -1, 1)
+        elif fmt.packing in ("r11f_g11f_b10f", "rgb9_e5"):      # unsigned floats
+            color = np.maximum(color, 0)
+        elif fmt.packing == "rgb10_a2":                          # rgb10_a2ui: 10-bit and 2-bit channels
+            color = np.minimum(color, np.array([1023, 1023, 1023, 3], color.dtype))
+        elif fmt.integer and fmt.dtype.itemsize < 4:            # the range of the format's channels
+            info = np.iinfo(fmt.dtype)
+            color = np.clip(color, info.min, info.max)
         return color
 
     def __repr__(self) -> str:
@@ -248,7 +299,7 @@ class Texture:
     def _level(self, data: np.ndarray, what: str) -> np.ndarray:
         """One level's data as (layers, height, width, C), checked against the target and format."""
         fmt = self.fmt
-        dims = _DIMENSIONS[self.target] + (self.target in ("cube", "2d_array"))
+        dims = _DIMENSIONS[self.target] + (self.target in _LAYERED)
         if data.ndim == dims and fmt.components == 1:
             data = data[..., None]
         if data.ndim != dims + 1 or data.shape[-1] != fmt.components:
@@ -260,6 +311,8 @@ class Texture:
             raise InputError(f"{what}: a cube map has 6 faces (+x, -x, +y, -y, +z, -z), got {data.shape[0]}")
         _check_size(what, self.target, data.shape[-2::-1], math.prod(data.shape[:-1]))
         _check_values(what, data, fmt)
+        if self.target == "1d_array":                  # each layer a row of one
+            data = data[:, None]
         shaped = data.reshape((1,) * (4 - data.ndim) + data.shape)
         return np.ascontiguousarray(shaped.astype(fmt.dtype, copy=False))
 
@@ -269,16 +322,18 @@ class Texture:
         dtype = {"int": np.int32, "uint": np.uint32}.get(fmt.kind, np.float32)
         out = np.zeros(raw.shape[:3] + (4,), dtype)
         out[..., 3] = 1
-        if fmt.kind == "unorm":
-            values = raw.astype(np.float32) * np.float32(1 / 255)   # llvmpipe scales by the float32 of 1/255
-        elif fmt.kind == "srgb":
-            values = np.empty(raw.shape, np.float32)
-            values[..., :3] = SRGB_TABLE[raw[..., :3]]
-            values[..., 3] = raw[..., 3].astype(np.float32) * np.float32(1 / 255)
-        else:
-            values = raw.astype(dtype)
-        out[..., :fmt.components] = values
+        out[..., :fmt.channels] = decode(raw, fmt)
         return out
+
+
+def named_textures(name: str, value: Any) -> Iterator[tuple[str, Texture]]:
+    """The textures a uniform's value holds, by GL's names: the value itself, or each element of a (nested)
+    sequence given to an array of samplers (``s[1]``, ``s[1][2]``)."""
+    if isinstance(value, Texture):
+        yield name, value
+    elif isinstance(value, (list, tuple)) or (isinstance(value, np.ndarray) and value.dtype == object):
+        for k, element in enumerate(value):
+            yield from named_textures(f"{name}[{k}]", element)
 
 
 def _generate_mipmaps(tex: Texture) -> list[np.ndarray]:
@@ -311,10 +366,19 @@ def _generate_mipmaps(tex: Texture) -> list[np.ndarray]:
         current = levels[-1]
 
 
-def _choice(name: str, value: Any, allowed: Sequence[str]) -> str:
+def _choice(name: str, value: Any, allowed: Sequence[str], rect: bool = False) -> str:
     if not isinstance(value, str) or value.lower() not in allowed:
-        raise InputError(f"{name} must be one of {', '.join(allowed)}; got {shown(value)}")
+        raise InputError(f"{name} must be one of {', '.join(allowed)}{' for a rectangle texture' if rect else ''}; "
+                         f"got {shown(value)}")
     return value.lower()
+
+
+def _swizzle(value: Any) -> tuple[str, ...]:
+    """GL_TEXTURE_SWIZZLE_RGBA: where each of r, g, b, a comes from."""
+    if isinstance(value, str) or not isinstance(value, Sequence) or len(value) != 4:
+        raise InputError(f"swizzle must be 4 of {', '.join(SWIZZLES)} (the sources of r, g, b, a), "
+                         f"got {shown(value)}")
+    return tuple(_choice(f"swizzle[{i}]", v, SWIZZLES) for i, v in enumerate(value))
 
 
 def _integer(name: str, value: Any, lo: int, hi: int) -> int:
@@ -341,7 +405,8 @@ def _check_size(what: str, target: str, size: Sequence[int], texels: int) -> Non
     against MAX_TEXELS: checked before the data is touched (a 16384^3 view of one value holds 4e12 texels)."""
     for axis, (n, (limit, name)) in enumerate(zip(size, _SIZE_LIMITS[target])):
         if n > limit:
-            noun = ("width", "height", "layers" if target == "2d_array" else "depth")[axis]
+            noun = ("width", "layers" if target == "1d_array" else "height",
+                    "layers" if target == "2d_array" else "depth")[axis]
             raise InputError(f"{what}: {noun} {n} is more than {name} ({limit})")
     if texels > MAX_TEXELS:
         raise InputError(f"{what}: {_size_text(tuple(size))} is {texels:,} texels, more than the {MAX_TEXELS:,} "
@@ -361,7 +426,7 @@ def _format(data: np.ndarray, target: str, name: str | None) -> str:
         if not isinstance(name, str) or name.lower() not in FORMATS:
             raise InputError(f"format must be one of {', '.join(FORMATS)}; got {name!r}")
         return name.lower()
-    dims = _DIMENSIONS[target] + (target in ("cube", "2d_array"))
+    dims = _DIMENSIONS[target] + (target in _LAYERED)
     components = data.shape[-1] if data.ndim == dims + 1 else 1
     key = (data.dtype.str[1:], components)
     if key not in _DEFAULT_FORMAT:
@@ -373,7 +438,7 @@ def _format(data: np.ndarray, target: str, name: str | None) -> str:
 
 def _check_values(what: str, data: np.ndarray, fmt: Format) -> None:
     """The data must fit the format without silent conversion."""
-    if fmt.kind in ("float", "depth"):
+    if fmt.kind in ("float", "depth") and not fmt.packing and fmt.dtype.kind == "f":
         if data.dtype.kind not in "fiu":
             raise InputTypeError(f"{what}: format {fmt.name} takes numbers, got {data.dtype}")
         if fmt.kind == "depth" and data.dtype.kind == "f" and not ((data >= 0) & (data <= 1)).all():
@@ -383,11 +448,30 @@ def _check_values(what: str, data: np.ndarray, fmt: Format) -> None:
         return
     if data.dtype.kind not in "iu":
         raise InputTypeError(f"{what}: format {fmt.name} takes integers ({fmt.dtype}); got {data.dtype} "
-                             "(convert normalised floats with (x * 255).round().astype(np.uint8))")
+                             f"({_conversion_hint(fmt)})")
     info = np.iinfo(fmt.dtype)
-    if data.size and (data.min() < info.min or data.max() > info.max):
-        raise InputError(f"{what}: format {fmt.name} holds {info.min}..{info.max}, got values "
-                         f"{data.min()} to {data.max()}")
+    low, high = info.min, (2**fmt.bits - 1 if fmt.bits and not fmt.packing else info.max)
+    if data.size and (data.min() < low or data.max() > high):
+        raise InputError(f"{what}: format {fmt.name} holds {low}..{high}"
+                         f"{f' (one packed 32-bit word a texel, {fmt.packing})' if fmt.packing else ''}, "
+                         f"got values {data.min()} to {data.max()}")
+
+
+def _conversion_hint(fmt: Format) -> str:
+    """How to make a format's integers from floats."""
+    if fmt.packing:
+        return (f"one 32-bit word a texel, packed as glTexImage's {_PACKED_TYPES[fmt.packing]} packs "
+                f"{fmt.name}")
+    if fmt.kind == "snorm":
+        return f"convert normalised floats with (x * {2 ** (8 * fmt.dtype.itemsize - 1) - 1}).round().astype(np.{fmt.dtype})"
+    if fmt.kind in ("unorm", "srgb", "depth"):
+        return f"convert normalised floats with (x * {2 ** (fmt.bits or 8 * fmt.dtype.itemsize) - 1}).round().astype(np.{fmt.dtype})"
+    return f"integer data of np.{fmt.dtype}"
+
+
+# glTexImage's pixel type of each packed layout.
+_PACKED_TYPES = {"rgb10_a2": "GL_UNSIGNED_INT_2_10_10_10_REV", "r11f_g11f_b10f": "GL_UNSIGNED_INT_10F_11F_11F_REV",
+                 "rgb9_e5": "GL_UNSIGNED_INT_5_9_9_9_REV", "depth24_stencil8": "GL_UNSIGNED_INT_24_8 (depth << 8 | stencil)"}
 
 
 def _border(color: Sequence[float], fmt: Format) -> np.ndarray:
@@ -413,7 +497,8 @@ def _border(color: Sequence[float], fmt: Format) -> np.ndarray:
 def _layout(target: str, components: int) -> str:
     c = "" if components == 1 else f", {components}"
     return {"1d": f"(width{c})", "2d": f"(height, width{c})", "3d": f"(depth, height, width{c})",
-            "cube": f"(6, size, size{c})", "2d_array": f"(layers, height, width{c})"}[target] + \
+            "cube": f"(6, size, size{c})", "2d_array": f"(layers, height, width{c})",
+            "1d_array": f"(layers, width{c})", "rect": f"(height, width{c})", "buffer": f"(width{c})"}[target] + \
         (" (or without the last axis)" if components == 1 else "")
 
 

@@ -48,7 +48,7 @@ def both_images(case) -> tuple[np.ndarray, np.ndarray]:
     rng = np.random.default_rng(zlib.crc32(case.id.encode()))
     program = Program(VERTEX, case.fragment)
     attributes, indices = grid(rng, case.scale)
-    uniforms = {"tex": case.make_texture()}
+    uniforms = case.make_uniforms()
     state = RenderState(depth_test=None, cull="none")
     with warnings.catch_warnings():       # the corpus's incomplete texture is meant: test_textures checks the warning
         warnings.simplefilter("ignore", IncompleteTextureWarning)
@@ -119,19 +119,19 @@ def test_corpus_exercises_every_implemented_instruction():
         used |= {inst.name for fn in program.fragment.module.functions.values()
                  for block in fn.blocks.values() for inst in block.body}
     implemented = set(images.HANDLERS) | set(derivatives.HANDLERS)
-    # OpImageQuerySize is for images without levels (buffers, multisample): no sampler GLSL 4.x has here.
-    missing = implemented - used - {"OpImageQuerySize"}
+    missing = implemented - used
     assert not missing, f"implemented but exercised by no case: {sorted(missing)}"
 
 
 def test_corpus_covers_every_sampler_state():
-    """Every filter, wrap mode, format, target and compare function appears in some case's texture."""
-    from pipeline.textures.texture import COMPARE_FUNCS, FORMATS, MIN_FILTERS, TARGETS, WRAPS
+    """Every filter, wrap mode, format, target, compare function and swizzle source appears in some case's
+    texture (a swizzle source in a place of its own does not count)."""
+    from pipeline.textures.texture import COMPARE_FUNCS, FORMATS, MIN_FILTERS, SWIZZLES, TARGETS, WRAPS
 
     seen: dict[str, set] = {"min": set(), "mag": set(), "wrap": set(), "format": set(), "target": set(),
-                            "compare": set(), "mipmaps": set()}
-    for case in CASES:
-        tex = case.make_texture()
+                            "compare": set(), "mipmaps": set(), "swizzle": set()}
+    for tex in (t for case in CASES for t in case.textures()):
+        seen["swizzle"].update(source for c, source in enumerate(tex.swizzle) if source != SWIZZLES[c])
         seen["min"].add(tex.min_filter)
         seen["mag"].add(tex.mag_filter)
         seen["wrap"].update(tex.wrap)
@@ -143,3 +143,4 @@ def test_corpus_covers_every_sampler_state():
     assert seen["min"] == set(MIN_FILTERS) and seen["mag"] == {"nearest", "linear"}
     assert seen["wrap"] == set(WRAPS) and seen["format"] == set(FORMATS) and seen["target"] == set(TARGETS)
     assert seen["compare"] == set(COMPARE_FUNCS) and seen["mipmaps"] == {"generated", "given", "none"}
+    assert seen["swizzle"] == set(SWIZZLES)

@@ -248,6 +248,28 @@ def test_a_sampler_given_no_texture_or_the_wrong_kind_is_named():
         pl.draw(fb, program, attributes, {"tex": integer}, QUAD_INDICES)
 
 
+def test_arrays_of_samplers_name_the_element_given_wrongly():
+    fragment = """#version 430 core
+uniform sampler2D tex[2][3];
+in vec2 uv;
+out vec4 color;
+void main() { color = texture(tex[1][2], uv); }
+"""
+    program = pl.Program(VERTEX, fragment)
+    attributes = {"position": QUAD, "uv_in": np.zeros((4, 2), np.float32)}
+    fb = pl.Framebuffer(4, 4)
+    flat = pl.Texture(np.zeros((4, 4, 4), np.uint8), min_filter="linear")
+    with pytest.raises(InputError, match=r"uniform 'tex' \(sampler2D\[2\]\[3\]\) is not given"):
+        pl.draw(fb, program, attributes, {}, QUAD_INDICES)
+    with pytest.raises(InputError, match=r"uniform 'tex\[1\]' is sampler2D\[3\] and takes a sequence of 3, got 2"):
+        pl.draw(fb, program, attributes, {"tex": [[flat] * 3, [flat] * 2]}, QUAD_INDICES)
+    with pytest.raises(InputTypeError, match=r"uniform 'tex\[0\]\[1\]' is a sampler2D and takes a pipeline.Texture"):
+        pl.draw(fb, program, attributes, {"tex": [[flat, 1, flat], [flat] * 3]}, QUAD_INDICES)
+    black = pl.Texture(np.zeros((4, 4, 4), np.uint8))            # GL's default min filter, no mipmaps
+    with pytest.warns(IncompleteTextureWarning, match=r"uniform 'tex\[1\]\[2\]'"):
+        pl.draw(fb, program, attributes, {"tex": [[flat] * 3, [flat, flat, black]]}, QUAD_INDICES)
+
+
 def test_a_texture_given_to_a_non_sampler_uniform_is_named():
     fragment = "#version 330 core\nuniform vec4 tint;\nout vec4 color;\nvoid main() { color = tint; }\n"
     program = pl.Program(VERTEX, fragment)
@@ -277,6 +299,13 @@ def test_unreadable_image_files_are_named(tmp_path):
     (dict(target="2D"), None),
     (dict(target="4d"), r"target must be one of 1d, 2d, 3d, cube, 2d_array"),
     (dict(mipmaps="auto"), r"mipmaps must be 'generate', None or a list of levels"),
+    (dict(swizzle="rgba"), r"swizzle must be 4 of red, green, blue, alpha, zero, one"),
+    (dict(target="rect", wrap_s="repeat"), r"wrap_s must be one of clamp_to_edge, clamp_to_border for a rectangle "
+     r"texture; got 'repeat'"),
+    (dict(target="rect", min_filter="linear_mipmap_linear"), r"min_filter must be one of nearest, linear for a "
+     r"rectangle texture"),
+    (dict(target="rect", mipmaps="generate"), r"a rectangle texture has one level: no mipmaps, base_level 0"),
+    (dict(swizzle=("red", "green", "blue", "w")), r"swizzle\[3\] must be one of red, .*got 'w'"),
 ])
 def test_bad_texture_state_is_refused_by_name(kwargs, message):
     data = np.zeros((8, 8), np.uint8)
@@ -296,6 +325,20 @@ def test_texel_values_must_fit_the_format():
         pl.Texture(np.zeros((4, 4)))
     with pytest.raises(InputError, match=r"a cube map has 6 faces"):
         pl.Texture(np.zeros((5, 4, 4), np.uint8), "cube")
+    with pytest.raises(InputTypeError, match=r"format r16 takes integers \(uint16\); got float32 \(convert "
+                       r"normalised floats with \(x \* 65535\)"):
+        pl.Texture(np.zeros((4, 4), np.float32), format="r16")
+    with pytest.raises(InputError, match=r"format depth_component24 holds 0..16777215, got values 0 to 16777216"):
+        pl.Texture(np.array([[0, 2**24]], np.uint32), format="depth_component24")
+    with pytest.raises(InputTypeError, match=r"rgb9_e5 takes integers.*GL_UNSIGNED_INT_5_9_9_9_REV"):
+        pl.Texture(np.zeros((4, 4), np.float32), format="rgb9_e5")
+    with pytest.raises(InputError, match=r"a buffer texture takes one of r8, rg8, rgba8, .*; got rgb8"):
+        pl.Texture(np.zeros((4, 3), np.uint8), "buffer")
+    with pytest.raises(InputError, match=r"a buffer texture has one level"):
+        pl.Texture(np.zeros(8, np.float32), "buffer", mipmaps="generate")
+    with pytest.raises(InputError, match=r"mipmaps='generate' is offered for the 8-bit, sRGB and float formats, "
+                       r"not rgba16: give the levels"):
+        pl.Texture(np.zeros((4, 4, 4), np.uint16), format="rgba16", mipmaps="generate")
 
 
 def test_the_debugger_follows_a_textured_pixel_through_its_quad():

@@ -14,10 +14,12 @@ import itertools
 import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from pipeline.textures.texture import MIN_FILTERS, WRAPS, Texture
+from pipeline.textures.formats import FORMATS
+from pipeline.textures.texture import MIN_FILTERS, WRAPS, Texture, named_textures
 
 VERTEX = """#version 330 core
 in vec4 position;
@@ -30,7 +32,7 @@ void main() {
 """
 
 FRAGMENT = """#version {version} core
-uniform {sampler} tex;
+{declarations}
 in vec4 coord;
 out vec4 color;
 void main() {{
@@ -45,38 +47,53 @@ INCOMPLETE_FETCH = ("texelFetch of an incomplete texture: GL 4.6 (8.17) reads (0
 
 @dataclass(frozen=True)
 class Case:
-    """One textured draw: ``expr`` (GLSL, a vec4 or what vec4() takes) reads ``tex`` at ``coord``."""
+    """One textured draw: ``expr`` (GLSL, a vec4 or what vec4() takes) reads ``tex`` at ``coord``.
+
+    ``sampler`` is the type of ``tex``; or ``declarations`` declare the uniforms, and ``texture`` makes
+    the dict of their values (arrays of samplers, structs holding them).
+    """
 
     id: str
     sampler: str
     expr: str
-    texture: Callable[[np.random.Generator], Texture]
+    texture: Callable[[np.random.Generator], Texture | dict[str, Any]]
     scale: float = 3.0                  # the range of the coordinates
     version: int = 400
     tolerance: float = 0.0              # largest difference allowed from llvmpipe (0: bit for bit)
     share: float = 1.0                  # the most pixels that may differ at all (within the tolerance)
     known: str = ""                     # a documented difference: run as a strict xfail
+    declarations: str = ""              # the uniforms' GLSL, where not "uniform {sampler} tex;"
 
     @property
     def fragment(self) -> str:
-        return FRAGMENT.format(version=self.version, sampler=self.sampler, expr=self.expr)
+        return FRAGMENT.format(version=self.version, expr=self.expr,
+                               declarations=self.declarations or f"uniform {self.sampler} tex;")
 
-    def make_texture(self) -> Texture:
-        return self.texture(np.random.default_rng(zlib.crc32(self.id.encode())))
+    def make_uniforms(self) -> dict[str, Any]:
+        made = self.texture(np.random.default_rng(zlib.crc32(self.id.encode())))
+        return made if isinstance(made, dict) else {"tex": made}
+
+    def textures(self) -> list[Texture]:
+        """Every texture the case's uniforms hold."""
+        return [t for name, value in self.make_uniforms().items() for _, t in named_textures(name, value)]
 
 
 def _data(rng: np.random.Generator, shape: tuple[int, ...], fmt: str) -> np.ndarray:
-    if fmt in ("r8", "rg8", "rgb8", "rgba8", "srgb8_alpha8", "rgba8ui"):
-        return rng.integers(0, 256, shape, dtype=np.uint8)
-    if fmt == "r32i":
-        return rng.integers(-2**31, 2**31, shape, dtype=np.int64).astype(np.int32)
-    if fmt == "r32ui":
-        return rng.integers(0, 2**32, shape, dtype=np.uint64).astype(np.uint32)
-    if fmt == "rgba16f":
-        return rng.uniform(-2, 2, shape).astype(np.float16)
-    if fmt == "depth_component32f":
+    f = FORMATS[fmt]
+    if f.packing == "r11f_g11f_b10f":          # finite small floats: no exponent of 31 (inf, NaN)
+        words = rng.integers(0, 2**32, shape, dtype=np.uint64).astype(np.uint32)
+        for shift in (6, 17, 27):                # each channel's lowest exponent bit
+            exponent = (words >> np.uint32(shift)) & np.uint32(0x1F)
+            words = np.where(exponent == 31, words & ~np.uint32(1 << shift), words)
+        return words
+    if f.packing or f.dtype.kind in "iu":
+        info = np.iinfo(f.dtype)
+        high = 2**f.bits if f.bits and not f.packing else int(info.max) + 1
+        drawn = np.uint8 if f.dtype == np.uint8 else np.uint64 if f.dtype == np.uint32 else np.int64
+        return rng.integers(int(info.min), high, shape, dtype=drawn).astype(f.dtype)
+    if f.kind == "depth":
         return rng.uniform(0, 1, shape).astype(np.float32)
-    return rng.uniform(-2, 2, shape).astype(np.float32)
+    return rng.uniform(-2, 2, shape).astype(f.dtype)
 
 
 # Where a SIMD vector of llvmpipe's holds magnified and minified pixels and the two filters differ,
@@ -87,23 +104,20 @@ def _data(rng: np.random.Generator, shape: tuple[int, ...], fmt: str) -> np.ndar
 # within one rounding of a texel in [-2, 2].
 MIXED = {"tolerance": 2.4e-7, "share": 0.02}
 
-_COMPONENTS = {"r8": 1, "rg8": 2, "rgb8": 3, "rgba8": 4, "srgb8_alpha8": 4, "r32f": 1, "rg32f": 2, "rgba16f": 4,
-               "rgba32f": 4, "r32i": 1, "r32ui": 1, "rgba8ui": 4, "depth_component32f": 1}
-
-
 def texture(target: str = "2d", fmt: str = "rgba8", size: tuple[int, ...] = (16, 16), **state):
     """A texture factory: random texels of ``fmt`` and ``size`` (width[, height[, depth or layers]]);
     ``mipmaps="given"`` makes random levels below level 0 too."""
     def shape(size: tuple[int, ...]) -> tuple[int, ...]:
-        c = _COMPONENTS[fmt]
+        c = FORMATS[fmt].components
         spatial = {"1d": lambda w: (w,), "2d": lambda w, h: (h, w), "3d": lambda w, h, d: (d, h, w),
-                   "2d_array": lambda w, h, n: (n, h, w), "cube": lambda w: (6, w, w)}[target](*size)
+                   "2d_array": lambda w, h, n: (n, h, w), "cube": lambda w: (6, w, w), "1d_array": lambda w, n: (n, w),
+                   "rect": lambda w, h: (h, w), "buffer": lambda w: (w,)}[target](*size)
         return spatial + ((c,) if c > 1 else ())
 
     def make(rng: np.random.Generator) -> Texture:
         kw = dict(state)
         if kw.get("mipmaps") == "given":
-            halving = 3 if target == "3d" else 1 if target == "1d" else 2     # array layers stay
+            halving = {"3d": 3, "1d": 1, "1d_array": 1}.get(target, 2)       # array layers stay
             levels, current = [], tuple(size)
             while max(current[:halving]) > 1:
                 current = tuple(max(1, s // 2) for s in current[:halving]) + current[halving:]
@@ -111,6 +125,16 @@ def texture(target: str = "2d", fmt: str = "rgba8", size: tuple[int, ...] = (16,
             kw["mipmaps"] = levels
         return Texture(_data(rng, shape(tuple(size)), fmt), target, fmt, **kw)
     return make
+
+
+def uniforms(**values: Any) -> Callable[[np.random.Generator], dict[str, Any]]:
+    """A factory of a case's uniforms: texture factories (alone or in nested lists, for arrays of samplers)
+    called in order with the case's generator, other values as they are."""
+    def made(value: Any, rng: np.random.Generator) -> Any:
+        if isinstance(value, list):
+            return [made(v, rng) for v in value]
+        return value(rng) if callable(value) else value
+    return lambda rng: {name: made(value, rng) for name, value in values.items()}
 
 
 def corpus() -> list[Case]:
@@ -250,6 +274,47 @@ def corpus() -> list[Case]:
     add(Case("cube-size", "samplerCube", "vec4(textureSize(tex, 1), textureQueryLevels(tex), 0.0)",
              texture("cube", "rgba8", (8,), min_filter="linear_mipmap_linear", mipmaps="generate"), scale=1.0,
              version=430))
+    # Rectangle textures: coordinates in texels, one level, the clamps only.
+    for fmt in ("rgba8", "rgba32f"):
+        for f in ("nearest", "linear"):
+            add(Case(f"rect-{fmt}-{f}", "sampler2DRect", "texture(tex, coord.xy * 4.0)",
+                     texture("rect", fmt, (13, 7), min_filter=f, mag_filter=f), scale=3.0))
+    rect_mixed = texture("rect", "rgba8", (13, 7), min_filter="nearest", mag_filter="linear", wrap_t="clamp_to_border",
+                         border_color=(0.5, 0.25, 1.0, 0.0))
+    for name, expr in (("mag-min", "texture(tex, coord.xy * 4.0)"),
+                       ("grad", "textureGrad(tex, coord.xy * 4.0, coord.zw, coord.wz * 3.0)"),
+                       ("proj", "textureProj(tex, vec3(coord.xy * 4.0, coord.z * 0.5 + 2.0))"),
+                       ("offset", "textureOffset(tex, coord.xy * 4.0, ivec2(1, -2))"),
+                       ("fetch-size", "texelFetch(tex, ivec2(coord.xy * 4.0)) + vec4(textureSize(tex), 0.0, 0.0) / 16.0"),
+                       ("gather", "textureGather(tex, coord.xy * 4.0, 1)")):
+        add(Case(f"rect-{name}", "sampler2DRect", expr, rect_mixed, scale=3.0, **(MIXED if name == "mag-min" else {})))
+    add(Case("rect-border-float", "sampler2DRect", "texture(tex, coord.xy * 4.0)",
+             texture("rect", "rgba32f", (5, 6), min_filter="linear", wrap_s="clamp_to_border",
+                     wrap_t="clamp_to_border", border_color=(0.5, -1.0, 2.0, 1.0)), scale=3.0))
+    add(Case("rect-shadow", "sampler2DRectShadow", "texture(tex, vec3(coord.xy * 4.0, coord.z * 0.75 + 0.5))",
+             texture("rect", "depth_component24", (9, 8), compare_mode="compare_ref_to_texture", compare_func="less"),
+             scale=3.0))
+    # 1D array textures: each layer a row, the layer rounded and clamped.
+    for fmt in ("rgba8", "rgba32f"):
+        for f in ("nearest", "linear", "linear_mipmap_linear"):
+            add(Case(f"1d-array-{fmt}-{f}", "sampler1DArray", "texture(tex, vec2(coord.x, coord.y * 2.0 + 1.5))",
+                     texture("1d_array", fmt, (16, 5), min_filter=f, mag_filter="linear" if f != "nearest" else f,
+                             mipmaps="generate" if "mipmap" in f else None), scale=3.0))
+    add(Case("1d-array-given-lod-offset", "sampler1DArray", "textureLodOffset(tex, vec2(coord.x, coord.y * 2.0 + 1.5), "
+             "coord.z + 1.0, -3) + texelFetch(tex, ivec2(coord.x * 8.0, coord.y * 2.0 + 1.5), 1) + "
+             "vec4(textureSize(tex, 1), 0.0, 0.0) / 8.0",
+             texture("1d_array", "rgba16", (16, 4), min_filter="linear_mipmap_linear", mipmaps="given"), scale=2.0))
+    for fmt, state in (("depth_component32f", dict(min_filter="linear_mipmap_nearest", mipmaps="generate")),
+                       ("depth_component16", dict(min_filter="linear"))):
+        add(Case(f"1d-array-shadow-{fmt}", "sampler1DArrayShadow",
+                 "texture(tex, vec3(coord.x, coord.y * 2.0 + 1.5, coord.z * 0.75 + 0.5))",
+                 texture("1d_array", fmt, (16, 4), compare_mode="compare_ref_to_texture", compare_func="lequal",
+                         **state), scale=3.0))
+    # Buffer textures: texelFetch (past the end too) and textureSize.
+    for fmt, sampler in (("rgba8", "samplerBuffer"), ("r16f", "samplerBuffer"), ("rg32f", "samplerBuffer"),
+                         ("rgba16", "samplerBuffer"), ("r32ui", "usamplerBuffer"), ("rgba16i", "isamplerBuffer")):
+        add(Case(f"buffer-{fmt}", sampler, "vec4(texelFetch(tex, int(coord.x * 40.0))) + float(textureSize(tex)) / 64.0",
+                 texture("buffer", fmt, (37,)), scale=1.0))
     # Integer textures: exact texels.
     for fmt, sampler in (("r32i", "isampler2D"), ("r32ui", "usampler2D"), ("rgba8ui", "usampler2D")):
         add(Case(f"integer-{fmt}", sampler, "texture(tex, coord.xy)",
@@ -297,6 +362,94 @@ def corpus() -> list[Case]:
              texture("2d", "depth_component32f", (8, 8), min_filter="linear"), scale=2.0))
     # Incomplete: GL's default min filter and no mipmaps samples (0, 0, 0, 1).
     add(Case("incomplete", "sampler2D", "texture(tex, coord.xy)", texture("2d", "rgba8", (8, 8)), scale=2.0))
+    # The formats beyond the 8-bit and 32-bit float ones: each fetched (its texels exactly), filtered, and read
+    # past a border colour outside its range (llvmpipe clamps it to the format's); integer ones nearest.
+    wide_border = (1.5, -1.5, 0.25, 2.0)
+    for fmt in ("r16", "rg16", "rgba16", "r8_snorm", "rg8_snorm", "rgba8_snorm", "r16_snorm", "rg16_snorm",
+                "rgba16_snorm", "rgb10_a2", "r16f", "rg16f", "r11f_g11f_b10f", "rgb9_e5"):
+        add(Case(f"format-{fmt}-linear", "sampler2D", "texture(tex, coord.xy)",
+                 texture("2d", fmt, (8, 8), min_filter="linear", mag_filter="linear", wrap_s="clamp_to_border",
+                         border_color=wide_border), scale=3.0))
+        add(Case(f"format-{fmt}-fetch", "sampler2D", "texelFetch(tex, ivec2(coord.xy * 4.0), 0)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest"), scale=1.0))
+    add(Case("format-rgba16-mipmaps", "sampler2D", "texture(tex, coord.xy)",
+             texture("2d", "rgba16", (16, 16), min_filter="linear_mipmap_linear", mipmaps="given"), scale=6.0))
+    for fmt in ("r8i", "r8ui", "rg8i", "rg8ui", "rgba8i", "r16i", "r16ui", "rg16i", "rg16ui", "rgba16i", "rgba16ui",
+                "rg32i", "rg32ui", "rgba32i", "rgba32ui", "rgb10_a2ui"):
+        signed = not fmt.endswith("ui")
+        sampler = "isampler2D" if signed else "usampler2D"
+        border = (-7, -300, 70000, 9) if signed else (7, 300, 70000, 2**31)
+        add(Case(f"format-{fmt}", sampler, "texture(tex, coord.xy)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest", wrap_s="clamp_to_border",
+                         wrap_t="clamp_to_border", border_color=border), scale=3.0))
+        add(Case(f"format-{fmt}-fetch", sampler, "texelFetch(tex, ivec2(coord.xy * 4.0), 0)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest"), scale=1.0))
+    # Normalised depth: the shadow compare clamps the reference to [0, 1] (here it runs from -1 to 2);
+    # float depth does not.
+    for fmt in ("depth_component16", "depth_component24", "depth24_stencil8", "depth_component32f"):
+        for func in ("lequal", "greater", "equal"):
+            add(Case(f"depth-{fmt}-{func}", "sampler2DShadow", "texture(tex, vec3(coord.xy, coord.z * 0.75 + 0.5))",
+                     texture("2d", fmt, (8, 8), min_filter="linear", compare_mode="compare_ref_to_texture",
+                             compare_func=func, wrap_s="clamp_to_border", border_color=(1.5, 0, 0, 0)), scale=2.0))
+        add(Case(f"depth-{fmt}-as-color", "sampler2D", "texture(tex, coord.xy)",
+                 texture("2d", fmt, (8, 8), min_filter="linear"), scale=2.0))
+        add(Case(f"depth-{fmt}-fetch", "sampler2D", "texelFetch(tex, ivec2(coord.xy * 4.0), 0)",
+                 texture("2d", fmt, (8, 8), min_filter="nearest"), scale=1.0))
+    # Texture swizzle: components from others, zero and one, on both filtering paths, fetches, gathers.
+    for name, fmt, sampler, expr, swizzle in (
+            ("8-bit", "rgba8", "sampler2D", "texture(tex, coord.xy)", ("blue", "zero", "red", "one")),
+            ("float", "rgba32f", "sampler2D", "texture(tex, coord.xy)", ("alpha", "alpha", "green", "zero")),
+            ("r8", "r8", "sampler2D", "texture(tex, coord.xy)", ("one", "red", "red", "red")),
+            ("fetch", "rg16", "sampler2D", "texelFetch(tex, ivec2(coord.xy * 4.0), 0)", ("green", "one", "red", "zero")),
+            ("gather", "rgba32f", "sampler2D", "textureGather(tex, coord.xy, 0)", ("blue", "red", "green", "alpha")),
+            ("gather-one", "rgba8", "sampler2D", "textureGather(tex, coord.xy, 1) + textureGather(tex, coord.xy, 2)",
+             ("blue", "one", "zero", "alpha")),
+            ("integer", "rgba16ui", "usampler2D", "texture(tex, coord.xy)", ("one", "zero", "alpha", "red")),
+            ("depth", "depth_component24", "sampler2D", "texture(tex, coord.xy)", ("one", "red", "zero", "red")),
+            ("shadow", "depth_component32f", "sampler2DShadow", "texture(tex, vec3(coord.xy, coord.z * 0.5 + 0.5))",
+             ("zero", "red", "one", "red"))):
+        filt = "nearest" if fmt.endswith("ui") else "linear"
+        state = dict(compare_mode="compare_ref_to_texture") if sampler.endswith("Shadow") else {}
+        add(Case(f"swizzle-{name}", sampler, expr, texture("2d", fmt, (8, 8), min_filter=filt, mag_filter=filt,
+                                                           swizzle=swizzle, **state), scale=2.0))
+    # Arrays of samplers (one texture per element, bound to units in order), arrays of arrays, structs
+    # holding samplers, indexed by constants, a uniform and an expression uniform in each quad.
+    flat = texture("2d", "rgba8", (8, 8), min_filter="linear")
+    mipped = texture("2d", "rgba8", (16, 16), min_filter="linear_mipmap_linear", mipmaps="generate")
+    floats = texture("2d", "rgba32f", (8, 4), min_filter="nearest", mag_filter="nearest", wrap_s="clamp_to_edge")
+    add(Case("sampler-array-constant", "", "texture(tex[0], coord.xy) + texture(tex[2], coord.zw) * 0.5",
+             uniforms(tex=[flat, mipped, floats]), declarations="uniform sampler2D tex[3];", scale=2.0))
+    add(Case("sampler-array-uniform-index", "", "texture(tex[which], coord.xy) - texture(tex[which - 1], coord.yx)",
+             uniforms(tex=[flat, mipped, floats], which=1), scale=2.0,
+             declarations="uniform sampler2D tex[3];\nuniform int which;"))
+    add(Case("sampler-array-per-quad", "", "texture(tex[(int(gl_FragCoord.x) / 8 + int(gl_FragCoord.y) / 4) % 3], "
+             "coord.xy)", uniforms(tex=[mipped, floats, flat]), declarations="uniform sampler2D tex[3];", scale=3.0))
+    add(Case("sampler-array-of-arrays", "", "texelFetch(tex[1][0], ivec2(coord.xy * 4.0), 0) + "
+             "texture(tex[0][int(coord.w > 0.0)], coord.xy) + vec4(textureSize(tex[1][1], 0), 0.0, 0.0) / 8.0",
+             uniforms(tex=[[flat, floats], [texture("2d", "rg32f", (8, 8), min_filter="nearest"), mipped]]),
+             declarations="uniform sampler2D tex[2][2];", version=430, scale=2.0))
+    add(Case("sampler-array-integer", "", "vec4(texture(tex[1], coord.xy)) / 255.0 + vec4(texelFetch(tex[0], "
+             "ivec2(coord.xy * 4.0), 0) % 7u)", uniforms(tex=[texture("2d", "r32ui", (8, 8), min_filter="nearest",
+                                                                      mag_filter="nearest"),
+                                                              texture("2d", "rgba8ui", (8, 8), min_filter="nearest",
+                                                                      mag_filter="nearest")]),
+             declarations="uniform usampler2D tex[2];", scale=2.0))
+    add(Case("sampler-array-shadow-in-function", "", "lit(tex[1], vec3(coord.xy, coord.z * 0.5 + 0.5)) + "
+             "lit(tex[0], vec3(coord.yx, 0.5))", uniforms(tex=[
+                 texture("2d", "depth_component32f", (8, 8), min_filter="linear",
+                         compare_mode="compare_ref_to_texture", compare_func=f) for f in ("less", "gequal")]),
+             declarations="uniform sampler2DShadow tex[2];\n"
+             "float lit(sampler2DShadow s, vec3 p) { return texture(s, p); }", scale=2.0))
+    add(Case("sampler-struct", "", "texture(light.map, coord.xy).xy * light.tint, texture(lights[1].map, coord.zw).x * "
+             "lights[0].tint, texture(lights[0].map, coord.xy).w",
+             uniforms(**{"light.map": mipped, "light.tint": np.float32(0.5), "lights[0].map": flat,
+                         "lights[0].tint": np.float32(2.0), "lights[1].map": floats, "lights[1].tint": np.float32(-1)}),
+             declarations="struct Light { sampler2D map; float tint; };\nuniform Light light;\n"
+             "uniform Light lights[2];", scale=2.0))
+    add(Case("sampler-struct-array-member", "", "texture(sets[which].maps[1], coord.xy) + "
+             "texture(sets[1 - which].maps[0], coord.yx)",
+             uniforms(**{"sets[0].maps": [flat, floats], "sets[1].maps": [mipped, flat], "which": 1}),
+             declarations="struct Set { sampler2D maps[2]; };\nuniform Set sets[2];\nuniform int which;", scale=2.0))
     # Derivatives of varyings, every form.
     for fn in ("dFdx", "dFdy", "fwidth"):
         add(Case(f"derivative-{fn}", "sampler2D", f"{fn}(coord * coord) * 10.0",

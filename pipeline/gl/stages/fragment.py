@@ -11,7 +11,7 @@ from pipeline.gl.stages.records import Fragments, ShadedFragments
 from pipeline.glsl import Shader
 from pipeline.glsl.executor.watchdog import ShaderTimeout
 from pipeline.textures.sampling import reads_vectors
-from pipeline.textures.texture import Texture
+from pipeline.textures.texture import named_textures
 
 _BUILTINS = {"gl_FragCoord": "frag_coord", "gl_FrontFacing": "front_facing", "gl_PrimitiveID": "primitive_id"}
 
@@ -27,7 +27,7 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
     try:
         # Only lookups that mix magnification and minification with different filters, and seamless cube
         # maps, round by llvmpipe's vectors.
-        mixed = any(isinstance(v, Texture) and reads_vectors(v) for v in uniforms.values())
+        mixed = any(reads_vectors(t) for name, v in uniforms.items() for _, t in named_textures(name, v))
         out = shader.run(inputs, uniforms, builtins=builtins, count=n, quads=fragments.helper is not None,
                          vectors=simd_vectors(fragments) if mixed else None)
     except ShaderTimeout as exc:
@@ -70,7 +70,12 @@ def shader_inputs(fragments: Fragments, shader: Shader,
                                      else np.zeros((len(fragments.x), 2), np.float32))
     if "gl_ClipDistance" in shader.interface.inputs:    # interpolated as a varying; this shader's size of it
         size = shader.interface.inputs["gl_ClipDistance"].shape[0]
-        builtins["gl_ClipDistance"] = np.ascontiguousarray(fragments.varyings["gl_ClipDistance"][:, :size])
+        # Distances the vertex shader does not write are undefined in GL: 0 here, as llvmpipe reads them.
+        distances = np.zeros((len(fragments.x), size), np.float32)
+        written = fragments.varyings.get("gl_ClipDistance")
+        if written is not None:
+            distances[:, :min(size, written.shape[1])] = written[:, :size]
+        builtins["gl_ClipDistance"] = distances
     if "gl_HelperInvocation" in shader.interface.inputs:
         builtins["gl_HelperInvocation"] = (fragments.helper if fragments.helper is not None
                                            else np.zeros(len(fragments.x), bool))

@@ -23,7 +23,7 @@ class UnsupportedInstruction(PipelineError, NotImplementedError):
 class ImageType:
     """OpTypeImage's operands: the GLSL sampler it is (sampler2D, isampler3D, sampler2DShadow...)."""
 
-    dim: str                             # "1D", "2D", "3D", "Cube"
+    dim: str                             # "1D", "2D", "3D", "Cube", "Rect", "Buffer"
     depth: bool                          # a shadow sampler
     arrayed: bool
     multisampled: bool
@@ -32,12 +32,14 @@ class ImageType:
     @property
     def target(self) -> str:
         """The pipeline.Texture target this image reads."""
-        return {"1D": "1d", "2D": "2d", "3D": "3d", "Cube": "cube"}[self.dim] + ("_array" if self.arrayed else "")
+        return {"1D": "1d", "2D": "2d", "3D": "3d", "Cube": "cube", "Rect": "rect", "Buffer": "buffer"}[self.dim] + (
+            "_array" if self.arrayed else "")
 
     @property
     def glsl(self) -> str:
         prefix = {"float": "", "int": "i", "uint": "u"}[self.sampled_kind]
-        return (f"{prefix}sampler{self.dim}{'MS' if self.multisampled else ''}{'Array' if self.arrayed else ''}"
+        dim = "2DRect" if self.dim == "Rect" else self.dim
+        return (f"{prefix}sampler{dim}{'MS' if self.multisampled else ''}{'Array' if self.arrayed else ''}"
                 f"{'Shadow' if self.depth else ''}")
 
 
@@ -99,8 +101,12 @@ class Type:
         if self.kind == "matrix":
             rows = self.element.count  # type: ignore[union-attr]
             return f"mat{self.count}" if rows == self.count else f"mat{self.count}x{rows}"
-        if self.kind == "array":
-            return f"{self.element.glsl}[{self.count}]"  # type: ignore[union-attr]
+        if self.kind == "array":                # outermost first: float a[2][3] is float[2][3]
+            counts, t = [], self
+            while t.kind == "array":
+                counts.append(t.count)
+                t = t.element  # type: ignore[assignment]
+            return t.glsl + "".join(f"[{c}]" for c in counts)
         if self.kind == "struct":
             return self.name or "struct"
         if self.image is not None:
@@ -334,12 +340,13 @@ def _make_type(inst: Instruction, types: dict[int, Type], names: dict[int, str],
         dim = ops[1][0]
         sampled = types[ops[0]]
         kind = "float" if sampled.kind == "float" else "int" if sampled.signed else "uint"
-        if dim not in ("1D", "2D", "3D", "Cube") or ops[5] == 2:
+        supported = "samplers 1D, 2D, 3D, Cube, 2DRect, Buffer, 1DArray and 2DArray are"
+        if dim not in ("1D", "2D", "3D", "Cube", "Rect", "Buffer") or ops[5] == 2:
             raise UnsupportedInstruction(f"images of dimension {dim}{' (image load/store)' if ops[5] == 2 else ''} "
-                                         "are not supported: samplers 1D, 2D, 3D, Cube and 2DArray are")
+                                         f"are not supported: {supported}")
         image = ImageType(dim, ops[2] == 1, bool(ops[3]), bool(ops[4]), kind)
-        if image.multisampled or (image.arrayed and dim != "2D"):
-            raise UnsupportedInstruction(f"{image.glsl} is not supported: samplers 1D, 2D, 3D, Cube and 2DArray are")
+        if image.multisampled or (image.arrayed and dim not in ("1D", "2D")):
+            raise UnsupportedInstruction(f"{image.glsl} is not supported: {supported}")
         return Type(rid, "image", element=sampled, image=image)
     if op == "OpTypeSampledImage":
         return Type(rid, "sampled_image", element=types[ops[0]], image=types[ops[0]].image)
