@@ -19,7 +19,9 @@ from pipeline.errors import PipelineError
 from pipeline.gl.compiled import BIG_DRAW_PIXELS, BIG_DRAW_PRIMITIVES, ENGINES, engine
 
 if TYPE_CHECKING:
+    from pipeline.cluster.frames import FrameJob
     from pipeline.images.compare import Comparison
+    from pipeline.scene import Scene
 
 EXIT_USER_ERROR = 2
 
@@ -57,64 +59,101 @@ def _check_writable(path: Path) -> None:
         raise UsageError(f"{path}: is a folder, not an image file")
 
 
-# Set in each worker process of --jobs: the scene, loaded once per process.
-_worker_scene = None
-
-
-def _render_frame(job: tuple[int | None, float | None, str, Path, Path | None]) -> tuple[int | None, object]:
-    """Render one frame (in this process or a worker) and write its files; returns the image for animations."""
-    from pipeline.scene import render
-
-    frame, time, backend, engine, output, depth = job
-    result = render(_worker_scene, time, backend=backend, engine=engine)
-    result.save(output)
-    if depth is not None:
-        result.save(depth, depth=True)
-    return frame, result.image()
-
-
-def _start_worker(scene: object) -> None:
-    global _worker_scene
-    _worker_scene = scene
-
-
 def _render(args: argparse.Namespace) -> int:
+    """Render the still or each frame (on this machine or a cluster, whole or in tiles) and write its files."""
+    from pipeline.cluster.frames import FrameJob
+    from pipeline.cluster.tiles import parse_grid, tile_grid
+
     scene = _loaded_scene(args)
     output = Path(args.output or (Path(args.scene).stem if args.scene else "default") + ".png")
-    if args.frames is None:
-        jobs = [(None, args.time, args.backend, args.engine, output, Path(args.depth) if args.depth else None)]
-    else:
-        depth = Path(args.depth) if args.depth else None
-        jobs = [(f, scene.frame_time(f), args.backend, args.engine, _numbered(output, f), depth and _numbered(depth, f))
-                for f in args.frames]
-    for path in [output] + ([Path(args.depth)] if args.depth else []) + ([Path(args.gif)] if args.gif else []):
+    depth = Path(args.depth) if args.depth else None
+    for path in [output] + ([depth] if depth else []) + ([Path(args.gif)] if args.gif else []):
         _check_writable(path)
-    _start_worker(scene)
-    images = dict(_run_jobs(jobs, args.jobs))
-    for *_, path, depth in jobs:
-        print(path if depth is None else f"{path} {depth}")
+    frames: list[int | None] = [None] if args.frames is None else list(args.frames)
+    files = {f: (output, depth) if f is None else (_numbered(output, f), depth and _numbered(depth, f))
+             for f in frames}
+    skipped = {f for f in frames if args.resume and _complete(files[f], scene.size)}
+    tiles = tile_grid(scene.size, *parse_grid(args.tiles)) if args.tiles else [None]
+    jobs = [FrameJob(f, args.time if f is None else scene.frame_time(f), args.backend, args.engine, depth is not None,
+                     tile) for f in frames if f not in skipped for tile in tiles]
+    images, failed = _render_jobs(scene, jobs, args, files, len(tiles))
+    for f in frames:
+        if f not in failed:
+            path, depth_path = files[f]
+            print(path if depth_path is None else f"{path} {depth_path}")
+    if failed:
+        if args.frames is not None:
+            print(f"pipeline render: {len(failed)} of {len(frames)} frames failed; the others were written",
+                  file=sys.stderr)
+        return EXIT_USER_ERROR
     if args.gif:
-        from pipeline.images.files import write_frames
+        from pipeline.images.files import read_image, write_frames
 
-        write_frames(args.gif, [images[f] for f, *_ in jobs], fps=scene.spec.animation.fps)
+        write_frames(args.gif, [images[f] if f in images else read_image(files[f][0]) for f in frames],
+                     fps=scene.spec.animation.fps)
         print(args.gif)
     return 0
 
 
-def _run_jobs(jobs: list, workers: int) -> list:
-    """Each job rendered in turn, or over ``workers`` processes; a progress bar on a terminal."""
+def _render_jobs(scene: Scene, jobs: list[FrameJob], args: argparse.Namespace,
+                 files: dict[int | None, tuple[Path, Path | None]], tiles: int) -> tuple[dict, set]:
+    """Run the jobs where the arguments say and write each frame's files as it completes (its last tile, with
+    tiles); returns the colour images kept for a GIF and the frames that failed, each said on stderr."""
     from tqdm import tqdm
 
-    bar = dict(total=len(jobs), unit="frame", disable=len(jobs) < 2 or not sys.stderr.isatty(), leave=False)
-    if workers <= 1 or len(jobs) < 2:
-        return [_render_frame(job) for job in tqdm(jobs, **bar)]
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    from pipeline.cluster.frames import Assembly, rendered
+    from pipeline.images.files import write_image
 
-    # fork: the workers start with the scene already loaded and its shaders compiled.
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
-                             initializer=_start_worker, initargs=(_worker_scene,)) as pool:
-        return list(tqdm(pool.map(_render_frame, jobs), **bar))
+    images, failed, assembly = {}, set(), Assembly(scene.size, tiles)
+    bar = dict(total=len(jobs), unit="tile" if tiles > 1 else "frame", leave=False,
+               disable=len(jobs) < 2 or not sys.stderr.isatty())
+    with _cluster(args) as client:
+        for job, pixels in tqdm(rendered(scene, jobs, args.jobs, client), **bar):
+            if isinstance(pixels, PipelineError) or job.frame in failed:
+                if job.frame not in failed:
+                    failed.add(job.frame)
+                    where = "" if job.frame is None else f"frame {job.frame}: "
+                    print(f"pipeline render: {where}{pixels}", file=sys.stderr)
+                continue
+            pixels = assembly.add(job, pixels)
+            if pixels is None:          # more tiles of this frame to come
+                continue
+            path, depth_path = files[job.frame]
+            write_image(path, pixels.color)
+            if depth_path is not None:
+                write_image(depth_path, pixels.depth)
+            if args.gif:
+                images[job.frame] = pixels.color
+    return images, failed
+
+
+def _complete(files: tuple[Path, Path | None], size: tuple[int, int]) -> bool:
+    """--resume: whether a frame's files are there whole: each reads to the end, at the frame's size."""
+    from pipeline.images.files import read_image
+
+    try:
+        return all(read_image(p).shape[1::-1] == size for p in files if p is not None)
+    except PipelineError:
+        return False
+
+
+def _cluster(args: argparse.Namespace):
+    """A Client of the cluster ``--cluster`` names (its dashboard's address said on stderr), or None."""
+    import contextlib
+
+    if not getattr(args, "cluster", None):
+        return contextlib.nullcontext()
+    from pipeline.cluster.connect import connect, dashboard
+
+    @contextlib.contextmanager
+    def connected():
+        with connect(args.cluster) as client:
+            link = dashboard(client)
+            if link:
+                print(f"dashboard: {link}", file=sys.stderr, flush=True)
+            yield client
+
+    return connected()
 
 
 def _diff(args: argparse.Namespace) -> int:
@@ -143,6 +182,10 @@ def _compare(args: argparse.Namespace) -> int:
     if args.perceptual:
         raise UsageError("-p (Yee's perceptual test) is not offered; --metric flip counts pixels by NVIDIA's "
                          "perceptual FLIP error instead")
+    if os.path.isdir(args.a) and os.path.isdir(args.b):
+        return _compare_folders(args)
+    if args.cluster:
+        raise UsageError("--cluster compares two folders of images; two files are compared here")
     expected = os.path.join(args.b, os.path.basename(args.a)) if os.path.isdir(args.b) else args.b
     if not args.quiet:
         print(f'Comparing "{args.a}" and "{expected}"', flush=True)
@@ -163,6 +206,47 @@ def _compare(args: argparse.Namespace) -> int:
     if not args.quiet or result.status == FAILURE:
         print(VERDICTS[result.status], file=sys.stderr if args.quiet else sys.stdout)
     return result.status
+
+
+def _compare_folders(args: argparse.Namespace) -> int:
+    """Two folders pair by pair: a line per pair (idiff's numbers too with -v, only the failures with -q), the
+    heat maps of the failures into the --diff folder, a summary; the exit status is the worst pair's."""
+    from dataclasses import fields
+
+    from pipeline.cluster.suite import compared, image_pairs
+    from pipeline.images.compare import FAILURE, Thresholds
+    from pipeline.images.files import write_image
+
+    if args.difference:
+        raise UsageError("-o writes one difference image; with two folders, --diff DIR writes the heat map of "
+                         "each failing pair into DIR")
+    diffs = Path(args.diff) if args.diff else None
+    if diffs is not None and not diffs.is_dir():
+        raise UsageError(f"--diff: {str(diffs)!r} is not a folder (with two folders it names one for the heat maps)")
+    thresholds = Thresholds(**{f.name: getattr(args, f.name) for f in fields(Thresholds)})
+    pairs = image_pairs(args.a, args.b)
+    if not pairs:
+        raise UsageError(f"no image files in {args.a!r} or {args.b!r}")
+    if not args.quiet:
+        print(f'Comparing "{args.a}" and "{args.b}": {len(pairs)} images', flush=True)
+    counts = dict.fromkeys(["PASS", "WARNING", "FAILURE", "ERROR"], 0)
+    worst = 0
+    with _cluster(args) as client:
+        for r in compared(pairs, thresholds, args.metric, diffs is not None, client):
+            counts[r.verdict] += 1
+            worst = max(worst, r.status)
+            if args.quiet and r.status < FAILURE:
+                continue
+            note = r.error or (f"max error {r.max_error:g}, {r.failing} pixels over {thresholds.fail:g}"
+                               if r.status else "")
+            if r.diff is not None:
+                picture = write_image(diffs / Path(r.name).with_suffix(".png").as_posix().replace("/", "_"), r.diff)
+                note += f"; diff: {picture}"
+            print(f"{r.verdict:<8} {r.name}  {note}".rstrip(), flush=True)
+            if args.verbose:
+                print("\n".join(r.lines))
+    print(", ".join(f"{n} {v}" for v, n in counts.items()), file=sys.stderr if args.quiet else sys.stdout)
+    return worst
 
 
 def _compare_pictures(args: argparse.Namespace, result: Comparison) -> None:
@@ -300,6 +384,11 @@ def _parser() -> argparse.ArgumentParser:
     render.add_argument("--gif", metavar="OUT.gif", help="with --frames: also write an animated GIF")
     render.add_argument("--depth", metavar="OUT.exr", help="also write the depth buffer (EXR keeps float32)")
     render.add_argument("--jobs", type=int, default=1, metavar="N", help="render frames in N processes")
+    render.add_argument("--cluster", metavar="ADDRESS", help="render on a Dask cluster: a scheduler's address "
+                        "(tcp://host:8786), or local[:N] for N worker processes on this machine")
+    render.add_argument("--tiles", metavar="RxC", help="render each frame as R x C tiles (a worker's memory is the "
+                        "tile's), pasted into one image")
+    render.add_argument("--resume", action="store_true", help="skip the frames whose files are already there whole")
     render.add_argument("--engine", choices=ENGINES, default=None,
                         help="our stages on NumPy, or their compiled twins (the same image); default: "
                         "PIPELINE_ENGINE, else auto (compiled where Numba is installed, for big draws)")
@@ -335,6 +424,8 @@ def _parser() -> argparse.ArgumentParser:
                          help="write a heat map of the differences over the expected image")
     compare.add_argument("--metric", choices=["rms", "flip"], default="rms",
                          help="per-pixel error: largest channel difference (rms, default) or NVIDIA's FLIP")
+    compare.add_argument("--cluster", metavar="ADDRESS", help="with two folders: compare the pairs on a Dask "
+                         "cluster (tcp://host:8786, or local[:N])")
     compare.set_defaults(run=_compare)
 
     debug = commands.add_parser("debug", help="step through a scene's pipeline stages, vertices and pixels",
@@ -377,6 +468,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         _parser().error("--gif needs --frames")
     if getattr(args, "jobs", 1) < 1:
         _parser().error(f"--jobs must be at least 1, got {args.jobs}")
+    if getattr(args, "cluster", None) and getattr(args, "jobs", 1) > 1:
+        _parser().error("--jobs is for this machine's processes; with --cluster the cluster's workers render")
     try:
         return args.run(args)
     except (PipelineError, OSError) as exc:

@@ -8,6 +8,12 @@ and also from the built-in it resembles, so callers may catch either.
 class PipelineError(Exception):
     """Base class of every error raised on purpose by ``pipeline``."""
 
+    def __reduce__(self) -> tuple[object, ...]:
+        """Pickled as its class, its message and its attributes, not by calling ``__init__`` again (which in
+        :class:`SceneError` and others takes other arguments), so that an error raised in a worker process
+        (``--jobs``, a cluster's worker) reaches the caller as itself."""
+        return _rebuilt, (type(self), self.args, self.__dict__)
+
 
 class InputError(PipelineError, ValueError):
     """An argument's value is unusable: wrong shape, non-finite, degenerate."""
@@ -30,6 +36,14 @@ class SceneError(PipelineError, ValueError):
     def __init__(self, file: str, key: str, message: str) -> None:
         self.file, self.key, self.message = file, key, message
         super().__init__(f"{file}: {key}: {message}" if key else f"{file}: {message}")
+
+
+def _rebuilt(kind: type[PipelineError], args: tuple[object, ...], attributes: dict[str, object]) -> PipelineError:
+    """The error that :meth:`PipelineError.__reduce__` pickled."""
+    error = kind.__new__(kind, *args)
+    error.args = args
+    error.__dict__.update(attributes)
+    return error
 
 
 def shown(value: object, limit: int = 120) -> str:

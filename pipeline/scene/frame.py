@@ -10,7 +10,7 @@ object's matrices) in ``trace.geometry``.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -57,11 +57,14 @@ class Frame:
 
 def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | None = None, *,
            backend: str = "numpy", size: tuple[int, int] | None = None, trace: bool = False,
-           engine: str | None = None) -> Frame:
+           engine: str | None = None, window: tuple[int, int, int, int] | None = None) -> Frame:
     """Render ``scene`` (a loaded Scene, a scene file, or None for the default scene) at ``time`` seconds.
 
     ``time=None`` is the scene's still time (``[animation] time``, default 0); ``engine`` is
     :func:`pipeline.gl.draw.draw`'s (the NumPy stages or their compiled twins: the same image).
+    ``window=(x, y, width, height)`` renders only that part of the frame (window coordinates, row 0 at
+    the bottom) into a framebuffer of its own size: a tile, each draw's viewport moved by (-x, -y) and
+    the projection unchanged, as a GL renderer tiles a frame too big for one framebuffer.
     """
     if backend not in BACKENDS:
         raise InputError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
@@ -75,11 +78,14 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
         raise InputError(f"time must be finite, got {time!r}")
     width, height = scene.size
     calls = scene.draw_calls(time)
+    if window is not None:
+        x, y, width, height = window
+        calls = [replace(c, state=replace(c.state, viewport=(-x, -y, *scene.size))) for c in calls]
     fb = Framebuffer(width, height)
     if backend == "gl":
         from pipeline.reference.draw import reference_frame
 
-        images = reference_frame(scene.size, calls, scene.background)
+        images = reference_frame((width, height), calls, scene.background)
         fb.color[...], fb.depth[...] = images.color, images.depth
         return Frame(fb, time, backend, [ObjectDraw(o.name, c) for o, c in zip(scene.objects, calls)], scene)
     fb.clear(scene.background, 1.0)

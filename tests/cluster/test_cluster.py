@@ -1,0 +1,233 @@
+"""Frames, tiles and regression suites on a Dask cluster: one LocalCluster of 2 worker processes for the module,
+bound to 127.0.0.1, each result checked against the same work done in one plain process."""
+
+import logging
+import os
+import shutil
+import signal
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pipeline.cli as cli
+from pipeline.cli import main
+from pipeline.cluster import connect
+from pipeline.cluster.bundle import SceneBundle
+from pipeline.cluster.frames import FrameJob, bundled_job, render_job, rendered
+from pipeline.cluster.tiles import paste, tile_grid
+from pipeline.data import scene_path
+from pipeline.errors import InputError, PipelineError, SceneError
+from pipeline.images import files as image_files
+from pipeline.images.files import read_image, write_image
+from pipeline.scene import load_scene
+
+distributed = pytest.importorskip("distributed")
+
+ANIMATION = str(scene_path("scene_graph.toml"))
+SIZE = ["--size", "64x48"]
+
+
+@pytest.fixture(scope="module")
+def client():
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL) as cluster, \
+            distributed.Client(cluster) as c:
+        yield c
+
+
+@pytest.fixture(scope="module")
+def plain(tmp_path_factory):
+    """Frames 0 to 5 of the animation rendered in this process, with their depth: what every other way must give."""
+    out = tmp_path_factory.mktemp("plain")
+    assert main(["render", ANIMATION, *SIZE, "--frames", "0:6", "-o", str(out / "f.png"),
+                 "--depth", str(out / "d.exr")]) == 0
+    return out
+
+
+def files(folder):
+    """Every file of a folder: a PNG's bytes, an EXR's values (its header holds the time it was written)."""
+    return {p.name: read_image(p).tobytes() if p.suffix == ".exr" else p.read_bytes()
+            for p in sorted(Path(folder).iterdir())}
+
+
+def test_frames_on_the_cluster_are_the_plain_runs_files(client, plain, tmp_path, capsys):
+    capsys.readouterr()
+    assert main(["render", ANIMATION, *SIZE, "--frames", "0:6", "-o", str(tmp_path / "f.png"),
+                 "--depth", str(tmp_path / "d.exr"), "--cluster", client.scheduler.address]) == 0
+    out, err = capsys.readouterr()
+    assert files(tmp_path) == files(plain)          # colour and depth, bit for bit; no temporary file left
+    assert out.split() == [str(tmp_path / n) for f in range(6) for n in (f"f_{f:04d}.png", f"d_{f:04d}.exr")]
+    assert f"dashboard: {client.dashboard_link}" in err
+
+
+def test_the_scene_and_the_files_it_names_travel_with_the_tasks(client, tmp_path):
+    """A scene with a mesh file, its own shader and a texture in a folder beside it, loaded on the workers from
+    the bundle after the folder is gone: the image is the one this process renders."""
+    scene_dir, textures = tmp_path / "scene", tmp_path / "textures"
+    scene_dir.mkdir()
+    textures.mkdir()
+    shutil.copy(scene_path("uv_grid.png"), textures / "grid.png")
+    shutil.copy(Path(cli.__file__).parents[1] / "shaders" / "textured.frag", scene_dir / "mine.frag")
+    (scene_dir / "quad.obj").write_text("v -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\n"
+                                        "vn 0 1 0\nf 1/1/1 4/4/1 3/3/1\nf 1/1/1 3/3/1 2/2/1\n")
+    (scene_dir / "s.toml").write_text(
+        '[camera]\neye = [0.5, 2.0, 2.5]\ntarget = [0.0, 0.0, 0.0]\n'
+        '[[objects]]\nmesh = "quad.obj"\nfragment_shader = "mine.frag"\n'
+        'uniforms = { tex = "../textures/grid.png", uv_scale = [2.0, 2.0] }\n')
+    scene = load_scene(scene_dir / "s.toml").resized(48, 40)
+    bundle = SceneBundle.of(scene)
+    assert sorted(bundle.files) == ["scene/mine.frag", "scene/quad.obj", "scene/s.toml", "textures/grid.png"]
+    expected = render_job(scene, FrameJob(None, 0.0)).color
+    shutil.rmtree(tmp_path)
+    got = client.submit(bundled_job, bundle, FrameJob(None, 0.0), pure=False).result()
+    assert np.array_equal(got.color, expected)
+
+
+def test_an_absolute_path_in_the_scene_is_refused_for_a_cluster(tmp_path):
+    shutil.copy(scene_path("uv_grid.png"), tmp_path / "grid.png")
+    (tmp_path / "s.toml").write_text(f'[camera]\neye = [0, 1, 3]\ntarget = [0, 0, 0]\n[[objects]]\nmesh = "cube"\nfragment_shader = "textured.frag"\n'
+                                     f'uniforms = {{ tex = "{tmp_path / "grid.png"}" }}\n')
+    with pytest.raises(SceneError, match=r"objects\[0\]\.uniforms\.tex: .* is an absolute path"):
+        SceneBundle.of(load_scene(tmp_path / "s.toml"))
+
+
+def test_a_frame_that_fails_by_its_input_fails_once_with_its_error_and_the_others_finish(client):
+    scene = load_scene(ANIMATION).resized(32, 24)
+    jobs = [FrameJob(0, 0.0), FrameJob(1, float("nan")), FrameJob(2, 0.1)]
+    since = time.time()
+    got = dict(rendered(scene, jobs, client=client))
+    assert isinstance(got[jobs[1]], InputError) and str(got[jobs[1]]) == "time must be finite, got nan"
+    for job in (jobs[0], jobs[2]):
+        assert np.array_equal(got[job].color, render_job(scene, job).color)
+    runs = client.run_on_scheduler(lambda dask_scheduler: [t[1:3] for t in dask_scheduler.transition_log
+                                                            if str(t[0]).startswith("render-frame-1-")
+                                                            and t[-1] > since])
+    assert runs.count(("waiting", "processing")) + runs.count(("queued", "processing")) == 1   # not retried
+
+
+def test_a_failing_still_is_one_line_and_exit_2(client, tmp_path, capsys):
+    assert main(["render", ANIMATION, *SIZE, "--time", "nan", "-o", str(tmp_path / "x.png"),
+                 "--cluster", client.scheduler.address]) == 2
+    assert capsys.readouterr().err.splitlines()[-1] == "pipeline render: time must be finite, got nan"
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_scheduler_that_cannot_be_reached_is_one_line_and_exit_2(monkeypatch, tmp_path, capsys):
+    monkeypatch.setattr(connect, "CONNECT_SECONDS", 0.5)
+    assert main(["render", "--cluster", "tcp://127.0.0.1:1", "-o", str(tmp_path / "x.png")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("pipeline render: cannot reach a Dask scheduler at "
+                                                   "'tcp://127.0.0.1:1': ")
+
+
+def test_resume_renders_only_the_frames_not_there_whole(plain, tmp_path):
+    for name in ("f_0000.png", "f_0001.png", "f_0003.png", "f_0004.png", "f_0005.png"):
+        shutil.copy(plain / name, tmp_path / name)
+    (tmp_path / "f_0001.png").write_bytes((plain / "f_0001.png").read_bytes()[:200])   # cut short
+    write_image(tmp_path / "f_0004.png", np.zeros((10, 10, 4), np.uint8))                # the wrong size
+    kept = {n: os.stat(tmp_path / n).st_mtime_ns for n in ("f_0000.png", "f_0003.png", "f_0005.png")}
+    written = []
+    real = cli._render_jobs
+
+    def counting(scene, jobs, *args):
+        written.extend(job.frame for job in jobs)
+        return real(scene, jobs, *args)
+
+    cli._render_jobs = counting
+    try:
+        assert main(["render", ANIMATION, *SIZE, "--frames", "0:6", "-o", str(tmp_path / "f.png"), "--resume"]) == 0
+    finally:
+        cli._render_jobs = real
+    assert sorted(written) == [1, 2, 4]
+    assert {n: os.stat(tmp_path / n).st_mtime_ns for n in kept} == kept
+    assert files(tmp_path) == {n: b for n, b in files(plain).items() if n.startswith("f_")}
+
+
+def test_tiles_agree_with_the_whole_frame(client, tmp_path):
+    """Each tile is the same draw calls with the viewport moved: the same pixels covered, colour within one
+    8-bit step and depth within 4 float32 ulps of the whole frame (the planes of z and the varyings are set up
+    from the tile's origin, so their last bits may round otherwise; see the README)."""
+    whole, tiled = tmp_path / "whole.png", tmp_path / "tiled.png"
+    for out, more in ((whole, []), (tiled, ["--tiles", "3x2", "--cluster", client.scheduler.address])):
+        assert main(["render", str(scene_path("textured.toml")), "--size", "90x70", "-o", str(out),
+                     "--depth", str(out.with_suffix(".exr")), *more]) == 0
+    a, b = read_image(whole).astype(int), read_image(tiled).astype(int)
+    za, zb = read_image(whole.with_suffix(".exr")), read_image(tiled.with_suffix(".exr"))
+    assert np.array_equal(za < 1, zb < 1)
+    assert np.abs(a - b).max() <= 1
+    assert np.abs(za.view(np.int32).astype(np.int64) - zb.view(np.int32)).max() <= 4
+    # and every tile's pixels land where they belong: pasted by hand from renders of each window
+    scene = load_scene(scene_path("textured.toml")).resized(90, 70)
+    canvas = np.zeros((70, 90, 4), np.uint8)
+    for tile in tile_grid(scene.size, 3, 2):
+        paste(canvas, tile, render_job(scene, FrameJob(None, 0.0, tile=tile)).color)
+    assert np.array_equal(canvas, b)
+
+
+def test_a_worker_killed_mid_run_loses_nothing_and_each_frame_is_written_once(client, plain, tmp_path, monkeypatch):
+    """The first write kills a worker that is rendering: its frames are run again elsewhere (distributed's
+    retries), every file is written exactly once, and the files are the plain run's."""
+    writes, since = [], time.time()
+    real = image_files.write_image
+
+    def write_and_kill(path, pixels):
+        if not writes:
+            busy = [w for w, keys in client.processing().items() if keys]
+            pid = client.run(os.getpid, workers=busy[:1])[busy[0]]
+            os.kill(pid, signal.SIGKILL)
+        writes.append(Path(path).name)
+        return real(path, pixels)
+
+    monkeypatch.setattr("pipeline.images.files.write_image", write_and_kill)
+    assert main(["render", ANIMATION, *SIZE, "--frames", "0:6", "-o", str(tmp_path / "f.png"),
+                 "--depth", str(tmp_path / "d.exr"), "--cluster", client.scheduler.address]) == 0
+    assert sorted(writes) == sorted(files(plain)) and len(writes) == len(set(writes))
+    assert files(tmp_path) == files(plain)
+    lost = client.run_on_scheduler(lambda dask_scheduler: [t for t in dask_scheduler.transition_log
+                                                            if t[1:3] == ("processing", "released") and t[-1] > since])
+    assert lost, "no task was running on the killed worker"
+
+
+def compare_folders(tmp_path, *more):
+    a, b = tmp_path / "a", tmp_path / "b"
+    if not a.exists():
+        a.mkdir()
+        b.mkdir()
+        picture = np.random.default_rng(5).integers(0, 256, (20, 30, 4), dtype=np.uint8)
+        changed = picture.copy()
+        changed[3:6, 4:9] ^= 0x40
+        for name, ours, theirs in (("same.png", picture, picture), ("changed.png", picture, changed),
+                                   ("sub/same.png", picture, picture)):
+            for folder, pixels in ((a, ours), (b, theirs)):
+                (folder / name).parent.mkdir(exist_ok=True)
+                write_image(folder / name, pixels)
+    return main(["compare", str(a), str(b), *more])
+
+
+@pytest.mark.parametrize("where", ["here", "cluster"])
+def test_compare_two_folders_pair_by_pair(client, tmp_path, capsys, where):
+    """Each pair's verdict is what comparing its two files says (that command is held to idiff's own), the
+    exit status the worst pair's; the failures' heat maps are written, and a file missing on one side is an error."""
+    more = [] if where == "here" else ["--cluster", client.scheduler.address]
+    (tmp_path / "diffs").mkdir()
+    assert compare_folders(tmp_path, "--diff", str(tmp_path / "diffs"), *more) == 2
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1] == "2 PASS, 0 WARNING, 1 FAILURE, 0 ERROR"
+    verdicts = {line.split()[1]: line.split()[0] for line in lines[1:-1]}
+    for name, verdict in verdicts.items():
+        status = main(["compare", str(tmp_path / "a" / name), str(tmp_path / "b" / name), "-q"])
+        assert verdict == {0: "PASS", 2: "FAILURE"}[status]
+    assert verdicts == {"changed.png": "FAILURE", "same.png": "PASS", "sub/same.png": "PASS"}
+    assert f"15 pixels over 1e-06; diff: {tmp_path / 'diffs' / 'changed.png'}" in "\n".join(lines)
+    assert read_image(tmp_path / "diffs" / "changed.png").shape == (20, 30, 3)
+    assert compare_folders(tmp_path, "-fail", "0.5", *more) == 0                        # idiff's thresholds
+    (tmp_path / "b" / "sub" / "same.png").unlink()
+    assert compare_folders(tmp_path, "-fail", "0.5", *more) == 4                        # a file missing
+    assert "ERROR    sub/same.png  sub/same.png: not in the second folder" in capsys.readouterr().out
+
+
+def test_cluster_errors_name_what_is_wrong():
+    with pytest.raises(PipelineError, match="a scene given as text .*: save it to a file"):
+        SceneBundle.of(load_scene(text='[camera]\neye = [0, 1, 3]\ntarget = [0, 0, 0]\n[[objects]]\nmesh = "cube"\n'))
