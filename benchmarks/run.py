@@ -4,6 +4,6 @@ import runpy
 from pathlib import Path
 
 for script in ("glsl_vertex.py", "pipeline_frame.py", "scene_render.py", "image_compare.py", "pixel_history.py",
-               "memory_bounds.py", "texture_quad.py", "frame_view.py"):
+               "memory_bounds.py", "texture_quad.py", "frame_view.py", "cluster_frames.py"):
     print(f"== {script}")
     runpy.run_path(str(Path(__file__).resolve().parent / script), run_name="__main__")

@@ -22,6 +22,11 @@ if TYPE_CHECKING:
 
 LOCAL = re.compile(r"local(?::(\d+))?")
 CONNECT_SECONDS = 10.0          # how long to try a scheduler's address before giving up
+# distributed starts its worker processes with MALLOC_TRIM_THRESHOLD_=65536, which also turns off glibc's
+# growing mmap threshold: every NumPy temporary of more than 128 KiB is then mapped and zeroed anew, and
+# a frame takes 1.5 to 3 times as long. Workers started here go without it (None unsets it); for
+# `dask worker` the same setting goes in a Dask configuration file (README).
+WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
 
 
 class ClusterError(PipelineError, RuntimeError):
@@ -33,6 +38,7 @@ def connect(address: str) -> Iterator[Client]:
     """A Client of the scheduler at ``address`` (``tcp://host:8786``, ``host:8786``), or of a LocalCluster of N
     worker processes (one thread each) bound to 127.0.0.1 for ``local:N`` (``local``: one per CPU)."""
     try:
+        import dask
         from distributed import Client, LocalCluster
     except ImportError:
         raise ClusterError("--cluster needs Dask's distributed, which is not installed: "
@@ -42,8 +48,9 @@ def connect(address: str) -> Iterator[Client]:
         workers = int(local[1] or os.cpu_count() or 1)
         if workers < 1:
             raise ClusterError(f"local:N needs at least one worker, got {address!r}")
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                          dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
+        with dask.config.set(WORKER_CONFIG), \
+                LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                             dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR) as cluster, \
                 Client(cluster) as client:
             yield client
         return

@@ -95,7 +95,6 @@ def _forked_job(job: FrameJob) -> Pixels:
 
 def _in_processes(scene: Scene, jobs: Sequence[FrameJob],
                   processes: int) -> Iterator[tuple[FrameJob, Pixels | PipelineError]]:
-    _start_process(scene)
     pool = ProcessPoolExecutor(processes, mp_context=multiprocessing.get_context("fork"),
                                initializer=_start_process, initargs=(scene,))
     try:

@@ -1,10 +1,10 @@
 """Frames, tiles and regression suites on a Dask cluster: one LocalCluster of 2 worker processes for the module,
 bound to 127.0.0.1, each result checked against the same work done in one plain process."""
 
-import logging
 import os
 import shutil
 import signal
+import sys
 import time
 from pathlib import Path
 
@@ -31,9 +31,8 @@ SIZE = ["--size", "64x48"]
 
 @pytest.fixture(scope="module")
 def client():
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL) as cluster, \
-            distributed.Client(cluster) as c:
+    """The LocalCluster that `--cluster local:2` starts: 2 worker processes of one thread, on 127.0.0.1."""
+    with connect.connect("local:2") as c:
         yield c
 
 
@@ -146,9 +145,10 @@ def test_resume_renders_only_the_frames_not_there_whole(plain, tmp_path):
 
 
 def test_tiles_agree_with_the_whole_frame(client, tmp_path):
-    """Each tile is the same draw calls with the viewport moved: the same pixels covered, colour within one
-    8-bit step and depth within 4 float32 ulps of the whole frame (the planes of z and the varyings are set up
-    from the tile's origin, so their last bits may round otherwise; see the README)."""
+    """Each tile is the same draw calls with the viewport moved. Not bit-identical (window coordinates and
+    the planes of z and the varyings are rounded relative to the tile's origin; see the README), but at this
+    size the same pixels are covered, colour within one 8-bit step and depth within 4 float32 ulps; and each
+    tile is pasted where it belongs."""
     whole, tiled = tmp_path / "whole.png", tmp_path / "tiled.png"
     for out, more in ((whole, []), (tiled, ["--tiles", "3x2", "--cluster", client.scheduler.address])):
         assert main(["render", str(scene_path("textured.toml")), "--size", "90x70", "-o", str(out),
@@ -231,3 +231,22 @@ def test_compare_two_folders_pair_by_pair(client, tmp_path, capsys, where):
 def test_cluster_errors_name_what_is_wrong():
     with pytest.raises(PipelineError, match="a scene given as text .*: save it to a file"):
         SceneBundle.of(load_scene(text='[camera]\neye = [0, 1, 3]\ntarget = [0, 0, 0]\n[[objects]]\nmesh = "cube"\n'))
+
+
+def test_without_distributed_cluster_says_how_to_install_it(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "distributed", None)          # import distributed: ImportError
+    assert main(["render", "--cluster", "local:2", "-o", str(tmp_path / "x.png")]) == 2
+    assert capsys.readouterr().err == ("pipeline render: --cluster needs Dask's distributed, which is not installed: "
+                                       "pip install 'pipeline[cluster]'\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--cluster", "local:0"], "local:N needs at least one worker, got 'local:0'"),
+    (["--tiles", "3by2"], "tiles must be ROWSxCOLUMNS, e.g. 4x4, got '3by2'"),
+    (["--tiles", "200x2", "--size", "64x48"], "200x2 tiles do not fit a 64x48 frame"),
+])
+def test_bad_cluster_and_tile_arguments_are_one_line(tmp_path, capsys, args, message):
+    assert main(["render", "-o", str(tmp_path / "x.png"), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err
