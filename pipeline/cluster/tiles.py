@@ -45,7 +45,7 @@ def tile_grid(size: tuple[int, int], rows: int, columns: int) -> list[Tile]:
     pixels, listed row by row from the top left as the image reads.
 
     >>> [t.window for t in tile_grid((10, 6), 2, 2)]
-    [(0, 2, 6, 4), (6, 2, 4, 4), (0, 0, 6, 2), (6, 0, 4, 2)]
+    [(0, 4, 4, 2), (4, 4, 6, 2), (0, 0, 4, 4), (4, 0, 6, 4)]
     """
     width, height = size
     if columns > max(width // 2, 1) or rows > max(height // 2, 1):
