@@ -94,7 +94,7 @@ def main() -> None:
         with dask.config.set({"distributed.comm.timeouts.connect": "120s"}), \
                 LocalCluster(n_workers=workers, threads_per_worker=1, processes=False, dashboard_address=None,
                              silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
-            n = 2000
+            n = 4000 // workers * 4         # 64 workers in one process are slow to serve: fewer tasks
             t0 = time.perf_counter()
             client.gather(client.map(int, range(n), pure=False))
             per = (time.perf_counter() - t0) / n

@@ -1,10 +1,11 @@
 """One frame cut into tiles: rectangles of window coordinates, each rendered on its own, pasted into one image.
 
-A tile is :func:`pipeline.scene.render`'s ``window``: the same draw calls into
-a framebuffer of the tile's size, the viewport moved so that the projection
-is the whole frame's, so a worker's memory is set by the tile, not the
-frame. Tile edges fall on even pixels, so that no 2x2 quad (and so no
-derivative or mipmap level) is split between two tiles.
+A tile is :func:`pipeline.scene.render`'s ``window``: the frame's draw calls,
+with the frame's viewport, into a framebuffer of the tile's size whose origin
+is the tile's corner, so its pixels are the whole frame's bit for bit and a
+worker's memory is set by the tile, not the frame. Tile edges fall on even
+pixels, so that no 2x2 quad (and so no derivative or mipmap level) is split
+between two tiles.
 """
 
 from __future__ import annotations

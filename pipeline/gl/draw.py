@@ -201,7 +201,11 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     _check_clip_distances(state, shaded)
     carried = set(interpolation) | ({"gl_ClipDistance"} if state.clip_distances else set())
     shaded = replace(shaded, varyings={k: v for k, v in shaded.varyings.items() if k in carried})
-    viewport = tuple(state.viewport or (0, 0, fb.width, fb.height))
+    ox, oy = fb.origin
+    if trace and (ox or oy):
+        raise InputError(f"a traced draw needs a framebuffer at the origin (the records' pixels are window "
+                         f"coordinates), got origin {fb.origin}")
+    viewport = tuple(state.viewport or (ox, oy, fb.width, fb.height))
     chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
                         len(primitives.primitive_id))
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
@@ -211,11 +215,12 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
             records[stage.record] = stage.run(ctx, records)
     clipped, rasterised = records["clipped"], records["rasterised"]
     vx, vy, vw, vh = viewport
-    bounds = (max(vx, 0), max(vy, 0), min(vx + vw, fb.width), min(vy + vh, fb.height))
+    window = (ox, oy, ox + fb.width, oy + fb.height)         # the framebuffer's pixels, in window coordinates
+    bounds = (max(vx, window[0]), max(vy, window[1]), min(vx + vw, window[2]), min(vy + vh, window[3]))
     if primitives.mode == "points" and not state.program_point_size:
         # A point is kept or dropped by its centre, and llvmpipe lets a wide one of
         # glPointSize cover pixels outside the viewport (one of gl_PointSize it does not).
-        bounds = (0, 0, fb.width, fb.height)
+        bounds = window
     out.counts.update(dropped_nonfinite=len(clipped.dropped_nonfinite), clipped_primitives=len(clipped.primitive_id),
                       culled=len(rasterised.culled), rasterised_triangles=len(rasterised.primitive_id))
     out.chain = chain
@@ -307,16 +312,18 @@ class _FragmentWork:
         self.fb, self.program, self.uniforms, self.state = fb, program, uniforms, state
         self.early_z, self.out, self.trace, self.ops = early_z, out, trace, ops
         self.fragments = self.shaded = 0
+        self.ox, self.oy = fb.origin             # fragments are in window coordinates, the buffers from the origin
 
     def early_tests(self, chunk: _Chunk) -> None:
         """The depth test before the shader, which writes depth as it goes."""
         fragments, helper = chunk.fragments, chunk.fragments.helper   # helper: rows no triangle covers
         with self.out.timed("depth test"):
             live = slice(None) if helper is None else ~helper
-            layers = self.ops.pixel_layers(self.fb, fragments.x[live], fragments.y[live], fragments.primitive_id[live])
+            layers = self.ops.pixel_layers(self.fb, fragments.x[live] - self.ox, fragments.y[live] - self.oy,
+                                              fragments.primitive_id[live])
             passed = np.zeros(len(fragments.x), dtype=bool)
-            passed[live] = self.ops.depth_test(self.fb, fragments.x[live], fragments.y[live], fragments.depth[live],
-                                               self.state, layers)
+            passed[live] = self.ops.depth_test(self.fb, fragments.x[live] - self.ox, fragments.y[live] - self.oy,
+                                               fragments.depth[live], self.state, layers)
             chunk.layers = None if layers is None else layers.select(passed[live])
             # A quad runs while any of its fragments passed; the others run as helpers.
             chunk.shaded_rows = passed if helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
@@ -345,7 +352,8 @@ class _FragmentWork:
         return shaded
 
     def _writes(self, fragments: r.Fragments, shaded: r.ShadedFragments, keep: np.ndarray | None) -> ColorWrites:
-        return self.ops.color_writes(self.fb, fragments.x, fragments.y, shaded.color, keep, fragments.primitive_id)
+        return self.ops.color_writes(self.fb, fragments.x - self.ox, fragments.y - self.oy, shaded.color, keep,
+                                     fragments.primitive_id)
 
     def write(self, done: _Shaded) -> None:
         """The depth test after the shader (if any), blending and the colour writes."""
@@ -358,8 +366,8 @@ class _FragmentWork:
             with self.out.timed("depth test"):
                 kept = passed
                 passed = np.zeros(len(fragments.x), dtype=bool)
-                passed[kept] = self.ops.depth_test(self.fb, fragments.x[kept], fragments.y[kept], shaded.depth[kept],
-                                                   state)
+                passed[kept] = self.ops.depth_test(self.fb, fragments.x[kept] - self.ox, fragments.y[kept] - self.oy,
+                                                   shaded.depth[kept], state)
         with self.out.timed("blend + write"):
             writes = done.writes if done.writes is not None else self._writes(fragments, shaded, passed)
             self.ops.write_colors(self.fb, writes, state, chunk.layers)

@@ -16,21 +16,29 @@ MAX_SIZE = 16384
 
 
 class Framebuffer:
-    """``fb.color`` (H, W, 4) uint8 and ``fb.depth`` (H, W) float32; ``fb.image()`` is top-down for files."""
+    """``fb.color`` (H, W, 4) uint8 and ``fb.depth`` (H, W) float32; ``fb.image()`` is top-down for files.
 
-    def __init__(self, width: int, height: int) -> None:
-        for name, value in (("width", width), ("height", height)):
+    ``origin`` is the window coordinates of pixel (0, 0): a framebuffer with another origin holds a window
+    of a larger frame (a tile), and a draw into it with the larger frame's viewport rasterises and shades
+    in the larger frame's window coordinates, only inside the window, so its pixels are the larger frame's
+    bit for bit, with memory for the window alone.
+    """
+
+    def __init__(self, width: int, height: int, origin: tuple[int, int] = (0, 0)) -> None:
+        for name, value in (("width", width), ("height", height), ("origin x", origin[0]), ("origin y", origin[1])):
             if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
                 raise InputError(f"framebuffer {name} must be an integer, got {shown(value)}")
-            if not 1 <= value <= MAX_SIZE:
-                raise InputError(f"framebuffer {name} must be in [1, {MAX_SIZE}], got {value}")
+            if not (1 if name in ("width", "height") else 0) <= value <= MAX_SIZE:
+                raise InputError(f"framebuffer {name} must be in [{int(name in ('width', 'height'))}, {MAX_SIZE}], "
+                                 f"got {value}")
         self.width, self.height = int(width), int(height)
+        self.origin = (int(origin[0]), int(origin[1]))
         self.color = np.zeros((self.height, self.width, 4), dtype=np.uint8)
         self.depth = np.ones((self.height, self.width), dtype=np.float32)
         self._scratch: np.ndarray | None = None
 
     def __repr__(self) -> str:
-        return f"Framebuffer({self.width}, {self.height})"
+        return f"Framebuffer({self.width}, {self.height}" + (f", origin={self.origin})" if any(self.origin) else ")")
 
     def clear(self, color: ArrayLike | None = (0.0, 0.0, 0.0, 1.0), depth: float | None = 1.0) -> None:
         """glClear: colour given as floats in [0, 1] (clamped), depth clamped to [0, 1]; None leaves it."""

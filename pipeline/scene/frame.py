@@ -63,8 +63,10 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
     ``time=None`` is the scene's still time (``[animation] time``, default 0); ``engine`` is
     :func:`pipeline.gl.draw.draw`'s (the NumPy stages or their compiled twins: the same image).
     ``window=(x, y, width, height)`` renders only that part of the frame (window coordinates, row 0 at
-    the bottom) into a framebuffer of its own size: a tile, each draw's viewport moved by (-x, -y) and
-    the projection unchanged, as a GL renderer tiles a frame too big for one framebuffer.
+    the bottom) into a framebuffer of its own size: a tile. Our pipeline draws the frame's draw calls, with
+    the frame's viewport, into a framebuffer whose origin is the window's corner, so the tile's pixels are
+    the whole frame's bit for bit; llvmpipe (``backend="gl"``) has no such framebuffer, so there each draw's
+    viewport is moved by (-x, -y) instead, and window coordinates round relative to the tile's corner.
     """
     if backend not in BACKENDS:
         raise InputError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
@@ -76,12 +78,17 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
         time = scene.spec.animation.time
     if not np.isfinite(time):
         raise InputError(f"time must be finite, got {time!r}")
+    if trace and window is not None:
+        raise InputError(f"a traced render is of the whole frame (the records' pixels are window coordinates); "
+                         f"leave out window={window!r} or trace")
     width, height = scene.size
     calls = scene.draw_calls(time)
+    x, y = 0, 0
     if window is not None:
         x, y, width, height = window
-        calls = [replace(c, state=replace(c.state, viewport=(-x, -y, *scene.size))) for c in calls]
-    fb = Framebuffer(width, height)
+        frame_viewport = (-x, -y, *scene.size) if backend == "gl" else (0, 0, *scene.size)
+        calls = [replace(c, state=replace(c.state, viewport=frame_viewport)) for c in calls]
+    fb = Framebuffer(width, height, origin=(x, y))
     if backend == "gl":
         from pipeline.reference.draw import reference_frame
 

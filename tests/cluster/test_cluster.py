@@ -21,7 +21,7 @@ from pipeline.data import scene_path
 from pipeline.errors import InputError, PipelineError, SceneError
 from pipeline.images import files as image_files
 from pipeline.images.files import read_image, write_image
-from pipeline.scene import load_scene
+from pipeline.scene import load_scene, render
 
 distributed = pytest.importorskip("distributed")
 
@@ -144,26 +144,31 @@ def test_resume_renders_only_the_frames_not_there_whole(plain, tmp_path):
     assert files(tmp_path) == {n: b for n, b in files(plain).items() if n.startswith("f_")}
 
 
-def test_tiles_agree_with_the_whole_frame(client, tmp_path):
-    """Each tile is the same draw calls with the viewport moved. Not bit-identical (window coordinates and
-    the planes of z and the varyings are rounded relative to the tile's origin; see the README), but at this
-    size the same pixels are covered, colour within one 8-bit step and depth within 4 float32 ulps; and each
-    tile is pasted where it belongs."""
+def test_tiles_on_the_cluster_are_the_whole_frame_bit_for_bit(client, tmp_path):
     whole, tiled = tmp_path / "whole.png", tmp_path / "tiled.png"
     for out, more in ((whole, []), (tiled, ["--tiles", "3x2", "--cluster", client.scheduler.address])):
         assert main(["render", str(scene_path("textured.toml")), "--size", "90x70", "-o", str(out),
                      "--depth", str(out.with_suffix(".exr")), *more]) == 0
-    a, b = read_image(whole).astype(int), read_image(tiled).astype(int)
-    za, zb = read_image(whole.with_suffix(".exr")), read_image(tiled.with_suffix(".exr"))
-    assert np.array_equal(za < 1, zb < 1)
-    assert np.abs(a - b).max() <= 1
-    assert np.abs(za.view(np.int32).astype(np.int64) - zb.view(np.int32)).max() <= 4
-    # and every tile's pixels land where they belong: pasted by hand from renders of each window
-    scene = load_scene(scene_path("textured.toml")).resized(90, 70)
-    canvas = np.zeros((70, 90, 4), np.uint8)
-    for tile in tile_grid(scene.size, 3, 2):
-        paste(canvas, tile, render_job(scene, FrameJob(None, 0.0, tile=tile)).color)
-    assert np.array_equal(canvas, b)
+    assert whole.read_bytes() == tiled.read_bytes()
+    assert read_image(whole.with_suffix(".exr")).tobytes() == read_image(tiled.with_suffix(".exr")).tobytes()
+
+
+@pytest.mark.parametrize("engine", ["numpy", "compiled"])
+def test_a_tile_is_its_window_of_the_whole_frame_bit_for_bit(engine):
+    """A tile is drawn with the frame's viewport into a framebuffer whose origin is the tile's corner: the
+    same window coordinates, planes and quads as the whole frame, so the same bits, colour and depth."""
+    scene = load_scene(scene_path("textured.toml")).resized(96, 64)
+    full = render(scene, 0.0, engine=engine).framebuffer
+    color, depth = np.zeros((64, 96, 4), np.uint8), np.zeros((64, 96, 1), np.float32)
+    for tile in tile_grid(scene.size, 2, 3):
+        part = render(scene, 0.0, engine=engine, window=tile.window).framebuffer
+        assert part.origin == (tile.x, tile.y) and part.color.shape == (tile.height, tile.width, 4)
+        paste(color, tile, part.image())
+        paste(depth, tile, part.depth_image())
+    assert np.array_equal(color, full.image())
+    assert np.array_equal(depth.view(np.int32), full.depth_image().view(np.int32))
+    with pytest.raises(InputError, match=r"a traced render is of the whole frame .*; leave out window=\(32, 0, 32, 32\)"):
+        render(scene, 0.0, window=(32, 0, 32, 32), trace=True)
 
 
 def test_a_worker_killed_mid_run_loses_nothing_and_each_frame_is_written_once(client, plain, tmp_path, monkeypatch):
