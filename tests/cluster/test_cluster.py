@@ -179,7 +179,9 @@ def test_a_worker_killed_mid_run_loses_nothing_and_each_frame_is_written_once(cl
 
     def write_and_kill(path, pixels):
         if not writes:
-            busy = [w for w, keys in client.processing().items() if keys]
+            busy, deadline = [], time.time() + 10
+            while not busy and time.time() < deadline:       # the scheduler has given it the next frames
+                busy = [w for w, keys in client.processing().items() if keys]
             pid = client.run(os.getpid, workers=busy[:1])[busy[0]]
             os.kill(pid, signal.SIGKILL)
         writes.append(Path(path).name)
