@@ -149,14 +149,21 @@ class Chain:
         return " -> ".join(f"{n} (compiled)" if n in compiled else n for n in self.names)
 
 
+def choose_engine(engine: str | None, trace: bool, pixels: int, primitives: int) -> tuple[Engine, str]:
+    """The engine of a draw's stages and shaders (:func:`pipeline.gl.compiled.engine`), and why: the NumPy
+    stages and the shader executor for a traced draw (the debugger steps through those)."""
+    if trace:
+        compiled.engine(engine, pixels, primitives)          # a bad request is refused all the same
+        return "numpy", "a traced draw runs the reference stages"
+    return compiled.engine(engine, pixels, primitives)
+
+
 def build_chain(mode: str, state: RenderState, program: Program, engine: str | None = None,
                 trace: bool = False, pixels: int = 0, primitives: int = 0) -> Chain:
     """The chain for ``primitives`` of ``mode`` ("points", "lines" or "triangles") into ``pixels`` under
     ``state``, on the engine ``engine`` asks for (:func:`pipeline.gl.compiled.engine`; a traced draw runs
     the NumPy stages)."""
-    chosen, reason = compiled.engine(engine, pixels, primitives)
-    if trace:
-        chosen, reason = "numpy", "a traced draw runs the reference stages"
+    chosen, reason = choose_engine(engine, trace, pixels, primitives)
     ops = _compiled_ops() if chosen == "compiled" else NUMPY_OPS
     clipper = {"points": clip_points, "lines": clip_lines, "triangles": clip_triangles}[mode]
     last = {"points": Stage("point setup", "rasterised", _point_setup),

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError
-from pipeline.gl.chain import Chain, DrawContext, EngineOps, build_chain
+from pipeline.gl.chain import Chain, DrawContext, EngineOps, build_chain, choose_engine
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.stages import records as r
@@ -171,7 +171,8 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     with out.timed("fetch"):
         vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current)
     with out.timed("vertex shader"):
-        shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
+        shader_engine, _ = choose_engine(engine, trace, fb.width * fb.height, len(vertices.vertex_id))
+        shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine)
     with out.timed("assembly"):
         primitives = assemble(shaded, mode)
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
@@ -225,7 +226,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.before = (fb.color.copy(), fb.depth.copy())
     ops = chain.ops
     work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and state.depth_test is not None, out,
-                         trace, ops)
+                         trace, ops, chain.engine)
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -303,9 +304,10 @@ class _FragmentWork:
     chunk, so it may run in any thread."""
 
     def __init__(self, fb: Framebuffer, program: Program, uniforms: Mapping[str, Any], state: RenderState,
-                 early_z: bool, out: DrawTrace, trace: bool, ops: EngineOps) -> None:
+                 early_z: bool, out: DrawTrace, trace: bool, ops: EngineOps, engine: str = "numpy") -> None:
         self.fb, self.program, self.uniforms, self.state = fb, program, uniforms, state
         self.early_z, self.out, self.trace, self.ops = early_z, out, trace, ops
+        self.engine = engine             # the fragment shader's (the chain's engine)
         self.fragments = self.shaded = 0
 
     def early_tests(self, chunk: _Chunk) -> None:
@@ -331,7 +333,8 @@ class _FragmentWork:
             if fragments.helper is not None:
                 fragments = replace(fragments, helper=~chunk.passed[chunk.shaded_rows])
         with self.out.timed("fragment shader"):
-            shaded = _Shaded(chunk, fragments, shade_fragments(fragments, self.program.fragment, self.uniforms))
+            shaded = _Shaded(chunk, fragments, shade_fragments(fragments, self.program.fragment, self.uniforms,
+                                                               self.engine))
         with self.out.timed("blend + write"):
             if chunk.shaded_rows is not None:
                 shaded.passed = chunk.passed

@@ -183,7 +183,7 @@ class Shader:
     def run(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
             builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None,
             watchdog: Watchdog | None = None, quads: bool = False,
-            vectors: np.ndarray | None = None) -> Outputs:
+            vectors: np.ndarray | None = None, engine: str = "numpy") -> Outputs:
         """Run every invocation at once; inputs are (N, ...) arrays, one row per invocation.
 
         ``builtins`` gives built-in inputs (``gl_VertexID`` defaults to 0..N-1,
@@ -200,12 +200,62 @@ class Shader:
         side by side in a draw; default: each quad, or 8 invocations in turn),
         which decides how texture lookups mixing magnification and
         minification round (:mod:`pipeline.textures.sampling`).
+        ``engine="compiled"`` runs the shader's native kernel where it has one (:attr:`engine`; the same
+        bits), the executor otherwise; "numpy" (the default) the executor.
         """
+        check_engine(engine)
         with budget(watchdog) as b:
             execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b, quads)
+            if engine == "compiled" and self.engine == "compiled" and not (quads and self._kernel.derivatives):
+                shaded = self._run_kernel(execution, b)
+                if shaded is not None:
+                    return shaded
+                execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b, quads)
             if vectors is not None:
                 execution.vectors = np.asarray(vectors)
             return self._execute(execution)
+
+    # --- the compiled engine ---------------------------------------------
+    @property
+    def engine(self) -> str:
+        """The engine ``run(engine="compiled")`` runs this shader on: "compiled" (a native kernel,
+        :mod:`pipeline.glsl.compiled`) or "numpy" (the executor), :attr:`engine_reason` says why."""
+        self._plan_kernel()
+        return "compiled" if self._kernel is not None else "numpy"
+
+    @property
+    def engine_reason(self) -> str:
+        """Why :attr:`engine` is what it is: the first thing the kernel cannot do, where it falls back."""
+        self._plan_kernel()
+        return self._kernel_reason
+
+    def _plan_kernel(self) -> None:
+        if hasattr(self, "_kernel"):
+            return
+        from pipeline.glsl.compiled.codegen import NotCompiled
+        from pipeline.glsl.compiled.kernels import compile_shader_kernel
+
+        try:
+            kernel = compile_shader_kernel(self.module)
+        except NotCompiled as exc:
+            self._kernel, self._kernel_reason = None, str(exc)
+            return
+        if kernel.derivatives and self.stage == "fragment":
+            self._kernel, self._kernel_reason = None, "derivatives (dFdx, dFdy, fwidth) in quads not compiled"
+            return
+        self._kernel, self._kernel_reason = kernel, "compiled to native code (Numba)"
+
+    def _run_kernel(self, execution: Execution, run_budget: Budget) -> Outputs | None:
+        """The outputs from the kernel, or None where the executor must run (a loop past the budget)."""
+        remaining = run_budget.watchdog.iterations - run_budget.passes
+        with denormal_mode(self.denormals):
+            result = self._kernel.run(execution.globals, execution.lanes, remaining)
+        if result is None:
+            return None
+        discarded, passes = result
+        run_budget.passes += passes
+        execution.alive = ~discarded if discarded.any() else None
+        return self._outputs(execution)
 
     def check(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
               builtins: Mapping[str, ArrayLike] | None = None, count: int | None = None,
@@ -339,6 +389,10 @@ class Shader:
         # GLSL defines no exceptions: inf, NaN and wrap-around flow on.
         with np.errstate(all="ignore"), denormal_mode(self.denormals):
             execution.call(self.module.functions[self.module.entry_point], [], None)
+        return self._outputs(execution)
+
+    def _outputs(self, execution: Execution) -> Outputs:
+        """The output variables' values after a run, by GLSL name, and which invocations discarded."""
         out = Outputs()
         n = execution.lanes
         for var in self.module.variables.values():
@@ -423,6 +477,15 @@ class Shader:
         if name in self.uniform_defaults:
             return _from_user(f"uniform {name!r}", self.uniform_defaults[name], t, 1, uniform=True)
         raise InputError(f"{self.source.name}: uniform {name!r} ({t.glsl}) is not given")
+
+
+SHADER_ENGINES = ("numpy", "compiled")
+
+
+def check_engine(engine: object) -> None:
+    """Refuse a shader engine other than "numpy" or "compiled"."""
+    if engine not in SHADER_ENGINES:
+        raise InputError(f"engine must be one of {', '.join(SHADER_ENGINES)}, got {engine!r}")
 
 
 def _texture_value(what: str, value: Any, t: Type) -> Any:

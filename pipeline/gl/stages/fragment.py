@@ -16,8 +16,10 @@ from pipeline.textures.texture import Texture
 _BUILTINS = {"gl_FragCoord": "frag_coord", "gl_FrontFacing": "front_facing", "gl_PrimitiveID": "primitive_id"}
 
 
-def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str, Any]) -> ShadedFragments:
-    """Colour (output location 0) and depth of every fragment; ``discarded`` marks those that ran discard."""
+def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str, Any],
+                    engine: str = "numpy") -> ShadedFragments:
+    """Colour (output location 0) and depth of every fragment; ``discarded`` marks those that ran discard.
+    ``engine`` "compiled" runs the shader's native kernel where it has one (:attr:`Shader.engine`)."""
     n = len(fragments.x)
     if n == 0:
         return ShadedFragments(fragments, np.zeros((0, 4), np.float32), fragments.depth, np.zeros(0, bool))
@@ -27,7 +29,7 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
         # maps, round by llvmpipe's vectors.
         mixed = any(isinstance(v, Texture) and reads_vectors(v) for v in uniforms.values())
         out = shader.run(inputs, uniforms, builtins=builtins, count=n, quads=fragments.helper is not None,
-                         vectors=simd_vectors(fragments) if mixed else None)
+                         vectors=simd_vectors(fragments) if mixed else None, engine=engine)
     except ShaderTimeout as exc:
         raise exc.at_pixel(int(fragments.x[exc.invocation]), int(fragments.y[exc.invocation])) from None
     color_name = color_output(shader)

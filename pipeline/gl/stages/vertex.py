@@ -11,13 +11,15 @@ from pipeline.gl.stages.records import ShadedVertices, Vertices
 from pipeline.glsl import Shader
 
 
-def shade_vertices(vertices: Vertices, shader: Shader, uniforms: Mapping[str, Any]) -> ShadedVertices:
-    """Run ``shader`` on every vertex; keep gl_Position, gl_PointSize, the user outputs and gl_ClipDistance
-    (as a varying: the clipper reads it, and a fragment shader may)."""
+def shade_vertices(vertices: Vertices, shader: Shader, uniforms: Mapping[str, Any],
+                   engine: str = "numpy") -> ShadedVertices:
+    """Run ``shader`` on every vertex (``engine`` "compiled": its native kernel where it has one); keep
+    gl_Position, gl_PointSize, the user outputs and gl_ClipDistance (as a varying: the clipper reads it,
+    and a fragment shader may)."""
     inputs = {name: a for name, a in vertices.attributes.items()
               if name in shader.interface.inputs and not shader.interface.inputs[name].builtin}
     builtins = {"gl_VertexID": vertices.vertex_id} if "gl_VertexID" in shader.interface.inputs else {}
-    out = shader.run(inputs, uniforms, builtins=builtins, count=len(vertices.vertex_id))
+    out = shader.run(inputs, uniforms, builtins=builtins, count=len(vertices.vertex_id), engine=engine)
     varyings = {name: out[name] for name, slot in shader.interface.outputs.items() if slot.builtin is None}
     if shader.writes("gl_ClipDistance"):
         varyings["gl_ClipDistance"] = out["gl_ClipDistance"]

@@ -1,0 +1,1 @@
+"""Shaders compiled to native code (Numba) from the module the executor runs, bit for bit its results."""

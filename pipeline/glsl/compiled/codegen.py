@@ -1,0 +1,604 @@
+"""A SPIR-V :class:`~pipeline.glsl.frontend.module.Module` as the Python source of one Numba kernel.
+
+The kernel loops over the invocations and runs each one's instructions in
+scalar locals ("registers"), one per component: the structured control
+flow becomes Python's (``if``/``else`` for selections, ``while True`` for
+loops, switches and the bodies of functions, which are inlined; breaks
+that leave more than one of those loops go through a jump code), OpPhi a
+copy on each edge, discard and return a jump to the end of ``main`` or of
+the inlined function. Each value is computed as the executor computes it for
+that invocation (:mod:`pipeline.glsl.compiled.runtime`), so the outputs are
+the executor's, bit for bit.
+
+The source is made from the module's ids and types only: registers are
+named by result id, constants are read from an array the kernel is given,
+and no name, string or number of the shader's text reaches it (a ``#line``
+file name or an identifier cannot inject code). Whatever the kernel cannot
+compute as the executor does raises :class:`NotCompiled` with the reason;
+the shader then runs on the executor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from math import prod
+
+import numpy as np
+
+from pipeline.glsl.executor.execution import constant_values
+from pipeline.glsl.executor.values import leaves
+from pipeline.glsl.frontend.grammar import Instruction, grammar
+from pipeline.glsl.frontend.module import Function, Module, Type
+
+
+class NotCompiled(Exception):
+    """The kernel cannot do what the executor does here; ``str()`` says what, for ``Shader.engine_reason``."""
+
+
+_KINDS = {"float": "f", "bool": "b"}
+_CAST = {"f": "F32", "i": "I32", "u": "U32", "b": "bool"}
+_ZERO = {"f": "F32(0)", "i": "I32(0)", "u": "U32(0)", "b": "False", "x": "0"}   # x: an index (int64)
+DYNAMIC_LIMIT = 256          # most components a dynamically indexed register variable may have
+
+
+def scalar_kind(t: Type) -> str:
+    """'f', 'i', 'u' or 'b': the scalar type of ``t``'s components."""
+    while t.kind in ("vector", "matrix", "array"):
+        t = t.element  # type: ignore[assignment]
+    if t.kind == "int":
+        return "i" if t.signed else "u"
+    if t.kind in _KINDS:
+        return _KINDS[t.kind]
+    if t.image is not None or t.kind in ("image", "sampled_image", "sampler"):
+        raise NotCompiled("textures not compiled")
+    raise NotCompiled(f"{t.kind} values not compiled")
+
+
+@dataclass(frozen=True)
+class LeafType:
+    """One leaf of a value as the executor stores it: its per-invocation shape and scalar kind."""
+
+    shape: tuple[int, ...]
+    kind: str
+
+    @property
+    def size(self) -> int:
+        return prod(self.shape)
+
+
+def leaf_types(t: Type) -> list[LeafType]:
+    """The leaves of a value of type ``t`` in the executor's order (structs member by member, arrays of
+    structs as structs of arrays: :mod:`pipeline.glsl.executor.values`)."""
+    if t.kind == "struct":
+        return [leaf for m in t.members for leaf in leaf_types(m)]
+    if t.kind == "array" and _has_struct(t):
+        return [LeafType((t.count,) + leaf.shape, leaf.kind) for leaf in leaf_types(t.element)]  # type: ignore[arg-type]
+    return [LeafType(t.shape, scalar_kind(t))]
+
+
+def _has_struct(t: Type) -> bool:
+    while t.kind == "array":
+        t = t.element  # type: ignore[assignment]
+    return t.kind == "struct"
+
+
+@dataclass
+class Value:
+    """A value in registers: per leaf, the expression of each element (flat, C order)."""
+
+    type: Type
+    leaves: list[list[str]]
+
+
+@dataclass
+class Storage:
+    """Where a variable lives: registers (``prefix_leaf_j``), or a read-only argument array per leaf."""
+
+    type: Type
+    prefix: str = ""                     # registers
+    arrays: list[str] = field(default_factory=list)   # argument arrays, one (rows, size) per leaf
+    row: str = "i"                       # the row arrays are read at: the invocation, or 0 (uniforms)
+
+    def element(self, leaf: int, j: int) -> str:
+        if self.arrays:
+            return f"{self.arrays[leaf]}[{self.row}, {j}]"
+        return f"{self.prefix}_{leaf}_{j}"
+
+
+@dataclass
+class Pointer:
+    """An OpVariable or access chain: a storage, its first leaf, the indices into the leaves' leading axes."""
+
+    storage: Storage
+    leaf: int
+    indices: tuple[int | str, ...]       # constants, or the register of a clamped dynamic index
+    type: Type
+
+
+@dataclass
+class _Loop:
+    """A Python ``while True`` being emitted: what leaving it reaches (its exit) and, for a loop, what
+    ``continue`` reaches (the header)."""
+
+    exit: object                         # a block label, or ("return", instance)
+    header: int | None = None
+    number: int = -1                     # a loop's number (its trip counter tc<number>)
+    codes: set = field(default_factory=set)   # jump codes that must be handled after it closes
+
+
+@dataclass
+class Kernel:
+    """A generated kernel and what its arguments are."""
+
+    source: str
+    inputs: list[tuple[int, int]]        # (variable id, leaf) of each input/uniform argument, in order
+    outputs: list[tuple[int, int]]       # (variable id, leaf) of each output argument, in order
+    constants: dict[str, np.ndarray]     # "f", "i", "u", "b": the constant arrays
+    loops: list[int]                     # per loop, the index of its enclosing loop, or -1
+    derivatives: bool                    # the shader takes derivatives (zero outside quads)
+
+
+class _Instance:
+    """One inlined call of a function: its registers' prefix, values, and return registers."""
+
+    def __init__(self, number: int, fn: Function, values: dict[int, object]):
+        self.number, self.fn, self.values = number, fn, values
+        self.returned: Value | None = None
+
+
+class Generator:
+    """Emits the kernel of one module; :func:`generate` is the entry."""
+
+    def __init__(self, module: Module):
+        self.module = module
+        self.lines: list[str] = []
+        self.depth = 0
+        self.instances = 0
+        self.loops: list[_Loop] = []
+        self.codes: dict[object, int] = {}
+        self.loop_parents: list[int] = []
+        self.open_loops: list[int] = []       # the loops being emitted, by number, outermost first
+        self.const_arrays: dict[str, list] = {"f": [], "i": [], "u": [], "b": []}
+        self.constants: dict[int, Value] = {}
+        self.inputs: list[tuple[int, int]] = []
+        self.outputs: list[tuple[int, int]] = []
+        self.globals: dict[int, Pointer] = {}
+        self.registers: list[tuple[str, str]] = []   # (name, kind) of registers to zero before the loop
+        self.derivatives = False
+        self.emitted: set[tuple[int, int]] = set()
+        self.follow: list[object] = []
+        self.std450 = grammar().glsl_std_450
+        self.temp = 0
+
+    # --- output ------------------------------------------------------------
+    def emit(self, line: str) -> None:
+        self.lines.append("    " * self.depth + line)
+
+    def name(self, stem: str) -> str:
+        self.temp += 1
+        return f"{stem}{self.temp}"
+
+    # --- registers ---------------------------------------------------------
+    def fresh(self, t: Type, stem: str, zeroed: bool = True) -> Value:
+        """New registers for a value of type ``t``; ``zeroed`` where a path may read them before it
+        writes them (variables, phis, returns), so that Numba sees one type on every path."""
+        out = []
+        for k, leaf in enumerate(leaf_types(t)):
+            names = [f"{stem}_{k}_{j}" for j in range(leaf.size)]
+            if zeroed:
+                self.registers += [(n, leaf.kind) for n in names]
+            out.append(names)
+        return Value(t, out)
+
+    def assign(self, target: Value, source: Value) -> None:
+        for tl, sl in zip(target.leaves, source.leaves):
+            for t, s in zip(tl, sl):
+                if t != s:
+                    self.emit(f"{t} = {s}")
+
+    def define(self, inst: _Instance, rid: int, t: Type, elements: list[list[str]]) -> None:
+        """Give result ``rid`` registers holding ``elements`` (copied)."""
+        reg = self.fresh(t, f"s{inst.number}x{rid}", zeroed=False)
+        self.assign(reg, Value(t, elements))
+        inst.values[rid] = reg
+
+    # --- the kernel -------------------------------------------------------
+    def generate(self) -> Kernel:
+        m = self.module
+        self._constants()
+        for var in m.variables.values():
+            self._global(var)
+        entry = m.functions[m.entry_point]
+        body_start = len(self.lines)
+        self.depth = 2
+        self.emit("disc = False")
+        for vid, p in self.globals.items():
+            if p.storage.prefix:
+                self._initialise(p.storage, m.variables[vid].initializer)
+        self.inline(entry, [])
+        for k, (vid, leaf) in enumerate(self.outputs):
+            store = self.globals[vid].storage
+            for j in range(leaf_types(store.type)[leaf].size):
+                self.emit(f"o{k}[i, {j}] = {store.element(leaf, j)}")
+        self.emit("D[i] = disc")
+        body = self.lines[body_start:]
+        self.lines = self.lines[:body_start]
+        args = ", ".join(["n", "KF", "KI", "KU", "KB", "FP", "T", "limit", "D"]
+                         + [f"a{k}" for k in range(len(self.inputs))] + [f"o{k}" for k in range(len(self.outputs))])
+        self.depth = 0
+        self.emit(f"def kernel({args}):")
+        self.depth = 1
+        self.emit("scratch = np.zeros(4, np.uint32)")
+        self.emit("pointers = np.empty(4, np.uint64)")
+        self.emit("for w in range(4):")
+        self.emit("    pointers[w] = scratch.ctypes.data + 4 * w")
+        self.emit("sizes = np.array([1, 4, 4, 4, 4], np.int64)")
+        self.emit("jmp = 0")
+        for kind, array in (("f", "KF"), ("i", "KI"), ("u", "KU"), ("b", "KB")):
+            for j in range(len(self.const_arrays[kind])):
+                self.emit(f"k{kind}{j} = {array}[{j}]")
+        for n, kind in self.registers:
+            self.emit(f"{n} = {_ZERO[kind]}")
+        for k in range(len(self.loop_parents)):
+            self.emit(f"tc{k} = 0")
+        self.emit("for i in range(n):")
+        self.lines += body
+        self.depth = 1
+        self.emit("return 0")
+        constants = {k: np.array(v, dtype={"f": np.float32, "i": np.int32, "u": np.uint32, "b": np.bool_}[k])
+                     for k, v in self.const_arrays.items()}
+        for k, v in constants.items():
+            if v.size == 0:
+                constants[k] = np.zeros(1, v.dtype)
+        return Kernel("\n".join(self.lines) + "\n", self.inputs, self.outputs, constants, self.loop_parents,
+                      self.derivatives)
+
+    def _constants(self) -> None:
+        values = constant_values(self.module)
+        for cid, inst in self.module.constant_ops.items():
+            t = self.module.types[inst.result_type]
+            try:
+                kinds = leaf_types(t)
+            except NotCompiled:
+                continue
+            out = []
+            for leaf, array in zip(kinds, leaves(values[cid])):
+                flat = np.asarray(array).reshape(-1)
+                names = []
+                for x in flat:
+                    pool = self.const_arrays[leaf.kind]
+                    names.append(f"k{leaf.kind}{len(pool)}")
+                    pool.append(x)
+                out.append(names)
+            self.constants[cid] = Value(t, out)
+
+    def _global(self, var) -> None:
+        t = var.type
+        if var.storage in ("Input", "Uniform", "UniformConstant"):
+            if var.storage == "UniformConstant" and _is_sampler(t):
+                if self._used(var.id):
+                    raise NotCompiled("textures not compiled")
+                return
+            try:
+                kinds = leaf_types(t)
+            except NotCompiled:
+                if self._used(var.id):
+                    raise
+                return
+            names = []
+            for k in range(len(kinds)):
+                names.append(f"a{len(self.inputs)}")
+                self.inputs.append((var.id, k))
+            row = "i" if var.storage == "Input" else "0"
+            self.globals[var.id] = Pointer(Storage(t, arrays=names, row=row), 0, (), t)
+        elif var.storage in ("Output", "Private"):
+            storage = Storage(t, prefix=f"g{var.id}")
+            self.fresh(t, storage.prefix)
+            self.globals[var.id] = Pointer(storage, 0, (), t)
+            if var.storage == "Output":
+                self.outputs += [(var.id, k) for k in range(len(leaf_types(t)))]
+        else:
+            raise NotCompiled(f"{var.storage} variables not compiled")
+
+    def _used(self, vid: int) -> bool:
+        return any(vid in (inst.operands if isinstance(inst.operands, list) else ())
+                   for fn in self.module.functions.values() for b in fn.blocks.values() for inst in b.body)
+
+    def _initialise(self, storage: Storage, initializer: int | None) -> None:
+        if initializer is not None:
+            source = self.constants[initializer]
+        else:
+            source = Value(storage.type, [[_ZERO[leaf.kind]] * leaf.size for leaf in leaf_types(storage.type)])
+        for k, leaf in enumerate(source.leaves):
+            for j, s in enumerate(leaf):
+                self.emit(f"{storage.element(k, j)} = {s}")
+
+    # --- functions --------------------------------------------------------
+    def inline(self, fn: Function, args: list[object]) -> Value | None:
+        """Emit ``fn``'s body in place, for arguments ``args``; its result (registers) or None."""
+        inst = _Instance(self.instances, fn, {})
+        self.instances += 1
+        inst.values.update(self.constants)
+        inst.values.update(self.globals)
+        for (pid, _), arg in zip(fn.params, args):
+            inst.values[pid] = arg
+        if fn.return_type.kind != "void":
+            inst.returned = self.fresh(fn.return_type, f"r{inst.number}")
+        for var in fn.local_vars:
+            t = self.module.types[var.result_type].element
+            storage = Storage(t, prefix=f"v{inst.number}x{var.result}")
+            self.fresh(t, storage.prefix)
+            self._initialise(storage, var.operands[1] if len(var.operands) > 1 else None)
+            inst.values[var.result] = Pointer(storage, 0, (), t)  # type: ignore[arg-type]
+        follow, self.follow = self.follow, []
+        self._python_loop(("return", inst.number), None, lambda: self.block(inst, fn.order[0]))
+        self.follow = follow
+        return inst.returned
+
+    # --- control flow ------------------------------------------------------
+    def _code(self, target: object) -> int:
+        return self.codes.setdefault(target, len(self.codes) + 1)
+
+    def _python_loop(self, exit: object, header: int | None, body, number: int = -1) -> None:
+        loop = _Loop(exit, header, number=number)
+        self.emit("while True:")
+        self.depth += 1
+        self.loops.append(loop)
+        body()
+        self.emit("break")
+        self.loops.pop()
+        self.depth -= 1
+        if loop.codes:
+            self.emit("if jmp != 0:")
+            self.depth += 1
+            self._handle_codes(loop.codes)
+            self.depth -= 1
+
+    def _handle_codes(self, codes: set) -> None:
+        """After a Python loop closes: the jumps it passed on, to the loop now innermost or further out."""
+        top = self.loops[-1] if self.loops else None
+        for code in sorted(codes):
+            target = next(t for t, c in self.codes.items() if c == code)
+            kind, label = target
+            self.emit(f"if jmp == {code}:")
+            self.depth += 1
+            if top is not None and kind == "exit" and top.exit == label:
+                self.emit("jmp = 0")
+                self.emit("break")
+            elif top is not None and kind == "continue" and top.header == label:
+                self.emit("jmp = 0")
+                self.emit("continue")
+            elif top is None:
+                raise NotCompiled("unstructured control flow")
+            else:
+                top.codes.add(code)
+                self.emit("break")
+            self.depth -= 1
+
+    def jump(self, inst: _Instance, source: int, target: int | object, phis: bool = True) -> None:
+        """Control passes from block ``source`` to ``target``: the phi copies of that edge, then the transfer."""
+        if phis and isinstance(target, int):
+            self._phi_copies(inst, source, target)
+        if self.follow and self.follow[-1] == target:
+            return                               # falls out of the selection being emitted
+        for depth in range(len(self.loops) - 1, -1, -1):
+            loop = self.loops[depth]
+            kind = "exit" if loop.exit == target else "continue" if loop.header == target else None
+            if kind is None:
+                continue
+            if kind == "continue":
+                self._count_back_edge(loop.number)
+            if depth == len(self.loops) - 1:
+                self.emit("break" if kind == "exit" else "continue")
+            else:
+                code = self._code((kind, target))
+                self.emit(f"jmp = {code}")
+                for inner in self.loops[depth + 1:]:
+                    inner.codes.add(code)
+                self.emit("break")
+            return
+        if not isinstance(target, int):
+            raise NotCompiled("unstructured control flow")
+        self.block(inst, target)
+
+    def _count_back_edge(self, k: int) -> None:
+        """One more pass of loop ``k``; past the watchdog's budget the kernel stops (the executor then runs
+        the shader and raises the timeout)."""
+        self.emit(f"tc{k} += 1")
+        self.emit(f"if tc{k} > limit:")
+        self.emit("    return 1")
+
+    def _phi_copies(self, inst: _Instance, source: int, target: int) -> None:
+        block = inst.fn.blocks.get(target)
+        if block is None:
+            return
+        copies = []
+        for phi in block.body:
+            if phi.name != "OpPhi":
+                continue
+            for value_id, parent in phi.operands:
+                if parent == source:
+                    copies.append((self._phi_register(inst, phi), self.value(inst, value_id)))
+        if len(copies) == 1:
+            self.assign(*copies[0])
+        elif copies:
+            temps = []
+            for reg, v in copies:
+                temp = self.fresh(reg.type, self.name("t"), zeroed=False)
+                self.assign(temp, v)
+                temps.append((reg, temp))
+            for reg, temp in temps:
+                self.assign(reg, temp)
+
+    def _phi_register(self, inst: _Instance, phi: Instruction) -> Value:
+        reg = inst.values.get(phi.result)
+        if reg is None:
+            reg = self.fresh(self.module.types[phi.result_type], f"s{inst.number}x{phi.result}")
+            inst.values[phi.result] = reg
+        return reg  # type: ignore[return-value]
+
+    def block(self, inst: _Instance, label: int) -> None:
+        """Emit block ``label`` and what follows it in structured order."""
+        key = (inst.number, label)
+        if key in self.emitted:
+            raise NotCompiled("unstructured control flow")
+        self.emitted.add(key)
+        block = inst.fn.blocks[label]
+        merge = block.merge
+        if merge is not None and merge.name == "OpLoopMerge":
+            self._loop(inst, label, merge.operands[0], merge.operands[1])
+            return
+        self._body(inst, block)
+        self._terminator(inst, label)
+
+    def _body(self, inst: _Instance, block) -> None:
+        for ins in block.body:
+            if ins.name == "OpPhi":
+                self._phi_register(inst, ins)
+                continue
+            self.instruction(inst, ins)
+
+    def _loop(self, inst: _Instance, header: int, merge: int, cont: int) -> None:
+        number = len(self.loop_parents)
+        self.loop_parents.append(self.open_loops[-1] if self.open_loops else -1)
+        self.emit(f"tc{number} = 0")
+
+        def body() -> None:
+            self.open_loops.append(number)
+            block = inst.fn.blocks[header]
+            self._body(inst, block)
+            if cont == header:
+                self._terminator(inst, header)
+            else:
+                self._python_loop(cont, None, lambda: self._terminator(inst, header))
+                self.follow.append(None)
+                self.block(inst, cont)
+                self.follow.pop()
+            self.open_loops.pop()
+
+        self._python_loop(merge, header, body, number)
+        self.emit(f"if tc{number} > T[{number}]:")
+        self.emit(f"    T[{number}] = tc{number}")
+        self.jump(inst, header, merge, phis=False)
+
+    def _terminator(self, inst: _Instance, label: int) -> None:
+        block = inst.fn.blocks[label]
+        term = block.terminator
+        op = term.name
+        merge = block.merge
+        if op == "OpBranch":
+            self.jump(inst, label, term.operands[0])
+        elif op == "OpBranchConditional":
+            cond = self.value(inst, term.operands[0]).leaves[0][0]
+            yes, no = term.operands[1], term.operands[2]
+            selection = merge.operands[0] if merge is not None and merge.name == "OpSelectionMerge" else None
+            if selection is not None:
+                self.follow.append(selection)
+            self.emit(f"if {cond}:")
+            self.depth += 1
+            self.emit("pass")
+            self.jump(inst, label, yes)
+            self.depth -= 1
+            self.emit("else:")
+            self.depth += 1
+            self.emit("pass")
+            self.jump(inst, label, no)
+            self.depth -= 1
+            if selection is not None:
+                self.follow.pop()
+                self.jump(inst, label, selection, phis=False)
+        elif op == "OpSwitch":
+            self._switch(inst, label, term, merge)
+        elif op == "OpReturn":
+            self.jump(inst, label, ("return", inst.number))
+        elif op == "OpReturnValue":
+            self.assign(inst.returned, self.value(inst, term.operands[0]))  # type: ignore[arg-type]
+            self.jump(inst, label, ("return", inst.number))
+        elif op in ("OpKill", "OpTerminateInvocation"):
+            self.emit("disc = True")
+            self.jump(inst, label, ("return", 0))
+        elif op == "OpUnreachable":
+            self.emit("pass")
+        else:
+            raise NotCompiled(f"{op} not compiled")
+
+    def _switch(self, inst: _Instance, label: int, term: Instruction, merge: Instruction | None) -> None:
+        if merge is None:
+            raise NotCompiled("unstructured control flow")
+        end = merge.operands[0]
+        selector = self.value(inst, term.operands[0]).leaves[0][0]
+        position = {b: k for k, b in enumerate(inst.fn.order)}
+        targets = sorted({t for _, t in term.operands[2:]} | {term.operands[1]}, key=lambda b: position.get(b, 1 << 30))
+        targets = [t for t in targets if t != end]
+        if any(any(i.name == "OpPhi" for i in inst.fn.blocks[t].body) for t in targets):
+            raise NotCompiled("a switch case with OpPhi not compiled")
+        case = self.name("case")
+        index = {t: k for k, t in enumerate(targets)}
+        self.emit(f"{case} = {len(targets)}")
+        first = True
+        kind = scalar_kind(self.module.value_types[term.operands[0]])
+        for literal, target in term.operands[2:]:
+            lit = int(literal[0]) if isinstance(literal, list) else int(literal)
+            if kind == "i" and lit >= 1 << 31:
+                lit -= 1 << 32
+            self.emit(f"{'if' if first else 'elif'} {selector} == {lit}:")
+            self.emit(f"    {case} = {index.get(target, len(targets))}")
+            first = False
+        default = index.get(term.operands[1], len(targets))
+        self.emit(("else:" if not first else "if True:"))
+        self.emit(f"    {case} = {default}")
+        if any(i.name == "OpPhi" and any(parent == label for _, parent in i.operands)
+               for i in inst.fn.blocks[end].body):
+            raise NotCompiled("a switch merge with OpPhi not compiled")
+
+        def body() -> None:
+            for k, target in enumerate(targets):
+                self.emit(f"if {case} <= {k}:")
+                self.depth += 1
+                self.emit("pass")
+                self.follow.append(targets[k + 1] if k + 1 < len(targets) else end)
+                self.block(inst, target)
+                self.follow.pop()
+                self.depth -= 1
+
+        follow, self.follow = self.follow, []
+        self._python_loop(end, None, body)
+        self.follow = follow
+        self.jump(inst, label, end, phis=False)
+
+    # --- values ------------------------------------------------------------
+    def value(self, inst: _Instance, vid: int) -> Value:
+        v = inst.values.get(vid)
+        if v is None:
+            raise NotCompiled("a value used before its definition (unstructured control flow)")
+        if not isinstance(v, Value):
+            raise NotCompiled("a pointer used as a value")
+        return v
+
+    def scalars(self, inst: _Instance, vid: int) -> list[str]:
+        """The components of a scalar or vector operand."""
+        return self.value(inst, vid).leaves[0]
+
+    def kind_of(self, vid: int) -> str:
+        return scalar_kind(self.module.value_types[vid])
+
+    def instruction(self, inst: _Instance, ins: Instruction) -> None:
+        from pipeline.glsl.compiled import instructions
+
+        handler = instructions.HANDLERS.get(ins.name)
+        if handler is None:
+            if ins.name.startswith("OpImage") or ins.name in ("OpSampledImage", "OpImage"):
+                raise NotCompiled("textures not compiled")
+            raise NotCompiled(f"{ins.name} not compiled")
+        handler(self, inst, ins)
+
+
+def _is_sampler(t: Type) -> bool:
+    while t.kind == "array":
+        t = t.element  # type: ignore[assignment]
+    return t.image is not None or t.kind in ("image", "sampled_image", "sampler")
+
+
+def generate(module: Module) -> Kernel:
+    """The kernel of ``module``'s entry point, or :class:`NotCompiled` with the reason."""
+    return Generator(module).generate()

@@ -1,0 +1,315 @@
+"""Shaders compiled to native code (pipeline.glsl.compiled) against the executor: the same bits.
+
+Each shader runs twice on the same inputs, ``engine="numpy"`` (the executor,
+itself checked against llvmpipe by the corpora's own tests) and
+``engine="compiled"``: every output must be identical bit for bit (floats
+as their bits, so NaN payloads and signed zeros count) and the same
+invocations must discard. A sample of the GLSL corpus and of the language
+corpus runs here (``PIPELINE_ENGINE_CORPUS=all`` runs all of both: each
+shader is a Numba compile of a second or two); random expressions drawn by
+hypothesis over NaN, infinities, denormals and huge values; one test per
+reason a shader falls back to the executor.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import zlib
+
+import numpy as np
+import pytest
+from hypothesis import Phase, given, settings
+from hypothesis import strategies as st
+
+from pipeline import Framebuffer, Program, RenderState, draw, shader_path
+from pipeline.gl.stages.fragment import shader_inputs
+from pipeline.glsl.compiled import kernels
+from pipeline.glsl.executor.watchdog import ShaderTimeout, Watchdog, budget
+from pipeline.glsl.frontend.compiler import GLSLSource
+from pipeline.glsl.shader import Shader, compile_shader
+from tests.glsl import glsl_corpus, language_corpus
+from tests.glsl.test_glsl_corpus import make_inputs, make_uniforms
+from tests.glsl.test_language_corpus import SIZE, mesh
+
+pytestmark = pytest.mark.skipif(not kernels.available(), reason="Numba is not installed")
+
+ALL = os.environ.get("PIPELINE_ENGINE_CORPUS") == "all"
+GLSL_CASES = glsl_corpus.corpus()
+LANGUAGE_CASES = language_corpus.corpus()
+EXAMPLES = int(os.environ.get("PIPELINE_FUZZ_EXAMPLES", "2"))
+
+
+def _bits(a) -> np.ndarray:
+    a = np.asarray(a)
+    return a.view(np.uint32) if a.dtype == np.float32 else a
+
+
+def assert_same(numpy_out, compiled_out) -> None:
+    """Every output and the discards identical, bit for bit."""
+    np.testing.assert_array_equal(numpy_out.discarded, compiled_out.discarded, err_msg="discards differ")
+    assert set(numpy_out) == set(compiled_out)
+    for name in numpy_out:
+        np.testing.assert_array_equal(_bits(numpy_out[name]), _bits(compiled_out[name]), err_msg=name)
+
+
+def both(shader: Shader, *args, **kwargs):
+    assert shader.engine == "compiled", shader.engine_reason
+    return shader.run(*args, **kwargs), shader.run(*args, **kwargs, engine="compiled")
+
+
+def _sample(cases: list, wanted: tuple[str, ...]) -> list:
+    return cases if ALL else [c for c in cases if any(w in getattr(c, "id", c.name) for w in wanted)]
+
+
+# A few of each kind: arithmetic and specials, integers and bits, built-ins through NumPy's loops,
+# matrices, control flow, discard.
+GLSL_SAMPLE = ("special_vec4", "idivneg_ivec2", "glsl420_bitfieldExtract_int", "fn_pow_vec3", "fn_atan_float_49",
+               "mat_mat_mat4", "refract_vec3", "cf_switch_fallthrough", "cf_loop_phi", "frag_discard_in_loop")
+
+
+@pytest.mark.parametrize("case", _sample(GLSL_CASES, GLSL_SAMPLE), ids=lambda c: c.name)
+def test_glsl_corpus_on_both_engines(case):
+    rng = np.random.default_rng(zlib.crc32(case.name.encode()))
+    shader = compile_shader(case.source, case.stage)
+    if shader.engine != "compiled":
+        pytest.skip(shader.engine_reason)          # its fallback has a test of its own below
+    inputs, uniforms = make_inputs(case, rng), make_uniforms(shader, rng)
+    builtins = {"gl_FragCoord": rng.uniform(0, 64, (case.n, 4)).astype(np.float32),
+                "gl_FrontFacing": rng.random(case.n) < 0.5}
+    builtins = {k: v for k, v in builtins.items() if k in shader.interface.inputs}
+    assert_same(*both(shader, inputs, uniforms, builtins=builtins))
+
+
+LANGUAGE_SAMPLE = ("types-structs", "types-arrays_dynamic_index", "statements-switch_with_fallthrough",
+                   "statements-nested_loops", "statements-discard_in_function", "operators-integer_arithmetic",
+                   "built-in_functions-common_integer", "qualifiers-uniform_block_named_with_struct_array_matrix")
+
+
+@pytest.mark.parametrize("case", _sample(LANGUAGE_CASES, LANGUAGE_SAMPLE), ids=lambda c: c.id)
+def test_language_corpus_on_both_engines(case):
+    rng = np.random.default_rng(zlib.crc32(case.id.encode()))
+    program = Program(case.vertex, case.fragment)
+    attributes, indices = mesh(rng, case.mode)
+    state = RenderState(**{"depth_test": None, "cull": "none", **case.state})
+    trace = draw(Framebuffer(*SIZE), program, attributes, case.uniforms, indices, case.mode, state, trace=True)
+    vs, fs = program.vertex, program.fragment
+    ran = 0
+    if vs.engine == "compiled":
+        inputs = {k: a for k, a in trace.vertices.attributes.items()
+                  if k in vs.interface.inputs and not vs.interface.inputs[k].builtin}
+        uniforms = {k: v for k, v in case.uniforms.items() if k in vs.interface.uniforms}
+        assert_same(*both(vs, inputs, uniforms, builtins={"gl_VertexID": trace.vertices.vertex_id},
+                          count=len(trace.vertices.vertex_id)))
+        ran += 1
+    if fs.engine == "compiled" and trace.fragments:
+        fragments = trace.fragments[0]
+        inputs, builtins = shader_inputs(fragments, fs)
+        uniforms = {k: v for k, v in case.uniforms.items() if k in fs.interface.uniforms}
+        assert_same(*both(fs, inputs, uniforms, builtins=builtins, count=len(fragments.x),
+                          quads=fragments.helper is not None))
+        ran += 1
+    if not ran:
+        pytest.skip(f"{vs.engine_reason}; {fs.engine_reason}")
+
+
+def test_the_samples_are_in_the_corpora():
+    """A renamed corpus case must not silently leave the sample."""
+    for wanted, cases in ((GLSL_SAMPLE, GLSL_CASES), (LANGUAGE_SAMPLE, LANGUAGE_CASES)):
+        for w in wanted:
+            assert any(w in getattr(c, "id", c.name) for c in cases), w
+
+
+# --- random expressions ------------------------------------------------------------------------
+
+SPECIAL = [0.0, -0.0, 1e-40, -1e-40, 1e-45, 3.4e38, -3.4e38, float("inf"), float("-inf"), float("nan"), 1.0, -1.0,
+           0.5, 2.0 ** 24, 1e30]
+floats = st.one_of(st.sampled_from(SPECIAL), st.floats(width=32, allow_nan=True, allow_infinity=True))
+_LEAVES = ("a", "b", "c", "a.x", "b.y", "c.z", "1.5", "-0.0", "3e38")
+_UNARY = ("abs", "floor", "ceil", "fract", "sqrt", "inversesqrt", "sign", "exp", "log2", "sin", "cos", "trunc",
+          "round", "normalize", "-", "roundEven")
+_BINARY = ("+", "-", "*", "/", "min", "max", "pow", "mod", "step", "atan", "distance_v", "dot_v", "cross_v",
+           "reflect")
+
+
+def _expression() -> st.SearchStrategy[str]:
+    def extend(inner):
+        unary = st.tuples(st.sampled_from(_UNARY), inner).map(
+            lambda t: f"(-{t[1]})" if t[0] == "-" else f"{t[0]}({t[1]})")
+        binary = st.tuples(st.sampled_from(_BINARY), inner, inner).map(_binary)
+        ternary = st.tuples(st.sampled_from(("clamp", "mix", "smoothstep", "fma", "select")), inner, inner,
+                            inner).map(_ternary)
+        return st.one_of(unary, binary, ternary)
+    return st.recursive(st.sampled_from(_LEAVES).map(lambda leaf: f"vec3({leaf})"), extend, max_leaves=8)
+
+
+def _binary(t) -> str:
+    op, x, y = t
+    if op in "+-*/":
+        return f"({x} {op} {y})"
+    if op.endswith("_v"):
+        return f"vec3({op[:-2]}({x}, {y}))"
+    return f"{op}({x}, {y})"
+
+
+def _ternary(t) -> str:
+    op, x, y, z = t
+    if op == "select":
+        return f"(({x}).x < ({y}).y ? {y} : {z})"
+    return f"{op}({x}, {y}, {z})"
+
+
+@given(expressions=st.lists(_expression(), min_size=4, max_size=4),
+       values=st.lists(floats, min_size=9 * 16, max_size=9 * 16))
+@settings(max_examples=EXAMPLES, deadline=None, derandomize="PIPELINE_FUZZ_EXAMPLES" not in os.environ,
+          phases=(Phase.explicit, Phase.reuse, Phase.generate))      # shrinking would compile hundreds of kernels
+def test_random_expressions_give_the_executors_bits(expressions, values):
+    outs = "".join(f"out vec3 r{k};\n" for k in range(len(expressions)))
+    body = "".join(f"    r{k} = {e};\n" for k, e in enumerate(expressions))
+    source = (f"#version 400 core\nin vec3 a;\nin vec3 b;\nin vec3 c;\n{outs}void main() {{\n{body}"
+              "    gl_Position = vec4(a, 1.0);\n}\n")
+    shader = compile_shader(source, "vertex")
+    v = np.array(values, np.float32).reshape(3, 16, 3)
+    assert_same(*both(shader, {"a": v[0], "b": v[1], "c": v[2]}, {}))
+
+
+# --- generated source from ids and types only ----------------------------------------------------------
+
+BENIGN = """#version 330 core
+#extension GL_GOOGLE_cpp_style_line_directive : require
+#line 1 "lit.frag"
+in vec3 alpha;
+uniform float beta[4];
+uniform int gamma;
+out vec4 delta;
+float epsilon(float zeta) { return zeta * 2.0; }
+void main() {
+    float eta = 0.0;
+    for (int theta = 0; theta < gamma; theta++) eta += epsilon(beta[theta & 3]) + alpha.x;
+    delta = vec4(eta, alpha.yz, 1.0);
+}
+"""
+# The same program with every name one the kernel's source could collide with or be broken by.
+HOSTILE_NAMES = {"alpha": "kernel", "beta": "np", "gamma": "jmp", "delta": "o0", "epsilon": "__import__",
+                 "zeta": "F32", "eta": "i", "theta": "disc"}
+
+
+def _hostile(text: str) -> str:
+    for benign, hostile in HOSTILE_NAMES.items():
+        text = re.sub(rf"\b{benign}\b", hostile, text)
+    return text.replace('"lit.frag"', '"x\\"\\n__import__(\'os\').system(\'false\')#.frag"')
+
+
+def test_generated_source_holds_no_name_or_file_name_of_the_shader():
+    benign = Shader(GLSLSource(BENIGN, "benign.frag"), "fragment", compile_shader(BENIGN, "fragment").spirv)
+    hostile_text = _hostile(BENIGN)
+    spirv = compile_shader(hostile_text, "fragment").spirv
+    hostile = Shader(GLSLSource(hostile_text, "x\"\n__import__('os').system('false')#.frag"), "fragment", spirv)
+    assert hostile.engine == "compiled", hostile.engine_reason
+    # Built from ids and types only: the same source whatever the names.
+    assert hostile._kernel.plan.source == benign._kernel.plan.source
+    assert "__import__" not in hostile._kernel.plan.source and "os" not in re.findall(r"\w+", hostile._kernel.plan.source)
+    n = 8
+    rng = np.random.default_rng(0)
+    inputs = {"kernel": rng.uniform(-1, 1, (n, 3)).astype(np.float32)}
+    uniforms = {"np": rng.uniform(-1, 1, 4).astype(np.float32), "jmp": 6}
+    a, b = both(hostile, inputs, uniforms, builtins={})
+    assert_same(a, b)
+    assert np.all(np.isfinite(b["o0"]))
+
+
+# --- the disk cache ---------------------------------------------------------------------------------
+
+def test_kernels_are_cached_by_their_source_and_the_compiler(tmp_path, monkeypatch):
+    monkeypatch.setenv("PIPELINE_KERNEL_CACHE", str(tmp_path))
+    shader = compile_shader(shader_path("lecture_better.vert"), "vertex")
+    assert shader.engine == "compiled"
+    key = shader._kernel.key
+    assert key == kernels.kernel_key(shader._kernel.plan.source)
+    assert key == compile_shader(shader_path("lecture_better.vert"), "vertex")._kernel.key    # glslang run again
+    assert key != compile_shader(shader_path("better.vert"), "vertex")._kernel.key
+    shader.run({"vPosition": np.ones((4, 4), np.float32)}, {"mM": np.eye(4), "mV": np.eye(4), "mP": np.eye(4)},
+               engine="compiled")
+    assert (tmp_path / f"kernel_{key}.py").exists()
+    assert list(tmp_path.rglob("*.nbi")), "Numba wrote no cache index beside the kernel"
+
+
+# --- fallbacks, one per reason ----------------------------------------------------------------------
+
+def _fragment(body: str, decl: str = "", version: str = "330") -> Shader:
+    return compile_shader(f"#version {version} core\nin vec2 uv;\n{decl}\nout vec4 o;\nvoid main() {{\n{body}\n}}\n",
+                          "fragment")
+
+
+@pytest.mark.parametrize("decl, body, reason", [
+    ("uniform sampler2D t;", "o = texture(t, uv);", "textures not compiled"),
+    ("", "o = vec4(dFdx(uv), fwidth(uv));", "derivatives (dFdx, dFdy, fwidth) in quads not compiled"),
+    ("uniform int k;", "float a[300]; a[k] = 1.0; o = vec4(a[k + 1]);",
+     "dynamic indexing into a local array of 300 components not compiled"),
+    ("", "o = vec4(determinant(mat2(uv, uv.yx)));", "GLSL.std.450 Determinant not compiled"),
+    ("", "o = vec4(unpackHalf2x16(uint(uv.x)), 0.0, 1.0);", "GLSL.std.450 UnpackHalf2x16 not compiled"),
+])
+def test_a_shader_the_kernel_cannot_run_falls_back_with_its_reason(decl, body, reason):
+    shader = _fragment(body, decl, "420")
+    assert (shader.engine, shader.engine_reason) == ("numpy", reason)
+
+
+def test_without_numba_every_shader_runs_on_the_executor(monkeypatch):
+    monkeypatch.setattr(kernels, "available", lambda: False)
+    shader = _fragment("o = vec4(uv, 0.0, 1.0);")
+    assert (shader.engine, shader.engine_reason) == ("numpy", "Numba is not installed")
+    out = shader.run({"uv": np.zeros((4, 2), np.float32)}, engine="compiled")
+    assert out["o"].shape == (4, 4)
+
+
+LOOP = "float s = 0.0; for (int j = 0; j < n; j++) s += uv.x; o = vec4(s);"
+
+
+def test_a_loop_past_the_watchdog_stops_as_on_the_executor():
+    shader = _fragment(LOOP, "uniform int n;")
+    inputs = {"uv": np.ones((8, 2), np.float32)}
+    for engine in ("numpy", "compiled"):
+        with pytest.raises(ShaderTimeout, match="after 100 loop passes"):
+            shader.run(inputs, {"n": 1000}, watchdog=Watchdog(iterations=100), engine=engine)
+
+
+def test_loop_passes_count_against_the_watchdog_as_on_the_executor():
+    shader = _fragment(LOOP, "uniform int n;")
+    inputs = {"uv": np.ones((8, 2), np.float32)}
+    counted = []
+    for engine in ("numpy", "compiled"):
+        with budget(Watchdog(iterations=1000)) as b:
+            shader.run(inputs, {"n": 40}, engine=engine)
+            counted.append(b.passes)
+    assert counted[0] == counted[1] == 40
+
+
+def test_unknown_engine_is_refused():
+    from pipeline.errors import InputError
+
+    with pytest.raises(InputError, match="engine must be one of numpy, compiled"):
+        _fragment("o = vec4(1.0);").run({"uv": np.zeros((4, 2), np.float32)}, engine="llvm")
+
+
+# --- in the draw ----------------------------------------------------------------------------------
+
+def test_a_draw_on_the_compiled_engine_shades_with_the_kernels_and_gives_the_same_pixels():
+    from pipeline import transforms as tf
+
+    program = Program(shader_path("better.vert"), shader_path("phong.frag"))
+    rng = np.random.default_rng(7)
+    n = 30
+    attributes = {"vPosition": np.c_[rng.uniform(-1, 1, (n, 3)), np.ones(n)].astype(np.float32),
+                  "vNormal": rng.normal(size=(n, 3)).astype(np.float32),
+                  "vColor": rng.random((n, 3)).astype(np.float32), "vTexCoord": rng.random((n, 2)).astype(np.float32)}
+    uniforms = {**make_uniforms(program.fragment, rng), "mM": tf.rotate([0, 1, 0], 20), "mV": np.eye(4),
+                "mP": np.eye(4), "mN": np.eye(3), "shininess": np.float32(12)}
+    images = []
+    for engine in ("numpy", "compiled"):
+        fb = Framebuffer(96, 64)
+        draw(fb, program, attributes, uniforms, state=RenderState(cull="none"), engine=engine)
+        images.append((fb.color.copy(), fb.depth.copy()))
+    assert program.vertex.engine == program.fragment.engine == "compiled"
+    np.testing.assert_array_equal(images[0][0], images[1][0])
+    np.testing.assert_array_equal(images[0][1].view(np.uint32), images[1][1].view(np.uint32))
+    assert (images[1][0] != images[1][0][0, 0]).any()
