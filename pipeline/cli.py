@@ -255,6 +255,7 @@ def _info(args: argparse.Namespace) -> int:
     big, reason = engine(pixels=BIG_DRAW_PIXELS)        # what a big draw runs on, and why
     if big == "numpy":
         print(f"engine: the NumPy stages ({reason})")
+        print("shaders: the executor")
         return 0
     import numba
 
@@ -263,7 +264,24 @@ def _info(args: argparse.Namespace) -> int:
              f"{BIG_DRAW_PRIMITIVES:,} primitives) and every draw once loaded, the NumPy stages for small ones")
     print(f"engine: compiled stages (Numba {numba.__version__}) for {which} ({reason}); traced draws run the "
           "NumPy stages")
+    print(_shader_engines())
     return 0
+
+
+def _shader_engines() -> str:
+    """Which bundled shaders run as native kernels on the compiled engine, and why the others do not."""
+    from pipeline.data import shader_path
+    from pipeline.glsl import compile_shader
+
+    compiled, fallback = [], []
+    for path in sorted(shader_path("better.vert").parent.glob("*.*[tg]")):
+        shader = compile_shader(path, "vertex" if path.suffix == ".vert" else "fragment")
+        if shader.engine == "compiled":
+            compiled.append(path.name)
+        else:
+            fallback.append(f"{path.name} ({shader.engine_reason})")
+    return (f"shaders: native kernels on the compiled engine, per shader (Shader.engine says which and why); "
+            f"bundled: {', '.join(compiled) or 'none'}; on the executor: {', '.join(fallback) or 'none'}")
 
 
 def _scene_arguments(command: argparse.ArgumentParser) -> None:

@@ -224,6 +224,13 @@ class Shader:
         return "compiled" if self._kernel is not None else "numpy"
 
     @property
+    def kernel(self):
+        """The shader's :class:`~pipeline.glsl.compiled.kernels.CompiledShader` (its generated source is
+        ``.plan.source``), or None where :attr:`engine` is "numpy"."""
+        self._plan_kernel()
+        return self._kernel
+
+    @property
     def engine_reason(self) -> str:
         """Why :attr:`engine` is what it is: the first thing the kernel cannot do, where it falls back."""
         self._plan_kernel()

@@ -197,7 +197,7 @@ HOSTILE_NAMES = {"alpha": "kernel", "beta": "np", "gamma": "jmp", "delta": "o0",
 def _hostile(text: str) -> str:
     for benign, hostile in HOSTILE_NAMES.items():
         text = re.sub(rf"\b{benign}\b", hostile, text)
-    return text.replace('"lit.frag"', '"x\\"\\n__import__(\'os\').system(\'false\')#.frag"')
+    return text.replace('"lit.frag"', '"x\'); __import__(\'os\').system(\'false\') #.frag"')
 
 
 def test_generated_source_holds_no_name_or_file_name_of_the_shader():
@@ -207,8 +207,8 @@ def test_generated_source_holds_no_name_or_file_name_of_the_shader():
     hostile = Shader(GLSLSource(hostile_text, "x\"\n__import__('os').system('false')#.frag"), "fragment", spirv)
     assert hostile.engine == "compiled", hostile.engine_reason
     # Built from ids and types only: the same source whatever the names.
-    assert hostile._kernel.plan.source == benign._kernel.plan.source
-    assert "__import__" not in hostile._kernel.plan.source and "os" not in re.findall(r"\w+", hostile._kernel.plan.source)
+    assert hostile.kernel.plan.source == benign.kernel.plan.source
+    assert "__import__" not in hostile.kernel.plan.source and "os" not in re.findall(r"\w+", hostile.kernel.plan.source)
     n = 8
     rng = np.random.default_rng(0)
     inputs = {"kernel": rng.uniform(-1, 1, (n, 3)).astype(np.float32)}
@@ -224,10 +224,10 @@ def test_kernels_are_cached_by_their_source_and_the_compiler(tmp_path, monkeypat
     monkeypatch.setenv("PIPELINE_KERNEL_CACHE", str(tmp_path))
     shader = compile_shader(shader_path("lecture_better.vert"), "vertex")
     assert shader.engine == "compiled"
-    key = shader._kernel.key
-    assert key == kernels.kernel_key(shader._kernel.plan.source)
-    assert key == compile_shader(shader_path("lecture_better.vert"), "vertex")._kernel.key    # glslang run again
-    assert key != compile_shader(shader_path("better.vert"), "vertex")._kernel.key
+    key = shader.kernel.key
+    assert key == kernels.kernel_key(shader.kernel.plan.source)
+    assert key == compile_shader(shader_path("lecture_better.vert"), "vertex").kernel.key    # glslang run again
+    assert key != compile_shader(shader_path("better.vert"), "vertex").kernel.key
     shader.run({"vPosition": np.ones((4, 4), np.float32)}, {"mM": np.eye(4), "mV": np.eye(4), "mP": np.eye(4)},
                engine="compiled")
     assert (tmp_path / f"kernel_{key}.py").exists()
@@ -313,3 +313,12 @@ def test_a_draw_on_the_compiled_engine_shades_with_the_kernels_and_gives_the_sam
     np.testing.assert_array_equal(images[0][0], images[1][0])
     np.testing.assert_array_equal(images[0][1].view(np.uint32), images[1][1].view(np.uint32))
     assert (images[1][0] != images[1][0][0, 0]).any()
+
+
+def test_pipeline_info_names_the_bundled_shaders_engines(capsys, monkeypatch):
+    from pipeline.cli import main
+
+    monkeypatch.setenv("PIPELINE_ENGINE", "compiled")
+    assert main(["info"]) == 0
+    out = capsys.readouterr().out
+    assert "phong.frag" in out.split("on the executor")[0] and "textured.frag (textures not compiled)" in out
