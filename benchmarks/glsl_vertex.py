@@ -1,4 +1,4 @@
-"""The lecture's better vertex shader over N vertices: our executor against llvmpipe.
+"""The lecture's better vertex shader over N vertices: our executor and its native kernel against llvmpipe.
 
 Both sides go from a NumPy array of positions to a NumPy array of clip
 coordinates: llvmpipe's time includes the buffer upload, transform feedback
@@ -30,14 +30,17 @@ def main() -> None:
                 "mP": camera.perspective(60, 1.5, 0.1, 100)}
     ctx = reference_context()
     print(f"reference: {describe(ctx)}")
-    print(f"{'vertices':>10} {'ours (s)':>10} {'llvmpipe (s)':>13} {'ours/llvmpipe':>14} {'ours per vertex':>16}")
+    print(f"{'vertices':>10} {'engine':>9} {'ours (s)':>10} {'llvmpipe (s)':>13} {'ours/llvmpipe':>14} "
+          f"{'ours per vertex':>16}")
     rng = np.random.default_rng(0)
     for n in (1_000, 100_000, 1_000_000):
         positions = np.concatenate([rng.normal(size=(n, 3)), np.ones((n, 1))], axis=1).astype(np.float32)
         inputs = {"vPosition": positions}
-        ours = best_of(lambda inputs=inputs: shader.run(inputs, uniforms), repeat=5 if n < 1_000_000 else 3)
         theirs = best_of(lambda inputs=inputs: run_vertex_shader(shader, inputs, uniforms, ctx), repeat=5 if n < 1_000_000 else 3)
-        print(f"{n:>10} {ours:>10.4f} {theirs:>13.4f} {ours / theirs:>14.2f} {ours / n * 1e9:>13.1f} ns")
+        for engine in ("numpy", "compiled"):       # the executor, then the shader's native kernel
+            ours = best_of(lambda inputs=inputs, engine=engine: shader.run(inputs, uniforms, engine=engine),
+                           repeat=5 if n < 1_000_000 else 3)
+            print(f"{n:>10} {engine:>9} {ours:>10.4f} {theirs:>13.4f} {ours / theirs:>14.2f} {ours / n * 1e9:>13.1f} ns")
 
 
 if __name__ == "__main__":

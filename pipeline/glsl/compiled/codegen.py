@@ -164,6 +164,7 @@ class Generator:
         self.outputs: list[tuple[int, int]] = []
         self.globals: dict[int, Pointer] = {}
         self.registers: list[tuple[str, str]] = []   # (name, kind) of registers to zero before the loop
+        self.uniform_loads: set[tuple[str, int]] = set()   # (argument, element) read before the loop
         self.derivatives = False
         self.emitted: set[tuple[int, int]] = set()
         self.follow: list[object] = []
@@ -237,6 +238,8 @@ class Generator:
         for kind, array in (("f", "KF"), ("i", "KI"), ("u", "KU"), ("b", "KB")):
             for j in range(len(self.const_arrays[kind])):
                 self.emit(f"k{kind}{j} = {array}[{j}]")
+        for array, j in sorted(self.uniform_loads):
+            self.emit(f"{array}_{j} = {array}[0, {j}]")
         for n, kind in self.registers:
             self.emit(f"{n} = {_ZERO[kind]}")
         for k in range(len(self.loop_parents)):

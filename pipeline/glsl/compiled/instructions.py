@@ -190,7 +190,13 @@ def _read(g: Generator, p: Pointer) -> list[list[str]]:
         static, dynamic = _offsets(Pointer(p.storage, leaf, p.indices, p.type), strides)
         regs = []
         kind = leaf_types(p.storage.type)[leaf].kind
-        if p.storage.arrays or not dynamic:
+        if p.storage.arrays and p.storage.row == "0" and not dynamic:
+            # A uniform read at a constant place: a register loaded once, before the invocations' loop, so
+            # that LLVM hoists what is computed from uniforms alone (mP * mV * mM) out of it.
+            for j in range(size):
+                regs.append(f"{p.storage.arrays[leaf]}_{static + j}")
+                g.uniform_loads.add((p.storage.arrays[leaf], static + j))
+        elif p.storage.arrays or not dynamic:
             offset = " + ".join([str(static)] + [f"{r} * {s}" for r, s, _ in dynamic])
             for j in range(size):
                 reg = g.name("l")
