@@ -15,7 +15,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import moderngl
@@ -98,7 +97,7 @@ def shaders_alone() -> None:
         given = {k: rng.uniform(0.1, 1, s.shape).astype(s.dtype) for k, s in shader.interface.uniforms.items()}
         builtins = {"gl_FragCoord": rng.uniform(0, 1000, (n, 4)).astype(np.float32)} \
             if "gl_FragCoord" in shader.interface.inputs else {}
-        run = {e: (lambda e=e: shader.run(inputs, given, builtins=builtins, count=n, engine=e))
+        run = {e: (lambda e=e, s=shader, i=inputs, u=given, b=builtins, n=n: s.run(i, u, builtins=b, count=n, engine=e))
                for e in ("numpy", "compiled")}
         a, b = run["numpy"](), run["compiled"]()
         same = all(np.array_equal(np.asarray(a[k]).view(np.uint8), np.asarray(b[k]).view(np.uint8)) for k in a)
