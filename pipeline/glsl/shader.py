@@ -206,7 +206,7 @@ class Shader:
         check_engine(engine)
         with budget(watchdog) as b:
             execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b, quads)
-            if engine == "compiled" and self.engine == "compiled" and not (quads and self._kernel.derivatives):
+            if engine == "compiled" and self.engine == "compiled":
                 shaded = self._run_kernel(execution, b)
                 if shaded is not None:
                     return shaded
@@ -247,16 +247,13 @@ class Shader:
         except NotCompiled as exc:
             self._kernel, self._kernel_reason = None, str(exc)
             return
-        if kernel.derivatives and self.stage == "fragment":
-            self._kernel, self._kernel_reason = None, "derivatives (dFdx, dFdy, fwidth) in quads not compiled"
-            return
         self._kernel, self._kernel_reason = kernel, "compiled to native code (Numba)"
 
     def _run_kernel(self, execution: Execution, run_budget: Budget) -> Outputs | None:
         """The outputs from the kernel, or None where the executor must run (a loop past the budget)."""
         remaining = run_budget.watchdog.iterations - run_budget.passes
         with denormal_mode(self.denormals):
-            result = self._kernel.run(execution.globals, execution.lanes, remaining)
+            result = self._kernel.run(execution.globals, execution.lanes, remaining, execution.quads)
         if result is None:
             return None
         discarded, passes = result

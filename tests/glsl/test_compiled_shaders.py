@@ -243,7 +243,8 @@ def _fragment(body: str, decl: str = "", version: str = "330") -> Shader:
 
 @pytest.mark.parametrize("decl, body, reason", [
     ("uniform sampler2D t;", "o = texture(t, uv);", "textures not compiled"),
-    ("", "o = vec4(dFdx(uv), fwidth(uv));", "derivatives (dFdx, dFdy, fwidth) in quads not compiled"),
+    ("", "vec2 w = uv * 2.0; o = vec4(dFdx(w), fwidth(uv));",
+     "a derivative of a value not computed from inputs and uniforms alone not compiled"),
     ("uniform int k;", "float a[300]; a[k] = 1.0; o = vec4(a[k + 1]);",
      "dynamic indexing into a local array of 300 components not compiled"),
     ("", "o = vec4(determinant(mat2(uv, uv.yx)));", "GLSL.std.450 Determinant not compiled"),
@@ -282,6 +283,31 @@ def test_loop_passes_count_against_the_watchdog_as_on_the_executor():
             shader.run(inputs, {"n": 40}, engine=engine)
             counted.append(b.passes)
     assert counted[0] == counted[1] == 40
+
+
+DERIVATIVES = """#version 450 core
+in vec2 uv;
+in vec3 c;
+uniform float k;
+out vec4 o;
+void main() {
+    float f = 0.0;
+    if (uv.x > 0.2) f = dFdy(length(uv * k + c.xy) + c.z);   // in a branch: the quad's other lanes all the same
+    for (int j = 0; j < 3; j++) f += fwidth(sin(uv.y * 3.0) + k);
+    o = vec4(dFdx(uv * k + c.xy), f, dFdxFine(k * 2.0) + dFdyCoarse(c.x));
+}
+"""
+
+
+@pytest.mark.parametrize("quads", [True, False])
+def test_derivatives_in_quads_and_outside_them_are_the_executors(quads):
+    shader = compile_shader(DERIVATIVES, "fragment")
+    rng = np.random.default_rng(3)
+    inputs = {"uv": rng.uniform(-1, 1, (32, 2)).astype(np.float32), "c": rng.uniform(-1, 1, (32, 3)).astype(np.float32)}
+    inputs["uv"][5], inputs["c"][9] = np.inf, np.nan
+    numpy_out, compiled_out = both(shader, inputs, {"k": 1.5}, quads=quads)
+    assert_same(numpy_out, compiled_out)
+    assert (compiled_out["o"][:, 0] != 0).any() == quads
 
 
 def test_unknown_engine_is_refused():

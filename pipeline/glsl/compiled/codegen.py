@@ -135,7 +135,7 @@ class Kernel:
     outputs: list[tuple[int, int]]       # (variable id, leaf) of each output argument, in order
     constants: dict[str, np.ndarray]     # "f", "i", "u", "b": the constant arrays
     loops: list[int]                     # per loop, the index of its enclosing loop, or -1
-    derivatives: bool                    # the shader takes derivatives (zero outside quads)
+    derivatives: bool                    # the shader takes derivatives (zero outside quads, Q = 0)
 
 
 class _Instance:
@@ -144,6 +144,8 @@ class _Instance:
     def __init__(self, number: int, fn: Function, values: dict[int, object]):
         self.number, self.fn, self.values = number, fn, values
         self.returned: Value | None = None
+        self.definitions = {ins.result: ins for block in fn.blocks.values() for ins in block.body
+                            if ins.result is not None}
 
 
 class Generator:
@@ -213,6 +215,8 @@ class Generator:
         body_start = len(self.lines)
         self.depth = 2
         self.emit("disc = False")
+        self.emit("qb = i - (i & 3)")          # the invocation's 2x2 quad: its first row, and its place in it
+        self.emit("qp = i & 3")
         for vid, p in self.globals.items():
             if p.storage.prefix:
                 self._initialise(p.storage, m.variables[vid].initializer)
@@ -224,7 +228,7 @@ class Generator:
         self.emit("D[i] = disc")
         body = self.lines[body_start:]
         self.lines = self.lines[:body_start]
-        args = ", ".join(["n", "KF", "KI", "KU", "KB", "FP", "T", "limit", "D"]
+        args = ", ".join(["n", "KF", "KI", "KU", "KB", "FP", "T", "limit", "Q", "D"]
                          + [f"a{k}" for k in range(len(self.inputs))] + [f"o{k}" for k in range(len(self.outputs))])
         self.depth = 0
         self.emit(f"def kernel({args}):")

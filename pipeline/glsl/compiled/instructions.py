@@ -653,11 +653,78 @@ def _function_call(g: Generator, inst, ins) -> None:
         inst.values[ins.result] = result
 
 
+# The operands of these that are ids (the others are literals); every operand of the rest is an id.
+_ID_OPERANDS = {"OpCompositeExtract": slice(0, 1), "OpVectorShuffle": slice(0, 2), "OpCompositeInsert": slice(0, 2),
+                "OpExtInst": slice(2, None)}
+_IMPURE = {"OpPhi", "OpFunctionCall", "OpStore"}
+
+
+def _quad_tree(g: Generator, inst, vid: int, seen: dict[int, object]) -> bool:
+    """Collect into ``seen`` (in dependency order) the instructions ``vid`` is computed by, where they read
+    inputs, uniforms and constants only; whether any reads an input (else the value is the same for the
+    whole quad). Anything else (a variable, a phi, a call, a parameter) is NotCompiled."""
+    if vid in g.constants or vid in seen:
+        return vid in seen and seen[vid] is not None
+    ins = inst.definitions.get(vid)
+    if ins is None:
+        p = g.globals.get(vid)
+        if isinstance(p, Pointer) and p.storage.arrays:
+            seen[vid] = None
+            return p.storage.row == "i"
+        raise NotCompiled("a derivative of a value not computed from inputs and uniforms alone not compiled")
+    if ins.name in _IMPURE or ins.name.startswith("OpDP") or ins.name.startswith("OpFwidth"):
+        raise NotCompiled("a derivative of a value not computed from inputs and uniforms alone not compiled")
+    varying = False
+    for op in ins.operands[_ID_OPERANDS.get(ins.name, slice(None))]:
+        if isinstance(op, int) and not isinstance(op, bool):
+            varying |= _quad_tree(g, inst, op, seen)
+    seen[vid] = ins
+    return varying
+
+
 def _derivative(g: Generator, inst, ins) -> None:
-    """Outside quads every derivative is 0 (pipeline.simd.quads); a run in quads takes the executor."""
+    """dFdx, dFdy, fwidth as the executor takes them (pipeline.simd.quads): in quads (Q), the value's
+    difference across the invocation's row (x) or column (y) of its 2x2 quad, each of the four computed
+    again from that invocation's inputs; 0 outside quads. Only values made from inputs and uniforms alone
+    are recomputed, which do not depend on control flow, as the executor's do not (it computes every lane)."""
     g.derivatives = True
     t = _rtype(g, ins)
-    g.define(inst, ins.result, t, [["ZERO"] * len(g.scalars(inst, ins.operands[0]))])
+    width = len(g.scalars(inst, ins.operands[0]))
+    seen: dict[int, object] = {}
+    varying = _quad_tree(g, inst, ins.operands[0], seen)
+    out = g.fresh(t, f"s{inst.number}x{ins.result}")
+    if not varying:                      # the same for the whole quad: the executor's zeros
+        g.assign(out, Value(t, [["ZERO"] * width]))
+        inst.values[ins.result] = out
+        return
+    from pipeline.glsl.compiled.codegen import Storage, _Instance
+
+    g.emit("if Q:")
+    g.depth += 1
+    lanes = []
+    for j in range(4):
+        lane = _Instance(g.instances, inst.fn, dict(g.constants))
+        g.instances += 1
+        for vid, p in g.globals.items():
+            if p.storage.arrays and p.storage.row == "i":
+                p = Pointer(Storage(p.storage.type, arrays=p.storage.arrays, row=f"(qb + {j})"), p.leaf, p.indices,
+                            p.type)
+            lane.values[vid] = p
+        for vid, definition in seen.items():
+            if definition is not None:
+                g.instruction(lane, definition)
+        lanes.append(lane.values[ins.operands[0]].leaves[0])
+    kind = ins.name[2:].replace("Fine", "").replace("Coarse", "")
+    for c, r in enumerate(out.leaves[0]):
+        v = [lane[c] for lane in lanes]
+        dx = f"(({v[1]} - {v[0]}) if qp < 2 else ({v[3]} - {v[2]}))"
+        dy = f"(({v[2]} - {v[0]}) if (qp & 1) == 0 else ({v[3]} - {v[1]}))"
+        g.emit(f"{r} = {dx if kind == 'DPdx' else dy if kind == 'DPdy' else f'abs({dx}) + abs({dy})'}")
+    g.depth -= 1
+    g.emit("else:")
+    for r in out.leaves[0]:
+        g.emit(f"    {r} = ZERO")
+    inst.values[ins.result] = out
 
 
 def _undef(g: Generator, inst, ins) -> None:

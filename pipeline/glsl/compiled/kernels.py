@@ -89,8 +89,10 @@ class CompiledShader:
             self._function = _load(self.key, self.plan.source)
         return self._function
 
-    def run(self, storage: dict[int, list], lanes: int, remaining: int) -> tuple[np.ndarray, int] | None:
-        """Run every invocation: the output variables of ``storage`` are replaced by their final values.
+    def run(self, storage: dict[int, list], lanes: int, remaining: int,
+            quads: bool = False) -> tuple[np.ndarray, int] | None:
+        """Run every invocation (in 2x2 quads where ``quads``, for derivatives): the output variables of
+        ``storage`` are replaced by their final values.
         Returns (discarded, loop passes the executor would have counted at most), or None where a loop ran
         past ``remaining`` passes (nothing written)."""
         from pipeline.glsl.compiled.runtime import loop_table
@@ -112,8 +114,8 @@ class CompiledShader:
         trips = np.zeros(len(plan.loops) + 1, np.int64)
         table, _ = loop_table()
         c = plan.constants
-        status = self.function()(lanes, c["f"], c["i"], c["u"], c["b"], table, trips, remaining, discarded,
-                                 *args, *outs)
+        status = self.function()(lanes, c["f"], c["i"], c["u"], c["b"], table, trips, remaining, int(quads),
+                                 discarded, *args, *outs)
         if status != 0:
             return None
         passes = _passes(trips, plan.loops)
