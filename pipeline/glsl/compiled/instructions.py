@@ -710,7 +710,7 @@ def _derivative(g: Generator, inst, ins) -> None:
                 p = Pointer(Storage(p.storage.type, arrays=p.storage.arrays, row=f"(qb + {j})"), p.leaf, p.indices,
                             p.type)
             lane.values[vid] = p
-        for vid, definition in seen.items():
+        for definition in seen.values():
             if definition is not None:
                 g.instruction(lane, definition)
         lanes.append(lane.values[ins.operands[0]].leaves[0])
