@@ -222,6 +222,7 @@ def test_generated_source_holds_no_name_or_file_name_of_the_shader():
 
 def test_kernels_are_cached_by_their_source_and_the_compiler(tmp_path, monkeypatch):
     monkeypatch.setenv("PIPELINE_KERNEL_CACHE", str(tmp_path))
+    monkeypatch.setattr(kernels, "_LOADED", {})            # not the one this process loaded already
     shader = compile_shader(shader_path("lecture_better.vert"), "vertex")
     assert shader.engine == "compiled"
     key = shader.kernel.key

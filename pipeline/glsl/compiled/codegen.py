@@ -138,7 +138,7 @@ class Kernel:
     derivatives: bool                    # the shader takes derivatives (zero outside quads, Q = 0)
 
 
-class _Instance:
+class Instance:
     """One inlined call of a function: its registers' prefix, values, and return registers."""
 
     def __init__(self, number: int, fn: Function, values: dict[int, object]):
@@ -149,10 +149,11 @@ class _Instance:
 
 
 class Generator:
-    """Emits the kernel of one module; :func:`generate` is the entry."""
+    """Emits the kernel of one module (:func:`pipeline.glsl.compiled.kernels.compile_shader_kernel`)."""
 
-    def __init__(self, module: Module):
+    def __init__(self, module: Module, handlers: dict):
         self.module = module
+        self.handlers = handlers             # opcode name -> emitter (pipeline.glsl.compiled.instructions)
         self.lines: list[str] = []
         self.depth = 0
         self.instances = 0
@@ -199,7 +200,7 @@ class Generator:
                 if t != s:
                     self.emit(f"{t} = {s}")
 
-    def define(self, inst: _Instance, rid: int, t: Type, elements: list[list[str]]) -> None:
+    def define(self, inst: Instance, rid: int, t: Type, elements: list[list[str]]) -> None:
         """Give result ``rid`` registers holding ``elements`` (copied)."""
         reg = self.fresh(t, f"s{inst.number}x{rid}", zeroed=False)
         self.assign(reg, Value(t, elements))
@@ -323,7 +324,7 @@ class Generator:
     # --- functions --------------------------------------------------------
     def inline(self, fn: Function, args: list[object]) -> Value | None:
         """Emit ``fn``'s body in place, for arguments ``args``; its result (registers) or None."""
-        inst = _Instance(self.instances, fn, {})
+        inst = Instance(self.instances, fn, {})
         self.instances += 1
         inst.values.update(self.constants)
         inst.values.update(self.globals)
@@ -382,7 +383,7 @@ class Generator:
                 self.emit("break")
             self.depth -= 1
 
-    def jump(self, inst: _Instance, source: int, target: int | object, phis: bool = True) -> None:
+    def jump(self, inst: Instance, source: int, target: int | object, phis: bool = True) -> None:
         """Control passes from block ``source`` to ``target``: the phi copies of that edge, then the transfer."""
         if phis and isinstance(target, int):
             self._phi_copies(inst, source, target)
@@ -415,7 +416,7 @@ class Generator:
         self.emit(f"if tc{k} > limit:")
         self.emit("    return 1")
 
-    def _phi_copies(self, inst: _Instance, source: int, target: int) -> None:
+    def _phi_copies(self, inst: Instance, source: int, target: int) -> None:
         block = inst.fn.blocks.get(target)
         if block is None:
             return
@@ -437,14 +438,14 @@ class Generator:
             for reg, temp in temps:
                 self.assign(reg, temp)
 
-    def _phi_register(self, inst: _Instance, phi: Instruction) -> Value:
+    def _phi_register(self, inst: Instance, phi: Instruction) -> Value:
         reg = inst.values.get(phi.result)
         if reg is None:
             reg = self.fresh(self.module.types[phi.result_type], f"s{inst.number}x{phi.result}")
             inst.values[phi.result] = reg
         return reg  # type: ignore[return-value]
 
-    def block(self, inst: _Instance, label: int) -> None:
+    def block(self, inst: Instance, label: int) -> None:
         """Emit block ``label`` and what follows it in structured order."""
         key = (inst.number, label)
         if key in self.emitted:
@@ -458,14 +459,14 @@ class Generator:
         self._body(inst, block)
         self._terminator(inst, label)
 
-    def _body(self, inst: _Instance, block) -> None:
+    def _body(self, inst: Instance, block) -> None:
         for ins in block.body:
             if ins.name == "OpPhi":
                 self._phi_register(inst, ins)
                 continue
             self.instruction(inst, ins)
 
-    def _loop(self, inst: _Instance, header: int, merge: int, cont: int) -> None:
+    def _loop(self, inst: Instance, header: int, merge: int, cont: int) -> None:
         number = len(self.loop_parents)
         self.loop_parents.append(self.open_loops[-1] if self.open_loops else -1)
         self.emit(f"tc{number} = 0")
@@ -488,7 +489,7 @@ class Generator:
         self.emit(f"    T[{number}] = tc{number}")
         self.jump(inst, header, merge, phis=False)
 
-    def _terminator(self, inst: _Instance, label: int) -> None:
+    def _terminator(self, inst: Instance, label: int) -> None:
         block = inst.fn.blocks[label]
         term = block.terminator
         op = term.name
@@ -529,7 +530,7 @@ class Generator:
         else:
             raise NotCompiled(f"{op} not compiled")
 
-    def _switch(self, inst: _Instance, label: int, term: Instruction, merge: Instruction | None) -> None:
+    def _switch(self, inst: Instance, label: int, term: Instruction, merge: Instruction | None) -> None:
         if merge is None:
             raise NotCompiled("unstructured control flow")
         end = merge.operands[0]
@@ -574,7 +575,7 @@ class Generator:
         self.jump(inst, label, end, phis=False)
 
     # --- values ------------------------------------------------------------
-    def value(self, inst: _Instance, vid: int) -> Value:
+    def value(self, inst: Instance, vid: int) -> Value:
         v = inst.values.get(vid)
         if v is None:
             raise NotCompiled("a value used before its definition (unstructured control flow)")
@@ -582,17 +583,15 @@ class Generator:
             raise NotCompiled("a pointer used as a value")
         return v
 
-    def scalars(self, inst: _Instance, vid: int) -> list[str]:
+    def scalars(self, inst: Instance, vid: int) -> list[str]:
         """The components of a scalar or vector operand."""
         return self.value(inst, vid).leaves[0]
 
     def kind_of(self, vid: int) -> str:
         return scalar_kind(self.module.value_types[vid])
 
-    def instruction(self, inst: _Instance, ins: Instruction) -> None:
-        from pipeline.glsl.compiled import instructions
-
-        handler = instructions.HANDLERS.get(ins.name)
+    def instruction(self, inst: Instance, ins: Instruction) -> None:
+        handler = self.handlers.get(ins.name)
         if handler is None:
             if ins.name.startswith("OpImage") or ins.name in ("OpSampledImage", "OpImage"):
                 raise NotCompiled("textures not compiled")
@@ -604,8 +603,3 @@ def _is_sampler(t: Type) -> bool:
     while t.kind == "array":
         t = t.element  # type: ignore[assignment]
     return t.image is not None or t.kind in ("image", "sampled_image", "sampler")
-
-
-def generate(module: Module) -> Kernel:
-    """The kernel of ``module``'s entry point, or :class:`NotCompiled` with the reason."""
-    return Generator(module).generate()

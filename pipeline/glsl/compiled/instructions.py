@@ -13,8 +13,10 @@ from pipeline.glsl.compiled.codegen import (
     _CAST,
     DYNAMIC_LIMIT,
     Generator,
+    Instance,
     NotCompiled,
     Pointer,
+    Storage,
     Value,
     leaf_types,
     scalar_kind,
@@ -697,13 +699,11 @@ def _derivative(g: Generator, inst, ins) -> None:
         g.assign(out, Value(t, [["ZERO"] * width]))
         inst.values[ins.result] = out
         return
-    from pipeline.glsl.compiled.codegen import Storage, _Instance
-
     g.emit("if Q:")
     g.depth += 1
     lanes = []
     for j in range(4):
-        lane = _Instance(g.instances, inst.fn, dict(g.constants))
+        lane = Instance(g.instances, inst.fn, dict(g.constants))
         g.instances += 1
         for vid, p in g.globals.items():
             if p.storage.arrays and p.storage.row == "i":

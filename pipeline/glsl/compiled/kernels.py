@@ -26,7 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.glsl.compiled.codegen import Kernel, NotCompiled, generate, leaf_types
+from pipeline.glsl.compiled.codegen import Generator, Kernel, NotCompiled, leaf_types
+from pipeline.glsl.compiled.instructions import HANDLERS
 from pipeline.glsl.executor.values import leaves, tree_map, zeros
 from pipeline.glsl.frontend.module import Module
 
@@ -150,7 +151,7 @@ def compile_shader_kernel(module: Module) -> CompiledShader:
     """The kernel of a shader (generated now, compiled on first use), or :class:`NotCompiled`."""
     if not available():
         raise NotCompiled("Numba is not installed")
-    plan = generate(module)
+    plan = Generator(module, HANDLERS).generate()
     return CompiledShader(plan, kernel_key(plan.source), module)
 
 
