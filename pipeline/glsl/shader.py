@@ -247,13 +247,21 @@ class Shader:
         except NotCompiled as exc:
             self._kernel, self._kernel_reason = None, str(exc)
             return
+        except Exception as exc:         # a fault of the compiler's: the executor runs the shader, and says why
+            self._kernel, self._kernel_reason = None, f"the kernel could not be generated ({type(exc).__name__}: {exc})"
+            return
         self._kernel, self._kernel_reason = kernel, "compiled to native code (Numba)"
 
     def _run_kernel(self, execution: Execution, run_budget: Budget) -> Outputs | None:
         """The outputs from the kernel, or None where the executor must run (a loop past the budget)."""
         remaining = run_budget.watchdog.iterations - run_budget.passes
-        with denormal_mode(self.denormals):
-            result = self._kernel.run(execution.globals, execution.lanes, remaining, execution.quads)
+        try:
+            with denormal_mode(self.denormals):
+                result = self._kernel.run(execution.globals, execution.lanes, remaining, execution.quads)
+        except Exception as exc:         # Numba refused the generated source: the executor from now on, saying why
+            self._kernel, self._kernel_reason = None, f"the kernel did not compile ({type(exc).__name__}: " \
+                f"{str(exc).splitlines()[0] if str(exc) else ''})"
+            return None
         if result is None:
             return None
         discarded, passes = result

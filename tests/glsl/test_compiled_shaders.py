@@ -264,6 +264,17 @@ def test_without_numba_every_shader_runs_on_the_executor(monkeypatch):
     assert out["o"].shape == (4, 4)
 
 
+def test_a_kernel_numba_refuses_falls_back_with_the_reason_and_the_executors_answer(monkeypatch):
+    def refuse(self):
+        raise TypeError("refused\nmore")
+    monkeypatch.setattr(kernels.CompiledShader, "function", refuse)
+    shader = _fragment("o = vec4(uv, 0.0, 1.0);")
+    inputs = {"uv": np.arange(8, dtype=np.float32).reshape(4, 2)}
+    out = shader.run(inputs, engine="compiled")
+    assert (shader.engine, shader.engine_reason) == ("numpy", "the kernel did not compile (TypeError: refused)")
+    assert_same(shader.run(inputs), out)
+
+
 LOOP = "float s = 0.0; for (int j = 0; j < n; j++) s += uv.x; o = vec4(s);"
 
 
