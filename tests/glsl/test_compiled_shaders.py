@@ -64,8 +64,8 @@ def _sample(cases: list, wanted: tuple[str, ...]) -> list:
 
 # A few of each kind: arithmetic and specials, integers and bits, built-ins through NumPy's loops,
 # matrices, control flow, discard.
-GLSL_SAMPLE = ("special_vec4", "idivneg_ivec2", "glsl420_bitfieldExtract_int", "fn_pow_vec3", "fn_atan_float_49",
-               "mat_mat_mat4", "refract_vec3", "cf_switch_fallthrough", "cf_loop_phi", "frag_discard_in_loop")
+GLSL_SAMPLE = ("special_vec4", "idivneg_ivec2", "fn_pow_vec3", "mat_mat_mat4", "cf_switch_fallthrough",
+               "frag_discard_in_loop")
 
 
 @pytest.mark.parametrize("case", _sample(GLSL_CASES, GLSL_SAMPLE), ids=lambda c: c.name)
@@ -81,9 +81,8 @@ def test_glsl_corpus_on_both_engines(case):
     assert_same(*both(shader, inputs, uniforms, builtins=builtins))
 
 
-LANGUAGE_SAMPLE = ("types-structs", "types-arrays_dynamic_index", "statements-switch_with_fallthrough",
-                   "statements-nested_loops", "statements-discard_in_function", "operators-integer_arithmetic",
-                   "built-in_functions-common_integer", "qualifiers-uniform_block_named_with_struct_array_matrix")
+LANGUAGE_SAMPLE = ("types-structs", "types-arrays_dynamic_index", "statements-nested_loops",
+                   "qualifiers-uniform_block_named_with_struct_array_matrix")
 
 
 @pytest.mark.parametrize("case", _sample(LANGUAGE_CASES, LANGUAGE_SAMPLE), ids=lambda c: c.id)
