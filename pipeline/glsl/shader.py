@@ -254,10 +254,13 @@ class Shader:
 
     def _run_kernel(self, execution: Execution, run_budget: Budget) -> Outputs | None:
         """The outputs from the kernel, or None where the executor must run (a loop past the budget)."""
+        kernel = self._kernel            # (another thread of the draw may have given up on it meanwhile)
+        if kernel is None:
+            return None
         remaining = run_budget.watchdog.iterations - run_budget.passes
         try:
             with denormal_mode(self.denormals):
-                result = self._kernel.run(execution.globals, execution.lanes, remaining, execution.quads)
+                result = kernel.run(execution.globals, execution.lanes, remaining, execution.quads)
         except Exception as exc:         # Numba refused the generated source: the executor from now on, saying why
             self._kernel, self._kernel_reason = None, f"the kernel did not compile ({type(exc).__name__}: " \
                 f"{str(exc).splitlines()[0] if str(exc) else ''})"
