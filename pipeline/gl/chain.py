@@ -16,12 +16,14 @@ debugger's Stepper walks it, and ``print(chain)`` shows it.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
 from typing import Any, NamedTuple
 
 import numpy as np
 
+from pipeline.errors import InputError
 from pipeline.gl import compiled
 from pipeline.gl.compiled import Engine
 from pipeline.gl.framebuffer import Framebuffer
@@ -159,6 +161,8 @@ class Chain:
     engine: Engine = "numpy"             # of the stages with a compiled twin
     engine_reason: str = "the reference stages"
     ops: EngineOps = NUMPY_OPS         # those stages' functions, of the engine
+    shader_engine: Engine = "numpy"      # of the fragment shader (choose_shader_engine)
+    shader_engine_reason: str = "the shader executor"
 
     @property
     def names(self) -> list[str]:
@@ -166,17 +170,48 @@ class Chain:
 
     def __str__(self) -> str:
         compiled = set(COMPILED_STAGES) if self.engine == "compiled" else set()
+        if self.shader_engine == "compiled":
+            compiled.add("fragment shader")
         return " -> ".join(f"{n} (compiled)" if n in compiled else n for n in self.names)
+
+
+def choose_engine(engine: str | None, trace: bool, pixels: int, primitives: int) -> tuple[Engine, str]:
+    """The engine of a draw's fixed-function stages (:func:`pipeline.gl.compiled.engine`), and why: the NumPy
+    stages for a traced draw (the debugger steps through them) unless it names the compiled engine, whose
+    records are the same."""
+    chosen, reason = compiled.engine(engine, pixels, primitives)         # a bad request is refused first
+    if trace and compiled.asked_for(engine) != "compiled":
+        return "numpy", "a traced draw runs the reference stages"
+    return chosen, reason
+
+
+def choose_shader_engine(engine: str | None, trace: bool, pixels: int, primitives: int) -> tuple[Engine, str]:
+    """The engine of a draw's shaders, and why: native kernels (:mod:`pipeline.glsl.compiled`) for a big draw
+    on the compiled engine, or wherever ``PIPELINE_SHADER_ENGINE=compiled`` asks on that engine; the executor
+    for a traced draw (the debugger's engine), on the NumPy engine, for ``PIPELINE_SHADER_ENGINE=numpy``, and
+    for a small draw: compiling a shader the first time takes seconds, more than a small draw saves."""
+    stages, _ = choose_engine(engine, trace, pixels, primitives)
+    asked = os.environ.get("PIPELINE_SHADER_ENGINE", "auto")
+    if asked not in compiled.ENGINES:
+        raise InputError(f"PIPELINE_SHADER_ENGINE must be one of {', '.join(compiled.ENGINES)}, got {asked!r}")
+    if trace:
+        return "numpy", "a traced draw runs the shader executor"
+    if stages == "numpy":
+        return "numpy", "the draw runs on the NumPy engine"
+    if asked != "auto":
+        return asked, f"asked for (PIPELINE_SHADER_ENGINE={asked})"          # type: ignore[return-value]
+    if pixels >= compiled.BIG_DRAW_PIXELS or primitives >= compiled.BIG_DRAW_PRIMITIVES:
+        return "compiled", "a big draw on the compiled engine"
+    return "numpy", "a small draw: compiling its shaders would cost more than it saves"
 
 
 def build_chain(mode: str, state: RenderState, program: Program, engine: str | None = None,
                 trace: bool = False, pixels: int = 0, primitives: int = 0) -> Chain:
     """The chain for ``primitives`` of ``mode`` ("points", "lines" or "triangles") into ``pixels`` under
     ``state``, on the engine ``engine`` asks for (:func:`pipeline.gl.compiled.engine`; a traced draw runs
-    the NumPy stages unless it names the compiled engine)."""
-    chosen, reason = compiled.engine(engine, pixels, primitives)
-    if trace and compiled.asked_for(engine) != "compiled":
-        chosen, reason = "numpy", "a traced draw runs the reference stages"
+    the NumPy stages unless it names the compiled engine; its shaders: :func:`choose_shader_engine`)."""
+    chosen, reason = choose_engine(engine, trace, pixels, primitives)
+    shader_engine, shader_reason = choose_shader_engine(engine, trace, pixels, primitives)
     ops = _compiled_ops() if chosen == "compiled" else NUMPY_OPS
     clipper = {"points": clip_points, "lines": clip_lines, "triangles": clip_triangles}[mode]
     last: tuple[Stage, ...] = {"points": (Stage("point setup", "rasterised", _point_setup),),
@@ -193,4 +228,4 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
         shading.reverse()
     return Chain(primitive_stages, early_z,
                  (("rasterise", "coverage"), ("interpolate", "fragments"), *shading, ("blend + write", "")),
-                 chosen, reason, ops)
+                 chosen, reason, ops, shader_engine, shader_reason)

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError
-from pipeline.gl.chain import Chain, DrawContext, EngineOps, build_chain
+from pipeline.gl.chain import Chain, DrawContext, EngineOps, build_chain, choose_shader_engine
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.stages import records as r
@@ -189,7 +189,8 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
         vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current,
                          restart_index=restart, **command)
     with out.timed("vertex shader"):
-        shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
+        shader_engine, _ = choose_shader_engine(engine, trace, fb.width * fb.height, len(vertices.vertex_id))
+        shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine)
     with out.timed("assembly"):
         primitives = assemble(shaded, mode, state.provoking_vertex)
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
@@ -250,7 +251,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.before = (fb.color.copy(), fb.depth.copy())
     ops = chain.ops
     work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and state.depth_test is not None, out,
-                         trace, ops, primitives.gl_primitive_id)
+                         trace, ops, primitives.gl_primitive_id, chain.shader_engine)
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -329,10 +330,11 @@ class _FragmentWork:
 
     def __init__(self, fb: Framebuffer, program: Program, uniforms: Mapping[str, Any], state: RenderState,
                  early_z: bool, out: DrawTrace, trace: bool, ops: EngineOps,
-                 gl_primitive_id: np.ndarray | None = None) -> None:
+                 gl_primitive_id: np.ndarray | None = None, engine: str = "numpy") -> None:
         self.fb, self.program, self.uniforms, self.state = fb, program, uniforms, state
         self.early_z, self.out, self.trace, self.ops = early_z, out, trace, ops
         self.gl_primitive_id = gl_primitive_id     # of each primitive of an instanced draw
+        self.engine = engine             # the fragment shader's (the chain's shader engine)
         self.fragments = self.shaded = 0
         self.ox, self.oy = fb.origin             # fragments are in window coordinates, the buffers from the origin
 
@@ -361,7 +363,7 @@ class _FragmentWork:
                 fragments = replace(fragments, helper=~chunk.passed[chunk.shaded_rows])
         with self.out.timed("fragment shader"):
             shaded = _Shaded(chunk, fragments, shade_fragments(fragments, self.program.fragment, self.uniforms,
-                                                               self.gl_primitive_id))
+                                                               self.gl_primitive_id, self.engine))
         with self.out.timed("blend + write"):
             if chunk.shaded_rows is not None:
                 shaded.passed = chunk.passed

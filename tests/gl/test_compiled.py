@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 
 import pipeline.gl.draw
 from pipeline import Blend, Framebuffer, Program, RenderState, draw
+from pipeline.errors import InputError
 from pipeline.gl.compiled import available, engine
 from pipeline.gl.stages import interpolate as numpy_stage
 
@@ -208,3 +209,23 @@ def test_culling_measures_the_numpy_way_bit_for_bit(rng):
     with np.errstate(all="ignore"):
         (fixed_a, area_a), (fixed_b, area_b) = numpy_stage.snapped_area(tris), compiled_stage.snapped_area(tris)
     assert np.array_equal(fixed_a, fixed_b) and np.array_equal(area_a, area_b)
+
+
+def test_the_shaders_engine_follows_the_stages_and_compiles_only_where_it_pays(monkeypatch):
+    from pipeline.gl.chain import choose_shader_engine
+
+    big = 1 << 22
+    monkeypatch.delenv("PIPELINE_SHADER_ENGINE", raising=False)
+    assert choose_shader_engine("compiled", False, big, 0)[0] == "compiled"
+    assert choose_shader_engine("compiled", False, 64 * 48, 3) == (
+        "numpy", "a small draw: compiling its shaders would cost more than it saves")
+    assert choose_shader_engine("numpy", False, big, 0) == ("numpy", "the draw runs on the NumPy engine")
+    assert choose_shader_engine("compiled", True, big, 0) == ("numpy", "a traced draw runs the shader executor")
+    monkeypatch.setenv("PIPELINE_SHADER_ENGINE", "compiled")
+    assert choose_shader_engine("compiled", False, 64 * 48, 3) == (
+        "compiled", "asked for (PIPELINE_SHADER_ENGINE=compiled)")
+    monkeypatch.setenv("PIPELINE_SHADER_ENGINE", "numpy")
+    assert choose_shader_engine("compiled", False, big, 0)[0] == "numpy"
+    monkeypatch.setenv("PIPELINE_SHADER_ENGINE", "jit")
+    with pytest.raises(InputError, match="PIPELINE_SHADER_ENGINE must be one of auto, numpy, compiled, got 'jit'"):
+        choose_shader_engine("compiled", False, big, 0)

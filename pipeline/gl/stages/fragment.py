@@ -17,9 +17,10 @@ _BUILTINS = {"gl_FragCoord": "frag_coord", "gl_FrontFacing": "front_facing", "gl
 
 
 def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str, Any],
-                    gl_primitive_id: np.ndarray | None = None) -> ShadedFragments:
+                    gl_primitive_id: np.ndarray | None = None, engine: str = "numpy") -> ShadedFragments:
     """Colour (output location 0) and depth of every fragment; ``discarded`` marks those that ran discard.
-    ``gl_primitive_id`` maps the draw's primitives to gl_PrimitiveID where the two differ (instances)."""
+    ``gl_primitive_id`` maps the draw's primitives to gl_PrimitiveID where the two differ (instances);
+    ``engine`` "compiled" runs the shader's native kernel where it has one (:attr:`Shader.engine`)."""
     n = len(fragments.x)
     if n == 0:
         return ShadedFragments(fragments, np.zeros((0, 4), np.float32), fragments.depth, np.zeros(0, bool))
@@ -29,7 +30,7 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
         # maps, round by llvmpipe's vectors.
         mixed = any(reads_vectors(t) for name, v in uniforms.items() for _, t in named_textures(name, v))
         out = shader.run(inputs, uniforms, builtins=builtins, count=n, quads=fragments.helper is not None,
-                         vectors=simd_vectors(fragments) if mixed else None)
+                         vectors=simd_vectors(fragments) if mixed else None, engine=engine)
     except ShaderTimeout as exc:
         raise exc.at_pixel(int(fragments.x[exc.invocation]), int(fragments.y[exc.invocation])) from None
     color_name = color_output(shader)
