@@ -1,17 +1,23 @@
 """The ``pipeline`` command line: ``render``, ``diff``, ``debug``, ``compare`` and ``info``.
 
 A user's mistake (a bad scene, a missing file, an unwritable output) is
-one line on stderr and exit status 2, with nothing written; ``--debug``
-shows the traceback as well.
+one line on stderr and exit status 2 (4 for ``compare``, whose 2 is a failed
+comparison), with nothing written; ``--debug`` shows the traceback as well.
+A bug of ours is one line too, saying so.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
+import itertools
 import os
 import re
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -22,6 +28,7 @@ if TYPE_CHECKING:
     from pipeline.images.compare import Comparison
 
 EXIT_USER_ERROR = 2
+EXIT_FILE_ERROR = 4         # pipeline compare's, as idiff's: 2 there is a failed comparison
 
 
 class UsageError(PipelineError, ValueError):
@@ -48,29 +55,38 @@ def _numbered(output: Path, frame: int) -> Path:
     return output.with_name(f"{output.stem}_{frame:04d}{output.suffix}")
 
 
-def _check_writable(path: Path) -> None:
-    if not path.parent.is_dir():
-        raise UsageError(f"{path}: the folder {str(path.parent)!r} does not exist")
-    if not os.access(path.parent, os.W_OK):
-        raise UsageError(f"{path}: the folder {str(path.parent)!r} is not writable")
-    if path.is_dir():
-        raise UsageError(f"{path}: is a folder, not an image file")
+def _check_outputs(output: Path, depth: Path | None, gif: Path | None, frames: range | None) -> None:
+    """Every file the command will write, checked before it writes the first: writable, and no two the same."""
+    from pipeline.images.files import check_writable
+
+    first = {flag: path if frames is None or flag == "--gif" else _numbered(path, frames[0])
+             for flag, path in (("-o", output), ("--depth", depth), ("--gif", gif)) if path is not None}
+    for i, (flag, path) in enumerate(first.items()):
+        for other, earlier in list(first.items())[:i]:
+            if os.path.abspath(path) == os.path.abspath(earlier):
+                raise UsageError(f"{path}: {other} and {flag} name the same file")
+        check_writable(path, len(frames) if flag == "--gif" else 1)
 
 
 # Set in each worker process of --jobs: the scene, loaded once per process.
 _worker_scene = None
 
+# One frame's work: frame number (None for a still), time, backend, engine, image file, depth file, and
+# whether the image comes back (for --gif).
+Job = tuple[int | None, float | None, str, str | None, Path, Path | None, bool]
 
-def _render_frame(job: tuple[int | None, float | None, str, Path, Path | None]) -> tuple[int | None, object]:
-    """Render one frame (in this process or a worker) and write its files; returns the image for animations."""
+
+def _render_frame(job: Job) -> tuple[str, object]:
+    """Render one frame (in this process or a worker) and write its files: what to print, and the image if
+    the job asks for it."""
     from pipeline.scene import render
 
-    frame, time, backend, engine, output, depth = job
+    frame, time, backend, engine, output, depth, keep = job
     result = render(_worker_scene, time, backend=backend, engine=engine)
     result.save(output)
     if depth is not None:
         result.save(depth, depth=True)
-    return frame, result.image()
+    return (str(output) if depth is None else f"{output} {depth}"), (result.image() if keep else None)
 
 
 def _start_worker(scene: object) -> None:
@@ -81,40 +97,52 @@ def _start_worker(scene: object) -> None:
 def _render(args: argparse.Namespace) -> int:
     scene = _loaded_scene(args)
     output = Path(args.output or (Path(args.scene).stem if args.scene else "default") + ".png")
-    if args.frames is None:
-        jobs = [(None, args.time, args.backend, args.engine, output, Path(args.depth) if args.depth else None)]
-    else:
-        depth = Path(args.depth) if args.depth else None
-        jobs = [(f, scene.frame_time(f), args.backend, args.engine, _numbered(output, f), depth and _numbered(depth, f))
-                for f in args.frames]
-    for path in [output] + ([Path(args.depth)] if args.depth else []) + ([Path(args.gif)] if args.gif else []):
-        _check_writable(path)
+    depth, gif, frames = Path(args.depth) if args.depth else None, Path(args.gif) if args.gif else None, args.frames
+    _check_outputs(output, depth, gif, frames)
+    if frames is None:
+        jobs: Iterator[Job] = iter([(None, args.time, args.backend, args.engine, output, depth, False)])
+    else:                   # made as they are rendered: --frames 0:1000000000 starts at once
+        jobs = ((f, scene.frame_time(f), args.backend, args.engine, _numbered(output, f), depth and _numbered(depth, f),
+                 gif is not None) for f in frames)
     _start_worker(scene)
-    images = dict(_run_jobs(jobs, args.jobs))
-    for *_, path, depth in jobs:
-        print(path if depth is None else f"{path} {depth}")
-    if args.gif:
+    images = []
+    for line, image in _run_jobs(jobs, 1 if frames is None else len(frames), args.jobs):
+        print(line, flush=True)
+        if gif is not None:
+            images.append(image)
+    if gif is not None:
         from pipeline.images.files import write_frames
 
-        write_frames(args.gif, [images[f] for f, *_ in jobs], fps=scene.spec.animation.fps)
-        print(args.gif)
+        write_frames(gif, images, fps=scene.spec.animation.fps)
+        print(gif)
     return 0
 
 
-def _run_jobs(jobs: list, workers: int) -> list:
-    """Each job rendered in turn, or over ``workers`` processes; a progress bar on a terminal."""
+def _run_jobs(jobs: Iterator[Job], total: int, workers: int) -> Iterator[tuple[str, object]]:
+    """Each job's result, in order: rendered in turn, or over ``workers`` processes with a few jobs each in
+    flight (never the whole range at once); a progress bar on a terminal."""
     from tqdm import tqdm
 
-    bar = dict(total=len(jobs), unit="frame", disable=len(jobs) < 2 or not sys.stderr.isatty(), leave=False)
-    if workers <= 1 or len(jobs) < 2:
-        return [_render_frame(job) for job in tqdm(jobs, **bar)]
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    bar = tqdm(total=total, unit="frame", disable=total < 2 or not sys.stderr.isatty(), leave=False)
+    with bar:
+        if workers <= 1 or total < 2:
+            for job in jobs:
+                yield _render_frame(job)
+                bar.update()
+            return
+        import multiprocessing
+        from collections import deque
+        from concurrent.futures import ProcessPoolExecutor
 
-    # fork: the workers start with the scene already loaded and its shaders compiled.
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
-                             initializer=_start_worker, initargs=(_worker_scene,)) as pool:
-        return list(tqdm(pool.map(_render_frame, jobs), **bar))
+        # fork: the workers start with the scene already loaded and its shaders compiled.
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"),
+                                 initializer=_start_worker, initargs=(_worker_scene,)) as pool:
+            pending = deque(pool.submit(_render_frame, job) for job in itertools.islice(jobs, 2 * workers))
+            while pending:
+                result = pending.popleft().result()
+                pending.extend(pool.submit(_render_frame, job) for job in itertools.islice(jobs, 1))
+                yield result
+                bar.update()
 
 
 def _diff(args: argparse.Namespace) -> int:
@@ -157,17 +185,18 @@ def _compare(args: argparse.Namespace) -> int:
     result = compare_images(*files, thresholds, args.metric)
     if args.verbose or (result.status and not args.quiet):
         print("\n".join(result.idiff_lines()))
-    _compare_pictures(args, result)
+    written = _compare_pictures(args, result)
     if max(f.subimages for f in files) > 1 and not args.quiet:
         print(f"Only compared the first subimage (of {files[0].subimages} and {files[1].subimages}, respectively)")
     if not args.quiet or result.status == FAILURE:
         print(VERDICTS[result.status], file=sys.stderr if args.quiet else sys.stdout)
-    return result.status
+    return result.status if written else FILE_ERROR
 
 
-def _compare_pictures(args: argparse.Namespace, result: Comparison) -> None:
+def _compare_pictures(args: argparse.Namespace, result: Comparison) -> bool:
     """Write idiff's -o difference image and our --diff heat map, as asked; a picture that cannot be written is
-    said on stderr and leaves the verdict as it is, as in idiff."""
+    said on stderr, the verdict is printed still, and the exit status is a file error's (False), not the
+    verdict's: a CI job must not read a lost picture as "the images differ" or as a pass."""
     from pipeline.images.compare import diff_image, difference_image, write_difference_image
     from pipeline.images.files import ImageWriteError, write_image
 
@@ -180,6 +209,8 @@ def _compare_pictures(args: argparse.Namespace, result: Comparison) -> None:
                 print(f"diff image: {args.diff}")
     except ImageWriteError as exc:
         print(f"pipeline compare: {exc}", file=sys.stderr)
+        return False
+    return True
 
 
 # idiff's thresholds, as `pipeline compare` takes them: name (a Thresholds field), type, default, metavar, help.
@@ -203,17 +234,29 @@ def _debug(args: argparse.Namespace) -> int:
     scene = _loaded_scene(args)
     frame = render(scene, args.time, trace=True)
     if args.script:
-        try:
-            script = open(args.script, encoding="utf-8")
-        except OSError as exc:
-            raise UsageError(f"{args.script}: cannot read the script: {exc.strerror}") from exc
-        with script:
-            Debugger(frame, stdin=script).cmdloop()
+        Debugger(frame, stdin=io.StringIO(_script(args.script))).cmdloop()
     elif not sys.stdin.isatty():
         Debugger(frame, stdin=sys.stdin).cmdloop()
     else:
         Debugger(frame).cmdloop()
     return 0
+
+
+def _script(path: str) -> str:
+    """The debugger commands in the file at ``path``: UTF-8 text, or a named error (a binary file is not)."""
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read the script: {exc.strerror}") from exc
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise UsageError(f"{path}: the script is not UTF-8 text (byte {exc.start} is {raw[exc.start]:#04x}); "
+                         "it holds debugger commands, one a line") from None
+    if "\0" in text:
+        raise UsageError(f"{path}: the script holds a NUL byte (at {text.index(chr(0))}), so it is not text; "
+                         "it holds debugger commands, one a line")
+    return text
 
 
 def _stages(args: argparse.Namespace) -> int:
@@ -377,16 +420,50 @@ def main(argv: Sequence[str] | None = None) -> int:
         _parser().error("--gif needs --frames")
     if getattr(args, "jobs", 1) < 1:
         _parser().error(f"--jobs must be at least 1, got {args.jobs}")
+    failed = EXIT_FILE_ERROR if args.command == "compare" else EXIT_USER_ERROR    # compare's 2 is "they differ"
     try:
-        return args.run(args)
+        with _terminated_as_interrupt():
+            return args.run(args)
+    except BrokenPipeError:           # the reader left (pipeline render --frames ... | head): quietly, as cat does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())      # no second error at exit's flush
+        return 141
     except (PipelineError, OSError) as exc:
         if args.debug:
             raise
         print(f"pipeline {args.command}: {exc}", file=sys.stderr)
-        return EXIT_USER_ERROR
+        return EXIT_USER_ERROR if isinstance(exc, UsageError) else failed      # a usage error as argparse's
     except KeyboardInterrupt:
         print(f"pipeline {args.command}: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:
+        if args.debug:
+            raise
+        print(f"pipeline {args.command}: out of memory", file=sys.stderr)
+        return failed
+    except Exception as exc:          # a bug of ours, not the input's: one line still, the traceback with --debug
+        if args.debug:
+            raise
+        print(f"pipeline {args.command}: internal error ({type(exc).__name__}: {str(exc)[:200]}); "
+              "this is a bug: --debug shows the traceback to report", file=sys.stderr)
+        return failed
+
+
+@contextlib.contextmanager
+def _terminated_as_interrupt() -> Iterator[None]:
+    """SIGTERM (a CI job's timeout, kill) raises KeyboardInterrupt as Ctrl-C does, so that a write in progress
+    removes its temporary file; the handler before is put back after (main may run inside a test)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    before = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
+import pytest
 from image_checks import compare, covered
 
 from pipeline.cli import main
@@ -145,3 +146,97 @@ def test_debug_flag_is_taken_after_the_command_too(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "pipeline", "render", missing], cwd=tmp_path, capture_output=True,
                           text=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and len(proc.stderr.splitlines()) == 1
+
+
+SMALL = "[output]\nwidth = 16\nheight = 12\n[camera]\neye = [0, 0, 5]\ntarget = [0, 0, 0]\n[[objects]]\nmesh = 'cube'\n"
+
+
+@pytest.mark.parametrize("outputs, words", [
+    (["--depth", "no/depth.exr"], ["no/depth.exr", "does not exist"]),
+    (["--depth", "/dev/null"], ["/dev/null", "not a regular file"]),
+    (["--depth", "out.png"], ["-o and --depth name the same file"]),
+    (["--frames", "0:2", "--gif", "anim.png"], ["anim.png", "hold one image", "use .gif"]),
+    (["--frames", "0:2", "--gif", "no/anim.gif"], ["no/anim.gif", "does not exist"]),
+    (["--frames", "0:2", "--gif", "out_0000.png"], ["-o and --gif name the same file"]),
+    (["--frames", "0:2", "--depth", "d.nosuchformat"], ["d_0000.nosuchformat", "no writer"]),
+])
+def test_every_output_is_checked_before_the_first_is_written(tmp_path, capsys, monkeypatch, outputs, words):
+    """An unwritable second output fails the command before the first is written: exit 2, one line, no file."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "scene.toml").write_text(SMALL)
+    assert main(["render", "scene.toml", "-o", "out.png", *outputs]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and all(w in err for w in words), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
+
+
+def test_frames_are_made_as_they_are_rendered(tmp_path, capsys, monkeypatch):
+    """--frames 0:1000000000 starts rendering at once (a list of its jobs took a minute and 3 GB), and the
+    frames written so far are printed as they are written; Ctrl-C stops it with status 130."""
+    import time
+
+    import pipeline.cli as cli
+
+    real, done = cli._render_frame, []
+
+    def two_then_interrupt(job):
+        if len(done) == 2:
+            raise KeyboardInterrupt
+        done.append(job[0])
+        return real(job)
+
+    monkeypatch.setattr(cli, "_render_frame", two_then_interrupt)
+    (tmp_path / "scene.toml").write_text(SMALL)
+    start = time.perf_counter()
+    assert main(["render", str(tmp_path / "scene.toml"), "-o", str(tmp_path / "f.png"), "--frames", "0:1000000000"]) == 130
+    assert time.perf_counter() - start < 10 and done == [0, 1]
+    captured = capsys.readouterr()
+    assert captured.out.split() == [str(tmp_path / "f_0000.png"), str(tmp_path / "f_0001.png")]
+    assert captured.err.strip() == "pipeline render: interrupted"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f_0000.png", "f_0001.png", "scene.toml"]
+
+
+def test_sigterm_during_a_write_leaves_no_temporary_file(tmp_path, capsys, monkeypatch):
+    """A CI job's timeout (SIGTERM) is taken as Ctrl-C: the write in progress removes its temporary file."""
+    import os
+    import signal
+
+    import pipeline.images.files as files
+
+    def killed(tmp, *args):
+        Path(tmp).write_bytes(b"half an image")
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(files, "_write", killed)
+    (tmp_path / "scene.toml").write_text(SMALL)
+    before = signal.getsignal(signal.SIGTERM)
+    assert main(["render", str(tmp_path / "scene.toml"), "-o", str(tmp_path / "out.png")]) == 130
+    assert signal.getsignal(signal.SIGTERM) is before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
+
+
+@pytest.mark.parametrize("content", [bytes(range(256)), b"objects\n\xff\xfe\n", b"objects\n\0\n"],
+                         ids=["binary", "latin-1", "nul"])
+def test_a_binary_debugger_script_is_a_named_error(tmp_path, capsys, content):
+    (tmp_path / "scene.toml").write_text(SMALL)
+    (tmp_path / "script").write_bytes(content)
+    assert main(["debug", str(tmp_path / "scene.toml"), "--script", str(tmp_path / "script")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and err.startswith(f"pipeline debug: {tmp_path / 'script'}: the script "), err
+
+
+def test_a_bug_is_one_line_too_and_debug_shows_it(tmp_path, capsys, monkeypatch):
+    """No traceback escapes to a user, even from a bug of ours; --debug raises it for the report."""
+    def broken(*args, **kwargs):
+        raise TypeError("unsupported operand type(s) for +: 'int' and 'str'")
+
+    monkeypatch.setattr("pipeline.scene.load_scene", broken)
+    assert main(["render", "-o", str(tmp_path / "out.png")]) == 2
+    err = capsys.readouterr().err
+    assert err == ("pipeline render: internal error (TypeError: unsupported operand type(s) for +: 'int' and 'str'); "
+                   "this is a bug: --debug shows the traceback to report\n")
+    with pytest.raises(TypeError):
+        main(["render", "-o", str(tmp_path / "out.png"), "--debug"])
+    monkeypatch.setattr("pipeline.images.files.read_image_file", broken)
+    assert main(["compare", "a.png", "b.png"]) == 4          # compare's error status: its 2 is "they differ"
+    assert not list(tmp_path.iterdir())

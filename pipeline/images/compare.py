@@ -549,9 +549,7 @@ def write_difference_image(path: str | os.PathLike[str], result: Comparison, dif
 
 
 def _write_float(tmp: str, spec: oiio.ImageSpec, pixels: np.ndarray, shown: str) -> None:
-    out = oiio.ImageOutput.create(tmp)
-    if out is None:
-        raise ImageWriteError(f"{shown}: OpenImageIO cannot write this kind of file ({oiio.geterror().strip()})")
+    out = oiio.ImageOutput.create(tmp)         # of the format write_atomically's check found for the extension
     if not out.open(tmp, spec):
         raise ImageWriteError(f"{shown}: cannot write the difference image: {out.geterror()}")
     try:

@@ -93,15 +93,36 @@ def write_image(path: str | os.PathLike[str], pixels: np.ndarray) -> Path:
 
 def write_frames(path: str | os.PathLike[str], frames: Sequence[np.ndarray], fps: float = 24.0) -> Path:
     """Write one image, or several as the subimages of an animated file (GIF), to ``path``."""
+    check_writable(path, len(frames))
     return write_atomically(path, lambda tmp, shown: _write(tmp, frames, fps, shown))
+
+
+def check_writable(path: str | os.PathLike[str], frames: int = 1) -> Path:
+    """``path`` as an image file of ``frames`` images could be written there: its folder exists and is
+    writable, it is a regular file or nothing yet (not a folder, a device or a pipe), and OpenImageIO writes
+    its format. Checked by every writer, and by a command for all its outputs before it writes the first."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise ImageWriteError(f"{path}: the folder {str(path.parent)!r} does not exist")
+    if not os.access(path.parent, os.W_OK | os.X_OK):
+        raise ImageWriteError(f"{path}: the folder {str(path.parent)!r} is not writable")
+    if path.is_dir():
+        raise ImageWriteError(f"{path}: is a folder, not an image file")
+    if path.exists() and not path.is_file():
+        raise ImageWriteError(f"{path}: is not a regular file (a device, a pipe or a socket): refused")
+    out = oiio.ImageOutput.create(str(path))
+    if out is None:
+        oiio.geterror()                     # taken, so that it is not reported with a later error
+        raise ImageWriteError(f"{path}: cannot write it: OpenImageIO has no writer for {path.suffix or 'extensionless'!r} files")
+    if frames > 1 and not out.supports("multiimage"):
+        raise ImageWriteError(f"{path}: {out.format_name()} files hold one image; use .gif for an animation")
+    return path
 
 
 def write_atomically(path: str | os.PathLike[str], write: Callable[[str, str], None]) -> Path:
     """``write(temporary file, path as shown)`` into a temporary file beside ``path``, then renamed into
     place: whole or not at all, with the mode a new file gets (not mkstemp's 0600)."""
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise ImageWriteError(f"{path}: the folder {str(path.parent)!r} does not exist")
+    path = check_writable(path)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
     except OSError as exc:
@@ -120,11 +141,7 @@ def write_atomically(path: str | os.PathLike[str], write: Callable[[str, str], N
 
 
 def _write(tmp: str, frames: Sequence[np.ndarray], fps: float, shown: str) -> None:
-    out = oiio.ImageOutput.create(tmp)
-    if out is None:
-        raise ImageWriteError(f"{shown}: OpenImageIO cannot write this kind of file ({oiio.geterror()})")
-    if len(frames) > 1 and not out.supports("multiimage"):
-        raise ImageWriteError(f"{shown}: {out.format_name()} files hold one image; use .gif for an animation")
+    out = oiio.ImageOutput.create(tmp)         # of the format check_writable found for the same extension
     specs = []
     for pixels in frames:
         h, w = pixels.shape[:2]

@@ -41,10 +41,36 @@ def parse_scene(text: str, file: str = "<scene>") -> SceneFile:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(file, "", f"TOML syntax error: {exc}") from exc
+    except RecursionError:      # tomllib reads nested arrays and inline tables by recursion, about 490 deep at most
+        line, depth = _deepest_line(text)
+        raise SceneError(file, "", f"line {line}: arrays or inline tables nested {depth} deep, too deep to read "
+                         "(a scene needs a few levels)") from None
     try:
         return SceneFile.model_validate(data)
     except ValidationError as exc:
         raise SceneError(file, *_describe(exc, data)) from None
+
+
+def _deepest_line(text: str) -> tuple[int, int]:
+    """The line where brackets and braces nest deepest, and how deep, counted roughly (quotes and comments
+    skipped, escapes not): only for the message of a file too deeply nested to parse."""
+    depth, deepest, where = 0, 0, 1
+    for number, line in enumerate(text.splitlines(), 1):
+        quote = None
+        for char in line:
+            if quote:
+                quote = None if char == quote else quote
+            elif char in "\"'":
+                quote = char
+            elif char == "#":
+                break
+            elif char in "[{":
+                depth += 1
+                if depth > deepest:
+                    deepest, where = depth, number
+            elif char in "]}":
+                depth -= 1
+    return where, deepest
 
 
 def _describe(exc: ValidationError, data: dict[str, Any]) -> tuple[str, str]:
@@ -68,15 +94,15 @@ def _describe(exc: ValidationError, data: dict[str, Any]) -> tuple[str, str]:
         if path and isinstance(path[-1], int):
             # One error per missing element: the last one says how many are expected.
             n = max(e["loc"][-1] for e in errors if e["type"] == "missing" and e["loc"][:-1] == best["loc"][:-1]) + 1
-            return _format_path(path[:-1]), f"expected {n} values, got {_show(_lookup(data, path[:-1]))}"
+            return _format_path(path[:-1]), f"expected {n} values, got {toml_text(_lookup(data, path[:-1]))}"
         return key, "required key is missing"
     if kind == "too_long" and isinstance(value, (list, tuple)):
-        return key, f"expected at most {best['ctx'].get('max_length')} values, got {_show(value)}"
+        return key, f"expected at most {best['ctx'].get('max_length')} values, got {toml_text(value)}"
     message = best["msg"]
     if message.startswith("Value error, "):
         message = message[len("Value error, "):]
         return key, message
-    return key, f"{message[0].lower()}{message[1:]}, got {_show(value)}"
+    return key, f"{message[0].lower()}{message[1:]}, got {toml_text(value)}"
 
 
 def _user_path(loc: tuple[Any, ...], data: Any) -> list[str | int]:
@@ -111,7 +137,8 @@ def _lookup(data: Any, path: list[str | int]) -> Any:
     return data
 
 
-def _show(value: Any) -> str:
+def toml_text(value: Any) -> str:
+    """A value read from TOML as an error message shows it, as the file writes it ([1, 2]); cut to about 80."""
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
 

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.data import data_dir, scene_path
-from pipeline.errors import PipelineError, SceneError, shown
+from pipeline.errors import InputError, PipelineError, SceneError, shown
 from pipeline.gl.draw import DrawCall
 from pipeline.gl.program import Program
 from pipeline.gl.state import Blend, RenderState
@@ -29,11 +29,12 @@ from pipeline.math import checks
 from pipeline.math import transforms as tf
 from pipeline.scene import poses
 from pipeline.scene import schema as s
-from pipeline.scene.load import parse_scene, read_scene_file
+from pipeline.scene.load import parse_scene, read_scene_file, toml_text
 from pipeline.scene.meshes import Mesh, builtin, example, read
 from pipeline.textures.texture import Texture
 
 DEFAULT_SCENE = "default.toml"
+FLOAT32_MAX = float(np.finfo(np.float32).max)       # what a float uniform can hold
 
 # What a vertex shader input may be called to get each of a mesh's arrays.
 ATTRIBUTE_NAMES = {
@@ -140,8 +141,14 @@ class Scene:
         """Every uniform object ``index``'s program declares, at time ``t``: the renderer's, then the file's."""
         obj = self.objects[index]
         model, view = self.model_matrix(index, t), self.view_matrix(t)
+        try:                                    # keyframes and parents multiply out only now
+            if np.abs(model).max() > FLOAT32_MAX:
+                raise InputError(f"the model matrix reaches {np.abs(model).max():g}, past float32's range")
+            normal = tf.normal_matrix(model)
+        except InputError as exc:
+            raise SceneError(self.file, obj.key, f"at time {t:g}: {exc}") from None
         lights, spec = self.spec.lights, obj.spec
-        given = {"mM": model, "mV": view, "mP": self.projection_matrix(), "mN": tf.normal_matrix(model),
+        given = {"mM": model, "mV": view, "mP": self.projection_matrix(), "mN": normal,
                  "eye_world": tf.inverse_affine(view)[:3, 3], "light_direction": lights.directional.direction,
                  "light_color": lights.directional.color, "point_position": lights.point.position,
                  "point_color": lights.point.color, "ambient": lights.ambient, "albedo": spec.color[:3],
@@ -320,12 +327,26 @@ def _check_keyframes(spec: s.SceneFile, file: str) -> None:
                 raise SceneError(file, f"{key}[{j}].rotate", "keyframe rotations turn about the origin: "
                                  "leave out 'about' and 'line' (put the centre in the transform)")
     for i, obj in enumerate(spec.objects):
+        _check_keyed_scales(obj.keyframes, f"objects[{i}].keyframes", file)
         if obj.rotation_interpolation != "euler":
             continue
         forms = {(k.rotate.form, k.rotate.order) for k in obj.keyframes if k.rotate is not None}
         if len(forms) > 1 or any(f not in ("euler", "fixed") for f, _ in forms):
             raise SceneError(file, f"objects[{i}].rotation_interpolation", "'euler' interpolates angles, so every "
                              f"keyframe's rotate must be euler or fixed angles of one order; got {sorted(forms)}")
+
+
+def _check_keyed_scales(keys: list[s.ObjectKey], key: str, file: str) -> None:
+    """A keyframe's scale of 0, or a sign change between two keys (scale is interpolated linearly, so it passes
+    through 0), flattens the object at that time: an error now, not a singular matrix at render time."""
+    scales = [np.broadcast_to(np.asarray(1.0 if k.scale is None else k.scale, float), 3) for k in keys]
+    for j, scale in enumerate(scales):
+        if not scale.all():
+            raise SceneError(file, f"{key}[{j}].scale", f"a scale of 0 flattens the object at time {keys[j].time:g}, "
+                             f"got {shown(keys[j].scale)}")
+        if j and np.any(np.sign(scale) != np.sign(scales[j - 1])):
+            raise SceneError(file, f"{key}[{j}].scale", f"the scale changes sign from {shown(scales[j - 1])} at time "
+                             f"{keys[j - 1].time:g}, so it passes through 0 (flattening the object) on the way")
 
 
 def _prepare(node: Node, index: int, folder: Path, file: str) -> SceneObject:
@@ -484,17 +505,29 @@ def _check_user_uniforms(spec: s.SceneObject, program: Program, file: str, key: 
             array = np.asarray(value, dtype=np.float64)
         except (TypeError, ValueError):
             raise SceneError(file, where, f"{slot.glsl_type} needs numbers, got {value!r}") from None
-        if array.shape != slot.shape or not np.all(np.isfinite(array)) or (
+        lo, hi = _uniform_range(slot.dtype)
+        if array.shape != slot.shape or not np.all(np.isfinite(array)) or not np.all((lo <= array) & (array <= hi)) or (
                 slot.dtype.kind in "iub" and not np.all(array == np.round(array))):
-            shape = "one number" if slot.shape == () else f"shape {slot.shape}"
-            raise SceneError(file, where, f"{slot.glsl_type} needs {shape} of finite "
-                             f"{'integers' if slot.dtype.kind in 'iub' else 'numbers'}, got {value!r}")
+            whole = slot.dtype.kind in "iub"
+            what = ("one integer" if whole else "one number") if slot.shape == () else \
+                f"shape {slot.shape} of {'integers' if whole else 'numbers'}"
+            within = f"in [{int(lo)}, {int(hi)}]" if whole else f"finite, at most {hi:.8g} in magnitude (float32)"
+            raise SceneError(file, where, f"{slot.glsl_type} needs {what}, {within}; got {toml_text(value)}")
     missing = sorted(declared - set(RENDERER_UNIFORMS) - set(spec.uniforms) - set(program.uniform_defaults))
     if missing:
         slot = _uniform_slot(program, missing[0])
         hint = "an image file name" if slot.dtype.kind == "O" else "its value"
         raise SceneError(file, f"{key}.uniforms", f"the shaders declare uniform {missing[0]!r} ({slot.glsl_type}), "
                          f"which the renderer does not fill in: give {hint} here")
+
+
+def _uniform_range(dtype: np.dtype) -> tuple[float, float]:
+    """The values a uniform of ``dtype`` holds: its integer type's, a bool's 0 and 1, float32's finite ones."""
+    if dtype.kind == "b":
+        return 0.0, 1.0
+    if dtype.kind in "iu":
+        return float(np.iinfo(dtype).min), float(np.iinfo(dtype).max)
+    return -FLOAT32_MAX, FLOAT32_MAX
 
 
 def _check_model_matrix(node: Node, file: str) -> None:
@@ -506,5 +539,9 @@ def _check_model_matrix(node: Node, file: str) -> None:
     if not np.allclose(m[3], [0, 0, 0, 1]) and np.allclose(m[:, 3], [0, 0, 0, 1]) and np.any(m[3, :3] != 0):
         raise SceneError(file, key, f"the matrix's last row is {m[3].tolist()} and its last column (0, 0, 0, 1): "
                          "it looks transposed (written column-major?); write it row by row, as on paper")
-    if abs(np.linalg.det(m[:3, :3])) < 1e-12 * max(1.0, float(np.abs(m[:3, :3]).max()) ** 3):
+    if np.abs(m).max() > FLOAT32_MAX:
+        raise SceneError(file, key, f"the transform reaches {np.abs(m).max():g}, past float32's range "
+                         f"({FLOAT32_MAX:g}), in which GL's mat4 uniform holds it: {shown(m)}")
+    biggest = float(np.abs(m[:3, :3]).max())   # divided out, so that the determinant cannot overflow
+    if biggest == 0 or abs(np.linalg.det(m[:3, :3] / biggest)) * min(1.0, biggest) ** 3 < 1e-12:
         raise SceneError(file, key, f"the transform is singular (it flattens the object): {shown(np.round(m, 6))}")

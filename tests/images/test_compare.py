@@ -252,10 +252,19 @@ def test_a_bad_threshold_is_named_with_its_value(picture, tmp_path, capsys):
     assert run(capsys, "compare", "-fail=-1e-3", tmp_path / "a.png", tmp_path / "a.png")[0] == OK
 
 
-def test_an_unwritable_difference_image_is_said_and_the_verdict_kept(picture, tmp_path, capsys):
+@pytest.mark.parametrize("option", ["-o", "--diff"])
+@pytest.mark.parametrize("where", ["no/d.png", "folder", "a.png/d.png", "d.nosuchformat", "/dev/null"])
+def test_an_unwritable_picture_is_a_file_error_after_the_verdict(picture, tmp_path, capsys, option, where):
+    """Exit 4, as for an unreadable input: a CI job must not read a lost picture as a pass (0) or as images that
+    differ (2); the comparison and its verdict are printed still, and a device is never written over."""
     write_image(tmp_path / "a.png", picture)
-    code, out = run(capsys, "compare", "-o", tmp_path / "no" / "d.png", tmp_path / "a.png", tmp_path / "a.png")
-    assert code == OK and "pipeline compare: " in out and "d.png" in out and "Traceback" not in out
+    (tmp_path / "folder").mkdir()
+    code, out = run(capsys, "compare", option, tmp_path / where, tmp_path / "a.png", tmp_path / "a.png")
+    assert code == FILE_ERROR and "Traceback" not in out
+    message = [line for line in out.splitlines() if line.startswith("pipeline compare: ")]
+    assert len(message) == 1 and str(tmp_path / where) in message[0], out
+    assert "PASS" in out.splitlines()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "folder"]
 
 
 @pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])

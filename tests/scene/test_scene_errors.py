@@ -26,6 +26,15 @@ void main() {
 }
 """
 
+INT_FRAGMENT = """#version 330 core
+uniform int n;
+uniform uint u;
+out vec4 frag_color;
+void main() {
+    frag_color = vec4(float(n), float(u), 0.0, 1.0);
+}
+"""
+
 # (scene text with {dir} for the test's folder, words the one-line message must hold)
 CASES = {
     "toml syntax": (GOOD + "[[objects]\nmesh = 'cube'\n", ["TOML syntax error", "line 9, column 10"]),
@@ -90,6 +99,30 @@ CASES = {
                                 "(did you mean 'cone'?)"]),
     "bad keyframes space": (GOOD + "keyframes_space = 'world'\n",
                             ["objects[0].keyframes_space", "'model' or 'parent'", "'world'"]),
+    "scale past float32": (GOOD + "transform = { scale = 1e300 }\n",
+                           ["objects[0].transform", "reaches 1e+300", "float32's range"]),
+    "matrix past float32": (GOOD + "transform = { matrix = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, -4e38], [0, 0, 0, 1]] }\n",
+                            ["objects[0].transform", "4e+38", "float32's range"]),
+    "int uniform past int32": (GOOD + "fragment_shader = 'int.frag'\nuniforms = { n = 1099511627776, u = 1 }\n",
+                               ["objects[0].uniforms.n", "int needs one integer, in [-2147483648, 2147483647]",
+                                "1099511627776"]),
+    "integer literal past 2^63": (GOOD + "fragment_shader = 'int.frag'\nuniforms = { n = 1, u = 99999999999999999999 }\n",
+                                  ["objects[0].uniforms.u", "uint", "[0, 4294967295]", "99999999999999999999"]),
+    "negative uint uniform": (GOOD + "fragment_shader = 'int.frag'\nuniforms = { n = 1, u = -1 }\n",
+                              ["objects[0].uniforms.u", "[0, 4294967295]", "-1"]),
+    "float uniform past float32": (GOOD + "fragment_shader = 'checker.frag'\nuniforms = { cells_per_unit = 1e300, "
+                                   "color_a = [1, 0, 0], color_b = [0, 0, 1] }\n",
+                                   ["objects[0].uniforms.cells_per_unit", "float32", "1e+300"]),
+    "arrays nested 1000 deep": (GOOD + "uniforms = { deep = " + "[" * 1000 + "]" * 1000 + " }\n",
+                                ["line 9", "nested 1001 deep"]),
+    "inline tables nested 1000 deep": (GOOD + "uniforms = " + "{ a = " * 1000 + "1" + " }" * 1000 + "\n",
+                                       ["line 9", "nested 1000 deep"]),
+    "keyframe scale of 0": (GOOD + "keyframes = [{ time = 0 }, { time = 1, scale = [1, 0, 1] }]\n",
+                            ["objects[0].keyframes[1].scale", "flattens the object at time 1", "(1.0, 0.0, 1.0)"]),
+    "keyframe scale through 0": (GOOD + "keyframes = [{ time = 0, scale = -1 }, { time = 1 }]\n",
+                                 ["objects[0].keyframes[1].scale", "changes sign", "passes through 0"]),
+    "keyed pose past float32": (GOOD + "transform = { scale = 10 }\nkeyframes = [{ time = 0, scale = 1e38 }]\n",
+                                ["objects[0]: at time 0", "1e+39", "float32's range"]),
     "group node with a colour": (GOOD.replace('name = "box"\nmesh = "cube"', 'name = "car"\ncolor = [1, 0, 0]') +
                                  '\n[[objects]]\nparent = "car"\nmesh = "cube"\n',
                                  ["objects[0].color", "no mesh", "group node"]),
@@ -102,6 +135,7 @@ def folder(tmp_path):
 
     pv.Line().save(tmp_path / "line.vtp")
     (tmp_path / "bad.frag").write_text(BAD_FRAGMENT)
+    (tmp_path / "int.frag").write_text(INT_FRAGMENT)
     (tmp_path / "broken.png").write_bytes(b"\x89PNG\r\n\x1a\n not an image")
     write_image(tmp_path / "grid.png", np.zeros((4, 4, 3), np.uint8))
     return tmp_path
@@ -125,7 +159,8 @@ def test_bad_scene_is_one_line_exit_2_and_nothing_written(case, folder, capsys):
     assert err.startswith(f"pipeline render: {scene}: "), err
     for word in words:
         assert word in err, f"{word!r} not in {err!r}"
-    assert sorted(p.name for p in folder.iterdir()) == ["bad.frag", "broken.png", "grid.png", "line.vtp", "scene.toml"]
+    assert sorted(p.name for p in folder.iterdir()) == ["bad.frag", "broken.png", "grid.png", "int.frag", "line.vtp",
+                                                        "scene.toml"]
 
 
 @pytest.mark.parametrize("output, words", [("missing/out.png", ["does not exist"]), ("out.nosuchformat", ["cannot write"]),
