@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import re
 import subprocess
 import sys
 import threading
@@ -15,10 +17,13 @@ import pipeline as pl
 from pipeline import Framebuffer, Program, RenderState, camera, draw
 from pipeline import draw as draw_module
 from pipeline import transforms as tf
+from pipeline.debug import steps
 from pipeline.errors import InputError, InputTypeError, PipelineError
 from pipeline.glsl import compile_shader
 from pipeline.glsl.executor.watchdog import ShaderTimeout, Watchdog
 from pipeline.glsl.frontend.compiler import ShaderCompileError
+from pipeline.glsl.observers.watch import WatchError, parse_watch
+from pipeline.images.files import ImageFileError, ImageWriteError
 from pipeline.math.quaternion import Quat
 from pipeline.reference import context as ref
 from pipeline.reference.draw import reference_coverage, reference_draw
@@ -367,3 +372,84 @@ def test_min_lod_above_max_lod_is_kept_as_gl_keeps_it(rng):
     fb = Framebuffer(16, 16)
     draw(fb, program, {"p": BIG}, {"tex": tex}, state=RenderState(cull="none"))
     assert fb.color.any()
+
+
+# --- the Python API: named errors, not IndexError, TypeError, OverflowError or UnicodeEncodeError -------------
+
+@pytest.fixture(scope="module")
+def traced(white):
+    return draw(Framebuffer(8, 8), white, {"p": BIG}, state=RenderState(cull="none"), trace=True)
+
+
+@pytest.mark.parametrize("call, error, message", [
+    (lambda t: steps.pixel(t, 1.5, 2), InputTypeError, r"^pixel x must be an integer, got 1.5$"),
+    (lambda t: steps.pixel(t, "3", "4"), InputTypeError, r"^pixel x must be an integer, got '3'$"),
+    (lambda t: steps.pixel(t, 2, True), InputTypeError, r"^pixel y must be an integer, got True$"),
+    (lambda t: steps.pixel(t, 2**70, 1), InputError, r"^pixel \(1180591620717411303424, 1\) is outside the 8 x 8"),
+    (lambda t: steps.primitive(t, 1.5), InputTypeError, r"^primitive must be an integer, got 1.5$"),
+    (lambda t: steps.primitive(t, None), InputTypeError, r"^primitive must be an integer, got None$"),
+    (lambda t: steps.vertex(t, "0"), InputTypeError, r"^vertex must be an integer, got '0'$"),
+    (lambda t: Framebuffer(2, 2).clear(depth="far"), InputTypeError, r"^clear depth must be a number .*'far'$"),
+    (lambda t: Framebuffer(2, 2).clear(depth=[0.5]), InputTypeError, r"^clear depth must be a number"),
+    (lambda t: tf.compose(np.eye(4), np.eye(3)), InputError,
+     r"^compose takes matrices of one size: matrices\[0\] is 4x4, matrices\[1\] is 3x3"),
+    (lambda t: tf.compose(np.zeros((2, 4, 4)), np.zeros((3, 4, 4))), InputError, r"do not broadcast together"),
+], ids=["pixel float", "pixel strings", "pixel bool", "pixel huge", "primitive float", "primitive None",
+        "vertex string", "clear depth string", "clear depth list", "compose 4 and 3", "compose stacks"])
+def test_api_arguments_of_the_wrong_kind_are_named_errors(traced, call, error, message):
+    with pytest.raises(error, match=message):
+        call(traced)
+
+
+@pytest.mark.parametrize("count, error, message", [
+    (-5, InputError, r"^count must be in \[0, 2147483647\], got -5$"),
+    (2**70, InputError, r"^count must be in \[0, 2147483647\], got 1180591620717411303424$"),
+    (1.5, InputTypeError, r"^count must be an integer, got 1.5$"),
+    ("3", InputTypeError, r"^count must be an integer, got '3'$"),
+])
+@pytest.mark.parametrize("method", ["run", "check"])
+def test_a_shader_count_is_a_glsizei(count, error, message, method):
+    shader = compile_shader("#version 330 core\nin float a;\nout float r;\nvoid main() { r = a; }\n", "vertex")
+    with pytest.raises(error, match=message):
+        getattr(shader, method)({}, count=count)
+
+
+def test_lone_surrogates_in_glsl_text_and_file_names_are_named_errors(tmp_path):
+    with pytest.raises(ShaderCompileError, match=r"^<string>:4: '\\ud800' at column 4 is a lone surrogate"):
+        compile_shader("#version 330 core\nin float a;\nout float r;\n// \ud800\nvoid main() { r = a; }\n", "vertex")
+    odd = os.fsdecode(bytes(tmp_path) + b"/\xff.png")         # a name that is not UTF-8, as Python holds it
+    with pytest.raises(ImageWriteError, match=r"\\xff.png: the file name is not UTF-8"):
+        Framebuffer(2, 2).save(odd)
+    (tmp_path / os.fsdecode(b"\xff.png")).write_bytes(b"\x89PNG")
+    with pytest.raises(ImageFileError, match=r"\\xff.png: the file name is not UTF-8"):
+        pl.Texture.from_file(odd)
+    assert os.listdir(tmp_path) == [os.fsdecode(b"\xff.png")]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("(" * 120 + "x" + ")" * 120, "nested more than 32 deep at column 33"),
+    ("-" * 1500 + "x", "nested more than 32 deep at column 33"),
+    ("abs(" * 200 + "x" + ")" * 200, "nested more than 32 deep at column 129"),
+    ("+".join(["x"] * 1500), "more than 256 operations deep"),
+    ("x" + ".x" * 1500, "more than 256 operations deep"),
+    ("x" + "[0]" * 1500, "more than 256 operations deep"),
+])
+def test_watches_too_deep_for_the_stack_are_named_errors(text, message):
+    """Before, 105 parentheses or a sum of 1000 terms ran out of Python's stack (RecursionError)."""
+    with pytest.raises(WatchError, match=re.escape(message)):
+        parse_watch(text)
+    assert parse_watch("(" * 32 + "+".join(["x.x"] * 200) + ")" * 32).evaluate({"x": np.ones((2, 3))}).tolist() == [200.0] * 2
+
+
+def test_the_debug_session_goes_on_after_a_watch_too_deep(tmp_path, capsys):
+    from pipeline.cli import main
+
+    (tmp_path / "scene.toml").write_text("[output]\nwidth = 16\nheight = 12\n[camera]\neye = [0, 0, 5]\n"
+                                         "target = [0, 0, 0]\n[[objects]]\nmesh = 'cube'\n")
+    (tmp_path / "script").write_text("view " + "(" * 150 + "n" + ")" * 150 + " at 20\n"
+                                     "view " + " + ".join(["n.x"] * 1200) + " at 20\nobjects\nquit\n")
+    assert main(["debug", str(tmp_path / "scene.toml"), "--script", str(tmp_path / "script")]) == 0
+    out = capsys.readouterr().out
+    errors = [line for line in out.splitlines() if line.startswith("error: ")]
+    assert len(errors) == 2 and "nested more than 32 deep" in errors[0] and "256 operations deep" in errors[1]
+    assert "\n* 0: " in out            # the command after them ran

@@ -69,6 +69,9 @@ class Debugger(cmd.Cmd):
         except (PipelineError, ValueError, IndexError, OSError) as exc:     # a file that cannot be written too
             self._say(f"error: {exc}")
             return False
+        except Exception as exc:          # a bug of ours: said in one line, and the session goes on
+            self._say(f"error: internal error ({type(exc).__name__}: {str(exc)[:200]}); this is a bug")
+            return False
 
     def default(self, line: str) -> None:
         self._say(f"error: unknown command {line.split()[0]!r}; 'help' lists the commands")

@@ -30,6 +30,7 @@ from pipeline.gl.stages.per_fragment import blend
 from pipeline.gl.stages.viewport import clip_to_window
 from pipeline.glsl.observers.check import EXAMPLES, Finding
 from pipeline.glsl.shader import ShaderTrace
+from pipeline.math.checks import integer
 
 # The stages in front of the draw's chain: (stage name, DrawTrace attribute of its record). World and view space
 # are the lecture's steps between fetch (model space) and the vertex shader (clip space): both read the
@@ -122,6 +123,7 @@ class VertexReport:
 def vertex(trace: DrawTrace, index: int) -> VertexReport:
     """Vertex ``index`` (its gl_VertexID) from model space to window coordinates."""
     _traced(trace)
+    index = integer("vertex", index)
     ids = trace.vertices.vertex_id
     rows = np.flatnonzero(ids == index)
     if len(rows) == 0:
@@ -183,6 +185,7 @@ class PrimitiveReport:
 def primitive(trace: DrawTrace, k: int) -> PrimitiveReport:
     """Primitive ``k`` (its gl_PrimitiveID): its vertices, clipping, facing, culling and fragment count."""
     _traced(trace)
+    k = integer("primitive", k)
     ids = trace.primitives.primitive_id
     if not 0 <= k < len(ids):
         raise InputError(f"primitive {k} is not in this draw, which has primitives 0 to {len(ids) - 1}")
@@ -263,6 +266,7 @@ def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
     is the framebuffer's value (``final``), as a test checks.
     """
     _traced(trace)
+    x, y = integer("pixel x", x), integer("pixel y", y)
     color0, depth0 = trace.before
     h, w = depth0.shape
     if not (0 <= x < w and 0 <= y < h):

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError, shown
+from pipeline.errors import InputError, InputTypeError, shown
 
 # Larger than any GL implementation's GL_MAX_RENDERBUFFER_SIZE of today; and a
 # 16384^2 colour + depth buffer is already 2 GiB.
@@ -40,6 +40,9 @@ class Framebuffer:
                 raise InputError(f"clear color must be 4 finite floats, got {shown(color)}")
             self.color.view(np.uint32)[...] = to_unorm8(c).view(np.uint32)   # one 32-bit word per pixel
         if depth is not None:
+            if isinstance(depth, (bool, np.bool_)) or not isinstance(depth, (int, float, np.integer, np.floating)):
+                raise InputTypeError(f"clear depth must be a number (GL's glClearDepth takes a double), got "
+                                     f"{shown(depth)}")
             if not np.isfinite(depth):
                 raise InputError(f"clear depth must be finite, got {shown(depth)}")
             self.depth[...] = np.float32(min(max(float(depth), 0.0), 1.0))

@@ -44,6 +44,7 @@ from pipeline.glsl.frontend.interface import (
 from pipeline.glsl.frontend.module import Module, Type, UnsupportedInstruction, Variable
 from pipeline.glsl.observers.check import Checker, Finding
 from pipeline.glsl.observers.probe import LineProbe, Profiler
+from pipeline.math.checks import integer
 from pipeline.simd.fpstate import Denormals, check_denormals, denormal_mode
 
 # Defaults for built-in inputs a caller does not give.
@@ -504,6 +505,7 @@ def _count(interface: Interface, inputs, builtins, count) -> int:
     if len(distinct) > 1:
         raise InputError(f"inputs disagree on the number of invocations: {sizes}")
     if count is not None:
+        count = integer("count", count, 0, 2**31 - 1)       # a GLsizei, as glDrawArrays takes it
         if distinct and distinct != {count}:
             raise InputError(f"count={count} but the inputs have {distinct.pop()} rows")
         return count

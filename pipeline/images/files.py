@@ -79,11 +79,28 @@ def open_image(path: Path, config: Any) -> Any:
     """An ImageInput for the file, with ``config`` (an ImageSpec of hints): its header read, none of its pixels;
     OpenImageIO's reason, on one line, if it cannot open it."""
     if not path.is_file():
-        raise ImageFileError(f"{path}: no such image file")
-    inp = oiio.ImageInput.open(str(path), config)
+        raise ImageFileError(f"{_shown_path(path)}: no such image file")
+    inp = oiio.ImageInput.open(_utf8_name(path, ImageFileError), config)
     if inp is None:
         raise ImageFileError(f"{path}: cannot read image: {' '.join(oiio.geterror().split())}")
     return inp
+
+
+def _utf8_name(path: Path, error: type[PipelineError]) -> str:
+    """``path`` as OpenImageIO takes file names, UTF-8: a name with bytes that are not (Python holds them as
+    lone surrogates) is a named error, not the binding's TypeError."""
+    name = str(path)
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        raise error(f"{_shown_path(path)}: the file name is not UTF-8, and OpenImageIO takes UTF-8 names only; "
+                    "rename the file") from None
+    return name
+
+
+def _shown_path(path: Path) -> str:
+    """``path`` printable: bytes that are not UTF-8 shown as \\xNN escapes."""
+    return os.fsencode(path).decode("utf-8", "backslashreplace")
 
 
 def write_image(path: str | os.PathLike[str], pixels: np.ndarray) -> Path:
@@ -110,7 +127,7 @@ def check_writable(path: str | os.PathLike[str], frames: int = 1) -> Path:
         raise ImageWriteError(f"{path}: is a folder, not an image file")
     if path.exists() and not path.is_file():
         raise ImageWriteError(f"{path}: is not a regular file (a device, a pipe or a socket): refused")
-    out = oiio.ImageOutput.create(str(path))
+    out = oiio.ImageOutput.create(_utf8_name(path, ImageWriteError))
     if out is None:
         oiio.geterror()                     # taken, so that it is not reported with a later error
         raise ImageWriteError(f"{path}: cannot write it: OpenImageIO has no writer for {path.suffix or 'extensionless'!r} files")

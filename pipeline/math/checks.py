@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError, shown
+from pipeline.errors import InputError, InputTypeError, shown
 
 # Below this length an axis or a quaternion is treated as zero.
 ZERO_LENGTH = 1e-12
@@ -28,6 +28,18 @@ def finite(name: str, value: ArrayLike, last: int | None = None) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise InputError(f"{name} must be finite, got {shown(value)}")
     return arr
+
+
+def integer(name: str, value: object, lo: int | None = None, hi: int | None = None) -> int:
+    """``value`` as a Python int, for an index or a count: an int or NumPy integer (not a bool, not 1.5, not
+    "3"; InputTypeError), within [lo, hi] where given (InputError)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise InputTypeError(f"{name} must be an integer, got {shown(value)}")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        bounds = f"in [{lo}, {hi}]" if lo is not None and hi is not None else \
+            f"at least {lo}" if lo is not None else f"at most {hi}"
+        raise InputError(f"{name} must be {bounds}, got {int(value)}")
+    return int(value)
 
 
 def matrix(name: str, value: ArrayLike, sizes: tuple[int, ...] = (4,)) -> np.ndarray:

@@ -161,7 +161,16 @@ def compose(*matrices: ArrayLike) -> np.ndarray:
     if not matrices:
         raise InputError("compose needs at least one matrix, got none")
     checked = [checks.matrix(f"matrices[{i}]", m, sizes=(3, 4)) for i, m in enumerate(matrices)]
-    return reduce(np.matmul, checked)
+    sizes = [m.shape[-1] for m in checked]
+    if len(set(sizes)) > 1:
+        odd = next(i for i, n in enumerate(sizes) if n != sizes[0])
+        raise InputError(f"compose takes matrices of one size: matrices[0] is {sizes[0]}x{sizes[0]}, "
+                                f"matrices[{odd}] is {sizes[odd]}x{sizes[odd]} (make both 4x4)")
+    try:
+        return reduce(np.matmul, checked)
+    except ValueError as exc:              # stacks whose leading shapes do not broadcast
+        raise InputError(f"compose: the stacks of matrices do not broadcast together, shapes "
+                                f"{', '.join(str(m.shape) for m in checked)}") from exc
 
 
 def _homogeneous(name: str, w: float, x: ArrayLike, y: ArrayLike | None, z: ArrayLike | None) -> np.ndarray:

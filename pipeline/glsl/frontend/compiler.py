@@ -71,7 +71,7 @@ class GLSLSource:
         if not isinstance(source_or_path, (str, os.PathLike)):
             raise InputTypeError(f"a shader is GLSL text or a path, got {type(source_or_path).__name__}")
         if isinstance(source_or_path, str) and not _looks_like_a_path(source_or_path):
-            return cls(source_or_path, "<string>")
+            return cls(_unicode(source_or_path, "<string>"), "<string>")
         path = Path(source_or_path)
         try:
             data = path.read_bytes()
@@ -85,6 +85,18 @@ class GLSLSource:
         except UnicodeDecodeError as exc:
             raise ShaderCompileError(str(path), data.count(b"\n", 0, exc.start) + 1,
                                      f"not UTF-8 text: byte 0x{data[exc.start]:02x} at offset {exc.start}", "") from None
+
+
+def _unicode(text: str, name: str) -> str:
+    """``text``, which glslang is given as UTF-8: a lone surrogate ('\\ud800', from a bad decode) has none."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError as exc:
+        line = text.count("\n", 0, exc.start) + 1
+        column = exc.start - (text.rfind("\n", 0, exc.start) + 1) + 1
+        raise ShaderCompileError(name, line, f"{text[exc.start]!r} at column {column} is a lone surrogate, not a "
+                                 "character: GLSL text must be valid Unicode", "") from None
+    return text
 
 
 SHADER_SUFFIXES = (".vert", ".frag", ".glsl", ".vs", ".fs", ".vsh", ".fsh", ".vertex", ".fragment")

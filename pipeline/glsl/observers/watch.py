@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, shown
 
 
 class WatchError(InputError):
@@ -79,6 +79,8 @@ def parse_watch(text: str) -> Watch:
     tree = parser.expression(0)
     if parser.peek() is not None:
         raise WatchError(f"{text!r}: unexpected {parser.peek()[1]!r} at column {parser.peek()[2] + 1}")
+    if _depth(tree) > MAX_DEPTH:          # a sum of 1000 terms, a chain of 1000 swizzles: evaluated by recursion
+        raise WatchError(f"{shown(text, 60)}: more than {MAX_DEPTH} operations deep; a watch is a short expression")
     names: set[str] = set()
     _collect(tree, names)
     return Watch(text, tree, names)
@@ -99,9 +101,23 @@ def _tokens(text: str) -> list[tuple[str, str, int]]:
     return out
 
 
+# How deep a watch may nest (parentheses, calls, indices, unary operators: the parser recurses into them) and
+# how deep its tree may be (a sum of n terms is n deep: the evaluator recurses); Python's stack ends near 1000.
+MAX_NESTING = 32
+MAX_DEPTH = 256
+
+
 class _Parser:
     def __init__(self, tokens: list[tuple[str, str, int]], text: str) -> None:
         self.tokens, self.i, self.text = tokens, 0, text
+        self.nesting = 0
+
+    def nested(self, column: int) -> None:
+        """One level deeper into parentheses, a call, an index or a unary operator; too deep is an error."""
+        self.nesting += 1
+        if self.nesting > MAX_NESTING:
+            raise WatchError(f"{shown(self.text, 60)}: nested more than {MAX_NESTING} deep at column {column + 1}; "
+                             "a watch is a short expression")
 
     def peek(self) -> tuple[str, str, int] | None:
         return self.tokens[self.i] if self.i < len(self.tokens) else None
@@ -128,7 +144,10 @@ class _Parser:
         token = self.peek()
         if token is not None and token[0] == "op" and token[1] in ("-", "!", "+"):
             self.take()
-            return ("unary", token[1], self.unary())
+            self.nested(token[2])
+            node = ("unary", token[1], self.unary())
+            self.nesting -= 1
+            return node
         return self.postfix(self.primary())
 
     def primary(self) -> tuple:
@@ -143,16 +162,20 @@ class _Parser:
                     raise WatchError(f"{self.text!r}: no function {value!r} in watches; they have "
                                      f"{', '.join(sorted(FUNCTIONS))}")
                 self.take("(")
+                self.nested(column)
                 args = [self.expression(0)]
                 while self.peek() is not None and self.peek()[1] == ",":
                     self.take(",")
                     args.append(self.expression(0))
                 self.take(")")
+                self.nesting -= 1
                 return ("call", value, args)
             return ("name", value)
         if value == "(":
+            self.nested(column)
             inner = self.expression(0)
             self.take(")")
+            self.nesting -= 1
             return inner
         raise WatchError(f"{self.text!r}: unexpected {value!r} at column {column + 1}")
 
@@ -165,9 +188,24 @@ class _Parser:
                     raise WatchError(f"{self.text!r}: a member or swizzle name expected at column {column + 1}")
                 node = ("member", node, member)
             else:
+                self.nested(token[2])
                 node = ("index", node, self.expression(0))
                 self.take("]")
+                self.nesting -= 1
         return node
+
+
+def _depth(tree: tuple) -> int:
+    """How many nodes deep ``tree`` is, counted without recursion."""
+    deepest, stack = 0, [(tree, 1)]
+    while stack:
+        node, depth = stack.pop()
+        deepest = max(deepest, depth)
+        for part in node[1:]:
+            for child in (part if isinstance(part, list) else [part]):
+                if isinstance(child, tuple):
+                    stack.append((child, depth + 1))
+    return deepest
 
 
 def _collect(tree: tuple, names: set[str]) -> None:
