@@ -453,3 +453,45 @@ def test_the_debug_session_goes_on_after_a_watch_too_deep(tmp_path, capsys):
     errors = [line for line in out.splitlines() if line.startswith("error: ")]
     assert len(errors) == 2 and "nested more than 32 deep" in errors[0] and "256 operations deep" in errors[1]
     assert "\n* 0: " in out            # the command after them ran
+
+
+# --- non-finite varyings: only the position decides what is dropped ------------------------------------------
+
+NONFINITE_VS = """#version 330 core
+in vec4 p;
+in float v;
+in int k;
+{qual} out float o;
+flat out int ko;
+void main() {{ gl_Position = p; gl_PointSize = 3.0; o = v; ko = k; }}
+"""
+NONFINITE_FS = """#version 330 core
+{qual} in float o;
+flat in int ko;
+out vec4 c;
+void main() {{ c = vec4(isnan(o) ? 0.25 : (isinf(o) ? 0.5 : 0.75), float(ko & 1), clamp(o, 0.0, 1.0), 1.0); }}
+"""
+INSIDE = np.array([[-0.8, -0.8, 0, 1], [0.8, -0.7, 0, 1], [0, 0.8, 0, 1]], np.float32)
+CLIPPED = np.array([[-1.8, -0.8, 0, 1], [0.8, -0.7, 0, 1], [0, 0.8, 0, 1]], np.float32)       # x and z planes
+PERSPECTIVE = np.array([[-0.8, -0.8, -2, 1], [1.6, -1.4, 0, 2], [0, 0.8, 0, 1]], np.float32)
+
+
+@pytest.mark.parametrize("qual", ["smooth", "flat", "noperspective"])
+@pytest.mark.parametrize("mode", ["triangles", "line_loop", "points"])
+def test_a_nan_or_inf_varying_is_interpolated_not_dropped_as_llvmpipe_does(qual, mode):
+    """A primitive with finite positions and a NaN or infinite varying at one vertex: llvmpipe draws it, and
+    the value reaches the fragments as its arithmetic makes it (NaN from inf - inf across a triangle, inf
+    itself on a point). We dropped such triangles before; now the pictures are llvmpipe's, bit for bit."""
+    program = Program(NONFINITE_VS.format(qual=qual), NONFINITE_FS.format(qual=qual))
+    state = RenderState(cull="none", depth_test=None, point_size=3.0)
+    for pos in (INSIDE, CLIPPED, PERSPECTIVE):
+        for bad in (np.nan, np.inf, -np.inf):
+            for vertex in (0, 2):                                  # 2 is the provoking vertex
+                v = np.array([0.5, 0.25, 0.75], np.float32)
+                v[vertex] = bad
+                attributes = {"p": pos, "v": v, "k": np.array([1, 2, 3], np.int32)}
+                fb = Framebuffer(16, 16)
+                fb.clear()
+                draw(fb, program, attributes, state=state, mode=mode)
+                ref = reference_draw((16, 16), program, attributes, state=state, mode=mode)
+                assert fb.color[..., 3].any() and np.array_equal(fb.color, ref.color), (pos, bad, vertex)

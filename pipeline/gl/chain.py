@@ -89,7 +89,8 @@ def _cull(measure: Callable[..., tuple[np.ndarray, np.ndarray]]) -> Callable[[Dr
 def _point_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
     sizes = records["clipped"].point_size     # gl_PointSize per point, where the shader writes it
     use_shader = ctx.state.program_point_size and sizes is not None
-    return point_squares(records["window"], sizes if use_shader else np.float32(ctx.state.point_size))
+    return point_squares(records["window"], sizes if use_shader else np.float32(ctx.state.point_size),
+                         ctx.interpolation)
 
 
 def _line_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:

@@ -33,16 +33,16 @@ CLIP_DISTANCE = "gl_ClipDistance"      # the varying that carries the vertex sha
 F32 = np.float32
 
 
-def _finite_vertices(shaded: ShadedVertices, flat: set[str], user_planes: tuple[int, ...]) -> np.ndarray:
-    """(N,) bool: the vertex's position, every varying it interpolates and each enabled clip distance are finite.
+def _finite_vertices(shaded: ShadedVertices, user_planes: tuple[int, ...]) -> np.ndarray:
+    """(N,) bool: the vertex's position and each enabled clip distance are finite.
 
-    llvmpipe counts a non-finite clip distance as outside its plane and then
-    drops the primitive when it meets it while clipping: the same end.
+    Only they decide which primitives are dropped, as in llvmpipe: a NaN or an
+    infinity in any other varying is interpolated as it is (NaN reaches the
+    fragments that read it). llvmpipe counts a non-finite clip distance as
+    outside its plane and then drops the primitive when it meets it while
+    clipping: the same end.
     """
     finite = np.all(np.isfinite(shaded.pos_clip), axis=1)
-    for k, a in shaded.varyings.items():
-        if k not in flat and k != CLIP_DISTANCE:
-            finite &= np.all(np.isfinite(a.reshape(len(a), int(np.prod(a.shape[1:])))), axis=1)
     if user_planes:
         finite &= np.all(np.isfinite(shaded.varyings[CLIP_DISTANCE][:, list(user_planes)]), axis=1)
     return finite
@@ -78,7 +78,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     planes = _planes(user_planes)
     clip_distance = shaded.varyings.get(CLIP_DISTANCE)
     # Finiteness and outcodes (a bit per plane the vertex is outside) per vertex, then per triangle.
-    vertex_finite = _finite_vertices(shaded, flat, user_planes)
+    vertex_finite = _finite_vertices(shaded, user_planes)
     vertex_code = np.zeros(len(shaded.pos_clip), dtype=np.uint16)
     for bit, plane in enumerate(planes):
         vertex_code |= (_distance(shaded.pos_clip, plane, clip_distance) < 0).astype(np.uint16) << np.uint16(bit)
@@ -248,7 +248,7 @@ def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: M
     flat = {k for k, v in interpolation.items() if v == "flat"}
     v = primitives.vertices[:, 0]
     pos = np.take(shaded.pos_clip, v, axis=0)
-    finite = np.take(_finite_vertices(shaded, flat, user_planes), v)
+    finite = np.take(_finite_vertices(shaded, user_planes), v)
     inside = finite & (pos[:, 3] > 0)
     clip_distance = None if CLIP_DISTANCE not in shaded.varyings else np.take(shaded.varyings[CLIP_DISTANCE], v, axis=0)
     for plane in _planes(user_planes):
@@ -275,7 +275,7 @@ def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Ma
     flat = {k for k, v in interpolation.items() if v == "flat"}
     linear = {k for k, v in interpolation.items() if v == "noperspective"}
     v = primitives.vertices
-    finite = np.take(_finite_vertices(shaded, flat, user_planes), v).all(axis=1)
+    finite = np.take(_finite_vertices(shaded, user_planes), v).all(axis=1)
     dropped = primitives.primitive_id[~finite]
     v, prim = v[finite], primitives.primitive_id[finite]
     clip_distance = None if CLIP_DISTANCE not in shaded.varyings else np.take(shaded.varyings[CLIP_DISTANCE], v, axis=0)

@@ -17,9 +17,9 @@ interpolated value is the one llvmpipe computes, bit for bit:
 - each fragment evaluates fma(dady, Y, fma(dadx, X, a0)) (lp_bld_interp.c),
   and a perspective-correct varying is that times 1 / (1/w plane).
 
-Points and lines reach here as the triangles covering them; a line brings
-the planes its setup made (``pipeline.gl.stages.setup``), and a point's
-triangles carry its values at every corner, so their planes are constant.
+Points and lines reach here as the triangles covering them, with the
+planes their setup made (``pipeline.gl.stages.setup``): constant ones for a
+point, along the line for a line.
 """
 
 from __future__ import annotations

@@ -8,9 +8,10 @@ when its centre (256 i, 256 j on the grid) lies in the square with its left
 and bottom edges included and its right and top edges not. Split along a
 diagonal into two triangles, the rasteriser's tie rule gives exactly that
 square. Every vertex of the two triangles carries the point's own depth,
-1/w and varyings, so their planes are constant: each fragment gets the
-point's values (times w over w for perspective-correct ones, as llvmpipe
-computes them). gl_PointCoord gets planes of its own.
+1/w and varyings, and their planes are set constant, as llvmpipe sets
+them: each fragment gets the point's values (times w over w for
+perspective-correct ones, as llvmpipe computes them). gl_PointCoord gets
+planes of its own.
 
 Lines (:func:`line_parallelograms`) become llvmpipe's diamond-exit
 parallelograms, split the same way, and bring the planes llvmpipe sets up
@@ -41,8 +42,11 @@ def point_width(size: np.ndarray) -> np.ndarray:
     return np.maximum(subpixel_snap(np.minimum(size, F32(MAX_POINT_SIZE))), ONE)
 
 
-def point_squares(points: WindowPrimitives, size: np.ndarray) -> WindowPrimitives:
-    """Two triangles per point (rows 2p and 2p + 1 for point p), with their grid positions set.
+def point_squares(points: WindowPrimitives, size: np.ndarray, interpolation: Mapping[str, str]) -> WindowPrimitives:
+    """Two triangles per point (rows 2p and 2p + 1 for point p), with their grid positions set and their
+    planes constant: a0 the point's value, dadx = dady = 0 (lp_setup_point.c's constant_coef), so that an
+    infinite varying reaches the fragments as infinity (planes through three equal infinite corners would
+    make NaN: inf - inf).
 
     ``size`` is (P,) in pixels: gl_PointSize per point, or glPointSize for all.
     """
@@ -59,11 +63,13 @@ def point_squares(points: WindowPrimitives, size: np.ndarray) -> WindowPrimitive
         return np.broadcast_to(one[:, None], (2 * n, 3) + one.shape[1:])
 
     coord = point_coord_planes(points.pos_window[:, 0], points.inv_w[:, 0], width)
+    values = np.repeat(vertex_values(points, interpolation)[0][0], 2, axis=1)         # (P values, 2 points)
+    planes = np.stack([values, np.zeros_like(values), np.zeros_like(values)])
     return WindowPrimitives(pos, doubled(points.inv_w[..., None])[..., 0], np.ones(2 * n, bool),
                             {k: doubled(a) for k, a in points.varyings.items()},
                             {k: np.repeat(a, 2, axis=0) for k, a in points.provoking.items()},
                             np.repeat(points.primitive_id, 2), pos_fixed=fixed,
-                            point_coord=np.repeat(coord, 2, axis=0))
+                            point_coord=np.repeat(coord, 2, axis=0), planes=planes)
 
 
 def _split(quads: np.ndarray) -> np.ndarray:
