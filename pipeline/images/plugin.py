@@ -96,8 +96,12 @@ class ImageRegression:
     def golden(self, name: str | None = None, kind: str = "u") -> Path:
         """The golden image's path for this test (and ``name``, for a test that checks several images):
         ``.png`` for an integer image (``kind`` "u"), ``.exr`` for a float one ("f")."""
-        stem = _safe(self._request.node.name + (f"-{name}" if name else ""))
-        return self.baseline / f"{stem}{'.exr' if kind == 'f' else '.png'}"
+        return self.baseline / f"{self._stem(name)}{'.exr' if kind == 'f' else '.png'}"
+
+    def _stem(self, name: str | None) -> str:
+        """The test's id within its file (``Class::test[param]``) and ``name``, one to one as a file name."""
+        within_file = self._request.node.nodeid.split("::", 1)[1]
+        return _safe(within_file) + ("" if name is None else f"-{_safe(name)}")
 
     def check(self, actual: Any, name: str | None = None, *, metric: str = "rms", **thresholds: float) -> None:
         """Compare ``actual`` with the golden image, or write it there under ``--image-update``."""
@@ -117,13 +121,17 @@ class ImageRegression:
         if not golden.is_file():
             pytest.fail(f"no golden image {golden}; make it with:\n  pytest '{self._request.node.nodeid}' "
                         "--image-update", pytrace=False)
-        folder = self.results / (_safe(self._request.node.nodeid) + ("" if name is None else f"-{_safe(name)}"))
+        folder = self.results / self._request.node.nodeid.split("::", 1)[0] / self._stem(name)    # test file / test
         assert_images_match(pixels, golden, results=folder, metric=metric, **thresholds)
         shutil.rmtree(folder, ignore_errors=True)       # an earlier failure's images are stale now
 
 
 def _safe(text: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.\-\[\]]+", "_", text)
+    """``text`` as part of a file name, one to one: letters, digits and ``_ . [ ]`` stay, any other character
+    becomes ``%XX`` per UTF-8 byte (``%`` and ``-`` too), so two test ids never share a golden image
+    (``a b`` is ``a%20b``, ``a:b`` is ``a%3Ab``) and ``-`` is left to join a test's name to an image's."""
+    return re.sub(r"[^A-Za-z0-9_.\[\]]", lambda m: "".join(f"%{b:02X}" for b in m[0].encode("utf-8", "surrogatepass")),
+                  text)
 
 
 _GOLDEN = "pipeline golden image written"

@@ -42,7 +42,7 @@ def test_a_failure_reports_idiffs_numbers_and_writes_actual_expected_and_diff(py
     result.assert_outcomes(failed=1)
     result.stdout.fnmatch_lines(["*Max error  = 0.392157 @ (4, 3, R)*", "*1 pixels (0.521%) over 0.00784314 (fail)*",
                                  "*actual: *actual.png", "*expected: *expected.png", "*diff: *diff.png"])
-    folder = pytester.path / ".image-results" / "test_pic.py_test_picture"
+    folder = pytester.path / ".image-results" / "test_pic.py" / "test_picture"
     assert sorted(p.name for p in folder.iterdir()) == ["actual.png", "diff.png", "expected.png"]
     assert read_image(folder / "actual.png")[3, 4].tolist() == [200, 200, 200]
     diff = read_image(folder / "diff.png")
@@ -109,8 +109,40 @@ def test_a_test_that_passes_again_removes_its_stale_results(pytester):
     pytester.runpytest("--image-update").assert_outcomes(passed=1)
     pytester.makepyfile(test_pic=TEST.format(value=200))
     pytester.runpytest().assert_outcomes(failed=1)
-    folder = pytester.path / ".image-results" / "test_pic.py_test_picture"
+    folder = pytester.path / ".image-results" / "test_pic.py" / "test_picture"
     assert folder.is_dir()
     pytester.makepyfile(test_pic=TEST.format(value=100))
     pytester.runpytest().assert_outcomes(passed=1)
     assert not folder.exists()
+
+
+CLASHING = """
+import numpy as np
+import pytest
+
+@pytest.mark.parametrize("key", ["a b", "a:b", "a_b", "a/b", "a%20b", "a-b", "\\u00e9", "e\\u0301"])
+def test_id(image_regression, key):
+    image_regression.check(np.full((2, 2, 3), 10, np.uint8))
+    image_regression.check(np.full((2, 2, 3), 20, np.uint8), name="x-y")
+    image_regression.check(np.full((2, 2, 3), 30, np.uint8), name="x")
+
+class TestOne:
+    def test_id(self, image_regression):
+        image_regression.check(np.full((2, 2, 3), 40, np.uint8))
+
+class TestTwo:
+    def test_id(self, image_regression):
+        image_regression.check(np.full((2, 2, 3), 50, np.uint8))
+"""
+
+
+def test_golden_names_are_one_to_one_with_test_ids(pytester):
+    """Test ids that differ only in characters a file name cannot hold (``a b``, ``a:b``, ``a_b``), or in which
+    class they sit, never share a golden: every check writes a file of its own, and each matches its own."""
+    pytester.makepyfile(test_ids=CLASHING)
+    pytester.runpytest("--image-update").assert_outcomes(passed=10)
+    goldens = sorted(p.name for p in (pytester.path / "baseline" / "test_ids").iterdir())
+    assert len(goldens) == 8 * 3 + 2, goldens
+    assert "test_id[a%20b].png" in goldens and "test_id[a%3Ab].png" in goldens and "test_id[a_b]-x%2Dy.png" in goldens
+    assert "TestOne%3A%3Atest_id.png" in goldens and "TestTwo%3A%3Atest_id.png" in goldens
+    pytester.runpytest().assert_outcomes(passed=10)
