@@ -495,3 +495,46 @@ def test_a_nan_or_inf_varying_is_interpolated_not_dropped_as_llvmpipe_does(qual,
                 draw(fb, program, attributes, state=state, mode=mode)
                 ref = reference_draw((16, 16), program, attributes, state=state, mode=mode)
                 assert fb.color[..., 3].any() and np.array_equal(fb.color, ref.color), (pos, bad, vertex)
+
+
+# --- one line of ours on stderr, no C library's noise beside it -------------------------------------------
+
+def _png(width: int, height: int, data: bytes) -> bytes:
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", data) + chunk(b"IEND", b""))
+
+
+NOISY_FILES = {
+    "corrupt.png": b"\x89PNG\r\n\x1a\n garbage garbage",
+    "empty.png": _png(0, 0, __import__("zlib").compress(b"")),
+    "truncated.png": _png(2, 2, __import__("zlib").compress(b"\0" + b"\xff" * 6 + b"\0" + b"\x10" * 6)[:-4]),
+    "bad.vtp": b'<?xml version="1.0"?>\n<VTKFile type="PolyData"><PolyData><Piece NumberOfPoints="3"',
+    "random.vtu": bytes(np.random.default_rng(5).integers(0, 256, 500, dtype=np.uint8)),
+}
+
+
+@pytest.mark.parametrize("name", NOISY_FILES)
+def test_libpng_and_vtk_print_nothing_beside_our_one_line(tmp_path, capfd, name):
+    """libpng ("libpng error: ...") and VTK's output window wrote to the process's stderr, beside our message;
+    now only ours is there, at the file-descriptor level, and it carries the library's reason."""
+    from pipeline.cli import main
+
+    (tmp_path / name).write_bytes(NOISY_FILES[name])
+    scene = ("[camera]\neye = [0, 0, 5]\ntarget = [0, 0, 0]\n[[objects]]\n" +
+             (f"mesh = '{name}'\n" if name.endswith(("vtp", "vtu")) else
+              f"mesh = 'cube'\nfragment_shader = 'textured.frag'\nuniforms = {{ tex = '{name}' }}\n"))
+    (tmp_path / "scene.toml").write_text(scene)
+    runs = [(["render", str(tmp_path / "scene.toml"), "-o", str(tmp_path / "out.png")], 2, "pipeline render: ")]
+    if name.endswith(".png"):
+        runs.append((["compare", str(tmp_path / name), str(tmp_path / name)], 4, "pipeline compare: "))
+    for argv, status, start in runs:
+        assert main(argv) == status
+        err = capfd.readouterr().err
+        assert len(err.splitlines()) == 1 and err.startswith(start) and name in err, err
+        assert any(word in err for word in ("PNG", "XML", "IHDR")), err

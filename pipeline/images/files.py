@@ -13,9 +13,11 @@ more than :data:`MAX_IMAGE_VALUES` values.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -46,6 +48,25 @@ class ImageHeader:
     width: int
     height: int
     channels: int
+
+
+@contextlib.contextmanager
+def c_stderr_quiet() -> Iterator[None]:
+    """The C libraries under OpenImageIO (libpng's "libpng error: ...", libtiff's warnings) print to the
+    process's stderr beside our one-line message, which already carries OpenImageIO's reason: while the
+    block runs, file descriptor 2 goes to a temporary file that is then dropped. Python's own sys.stderr is
+    left alone, and the descriptor is put back however the block ends."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with tempfile.TemporaryFile() as sink:
+            os.dup2(sink.fileno(), 2)
+            try:
+                yield
+            finally:
+                os.dup2(saved, 2)
+    finally:
+        os.close(saved)
 
 
 def read_header(path: str | os.PathLike[str]) -> ImageHeader:
@@ -80,7 +101,8 @@ def open_image(path: Path, config: Any) -> Any:
     OpenImageIO's reason, on one line, if it cannot open it."""
     if not path.is_file():
         raise ImageFileError(f"{_shown_path(path)}: no such image file")
-    inp = oiio.ImageInput.open(_utf8_name(path, ImageFileError), config)
+    with c_stderr_quiet():
+        inp = oiio.ImageInput.open(_utf8_name(path, ImageFileError), config)
     if inp is None:
         raise ImageFileError(f"{path}: cannot read image: {' '.join(oiio.geterror().split())}")
     return inp
@@ -146,7 +168,8 @@ def write_atomically(path: str | os.PathLike[str], write: Callable[[str, str], N
         raise ImageWriteError(f"{path}: cannot write in {str(path.parent)!r}: {exc.strerror}") from None
     os.close(fd)
     try:
-        write(tmp, str(path))
+        with c_stderr_quiet():
+            write(tmp, str(path))
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)       # mkstemp's 0600 is for the temporary file only
@@ -219,13 +242,15 @@ def read_image_file(path: str | os.PathLike[str], associate_alpha: bool = False)
         spec = inp.spec()
         check_decodable(spec, path)
         native = {"uint8": "uint8", "uint16": "uint16"}.get(str(spec.format), "float")
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, native)
-        subimages = _count(lambda n: inp.seek_subimage(n, 0))
-        miplevels = _count(lambda n: inp.seek_subimage(0, n))
+        with c_stderr_quiet():
+            pixels = inp.read_image(0, 0, 0, spec.nchannels, native)
+            reason = " ".join(inp.geterror().split()) if pixels is None else ""
+            subimages = _count(lambda n: inp.seek_subimage(n, 0))
+            miplevels = _count(lambda n: inp.seek_subimage(0, n))
     finally:
         inp.close()
     if pixels is None:
-        raise ImageFileError(f"{path}: cannot read image pixels")
+        raise ImageFileError(f"{path}: cannot read image pixels" + (f": {reason}" if reason else ""))
     pixels = np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels)
     return ImageFile(pixels, tuple(spec.channelnames), subimages, miplevels)
 

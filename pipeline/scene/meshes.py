@@ -126,19 +126,26 @@ def _check_file(path: Path, what: str) -> dict[str, Any]:
 
 def _vtk_read(path: Path, what: str, settings: dict[str, Any]) -> Any:
     """The dataset VTK's reader for the file's extension makes; VTK's first error, if any, as a MeshError
-    (VTK logs its errors and returns what it has, often nothing)."""
+    (VTK logs its errors and returns what it has, often nothing). Making the reader already parses an XML
+    file's header, so the catcher and the silenced stderr (VTK's output window prints there, beside our one
+    line) hold from the start."""
     import pyvista as pv
 
-    try:
-        reader = pv.get_reader(path)
-        for name, value in settings.items():
-            getattr(reader.reader, f"Set{name}")(value)
-        with pv.vtk_verbosity("off"), pv.VtkErrorCatcher(send_to_logging=False) as caught:
+    from pipeline.images.files import c_stderr_quiet
+
+    failure = None
+    with c_stderr_quiet(), pv.vtk_verbosity("off"), pv.VtkErrorCatcher(send_to_logging=False) as caught:
+        try:
+            reader = pv.get_reader(path)
+            for name, value in settings.items():
+                getattr(reader.reader, f"Set{name}")(value)
             data = reader.read()
-    except Exception as exc:   # pyvista and VTK raise many kinds for unreadable files
-        raise MeshError(f"cannot read {what}: {_first_line(exc)}") from None
-    if caught.error_events:
+        except Exception as exc:   # pyvista and VTK raise many kinds for unreadable files
+            failure = exc
+    if caught.error_events:        # the first says most: the later ones are the pipeline giving up
         raise MeshError(f"cannot read {what}: {_first_line(caught.error_events[0].alert)}")
+    if failure is not None:
+        raise MeshError(f"cannot read {what}: {_first_line(failure)}") from None
     return data
 
 
