@@ -13,9 +13,9 @@ test: setup
 bench: setup
 	.venv/bin/python benchmarks/run.py
 
-# Thousands of hostile draws (tests/gl/test_fuzz.py); the test suite runs a short slice of the same.
+# Thousands of hostile draws and scene files (tests/gl/test_fuzz.py, tests/scene/test_scene_fuzz.py); the test suite runs a short slice of the same.
 fuzz: setup
-	PIPELINE_FUZZ_EXAMPLES=10000 .venv/bin/python -m pytest -n auto -p no:cacheprovider tests/gl/test_fuzz.py
+	PIPELINE_FUZZ_EXAMPLES=10000 .venv/bin/python -m pytest -n auto -p no:cacheprovider tests/gl/test_fuzz.py tests/scene/test_scene_fuzz.py
 
 gallery: setup
 	.venv/bin/python tools/gallery
