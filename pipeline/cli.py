@@ -1,17 +1,22 @@
 """The ``pipeline`` command line: ``render``, ``diff``, ``debug``, ``serve``, ``compare`` and ``info``.
 
 A user's mistake (a bad scene, a missing file, an unwritable output) is
-one line on stderr and exit status 2, with nothing written; ``--debug``
-shows the traceback as well.
+one line on stderr and exit status 2 (4 for ``compare``, whose 2 is a failed
+comparison), with nothing written; ``--debug`` shows the traceback as well.
+A bug of ours is one line too, saying so.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import os
 import re
+import signal
 import sys
-from collections.abc import Sequence
+import threading
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -24,6 +29,7 @@ if TYPE_CHECKING:
     from pipeline.scene import Scene
 
 EXIT_USER_ERROR = 2
+EXIT_FILE_ERROR = 4         # pipeline compare's, as idiff's: 2 there is a failed comparison
 
 
 class UsageError(PipelineError, ValueError):
@@ -50,13 +56,17 @@ def _numbered(output: Path, frame: int) -> Path:
     return output.with_name(f"{output.stem}_{frame:04d}{output.suffix}")
 
 
-def _check_writable(path: Path) -> None:
-    if not path.parent.is_dir():
-        raise UsageError(f"{path}: the folder {str(path.parent)!r} does not exist")
-    if not os.access(path.parent, os.W_OK):
-        raise UsageError(f"{path}: the folder {str(path.parent)!r} is not writable")
-    if path.is_dir():
-        raise UsageError(f"{path}: is a folder, not an image file")
+def _check_outputs(output: Path, depth: Path | None, gif: Path | None, frames: range | None) -> None:
+    """Every file the command will write, checked before it writes the first: writable, and no two the same."""
+    from pipeline.images.files import check_writable
+
+    first = {flag: path if frames is None or flag == "--gif" else _numbered(path, frames[0])
+             for flag, path in (("-o", output), ("--depth", depth), ("--gif", gif)) if path is not None}
+    for i, (flag, path) in enumerate(first.items()):
+        for other, earlier in list(first.items())[:i]:
+            if os.path.abspath(path) == os.path.abspath(earlier):
+                raise UsageError(f"{path}: {other} and {flag} name the same file")
+        check_writable(path, len(frames) if flag == "--gif" else 1)
 
 
 def _render(args: argparse.Namespace) -> int:
@@ -66,39 +76,49 @@ def _render(args: argparse.Namespace) -> int:
 
     scene = _loaded_scene(args)
     output = Path(args.output or (Path(args.scene).stem if args.scene else "default") + ".png")
-    depth = Path(args.depth) if args.depth else None
-    for path in [output] + ([depth] if depth else []) + ([Path(args.gif)] if args.gif else []):
-        _check_writable(path)
-    frames: list[int | None] = [None] if args.frames is None else list(args.frames)
-    files = {f: (output, depth) if f is None else (_numbered(output, f), depth and _numbered(depth, f))
-             for f in frames}
-    skipped = {f for f in frames if args.resume and _complete(files[f], scene.size)}
+    depth, gif = (Path(args.depth) if args.depth else None), (Path(args.gif) if args.gif else None)
+    _check_outputs(output, depth, gif, args.frames)
+    frames: Sequence[int | None] = [None] if args.frames is None else args.frames     # a range: never listed whole
     tiles = tile_grid(scene.size, *parse_grid(args.tiles)) if args.tiles else [None]
-    jobs = [FrameJob(f, args.time if f is None else scene.frame_time(f), args.backend, args.engine, depth is not None,
-                     tile) for f in frames if f not in skipped for tile in tiles]
-    images, failed = _render_jobs(scene, jobs, args, files, len(tiles))
-    for f in frames:
-        if f not in failed:
-            path, depth_path = files[f]
-            print(path if depth_path is None else f"{path} {depth_path}")
+    # Frames go out a batch at a time, so that --frames 0:1000000000 starts at once and memory stays bounded.
+    batch = max(64, 8 * max(args.jobs, 1))
+    images: dict[int | None, object] = {}
+    failed = 0
+    with _cluster(args) as client:
+        for start in range(0, len(frames), batch):
+            part = frames[start:start + batch]
+            files = {f: (output, depth) if f is None else (_numbered(output, f), depth and _numbered(depth, f))
+                     for f in part}
+            skipped = {f for f in part if args.resume and _complete(files[f], scene.size)}
+            jobs = [FrameJob(f, args.time if f is None else scene.frame_time(f), args.backend, args.engine,
+                             depth is not None, tile) for f in part if f not in skipped for tile in tiles]
+            kept, bad = _render_jobs(scene, jobs, args, files, len(tiles), client)
+            images.update(kept)
+            for f in part:
+                if f not in bad:
+                    path, depth_path = files[f]
+                    print(path if depth_path is None else f"{path} {depth_path}", flush=True)
+            failed += len(bad)
     if failed:
         if args.frames is not None:
-            print(f"pipeline render: {len(failed)} of {len(frames)} frames failed; the others were written",
+            print(f"pipeline render: {failed} of {len(frames)} frames failed; the others were written",
                   file=sys.stderr)
         return EXIT_USER_ERROR
-    if args.gif:
+    if gif is not None:
         from pipeline.images.files import read_image, write_frames
 
-        write_frames(args.gif, [images[f] if f in images else read_image(files[f][0]) for f in frames],
+        write_frames(gif, [images[f] if f in images else read_image(_numbered(output, f)) for f in frames],
                      fps=scene.spec.animation.fps)
-        print(args.gif)
+        print(gif)
     return 0
 
 
 def _render_jobs(scene: Scene, jobs: list[FrameJob], args: argparse.Namespace,
-                 files: dict[int | None, tuple[Path, Path | None]], tiles: int) -> tuple[dict, set]:
-    """Run the jobs where the arguments say and write each frame's files as it completes (its last tile, with
-    tiles); returns the colour images kept for a GIF and the frames that failed, each said on stderr."""
+                 files: dict[int | None, tuple[Path, Path | None]], tiles: int,
+                 client: object | None) -> tuple[dict, set]:
+    """Run the jobs where the arguments say (``client``: on its cluster) and write each frame's files as it
+    completes (its last tile, with tiles); returns the colour images kept for a GIF and the frames that
+    failed, each said on stderr."""
     from tqdm import tqdm
 
     from pipeline.cluster.frames import Assembly, rendered
@@ -107,23 +127,22 @@ def _render_jobs(scene: Scene, jobs: list[FrameJob], args: argparse.Namespace,
     images, failed, assembly = {}, set(), Assembly(scene.size, tiles)
     bar = dict(total=len(jobs), unit="tile" if tiles > 1 else "frame", leave=False,
                disable=len(jobs) < 2 or not sys.stderr.isatty())
-    with _cluster(args) as client:
-        for job, pixels in tqdm(rendered(scene, jobs, args.jobs, client), **bar):
-            if isinstance(pixels, PipelineError) or job.frame in failed:
-                if job.frame not in failed:
-                    failed.add(job.frame)
-                    where = "" if job.frame is None else f"frame {job.frame}: "
-                    print(f"pipeline render: {where}{pixels}", file=sys.stderr)
-                continue
-            pixels = assembly.add(job, pixels)
-            if pixels is None:          # more tiles of this frame to come
-                continue
-            path, depth_path = files[job.frame]
-            write_image(path, pixels.color)
-            if depth_path is not None:
-                write_image(depth_path, pixels.depth)
-            if args.gif:
-                images[job.frame] = pixels.color
+    for job, pixels in tqdm(rendered(scene, jobs, args.jobs, client), **bar):
+        if isinstance(pixels, PipelineError) or job.frame in failed:
+            if job.frame not in failed:
+                failed.add(job.frame)
+                where = "" if job.frame is None else f"frame {job.frame}: "
+                print(f"pipeline render: {where}{pixels}", file=sys.stderr)
+            continue
+        pixels = assembly.add(job, pixels)
+        if pixels is None:          # more tiles of this frame to come
+            continue
+        path, depth_path = files[job.frame]
+        write_image(path, pixels.color)
+        if depth_path is not None:
+            write_image(depth_path, pixels.depth)
+        if args.gif:
+            images[job.frame] = pixels.color
     return images, failed
 
 
@@ -200,12 +219,12 @@ def _compare(args: argparse.Namespace) -> int:
     result = compare_images(*files, thresholds, args.metric)
     if args.verbose or (result.status and not args.quiet):
         print("\n".join(result.idiff_lines()))
-    _compare_pictures(args, result)
+    written = _compare_pictures(args, result)
     if max(f.subimages for f in files) > 1 and not args.quiet:
         print(f"Only compared the first subimage (of {files[0].subimages} and {files[1].subimages}, respectively)")
     if not args.quiet or result.status == FAILURE:
         print(VERDICTS[result.status], file=sys.stderr if args.quiet else sys.stdout)
-    return result.status
+    return result.status if written else FILE_ERROR
 
 
 def _compare_folders(args: argparse.Namespace) -> int:
@@ -249,9 +268,10 @@ def _compare_folders(args: argparse.Namespace) -> int:
     return worst
 
 
-def _compare_pictures(args: argparse.Namespace, result: Comparison) -> None:
+def _compare_pictures(args: argparse.Namespace, result: Comparison) -> bool:
     """Write idiff's -o difference image and our --diff heat map, as asked; a picture that cannot be written is
-    said on stderr and leaves the verdict as it is, as in idiff."""
+    said on stderr, the verdict is printed still, and the exit status is a file error's (False), not the
+    verdict's: a CI job must not read a lost picture as "the images differ" or as a pass."""
     from pipeline.images.compare import diff_image, difference_image, write_difference_image
     from pipeline.images.files import ImageWriteError, write_image
 
@@ -264,6 +284,8 @@ def _compare_pictures(args: argparse.Namespace, result: Comparison) -> None:
                 print(f"diff image: {args.diff}")
     except ImageWriteError as exc:
         print(f"pipeline compare: {exc}", file=sys.stderr)
+        return False
+    return True
 
 
 # idiff's thresholds, as `pipeline compare` takes them: name (a Thresholds field), type, default, metavar, help.
@@ -287,17 +309,29 @@ def _debug(args: argparse.Namespace) -> int:
     scene = _loaded_scene(args)
     frame = render(scene, args.time, trace=True)
     if args.script:
-        try:
-            script = open(args.script, encoding="utf-8")
-        except OSError as exc:
-            raise UsageError(f"{args.script}: cannot read the script: {exc.strerror}") from exc
-        with script:
-            Debugger(frame, stdin=script).cmdloop()
+        Debugger(frame, stdin=io.StringIO(_script(args.script))).cmdloop()
     elif not sys.stdin.isatty():
         Debugger(frame, stdin=sys.stdin).cmdloop()
     else:
         Debugger(frame).cmdloop()
     return 0
+
+
+def _script(path: str) -> str:
+    """The debugger commands in the file at ``path``: UTF-8 text, or a named error (a binary file is not)."""
+    try:
+        raw = Path(path).read_bytes()
+    except OSError as exc:
+        raise UsageError(f"{path}: cannot read the script: {exc.strerror}") from exc
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise UsageError(f"{path}: the script is not UTF-8 text (byte {exc.start} is {raw[exc.start]:#04x}); "
+                         "it holds debugger commands, one a line") from None
+    if "\0" in text:
+        raise UsageError(f"{path}: the script holds a NUL byte (at {text.index(chr(0))}), so it is not text; "
+                         "it holds debugger commands, one a line")
+    return text
 
 
 def _stages(args: argparse.Namespace) -> int:
@@ -517,16 +551,50 @@ def main(argv: Sequence[str] | None = None) -> int:
         _parser().error(f"--jobs must be at least 1, got {args.jobs}")
     if getattr(args, "cluster", None) and getattr(args, "jobs", 1) > 1:
         _parser().error("--jobs is for this machine's processes; with --cluster the cluster's workers render")
+    failed = EXIT_FILE_ERROR if args.command == "compare" else EXIT_USER_ERROR    # compare's 2 is "they differ"
     try:
-        return args.run(args)
+        with _terminated_as_interrupt():
+            return args.run(args)
+    except BrokenPipeError:           # the reader left (pipeline render --frames ... | head): quietly, as cat does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())      # no second error at exit's flush
+        return 141
     except (PipelineError, OSError) as exc:
         if args.debug:
             raise
         print(f"pipeline {args.command}: {exc}", file=sys.stderr)
-        return EXIT_USER_ERROR
+        return EXIT_USER_ERROR if isinstance(exc, UsageError) else failed      # a usage error as argparse's
     except KeyboardInterrupt:
         print(f"pipeline {args.command}: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:
+        if args.debug:
+            raise
+        print(f"pipeline {args.command}: out of memory", file=sys.stderr)
+        return failed
+    except Exception as exc:          # a bug of ours, not the input's: one line still, the traceback with --debug
+        if args.debug:
+            raise
+        print(f"pipeline {args.command}: internal error ({type(exc).__name__}: {str(exc)[:200]}); "
+              "this is a bug: --debug shows the traceback to report", file=sys.stderr)
+        return failed
+
+
+@contextlib.contextmanager
+def _terminated_as_interrupt() -> Iterator[None]:
+    """SIGTERM (a CI job's timeout, kill) raises KeyboardInterrupt as Ctrl-C does, so that a write in progress
+    removes its temporary file; the handler before is put back after (main may run inside a test)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    before = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, before)
 
 
 if __name__ == "__main__":

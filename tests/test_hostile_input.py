@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import re
 import subprocess
 import sys
 import threading
@@ -15,10 +17,13 @@ import pipeline as pl
 from pipeline import Framebuffer, Program, RenderState, camera, draw
 from pipeline import draw as draw_module
 from pipeline import transforms as tf
+from pipeline.debug import steps
 from pipeline.errors import InputError, InputTypeError, PipelineError
 from pipeline.glsl import compile_shader
 from pipeline.glsl.executor.watchdog import ShaderTimeout, Watchdog
 from pipeline.glsl.frontend.compiler import ShaderCompileError
+from pipeline.glsl.observers.watch import WatchError, parse_watch
+from pipeline.images.files import ImageFileError, ImageWriteError
 from pipeline.math.quaternion import Quat
 from pipeline.reference import context as ref
 from pipeline.reference.draw import reference_coverage, reference_draw
@@ -367,3 +372,169 @@ def test_min_lod_above_max_lod_is_kept_as_gl_keeps_it(rng):
     fb = Framebuffer(16, 16)
     draw(fb, program, {"p": BIG}, {"tex": tex}, state=RenderState(cull="none"))
     assert fb.color.any()
+
+
+# --- the Python API: named errors, not IndexError, TypeError, OverflowError or UnicodeEncodeError -------------
+
+@pytest.fixture(scope="module")
+def traced(white):
+    return draw(Framebuffer(8, 8), white, {"p": BIG}, state=RenderState(cull="none"), trace=True)
+
+
+@pytest.mark.parametrize("call, error, message", [
+    (lambda t: steps.pixel(t, 1.5, 2), InputTypeError, r"^pixel x must be an integer, got 1.5$"),
+    (lambda t: steps.pixel(t, "3", "4"), InputTypeError, r"^pixel x must be an integer, got '3'$"),
+    (lambda t: steps.pixel(t, 2, True), InputTypeError, r"^pixel y must be an integer, got True$"),
+    (lambda t: steps.pixel(t, 2**70, 1), InputError, r"^pixel \(1180591620717411303424, 1\) is outside the 8 x 8"),
+    (lambda t: steps.primitive(t, 1.5), InputTypeError, r"^primitive must be an integer, got 1.5$"),
+    (lambda t: steps.primitive(t, None), InputTypeError, r"^primitive must be an integer, got None$"),
+    (lambda t: steps.vertex(t, "0"), InputTypeError, r"^vertex must be an integer, got '0'$"),
+    (lambda t: Framebuffer(2, 2).clear(depth="far"), InputTypeError, r"^clear depth must be a number .*'far'$"),
+    (lambda t: Framebuffer(2, 2).clear(depth=[0.5]), InputTypeError, r"^clear depth must be a number"),
+    (lambda t: tf.compose(np.eye(4), np.eye(3)), InputError,
+     r"^compose takes matrices of one size: matrices\[0\] is 4x4, matrices\[1\] is 3x3"),
+    (lambda t: tf.compose(np.zeros((2, 4, 4)), np.zeros((3, 4, 4))), InputError, r"do not broadcast together"),
+], ids=["pixel float", "pixel strings", "pixel bool", "pixel huge", "primitive float", "primitive None",
+        "vertex string", "clear depth string", "clear depth list", "compose 4 and 3", "compose stacks"])
+def test_api_arguments_of_the_wrong_kind_are_named_errors(traced, call, error, message):
+    with pytest.raises(error, match=message):
+        call(traced)
+
+
+@pytest.mark.parametrize("count, error, message", [
+    (-5, InputError, r"^count must be in \[0, 2147483647\], got -5$"),
+    (2**70, InputError, r"^count must be in \[0, 2147483647\], got 1180591620717411303424$"),
+    (1.5, InputTypeError, r"^count must be an integer, got 1.5$"),
+    ("3", InputTypeError, r"^count must be an integer, got '3'$"),
+])
+@pytest.mark.parametrize("method", ["run", "check"])
+def test_a_shader_count_is_a_glsizei(count, error, message, method):
+    shader = compile_shader("#version 330 core\nin float a;\nout float r;\nvoid main() { r = a; }\n", "vertex")
+    with pytest.raises(error, match=message):
+        getattr(shader, method)({}, count=count)
+
+
+def test_lone_surrogates_in_glsl_text_and_file_names_are_named_errors(tmp_path):
+    with pytest.raises(ShaderCompileError, match=r"^<string>:4: '\\ud800' at column 4 is a lone surrogate"):
+        compile_shader("#version 330 core\nin float a;\nout float r;\n// \ud800\nvoid main() { r = a; }\n", "vertex")
+    odd = os.fsdecode(bytes(tmp_path) + b"/\xff.png")         # a name that is not UTF-8, as Python holds it
+    with pytest.raises(ImageWriteError, match=r"\\xff.png: the file name is not UTF-8"):
+        Framebuffer(2, 2).save(odd)
+    (tmp_path / os.fsdecode(b"\xff.png")).write_bytes(b"\x89PNG")
+    with pytest.raises(ImageFileError, match=r"\\xff.png: the file name is not UTF-8"):
+        pl.Texture.from_file(odd)
+    assert os.listdir(tmp_path) == [os.fsdecode(b"\xff.png")]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("(" * 120 + "x" + ")" * 120, "nested more than 32 deep at column 33"),
+    ("-" * 1500 + "x", "nested more than 32 deep at column 33"),
+    ("abs(" * 200 + "x" + ")" * 200, "nested more than 32 deep at column 129"),
+    ("+".join(["x"] * 1500), "more than 256 operations deep"),
+    ("x" + ".x" * 1500, "more than 256 operations deep"),
+    ("x" + "[0]" * 1500, "more than 256 operations deep"),
+])
+def test_watches_too_deep_for_the_stack_are_named_errors(text, message):
+    """Before, 105 parentheses or a sum of 1000 terms ran out of Python's stack (RecursionError)."""
+    with pytest.raises(WatchError, match=re.escape(message)):
+        parse_watch(text)
+    assert parse_watch("(" * 32 + "+".join(["x.x"] * 200) + ")" * 32).evaluate({"x": np.ones((2, 3))}).tolist() == [200.0] * 2
+
+
+def test_the_debug_session_goes_on_after_a_watch_too_deep(tmp_path, capsys):
+    from pipeline.cli import main
+
+    (tmp_path / "scene.toml").write_text("[output]\nwidth = 16\nheight = 12\n[camera]\neye = [0, 0, 5]\n"
+                                         "target = [0, 0, 0]\n[[objects]]\nmesh = 'cube'\n")
+    (tmp_path / "script").write_text("view " + "(" * 150 + "n" + ")" * 150 + " at 20\n"
+                                     "view " + " + ".join(["n.x"] * 1200) + " at 20\nobjects\nquit\n")
+    assert main(["debug", str(tmp_path / "scene.toml"), "--script", str(tmp_path / "script")]) == 0
+    out = capsys.readouterr().out
+    errors = [line for line in out.splitlines() if line.startswith("error: ")]
+    assert len(errors) == 2 and "nested more than 32 deep" in errors[0] and "256 operations deep" in errors[1]
+    assert "\n* 0: " in out            # the command after them ran
+
+
+# --- non-finite varyings: only the position decides what is dropped ------------------------------------------
+
+NONFINITE_VS = """#version 330 core
+in vec4 p;
+in float v;
+in int k;
+{qual} out float o;
+flat out int ko;
+void main() {{ gl_Position = p; gl_PointSize = 3.0; o = v; ko = k; }}
+"""
+NONFINITE_FS = """#version 330 core
+{qual} in float o;
+flat in int ko;
+out vec4 c;
+void main() {{ c = vec4(isnan(o) ? 0.25 : (isinf(o) ? 0.5 : 0.75), float(ko & 1), clamp(o, 0.0, 1.0), 1.0); }}
+"""
+INSIDE = np.array([[-0.8, -0.8, 0, 1], [0.8, -0.7, 0, 1], [0, 0.8, 0, 1]], np.float32)
+CLIPPED = np.array([[-1.8, -0.8, 0, 1], [0.8, -0.7, 0, 1], [0, 0.8, 0, 1]], np.float32)       # x and z planes
+PERSPECTIVE = np.array([[-0.8, -0.8, -2, 1], [1.6, -1.4, 0, 2], [0, 0.8, 0, 1]], np.float32)
+
+
+@pytest.mark.parametrize("qual", ["smooth", "flat", "noperspective"])
+@pytest.mark.parametrize("mode", ["triangles", "line_loop", "points"])
+def test_a_nan_or_inf_varying_is_interpolated_not_dropped_as_llvmpipe_does(qual, mode):
+    """A primitive with finite positions and a NaN or infinite varying at one vertex: llvmpipe draws it, and
+    the value reaches the fragments as its arithmetic makes it (NaN from inf - inf across a triangle, inf
+    itself on a point). We dropped such triangles before; now the pictures are llvmpipe's, bit for bit."""
+    program = Program(NONFINITE_VS.format(qual=qual), NONFINITE_FS.format(qual=qual))
+    state = RenderState(cull="none", depth_test=None, point_size=3.0)
+    for pos in (INSIDE, CLIPPED, PERSPECTIVE):
+        for bad in (np.nan, np.inf, -np.inf):
+            for vertex in (0, 2):                                  # 2 is the provoking vertex
+                v = np.array([0.5, 0.25, 0.75], np.float32)
+                v[vertex] = bad
+                attributes = {"p": pos, "v": v, "k": np.array([1, 2, 3], np.int32)}
+                fb = Framebuffer(16, 16)
+                fb.clear()
+                draw(fb, program, attributes, state=state, mode=mode)
+                ref = reference_draw((16, 16), program, attributes, state=state, mode=mode)
+                assert fb.color[..., 3].any() and np.array_equal(fb.color, ref.color), (pos, bad, vertex)
+
+
+# --- one line of ours on stderr, no C library's noise beside it -------------------------------------------
+
+def _png(width: int, height: int, data: bytes) -> bytes:
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, body: bytes) -> bytes:
+        return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", zlib.crc32(kind + body) & 0xFFFFFFFF)
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", data) + chunk(b"IEND", b""))
+
+
+NOISY_FILES = {
+    "corrupt.png": b"\x89PNG\r\n\x1a\n garbage garbage",
+    "empty.png": _png(0, 0, __import__("zlib").compress(b"")),
+    "truncated.png": _png(2, 2, __import__("zlib").compress(b"\0" + b"\xff" * 6 + b"\0" + b"\x10" * 6)[:-4]),
+    "bad.vtp": b'<?xml version="1.0"?>\n<VTKFile type="PolyData"><PolyData><Piece NumberOfPoints="3"',
+    "random.vtu": bytes(np.random.default_rng(5).integers(0, 256, 500, dtype=np.uint8)),
+}
+
+
+@pytest.mark.parametrize("name", NOISY_FILES)
+def test_libpng_and_vtk_print_nothing_beside_our_one_line(tmp_path, capfd, name):
+    """libpng ("libpng error: ...") and VTK's output window wrote to the process's stderr, beside our message;
+    now only ours is there, at the file-descriptor level, and it carries the library's reason."""
+    from pipeline.cli import main
+
+    (tmp_path / name).write_bytes(NOISY_FILES[name])
+    scene = ("[camera]\neye = [0, 0, 5]\ntarget = [0, 0, 0]\n[[objects]]\n" +
+             (f"mesh = '{name}'\n" if name.endswith(("vtp", "vtu")) else
+              f"mesh = 'cube'\nfragment_shader = 'textured.frag'\nuniforms = {{ tex = '{name}' }}\n"))
+    (tmp_path / "scene.toml").write_text(scene)
+    runs = [(["render", str(tmp_path / "scene.toml"), "-o", str(tmp_path / "out.png")], 2, "pipeline render: ")]
+    if name.endswith(".png"):
+        runs.append((["compare", str(tmp_path / name), str(tmp_path / name)], 4, "pipeline compare: "))
+    for argv, status, start in runs:
+        assert main(argv) == status
+        err = capfd.readouterr().err
+        assert len(err.splitlines()) == 1 and err.startswith(start) and name in err, err
+        assert any(word in err for word in ("PNG", "XML", "IHDR")), err

@@ -31,6 +31,7 @@ from pipeline.gl.stages.vertex import vertex_builtins
 from pipeline.gl.stages.viewport import clip_to_window
 from pipeline.glsl.observers.check import EXAMPLES, Finding
 from pipeline.glsl.shader import ShaderTrace
+from pipeline.math.checks import integer
 
 # The stages in front of the draw's chain: (stage name, DrawTrace attribute of its record). World and view space
 # are the lecture's steps between fetch (model space) and the vertex shader (clip space): both read the
@@ -125,6 +126,7 @@ class VertexReport:
 def vertex_row(trace: DrawTrace, index: int, instance: int = 0) -> int:
     """The row of the traced records that holds vertex ``index`` (gl_VertexID) of ``instance`` (gl_InstanceID)."""
     ids, instances = trace.vertices.vertex_id, trace.vertices.instance_id
+    index, instance = integer("vertex", index), integer("instance", instance)
     rows = np.flatnonzero(ids == index)
     if len(rows) == 0:
         raise InputError(f"vertex {index} is not in this draw; it fetched vertices {int(ids.min())} to {int(ids.max())}")
@@ -201,6 +203,7 @@ def primitive(trace: DrawTrace, k: int) -> PrimitiveReport:
     """Primitive ``k`` (its number in the draw; gl_PrimitiveID but in an instanced draw, which counts each
     instance's from 0): its vertices, clipping, facing, culling and fragment count."""
     _traced(trace)
+    k = integer("primitive", k)
     ids = trace.primitives.primitive_id
     if not 0 <= k < len(ids):
         raise InputError(f"primitive {k} is not in this draw, which has primitives 0 to {len(ids) - 1}")
@@ -290,6 +293,7 @@ def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
     is the framebuffer's value (``final``), as a test checks.
     """
     _traced(trace)
+    x, y = integer("pixel x", x), integer("pixel y", y)
     color0, depth0 = trace.before
     h, w = depth0.shape
     if not (0 <= x < w and 0 <= y < h):

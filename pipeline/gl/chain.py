@@ -104,14 +104,15 @@ def _unfilled_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPri
     if ctx.state.polygon_mode == "line":
         out = line_parallelograms(polygons, ctx.state.line_width, ctx.interpolation)
     else:
-        out = point_squares(polygons, np.float32(ctx.state.point_size))
+        out = point_squares(polygons, np.float32(ctx.state.point_size), ctx.interpolation)
     return replace(out, culled=polygons.culled)
 
 
 def _point_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
     sizes = records["clipped"].point_size     # gl_PointSize per point, where the shader writes it
     use_shader = ctx.state.program_point_size and sizes is not None
-    return point_squares(records["window"], sizes if use_shader else np.float32(ctx.state.point_size))
+    return point_squares(records["window"], sizes if use_shader else np.float32(ctx.state.point_size),
+                         ctx.interpolation)
 
 
 def _line_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:

@@ -13,9 +13,11 @@ more than :data:`MAX_IMAGE_VALUES` values.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -46,6 +48,25 @@ class ImageHeader:
     width: int
     height: int
     channels: int
+
+
+@contextlib.contextmanager
+def c_stderr_quiet() -> Iterator[None]:
+    """The C libraries under OpenImageIO (libpng's "libpng error: ...", libtiff's warnings) print to the
+    process's stderr beside our one-line message, which already carries OpenImageIO's reason: while the
+    block runs, file descriptor 2 goes to a temporary file that is then dropped. Python's own sys.stderr is
+    left alone, and the descriptor is put back however the block ends."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with tempfile.TemporaryFile() as sink:
+            os.dup2(sink.fileno(), 2)
+            try:
+                yield
+            finally:
+                os.dup2(saved, 2)
+    finally:
+        os.close(saved)
 
 
 def read_header(path: str | os.PathLike[str]) -> ImageHeader:
@@ -79,11 +100,29 @@ def open_image(path: Path, config: Any) -> Any:
     """An ImageInput for the file, with ``config`` (an ImageSpec of hints): its header read, none of its pixels;
     OpenImageIO's reason, on one line, if it cannot open it."""
     if not path.is_file():
-        raise ImageFileError(f"{path}: no such image file")
-    inp = oiio.ImageInput.open(str(path), config)
+        raise ImageFileError(f"{_shown_path(path)}: no such image file")
+    with c_stderr_quiet():
+        inp = oiio.ImageInput.open(_utf8_name(path, ImageFileError), config)
     if inp is None:
         raise ImageFileError(f"{path}: cannot read image: {' '.join(oiio.geterror().split())}")
     return inp
+
+
+def _utf8_name(path: Path, error: type[PipelineError]) -> str:
+    """``path`` as OpenImageIO takes file names, UTF-8: a name with bytes that are not (Python holds them as
+    lone surrogates) is a named error, not the binding's TypeError."""
+    name = str(path)
+    try:
+        name.encode("utf-8")
+    except UnicodeEncodeError:
+        raise error(f"{_shown_path(path)}: the file name is not UTF-8, and OpenImageIO takes UTF-8 names only; "
+                    "rename the file") from None
+    return name
+
+
+def _shown_path(path: Path) -> str:
+    """``path`` printable: bytes that are not UTF-8 shown as \\xNN escapes."""
+    return os.fsencode(path).decode("utf-8", "backslashreplace")
 
 
 def write_image(path: str | os.PathLike[str], pixels: np.ndarray) -> Path:
@@ -93,22 +132,44 @@ def write_image(path: str | os.PathLike[str], pixels: np.ndarray) -> Path:
 
 def write_frames(path: str | os.PathLike[str], frames: Sequence[np.ndarray], fps: float = 24.0) -> Path:
     """Write one image, or several as the subimages of an animated file (GIF), to ``path``."""
+    check_writable(path, len(frames))
     return write_atomically(path, lambda tmp, shown: _write(tmp, frames, fps, shown))
+
+
+def check_writable(path: str | os.PathLike[str], frames: int = 1) -> Path:
+    """``path`` as an image file of ``frames`` images could be written there: its folder exists and is
+    writable, it is a regular file or nothing yet (not a folder, a device or a pipe), and OpenImageIO writes
+    its format. Checked by every writer, and by a command for all its outputs before it writes the first."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        raise ImageWriteError(f"{path}: the folder {str(path.parent)!r} does not exist")
+    if not os.access(path.parent, os.W_OK | os.X_OK):
+        raise ImageWriteError(f"{path}: the folder {str(path.parent)!r} is not writable")
+    if path.is_dir():
+        raise ImageWriteError(f"{path}: is a folder, not an image file")
+    if path.exists() and not path.is_file():
+        raise ImageWriteError(f"{path}: is not a regular file (a device, a pipe or a socket): refused")
+    out = oiio.ImageOutput.create(_utf8_name(path, ImageWriteError))
+    if out is None:
+        oiio.geterror()                     # taken, so that it is not reported with a later error
+        raise ImageWriteError(f"{path}: cannot write it: OpenImageIO has no writer for {path.suffix or 'extensionless'!r} files")
+    if frames > 1 and not out.supports("multiimage"):
+        raise ImageWriteError(f"{path}: {out.format_name()} files hold one image; use .gif for an animation")
+    return path
 
 
 def write_atomically(path: str | os.PathLike[str], write: Callable[[str, str], None]) -> Path:
     """``write(temporary file, path as shown)`` into a temporary file beside ``path``, then renamed into
     place: whole or not at all, with the mode a new file gets (not mkstemp's 0600)."""
-    path = Path(path)
-    if not path.parent.is_dir():
-        raise ImageWriteError(f"{path}: the folder {str(path.parent)!r} does not exist")
+    path = check_writable(path)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=path.suffix, dir=path.parent)
     except OSError as exc:
         raise ImageWriteError(f"{path}: cannot write in {str(path.parent)!r}: {exc.strerror}") from None
     os.close(fd)
     try:
-        write(tmp, str(path))
+        with c_stderr_quiet():
+            write(tmp, str(path))
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)       # mkstemp's 0600 is for the temporary file only
@@ -120,11 +181,7 @@ def write_atomically(path: str | os.PathLike[str], write: Callable[[str, str], N
 
 
 def _write(tmp: str, frames: Sequence[np.ndarray], fps: float, shown: str) -> None:
-    out = oiio.ImageOutput.create(tmp)
-    if out is None:
-        raise ImageWriteError(f"{shown}: OpenImageIO cannot write this kind of file ({oiio.geterror()})")
-    if len(frames) > 1 and not out.supports("multiimage"):
-        raise ImageWriteError(f"{shown}: {out.format_name()} files hold one image; use .gif for an animation")
+    out = oiio.ImageOutput.create(tmp)         # of the format check_writable found for the same extension
     specs = []
     for pixels in frames:
         h, w = pixels.shape[:2]
@@ -185,13 +242,15 @@ def read_image_file(path: str | os.PathLike[str], associate_alpha: bool = False)
         spec = inp.spec()
         check_decodable(spec, path)
         native = {"uint8": "uint8", "uint16": "uint16"}.get(str(spec.format), "float")
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, native)
-        subimages = _count(lambda n: inp.seek_subimage(n, 0))
-        miplevels = _count(lambda n: inp.seek_subimage(0, n))
+        with c_stderr_quiet():
+            pixels = inp.read_image(0, 0, 0, spec.nchannels, native)
+            reason = " ".join(inp.geterror().split()) if pixels is None else ""
+            subimages = _count(lambda n: inp.seek_subimage(n, 0))
+            miplevels = _count(lambda n: inp.seek_subimage(0, n))
     finally:
         inp.close()
     if pixels is None:
-        raise ImageFileError(f"{path}: cannot read image pixels")
+        raise ImageFileError(f"{path}: cannot read image pixels" + (f": {reason}" if reason else ""))
     pixels = np.asarray(pixels).reshape(spec.height, spec.width, spec.nchannels)
     return ImageFile(pixels, tuple(spec.channelnames), subimages, miplevels)
 
