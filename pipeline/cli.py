@@ -94,10 +94,6 @@ def _render(args: argparse.Namespace) -> int:
                              depth is not None, tile) for f in part if f not in skipped for tile in tiles]
             kept, bad = _render_jobs(scene, jobs, args, files, len(tiles), client)
             images.update(kept)
-            for f in part:
-                if f not in bad:
-                    path, depth_path = files[f]
-                    print(path if depth_path is None else f"{path} {depth_path}", flush=True)
             failed += len(bad)
     if failed:
         if args.frames is not None:
@@ -117,8 +113,8 @@ def _render_jobs(scene: Scene, jobs: list[FrameJob], args: argparse.Namespace,
                  files: dict[int | None, tuple[Path, Path | None]], tiles: int,
                  client: object | None) -> tuple[dict, set]:
     """Run the jobs where the arguments say (``client``: on its cluster) and write each frame's files as it
-    completes (its last tile, with tiles); returns the colour images kept for a GIF and the frames that
-    failed, each said on stderr."""
+    completes (its last tile, with tiles), printing their names then; returns the colour images kept for a
+    GIF and the frames that failed, each said on stderr."""
     from tqdm import tqdm
 
     from pipeline.cluster.frames import Assembly, rendered
@@ -141,6 +137,8 @@ def _render_jobs(scene: Scene, jobs: list[FrameJob], args: argparse.Namespace,
         write_image(path, pixels.color)
         if depth_path is not None:
             write_image(depth_path, pixels.depth)
+        tqdm.write(str(path) if depth_path is None else f"{path} {depth_path}", file=sys.stdout)   # as written
+        sys.stdout.flush()
         if args.gif:
             images[job.frame] = pixels.color
     return images, failed

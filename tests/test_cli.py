@@ -175,17 +175,17 @@ def test_frames_are_made_as_they_are_rendered(tmp_path, capsys, monkeypatch):
     frames written so far are printed as they are written; Ctrl-C stops it with status 130."""
     import time
 
-    import pipeline.cli as cli
+    import pipeline.cluster.frames as frames
 
-    real, done = cli._render_frame, []
+    real, done = frames.render_job, []
 
-    def two_then_interrupt(job):
+    def two_then_interrupt(scene, job):
         if len(done) == 2:
             raise KeyboardInterrupt
-        done.append(job[0])
-        return real(job)
+        done.append(job.frame)
+        return real(scene, job)
 
-    monkeypatch.setattr(cli, "_render_frame", two_then_interrupt)
+    monkeypatch.setattr(frames, "render_job", two_then_interrupt)
     (tmp_path / "scene.toml").write_text(SMALL)
     start = time.perf_counter()
     assert main(["render", str(tmp_path / "scene.toml"), "-o", str(tmp_path / "f.png"), "--frames", "0:1000000000"]) == 130

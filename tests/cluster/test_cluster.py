@@ -57,7 +57,8 @@ def test_frames_on_the_cluster_are_the_plain_runs_files(client, plain, tmp_path,
                  "--depth", str(tmp_path / "d.exr"), "--cluster", client.scheduler.address]) == 0
     out, err = capsys.readouterr()
     assert files(tmp_path) == files(plain)          # colour and depth, bit for bit; no temporary file left
-    assert out.split() == [str(tmp_path / n) for f in range(6) for n in (f"f_{f:04d}.png", f"d_{f:04d}.exr")]
+    lines = sorted(line.split() for line in out.splitlines())       # as each frame completes, in any order
+    assert lines == [[str(tmp_path / f"f_{f:04d}.png"), str(tmp_path / f"d_{f:04d}.exr")] for f in range(6)]
     assert f"dashboard: {client.dashboard_link}" in err
 
 
