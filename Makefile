@@ -1,5 +1,5 @@
 # The two commands of the README's quick start (render, test); each does its own set-up.
-.PHONY: render test bench fuzz gallery docs setup
+.PHONY: render test bench fuzz mutate gallery docs setup
 
 setup:
 	@tools/bootstrap
@@ -16,6 +16,11 @@ bench: setup
 # Thousands of hostile draws (tests/gl/test_fuzz.py); the test suite runs a short slice of the same.
 fuzz: setup
 	PIPELINE_FUZZ_EXAMPLES=10000 .venv/bin/python -m pytest -n auto -p no:cacheprovider tests/gl/test_fuzz.py
+
+# Mutation testing, an area at a time against its tests (tools/mutate; areas in pyproject.toml):
+# make mutate [AREAS="textures scene"] [MODULES=pipeline/textures/wrap.py] [SAMPLE=40]
+mutate: setup
+	.venv/bin/python tools/mutate $(AREAS) $(if $(MODULES),--modules "$(MODULES)") $(if $(SAMPLE),--sample $(SAMPLE))
 
 gallery: setup
 	.venv/bin/python tools/gallery

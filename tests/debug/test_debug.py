@@ -254,3 +254,125 @@ def test_the_chain_is_built_from_mode_state_and_shader_and_the_stepper_walks_it(
     trace = pl.draw(pl.Framebuffer(8, 8), discarding, {"pos": POS, "col": COL}, mode="lines", trace=True)
     assert Stepper(trace).stages == ["fetch", "vertex shader", "assembly", "clip", "ndc", "viewport", "line setup",
                                      "rasterise", "interpolate", "fragment shader", "depth test"]
+
+
+# Three triangles over one pixel, drawn far, near, middle: which of them pass the depth test depends on whether
+# each one's depth is written, so a replay that ignores depth_write or the order shows a different history.
+UNEVEN = np.array([[-1, -1, z, 1] for z in (0.6, 0.6, 0.6)] + [[-1, -1, 0.2, 1]] * 3 + [[-1, -1, 0.4, 1]] * 3,
+                  np.float32)
+UNEVEN[1::3, 0] = 1
+UNEVEN[2::3, :2] = (0, 1)
+UNEVEN_COL = np.repeat(np.array([[1, 0, 0, 1], [0, 1, 0, 0.7], [0, 0, 1, 0.4]], np.float32), 3, axis=0)
+
+
+@pytest.mark.parametrize("depth_write", [True, False], ids=["depth writes", "no depth writes"])
+def test_pixel_history_replays_the_depth_test_with_and_without_depth_writes(depth_write):
+    """With writes on, the middle triangle fails against the near one; with writes off every fragment is tested
+    against the cleared depth and passes. The replay ends at llvmpipe's colour either way."""
+    program = pl.Program(VS, FS)
+    state = pl.RenderState(cull="none", depth_write=depth_write)
+    fb = pl.Framebuffer(24, 12)
+    trace = pl.draw(fb, program, {"pos": UNEVEN, "col": UNEVEN_COL}, state=state, trace=True)
+    x, y = 15, 4                                          # a non-square target, x > height: no x/y swap goes unseen
+    history = pixel(trace, x, y)
+    ref = reference_draw((24, 12), program, {"pos": UNEVEN, "col": UNEVEN_COL}, state=state)
+    np.testing.assert_array_equal(history.final, ref.color[y, x])
+    np.testing.assert_array_equal(history.final, fb.color[y, x])
+    depths = [f.depth for f in history.fragments]
+    np.testing.assert_allclose(depths, [0.8, 0.6, 0.7], rtol=1e-6)         # (z + 1) / 2
+    # The depth each fragment met: the buffer's as the earlier fragments left it, by hand.
+    met, expected_passed = 1.0, []
+    for z in depths:
+        expected_passed.append(z < met)
+        assert history.fragments[len(expected_passed) - 1].depth_before == pytest.approx(met)
+        if z < met and depth_write:
+            met = z
+    assert [f.depth_passed for f in history.fragments] == expected_passed
+    assert all(f.shaded for f in history.fragments if f.depth_passed)
+    assert not any(f.shaded or f.color is not None for f in history.fragments if not f.depth_passed)  # early z
+    text = str(history).splitlines()
+    assert text[0] == f"pixel ({x}, {y}) (window coordinates, row 0 at the bottom)"
+    assert [("passed" in line, "FAILED" in line) for line in text[2:-1]] == [(p, not p) for p in expected_passed]
+    assert text[-1].split(None, 2) == ["final", "colour", str(ref.color[y, x].tolist())]
+
+
+def test_pixel_history_of_a_discarding_shader_says_so_and_ends_at_llvmpipes_colour():
+    program = pl.Program(VS, "in vec4 v_col;\nout vec4 c;\nvoid main() { if (v_col.a > 0.5 && v_col.a < 0.8) "
+                             "discard; c = v_col; }")
+    state = pl.RenderState(cull="none", depth_test=None)
+    trace = pl.draw(pl.Framebuffer(24, 12), program, {"pos": UNEVEN, "col": UNEVEN_COL}, state=state, trace=True)
+    history = pixel(trace, 15, 4)
+    ref = reference_draw((24, 12), program, {"pos": UNEVEN, "col": UNEVEN_COL}, state=state)
+    np.testing.assert_array_equal(history.final, ref.color[4, 15])
+    assert [f.discarded for f in history.fragments] == [False, True, False]
+    lines = str(history).splitlines()
+    assert lines[3].endswith("(no depth test), discarded by the shader") and "primitive 1" in lines[3]
+    assert all(f.shaded for f in history.fragments)          # a late depth test: every fragment is shaded
+
+
+def _numbers(text: str) -> list[float]:
+    import re
+
+    return [float(v) for v in re.findall(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?", text)]
+
+
+def test_report_rows_read_back_as_the_values_they_show(rng):
+    """Each row of a vertex report is '(a, b, c, d)': the numbers read back are the record's, to 6 digits."""
+    trace = pl.draw(pl.Framebuffer(24, 12), pl.Program(VS, FS), {"pos": UNEVEN, "col": UNEVEN_COL}, trace=True)
+    report = vertex(trace, 4)
+    lines = str(report).splitlines()[1:]
+    for space, value in report.spaces:
+        (row,) = [line[2:].removeprefix(space).strip() for line in lines if line[2:].startswith(space + " ")]
+        assert row.startswith("(") and row.endswith(")"), row
+        np.testing.assert_allclose(_numbers(row), value.astype(float), rtol=1e-5)
+
+
+def test_shader_traces_of_gl_vertexid_and_of_a_pixel_are_the_invocations_llvmpipe_ran():
+    """A vertex shader reading gl_VertexID and a fragment shader reading gl_FragCoord, on a non-square target:
+    the traced outputs are llvmpipe's, for that vertex and that pixel."""
+    vs = ("in vec4 pos;\nin vec4 col;\nout vec4 v_col;\n"
+          "void main() { gl_Position = pos + vec4(0.0, 0.0, 0.05 * float(gl_VertexID), 0.0); v_col = col; }")
+    fs = "in vec4 v_col;\nout vec4 c;\nvoid main() { c = vec4(gl_FragCoord.x / 32.0, gl_FragCoord.y / 16.0, 0, 1); }"
+    program = pl.Program(vs, fs)
+    state = pl.RenderState(cull="none", depth_test=None)
+    attributes = {"pos": UNEVEN, "col": UNEVEN_COL}
+    fb = pl.Framebuffer(24, 12)
+    trace = pl.draw(fb, program, attributes, state=state, trace=True)
+    call = pl.DrawCall(program, attributes, state=state)
+    gl = run_vertex_shader(program.vertex, attributes, {})
+    for i in (2, 7):
+        steps = shader_trace(call, trace, vertex=i)
+        np.testing.assert_allclose(steps[-1].variables["gl_Position"], gl["gl_Position"][i], rtol=1e-6)
+    ref = reference_draw((24, 12), program, attributes, state=state)
+    x, y = 19, 3
+    c = shader_trace(call, trace, pixel=(x, y))[-1].variables["c"]
+    np.testing.assert_array_equal(np.round(np.asarray(c) * 255), ref.color[y, x])
+
+
+def test_session_pixel_shader_and_glsl_find_an_object_that_is_not_the_last_on_a_non_square_frame(tmp_path, capsys):
+    """On a 96 x 72 frame of two cubes, a pixel only the first cube covers: 'pixel' gives that object's history
+    and the frame's colour, 'shader pixel' and 'glsl pixel' find the first object's fragment, 'continue' runs to
+    the end and shows where; bad requests are one-line errors."""
+    from tests.debug.test_pictures import ABOVE_BELOW
+
+    scene_file = tmp_path / "two.toml"
+    scene_file.write_text(ABOVE_BELOW)
+    frame = pl.render(pl.load_scene(text=ABOVE_BELOW))
+    color = frame.framebuffer.color
+    red = (color[..., 0] > 100) & (color[..., 2] < 60)
+    y, x = (int(v) for v in np.argwhere(red)[len(np.argwhere(red)) // 2])     # window coordinates, row 0 at the bottom
+    assert x > frame.framebuffer.height or y > 36, "the pixel tells x from y"
+    script = tmp_path / "s.txt"
+    script.write_text(f"pixel {x} {y}\nshader pixel {x} {y}\nglsl pixel {x} {y}\ncontinue\nglsl end\n"
+                      "glsl pixel 0 0\nglsl frobnicate\nshader frobnicate\nquit\n")
+    assert main(["debug", str(scene_file), "--script", str(script)]) == 0
+    out = capsys.readouterr().out
+    assert "object 0 (above):" in out and "object 1 (below)" not in out
+    assert f"framebuffer colour {color[y, x].tolist()}" in out
+    assert "object above:\ninvocation" in out
+    ran = out.split("(pipeline) continue\n", 1)[1].splitlines()
+    assert ran[0].startswith("ran to the end; last line ") and ran[1].startswith(f"main: line {ran[0].split()[-1]}: ")
+    errors = [line for line in out.splitlines() if line.startswith("error:")]
+    assert errors == ["error: no object shaded a fragment at pixel (0, 0)",
+                      "error: use 'glsl pixel X Y', 'glsl vertex I' or 'glsl end'",
+                      "error: use 'shader vertex I' or 'shader pixel X Y'"]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import pipeline as pl
-from pipeline.debug.frame_views import frame_view, heat_map, where
+from pipeline.debug.frame_views import MASKED, frame_view, heat_map, where
 from pipeline.gl.draw import DrawCall
 from pipeline.glsl import compile_shader
 from pipeline.glsl.observers.watch import WatchError, parse_watch
@@ -231,3 +231,53 @@ def test_a_watch_of_a_missing_struct_member_is_not_live_there():
     session.watch("s.a * 2.0")
     session.watch("s.b")
     assert session.values() == {"s.a * 2.0": 4.0, "s.b": None}
+
+
+@pytest.fixture(scope="module")
+def lower_left():
+    """A triangle over the lower-left of a 36 x 20 target (non-square), and llvmpipe's coverage of it."""
+    from pipeline.reference.draw import reference_draw
+
+    vs = "#version 330 core\nin vec4 position;\nvoid main() { gl_Position = position; }\n"
+    fs = "#version 330 core\nout vec4 color;\nvoid main() {\n    float x = gl_FragCoord.x;\n    color = vec4(1);\n}\n"
+    position = np.array([[-1, -1, 0, 1], [0.6, -1, 0, 1], [-1, 0.4, 0, 1]], np.float32)
+    call = DrawCall(pl.Program(vs, fs), {"position": position}, state=pl.RenderState(cull="none"))
+    trace = call.run(pl.Framebuffer(36, 20), trace=True)
+    ref = reference_draw((36, 20), call.program, {"position": position}, state=call.state)
+    covered = ref.color[..., 0] == 255                        # window coordinates, row 0 at the bottom
+    assert covered[0, 0] and not covered[-1, -1]
+    return call, trace, covered
+
+
+def test_a_condition_view_is_white_where_it_holds_and_its_image_has_the_top_row_first(lower_left):
+    """'x > 10.0' after line 4, from the pixel centres by hand: white where it holds, a quarter grey where the
+    fragment ran but it does not hold, masked where no fragment ran; the image's first row is the top one."""
+    call, trace, covered = lower_left
+    view = where(call, trace, "x > 10.0", line=4)
+    h, w = covered.shape
+    holds = covered & (np.arange(w)[None, :] + 0.5 > 10.0)
+    np.testing.assert_array_equal(view.reached, covered)
+    np.testing.assert_array_equal(view.values, holds)
+    assert view.count == holds.sum()
+    image = view.image()[::-1]                               # back to row 0 at the bottom
+    grey = round(0.25 * 255)
+    expected = np.where(holds[..., None], 255, np.where(covered[..., None], grey, MASKED[:3]))
+    np.testing.assert_array_equal(image[..., :3], expected)
+    assert (image[..., 3] == 255).all()
+
+
+def test_a_scalar_view_runs_the_colour_map_from_its_lowest_to_its_highest_value(lower_left):
+    """gl_FragCoord.x through the five-stop map, interpolated channel by channel by np.interp over the legend."""
+    from pipeline.debug.frame_views import _STOPS
+
+    call, trace, covered = lower_left
+    view = frame_view(call, trace, "x", line=4)
+    xs = np.broadcast_to(np.arange(covered.shape[1]) + 0.5, covered.shape)
+    lo, hi = xs[covered].min(), xs[covered].max()
+    assert view.legend == (lo, hi)
+    t = (xs - lo) / (hi - lo)
+    stops = np.linspace(0, 1, len(_STOPS))
+    rgb = np.stack([np.interp(t, stops, _STOPS[:, c]) for c in range(3)], axis=-1)
+    image = view.image()[::-1]
+    np.testing.assert_array_equal(image[covered][:, :3], np.round(rgb[covered] * 255))
+    np.testing.assert_array_equal(image[~covered], np.broadcast_to(MASKED, image[~covered].shape))

@@ -56,3 +56,35 @@ def test_each_space_is_drawn_with_y_up(traced, space, tmp_path):
     path = write_space_picture(frame, scene, space, tmp_path / f"{space}.png")
     red, blue = _rows(read_image(path))
     assert red < blue, f"the {space}-space picture is upside down"
+
+
+def test_the_frustum_is_the_view_volume_cut_at_the_given_depth():
+    """The frustum drawn in view space: its corners are those of the perspective's volume worked out from the
+    field of view (PyGLM builds the matrix), the far ones moved in to the given depth, and its 12 lines are
+    the box's edges: each joins two corners that differ in one of left/right, bottom/top, near/far."""
+    import glm
+    import pyvista as pv
+
+    from pipeline.debug.pictures import _frustum
+
+    near, far, fovy, aspect, depth = 1.0, 10.0, 0.8, 1.5, 4.0
+    projection = np.array(glm.perspective(fovy, aspect, near, far))
+    assert projection[3, 2] == -1                           # row-major: w_clip = -z_view
+    mesh = _frustum(pv, projection, depth)
+    corners = {}
+    for z in (near, depth):
+        h = z * np.tan(fovy / 2)
+        for sx in (-1, 1):
+            for sy in (-1, 1):
+                corners[(sx, sy, z)] = np.array([sx * h * aspect, sy * h, -z])
+    points = np.asarray(mesh.points)
+    assert len(points) == 8
+    found = {}
+    for key, corner in corners.items():
+        (i,) = np.flatnonzero(np.isclose(points, corner, rtol=1e-6, atol=1e-9).all(axis=1))
+        found[i] = key
+    lines = np.asarray(mesh.lines).reshape(-1, 3)
+    assert (lines[:, 0] == 2).all()
+    edges = {frozenset((found[a], found[b])) for _, a, b in lines}
+    expected = {frozenset((k, j)) for k in corners for j in corners if sum(u != v for u, v in zip(k, j)) == 1}
+    assert len(expected) == 12 and edges == expected

@@ -145,3 +145,28 @@ def test_matrices_read_as_glsl_indexes_them_labelled_columns_everywhere():
     assert session.values() == {"m[0]": [m[0, 0], m[1, 0]], "a[0]": [1.0, 3.0]}
     gl, _, _ = run_fragment_shader(shader, one, {"a": a, "b": b})
     np.testing.assert_array_equal(gl["c"][0], [m[0, 0], m[1, 0], 1.0, 3.0])
+
+
+def test_a_session_says_where_it_is_before_the_first_line_and_cannot_step_past_the_last(shader):
+    session = _session(shader, 1.0)
+    assert str(session) == "before the first line" and session.current is None
+    with pytest.raises(WatchError, match="already at the first line"):
+        session.back()                              # stepping back from before the first line
+    session.step()
+    with pytest.raises(WatchError, match="already at the first line"):
+        session.back()                              # and from the first line itself
+    while not session.finished:
+        session.step()
+    last = str(session)
+    with pytest.raises(WatchError, match=r"^the invocation has finished: 'back' steps backwards$"):
+        session.step()
+    assert str(session) == last and last.startswith(f"main: line {session.current.line}: ")
+
+
+def test_clearing_a_breakpoint_that_is_not_there_names_the_line(shader):
+    session = _session(shader, 1.0)
+    session.break_at(13)
+    session.clear(13)
+    with pytest.raises(WatchError, match=r"^no breakpoint at line 13$"):
+        session.clear(13)
+    assert session.continue_().line == session.trace[-1].line      # no breakpoint left: to the end
