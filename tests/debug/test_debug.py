@@ -370,9 +370,43 @@ def test_session_pixel_shader_and_glsl_find_an_object_that_is_not_the_last_on_a_
     assert "object 0 (above):" in out and "object 1 (below)" not in out
     assert f"framebuffer colour {color[y, x].tolist()}" in out
     assert "object above:\ninvocation" in out
+    started = out.split(f"(pipeline) glsl pixel {x} {y}\n", 1)[1].splitlines()[0]
+    lines_run = len(shader_trace(frame.objects[0].call, pl.render(pl.load_scene(text=ABOVE_BELOW), trace=True)
+                                 .objects[0].trace, pixel=(x, y)))
+    assert started.endswith(f": {lines_run} lines run; 'step', 'next', 'finish', 'back', 'continue', "
+                            "'break LINE [if COND]', 'watch EXPR', 'glsl end'")
     ran = out.split("(pipeline) continue\n", 1)[1].splitlines()
     assert ran[0].startswith("ran to the end; last line ") and ran[1].startswith(f"main: line {ran[0].split()[-1]}: ")
     errors = [line for line in out.splitlines() if line.startswith("error:")]
     assert errors == ["error: no object shaded a fragment at pixel (0, 0)",
                       "error: use 'glsl pixel X Y', 'glsl vertex I' or 'glsl end'",
                       "error: use 'shader vertex I' or 'shader pixel X Y'"]
+
+
+def test_check_draw_finds_gl_vertexid_division_by_zero_and_negative_modulo_on_every_fragment_llvmpipe_drew():
+    """The vertex shader divides by gl_VertexID - 1 (zero for vertex 1 only); the fragment shader takes % of a
+    negative uniform on every fragment, which llvmpipe's coverage counts; a single point is a chunk of one."""
+    from pipeline.debug.steps import check_draw
+
+    vs = ("in vec4 pos;\nin vec4 col;\nflat out int r;\n"
+          "void main() {\n    r = 100 / (gl_VertexID - 1);\n    gl_Position = pos;\n}")
+    fs = "flat in int r;\nuniform int d;\nout vec4 c;\nvoid main() {\n    int q = int(gl_FragCoord.x) % d;\n" \
+         "    c = vec4(float(q + r), 0, 0, 1);\n}"
+    program = pl.Program(vs, fs)
+    state = pl.RenderState(cull="none", depth_test=None)
+    attributes = {"pos": UNEVEN[:3], "col": UNEVEN_COL[:3]}
+    call = pl.DrawCall(program, attributes, {"d": -3}, state=state)
+    trace = pl.draw(pl.Framebuffer(24, 12), program, attributes, {"d": -3}, state=state, trace=True)
+    ref = reference_draw((24, 12), program, attributes, {"d": -3}, state=state, clear_color=(0, 0, 1, 1))
+    covered = ref.color[..., 2] == 0
+    division, modulo = check_draw(call, trace)
+    assert (division.rule, division.line, division.count, division.examples) == ("integer division by zero", 5, 1,
+                                                                                 [1])
+    assert (modulo.rule, modulo.line, modulo.count) == ("% with a negative operand", 5, covered.sum())
+    assert all(covered[y, x] for x, y in modulo.examples) and len(modulo.examples) > 1
+    point = {"pos": np.array([[0.3, -0.4, 0, 1]], np.float32), "col": UNEVEN_COL[:1]}
+    one = pl.draw(pl.Framebuffer(24, 12), program, point, {"d": -3}, mode="points", state=state, trace=True)
+    drawn = reference_draw((24, 12), program, point, {"d": -3}, mode="points", state=state, clear_color=(0, 0, 1, 1))
+    (y, x), = np.argwhere(drawn.color[..., 2] == 0)
+    findings = check_draw(pl.DrawCall(program, point, {"d": -3}, mode="points", state=state), one)
+    assert [(f.rule, f.count, f.examples) for f in findings] == [("% with a negative operand", 1, [(x, y)])]

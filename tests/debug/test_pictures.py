@@ -62,8 +62,8 @@ def test_the_frustum_is_the_view_volume_cut_at_the_given_depth():
     """The frustum drawn in view space: its corners are those of the perspective's volume worked out from the
     field of view (PyGLM builds the matrix), the far ones moved in to the given depth, and its 12 lines are
     the box's edges: each joins two corners that differ in one of left/right, bottom/top, near/far."""
-    from pyglm import glm
     import pyvista as pv
+    from pyglm import glm
 
     from pipeline.debug.pictures import _frustum
 
