@@ -275,3 +275,26 @@ def test_numbers_are_imagebufalgo_compares_on_random_pairs(dtype, noise, rng):
         same_numbers(compare_images(b, a, Thresholds(fail=fail, warn=warn)), oiio_numbers(b, a, fail, warn))
         every = Thresholds(fail=-1, failrelative=-1, warn=1 / top, warnrelative=0.01)    # equal values fail too
         same_numbers(compare_images(b, a, every), oiio_numbers(b, a, -1, 1 / top, -1, 0.01))
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])
+def test_images_of_many_bands_give_imagebufalgo_compares_numbers_and_location(dtype, rng, monkeypatch):
+    """Bands of 3 rows (BAND_VALUES made small), the largest error placed in a later band, twice (the first one,
+    in row order, is the one reported), plus noise: every number, the location too, is ImageBufAlgo.compare's."""
+    import pipeline.images.compare as compare
+
+    monkeypatch.setattr(compare, "BAND_VALUES", 3 * 13 * 3)
+    top = 1.0 if dtype == np.float32 else np.iinfo(dtype).max
+    a = (rng.random((17, 13, 3)) * top * 0.5).astype(dtype)
+    b = a.copy()
+    noisy = rng.random(a.shape) < 0.2
+    b[noisy] = (a[noisy] + (0.01 * top if dtype == np.float32 else 1)).astype(dtype)
+    for y, x, c in [(10, 4, 2), (14, 1, 0)]:              # bands 3 and 4; (10, 4) comes first
+        b[y, x, c] = (a[y, x, c] + top * 0.4).astype(dtype)
+    for actual, expected in [(b, a), (a, b)]:
+        r = compare_images(actual, expected, Thresholds(fail=0.05, warn=0.001))
+        same_numbers(r, oiio_numbers(actual, expected, 0.05, 0.001))
+        assert r.max_at == (4, 10, 2)
+        d = np.abs(actual.astype(np.float64) - expected.astype(np.float64)) / (1 if dtype == np.float32 else top)
+        y, x, c = np.unravel_index(np.argmax(d), d.shape)
+        assert r.max_at == (x, y, c) and r.failing == 2

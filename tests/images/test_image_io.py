@@ -56,3 +56,29 @@ def test_several_frames_need_an_animated_format(tmp_path, rng):
     inp = oiio.ImageInput.open(str(tmp_path / "a.gif"))
     assert inp.seek_subimage(2, 0) and not inp.seek_subimage(3, 0)
     inp.close()
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+def test_written_images_get_the_mode_any_new_file_gets(tmp_path, umask):
+    """Under each umask, an image, an animation and a difference image get the mode open() gives a new file
+    (mkstemp's 0600 stays with the temporary file), and nothing else is left in the folder."""
+    import os
+    import stat
+
+    from pipeline.images.compare import compare_images, difference_image, write_difference_image
+
+    picture = np.zeros((6, 9, 4), np.uint8)
+    old = os.umask(umask)
+    try:
+        (tmp_path / "plain").write_bytes(b"")
+        write_image(tmp_path / "a.png", picture)
+        write_frames(tmp_path / "b.gif", [picture, picture + 40])
+        result = compare_images(picture, picture + 1)
+        write_difference_image(tmp_path / "d.png", result, difference_image(result))
+    finally:
+        os.umask(old)
+    mode = stat.S_IMODE((tmp_path / "plain").stat().st_mode)
+    assert mode == 0o666 & ~umask
+    for name in ("a.png", "b.gif", "d.png"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == mode, name
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.gif", "d.png", "plain"]

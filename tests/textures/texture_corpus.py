@@ -42,6 +42,10 @@ void main() {{
 INCOMPLETE_FETCH = ("texelFetch of an incomplete texture: GL 4.6 (8.17) reads (0, 0, 0, 1), as we do; llvmpipe "
                     "gives (0, 0, 0, 0) on most texels and (0, 0, 0, 1) (integer: the bits of 1.0f) on others")
 
+BASE_ABOVE_MAX = ("base_level above max_level under a min filter without mipmaps: GL 4.6 (8.17) makes that only "
+                  "mipmap-incomplete, so the texture is complete and reads level_base; we call it incomplete and "
+                  "read (0, 0, 0, 1), llvmpipe reads (0, 0, 0, 0) everywhere")
+
 
 @dataclass(frozen=True)
 class Case:
@@ -130,6 +134,17 @@ def corpus() -> list[Case]:
             add(Case(f"wrap-{mode}-{filt}-{size[0]}x{size[1]}-{fmt}", "sampler2D", "texture(tex, coord.xy)",
                      texture("2d", fmt, size, min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
                              border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
+    # Coordinates on exact multiples of 1/2 (0, 1.0, -1.5...), where wrapping turns over: both filters, both
+    # sampling paths (8-bit and float), a power of two and not, with and without an offset.
+    for mode, filt in itertools.product(WRAPS, ("nearest", "linear")):
+        for fmt, size in (("rgba8", (16, 8)), ("rgba32f", (13, 7))):
+            add(Case(f"wrap-exact-{mode}-{filt}-{fmt}", "sampler2D", "texture(tex, floor(coord.xy * 2.0) * 0.5)",
+                     texture("2d", fmt, size, min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
+                             border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
+        add(Case(f"wrap-exact-offset-{mode}-{filt}", "sampler2D",
+                 "textureOffset(tex, floor(coord.xy * 2.0) * 0.5, ivec2(-1, 3))",
+                 texture("2d", "rgba8", (13, 8), min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
+                         border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
     add(Case("wrap-mixed-axes", "sampler2D", "texture(tex, coord.xy)",
              texture("2d", "rgba8", (8, 8), min_filter="linear", mag_filter="linear", wrap_s="mirrored_repeat",
                      wrap_t="clamp_to_edge"), scale=3.0))
@@ -265,6 +280,8 @@ def corpus() -> list[Case]:
         # Incomplete (a linear filter on an integer texture): llvmpipe samples (0, 0, 0, the bits of 1.0f).
         add(Case(f"integer-{fmt}-incomplete", sampler, "texture(tex, coord.xy)",
                  texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="linear"), scale=1.0))
+        add(Case(f"integer-{fmt}-incomplete-min", sampler, "texture(tex, coord.xy)",
+                 texture("2d", fmt, (8, 8), min_filter="linear", mag_filter="nearest"), scale=1.0))
         add(Case(f"integer-{fmt}-incomplete-fetch", sampler, "texelFetch(tex, ivec2(coord.xy * 4.0), 0)",
                  texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="linear"), scale=1.0,
                  known=INCOMPLETE_FETCH))
@@ -297,6 +314,16 @@ def corpus() -> list[Case]:
              texture("2d", "depth_component32f", (8, 8), min_filter="linear"), scale=2.0))
     # Incomplete: GL's default min filter and no mipmaps samples (0, 0, 0, 1).
     add(Case("incomplete", "sampler2D", "texture(tex, coord.xy)", texture("2d", "rgba8", (8, 8)), scale=2.0))
+    # Completeness at its boundaries: 8x8 given levels are levels 0-3; the base level the last one (complete) or
+    # one past it (incomplete), above max_level (incomplete), and a mipmapped filter from the 1x1 level.
+    for name, state in (("base-last", dict(base_level=3)), ("base-past-last", dict(base_level=4)),
+                        ("base-above-max", dict(base_level=2, max_level=1)), ("base-equals-max", dict(base_level=2,
+                                                                                                       max_level=2))):
+        for f in ("linear", "nearest_mipmap_linear"):
+            known = BASE_ABOVE_MAX if name == "base-above-max" and f == "linear" else ""
+            add(Case(f"complete-{name}-{f}", "sampler2D", "texture(tex, coord.xy)",
+                     texture("2d", "rgba8", (8, 8), min_filter=f, mag_filter="linear", mipmaps="given", **state),
+                     scale=2.0, known=known))
     # Derivatives of varyings, every form.
     for fn in ("dFdx", "dFdy", "fwidth"):
         add(Case(f"derivative-{fn}", "sampler2D", f"{fn}(coord * coord) * 10.0",
