@@ -177,3 +177,65 @@ mesh = "cube"
 """)
     view = scene.view_matrix(0.5)                   # the eye a quarter of the way: (1, 0, 5)
     np.testing.assert_allclose(np.linalg.inv(view)[:3, 3], [1, 0, 5], atol=1e-12)
+
+
+def test_keyframes_at_uneven_times_interpolate_each_segment(rng):
+    """Four keys at uneven times, some without a rotation or a scale (identity there): at times in every segment,
+    on the keys, before and after, translation and scale are np.interp's and the rotation scipy's Slerp of the
+    keys (the identity where a key has none): T R S."""
+    times = [0.0, 0.25, 2.0, 2.1]
+    translate = rng.uniform(-3, 3, (4, 3))
+    scale = [None, (1.0, 2.0, 0.5), 3.0, None]
+    axes = [(0, 0, 1), None, (1, 1, 0), (0, 1, 0)]
+    angles = [40.0, 0.0, 170.0, -60.0]
+    keys = [s.ObjectKey(time=t, translate=tuple(tr), scale=sc,
+                        rotate=None if ax is None else s.Rotation(axis=ax, angle=an))
+            for t, tr, sc, ax, an in zip(times, translate, scale, axes, angles)]
+    scales = np.array([[1, 1, 1], [1, 2, 0.5], [3, 3, 3], [1, 1, 1]], float)
+    rotations = Rotation.from_rotvec([np.radians(an) * np.asarray(ax, float) / np.linalg.norm(ax) if ax else (0, 0, 0)
+                                      for ax, an in zip(axes, angles)])
+    slerp = Slerp(times, rotations)
+    for t in (-0.5, 0.0, 0.1, 0.25, 1.3, 2.0, 2.05, 2.1, 5.0):
+        m = poses.keyed_pose(keys, "slerp", t)
+        tc = min(max(t, times[0]), times[-1])
+        expected_t = [np.interp(tc, times, translate[:, i]) for i in range(3)]
+        expected_s = [np.interp(tc, times, scales[:, i]) for i in range(3)]
+        np.testing.assert_allclose(m[:3, 3], expected_t, atol=1e-12)
+        np.testing.assert_allclose(m[:3, :3], slerp(tc).as_matrix() * expected_s, atol=1e-12)
+
+
+def test_camera_keyframes_at_uneven_times_look_from_the_interpolated_eye():
+    """Three camera keys at uneven times, the target keyed on two of them: mV is PyGLM's lookAt from the eye and
+    target np.interp gives."""
+    from pyglm import glm
+
+    scene = load_scene(text=CUBE_AT_FIVE.replace("target = [0, 0, 0]", "target = [0, 0, 0]\nkeyframes = ["
+                                                 "{ time = 0, eye = [0, 0, 5] }, { time = 0.5, eye = [3, 1, 4], "
+                                                 "target = [0, 1, 0] }, { time = 3, eye = [-2, 2, 6] }]"))
+    times = [0, 0.5, 3]
+    eyes = np.array([[0, 0, 5], [3, 1, 4], [-2, 2, 6]], float)
+    targets = np.array([[0, 0, 0], [0, 1, 0], [0, 0, 0]], float)
+    for t in (0.2, 0.5, 1.0, 2.9):
+        eye = [np.interp(t, times, eyes[:, i]) for i in range(3)]
+        target = [np.interp(t, times, targets[:, i]) for i in range(3)]
+        expected = np.array(glm.lookAt(glm.dvec3(*eye), glm.dvec3(*target), glm.dvec3(0, 1, 0)))
+        np.testing.assert_allclose(scene.view_matrix(t), expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("times, bad", [((0.0, 1.0, 1.0), 2), ((0.0, 2.0, 1.5, 3.0), 2), ((1.0, 1.0), 1)])
+def test_keyframes_at_equal_or_decreasing_times_are_refused_naming_the_key(times, bad):
+    from pipeline.errors import SceneError
+
+    keys = ", ".join(f"{{ time = {t} }}" for t in times)
+    with pytest.raises(SceneError, match=rf"objects\[0\]\.keyframes\[{bad}\]\.time.*must increase, got "
+                                         rf"{times[bad - 1]:g} then {times[bad]:g}"):
+        load_scene(text=CUBE_AT_FIVE + f"keyframes = [{keys}]\n")
+
+
+@pytest.mark.parametrize("projection", ["perspective = { near = 2.0, far = 2.0 }",
+                                        "orthographic = { height = 4, near = 2.0, far = 2.0 }"])
+def test_far_equal_to_near_is_refused_naming_the_key(projection):
+    from pipeline.errors import SceneError
+
+    with pytest.raises(SceneError, match=r"camera\.(perspective|orthographic).*(far \(2\) must be greater than near \(2\)|near and far must differ)"):
+        load_scene(text=CUBE_AT_FIVE.replace("perspective = { fovy = 90, near = 1, far = 10 }", projection))
