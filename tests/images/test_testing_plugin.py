@@ -114,3 +114,57 @@ def test_a_test_that_passes_again_removes_its_stale_results(pytester):
     pytester.makepyfile(test_pic=TEST.format(value=100))
     pytester.runpytest().assert_outcomes(passed=1)
     assert not folder.exists()
+
+
+NAMED_TEST = """
+import numpy as np
+
+def test_two(image_regression):
+    image_regression.check(np.full((4, 6, 3), 10, np.uint8), "left")
+    image_regression.check(np.full((4, 6, 3), 0.5, np.float32), "right side")
+"""
+
+
+def test_named_images_and_a_baseline_folder_each_get_their_own_golden(pytester):
+    """Two images of one test, one named with a space, under --image-baseline: each its own golden in that
+    folder (PNG for the 8-bit one, EXR for the float one), with what was checked in it; a changed one fails."""
+    pytester.makepyfile(test_named=NAMED_TEST)
+    store = pytester.path / "store"
+    pytester.runpytest("--image-update", f"--image-baseline={store}").assert_outcomes(passed=1)
+    assert sorted(p.name for p in (store / "test_named").iterdir()) == ["test_two-left.png", "test_two-right_side.exr"]
+    assert not (pytester.path / "baseline").exists()
+    assert (read_image(store / "test_named" / "test_two-left.png") == 10).all()
+    assert (read_image(store / "test_named" / "test_two-right_side.exr") == 0.5).all()
+    pytester.runpytest(f"--image-baseline={store}").assert_outcomes(passed=1)
+    pytester.runpytest().assert_outcomes(failed=1)                    # baseline/ next to the test has none
+    pytester.makepyfile(test_named=NAMED_TEST.replace("0.5, np.float32", "0.75, np.float32"))
+    result = pytester.runpytest(f"--image-baseline={store}")
+    result.assert_outcomes(failed=1)
+    result.stdout.fnmatch_lines(["*Max error  = 0.25 *"])
+
+
+def test_the_options_are_in_pytests_help(pytester):
+    out = pytester.runpytest("--help").stdout.str()
+    for option, text in [("--image-update", "write or refresh the golden images instead of comparing"),
+                         ("--image-baseline=DIR", "folder of golden images (default: baseline/ next to each"),
+                         ("--image-results=DIR", "where failing tests write actual, expected and diff images")]:
+        assert option in out and text in " ".join(out.split()), option
+
+
+def test_a_failure_without_a_results_folder_writes_the_images_to_a_new_temporary_one():
+    import re
+    import tempfile
+    from pathlib import Path
+
+    import pytest
+
+    from pipeline.images.plugin import assert_images_match
+
+    a, b = np.zeros((4, 5, 3), np.uint8), np.full((4, 5, 3), 9, np.uint8)
+    with pytest.raises(AssertionError) as failure:
+        assert_images_match(a, b)
+    paths = dict(re.findall(r"  (actual|expected|diff): (\S+)", str(failure.value)))
+    folder = Path(paths["actual"]).parent
+    assert folder.parent == Path(tempfile.gettempdir()) and folder.name.startswith("pipeline-image-")
+    assert all(Path(p).parent == folder for p in paths.values()) and len(paths) == 3
+    assert np.array_equal(read_image(paths["actual"]), a) and np.array_equal(read_image(paths["expected"]), b)
