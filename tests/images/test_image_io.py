@@ -58,6 +58,31 @@ def test_several_frames_need_an_animated_format(tmp_path, rng):
     inp.close()
 
 
+@pytest.mark.parametrize("fps", [10, 12.5, 25])
+def test_an_animations_rate_is_kept_to_the_gif_files_hundredths_of_a_second(tmp_path, fps):
+    """GIF89a stores each frame's delay in hundredths of a second: the file reads back at 100 / round(100 / fps)."""
+    frames = [np.full((4, 4, 3), 60 * i, np.uint8) for i in range(3)]
+    write_frames(tmp_path / "a.gif", frames, fps=fps)
+    inp = oiio.ImageInput.open(str(tmp_path / "a.gif"))
+    try:
+        assert inp.spec().getattribute("FramesPerSecond") == (100, round(100 / fps))
+        for i in range(3):
+            assert inp.seek_subimage(i, 0) and (inp.read_image("uint8")[..., :3] == 60 * i).all()
+    finally:
+        inp.close()
+
+
+def test_the_temporary_file_is_beside_the_target_not_in_the_temporary_folder(tmp_path, monkeypatch):
+    """The rename into place must stay on one file system: the temporary file goes beside the target, so a
+    temporary folder that does not exist changes nothing."""
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "no such folder"))
+    picture = np.full((3, 5, 4), 7, np.uint8)
+    write_image(tmp_path / "a.png", picture)
+    assert np.array_equal(read_image(tmp_path / "a.png"), picture)
+
+
 @pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
 def test_written_images_get_the_mode_any_new_file_gets(tmp_path, umask):
     """Under each umask, an image, an animation and a difference image get the mode open() gives a new file

@@ -141,3 +141,18 @@ def test_volumes_deep_images_and_headers_openimageio_refuses_are_named(tmp_path)
     huge = png_declaring(tmp_path / "huge.png", 40000, 40000)
     with pytest.raises(ImageFileError, match=r"huge.png: cannot read image: png header claims .* malicious header$"):
         read_image_file(huge)
+
+
+def test_the_limits_boundaries_a_volume_of_two_slices_and_exactly_max_image_values(monkeypatch):
+    """Depth 2 is a volume already; a plain image of exactly MAX_IMAGE_VALUES values decodes, one more does not
+    (the limit made small here so the images are too)."""
+    import pipeline.images.files as files
+
+    volume = oiio.ImageSpec(4, 3, 2, "uint8")
+    volume.depth = 2
+    with pytest.raises(ImageFileError, match=r"a volume of 4 x 3 x 2 pixels"):
+        check_decodable(volume, Path("v.tif"))
+    monkeypatch.setattr(files, "MAX_IMAGE_VALUES", 4 * 3 * 2)
+    files.check_decodable(oiio.ImageSpec(4, 3, 2, "uint8"), Path("at.png"))
+    with pytest.raises(ImageFileError, match=r"4 x 3 pixels of 3 channels are 36 values, more than the 24"):
+        files.check_decodable(oiio.ImageSpec(4, 3, 3, "uint8"), Path("over.png"))
