@@ -107,3 +107,24 @@ def test_written_images_get_the_mode_any_new_file_gets(tmp_path, umask):
     for name in ("a.png", "b.gif", "d.png"):
         assert stat.S_IMODE((tmp_path / name).stat().st_mode) == mode, name
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.png", "b.gif", "d.png", "plain"]
+
+
+@pytest.mark.parametrize("stored", ["half", "uint32", "float"])
+def test_other_formats_read_as_float32_and_a_mipmapped_file_counts_its_levels(tmp_path, stored):
+    """Half floats (EXR) and 32-bit integers (TIFF) read as float32, with OpenImageIO's own float values; a
+    16 x 8 texture made by make_texture has log2(16) + 1 MIP levels, and one subimage."""
+    from pipeline.images.files import read_image_file
+
+    rng = np.random.default_rng(3)
+    values = rng.random((8, 16, 3)).astype(np.float32)
+    suffix = {"half": ".exr", "uint32": ".tif", "float": ".exr"}[stored]
+    buf = oiio.ImageBuf(values)
+    buf.set_write_format({"half": oiio.HALF, "uint32": oiio.UINT32, "float": oiio.FLOAT}[stored])
+    assert buf.write(str(tmp_path / f"a{suffix}"))
+    read = read_image_file(tmp_path / f"a{suffix}")
+    assert read.pixels.dtype == np.float32 and read.miplevels == 1
+    np.testing.assert_array_equal(read.pixels, oiio.ImageBuf(str(tmp_path / f"a{suffix}")).get_pixels(oiio.FLOAT))
+    assert oiio.ImageBufAlgo.make_texture(oiio.MakeTxTexture, oiio.ImageBuf(values), str(tmp_path / "t.tx"),
+                                          oiio.ImageSpec())
+    mipmapped = read_image_file(tmp_path / "t.tx")
+    assert (mipmapped.miplevels, mipmapped.subimages) == (int(np.log2(16)) + 1, 1)
