@@ -410,3 +410,13 @@ def test_check_draw_finds_gl_vertexid_division_by_zero_and_negative_modulo_on_ev
     (y, x), = np.argwhere(drawn.color[..., 2] == 0)
     findings = check_draw(pl.DrawCall(program, point, {"d": -3}, mode="points", state=state), one)
     assert [(f.rule, f.count, f.examples) for f in findings] == [("% with a negative operand", 1, [(x, y)])]
+
+
+def test_a_draw_traced_without_records_is_refused_with_how_to_keep_them():
+    from pipeline.errors import InputError
+
+    untraced = pl.draw(pl.Framebuffer(4, 4), pl.Program(VS, FS), {"pos": POS, "col": COL})
+    for query in (lambda: vertex(untraced, 0), lambda: primitive(untraced, 0), lambda: pixel(untraced, 1, 1),
+                  lambda: Stepper(untraced)):
+        with pytest.raises(InputError, match=r"^this DrawTrace kept no records: draw with trace=True$"):
+            query()

@@ -88,3 +88,30 @@ def test_the_frustum_is_the_view_volume_cut_at_the_given_depth():
     edges = {frozenset((found[a], found[b])) for _, a, b in lines}
     expected = {frozenset((k, j)) for k in corners for j in corners if sum(u != v for u, v in zip(k, j)) == 1}
     assert len(expected) == 12 and edges == expected
+
+
+@pytest.mark.parametrize("index, hue", [(0, 0), (1, 2)], ids=["red object", "blue object"])
+def test_the_model_space_picture_shows_the_chosen_object_in_its_colour(traced, tmp_path, index, hue):
+    scene, frame = traced
+    rgb = read_image(write_space_picture(frame, scene, "model", tmp_path / "m.png", model_object=index))
+    rgb = rgb[..., :3].astype(np.int32)
+    other = 2 - hue
+    ours, theirs = ((rgb[..., hue] - rgb[..., other]) > 60).sum(), ((rgb[..., other] - rgb[..., hue]) > 60).sum()
+    assert ours > 500 and ours > 10 * theirs, (ours, theirs)        # the other hue: the axes' thin lines
+
+
+def test_primitives_become_faces_lines_or_points_of_the_picture():
+    """Triangles are drawn as VTK triangles, lines as lines, points as vertices (a wireframe or a point cloud
+    would show another mesh)."""
+    import pyvista as pv
+
+    from pipeline.debug.pictures import _poly
+
+    points = np.random.default_rng(2).random((6, 3))
+    triangles = _poly(pv, points, np.array([[0, 1, 2], [3, 4, 5]]))
+    assert triangles.n_cells == 2 and set(triangles.cast_to_unstructured_grid().celltypes) == {pv.CellType.TRIANGLE}
+    lines = _poly(pv, points, np.array([[0, 1], [2, 3], [4, 5]]))
+    assert lines.n_cells == 3 and set(lines.cast_to_unstructured_grid().celltypes) == {pv.CellType.LINE}
+    dots = _poly(pv, points, np.arange(6)[:, None])
+    assert dots.n_cells == 6 and set(dots.cast_to_unstructured_grid().celltypes) == {pv.CellType.VERTEX}
+    np.testing.assert_array_equal(triangles.points, points)
