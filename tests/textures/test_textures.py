@@ -360,3 +360,37 @@ def test_glsl_1_texture_functions_run_as_their_core_replacements():
     assert np.array_equal(fb.color, ref)
     with pytest.raises(pl.PipelineError, match=r"'shadow2D' \(GLSL 1.x\).*write vec4\(texture\(sampler, coord\)\)"):
         pl.Program(vertex, fragment.replace("texture2D(tex, uv)", "shadow2D(tex, vec3(uv, 0.5))"))
+
+
+@pytest.mark.parametrize("kind", ["png16", "exr"])
+def test_a_three_channel_file_of_more_than_8_bits_becomes_rgba32f_with_alpha_one(tmp_path, kind):
+    """A 16-bit RGB PNG and a float RGB EXR: float texels (the 16-bit ones over 65535), alpha 1 added, rows
+    flipped so the file's top row is t = 1: OpenImageIO's own read of the file, by hand."""
+    import OpenImageIO as oiio
+
+    rng = np.random.default_rng(5)
+    values = rng.random((6, 5, 3)).astype(np.float32)
+    path = tmp_path / ("a.png" if kind == "png16" else "a.exr")
+    buf = oiio.ImageBuf(values)
+    buf.set_write_format(oiio.UINT16 if kind == "png16" else oiio.FLOAT)
+    assert buf.write(str(path))
+    stored = oiio.ImageBuf(str(path)).get_pixels(oiio.FLOAT)          # OpenImageIO's values, in [0, 1]
+    tex = pl.Texture.from_file(path, min_filter="nearest")
+    assert tex.format == "rgba32f"
+    (texels,) = tex.raw[0]                                           # one layer
+    np.testing.assert_allclose(texels[..., :3], stored[::-1], rtol=0, atol=1e-7)
+    assert (texels[..., 3] == 1).all()
+
+
+@pytest.mark.parametrize("target, limit", [("2d", "GL_MAX_TEXTURE_SIZE"), ("3d", "GL_MAX_3D_TEXTURE_SIZE")])
+def test_mip_levels_past_log2_of_llvmpipes_largest_size_are_refused_naming_it(target, limit):
+    """llvmpipe's own limit (its GL_MAX_..._SIZE): levels 0 to log2 of it exist, one more is refused, named."""
+    from pipeline.reference.context import reference_context
+
+    largest = reference_context().info[limit]
+    top = int(np.log2(largest))
+    one = np.zeros((1,) * (2 if target == "2d" else 3) + (4,), np.uint8)
+    pl.Texture(one, target, mipmaps=[one] * top)                         # levels 0 to top
+    with pytest.raises(InputError, match=rf"^mipmaps\[{top}\] \(level {top + 1}\): a {target} texture has levels "
+                                         rf"0 to {top} \(log2 of {limit}, {largest}\)"):
+        pl.Texture(one, target, mipmaps=[one] * (top + 1))
