@@ -334,7 +334,8 @@ def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,
 
 def check_draw(call: DrawCall, trace: DrawTrace) -> list[Finding]:
     """Undefined behaviour and suspicious values in a traced draw's shaders, over every vertex and every
-    fragment it shaded (:mod:`pipeline.glsl.observers.check`). Fragment findings give pixels as examples."""
+    fragment it shaded (:mod:`pipeline.glsl.observers.check`). Vertex findings give gl_VertexIDs as examples,
+    fragment findings pixels."""
     _traced(trace)
     program = call.program
     vs_uniforms, fs_uniforms = program.stage_uniforms(call.uniforms, call.state.depth_range)
@@ -342,6 +343,8 @@ def check_draw(call: DrawCall, trace: DrawTrace) -> list[Finding]:
     inputs = {k: v for k, v in trace.vertices.attributes.items() if k in shader.interface.inputs}
     builtins = {"gl_VertexID": trace.vertices.vertex_id} if "gl_VertexID" in shader.interface.inputs else {}
     findings = shader.check(inputs, vs_uniforms, builtins, count=len(trace.vertices.vertex_id))
+    for f in findings:                   # invocations are fetch rows: name them by gl_VertexID, as GL does
+        f.examples = [int(trace.vertices.vertex_id[i]) for i in f.examples]
     merged: dict[tuple, Finding] = {}
     for shaded in trace.shaded_fragments:
         fragments = shaded.fragments

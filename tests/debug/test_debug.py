@@ -384,8 +384,9 @@ def test_session_pixel_shader_and_glsl_find_an_object_that_is_not_the_last_on_a_
 
 
 def test_check_draw_finds_gl_vertexid_division_by_zero_and_negative_modulo_on_every_fragment_llvmpipe_drew():
-    """The vertex shader divides by gl_VertexID - 1 (zero for vertex 1 only); the fragment shader takes % of a
-    negative uniform on every fragment, which llvmpipe's coverage counts; a single point is a chunk of one."""
+    """The vertex shader divides by gl_VertexID - 1 (zero for vertex 1 only, fetched first by an index array that
+    skips vertex 0: the example names gl_VertexID 1, not the row); the fragment shader takes % of a negative uniform on every fragment,
+    which llvmpipe's coverage counts; a single point is a chunk of one fragment."""
     from pipeline.debug.steps import check_draw
 
     vs = ("in vec4 pos;\nin vec4 col;\nflat out int r;\n"
@@ -394,14 +395,15 @@ def test_check_draw_finds_gl_vertexid_division_by_zero_and_negative_modulo_on_ev
          "    c = vec4(float(q + r), 0, 0, 1);\n}"
     program = pl.Program(vs, fs)
     state = pl.RenderState(cull="none", depth_test=None)
-    attributes = {"pos": UNEVEN[:3], "col": UNEVEN_COL[:3]}
-    call = pl.DrawCall(program, attributes, {"d": -3}, state=state)
-    trace = pl.draw(pl.Framebuffer(24, 12), program, attributes, {"d": -3}, state=state, trace=True)
-    ref = reference_draw((24, 12), program, attributes, {"d": -3}, state=state, clear_color=(0, 0, 1, 1))
+    attributes = {"pos": np.concatenate([UNEVEN[6:7], UNEVEN[:3]]), "col": UNEVEN_COL[:4]}
+    indices = np.array([2, 1, 3], np.uint32)
+    call = pl.DrawCall(program, attributes, {"d": -3}, indices, state=state)
+    trace = pl.draw(pl.Framebuffer(24, 12), program, attributes, {"d": -3}, indices, state=state, trace=True)
+    ref = reference_draw((24, 12), program, attributes, {"d": -3}, indices, state=state, clear_color=(0, 0, 1, 1))
     covered = ref.color[..., 2] == 0
     division, modulo = check_draw(call, trace)
-    assert (division.rule, division.line, division.count, division.examples) == ("integer division by zero", 5, 1,
-                                                                                 [1])
+    assert (division.rule, division.line, division.count) == ("integer division by zero", 5, 1)
+    assert division.examples == [1]                   # gl_VertexID 1, fetched as row 0
     assert (modulo.rule, modulo.line, modulo.count) == ("% with a negative operand", 5, covered.sum())
     assert all(covered[y, x] for x, y in modulo.examples) and len(modulo.examples) > 1
     point = {"pos": np.array([[0.3, -0.4, 0, 1]], np.float32), "col": UNEVEN_COL[:1]}
