@@ -343,6 +343,11 @@ def test_shader_traces_of_gl_vertexid_and_of_a_pixel_are_the_invocations_llvmpip
     for i in (2, 7):
         steps = shader_trace(call, trace, vertex=i)
         np.testing.assert_allclose(steps[-1].variables["gl_Position"], gl["gl_Position"][i], rtol=1e-6)
+    # Indexed, skipping vertex 0: the vertex fetched first is gl_VertexID 1, and its trace says so.
+    indices = np.array([2, 1, 3], np.uint32)
+    indexed = pl.draw(pl.Framebuffer(24, 12), program, attributes, indices=indices, state=state, trace=True)
+    steps = shader_trace(pl.DrawCall(program, attributes, indices=indices, state=state), indexed, vertex=1)
+    np.testing.assert_allclose(steps[-1].variables["gl_Position"], gl["gl_Position"][1], rtol=1e-6)
     ref = reference_draw((24, 12), program, attributes, state=state)
     x, y = 19, 3
     c = shader_trace(call, trace, pixel=(x, y))[-1].variables["c"]

@@ -170,6 +170,16 @@ def corpus() -> list[Case]:
         for f in ("linear_mipmap_linear", "nearest_mipmap_nearest"):
             add(Case(f"{name}-{f}", "sampler2D", "texture(tex, coord.xy)",
                      texture("2d", "rgba8", (32, 32), min_filter=f, mipmaps="generate", **state), scale=8.0))
+    # Levels given but a filter without mipmaps (only the base level is read, however minified); the level of
+    # detail exactly 0 (magnified: mag_filter's, GL 4.6 8.14); past the last level with a linear mipmap blend of
+    # float texels (the last level alone, weight 0).
+    for f in ("linear", "nearest"):
+        add(Case(f"given-levels-unread-{f}", "sampler2D", "texture(tex, coord.xy)",
+                 texture("2d", "rgba32f", (16, 16), min_filter=f, mag_filter="nearest", mipmaps="given"), scale=12.0))
+    add(Case("lod-exactly-zero-magnifies", "sampler2D", "textureLod(tex, coord.xy, 0.0)",
+             texture("2d", "rgba32f", (8, 8), min_filter="nearest", mag_filter="linear"), scale=2.0))
+    add(Case("lod-past-the-last-level-float", "sampler2D", "textureLod(tex, coord.xy, coord.z * 4.0 + 6.0)",
+             texture("2d", "rgba32f", (16, 16), min_filter="linear_mipmap_linear", mipmaps="given"), scale=1.0))
     # Biases off the 1/256 grid Mesa keeps them on (it rounds halves away from zero), and exact half steps.
     for bias in (0.1, 0.3, -0.2, 1.5 / 256, -0.5 / 256, 2.5 / 256, -3.5 / 256):
         add(Case(f"lod-bias-grid-{bias * 256:+.1f}", "sampler2D", "texture(tex, coord.xy)",
