@@ -394,3 +394,39 @@ def test_mip_levels_past_log2_of_llvmpipes_largest_size_are_refused_naming_it(ta
     with pytest.raises(InputError, match=rf"^mipmaps\[{top}\] \(level {top + 1}\): a {target} texture has levels "
                                          rf"0 to {top} \(log2 of {limit}, {largest}\)"):
         pl.Texture(one, target, mipmaps=[one] * (top + 1))
+
+
+@pytest.mark.parametrize("target, shape, noun", [("2d", (1, 1, 1), "height"), ("3d", (1, 1, 1, 1), "depth"),
+                                                 ("2d_array", (1, 1, 1, 1), "layers")])
+def test_a_level_past_llvmpipes_limit_on_its_last_axis_is_refused_naming_the_axis(target, shape, noun):
+    """One texel wide, one past llvmpipe's limit on the last axis (a broadcast view: no memory): refused with the
+    axis and llvmpipe's limit named."""
+    from pipeline.reference.context import reference_context
+
+    name = {"2d": "GL_MAX_TEXTURE_SIZE", "3d": "GL_MAX_3D_TEXTURE_SIZE", "2d_array": "GL_MAX_ARRAY_TEXTURE_LAYERS"}
+    limit = reference_context().info[name[target]]
+    axis = 0                                                          # (depth or layers, height, width, C) or (h, w, C)
+    big = list(shape)
+    big[axis] = limit + 1
+    data = np.broadcast_to(np.zeros(shape, np.float32), big)
+    with pytest.raises(InputError, match=rf"{noun} {limit + 1} is more than {name[target]} \({limit}\)"):
+        pl.Texture(data, target, "r32f")
+
+
+def test_a_level_of_more_texels_than_the_limit_is_refused_with_its_size(monkeypatch):
+    import pipeline.textures.texture as texture
+
+    monkeypatch.setattr(texture, "MAX_TEXELS", 6 * 5 - 1)
+    with pytest.raises(InputError, match=r"^data: 6x5 is 30 texels, more than the 29 \(2\^28\)"):
+        pl.Texture(np.zeros((5, 6, 4), np.uint8))
+    pl.Texture(np.zeros((5, 5, 4), np.uint8))                        # 25: within it
+
+
+def test_mipmaps_of_a_3d_texture_one_texel_wide_halve_its_depth():
+    """GL's level count floor(log2(max(w, h, d))) + 1 (8.14.3), and each level the mean of its slices (a box
+    filter, exact on this data)."""
+    depth = np.arange(8, dtype=np.float32).reshape(8, 1, 1, 1) * 0.125
+    tex = pl.Texture(depth, "3d", "r32f", min_filter="linear_mipmap_linear", mipmaps="generate")
+    assert tex.levels == 4
+    for k, level in enumerate(tex.raw):
+        np.testing.assert_allclose(level.reshape(-1), depth.reshape(-1, 2 ** k).mean(axis=1), rtol=1e-6)
