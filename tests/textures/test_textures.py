@@ -430,3 +430,22 @@ def test_mipmaps_of_a_3d_texture_one_texel_wide_halve_its_depth():
     assert tex.levels == 4
     for k, level in enumerate(tex.raw):
         np.testing.assert_allclose(level.reshape(-1), depth.reshape(-1, 2 ** k).mean(axis=1), rtol=1e-6)
+
+
+@pytest.mark.parametrize("fmt", ["r32i", "r32ui"])
+def test_an_integer_border_colour_takes_its_formats_range_and_no_more(fmt):
+    """glTexParameterIiv for a signed format, glTexParameterIuiv for an unsigned one: NumPy's int32 / uint32."""
+    info = np.iinfo(np.int32 if fmt == "r32i" else np.uint32)
+    data = np.zeros((2, 2), np.int32 if fmt == "r32i" else np.uint32)
+    edge = pl.Texture(data, format=fmt, min_filter="nearest", mag_filter="nearest",
+                      border_color=(info.min, info.max, 0, 1))
+    assert edge.border_color.tolist() == [info.min, info.max, 0, 1]
+    for bad in (info.min - 1, info.max + 1):
+        with pytest.raises(InputError, match=rf"whole numbers in \[{info.min}, {info.max}\]"):
+            pl.Texture(data, format=fmt, min_filter="nearest", mag_filter="nearest", border_color=(bad, 0, 0, 1))
+
+
+def test_array_data_without_a_component_axis_is_one_component_layer_by_layer():
+    """(layers, height, width) uint8 data of a 2d_array texture, width 2: three 4 x 2 layers of r8, not rg8."""
+    tex = pl.Texture(np.zeros((3, 4, 2), np.uint8), "2d_array", min_filter="nearest")
+    assert tex.format == "r8" and tex.layers == 3 and tuple(tex.size(0)[:2]) == (2, 4)

@@ -287,6 +287,10 @@ def corpus() -> list[Case]:
         add(Case(f"integer-{fmt}-border", sampler, "texture(tex, coord.xy)",
                  texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest", wrap_s="clamp_to_border",
                          wrap_t="clamp_to_border", border_color=(7, 3, 2, 9)), scale=3.0))
+        if fmt == "r32i":                                                 # a signed border, to its limits
+            add(Case("integer-r32i-border-negative", sampler, "texture(tex, coord.xy)",
+                     texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest", wrap_s="clamp_to_border",
+                             wrap_t="clamp_to_border", border_color=(-7, -2**31, 2**31 - 1, -1)), scale=3.0))
         # Incomplete (a linear filter on an integer texture): llvmpipe samples (0, 0, 0, the bits of 1.0f).
         add(Case(f"integer-{fmt}-incomplete", sampler, "texture(tex, coord.xy)",
                  texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="linear"), scale=1.0))
