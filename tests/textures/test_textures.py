@@ -449,3 +449,24 @@ def test_array_data_without_a_component_axis_is_one_component_layer_by_layer():
     """(layers, height, width) uint8 data of a 2d_array texture, width 2: three 4 x 2 layers of r8, not rg8."""
     tex = pl.Texture(np.zeros((3, 4, 2), np.uint8), "2d_array", min_filter="nearest")
     assert tex.format == "r8" and tex.layers == 3 and tuple(tex.size(0)[:2]) == (2, 4)
+
+
+def test_a_vertex_shaders_implicit_lookup_reads_the_base_level_as_llvmpipe_does():
+    """texture() in a vertex shader has no derivatives: level of detail 0, the base level (GL 4.6 8.14.1), even
+    with mipmaps whose levels differ; each vertex's colour, passed flat, is llvmpipe's."""
+    rng = np.random.default_rng(9)
+    levels = [rng.integers(0, 256, (8 >> k, 8 >> k, 4), dtype=np.uint8) for k in range(4)]
+    tex = pl.Texture(levels[0], min_filter="nearest_mipmap_nearest", mag_filter="nearest", mipmaps=levels[1:],
+                     base_level=1)
+    vs = ("in vec4 pos;\nuniform sampler2D tex;\nflat out vec4 v_col;\n"
+          "void main() { gl_Position = pos; v_col = texture(tex, pos.xy * 0.5 + 0.5); }")
+    fs = "flat in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col; }"
+    program = pl.Program(vs, fs)
+    pos = np.array([[-0.9, -0.9, 0, 1], [0.9, -0.7, 0, 1], [0.1, 0.9, 0, 1],
+                    [-0.2, 0.3, 0, 1], [0.8, 0.8, 0, 1], [-0.9, 0.95, 0, 1]], np.float32)
+    state = pl.RenderState(cull="none", depth_test=None)
+    fb = pl.Framebuffer(16, 16)
+    fb.clear((0, 0, 0, 1))
+    pl.draw(fb, program, {"pos": pos}, {"tex": tex}, state=state)
+    ref = reference_draw((16, 16), program, {"pos": pos}, {"tex": tex}, state=state)
+    assert len(np.unique(fb.color.reshape(-1, 4), axis=0)) > 2 and np.array_equal(fb.color, ref.color)
