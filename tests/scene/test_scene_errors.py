@@ -155,3 +155,45 @@ def test_no_traceback_from_the_real_command_and_debug_shows_one(tmp_path):
                            capture_output=True, text=True)
     assert debug.returncode != 0 and "Traceback" in debug.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scene.toml"]
+
+
+def _long_list(n: int) -> str:
+    return "[" + ", ".join(["1"] * n) + "]"
+
+
+@pytest.mark.parametrize("text, key, message", [
+    (GOOD.replace("[camera]", "[camera]\nzzzz = 1"), "camera.zzzz", "unknown key; valid keys here: {camera}"),
+    (GOOD + "transform = { translate = [1, 2] }\n", "objects[0].transform.translate", "expected 3 values, got [1, 2]"),
+    (GOOD + "transform = { translate = [1, 2, 3, 4] }\n", "objects[0].transform.translate",
+     "expected at most 3 values, got [1, 2, 3, 4]"),
+    # a value shown whole up to 80 characters of repr, cut to 77 and '...' past them
+    (GOOD + f"color = {_long_list(26)}\n", "objects[0].color", repr([1] * 26)),
+    (GOOD + f"color = {_long_list(27)}\n", "objects[0].color", repr([1] * 27)[:77] + "..."),
+])
+def test_messages_name_the_key_and_show_the_value(text, key, message):
+    """The valid keys of a table (the schema's fields) when no key is near; how many values a vector takes;
+    values shown whole up to 80 characters."""
+    from pipeline.errors import SceneError
+    from pipeline.scene import load_scene
+    from pipeline.scene import schema as s
+
+    with pytest.raises(SceneError) as error:
+        load_scene(text=text)
+    said = str(error.value)
+    assert f": {key}: " in said, said
+    if message:
+        message = message.format(camera=", ".join(s.Camera.model_fields))
+        assert message in said, said
+        if message.endswith("..."):
+            assert len(message) == 80 and repr([1] * 27)[:78] not in said
+
+
+def test_a_scene_file_that_is_not_utf8_or_not_a_file_names_the_byte_or_the_reason(tmp_path):
+    from pipeline.errors import SceneError
+    from pipeline.scene import load_scene
+
+    (tmp_path / "latin1.toml").write_bytes(GOOD.encode() + b"# caf\xe9\n")
+    with pytest.raises(SceneError, match=rf"not UTF-8 text \(byte {len(GOOD) + 5}\); TOML files are UTF-8"):
+        load_scene(tmp_path / "latin1.toml")
+    with pytest.raises(SceneError, match=r"cannot read the scene file: Is a directory"):
+        load_scene(tmp_path)
