@@ -144,11 +144,14 @@ def test_named_images_and_a_baseline_folder_each_get_their_own_golden(pytester):
 
 
 def test_the_options_are_in_pytests_help(pytester):
-    out = pytester.runpytest("--help").stdout.str()
+    import re
+
+    out = " ".join(pytester.runpytest("--help").stdout.str().split())
     for option, text in [("--image-update", "write or refresh the golden images instead of comparing"),
-                         ("--image-baseline=DIR", "folder of golden images (default: baseline/ next to each"),
-                         ("--image-results=DIR", "where failing tests write actual, expected and diff images")]:
-        assert option in out and text in " ".join(out.split()), option
+                         ("--image-baseline=DIR", "folder of golden images (default: baseline/ next to each test file)"),
+                         ("--image-results=DIR", "where failing tests write actual, expected and diff images "
+                                                 "(default: .image-results/)")]:
+        assert re.search(rf"(^|\s){re.escape(option)} {re.escape(text)}(\s|$)", out), option
 
 
 def test_a_failure_without_a_results_folder_writes_the_images_to_a_new_temporary_one():
