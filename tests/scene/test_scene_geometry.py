@@ -237,5 +237,6 @@ def test_keyframes_at_equal_or_decreasing_times_are_refused_naming_the_key(times
 def test_far_equal_to_near_is_refused_naming_the_key(projection):
     from pipeline.errors import SceneError
 
-    with pytest.raises(SceneError, match=r"camera\.(perspective|orthographic).*(far \(2\) must be greater than near \(2\)|near and far must differ)"):
+    with pytest.raises(SceneError, match=r"camera\.(perspective|orthographic): (far \(2\) must be greater than "
+                                         r"near \(2\)|near and far must differ)$"):      # the check's own words
         load_scene(text=CUBE_AT_FIVE.replace("perspective = { fovy = 90, near = 1, far = 10 }", projection))
