@@ -164,6 +164,8 @@ def _long_list(n: int) -> str:
 @pytest.mark.parametrize("text, key, message", [
     (GOOD.replace("[camera]", "[camera]\nzzzz = 1"), "camera.zzzz", "unknown key; valid keys here: {camera}"),
     (GOOD + "qqqq = 1\n", "objects[0].qqqq", "unknown key; valid keys here: {object}"),
+    (GOOD + "transform = { rotate = { qqqq = 1 } }\n", "objects[0].transform.rotate.qqqq",
+     "unknown key; valid keys here: {rotation}"),
     (GOOD + "transform = { translate = [1, 2] }\n", "objects[0].transform.translate", "expected 3 values, got [1, 2]"),
     (GOOD + "transform = { translate = [1, 2, 3, 4] }\n", "objects[0].transform.translate",
      "expected at most 3 values, got [1, 2, 3, 4]"),
@@ -183,7 +185,8 @@ def test_messages_name_the_key_and_show_the_value(text, key, message):
     said = str(error.value)
     assert f": {key}: " in said, said
     if message:
-        message = message.format(camera=", ".join(s.Camera.model_fields), object=", ".join(s.SceneObject.model_fields))
+        message = message.format(camera=", ".join(s.Camera.model_fields), object=", ".join(s.SceneObject.model_fields),
+                                 rotation=", ".join(s.Rotation.model_fields))
         assert message in said, said
         if message.endswith("..."):
             assert len(message) == 80 and repr([1] * 27)[:78] not in said
