@@ -169,6 +169,11 @@ def _long_list(n: int) -> str:
     (GOOD + "transform = { translate = [1, 2] }\n", "objects[0].transform.translate", "expected 3 values, got [1, 2]"),
     (GOOD + "transform = { translate = [1, 2, 3, 4] }\n", "objects[0].transform.translate",
      "expected at most 3 values, got [1, 2, 3, 4]"),
+    (GOOD + "transform = { rotate = { euler = [1, 2, 3], axis = [0, 0, 1], angle = 3 } }\n",
+     "objects[0].transform.rotate", "a rotation needs exactly one of euler, fixed, axis, quaternion, line, x, y, z; "
+                                    "got euler, axis"),
+    (GOOD + "transform = { rotate = { angle = 3 } }\n", "objects[0].transform.rotate",
+     "a rotation needs exactly one of euler, fixed, axis, quaternion, line, x, y, z; got none"),
     # a value shown whole up to 80 characters of repr, cut to 77 and '...' past them
     (GOOD + f"color = {_long_list(26)}\n", "objects[0].color", repr([1] * 26)),
     (GOOD + f"color = {_long_list(27)}\n", "objects[0].color", repr([1] * 27)[:77] + "..."),

@@ -240,3 +240,19 @@ def test_far_equal_to_near_is_refused_naming_the_key(projection):
     with pytest.raises(SceneError, match=r"camera\.(perspective|orthographic): (far \(2\) must be greater than "
                                          r"near \(2\)|near and far must differ)$"):      # the check's own words
         load_scene(text=CUBE_AT_FIVE.replace("perspective = { fovy = 90, near = 1, far = 10 }", projection))
+
+
+@pytest.mark.parametrize("projection, expected", [
+    ("orthographic = { left = -2, right = 3, bottom = -1, top = 4, near = 0.5, far = 20 }",
+     lambda aspect, glm: glm.ortho(-2, 3, -1, 4, 0.5, 20)),
+    ("orthographic = { height = 6, near = -1, far = 9 }",
+     lambda aspect, glm: glm.ortho(-3 * aspect, 3 * aspect, -3, 3, -1, 9)),
+    ("perspective = { fovy = 50, near = 0.25, far = 70 }",
+     lambda aspect, glm: glm.perspective(np.radians(50), aspect, 0.25, 70)),
+])
+def test_projections_are_pyglms_on_a_non_square_output(projection, expected):
+    from pyglm import glm
+
+    text = CUBE_AT_FIVE.replace("perspective = { fovy = 90, near = 1, far = 10 }", projection)
+    scene = load_scene(text=text.replace("width = 100", "width = 160"))
+    np.testing.assert_allclose(scene.projection_matrix(), np.array(expected(1.6, glm)), rtol=1e-6, atol=1e-12)
