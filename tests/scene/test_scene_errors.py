@@ -188,7 +188,7 @@ def test_messages_name_the_key_and_show_the_value(text, key, message):
     with pytest.raises(SceneError) as error:
         load_scene(text=text)
     said = str(error.value)
-    assert f": {key}: " in said, said
+    assert said.startswith(f"<scene>: {key}: "), said          # text without a file is named <scene>
     if message:
         message = message.format(camera=", ".join(s.Camera.model_fields), object=", ".join(s.SceneObject.model_fields),
                                  rotation=", ".join(s.Rotation.model_fields))
