@@ -141,6 +141,11 @@ def corpus() -> list[Case]:
             add(Case(f"wrap-exact-{mode}-{filt}-{fmt}", "sampler2D", "texture(tex, floor(coord.xy * 2.0) * 0.5)",
                      texture("2d", fmt, size, min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
                              border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
+        for size in ((16, 8), (13, 7)):                 # the float path, a power of two and not
+            add(Case(f"wrap-exact-offset-float-{mode}-{filt}-{size[0]}x{size[1]}", "sampler2D",
+                     "textureOffset(tex, floor(coord.xy * 2.0) * 0.5, ivec2(-1, 3))",
+                     texture("2d", "rgba32f", size, min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
+                             border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
         add(Case(f"wrap-exact-offset-{mode}-{filt}", "sampler2D",
                  "textureOffset(tex, floor(coord.xy * 2.0) * 0.5, ivec2(-1, 3))",
                  texture("2d", "rgba8", (13, 8), min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
