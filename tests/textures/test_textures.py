@@ -405,3 +405,113 @@ def test_glsl_1_texture_functions_run_as_their_core_replacements():
     assert np.array_equal(fb.color, ref)
     with pytest.raises(pl.PipelineError, match=r"'shadow2D' \(GLSL 1.x\).*write vec4\(texture\(sampler, coord\)\)"):
         pl.Program(vertex, fragment.replace("texture2D(tex, uv)", "shadow2D(tex, vec3(uv, 0.5))"))
+
+
+@pytest.mark.parametrize("kind", ["png16", "exr"])
+def test_a_three_channel_file_of_more_than_8_bits_becomes_rgba32f_with_alpha_one(tmp_path, kind):
+    """A 16-bit RGB PNG and a float RGB EXR: float texels (the 16-bit ones over 65535), alpha 1 added, rows
+    flipped so the file's top row is t = 1: OpenImageIO's own read of the file, by hand."""
+    import OpenImageIO as oiio
+
+    rng = np.random.default_rng(5)
+    values = rng.random((6, 5, 3)).astype(np.float32)
+    path = tmp_path / ("a.png" if kind == "png16" else "a.exr")
+    buf = oiio.ImageBuf(values)
+    buf.set_write_format(oiio.UINT16 if kind == "png16" else oiio.FLOAT)
+    assert buf.write(str(path))
+    stored = oiio.ImageBuf(str(path)).get_pixels(oiio.FLOAT)          # OpenImageIO's values, in [0, 1]
+    tex = pl.Texture.from_file(path, min_filter="nearest")
+    assert tex.format == "rgba32f"
+    (texels,) = tex.raw[0]                                           # one layer
+    np.testing.assert_allclose(texels[..., :3], stored[::-1], rtol=0, atol=1e-7)
+    assert (texels[..., 3] == 1).all()
+
+
+@pytest.mark.parametrize("target, limit", [("2d", "GL_MAX_TEXTURE_SIZE"), ("3d", "GL_MAX_3D_TEXTURE_SIZE")])
+def test_mip_levels_past_log2_of_llvmpipes_largest_size_are_refused_naming_it(target, limit):
+    """llvmpipe's own limit (its GL_MAX_..._SIZE): levels 0 to log2 of it exist, one more is refused, named."""
+    from pipeline.reference.context import reference_context
+
+    largest = reference_context().info[limit]
+    top = int(np.log2(largest))
+    one = np.zeros((1,) * (2 if target == "2d" else 3) + (4,), np.uint8)
+    pl.Texture(one, target, mipmaps=[one] * top)                         # levels 0 to top
+    with pytest.raises(InputError, match=rf"^mipmaps\[{top}\] \(level {top + 1}\): a {target} texture has levels "
+                                         rf"0 to {top} \(log2 of {limit}, {largest}\)"):
+        pl.Texture(one, target, mipmaps=[one] * (top + 1))
+
+
+@pytest.mark.parametrize("target, shape, noun", [("2d", (1, 1, 1), "height"), ("3d", (1, 1, 1, 1), "depth"),
+                                                 ("2d_array", (1, 1, 1, 1), "layers")])
+def test_a_level_past_llvmpipes_limit_on_its_last_axis_is_refused_naming_the_axis(target, shape, noun):
+    """One texel wide, one past llvmpipe's limit on the last axis (a broadcast view: no memory): refused with the
+    axis and llvmpipe's limit named."""
+    from pipeline.reference.context import reference_context
+
+    name = {"2d": "GL_MAX_TEXTURE_SIZE", "3d": "GL_MAX_3D_TEXTURE_SIZE", "2d_array": "GL_MAX_ARRAY_TEXTURE_LAYERS"}
+    limit = reference_context().info[name[target]]
+    axis = 0                                                          # (depth or layers, height, width, C) or (h, w, C)
+    big = list(shape)
+    big[axis] = limit + 1
+    data = np.broadcast_to(np.zeros(shape, np.float32), big)
+    with pytest.raises(InputError, match=rf"{noun} {limit + 1} is more than {name[target]} \({limit}\)"):
+        pl.Texture(data, target, "r32f")
+
+
+def test_a_level_of_more_texels_than_the_limit_is_refused_with_its_size(monkeypatch):
+    import pipeline.textures.texture as texture
+
+    monkeypatch.setattr(texture, "MAX_TEXELS", 6 * 5 - 1)
+    with pytest.raises(InputError, match=r"^data: 6x5 is 30 texels, more than the 29 \(2\^28\)"):
+        pl.Texture(np.zeros((5, 6, 4), np.uint8))
+    pl.Texture(np.zeros((5, 5, 4), np.uint8))                        # 25: within it
+
+
+def test_mipmaps_of_a_3d_texture_one_texel_wide_halve_its_depth():
+    """GL's level count floor(log2(max(w, h, d))) + 1 (8.14.3), and each level the mean of its slices (a box
+    filter, exact on this data)."""
+    depth = np.arange(8, dtype=np.float32).reshape(8, 1, 1, 1) * 0.125
+    tex = pl.Texture(depth, "3d", "r32f", min_filter="linear_mipmap_linear", mipmaps="generate")
+    assert tex.levels == 4
+    for k, level in enumerate(tex.raw):
+        np.testing.assert_allclose(level.reshape(-1), depth.reshape(-1, 2 ** k).mean(axis=1), rtol=1e-6)
+
+
+@pytest.mark.parametrize("fmt", ["r32i", "r32ui"])
+def test_an_integer_border_colour_takes_its_formats_range_and_no_more(fmt):
+    """glTexParameterIiv for a signed format, glTexParameterIuiv for an unsigned one: NumPy's int32 / uint32."""
+    info = np.iinfo(np.int32 if fmt == "r32i" else np.uint32)
+    data = np.zeros((2, 2), np.int32 if fmt == "r32i" else np.uint32)
+    edge = pl.Texture(data, format=fmt, min_filter="nearest", mag_filter="nearest",
+                      border_color=(info.min, info.max, 0, 1))
+    assert edge.border_color.tolist() == [info.min, info.max, 0, 1]
+    for bad in (info.min - 1, info.max + 1):
+        with pytest.raises(InputError, match=rf"whole numbers in \[{info.min}, {info.max}\]"):
+            pl.Texture(data, format=fmt, min_filter="nearest", mag_filter="nearest", border_color=(bad, 0, 0, 1))
+
+
+def test_array_data_without_a_component_axis_is_one_component_layer_by_layer():
+    """(layers, height, width) uint8 data of a 2d_array texture, width 2: three 4 x 2 layers of r8, not rg8."""
+    tex = pl.Texture(np.zeros((3, 4, 2), np.uint8), "2d_array", min_filter="nearest")
+    assert tex.format == "r8" and tex.layers == 3 and tuple(tex.size(0)[:2]) == (2, 4)
+
+
+def test_a_vertex_shaders_implicit_lookup_reads_the_base_level_as_llvmpipe_does():
+    """texture() in a vertex shader has no derivatives: level of detail 0, the base level (GL 4.6 8.14.1), even
+    with mipmaps whose levels differ; each vertex's colour, passed flat, is llvmpipe's."""
+    rng = np.random.default_rng(9)
+    levels = [rng.integers(0, 256, (8 >> k, 8 >> k, 4), dtype=np.uint8) for k in range(4)]
+    tex = pl.Texture(levels[0], min_filter="nearest_mipmap_nearest", mag_filter="nearest", mipmaps=levels[1:],
+                     base_level=1)
+    vs = ("in vec4 pos;\nuniform sampler2D tex;\nflat out vec4 v_col;\n"
+          "void main() { gl_Position = pos; v_col = texture(tex, pos.xy * 0.5 + 0.5); }")
+    fs = "flat in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col; }"
+    program = pl.Program(vs, fs)
+    pos = np.array([[-0.9, -0.9, 0, 1], [0.9, -0.7, 0, 1], [0.1, 0.9, 0, 1],
+                    [-0.2, 0.3, 0, 1], [0.8, 0.8, 0, 1], [-0.9, 0.95, 0, 1]], np.float32)
+    state = pl.RenderState(cull="none", depth_test=None)
+    fb = pl.Framebuffer(16, 16)
+    fb.clear((0, 0, 0, 1))
+    pl.draw(fb, program, {"pos": pos}, {"tex": tex}, state=state)
+    ref = reference_draw((16, 16), program, {"pos": pos}, {"tex": tex}, state=state)
+    assert len(np.unique(fb.color.reshape(-1, 4), axis=0)) > 2 and np.array_equal(fb.color, ref.color)

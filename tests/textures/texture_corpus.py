@@ -44,6 +44,10 @@ void main() {{
 INCOMPLETE_FETCH = ("texelFetch of an incomplete texture: GL 4.6 (8.17) reads (0, 0, 0, 1), as we do; llvmpipe "
                     "gives (0, 0, 0, 0) on most texels and (0, 0, 0, 1) (integer: the bits of 1.0f) on others")
 
+BASE_ABOVE_MAX = ("base_level above max_level under a min filter without mipmaps: GL 4.6 (8.17) makes that only "
+                  "mipmap-incomplete, so the texture is complete and reads level_base; we call it incomplete and "
+                  "read (0, 0, 0, 1), llvmpipe reads (0, 0, 0, 0) everywhere")
+
 
 @dataclass(frozen=True)
 class Case:
@@ -154,6 +158,22 @@ def corpus() -> list[Case]:
             add(Case(f"wrap-{mode}-{filt}-{size[0]}x{size[1]}-{fmt}", "sampler2D", "texture(tex, coord.xy)",
                      texture("2d", fmt, size, min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
                              border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
+    # Coordinates on exact multiples of 1/2 (0, 1.0, -1.5...), where wrapping turns over: both filters, both
+    # sampling paths (8-bit and float), a power of two and not, with and without an offset.
+    for mode, filt in itertools.product(WRAPS, ("nearest", "linear")):
+        for fmt, size in (("rgba8", (16, 8)), ("rgba32f", (13, 7))):
+            add(Case(f"wrap-exact-{mode}-{filt}-{fmt}", "sampler2D", "texture(tex, floor(coord.xy * 2.0) * 0.5)",
+                     texture("2d", fmt, size, min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
+                             border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
+        for size in ((16, 8), (13, 7)):                 # the float path, a power of two and not
+            add(Case(f"wrap-exact-offset-float-{mode}-{filt}-{size[0]}x{size[1]}", "sampler2D",
+                     "textureOffset(tex, floor(coord.xy * 2.0) * 0.5, ivec2(-1, 3))",
+                     texture("2d", "rgba32f", size, min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
+                             border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
+        add(Case(f"wrap-exact-offset-{mode}-{filt}", "sampler2D",
+                 "textureOffset(tex, floor(coord.xy * 2.0) * 0.5, ivec2(-1, 3))",
+                 texture("2d", "rgba8", (13, 8), min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
+                         border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
     add(Case("wrap-mixed-axes", "sampler2D", "texture(tex, coord.xy)",
              texture("2d", "rgba8", (8, 8), min_filter="linear", mag_filter="linear", wrap_s="mirrored_repeat",
                      wrap_t="clamp_to_edge"), scale=3.0))
@@ -179,6 +199,16 @@ def corpus() -> list[Case]:
         for f in ("linear_mipmap_linear", "nearest_mipmap_nearest"):
             add(Case(f"{name}-{f}", "sampler2D", "texture(tex, coord.xy)",
                      texture("2d", "rgba8", (32, 32), min_filter=f, mipmaps="generate", **state), scale=8.0))
+    # Levels given but a filter without mipmaps (only the base level is read, however minified); the level of
+    # detail exactly 0 (magnified: mag_filter's, GL 4.6 8.14); past the last level with a linear mipmap blend of
+    # float texels (the last level alone, weight 0).
+    for f in ("linear", "nearest"):
+        add(Case(f"given-levels-unread-{f}", "sampler2D", "texture(tex, coord.xy)",
+                 texture("2d", "rgba32f", (16, 16), min_filter=f, mag_filter="nearest", mipmaps="given"), scale=12.0))
+    add(Case("lod-exactly-zero-magnifies", "sampler2D", "textureLod(tex, coord.xy, 0.0)",
+             texture("2d", "rgba32f", (8, 8), min_filter="nearest", mag_filter="linear"), scale=2.0))
+    add(Case("lod-past-the-last-level-float", "sampler2D", "textureLod(tex, coord.xy, coord.z * 4.0 + 6.0)",
+             texture("2d", "rgba32f", (16, 16), min_filter="linear_mipmap_linear", mipmaps="given"), scale=1.0))
     # Biases off the 1/256 grid Mesa keeps them on (it rounds halves away from zero), and exact half steps.
     for bias in (0.1, 0.3, -0.2, 1.5 / 256, -0.5 / 256, 2.5 / 256, -3.5 / 256):
         add(Case(f"lod-bias-grid-{bias * 256:+.1f}", "sampler2D", "texture(tex, coord.xy)",
@@ -327,9 +357,15 @@ def corpus() -> list[Case]:
         add(Case(f"integer-{fmt}-border", sampler, "texture(tex, coord.xy)",
                  texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest", wrap_s="clamp_to_border",
                          wrap_t="clamp_to_border", border_color=(7, 3, 2, 9)), scale=3.0))
+        if fmt == "r32i":                                                 # a signed border, to its limits
+            add(Case("integer-r32i-border-negative", sampler, "texture(tex, coord.xy)",
+                     texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="nearest", wrap_s="clamp_to_border",
+                             wrap_t="clamp_to_border", border_color=(-7, -2**31, 2**31 - 1, -1)), scale=3.0))
         # Incomplete (a linear filter on an integer texture): llvmpipe samples (0, 0, 0, the bits of 1.0f).
         add(Case(f"integer-{fmt}-incomplete", sampler, "texture(tex, coord.xy)",
                  texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="linear"), scale=1.0))
+        add(Case(f"integer-{fmt}-incomplete-min", sampler, "texture(tex, coord.xy)",
+                 texture("2d", fmt, (8, 8), min_filter="linear", mag_filter="nearest"), scale=1.0))
         add(Case(f"integer-{fmt}-incomplete-fetch", sampler, "texelFetch(tex, ivec2(coord.xy * 4.0), 0)",
                  texture("2d", fmt, (8, 8), min_filter="nearest", mag_filter="linear"), scale=1.0,
                  known=INCOMPLETE_FETCH))
@@ -450,6 +486,16 @@ def corpus() -> list[Case]:
              "texture(sets[1 - which].maps[0], coord.yx)",
              uniforms(**{"sets[0].maps": [flat, floats], "sets[1].maps": [mipped, flat], "which": 1}),
              declarations="struct Set { sampler2D maps[2]; };\nuniform Set sets[2];\nuniform int which;", scale=2.0))
+    # Completeness at its boundaries: 8x8 given levels are levels 0-3; the base level the last one (complete) or
+    # one past it (incomplete), above max_level (incomplete), and a mipmapped filter from the 1x1 level.
+    for name, state in (("base-last", dict(base_level=3)), ("base-past-last", dict(base_level=4)),
+                        ("base-above-max", dict(base_level=2, max_level=1)), ("base-equals-max", dict(base_level=2,
+                                                                                                       max_level=2))):
+        for f in ("linear", "nearest_mipmap_linear"):
+            known = BASE_ABOVE_MAX if name == "base-above-max" and f == "linear" else ""
+            add(Case(f"complete-{name}-{f}", "sampler2D", "texture(tex, coord.xy)",
+                     texture("2d", "rgba8", (8, 8), min_filter=f, mag_filter="linear", mipmaps="given", **state),
+                     scale=2.0, known=known))
     # Derivatives of varyings, every form.
     for fn in ("dFdx", "dFdy", "fwidth"):
         add(Case(f"derivative-{fn}", "sampler2D", f"{fn}(coord * coord) * 10.0",
