@@ -54,18 +54,19 @@ class ImageHeader:
 def c_stderr_quiet() -> Iterator[None]:
     """The C libraries under OpenImageIO (libpng's "libpng error: ...", libtiff's warnings) print to the
     process's stderr beside our one-line message, which already carries OpenImageIO's reason: while the
-    block runs, file descriptor 2 goes to a temporary file that is then dropped. Python's own sys.stderr is
-    left alone, and the descriptor is put back however the block ends."""
+    block runs, file descriptor 2 goes to the null device (no temporary file, so no temporary folder is
+    needed). Python's own sys.stderr is left alone, and the descriptor is put back however the block ends."""
     sys.stderr.flush()
     saved = os.dup(2)
+    sink = os.open(os.devnull, os.O_WRONLY)
     try:
-        with tempfile.TemporaryFile() as sink:
-            os.dup2(sink.fileno(), 2)
-            try:
-                yield
-            finally:
-                os.dup2(saved, 2)
+        os.dup2(sink, 2)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 2)
     finally:
+        os.close(sink)
         os.close(saved)
 
 

@@ -163,10 +163,10 @@ def test_named_images_and_a_baseline_folder_each_get_their_own_golden(pytester):
     pytester.makepyfile(test_named=NAMED_TEST)
     store = pytester.path / "store"
     pytester.runpytest("--image-update", f"--image-baseline={store}").assert_outcomes(passed=1)
-    assert sorted(p.name for p in (store / "test_named").iterdir()) == ["test_two-left.png", "test_two-right_side.exr"]
+    assert sorted(p.name for p in (store / "test_named").iterdir()) == ["test_two-left.png", "test_two-right%20side.exr"]
     assert not (pytester.path / "baseline").exists()
     assert (read_image(store / "test_named" / "test_two-left.png") == 10).all()
-    assert (read_image(store / "test_named" / "test_two-right_side.exr") == 0.5).all()
+    assert (read_image(store / "test_named" / "test_two-right%20side.exr") == 0.5).all()
     pytester.runpytest(f"--image-baseline={store}").assert_outcomes(passed=1)
     pytester.runpytest().assert_outcomes(failed=1)                    # baseline/ next to the test has none
     pytester.makepyfile(test_named=NAMED_TEST.replace("0.5, np.float32", "0.75, np.float32"))
