@@ -32,6 +32,7 @@ from pipeline.gl.stages.cull import cull, snapped_area
 from pipeline.gl.stages.fragment import writes_depth_or_discards
 from pipeline.gl.stages.interpolate import PlaneValues, plane_values
 from pipeline.gl.stages.ndc import perspective_divide
+from pipeline.gl.stages.offset import polygon_offset
 from pipeline.gl.stages.raster import Edges
 from pipeline.gl.stages.setup import line_parallelograms, point_squares
 from pipeline.gl.stages.viewport import viewport_transform
@@ -64,7 +65,8 @@ class Stage:
 
 def _clip(clipper: Callable) -> Callable[[DrawContext, Mapping[str, Any]], r.ClipPrimitives]:
     def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.ClipPrimitives:
-        return clipper(records["shaded"], records["primitives"], ctx.interpolation, ctx.state.clip_distances)
+        return clipper(records["shaded"], records["primitives"], ctx.interpolation, ctx.state.clip_distances,
+                       ctx.state.depth_clamp)
     return run
 
 
@@ -84,6 +86,11 @@ def _cull(measure: Callable[..., tuple[np.ndarray, np.ndarray]]) -> Callable[[Dr
     def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
         return cull(records["window"], ctx.state.cull, ctx.state.front_face, measure)
     return run
+
+
+def _polygon_offset(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+    factor, units = ctx.state.polygon_offset  # type: ignore[misc]
+    return polygon_offset(records["rasterised"], factor, units, ctx.fb.depth_unorm_bits)
 
 
 def _point_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
@@ -149,12 +156,31 @@ class Chain:
         return " -> ".join(f"{n} (compiled)" if n in compiled else n for n in self.names)
 
 
+def not_compiled(state: RenderState, depth_format: str = "depth32f") -> str | None:
+    """The first per-fragment feature of ``state`` (into a depth buffer of ``depth_format``) that the
+    compiled twins do not have, so that the draw runs the NumPy stages; None when they have all."""
+    new_factors = {"constant_color", "one_minus_constant_color", "constant_alpha", "one_minus_constant_alpha",
+                   "src_alpha_saturate"}
+    b = state.blend
+    for on, what in ((state.stencil is not None, "stencil test"),
+                     (depth_format != "depth32f", f"{depth_format} depth buffer"),
+                     (b is not None and bool(new_factors & {b.src_rgb, b.dst_rgb, b.src_alpha, b.dst_alpha}),
+                      "constant or saturate blend factor"),
+                     (state.logic_op is not None, "logic op")):
+        if on:
+            return what
+    return None
+
+
 def build_chain(mode: str, state: RenderState, program: Program, engine: str | None = None,
-                trace: bool = False, pixels: int = 0, primitives: int = 0) -> Chain:
+                trace: bool = False, pixels: int = 0, primitives: int = 0, depth_format: str = "depth32f") -> Chain:
     """The chain for ``primitives`` of ``mode`` ("points", "lines" or "triangles") into ``pixels`` under
     ``state``, on the engine ``engine`` asks for (:func:`pipeline.gl.compiled.engine`; a traced draw runs
-    the NumPy stages)."""
+    the NumPy stages, and so does a draw with state the compiled twins lack, :func:`not_compiled`)."""
     chosen, reason = compiled.engine(engine, pixels, primitives)
+    missing = not_compiled(state, depth_format)
+    if chosen == "compiled" and missing is not None:
+        chosen, reason = "numpy", f"{missing}: not compiled"
     if trace:
         chosen, reason = "numpy", "a traced draw runs the reference stages"
     ops = _compiled_ops() if chosen == "compiled" else NUMPY_OPS
@@ -164,6 +190,8 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
             "triangles": Stage("cull", "rasterised", _cull(ops.snapped_area))}[mode]
     primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc),
                         Stage("viewport", "window", _viewport(ops.viewport_transform)), last)
+    if mode == "triangles" and state.polygon_offset is not None:
+        primitive_stages += (Stage("polygon offset", "rasterised", _polygon_offset),)
     early_z = not writes_depth_or_discards(program.fragment)
     shading = [("depth test", "depth_passed"), ("fragment shader", "shaded_fragments")]
     if not early_z:

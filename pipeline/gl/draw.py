@@ -44,6 +44,7 @@ from pipeline.gl.stages.interpolate import interpolate, with_planes
 from pipeline.gl.stages.per_fragment import (
     ColorWrites,
     PixelLayers,
+    stencil_on,
 )
 from pipeline.gl.stages.quads import needs_quads, quad_coverage
 from pipeline.gl.stages.raster import ONE, spans
@@ -99,6 +100,7 @@ class DrawTrace:
     chain: Chain | None = None                          # the stages this draw ran, in order
     state: RenderState | None = None                    # the draw's state, viewport resolved
     before: tuple[np.ndarray, np.ndarray] | None = None  # (colour, depth) of the framebuffer before the draw
+    stencil_before: np.ndarray | None = None            # its stencil buffer before the draw, if it has one
     coverage: list[r.Coverage] = field(default_factory=list)          # one per chunk
     fragments: list[r.Fragments] = field(default_factory=list)
     shaded_fragments: list[r.ShadedFragments] = field(default_factory=list)
@@ -203,7 +205,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     shaded = replace(shaded, varyings={k: v for k, v in shaded.varyings.items() if k in carried})
     viewport = tuple(state.viewport or (0, 0, fb.width, fb.height))
     chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
-                        len(primitives.primitive_id))
+                        len(primitives.primitive_id), fb.depth_format)
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:
@@ -216,6 +218,10 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         # A point is kept or dropped by its centre, and llvmpipe lets a wide one of
         # glPointSize cover pixels outside the viewport (one of gl_PointSize it does not).
         bounds = (0, 0, fb.width, fb.height)
+    if state.scissor is not None:                 # the scissor test: no fragment outside its box is made
+        sx, sy, sw, sh = state.scissor
+        bounds = (max(bounds[0], sx), max(bounds[1], sy), min(bounds[2], sx + sw), min(bounds[3], sy + sh))
+        bounds = (bounds[0], bounds[1], max(bounds[2], bounds[0]), max(bounds[3], bounds[1]))
     out.counts.update(dropped_nonfinite=len(clipped.dropped_nonfinite), clipped_primitives=len(clipped.primitive_id),
                       culled=len(rasterised.culled), rasterised_triangles=len(rasterised.primitive_id))
     out.chain = chain
@@ -223,9 +229,10 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.clipped, out.ndc, out.window, out.rasterised = clipped, records["ndc"], records["window"], rasterised
         out.state = ctx.state
         out.before = (fb.color.copy(), fb.depth.copy())
+        out.stencil_before = None if fb.stencil is None else fb.stencil.copy()
     ops = chain.ops
-    work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and state.depth_test is not None, out,
-                         trace, ops)
+    tested = state.depth_test is not None or stencil_on(fb, state)    # a depth or stencil test runs
+    work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and tested, out, trace, ops)
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -237,7 +244,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         for task in _fragment_chunks(rasterised, chunks, bounds, interpolation, ops, out, run,
                                      ahead if work.early_z else 0, then=None if work.early_z else work.shade,
                                      quads=needs_quads(program.fragment), keep_coverage=trace,
-                                     depth=trace or state.depth_test is not None
+                                     depth=trace or tested
                                      or "gl_FragCoord" in program.fragment.interface.inputs):
             if work.early_z:
                 chunk = task.result()
@@ -307,6 +314,13 @@ class _FragmentWork:
         self.fb, self.program, self.uniforms, self.state = fb, program, uniforms, state
         self.early_z, self.out, self.trace, self.ops = early_z, out, trace, ops
         self.fragments = self.shaded = 0
+        self.tested = state.depth_test is not None or stencil_on(fb, state)   # a depth or stencil test runs
+        self.stencil = stencil_on(fb, state)
+
+    def _facing(self, fragments: r.Fragments, rows: Any) -> dict[str, np.ndarray]:
+        """The keyword the stencil test takes (each fragment's face), or none without one (the compiled
+        depth test, which the chain picks only then, does not take it)."""
+        return {"front_facing": fragments.front_facing[rows]} if self.stencil else {}
 
     def early_tests(self, chunk: _Chunk) -> None:
         """The depth test before the shader, which writes depth as it goes."""
@@ -316,7 +330,7 @@ class _FragmentWork:
             layers = self.ops.pixel_layers(self.fb, fragments.x[live], fragments.y[live], fragments.primitive_id[live])
             passed = np.zeros(len(fragments.x), dtype=bool)
             passed[live] = self.ops.depth_test(self.fb, fragments.x[live], fragments.y[live], fragments.depth[live],
-                                               self.state, layers)
+                                               self.state, layers, **self._facing(fragments, live))
             chunk.layers = None if layers is None else layers.select(passed[live])
             # A quad runs while any of its fragments passed; the others run as helpers.
             chunk.shaded_rows = passed if helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
@@ -325,7 +339,7 @@ class _FragmentWork:
     def shade(self, chunk: _Chunk) -> _Shaded:
         """The fragment shader over the chunk's fragments (those that passed an early depth test), and,
         unless a depth test is still to come, the writes it makes."""
-        fragments, state = chunk.fragments, self.state
+        fragments = chunk.fragments
         if chunk.shaded_rows is not None:
             fragments = _select(fragments, chunk.shaded_rows)
             if fragments.helper is not None:
@@ -340,7 +354,7 @@ class _FragmentWork:
             else:
                 helper, discarded = fragments.helper, shaded.shaded.discarded
                 shaded.passed = ~discarded if helper is None else ~discarded & ~helper
-                if state.depth_test is None:
+                if not self.tested:
                     shaded.writes = self._writes(fragments, shaded.shaded, shaded.passed)
         return shaded
 
@@ -359,7 +373,7 @@ class _FragmentWork:
                 kept = passed
                 passed = np.zeros(len(fragments.x), dtype=bool)
                 passed[kept] = self.ops.depth_test(self.fb, fragments.x[kept], fragments.y[kept], shaded.depth[kept],
-                                                   state)
+                                                   state, **self._facing(fragments, kept))
         with self.out.timed("blend + write"):
             writes = done.writes if done.writes is not None else self._writes(fragments, shaded, passed)
             self.ops.write_colors(self.fb, writes, state, chunk.layers)
@@ -510,7 +524,8 @@ def _take(tris: r.WindowPrimitives, lo: int, hi: int) -> r.WindowPrimitives:
                              {k: v[s] for k, v in tris.provoking.items()}, tris.primitive_id[s],
                              pos_fixed=tris.pos_fixed[s],
                              point_coord=None if tris.point_coord is None else tris.point_coord[s],
-                             planes=None if tris.planes is None else tris.planes[..., s])
+                             planes=None if tris.planes is None else tris.planes[..., s],
+                             depth_offset=None if tris.depth_offset is None else tris.depth_offset[s])
 
 
 def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:

@@ -1,4 +1,5 @@
-"""The framebuffer: RGBA8 colour and float32 depth, in GL window order (row 0 at the bottom)."""
+"""The framebuffer: RGBA8 colour, a depth buffer of one of GL's depth formats and an optional 8-bit stencil
+buffer, in GL window order (row 0 at the bottom)."""
 
 from __future__ import annotations
 
@@ -14,35 +15,77 @@ from pipeline.errors import InputError, shown
 # 16384^2 colour + depth buffer is already 2 GiB.
 MAX_SIZE = 16384
 
+# GL's depth attachment formats: bits of the unsigned normalised depth (0: float32) and whether 8 stencil
+# bits come with it. llvmpipe stores them as Z16_UNORM, Z24X8_UNORM, Z32_FLOAT, Z24_UNORM_S8_UINT and
+# Z32_FLOAT_S8X24_UINT.
+DEPTH_FORMATS = {"depth16": (16, False), "depth24": (24, False), "depth32f": (0, False),
+                 "depth24_stencil8": (24, True), "depth32f_stencil8": (0, True)}
+
 
 class Framebuffer:
-    """``fb.color`` (H, W, 4) uint8 and ``fb.depth`` (H, W) float32; ``fb.image()`` is top-down for files."""
+    """``fb.color`` (H, W, 4) uint8, ``fb.depth`` (H, W) float32 and, with a stencil format, ``fb.stencil``
+    (H, W) uint8 (else None); ``fb.image()`` is top-down for files.
 
-    def __init__(self, width: int, height: int) -> None:
+    ``depth`` names the depth attachment's format (:data:`DEPTH_FORMATS`, as
+    glRenderbufferStorage names it without ``GL_`` and ``_COMPONENT``).
+    ``fb.depth`` holds the stored values as floats whatever the format: for
+    the unsigned normalised ones, k / (2^bits - 1) of the stored integer k
+    (:meth:`depth_bits` gives k back exactly).
+    """
+
+    def __init__(self, width: int, height: int, depth: str = "depth32f") -> None:
         for name, value in (("width", width), ("height", height)):
             if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
                 raise InputError(f"framebuffer {name} must be an integer, got {shown(value)}")
             if not 1 <= value <= MAX_SIZE:
                 raise InputError(f"framebuffer {name} must be in [1, {MAX_SIZE}], got {value}")
+        if depth not in DEPTH_FORMATS:
+            raise InputError(f"framebuffer depth must be one of {', '.join(DEPTH_FORMATS)}, got {shown(depth)}")
         self.width, self.height = int(width), int(height)
+        self.depth_format = depth
+        self.depth_unorm_bits, has_stencil = DEPTH_FORMATS[depth]
         self.color = np.zeros((self.height, self.width, 4), dtype=np.uint8)
         self.depth = np.ones((self.height, self.width), dtype=np.float32)
+        self.stencil = np.zeros((self.height, self.width), dtype=np.uint8) if has_stencil else None
         self._scratch: np.ndarray | None = None
 
     def __repr__(self) -> str:
-        return f"Framebuffer({self.width}, {self.height})"
+        extra = "" if self.depth_format == "depth32f" else f", depth={self.depth_format!r}"
+        return f"Framebuffer({self.width}, {self.height}{extra})"
 
-    def clear(self, color: ArrayLike | None = (0.0, 0.0, 0.0, 1.0), depth: float | None = 1.0) -> None:
-        """glClear: colour given as floats in [0, 1] (clamped), depth clamped to [0, 1]; None leaves it."""
+    def clear(self, color: ArrayLike | None = (0.0, 0.0, 0.0, 1.0), depth: float | None = 1.0,
+              stencil: int | None = None, scissor: tuple[int, int, int, int] | None = None) -> None:
+        """glClear: colour given as floats in [0, 1] (clamped), depth clamped to [0, 1] (and stored in the
+        depth format), stencil a whole number of which the buffer keeps the low 8 bits; None leaves it.
+        ``scissor`` (x, y, width, height), if given, is the GL_SCISSOR_TEST box, which limits glClear too."""
+        region = (slice(None), slice(None)) if scissor is None else _scissor_region(self, scissor)
         if color is not None:
             c = np.asarray(color, dtype=np.float64)
             if c.shape != (4,) or not np.all(np.isfinite(c)):
                 raise InputError(f"clear color must be 4 finite floats, got {shown(color)}")
-            self.color.view(np.uint32)[...] = to_unorm8(c).view(np.uint32)   # one 32-bit word per pixel
+            self.color.view(np.uint32)[region] = to_unorm8(c).view(np.uint32)   # one 32-bit word per pixel
         if depth is not None:
             if not np.isfinite(depth):
                 raise InputError(f"clear depth must be finite, got {shown(depth)}")
-            self.depth[...] = np.float32(min(max(float(depth), 0.0), 1.0))
+            clamped = np.array([min(max(float(depth), 0.0), 1.0)], np.float32)
+            self.depth[region] = self.stored_depth(clamped)[0]
+        if stencil is not None:
+            if not isinstance(stencil, (int, np.integer)) or isinstance(stencil, bool):
+                raise InputError(f"clear stencil must be a whole number, got {shown(stencil)}")
+            if self.stencil is not None:              # glClearStencil keeps the buffer's bits of the value
+                self.stencil[region] = int(stencil) & 0xFF
+
+    def stored_depth(self, z: np.ndarray) -> np.ndarray:
+        """Window z in [0, 1] (float32) as this depth buffer stores it, as floats (see the class docstring)."""
+        if not self.depth_unorm_bits:
+            return z
+        return unorm_depth_value(unorm_depth(z, self.depth_unorm_bits), self.depth_unorm_bits)
+
+    def depth_bits(self) -> np.ndarray:
+        """The depth buffer's stored integers (H, W) uint32, for the unsigned normalised formats."""
+        if not self.depth_unorm_bits:
+            raise InputError(f"framebuffer depth {self.depth_format} stores floats, not integers")
+        return np.rint(self.depth.astype(np.float64) * ((1 << self.depth_unorm_bits) - 1)).astype(np.uint32)
 
     def scratch(self) -> np.ndarray:
         """A reusable int32 array of one entry per pixel, for the per-fragment stage's bookkeeping."""
@@ -69,6 +112,39 @@ class Framebuffer:
         from pipeline.images.files import png_bytes
 
         return png_bytes(self.image())
+
+
+def _scissor_region(fb: Framebuffer, scissor: tuple[int, int, int, int]) -> tuple[slice, slice]:
+    """The (rows, columns) of ``fb`` inside a scissor box (x, y, width, height)."""
+    if not (isinstance(scissor, (tuple, list)) and len(scissor) == 4
+            and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in scissor)
+            and scissor[2] >= 0 and scissor[3] >= 0):
+        raise InputError(f"clear scissor must be (x, y, width, height), four whole numbers with width and "
+                         f"height >= 0, got {shown(scissor)}")
+    x, y, w, h = (int(v) for v in scissor)
+    return (slice(min(max(y, 0), fb.height), min(max(y + h, 0), fb.height)),
+            slice(min(max(x, 0), fb.width), min(max(x + w, 0), fb.width)))
+
+
+def unorm_depth(z: np.ndarray, bits: int) -> np.ndarray:
+    """Window z (float32, already in [0, 1]) as a ``bits``-bit unsigned normalised integer, as llvmpipe
+    converts fragment depth (gallivm's lp_build_clamped_float_to_unsigned_norm), in float32.
+
+    Up to 23 bits: z * (2^bits - 1) / 2^bits + 2^(23 - bits) puts the rounded
+    value in the low bits of the mantissa. 24 bits: round(z * (2^24 - 1)) to
+    nearest even.
+    """
+    z = np.asarray(z, dtype=np.float32)
+    if bits <= 23:
+        t = z * np.float32(((1 << bits) - 1) / (1 << bits))
+        t += np.float32(1 << (23 - bits))
+        return t.view(np.uint32) & np.uint32((1 << bits) - 1)
+    return np.rint(z * np.float32((1 << bits) - 1)).astype(np.uint32)
+
+
+def unorm_depth_value(k: np.ndarray, bits: int) -> np.ndarray:
+    """Stored depth integers as the floats they stand for, k / (2^bits - 1) rounded to float32."""
+    return (k.astype(np.float64) / ((1 << bits) - 1)).astype(np.float32)
 
 
 def to_unorm8(c: np.ndarray) -> np.ndarray:

@@ -12,7 +12,13 @@ from pipeline.errors import InputError, InputTypeError, shown
 DEPTH_FUNCS = ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
 CULL_MODES = ("none", "back", "front", "both")
 BLEND_FACTORS = ("zero", "one", "src_color", "one_minus_src_color", "dst_color", "one_minus_dst_color",
-                 "src_alpha", "one_minus_src_alpha", "dst_alpha", "one_minus_dst_alpha")
+                 "src_alpha", "one_minus_src_alpha", "dst_alpha", "one_minus_dst_alpha",
+                 "constant_color", "one_minus_constant_color", "constant_alpha", "one_minus_constant_alpha",
+                 "src_alpha_saturate")
+STENCIL_FUNCS = DEPTH_FUNCS          # glStencilFunc takes the depth test's comparisons
+STENCIL_OPS = ("keep", "zero", "replace", "incr", "incr_wrap", "decr", "decr_wrap", "invert")
+LOGIC_OPS = ("clear", "and", "and_reverse", "copy", "and_inverted", "noop", "xor", "or", "nor", "equiv",
+             "invert", "or_reverse", "copy_inverted", "or_inverted", "nand", "set")   # glLogicOp, GL's order
 BLEND_EQUATIONS = ("add", "subtract", "reverse_subtract", "min", "max")
 MAX_POINT_SIZE = 255.0      # GL_POINT_SIZE_RANGE's top, as llvmpipe reports it
 MAX_LINE_WIDTH = 255.0      # GL_ALIASED_LINE_WIDTH_RANGE's top
@@ -42,6 +48,42 @@ class Blend:
 
 
 @dataclass(frozen=True)
+class Stencil:
+    """glStencilFuncSeparate, glStencilOpSeparate and glStencilMaskSeparate for one face.
+
+    The test passes where ``(ref & value_mask) func (stencil & value_mask)``;
+    then ``sfail`` applies where it fails, ``dpfail`` where it passes and the
+    depth test fails, ``dppass`` where both pass; ``write_mask`` picks the
+    bits the operations may change. ``ref`` is clamped to the stencil
+    buffer's range (0..255) when tested, as GL clamps it.
+    """
+
+    func: str = "always"
+    ref: int = 0
+    value_mask: int = 0xFF
+    sfail: str = "keep"
+    dpfail: str = "keep"
+    dppass: str = "keep"
+    write_mask: int = 0xFF
+
+    def __post_init__(self) -> None:
+        if self.func not in STENCIL_FUNCS:
+            raise InputError(f"stencil func must be one of {', '.join(STENCIL_FUNCS)}, got {shown(self.func)}")
+        for name in ("sfail", "dpfail", "dppass"):
+            if getattr(self, name) not in STENCIL_OPS:
+                raise InputError(f"stencil {name} must be one of {', '.join(STENCIL_OPS)}, "
+                                 f"got {shown(getattr(self, name))}")
+        if not _is_integer(self.ref):
+            raise InputError(f"stencil ref must be a whole number, got {shown(self.ref)}")
+        for name in ("value_mask", "write_mask"):
+            value = getattr(self, name)
+            if not (_is_integer(value) and 0 <= value <= 0xFFFFFFFF):
+                raise InputError(f"stencil {name} must be a whole number in [0, 0xFFFFFFFF], got {shown(value)}")
+        for name in ("ref", "value_mask", "write_mask"):
+            object.__setattr__(self, name, int(getattr(self, name)))
+
+
+@dataclass(frozen=True)
 class RenderState:
     """Depth test, culling, blending, masks, viewport and depth range of one draw.
 
@@ -53,6 +95,17 @@ class RenderState:
     ``line_width`` is glLineWidth, rounded to whole pixels as for aliased lines.
     ``clip_distances`` are the i of each GL_CLIP_DISTANCEi enabled (glEnable):
     primitives are clipped where the vertex shader's gl_ClipDistance[i] < 0.
+
+    The per-fragment operations, each off by default and free when off:
+    ``scissor`` (x, y, width, height) is the GL_SCISSOR_TEST box (None: off);
+    ``stencil`` turns on GL_STENCIL_TEST with a :class:`Stencil` for both faces,
+    ``stencil_back`` (if given) for back faces; ``polygon_offset`` (factor,
+    units) is GL_POLYGON_OFFSET_FILL with glPolygonOffset's arguments;
+    ``depth_clamp`` is GL_DEPTH_CLAMP (no near and far clipping, depth clamped
+    to the depth range); ``blend_color`` is glBlendColor; ``logic_op`` turns on
+    GL_COLOR_LOGIC_OP with glLogicOp's operation (it replaces blending);
+    ``framebuffer_srgb`` is GL_FRAMEBUFFER_SRGB (sRGB encoding on write to
+    srgb8_alpha8 attachments).
     """
 
     depth_test: str | None = "less"
@@ -67,6 +120,14 @@ class RenderState:
     program_point_size: bool = False
     line_width: float = 1.0
     clip_distances: tuple[int, ...] = ()
+    scissor: tuple[int, int, int, int] | None = None
+    stencil: Stencil | None = None
+    stencil_back: Stencil | None = None
+    polygon_offset: tuple[float, float] | None = None
+    depth_clamp: bool = False
+    blend_color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    logic_op: str | None = None
+    framebuffer_srgb: bool = False
 
     def __post_init__(self) -> None:
         """Check every field now, so that a bad value is named here and not found at draw time."""
@@ -101,6 +162,45 @@ class RenderState:
             raise InputError(f"clip_distances must be distinct plane numbers in [0, {MAX_CLIP_DISTANCES}) "
                              f"(GL_CLIP_DISTANCE0...), got {shown(self.clip_distances)}")
         object.__setattr__(self, "clip_distances", tuple(int(i) for i in self.clip_distances))
+        self._check_per_fragment()
+
+    def _check_per_fragment(self) -> None:
+        """The per-fragment operations' fields (see the class docstring)."""
+        if self.scissor is not None:
+            if not (isinstance(self.scissor, (tuple, list)) and len(self.scissor) == 4
+                    and all(_is_integer(v) for v in self.scissor)):
+                raise InputError(f"scissor must be None or (x, y, width, height), four whole numbers, "
+                                 f"got {shown(self.scissor)}")
+            if self.scissor[2] < 0 or self.scissor[3] < 0:
+                raise InputError(f"scissor width and height must be >= 0 (GL_INVALID_VALUE), got {shown(self.scissor)}")
+            object.__setattr__(self, "scissor", tuple(int(v) for v in self.scissor))
+        for name in ("stencil", "stencil_back"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, Stencil):
+                raise InputTypeError(f"{name} must be None or a Stencil, got {shown(value)}")
+        if self.stencil is None and self.stencil_back is not None:
+            raise InputError("stencil_back needs stencil (the stencil test is on when stencil is given)")
+        if self.polygon_offset is not None:
+            if not (isinstance(self.polygon_offset, (tuple, list)) and len(self.polygon_offset) == 2
+                    and all(_is_number(v) and np.isfinite(v) for v in self.polygon_offset)):
+                raise InputError(f"polygon_offset must be None or (factor, units), two finite numbers, "
+                                 f"got {shown(self.polygon_offset)}")
+            object.__setattr__(self, "polygon_offset", tuple(float(v) for v in self.polygon_offset))
+        _check_bool("depth_clamp", self.depth_clamp)
+        if not (isinstance(self.blend_color, (tuple, list)) and len(self.blend_color) == 4
+                and all(_is_number(v) and np.isfinite(v) for v in self.blend_color)):
+            raise InputError(f"blend_color must be 4 finite numbers (red, green, blue, alpha), "
+                             f"got {shown(self.blend_color)}")
+        # glBlendColor clamps to [0, 1] (for fixed-point targets, which are all this pipeline blends).
+        object.__setattr__(self, "blend_color", tuple(min(max(float(v), 0.0), 1.0) for v in self.blend_color))
+        if self.logic_op is not None and self.logic_op not in LOGIC_OPS:
+            raise InputError(f"logic_op must be None or one of {', '.join(LOGIC_OPS)}, got {shown(self.logic_op)}")
+        _check_bool("framebuffer_srgb", self.framebuffer_srgb)
+
+    @property
+    def back_stencil(self) -> Stencil | None:
+        """The stencil state of back faces: ``stencil_back``, else ``stencil``."""
+        return self.stencil_back if self.stencil_back is not None else self.stencil
 
 
 def _viewport(viewport: object) -> tuple[int, int, int, int]:

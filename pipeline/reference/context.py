@@ -172,9 +172,16 @@ def describe(ctx: moderngl.Context) -> str:
 
 
 _GL_TEXTURE_2D = 0x0DE1
-_GL_DEPTH_COMPONENT32F = 0x8CAC
-_GL_DEPTH_COMPONENT = 0x1902
-_GL_FLOAT = 0x1406
+_GL_FRAMEBUFFER, _GL_STENCIL_ATTACHMENT = 0x8D40, 0x8D20
+# glTexImage2D's (internal format, format, type) for each depth format (pipeline.gl.framebuffer's names), and
+# whether it has stencil bits.
+DEPTH_TEXTURES = {
+    "depth16": (0x81A5, 0x1902, 0x1405, False),            # GL_DEPTH_COMPONENT16, DEPTH_COMPONENT, UNSIGNED_INT
+    "depth24": (0x81A6, 0x1902, 0x1405, False),            # GL_DEPTH_COMPONENT24
+    "depth32f": (0x8CAC, 0x1902, 0x1406, False),           # GL_DEPTH_COMPONENT32F, FLOAT
+    "depth24_stencil8": (0x88F0, 0x84F9, 0x84FA, True),    # GL_DEPTH24_STENCIL8, DEPTH_STENCIL, UNSIGNED_INT_24_8
+    "depth32f_stencil8": (0x8CAD, 0x84F9, 0x8DAD, True),   # GL_DEPTH32F_STENCIL8, FLOAT_32_UNSIGNED_INT_24_8_REV
+}
 
 
 def gl_function(ctx: moderngl.Context, name: str, restype, *argtypes):
@@ -192,23 +199,25 @@ def gl_function(ctx: moderngl.Context, name: str, restype, *argtypes):
     return ctypes.CFUNCTYPE(restype, *argtypes)(address)
 
 
-def float_depth_texture(ctx: moderngl.Context, size: tuple[int, int]) -> moderngl.Texture:
-    """A depth texture stored as 32-bit floats (moderngl's own is 24-bit fixed point)."""
+def depth_texture(ctx: moderngl.Context, size: tuple[int, int], depth_format: str = "depth32f") -> moderngl.Texture:
+    """A depth texture of ``depth_format`` (moderngl's own is 24-bit fixed point only)."""
+    internal, fmt, kind, _ = DEPTH_TEXTURES[depth_format]
     texture = ctx.depth_texture(size)
     tex_image = gl_function(ctx, "glTexImage2D", None, ctypes.c_uint, ctypes.c_int, ctypes.c_int, ctypes.c_int,
                             ctypes.c_int, ctypes.c_int, ctypes.c_uint, ctypes.c_uint, ctypes.c_void_p)
     bind = gl_function(ctx, "glBindTexture", None, ctypes.c_uint, ctypes.c_uint)
     bind(_GL_TEXTURE_2D, texture.glo)
-    tex_image(_GL_TEXTURE_2D, 0, _GL_DEPTH_COMPONENT32F, size[0], size[1], 0, _GL_DEPTH_COMPONENT, _GL_FLOAT, None)
+    tex_image(_GL_TEXTURE_2D, 0, internal, size[0], size[1], 0, fmt, kind, None)
     bind(_GL_TEXTURE_2D, 0)
     return texture
 
 
 @contextmanager
 def offscreen(ctx: moderngl.Context, size: tuple[int, int],
-              colors: Sequence[tuple[int, str]] = ((4, "f1"),), depth: bool = False) -> Iterator[moderngl.Framebuffer]:
-    """A framebuffer of colour textures, each (components, dtype), and a float32 depth texture if asked,
-    bound for the ``with`` block.
+              colors: Sequence[tuple[int, str]] = ((4, "f1"),), depth: bool = False,
+              depth_format: str = "depth32f") -> Iterator[moderngl.Framebuffer]:
+    """A framebuffer of colour textures, each (components, dtype), and a depth texture of ``depth_format``
+    if asked (its stencil attached too where the format has one), bound for the ``with`` block.
 
     Afterwards framebuffer 0 is bound again and everything is released.
     moderngl remembers the last framebuffer used as ``ctx.fbo`` and rebinds
@@ -216,13 +225,17 @@ def offscreen(ctx: moderngl.Context, size: tuple[int, int],
     the one left bound (GL_INVALID_OPERATION would follow).
     """
     textures = [ctx.texture(size, components, dtype=dtype) for components, dtype in colors]
-    depth_texture = float_depth_texture(ctx, size) if depth else None
-    fbo = ctx.framebuffer(color_attachments=textures, depth_attachment=depth_texture)
+    depth_tex = depth_texture(ctx, size, depth_format) if depth else None
+    fbo = ctx.framebuffer(color_attachments=textures, depth_attachment=depth_tex)
     try:
         fbo.use()
+        if depth_tex is not None and DEPTH_TEXTURES[depth_format][3]:    # moderngl attaches the depth only
+            attach = gl_function(ctx, "glFramebufferTexture2D", None, ctypes.c_uint, ctypes.c_uint, ctypes.c_uint,
+                                 ctypes.c_uint, ctypes.c_int)
+            attach(_GL_FRAMEBUFFER, _GL_STENCIL_ATTACHMENT, _GL_TEXTURE_2D, depth_tex.glo, 0)
         yield fbo
     finally:
         ctx.detect_framebuffer(0).use()
         fbo.release()
-        for texture in textures + ([depth_texture] if depth_texture is not None else []):
+        for texture in textures + ([depth_tex] if depth_tex is not None else []):
             texture.release()

@@ -206,7 +206,7 @@ def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mo
     source = "\n".join(["#version 330 core", *decl, *outs, "void main() {", *body, "}"])
     call = DrawCall(program, attributes, uniforms, indices, mode, state)
     targets = [(4, {"f": "f4", "i": "i4", "u": "u4"}[s.dtype.kind]) for _, s in inputs]
-    images, _ = _render(ctx, size, targets, True, ((0.0, 0.0, 0.0, 0.0), 1.0),
+    images, _, _ = _render(ctx, size, targets, True, ((0.0, 0.0, 0.0, 0.0), 1.0),
                         [GLPass.of(call, source, replace(state, blend=None, color_mask=(True,) * 4))])
     result = {}
     for (n, s), img in zip(inputs, images):

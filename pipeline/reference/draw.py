@@ -14,8 +14,10 @@ from pipeline.gl.draw import DrawCall
 from pipeline.gl.program import Program
 from pipeline.gl.state import MAX_CLIP_DISTANCES, Blend, RenderState
 from pipeline.glsl import Shader
-from pipeline.reference.context import gl_function, glsl_source, offscreen, reference_context
+from pipeline.reference.context import DEPTH_TEXTURES, gl_function, glsl_source, offscreen, reference_context
 from pipeline.reference.defaults import reset_state
+from pipeline.reference.fragment_state import BLEND_FACTORS as FRAGMENT_BLEND_FACTORS
+from pipeline.reference.fragment_state import apply_fragment_state, clear_stencil, read_stencil, reset_fragment_state
 from pipeline.reference.shaders import set_uniforms, vertex_inputs
 
 _GL_MODES = {"points": moderngl.POINTS, "lines": moderngl.LINES, "line_strip": moderngl.LINE_STRIP,
@@ -27,7 +29,7 @@ _FACTORS = {"zero": moderngl.ZERO, "one": moderngl.ONE, "src_color": moderngl.SR
             "one_minus_src_color": moderngl.ONE_MINUS_SRC_COLOR, "dst_color": moderngl.DST_COLOR,
             "one_minus_dst_color": moderngl.ONE_MINUS_DST_COLOR, "src_alpha": moderngl.SRC_ALPHA,
             "one_minus_src_alpha": moderngl.ONE_MINUS_SRC_ALPHA, "dst_alpha": moderngl.DST_ALPHA,
-            "one_minus_dst_alpha": moderngl.ONE_MINUS_DST_ALPHA}
+            "one_minus_dst_alpha": moderngl.ONE_MINUS_DST_ALPHA, **FRAGMENT_BLEND_FACTORS}
 _EQUATIONS = {"add": moderngl.FUNC_ADD, "subtract": moderngl.FUNC_SUBTRACT,
               "reverse_subtract": moderngl.FUNC_REVERSE_SUBTRACT, "min": moderngl.MIN, "max": moderngl.MAX}
 
@@ -43,10 +45,12 @@ void main() {
 
 @dataclass(frozen=True)
 class ReferenceImages:
-    """What llvmpipe drew: colour (H, W, 4) uint8 (or float32), depth (H, W) float32, both row 0 at the bottom."""
+    """What llvmpipe drew: colour (H, W, 4) uint8 (or float32), depth (H, W) float32 and, for a depth format
+    with stencil, stencil (H, W) uint8, all row 0 at the bottom."""
 
     color: np.ndarray
     depth: np.ndarray
+    stencil: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -153,6 +157,7 @@ def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int
         mask = tuple(bool(c) for c in p.state.color_mask)
         fbo.color_mask = mask if n_colors == 1 else (mask,) * n_colors
         fbo.use()
+        apply_fragment_state(ctx, p.state)
         if p.count is not None:
             n = p.count
         else:
@@ -169,11 +174,16 @@ def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int
 
 
 def _render(ctx: moderngl.Context, size: tuple[int, int], colors: Sequence[tuple[int, str]], depth: bool,
-            clear: tuple[Any, float], passes: Sequence[GLPass]) -> tuple[list[np.ndarray], np.ndarray | None]:
-    """Clear an off-screen framebuffer, run the passes into it in order, and read every attachment back."""
+            clear: tuple[Any, float], passes: Sequence[GLPass], depth_format: str = "depth32f",
+            clear_stencil_value: int | None = None) -> tuple[list[np.ndarray], np.ndarray | None, np.ndarray | None]:
+    """Clear an off-screen framebuffer, run the passes into it in order, and read every attachment back
+    (the stencil buffer too when ``clear_stencil_value`` is given, for a depth format with stencil)."""
     reset_state(ctx)
-    with offscreen(ctx, size, colors, depth=depth) as fbo:
+    reset_fragment_state(ctx)
+    with offscreen(ctx, size, colors, depth=depth, depth_format=depth_format) as fbo:
         fbo.clear(*clear[0], depth=clear[1])
+        if clear_stencil_value is not None:
+            clear_stencil(ctx, clear_stencil_value)
         for p in passes:
             _draw_pass(ctx, fbo, size, len(colors), p)
         numpy_dtype = {"f1": np.uint8, "f4": np.float32, "u4": np.uint32, "i4": np.int32}
@@ -181,17 +191,23 @@ def _render(ctx: moderngl.Context, size: tuple[int, int], colors: Sequence[tuple
                   .reshape(size[1], size[0], c).copy() for i, (c, d) in enumerate(colors)]
         depth_image = (np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4"), np.float32)
                        .reshape(size[1], size[0]).copy() if depth else None)
-    return images, depth_image
+        stencil = read_stencil(ctx, size) if clear_stencil_value is not None else None
+    reset_fragment_state(ctx)
+    return images, depth_image, stencil
 
 
 def reference_frame(size: tuple[int, int], calls: Sequence[DrawCall], clear_color=(0.0, 0.0, 0.0, 1.0),
                     clear_depth: float = 1.0, ctx: moderngl.Context | None = None,
-                    float_color: bool = False) -> ReferenceImages:
-    """Colour and depth of several draw calls into one RGBA8 (or RGBA32F) + float32 depth framebuffer."""
+                    float_color: bool = False, depth_format: str = "depth32f",
+                    clear_stencil: int = 0) -> ReferenceImages:
+    """Colour, depth (and stencil) of several draw calls into one RGBA8 (or RGBA32F) framebuffer with a depth
+    attachment of ``depth_format`` (pipeline.gl.framebuffer's names), its stencil cleared to ``clear_stencil``."""
     ctx = ctx or reference_context()
-    (color,), depth = _render(ctx, size, [(4, "f4" if float_color else "f1")], True, (clear_color, clear_depth),
-                              [GLPass.of(call) for call in calls])
-    return ReferenceImages(color, depth)
+    has_stencil = DEPTH_TEXTURES[depth_format][3]
+    (color,), depth, stencil = _render(ctx, size, [(4, "f4" if float_color else "f1")], True,
+                                       (clear_color, clear_depth), [GLPass.of(call) for call in calls],
+                                       depth_format, clear_stencil if has_stencil else None)
+    return ReferenceImages(color, depth, stencil)
 
 
 def reference_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, np.ndarray],
@@ -199,15 +215,17 @@ def reference_draw(size: tuple[int, int], program: Program, attributes: Mapping[
                    mode: str = "triangles", state: RenderState | None = None,
                    clear_color=(0.0, 0.0, 0.0, 1.0), clear_depth: float = 1.0,
                    first: int = 0, count: int | None = None, ctx: moderngl.Context | None = None,
-                   float_color: bool = False, current: Mapping[str, Any] | None = None) -> ReferenceImages:
+                   float_color: bool = False, current: Mapping[str, Any] | None = None,
+                   depth_format: str = "depth32f", clear_stencil: int = 0) -> ReferenceImages:
     """Colour and depth as llvmpipe renders the draw into an RGBA8 + float32 depth framebuffer.
 
     With ``float_color`` the colour target is RGBA32F instead, so that shader
-    outputs can be compared unrounded.
+    outputs can be compared unrounded; ``depth_format`` picks another depth
+    attachment (its stencil, if any, cleared to ``clear_stencil`` and read back).
     """
     call = DrawCall(program, attributes, uniforms or {}, indices, mode, state or RenderState(), first, count,
                     current or {})
-    return reference_frame(size, [call], clear_color, clear_depth, ctx, float_color)
+    return reference_frame(size, [call], clear_color, clear_depth, ctx, float_color, depth_format, clear_stencil)
 
 
 def reference_coverage(size: tuple[int, int], program: Program, attributes: Mapping[str, np.ndarray],
@@ -226,6 +244,6 @@ def reference_coverage(size: tuple[int, int], program: Program, attributes: Mapp
     state = state or RenderState()
     counting = replace(state, depth_test=None, blend=Blend("one", "one", "one", "one"), color_mask=(True,) * 4)
     call = DrawCall(program, attributes, uniforms or {}, indices, mode, state, first, count)
-    (ids, counts), _ = _render(ctx, size, [(1, "u4"), (1, "f4")], True, ((0.0, 0.0, 0.0, 0.0), 1.0),
+    (ids, counts), _, _ = _render(ctx, size, [(1, "u4"), (1, "f4")], True, ((0.0, 0.0, 0.0, 0.0), 1.0),
                                [GLPass.of(call, COVERAGE_FRAGMENT, counting)])
     return ReferenceCoverage(ids[..., 0].astype(np.int64) - 1, np.rint(counts[..., 0]).astype(np.int64))

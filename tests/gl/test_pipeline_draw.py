@@ -285,7 +285,7 @@ def test_bad_input_is_refused_clearly():
     with pytest.raises(ValueError, match=r"depth_test must be None or one of"):
         RenderState(depth_test="lesser")
     with pytest.raises(ValueError, match=r"blend src_rgb must be one of"):
-        Blend("src_alpha_saturate")
+        Blend("src_alpha_saturated")
     with pytest.raises(LinkError, match=r"input 'v_col' \(vec4\) is not written"):
         Program("in vec4 pos;\nvoid main() { gl_Position = pos; }", COLOR_FS)
 

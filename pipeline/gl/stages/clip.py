@@ -48,10 +48,11 @@ def _finite_vertices(shaded: ShadedVertices, flat: set[str], user_planes: tuple[
     return finite
 
 
-def _planes(user_planes: tuple[int, ...]) -> list[tuple[int, int]]:
-    """The planes to clip against, in Mesa's order: the view volume's six, then each enabled
-    GL_CLIP_DISTANCEi as (0, i)."""
-    return list(PLANES) + [(0, i) for i in sorted(user_planes)]
+def _planes(user_planes: tuple[int, ...], depth_clamp: bool = False) -> list[tuple[int, int]]:
+    """The planes to clip against, in Mesa's order: the view volume's six (four with GL_DEPTH_CLAMP,
+    which turns off the near and far planes), then each enabled GL_CLIP_DISTANCEi as (0, i)."""
+    volume = [p for p in PLANES if p[1] != 2] if depth_clamp else list(PLANES)
+    return volume + [(0, i) for i in sorted(user_planes)]
 
 
 def _distance(pos: np.ndarray, plane: tuple[int, int], clip_distance: np.ndarray | None = None) -> np.ndarray:
@@ -65,7 +66,7 @@ def _distance(pos: np.ndarray, plane: tuple[int, int], clip_distance: np.ndarray
 
 
 def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
-                   user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
+                   user_planes: tuple[int, ...] = (), depth_clamp: bool = False) -> ClipPrimitives:
     """The triangles of ``primitives`` clipped to the view volume and the enabled user clip planes
     (``user_planes``: the i of each GL_CLIP_DISTANCEi, read from varying ``gl_ClipDistance``);
     non-finite ones are dropped.
@@ -75,7 +76,7 @@ def clip_triangles(shaded: ShadedVertices, primitives: Primitives, interpolation
     """
     flat = {k for k, v in interpolation.items() if v == "flat"}
     linear = {k for k, v in interpolation.items() if v == "noperspective"}
-    planes = _planes(user_planes)
+    planes = _planes(user_planes, depth_clamp)
     clip_distance = shaded.varyings.get(CLIP_DISTANCE)
     # Finiteness and outcodes (a bit per plane the vertex is outside) per vertex, then per triangle.
     vertex_finite = _finite_vertices(shaded, flat, user_planes)
@@ -237,7 +238,7 @@ def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
 
 
 def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
-                user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
+                user_planes: tuple[int, ...] = (), depth_clamp: bool = False) -> ClipPrimitives:
     """The points of ``primitives`` whose vertex lies in the view volume; non-finite ones are dropped.
 
     A point is kept or discarded whole, by its centre (GL 4.6, 13.7.1), as
@@ -251,7 +252,7 @@ def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: M
     finite = np.take(_finite_vertices(shaded, flat, user_planes), v)
     inside = finite & (pos[:, 3] > 0)
     clip_distance = None if CLIP_DISTANCE not in shaded.varyings else np.take(shaded.varyings[CLIP_DISTANCE], v, axis=0)
-    for plane in _planes(user_planes):
+    for plane in _planes(user_planes, depth_clamp):
         inside &= _distance(pos, plane, clip_distance) >= 0
     keep = np.take(v, np.nonzero(inside)[0])
     sizes = None if shaded.point_size is None else np.take(shaded.point_size, keep)
@@ -263,7 +264,7 @@ def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: M
 
 
 def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
-               user_planes: tuple[int, ...] = ()) -> ClipPrimitives:
+               user_planes: tuple[int, ...] = (), depth_clamp: bool = False) -> ClipPrimitives:
     """The lines of ``primitives`` cut to the view volume (Mesa's do_clip_line); non-finite ones are dropped.
 
     Each plane an end lies outside moves that end in along the line, by the
@@ -286,7 +287,7 @@ def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Ma
     keep = np.ones(len(v), bool)
     outside = np.zeros((len(v), 2), bool)
     with np.errstate(divide="ignore", invalid="ignore"):
-        for plane in _planes(user_planes):                  # Mesa's plane order, t0 + t1 checked after each
+        for plane in _planes(user_planes, depth_clamp):                  # Mesa's plane order, t0 + t1 checked after each
             dp = _distance(pos, plane, clip_distance)       # (L, 2)
             out = dp < 0
             outside |= out

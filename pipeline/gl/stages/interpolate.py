@@ -184,6 +184,8 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
     t = coverage.triangle
     tri_planes, layout = with_planes(tris, interpolation).planes, value_layout(tris, interpolation)
     z, oow, w, varyings = evaluator(tri_planes, t, coverage.x, coverage.y, layout, depth)
+    if z is not None and tris.depth_offset is not None:          # polygon offset, after the z plane
+        z = z + tris.depth_offset[t]
     for name, provoking in tris.provoking.items():
         varyings[name] = provoking[t]
     point_coord = None

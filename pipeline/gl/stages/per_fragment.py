@@ -1,4 +1,6 @@
-"""Stage 11, per-fragment operations in GL order: depth test, blending, colour mask, write.
+"""Stage 11, per-fragment operations in GL order: stencil and depth test, blending, colour mask, write.
+
+(The scissor test is the rasteriser's bounds: no fragment outside the box is made.)
 
 Blending is done as llvmpipe does it for RGBA8 targets: the fragment colour
 is converted to 8 bits first and the blend equation runs in 8-bit fixed point.
@@ -15,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.gl.framebuffer import Framebuffer, to_unorm8
-from pipeline.gl.state import Blend, RenderState
+from pipeline.gl.framebuffer import Framebuffer, to_unorm8, unorm_depth, unorm_depth_value
+from pipeline.gl.state import Blend, RenderState, Stencil
 
 _COMPARE = {
     "never": lambda z, d: np.zeros(z.shape, bool), "less": np.less, "equal": np.equal,
@@ -111,15 +113,21 @@ def _sorted_layers(pixel: np.ndarray, index: np.ndarray) -> list[np.ndarray]:
 
 
 def depth_test(fb: Framebuffer, x: np.ndarray, y: np.ndarray, z: np.ndarray, state: RenderState,
-               layers: PixelLayers | None = None) -> np.ndarray:
+               layers: PixelLayers | None = None, front_facing: np.ndarray | None = None) -> np.ndarray:
     """Which fragments pass, in draw order; passing ones write their depth when depth writes are on.
 
     ``layers``, if given, is :func:`pixel_layers` of these same fragments.
+    With the stencil test on (``state.stencil`` and a stencil buffer) or an
+    integer depth format this is :func:`depth_stencil_test`, which needs
+    ``front_facing`` for the stencil test.
     """
+    if stencil_on(fb, state) or fb.depth_unorm_bits:
+        if front_facing is None:
+            front_facing = np.ones(len(x), dtype=bool)
+        return depth_stencil_test(fb, x, y, z, front_facing, state, layers)
     if state.depth_test is None:
         return np.ones(len(x), dtype=bool)
-    lo, hi = sorted(state.depth_range)
-    z = np.minimum(np.maximum(z, np.float32(lo)), np.float32(hi)).astype(np.float32, copy=False)
+    z = _window_depth(z, state)
     compare = _COMPARE[state.depth_test]
     flat_depth = fb.depth.reshape(-1)
     layers = layers or pixel_layers(fb, x, y)
@@ -137,6 +145,114 @@ def depth_test(fb: Framebuffer, x: np.ndarray, y: np.ndarray, z: np.ndarray, sta
         ok = compare(z[idx], flat_depth[p])
         passed[idx] = ok
         flat_depth[p[ok]] = z[idx][ok]
+    return passed
+
+
+def stencil_on(fb: Framebuffer, state: RenderState) -> bool:
+    """Whether the stencil test runs: turned on and a stencil buffer to test (GL: without one it passes)."""
+    return state.stencil is not None and fb.stencil is not None
+
+
+def _window_depth(z: np.ndarray, state: RenderState) -> np.ndarray:
+    """Fragment depth clamped to the depth range, as llvmpipe clamps it before the test (float32)."""
+    lo, hi = sorted(state.depth_range)
+    return np.minimum(np.maximum(z, np.float32(lo)), np.float32(hi)).astype(np.float32, copy=False)
+
+
+def _stencil_arrays(front: Stencil, back: Stencil, front_facing: np.ndarray) -> dict[str, np.ndarray | Stencil]:
+    """Per fragment: the face's reference (clamped to 0..255 as GL clamps it) masked by its value mask,
+    the value mask and the write mask (8 bits)."""
+    def pick(a: int, b: int) -> np.ndarray:
+        return np.where(front_facing, np.int32(a), np.int32(b))
+    return {"ref": pick(min(max(front.ref, 0), 255), min(max(back.ref, 0), 255)),
+            "value_mask": pick(front.value_mask & 0xFF, back.value_mask & 0xFF),
+            "write_mask": pick(front.write_mask & 0xFF, back.write_mask & 0xFF)}
+
+
+def _stencil_op(name: str, s: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """glStencilOp's operation on 8-bit stencil values (int32), before the write mask."""
+    if name == "keep":
+        return s
+    if name == "zero":
+        return np.zeros_like(s)
+    if name == "replace":
+        return ref
+    if name == "incr":
+        return np.minimum(s + 1, 255)
+    if name == "decr":
+        return np.maximum(s - 1, 0)
+    if name == "incr_wrap":
+        return (s + 1) & 0xFF
+    if name == "decr_wrap":
+        return (s - 1) & 0xFF
+    return ~s & 0xFF                                   # invert
+
+
+def _apply_stencil_ops(s: np.ndarray, ref: np.ndarray, front_facing: np.ndarray, front: Stencil, back: Stencil,
+                       stencil_pass: np.ndarray, depth_pass: np.ndarray) -> np.ndarray:
+    """The stencil values after sfail, dpfail or dppass of each fragment's face."""
+    out = s.copy()
+    for face, rows in ((front, front_facing), (back, ~front_facing)):
+        for name, where in ((face.sfail, ~stencil_pass), (face.dpfail, stencil_pass & ~depth_pass),
+                            (face.dppass, stencil_pass & depth_pass)):
+            sel = rows & where
+            if name != "keep" and sel.any():
+                out[sel] = _stencil_op(name, s[sel], ref[sel])
+    return out
+
+
+def depth_stencil_test(fb: Framebuffer, x: np.ndarray, y: np.ndarray, z: np.ndarray, front_facing: np.ndarray,
+                       state: RenderState, layers: PixelLayers | None = None) -> np.ndarray:
+    """The stencil test, the depth test and the stencil operations, in draw order, as GL orders them
+    (GL 4.6, 17.3.3 and 17.3.4): which fragments pass both.
+
+    The stencil test compares ``ref & value_mask`` with ``stencil & value_mask``
+    by each fragment's face's function; the face's sfail, dpfail or dppass
+    operation then changes the bits of ``write_mask``. The depth buffer is
+    written where both tests pass (with depth writes on). Depth in an
+    unsigned normalised format is compared as llvmpipe compares it: the
+    fragment's depth converted to the format's integer
+    (:func:`pipeline.gl.framebuffer.unorm_depth`) against the stored one.
+    """
+    n = len(x)
+    stencil = fb.stencil if stencil_on(fb, state) else None
+    if state.depth_test is None and stencil is None:
+        return np.ones(n, dtype=bool)
+    bits = fb.depth_unorm_bits
+    z = _window_depth(z, state)
+    z_key = unorm_depth(z, bits).astype(np.int64) if bits else z
+    z_stored = unorm_depth_value(z_key, bits) if bits else z
+    flat_depth = fb.depth.reshape(-1)
+    compare = _COMPARE[state.depth_test] if state.depth_test is not None else None
+    write_depth = compare is not None and state.depth_write
+    if stencil is not None:
+        front, back = state.stencil, state.back_stencil
+        flat_stencil = stencil.reshape(-1)
+        per = _stencil_arrays(front, back, front_facing)
+    layers = layers or pixel_layers(fb, x, y)
+    pixel = layers.pixel
+    passed = np.zeros(n, dtype=bool)
+    for idx in (layers.layers if layers.layers is not None else [slice(None)]):
+        p = pixel[idx]
+        if compare is None:
+            depth_pass = np.ones(len(p), dtype=bool)
+        elif bits:
+            depth_pass = compare(z_key[idx], np.rint(flat_depth[p].astype(np.float64) * ((1 << bits) - 1)))
+        else:
+            depth_pass = compare(z[idx], flat_depth[p])
+        ok = depth_pass
+        if stencil is not None:
+            s = flat_stencil[p].astype(np.int32)
+            ref, vmask, wmask = per["ref"][idx], per["value_mask"][idx], per["write_mask"][idx]
+            facing = front_facing[idx]
+            stencil_pass = np.where(facing, _COMPARE[front.func](ref & vmask, s & vmask),
+                                    _COMPARE[back.func](ref & vmask, s & vmask))
+            new = _apply_stencil_ops(s, ref, facing, front, back, stencil_pass, depth_pass)
+            flat_stencil[p] = ((s & ~wmask) | (new & wmask)).astype(np.uint8)
+            ok = stencil_pass & depth_pass
+        passed[idx] = ok
+        if write_depth:
+            flat_depth[p[ok]] = z_stored[idx][ok]
     return passed
 
 

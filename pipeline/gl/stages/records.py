@@ -121,6 +121,7 @@ class WindowPrimitives(Record):
     pos_fixed: np.ndarray | None = None  # (T, 3, 2) int64 x, y on the rasteriser's 1/256 grid (set by cull or setup)
     point_coord: np.ndarray | None = None  # (T, 2, 3) float32 planes (a0, dadx, dady) of gl_PointCoord, times 1/w
     planes: np.ndarray | None = None    # (3, P, T) float32 planes (a0, dadx, dady): lines', or set up once for a draw in pieces
+    depth_offset: np.ndarray | None = None   # (T,) float32 glPolygonOffset's offset, added to each fragment's z
 
 
 @dataclass(frozen=True, repr=False)

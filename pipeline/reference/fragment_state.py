@@ -1,0 +1,119 @@
+"""The per-fragment state of a reference draw that moderngl does not wrap, set with raw GL calls.
+
+Scissor, stencil, polygon offset, depth clamp, the blend colour, logic ops
+and sRGB writes (:class:`pipeline.gl.state.RenderState`'s fields of those
+names); and the stencil buffer's clear and read-back. Every capability is set on or off for each pass, so a
+pass never inherits the one before it.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Callable
+
+import moderngl
+import numpy as np
+
+from pipeline.gl.state import DEPTH_FUNCS, LOGIC_OPS, RenderState, Stencil
+from pipeline.reference.context import gl_function
+
+GL_SCISSOR_TEST, GL_STENCIL_TEST, GL_POLYGON_OFFSET_FILL = 0x0C11, 0x0B90, 0x8037
+GL_DEPTH_CLAMP, GL_COLOR_LOGIC_OP, GL_FRAMEBUFFER_SRGB = 0x864F, 0x0BF2, 0x8DB9
+GL_FRONT, GL_BACK, GL_FRONT_AND_BACK = 0x0404, 0x0405, 0x0408
+GL_STENCIL_BUFFER_BIT = 0x0400
+_FUNCS = {name: 0x0200 + i for i, name in enumerate(DEPTH_FUNCS)}           # GL_NEVER ... GL_ALWAYS
+STENCIL_OPS = {"keep": 0x1E00, "zero": 0, "replace": 0x1E01, "incr": 0x1E02, "decr": 0x1E03,
+               "invert": 0x150A, "incr_wrap": 0x8507, "decr_wrap": 0x8508}
+_LOGIC_OPS = {name: 0x1500 + i for i, name in enumerate(LOGIC_OPS)}          # GL_CLEAR ... GL_SET
+BLEND_FACTORS = {"constant_color": 0x8001, "one_minus_constant_color": 0x8002, "constant_alpha": 0x8003,
+                 "one_minus_constant_alpha": 0x8004, "src_alpha_saturate": 0x0308}
+
+class _Calls:
+    """The raw entry points, looked up once per context."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        u, i, f = ctypes.c_uint, ctypes.c_int, ctypes.c_float
+
+        def fn(name: str, *args: type) -> Callable[..., None]:
+            return gl_function(ctx, name, None, *args)
+
+        self.enable, self.disable = fn("glEnable", u), fn("glDisable", u)
+        self.scissor = fn("glScissor", i, i, i, i)
+        self.stencil_func = fn("glStencilFuncSeparate", u, u, i, u)
+        self.stencil_op = fn("glStencilOpSeparate", u, u, u, u)
+        self.stencil_mask = fn("glStencilMaskSeparate", u, u)
+        self.polygon_offset = fn("glPolygonOffset", f, f)
+        self.blend_color = fn("glBlendColor", f, f, f, f)
+        self.logic_op = fn("glLogicOp", u)
+        self.clear_stencil = fn("glClearStencil", i)
+        self.clear = fn("glClear", u)
+        self.read_pixels = fn("glReadPixels", i, i, i, i, u, u, ctypes.c_void_p)
+        self.pixel_store = fn("glPixelStorei", u, i)
+
+
+_calls: dict[int, _Calls] = {}
+
+
+def calls(ctx: moderngl.Context) -> _Calls:
+    """The raw entry points of ``ctx``."""
+    gl = _calls.get(id(ctx))
+    if gl is None:
+        gl = _calls[id(ctx)] = _Calls(ctx)
+    return gl
+
+
+def _set(gl: _Calls, cap: int, on: bool) -> None:
+    (gl.enable if on else gl.disable)(cap)
+
+
+def _stencil_face(gl: _Calls, face: int, s: Stencil) -> None:
+    gl.stencil_func(face, _FUNCS[s.func], s.ref, s.value_mask)
+    gl.stencil_op(face, STENCIL_OPS[s.sfail], STENCIL_OPS[s.dpfail], STENCIL_OPS[s.dppass])
+    gl.stencil_mask(face, s.write_mask)
+
+
+def apply_fragment_state(ctx: moderngl.Context, state: RenderState) -> None:
+    """Set (or turn off) every piece of ``state``'s per-fragment state moderngl does not set; after fbo.use(),
+    which sets moderngl's own scissor."""
+    gl = calls(ctx)
+    _set(gl, GL_SCISSOR_TEST, state.scissor is not None)
+    if state.scissor is not None:
+        gl.scissor(*state.scissor)
+    _set(gl, GL_STENCIL_TEST, state.stencil is not None)
+    if state.stencil is not None:
+        _stencil_face(gl, GL_FRONT, state.stencil)
+        _stencil_face(gl, GL_BACK, state.back_stencil)  # type: ignore[arg-type]
+    _set(gl, GL_POLYGON_OFFSET_FILL, state.polygon_offset is not None)
+    gl.polygon_offset(*(state.polygon_offset or (0.0, 0.0)))
+    _set(gl, GL_DEPTH_CLAMP, state.depth_clamp)
+    gl.blend_color(*state.blend_color)
+    _set(gl, GL_COLOR_LOGIC_OP, state.logic_op is not None)
+    gl.logic_op(_LOGIC_OPS[state.logic_op or "copy"])
+    _set(gl, GL_FRAMEBUFFER_SRGB, state.framebuffer_srgb)
+
+
+def reset_fragment_state(ctx: moderngl.Context) -> None:
+    """GL's initial values of the state :func:`apply_fragment_state` sets (the capabilities are off:
+    pipeline.reference.defaults turns them off)."""
+    gl = calls(ctx)
+    _stencil_face(gl, GL_FRONT_AND_BACK, Stencil(write_mask=0xFFFFFFFF, value_mask=0xFFFFFFFF))
+    gl.logic_op(_LOGIC_OPS["copy"])
+    gl.clear_stencil(0)
+
+
+def clear_stencil(ctx: moderngl.Context, value: int) -> None:
+    """glClearStencil and glClear of the bound framebuffer's stencil buffer, all its bits written."""
+    gl = calls(ctx)
+    gl.stencil_mask(GL_FRONT_AND_BACK, 0xFFFFFFFF)
+    gl.clear_stencil(value)
+    gl.clear(GL_STENCIL_BUFFER_BIT)
+
+
+def read_stencil(ctx: moderngl.Context, size: tuple[int, int]) -> np.ndarray:
+    """The bound framebuffer's stencil buffer (H, W) uint8, row 0 at the bottom."""
+    gl = calls(ctx)
+    out = np.zeros((size[1], size[0]), np.uint8)
+    gl.pixel_store(0x0D05, 1)                          # GL_PACK_ALIGNMENT
+    gl.read_pixels(0, 0, size[0], size[1], 0x1901, 0x1401, out.ctypes.data)   # GL_STENCIL_INDEX, UNSIGNED_BYTE
+    gl.pixel_store(0x0D05, 4)
+    return out
