@@ -262,16 +262,24 @@ def _mul8(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (t + (t >> 8) + 128) >> 8
 
 
-def _factor(name: str, src: np.ndarray, dst: np.ndarray) -> np.ndarray:
-    """A blend factor per channel, in 8-bit units (0..255)."""
+def _factor(name: str, src: np.ndarray, dst: np.ndarray, constant: np.ndarray) -> np.ndarray:
+    """A blend factor per channel, in 8-bit units (0..255); ``constant`` is glBlendColor's, in 8 bits."""
     one = np.full_like(src, 255)
     src_a = np.repeat(src[:, 3:4], 4, axis=1)
     dst_a = np.repeat(dst[:, 3:4], 4, axis=1)
+    if name == "src_alpha_saturate":                  # (f, f, f, 1), f = min(As, 1 - Ad)
+        f = np.minimum(src_a, one - dst_a)
+        f[:, 3] = 255
+        return f
+    const = np.broadcast_to(constant.astype(src.dtype), src.shape)
+    const_a = np.broadcast_to(constant[3:4].astype(src.dtype), src.shape)
     table = {
         "zero": np.zeros_like(src), "one": one, "src_color": src, "one_minus_src_color": one - src,
         "dst_color": dst, "one_minus_dst_color": one - dst,
         "src_alpha": src_a, "one_minus_src_alpha": one - src_a,
         "dst_alpha": dst_a, "one_minus_dst_alpha": one - dst_a,
+        "constant_color": const, "one_minus_constant_color": one - const,
+        "constant_alpha": const_a, "one_minus_constant_alpha": one - const_a,
     }
     return table[name]
 
@@ -289,16 +297,36 @@ def _equation(name: str, s: np.ndarray, d: np.ndarray, sf: np.ndarray, df: np.nd
     return np.maximum(b - a, 0)                                  # reverse_subtract
 
 
-def blend(src: np.ndarray, dst: np.ndarray, b: Blend) -> np.ndarray:
+def blend(src: np.ndarray, dst: np.ndarray, b: Blend,
+          color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)) -> np.ndarray:
     """GL blending on an RGBA8 target, in 8-bit fixed point as llvmpipe does it.
 
     ``src`` and ``dst`` are (F, 4) integers 0..255 (the fragment colour already
-    converted to 8 bits); RGB and alpha use their own factors and equations.
+    converted to 8 bits); RGB and alpha use their own factors and equations;
+    ``color`` is glBlendColor's constant, converted to 8 bits as the target's
+    colours are.
     """
     s, d = src.astype(np.int32), dst.astype(np.int32)
-    rgb = _equation(b.equation_rgb, s, d, _factor(b.src_rgb, s, d), _factor(b.dst_rgb, s, d))
-    alpha = _equation(b.equation_alpha, s, d, _factor(b.src_alpha, s, d), _factor(b.dst_alpha, s, d))
+    constant = to_unorm8(np.asarray(color, np.float32)).astype(np.int32)
+    rgb = _equation(b.equation_rgb, s, d, _factor(b.src_rgb, s, d, constant), _factor(b.dst_rgb, s, d, constant))
+    alpha = _equation(b.equation_alpha, s, d, _factor(b.src_alpha, s, d, constant),
+                      _factor(b.dst_alpha, s, d, constant))
     return np.concatenate([rgb[:, :3], alpha[:, 3:]], axis=1).astype(np.uint8)
+
+
+_LOGIC = {
+    "clear": lambda s, d: np.zeros_like(s), "and": lambda s, d: s & d, "and_reverse": lambda s, d: s & ~d,
+    "copy": lambda s, d: s, "and_inverted": lambda s, d: ~s & d, "noop": lambda s, d: d,
+    "xor": lambda s, d: s ^ d, "or": lambda s, d: s | d, "nor": lambda s, d: ~(s | d),
+    "equiv": lambda s, d: ~(s ^ d), "invert": lambda s, d: ~d, "or_reverse": lambda s, d: s | ~d,
+    "copy_inverted": lambda s, d: ~s, "or_inverted": lambda s, d: ~s | d, "nand": lambda s, d: ~(s & d),
+    "set": lambda s, d: np.full_like(s, 0xFF),
+}
+
+
+def logic_op(src: np.ndarray, dst: np.ndarray, op: str) -> np.ndarray:
+    """glLogicOp on 8-bit colours (F, 4) uint8: the bitwise operation of the source and the destination."""
+    return _LOGIC[op](src, dst).astype(np.uint8)
 
 
 @dataclass(frozen=True)
@@ -322,7 +350,8 @@ def color_writes(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarra
 
 
 def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layers: PixelLayers | None = None) -> None:
-    """Blend (if on) and write the colours of :func:`color_writes`, honouring the colour mask.
+    """Blend or apply the logic op (if on) and write the colours of :func:`color_writes`, honouring the
+    colour mask.
 
     ``layers``, if given, is :func:`pixel_layers` of the written fragments.
     """
@@ -332,7 +361,7 @@ def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layer
     mask = np.array(state.color_mask, dtype=bool)
     flat = fb.color.reshape(-1, 4)
     layers = layers or _pixel_layers(fb, pixel, writes.one_primitive)
-    if state.blend is None:                           # without blending the last fragment on each pixel wins
+    if state.blend is None and state.logic_op is None:   # the last fragment on each pixel wins
         if layers.layers is not None:
             last = _last_on_each_pixel(fb, pixel)
             pixel, src = pixel[last], src[last]
@@ -344,5 +373,6 @@ def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layer
     channels = np.nonzero(mask)[0][None, :]
     for idx in (layers.layers if layers.layers is not None else [slice(None)]):
         p = pixel[idx]
-        out = blend(src[idx], flat[p], state.blend)
+        out = (logic_op(src[idx], flat[p], state.logic_op) if state.logic_op is not None   # logic ops replace
+               else blend(src[idx], flat[p], state.blend, state.blend_color))           # blending
         flat[p[:, None], channels] = out[:, mask]
