@@ -23,11 +23,12 @@ import numpy as np
 
 from pipeline.errors import InputError
 from pipeline.gl.draw import DrawCall, DrawTrace
-from pipeline.gl.framebuffer import to_unorm8
+from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fragment import shader_inputs
-from pipeline.gl.stages.per_fragment import blend
+from pipeline.gl.stages.per_fragment import color_writes, depth_test, write_colors
 from pipeline.gl.stages.viewport import clip_to_window
+from pipeline.gl.state import Stencil
 from pipeline.glsl.observers.check import EXAMPLES, Finding
 from pipeline.glsl.shader import ShaderTrace
 
@@ -223,6 +224,9 @@ class FragmentStep:
     color: np.ndarray | None             # the shader's output, float
     blended_from: np.ndarray | None      # the framebuffer's colour before this fragment (8-bit)
     result: np.ndarray | None            # the colour written (8-bit), None when nothing was written
+    stencil_before: int | None = None    # the stencil value before this fragment (None: no stencil test)
+    stencil_after: int | None = None     # and after its stencil operation
+    front_facing: bool = True
 
 
 @dataclass(frozen=True)
@@ -235,6 +239,8 @@ class PixelHistory:
     depth_test: str | None = "less"
     fragments: list[FragmentStep] = field(default_factory=list)
     final: np.ndarray | None = None      # the framebuffer's colour after the draw
+    stencil_test: Stencil | None = None  # the front faces' stencil state, None when no stencil test ran
+    stencil_final: int | None = None     # the stencil value after the draw
 
     def __str__(self) -> str:
         lines = [f"pixel ({self.x}, {self.y}) (window coordinates, row 0 at the bottom)",
@@ -243,6 +249,9 @@ class PixelHistory:
             test = "passed" if f.depth_passed else "FAILED"
             head = (f"  primitive {f.primitive:<6} depth {f.depth:.7g} against {f.depth_before:.7g}: {test}"
                     if self.depth_test else f"  primitive {f.primitive:<6} depth {f.depth:.7g} (no depth test)")
+            if f.stencil_before is not None:
+                head += (f"; stencil ({'front' if f.front_facing else 'back'}) {f.stencil_before} -> "
+                         f"{f.stencil_after}")
             if f.discarded:
                 lines.append(head + ", discarded by the shader")
                 continue
@@ -251,7 +260,8 @@ class PixelHistory:
             if f.result is not None:
                 head += f"; {f.blended_from.tolist()} -> {f.result.tolist()}"
             lines.append(head)
-        lines.append(f"  final                 colour {self.final.tolist()}")
+        lines.append(f"  final                 colour {self.final.tolist()}"
+                     + ("" if self.stencil_final is None else f", stencil {self.stencil_final}"))
         return "\n".join(lines)
 
 
@@ -268,9 +278,16 @@ def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
     if not (0 <= x < w and 0 <= y < h):
         raise InputError(f"pixel ({x}, {y}) is outside the {w} x {h} framebuffer")
     state = trace.state
-    color, depth = color0[y, x].copy(), float(depth0[y, x])
-    history = PixelHistory(x, y, color0[y, x].copy(), state.depth_test)
-    mask = np.array(state.color_mask, bool)
+    # A one-pixel framebuffer of the draw's formats replays each fragment through the draw's own
+    # per-fragment stages: the stencil and depth test, blending or the logic op, the masks.
+    replay = Framebuffer(1, 1, depth=trace.depth_format)
+    replay.color[0, 0], replay.depth[0, 0] = color0[y, x], depth0[y, x]
+    stencil_on = replay.stencil is not None and state.stencil is not None
+    if replay.stencil is not None and trace.stencil_before is not None:
+        replay.stencil[0, 0] = trace.stencil_before[y, x]
+    before = color0[y, x].copy()
+    one = np.zeros(1, np.int64)
+    steps = []
     for frags, shaded, passed in zip(trace.fragments, trace.shaded_fragments, trace.depth_passed):
         here = (frags.x == x) & (frags.y == y)
         rows = np.flatnonzero(here if frags.helper is None else here & ~frags.helper)   # helpers are not fragments
@@ -280,20 +297,24 @@ def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
             z = float(shaded.depth[i]) if i is not None else float(frags.depth[row])
             discarded = bool(shaded.discarded[i]) if i is not None else False
             ok = bool(passed[row])
-            step_color = result = before = None
+            facing = bool(frags.front_facing[row])
+            depth_before = float(replay.depth[0, 0])
+            stencil_before = int(replay.stencil[0, 0]) if stencil_on else None
+            if not discarded and (i is not None or not ok):     # a fragment that reached the tests
+                depth_test(replay, one, one, np.array([z], np.float32), state, front_facing=np.array([facing]))
+            step_color = result = blended_from = None
             if i is not None and not discarded:
                 step_color = shaded.color[i]
             if ok:
-                before = color.copy()
-                src = to_unorm8(shaded.color[i][None])[0]
-                out = blend(src[None], color[None], state.blend)[0] if state.blend is not None else src
-                color = np.where(mask, out, color).astype(np.uint8)
-                result = color.copy()
-            history.fragments.append(FragmentStep(int(frags.primitive_id[row]), z, depth, ok, discarded,
-                                                  i is not None, step_color, before, result))
-            if ok and state.depth_test is not None and state.depth_write:
-                depth = np.float32(min(max(z, 0.0), 1.0))
-    return PixelHistory(x, y, history.before, state.depth_test, history.fragments, color)
+                blended_from = replay.color[0, 0].copy()
+                write_colors(replay, color_writes(replay, one, one, shaded.color[i][None]), state)
+                result = replay.color[0, 0].copy()
+            steps.append(FragmentStep(int(frags.primitive_id[row]), z, depth_before, ok, discarded, i is not None,
+                                      step_color, blended_from, result, stencil_before,
+                                      int(replay.stencil[0, 0]) if stencil_on else None, facing))
+    return PixelHistory(x, y, before, state.depth_test, steps, replay.color[0, 0].copy(),
+                        state.stencil if stencil_on else None,
+                        int(replay.stencil[0, 0]) if replay.stencil is not None else None)
 
 
 def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None,

@@ -101,6 +101,7 @@ class DrawTrace:
     state: RenderState | None = None                    # the draw's state, viewport resolved
     before: tuple[np.ndarray, np.ndarray] | None = None  # (colour, depth) of the framebuffer before the draw
     stencil_before: np.ndarray | None = None            # its stencil buffer before the draw, if it has one
+    depth_format: str = "depth32f"                      # its depth buffer's format
     coverage: list[r.Coverage] = field(default_factory=list)          # one per chunk
     fragments: list[r.Fragments] = field(default_factory=list)
     shaded_fragments: list[r.ShadedFragments] = field(default_factory=list)
@@ -230,6 +231,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.state = ctx.state
         out.before = (fb.color.copy(), fb.depth.copy())
         out.stencil_before = None if fb.stencil is None else fb.stencil.copy()
+        out.depth_format = fb.depth_format
     ops = chain.ops
     tested = state.depth_test is not None or stencil_on(fb, state)    # a depth or stencil test runs
     work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and tested, out, trace, ops)

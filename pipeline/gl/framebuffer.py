@@ -67,19 +67,16 @@ class Framebuffer:
         if depth is not None:
             if not np.isfinite(depth):
                 raise InputError(f"clear depth must be finite, got {shown(depth)}")
-            clamped = np.array([min(max(float(depth), 0.0), 1.0)], np.float32)
-            self.depth[region] = self.stored_depth(clamped)[0]
+            clamped = np.float32(min(max(float(depth), 0.0), 1.0))
+            if self.depth_unorm_bits:                 # as Mesa packs a clear value (util_pack_z): in double
+                top = (1 << self.depth_unorm_bits) - 1
+                clamped = unorm_depth_value(np.rint(np.float64(clamped) * top), self.depth_unorm_bits)
+            self.depth[region] = clamped
         if stencil is not None:
             if not isinstance(stencil, (int, np.integer)) or isinstance(stencil, bool):
                 raise InputError(f"clear stencil must be a whole number, got {shown(stencil)}")
             if self.stencil is not None:              # glClearStencil keeps the buffer's bits of the value
                 self.stencil[region] = int(stencil) & 0xFF
-
-    def stored_depth(self, z: np.ndarray) -> np.ndarray:
-        """Window z in [0, 1] (float32) as this depth buffer stores it, as floats (see the class docstring)."""
-        if not self.depth_unorm_bits:
-            return z
-        return unorm_depth_value(unorm_depth(z, self.depth_unorm_bits), self.depth_unorm_bits)
 
     def depth_bits(self) -> np.ndarray:
         """The depth buffer's stored integers (H, W) uint32, for the unsigned normalised formats."""

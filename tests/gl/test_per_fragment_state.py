@@ -1,0 +1,284 @@
+"""The per-fragment state of GL 3.3 core against llvmpipe: scissor, stencil, depth formats, polygon offset,
+depth clamp, constant blend factors, src_alpha_saturate and logic ops.
+
+Every draw is made by us and by llvmpipe into the same formats, and compared:
+colour (RGBA8) identical, depth identical (the stored integers of the unsigned
+normalised formats, the floats of the float ones), stencil identical.
+"""
+
+import numpy as np
+import pytest
+
+import pipeline.gl.stages.per_fragment
+from pipeline.debug.steps import pixel
+from pipeline.errors import InputError, InputTypeError
+from pipeline.gl import compiled
+from pipeline.gl.chain import build_chain
+from pipeline.gl.draw import DrawCall, draw
+from pipeline.gl.framebuffer import DEPTH_FORMATS, Framebuffer, to_unorm8
+from pipeline.gl.program import Program
+from pipeline.gl.state import BLEND_FACTORS, LOGIC_OPS, STENCIL_FUNCS, STENCIL_OPS, Blend, RenderState, Stencil
+from pipeline.reference.draw import reference_frame
+
+W, H = 40, 30
+CLEAR = (0.1, 0.2, 0.3, 0.4)
+VS = "in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = pos; v_col = col; }"
+FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col; }"
+# Discards, so the depth and stencil tests run after the shader (no early z).
+DISCARD_FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { if (v_col.g > 0.8) discard; c = v_col; }"
+
+
+@pytest.fixture(scope="module")
+def programs():
+    return {"early": Program(VS, FS), "late": Program(VS, DISCARD_FS)}
+
+
+def layers(rng, n=8, z_range=0.9, w_range=(1.0, 1.0)):
+    """Overlapping big triangles, both windings, some flat at tied depths, some sloped."""
+    xy = rng.uniform(-1.3, 1.3, (3 * n, 2))
+    z = np.repeat(rng.choice([-0.5, 0.0, 0.25], n), 3)[:, None]
+    z = z + np.where(rng.random((3 * n, 1)) < 0.5, 0.0, rng.uniform(-z_range, z_range, (3 * n, 1)))
+    w = rng.uniform(*w_range, (3 * n, 1))
+    pos = np.concatenate([xy * w, z * w, w], axis=1).astype(np.float32)
+    return {"pos": pos, "col": rng.uniform(0, 1, (3 * n, 4)).astype(np.float32)}
+
+
+def both(calls, depth_format="depth24_stencil8", clear_stencil=0, clear_depth=0.75):
+    """Our framebuffer and llvmpipe's images after the same draw calls."""
+    fb = Framebuffer(W, H, depth=depth_format)
+    fb.clear(CLEAR, clear_depth, stencil=clear_stencil)
+    for call in calls:
+        call.run(fb)
+    ref = reference_frame((W, H), calls, CLEAR, clear_depth, depth_format=depth_format, clear_stencil=clear_stencil)
+    return fb, ref
+
+
+def assert_identical(fb, ref):
+    assert np.array_equal(fb.color, ref.color), f"{np.count_nonzero(np.any(fb.color != ref.color, -1))} pixels differ"
+    bits = fb.depth_unorm_bits
+    if bits:
+        theirs = np.rint(ref.depth.astype(np.float64) * ((1 << bits) - 1)).astype(np.uint32)
+        assert np.array_equal(fb.depth_bits(), theirs), np.abs(fb.depth_bits().astype(np.int64) - theirs).max()
+    else:
+        assert np.array_equal(fb.depth, ref.depth), np.abs(fb.depth - ref.depth).max()
+    if fb.stencil is not None:
+        assert np.array_equal(fb.stencil, ref.stencil), f"{np.count_nonzero(fb.stencil != ref.stencil)} stencil values"
+
+
+SCISSORS = [(5, 3, 20, 12), (-4, -6, 15, 40), (0, 0, 0, 10), (30, 20, 30, 30)]
+
+
+@pytest.mark.parametrize("box", SCISSORS)
+@pytest.mark.parametrize("mode", ["triangles", "lines", "points"])
+def test_scissor_matches_llvmpipe(box, mode, programs, rng):
+    state = RenderState(cull="none", scissor=box, point_size=5.0, line_width=3.0)
+    fb, ref = both([DrawCall(programs["early"], layers(rng), mode=mode, state=state)], "depth32f")
+    assert_identical(fb, ref)
+    x, y, w, h = box
+    outside = np.ones((H, W), bool)
+    outside[max(y, 0):max(y + h, 0), max(x, 0):max(x + w, 0)] = False
+    assert np.all(fb.color[outside] == to_unorm8(np.array(CLEAR)))          # nothing drawn outside the box
+
+
+def _stencil_case(rng, op_index):
+    """Front and back stencil state that puts the op at ``op_index`` (and its neighbours) in every slot."""
+    ops = STENCIL_OPS
+    pick = [ops[(op_index + k) % len(ops)] for k in range(6)]
+    front = Stencil(STENCIL_FUNCS[op_index], int(rng.integers(0, 256)), int(rng.choice([0xFF, 0x0F, 0x3C])),
+                    pick[0], pick[1], pick[2], int(rng.choice([0xFF, 0xF3, 0x5B])))
+    back = Stencil(STENCIL_FUNCS[-1 - op_index], int(rng.integers(-3, 300)), 0xFFFFFFFF,
+                   pick[3], pick[4], pick[5], 0xFFFF)
+    return front, back
+
+
+@pytest.mark.parametrize("op_index", range(len(STENCIL_OPS)), ids=lambda i: f"{STENCIL_OPS[i]}-{STENCIL_FUNCS[i]}")
+@pytest.mark.parametrize("tests", ["early", "late"])
+def test_stencil_test_and_operations_match_llvmpipe(op_index, tests, programs, rng):
+    """Every op in every slot and every function, front and back faces apart, masks, values that wrap
+    (cleared to 254 or 1, then eight layers deep), with the depth test on and off."""
+    front, back = _stencil_case(rng, op_index)
+    calls = [DrawCall(programs[tests], layers(rng),
+                      state=RenderState(depth_test=depth, cull="none", stencil=front, stencil_back=back))
+             for depth in ("lequal", None)]
+    cleared = 254 if op_index % 2 else 1
+    fb, ref = both(calls, clear_stencil=cleared)
+    assert_identical(fb, ref)
+    assert np.any(fb.stencil != cleared)
+
+
+@pytest.mark.parametrize("func", STENCIL_FUNCS)
+def test_stencil_functions_against_a_written_stencil_buffer(func, programs, rng):
+    """A first draw replaces the stencil with each triangle's own reference; a second tests against it."""
+    write = [DrawCall(programs["early"], layers(rng, n=1),
+                      state=RenderState(depth_test=None, cull="none", stencil=Stencil("always", ref, dppass="replace")))
+             for ref in (3, 7, 12)]
+    test = DrawCall(programs["early"], layers(rng),
+                    state=RenderState(depth_test="always", cull="none", stencil=Stencil(func, 7, 0x0E, "zero")))
+    fb, ref = both([*write, test], "depth32f_stencil8")
+    assert_identical(fb, ref)
+
+
+@pytest.mark.parametrize("depth_format", list(DEPTH_FORMATS))
+@pytest.mark.parametrize("func", ["lequal", "greater", "equal"])
+def test_depth_formats_are_stored_and_compared_as_llvmpipe_does(depth_format, func, programs, rng):
+    attributes = layers(rng, w_range=(0.5, 2.0))
+    fb, ref = both([DrawCall(programs["early"], attributes, state=RenderState(depth_test=func, cull="none"))],
+                   depth_format, clear_depth=0.3 if func == "greater" else 0.75)
+    assert_identical(fb, ref)
+
+
+def test_the_stencil_test_passes_without_a_stencil_buffer(programs, rng):
+    state = RenderState(cull="none", stencil=Stencil("never"))
+    fb, ref = both([DrawCall(programs["early"], layers(rng), state=state)], "depth24")
+    assert_identical(fb, ref)
+    assert len(np.unique(fb.color.reshape(-1, 4), axis=0)) > 4
+
+
+OFFSETS = [(0.0, 1.0), (0.0, -3.0), (1.0, 0.0), (2.5, 4.0), (-1.0, -1.0)]
+
+
+@pytest.mark.parametrize("depth_format", ["depth16", "depth24", "depth32f"])
+@pytest.mark.parametrize("offset", OFFSETS)
+def test_polygon_offset_matches_llvmpipe(depth_format, offset, programs, rng):
+    state = RenderState(depth_test="always", cull="none", polygon_offset=offset)
+    fb, ref = both([DrawCall(programs["early"], layers(rng), state=state)], depth_format)
+    assert_identical(fb, ref)
+
+
+def test_polygon_offset_moves_a_coplanar_decal_in_front(programs, rng):
+    """The use it is for: a second, coplanar triangle passes GL_LESS only when pulled forward."""
+    tri = {"pos": np.array([[-1, -1, 0.3, 1], [3, -1, 0.1, 1], [-1, 3, 0.5, 1]], np.float32),
+           "col": np.ones((3, 4), np.float32)}
+    for offset, expect in ((None, 0), ((-1.0, -1.0), W * H)):
+        fb = Framebuffer(W, H, depth="depth24")
+        fb.clear((0, 0, 0, 1))
+        draw(fb, programs["early"], tri, state=RenderState(cull="none"))
+        fb.color[...] = 0
+        draw(fb, programs["early"], tri, state=RenderState(cull="none", polygon_offset=offset))
+        assert np.count_nonzero(fb.color[..., 0]) == expect
+
+
+@pytest.mark.parametrize("clamp", [False, True])
+@pytest.mark.parametrize("depth_format", ["depth24", "depth32f"])
+def test_depth_clamp_matches_llvmpipe(clamp, depth_format, programs, rng):
+    """Triangles through the near and far planes: clipped there, or (clamped) kept with depth clamped."""
+    attributes = layers(rng, z_range=2.5, w_range=(0.5, 2.0))
+    fb, ref = both([DrawCall(programs["early"], attributes,
+                             state=RenderState(depth_test="lequal", cull="none", depth_clamp=clamp))], depth_format)
+    assert_identical(fb, ref)
+
+
+CONSTANT_BLENDS = [Blend("constant_color", "one_minus_constant_color", "constant_alpha", "one_minus_constant_alpha"),
+                   Blend("src_alpha_saturate", "one", "src_alpha_saturate", "zero"),
+                   Blend("one_minus_constant_alpha", "src_alpha_saturate", "one", "constant_color", "subtract")]
+
+
+@pytest.mark.parametrize("b", CONSTANT_BLENDS, ids=lambda b: f"{b.src_rgb}-{b.dst_rgb}")
+def test_constant_and_saturate_blend_factors_match_llvmpipe(b, programs, rng):
+    state = RenderState(depth_test=None, cull="none", blend=b, blend_color=(0.2, 0.7, 1.33, 0.6))
+    fb, ref = both([DrawCall(programs["early"], layers(rng), state=state)], "depth32f")
+    assert_identical(fb, ref)
+
+
+@pytest.mark.parametrize("op", LOGIC_OPS)
+def test_logic_ops_match_llvmpipe(op, programs, rng):
+    """Each of glLogicOp's sixteen, with blending also on (the logic op wins) and a colour mask."""
+    state = RenderState(depth_test="lequal", cull="none", logic_op=op, blend=Blend(), color_mask=(True, True, False, True))
+    fb, ref = both([DrawCall(programs["early"], layers(rng), state=state)], "depth32f")
+    assert_identical(fb, ref)
+
+
+def test_every_state_value_is_drawn_by_some_test():
+    """A value of the per-fragment state that no test above draws fails here."""
+    drawn_ops = {op for i in range(len(STENCIL_OPS)) for op in STENCIL_OPS[i:] + STENCIL_OPS[:i]}
+    factors = {f for b in CONSTANT_BLENDS for f in (b.src_rgb, b.dst_rgb, b.src_alpha, b.dst_alpha)}
+    assert drawn_ops == set(STENCIL_OPS) and set(STENCIL_FUNCS) <= {STENCIL_FUNCS[i] for i in range(8)}
+    new_factors = set(BLEND_FACTORS) - {"zero", "one", "src_color", "one_minus_src_color", "dst_color",
+                                        "one_minus_dst_color", "src_alpha", "one_minus_src_alpha", "dst_alpha",
+                                        "one_minus_dst_alpha"}
+    assert new_factors <= factors
+    assert set(DEPTH_FORMATS) == {"depth16", "depth24", "depth32f", "depth24_stencil8", "depth32f_stencil8"}
+
+
+def test_clear_keeps_to_the_scissor_box_and_the_stencil_bits():
+    fb = Framebuffer(8, 6, depth="depth24_stencil8")
+    fb.clear((1, 0, 0, 1), 0.5, stencil=0x1F3)
+    fb.clear((0, 1, 0, 1), 0.25, stencil=9, scissor=(2, 1, 3, 10))
+    inside = np.zeros((6, 8), bool)
+    inside[1:6, 2:5] = True
+    assert np.all(fb.stencil[inside] == 9) and np.all(fb.stencil[~inside] == 0xF3)
+    assert np.all(fb.color[inside] == [0, 255, 0, 255]) and np.all(fb.color[~inside] == [255, 0, 0, 255])
+    assert np.all(fb.depth_bits()[inside] == round(0.25 * (2**24 - 1)))
+    assert np.all(fb.depth_bits()[~inside] == round(0.5 * (2**24 - 1)))
+
+
+def test_the_compiled_engine_leaves_out_what_it_lacks(programs):
+    """State the compiled twins lack picks the NumPy stages, with the reason; state that is off costs nothing:
+    the chain is the one without it."""
+    if not compiled.available():
+        pytest.skip("Numba is not installed")
+    program = programs["early"]
+    plain = build_chain("triangles", RenderState(), program, "compiled")
+    assert plain.engine == "compiled" and "polygon offset" not in plain.names
+    for state, depth_format, reason in (
+            (RenderState(stencil=Stencil()), "depth32f", "stencil test: not compiled"),
+            (RenderState(), "depth24_stencil8", "depth24_stencil8 depth buffer: not compiled"),
+            (RenderState(logic_op="xor"), "depth32f", "logic op: not compiled"),
+            (RenderState(blend=Blend("constant_color")), "depth32f", "constant or saturate blend factor: not compiled")):
+        chain = build_chain("triangles", state, program, "compiled", depth_format=depth_format)
+        assert (chain.engine, chain.engine_reason) == ("numpy", reason)
+    for state in (RenderState(scissor=(0, 0, 4, 4)), RenderState(depth_clamp=True),
+                  RenderState(polygon_offset=(1.0, 1.0))):
+        assert build_chain("triangles", state, program, "compiled").engine == "compiled"
+    assert "polygon offset" in build_chain("triangles", RenderState(polygon_offset=(1.0, 1.0)), program).names
+
+
+def test_pixel_history_shows_the_stencil_test(programs, rng):
+    fb = Framebuffer(W, H, depth="depth24_stencil8")
+    fb.clear(CLEAR, 0.75, stencil=5)
+    state = RenderState(depth_test="lequal", cull="none",
+                        stencil=Stencil("gequal", 6, 0xFF, "decr", "invert", "incr"), stencil_back=Stencil(dppass="zero"))
+    trace = draw(fb, programs["early"], layers(rng), state=state, trace=True)
+    deepest = max(((x, y) for y in range(H) for x in range(W)),
+                  key=lambda p: sum(int(np.count_nonzero((f.x == p[0]) & (f.y == p[1]))) for f in trace.fragments))
+    history = pixel(trace, *deepest)
+    assert len(history.fragments) >= 3
+    assert history.stencil_final == fb.stencil[deepest[1], deepest[0]]
+    assert history.fragments[0].stencil_before == 5
+    assert all(a.stencil_after == b.stencil_before for a, b in zip(history.fragments, history.fragments[1:]))
+    assert np.array_equal(history.final, fb.color[deepest[1], deepest[0]])
+    assert "stencil (front)" in str(history) or "stencil (back)" in str(history)
+
+
+def test_bad_per_fragment_state_is_refused_by_name():
+    for kwargs, message in (
+            ({"scissor": (0, 0, -1, 4)}, r"scissor width and height must be >= 0"),
+            ({"scissor": (0, 0, 4)}, r"scissor must be None or \(x, y, width, height\)"),
+            ({"stencil_back": Stencil()}, r"stencil_back needs stencil"),
+            ({"polygon_offset": (1.0, float("nan"))}, r"polygon_offset must be None or \(factor, units\)"),
+            ({"depth_clamp": 1}, r"depth_clamp must be True or False"),
+            ({"blend_color": (1, 2, 3)}, r"blend_color must be 4 finite numbers"),
+            ({"logic_op": "nxor"}, r"logic_op must be None or one of clear, and"),
+            ({"framebuffer_srgb": "yes"}, r"framebuffer_srgb must be True or False")):
+        with pytest.raises((InputError, InputTypeError), match=message):
+            RenderState(**kwargs)
+    with pytest.raises(InputTypeError, match=r"stencil must be None or a Stencil"):
+        RenderState(stencil="always")
+    for kwargs, message in (({"func": "lesser"}, r"stencil func must be one of never"),
+                            ({"sfail": "increment"}, r"stencil sfail must be one of keep, zero, replace"),
+                            ({"ref": 1.5}, r"stencil ref must be a whole number"),
+                            ({"write_mask": -1}, r"stencil write_mask must be a whole number in \[0, 0xFFFFFFFF\]")):
+        with pytest.raises(InputError, match=message):
+            Stencil(**kwargs)
+    with pytest.raises(InputError, match=r"framebuffer depth must be one of depth16, depth24"):
+        Framebuffer(4, 4, depth="depth24_stencil")
+    with pytest.raises(InputError, match=r"clear stencil must be a whole number"):
+        Framebuffer(4, 4).clear(stencil=0.5)
+
+
+def test_per_fragment_module_names_each_stencil_op():
+    """The ops the stage implements are the state's list (no name is silently a no-op)."""
+    s = np.arange(256, dtype=np.int32)
+    results = {op: pipeline.gl.stages.per_fragment._stencil_op(op, s, np.full(256, 7, np.int32)) for op in STENCIL_OPS}
+    assert len({r.tobytes() for r in results.values()}) == len(STENCIL_OPS)
+    assert all(r.min() >= 0 and r.max() <= 255 for r in results.values())
