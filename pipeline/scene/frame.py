@@ -75,14 +75,17 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
         raise InputError(f"time must be finite, got {time!r}")
     width, height = scene.size
     calls = scene.draw_calls(time)
-    fb = Framebuffer(width, height)
+    depth_format = scene.spec.output.depth
+    fb = Framebuffer(width, height, depth=depth_format)
     if backend == "gl":
         from pipeline.reference.draw import reference_frame
 
-        images = reference_frame(scene.size, calls, scene.background)
+        images = reference_frame(scene.size, calls, scene.background, depth_format=depth_format)
         fb.color[...], fb.depth[...] = images.color, images.depth
+        if fb.stencil is not None:
+            fb.stencil[...] = images.stencil
         return Frame(fb, time, backend, [ObjectDraw(o.name, c) for o, c in zip(scene.objects, calls)], scene)
-    fb.clear(scene.background, 1.0)
+    fb.clear(scene.background, 1.0, stencil=0)
     drawn = []
     for index, (obj, call) in enumerate(zip(scene.objects, calls)):
         try:

@@ -21,8 +21,9 @@ import numpy as np
 from pipeline.data import data_dir, scene_path
 from pipeline.errors import PipelineError, SceneError, shown
 from pipeline.gl.draw import DrawCall
+from pipeline.gl.framebuffer import DEPTH_FORMATS
 from pipeline.gl.program import Program
-from pipeline.gl.state import Blend, RenderState
+from pipeline.gl.state import Blend, RenderState, Stencil
 from pipeline.glsl.frontend.interface import DEFAULT_CURRENT
 from pipeline.math import camera as cam
 from pipeline.math import checks
@@ -159,8 +160,18 @@ class Scene:
 
     def draw_calls(self, t: float = 0.0) -> list[DrawCall]:
         """Each drawn object's draw call at time ``t``, in the file's order (group nodes draw nothing)."""
-        return [DrawCall(obj.program, obj.attributes, self.uniforms(i, t), obj.indices, obj.spec.state.mode, obj.state)
+        return [DrawCall(obj.program, obj.attributes, self.uniforms(i, t), obj.indices, obj.spec.state.mode,
+                         self._sized_state(obj))
                 for i, obj in enumerate(self.objects)]
+
+    def _sized_state(self, obj: SceneObject) -> RenderState:
+        """The object's state with its scissor box (fractions of the output in the file) in pixels of this size."""
+        box = obj.spec.state.scissor
+        if box is None:
+            return obj.state
+        w, h = self.size
+        x0, y0 = round(box[0] * w), round(box[1] * h)
+        return replace(obj.state, scissor=(x0, y0, round((box[0] + box[2]) * w) - x0, round((box[1] + box[3]) * h) - y0))
 
 
 def load_scene(path: str | os.PathLike[str] | None = None, *, text: str | None = None) -> Scene:
@@ -180,6 +191,7 @@ def load_scene(path: str | os.PathLike[str] | None = None, *, text: str | None =
     _check_groups(spec, parents, file)
     _check_keyframes(spec, file)
     _check_camera(spec.camera, file)
+    _check_stencil(spec, file)
     nodes = tuple(Node(names[i], f"objects[{i}]", o, poses.transform_matrix(o.transform), parents[i])
                   for i, o in enumerate(spec.objects))
     for node in nodes:
@@ -328,6 +340,17 @@ def _check_keyframes(spec: s.SceneFile, file: str) -> None:
                              f"keyframe's rotate must be euler or fixed angles of one order; got {sorted(forms)}")
 
 
+def _check_stencil(spec: s.SceneFile, file: str) -> None:
+    """A stencil test needs a stencil buffer: the output's depth format must have one."""
+    if DEPTH_FORMATS[spec.output.depth][1]:
+        return
+    for i, obj in enumerate(spec.objects):
+        if obj.state.stencil is not None:
+            raise SceneError(file, f"objects[{i}].state.stencil", "a stencil test needs a stencil buffer: set "
+                             "[output] depth = \"depth24_stencil8\" (or \"depth32f_stencil8\"); "
+                             f"it is {spec.output.depth!r}")
+
+
 def _prepare(node: Node, index: int, folder: Path, file: str) -> SceneObject:
     """The drawn object of node ``index``: its mesh read, its program linked, its uniforms checked."""
     spec, key = node.spec, node.key
@@ -340,9 +363,11 @@ def _prepare(node: Node, index: int, folder: Path, file: str) -> SceneObject:
     indices = mesh.triangles.reshape(-1) if mode == "triangles" else (mesh.edges().reshape(-1) if mode == "lines" else None)
     st = spec.state
     blend = None if st.blend is False else (Blend() if st.blend is True else Blend(**st.blend.model_dump()))
+    stencil, back = (None if t is None else Stencil(**t.model_dump()) for t in (st.stencil, st.stencil_back))
     state = RenderState(depth_test=None if st.depth_test == "none" else st.depth_test, depth_write=st.depth_write,
                         cull=st.cull, front_face=st.front_face, blend=blend, point_size=st.point_size,
-                        line_width=st.line_width)
+                        line_width=st.line_width, stencil=stencil, stencil_back=back,
+                        polygon_offset=st.polygon_offset, depth_clamp=st.depth_clamp)
     return SceneObject(node.name, key, spec, index, mesh, program, attributes, indices, state, textures)
 
 

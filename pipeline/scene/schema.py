@@ -13,8 +13,8 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
-from pipeline.gl.framebuffer import MAX_SIZE
-from pipeline.gl.state import BLEND_EQUATIONS, BLEND_FACTORS, CULL_MODES, DEPTH_FUNCS
+from pipeline.gl.framebuffer import DEPTH_FORMATS, MAX_SIZE
+from pipeline.gl.state import BLEND_EQUATIONS, BLEND_FACTORS, CULL_MODES, DEPTH_FUNCS, STENCIL_FUNCS, STENCIL_OPS
 from pipeline.math.checks import close_points
 from pipeline.math.orientation import EULER_ORDERS
 
@@ -275,8 +275,30 @@ class BlendSpec(Table):
     equation_alpha: Literal[BLEND_EQUATIONS] = "add"         # type: ignore[valid-type]
 
 
+Byte = Annotated[int, Strict(), Field(ge=0, le=255)]
+
+
+class StencilSpec(Table):
+    """glStencilFunc, glStencilOp and glStencilMask of one face (see :class:`pipeline.gl.state.Stencil`)."""
+
+    func: Literal[STENCIL_FUNCS] = "always"                   # type: ignore[valid-type]
+    ref: Byte = 0
+    value_mask: Byte = 0xFF
+    sfail: Literal[STENCIL_OPS] = "keep"                     # type: ignore[valid-type]
+    dpfail: Literal[STENCIL_OPS] = "keep"                    # type: ignore[valid-type]
+    dppass: Literal[STENCIL_OPS] = "keep"                    # type: ignore[valid-type]
+    write_mask: Byte = 0xFF
+
+
+Fraction = Annotated[float, Strict(), Field(ge=0.0, le=1.0)]
+
+
 class StateSpec(Table):
-    """The render state of one object's draw (see :class:`pipeline.gl.state.RenderState`)."""
+    """The render state of one object's draw (see :class:`pipeline.gl.state.RenderState`).
+
+    ``scissor`` is (x, y, width, height) as fractions of the output's width
+    and height (so that it holds at any size), rounded to whole pixels.
+    """
 
     mode: Literal[MODES] = "triangles"                       # type: ignore[valid-type]
     depth_test: Literal[DEPTH_FUNCS + ("none",)] = "less"    # type: ignore[valid-type]
@@ -286,6 +308,17 @@ class StateSpec(Table):
     blend: bool | BlendSpec = False
     point_size: Annotated[float, Strict(), Field(gt=0.0, le=255.0)] = 1.0
     line_width: Annotated[float, Strict(), Field(gt=0.0, le=255.0)] = 1.0
+    scissor: tuple[Fraction, Fraction, Fraction, Fraction] | None = None
+    stencil: StencilSpec | None = None
+    stencil_back: StencilSpec | None = None
+    polygon_offset: tuple[Number, Number] | None = None
+    depth_clamp: bool = False
+
+    @model_validator(mode="after")
+    def _back_needs_front(self) -> StateSpec:
+        if self.stencil_back is not None and self.stencil is None:
+            raise ValueError("'stencil_back' needs 'stencil' (the stencil test is on when 'stencil' is given)")
+        return self
 
 
 class ObjectKey(Table):
@@ -328,11 +361,13 @@ class SceneObject(Table):
 
 
 class Output(Table):
-    """The image: size in pixels and the colour it is cleared to (RGB or RGBA in [0, 1])."""
+    """The image: size in pixels, the colour it is cleared to (RGB or RGBA in [0, 1]) and the depth buffer's
+    format (one with stencil for objects with a stencil test)."""
 
     width: Size = 640
     height: Size = 480
     background: Color = (0.08, 0.08, 0.1)
+    depth: Literal[tuple(DEPTH_FORMATS)] = "depth32f"        # type: ignore[valid-type]
 
 
 class Animation(Table):

@@ -1,6 +1,6 @@
 """Stage 8b, polygon offset (GL_POLYGON_OFFSET_FILL): a depth offset per triangle, added to its fragments' z.
 
-GL 4.6, 14.6.5: o = m * factor + r * units, where m = max(|dz/dx|, |dz/dy|)
+GL 4.6, 14.6.5: o = m * factor + r * units, where m = max(abs(dz/dx), abs(dz/dy))
 is the triangle's depth slope in window space and r the depth buffer's
 minimum resolvable difference. llvmpipe (lp_state_setup.c, lp_do_offset_tri)
 computes it per triangle in float32 from the window coordinates and adds it
@@ -8,7 +8,7 @@ to the interpolated z before the depth range clamp. r is twice Mesa's
 util_get_depth_format_mrd, 2 / (2^bits - 1), for an unsigned normalised
 depth buffer (llvmpipe scales units by 2 mrd; measured: one unit moves a
 depth24 or depth16 value by two steps), and for a float one 2^(e - 23), e
-the exponent of the largest |z| of the triangle's vertices (at least 0).
+the exponent of the largest abs(z) of the triangle's vertices (at least 0).
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ F32 = np.float32
 
 
 def depth_slope(tris: WindowPrimitives) -> np.ndarray:
-    """(T,) float32 max(|dz/dx|, |dz/dy|) of each triangle's plane, in llvmpipe's arithmetic: its vertices
+    """(T,) float32 max(abs(dz/dx), abs(dz/dy)) of each triangle's plane, in llvmpipe's arithmetic: its vertices
     in setup's order (v1, v0, v2 for a counter-clockwise one), d01 = v0 - v1, d20 = v2 - v0, and
     dz/dx = (z20 y01 - y20 z01) / (x01 y20 - y01 x20), dz/dy = (x20 z01 - z20 x01) / (the same)."""
     p = tris.pos_window.astype(F32, copy=False)
