@@ -22,10 +22,10 @@ from pipeline.scene.frame import Frame
 _SETUP = ("cull", "point setup", "line setup")
 _DIFF_ROWS = {"world": ("world",), "view": ("view",), "fetch": (), "vertex shader": ("clip", "varying"),
               "assembly": ("clip",), "clip": ("clip", "NDC"), "ndc": ("NDC",), "viewport": ("window",),
-              **dict.fromkeys(_SETUP, ("window on", "coverage")), "rasterise": ("coverage",),
-              "interpolate": ("depth", "interpolated"), "fragment shader": ("colour",), "depth test": ("depth", "colour")}
+              **dict.fromkeys(_SETUP, ("window on", "coverage")), "rasterise": ("coverage",), "polygon offset": ("depth",),
+              "interpolate": ("depth", "interpolated"), "fragment shader": ("colour",), "depth test": ("depth", "stencil", "colour")}
 _SPACE_OF_STAGE = {"fetch": "model", "world": "world", "view": "view", "vertex shader": "clip", "assembly": "clip", "clip": "clip",
-                   "ndc": "ndc", **dict.fromkeys(_SETUP + ("viewport", "rasterise", "interpolate", "fragment shader",
+                   "ndc": "ndc", **dict.fromkeys(_SETUP + ("polygon offset", "viewport", "rasterise", "interpolate", "fragment shader",
                                                           "depth test"), "window")}
 
 
@@ -239,7 +239,8 @@ class Debugger(cmd.Cmd):
             if history.fragments:
                 self._say(f"object {i} ({o.name}):")
                 self._say("\n".join("  " + line for line in str(history).splitlines()[1:]))
-        self._say(f"framebuffer colour {fb.color[y, x].tolist()}, depth {float(fb.depth[y, x]):.7g}")
+        stencil = "" if fb.stencil is None else f", stencil {int(fb.stencil[y, x])}"
+        self._say(f"framebuffer colour {fb.color[y, x].tolist()}, depth {float(fb.depth[y, x]):.7g}{stencil}")
 
     def do_shader(self, arg: str) -> None:
         """shader vertex I | shader pixel X Y: the GLSL lines run for a vertex or a pixel, with their values."""

@@ -218,8 +218,10 @@ def _reference_varyings(ctx, program: Program, attributes, uniforms, indices, mo
 def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, np.ndarray],
               uniforms: Mapping[str, Any] | None = None, indices: np.ndarray | None = None,
               mode: str = "triangles", state: RenderState | None = None, isolated: bool = False,
-              clear_color=(0.0, 0.0, 0.0, 1.0), clear_depth: float = 1.0) -> DiffReport:
-    """Run the draw in our pipeline and in llvmpipe and compare every stage (see the module docstring)."""
+              clear_color=(0.0, 0.0, 0.0, 1.0), clear_depth: float = 1.0,
+              depth_format: str = "depth32f") -> DiffReport:
+    """Run the draw in our pipeline and in llvmpipe and compare every stage (see the module docstring), into a
+    depth buffer of ``depth_format`` (with a stencil format, the stencil buffers are compared too)."""
     ctx = reference_context()
     state = state or RenderState()
     uniforms = dict(uniforms or {})
@@ -261,8 +263,8 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
         shaded = r.ShadedVertices(gl["gl_Position"].astype(np.float32),     # (point sizes stay ours)
                                   {k: gl[k] for k in shaded.varyings if k in gl}, shaded.elements, shaded.point_size)
     primitives = assemble(shaded, mode)
-    fb = Framebuffer(width, height)
-    fb.clear(clear_color, clear_depth)
+    fb = Framebuffer(width, height, depth=depth_format)
+    fb.clear(clear_color, clear_depth, stencil=0)
     trace = draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace=True)
 
     # Coverage: last primitive id and fragment count per pixel, depth test off.
@@ -284,7 +286,8 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
 
     # Visible fragment: depth and interpolated varyings, then colour.
     depth, values, covered = _visible(trace, size)
-    ref = reference_draw(size, program, attributes, uniforms, indices, mode, state, clear_color, clear_depth)
+    ref = reference_draw(size, program, attributes, uniforms, indices, mode, state, clear_color, clear_depth,
+                         depth_format=depth_format)
     ref_vary = _reference_varyings(ctx, program, attributes, uniforms, indices, mode, state, size)
     both = covered & (ref.depth != np.float32(clear_depth)) if state.depth_test else covered
     err = np.abs(fb.depth.astype(np.float64) - ref.depth)[both]
@@ -314,6 +317,12 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
             notes.append(f"interpolated {name}: llvmpipe gives NaN on {int(mesa_nan.sum())} pixels where ours is "
                          "finite (Mesa's clipper divides 0 by 0 for noperspective varyings on side-plane edges); "
                          "those pixels are left out of the comparison")
+    if fb.stencil is not None:
+        apart = fb.stencil != ref.stencil
+        ys, xs = np.nonzero(apart)
+        stages.append(StageDiff("stencil", width * height, int(apart.sum()), float(apart.sum()), float(apart.mean()),
+                                "pixels", [((int(x), int(y)), int(fb.stencil[y, x]), int(ref.stencil[y, x]))
+                                           for x, y in zip(xs[:3], ys[:3])], "identical"))
     color_err = np.abs(fb.color.astype(np.int64) - ref.color).max(axis=2)
     cbad = np.nonzero(color_err > 1)
     stages.append(StageDiff("colour", width * height, len(cbad[0]), float(color_err.max()), float(color_err.mean()),

@@ -43,7 +43,7 @@ def diff_scene(scene: Scene, time: float | None = None, only: int | None = None)
         geometry = model_to_clip(obj.mesh.positions, model, view, scene.projection_matrix())
         gl = run_vertex_shader(probe, {"vPosition": geometry.pos_model}, {"mM": model, "mV": view})
         report = diff_draw(scene.size, call.program, call.attributes, call.uniforms, call.indices, call.mode,
-                           call.state, clear_color=scene.background)
+                           call.state, clear_color=scene.background, depth_format=scene.spec.output.depth)
         report.stages[:0] = [float_diff("world coordinates", geometry.pos_world, gl["probe_world"]),
                              float_diff("view coordinates", geometry.pos_view, gl["probe_view"])]
         out.append((obj.name, report))
