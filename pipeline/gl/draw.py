@@ -206,7 +206,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     shaded = replace(shaded, varyings={k: v for k, v in shaded.varyings.items() if k in carried})
     viewport = tuple(state.viewport or (0, 0, fb.width, fb.height))
     chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
-                        len(primitives.primitive_id), fb.depth_format)
+                        len(primitives.primitive_id), fb.depth_format, fb.color_formats)
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:
@@ -361,7 +361,10 @@ class _FragmentWork:
         return shaded
 
     def _writes(self, fragments: r.Fragments, shaded: r.ShadedFragments, keep: np.ndarray | None) -> ColorWrites:
-        return self.ops.color_writes(self.fb, fragments.x, fragments.y, shaded.color, keep, fragments.primitive_id)
+        if self.fb.plain:
+            return self.ops.color_writes(self.fb, fragments.x, fragments.y, shaded.color, keep, fragments.primitive_id)
+        return self.ops.color_writes(self.fb, fragments.x, fragments.y, shaded.color, keep, fragments.primitive_id,
+                                     shaded.outputs)
 
     def write(self, done: _Shaded) -> None:
         """The depth test after the shader (if any), blending and the colour writes."""

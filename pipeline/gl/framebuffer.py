@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, shown
+from pipeline.textures.formats import linear_to_srgb8, to_half_toward_zero
 
 # Larger than any GL implementation's GL_MAX_RENDERBUFFER_SIZE of today; and a
 # 16384^2 colour + depth buffer is already 2 GiB.
@@ -20,6 +21,15 @@ MAX_SIZE = 16384
 # Z32_FLOAT_S8X24_UINT.
 DEPTH_FORMATS = {"depth16": (16, False), "depth24": (24, False), "depth32f": (0, False),
                  "depth24_stencil8": (24, True), "depth32f_stencil8": (0, True)}
+# GL's colour attachment formats (glTexImage2D's internal formats, lower case without GL_): components, the
+# NumPy type they are stored in, and the kind of conversion a write makes (GL 4.6, 17.3.7 and 8.24).
+COLOR_FORMATS = {"rgba8": (4, np.uint8, "unorm"), "srgb8_alpha8": (4, np.uint8, "srgb"),
+                 "r8": (1, np.uint8, "unorm"), "rg8": (2, np.uint8, "unorm"),
+                 "rgba16f": (4, np.float16, "float"), "rgba32f": (4, np.float32, "float"),
+                 "r32f": (1, np.float32, "float"), "rg32f": (2, np.float32, "float"),
+                 "r32i": (1, np.int32, "int"), "rgba32i": (4, np.int32, "int"),
+                 "r32ui": (1, np.uint32, "int"), "rgba32ui": (4, np.uint32, "int")}
+MAX_DRAW_BUFFERS = 8        # GL_MAX_COLOR_ATTACHMENTS as llvmpipe reports it (and GL_MAX_DRAW_BUFFERS)
 
 
 class Framebuffer:
@@ -33,7 +43,7 @@ class Framebuffer:
     (:meth:`depth_bits` gives k back exactly).
     """
 
-    def __init__(self, width: int, height: int, depth: str = "depth32f") -> None:
+    def __init__(self, width: int, height: int, depth: str = "depth32f", color: str | tuple[str, ...] = "rgba8") -> None:
         for name, value in (("width", width), ("height", height)):
             if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
                 raise InputError(f"framebuffer {name} must be an integer, got {shown(value)}")
@@ -41,21 +51,38 @@ class Framebuffer:
                 raise InputError(f"framebuffer {name} must be in [1, {MAX_SIZE}], got {value}")
         if depth not in DEPTH_FORMATS:
             raise InputError(f"framebuffer depth must be one of {', '.join(DEPTH_FORMATS)}, got {shown(depth)}")
+        formats = (color,) if isinstance(color, str) else color
+        if not (isinstance(formats, (tuple, list)) and 1 <= len(formats) <= MAX_DRAW_BUFFERS
+                and all(f in COLOR_FORMATS for f in formats)):
+            raise InputError(f"framebuffer color must be a format or a tuple of 1 to {MAX_DRAW_BUFFERS} formats "
+                             f"(GL_MAX_COLOR_ATTACHMENTS), each one of {', '.join(COLOR_FORMATS)}, got {shown(color)}")
         self.width, self.height = int(width), int(height)
         self.depth_format = depth
         self.depth_unorm_bits, has_stencil = DEPTH_FORMATS[depth]
-        self.color = np.zeros((self.height, self.width, 4), dtype=np.uint8)
+        self.color_formats = tuple(formats)
+        # Attachment i: (H, W, components) of its storage type; fb.color is attachment 0.
+        self.attachments = [np.zeros((self.height, self.width, COLOR_FORMATS[f][0]), dtype=COLOR_FORMATS[f][1])
+                            for f in self.color_formats]
+        self.color = self.attachments[0]
         self.depth = np.ones((self.height, self.width), dtype=np.float32)
         self.stencil = np.zeros((self.height, self.width), dtype=np.uint8) if has_stencil else None
         self._scratch: np.ndarray | None = None
 
     def __repr__(self) -> str:
         extra = "" if self.depth_format == "depth32f" else f", depth={self.depth_format!r}"
+        if self.color_formats != ("rgba8",):
+            extra += f", color={self.color_formats!r}"
         return f"Framebuffer({self.width}, {self.height}{extra})"
+
+    @property
+    def plain(self) -> bool:
+        """One RGBA8 colour attachment: what the compiled twins and the fast write paths take."""
+        return self.color_formats == ("rgba8",)
 
     def clear(self, color: ArrayLike | None = (0.0, 0.0, 0.0, 1.0), depth: float | None = 1.0,
               stencil: int | None = None, scissor: tuple[int, int, int, int] | None = None) -> None:
-        """glClear: colour given as floats in [0, 1] (clamped), depth clamped to [0, 1] (and stored in the
+        """glClear: colour given as floats (clamped to [0, 1] for the 8-bit attachments; an integer attachment
+        gets the float32 bits, as llvmpipe clears one), depth clamped to [0, 1] (and stored in the
         depth format), stencil a whole number of which the buffer keeps the low 8 bits; None leaves it.
         ``scissor`` (x, y, width, height), if given, is the GL_SCISSOR_TEST box, which limits glClear too."""
         region = (slice(None), slice(None)) if scissor is None else _scissor_region(self, scissor)
@@ -63,7 +90,12 @@ class Framebuffer:
             c = np.asarray(color, dtype=np.float64)
             if c.shape != (4,) or not np.all(np.isfinite(c)):
                 raise InputError(f"clear color must be 4 finite floats, got {shown(color)}")
-            self.color.view(np.uint32)[region] = to_unorm8(c).view(np.uint32)   # one 32-bit word per pixel
+            for i, fmt in enumerate(self.color_formats):
+                components, dtype, kind = COLOR_FORMATS[fmt]
+                if kind == "int":       # undefined in GL; llvmpipe stores the float32 colour's bits
+                    self.attachments[i][region] = c.astype(np.float32).view(dtype)[:components]
+                else:
+                    self.attachments[i][region] = converted_color(c[None], fmt, srgb_encode=False)[0]
         if depth is not None:
             if not np.isfinite(depth):
                 raise InputError(f"clear depth must be finite, got {shown(depth)}")
@@ -77,6 +109,19 @@ class Framebuffer:
                 raise InputError(f"clear stencil must be a whole number, got {shown(stencil)}")
             if self.stencil is not None:              # glClearStencil keeps the buffer's bits of the value
                 self.stencil[region] = int(stencil) & 0xFF
+
+    def clear_buffer(self, attachment: int, value: ArrayLike) -> None:
+        """glClearBuffer(GL_COLOR, attachment, value): ``value`` converted as the attachment's format takes it
+        (an integer attachment takes whole numbers, as glClearBufferiv and glClearBufferuiv)."""
+        if not (isinstance(attachment, (int, np.integer)) and 0 <= attachment < len(self.attachments)):
+            raise InputError(f"clear_buffer attachment must be in [0, {len(self.attachments)}), got {shown(attachment)}")
+        fmt = self.color_formats[attachment]
+        v = np.asarray(value)
+        if v.shape != (4,) or (COLOR_FORMATS[fmt][2] == "int" and not np.issubdtype(v.dtype, np.integer)) \
+                or not np.all(np.isfinite(v.astype(np.float64))):
+            kind = "whole numbers" if COLOR_FORMATS[fmt][2] == "int" else "finite numbers"
+            raise InputError(f"clear_buffer value for a {fmt} attachment must be 4 {kind}, got {shown(value)}")
+        self.attachments[attachment][...] = converted_color(v[None], fmt, srgb_encode=False)[0]
 
     def depth_bits(self) -> np.ndarray:
         """The depth buffer's stored integers (H, W) uint32, for the unsigned normalised formats."""
@@ -142,6 +187,27 @@ def unorm_depth(z: np.ndarray, bits: int) -> np.ndarray:
 def unorm_depth_value(k: np.ndarray, bits: int) -> np.ndarray:
     """Stored depth integers as the floats they stand for, k / (2^bits - 1) rounded to float32."""
     return (k.astype(np.float64) / ((1 << bits) - 1)).astype(np.float32)
+
+
+def converted_color(values: np.ndarray, fmt: str, srgb_encode: bool) -> np.ndarray:
+    """Fragment outputs (F, 4) as attachment format ``fmt`` stores them (F, components), GL's conversion on
+    write: unsigned normalised ones clamped and rounded to 8 bits (:func:`to_unorm8`), sRGB ones encoded
+    as llvmpipe encodes them where ``srgb_encode`` (GL_FRAMEBUFFER_SRGB), float16 rounded toward zero
+    (llvmpipe's conversion, measured), float32 as they are,
+    integer ones taken as the shader's integers (wrapping into the type, no conversion)."""
+    components, dtype, kind = COLOR_FORMATS[fmt]
+    v = values[:, :components]
+    if kind == "int":
+        return np.asarray(v).astype(np.int64).astype(dtype)
+    v = np.asarray(v, dtype=np.float32)
+    if kind == "float":
+        return v if dtype == np.float32 else to_half_toward_zero(v)
+    if kind == "srgb" and srgb_encode:          # as llvmpipe's lp_build_float_to_srgb_packed: alpha rounded alone
+        out = np.empty(v.shape, np.uint8)
+        out[:, :3] = linear_to_srgb8(v[:, :3])
+        out[:, 3] = np.rint(np.clip(np.nan_to_num(v[:, 3]), 0, 1) * np.float32(255))
+        return out
+    return to_unorm8(v)
 
 
 def to_unorm8(c: np.ndarray) -> np.ndarray:

@@ -25,6 +25,7 @@ MAX_LINE_WIDTH = 255.0      # GL_ALIASED_LINE_WIDTH_RANGE's top
 MAX_CLIP_DISTANCES = 8      # GL_MAX_CLIP_DISTANCES
 MAX_VIEWPORT_DIMS = 16384   # GL_MAX_VIEWPORT_DIMS
 VIEWPORT_BOUNDS = (-32768, 32767)   # GL_VIEWPORT_BOUNDS_RANGE
+MAX_DRAW_BUFFERS = 8        # GL_MAX_DRAW_BUFFERS as llvmpipe reports it
 
 
 @dataclass(frozen=True)
@@ -106,6 +107,13 @@ class RenderState:
     GL_COLOR_LOGIC_OP with glLogicOp's operation (it replaces blending);
     ``framebuffer_srgb`` is GL_FRAMEBUFFER_SRGB (sRGB encoding on write to
     srgb8_alpha8 attachments).
+
+    With several colour attachments: ``draw_buffers`` is glDrawBuffers, the
+    colour attachment each fragment output location (draw buffer) i writes
+    (None: GL_NONE; default: location i to attachment i, as moderngl binds
+    them); ``color_masks`` and ``blends`` are glColorMaski and
+    glEnablei/glBlendFunci per draw buffer, in place of ``color_mask`` and
+    ``blend`` where given.
     """
 
     depth_test: str | None = "less"
@@ -128,6 +136,9 @@ class RenderState:
     blend_color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     logic_op: str | None = None
     framebuffer_srgb: bool = False
+    draw_buffers: tuple[int | None, ...] | None = None
+    color_masks: tuple[tuple[bool, bool, bool, bool], ...] | None = None
+    blends: tuple[Blend | None, ...] | None = None
 
     def __post_init__(self) -> None:
         """Check every field now, so that a bad value is named here and not found at draw time."""
@@ -196,11 +207,55 @@ class RenderState:
         if self.logic_op is not None and self.logic_op not in LOGIC_OPS:
             raise InputError(f"logic_op must be None or one of {', '.join(LOGIC_OPS)}, got {shown(self.logic_op)}")
         _check_bool("framebuffer_srgb", self.framebuffer_srgb)
+        self._check_draw_buffers()
+
+    def _check_draw_buffers(self) -> None:
+        """draw_buffers, color_masks and blends: one entry per colour attachment, each checked."""
+        if self.draw_buffers is not None:
+            if not (isinstance(self.draw_buffers, (tuple, list)) and 1 <= len(self.draw_buffers) <= MAX_DRAW_BUFFERS
+                    and all(b is None or (_is_integer(b) and 0 <= b < MAX_DRAW_BUFFERS) for b in self.draw_buffers)):
+                raise InputError(f"draw_buffers must be 1 to {MAX_DRAW_BUFFERS} colour attachments in "
+                                 f"[0, {MAX_DRAW_BUFFERS}) or None (GL_NONE), got {shown(self.draw_buffers)}")
+            used = [b for b in self.draw_buffers if b is not None]
+            if len(set(used)) != len(used):
+                raise InputError(f"draw_buffers may name each attachment once (GL_INVALID_OPERATION), "
+                                 f"got {shown(self.draw_buffers)}")
+            object.__setattr__(self, "draw_buffers", tuple(None if b is None else int(b) for b in self.draw_buffers))
+        if self.color_masks is not None:
+            if not (isinstance(self.color_masks, (tuple, list)) and 1 <= len(self.color_masks) <= MAX_DRAW_BUFFERS
+                    and all(isinstance(m, (tuple, list)) and len(m) == 4
+                            and all(isinstance(c, (bool, np.bool_)) for c in m) for m in self.color_masks)):
+                raise InputError(f"color_masks must be one colour mask (4 booleans) per attachment, "
+                                 f"got {shown(self.color_masks)}")
+            object.__setattr__(self, "color_masks", tuple(tuple(bool(c) for c in m) for m in self.color_masks))
+        if self.blends is not None:
+            if not (isinstance(self.blends, (tuple, list)) and 1 <= len(self.blends) <= MAX_DRAW_BUFFERS
+                    and all(b is None or isinstance(b, Blend) for b in self.blends)):
+                raise InputError(f"blends must be a Blend or None (blending off) per attachment, got {shown(self.blends)}")
+            object.__setattr__(self, "blends", tuple(self.blends))
 
     @property
     def back_stencil(self) -> Stencil | None:
         """The stencil state of back faces: ``stencil_back``, else ``stencil``."""
         return self.stencil_back if self.stencil_back is not None else self.stencil
+
+    def draw_buffer(self, location: int, attachments: int) -> int | None:
+        """The colour attachment (of ``attachments``) that output location ``location`` writes (None: none)."""
+        if self.draw_buffers is None:
+            return location if location < attachments else None
+        return self.draw_buffers[location] if location < len(self.draw_buffers) else None
+
+    def buffer_color_mask(self, location: int) -> tuple[bool, bool, bool, bool]:
+        """The colour mask of draw buffer ``location``: its glColorMaski, else ``color_mask``."""
+        if self.color_masks is not None and location < len(self.color_masks):
+            return self.color_masks[location]
+        return self.color_mask
+
+    def buffer_blend(self, location: int) -> Blend | None:
+        """The blend state of draw buffer ``location``: its glBlendFunci, else ``blend``."""
+        if self.blends is not None:
+            return self.blends[location] if location < len(self.blends) else None
+        return self.blend
 
 
 def _viewport(viewport: object) -> tuple[int, int, int, int]:

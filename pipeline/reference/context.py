@@ -214,9 +214,10 @@ def depth_texture(ctx: moderngl.Context, size: tuple[int, int], depth_format: st
 
 @contextmanager
 def offscreen(ctx: moderngl.Context, size: tuple[int, int],
-              colors: Sequence[tuple[int, str]] = ((4, "f1"),), depth: bool = False,
+              colors: Sequence[tuple[int, str] | tuple[int, str, int]] = ((4, "f1"),), depth: bool = False,
               depth_format: str = "depth32f") -> Iterator[moderngl.Framebuffer]:
-    """A framebuffer of colour textures, each (components, dtype), and a depth texture of ``depth_format``
+    """A framebuffer of colour textures, each (components, dtype) or (components, dtype, GL internal format of
+    8-bit RGBA data, e.g. GL_SRGB8_ALPHA8), and a depth texture of ``depth_format``
     if asked (its stencil attached too where the format has one), bound for the ``with`` block.
 
     Afterwards framebuffer 0 is bound again and everything is released.
@@ -224,7 +225,16 @@ def offscreen(ctx: moderngl.Context, size: tuple[int, int],
     it when it makes the next one, so a released framebuffer must never be
     the one left bound (GL_INVALID_OPERATION would follow).
     """
-    textures = [ctx.texture(size, components, dtype=dtype) for components, dtype in colors]
+    textures = [ctx.texture(size, c[0], dtype=c[1]) for c in colors]
+    for c, texture in zip(colors, textures):
+        if len(c) > 2:                                 # (components, dtype, GL internal format): respecified
+            tex_image = gl_function(ctx, "glTexImage2D", None, ctypes.c_uint, ctypes.c_int, ctypes.c_int,
+                                    ctypes.c_int, ctypes.c_int, ctypes.c_int, ctypes.c_uint, ctypes.c_uint,
+                                    ctypes.c_void_p)
+            bind = gl_function(ctx, "glBindTexture", None, ctypes.c_uint, ctypes.c_uint)
+            bind(_GL_TEXTURE_2D, texture.glo)
+            tex_image(_GL_TEXTURE_2D, 0, c[2], size[0], size[1], 0, 0x1908, 0x1401, None)   # GL_RGBA, UNSIGNED_BYTE
+            bind(_GL_TEXTURE_2D, 0)
     depth_tex = depth_texture(ctx, size, depth_format) if depth else None
     fbo = ctx.framebuffer(color_attachments=textures, depth_attachment=depth_tex)
     try:

@@ -17,7 +17,14 @@ from pipeline.glsl import Shader
 from pipeline.reference.context import DEPTH_TEXTURES, gl_function, glsl_source, offscreen, reference_context
 from pipeline.reference.defaults import reset_state
 from pipeline.reference.fragment_state import BLEND_FACTORS as FRAGMENT_BLEND_FACTORS
-from pipeline.reference.fragment_state import apply_fragment_state, clear_stencil, read_stencil, reset_fragment_state
+from pipeline.reference.fragment_state import (
+    COLOR_TEXTURES,
+    apply_draw_buffers,
+    apply_fragment_state,
+    clear_stencil,
+    read_stencil,
+    reset_fragment_state,
+)
 from pipeline.reference.shaders import set_uniforms, vertex_inputs
 
 _GL_MODES = {"points": moderngl.POINTS, "lines": moderngl.LINES, "line_strip": moderngl.LINE_STRIP,
@@ -51,6 +58,7 @@ class ReferenceImages:
     color: np.ndarray
     depth: np.ndarray
     stencil: np.ndarray | None = None
+    attachments: tuple[np.ndarray, ...] = ()      # every colour attachment, the first being ``color``
 
 
 @dataclass(frozen=True)
@@ -158,6 +166,7 @@ def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int
         fbo.color_mask = mask if n_colors == 1 else (mask,) * n_colors
         fbo.use()
         apply_fragment_state(ctx, p.state)
+        apply_draw_buffers(ctx, p.state, n_colors, _FACTORS, _EQUATIONS)
         if p.count is not None:
             n = p.count
         else:
@@ -186,9 +195,9 @@ def _render(ctx: moderngl.Context, size: tuple[int, int], colors: Sequence[tuple
             clear_stencil(ctx, clear_stencil_value)
         for p in passes:
             _draw_pass(ctx, fbo, size, len(colors), p)
-        numpy_dtype = {"f1": np.uint8, "f4": np.float32, "u4": np.uint32, "i4": np.int32}
-        images = [np.frombuffer(fbo.read(components=c, attachment=i, dtype=d), dtype=numpy_dtype[d])
-                  .reshape(size[1], size[0], c).copy() for i, (c, d) in enumerate(colors)]
+        numpy_dtype = {"f1": np.uint8, "f2": np.float16, "f4": np.float32, "u4": np.uint32, "i4": np.int32}
+        images = [np.frombuffer(fbo.read(components=c[0], attachment=i, dtype=c[1]), dtype=numpy_dtype[c[1]])
+                  .reshape(size[1], size[0], c[0]).copy() for i, c in enumerate(colors)]
         depth_image = (np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4"), np.float32)
                        .reshape(size[1], size[0]).copy() if depth else None)
         stencil = read_stencil(ctx, size) if clear_stencil_value is not None else None
@@ -199,15 +208,18 @@ def _render(ctx: moderngl.Context, size: tuple[int, int], colors: Sequence[tuple
 def reference_frame(size: tuple[int, int], calls: Sequence[DrawCall], clear_color=(0.0, 0.0, 0.0, 1.0),
                     clear_depth: float = 1.0, ctx: moderngl.Context | None = None,
                     float_color: bool = False, depth_format: str = "depth32f",
-                    clear_stencil: int = 0) -> ReferenceImages:
+                    clear_stencil: int = 0, color_formats: Sequence[str] | None = None) -> ReferenceImages:
     """Colour, depth (and stencil) of several draw calls into one RGBA8 (or RGBA32F) framebuffer with a depth
-    attachment of ``depth_format`` (pipeline.gl.framebuffer's names), its stencil cleared to ``clear_stencil``."""
+    attachment of ``depth_format`` (pipeline.gl.framebuffer's names), its stencil cleared to ``clear_stencil``;
+    with ``color_formats``, colour attachments of those formats instead (``ReferenceImages.attachments``)."""
     ctx = ctx or reference_context()
     has_stencil = DEPTH_TEXTURES[depth_format][3]
-    (color,), depth, stencil = _render(ctx, size, [(4, "f4" if float_color else "f1")], True,
-                                       (clear_color, clear_depth), [GLPass.of(call) for call in calls],
-                                       depth_format, clear_stencil if has_stencil else None)
-    return ReferenceImages(color, depth, stencil)
+    targets = ([COLOR_TEXTURES[f] for f in color_formats] if color_formats is not None
+               else [(4, "f4" if float_color else "f1")])
+    images, depth, stencil = _render(ctx, size, targets, True, (clear_color, clear_depth),
+                                     [GLPass.of(call) for call in calls], depth_format,
+                                     clear_stencil if has_stencil else None)
+    return ReferenceImages(images[0], depth, stencil, tuple(images))
 
 
 def reference_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, np.ndarray],

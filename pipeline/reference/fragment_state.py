@@ -49,6 +49,11 @@ class _Calls:
         self.clear = fn("glClear", u)
         self.read_pixels = fn("glReadPixels", i, i, i, i, u, u, ctypes.c_void_p)
         self.pixel_store = fn("glPixelStorei", u, i)
+        self.draw_buffers = fn("glDrawBuffers", i, ctypes.c_void_p)
+        self.enablei, self.disablei = fn("glEnablei", u, u), fn("glDisablei", u, u)
+        self.color_maski = fn("glColorMaski", u, ctypes.c_ubyte, ctypes.c_ubyte, ctypes.c_ubyte, ctypes.c_ubyte)
+        self.blend_funci = fn("glBlendFuncSeparatei", u, u, u, u, u)
+        self.blend_equationi = fn("glBlendEquationSeparatei", u, u, u)
 
 
 _calls: dict[int, _Calls] = {}
@@ -90,6 +95,35 @@ def apply_fragment_state(ctx: moderngl.Context, state: RenderState) -> None:
     _set(gl, GL_COLOR_LOGIC_OP, state.logic_op is not None)
     gl.logic_op(_LOGIC_OPS[state.logic_op or "copy"])
     _set(gl, GL_FRAMEBUFFER_SRGB, state.framebuffer_srgb)
+
+
+# Colour formats (pipeline.gl.framebuffer's names) as moderngl textures: (components, dtype[, internal format]).
+COLOR_TEXTURES = {"rgba8": (4, "f1"), "srgb8_alpha8": (4, "f1", 0x8C43), "r8": (1, "f1"), "rg8": (2, "f1"),
+                  "rgba16f": (4, "f2"), "rgba32f": (4, "f4"), "r32f": (1, "f4"), "rg32f": (2, "f4"),
+                  "r32i": (1, "i4"), "rgba32i": (4, "i4"), "r32ui": (1, "u4"), "rgba32ui": (4, "u4")}
+_GL_COLOR_ATTACHMENT0, _GL_NONE, _GL_BLEND = 0x8CE0, 0, 0x0BE2
+
+
+def apply_draw_buffers(ctx: moderngl.Context, state: RenderState, attachments: int, factors: dict[str, int],
+                       equations: dict[str, int]) -> None:
+    """glDrawBuffers, and glColorMaski and glEnablei/glBlendFunci per draw buffer where the state gives them
+    (after fbo.use(), which sets moderngl's own draw buffers and masks)."""
+    gl = calls(ctx)
+    count = len(state.draw_buffers) if state.draw_buffers is not None else attachments
+    if state.draw_buffers is not None:
+        bufs = (ctypes.c_uint * count)(*(_GL_NONE if state.draw_buffer(i, attachments) is None
+                                         else _GL_COLOR_ATTACHMENT0 + state.draw_buffer(i, attachments)
+                                         for i in range(count)))
+        gl.draw_buffers(count, ctypes.addressof(bufs))
+    for i in range(count):
+        if state.color_masks is not None:
+            gl.color_maski(i, *(int(c) for c in state.buffer_color_mask(i)))
+        if state.blends is not None:
+            b = state.buffer_blend(i)
+            (gl.enablei if b is not None else gl.disablei)(_GL_BLEND, i)
+            if b is not None:
+                gl.blend_funci(i, factors[b.src_rgb], factors[b.dst_rgb], factors[b.src_alpha], factors[b.dst_alpha])
+                gl.blend_equationi(i, equations[b.equation_rgb], equations[b.equation_alpha])
 
 
 def reset_fragment_state(ctx: moderngl.Context) -> None:

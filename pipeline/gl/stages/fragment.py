@@ -45,7 +45,27 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
         if value.shape[1] < 4:
             color[:, 3] = 1.0            # a vec3 output leaves alpha at 1, as Mesa does
     depth = out["gl_FragDepth"].astype(np.float32) if "gl_FragDepth" in out else fragments.depth
-    return ShadedFragments(fragments, color, depth, out.discarded)
+    return ShadedFragments(fragments, color, depth, out.discarded, outputs=_located_outputs(shader, out, n))
+
+
+def _located_outputs(shader: Shader, out: Mapping[str, Any], n: int) -> dict[int, np.ndarray] | None:
+    """Location -> (n, 4) values of each colour output (an array's elements at consecutive locations), of the
+    output's own type, when there are several or one is an integer one; None otherwise (the colour serves)."""
+    slots = [s for s in shader.interface.outputs.values() if s.builtin is None]
+    several = len(slots) > 1 or any(len(s.shape) == 2 for s in slots)
+    if not slots or not (several or any(s.dtype.kind in "iu" for s in slots)):
+        return None
+    located: dict[int, np.ndarray] = {}
+    for s in slots:
+        value = np.asarray(out[s.name])
+        elements = value.reshape(n, -1, s.shape[-1]) if len(s.shape) == 2 else value.reshape(n, 1, -1)
+        for k in range(elements.shape[1]):
+            v = np.zeros((n, 4), elements.dtype)
+            v[:, : elements.shape[2]] = elements[:, k]
+            if elements.shape[2] < 4 and elements.dtype.kind == "f":
+                v[:, 3] = 1.0
+            located[(s.location or 0) + k] = v
+    return located
 
 
 def simd_vectors(fragments: Fragments) -> np.ndarray:

@@ -17,7 +17,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.gl.framebuffer import Framebuffer, to_unorm8, unorm_depth, unorm_depth_value
+from pipeline.errors import InputError
+from pipeline.gl.framebuffer import (
+    COLOR_FORMATS,
+    Framebuffer,
+    converted_color,
+    to_unorm8,
+    unorm_depth,
+    unorm_depth_value,
+)
 from pipeline.gl.state import Blend, RenderState, Stencil
 
 _COMPARE = {
@@ -320,13 +328,14 @@ _LOGIC = {
     "xor": lambda s, d: s ^ d, "or": lambda s, d: s | d, "nor": lambda s, d: ~(s | d),
     "equiv": lambda s, d: ~(s ^ d), "invert": lambda s, d: ~d, "or_reverse": lambda s, d: s | ~d,
     "copy_inverted": lambda s, d: ~s, "or_inverted": lambda s, d: ~s | d, "nand": lambda s, d: ~(s & d),
-    "set": lambda s, d: np.full_like(s, 0xFF),
+    "set": lambda s, d: ~np.zeros_like(s),
 }
 
 
 def logic_op(src: np.ndarray, dst: np.ndarray, op: str) -> np.ndarray:
-    """glLogicOp on 8-bit colours (F, 4) uint8: the bitwise operation of the source and the destination."""
-    return _LOGIC[op](src, dst).astype(np.uint8)
+    """glLogicOp on 8-bit colours (or integer ones), of the destination's type: the bitwise operation of the
+    source and the destination."""
+    return _LOGIC[op](src.astype(dst.dtype), dst).astype(dst.dtype)
 
 
 @dataclass(frozen=True)
@@ -336,17 +345,26 @@ class ColorWrites:
     pixel: np.ndarray                   # (W,) int64 y * width + x
     src: np.ndarray                     # (W, 4) uint8, clamped and converted (to_unorm8) before blending
     one_primitive: bool = False         # all of one primitive, so on distinct pixels (see pixel_layers)
+    # With several colour attachments or another format than RGBA8: location -> (W, 4) colour output, unconverted.
+    outputs: dict[int, np.ndarray] | None = None
 
 
 def color_writes(fb: Framebuffer, x: np.ndarray, y: np.ndarray, color: np.ndarray,
-                 keep: np.ndarray | None = None, primitive_id: np.ndarray | None = None) -> ColorWrites:
-    """The fragments ``keep`` marks (None: all) with their colours (F, 4) converted to 8 bits. Reads
-    nothing of the framebuffer but its width, so a draw's worker threads make these."""
+                 keep: np.ndarray | None = None, primitive_id: np.ndarray | None = None,
+                 outputs: dict[int, np.ndarray] | None = None) -> ColorWrites:
+    """The fragments ``keep`` marks (None: all) with their colours (F, 4) converted to 8 bits, and, for a
+    framebuffer other than one RGBA8 attachment, every colour output (``outputs``, by location; None: the
+    colour is location 0's). Reads nothing of the framebuffer but its width and formats, so a draw's worker
+    threads make these."""
     src = to_unorm8(color)
     pixel = y.astype(np.int64) * fb.width + x
+    if not fb.plain:
+        outputs = dict(outputs) if outputs is not None else {0: color}
     if keep is not None and not keep.all():               # picked as 8-bit colours: a quarter of the bytes
         pixel, src = pixel[keep], src.view(np.uint32).reshape(-1)[keep].view(np.uint8).reshape(-1, 4)
-    return ColorWrites(pixel, src, _one_primitive(primitive_id))
+        if outputs is not None:
+            outputs = {k: v[keep] for k, v in outputs.items()}
+    return ColorWrites(pixel, src, _one_primitive(primitive_id), outputs if not fb.plain else None)
 
 
 def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layers: PixelLayers | None = None) -> None:
@@ -357,6 +375,9 @@ def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layer
     """
     pixel, src = writes.pixel, writes.src
     if len(pixel) == 0:
+        return
+    if not fb.plain:
+        _write_attachments(fb, writes, state, layers)
         return
     mask = np.array(state.color_mask, dtype=bool)
     flat = fb.color.reshape(-1, 4)
@@ -376,3 +397,50 @@ def write_colors(fb: Framebuffer, writes: ColorWrites, state: RenderState, layer
         out = (logic_op(src[idx], flat[p], state.logic_op) if state.logic_op is not None   # logic ops replace
                else blend(src[idx], flat[p], state.blend, state.blend_color))           # blending
         flat[p[:, None], channels] = out[:, mask]
+
+
+def _write_attachments(fb: Framebuffer, writes: ColorWrites, state: RenderState, layers: PixelLayers | None) -> None:
+    """The writes into the colour attachments: output location i into attachment ``state.draw_buffers[i]``
+    (default i), converted as its format takes it, blended (8-bit formats) or logic-op'd (8-bit and integer
+    formats), under draw buffer i's colour mask (glColorMaski) and blend state (glBlendFunci)."""
+    pixel = writes.pixel
+    layers = layers or _pixel_layers(fb, pixel, writes.one_primitive)
+    count = len(state.draw_buffers) if state.draw_buffers is not None else len(fb.attachments)
+    for location in range(count):
+        a = state.draw_buffer(location, len(fb.attachments))
+        if a is not None and a >= len(fb.attachments):
+            raise InputError(f"draw_buffers sends location {location} to colour attachment {a}, but the "
+                             f"framebuffer has {len(fb.attachments)} (GL_INVALID_OPERATION)")
+        values = None if a is None or writes.outputs is None else writes.outputs.get(location)
+        if values is None:                             # GL_NONE, or no output there: undefined, left as it is
+            continue
+        fmt = fb.color_formats[a]
+        components, _, kind = COLOR_FORMATS[fmt]
+        if kind == "srgb" and not state.framebuffer_srgb:    # no encoding: an 8-bit target like any other
+            kind = "unorm"
+        mask = np.array(state.buffer_color_mask(location)[:components], dtype=bool)
+        b = state.buffer_blend(location)
+        logic = state.logic_op if kind in ("unorm", "int") else None   # logic ops leave float targets alone
+        blending = b is not None and kind != "int" and logic is None   # integer targets do not blend
+        if blending and (kind != "unorm" or components != 4):
+            raise InputError(f"blending a {fmt} attachment (attachment {a}) is not modelled yet; "
+                             "only rgba8 ones (and srgb8_alpha8 without GL_FRAMEBUFFER_SRGB) blend")
+        if logic is not None and kind == "srgb":
+            raise InputError(f"a logic op on a {fmt} attachment (attachment {a}) is not modelled yet")
+        flat = fb.attachments[a].reshape(-1, components)
+        new = converted_color(values, fmt, state.framebuffer_srgb)
+        channels = np.nonzero(mask)[0][None, :]
+        if not blending and logic is None:                 # the last fragment on each pixel wins
+            last = slice(None) if layers.layers is None else _last_on_each_pixel(fb, pixel)
+            flat[pixel[last][:, None], channels] = new[last][:, mask]
+            continue
+        for idx in (layers.layers if layers.layers is not None else [slice(None)]):
+            p = pixel[idx]
+            if logic is not None:
+                out = logic_op(new[idx], flat[p], logic)
+            else:                                          # 8-bit blending, a missing alpha read as 1
+                dst = np.zeros((len(p), 4), np.uint8)
+                dst[:, 3] = 255
+                dst[:, :components] = flat[p]
+                out = blend(to_unorm8(np.asarray(values[idx], np.float32)), dst, b, state.blend_color)[:, :components]
+            flat[p[:, None], channels] = out[:, mask]

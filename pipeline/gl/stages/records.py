@@ -179,3 +179,6 @@ class ShadedFragments(Record):
     depth: np.ndarray | None            # (F,) float32, gl_FragDepth or the interpolated z (if made)
     discarded: np.ndarray               # (F,) bool
     source: np.ndarray | None = None    # (F,) rows of the chunk's Fragments these were shaded from (set in traces)
+    # Location -> (F, 4) of every colour output, of its type (float32, int32, uint32), when the shader has several
+    # or an integer one (for several colour attachments and integer formats); None otherwise.
+    outputs: dict[int, np.ndarray] | None = None
