@@ -1,0 +1,127 @@
+"""Several colour attachments of GL's formats against llvmpipe: located outputs, glDrawBuffers, glColorMaski,
+glBlendFunci, GL's conversion on write (unorm rounding, half floats, sRGB encoding, integers untouched),
+glClear and glClearBuffer. Every attachment identical to llvmpipe's."""
+
+import numpy as np
+import pytest
+
+from pipeline.errors import InputError
+from pipeline.gl.draw import DrawCall
+from pipeline.gl.framebuffer import COLOR_FORMATS, Framebuffer
+from pipeline.gl.program import Program
+from pipeline.gl.state import Blend, RenderState
+from pipeline.reference.draw import reference_frame
+
+W, H = 32, 24
+CLEAR = (0.1, 0.2, 0.3, 0.4)
+VS = "in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = pos; v_col = col; }"
+# Five outputs: an 8-bit colour, floats out of [0, 1] and large, unsigned and signed integers past 2^24.
+FS = """in vec4 v_col;
+layout(location = 0) out vec4 c0;
+layout(location = 1) out vec4 c1;
+layout(location = 2) out vec4 c2;
+layout(location = 3) out uvec4 c3;
+layout(location = 4) out ivec4 c4;
+void main() {
+    c0 = v_col; c1 = v_col * 3.0 - 1.0; c2 = v_col.bgra * 1000.5;
+    c3 = uvec4(v_col * 4e9); c4 = ivec4((v_col - 0.5) * 4e9);
+}"""
+# Each format at each attachment kind it can take: locations 0-2 float, 3 unsigned, 4 signed.
+SETS = [("rgba8", "rgba16f", "rgba32f", "rgba32ui", "rgba32i"),
+        ("srgb8_alpha8", "r8", "rg32f", "r32ui", "r32i"),
+        ("rg8", "r32f", "rgba16f", "r32ui", "rgba32i")]
+
+
+@pytest.fixture(scope="module")
+def program():
+    return Program(VS, FS)
+
+
+def triangles(rng, n=8):
+    xy = rng.uniform(-1.3, 1.3, (3 * n, 2))
+    pos = np.concatenate([xy, rng.uniform(-0.9, 0.9, (3 * n, 1)), np.ones((3 * n, 1))], axis=1).astype(np.float32)
+    return {"pos": pos, "col": rng.uniform(0, 1, (3 * n, 4)).astype(np.float32)}
+
+
+def both(call, formats):
+    fb = Framebuffer(W, H, color=formats)
+    fb.clear(CLEAR, 0.75)
+    call.run(fb)
+    return fb, reference_frame((W, H), [call], CLEAR, 0.75, color_formats=formats)
+
+
+def assert_identical(fb, ref):
+    for i, (ours, theirs) in enumerate(zip(fb.attachments, ref.attachments)):
+        assert ours.dtype == theirs.dtype and np.array_equal(ours, theirs), \
+            f"attachment {i} ({fb.color_formats[i]}): {np.count_nonzero(ours != theirs)} values differ"
+
+
+STATES = {
+    "default": RenderState(cull="none"),
+    "srgb and masks": RenderState(cull="none", framebuffer_srgb=True,
+                                  color_masks=((True, False, True, True), (False, True, True, True))),
+    "draw buffers": RenderState(cull="none", draw_buffers=(1, 0, None, 3, 4)),
+    "logic op": RenderState(cull="none", logic_op="xor"),
+}
+
+
+@pytest.mark.parametrize("formats", SETS, ids=lambda f: "-".join(f))
+@pytest.mark.parametrize("name", list(STATES))
+def test_attachments_match_llvmpipe(formats, name, program, rng):
+    fb, ref = both(DrawCall(program, triangles(rng), state=STATES[name]), formats)
+    assert_identical(fb, ref)
+    covered = fb.depth != np.float32(0.75)
+    written = [len(np.unique(a[covered])) > 10 for a in fb.attachments]   # (a mask or GL_NONE leaves some alone)
+    assert covered.mean() > 0.2 and sum(written) >= 3
+
+
+def test_every_colour_format_is_drawn():
+    assert {f for s in SETS for f in s} == set(COLOR_FORMATS)
+
+
+def test_per_buffer_blending_on_8_bit_attachments(program, rng):
+    state = RenderState(cull="none", draw_buffers=(1, 0, None, 3, 4),
+                        blends=(Blend(), Blend("one", "one", "one", "one", "reverse_subtract"), None))
+    for formats in (SETS[0][:1] + ("rgba8",) + SETS[0][2:], ("srgb8_alpha8", "rgba8", "r32f", "r32ui", "r32i")):
+        fb, ref = both(DrawCall(program, triangles(rng), state=state), formats)
+        assert_identical(fb, ref)
+
+
+def test_clear_and_clear_buffer():
+    fb = Framebuffer(4, 3, color=("rgba16f", "r32ui", "rg8"))
+    fb.clear((0.5, -2.0, 3.0, 1.0))
+    assert fb.attachments[0][0, 0].tolist() == [0.5, -2.0, 3.0, 1.0]        # float targets: not clamped
+    assert fb.attachments[1][0, 0, 0] == np.float32(0.5).view(np.uint32)    # llvmpipe's bits for an integer one
+    assert fb.attachments[2][0, 0].tolist() == [128, 0]
+    fb.clear_buffer(1, np.array([7, 8, 9, 10]))
+    fb.clear_buffer(0, [1.0, 2.0, 3.0, 4.0])
+    assert fb.attachments[1][..., 0].tolist() == [[7] * 4] * 3 and fb.attachments[0][2, 3].tolist() == [1, 2, 3, 4]
+    with pytest.raises(InputError, match=r"clear_buffer value for a r32ui attachment must be 4 whole numbers"):
+        fb.clear_buffer(1, [0.5, 0, 0, 0])
+    with pytest.raises(InputError, match=r"clear_buffer attachment must be in \[0, 3\)"):
+        fb.clear_buffer(3, [0, 0, 0, 0])
+
+
+def test_bad_attachment_state_is_refused_by_name(program, rng):
+    with pytest.raises(InputError, match=r"framebuffer color must be a format or a tuple of 1 to 8 formats"):
+        Framebuffer(4, 4, color=("rgba8", "rgb8"))
+    with pytest.raises(InputError, match=r"draw_buffers may name each attachment once"):
+        RenderState(draw_buffers=(0, 0))
+    with pytest.raises(InputError, match=r"draw_buffers must be 1 to 8 colour attachments"):
+        RenderState(draw_buffers=(9,))
+    with pytest.raises(InputError, match=r"color_masks must be one colour mask"):
+        RenderState(color_masks=((True, True),))
+    with pytest.raises(InputError, match=r"blends must be a Blend or None"):
+        RenderState(blends=("one",))
+    fb = Framebuffer(W, H, color=("rgba8", "rgba32f"))
+    with pytest.raises(InputError, match=r"blending a rgba32f attachment \(attachment 1\) is not modelled yet"):
+        DrawCall(program, triangles(rng), state=RenderState(cull="none", blend=Blend())).run(fb)
+    with pytest.raises(InputError, match=r"sends location 0 to colour attachment 5, but the framebuffer has 2"):
+        DrawCall(program, triangles(rng), state=RenderState(cull="none", draw_buffers=(5,))).run(fb)
+
+
+@pytest.mark.parametrize("fmt", ["rgba32f", "rgba16f", "srgb8_alpha8", "rg8"])
+def test_one_output_into_one_attachment_of_another_format(fmt, rng):
+    one = Program(VS, "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col * 1.5 - 0.25; }")
+    fb, ref = both(DrawCall(one, triangles(rng), state=RenderState(cull="none", framebuffer_srgb=True)), (fmt,))
+    assert_identical(fb, ref)
