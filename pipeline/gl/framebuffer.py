@@ -10,7 +10,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, shown
-from pipeline.textures.formats import linear_to_srgb8, to_half_toward_zero
+from pipeline.textures.formats import FORMATS, linear_to_srgb8, to_half_toward_zero
+from pipeline.textures.texture import Texture
 
 # Larger than any GL implementation's GL_MAX_RENDERBUFFER_SIZE of today; and a
 # 16384^2 colour + depth buffer is already 2 GiB.
@@ -122,6 +123,24 @@ class Framebuffer:
             kind = "whole numbers" if COLOR_FORMATS[fmt][2] == "int" else "finite numbers"
             raise InputError(f"clear_buffer value for a {fmt} attachment must be 4 {kind}, got {shown(value)}")
         self.attachments[attachment][...] = converted_color(v[None], fmt, srgb_encode=False)[0]
+
+    def texture(self, attachment: int | str = 0, **settings: object) -> Texture:
+        """Render to texture: colour attachment ``attachment`` (or ``"depth"``, as depth_component32f, for a
+        shadow map) as a 2D :class:`~pipeline.textures.texture.Texture` that the next draw samples, of the
+        attachment's format, with glTexParameter's ``settings`` (the Texture's keywords; without mipmaps
+        unless asked). GL shares the storage; this takes the attachment's content as it is now, which is
+        what a later draw samples when nothing writes the attachment in between."""
+        settings = {"min_filter": "nearest", **settings}
+        if attachment == "depth":
+            return Texture(self.depth[..., None], format="depth_component32f", **settings)  # type: ignore[arg-type]
+        if not (isinstance(attachment, (int, np.integer)) and 0 <= attachment < len(self.attachments)):
+            raise InputError(f"texture attachment must be 'depth' or in [0, {len(self.attachments)}), "
+                             f"got {shown(attachment)}")
+        fmt = self.color_formats[attachment]
+        if fmt not in FORMATS:
+            raise InputError(f"a {fmt} attachment cannot be sampled here yet: textures take "
+                             f"{', '.join(f for f in COLOR_FORMATS if f in FORMATS)}")
+        return Texture(self.attachments[attachment], format=fmt, **settings)  # type: ignore[arg-type]
 
     def depth_bits(self) -> np.ndarray:
         """The depth buffer's stored integers (H, W) uint32, for the unsigned normalised formats."""

@@ -125,3 +125,25 @@ def test_one_output_into_one_attachment_of_another_format(fmt, rng):
     one = Program(VS, "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col * 1.5 - 0.25; }")
     fb, ref = both(DrawCall(one, triangles(rng), state=RenderState(cull="none", framebuffer_srgb=True)), (fmt,))
     assert_identical(fb, ref)
+
+
+def test_render_to_texture_feeds_the_next_draw(program, rng):
+    """Pass 1 writes a G-buffer (its attachments as llvmpipe writes them: above); pass 2 samples a float
+    attachment and the depth buffer (a shadow map's compare) of it: the second pass as llvmpipe draws it."""
+    first = Framebuffer(W, H, color=("rgba8", "rgba16f", "rgba32f", "rgba32ui", "rgba32i"))
+    first.clear(CLEAR, 1.0)
+    DrawCall(program, triangles(rng), state=RenderState(cull="none")).run(first)
+    albedo, depth = first.texture(1, mag_filter="nearest"), first.texture("depth", compare_mode="compare_ref_to_texture")
+    second = Program(VS, """in vec4 v_col;
+uniform sampler2D albedo;
+uniform sampler2DShadow depth;
+out vec4 c;
+void main() {
+    vec2 uv = gl_FragCoord.xy / vec2(32.0, 24.0);
+    c = vec4(texture(albedo, uv).rgb * 0.25, texture(depth, vec3(uv, 0.5)));
+}""")
+    quad = {"pos": np.array([[-1, -1, 0, 1], [3, -1, 0, 1], [-1, 3, 0, 1]], np.float32), "col": np.ones((3, 4), np.float32)}
+    call = DrawCall(second, quad, {"albedo": albedo, "depth": depth}, state=RenderState(cull="none"))
+    fb, ref = both(call, ("rgba8",))
+    assert_identical(fb, ref)
+    assert len(np.unique(fb.color[..., 3])) == 2 and len(np.unique(fb.color[..., :3].reshape(-1, 3), axis=0)) > 8
