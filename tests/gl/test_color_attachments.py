@@ -113,9 +113,14 @@ def test_bad_attachment_state_is_refused_by_name(program, rng):
         RenderState(color_masks=((True, True),))
     with pytest.raises(InputError, match=r"blends must be a Blend or None"):
         RenderState(blends=("one",))
-    fb = Framebuffer(W, H, color=("rgba8", "rgba32f"))
-    with pytest.raises(InputError, match=r"blending a rgba32f attachment \(attachment 1\) is not modelled yet"):
+    fb = Framebuffer(W, H, color=("rgba8", "r8"))
+    with pytest.raises(InputError, match=r"blending a r8 attachment \(attachment 1\) is not modelled yet"):
         DrawCall(program, triangles(rng), state=RenderState(cull="none", blend=Blend())).run(fb)
+    with pytest.raises(InputError, match=r"one-channel float attachment with src_alpha, one_minus_src_alpha and "
+                                         r"subtract is not modelled"):
+        DrawCall(program, triangles(rng), state=RenderState(cull="none", blend=Blend(
+            equation_rgb="subtract"))).run(Framebuffer(W, H, color=("rgba8", "r32f")))
+    fb = Framebuffer(W, H, color=("rgba8", "rgba32f"))
     with pytest.raises(InputError, match=r"sends location 0 to colour attachment 5, but the framebuffer has 2"):
         DrawCall(program, triangles(rng), state=RenderState(cull="none", draw_buffers=(5,))).run(fb)
 
@@ -147,3 +152,19 @@ void main() {
     fb, ref = both(call, ("rgba8",))
     assert_identical(fb, ref)
     assert len(np.unique(fb.color[..., 3])) == 2 and len(np.unique(fb.color[..., :3].reshape(-1, 3), axis=0)) > 8
+
+
+FLOAT_BLENDS = [Blend(), Blend("one_minus_src_alpha", "src_alpha"), Blend("one", "one", "one", "one"),
+                Blend("dst_color", "one_minus_src_alpha", "constant_alpha", "src_alpha_saturate", "subtract",
+                      "reverse_subtract"),
+                Blend("one", "one", "one", "one", "min", "max"), Blend("constant_color", "one_minus_dst_alpha")]
+
+
+@pytest.mark.parametrize("b", FLOAT_BLENDS, ids=lambda b: f"{b.src_rgb}-{b.dst_rgb}-{b.equation_rgb}")
+def test_float_attachments_blend_as_llvmpipe_does(b, program, rng):
+    """In float32, unclamped, stored back as the format takes it (half floats toward zero); a one-channel
+    target blends the alpha pairs as lerps (llvmpipe's, measured)."""
+    state = RenderState(cull="none", depth_test=None, blend=b, blend_color=(0.3, 0.6, 0.9, 0.45))
+    for formats in (("rgba8", "rgba16f", "rgba32f", "r32ui", "r32i"), ("rgba8", "r32f", "rg32f", "r32ui", "r32i")):
+        fb, ref = both(DrawCall(program, triangles(rng), state=state), formats)
+        assert_identical(fb, ref)

@@ -27,6 +27,7 @@ from pipeline.gl.framebuffer import (
     unorm_depth_value,
 )
 from pipeline.gl.state import Blend, RenderState, Stencil
+from pipeline.simd.float32 import fma
 
 _COMPARE = {
     "never": lambda z, d: np.zeros(z.shape, bool), "less": np.less, "equal": np.equal,
@@ -322,6 +323,58 @@ def blend(src: np.ndarray, dst: np.ndarray, b: Blend,
     return np.concatenate([rgb[:, :3], alpha[:, 3:]], axis=1).astype(np.uint8)
 
 
+_ALPHA_PAIRS = (("src_alpha", "one_minus_src_alpha"), ("one_minus_src_alpha", "src_alpha"))
+
+
+def _float_factor(name: str, src: np.ndarray, dst: np.ndarray, constant: np.ndarray) -> np.ndarray:
+    """A blend factor per channel for a float target, in float32."""
+    one = np.ones_like(src)
+    src_a, dst_a = np.repeat(src[:, 3:4], 4, axis=1), np.repeat(dst[:, 3:4], 4, axis=1)
+    if name == "src_alpha_saturate":
+        f = np.minimum(src_a, one - dst_a)
+        f[:, 3] = 1
+        return f
+    const, const_a = np.broadcast_to(constant, src.shape), np.broadcast_to(constant[3:4], src.shape)
+    return {"zero": np.zeros_like(src), "one": one, "src_color": src, "one_minus_src_color": one - src,
+            "dst_color": dst, "one_minus_dst_color": one - dst, "src_alpha": src_a, "one_minus_src_alpha": one - src_a,
+            "dst_alpha": dst_a, "one_minus_dst_alpha": one - dst_a, "constant_color": const,
+            "one_minus_constant_color": one - const, "constant_alpha": const_a,
+            "one_minus_constant_alpha": one - const_a}[name]
+
+
+def float_blend(src: np.ndarray, dst: np.ndarray, b: Blend,
+                color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0), one_channel: bool = False) -> np.ndarray:
+    """GL blending on a float target, in float32 and unclamped: src * sfactor (op) dst * dfactor.
+
+    On a one-channel target llvmpipe blends the alpha pairs (src_alpha, one_minus_src_alpha) and
+    (one_minus_src_alpha, src_alpha) with "add" as lerps, fma(As, src - dst, dst) and fma(As, dst - src, src)
+    (measured on r32f; its other targets and factors take the products). With "subtract" or
+    "reverse_subtract" those pairs are something else again, not modelled (an error).
+    """
+    constant = np.asarray(color, np.float32)
+    pair = (b.src_rgb, b.dst_rgb)
+    if one_channel and pair in _ALPHA_PAIRS:
+        if b.equation_rgb != "add" and b.equation_rgb in ("subtract", "reverse_subtract"):
+            raise InputError(f"blending a one-channel float attachment with {pair[0]}, {pair[1]} and "
+                             f"{b.equation_rgb} is not modelled yet (llvmpipe's arithmetic for it is not known)")
+        if b.equation_rgb == "add":
+            a = np.repeat(src[:, 3:4], 4, axis=1)
+            lerp = fma(a, src - dst, dst) if pair == _ALPHA_PAIRS[0] else fma(a, dst - src, src)
+            return lerp.astype(np.float32)
+
+    def equation(name: str, sf: np.ndarray, df: np.ndarray) -> np.ndarray:
+        if name == "min":
+            return np.minimum(src, dst)
+        if name == "max":
+            return np.maximum(src, dst)
+        s_term, d_term = src * sf, dst * df
+        return {"add": s_term + d_term, "subtract": s_term - d_term, "reverse_subtract": d_term - s_term}[name]
+    rgb = equation(b.equation_rgb, _float_factor(b.src_rgb, src, dst, constant), _float_factor(b.dst_rgb, src, dst, constant))
+    alpha = equation(b.equation_alpha, _float_factor(b.src_alpha, src, dst, constant),
+                     _float_factor(b.dst_alpha, src, dst, constant))
+    return np.concatenate([rgb[:, :3], alpha[:, 3:]], axis=1).astype(np.float32)
+
+
 _LOGIC = {
     "clear": lambda s, d: np.zeros_like(s), "and": lambda s, d: s & d, "and_reverse": lambda s, d: s & ~d,
     "copy": lambda s, d: s, "and_inverted": lambda s, d: ~s & d, "noop": lambda s, d: d,
@@ -422,9 +475,9 @@ def _write_attachments(fb: Framebuffer, writes: ColorWrites, state: RenderState,
         b = state.buffer_blend(location)
         logic = state.logic_op if kind in ("unorm", "int") else None   # logic ops leave float targets alone
         blending = b is not None and kind != "int" and logic is None   # integer targets do not blend
-        if blending and (kind != "unorm" or components != 4):
+        if blending and not (kind == "float" or (kind == "unorm" and components == 4)):
             raise InputError(f"blending a {fmt} attachment (attachment {a}) is not modelled yet; "
-                             "only rgba8 ones (and srgb8_alpha8 without GL_FRAMEBUFFER_SRGB) blend")
+                             "rgba8 ones (and srgb8_alpha8 without GL_FRAMEBUFFER_SRGB) and float ones blend")
         if logic is not None and kind == "srgb":
             raise InputError(f"a logic op on a {fmt} attachment (attachment {a}) is not modelled yet")
         flat = fb.attachments[a].reshape(-1, components)
@@ -438,6 +491,12 @@ def _write_attachments(fb: Framebuffer, writes: ColorWrites, state: RenderState,
             p = pixel[idx]
             if logic is not None:
                 out = logic_op(new[idx], flat[p], logic)
+            elif kind == "float":                          # in float32, a missing alpha read as 1
+                dst = np.zeros((len(p), 4), np.float32)
+                dst[:, 3] = 1
+                dst[:, :components] = flat[p]
+                out = converted_color(float_blend(np.asarray(values[idx], np.float32), dst, b, state.blend_color,
+                                                  components == 1), fmt, False)
             else:                                          # 8-bit blending, a missing alpha read as 1
                 dst = np.zeros((len(p), 4), np.uint8)
                 dst[:, 3] = 255
