@@ -2,6 +2,9 @@
 glBlendFunci, GL's conversion on write (unorm rounding, half floats, sRGB encoding, integers untouched),
 glClear and glClearBuffer. Every attachment identical to llvmpipe's."""
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -26,10 +29,12 @@ void main() {
     c0 = v_col; c1 = v_col * 3.0 - 1.0; c2 = v_col.bgra * 1000.5;
     c3 = uvec4(v_col * 4e9); c4 = ivec4((v_col - 0.5) * 4e9);
 }"""
-# Each format at each attachment kind it can take: locations 0-2 float, 3 unsigned, 4 signed.
-SETS = [("rgba8", "rgba16f", "rgba32f", "rgba32ui", "rgba32i"),
+# Each format at each attachment kind it can take: locations 0-2 float, 3 unsigned, 4 signed. rgba16f is drawn
+# by llvmpipe in a process of its own (test_half_float_attachments_in_a_process_of_their_own, below).
+SETS = [("rgba8", "rgba32f", "rgba32f", "rgba32ui", "rgba32i"),
         ("srgb8_alpha8", "r8", "rg32f", "r32ui", "r32i"),
-        ("rg8", "r32f", "rgba16f", "r32ui", "rgba32i")]
+        ("rg8", "r32f", "rgba32f", "r32ui", "rgba32i")]
+HALF_SETS = [("rgba8", "rgba16f", "rgba32f", "rgba32ui", "rgba32i"), ("rg8", "r32f", "rgba16f", "r32ui", "rgba32i")]
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +81,22 @@ def test_attachments_match_llvmpipe(formats, name, program, rng):
 
 
 def test_every_colour_format_is_drawn():
-    assert {f for s in SETS for f in s} == set(COLOR_FORMATS)
+    assert {f for s in SETS + HALF_SETS for f in s} == set(COLOR_FORMATS)
+
+
+def test_half_float_attachments_in_a_process_of_their_own():
+    """rgba16f attachments (half floats rounded toward zero) against llvmpipe, with every state above and float
+    blending. In a process of its own: once llvmpipe has drawn into a half-float target after a draw of ours,
+    it no longer flushes denormals in later shaders of the process (measured; the GLSL corpus's denormal
+    cases then fail), so the draw must not share the test run's process."""
+    import subprocess
+    import sys
+
+    script = Path(__file__).with_name("half_float_check.py")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)})
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "identical" in done.stdout
 
 
 def test_per_buffer_blending_on_8_bit_attachments(program, rng):
@@ -125,7 +145,7 @@ def test_bad_attachment_state_is_refused_by_name(program, rng):
         DrawCall(program, triangles(rng), state=RenderState(cull="none", draw_buffers=(5,))).run(fb)
 
 
-@pytest.mark.parametrize("fmt", ["rgba32f", "rgba16f", "srgb8_alpha8", "rg8"])
+@pytest.mark.parametrize("fmt", ["rgba32f", "srgb8_alpha8", "rg8"])
 def test_one_output_into_one_attachment_of_another_format(fmt, rng):
     one = Program(VS, "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col * 1.5 - 0.25; }")
     fb, ref = both(DrawCall(one, triangles(rng), state=RenderState(cull="none", framebuffer_srgb=True)), (fmt,))
@@ -135,7 +155,7 @@ def test_one_output_into_one_attachment_of_another_format(fmt, rng):
 def test_render_to_texture_feeds_the_next_draw(program, rng):
     """Pass 1 writes a G-buffer (its attachments as llvmpipe writes them: above); pass 2 samples a float
     attachment and the depth buffer (a shadow map's compare) of it: the second pass as llvmpipe draws it."""
-    first = Framebuffer(W, H, color=("rgba8", "rgba16f", "rgba32f", "rgba32ui", "rgba32i"))
+    first = Framebuffer(W, H, color=("rgba8", "rgba32f", "rgba32f", "rgba32ui", "rgba32i"))
     first.clear(CLEAR, 1.0)
     DrawCall(program, triangles(rng), state=RenderState(cull="none")).run(first)
     albedo, depth = first.texture(1, mag_filter="nearest"), first.texture("depth", compare_mode="compare_ref_to_texture")
@@ -165,6 +185,6 @@ def test_float_attachments_blend_as_llvmpipe_does(b, program, rng):
     """In float32, unclamped, stored back as the format takes it (half floats toward zero); a one-channel
     target blends the alpha pairs as lerps (llvmpipe's, measured)."""
     state = RenderState(cull="none", depth_test=None, blend=b, blend_color=(0.3, 0.6, 0.9, 0.45))
-    for formats in (("rgba8", "rgba16f", "rgba32f", "r32ui", "r32i"), ("rgba8", "r32f", "rg32f", "r32ui", "r32i")):
+    for formats in (("rgba8", "rgba32f", "rgba32f", "r32ui", "r32i"), ("rgba8", "r32f", "rg32f", "r32ui", "r32i")):
         fb, ref = both(DrawCall(program, triangles(rng), state=state), formats)
         assert_identical(fb, ref)
