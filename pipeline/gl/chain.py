@@ -33,6 +33,7 @@ from pipeline.gl.stages.cull import cull, snapped_area
 from pipeline.gl.stages.fragment import writes_depth_or_discards
 from pipeline.gl.stages.interpolate import PlaneValues, plane_values
 from pipeline.gl.stages.ndc import perspective_divide
+from pipeline.gl.stages.offset import polygon_offset
 from pipeline.gl.stages.raster import Edges
 from pipeline.gl.stages.setup import line_parallelograms, point_squares
 from pipeline.gl.stages.unfilled import unfilled
@@ -68,7 +69,7 @@ def _clip(clipper: Callable) -> Callable[[DrawContext, Mapping[str, Any]], r.Cli
     def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.ClipPrimitives:
         edges = {"edge_flags": True} if clipper is clip_triangles and ctx.state.polygon_mode != "fill" else {}
         return clipper(records["shaded"], records["primitives"], ctx.interpolation, ctx.state.clip_distances,
-                       ctx.state.provoking_vertex, **edges)
+                       ctx.state.provoking_vertex, depth_clamp=ctx.state.depth_clamp, **edges)
     return run
 
 
@@ -104,6 +105,11 @@ def _unfilled_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPri
     else:
         out = point_squares(polygons, np.float32(ctx.state.point_size))
     return replace(out, culled=polygons.culled)
+
+
+def _polygon_offset(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+    factor, units = ctx.state.polygon_offset  # type: ignore[misc]
+    return polygon_offset(records["rasterised"], factor, units, ctx.fb.depth_unorm_bits)
 
 
 def _point_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
@@ -169,12 +175,36 @@ class Chain:
         return " -> ".join(f"{n} (compiled)" if n in compiled else n for n in self.names)
 
 
+def not_compiled(state: RenderState, depth_format: str = "depth32f",
+                 color_formats: tuple[str, ...] = ("rgba8",)) -> str | None:
+    """The first per-fragment feature of ``state`` (into a depth buffer of ``depth_format`` and colour
+    attachments of ``color_formats``) that the compiled twins do not have, so that the draw runs the NumPy
+    stages; None when they have all."""
+    new_factors = {"constant_color", "one_minus_constant_color", "constant_alpha", "one_minus_constant_alpha",
+                   "src_alpha_saturate"}
+    b = state.blend
+    for on, what in ((state.stencil is not None, "stencil test"),
+                     (depth_format != "depth32f", f"{depth_format} depth buffer"),
+                     (color_formats != ("rgba8",), "colour attachments other than one rgba8"),
+                     (b is not None and bool(new_factors & {b.src_rgb, b.dst_rgb, b.src_alpha, b.dst_alpha}),
+                      "constant or saturate blend factor"),
+                     (state.logic_op is not None, "logic op")):
+        if on:
+            return what
+    return None
+
+
 def build_chain(mode: str, state: RenderState, program: Program, engine: str | None = None,
-                trace: bool = False, pixels: int = 0, primitives: int = 0) -> Chain:
+                trace: bool = False, pixels: int = 0, primitives: int = 0, depth_format: str = "depth32f",
+                color_formats: tuple[str, ...] = ("rgba8",)) -> Chain:
     """The chain for ``primitives`` of ``mode`` ("points", "lines" or "triangles") into ``pixels`` under
     ``state``, on the engine ``engine`` asks for (:func:`pipeline.gl.compiled.engine`; a traced draw runs
-    the NumPy stages unless it names the compiled engine)."""
+    the NumPy stages unless it names the compiled engine, and so does a draw with state the compiled twins
+    lack, :func:`not_compiled`)."""
     chosen, reason = compiled.engine(engine, pixels, primitives)
+    missing = not_compiled(state, depth_format, color_formats)
+    if chosen == "compiled" and missing is not None:
+        chosen, reason = "numpy", f"{missing}: not compiled"
     if trace and compiled.asked_for(engine) != "compiled":
         chosen, reason = "numpy", "a traced draw runs the reference stages"
     ops = _compiled_ops() if chosen == "compiled" else NUMPY_OPS
@@ -187,6 +217,10 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
                 Stage(f"{state.polygon_mode} setup", "rasterised", _unfilled_setup))
     primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc),
                         Stage("viewport", "window", _viewport(ops.viewport_transform)), *last)
+    if mode == "triangles" and state.polygon_offset is not None and state.polygon_mode == "fill":
+        # GL_POLYGON_OFFSET_FILL offsets filled triangles only: polygon mode's lines and points would need
+        # GL_POLYGON_OFFSET_LINE or _POINT, which are not modelled.
+        primitive_stages += (Stage("polygon offset", "rasterised", _polygon_offset),)
     early_z = not writes_depth_or_discards(program.fragment)
     shading = [("depth test", "depth_passed"), ("fragment shader", "shaded_fragments")]
     if not early_z:

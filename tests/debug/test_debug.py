@@ -256,3 +256,17 @@ def test_the_chain_is_built_from_mode_state_and_shader_and_the_stepper_walks_it(
     trace = pl.draw(pl.Framebuffer(8, 8), discarding, {"pos": POS, "col": COL}, mode="lines", trace=True)
     assert Stepper(trace).stages == ["fetch", "vertex shader", "assembly", "clip", "ndc", "viewport", "line setup",
                                      "rasterise", "interpolate", "fragment shader", "depth test"]
+
+
+def test_every_stage_a_chain_can_have_has_its_space_and_diff_rows():
+    """'show' and 'diff' know each stage the stepper can stop at: polygon mode's and polygon offset's too."""
+    from pipeline.debug.session import _DIFF_ROWS, _SPACE_OF_STAGE
+    from pipeline.gl.chain import build_chain
+
+    plain = pl.Program(VS, FS)
+    chains = [build_chain(mode, pl.RenderState(), plain) for mode in ("points", "lines", "triangles")]
+    chains += [build_chain("triangles", pl.RenderState(polygon_mode=m, polygon_offset=(1.0, 1.0)), plain)
+               for m in ("fill", "line", "point")]
+    names = {name for chain in chains for name in chain.names if name != "blend + write"}
+    assert {"polygon mode", "polygon offset", "point setup", "line setup"} <= names
+    assert names <= set(_SPACE_OF_STAGE) and names <= set(_DIFF_ROWS)
