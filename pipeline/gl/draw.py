@@ -44,6 +44,8 @@ from pipeline.gl.stages.interpolate import interpolate, with_planes
 from pipeline.gl.stages.per_fragment import (
     ColorWrites,
     PixelLayers,
+    stencil_faces,
+    stencil_on,
 )
 from pipeline.gl.stages.quads import needs_quads, quad_coverage
 from pipeline.gl.stages.raster import ONE, spans
@@ -106,6 +108,9 @@ class DrawTrace:
     chain: Chain | None = None                          # the stages this draw ran, in order
     state: RenderState | None = None                    # the draw's state, viewport resolved
     before: tuple[np.ndarray, np.ndarray] | None = None  # (colour, depth) of the framebuffer before the draw
+    stencil_before: np.ndarray | None = None            # its stencil buffer before the draw, if it has one
+    depth_format: str = "depth32f"                      # its depth buffer's format
+    reads_facing: bool = False                          # its fragment shader reads gl_FrontFacing
     coverage: list[r.Coverage] = field(default_factory=list)          # one per chunk
     fragments: list[r.Fragments] = field(default_factory=list)
     shaded_fragments: list[r.ShadedFragments] = field(default_factory=list)
@@ -226,7 +231,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                          f"coordinates), got origin {fb.origin}")
     viewport = tuple(state.viewport or (ox, oy, fb.width, fb.height))
     chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
-                        len(primitives.primitive_id))
+                        len(primitives.primitive_id), fb.depth_format, fb.color_formats)
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:
@@ -241,6 +246,10 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         # A point is kept or dropped by its centre, and llvmpipe lets a wide one of
         # glPointSize cover pixels outside the viewport (one of gl_PointSize it does not).
         bounds = window
+    if state.scissor is not None:                 # the scissor test: no fragment outside its box is made
+        sx, sy, sw, sh = state.scissor
+        bounds = (max(bounds[0], sx), max(bounds[1], sy), min(bounds[2], sx + sw), min(bounds[3], sy + sh))
+        bounds = (bounds[0], bounds[1], max(bounds[2], bounds[0]), max(bounds[3], bounds[1]))
     out.counts.update(dropped_nonfinite=len(clipped.dropped_nonfinite), clipped_primitives=len(clipped.primitive_id),
                       culled=len(rasterised.culled), rasterised_triangles=len(rasterised.primitive_id))
     out.chain = chain
@@ -249,9 +258,13 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.culled, out.unfilled = records.get("culled"), records.get("unfilled")
         out.state = ctx.state
         out.before = (fb.color.copy(), fb.depth.copy())
+        out.stencil_before = None if fb.stencil is None else fb.stencil.copy()
+        out.depth_format = fb.depth_format
+        out.reads_facing = reads_facing(program)
     ops = chain.ops
-    work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and state.depth_test is not None, out,
-                         trace, ops, primitives.gl_primitive_id, chain.shader_engine)
+    tested = state.depth_test is not None or stencil_on(fb, state)    # a depth or stencil test runs
+    work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and tested, out, trace, ops,
+                         primitives.gl_primitive_id, chain.shader_engine)
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -263,7 +276,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         for task in _fragment_chunks(rasterised, chunks, bounds, interpolation, ops, out, run,
                                      ahead if work.early_z else 0, then=None if work.early_z else work.shade,
                                      quads=needs_quads(program.fragment), keep_coverage=trace,
-                                     depth=trace or state.depth_test is not None
+                                     depth=trace or tested
                                      or "gl_FragCoord" in program.fragment.interface.inputs):
             if work.early_z:
                 chunk = task.result()
@@ -337,6 +350,16 @@ class _FragmentWork:
         self.engine = engine             # the fragment shader's (the chain's shader engine)
         self.fragments = self.shaded = 0
         self.ox, self.oy = fb.origin             # fragments are in window coordinates, the buffers from the origin
+        self.tested = state.depth_test is not None or stencil_on(fb, state)   # a depth or stencil test runs
+        self.stencil = stencil_on(fb, state)
+        self.reads_facing = reads_facing(program)
+
+    def _facing(self, fragments: r.Fragments, rows: Any) -> dict[str, np.ndarray]:
+        """The keyword the stencil test takes (each fragment's face), or none without one (the compiled
+        depth test, which the chain picks only then, does not take it)."""
+        if not self.stencil:
+            return {}
+        return {"front_facing": stencil_faces(self.state, self.reads_facing, fragments.front_facing[rows])}
 
     def early_tests(self, chunk: _Chunk) -> None:
         """The depth test before the shader, which writes depth as it goes."""
@@ -347,7 +370,8 @@ class _FragmentWork:
                                               fragments.primitive_id[live])
             passed = np.zeros(len(fragments.x), dtype=bool)
             passed[live] = self.ops.depth_test(self.fb, fragments.x[live] - self.ox, fragments.y[live] - self.oy,
-                                               fragments.depth[live], self.state, layers)
+                                               fragments.depth[live], self.state, layers,
+                                               **self._facing(fragments, live))
             chunk.layers = None if layers is None else layers.select(passed[live])
             # A quad runs while any of its fragments passed; the others run as helpers.
             chunk.shaded_rows = passed if helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
@@ -356,7 +380,7 @@ class _FragmentWork:
     def shade(self, chunk: _Chunk) -> _Shaded:
         """The fragment shader over the chunk's fragments (those that passed an early depth test), and,
         unless a depth test is still to come, the writes it makes."""
-        fragments, state = chunk.fragments, self.state
+        fragments = chunk.fragments
         if chunk.shaded_rows is not None:
             fragments = _select(fragments, chunk.shaded_rows)
             if fragments.helper is not None:
@@ -372,13 +396,15 @@ class _FragmentWork:
             else:
                 helper, discarded = fragments.helper, shaded.shaded.discarded
                 shaded.passed = ~discarded if helper is None else ~discarded & ~helper
-                if state.depth_test is None:
+                if not self.tested:
                     shaded.writes = self._writes(fragments, shaded.shaded, shaded.passed)
         return shaded
 
     def _writes(self, fragments: r.Fragments, shaded: r.ShadedFragments, keep: np.ndarray | None) -> ColorWrites:
-        return self.ops.color_writes(self.fb, fragments.x - self.ox, fragments.y - self.oy, shaded.color, keep,
-                                     fragments.primitive_id)
+        x, y = fragments.x - self.ox, fragments.y - self.oy
+        if self.fb.plain:
+            return self.ops.color_writes(self.fb, x, y, shaded.color, keep, fragments.primitive_id)
+        return self.ops.color_writes(self.fb, x, y, shaded.color, keep, fragments.primitive_id, shaded.outputs)
 
     def write(self, done: _Shaded) -> None:
         """The depth test after the shader (if any), blending and the colour writes."""
@@ -392,7 +418,7 @@ class _FragmentWork:
                 kept = passed
                 passed = np.zeros(len(fragments.x), dtype=bool)
                 passed[kept] = self.ops.depth_test(self.fb, fragments.x[kept] - self.ox, fragments.y[kept] - self.oy,
-                                                   shaded.depth[kept], state)
+                                                   shaded.depth[kept], state, **self._facing(fragments, kept))
         with self.out.timed("blend + write"):
             writes = done.writes if done.writes is not None else self._writes(fragments, shaded, passed)
             self.ops.write_colors(self.fb, writes, state, chunk.layers)
@@ -414,6 +440,11 @@ class _Shaded:
     shaded: r.ShadedFragments
     passed: np.ndarray | None = None         # rows of the chunk's fragments written, or left to the depth test
     writes: ColorWrites | None = None        # what the writes take, unless a depth test is still to come
+
+
+def reads_facing(program: Program) -> bool:
+    """Whether the program's fragment shader reads gl_FrontFacing (which polygon mode's stencil face follows)."""
+    return "gl_FrontFacing" in program.fragment.interface.inputs
 
 
 def _check_clip_distances(state: RenderState, shaded: r.ShadedVertices) -> None:
@@ -543,7 +574,8 @@ def _take(tris: r.WindowPrimitives, lo: int, hi: int) -> r.WindowPrimitives:
                              {k: v[s] for k, v in tris.provoking.items()}, tris.primitive_id[s],
                              pos_fixed=tris.pos_fixed[s],
                              point_coord=None if tris.point_coord is None else tris.point_coord[s],
-                             planes=None if tris.planes is None else tris.planes[..., s])
+                             planes=None if tris.planes is None else tris.planes[..., s],
+                             depth_offset=None if tris.depth_offset is None else tris.depth_offset[s])
 
 
 def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:

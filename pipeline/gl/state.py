@@ -12,7 +12,13 @@ from pipeline.errors import InputError, InputTypeError, shown
 DEPTH_FUNCS = ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
 CULL_MODES = ("none", "back", "front", "both")
 BLEND_FACTORS = ("zero", "one", "src_color", "one_minus_src_color", "dst_color", "one_minus_dst_color",
-                 "src_alpha", "one_minus_src_alpha", "dst_alpha", "one_minus_dst_alpha")
+                 "src_alpha", "one_minus_src_alpha", "dst_alpha", "one_minus_dst_alpha",
+                 "constant_color", "one_minus_constant_color", "constant_alpha", "one_minus_constant_alpha",
+                 "src_alpha_saturate")
+STENCIL_FUNCS = DEPTH_FUNCS          # glStencilFunc takes the depth test's comparisons
+STENCIL_OPS = ("keep", "zero", "replace", "incr", "incr_wrap", "decr", "decr_wrap", "invert")
+LOGIC_OPS = ("clear", "and", "and_reverse", "copy", "and_inverted", "noop", "xor", "or", "nor", "equiv",
+             "invert", "or_reverse", "copy_inverted", "or_inverted", "nand", "set")   # glLogicOp, GL's order
 BLEND_EQUATIONS = ("add", "subtract", "reverse_subtract", "min", "max")
 MAX_POINT_SIZE = 255.0      # GL_POINT_SIZE_RANGE's top, as llvmpipe reports it
 MAX_LINE_WIDTH = 255.0      # GL_ALIASED_LINE_WIDTH_RANGE's top
@@ -22,6 +28,7 @@ VIEWPORT_BOUNDS = (-32768, 32767)   # GL_VIEWPORT_BOUNDS_RANGE
 POLYGON_MODES = ("fill", "line", "point")   # GL_FILL (the default), GL_LINE, GL_POINT
 PROVOKING_VERTICES = ("last", "first")   # GL_LAST_VERTEX_CONVENTION (the default), GL_FIRST_VERTEX_CONVENTION
 MAX_INDEX = 2**32 - 1       # glPrimitiveRestartIndex takes a GLuint
+MAX_DRAW_BUFFERS = 8        # GL_MAX_DRAW_BUFFERS as llvmpipe reports it
 
 
 @dataclass(frozen=True)
@@ -45,6 +52,42 @@ class Blend:
 
 
 @dataclass(frozen=True)
+class Stencil:
+    """glStencilFuncSeparate, glStencilOpSeparate and glStencilMaskSeparate for one face.
+
+    The test passes where ``(ref & value_mask) func (stencil & value_mask)``;
+    then ``sfail`` applies where it fails, ``dpfail`` where it passes and the
+    depth test fails, ``dppass`` where both pass; ``write_mask`` picks the
+    bits the operations may change. ``ref`` is clamped to the stencil
+    buffer's range (0..255) when tested, as GL clamps it.
+    """
+
+    func: str = "always"
+    ref: int = 0
+    value_mask: int = 0xFF
+    sfail: str = "keep"
+    dpfail: str = "keep"
+    dppass: str = "keep"
+    write_mask: int = 0xFF
+
+    def __post_init__(self) -> None:
+        if self.func not in STENCIL_FUNCS:
+            raise InputError(f"stencil func must be one of {', '.join(STENCIL_FUNCS)}, got {shown(self.func)}")
+        for name in ("sfail", "dpfail", "dppass"):
+            if getattr(self, name) not in STENCIL_OPS:
+                raise InputError(f"stencil {name} must be one of {', '.join(STENCIL_OPS)}, "
+                                 f"got {shown(getattr(self, name))}")
+        if not _is_integer(self.ref):
+            raise InputError(f"stencil ref must be a whole number, got {shown(self.ref)}")
+        for name in ("value_mask", "write_mask"):
+            value = getattr(self, name)
+            if not (_is_integer(value) and 0 <= value <= 0xFFFFFFFF):
+                raise InputError(f"stencil {name} must be a whole number in [0, 0xFFFFFFFF], got {shown(value)}")
+        for name in ("ref", "value_mask", "write_mask"):
+            object.__setattr__(self, name, int(getattr(self, name)))
+
+
+@dataclass(frozen=True)
 class RenderState:
     """Depth test, culling, blending, masks, viewport and depth range of one draw.
 
@@ -65,6 +108,24 @@ class RenderState:
     ``polygon_mode`` is glPolygonMode(GL_FRONT_AND_BACK, ...): triangles are
     drawn filled ("fill"), as their edges ("line", ``line_width`` wide) or
     their vertices ("point", ``point_size``), after culling.
+
+    The per-fragment operations, each off by default and free when off:
+    ``scissor`` (x, y, width, height) is the GL_SCISSOR_TEST box (None: off);
+    ``stencil`` turns on GL_STENCIL_TEST with a :class:`Stencil` for both faces,
+    ``stencil_back`` (if given) for back faces; ``polygon_offset`` (factor,
+    units) is GL_POLYGON_OFFSET_FILL with glPolygonOffset's arguments;
+    ``depth_clamp`` is GL_DEPTH_CLAMP (no near and far clipping, depth clamped
+    to the depth range); ``blend_color`` is glBlendColor; ``logic_op`` turns on
+    GL_COLOR_LOGIC_OP with glLogicOp's operation (it replaces blending);
+    ``framebuffer_srgb`` is GL_FRAMEBUFFER_SRGB (sRGB encoding on write to
+    srgb8_alpha8 attachments).
+
+    With several colour attachments: ``draw_buffers`` is glDrawBuffers, the
+    colour attachment each fragment output location (draw buffer) i writes
+    (None: GL_NONE; default: location i to attachment i, as moderngl binds
+    them); ``color_masks`` and ``blends`` are glColorMaski and
+    glEnablei/glBlendFunci per draw buffer, in place of ``color_mask`` and
+    ``blend`` where given.
     """
 
     depth_test: str | None = "less"
@@ -83,6 +144,17 @@ class RenderState:
     primitive_restart: int | None = None
     primitive_restart_fixed_index: bool = False
     polygon_mode: str = "fill"
+    scissor: tuple[int, int, int, int] | None = None
+    stencil: Stencil | None = None
+    stencil_back: Stencil | None = None
+    polygon_offset: tuple[float, float] | None = None
+    depth_clamp: bool = False
+    blend_color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    logic_op: str | None = None
+    framebuffer_srgb: bool = False
+    draw_buffers: tuple[int | None, ...] | None = None
+    color_masks: tuple[tuple[bool, bool, bool, bool], ...] | None = None
+    blends: tuple[Blend | None, ...] | None = None
 
     def __post_init__(self) -> None:
         """Check every field now, so that a bad value is named here and not found at draw time."""
@@ -130,6 +202,89 @@ class RenderState:
         if self.polygon_mode == "point" and self.program_point_size:
             raise InputError("polygon_mode 'point' takes its size from point_size; with program_point_size "
                              "(gl_PointSize) it is not modelled")
+        self._check_per_fragment()
+
+    def _check_per_fragment(self) -> None:
+        """The per-fragment operations' fields (see the class docstring)."""
+        if self.scissor is not None:
+            if not (isinstance(self.scissor, (tuple, list)) and len(self.scissor) == 4
+                    and all(_is_integer(v) for v in self.scissor)):
+                raise InputError(f"scissor must be None or (x, y, width, height), four whole numbers, "
+                                 f"got {shown(self.scissor)}")
+            if self.scissor[2] < 0 or self.scissor[3] < 0:
+                raise InputError(f"scissor width and height must be >= 0 (GL_INVALID_VALUE), got {shown(self.scissor)}")
+            object.__setattr__(self, "scissor", tuple(int(v) for v in self.scissor))
+        for name in ("stencil", "stencil_back"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, Stencil):
+                raise InputTypeError(f"{name} must be None or a Stencil, got {shown(value)}")
+        if self.stencil is None and self.stencil_back is not None:
+            raise InputError("stencil_back needs stencil (the stencil test is on when stencil is given)")
+        if self.polygon_offset is not None:
+            if not (isinstance(self.polygon_offset, (tuple, list)) and len(self.polygon_offset) == 2
+                    and all(_is_number(v) and np.isfinite(v) for v in self.polygon_offset)):
+                raise InputError(f"polygon_offset must be None or (factor, units), two finite numbers, "
+                                 f"got {shown(self.polygon_offset)}")
+            object.__setattr__(self, "polygon_offset", tuple(float(v) for v in self.polygon_offset))
+        _check_bool("depth_clamp", self.depth_clamp)
+        if not (isinstance(self.blend_color, (tuple, list)) and len(self.blend_color) == 4
+                and all(_is_number(v) and np.isfinite(v) for v in self.blend_color)):
+            raise InputError(f"blend_color must be 4 finite numbers (red, green, blue, alpha), "
+                             f"got {shown(self.blend_color)}")
+        # glBlendColor clamps to [0, 1] (for fixed-point targets, which are all this pipeline blends).
+        object.__setattr__(self, "blend_color", tuple(min(max(float(v), 0.0), 1.0) for v in self.blend_color))
+        if self.logic_op is not None and self.logic_op not in LOGIC_OPS:
+            raise InputError(f"logic_op must be None or one of {', '.join(LOGIC_OPS)}, got {shown(self.logic_op)}")
+        _check_bool("framebuffer_srgb", self.framebuffer_srgb)
+        self._check_draw_buffers()
+
+    def _check_draw_buffers(self) -> None:
+        """draw_buffers, color_masks and blends: one entry per colour attachment, each checked."""
+        if self.draw_buffers is not None:
+            if not (isinstance(self.draw_buffers, (tuple, list)) and 1 <= len(self.draw_buffers) <= MAX_DRAW_BUFFERS
+                    and all(b is None or (_is_integer(b) and 0 <= b < MAX_DRAW_BUFFERS) for b in self.draw_buffers)):
+                raise InputError(f"draw_buffers must be 1 to {MAX_DRAW_BUFFERS} colour attachments in "
+                                 f"[0, {MAX_DRAW_BUFFERS}) or None (GL_NONE), got {shown(self.draw_buffers)}")
+            used = [b for b in self.draw_buffers if b is not None]
+            if len(set(used)) != len(used):
+                raise InputError(f"draw_buffers may name each attachment once (GL_INVALID_OPERATION), "
+                                 f"got {shown(self.draw_buffers)}")
+            object.__setattr__(self, "draw_buffers", tuple(None if b is None else int(b) for b in self.draw_buffers))
+        if self.color_masks is not None:
+            if not (isinstance(self.color_masks, (tuple, list)) and 1 <= len(self.color_masks) <= MAX_DRAW_BUFFERS
+                    and all(isinstance(m, (tuple, list)) and len(m) == 4
+                            and all(isinstance(c, (bool, np.bool_)) for c in m) for m in self.color_masks)):
+                raise InputError(f"color_masks must be one colour mask (4 booleans) per attachment, "
+                                 f"got {shown(self.color_masks)}")
+            object.__setattr__(self, "color_masks", tuple(tuple(bool(c) for c in m) for m in self.color_masks))
+        if self.blends is not None:
+            if not (isinstance(self.blends, (tuple, list)) and 1 <= len(self.blends) <= MAX_DRAW_BUFFERS
+                    and all(b is None or isinstance(b, Blend) for b in self.blends)):
+                raise InputError(f"blends must be a Blend or None (blending off) per attachment, got {shown(self.blends)}")
+            object.__setattr__(self, "blends", tuple(self.blends))
+
+    @property
+    def back_stencil(self) -> Stencil | None:
+        """The stencil state of back faces: ``stencil_back``, else ``stencil``."""
+        return self.stencil_back if self.stencil_back is not None else self.stencil
+
+    def draw_buffer(self, location: int, attachments: int) -> int | None:
+        """The colour attachment (of ``attachments``) that output location ``location`` writes (None: none)."""
+        if self.draw_buffers is None:
+            return location if location < attachments else None
+        return self.draw_buffers[location] if location < len(self.draw_buffers) else None
+
+    def buffer_color_mask(self, location: int) -> tuple[bool, bool, bool, bool]:
+        """The colour mask of draw buffer ``location``: its glColorMaski, else ``color_mask``."""
+        if self.color_masks is not None and location < len(self.color_masks):
+            return self.color_masks[location]
+        return self.color_mask
+
+    def buffer_blend(self, location: int) -> Blend | None:
+        """The blend state of draw buffer ``location``: its glBlendFunci, else ``blend``."""
+        if self.blends is not None:
+            return self.blends[location] if location < len(self.blends) else None
+        return self.blend
 
 
 def _viewport(viewport: object) -> tuple[int, int, int, int]:

@@ -88,14 +88,17 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
         x, y, width, height = window
         frame_viewport = (-x, -y, *scene.size) if backend == "gl" else (0, 0, *scene.size)
         calls = [replace(c, state=replace(c.state, viewport=frame_viewport)) for c in calls]
-    fb = Framebuffer(width, height, origin=(x, y))
+    depth_format = scene.spec.output.depth
+    fb = Framebuffer(width, height, depth=depth_format, origin=(x, y))
     if backend == "gl":
         from pipeline.reference.draw import reference_frame
 
-        images = reference_frame((width, height), calls, scene.background)
+        images = reference_frame((width, height), calls, scene.background, depth_format=depth_format)
         fb.color[...], fb.depth[...] = images.color, images.depth
+        if fb.stencil is not None:
+            fb.stencil[...] = images.stencil
         return Frame(fb, time, backend, [ObjectDraw(o.name, c) for o, c in zip(scene.objects, calls)], scene)
-    fb.clear(scene.background, 1.0)
+    fb.clear(scene.background, 1.0, stencil=0)
     drawn = []
     for index, (obj, call) in enumerate(zip(scene.objects, calls)):
         try:

@@ -429,3 +429,17 @@ def test_a_draw_traced_without_records_is_refused_with_how_to_keep_them():
                   lambda: Stepper(untraced)):
         with pytest.raises(InputError, match=r"^this DrawTrace kept no records: draw with trace=True$"):
             query()
+
+
+def test_every_stage_a_chain_can_have_has_its_space_and_diff_rows():
+    """'show' and 'diff' know each stage the stepper can stop at: polygon mode's and polygon offset's too."""
+    from pipeline.debug.session import _DIFF_ROWS, _SPACE_OF_STAGE
+    from pipeline.gl.chain import build_chain
+
+    plain = pl.Program(VS, FS)
+    chains = [build_chain(mode, pl.RenderState(), plain) for mode in ("points", "lines", "triangles")]
+    chains += [build_chain("triangles", pl.RenderState(polygon_mode=m, polygon_offset=(1.0, 1.0)), plain)
+               for m in ("fill", "line", "point")]
+    names = {name for chain in chains for name in chain.names if name != "blend + write"}
+    assert {"polygon mode", "polygon offset", "point setup", "line setup"} <= names
+    assert names <= set(_SPACE_OF_STAGE) and names <= set(_DIFF_ROWS)

@@ -133,6 +133,7 @@ class WindowPrimitives(Record):
     point_coord: np.ndarray | None = None  # (T, 2, 3) float32 planes (a0, dadx, dady) of gl_PointCoord, times 1/w
     planes: np.ndarray | None = None    # (3, P, T) float32 planes (a0, dadx, dady): lines', or set up once for a draw in pieces
     edges: np.ndarray | None = None     # (T, 3) bool: ClipPrimitives.edges, through culling (polygon mode)
+    depth_offset: np.ndarray | None = None   # (T,) float32 glPolygonOffset's offset, added to each fragment's z
 
 
 @dataclass(frozen=True, repr=False)
@@ -190,3 +191,6 @@ class ShadedFragments(Record):
     depth: np.ndarray | None            # (F,) float32, gl_FragDepth or the interpolated z (if made)
     discarded: np.ndarray               # (F,) bool
     source: np.ndarray | None = None    # (F,) rows of the chunk's Fragments these were shaded from (set in traces)
+    # Location -> (F, 4) of every colour output, of its type (float32, int32, uint32), when the shader has several
+    # or an integer one (for several colour attachments and integer formats); None otherwise.
+    outputs: dict[int, np.ndarray] | None = None
