@@ -222,6 +222,8 @@ class Camera(Table):
             raise ValueError("a camera needs either eye and target (look_at) or position and rotate")
         if look and (self.eye is None or self.target is None):
             raise ValueError("look_at needs both 'eye' and 'target'")
+        if posed and (self.position is None or self.rotate is None):
+            raise ValueError("a camera posed by position and rotate needs both 'position' and 'rotate'")
         if self.perspective is not None and self.orthographic is not None:
             raise ValueError("a camera is either perspective or orthographic, not both")
         for i, key in enumerate(self.keyframes):

@@ -50,6 +50,8 @@ CASES = {
                                    "color_a = [1, 0, 0], color_b = [0, 0, 1] }\n",
                                    ["objects[0].uniforms.cells_per_unit", "float", "[1, 2]"]),
     "uniform left unset": (GOOD + "fragment_shader = 'checker.frag'\n", ["objects[0].uniforms", "cells_per_unit"]),
+    "camera rotated but not placed": ("[camera]\nrotate = { euler = [0, 10, 0] }\n\n[[objects]]\nmesh = 'cube'\n",
+                                      ["camera", "needs both 'position' and 'rotate'"]),
     "negative size": ("[output]\nwidth = -4\n" + GOOD, ["output.width", "-4"]),
     "absurd size": ("[output]\nheight = 1000000\n" + GOOD, ["output.height", "1000000", "16384"]),
     "nan in a transform": (GOOD + "transform = { translate = [nan, 0, 0] }\n",
