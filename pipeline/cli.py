@@ -395,7 +395,7 @@ def _info(args: argparse.Namespace) -> int:
     which = ("every draw" if small == "compiled" else f"big draws (a {BIG_DRAW_PIXELS:,}-pixel framebuffer or "
              f"{BIG_DRAW_PRIMITIVES:,} primitives) and every draw once loaded, the NumPy stages for small ones")
     print(f"engine: compiled stages (Numba {numba.__version__}) for {which} ({reason}); traced draws run the "
-          "NumPy stages")
+          "NumPy stages unless they name the compiled engine")
     print(_shader_engines())
     return 0
 
@@ -412,7 +412,10 @@ def _shader_engines() -> str:
             compiled.append(path.name)
         else:
             fallback.append(f"{path.name} ({shader.engine_reason})")
-    return (f"shaders: native kernels on the compiled engine, per shader (Shader.engine says which and why); "
+    asked = os.environ.get("PIPELINE_SHADER_ENGINE", "auto")
+    when = {"auto": "for big draws", "compiled": "for every draw (PIPELINE_SHADER_ENGINE=compiled)",
+            "numpy": "never (PIPELINE_SHADER_ENGINE=numpy)"}.get(asked, f"(PIPELINE_SHADER_ENGINE={asked!r}?)")
+    return (f"shaders: native kernels on the compiled engine {when}, per shader (Shader.engine says which and why); "
             f"bundled: {', '.join(compiled) or 'none'}; on the executor: {', '.join(fallback) or 'none'}")
 
 
