@@ -41,9 +41,8 @@ class SamplerState:
 
     @classmethod
     def of(cls, tex: Texture) -> SamplerState:
+        # Not swapped when min > max: llvmpipe clamps to max, then to min, so every lookup takes min_lod.
         lo, hi = max(tex.min_lod, 0.0), tex.max_lod
-        if hi < lo:
-            lo, hi = hi, lo
         # Mesa's st_convert_sampler: the float bias clamped to [-16, 16] and rounded to 1/256 steps with roundf
         # (halves away from zero). In float64 the scaled float32 and its half-away rounding are exact.
         scaled = np.float64(np.clip(F32(tex.lod_bias), F32(-16), F32(16))) * 256.0

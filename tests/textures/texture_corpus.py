@@ -195,7 +195,8 @@ def corpus() -> list[Case]:
     for name, state in (("base-level", dict(base_level=1)), ("max-level", dict(max_level=2)),
                         ("min-lod", dict(min_lod=1.5)), ("max-lod", dict(max_lod=1.25)),
                         ("lod-bias", dict(lod_bias=0.7)), ("lod-bias-negative", dict(lod_bias=-1.3)),
-                        ("min-max-lod-equal", dict(min_lod=2.0, max_lod=2.0))):
+                        ("min-max-lod-equal", dict(min_lod=2.0, max_lod=2.0)),
+                        ("min-lod-above-max-lod", dict(min_lod=2.5, max_lod=0.5))):
         for f in ("linear_mipmap_linear", "nearest_mipmap_nearest"):
             add(Case(f"{name}-{f}", "sampler2D", "texture(tex, coord.xy)",
                      texture("2d", "rgba8", (32, 32), min_filter=f, mipmaps="generate", **state), scale=8.0))
