@@ -373,7 +373,9 @@ def _check(args: argparse.Namespace) -> int:
     found = 0
     for obj in frame.objects:
         findings = check_draw(obj.call, obj.trace)
-        found += len(findings)
+        found += len(findings) + len(obj.call.program.unwritten)
+        for message in obj.call.program.unwritten.values():      # linked, as GL links it, but undefined
+            print(f"{obj.name}: {message}")
         for finding in findings:
             print(f"{obj.name}: {finding}")
     print(f"{found} finding{'s' if found != 1 else ''} in {len(frame.objects)} objects")

@@ -195,7 +195,7 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
                          restart_index=restart, **command)
     with out.timed("vertex shader"):
         shader_engine, _ = choose_shader_engine(engine, trace, fb.width * fb.height, len(vertices.vertex_id))
-        shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine)
+        shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
     with out.timed("assembly"):
         primitives = assemble(shaded, mode, state.provoking_vertex)
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))

@@ -16,7 +16,13 @@ from pipeline.simd.fpstate import Denormals
 
 
 class LinkError(PipelineError, ValueError):
-    """The shaders do not fit together: a varying the fragment shader reads is not written."""
+    """The shaders do not fit together: a varying's type or interpolation differs between them."""
+
+
+class UnwrittenInputWarning(UserWarning):
+    """A fragment shader input no stage writes: GL links the program and leaves the input undefined. We
+    read 0, as llvmpipe does when it is the only input the shader reads (with others, llvmpipe's values of
+    the written inputs change too: undefined indeed)."""
 
 
 class Program:
@@ -32,12 +38,18 @@ class Program:
         self.fragment: Shader = compile_shader(fragment_source, "fragment", denormals)
         outputs = self.vertex.interface.outputs
         version = max(self.vertex.source.version, self.fragment.source.version)
+        # Fragment inputs no stage writes: GL links them, undefined; they read 0 here.
+        self.unwritten: dict[str, str] = {}
         for name, slot in self.fragment.interface.inputs.items():
             if slot.builtin:
                 continue
             if name not in outputs:
-                raise LinkError(f"{self.fragment.source.name}: input {name!r} ({slot.glsl_type}) is not written "
-                                f"by {self.vertex.source.name}, which writes {sorted(k for k in outputs if not k.startswith('gl_'))}")
+                self.unwritten[name] = (f"{self.fragment.source.name}: input {name!r} ({slot.glsl_type}) is written "
+                                        f"by no stage ({self.vertex.source.name} writes "
+                                        f"{sorted(k for k in outputs if not k.startswith('gl_'))}): it reads 0 "
+                                        "here; GL leaves it undefined")
+                warnings.warn(self.unwritten[name], UnwrittenInputWarning, stacklevel=2)
+                continue
             if outputs[name].glsl_type != slot.glsl_type:
                 raise LinkError(f"varying {name!r} is {outputs[name].glsl_type} in {self.vertex.source.name} "
                                 f"but {slot.glsl_type} in {self.fragment.source.name}")
@@ -48,6 +60,11 @@ class Program:
                                 "the same interpolation qualifier in both (4.40 and later take the fragment shader's)")
 
         self.uniform_defaults: dict[str, np.ndarray] = _linked_defaults(self.vertex, self.fragment)
+
+    @property
+    def unwritten_inputs(self) -> dict[str, Any]:
+        """The fragment shader's input slots that no stage writes (:attr:`unwritten` says why each)."""
+        return {name: self.fragment.interface.inputs[name] for name in self.unwritten}
 
     @property
     def interpolation(self) -> dict[str, str]:

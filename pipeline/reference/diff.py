@@ -239,7 +239,7 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
                      restart_index=restart_index(indices, state.primitive_restart, state.primitive_restart_fixed_index),
                      **command)
     vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms, state.depth_range)
-    shaded = shade_vertices(vertices, program.vertex, vs_uniforms)
+    shaded = shade_vertices(vertices, program.vertex, vs_uniforms, unwritten=program.unwritten_inputs)
     gl = run_vertex_shader(program.vertex, vertices.attributes, vs_uniforms)
     stages.append(float_diff("clip coordinates", shaded.pos_clip, gl["gl_Position"]))
     for name, ours in shaded.varyings.items():

@@ -9,7 +9,7 @@ from pipeline import camera
 from pipeline import transforms as tf
 from pipeline.gl.draw import draw
 from pipeline.gl.framebuffer import Framebuffer
-from pipeline.gl.program import LinkError, Program
+from pipeline.gl.program import Program
 from pipeline.gl.state import Blend, RenderState
 from pipeline.reference.diff import diff_draw
 from pipeline.reference.draw import reference_draw
@@ -288,8 +288,6 @@ def test_bad_input_is_refused_clearly():
         RenderState(depth_test="lesser")
     with pytest.raises(ValueError, match=r"blend src_rgb must be one of"):
         Blend("src_alpha_saturated")
-    with pytest.raises(LinkError, match=r"input 'v_col' \(vec4\) is not written"):
-        Program("in vec4 pos;\nvoid main() { gl_Position = pos; }", COLOR_FS)
 
 
 def test_trace_keeps_every_stage_record(rng):
@@ -330,3 +328,25 @@ def test_frag_depth_written_by_the_shader_is_what_the_depth_test_uses(rng):
     ref = reference_draw((W, H), program, attributes, state=state, clear_color=(0.1, 0.2, 0.3, 0.4), clear_depth=0.75)
     assert np.abs(fb.depth - ref.depth).max() <= 2.0 ** -22
     assert np.abs(fb.color.astype(int) - ref.color).max() <= 1
+
+
+def test_a_fragment_input_no_stage_writes_links_with_a_warning_and_reads_zero(rng):
+    """GL links a fragment shader input that the vertex shader does not write and leaves it undefined (llvmpipe
+    gives 0 for some shaders and another varying's values for others: no oracle). We link it with a warning that
+    names it and read 0: the picture of the same shader with the input replaced by zeros."""
+    from pipeline.gl.program import UnwrittenInputWarning
+
+    vs = "in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = pos; v_col = col; }"
+    fs = "in vec4 v_col;\nin vec3 v_never;\nout vec4 c;\nvoid main() { c = v_col * 0.5 + vec4(v_never, 0.25); }"
+    with pytest.warns(UnwrittenInputWarning, match=r"input 'v_never' \(vec3\) is written by no stage.*reads 0"):
+        program = Program(vs, fs)
+    zeros = Program(vs, "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col * 0.5 + vec4(vec3(0.0), 0.25); }")
+    attributes = layers(rng, 4)
+    images = []
+    for p in (program, zeros):
+        fb = Framebuffer(W, H)
+        fb.clear()
+        draw(fb, p, attributes, state=RenderState(cull="none"))
+        images.append(fb.color)
+    np.testing.assert_array_equal(images[0], images[1])
+    assert (images[0][..., :3] > 0).any()                    # drawn over the black clear

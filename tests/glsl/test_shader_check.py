@@ -117,3 +117,16 @@ def test_texel_fetch_outside_the_texture(rng):
     assert findings[0].count == int(outside.sum()) > 0
     safe = source.replace("ivec2(i, 1), i / 20", "ivec2(clamp(i, 0, 7), 1), 0")
     assert compile_shader(safe, "fragment").check({"i": d["i"]}, {"tex": tex}) == []
+
+
+def test_pipeline_check_names_a_fragment_input_no_stage_writes(tmp_path, capsys):
+    """Linked as GL links it, with a warning; `pipeline check` counts it as a finding and says what it reads."""
+    (tmp_path / "odd.frag").write_text("#version 330 core\nin vec3 v_normal_world;\nin vec2 v_uv_never;\n"
+                                       "out vec4 color;\nvoid main() {\n    color = vec4(v_uv_never, 0.5, 1.0);\n}\n")
+    (tmp_path / "odd.toml").write_text('[camera]\neye = [0.0, 0.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n\n'
+                                       '[[objects]]\nname = "ball"\nmesh = "sphere"\nfragment_shader = "odd.frag"\n')
+    with pytest.warns(UserWarning, match="v_uv_never"):
+        assert main(["check", str(tmp_path / "odd.toml"), "--size", "64x48"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("ball: ") and "input 'v_uv_never' (vec2) is written by no stage" in out[0]
+    assert "it reads 0 here; GL leaves it undefined" in out[0] and out[-1] == "1 finding in 1 objects"

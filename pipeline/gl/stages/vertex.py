@@ -9,13 +9,15 @@ import numpy as np
 
 from pipeline.gl.stages.records import ShadedVertices, Vertices
 from pipeline.glsl import Shader
+from pipeline.glsl.frontend.interface import Slot
 
 
 def shade_vertices(vertices: Vertices, shader: Shader, uniforms: Mapping[str, Any],
-                   engine: str = "numpy") -> ShadedVertices:
+                   engine: str = "numpy", unwritten: Mapping[str, Slot] | None = None) -> ShadedVertices:
     """Run ``shader`` on every vertex (``engine`` "compiled": its native kernel where it has one); keep
     gl_Position, gl_PointSize, the user outputs and gl_ClipDistance (as a varying: the clipper reads it,
-    and a fragment shader may)."""
+    and a fragment shader may). ``unwritten`` are the fragment shader's inputs no stage writes: varyings
+    of zeros, which is what llvmpipe's fragments read."""
     inputs = {name: a for name, a in vertices.attributes.items()
               if name in shader.interface.inputs and not shader.interface.inputs[name].builtin}
     out = shader.run(inputs, uniforms, builtins=vertex_builtins(vertices, shader), count=len(vertices.vertex_id),
@@ -23,6 +25,8 @@ def shade_vertices(vertices: Vertices, shader: Shader, uniforms: Mapping[str, An
     varyings = {name: out[name] for name, slot in shader.interface.outputs.items() if slot.builtin is None}
     if shader.writes("gl_ClipDistance"):
         varyings["gl_ClipDistance"] = out["gl_ClipDistance"]
+    for name, slot in (unwritten or {}).items():
+        varyings[name] = np.zeros((len(vertices.vertex_id),) + slot.shape, slot.dtype)
     point_size = np.asarray(out["gl_PointSize"], np.float32).reshape(-1) if "gl_PointSize" in out else None
     return ShadedVertices(np.asarray(out["gl_Position"], dtype=np.float32), varyings, vertices.elements, point_size,
                           vertices.runs, vertices.instance_id)
