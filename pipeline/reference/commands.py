@@ -21,7 +21,7 @@ import numpy as np
 from pipeline.gl.stages.fetch import index_type
 from pipeline.gl.state import RenderState
 from pipeline.glsl import Shader
-from pipeline.reference.context import gl_function
+from pipeline.reference.context import gl_calls
 
 _MODES = {"points": 0x0000, "lines": 0x0001, "line_loop": 0x0002, "line_strip": 0x0003, "triangles": 0x0004,
           "triangle_strip": 0x0005, "triangle_fan": 0x0006}
@@ -30,36 +30,6 @@ _PRIMITIVE_RESTART, _PRIMITIVE_RESTART_FIXED_INDEX = 0x8F9D, 0x8D69
 _FIRST_VERTEX_CONVENTION, _LAST_VERTEX_CONVENTION = 0x8E4D, 0x8E4E
 _FRONT_AND_BACK = 0x0408
 _POLYGON_MODES = {"point": 0x1B00, "line": 0x1B01, "fill": 0x1B02}
-
-
-class _Calls:
-    """The entry points, looked up once per context."""
-
-    def __init__(self, ctx: moderngl.Context) -> None:
-        u, i, p = ctypes.c_uint, ctypes.c_int, ctypes.c_void_p
-        pi = ctypes.POINTER(ctypes.c_int)
-        self.use_program = gl_function(ctx, "glUseProgram", None, u)
-        self.bind_vertex_array = gl_function(ctx, "glBindVertexArray", None, u)
-        self.divisor = gl_function(ctx, "glVertexAttribDivisor", None, u, u)
-        self.enable, self.disable = gl_function(ctx, "glEnable", None, u), gl_function(ctx, "glDisable", None, u)
-        self.restart_index = gl_function(ctx, "glPrimitiveRestartIndex", None, u)
-        self.provoking_vertex = gl_function(ctx, "glProvokingVertex", None, u)
-        self.polygon_mode = gl_function(ctx, "glPolygonMode", None, u, u)
-        self.arrays = gl_function(ctx, "glDrawArraysInstancedBaseInstance", None, u, i, i, i, u)
-        self.elements = gl_function(ctx, "glDrawElementsInstancedBaseVertexBaseInstance", None, u, i, u, p, i, i, u)
-        self.multi_arrays = gl_function(ctx, "glMultiDrawArrays", None, u, pi, pi, i)
-        self.multi_elements = gl_function(ctx, "glMultiDrawElementsBaseVertex", None, u, pi, u,
-                                          ctypes.POINTER(p), i, pi)
-
-
-_calls: dict[int, _Calls] = {}
-
-
-def _gl(ctx: moderngl.Context) -> _Calls:
-    calls = _calls.get(id(ctx))
-    if calls is None:
-        calls = _calls[id(ctx)] = _Calls(ctx)
-    return calls
 
 
 def index_bytes(indices: np.ndarray) -> tuple[bytes, int]:
@@ -72,7 +42,7 @@ def index_bytes(indices: np.ndarray) -> tuple[bytes, int]:
 def set_divisors(ctx: moderngl.Context, vao: moderngl.VertexArray, program: moderngl.Program, shader: Shader,
                  divisors: Mapping[str, int]) -> None:
     """glVertexAttribDivisor of each instanced input the GL program kept (a matrix: each of its columns)."""
-    gl = _gl(ctx)
+    gl = gl_calls(ctx)
     gl.bind_vertex_array(vao.glo)
     for name, d in divisors.items():
         if name in program and name in shader.interface.inputs:
@@ -88,7 +58,7 @@ def draw(ctx: moderngl.Context, program: moderngl.Program, vao: moderngl.VertexA
          base_vertex: int | Sequence[int]) -> None:
     """Issue the draw (module docstring) with the program and vertex array bound; ``vertices`` is the
     number of vertices (or indices) the arrays hold, for a ``count`` of None."""
-    gl = _gl(ctx)
+    gl = gl_calls(ctx)
     gl.use_program(program.glo)
     gl.bind_vertex_array(vao.glo)
     gl.provoking_vertex(_FIRST_VERTEX_CONVENTION if state.provoking_vertex == "first" else _LAST_VERTEX_CONVENTION)

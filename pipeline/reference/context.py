@@ -13,7 +13,7 @@ import ctypes
 import ctypes.util
 import os
 import threading
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Literal
 
@@ -197,6 +197,71 @@ def gl_function(ctx: moderngl.Context, name: str, restype, *argtypes):
     if not address:
         raise ReferenceUnavailable(f"GL function {name} not found")
     return ctypes.CFUNCTYPE(restype, *argtypes)(address)
+
+
+_MAX_COMBINED_TEXTURE_IMAGE_UNITS = 0x8B4D
+
+
+class GLCalls:
+    """The raw GL entry points the reference uses beside moderngl's wrappers (state it does not set, the draw
+    calls with every parameter, stencil read-back), looked up once per context by :func:`gl_calls`."""
+
+    def __init__(self, ctx: moderngl.Context) -> None:
+        u, i, f, p, b = ctypes.c_uint, ctypes.c_int, ctypes.c_float, ctypes.c_void_p, ctypes.c_ubyte
+        pi = ctypes.POINTER(ctypes.c_int)
+
+        def fn(name: str, *args: type) -> Callable[..., None]:
+            return gl_function(ctx, name, None, *args)
+
+        # State (pipeline.reference.defaults and fragment_state).
+        self.enable, self.disable = fn("glEnable", u), fn("glDisable", u)
+        self.enablei, self.disablei = fn("glEnablei", u, u), fn("glDisablei", u, u)
+        self.pixel_store = fn("glPixelStorei", u, i)
+        self.bind_buffer = fn("glBindBuffer", u, u)
+        self.bind_sampler = fn("glBindSampler", u, u)
+        self.active_texture = fn("glActiveTexture", u)
+        self.polygon_mode = fn("glPolygonMode", u, u)
+        self.polygon_offset = fn("glPolygonOffset", f, f)
+        self.provoking_vertex = fn("glProvokingVertex", u)
+        self.blend_color = fn("glBlendColor", f, f, f, f)
+        self.clamp_color = fn("glClampColor", u, u)
+        self.bind_transform_feedback = fn("glBindTransformFeedback", u, u)
+        self.scissor = fn("glScissor", i, i, i, i)
+        self.stencil_func = fn("glStencilFuncSeparate", u, u, i, u)
+        self.stencil_op = fn("glStencilOpSeparate", u, u, u, u)
+        self.stencil_mask = fn("glStencilMaskSeparate", u, u)
+        self.logic_op = fn("glLogicOp", u)
+        self.clear_stencil = fn("glClearStencil", i)
+        self.clear = fn("glClear", u)
+        self.read_pixels = fn("glReadPixels", i, i, i, i, u, u, p)
+        self.draw_buffers = fn("glDrawBuffers", i, p)
+        self.color_maski = fn("glColorMaski", u, b, b, b, b)
+        self.blend_funci = fn("glBlendFuncSeparatei", u, u, u, u, u)
+        self.blend_equationi = fn("glBlendEquationSeparatei", u, u, u)
+        # The draw call (pipeline.reference.commands).
+        self.use_program = fn("glUseProgram", u)
+        self.bind_vertex_array = fn("glBindVertexArray", u)
+        self.divisor = fn("glVertexAttribDivisor", u, u)
+        self.restart_index = fn("glPrimitiveRestartIndex", u)
+        self.arrays = fn("glDrawArraysInstancedBaseInstance", u, i, i, i, u)
+        self.elements = fn("glDrawElementsInstancedBaseVertexBaseInstance", u, i, u, p, i, i, u)
+        self.multi_arrays = fn("glMultiDrawArrays", u, pi, pi, i)
+        self.multi_elements = fn("glMultiDrawElementsBaseVertex", u, pi, u, ctypes.POINTER(p), i, pi)
+        get = gl_function(ctx, "glGetIntegerv", None, u, ctypes.POINTER(i))
+        units = i()
+        get(_MAX_COMBINED_TEXTURE_IMAGE_UNITS, ctypes.byref(units))
+        self.units = units.value
+
+
+_gl_calls: dict[int, GLCalls] = {}
+
+
+def gl_calls(ctx: moderngl.Context) -> GLCalls:
+    """``ctx``'s :class:`GLCalls`, looked up the first time it is asked for."""
+    calls = _gl_calls.get(id(ctx))
+    if calls is None:
+        calls = _gl_calls[id(ctx)] = GLCalls(ctx)
+    return calls
 
 
 def depth_texture(ctx: moderngl.Context, size: tuple[int, int], depth_format: str = "depth32f") -> moderngl.Texture:

@@ -10,12 +10,9 @@ already, so :func:`reset_state` puts the rest back with raw GL calls
 
 from __future__ import annotations
 
-import ctypes
-from collections.abc import Callable
-
 import moderngl
 
-from pipeline.reference.context import gl_function
+from pipeline.reference.context import gl_calls
 
 # Capabilities off by default (glIsEnabled): scissor, stencil, logic op, polygon offset (fill, line, point),
 # rasterizer discard, primitive restart (both), sRGB writes, sample coverage, alpha-to-coverage and -to-one,
@@ -30,46 +27,14 @@ _UNPACK = (0x0CF0, 0x0CF1, 0x0CF2, 0x806E, 0x0CF3, 0x0CF4, 0x806D)
 _PACK = (0x0D00, 0x0D01, 0x0D02, 0x806C, 0x0D03, 0x0D04, 0x806B)
 _UNPACK_ALIGNMENT, _PACK_ALIGNMENT = 0x0CF5, 0x0D05
 _PIXEL_PACK_BUFFER, _PIXEL_UNPACK_BUFFER = 0x88EB, 0x88EC
-_MAX_COMBINED_TEXTURE_IMAGE_UNITS = 0x8B4D
 _TEXTURE0, _FRONT_AND_BACK, _FILL, _LAST_VERTEX_CONVENTION = 0x84C0, 0x0408, 0x1B02, 0x8E4E
 _CLAMP_READ_COLOR, _FIXED_ONLY = 0x891C, 0x891D
 _TRANSFORM_FEEDBACK = 0x8E22
 
 
-class _Calls:
-    """The raw entry points :func:`reset_state` uses, looked up once per context."""
-
-    def __init__(self, ctx: moderngl.Context) -> None:
-        u, i, f = ctypes.c_uint, ctypes.c_int, ctypes.c_float
-
-        def fn(name: str, *args: type) -> Callable[..., None]:
-            return gl_function(ctx, name, None, *args)
-
-        self.enable, self.disable = fn("glEnable", u), fn("glDisable", u)
-        self.pixel_store = fn("glPixelStorei", u, i)
-        self.bind_buffer = fn("glBindBuffer", u, u)
-        self.bind_sampler = fn("glBindSampler", u, u)
-        self.active_texture = fn("glActiveTexture", u)
-        self.polygon_mode = fn("glPolygonMode", u, u)
-        self.polygon_offset = fn("glPolygonOffset", f, f)
-        self.provoking_vertex = fn("glProvokingVertex", u)
-        self.blend_color = fn("glBlendColor", f, f, f, f)
-        self.clamp_color = fn("glClampColor", u, u)
-        self.bind_transform_feedback = fn("glBindTransformFeedback", u, u)
-        get = gl_function(ctx, "glGetIntegerv", None, u, ctypes.POINTER(i))
-        units = i()
-        get(_MAX_COMBINED_TEXTURE_IMAGE_UNITS, ctypes.byref(units))
-        self.units = units.value
-
-
-_calls: dict[int, _Calls] = {}
-
-
 def reset_state(ctx: moderngl.Context) -> None:
     """Put back GL's initial values of the state a draw, an upload or a read-back reads but moderngl does not set."""
-    gl = _calls.get(id(ctx))
-    if gl is None:
-        gl = _calls[id(ctx)] = _Calls(ctx)
+    gl = gl_calls(ctx)
     for cap in _OFF:
         gl.disable(cap)
     for cap in _ON:

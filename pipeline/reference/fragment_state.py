@@ -9,13 +9,12 @@ pass never inherits the one before it.
 from __future__ import annotations
 
 import ctypes
-from collections.abc import Callable
 
 import moderngl
 import numpy as np
 
 from pipeline.gl.state import DEPTH_FUNCS, LOGIC_OPS, RenderState, Stencil
-from pipeline.reference.context import gl_function
+from pipeline.reference.context import GLCalls, gl_calls
 
 GL_SCISSOR_TEST, GL_STENCIL_TEST, GL_POLYGON_OFFSET_FILL = 0x0C11, 0x0B90, 0x8037
 GL_DEPTH_CLAMP, GL_COLOR_LOGIC_OP, GL_FRAMEBUFFER_SRGB = 0x864F, 0x0BF2, 0x8DB9
@@ -28,50 +27,11 @@ _LOGIC_OPS = {name: 0x1500 + i for i, name in enumerate(LOGIC_OPS)}          # G
 BLEND_FACTORS = {"constant_color": 0x8001, "one_minus_constant_color": 0x8002, "constant_alpha": 0x8003,
                  "one_minus_constant_alpha": 0x8004, "src_alpha_saturate": 0x0308}
 
-class _Calls:
-    """The raw entry points, looked up once per context."""
-
-    def __init__(self, ctx: moderngl.Context) -> None:
-        u, i, f = ctypes.c_uint, ctypes.c_int, ctypes.c_float
-
-        def fn(name: str, *args: type) -> Callable[..., None]:
-            return gl_function(ctx, name, None, *args)
-
-        self.enable, self.disable = fn("glEnable", u), fn("glDisable", u)
-        self.scissor = fn("glScissor", i, i, i, i)
-        self.stencil_func = fn("glStencilFuncSeparate", u, u, i, u)
-        self.stencil_op = fn("glStencilOpSeparate", u, u, u, u)
-        self.stencil_mask = fn("glStencilMaskSeparate", u, u)
-        self.polygon_offset = fn("glPolygonOffset", f, f)
-        self.blend_color = fn("glBlendColor", f, f, f, f)
-        self.logic_op = fn("glLogicOp", u)
-        self.clear_stencil = fn("glClearStencil", i)
-        self.clear = fn("glClear", u)
-        self.read_pixels = fn("glReadPixels", i, i, i, i, u, u, ctypes.c_void_p)
-        self.pixel_store = fn("glPixelStorei", u, i)
-        self.draw_buffers = fn("glDrawBuffers", i, ctypes.c_void_p)
-        self.enablei, self.disablei = fn("glEnablei", u, u), fn("glDisablei", u, u)
-        self.color_maski = fn("glColorMaski", u, ctypes.c_ubyte, ctypes.c_ubyte, ctypes.c_ubyte, ctypes.c_ubyte)
-        self.blend_funci = fn("glBlendFuncSeparatei", u, u, u, u, u)
-        self.blend_equationi = fn("glBlendEquationSeparatei", u, u, u)
-
-
-_calls: dict[int, _Calls] = {}
-
-
-def calls(ctx: moderngl.Context) -> _Calls:
-    """The raw entry points of ``ctx``."""
-    gl = _calls.get(id(ctx))
-    if gl is None:
-        gl = _calls[id(ctx)] = _Calls(ctx)
-    return gl
-
-
-def _set(gl: _Calls, cap: int, on: bool) -> None:
+def _set(gl: GLCalls, cap: int, on: bool) -> None:
     (gl.enable if on else gl.disable)(cap)
 
 
-def _stencil_face(gl: _Calls, face: int, s: Stencil) -> None:
+def _stencil_face(gl: GLCalls, face: int, s: Stencil) -> None:
     gl.stencil_func(face, _FUNCS[s.func], s.ref, s.value_mask)
     gl.stencil_op(face, STENCIL_OPS[s.sfail], STENCIL_OPS[s.dpfail], STENCIL_OPS[s.dppass])
     gl.stencil_mask(face, s.write_mask)
@@ -80,7 +40,7 @@ def _stencil_face(gl: _Calls, face: int, s: Stencil) -> None:
 def apply_fragment_state(ctx: moderngl.Context, state: RenderState) -> None:
     """Set (or turn off) every piece of ``state``'s per-fragment state moderngl does not set; after fbo.use(),
     which sets moderngl's own scissor."""
-    gl = calls(ctx)
+    gl = gl_calls(ctx)
     _set(gl, GL_SCISSOR_TEST, state.scissor is not None)
     if state.scissor is not None:
         gl.scissor(*state.scissor)
@@ -108,7 +68,7 @@ def apply_draw_buffers(ctx: moderngl.Context, state: RenderState, attachments: i
                        equations: dict[str, int]) -> None:
     """glDrawBuffers, and glColorMaski and glEnablei/glBlendFunci per draw buffer where the state gives them
     (after fbo.use(), which sets moderngl's own draw buffers and masks)."""
-    gl = calls(ctx)
+    gl = gl_calls(ctx)
     count = len(state.draw_buffers) if state.draw_buffers is not None else attachments
     if state.draw_buffers is not None:
         bufs = (ctypes.c_uint * count)(*(_GL_NONE if state.draw_buffer(i, attachments) is None
@@ -129,7 +89,7 @@ def apply_draw_buffers(ctx: moderngl.Context, state: RenderState, attachments: i
 def reset_fragment_state(ctx: moderngl.Context) -> None:
     """GL's initial values of the state :func:`apply_fragment_state` sets (the capabilities are off:
     pipeline.reference.defaults turns them off)."""
-    gl = calls(ctx)
+    gl = gl_calls(ctx)
     _stencil_face(gl, GL_FRONT_AND_BACK, Stencil(write_mask=0xFFFFFFFF, value_mask=0xFFFFFFFF))
     gl.logic_op(_LOGIC_OPS["copy"])
     gl.clear_stencil(0)
@@ -137,7 +97,7 @@ def reset_fragment_state(ctx: moderngl.Context) -> None:
 
 def clear_stencil(ctx: moderngl.Context, value: int) -> None:
     """glClearStencil and glClear of the bound framebuffer's stencil buffer, all its bits written."""
-    gl = calls(ctx)
+    gl = gl_calls(ctx)
     gl.stencil_mask(GL_FRONT_AND_BACK, 0xFFFFFFFF)
     gl.clear_stencil(value)
     gl.clear(GL_STENCIL_BUFFER_BIT)
@@ -145,7 +105,7 @@ def clear_stencil(ctx: moderngl.Context, value: int) -> None:
 
 def read_stencil(ctx: moderngl.Context, size: tuple[int, int]) -> np.ndarray:
     """The bound framebuffer's stencil buffer (H, W) uint8, row 0 at the bottom."""
-    gl = calls(ctx)
+    gl = gl_calls(ctx)
     out = np.zeros((size[1], size[0]), np.uint8)
     gl.pixel_store(0x0D05, 1)                          # GL_PACK_ALIGNMENT
     gl.read_pixels(0, 0, size[0], size[1], 0x1901, 0x1401, out.ctypes.data)   # GL_STENCIL_INDEX, UNSIGNED_BYTE
