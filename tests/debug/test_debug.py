@@ -186,18 +186,22 @@ def _pty_session(argv: list[str], commands: list[str]) -> str:
     os.close(slave)
     out = b""
 
-    def read_until_prompt(limit: float = 120.0) -> None:
+    def read_until_prompt(since: int, limit: float = 120.0) -> None:
+        """Read until a prompt that came after byte ``since`` (the last command's), so that no command is typed
+        ahead of the program (the terminal would echo it in the middle of the output before it)."""
         nonlocal out
         end = time.monotonic() + limit
-        while not out.rstrip().endswith(b"(pipeline)") and time.monotonic() < end:
+        while not (len(out) > since and out.rstrip().endswith(b"(pipeline)")) and time.monotonic() < end:
             if select.select([master], [], [], 0.5)[0]:
                 try:
                     out += os.read(master, 65536)
                 except OSError:
                     return
 
+    since = -1
     for command in commands:
-        read_until_prompt()
+        read_until_prompt(since)
+        since = len(out)
         os.write(master, (command + "\n").encode())
     proc.wait(timeout=120)
     while select.select([master], [], [], 0.2)[0]:
