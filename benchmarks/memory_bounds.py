@@ -9,15 +9,29 @@ of 268M fragments, about 7 minutes on this machine). Peaks are measured (tracema
 same framebuffer, so that the framebuffer's own arrays (colour, depth, a
 scratch index per pixel) are not counted: they scale with the framebuffer
 for any draw.
+
+``--meshes`` prints instead the peak of one draw of a 1M- and a 5M-triangle
+sphere (mesh.vert + normals.frag, depth test, back faces culled, 1280 x 720)
+on each engine, beside llvmpipe's time for the same draw: a draw past
+``CHUNK_PRIMITIVES`` runs from the vertex shader on in pieces of primitives,
+so its peak above the mesh's own arrays is set by the piece, not the mesh.
+Each case runs in a fresh process: the peak resident set (VmHWM, reset with
+/proc/self/clear_refs before the draw) is the draw's alone. Run it with
+another checkout on PYTHONPATH for the figures before.
 """
 
+import json
+import os
+import subprocess
 import sys
 import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
-from pipeline_frame import ROOT, sphere, uniforms
+from pipeline_frame import ROOT, gl_frame, sphere, uniforms
 
+import pipeline.gl.draw as draw_module
 from pipeline.gl.draw import draw
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
@@ -43,7 +57,77 @@ def peak(fb: Framebuffer, *args, **kwargs) -> tuple[float, float]:
     return value, seconds
 
 
+MESH_SIZE = (1280, 720)
+MESH_TRIANGLES = (1_000_000, 5_000_000)
+
+
+def _rss_mib(field: str) -> float:
+    """VmRSS or VmHWM (the peak since the last reset) of this process, in MiB."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1]) / 1024
+    raise RuntimeError(f"no {field} in /proc/self/status")
+
+
+def mesh_case(triangles: int, engine: str) -> dict[str, float]:
+    """One sphere draw on ``engine``, in this (fresh) process: seconds, and peaks above the mesh's arrays."""
+    program = Program(ROOT / "shaders" / "mesh.vert", ROOT / "shaders" / "normals.frag")
+    state = RenderState(cull="back")
+    u = uniforms(MESH_SIZE[0] / MESH_SIZE[1])
+    small, small_faces = sphere(20_000)          # the same shaders and stages run once: kernels loaded
+    draw(Framebuffer(*MESH_SIZE), program, small, u, indices=small_faces, state=state, engine=engine)
+    attributes, faces = sphere(triangles)
+    fb = Framebuffer(*MESH_SIZE)
+    fb.clear()
+    before = _rss_mib("VmRSS")
+    Path("/proc/self/clear_refs").write_text("5")          # VmHWM := VmRSS
+    t0 = time.perf_counter()
+    trace = draw(fb, program, attributes, u, indices=faces, state=state, engine=engine)
+    seconds = time.perf_counter() - t0
+    rss = _rss_mib("VmHWM") - before
+    fb.clear()
+    tracemalloc.start()
+    draw(fb, program, attributes, u, indices=faces, state=state, engine=engine)
+    traced = tracemalloc.get_traced_memory()[1] / 2**20
+    tracemalloc.stop()
+    mesh = (sum(a.nbytes for a in attributes.values()) + faces.nbytes) / 2**20
+    return {"seconds": seconds, "rss": rss, "traced": traced, "mesh": mesh,
+            "triangles": len(faces) // 3, "fragments": trace.counts["fragments"]}
+
+
+def meshes() -> None:
+    from pipeline.reference import reference_context
+
+    ctx = reference_context()
+    program = Program(ROOT / "shaders" / "mesh.vert", ROOT / "shaders" / "normals.frag")
+    u = uniforms(MESH_SIZE[0] / MESH_SIZE[1])
+    chunk = getattr(draw_module, "CHUNK_PRIMITIVES", None)
+    print(f"sphere draws at {MESH_SIZE[0]}x{MESH_SIZE[1]}, pieces of {chunk or 'all'} primitives; peaks are "
+          f"above the mesh's own arrays")
+    for triangles in MESH_TRIANGLES:
+        attributes, faces = sphere(triangles)
+        theirs = gl_frame(ctx, program, attributes, faces, u, MESH_SIZE, 1, RenderState(cull="back"))
+        del attributes, faces
+        for engine in ("numpy", "compiled"):
+            run = subprocess.run([sys.executable, __file__, "--mesh-case", str(triangles), engine],
+                                 capture_output=True, text=True, env=os.environ)
+            if run.returncode:
+                print(f"  {triangles:,} triangles, {engine}: failed\n{run.stderr[-2000:]}")
+                continue
+            c = json.loads(run.stdout.splitlines()[-1])
+            print(f"  {c['triangles']:>9,} triangles ({c['mesh']:.0f} MiB of arrays), {engine:<8}: "
+                  f"peak traced {c['traced']:6.0f} MiB, peak RSS +{c['rss']:6.0f} MiB; "
+                  f"ours {c['seconds']:6.1f} s, llvmpipe {theirs:6.2f} s ({c['seconds'] / theirs:.0f}x)")
+
+
 def main() -> None:
+    if "--mesh-case" in sys.argv:
+        at = sys.argv.index("--mesh-case")
+        print(json.dumps(mesh_case(int(sys.argv[at + 1]), sys.argv[at + 2])))
+        return
+    if "--meshes" in sys.argv:
+        meshes()
+        return
     huge = "--huge" in sys.argv
     size = (3840, 2160)
     program = Program(ROOT / "shaders" / "mesh.vert", ROOT / "shaders" / "normals.frag")

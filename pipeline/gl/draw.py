@@ -40,7 +40,7 @@ from pipeline.gl.stages.assembly import assemble
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
-from pipeline.gl.stages.interpolate import interpolate, with_planes
+from pipeline.gl.stages.interpolate import interpolate
 from pipeline.gl.stages.per_fragment import (
     ColorWrites,
     PixelLayers,
@@ -59,6 +59,11 @@ from pipeline.simd.fpstate import denormal_mode
 # it also keeps temporaries under glibc's 32 MiB mmap threshold, so they are
 # reused from the heap instead of page-faulted in afresh.
 CHUNK_FRAGMENTS = 200_000
+
+# An untraced draw of more primitives than this runs from the vertex shader on in pieces of this many
+# primitives, in draw order, so that no stage holds an array over the whole mesh past fetch; a traced
+# draw keeps every record whole.
+CHUNK_PRIMITIVES = 1 << 16
 
 
 @dataclass(frozen=True)
@@ -193,15 +198,44 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
         restart = restart_index(indices, state.primitive_restart, state.primitive_restart_fixed_index)
         vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current,
                          restart_index=restart, **command)
-    with out.timed("vertex shader"):
-        shader_engine, _ = choose_shader_engine(engine, trace, fb.width * fb.height, len(vertices.vertex_id))
-        shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
+    shader_engine, _ = choose_shader_engine(engine, trace, fb.width * fb.height, len(vertices.vertex_id))
+    out.seconds["vertex shader"] = 0.0                  # the stages' times in draw order
     with out.timed("assembly"):
-        primitives = assemble(shaded, mode, state.provoking_vertex)
+        primitives = assemble(vertices, mode, state.provoking_vertex)
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
-    if trace:
-        out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
-    return draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine)
+    if trace or len(primitives.primitive_id) <= CHUNK_PRIMITIVES:
+        with out.timed("vertex shader"):
+            shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
+        if trace:
+            out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
+        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine)
+    counts: dict[str, int] = {}
+    for part_vertices, part in _pieces(vertices, primitives):
+        with out.timed("vertex shader"):
+            shaded = shade_vertices(part_vertices, program.vertex, vs_uniforms, shader_engine,
+                                    program.unwritten_inputs)
+        piece = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False,
+                                 DrawTrace(seconds=out.seconds), engine, len(primitives.primitive_id))
+        for name, value in piece.counts.items():
+            counts[name] = counts.get(name, 0) + value
+        out.chain = piece.chain
+    out.counts.update(counts)
+    return out
+
+
+def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[tuple[r.Vertices, r.Primitives]]:
+    """The draw cut into runs of CHUNK_PRIMITIVES primitives, in draw order, each with the vertices it uses
+    (as llvmpipe's draw module splits a big draw, draw_pt_vsplit.c: a vertex that two pieces share is
+    shaded in each, to the same bits). The primitives keep their numbers in the draw."""
+    for lo in range(0, len(primitives.primitive_id), CHUNK_PRIMITIVES):
+        s = slice(lo, lo + CHUNK_PRIMITIVES)
+        used, rows = np.unique(primitives.vertices[s], return_inverse=True)
+        part_vertices = r.Vertices({k: a[used] for k, a in vertices.attributes.items()}, vertices.vertex_id[used],
+                                   rows.reshape(-1), instance_id=None if vertices.instance_id is None
+                                   else vertices.instance_id[used])
+        yield part_vertices, replace(primitives, vertices=rows.reshape(primitives.vertices[s].shape),
+                                     primitive_id=primitives.primitive_id[s],
+                                     instance_id=None if primitives.instance_id is None else primitives.instance_id[s])
 
 
 def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices, primitives: r.Primitives,
@@ -219,7 +253,10 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
         return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine)
 
 
-def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine) -> DrawTrace:
+def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
+                     in_draw: int | None = None) -> DrawTrace:
+    """:func:`draw_primitives`, of ``primitives`` that are a piece of a draw of ``in_draw`` primitives
+    (which picks the engines, as for the whole draw)."""
     out = out if out is not None else DrawTrace()
     interpolation = program.interpolation
     _check_clip_distances(state, shaded)
@@ -231,7 +268,8 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                          f"coordinates), got origin {fb.origin}")
     viewport = tuple(state.viewport or (ox, oy, fb.width, fb.height))
     chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
-                        len(primitives.primitive_id), fb.depth_format, fb.color_formats)
+                        len(primitives.primitive_id) if in_draw is None else in_draw, fb.depth_format,
+                        fb.color_formats)
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:
@@ -264,7 +302,8 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     ops = chain.ops
     tested = state.depth_test is not None or stencil_on(fb, state)    # a depth or stencil test runs
     work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and tested, out, trace, ops,
-                         primitives.gl_primitive_id, chain.shader_engine)
+                         primitives.gl_primitive_id, chain.shader_engine,
+                         outlines=primitives.mode == "triangles" and state.polygon_mode != "fill")
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -343,11 +382,14 @@ class _FragmentWork:
 
     def __init__(self, fb: Framebuffer, program: Program, uniforms: Mapping[str, Any], state: RenderState,
                  early_z: bool, out: DrawTrace, trace: bool, ops: EngineOps,
-                 gl_primitive_id: np.ndarray | None = None, engine: str = "numpy") -> None:
+                 gl_primitive_id: np.ndarray | None = None, engine: str = "numpy", outlines: bool = False) -> None:
         self.fb, self.program, self.uniforms, self.state = fb, program, uniforms, state
         self.early_z, self.out, self.trace, self.ops = early_z, out, trace, ops
         self.gl_primitive_id = gl_primitive_id     # of each primitive of an instanced draw
         self.engine = engine             # the fragment shader's (the chain's shader engine)
+        # A primitive covers each pixel once, which lets one primitive's fragments go as one layer, but a
+        # triangle of polygon mode line or point is its edges or corners, which share pixels.
+        self.outlines = outlines
         self.fragments = self.shaded = 0
         self.ox, self.oy = fb.origin             # fragments are in window coordinates, the buffers from the origin
         self.tested = state.depth_test is not None or stencil_on(fb, state)   # a depth or stencil test runs
@@ -367,7 +409,7 @@ class _FragmentWork:
         with self.out.timed("depth test"):
             live = slice(None) if helper is None else ~helper
             layers = self.ops.pixel_layers(self.fb, fragments.x[live] - self.ox, fragments.y[live] - self.oy,
-                                              fragments.primitive_id[live])
+                                              self._primitives(fragments, live))
             passed = np.zeros(len(fragments.x), dtype=bool)
             passed[live] = self.ops.depth_test(self.fb, fragments.x[live] - self.ox, fragments.y[live] - self.oy,
                                                fragments.depth[live], self.state, layers,
@@ -403,8 +445,13 @@ class _FragmentWork:
     def _writes(self, fragments: r.Fragments, shaded: r.ShadedFragments, keep: np.ndarray | None) -> ColorWrites:
         x, y = fragments.x - self.ox, fragments.y - self.oy
         if self.fb.plain:
-            return self.ops.color_writes(self.fb, x, y, shaded.color, keep, fragments.primitive_id)
-        return self.ops.color_writes(self.fb, x, y, shaded.color, keep, fragments.primitive_id, shaded.outputs)
+            return self.ops.color_writes(self.fb, x, y, shaded.color, keep, self._primitives(fragments))
+        return self.ops.color_writes(self.fb, x, y, shaded.color, keep, self._primitives(fragments), shaded.outputs)
+
+    def _primitives(self, fragments: r.Fragments, rows: Any = slice(None)) -> np.ndarray | None:
+        """The primitive of each fragment, for the layers of the depth test and the writes; None where one
+        primitive may cover a pixel twice."""
+        return None if self.outlines else fragments.primitive_id[rows]
 
     def write(self, done: _Shaded) -> None:
         """The depth test after the shader (if any), blending and the colour writes."""
@@ -495,7 +542,6 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
         prepared = prepare(*chunk)
         return prepared if then is None else then(prepared)
 
-    tris = with_planes(tris, interpolation) if len(chunks) > 1 else tris
     pending: deque[Future] = deque()
     for chunk in chunks:
         pending.append(run(task, *chunk))

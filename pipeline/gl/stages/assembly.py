@@ -19,13 +19,14 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.errors import InputError
-from pipeline.gl.stages.records import Primitives, ShadedVertices
+from pipeline.gl.stages.records import Primitives, ShadedVertices, Vertices
 
 MODES = ("points", "lines", "line_strip", "line_loop", "triangles", "triangle_strip", "triangle_fan")
 
 
-def assemble(shaded: ShadedVertices, mode: str, provoking_vertex: str = "last") -> Primitives:
-    """Primitives of ``mode`` over the draw's vertex sequence, run by run (module docstring)."""
+def assemble(shaded: Vertices | ShadedVertices, mode: str, provoking_vertex: str = "last") -> Primitives:
+    """Primitives of ``mode`` over the draw's vertex sequence, run by run (module docstring). It reads the
+    sequence, its runs and instances only, which vertex fetch makes: a draw assembles before shading."""
     if mode not in MODES:
         raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
     e = shaded.elements
@@ -93,7 +94,7 @@ def _cut(e: np.ndarray, mode: str, j: np.ndarray, length: np.ndarray | int, run_
     return np.stack([b, c, hub] if first else [hub, b, c], axis=1)
 
 
-def _numbered(shaded: ShadedVertices, mode: str, v: np.ndarray) -> Primitives:
+def _numbered(shaded: Vertices | ShadedVertices, mode: str, v: np.ndarray) -> Primitives:
     """The primitives with their numbers in the draw and, instanced, their instance and gl_PrimitiveID."""
     kind = "points" if mode == "points" else "lines" if mode.startswith("line") else "triangles"
     k = {"points": 1, "lines": 2, "triangles": 3}[kind]

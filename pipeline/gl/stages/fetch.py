@@ -199,17 +199,19 @@ def _sequence(n: int, indices: ArrayLike | None, first: Counts, count: Counts, b
             starts += (at + bounds - np.arange(len(bounds))).tolist()
         else:
             starts.append(at)
-        sequence = raw + base
+        sequence = raw
+        if base:
+            sequence += base                  # raw is fetch's own copy: in place, one array of the indices' length
         bad = (sequence < 0) | (sequence >= n)
         if bad.any():
             i = int(np.argmax(bad))
             where = int(np.flatnonzero(~restart)[i]) if restart_index is not None else i
             shift = f" + base_vertex {base}" if base else ""
-            raise InputError(f"index {int(raw[i])}{shift} at position {start + where} is out of range for "
+            raise InputError(f"index {int(sequence[i]) - base}{shift} at position {start + where} is out of range for "
                              f"{n} vertices")
         parts.append(sequence)
         at += len(sequence)
-    sequence = np.concatenate(parts) if parts else np.zeros(0, np.int64)
+    sequence = parts[0] if len(parts) == 1 else np.concatenate(parts) if parts else np.zeros(0, np.int64)
     starts_arr = np.asarray(starts, np.int64)
     # Runs with no vertices start no primitive: keep one start per distinct position below the end.
     starts_arr = np.unique(starts_arr[starts_arr < len(sequence)]) if len(sequence) else np.zeros(1, np.int64)
