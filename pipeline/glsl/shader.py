@@ -323,12 +323,14 @@ class Shader:
 
     def trace(self, inputs: Mapping[str, ArrayLike] | None = None, uniforms: Mapping[str, Any] | None = None,
               invocation: int = 0, builtins: Mapping[str, ArrayLike] | None = None,
-              quads: bool = False) -> ShaderTrace:
+              quads: bool = False, watchdog: Watchdog | None = None) -> ShaderTrace:
         """The GLSL lines invocation ``invocation`` executes, in order: the values each computes and the
         named variables after it. ``print()`` of the result starts with the inputs and uniforms.
 
         With ``quads`` (as for :meth:`run`) the invocation's whole 2x2 quad runs, so that its
         derivatives and texture lookups are those of the draw; the trace follows the one invocation.
+        A loop that runs past ``watchdog`` (as for :meth:`run`: default a million loop passes or 30 s)
+        raises :class:`~pipeline.glsl.executor.watchdog.ShaderTimeout`.
         """
         inputs, builtins = dict(inputs or {}), dict(builtins or {})
         n = _count(self.interface, inputs, builtins, None)
@@ -341,7 +343,7 @@ class Shader:
         if "gl_VertexID" in self.interface.inputs and "gl_VertexID" not in one_builtins:
             one_builtins["gl_VertexID"] = np.array([invocation])
         tracer = Tracer()
-        with budget() as b:
+        with budget(watchdog) as b:
             execution = self._prepare(one, uniforms or {}, one_builtins, count, tracer, b, quads)
             execution.traced_lane = invocation - first
             self._execute(execution)

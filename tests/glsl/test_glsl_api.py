@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
+from pipeline.errors import InputError
 from pipeline.glsl import ShaderCompileError, UnsupportedInstruction, compile_shader
+from pipeline.glsl.executor.watchdog import ShaderTimeout, Watchdog
 from pipeline.reference.shaders import run_vertex_shader
 
 MVP = "in vec4 p;\nuniform mat4 m;\nout vec4 col0;\nvoid main() {\n    col0 = m * vec4(1.0, 0.0, 0.0, 0.0);\n    gl_Position = m * p;\n}\n"
@@ -145,3 +147,34 @@ def test_trace_shows_what_it_was_given_and_each_lines_computed_values():
     step, = fs.trace({"x": np.array([2.0], np.float32)}, {})
     assert [t for t, _ in step.computed][:3] == ["x * x", "1.0 + (x * x)", "1.0 / (1.0 + (x * x))"]
     assert dict(step.computed)["1.0 / (1.0 + (x * x))"] == pytest.approx(0.2)
+
+
+LONG_LOOP = ("in float k;\nuniform int n;\nout vec4 c;\nvoid main() {\n    float s = 0.0;\n"
+             "    for (int i = 0; i < n; i++) {\n        s += float(i) * k;\n    }\n    c = vec4(s);\n}\n")
+
+
+def test_trace_stops_at_its_watchdog_with_the_draws_named_timeout():
+    """Shader.trace takes watchdog= as draw and run do: a loop of 200k passes stops at it with ShaderTimeout
+    (a PipelineError naming the loop's line), by passes or by seconds."""
+    shader = compile_shader(LONG_LOOP, "fragment")
+    with pytest.raises(ShaderTimeout, match=r"<string>:6: this loop was still running in invocation 0 after "
+                                            r"1,000 loop passes: stopped by the watchdog"):
+        shader.trace({"k": [0.5]}, {"n": 200_000}, watchdog=Watchdog(iterations=1_000))
+    with pytest.raises(ShaderTimeout, match=r"after 0.2 s: stopped by the watchdog"):
+        shader.trace({"k": [0.5]}, {"n": 200_000}, watchdog=Watchdog(seconds=0.2))
+    with pytest.raises(InputError, match="watchdog must be a Watchdog, got 5"):
+        shader.trace({"k": [0.5]}, {"n": 3}, watchdog=5)
+
+
+def test_a_loops_trace_shows_each_pass_as_the_first_one_shows_it():
+    """Each instruction's text is made once per trace: every pass of the loop names its values the same,
+    and the values are those of Python's float32 arithmetic."""
+    steps = compile_shader(LONG_LOOP, "fragment").trace({"k": [0.5]}, {"n": 40}, watchdog=Watchdog(iterations=41))
+    body = [s for s in steps if s.line == 7]
+    assert len(body) == 40
+    assert {tuple(t for t, _ in s.computed) for s in body} == {("float(i)", "float(i) * k", "s + (float(i) * k)")}
+    s = np.float32(0)
+    for i, step in enumerate(body):
+        s = np.float32(s + np.float32(i) * np.float32(0.5))
+        assert dict(step.computed)["s + (float(i) * k)"] == s and step.variables["s"] == s
+    assert steps[-1].variables["c"] == [float(s)] * 4

@@ -19,10 +19,22 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.glsl.executor import arith, derivatives, images, std450
-from pipeline.glsl.executor.values import Mask, Value, broadcast_lanes, gather, scatter, stack, where, zeros
+from pipeline.glsl.executor import arith, derivatives, expressions, images, std450
+from pipeline.glsl.executor.values import (
+    Mask,
+    Value,
+    broadcast_lanes,
+    gather,
+    scatter,
+    stack,
+    to_python,
+    tree_map,
+    where,
+    zeros,
+)
 from pipeline.glsl.executor.watchdog import DEFAULT, Budget, ShaderTimeout
-from pipeline.glsl.frontend.grammar import Instruction
+from pipeline.glsl.frontend.grammar import Instruction, grammar
+from pipeline.glsl.frontend.interface import BUILTIN_NAMES
 from pipeline.glsl.frontend.module import Function, Module, Type, UnsupportedInstruction
 from pipeline.simd.float32 import fma
 
@@ -78,6 +90,8 @@ class Tracer:
     stack: tuple[str, ...] = ()          # the GLSL call stack of the line ``last``
     texts: dict[int, str] = field(default_factory=dict)
     computed: list[tuple[str, Any]] = field(default_factory=list)
+    listed: dict[int, tuple[str, Type] | None] = field(default_factory=dict)   # by result id: (text, type) of a
+                                         # value the trace lists, None for one it does not (Execution._note)
 
 
 class Execution:
@@ -100,6 +114,7 @@ class Execution:
         for vid, cell in globals_.items():      # module-scope variables are pointers to their storage
             self.constants[vid] = Pointer(cell, 0, (), (), module.variables[vid].type)
         self.named_locals: list[tuple[str, list, Type]] = []
+        self._globals_shown: list[tuple[str, list, int | None, Type]] | None = None   # what snapshot() shows
 
     def vector_ids(self) -> np.ndarray:
         """Each lane's SIMD vector as llvmpipe would run it: given, or each quad, or 8 lanes in turn."""
@@ -335,26 +350,35 @@ class Execution:
 
     def _note(self, inst: Instruction, value: Any) -> None:
         """Record the GLSL-like text of a result and, unless it only moves a value, the value itself."""
-        from pipeline.glsl.executor import expressions
-        from pipeline.glsl.executor.values import to_python
-        from pipeline.glsl.frontend.grammar import grammar
-
         tracer = self.tracer
+        listed = tracer.listed.get(inst.result, False)  # type: ignore[union-attr]
+        if listed is False:                          # the first time: its text and whether its value is listed
+            listed = self._describe(inst)
+            tracer.listed[inst.result] = listed  # type: ignore[union-attr]
+        if listed is not None:
+            text, t = listed
+            tracer.computed.append((text, to_python(self._traced(value), t, self._member)))  # type: ignore[union-attr]
+
+    def _describe(self, inst: Instruction) -> tuple[str, Type] | None:
+        """The text of ``inst``'s result, kept in the tracer's texts, and its type where a trace lists its value.
+
+        An instruction's text is made of its operands' (names, constants and the texts of the instructions
+        that dominate it), so it is the same every time the instruction runs: made once per trace."""
         text = expressions.describe(inst, self._text, self.module, grammar().glsl_std_450)
         if text is None:
-            return
-        tracer.texts[inst.result] = text  # type: ignore[union-attr]
+            return None
+        self.tracer.texts[inst.result] = text  # type: ignore[union-attr]
         t = self.module.value_types.get(inst.result)
         if inst.name in expressions.QUIET or t is None or t.kind in ("pointer", "struct", "void", "image", "sampled_image"):
-            return
-        names = self.module.member_names
-        tracer.computed.append((text, to_python(self._traced(value), t,  # type: ignore[union-attr]
-                                                lambda st, i: names.get((st.id, i), f"member{i}"))))
+            return None
+        return text, t
+
+    def _member(self, struct: Type, i: int) -> str:
+        """A struct member's name for a trace (``member<i>`` where the module names none)."""
+        return self.module.member_names.get((struct.id, i), f"member{i}")
 
     def _text(self, value_id: int) -> str:
         """An operand's text: an expression seen before, a variable's name, or a constant's value."""
-        from pipeline.glsl.executor.values import to_python
-
         known = self.tracer.texts.get(value_id)  # type: ignore[union-attr]
         if known is not None:
             return known
@@ -372,22 +396,23 @@ class Execution:
 
     def _traced(self, v: Value) -> Value:
         """The traced invocation's lane of ``v`` (lane ``traced_lane``; values the same for all lanes as they are)."""
-        from pipeline.glsl.executor.values import tree_map
-
         lane = self.traced_lane
         return v if lane == 0 else tree_map(lambda leaf: leaf[lane:lane + 1] if leaf.shape[0] > 1 else leaf, v)
 
     def snapshot(self) -> dict[str, Any]:
         """The named local and output variables of the traced invocation, as Python values."""
-        from pipeline.glsl.executor.values import to_python
+        out = {name: to_python(self._traced(cell[0]), t, self._member) for name, cell, t in self.named_locals}
+        for name, cell, member, t in self._shown_globals():
+            value = cell[0] if member is None else cell[0][member]
+            out[name] = to_python(self._traced(value), t, self._member)
+        return out
 
-        names = self.module.member_names
-        member = lambda t, i: names.get((t.id, i), f"member{i}")
-        out = {}
-        for name, cell, t in self.named_locals:
-            out[name] = to_python(self._traced(cell[0]), t, member)
-        from pipeline.glsl.frontend.interface import BUILTIN_NAMES
-
+    def _shown_globals(self) -> list[tuple[str, list, int | None, Type]]:
+        """(name, storage cell, member or None, type) of the output and private variables a snapshot shows,
+        gl_PerVertex's gl_Position and gl_PointSize by their GLSL names: found once per run."""
+        if self._globals_shown is not None:
+            return self._globals_shown
+        shown: list[tuple[str, list, int | None, Type]] = []
         for vid, cell in self.globals.items():
             var = self.module.variables[vid]
             if var.storage not in ("Output", "Private"):
@@ -396,10 +421,11 @@ class Execution:
                 for i, member_type in enumerate(var.type.members):
                     builtin = self.module.member_decorations.get((var.type.id, i), {}).get("BuiltIn")
                     if builtin and builtin[0][0] in ("Position", "PointSize"):
-                        out[BUILTIN_NAMES[builtin[0][0]]] = to_python(self._traced(cell[0][i]), member_type, member)
+                        shown.append((BUILTIN_NAMES[builtin[0][0]], cell, i, member_type))
             elif var.name:
-                out[var.name] = to_python(self._traced(cell[0]), var.type, member)
-        return out
+                shown.append((var.name, cell, None, var.type))
+        self._globals_shown = shown
+        return shown
 
 
 @dataclass
@@ -667,8 +693,6 @@ def _op_ext_inst(ex, inst, values, mask, rtype):
     set_name = ex.module.ext_sets[inst.operands[0]]
     if set_name != "GLSL.std.450":
         raise UnsupportedInstruction(f"{where_line(inst)}: extended instruction set {set_name} is not supported")
-    from pipeline.glsl.frontend.grammar import grammar
-
     name = grammar().glsl_std_450.get(inst.operands[1], str(inst.operands[1]))
     args = [values[i] for i in inst.operands[2:]]
     if name == "Fma" and "NoContraction" in ex.module.decorations.get(inst.result, {}):
