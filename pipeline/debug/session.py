@@ -156,7 +156,7 @@ class Debugger(cmd.Cmd):
             for o in reversed(self.frame.objects):
                 try:
                     trace = steps.shader_trace(o.call, o.trace, pixel=(x, y))
-                except PipelineError:
+                except steps.NoFragment:             # not this object's pixel; a shader's timeout is not that
                     continue
                 shader = o.call.program.fragment
                 break
@@ -265,7 +265,7 @@ class Debugger(cmd.Cmd):
             for o in reversed(self.frame.objects):      # the object drawn last on the pixel
                 try:
                     trace = steps.shader_trace(o.call, o.trace, pixel=(x, y))
-                except PipelineError:
+                except steps.NoFragment:             # not this object's pixel; a shader's timeout is not that
                     continue
                 self._say(f"object {o.name}:\n{trace}")
                 return

@@ -348,6 +348,11 @@ def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
                         int(replay.stencil[0, 0]) if replay.stencil is not None else None)
 
 
+class NoFragment(InputError):
+    """No fragment of the draw was shaded at the pixel asked for (:func:`shader_trace`): a caller looking for the
+    object drawn last there goes on to the next; any other error is the trace's own."""
+
+
 def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None, instance: int = 0,
                  pixel: tuple[int, int] | None = None) -> ShaderTrace:
     """The vertex shader run for vertex ``vertex`` (of ``instance``), or the fragment shader for the last fragment
@@ -375,7 +380,7 @@ def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None, in
         if len(rows):
             last = (f, int(rows[-1]))
     if last is None:
-        raise InputError(f"no fragment was shaded at pixel ({x}, {y})")
+        raise NoFragment(f"no fragment was shaded at pixel ({x}, {y})")
     fragments, row = last
     inputs, builtins = shader_inputs(fragments, shader, trace.primitives.gl_primitive_id)
     return shader.trace(inputs, fs_uniforms, row, builtins, quads=fragments.helper is not None)

@@ -95,7 +95,7 @@ class Workbench:
             for o in reversed(self.frame.objects):
                 try:
                     trace = steps.shader_trace(o.call, o.trace, pixel=pixel)
-                except InputError:                   # no fragment of this object there; a timeout is not that
+                except steps.NoFragment:             # no fragment of this object there; a timeout is not that
                     continue
                 shader = o.call.program.fragment
                 self.target = f"pixel ({pixel[0]}, {pixel[1]}) of {o.name}"

@@ -447,3 +447,29 @@ def test_every_stage_a_chain_can_have_has_its_space_and_diff_rows():
     names = {name for chain in chains for name in chain.names if name != "blend + write"}
     assert {"polygon mode", "polygon offset", "point setup", "line setup"} <= names
     assert names <= set(_SPACE_OF_STAGE) and names <= set(_DIFF_ROWS)
+
+
+def test_glsl_and_shader_pixel_let_a_shaders_own_error_through_as_one_line(tmp_path, capsys, monkeypatch):
+    """'glsl pixel' and 'shader pixel' look for the object drawn last on the pixel; an error of the shader's trace
+    there (its watchdog, here) is that error's one line, not 'no object shaded a fragment', and the session
+    goes on. A pixel no object covers still says so."""
+    from pipeline.glsl.executor.watchdog import ShaderTimeout
+    from tests.debug.test_pictures import ABOVE_BELOW
+
+    def timed_out(self, *args, **kwargs):
+        raise ShaderTimeout("lit.frag", 12, 0, "30 s")
+
+    scene_file = tmp_path / "two.toml"
+    scene_file.write_text(ABOVE_BELOW)
+    frame = pl.render(pl.load_scene(text=ABOVE_BELOW))
+    y, x = (int(v) for v in np.argwhere(frame.framebuffer.color[..., 0] > 100)[0])
+    monkeypatch.setattr(pl.glsl.Shader, "trace", timed_out)
+    script = tmp_path / "s.txt"
+    script.write_text(f"glsl pixel {x} {y}\nshader pixel {x} {y}\nglsl pixel 0 0\nstages\nquit\n")
+    assert main(["debug", str(scene_file), "--script", str(script)]) == 0
+    out = capsys.readouterr().out
+    errors = [line for line in out.splitlines() if line.startswith("error:")]
+    timeout = ("error: lit.frag:12: this loop was still running in invocation 0 after 30 s: stopped by the watchdog "
+               "(pass watchdog=Watchdog(...) to allow more)")
+    assert errors == [timeout, timeout, "error: no object shaded a fragment at pixel (0, 0)"]
+    assert "fetch" in out.split("(pipeline) stages\n", 1)[1]         # the session went on
