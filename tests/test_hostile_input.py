@@ -19,6 +19,7 @@ from pipeline import draw as draw_module
 from pipeline import transforms as tf
 from pipeline.debug import steps
 from pipeline.errors import InputError, InputTypeError, PipelineError
+from pipeline.gl.stages.fetch import fetch
 from pipeline.glsl import compile_shader
 from pipeline.glsl.executor.watchdog import ShaderTimeout, Watchdog
 from pipeline.glsl.frontend.compiler import ShaderCompileError
@@ -394,8 +395,34 @@ def traced(white):
     (lambda t: tf.compose(np.eye(4), np.eye(3)), InputError,
      r"^compose takes matrices of one size: matrices\[0\] is 4x4, matrices\[1\] is 3x3"),
     (lambda t: tf.compose(np.zeros((2, 4, 4)), np.zeros((3, 4, 4))), InputError, r"do not broadcast together"),
+    # The integer checks of framebuffers, textures and vertex fetch are pipeline.math.checks.integer: bools are
+    # not integers (True was attachment 1 and instances=True one instance), and the message names key and value.
+    (lambda t: Framebuffer(2.5, 2), InputTypeError, r"^framebuffer width must be an integer, got 2.5$"),
+    (lambda t: Framebuffer(2, 2, origin=(0, True)), InputTypeError, r"^framebuffer origin y must be an integer, "
+                                                                    r"got True$"),
+    (lambda t: Framebuffer(2, 2).clear_buffer(True, [0, 0, 0, 1]), InputTypeError,
+     r"^clear_buffer attachment must be an integer, got True$"),
+    (lambda t: Framebuffer(2, 2).texture(1), InputError, r"^texture attachment \(or 'depth'\) must be in \[0, 0\], "
+                                                         r"got 1$"),
+    (lambda t: Framebuffer(2, 2).clear(scissor=(0, 0, -1, 2)), InputError,
+     r"^clear scissor width must be at least 0, got -1$"),
+    (lambda t: Framebuffer(2, 2).clear(scissor=(0, 0.5, 1, 2)), InputTypeError,
+     r"^clear scissor y must be an integer, got 0.5$"),
+    (lambda t: pl.Texture(np.zeros((2, 2, 4), np.uint8), max_level=np.int64(5000)), InputError,
+     r"^max_level must be in \[0, 1000\], got 5000$"),
+    (lambda t: pl.Texture(np.zeros((2, 2, 4), np.uint8), base_level=True), InputTypeError,
+     r"^base_level must be an integer, got True$"),
+    (lambda t: fetch({"p": np.zeros((3, 2))}, instances=True), InputTypeError,
+     r"^instances must be an integer, got True$"),
+    (lambda t: fetch({"p": np.zeros((3, 2))}, divisors={"p": 0.5}), InputTypeError,
+     r"^divisor of 'p' \(glVertexAttribDivisor\) must be an integer, got 0.5$"),
+    (lambda t: fetch({"p": np.zeros((3, 2))}, first=np.float32(1)), InputTypeError,
+     r"^first must be an integer, got 1.0$"),
 ], ids=["pixel float", "pixel strings", "pixel bool", "pixel huge", "primitive float", "primitive None",
-        "vertex string", "clear depth string", "clear depth list", "compose 4 and 3", "compose stacks"])
+        "vertex string", "clear depth string", "clear depth list", "compose 4 and 3", "compose stacks",
+        "framebuffer width float", "framebuffer origin bool", "clear_buffer attachment bool",
+        "texture attachment range", "scissor negative width", "scissor float", "texture max_level",
+        "texture base_level bool", "instances bool", "divisor float", "first float"])
 def test_api_arguments_of_the_wrong_kind_are_named_errors(traced, call, error, message):
     with pytest.raises(error, match=message):
         call(traced)

@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError, shown
+from pipeline.math.checks import integer
 from pipeline.textures.formats import FORMATS, linear_to_srgb8, to_half_toward_zero
 from pipeline.textures.texture import Texture
 
@@ -52,11 +53,7 @@ class Framebuffer:
     def __init__(self, width: int, height: int, depth: str = "depth32f", color: str | tuple[str, ...] = "rgba8",
                  origin: tuple[int, int] = (0, 0)) -> None:
         for name, value in (("width", width), ("height", height), ("origin x", origin[0]), ("origin y", origin[1])):
-            if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
-                raise InputError(f"framebuffer {name} must be an integer, got {shown(value)}")
-            if not (1 if name in ("width", "height") else 0) <= value <= MAX_SIZE:
-                raise InputError(f"framebuffer {name} must be in [{int(name in ('width', 'height'))}, {MAX_SIZE}], "
-                                 f"got {value}")
+            integer(f"framebuffer {name}", value, int(name in ("width", "height")), MAX_SIZE)
         if depth not in DEPTH_FORMATS:
             raise InputError(f"framebuffer depth must be one of {', '.join(DEPTH_FORMATS)}, got {shown(depth)}")
         formats = (color,) if isinstance(color, str) else color
@@ -119,16 +116,14 @@ class Framebuffer:
                 clamped = unorm_depth_value(np.rint(np.float64(clamped) * top), self.depth_unorm_bits)
             self.depth[region] = clamped
         if stencil is not None:
-            if not isinstance(stencil, (int, np.integer)) or isinstance(stencil, bool):
-                raise InputError(f"clear stencil must be a whole number, got {shown(stencil)}")
+            integer("clear stencil", stencil)
             if self.stencil is not None:              # glClearStencil keeps the buffer's bits of the value
                 self.stencil[region] = int(stencil) & 0xFF
 
     def clear_buffer(self, attachment: int, value: ArrayLike) -> None:
         """glClearBuffer(GL_COLOR, attachment, value): ``value`` converted as the attachment's format takes it
         (an integer attachment takes whole numbers, as glClearBufferiv and glClearBufferuiv)."""
-        if not (isinstance(attachment, (int, np.integer)) and 0 <= attachment < len(self.attachments)):
-            raise InputError(f"clear_buffer attachment must be in [0, {len(self.attachments)}), got {shown(attachment)}")
+        integer("clear_buffer attachment", attachment, 0, len(self.attachments) - 1)
         fmt = self.color_formats[attachment]
         v = np.asarray(value)
         if v.shape != (4,) or (COLOR_FORMATS[fmt][2] == "int" and not np.issubdtype(v.dtype, np.integer)) \
@@ -146,9 +141,7 @@ class Framebuffer:
         settings = {"min_filter": "nearest", **settings}
         if attachment == "depth":
             return Texture(self.depth[..., None], format="depth_component32f", **settings)  # type: ignore[arg-type]
-        if not (isinstance(attachment, (int, np.integer)) and 0 <= attachment < len(self.attachments)):
-            raise InputError(f"texture attachment must be 'depth' or in [0, {len(self.attachments)}), "
-                             f"got {shown(attachment)}")
+        integer("texture attachment (or 'depth')", attachment, 0, len(self.attachments) - 1)
         fmt = self.color_formats[attachment]
         if fmt not in FORMATS:
             raise InputError(f"a {fmt} attachment cannot be sampled here yet: textures take "
@@ -190,12 +183,11 @@ class Framebuffer:
 
 def _scissor_region(fb: Framebuffer, scissor: tuple[int, int, int, int]) -> tuple[slice, slice]:
     """The (rows, columns) of ``fb`` inside a scissor box (x, y, width, height)."""
-    if not (isinstance(scissor, (tuple, list)) and len(scissor) == 4
-            and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in scissor)
-            and scissor[2] >= 0 and scissor[3] >= 0):
+    if not (isinstance(scissor, (tuple, list)) and len(scissor) == 4):
         raise InputError(f"clear scissor must be (x, y, width, height), four whole numbers with width and "
                          f"height >= 0, got {shown(scissor)}")
-    x, y, w, h = (int(v) for v in scissor)
+    x, y, w, h = (integer(f"clear scissor {name}", v, 0 if name in ("width", "height") else None)
+                  for name, v in zip(("x", "y", "width", "height"), scissor))
     return (slice(min(max(y, 0), fb.height), min(max(y + h, 0), fb.height)),
             slice(min(max(x, 0), fb.width), min(max(x + w, 0), fb.width)))
 

@@ -30,10 +30,15 @@ def finite(name: str, value: ArrayLike, last: int | None = None) -> np.ndarray:
     return arr
 
 
+def is_integer(value: object) -> bool:
+    """Whether ``value`` is what :func:`integer` takes: an int or NumPy integer, not a bool."""
+    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+
+
 def integer(name: str, value: object, lo: int | None = None, hi: int | None = None) -> int:
     """``value`` as a Python int, for an index or a count: an int or NumPy integer (not a bool, not 1.5, not
     "3"; InputTypeError), within [lo, hi] where given (InputError)."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+    if not is_integer(value):
         raise InputTypeError(f"{name} must be an integer, got {shown(value)}")
     if (lo is not None and value < lo) or (hi is not None and value > hi):
         bounds = f"in [{lo}, {hi}]" if lo is not None and hi is not None else \

@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError, shown
+from pipeline.math.checks import integer
 from pipeline.textures.formats import FORMATS, Format, decode, encode
 from pipeline.textures.sampling import Request, sample
 
@@ -149,8 +150,8 @@ class Texture:
         self.wrap = tuple(_choice(name, default_wrap if value is None else value, RECT_WRAPS if rect else WRAPS, rect)
                           for name, value in (("wrap_s", wrap_s), ("wrap_t", wrap_t), ("wrap_r", wrap_r)))
         self.border_color = _border(border_color, self.fmt)
-        self.base_level = _integer("base_level", base_level, 0, DEFAULT_MAX_LEVEL)
-        self.max_level = _integer("max_level", max_level, 0, DEFAULT_MAX_LEVEL)
+        self.base_level = integer("base_level", base_level, 0, DEFAULT_MAX_LEVEL)
+        self.max_level = integer("max_level", max_level, 0, DEFAULT_MAX_LEVEL)
         self.min_lod, self.max_lod, self.lod_bias = (_finite(n, v) for n, v in
                                                      (("min_lod", min_lod), ("max_lod", max_lod),
                                                       ("lod_bias", lod_bias)))
@@ -379,14 +380,6 @@ def _swizzle(value: Any) -> tuple[str, ...]:
         raise InputError(f"swizzle must be 4 of {', '.join(SWIZZLES)} (the sources of r, g, b, a), "
                          f"got {shown(value)}")
     return tuple(_choice(f"swizzle[{i}]", v, SWIZZLES) for i, v in enumerate(value))
-
-
-def _integer(name: str, value: Any, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise InputTypeError(f"{name} must be an integer, got {shown(value)}")
-    if not lo <= int(value) <= hi:
-        raise InputError(f"{name} must be in [{lo}, {hi}], got {value}")
-    return int(value)
 
 
 def _finite(name: str, value: Any) -> float:

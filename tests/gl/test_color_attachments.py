@@ -118,7 +118,7 @@ def test_clear_and_clear_buffer():
     assert fb.attachments[1][..., 0].tolist() == [[7] * 4] * 3 and fb.attachments[0][2, 3].tolist() == [1, 2, 3, 4]
     with pytest.raises(InputError, match=r"clear_buffer value for a r32ui attachment must be 4 whole numbers"):
         fb.clear_buffer(1, [0.5, 0, 0, 0])
-    with pytest.raises(InputError, match=r"clear_buffer attachment must be in \[0, 3\)"):
+    with pytest.raises(InputError, match=r"clear_buffer attachment must be in \[0, 2\], got 3"):
         fb.clear_buffer(3, [0, 0, 0, 0])
 
 

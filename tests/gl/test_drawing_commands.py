@@ -168,10 +168,10 @@ def test_drawing_command_errors_name_the_value(program):
     attributes = {"pos": np.zeros((4, 2), np.float32), "offset": np.zeros((2, 2), np.float32)}
     fb = Framebuffer(4, 4)
     cases = [
-        (dict(instances=0), r"instances must be an integer >= 1, got 0"),
+        (dict(instances=0), r"instances must be at least 1, got 0"),
         (dict(instances=3, divisors={"offset": 1}), r"attribute 'offset' \(divisor 1\) has 2 rows; 3 instances"),
         (dict(divisors={"offst": 1}), r"divisor of 'offst': no attribute array of that name"),
-        (dict(divisors={"offset": -1}), r"divisor of 'offset' must be an integer >= 0"),
+        (dict(divisors={"offset": -1}), r"divisor of 'offset' \(glVertexAttribDivisor\) must be at least 0, got -1"),
         (dict(base_vertex=2), r"base_vertex is added to indices"),
         (dict(first=[0, 1], count=[2]), r"one entry per draw"),
         (dict(indices=np.array([0, 1, 3], np.uint32), base_vertex=1, divisors={"offset": 1}),

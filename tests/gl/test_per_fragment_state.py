@@ -334,7 +334,7 @@ def test_bad_per_fragment_state_is_refused_by_name():
             Stencil(**kwargs)
     with pytest.raises(InputError, match=r"framebuffer depth must be one of depth16, depth24"):
         Framebuffer(4, 4, depth="depth24_stencil")
-    with pytest.raises(InputError, match=r"clear stencil must be a whole number"):
+    with pytest.raises(InputTypeError, match=r"clear stencil must be an integer, got 0.5"):
         Framebuffer(4, 4).clear(stencil=0.5)
 
 

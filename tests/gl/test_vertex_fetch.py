@@ -76,5 +76,5 @@ def test_integer_inputs_take_integers_only_and_names_must_exist():
         draw(fb, program, {"pos": pos}, current={"colour": (1, 0, 0, 1)})
     with pytest.raises(ValueError, match=r"indices must be integers"):
         draw(fb, program, {"pos": pos}, indices=np.zeros((1, 3), np.float32))
-    with pytest.raises(ValueError, match=r"count must be an integer, got 2.5"):
+    with pytest.raises(TypeError, match=r"count must be an integer, got 2.5"):
         draw(fb, program, {"pos": pos}, count=2.5)

@@ -28,6 +28,7 @@ from numpy.typing import ArrayLike
 from pipeline.errors import InputError, shown
 from pipeline.gl.stages.records import Vertices
 from pipeline.glsl.frontend.interface import DEFAULT_CURRENT, Slot
+from pipeline.math.checks import integer, is_integer
 
 Counts = int | Sequence[int] | None
 
@@ -118,47 +119,41 @@ def fetch(attributes: Mapping[str, ArrayLike], indices: ArrayLike | None = None,
 
 def _check_instancing(instances: object, base_instance: object, divisors: Mapping[str, object],
                       arrays: Mapping[str, np.ndarray]) -> None:
-    for name, value, low in (("instances", instances, 1), ("base_instance", base_instance, 0)):
-        if not _is_integer(value) or value < low:   # type: ignore[operator]
-            raise InputError(f"{name} must be an integer >= {low}, got {shown(value)}")
+    integer("instances", instances, 1)
+    integer("base_instance", base_instance, 0)
     for name, d in divisors.items():
         if name not in arrays:
             raise InputError(f"divisor of {name!r}: no attribute array of that name; the arrays are {sorted(arrays)}")
-        if not _is_integer(d) or d < 0:              # type: ignore[operator]
-            raise InputError(f"divisor of {name!r} must be an integer >= 0 (glVertexAttribDivisor), got {shown(d)}")
-
-
-def _is_integer(value: object) -> bool:
-    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
+        integer(f"divisor of {name!r} (glVertexAttribDivisor)", d, 0)
 
 
 def _draws(first: Counts, count: Counts, base_vertex: Counts) -> list[tuple[int, int | None, int]]:
     """(first, count, base vertex) of each draw: one, or a multi-draw's, given as sequences."""
     multi = [v for v in (first, count) if isinstance(v, (Sequence, np.ndarray)) and not isinstance(v, (str, bytes))]
     if not multi:
-        if not _is_integer(base_vertex):
+        if not is_integer(base_vertex):
             raise InputError(f"base_vertex must be an integer (or, in a multi-draw, one per draw), "
                              f"got {shown(base_vertex)}")
         for name, value in (("first", first), ("count", count)):
-            if value is not None and not _is_integer(value):
-                raise InputError(f"{name} must be an integer, got {shown(value)}")
+            if value is not None:
+                integer(name, value)
         return [(int(first), None if count is None else int(count), int(base_vertex))]   # type: ignore[arg-type]
     size = None
     for name, value in (("first", first), ("count", count), ("base_vertex", base_vertex)):
-        if not _is_integer(value):
+        if not is_integer(value):
             if not isinstance(value, (Sequence, np.ndarray)) or isinstance(value, (str, bytes)) \
-                    or not all(_is_integer(v) for v in value):
+                    or not all(is_integer(v) for v in value):
                 raise InputError(f"{name} must be an integer or, in a multi-draw, a sequence of them, "
                                  f"got {shown(value)}")
             if size is not None and len(value) != size:
                 raise InputError(f"a multi-draw's first, count and base_vertex must have one entry per draw, "
                                  f"got {shown(first)}, {shown(count)} and {shown(base_vertex)}")
             size = len(value)
-    if count is None or _is_integer(count):
+    if count is None or is_integer(count):
         raise InputError(f"a multi-draw (glMultiDraw*) takes count as a sequence, one per draw, got {shown(count)}")
 
     def each(v: Counts) -> list[int]:
-        return [int(v)] * size if _is_integer(v) else [int(x) for x in v]   # type: ignore[arg-type, union-attr]
+        return [int(v)] * size if is_integer(v) else [int(x) for x in v]   # type: ignore[arg-type, union-attr]
     return list(zip(each(first), each(count), each(base_vertex)))
 
 
