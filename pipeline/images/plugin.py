@@ -7,7 +7,8 @@ Installing the package registers the plugin (the ``pytest11`` entry point)::
         image_regression.check(frame, fail=1 / 255)
 
 compares the frame with ``baseline/<test file>/<test name>.png`` next to the
-test. A golden keeps the image's own type: PNG for 8- and 16-bit images,
+test (with ``--image-baseline DIR``: ``DIR/<test file's folders from the
+rootdir>/<test file>/<test name>.png``). A golden keeps the image's own type: PNG for 8- and 16-bit images,
 OpenEXR (``.exr``, 32-bit float) for float ones, so a float image matches
 the golden it wrote. ``pytest --image-update`` writes (or refreshes) the
 golden images and lists them, after checking the thresholds as a comparing
@@ -89,7 +90,14 @@ class ImageRegression:
         self.update: bool = config.getoption("image_update")
         base = config.getoption("image_baseline")
         test_file = Path(str(request.node.path))
-        self.baseline = (Path(base) if base else test_file.parent / "baseline") / test_file.stem
+        if base:
+            # Under DIR, the test file's folders from pytest's rootdir (as its node id names the file), so that
+            # two files of one name in different folders keep apart; a file at the rootdir keeps DIR/<file>/.
+            where = Path(request.node.nodeid.split("::", 1)[0]).with_suffix("")
+            self.baseline = Path(base).joinpath(*(p.replace(".", "%2E") if p in (".", "..") else p
+                                                  for p in where.parts))
+        else:
+            self.baseline = test_file.parent / "baseline" / test_file.stem
         results = config.getoption("image_results") or Path(str(config.rootpath)) / ".image-results"
         self.results = Path(results)
 

@@ -203,3 +203,20 @@ def test_a_failure_without_a_results_folder_writes_the_images_to_a_new_temporary
     assert folder.parent == Path(tempfile.gettempdir()) and folder.name.startswith("pipeline-image-")
     assert all(Path(p).parent == folder for p in paths.values()) and len(paths) == 3
     assert np.array_equal(read_image(paths["actual"]), a) and np.array_equal(read_image(paths["expected"]), b)
+
+
+def test_two_test_files_of_one_name_keep_their_goldens_apart_under_a_baseline_folder(pytester):
+    """--image-baseline DIR: a/test_same.py and b/test_same.py write DIR/a/test_same/ and DIR/b/test_same/
+    (they shared DIR/test_same/, so the second overwrote the first's golden and the first then failed)."""
+    test = "import numpy as np\n\ndef test_one(image_regression):\n    image_regression.check(np.full((2, 3, 3), {}, np.uint8))\n"
+    pytester.makepyfile(**{"a/test_same": test.format(10), "b/test_same": test.format(200)})
+    store = pytester.path / "store"
+    args = ("--import-mode=importlib", f"--image-baseline={store}")
+    pytester.runpytest("--image-update", *args).assert_outcomes(passed=2)
+    assert (read_image(store / "a" / "test_same" / "test_one.png") == 10).all()
+    assert (read_image(store / "b" / "test_same" / "test_one.png") == 200).all()
+    pytester.runpytest(*args).assert_outcomes(passed=2)
+    pytester.makepyfile(**{"b/test_same": test.format(201)})
+    result = pytester.runpytest(*args)
+    result.assert_outcomes(passed=1, failed=1)
+    result.stdout.fnmatch_lines(["FAILED b/test_same.py::test_one*"])
