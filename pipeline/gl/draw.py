@@ -162,7 +162,11 @@ def draw(fb: Framebuffer, program: Program, attributes: Mapping[str, ArrayLike],
     and shaded in worker threads, side by side, while the calling thread does
     the depth tests and writes in primitive order (the same image);
     ``trace=True`` runs every stage in turn on the calling thread, to step
-    through in a debugger.
+    through in a debugger. An untraced draw of more than
+    :data:`CHUNK_PRIMITIVES` primitives runs from the vertex shader on in
+    pieces of that many, in draw order, each shading the vertices its
+    primitives use, so that its memory is set by the piece and not by the
+    mesh (a traced draw keeps every record whole): the same image, bit for bit.
 
     All the draw's shader runs share one ``watchdog`` budget (default: a
     million loop passes or 30 s); past it, :class:`~pipeline.glsl.executor.watchdog.ShaderTimeout`.
@@ -519,6 +523,8 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
     coverage itself is then made only with ``keep_coverage`` (for a trace).
     Window z is interpolated only with ``depth`` (something reads it).
 
+    The triangles' planes are set up chunk by chunk (a band of a big triangle
+    sets up its one triangle again), never for all of them at once.
     The tasks are started by ``run`` (:func:`_submit`) at most ``ahead``
     chunks ahead of the caller, so memory stays bounded. They read the
     triangles and nothing else, so whichever thread runs them, the caller

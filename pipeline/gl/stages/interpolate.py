@@ -134,8 +134,9 @@ def evaluate(coef: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
 
 
 def with_planes(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> WindowPrimitives:
-    """``tris`` with their planes set up (``planes``), so that pieces of them interpolate without
-    setting up their triangles again."""
+    """``tris`` with their planes set up (``planes``), unless a point's or line's setup gave them. Each is
+    its own triangle's, so the planes of a piece of ``tris`` are that piece of theirs, to the bit: a draw
+    sets up each chunk's triangles as it interpolates them."""
     if tris.planes is not None:
         return tris
     return replace(tris, planes=triangle_planes(tris, vertex_values(tris, interpolation)[0]))

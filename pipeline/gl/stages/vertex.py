@@ -1,4 +1,5 @@
-"""Stage 2, the vertex shader: the GLSL executor over every fetched vertex (of every instance) at once."""
+"""Stage 2, the vertex shader: the GLSL executor over every fetched vertex (of every instance) at once, or over
+those of one piece of a big draw (:data:`pipeline.gl.draw.CHUNK_PRIMITIVES`)."""
 
 from __future__ import annotations
 
