@@ -16,8 +16,10 @@ on each engine, beside llvmpipe's time for the same draw: a draw past
 ``CHUNK_PRIMITIVES`` runs from the vertex shader on in pieces of primitives,
 so its peak above the mesh's own arrays is set by the piece, not the mesh.
 Each case runs in a fresh process: the peak resident set (VmHWM, reset with
-/proc/self/clear_refs before the draw) is the draw's alone. Run it with
-another checkout on PYTHONPATH for the figures before.
+/proc/self/clear_refs before the draw) is the draw's alone; the traced peak
+is split into fetch's and that of the stages after it (which hold fetch's
+record throughout). Run it with another checkout on PYTHONPATH for the
+figures before.
 """
 
 import json
@@ -86,12 +88,26 @@ def mesh_case(triangles: int, engine: str) -> dict[str, float]:
     seconds = time.perf_counter() - t0
     rss = _rss_mib("VmHWM") - before
     fb.clear()
+    fetched: dict[str, float] = {}
+    fetch = draw_module.fetch
+
+    def fetch_then_mark(*args, **kwargs):              # the peak of fetch, then a fresh peak for what follows
+        vertices = fetch(*args, **kwargs)
+        fetched["peak"] = tracemalloc.get_traced_memory()[1] / 2**20
+        fetched["record"] = (sum(a.nbytes for a in vertices.attributes.values()) + vertices.elements.nbytes
+                             + vertices.vertex_id.nbytes) / 2**20
+        tracemalloc.reset_peak()
+        return vertices
+
+    draw_module.fetch = fetch_then_mark
     tracemalloc.start()
     draw(fb, program, attributes, u, indices=faces, state=state, engine=engine)
-    traced = tracemalloc.get_traced_memory()[1] / 2**20
+    after_fetch = tracemalloc.get_traced_memory()[1] / 2**20
     tracemalloc.stop()
+    draw_module.fetch = fetch
     mesh = (sum(a.nbytes for a in attributes.values()) + faces.nbytes) / 2**20
-    return {"seconds": seconds, "rss": rss, "traced": traced, "mesh": mesh,
+    return {"seconds": seconds, "rss": rss, "traced": max(fetched["peak"], after_fetch), "mesh": mesh,
+            "fetch": fetched["peak"], "record": fetched["record"], "after_fetch": after_fetch,
             "triangles": len(faces) // 3, "fragments": trace.counts["fragments"]}
 
 
@@ -116,8 +132,9 @@ def meshes() -> None:
                 continue
             c = json.loads(run.stdout.splitlines()[-1])
             print(f"  {c['triangles']:>9,} triangles ({c['mesh']:.0f} MiB of arrays), {engine:<8}: "
-                  f"peak traced {c['traced']:6.0f} MiB, peak RSS +{c['rss']:6.0f} MiB; "
-                  f"ours {c['seconds']:6.1f} s, llvmpipe {theirs:6.2f} s ({c['seconds'] / theirs:.0f}x)")
+                  f"peak traced {c['traced']:5.0f} MiB (fetch {c['fetch']:4.0f}, after it {c['after_fetch']:4.0f} "
+                  f"with fetch's {c['record']:3.0f} held), peak RSS +{c['rss']:5.0f} MiB; "
+                  f"ours {c['seconds']:5.1f} s, llvmpipe {theirs:5.2f} s ({c['seconds'] / theirs:.0f}x)")
 
 
 def main() -> None:
