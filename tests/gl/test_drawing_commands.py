@@ -13,7 +13,7 @@ from pipeline.gl.program import Program
 from pipeline.gl.stages.fetch import fetch
 from pipeline.gl.stages.vertex import shade_vertices
 from pipeline.gl.state import RenderState
-from pipeline.reference.draw import reference_coverage, reference_frame
+from pipeline.reference.draw import reference_coverage, reference_draw, reference_frame
 from pipeline.reference.shaders import run_vertex_shader
 
 pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
@@ -291,3 +291,29 @@ def test_assembly_of_many_runs_is_each_run_assembled_alone(rng, provoking):
         alone = [assemble(ShadedVertices(pos, {}, part), mode, provoking).vertices
                  for part in np.split(e, runs[1:])]
         np.testing.assert_array_equal(whole, np.concatenate(alone))
+
+
+COLOR_VS = "#version 330 core\nin vec4 pos;\nin vec4 col;\nout vec4 v;\nvoid main() { gl_Position = pos; v = col; }"
+COLOR_FS = "#version 330 core\nin vec4 v;\nout vec4 c;\nvoid main() { c = v; }"
+
+
+@pytest.mark.parametrize("polygon", ["line", "point"])
+@pytest.mark.parametrize("func", ["less", "greater"])
+def test_a_triangles_edges_or_corners_depth_test_each_other_where_they_share_pixels(rng, polygon, func):
+    """One triangle of polygon mode line or point is three lines or points of one primitive, which meet on
+    its corner pixels: the later fails the depth test there against the earlier, as in llvmpipe (the draw
+    took one primitive's fragments as one layer of distinct pixels, so both passed and the last won)."""
+    program = Program(COLOR_VS, COLOR_FS)
+    clear_depth = 1.0 if func == "less" else 0.0
+    state = RenderState(depth_test=func, cull="none", polygon_mode=polygon, point_size=3.0)
+    for _ in range(6):
+        pos = np.concatenate([rng.uniform(-0.9, 0.9, (3, 2)), rng.uniform(-0.5, 0.5, (3, 1)), np.ones((3, 1))],
+                             axis=1).astype(np.float32)
+        attributes = {"pos": pos, "col": rng.uniform(0, 1, (3, 4)).astype(np.float32)}
+        fb = Framebuffer(32, 24)
+        fb.clear((0, 0, 0, 1), clear_depth)
+        DrawCall(program, attributes, state=state).run(fb)
+        ref = reference_draw((32, 24), program, attributes, state=state, clear_color=(0, 0, 0, 1),
+                             clear_depth=clear_depth)
+        assert np.abs(fb.color.astype(int) - ref.color).max() <= 1
+        assert np.array_equal(fb.depth, ref.depth)
