@@ -220,8 +220,8 @@ def test_render_state_names_the_bad_field_when_made(fields, message):
 
 
 @pytest.mark.parametrize("kwargs, error, message", [
-    (dict(first=0.5), InputError, "first must be an integer"),
-    (dict(count=2.5), InputError, "count must be an integer"),
+    (dict(first=0.5), InputTypeError, "first must be an integer, got 0.5"),
+    (dict(count=2.5), InputTypeError, "count must be an integer, got 2.5"),
     (dict(uniforms={"k": 2.7}), InputError, r"uniform 'k': an int takes whole numbers .*, got 2.7"),
     (dict(uniforms={"k": 2**31}), InputError, r"uniform 'k': an int takes whole numbers .*, got 2147483648"),
     (dict(uniforms={"m": np.zeros((3, 4, 4))}), InputError, r"uniform 'm' is mat4 and must have shape \(4, 4\)"),
