@@ -36,6 +36,7 @@ from pipeline.gl.stages.fragment import writes_depth_or_discards
 from pipeline.gl.stages.interpolate import PlaneValues, plane_values
 from pipeline.gl.stages.ndc import perspective_divide
 from pipeline.gl.stages.offset import polygon_offset
+from pipeline.gl.stages.quads import needs_quads
 from pipeline.gl.stages.raster import Edges
 from pipeline.gl.stages.setup import line_parallelograms, point_squares
 from pipeline.gl.stages.unfilled import unfilled
@@ -170,6 +171,9 @@ class Chain:
     ops: EngineOps = NUMPY_OPS         # those stages' functions, of the engine
     shader_engine: Engine = "numpy"      # of the fragment shader (choose_shader_engine)
     shader_engine_reason: str = "the shader executor"
+    # The per-fragment stages fused by screen bands (pipeline.gl.compiled.bands) instead of run chunk by chunk:
+    # an untraced draw of filled triangles on the compiled engine whose shader takes no derivatives.
+    bands: bool = False
 
     @property
     def names(self) -> list[str]:
@@ -179,7 +183,8 @@ class Chain:
         compiled = set(COMPILED_STAGES) if self.engine == "compiled" else set()
         if self.shader_engine == "compiled":
             compiled.add("fragment shader")
-        return " -> ".join(f"{n} (compiled)" if n in compiled else n for n in self.names)
+        text = " -> ".join(f"{n} (compiled)" if n in compiled else n for n in self.names)
+        return text + ", fused by screen bands" if self.bands else text
 
 
 def choose_engine(engine: str | None, trace: bool, pixels: int, primitives: int) -> tuple[Engine, str]:
@@ -261,6 +266,10 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
     shading = [("depth test", "depth_passed"), ("fragment shader", "shaded_fragments")]
     if not early_z:
         shading.reverse()
+    # Fused by bands: no records between the per-fragment stages (so not traced), triangles as they are set
+    # up here (not polygon mode's lines and points, nor points with gl_PointCoord), no 2x2 quads.
+    bands = (chosen == "compiled" and not trace and mode == "triangles" and state.polygon_mode == "fill"
+             and not needs_quads(program.fragment))
     return Chain(primitive_stages, early_z,
                  (("rasterise", "coverage"), ("interpolate", "fragments"), *shading, ("blend + write", "")),
-                 chosen, reason, ops, shader_engine, shader_reason)
+                 chosen, reason, ops, shader_engine, shader_reason, bands)

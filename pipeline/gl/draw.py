@@ -40,7 +40,7 @@ from pipeline.gl.stages.assembly import assemble
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
-from pipeline.gl.stages.interpolate import interpolate, with_planes
+from pipeline.gl.stages.interpolate import interpolate, value_layout, with_planes
 from pipeline.gl.stages.per_fragment import (
     ColorWrites,
     PixelLayers,
@@ -265,6 +265,11 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     tested = state.depth_test is not None or stencil_on(fb, state)    # a depth or stencil test runs
     work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and tested, out, trace, ops,
                          primitives.gl_primitive_id, chain.shader_engine)
+    depth = trace or tested or "gl_FragCoord" in program.fragment.interface.inputs   # something reads window z
+    if chain.bands:
+        _draw_bands(work, rasterised, bounds, interpolation, depth)
+        out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
+        return out
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -275,9 +280,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         shading: deque[Future] = deque()
         for task in _fragment_chunks(rasterised, chunks, bounds, interpolation, ops, out, run,
                                      ahead if work.early_z else 0, then=None if work.early_z else work.shade,
-                                     quads=needs_quads(program.fragment), keep_coverage=trace,
-                                     depth=trace or tested
-                                     or "gl_FragCoord" in program.fragment.interface.inputs):
+                                     quads=needs_quads(program.fragment), keep_coverage=trace, depth=depth):
             if work.early_z:
                 chunk = task.result()
                 work.early_tests(chunk)
@@ -429,6 +432,90 @@ class _FragmentWork:
             out.fragments.append(fragments)
             out.shaded_fragments.append(replace(shaded, source=source))
             out.depth_passed.append(passed)
+
+
+def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
+                interpolation: Mapping[str, str], depth: bool) -> None:
+    """The per-fragment stages fused by screen bands (:mod:`pipeline.gl.compiled.bands`): each band of rows,
+    in the worker threads, rasterised, depth-tested (before the shader) and interpolated by one kernel, a
+    buffer of fragments at a time, shaded, then depth-tested (after the shader), blended and written by
+    another. A band owns its pixels, so each pixel takes its fragments in primitive order, as chunk by chunk."""
+    from pipeline.gl.compiled import bands as fused
+
+    x0b, y0b, x1b, y1b = bounds
+    if len(tris.primitive_id) == 0 or x1b <= x0b or y1b <= y0b:
+        return
+    fb, state, out = work.fb, work.state, work.out
+    with out.timed("bin"):
+        edges = fused.bands(y0b, y1b, x1b - x0b, CHUNK_FRAGMENTS)
+        start, order = fused.bin_triangles(tris.pos_fixed, tris.pos_window, edges)
+        tris = with_planes(tris, interpolation)
+    layout = value_layout(tris, interpolation)
+    columns = sum(c.width for c in layout)
+    perspective = np.zeros(columns, np.bool_)
+    for c in layout:
+        perspective[c.start - 2:c.start - 2 + c.width] = c.perspective
+    func = -1 if state.depth_test is None else fused.DEPTH_FUNC_CODES[state.depth_test]
+    early, late = (func, -1) if work.early_z else (-1, func)
+    lo_z, hi_z = (np.float32(v) for v in sorted(state.depth_range))
+    offset = tris.depth_offset if tris.depth_offset is not None else np.zeros(0, np.float32)
+    b = state.blend
+    factors = np.array([fused.BLEND_FACTOR_CODES[f] for f in (b.src_rgb, b.dst_rgb, b.src_alpha, b.dst_alpha)]
+                       if b else [0] * 4, np.int64)
+    equations = np.array([fused.BLEND_EQUATION_CODES[b.equation_rgb], fused.BLEND_EQUATION_CODES[b.equation_alpha]]
+                         if b else [0, 0], np.int64)
+    flat_depth, frame = fb.depth.reshape(-1), fb.color.reshape(-1, 4)
+    ox, oy, width = fb.origin[0], fb.origin[1], fb.width
+    col_bounds = np.array([x0b, x1b], np.int64)
+    fixed, window = tris.pos_fixed, np.ascontiguousarray(tris.pos_window[..., :2])
+    no_keep = np.zeros(0, np.bool_)
+
+    def band(k: int) -> tuple[int, int]:
+        y0, y1 = int(edges[k]), int(edges[k + 1])
+        capacity = max(CHUNK_FRAGMENTS, (y1 - y0) * (x1b - x0b))      # a triangle's part of a band fits
+        x, y = np.empty(capacity, np.int32), np.empty(capacity, np.int32)
+        t, z, oow = np.empty(capacity, np.int64), np.empty(capacity, np.float32), np.empty(capacity, np.float32)
+        table = np.empty((capacity, columns), np.float32)
+        facing, primitive_id = np.empty(capacity, np.bool_), np.empty(capacity, tris.primitive_id.dtype)
+        spans, e, coef = np.empty((y1 - y0, 2), np.int64), np.empty(9, np.int64), np.empty((3, tris.planes.shape[1]))
+        w, values = np.empty(x1b - x0b, np.float32), np.empty(capacity, np.float32)
+        mine = order[start[k]:start[k + 1]]
+        position = covered = shaded = 0
+        while position < len(mine):
+            with out.timed("rasterise + interpolate"):
+                position, n, count = fused.band_fragments(
+                    mine, position, fixed, window, tris.planes, perspective, depth, offset, tris.front_facing,
+                    tris.primitive_id, col_bounds, y0, y1, early, state.depth_write, lo_z, hi_z, flat_depth, width,
+                    ox, oy, spans, e, coef, w, values, x, y, t, z, oow, table, facing, primitive_id)
+                covered += count
+                shaded += n
+                if n == 0:
+                    continue
+                varyings = {}
+                for c in layout:
+                    v = table[:n] if len(layout) == 1 else np.ascontiguousarray(table[:n, c.start - 2:c.start - 2 + c.width])
+                    varyings[c.name] = v.reshape((n,) + c.shape).astype(c.dtype, copy=False)
+                for name, provoking in tris.provoking.items():
+                    varyings[name] = provoking[t[:n]]
+                fragments = r.Fragments(x[:n], y[:n], z[:n] if depth else None, oow[:n], facing[:n],
+                                        primitive_id[:n], varyings)
+            with out.timed("fragment shader"):
+                result = shade_fragments(fragments, work.program.fragment, work.uniforms, work.gl_primitive_id,
+                                         work.engine)
+            with out.timed("blend + write"):
+                keep = ~result.discarded if result.discarded.any() else no_keep
+                fused.band_writes(x[:n], y[:n], np.ascontiguousarray(result.color, np.float32), keep,
+                                  z[:n] if result.depth is None else np.ascontiguousarray(result.depth, np.float32),
+                                  late, state.depth_write, lo_z, hi_z, flat_depth, frame, width, ox, oy,
+                                  np.array(state.color_mask, np.bool_), b is not None, factors, equations)
+        return covered, shaded
+
+    tasks = [k for k in range(len(edges) - 1) if start[k + 1] > start[k]]
+    with _worker_pool() if len(tasks) > 1 and WORKERS > 1 else nullcontext() as pool:
+        for task in [_submit(pool, band, k) for k in tasks]:
+            covered, shaded = task.result()
+            work.fragments += covered
+            work.shaded += shaded
 
 
 @dataclass

@@ -7,6 +7,7 @@ import pipeline.gl.draw
 import pipeline.gl.stages.per_fragment
 from pipeline import camera
 from pipeline import transforms as tf
+from pipeline.gl import compiled
 from pipeline.gl.draw import draw
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
@@ -109,6 +110,10 @@ def test_window_z_is_interpolated_when_read_and_only_then(monkeypatch, rng, read
     made = []
     interpolate = pipeline.gl.draw.interpolate
     monkeypatch.setattr(pipeline.gl.draw, "interpolate", lambda *a: made.append(a[3]) or interpolate(*a))
+    if compiled.available():                  # the compiled engine's draws fused by bands: its kernel's need_z
+        from pipeline.gl.compiled import bands
+        fragments = bands.band_fragments
+        monkeypatch.setattr(bands, "band_fragments", lambda *a: made.append(a[6]) or fragments(*a))
     z = "gl_FragCoord.z" if reads_z else "0.5"
     program = Program(COLOR_VS, f"in vec4 v_col;\nout vec4 c;\nvoid main() {{ c = vec4(v_col.rg, {z}, 1.0); }}")
     attributes = layers(rng, 12)

@@ -164,6 +164,17 @@ def pixel_layers(fb: Framebuffer, x: np.ndarray, y: np.ndarray, primitive_id: np
 
 
 @numba.njit(cache=True, nogil=True)
+def _unorm8(v):  # pragma: no cover - compiled
+    """A float32 colour channel in 8 bits as to_unorm8 converts it: clamped to [0, 1] (NaN to 0), rounded."""
+    if not v >= np.float32(0):                 # fmax(v, 0): NaN and negatives to 0
+        v = np.float32(0)
+    if v > np.float32(1):
+        v = np.float32(1)
+    v = v * np.float32(255.0 / 256.0) + np.float32(32768.0)   # round(255 v) in the low 8 mantissa bits
+    return np.uint8(np.int64((np.float64(v) - 32768.0) * 256.0))
+
+
+@numba.njit(cache=True, nogil=True)
 def _color_writes(color, x, y, width, keep, pixel, src):  # pragma: no cover - compiled
     """Fill pixel (N,) and src (N, 4) with the kept fragments' pixels and 8-bit colours; returns N."""
     n = 0
@@ -172,13 +183,7 @@ def _color_writes(color, x, y, width, keep, pixel, src):  # pragma: no cover - c
             continue
         pixel[n] = np.int64(y[i]) * width + x[i]
         for c in range(4):
-            v = color[i, c]
-            if not v >= np.float32(0):                 # fmax(v, 0): NaN and negatives to 0
-                v = np.float32(0)
-            if v > np.float32(1):
-                v = np.float32(1)
-            v = v * np.float32(255.0 / 256.0) + np.float32(32768.0)   # round(255 v) in the low 8 mantissa bits
-            src[n, c] = np.uint8(np.int64((np.float64(v) - 32768.0) * 256.0))
+            src[n, c] = _unorm8(color[i, c])
         n += 1
     return n
 

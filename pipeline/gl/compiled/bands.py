@@ -1,0 +1,279 @@
+"""The per-fragment stages of an untraced triangle draw fused by screen bands: rasterise, (early) depth test and
+interpolate in one kernel, the fragment shader, then (late) depth test, blending and the colour write in another.
+
+llvmpipe bins triangles into tiles and each thread takes a tile through
+every stage, so no per-fragment array outlives its tile. So here: the
+framebuffer's rows are cut into bands (:func:`bands`), each triangle is
+binned into the bands its rows reach (:func:`bin_triangles`, in draw
+order), and each band is one task: :func:`band_fragments` walks the band's
+triangles row by row and pixel by pixel, with the NumPy stages' arithmetic
+(:func:`pipeline.gl.stages.raster.edges` and ``row_spans`` for coverage,
+``interpolate.evaluate`` for the planes, ``per_fragment.depth_test`` for the
+test), testing depth before it interpolates when the test comes before the
+shader, so that only the fragments that pass are interpolated and shaded;
+:func:`band_writes` then tests (after the shader), converts, blends and
+writes them. A band owns its pixels, so bands run side by side on any
+thread while every pixel still sees its fragments in primitive order: the
+same bits as the chunked stages. A band's fragments that would not fit the
+buffers (``capacity``) are left for the next call, which resumes at that
+triangle.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from pipeline.gl.compiled.per_fragment import _EQUATION, _FACTOR, _FUNC, _equation, _factor, _passes, _unorm8
+from pipeline.gl.stages.raster import ONE
+
+# The state's names as the codes the kernels take.
+DEPTH_FUNC_CODES, BLEND_FACTOR_CODES, BLEND_EQUATION_CODES = _FUNC, _FACTOR, _EQUATION
+
+
+def bands(y0: int, y1: int, width: int, fragments: int) -> np.ndarray:
+    """Row boundaries (B + 1,) cutting rows [y0, y1) into bands of about ``fragments`` pixels, an even
+    number of rows each."""
+    rows = max(2, (fragments // max(width, 1)) & ~1)
+    return np.r_[np.arange(y0, y1, rows), y1].astype(np.int64)
+
+
+@numba.njit(cache=True, nogil=True)
+def _row_range(fixed, window, t, y0, y1):  # pragma: no cover - compiled
+    """The rows [lo, hi] of triangle t inside rows [y0, y1), as raster.edges bounds them (lo > hi: none)."""
+    for v in range(3):
+        for a in range(2):
+            if not np.isfinite(window[t, v, a]):
+                return 0, -1
+    ymin = min(fixed[t, 0, 1], fixed[t, 1, 1], fixed[t, 2, 1])
+    ymax = max(fixed[t, 0, 1], fixed[t, 1, 1], fixed[t, 2, 1])
+    return max(-((-ymin) // ONE), y0), min(ymax // ONE, y1 - 1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _bin(fixed, window, edges, start, order):  # pragma: no cover - compiled
+    """With ``order`` empty, count each band's triangles into start[b + 1]; else fill order at start[b]..."""
+    fill = order.shape[0] > 0
+    n = edges.shape[0] - 1
+    y0, y1 = edges[0], edges[n]
+    rows = edges[1] - edges[0] if n > 0 else 1
+    for t in range(fixed.shape[0]):
+        lo, hi = _row_range(fixed, window, t, y0, y1)
+        if lo > hi:
+            continue
+        for b in range((lo - y0) // rows, min((hi - y0) // rows, n - 1) + 1):
+            if fill:
+                order[start[b]] = t
+                start[b] += 1
+            else:
+                start[b + 1] += 1
+
+
+def bin_triangles(fixed: np.ndarray, window: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each band's triangles, in draw order: (start (B + 1,), triangles) with band b's at start[b]:start[b + 1]."""
+    start = np.zeros(len(edges), np.int64)
+    _bin(fixed, window, edges, start, np.zeros(0, np.int64))
+    start = np.cumsum(start)
+    order = np.empty(int(start[-1]), np.int64)
+    fill = start[:-1].copy()
+    _bin(fixed, window, edges, fill, order)
+    return start, order
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _setup(fixed, t, col_bounds, e):  # pragma: no cover - compiled
+    """Triangle t's edge functions into e (9,) int64 as (dx, dy, c) per edge, as raster.edges makes them, and
+    its columns' range inside col_bounds = (x0, x1); False where its snapped area is zero."""
+    x0, y0 = fixed[t, 0, 0], fixed[t, 0, 1]
+    x1, y1 = fixed[t, 1, 0], fixed[t, 1, 1]
+    x2, y2 = fixed[t, 2, 0], fixed[t, 2, 1]
+    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+    if area == 0:
+        return False, 0, -1
+    if area > 0:                                  # wound clockwise (y up): vertices 1 and 2 swapped
+        x1, x2 = x2, x1
+        y1, y2 = y2, y1
+    xs = (x0, x1, x2)
+    ys = (y0, y1, y2)
+    for k in range(3):
+        xk, yk = xs[k], ys[k]
+        dx = xk - xs[(k + 1) % 3]
+        dy = yk - ys[(k + 1) % 3]
+        e[3 * k] = dx
+        e[3 * k + 1] = dy
+        e[3 * k + 2] = dy * xk - dx * yk + (1 if dy < 0 or (dy == 0 and dx > 0) else 0)   # the tie rule
+    col_lo = max(-((-min(x0, x1, x2)) // ONE), col_bounds[0])
+    col_hi = min(max(x0, x1, x2) // ONE, col_bounds[1] - 1)
+    return True, col_lo, col_hi
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _span(e, y, col_lo, col_hi):  # pragma: no cover - compiled
+    """Row y's covered columns [lo, hi] (hi < lo: none), as raster.row_spans finds them."""
+    big_y = np.float64(y * ONE)
+    lo = np.float64(col_lo)
+    hi = np.float64(col_hi)
+    for k in range(3):
+        a = np.float64(e[3 * k + 2]) + np.float64(e[3 * k]) * big_y
+        b = np.float64(e[3 * k + 1] * ONE)
+        if b > 0:
+            hi = min(hi, np.ceil(a / b) - 1)
+        elif b < 0:
+            lo = max(lo, np.floor(a / b) + 1)
+        elif a <= 0:
+            hi = -1.0
+    first = np.int64(lo)
+    return first, max(np.int64(hi), first - 1)
+
+
+@numba.njit(cache=True, nogil=True)
+def _plane(coef, p, py, x, out, start, end):  # pragma: no cover - compiled
+    """out[start:end] = fma(dady, y, fma(dadx, x, a0)) of plane p at the pixels x[start:end] of row py, each
+    fma the float64 product and sum rounded once to float32 (interpolate.evaluate): a loop that vectorises."""
+    a0, dadx, dady = coef[0, p], coef[1, p], coef[2, p] * py      # the products are exact in float64
+    for j in range(start, end):
+        out[j] = np.float32(dady + np.float64(np.float32(dadx * np.float64(x[j]) + a0)))
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def band_fragments(order, position, fixed, window, planes, perspective, need_z, offset, front_facing,
+                   primitive_id, col_bounds, y0, y1, func, write, lo_z, hi_z, depth, width, ox, oy,
+                   spans, e, coef, w, values, x_out, y_out, t_out, z_out, oow_out, table, ff_out,
+                   pid_out):  # pragma: no cover - compiled
+    """Fragments of triangles order[position:] on rows [y0, y1), in draw order, into the *_out buffers until
+    the next triangle's would not fit: returns (where to resume, fragments made, fragments covered).
+
+    planes (3, P, T) float32 as interpolate.triangle_planes; perspective (V,) marks the varying columns times
+    w; need_z: interpolate z (plus offset[t], polygon offset, where offset is not empty); func >= 0 (a code
+    of per_fragment._passes): the early depth test against depth (H * W,) float32, the framebuffer's from
+    window pixel (ox, oy), writing the passing fragments' depth there if ``write``; only those are made.
+    spans (rows, 2), e (9,), coef (3, P) float64, w (a row's width) and values (like x_out) are scratch.
+    """
+    cap = x_out.shape[0]
+    columns = table.shape[1]
+    n_planes = planes.shape[1]
+    made = 0
+    covered = 0
+    has_offset = offset.shape[0] > 0
+    i = position
+    while i < order.shape[0]:
+        t = order[i]
+        ok, col_lo, col_hi = _setup(fixed, t, col_bounds, e)
+        count = 0
+        first_row, last_row = _row_range(fixed, window, t, y0, y1)
+        if ok:
+            for y in range(first_row, last_row + 1):
+                lo, hi = _span(e, y, col_lo, col_hi)
+                spans[y - y0, 0] = lo
+                spans[y - y0, 1] = hi
+                count += hi - lo + 1
+        if made + count > cap and made > 0:
+            return i, made, covered
+        i += 1
+        if count == 0:
+            continue
+        covered += count
+        for k in range(3):
+            for p in range(n_planes):
+                coef[k, p] = np.float64(planes[k, p, t])
+        z_off = offset[t] if has_offset else np.float32(0)
+        for y in range(first_row, last_row + 1):
+            lo = spans[y - y0, 0]
+            hi = spans[y - y0, 1]
+            if hi < lo:
+                continue
+            start = made
+            py = np.float64(y)
+            if func >= 0:                    # the early depth test: only the fragments that pass go on
+                row = (y - oy) * width - ox
+                a0, dadx, dady = coef[0, 0], coef[1, 0], coef[2, 0] * py
+                for x in range(lo, hi + 1):
+                    z = np.float32(dady + np.float64(np.float32(dadx * np.float64(x) + a0)))
+                    if has_offset:
+                        z = z + z_off
+                    zc = z
+                    if zc < lo_z:            # np.maximum(z, lo), then np.minimum(.., hi): NaN stays NaN
+                        zc = lo_z
+                    if zc > hi_z:
+                        zc = hi_z
+                    p = row + x
+                    if _passes(func, zc, depth[p]):
+                        if write:
+                            depth[p] = zc
+                        x_out[made] = x
+                        z_out[made] = z
+                        made += 1
+                if made == start:
+                    continue
+            else:
+                for j in range(hi - lo + 1):
+                    x_out[start + j] = lo + j
+                made += hi - lo + 1
+                if need_z:
+                    _plane(coef, 0, py, x_out, z_out, start, made)
+                    if has_offset:
+                        for j in range(start, made):
+                            z_out[j] = z_out[j] + z_off
+            _plane(coef, 1, py, x_out, oow_out, start, made)
+            for j in range(start, made):
+                w[j - start] = np.float32(1.0) / oow_out[j]
+                y_out[j] = y
+                t_out[j] = t
+                ff_out[j] = front_facing[t]
+                pid_out[j] = primitive_id[t]
+            for c in range(columns):
+                _plane(coef, c + 2, py, x_out, values, start, made)
+                if perspective[c]:
+                    for j in range(start, made):
+                        table[j, c] = values[j] * w[j - start]
+                else:
+                    for j in range(start, made):
+                        table[j, c] = values[j]
+    return i, made, covered
+
+
+@numba.njit(cache=True, nogil=True)
+def band_writes(x, y, color, keep, z, func, write, lo_z, hi_z, depth, frame, width, ox, oy, mask, blending,
+                factors, equations):  # pragma: no cover - compiled
+    """The writes of a band's shaded fragments in draw order: those ``keep`` marks (empty: all), after the
+    depth test ``func`` on z (func >= 0; writing depth if ``write``), as band_fragments does it, their colours (F, 4)
+    float32 converted to 8 bits and blended into frame (H * W, 4) uint8 through the colour mask, as
+    per_fragment's color_writes and write_colors do. Returns how many were written."""
+    any_keep = keep.shape[0] > 0
+    all_mask = mask[0] and mask[1] and mask[2] and mask[3]
+    s = np.empty(4, np.int32)
+    d = np.empty(4, np.int32)
+    written = 0
+    for i in range(x.shape[0]):
+        if any_keep and not keep[i]:
+            continue
+        p = (np.int64(y[i]) - oy) * width + (np.int64(x[i]) - ox)
+        if func >= 0:
+            zc = z[i]
+            if zc < lo_z:
+                zc = lo_z
+            if zc > hi_z:
+                zc = hi_z
+            if not _passes(func, zc, depth[p]):
+                continue
+            if write:
+                depth[p] = zc
+        written += 1
+        if not blending and all_mask:
+            for c in range(4):
+                frame[p, c] = _unorm8(color[i, c])
+            continue
+        for c in range(4):
+            s[c] = _unorm8(color[i, c])
+            d[c] = frame[p, c]
+        for c in range(4):
+            if not mask[c]:
+                continue
+            if not blending:
+                frame[p, c] = np.uint8(s[c])
+                continue
+            k = 0 if c < 3 else 1
+            out = _equation(equations[k], s[c], d[c], _factor(factors[2 * k], c, s, d),
+                            _factor(factors[2 * k + 1], c, s, d))
+            frame[p, c] = np.uint8(out)
+    return written
