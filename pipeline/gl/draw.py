@@ -446,15 +446,20 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
     if len(tris.primitive_id) == 0 or x1b <= x0b or y1b <= y0b:
         return
     fb, state, out = work.fb, work.state, work.out
+    fixed, window = tris.pos_fixed, np.ascontiguousarray(tris.pos_window, np.float32)
     with out.timed("bin"):
         edges = fused.bands(y0b, y1b, x1b - x0b, CHUNK_FRAGMENTS)
-        start, order = fused.bin_triangles(tris.pos_fixed, tris.pos_window, edges)
-        tris = with_planes(tris, interpolation)
+        start, order = fused.bin_triangles(fixed, window, edges)
     layout = value_layout(tris, interpolation)
     columns = sum(c.width for c in layout)
     perspective = np.zeros(columns, np.bool_)
     for c in layout:
         perspective[c.start - 2:c.start - 2 + c.width] = c.perspective
+    count = len(tris.primitive_id)
+    parts = [tris.varyings[c.name].reshape(count, 3, c.width) for c in layout]     # as vertex_values takes them
+    vary = (np.zeros((count, 3, 0), np.float32) if not parts else np.ascontiguousarray(parts[0], np.float32)
+            if len(parts) == 1 else np.concatenate(parts, axis=2, dtype=np.float32))
+    inv_w = np.ascontiguousarray(tris.inv_w, np.float32)
     func = -1 if state.depth_test is None else fused.DEPTH_FUNC_CODES[state.depth_test]
     early, late = (func, -1) if work.early_z else (-1, func)
     lo_z, hi_z = (np.float32(v) for v in sorted(state.depth_range))
@@ -467,26 +472,38 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
     flat_depth, frame = fb.depth.reshape(-1), fb.color.reshape(-1, 4)
     ox, oy, width = fb.origin[0], fb.origin[1], fb.width
     col_bounds = np.array([x0b, x1b], np.int64)
-    fixed, window = tris.pos_fixed, np.ascontiguousarray(tris.pos_window[..., :2])
     no_keep = np.zeros(0, np.bool_)
+    mask = np.array(state.color_mask, np.bool_)
+    # A triangle's part of a band fits the buffers; each thread keeps one set of them (a free list), so that
+    # no band pays for fresh pages.
+    capacity = max(CHUNK_FRAGMENTS, int(np.diff(edges).max()) * (x1b - x0b))
+    free: deque[tuple[np.ndarray, ...]] = deque()
+
+    def buffers() -> tuple[np.ndarray, ...]:
+        return (np.empty((int(np.diff(edges).max()), 2), np.int64), np.empty(9, np.int64),
+                np.empty((3, columns + 2)), np.empty(capacity, np.int32), np.empty(capacity, np.int32), np.empty(capacity, np.int64),
+                np.empty(capacity, np.float32), np.empty(capacity, np.float32),
+                np.empty((capacity, columns), np.float32), np.empty(capacity, np.bool_),
+                np.empty(capacity, tris.primitive_id.dtype))
 
     def band(k: int) -> tuple[int, int]:
+        scratch = free.pop() if free else buffers()
+        try:
+            return run_band(k, scratch)
+        finally:
+            free.append(scratch)
+
+    def run_band(k: int, scratch: tuple[np.ndarray, ...]) -> tuple[int, int]:
         y0, y1 = int(edges[k]), int(edges[k + 1])
-        capacity = max(CHUNK_FRAGMENTS, (y1 - y0) * (x1b - x0b))      # a triangle's part of a band fits
-        x, y = np.empty(capacity, np.int32), np.empty(capacity, np.int32)
-        t, z, oow = np.empty(capacity, np.int64), np.empty(capacity, np.float32), np.empty(capacity, np.float32)
-        table = np.empty((capacity, columns), np.float32)
-        facing, primitive_id = np.empty(capacity, np.bool_), np.empty(capacity, tris.primitive_id.dtype)
-        spans, e, coef = np.empty((y1 - y0, 2), np.int64), np.empty(9, np.int64), np.empty((3, tris.planes.shape[1]))
-        w, values = np.empty(x1b - x0b, np.float32), np.empty(capacity, np.float32)
+        x, y, t, z, oow, table, facing, primitive_id = scratch[3:]
         mine = order[start[k]:start[k + 1]]
         position = covered = shaded = 0
         while position < len(mine):
             with out.timed("rasterise + interpolate"):
                 position, n, count = fused.band_fragments(
-                    mine, position, fixed, window, tris.planes, perspective, depth, offset, tris.front_facing,
+                    mine, position, fixed, window, inv_w, vary, perspective, depth, offset, tris.front_facing,
                     tris.primitive_id, col_bounds, y0, y1, early, state.depth_write, lo_z, hi_z, flat_depth, width,
-                    ox, oy, spans, e, coef, w, values, x, y, t, z, oow, table, facing, primitive_id)
+                    ox, oy, *scratch)
                 covered += count
                 shaded += n
                 if n == 0:
@@ -506,8 +523,8 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
                 keep = ~result.discarded if result.discarded.any() else no_keep
                 fused.band_writes(x[:n], y[:n], np.ascontiguousarray(result.color, np.float32), keep,
                                   z[:n] if result.depth is None else np.ascontiguousarray(result.depth, np.float32),
-                                  late, state.depth_write, lo_z, hi_z, flat_depth, frame, width, ox, oy,
-                                  np.array(state.color_mask, np.bool_), b is not None, factors, equations)
+                                  late, state.depth_write, lo_z, hi_z, flat_depth, frame, width, ox, oy, mask,
+                                  b is not None, factors, equations)
         return covered, shaded
 
     tasks = [k for k in range(len(edges) - 1) if start[k + 1] > start[k]]

@@ -83,13 +83,14 @@ def bin_triangles(fixed: np.ndarray, window: np.ndarray, edges: np.ndarray) -> t
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _setup(fixed, t, col_bounds, e):  # pragma: no cover - compiled
     """Triangle t's edge functions into e (9,) int64 as (dx, dy, c) per edge, as raster.edges makes them, and
-    its columns' range inside col_bounds = (x0, x1); False where its snapped area is zero."""
+    its columns' range inside col_bounds = (x0, x1): (its snapped area is not zero, it is wound
+    counter-clockwise, first column, last column)."""
     x0, y0 = fixed[t, 0, 0], fixed[t, 0, 1]
     x1, y1 = fixed[t, 1, 0], fixed[t, 1, 1]
     x2, y2 = fixed[t, 2, 0], fixed[t, 2, 1]
     area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
     if area == 0:
-        return False, 0, -1
+        return False, False, 0, -1
     if area > 0:                                  # wound clockwise (y up): vertices 1 and 2 swapped
         x1, x2 = x2, x1
         y1, y2 = y2, y1
@@ -104,7 +105,7 @@ def _setup(fixed, t, col_bounds, e):  # pragma: no cover - compiled
         e[3 * k + 2] = dy * xk - dx * yk + (1 if dy < 0 or (dy == 0 and dx > 0) else 0)   # the tie rule
     col_lo = max(-((-min(x0, x1, x2)) // ONE), col_bounds[0])
     col_hi = min(max(x0, x1, x2) // ONE, col_bounds[1] - 1)
-    return True, col_lo, col_hi
+    return True, area > 0, col_lo, col_hi
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -126,39 +127,64 @@ def _span(e, y, col_lo, col_hi):  # pragma: no cover - compiled
     return first, max(np.int64(hi), first - 1)
 
 
-@numba.njit(cache=True, nogil=True)
-def _plane(coef, p, py, x, out, start, end):  # pragma: no cover - compiled
-    """out[start:end] = fma(dady, y, fma(dadx, x, a0)) of plane p at the pixels x[start:end] of row py, each
-    fma the float64 product and sum rounded once to float32 (interpolate.evaluate): a loop that vectorises."""
-    a0, dadx, dady = coef[0, p], coef[1, p], coef[2, p] * py      # the products are exact in float64
-    for j in range(start, end):
-        out[j] = np.float32(dady + np.float64(np.float32(dadx * np.float64(x[j]) + a0)))
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _planes(window, inv_w, vary, perspective, t, ccw, coef):  # pragma: no cover - compiled
+    """Triangle t's planes into coef (3, P) float64, as interpolate.triangle_planes sets them up in float32:
+    z, 1/w, then the varyings vary[t] (3, V) (times 1/w where perspective), vertices in llvmpipe's order."""
+    one = 1 if ccw else 0                      # wound counter-clockwise (y up): set up as (v1, v0, v2)
+    order = (one, 1 - one, 2)
+    x0, y0 = window[t, order[0], 0], window[t, order[0], 1]
+    x1, y1 = window[t, order[1], 0], window[t, order[1], 1]
+    x2, y2 = window[t, order[2], 0], window[t, order[2], 1]
+    dx01, dy01 = x0 - x1, y0 - y1
+    dx20, dy20 = x2 - x0, y2 - y0
+    ooa = np.float32(1) / (dx01 * dy20 - dy01 * dx20)
+    dx20, dy20, dx01, dy01 = dx20 * ooa, dy20 * ooa, dx01 * ooa, dy01 * ooa
+    half = np.float32(0.5)
+    xh, yh = x0 - half, y0 - half
+    for p in range(coef.shape[1]):
+        if p == 0:
+            v0, v1, v2 = window[t, order[0], 2], window[t, order[1], 2], window[t, order[2], 2]
+        elif p == 1:
+            v0, v1, v2 = inv_w[t, order[0]], inv_w[t, order[1]], inv_w[t, order[2]]
+        else:
+            v0, v1, v2 = vary[t, order[0], p - 2], vary[t, order[1], p - 2], vary[t, order[2], p - 2]
+            if perspective[p - 2]:
+                v0, v1, v2 = v0 * inv_w[t, order[0]], v1 * inv_w[t, order[1]], v2 * inv_w[t, order[2]]
+        da01, da20 = v0 - v1, v2 - v0
+        c1 = da01 * dy20 - da20 * dy01
+        c2 = da20 * dx01 - da01 * dx20
+        coef[0, p] = np.float64(v0 - (c1 * xh + c2 * yh))
+        coef[1, p] = np.float64(c1)
+        coef[2, p] = np.float64(c2)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def band_fragments(order, position, fixed, window, planes, perspective, need_z, offset, front_facing,
+def band_fragments(order, position, fixed, window, inv_w, vary, perspective, need_z, offset, front_facing,
                    primitive_id, col_bounds, y0, y1, func, write, lo_z, hi_z, depth, width, ox, oy,
-                   spans, e, coef, w, values, x_out, y_out, t_out, z_out, oow_out, table, ff_out,
+                   spans, e, coef, x_out, y_out, t_out, z_out, oow_out, table, ff_out,
                    pid_out):  # pragma: no cover - compiled
     """Fragments of triangles order[position:] on rows [y0, y1), in draw order, into the *_out buffers until
     the next triangle's would not fit: returns (where to resume, fragments made, fragments covered).
 
-    planes (3, P, T) float32 as interpolate.triangle_planes; perspective (V,) marks the varying columns times
-    w; need_z: interpolate z (plus offset[t], polygon offset, where offset is not empty); func >= 0 (a code
-    of per_fragment._passes): the early depth test against depth (H * W,) float32, the framebuffer's from
+    window (T, 3, 3) float32 are the window positions, inv_w (T, 3) 1/w and vary (T, 3, V) the varyings'
+    components, perspective (V,) marking those times w (interpolate.vertex_values, set up by _planes);
+    need_z: interpolate z (plus offset[t], polygon offset, where offset is not empty); func >= 0 (a code of
+    per_fragment._passes): the early depth test against depth (H * W,) float32, the framebuffer's from
     window pixel (ox, oy), writing the passing fragments' depth there if ``write``; only those are made.
-    spans (rows, 2), e (9,), coef (3, P) float64, w (a row's width) and values (like x_out) are scratch.
+    spans (rows, 2), e (9,) and coef (3, P) float64 are scratch. Each plane is evaluated as
+    interpolate.evaluate does it, fma(dady, Y, fma(dadx, X, a0)), each fma the float64 product (exact) and sum
+    rounded once to float32; perspective-correct varyings times w = 1 / (1/w), in float32.
     """
     cap = x_out.shape[0]
     columns = table.shape[1]
-    n_planes = planes.shape[1]
     made = 0
     covered = 0
     has_offset = offset.shape[0] > 0
     i = position
     while i < order.shape[0]:
         t = order[i]
-        ok, col_lo, col_hi = _setup(fixed, t, col_bounds, e)
+        ok, ccw, col_lo, col_hi = _setup(fixed, t, col_bounds, e)
         count = 0
         first_row, last_row = _row_range(fixed, window, t, y0, y1)
         if ok:
@@ -173,62 +199,48 @@ def band_fragments(order, position, fixed, window, planes, perspective, need_z, 
         if count == 0:
             continue
         covered += count
-        for k in range(3):
-            for p in range(n_planes):
-                coef[k, p] = np.float64(planes[k, p, t])
+        _planes(window, inv_w, vary, perspective, t, ccw, coef)
         z_off = offset[t] if has_offset else np.float32(0)
+        f_t = front_facing[t]
+        q_t = primitive_id[t]
         for y in range(first_row, last_row + 1):
             lo = spans[y - y0, 0]
             hi = spans[y - y0, 1]
-            if hi < lo:
-                continue
-            start = made
             py = np.float64(y)
-            if func >= 0:                    # the early depth test: only the fragments that pass go on
-                row = (y - oy) * width - ox
-                a0, dadx, dady = coef[0, 0], coef[1, 0], coef[2, 0] * py
-                for x in range(lo, hi + 1):
-                    z = np.float32(dady + np.float64(np.float32(dadx * np.float64(x) + a0)))
+            row = (y - oy) * width - ox
+            za, zb, zy = coef[0, 0], coef[1, 0], coef[2, 0] * py
+            oa, ob, wy = coef[0, 1], coef[1, 1], coef[2, 1] * py
+            for x in range(lo, hi + 1):
+                px = np.float64(x)
+                z = np.float32(0)
+                if need_z:
+                    z = np.float32(zy + np.float64(np.float32(zb * px + za)))
                     if has_offset:
                         z = z + z_off
+                if func >= 0:
                     zc = z
                     if zc < lo_z:            # np.maximum(z, lo), then np.minimum(.., hi): NaN stays NaN
                         zc = lo_z
                     if zc > hi_z:
                         zc = hi_z
                     p = row + x
-                    if _passes(func, zc, depth[p]):
-                        if write:
-                            depth[p] = zc
-                        x_out[made] = x
-                        z_out[made] = z
-                        made += 1
-                if made == start:
-                    continue
-            else:
-                for j in range(hi - lo + 1):
-                    x_out[start + j] = lo + j
-                made += hi - lo + 1
-                if need_z:
-                    _plane(coef, 0, py, x_out, z_out, start, made)
-                    if has_offset:
-                        for j in range(start, made):
-                            z_out[j] = z_out[j] + z_off
-            _plane(coef, 1, py, x_out, oow_out, start, made)
-            for j in range(start, made):
-                w[j - start] = np.float32(1.0) / oow_out[j]
-                y_out[j] = y
-                t_out[j] = t
-                ff_out[j] = front_facing[t]
-                pid_out[j] = primitive_id[t]
-            for c in range(columns):
-                _plane(coef, c + 2, py, x_out, values, start, made)
-                if perspective[c]:
-                    for j in range(start, made):
-                        table[j, c] = values[j] * w[j - start]
-                else:
-                    for j in range(start, made):
-                        table[j, c] = values[j]
+                    if not _passes(func, zc, depth[p]):
+                        continue
+                    if write:
+                        depth[p] = zc
+                o = np.float32(wy + np.float64(np.float32(ob * px + oa)))
+                wf = np.float32(1.0) / o
+                for c in range(columns):
+                    v = np.float32(coef[2, c + 2] * py + np.float64(np.float32(coef[1, c + 2] * px + coef[0, c + 2])))
+                    table[made, c] = v * wf if perspective[c] else v
+                x_out[made] = x
+                y_out[made] = y
+                t_out[made] = t
+                z_out[made] = z
+                oow_out[made] = o
+                ff_out[made] = f_t
+                pid_out[made] = q_t
+                made += 1
     return i, made, covered
 
 
