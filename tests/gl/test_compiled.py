@@ -229,3 +229,68 @@ def test_the_shaders_engine_follows_the_stages_and_compiles_only_where_it_pays(m
     monkeypatch.setenv("PIPELINE_SHADER_ENGINE", "jit")
     with pytest.raises(InputError, match="PIPELINE_SHADER_ENGINE must be one of auto, numpy, compiled, got 'jit'"):
         choose_shader_engine("compiled", False, big, 0)
+
+
+# The fused per-fragment path (pipeline.gl.compiled.bands): untraced filled triangles, every depth function,
+# blend factor and equation, colour mask, the depth test before the shader and after it (discard, gl_FragDepth),
+# polygon offset, reversed depth ranges, a framebuffer with another origin, bands of two rows and resumed
+# buffers, tiny and screen-filling triangles.
+LATE = {
+    "early": FRAGMENT.replace("{z}", "gl_FragCoord.z"),
+    "discard": FRAGMENT.replace("{z}", "0.25").replace("void main() {",
+                                                       "void main() {\n    if (smooth_v.y > 0.5) discard;"),
+    "frag-depth": FRAGMENT.replace("{z}", "gl_FragCoord.z").replace(
+        "void main() {", "void main() {\n    gl_FragDepth = smooth_v.x * 0.4 + 0.5;"),
+}
+FUSED_PROGRAMS = {name: Program(VERTEX, source) for name, source in LATE.items()}
+FACTORS = ("zero", "one", "src_color", "one_minus_src_color", "dst_color", "one_minus_dst_color", "src_alpha",
+           "one_minus_src_alpha", "dst_alpha", "one_minus_dst_alpha")
+EQUATIONS = ("add", "subtract", "reverse_subtract", "min", "max")
+
+
+@st.composite
+def fused_draws(draw_from):
+    rng = np.random.default_rng(draw_from(st.integers(0, 2**32 - 1)))      # dense data; the states drawn
+    n = 3 * draw_from(st.integers(4, 16))
+    scale = draw_from(st.sampled_from([1.0, 0.01, 30.0]))              # screen-sized, tiny, clipped huge
+    centre = rng.uniform(-1, 1, (n // 3, 1, 3)) * [1, 1, 0]
+    xyz = (np.repeat(centre, 3, axis=1) + rng.uniform(-1.25, 1.25, (n // 3, 3, 3)) * [scale, scale, 1]).reshape(n, 3)
+    w = rng.uniform(0.25, 3.0, (n, 1))
+    if draw_from(st.sampled_from([True, False])):   # on pixel centres (32 x 32): edges through them, shared ones
+        xyz[:, :2], w[:] = np.round(xyz[:, :2] * 2) / 2 + 1 / 32, 1
+    values = rng.uniform(-1, 2, (n, 3)).astype(np.float32)
+    blend = draw_from(st.one_of(st.none(), st.builds(Blend, *[st.sampled_from(FACTORS)] * 4,
+                                                     *[st.sampled_from(EQUATIONS)] * 2)))
+    state = RenderState(depth_test=draw_from(st.sampled_from(
+                            [None, "never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always"])),
+                        depth_write=draw_from(st.booleans()), cull=draw_from(st.sampled_from(["none", "back"])),
+                        blend=blend, color_mask=tuple(draw_from(st.lists(st.booleans(), min_size=4, max_size=4))),
+                        depth_range=draw_from(st.sampled_from([(0.0, 1.0), (0.8, 0.3)])),
+                        polygon_offset=draw_from(st.sampled_from([None, (1.5, 2.0)])))
+    return (draw_from(st.sampled_from(sorted(FUSED_PROGRAMS))),
+            {"p": np.concatenate([xyz * w, w], 1).astype(np.float32), "a": values},
+            state, draw_from(st.sampled_from([200_000, 50])), draw_from(st.sampled_from([(0, 0), (13, 7)])))
+
+
+@fuzz
+@given(fused_draws())
+def test_draws_fused_by_bands_are_the_same_bits_as_the_numpy_stages(case):
+    name, attributes, state, chunk, origin = case
+    from pipeline.gl.compiled import bands
+
+    images, calls = [], []
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(pipeline.gl.draw, "CHUNK_FRAGMENTS", chunk)        # one band, or bands of two rows
+        fragments = bands.band_fragments
+        patch.setattr(bands, "band_fragments", lambda *a: calls.append(a[1]) or fragments(*a))
+        for engine_name in ("numpy", "compiled"):
+            fb = Framebuffer(32, 32, origin=origin)
+            fb.clear((0.1, 0.2, 0.3, 0.6))
+            fb.depth[:] = np.linspace(0, 1, fb.depth.size, dtype=np.float32).reshape(fb.depth.shape)
+            out = draw(fb, FUSED_PROGRAMS[name], attributes, mode="triangles", state=state, engine=engine_name)
+            images.append((fb.color.copy(), fb.depth.view(np.uint32).copy(), dict(out.counts)))
+            assert (engine_name == "compiled") == out.chain.bands
+    (color_a, depth_a, counts_a), (color_b, depth_b, counts_b) = images
+    assert np.array_equal(color_a, color_b)
+    assert np.array_equal(depth_a, depth_b)
+    assert counts_a == counts_b
