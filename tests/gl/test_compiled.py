@@ -256,8 +256,8 @@ def fused_draws(draw_from):
     centre = rng.uniform(-1, 1, (n // 3, 1, 3)) * [1, 1, 0]
     xyz = (np.repeat(centre, 3, axis=1) + rng.uniform(-1.25, 1.25, (n // 3, 3, 3)) * [scale, scale, 1]).reshape(n, 3)
     w = rng.uniform(0.25, 3.0, (n, 1))
-    if draw_from(st.sampled_from([True, False])):   # on pixel centres (32 x 32): edges through them, shared ones
-        xyz[:, :2], w[:] = np.round(xyz[:, :2] * 2) / 2 + 1 / 32, 1
+    grid = slice(0, 3 * draw_from(st.integers(0, n // 3)))   # these on pixel centres (of 32 x 32): edges through
+    xyz[grid, :2], w[grid] = np.round(xyz[grid, :2] * 2) / 2 + 1 / 32, 1       # them, shared ones
     values = rng.uniform(-1, 2, (n, 3)).astype(np.float32)
     blend = draw_from(st.one_of(st.none(), st.builds(Blend, *[st.sampled_from(FACTORS)] * 4,
                                                      *[st.sampled_from(EQUATIONS)] * 2)))
