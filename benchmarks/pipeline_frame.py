@@ -12,6 +12,7 @@ Run: ``.venv/bin/python benchmarks/pipeline_frame.py [--quick]``.
 
 from __future__ import annotations
 
+import os
 import sys
 import tracemalloc
 from pathlib import Path
@@ -22,6 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from timing import best_of
 
+import pipeline.gl.draw
 from pipeline import camera
 from pipeline import transforms as tf
 from pipeline.gl.draw import draw
@@ -125,8 +127,16 @@ def main() -> None:
         ours, fastest, peak = our_frame(program, attributes, faces, u, size, 3, engine)
         print(f"  ours ({engine:<8}) {ours * 1e3:8.1f} ms   llvmpipe {theirs * 1e3:8.1f} ms   "
               f"ratio {ours / theirs:6.2f}x   peak memory {peak / 2**20:.0f} MiB")
-        busiest = sorted(fastest.seconds.items(), key=lambda kv: -kv[1])[:5]
-        print("    busiest stages, summed over threads: " + ", ".join(f"{s} {v * 1e3:.0f} ms" for s, v in busiest))
+        stages = sorted(fastest.seconds.items(), key=lambda kv: -kv[1])
+        print("    where the time goes per stage, summed over threads: "
+              + ", ".join(f"{s} {v * 1e3:.1f} ms" for s, v in stages))
+    print(f"  cores (the compiled engine's worker threads; this machine has {os.cpu_count()}):")
+    default = pipeline.gl.draw.WORKERS
+    for workers in sorted({1, 2, os.cpu_count() or 1}):
+        pipeline.gl.draw.WORKERS = workers
+        ours, _, _ = our_frame(program, attributes, faces, u, size, 3, "compiled")
+        print(f"    {workers:>2} thread{'s' if workers > 1 else ' '} {ours * 1e3:8.1f} ms   ratio {ours / theirs:6.2f}x")
+    pipeline.gl.draw.WORKERS = default
     trace = stage_profile(program, attributes, faces, u, size)
     total = sum(trace.seconds.values())
     print(f"  where our time goes, every stage in turn on one thread (trace=True): {total * 1e3:.1f} ms")

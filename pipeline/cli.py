@@ -397,7 +397,8 @@ def _info(args: argparse.Namespace) -> int:
     which = ("every draw" if small == "compiled" else f"big draws (a {BIG_DRAW_PIXELS:,}-pixel framebuffer or "
              f"{BIG_DRAW_PRIMITIVES:,} primitives) and every draw once loaded, the NumPy stages for small ones")
     print(f"engine: compiled stages (Numba {numba.__version__}) for {which} ({reason}); traced draws run the "
-          "NumPy stages unless they name the compiled engine")
+          "NumPy stages unless they name the compiled engine; untraced filled triangles whose fragment shader "
+          "takes no derivatives run rasterisation to the writes fused, by screen bands")
     print(_shader_engines())
     return 0
 
