@@ -115,7 +115,8 @@ class RenderState:
     ``stencil_back`` (if given) for back faces; ``polygon_offset`` (factor,
     units) is GL_POLYGON_OFFSET_FILL with glPolygonOffset's arguments;
     ``depth_clamp`` is GL_DEPTH_CLAMP (no near and far clipping, depth clamped
-    to the depth range); ``blend_color`` is glBlendColor; ``logic_op`` turns on
+    to the depth range); ``blend_color`` is glBlendColor (unclamped: an 8-bit
+    target clamps it, a float one blends it as given); ``logic_op`` turns on
     GL_COLOR_LOGIC_OP with glLogicOp's operation (it replaces blending);
     ``framebuffer_srgb`` is GL_FRAMEBUFFER_SRGB (sRGB encoding on write to
     srgb8_alpha8 attachments).
@@ -231,8 +232,9 @@ class RenderState:
                 and all(_is_number(v) and np.isfinite(v) for v in self.blend_color)):
             raise InputError(f"blend_color must be 4 finite numbers (red, green, blue, alpha), "
                              f"got {shown(self.blend_color)}")
-        # glBlendColor clamps to [0, 1] (for fixed-point targets, which are all this pipeline blends).
-        object.__setattr__(self, "blend_color", tuple(min(max(float(v), 0.0), 1.0) for v in self.blend_color))
+        # Kept as given: GL 3.0 on clamps the constant when it blends into a fixed-point target (llvmpipe
+        # converts it to the target's 8 bits), not when it is set; a float target takes it unclamped.
+        object.__setattr__(self, "blend_color", tuple(float(v) for v in self.blend_color))
         if self.logic_op is not None and self.logic_op not in LOGIC_OPS:
             raise InputError(f"logic_op must be None or one of {', '.join(LOGIC_OPS)}, got {shown(self.logic_op)}")
         _check_bool("framebuffer_srgb", self.framebuffer_srgb)

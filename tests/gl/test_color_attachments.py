@@ -3,6 +3,7 @@ glBlendFunci, GL's conversion on write (unorm rounding, half floats, sRGB encodi
 glClear and glClearBuffer. Every attachment identical to llvmpipe's."""
 
 import os
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -183,8 +184,29 @@ FLOAT_BLENDS = [Blend(), Blend("one_minus_src_alpha", "src_alpha"), Blend("one",
 @pytest.mark.parametrize("b", FLOAT_BLENDS, ids=lambda b: f"{b.src_rgb}-{b.dst_rgb}-{b.equation_rgb}")
 def test_float_attachments_blend_as_llvmpipe_does(b, program, rng):
     """In float32, unclamped, stored back as the format takes it (half floats toward zero); a one-channel
-    target blends the alpha pairs as lerps (llvmpipe's, measured)."""
+    target blends a factor and its complement as lerps (llvmpipe's, measured)."""
     state = RenderState(cull="none", depth_test=None, blend=b, blend_color=(0.3, 0.6, 0.9, 0.45))
     for formats in (("rgba8", "rgba32f", "rgba32f", "r32ui", "r32i"), ("rgba8", "r32f", "rg32f", "r32ui", "r32i")):
         fb, ref = both(DrawCall(program, triangles(rng), state=state), formats)
         assert_identical(fb, ref)
+
+
+COMPLEMENTS = [(x, "one_minus_" + x) for x in ("src_color", "dst_alpha", "constant_color", "constant_alpha")] \
+    + [("one_minus_dst_color", "dst_color"), ("one_minus_constant_alpha", "constant_alpha")]
+
+
+@pytest.mark.parametrize("pair", COMPLEMENTS, ids="-".join)
+def test_blend_color_is_unclamped_for_float_targets_and_clamped_for_8_bit_ones(pair, program, rng):
+    """glBlendColor out of [0, 1]: a float target blends the constant as given, an 8-bit one clamps it (GL 3.0 on,
+    llvmpipe); a one-channel float target blends a factor and its complement as llvmpipe's lerp."""
+    state = RenderState(cull="none", depth_test=None, blend=Blend(*pair, "constant_alpha", "one_minus_constant_alpha"),
+                        blend_color=(2.0, -1.0, 0.5, 1.5))
+    assert state.blend_color == (2.0, -1.0, 0.5, 1.5)
+    formats = ("rgba8", "r32f", "rgba32f", "r32ui", "r32i")
+    call = DrawCall(program, triangles(rng), state=state)
+    fb, ref = both(call, formats)
+    assert_identical(fb, ref)
+    clamped = Framebuffer(W, H, color=formats)       # the constant clamped: another float picture, the same 8-bit one
+    clamped.clear(CLEAR, 0.75)
+    DrawCall(program, call.attributes, state=replace(state, blend_color=(1.0, 0.0, 0.5, 1.0))).run(clamped)
+    assert np.array_equal(clamped.color, fb.color) and not np.array_equal(clamped.attachments[2], fb.attachments[2])

@@ -333,7 +333,8 @@ def blend(src: np.ndarray, dst: np.ndarray, b: Blend,
     return np.concatenate([rgb[:, :3], alpha[:, 3:]], axis=1).astype(np.uint8)
 
 
-_ALPHA_PAIRS = (("src_alpha", "one_minus_src_alpha"), ("one_minus_src_alpha", "src_alpha"))
+# The factors llvmpipe pairs with their complements: (X, one_minus_X) and (one_minus_X, X) blend as lerps.
+_COMPLEMENTED = ("src_color", "src_alpha", "dst_alpha", "dst_color", "constant_color", "constant_alpha")
 
 
 def _float_factor(name: str, src: np.ndarray, dst: np.ndarray, constant: np.ndarray) -> np.ndarray:
@@ -356,20 +357,22 @@ def float_blend(src: np.ndarray, dst: np.ndarray, b: Blend,
                 color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0), one_channel: bool = False) -> np.ndarray:
     """GL blending on a float target, in float32 and unclamped: src * sfactor (op) dst * dfactor.
 
-    On a one-channel target llvmpipe blends the alpha pairs (src_alpha, one_minus_src_alpha) and
-    (one_minus_src_alpha, src_alpha) with "add" as lerps, fma(As, src - dst, dst) and fma(As, dst - src, src)
-    (measured on r32f; its other targets and factors take the products). With "subtract" or
-    "reverse_subtract" those pairs are something else again, not modelled (an error).
+    On a one-channel target llvmpipe blends a factor and its complement, (X, one_minus_X) and
+    (one_minus_X, X) (X: src_color, src_alpha, dst_alpha, dst_color, constant_color, constant_alpha), with
+    "add" as lerps, fma(X, src - dst, dst) and fma(X, dst - src, src) (measured on r32f; its other targets
+    and factors take the products). With "subtract" or "reverse_subtract" those pairs are something else
+    again, not modelled (an error).
     """
     constant = np.asarray(color, np.float32)
     pair = (b.src_rgb, b.dst_rgb)
-    if one_channel and pair in _ALPHA_PAIRS:
-        if b.equation_rgb != "add" and b.equation_rgb in ("subtract", "reverse_subtract"):
+    plain = pair[0] if pair[1] == "one_minus_" + pair[0] else pair[1] if pair[0] == "one_minus_" + pair[1] else None
+    if one_channel and plain in _COMPLEMENTED:
+        if b.equation_rgb in ("subtract", "reverse_subtract"):
             raise InputError(f"blending a one-channel float attachment with {pair[0]}, {pair[1]} and "
                              f"{b.equation_rgb} is not modelled yet (llvmpipe's arithmetic for it is not known)")
         if b.equation_rgb == "add":
-            a = np.repeat(src[:, 3:4], 4, axis=1)
-            lerp = fma(a, src - dst, dst) if pair == _ALPHA_PAIRS[0] else fma(a, dst - src, src)
+            x = _float_factor(plain, src, dst, constant)
+            lerp = fma(x, src - dst, dst) if pair[0] == plain else fma(x, dst - src, src)
             return lerp.astype(np.float32)
 
     def equation(name: str, sf: np.ndarray, df: np.ndarray) -> np.ndarray:
