@@ -31,11 +31,11 @@ from pipeline.gl.program import Program
 from pipeline.gl.stages import per_fragment, raster
 from pipeline.gl.stages import records as r
 from pipeline.gl.stages.clip import clip_lines, clip_points, clip_triangles
-from pipeline.gl.stages.cull import cull, snapped_area
+from pipeline.gl.stages.cull import cull, snapped_area, window_determinant
 from pipeline.gl.stages.fragment import writes_depth_or_discards
 from pipeline.gl.stages.interpolate import PlaneValues, plane_values
 from pipeline.gl.stages.ndc import perspective_divide
-from pipeline.gl.stages.offset import polygon_offset
+from pipeline.gl.stages.offset import offset_vertices, polygon_offset
 from pipeline.gl.stages.raster import Edges
 from pipeline.gl.stages.setup import line_parallelograms, point_squares
 from pipeline.gl.stages.unfilled import unfilled
@@ -107,6 +107,11 @@ def _unfilled_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPri
     else:
         out = point_squares(polygons, np.float32(ctx.state.point_size), ctx.interpolation)
     return replace(out, culled=polygons.culled)
+
+
+def _offset_vertices(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+    factor, units = ctx.state.polygon_offset  # type: ignore[misc]
+    return offset_vertices(records["culled"], factor, units, ctx.fb.depth_unorm_bits)
 
 
 def _polygon_offset(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
@@ -248,14 +253,16 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
     last: tuple[Stage, ...] = {"points": (Stage("point setup", "rasterised", _point_setup),),
                                "lines": (Stage("line setup", "rasterised", _line_setup),),
                                "triangles": (Stage("cull", "rasterised", _cull(ops.snapped_area)),)}[mode]
+    # GL_POLYGON_OFFSET_FILL, _LINE or _POINT: the offset enabled for the triangles' polygon mode.
+    offset = state.polygon_offset is not None and state.polygon_mode in state.polygon_offset_modes
     if mode == "triangles" and state.polygon_mode != "fill":      # glPolygonMode: edges or corners, after culling
-        last = (Stage("cull", "culled", _cull(ops.snapped_area)), Stage("polygon mode", "unfilled", _unfilled),
+        last = (Stage("cull", "culled", _cull(window_determinant)),
+                *((Stage("polygon offset", "culled", _offset_vertices),) if offset else ()),
+                Stage("polygon mode", "unfilled", _unfilled),
                 Stage(f"{state.polygon_mode} setup", "rasterised", _unfilled_setup))
     primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc),
                         Stage("viewport", "window", _viewport(ops.viewport_transform)), *last)
-    if mode == "triangles" and state.polygon_offset is not None and state.polygon_mode == "fill":
-        # GL_POLYGON_OFFSET_FILL offsets filled triangles only: polygon mode's lines and points would need
-        # GL_POLYGON_OFFSET_LINE or _POINT, which are not modelled.
+    if mode == "triangles" and offset and state.polygon_mode == "fill":
         primitive_stages += (Stage("polygon offset", "rasterised", _polygon_offset),)
     early_z = not writes_depth_or_discards(program.fragment)
     shading = [("depth test", "depth_passed"), ("fragment shader", "shaded_fragments")]

@@ -113,7 +113,10 @@ class RenderState:
     ``scissor`` (x, y, width, height) is the GL_SCISSOR_TEST box (None: off);
     ``stencil`` turns on GL_STENCIL_TEST with a :class:`Stencil` for both faces,
     ``stencil_back`` (if given) for back faces; ``polygon_offset`` (factor,
-    units) is GL_POLYGON_OFFSET_FILL with glPolygonOffset's arguments;
+    units) is glPolygonOffset's arguments with GL_POLYGON_OFFSET_FILL enabled, and
+    ``polygon_offset_modes`` names the polygon modes whose enable is on
+    (GL_POLYGON_OFFSET_FILL, _LINE, _POINT: ``("fill", "line", "point")``;
+    default fill alone): a triangle is offset where its ``polygon_mode`` is one of them;
     ``depth_clamp`` is GL_DEPTH_CLAMP (no near and far clipping, depth clamped
     to the depth range); ``blend_color`` is glBlendColor (unclamped: an 8-bit
     target clamps it, a float one blends it as given); ``logic_op`` turns on
@@ -149,6 +152,7 @@ class RenderState:
     stencil: Stencil | None = None
     stencil_back: Stencil | None = None
     polygon_offset: tuple[float, float] | None = None
+    polygon_offset_modes: tuple[str, ...] = ("fill",)
     depth_clamp: bool = False
     blend_color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     logic_op: str | None = None
@@ -227,6 +231,14 @@ class RenderState:
                 raise InputError(f"polygon_offset must be None or (factor, units), two finite numbers, "
                                  f"got {shown(self.polygon_offset)}")
             object.__setattr__(self, "polygon_offset", tuple(float(v) for v in self.polygon_offset))
+        modes = self.polygon_offset_modes
+        if not (isinstance(modes, (tuple, list)) and all(isinstance(m, str) and m in POLYGON_MODES for m in modes)
+                and len(set(modes)) == len(modes)):
+            raise InputError(f"polygon_offset_modes must be distinct polygon modes of {', '.join(POLYGON_MODES)} "
+                             f"(GL_POLYGON_OFFSET_FILL, _LINE, _POINT), got {shown(modes)}")
+        if self.polygon_offset is None and tuple(modes) != ("fill",):
+            raise InputError(f"polygon_offset_modes {shown(modes)} needs polygon_offset (factor, units)")
+        object.__setattr__(self, "polygon_offset_modes", tuple(modes))
         _check_bool("depth_clamp", self.depth_clamp)
         if not (isinstance(self.blend_color, (tuple, list)) and len(self.blend_color) == 4
                 and all(_is_number(v) and np.isfinite(v) for v in self.blend_color)):

@@ -16,7 +16,9 @@ import numpy as np
 from pipeline.gl.state import DEPTH_FUNCS, LOGIC_OPS, RenderState, Stencil
 from pipeline.reference.context import GLCalls, gl_calls
 
-GL_SCISSOR_TEST, GL_STENCIL_TEST, GL_POLYGON_OFFSET_FILL = 0x0C11, 0x0B90, 0x8037
+GL_SCISSOR_TEST, GL_STENCIL_TEST = 0x0C11, 0x0B90
+# GL_POLYGON_OFFSET_FILL, _LINE and _POINT, by the polygon mode each enables the offset for.
+POLYGON_OFFSET_CAPS = {"fill": 0x8037, "line": 0x2A02, "point": 0x2A01}
 GL_DEPTH_CLAMP, GL_COLOR_LOGIC_OP, GL_FRAMEBUFFER_SRGB = 0x864F, 0x0BF2, 0x8DB9
 GL_FRONT, GL_BACK, GL_FRONT_AND_BACK = 0x0404, 0x0405, 0x0408
 GL_STENCIL_BUFFER_BIT = 0x0400
@@ -48,7 +50,8 @@ def apply_fragment_state(ctx: moderngl.Context, state: RenderState) -> None:
     if state.stencil is not None:
         _stencil_face(gl, GL_FRONT, state.stencil)
         _stencil_face(gl, GL_BACK, state.back_stencil)  # type: ignore[arg-type]
-    _set(gl, GL_POLYGON_OFFSET_FILL, state.polygon_offset is not None)
+    for polygon_mode, cap in POLYGON_OFFSET_CAPS.items():
+        _set(gl, cap, state.polygon_offset is not None and polygon_mode in state.polygon_offset_modes)
     gl.polygon_offset(*(state.polygon_offset or (0.0, 0.0)))
     _set(gl, GL_DEPTH_CLAMP, state.depth_clamp)
     gl.blend_color(*state.blend_color)

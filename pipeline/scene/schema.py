@@ -325,12 +325,17 @@ class StateSpec(Table):
     stencil: StencilSpec | None = None
     stencil_back: StencilSpec | None = None
     polygon_offset: tuple[Number, Number] | None = None
+    polygon_offset_modes: tuple[Literal[POLYGON_MODES], ...] = ("fill",)   # type: ignore[valid-type]
     depth_clamp: bool = False
 
     @model_validator(mode="after")
     def _back_needs_front(self) -> StateSpec:
         if self.stencil_back is not None and self.stencil is None:
             raise ValueError("'stencil_back' needs 'stencil' (the stencil test is on when 'stencil' is given)")
+        if len(set(self.polygon_offset_modes)) != len(self.polygon_offset_modes):
+            raise ValueError(f"'polygon_offset_modes' names a mode twice: {list(self.polygon_offset_modes)}")
+        if self.polygon_offset is None and self.polygon_offset_modes != ("fill",):
+            raise ValueError("'polygon_offset_modes' needs 'polygon_offset' (factor and units)")
         return self
 
 

@@ -8,12 +8,21 @@ A covered enum names the RenderState / Framebuffer value that stands for it; the
 from pathlib import Path
 
 from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS
-from pipeline.gl.state import BLEND_EQUATIONS, BLEND_FACTORS, DEPTH_FUNCS, LOGIC_OPS, STENCIL_OPS, RenderState
+from pipeline.gl.state import (
+    BLEND_EQUATIONS,
+    BLEND_FACTORS,
+    DEPTH_FUNCS,
+    LOGIC_OPS,
+    POLYGON_MODES,
+    STENCIL_OPS,
+    RenderState,
+)
 
 # GL enum -> what stands for it here, "kind:value" (GL_ZERO and GL_INVERT stand for two each, "a|b").
 COVERED = {
     "GL_SCISSOR_TEST": "field:scissor", "GL_STENCIL_TEST": "field:stencil", "GL_DEPTH_TEST": "field:depth_test",
-    "GL_BLEND": "field:blend", "GL_COLOR_LOGIC_OP": "field:logic_op", "GL_POLYGON_OFFSET_FILL": "field:polygon_offset",
+    "GL_BLEND": "field:blend", "GL_COLOR_LOGIC_OP": "field:logic_op", "GL_POLYGON_OFFSET_FILL": "field:polygon_offset|polygon_offset_mode:fill",
+    "GL_POLYGON_OFFSET_LINE": "polygon_offset_mode:line", "GL_POLYGON_OFFSET_POINT": "polygon_offset_mode:point",
     "GL_DEPTH_CLAMP": "field:depth_clamp", "GL_FRAMEBUFFER_SRGB": "field:framebuffer_srgb",
     "GL_BLEND_COLOR": "field:blend_color", "GL_DRAW_BUFFER0": "field:draw_buffers",
     **{f"GL_{n.upper()}": f"depth_func:{n}" for n in DEPTH_FUNCS},
@@ -30,9 +39,6 @@ COVERED = {
     **{f"GL_{n.upper()}": f"color:{n}" for n in COLOR_FORMATS},
 }
 LEFT_OUT = {
-    "GL_POLYGON_OFFSET_LINE": "not modelled: polygon_offset is GL_POLYGON_OFFSET_FILL, which leaves polygon mode "
-                              "line alone (test_polygon_offset_fill_leaves_polygon_mode_lines_and_points_alone)",
-    "GL_POLYGON_OFFSET_POINT": "not modelled: as GL_POLYGON_OFFSET_LINE, for polygon mode point",
     "GL_MULTISAMPLE": "multisampling is not modelled",
     "GL_SAMPLE_ALPHA_TO_COVERAGE": "multisampling is not modelled",
     "GL_SAMPLE_ALPHA_TO_ONE": "multisampling is not modelled",
@@ -41,7 +47,7 @@ LEFT_OUT = {
     "GL_DITHER": "llvmpipe does not dither: nothing to model",
     "GL_READ_FRAMEBUFFER": "glReadPixels and glBlitFramebuffer are not modelled (fb.attachments is the read-back)",
 }
-KINDS = {"depth_func": DEPTH_FUNCS, "stencil_op": STENCIL_OPS, "blend_factor": BLEND_FACTORS,
+KINDS = {"depth_func": DEPTH_FUNCS, "polygon_offset_mode": POLYGON_MODES, "stencil_op": STENCIL_OPS, "blend_factor": BLEND_FACTORS,
          "equation": BLEND_EQUATIONS, "logic_op": LOGIC_OPS, "depth": tuple(DEPTH_FORMATS),
          "color": tuple(COLOR_FORMATS)}
 TESTS = [Path(__file__).parent / name for name in ("test_per_fragment_state.py", "test_color_attachments.py")]
@@ -69,12 +75,14 @@ def test_the_covered_fields_are_drawn_by_the_per_fragment_tests():
     for enum, kind, value in meanings():
         if kind == "field":
             assert f"{value}=" in text, f"{enum}: no test sets {value}"
+        if kind == "polygon_offset_mode":
+            assert "polygon_offset_modes=(" in text and "polygon_mode" in text, f"{enum}: no test enables it"
 
 
 def test_what_is_left_out_is_in_the_readme():
     readme = (Path(__file__).parents[2] / "README.md").read_text()
     for enum in LEFT_OUT:
-        if enum.startswith("GL_POLYGON_OFFSET") or enum == "GL_READ_FRAMEBUFFER":
+        if enum == "GL_READ_FRAMEBUFFER":
             assert enum.replace("GL_READ_FRAMEBUFFER", "glBlitFramebuffer") in readme, enum
     assert "multisampling" in readme
     assert not set(COVERED) & set(LEFT_OUT)

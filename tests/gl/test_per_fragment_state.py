@@ -176,6 +176,40 @@ def test_polygon_offset_fill_leaves_polygon_mode_lines_and_points_alone(polygon_
     assert np.array_equal(fb.depth_bits(), plain.depth_bits()) and np.array_equal(fb.color, plain.color)
 
 
+@pytest.mark.parametrize("depth_format", ["depth16", "depth24", "depth32f"])
+@pytest.mark.parametrize("polygon_mode", ["line", "point"])
+def test_polygon_offset_line_and_point_match_llvmpipe(depth_format, polygon_mode, programs, rng):
+    """GL_POLYGON_OFFSET_LINE and _POINT: the offset of each triangle moves the z of the lines or points polygon
+    mode draws of it (Mesa's draw module offsets the triangle's vertices, clamped to [0, 1]); identical to
+    llvmpipe's depth for three offsets, one of them large enough to clamp."""
+    for offset in ((2.5, 4.0), (-1.0, -300.0), (0.0, 3e6)):
+        state = RenderState(depth_test="always", cull="none", polygon_mode=polygon_mode, point_size=3.0,
+                            line_width=2.0, polygon_offset=offset, polygon_offset_modes=("fill", polygon_mode))
+        attributes = layers(rng)
+        fb, ref = both([DrawCall(programs["early"], attributes, state=state)], depth_format)
+        assert_identical(fb, ref)
+        plain = Framebuffer(W, H, depth=depth_format)
+        plain.clear(CLEAR, 0.75)
+        DrawCall(programs["early"], attributes, state=replace(state, polygon_offset_modes=("fill",))).run(plain)
+        moved = (fb.depth != plain.depth) & (plain.depth != np.float32(0.75))
+        assert moved.mean() > 0.05                   # the offset moved them
+    assert "polygon offset" in build_chain("triangles", state, programs["early"]).names
+
+
+def test_polygon_mode_keeps_the_edges_of_a_sliver_that_snaps_flat(programs):
+    """A nearly flat triangle, clipped at the top: the fan's second triangle is a sliver whose area on the
+    1/256-pixel grid is zero, but Mesa's draw module culls by the float determinant and keeps it, so its edge
+    is drawn (over the first one's: two fragments per pixel)."""
+    pos = np.array([[-0.4132242, 0.19947894, -0.04177807, 1], [-0.5178847, 0.4478153, -0.4837833, 1],
+                    [-0.8549174, 1.2482358, 0.764836, 1]], np.float32)
+    call = DrawCall(programs["early"], {"pos": pos, "col": np.array([[1, 0, 0, 1], [0, 1, 0, 1], [0, 0, 1, 1]],
+                                                                    np.float32)},
+                    state=RenderState(depth_test="always", cull="none", polygon_mode="line"))
+    fb, ref = both([call], "depth24")
+    assert_identical(fb, ref)
+    assert len(call.run(Framebuffer(W, H), trace=True).culled.primitive_id) == 2
+
+
 @pytest.mark.parametrize("polygon_mode", ["line", "point"])
 def test_polygon_mode_lines_and_points_take_the_stencil_face_llvmpipe_gives_them(polygon_mode, programs, rng):
     """Polygon mode's lines and points of back-facing triangles take the back stencil state where the fragment
@@ -318,6 +352,9 @@ def test_bad_per_fragment_state_is_refused_by_name():
             ({"scissor": (0, 0, 4)}, r"scissor must be None or \(x, y, width, height\)"),
             ({"stencil_back": Stencil()}, r"stencil_back needs stencil"),
             ({"polygon_offset": (1.0, float("nan"))}, r"polygon_offset must be None or \(factor, units\)"),
+            ({"polygon_offset": (1.0, 1.0), "polygon_offset_modes": ("line", "line")},
+             r"polygon_offset_modes must be distinct polygon modes of fill, line, point"),
+            ({"polygon_offset_modes": ("point",)}, r"polygon_offset_modes \('point',\) needs polygon_offset"),
             ({"depth_clamp": 1}, r"depth_clamp must be True or False"),
             ({"blend_color": (1, 2, 3)}, r"blend_color must be 4 finite numbers"),
             ({"logic_op": "nxor"}, r"logic_op must be None or one of clear, and"),

@@ -53,12 +53,20 @@ def test_the_scissor_box_follows_the_output_size():
 def test_polygon_offset_in_a_scene():
     offset = scene(extra="polygon_offset = [1.0, 2.0]").draw_calls()[1].state.polygon_offset
     assert offset == (1.0, 2.0)
+    state = scene(extra='polygon_offset = [-1.0, -2.0], polygon_offset_modes = ["line", "fill"], '
+                        'polygon_mode = "line"').draw_calls()[1].state
+    assert state.polygon_offset_modes == ("line", "fill") and state.polygon_mode == "line"
 
 
 @pytest.mark.parametrize("depth, extra, words", [
     ("depth24", "depth_clamp = true", ["objects[0].state.stencil", "needs a stencil buffer", "depth24_stencil8"]),
     ("depth24_stencil8", "polygon_offset = [1.0]", ["objects[1].state.polygon_offset"]),
     ("depth24_stencil8", "scissor = [0.0, 0.0, 1.5, 1.0]", ["objects[1].state.scissor"]),
+    ("depth24_stencil8", "polygon_offset_modes = ['line']", ["objects[1].state", "needs 'polygon_offset'"]),
+    ("depth24_stencil8", "polygon_offset = [1.0, 1.0], polygon_offset_modes = ['line', 'line']",
+     ["objects[1].state", "names a mode twice"]),
+    ("depth24_stencil8", "polygon_offset = [1.0, 1.0], polygon_offset_modes = ['lines']",
+     ["objects[1].state.polygon_offset_modes", "'lines'"]),
     ("depth24_stencil8", "stencil_back = { func = 'never', dppass = 'increment' }", ["dppass", "'increment'"]),
     ("depth25", "depth_clamp = true", ["output.depth", "'depth25'"]),
 ])

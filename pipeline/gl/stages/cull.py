@@ -23,6 +23,17 @@ def snapped_area(tris: WindowPrimitives) -> tuple[np.ndarray, np.ndarray]:
     return fixed, signed_area(fixed)
 
 
+def window_determinant(tris: WindowPrimitives) -> tuple[np.ndarray, np.ndarray]:
+    """The snapped vertices (as :func:`snapped_area`) and each triangle's determinant in float32 window
+    coordinates, e x f with e = v0 - v2, f = v1 - v2 (> 0: counter-clockwise): how Mesa's draw module culls
+    (draw_pipe_cull.c), which llvmpipe runs for triangles drawn as lines or points (glPolygonMode), so that a
+    sliver the 1/256-pixel grid would flatten keeps its edges."""
+    fixed, _ = snapped_area(tris)
+    p = tris.pos_window.astype(np.float32, copy=False)
+    e, f = p[:, 0, :2] - p[:, 2, :2], p[:, 1, :2] - p[:, 2, :2]
+    return fixed, e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0]
+
+
 def cull(tris: WindowPrimitives, mode: str, front_face: str,
          measure: Callable[[WindowPrimitives], tuple[np.ndarray, np.ndarray]] = snapped_area) -> WindowPrimitives:
     """Keep the triangles that face the camera as ``mode`` asks, and mark each front or back facing.
