@@ -287,6 +287,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                 work.write(shading.popleft().result())
         while shading:
             work.write(shading.popleft().result())
+    fb.write_images()                      # into the textures whose images are attached (render to texture)
     out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
     return out
 

@@ -4,6 +4,7 @@ buffer, in GL window order (row 0 at the bottom)."""
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,66 @@ COLOR_FORMATS = {"rgba8": (4, np.uint8, "unorm"), "srgb8_alpha8": (4, np.uint8, 
                  "r32i": (1, np.int32, "int"), "rgba32i": (4, np.int32, "int"),
                  "r32ui": (1, np.uint32, "int"), "rgba32ui": (4, np.uint32, "int")}
 MAX_DRAW_BUFFERS = 8        # GL_MAX_COLOR_ATTACHMENTS as llvmpipe reports it (and GL_MAX_DRAW_BUFFERS)
+# The texture formats a depth attachment may be, as the framebuffer's depth format they stand for.
+DEPTH_TEXTURE_FORMATS = {"depth_component16": "depth16", "depth_component24": "depth24",
+                         "depth_component32f": "depth32f"}
+# The targets whose images can be attached: glFramebufferTexture2D (2d, rect, a cube's face) and
+# glFramebufferTextureLayer (an array's layer, a 3D texture's slice).
+ATTACHABLE_TARGETS = ("2d", "rect", "cube", "2d_array", "3d")
+
+
+@dataclass(frozen=True)
+class TextureImage:
+    """One image of a texture, attached to a framebuffer so that draws render into it and later draws sample
+    it: glFramebufferTexture2D(..., texture, level) for a 2D (or rectangle) texture, with the cube face
+    GL_TEXTURE_CUBE_MAP_POSITIVE_X + ``layer`` (+x, -x, +y, -y, +z, -z) for a cube map;
+    glFramebufferTextureLayer(..., texture, level, layer) for an array's layer or a 3D texture's slice.
+
+    Checked when made: an attachable target, a level the texture has, a layer (face, slice) of that level,
+    and a format a colour attachment takes (:data:`COLOR_FORMATS`) or a depth one
+    (:data:`DEPTH_TEXTURE_FORMATS`).
+    """
+
+    texture: Texture
+    level: int = 0
+    layer: int = 0
+
+    def __post_init__(self) -> None:
+        t = self.texture
+        if not isinstance(t, Texture):
+            raise InputTypeError(f"TextureImage takes a Texture, got {shown(t)}")
+        if t.target not in ATTACHABLE_TARGETS:
+            raise InputError(f"a {t.target} texture cannot be attached here; TextureImage takes "
+                             f"{', '.join(ATTACHABLE_TARGETS)} textures")
+        if t.format not in COLOR_FORMATS and t.format not in DEPTH_TEXTURE_FORMATS:
+            raise InputError(f"a {t.format} texture cannot be a framebuffer attachment here; colour ones take "
+                             f"{', '.join(f for f in COLOR_FORMATS if f in FORMATS)}, depth ones "
+                             f"{', '.join(DEPTH_TEXTURE_FORMATS)}")
+        for name, value, top in (("level", self.level, t.levels), ("layer", self.layer, None)):
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
+                raise InputTypeError(f"TextureImage {name} must be a whole number, got {shown(value)}")
+            if top is not None and not 0 <= value < top:
+                raise InputError(f"TextureImage level {value} is not one of the texture's {top} level(s)")
+        layers = t.raw[self.level].shape[0]
+        if not 0 <= self.layer < layers:
+            what = {"cube": "face", "3d": "slice"}.get(t.target, "layer")
+            raise InputError(f"TextureImage layer {self.layer}: level {self.level} of this {t.target} texture has "
+                             f"{layers} {what}{'s' if layers != 1 else ''} (0 to {layers - 1})")
+
+    @property
+    def depth(self) -> bool:
+        """Whether this is a depth image (a depth attachment)."""
+        return self.texture.format in DEPTH_TEXTURE_FORMATS
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) of the image."""
+        return int(self.texture.raw[self.level].shape[2]), int(self.texture.raw[self.level].shape[1])
+
+    @property
+    def data(self) -> np.ndarray:
+        """The image's stored texels (height, width, components), a view into the texture."""
+        return self.texture.raw[self.level][self.layer]
 
 
 class Framebuffer:
@@ -49,7 +110,8 @@ class Framebuffer:
     bit for bit, with memory for the window alone.
     """
 
-    def __init__(self, width: int, height: int, depth: str = "depth32f", color: str | tuple[str, ...] = "rgba8",
+    def __init__(self, width: int, height: int, depth: str | TextureImage = "depth32f",
+                 color: str | TextureImage | tuple[str | TextureImage, ...] = "rgba8",
                  origin: tuple[int, int] = (0, 0)) -> None:
         for name, value in (("width", width), ("height", height), ("origin x", origin[0]), ("origin y", origin[1])):
             if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
@@ -57,30 +119,66 @@ class Framebuffer:
             if not (1 if name in ("width", "height") else 0) <= value <= MAX_SIZE:
                 raise InputError(f"framebuffer {name} must be in [{int(name in ('width', 'height'))}, {MAX_SIZE}], "
                                  f"got {value}")
+        depth_image = depth if isinstance(depth, TextureImage) else None
+        if depth_image is not None:
+            if not depth_image.depth:
+                raise InputError(f"framebuffer depth takes a depth texture's image, got a {depth_image.texture.format} "
+                                 "one (attach it as color)")
+            depth = DEPTH_TEXTURE_FORMATS[depth_image.texture.format]
         if depth not in DEPTH_FORMATS:
-            raise InputError(f"framebuffer depth must be one of {', '.join(DEPTH_FORMATS)}, got {shown(depth)}")
-        formats = (color,) if isinstance(color, str) else color
-        if not (isinstance(formats, (tuple, list)) and 1 <= len(formats) <= MAX_DRAW_BUFFERS
-                and all(f in COLOR_FORMATS for f in formats)):
+            raise InputError(f"framebuffer depth must be one of {', '.join(DEPTH_FORMATS)} or a TextureImage, "
+                             f"got {shown(depth)}")
+        given = (color,) if isinstance(color, (str, TextureImage)) else color
+        if not (isinstance(given, (tuple, list)) and 1 <= len(given) <= MAX_DRAW_BUFFERS
+                and all(f in COLOR_FORMATS or (isinstance(f, TextureImage) and not f.depth) for f in given)):
             raise InputError(f"framebuffer color must be a format or a tuple of 1 to {MAX_DRAW_BUFFERS} formats "
-                             f"(GL_MAX_COLOR_ATTACHMENTS), each one of {', '.join(COLOR_FORMATS)}, got {shown(color)}")
+                             f"(GL_MAX_COLOR_ATTACHMENTS), each one of {', '.join(COLOR_FORMATS)} or a colour "
+                             f"TextureImage, got {shown(color)}")
         self.width, self.height = int(width), int(height)
         self.origin = (int(origin[0]), int(origin[1]))
+        # The attached texture images: colour attachment i (or "depth") -> its image, written back after each
+        # draw and clear (GL shares the storage).
+        self.images: dict[int | str, TextureImage] = {i: f for i, f in enumerate(given) if isinstance(f, TextureImage)}
+        if depth_image is not None:
+            self.images["depth"] = depth_image
+        for key, image in self.images.items():
+            if image.size != (self.width, self.height):
+                raise InputError(f"framebuffer {'depth' if key == 'depth' else f'color[{key}]'} is a "
+                                 f"{image.size[0]}x{image.size[1]} texture image; a {self.width}x{self.height} "
+                                 "framebuffer takes images of its own size (GL would draw into the smallest)")
         self.depth_format = depth
         self.depth_unorm_bits, has_stencil = DEPTH_FORMATS[depth]
-        self.color_formats = tuple(formats)
-        # Attachment i: (H, W, components) of its storage type; fb.color is attachment 0.
-        self.attachments = [np.zeros((self.height, self.width, COLOR_FORMATS[f][0]), dtype=COLOR_FORMATS[f][1])
-                            for f in self.color_formats]
+        self.color_formats = tuple(f.texture.format if isinstance(f, TextureImage) else f for f in given)
+        # Attachment i: (H, W, components) of its storage type; fb.color is attachment 0. A texture image's
+        # starts with the texture's content, as GL's shared storage would.
+        self.attachments = [self.images[i].data.copy() if i in self.images else
+                            np.zeros((self.height, self.width, COLOR_FORMATS[f][0]), dtype=COLOR_FORMATS[f][1])
+                            for i, f in enumerate(self.color_formats)]
         self.color = self.attachments[0]
         self.depth = np.ones((self.height, self.width), dtype=np.float32)
+        if depth_image is not None:
+            stored = depth_image.data[..., 0]
+            self.depth[...] = (unorm_depth_value(stored, self.depth_unorm_bits) if self.depth_unorm_bits
+                               else stored)
         self.stencil = np.zeros((self.height, self.width), dtype=np.uint8) if has_stencil else None
         self._scratch: np.ndarray | None = None
+
+    def write_images(self) -> None:
+        """Store the attachments that are texture images into their textures (GL shares the storage, so a
+        later draw samples what this framebuffer holds): :func:`pipeline.gl.draw.draw` and the clears call it."""
+        for key, image in self.images.items():
+            if key == "depth":
+                stored = self.depth_bits() if self.depth_unorm_bits else self.depth
+                image.texture.sub_image(image.level, image.layer, stored[..., None].astype(image.data.dtype))
+            else:
+                image.texture.sub_image(image.level, image.layer, self.attachments[key])  # type: ignore[index]
 
     def __repr__(self) -> str:
         extra = "" if self.depth_format == "depth32f" else f", depth={self.depth_format!r}"
         if self.color_formats != ("rgba8",):
             extra += f", color={self.color_formats!r}"
+        if self.images:
+            extra += f", texture images at {', '.join(str(k) for k in self.images)}"
         if any(self.origin):
             extra += f", origin={self.origin}"
         return f"Framebuffer({self.width}, {self.height}{extra})"
@@ -123,6 +221,7 @@ class Framebuffer:
                 raise InputError(f"clear stencil must be a whole number, got {shown(stencil)}")
             if self.stencil is not None:              # glClearStencil keeps the buffer's bits of the value
                 self.stencil[region] = int(stencil) & 0xFF
+        self.write_images()
 
     def clear_buffer(self, attachment: int, value: ArrayLike) -> None:
         """glClearBuffer(GL_COLOR, attachment, value): ``value`` converted as the attachment's format takes it
@@ -136,6 +235,7 @@ class Framebuffer:
             kind = "whole numbers" if COLOR_FORMATS[fmt][2] == "int" else "finite numbers"
             raise InputError(f"clear_buffer value for a {fmt} attachment must be 4 {kind}, got {shown(value)}")
         self.attachments[attachment][...] = converted_color(v[None], fmt, srgb_encode=False)[0]
+        self.write_images()
 
     def texture(self, attachment: int | str = 0, **settings: object) -> Texture:
         """Render to texture: colour attachment ``attachment`` (or ``"depth"``, as depth_component32f, for a

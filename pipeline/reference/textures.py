@@ -9,6 +9,8 @@ formats and parameters.
 from __future__ import annotations
 
 import ctypes
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from ctypes import c_float, c_int, c_uint, c_void_p
 
 import moderngl
@@ -81,11 +83,39 @@ def _gl(ctx: moderngl.Context) -> _GL:
     return gl
 
 
+# Textures that live on a context across draws (render to texture): (context, texture) -> GL name. A draw
+# sampling one binds that name instead of making the texture again, and does not delete it.
+_resident: dict[tuple[int, int], int] = {}
+
+
+@contextmanager
+def resident(ctx: moderngl.Context, textures: Sequence[Texture]) -> Iterator[dict[int, int]]:
+    """Make each texture on ``ctx`` once, for the ``with`` block: draws that sample it sample that GL texture,
+    so what a framebuffer renders into it is what the next draw reads. Yields id(texture) -> GL name."""
+    names: dict[int, int] = {}
+    try:
+        for texture in textures:
+            if id(texture) not in names:
+                names[id(texture)] = bind_texture(ctx, texture, 0)
+                _resident[(id(ctx), id(texture))] = names[id(texture)]
+        yield names
+    finally:
+        for key, name in names.items():
+            del _resident[(id(ctx), key)]
+            delete(ctx, name)
+
+
 def bind_texture(ctx: moderngl.Context, texture: Texture, unit: int) -> int:
-    """Make ``texture`` on ``ctx``, bound to texture unit ``unit``; returns its GL name (see :func:`delete`)."""
+    """Make ``texture`` on ``ctx``, bound to texture unit ``unit``; returns its GL name (see :func:`delete`).
+    A :func:`resident` texture is bound as it is, not made again."""
     gl = _gl(ctx)
     target = _TARGETS[texture.target]
-    name = c_uint(0)
+    name = c_uint(_resident.get((id(ctx), id(texture)), 0))
+    if name.value:
+        gl.active(_TEXTURE0 + unit)
+        gl.bind(target, name.value)
+        gl.active(_TEXTURE0)
+        return name.value
     gl.gen(1, ctypes.byref(name))
     gl.active(_TEXTURE0 + unit)
     gl.bind(target, name.value)
@@ -148,7 +178,10 @@ def _transfer(fmt: Format, raw: np.ndarray) -> tuple[int, int, np.ndarray]:
 
 
 def delete(ctx: moderngl.Context, name: int) -> None:
-    """glDeleteTextures for a name :func:`bind_texture` made (and the buffer object of a buffer texture)."""
+    """glDeleteTextures for a name :func:`bind_texture` made (and the buffer object of a buffer texture); a
+    :func:`resident` texture stays until its ``with`` block ends."""
+    if name in _resident.values():
+        return
     _gl(ctx).delete(1, ctypes.byref(c_uint(name)))
     data = _buffers.pop((id(ctx), name), None)
     if data is not None:

@@ -295,6 +295,25 @@ class Texture:
         return (f"Texture({self.target}, {self.format}, {_size_text(self.size(0))}, {self.levels} level"
                 f"{'s' if self.levels != 1 else ''}, min {self.min_filter}, mag {self.mag_filter})")
 
+    def sub_image(self, level: int, layer: int, data: ArrayLike) -> None:
+        """glTexSubImage of one whole layer (cube face, 3D slice) of ``level``: ``data`` (height, width, C) of
+        the format's stored type replaces its texels, and what samplers read with them. Levels made by
+        glGenerateMipmap are not made again (as in GL); the texture's levels are then given ones."""
+        if self.target in ("1d", "1d_array", "buffer"):
+            raise InputError(f"sub_image takes a texture with rows of texels, not a {self.target} one")
+        if not (0 <= level < self.levels and 0 <= layer < self.raw[level].shape[0]):
+            raise InputError(f"sub_image: level {level} layer {layer} is not an image of this texture "
+                             f"({self.levels} level(s), {self.raw[0].shape[0]} layer(s))")
+        image = np.asarray(data)
+        want = self.raw[level].shape[1:]
+        if image.shape != want or image.dtype != self.fmt.dtype:
+            raise InputError(f"sub_image: level {level} of this {self.format} texture takes {want} "
+                             f"{self.fmt.dtype} texels, got {image.shape} {image.dtype}")
+        _check_values("sub_image", image, self.fmt)
+        self.raw[level][layer] = image
+        self.texels[level][layer] = self._decode(self.raw[level][layer:layer + 1])[0]
+        self.generated = False
+
     # --- building ----------------------------------------------------------
     def _level(self, data: np.ndarray, what: str) -> np.ndarray:
         """One level's data as (layers, height, width, C), checked against the target and format."""

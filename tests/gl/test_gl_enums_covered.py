@@ -7,7 +7,7 @@ A covered enum names the RenderState / Framebuffer value that stands for it; the
 
 from pathlib import Path
 
-from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS
+from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS, TextureImage
 from pipeline.gl.state import (
     BLEND_EQUATIONS,
     BLEND_FACTORS,
@@ -37,6 +37,10 @@ COVERED = {
     "GL_DEPTH_COMPONENT32F": "depth:depth32f", "GL_DEPTH24_STENCIL8": "depth:depth24_stencil8",
     "GL_DEPTH32F_STENCIL8": "depth:depth32f_stencil8",
     **{f"GL_{n.upper()}": f"color:{n}" for n in COLOR_FORMATS},
+    # glFramebufferTexture2D's level (and cube face) and glFramebufferTextureLayer's layer: a TextureImage's.
+    "GL_FRAMEBUFFER_ATTACHMENT_TEXTURE_LEVEL": "texture_image:level",
+    "GL_FRAMEBUFFER_ATTACHMENT_TEXTURE_CUBE_MAP_FACE": "texture_image:layer",
+    "GL_FRAMEBUFFER_ATTACHMENT_TEXTURE_LAYER": "texture_image:layer",
 }
 LEFT_OUT = {
     "GL_MULTISAMPLE": "multisampling is not modelled",
@@ -49,8 +53,9 @@ LEFT_OUT = {
 }
 KINDS = {"depth_func": DEPTH_FUNCS, "polygon_offset_mode": POLYGON_MODES, "stencil_op": STENCIL_OPS, "blend_factor": BLEND_FACTORS,
          "equation": BLEND_EQUATIONS, "logic_op": LOGIC_OPS, "depth": tuple(DEPTH_FORMATS),
-         "color": tuple(COLOR_FORMATS)}
-TESTS = [Path(__file__).parent / name for name in ("test_per_fragment_state.py", "test_color_attachments.py")]
+         "color": tuple(COLOR_FORMATS), "texture_image": ("level", "layer")}
+TESTS = [Path(__file__).parent / name for name in ("test_per_fragment_state.py", "test_color_attachments.py",
+                                                   "test_render_to_texture.py")]
 
 
 def meanings():
@@ -62,6 +67,7 @@ def test_every_covered_enum_stands_for_a_value_that_exists():
     fields = set(RenderState.__dataclass_fields__)
     for enum, kind, value in meanings():
         assert (value in fields) if kind == "field" else (value in KINDS[kind]), enum
+    assert set(KINDS["texture_image"]) < set(TextureImage.__dataclass_fields__)
 
 
 def test_every_value_of_every_kind_is_some_gl_enum():
