@@ -119,6 +119,7 @@ def _render_jobs(scene: Scene, jobs: list[FrameJob], args: argparse.Namespace,
 
     from pipeline.cluster.frames import Assembly, rendered
     from pipeline.images.files import write_image
+    from pipeline.scene.frame import target_path
 
     images, failed, assembly = {}, set(), Assembly(scene.size, tiles)
     bar = dict(total=len(jobs), unit="tile" if tiles > 1 else "frame", leave=False,
@@ -135,9 +136,11 @@ def _render_jobs(scene: Scene, jobs: list[FrameJob], args: argparse.Namespace,
             continue
         path, depth_path = files[job.frame]
         write_image(path, pixels.color)
+        written = [path]
         if depth_path is not None:
-            write_image(depth_path, pixels.depth)
-        tqdm.write(str(path) if depth_path is None else f"{path} {depth_path}", file=sys.stdout)   # as written
+            written.append(write_image(depth_path, pixels.depth))
+        written += [write_image(target_path(path, i), t) for i, t in enumerate(pixels.targets, start=1)]
+        tqdm.write(" ".join(str(p) for p in written), file=sys.stdout)   # as written
         sys.stdout.flush()
         if args.gif:
             images[job.frame] = pixels.color

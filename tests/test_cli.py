@@ -76,6 +76,22 @@ def test_gl_backend_size_and_depth_image(tmp_path, capsys):
     np.testing.assert_array_equal(read_image(out), expected.image())
 
 
+def test_render_targets_after_the_picture_are_written_as_exr(tmp_path, capsys):
+    """The G-buffer scene's float targets (world positions, normals) beside the picture, whole and as tiles."""
+    for extra in ([], ["--tiles", "2x2"]):
+        out = tmp_path / f"g{len(extra)}.png"
+        assert main(["render", str(ROOT / "scenes" / "gbuffer.toml"), "--size", "48x36", "-o", str(out), *extra]) == 0
+        expected = render(ROOT / "scenes" / "gbuffer.toml", size=(48, 36)).framebuffer
+        written = capsys.readouterr().out.split()
+        for i in (1, 2):
+            target = tmp_path / f"{out.stem}.target{i}.exr"
+            assert str(target) in written
+            pixels = read_image(target)
+            assert pixels.shape == (36, 48, 4) and pixels.dtype == np.float32
+            np.testing.assert_array_equal(pixels, expected.attachments[i][::-1])
+        assert np.abs(read_image(tmp_path / f"{out.stem}.target2.exr")[..., :3]).max() <= 1.0   # unit normals
+
+
 def _subimages(path: Path) -> int:
     inp = oiio.ImageInput.open(str(path))
     n = 0

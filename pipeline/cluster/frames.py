@@ -49,13 +49,16 @@ class Pixels:
 
     color: np.ndarray
     depth: np.ndarray | None
+    targets: tuple[np.ndarray, ...] = ()    # the render targets after the picture (H, W, C) float32, for EXR
 
 
 def render_job(scene: Scene, job: FrameJob) -> Pixels:
     """Render one job of ``scene``: the whole frame, or the tile's window of it."""
     frame = render(scene, job.time, backend=job.backend, engine=job.engine,
                    window=None if job.tile is None else job.tile.window)
-    return Pixels(frame.image(), frame.framebuffer.depth_image() if job.depth else None)
+    fb = frame.framebuffer
+    return Pixels(frame.image(), fb.depth_image() if job.depth else None,
+                  tuple(fb.target_image(i) for i in range(1, len(fb.attachments))))
 
 
 def rendered(scene: Scene, jobs: Sequence[FrameJob], processes: int = 1,
@@ -170,10 +173,13 @@ class Assembly:
         width, height = self.size
         whole, done = self._frames.get(job.frame) or (
             Pixels(np.empty((height, width, 4), np.uint8),
-                   None if pixels.depth is None else np.empty((height, width, 1), np.float32)), 0)
+                   None if pixels.depth is None else np.empty((height, width, 1), np.float32),
+                   tuple(np.empty((height, width, t.shape[2]), np.float32) for t in pixels.targets)), 0)
         paste(whole.color, job.tile, pixels.color)
         if whole.depth is not None:
             paste(whole.depth, job.tile, pixels.depth)
+        for into, part in zip(whole.targets, pixels.targets):
+            paste(into, job.tile, part)
         if done + 1 < self.tiles:
             self._frames[job.frame] = (whole, done + 1)
             return None

@@ -271,6 +271,14 @@ class Framebuffer:
         """The colour buffer top row first, as image files store it."""
         return self.color[::-1].copy()
 
+    def target_image(self, attachment: int) -> np.ndarray:
+        """Colour attachment ``attachment`` (H, W, components) as float32 values, top row first, for an EXR
+        file: 8-bit ones as GL reads them (k / 255), float and integer ones as they are stored."""
+        data = self.attachments[attachment][::-1]
+        if COLOR_FORMATS[self.color_formats[attachment]][1] == np.uint8:
+            return (data / np.float32(255)).astype(np.float32)
+        return data.astype(np.float32)
+
     def depth_image(self) -> np.ndarray:
         """The depth buffer (H, W, 1) float32, top row first."""
         return self.depth[::-1, :, None].copy()

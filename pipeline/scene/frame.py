@@ -51,6 +51,20 @@ class Frame:
         """Write the colour (or depth) image to a file."""
         return self.framebuffer.save(path, depth)
 
+    def save_targets(self, path: str | os.PathLike[str]) -> list[Path]:
+        """Write the render targets after the picture (``[output] color``'s second and later) next to
+        ``path``, as EXR files (float32) named ``STEM.target1.exr`` ...; returns their paths."""
+        from pipeline.images.files import write_image
+
+        fb = self.framebuffer
+        return [write_image(target_path(path, i), fb.target_image(i)) for i in range(1, len(fb.attachments))]
+
+
+def target_path(path: str | os.PathLike[str], attachment: int) -> Path:
+    """Where render target ``attachment`` of a picture written to ``path`` goes: ``STEM.targetN.exr``."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.target{attachment}.exr")
+
     def _repr_png_(self) -> bytes:
         return self.framebuffer._repr_png_()
 
@@ -88,13 +102,16 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
         x, y, width, height = window
         frame_viewport = (-x, -y, *scene.size) if backend == "gl" else (0, 0, *scene.size)
         calls = [replace(c, state=replace(c.state, viewport=frame_viewport)) for c in calls]
-    depth_format = scene.spec.output.depth
-    fb = Framebuffer(width, height, depth=depth_format, origin=(x, y))
+    depth_format, color_formats = scene.spec.output.depth, scene.spec.output.color
+    fb = Framebuffer(width, height, depth=depth_format, color=color_formats, origin=(x, y))
     if backend == "gl":
         from pipeline.reference.draw import reference_frame
 
-        images = reference_frame((width, height), calls, scene.background, depth_format=depth_format)
-        fb.color[...], fb.depth[...] = images.color, images.depth
+        images = reference_frame((width, height), calls, scene.background, depth_format=depth_format,
+                                 color_formats=color_formats)
+        for ours, theirs in zip(fb.attachments, images.attachments):
+            ours[...] = theirs
+        fb.depth[...] = images.depth
         if fb.stencil is not None:
             fb.stencil[...] = images.stencil
         return Frame(fb, time, backend, [ObjectDraw(o.name, c) for o, c in zip(scene.objects, calls)], scene)

@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
-from pipeline.gl.framebuffer import DEPTH_FORMATS, MAX_SIZE
+from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS, MAX_SIZE
 from pipeline.gl.state import (
     BLEND_EQUATIONS,
     BLEND_FACTORS,
@@ -416,13 +416,23 @@ class SceneObject(Table):
 
 
 class Output(Table):
-    """The image: size in pixels, the colour it is cleared to (RGB or RGBA in [0, 1]) and the depth buffer's
-    format (one with stencil for objects with a stencil test)."""
+    """The image: size in pixels, the colour it is cleared to (RGB or RGBA in [0, 1]), the depth buffer's
+    format (one with stencil for objects with a stencil test) and the colour targets' formats: the first is
+    the picture (8-bit RGBA), the others more render targets (``layout(location = n) out``), saved as EXR."""
 
     width: Size = 640
     height: Size = 480
     background: Color = (0.08, 0.08, 0.1)
     depth: Literal[tuple(DEPTH_FORMATS)] = "depth32f"        # type: ignore[valid-type]
+    color: Annotated[tuple[Literal[tuple(COLOR_FORMATS)], ...],  # type: ignore[valid-type]
+                     Field(min_length=1, max_length=8)] = ("rgba8",)
+
+    @field_validator("color")
+    @classmethod
+    def _picture_first(cls, color: tuple[str, ...]) -> tuple[str, ...]:
+        if color[0] not in ("rgba8", "srgb8_alpha8"):
+            raise ValueError(f"the first colour target is the picture: rgba8 or srgb8_alpha8, got {color[0]!r}")
+        return color
 
 
 class Animation(Table):

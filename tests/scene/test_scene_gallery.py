@@ -22,7 +22,7 @@ def test_the_gallery_has_a_scene_per_idea_of_the_lecture():
     expected = {"default", "model_vs_world", "translation", "scaling_about_point", "nonuniform_scaling",
                 "rotation_xyz", "rotation_about_point", "order_matters", "euler_xyz", "gimbal_lock",
                 "rotation_about_line", "slerp_lerp_euler", "perspective", "orthographic", "scene_graph",
-                "million_vertices", "example_mesh", "stencil_outline"}
+                "million_vertices", "example_mesh", "stencil_outline", "gbuffer"}
     assert expected <= {name.removesuffix(".toml") for name in SCENES}
 
 
@@ -45,6 +45,9 @@ def test_scene_renders_the_same_with_both_backends(name, image_regression):
     # Colour within 1/255, compared by OpenImageIO, and both backends against the golden image.
     assert_images_match(ours, gl, fail=ONE_STEP)
     assert np.abs(ours.depth.astype(np.float64) - gl.depth).max() <= 2.0 ** -22
+    for i, fmt in enumerate(ours.color_formats[1:], start=1):     # more render targets: float ones within 2^-20
+        assert np.array_equal(ours.attachments[i], compiled.attachments[i])
+        assert np.allclose(ours.attachments[i], gl.attachments[i], rtol=2.0 ** -20, atol=2.0 ** -20), fmt
     image_regression.check(ours, "numpy", fail=ONE_STEP)
     image_regression.check(gl, "gl", fail=ONE_STEP)
 

@@ -69,6 +69,7 @@ def test_polygon_offset_in_a_scene():
      ["objects[1].state.polygon_offset_modes", "'lines'"]),
     ("depth24_stencil8", "stencil_back = { func = 'never', dppass = 'increment' }", ["dppass", "'increment'"]),
     ("depth25", "depth_clamp = true", ["output.depth", "'depth25'"]),
+
 ])
 def test_bad_per_fragment_state_in_a_scene_is_named(depth, extra, words):
     with pytest.raises(SceneError) as info:
@@ -81,3 +82,13 @@ def test_stencil_back_without_stencil_is_named():
         'stencil = { func = "equal", ref = 1 }', "stencil_back = { func = 'never' }")
     with pytest.raises(SceneError, match=r"objects\[1\]\.state.*'stencil_back' needs 'stencil'"):
         load_scene(text=text)
+
+
+@pytest.mark.parametrize("color, words", [('["rgba32f"]', ["output.color", "the first colour target is the picture"]),
+                                          ('["rgba8", "rgb8"]', ["output.color", "'rgb8'"])])
+def test_bad_output_colour_targets_are_named(color, words):
+    text = SCENE.format(depth="depth24_stencil8", extra="depth_clamp = true").replace(
+        'depth = "depth24_stencil8"', f'depth = "depth24_stencil8"\ncolor = {color}')
+    with pytest.raises(SceneError) as info:
+        load_scene(text=text)
+    assert all(w in str(info.value) for w in words), str(info.value)
