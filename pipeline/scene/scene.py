@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import difflib
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -21,7 +22,7 @@ import numpy as np
 from pipeline.data import data_dir, scene_path
 from pipeline.errors import InputError, PipelineError, SceneError, shown
 from pipeline.gl.draw import DrawCall
-from pipeline.gl.framebuffer import DEPTH_FORMATS
+from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS
 from pipeline.gl.program import Program
 from pipeline.gl.state import Blend, RenderState, Stencil
 from pipeline.glsl.frontend.interface import DEFAULT_CURRENT
@@ -89,6 +90,8 @@ class SceneObject:
     textures: dict[str, Texture] = field(default_factory=dict)   # sampler uniforms, read from image files
     instances: int = 1
     divisors: dict[str, int] = field(default_factory=dict)      # of the per-instance arrays in attributes
+    pass_refs: dict[str, dict[str, Any]] = field(default_factory=dict)  # uniforms taken from a render pass
+    pass_programs: dict[str, Program] = field(default_factory=dict)     # by the name of each pass it draws in
 
 
 @dataclass(frozen=True)
@@ -140,10 +143,21 @@ class Scene:
         """The time of frame number ``frame`` at the scene's frame rate."""
         return frame / self.spec.animation.fps
 
-    def uniforms(self, index: int, t: float = 0.0) -> dict[str, Any]:
-        """Every uniform object ``index``'s program declares, at time ``t``: the renderer's, then the file's."""
+    def pass_view_projection(self, name: str, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """mV and mP of render pass ``name``'s camera at time ``t`` (mP at the pass's aspect ratio)."""
+        p = next(p for p in self.spec.passes if p.name == name)
+        return poses.view_matrix(p.camera, t), poses.projection_matrix(p.camera, p.width / p.height)
+
+    def uniforms(self, index: int, t: float = 0.0, render_pass: str | None = None,
+                 targets: Mapping[str, Any] | None = None) -> dict[str, Any]:
+        """Every uniform object ``index``'s program declares, at time ``t``: the renderer's, then the file's;
+        with ``render_pass``, of its program in that pass, seen by that pass's camera. ``targets`` are the
+        framebuffers the passes drew (by pass name), which uniforms naming a pass's target sample."""
         obj = self.objects[index]
-        model, view = self.model_matrix(index, t), self.view_matrix(t)
+        program = obj.program if render_pass is None else obj.pass_programs[render_pass]
+        model = self.model_matrix(index, t)
+        view, projection = (self.view_matrix(t), self.projection_matrix()) if render_pass is None else \
+            self.pass_view_projection(render_pass, t)
         try:                                    # keyframes and parents multiply out only now
             if np.abs(model).max() > FLOAT32_MAX:
                 raise InputError(f"the model matrix reaches {np.abs(model).max():g}, past float32's range")
@@ -151,34 +165,64 @@ class Scene:
         except InputError as exc:
             raise SceneError(self.file, obj.key, f"at time {t:g}: {exc}") from None
         lights, spec = self.spec.lights, obj.spec
-        given = {"mM": model, "mV": view, "mP": self.projection_matrix(), "mN": normal,
+        given = {"mM": model, "mV": view, "mP": projection, "mN": normal,
                  "eye_world": tf.inverse_affine(view)[:3, 3], "light_direction": lights.directional.direction,
                  "light_color": lights.directional.color, "point_position": lights.point.position,
                  "point_color": lights.point.color, "ambient": lights.ambient, "albedo": spec.color[:3],
                  "specular": spec.specular, "shininess": spec.shininess, "color": spec.color}
-        declared = obj.program.uniforms
+        declared = program.uniforms
         out: dict[str, Any] = {}
         for name in declared & set(given):
             value = np.asarray(given[name], np.float64)
-            slot = _uniform_slot(obj.program, name)
+            slot = _uniform_slot(program, name)
             if value.ndim == 1 and len(slot.shape) == 1:      # the colour for a vec3, or a vec4 with alpha 1
                 value = _fit(value[None], slot.shape[0])[0]
             out[name] = value
-        out.update(_user_uniforms(obj))
+        out.update({k: v for k, v in _user_uniforms(obj).items() if k in declared})
+        for name, ref in obj.pass_refs.items():
+            if name in declared:
+                out[name] = self._from_pass(ref, t, targets)
         return out
 
-    def draw_calls(self, t: float = 0.0) -> list[DrawCall]:
-        """Each drawn object's draw call at time ``t``, in the file's order (group nodes draw nothing)."""
-        return [DrawCall(obj.program, obj.attributes, self.uniforms(i, t), obj.indices, obj.spec.state.mode,
-                         self._sized_state(obj), instances=obj.instances, divisors=obj.divisors)
+    def _from_pass(self, ref: Mapping[str, Any], t: float, targets: Mapping[str, Any] | None) -> Any:
+        """A uniform taken from a render pass: its camera's matrix, or a texture of one of its targets."""
+        if "matrix" in ref:
+            view, projection = self.pass_view_projection(ref["pass"], t)
+            return {"view": view, "projection": projection, "view_projection": projection @ view}[ref["matrix"]]
+        if targets is None or ref["pass"] not in targets:
+            raise SceneError(self.file, "passes", f"pass {ref['pass']!r} is sampled before it is drawn")
+        settings = {k: v for k, v in ref.items() if k not in ("pass", "target")}
+        return targets[ref["pass"]].texture(ref["target"], **{"mag_filter": "nearest", **settings})
+
+    def pass_calls(self, name: str, t: float = 0.0, targets: Mapping[str, Any] | None = None) -> list[DrawCall]:
+        """The draw calls of render pass ``name`` at time ``t``: its objects, in the file's order, each with
+        its program in the pass, seen by the pass's camera (``targets``: the passes drawn before it)."""
+        p = next(p for p in self.spec.passes if p.name == name)
+        return [DrawCall(obj.pass_programs[name], obj.attributes, self.uniforms(i, t, name, targets), obj.indices,
+                         obj.spec.state.mode, self._sized_state(obj, (p.width, p.height)), instances=obj.instances,
+                         divisors=obj.divisors)
+                for i, obj in enumerate(self.objects) if name in obj.pass_programs]
+
+    def draw_calls(self, t: float = 0.0, targets: Mapping[str, Any] | None = None) -> list[DrawCall]:
+        """Each drawn object's draw call at time ``t``, in the file's order (group nodes draw nothing).
+
+        ``targets`` are the framebuffers of the scene's render passes (by name), which uniforms may sample;
+        left out, our pipeline draws the passes first (:func:`pipeline.scene.frame.render_passes`)."""
+        if targets is None and self.spec.passes:
+            from pipeline.scene.frame import render_passes
+
+            targets = render_passes(self, t)
+        return [DrawCall(obj.program, obj.attributes, self.uniforms(i, t, targets=targets), obj.indices,
+                         obj.spec.state.mode, self._sized_state(obj), instances=obj.instances, divisors=obj.divisors)
                 for i, obj in enumerate(self.objects)]
 
-    def _sized_state(self, obj: SceneObject) -> RenderState:
-        """The object's state with its scissor box (fractions of the output in the file) in pixels of this size."""
+    def _sized_state(self, obj: SceneObject, size: tuple[int, int] | None = None) -> RenderState:
+        """The object's state with its scissor box (fractions of the output in the file) in pixels of this size
+        (or of ``size``, a pass's)."""
         box = obj.spec.state.scissor
         if box is None:
             return obj.state
-        w, h = self.size
+        w, h = size or self.size
         x0, y0 = round(box[0] * w), round(box[1] * h)
         return replace(obj.state, scissor=(x0, y0, round((box[0] + box[2]) * w) - x0, round((box[1] + box[3]) * h) - y0))
 
@@ -201,11 +245,13 @@ def load_scene(path: str | os.PathLike[str] | None = None, *, text: str | None =
     _check_keyframes(spec, file)
     _check_camera(spec.camera, file)
     _check_stencil(spec, file)
+    _check_passes(spec, names, file)
     nodes = tuple(Node(names[i], f"objects[{i}]", o, poses.transform_matrix(o.transform), parents[i])
                   for i, o in enumerate(spec.objects))
     for node in nodes:
         _check_model_matrix(node, file)
-    objects = tuple(_prepare(node, i, folder, file) for i, node in enumerate(nodes) if node.spec.mesh is not None)
+    objects = tuple(_prepare(node, i, folder, file, spec.passes) for i, node in enumerate(nodes)
+                    if node.spec.mesh is not None)
     return Scene(file, spec, nodes, objects, (spec.output.width, spec.output.height))
 
 
@@ -374,15 +420,93 @@ def _check_stencil(spec: s.SceneFile, file: str) -> None:
                              f"it is {spec.output.depth!r}")
 
 
-def _prepare(node: Node, index: int, folder: Path, file: str) -> SceneObject:
-    """The drawn object of node ``index``: its mesh read, its program linked, its uniforms checked."""
+def _check_passes(spec: s.SceneFile, names: list[str], file: str) -> None:
+    """Render passes have names of their own and draw objects that are there and drawn (have a mesh)."""
+    seen: list[str] = []
+    for k, p in enumerate(spec.passes):
+        if p.name in seen:
+            raise SceneError(file, f"passes[{k}].name", f"{p.name!r} is already the name of passes[{seen.index(p.name)}]")
+        seen.append(p.name)
+        _check_camera(p.camera, file)
+        for j, name in enumerate(p.objects):
+            if name not in names:
+                raise SceneError(file, f"passes[{k}].objects[{j}]", f"no object is named {name!r}; "
+                                 f"the names are {', '.join(repr(n) for n in names)}")
+            if spec.objects[names.index(name)].mesh is None:
+                raise SceneError(file, f"passes[{k}].objects[{j}]", f"{name!r} is a group node: it draws nothing")
+
+
+PASS_MATRICES = ("view", "projection", "view_projection")
+# What a uniform may say of a pass's target besides which it is: the sampler state of the texture it is read as.
+PASS_TEXTURE_KEYS = ("min_filter", "mag_filter", "wrap_s", "wrap_t", "border_color", "compare_mode", "compare_func")
+
+
+def _pass_refs(spec: s.SceneObject, program: Program, passes: list[s.RenderPass], file: str,
+               key: str) -> dict[str, dict[str, Any]]:
+    """The uniforms that name a render pass: a target of it for a sampler, a matrix of its camera for a mat4;
+    each checked against the passes and the uniform's type."""
+    out: dict[str, dict[str, Any]] = {}
+    for name, value in spec.uniforms.items():
+        if not (isinstance(value, dict) and "pass" in value) or name not in program.uniforms:
+            continue
+        where = f"{key}.uniforms.{name}"
+        p = next((p for p in passes if p.name == value["pass"]), None)
+        if p is None:
+            raise SceneError(file, f"{where}.pass", f"no render pass is named {shown(value['pass'])}; the passes are "
+                             f"{', '.join(repr(q.name) for q in passes) or 'none'}")
+        slot = _uniform_slot(program, name)
+        if slot.dtype.kind == "O":
+            target = value.get("target")
+            if target != "depth" and not (isinstance(target, int) and not isinstance(target, bool)
+                                          and 0 <= target < len(p.color)):
+                raise SceneError(file, f"{where}.target", f"\"depth\" or a colour target of pass {p.name!r} "
+                                 f"(0 to {len(p.color) - 1}), got {shown(target)}")
+            unknown = sorted(set(value) - {"pass", "target", *PASS_TEXTURE_KEYS})
+            if unknown:
+                raise SceneError(file, f"{where}.{unknown[0]}", f"not a setting of a pass's target; they are "
+                                 f"{', '.join(PASS_TEXTURE_KEYS)}")
+            fmt = "depth_component32f" if target == "depth" else p.color[target]
+            settings = {k: v for k, v in value.items() if k in PASS_TEXTURE_KEYS}
+            try:                  # the settings checked now, on a texel of the target's format
+                Texture(np.zeros((1, 1, COLOR_FORMATS[fmt][0] if fmt in COLOR_FORMATS else 1),
+                                 COLOR_FORMATS[fmt][1] if fmt in COLOR_FORMATS else np.float32), format=fmt,
+                        **{"min_filter": "nearest", **settings})
+            except (PipelineError, TypeError) as exc:
+                raise SceneError(file, where, str(exc)) from None
+        elif slot.glsl_type == "mat4":
+            if value.get("matrix") not in PASS_MATRICES or set(value) != {"pass", "matrix"}:
+                raise SceneError(file, f"{where}.matrix", f"a mat4 from a pass is {{ pass, matrix }} with matrix one "
+                                 f"of {', '.join(PASS_MATRICES)}, got {toml_text(value)}")
+        else:
+            raise SceneError(file, where, f"a {slot.glsl_type} cannot come from a pass: a sampler takes a target, "
+                             "a mat4 a matrix")
+        out[name] = dict(value)
+    return out
+
+
+def _prepare(node: Node, index: int, folder: Path, file: str, passes: list[s.RenderPass]) -> SceneObject:
+    """The drawn object of node ``index``: its mesh read, its program linked (and its program in each pass
+    that draws it), its uniforms checked."""
     spec, key = node.spec, node.key
     mesh = _mesh(spec.mesh, folder, file, f"{key}.mesh")  # type: ignore[arg-type]
     program = _program(spec, folder, file, key)
     per_instance, divisors = _instance_attributes(spec, program, file, key)
     attributes = _attributes(mesh, spec, program, file, key, set(per_instance)) | per_instance
-    textures = _textures(spec, program, folder, file, key)
-    _check_user_uniforms(spec, program, file, key, set(textures))
+    refs = _pass_refs(spec, program, passes, file, key)
+    textures = _textures(spec, program, folder, file, key, set(refs))
+    _check_user_uniforms(spec, program, file, key, set(textures) | set(refs))
+    pass_programs = {}
+    for k, p in enumerate(passes):
+        if node.name in p.objects:
+            where = f"passes[{k}]"
+            pass_program = _program(spec, folder, file, where, p.fragment_shader)
+            missing = sorted(pass_program.uniforms - set(RENDERER_UNIFORMS) - set(spec.uniforms)
+                             - set(pass_program.uniform_defaults))
+            if missing:
+                raise SceneError(file, f"{where}.fragment_shader", f"object {node.name!r} in this pass declares "
+                                 f"uniform {missing[0]!r}, which neither the renderer nor the object gives")
+            _pass_refs(spec, pass_program, passes, file, key)
+            pass_programs[p.name] = pass_program
     mode = spec.state.mode
     indices = mesh.triangles.reshape(-1) if mode == "triangles" else (mesh.edges().reshape(-1) if mode == "lines" else None)
     st = spec.state
@@ -394,7 +518,7 @@ def _prepare(node: Node, index: int, folder: Path, file: str) -> SceneObject:
                         stencil=stencil, stencil_back=back, polygon_offset=st.polygon_offset,
                         polygon_offset_modes=st.polygon_offset_modes, depth_clamp=st.depth_clamp)
     return SceneObject(node.name, key, spec, index, mesh, program, attributes, indices, state, textures,
-                       1 if spec.instances is None else spec.instances.total, divisors)
+                       1 if spec.instances is None else spec.instances.total, divisors, refs, pass_programs)
 
 
 def _mesh(source: str | s.MeshSource, folder: Path, file: str, key: str) -> Mesh:
@@ -430,12 +554,14 @@ def _shader_file(name: str, folder: Path) -> Path:
     return local if local.is_file() else data_dir("shaders") / name
 
 
-def _program(spec: s.SceneObject, folder: Path, file: str, key: str) -> Program:
+def _program(spec: s.SceneObject, folder: Path, file: str, key: str, fragment: str | None = None) -> Program:
+    """The object's program: its shaders, or its vertex shader and ``fragment`` (a pass's fragment shader)."""
     paths = {}
     for stage_key in ("vertex_shader", "fragment_shader"):
-        path = _shader_file(getattr(spec, stage_key), folder)
+        name = fragment if stage_key == "fragment_shader" and fragment is not None else getattr(spec, stage_key)
+        path = _shader_file(name, folder)
         if not path.is_file():
-            raise SceneError(file, f"{key}.{stage_key}", f"no shader file {getattr(spec, stage_key)!r} next to the scene or "
+            raise SceneError(file, f"{key}.{stage_key}", f"no shader file {name!r} next to the scene or "
                              f"among the bundled shaders ({', '.join(sorted(p.name for p in data_dir('shaders').iterdir()))})")
         paths[stage_key] = path
     try:
@@ -521,7 +647,7 @@ def _uniform_slot(program: Program, name: str):
 
 def _user_uniforms(obj: SceneObject) -> dict[str, Any]:
     return {name: obj.textures[name] if name in obj.textures else np.asarray(value, _uniform_slot(obj.program, name).dtype)
-            for name, value in obj.spec.uniforms.items()}
+            for name, value in obj.spec.uniforms.items() if name not in obj.pass_refs and name in obj.program.uniforms}
 
 
 # What a scene may say of a texture besides its file: pipeline.Texture's own keywords.
@@ -529,12 +655,14 @@ TEXTURE_KEYS = ("format", "min_filter", "mag_filter", "wrap_s", "wrap_t", "borde
                 "max_level", "min_lod", "max_lod", "lod_bias")
 
 
-def _textures(spec: s.SceneObject, program: Program, folder: Path, file: str, key: str) -> dict[str, Texture]:
+def _textures(spec: s.SceneObject, program: Program, folder: Path, file: str, key: str,
+              from_passes: set[str]) -> dict[str, Texture]:
     """The sampler uniforms' textures: an image file name (next to the scene), or a table of its ``file``
-    and Texture's keywords; mipmaps are generated unless ``mipmaps = false``."""
+    and Texture's keywords; mipmaps are generated unless ``mipmaps = false`` (``from_passes``: those a
+    render pass gives instead)."""
     out = {}
     for name, value in spec.uniforms.items():
-        if name not in program.uniforms or _uniform_slot(program, name).dtype.kind != "O":
+        if name not in program.uniforms or _uniform_slot(program, name).dtype.kind != "O" or name in from_passes:
             continue
         where = f"{key}.uniforms.{name}"
         table = {"file": value} if isinstance(value, str) else value

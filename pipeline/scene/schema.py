@@ -435,6 +435,27 @@ class Output(Table):
         return color
 
 
+class RenderPass(Table):
+    """A pass drawn before the output, into textures that the output's objects sample (render to texture):
+    the ``objects`` named, seen by this pass's ``camera`` (its own view and projection, at this pass's aspect
+    ratio), each with its own vertex shader and the pass's ``fragment_shader`` (default: its own), into a
+    framebuffer of the ``color`` and ``depth`` formats cleared to ``background``. An object's uniform takes
+    a target as ``{ pass = NAME, target = "depth" | 0 | 1 ..., texture settings }`` (a sampler) and the
+    pass camera's matrices as ``{ pass = NAME, matrix = "view" | "projection" | "view_projection" }`` (a
+    mat4): a shadow map and the light's matrix."""
+
+    name: str
+    width: Size = 512
+    height: Size = 512
+    camera: Camera
+    objects: Annotated[list[str], Field(min_length=1)]
+    fragment_shader: str | None = None
+    color: Annotated[tuple[Literal[tuple(COLOR_FORMATS)], ...],  # type: ignore[valid-type]
+                     Field(min_length=1, max_length=8)] = ("rgba8",)
+    depth: Literal[tuple(DEPTH_FORMATS)] = "depth32f"        # type: ignore[valid-type]
+    background: Color = (0.0, 0.0, 0.0, 0.0)
+
+
 class Animation(Table):
     """Frame n (``--frames``) is at time n / fps seconds; a still image shows ``time``."""
 
@@ -449,4 +470,5 @@ class SceneFile(Table):
     camera: Camera
     lights: Lights = Lights()
     objects: Annotated[list[SceneObject], Field(min_length=1)]
+    passes: list[RenderPass] = []
     animation: Animation = Animation()
