@@ -132,6 +132,9 @@ def _named_files(scene: Scene, folder: Path) -> list[Path]:
         for sampler in obj.textures:
             value = obj.spec.uniforms[sampler]
             add(f"{obj.key}.uniforms.{sampler}", value if isinstance(value, str) else value["file"])
+    for k, p in enumerate(scene.spec.passes):          # a render pass's own fragment shader
+        if p.fragment_shader is not None and (folder / p.fragment_shader).is_file():
+            add(f"passes[{k}].fragment_shader", p.fragment_shader)
     return out
 
 

@@ -1,6 +1,8 @@
 """Render passes in scene files ([[passes]]): objects drawn from a pass's camera into its targets, which the
 output's objects sample (a shadow map); the same picture as llvmpipe's, and bad passes named."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -50,3 +52,12 @@ def test_two_passes_of_one_name_are_refused():
                                         'up = [0, 0, 1] }\nobjects = ["ball"]\n\n[[passes]]', 1)
     with pytest.raises(SceneError, match=r"passes\[1\]\.name.*'light' is already the name of passes\[0\]"):
         load_scene(text=text)
+
+
+def test_a_pass_shader_beside_the_scene_travels_in_a_cluster_bundle(tmp_path):
+    from pipeline.cluster.bundle import SceneBundle
+
+    (tmp_path / "mine.frag").write_text("#version 330 core\nout vec4 c;\nvoid main() { c = vec4(1.0); }\n")
+    (tmp_path / "s.toml").write_text(SHADOW.replace('fragment_shader = "depth.frag"', 'fragment_shader = "mine.frag"'))
+    bundle = SceneBundle.of(load_scene(tmp_path / "s.toml"))
+    assert sorted(Path(f).name for f in bundle.files) == ["mine.frag", "s.toml"]
