@@ -313,6 +313,7 @@ class Texture:
         self.raw[level][layer] = image
         self.texels[level][layer] = self._decode(self.raw[level][layer:layer + 1])[0]
         self.generated = False
+        vars(self).pop("_table", None)      # the sampler's flat table of the old texels: made again when read
 
     # --- building ----------------------------------------------------------
     def _level(self, data: np.ndarray, what: str) -> np.ndarray:

@@ -12,6 +12,7 @@ from pipeline.gl.framebuffer import Framebuffer, TextureImage
 from pipeline.gl.program import Program
 from pipeline.gl.state import RenderState
 from pipeline.reference.render_to_texture import TexturePass, reference_render_to_texture
+from pipeline.textures.sampling import tables
 from pipeline.textures.texture import Texture
 
 VS = "in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = pos; v_col = col; }"
@@ -164,8 +165,10 @@ def test_sub_image_takes_a_whole_layer_of_the_stored_type(rng):
         t.sub_image(1, 0, np.zeros((5, 6, 4), np.float32))
     with pytest.raises(InputError, match=r"sub_image: level 0 layer 9 is not an image of this texture"):
         t.sub_image(0, 9, np.zeros((10, 12, 4), np.uint8))
+    before = tables(t)                                    # the sampler's table of the texels, made once ...
     t.sub_image(1, 2, np.full((5, 6, 4), 255, np.uint8))
     assert t.texels[1][2].min() == 1.0 and t.texels[1][1].min() < 1.0
+    assert tables(t) is not before and tables(t).texels.max() == 1.0   # ... and again after a write
 
 
 def test_texture_image_is_public():
