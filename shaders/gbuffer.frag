@@ -1,6 +1,6 @@
 #version 330 core
-// A G-buffer for deferred shading: each fragment's albedo, world position and normal, written to three
-// render targets at once (the output's color = ["rgba8", "rgba32f", "rgba32f"]).
+// A G-buffer for deferred shading: each fragment's albedo, world position and normal, in three targets.
+// The three render targets are written at once (the output's color = ["rgba8", "rgba32f", "rgba32f"]).
 in vec3 v_position_world;
 in vec3 v_normal_world;
 in vec3 v_color;

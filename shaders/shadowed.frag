@@ -1,7 +1,7 @@
 #version 330 core
-// lit.frag's lighting with a shadow map: the directional light reaches a fragment only where the light's
-// depth map (a render pass drawn from the light: its depth target, compared by a sampler2DShadow with
-// linear filtering, four compares blended) says nothing nearer to the light covers it.
+// Blinn-Phong lighting with a shadow map: the directional light reaches only the fragments the light sees.
+// The light's depth map is a render pass drawn from the light (its depth target), compared by a
+// sampler2DShadow with linear filtering (four compares blended): nothing nearer the light covers a lit one.
 in vec3 v_position_world;
 in vec3 v_normal_world;
 in vec3 v_color;

@@ -69,35 +69,6 @@ def target_path(path: str | os.PathLike[str], attachment: int) -> Path:
         return self.framebuffer._repr_png_()
 
 
-def render_passes(scene: Scene, time: float, backend: str = "numpy", engine: str | None = None
-                  ) -> dict[str, Framebuffer]:
-    """Draw the scene's render passes (``[[passes]]``) in order at ``time``, each into a framebuffer of its
-    own, by our pipeline or (``backend="gl"``) by llvmpipe: the targets, by pass name, that later passes
-    and the output's objects sample."""
-    targets: dict[str, Framebuffer] = {}
-    for p in scene.spec.passes:
-        calls = scene.pass_calls(p.name, time, targets)
-        fb = Framebuffer(p.width, p.height, depth=p.depth, color=p.color)
-        background = (*p.background, 1.0) if len(p.background) == 3 else tuple(p.background)
-        if backend == "gl":
-            from pipeline.reference.draw import reference_frame
-
-            images = reference_frame((p.width, p.height), calls, background, depth_format=p.depth,
-                                     color_formats=p.color)
-            for ours, theirs in zip(fb.attachments, images.attachments):
-                ours[...] = theirs
-            fb.depth[...] = images.depth
-        else:
-            fb.clear(background, 1.0, stencil=0)
-            for call in calls:
-                try:
-                    call.run(fb, engine=engine)
-                except PipelineError as exc:
-                    raise SceneError(scene.file, f"passes.{p.name}", str(exc)) from exc
-        targets[p.name] = fb
-    return targets
-
-
 def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | None = None, *,
            backend: str = "numpy", size: tuple[int, int] | None = None, trace: bool = False,
            engine: str | None = None, window: tuple[int, int, int, int] | None = None) -> Frame:
@@ -125,7 +96,7 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
         raise InputError(f"a traced render is of the whole frame (the records' pixels are window coordinates); "
                          f"leave out window={window!r} or trace")
     width, height = scene.size
-    calls = scene.draw_calls(time, render_passes(scene, time, backend, engine))
+    calls = scene.draw_calls(time, scene.draw_passes(time, backend, engine))
     x, y = 0, 0
     if window is not None:
         x, y, width, height = window

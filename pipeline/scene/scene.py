@@ -22,7 +22,7 @@ import numpy as np
 from pipeline.data import data_dir, scene_path
 from pipeline.errors import InputError, PipelineError, SceneError, shown
 from pipeline.gl.draw import DrawCall
-from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS
+from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS, Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.state import Blend, RenderState, Stencil
 from pipeline.glsl.frontend.interface import DEFAULT_CURRENT
@@ -203,15 +203,41 @@ class Scene:
                          divisors=obj.divisors)
                 for i, obj in enumerate(self.objects) if name in obj.pass_programs]
 
+    def draw_passes(self, t: float = 0.0, backend: str = "numpy", engine: str | None = None
+                    ) -> dict[str, Framebuffer]:
+        """Draw the render passes (``[[passes]]``) in order at time ``t``, each into a framebuffer of its
+        own, by our pipeline or (``backend="gl"``) by llvmpipe: the targets, by pass name, that later passes
+        and the output's objects sample."""
+        targets: dict[str, Framebuffer] = {}
+        for p in self.spec.passes:
+            calls = self.pass_calls(p.name, t, targets)
+            fb = Framebuffer(p.width, p.height, depth=p.depth, color=p.color)
+            background = (*p.background, 1.0) if len(p.background) == 3 else tuple(p.background)
+            if backend == "gl":
+                from pipeline.reference.draw import reference_frame
+
+                images = reference_frame((p.width, p.height), calls, background, depth_format=p.depth,
+                                         color_formats=p.color)
+                for ours, theirs in zip(fb.attachments, images.attachments):
+                    ours[...] = theirs
+                fb.depth[...] = images.depth
+            else:
+                fb.clear(background, 1.0, stencil=0)
+                for call in calls:
+                    try:
+                        call.run(fb, engine=engine)
+                    except PipelineError as exc:
+                        raise SceneError(self.file, f"passes.{p.name}", str(exc)) from exc
+            targets[p.name] = fb
+        return targets
+
     def draw_calls(self, t: float = 0.0, targets: Mapping[str, Any] | None = None) -> list[DrawCall]:
         """Each drawn object's draw call at time ``t``, in the file's order (group nodes draw nothing).
 
         ``targets`` are the framebuffers of the scene's render passes (by name), which uniforms may sample;
-        left out, our pipeline draws the passes first (:func:`pipeline.scene.frame.render_passes`)."""
+        left out, our pipeline draws the passes first (:meth:`draw_passes`)."""
         if targets is None and self.spec.passes:
-            from pipeline.scene.frame import render_passes
-
-            targets = render_passes(self, t)
+            targets = self.draw_passes(t)
         return [DrawCall(obj.program, obj.attributes, self.uniforms(i, t, targets=targets), obj.indices,
                          obj.spec.state.mode, self._sized_state(obj), instances=obj.instances, divisors=obj.divisors)
                 for i, obj in enumerate(self.objects)]

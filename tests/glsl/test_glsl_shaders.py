@@ -28,6 +28,10 @@ def scene_uniforms(rng: np.random.Generator) -> dict[str, np.ndarray]:
         "albedo": [0.8, 0.5, 0.3], "specular": [0.5, 0.5, 0.5], "shininess": 32.0,
         "color": [0.2, 0.4, 0.6, 1.0], "cells_per_unit": 4.0, "color_a": [1.0, 1.0, 1.0], "color_b": [0.1, 0.1, 0.1],
         "tex": pl.Texture(rng.integers(0, 256, (8, 8, 4), dtype=np.uint8), min_filter="linear"),
+        "light_view_projection": camera.ortho(-2, 2, -2, 2, 0.5, 10) @ camera.look_at([2, 4, 1], [0, 0, 0], [0, 1, 0]),
+        "shadow_bias": 0.004,
+        "shadow_map": pl.Texture(rng.uniform(0, 1, (8, 8)).astype(np.float32), format="depth_component32f",
+                                 min_filter="linear", compare_mode="compare_ref_to_texture"),
     }
 
 

@@ -9,7 +9,6 @@ import pytest
 from pipeline.data import scene_path
 from pipeline.errors import SceneError
 from pipeline.scene import load_scene, render
-from pipeline.scene.frame import render_passes
 
 SHADOW = scene_path("shadow_map.toml").read_text()
 
@@ -18,7 +17,7 @@ def test_the_shadow_pass_feeds_the_output_as_llvmpipe_draws_it():
     scene = load_scene(scene_path("shadow_map.toml")).resized(96, 72)
     ours, gl = render(scene).framebuffer, render(scene, backend="gl").framebuffer
     assert np.array_equal(ours.color, gl.color) and np.array_equal(ours.depth, gl.depth)
-    targets, theirs = render_passes(scene, 0.0), render_passes(scene, 0.0, "gl")
+    targets, theirs = scene.draw_passes(0.0), scene.draw_passes(0.0, "gl")
     assert np.array_equal(targets["light"].depth, theirs["light"].depth)     # the shadow map itself
     # Without the occluders in the light pass, nothing is in shadow: a brighter floor.
     unshadowed = load_scene(text=SHADOW.replace('objects = ["floor", "torus", "ball"]', 'objects = ["floor"]'))
