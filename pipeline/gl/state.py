@@ -113,9 +113,13 @@ class RenderState:
     ``scissor`` (x, y, width, height) is the GL_SCISSOR_TEST box (None: off);
     ``stencil`` turns on GL_STENCIL_TEST with a :class:`Stencil` for both faces,
     ``stencil_back`` (if given) for back faces; ``polygon_offset`` (factor,
-    units) is GL_POLYGON_OFFSET_FILL with glPolygonOffset's arguments;
+    units) is glPolygonOffset's arguments with GL_POLYGON_OFFSET_FILL enabled, and
+    ``polygon_offset_modes`` names the polygon modes whose enable is on
+    (GL_POLYGON_OFFSET_FILL, _LINE, _POINT: ``("fill", "line", "point")``;
+    default fill alone): a triangle is offset where its ``polygon_mode`` is one of them;
     ``depth_clamp`` is GL_DEPTH_CLAMP (no near and far clipping, depth clamped
-    to the depth range); ``blend_color`` is glBlendColor; ``logic_op`` turns on
+    to the depth range); ``blend_color`` is glBlendColor (unclamped: an 8-bit
+    target clamps it, a float one blends it as given); ``logic_op`` turns on
     GL_COLOR_LOGIC_OP with glLogicOp's operation (it replaces blending);
     ``framebuffer_srgb`` is GL_FRAMEBUFFER_SRGB (sRGB encoding on write to
     srgb8_alpha8 attachments).
@@ -148,6 +152,7 @@ class RenderState:
     stencil: Stencil | None = None
     stencil_back: Stencil | None = None
     polygon_offset: tuple[float, float] | None = None
+    polygon_offset_modes: tuple[str, ...] = ("fill",)
     depth_clamp: bool = False
     blend_color: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     logic_op: str | None = None
@@ -226,13 +231,22 @@ class RenderState:
                 raise InputError(f"polygon_offset must be None or (factor, units), two finite numbers, "
                                  f"got {shown(self.polygon_offset)}")
             object.__setattr__(self, "polygon_offset", tuple(float(v) for v in self.polygon_offset))
+        modes = self.polygon_offset_modes
+        if not (isinstance(modes, (tuple, list)) and all(isinstance(m, str) and m in POLYGON_MODES for m in modes)
+                and len(set(modes)) == len(modes)):
+            raise InputError(f"polygon_offset_modes must be distinct polygon modes of {', '.join(POLYGON_MODES)} "
+                             f"(GL_POLYGON_OFFSET_FILL, _LINE, _POINT), got {shown(modes)}")
+        if self.polygon_offset is None and tuple(modes) != ("fill",):
+            raise InputError(f"polygon_offset_modes {shown(modes)} needs polygon_offset (factor, units)")
+        object.__setattr__(self, "polygon_offset_modes", tuple(modes))
         _check_bool("depth_clamp", self.depth_clamp)
         if not (isinstance(self.blend_color, (tuple, list)) and len(self.blend_color) == 4
                 and all(_is_number(v) and np.isfinite(v) for v in self.blend_color)):
             raise InputError(f"blend_color must be 4 finite numbers (red, green, blue, alpha), "
                              f"got {shown(self.blend_color)}")
-        # glBlendColor clamps to [0, 1] (for fixed-point targets, which are all this pipeline blends).
-        object.__setattr__(self, "blend_color", tuple(min(max(float(v), 0.0), 1.0) for v in self.blend_color))
+        # Kept as given: GL 3.0 on clamps the constant when it blends into a fixed-point target (llvmpipe
+        # converts it to the target's 8 bits), not when it is set; a float target takes it unclamped.
+        object.__setattr__(self, "blend_color", tuple(float(v) for v in self.blend_color))
         if self.logic_op is not None and self.logic_op not in LOGIC_OPS:
             raise InputError(f"logic_op must be None or one of {', '.join(LOGIC_OPS)}, got {shown(self.logic_op)}")
         _check_bool("framebuffer_srgb", self.framebuffer_srgb)

@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
-from pipeline.gl.framebuffer import DEPTH_FORMATS, MAX_SIZE
+from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS, MAX_SIZE
 from pipeline.gl.state import (
     BLEND_EQUATIONS,
     BLEND_FACTORS,
@@ -325,12 +325,17 @@ class StateSpec(Table):
     stencil: StencilSpec | None = None
     stencil_back: StencilSpec | None = None
     polygon_offset: tuple[Number, Number] | None = None
+    polygon_offset_modes: tuple[Literal[POLYGON_MODES], ...] = ("fill",)   # type: ignore[valid-type]
     depth_clamp: bool = False
 
     @model_validator(mode="after")
     def _back_needs_front(self) -> StateSpec:
         if self.stencil_back is not None and self.stencil is None:
             raise ValueError("'stencil_back' needs 'stencil' (the stencil test is on when 'stencil' is given)")
+        if len(set(self.polygon_offset_modes)) != len(self.polygon_offset_modes):
+            raise ValueError(f"'polygon_offset_modes' names a mode twice: {list(self.polygon_offset_modes)}")
+        if self.polygon_offset is None and self.polygon_offset_modes != ("fill",):
+            raise ValueError("'polygon_offset_modes' needs 'polygon_offset' (factor and units)")
         return self
 
 
@@ -411,13 +416,44 @@ class SceneObject(Table):
 
 
 class Output(Table):
-    """The image: size in pixels, the colour it is cleared to (RGB or RGBA in [0, 1]) and the depth buffer's
-    format (one with stencil for objects with a stencil test)."""
+    """The image: size in pixels, the colour it is cleared to (RGB or RGBA in [0, 1]), the depth buffer's
+    format (one with stencil for objects with a stencil test) and the colour targets' formats: the first is
+    the picture (8-bit RGBA), the others more render targets (``layout(location = n) out``), saved as EXR."""
 
     width: Size = 640
     height: Size = 480
     background: Color = (0.08, 0.08, 0.1)
     depth: Literal[tuple(DEPTH_FORMATS)] = "depth32f"        # type: ignore[valid-type]
+    color: Annotated[tuple[Literal[tuple(COLOR_FORMATS)], ...],  # type: ignore[valid-type]
+                     Field(min_length=1, max_length=8)] = ("rgba8",)
+
+    @field_validator("color")
+    @classmethod
+    def _picture_first(cls, color: tuple[str, ...]) -> tuple[str, ...]:
+        if color[0] not in ("rgba8", "srgb8_alpha8"):
+            raise ValueError(f"the first colour target is the picture: rgba8 or srgb8_alpha8, got {color[0]!r}")
+        return color
+
+
+class RenderPass(Table):
+    """A pass drawn before the output, into textures that the output's objects sample (render to texture):
+    the ``objects`` named, seen by this pass's ``camera`` (its own view and projection, at this pass's aspect
+    ratio), each with its own vertex shader and the pass's ``fragment_shader`` (default: its own), into a
+    framebuffer of the ``color`` and ``depth`` formats cleared to ``background``. An object's uniform takes
+    a target as ``{ pass = NAME, target = "depth" | 0 | 1 ..., texture settings }`` (a sampler) and the
+    pass camera's matrices as ``{ pass = NAME, matrix = "view" | "projection" | "view_projection" }`` (a
+    mat4): a shadow map and the light's matrix."""
+
+    name: str
+    width: Size = 512
+    height: Size = 512
+    camera: Camera
+    objects: Annotated[list[str], Field(min_length=1)]
+    fragment_shader: str | None = None
+    color: Annotated[tuple[Literal[tuple(COLOR_FORMATS)], ...],  # type: ignore[valid-type]
+                     Field(min_length=1, max_length=8)] = ("rgba8",)
+    depth: Literal[tuple(DEPTH_FORMATS)] = "depth32f"        # type: ignore[valid-type]
+    background: Color = (0.0, 0.0, 0.0, 0.0)
 
 
 class Animation(Table):
@@ -434,4 +470,5 @@ class SceneFile(Table):
     camera: Camera
     lights: Lights = Lights()
     objects: Annotated[list[SceneObject], Field(min_length=1)]
+    passes: list[RenderPass] = []
     animation: Animation = Animation()
