@@ -311,8 +311,18 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     depth = trace or tested or "gl_FragCoord" in program.fragment.interface.inputs   # something reads window z
     if chain.bands:
         _draw_bands(work, rasterised, bounds, interpolation, depth)
-        out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
-        return out
+    else:
+        _draw_chunks(work, rasterised, bounds, interpolation, ops, out, program, trace, depth)
+    fb.write_images()                      # into the textures whose images are attached (render to texture)
+    out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
+    return out
+
+
+def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tuple[int, int, int, int],
+                 interpolation: Mapping[str, str], ops: EngineOps, out: DrawTrace, program: Program, trace: bool,
+                 depth: bool) -> None:
+    """The per-fragment stages chunk by chunk (a chunk of fragments at a time through each stage): the
+    traced draws', and the untraced ones' that the screen-band kernels do not take."""
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -333,9 +343,6 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                 work.write(shading.popleft().result())
         while shading:
             work.write(shading.popleft().result())
-    fb.write_images()                      # into the textures whose images are attached (render to texture)
-    out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
-    return out
 
 
 # Threads that rasterise, interpolate and shade chunks (with trace=False): NumPy lets go of the GIL in
