@@ -41,6 +41,15 @@ from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
 from pipeline.gl.stages.interpolate import interpolate, with_planes
+from pipeline.gl.stages.multisample import (
+    SampleSpans,
+    alpha_coverage,
+    coverage_masks,
+    sample_depths,
+    sample_rows,
+    sample_spans,
+    state_mask,
+)
 from pipeline.gl.stages.per_fragment import (
     ColorWrites,
     PixelLayers,
@@ -231,7 +240,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                          f"coordinates), got origin {fb.origin}")
     viewport = tuple(state.viewport or (ox, oy, fb.width, fb.height))
     chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
-                        len(primitives.primitive_id), fb.depth_format, fb.color_formats)
+                        len(primitives.primitive_id), fb.depth_format, fb.color_formats, fb.samples)
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:
@@ -263,8 +272,9 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.reads_facing = reads_facing(program)
     ops = chain.ops
     tested = state.depth_test is not None or stencil_on(fb, state)    # a depth or stencil test runs
-    work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and tested, out, trace, ops,
-                         primitives.gl_primitive_id, chain.shader_engine)
+    # Multisampled: the depth test runs per sample after the shader (which runs once per pixel).
+    work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and tested and not fb.samples, out, trace,
+                         ops, primitives.gl_primitive_id, chain.shader_engine)
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -277,7 +287,8 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                                      ahead if work.early_z else 0, then=None if work.early_z else work.shade,
                                      quads=needs_quads(program.fragment), keep_coverage=trace,
                                      depth=trace or tested
-                                     or "gl_FragCoord" in program.fragment.interface.inputs):
+                                     or "gl_FragCoord" in program.fragment.interface.inputs,
+                                     multisample=bool(fb.samples) and state.multisample):
             if work.early_z:
                 chunk = task.result()
                 work.early_tests(chunk)
@@ -353,6 +364,7 @@ class _FragmentWork:
         self.tested = state.depth_test is not None or stencil_on(fb, state)   # a depth or stencil test runs
         self.stencil = stencil_on(fb, state)
         self.reads_facing = reads_facing(program)
+        self.writes_depth = "gl_FragDepth" in program.fragment.interface.outputs
 
     def _facing(self, fragments: r.Fragments, rows: Any) -> dict[str, np.ndarray]:
         """The keyword the stencil test takes (each fragment's face), or none without one (the compiled
@@ -396,7 +408,7 @@ class _FragmentWork:
             else:
                 helper, discarded = fragments.helper, shaded.shaded.discarded
                 shaded.passed = ~discarded if helper is None else ~discarded & ~helper
-                if not self.tested:
+                if not self.tested and not self.fb.samples:
                     shaded.writes = self._writes(fragments, shaded.shaded, shaded.passed)
         return shaded
 
@@ -413,15 +425,18 @@ class _FragmentWork:
         self.fragments += len(fragments.x) - (0 if helper is None else np.count_nonzero(helper))
         self.shaded += len(done.fragments.x)
         passed = done.passed
-        if done.writes is None:                     # the depth test after the shader
+        if self.fb.samples:
+            self._write_samples(done)
+        elif done.writes is None:                   # the depth test after the shader
             with self.out.timed("depth test"):
                 kept = passed
                 passed = np.zeros(len(fragments.x), dtype=bool)
                 passed[kept] = self.ops.depth_test(self.fb, fragments.x[kept] - self.ox, fragments.y[kept] - self.oy,
                                                    shaded.depth[kept], state, **self._facing(fragments, kept))
-        with self.out.timed("blend + write"):
-            writes = done.writes if done.writes is not None else self._writes(fragments, shaded, passed)
-            self.ops.write_colors(self.fb, writes, state, chunk.layers)
+        if not self.fb.samples:
+            with self.out.timed("blend + write"):
+                writes = done.writes if done.writes is not None else self._writes(fragments, shaded, passed)
+                self.ops.write_colors(self.fb, writes, state, chunk.layers)
         if self.trace:   # triangle indices of the whole rasterised record, not of this chunk
             source = np.arange(len(fragments.x)) if chunk.shaded_rows is None else np.flatnonzero(chunk.shaded_rows)
             out = self.out
@@ -429,6 +444,47 @@ class _FragmentWork:
             out.fragments.append(fragments)
             out.shaded_fragments.append(replace(shaded, source=source))
             out.depth_passed.append(passed)
+
+    def _write_samples(self, done: _Shaded) -> None:
+        """Into a multisampled framebuffer: each covered sample of each shaded fragment, through the depth
+        (and stencil) test at the sample's own depth and the writes, in the sample buffer.
+
+        With GL_MULTISAMPLE off, llvmpipe draws as into one sample: the depth and
+        stencil test and write sample 0 at the pixel centre's depth, and the colour
+        goes to every sample of the pixels that pass.
+        """
+        state, fragments, shaded = self.state, done.chunk.fragments, done.shaded
+        color = shaded.color
+        if state.multisample:
+            mask = np.where(done.passed, fragments.sample_mask & state_mask(state.sample_mask, state.sample_coverage), 0)
+            if state.alpha_to_coverage:
+                mask &= alpha_coverage(color[:, 3])
+            if state.alpha_to_one:
+                color = color.copy()
+                color[:, 3] = 1.0
+        else:
+            mask = done.passed.astype(np.uint8)
+        rows = sample_rows(fragments.x, mask.astype(np.uint8))
+        buffer = self.fb.sample_buffer
+        x, y = rows.x - buffer.origin[0], fragments.y[rows.fragment] - self.oy
+        with self.out.timed("depth test"):
+            if self.tested:
+                if self.writes_depth or not state.multisample:
+                    z = shaded.depth[rows.fragment]
+                else:
+                    z = fragments.sample_depth[rows.sample, rows.fragment]
+                kept = self.ops.depth_test(buffer, x, y, z, state, **self._facing(fragments, rows.fragment))
+            else:
+                kept = np.ones(len(x), bool)
+        if not state.multisample:                   # the colour of each passing pixel to all its samples
+            rows = sample_rows(fragments.x, np.where(np.isin(np.arange(len(fragments.x)), rows.fragment[kept]),
+                                                     0xF, 0).astype(np.uint8))
+            x, y, kept = rows.x - buffer.origin[0], fragments.y[rows.fragment] - self.oy, None
+        with self.out.timed("blend + write"):
+            outputs = None if shaded.outputs is None else {k: v[rows.fragment] for k, v in shaded.outputs.items()}
+            writes = self.ops.color_writes(buffer, x, y, color[rows.fragment], kept,
+                                           fragments.primitive_id[rows.fragment], outputs)
+            self.ops.write_colors(buffer, writes, state)
 
 
 @dataclass
@@ -463,7 +519,8 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
                      bounds: tuple[int, int, int, int], interpolation: Mapping[str, str],
                      ops: EngineOps, out: DrawTrace,
                      run: Callable[..., Future], ahead: int, then: Callable[[_Chunk], Any] | None,
-                     quads: bool, keep_coverage: bool, depth: bool) -> Iterator[Future]:
+                     quads: bool, keep_coverage: bool, depth: bool,
+                     multisample: bool = False) -> Iterator[Future]:
     """Rasterise and interpolate the triangles chunk by chunk (``chunks``, from :func:`_chunks`), and pass
     each chunk on to ``then`` if given: the tasks, in draw order.
 
@@ -471,6 +528,9 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
     ``Fragments.helper`` marking the rows the coverage does not hold; the
     coverage itself is then made only with ``keep_coverage`` (for a trace).
     Window z is interpolated only with ``depth`` (something reads it).
+    With ``multisample`` (into a multisampled framebuffer, GL_MULTISAMPLE on)
+    the pixels are those with any sample covered, each with its samples'
+    mask and depths (:mod:`pipeline.gl.stages.multisample`).
 
     The tasks are started by ``run`` (:func:`_submit`) at most ``ahead``
     chunks ahead of the caller, so memory stays bounded. They read the
@@ -479,29 +539,54 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
     """
     def prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> _Chunk:
         part = _take(tris, lo, hi)
+        table = None
         with out.timed("rasterise"):
-            rows = spans(part, (bounds[0], row_lo, bounds[2], row_hi), ops.row_spans)
+            if multisample:
+                table = sample_spans(part, (bounds[0], row_lo, bounds[2], row_hi))
+                rows = table.union
+            else:
+                rows = spans(part, (bounds[0], row_lo, bounds[2], row_hi), ops.row_spans)
             coverage = ops.covered(rows) if keep_coverage or not quads else None
         if not quads:
             with out.timed("interpolate"):
-                return _Chunk(lo, coverage, interpolate(coverage, part, interpolation, depth, ops.evaluate_planes))
+                fragments = interpolate(coverage, part, interpolation, depth, ops.evaluate_planes, table is not None)
+            return _Chunk(lo, coverage, fragments if table is None
+                          else _with_samples(fragments, coverage, part, table, interpolation))
         with out.timed("quads"):
             grown, helper = quad_coverage(rows)
         with out.timed("interpolate"):
-            fragments = interpolate(grown, part, interpolation, depth, ops.evaluate_planes)
-        return _Chunk(lo, coverage, replace(fragments, helper=helper))
+            fragments = replace(interpolate(grown, part, interpolation, depth, ops.evaluate_planes, table is not None),
+                                helper=helper)
+        return _Chunk(lo, coverage, fragments if table is None
+                      else _with_samples(fragments, grown, part, table, interpolation))
 
     def task(*chunk: int) -> Any:
         prepared = prepare(*chunk)
         return prepared if then is None else then(prepared)
 
-    tris = with_planes(tris, interpolation) if len(chunks) > 1 else tris
+    pixel_offset = 0.0 if multisample else 0.5
+    tris = with_planes(tris, interpolation, pixel_offset) if len(chunks) > 1 else tris
     pending: deque[Future] = deque()
     for chunk in chunks:
         pending.append(run(task, *chunk))
         if len(pending) > ahead:
             yield pending.popleft()
     yield from pending
+
+
+def _with_samples(fragments: r.Fragments, coverage: r.Coverage, tris: r.WindowPrimitives, table: SampleSpans,
+                  interpolation: Mapping[str, str]) -> r.Fragments:
+    """``fragments`` (of ``coverage``) with the samples their triangles cover and the window z at each; a
+    pixel of the union of the samples' spans that no sample covers is dropped (in quads: made a helper)."""
+    mask = coverage_masks(table, coverage)
+    z_plane = with_planes(tris, interpolation, 0.0).planes[:, :1]
+    depth = sample_depths(z_plane, coverage.triangle, coverage.x, coverage.y)
+    if tris.depth_offset is not None:                          # polygon offset, after the z plane
+        depth += tris.depth_offset[coverage.triangle]
+    out = replace(fragments, sample_mask=mask, sample_depth=depth)
+    if fragments.helper is not None:
+        return replace(out, helper=fragments.helper | (mask == 0))
+    return _select(out, mask != 0)
 
 
 def _chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list[tuple[int, int, int, int]]:
@@ -587,7 +672,9 @@ def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
     return r.Fragments(kept(f.x), kept(f.y), depth, kept(f.inv_w), kept(f.front_facing),
                        kept(f.primitive_id), {k: kept(v) for k, v in f.varyings.items()},
                        None if f.point_coord is None else kept(f.point_coord),
-                       None if f.helper is None else kept(f.helper))
+                       None if f.helper is None else kept(f.helper),
+                       None if f.sample_mask is None else kept(f.sample_mask),
+                       None if f.sample_depth is None else np.compress(keep, f.sample_depth, axis=1))
 
 
 class _CallableModule(types.ModuleType):

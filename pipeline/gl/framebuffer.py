@@ -31,6 +31,9 @@ COLOR_FORMATS = {"rgba8": (4, np.uint8, "unorm"), "srgb8_alpha8": (4, np.uint8, 
                  "r32i": (1, np.int32, "int"), "rgba32i": (4, np.int32, "int"),
                  "r32ui": (1, np.uint32, "int"), "rgba32ui": (4, np.uint32, "int")}
 MAX_DRAW_BUFFERS = 8        # GL_MAX_COLOR_ATTACHMENTS as llvmpipe reports it (and GL_MAX_DRAW_BUFFERS)
+# GL_MAX_SAMPLES as llvmpipe reports it; it has one multisampled count, so glRenderbufferStorageMultisample
+# with 1 to 4 samples makes 4 (GL_SAMPLES reads 4), and 0 a single-sample buffer.
+MAX_SAMPLES = 4
 
 
 class Framebuffer:
@@ -47,10 +50,17 @@ class Framebuffer:
     of a larger frame (a tile), and a draw into it with the larger frame's viewport rasterises and shades
     in the larger frame's window coordinates, only inside the window, so its pixels are the larger frame's
     bit for bit, with memory for the window alone.
+
+    ``samples`` is glRenderbufferStorageMultisample's: 0 (the default) a
+    single-sample framebuffer, 1 to :data:`MAX_SAMPLES` one of 4 samples a pixel
+    (llvmpipe's only count; ``fb.samples`` is GL_SAMPLES, 0 or 4). A
+    multisampled one holds every sample: ``fb.color`` (H, W, 4 samples, 4),
+    ``fb.depth`` and ``fb.stencil`` (H, W, 4); as in GL it is read by a blit
+    to a single-sample framebuffer (:func:`pipeline.gl.pixels.blit`, the resolve).
     """
 
     def __init__(self, width: int, height: int, depth: str = "depth32f", color: str | tuple[str, ...] = "rgba8",
-                 origin: tuple[int, int] = (0, 0)) -> None:
+                 origin: tuple[int, int] = (0, 0), samples: int = 0) -> None:
         for name, value in (("width", width), ("height", height), ("origin x", origin[0]), ("origin y", origin[1])):
             if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
                 raise InputError(f"framebuffer {name} must be an integer, got {shown(value)}")
@@ -64,17 +74,37 @@ class Framebuffer:
                 and all(f in COLOR_FORMATS for f in formats)):
             raise InputError(f"framebuffer color must be a format or a tuple of 1 to {MAX_DRAW_BUFFERS} formats "
                              f"(GL_MAX_COLOR_ATTACHMENTS), each one of {', '.join(COLOR_FORMATS)}, got {shown(color)}")
-        self.width, self.height = int(width), int(height)
-        self.origin = (int(origin[0]), int(origin[1]))
+        if not (isinstance(samples, (int, np.integer)) and not isinstance(samples, bool)
+                and 0 <= samples <= MAX_SAMPLES):
+            raise InputError(f"framebuffer samples must be a whole number in [0, {MAX_SAMPLES}] (GL_MAX_SAMPLES), "
+                             f"got {shown(samples)}")
+        self._allocate(int(width), int(height), depth, tuple(formats), (int(origin[0]), int(origin[1])),
+                       MAX_SAMPLES if samples else 0)
+
+    def _allocate(self, width: int, height: int, depth: str, formats: tuple[str, ...], origin: tuple[int, int],
+                  samples: int) -> None:
+        self.width, self.height = width, height
+        self.origin = origin
         self.depth_format = depth
         self.depth_unorm_bits, has_stencil = DEPTH_FORMATS[depth]
-        self.color_formats = tuple(formats)
-        # Attachment i: (H, W, components) of its storage type; fb.color is attachment 0.
-        self.attachments = [np.zeros((self.height, self.width, COLOR_FORMATS[f][0]), dtype=COLOR_FORMATS[f][1])
-                            for f in self.color_formats]
+        self.color_formats = formats
+        self.samples = samples
+        self.sample_buffer: Framebuffer | None = None
+        if samples:
+            # The samples side by side: sample s of pixel (x, y) is pixel (S x + s, y) of a framebuffer
+            # S times as wide, which the per-fragment stages write as any other; the views are (H, W, S, ...).
+            inner = self.sample_buffer = Framebuffer.__new__(Framebuffer)
+            inner._allocate(width * samples, height, depth, formats, (origin[0] * samples, origin[1]), 0)
+            self.attachments = [a.reshape(height, width, samples, -1) for a in inner.attachments]
+            self.depth = inner.depth.reshape(height, width, samples)
+            self.stencil = None if inner.stencil is None else inner.stencil.reshape(height, width, samples)
+        else:
+            # Attachment i: (H, W, components) of its storage type; fb.color is attachment 0.
+            self.attachments = [np.zeros((height, width, COLOR_FORMATS[f][0]), dtype=COLOR_FORMATS[f][1])
+                                for f in formats]
+            self.depth = np.ones((height, width), dtype=np.float32)
+            self.stencil = np.zeros((height, width), dtype=np.uint8) if has_stencil else None
         self.color = self.attachments[0]
-        self.depth = np.ones((self.height, self.width), dtype=np.float32)
-        self.stencil = np.zeros((self.height, self.width), dtype=np.uint8) if has_stencil else None
         self._scratch: np.ndarray | None = None
 
     def __repr__(self) -> str:
@@ -83,12 +113,14 @@ class Framebuffer:
             extra += f", color={self.color_formats!r}"
         if any(self.origin):
             extra += f", origin={self.origin}"
+        if self.samples:
+            extra += f", samples={self.samples}"
         return f"Framebuffer({self.width}, {self.height}{extra})"
 
     @property
     def plain(self) -> bool:
         """One RGBA8 colour attachment: what the compiled twins and the fast write paths take."""
-        return self.color_formats == ("rgba8",)
+        return self.color_formats == ("rgba8",) and not self.samples
 
     def clear(self, color: ArrayLike | None = (0.0, 0.0, 0.0, 1.0), depth: float | None = 1.0,
               stencil: int | None = None, scissor: tuple[int, int, int, int] | None = None) -> None:
@@ -144,6 +176,7 @@ class Framebuffer:
         unless asked). GL shares the storage; this takes the attachment's content as it is now, which is
         what a later draw samples when nothing writes the attachment in between."""
         settings = {"min_filter": "nearest", **settings}
+        self._single_sample()
         if attachment == "depth":
             return Texture(self.depth[..., None], format="depth_component32f", **settings)  # type: ignore[arg-type]
         if not (isinstance(attachment, (int, np.integer)) and 0 <= attachment < len(self.attachments)):
@@ -154,6 +187,12 @@ class Framebuffer:
             raise InputError(f"a {fmt} attachment cannot be sampled here yet: textures take "
                              f"{', '.join(f for f in COLOR_FORMATS if f in FORMATS)}")
         return Texture(self.attachments[attachment], format=fmt, **settings)  # type: ignore[arg-type]
+
+    def _single_sample(self) -> None:
+        """A multisampled framebuffer is read as GL reads one: resolved by a blit first."""
+        if self.samples:
+            raise InputError(f"{self!r} is multisampled: resolve it first with pl.blit(fb, single_sample_fb) "
+                             f"(glBlitFramebuffer), as GL reads one")
 
     def depth_bits(self) -> np.ndarray:
         """The depth buffer's stored integers (H, W) uint32, for the unsigned normalised formats."""
@@ -169,10 +208,12 @@ class Framebuffer:
 
     def image(self) -> np.ndarray:
         """The colour buffer top row first, as image files store it."""
+        self._single_sample()
         return self.color[::-1].copy()
 
     def depth_image(self) -> np.ndarray:
         """The depth buffer (H, W, 1) float32, top row first."""
+        self._single_sample()
         return self.depth[::-1, :, None].copy()
 
     def save(self, path: str | os.PathLike[str], depth: bool = False) -> Path:

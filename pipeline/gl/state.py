@@ -29,6 +29,7 @@ POLYGON_MODES = ("fill", "line", "point")   # GL_FILL (the default), GL_LINE, GL
 PROVOKING_VERTICES = ("last", "first")   # GL_LAST_VERTEX_CONVENTION (the default), GL_FIRST_VERTEX_CONVENTION
 MAX_INDEX = 2**32 - 1       # glPrimitiveRestartIndex takes a GLuint
 MAX_DRAW_BUFFERS = 8        # GL_MAX_DRAW_BUFFERS as llvmpipe reports it
+MAX_SAMPLE_MASK = 2**32 - 1  # one 32-bit word of glSampleMaski (GL_MAX_SAMPLE_MASK_WORDS = 1 on llvmpipe)
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,14 @@ class RenderState:
     them); ``color_masks`` and ``blends`` are glColorMaski and
     glEnablei/glBlendFunci per draw buffer, in place of ``color_mask`` and
     ``blend`` where given.
+
+    Into a multisampled framebuffer (``Framebuffer(..., samples=4)``):
+    ``multisample`` is GL_MULTISAMPLE (on by default; off, every sample of a
+    pixel takes the pixel centre's coverage); ``sample_coverage`` (value,
+    invert) turns on GL_SAMPLE_COVERAGE with glSampleCoverage's arguments;
+    ``alpha_to_coverage`` and ``alpha_to_one`` are GL_SAMPLE_ALPHA_TO_COVERAGE
+    and GL_SAMPLE_ALPHA_TO_ONE; ``sample_mask`` turns on GL_SAMPLE_MASK with
+    glSampleMaski(0, mask). They act on multisampled framebuffers only.
     """
 
     depth_test: str | None = "less"
@@ -155,6 +164,11 @@ class RenderState:
     draw_buffers: tuple[int | None, ...] | None = None
     color_masks: tuple[tuple[bool, bool, bool, bool], ...] | None = None
     blends: tuple[Blend | None, ...] | None = None
+    multisample: bool = True
+    sample_coverage: tuple[float, bool] | None = None
+    alpha_to_coverage: bool = False
+    alpha_to_one: bool = False
+    sample_mask: int | None = None
 
     def __post_init__(self) -> None:
         """Check every field now, so that a bad value is named here and not found at draw time."""
@@ -237,6 +251,24 @@ class RenderState:
             raise InputError(f"logic_op must be None or one of {', '.join(LOGIC_OPS)}, got {shown(self.logic_op)}")
         _check_bool("framebuffer_srgb", self.framebuffer_srgb)
         self._check_draw_buffers()
+        self._check_multisample()
+
+    def _check_multisample(self) -> None:
+        """multisample, sample_coverage, alpha_to_coverage, alpha_to_one and sample_mask."""
+        for name in ("multisample", "alpha_to_coverage", "alpha_to_one"):
+            _check_bool(name, getattr(self, name))
+        if self.sample_coverage is not None:
+            c = self.sample_coverage
+            if not (isinstance(c, (tuple, list)) and len(c) == 2 and _is_number(c[0]) and np.isfinite(c[0])
+                    and isinstance(c[1], (bool, np.bool_))):
+                raise InputError(f"sample_coverage must be None or (value, invert), a finite number and a "
+                                 f"boolean (glSampleCoverage), got {shown(c)}")
+            # glSampleCoverage clamps the value to [0, 1].
+            object.__setattr__(self, "sample_coverage", (min(max(float(c[0]), 0.0), 1.0), bool(c[1])))
+        if self.sample_mask is not None and not (_is_integer(self.sample_mask)
+                                                 and 0 <= self.sample_mask <= MAX_SAMPLE_MASK):
+            raise InputError(f"sample_mask must be None or a whole number in [0, {MAX_SAMPLE_MASK}] "
+                             f"(glSampleMaski's mask, GL_MAX_SAMPLE_MASK_WORDS = 1), got {shown(self.sample_mask)}")
 
     def _check_draw_buffers(self) -> None:
         """draw_buffers, color_masks and blends: one entry per colour attachment, each checked."""

@@ -227,6 +227,8 @@ class GLCalls:
         self.clamp_color = fn("glClampColor", u, u)
         self.bind_transform_feedback = fn("glBindTransformFeedback", u, u)
         self.scissor = fn("glScissor", i, i, i, i)
+        self.sample_coverage = fn("glSampleCoverage", f, b)
+        self.sample_mask = fn("glSampleMaski", u, u)
         self.stencil_func = fn("glStencilFuncSeparate", u, u, i, u)
         self.stencil_op = fn("glStencilOpSeparate", u, u, u, u)
         self.stencil_mask = fn("glStencilMaskSeparate", u, u)

@@ -22,6 +22,7 @@ from pipeline.reference.fragment_state import (
     COLOR_TEXTURES,
     apply_draw_buffers,
     apply_fragment_state,
+    apply_multisample_state,
     clear_stencil,
     read_stencil,
     reset_fragment_state,
@@ -172,6 +173,7 @@ def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int
         fbo.use()
         apply_fragment_state(ctx, p.state)
         apply_draw_buffers(ctx, p.state, n_colors, _FACTORS, _EQUATIONS)
+        apply_multisample_state(ctx, p.state)
         commands.draw(ctx, program, vao, p.mode, p.state, p.indices, _vertices(p), p.first, p.count, p.instances,
                       p.base_instance, p.base_vertex)
         vao.release()

@@ -57,12 +57,13 @@ def counter_clockwise(tris: WindowPrimitives) -> np.ndarray:
     return (x[:, 1] - x[:, 0]) * (y[:, 2] - y[:, 0]) - (x[:, 2] - x[:, 0]) * (y[:, 1] - y[:, 0]) > 0
 
 
-def planes(x: np.ndarray, y: np.ndarray, values: np.ndarray) -> np.ndarray:
+def planes(x: np.ndarray, y: np.ndarray, values: np.ndarray, pixel_offset: float = 0.5) -> np.ndarray:
     """Plane coefficients (3, P, T) = (a0, dadx, dady) of per-vertex ``values`` (3, P, T), in float32.
 
     ``x`` and ``y`` (3, T) are window positions; vertices are in setup order along
     the first axis. The planes are over the integer pixel index, as
-    :func:`interpolate` evaluates them.
+    :func:`interpolate` evaluates them; with ``pixel_offset`` 0 (multisampling,
+    as llvmpipe sets up then) over window coordinates from the pixel corner.
     """
     x, y, v = (a.astype(F32, copy=False) for a in (x, y, values))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):   # zero-area: never sampled
@@ -74,7 +75,8 @@ def planes(x: np.ndarray, y: np.ndarray, values: np.ndarray) -> np.ndarray:
         coef = np.empty(v.shape, F32)
         coef[1] = da01 * dy20 - da20 * dy01
         coef[2] = da20 * dx01 - da01 * dx20
-        coef[0] = v[0] - (coef[1] * (x[0] - F32(0.5)) + coef[2] * (y[0] - F32(0.5)))
+        off = F32(pixel_offset)
+        coef[0] = v[0] - (coef[1] * (x[0] - off) + coef[2] * (y[0] - off))
     return coef
 
 
@@ -107,14 +109,14 @@ def value_layout(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> li
     return layout
 
 
-def triangle_planes(tris: WindowPrimitives, table: np.ndarray) -> np.ndarray:
+def triangle_planes(tris: WindowPrimitives, table: np.ndarray, pixel_offset: float = 0.5) -> np.ndarray:
     """(3, P, T) planes of the per-vertex ``table`` over each triangle, set up in llvmpipe's vertex order."""
     x, y = tris.pos_window[:, :, 0].T, tris.pos_window[:, :, 1].T
     ccw = counter_clockwise(tris)
     x = np.stack([np.where(ccw, x[1], x[0]), np.where(ccw, x[0], x[1]), x[2]])
     y = np.stack([np.where(ccw, y[1], y[0]), np.where(ccw, y[0], y[1]), y[2]])
     table = np.stack([np.where(ccw, table[1], table[0]), np.where(ccw, table[0], table[1]), table[2]])
-    return planes(x, y, table)
+    return planes(x, y, table, pixel_offset)
 
 
 def evaluate(coef: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
@@ -133,12 +135,12 @@ def evaluate(coef: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
     return out
 
 
-def with_planes(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> WindowPrimitives:
-    """``tris`` with their planes set up (``planes``), so that pieces of them interpolate without
-    setting up their triangles again."""
+def with_planes(tris: WindowPrimitives, interpolation: Mapping[str, str], pixel_offset: float = 0.5) -> WindowPrimitives:
+    """``tris`` with their planes set up (``planes``, from ``pixel_offset``), so that pieces of them
+    interpolate without setting up their triangles again."""
     if tris.planes is not None:
         return tris
-    return replace(tris, planes=triangle_planes(tris, vertex_values(tris, interpolation)[0]))
+    return replace(tris, planes=triangle_planes(tris, vertex_values(tris, interpolation)[0], pixel_offset))
 
 
 class PlaneValues(NamedTuple):
@@ -174,16 +176,21 @@ def plane_values(tri_planes: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.nda
 
 
 def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mapping[str, str],
-                depth: bool = True, evaluator: Callable[..., PlaneValues] = plane_values) -> Fragments:
+                depth: bool = True, evaluator: Callable[..., PlaneValues] = plane_values,
+                multisample: bool = False) -> Fragments:
     """Fragments of ``coverage`` with every varying interpolated as its qualifier says, and their window
     z unless ``depth`` is False (a draw with nothing to read it: its ``Fragments.depth`` is None).
 
     The planes are the triangles' own, or those a line's setup gave (``tris.planes``); ``evaluator``
     (:func:`plane_values`, or its compiled twin, as the draw's chain chose) evaluates them.
+    ``multisample``: into a multisampled framebuffer, where llvmpipe sets the planes up from the pixel
+    corner and evaluates them at the centre, X + 0.5 (lp_bld_interp.c), which rounds differently.
     """
     t = coverage.triangle
-    tri_planes, layout = with_planes(tris, interpolation).planes, value_layout(tris, interpolation)
-    z, oow, w, varyings = evaluator(tri_planes, t, coverage.x, coverage.y, layout, depth)
+    offset = 0.0 if multisample else 0.5
+    tri_planes, layout = with_planes(tris, interpolation, offset).planes, value_layout(tris, interpolation)
+    px, py = (coverage.x + 0.5, coverage.y + 0.5) if multisample else (coverage.x, coverage.y)
+    z, oow, w, varyings = evaluator(tri_planes, t, px, py, layout, depth)
     if z is not None and tris.depth_offset is not None:          # polygon offset, after the z plane
         z = z + tris.depth_offset[t]
     for name, provoking in tris.provoking.items():

@@ -170,6 +170,10 @@ class Fragments(Record):
     varyings: Varyings                  # name -> (F, ...)
     point_coord: np.ndarray | None = None  # (F, 2) float32 gl_PointCoord, points only
     helper: np.ndarray | None = None    # (F,) bool, in 2x2 quads (pipeline.gl.stages.quads): not covered, never written
+    # Into a multisampled framebuffer (pipeline.gl.stages.multisample): the samples the triangle covers (bit s:
+    # sample s) and the window z at each sample.
+    sample_mask: np.ndarray | None = None   # (F,) uint8
+    sample_depth: np.ndarray | None = None  # (S, F) float32
 
     @property
     def frag_coord(self) -> np.ndarray:

@@ -1,0 +1,254 @@
+"""glBlitFramebuffer and glReadPixels on :class:`~pipeline.gl.framebuffer.Framebuffer`, as llvmpipe does them.
+
+>>> import pipeline as pl
+>>> msaa, single = pl.Framebuffer(4, 4, samples=4), pl.Framebuffer(4, 4)
+>>> msaa.clear((1.0, 0.5, 0.0, 1.0))
+>>> pl.blit(msaa, single)                        # the resolve: each pixel's samples averaged
+>>> pl.read_pixels(single, 0, 0, 1, 1).tolist()
+[[[255, 128, 0, 255]]]
+
+A blit from a multisampled framebuffer resolves it: Mesa's blitter
+(u_blitter.c, util_make_fs_msaa_resolve) adds the samples as floats in
+order from 0 and multiplies by 1/4, and the sum is written as the
+destination's format takes it; integer colour, depth and stencil take
+sample 0. Other blits map each destination pixel centre to the source
+rectangle (flips where x1 < x0 or y1 < y0, any scale), nearest taking
+the texel there and linear the bilinear mix of the four around it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from pipeline.errors import InputError, shown
+from pipeline.gl.framebuffer import COLOR_FORMATS, Framebuffer, converted_color
+
+BLIT_MASKS = ("color", "depth", "stencil")       # GL_COLOR_BUFFER_BIT, GL_DEPTH_BUFFER_BIT, GL_STENCIL_BUFFER_BIT
+BLIT_FILTERS = ("nearest", "linear")             # GL_NEAREST, GL_LINEAR
+F32 = np.float32
+_UNORM8_SCALE = F32(1 / 255)                     # llvmpipe's unorm8 to float: k * (1/255) in float32
+
+
+def blit(src: Framebuffer, dst: Framebuffer, src_rect: Sequence[int] | None = None,
+         dst_rect: Sequence[int] | None = None, mask: Sequence[str] = ("color",), filter: str = "nearest") -> None:
+    """glBlitFramebuffer(src_rect, dst_rect, mask, filter) from ``src`` (read buffer: colour attachment 0)
+    to ``dst`` (its colour attachment 0); rectangles are (x0, y0, x1, y1), whole framebuffers by default,
+    ``mask`` names the buffers ("color", "depth", "stencil"), ``filter`` is "nearest" or "linear".
+
+    GL's errors are InputErrors: linear with depth or stencil, depth or stencil
+    formats that differ, a multisampled destination, or a multisampled source
+    with rectangles of different sizes (GL_INVALID_OPERATION).
+    """
+    for name, fb in (("src", src), ("dst", dst)):
+        if not isinstance(fb, Framebuffer):
+            raise InputError(f"blit {name} must be a Framebuffer, got {type(fb).__name__}")
+    s_rect = _rect("src_rect", src_rect, src)
+    d_rect = _rect("dst_rect", dst_rect, dst)
+    masks = (mask,) if isinstance(mask, str) else tuple(mask)
+    if not masks or any(m not in BLIT_MASKS for m in masks):
+        raise InputError(f"blit mask must name some of {', '.join(BLIT_MASKS)}, got {shown(mask)}")
+    if filter not in BLIT_FILTERS:
+        raise InputError(f"blit filter must be one of {', '.join(BLIT_FILTERS)}, got {shown(filter)}")
+    if filter == "linear" and ("depth" in masks or "stencil" in masks):
+        raise InputError("a blit of depth or stencil must use filter 'nearest' (GL_INVALID_OPERATION)")
+    if ("depth" in masks or "stencil" in masks) and src.depth_format != dst.depth_format:
+        raise InputError(f"a blit of depth or stencil needs the same depth formats, got {src.depth_format} and "
+                         f"{dst.depth_format} (GL_INVALID_OPERATION)")
+    if dst.samples:
+        raise InputError(f"blit dst {dst!r} is multisampled: GL blits into single-sample framebuffers only "
+                         f"(GL_INVALID_OPERATION)")
+    if "color" in masks and filter == "linear" and COLOR_FORMATS[src.color_formats[0]][2] == "int":
+        raise InputError(f"a blit of an integer ({src.color_formats[0]}) colour buffer must use filter 'nearest' "
+                         f"(GL_INVALID_OPERATION)")
+    if src.samples:
+        if (abs(s_rect[2] - s_rect[0]), abs(s_rect[3] - s_rect[1])) != (abs(d_rect[2] - d_rect[0]),
+                                                                          abs(d_rect[3] - d_rect[1])):
+            raise InputError(f"a blit from a multisampled framebuffer (the resolve) needs rectangles of one size, "
+                             f"got {s_rect} and {d_rect} (GL_INVALID_OPERATION)")
+        _resolve(src, dst, s_rect, d_rect, masks)
+        return
+    rows, cols, inside = _source_texels(s_rect, d_rect, src, dst, filter)
+    if "color" in masks:
+        _blit_color(src, dst, rows, cols, inside, filter)
+    if "depth" in masks:
+        dst.depth[inside] = src.depth[rows[0], cols[0]]
+    if "stencil" in masks and src.stencil is not None and dst.stencil is not None:
+        dst.stencil[inside] = src.stencil[rows[0], cols[0]]
+
+
+def _rect(name: str, rect: Sequence[int] | None, fb: Framebuffer) -> tuple[int, int, int, int]:
+    if rect is None:
+        return (0, 0, fb.width, fb.height)
+    if not (isinstance(rect, (tuple, list)) and len(rect) == 4
+            and all(isinstance(v, (int, np.integer)) and not isinstance(v, bool) for v in rect)):
+        raise InputError(f"blit {name} must be (x0, y0, x1, y1), four whole numbers, got {shown(rect)}")
+    return tuple(int(v) for v in rect)  # type: ignore[return-value]
+
+
+def _resolve(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, int],
+             d_rect: tuple[int, int, int, int], masks: tuple[str, ...]) -> None:
+    """The samples of ``src`` in ``s_rect`` into ``dst``'s ``d_rect`` (the same size, flipped where the
+    rectangles run in opposite directions), clipped to both framebuffers."""
+    rows, cols, inside = _source_texels(s_rect, d_rect, src, dst, "nearest")
+    r, c = rows[0], cols[0]
+    if "color" in masks:
+        fmt, out = src.color_formats[0], dst.color_formats[0]
+        samples = src.color[r, c]                                   # (N, S, components)
+        if COLOR_FORMATS[fmt][2] == "int":
+            value = samples[:, 0]
+            dst.attachments[0][inside] = value.astype(dst.attachments[0].dtype)
+        else:
+            values = samples.astype(F32) * _UNORM8_SCALE if COLOR_FORMATS[fmt][1] == np.uint8 else samples.astype(F32)
+            total = np.zeros(values[:, 0].shape, F32)
+            for s in range(src.samples):
+                total += values[:, s]
+            average = total * F32(1 / src.samples)
+            full = np.zeros((len(average), 4), F32)
+            full[:, 3] = 1
+            full[:, :average.shape[1]] = average
+            dst.attachments[0][inside] = converted_color(full, out, srgb_encode=False)
+    if "depth" in masks:
+        dst.depth[inside] = src.depth[r, c, 0]
+    if "stencil" in masks and src.stencil is not None and dst.stencil is not None:
+        dst.stencil[inside] = src.stencil[r, c, 0]
+
+
+def _source_texels(s_rect: tuple[int, int, int, int], d_rect: tuple[int, int, int, int], src: Framebuffer,
+                   dst: Framebuffer, filter: str) -> tuple[list[np.ndarray], list[np.ndarray], tuple[np.ndarray, ...]]:
+    """For each destination pixel the blit writes (``inside``, an index of dst's rows and columns): the source
+    rows and columns it reads (nearest: one each; linear: the two around it and the weights, as lists)."""
+    sx0, sy0, sx1, sy1 = s_rect
+    dx0, dy0, dx1, dy1 = d_rect
+    if dx1 < dx0:                     # GL: a flipped destination is the same as the source flipped
+        dx0, dx1, sx0, sx1 = dx1, dx0, sx1, sx0
+    if dy1 < dy0:
+        dy0, dy1, sy0, sy1 = dy1, dy0, sy1, sy0
+    xs = np.arange(max(dx0, 0), min(dx1, dst.width))
+    ys = np.arange(max(dy0, 0), min(dy1, dst.height))
+    u = _source_coord(xs, dx0, dx1, sx0, sx1)
+    v = _source_coord(ys, dy0, dy1, sy0, sy1)
+    # Nearest: the texel holding the mapped centre; pixels that map outside the source are not written.
+    ci, ri = np.floor(u).astype(np.int64), np.floor(v).astype(np.int64)
+    keep_x, keep_y = (ci >= 0) & (ci < src.width), (ri >= 0) & (ri < src.height)
+    xs, ys, u, v, ci, ri = xs[keep_x], ys[keep_y], u[keep_x], v[keep_y], ci[keep_x], ri[keep_y]
+    yy, xx = np.meshgrid(ys, xs, indexing="ij")
+    inside = (yy.ravel(), xx.ravel())
+    if filter == "nearest":
+        r, c = np.meshgrid(ri, ci, indexing="ij")
+        return [r.ravel()], [c.ravel()], inside
+    return _linear_taps(u, v, src, len(ys), len(xs)) + (inside,)  # type: ignore[return-value]
+
+
+def _source_coord(p: np.ndarray, d0: int, d1: int, s0: int, s1: int) -> np.ndarray:
+    """Where destination pixel centres ``p`` (+ 0.5) fall in the source, along one axis, in float32."""
+    scale = F32(s1 - s0) / F32(d1 - d0)
+    return F32(s0) + (p.astype(F32) + F32(0.5) - F32(d0)) * scale
+
+
+def _linear_taps(u: np.ndarray, v: np.ndarray, src: Framebuffer, ny: int, nx: int):
+    """The four texels around each mapped centre (clamped to the edge) and their weights."""
+    a, b = u - F32(0.5), v - F32(0.5)
+    c0, r0 = np.floor(a).astype(np.int64), np.floor(b).astype(np.int64)
+    wx, wy = a - np.floor(a), b - np.floor(b)
+    cols = [np.clip(c0, 0, src.width - 1), np.clip(c0 + 1, 0, src.width - 1)]
+    rows = [np.clip(r0, 0, src.height - 1), np.clip(r0 + 1, 0, src.height - 1)]
+    grid_r = [np.repeat(r, nx) for r in rows]
+    grid_c = [np.tile(c, ny) for c in cols]
+    return [grid_r, np.repeat(wy, nx)], [grid_c, np.tile(wx, ny)]
+
+
+def _blit_color(src: Framebuffer, dst: Framebuffer, rows: list, cols: list, inside: tuple[np.ndarray, ...],
+                filter: str) -> None:
+    fmt, out = src.color_formats[0], dst.color_formats[0]
+    if filter == "nearest":
+        texels = src.color[rows[0], cols[0]]
+        if COLOR_FORMATS[fmt][2] == "int" or fmt == out:
+            dst.attachments[0][inside] = texels.astype(dst.attachments[0].dtype) if fmt != out else texels
+            return
+        values = _as_float(texels, fmt)
+    else:
+        (r0, r1), wy = rows
+        (c0, c1), wx = cols
+        t = [_as_float(src.color[r, c], fmt) for r, c in ((r0, c0), (r0, c1), (r1, c0), (r1, c1))]
+        wx, wy = wx[:, None], wy[:, None]
+        values = (t[0] * (1 - wx) + t[1] * wx) * (1 - wy) + (t[2] * (1 - wx) + t[3] * wx) * wy
+    full = np.zeros((len(values), 4), F32)
+    full[:, 3] = 1
+    full[:, :values.shape[1]] = values
+    dst.attachments[0][inside] = converted_color(full, out, srgb_encode=False)
+
+
+def _as_float(texels: np.ndarray, fmt: str) -> np.ndarray:
+    return texels.astype(F32) * _UNORM8_SCALE if COLOR_FORMATS[fmt][1] == np.uint8 else texels.astype(F32)
+
+
+READ_FORMATS = {"rgba": 4, "rgb": 3, "rg": 2, "red": 1, "green": 1, "blue": 1, "alpha": 1,
+                "depth_component": 1, "stencil_index": 1, "rgba_integer": 4, "red_integer": 1}
+READ_TYPES = {"unsigned_byte": np.uint8, "float": np.float32, "unsigned_int": np.uint32, "int": np.int32}
+_CHANNELS = {"rgba": [0, 1, 2, 3], "rgb": [0, 1, 2], "rg": [0, 1], "red": [0], "green": [1], "blue": [2],
+             "alpha": [3], "rgba_integer": [0, 1, 2, 3], "red_integer": [0]}
+
+
+def read_pixels(fb: Framebuffer, x: int, y: int, width: int, height: int, format: str = "rgba",
+                type: str = "unsigned_byte", attachment: int = 0) -> np.ndarray:
+    """glReadPixels(x, y, width, height, format, type) from colour attachment ``attachment`` (glReadBuffer),
+    or from the depth or stencil buffer by ``format``: (height, width, components) of ``type``, row 0 at
+    the bottom. Pixels outside the framebuffer read 0, as GL leaves them undefined.
+
+    ``format`` and ``type`` are GL's names in lower case without ``GL_``
+    (:data:`READ_FORMATS`, :data:`READ_TYPES`); a normalised colour read as
+    unsigned_byte is rounded to 8 bits, as float it is k / 255.
+    """
+    if not isinstance(fb, Framebuffer):
+        raise InputError(f"read_pixels fb must be a Framebuffer, got {fb.__class__.__name__}")
+    fb._single_sample()
+    for name, v in (("x", x), ("y", y), ("width", width), ("height", height)):
+        if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or (name in ("width", "height") and v < 0):
+            raise InputError(f"read_pixels {name} must be a whole number{' >= 0' if name in ('width', 'height') else ''}, "
+                             f"got {shown(v)}")
+    if format not in READ_FORMATS:
+        raise InputError(f"read_pixels format must be one of {', '.join(READ_FORMATS)}, got {shown(format)}")
+    if type not in READ_TYPES:
+        raise InputError(f"read_pixels type must be one of {', '.join(READ_TYPES)}, got {shown(type)}")
+    if not (isinstance(attachment, (int, np.integer)) and 0 <= attachment < len(fb.attachments)):
+        raise InputError(f"read_pixels attachment must be in [0, {len(fb.attachments)}), got {shown(attachment)}")
+    out = np.zeros((int(height), int(width), READ_FORMATS[format]), READ_TYPES[type])
+    rows = slice(max(y, 0), min(y + height, fb.height))
+    cols = slice(max(x, 0), min(x + width, fb.width))
+    at = (slice(rows.start - y, rows.stop - y), slice(cols.start - x, cols.stop - x))
+    if format == "depth_component":
+        if type != "float":
+            raise InputError(f"read_pixels depth_component takes type 'float' here (the stored depth), got {shown(type)}")
+        out[at] = fb.depth[rows, cols][..., None]
+        return out
+    if format == "stencil_index":
+        if fb.stencil is None:
+            raise InputError(f"read_pixels stencil_index: {fb!r} has no stencil buffer (GL_INVALID_OPERATION)")
+        out[at] = fb.stencil[rows, cols][..., None].astype(out.dtype)
+        return out
+    fmt = fb.color_formats[attachment]
+    integer = COLOR_FORMATS[fmt][2] == "int"
+    if integer != format.endswith("_integer") or (integer and type in ("unsigned_byte", "float")) \
+            or (not integer and type in ("unsigned_int", "int")):
+        raise InputError(f"read_pixels of a {fmt} attachment as {format}/{type}: GL reads integer attachments "
+                         f"with an _integer format and type int or unsigned_int, the others with rgba... and "
+                         f"unsigned_byte or float (GL_INVALID_OPERATION)")
+    data = fb.attachments[attachment][rows, cols]
+    full = np.zeros(data.shape[:2] + (4,), data.dtype)
+    full[..., 3] = 1 if data.dtype != np.uint8 else 255
+    full[..., :data.shape[2]] = data
+    picked = full[..., _CHANNELS[format]]
+    if integer:
+        out[at] = picked.astype(out.dtype)
+    elif type == "float":
+        out[at] = _as_float(picked.reshape(-1, picked.shape[-1]), fmt).reshape(picked.shape)
+    else:
+        if data.dtype == np.uint8:
+            out[at] = picked
+        else:
+            flat = np.zeros((picked.size // picked.shape[-1], 4), F32)
+            flat[:, :picked.shape[-1]] = picked.reshape(-1, picked.shape[-1])
+            out[at] = converted_color(flat, "rgba8", srgb_encode=False)[:, :picked.shape[-1]].reshape(picked.shape)
+    return out

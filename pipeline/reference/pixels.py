@@ -1,0 +1,47 @@
+"""glBlitFramebuffer and glReadPixels on the reference GL (llvmpipe), for :mod:`pipeline.gl.pixels` to be
+diffed against."""
+
+from __future__ import annotations
+
+import ctypes
+
+import moderngl
+import numpy as np
+
+from pipeline.reference.context import gl_function, offscreen, reference_context
+from pipeline.reference.defaults import reset_state
+
+_GL_READ_FRAMEBUFFER, _GL_DRAW_FRAMEBUFFER = 0x8CA8, 0x8CA9
+BLIT_BITS = {"color": 0x4000, "depth": 0x0100, "stencil": 0x0400}
+FILTERS = {"nearest": 0x2600, "linear": 0x2601}
+
+
+def blit_framebuffer(ctx: moderngl.Context, src: moderngl.Framebuffer, dst: moderngl.Framebuffer,
+                     src_rect: tuple[int, int, int, int], dst_rect: tuple[int, int, int, int], mask: int,
+                     gl_filter: int) -> None:
+    """glBlitFramebuffer from ``src`` to ``dst``, rectangles as (x0, y0, x1, y1)."""
+    bind = gl_function(ctx, "glBindFramebuffer", None, ctypes.c_uint, ctypes.c_uint)
+    blit = gl_function(ctx, "glBlitFramebuffer", None, *([ctypes.c_int] * 8), ctypes.c_uint, ctypes.c_uint)
+    bind(_GL_READ_FRAMEBUFFER, src.glo)
+    bind(_GL_DRAW_FRAMEBUFFER, dst.glo)
+    blit(*src_rect, *dst_rect, mask, gl_filter)
+    bind(_GL_READ_FRAMEBUFFER, 0)
+    bind(_GL_DRAW_FRAMEBUFFER, 0)
+
+
+def reference_blit(src: np.ndarray, dst_size: tuple[int, int], src_rect: tuple[int, int, int, int],
+                   dst_rect: tuple[int, int, int, int], filter: str = "nearest", clear=(0.0, 0.0, 0.0, 0.0),
+                   ctx: moderngl.Context | None = None) -> np.ndarray:
+    """llvmpipe's glBlitFramebuffer of the RGBA8 colour ``src`` (H, W, 4, row 0 at the bottom) into an RGBA8
+    framebuffer of ``dst_size`` cleared to ``clear``: the destination (H, W, 4) uint8."""
+    ctx = ctx or reference_context()
+    reset_state(ctx)
+    h, w = src.shape[:2]
+    with offscreen(ctx, (w, h), [(4, "f1")]) as src_fbo:
+        src_fbo.color_attachments[0].write(np.ascontiguousarray(src, np.uint8).tobytes())
+        with offscreen(ctx, dst_size, [(4, "f1")]) as dst_fbo:
+            dst_fbo.clear(*clear)
+            blit_framebuffer(ctx, src_fbo, dst_fbo, src_rect, dst_rect, BLIT_BITS["color"], FILTERS[filter])
+            dst_fbo.use()
+            out = np.frombuffer(dst_fbo.read(components=4), np.uint8).reshape(dst_size[1], dst_size[0], 4).copy()
+    return out

@@ -1,0 +1,230 @@
+"""Multisampling, the resolve, glBlitFramebuffer and glReadPixels against llvmpipe.
+
+Every draw is made by us into ``Framebuffer(..., samples=4)`` and by llvmpipe
+into 4-sample textures whose samples are read back one by one
+(pipeline.reference.multisample): coverage per sample, colour (RGBA8), depth
+(the stored integers of the unsigned normalised formats) and stencil
+identical, sample by sample, and the resolve by glBlitFramebuffer identical.
+"""
+
+import ctypes
+
+import numpy as np
+import pytest
+
+import pipeline as pl
+from pipeline.errors import InputError, InputTypeError
+from pipeline.gl.chain import build_chain
+from pipeline.gl.draw import DrawCall
+from pipeline.gl.framebuffer import MAX_SAMPLES, Framebuffer, to_unorm8
+from pipeline.gl.pixels import read_pixels
+from pipeline.gl.program import Program
+from pipeline.gl.stages.multisample import SAMPLE_POSITIONS, SAMPLES
+from pipeline.gl.state import RenderState, Stencil
+from pipeline.reference.context import gl_function, offscreen, reference_context
+from pipeline.reference.multisample import multisampled, reference_samples
+from pipeline.reference.pixels import reference_blit
+
+pytestmark = pytest.mark.usefixtures("pipeline_engine")
+
+W, H = 28, 20
+CLEAR = (0.1, 0.2, 0.3, 0.4)
+VS = "in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = pos; v_col = col; }"
+FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col; }"
+DISCARD_FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { if (v_col.g > 0.8) discard; c = v_col; }"
+DEPTH_FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col; gl_FragDepth = v_col.b; }"
+DERIVATIVE_FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col + 8.0 * vec4(dFdx(v_col.r), dFdy(v_col.g), 0, 0); }"
+
+
+@pytest.fixture(scope="module")
+def programs():
+    return {"plain": Program(VS, FS), "discard": Program(VS, DISCARD_FS), "depth": Program(VS, DEPTH_FS),
+            "derivative": Program(VS, DERIVATIVE_FS)}
+
+
+def layers(rng, n=12):
+    """Overlapping triangles of all sizes (slivers too), both windings, sloped and at tied depths."""
+    centre = rng.uniform(-1.0, 1.0, (n, 1, 2))
+    xy = (centre + rng.uniform(-1, 1, (n, 3, 2)) * rng.choice([0.05, 0.3, 1.2], (n, 1, 1))).reshape(-1, 2)
+    z = np.repeat(rng.choice([-0.5, 0.0, 0.25], n), 3)[:, None] + rng.uniform(-0.4, 0.4, (3 * n, 1))
+    pos = np.concatenate([xy, z, np.ones((3 * n, 1))], axis=1).astype(np.float32)
+    return {"pos": pos, "col": rng.uniform(0, 1, (3 * n, 4)).astype(np.float32)}
+
+
+def both(calls, depth_format="depth32f", clear_stencil=0, clear_depth=0.75):
+    fb = Framebuffer(W, H, depth=depth_format, samples=4)
+    fb.clear(CLEAR, clear_depth, stencil=clear_stencil)
+    for call in calls:
+        call.run(fb)
+    ref, resolved = reference_samples((W, H), calls, CLEAR, clear_depth, depth_format, clear_stencil, resolve=True)
+    return fb, ref, resolved
+
+
+def assert_identical(fb, ref, resolved):
+    clear = to_unorm8(np.array(CLEAR))
+    assert np.array_equal(np.any(fb.color != clear, -1), np.any(ref.color != clear, -1)), "coverage per sample differs"
+    assert np.array_equal(fb.color, ref.color), f"{np.count_nonzero(np.any(fb.color != ref.color, -1))} samples differ"
+    bits = fb.depth_unorm_bits
+    if bits:
+        theirs = np.rint(ref.depth.astype(np.float64) * ((1 << bits) - 1)).astype(np.uint32)
+        assert np.array_equal(fb.depth_bits(), theirs), np.abs(fb.depth_bits().astype(np.int64) - theirs).max()
+    else:
+        assert np.array_equal(fb.depth, ref.depth), np.abs(fb.depth - ref.depth).max()
+    if fb.stencil is not None:
+        assert np.array_equal(fb.stencil, ref.stencil), f"{np.count_nonzero(fb.stencil != ref.stencil)} stencil values"
+    single = Framebuffer(W, H)
+    pl.blit(fb, single)
+    assert np.array_equal(single.color, resolved), f"{np.count_nonzero(single.color != resolved)} resolved differ"
+
+
+def test_llvmpipe_reports_our_sample_count_and_positions():
+    """GL_MAX_SAMPLES and GL_SAMPLE_POSITION, queried (the positions the coverage tests below measure too)."""
+    ctx = reference_context()
+    get = gl_function(ctx, "glGetIntegerv", None, ctypes.c_uint, ctypes.POINTER(ctypes.c_int))
+    value = ctypes.c_int()
+    get(0x8D57, ctypes.byref(value))                                  # GL_MAX_SAMPLES
+    assert value.value == MAX_SAMPLES == SAMPLES
+    position = gl_function(ctx, "glGetMultisamplefv", None, ctypes.c_uint, ctypes.c_uint,
+                           ctypes.POINTER(ctypes.c_float))
+    with multisampled(ctx, (4, 4)):
+        get(0x80A9, ctypes.byref(value))                              # GL_SAMPLES
+        assert value.value == Framebuffer(4, 4, samples=2).samples == 4
+        for s in range(SAMPLES):
+            xy = (ctypes.c_float * 2)()
+            position(0x8E50, s, xy)                                   # GL_SAMPLE_POSITION
+            assert tuple(xy) == SAMPLE_POSITIONS[s]
+
+
+STATES = {
+    "plain": RenderState(cull="none"),
+    "blend": RenderState(cull="none", blend=pl.Blend()),
+    "sample_mask": RenderState(cull="none", sample_mask=0b1010),
+    "sample_coverage": RenderState(cull="none", sample_coverage=(0.6, False)),
+    "sample_coverage_invert": RenderState(cull="none", sample_coverage=(0.3, True)),
+    "alpha_to_coverage": RenderState(cull="none", alpha_to_coverage=True, blend=pl.Blend()),
+    "alpha_to_one": RenderState(cull="none", alpha_to_coverage=True, alpha_to_one=True),
+    "multisample_off": RenderState(cull="none", multisample=False),
+    "no_depth_test": RenderState(cull="none", depth_test=None),
+}
+
+
+@pytest.mark.parametrize("name", STATES)
+def test_multisampled_draw_matches_llvmpipe_sample_by_sample(name, programs, rng):
+    calls = [DrawCall(programs["plain"], layers(rng), state=STATES[name])]
+    fb, ref, resolved = both(calls)
+    assert_identical(fb, ref, resolved)
+    drawn = np.any(fb.color != to_unorm8(np.array(CLEAR)), -1)
+    partly = np.count_nonzero(drawn.any(-1) & ~drawn.all(-1))
+    assert partly > 20 or name == "multisample_off"      # edges: pixels with some samples covered, not all
+
+
+@pytest.mark.parametrize("program", ["discard", "depth", "derivative"])
+@pytest.mark.parametrize("depth_format", ["depth16", "depth32f_stencil8"])
+def test_late_tests_frag_depth_and_quads_match_llvmpipe(program, depth_format, programs, rng):
+    """A discarding shader, one writing gl_FragDepth (every sample takes it) and one with derivatives (2x2
+    quads, helpers where a pixel of the quad has no sample covered), into integer depth formats, with the
+    stencil test and polygon offset on the last."""
+    stencil = Stencil("notequal", 2, dppass="incr", dpfail="invert") if depth_format.endswith("stencil8") else None
+    calls = [DrawCall(programs[program], layers(rng), state=RenderState(cull="none", stencil=stencil)),
+             DrawCall(programs[program], layers(rng, 4),
+                      state=RenderState(cull="none", stencil=stencil, polygon_offset=(1.0, 2.0)))]
+    fb, ref, resolved = both(calls, depth_format, clear_stencil=1)
+    assert_identical(fb, ref, resolved)
+    if fb.stencil is not None:
+        assert len(np.unique(fb.stencil)) > 2
+
+
+def test_multisampled_draws_run_the_numpy_stages_with_a_reason(programs):
+    chain = build_chain("triangles", RenderState(), programs["plain"], "compiled", samples=4)
+    assert chain.engine == "numpy" and chain.engine_reason == "4x multisampling: not compiled"
+
+
+def test_sample_state_is_checked_when_made():
+    with pytest.raises(InputError, match="sample_mask"):
+        RenderState(sample_mask=-1)
+    with pytest.raises(InputError, match="sample_mask"):
+        RenderState(sample_mask=2**32)
+    with pytest.raises(InputError, match="sample_coverage"):
+        RenderState(sample_coverage=(0.5,))
+    with pytest.raises(InputError, match="sample_coverage"):
+        RenderState(sample_coverage=(float("nan"), False))
+    assert RenderState(sample_coverage=(1.5, True)).sample_coverage == (1.0, True)    # clamped as GL clamps
+    for name in ("multisample", "alpha_to_coverage", "alpha_to_one"):
+        with pytest.raises(InputTypeError, match=name):
+            RenderState(**{name: 1})
+    with pytest.raises(InputError, match="GL_MAX_SAMPLES"):
+        Framebuffer(4, 4, samples=8)
+    with pytest.raises(InputError, match="samples"):
+        Framebuffer(4, 4, samples=True)
+    assert Framebuffer(4, 4, samples=0).samples == 0 and Framebuffer(4, 4, samples=1).samples == 4
+
+
+def test_a_multisampled_framebuffer_is_read_through_a_resolve():
+    fb = Framebuffer(4, 3, samples=4)
+    assert fb.color.shape == (3, 4, 4, 4) and fb.depth.shape == (3, 4, 4)
+    for read in (fb.image, fb.depth_image, fb.texture, lambda: read_pixels(fb, 0, 0, 1, 1)):
+        with pytest.raises(InputError, match="multisampled"):
+            read()
+    with pytest.raises(InputError, match="single-sample"):
+        pl.blit(Framebuffer(4, 3), fb)
+    with pytest.raises(InputError, match="one size"):
+        pl.blit(fb, Framebuffer(8, 6), dst_rect=(0, 0, 8, 6))
+
+
+BLITS = [((0, 0, 17, 13), (17, 13, 0, 0)),          # flipped both ways
+         ((2, 3, 10, 9), (1, 1, 17, 13)),           # scaled up by 2 and 2
+         ((0, 0, 17, 13), (0, 0, 8, 6)),            # down by 17/8 and 13/6
+         ((1, 2, 15, 12), (20, 2, 3, 22)),          # flipped in x, scaled by 17/14 and 2
+         ((0, 0, 17, 13), (0, 0, 7, 29)),
+         ((-3, -2, 20, 15), (0, 0, 30, 20))]        # partly outside the source: those pixels are not written
+
+
+@pytest.mark.parametrize("rects", BLITS, ids=lambda r: f"{r[0]}->{r[1]}")
+def test_nearest_blits_match_llvmpipe(rects, rng):
+    texels = rng.integers(0, 256, (13, 17, 4), dtype=np.uint8)
+    src, dst = Framebuffer(17, 13), Framebuffer(30, 30)
+    src.color[...] = texels
+    dst.clear((0.0, 0.0, 0.0, 0.0))
+    pl.blit(src, dst, *rects, filter="nearest")
+    assert np.array_equal(dst.color, reference_blit(texels, (30, 30), *rects, "nearest"))
+
+
+def test_depth_and_stencil_blits_and_resolves(rng):
+    src = Framebuffer(6, 5, depth="depth24_stencil8", samples=4)
+    src.depth[...] = rng.uniform(0, 1, src.depth.shape).astype(np.float32)
+    src.stencil[...] = rng.integers(0, 256, src.stencil.shape)
+    dst = Framebuffer(6, 5, depth="depth24_stencil8")
+    pl.blit(src, dst, mask=("depth", "stencil"))
+    assert np.array_equal(dst.depth, src.depth[..., 0]) and np.array_equal(dst.stencil, src.stencil[..., 0])
+    flipped = Framebuffer(6, 5, depth="depth24_stencil8")
+    pl.blit(dst, flipped, (0, 0, 6, 5), (6, 5, 0, 0), mask="depth")
+    assert np.array_equal(flipped.depth, dst.depth[::-1, ::-1]) and not flipped.stencil.any()
+    with pytest.raises(InputError, match="nearest"):
+        pl.blit(dst, flipped, mask="depth", filter="linear")
+    with pytest.raises(InputError, match="same depth formats"):
+        pl.blit(dst, Framebuffer(6, 5), mask="stencil")
+    with pytest.raises(InputError, match="mask"):
+        pl.blit(dst, flipped, mask="colour")
+
+
+def test_read_pixels_matches_llvmpipe(rng):
+    texels = rng.integers(0, 256, (5, 7, 4), dtype=np.uint8)
+    fb = Framebuffer(7, 5)
+    fb.color[...] = texels
+    ctx = reference_context()
+    with offscreen(ctx, (7, 5), [(4, "f1")]) as fbo:
+        fbo.color_attachments[0].write(texels.tobytes())
+        fbo.use()
+        for fmt, components in (("rgba", 4), ("rgb", 3), ("red", 1), ("rg", 2)):
+            for kind, dtype in (("unsigned_byte", "f1"), ("float", "f4")):
+                theirs = np.frombuffer(fbo.read(viewport=(2, 1, 3, 2), components=components, dtype=dtype),
+                                       np.uint8 if dtype == "f1" else np.float32).reshape(2, 3, components)
+                assert np.array_equal(read_pixels(fb, 2, 1, 3, 2, fmt, kind), theirs), (fmt, kind)
+    outside = read_pixels(fb, 5, 3, 4, 4)
+    assert outside.shape == (4, 4, 4) and np.array_equal(outside[:2, :2], texels[3:, 5:]) and not outside[2:].any()
+    with pytest.raises(InputError, match="format"):
+        read_pixels(fb, 0, 0, 1, 1, "bgr")
+    with pytest.raises(InputError, match="integer"):
+        read_pixels(fb, 0, 0, 1, 1, "rgba_integer", "int")
+    with pytest.raises(InputError, match="stencil"):
+        read_pixels(fb, 0, 0, 1, 1, "stencil_index")
