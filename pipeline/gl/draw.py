@@ -40,11 +40,13 @@ from pipeline.gl.stages.assembly import assemble
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
-from pipeline.gl.stages.interpolate import interpolate, with_planes
+from pipeline.gl.stages.interpolate import interpolate, value_layout, with_planes
 from pipeline.gl.stages.multisample import (
     SampleSpans,
     alpha_coverage,
+    centroid_varyings,
     coverage_masks,
+    per_sample_fragments,
     sample_depths,
     sample_rows,
     sample_spans,
@@ -272,9 +274,12 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.reads_facing = reads_facing(program)
     ops = chain.ops
     tested = state.depth_test is not None or stencil_on(fb, state)    # a depth or stencil test runs
-    # Multisampled: the depth test runs per sample after the shader (which runs once per pixel).
-    work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and tested and not fb.samples, out, trace,
-                         ops, primitives.gl_primitive_id, chain.shader_engine)
+    # Multisampled, the tests run per sample, after the shader with alpha-to-coverage or gl_SampleMask
+    # (which the shader makes) and GL_MULTISAMPLE off (which tests sample 0 alone).
+    early = chain.early_z and tested and not (fb.samples and (not state.multisample or state.alpha_to_coverage
+                                                              or "gl_SampleMask" in program.fragment.interface.outputs))
+    work = _FragmentWork(fb, program, fs_uniforms, state, early, out, trace, ops, primitives.gl_primitive_id,
+                         chain.shader_engine)
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -288,7 +293,8 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                                      quads=needs_quads(program.fragment), keep_coverage=trace,
                                      depth=trace or tested
                                      or "gl_FragCoord" in program.fragment.interface.inputs,
-                                     multisample=bool(fb.samples) and state.multisample):
+                                     multisample=bool(fb.samples) and state.multisample,
+                                     centroid=program.centroid, per_sample=_per_sample(fb, state, program)):
             if work.early_z:
                 chunk = task.result()
                 work.early_tests(chunk)
@@ -345,6 +351,18 @@ class _Chunk:
     shaded_rows: np.ndarray | None = None    # early depth test: the rows that run the shader
     passed: np.ndarray | None = None         # early depth test: the rows that passed it
     layers: PixelLayers | None = None
+    centroid: CentroidInputs | None = None   # multisampled, with centroid inputs: what they are made of
+    sample_passed: np.ndarray | None = None   # multisampled, early tests: the samples of each row that passed
+
+
+@dataclass(frozen=True)
+class CentroidInputs:
+    """What a chunk's ``centroid`` varyings are interpolated from once its samples' masks are known."""
+
+    planes: np.ndarray                        # (3, P, T) the chunk's triangles' planes, from the pixel corner
+    layout: list[Any]                         # their columns (pipeline.gl.stages.interpolate.Column)
+    names: frozenset[str]
+    triangle: np.ndarray                      # (F,) each fragment's triangle
 
 
 class _FragmentWork:
@@ -376,6 +394,9 @@ class _FragmentWork:
     def early_tests(self, chunk: _Chunk) -> None:
         """The depth test before the shader, which writes depth as it goes."""
         fragments, helper = chunk.fragments, chunk.fragments.helper   # helper: rows no triangle covers
+        if self.fb.samples:
+            self._early_sample_tests(chunk)
+            return
         with self.out.timed("depth test"):
             live = slice(None) if helper is None else ~helper
             layers = self.ops.pixel_layers(self.fb, fragments.x[live] - self.ox, fragments.y[live] - self.oy,
@@ -389,10 +410,44 @@ class _FragmentWork:
             chunk.shaded_rows = passed if helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
             chunk.passed = passed
 
+    def _centroid(self, chunk: _Chunk) -> r.Fragments:
+        """The chunk's fragments with their ``centroid`` varyings, interpolated at the first of each pixel's
+        samples that is covered (and passed an early depth test), as llvmpipe picks it."""
+        fragments, inputs = chunk.fragments, chunk.centroid
+        mask = chunk.sample_passed
+        if mask is None:
+            mask = fragments.sample_mask & state_mask(self.state.sample_mask, self.state.sample_coverage)
+        with np.errstate(divide="ignore"):
+            w = np.float32(1) / fragments.inv_w
+        values = centroid_varyings(inputs.planes, inputs.layout, inputs.names, inputs.triangle, fragments.x,
+                                   fragments.y, mask, w)
+        return replace(fragments, varyings={**fragments.varyings, **values})
+
+    def _early_sample_tests(self, chunk: _Chunk) -> None:
+        """Multisampled: the depth (and stencil) test of each covered sample before the shader; a pixel runs
+        it where any of its samples passed, and keeps the samples that did (which the centroid follows)."""
+        fragments, state = chunk.fragments, self.state
+        live = np.ones(len(fragments.x), bool) if fragments.helper is None else ~fragments.helper
+        mask = np.where(live, fragments.sample_mask & state_mask(state.sample_mask, state.sample_coverage), 0)
+        rows = sample_rows(fragments.x, mask.astype(np.uint8))
+        buffer = self.fb.sample_buffer
+        with self.out.timed("depth test"):
+            kept = self.ops.depth_test(buffer, rows.x - buffer.origin[0], fragments.y[rows.fragment] - self.oy,
+                                       fragments.sample_depth[rows.sample, rows.fragment], state,
+                                       **self._facing(fragments, rows.fragment))
+        passed_mask = np.zeros(len(fragments.x), np.uint8)
+        np.bitwise_or.at(passed_mask, rows.fragment[kept], (1 << rows.sample[kept]).astype(np.uint8))
+        chunk.sample_passed = passed_mask          # gl_SampleMaskIn stays the coverage
+        passed = passed_mask != 0
+        chunk.shaded_rows = passed if fragments.helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
+        chunk.passed = passed
+
     def shade(self, chunk: _Chunk) -> _Shaded:
         """The fragment shader over the chunk's fragments (those that passed an early depth test), and,
         unless a depth test is still to come, the writes it makes."""
         fragments = chunk.fragments
+        if chunk.centroid is not None:
+            fragments = chunk.fragments = self._centroid(chunk)
         if chunk.shaded_rows is not None:
             fragments = _select(fragments, chunk.shaded_rows)
             if fragments.helper is not None:
@@ -401,14 +456,17 @@ class _FragmentWork:
             shaded = _Shaded(chunk, fragments, shade_fragments(fragments, self.program.fragment, self.uniforms,
                                                                self.gl_primitive_id, self.engine))
         with self.out.timed("blend + write"):
-            if chunk.shaded_rows is not None:
+            if self.fb.samples:
+                shaded.passed = ~shaded.shaded.discarded if fragments.helper is None \
+                    else ~shaded.shaded.discarded & ~fragments.helper
+            elif chunk.shaded_rows is not None:
                 shaded.passed = chunk.passed
                 shaded.writes = self._writes(fragments, shaded.shaded,
                                              None if fragments.helper is None else ~fragments.helper)
             else:
                 helper, discarded = fragments.helper, shaded.shaded.discarded
                 shaded.passed = ~discarded if helper is None else ~discarded & ~helper
-                if not self.tested and not self.fb.samples:
+                if not self.tested:
                     shaded.writes = self._writes(fragments, shaded.shaded, shaded.passed)
         return shaded
 
@@ -453,10 +511,15 @@ class _FragmentWork:
         stencil test and write sample 0 at the pixel centre's depth, and the colour
         goes to every sample of the pixels that pass.
         """
-        state, fragments, shaded = self.state, done.chunk.fragments, done.shaded
+        state, fragments, shaded = self.state, done.fragments, done.shaded
+        early = done.chunk.shaded_rows is not None          # the samples' tests ran before the shader
         color = shaded.color
         if state.multisample:
-            mask = np.where(done.passed, fragments.sample_mask & state_mask(state.sample_mask, state.sample_coverage), 0)
+            if early:
+                mask = np.where(done.passed, done.chunk.sample_passed[done.chunk.shaded_rows], 0)
+            else:
+                mask = np.where(done.passed, fragments.sample_mask & state_mask(state.sample_mask,
+                                                                                state.sample_coverage), 0)
             if state.alpha_to_coverage:
                 mask &= alpha_coverage(color[:, 3])
             if state.alpha_to_one:
@@ -464,11 +527,13 @@ class _FragmentWork:
                 color[:, 3] = 1.0
         else:
             mask = done.passed.astype(np.uint8)
+        if shaded.sample_mask is not None and state.multisample:     # gl_SampleMask, written by the shader
+            mask = mask & (shaded.sample_mask & 0xFF).astype(np.uint8)
         rows = sample_rows(fragments.x, mask.astype(np.uint8))
         buffer = self.fb.sample_buffer
         x, y = rows.x - buffer.origin[0], fragments.y[rows.fragment] - self.oy
         with self.out.timed("depth test"):
-            if self.tested:
+            if self.tested and not early:
                 if self.writes_depth or not state.multisample:
                     z = shaded.depth[rows.fragment]
                 else:
@@ -520,7 +585,8 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
                      ops: EngineOps, out: DrawTrace,
                      run: Callable[..., Future], ahead: int, then: Callable[[_Chunk], Any] | None,
                      quads: bool, keep_coverage: bool, depth: bool,
-                     multisample: bool = False) -> Iterator[Future]:
+                     multisample: bool = False, centroid: frozenset[str] = frozenset(),
+                     per_sample: frozenset[str] | None = None) -> Iterator[Future]:
     """Rasterise and interpolate the triangles chunk by chunk (``chunks``, from :func:`_chunks`), and pass
     each chunk on to ``then`` if given: the tasks, in draw order.
 
@@ -530,7 +596,9 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
     Window z is interpolated only with ``depth`` (something reads it).
     With ``multisample`` (into a multisampled framebuffer, GL_MULTISAMPLE on)
     the pixels are those with any sample covered, each with its samples'
-    mask and depths (:mod:`pipeline.gl.stages.multisample`).
+    mask and depths (:mod:`pipeline.gl.stages.multisample`), and their ``centroid``
+    varyings interpolated where llvmpipe puts the centroid; with ``per_sample``
+    (the varyings interpolated at each sample) one fragment per covered sample.
 
     The tasks are started by ``run`` (:func:`_submit`) at most ``ahead``
     chunks ahead of the caller, so memory stays bounded. They read the
@@ -550,15 +618,13 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
         if not quads:
             with out.timed("interpolate"):
                 fragments = interpolate(coverage, part, interpolation, depth, ops.evaluate_planes, table is not None)
-            return _Chunk(lo, coverage, fragments if table is None
-                          else _with_samples(fragments, coverage, part, table, interpolation))
+            return _chunk(lo, coverage, fragments, coverage, part, table, interpolation, centroid, per_sample)
         with out.timed("quads"):
             grown, helper = quad_coverage(rows)
         with out.timed("interpolate"):
             fragments = replace(interpolate(grown, part, interpolation, depth, ops.evaluate_planes, table is not None),
                                 helper=helper)
-        return _Chunk(lo, coverage, fragments if table is None
-                      else _with_samples(fragments, grown, part, table, interpolation))
+        return _chunk(lo, coverage, fragments, grown, part, table, interpolation, centroid, per_sample)
 
     def task(*chunk: int) -> Any:
         prepared = prepare(*chunk)
@@ -574,19 +640,45 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
     yield from pending
 
 
-def _with_samples(fragments: r.Fragments, coverage: r.Coverage, tris: r.WindowPrimitives, table: SampleSpans,
-                  interpolation: Mapping[str, str]) -> r.Fragments:
-    """``fragments`` (of ``coverage``) with the samples their triangles cover and the window z at each; a
-    pixel of the union of the samples' spans that no sample covers is dropped (in quads: made a helper)."""
-    mask = coverage_masks(table, coverage)
-    z_plane = with_planes(tris, interpolation, 0.0).planes[:, :1]
-    depth = sample_depths(z_plane, coverage.triangle, coverage.x, coverage.y)
+def _per_sample(fb: Framebuffer, state: RenderState, program: Program) -> frozenset[str] | None:
+    """Into a multisampled framebuffer: the varyings interpolated at each sample when the fragment shader
+    runs once per sample (GL_SAMPLE_SHADING with glMinSampleShading above 1/4: all of them; a shader reading
+    gl_SampleID or gl_SamplePosition, or with ``sample`` inputs: those); None when it runs once per pixel."""
+    if not (fb.samples and state.multisample):
+        return None
+    if state.min_sample_shading is not None and np.ceil(np.float32(state.min_sample_shading) * fb.samples) > 1:
+        return frozenset(name for name, how in program.interpolation.items() if how != "flat")
+    if program.shades_per_sample:
+        if needs_quads(program.fragment):
+            raise InputError("a fragment shader run per sample (gl_SampleID, gl_SamplePosition, sample inputs or "
+                             "min_sample_shading) that takes derivatives is not modelled here")
+        return program.sample_inputs
+    return None
+
+
+def _chunk(lo: int, coverage: r.Coverage | None, fragments: r.Fragments, shaded_coverage: r.Coverage,
+           tris: r.WindowPrimitives, table: SampleSpans | None, interpolation: Mapping[str, str],
+           centroid: frozenset[str], per_sample: frozenset[str] | None = None) -> _Chunk:
+    """A chunk of ``fragments`` (of ``shaded_coverage``); multisampled (``table``), with the samples their
+    triangles cover and the window z at each, and what their ``centroid`` varyings need; a pixel of the
+    union of the samples' spans that no sample covers is dropped (in quads: made a helper)."""
+    if table is None:
+        return _Chunk(lo, coverage, fragments)
+    mask = coverage_masks(table, shaded_coverage)
+    tri_planes = with_planes(tris, interpolation, 0.0).planes
+    t = shaded_coverage.triangle
+    depth = sample_depths(tri_planes[:, :1], t, shaded_coverage.x, shaded_coverage.y)
     if tris.depth_offset is not None:                          # polygon offset, after the z plane
-        depth += tris.depth_offset[coverage.triangle]
+        depth += tris.depth_offset[t]
     out = replace(fragments, sample_mask=mask, sample_depth=depth)
     if fragments.helper is not None:
-        return replace(out, helper=fragments.helper | (mask == 0))
-    return _select(out, mask != 0)
+        out = replace(out, helper=fragments.helper | (mask == 0))
+    elif not mask.all():
+        out, t = _select(out, mask != 0), t[mask != 0]
+    if per_sample is not None:
+        out, t = per_sample_fragments(out, t, tri_planes, value_layout(tris, interpolation), per_sample)
+    inputs = CentroidInputs(tri_planes, value_layout(tris, interpolation), centroid, t) if centroid else None
+    return _Chunk(lo, coverage, out, centroid=inputs)
 
 
 def _chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list[tuple[int, int, int, int]]:
@@ -674,7 +766,9 @@ def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
                        None if f.point_coord is None else kept(f.point_coord),
                        None if f.helper is None else kept(f.helper),
                        None if f.sample_mask is None else kept(f.sample_mask),
-                       None if f.sample_depth is None else np.compress(keep, f.sample_depth, axis=1))
+                       None if f.sample_depth is None else np.compress(keep, f.sample_depth, axis=1),
+                       None if f.sample_id is None else kept(f.sample_id),
+                       None if f.sample_position is None else kept(f.sample_position))
 
 
 class _CallableModule(types.ModuleType):

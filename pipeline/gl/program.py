@@ -74,6 +74,25 @@ class Program:
             out["gl_ClipDistance"] = "smooth"
         return out
 
+    @property
+    def centroid(self) -> frozenset[str]:
+        """The varyings the fragment shader declares ``centroid``."""
+        return frozenset(name for name, s in self.fragment.interface.inputs.items()
+                         if not s.builtin and s.sampling == "centroid")
+
+    @property
+    def sample_inputs(self) -> frozenset[str]:
+        """The varyings the fragment shader declares ``sample`` (interpolated at each sample)."""
+        return frozenset(name for name, s in self.fragment.interface.inputs.items()
+                         if not s.builtin and s.sampling == "sample")
+
+    @property
+    def shades_per_sample(self) -> bool:
+        """Whether the fragment shader runs once per sample of a multisampled framebuffer, as GL says it does
+        when it reads gl_SampleID or gl_SamplePosition or has a ``sample`` input."""
+        inputs = self.fragment.interface.inputs
+        return bool(self.sample_inputs) or "gl_SampleID" in inputs or "gl_SamplePosition" in inputs
+
     def stage_uniforms(self, uniforms: Mapping[str, Any],
                        depth_range: tuple[float, float] = (0.0, 1.0)) -> tuple[dict[str, Any], dict[str, Any]]:
         """A draw's uniforms split into the vertex and the fragment stage's, initializers filling in

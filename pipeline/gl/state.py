@@ -134,7 +134,9 @@ class RenderState:
     invert) turns on GL_SAMPLE_COVERAGE with glSampleCoverage's arguments;
     ``alpha_to_coverage`` and ``alpha_to_one`` are GL_SAMPLE_ALPHA_TO_COVERAGE
     and GL_SAMPLE_ALPHA_TO_ONE; ``sample_mask`` turns on GL_SAMPLE_MASK with
-    glSampleMaski(0, mask). They act on multisampled framebuffers only.
+    glSampleMaski(0, mask); ``min_sample_shading`` turns on GL_SAMPLE_SHADING
+    with glMinSampleShading's value (the shader runs once per sample where
+    value x 4 > 1). They act on multisampled framebuffers only.
     """
 
     depth_test: str | None = "less"
@@ -169,6 +171,7 @@ class RenderState:
     alpha_to_coverage: bool = False
     alpha_to_one: bool = False
     sample_mask: int | None = None
+    min_sample_shading: float | None = None
 
     def __post_init__(self) -> None:
         """Check every field now, so that a bad value is named here and not found at draw time."""
@@ -265,6 +268,12 @@ class RenderState:
                                  f"boolean (glSampleCoverage), got {shown(c)}")
             # glSampleCoverage clamps the value to [0, 1].
             object.__setattr__(self, "sample_coverage", (min(max(float(c[0]), 0.0), 1.0), bool(c[1])))
+        if self.min_sample_shading is not None:
+            if not (_is_number(self.min_sample_shading) and np.isfinite(self.min_sample_shading)):
+                raise InputError(f"min_sample_shading must be None or a finite number (glMinSampleShading), "
+                                 f"got {shown(self.min_sample_shading)}")
+            # glMinSampleShading clamps the value to [0, 1].
+            object.__setattr__(self, "min_sample_shading", min(max(float(self.min_sample_shading), 0.0), 1.0))
         if self.sample_mask is not None and not (_is_integer(self.sample_mask)
                                                  and 0 <= self.sample_mask <= MAX_SAMPLE_MASK):
             raise InputError(f"sample_mask must be None or a whole number in [0, {MAX_SAMPLE_MASK}] "

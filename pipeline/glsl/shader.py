@@ -35,6 +35,7 @@ from pipeline.glsl.frontend.interface import (
     DEFAULT_CURRENT,
     Interface,
     Leaf,
+    builtin_variable_name,
     contains_struct,
     is_builtin_block,
     read_interface,
@@ -574,7 +575,7 @@ def _texture_array(what: str, name: str, value: Any, t: Type) -> np.ndarray:
 def _variable_name(var: Variable) -> str:
     """GLSL's name of a variable: ``gl_...`` for built-ins."""
     builtin = var.decorations.get("BuiltIn")
-    return BUILTIN_NAMES.get(builtin[0][0], var.name) if builtin else var.name
+    return builtin_variable_name(builtin[0][0], var.storage, var.name) if builtin else var.name
 
 
 def _value_leaves(name: str, t: Type, v: Value, module: Module) -> list[tuple[str, Type, np.ndarray]]:

@@ -229,6 +229,7 @@ class GLCalls:
         self.scissor = fn("glScissor", i, i, i, i)
         self.sample_coverage = fn("glSampleCoverage", f, b)
         self.sample_mask = fn("glSampleMaski", u, u)
+        self.min_sample_shading = fn("glMinSampleShading", f)
         self.stencil_func = fn("glStencilFuncSeparate", u, u, i, u)
         self.stencil_op = fn("glStencilOpSeparate", u, u, u, u)
         self.stencil_mask = fn("glStencilMaskSeparate", u, u)

@@ -21,7 +21,7 @@ GL_DEPTH_CLAMP, GL_COLOR_LOGIC_OP, GL_FRAMEBUFFER_SRGB = 0x864F, 0x0BF2, 0x8DB9
 GL_FRONT, GL_BACK, GL_FRONT_AND_BACK = 0x0404, 0x0405, 0x0408
 GL_STENCIL_BUFFER_BIT = 0x0400
 GL_MULTISAMPLE, GL_SAMPLE_ALPHA_TO_COVERAGE, GL_SAMPLE_ALPHA_TO_ONE = 0x809D, 0x809E, 0x809F
-GL_SAMPLE_COVERAGE, GL_SAMPLE_MASK = 0x80A0, 0x8E51
+GL_SAMPLE_COVERAGE, GL_SAMPLE_MASK, GL_SAMPLE_SHADING = 0x80A0, 0x8E51, 0x8C36
 _FUNCS = {name: 0x0200 + i for i, name in enumerate(DEPTH_FUNCS)}           # GL_NEVER ... GL_ALWAYS
 STENCIL_OPS = {"keep": 0x1E00, "zero": 0, "replace": 0x1E01, "incr": 0x1E02, "decr": 0x1E03,
                "invert": 0x150A, "incr_wrap": 0x8507, "decr_wrap": 0x8508}
@@ -67,12 +67,14 @@ def apply_multisample_state(ctx: moderngl.Context, state: RenderState) -> None:
     for cap, on in ((GL_SAMPLE_ALPHA_TO_COVERAGE, state.alpha_to_coverage),
                     (GL_SAMPLE_ALPHA_TO_ONE, state.alpha_to_one),
                     (GL_SAMPLE_COVERAGE, state.sample_coverage is not None),
-                    (GL_SAMPLE_MASK, state.sample_mask is not None)):
+                    (GL_SAMPLE_MASK, state.sample_mask is not None),
+                    (GL_SAMPLE_SHADING, state.min_sample_shading is not None)):
         _set(gl, cap, on)
     value, invert = state.sample_coverage or (1.0, False)
     gl.sample_coverage(value, int(invert))
     mask = 0xFFFFFFFF if state.sample_mask is None else state.sample_mask
     gl.sample_mask(0, mask)
+    gl.min_sample_shading(0.0 if state.min_sample_shading is None else state.min_sample_shading)
 
 
 # Colour formats (pipeline.gl.framebuffer's names) as moderngl textures: (components, dtype[, internal format]).

@@ -33,13 +33,17 @@ VS = "in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = p
 FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col; }"
 DISCARD_FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { if (v_col.g > 0.8) discard; c = v_col; }"
 DEPTH_FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col; gl_FragDepth = v_col.b; }"
+CENTROID_FS = ("centroid in vec4 v_col;\nin vec4 v_plain;\nout vec4 c;\n"
+               "void main() { c = vec4(v_col.rg, v_plain.ba) + 16.0 * (v_col - v_plain); }")
+CENTROID_VS = ("in vec4 pos;\nin vec4 col;\ncentroid out vec4 v_col;\nout vec4 v_plain;\n"
+               "void main() { gl_Position = pos; v_col = col; v_plain = col; }")
 DERIVATIVE_FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col + 8.0 * vec4(dFdx(v_col.r), dFdy(v_col.g), 0, 0); }"
 
 
 @pytest.fixture(scope="module")
 def programs():
     return {"plain": Program(VS, FS), "discard": Program(VS, DISCARD_FS), "depth": Program(VS, DEPTH_FS),
-            "derivative": Program(VS, DERIVATIVE_FS)}
+            "derivative": Program(VS, DERIVATIVE_FS), "centroid": Program(CENTROID_VS, CENTROID_FS)}
 
 
 def layers(rng, n=12):
@@ -132,6 +136,47 @@ def test_late_tests_frag_depth_and_quads_match_llvmpipe(program, depth_format, p
     assert_identical(fb, ref, resolved)
     if fb.stencil is not None:
         assert len(np.unique(fb.stencil)) > 2
+
+
+@pytest.mark.parametrize("state", [RenderState(cull="none"), RenderState(cull="none", sample_mask=0b0110),
+                                   RenderState(cull="none", alpha_to_coverage=True, sample_mask=0b1101)],
+                         ids=["early_tests", "sample_mask", "late_tests"])
+def test_centroid_inputs_match_llvmpipe(state, programs, rng):
+    """A ``centroid`` varying is interpolated at the first covered sample of a partly covered pixel (its
+    difference from the same varying at the centre is drawn, scaled up), perspective-correct; covered
+    means passing the sample mask, and an early depth test where there is one."""
+    data = layers(rng)
+    data["pos"] = data["pos"] * rng.uniform(0.5, 2.0, (len(data["pos"]), 1)).astype(np.float32)
+    fb, ref, resolved = both([DrawCall(programs["centroid"], data, state=state)])
+    assert_identical(fb, ref, resolved)
+
+
+PER_SAMPLE_FS = {
+    "sample_id": ("#version 400\nin vec4 v_col;\nout vec4 c;\n"
+                  "void main() { c = vec4(v_col.rg, float(gl_SampleID) / 4.0, gl_SamplePosition.x); }"),
+    "sample_input": ("#version 400\nsample in vec4 v_col;\nout vec4 c;\n"
+                     "void main() { c = vec4(v_col.rgb, gl_FragCoord.x - floor(gl_FragCoord.x)); }"),
+    "frag_coord": ("#version 400\nin vec4 v_col;\nout vec4 c;\n"
+                   "void main() { c = vec4(fract(gl_FragCoord.xy), gl_FragCoord.z, float(gl_SampleMaskIn[0]) / 16.0); }"),
+    "sample_mask_out": ("#version 400\nin vec4 v_col;\nout vec4 c;\n"
+                        "void main() { c = v_col; gl_SampleMask[0] = int(v_col.r * 16.0); }"),
+    "mask_in": ("#version 400\nin vec4 v_col;\nout vec4 c;\n"
+                "void main() { c = vec4(v_col.rgb, float(gl_SampleMaskIn[0]) / 16.0); }"),
+}
+SAMPLE_VS = "#version 400\nin vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = pos; v_col = col; }"
+
+
+@pytest.mark.parametrize("shading", [None, 0.25, 0.5, 1.0], ids=lambda v: f"min_sample_shading={v}")
+@pytest.mark.parametrize("shader", PER_SAMPLE_FS)
+def test_per_sample_shading_and_sample_masks_match_llvmpipe(shader, shading, rng):
+    """The shader once per sample where GL says (gl_SampleID, gl_SamplePosition, sample inputs,
+    glMinSampleShading), with gl_FragCoord at the sample, gl_SampleMaskIn, and gl_SampleMask written."""
+    data = layers(rng)
+    data["pos"] = data["pos"] * rng.uniform(0.5, 2.0, (len(data["pos"]), 1)).astype(np.float32)
+    state = RenderState(cull="none", min_sample_shading=shading)
+    vs = SAMPLE_VS.replace("out vec4", "sample out vec4") if shader == "sample_input" else SAMPLE_VS
+    fb, ref, resolved = both([DrawCall(Program(vs, PER_SAMPLE_FS[shader]), data, state=state)])
+    assert_identical(fb, ref, resolved)
 
 
 def test_multisampled_draws_run_the_numpy_stages_with_a_reason(programs):

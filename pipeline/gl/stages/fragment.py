@@ -48,7 +48,10 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
         if value.shape[1] < 4:
             color[:, 3] = 1.0            # a vec3 output leaves alpha at 1, as Mesa does
     depth = out["gl_FragDepth"].astype(np.float32) if "gl_FragDepth" in out else fragments.depth
-    return ShadedFragments(fragments, color, depth, out.discarded, outputs=_located_outputs(shader, out, n))
+    sample_mask = np.asarray(out["gl_SampleMask"]).reshape(n, -1)[:, 0].astype(np.int64) \
+        if "gl_SampleMask" in out else None
+    return ShadedFragments(fragments, color, depth, out.discarded, outputs=_located_outputs(shader, out, n),
+                           sample_mask=sample_mask)
 
 
 def _located_outputs(shader: Shader, out: Mapping[str, Any], n: int) -> dict[int, np.ndarray] | None:
@@ -97,6 +100,15 @@ def shader_inputs(fragments: Fragments, shader: Shader,
         if written is not None:
             distances[:, :min(size, written.shape[1])] = written[:, :size]
         builtins["gl_ClipDistance"] = distances
+    if "gl_SampleID" in shader.interface.inputs:
+        builtins["gl_SampleID"] = (np.zeros(len(fragments.x), np.int32) if fragments.sample_id is None
+                                   else fragments.sample_id.astype(np.int32))
+    if "gl_SamplePosition" in shader.interface.inputs:
+        builtins["gl_SamplePosition"] = (np.full((len(fragments.x), 2), 0.5, np.float32)
+                                         if fragments.sample_position is None else fragments.sample_position)
+    if "gl_SampleMaskIn" in shader.interface.inputs:     # the samples covered (one, shaded per sample)
+        mask = np.ones(len(fragments.x), np.int32) if fragments.sample_mask is None else fragments.sample_mask
+        builtins["gl_SampleMaskIn"] = mask.astype(np.int32).reshape(-1, 1)
     if "gl_HelperInvocation" in shader.interface.inputs:
         builtins["gl_HelperInvocation"] = (fragments.helper if fragments.helper is not None
                                            else np.zeros(len(fragments.x), bool))

@@ -27,9 +27,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pipeline.gl.stages.interpolate import evaluate
+from pipeline.gl.stages.interpolate import Column, evaluate
 from pipeline.gl.stages.raster import ONE, spans
-from pipeline.gl.stages.records import Coverage, Spans, WindowPrimitives
+from pipeline.gl.stages.records import Coverage, Fragments, Spans, WindowPrimitives
 
 F32 = np.float32
 SAMPLES = 4
@@ -113,6 +113,66 @@ def sample_depths(z_plane: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.ndarr
     for s, (sx, sy) in enumerate(SAMPLE_POSITIONS):
         out[s] = evaluate(coef, x.astype(np.float64) + sx, y.astype(np.float64) + sy)[0]
     return out
+
+
+def centroid_offsets(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) float64 x and y in the pixel where a ``centroid`` input is interpolated, as llvmpipe picks it
+    (calc_centroid_offsets): the centre where all samples or none are covered, else the first covered
+    sample's position."""
+    x, y = np.full(len(mask), 0.5), np.full(len(mask), 0.5)
+    for s in range(SAMPLES - 1, -1, -1):
+        hit = (mask >> s) & 1 == 1
+        x, y = np.where(hit, SAMPLE_POSITIONS[s][0], x), np.where(hit, SAMPLE_POSITIONS[s][1], y)
+    full = mask == (1 << SAMPLES) - 1
+    return np.where(full, 0.5, x), np.where(full, 0.5, y)
+
+
+def centroid_varyings(tri_planes: np.ndarray, layout: list[Column], names: frozenset[str], t: np.ndarray,
+                      x: np.ndarray, y: np.ndarray, mask: np.ndarray, w: np.ndarray) -> dict[str, np.ndarray]:
+    """The ``centroid`` varyings ``names`` of fragments at pixels (x, y) of triangles ``t``: their planes
+    (3, P, T) evaluated at :func:`centroid_offsets`, perspective-correct ones times the centre's ``w``."""
+    ox, oy = centroid_offsets(mask)
+    out = {}
+    for c in layout:
+        if c.name not in names:
+            continue
+        coef = np.take(tri_planes[:, c.start:c.start + c.width], t, axis=2)
+        v = evaluate(coef, x.astype(np.float64) + ox, y.astype(np.float64) + oy)
+        if c.perspective:
+            v *= w
+        out[c.name] = np.ascontiguousarray(v.T).reshape((len(t),) + c.shape).astype(c.dtype, copy=False)
+    return out
+
+
+def per_sample_fragments(f: Fragments, t: np.ndarray, tri_planes: np.ndarray, layout: list[Column],
+                         at_sample: frozenset[str]) -> tuple[Fragments, np.ndarray]:
+    """Per-sample shading: one fragment for each covered sample of each of ``f`` (triangles ``t``), with its
+    sample's mask, depth (gl_FragCoord.z too), gl_SampleID and position, and the varyings ``at_sample``
+    interpolated there (times the pixel centre's w where perspective-correct, as llvmpipe does); the
+    others keep the centre's values."""
+    rows = sample_rows(f.x, f.sample_mask)
+    i, s = rows.fragment, rows.sample
+
+    def take(a: np.ndarray) -> np.ndarray:
+        return np.take(a, i, axis=0)
+
+    position = np.asarray(SAMPLE_POSITIONS, F32)[s]
+    x, y, inv_w = take(f.x), take(f.y), take(f.inv_w)
+    varyings = {k: take(v) for k, v in f.varyings.items()}
+    with np.errstate(divide="ignore"):
+        w = F32(1) / inv_w
+    for c in layout:
+        if c.name not in at_sample:
+            continue
+        coef = np.take(tri_planes[:, c.start:c.start + c.width], t[i], axis=2)
+        v = evaluate(coef, x + position[:, 0].astype(np.float64), y + position[:, 1].astype(np.float64))
+        if c.perspective:
+            v *= w
+        varyings[c.name] = np.ascontiguousarray(v.T).reshape((len(i),) + c.shape).astype(c.dtype, copy=False)
+    out = Fragments(x, y, f.sample_depth[s, i], inv_w, take(f.front_facing), take(f.primitive_id), varyings,
+                    None if f.point_coord is None else take(f.point_coord), None,
+                    (1 << s).astype(np.uint8), f.sample_depth[:, i], s.astype(np.int32), position)
+    return out, t[i]
 
 
 def state_mask(sample_mask: int | None, sample_coverage: tuple[float, bool] | None) -> int:

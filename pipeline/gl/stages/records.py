@@ -174,13 +174,17 @@ class Fragments(Record):
     # sample s) and the window z at each sample.
     sample_mask: np.ndarray | None = None   # (F,) uint8
     sample_depth: np.ndarray | None = None  # (S, F) float32
+    sample_id: np.ndarray | None = None     # (F,) int32 per-sample shading: the sample each fragment is,
+    sample_position: np.ndarray | None = None   # (F, 2) float32 and its position in the pixel
 
     @property
     def frag_coord(self) -> np.ndarray:
-        """(F, 4) float32 gl_FragCoord: x + 0.5, y + 0.5, z, 1/w (built when asked for)."""
+        """(F, 4) float32 gl_FragCoord: x + 0.5, y + 0.5 (per-sample shading: the sample's position), z, 1/w
+        (built when asked for)."""
         out = np.empty((len(self.x), 4), np.float32)
-        out[:, 0] = self.x + np.float32(0.5)
-        out[:, 1] = self.y + np.float32(0.5)
+        at = np.float32(0.5) if self.sample_position is None else self.sample_position
+        out[:, 0] = self.x + (at if self.sample_position is None else at[:, 0])
+        out[:, 1] = self.y + (at if self.sample_position is None else at[:, 1])
         out[:, 2] = self.depth
         out[:, 3] = self.inv_w
         return out
@@ -198,3 +202,4 @@ class ShadedFragments(Record):
     # Location -> (F, 4) of every colour output, of its type (float32, int32, uint32), when the shader has several
     # or an integer one (for several colour attachments and integer formats); None otherwise.
     outputs: dict[int, np.ndarray] | None = None
+    sample_mask: np.ndarray | None = None   # (F,) int64 gl_SampleMask[0], where the shader writes it

@@ -28,6 +28,14 @@ BUILTIN_NAMES = {
 }
 
 
+def builtin_variable_name(builtin: str, storage: str, fallback: str) -> str:
+    """GLSL's name of a built-in variable of SPIR-V's BuiltIn ``builtin``: SampleMask is gl_SampleMaskIn as an
+    input and gl_SampleMask as an output."""
+    if builtin == "SampleMask" and storage == "Output":
+        return "gl_SampleMask"
+    return BUILTIN_NAMES.get(builtin, fallback)
+
+
 # GL's initial current vertex attribute value: what a vertex shader input given no array reads.
 DEFAULT_CURRENT = (0.0, 0.0, 0.0, 1.0)
 
@@ -37,7 +45,9 @@ class Slot:
 
     ``glsl_type`` is GLSL's spelling ("vec3", "mat4", "float[3]"); ``shape`` is
     the per-invocation NumPy shape a caller gives or gets, matrices written
-    ``m[row, col]``; ``interpolation`` is "smooth", "flat" or "noperspective".
+    ``m[row, col]``; ``interpolation`` is "smooth", "flat" or "noperspective";
+    ``sampling`` where in the pixel a multisampled draw interpolates it: "center", or "centroid" or
+    "sample" as the auxiliary qualifier says.
     """
 
     name: str
@@ -47,6 +57,7 @@ class Slot:
     dtype: np.dtype
     builtin: str | None = None
     interpolation: str = "smooth"
+    sampling: str = "center"
 
 
 @dataclass(frozen=True)
@@ -79,7 +90,8 @@ def _interpolation(decorations: dict) -> str:
 def _slot(name: str, t: Type, var: Variable | None, builtin: str | None = None, decorations=None) -> Slot:
     decorations = decorations if decorations is not None else (var.decorations if var else {})
     location = decorations.get("Location", [None])[0]
-    return Slot(name, t.glsl, location, user_shape(t), t.dtype, builtin, _interpolation(decorations))
+    sampling = "centroid" if "Centroid" in decorations else "sample" if "Sample" in decorations else "center"
+    return Slot(name, t.glsl, location, user_shape(t), t.dtype, builtin, _interpolation(decorations), sampling)
 
 
 def uniform_leaves(name: str, t: Type, module: Module) -> list[tuple[str, Type]]:
@@ -178,7 +190,7 @@ def read_interface(module: Module, stage: str) -> Interface:
             continue
         builtin = var.decorations.get("BuiltIn")
         if builtin:
-            gl_name = BUILTIN_NAMES.get(builtin[0][0], var.name)
+            gl_name = builtin_variable_name(builtin[0][0], var.storage, var.name)
             table[gl_name] = _slot(gl_name, var.type, var, gl_name)
             continue
         for leaf in variable_leaves(var, module):
