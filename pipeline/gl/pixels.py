@@ -11,19 +11,30 @@ A blit from a multisampled framebuffer resolves it: Mesa's blitter
 (u_blitter.c, util_make_fs_msaa_resolve) adds the samples as floats in
 order from 0 and multiplies by 1/4, and the sum is written as the
 destination's format takes it; integer colour, depth and stencil take
-sample 0. Other blits map each destination pixel centre to the source
-rectangle (flips where x1 < x0 or y1 < y0, any scale), nearest taking
-the texel there and linear the bilinear mix of the four around it.
+sample 0. Other colour blits are what Mesa's blitter makes of them: a
+draw of the destination rectangle (a fan of two triangles, corners in
+NDC as float32 x / width * 2 - 1) sampling the source as a texture at
+texture coordinates x / width of the source rectangle's corners, with
+the filter asked for, through this pipeline's own stages (so flips and
+any scale round as llvmpipe's do). Depth, stencil, integer colour and
+rectangles reaching outside a framebuffer map each destination pixel
+centre to the source's texel (pixels mapping outside are not written).
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 
 import numpy as np
 
 from pipeline.errors import InputError, shown
+from pipeline.gl.draw import draw
 from pipeline.gl.framebuffer import COLOR_FORMATS, Framebuffer, converted_color
+from pipeline.gl.program import Program
+from pipeline.gl.state import RenderState
+from pipeline.textures.formats import FORMATS
+from pipeline.textures.texture import Texture
 
 BLIT_MASKS = ("color", "depth", "stencil")       # GL_COLOR_BUFFER_BIT, GL_DEPTH_BUFFER_BIT, GL_STENCIL_BUFFER_BIT
 BLIT_FILTERS = ("nearest", "linear")             # GL_NEAREST, GL_LINEAR
@@ -70,12 +81,57 @@ def blit(src: Framebuffer, dst: Framebuffer, src_rect: Sequence[int] | None = No
         _resolve(src, dst, s_rect, d_rect, masks)
         return
     rows, cols, inside = _source_texels(s_rect, d_rect, src, dst, filter)
-    if "color" in masks:
+    if "color" in masks and _drawable(src, dst, s_rect, d_rect):
+        _draw_blit(src, dst, s_rect, d_rect, filter)
+    elif "color" in masks:
         _blit_color(src, dst, rows, cols, inside, filter)
     if "depth" in masks:
         dst.depth[inside] = src.depth[rows[0], cols[0]]
     if "stencil" in masks and src.stencil is not None and dst.stencil is not None:
         dst.stencil[inside] = src.stencil[rows[0], cols[0]]
+
+
+_BLIT_VS = "in vec2 pos;\nin vec2 uv;\nout vec2 v_uv;\nvoid main() { gl_Position = vec4(pos, 0, 1); v_uv = uv; }"
+_BLIT_FS = "uniform sampler2D src;\nin vec2 v_uv;\nout vec4 c;\nvoid main() { c = texture(src, v_uv); }"
+
+
+@functools.cache
+def _blit_program() -> Program:
+    return Program(_BLIT_VS, _BLIT_FS)
+
+
+def _drawable(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, int],
+              d_rect: tuple[int, int, int, int]) -> bool:
+    """A colour blit Mesa's blitter draws: a sampled format, rectangles inside both framebuffers."""
+    def inside(r: tuple[int, int, int, int], fb: Framebuffer) -> bool:
+        return min(r[0], r[2]) >= 0 and min(r[1], r[3]) >= 0 and max(r[0], r[2]) <= fb.width \
+            and max(r[1], r[3]) <= fb.height and r[0] != r[2] and r[1] != r[3]
+    return src.color_formats[0] in FORMATS and inside(s_rect, src) and inside(d_rect, dst) and not any(dst.origin)
+
+
+def _draw_blit(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, int],
+               d_rect: tuple[int, int, int, int], filter: str) -> None:
+    """The blit as u_blitter draws it: the destination rectangle, the source sampled (see the module's text)."""
+    sx0, sy0, sx1, sy1 = s_rect
+    dx0, dy0, dx1, dy1 = d_rect
+    if dx1 < dx0:
+        dx0, dx1, sx0, sx1 = dx1, dx0, sx1, sx0
+    if dy1 < dy0:
+        dy0, dy1, sy0, sy1 = dy1, dy0, sy1, sy0
+
+    def ndc(v: int, size: int) -> np.float32:
+        return F32(v) / F32(size) * F32(2) - F32(1)
+
+    xs, ys = (ndc(dx0, dst.width), ndc(dx1, dst.width)), (ndc(dy0, dst.height), ndc(dy1, dst.height))
+    us = (F32(sx0) / F32(src.width), F32(sx1) / F32(src.width))
+    vs = (F32(sy0) / F32(src.height), F32(sy1) / F32(src.height))
+    corners = ((0, 0), (1, 0), (1, 1), (0, 1))
+    pos = np.array([[xs[i], ys[j]] for i, j in corners], F32)
+    uv = np.array([[us[i], vs[j]] for i, j in corners], F32)
+    texture = Texture(src.color, format=src.color_formats[0], min_filter=filter, mag_filter=filter,
+                      wrap_s="clamp_to_edge", wrap_t="clamp_to_edge")
+    draw(dst, _blit_program(), {"pos": pos, "uv": uv}, {"src": texture}, indices=np.array([0, 1, 2, 0, 2, 3], np.uint32),
+         state=RenderState(depth_test=None, cull="none", draw_buffers=(0,)))
 
 
 def _rect(name: str, rect: Sequence[int] | None, fb: Framebuffer) -> tuple[int, int, int, int]:

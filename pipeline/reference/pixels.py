@@ -8,7 +8,7 @@ import ctypes
 import moderngl
 import numpy as np
 
-from pipeline.reference.context import gl_function, offscreen, reference_context
+from pipeline.reference.context import gl_calls, gl_function, offscreen, reference_context
 from pipeline.reference.defaults import reset_state
 
 _GL_READ_FRAMEBUFFER, _GL_DRAW_FRAMEBUFFER = 0x8CA8, 0x8CA9
@@ -44,4 +44,26 @@ def reference_blit(src: np.ndarray, dst_size: tuple[int, int], src_rect: tuple[i
             blit_framebuffer(ctx, src_fbo, dst_fbo, src_rect, dst_rect, BLIT_BITS["color"], FILTERS[filter])
             dst_fbo.use()
             out = np.frombuffer(dst_fbo.read(components=4), np.uint8).reshape(dst_size[1], dst_size[0], 4).copy()
+    return out
+
+
+READ_FORMATS = {"rgba": 0x1908, "rgb": 0x1907, "rg": 0x8227, "red": 0x1903, "green": 0x1904, "blue": 0x1905,
+                "alpha": 0x1906, "depth_component": 0x1902, "stencil_index": 0x1901, "rgba_integer": 0x8D99,
+                "red_integer": 0x8D94}
+READ_TYPES = {"unsigned_byte": (0x1401, np.uint8), "float": (0x1406, np.float32),
+              "unsigned_int": (0x1405, np.uint32), "int": (0x1404, np.int32)}
+
+
+def reference_read_pixels(ctx: moderngl.Context, rect: tuple[int, int, int, int], format: str, type: str,
+                          components: int, attachment: int = 0) -> np.ndarray:
+    """glReadBuffer(GL_COLOR_ATTACHMENT0 + attachment) and glReadPixels(rect, format, type) of the bound
+    framebuffer: (height, width, components), row 0 at the bottom."""
+    gl = gl_calls(ctx)
+    x, y, w, h = rect
+    gl_type, dtype = READ_TYPES[type]
+    out = np.zeros((h, w, components), dtype)
+    gl_function(ctx, "glReadBuffer", None, ctypes.c_uint)(0x8CE0 + attachment)
+    gl.pixel_store(0x0D05, 1)                          # GL_PACK_ALIGNMENT
+    gl.read_pixels(x, y, w, h, READ_FORMATS[format], gl_type, out.ctypes.data)
+    gl.pixel_store(0x0D05, 4)
     return out

@@ -8,6 +8,7 @@ A covered enum names the RenderState / Framebuffer value that stands for it; the
 from pathlib import Path
 
 from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS
+from pipeline.gl.pixels import BLIT_FILTERS, BLIT_MASKS, READ_FORMATS, READ_TYPES, blit, read_pixels
 from pipeline.gl.state import BLEND_EQUATIONS, BLEND_FACTORS, DEPTH_FUNCS, LOGIC_OPS, STENCIL_OPS, RenderState
 
 # GL enum -> what stands for it here, "kind:value" (GL_ZERO and GL_INVERT stand for two each, "a|b").
@@ -28,23 +29,28 @@ COVERED = {
     "GL_DEPTH_COMPONENT32F": "depth:depth32f", "GL_DEPTH24_STENCIL8": "depth:depth24_stencil8",
     "GL_DEPTH32F_STENCIL8": "depth:depth32f_stencil8",
     **{f"GL_{n.upper()}": f"color:{n}" for n in COLOR_FORMATS},
+    "GL_MULTISAMPLE": "field:multisample", "GL_SAMPLE_ALPHA_TO_COVERAGE": "field:alpha_to_coverage",
+    "GL_SAMPLE_ALPHA_TO_ONE": "field:alpha_to_one", "GL_SAMPLE_COVERAGE": "field:sample_coverage",
+    "GL_SAMPLE_MASK": "field:sample_mask", "GL_SAMPLE_SHADING": "field:min_sample_shading",
+    "GL_READ_FRAMEBUFFER": "function:blit", "GL_DRAW_FRAMEBUFFER": "function:blit",
+    **{f"GL_{n.upper()}_BUFFER_BIT": f"blit_mask:{n}" for n in BLIT_MASKS},
+    **{f"GL_{n.upper()}": f"blit_filter:{n}" for n in BLIT_FILTERS},
+    **{f"GL_{n.upper()}": f"read_format:{n}" for n in READ_FORMATS},
+    **{f"GL_{n.upper()}": f"read_type:{n}" for n in READ_TYPES},
 }
 LEFT_OUT = {
     "GL_POLYGON_OFFSET_LINE": "not modelled: polygon_offset is GL_POLYGON_OFFSET_FILL, which leaves polygon mode "
                               "line alone (test_polygon_offset_fill_leaves_polygon_mode_lines_and_points_alone)",
     "GL_POLYGON_OFFSET_POINT": "not modelled: as GL_POLYGON_OFFSET_LINE, for polygon mode point",
-    "GL_MULTISAMPLE": "multisampling is not modelled",
-    "GL_SAMPLE_ALPHA_TO_COVERAGE": "multisampling is not modelled",
-    "GL_SAMPLE_ALPHA_TO_ONE": "multisampling is not modelled",
-    "GL_SAMPLE_COVERAGE": "multisampling is not modelled",
-    "GL_SAMPLE_MASK": "multisampling is not modelled",
     "GL_DITHER": "llvmpipe does not dither: nothing to model",
-    "GL_READ_FRAMEBUFFER": "glReadPixels and glBlitFramebuffer are not modelled (fb.attachments is the read-back)",
 }
 KINDS = {"depth_func": DEPTH_FUNCS, "stencil_op": STENCIL_OPS, "blend_factor": BLEND_FACTORS,
          "equation": BLEND_EQUATIONS, "logic_op": LOGIC_OPS, "depth": tuple(DEPTH_FORMATS),
-         "color": tuple(COLOR_FORMATS)}
-TESTS = [Path(__file__).parent / name for name in ("test_per_fragment_state.py", "test_color_attachments.py")]
+         "color": tuple(COLOR_FORMATS), "blit_mask": BLIT_MASKS, "blit_filter": BLIT_FILTERS,
+         "read_format": tuple(READ_FORMATS), "read_type": tuple(READ_TYPES)}
+FUNCTIONS = {"blit": blit, "read_pixels": read_pixels}      # glBlitFramebuffer, glReadPixels
+TESTS = [Path(__file__).parent / name
+         for name in ("test_per_fragment_state.py", "test_color_attachments.py", "test_multisample.py")]
 
 
 def meanings():
@@ -55,7 +61,8 @@ def meanings():
 def test_every_covered_enum_stands_for_a_value_that_exists():
     fields = set(RenderState.__dataclass_fields__)
     for enum, kind, value in meanings():
-        assert (value in fields) if kind == "field" else (value in KINDS[kind]), enum
+        assert (value in fields) if kind == "field" else (value in FUNCTIONS) if kind == "function" \
+            else (value in KINDS[kind]), enum
 
 
 def test_every_value_of_every_kind_is_some_gl_enum():
@@ -69,12 +76,16 @@ def test_the_covered_fields_are_drawn_by_the_per_fragment_tests():
     for enum, kind, value in meanings():
         if kind == "field":
             assert f"{value}=" in text, f"{enum}: no test sets {value}"
+        elif kind == "function":
+            assert f"{value}(" in text, f"{enum}: no test calls {value}"
+        elif kind in ("blit_mask", "blit_filter", "read_format", "read_type"):
+            assert f'"{value}"' in text, f"{enum}: no test uses {value!r}"
 
 
 def test_what_is_left_out_is_in_the_readme():
     readme = (Path(__file__).parents[2] / "README.md").read_text()
     for enum in LEFT_OUT:
-        if enum.startswith("GL_POLYGON_OFFSET") or enum == "GL_READ_FRAMEBUFFER":
-            assert enum.replace("GL_READ_FRAMEBUFFER", "glBlitFramebuffer") in readme, enum
+        if enum.startswith("GL_POLYGON_OFFSET"):
+            assert enum in readme, enum
     assert "multisampling" in readme
     assert not set(COVERED) & set(LEFT_OUT)

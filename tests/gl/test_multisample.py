@@ -9,6 +9,7 @@ identical, sample by sample, and the resolve by glBlitFramebuffer identical.
 
 import ctypes
 
+import moderngl
 import numpy as np
 import pytest
 
@@ -21,9 +22,9 @@ from pipeline.gl.pixels import read_pixels
 from pipeline.gl.program import Program
 from pipeline.gl.stages.multisample import SAMPLE_POSITIONS, SAMPLES
 from pipeline.gl.state import RenderState, Stencil
-from pipeline.reference.context import gl_function, offscreen, reference_context
+from pipeline.reference.context import gl_calls, gl_function, offscreen, reference_context
 from pipeline.reference.multisample import multisampled, reference_samples
-from pipeline.reference.pixels import reference_blit
+from pipeline.reference.pixels import reference_blit, reference_read_pixels
 
 pytestmark = pytest.mark.usefixtures("pipeline_engine")
 
@@ -217,6 +218,7 @@ def test_a_multisampled_framebuffer_is_read_through_a_resolve():
 
 
 BLITS = [((0, 0, 17, 13), (17, 13, 0, 0)),          # flipped both ways
+         ((0, 0, 16, 12), (0, 0, 8, 6)),            # down by 2: the texel edges fall on the pixel centres
          ((2, 3, 10, 9), (1, 1, 17, 13)),           # scaled up by 2 and 2
          ((0, 0, 17, 13), (0, 0, 8, 6)),            # down by 17/8 and 13/6
          ((1, 2, 15, 12), (20, 2, 3, 22)),          # flipped in x, scaled by 17/14 and 2
@@ -224,14 +226,19 @@ BLITS = [((0, 0, 17, 13), (17, 13, 0, 0)),          # flipped both ways
          ((-3, -2, 20, 15), (0, 0, 30, 20))]        # partly outside the source: those pixels are not written
 
 
+@pytest.mark.parametrize("filter", ["nearest", "linear"])
 @pytest.mark.parametrize("rects", BLITS, ids=lambda r: f"{r[0]}->{r[1]}")
-def test_nearest_blits_match_llvmpipe(rects, rng):
+def test_blits_match_llvmpipe(rects, filter, rng):
     texels = rng.integers(0, 256, (13, 17, 4), dtype=np.uint8)
     src, dst = Framebuffer(17, 13), Framebuffer(30, 30)
     src.color[...] = texels
     dst.clear((0.0, 0.0, 0.0, 0.0))
-    pl.blit(src, dst, *rects, filter="nearest")
-    assert np.array_equal(dst.color, reference_blit(texels, (30, 30), *rects, "nearest"))
+    pl.blit(src, dst, *rects, mask=("color",), filter=filter)
+    theirs = reference_blit(texels, (30, 30), *rects, filter)
+    if filter == "linear" and rects[0][0] < 0:       # a linear blit reaching outside the source: not modelled
+        assert np.abs(dst.color.astype(int) - theirs).max() <= 1
+    else:
+        assert np.array_equal(dst.color, theirs)
 
 
 def test_depth_and_stencil_blits_and_resolves(rng):
@@ -252,19 +259,37 @@ def test_depth_and_stencil_blits_and_resolves(rng):
         pl.blit(dst, flipped, mask="colour")
 
 
+READS = [(fmt, kind) for fmt in ("rgba", "rgb", "rg", "red", "green", "blue", "alpha")
+         for kind in ("unsigned_byte", "float")]
+
+
 def test_read_pixels_matches_llvmpipe(rng):
+    """Every format and type of glReadPixels this models, of RGBA8, rgba32f, integer, depth and stencil buffers,
+    against llvmpipe's glReadPixels of the same content; a rectangle partly outside reads 0 there."""
+    size, rect = (7, 5), (2, 1, 3, 2)
     texels = rng.integers(0, 256, (5, 7, 4), dtype=np.uint8)
-    fb = Framebuffer(7, 5)
-    fb.color[...] = texels
+    floats = rng.uniform(-0.5, 1.5, (5, 7, 4)).astype(np.float32)
+    ints = rng.integers(-2**31, 2**31, (5, 7, 4), dtype=np.int64).astype(np.int32)
+    fb = Framebuffer(*size, color=("rgba8", "rgba32f", "rgba32i", "r32ui"), depth="depth32f_stencil8")
+    fb.attachments[0][...], fb.attachments[1][...], fb.attachments[2][...] = texels, floats, ints
+    fb.attachments[3][...] = ints[..., :1].view(np.uint32)
+    fb.depth[...] = rng.uniform(0, 1, fb.depth.shape)
+    fb.stencil[...] = rng.integers(0, 256, fb.stencil.shape)
     ctx = reference_context()
-    with offscreen(ctx, (7, 5), [(4, "f1")]) as fbo:
-        fbo.color_attachments[0].write(texels.tobytes())
+    colors = [(4, "f1"), (4, "f4"), (4, "i4"), (1, "u4")]
+    with offscreen(ctx, size, colors, depth=True, depth_format="depth32f_stencil8") as fbo:
         fbo.use()
-        for fmt, components in (("rgba", 4), ("rgb", 3), ("red", 1), ("rg", 2)):
-            for kind, dtype in (("unsigned_byte", "f1"), ("float", "f4")):
-                theirs = np.frombuffer(fbo.read(viewport=(2, 1, 3, 2), components=components, dtype=dtype),
-                                       np.uint8 if dtype == "f1" else np.float32).reshape(2, 3, components)
-                assert np.array_equal(read_pixels(fb, 2, 1, 3, 2, fmt, kind), theirs), (fmt, kind)
+        _upload_depth_stencil(ctx, fb.depth, fb.stencil)           # before the colours, which it draws over
+        for texture, data in zip(fbo.color_attachments, (texels, floats, ints, fb.attachments[3])):
+            texture.write(np.ascontiguousarray(data).tobytes())
+        fbo.use()
+        reads = [(0, f, k) for f, k in READS] + [(1, f, k) for f, k in READS]
+        reads += [(2, "rgba_integer", "int"), (2, "red_integer", "int"), (3, "red_integer", "unsigned_int"),
+                  (0, "depth_component", "float"), (0, "stencil_index", "unsigned_byte")]
+        for attachment, fmt, kind in reads:
+            ours = read_pixels(fb, *rect, fmt, kind, attachment)
+            theirs = reference_read_pixels(ctx, rect, fmt, kind, ours.shape[-1], attachment)
+            assert np.array_equal(ours, theirs), (attachment, fmt, kind)
     outside = read_pixels(fb, 5, 3, 4, 4)
     assert outside.shape == (4, 4, 4) and np.array_equal(outside[:2, :2], texels[3:, 5:]) and not outside[2:].any()
     with pytest.raises(InputError, match="format"):
@@ -272,4 +297,36 @@ def test_read_pixels_matches_llvmpipe(rng):
     with pytest.raises(InputError, match="integer"):
         read_pixels(fb, 0, 0, 1, 1, "rgba_integer", "int")
     with pytest.raises(InputError, match="stencil"):
-        read_pixels(fb, 0, 0, 1, 1, "stencil_index")
+        read_pixels(Framebuffer(2, 2), 0, 0, 1, 1, "stencil_index")
+
+
+def _upload_depth_stencil(ctx, depth, stencil):
+    """Write ``depth`` and ``stencil`` into the bound framebuffer's depth-stencil buffer (glDrawPixels is not in
+    the core profile): a full-screen draw per stencil value, of its pixels alone, depth by gl_FragDepth."""
+    program = ctx.program(vertex_shader="#version 330 core\nin vec2 p;\nvoid main() { gl_Position = vec4(p, 0, 1); }",
+                          fragment_shader="#version 330 core\nuniform sampler2D d;\nout vec4 c;\nvoid main() {"
+                          " float v = texelFetch(d, ivec2(gl_FragCoord.xy), 0).r; if (v < 0.0) discard;"
+                          " gl_FragDepth = v; c = vec4(0); }")
+    h, w = depth.shape
+    tex = ctx.texture((w, h), 1, depth.astype(np.float32).tobytes(), dtype="f4")
+    tex.filter = (0x2600, 0x2600)
+    tex.use(0)
+    vbo = ctx.buffer(np.array([-1, -1, 3, -1, -1, 3], np.float32).tobytes())
+    vao = ctx.vertex_array(program, [(vbo, "2f", "p")])
+    gl = gl_calls(ctx)
+    ctx.enable_only(moderngl.DEPTH_TEST)
+    ctx.depth_func = "1"
+    gl.enable(0x0B90)                                             # GL_STENCIL_TEST
+    gl.stencil_mask(0x0408, 0xFF)
+    gl.stencil_op(0x0408, 0x1E01, 0x1E01, 0x1E01)                 # GL_REPLACE
+    for value in np.unique(stencil):
+        gl.stencil_func(0x0408, 0x0207, int(value), 0xFF)         # GL_ALWAYS
+        sub = np.where(stencil == value, depth, -1.0).astype(np.float32)
+        tex.write(sub.tobytes())
+        vao.render(moderngl.TRIANGLES, vertices=3)
+    gl.disable(0x0B90)
+    ctx.enable_only(0)
+    vao.release()
+    vbo.release()
+    tex.release()
+    program.release()
