@@ -240,6 +240,10 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     if trace and (ox or oy):
         raise InputError(f"a traced draw needs a framebuffer at the origin (the records' pixels are window "
                          f"coordinates), got origin {fb.origin}")
+    if fb.samples and state.multisample and (primitives.mode == "lines" or state.polygon_mode == "line"
+                                             and primitives.mode == "triangles"):
+        raise InputError("lines into a multisampled framebuffer are not modelled here (llvmpipe rasterises them "
+                         "per sample its own way): draw them with multisample=False, or into samples=0")
     viewport = tuple(state.viewport or (ox, oy, fb.width, fb.height))
     chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
                         len(primitives.primitive_id), fb.depth_format, fb.color_formats, fb.samples)

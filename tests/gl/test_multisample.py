@@ -180,6 +180,16 @@ def test_per_sample_shading_and_sample_masks_match_llvmpipe(shader, shading, rng
     assert_identical(fb, ref, resolved)
 
 
+def test_points_into_a_multisampled_framebuffer_match_llvmpipe_and_lines_are_refused(programs, rng):
+    state = RenderState(cull="none", point_size=3.0)
+    fb, ref, resolved = both([DrawCall(programs["plain"], layers(rng), mode="points", state=state)])
+    assert_identical(fb, ref, resolved)
+    with pytest.raises(InputError, match="lines into a multisampled"):
+        DrawCall(programs["plain"], layers(rng), mode="lines").run(Framebuffer(4, 4, samples=4))
+    DrawCall(programs["plain"], layers(rng), mode="lines", state=RenderState(multisample=False)).run(
+        Framebuffer(4, 4, samples=4))
+
+
 def test_multisampled_draws_run_the_numpy_stages_with_a_reason(programs):
     chain = build_chain("triangles", RenderState(), programs["plain"], "compiled", samples=4)
     assert chain.engine == "numpy" and chain.engine_reason == "4x multisampling: not compiled"
