@@ -18,6 +18,7 @@ import numpy as np
 from pipeline.errors import InputError, PipelineError, SceneError
 from pipeline.gl.draw import DrawCall, DrawTrace
 from pipeline.gl.framebuffer import Framebuffer
+from pipeline.gl.pixels import blit
 from pipeline.gl.stages.geometry import model_to_clip
 from pipeline.scene.scene import Scene, load_scene
 
@@ -88,9 +89,18 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
         x, y, width, height = window
         frame_viewport = (-x, -y, *scene.size) if backend == "gl" else (0, 0, *scene.size)
         calls = [replace(c, state=replace(c.state, viewport=frame_viewport)) for c in calls]
-    depth_format = scene.spec.output.depth
+    depth_format, samples = scene.spec.output.depth, scene.spec.output.samples
     fb = Framebuffer(width, height, depth=depth_format, origin=(x, y))
     if backend == "gl":
+        if samples:
+            from pipeline.reference.multisample import reference_samples
+
+            every, resolved = reference_samples((width, height), calls, scene.background, 1.0, depth_format,
+                                                resolve=True)
+            fb.color[...], fb.depth[...] = resolved, every.depth[..., 0]
+            if fb.stencil is not None:
+                fb.stencil[...] = every.stencil[..., 0]
+            return Frame(fb, time, backend, [ObjectDraw(o.name, c) for o, c in zip(scene.objects, calls)], scene)
         from pipeline.reference.draw import reference_frame
 
         images = reference_frame((width, height), calls, scene.background, depth_format=depth_format)
@@ -98,11 +108,12 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
         if fb.stencil is not None:
             fb.stencil[...] = images.stencil
         return Frame(fb, time, backend, [ObjectDraw(o.name, c) for o, c in zip(scene.objects, calls)], scene)
-    fb.clear(scene.background, 1.0, stencil=0)
+    drawn_into = Framebuffer(width, height, depth=depth_format, origin=(x, y), samples=samples) if samples else fb
+    drawn_into.clear(scene.background, 1.0, stencil=0)
     drawn = []
     for index, (obj, call) in enumerate(zip(scene.objects, calls)):
         try:
-            result = call.run(fb, trace, engine)
+            result = call.run(drawn_into, trace, engine)
         except PipelineError as exc:
             raise SceneError(scene.file, obj.key, str(exc)) from exc
         if trace:   # the matrices the shader was given (a scene may set its own mM, mV or mP)
@@ -111,4 +122,6 @@ def render(scene: Scene | str | os.PathLike[str] | None = None, time: float | No
                                             u.get("mM", scene.model_matrix(index, time)),
                                             u.get("mV", scene.view_matrix(time)), u.get("mP", scene.projection_matrix()))
         drawn.append(ObjectDraw(obj.name, call, result if trace else None))
+    if samples:                                   # the resolve, as glBlitFramebuffer makes it
+        blit(drawn_into, fb, mask=("color", "depth", "stencil"))
     return Frame(fb, time, backend, drawn, scene)

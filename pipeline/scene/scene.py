@@ -392,7 +392,7 @@ def _prepare(node: Node, index: int, folder: Path, file: str) -> SceneObject:
                         cull=st.cull, front_face=st.front_face, blend=blend, point_size=st.point_size,
                         line_width=st.line_width, polygon_mode=st.polygon_mode, provoking_vertex=st.provoking_vertex,
                         stencil=stencil, stencil_back=back, polygon_offset=st.polygon_offset,
-                        depth_clamp=st.depth_clamp)
+                        depth_clamp=st.depth_clamp, multisample=st.multisample)
     return SceneObject(node.name, key, spec, index, mesh, program, attributes, indices, state, textures,
                        1 if spec.instances is None else spec.instances.total, divisors)
 

@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
-from pipeline.gl.framebuffer import DEPTH_FORMATS, MAX_SIZE
+from pipeline.gl.framebuffer import DEPTH_FORMATS, MAX_SAMPLES, MAX_SIZE
 from pipeline.gl.state import (
     BLEND_EQUATIONS,
     BLEND_FACTORS,
@@ -326,6 +326,7 @@ class StateSpec(Table):
     stencil_back: StencilSpec | None = None
     polygon_offset: tuple[Number, Number] | None = None
     depth_clamp: bool = False
+    multisample: bool = True                                  # GL_MULTISAMPLE, with [output] samples
 
     @model_validator(mode="after")
     def _back_needs_front(self) -> StateSpec:
@@ -411,13 +412,15 @@ class SceneObject(Table):
 
 
 class Output(Table):
-    """The image: size in pixels, the colour it is cleared to (RGB or RGBA in [0, 1]) and the depth buffer's
-    format (one with stencil for objects with a stencil test)."""
+    """The image: size in pixels, the colour it is cleared to (RGB or RGBA in [0, 1]), the depth buffer's
+    format (one with stencil for objects with a stencil test) and its samples (0: one a pixel; 1 to 4:
+    llvmpipe's 4, drawn multisampled and resolved as glBlitFramebuffer resolves)."""
 
     width: Size = 640
     height: Size = 480
     background: Color = (0.08, 0.08, 0.1)
     depth: Literal[tuple(DEPTH_FORMATS)] = "depth32f"        # type: ignore[valid-type]
+    samples: Annotated[int, Strict(), Field(ge=0, le=MAX_SAMPLES)] = 0
 
 
 class Animation(Table):
