@@ -213,15 +213,14 @@ def choose_shader_engine(engine: str | None, trace: bool, pixels: int, primitive
 
 
 def not_compiled(state: RenderState, depth_format: str = "depth32f",
-                 color_formats: tuple[str, ...] = ("rgba8",), samples: int = 0) -> str | None:
+                 color_formats: tuple[str, ...] = ("rgba8",)) -> str | None:
     """The first per-fragment feature of ``state`` (into a depth buffer of ``depth_format`` and colour
     attachments of ``color_formats``) that the compiled twins do not have, so that the draw runs the NumPy
     stages; None when they have all."""
     new_factors = {"constant_color", "one_minus_constant_color", "constant_alpha", "one_minus_constant_alpha",
                    "src_alpha_saturate"}
     b = state.blend
-    for on, what in ((samples > 0, f"{samples}x multisampling"),
-                     (state.stencil is not None, "stencil test"),
+    for on, what in ((state.stencil is not None, "stencil test"),
                      (depth_format != "depth32f", f"{depth_format} depth buffer"),
                      (color_formats != ("rgba8",), "colour attachments other than one rgba8"),
                      (b is not None and bool(new_factors & {b.src_rgb, b.dst_rgb, b.src_alpha, b.dst_alpha}),
@@ -234,13 +233,13 @@ def not_compiled(state: RenderState, depth_format: str = "depth32f",
 
 def build_chain(mode: str, state: RenderState, program: Program, engine: str | None = None,
                 trace: bool = False, pixels: int = 0, primitives: int = 0, depth_format: str = "depth32f",
-                color_formats: tuple[str, ...] = ("rgba8",), samples: int = 0) -> Chain:
+                color_formats: tuple[str, ...] = ("rgba8",)) -> Chain:
     """The chain for ``primitives`` of ``mode`` ("points", "lines" or "triangles") into ``pixels`` under
     ``state``, on the engine ``engine`` asks for (:func:`pipeline.gl.compiled.engine`; a traced draw runs
     the NumPy stages unless it names the compiled engine, and so does a draw with state the compiled twins
     lack, :func:`not_compiled`; its shaders: :func:`choose_shader_engine`)."""
     chosen, reason = choose_engine(engine, trace, pixels, primitives)
-    missing = not_compiled(state, depth_format, color_formats, samples)
+    missing = not_compiled(state, depth_format, color_formats)
     if chosen == "compiled" and missing is not None:
         chosen, reason = "numpy", f"{missing}: not compiled"
     shader_engine, shader_reason = choose_shader_engine(engine, trace, pixels, primitives)

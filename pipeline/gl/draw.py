@@ -246,7 +246,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                          "per sample its own way): draw them with multisample=False, or into samples=0")
     viewport = tuple(state.viewport or (ox, oy, fb.width, fb.height))
     chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
-                        len(primitives.primitive_id), fb.depth_format, fb.color_formats, fb.samples)
+                        len(primitives.primitive_id), fb.depth_format, fb.color_formats)
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:
@@ -439,8 +439,8 @@ class _FragmentWork:
             kept = self.ops.depth_test(buffer, rows.x - buffer.origin[0], fragments.y[rows.fragment] - self.oy,
                                        fragments.sample_depth[rows.sample, rows.fragment], state,
                                        **self._facing(fragments, rows.fragment))
-        passed_mask = np.zeros(len(fragments.x), np.uint8)
-        np.bitwise_or.at(passed_mask, rows.fragment[kept], (1 << rows.sample[kept]).astype(np.uint8))
+        passed_mask = np.bincount(rows.fragment[kept], weights=1 << rows.sample[kept],
+                                  minlength=len(fragments.x)).astype(np.uint8)
         chunk.sample_passed = passed_mask          # gl_SampleMaskIn stays the coverage
         passed = passed_mask != 0
         chunk.shaded_rows = passed if fragments.helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
@@ -550,9 +550,12 @@ class _FragmentWork:
                                                      0xF, 0).astype(np.uint8))
             x, y, kept = rows.x - buffer.origin[0], fragments.y[rows.fragment] - self.oy, None
         with self.out.timed("blend + write"):
-            outputs = None if shaded.outputs is None else {k: v[rows.fragment] for k, v in shaded.outputs.items()}
-            writes = self.ops.color_writes(buffer, x, y, color[rows.fragment], kept,
-                                           fragments.primitive_id[rows.fragment], outputs)
+            written = (buffer, x, y, color[rows.fragment], kept, fragments.primitive_id[rows.fragment])
+            if buffer.plain:                        # what the compiled twin takes
+                writes = self.ops.color_writes(*written)
+            else:
+                writes = self.ops.color_writes(*written, None if shaded.outputs is None
+                                               else {k: v[rows.fragment] for k, v in shaded.outputs.items()})
             self.ops.write_colors(buffer, writes, state)
 
 
@@ -614,7 +617,7 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
         table = None
         with out.timed("rasterise"):
             if multisample:
-                table = sample_spans(part, (bounds[0], row_lo, bounds[2], row_hi))
+                table = sample_spans(part, (bounds[0], row_lo, bounds[2], row_hi), ops.row_spans)
                 rows = table.union
             else:
                 rows = spans(part, (bounds[0], row_lo, bounds[2], row_hi), ops.row_spans)
@@ -668,7 +671,7 @@ def _chunk(lo: int, coverage: r.Coverage | None, fragments: r.Fragments, shaded_
     union of the samples' spans that no sample covers is dropped (in quads: made a helper)."""
     if table is None:
         return _Chunk(lo, coverage, fragments)
-    mask = coverage_masks(table, shaded_coverage)
+    mask = coverage_masks(table, shaded_coverage, of_union=fragments.helper is None)
     tri_planes = with_planes(tris, interpolation, 0.0).planes
     t = shaded_coverage.triangle
     depth = sample_depths(tri_planes[:, :1], t, shaded_coverage.x, shaded_coverage.y)

@@ -147,28 +147,50 @@ def _resolve(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, in
              d_rect: tuple[int, int, int, int], masks: tuple[str, ...]) -> None:
     """The samples of ``src`` in ``s_rect`` into ``dst``'s ``d_rect`` (the same size, flipped where the
     rectangles run in opposite directions), clipped to both framebuffers."""
-    rows, cols, inside = _source_texels(s_rect, d_rect, src, dst, "nearest")
-    r, c = rows[0], cols[0]
+    cols = _one_to_one(s_rect[0], s_rect[2], d_rect[0], d_rect[2], src.width, dst.width)
+    rows = _one_to_one(s_rect[1], s_rect[3], d_rect[1], d_rect[3], src.height, dst.height)
+    if cols is None or rows is None:
+        return
+    (d_cols, s_cols), (d_rows, s_rows) = cols, rows
+    at, of = (d_rows, d_cols), (s_rows, s_cols)
     if "color" in masks:
         fmt, out = src.color_formats[0], dst.color_formats[0]
-        samples = src.color[r, c]                                   # (N, S, components)
+        samples = src.color[of]                                     # (h, w, S, components)
         if COLOR_FORMATS[fmt][2] == "int":
-            value = samples[:, 0]
-            dst.attachments[0][inside] = value.astype(dst.attachments[0].dtype)
+            dst.attachments[0][at] = samples[:, :, 0].astype(dst.attachments[0].dtype)
         else:
-            values = samples.astype(F32) * _UNORM8_SCALE if COLOR_FORMATS[fmt][1] == np.uint8 else samples.astype(F32)
-            total = np.zeros(values[:, 0].shape, F32)
+            eight_bit = COLOR_FORMATS[fmt][1] == np.uint8      # a table of the 256 values: the same floats
+            table = np.arange(256, dtype=F32) * _UNORM8_SCALE if eight_bit else None
+            total = np.zeros(samples.shape[:2] + samples.shape[3:], F32)
             for s in range(src.samples):
-                total += values[:, s]
-            average = total * F32(1 / src.samples)
-            full = np.zeros((len(average), 4), F32)
-            full[:, 3] = 1
-            full[:, :average.shape[1]] = average
-            dst.attachments[0][inside] = converted_color(full, out, srgb_encode=False)
+                total += table[samples[:, :, s]] if eight_bit else _as_float(samples[:, :, s], fmt)
+            total *= F32(1 / src.samples)
+            average = total.reshape(-1, samples.shape[3])
+            full = average if average.shape[1] == 4 else np.zeros((len(average), 4), F32)
+            if full is not average:
+                full[:, 3] = 1
+                full[:, :average.shape[1]] = average
+            dst.attachments[0][at] = converted_color(full, out, srgb_encode=False).reshape(
+                total.shape[:2] + (-1,))
     if "depth" in masks:
-        dst.depth[inside] = src.depth[r, c, 0]
+        dst.depth[at] = src.depth[of][:, :, 0]
     if "stencil" in masks and src.stencil is not None and dst.stencil is not None:
-        dst.stencil[inside] = src.stencil[r, c, 0]
+        dst.stencil[at] = src.stencil[of][:, :, 0]
+
+
+def _one_to_one(s0: int, s1: int, d0: int, d1: int, src_size: int, dst_size: int) -> tuple[slice, slice] | None:
+    """Along one axis of a blit of equal sizes: the destination's slice and the source's (reversed where the
+    rectangles run in opposite directions), clipped to both framebuffers; None when nothing is left."""
+    flip = (s1 < s0) != (d1 < d0)
+    lo_d, lo_s, hi_s = min(d0, d1), min(s0, s1), max(s0, s1)
+    d = np.arange(lo_d, max(d0, d1))
+    s = hi_s - 1 - (d - lo_d) if flip else lo_s + (d - lo_d)
+    keep = (d >= 0) & (d < dst_size) & (s >= 0) & (s < src_size)
+    if not keep.any():
+        return None
+    d, s = d[keep], s[keep]
+    source = slice(int(s[0]), int(s[-1]) - 1 if s[-1] > 0 else None, -1) if flip else slice(int(s[0]), int(s[-1]) + 1)
+    return slice(int(d[0]), int(d[-1]) + 1), source
 
 
 def _source_texels(s_rect: tuple[int, int, int, int], d_rect: tuple[int, int, int, int], src: Framebuffer,

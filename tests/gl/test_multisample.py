@@ -15,7 +15,6 @@ import pytest
 
 import pipeline as pl
 from pipeline.errors import InputError, InputTypeError
-from pipeline.gl.chain import build_chain
 from pipeline.gl.draw import DrawCall
 from pipeline.gl.framebuffer import MAX_SAMPLES, Framebuffer, to_unorm8
 from pipeline.gl.pixels import read_pixels
@@ -188,11 +187,6 @@ def test_points_into_a_multisampled_framebuffer_match_llvmpipe_and_lines_are_ref
         DrawCall(programs["plain"], layers(rng), mode="lines").run(Framebuffer(4, 4, samples=4))
     DrawCall(programs["plain"], layers(rng), mode="lines", state=RenderState(multisample=False)).run(
         Framebuffer(4, 4, samples=4))
-
-
-def test_multisampled_draws_run_the_numpy_stages_with_a_reason(programs):
-    chain = build_chain("triangles", RenderState(), programs["plain"], "compiled", samples=4)
-    assert chain.engine == "numpy" and chain.engine_reason == "4x multisampling: not compiled"
 
 
 def test_sample_state_is_checked_when_made():

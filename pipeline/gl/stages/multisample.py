@@ -22,13 +22,14 @@ gallivm's lp_build_sample_alpha_to_coverage does.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
 
 from pipeline.gl.stages.interpolate import Column, evaluate
-from pipeline.gl.stages.raster import ONE, spans
+from pipeline.gl.stages.raster import ONE, Edges, row_spans, spans
 from pipeline.gl.stages.records import Coverage, Fragments, Spans, WindowPrimitives
 
 F32 = np.float32
@@ -61,44 +62,54 @@ def corner_grid(tris: WindowPrimitives) -> np.ndarray:
         return np.rint(grid).astype(np.int64)
 
 
-def sample_spans(tris: WindowPrimitives, bounds: tuple[int, int, int, int], multisample: bool = True) -> SampleSpans:
-    """The spans of each sample of ``tris`` inside ``bounds`` (x0, y0, x1, y1), and their union per row.
-
-    Without ``multisample`` (GL_MULTISAMPLE off) every sample takes the
-    pixel centre's coverage, as one sample would give it.
-    """
-    if multisample:
-        grid = corner_grid(tris)
-        per_sample = [spans(replace(tris, pos_fixed=grid - FIXED_POSITIONS[s]), bounds) for s in range(SAMPLES)]
-    else:
-        per_sample = [spans(tris, bounds)] * SAMPLES
+def sample_spans(tris: WindowPrimitives, bounds: tuple[int, int, int, int],
+                 of_rows: Callable[[Edges], Spans] = row_spans) -> SampleSpans:
+    """The spans of each sample of ``tris`` inside ``bounds`` (x0, y0, x1, y1), and their union per row;
+    ``of_rows`` walks the rows (:func:`pipeline.gl.stages.raster.row_spans` or its compiled twin)."""
+    grid = corner_grid(tris)
+    per_sample = [spans(replace(tris, pos_fixed=grid - FIXED_POSITIONS[s]), bounds, of_rows) for s in range(SAMPLES)]
     first_row, rows = bounds[1], max(bounds[3] - bounds[1], 1)
-    keys = [s.triangle * rows + (s.y - first_row) for s in per_sample]
-    key, inverse = np.unique(np.concatenate(keys), return_inverse=True)
-    n = len(key)
-    lo = np.full((SAMPLES, n), np.iinfo(np.int64).max // 2, np.int64)
-    hi = np.full((SAMPLES, n), np.iinfo(np.int64).min // 2, np.int64)
-    start = 0
+    # Each triangle's rows of any sample, in order (a sample's spans come triangle by triangle, row by row).
+    n_tris, big = len(tris.primitive_id), np.iinfo(np.int64).max // 2
+    row_lo, row_hi = np.full(n_tris, big), np.full(n_tris, -big)
+    for part in per_sample:
+        count = np.bincount(part.triangle, minlength=n_tris)
+        start, has = np.cumsum(count) - count, count > 0
+        row_lo[has] = np.minimum(row_lo[has], part.y[start[has]])
+        row_hi[has] = np.maximum(row_hi[has], part.y[start[has] + count[has] - 1])
+    n_rows = np.maximum(row_hi - row_lo + 1, 0)
+    offset = np.cumsum(n_rows) - n_rows
+    n = int(n_rows.sum())
+    triangle = np.repeat(np.arange(n_tris), n_rows)
+    y = np.arange(n) - np.repeat(offset - row_lo, n_rows)
+    key = triangle * rows + (y - first_row)
+    lo = np.full((SAMPLES, n), big, np.int64)
+    hi = np.full((SAMPLES, n), -big, np.int64)
     for s, part in enumerate(per_sample):
-        at = inverse[start:start + len(part.y)]
-        start += len(part.y)
+        at = offset[part.triangle] + part.y - row_lo[part.triangle]
         lo[s, at], hi[s, at] = part.lo, part.hi
     empty = lo > hi
     union_lo = np.where(empty, np.iinfo(np.int64).max // 2, lo).min(axis=0)
     union_hi = np.where(empty, np.iinfo(np.int64).min // 2, hi).max(axis=0)
     none = empty.all(axis=0)                           # rows where no sample's span has a pixel
     union_lo, union_hi = np.where(none, 0, union_lo), np.where(none, -1, union_hi)
-    union = Spans(key // rows, key % rows + first_row, union_lo, union_hi)
+    union = Spans(triangle, y, union_lo, union_hi)
     return SampleSpans(union, lo, hi, key, first_row, rows)
 
 
-def coverage_masks(table: SampleSpans, coverage: Coverage) -> np.ndarray:
-    """(F,) uint8 the samples (bit s: sample s) of each fragment's pixel its triangle covers."""
-    key = coverage.triangle.astype(np.int64) * table.rows + (coverage.y.astype(np.int64) - table.first_row)
-    r = np.minimum(np.searchsorted(table.key, key), max(len(table.key) - 1, 0))
-    found = table.key[r] == key if len(table.key) else np.zeros(len(key), bool)
+def coverage_masks(table: SampleSpans, coverage: Coverage, of_union: bool = False) -> np.ndarray:
+    """(F,) uint8 the samples (bit s: sample s) of each fragment's pixel its triangle covers; ``of_union``:
+    ``coverage`` is the pixels of ``table.union``, row by row (so each fragment's row is known)."""
+    if of_union:
+        widths = np.maximum(table.union.hi - table.union.lo + 1, 0)
+        r = np.repeat(np.arange(len(widths)), widths)
+        found = np.ones(len(r), bool)
+    else:
+        key = coverage.triangle.astype(np.int64) * table.rows + (coverage.y.astype(np.int64) - table.first_row)
+        r = np.minimum(np.searchsorted(table.key, key), max(len(table.key) - 1, 0))
+        found = table.key[r] == key if len(table.key) else np.zeros(len(key), bool)
     x = coverage.x.astype(np.int64)
-    mask = np.zeros(len(key), np.uint8)
+    mask = np.zeros(len(r), np.uint8)
     for s in range(SAMPLES):
         inside = found & (x >= table.lo[s, r]) & (x <= table.hi[s, r]) if len(table.key) else found
         mask |= inside.astype(np.uint8) << s
@@ -207,6 +218,14 @@ class SampleRows(NamedTuple):
 def sample_rows(x: np.ndarray, mask: np.ndarray) -> SampleRows:
     """One row per set bit of each fragment's ``mask``, fragment by fragment, samples in order (so that the
     per-fragment stages see a pixel's samples in primitive order, as its fragments)."""
-    bits = (mask[:, None] >> np.arange(SAMPLES, dtype=np.uint8)) & 1          # (F, S)
-    fragment, sample = np.nonzero(bits)
+    count = _BITS[mask]
+    fragment = np.repeat(np.arange(len(mask)), count)
+    k = np.arange(len(fragment)) - np.repeat(np.cumsum(count) - count, count)     # which set bit of its mask
+    sample = _NTH_BIT[mask[fragment], k]
     return SampleRows(fragment, x[fragment].astype(np.int64) * SAMPLES + sample, sample)
+
+
+_BITS = np.array([bin(m & 0xF).count("1") for m in range(256)], np.int64)
+# _NTH_BIT[m, k]: the k-th set bit of mask m (of the low 4 bits).
+_NTH_BIT = np.array([[([s for s in range(SAMPLES) if m >> s & 1] + [0] * SAMPLES)[k] for k in range(SAMPLES)]
+                     for m in range(256)], np.int64)
