@@ -24,8 +24,10 @@ import numpy as np
 from pipeline.errors import InputError
 from pipeline.gl.draw import DrawCall, DrawTrace
 from pipeline.gl.framebuffer import Framebuffer
+from pipeline.gl.pixels import blit
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fragment import shader_inputs
+from pipeline.gl.stages.multisample import SAMPLE_POSITIONS, alpha_coverage, state_mask
 from pipeline.gl.stages.per_fragment import color_writes, depth_test, stencil_faces, write_colors
 from pipeline.gl.stages.vertex import vertex_builtins
 from pipeline.gl.stages.viewport import clip_to_window
@@ -260,6 +262,19 @@ class FragmentStep:
 
 
 @dataclass(frozen=True)
+class SampleStep:
+    """One fragment at one sample of a multisampled pixel: whether it covers the sample, its depth there,
+    the depth test, and the colour the sample holds after it."""
+
+    primitive: int
+    covered: bool                        # by the triangle and the sample masks (GL_SAMPLE_MASK, coverage...)
+    depth: float
+    depth_before: float
+    depth_passed: bool
+    result: np.ndarray | None            # the sample's colour after it (8-bit), None when nothing was written
+
+
+@dataclass(frozen=True)
 class PixelHistory:
     """Every fragment a draw made on one pixel, with the depth test, the shader output and the blend of each."""
 
@@ -271,10 +286,15 @@ class PixelHistory:
     final: np.ndarray | None = None      # the framebuffer's colour after the draw
     stencil_test: Stencil | None = None  # the front faces' stencil state, None when no stencil test ran
     stencil_final: int | None = None     # the stencil value after the draw
+    # A multisampled framebuffer's pixel: each sample's steps, and its colour after the draw.
+    samples: list[list[SampleStep]] | None = None
+    sample_finals: list[np.ndarray] | None = None
 
     def __str__(self) -> str:
         lines = [f"pixel ({self.x}, {self.y}) (window coordinates, row 0 at the bottom)",
                  f"  before the draw       colour {self.before.tolist()}"]
+        if self.samples is not None:
+            return "\n".join(lines + self._sample_lines())
         for f in self.fragments:
             test = "passed" if f.depth_passed else "FAILED"
             head = (f"  primitive {f.primitive:<6} depth {f.depth:.7g} against {f.depth_before:.7g}: {test}"
@@ -294,6 +314,26 @@ class PixelHistory:
                      + ("" if self.stencil_final is None else f", stencil {self.stencil_final}"))
         return "\n".join(lines)
 
+    def _sample_lines(self) -> list[str]:
+        lines = []
+        for f in self.fragments:
+            head = f"  primitive {f.primitive:<6}" + (" discarded by the shader" if f.discarded else
+                                                      f" shader colour {_fmt(f.color)}" if f.color is not None else "")
+            lines.append(head)
+        for s, (steps, final) in enumerate(zip(self.samples, self.sample_finals)):   # type: ignore[arg-type]
+            lines.append(f"  sample {s} at {SAMPLE_POSITIONS[s]}")
+            for st in steps:
+                if not st.covered:
+                    lines.append(f"    primitive {st.primitive:<6} not covered")
+                    continue
+                test = "passed" if st.depth_passed else "FAILED"
+                line = (f"    primitive {st.primitive:<6} depth {st.depth:.7g} against {st.depth_before:.7g}: {test}"
+                        if self.depth_test else f"    primitive {st.primitive:<6} depth {st.depth:.7g} (no depth test)")
+                lines.append(line + ("" if st.result is None else f" -> {st.result.tolist()}"))
+            lines.append(f"    final colour {final.tolist()}")
+        lines.append(f"  resolved              colour {self.final.tolist()}")
+        return lines
+
 
 def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
     """The history of pixel (x, y) (window coordinates, y up) in this draw.
@@ -305,10 +345,12 @@ def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
     _traced(trace)
     x, y = integer("pixel x", x), integer("pixel y", y)
     color0, depth0 = trace.before
-    h, w = depth0.shape
+    h, w = depth0.shape[:2]
     if not (0 <= x < w and 0 <= y < h):
         raise InputError(f"pixel ({x}, {y}) is outside the {w} x {h} framebuffer")
     state = trace.state
+    if depth0.ndim == 3:
+        return _sample_history(trace, x, y)
     # A one-pixel framebuffer of the draw's formats replays each fragment through the draw's own
     # per-fragment stages: the stencil and depth test, blending or the logic op, the masks.
     replay = Framebuffer(1, 1, depth=trace.depth_format)
@@ -346,6 +388,85 @@ def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
     return PixelHistory(x, y, before, state.depth_test, steps, replay.color[0, 0].copy(),
                         state.stencil if stencil_on else None,
                         int(replay.stencil[0, 0]) if replay.stencil is not None else None)
+
+
+def _sample_history(trace: DrawTrace, x: int, y: int) -> PixelHistory:
+    """A multisampled pixel's history: each fragment shaded once, then each sample replayed on a one-pixel
+    framebuffer through the draw's own depth test and writes, at the fragment's depth at that sample, where
+    the triangle and the sample masks cover it (the stencil is not replayed here). With GL_MULTISAMPLE off
+    sample 0 is tested at the pixel centre's depth and the colour of a fragment that passes goes to all."""
+    color0, depth0 = trace.before
+    state = trace.state
+    replays = []
+    for s in range(depth0.shape[2]):
+        fb = Framebuffer(1, 1)
+        fb.color[0, 0], fb.depth[0, 0] = color0[y, x, s], depth0[y, x, s]
+        replays.append(fb)
+    one = np.zeros(1, np.int64)
+    steps: list[FragmentStep] = []
+    per_sample: list[list[SampleStep]] = [[] for _ in replays]
+    keep = state_mask(state.sample_mask, state.sample_coverage)
+    for frags, shaded in zip(trace.fragments, trace.shaded_fragments):
+        here = (frags.x == x) & (frags.y == y)
+        rows = np.flatnonzero(here if frags.helper is None else here & ~frags.helper)
+        where_shaded = {int(r): i for i, r in enumerate(shaded.source)} if len(rows) else {}
+        for row in rows:
+            i = where_shaded.get(int(row))
+            discarded = i is not None and bool(shaded.discarded[i])
+            color = None if i is None or discarded else shaded.color[i]
+            depth = frags.depth if frags.sample_depth is None else frags.sample_depth[0]
+            steps.append(FragmentStep(int(frags.primitive_id[row]), float(depth[row]), 0.0, True,
+                                      discarded, i is not None, color, None, None))
+            mask = 0 if frags.sample_mask is None else int(frags.sample_mask[row]) & keep
+            if color is not None and state.alpha_to_coverage:
+                mask &= int(alpha_coverage(color[None, 3])[0])
+            if i is not None and shaded.sample_mask is not None:
+                mask &= int(shaded.sample_mask[i])
+            if not state.multisample:
+                _single_sample_step(replays, per_sample, int(frags.primitive_id[row]), color,
+                                    float(shaded.depth[i]) if i is not None else float(frags.depth[row]), state)
+                continue
+            for s, fb in enumerate(replays):
+                z = float(shaded.depth[i]) if i is not None and _writes_frag_depth(shaded) \
+                    else float(frags.sample_depth[s, row])
+                before = float(fb.depth[0, 0])
+                covered = bool(mask >> s & 1) and color is not None
+                passed = covered and bool(depth_test(fb, one, one, np.array([z], np.float32), state)[0])
+                result = None
+                if passed:
+                    written = color.copy()
+                    if state.alpha_to_one:
+                        written[3] = 1.0
+                    write_colors(fb, color_writes(fb, one, one, written[None]), state)
+                    result = fb.color[0, 0].copy()
+                per_sample[s].append(SampleStep(int(frags.primitive_id[row]), covered, z, before, passed, result))
+    finals = [fb.color[0, 0].copy() for fb in replays]
+    resolved = Framebuffer(1, 1)
+    samples = Framebuffer(1, 1, samples=len(replays))
+    samples.color[0, 0] = np.stack(finals)
+    blit(samples, resolved)
+    return PixelHistory(x, y, color0[y, x, 0].copy(), state.depth_test, steps, resolved.color[0, 0].copy(),
+                        samples=per_sample, sample_finals=finals)
+
+
+def _single_sample_step(replays: list[Framebuffer], per_sample: list[list[SampleStep]], primitive: int,
+                        color: np.ndarray | None, z: float, state: Any) -> None:
+    """GL_MULTISAMPLE off: the depth test at sample 0, and the colour to every sample where it passes."""
+    one = np.zeros(1, np.int64)
+    before = float(replays[0].depth[0, 0])
+    passed = color is not None and bool(depth_test(replays[0], one, one, np.array([z], np.float32), state)[0])
+    for s, fb in enumerate(replays):
+        result = None
+        if passed:
+            write_colors(fb, color_writes(fb, one, one, color[None]), state)
+            result = fb.color[0, 0].copy()
+        per_sample[s].append(SampleStep(primitive, color is not None, z, before if s == 0 else float(fb.depth[0, 0]),
+                                        passed, result))
+
+
+def _writes_frag_depth(shaded: Any) -> bool:
+    """Whether the shader wrote gl_FragDepth (else a shaded record's depth is its fragments' own)."""
+    return shaded.depth is not shaded.fragments.depth
 
 
 def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None, instance: int = 0,
