@@ -159,11 +159,10 @@ def _resolve(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, in
         if COLOR_FORMATS[fmt][2] == "int":
             dst.attachments[0][at] = samples[:, :, 0].astype(dst.attachments[0].dtype)
         else:
-            eight_bit = COLOR_FORMATS[fmt][1] == np.uint8      # a table of the 256 values: the same floats
-            table = np.arange(256, dtype=F32) * _UNORM8_SCALE if eight_bit else None
-            total = np.zeros(samples.shape[:2] + samples.shape[3:], F32)
-            for s in range(src.samples):
-                total += table[samples[:, :, s]] if eight_bit else _as_float(samples[:, :, s], fmt)
+            values = _as_float(samples, fmt)                       # (h, w, S, components) float32
+            total = values[:, :, 0].copy()                          # 0 + the first sample: the first sample
+            for s in range(1, src.samples):
+                total += values[:, :, s]
             total *= F32(1 / src.samples)
             average = total.reshape(-1, samples.shape[3])
             full = average if average.shape[1] == 4 else np.zeros((len(average), 4), F32)
