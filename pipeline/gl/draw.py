@@ -42,6 +42,7 @@ from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
 from pipeline.gl.stages.interpolate import interpolate, value_layout, with_planes
 from pipeline.gl.stages.multisample import (
+    SampleRows,
     SampleSpans,
     alpha_coverage,
     centroid_varyings,
@@ -356,7 +357,8 @@ class _Chunk:
     passed: np.ndarray | None = None         # early depth test: the rows that passed it
     layers: PixelLayers | None = None
     centroid: CentroidInputs | None = None   # multisampled, with centroid inputs: what they are made of
-    sample_passed: np.ndarray | None = None   # multisampled, early tests: the samples of each row that passed
+    sample_passed: np.ndarray | None = None   # multisampled, early tests: the samples of each row that passed,
+    passed_rows: SampleRows | None = None      # and those samples, one row each
 
 
 @dataclass(frozen=True)
@@ -442,6 +444,7 @@ class _FragmentWork:
         passed_mask = np.bincount(rows.fragment[kept], weights=1 << rows.sample[kept],
                                   minlength=len(fragments.x)).astype(np.uint8)
         chunk.sample_passed = passed_mask          # gl_SampleMaskIn stays the coverage
+        chunk.passed_rows = SampleRows(rows.fragment[kept], rows.x[kept], rows.sample[kept])
         passed = passed_mask != 0
         chunk.shaded_rows = passed if fragments.helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
         chunk.passed = passed
@@ -533,7 +536,11 @@ class _FragmentWork:
             mask = done.passed.astype(np.uint8)
         if shaded.sample_mask is not None and state.multisample:     # gl_SampleMask, written by the shader
             mask = mask & (shaded.sample_mask & 0xFF).astype(np.uint8)
-        rows = sample_rows(fragments.x, mask.astype(np.uint8))
+        if early:            # the samples that passed, their fragments counted among those shaded
+            r = done.chunk.passed_rows
+            rows = SampleRows((np.cumsum(done.chunk.shaded_rows) - 1)[r.fragment], r.x, r.sample)
+        else:
+            rows = sample_rows(fragments.x, mask.astype(np.uint8))
         buffer = self.fb.sample_buffer
         x, y = rows.x - buffer.origin[0], fragments.y[rows.fragment] - self.oy
         with self.out.timed("depth test"):
@@ -544,10 +551,11 @@ class _FragmentWork:
                     z = fragments.sample_depth[rows.sample, rows.fragment]
                 kept = self.ops.depth_test(buffer, x, y, z, state, **self._facing(fragments, rows.fragment))
             else:
-                kept = np.ones(len(x), bool)
+                kept = None                         # every row is written
         if not state.multisample:                   # the colour of each passing pixel to all its samples
-            rows = sample_rows(fragments.x, np.where(np.isin(np.arange(len(fragments.x)), rows.fragment[kept]),
-                                                     0xF, 0).astype(np.uint8))
+            hit = np.zeros(len(fragments.x), np.uint8)
+            hit[rows.fragment if kept is None else rows.fragment[kept]] = 0xF
+            rows = sample_rows(fragments.x, hit)
             x, y, kept = rows.x - buffer.origin[0], fragments.y[rows.fragment] - self.oy, None
         with self.out.timed("blend + write"):
             written = (buffer, x, y, color[rows.fragment], kept, fragments.primitive_id[rows.fragment])

@@ -160,8 +160,8 @@ def _resolve(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, in
             dst.attachments[0][at] = samples[:, :, 0].astype(dst.attachments[0].dtype)
         else:
             values = _as_float(samples, fmt)                       # (h, w, S, components) float32
-            total = values[:, :, 0].copy()                          # 0 + the first sample: the first sample
-            for s in range(1, src.samples):
+            total = values[:, :, 0] + values[:, :, 1]               # 0 + the first sample: the first sample
+            for s in range(2, src.samples):
                 total += values[:, :, s]
             total *= F32(1 / src.samples)
             average = total.reshape(-1, samples.shape[3])
@@ -258,7 +258,10 @@ def _blit_color(src: Framebuffer, dst: Framebuffer, rows: list, cols: list, insi
 
 
 def _as_float(texels: np.ndarray, fmt: str) -> np.ndarray:
-    return texels.astype(F32) * _UNORM8_SCALE if COLOR_FORMATS[fmt][1] == np.uint8 else texels.astype(F32)
+    values = texels.astype(F32)
+    if COLOR_FORMATS[fmt][1] == np.uint8:
+        values *= _UNORM8_SCALE
+    return values
 
 
 READ_FORMATS = {"rgba": 4, "rgb": 3, "rg": 2, "red": 1, "green": 1, "blue": 1, "alpha": 1,

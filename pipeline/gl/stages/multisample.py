@@ -218,11 +218,14 @@ class SampleRows(NamedTuple):
 def sample_rows(x: np.ndarray, mask: np.ndarray) -> SampleRows:
     """One row per set bit of each fragment's ``mask``, fragment by fragment, samples in order (so that the
     per-fragment stages see a pixel's samples in primitive order, as its fragments)."""
-    count = _BITS[mask]
+    count = np.take(_BITS, mask)
     fragment = np.repeat(np.arange(len(mask)), count)
     k = np.arange(len(fragment)) - np.repeat(np.cumsum(count) - count, count)     # which set bit of its mask
-    sample = _NTH_BIT[mask[fragment], k]
-    return SampleRows(fragment, x[fragment].astype(np.int64) * SAMPLES + sample, sample)
+    sample = np.take(_NTH_BIT.reshape(-1), np.take(mask, fragment).astype(np.int64) * SAMPLES + k)
+    column = np.take(x, fragment).astype(np.int64)
+    column *= SAMPLES
+    column += sample
+    return SampleRows(fragment, column, sample)
 
 
 _BITS = np.array([bin(m & 0xF).count("1") for m in range(256)], np.int64)
