@@ -156,11 +156,13 @@ def _read_samples(ctx: moderngl.Context, size: tuple[int, int], color: moderngl.
 
 def reference_samples(size: tuple[int, int], calls: Sequence[DrawCall], clear_color=(0.0, 0.0, 0.0, 1.0),
                       clear_depth: float = 1.0, depth_format: str = "depth32f", clear_stencil_value: int = 0,
-                      ctx: moderngl.Context | None = None, resolve: bool = False
+                      ctx: moderngl.Context | None = None, resolve: bool = False,
+                      rects: tuple[tuple[int, int, int, int], tuple[int, int, int, int]] | None = None
                       ) -> tuple[ReferenceSamples, np.ndarray | None]:
     """Every sample of the draw ``calls`` into a 4-sample RGBA8 framebuffer with a ``depth_format`` depth buffer,
-    as llvmpipe draws them; with ``resolve``, also the colour resolved by glBlitFramebuffer into a
-    single-sample RGBA8 framebuffer (H, W, 4) uint8."""
+    as llvmpipe draws them; with ``resolve``, also the colour resolved by glBlitFramebuffer (of ``rects``, source
+    and destination (x0, y0, x1, y1); default the whole framebuffer) into a single-sample RGBA8 framebuffer
+    cleared to 0, (H, W, 4) uint8."""
     ctx = ctx or reference_context()
     reset_state(ctx)
     reset_fragment_state(ctx)
@@ -175,7 +177,9 @@ def reference_samples(size: tuple[int, int], calls: Sequence[DrawCall], clear_co
             _draw_pass(ctx, fbo, size, 1, GLPass.of(call))
         if resolve:
             with offscreen(ctx, size, [(4, "f1")]) as single:
-                blit_framebuffer(ctx, fbo, single, (0, 0, *size), (0, 0, *size), GL_COLOR_BUFFER_BIT, GL_NEAREST)
+                single.clear(0.0, 0.0, 0.0, 0.0)
+                src_rect, dst_rect = rects or ((0, 0, *size), (0, 0, *size))
+                blit_framebuffer(ctx, fbo, single, src_rect, dst_rect, GL_COLOR_BUFFER_BIT, GL_NEAREST)
                 single.use()
                 resolved = np.frombuffer(single.read(components=4), np.uint8).reshape(size[1], size[0], 4).copy()
         samples = _read_samples(ctx, size, color, depth, stencil)

@@ -189,6 +189,20 @@ def test_points_into_a_multisampled_framebuffer_match_llvmpipe_and_lines_are_ref
         Framebuffer(4, 4, samples=4))
 
 
+@pytest.mark.parametrize("rects", [((0, 0, W, H), (W, H, 0, 0)), ((3, 2, 20, 15), (5, 1, 22, 14)),
+                                   ((3, 2, 20, 15), (22, 14, 5, 1))], ids=["flipped", "moved", "moved_flipped"])
+def test_resolves_of_part_of_the_framebuffer_match_llvmpipe(rects, programs, rng):
+    calls = [DrawCall(programs["plain"], layers(rng), state=RenderState(cull="none"))]
+    fb = Framebuffer(W, H, samples=4)
+    fb.clear(CLEAR, 0.75)
+    calls[0].run(fb)
+    _, theirs = reference_samples((W, H), calls, CLEAR, 0.75, resolve=True, rects=rects)
+    out = Framebuffer(W, H)
+    out.clear((0.0, 0.0, 0.0, 0.0))
+    pl.blit(fb, out, *rects)
+    assert np.array_equal(out.color, theirs)
+
+
 def test_sample_state_is_checked_when_made():
     with pytest.raises(InputError, match="sample_mask"):
         RenderState(sample_mask=-1)
