@@ -243,8 +243,8 @@ def not_compiled(state: RenderState, depth_format: str = "depth32f",
 
 def build_chain(mode: str, state: RenderState, program: Program, engine: str | None = None,
                 trace: bool = False, pixels: int = 0, primitives: int = 0, depth_format: str = "depth32f",
-                color_formats: tuple[str, ...] = ("rgba8",)) -> Chain:
-    """The chain for ``primitives`` of ``mode`` ("points", "lines" or "triangles") into ``pixels`` under
+                color_formats: tuple[str, ...] = ("rgba8",), samples: int = 0) -> Chain:
+    """The chain for ``primitives`` of ``mode`` ("points", "lines" or "triangles") into ``pixels`` (of ``samples`` each, 0: one) under
     ``state``, on the engine ``engine`` asks for (:func:`pipeline.gl.compiled.engine`; a traced draw runs
     the NumPy stages unless it names the compiled engine, and so does a draw with state the compiled twins
     lack, :func:`not_compiled`; its shaders: :func:`choose_shader_engine`)."""
@@ -274,9 +274,10 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
     if not early_z:
         shading.reverse()
     # Fused by bands: no records between the per-fragment stages (so not traced), triangles as they are set
-    # up here (not polygon mode's lines and points, nor points with gl_PointCoord), no 2x2 quads.
+    # up here (not polygon mode's lines and points, nor points with gl_PointCoord), no 2x2 quads, one
+    # sample per pixel.
     bands = (chosen == "compiled" and not trace and mode == "triangles" and state.polygon_mode == "fill"
-             and not needs_quads(program.fragment))
+             and not needs_quads(program.fragment) and not samples)
     return Chain(primitive_stages, early_z,
                  (("rasterise", "coverage"), ("interpolate", "fragments"), *shading, ("blend + write", "")),
                  chosen, reason, ops, shader_engine, shader_reason, bands)

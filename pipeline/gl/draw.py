@@ -40,7 +40,19 @@ from pipeline.gl.stages.assembly import assemble
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
-from pipeline.gl.stages.interpolate import interpolate, value_layout
+from pipeline.gl.stages.interpolate import interpolate, value_layout, with_planes
+from pipeline.gl.stages.multisample import (
+    SampleRows,
+    SampleSpans,
+    alpha_coverage,
+    centroid_varyings,
+    coverage_masks,
+    per_sample_fragments,
+    sample_depths,
+    sample_rows,
+    sample_spans,
+    state_mask,
+)
 from pipeline.gl.stages.per_fragment import (
     ColorWrites,
     PixelLayers,
@@ -270,10 +282,14 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     if trace and (ox or oy):
         raise InputError(f"a traced draw needs a framebuffer at the origin (the records' pixels are window "
                          f"coordinates), got origin {fb.origin}")
+    if fb.samples and state.multisample and (primitives.mode == "lines" or state.polygon_mode == "line"
+                                             and primitives.mode == "triangles"):
+        raise InputError("lines into a multisampled framebuffer are not modelled here (llvmpipe rasterises them "
+                         "per sample its own way): draw them with multisample=False, or into samples=0")
     viewport = tuple(state.viewport or (ox, oy, fb.width, fb.height))
     chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
                         len(primitives.primitive_id) if in_draw is None else in_draw, fb.depth_format,
-                        fb.color_formats)
+                        fb.color_formats, fb.samples)
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:
@@ -305,24 +321,27 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         out.reads_facing = reads_facing(program)
     ops = chain.ops
     tested = state.depth_test is not None or stencil_on(fb, state)    # a depth or stencil test runs
-    work = _FragmentWork(fb, program, fs_uniforms, state, chain.early_z and tested, out, trace, ops,
-                         primitives.gl_primitive_id, chain.shader_engine,
-                         outlines=primitives.mode == "triangles" and state.polygon_mode != "fill")
+    # Multisampled, the tests run per sample, after the shader with alpha-to-coverage or gl_SampleMask
+    # (which the shader makes) and GL_MULTISAMPLE off (which tests sample 0 alone).
+    early = chain.early_z and tested and not (fb.samples and (not state.multisample or state.alpha_to_coverage
+                                                              or "gl_SampleMask" in program.fragment.interface.outputs))
+    work = _FragmentWork(fb, program, fs_uniforms, state, early, out, trace, ops, primitives.gl_primitive_id,
+                         chain.shader_engine, outlines=primitives.mode == "triangles" and state.polygon_mode != "fill")
     depth = trace or tested or "gl_FragCoord" in program.fragment.interface.inputs   # something reads window z
     if chain.bands:
         _draw_bands(work, rasterised, bounds, interpolation, depth)
     else:
-        _draw_chunks(work, rasterised, bounds, interpolation, ops, out, program, trace, depth)
+        _draw_chunks(work, rasterised, bounds, interpolation, depth)
     fb.write_images()                      # into the textures whose images are attached (render to texture)
     out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
     return out
 
 
 def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tuple[int, int, int, int],
-                 interpolation: Mapping[str, str], ops: EngineOps, out: DrawTrace, program: Program, trace: bool,
-                 depth: bool) -> None:
+                 interpolation: Mapping[str, str], depth: bool) -> None:
     """The per-fragment stages chunk by chunk (a chunk of fragments at a time through each stage): the
     traced draws', and the untraced ones' that the screen-band kernels do not take."""
+    fb, state, program, trace = work.fb, work.state, work.program, work.trace
     chunks = _chunks(rasterised, bounds)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
@@ -331,9 +350,11 @@ def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tu
         # Chunks in draw order: rasterised, interpolated and (without an early depth test) shaded in the
         # pool; the early depth test and then, a few chunks behind, the writes on this thread.
         shading: deque[Future] = deque()
-        for task in _fragment_chunks(rasterised, chunks, bounds, interpolation, ops, out, run,
+        for task in _fragment_chunks(rasterised, chunks, bounds, interpolation, work.ops, work.out, run,
                                      ahead if work.early_z else 0, then=None if work.early_z else work.shade,
-                                     quads=needs_quads(program.fragment), keep_coverage=trace, depth=depth):
+                                     quads=needs_quads(program.fragment), keep_coverage=trace, depth=depth,
+                                     multisample=bool(fb.samples) and state.multisample,
+                                     centroid=program.centroid, per_sample=_per_sample(fb, state, program)):
             if work.early_z:
                 chunk = task.result()
                 work.early_tests(chunk)
@@ -388,6 +409,19 @@ class _Chunk:
     shaded_rows: np.ndarray | None = None    # early depth test: the rows that run the shader
     passed: np.ndarray | None = None         # early depth test: the rows that passed it
     layers: PixelLayers | None = None
+    centroid: CentroidInputs | None = None   # multisampled, with centroid inputs: what they are made of
+    sample_passed: np.ndarray | None = None   # multisampled, early tests: the samples of each row that passed,
+    passed_rows: SampleRows | None = None      # and those samples, one row each
+
+
+@dataclass(frozen=True)
+class CentroidInputs:
+    """What a chunk's ``centroid`` varyings are interpolated from once its samples' masks are known."""
+
+    planes: np.ndarray                        # (3, P, T) the chunk's triangles' planes, from the pixel corner
+    layout: list[Any]                         # their columns (pipeline.gl.stages.interpolate.Column)
+    names: frozenset[str]
+    triangle: np.ndarray                      # (F,) each fragment's triangle
 
 
 class _FragmentWork:
@@ -410,6 +444,7 @@ class _FragmentWork:
         self.tested = state.depth_test is not None or stencil_on(fb, state)   # a depth or stencil test runs
         self.stencil = stencil_on(fb, state)
         self.reads_facing = reads_facing(program)
+        self.writes_depth = "gl_FragDepth" in program.fragment.interface.outputs
 
     def _facing(self, fragments: r.Fragments, rows: Any) -> dict[str, np.ndarray]:
         """The keyword the stencil test takes (each fragment's face), or none without one (the compiled
@@ -421,6 +456,9 @@ class _FragmentWork:
     def early_tests(self, chunk: _Chunk) -> None:
         """The depth test before the shader, which writes depth as it goes."""
         fragments, helper = chunk.fragments, chunk.fragments.helper   # helper: rows no triangle covers
+        if self.fb.samples:
+            self._early_sample_tests(chunk)
+            return
         with self.out.timed("depth test"):
             live = slice(None) if helper is None else ~helper
             layers = self.ops.pixel_layers(self.fb, fragments.x[live] - self.ox, fragments.y[live] - self.oy,
@@ -434,10 +472,45 @@ class _FragmentWork:
             chunk.shaded_rows = passed if helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
             chunk.passed = passed
 
+    def _centroid(self, chunk: _Chunk) -> r.Fragments:
+        """The chunk's fragments with their ``centroid`` varyings, interpolated at the first of each pixel's
+        samples that is covered (and passed an early depth test), as llvmpipe picks it."""
+        fragments, inputs = chunk.fragments, chunk.centroid
+        mask = chunk.sample_passed
+        if mask is None:
+            mask = fragments.sample_mask & state_mask(self.state.sample_mask, self.state.sample_coverage)
+        with np.errstate(divide="ignore"):
+            w = np.float32(1) / fragments.inv_w
+        values = centroid_varyings(inputs.planes, inputs.layout, inputs.names, inputs.triangle, fragments.x,
+                                   fragments.y, mask, w)
+        return replace(fragments, varyings={**fragments.varyings, **values})
+
+    def _early_sample_tests(self, chunk: _Chunk) -> None:
+        """Multisampled: the depth (and stencil) test of each covered sample before the shader; a pixel runs
+        it where any of its samples passed, and keeps the samples that did (which the centroid follows)."""
+        fragments, state = chunk.fragments, self.state
+        live = np.ones(len(fragments.x), bool) if fragments.helper is None else ~fragments.helper
+        mask = np.where(live, fragments.sample_mask & state_mask(state.sample_mask, state.sample_coverage), 0)
+        rows = sample_rows(fragments.x, mask.astype(np.uint8))
+        buffer = self.fb.sample_buffer
+        with self.out.timed("depth test"):
+            kept = self.ops.depth_test(buffer, rows.x - buffer.origin[0], fragments.y[rows.fragment] - self.oy,
+                                       fragments.sample_depth[rows.sample, rows.fragment], state,
+                                       **self._facing(fragments, rows.fragment))
+        passed_mask = np.bincount(rows.fragment[kept], weights=1 << rows.sample[kept],
+                                  minlength=len(fragments.x)).astype(np.uint8)
+        chunk.sample_passed = passed_mask          # gl_SampleMaskIn stays the coverage
+        chunk.passed_rows = SampleRows(rows.fragment[kept], rows.x[kept], rows.sample[kept])
+        passed = passed_mask != 0
+        chunk.shaded_rows = passed if fragments.helper is None else np.repeat(passed.reshape(-1, 4).any(1), 4)
+        chunk.passed = passed
+
     def shade(self, chunk: _Chunk) -> _Shaded:
         """The fragment shader over the chunk's fragments (those that passed an early depth test), and,
         unless a depth test is still to come, the writes it makes."""
         fragments = chunk.fragments
+        if chunk.centroid is not None:
+            fragments = chunk.fragments = self._centroid(chunk)
         if chunk.shaded_rows is not None:
             fragments = _select(fragments, chunk.shaded_rows)
             if fragments.helper is not None:
@@ -446,7 +519,10 @@ class _FragmentWork:
             shaded = _Shaded(chunk, fragments, shade_fragments(fragments, self.program.fragment, self.uniforms,
                                                                self.gl_primitive_id, self.engine))
         with self.out.timed("blend + write"):
-            if chunk.shaded_rows is not None:
+            if self.fb.samples:
+                shaded.passed = ~shaded.shaded.discarded if fragments.helper is None \
+                    else ~shaded.shaded.discarded & ~fragments.helper
+            elif chunk.shaded_rows is not None:
                 shaded.passed = chunk.passed
                 shaded.writes = self._writes(fragments, shaded.shaded,
                                              None if fragments.helper is None else ~fragments.helper)
@@ -475,15 +551,18 @@ class _FragmentWork:
         self.fragments += len(fragments.x) - (0 if helper is None else np.count_nonzero(helper))
         self.shaded += len(done.fragments.x)
         passed = done.passed
-        if done.writes is None:                     # the depth test after the shader
+        if self.fb.samples:
+            self._write_samples(done)
+        elif done.writes is None:                   # the depth test after the shader
             with self.out.timed("depth test"):
                 kept = passed
                 passed = np.zeros(len(fragments.x), dtype=bool)
                 passed[kept] = self.ops.depth_test(self.fb, fragments.x[kept] - self.ox, fragments.y[kept] - self.oy,
                                                    shaded.depth[kept], state, **self._facing(fragments, kept))
-        with self.out.timed("blend + write"):
-            writes = done.writes if done.writes is not None else self._writes(fragments, shaded, passed)
-            self.ops.write_colors(self.fb, writes, state, chunk.layers)
+        if not self.fb.samples:
+            with self.out.timed("blend + write"):
+                writes = done.writes if done.writes is not None else self._writes(fragments, shaded, passed)
+                self.ops.write_colors(self.fb, writes, state, chunk.layers)
         if self.trace:   # triangle indices of the whole rasterised record, not of this chunk
             source = np.arange(len(fragments.x)) if chunk.shaded_rows is None else np.flatnonzero(chunk.shaded_rows)
             out = self.out
@@ -491,6 +570,62 @@ class _FragmentWork:
             out.fragments.append(fragments)
             out.shaded_fragments.append(replace(shaded, source=source))
             out.depth_passed.append(passed)
+
+    def _write_samples(self, done: _Shaded) -> None:
+        """Into a multisampled framebuffer: each covered sample of each shaded fragment, through the depth
+        (and stencil) test at the sample's own depth and the writes, in the sample buffer.
+
+        With GL_MULTISAMPLE off, llvmpipe draws as into one sample: the depth and
+        stencil test and write sample 0 at the pixel centre's depth, and the colour
+        goes to every sample of the pixels that pass.
+        """
+        state, fragments, shaded = self.state, done.fragments, done.shaded
+        early = done.chunk.shaded_rows is not None          # the samples' tests ran before the shader
+        color = shaded.color
+        if state.multisample:
+            if early:
+                mask = np.where(done.passed, done.chunk.sample_passed[done.chunk.shaded_rows], 0)
+            else:
+                mask = np.where(done.passed, fragments.sample_mask & state_mask(state.sample_mask,
+                                                                                state.sample_coverage), 0)
+            if state.alpha_to_coverage:
+                mask &= alpha_coverage(color[:, 3])
+            if state.alpha_to_one:
+                color = color.copy()
+                color[:, 3] = 1.0
+        else:
+            mask = done.passed.astype(np.uint8)
+        if shaded.sample_mask is not None and state.multisample:     # gl_SampleMask, written by the shader
+            mask = mask & (shaded.sample_mask & 0xFF).astype(np.uint8)
+        if early:            # the samples that passed, their fragments counted among those shaded
+            r = done.chunk.passed_rows
+            rows = SampleRows((np.cumsum(done.chunk.shaded_rows) - 1)[r.fragment], r.x, r.sample)
+        else:
+            rows = sample_rows(fragments.x, mask.astype(np.uint8))
+        buffer = self.fb.sample_buffer
+        x, y = rows.x - buffer.origin[0], fragments.y[rows.fragment] - self.oy
+        with self.out.timed("depth test"):
+            if self.tested and not early:
+                if self.writes_depth or not state.multisample:
+                    z = shaded.depth[rows.fragment]
+                else:
+                    z = fragments.sample_depth[rows.sample, rows.fragment]
+                kept = self.ops.depth_test(buffer, x, y, z, state, **self._facing(fragments, rows.fragment))
+            else:
+                kept = None                         # every row is written
+        if not state.multisample:                   # the colour of each passing pixel to all its samples
+            hit = np.zeros(len(fragments.x), np.uint8)
+            hit[rows.fragment if kept is None else rows.fragment[kept]] = 0xF
+            rows = sample_rows(fragments.x, hit)
+            x, y, kept = rows.x - buffer.origin[0], fragments.y[rows.fragment] - self.oy, None
+        with self.out.timed("blend + write"):
+            written = (buffer, x, y, color[rows.fragment], kept, fragments.primitive_id[rows.fragment])
+            if buffer.plain:                        # what the compiled twin takes
+                writes = self.ops.color_writes(*written)
+            else:
+                writes = self.ops.color_writes(*written, None if shaded.outputs is None
+                                               else {k: v[rows.fragment] for k, v in shaded.outputs.items()})
+            self.ops.write_colors(buffer, writes, state)
 
 
 def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
@@ -626,7 +761,9 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
                      bounds: tuple[int, int, int, int], interpolation: Mapping[str, str],
                      ops: EngineOps, out: DrawTrace,
                      run: Callable[..., Future], ahead: int, then: Callable[[_Chunk], Any] | None,
-                     quads: bool, keep_coverage: bool, depth: bool) -> Iterator[Future]:
+                     quads: bool, keep_coverage: bool, depth: bool,
+                     multisample: bool = False, centroid: frozenset[str] = frozenset(),
+                     per_sample: frozenset[str] | None = None) -> Iterator[Future]:
     """Rasterise and interpolate the triangles chunk by chunk (``chunks``, from :func:`_chunks`), and pass
     each chunk on to ``then`` if given: the tasks, in draw order.
 
@@ -634,6 +771,11 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
     ``Fragments.helper`` marking the rows the coverage does not hold; the
     coverage itself is then made only with ``keep_coverage`` (for a trace).
     Window z is interpolated only with ``depth`` (something reads it).
+    With ``multisample`` (into a multisampled framebuffer, GL_MULTISAMPLE on)
+    the pixels are those with any sample covered, each with its samples'
+    mask and depths (:mod:`pipeline.gl.stages.multisample`), and their ``centroid``
+    varyings interpolated where llvmpipe puts the centroid; with ``per_sample``
+    (the varyings interpolated at each sample) one fragment per covered sample.
 
     The triangles' planes are set up chunk by chunk (a band of a big triangle
     sets up its one triangle again), never for all of them at once.
@@ -644,17 +786,24 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
     """
     def prepare(lo: int, hi: int, row_lo: int, row_hi: int) -> _Chunk:
         part = _take(tris, lo, hi)
+        table = None
         with out.timed("rasterise"):
-            rows = spans(part, (bounds[0], row_lo, bounds[2], row_hi), ops.row_spans)
+            if multisample:
+                table = sample_spans(part, (bounds[0], row_lo, bounds[2], row_hi), ops.row_spans)
+                rows = table.union
+            else:
+                rows = spans(part, (bounds[0], row_lo, bounds[2], row_hi), ops.row_spans)
             coverage = ops.covered(rows) if keep_coverage or not quads else None
         if not quads:
             with out.timed("interpolate"):
-                return _Chunk(lo, coverage, interpolate(coverage, part, interpolation, depth, ops.evaluate_planes))
+                fragments = interpolate(coverage, part, interpolation, depth, ops.evaluate_planes, table is not None)
+            return _chunk(lo, coverage, fragments, coverage, part, table, interpolation, centroid, per_sample)
         with out.timed("quads"):
             grown, helper = quad_coverage(rows)
         with out.timed("interpolate"):
-            fragments = interpolate(grown, part, interpolation, depth, ops.evaluate_planes)
-        return _Chunk(lo, coverage, replace(fragments, helper=helper))
+            fragments = replace(interpolate(grown, part, interpolation, depth, ops.evaluate_planes, table is not None),
+                                helper=helper)
+        return _chunk(lo, coverage, fragments, grown, part, table, interpolation, centroid, per_sample)
 
     def task(*chunk: int) -> Any:
         prepared = prepare(*chunk)
@@ -666,6 +815,47 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
         if len(pending) > ahead:
             yield pending.popleft()
     yield from pending
+
+
+def _per_sample(fb: Framebuffer, state: RenderState, program: Program) -> frozenset[str] | None:
+    """Into a multisampled framebuffer: the varyings interpolated at each sample when the fragment shader
+    runs once per sample (GL_SAMPLE_SHADING with glMinSampleShading above 1/4: all of them; a shader reading
+    gl_SampleID or gl_SamplePosition, or with ``sample`` inputs: those); None when it runs once per pixel."""
+    if not (fb.samples and state.multisample):
+        return None
+    if state.min_sample_shading is not None and np.ceil(np.float32(state.min_sample_shading) * fb.samples) > 1:
+        return frozenset(name for name, how in program.interpolation.items() if how != "flat")
+    if program.shades_per_sample:
+        if needs_quads(program.fragment):
+            raise InputError("a fragment shader run per sample (gl_SampleID, gl_SamplePosition, sample inputs or "
+                             "min_sample_shading) that takes derivatives is not modelled here")
+        return program.sample_inputs
+    return None
+
+
+def _chunk(lo: int, coverage: r.Coverage | None, fragments: r.Fragments, shaded_coverage: r.Coverage,
+           tris: r.WindowPrimitives, table: SampleSpans | None, interpolation: Mapping[str, str],
+           centroid: frozenset[str], per_sample: frozenset[str] | None = None) -> _Chunk:
+    """A chunk of ``fragments`` (of ``shaded_coverage``); multisampled (``table``), with the samples their
+    triangles cover and the window z at each, and what their ``centroid`` varyings need; a pixel of the
+    union of the samples' spans that no sample covers is dropped (in quads: made a helper)."""
+    if table is None:
+        return _Chunk(lo, coverage, fragments)
+    mask = coverage_masks(table, shaded_coverage, of_union=fragments.helper is None)
+    tri_planes = with_planes(tris, interpolation, 0.0).planes
+    t = shaded_coverage.triangle
+    depth = sample_depths(tri_planes[:, :1], t, shaded_coverage.x, shaded_coverage.y)
+    if tris.depth_offset is not None:                          # polygon offset, after the z plane
+        depth += tris.depth_offset[t]
+    out = replace(fragments, sample_mask=mask, sample_depth=depth)
+    if fragments.helper is not None:
+        out = replace(out, helper=fragments.helper | (mask == 0))
+    elif not mask.all():
+        out, t = _select(out, mask != 0), t[mask != 0]
+    if per_sample is not None:
+        out, t = per_sample_fragments(out, t, tri_planes, value_layout(tris, interpolation), per_sample)
+    inputs = CentroidInputs(tri_planes, value_layout(tris, interpolation), centroid, t) if centroid else None
+    return _Chunk(lo, coverage, out, centroid=inputs)
 
 
 def _chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list[tuple[int, int, int, int]]:
@@ -751,7 +941,11 @@ def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:
     return r.Fragments(kept(f.x), kept(f.y), depth, kept(f.inv_w), kept(f.front_facing),
                        kept(f.primitive_id), {k: kept(v) for k, v in f.varyings.items()},
                        None if f.point_coord is None else kept(f.point_coord),
-                       None if f.helper is None else kept(f.helper))
+                       None if f.helper is None else kept(f.helper),
+                       None if f.sample_mask is None else kept(f.sample_mask),
+                       None if f.sample_depth is None else np.compress(keep, f.sample_depth, axis=1),
+                       None if f.sample_id is None else kept(f.sample_id),
+                       None if f.sample_position is None else kept(f.sample_position))
 
 
 class _CallableModule(types.ModuleType):

@@ -33,6 +33,10 @@ COLOR_FORMATS = {"rgba8": (4, np.uint8, "unorm"), "srgb8_alpha8": (4, np.uint8, 
                  "r32i": (1, np.int32, "int"), "rgba32i": (4, np.int32, "int"),
                  "r32ui": (1, np.uint32, "int"), "rgba32ui": (4, np.uint32, "int")}
 MAX_DRAW_BUFFERS = 8        # GL_MAX_COLOR_ATTACHMENTS as llvmpipe reports it (and GL_MAX_DRAW_BUFFERS)
+# GL_MAX_SAMPLES as llvmpipe reports it; it has one multisampled count, so glRenderbufferStorageMultisample
+# with 1 to 4 samples makes 4 (GL_SAMPLES reads 4), and 0 a single-sample buffer.
+MAX_SAMPLES = 4
+
 # The texture formats a depth attachment may be, as the framebuffer's depth format they stand for.
 DEPTH_TEXTURE_FORMATS = {"depth_component16": "depth16", "depth_component24": "depth24",
                          "depth_component32f": "depth32f"}
@@ -107,11 +111,18 @@ class Framebuffer:
     of a larger frame (a tile), and a draw into it with the larger frame's viewport rasterises and shades
     in the larger frame's window coordinates, only inside the window, so its pixels are the larger frame's
     bit for bit, with memory for the window alone.
+
+    ``samples`` is glRenderbufferStorageMultisample's: 0 (the default) a
+    single-sample framebuffer, 1 to :data:`MAX_SAMPLES` one of 4 samples a pixel
+    (llvmpipe's only count; ``fb.samples`` is GL_SAMPLES, 0 or 4). A
+    multisampled one holds every sample: ``fb.color`` (H, W, 4 samples, 4),
+    ``fb.depth`` and ``fb.stencil`` (H, W, 4); as in GL it is read by a blit
+    to a single-sample framebuffer (:func:`pipeline.gl.pixels.blit`, the resolve).
     """
 
     def __init__(self, width: int, height: int, depth: str | TextureImage = "depth32f",
                  color: str | TextureImage | tuple[str | TextureImage, ...] = "rgba8",
-                 origin: tuple[int, int] = (0, 0)) -> None:
+                 origin: tuple[int, int] = (0, 0), samples: int = 0) -> None:
         for name, value in (("width", width), ("height", height), ("origin x", origin[0]), ("origin y", origin[1])):
             integer(f"framebuffer {name}", value, int(name in ("width", "height")), MAX_SIZE)
         depth_image = depth if isinstance(depth, TextureImage) else None
@@ -129,33 +140,58 @@ class Framebuffer:
             raise InputError(f"framebuffer color must be a format or a tuple of 1 to {MAX_DRAW_BUFFERS} formats "
                              f"(GL_MAX_COLOR_ATTACHMENTS), each one of {', '.join(COLOR_FORMATS)} or a colour "
                              f"TextureImage, got {shown(color)}")
-        self.width, self.height = int(width), int(height)
-        self.origin = (int(origin[0]), int(origin[1]))
+        samples = integer("framebuffer samples (GL_MAX_SAMPLES)", samples, 0, MAX_SAMPLES)
         # The attached texture images: colour attachment i (or "depth") -> its image, written back after each
         # draw and clear (GL shares the storage).
-        self.images: dict[int | str, TextureImage] = {i: f for i, f in enumerate(given) if isinstance(f, TextureImage)}
+        images: dict[int | str, TextureImage] = {i: f for i, f in enumerate(given) if isinstance(f, TextureImage)}
         if depth_image is not None:
-            self.images["depth"] = depth_image
-        for key, image in self.images.items():
-            if image.size != (self.width, self.height):
+            images["depth"] = depth_image
+        for key, image in images.items():
+            if samples:
+                raise InputError("a multisampled framebuffer takes no texture images (GL 3.3's are single-sample; "
+                                 "render to a single-sample one, or blit the resolve into it)")
+            if image.size != (int(width), int(height)):
                 raise InputError(f"framebuffer {'depth' if key == 'depth' else f'color[{key}]'} is a "
-                                 f"{image.size[0]}x{image.size[1]} texture image; a {self.width}x{self.height} "
+                                 f"{image.size[0]}x{image.size[1]} texture image; a {width}x{height} "
                                  "framebuffer takes images of its own size (GL would draw into the smallest)")
+        formats = tuple(f.texture.format if isinstance(f, TextureImage) else f for f in given)
+        self._allocate(int(width), int(height), depth, formats, (int(origin[0]), int(origin[1])),
+                       MAX_SAMPLES if samples else 0)
+        self.images = images
+        # A texture image's attachment starts with the texture's content, as GL's shared storage would.
+        for i, image in images.items():
+            if i == "depth":
+                stored = image.data[..., 0]
+                self.depth[...] = unorm_depth_value(stored, self.depth_unorm_bits) if self.depth_unorm_bits \
+                    else stored
+            else:
+                self.attachments[i][...] = image.data
+
+    def _allocate(self, width: int, height: int, depth: str, formats: tuple[str, ...], origin: tuple[int, int],
+                  samples: int) -> None:
+        self.width, self.height = width, height
+        self.origin = origin
         self.depth_format = depth
         self.depth_unorm_bits, has_stencil = DEPTH_FORMATS[depth]
-        self.color_formats = tuple(f.texture.format if isinstance(f, TextureImage) else f for f in given)
-        # Attachment i: (H, W, components) of its storage type; fb.color is attachment 0. A texture image's
-        # starts with the texture's content, as GL's shared storage would.
-        self.attachments = [self.images[i].data.copy() if i in self.images else
-                            np.zeros((self.height, self.width, COLOR_FORMATS[f][0]), dtype=COLOR_FORMATS[f][1])
-                            for i, f in enumerate(self.color_formats)]
+        self.color_formats = formats
+        self.samples = samples
+        self.images: dict[int | str, TextureImage] = {}      # set by __init__: the attached texture images
+        self.sample_buffer: Framebuffer | None = None
+        if samples:
+            # The samples side by side: sample s of pixel (x, y) is pixel (S x + s, y) of a framebuffer
+            # S times as wide, which the per-fragment stages write as any other; the views are (H, W, S, ...).
+            inner = self.sample_buffer = Framebuffer.__new__(Framebuffer)
+            inner._allocate(width * samples, height, depth, formats, (origin[0] * samples, origin[1]), 0)
+            self.attachments = [a.reshape(height, width, samples, -1) for a in inner.attachments]
+            self.depth = inner.depth.reshape(height, width, samples)
+            self.stencil = None if inner.stencil is None else inner.stencil.reshape(height, width, samples)
+        else:
+            # Attachment i: (H, W, components) of its storage type; fb.color is attachment 0.
+            self.attachments = [np.zeros((height, width, COLOR_FORMATS[f][0]), dtype=COLOR_FORMATS[f][1])
+                                for f in formats]
+            self.depth = np.ones((height, width), dtype=np.float32)
+            self.stencil = np.zeros((height, width), dtype=np.uint8) if has_stencil else None
         self.color = self.attachments[0]
-        self.depth = np.ones((self.height, self.width), dtype=np.float32)
-        if depth_image is not None:
-            stored = depth_image.data[..., 0]
-            self.depth[...] = (unorm_depth_value(stored, self.depth_unorm_bits) if self.depth_unorm_bits
-                               else stored)
-        self.stencil = np.zeros((self.height, self.width), dtype=np.uint8) if has_stencil else None
         self._scratch: np.ndarray | None = None
 
     def write_images(self) -> None:
@@ -176,12 +212,14 @@ class Framebuffer:
             extra += f", texture images at {', '.join(str(k) for k in self.images)}"
         if any(self.origin):
             extra += f", origin={self.origin}"
+        if self.samples:
+            extra += f", samples={self.samples}"
         return f"Framebuffer({self.width}, {self.height}{extra})"
 
     @property
     def plain(self) -> bool:
         """One RGBA8 colour attachment: what the compiled twins and the fast write paths take."""
-        return self.color_formats == ("rgba8",)
+        return self.color_formats == ("rgba8",) and not self.samples
 
     def clear(self, color: ArrayLike | None = (0.0, 0.0, 0.0, 1.0), depth: float | None = 1.0,
               stencil: int | None = None, scissor: tuple[int, int, int, int] | None = None) -> None:
@@ -237,6 +275,7 @@ class Framebuffer:
         unless asked). GL shares the storage; this takes the attachment's content as it is now, which is
         what a later draw samples when nothing writes the attachment in between."""
         settings = {"min_filter": "nearest", **settings}
+        self._single_sample()
         if attachment == "depth":
             return Texture(self.depth[..., None], format="depth_component32f", **settings)  # type: ignore[arg-type]
         integer("texture attachment (or 'depth')", attachment, 0, len(self.attachments) - 1)
@@ -245,6 +284,12 @@ class Framebuffer:
             raise InputError(f"a {fmt} attachment cannot be sampled here yet: textures take "
                              f"{', '.join(f for f in COLOR_FORMATS if f in FORMATS)}")
         return Texture(self.attachments[attachment], format=fmt, **settings)  # type: ignore[arg-type]
+
+    def _single_sample(self) -> None:
+        """A multisampled framebuffer is read as GL reads one: resolved by a blit first."""
+        if self.samples:
+            raise InputError(f"{self!r} is multisampled: resolve it first with pl.blit(fb, single_sample_fb) "
+                             f"(glBlitFramebuffer), as GL reads one")
 
     def depth_bits(self) -> np.ndarray:
         """The depth buffer's stored integers (H, W) uint32, for the unsigned normalised formats."""
@@ -260,6 +305,7 @@ class Framebuffer:
 
     def image(self) -> np.ndarray:
         """The colour buffer top row first, as image files store it."""
+        self._single_sample()
         return self.color[::-1].copy()
 
     def target_image(self, attachment: int) -> np.ndarray:
@@ -272,6 +318,7 @@ class Framebuffer:
 
     def depth_image(self) -> np.ndarray:
         """The depth buffer (H, W, 1) float32, top row first."""
+        self._single_sample()
         return self.depth[::-1, :, None].copy()
 
     def save(self, path: str | os.PathLike[str], depth: bool = False) -> Path:

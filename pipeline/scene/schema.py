@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
 
-from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS, MAX_SIZE
+from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS, MAX_SAMPLES, MAX_SIZE
 from pipeline.gl.state import (
     BLEND_EQUATIONS,
     BLEND_FACTORS,
@@ -327,6 +327,7 @@ class StateSpec(Table):
     polygon_offset: tuple[Number, Number] | None = None
     polygon_offset_modes: tuple[Literal[POLYGON_MODES], ...] = ("fill",)   # type: ignore[valid-type]
     depth_clamp: bool = False
+    multisample: bool = True                                  # GL_MULTISAMPLE, with [output] samples
 
     @model_validator(mode="after")
     def _back_needs_front(self) -> StateSpec:
@@ -417,8 +418,10 @@ class SceneObject(Table):
 
 class Output(Table):
     """The image: size in pixels, the colour it is cleared to (RGB or RGBA in [0, 1]), the depth buffer's
-    format (one with stencil for objects with a stencil test) and the colour targets' formats: the first is
-    the picture (8-bit RGBA), the others more render targets (``layout(location = n) out``), saved as EXR."""
+    format (one with stencil for objects with a stencil test), the colour targets' formats (the first is
+    the picture, 8-bit RGBA; the others more render targets, ``layout(location = n) out``, saved as EXR) and
+    its samples (0: one a pixel; 1 to 4: llvmpipe's 4, drawn multisampled and resolved as glBlitFramebuffer
+    resolves; with the picture as the one target)."""
 
     width: Size = 640
     height: Size = 480
@@ -433,6 +436,15 @@ class Output(Table):
         if color[0] not in ("rgba8", "srgb8_alpha8"):
             raise ValueError(f"the first colour target is the picture: rgba8 or srgb8_alpha8, got {color[0]!r}")
         return color
+
+    samples: Annotated[int, Strict(), Field(ge=0, le=MAX_SAMPLES)] = 0
+
+    @model_validator(mode="after")
+    def _one_target_multisampled(self) -> Output:
+        if self.samples and len(self.color) > 1:
+            raise ValueError(f"an output with samples = {self.samples} has the picture as its one colour target "
+                             f"(the resolve is of the picture), got color = {list(self.color)}")
+        return self
 
 
 class RenderPass(Table):
