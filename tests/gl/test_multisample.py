@@ -218,7 +218,7 @@ def test_sample_state_is_checked_when_made():
             RenderState(**{name: 1})
     with pytest.raises(InputError, match="GL_MAX_SAMPLES"):
         Framebuffer(4, 4, samples=8)
-    with pytest.raises(InputError, match="samples"):
+    with pytest.raises(InputTypeError, match="samples"):
         Framebuffer(4, 4, samples=True)
     assert Framebuffer(4, 4, samples=0).samples == 0 and Framebuffer(4, 4, samples=1).samples == 4
 
