@@ -32,6 +32,7 @@ from pipeline.gl.stages import per_fragment, raster
 from pipeline.gl.stages import records as r
 from pipeline.gl.stages.clip import clip_lines, clip_points, clip_triangles
 from pipeline.gl.stages.cull import cull, snapped_area
+from pipeline.gl.stages.fetch import NUMPY_INDEXING, Indexing
 from pipeline.gl.stages.fragment import writes_depth_or_discards
 from pipeline.gl.stages.interpolate import PlaneValues, plane_values
 from pipeline.gl.stages.ndc import perspective_divide
@@ -65,6 +66,22 @@ class Stage:
     name: str
     record: str
     run: Callable[[DrawContext, Mapping[str, Any]], Any]
+    fused: bool = False     # the work of several stages in one pass: run gives their records as a dict
+
+
+class ClipCounts(NamedTuple):
+    """What clipping counts: the primitives it dropped as non-finite, and how many it left."""
+
+    dropped_nonfinite: np.ndarray        # primitive ids
+    clipped_primitives: int
+
+
+def clip_counts(records: Mapping[str, Any]) -> ClipCounts:
+    """The clip stage's counts, from its record or, where a fused front end made none, from that stage."""
+    clipped = records.get("clipped")
+    if clipped is None:
+        return records["clip_counts"]
+    return ClipCounts(clipped.dropped_nonfinite, len(clipped.primitive_id))
 
 
 def _clip(clipper: Callable) -> Callable[[DrawContext, Mapping[str, Any]], r.ClipPrimitives]:
@@ -75,8 +92,21 @@ def _clip(clipper: Callable) -> Callable[[DrawContext, Mapping[str, Any]], r.Cli
     return run
 
 
-def _ndc(ctx: DrawContext, records: Mapping[str, Any]) -> r.NDCPrimitives:
-    return perspective_divide(records["clipped"])
+def _ndc(divide: Callable[[r.ClipPrimitives], r.NDCPrimitives]) -> Callable[[DrawContext, Mapping[str, Any]],
+                                                                             r.NDCPrimitives]:
+    def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.NDCPrimitives:
+        return divide(records["clipped"])
+    return run
+
+
+def _front_end(ctx: DrawContext, records: Mapping[str, Any]) -> dict[str, Any]:
+    """Clip, divide, viewport and cull of filled triangles in one compiled pass (the untraced compiled chain)."""
+    from pipeline.gl.compiled.front_end import front_end
+
+    s = ctx.state
+    out = front_end(records["shaded"], records["primitives"], ctx.interpolation, s.clip_distances,
+                    s.provoking_vertex, s.depth_clamp, s.viewport, s.depth_range, s.cull, s.front_face)
+    return {"rasterised": out.rasterised, "clip_counts": ClipCounts(out.dropped_nonfinite, out.clipped_primitives)}
 
 
 def _viewport(transform: Callable[..., r.WindowPrimitives]) -> Callable[[DrawContext, Mapping[str, Any]],
@@ -128,6 +158,7 @@ def _line_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimiti
 class EngineOps(NamedTuple):
     """The functions of the stages that have compiled twins, as the chain picked them."""
 
+    perspective_divide: Callable[[r.ClipPrimitives], r.NDCPrimitives]   # the divide (stages.ndc)
     viewport_transform: Callable[..., r.WindowPrimitives]   # the viewport transform (stages.viewport)
     snapped_area: Callable[..., tuple[np.ndarray, np.ndarray]]   # culling's grid and area (stages.cull)
     row_spans: Callable[[Edges], r.Spans]                # rasterisation (stages.raster)
@@ -139,19 +170,19 @@ class EngineOps(NamedTuple):
     write_colors: Callable[..., None]
 
 
-NUMPY_OPS = EngineOps(viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
+NUMPY_OPS = EngineOps(perspective_divide, viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
                         per_fragment.depth_test, per_fragment.color_writes, per_fragment.write_colors)
-COMPILED_STAGES = ("viewport", "cull", "rasterise", "interpolate", "depth test", "blend + write")
+COMPILED_STAGES = ("clip + ndc + viewport + cull", "ndc", "viewport", "cull", "rasterise", "interpolate", "depth test", "blend + write")
 
 
 def _compiled_ops() -> EngineOps:
     from pipeline.gl.compiled import cull as compiled_cull
-    from pipeline.gl.compiled import interpolate
+    from pipeline.gl.compiled import interpolate, ndc
     from pipeline.gl.compiled import per_fragment as compiled_per_fragment
     from pipeline.gl.compiled import raster as compiled_raster
     from pipeline.gl.compiled import viewport as compiled_viewport
 
-    return EngineOps(compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
+    return EngineOps(ndc.perspective_divide, compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
                        compiled_per_fragment.pixel_layers, compiled_per_fragment.depth_test,
                        compiled_per_fragment.color_writes, compiled_per_fragment.write_colors)
 
@@ -190,6 +221,17 @@ def choose_engine(engine: str | None, trace: bool, pixels: int, primitives: int)
     if trace and compiled.asked_for(engine) != "compiled":
         return "numpy", "a traced draw runs the reference stages"
     return chosen, reason
+
+
+def fetch_indexing(engine: str | None, trace: bool, pixels: int, elements: int) -> Indexing:
+    """How vertex fetch reads the indices of a draw of ``elements`` into ``pixels``: compiled on the
+    compiled engine (:func:`choose_engine`), the same results."""
+    chosen, _ = choose_engine(engine, trace, pixels, elements)
+    if chosen == "numpy":
+        return NUMPY_INDEXING
+    from pipeline.gl.compiled.fetch import INDEXING
+
+    return INDEXING
 
 
 def choose_shader_engine(engine: str | None, trace: bool, pixels: int, primitives: int) -> tuple[Engine, str]:
@@ -251,8 +293,11 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
     if mode == "triangles" and state.polygon_mode != "fill":      # glPolygonMode: edges or corners, after culling
         last = (Stage("cull", "culled", _cull(ops.snapped_area)), Stage("polygon mode", "unfilled", _unfilled),
                 Stage(f"{state.polygon_mode} setup", "rasterised", _unfilled_setup))
-    primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc),
+    primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc(ops.perspective_divide)),
                         Stage("viewport", "window", _viewport(ops.viewport_transform)), *last)
+    if chosen == "compiled" and not trace and mode == "triangles" and state.polygon_mode == "fill":
+        # No record between assembly and the rasteriser is kept: the four stages run as one pass.
+        primitive_stages = (Stage("clip + ndc + viewport + cull", "rasterised", _front_end, fused=True),)
     if mode == "triangles" and state.polygon_offset is not None and state.polygon_mode == "fill":
         # GL_POLYGON_OFFSET_FILL offsets filled triangles only: polygon mode's lines and points would need
         # GL_POLYGON_OFFSET_LINE or _POINT, which are not modelled.

@@ -32,7 +32,15 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError
-from pipeline.gl.chain import Chain, DrawContext, EngineOps, build_chain, choose_shader_engine
+from pipeline.gl.chain import (
+    Chain,
+    DrawContext,
+    EngineOps,
+    build_chain,
+    choose_shader_engine,
+    clip_counts,
+    fetch_indexing,
+)
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.stages import records as r
@@ -191,8 +199,9 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     out = DrawTrace()
     with out.timed("fetch"):
         restart = restart_index(indices, state.primitive_restart, state.primitive_restart_fixed_index)
+        indexing = fetch_indexing(engine, trace, fb.width * fb.height, 0 if indices is None else np.size(indices))
         vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current,
-                         restart_index=restart, **command)
+                         restart_index=restart, indexing=indexing, **command)
     with out.timed("vertex shader"):
         shader_engine, _ = choose_shader_engine(engine, trace, fb.width * fb.height, len(vertices.vertex_id))
         shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
@@ -236,8 +245,10 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:
         with out.timed(stage.name):
-            records[stage.record] = stage.run(ctx, records)
-    clipped, rasterised = records["clipped"], records["rasterised"]
+            made = stage.run(ctx, records)
+            records.update(made if stage.fused else {stage.record: made})
+    clipped, rasterised = records.get("clipped"), records["rasterised"]
+    dropped, clipped_primitives = clip_counts(records)
     vx, vy, vw, vh = viewport
     window = (ox, oy, ox + fb.width, oy + fb.height)         # the framebuffer's pixels, in window coordinates
     bounds = (max(vx, window[0]), max(vy, window[1]), min(vx + vw, window[2]), min(vy + vh, window[3]))
@@ -250,7 +261,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         sx, sy, sw, sh = state.scissor
         bounds = (max(bounds[0], sx), max(bounds[1], sy), min(bounds[2], sx + sw), min(bounds[3], sy + sh))
         bounds = (bounds[0], bounds[1], max(bounds[2], bounds[0]), max(bounds[3], bounds[1]))
-    out.counts.update(dropped_nonfinite=len(clipped.dropped_nonfinite), clipped_primitives=len(clipped.primitive_id),
+    out.counts.update(dropped_nonfinite=len(dropped), clipped_primitives=clipped_primitives,
                       culled=len(rasterised.culled), rasterised_triangles=len(rasterised.primitive_id))
     out.chain = chain
     if trace:

@@ -440,9 +440,9 @@ def test_every_stage_a_chain_can_have_has_its_space_and_diff_rows():
     from pipeline.debug.session import _DIFF_ROWS, _SPACE_OF_STAGE
     from pipeline.gl.chain import build_chain
 
-    plain = pl.Program(VS, FS)
-    chains = [build_chain(mode, pl.RenderState(), plain) for mode in ("points", "lines", "triangles")]
-    chains += [build_chain("triangles", pl.RenderState(polygon_mode=m, polygon_offset=(1.0, 1.0)), plain)
+    plain = pl.Program(VS, FS)       # traced chains, as the debugger has them (untraced ones may fuse stages)
+    chains = [build_chain(mode, pl.RenderState(), plain, trace=True) for mode in ("points", "lines", "triangles")]
+    chains += [build_chain("triangles", pl.RenderState(polygon_mode=m, polygon_offset=(1.0, 1.0)), plain, trace=True)
                for m in ("fill", "line", "point")]
     names = {name for chain in chains for name in chain.names if name != "blend + write"}
     assert {"polygon mode", "polygon offset", "point setup", "line setup"} <= names

@@ -20,7 +20,8 @@ base vertex is added, ends the primitive there and starts another.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -56,7 +57,7 @@ def fetch(attributes: Mapping[str, ArrayLike], indices: ArrayLike | None = None,
           first: Counts = 0, count: Counts = None, inputs: Mapping[str, Slot] | None = None,
           current: Mapping[str, ArrayLike] | None = None, instances: int = 1, base_instance: int = 0,
           base_vertex: Counts = 0, divisors: Mapping[str, int] | None = None,
-          restart_index: int | None = None) -> Vertices:
+          restart_index: int | None = None, indexing: Indexing | None = None) -> Vertices:
     """glDrawArrays(first, count) or glDrawElements(indices[first:first + count]), and their instanced,
     base-vertex and multi-draw forms (module docstring), as a Vertices record.
 
@@ -65,6 +66,7 @@ def fetch(attributes: Mapping[str, ArrayLike], indices: ArrayLike | None = None,
     those inputs, bound by GL's rules (module docstring); ``current`` sets
     the current value of inputs given no array. ``divisors`` maps attribute
     names to glVertexAttribDivisor (0, per vertex, for those not named).
+    ``indexing`` reads the indices (:class:`Indexing`; the NumPy one by default).
     """
     arrays = {name: np.asarray(a) for name, a in attributes.items()}
     divisors = dict(divisors or {})
@@ -91,11 +93,12 @@ def fetch(attributes: Mapping[str, ArrayLike], indices: ArrayLike | None = None,
         n = int(np.max(np.add(first, count), initial=0))   # no per-vertex arrays: inputs read current values
     else:
         raise InputError("draw needs at least one vertex attribute array, or count= to draw without any")
-    sequence, runs = _sequence(n, indices, first, count, base_vertex, restart_index)
+    indexing = indexing or NUMPY_INDEXING
+    sequence, runs = _sequence(n, indices, first, count, base_vertex, restart_index, indexing)
     if inputs is not None:
         arrays = _bind(arrays, n, inputs, current or {}, divisors)
     if instances == 1 and base_instance == 0 and not any(divisors.values()) \
-            and len(sequence) and np.bincount(sequence, minlength=n).all():
+            and indexing.uses_every_vertex(sequence, n):
         # Every vertex is used (the usual indexed mesh): keep the arrays, no sort.
         return Vertices(arrays, np.arange(n, dtype=np.int32), sequence, runs)
     used, elements = np.unique(sequence, return_inverse=True)
@@ -163,7 +166,7 @@ def _draws(first: Counts, count: Counts, base_vertex: Counts) -> list[tuple[int,
 
 
 def _sequence(n: int, indices: ArrayLike | None, first: Counts, count: Counts, base_vertex: Counts,
-              restart_index: int | None) -> tuple[np.ndarray, np.ndarray]:
+              restart_index: int | None, indexing: Indexing) -> tuple[np.ndarray, np.ndarray]:
     """The draw's vertex numbers, in order, and where each run of them (a draw of a multi-draw, or a
     primitive after a restart) starts."""
     draws = _draws(first, count, base_vertex)
@@ -188,32 +191,57 @@ def _sequence(n: int, indices: ArrayLike | None, first: Counts, count: Counts, b
             starts.append(at)
             at += total
             continue
-        raw = idx[start:start + total].astype(np.int64)
-        if restart_index is not None:
-            # GL compares the index as its type holds it: a signed array's -1 is 2^32 - 1 as GL_UNSIGNED_INT.
-            restart = (raw & int(np.iinfo(index_type(idx)).max)) == restart_index
-            cuts = np.flatnonzero(restart)
-            bounds = np.r_[0, cuts + 1]
-            kept = ~restart
-            raw = raw[kept]
-            starts += (at + bounds - np.arange(len(bounds))).tolist()
-        else:
-            starts.append(at)
-        sequence = raw + base
-        bad = (sequence < 0) | (sequence >= n)
-        if bad.any():
-            i = int(np.argmax(bad))
-            where = int(np.flatnonzero(~restart)[i]) if restart_index is not None else i
-            shift = f" + base_vertex {base}" if base else ""
-            raise InputError(f"index {int(raw[i])}{shift} at position {start + where} is out of range for "
-                             f"{n} vertices")
+        sequence, cuts = indexing.draw_elements(idx[start:start + total], start, base, n, restart_index)
+        starts += (at + cuts).tolist()
         parts.append(sequence)
         at += len(sequence)
-    sequence = np.concatenate(parts) if parts else np.zeros(0, np.int64)
+    sequence = (parts[0] if len(parts) == 1 else np.concatenate(parts)) if parts else np.zeros(0, np.int64)
     starts_arr = np.asarray(starts, np.int64)
     # Runs with no vertices start no primitive: keep one start per distinct position below the end.
     starts_arr = np.unique(starts_arr[starts_arr < len(sequence)]) if len(sequence) else np.zeros(1, np.int64)
     return sequence, starts_arr
+
+
+def draw_elements(indices: np.ndarray, start: int, base: int, n: int,
+                  restart_index: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """One draw's vertex numbers from its ``indices`` (those at ``start`` of the index array; restart
+    indices taken out, ``base`` added) and where each of its runs starts among them; an index outside
+    the ``n`` vertices is refused."""
+    raw = indices.astype(np.int64)
+    if restart_index is not None:
+        # GL compares the index as its type holds it: a signed array's -1 is 2^32 - 1 as GL_UNSIGNED_INT.
+        restart = (raw & int(np.iinfo(index_type(indices)).max)) == restart_index
+        cuts = np.flatnonzero(restart)
+        bounds = np.r_[0, cuts + 1]
+        raw = raw[~restart]
+        runs = bounds - np.arange(len(bounds))
+    else:
+        runs = np.zeros(1, np.int64)
+    sequence = raw + base
+    bad = (sequence < 0) | (sequence >= n)
+    if bad.any():
+        i = int(np.argmax(bad))
+        where = int(np.flatnonzero(~restart)[i]) if restart_index is not None else i
+        shift = f" + base_vertex {base}" if base else ""
+        raise InputError(f"index {int(raw[i])}{shift} at position {start + where} is out of range for "
+                         f"{n} vertices")
+    return sequence, runs
+
+
+def uses_every_vertex(sequence: np.ndarray, n: int) -> bool:
+    """Whether the vertex numbers ``sequence`` name each of the ``n`` vertices at least once."""
+    return bool(len(sequence)) and bool(np.bincount(sequence, minlength=n).all())
+
+
+class Indexing(NamedTuple):
+    """How :func:`fetch` reads a draw's indices: these functions or their compiled twins
+    (:mod:`pipeline.gl.compiled.fetch`), the same results."""
+
+    draw_elements: Callable[[np.ndarray, int, int, int, int | None], tuple[np.ndarray, np.ndarray]]
+    uses_every_vertex: Callable[[np.ndarray, int], bool]
+
+
+NUMPY_INDEXING = Indexing(draw_elements, uses_every_vertex)
 
 
 def _bind(arrays: dict[str, np.ndarray], n: int, inputs: Mapping[str, Slot],
@@ -243,9 +271,9 @@ def _bind(arrays: dict[str, np.ndarray], n: int, inputs: Mapping[str, Slot],
             if not 1 <= len(value) <= 4 or not np.all(np.isfinite(value)):
                 raise InputError(f"current value of {name!r} must be 1 to 4 finite numbers, got {shown(current[name])}")
             a = value[None, :]
-        filled = np.empty((len(a), comps), slot.dtype)
-        filled[:] = np.asarray(DEFAULT_CURRENT[:comps]).astype(slot.dtype)
         k = min(comps, a.shape[1])
+        filled = np.empty((len(a), comps), slot.dtype)
+        filled[:, k:] = np.asarray(DEFAULT_CURRENT[k:comps]).astype(slot.dtype)
         filled[:, :k] = a[:, :k]
         if len(filled) != n and not divisors.get(name):
             filled = np.ascontiguousarray(np.broadcast_to(filled, (n, comps)))

@@ -1,0 +1,62 @@
+"""Compiled twin of vertex fetch's index reading (:class:`pipeline.gl.stages.fetch.Indexing`): one pass over
+a draw's indices for the restart test, the base vertex and the range check, and one over the vertex
+numbers to see whether every vertex is used, instead of a NumPy pass for each."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from pipeline.gl.stages import fetch as numpy_stage
+from pipeline.gl.stages.fetch import Indexing, index_type
+
+
+@numba.njit(cache=True, nogil=True)
+def _elements(indices, base, n, restart, mask, sequence, runs):  # pragma: no cover - compiled
+    """Vertex numbers into ``sequence`` and run starts into ``runs``; (-1, 0) at the first index out of
+    range, else how many of each were written."""
+    kept, cut = 0, 1
+    runs[0] = 0
+    for i in range(indices.shape[0]):
+        raw = np.int64(indices[i])
+        if restart >= 0 and (raw & mask) == restart:
+            runs[cut] = kept
+            cut += 1
+            continue
+        vertex = raw + base
+        if vertex < 0 or vertex >= n:
+            return -1, 0
+        sequence[kept] = vertex
+        kept += 1
+    return kept, cut
+
+
+@numba.njit(cache=True, nogil=True)
+def _every_vertex(sequence, n):  # pragma: no cover - compiled
+    seen = np.zeros(n, np.bool_)
+    missing = n
+    for v in sequence:
+        if not seen[v]:
+            seen[v] = True
+            missing -= 1
+    return missing == 0
+
+
+def draw_elements(indices: np.ndarray, start: int, base: int, n: int,
+                  restart_index: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """Bit for bit :func:`pipeline.gl.stages.fetch.draw_elements` (its error for an index out of range too)."""
+    mask = int(np.iinfo(index_type(indices)).max)
+    restart = -1 if restart_index is None or not 0 <= restart_index <= mask else restart_index
+    sequence, runs = np.empty(len(indices), np.int64), np.empty(len(indices) + 1, np.int64)
+    kept, cuts = _elements(indices, np.int64(base), np.int64(n), np.int64(restart), np.int64(mask), sequence, runs)
+    if kept < 0:
+        return numpy_stage.draw_elements(indices, start, base, n, restart_index)     # which raises, as it words it
+    return sequence[:kept], runs[:cuts if restart_index is not None else 1]
+
+
+def uses_every_vertex(sequence: np.ndarray, n: int) -> bool:
+    """Bit for bit :func:`pipeline.gl.stages.fetch.uses_every_vertex`."""
+    return bool(len(sequence)) and bool(_every_vertex(sequence, n))
+
+
+INDEXING = Indexing(draw_elements, uses_every_vertex)

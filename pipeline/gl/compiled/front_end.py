@@ -1,0 +1,228 @@
+"""The triangle front end of the untraced compiled chain in one pass: clip, divide, viewport and cull.
+
+Bit for bit what the NumPy stages :func:`pipeline.gl.stages.clip.clip_triangles`,
+:func:`~pipeline.gl.stages.ndc.perspective_divide`,
+:func:`~pipeline.gl.stages.viewport.viewport_transform` and
+:func:`~pipeline.gl.stages.cull.cull` give for filled triangles, with the same
+counts. The divide, the viewport transform and the snap to the 1/256 grid
+are functions of one vertex alone, so they run once per vertex here rather
+than once per corner of every triangle, and only the triangles culling
+keeps are gathered. Each vertex's outcode (a bit per plane it is outside,
+the clipper's test) comes from the same pass; a triangle outside one plane
+entirely is rejected and one that crosses a plane goes to the NumPy clipper
+(Mesa's rules, kept in one place), alone with the others that cross, its
+fan triangles through the compiled divide, viewport and cull, and back
+into draw order. In the usual draw no triangle crosses and nothing is
+clipped at all.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import NamedTuple
+
+import numba
+import numpy as np
+
+from pipeline.gl.compiled.ndc import window_and_grid
+from pipeline.gl.stages.clip import CLIP_DISTANCE, _planes, clip_triangles
+from pipeline.gl.stages.records import ClipPrimitives, Primitives, ShadedVertices, WindowPrimitives
+from pipeline.gl.stages.viewport import scale_and_translate
+
+F32 = np.float32
+# What the triangle pass finds for each triangle.
+DROPPED, REJECTED, CROSSING, CULLED, FRONT, BACK = range(6)
+CULL_CODES = {"none": 0, "back": 1, "front": 2, "both": 3}
+
+
+class FrontEnd(NamedTuple):
+    """What the fused stage gives: the triangles to rasterise, and what clipping would have counted."""
+
+    rasterised: WindowPrimitives
+    dropped_nonfinite: np.ndarray        # primitive ids of the primitives with a non-finite vertex
+    clipped_primitives: int              # how many triangles clipping leaves (ClipPrimitives' length)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _vertices(pos, clip_distance, signs, axes, user, scale, translate,
+              code, finite, inv_w, window, fixed):  # pragma: no cover - compiled
+    """Per vertex: finite (position and enabled clip distances), the outcode over the planes (bit b: the
+    plane signs[b], axes[b] as clip._distance measures it, < 0), and the divide, viewport and snap."""
+    for i in range(pos.shape[0]):
+        ok = True
+        for a in range(4):
+            ok = ok and np.isfinite(pos[i, a])
+        for u in user:
+            ok = ok and np.isfinite(clip_distance[i, u])
+        finite[i] = ok
+        bits = 0
+        for b in range(signs.shape[0]):
+            if signs[b] == 0:
+                dp = np.float32(clip_distance[i, axes[b]])
+            elif signs[b] > 0:
+                dp = pos[i, axes[b]] + pos[i, 3]
+            else:
+                dp = -pos[i, axes[b]] + pos[i, 3]
+            if dp < 0:
+                bits |= 1 << b
+        code[i] = bits
+        window_and_grid(pos, i, scale, translate, False, inv_w, window, fixed)
+
+
+@numba.njit(cache=True, nogil=True)
+def _triangles(vertices, code, finite, fixed, cull, ccw, status):  # pragma: no cover - compiled
+    """Per triangle: DROPPED (a non-finite vertex), REJECTED (outside one plane), CROSSING, else its
+    facing from the signed area on the grid and whether culling drops it; returns how many cross."""
+    crossing = 0
+    for t in range(vertices.shape[0]):
+        a, b, c = vertices[t, 0], vertices[t, 1], vertices[t, 2]
+        if not (finite[a] and finite[b] and finite[c]):
+            status[t] = DROPPED
+        elif code[a] & code[b] & code[c]:
+            status[t] = REJECTED
+        elif code[a] | code[b] | code[c]:
+            status[t] = CROSSING
+            crossing += 1
+        else:
+            status[t] = _facing(fixed[a, 0], fixed[a, 1], fixed[b, 0], fixed[b, 1], fixed[c, 0], fixed[c, 1],
+                                cull, ccw)
+    return crossing
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _facing(x0, y0, x1, y1, x2, y2, cull, ccw):  # pragma: no cover - compiled
+    """CULLED, FRONT or BACK for a triangle on the grid, as stages.cull.cull decides."""
+    area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+    front = area > 0 if ccw else area < 0
+    if area == 0 or cull == 3 or (cull == 1 and not front) or (cull == 2 and front):
+        return CULLED
+    return FRONT if front else BACK
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _fan(pos, made, scale, translate, cull, ccw, inv_w, window, fixed, status):  # pragma: no cover - compiled
+    """The clipper's triangles (T, 3, 4), each corner divided, transformed (two roundings for the corners
+    the clipper made, as stages.viewport) and snapped, then measured and culled."""
+    flat = pos.reshape(-1, 4)
+    for t in range(pos.shape[0]):
+        for v in range(3):
+            window_and_grid(flat, 3 * t + v, scale, translate, made[t, v], inv_w, window, fixed)
+        k = 3 * t
+        status[t] = _facing(fixed[k, 0], fixed[k, 1], fixed[k + 1, 0], fixed[k + 1, 1], fixed[k + 2, 0],
+                            fixed[k + 2, 1], cull, ccw)
+
+
+def front_end(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
+              user_planes: tuple[int, ...], provoking_vertex: str, depth_clamp: bool,
+              viewport: tuple[int, int, int, int], depth_range: tuple[float, float], cull: str,
+              front_face: str) -> FrontEnd:
+    """Filled triangles from assembly to the rasteriser: the NumPy chain's clip, ndc, viewport and cull
+    records' end, bit for bit (module docstring)."""
+    flat = {k for k, v in interpolation.items() if v == "flat"}
+    planes = _planes(user_planes, depth_clamp)
+    signs = np.array([s for s, _ in planes], np.int64)
+    axes = np.array([a for _, a in planes], np.int64)
+    scale, translate = scale_and_translate(viewport, depth_range)
+    pos = np.ascontiguousarray(shaded.pos_clip, F32)
+    n = len(pos)
+    distances = shaded.varyings.get(CLIP_DISTANCE)
+    distances = np.zeros((n, 1), F32) if distances is None else np.ascontiguousarray(distances.reshape(n, -1))
+    code, finite = np.empty(n, np.int64), np.empty(n, np.bool_)
+    inv_w, window, fixed = np.empty(n, F32), np.empty((n, 3), F32), np.empty((n, 2), np.int64)
+    _vertices(pos, distances, signs, axes, np.array(user_planes, np.int64), scale, translate,
+              code, finite, inv_w, window, fixed)
+    vertices = np.ascontiguousarray(primitives.vertices, np.int64)
+    prim = primitives.primitive_id
+    status = np.empty(len(vertices), np.int8)
+    ccw, mode = front_face == "ccw", CULL_CODES[cull]
+    crossing = _triangles(vertices, code, finite, fixed, mode, ccw, status)
+
+    kept = np.flatnonzero(status >= FRONT)
+    corners = np.take(vertices, kept, axis=0)                       # (K, 3) vertex rows
+    provoking_row = corners[:, 0 if provoking_vertex == "first" else 2]
+    k = len(kept)
+    pos_window, inv_w_kept, fixed_kept = np.empty((k, 3, 3), F32), np.empty((k, 3), F32), np.empty((k, 3, 2), np.int64)
+    _gather(corners, window, inv_w, fixed, pos_window, inv_w_kept, fixed_kept)
+    parts = [WindowPrimitives(pos_window, inv_w_kept, status[kept] == FRONT,
+                              _corner_values({k: a for k, a in shaded.varyings.items() if k not in flat}, corners),
+                              {k: np.take(a, provoking_row, axis=0) for k, a in shaded.varyings.items() if k in flat},
+                              np.take(prim, kept), prim[status == CULLED], fixed_kept)]
+    clipped = int(np.count_nonzero(status >= CULLED))
+    if crossing:
+        cut = np.flatnonzero(status == CROSSING)
+        pieces = clip_triangles(shaded, Primitives("triangles", vertices[cut], prim[cut]), interpolation,
+                                user_planes, provoking_vertex, depth_clamp=depth_clamp)
+        parts.append(_window_and_cull(pieces, scale, translate, mode, ccw))
+        clipped += len(pieces.primitive_id)
+        parts = [_in_draw_order(parts)]
+    return FrontEnd(parts[0], prim[status == DROPPED], clipped)
+
+
+@numba.njit(cache=True, nogil=True)
+def _gather(corners, window, inv_w, fixed, out_window, out_inv_w, out_fixed):  # pragma: no cover - compiled
+    """The kept triangles' corners: window position, 1/w and grid position of each corner's vertex."""
+    for t in range(corners.shape[0]):
+        for v in range(3):
+            i = corners[t, v]
+            out_inv_w[t, v] = inv_w[i]
+            for a in range(3):
+                out_window[t, v, a] = window[i, a]
+            out_fixed[t, v, 0] = fixed[i, 0]
+            out_fixed[t, v, 1] = fixed[i, 1]
+
+
+@numba.njit(cache=True, nogil=True)
+def _gather_rows(corners, source, out):  # pragma: no cover - compiled
+    """out[3 t + v] = source[corners[t, v]]: the rows of an (N, C) array at the corners, in one pass."""
+    for t in range(corners.shape[0]):
+        for v in range(3):
+            i = corners[t, v]
+            for c in range(source.shape[1]):
+                out[3 * t + v, c] = source[i, c]
+
+
+def _corner_values(varyings: dict[str, np.ndarray], corners: np.ndarray) -> dict[str, np.ndarray]:
+    """Each varying at the corners (K, 3) of the kept triangles, (K, 3, ...) as np.take gives it: the
+    float32 ones compiled, any other type by np.take."""
+    out = {}
+    for name, a in varyings.items():
+        if a.dtype != F32 or not len(corners):
+            out[name] = np.take(a, corners, axis=0)
+            continue
+        out[name] = np.empty((len(corners), 3) + a.shape[1:], F32)
+        _gather_rows(corners, np.ascontiguousarray(a).reshape(len(a), -1), out[name].reshape(3 * len(corners), -1))
+    return out
+
+
+def _window_and_cull(clipped: ClipPrimitives, scale: np.ndarray, translate: np.ndarray, mode: int,
+                     ccw: bool) -> WindowPrimitives:
+    """The clipper's triangles through the divide, the viewport and culling (the NumPy stages' bits)."""
+    pos = np.ascontiguousarray(clipped.pos_clip, F32)
+    t = len(pos)
+    made = np.zeros((t, 3), np.bool_) if clipped.clipper_made is None else clipped.clipper_made
+    inv_w, window, fixed = np.empty(3 * t, F32), np.empty((3 * t, 3), F32), np.empty((3 * t, 2), np.int64)
+    status = np.empty(t, np.int8)
+    _fan(pos, np.ascontiguousarray(made), scale, translate, mode, ccw, inv_w, window, fixed, status)
+    keep = status >= FRONT
+    return WindowPrimitives(window.reshape(t, 3, 3)[keep], inv_w.reshape(t, 3)[keep], status[keep] == FRONT,
+                            {k: a[keep] for k, a in clipped.varyings.items()},
+                            {k: a[keep] for k, a in clipped.provoking.items()},
+                            clipped.primitive_id[keep], clipped.primitive_id[~keep], fixed.reshape(t, 3, 2)[keep])
+
+
+def _in_draw_order(parts: list[WindowPrimitives]) -> WindowPrimitives:
+    """The triangles no plane cut and the clipper's, merged by primitive id (a primitive's fan triangles
+    in their order), as the NumPy clipper orders its record; the culled ids likewise."""
+    order = np.argsort(np.concatenate([p.primitive_id for p in parts]), kind="stable")
+    culled = np.concatenate([p.culled for p in parts])
+
+    def merged(arrays: list[np.ndarray]) -> np.ndarray:
+        return np.concatenate(arrays)[order]
+
+    return WindowPrimitives(merged([p.pos_window for p in parts]), merged([p.inv_w for p in parts]),
+                            merged([p.front_facing for p in parts]),
+                            {k: merged([p.varyings[k] for p in parts]) for k in parts[0].varyings},
+                            {k: merged([p.provoking[k] for p in parts]) for k in parts[0].provoking},
+                            merged([p.primitive_id for p in parts]),
+                            culled[np.argsort(culled, kind="stable")],
+                            merged([p.pos_fixed for p in parts]))   # type: ignore[misc]

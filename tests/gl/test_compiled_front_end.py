@@ -1,0 +1,226 @@
+"""The compiled front end (vertex fetch, the fused clip + divide + viewport + cull, the divide) against the
+NumPy stages: random draws of every mode, the same records, counts and framebuffer bits.
+
+Each draw comes from hypothesis: any mode, indexed or not, primitive restart,
+instancing with a divisor, base vertex, two user clip distances, w <= 0 and
+the fuzz suite's extreme coordinates, near and far plane crossings, depth
+clamp, either provoking vertex, cull modes and windings, polygon modes, and
+smooth, flat and noperspective varyings. It is drawn traced on both engines
+(every record equal bit for bit: the compiled engine's traced chain runs the
+compiled fetch and divide), untraced on both (framebuffers and counts equal:
+the compiled chain runs the fused front end), and the fused front end is
+compared with the NumPy stages' record at its end. ``PIPELINE_FUZZ_EXAMPLES``
+cases; ``make fuzz`` runs thousands.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import fields, is_dataclass, replace
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from pipeline import Framebuffer, Program, RenderState, draw
+from pipeline.gl.compiled import available
+from pipeline.simd.fpstate import denormal_mode
+
+pytestmark = pytest.mark.skipif(not available(), reason="Numba is not installed")
+
+EXAMPLES = int(os.environ.get("PIPELINE_FUZZ_EXAMPLES", "25"))
+fuzz = settings(max_examples=EXAMPLES, deadline=None, derandomize="PIPELINE_FUZZ_EXAMPLES" not in os.environ)
+
+VERTEX = """#version 330 core
+in vec4 p;
+in vec3 a;
+in vec2 d;
+in float per_instance;
+out vec3 smooth_v;
+noperspective out vec2 screen_v;
+flat out vec3 flat_v;
+flat out int id;
+void main() {
+    gl_Position = p;
+    gl_PointSize = 2.0;
+    gl_ClipDistance[0] = d.x;
+    gl_ClipDistance[1] = d.y;
+    smooth_v = a;
+    screen_v = a.yz * 2.0 + per_instance;
+    flat_v = a.zxy;
+    id = gl_VertexID + 7 * gl_InstanceID;
+}
+"""
+FRAGMENT = """#version 330 core
+in vec3 smooth_v;
+noperspective in vec2 screen_v;
+flat in vec3 flat_v;
+flat in int id;
+out vec4 o;
+void main() {
+    o = vec4(smooth_v.x + flat_v.y, screen_v.y, gl_FragCoord.z, float(id % 5) * 0.25 + 0.125 * smooth_v.z);
+}
+"""
+PROGRAM = Program(VERTEX, FRAGMENT)
+MODES = ("points", "lines", "line_strip", "line_loop", "triangles", "triangle_strip", "triangle_fan")
+RESTART = 65535
+
+coordinate = st.one_of(st.floats(-1.5, 1.5, width=32), st.floats(-40, 40, width=32),
+                       st.sampled_from([0.0, -0.0, 1e-40, 1e-30, 1e30, -1e30, 3.4028235e38, float("inf"),
+                                        float("nan")]))
+weight = st.one_of(st.floats(0.0625, 4, width=32), st.sampled_from([1.0, -1.0, 0.0, -0.5, 1e-30, 1e30]))
+
+
+def _floats(draw_from, strategy, shape):
+    return np.array(draw_from(st.lists(strategy, min_size=int(np.prod(shape)), max_size=int(np.prod(shape)))),
+                    np.float32).reshape(shape)
+
+
+@st.composite
+def draws(draw_from):
+    n = draw_from(st.integers(3, 24))
+    xyz, w = _floats(draw_from, coordinate, (n, 3)), _floats(draw_from, weight, (n, 1))
+    with np.errstate(invalid="ignore", over="ignore"):
+        p = np.concatenate([xyz * np.abs(w), w], 1)
+    instances = draw_from(st.integers(1, 3))
+    attributes = {"p": p, "a": _floats(draw_from, st.floats(-4, 4, width=32), (n, 3)),
+                  "d": _floats(draw_from, st.one_of(st.floats(-1, 1, width=32), st.sampled_from([0.0, float("inf")])),
+                               (n, 2)),
+                  "per_instance": np.arange(instances + 1, dtype=np.float32)}
+    command = {"instances": instances, "divisors": {"per_instance": 1}}
+    restart = draw_from(st.booleans())
+    if draw_from(st.booleans()):
+        base = draw_from(st.integers(0, 2))
+        count = draw_from(st.integers(1, 3 * n))
+        indices = np.array(draw_from(st.lists(st.one_of(st.integers(0, n - 1 - base), st.just(RESTART)),
+                                              min_size=count, max_size=count)), np.uint16)
+        # A draw that uses no vertex at all with an instanced array fails in the shader executor (on both
+        # engines, as before the compiled front end): every draw here uses one.
+        indices[0] = min(indices[0], n - 1 - base)
+        if not restart:
+            indices[indices == RESTART] = 0
+        command.update(indices=indices, base_vertex=base)
+    depth_range = draw_from(st.sampled_from([(0.0, 1.0), (0.9, 0.1), (0.25, 0.5)]))
+    polygon_mode = draw_from(st.sampled_from(["fill", "fill", "line", "point"]))
+    state = RenderState(cull=draw_from(st.sampled_from(["none", "back", "front", "both"])),
+                        front_face=draw_from(st.sampled_from(["ccw", "cw"])),
+                        provoking_vertex=draw_from(st.sampled_from(["last", "first"])),
+                        depth_clamp=draw_from(st.booleans()), depth_range=depth_range,
+                        clip_distances=draw_from(st.sampled_from([(), (0,), (1,), (0, 1)])),
+                        depth_test=draw_from(st.sampled_from([None, "less"])),
+                        polygon_mode=polygon_mode,
+                        primitive_restart=RESTART if restart else None,
+                        viewport=draw_from(st.sampled_from([None, (-5, 3, 41, 17)])),
+                        line_width=draw_from(st.sampled_from([1.0, 2.0])), program_point_size=polygon_mode != "point" and draw_from(st.booleans()))
+    return attributes, draw_from(st.sampled_from(MODES)), state, command
+
+
+def _same(a, b, where: str = "") -> None:
+    """Records (dataclasses of arrays, dicts, nested records) equal bit for bit: shapes, types and bytes."""
+    if is_dataclass(a):
+        assert type(a) is type(b), where
+        for f in fields(a):
+            _same(getattr(a, f.name), getattr(b, f.name), f"{where}.{f.name}")
+    elif isinstance(a, dict):
+        assert list(a) == list(b), where
+        for k in a:
+            _same(a[k], b[k], f"{where}[{k}]")
+    elif isinstance(a, np.ndarray):
+        assert isinstance(b, np.ndarray) and a.shape == b.shape and a.dtype == b.dtype, where
+        assert np.array_equal(np.ascontiguousarray(a).view(np.uint8), np.ascontiguousarray(b).view(np.uint8)), where
+    else:
+        assert a == b, where
+
+
+def _framebuffer(attributes, mode, state, command, engine, trace=False):
+    fb = Framebuffer(32, 24)
+    fb.clear((0.1, 0.2, 0.3, 1.0))
+    out = draw(fb, PROGRAM, attributes, mode=mode, state=state, engine=engine, trace=trace, **command)
+    return fb, out
+
+
+@fuzz
+@given(draws())
+def test_random_draws_give_the_same_records_counts_and_bits_on_both_engines(case):
+    attributes, mode, state, command = case
+    images = {}
+    for trace in (True, False):
+        for engine in ("numpy", "compiled"):
+            fb, out = _framebuffer(attributes, mode, state, command, engine, trace)
+            images[trace, engine] = (fb.color, fb.depth.view(np.uint32), dict(out.counts), out)
+    for trace in (True, False):
+        (color_a, depth_a, counts_a, _), (color_b, depth_b, counts_b, _) = images[trace, "numpy"], images[trace, "compiled"]
+        assert np.array_equal(color_a, color_b) and np.array_equal(depth_a, depth_b), trace
+        assert counts_a == counts_b, trace
+    numpy_trace, compiled_trace = images[True, "numpy"][3], images[True, "compiled"][3]
+    assert compiled_trace.chain.engine == "compiled" or compiled_trace.chain.engine_reason.endswith("not compiled")
+    for record in ("vertices", "shaded", "primitives", "clipped", "ndc", "window", "rasterised"):
+        _same(getattr(numpy_trace, record), getattr(compiled_trace, record), record)
+    if numpy_trace.primitives.mode == "triangles" and state.polygon_mode == "fill":
+        assert images[False, "compiled"][3].chain.names[0] == "clip + ndc + viewport + cull"
+        _fused_is_the_numpy_chain(numpy_trace)
+
+
+def _fused_is_the_numpy_chain(trace) -> None:
+    """The fused front end on the traced draw's vertices and primitives gives its rasterised record."""
+    from pipeline.gl.compiled.front_end import front_end
+
+    s = trace.state
+    carried = set(PROGRAM.interpolation) | ({"gl_ClipDistance"} if s.clip_distances else set())
+    shaded = replace(trace.shaded, varyings={k: v for k, v in trace.shaded.varyings.items() if k in carried})
+    with np.errstate(all="ignore"), denormal_mode("flush"):         # as draw() runs it
+        out = front_end(shaded, trace.primitives, PROGRAM.interpolation, s.clip_distances, s.provoking_vertex,
+                        s.depth_clamp, s.viewport, s.depth_range, s.cull, s.front_face)
+    _same(trace.rasterised, out.rasterised, "rasterised")
+    _same(trace.clipped.dropped_nonfinite, out.dropped_nonfinite, "dropped")
+    assert len(trace.clipped.primitive_id) == out.clipped_primitives
+
+
+def test_many_triangles_crossing_the_planes_merge_back_in_draw_order(rng):
+    """A big draw where a part of the triangles crosses the near, far and side planes and a clip distance:
+    the fused front end's record is the NumPy chain's, the crossing ones clipped by the NumPy clipper."""
+    n = 3000
+    p = np.concatenate([rng.uniform(-1.6, 1.6, (n, 3)), rng.uniform(0.5, 2, (n, 1))], 1).astype(np.float32)
+    p[::50, 3] = -1.0
+    attributes = {"p": p, "a": rng.uniform(-2, 2, (n, 3)).astype(np.float32),
+                  "d": rng.uniform(-0.2, 1, (n, 2)).astype(np.float32)}
+    for state in (RenderState(cull="none", clip_distances=(1,)), RenderState(cull="back", provoking_vertex="first")):
+        fb, trace = _framebuffer(attributes, "triangles", state, {}, "numpy", trace=True)
+        assert trace.clipped.clipper_made.any() and len(trace.clipped.primitive_id) > n // 3
+        _fused_is_the_numpy_chain(trace)
+        compiled, _ = _framebuffer(attributes, "triangles", state, {}, "compiled")
+        assert np.array_equal(fb.color, compiled.color) and np.array_equal(fb.depth, compiled.depth)
+
+
+def _fetched(indexing, *args, **kwargs):
+    """fetch's record, or the message of the error it raises."""
+    from pipeline.errors import InputError
+    from pipeline.gl.stages.fetch import fetch
+
+    try:
+        return fetch(*args, indexing=indexing, **kwargs)
+    except InputError as error:
+        return str(error)
+
+
+def test_fetch_reads_indices_the_numpy_way_and_refuses_the_same(rng):
+    """Every index type, its largest value and -1 among the indices, restart indices that meet them (or
+    that no index can equal), base vertices, a multi-draw, and an index out of range."""
+    from pipeline.gl.compiled.fetch import INDEXING
+
+    attributes = {"p": rng.normal(size=(40, 4)).astype(np.float32)}
+    outcomes = set()
+    for dtype in (np.uint8, np.uint16, np.uint32, np.int32, np.int64):
+        indices = rng.integers(0, 38, 200).astype(dtype)
+        indices[::7] = np.iinfo(dtype).max if np.iinfo(dtype).min == 0 else -1
+        for restart in (None, 255, 65535, 2 ** 32 - 1, 5, -1, 70000):
+            for base in (0, 2, 3):
+                call = dict(first=[3, 0], count=[50, 120], base_vertex=[base, 0], restart_index=restart)
+                a, b = (_fetched(indexing, attributes, indices, **call) for indexing in (None, INDEXING))
+                if isinstance(a, str):
+                    assert a == b
+                else:
+                    _same(a, b)
+                outcomes.add(isinstance(a, str))
+    assert outcomes == {True, False}
