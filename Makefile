@@ -15,9 +15,11 @@ bench: setup
 	@[ .venv/.bench-installed -nt pyproject.toml ] || { .venv/bin/python -m pip install -q -e '.[bench]' && touch .venv/.bench-installed; }
 	.venv/bin/python benchmarks/run.py
 
-# Thousands of hostile draws and scene files (tests/gl/test_fuzz.py, tests/scene/test_scene_fuzz.py); the test suite runs a short slice of the same.
+# Thousands of hostile draws and scene files (tests/gl/test_fuzz.py, tests/scene/test_scene_fuzz.py) and of random draws on
+# both engines (tests/gl/test_compiled_front_end.py); the test suite runs a short slice of the same.
 fuzz: setup
-	PIPELINE_FUZZ_EXAMPLES=10000 .venv/bin/python -m pytest -n auto -p no:cacheprovider tests/gl/test_fuzz.py tests/scene/test_scene_fuzz.py
+	PIPELINE_FUZZ_EXAMPLES=10000 .venv/bin/python -m pytest -n auto -p no:cacheprovider tests/gl/test_fuzz.py tests/scene/test_scene_fuzz.py \
+		tests/gl/test_compiled_front_end.py
 
 # Mutation testing, an area at a time against its tests (tools/mutate; areas in pyproject.toml):
 # make mutate [AREAS="textures scene"] [MODULES=pipeline/textures/wrap.py] [SAMPLE=40]

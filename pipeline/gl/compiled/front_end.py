@@ -24,8 +24,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from pipeline.gl.compiled.ndc import window_and_grid
 from pipeline.gl.stages.clip import CLIP_DISTANCE, _planes, clip_triangles
+from pipeline.gl.stages.raster import ONE
 from pipeline.gl.stages.records import ClipPrimitives, Primitives, ShadedVertices, WindowPrimitives
 from pipeline.gl.stages.viewport import scale_and_translate
 
@@ -41,6 +41,25 @@ class FrontEnd(NamedTuple):
     rasterised: WindowPrimitives
     dropped_nonfinite: np.ndarray        # primitive ids of the primitives with a non-finite vertex
     clipped_primitives: int              # how many triangles clipping leaves (ClipPrimitives' length)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def window_and_grid(pos, i, scale, translate, made, inv_w, window, fixed):  # pragma: no cover - compiled
+    """Vertex ``i`` of ``pos`` (N, 4) clip space to 1/w, window coordinates and the 1/256 grid, in float32 as
+    the NumPy stages round them: 1/w, then each coordinate times it; ndc * scale + translate with one
+    rounding (llvmpipe's fused multiply-add, emulated in float64) or, for a vertex the clipper ``made``,
+    two; (c - 0.5) * 256, rounded half to even. (Here, not in a module of its own: Numba's cache of a
+    kernel does not see a change in another module's function it inlines.)"""
+    iw = np.float32(1.0) / pos[i, 3]
+    inv_w[i] = iw
+    for a in range(3):
+        ndc = pos[i, a] * iw
+        if made:
+            window[i, a] = ndc * scale[a] + translate[a]
+        else:
+            window[i, a] = np.float32(np.float64(ndc) * np.float64(scale[a]) + np.float64(translate[a]))
+    for a in range(2):
+        fixed[i, a] = np.int64(np.rint((window[i, a] - np.float32(0.5)) * np.float32(ONE)))
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
