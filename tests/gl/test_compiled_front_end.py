@@ -235,3 +235,27 @@ def test_fetch_reads_indices_the_numpy_way_and_refuses_the_same(rng):
                     _same(a, b)
                 outcomes.add(isinstance(a, str))
     assert outcomes == {True, False}
+
+
+def test_the_line_clippers_fractions_are_the_numpy_ones_bit_for_bit(rng):
+    """Lines crossing every plane and clip distances, ends at w <= 0, on a plane, huge, infinite and NaN."""
+    from pipeline.gl.compiled import clip as compiled_stage
+    from pipeline.gl.stages import clip as numpy_stage
+
+    n = 20_000
+    pos = (rng.normal(size=(n, 2, 4)) * rng.choice([0.5, 2, 1e20, 3e38], size=(n, 2, 1))).astype(np.float32)
+    pos[::11, 1] = pos[::11, 0]                                        # zero length
+    pos[::13, 0, 0] = pos[::13, 0, 3]                                  # on a side plane
+    pos[::97, 1, 2], pos[::89, 0, 1], pos[::83, 1, 3] = np.nan, np.inf, -np.inf
+    distances = rng.normal(size=(n, 2, 3)).astype(np.float32)
+    distances[::7, 0, 1] = np.inf
+    for planes in (numpy_stage._planes(()), numpy_stage._planes((0, 2), depth_clamp=True)):
+        with np.errstate(all="ignore"):
+            ours = numpy_stage.line_fractions(pos, distances, planes)
+            twin = compiled_stage.line_fractions(pos, distances, planes)
+        (t_a, keep_a, outside_a), (t_b, keep_b, outside_b) = ours, twin
+        assert np.array_equal(keep_a, keep_b) and np.array_equal(outside_a, outside_b)
+        # The t of the lines kept, bit for bit (a dropped line's NaN t may differ in its sign bit: LLVM keeps
+        # no NaN's sign, and NumPy's -x + w gives -NaN).
+        assert t_a.dtype == t_b.dtype and np.array_equal(t_a[keep_a].view(np.uint32), t_b[keep_a].view(np.uint32))
+        assert keep_a.any() and not keep_a.all()

@@ -19,7 +19,7 @@ triangles keep the provoking vertex's flat varyings.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -311,15 +311,18 @@ def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: M
 
 def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
                user_planes: tuple[int, ...] = (), provoking_vertex: str = "last",
-               depth_clamp: bool = False) -> ClipPrimitives:
+               depth_clamp: bool = False, fractions: Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]]
+               | None = None) -> ClipPrimitives:
     """The lines of ``primitives`` cut to the view volume (Mesa's do_clip_line); non-finite ones are dropped.
 
     Each plane an end lies outside moves that end in along the line, by the
     largest fraction any plane asks for (t0 for the first end, t1 for the
     second); a line with t0 + t1 >= 1 is outside and dropped. A moved end is
     ``end + t (other - end)`` in float32, its varyings with the same t
-    (noperspective ones with the t of its place on the screen).
+    (noperspective ones with the t of its place on the screen). ``fractions``
+    finds the t (:func:`line_fractions` or its compiled twin).
     """
+    fractions = fractions or line_fractions
     flat = {k for k, v in interpolation.items() if v == "flat"}
     linear = {k for k, v in interpolation.items() if v == "noperspective"}
     v = primitives.vertices
@@ -331,21 +334,7 @@ def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Ma
     smooth = {k: np.take(a, v, axis=0) for k, a in shaded.varyings.items() if k not in flat}
     end = 0 if provoking_vertex == "first" else 1      # the provoking vertex's end
     provoking = {k: np.take(a, v[:, end], axis=0) for k, a in shaded.varyings.items() if k in flat}
-    t = np.zeros((len(v), 2), F32)                          # how far each end moves towards the other
-    keep = np.ones(len(v), bool)
-    outside = np.zeros((len(v), 2), bool)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for plane in _planes(user_planes, depth_clamp):                  # Mesa's plane order, t0 + t1 checked after each
-            dp = _distance(pos, plane, clip_distance)       # (L, 2)
-            out = dp < 0
-            outside |= out
-            keep &= ~(out.any(axis=1) & ~np.isfinite(dp).all(axis=1))      # as Mesa: an infinite distance drops it
-            for end in (0, 1):
-                other = 1 - end
-                step = (dp[:, end] / (dp[:, end] - dp[:, other])).astype(F32, copy=False)
-                t[:, end] = np.where(out[:, end], np.maximum(t[:, end], step), t[:, end])
-            keep &= (t[:, 0] + t[:, 1] < 1) | ~outside.any(axis=1)
-    keep &= ~np.isnan(t).any(axis=1)
+    t, keep, outside = fractions(pos, clip_distance, _planes(user_planes, depth_clamp))
     pos, t, outside, prim = pos[keep], t[keep], outside[keep], prim[keep]
     smooth = {k: a[keep] for k, a in smooth.items()}
     provoking = {k: a[keep] for k, a in provoking.items()}
@@ -361,3 +350,25 @@ def clip_lines(shaded: ShadedVertices, primitives: Primitives, interpolation: Ma
         for k, a in smooth.items():
             new_var[k][moved, end] = _lerp(t_screen if k in linear else te, a[moved, end], a[moved, 1 - end])
     return ClipPrimitives(new_pos, new_var, prim, provoking, dropped, outside)
+
+
+def line_fractions(pos: np.ndarray, clip_distance: np.ndarray | None,
+                   planes: list[tuple[int, int]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For lines (L, 2, 4) in clip space: how far each end moves towards the other (L, 2) float32, which
+    lines stay (L,) and which ends lie outside some plane (L, 2), plane after plane in Mesa's order."""
+    t = np.zeros((len(pos), 2), F32)
+    keep = np.ones(len(pos), bool)
+    outside = np.zeros((len(pos), 2), bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for plane in planes:                                # t0 + t1 checked after each
+            dp = _distance(pos, plane, clip_distance)       # (L, 2)
+            out = dp < 0
+            outside |= out
+            keep &= ~(out.any(axis=1) & ~np.isfinite(dp).all(axis=1))      # as Mesa: an infinite distance drops it
+            for end in (0, 1):
+                other = 1 - end
+                step = (dp[:, end] / (dp[:, end] - dp[:, other])).astype(F32, copy=False)
+                t[:, end] = np.where(out[:, end], np.maximum(t[:, end], step), t[:, end])
+            keep &= (t[:, 0] + t[:, 1] < 1) | ~outside.any(axis=1)
+    keep &= ~np.isnan(t).any(axis=1)
+    return t, keep, outside
