@@ -100,6 +100,13 @@ def _ndc(divide: Callable[[r.ClipPrimitives], r.NDCPrimitives]) -> Callable[[Dra
     return run
 
 
+def _window(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+    """The divide and the viewport transform in one compiled pass (the untraced compiled chain)."""
+    from pipeline.gl.compiled.front_end import window_primitives
+
+    return window_primitives(records["clipped"], ctx.state.viewport, ctx.state.depth_range)
+
+
 def _front_end(ctx: DrawContext, records: Mapping[str, Any]) -> dict[str, Any]:
     """Clip, divide, viewport and cull of filled triangles in one compiled pass (the untraced compiled chain)."""
     from pipeline.gl.compiled.front_end import front_end
@@ -174,7 +181,7 @@ class EngineOps(NamedTuple):
 
 NUMPY_OPS = EngineOps(line_fractions, perspective_divide, viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
                         per_fragment.depth_test, per_fragment.color_writes, per_fragment.write_colors)
-COMPILED_STAGES = ("clip + ndc + viewport + cull", "ndc", "viewport", "cull", "rasterise", "interpolate", "depth test", "blend + write")
+COMPILED_STAGES = ("clip + ndc + viewport + cull", "ndc + viewport", "ndc", "viewport", "cull", "rasterise", "interpolate", "depth test", "blend + write")
 
 
 def _compiled_ops() -> EngineOps:
@@ -299,9 +306,11 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
                 Stage(f"{state.polygon_mode} setup", "rasterised", _unfilled_setup))
     primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc(ops.perspective_divide)),
                         Stage("viewport", "window", _viewport(ops.viewport_transform)), *last)
-    if chosen == "compiled" and not trace and mode == "triangles" and state.polygon_mode == "fill":
-        # No record between assembly and the rasteriser is kept: the four stages run as one pass.
-        primitive_stages = (Stage("clip + ndc + viewport + cull", "rasterised", _front_end, fused=True),)
+    if chosen == "compiled" and not trace:      # no record is kept: stages fused into one pass
+        if mode == "triangles" and state.polygon_mode == "fill":
+            primitive_stages = (Stage("clip + ndc + viewport + cull", "rasterised", _front_end, fused=True),)
+        else:
+            primitive_stages = (primitive_stages[0], Stage("ndc + viewport", "window", _window), *last)
     if mode == "triangles" and state.polygon_offset is not None and state.polygon_mode == "fill":
         # GL_POLYGON_OFFSET_FILL offsets filled triangles only: polygon mode's lines and points would need
         # GL_POLYGON_OFFSET_LINE or _POINT, which are not modelled.

@@ -167,9 +167,18 @@ def test_random_draws_give_the_same_records_counts_and_bits_on_both_engines(case
     assert compiled_trace.chain.engine == "compiled" or compiled_trace.chain.engine_reason.endswith("not compiled")
     for record in ("vertices", "shaded", "primitives", "clipped", "ndc", "window", "rasterised"):
         _same(getattr(numpy_trace, record), getattr(compiled_trace, record), record)
+    if images[False, "compiled"][3].chain.engine != "compiled":
+        return
     if numpy_trace.primitives.mode == "triangles" and state.polygon_mode == "fill":
         assert images[False, "compiled"][3].chain.names[0] == "clip + ndc + viewport + cull"
         _fused_is_the_numpy_chain(numpy_trace)
+    else:
+        from pipeline.gl.compiled.front_end import window_primitives
+
+        assert images[False, "compiled"][3].chain.names[1] == "ndc + viewport"
+        with np.errstate(all="ignore"), denormal_mode("flush"):
+            window = window_primitives(numpy_trace.clipped, numpy_trace.state.viewport, numpy_trace.state.depth_range)
+        _same(numpy_trace.window, window, "window")
 
 
 def _fused_is_the_numpy_chain(trace) -> None:

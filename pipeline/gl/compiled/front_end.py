@@ -213,6 +213,26 @@ def _corner_values(varyings: dict[str, np.ndarray], corners: np.ndarray) -> dict
     return out
 
 
+def window_primitives(clipped: ClipPrimitives, viewport: tuple[int, int, int, int],
+                      depth_range: tuple[float, float]) -> WindowPrimitives:
+    """Bit for bit the NumPy stages' divide then viewport transform of ``clipped`` (any primitive kind), in
+    one pass over the corners: for the chains whose primitives are not all filled triangles."""
+    scale, translate = scale_and_translate(viewport, depth_range)
+    pos = np.ascontiguousarray(clipped.pos_clip, F32)
+    t, k = pos.shape[:2]
+    made = np.zeros((t, k), np.bool_) if clipped.clipper_made is None else np.ascontiguousarray(clipped.clipper_made)
+    inv_w, window, fixed = np.empty(t * k, F32), np.empty((t * k, 3), F32), np.empty((t * k, 2), np.int64)
+    _corners(pos.reshape(-1, 4), made.reshape(-1), scale, translate, inv_w, window, fixed)
+    return WindowPrimitives(window.reshape(t, k, 3), inv_w.reshape(t, k), np.ones(t, dtype=bool), clipped.varyings,
+                            clipped.provoking, clipped.primitive_id)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _corners(pos, made, scale, translate, inv_w, window, fixed):  # pragma: no cover - compiled
+    for i in range(pos.shape[0]):
+        window_and_grid(pos, i, scale, translate, made[i], inv_w, window, fixed)
+
+
 def _window_and_cull(clipped: ClipPrimitives, scale: np.ndarray, translate: np.ndarray, mode: int,
                      ccw: bool) -> WindowPrimitives:
     """The clipper's triangles through the divide, the viewport and culling (the NumPy stages' bits)."""
