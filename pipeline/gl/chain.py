@@ -31,6 +31,7 @@ from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.stages import per_fragment, raster
 from pipeline.gl.stages import records as r
+from pipeline.gl.stages.assembly import assemble
 from pipeline.gl.stages.clip import clip_lines, clip_points, clip_triangles, line_fractions
 from pipeline.gl.stages.cull import cull, snapped_area
 from pipeline.gl.stages.fetch import NUMPY_INDEXING, Indexing
@@ -233,15 +234,23 @@ def choose_engine(engine: str | None, trace: bool, pixels: int, primitives: int)
     return chosen, reason
 
 
-def fetch_indexing(engine: str | None, trace: bool, pixels: int, elements: int) -> Indexing:
-    """How vertex fetch reads the indices of a draw of ``elements`` into ``pixels``: compiled on the
-    compiled engine (:func:`choose_engine`), the same results."""
+class VertexOps(NamedTuple):
+    """The stages a draw runs before its chain, of the engine chosen: fetch's index reading and assembly."""
+
+    indexing: Indexing                                   # stages.fetch.Indexing
+    assemble: Callable[[r.ShadedVertices, str, str], r.Primitives]   # stages.assembly.assemble
+
+
+def vertex_ops(engine: str | None, trace: bool, pixels: int, elements: int) -> VertexOps:
+    """How a draw of ``elements`` into ``pixels`` fetches its vertices and assembles its primitives: the
+    compiled twins on the compiled engine (:func:`choose_engine`), the same records."""
     chosen, _ = choose_engine(engine, trace, pixels, elements)
     if chosen == "numpy":
-        return NUMPY_INDEXING
+        return VertexOps(NUMPY_INDEXING, assemble)
+    from pipeline.gl.compiled import assembly
     from pipeline.gl.compiled.fetch import INDEXING
 
-    return INDEXING
+    return VertexOps(INDEXING, assembly.assemble)
 
 
 def choose_shader_engine(engine: str | None, trace: bool, pixels: int, primitives: int) -> tuple[Engine, str]:

@@ -39,12 +39,11 @@ from pipeline.gl.chain import (
     build_chain,
     choose_shader_engine,
     clip_counts,
-    fetch_indexing,
+    vertex_ops,
 )
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.stages import records as r
-from pipeline.gl.stages.assembly import assemble
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
@@ -199,14 +198,14 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     out = DrawTrace()
     with out.timed("fetch"):
         restart = restart_index(indices, state.primitive_restart, state.primitive_restart_fixed_index)
-        indexing = fetch_indexing(engine, trace, fb.width * fb.height, 0 if indices is None else np.size(indices))
+        ops = vertex_ops(engine, trace, fb.width * fb.height, 0 if indices is None else np.size(indices))
         vertices = fetch(attributes, indices, first, count, program.vertex.interface.inputs, current,
-                         restart_index=restart, indexing=indexing, **command)
+                         restart_index=restart, indexing=ops.indexing, **command)
     with out.timed("vertex shader"):
         shader_engine, _ = choose_shader_engine(engine, trace, fb.width * fb.height, len(vertices.vertex_id))
         shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
     with out.timed("assembly"):
-        primitives = assemble(shaded, mode, state.provoking_vertex)
+        primitives = ops.assemble(shaded, mode, state.provoking_vertex)
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
     if trace:
         out.vertices, out.shaded, out.primitives = vertices, shaded, primitives

@@ -268,3 +268,21 @@ def test_the_line_clippers_fractions_are_the_numpy_ones_bit_for_bit(rng):
         # no NaN's sign, and NumPy's -x + w gives -NaN).
         assert t_a.dtype == t_b.dtype and np.array_equal(t_a[keep_a].view(np.uint32), t_b[keep_a].view(np.uint32))
         assert keep_a.any() and not keep_a.all()
+
+
+def test_assembly_cuts_runs_the_numpy_way(rng):
+    """Every mode and provoking vertex over many runs of every length (0, 1, 2, 3...), instanced or not."""
+    from pipeline.gl.compiled import assembly as compiled_stage
+    from pipeline.gl.stages import assembly as numpy_stage
+    from pipeline.gl.stages.records import ShadedVertices
+
+    n = 3000
+    lengths = rng.integers(0, 7, 700)
+    runs = np.unique(np.r_[0, np.cumsum(lengths)[:-1]].clip(0, n - 1))
+    for instance_id in (None, np.repeat(np.arange(3, dtype=np.int32), n // 3)):
+        shaded = ShadedVertices(np.zeros((n, 4), np.float32), {}, rng.integers(0, n, n), runs=runs,
+                                instance_id=instance_id)
+        for mode in MODES:
+            for provoking in ("last", "first"):
+                _same(numpy_stage.assemble(shaded, mode, provoking), compiled_stage.assemble(shaded, mode, provoking),
+                      f"{mode} {provoking}")
