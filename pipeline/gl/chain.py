@@ -32,7 +32,7 @@ from pipeline.gl.program import Program
 from pipeline.gl.stages import per_fragment, raster
 from pipeline.gl.stages import records as r
 from pipeline.gl.stages.assembly import assemble
-from pipeline.gl.stages.clip import clip_lines, clip_points, clip_triangles, line_fractions
+from pipeline.gl.stages.clip import clip_lines, clip_points, clip_triangles, line_fractions, point_visibility
 from pipeline.gl.stages.cull import cull, snapped_area
 from pipeline.gl.stages.fetch import NUMPY_INDEXING, Indexing
 from pipeline.gl.stages.fragment import writes_depth_or_discards
@@ -168,6 +168,7 @@ class EngineOps(NamedTuple):
     """The functions of the stages that have compiled twins, as the chain picked them."""
 
     line_fractions: Callable[..., tuple[np.ndarray, ...]]   # the line clipper's (stages.clip.line_fractions)
+    point_visibility: Callable[..., np.ndarray]              # the point clipper's (stages.clip.point_visibility)
     perspective_divide: Callable[[r.ClipPrimitives], r.NDCPrimitives]   # the divide (stages.ndc)
     viewport_transform: Callable[..., r.WindowPrimitives]   # the viewport transform (stages.viewport)
     snapped_area: Callable[..., tuple[np.ndarray, np.ndarray]]   # culling's grid and area (stages.cull)
@@ -180,7 +181,7 @@ class EngineOps(NamedTuple):
     write_colors: Callable[..., None]
 
 
-NUMPY_OPS = EngineOps(line_fractions, perspective_divide, viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
+NUMPY_OPS = EngineOps(line_fractions, point_visibility, perspective_divide, viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
                         per_fragment.depth_test, per_fragment.color_writes, per_fragment.write_colors)
 COMPILED_STAGES = ("clip + ndc + viewport + cull", "ndc + viewport", "ndc", "viewport", "cull", "rasterise", "interpolate", "depth test", "blend + write")
 
@@ -193,7 +194,7 @@ def _compiled_ops() -> EngineOps:
     from pipeline.gl.compiled import raster as compiled_raster
     from pipeline.gl.compiled import viewport as compiled_viewport
 
-    return EngineOps(compiled_clip.line_fractions, ndc.perspective_divide, compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
+    return EngineOps(compiled_clip.line_fractions, compiled_clip.point_visibility, ndc.perspective_divide, compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
                        compiled_per_fragment.pixel_layers, compiled_per_fragment.depth_test,
                        compiled_per_fragment.color_writes, compiled_per_fragment.write_colors)
 
@@ -305,7 +306,8 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
         chosen, reason = "numpy", f"{missing}: not compiled"
     shader_engine, shader_reason = choose_shader_engine(engine, trace, pixels, primitives)
     ops = _compiled_ops() if chosen == "compiled" else NUMPY_OPS
-    clipper = {"points": clip_points, "lines": partial(clip_lines, fractions=ops.line_fractions),
+    clipper = {"points": partial(clip_points, visibility=ops.point_visibility),
+               "lines": partial(clip_lines, fractions=ops.line_fractions),
                "triangles": clip_triangles}[mode]
     last: tuple[Stage, ...] = {"points": (Stage("point setup", "rasterised", _point_setup),),
                                "lines": (Stage("line setup", "rasterised", _line_setup),),

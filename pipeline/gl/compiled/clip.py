@@ -1,6 +1,7 @@
-"""Compiled twin of the line clipper's fractions (:func:`pipeline.gl.stages.clip.line_fractions`): each
-line's distances to the planes, how far each end moves in and whether the line stays, in one pass per
-line instead of NumPy passes per plane; the same float32 arithmetic and Mesa's order of the planes."""
+"""Compiled twins of the line clipper's fractions (:func:`pipeline.gl.stages.clip.line_fractions`: each
+line's distances to the planes, how far each end moves in and whether the line stays) and of the point
+clipper's test (:func:`~pipeline.gl.stages.clip.point_visibility`), in one pass per line or vertex
+instead of NumPy passes per plane; the same float32 arithmetic and Mesa's order of the planes."""
 
 from __future__ import annotations
 
@@ -61,3 +62,29 @@ def line_fractions(pos: np.ndarray, clip_distance: np.ndarray | None,
     _fractions(np.ascontiguousarray(pos, F32), distances, np.array([s for s, _ in planes], np.int64),
                np.array([a for _, a in planes], np.int64), t, keep, outside)
     return t, keep, outside
+
+
+@numba.njit(cache=True, nogil=True)
+def _visible(pos, clip_distance, finite, signs, axes, inside):  # pragma: no cover - compiled
+    for i in range(pos.shape[0]):
+        seen = finite[i] and pos[i, 3] > 0
+        for b in range(signs.shape[0]):
+            if signs[b] == 0:
+                dp = np.float32(clip_distance[i, axes[b]])
+            elif signs[b] > 0:
+                dp = pos[i, axes[b]] + pos[i, 3]
+            else:
+                dp = -pos[i, axes[b]] + pos[i, 3]
+            seen = seen and dp >= 0
+        inside[i] = seen
+
+
+def point_visibility(pos_clip: np.ndarray, clip_distance: np.ndarray | None, finite: np.ndarray,
+                     planes: list[tuple[int, int]]) -> np.ndarray:
+    """Bit for bit :func:`pipeline.gl.stages.clip.point_visibility`."""
+    n = len(pos_clip)
+    distances = np.zeros((n, 1), F32) if clip_distance is None else np.ascontiguousarray(clip_distance).reshape(n, -1)
+    inside = np.empty(n, np.bool_)
+    _visible(np.ascontiguousarray(pos_clip, F32), distances, np.ascontiguousarray(finite), np.array([s for s, _ in planes], np.int64),
+             np.array([a for _, a in planes], np.int64), inside)
+    return inside

@@ -284,22 +284,22 @@ def _bcast(mask: np.ndarray, like: np.ndarray) -> np.ndarray:
 
 def clip_points(shaded: ShadedVertices, primitives: Primitives, interpolation: Mapping[str, str],
                 user_planes: tuple[int, ...] = (), provoking_vertex: str = "last",
-                depth_clamp: bool = False) -> ClipPrimitives:
+                depth_clamp: bool = False, visibility: Callable[..., np.ndarray] | None = None) -> ClipPrimitives:
     """The points of ``primitives`` whose vertex lies in the view volume; non-finite ones are dropped.
 
     A point is kept or discarded whole, by its centre (GL 4.6, 13.7.1), as
     llvmpipe does; a wide point near the border still covers pixels outside
     the viewport (the rasteriser bounds it by the framebuffer). A vertex with
     w <= 0 is outside at least one plane (or, at the origin, dropped as such).
+    ``visibility`` says which vertices are inside (:func:`point_visibility` or
+    its compiled twin).
     """
     flat = {k for k, v in interpolation.items() if v == "flat"}
     v = primitives.vertices[:, 0]
-    pos = np.take(shaded.pos_clip, v, axis=0)
-    finite = np.take(_finite_vertices(shaded, user_planes), v)
-    inside = finite & (pos[:, 3] > 0)
-    clip_distance = None if CLIP_DISTANCE not in shaded.varyings else np.take(shaded.varyings[CLIP_DISTANCE], v, axis=0)
-    for plane in _planes(user_planes, depth_clamp):
-        inside &= _distance(pos, plane, clip_distance) >= 0
+    vertex_finite = _finite_vertices(shaded, user_planes)
+    visible = (visibility or point_visibility)(shaded.pos_clip, shaded.varyings.get(CLIP_DISTANCE), vertex_finite,
+                                               _planes(user_planes, depth_clamp))
+    finite, inside = np.take(vertex_finite, v), np.take(visible, v)
     keep = np.take(v, np.nonzero(inside)[0])
     sizes = None if shaded.point_size is None else np.take(shaded.point_size, keep)
     return ClipPrimitives(np.take(shaded.pos_clip, keep, axis=0)[:, None].astype(F32, copy=False),
@@ -372,3 +372,12 @@ def line_fractions(pos: np.ndarray, clip_distance: np.ndarray | None,
             keep &= (t[:, 0] + t[:, 1] < 1) | ~outside.any(axis=1)
     keep &= ~np.isnan(t).any(axis=1)
     return t, keep, outside
+
+
+def point_visibility(pos_clip: np.ndarray, clip_distance: np.ndarray | None, finite: np.ndarray,
+                     planes: list[tuple[int, int]]) -> np.ndarray:
+    """(N,) bool: the vertex (N, 4) is finite (``finite``), has w > 0 and lies inside every plane."""
+    inside = finite & (pos_clip[:, 3] > 0)
+    for plane in planes:
+        inside &= _distance(pos_clip, plane, clip_distance) >= 0
+    return inside
