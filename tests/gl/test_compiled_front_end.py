@@ -286,3 +286,22 @@ def test_assembly_cuts_runs_the_numpy_way(rng):
             for provoking in ("last", "first"):
                 _same(numpy_stage.assemble(shaded, mode, provoking), compiled_stage.assemble(shaded, mode, provoking),
                       f"{mode} {provoking}")
+
+
+def test_the_point_clippers_test_is_the_numpy_one(rng):
+    """Vertices inside, on and outside every plane and clip distance, at w <= 0, huge and non-finite."""
+    from pipeline.gl.compiled import clip as compiled_stage
+    from pipeline.gl.stages import clip as numpy_stage
+
+    n = 20_000
+    pos = (rng.normal(size=(n, 4)) * rng.choice([0.3, 1, 1e20, 3e38], size=(n, 1))).astype(np.float32)
+    pos[::13, 0] = pos[::13, 3]                                        # on a side plane
+    pos[::17, 3] = 0
+    pos[::97, 2], pos[::89, 1] = np.nan, np.inf
+    distances = rng.normal(size=(n, 3)).astype(np.float32)
+    finite = np.isfinite(pos).all(axis=1)
+    for planes in (numpy_stage._planes(()), numpy_stage._planes((0, 2), depth_clamp=True)):
+        with np.errstate(all="ignore"):
+            ours = numpy_stage.point_visibility(pos, distances, finite, planes)
+            twin = compiled_stage.point_visibility(pos, distances, finite, planes)
+        assert np.array_equal(ours, twin) and ours.any() and not ours.all()
