@@ -40,7 +40,7 @@ from pipeline.gl.stages.interpolate import PlaneValues, plane_values
 from pipeline.gl.stages.ndc import perspective_divide
 from pipeline.gl.stages.offset import polygon_offset
 from pipeline.gl.stages.raster import Edges
-from pipeline.gl.stages.setup import line_parallelograms, point_squares
+from pipeline.gl.stages.setup import line_parallelograms, point_geometry, point_squares
 from pipeline.gl.stages.unfilled import unfilled
 from pipeline.gl.stages.viewport import viewport_transform
 from pipeline.gl.state import RenderState
@@ -138,14 +138,17 @@ def _unfilled(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitive
     return unfilled(records["culled"], ctx.state.polygon_mode)
 
 
-def _unfilled_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
-    """The line or point setup of a triangle's edges or corners; the triangles culled before stay counted."""
-    polygons = records["unfilled"]
-    if ctx.state.polygon_mode == "line":
-        out = line_parallelograms(polygons, ctx.state.line_width, ctx.interpolation)
-    else:
-        out = point_squares(polygons, np.float32(ctx.state.point_size), ctx.interpolation)
-    return replace(out, culled=polygons.culled)
+def _unfilled_setup(geometry: Callable[..., tuple[np.ndarray, ...]]) -> Callable[[DrawContext, Mapping[str, Any]],
+                                                                              r.WindowPrimitives]:
+    def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+        """The line or point setup of a triangle's edges or corners; the triangles culled before stay counted."""
+        polygons = records["unfilled"]
+        if ctx.state.polygon_mode == "line":
+            out = line_parallelograms(polygons, ctx.state.line_width, ctx.interpolation)
+        else:
+            out = point_squares(polygons, np.float32(ctx.state.point_size), ctx.interpolation, geometry)
+        return replace(out, culled=polygons.culled)
+    return run
 
 
 def _polygon_offset(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
@@ -153,11 +156,14 @@ def _polygon_offset(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPri
     return polygon_offset(records["rasterised"], factor, units, ctx.fb.depth_unorm_bits)
 
 
-def _point_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
-    sizes = records["clipped"].point_size     # gl_PointSize per point, where the shader writes it
-    use_shader = ctx.state.program_point_size and sizes is not None
-    return point_squares(records["window"], sizes if use_shader else np.float32(ctx.state.point_size),
-                         ctx.interpolation)
+def _point_setup(geometry: Callable[..., tuple[np.ndarray, ...]]) -> Callable[[DrawContext, Mapping[str, Any]],
+                                                                           r.WindowPrimitives]:
+    def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+        sizes = records["clipped"].point_size     # gl_PointSize per point, where the shader writes it
+        use_shader = ctx.state.program_point_size and sizes is not None
+        return point_squares(records["window"], sizes if use_shader else np.float32(ctx.state.point_size),
+                             ctx.interpolation, geometry)
+    return run
 
 
 def _line_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
@@ -169,6 +175,7 @@ class EngineOps(NamedTuple):
 
     line_fractions: Callable[..., tuple[np.ndarray, ...]]   # the line clipper's (stages.clip.line_fractions)
     point_visibility: Callable[..., np.ndarray]              # the point clipper's (stages.clip.point_visibility)
+    point_geometry: Callable[..., tuple[np.ndarray, ...]]    # point setup's squares (stages.setup.point_geometry)
     perspective_divide: Callable[[r.ClipPrimitives], r.NDCPrimitives]   # the divide (stages.ndc)
     viewport_transform: Callable[..., r.WindowPrimitives]   # the viewport transform (stages.viewport)
     snapped_area: Callable[..., tuple[np.ndarray, np.ndarray]]   # culling's grid and area (stages.cull)
@@ -181,7 +188,7 @@ class EngineOps(NamedTuple):
     write_colors: Callable[..., None]
 
 
-NUMPY_OPS = EngineOps(line_fractions, point_visibility, perspective_divide, viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
+NUMPY_OPS = EngineOps(line_fractions, point_visibility, point_geometry, perspective_divide, viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
                         per_fragment.depth_test, per_fragment.color_writes, per_fragment.write_colors)
 COMPILED_STAGES = ("clip + ndc + viewport + cull", "ndc + viewport", "ndc", "viewport", "cull", "rasterise", "interpolate", "depth test", "blend + write")
 
@@ -192,9 +199,11 @@ def _compiled_ops() -> EngineOps:
     from pipeline.gl.compiled import interpolate, ndc
     from pipeline.gl.compiled import per_fragment as compiled_per_fragment
     from pipeline.gl.compiled import raster as compiled_raster
+    from pipeline.gl.compiled import setup as compiled_setup
     from pipeline.gl.compiled import viewport as compiled_viewport
 
-    return EngineOps(compiled_clip.line_fractions, compiled_clip.point_visibility, ndc.perspective_divide, compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
+    return EngineOps(compiled_clip.line_fractions, compiled_clip.point_visibility, compiled_setup.point_geometry,
+                     ndc.perspective_divide, compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
                        compiled_per_fragment.pixel_layers, compiled_per_fragment.depth_test,
                        compiled_per_fragment.color_writes, compiled_per_fragment.write_colors)
 
@@ -309,12 +318,12 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
     clipper = {"points": partial(clip_points, visibility=ops.point_visibility),
                "lines": partial(clip_lines, fractions=ops.line_fractions),
                "triangles": clip_triangles}[mode]
-    last: tuple[Stage, ...] = {"points": (Stage("point setup", "rasterised", _point_setup),),
+    last: tuple[Stage, ...] = {"points": (Stage("point setup", "rasterised", _point_setup(ops.point_geometry)),),
                                "lines": (Stage("line setup", "rasterised", _line_setup),),
                                "triangles": (Stage("cull", "rasterised", _cull(ops.snapped_area)),)}[mode]
     if mode == "triangles" and state.polygon_mode != "fill":      # glPolygonMode: edges or corners, after culling
         last = (Stage("cull", "culled", _cull(ops.snapped_area)), Stage("polygon mode", "unfilled", _unfilled),
-                Stage(f"{state.polygon_mode} setup", "rasterised", _unfilled_setup))
+                Stage(f"{state.polygon_mode} setup", "rasterised", _unfilled_setup(ops.point_geometry)))
     primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc(ops.perspective_divide)),
                         Stage("viewport", "window", _viewport(ops.viewport_transform)), *last)
     if chosen == "compiled" and not trace:      # no record is kept: stages fused into one pass

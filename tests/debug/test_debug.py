@@ -255,8 +255,11 @@ def test_the_chain_is_built_from_mode_state_and_shader_and_the_stepper_walks_it(
     assert build_chain("triangles", state, plain, "compiled", trace=True).engine == "compiled"
     late = build_chain("triangles", state, discarding)
     assert not late.early_z and late.names.index("fragment shader") < late.names.index("depth test")
-    assert build_chain("points", state, plain).names[3] == "point setup"
-    assert build_chain("lines", state, plain).names[3] == "line setup"
+    assert build_chain("points", state, plain, trace=True).names[3] == "point setup"
+    assert build_chain("lines", state, plain, trace=True).names[3] == "line setup"
+    # Untraced on the compiled engine, no record between clipping and setup is kept: fused stages.
+    assert build_chain("lines", state, plain, "compiled").names[:3] == ["clip", "ndc + viewport", "line setup"]
+    assert build_chain("triangles", state, plain, "compiled").names[0] == "clip + ndc + viewport + cull"
     trace = pl.draw(pl.Framebuffer(8, 8), discarding, {"pos": POS, "col": COL}, mode="lines", trace=True)
     assert Stepper(trace).stages == ["fetch", "vertex shader", "assembly", "clip", "ndc", "viewport", "line setup",
                                      "rasterise", "interpolate", "fragment shader", "depth test"]

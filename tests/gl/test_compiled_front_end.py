@@ -305,3 +305,23 @@ def test_the_point_clippers_test_is_the_numpy_one(rng):
             ours = numpy_stage.point_visibility(pos, distances, finite, planes)
             twin = compiled_stage.point_visibility(pos, distances, finite, planes)
         assert np.array_equal(ours, twin) and ours.any() and not ours.all()
+
+
+def test_point_setup_squares_are_the_numpy_ones_bit_for_bit(rng):
+    """Sizes of every kind (tiny, exact halves of a grid step, over the limit, 0, NaN, +-inf), centres on
+    and off the grid and huge, any 1/w. (No NaN or infinite centre: clipping drops such points, and a NaN
+    made from two NaNs may carry either one's sign bit, which LLVM does not keep.)"""
+    from pipeline.gl.compiled import setup as compiled_stage
+    from pipeline.gl.stages import setup as numpy_stage
+
+    n = 20_000
+    pos = (rng.uniform(-50, 50, (n, 3)) * rng.choice([1, 1e6, 1e30], size=(n, 1))).astype(np.float32)
+    pos[::5, :2] = np.round(pos[::5, :2] * 512) / 512                   # exact halves of a grid step
+    inv_w = rng.uniform(0.01, 3, n).astype(np.float32)
+    size = rng.choice(np.array([0.1, 1.0, 2.5, 3.0 + 1 / 512, 7.75, 254.99, 300.0, 0.0, -1.0, np.nan, np.inf, -np.inf],
+                               np.float32), n)
+    with np.errstate(all="ignore"):
+        ours = numpy_stage.point_geometry(pos, inv_w, size)
+        twin = compiled_stage.point_geometry(pos, inv_w, size)
+    for a, b in zip(ours, twin):
+        assert a.shape == b.shape and a.dtype == b.dtype and np.array_equal(a.view(np.uint8), b.view(np.uint8))

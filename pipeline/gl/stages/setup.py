@@ -20,7 +20,7 @@ along them, which the rasterised triangles' corners could not give.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -42,27 +42,24 @@ def point_width(size: np.ndarray) -> np.ndarray:
     return np.maximum(subpixel_snap(np.minimum(size, F32(MAX_POINT_SIZE))), ONE)
 
 
-def point_squares(points: WindowPrimitives, size: np.ndarray, interpolation: Mapping[str, str]) -> WindowPrimitives:
+def point_squares(points: WindowPrimitives, size: np.ndarray, interpolation: Mapping[str, str],
+                  geometry: Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None) -> WindowPrimitives:
     """Two triangles per point (rows 2p and 2p + 1 for point p), with their grid positions set and their
     planes constant: a0 the point's value, dadx = dady = 0 (lp_setup_point.c's constant_coef), so that an
     infinite varying reaches the fragments as infinity (planes through three equal infinite corners would
     make NaN: inf - inf).
 
     ``size`` is (P,) in pixels: gl_PointSize per point, or glPointSize for all.
+    ``geometry`` sets the squares up (:func:`point_geometry` or its compiled twin).
     """
     n = len(points.primitive_id)
-    width = point_width(np.broadcast_to(size, (n,)))
-    centre = subpixel_snap(points.pos_window[:, 0, :2] - F32(0.5))                  # (P, 2) on the grid
-    corner = centre - (width // 2)[:, None]                                      # bottom left
-    corners = corner[:, None] + _CORNERS[None] * width[:, None, None]           # (P, 4, 2)
-    fixed = _split(corners)
-    pos = _corner_positions(fixed, points.pos_window[:, 0, 2])     # constant planes: any position will do
+    fixed, pos, coord = (geometry or point_geometry)(points.pos_window[:, 0], points.inv_w[:, 0],
+                                                     np.broadcast_to(size, (n,)))
 
     def doubled(a: np.ndarray) -> np.ndarray:        # the point's value at all three corners of both triangles
         one = np.repeat(a[:, 0], 2, axis=0)
         return np.broadcast_to(one[:, None], (2 * n, 3) + one.shape[1:])
 
-    coord = point_coord_planes(points.pos_window[:, 0], points.inv_w[:, 0], width)
     values = np.repeat(vertex_values(points, interpolation)[0][0], 2, axis=1)         # (P values, 2 points)
     planes = np.stack([values, np.zeros_like(values), np.zeros_like(values)])
     return WindowPrimitives(pos, doubled(points.inv_w[..., None])[..., 0], np.repeat(points.front_facing, 2),
@@ -70,6 +67,19 @@ def point_squares(points: WindowPrimitives, size: np.ndarray, interpolation: Map
                             {k: np.repeat(a, 2, axis=0) for k, a in points.provoking.items()},
                             np.repeat(points.primitive_id, 2), pos_fixed=fixed,
                             point_coord=np.repeat(coord, 2, axis=0), planes=planes)
+
+
+def point_geometry(pos_window: np.ndarray, inv_w: np.ndarray,
+                   size: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The squares of points at ``pos_window`` (P, 3) with ``inv_w`` (P,) and sizes (P,) pixels: their two
+    triangles' grid corners (2P, 3, 2) and window positions (2P, 3, 3), and gl_PointCoord's planes (P, 2, 3)."""
+    width = point_width(size)
+    centre = subpixel_snap(pos_window[:, :2] - F32(0.5))                          # (P, 2) on the grid
+    corner = centre - (width // 2)[:, None]                                      # bottom left
+    corners = corner[:, None] + _CORNERS[None] * width[:, None, None]           # (P, 4, 2)
+    fixed = _split(corners)
+    pos = _corner_positions(fixed, pos_window[:, 2])               # constant planes: any position will do
+    return fixed, pos, point_coord_planes(pos_window, inv_w, width)
 
 
 def _split(quads: np.ndarray) -> np.ndarray:
