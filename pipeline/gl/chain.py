@@ -40,7 +40,7 @@ from pipeline.gl.stages.interpolate import PlaneValues, plane_values
 from pipeline.gl.stages.ndc import perspective_divide
 from pipeline.gl.stages.offset import polygon_offset
 from pipeline.gl.stages.raster import Edges
-from pipeline.gl.stages.setup import line_parallelograms, point_geometry, point_squares
+from pipeline.gl.stages.setup import line_parallelograms, line_quads, point_geometry, point_squares
 from pipeline.gl.stages.unfilled import unfilled
 from pipeline.gl.stages.viewport import viewport_transform
 from pipeline.gl.state import RenderState
@@ -138,15 +138,14 @@ def _unfilled(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitive
     return unfilled(records["culled"], ctx.state.polygon_mode)
 
 
-def _unfilled_setup(geometry: Callable[..., tuple[np.ndarray, ...]]) -> Callable[[DrawContext, Mapping[str, Any]],
-                                                                              r.WindowPrimitives]:
+def _unfilled_setup(ops: EngineOps) -> Callable[[DrawContext, Mapping[str, Any]], r.WindowPrimitives]:
     def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
         """The line or point setup of a triangle's edges or corners; the triangles culled before stay counted."""
         polygons = records["unfilled"]
         if ctx.state.polygon_mode == "line":
-            out = line_parallelograms(polygons, ctx.state.line_width, ctx.interpolation)
+            out = line_parallelograms(polygons, ctx.state.line_width, ctx.interpolation, ops.line_quads)
         else:
-            out = point_squares(polygons, np.float32(ctx.state.point_size), ctx.interpolation, geometry)
+            out = point_squares(polygons, np.float32(ctx.state.point_size), ctx.interpolation, ops.point_geometry)
         return replace(out, culled=polygons.culled)
     return run
 
@@ -166,8 +165,11 @@ def _point_setup(geometry: Callable[..., tuple[np.ndarray, ...]]) -> Callable[[D
     return run
 
 
-def _line_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
-    return line_parallelograms(records["window"], ctx.state.line_width, ctx.interpolation)
+def _line_setup(geometry: Callable[..., tuple[np.ndarray, np.ndarray]]) -> Callable[[DrawContext, Mapping[str, Any]],
+                                                                                r.WindowPrimitives]:
+    def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+        return line_parallelograms(records["window"], ctx.state.line_width, ctx.interpolation, geometry)
+    return run
 
 
 class EngineOps(NamedTuple):
@@ -176,6 +178,7 @@ class EngineOps(NamedTuple):
     line_fractions: Callable[..., tuple[np.ndarray, ...]]   # the line clipper's (stages.clip.line_fractions)
     point_visibility: Callable[..., np.ndarray]              # the point clipper's (stages.clip.point_visibility)
     point_geometry: Callable[..., tuple[np.ndarray, ...]]    # point setup's squares (stages.setup.point_geometry)
+    line_quads: Callable[..., tuple[np.ndarray, np.ndarray]]  # line setup's parallelograms (stages.setup.line_quads)
     perspective_divide: Callable[[r.ClipPrimitives], r.NDCPrimitives]   # the divide (stages.ndc)
     viewport_transform: Callable[..., r.WindowPrimitives]   # the viewport transform (stages.viewport)
     snapped_area: Callable[..., tuple[np.ndarray, np.ndarray]]   # culling's grid and area (stages.cull)
@@ -188,7 +191,7 @@ class EngineOps(NamedTuple):
     write_colors: Callable[..., None]
 
 
-NUMPY_OPS = EngineOps(line_fractions, point_visibility, point_geometry, perspective_divide, viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
+NUMPY_OPS = EngineOps(line_fractions, point_visibility, point_geometry, line_quads, perspective_divide, viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
                         per_fragment.depth_test, per_fragment.color_writes, per_fragment.write_colors)
 COMPILED_STAGES = ("clip + ndc + viewport + cull", "ndc + viewport", "ndc", "viewport", "cull", "rasterise", "interpolate", "depth test", "blend + write")
 
@@ -203,7 +206,7 @@ def _compiled_ops() -> EngineOps:
     from pipeline.gl.compiled import viewport as compiled_viewport
 
     return EngineOps(compiled_clip.line_fractions, compiled_clip.point_visibility, compiled_setup.point_geometry,
-                     ndc.perspective_divide, compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
+                     compiled_setup.line_quads, ndc.perspective_divide, compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
                        compiled_per_fragment.pixel_layers, compiled_per_fragment.depth_test,
                        compiled_per_fragment.color_writes, compiled_per_fragment.write_colors)
 
@@ -319,11 +322,11 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
                "lines": partial(clip_lines, fractions=ops.line_fractions),
                "triangles": clip_triangles}[mode]
     last: tuple[Stage, ...] = {"points": (Stage("point setup", "rasterised", _point_setup(ops.point_geometry)),),
-                               "lines": (Stage("line setup", "rasterised", _line_setup),),
+                               "lines": (Stage("line setup", "rasterised", _line_setup(ops.line_quads)),),
                                "triangles": (Stage("cull", "rasterised", _cull(ops.snapped_area)),)}[mode]
     if mode == "triangles" and state.polygon_mode != "fill":      # glPolygonMode: edges or corners, after culling
         last = (Stage("cull", "culled", _cull(ops.snapped_area)), Stage("polygon mode", "unfilled", _unfilled),
-                Stage(f"{state.polygon_mode} setup", "rasterised", _unfilled_setup(ops.point_geometry)))
+                Stage(f"{state.polygon_mode} setup", "rasterised", _unfilled_setup(ops)))
     primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc(ops.perspective_divide)),
                         Stage("viewport", "window", _viewport(ops.viewport_transform)), *last)
     if chosen == "compiled" and not trace:      # no record is kept: stages fused into one pass

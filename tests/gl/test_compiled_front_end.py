@@ -325,3 +325,26 @@ def test_point_setup_squares_are_the_numpy_ones_bit_for_bit(rng):
         twin = compiled_stage.point_geometry(pos, inv_w, size)
     for a, b in zip(ours, twin):
         assert a.shape == b.shape and a.dtype == b.dtype and np.array_equal(a.view(np.uint8), b.view(np.uint8))
+
+
+def test_line_setup_parallelograms_are_the_numpy_ones_bit_for_bit(rng):
+    """Lines along x, along y and diagonal (|dx| = |dy|), zero and tiny lengths, ends on pixel centres,
+    edges and corners (the diamond tests' ties), in every direction, thin and wide."""
+    from pipeline.gl.compiled import setup as compiled_stage
+    from pipeline.gl.stages import setup as numpy_stage
+
+    n = 20_000
+    p1 = rng.uniform(-20, 60, (n, 3)).astype(np.float32)
+    p2 = (p1 + rng.normal(size=(n, 3)) * rng.choice([0.01, 0.7, 5, 40], size=(n, 1))).astype(np.float32)
+    p1[::3, :2] = np.round(p1[::3, :2] * 2) / 2                          # on centres, edges and corners
+    p2[::5, :2] = np.round(p2[::5, :2] * 2) / 2
+    p2[::7, 1] = p1[::7, 1]                                              # along x
+    p2[::11, 0] = p1[::11, 0]                                            # along y
+    p2[::13] = p1[::13] + np.float32(1.5) * rng.choice([-1, 1], size=(len(p1[::13]), 1))   # diagonal
+    p2[::17] = p1[::17]                                                  # zero length
+    for half_width in (128, 384):
+        with np.errstate(all="ignore"):
+            (quad_a, keep_a), (quad_b, keep_b) = (module.line_quads(p1, p2, half_width)
+                                                  for module in (numpy_stage, compiled_stage))
+        assert np.array_equal(quad_a, quad_b) and np.array_equal(keep_a, keep_b)
+        assert keep_a.any() and not keep_a.all()

@@ -1,7 +1,8 @@
-"""Compiled twin of point setup's geometry (:func:`pipeline.gl.stages.setup.point_geometry`): each point's
-square on the 1/256 grid, its two triangles' corners and window positions and gl_PointCoord's planes, in
-one pass per point with the NumPy stage's float32 arithmetic and llvmpipe's roundings (halves away from
-zero)."""
+"""Compiled twins of point and line setup's geometry: each point's square on the 1/256 grid, its two
+triangles' corners and window positions and gl_PointCoord's planes
+(:func:`pipeline.gl.stages.setup.point_geometry`), and each line's diamond-exit parallelogram
+(:func:`~pipeline.gl.stages.setup.line_quads`), in one pass per point or line with the NumPy stage's
+float32 arithmetic and llvmpipe's roundings (halves away from zero)."""
 
 from __future__ import annotations
 
@@ -62,3 +63,98 @@ def point_geometry(pos_window: np.ndarray, inv_w: np.ndarray,
     _squares(np.ascontiguousarray(pos_window, F32), np.ascontiguousarray(inv_w, F32),
              np.ascontiguousarray(size, F32), _TRIANGLE_CORNERS, fixed, pos, coord)
     return fixed, pos, coord
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _sign(v):  # pragma: no cover - compiled
+    return v >= 0
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _quads(p1, p2, half_width, quad, keep):  # pragma: no cover - compiled
+    """stages.setup.line_quads, line by line: the diamond-exit moves of both ends along the major axis
+    (stages.setup._line_ends for that axis), the snapped ends, the parallelogram and whether it winds right."""
+    half = np.float32(0.5)
+    e = np.empty((2, 2), np.int64)                    # the two ends on the grid, (x, y) each
+    for line in range(p1.shape[0]):
+        dx, dy = p1[line, 0] - p2[line, 0], p1[line, 1] - p2[line, 1]
+        kept = dx * dx + dy * dy != 0
+        x_major = np.abs(dx) >= np.abs(dy)
+        a = 0 if x_major else 1                       # the major axis, b the minor
+        b = 1 - a
+        d_major, d_minor = (dx, dy) if x_major else (dy, dx)
+        slope = d_minor / d_major
+        d1x, d1y = p1[line, 0] - np.floor(p1[line, 0]) - half, p1[line, 1] - np.floor(p1[line, 1]) - half
+        d2x, d2y = p2[line, 0] - np.floor(p2[line, 0]) - half, p2[line, 1] - np.floor(p2[line, 1]) - half
+        if x_major:
+            if d2y == -half and d_minor < 0:
+                d2y = half
+        elif d2x == -half and d_minor < 0:
+            d2x = half
+        d1a, d2a = (d1x, d2x) if x_major else (d1y, d2y)
+        c1 = p1[line, b] - np.floor(p1[line, b]) + d1a * slope
+        c2 = p2[line, b] - np.floor(p2[line, b]) + d2a * slope
+        in_diamond1 = np.abs(d1x) + np.abs(d1y) < half
+        in_diamond2 = np.abs(d2x) + np.abs(d2y) < half
+        if x_major:
+            if in_diamond1:
+                draw_start = True
+            elif _sign(d1x) == _sign(-dx):
+                draw_start = False
+            elif _sign(-d1y) != _sign(dy):
+                draw_start = True
+            else:
+                draw_start = c1 < 1 and c1 > 0
+            if in_diamond2 or _sign(d2x) != _sign(-dx):
+                draw_end = False
+            elif _sign(-d2y) == _sign(dy):
+                draw_end = True
+            else:
+                draw_end = c2 < 1 and c2 > 0
+            swap = dx < 0
+            will_start = _sign(-d1x) != _sign(dx)
+            will_end = _sign(d2x) == _sign(-dx) or d2x == 0
+            shift1 = -d1x - half if swap else -d1x + half
+            shift2 = -d2x - half if swap else -d2x + half
+        else:
+            if in_diamond1:
+                draw_start = True
+            elif _sign(-d1y) == _sign(dy):
+                draw_start = False
+            elif _sign(d1x) != _sign(-dx):
+                draw_start = True
+            else:
+                draw_start = c1 < 1 and c1 > 0
+            if in_diamond2 or _sign(-d2y) != _sign(dy):
+                draw_end = False
+            elif _sign(d2x) == _sign(-dx):
+                draw_end = True
+            else:
+                draw_end = c2 < 1 and c2 >= 0
+            swap = dy > 0
+            will_start = _sign(d1y) == _sign(dy)
+            will_end = _sign(-d2y) == _sign(dy) or d2y == 0
+            shift1 = -d1y + half if swap else -d1y - half
+            shift2 = -d2y + half if swap else -d2y - half
+        move1 = shift1 if will_start != draw_start else np.float32(0)
+        move2 = shift2 if will_end != draw_end else np.float32(0)
+        for end in range(2):
+            p = p1 if end == 0 else p2
+            along = move1 if end == 0 else move2
+            e[end, a] = _snap(p[line, a] + along - half)
+            e[end, b] = _snap(p[line, b] + along * slope - half)
+        first, last = (1, 0) if swap else (0, 1)            # ordered as llvmpipe orders them
+        for k, end in enumerate((first, last, last, first)):      # fixed[:, [0, 1, 1, 0]]
+            quad[line, k, 0], quad[line, k, 1] = e[end, 0], e[end, 1]
+        for k, step in enumerate((-half_width, -half_width, half_width, half_width)):
+            quad[line, k, b] += step
+        along_major = quad[line, 0, 0] - quad[line, 1, 0] if x_major else quad[line, 1, 1] - quad[line, 0, 1]
+        keep[line] = kept and along_major > 0
+
+
+def line_quads(p1: np.ndarray, p2: np.ndarray, half_width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Bit for bit :func:`pipeline.gl.stages.setup.line_quads`."""
+    n = len(p1)
+    quad, keep = np.empty((n, 4, 2), np.int64), np.empty(n, np.bool_)
+    _quads(np.ascontiguousarray(p1, F32), np.ascontiguousarray(p2, F32), np.int64(half_width), quad, keep)
+    return quad, keep

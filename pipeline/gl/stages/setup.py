@@ -117,8 +117,8 @@ def point_coord_planes(pos_window: np.ndarray, inv_w: np.ndarray, width: np.ndar
     return planes * inv_w.astype(F32)[:, None, None]
 
 
-def line_parallelograms(lines: WindowPrimitives, width: float,
-                        interpolation: Mapping[str, str]) -> WindowPrimitives:
+def line_parallelograms(lines: WindowPrimitives, width: float, interpolation: Mapping[str, str],
+                        geometry: Callable[..., tuple[np.ndarray, np.ndarray]] | None = None) -> WindowPrimitives:
     """Two triangles per line (rows 2l and 2l + 1), covering llvmpipe's parallelogram for it, with its planes.
 
     llvmpipe (lp_setup_line.c, lines that are not "rectangular", as GL's
@@ -129,11 +129,35 @@ def line_parallelograms(lines: WindowPrimitives, width: float,
     axes swapped. Zero-length lines, and those whose ends cross over when
     moved (empty), are dropped. The planes interpolate along the major
     axis only (dady = 0 along x), measured from the first vertex.
+    ``geometry`` finds the parallelograms (:func:`line_quads` or its compiled twin).
     """
     p1, p2 = lines.pos_window[:, 0].astype(F32), lines.pos_window[:, 1].astype(F32)
     dx, dy = p1[:, 0] - p2[:, 0], p1[:, 1] - p2[:, 1]
-    keep = dx * dx + dy * dy != 0
     half_width = int(np.floor(max(1.0, width) + 0.5)) * ONE // 2      # a whole number of pixels, halves up
+    quad, keep = (geometry or line_quads)(p1, p2, half_width)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        x_major = np.abs(dx) >= np.abs(dy)
+    planes = line_planes(lines, dx, dy, x_major, interpolation)
+    idx = np.nonzero(keep)[0]
+    n = len(idx)
+    tri = _split(quad[idx])                                                         # clockwise, as the quad
+    pos = _corner_positions(tri, lines.pos_window[idx, 0, 2])      # to read: the planes are given
+    pair = np.repeat(idx, 2)
+
+    def first_end(a: np.ndarray) -> np.ndarray:      # placeholders: the planes above are what counts
+        return np.broadcast_to(a[pair, :1], (2 * n, 3) + a.shape[2:])
+
+    return WindowPrimitives(pos, first_end(lines.inv_w[..., None])[..., 0], lines.front_facing[pair],
+                            {k: first_end(a) for k, a in lines.varyings.items()},
+                            {k: a[pair] for k, a in lines.provoking.items()},
+                            lines.primitive_id[pair], pos_fixed=tri, planes=np.take(planes, pair, axis=2))
+
+
+def line_quads(p1: np.ndarray, p2: np.ndarray, half_width: int) -> tuple[np.ndarray, np.ndarray]:
+    """The parallelograms (L, 4, 2) on the grid of lines from ``p1`` to ``p2`` (L, 3) float32 window
+    positions, ``half_width`` grid steps either side, and which lines cover anything (L,)."""
+    dx, dy = p1[:, 0] - p2[:, 0], p1[:, 1] - p2[:, 1]
+    keep = dx * dx + dy * dy != 0
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         x_major = np.abs(dx) >= np.abs(dy)
         ends = [_line_ends(p1, p2, dx, dy, x_major, axis) for axis in (0, 1)]
@@ -149,21 +173,7 @@ def line_parallelograms(lines: WindowPrimitives, width: float,
     # llvmpipe's four edges hold inside only when the quad winds clockwise (y up); one wound
     # the other way (its ends crossed over) covers nothing.
     along = np.where(x_major, quad[:, 0, 0] - quad[:, 1, 0], quad[:, 1, 1] - quad[:, 0, 1])
-    keep &= along > 0
-    planes = line_planes(lines, dx, dy, x_major, interpolation)
-    idx = np.nonzero(keep)[0]
-    n = len(idx)
-    tri = _split(quad[idx])                                                         # clockwise, as the quad
-    pos = _corner_positions(tri, lines.pos_window[idx, 0, 2])      # to read: the planes are given
-    pair = np.repeat(idx, 2)
-
-    def first_end(a: np.ndarray) -> np.ndarray:      # placeholders: the planes above are what counts
-        return np.broadcast_to(a[pair, :1], (2 * n, 3) + a.shape[2:])
-
-    return WindowPrimitives(pos, first_end(lines.inv_w[..., None])[..., 0], lines.front_facing[pair],
-                            {k: first_end(a) for k, a in lines.varyings.items()},
-                            {k: a[pair] for k, a in lines.provoking.items()},
-                            lines.primitive_id[pair], pos_fixed=tri, planes=np.take(planes, pair, axis=2))
+    return quad, keep & (along > 0)
 
 
 def _line_ends(p1: np.ndarray, p2: np.ndarray, dx: np.ndarray, dy: np.ndarray, x_major: np.ndarray,
