@@ -19,6 +19,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -30,15 +31,17 @@ from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.stages import per_fragment, raster
 from pipeline.gl.stages import records as r
-from pipeline.gl.stages.clip import clip_lines, clip_points, clip_triangles
+from pipeline.gl.stages.assembly import assemble
+from pipeline.gl.stages.clip import clip_lines, clip_points, clip_triangles, line_fractions, point_visibility
 from pipeline.gl.stages.cull import cull, snapped_area, window_determinant
+from pipeline.gl.stages.fetch import NUMPY_INDEXING, Indexing
 from pipeline.gl.stages.fragment import writes_depth_or_discards
 from pipeline.gl.stages.interpolate import PlaneValues, plane_values
 from pipeline.gl.stages.ndc import perspective_divide
 from pipeline.gl.stages.offset import offset_vertices, polygon_offset
 from pipeline.gl.stages.quads import needs_quads
 from pipeline.gl.stages.raster import Edges
-from pipeline.gl.stages.setup import line_parallelograms, point_squares
+from pipeline.gl.stages.setup import line_parallelograms, line_quads, point_geometry, point_squares
 from pipeline.gl.stages.unfilled import unfilled
 from pipeline.gl.stages.viewport import viewport_transform
 from pipeline.gl.state import RenderState
@@ -66,6 +69,22 @@ class Stage:
     name: str
     record: str
     run: Callable[[DrawContext, Mapping[str, Any]], Any]
+    fused: bool = False     # the work of several stages in one pass: run gives their records as a dict
+
+
+class ClipCounts(NamedTuple):
+    """What clipping counts: the primitives it dropped as non-finite, and how many it left."""
+
+    dropped_nonfinite: np.ndarray        # primitive ids
+    clipped_primitives: int
+
+
+def clip_counts(records: Mapping[str, Any]) -> ClipCounts:
+    """The clip stage's counts, from its record or, where a fused front end made none, from that stage."""
+    clipped = records.get("clipped")
+    if clipped is None:
+        return records["clip_counts"]
+    return ClipCounts(clipped.dropped_nonfinite, len(clipped.primitive_id))
 
 
 def _clip(clipper: Callable) -> Callable[[DrawContext, Mapping[str, Any]], r.ClipPrimitives]:
@@ -76,8 +95,28 @@ def _clip(clipper: Callable) -> Callable[[DrawContext, Mapping[str, Any]], r.Cli
     return run
 
 
-def _ndc(ctx: DrawContext, records: Mapping[str, Any]) -> r.NDCPrimitives:
-    return perspective_divide(records["clipped"])
+def _ndc(divide: Callable[[r.ClipPrimitives], r.NDCPrimitives]) -> Callable[[DrawContext, Mapping[str, Any]],
+                                                                             r.NDCPrimitives]:
+    def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.NDCPrimitives:
+        return divide(records["clipped"])
+    return run
+
+
+def _window(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+    """The divide and the viewport transform in one compiled pass (the untraced compiled chain)."""
+    from pipeline.gl.compiled.front_end import window_primitives
+
+    return window_primitives(records["clipped"], ctx.state.viewport, ctx.state.depth_range)
+
+
+def _front_end(ctx: DrawContext, records: Mapping[str, Any]) -> dict[str, Any]:
+    """Clip, divide, viewport and cull of filled triangles in one compiled pass (the untraced compiled chain)."""
+    from pipeline.gl.compiled.front_end import front_end
+
+    s = ctx.state
+    out = front_end(records["shaded"], records["primitives"], ctx.interpolation, s.clip_distances,
+                    s.provoking_vertex, s.depth_clamp, s.viewport, s.depth_range, s.cull, s.front_face)
+    return {"rasterised": out.rasterised, "clip_counts": ClipCounts(out.dropped_nonfinite, out.clipped_primitives)}
 
 
 def _viewport(transform: Callable[..., r.WindowPrimitives]) -> Callable[[DrawContext, Mapping[str, Any]],
@@ -100,14 +139,16 @@ def _unfilled(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitive
     return unfilled(records["culled"], ctx.state.polygon_mode)
 
 
-def _unfilled_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
-    """The line or point setup of a triangle's edges or corners; the triangles culled before stay counted."""
-    polygons = records["unfilled"]
-    if ctx.state.polygon_mode == "line":
-        out = line_parallelograms(polygons, ctx.state.line_width, ctx.interpolation)
-    else:
-        out = point_squares(polygons, np.float32(ctx.state.point_size), ctx.interpolation)
-    return replace(out, culled=polygons.culled)
+def _unfilled_setup(ops: EngineOps) -> Callable[[DrawContext, Mapping[str, Any]], r.WindowPrimitives]:
+    def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+        """The line or point setup of a triangle's edges or corners; the triangles culled before stay counted."""
+        polygons = records["unfilled"]
+        if ctx.state.polygon_mode == "line":
+            out = line_parallelograms(polygons, ctx.state.line_width, ctx.interpolation, ops.line_quads)
+        else:
+            out = point_squares(polygons, np.float32(ctx.state.point_size), ctx.interpolation, ops.point_geometry)
+        return replace(out, culled=polygons.culled)
+    return run
 
 
 def _offset_vertices(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
@@ -120,20 +161,31 @@ def _polygon_offset(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPri
     return polygon_offset(records["rasterised"], factor, units, ctx.fb.depth_unorm_bits)
 
 
-def _point_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
-    sizes = records["clipped"].point_size     # gl_PointSize per point, where the shader writes it
-    use_shader = ctx.state.program_point_size and sizes is not None
-    return point_squares(records["window"], sizes if use_shader else np.float32(ctx.state.point_size),
-                         ctx.interpolation)
+def _point_setup(geometry: Callable[..., tuple[np.ndarray, ...]]) -> Callable[[DrawContext, Mapping[str, Any]],
+                                                                           r.WindowPrimitives]:
+    def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+        sizes = records["clipped"].point_size     # gl_PointSize per point, where the shader writes it
+        use_shader = ctx.state.program_point_size and sizes is not None
+        return point_squares(records["window"], sizes if use_shader else np.float32(ctx.state.point_size),
+                             ctx.interpolation, geometry)
+    return run
 
 
-def _line_setup(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
-    return line_parallelograms(records["window"], ctx.state.line_width, ctx.interpolation)
+def _line_setup(geometry: Callable[..., tuple[np.ndarray, np.ndarray]]) -> Callable[[DrawContext, Mapping[str, Any]],
+                                                                                r.WindowPrimitives]:
+    def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
+        return line_parallelograms(records["window"], ctx.state.line_width, ctx.interpolation, geometry)
+    return run
 
 
 class EngineOps(NamedTuple):
     """The functions of the stages that have compiled twins, as the chain picked them."""
 
+    line_fractions: Callable[..., tuple[np.ndarray, ...]]   # the line clipper's (stages.clip.line_fractions)
+    point_visibility: Callable[..., np.ndarray]              # the point clipper's (stages.clip.point_visibility)
+    point_geometry: Callable[..., tuple[np.ndarray, ...]]    # point setup's squares (stages.setup.point_geometry)
+    line_quads: Callable[..., tuple[np.ndarray, np.ndarray]]  # line setup's parallelograms (stages.setup.line_quads)
+    perspective_divide: Callable[[r.ClipPrimitives], r.NDCPrimitives]   # the divide (stages.ndc)
     viewport_transform: Callable[..., r.WindowPrimitives]   # the viewport transform (stages.viewport)
     snapped_area: Callable[..., tuple[np.ndarray, np.ndarray]]   # culling's grid and area (stages.cull)
     row_spans: Callable[[Edges], r.Spans]                # rasterisation (stages.raster)
@@ -145,19 +197,22 @@ class EngineOps(NamedTuple):
     write_colors: Callable[..., None]
 
 
-NUMPY_OPS = EngineOps(viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
+NUMPY_OPS = EngineOps(line_fractions, point_visibility, point_geometry, line_quads, perspective_divide, viewport_transform, snapped_area, raster.row_spans, raster.covered, plane_values, per_fragment.pixel_layers,
                         per_fragment.depth_test, per_fragment.color_writes, per_fragment.write_colors)
-COMPILED_STAGES = ("viewport", "cull", "rasterise", "interpolate", "depth test", "blend + write")
+COMPILED_STAGES = ("clip + ndc + viewport + cull", "ndc + viewport", "ndc", "viewport", "cull", "rasterise", "interpolate", "depth test", "blend + write")
 
 
 def _compiled_ops() -> EngineOps:
+    from pipeline.gl.compiled import clip as compiled_clip
     from pipeline.gl.compiled import cull as compiled_cull
-    from pipeline.gl.compiled import interpolate
+    from pipeline.gl.compiled import interpolate, ndc
     from pipeline.gl.compiled import per_fragment as compiled_per_fragment
     from pipeline.gl.compiled import raster as compiled_raster
+    from pipeline.gl.compiled import setup as compiled_setup
     from pipeline.gl.compiled import viewport as compiled_viewport
 
-    return EngineOps(compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
+    return EngineOps(compiled_clip.line_fractions, compiled_clip.point_visibility, compiled_setup.point_geometry,
+                     compiled_setup.line_quads, ndc.perspective_divide, compiled_viewport.viewport_transform, compiled_cull.snapped_area, compiled_raster.row_spans, compiled_raster.covered, interpolate.plane_values,
                        compiled_per_fragment.pixel_layers, compiled_per_fragment.depth_test,
                        compiled_per_fragment.color_writes, compiled_per_fragment.write_colors)
 
@@ -200,6 +255,25 @@ def choose_engine(engine: str | None, trace: bool, pixels: int, primitives: int)
     if trace and compiled.asked_for(engine) != "compiled":
         return "numpy", "a traced draw runs the reference stages"
     return chosen, reason
+
+
+class VertexOps(NamedTuple):
+    """The stages a draw runs before its chain, of the engine chosen: fetch's index reading and assembly."""
+
+    indexing: Indexing                                   # stages.fetch.Indexing
+    assemble: Callable[[r.ShadedVertices, str, str], r.Primitives]   # stages.assembly.assemble
+
+
+def vertex_ops(engine: str | None, trace: bool, pixels: int, elements: int) -> VertexOps:
+    """How a draw of ``elements`` into ``pixels`` fetches its vertices and assembles its primitives: the
+    compiled twins on the compiled engine (:func:`choose_engine`), the same records."""
+    chosen, _ = choose_engine(engine, trace, pixels, elements)
+    if chosen == "numpy":
+        return VertexOps(NUMPY_INDEXING, assemble)
+    from pipeline.gl.compiled import assembly
+    from pipeline.gl.compiled.fetch import INDEXING
+
+    return VertexOps(INDEXING, assembly.assemble)
 
 
 def choose_shader_engine(engine: str | None, trace: bool, pixels: int, primitives: int) -> tuple[Engine, str]:
@@ -254,9 +328,11 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
         chosen, reason = "numpy", f"{missing}: not compiled"
     shader_engine, shader_reason = choose_shader_engine(engine, trace, pixels, primitives)
     ops = _compiled_ops() if chosen == "compiled" else NUMPY_OPS
-    clipper = {"points": clip_points, "lines": clip_lines, "triangles": clip_triangles}[mode]
-    last: tuple[Stage, ...] = {"points": (Stage("point setup", "rasterised", _point_setup),),
-                               "lines": (Stage("line setup", "rasterised", _line_setup),),
+    clipper = {"points": partial(clip_points, visibility=ops.point_visibility),
+               "lines": partial(clip_lines, fractions=ops.line_fractions),
+               "triangles": clip_triangles}[mode]
+    last: tuple[Stage, ...] = {"points": (Stage("point setup", "rasterised", _point_setup(ops.point_geometry)),),
+                               "lines": (Stage("line setup", "rasterised", _line_setup(ops.line_quads)),),
                                "triangles": (Stage("cull", "rasterised", _cull(ops.snapped_area)),)}[mode]
     # GL_POLYGON_OFFSET_FILL, _LINE or _POINT: the offset enabled for the triangles' polygon mode.
     offset = state.polygon_offset is not None and state.polygon_mode in state.polygon_offset_modes
@@ -264,9 +340,14 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
         last = (Stage("cull", "culled", _cull(window_determinant)),
                 *((Stage("polygon offset", "culled", _offset_vertices),) if offset else ()),
                 Stage("polygon mode", "unfilled", _unfilled),
-                Stage(f"{state.polygon_mode} setup", "rasterised", _unfilled_setup))
-    primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc),
+                Stage(f"{state.polygon_mode} setup", "rasterised", _unfilled_setup(ops)))
+    primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc(ops.perspective_divide)),
                         Stage("viewport", "window", _viewport(ops.viewport_transform)), *last)
+    if chosen == "compiled" and not trace:      # no record is kept: stages fused into one pass
+        if mode == "triangles" and state.polygon_mode == "fill":
+            primitive_stages = (Stage("clip + ndc + viewport + cull", "rasterised", _front_end, fused=True),)
+        else:
+            primitive_stages = (primitive_stages[0], Stage("ndc + viewport", "window", _window), *last)
     if mode == "triangles" and offset and state.polygon_mode == "fill":
         primitive_stages += (Stage("polygon offset", "rasterised", _polygon_offset),)
     early_z = not writes_depth_or_discards(program.fragment)

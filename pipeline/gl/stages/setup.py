@@ -20,7 +20,7 @@ along them, which the rasterised triangles' corners could not give.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -42,27 +42,24 @@ def point_width(size: np.ndarray) -> np.ndarray:
     return np.maximum(subpixel_snap(np.minimum(size, F32(MAX_POINT_SIZE))), ONE)
 
 
-def point_squares(points: WindowPrimitives, size: np.ndarray, interpolation: Mapping[str, str]) -> WindowPrimitives:
+def point_squares(points: WindowPrimitives, size: np.ndarray, interpolation: Mapping[str, str],
+                  geometry: Callable[..., tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None) -> WindowPrimitives:
     """Two triangles per point (rows 2p and 2p + 1 for point p), with their grid positions set and their
     planes constant: a0 the point's value, dadx = dady = 0 (lp_setup_point.c's constant_coef), so that an
     infinite varying reaches the fragments as infinity (planes through three equal infinite corners would
     make NaN: inf - inf).
 
     ``size`` is (P,) in pixels: gl_PointSize per point, or glPointSize for all.
+    ``geometry`` sets the squares up (:func:`point_geometry` or its compiled twin).
     """
     n = len(points.primitive_id)
-    width = point_width(np.broadcast_to(size, (n,)))
-    centre = subpixel_snap(points.pos_window[:, 0, :2] - F32(0.5))                  # (P, 2) on the grid
-    corner = centre - (width // 2)[:, None]                                      # bottom left
-    corners = corner[:, None] + _CORNERS[None] * width[:, None, None]           # (P, 4, 2)
-    fixed = _split(corners)
-    pos = _corner_positions(fixed, points.pos_window[:, 0, 2])     # constant planes: any position will do
+    fixed, pos, coord = (geometry or point_geometry)(points.pos_window[:, 0], points.inv_w[:, 0],
+                                                     np.broadcast_to(size, (n,)))
 
     def doubled(a: np.ndarray) -> np.ndarray:        # the point's value at all three corners of both triangles
         one = np.repeat(a[:, 0], 2, axis=0)
         return np.broadcast_to(one[:, None], (2 * n, 3) + one.shape[1:])
 
-    coord = point_coord_planes(points.pos_window[:, 0], points.inv_w[:, 0], width)
     values = np.repeat(vertex_values(points, interpolation)[0][0], 2, axis=1)         # (P values, 2 points)
     planes = np.stack([values, np.zeros_like(values), np.zeros_like(values)])
     return WindowPrimitives(pos, doubled(points.inv_w[..., None])[..., 0], np.repeat(points.front_facing, 2),
@@ -70,6 +67,19 @@ def point_squares(points: WindowPrimitives, size: np.ndarray, interpolation: Map
                             {k: np.repeat(a, 2, axis=0) for k, a in points.provoking.items()},
                             np.repeat(points.primitive_id, 2), pos_fixed=fixed,
                             point_coord=np.repeat(coord, 2, axis=0), planes=planes)
+
+
+def point_geometry(pos_window: np.ndarray, inv_w: np.ndarray,
+                   size: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The squares of points at ``pos_window`` (P, 3) with ``inv_w`` (P,) and sizes (P,) pixels: their two
+    triangles' grid corners (2P, 3, 2) and window positions (2P, 3, 3), and gl_PointCoord's planes (P, 2, 3)."""
+    width = point_width(size)
+    centre = subpixel_snap(pos_window[:, :2] - F32(0.5))                          # (P, 2) on the grid
+    corner = centre - (width // 2)[:, None]                                      # bottom left
+    corners = corner[:, None] + _CORNERS[None] * width[:, None, None]           # (P, 4, 2)
+    fixed = _split(corners)
+    pos = _corner_positions(fixed, pos_window[:, 2])               # constant planes: any position will do
+    return fixed, pos, point_coord_planes(pos_window, inv_w, width)
 
 
 def _split(quads: np.ndarray) -> np.ndarray:
@@ -107,8 +117,8 @@ def point_coord_planes(pos_window: np.ndarray, inv_w: np.ndarray, width: np.ndar
     return planes * inv_w.astype(F32)[:, None, None]
 
 
-def line_parallelograms(lines: WindowPrimitives, width: float,
-                        interpolation: Mapping[str, str]) -> WindowPrimitives:
+def line_parallelograms(lines: WindowPrimitives, width: float, interpolation: Mapping[str, str],
+                        geometry: Callable[..., tuple[np.ndarray, np.ndarray]] | None = None) -> WindowPrimitives:
     """Two triangles per line (rows 2l and 2l + 1), covering llvmpipe's parallelogram for it, with its planes.
 
     llvmpipe (lp_setup_line.c, lines that are not "rectangular", as GL's
@@ -119,11 +129,35 @@ def line_parallelograms(lines: WindowPrimitives, width: float,
     axes swapped. Zero-length lines, and those whose ends cross over when
     moved (empty), are dropped. The planes interpolate along the major
     axis only (dady = 0 along x), measured from the first vertex.
+    ``geometry`` finds the parallelograms (:func:`line_quads` or its compiled twin).
     """
     p1, p2 = lines.pos_window[:, 0].astype(F32), lines.pos_window[:, 1].astype(F32)
     dx, dy = p1[:, 0] - p2[:, 0], p1[:, 1] - p2[:, 1]
-    keep = dx * dx + dy * dy != 0
     half_width = int(np.floor(max(1.0, width) + 0.5)) * ONE // 2      # a whole number of pixels, halves up
+    quad, keep = (geometry or line_quads)(p1, p2, half_width)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        x_major = np.abs(dx) >= np.abs(dy)
+    planes = line_planes(lines, dx, dy, x_major, interpolation)
+    idx = np.nonzero(keep)[0]
+    n = len(idx)
+    tri = _split(quad[idx])                                                         # clockwise, as the quad
+    pos = _corner_positions(tri, lines.pos_window[idx, 0, 2])      # to read: the planes are given
+    pair = np.repeat(idx, 2)
+
+    def first_end(a: np.ndarray) -> np.ndarray:      # placeholders: the planes above are what counts
+        return np.broadcast_to(a[pair, :1], (2 * n, 3) + a.shape[2:])
+
+    return WindowPrimitives(pos, first_end(lines.inv_w[..., None])[..., 0], lines.front_facing[pair],
+                            {k: first_end(a) for k, a in lines.varyings.items()},
+                            {k: a[pair] for k, a in lines.provoking.items()},
+                            lines.primitive_id[pair], pos_fixed=tri, planes=np.take(planes, pair, axis=2))
+
+
+def line_quads(p1: np.ndarray, p2: np.ndarray, half_width: int) -> tuple[np.ndarray, np.ndarray]:
+    """The parallelograms (L, 4, 2) on the grid of lines from ``p1`` to ``p2`` (L, 3) float32 window
+    positions, ``half_width`` grid steps either side, and which lines cover anything (L,)."""
+    dx, dy = p1[:, 0] - p2[:, 0], p1[:, 1] - p2[:, 1]
+    keep = dx * dx + dy * dy != 0
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         x_major = np.abs(dx) >= np.abs(dy)
         ends = [_line_ends(p1, p2, dx, dy, x_major, axis) for axis in (0, 1)]
@@ -139,21 +173,7 @@ def line_parallelograms(lines: WindowPrimitives, width: float,
     # llvmpipe's four edges hold inside only when the quad winds clockwise (y up); one wound
     # the other way (its ends crossed over) covers nothing.
     along = np.where(x_major, quad[:, 0, 0] - quad[:, 1, 0], quad[:, 1, 1] - quad[:, 0, 1])
-    keep &= along > 0
-    planes = line_planes(lines, dx, dy, x_major, interpolation)
-    idx = np.nonzero(keep)[0]
-    n = len(idx)
-    tri = _split(quad[idx])                                                         # clockwise, as the quad
-    pos = _corner_positions(tri, lines.pos_window[idx, 0, 2])      # to read: the planes are given
-    pair = np.repeat(idx, 2)
-
-    def first_end(a: np.ndarray) -> np.ndarray:      # placeholders: the planes above are what counts
-        return np.broadcast_to(a[pair, :1], (2 * n, 3) + a.shape[2:])
-
-    return WindowPrimitives(pos, first_end(lines.inv_w[..., None])[..., 0], lines.front_facing[pair],
-                            {k: first_end(a) for k, a in lines.varyings.items()},
-                            {k: a[pair] for k, a in lines.provoking.items()},
-                            lines.primitive_id[pair], pos_fixed=tri, planes=np.take(planes, pair, axis=2))
+    return quad, keep & (along > 0)
 
 
 def _line_ends(p1: np.ndarray, p2: np.ndarray, dx: np.ndarray, dy: np.ndarray, x_major: np.ndarray,
