@@ -252,7 +252,8 @@ def test_the_line_clippers_fractions_are_the_numpy_ones_bit_for_bit(rng):
     from pipeline.gl.stages import clip as numpy_stage
 
     n = 20_000
-    pos = (rng.normal(size=(n, 2, 4)) * rng.choice([0.5, 2, 1e20, 3e38], size=(n, 2, 1))).astype(np.float32)
+    with np.errstate(over="ignore"):             # past float32's range: inf, on purpose
+        pos = (rng.normal(size=(n, 2, 4)) * rng.choice([0.5, 2, 1e20, 3e38], size=(n, 2, 1))).astype(np.float32)
     pos[::11, 1] = pos[::11, 0]                                        # zero length
     pos[::13, 0, 0] = pos[::13, 0, 3]                                  # on a side plane
     pos[::97, 1, 2], pos[::89, 0, 1], pos[::83, 1, 3] = np.nan, np.inf, -np.inf
@@ -294,7 +295,8 @@ def test_the_point_clippers_test_is_the_numpy_one(rng):
     from pipeline.gl.stages import clip as numpy_stage
 
     n = 20_000
-    pos = (rng.normal(size=(n, 4)) * rng.choice([0.3, 1, 1e20, 3e38], size=(n, 1))).astype(np.float32)
+    with np.errstate(over="ignore"):             # past float32's range: inf, on purpose
+        pos = (rng.normal(size=(n, 4)) * rng.choice([0.3, 1, 1e20, 3e38], size=(n, 1))).astype(np.float32)
     pos[::13, 0] = pos[::13, 3]                                        # on a side plane
     pos[::17, 3] = 0
     pos[::97, 2], pos[::89, 1] = np.nan, np.inf
