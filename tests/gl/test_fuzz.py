@@ -143,3 +143,19 @@ def test_triangles_anywhere_cover_what_llvmpipe_covers(scale, data):
     theirs = reference_coverage((24, 20), PROGRAM, {"p": p, "s": np.ones(n, np.float32)},
                                 {"m": np.eye(4), "k": 0, "f": 0.0}, state=state).count
     assert np.array_equal(ours, theirs)
+
+
+def test_a_triangle_whose_clipped_polygon_outgrows_mesas_vertex_list_is_dropped_as_llvmpipe_drops_it():
+    """Coordinates near float32's limits make the plane distances round so that the polygon is cut again
+    and again; Mesa's clipper gives up on the triangle past MAX_CLIPPED_VERTICES (an IndexError here once)."""
+    p = np.float32([[0, 1.5, 1e-30, -1], [0.529, -8e28, 8e28, 0.0799], [0, 0, 0, 1e-30]])
+    state = RenderState(cull="none")
+    fb = Framebuffer(24, 20)
+    trace = draw(fb, PROGRAM, {"p": p, "s": np.ones(3, np.float32)}, {"m": np.eye(4), "k": 0, "f": 0.0},
+                 state=state, trace=True)
+    ours = np.zeros((20, 24), np.int64)
+    for c in trace.coverage:
+        np.add.at(ours, (c.y, c.x), 1)
+    theirs = reference_coverage((24, 20), PROGRAM, {"p": p, "s": np.ones(3, np.float32)},
+                                {"m": np.eye(4), "k": 0, "f": 0.0}, state=state).count
+    assert np.array_equal(ours, theirs)

@@ -196,6 +196,10 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
         poly[k][:, :3] = a
     count = np.full(m, 3)
     rows = np.arange(m)
+    # Mesa's do_clip_tri gives up on (drops) a triangle whose polygon would outgrow MAX_CLIPPED_VERTICES,
+    # or whose new vertices would outgrow its MAX_CLIPPED_VERTICES + 1 temporaries: with coordinates near
+    # float32's limits the distances' roundings can cut one polygon again and again.
+    made = np.zeros(m, np.int64)
     for bit, plane in enumerate(planes):
         dp_all = _distance(poly["pos"], plane, poly.get(CLIP_DISTANCE))       # (m, MAX)
         # As Mesa's do_clip_tri: only the planes some vertex of the triangle was outside of are
@@ -209,6 +213,7 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
         dp_all = np.where(in_mask[:, None], dp_all, F32(1))
         new = {k: np.zeros_like(a) for k, a in poly.items()}
         new_count = np.zeros(m, dtype=np.int64)
+        lost = np.zeros(m, bool)
         for i in range(int(count.max(initial=0))):          # the longest polygon's vertices, no more
             # Mesa's walk: edges (0 -> 1), (1 -> 2), ..., (n-1 -> 0); for each, the start
             # vertex if inside, then the crossing point if the edge crosses the plane.
@@ -218,6 +223,8 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
             dp_prev = dp_all[:, i]
             dp = dp_all[rows, cur]
             keep_prev = active & (dp_prev >= 0)
+            lost |= keep_prev & (new_count >= MAX_VERTICES)
+            keep_prev &= ~lost
             # Mesa's DIFFERENT_SIGNS(dp, dp_prev): dp * dp_prev <= 0 and dp - dp_prev != 0, which is
             # also true where one is zero (a duplicate vertex, no area) and false where one is NaN.
             with np.errstate(invalid="ignore", over="ignore"):
@@ -225,6 +232,9 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
             for k in poly:
                 new[k][rows[keep_prev], new_count[keep_prev]] = poly[k][rows[keep_prev], prev_slot[keep_prev]]
             new_count += keep_prev
+            lost |= cross & ((made >= MAX_VERTICES + 1) | (new_count >= MAX_VERTICES))
+            cross &= ~lost
+            made += cross
             if cross.any():
                 denom = (dp - dp_prev).astype(F32, copy=False)
                 going_out = dp < 0
@@ -250,7 +260,7 @@ def _clip_polygons(pos: np.ndarray, varyings: dict[str, np.ndarray], prim: np.nd
                     new["vflag"][rows[cross], new_count[cross]] = np.where(going_out, user,
                                                                            poly["vflag"][:, i])[cross]
                 new_count += cross
-        poly, count = new, new_count
+        poly, count = new, np.where(lost, 0, new_count)
     keep = count >= 3
     tri_counts = np.where(keep, count - 2, 0)
     owner = np.repeat(rows, tri_counts)
