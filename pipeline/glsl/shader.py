@@ -207,6 +207,8 @@ class Shader:
         check_engine(engine)
         with budget(watchdog) as b:
             execution = self._prepare(inputs or {}, uniforms or {}, builtins or {}, count, None, b, quads)
+            if vectors is not None:
+                execution.vectors = np.asarray(vectors)
             if engine == "compiled" and self.engine == "compiled":
                 shaded = self._run_kernel(execution, b)
                 if shaded is not None:
@@ -261,7 +263,7 @@ class Shader:
         remaining = run_budget.watchdog.iterations - run_budget.passes
         try:
             with denormal_mode(self.denormals):
-                result = kernel.run(execution.globals, execution.lanes, remaining, execution.quads)
+                result = kernel.run(execution.globals, execution.lanes, remaining, execution.quads, execution)
         except Exception as exc:         # Numba refused the generated source: the executor from now on, saying why
             self._kernel, self._kernel_reason = None, f"the kernel did not compile ({type(exc).__name__}: " \
                 f"{str(exc).splitlines()[0] if str(exc) else ''})"

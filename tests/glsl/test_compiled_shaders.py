@@ -242,9 +242,8 @@ def _fragment(body: str, decl: str = "", version: str = "330") -> Shader:
 
 
 @pytest.mark.parametrize("decl, body, reason", [
-    ("uniform sampler2D t;", "o = texture(t, uv);", "textures not compiled"),
-    ("", "vec2 w = uv * 2.0; o = vec4(dFdx(w), fwidth(uv));",
-     "a derivative of a value not computed from inputs and uniforms alone not compiled"),
+    ("", "vec2 w = uv * 2.0; if (uv.x > 0.5) w = vec2(dFdx(w.x)); o = vec4(w, fwidth(uv));",
+     "a derivative of a value not computed from inputs and uniforms alone inside control flow not compiled"),
     ("uniform int k;", "float a[300]; a[k] = 1.0; o = vec4(a[k + 1]);",
      "dynamic indexing into a local array of 300 components not compiled"),
     ("", "o = vec4(determinant(mat2(uv, uv.yx)));", "GLSL.std.450 Determinant not compiled"),
@@ -266,7 +265,7 @@ def test_without_numba_every_shader_runs_on_the_executor(monkeypatch):
 def test_a_kernel_numba_refuses_falls_back_with_the_reason_and_the_executors_answer(monkeypatch):
     def refuse(self):
         raise TypeError("refused\nmore")
-    monkeypatch.setattr(kernels.CompiledShader, "function", refuse)
+    monkeypatch.setattr(kernels.CompiledShader, "functions", refuse)
     shader = _fragment("o = vec4(uv, 0.0, 1.0);")
     inputs = {"uv": np.arange(8, dtype=np.float32).reshape(4, 2)}
     out = shader.run(inputs, engine="compiled")
@@ -361,4 +360,5 @@ def test_pipeline_info_names_the_bundled_shaders_engines(capsys, monkeypatch):
     monkeypatch.setenv("PIPELINE_ENGINE", "compiled")
     assert main(["info"]) == 0
     out = capsys.readouterr().out
-    assert "phong.frag" in out.split("on the executor")[0] and "textured.frag (textures not compiled)" in out
+    assert "phong.frag" in out.split("on the executor")[0] and "textured.frag" in out.split("on the executor")[0]
+    assert "on the executor: none" in out

@@ -20,6 +20,7 @@ the shader then runs on the executor.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from math import prod
 
@@ -39,6 +40,12 @@ _KINDS = {"float": "f", "bool": "b"}
 _CAST = {"f": "F32", "i": "I32", "u": "U32", "b": "bool"}
 _ZERO = {"f": "F32(0)", "i": "I32(0)", "u": "U32(0)", "b": "False", "x": "0"}   # x: an index (int64)
 DYNAMIC_LIMIT = 256          # most components a dynamically indexed register variable may have
+_SPLIT = "\0split"          # marks a split in the body's lines (no generated line starts with NUL)
+_SPILLS = {"f": "SF", "i": "SI", "u": "SU", "b": "SB"}   # the arrays registers are kept in across a split
+_NAME = re.compile(r"[A-Za-z_]\w*")
+_ASSIGNED = re.compile(r"\s*([A-Za-z_]\w*)\s*(?:[-+*/&|^]|<<|>>)?=(?!=)")
+_PER_INVOCATION = {"i", "disc", "qb", "qp", "jmp"}     # set again by every segment
+_TRIPS = re.compile(r"tc\d+")
 
 
 def scalar_kind(t: Type) -> str:
@@ -50,7 +57,7 @@ def scalar_kind(t: Type) -> str:
     if t.kind in _KINDS:
         return _KINDS[t.kind]
     if t.image is not None or t.kind in ("image", "sampled_image", "sampler"):
-        raise NotCompiled("textures not compiled")
+        raise NotCompiled("sampler values not compiled")
     raise NotCompiled(f"{t.kind} values not compiled")
 
 
@@ -124,6 +131,28 @@ class _Loop:
     header: int | None = None
     number: int = -1                     # a loop's number (its trip counter tc<number>)
     codes: set = field(default_factory=set)   # jump codes that must be handled after it closes
+    left: bool = False                   # a jump out of it has been emitted (a return, a discard)
+
+
+@dataclass
+class Split:
+    """Where the kernel stops for an instruction that needs every invocation at once (a texture lookup, a
+    derivative of a general value): the executor's handler runs it on the operands the segment before
+    wrote (one array ``P<m>`` per operand id, (lanes, size)), and the next segment reads its result (``R``)."""
+
+    instruction: Instruction
+    operands: list[tuple[int, str, int]]  # (id, kind, size) of each operand the segment writes
+    sampler: int | None                   # the sampler variable the instruction reads, if any
+    result: tuple[str, int]               # (kind, size) of the result
+    depth: int = 0                        # the Python indentation of the split point
+    carried: dict[str, list[str]] = field(default_factory=dict)   # kind -> registers kept across it
+
+
+@dataclass(frozen=True)
+class SamplerVariable:
+    """A sampler uniform (or a value loaded from it): the texture is read at the split, not in the kernel."""
+
+    variable: int
 
 
 @dataclass
@@ -136,6 +165,7 @@ class Kernel:
     constants: dict[str, np.ndarray]     # "f", "i", "u", "b": the constant arrays
     loops: list[int]                     # per loop, the index of its enclosing loop, or -1
     derivatives: bool                    # the shader takes derivatives (zero outside quads, Q = 0)
+    splits: list[Split] = field(default_factory=list)   # the kernel's segments are kernel0 .. kernel<len>
 
 
 class Instance:
@@ -173,6 +203,9 @@ class Generator:
         self.follow: list[object] = []
         self.std450 = grammar().glsl_std_450
         self.temp = 0
+        self.kinds: dict[str, str] = {}      # every register's scalar kind (for keeping it across a split)
+        self.splits: list[Split] = []
+        self.samplers: dict[int, SamplerVariable] = {}
 
     # --- output ------------------------------------------------------------
     def emit(self, line: str) -> None:
@@ -189,6 +222,7 @@ class Generator:
         out = []
         for k, leaf in enumerate(leaf_types(t)):
             names = [f"{stem}_{k}_{j}" for j in range(leaf.size)]
+            self.kinds.update((n, leaf.kind) for n in names)
             if zeroed:
                 self.registers += [(n, leaf.kind) for n in names]
             out.append(names)
@@ -227,12 +261,36 @@ class Generator:
             for j in range(leaf_types(store.type)[leaf].size):
                 self.emit(f"o{k}[i, {j}] = {store.element(leaf, j)}")
         self.emit("D[i] = disc")
-        body = self.lines[body_start:]
+        pieces: list[list[str]] = [[]]
+        for line in self.lines[body_start:]:
+            if line == _SPLIT:
+                pieces.append([])
+            else:
+                pieces[-1].append(line)
         self.lines = self.lines[:body_start]
-        args = ", ".join(["n", "KF", "KI", "KU", "KB", "FP", "T", "limit", "Q", "D"]
-                         + [f"a{k}" for k in range(len(self.inputs))] + [f"o{k}" for k in range(len(self.outputs))])
+        self._carry(pieces)
+        base = (["n", "KF", "KI", "KU", "KB", "FP", "T", "limit", "Q", "D"]
+                + [f"a{k}" for k in range(len(self.inputs))] + [f"o{k}" for k in range(len(self.outputs))])
+        for k, piece in enumerate(pieces):
+            self._segment(k, piece, base)
+        constants = {k: np.array(v, dtype={"f": np.float32, "i": np.int32, "u": np.uint32, "b": np.bool_}[k])
+                     for k, v in self.const_arrays.items()}
+        for k, v in constants.items():
+            if v.size == 0:
+                constants[k] = np.zeros(1, v.dtype)
+        return Kernel("\n".join(self.lines) + "\n", self.inputs, self.outputs, constants, self.loop_parents,
+                      self.derivatives, self.splits)
+
+    def _segment(self, k: int, piece: list[str], base: list[str]) -> None:
+        """Emit ``kernel<k>``: the invocations' loop over piece ``k`` of the body, reading the registers kept
+        across split ``k - 1`` and the split's result, writing those kept across split ``k`` and its operands."""
+        before = self.splits[k - 1] if k else None
+        after = self.splits[k] if k < len(self.splits) else None
+        args = base + (["LF", "LI", "LU", "LB", "R"] if before else []) + \
+            ([*_SPILLS.values()] + [f"P{m}" for m in range(len(after.operands))] if after else [])
         self.depth = 0
-        self.emit(f"def kernel({args}):")
+        self.emit("@numba.njit(cache=True, nogil=True, error_model='numpy')")
+        self.emit(f"def kernel{k}({', '.join(args)}):")
         self.depth = 1
         self.emit("scratch = np.zeros(4, np.uint32)")
         self.emit("pointers = np.empty(4, np.uint64)")
@@ -247,19 +305,81 @@ class Generator:
             self.emit(f"{array}_{j} = {array}[0, {j}]")
         for n, kind in self.registers:
             self.emit(f"{n} = {_ZERO[kind]}")
-        for k in range(len(self.loop_parents)):
-            self.emit(f"tc{k} = 0")
+        for j in range(len(self.loop_parents)):
+            self.emit(f"tc{j} = 0")
         self.emit("for i in range(n):")
-        self.lines += body
+        self.depth = 2
+        if before is not None:
+            self.emit("disc = False")
+            self.emit("qb = i - (i & 3)")
+            self.emit("qp = i & 3")
+            for kind, names in before.carried.items():
+                for c, name in enumerate(names):
+                    self.emit(f"{name} = {_SPILLS[kind].replace('S', 'L', 1)}[i, {c}]")
+            for d in range(2, before.depth):
+                self.lines.append("    " * d + "while True:")
+        self.lines += piece
+        if after is not None:
+            self.depth = after.depth
+            for kind, names in after.carried.items():
+                for c, name in enumerate(names):
+                    self.emit(f"{_SPILLS[kind]}[i, {c}] = {name}")
+            for d in range(after.depth, 2, -1):
+                self.lines.append("    " * d + "break")
         self.depth = 1
         self.emit("return 0")
-        constants = {k: np.array(v, dtype={"f": np.float32, "i": np.int32, "u": np.uint32, "b": np.bool_}[k])
-                     for k, v in self.const_arrays.items()}
-        for k, v in constants.items():
-            if v.size == 0:
-                constants[k] = np.zeros(1, v.dtype)
-        return Kernel("\n".join(self.lines) + "\n", self.inputs, self.outputs, constants, self.loop_parents,
-                      self.derivatives)
+        self.lines.append("")
+
+    def _carry(self, pieces: list[list[str]]) -> None:
+        """The registers each split keeps for the segments after it: those a later piece names that an
+        earlier one assigns (each kernel is its own function; its registers end with it)."""
+        assigned: set[str] = set()
+        for k, split in enumerate(self.splits):
+            for line in pieces[k]:
+                match = _ASSIGNED.match(line)
+                if match:
+                    assigned.add(match.group(1))
+            later = {name for piece in pieces[k + 1:] for line in piece for name in _NAME.findall(line)}
+            by_kind: dict[str, list[str]] = {}
+            for name in sorted(assigned & later):
+                if name in _PER_INVOCATION or _TRIPS.fullmatch(name):
+                    continue
+                if name not in self.kinds:
+                    raise RuntimeError(f"{name} is kept across a split but its type is not known")
+                kind = self.kinds[name]
+                by_kind.setdefault("i" if kind == "x" else kind, []).append(name)   # indices fit int32
+            split.carried = by_kind
+
+    def split(self, inst: Instance, ins: Instruction, operands: list[int], sampler: int | None, what: str) -> None:
+        """End the segment here for ``ins``, which the executor's handler runs on every invocation at once
+        between two kernels (:mod:`pipeline.glsl.compiled.images`). Only in code every invocation runs:
+        outside selections and loops, and before any return or discard (every invocation then reaches it,
+        with every value the executor's lanes hold, the four of each quad too)."""
+        straight = self.depth == 2 + len(self.loops) and all(
+            isinstance(loop.exit, tuple) and loop.exit[0] == "return" and loop.header is None for loop in self.loops)
+        if not straight:
+            raise NotCompiled(f"{what} inside control flow not compiled")
+        if any(loop.left for loop in self.loops):
+            raise NotCompiled(f"{what} after a discard or return not compiled")
+        spilled = []
+        for m, vid in enumerate(operands):
+            v = self.value(inst, vid)
+            if len(v.leaves) != 1:
+                raise NotCompiled(f"{what} of a composite operand not compiled")
+            kind = scalar_kind(v.type)
+            spilled.append((vid, kind, len(v.leaves[0])))
+            for j, e in enumerate(v.leaves[0]):
+                self.emit(f"P{m}[i, {j}] = {e}")
+        rtype = self.module.types[ins.result_type]
+        result = self.fresh(rtype, f"s{inst.number}x{ins.result}", zeroed=False)
+        if len(result.leaves) != 1:
+            raise NotCompiled(f"{what} with a composite result not compiled")
+        self.splits.append(Split(ins, spilled, sampler, (leaf_types(rtype)[0].kind, len(result.leaves[0])),
+                                 self.depth))
+        self.lines.append(_SPLIT)
+        for j, r in enumerate(result.leaves[0]):
+            self.emit(f"{r} = R[i, {j}]")
+        inst.values[ins.result] = result
 
     def _constants(self) -> None:
         values = constant_values(self.module)
@@ -284,9 +404,12 @@ class Generator:
         t = var.type
         if var.storage in ("Input", "Uniform", "UniformConstant"):
             if var.storage == "UniformConstant" and _is_sampler(t):
-                if self._used(var.id):
-                    raise NotCompiled("textures not compiled")
+                if t.kind == "array" and self._used(var.id):
+                    raise NotCompiled("arrays of samplers not compiled")
+                self.samplers[var.id] = SamplerVariable(var.id)
                 return
+            if _holds_sampler(t) and self._used(var.id):
+                raise NotCompiled("samplers in structs not compiled")
             try:
                 kinds = leaf_types(t)
             except NotCompiled:
@@ -328,6 +451,7 @@ class Generator:
         self.instances += 1
         inst.values.update(self.constants)
         inst.values.update(self.globals)
+        inst.values.update(self.samplers)
         for (pid, _), arg in zip(fn.params, args):
             inst.values[pid] = arg
         if fn.return_type.kind != "void":
@@ -396,6 +520,9 @@ class Generator:
                 continue
             if kind == "continue":
                 self._count_back_edge(loop.number)
+            else:
+                for passed in self.loops[depth:]:
+                    passed.left = True
             if depth == len(self.loops) - 1:
                 self.emit("break" if kind == "exit" else "continue")
             else:
@@ -593,8 +720,6 @@ class Generator:
     def instruction(self, inst: Instance, ins: Instruction) -> None:
         handler = self.handlers.get(ins.name)
         if handler is None:
-            if ins.name.startswith("OpImage") or ins.name in ("OpSampledImage", "OpImage"):
-                raise NotCompiled("textures not compiled")
             raise NotCompiled(f"{ins.name} not compiled")
         handler(self, inst, ins)
 
@@ -603,3 +728,10 @@ def _is_sampler(t: Type) -> bool:
     while t.kind == "array":
         t = t.element  # type: ignore[assignment]
     return t.image is not None or t.kind in ("image", "sampled_image", "sampler")
+
+
+def _holds_sampler(t: Type) -> bool:
+    """Whether a struct (or array of them) has a sampler among its members."""
+    while t.kind == "array":
+        t = t.element  # type: ignore[assignment]
+    return t.kind == "struct" and any(_is_sampler(m) or _holds_sampler(m) for m in t.members)

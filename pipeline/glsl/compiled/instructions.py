@@ -16,6 +16,7 @@ from pipeline.glsl.compiled.codegen import (
     Instance,
     NotCompiled,
     Pointer,
+    SamplerVariable,
     Storage,
     Value,
     leaf_types,
@@ -135,6 +136,7 @@ def _loop(g: Generator, name: str, args: list[str], outs: str = "f") -> list[str
     out = []
     for w, kind in enumerate(outs):
         reg = g.name("q")
+        g.kinds[reg] = kind
         word = f"scratch[{len(args) + w}]"
         g.emit(f"{reg} = {'u2f(' + word + ')' if kind == 'f' else 'I32(' + word + ')'}")
         out.append(reg)
@@ -202,6 +204,7 @@ def _read(g: Generator, p: Pointer) -> list[list[str]]:
             offset = " + ".join([str(static)] + [f"{r} * {s}" for r, s, _ in dynamic])
             for j in range(size):
                 reg = g.name("l")
+                g.kinds[reg] = kind
                 if p.storage.arrays:
                     at = f"{offset} + {j}" if dynamic else str(static + j)
                     g.emit(f"{reg} = {p.storage.arrays[leaf]}[{p.storage.row}, {at}]")
@@ -211,6 +214,7 @@ def _read(g: Generator, p: Pointer) -> list[list[str]]:
         else:
             regs = [g.name("l") for _ in range(size)]
             g.registers += [(r, kind) for r in regs]
+            g.kinds.update((r, kind) for r in regs)
             _dynamic(g, p.storage, leaf, static, dynamic, size,
                      lambda base, leaf=leaf, regs=regs: [f"{r} = {p.storage.element(leaf, base + j)}"
                                                           for j, r in enumerate(regs)])
@@ -253,6 +257,10 @@ def _pointer(g: Generator, inst, vid: int) -> Pointer:
 
 
 def _load(g: Generator, inst, ins) -> None:
+    sampler = inst.values.get(ins.operands[0])
+    if isinstance(sampler, SamplerVariable):          # its texture is read where the kernel splits
+        inst.values[ins.result] = sampler
+        return
     p = _pointer(g, inst, ins.operands[0])
     inst.values[ins.result] = Value(p.type, _read(g, p))
 
@@ -295,6 +303,7 @@ def _index(g: Generator, inst, vid: int, count: int) -> int | str:
             raise NotCompiled("a constant index out of range")
         return k
     reg = g.name("x")
+    g.kinds[reg] = "x"
     g.emit(f"{reg} = index({g.scalars(inst, vid)[0]}, {count})")
     return reg
 
@@ -674,7 +683,7 @@ def _quad_tree(g: Generator, inst, vid: int, seen: dict[int, object]) -> bool:
             seen[vid] = None
             return p.storage.row == "i"
         raise NotCompiled("a derivative of a value not computed from inputs and uniforms alone not compiled")
-    if ins.name in _IMPURE or ins.name.startswith("OpDP") or ins.name.startswith("OpFwidth"):
+    if ins.name in _IMPURE or ins.name.startswith(("OpDP", "OpFwidth", "OpImage")):
         raise NotCompiled("a derivative of a value not computed from inputs and uniforms alone not compiled")
     varying = False
     for op in ins.operands[_ID_OPERANDS.get(ins.name, slice(None))]:
@@ -693,7 +702,13 @@ def _derivative(g: Generator, inst, ins) -> None:
     t = _rtype(g, ins)
     width = len(g.scalars(inst, ins.operands[0]))
     seen: dict[int, object] = {}
-    varying = _quad_tree(g, inst, ins.operands[0], seen)
+    try:
+        varying = _quad_tree(g, inst, ins.operands[0], seen)
+    except NotCompiled:
+        from pipeline.glsl.compiled.images import split_derivative
+
+        split_derivative(g, inst, ins)          # taken by the executor, where every invocation reaches it
+        return
     out = g.fresh(t, f"s{inst.number}x{ins.result}")
     if not varying:                      # the same for the whole quad: the executor's zeros
         g.assign(out, Value(t, [["ZERO"] * width]))

@@ -26,14 +26,14 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.glsl.compiled import images
 from pipeline.glsl.compiled.codegen import Generator, Kernel, NotCompiled, leaf_types
 from pipeline.glsl.compiled.instructions import HANDLERS
 from pipeline.glsl.executor.values import leaves, tree_map, zeros
 from pipeline.glsl.frontend.module import Module
 
 _DTYPES = {"f": np.float32, "i": np.int32, "u": np.uint32, "b": np.bool_}
-_HEADER = "from pipeline.glsl.compiled.prelude import *  # noqa: F403\n\n\n" \
-          "@numba.njit(cache=True, nogil=True, error_model='numpy')  # noqa: F405\n"
+_HEADER = "# ruff: noqa\nfrom pipeline.glsl.compiled.prelude import *\n\n\n"
 
 
 def available() -> bool:
@@ -61,7 +61,7 @@ def compiler_version() -> str:
     except PackageNotFoundError:
         package = "unknown"
     digest = hashlib.sha256(package.encode())
-    for name in ("codegen.py", "instructions.py", "runtime.py", "prelude.py", "kernels.py"):
+    for name in ("codegen.py", "instructions.py", "images.py", "runtime.py", "prelude.py", "kernels.py"):
         digest.update((Path(__file__).parent / name).read_bytes())
     return digest.hexdigest()[:16]
 
@@ -84,16 +84,18 @@ class CompiledShader:
     def derivatives(self) -> bool:
         return self.plan.derivatives
 
-    def function(self):
-        """The kernel as a Numba function, from the disk cache or compiled now."""
+    def functions(self) -> list:
+        """The kernel's segments as Numba functions (one, or one more than its splits), from the disk cache or
+        compiled now."""
         if self._function is None:
-            self._function = _load(self.key, self.plan.source)
+            self._function = _load(self.key, self.plan.source, len(self.plan.splits) + 1)
         return self._function
 
     def run(self, storage: dict[int, list], lanes: int, remaining: int,
-            quads: bool = False) -> tuple[np.ndarray, int] | None:
+            quads: bool = False, execution: Any = None) -> tuple[np.ndarray, int] | None:
         """Run every invocation (in 2x2 quads where ``quads``, for derivatives): the output variables of
-        ``storage`` are replaced by their final values.
+        ``storage`` are replaced by their final values. ``execution`` (the executor's, for the same storage)
+        answers the instructions at the kernel's splits (:mod:`pipeline.glsl.compiled.images`).
         Returns (discarded, loop passes the executor would have counted at most), or None where a loop ran
         past ``remaining`` passes (nothing written)."""
         from pipeline.glsl.compiled.runtime import loop_table
@@ -115,8 +117,21 @@ class CompiledShader:
         trips = np.zeros(len(plan.loops) + 1, np.int64)
         table, _ = loop_table()
         c = plan.constants
-        status = self.function()(lanes, c["f"], c["i"], c["u"], c["b"], table, trips, remaining, int(quads),
-                                 discarded, *args, *outs)
+        common = (lanes, c["f"], c["i"], c["u"], c["b"], table, trips, remaining, int(quads), discarded, *args, *outs)
+        kept: tuple = ()
+        for k, function in enumerate(self.functions()):
+            if k == len(plan.splits):
+                status = function(*common, *kept)
+                break
+            split = plan.splits[k]
+            spills = [np.empty((lanes, len(split.carried.get(kind, ()))), dtype) for kind, dtype in _DTYPES.items()]
+            operands = [np.empty((lanes, size), _DTYPES[kind]) for _, kind, size in split.operands]
+            status = function(*common, *kept, *spills, *operands)
+            if status != 0:
+                return None
+            if execution is None:
+                raise ValueError("a kernel with splits runs with the executor's Execution")
+            kept = (*spills, images.run_split(split, self.module, execution, storage, operands, lanes))
         if status != 0:
             return None
         passes = _passes(trips, plan.loops)
@@ -151,7 +166,7 @@ def compile_shader_kernel(module: Module) -> CompiledShader:
     """The kernel of a shader (generated now, compiled on first use), or :class:`NotCompiled`."""
     if not available():
         raise NotCompiled("Numba is not installed")
-    plan = Generator(module, HANDLERS).generate()
+    plan = Generator(module, {**HANDLERS, **images.HANDLERS}).generate()
     return CompiledShader(plan, kernel_key(plan.source), module)
 
 
@@ -159,12 +174,12 @@ _LOADED: dict[str, Any] = {}
 _LOCK = threading.Lock()          # a draw's worker threads may ask for one kernel at once
 
 
-def _load(key: str, source: str):
+def _load(key: str, source: str, segments: int) -> list:
     with _LOCK:
-        return _LOADED[key] if key in _LOADED else _import(key, source)
+        return _LOADED[key] if key in _LOADED else _import(key, source, segments)
 
 
-def _import(key: str, source: str):
+def _import(key: str, source: str, segments: int) -> list:
     folder = cache_folder()
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"kernel_{key}.py"
@@ -179,5 +194,5 @@ def _import(key: str, source: str):
     module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
     sys.modules[name] = module
     spec.loader.exec_module(module)  # type: ignore[union-attr]
-    _LOADED[key] = module.kernel
-    return module.kernel
+    _LOADED[key] = [getattr(module, f"kernel{k}") for k in range(segments)]
+    return _LOADED[key]

@@ -1,0 +1,230 @@
+"""texture(sampler2D, vec2) with implicit LOD on 8-bit textures, natively: the most common lookup.
+
+A Numba twin of :func:`pipeline.textures.sampling.sample` for one case: a
+2D texture of an 8-bit normalised format (llvmpipe's 8-bit path: r8 ...
+rgba8) under repeat or clamp_to_edge, every filter and mipmap mode, read by
+``texture()`` without bias, offset or reference in 2x2 quads. Step for step
+the NumPy code's arithmetic in the same order and widths, one quad at a
+time: the quad's derivatives (TR - TL, BL - TL), rho squared scaled by the
+base level's size, the level selection of ``lod.select`` (its three paths,
+gallivm's fast log2 and the state's bias and clamps), then per fragment
+the 8-bit texel addresses of ``wrap.fixed_nearest`` / ``fixed_linear`` and
+llvmpipe's 8-bit lerps, and the mip blend with the weight on a 1/256 grid.
+
+Lanes the NumPy code would meet with NaN, infinite or huge coordinates
+(where float to integer conversions leave the defined range) are not
+computed here: the call returns a status and the NumPy sampler answers the
+whole lookup instead, so the bits are the executor's everywhere.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from pipeline.glsl.compiled.runtime import f2u, u2f
+from pipeline.textures import lod
+from pipeline.textures.sampling import Request, swizzled, tables
+from pipeline.textures.texture import Texture
+
+F32 = np.float32
+_WRAPS = {"repeat": 0, "clamp_to_edge": 1}
+
+
+def handles(tex: Texture, lanes: int) -> bool:
+    """Whether :func:`sample` computes this texture's implicit lookups (the NumPy sampler does the rest)."""
+    return (tex.target == "2d" and tex.fmt.fits_8unorm and tex.incomplete() is None and lanes % 4 == 0
+            and all(w in _WRAPS for w in tex.wrap[:2]))
+
+
+def sample(tex: Texture, coords: np.ndarray) -> np.ndarray | None:
+    """(L, 4) float32: ``sampling.sample`` of an implicit-LOD lookup at ``coords`` (L, 2) in quads, for a
+    texture :func:`handles`; None where some lane needs the NumPy sampler."""
+    table = tables(tex)
+    state = lod.SamplerState.of(tex)
+    base = tex.size(tex.base_level)
+    level0 = tex.size(0)
+    if state.min_lod == state.max_lod:
+        path = 0
+    elif not state.bias and not state.apply_min and not state.apply_max and state.mip_filter != "linear":
+        path = 1
+    else:
+        path = 2
+    floats = np.array([base[0], base[1], state.min_lod, state.max_lod, state.bias,
+                       # |s| and |t| below which s * size * 256 fits int32 at every level
+                       F32(2.0**30 / (256 * max(level0)))], F32)
+    flags = np.array([path, bool(state.bias), state.apply_min, state.apply_max,
+                      ("none", "nearest", "linear").index(state.mip_filter),
+                      tex.mag_filter == "linear", tex.min_filter.split("_")[0] == "linear",
+                      _WRAPS[tex.wrap[0]], _WRAPS[tex.wrap[1]],
+                      bool(level0[0] & (level0[0] - 1)), bool(level0[1] & (level0[1] - 1)),
+                      tex.base_level, tex.top_level], np.int64)
+    coords = np.ascontiguousarray(coords, F32)
+    out = np.empty((len(coords), 4), F32)
+    texels = table.fixed
+    if _sample(coords, texels, table.width.astype(np.int64), table.height.astype(np.int64),
+               table.start.astype(np.int64), floats, flags, out):
+        return None
+    return swizzled(tex, out)
+
+
+def numpy_sample(tex: Texture, coords: np.ndarray) -> np.ndarray:
+    """The same lookup by the executor's sampler (the reference this twin is tested against)."""
+    from pipeline.textures.sampling import sample as reference
+
+    return reference(tex, Request(coords), len(coords), True, 2, False, False)
+
+
+# --- the kernel ---------------------------------------------------------------------------------
+
+@numba.njit(cache=True, nogil=True)
+def _fract(x):  # pragma: no cover - compiled
+    return F32(x - np.floor(x))
+
+
+@numba.njit(cache=True, nogil=True)
+def _nearest(s, size, mode, npot):  # pragma: no cover - compiled
+    """wrap.fixed_nearest."""
+    size_f = F32(size)
+    last = size - 1
+    if mode == 0 and npot:
+        f = _fract(s)
+        if f > F32(0.99999994):
+            f = F32(0.99999994)
+        return np.int64(np.trunc(F32(f * size_f)))
+    i = np.int64(np.floor(F32(s * size_f)))
+    if mode == 0:
+        return i & last
+    return min(max(i, 0), last)
+
+
+@numba.njit(cache=True, nogil=True)
+def _linear(s, size, mode, npot):  # pragma: no cover - compiled
+    """wrap.fixed_linear and fixed_next: (i0, i1, weight 0-255)."""
+    size_f = F32(size)
+    last = size - 1
+    if mode == 0 and npot:
+        s = _fract(s)
+    u = np.int64(np.rint(F32(s * F32(size_f * F32(256))))) - 128
+    weight = u & 255
+    i0 = u >> 8
+    if mode == 0:
+        if npot:
+            i0 = min(last if i0 < 0 else i0, last)
+        else:
+            i0 = i0 & last
+        return i0, (0 if i0 == last else i0 + 1), weight
+    if i0 < 0:
+        weight = 0
+    i0 = min(max(i0, 0), last)
+    return i0, min(i0 + 1, last), weight
+
+
+@numba.njit(cache=True, nogil=True)
+def _lerp8(w, a, b):  # pragma: no cover - compiled
+    """sampling.lerp8 on one packed texel (four 16-bit lanes): floor((a (256 - w) + b w + 128) / 256) in each
+    lane; at most 65408 before the shift, so no lane carries into the next."""
+    x = a * np.uint64(256 - w) + b * np.uint64(w) + np.uint64(0x0080_0080_0080_0080)
+    return (x >> np.uint64(8)) & np.uint64(0x00FF_00FF_00FF_00FF)
+
+
+@numba.njit(cache=True, nogil=True)
+def _filtered(texels, width, height, start, level, linear, s, t, npot_s, npot_t, wrap_s,
+              wrap_t):  # pragma: no cover - compiled
+    """The level's nearest texel or its bilinear 8-bit blend, packed as ``Table.fixed``."""
+    w = width[level]
+    h = height[level]
+    first = start[level]
+    if not linear:
+        return texels[first + _nearest(t, h, wrap_t, npot_t) * w + _nearest(s, w, wrap_s, npot_s)]
+    i0, i1, wi = _linear(s, w, wrap_s, npot_s)
+    j0, j1, wj = _linear(t, h, wrap_t, npot_t)
+    low = _lerp8(wi, texels[first + j0 * w + i0], texels[first + j0 * w + i1])
+    high = _lerp8(wi, texels[first + j1 * w + i0], texels[first + j1 * w + i1])
+    return _lerp8(wj, low, high)
+
+
+@numba.njit(cache=True, nogil=True)
+def _levels(r, floats, flags):  # pragma: no cover - compiled
+    """lod.select for one quad's rho squared: (minified, level, second level, weight of the second)."""
+    first = flags[11]
+    last = flags[12]
+    mip = flags[4]
+    path = flags[0]
+    if path == 1:                                   # straight from the exponent
+        bits = np.int64(f2u(r))
+        ipart = ((((bits >> 23) & 0xFF) - 127) + 1) >> 1
+        level = min(max(first + ipart, first), last) if mip == 1 else first
+        return r > F32(1), level, level, F32(0)
+    if path == 0:
+        x = floats[2]
+    else:                                           # 0.5 * fast_log2(rho^2), then the biases and clamps
+        bits = np.int64(f2u(r))
+        exponent = ((bits >> 23) & 0xFF) - 127
+        mantissa = u2f(np.uint32((bits & 0x007FFFFF) | 0x3F800000))
+        x = F32(F32(0.5) * F32(F32(exponent - 1) + mantissa))
+        if flags[1]:
+            x = F32(x + floats[4])
+        if flags[3] and not x <= floats[3]:
+            x = floats[3]
+        if flags[2] and not x >= floats[2]:
+            x = floats[2]
+    minified = x > F32(0)
+    if mip == 0:
+        return minified, first, first, F32(0)
+    if mip == 1:
+        level = min(max(first + np.int64(np.rint(x)), first), last)
+        return minified, level, level, F32(0)
+    floor = np.floor(x)
+    weight = F32(x - floor)
+    if weight < F32(0):
+        weight = F32(0)
+    l0 = first + np.int64(floor)
+    if l0 < first:
+        return minified, first, first, F32(0)
+    if l0 >= last:
+        return minified, last, last, F32(0)
+    return minified, l0, l0 + 1, weight
+
+
+@numba.njit(cache=True, nogil=True)
+def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma: no cover - compiled
+    limit = floats[5]
+    n = coords.shape[0]
+    mip = flags[4]
+    mag_linear = flags[5] != 0
+    min_linear = flags[6] != 0
+    wrap_s, wrap_t, npot_s, npot_t = flags[7], flags[8], flags[9] != 0, flags[10] != 0
+    base = flags[11]
+    for k in range(n):
+        if not (abs(coords[k, 0]) < limit and abs(coords[k, 1]) < limit):
+            return 1                                # NaN, infinite or huge: the NumPy sampler's
+    for q in range(n // 4):
+        b = 4 * q
+        s0 = coords[b, 0]
+        t0 = coords[b, 1]
+        rho = F32(0)
+        for other in (b + 1, b + 2):
+            u = F32(F32(coords[other, 0] - s0) * floats[0])
+            v = F32(F32(coords[other, 1] - t0) * floats[1])
+            total = F32(F32(u * u) + F32(v * v))
+            if other == b + 1 or total > rho:
+                rho = total
+        minified, level, level2, weight = _levels(rho, floats, flags)
+        for lane in range(b, b + 4):
+            s = coords[lane, 0]
+            t = coords[lane, 1]
+            if minified:
+                linear = min_linear
+                at = level if mip != 0 else base
+            else:
+                linear = mag_linear
+                at = base
+            value = _filtered(texels, width, height, start, at, linear, s, t, npot_s, npot_t, wrap_s, wrap_t)
+            if minified and mip == 2 and weight > F32(0):
+                w8 = np.int64(np.trunc(F32(weight * F32(256))))
+                value = _lerp8(w8, value, _filtered(texels, width, height, start, level2, linear, s, t, npot_s,
+                                                    npot_t, wrap_s, wrap_t))
+            for c in range(4):
+                out[lane, c] = F32((value >> np.uint64(16 * c)) & np.uint64(0xFFFF)) * F32(1 / 255)
+    return 0

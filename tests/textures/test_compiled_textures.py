@@ -1,0 +1,194 @@
+"""Texture instructions in compiled shaders (pipeline.glsl.compiled.images): the executor's bits.
+
+The texture corpus's fragment shaders run on the draw's own fragments
+(``shade_fragments``, quads, llvmpipe's SIMD vectors) once on the executor and
+once as kernels: colours, depths and discards identical bit for bit. Each
+kernel is a Numba compile of seconds on a fresh machine, so the suite runs
+a slice (2D RGBA8 and sRGB8 with mipmaps and every filter, a cube map, a
+shadow lookup, texelFetch, gathers, offsets, queries, explicit and
+gradient LOD); ``PIPELINE_ENGINE_CORPUS=all`` runs every case. How many
+corpus shaders compile is asserted (generating a kernel's source is quick),
+so a regression in coverage fails here.
+"""
+
+from __future__ import annotations
+
+import collections
+import os
+import warnings
+import zlib
+
+import numpy as np
+import pytest
+
+from pipeline import Framebuffer, Program, RenderState, Texture, draw
+from pipeline.gl.stages.fragment import shade_fragments
+from pipeline.glsl.compiled import kernels
+from pipeline.glsl.shader import compile_shader
+from pipeline.textures.texture import IncompleteTextureWarning
+from tests.textures.test_texture_corpus import CASES, SIZE, grid
+from tests.textures.texture_corpus import VERTEX
+
+pytestmark = pytest.mark.skipif(not kernels.available(), reason="Numba is not installed")
+
+ALL = os.environ.get("PIPELINE_ENGINE_CORPUS") == "all"
+# The corpus shaders that fall back, by reason: what the kernel cannot do yet (each reason's test below).
+FALLBACKS = {"arrays of samplers not compiled": 6, "samplers in structs not compiled": 2}
+SAMPLE = ("wrap-repeat-linear-16x8-rgba8", "filter-srgb8_alpha8-linear_mipmap_linear", "filter-rg8-linear_mipmap_linear",
+          "cube-rgba8-linear_mipmap_linear", "function-offset-rgba8", "function-fetch-offset-rgba8",
+          "function-grad-rgba8", "function-gather-rgba8", "shadow-less", "function-size-rgba8")
+
+
+def _bits(a: np.ndarray) -> np.ndarray:
+    return a.view(np.uint32) if a.dtype == np.float32 else a
+
+
+def test_corpus_coverage():
+    """Every corpus shader but the named fallbacks compiles (its kernel's source is generated)."""
+    reasons = collections.Counter(Program(VERTEX, case.fragment).fragment.engine_reason for case in CASES)
+    compiled = reasons.pop("compiled to native code (Numba)", 0)
+    print(f"texture corpus: {compiled} of {len(CASES)} fragment shaders compiled; fall back: {dict(reasons)}")
+    assert dict(reasons) == FALLBACKS
+    assert compiled == len(CASES) - sum(FALLBACKS.values())
+
+
+def _cases() -> list:
+    return CASES if ALL else [c for c in CASES if c.id in SAMPLE]
+
+
+def test_sample_names_exist():
+    assert set(SAMPLE) <= {c.id for c in CASES}
+
+
+@pytest.mark.parametrize("case", _cases(), ids=lambda c: c.id)
+def test_corpus_draws_on_both_shader_engines(case):
+    rng = np.random.default_rng(zlib.crc32(case.id.encode()))
+    program = Program(VERTEX, case.fragment)
+    fs = program.fragment
+    if fs.engine != "compiled":
+        pytest.skip(fs.engine_reason)                  # counted by test_corpus_coverage
+    attributes, indices = grid(rng, case.scale)
+    uniforms = case.make_uniforms()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IncompleteTextureWarning)
+        trace = draw(Framebuffer(*SIZE), program, attributes, uniforms, indices,
+                     state=RenderState(depth_test=None, cull="none"), trace=True)
+    assert trace.fragments
+    for fragments in trace.fragments:
+        a = shade_fragments(fragments, fs, uniforms)
+        b = shade_fragments(fragments, fs, uniforms, engine="compiled")
+        np.testing.assert_array_equal(a.discarded, b.discarded)
+        np.testing.assert_array_equal(_bits(a.color), _bits(b.color))
+        np.testing.assert_array_equal(_bits(np.asarray(a.depth)), _bits(np.asarray(b.depth)))
+
+
+QUAD_VERTEX = """#version 330 core
+in vec2 position;
+out vec2 uv;
+void main() { gl_Position = vec4(position, 0.0, 1.0); uv = (position * 0.5 + 0.5) * vec2(3.0, 2.5); }
+"""
+QUAD_FRAGMENT = """#version 330 core
+uniform sampler2D tex;
+in vec2 uv;
+out vec4 color;
+void main() {
+    vec2 c = uv * 1.25;
+    vec4 t = texture(tex, c);
+    float edge = fwidth(t.g + c.x);          // a derivative of a looked-up value: taken at a split
+    color = vec4(t.rgb * 0.75 + edge, t.a);
+}
+"""
+
+
+def test_a_compiled_draw_gives_the_executors_frame(monkeypatch):
+    """A textured quad drawn by the compiled chain with kernels (PIPELINE_SHADER_ENGINE=compiled): the
+    framebuffer of the executor's draw, bit for bit."""
+    monkeypatch.setenv("PIPELINE_SHADER_ENGINE", "compiled")
+    rng = np.random.default_rng(1)
+    tex = Texture(rng.integers(0, 256, (32, 32, 4), dtype=np.uint8), min_filter="linear_mipmap_linear",
+                  mipmaps="generate")
+    program = Program(QUAD_VERTEX, QUAD_FRAGMENT)
+    assert program.fragment.engine == "compiled", program.fragment.engine_reason
+    quad = {"position": np.array([[-1, -1], [1, -1], [-1, 1], [1, 1]], np.float32)}
+    indices = np.array([0, 1, 2, 2, 1, 3], np.uint32)
+    state = RenderState(depth_test=None, cull="none")
+    frames = []
+    for engine in ("numpy", "compiled"):
+        fb = Framebuffer(40, 24)
+        draw(fb, program, quad, {"tex": tex}, indices, state=state, engine=engine)
+        frames.append(fb.color.copy())
+    np.testing.assert_array_equal(frames[0], frames[1])
+    assert frames[0].any()
+
+
+# --- what falls back, and why --------------------------------------------------------------------
+
+@pytest.mark.parametrize("declarations, body, reason", [
+    ("uniform sampler2D t;", "if (uv.x > 0.5) o = texture(t, uv);",
+     "a texture instruction inside control flow not compiled"),
+    ("uniform sampler2D t;", "for (int k = 0; k < 2; k++) o += textureLod(t, uv, float(k));",
+     "a texture instruction inside control flow not compiled"),
+    ("uniform sampler2D t;", "if (uv.x > 0.5) discard; o = texture(t, uv);",
+     "a texture instruction after a discard or return not compiled"),
+    ("uniform sampler2D t[2];", "o = texture(t[1], uv);", "arrays of samplers not compiled"),
+    ("struct L { sampler2D map; float k; };\nuniform L l;", "o = texture(l.map, uv) * l.k;",
+     "samplers in structs not compiled"),
+])
+def test_fallback_reasons(declarations, body, reason):
+    source = (f"#version 330 core\nin vec2 uv;\n{declarations}\nout vec4 o;\n"
+              f"void main() {{ o = vec4(0.0); {body} }}\n")
+    shader = compile_shader(source, "fragment")
+    assert shader.engine == "numpy"
+    assert shader.engine_reason == reason
+
+
+# --- the native 8-bit sampler against the executor's ----------------------------------------------
+
+def _quads(rng: np.random.Generator, n: int) -> np.ndarray:
+    """n quads of coordinates: each a random place, scale (magnified to minified by 2^6) and rotation."""
+    centre = rng.uniform(-3, 3, (n, 1, 2))
+    scale = 2.0 ** rng.uniform(-9, 1, (n, 1, 1))
+    angle = rng.uniform(0, 2 * np.pi, (n, 1))
+    x = np.stack([np.cos(angle), np.sin(angle)], -1) * scale
+    y = np.stack([-np.sin(angle), np.cos(angle)], -1) * scale * rng.uniform(0.5, 2, (n, 1, 1))
+    corner = np.array([[0, 0], [1, 0], [0, 1], [1, 1]], np.float64)[None]
+    coords = centre + corner[..., :1] * x + corner[..., 1:] * y
+    coords[: n // 8] = np.round(coords[: n // 8] * 64) / 64           # texel centres and edges exactly
+    return coords.reshape(-1, 2).astype(np.float32)
+
+
+@pytest.mark.parametrize("min_filter", ["nearest", "linear", "nearest_mipmap_nearest", "linear_mipmap_nearest",
+                                        "nearest_mipmap_linear", "linear_mipmap_linear"])
+def test_native_8_bit_sampler_gives_the_executors_bits(min_filter):
+    """pipeline.glsl.compiled.sampler8 against pipeline.textures.sampling.sample: every mag filter, wrap
+    mode pair, size a power of two or not, format, LOD state (llvmpipe's three level paths) and swizzle."""
+    from pipeline.glsl.compiled import sampler8
+
+    rng = np.random.default_rng(len(min_filter))
+    coords = _quads(rng, 1024)
+    states = [{}, {"lod_bias": 0.7}, {"min_lod": 0.5, "max_lod": 2.25}, {"min_lod": 1.5, "max_lod": 1.5},
+              {"base_level": 1, "max_lod": 3.0}, {"lod_bias": -1.3, "swizzle": ("blue", "one", "red", "zero")}]
+    for k, (size, fmt) in enumerate([((16, 16), "rgba8"), ((13, 7), "rg8"), ((32, 8), "r8"), ((9, 16), "rgba8")]):
+        components = {"r8": 1, "rg8": 2, "rgba8": 4}[fmt]
+        data = rng.integers(0, 256, (size[1], size[0], components), dtype=np.uint8)
+        for mag in ("nearest", "linear"):
+            for wraps in (("repeat", "repeat"), ("clamp_to_edge", "repeat"), ("repeat", "clamp_to_edge"),
+                          ("clamp_to_edge", "clamp_to_edge")):
+                state = states[(k + len(mag) + len(wraps[0])) % len(states)]
+                tex = Texture(data if components > 1 else data[..., 0], format=fmt, min_filter=min_filter,
+                              mag_filter=mag, wrap_s=wraps[0], wrap_t=wraps[1], mipmaps="generate", **state)
+                assert sampler8.handles(tex, len(coords))
+                ours = sampler8.sample(tex, coords)
+                assert ours is not None
+                np.testing.assert_array_equal(ours.view(np.uint32), sampler8.numpy_sample(tex, coords).view(np.uint32),
+                                              err_msg=f"{size} {fmt} {mag} {wraps} {state}")
+
+
+def test_native_8_bit_sampler_leaves_nan_and_huge_coordinates_to_numpy():
+    from pipeline.glsl.compiled import sampler8
+
+    tex = Texture(np.zeros((8, 8, 4), np.uint8), min_filter="linear")
+    for bad in (np.nan, np.inf, 1e9):
+        coords = np.full((8, 2), 0.5, np.float32)
+        coords[5, 1] = bad
+        assert sampler8.sample(tex, coords) is None
