@@ -77,12 +77,12 @@ def numpy_sample(tex: Texture, coords: np.ndarray) -> np.ndarray:
 
 # --- the kernel ---------------------------------------------------------------------------------
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _fract(x):  # pragma: no cover - compiled
     return F32(x - np.floor(x))
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _nearest(s, size, mode, npot):  # pragma: no cover - compiled
     """wrap.fixed_nearest."""
     size_f = F32(size)
@@ -98,7 +98,7 @@ def _nearest(s, size, mode, npot):  # pragma: no cover - compiled
     return min(max(i, 0), last)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _linear(s, size, mode, npot):  # pragma: no cover - compiled
     """wrap.fixed_linear and fixed_next: (i0, i1, weight 0-255)."""
     size_f = F32(size)
@@ -120,7 +120,7 @@ def _linear(s, size, mode, npot):  # pragma: no cover - compiled
     return i0, min(i0 + 1, last), weight
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _lerp8(w, a, b):  # pragma: no cover - compiled
     """sampling.lerp8 on one packed texel (four 16-bit lanes): floor((a (256 - w) + b w + 128) / 256) in each
     lane; at most 65408 before the shift, so no lane carries into the next."""
@@ -128,7 +128,7 @@ def _lerp8(w, a, b):  # pragma: no cover - compiled
     return (x >> np.uint64(8)) & np.uint64(0x00FF_00FF_00FF_00FF)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _filtered(texels, width, height, start, level, linear, s, t, npot_s, npot_t, wrap_s,
               wrap_t):  # pragma: no cover - compiled
     """The level's nearest texel or its bilinear 8-bit blend, packed as ``Table.fixed``."""
@@ -144,7 +144,7 @@ def _filtered(texels, width, height, start, level, linear, s, t, npot_s, npot_t,
     return _lerp8(wj, low, high)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _levels(r, floats, flags):  # pragma: no cover - compiled
     """lod.select for one quad's rho squared: (minified, level, second level, weight of the second)."""
     first = flags[11]
