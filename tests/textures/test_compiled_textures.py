@@ -33,10 +33,10 @@ pytestmark = pytest.mark.skipif(not kernels.available(), reason="Numba is not in
 
 ALL = os.environ.get("PIPELINE_ENGINE_CORPUS") == "all"
 # The corpus shaders that fall back, by reason: what the kernel cannot do yet (each reason's test below).
-FALLBACKS = {"arrays of samplers not compiled": 6, "samplers in structs not compiled": 2}
+FALLBACKS = {"samplers in structs not compiled": 2}
 SAMPLE = ("wrap-repeat-linear-16x8-rgba8", "filter-srgb8_alpha8-linear_mipmap_linear", "filter-rg8-linear_mipmap_linear",
           "cube-rgba8-linear_mipmap_linear", "function-offset-rgba8", "function-fetch-offset-rgba8",
-          "function-grad-rgba8", "function-gather-rgba8", "shadow-less", "function-size-rgba8")
+          "function-grad-rgba8", "function-gather-rgba8", "shadow-less", "function-size-rgba8", "sampler-array-per-quad")
 
 
 def _bits(a: np.ndarray) -> np.ndarray:
@@ -130,7 +130,6 @@ def test_a_compiled_draw_gives_the_executors_frame(monkeypatch):
      "a texture instruction inside control flow not compiled"),
     ("uniform sampler2D t;", "if (uv.x > 0.5) discard; o = texture(t, uv);",
      "a texture instruction after a discard or return not compiled"),
-    ("uniform sampler2D t[2];", "o = texture(t[1], uv);", "arrays of samplers not compiled"),
     ("struct L { sampler2D map; float k; };\nuniform L l;", "o = texture(l.map, uv) * l.k;",
      "samplers in structs not compiled"),
 ])

@@ -142,7 +142,7 @@ class Split:
 
     instruction: Instruction
     operands: list[tuple[int, str, int]]  # (id, kind, size) of each operand the segment writes
-    sampler: int | None                   # the sampler variable the instruction reads, if any
+    sampler: SamplerVariable | None       # the sampler (element) the instruction reads, if any
     result: tuple[str, int]               # (kind, size) of the result
     depth: int = 0                        # the Python indentation of the split point
     carried: dict[str, list[str]] = field(default_factory=dict)   # kind -> registers kept across it
@@ -150,9 +150,11 @@ class Split:
 
 @dataclass(frozen=True)
 class SamplerVariable:
-    """A sampler uniform (or a value loaded from it): the texture is read at the split, not in the kernel."""
+    """A sampler uniform, an element of an array of them, or a value loaded from one: the texture is read at
+    the split, not in the kernel. ``indices`` into the arrays: constants, or the ids of dynamic indices."""
 
     variable: int
+    indices: tuple[tuple[str, int], ...] = ()   # ("constant", k) or ("dynamic", id)
 
 
 @dataclass
@@ -350,7 +352,8 @@ class Generator:
                 by_kind.setdefault("i" if kind == "x" else kind, []).append(name)   # indices fit int32
             split.carried = by_kind
 
-    def split(self, inst: Instance, ins: Instruction, operands: list[int], sampler: int | None, what: str) -> None:
+    def split(self, inst: Instance, ins: Instruction, operands: list[int], sampler: SamplerVariable | None,
+              what: str) -> None:
         """End the segment here for ``ins``, which the executor's handler runs on every invocation at once
         between two kernels (:mod:`pipeline.glsl.compiled.images`). Only in code every invocation runs:
         outside selections and loops, and before any return or discard (every invocation then reaches it,
@@ -404,8 +407,6 @@ class Generator:
         t = var.type
         if var.storage in ("Input", "Uniform", "UniformConstant"):
             if var.storage == "UniformConstant" and _is_sampler(t):
-                if t.kind == "array" and self._used(var.id):
-                    raise NotCompiled("arrays of samplers not compiled")
                 self.samplers[var.id] = SamplerVariable(var.id)
                 return
             if _holds_sampler(t) and self._used(var.id):

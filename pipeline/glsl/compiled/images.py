@@ -32,8 +32,8 @@ from pipeline.glsl.compiled.codegen import Generator, Instance, NotCompiled, Sam
 from pipeline.glsl.executor import derivatives as executor_derivatives
 from pipeline.glsl.executor import images as executor_images
 from pipeline.glsl.executor.execution import constant_values
+from pipeline.glsl.executor.values import gather
 from pipeline.glsl.frontend.module import Module
-from pipeline.textures.texture import Texture
 
 _DTYPES = {"f": np.float32, "i": np.int32, "u": np.uint32, "b": np.bool_}
 
@@ -57,7 +57,8 @@ def _image(g: Generator, inst: Instance, ins) -> None:
     if not isinstance(sampler, SamplerVariable):
         raise NotCompiled("a sampler not read straight from its uniform not compiled")
     operands = [vid for vid in _ids(ins) if vid not in g.module.constant_ops]
-    g.split(inst, ins, operands, sampler.variable, "a texture instruction")
+    operands += [vid for kind, vid in sampler.indices if kind == "dynamic" and vid not in operands]
+    g.split(inst, ins, operands, sampler, "a texture instruction")
 
 
 def _op_image(g: Generator, inst: Instance, ins) -> None:
@@ -85,9 +86,13 @@ def run_split(split: Split, module: Module, execution: Any, storage: dict[int, l
         shape = module.value_types[vid].shape
         values[vid] = array.reshape((lanes,) + tuple(shape))
     if split.sampler is not None:
-        tex = values[ins.operands[0]] = storage[split.sampler][0]
+        # The texture, or per lane the element of an array of them (indexed as the executor's OpLoad does).
+        indices = tuple(k if kind == "constant" else values[k] for kind, k in split.sampler.indices)
+        value = values[ins.operands[0]] = gather(storage[split.sampler.variable][0], indices)
+        parts = executor_images.textures_of(value)
+        tex = parts[0][0] if len(parts) == 1 else None
         if ins.name == "OpImageSampleImplicitLod" and len(ins.operands) == 2 and execution.quads \
-                and isinstance(tex, Texture) and sampler8.handles(tex, lanes):
+                and tex is not None and sampler8.handles(tex, lanes):
             image = module.value_types[ins.operands[0]].image
             if image.dim == "2D" and not image.arrayed and not image.depth:
                 result = sampler8.sample(tex, values[ins.operands[1]])

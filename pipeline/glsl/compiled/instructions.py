@@ -270,6 +270,12 @@ def _store(g: Generator, inst, ins) -> None:
 
 
 def _access_chain(g: Generator, inst, ins) -> None:
+    sampler = inst.values.get(ins.operands[0])
+    if isinstance(sampler, SamplerVariable):         # an element of an array of samplers
+        steps = tuple(("constant", _constant_index(g, vid)) if vid in g.module.constant_ops else ("dynamic", vid)
+                      for vid in ins.operands[1:])
+        inst.values[ins.result] = SamplerVariable(sampler.variable, sampler.indices + steps)
+        return
     base = _pointer(g, inst, ins.operands[0])
     t, leaf, indices = base.type, base.leaf, list(base.indices)
     for vid in ins.operands[1:]:
