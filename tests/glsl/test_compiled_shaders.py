@@ -243,7 +243,8 @@ def _fragment(body: str, decl: str = "", version: str = "330") -> Shader:
 
 @pytest.mark.parametrize("decl, body, reason", [
     ("", "vec2 w = uv * 2.0; if (uv.x > 0.5) w = vec2(dFdx(w.x)); o = vec4(w, fwidth(uv));",
-     "a derivative of a value not computed from inputs and uniforms alone inside control flow not compiled"),
+     "a derivative of a value not computed from inputs and uniforms alone inside a selection on varying values not "
+     "compiled"),
     ("uniform int k;", "float a[300]; a[k] = 1.0; o = vec4(a[k + 1]);",
      "dynamic indexing into a local array of 300 components not compiled"),
     ("", "o = vec4(determinant(mat2(uv, uv.yx)));", "GLSL.std.450 Determinant not compiled"),

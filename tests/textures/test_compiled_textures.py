@@ -121,13 +121,49 @@ def test_a_compiled_draw_gives_the_executors_frame(monkeypatch):
     assert frames[0].any()
 
 
+SELECTIONS = """#version 330 core
+in vec2 uv;
+uniform sampler2D t;
+uniform bool use_it;
+out vec4 o;
+void main() {
+    vec2 c = uv * 2.0;
+    float k = 0.5;
+    if (use_it) { o = texture(t, c); o.x += c.y; }          // implicit LOD: a selection on a uniform
+    else o = vec4(c, 1.0, 0.0);
+    if (uv.x > 0.0) { k = 2.0; o += textureLod(t, c, 1.5); }  // explicit: any selection
+    else o += texelFetch(t, ivec2(3, 4), 1) * k;
+    o.z += k;
+}
+"""
+
+
+def test_lookups_in_selections_give_the_executors_bits():
+    """Splits inside selections: a uniform one for implicit LOD, a varying one for explicit lookups (the
+    invocations that skip it are not the executor's lanes, which a texture whose lookups depend on llvmpipe's
+    vectors notices: that one runs on the executor)."""
+    shader = compile_shader(SELECTIONS, "fragment")
+    assert shader.engine == "compiled", shader.engine_reason
+    assert [s.conditional for s in shader.kernel.plan.splits] == [False, True, True]
+    rng = np.random.default_rng(3)
+    uv = rng.uniform(-2, 2, (256, 2)).astype(np.float32)
+    for state in ({}, {"min_filter": "nearest_mipmap_linear", "mag_filter": "linear"}):
+        tex = Texture(rng.integers(0, 256, (16, 16, 4), dtype=np.uint8), mipmaps="generate", **state)
+        for use in (True, False):
+            a = shader.run({"uv": uv}, {"t": tex, "use_it": use}, quads=True)
+            b = shader.run({"uv": uv}, {"t": tex, "use_it": use}, quads=True, engine="compiled")
+            np.testing.assert_array_equal(a["o"].view(np.uint32), b["o"].view(np.uint32))
+
+
 # --- what falls back, and why --------------------------------------------------------------------
 
 @pytest.mark.parametrize("declarations, body, reason", [
     ("uniform sampler2D t;", "if (uv.x > 0.5) o = texture(t, uv);",
-     "a texture instruction inside control flow not compiled"),
+     "a texture instruction inside a selection on varying values not compiled"),
     ("uniform sampler2D t;", "for (int k = 0; k < 2; k++) o += textureLod(t, uv, float(k));",
-     "a texture instruction inside control flow not compiled"),
+     "a texture instruction inside a loop or switch not compiled"),
+    ("uniform sampler2D t;\nvec4 g(vec2 p) { if (p.x > 1.0) return vec4(0.5); return textureLod(t, p, 0.0); }",
+     "o = g(uv);", "a texture instruction after a discard or return not compiled"),
     ("uniform sampler2D t;", "if (uv.x > 0.5) discard; o = texture(t, uv);",
      "a texture instruction after a discard or return not compiled"),
     ("struct L { sampler2D map; float k; };\nuniform L l;", "o = texture(l.map, uv) * l.k;",

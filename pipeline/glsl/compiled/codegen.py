@@ -135,6 +135,20 @@ class _Loop:
 
 
 @dataclass
+class _Branch:
+    """One side of a Python ``if`` being emitted for a selection: its condition (an expression, and the id it
+    is the value of, in ``inst``) and which side."""
+
+    condition: str
+    taken: bool
+    id: int
+    inst: object
+
+    def reopen(self) -> str:
+        return f"if {self.condition}:" if self.taken else f"if not {self.condition}:"
+
+
+@dataclass
 class Split:
     """Where the kernel stops for an instruction that needs every invocation at once (a texture lookup, a
     derivative of a general value): the executor's handler runs it on the operands the segment before
@@ -146,6 +160,8 @@ class Split:
     result: tuple[str, int]               # (kind, size) of the result
     depth: int = 0                        # the Python indentation of the split point
     carried: dict[str, list[str]] = field(default_factory=dict)   # kind -> registers kept across it
+    reopen: list[str] = field(default_factory=list)   # the headers of the blocks around it, outermost first
+    conditional: bool = False             # some invocations may not reach it (a selection on varying values)
 
 
 @dataclass(frozen=True)
@@ -208,6 +224,7 @@ class Generator:
         self.kinds: dict[str, str] = {}      # every register's scalar kind (for keeping it across a split)
         self.splits: list[Split] = []
         self.samplers: dict[int, SamplerVariable] = {}
+        self.blocks: list[_Loop | _Branch] = []   # the Python blocks being emitted, outermost first
 
     # --- output ------------------------------------------------------------
     def emit(self, line: str) -> None:
@@ -305,8 +322,13 @@ class Generator:
                 self.emit(f"k{kind}{j} = {array}[{j}]")
         for array, j in sorted(self.uniform_loads):
             self.emit(f"{array}_{j} = {array}[0, {j}]")
+        zeroed = {n for n, _ in self.registers}
         for n, kind in self.registers:
             self.emit(f"{n} = {_ZERO[kind]}")
+        for names in (after.carried.values() if after else ()):     # stored where a branch may not set them
+            for n in names:
+                if n not in zeroed:
+                    self.emit(f"{n} = {_ZERO[self.kinds[n]]}")
         for j in range(len(self.loop_parents)):
             self.emit(f"tc{j} = 0")
         self.emit("for i in range(n):")
@@ -318,16 +340,16 @@ class Generator:
             for kind, names in before.carried.items():
                 for c, name in enumerate(names):
                     self.emit(f"{name} = {_SPILLS[kind].replace('S', 'L', 1)}[i, {c}]")
-            for d in range(2, before.depth):
-                self.lines.append("    " * d + "while True:")
+            for d, header in enumerate(before.reopen, start=2):
+                self.lines.append("    " * d + header)
         self.lines += piece
         if after is not None:
-            self.depth = after.depth
+            for d in range(len(after.reopen) + 1, 1, -1):      # leave the blocks around the split
+                if after.reopen[d - 2] == "while True:":
+                    self.lines.append("    " * (d + 1) + "break")
             for kind, names in after.carried.items():
                 for c, name in enumerate(names):
                     self.emit(f"{_SPILLS[kind]}[i, {c}] = {name}")
-            for d in range(after.depth, 2, -1):
-                self.lines.append("    " * d + "break")
         self.depth = 1
         self.emit("return 0")
         self.lines.append("")
@@ -342,6 +364,7 @@ class Generator:
                 if match:
                     assigned.add(match.group(1))
             later = {name for piece in pieces[k + 1:] for line in piece for name in _NAME.findall(line)}
+            later |= {name for s in self.splits[k:] for line in s.reopen for name in _NAME.findall(line)}
             by_kind: dict[str, list[str]] = {}
             for name in sorted(assigned & later):
                 if name in _PER_INVOCATION or _TRIPS.fullmatch(name):
@@ -352,18 +375,33 @@ class Generator:
                 by_kind.setdefault("i" if kind == "x" else kind, []).append(name)   # indices fit int32
             split.carried = by_kind
 
+    def _uniform(self, branch: _Branch) -> bool:
+        """Whether a selection's condition is made from uniforms and constants alone."""
+        from pipeline.glsl.compiled.instructions import quad_tree
+
+        try:
+            return not quad_tree(self, branch.inst, branch.id, {})
+        except NotCompiled:
+            return False
+
     def split(self, inst: Instance, ins: Instruction, operands: list[int], sampler: SamplerVariable | None,
-              what: str) -> None:
+              what: str, quads: bool) -> None:
         """End the segment here for ``ins``, which the executor's handler runs on every invocation at once
-        between two kernels (:mod:`pipeline.glsl.compiled.images`). Only in code every invocation runs:
-        outside selections and loops, and before any return or discard (every invocation then reaches it,
-        with every value the executor's lanes hold, the four of each quad too)."""
-        straight = self.depth == 2 + len(self.loops) and all(
-            isinstance(loop.exit, tuple) and loop.exit[0] == "return" and loop.header is None for loop in self.loops)
+        between two kernels (:mod:`pipeline.glsl.compiled.images`). Not in loops or switches, nor after a
+        return or discard; in selections on uniform values (every invocation takes the same side, as every
+        lane of the executor's does). ``quads``: the instruction reads its quad's other invocations (implicit
+        LOD, derivatives), whose values the kernel has only where each of them reaches it; others may also
+        be in selections on varying values (the invocations that do not reach the split give it zeros)."""
+        straight = self.depth == 2 + len(self.blocks) and all(
+            isinstance(b, _Branch) or (isinstance(b.exit, tuple) and b.exit[0] == "return" and b.header is None)
+            for b in self.blocks)
         if not straight:
-            raise NotCompiled(f"{what} inside control flow not compiled")
+            raise NotCompiled(f"{what} inside a loop or switch not compiled")
         if any(loop.left for loop in self.loops):
             raise NotCompiled(f"{what} after a discard or return not compiled")
+        conditional = any(isinstance(b, _Branch) and not self._uniform(b) for b in self.blocks)
+        if conditional and quads:
+            raise NotCompiled(f"{what} inside a selection on varying values not compiled")
         spilled = []
         for m, vid in enumerate(operands):
             v = self.value(inst, vid)
@@ -378,7 +416,8 @@ class Generator:
         if len(result.leaves) != 1:
             raise NotCompiled(f"{what} with a composite result not compiled")
         self.splits.append(Split(ins, spilled, sampler, (leaf_types(rtype)[0].kind, len(result.leaves[0])),
-                                 self.depth))
+                                 self.depth, reopen=[b.reopen() if isinstance(b, _Branch) else "while True:"
+                                                     for b in self.blocks], conditional=conditional))
         self.lines.append(_SPLIT)
         for j, r in enumerate(result.leaves[0]):
             self.emit(f"{r} = R[i, {j}]")
@@ -477,9 +516,11 @@ class Generator:
         self.emit("while True:")
         self.depth += 1
         self.loops.append(loop)
+        self.blocks.append(loop)
         body()
         self.emit("break")
         self.loops.pop()
+        self.blocks.pop()
         self.depth -= 1
         if loop.codes:
             self.emit("if jmp != 0:")
@@ -633,12 +674,16 @@ class Generator:
             self.emit(f"if {cond}:")
             self.depth += 1
             self.emit("pass")
+            self.blocks.append(_Branch(cond, True, term.operands[0], inst))
             self.jump(inst, label, yes)
+            self.blocks.pop()
             self.depth -= 1
             self.emit("else:")
             self.depth += 1
             self.emit("pass")
+            self.blocks.append(_Branch(cond, False, term.operands[0], inst))
             self.jump(inst, label, no)
+            self.blocks.pop()
             self.depth -= 1
             if selection is not None:
                 self.follow.pop()

@@ -34,6 +34,7 @@ from pipeline.glsl.executor import images as executor_images
 from pipeline.glsl.executor.execution import constant_values
 from pipeline.glsl.executor.values import gather
 from pipeline.glsl.frontend.module import Module
+from pipeline.textures.sampling import reads_vectors
 
 _DTYPES = {"f": np.float32, "i": np.int32, "u": np.uint32, "b": np.bool_}
 
@@ -58,7 +59,8 @@ def _image(g: Generator, inst: Instance, ins) -> None:
         raise NotCompiled("a sampler not read straight from its uniform not compiled")
     operands = [vid for vid in _ids(ins) if vid not in g.module.constant_ops]
     operands += [vid for kind, vid in sampler.indices if kind == "dynamic" and vid not in operands]
-    g.split(inst, ins, operands, sampler, "a texture instruction")
+    quads = "ImplicitLod" in ins.name or ins.name == "OpImageQueryLod"      # derivatives of the coordinates
+    g.split(inst, ins, operands, sampler, "a texture instruction", quads)
 
 
 def _op_image(g: Generator, inst: Instance, ins) -> None:
@@ -68,7 +70,8 @@ def _op_image(g: Generator, inst: Instance, ins) -> None:
 def split_derivative(g: Generator, inst: Instance, ins) -> None:
     """A derivative the kernel cannot recompute per quad invocation: taken by the executor at a split."""
     g.derivatives = True
-    g.split(inst, ins, [ins.operands[0]], None, "a derivative of a value not computed from inputs and uniforms alone")
+    g.split(inst, ins, [ins.operands[0]], None, "a derivative of a value not computed from inputs and uniforms alone",
+            True)
 
 
 HANDLERS = {name: _image for name in executor_images.HANDLERS if name != "OpImage"}
@@ -76,9 +79,11 @@ HANDLERS["OpImage"] = _op_image
 
 
 def run_split(split: Split, module: Module, execution: Any, storage: dict[int, list], operands: list[np.ndarray],
-              lanes: int) -> np.ndarray:
+              lanes: int) -> np.ndarray | None:
     """The instruction of ``split`` for every invocation, by the executor's handler: (lanes, size) of the
-    result's kind, for the next segment's ``R``."""
+    result's kind, for the next segment's ``R``. None where the executor must run the shader: a lookup in a
+    selection on varying values of a texture whose lookups depend on the other lanes of llvmpipe's SIMD
+    vector (``sampling.reads_vectors``), which the executor's lanes that skip the selection still are."""
     ins = split.instruction
     constants = constant_values(module)
     values: dict[int, Any] = {vid: constants[vid] for vid in _ids(ins) if vid in constants}
@@ -91,6 +96,8 @@ def run_split(split: Split, module: Module, execution: Any, storage: dict[int, l
         value = values[ins.operands[0]] = gather(storage[split.sampler.variable][0], indices)
         parts = executor_images.textures_of(value)
         tex = parts[0][0] if len(parts) == 1 else None
+        if split.conditional and "Sample" in ins.name and any(reads_vectors(t) for t, _ in parts):
+            return None
         if ins.name == "OpImageSampleImplicitLod" and len(ins.operands) == 2 and execution.quads \
                 and tex is not None and sampler8.handles(tex, lanes):
             image = module.value_types[ins.operands[0]].image

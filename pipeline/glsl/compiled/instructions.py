@@ -676,7 +676,7 @@ _ID_OPERANDS = {"OpCompositeExtract": slice(0, 1), "OpVectorShuffle": slice(0, 2
 _IMPURE = {"OpPhi", "OpFunctionCall", "OpStore"}
 
 
-def _quad_tree(g: Generator, inst, vid: int, seen: dict[int, object]) -> bool:
+def quad_tree(g: Generator, inst, vid: int, seen: dict[int, object]) -> bool:
     """Collect into ``seen`` (in dependency order) the instructions ``vid`` is computed by, where they read
     inputs, uniforms and constants only; whether any reads an input (else the value is the same for the
     whole quad). Anything else (a variable, a phi, a call, a parameter) is NotCompiled."""
@@ -694,7 +694,7 @@ def _quad_tree(g: Generator, inst, vid: int, seen: dict[int, object]) -> bool:
     varying = False
     for op in ins.operands[_ID_OPERANDS.get(ins.name, slice(None))]:
         if isinstance(op, int) and not isinstance(op, bool):
-            varying |= _quad_tree(g, inst, op, seen)
+            varying |= quad_tree(g, inst, op, seen)
     seen[vid] = ins
     return varying
 
@@ -709,7 +709,7 @@ def _derivative(g: Generator, inst, ins) -> None:
     width = len(g.scalars(inst, ins.operands[0]))
     seen: dict[int, object] = {}
     try:
-        varying = _quad_tree(g, inst, ins.operands[0], seen)
+        varying = quad_tree(g, inst, ins.operands[0], seen)
     except NotCompiled:
         from pipeline.glsl.compiled.images import split_derivative
 

@@ -125,13 +125,17 @@ class CompiledShader:
                 break
             split = plan.splits[k]
             spills = [np.empty((lanes, len(split.carried.get(kind, ()))), dtype) for kind, dtype in _DTYPES.items()]
-            operands = [np.empty((lanes, size), _DTYPES[kind]) for _, kind, size in split.operands]
+            # Zeros for the invocations a selection keeps from the split (their lanes are computed, not used).
+            operands = [np.zeros((lanes, size), _DTYPES[kind]) for _, kind, size in split.operands]
             status = function(*common, *kept, *spills, *operands)
             if status != 0:
                 return None
             if execution is None:
                 raise ValueError("a kernel with splits runs with the executor's Execution")
-            kept = (*spills, images.run_split(split, self.module, execution, storage, operands, lanes))
+            result = images.run_split(split, self.module, execution, storage, operands, lanes)
+            if result is None:
+                return None
+            kept = (*spills, result)
         if status != 0:
             return None
         passes = _passes(trips, plan.loops)
