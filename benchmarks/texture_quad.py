@@ -1,6 +1,6 @@
 """A full-screen textured quad at 1080p with trilinear filtering: our draw against llvmpipe, same run.
 
-The target is within 10x llvmpipe. The quad's texture coordinates repeat a
+The target is within 2x llvmpipe (issue 27: the texture lookup in the shader kernel). The quad's texture coordinates repeat a
 512x512 RGBA8 texture 6 times across the screen, so every quad of pixels
 reads two mip levels (lod about 0.6); the texture has generated mipmaps
 and min filter linear_mipmap_linear. llvmpipe renders into RGBA8 with the
@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from timing import best_of
+from timing import best_of, cpu_of
 
 from pipeline import Framebuffer, Program, RenderState, Texture, draw
 from pipeline.reference import describe, reference_context
@@ -57,13 +57,18 @@ def main() -> None:
     same = np.all(fb.color == ref, axis=-1).mean()
     print(f"1080p trilinear quad: {same * 100:.3f}% of pixels identical to llvmpipe's")
 
-    ours = best_of(lambda: draw(fb, program, attributes, uniforms, INDICES, state=state), repeat=3)
-    theirs = _llvmpipe(ctx, program, attributes, uniforms, state, size)
+    frame = lambda: draw(fb, program, attributes, uniforms, INDICES, state=state)
+    ours, ours_cpu = best_of(frame, repeat=3), cpu_of(frame, repeat=3)
+    theirs, theirs_cpu = _llvmpipe(ctx, program, attributes, uniforms, state, size)
+    print(f"  fragment shader: {program.fragment.engine} ({program.fragment.engine_reason})")
     print(f"  ours {ours * 1e3:8.1f} ms   llvmpipe {theirs * 1e3:8.1f} ms   ratio {ours / theirs:6.2f}x "
-          f"(target <= 10x)")
+          f"(target <= 2x)")
+    print(f"  CPU per frame, all threads: ours {ours_cpu * 1e3:8.1f} ms   llvmpipe {theirs_cpu * 1e3:8.1f} ms   "
+          f"ratio {ours_cpu / theirs_cpu:6.2f}x")
 
 
-def _llvmpipe(ctx, program, attributes, uniforms, state, size) -> float:
+def _llvmpipe(ctx, program, attributes, uniforms, state, size) -> tuple[float, float]:
+    """llvmpipe's frame: (best wall time, median CPU time of all threads), seconds."""
     gl = ctx.program(vertex_shader=glsl_source(ctx, program.vertex), fragment_shader=glsl_source(ctx, program.fragment))
     textures = set_uniforms(gl, program.fragment, uniforms)
     vbo = ctx.buffer(attributes["position"].tobytes())
@@ -76,7 +81,7 @@ def _llvmpipe(ctx, program, attributes, uniforms, state, size) -> float:
             fbo.clear(0, 0, 0, 1)
             vao.render(moderngl.TRIANGLES)
             ctx.finish()
-        seconds = best_of(frame, repeat=5)
+        seconds = best_of(frame, repeat=5), cpu_of(frame, repeat=5)
     ctx.enable_only(0)
     for obj in (vao, ibo, vbo, gl, *textures):
         obj.release()

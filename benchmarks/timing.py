@@ -15,3 +15,15 @@ def best_of(fn: Callable[[], object], repeat: int = 5) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return min(times)
+
+
+def cpu_of(fn: Callable[[], object], repeat: int = 5) -> float:
+    """The median CPU time of ``repeat`` runs of ``fn`` (after one warm-up run), every thread of this process
+    (OSMesa's llvmpipe threads too): on a machine shared with other work, less inflated than wall time."""
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        times.append(time.process_time() - t0)
+    return sorted(times)[len(times) // 2]

@@ -78,8 +78,23 @@ def numpy_sample(tex: Texture, coords: np.ndarray) -> np.ndarray:
 # --- the kernel ---------------------------------------------------------------------------------
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def _floor(x):  # pragma: no cover - compiled
+    """floor(x) as an int64, for a float32 well inside int64's range: a truncating conversion and a step
+    down below zero (no call to the C library in the loop)."""
+    i = np.int64(x)
+    return i - 1 if F32(i) > x else i
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _rint(x):  # pragma: no cover - compiled
+    """np.rint(x) (halves to even) as an int64, for |x| < 2^31: the float64 sum with 1.5 * 2^52 rounds x to
+    an integer as the FPU rounds, exactly (a float32 is exact in float64)."""
+    return np.int64((np.float64(x) + 6755399441055744.0) - 6755399441055744.0)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def _fract(x):  # pragma: no cover - compiled
-    return F32(x - np.floor(x))
+    return F32(x - F32(_floor(x)))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -91,8 +106,8 @@ def _nearest(s, size, mode, npot):  # pragma: no cover - compiled
         f = _fract(s)
         if f > F32(0.99999994):
             f = F32(0.99999994)
-        return np.int64(np.trunc(F32(f * size_f)))
-    i = np.int64(np.floor(F32(s * size_f)))
+        return np.int64(F32(f * size_f))                 # truncated: f * size is not negative
+    i = _floor(F32(s * size_f))
     if mode == 0:
         return i & last
     return min(max(i, 0), last)
@@ -105,7 +120,7 @@ def _linear(s, size, mode, npot):  # pragma: no cover - compiled
     last = size - 1
     if mode == 0 and npot:
         s = _fract(s)
-    u = np.int64(np.rint(F32(s * F32(size_f * F32(256))))) - 128
+    u = _rint(F32(s * F32(size_f * F32(256)))) - 128
     weight = u & 255
     i0 = u >> 8
     if mode == 0:
@@ -129,57 +144,39 @@ def _lerp8(w, a, b):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _filtered(texels, width, height, start, level, linear, s, t, npot_s, npot_t, wrap_s,
-              wrap_t):  # pragma: no cover - compiled
-    """The level's nearest texel or its bilinear 8-bit blend, packed as ``Table.fixed``."""
-    w = width[level]
-    h = height[level]
-    first = start[level]
-    if not linear:
-        return texels[first + _nearest(t, h, wrap_t, npot_t) * w + _nearest(s, w, wrap_s, npot_s)]
-    i0, i1, wi = _linear(s, w, wrap_s, npot_s)
-    j0, j1, wj = _linear(t, h, wrap_t, npot_t)
-    low = _lerp8(wi, texels[first + j0 * w + i0], texels[first + j0 * w + i1])
-    high = _lerp8(wi, texels[first + j1 * w + i0], texels[first + j1 * w + i1])
-    return _lerp8(wj, low, high)
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _levels(r, floats, flags):  # pragma: no cover - compiled
-    """lod.select for one quad's rho squared: (minified, level, second level, weight of the second)."""
-    first = flags[11]
-    last = flags[12]
-    mip = flags[4]
-    path = flags[0]
+def _levels(r, path, mip, has_bias, apply_min, apply_max, first, last, min_lod, max_lod,
+            bias):  # pragma: no cover - compiled
+    """lod.select for one quad's rho squared: (minified, level, second level, weight of the second). Scalars
+    only: arrays passed to a helper cost Numba reference counts per call."""
     if path == 1:                                   # straight from the exponent
         bits = np.int64(f2u(r))
         ipart = ((((bits >> 23) & 0xFF) - 127) + 1) >> 1
         level = min(max(first + ipart, first), last) if mip == 1 else first
         return r > F32(1), level, level, F32(0)
     if path == 0:
-        x = floats[2]
+        x = min_lod
     else:                                           # 0.5 * fast_log2(rho^2), then the biases and clamps
         bits = np.int64(f2u(r))
         exponent = ((bits >> 23) & 0xFF) - 127
         mantissa = u2f(np.uint32((bits & 0x007FFFFF) | 0x3F800000))
         x = F32(F32(0.5) * F32(F32(exponent - 1) + mantissa))
-        if flags[1]:
-            x = F32(x + floats[4])
-        if flags[3] and not x <= floats[3]:
-            x = floats[3]
-        if flags[2] and not x >= floats[2]:
-            x = floats[2]
+        if has_bias:
+            x = F32(x + bias)
+        if apply_max and not x <= max_lod:
+            x = max_lod
+        if apply_min and not x >= min_lod:
+            x = min_lod
     minified = x > F32(0)
     if mip == 0:
         return minified, first, first, F32(0)
     if mip == 1:
-        level = min(max(first + np.int64(np.rint(x)), first), last)
+        level = min(max(first + _rint(x), first), last)
         return minified, level, level, F32(0)
-    floor = np.floor(x)
-    weight = F32(x - floor)
+    floor = _floor(x)
+    weight = F32(x - F32(floor))
     if weight < F32(0):
         weight = F32(0)
-    l0 = first + np.int64(floor)
+    l0 = first + floor
     if l0 < first:
         return minified, first, first, F32(0)
     if l0 >= last:
@@ -190,12 +187,13 @@ def _levels(r, floats, flags):  # pragma: no cover - compiled
 @numba.njit(cache=True, nogil=True)
 def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma: no cover - compiled
     limit = floats[5]
-    n = coords.shape[0]
-    mip = flags[4]
+    scale_s, scale_t, min_lod, max_lod, bias = floats[0], floats[1], floats[2], floats[3], floats[4]
+    path, has_bias, apply_min, apply_max, mip = flags[0], flags[1] != 0, flags[2] != 0, flags[3] != 0, flags[4]
     mag_linear = flags[5] != 0
     min_linear = flags[6] != 0
     wrap_s, wrap_t, npot_s, npot_t = flags[7], flags[8], flags[9] != 0, flags[10] != 0
-    base = flags[11]
+    base, top = flags[11], flags[12]
+    n = coords.shape[0]
     for k in range(n):
         if not (abs(coords[k, 0]) < limit and abs(coords[k, 1]) < limit):
             return 1                                # NaN, infinite or huge: the NumPy sampler's
@@ -205,26 +203,39 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
         t0 = coords[b, 1]
         rho = F32(0)
         for other in (b + 1, b + 2):
-            u = F32(F32(coords[other, 0] - s0) * floats[0])
-            v = F32(F32(coords[other, 1] - t0) * floats[1])
+            u = F32(F32(coords[other, 0] - s0) * scale_s)
+            v = F32(F32(coords[other, 1] - t0) * scale_t)
             total = F32(F32(u * u) + F32(v * v))
             if other == b + 1 or total > rho:
                 rho = total
-        minified, level, level2, weight = _levels(rho, floats, flags)
+        minified, level, level2, weight = _levels(rho, path, mip, has_bias, apply_min, apply_max, base, top,
+                                                  min_lod, max_lod, bias)
+        if minified:
+            linear = min_linear
+            at = level if mip != 0 else base
+        else:
+            linear = mag_linear
+            at = base
+        blend = minified and mip == 2 and weight > F32(0)
+        w8 = np.int64(F32(weight * F32(256)))            # truncated: the weight is in [0, 1)
         for lane in range(b, b + 4):
             s = coords[lane, 0]
             t = coords[lane, 1]
-            if minified:
-                linear = min_linear
-                at = level if mip != 0 else base
-            else:
-                linear = mag_linear
-                at = base
-            value = _filtered(texels, width, height, start, at, linear, s, t, npot_s, npot_t, wrap_s, wrap_t)
-            if minified and mip == 2 and weight > F32(0):
-                w8 = np.int64(np.trunc(F32(weight * F32(256))))
-                value = _lerp8(w8, value, _filtered(texels, width, height, start, level2, linear, s, t, npot_s,
-                                                    npot_t, wrap_s, wrap_t))
+            value = np.uint64(0)
+            for m in range(2 if blend else 1):          # the level, then the mip blend's second one
+                lv = at if m == 0 else level2
+                w = width[lv]
+                h = height[lv]
+                first = start[lv]
+                if not linear:
+                    texel = texels[first + _nearest(t, h, wrap_t, npot_t) * w + _nearest(s, w, wrap_s, npot_s)]
+                else:
+                    i0, i1, wi = _linear(s, w, wrap_s, npot_s)
+                    j0, j1, wj = _linear(t, h, wrap_t, npot_t)
+                    low = _lerp8(wi, texels[first + j0 * w + i0], texels[first + j0 * w + i1])
+                    high = _lerp8(wi, texels[first + j1 * w + i0], texels[first + j1 * w + i1])
+                    texel = _lerp8(wj, low, high)
+                value = texel if m == 0 else _lerp8(w8, value, texel)
             for c in range(4):
                 out[lane, c] = F32((value >> np.uint64(16 * c)) & np.uint64(0xFFFF)) * F32(1 / 255)
     return 0
