@@ -22,7 +22,7 @@ import pytest
 from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 
-from pipeline import Framebuffer, Program, RenderState, draw, shader_path
+from pipeline import Framebuffer, Program, RenderState, Texture, draw, shader_path
 from pipeline.gl.stages.fragment import shader_inputs
 from pipeline.glsl.compiled import kernels
 from pipeline.glsl.executor.watchdog import ShaderTimeout, Watchdog, budget
@@ -180,17 +180,19 @@ BENIGN = """#version 330 core
 in vec3 alpha;
 uniform float beta[4];
 uniform int gamma;
+uniform sampler2D iota;
 out vec4 delta;
 float epsilon(float zeta) { return zeta * 2.0; }
 void main() {
     float eta = 0.0;
     for (int theta = 0; theta < gamma; theta++) eta += epsilon(beta[theta & 3]) + alpha.x;
-    delta = vec4(eta, alpha.yz, 1.0);
+    vec4 kappa = texture(iota, alpha.xy);
+    delta = vec4(eta, alpha.yz, 1.0) + kappa * eta;
 }
 """
 # The same program with every name one the kernel's source could collide with or be broken by.
 HOSTILE_NAMES = {"alpha": "kernel", "beta": "np", "gamma": "jmp", "delta": "o0", "epsilon": "__import__",
-                 "zeta": "F32", "eta": "i", "theta": "disc"}
+                 "zeta": "F32", "eta": "i", "theta": "disc", "iota": "P0", "kappa": "R"}
 
 
 def _hostile(text: str) -> str:
@@ -211,7 +213,8 @@ def test_generated_source_holds_no_name_or_file_name_of_the_shader():
     n = 8
     rng = np.random.default_rng(0)
     inputs = {"kernel": rng.uniform(-1, 1, (n, 3)).astype(np.float32)}
-    uniforms = {"np": rng.uniform(-1, 1, 4).astype(np.float32), "jmp": 6}
+    uniforms = {"np": rng.uniform(-1, 1, 4).astype(np.float32), "jmp": 6,
+                "P0": Texture(rng.integers(0, 256, (4, 4, 4), dtype=np.uint8), min_filter="linear")}
     a, b = both(hostile, inputs, uniforms, builtins={})
     assert_same(a, b)
     assert np.all(np.isfinite(b["o0"]))
