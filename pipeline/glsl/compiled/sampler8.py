@@ -237,5 +237,5 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
                     texel = _lerp8(wj, low, high)
                 value = texel if m == 0 else _lerp8(w8, value, texel)
             for c in range(4):
-                out[lane, c] = F32((value >> np.uint64(16 * c)) & np.uint64(0xFFFF)) * F32(1 / 255)
+                out[lane, c] = F32(np.int64((value >> np.uint64(16 * c)) & np.uint64(0xFFFF))) * F32(1 / 255)
     return 0
