@@ -33,10 +33,11 @@ pytestmark = pytest.mark.skipif(not kernels.available(), reason="Numba is not in
 
 ALL = os.environ.get("PIPELINE_ENGINE_CORPUS") == "all"
 # The corpus shaders that fall back, by reason: what the kernel cannot do yet (each reason's test below).
-FALLBACKS = {"samplers in structs not compiled": 2}
+FALLBACKS: dict[str, int] = {}
 SAMPLE = ("wrap-repeat-linear-16x8-rgba8", "filter-srgb8_alpha8-linear_mipmap_linear", "filter-rg8-linear_mipmap_linear",
           "cube-rgba8-linear_mipmap_linear", "function-offset-rgba8", "function-fetch-offset-rgba8",
-          "function-grad-rgba8", "function-gather-rgba8", "shadow-less", "function-size-rgba8", "sampler-array-per-quad")
+          "function-grad-rgba8", "function-gather-rgba8", "shadow-less", "function-size-rgba8", "sampler-array-per-quad",
+          "sampler-struct-array-member")
 
 
 def _bits(a: np.ndarray) -> np.ndarray:
@@ -166,8 +167,8 @@ def test_lookups_in_selections_give_the_executors_bits():
      "o = g(uv);", "a texture instruction after a discard or return not compiled"),
     ("uniform sampler2D t;", "if (uv.x > 0.5) discard; o = texture(t, uv);",
      "a texture instruction after a discard or return not compiled"),
-    ("struct L { sampler2D map; float k; };\nuniform L l;", "o = texture(l.map, uv) * l.k;",
-     "samplers in structs not compiled"),
+    ("struct L { sampler2D map; float k; };\nuniform L l[2];\nvec4 f(L x) { return texture(x.map, uv); }",
+     "o = f(l[1]) * l[0].k;", "a sampler reached through a pointer to part of a struct not compiled"),
 ])
 def test_fallback_reasons(declarations, body, reason):
     source = (f"#version 330 core\nin vec2 uv;\n{declarations}\nout vec4 o;\n"

@@ -80,7 +80,7 @@ def leaf_types(t: Type) -> list[LeafType]:
         return [leaf for m in t.members for leaf in leaf_types(m)]
     if t.kind == "array" and _has_struct(t):
         return [LeafType((t.count,) + leaf.shape, leaf.kind) for leaf in leaf_types(t.element)]  # type: ignore[arg-type]
-    return [LeafType(t.shape, scalar_kind(t))]
+    return [LeafType(t.shape, "s" if _is_sampler(t) else scalar_kind(t))]    # s: a sampler, read at splits
 
 
 def _has_struct(t: Type) -> bool:
@@ -171,6 +171,7 @@ class SamplerVariable:
 
     variable: int
     indices: tuple[tuple[str, int], ...] = ()   # ("constant", k) or ("dynamic", id)
+    members: tuple[int, ...] = ()               # the struct members to it, as the executor's pointers keep them
 
 
 @dataclass
@@ -240,6 +241,8 @@ class Generator:
         writes them (variables, phis, returns), so that Numba sees one type on every path."""
         out = []
         for k, leaf in enumerate(leaf_types(t)):
+            if leaf.kind == "s":         # GLSL keeps samplers out of locals, and glslang passes them by pointer
+                raise RuntimeError("a sampler in registers")
             names = [f"{stem}_{k}_{j}" for j in range(leaf.size)]
             self.kinds.update((n, leaf.kind) for n in names)
             if zeroed:
@@ -448,8 +451,6 @@ class Generator:
             if var.storage == "UniformConstant" and _is_sampler(t):
                 self.samplers[var.id] = SamplerVariable(var.id)
                 return
-            if _holds_sampler(t) and self._used(var.id):
-                raise NotCompiled("samplers in structs not compiled")
             try:
                 kinds = leaf_types(t)
             except NotCompiled:
@@ -457,7 +458,10 @@ class Generator:
                     raise
                 return
             names = []
-            for k in range(len(kinds)):
+            for k, leaf in enumerate(kinds):
+                if leaf.kind == "s":             # a struct's sampler: no argument (the split reads it)
+                    names.append("")
+                    continue
                 names.append(f"a{len(self.inputs)}")
                 self.inputs.append((var.id, k))
             row = "i" if var.storage == "Input" else "0"
@@ -775,9 +779,3 @@ def _is_sampler(t: Type) -> bool:
         t = t.element  # type: ignore[assignment]
     return t.image is not None or t.kind in ("image", "sampled_image", "sampler")
 
-
-def _holds_sampler(t: Type) -> bool:
-    """Whether a struct (or array of them) has a sampler among its members."""
-    while t.kind == "array":
-        t = t.element  # type: ignore[assignment]
-    return t.kind == "struct" and any(_is_sampler(m) or _holds_sampler(m) for m in t.members)

@@ -93,7 +93,10 @@ def run_split(split: Split, module: Module, execution: Any, storage: dict[int, l
     if split.sampler is not None:
         # The texture, or per lane the element of an array of them (indexed as the executor's OpLoad does).
         indices = tuple(k if kind == "constant" else values[k] for kind, k in split.sampler.indices)
-        value = values[ins.operands[0]] = gather(storage[split.sampler.variable][0], indices)
+        value = storage[split.sampler.variable][0]
+        for member in split.sampler.members:
+            value = value[member]
+        value = values[ins.operands[0]] = gather(value, indices)
         parts = executor_images.textures_of(value)
         tex = parts[0][0] if len(parts) == 1 else None
         if split.conditional and "Sample" in ins.name and any(reads_vectors(t) for t, _ in parts):

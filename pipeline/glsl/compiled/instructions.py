@@ -19,6 +19,7 @@ from pipeline.glsl.compiled.codegen import (
     SamplerVariable,
     Storage,
     Value,
+    _is_sampler,
     leaf_types,
     scalar_kind,
 )
@@ -277,6 +278,8 @@ def _access_chain(g: Generator, inst, ins) -> None:
         inst.values[ins.result] = SamplerVariable(sampler.variable, sampler.indices + steps)
         return
     base = _pointer(g, inst, ins.operands[0])
+    if _struct_sampler(g, inst, ins, base):
+        return
     t, leaf, indices = base.type, base.leaf, list(base.indices)
     for vid in ins.operands[1:]:
         if t.kind == "struct":
@@ -288,6 +291,26 @@ def _access_chain(g: Generator, inst, ins) -> None:
             indices.append(_index(g, inst, vid, count))
             t = t.element  # type: ignore[assignment]
     inst.values[ins.result] = Pointer(base.storage, leaf, tuple(indices), t)
+
+
+def _struct_sampler(g: Generator, inst, ins, base: Pointer) -> bool:
+    """An access chain to a sampler in a struct uniform: a SamplerVariable with its member path and array
+    indices (the executor's Pointer split, members and the rest), for the split to read. Whether it was."""
+    t, members, steps = base.type, [], []
+    for vid in ins.operands[1:]:
+        if t.kind == "struct":
+            members.append(_constant_index(g, vid))
+            t = t.members[members[-1]]
+        else:
+            steps.append(("constant", _constant_index(g, vid)) if vid in g.module.constant_ops else ("dynamic", vid))
+            t = t.element  # type: ignore[assignment]
+    if not _is_sampler(t):
+        return False
+    variable = next((v for v, p in g.globals.items() if p.storage is base.storage), None)
+    if variable is None or base.indices or base.leaf or base.type is not g.module.variables[variable].type:
+        raise NotCompiled("a sampler reached through a pointer to part of a struct not compiled")
+    inst.values[ins.result] = SamplerVariable(variable, tuple(steps), tuple(members))
+    return True
 
 
 def _constant_index(g: Generator, vid: int) -> int:
