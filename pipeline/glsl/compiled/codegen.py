@@ -380,8 +380,6 @@ class Generator:
 
     def _uniform(self, branch: _Branch) -> bool:
         """Whether a selection's condition is made from uniforms and constants alone."""
-        from pipeline.glsl.compiled.instructions import quad_tree
-
         try:
             return not quad_tree(self, branch.inst, branch.id, {})
         except NotCompiled:
@@ -779,3 +777,31 @@ def _is_sampler(t: Type) -> bool:
         t = t.element  # type: ignore[assignment]
     return t.image is not None or t.kind in ("image", "sampled_image", "sampler")
 
+
+# The operands of these that are ids (the others are literals); every operand of the rest is an id.
+_ID_OPERANDS = {"OpCompositeExtract": slice(0, 1), "OpVectorShuffle": slice(0, 2), "OpCompositeInsert": slice(0, 2),
+                "OpExtInst": slice(2, None)}
+_IMPURE = {"OpPhi", "OpFunctionCall", "OpStore"}
+
+
+def quad_tree(g: Generator, inst: Instance, vid: int, seen: dict[int, object]) -> bool:
+    """Collect into ``seen`` (in dependency order) the instructions ``vid`` is computed by, where they read
+    inputs, uniforms and constants only; whether any reads an input (else the value is the same for the
+    whole quad). Anything else (a variable, a phi, a call, a parameter) is NotCompiled."""
+    if vid in g.constants or vid in seen:
+        return vid in seen and seen[vid] is not None
+    ins = inst.definitions.get(vid)
+    if ins is None:
+        p = g.globals.get(vid)
+        if isinstance(p, Pointer) and p.storage.arrays:
+            seen[vid] = None
+            return p.storage.row == "i"
+        raise NotCompiled("a derivative of a value not computed from inputs and uniforms alone not compiled")
+    if ins.name in _IMPURE or ins.name.startswith(("OpDP", "OpFwidth", "OpImage")):
+        raise NotCompiled("a derivative of a value not computed from inputs and uniforms alone not compiled")
+    varying = False
+    for op in ins.operands[_ID_OPERANDS.get(ins.name, slice(None))]:
+        if isinstance(op, int) and not isinstance(op, bool):
+            varying |= quad_tree(g, inst, op, seen)
+    seen[vid] = ins
+    return varying

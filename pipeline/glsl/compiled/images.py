@@ -67,13 +67,6 @@ def _op_image(g: Generator, inst: Instance, ins) -> None:
     inst.values[ins.result] = inst.values[ins.operands[0]]     # the image of a sampled image: the same texture
 
 
-def split_derivative(g: Generator, inst: Instance, ins) -> None:
-    """A derivative the kernel cannot recompute per quad invocation: taken by the executor at a split."""
-    g.derivatives = True
-    g.split(inst, ins, [ins.operands[0]], None, "a derivative of a value not computed from inputs and uniforms alone",
-            True)
-
-
 HANDLERS = {name: _image for name in executor_images.HANDLERS if name != "OpImage"}
 HANDLERS["OpImage"] = _op_image
 

@@ -21,6 +21,7 @@ from pipeline.glsl.compiled.codegen import (
     Value,
     _is_sampler,
     leaf_types,
+    quad_tree,
     scalar_kind,
 )
 from pipeline.glsl.compiled.runtime import LOOP_INDEX, LOOPS
@@ -693,35 +694,6 @@ def _function_call(g: Generator, inst, ins) -> None:
         inst.values[ins.result] = result
 
 
-# The operands of these that are ids (the others are literals); every operand of the rest is an id.
-_ID_OPERANDS = {"OpCompositeExtract": slice(0, 1), "OpVectorShuffle": slice(0, 2), "OpCompositeInsert": slice(0, 2),
-                "OpExtInst": slice(2, None)}
-_IMPURE = {"OpPhi", "OpFunctionCall", "OpStore"}
-
-
-def quad_tree(g: Generator, inst, vid: int, seen: dict[int, object]) -> bool:
-    """Collect into ``seen`` (in dependency order) the instructions ``vid`` is computed by, where they read
-    inputs, uniforms and constants only; whether any reads an input (else the value is the same for the
-    whole quad). Anything else (a variable, a phi, a call, a parameter) is NotCompiled."""
-    if vid in g.constants or vid in seen:
-        return vid in seen and seen[vid] is not None
-    ins = inst.definitions.get(vid)
-    if ins is None:
-        p = g.globals.get(vid)
-        if isinstance(p, Pointer) and p.storage.arrays:
-            seen[vid] = None
-            return p.storage.row == "i"
-        raise NotCompiled("a derivative of a value not computed from inputs and uniforms alone not compiled")
-    if ins.name in _IMPURE or ins.name.startswith(("OpDP", "OpFwidth", "OpImage")):
-        raise NotCompiled("a derivative of a value not computed from inputs and uniforms alone not compiled")
-    varying = False
-    for op in ins.operands[_ID_OPERANDS.get(ins.name, slice(None))]:
-        if isinstance(op, int) and not isinstance(op, bool):
-            varying |= quad_tree(g, inst, op, seen)
-    seen[vid] = ins
-    return varying
-
-
 def _derivative(g: Generator, inst, ins) -> None:
     """dFdx, dFdy, fwidth as the executor takes them (pipeline.simd.quads): in quads (Q), the value's
     difference across the invocation's row (x) or column (y) of its 2x2 quad, each of the four computed
@@ -733,10 +705,9 @@ def _derivative(g: Generator, inst, ins) -> None:
     seen: dict[int, object] = {}
     try:
         varying = quad_tree(g, inst, ins.operands[0], seen)
-    except NotCompiled:
-        from pipeline.glsl.compiled.images import split_derivative
-
-        split_derivative(g, inst, ins)          # taken by the executor, where every invocation reaches it
+    except NotCompiled:                        # taken by the executor, where every invocation reaches it
+        g.split(inst, ins, [ins.operands[0]], None,
+                "a derivative of a value not computed from inputs and uniforms alone", True)
         return
     out = g.fresh(t, f"s{inst.number}x{ins.result}")
     if not varying:                      # the same for the whole quad: the executor's zeros
