@@ -22,7 +22,7 @@ import pytest
 from hypothesis import Phase, given, settings
 from hypothesis import strategies as st
 
-from pipeline import Framebuffer, Program, RenderState, draw, shader_path
+from pipeline import Framebuffer, Program, RenderState, Texture, draw, shader_path
 from pipeline.gl.stages.fragment import shader_inputs
 from pipeline.glsl.compiled import kernels
 from pipeline.glsl.executor.watchdog import ShaderTimeout, Watchdog, budget
@@ -180,17 +180,19 @@ BENIGN = """#version 330 core
 in vec3 alpha;
 uniform float beta[4];
 uniform int gamma;
+uniform sampler2D iota;
 out vec4 delta;
 float epsilon(float zeta) { return zeta * 2.0; }
 void main() {
     float eta = 0.0;
     for (int theta = 0; theta < gamma; theta++) eta += epsilon(beta[theta & 3]) + alpha.x;
-    delta = vec4(eta, alpha.yz, 1.0);
+    vec4 kappa = texture(iota, alpha.xy);
+    delta = vec4(eta, alpha.yz, 1.0) + kappa * eta;
 }
 """
 # The same program with every name one the kernel's source could collide with or be broken by.
 HOSTILE_NAMES = {"alpha": "kernel", "beta": "np", "gamma": "jmp", "delta": "o0", "epsilon": "__import__",
-                 "zeta": "F32", "eta": "i", "theta": "disc"}
+                 "zeta": "F32", "eta": "i", "theta": "disc", "iota": "P0", "kappa": "R"}
 
 
 def _hostile(text: str) -> str:
@@ -211,7 +213,8 @@ def test_generated_source_holds_no_name_or_file_name_of_the_shader():
     n = 8
     rng = np.random.default_rng(0)
     inputs = {"kernel": rng.uniform(-1, 1, (n, 3)).astype(np.float32)}
-    uniforms = {"np": rng.uniform(-1, 1, 4).astype(np.float32), "jmp": 6}
+    uniforms = {"np": rng.uniform(-1, 1, 4).astype(np.float32), "jmp": 6,
+                "P0": Texture(rng.integers(0, 256, (4, 4, 4), dtype=np.uint8), min_filter="linear")}
     a, b = both(hostile, inputs, uniforms, builtins={})
     assert_same(a, b)
     assert np.all(np.isfinite(b["o0"]))
@@ -242,9 +245,9 @@ def _fragment(body: str, decl: str = "", version: str = "330") -> Shader:
 
 
 @pytest.mark.parametrize("decl, body, reason", [
-    ("uniform sampler2D t;", "o = texture(t, uv);", "textures not compiled"),
-    ("", "vec2 w = uv * 2.0; o = vec4(dFdx(w), fwidth(uv));",
-     "a derivative of a value not computed from inputs and uniforms alone not compiled"),
+    ("", "vec2 w = uv * 2.0; if (uv.x > 0.5) w = vec2(dFdx(w.x)); o = vec4(w, fwidth(uv));",
+     "a derivative of a value not computed from inputs and uniforms alone inside a selection on varying values not "
+     "compiled"),
     ("uniform int k;", "float a[300]; a[k] = 1.0; o = vec4(a[k + 1]);",
      "dynamic indexing into a local array of 300 components not compiled"),
     ("", "o = vec4(determinant(mat2(uv, uv.yx)));", "GLSL.std.450 Determinant not compiled"),
@@ -266,7 +269,7 @@ def test_without_numba_every_shader_runs_on_the_executor(monkeypatch):
 def test_a_kernel_numba_refuses_falls_back_with_the_reason_and_the_executors_answer(monkeypatch):
     def refuse(self):
         raise TypeError("refused\nmore")
-    monkeypatch.setattr(kernels.CompiledShader, "function", refuse)
+    monkeypatch.setattr(kernels.CompiledShader, "functions", refuse)
     shader = _fragment("o = vec4(uv, 0.0, 1.0);")
     inputs = {"uv": np.arange(8, dtype=np.float32).reshape(4, 2)}
     out = shader.run(inputs, engine="compiled")
@@ -361,4 +364,5 @@ def test_pipeline_info_names_the_bundled_shaders_engines(capsys, monkeypatch):
     monkeypatch.setenv("PIPELINE_ENGINE", "compiled")
     assert main(["info"]) == 0
     out = capsys.readouterr().out
-    assert "phong.frag" in out.split("on the executor")[0] and "textured.frag (textures not compiled)" in out
+    assert "phong.frag" in out.split("on the executor")[0] and "textured.frag" in out.split("on the executor")[0]
+    assert "on the executor: none" in out

@@ -16,9 +16,12 @@ from pipeline.glsl.compiled.codegen import (
     Instance,
     NotCompiled,
     Pointer,
+    SamplerVariable,
     Storage,
     Value,
+    _is_sampler,
     leaf_types,
+    quad_tree,
     scalar_kind,
 )
 from pipeline.glsl.compiled.runtime import LOOP_INDEX, LOOPS
@@ -135,6 +138,7 @@ def _loop(g: Generator, name: str, args: list[str], outs: str = "f") -> list[str
     out = []
     for w, kind in enumerate(outs):
         reg = g.name("q")
+        g.kinds[reg] = kind
         word = f"scratch[{len(args) + w}]"
         g.emit(f"{reg} = {'u2f(' + word + ')' if kind == 'f' else 'I32(' + word + ')'}")
         out.append(reg)
@@ -202,6 +206,7 @@ def _read(g: Generator, p: Pointer) -> list[list[str]]:
             offset = " + ".join([str(static)] + [f"{r} * {s}" for r, s, _ in dynamic])
             for j in range(size):
                 reg = g.name("l")
+                g.kinds[reg] = kind
                 if p.storage.arrays:
                     at = f"{offset} + {j}" if dynamic else str(static + j)
                     g.emit(f"{reg} = {p.storage.arrays[leaf]}[{p.storage.row}, {at}]")
@@ -211,6 +216,7 @@ def _read(g: Generator, p: Pointer) -> list[list[str]]:
         else:
             regs = [g.name("l") for _ in range(size)]
             g.registers += [(r, kind) for r in regs]
+            g.kinds.update((r, kind) for r in regs)
             _dynamic(g, p.storage, leaf, static, dynamic, size,
                      lambda base, leaf=leaf, regs=regs: [f"{r} = {p.storage.element(leaf, base + j)}"
                                                           for j, r in enumerate(regs)])
@@ -253,6 +259,10 @@ def _pointer(g: Generator, inst, vid: int) -> Pointer:
 
 
 def _load(g: Generator, inst, ins) -> None:
+    sampler = inst.values.get(ins.operands[0])
+    if isinstance(sampler, SamplerVariable):          # its texture is read where the kernel splits
+        inst.values[ins.result] = sampler
+        return
     p = _pointer(g, inst, ins.operands[0])
     inst.values[ins.result] = Value(p.type, _read(g, p))
 
@@ -262,7 +272,15 @@ def _store(g: Generator, inst, ins) -> None:
 
 
 def _access_chain(g: Generator, inst, ins) -> None:
+    sampler = inst.values.get(ins.operands[0])
+    if isinstance(sampler, SamplerVariable):         # an element of an array of samplers
+        steps = tuple(("constant", _constant_index(g, vid)) if vid in g.module.constant_ops else ("dynamic", vid)
+                      for vid in ins.operands[1:])
+        inst.values[ins.result] = SamplerVariable(sampler.variable, sampler.indices + steps)
+        return
     base = _pointer(g, inst, ins.operands[0])
+    if _struct_sampler(g, inst, ins, base):
+        return
     t, leaf, indices = base.type, base.leaf, list(base.indices)
     for vid in ins.operands[1:]:
         if t.kind == "struct":
@@ -274,6 +292,26 @@ def _access_chain(g: Generator, inst, ins) -> None:
             indices.append(_index(g, inst, vid, count))
             t = t.element  # type: ignore[assignment]
     inst.values[ins.result] = Pointer(base.storage, leaf, tuple(indices), t)
+
+
+def _struct_sampler(g: Generator, inst, ins, base: Pointer) -> bool:
+    """An access chain to a sampler in a struct uniform: a SamplerVariable with its member path and array
+    indices (the executor's Pointer split, members and the rest), for the split to read. Whether it was."""
+    t, members, steps = base.type, [], []
+    for vid in ins.operands[1:]:
+        if t.kind == "struct":
+            members.append(_constant_index(g, vid))
+            t = t.members[members[-1]]
+        else:
+            steps.append(("constant", _constant_index(g, vid)) if vid in g.module.constant_ops else ("dynamic", vid))
+            t = t.element  # type: ignore[assignment]
+    if not _is_sampler(t):
+        return False
+    variable = next((v for v, p in g.globals.items() if p.storage is base.storage), None)
+    if variable is None or base.indices or base.leaf or base.type is not g.module.variables[variable].type:
+        raise NotCompiled("a sampler reached through a pointer to part of a struct not compiled")
+    inst.values[ins.result] = SamplerVariable(variable, tuple(steps), tuple(members))
+    return True
 
 
 def _constant_index(g: Generator, vid: int) -> int:
@@ -295,6 +333,7 @@ def _index(g: Generator, inst, vid: int, count: int) -> int | str:
             raise NotCompiled("a constant index out of range")
         return k
     reg = g.name("x")
+    g.kinds[reg] = "x"
     g.emit(f"{reg} = index({g.scalars(inst, vid)[0]}, {count})")
     return reg
 
@@ -655,35 +694,6 @@ def _function_call(g: Generator, inst, ins) -> None:
         inst.values[ins.result] = result
 
 
-# The operands of these that are ids (the others are literals); every operand of the rest is an id.
-_ID_OPERANDS = {"OpCompositeExtract": slice(0, 1), "OpVectorShuffle": slice(0, 2), "OpCompositeInsert": slice(0, 2),
-                "OpExtInst": slice(2, None)}
-_IMPURE = {"OpPhi", "OpFunctionCall", "OpStore"}
-
-
-def _quad_tree(g: Generator, inst, vid: int, seen: dict[int, object]) -> bool:
-    """Collect into ``seen`` (in dependency order) the instructions ``vid`` is computed by, where they read
-    inputs, uniforms and constants only; whether any reads an input (else the value is the same for the
-    whole quad). Anything else (a variable, a phi, a call, a parameter) is NotCompiled."""
-    if vid in g.constants or vid in seen:
-        return vid in seen and seen[vid] is not None
-    ins = inst.definitions.get(vid)
-    if ins is None:
-        p = g.globals.get(vid)
-        if isinstance(p, Pointer) and p.storage.arrays:
-            seen[vid] = None
-            return p.storage.row == "i"
-        raise NotCompiled("a derivative of a value not computed from inputs and uniforms alone not compiled")
-    if ins.name in _IMPURE or ins.name.startswith("OpDP") or ins.name.startswith("OpFwidth"):
-        raise NotCompiled("a derivative of a value not computed from inputs and uniforms alone not compiled")
-    varying = False
-    for op in ins.operands[_ID_OPERANDS.get(ins.name, slice(None))]:
-        if isinstance(op, int) and not isinstance(op, bool):
-            varying |= _quad_tree(g, inst, op, seen)
-    seen[vid] = ins
-    return varying
-
-
 def _derivative(g: Generator, inst, ins) -> None:
     """dFdx, dFdy, fwidth as the executor takes them (pipeline.simd.quads): in quads (Q), the value's
     difference across the invocation's row (x) or column (y) of its 2x2 quad, each of the four computed
@@ -693,7 +703,12 @@ def _derivative(g: Generator, inst, ins) -> None:
     t = _rtype(g, ins)
     width = len(g.scalars(inst, ins.operands[0]))
     seen: dict[int, object] = {}
-    varying = _quad_tree(g, inst, ins.operands[0], seen)
+    try:
+        varying = quad_tree(g, inst, ins.operands[0], seen)
+    except NotCompiled:                        # taken by the executor, where every invocation reaches it
+        g.split(inst, ins, [ins.operands[0]], None,
+                "a derivative of a value not computed from inputs and uniforms alone", True)
+        return
     out = g.fresh(t, f"s{inst.number}x{ins.result}")
     if not varying:                      # the same for the whole quad: the executor's zeros
         g.assign(out, Value(t, [["ZERO"] * width]))
