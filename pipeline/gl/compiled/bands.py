@@ -164,7 +164,7 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, nee
                    primitive_id, col_bounds, y0, y1, func, write, lo_z, hi_z, depth, width, ox, oy,
                    spans, e, coef, x_out, y_out, t_out, z_out, oow_out, table, ff_out,
                    pid_out):  # pragma: no cover - compiled
-    """Fragments of triangles order[position:] on rows [y0, y1), in draw order, into the *_out buffers until
+    """Fragments of triangles order[position:] on rows [y0, y1), in draw order, into the ``*_out`` buffers until
     the next triangle's would not fit: returns (where to resume, fragments made, fragments covered).
 
     window (T, 3, 3) float32 are the window positions, inv_w (T, 3) 1/w and vary (T, 3, V) the varyings'
