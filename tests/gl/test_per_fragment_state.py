@@ -162,6 +162,64 @@ def test_polygon_offset_moves_a_coplanar_decal_in_front(programs, rng):
         assert np.count_nonzero(fb.color[..., 0]) == expect
 
 
+@pytest.mark.parametrize("depth_format", ["depth16", "depth32f"])
+def test_polygon_offset_of_a_single_triangle_matches_llvmpipe(depth_format, programs):
+    """A draw of one sloped triangle, inside the view volume (so not cut into several), is offset as a draw of
+    many (its depth against llvmpipe's)."""
+    one = {"pos": np.array([[-0.8, -0.7, -0.4, 1], [0.9, -0.5, 0.3, 1], [0.1, 0.8, 0.6, 1]], np.float32),
+           "col": np.ones((3, 4), np.float32)}
+    state = RenderState(depth_test="always", cull="none", polygon_offset=(2.5, 4.0))
+    fb, ref = both([DrawCall(programs["early"], one, state=state)], depth_format)
+    assert_identical(fb, ref)
+    plain, _ = both([DrawCall(programs["early"], one, state=replace(state, polygon_offset=None))], depth_format)
+    assert np.count_nonzero(fb.depth != plain.depth) > 100
+
+
+def test_depth_test_off_on_a_float_depth_buffer_draws_everything_and_writes_no_depth(programs, rng):
+    """GL_DEPTH_TEST disabled: every fragment passes, in draw order, and the depth buffer keeps its clear value,
+    on a float depth buffer without stencil as on the others (against llvmpipe); the pixel history of a pixel
+    that the most triangles cover shows each fragment passing and ends on llvmpipe's colour."""
+    attributes = layers(rng)
+    state = RenderState(depth_test=None, cull="none")
+    fb, ref = both([DrawCall(programs["early"], attributes, state=state)], "depth32f")
+    assert_identical(fb, ref)
+    assert (fb.depth == np.float32(0.75)).all() and len(np.unique(fb.color.reshape(-1, 4), axis=0)) > 4
+    traced = Framebuffer(W, H, depth="depth32f")
+    traced.clear(CLEAR, 0.75)
+    trace = draw(traced, programs["early"], attributes, state=state, trace=True)
+    covered = np.zeros((H, W), int)
+    for f in trace.fragments:
+        np.add.at(covered, (f.y, f.x), 1)
+    y, x = (int(v) for v in np.argwhere(covered == covered.max())[0])
+    history = pixel(trace, x, y)
+    assert len(history.fragments) >= 2 and all(f.depth_passed and f.depth_before == 0.75 for f in history.fragments)
+    assert np.array_equal(history.final, ref.color[y, x])
+
+
+def test_polygon_mode_draws_mesas_edges_and_corners_of_triangles_given_without_edge_flags():
+    """The unfilled stage on triangles that carry no edge flags (made outside a draw's clipper): every edge,
+    as Mesa's draw_pipe_unfilled.c orders them, (v2, v0), (v0, v1), (v1, v2); or the corners v0, v1, v2;
+    each keeping its triangle's face, flat varyings and primitive id; with flags, only the flagged edges (edge k
+    from vertex k to k + 1), in the same order."""
+    from pipeline.gl.stages.records import WindowPrimitives
+    from pipeline.gl.stages.unfilled import unfilled
+
+    pos = np.arange(2 * 3 * 3, dtype=np.float32).reshape(2, 3, 3)
+    tris = WindowPrimitives(pos, np.ones((2, 3), np.float32), np.array([True, False]),
+                            {"v": pos[..., :1] * 10}, {"f": np.array([5.0, 6.0], np.float32)}, np.array([3, 8]))
+    lines = unfilled(tris, "line")
+    corners = [(2, 0), (0, 1), (1, 2)]
+    assert np.array_equal(lines.pos_window, np.array([pos[t, list(c)] for t in (0, 1) for c in corners]))
+    assert np.array_equal(lines.varyings["v"][:, :, 0], lines.pos_window[..., 0] * 10)
+    assert lines.primitive_id.tolist() == [3] * 3 + [8] * 3 and lines.front_facing.tolist() == [True] * 3 + [False] * 3
+    assert lines.provoking["f"].tolist() == [5.0] * 3 + [6.0] * 3
+    points = unfilled(tris, "point")
+    assert np.array_equal(points.pos_window, pos.reshape(6, 1, 3)) and points.primitive_id.tolist() == [3] * 3 + [8] * 3
+    flagged = unfilled(WindowPrimitives(pos, tris.inv_w, tris.front_facing, {}, {}, tris.primitive_id,
+                                        edges=np.array([[True, False, True], [False, False, True]])), "line")
+    assert np.array_equal(flagged.pos_window, np.array([pos[0, [2, 0]], pos[0, [0, 1]], pos[1, [2, 0]]]))
+
+
 @pytest.mark.parametrize("polygon_mode", ["line", "point"])
 def test_polygon_offset_fill_leaves_polygon_mode_lines_and_points_alone(polygon_mode, programs, rng):
     """GL_POLYGON_OFFSET_FILL offsets filled triangles only (GL 4.6, 14.6.5): drawn as their edges or corners

@@ -515,3 +515,16 @@ def test_a_vertex_shaders_implicit_lookup_reads_the_base_level_as_llvmpipe_does(
     pl.draw(fb, program, {"pos": pos}, {"tex": tex}, state=state)
     ref = reference_draw((16, 16), program, {"pos": pos}, {"tex": tex}, state=state)
     assert len(np.unique(fb.color.reshape(-1, 4), axis=0)) > 2 and np.array_equal(fb.color, ref.color)
+
+
+def test_a_fragment_shader_run_without_quads_reads_the_base_level():
+    """Shader.run without quads has no derivatives: texture() takes level of detail 0, the base level, however far
+    apart neighbouring invocations' coordinates are; each invocation reads the texel it names (worked out by hand)."""
+    rng = np.random.default_rng(12)
+    levels = [rng.integers(0, 256, (8 >> k, 8 >> k, 4), dtype=np.uint8) for k in range(4)]
+    tex = pl.Texture(levels[0], min_filter="nearest_mipmap_nearest", mag_filter="nearest", mipmaps=levels[1:],
+                     base_level=1)
+    row, column = rng.integers(0, 4, 16), rng.integers(0, 4, 16)      # texel centres of level 1 (4x4), scattered
+    uv = np.stack([(column + 0.5) / 4, (row + 0.5) / 4], axis=1).astype(np.float32)
+    out = pl.Program(VERTEX, FRAGMENT).fragment.run({"uv": uv}, {"tex": tex})
+    assert np.array_equal(np.rint(out["color"] * 255), levels[1][row, column])

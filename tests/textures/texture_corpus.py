@@ -131,6 +131,14 @@ def texture(target: str = "2d", fmt: str = "rgba8", size: tuple[int, ...] = (16,
     return make
 
 
+def _infinite_last_level(rng: np.random.Generator) -> Texture:
+    """16x16 float levels whose last (1x1) holds +-inf, read by nearest texels: blending that level with itself would
+    make NaN (inf - inf)."""
+    levels = [_data(rng, (16 >> k, 16 >> k, 4), "rgba32f") for k in range(4)]
+    last = np.array([[[np.inf, -np.inf, 0.5, 1.0]]], np.float32)
+    return Texture(levels[0], "2d", "rgba32f", min_filter="nearest_mipmap_linear", mipmaps=levels[1:] + [last])
+
+
 def uniforms(**values: Any) -> Callable[[np.random.Generator], dict[str, Any]]:
     """A factory of a case's uniforms: texture factories (alone or in nested lists, for arrays of samplers)
     called in order with the case's generator, other values as they are."""
@@ -202,7 +210,7 @@ def corpus() -> list[Case]:
                      texture("2d", "rgba8", (32, 32), min_filter=f, mipmaps="generate", **state), scale=8.0))
     # Levels given but a filter without mipmaps (only the base level is read, however minified); the level of
     # detail exactly 0 (magnified: mag_filter's, GL 4.6 8.14); past the last level with a linear mipmap blend of
-    # float texels (the last level alone, weight 0).
+    # float texels (the last level alone, weight 0), also where that level holds inf (no inf - inf there: NaN).
     for f in ("linear", "nearest"):
         add(Case(f"given-levels-unread-{f}", "sampler2D", "texture(tex, coord.xy)",
                  texture("2d", "rgba32f", (16, 16), min_filter=f, mag_filter="nearest", mipmaps="given"), scale=12.0))
@@ -210,6 +218,8 @@ def corpus() -> list[Case]:
              texture("2d", "rgba32f", (8, 8), min_filter="nearest", mag_filter="linear"), scale=2.0))
     add(Case("lod-past-the-last-level-float", "sampler2D", "textureLod(tex, coord.xy, coord.z * 4.0 + 6.0)",
              texture("2d", "rgba32f", (16, 16), min_filter="linear_mipmap_linear", mipmaps="given"), scale=1.0))
+    add(Case("lod-past-the-last-level-infinite", "sampler2D", "textureLod(tex, coord.xy, 4.75)",
+             _infinite_last_level, scale=1.0))
     # Biases off the 1/256 grid Mesa keeps them on (it rounds halves away from zero), and exact half steps.
     for bias in (0.1, 0.3, -0.2, 1.5 / 256, -0.5 / 256, 2.5 / 256, -3.5 / 256):
         add(Case(f"lod-bias-grid-{bias * 256:+.1f}", "sampler2D", "texture(tex, coord.xy)",
