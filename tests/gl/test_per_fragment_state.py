@@ -122,6 +122,20 @@ def test_stencil_functions_against_a_written_stencil_buffer(func, programs, rng)
     assert_identical(fb, ref)
 
 
+@pytest.mark.parametrize("face", ["front", "back"])
+@pytest.mark.parametrize("ref, clear", [(0, 0), (-5, 0), (255, 255), (300, 255)])
+def test_each_faces_stencil_ref_is_clamped_to_the_buffers_range(face, ref, clear, programs, rng):
+    """glStencilFuncSeparate's ref is clamped to [0, 255] (GL 4.6, 17.3.3) for the face it is given to: "equal"
+    with a ref at or past either end passes on a stencil buffer cleared to that end (and inverts it there), the
+    other face failing "never"; against llvmpipe."""
+    tested, other = Stencil("equal", ref, dppass="invert"), Stencil("never")
+    state = RenderState(depth_test=None, cull="none", stencil=tested if face == "front" else other,
+                        stencil_back=tested if face == "back" else other)
+    fb, ref_fb = both([DrawCall(programs["early"], layers(rng), state=state)], clear_stencil=clear)
+    assert_identical(fb, ref_fb)
+    assert (fb.stencil == 255 - clear).any()
+
+
 @pytest.mark.parametrize("depth_format", list(DEPTH_FORMATS))
 @pytest.mark.parametrize("func", ["lequal", "greater", "equal"])
 def test_depth_formats_are_stored_and_compared_as_llvmpipe_does(depth_format, func, programs, rng):
