@@ -1,8 +1,22 @@
-"""The exception types of the package, defined once.
+"""The exception types of the package, defined once, and where its warnings point.
 
 Every error the package raises on purpose derives from :class:`PipelineError`
 and also from the built-in it resembles, so callers may catch either.
 """
+
+import os
+import sys
+
+_PACKAGE = os.path.dirname(os.path.abspath(__file__)) + os.sep
+
+
+def user_stacklevel() -> int:
+    """``warnings.warn``'s stacklevel for its caller that names the first line outside the package: the user's
+    call (``draw``, ``Shader.run``, ``Program``), however deep inside the package the warning is raised."""
+    frame, level = sys._getframe(1), 1
+    while frame.f_back is not None and frame.f_code.co_filename.startswith(_PACKAGE):
+        frame, level = frame.f_back, level + 1
+    return level
 
 
 class PipelineError(Exception):

@@ -28,8 +28,9 @@ def test_uniform_shape_message_names_the_glsl_shape():
 
 def test_a_transposed_looking_matrix_is_warned_about():
     vs = compile_shader(VS, "vertex")
-    with pytest.warns(TransposedMatrixWarning, match=r"looks transposed"):
+    with pytest.warns(TransposedMatrixWarning, match=r"looks transposed") as warned:
         vs.run({"pos": TRIANGLE["pos"]}, {"m": tf.translate(1, 2, 3).T})
+    assert warned[0].filename == __file__                     # the user's line, not the package's
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.errors import InputError, PipelineError
+from pipeline.errors import InputError, PipelineError, user_stacklevel
 from pipeline.glsl import Shader, compile_shader
 from pipeline.glsl.frontend.adapt import RESERVED_PREFIX, depth_range_uniforms
 from pipeline.simd.fpstate import Denormals
@@ -48,7 +48,7 @@ class Program:
                                         f"by no stage ({self.vertex.source.name} writes "
                                         f"{sorted(k for k in outputs if not k.startswith('gl_'))}): it reads 0 "
                                         "here; GL leaves it undefined")
-                warnings.warn(self.unwritten[name], UnwrittenInputWarning, stacklevel=2)
+                warnings.warn(self.unwritten[name], UnwrittenInputWarning, stacklevel=user_stacklevel())
                 continue
             if outputs[name].glsl_type != slot.glsl_type:
                 raise LinkError(f"varying {name!r} is {outputs[name].glsl_type} in {self.vertex.source.name} "
@@ -119,4 +119,4 @@ def warn_incomplete(uniforms: Mapping[str, Any]) -> None:
             reason = texture.incomplete()
             if reason is not None:
                 warnings.warn(f"uniform {name!r}: the texture is incomplete, so it samples as (0, 0, 0, 1): "
-                              f"{reason}", IncompleteTextureWarning, stacklevel=4)
+                              f"{reason}", IncompleteTextureWarning, stacklevel=user_stacklevel())

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pipeline.errors import InputError, InputTypeError
+from pipeline.errors import InputError, InputTypeError, user_stacklevel
 from pipeline.glsl.executor.execution import Execution, Tracer
 from pipeline.glsl.executor.values import Columns, Value, gather, stack, tree_map, zeros
 from pipeline.glsl.executor.watchdog import Budget, Watchdog, budget
@@ -710,7 +710,7 @@ def _warn_if_transposed(what: str, m: np.ndarray) -> None:
         warnings.warn(f"{what}: its last row is {np.asarray(last_row).reshape(-1, 4)[0].tolist()} and its last "
                       "column (0, 0, 0, 1): it looks transposed (given column-major?). Matrices are given "
                       "m[row, col], as written on paper; pass m.T if it came from a column-major source",
-                      TransposedMatrixWarning, stacklevel=4)
+                      TransposedMatrixWarning, stacklevel=user_stacklevel())
 
 
 def _to_user(v: np.ndarray, t: Type, n: int) -> np.ndarray:

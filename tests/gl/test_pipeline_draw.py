@@ -318,6 +318,36 @@ def test_a_draw_hidden_entirely_behind_the_last_shades_nothing():
     assert again.counts["fragments"] == 256 and again.counts["shaded_fragments"] == 0
 
 
+def test_unwritten_integer_inputs_read_zero(rng):
+    """Unwritten flat integer inputs (ivec2, uint) read 0 as the float ones do: the picture of the same shader
+    reading zeros."""
+    from pipeline.gl.program import UnwrittenInputWarning
+
+    fs = ("in vec4 v_col;\nflat in ivec2 v_i;\nflat in uint v_u;\nout vec4 c;\n"
+          "void main() { c = v_col * 0.5 + vec4(vec2(v_i + 1) * 0.25, float(v_u) + 0.25, 0.25); }")
+    with pytest.warns(UnwrittenInputWarning):
+        program = Program(COLOR_VS, fs)
+    zeros = Program(COLOR_VS, "in vec4 v_col;\nout vec4 c;\n"
+                    "void main() { c = v_col * 0.5 + vec4(vec2(ivec2(0) + 1) * 0.25, float(0u) + 0.25, 0.25); }")
+    attributes = layers(rng, 4)
+    state = RenderState(cull="none")
+    np.testing.assert_array_equal(ours(program, attributes, state).color, ours(zeros, attributes, state).color)
+
+
+def test_a_vertex_shader_that_reads_no_input_runs_once_per_vertex():
+    """A vertex shader reading no attribute and no built-in still runs for every vertex of the draw: six points
+    on one pixel, added by blending, are six times one point's colour, as llvmpipe draws them."""
+    program = Program("void main() { gl_Position = vec4(0.1, 0.1, 0.0, 1.0); }",
+                      "out vec4 c;\nvoid main() { c = vec4(0.1, 0.05, 0.02, 0.01); }")
+    state = RenderState(depth_test=None, blend=Blend("one", "one", "one", "one"))
+    fb = Framebuffer(8, 8)
+    fb.clear((0, 0, 0, 0))
+    draw(fb, program, {}, mode="points", count=6, state=state)
+    ref = reference_draw((8, 8), program, {}, mode="points", state=state, clear_color=(0, 0, 0, 0), count=6)
+    np.testing.assert_array_equal(fb.color, ref.color)
+    assert fb.color.max() > 100
+
+
 def test_frag_depth_written_by_the_shader_is_what_the_depth_test_uses(rng):
     fs = ("in vec4 v_col;\nout vec4 c;\n"
           "void main() { c = v_col; gl_FragDepth = 0.3 + 0.05 * float(gl_PrimitiveID % 8); }")
@@ -338,8 +368,10 @@ def test_a_fragment_input_no_stage_writes_links_with_a_warning_and_reads_zero(rn
 
     vs = "in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = pos; v_col = col; }"
     fs = "in vec4 v_col;\nin vec3 v_never;\nout vec4 c;\nvoid main() { c = v_col * 0.5 + vec4(v_never, 0.25); }"
-    with pytest.warns(UnwrittenInputWarning, match=r"input 'v_never' \(vec3\) is written by no stage.*reads 0"):
+    with pytest.warns(UnwrittenInputWarning, match=r"input 'v_never' \(vec3\) is written by no stage \(.* writes "
+                      r"\['v_col'\]\): it reads 0") as warned:
         program = Program(vs, fs)
+    assert warned[0].filename == __file__                     # the line that made the program
     zeros = Program(vs, "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col * 0.5 + vec4(vec3(0.0), 0.25); }")
     attributes = layers(rng, 4)
     images = []

@@ -88,6 +88,11 @@ def test_an_initializer_in_one_stage_holds_in_both_and_two_must_agree():
     assert fb.color[0, 0].tolist() == [128, 128, 0, 255]
     with pytest.raises(LinkError, match="uniform 'k' is initialised to 0.25 .* but to 0.5"):
         Program(vs.replace("uniform float k;", "uniform float k = 0.25;"), fs)
+    same = Program(vs.replace("uniform float k;", "uniform float k = 0.5;"), fs)    # the same value: it links
+    fb = Framebuffer(4, 4)
+    draw(fb, same, {"p": np.array([[-1, -1, 0, 1], [3, -1, 0, 1], [-1, 3, 0, 1]], np.float32)},
+         state=RenderState(cull="none"))
+    assert fb.color[0, 0].tolist() == [128, 128, 0, 255]
 
 
 @pytest.mark.parametrize("version, links", [("330 core", False), ("430", False), ("440", True), ("450", True)])

@@ -96,8 +96,9 @@ def test_incomplete_texture_samples_black_and_draw_warns_naming_the_uniform():
     tex = pl.Texture(np.full((4, 4, 4), 200, np.uint8))               # no mipmaps, default min filter
     uv = np.array([[0, 0], [4, 0], [0, 4], [4, 4]], np.float32)      # minified: the min filter decides
     fb = pl.Framebuffer(8, 8)
-    with pytest.warns(IncompleteTextureWarning, match=r"uniform 'tex'.*\(0, 0, 0, 1\).*mipmaps='generate'"):
+    with pytest.warns(IncompleteTextureWarning, match=r"uniform 'tex'.*\(0, 0, 0, 1\).*mipmaps='generate'") as warned:
         pl.draw(fb, program, {"position": QUAD, "uv_in": uv}, {"tex": tex}, QUAD_INDICES, state=STATE)
+    assert warned[0].filename == __file__                     # the warning points at the draw call's line
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", IncompleteTextureWarning)
         ref = reference_draw((8, 8), program, {"position": QUAD, "uv_in": uv}, {"tex": tex}, QUAD_INDICES,
