@@ -182,6 +182,14 @@ def corpus() -> list[Case]:
                  "textureOffset(tex, floor(coord.xy * 2.0) * 0.5, ivec2(-1, 3))",
                  texture("2d", "rgba8", (13, 8), min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
                          border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
+    # One float32 step past exact multiples of 1/4 (below them where negative): where fract(s) rounds up to the
+    # next texel's edge, so llvmpipe's power-of-two repeat (floor(s * size), masked) and its other sizes' path
+    # (fract(s) first) part ways; on the float path, both filters, a power of two and not.
+    for mode, filt, size in itertools.product(WRAPS, ("nearest", "linear"), ((16, 8), (13, 7))):
+        add(Case(f"wrap-one-step-past-{mode}-{filt}-{size[0]}x{size[1]}", "sampler2D",
+                 "texture(tex, uintBitsToFloat(floatBitsToUint(floor(coord.xy * 4.0) * 0.25) + 1u))",
+                 texture("2d", "rgba32f", size, min_filter=filt, mag_filter=filt, wrap_s=mode, wrap_t=mode,
+                         border_color=(0.25, 0.5, 0.75, 1.0)), scale=3.0))
     add(Case("wrap-mixed-axes", "sampler2D", "texture(tex, coord.xy)",
              texture("2d", "rgba8", (8, 8), min_filter="linear", mag_filter="linear", wrap_s="mirrored_repeat",
                      wrap_t="clamp_to_edge"), scale=3.0))
