@@ -294,7 +294,9 @@ def test_unreadable_image_files_are_named(tmp_path):
     (dict(lod_bias=float("nan")), r"lod_bias must be finite, got nan"),
     (dict(min_lod=float("inf")), r"min_lod must be finite"),
     (dict(min_filter="trilinear"), r"min_filter must be one of nearest, linear, .*got 'trilinear'"),
-    (dict(wrap_t="clamp"), r"wrap_t must be one of repeat, mirrored_repeat, clamp_to_edge, clamp_to_border"),
+    (dict(wrap_t="clamp"), r"wrap_t must be one of repeat, mirrored_repeat, clamp_to_edge, clamp_to_border; "
+     r"got 'clamp'"),
+    (dict(compare_func="less_than"), r"^compare_func must be one of never, less, .*; got 'less_than'"),
     (dict(format="rgba8"), r"data: a 2d texture of format rgba8 takes \(height, width, 4\), got shape \(8, 8\)"),
     (dict(border_color=(1, 2)), r"border_color must be 4 numbers"),
     (dict(target="2D"), None),

@@ -233,6 +233,12 @@ def corpus() -> list[Case]:
         add(Case(f"lod-bias-grid-{bias * 256:+.1f}", "sampler2D", "texture(tex, coord.xy)",
                  texture("2d", "rgba8", (32, 32), min_filter="linear_mipmap_linear", mipmaps="generate",
                          lod_bias=bias), scale=8.0))
+    # A texture's bias past Mesa's limit of 16 (GL_MAX_TEXTURE_LOD_BIAS) is clamped to it: lambda from huge
+    # gradients (15 to 21) less 16, not 20, reads levels 0 to 5.
+    add(Case("lod-bias-past-the-limit", "sampler2D",
+             "textureGrad(tex, coord.xy, vec2(exp2(coord.z + 12.0), 0.0), vec2(0.0, 4096.0))",
+             texture("2d", "rgba8", (64, 64), min_filter="linear_mipmap_linear", mipmaps="generate", lod_bias=-20.0),
+             scale=3.0))
     # The lookup functions.
     mip = texture("2d", "rgba8", (16, 16), min_filter="linear_mipmap_linear", mipmaps="generate")
     mipf = texture("2d", "rgba32f", (16, 16), min_filter="linear_mipmap_linear", mipmaps="generate")
