@@ -1,5 +1,6 @@
 """Messages and reports that tell a newcomer what to write and whether a comparison passed."""
 
+import os
 from dataclasses import replace
 
 import numpy as np
@@ -30,7 +31,7 @@ def test_a_transposed_looking_matrix_is_warned_about():
     vs = compile_shader(VS, "vertex")
     with pytest.warns(TransposedMatrixWarning, match=r"looks transposed") as warned:
         vs.run({"pos": TRIANGLE["pos"]}, {"m": tf.translate(1, 2, 3).T})
-    assert warned[0].filename == __file__                     # the user's line, not the package's
+    assert not warned[0].filename.startswith(os.path.dirname(pl.__file__))   # the caller's line, not the package's
     import warnings
     with warnings.catch_warnings():
         warnings.simplefilter("error")

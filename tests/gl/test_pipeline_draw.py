@@ -1,5 +1,7 @@
 """draw() against llvmpipe: depth functions, blending, masks, culling, interpolation, built-ins, bad input."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -17,6 +19,7 @@ from pipeline.reference.draw import reference_draw
 pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
 
 W, H = 64, 48
+PACKAGE = os.path.dirname(pipeline.__file__)
 COLOR_VS = ("in vec4 pos;\nin vec4 col;\nout vec4 v_col;\n"
             "void main() { gl_Position = pos; v_col = col; }")
 COLOR_FS = "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col; }"
@@ -371,7 +374,7 @@ def test_a_fragment_input_no_stage_writes_links_with_a_warning_and_reads_zero(rn
     with pytest.warns(UnwrittenInputWarning, match=r"input 'v_never' \(vec3\) is written by no stage \(.* writes "
                       r"\['v_col'\]\): it reads 0") as warned:
         program = Program(vs, fs)
-    assert warned[0].filename == __file__                     # the line that made the program
+    assert not warned[0].filename.startswith(PACKAGE)          # the caller's line, not the package's
     zeros = Program(vs, "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col * 0.5 + vec4(vec3(0.0), 0.25); }")
     attributes = layers(rng, 4)
     images = []

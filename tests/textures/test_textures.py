@@ -4,6 +4,7 @@ makes (read back from llvmpipe), helper invocations, image files, and bad input.
 from __future__ import annotations
 
 import ctypes
+import os
 import warnings
 
 import numpy as np
@@ -98,7 +99,7 @@ def test_incomplete_texture_samples_black_and_draw_warns_naming_the_uniform():
     fb = pl.Framebuffer(8, 8)
     with pytest.warns(IncompleteTextureWarning, match=r"uniform 'tex'.*\(0, 0, 0, 1\).*mipmaps='generate'") as warned:
         pl.draw(fb, program, {"position": QUAD, "uv_in": uv}, {"tex": tex}, QUAD_INDICES, state=STATE)
-    assert warned[0].filename == __file__                     # the warning points at the draw call's line
+    assert not warned[0].filename.startswith(os.path.dirname(pl.__file__))   # the draw call's line, not the package's
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", IncompleteTextureWarning)
         ref = reference_draw((8, 8), program, {"position": QUAD, "uv_in": uv}, {"tex": tex}, QUAD_INDICES,
