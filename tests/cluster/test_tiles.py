@@ -55,7 +55,8 @@ def test_pasting_each_tiles_pixels_rebuilds_the_image(size, rows, columns):
 @pytest.mark.parametrize("size, rows, columns", [((64, 48), 1, 33), ((64, 48), 25, 1), ((5, 5), 3, 1),
                                                  ((1, 1), 2, 1), ((3, 3), 1, 2)])
 def test_a_grid_with_tiles_under_two_pixels_is_refused_naming_both(size, rows, columns):
-    with pytest.raises(InputError, match=rf"{rows}x{columns} tiles do not fit a {size[0]}x{size[1]} frame"):
+    with pytest.raises(InputError, match=rf"^{rows}x{columns} tiles do not fit a {size[0]}x{size[1]} frame with tiles "
+                       r"at least 2 pixels on a side \(edges fall on even pixels\)$"):
         tile_grid(size, rows, columns)
 
 
