@@ -4,6 +4,7 @@ makes (read back from llvmpipe), helper invocations, image files, and bad input.
 from __future__ import annotations
 
 import ctypes
+import os
 import warnings
 
 import numpy as np
@@ -96,8 +97,9 @@ def test_incomplete_texture_samples_black_and_draw_warns_naming_the_uniform():
     tex = pl.Texture(np.full((4, 4, 4), 200, np.uint8))               # no mipmaps, default min filter
     uv = np.array([[0, 0], [4, 0], [0, 4], [4, 4]], np.float32)      # minified: the min filter decides
     fb = pl.Framebuffer(8, 8)
-    with pytest.warns(IncompleteTextureWarning, match=r"uniform 'tex'.*\(0, 0, 0, 1\).*mipmaps='generate'"):
+    with pytest.warns(IncompleteTextureWarning, match=r"uniform 'tex'.*\(0, 0, 0, 1\).*mipmaps='generate'") as warned:
         pl.draw(fb, program, {"position": QUAD, "uv_in": uv}, {"tex": tex}, QUAD_INDICES, state=STATE)
+    assert not warned[0].filename.startswith(os.path.dirname(pl.__file__))   # the draw call's line, not the package's
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", IncompleteTextureWarning)
         ref = reference_draw((8, 8), program, {"position": QUAD, "uv_in": uv}, {"tex": tex}, QUAD_INDICES,
@@ -293,7 +295,9 @@ def test_unreadable_image_files_are_named(tmp_path):
     (dict(lod_bias=float("nan")), r"lod_bias must be finite, got nan"),
     (dict(min_lod=float("inf")), r"min_lod must be finite"),
     (dict(min_filter="trilinear"), r"min_filter must be one of nearest, linear, .*got 'trilinear'"),
-    (dict(wrap_t="clamp"), r"wrap_t must be one of repeat, mirrored_repeat, clamp_to_edge, clamp_to_border"),
+    (dict(wrap_t="clamp"), r"wrap_t must be one of repeat, mirrored_repeat, clamp_to_edge, clamp_to_border; "
+     r"got 'clamp'"),
+    (dict(compare_func="less_than"), r"^compare_func must be one of never, less, .*; got 'less_than'"),
     (dict(format="rgba8"), r"data: a 2d texture of format rgba8 takes \(height, width, 4\), got shape \(8, 8\)"),
     (dict(border_color=(1, 2)), r"border_color must be 4 numbers"),
     (dict(target="2D"), None),
@@ -515,3 +519,16 @@ def test_a_vertex_shaders_implicit_lookup_reads_the_base_level_as_llvmpipe_does(
     pl.draw(fb, program, {"pos": pos}, {"tex": tex}, state=state)
     ref = reference_draw((16, 16), program, {"pos": pos}, {"tex": tex}, state=state)
     assert len(np.unique(fb.color.reshape(-1, 4), axis=0)) > 2 and np.array_equal(fb.color, ref.color)
+
+
+def test_a_fragment_shader_run_without_quads_reads_the_base_level():
+    """Shader.run without quads has no derivatives: texture() takes level of detail 0, the base level, however far
+    apart neighbouring invocations' coordinates are; each invocation reads the texel it names (worked out by hand)."""
+    rng = np.random.default_rng(12)
+    levels = [rng.integers(0, 256, (8 >> k, 8 >> k, 4), dtype=np.uint8) for k in range(4)]
+    tex = pl.Texture(levels[0], min_filter="nearest_mipmap_nearest", mag_filter="nearest", mipmaps=levels[1:],
+                     base_level=1)
+    row, column = rng.integers(0, 4, 16), rng.integers(0, 4, 16)      # texel centres of level 1 (4x4), scattered
+    uv = np.stack([(column + 0.5) / 4, (row + 0.5) / 4], axis=1).astype(np.float32)
+    out = pl.Program(VERTEX, FRAGMENT).fragment.run({"uv": uv}, {"tex": tex})
+    assert np.array_equal(np.rint(out["color"] * 255), levels[1][row, column])
