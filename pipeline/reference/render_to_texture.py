@@ -79,6 +79,10 @@ def _run_pass(ctx: moderngl.Context, p: TexturePass, names: dict[int, int]) -> N
         if status != _FRAMEBUFFER_COMPLETE:
             raise RuntimeError(f"reference framebuffer for {p.image} is incomplete (status {status:#x})")
         fbo = ctx.detect_framebuffer(fbo_name.value)
+        # moderngl sizes what it detects by asking for level 0 as a 2D texture's, which GL refuses for a cube
+        # face or an array layer (GL_INVALID_OPERATION); the framebuffer is complete: drop that error, so
+        # that the next GL error read is the next call's.
+        ctx.error  # noqa: B018 - reading it is glGetError
         fbo.use()
         # The texture image keeps its texels unless cleared; the depth buffer beside a colour image starts at
         # 1, as a Framebuffer's does.
