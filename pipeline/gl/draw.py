@@ -251,15 +251,33 @@ def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[tuple[r.
     """The draw cut into runs of CHUNK_PRIMITIVES primitives, in draw order, each with the vertices it uses
     (as llvmpipe's draw module splits a big draw, draw_pt_vsplit.c: a vertex that two pieces share is
     shaded in each, to the same bits). The primitives keep their numbers in the draw."""
+    n = len(vertices.vertex_id)
+    marked = np.zeros(n, bool)
+    rank = np.zeros(n, np.int64)
     for lo in range(0, len(primitives.primitive_id), CHUNK_PRIMITIVES):
         s = slice(lo, lo + CHUNK_PRIMITIVES)
-        used, rows = np.unique(primitives.vertices[s], return_inverse=True)
-        part_vertices = r.Vertices({k: a[used] for k, a in vertices.attributes.items()}, vertices.vertex_id[used],
-                                   rows.reshape(-1), instance_id=None if vertices.instance_id is None
-                                   else vertices.instance_id[used])
+        # np.unique's sorted vertices and inverse, without its sort: mark the vertices the piece uses, number
+        # them in order, look each corner up.
+        corners = primitives.vertices[s].reshape(-1)
+        marked[corners] = True
+        used = np.flatnonzero(marked)
+        rank[used] = np.arange(len(used))
+        rows = rank[corners]
+        marked[used] = False
+        # The piece's rows of each array: a view where they follow each other (a mesh's pieces mostly do).
+        which = slice(int(used[0]), int(used[-1]) + 1) if len(used) and used[-1] - used[0] + 1 == len(used) else used
+        part_vertices = r.Vertices({k: _rows(a, which) for k, a in vertices.attributes.items()},
+                                   _rows(vertices.vertex_id, which), rows.reshape(-1),
+                                   instance_id=None if vertices.instance_id is None
+                                   else _rows(vertices.instance_id, which))
         yield part_vertices, replace(primitives, vertices=rows.reshape(primitives.vertices[s].shape),
                                      primitive_id=primitives.primitive_id[s],
                                      instance_id=None if primitives.instance_id is None else primitives.instance_id[s])
+
+
+def _rows(a: np.ndarray, which: slice | np.ndarray) -> np.ndarray:
+    """Rows ``which`` of ``a``: a view for a slice, else gathered (np.take: several times fancy indexing's speed)."""
+    return a[which] if isinstance(which, slice) else np.take(a, which, axis=0)
 
 
 def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices, primitives: r.Primitives,

@@ -235,9 +235,9 @@ class Framebuffer:
             for i, fmt in enumerate(self.color_formats):
                 components, dtype, kind = COLOR_FORMATS[fmt]
                 if kind == "int":       # undefined in GL; llvmpipe stores the float32 colour's bits
-                    self.attachments[i][region] = c.astype(np.float32).view(dtype)[:components]
+                    _fill(self.attachments[i][region], c.astype(np.float32).view(dtype)[:components])
                 else:
-                    self.attachments[i][region] = converted_color(c[None], fmt, srgb_encode=False)[0]
+                    _fill(self.attachments[i][region], converted_color(c[None], fmt, srgb_encode=False)[0])
         if depth is not None:
             if isinstance(depth, (bool, np.bool_)) or not isinstance(depth, (int, float, np.integer, np.floating)):
                 raise InputTypeError(f"clear depth must be a number (GL's glClearDepth takes a double), got "
@@ -265,7 +265,7 @@ class Framebuffer:
                 or not np.all(np.isfinite(v.astype(np.float64))):
             kind = "whole numbers" if COLOR_FORMATS[fmt][2] == "int" else "finite numbers"
             raise InputError(f"clear_buffer value for a {fmt} attachment must be 4 {kind}, got {shown(value)}")
-        self.attachments[attachment][...] = converted_color(v[None], fmt, srgb_encode=False)[0]
+        _fill(self.attachments[attachment], converted_color(v[None], fmt, srgb_encode=False)[0])
         self.write_images()
 
     def texture(self, attachment: int | str = 0, **settings: object) -> Texture:
@@ -398,3 +398,11 @@ def to_unorm8(c: np.ndarray) -> np.ndarray:
     x *= np.float32(255.0 / 256.0)
     x += np.float32(32768.0)
     return x.view(np.uint32).astype(np.uint8)                        # the low byte of each word
+
+
+def _fill(target: np.ndarray, pixel: np.ndarray) -> None:
+    """Every pixel of ``target`` (rows, columns, ...) set to ``pixel``, a row at a time: NumPy broadcasting
+    a four-value pixel over a whole image is some fifty times slower than copying one filled row."""
+    if len(target):
+        target[0] = pixel
+        target[1:] = target[0]
