@@ -354,7 +354,8 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     early = chain.early_z and tested and not (fb.samples and (not state.multisample or state.alpha_to_coverage
                                                               or "gl_SampleMask" in program.fragment.interface.outputs))
     work = _FragmentWork(fb, program, fs_uniforms, state, early, out, trace, ops, primitives.gl_primitive_id,
-                         chain.shader_engine, outlines=primitives.mode == "triangles" and state.polygon_mode != "fill")
+                         chain.shader_engine, shared_pixels=primitives.mode == "triangles" and state.polygon_mode != "fill"
+                         or _split(rasterised))
     depth = trace or tested or "gl_FragCoord" in program.fragment.interface.inputs   # something reads window z
     if chain.bands:
         _draw_bands(work, rasterised, bounds, interpolation, depth)
@@ -363,6 +364,13 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     fb.write_images()                      # into the textures whose images are attached (render to texture)
     out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
     return out
+
+
+def _split(rasterised: r.WindowPrimitives) -> bool:
+    """Whether the clipper cut some primitive into several triangles (they come in draw order, so a
+    primitive's triangles are next to each other)."""
+    primitive_id = rasterised.primitive_id
+    return bool(np.any(primitive_id[1:] == primitive_id[:-1]))
 
 
 def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tuple[int, int, int, int],
@@ -459,14 +467,16 @@ class _FragmentWork:
 
     def __init__(self, fb: Framebuffer, program: Program, uniforms: Mapping[str, Any], state: RenderState,
                  early_z: bool, out: DrawTrace, trace: bool, ops: EngineOps,
-                 gl_primitive_id: np.ndarray | None = None, engine: str = "numpy", outlines: bool = False) -> None:
+                 gl_primitive_id: np.ndarray | None = None, engine: str = "numpy", shared_pixels: bool = False) -> None:
         self.fb, self.program, self.uniforms, self.state = fb, program, uniforms, state
         self.early_z, self.out, self.trace, self.ops = early_z, out, trace, ops
         self.gl_primitive_id = gl_primitive_id     # of each primitive of an instanced draw
         self.engine = engine             # the fragment shader's (the chain's shader engine)
         # A primitive covers each pixel once, which lets one primitive's fragments go as one layer, but a
-        # triangle of polygon mode line or point is its edges or corners, which share pixels.
-        self.outlines = outlines
+        # triangle of polygon mode line or point is its edges or corners, which share pixels, and the fan
+        # of triangles the clipper makes of a primitive may fold over itself where a vertex's w is tiny
+        # (a w of 1e-30 puts it far out in window space, rounded): its triangles then share pixels too.
+        self.shared_pixels = shared_pixels
         self.fragments = self.shaded = 0
         self.ox, self.oy = fb.origin             # fragments are in window coordinates, the buffers from the origin
         self.tested = state.depth_test is not None or stencil_on(fb, state)   # a depth or stencil test runs
@@ -570,7 +580,7 @@ class _FragmentWork:
     def _primitives(self, fragments: r.Fragments, rows: Any = slice(None)) -> np.ndarray | None:
         """The primitive of each fragment, for the layers of the depth test and the writes; None where one
         primitive may cover a pixel twice."""
-        return None if self.outlines else fragments.primitive_id[rows]
+        return None if self.shared_pixels else fragments.primitive_id[rows]
 
     def write(self, done: _Shaded) -> None:
         """The depth test after the shader (if any), blending and the colour writes."""
