@@ -5,7 +5,8 @@ the strip's first triangle into a fan of four whose window positions, rounded,
 fold back over each other, so the one primitive covers some pixels twice. GL
 tests the fan's triangles one after another (llvmpipe sets each up and bins it
 in order); the NumPy stages once took one primitive's fragments as on distinct
-pixels, all tested against the buffer as it was before the primitive. The
+pixels, all tested against (and blended with) the buffer as it was before
+the primitive. The
 oracle is GL's order itself: the traced fragments folded one by one through
 the ``less`` test. (llvmpipe's clipper places the fan's new vertex otherwise
 here and does not fold, so its image is no oracle for this case.)
@@ -16,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline import Framebuffer, Program, RenderState, draw
+from pipeline import Blend, Framebuffer, Program, RenderState, draw
 
 pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
 
@@ -35,10 +36,10 @@ def _attributes() -> dict[str, np.ndarray]:
     return {"p": p, "d": d}
 
 
-def _draw(trace: bool):
+def _draw(trace: bool, fs: str = FS, state: RenderState = STATE):
     fb = Framebuffer(37, 23)
     fb.clear((0.1, 0.2, 0.3, 1.0))
-    out = draw(fb, Program(VS, FS), _attributes(), mode="triangle_strip", state=STATE, trace=trace)
+    out = draw(fb, Program(VS, fs), _attributes(), mode="triangle_strip", state=state, trace=trace)
     return fb, out
 
 
@@ -62,4 +63,23 @@ def test_a_folded_clipped_fan_is_depth_tested_fragment_after_fragment():
     assert out.counts["shaded_fragments"] == passed < len(pixel)
     untraced, _ = _draw(trace=False)
     assert np.array_equal(untraced.depth.view(np.uint32), fb.depth.view(np.uint32))
+    assert np.array_equal(untraced.color, fb.color)
+
+
+def test_a_folded_clipped_fan_blends_each_of_its_fragments():
+    """Additive blending (one, one) of a constant colour: a pixel gets the clear colour plus its fragments'
+    colour once per fragment, saturated (8 bits)."""
+    fs = "#version 330 core\nout vec4 o;\nvoid main() { o = vec4(0.25, 0.125, 0.0625, 0.5); }"
+    state = RenderState(depth_test=None, cull="none", clip_distances=(1,), blend=Blend("one", "one", "one", "one"))
+    fb, out = _draw(trace=True, fs=fs, state=state)
+    cleared = Framebuffer(37, 23)
+    cleared.clear((0.1, 0.2, 0.3, 1.0))
+    count = np.zeros(fb.width * fb.height, np.int64)
+    for f in out.fragments:
+        np.add.at(count, f.y.astype(np.int64) * fb.width + f.x, 1)
+    assert count.max() > 1                              # the fan covers some pixel twice
+    src = np.array([64, 32, 16, 128])                   # round(255 * colour)
+    expected = np.minimum(cleared.color.reshape(-1, 4) + count[:, None] * src, 255).astype(np.uint8)
+    assert np.array_equal(fb.color.reshape(-1, 4), expected)
+    untraced, _ = _draw(trace=False, fs=fs, state=state)
     assert np.array_equal(untraced.color, fb.color)
