@@ -1,7 +1,7 @@
 """noperspective varyings of primitives the clipper cuts, against llvmpipe's 8-bit pictures exactly: the near
 plane, vertices with w <= 0, user clip distances, and lines. Triangles cut by the side planes are left
 out: where an edge lies along a side plane Mesa's clipper makes the varying NaN (0/0, its choice of axis),
-which we do not copy (README, "One place where we do not follow Mesa"; diff_draw counts those pixels)."""
+which we do not copy (README, "Two places where we do not follow Mesa"; diff_draw counts those pixels)."""
 
 import numpy as np
 import pytest
