@@ -17,7 +17,7 @@ from pathlib import Path
 import moderngl
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from pipeline_frame import ROOT, gl_frame, sphere, uniforms
+from pipeline_frame import ROOT, gl_frame, gl_mesh, sphere, uniforms
 from timing import best_of
 
 import pipeline as pl
@@ -26,26 +26,18 @@ from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.state import RenderState
 from pipeline.reference import describe, reference_context
-from pipeline.reference.context import glsl_source, offscreen
+from pipeline.reference.context import offscreen
 from pipeline.reference.draw import _apply_state
 from pipeline.reference.multisample import clear_depth_buffer, multisampled
 from pipeline.reference.pixels import BLIT_BITS, FILTERS, blit_framebuffer
-from pipeline.reference.shaders import set_uniforms
 
 SIZE = (1920, 1080)
 
 
 def gl_msaa_frame(ctx, program: Program, attributes, faces, u, repeat: int) -> float:
     """llvmpipe's 4-sample frame and its resolve, best of ``repeat``."""
-    import numpy as np
-
-    prog = ctx.program(vertex_shader=glsl_source(ctx, program.vertex), fragment_shader=glsl_source(ctx, program.fragment))
-    set_uniforms(prog, program.vertex, u)
-    bufs = [ctx.buffer(attributes[k].tobytes()) for k in ("position", "normal", "color")]
-    content = [(b, "3f", k) for b, k in zip(bufs, ("position", "normal", "color")) if k in prog]
-    ibo = ctx.buffer(faces.astype(np.uint32).tobytes())
-    vao = ctx.vertex_array(prog, content, index_buffer=ibo, index_element_size=4)
-    with offscreen(ctx, SIZE) as single, multisampled(ctx, SIZE) as (fbo, _, _):
+    with gl_mesh(ctx, program, attributes, faces, u) as vao, offscreen(ctx, SIZE) as single, \
+            multisampled(ctx, SIZE) as (fbo, _, _):
         def frame():
             fbo.use()
             _apply_state(ctx, RenderState(), SIZE)
@@ -55,9 +47,7 @@ def gl_msaa_frame(ctx, program: Program, attributes, faces, u, repeat: int) -> f
             blit_framebuffer(ctx, fbo, single, (0, 0, *SIZE), (0, 0, *SIZE), BLIT_BITS["color"], FILTERS["nearest"])
             ctx.finish()
         seconds = best_of(frame, repeat)
-    ctx.enable_only(0)
-    for obj in (vao, ibo, *bufs, prog):
-        obj.release()
+        ctx.enable_only(0)
     return seconds
 
 

@@ -15,6 +15,8 @@ from __future__ import annotations
 import os
 import sys
 import tracemalloc
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import moderngl
@@ -59,14 +61,24 @@ def uniforms(aspect: float) -> dict:
             "mN": tf.normal_matrix(model)}
 
 
-def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int, state: RenderState | None = None) -> float:
+@contextmanager
+def gl_mesh(ctx, program: Program, attributes, faces, u) -> Iterator[moderngl.VertexArray]:
+    """The mesh and ``program`` with uniforms ``u`` as llvmpipe's vertex array, released afterwards."""
     prog = ctx.program(vertex_shader=glsl_source(ctx, program.vertex), fragment_shader=glsl_source(ctx, program.fragment))
     set_uniforms(prog, program.vertex, u)
     bufs = [ctx.buffer(attributes[k].tobytes()) for k in ("position", "normal", "color")]
     content = [(b, "3f", k) for b, k in zip(bufs, ("position", "normal", "color")) if k in prog]
     ibo = ctx.buffer(faces.astype(np.uint32).tobytes())
     vao = ctx.vertex_array(prog, content, index_buffer=ibo, index_element_size=4)
-    with offscreen(ctx, size, depth=True) as fbo:
+    try:
+        yield vao
+    finally:
+        for obj in (vao, ibo, *bufs, prog):
+            obj.release()
+
+
+def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int, state: RenderState | None = None) -> float:
+    with gl_mesh(ctx, program, attributes, faces, u) as vao, offscreen(ctx, size, depth=True) as fbo:
         _apply_state(ctx, state or RenderState(), size)
 
         def frame():
@@ -74,9 +86,7 @@ def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int, sta
             vao.render(moderngl.TRIANGLES)
             ctx.finish()
         seconds = best_of(frame, repeat)
-    ctx.enable_only(0)
-    for obj in (vao, ibo, *bufs, prog):
-        obj.release()
+        ctx.enable_only(0)
     return seconds
 
 

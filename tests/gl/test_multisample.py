@@ -24,6 +24,7 @@ from pipeline.gl.state import RenderState, Stencil
 from pipeline.reference.context import gl_calls, gl_function, offscreen, reference_context
 from pipeline.reference.multisample import multisampled, reference_samples
 from pipeline.reference.pixels import reference_blit, reference_read_pixels
+from tests.gl.test_per_fragment_state import assert_identical as same_attachments
 
 pytestmark = pytest.mark.usefixtures("pipeline_engine")
 
@@ -67,15 +68,7 @@ def both(calls, depth_format="depth32f", clear_stencil=0, clear_depth=0.75):
 def assert_identical(fb, ref, resolved):
     clear = to_unorm8(np.array(CLEAR))
     assert np.array_equal(np.any(fb.color != clear, -1), np.any(ref.color != clear, -1)), "coverage per sample differs"
-    assert np.array_equal(fb.color, ref.color), f"{np.count_nonzero(np.any(fb.color != ref.color, -1))} samples differ"
-    bits = fb.depth_unorm_bits
-    if bits:
-        theirs = np.rint(ref.depth.astype(np.float64) * ((1 << bits) - 1)).astype(np.uint32)
-        assert np.array_equal(fb.depth_bits(), theirs), np.abs(fb.depth_bits().astype(np.int64) - theirs).max()
-    else:
-        assert np.array_equal(fb.depth, ref.depth), np.abs(fb.depth - ref.depth).max()
-    if fb.stencil is not None:
-        assert np.array_equal(fb.stencil, ref.stencil), f"{np.count_nonzero(fb.stencil != ref.stencil)} stencil values"
+    same_attachments(fb, ref)                       # every sample's colour, depth and stencil
     single = Framebuffer(W, H)
     pl.blit(fb, single)
     assert np.array_equal(single.color, resolved), f"{np.count_nonzero(single.color != resolved)} resolved differ"
