@@ -8,6 +8,7 @@ from numbers import Real
 import numpy as np
 
 from pipeline.errors import InputError, InputTypeError, shown
+from pipeline.math.checks import is_integer
 
 DEPTH_FUNCS = ("never", "less", "equal", "lequal", "greater", "notequal", "gequal", "always")
 CULL_MODES = ("none", "back", "front", "both")
@@ -78,11 +79,11 @@ class Stencil:
             if getattr(self, name) not in STENCIL_OPS:
                 raise InputError(f"stencil {name} must be one of {', '.join(STENCIL_OPS)}, "
                                  f"got {shown(getattr(self, name))}")
-        if not _is_integer(self.ref):
+        if not is_integer(self.ref):
             raise InputError(f"stencil ref must be a whole number, got {shown(self.ref)}")
         for name in ("value_mask", "write_mask"):
             value = getattr(self, name)
-            if not (_is_integer(value) and 0 <= value <= 0xFFFFFFFF):
+            if not (is_integer(value) and 0 <= value <= 0xFFFFFFFF):
                 raise InputError(f"stencil {name} must be a whole number in [0, 0xFFFFFFFF], got {shown(value)}")
         for name in ("ref", "value_mask", "write_mask"):
             object.__setattr__(self, name, int(getattr(self, name)))
@@ -206,7 +207,7 @@ class RenderState:
         if not (_is_number(self.line_width) and 0 < self.line_width <= MAX_LINE_WIDTH):
             raise InputError(f"line_width must be in (0, {MAX_LINE_WIDTH:g}] pixels, got {shown(self.line_width)}")
         if not (isinstance(self.clip_distances, (tuple, list)) and all(
-                _is_integer(i) and 0 <= i < MAX_CLIP_DISTANCES for i in self.clip_distances)
+                is_integer(i) and 0 <= i < MAX_CLIP_DISTANCES for i in self.clip_distances)
                 and len(set(self.clip_distances)) == len(self.clip_distances)):
             raise InputError(f"clip_distances must be distinct plane numbers in [0, {MAX_CLIP_DISTANCES}) "
                              f"(GL_CLIP_DISTANCE0...), got {shown(self.clip_distances)}")
@@ -214,7 +215,7 @@ class RenderState:
         if self.provoking_vertex not in PROVOKING_VERTICES:
             raise InputError(f"provoking_vertex must be one of {', '.join(PROVOKING_VERTICES)}, "
                              f"got {shown(self.provoking_vertex)}")
-        if self.primitive_restart is not None and not (_is_integer(self.primitive_restart)
+        if self.primitive_restart is not None and not (is_integer(self.primitive_restart)
                                                        and 0 <= self.primitive_restart <= MAX_INDEX):
             raise InputError(f"primitive_restart must be None or an index in [0, {MAX_INDEX}] "
                              f"(glPrimitiveRestartIndex), got {shown(self.primitive_restart)}")
@@ -230,7 +231,7 @@ class RenderState:
         """The per-fragment operations' fields (see the class docstring)."""
         if self.scissor is not None:
             if not (isinstance(self.scissor, (tuple, list)) and len(self.scissor) == 4
-                    and all(_is_integer(v) for v in self.scissor)):
+                    and all(is_integer(v) for v in self.scissor)):
                 raise InputError(f"scissor must be None or (x, y, width, height), four whole numbers, "
                                  f"got {shown(self.scissor)}")
             if self.scissor[2] < 0 or self.scissor[3] < 0:
@@ -288,7 +289,7 @@ class RenderState:
                                  f"got {shown(self.min_sample_shading)}")
             # glMinSampleShading clamps the value to [0, 1].
             object.__setattr__(self, "min_sample_shading", min(max(float(self.min_sample_shading), 0.0), 1.0))
-        if self.sample_mask is not None and not (_is_integer(self.sample_mask)
+        if self.sample_mask is not None and not (is_integer(self.sample_mask)
                                                  and 0 <= self.sample_mask <= MAX_SAMPLE_MASK):
             raise InputError(f"sample_mask must be None or a whole number in [0, {MAX_SAMPLE_MASK}] "
                              f"(glSampleMaski's mask, GL_MAX_SAMPLE_MASK_WORDS = 1), got {shown(self.sample_mask)}")
@@ -297,7 +298,7 @@ class RenderState:
         """draw_buffers, color_masks and blends: one entry per colour attachment, each checked."""
         if self.draw_buffers is not None:
             if not (isinstance(self.draw_buffers, (tuple, list)) and 1 <= len(self.draw_buffers) <= MAX_DRAW_BUFFERS
-                    and all(b is None or (_is_integer(b) and 0 <= b < MAX_DRAW_BUFFERS) for b in self.draw_buffers)):
+                    and all(b is None or (is_integer(b) and 0 <= b < MAX_DRAW_BUFFERS) for b in self.draw_buffers)):
                 raise InputError(f"draw_buffers must be 1 to {MAX_DRAW_BUFFERS} colour attachments in "
                                  f"[0, {MAX_DRAW_BUFFERS}) or None (GL_NONE), got {shown(self.draw_buffers)}")
             used = [b for b in self.draw_buffers if b is not None]
@@ -345,7 +346,7 @@ class RenderState:
 def _viewport(viewport: object) -> tuple[int, int, int, int]:
     """glViewport's arguments, whole numbers, clamped as GL clamps them: width and height to
     [0, GL_MAX_VIEWPORT_DIMS], x and y to GL_VIEWPORT_BOUNDS_RANGE (llvmpipe's values)."""
-    if not (isinstance(viewport, (tuple, list)) and len(viewport) == 4 and all(_is_integer(v) for v in viewport)):
+    if not (isinstance(viewport, (tuple, list)) and len(viewport) == 4 and all(is_integer(v) for v in viewport)):
         raise InputError(f"viewport must be (x, y, width, height), four whole numbers, got {shown(viewport)}")
     x, y, w, h = (int(v) for v in viewport)
     if w < 0 or h < 0:
@@ -357,11 +358,6 @@ def _viewport(viewport: object) -> tuple[int, int, int, int]:
 def _check_bool(name: str, value: object) -> None:
     if not isinstance(value, (bool, np.bool_)):
         raise InputTypeError(f"{name} must be True or False, got {shown(value)}")
-
-
-def _is_integer(value: object) -> bool:
-    """A whole number given as an integer type (NumPy's included), not a bool or a float."""
-    return isinstance(value, (int, np.integer)) and not isinstance(value, (bool, np.bool_))
 
 
 def _is_number(value: object) -> bool:
