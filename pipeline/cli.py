@@ -560,7 +560,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         _parser().error("--jobs is for this machine's processes; with --cluster the cluster's workers render")
     failed = EXIT_FILE_ERROR if args.command == "compare" else EXIT_USER_ERROR    # compare's 2 is "they differ"
     try:
-        with _terminated_as_interrupt():
+        with _terminated_as_interrupt(), _warnings_as_lines(args.command, args.debug):
             return args.run(args)
     except BrokenPipeError:           # the reader left (pipeline render --frames ... | head): quietly, as cat does
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())      # no second error at exit's flush
@@ -584,6 +584,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"pipeline {args.command}: internal error ({type(exc).__name__}: {str(exc)[:200]}); "
               "this is a bug: --debug shows the traceback to report", file=sys.stderr)
         return failed
+
+
+@contextlib.contextmanager
+def _warnings_as_lines(command: str, debug: bool) -> Iterator[None]:
+    """A warning prints as one line, ``pipeline render: warning: ...``, as errors do: the file and line Python
+    would name are the console script's, which tells a user nothing (with --debug, Python's own form)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        if not debug:
+            warnings.showwarning = lambda message, *_: print(f"pipeline {command}: warning: {message}",
+                                                             file=sys.stderr)
+        yield
 
 
 @contextlib.contextmanager

@@ -256,3 +256,23 @@ def test_a_bug_is_one_line_too_and_debug_shows_it(tmp_path, capsys, monkeypatch)
     monkeypatch.setattr("pipeline.images.files.read_image_file", broken)
     assert main(["compare", "a.png", "b.png"]) == 4          # compare's error status: its 2 is "they differ"
     assert not list(tmp_path.iterdir())
+
+
+def test_a_warning_is_one_line_naming_the_command_not_the_console_script(tmp_path):
+    """A scene whose fragment shader reads an input no stage writes renders (GL links it), and says so in one
+    line: Python's own form names the console script's file and line and prints its source line."""
+    (tmp_path / "reads.frag").write_text("#version 330 core\nin vec3 v_nothing;\nout vec4 color;\n"
+                                         "void main() { color = vec4(v_nothing + 0.5, 1.0); }\n")
+    (tmp_path / "s.toml").write_text('[output]\nwidth = 16\nheight = 16\n[camera]\neye = [0, 0, 3]\n'
+                                     'target = [0, 0, 0]\nup = [0, 1, 0]\n'
+                                     'perspective = { fovy = 40, near = 0.1, far = 50 }\n'
+                                     '[[objects]]\nmesh = "cube"\nfragment_shader = "reads.frag"\n')
+    out = tmp_path / "o.png"
+    proc = subprocess.run([sys.executable, "-m", "pipeline", "render", str(tmp_path / "s.toml"), "-o", str(out)],
+                          cwd=tmp_path, capture_output=True, text=True)
+    assert proc.returncode == 0 and out.exists()
+    assert proc.stderr.startswith(f"pipeline render: warning: {tmp_path / 'reads.frag'}: input 'v_nothing' (vec3) "
+                                  "is written by no stage") and proc.stderr.count("\n") == 1, proc.stderr
+    debug = subprocess.run([sys.executable, "-m", "pipeline", "render", "--debug", str(tmp_path / "s.toml"), "-o",
+                            str(out)], cwd=tmp_path, capture_output=True, text=True)
+    assert "UnwrittenInputWarning: " in debug.stderr and "pipeline render: warning" not in debug.stderr
