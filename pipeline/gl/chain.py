@@ -144,7 +144,8 @@ def _unfilled_setup(ops: EngineOps) -> Callable[[DrawContext, Mapping[str, Any]]
         """The line or point setup of a triangle's edges or corners; the triangles culled before stay counted."""
         polygons = records["unfilled"]
         if ctx.state.polygon_mode == "line":
-            out = line_parallelograms(polygons, ctx.state.line_width, ctx.interpolation, ops.line_quads)
+            out = line_parallelograms(polygons, ctx.state.line_width, ctx.interpolation, ops.line_quads,
+                                      _rectangular_lines(ctx))
         else:
             out = point_squares(polygons, np.float32(ctx.state.point_size), ctx.interpolation, ops.point_geometry)
         return replace(out, culled=polygons.culled)
@@ -174,8 +175,15 @@ def _point_setup(geometry: Callable[..., tuple[np.ndarray, ...]]) -> Callable[[D
 def _line_setup(geometry: Callable[..., tuple[np.ndarray, np.ndarray]]) -> Callable[[DrawContext, Mapping[str, Any]],
                                                                                 r.WindowPrimitives]:
     def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
-        return line_parallelograms(records["window"], ctx.state.line_width, ctx.interpolation, geometry)
+        return line_parallelograms(records["window"], ctx.state.line_width, ctx.interpolation, geometry,
+                                   _rectangular_lines(ctx))
     return run
+
+
+def _rectangular_lines(ctx: DrawContext) -> bool:
+    """Whether lines are llvmpipe's rectangles rather than diamond-exit parallelograms: when multisampling
+    (Mesa's st_atom_rasterizer.c sets line_rectangular then)."""
+    return bool(ctx.fb.samples) and ctx.state.multisample
 
 
 class EngineOps(NamedTuple):

@@ -308,10 +308,6 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
     if trace and (ox or oy):
         raise InputError(f"a traced draw needs a framebuffer at the origin (the records' pixels are window "
                          f"coordinates), got origin {fb.origin}")
-    if fb.samples and state.multisample and (primitives.mode == "lines" or state.polygon_mode == "line"
-                                             and primitives.mode == "triangles"):
-        raise InputError("lines into a multisampled framebuffer are not modelled here (llvmpipe rasterises them "
-                         "per sample its own way): draw them with multisample=False, or into samples=0")
     viewport = tuple(state.viewport or (ox, oy, fb.width, fb.height))
     chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
                         len(primitives.primitive_id) if in_draw is None else in_draw, fb.depth_format,
@@ -827,7 +823,7 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
         table = None
         with out.timed("rasterise"):
             if multisample:
-                table = sample_spans(part, (bounds[0], row_lo, bounds[2], row_hi), ops.row_spans)
+                table = sample_spans(part, (bounds[0], row_lo, bounds[2], row_hi), ops.row_spans, bounds)
                 rows = table.union
             else:
                 rows = spans(part, (bounds[0], row_lo, bounds[2], row_hi), ops.row_spans)
@@ -967,7 +963,8 @@ def _take(tris: r.WindowPrimitives, lo: int, hi: int) -> r.WindowPrimitives:
                              pos_fixed=tris.pos_fixed[s],
                              point_coord=None if tris.point_coord is None else tris.point_coord[s],
                              planes=None if tris.planes is None else tris.planes[..., s],
-                             depth_offset=None if tris.depth_offset is None else tris.depth_offset[s])
+                             depth_offset=None if tris.depth_offset is None else tris.depth_offset[s],
+                             bins=None if tris.bins is None else tris.bins[s])
 
 
 def _select(f: r.Fragments, keep: np.ndarray) -> r.Fragments:

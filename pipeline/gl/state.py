@@ -97,7 +97,7 @@ class RenderState:
     (x, y, width, height) in pixels, the whole framebuffer when None.
     ``point_size`` is glPointSize, in pixels; with ``program_point_size``
     (GL_PROGRAM_POINT_SIZE) the vertex shader's gl_PointSize is used instead.
-    ``line_width`` is glLineWidth, rounded to whole pixels as for aliased lines.
+    ``line_width`` is glLineWidth, rounded to whole pixels as for aliased lines (multisampled: as given).
     ``clip_distances`` are the i of each GL_CLIP_DISTANCEi enabled (glEnable):
     primitives are clipped where the vertex shader's gl_ClipDistance[i] < 0.
     ``provoking_vertex`` is glProvokingVertex: the vertex whose flat varyings a

@@ -4,7 +4,10 @@ GL reads a multisampled buffer only through a resolve; to compare each
 sample, a second pass per sample s copies it with ``texelFetch(tex, pixel, s)``
 from the multisample texture (colour, depth, and the stencil through
 GL_DEPTH_STENCIL_TEXTURE_MODE = GL_STENCIL_INDEX) into single-sample float
-and integer targets. :func:`reference_resolve` is glBlitFramebuffer from the
+and integer targets. A normalised depth's fetch is llvmpipe's float32(k) *
+float32(1 / (2^bits - 1)) (gallivm's lp_build_unsigned_norm_to_float), up to
+one step off k / (2^bits - 1) for 24 bits; the stored integer k is found back
+exactly (:func:`stored_depth`). :func:`reference_resolve` is glBlitFramebuffer from the
 same multisampled framebuffer to a single-sample one, as llvmpipe does it.
 """
 
@@ -19,6 +22,7 @@ import moderngl
 import numpy as np
 
 from pipeline.gl.draw import DrawCall
+from pipeline.gl.framebuffer import DEPTH_FORMATS, unorm_depth_value
 from pipeline.reference.context import DEPTH_TEXTURES, gl_function, offscreen, reference_context
 from pipeline.reference.defaults import reset_state
 from pipeline.reference.draw import GLPass, _draw_pass
@@ -61,7 +65,8 @@ void main() {
 
 @dataclass(frozen=True)
 class ReferenceSamples:
-    """Every sample llvmpipe drew, row 0 at the bottom: colour (H, W, 4, 4) uint8, depth (H, W, 4) float32
+    """Every sample llvmpipe drew, row 0 at the bottom: colour (H, W, 4, 4) uint8, depth (H, W, 4) float32 (of a
+    normalised format: the stored integer k as k / (2^bits - 1), as Framebuffer.depth holds it)
     and, with a stencil format, stencil (H, W, 4) uint8."""
 
     color: np.ndarray
@@ -105,8 +110,25 @@ def multisampled(ctx: moderngl.Context, size: tuple[int, int],
         depth.release()
 
 
+def stored_depth(fetched: np.ndarray, bits: int) -> np.ndarray:
+    """The depth llvmpipe stores, as the floats k / (2^bits - 1) the Framebuffer holds, from what texelFetch
+    of a ``bits``-bit normalised depth texture gives, float32(k) * float32(1 / (2^bits - 1)): the k next to
+    round(fetched * (2^bits - 1)) that gives it (one to one: consecutive k differ by more than a float32
+    step, except 2^24 - 2 and 2^24 - 1, which both give 1.0, taken as the latter); ``bits`` 0 (float): as is."""
+    if not bits:
+        return fetched
+    top = (1 << bits) - 1
+
+    def gives(k: np.ndarray) -> np.ndarray:
+        return np.clip(k, 0, top).astype(np.float32) * np.float32(1 / top) == fetched
+
+    guess = np.clip(np.rint(fetched.astype(np.float64) * top).astype(np.int64), 0, top)
+    k = np.where(gives(guess), guess, np.where(gives(guess - 1), guess - 1, guess + 1))
+    return unorm_depth_value(np.clip(k, 0, top), bits)
+
+
 def _read_samples(ctx: moderngl.Context, size: tuple[int, int], color: moderngl.Texture, depth: moderngl.Texture,
-                  stencil: bool) -> ReferenceSamples:
+                  stencil: bool, depth_bits: int = 0) -> ReferenceSamples:
     """Every sample of the multisample textures, copied out one sample index at a time."""
     w, h = size
     out_color = np.empty((h, w, SAMPLES, 4), np.uint8)
@@ -131,7 +153,7 @@ def _read_samples(ctx: moderngl.Context, size: tuple[int, int], color: moderngl.
                 c = np.frombuffer(fbo.read(components=4, attachment=0, dtype="f4"), np.float32).reshape(h, w, 4)
                 d = np.frombuffer(fbo.read(components=4, attachment=1, dtype="f4"), np.float32).reshape(h, w, 4)
             out_color[:, :, s] = np.rint(c * 255).astype(np.uint8)
-            out_depth[:, :, s] = d[..., 0]
+            out_depth[:, :, s] = stored_depth(d[..., 0], depth_bits)
         if fetch_stencil is not None:
             svao = ctx.vertex_array(fetch_stencil, [])
             depth.use(2)
@@ -182,7 +204,7 @@ def reference_samples(size: tuple[int, int], calls: Sequence[DrawCall], clear_co
                 blit_framebuffer(ctx, fbo, single, src_rect, dst_rect, GL_COLOR_BUFFER_BIT, GL_NEAREST)
                 single.use()
                 resolved = np.frombuffer(single.read(components=4), np.uint8).reshape(size[1], size[0], 4).copy()
-        samples = _read_samples(ctx, size, color, depth, stencil)
+        samples = _read_samples(ctx, size, color, depth, stencil, DEPTH_FORMATS[depth_format][0])
     reset_fragment_state(ctx)
     return samples, resolved
 

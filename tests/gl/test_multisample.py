@@ -16,13 +16,13 @@ import pytest
 import pipeline as pl
 from pipeline.errors import InputError, InputTypeError
 from pipeline.gl.draw import DrawCall
-from pipeline.gl.framebuffer import MAX_SAMPLES, Framebuffer, to_unorm8
+from pipeline.gl.framebuffer import MAX_SAMPLES, Framebuffer, to_unorm8, unorm_depth_value
 from pipeline.gl.pixels import read_pixels
 from pipeline.gl.program import Program
 from pipeline.gl.stages.multisample import SAMPLE_POSITIONS, SAMPLES
 from pipeline.gl.state import RenderState, Stencil
 from pipeline.reference.context import gl_calls, gl_function, offscreen, reference_context
-from pipeline.reference.multisample import multisampled, reference_samples
+from pipeline.reference.multisample import multisampled, reference_samples, stored_depth
 from pipeline.reference.pixels import reference_blit, reference_read_pixels
 from tests.gl.test_per_fragment_state import assert_identical as same_attachments
 
@@ -116,7 +116,7 @@ def test_multisampled_draw_matches_llvmpipe_sample_by_sample(name, programs, rng
 
 
 @pytest.mark.parametrize("program", ["discard", "depth", "derivative"])
-@pytest.mark.parametrize("depth_format", ["depth16", "depth32f_stencil8"])
+@pytest.mark.parametrize("depth_format", ["depth16", "depth24_stencil8", "depth32f_stencil8"])
 def test_late_tests_frag_depth_and_quads_match_llvmpipe(program, depth_format, programs, rng):
     """A discarding shader, one writing gl_FragDepth (every sample takes it) and one with derivatives (2x2
     quads, helpers where a pixel of the quad has no sample covered), into integer depth formats, with the
@@ -129,6 +129,33 @@ def test_late_tests_frag_depth_and_quads_match_llvmpipe(program, depth_format, p
     assert_identical(fb, ref, resolved)
     if fb.stencil is not None:
         assert len(np.unique(fb.stencil)) > 2
+
+
+@pytest.mark.parametrize("depth_test", ["always", "less"])
+def test_depth24_samples_match_llvmpipe(depth_test, programs, rng):
+    """Every sample's stored 24-bit depth, including z in [0.25, 0.5), where the float32 product z * (2^24 - 1)
+    rounds twice (and llvmpipe's texelFetch of the stored k is up to a step off k / (2^24 - 1))."""
+    data = layers(rng, 16)
+    data["pos"][:, 2] = rng.uniform(-0.6, 0.1, len(data["pos"]))
+    fb, ref, resolved = both([DrawCall(programs["plain"], data, state=RenderState(cull="none", depth_test=depth_test))],
+                             "depth24")
+    assert_identical(fb, ref, resolved)
+    z = fb.depth[fb.depth != 0.75]
+    assert np.count_nonzero((z >= 0.25) & (z < 0.5)) > 300
+
+
+def test_stored_depth_finds_each_24_bit_value_back_from_llvmpipes_fetch(rng):
+    """float32(k) * float32(1 / (2^24 - 1)) (what texelFetch gives) back to k / (2^24 - 1), for every k near the
+    ends and of a sample of the rest (but 2^24 - 2, which gives 1.0 as 2^24 - 1 does); rounding the product
+    times 2^24 - 1 misses some."""
+    top = (1 << 24) - 1
+    k = np.unique(np.concatenate([np.arange(0, 1 << 12), np.arange(top - (1 << 12), top + 1),
+                                  rng.integers(0, top + 1, 1 << 20)]))
+    k = k[k != top - 1]
+    fetched = k.astype(np.float32) * np.float32(1 / top)
+    assert np.array_equal(stored_depth(fetched, 24), unorm_depth_value(k, 24))
+    assert np.count_nonzero(np.rint(fetched.astype(np.float64) * top) != k) > 1000
+    assert np.array_equal(stored_depth(fetched, 0), fetched)
 
 
 @pytest.mark.parametrize("state", [RenderState(cull="none"), RenderState(cull="none", sample_mask=0b0110),
@@ -170,16 +197,6 @@ def test_per_sample_shading_and_sample_masks_match_llvmpipe(shader, shading, rng
     vs = SAMPLE_VS.replace("out vec4", "sample out vec4") if shader == "sample_input" else SAMPLE_VS
     fb, ref, resolved = both([DrawCall(Program(vs, PER_SAMPLE_FS[shader]), data, state=state)])
     assert_identical(fb, ref, resolved)
-
-
-def test_points_into_a_multisampled_framebuffer_match_llvmpipe_and_lines_are_refused(programs, rng):
-    state = RenderState(cull="none", point_size=3.0)
-    fb, ref, resolved = both([DrawCall(programs["plain"], layers(rng), mode="points", state=state)])
-    assert_identical(fb, ref, resolved)
-    with pytest.raises(InputError, match="lines into a multisampled"):
-        DrawCall(programs["plain"], layers(rng), mode="lines").run(Framebuffer(4, 4, samples=4))
-    DrawCall(programs["plain"], layers(rng), mode="lines", state=RenderState(multisample=False)).run(
-        Framebuffer(4, 4, samples=4))
 
 
 @pytest.mark.parametrize("rects", [((0, 0, W, H), (W, H, 0, 0)), ((3, 2, 20, 15), (5, 1, 22, 14)),

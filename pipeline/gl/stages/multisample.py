@@ -38,6 +38,7 @@ SAMPLES = 4
 SAMPLE_POSITIONS = ((0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875))
 # The same on the 1/256 grid.
 FIXED_POSITIONS = np.array([[round(x * ONE), round(y * ONE)] for x, y in SAMPLE_POSITIONS], np.int64)
+TILE = 64                        # llvmpipe's tiles (TILE_SIZE), in pixels, from the window's origin
 
 
 class SampleSpans(NamedTuple):
@@ -63,11 +64,15 @@ def corner_grid(tris: WindowPrimitives) -> np.ndarray:
 
 
 def sample_spans(tris: WindowPrimitives, bounds: tuple[int, int, int, int],
-                 of_rows: Callable[[Edges], Spans] = row_spans) -> SampleSpans:
+                 of_rows: Callable[[Edges], Spans] = row_spans,
+                 region: tuple[int, int, int, int] | None = None) -> SampleSpans:
     """The spans of each sample of ``tris`` inside ``bounds`` (x0, y0, x1, y1), and their union per row;
-    ``of_rows`` walks the rows (:func:`pipeline.gl.stages.raster.row_spans` or its compiled twin)."""
+    ``of_rows`` walks the rows (:func:`pipeline.gl.stages.raster.row_spans` or its compiled twin);
+    ``region`` is the draw's whole box (``bounds`` may be a band of its rows), where lines are binned."""
     grid = corner_grid(tris)
     per_sample = [spans(replace(tris, pos_fixed=grid - FIXED_POSITIONS[s]), bounds, of_rows) for s in range(SAMPLES)]
+    if tris.bins is not None:
+        per_sample = [binned_spans(part, tris.bins, region or bounds) for part in per_sample]
     first_row, rows = bounds[1], max(bounds[3] - bounds[1], 1)
     # Each triangle's rows of any sample, in order (a sample's spans come triangle by triangle, row by row).
     n_tris, big = len(tris.primitive_id), np.iinfo(np.int64).max // 2
@@ -95,6 +100,19 @@ def sample_spans(tris: WindowPrimitives, bounds: tuple[int, int, int, int],
     union_lo, union_hi = np.where(none, 0, union_lo), np.where(none, -1, union_hi)
     union = Spans(triangle, y, union_lo, union_hi)
     return SampleSpans(union, lo, hi, key, first_row, rows)
+
+
+def binned_spans(part: Spans, bins: np.ndarray, region: tuple[int, int, int, int]) -> Spans:
+    """``part`` cut to what llvmpipe rasterises of each multisampled line: the 64x64 tiles its bounding box
+    ``bins`` (T, 4, inclusive pixels; :func:`pipeline.gl.stages.setup.line_bins`) meets (lp_setup_bin_triangle
+    bins a primitive into those tiles only, and the tile's rasteriser tests every sample in it), nothing of a
+    line whose box misses the draw's ``region`` (x0, y0, x1, y1 exclusive; u_rect_test_intersection)."""
+    x0, y0, x1, y1 = (np.take(bins[:, k], part.triangle) for k in range(4))
+    misses = (x0 > region[2] - 1) | (x1 < region[0]) | (y0 > region[3] - 1) | (y1 < region[1])
+    rows = (part.y >= np.maximum(y0, 0) // TILE * TILE) & (part.y < (y1 // TILE + 1) * TILE) & ~misses
+    lo = np.maximum(part.lo, np.maximum(x0, 0) // TILE * TILE)
+    hi = np.minimum(part.hi, (x1 // TILE + 1) * TILE - 1)
+    return Spans(part.triangle, part.y, np.where(rows, lo, 0), np.where(rows, hi, -1))
 
 
 def coverage_masks(table: SampleSpans, coverage: Coverage, of_union: bool = False) -> np.ndarray:

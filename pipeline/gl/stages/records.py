@@ -134,6 +134,8 @@ class WindowPrimitives(Record):
     planes: np.ndarray | None = None    # (3, P, T) float32 planes (a0, dadx, dady): lines', or set up once for a draw in pieces
     edges: np.ndarray | None = None     # (T, 3) bool: ClipPrimitives.edges, through culling (polygon mode)
     depth_offset: np.ndarray | None = None   # (T,) float32 glPolygonOffset's offset, added to each fragment's z
+    bins: np.ndarray | None = None      # (T, 4) int64 a multisampled line's bounding box in pixels (x0, y0, x1, y1
+    #                                     inclusive), by which llvmpipe bins it into tiles (pipeline.gl.stages.multisample)
 
 
 @dataclass(frozen=True, repr=False)

@@ -15,7 +15,9 @@ planes of its own.
 
 Lines (:func:`line_parallelograms`) become llvmpipe's diamond-exit
 parallelograms, split the same way, and bring the planes llvmpipe sets up
-along them, which the rasterised triangles' corners could not give.
+along them, which the rasterised triangles' corners could not give;
+multisampled, its rectangles (:func:`rectangular_quads`) with their bounding
+boxes (:func:`line_bins`).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from pipeline.gl.stages.interpolate import vertex_values
-from pipeline.gl.stages.raster import ONE, subpixel_snap
+from pipeline.gl.stages.raster import ONE, SUBPIXEL_BITS, subpixel_snap
 from pipeline.gl.stages.records import WindowPrimitives
 from pipeline.gl.state import MAX_POINT_SIZE
 
@@ -118,7 +120,8 @@ def point_coord_planes(pos_window: np.ndarray, inv_w: np.ndarray, width: np.ndar
 
 
 def line_parallelograms(lines: WindowPrimitives, width: float, interpolation: Mapping[str, str],
-                        geometry: Callable[..., tuple[np.ndarray, np.ndarray]] | None = None) -> WindowPrimitives:
+                        geometry: Callable[..., tuple[np.ndarray, np.ndarray]] | None = None,
+                        rectangular: bool = False) -> WindowPrimitives:
     """Two triangles per line (rows 2l and 2l + 1), covering llvmpipe's parallelogram for it, with its planes.
 
     llvmpipe (lp_setup_line.c, lines that are not "rectangular", as GL's
@@ -130,14 +133,23 @@ def line_parallelograms(lines: WindowPrimitives, width: float, interpolation: Ma
     moved (empty), are dropped. The planes interpolate along the major
     axis only (dady = 0 along x), measured from the first vertex.
     ``geometry`` finds the parallelograms (:func:`line_quads` or its compiled twin).
+    ``rectangular`` (multisampled): llvmpipe's rectangles instead, planes along the line,
+    each with its bounding box (``bins``), and those whose box is empty dropped.
     """
     p1, p2 = lines.pos_window[:, 0].astype(F32), lines.pos_window[:, 1].astype(F32)
     dx, dy = p1[:, 0] - p2[:, 0], p1[:, 1] - p2[:, 1]
-    half_width = int(np.floor(max(1.0, width) + 0.5)) * ONE // 2      # a whole number of pixels, halves up
-    quad, keep = (geometry or line_quads)(p1, p2, half_width)
+    bins = None
+    if rectangular:
+        quad, keep = rectangular_quads(p1, p2, width)
+        bins = line_bins(quad)
+        quad = quad - ONE // 2                # pos_fixed is from the pixel centre (multisample.corner_grid)
+        keep &= (bins[:, 0] <= bins[:, 2]) & (bins[:, 1] <= bins[:, 3])     # an empty box: dropped
+    else:
+        half_width = int(np.floor(max(1.0, width) + 0.5)) * ONE // 2      # a whole number of pixels, halves up
+        quad, keep = (geometry or line_quads)(p1, p2, half_width)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         x_major = np.abs(dx) >= np.abs(dy)
-    planes = line_planes(lines, dx, dy, x_major, interpolation)
+    planes = line_planes(lines, dx, dy, x_major, interpolation, rectangular)
     idx = np.nonzero(keep)[0]
     n = len(idx)
     tri = _split(quad[idx])                                                         # clockwise, as the quad
@@ -150,7 +162,8 @@ def line_parallelograms(lines: WindowPrimitives, width: float, interpolation: Ma
     return WindowPrimitives(pos, first_end(lines.inv_w[..., None])[..., 0], lines.front_facing[pair],
                             {k: first_end(a) for k, a in lines.varyings.items()},
                             {k: a[pair] for k, a in lines.provoking.items()},
-                            lines.primitive_id[pair], pos_fixed=tri, planes=np.take(planes, pair, axis=2))
+                            lines.primitive_id[pair], pos_fixed=tri, planes=np.take(planes, pair, axis=2),
+                            bins=None if bins is None else bins[pair])
 
 
 def line_quads(p1: np.ndarray, p2: np.ndarray, half_width: int) -> tuple[np.ndarray, np.ndarray]:
@@ -174,6 +187,36 @@ def line_quads(p1: np.ndarray, p2: np.ndarray, half_width: int) -> tuple[np.ndar
     # the other way (its ends crossed over) covers nothing.
     along = np.where(x_major, quad[:, 0, 0] - quad[:, 1, 0], quad[:, 1, 1] - quad[:, 0, 1])
     return quad, keep & (along > 0)
+
+
+def rectangular_quads(p1: np.ndarray, p2: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:
+    """The rectangles (L, 4, 2) on the grid from the pixel corner of lines from ``p1`` to ``p2`` (L, 3)
+    float32 window positions, ``width`` pixels across (at least one, as Mesa clamps it), and which lines
+    have a length (L,): llvmpipe's rectangular lines (lp_setup_line.c, ``rectangular_lines``, which
+    Mesa's state tracker asks for when multisampling; pixel offset 0 then).
+
+    Each end snapped to the grid, moved by (-dy, dx) * width / 2 / length snapped (tx, ty), the
+    corners v1 - t, v2 - t, v2 + t, v1 + t: wound clockwise (y up), as llvmpipe's edges need them.
+    """
+    dx, dy = p1[:, 0] - p2[:, 0], p1[:, 1] - p2[:, 1]
+    area = dx * dx + dy * dy
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        scale = F32(F32(max(width, 1.0)) * F32(0.5)) / np.sqrt(area)
+        t = np.stack([subpixel_snap(-dy * scale), subpixel_snap(dx * scale)], axis=-1)       # (L, 2)
+    ends = subpixel_snap(np.stack([p1[:, :2], p2[:, :2]], axis=1))                          # (L, 2, 2)
+    quad = np.stack([ends[:, 0] - t, ends[:, 1] - t, ends[:, 1] + t, ends[:, 0] + t], axis=1)
+    return quad, (area != 0) & np.isfinite(area)
+
+
+def line_bins(quad: np.ndarray) -> np.ndarray:
+    """(L, 4) llvmpipe's bounding box in pixels (x0, y0, x1, y1 inclusive) of lines' corners ``quad`` (L, 4, 2)
+    on the grid, as lp_setup_line.c rounds it for pixel centres (the bottom-left rule's +1 on y) even when
+    the grid is from the pixel corner: (min + 255) >> 8 to ((max + 255) >> 8) - 1. Multisampled, that box
+    can miss pixels with covered samples, or be empty: llvmpipe then bins the line short
+    (:func:`pipeline.gl.stages.multisample.binned_spans`) or drops it."""
+    lo, hi = quad.min(axis=1), quad.max(axis=1)                                        # (L, 2)
+    adj = np.array([0, 1])
+    return np.concatenate([(lo + ONE - 1 + adj) >> SUBPIXEL_BITS, ((hi + ONE - 1 + adj) >> SUBPIXEL_BITS) - 1], axis=1)
 
 
 def _line_ends(p1: np.ndarray, p2: np.ndarray, dx: np.ndarray, dy: np.ndarray, x_major: np.ndarray,
@@ -233,19 +276,24 @@ def _line_ends(p1: np.ndarray, p2: np.ndarray, dx: np.ndarray, dy: np.ndarray, x
 
 
 def line_planes(lines: WindowPrimitives, dx: np.ndarray, dy: np.ndarray, x_major: np.ndarray,
-                interpolation: Mapping[str, str]) -> np.ndarray:
+                interpolation: Mapping[str, str], rectangular: bool = False) -> np.ndarray:
     """(3, P, L) planes (a0, dadx, dady) of every interpolated value along each line, as llvmpipe sets them up.
 
     Along x, dadx = da (dx (1 + (dy/dx)^2)) / (dx^2 + dy^2) and dady = 0 (along y
     the same with the axes swapped), a0 taken back from the first vertex to
-    the grid's origin; all in float32.
+    the grid's origin; all in float32. ``rectangular`` lines: dadx = da dx / (dx^2 + dy^2),
+    dady = da dy / (dx^2 + dy^2), still from the pixel centre (lp_setup_line.c keeps
+    its pixel offset there), and evaluated at X + 0.5 as multisampled planes are.
     """
     values, _ = vertex_values(lines, interpolation)                                  # (2, P, L)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         one_over_area = F32(1) / (dx * dx + dy * dy)
         slope_x, slope_y = dy / dx, dx / dy
-        gx = np.where(x_major, dx * (F32(1) + slope_x * slope_x), F32(0))
-        gy = np.where(x_major, F32(0), dy * (F32(1) + slope_y * slope_y))
+        if rectangular:                                   # along the line itself
+            gx, gy = dx, dy
+        else:
+            gx = np.where(x_major, dx * (F32(1) + slope_x * slope_x), F32(0))
+            gy = np.where(x_major, F32(0), dy * (F32(1) + slope_y * slope_y))
         da = values[0] - values[1]
         coef = np.empty((3,) + da.shape, F32)
         coef[1] = da * gx * one_over_area
