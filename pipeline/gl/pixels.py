@@ -11,14 +11,17 @@ A blit from a multisampled framebuffer resolves it: Mesa's blitter
 (u_blitter.c, util_make_fs_msaa_resolve) adds the samples as floats in
 order from 0 and multiplies by 1/4, and the sum is written as the
 destination's format takes it; integer colour, depth and stencil take
-sample 0. Other colour blits are what Mesa's blitter makes of them: a
-draw of the destination rectangle (a fan of two triangles, corners in
-NDC as float32 x / width * 2 - 1) sampling the source as a texture at
-texture coordinates x / width of the source rectangle's corners, with
-the filter asked for, through this pipeline's own stages (so flips and
-any scale round as llvmpipe's do). Depth, stencil, integer colour and
-rectangles reaching outside a framebuffer map each destination pixel
-centre to the source's texel (pixels mapping outside are not written).
+sample 0. Other colour blits are what Mesa makes of them: the rectangles
+are clipped to the destination, then to the source, each cut taken from
+the other in proportion and rounded (_mesa_clip_blit, :func:`clip_blit`);
+the blitter then draws the whole destination rectangle (a fan of two
+triangles, corners in NDC as float32 x / width * 2 - 1) sampling the source
+as a texture (clamped to its edge) at texture coordinates x / width of the
+whole source rectangle's corners, with the filter asked for, scissored to
+the clipped destination, through this pipeline's own stages (so flips and
+any scale round as llvmpipe's do; an integer source through an isampler2D
+or usampler2D). Depth and stencil map each pixel centre of the clipped
+destination to the source's texel, clamped to its edge.
 """
 
 from __future__ import annotations
@@ -80,9 +83,12 @@ def blit(src: Framebuffer, dst: Framebuffer, src_rect: Sequence[int] | None = No
                              f"got {s_rect} and {d_rect} (GL_INVALID_OPERATION)")
         _resolve(src, dst, s_rect, d_rect, masks)
         return
-    rows, cols, inside = _source_texels(s_rect, d_rect, src, dst, filter)
-    if "color" in masks and _drawable(src, dst, s_rect, d_rect):
-        _draw_blit(src, dst, s_rect, d_rect, filter)
+    clipped = clip_blit(s_rect, d_rect, (src.width, src.height), (dst.width, dst.height))
+    if clipped is None:
+        return
+    rows, cols, inside = _source_texels(s_rect, d_rect, clipped[1], src, filter)
+    if "color" in masks and _drawable(src, dst):
+        _draw_blit(src, dst, s_rect, d_rect, filter, clipped[1])
     elif "color" in masks:
         _blit_color(src, dst, rows, cols, inside, filter)
     if "depth" in masks:
@@ -92,26 +98,77 @@ def blit(src: Framebuffer, dst: Framebuffer, src_rect: Sequence[int] | None = No
 
 
 _BLIT_VS = "in vec2 pos;\nin vec2 uv;\nout vec2 v_uv;\nvoid main() { gl_Position = vec4(pos, 0, 1); v_uv = uv; }"
-_BLIT_FS = "uniform sampler2D src;\nin vec2 v_uv;\nout vec4 c;\nvoid main() { c = texture(src, v_uv); }"
+_BLIT_FS = "uniform {p}sampler2D src;\nin vec2 v_uv;\nout {p}vec4 c;\nvoid main() {{ c = texture(src, v_uv); }}"
 
 
 @functools.cache
-def _blit_program() -> Program:
-    return Program(_BLIT_VS, _BLIT_FS)
+def _blit_program(prefix: str) -> Program:
+    """The blitter's program for a source of the sampler kind ``prefix`` ("", "i", "u": float, int, unsigned)."""
+    return Program(_BLIT_VS, _BLIT_FS.format(p=prefix))
 
 
-def _drawable(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, int],
-              d_rect: tuple[int, int, int, int]) -> bool:
-    """A colour blit Mesa's blitter draws: a sampled format, rectangles inside both framebuffers."""
-    def inside(r: tuple[int, int, int, int], fb: Framebuffer) -> bool:
-        return min(r[0], r[2]) >= 0 and min(r[1], r[3]) >= 0 and max(r[0], r[2]) <= fb.width \
-            and max(r[1], r[3]) <= fb.height and r[0] != r[2] and r[1] != r[3]
-    return src.color_formats[0] in FORMATS and inside(s_rect, src) and inside(d_rect, dst) and not any(dst.origin)
+def _drawable(src: Framebuffer, dst: Framebuffer) -> bool:
+    """A colour blit Mesa's blitter draws here: of a format it samples, into a framebuffer at the window's
+    origin."""
+    return src.color_formats[0] in FORMATS and not any(dst.origin)
+
+
+def clip_blit(s_rect: tuple[int, int, int, int], d_rect: tuple[int, int, int, int], src_size: tuple[int, int],
+              dst_size: tuple[int, int]) -> tuple[tuple[int, int, int, int], tuple[int, int, int, int]] | None:
+    """The rectangles (x0, y0, x1, y1) clipped to the destination, then the source, each cut taken from the
+    other proportionally, as Mesa's _mesa_clip_blit does (in float32, rounded half away, truncated); None when
+    nothing is left. Mesa's state tracker draws the blit unclipped and scissors it to the clipped destination."""
+    sx0, sy0, sx1, sy1 = s_rect
+    dx0, dy0, dx1, dy1 = d_rect
+    axes = ([sx0, sx1, dx0, dx1], [sy0, sy1, dy0, dy1])         # each axis: [s0, s1, d0, d1]
+    for (s0, s1, d0, d1), src_max, dst_max in zip(axes, src_size, dst_size):
+        if d0 == d1 or s0 == s1 or (d0 <= 0 and d1 <= 0) or (d0 >= dst_max and d1 >= dst_max) \
+                or (s0 <= 0 and s1 <= 0) or (s0 >= src_max and s1 >= src_max):
+            return None
+    for cut, size in ((0, dst_size), (2, src_size)):         # the destination's edges, then the source's:
+        for axis, top in zip(axes, size):                    # right/top of x then y, then left/bottom
+            _clip_high(axis, cut, top)
+        for axis in axes:
+            _clip_low(axis, cut, 0)
+    (sx0, sx1, dx0, dx1), (sy0, sy1, dy0, dy1) = axes
+    return (sx0, sy0, sx1, sy1), (dx0, dy0, dx1, dy1)
+
+
+def _clip_high(v: list[int], cut: int, top: int) -> None:
+    """Mesa's clip_right_or_top on ``v`` = [s0, s1, d0, d1]: with ``cut`` 0, d clipped to ``top`` and s moved
+    with it; with ``cut`` 2, the other way round."""
+    o, c = (0, 2) if cut == 0 else (2, 0)           # o: the rectangle moved along, c: the one clipped
+    a0, a1, b0, b1 = v[o], v[o + 1], v[c], v[c + 1]
+    if b1 > top:
+        t = F32(top - b0) / F32(b1 - b0)
+        bias = F32(0.5) if a0 < a1 else F32(-0.5)
+        b1, a1 = top, a0 + int(t * F32(a1 - a0) + bias)
+    elif b0 > top:
+        t = F32(top - b1) / F32(b0 - b1)
+        bias = F32(-0.5) if a0 < a1 else F32(0.5)
+        b0, a0 = top, a1 + int(t * F32(a0 - a1) + bias)
+    v[o], v[o + 1], v[c], v[c + 1] = a0, a1, b0, b1
+
+
+def _clip_low(v: list[int], cut: int, bottom: int) -> None:
+    """Mesa's clip_left_or_bottom, as :func:`_clip_high`."""
+    o, c = (0, 2) if cut == 0 else (2, 0)
+    a0, a1, b0, b1 = v[o], v[o + 1], v[c], v[c + 1]
+    if b0 < bottom:
+        t = F32(bottom - b0) / F32(b1 - b0)
+        bias = F32(0.5) if a0 < a1 else F32(-0.5)
+        b0, a0 = bottom, a0 + int(t * F32(a1 - a0) + bias)
+    elif b1 < bottom:
+        t = F32(bottom - b1) / F32(b0 - b1)
+        bias = F32(-0.5) if a0 < a1 else F32(0.5)
+        b1, a1 = bottom, a1 + int(t * F32(a0 - a1) + bias)
+    v[o], v[o + 1], v[c], v[c + 1] = a0, a1, b0, b1
 
 
 def _draw_blit(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, int],
-               d_rect: tuple[int, int, int, int], filter: str) -> None:
-    """The blit as u_blitter draws it: the destination rectangle, the source sampled (see the module's text)."""
+               d_rect: tuple[int, int, int, int], filter: str, clipped: tuple[int, int, int, int]) -> None:
+    """The blit as u_blitter draws it: the whole destination rectangle, the whole source rectangle sampled
+    (see the module's text), scissored to the ``clipped`` destination (:func:`clip_blit`)."""
     sx0, sy0, sx1, sy1 = s_rect
     dx0, dy0, dx1, dy1 = d_rect
     if dx1 < dx0:
@@ -130,8 +187,12 @@ def _draw_blit(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, 
     uv = np.array([[us[i], vs[j]] for i, j in corners], F32)
     texture = Texture(src.color, format=src.color_formats[0], min_filter=filter, mag_filter=filter,
                       wrap_s="clamp_to_edge", wrap_t="clamp_to_edge")
-    draw(dst, _blit_program(), {"pos": pos, "uv": uv}, {"src": texture}, indices=np.array([0, 1, 2, 0, 2, 3], np.uint32),
-         state=RenderState(depth_test=None, cull="none", draw_buffers=(0,)))
+    x0, y0, x1, y1 = min(clipped[0], clipped[2]), min(clipped[1], clipped[3]), max(clipped[0], clipped[2]), \
+        max(clipped[1], clipped[3])
+    fmt = src.color_formats[0]
+    prefix = "" if COLOR_FORMATS[fmt][2] != "int" else "u" if COLOR_FORMATS[fmt][1] == np.uint32 else "i"
+    draw(dst, _blit_program(prefix), {"pos": pos, "uv": uv}, {"src": texture}, indices=np.array([0, 1, 2, 0, 2, 3], np.uint32),
+         state=RenderState(depth_test=None, cull="none", draw_buffers=(0,), scissor=(x0, y0, x1 - x0, y1 - y0)))
 
 
 def _rect(name: str, rect: Sequence[int] | None, fb: Framebuffer) -> tuple[int, int, int, int]:
@@ -192,24 +253,26 @@ def _one_to_one(s0: int, s1: int, d0: int, d1: int, src_size: int, dst_size: int
     return slice(int(d[0]), int(d[-1]) + 1), source
 
 
-def _source_texels(s_rect: tuple[int, int, int, int], d_rect: tuple[int, int, int, int], src: Framebuffer,
-                   dst: Framebuffer, filter: str) -> tuple[list[np.ndarray], list[np.ndarray], tuple[np.ndarray, ...]]:
-    """For each destination pixel the blit writes (``inside``, an index of dst's rows and columns): the source
-    rows and columns it reads (nearest: one each; linear: the two around it and the weights, as lists)."""
+def _source_texels(s_rect: tuple[int, int, int, int], d_rect: tuple[int, int, int, int],
+                   clipped: tuple[int, int, int, int], src: Framebuffer,
+                   filter: str) -> tuple[list[np.ndarray], list[np.ndarray], tuple[np.ndarray, ...]]:
+    """For each destination pixel the blit writes (``inside``, an index of dst's rows and columns: those of
+    the ``clipped`` destination, :func:`clip_blit`): the source rows and columns it reads, the whole
+    rectangles mapped onto each other and clamped to the source's edge (nearest: one each; linear: the two
+    around it and the weights, as lists)."""
     sx0, sy0, sx1, sy1 = s_rect
     dx0, dy0, dx1, dy1 = d_rect
     if dx1 < dx0:                     # GL: a flipped destination is the same as the source flipped
         dx0, dx1, sx0, sx1 = dx1, dx0, sx1, sx0
     if dy1 < dy0:
         dy0, dy1, sy0, sy1 = dy1, dy0, sy1, sy0
-    xs = np.arange(max(dx0, 0), min(dx1, dst.width))
-    ys = np.arange(max(dy0, 0), min(dy1, dst.height))
+    xs = np.arange(min(clipped[0], clipped[2]), max(clipped[0], clipped[2]))
+    ys = np.arange(min(clipped[1], clipped[3]), max(clipped[1], clipped[3]))
     u = _source_coord(xs, dx0, dx1, sx0, sx1)
     v = _source_coord(ys, dy0, dy1, sy0, sy1)
-    # Nearest: the texel holding the mapped centre; pixels that map outside the source are not written.
-    ci, ri = np.floor(u).astype(np.int64), np.floor(v).astype(np.int64)
-    keep_x, keep_y = (ci >= 0) & (ci < src.width), (ri >= 0) & (ri < src.height)
-    xs, ys, u, v, ci, ri = xs[keep_x], ys[keep_y], u[keep_x], v[keep_y], ci[keep_x], ri[keep_y]
+    # Nearest: the texel holding the mapped centre, clamped to the edge (GL_CLAMP_TO_EDGE, as u_blitter samples).
+    ci = np.clip(np.floor(u).astype(np.int64), 0, src.width - 1)
+    ri = np.clip(np.floor(v).astype(np.int64), 0, src.height - 1)
     yy, xx = np.meshgrid(ys, xs, indexing="ij")
     inside = (yy.ravel(), xx.ravel())
     if filter == "nearest":

@@ -32,19 +32,21 @@ def blit_framebuffer(ctx: moderngl.Context, src: moderngl.Framebuffer, dst: mode
 def reference_blit(src: np.ndarray, dst_size: tuple[int, int], src_rect: tuple[int, int, int, int],
                    dst_rect: tuple[int, int, int, int], filter: str = "nearest", clear=(0.0, 0.0, 0.0, 0.0),
                    ctx: moderngl.Context | None = None) -> np.ndarray:
-    """llvmpipe's glBlitFramebuffer of the RGBA8 colour ``src`` (H, W, 4, row 0 at the bottom) into an RGBA8
-    framebuffer of ``dst_size`` cleared to ``clear``: the destination (H, W, 4) uint8."""
+    """llvmpipe's glBlitFramebuffer of the RGBA8 (uint8) or RGBA32I (int32) colour ``src`` (H, W, 4, row 0 at
+    the bottom) into a framebuffer of the same format and ``dst_size`` cleared to ``clear``: the destination
+    (H, W, 4) of ``src``'s type."""
     ctx = ctx or reference_context()
     reset_state(ctx)
     h, w = src.shape[:2]
-    with offscreen(ctx, (w, h), [(4, "f1")]) as src_fbo:
-        src_fbo.color_attachments[0].write(np.ascontiguousarray(src, np.uint8).tobytes())
-        with offscreen(ctx, dst_size, [(4, "f1")]) as dst_fbo:
+    dtype = "i4" if src.dtype == np.int32 else "f1"
+    with offscreen(ctx, (w, h), [(4, dtype)]) as src_fbo:
+        src_fbo.color_attachments[0].write(np.ascontiguousarray(src).tobytes())
+        with offscreen(ctx, dst_size, [(4, dtype)]) as dst_fbo:
             dst_fbo.clear(*clear)
             blit_framebuffer(ctx, src_fbo, dst_fbo, src_rect, dst_rect, BLIT_BITS["color"], FILTERS[filter])
             dst_fbo.use()
-            out = np.frombuffer(dst_fbo.read(components=4), np.uint8).reshape(dst_size[1], dst_size[0], 4).copy()
-    return out
+            out = np.frombuffer(dst_fbo.read(components=4, dtype=dtype), src.dtype)
+    return out.reshape(dst_size[1], dst_size[0], 4).copy()
 
 
 READ_FORMATS = {"rgba": 0x1908, "rgb": 0x1907, "rg": 0x8227, "red": 0x1903, "green": 0x1904, "blue": 0x1905,

@@ -251,7 +251,15 @@ BLITS = [((0, 0, 17, 13), (17, 13, 0, 0)),          # flipped both ways
          ((0, 0, 17, 13), (0, 0, 8, 6)),            # down by 17/8 and 13/6
          ((1, 2, 15, 12), (20, 2, 3, 22)),          # flipped in x, scaled by 17/14 and 2
          ((0, 0, 17, 13), (0, 0, 7, 29)),
-         ((-3, -2, 20, 15), (0, 0, 30, 20))]        # partly outside the source: those pixels are not written
+         # Reaching outside the source or the destination: Mesa clips both rectangles (each cut taken from the
+         # other, rounded), draws the whole quad and scissors it to the clipped destination.
+         ((-3, -2, 20, 15), (0, 0, 30, 20)),
+         ((5, 4, 25, 19), (0, 0, 30, 30)),
+         ((20, 15, -4, -3), (2, 3, 40, 35)),
+         ((-10, 3, 30, 9), (28, 1, 1, 29)),
+         ((1, 1, 16, 12), (-20, -3, 50, 33)),
+         ((3, -6, 12, 25), (0, 30, 30, 0)),
+         ((40, 0, 50, 13), (0, 0, 10, 10))]          # wholly outside the source: nothing written
 
 
 @pytest.mark.parametrize("filter", ["nearest", "linear"])
@@ -263,10 +271,19 @@ def test_blits_match_llvmpipe(rects, filter, rng):
     dst.clear((0.0, 0.0, 0.0, 0.0))
     pl.blit(src, dst, *rects, mask=("color",), filter=filter)
     theirs = reference_blit(texels, (30, 30), *rects, filter)
-    if filter == "linear" and rects[0][0] < 0:       # a linear blit reaching outside the source: not modelled
-        assert np.abs(dst.color.astype(int) - theirs).max() <= 1
-    else:
-        assert np.array_equal(dst.color, theirs)
+    assert np.array_equal(dst.color, theirs)
+    assert theirs.any() or rects[0][0] >= 17
+
+
+@pytest.mark.parametrize("rects", BLITS[::2], ids=lambda r: f"{r[0]}->{r[1]}")
+def test_integer_blits_match_llvmpipe(rects, rng):
+    """rgba32i, nearest: the same draw, the source sampled by an isampler2D."""
+    texels = rng.integers(-2**31, 2**31, (13, 17, 4), dtype=np.int64).astype(np.int32)
+    src, dst = Framebuffer(17, 13, color=("rgba32i",)), Framebuffer(30, 30, color=("rgba32i",))
+    src.attachments[0][...] = texels
+    dst.attachments[0][...] = 0
+    pl.blit(src, dst, *rects)
+    assert np.array_equal(dst.attachments[0], reference_blit(texels, (30, 30), *rects))
 
 
 def test_depth_and_stencil_blits_and_resolves(rng):
