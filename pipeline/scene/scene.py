@@ -232,14 +232,17 @@ class Scene:
         return targets
 
     def draw_calls(self, t: float = 0.0, targets: Mapping[str, Any] | None = None) -> list[DrawCall]:
-        """Each drawn object's draw call at time ``t``, in the file's order (group nodes draw nothing).
+        """Each drawn object's draw call at time ``t``, in the file's order (group nodes draw nothing; an object
+        with ``output = false`` is a draw of no vertices, glDrawArrays' count 0, so that the calls stay one an
+        object).
 
         ``targets`` are the framebuffers of the scene's render passes (by name), which uniforms may sample;
         left out, our pipeline draws the passes first (:meth:`draw_passes`)."""
         if targets is None and self.spec.passes:
             targets = self.draw_passes(t)
         return [DrawCall(obj.program, obj.attributes, self.uniforms(i, t, targets=targets), obj.indices,
-                         obj.spec.state.mode, self._sized_state(obj), instances=obj.instances, divisors=obj.divisors)
+                         obj.spec.state.mode, self._sized_state(obj), instances=obj.instances, divisors=obj.divisors,
+                         count=None if obj.spec.output else 0)
                 for i, obj in enumerate(self.objects)]
 
     def _sized_state(self, obj: SceneObject, size: tuple[int, int] | None = None) -> RenderState:
@@ -460,6 +463,11 @@ def _check_passes(spec: s.SceneFile, names: list[str], file: str) -> None:
                                  f"the names are {', '.join(repr(n) for n in names)}")
             if spec.objects[names.index(name)].mesh is None:
                 raise SceneError(file, f"passes[{k}].objects[{j}]", f"{name!r} is a group node: it draws nothing")
+    in_passes = {name for p in spec.passes for name in p.objects}
+    for i, obj in enumerate(spec.objects):
+        if not obj.output and obj.mesh is not None and obj.name not in in_passes:
+            raise SceneError(file, f"objects[{i}].output", f"{shown(obj.name) if obj.name else 'this object'} is drawn neither into the "
+                             f"output (output = false) nor in a render pass (no pass names it)")
 
 
 PASS_MATRICES = ("view", "projection", "view_projection")

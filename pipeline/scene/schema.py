@@ -397,6 +397,8 @@ class SceneObject(Table):
     transform (M = transform * K(t), ``keyframes_space = "model"``) or in the
     parent's space, outside it (M = K(t) * transform, ``"parent"``). With a
     ``parent``, world = parent's world * M, a group's children included.
+    ``output = false``: drawn only in the render passes that name it, not into the
+    output (a deferred renderer's geometry, drawn into its G-buffer alone).
     """
 
     name: str | None = None
@@ -414,6 +416,7 @@ class SceneObject(Table):
     keyframes: list[ObjectKey] = []
     keyframes_space: Literal["model", "parent"] = "model"
     rotation_interpolation: Literal["slerp", "lerp", "euler"] = "slerp"
+    output: bool = True
 
 
 class Output(Table):

@@ -32,7 +32,19 @@ def scene_uniforms(rng: np.random.Generator) -> dict[str, np.ndarray]:
         "shadow_bias": 0.004,
         "shadow_map": pl.Texture(rng.uniform(0, 1, (8, 8)).astype(np.float32), format="depth_component32f",
                                  min_filter="linear", compare_mode="compare_ref_to_texture"),
+        **gbuffer_maps(rng),
     }
+
+
+def gbuffer_maps(rng: np.random.Generator) -> dict[str, pl.Texture]:
+    """A G-buffer as deferred.frag reads it: albedo (RGBA8), world positions (w = 1: all drawn) and unit normals."""
+    position = np.concatenate([rng.uniform(-2, 2, (8, 8, 3)), np.ones((8, 8, 1))], axis=-1).astype(np.float32)
+    normal = rng.normal(size=(8, 8, 3))
+    normal = np.concatenate([normal / np.linalg.norm(normal, axis=-1, keepdims=True), np.zeros((8, 8, 1))], axis=-1)
+    nearest = {"min_filter": "nearest", "mag_filter": "nearest"}     # as a scene's pass target is read
+    return {"albedo_map": pl.Texture(rng.integers(0, 256, (8, 8, 4), dtype=np.uint8), **nearest),
+            "position_map": pl.Texture(position, **nearest),
+            "normal_map": pl.Texture(normal.astype(np.float32), **nearest)}
 
 
 def random_inputs(shader, n: int, rng: np.random.Generator) -> dict[str, np.ndarray]:

@@ -60,3 +60,34 @@ def test_a_pass_shader_beside_the_scene_travels_in_a_cluster_bundle(tmp_path):
     (tmp_path / "s.toml").write_text(SHADOW.replace('fragment_shader = "depth.frag"', 'fragment_shader = "mine.frag"'))
     bundle = SceneBundle.of(load_scene(tmp_path / "s.toml"))
     assert sorted(Path(f).name for f in bundle.files) == ["mine.frag", "s.toml"]
+
+
+DEFERRED = scene_path("deferred.toml").read_text()
+
+
+def test_deferred_lighting_reads_the_gbuffer_pass_as_llvmpipe_does():
+    """The G-buffer pass, then one full-screen quad lighting each pixel from its targets: the picture identical
+    to llvmpipe's; the objects drawn in the pass only; and the light the same as lit.frag's forward lighting of
+    the same objects, but for the albedo's 8 bits in the G-buffer."""
+    small = DEFERRED.replace('name = "gbuffer"\nwidth = 640\nheight = 480', 'name = "gbuffer"\nwidth = 96\nheight = 72')
+    assert small != DEFERRED
+    scene = load_scene(text=small).resized(96, 72)          # the G-buffer the output's size: texel for pixel
+    ours, gl = render(scene).framebuffer, render(scene, backend="gl").framebuffer
+    assert np.array_equal(ours.color, gl.color) and np.array_equal(ours.depth, gl.depth)
+    targets, theirs = scene.draw_passes(0.0), scene.draw_passes(0.0, "gl")
+    assert np.array_equal(targets["gbuffer"].attachments[0], theirs["gbuffer"].attachments[0])
+    assert [c.count for c in scene.draw_calls(0.0, targets)] == [0, 0, 0, None]    # output = false: nothing drawn
+    drawn = ours.depth != 1.0
+    assert 0.3 < drawn.mean() < 1.0                      # the quad is discarded where the G-buffer is empty
+    # Forward: the same objects lit by lit.frag with the lighting quad's material, drawn into the output.
+    forward = small.replace('fragment_shader = "gbuffer.frag"', 'fragment_shader = "lit.frag"\nspecular = [0.4, 0.4, 0.4]\n'
+                               'shininess = 48.0').replace("output = false", "output = true")
+    forward = forward[:forward.index('name = "lighting"')].rsplit("[[objects]]", 1)[0]
+    lit = render(load_scene(text=forward).resized(96, 72)).framebuffer
+    assert np.array_equal(lit.depth != 1.0, drawn)
+    assert np.abs(lit.color.astype(int) - ours.color)[drawn].max() <= 1
+
+
+def test_an_object_drawn_nowhere_is_refused():
+    with pytest.raises(SceneError, match=r"objects\[1\]\.output.*'torus' is drawn neither into the output"):
+        load_scene(text=DEFERRED.replace('objects = ["floor", "torus", "ball"]', 'objects = ["floor", "ball"]'))
