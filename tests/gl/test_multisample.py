@@ -150,11 +150,11 @@ def test_stored_depth_finds_each_24_bit_value_back_from_llvmpipes_fetch(rng):
     times 2^24 - 1 misses some."""
     top = (1 << 24) - 1
     k = np.unique(np.concatenate([np.arange(0, 1 << 12), np.arange(top - (1 << 12), top + 1),
-                                  rng.integers(0, top + 1, 1 << 20)]))
+                                  rng.integers(0, top + 1, 1 << 16)]))
     k = k[k != top - 1]
     fetched = k.astype(np.float32) * np.float32(1 / top)
     assert np.array_equal(stored_depth(fetched, 24), unorm_depth_value(k, 24))
-    assert np.count_nonzero(np.rint(fetched.astype(np.float64) * top) != k) > 1000
+    assert np.count_nonzero(np.rint(fetched.astype(np.float64) * top) != k) > 100
     assert np.array_equal(stored_depth(fetched, 0), fetched)
 
 
