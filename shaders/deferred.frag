@@ -1,7 +1,8 @@
 #version 330 core
-// Deferred shading's second pass: each pixel's albedo, world position and normal, read back from the
-// G-buffer pass's three targets (gbuffer.frag), lit as lit.frag lights a fragment (Blinn-Phong: ambient,
-// the directional light and the point light), once a pixel however many surfaces were drawn there.
+// Deferred shading's second pass: each pixel's albedo, position and normal from the G-buffer, lit.
+// The three targets of the G-buffer pass (gbuffer.frag) are read at the pixel and lit as lit.frag lights a
+// fragment (Blinn-Phong: ambient, the directional light and the point light), once a pixel however many
+// surfaces were drawn there.
 // A pixel the G-buffer pass left empty (position w = 0) is discarded: the background stays.
 in vec2 v_uv;
 

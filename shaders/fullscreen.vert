@@ -1,6 +1,6 @@
 #version 330 core
-// A quad over the whole screen, for a pass that shades every pixel once (deferred shading's lighting):
-// the built-in "plane" mesh (x and z in [-0.5, 0.5]) stretched over clip space, no matrices. v_uv is the
+// A quad over the whole screen, for a pass that shades every pixel once (deferred shading's lighting).
+// The built-in "plane" mesh (x and z in [-0.5, 0.5]) stretched over clip space, no matrices. v_uv is the
 // pixel's place on the screen in [0, 1], where a render pass's targets of the same view are read.
 in vec4 vPosition;
 
