@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError
+from pipeline.gl.band_queue import BandQueue
 from pipeline.gl.chain import (
     Chain,
     DrawContext,
@@ -232,19 +233,36 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
             shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
         if trace:
             out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
-        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine)
+        with _band_queue(out) as bands:
+            return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
+                                    bands=bands)
     counts: dict[str, int] = {}
-    for part_vertices, part in _pieces(vertices, primitives):
-        with out.timed("vertex shader"):
-            shaded = shade_vertices(part_vertices, program.vertex, vs_uniforms, shader_engine,
-                                    program.unwritten_inputs)
-        piece = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False,
-                                 DrawTrace(seconds=out.seconds), engine, len(primitives.primitive_id))
-        for name, value in piece.counts.items():
-            counts[name] = counts.get(name, 0) + value
-        out.chain = piece.chain
-    out.counts.update(counts)
+    # The pieces' band tasks run in the worker threads while this thread goes on with the next pieces.
+    with _band_queue(out) as bands:
+        for part_vertices, part in _pieces(vertices, primitives):
+            with out.timed("vertex shader"):
+                shaded = shade_vertices(part_vertices, program.vertex, vs_uniforms, shader_engine,
+                                        program.unwritten_inputs)
+            piece = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False,
+                                     DrawTrace(seconds=out.seconds), engine, len(primitives.primitive_id),
+                                     bands=bands)
+            for name, value in piece.counts.items():
+                counts[name] = counts.get(name, 0) + value
+            out.chain = piece.chain
+        out.counts.update(counts)
     return out
+
+
+@contextmanager
+def _band_queue(out: DrawTrace) -> Iterator[BandQueue]:
+    """The draw's band tasks (:mod:`pipeline.gl.band_queue`), all done when the block ends, their fragments
+    added to ``out``'s counts."""
+    with BandQueue(WORKERS) as bands:
+        yield bands
+        bands.drain()
+    if bands.fragments or bands.shaded:
+        out.counts["fragments"] += bands.fragments
+        out.counts["shaded_fragments"] += bands.shaded
 
 
 def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[tuple[r.Vertices, r.Primitives]]:
@@ -291,15 +309,16 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     implementation's clip coordinates (``pipeline.reference.diff``, isolated mode).
     Runs, as :func:`draw` does, with denormals flushed and without NumPy's float warnings.
     """
-    with np.errstate(all="ignore"), denormal_mode("flush"):
-        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine)
+    out = out if out is not None else DrawTrace()
+    with np.errstate(all="ignore"), denormal_mode("flush"), _band_queue(out) as bands:
+        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine, bands=bands)
 
 
 def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
-                     in_draw: int | None = None) -> DrawTrace:
+                     in_draw: int | None = None, *, bands: BandQueue) -> DrawTrace:
     """:func:`draw_primitives`, of ``primitives`` that are a piece of a draw of ``in_draw`` primitives
-    (which picks the engines, as for the whole draw)."""
-    out = out if out is not None else DrawTrace()
+    (which picks the engines, as for the whole draw); its band tasks go to ``bands``, whose caller waits
+    for them."""
     interpolation = program.interpolation
     _check_clip_distances(state, shaded)
     carried = set(interpolation) | ({"gl_ClipDistance"} if state.clip_distances else set())
@@ -358,10 +377,13 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                          or _split(rasterised))
     depth = trace or tested or "gl_FragCoord" in program.fragment.interface.inputs   # something reads window z
     if chain.bands:
-        _draw_bands(work, rasterised, bounds, interpolation, depth)
+        _draw_bands(work, rasterised, bounds, interpolation, depth, bands)
     else:
+        bands.drain()                      # the chunks write on this thread, after every band put before
         _draw_chunks(work, rasterised, bounds, interpolation, depth)
-    fb.write_images()                      # into the textures whose images are attached (render to texture)
+    if fb.images:                          # into the textures whose images are attached (render to texture),
+        bands.drain()                      # piece by piece
+    fb.write_images()
     out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
     return out
 
@@ -667,11 +689,12 @@ class _FragmentWork:
 
 
 def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
-                interpolation: Mapping[str, str], depth: bool) -> None:
+                interpolation: Mapping[str, str], depth: bool, queue: BandQueue) -> None:
     """The per-fragment stages fused by screen bands (:mod:`pipeline.gl.compiled.bands`): each band of rows,
-    in the worker threads, rasterised, depth-tested (before the shader) and interpolated by one kernel, a
+    a task in ``queue``, rasterised, depth-tested (before the shader) and interpolated by one kernel, a
     buffer of fragments at a time, shaded, then depth-tested (after the shader), blended and written by
-    another. A band owns its pixels, so each pixel takes its fragments in primitive order, as chunk by chunk."""
+    another. A band owns its pixels, so each pixel takes its fragments in primitive order, as chunk by chunk
+    (the bands' rows are the same in every piece of a draw: its bounds are)."""
     from pipeline.gl.compiled import bands as fused
 
     x0b, y0b, x1b, y1b = bounds
@@ -706,10 +729,9 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
     col_bounds = np.array([x0b, x1b], np.int64)
     no_keep = np.zeros(0, np.bool_)
     mask = np.array(state.color_mask, np.bool_)
-    # A triangle's part of a band fits the buffers; each thread keeps one set of them (a free list), so that
-    # no band pays for fresh pages.
+    # A triangle's part of a band fits the buffers; the queue keeps one set of them per thread at work.
     capacity = max(CHUNK_FRAGMENTS, int(np.diff(edges).max()) * (x1b - x0b))
-    free: deque[tuple[np.ndarray, ...]] = deque()
+    kind = ("bands", int(np.diff(edges).max()), columns, capacity, tris.primitive_id.dtype.str)
 
     def buffers() -> tuple[np.ndarray, ...]:
         return (np.empty((int(np.diff(edges).max()), 2), np.int64), np.empty(9, np.int64),
@@ -719,11 +741,8 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
                 np.empty(capacity, tris.primitive_id.dtype))
 
     def band(k: int) -> tuple[int, int]:
-        scratch = free.pop() if free else buffers()
-        try:
+        with queue.scratch(kind, buffers) as scratch:
             return run_band(k, scratch)
-        finally:
-            free.append(scratch)
 
     def run_band(k: int, scratch: tuple[np.ndarray, ...]) -> tuple[int, int]:
         y0, y1 = int(edges[k]), int(edges[k + 1])
@@ -759,12 +778,10 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
                                   b is not None, factors, equations)
         return covered, shaded
 
-    tasks = [k for k in range(len(edges) - 1) if start[k + 1] > start[k]]
-    with _worker_pool() if len(tasks) > 1 and WORKERS > 1 else nullcontext() as pool:
-        for task in [_submit(pool, band, k) for k in tasks]:
-            covered, shaded = task.result()
-            work.fragments += covered
-            work.shaded += shaded
+    for k in range(len(edges) - 1):
+        if start[k + 1] > start[k]:
+            queue.put(int(edges[k]), partial(band, k))
+    queue.settle()
 
 
 @dataclass
