@@ -7,7 +7,9 @@ does). Prints the ratio for each of our engines (the NumPy stages, and their
 compiled twins, pipeline.gl.compiled), where our time goes per stage, peak
 memory, and the scaling with triangle count and resolution.
 
-Run: ``.venv/bin/python benchmarks/pipeline_frame.py [--quick]``.
+Run: ``.venv/bin/python benchmarks/pipeline_frame.py [--quick]``; ``--threads`` prints only the scaling with
+the worker threads (the culled 100k sphere at 1080p and the 1M sphere at 4K, wall and CPU time, llvmpipe in
+the same run).
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ import moderngl
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from timing import best_of
+from timing import best_of, cpu_of
 
 import pipeline.gl.draw
 from pipeline import camera
@@ -121,11 +123,46 @@ def stage_profile(program, attributes, faces, u, size, repeat: int = 3):
     return min(traces, key=lambda t: sum(t.seconds.values()))
 
 
+def thread_scaling(program, attributes, faces, u, size, theirs: float, repeat: int) -> None:
+    """The compiled frame on 1, 2 (and, where the machine has more, one per core) threads at work on its
+    fragments (pipeline.gl.draw.WORKERS: the calling thread, which takes band tasks whenever it waits, and
+    WORKERS - 1 pool threads): best wall time and median CPU time of all threads, against llvmpipe's ``theirs``."""
+    print(f"  threads (pipeline.gl.draw.WORKERS; this machine has {os.cpu_count()} cores):")
+    default = pipeline.gl.draw.WORKERS
+    fb = Framebuffer(*size)
+
+    def frame():
+        fb.clear()
+        draw(fb, program, attributes, u, indices=faces, engine="compiled")
+    try:
+        for workers in sorted({1, 2, os.cpu_count() or 1}):
+            pipeline.gl.draw.WORKERS = workers
+            ours, cpu = best_of(frame, repeat), cpu_of(frame, repeat)
+            print(f"    {workers:>2} thread{'s' if workers != 1 else ' '} {ours * 1e3:8.1f} ms   ratio {ours / theirs:6.2f}x"
+                  f"   CPU {cpu * 1e3:8.1f} ms")
+    finally:
+        pipeline.gl.draw.WORKERS = default
+
+
+def threads_only(ctx, program: Program) -> None:
+    """``--threads``: the scaling with worker threads of the culled 100k sphere at 1080p and 1M sphere at 4K."""
+    for triangles, size, repeat in ((100_000, (1920, 1080), 5), (1_000_000, (3840, 2160), 2)):
+        attributes, faces = sphere(triangles)
+        u = uniforms(size[0] / size[1])
+        theirs = gl_frame(ctx, program, attributes, faces, u, size, repeat)
+        print(f"\n{len(faces) // 3} triangles at {size[0]}x{size[1]}, back faces culled: llvmpipe {theirs * 1e3:.1f} ms")
+        our_frame(program, attributes, faces, u, size, 1)                 # kernels loaded
+        thread_scaling(program, attributes, faces, u, size, theirs, repeat)
+
+
 def main() -> None:
     quick = "--quick" in sys.argv
     ctx = reference_context()
     program = Program(ROOT / "shaders" / "mesh.vert", ROOT / "shaders" / "normals.frag")
     print(f"reference: {describe(ctx)}")
+    if "--threads" in sys.argv:
+        threads_only(ctx, program)
+        return
 
     size = (1920, 1080)
     attributes, faces = sphere(100_000)
@@ -140,13 +177,7 @@ def main() -> None:
         stages = sorted(fastest.seconds.items(), key=lambda kv: -kv[1])
         print("    where the time goes per stage, summed over threads: "
               + ", ".join(f"{s} {v * 1e3:.1f} ms" for s, v in stages))
-    print(f"  cores (the compiled engine's worker threads; this machine has {os.cpu_count()}):")
-    default = pipeline.gl.draw.WORKERS
-    for workers in sorted({1, 2, os.cpu_count() or 1}):
-        pipeline.gl.draw.WORKERS = workers
-        ours, _, _ = our_frame(program, attributes, faces, u, size, 3, "compiled")
-        print(f"    {workers:>2} thread{'s' if workers > 1 else ' '} {ours * 1e3:8.1f} ms   ratio {ours / theirs:6.2f}x")
-    pipeline.gl.draw.WORKERS = default
+    thread_scaling(program, attributes, faces, u, size, theirs, 3)
     trace = stage_profile(program, attributes, faces, u, size)
     total = sum(trace.seconds.values())
     print(f"  where our time goes, every stage in turn on one thread (trace=True): {total * 1e3:.1f} ms")

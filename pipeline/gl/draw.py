@@ -257,7 +257,7 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
 def _band_queue(out: DrawTrace) -> Iterator[BandQueue]:
     """The draw's band tasks (:mod:`pipeline.gl.band_queue`), all done when the block ends, their fragments
     added to ``out``'s counts."""
-    with BandQueue(WORKERS) as bands:
+    with BandQueue(max(WORKERS - 1, 0)) as bands:      # beside the calling thread
         yield bands
         bands.drain()
     if bands.fragments or bands.shaded:
@@ -424,8 +424,11 @@ def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tu
             work.write(shading.popleft().result())
 
 
-# Threads that rasterise, interpolate and shade chunks (with trace=False): NumPy lets go of the GIL in
-# its loops, so they share the cores much as llvmpipe's threads do.
+# Threads at work on a draw's fragments (with trace=False): chunks are rasterised, interpolated and shaded
+# in WORKERS pool threads while the calling thread tests and writes them in order; band tasks run in the
+# calling thread and WORKERS - 1 pool threads (1: all on the calling thread; on 2 cores, one pool thread
+# beside the calling thread was faster than two). NumPy and the kernels let go of the GIL in their loops,
+# so the threads share the cores much as llvmpipe's do.
 WORKERS = 2
 
 

@@ -34,8 +34,9 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
     except ShaderTimeout as exc:
         raise exc.at_pixel(int(fragments.x[exc.invocation]), int(fragments.y[exc.invocation])) from None
     color_name = color_output(shader)
-    color = np.zeros((n, 4), np.float32)
-    if color_name is not None:
+    if color_name is None:
+        color = np.zeros((n, 4), np.float32)
+    else:
         slot = shader.interface.outputs[color_name]
         value = np.asarray(out[color_name], dtype=np.float32)
         if len(slot.shape) == 2:            # an array (gl_FragData, out vec4 o[2]): element 0 is location 0
@@ -44,6 +45,7 @@ def shade_fragments(fragments: Fragments, shader: Shader, uniforms: Mapping[str,
         if value.shape[1] == 4 and value.flags.c_contiguous:
             color = value                   # a vec4: the colour as it is (the shader's outputs are its own)
         else:
+            color = np.zeros((n, 4), np.float32)
             color[:, : value.shape[1]] = value
         if value.shape[1] < 4:
             color[:, 3] = 1.0            # a vec3 output leaves alpha at 1, as Mesa does
