@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError
-from pipeline.gl.band_queue import BandQueue
+from pipeline.gl.band_queue import BandQueue, Piece
 from pipeline.gl.chain import (
     Chain,
     DrawContext,
@@ -235,22 +235,45 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
             out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
         with _band_queue(out) as bands:
             return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
-                                    bands=bands)
+                                    bands=bands.piece())
     counts: dict[str, int] = {}
-    # The pieces' band tasks run in the worker threads while this thread goes on with the next pieces.
-    with _band_queue(out) as bands:
-        for part_vertices, part in _pieces(vertices, primitives):
-            with out.timed("vertex shader"):
-                shaded = shade_vertices(part_vertices, program.vertex, vs_uniforms, shader_engine,
-                                        program.unwritten_inputs)
-            piece = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False,
-                                     DrawTrace(seconds=out.seconds), engine, len(primitives.primitive_id),
-                                     bands=bands)
-            for name, value in piece.counts.items():
+    counting = threading.Lock()
+
+    def front_end(piece: Piece, part_vertices: r.Vertices, part: r.Primitives) -> None:
+        with out.timed("vertex shader"):
+            shaded = shade_vertices(part_vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
+        made = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False, DrawTrace(seconds=out.seconds),
+                                engine, len(primitives.primitive_id), bands=piece)
+        with counting:
+            for name, value in made.counts.items():
                 counts[name] = counts.get(name, 0) + value
-            out.chain = piece.chain
+            out.chain = made.chain
+
+    # Piece by piece in draw order, at most two in flight. With the band kernels a piece's front end is a task
+    # too (the vertex shader to the bands' binning), run beside the bands of the piece before it and the front
+    # end of the next; otherwise it runs here, in turn.
+    tasks = not fb.images and _chain(fb, program, state, primitives.mode, engine, False,
+                                     len(primitives.primitive_id)).bands
+    with _band_queue(out) as bands:
+        if tasks:
+            bands.start()                    # the threads, while this one cuts the first pieces
+        for k, (part_vertices, part) in enumerate(_pieces(vertices, primitives)):
+            bands.wait(k - 2)
+            piece = bands.piece()
+            if tasks:
+                bands.front(piece, partial(front_end, piece, part_vertices, part))
+            else:
+                front_end(piece, part_vertices, part)
+        bands.drain()
         out.counts.update(counts)
     return out
+
+
+def _chain(fb: Framebuffer, program: Program, state: RenderState, mode: str, engine: str | None, trace: bool,
+           primitives: int) -> Chain:
+    """The chain of stages for a draw of ``primitives`` of ``mode`` into ``fb`` (:func:`build_chain`)."""
+    return build_chain(mode, state, program, engine, trace, fb.width * fb.height, primitives, fb.depth_format,
+                       fb.color_formats, fb.samples)
 
 
 @contextmanager
@@ -266,14 +289,17 @@ def _band_queue(out: DrawTrace) -> Iterator[BandQueue]:
 
 
 def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[tuple[r.Vertices, r.Primitives]]:
-    """The draw cut into runs of CHUNK_PRIMITIVES primitives, in draw order, each with the vertices it uses
+    """The draw cut into runs of at most CHUNK_PRIMITIVES primitives, all of one size but the last (so that
+    pieces whose front ends run side by side end together), in draw order, each with the vertices it uses
     (as llvmpipe's draw module splits a big draw, draw_pt_vsplit.c: a vertex that two pieces share is
     shaded in each, to the same bits). The primitives keep their numbers in the draw."""
     n = len(vertices.vertex_id)
     marked = np.zeros(n, bool)
     rank = np.zeros(n, np.int64)
-    for lo in range(0, len(primitives.primitive_id), CHUNK_PRIMITIVES):
-        s = slice(lo, lo + CHUNK_PRIMITIVES)
+    count = len(primitives.primitive_id)
+    size = -(-count // -(-count // CHUNK_PRIMITIVES)) if count else 1
+    for lo in range(0, count, size):
+        s = slice(lo, lo + size)
         # np.unique's sorted vertices and inverse, without its sort: mark the vertices the piece uses, number
         # them in order, look each corner up.
         corners = primitives.vertices[s].reshape(-1)
@@ -311,14 +337,23 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     """
     out = out if out is not None else DrawTrace()
     with np.errstate(all="ignore"), denormal_mode("flush"), _band_queue(out) as bands:
-        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine, bands=bands)
+        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
+                                bands=bands.piece())
 
 
 def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
-                     in_draw: int | None = None, *, bands: BandQueue) -> DrawTrace:
+                     in_draw: int | None = None, *, bands: Piece) -> DrawTrace:
     """:func:`draw_primitives`, of ``primitives`` that are a piece of a draw of ``in_draw`` primitives
-    (which picks the engines, as for the whole draw); its band tasks go to ``bands``, whose caller waits
-    for them."""
+    (which picks the engines, as for the whole draw); its band tasks go to the piece ``bands``, sealed
+    here, whose queue's owner waits for them."""
+    try:
+        return _draw_piece(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine, in_draw, bands)
+    finally:
+        bands.seal()
+
+
+def _draw_piece(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine, in_draw: int | None,
+                bands: Piece) -> DrawTrace:
     interpolation = program.interpolation
     _check_clip_distances(state, shaded)
     carried = set(interpolation) | ({"gl_ClipDistance"} if state.clip_distances else set())
@@ -332,9 +367,8 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         raise InputError("lines into a multisampled framebuffer are not modelled here (llvmpipe rasterises them "
                          "per sample its own way): draw them with multisample=False, or into samples=0")
     viewport = tuple(state.viewport or (ox, oy, fb.width, fb.height))
-    chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
-                        len(primitives.primitive_id) if in_draw is None else in_draw, fb.depth_format,
-                        fb.color_formats, fb.samples)
+    chain = _chain(fb, program, state, primitives.mode, engine, trace,
+                   len(primitives.primitive_id) if in_draw is None else in_draw)
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:
@@ -692,9 +726,9 @@ class _FragmentWork:
 
 
 def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
-                interpolation: Mapping[str, str], depth: bool, queue: BandQueue) -> None:
+                interpolation: Mapping[str, str], depth: bool, queue: Piece) -> None:
     """The per-fragment stages fused by screen bands (:mod:`pipeline.gl.compiled.bands`): each band of rows,
-    a task in ``queue``, rasterised, depth-tested (before the shader) and interpolated by one kernel, a
+    a task of the piece ``queue``, rasterised, depth-tested (before the shader) and interpolated by one kernel, a
     buffer of fragments at a time, shaded, then depth-tested (after the shader), blended and written by
     another. A band owns its pixels, so each pixel takes its fragments in primitive order, as chunk by chunk
     (the bands' rows are the same in every piece of a draw: its bounds are)."""
@@ -784,7 +818,6 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
     for k in range(len(edges) - 1):
         if start[k + 1] > start[k]:
             queue.put(int(edges[k]), partial(band, k))
-    queue.settle()
 
 
 @dataclass

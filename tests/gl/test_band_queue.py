@@ -1,6 +1,7 @@
-"""The band tasks of a draw across its pieces (pipeline.gl.band_queue): each band's tasks in the order they were put,
-different bands side by side, at most two pieces outstanding, and a task's error raised as a draw run in turn would
-raise it. (That the pictures are the same bits as a draw run whole: tests/gl/test_draw_pieces.py, on both engines.)"""
+"""The tasks of a draw across its pieces (pipeline.gl.band_queue): each band's tasks in draw order, whatever order the
+pieces' front ends finish in, different bands side by side, at most two pieces in flight, and a task's error raised
+as a draw run in turn would raise it. (That the pictures are the same bits as a draw run whole:
+tests/gl/test_draw_pieces.py, on both engines.)"""
 
 import threading
 import time
@@ -12,65 +13,97 @@ from pipeline.gl.band_queue import BandQueue
 TIMEOUT = 10      # seconds a test waits for another thread before it fails instead of hanging
 
 
-def test_each_band_runs_its_tasks_in_order_and_bands_side_by_side():
-    both = threading.Barrier(2, timeout=TIMEOUT)     # passed only by two tasks running at once
-    log: list[tuple[int, int]] = []
-    inside = {0: 0, 1: 0, 2: 0}                     # tasks of each band running now
-    overlapped = []
-    lock = threading.Lock()
+class Log:
+    """Which tasks ran, and whether two of one band ever ran at once."""
 
-    def task(band: int, k: int, meet: bool = False):
+    def __init__(self):
+        self.ran: list[tuple[int, int]] = []     # (band, k)
+        self.overlapped: list[int] = []
+        self.inside: dict[int, int] = {}
+        self.lock = threading.Lock()
+
+    def task(self, band: int, k: int, before=None):
         def run():
-            with lock:
-                overlapped.extend([k] if inside[band] else [])
-                inside[band] += 1
-                log.append((band, k))
-            if meet:
-                both.wait()
+            with self.lock:
+                self.overlapped.extend([k] if self.inside.get(band) else [])
+                self.inside[band] = self.inside.get(band, 0) + 1
+                self.ran.append((band, k))
+            if before is not None:
+                before()
             time.sleep(0.001)
-            with lock:
-                inside[band] -= 1
+            with self.lock:
+                self.inside[band] -= 1
             return 1, band
         return run
 
+    def in_order(self) -> bool:
+        return all([k for b, k in self.ran if b == band] == sorted(k for b, k in self.ran if b == band)
+                   for band in {b for b, _ in self.ran})
+
+
+def test_each_band_runs_its_tasks_in_order_and_bands_side_by_side():
+    both = threading.Barrier(2, timeout=TIMEOUT)     # passed only by two tasks running at once
+    log = Log()
     with BandQueue(2) as queue:
-        queue.put(0, task(0, 0, meet=True))
-        queue.put(1, task(1, 0, meet=True))          # band 1 beside band 0, or the barrier breaks
+        piece = queue.piece()
+        piece.put(0, log.task(0, 0, both.wait))
+        piece.put(1, log.task(1, 0, both.wait))     # band 1 beside band 0, or the barrier breaks
         for k in range(1, 30):
-            queue.put(k % 3, task(k % 3, k))
+            piece.put(k % 3, log.task(k % 3, k))
             if k % 10 == 0:
-                queue.settle()
+                piece.seal()
+                queue.wait(piece.number - 1)
+                piece = queue.piece()
+        piece.seal()
         queue.drain()
-    assert not overlapped
-    for band in range(3):
-        mine = [k for b, k in log if b == band]
-        assert mine == sorted(mine)
-    assert len(log) == 31 and queue.fragments == 31 and queue.shaded == sum(b for b, _ in log)
+    assert not log.overlapped and log.in_order()
+    assert len(log.ran) == 31 and queue.fragments == 31 and queue.shaded == sum(b for b, _ in log.ran)
+
+
+def test_a_later_front_end_finishing_first_waits_for_the_earlier_piece():
+    """Piece 1's front end puts and seals while piece 0's is still running: piece 1's band tasks wait for piece 0's
+    to be put and run first, in every band."""
+    log = Log()
+    first_may_end = threading.Event()
+    with BandQueue(2) as queue:
+        pieces = [queue.piece(), queue.piece()]
+
+        def front(number: int):
+            def run():
+                if number == 0:
+                    assert first_may_end.wait(TIMEOUT)
+                for band in range(4):
+                    pieces[number].put(band, log.task(band, number))
+                pieces[number].seal()
+                if number == 1:
+                    first_may_end.set()
+            return run
+        queue.front(pieces[0], front(0))
+        queue.front(pieces[1], front(1))
+        queue.drain()
+    assert len(log.ran) == 8 and log.in_order() and not log.overlapped
 
 
 @pytest.mark.parametrize("workers", [0, 1, 2])
-def test_no_more_than_two_pieces_are_outstanding(workers):
-    done: set[int] = set()
-    put: list[int] = []
-
-    def task(piece: int):
-        def run():
-            done.add(piece)
-            return 0, 0
-        return run
-
+def test_no_more_than_two_pieces_are_in_flight(workers):
+    log = Log()
     with BandQueue(workers) as queue:
-        for piece in range(8):
-            for band in range(4):
-                queue.put(band, task(piece))
-            put.append(piece)
-            queue.settle()
-            assert set(put[:-1]) <= done          # every piece but the one just put is done
+        for number in range(8):
+            queue.wait(number - 2)
+            assert {k for _, k in log.ran} >= set(range(number - 1))     # every piece before the last two done
+
+            piece = queue.piece()
+
+            def front(piece=piece, number=number):
+                for band in range(4):
+                    piece.put(band, log.task(band, number))
+                piece.seal()
+            queue.front(piece, front)
         queue.drain()
-    assert done == set(range(8))
+    assert len(log.ran) == 32 and log.in_order()
 
 
-def test_workers_0_runs_every_task_on_the_calling_thread():
+def test_one_thread_runs_every_task_on_the_calling_thread():
     threads = set()
 
     def run():
@@ -78,15 +111,17 @@ def test_workers_0_runs_every_task_on_the_calling_thread():
         return 0, 0
 
     with BandQueue(0) as queue:
+        piece = queue.piece()
         for band in range(5):
-            queue.put(band, run)
+            piece.put(band, run)
+        piece.seal()
         queue.drain()
     assert threads == {threading.current_thread()}
 
 
-def test_the_error_raised_is_the_first_in_put_order():
+def test_the_error_raised_is_the_first_in_draw_order():
     """Task 1 fails after task 3 has failed: the draw would have stopped at task 1, so its error is raised; task 1
-    still runs although task 3 failed before, and tasks put after the failures do not run."""
+    still runs although task 3 failed before, and tasks after the failures do not run."""
     late_failure_may_go = threading.Event()
     ran: list[int] = []
 
@@ -103,23 +138,25 @@ def test_the_error_raised_is_the_first_in_put_order():
         return run
 
     with pytest.raises(ValueError, match="task 1"), BandQueue(2) as queue:
-        queue.put(0, task(0))
-        queue.put(1, task(1))
-        queue.put(2, task(2))
-        queue.put(3, task(3))
-        queue.put(1, task(4))                     # behind task 1 in its band: dropped
+        piece = queue.piece()
+        for band, k in ((0, 0), (1, 1), (2, 2), (3, 3), (1, 4)):   # task 4 behind task 1 in its band: dropped
+            piece.put(band, task(k))
+        piece.seal()
+        later = queue.piece()
+        later.put(0, task(5))                               # a later piece's: dropped
+        later.seal()
         queue.drain()
-    assert 4 not in ran
+    assert 4 not in ran and 5 not in ran
 
 
-def test_an_error_reaches_the_caller_of_settle_and_the_threads_stop():
+def test_an_error_in_a_front_end_reaches_the_caller_and_the_threads_stop():
     def fail():
-        raise KeyError("band")
+        raise KeyError("front end")
 
-    with pytest.raises(KeyError), BandQueue(2) as queue:
-        for _ in range(4):
-            queue.put(0, fail)
-            queue.put(1, lambda: (0, 0))
-            queue.settle()
+    with pytest.raises(KeyError), BandQueue(1) as queue:
+        for number in range(4):
+            queue.wait(number - 2)
+            piece = queue.piece()
+            queue.front(piece, fail)
         queue.drain()
     assert not any(t.is_alive() for t in queue._threads)
