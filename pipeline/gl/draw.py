@@ -32,6 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError
+from pipeline.gl.band_queue import BandQueue, Piece
 from pipeline.gl.chain import (
     Chain,
     DrawContext,
@@ -232,30 +233,73 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
             shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
         if trace:
             out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
-        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine)
+        with _band_queue(out) as bands:
+            return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
+                                    bands=bands.piece())
     counts: dict[str, int] = {}
-    for part_vertices, part in _pieces(vertices, primitives):
+    counting = threading.Lock()
+
+    def front_end(piece: Piece, part_vertices: r.Vertices, part: r.Primitives) -> None:
         with out.timed("vertex shader"):
-            shaded = shade_vertices(part_vertices, program.vertex, vs_uniforms, shader_engine,
-                                    program.unwritten_inputs)
-        piece = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False,
-                                 DrawTrace(seconds=out.seconds), engine, len(primitives.primitive_id))
-        for name, value in piece.counts.items():
-            counts[name] = counts.get(name, 0) + value
-        out.chain = piece.chain
-    out.counts.update(counts)
+            shaded = shade_vertices(part_vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
+        made = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False, DrawTrace(seconds=out.seconds),
+                                engine, len(primitives.primitive_id), bands=piece)
+        with counting:
+            for name, value in made.counts.items():
+                counts[name] = counts.get(name, 0) + value
+            out.chain = made.chain
+
+    # Piece by piece in draw order, at most two in flight. With the band kernels a piece's front end is a task
+    # too (the vertex shader to the bands' binning), run beside the bands of the piece before it and the front
+    # end of the next; otherwise it runs here, in turn.
+    tasks = not fb.images and _chain(fb, program, state, primitives.mode, engine, False,
+                                     len(primitives.primitive_id)).bands
+    with _band_queue(out) as bands:
+        if tasks:
+            bands.start()                    # the threads, while this one cuts the first pieces
+        for k, (part_vertices, part) in enumerate(_pieces(vertices, primitives)):
+            bands.wait(k - 2)
+            piece = bands.piece()
+            if tasks:
+                bands.front(piece, partial(front_end, piece, part_vertices, part))
+            else:
+                front_end(piece, part_vertices, part)
+        bands.drain()
+        out.counts.update(counts)
     return out
 
 
+def _chain(fb: Framebuffer, program: Program, state: RenderState, mode: str, engine: str | None, trace: bool,
+           primitives: int) -> Chain:
+    """The chain of stages for a draw of ``primitives`` of ``mode`` into ``fb`` (:func:`build_chain`)."""
+    return build_chain(mode, state, program, engine, trace, fb.width * fb.height, primitives, fb.depth_format,
+                       fb.color_formats, fb.samples)
+
+
+@contextmanager
+def _band_queue(out: DrawTrace) -> Iterator[BandQueue]:
+    """The draw's band tasks (:mod:`pipeline.gl.band_queue`), all done when the block ends, their fragments
+    added to ``out``'s counts."""
+    with BandQueue(max(WORKERS - 1, 0)) as bands:      # beside the calling thread
+        yield bands
+        bands.drain()
+    if bands.fragments or bands.shaded:
+        out.counts["fragments"] += bands.fragments
+        out.counts["shaded_fragments"] += bands.shaded
+
+
 def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[tuple[r.Vertices, r.Primitives]]:
-    """The draw cut into runs of CHUNK_PRIMITIVES primitives, in draw order, each with the vertices it uses
+    """The draw cut into runs of at most CHUNK_PRIMITIVES primitives, all of one size but the last (so that
+    pieces whose front ends run side by side end together), in draw order, each with the vertices it uses
     (as llvmpipe's draw module splits a big draw, draw_pt_vsplit.c: a vertex that two pieces share is
     shaded in each, to the same bits). The primitives keep their numbers in the draw."""
     n = len(vertices.vertex_id)
     marked = np.zeros(n, bool)
     rank = np.zeros(n, np.int64)
-    for lo in range(0, len(primitives.primitive_id), CHUNK_PRIMITIVES):
-        s = slice(lo, lo + CHUNK_PRIMITIVES)
+    count = len(primitives.primitive_id)
+    size = -(-count // -(-count // CHUNK_PRIMITIVES)) if count else 1
+    for lo in range(0, count, size):
+        s = slice(lo, lo + size)
         # np.unique's sorted vertices and inverse, without its sort: mark the vertices the piece uses, number
         # them in order, look each corner up.
         corners = primitives.vertices[s].reshape(-1)
@@ -291,15 +335,25 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     implementation's clip coordinates (``pipeline.reference.diff``, isolated mode).
     Runs, as :func:`draw` does, with denormals flushed and without NumPy's float warnings.
     """
-    with np.errstate(all="ignore"), denormal_mode("flush"):
-        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine)
+    out = out if out is not None else DrawTrace()
+    with np.errstate(all="ignore"), denormal_mode("flush"), _band_queue(out) as bands:
+        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
+                                bands=bands.piece())
 
 
 def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
-                     in_draw: int | None = None) -> DrawTrace:
+                     in_draw: int | None = None, *, bands: Piece) -> DrawTrace:
     """:func:`draw_primitives`, of ``primitives`` that are a piece of a draw of ``in_draw`` primitives
-    (which picks the engines, as for the whole draw)."""
-    out = out if out is not None else DrawTrace()
+    (which picks the engines, as for the whole draw); its band tasks go to the piece ``bands``, sealed
+    here, whose queue's owner waits for them."""
+    try:
+        return _draw_piece(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine, in_draw, bands)
+    finally:
+        bands.seal()
+
+
+def _draw_piece(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine, in_draw: int | None,
+                bands: Piece) -> DrawTrace:
     interpolation = program.interpolation
     _check_clip_distances(state, shaded)
     carried = set(interpolation) | ({"gl_ClipDistance"} if state.clip_distances else set())
@@ -309,9 +363,8 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
         raise InputError(f"a traced draw needs a framebuffer at the origin (the records' pixels are window "
                          f"coordinates), got origin {fb.origin}")
     viewport = tuple(state.viewport or (ox, oy, fb.width, fb.height))
-    chain = build_chain(primitives.mode, state, program, engine, trace, fb.width * fb.height,
-                        len(primitives.primitive_id) if in_draw is None else in_draw, fb.depth_format,
-                        fb.color_formats, fb.samples)
+    chain = _chain(fb, program, state, primitives.mode, engine, trace,
+                   len(primitives.primitive_id) if in_draw is None else in_draw)
     ctx = DrawContext(fb, program, replace(state, viewport=viewport), interpolation, fs_uniforms)
     records: dict[str, Any] = {"shaded": shaded, "primitives": primitives}
     for stage in chain.primitive_stages:
@@ -354,10 +407,13 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                          or _split(rasterised))
     depth = trace or tested or "gl_FragCoord" in program.fragment.interface.inputs   # something reads window z
     if chain.bands:
-        _draw_bands(work, rasterised, bounds, interpolation, depth)
+        _draw_bands(work, rasterised, bounds, interpolation, depth, bands)
     else:
+        bands.drain()                      # the chunks write on this thread, after every band put before
         _draw_chunks(work, rasterised, bounds, interpolation, depth)
-    fb.write_images()                      # into the textures whose images are attached (render to texture)
+    if fb.images:                          # into the textures whose images are attached (render to texture),
+        bands.drain()                      # piece by piece
+    fb.write_images()
     out.counts.update(fragments=work.fragments, shaded_fragments=work.shaded)
     return out
 
@@ -398,8 +454,11 @@ def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tu
             work.write(shading.popleft().result())
 
 
-# Threads that rasterise, interpolate and shade chunks (with trace=False): NumPy lets go of the GIL in
-# its loops, so they share the cores much as llvmpipe's threads do.
+# Threads at work on a draw's fragments (with trace=False): chunks are rasterised, interpolated and shaded
+# in WORKERS pool threads while the calling thread tests and writes them in order; band tasks run in the
+# calling thread and WORKERS - 1 pool threads (1: all on the calling thread; on 2 cores, one pool thread
+# beside the calling thread was faster than two). NumPy and the kernels let go of the GIL in their loops,
+# so the threads share the cores much as llvmpipe's do.
 WORKERS = 2
 
 
@@ -663,11 +722,12 @@ class _FragmentWork:
 
 
 def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
-                interpolation: Mapping[str, str], depth: bool) -> None:
+                interpolation: Mapping[str, str], depth: bool, queue: Piece) -> None:
     """The per-fragment stages fused by screen bands (:mod:`pipeline.gl.compiled.bands`): each band of rows,
-    in the worker threads, rasterised, depth-tested (before the shader) and interpolated by one kernel, a
+    a task of the piece ``queue``, rasterised, depth-tested (before the shader) and interpolated by one kernel, a
     buffer of fragments at a time, shaded, then depth-tested (after the shader), blended and written by
-    another. A band owns its pixels, so each pixel takes its fragments in primitive order, as chunk by chunk."""
+    another. A band owns its pixels, so each pixel takes its fragments in primitive order, as chunk by chunk
+    (the bands' rows are the same in every piece of a draw: its bounds are)."""
     from pipeline.gl.compiled import bands as fused
 
     x0b, y0b, x1b, y1b = bounds
@@ -702,10 +762,9 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
     col_bounds = np.array([x0b, x1b], np.int64)
     no_keep = np.zeros(0, np.bool_)
     mask = np.array(state.color_mask, np.bool_)
-    # A triangle's part of a band fits the buffers; each thread keeps one set of them (a free list), so that
-    # no band pays for fresh pages.
+    # A triangle's part of a band fits the buffers; the queue keeps one set of them per thread at work.
     capacity = max(CHUNK_FRAGMENTS, int(np.diff(edges).max()) * (x1b - x0b))
-    free: deque[tuple[np.ndarray, ...]] = deque()
+    kind = ("bands", int(np.diff(edges).max()), columns, capacity, tris.primitive_id.dtype.str)
 
     def buffers() -> tuple[np.ndarray, ...]:
         return (np.empty((int(np.diff(edges).max()), 2), np.int64), np.empty(9, np.int64),
@@ -715,11 +774,8 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
                 np.empty(capacity, tris.primitive_id.dtype))
 
     def band(k: int) -> tuple[int, int]:
-        scratch = free.pop() if free else buffers()
-        try:
+        with queue.scratch(kind, buffers) as scratch:
             return run_band(k, scratch)
-        finally:
-            free.append(scratch)
 
     def run_band(k: int, scratch: tuple[np.ndarray, ...]) -> tuple[int, int]:
         y0, y1 = int(edges[k]), int(edges[k + 1])
@@ -755,12 +811,9 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
                                   b is not None, factors, equations)
         return covered, shaded
 
-    tasks = [k for k in range(len(edges) - 1) if start[k + 1] > start[k]]
-    with _worker_pool() if len(tasks) > 1 and WORKERS > 1 else nullcontext() as pool:
-        for task in [_submit(pool, band, k) for k in tasks]:
-            covered, shaded = task.result()
-            work.fragments += covered
-            work.shaded += shaded
+    for k in range(len(edges) - 1):
+        if start[k + 1] > start[k]:
+            queue.put(int(edges[k]), partial(band, k))
 
 
 @dataclass
