@@ -4,12 +4,14 @@ import subprocess
 import sys
 import urllib.error
 import urllib.request
+from pathlib import Path
 
 import numpy as np
 import pytest
 from serve_pixels import overlapped_pixel
 from starlette.testclient import TestClient
 
+from pipeline.data import scene_path
 from pipeline.debug import steps
 from pipeline.debug.frame_views import frame_view
 from pipeline.debug.session import summary
@@ -24,8 +26,10 @@ TOKEN = "a-test-token"
 CUBE = 1
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def client(frame):
+    """A new app per test (it is cheap: the frame is the package's), so that each test is seen to build the
+    endpoints it calls (tools/mutate runs a mutant of create_app's handlers against the tests that call it)."""
     return TestClient(create_app(frame, TOKEN), headers={"X-Pipeline-Token": TOKEN})
 
 
@@ -267,3 +271,126 @@ def test_pipeline_serve_prints_its_address_and_serves_it(tmp_path):
     finally:
         proc.terminate()
         proc.wait(timeout=20)
+
+
+def test_a_pixel_on_the_frames_edges_answers_and_one_past_them_is_refused(frame, client):
+    """The served frame is 96 x 72: its last column and row answer with the framebuffer's values there (the
+    history's fields named as the page reads them), one past either edge is a 400 that says the size."""
+    width, height = frame.framebuffer.width, frame.framebuffer.height
+    assert (width, height) == (96, 72)
+    for x, y in ((width - 1, height - 1), (0, height - 1), (width - 1, 0)):
+        got = get(client, "/api/pixel", x=x, y=y)
+        assert (got["x"], got["y"]) == (x, y) and got["color"] == frame.framebuffer.color[y, x].tolist()
+        drawn = [(i, o.name) for i, o in enumerate(frame.objects) if steps.pixel(o.trace, x, y).fragments]
+        assert [(h["object"], h["name"]) for h in got["objects"]] == drawn
+        value = get(client, f"/api/objects/{CUBE}/value", x=x, y=y, stage="fetch")
+        assert value["color"] == frame.objects[CUBE].trace.before[0][y, x].tolist()
+    for x, y in ((width, 0), (0, height), (-1, 0), (0, -1)):
+        for path in ("/api/pixel", f"/api/objects/{CUBE}/value"):
+            answer = client.get(path, params={"x": x, "y": y, "stage": "fetch"})
+            assert answer.status_code == 400
+            assert answer.json()["error"] == f"pixel ({x}, {y}) is outside the 96 x 72 framebuffer", path
+
+
+def test_the_framebuffer_is_marked_covered_exactly_where_its_picture_has_the_overlay(frame, client, tmp_path):
+    """'covered' says the colour picture carries the draw's coverage: at the per-fragment stages before the
+    write the picture differs from the framebuffer the draw found, at the geometry stages it is that one."""
+    before = frame.objects[CUBE].trace.before[0][::-1]
+    for stage in steps.Stepper(frame.objects[CUBE].trace).stages[:-1]:
+        info = get(client, f"/api/objects/{CUBE}/framebuffer", stage=stage)
+        answer = client.get(f"/api/objects/{CUBE}/framebuffer.png", params={"stage": stage})
+        assert answer.headers["content-type"] == "image/png"
+        # the picture changes with the stage under one address: a browser must not show a cached one
+        assert "no-store" in answer.headers["cache-control"].lower()
+        marked = not np.array_equal(png_pixels(answer.content, tmp_path), before)
+        assert info["covered"] is marked and not info["written"], stage
+        assert (info["width"], info["height"]) == (96, 72) and info["object"] == CUBE
+    assert get(client, f"/api/objects/{CUBE}/framebuffer", stage="rasterise")["covered"]
+
+
+def test_a_stage_page_names_its_object_its_stage_and_the_stages_with_the_current_bracketed(frame, client):
+    names = get(client, "/api/scene")["objects"][CUBE]["stages"]
+    for k, stage in enumerate(names):
+        page = get(client, f"/api/objects/{CUBE}/stages/{stage}", limit=1)
+        assert (page["object"], page["stage"]) == (CUBE, stage)
+        assert page["stages"] == " -> ".join(f"[{s}]" if j == k else s for j, s in enumerate(names))
+
+
+def test_the_scene_names_its_file_time_and_each_objects_shaders(frame, client):
+    scene = get(client, "/api/scene")
+    assert scene["file"] == str(scene_path("default.toml")) and scene["time"] == 0.0
+    assert [o["index"] for o in scene["objects"]] == list(range(len(frame.objects)))
+    assert scene["objects"][CUBE]["mode"] == "triangles"
+    assert [(o["vertex_shader"], o["fragment_shader"]) for o in scene["objects"]] == [
+        (o.call.program.vertex.source.name, o.call.program.fragment.source.name) for o in frame.objects]
+    assert Path(scene["objects"][CUBE]["fragment_shader"]).name == "lit.frag"
+
+
+def test_a_breakpoint_set_and_cleared_and_a_session_at_the_start_of_object_0(frame, client):
+    """DELETE clears the line's breakpoint (continue then runs to the end); a vertex session without object=
+    is over object 0's vertex shader, as the prompt's 'glsl vertex' is."""
+    assert client.get("/api/shader").json() == {"error": "no GLSL session: start one for a vertex or a pixel"}
+    state = client.post("/api/shader/start", params={"vertex": 2}).json()
+    assert state["target"] == f"vertex 2 of {frame.objects[0].name}" and frame.objects[0].name == "floor"
+    o = frame.objects[0]
+    session = ShaderSession(steps.shader_trace(o.call, o.trace, vertex=2), o.call.program.vertex)
+    assert state["length"] == len(session.trace)
+    stop = session.trace[-1].line
+    assert client.put(f"/api/shader/breakpoints/{stop}").json()["breakpoints"] == {str(stop): None}
+    cleared = client.delete(f"/api/shader/breakpoints/{stop}")
+    assert cleared.status_code == 200 and cleared.json()["breakpoints"] == {}
+    state = client.post("/api/shader/move/continue").json()
+    assert state["finished"] and not state["at_breakpoint"] and state["position"] == len(session.trace) - 1
+    assert client.get("/api/shader").json() == state
+    for route in ("/api/shader/watches", f"/api/objects/{CUBE}/view"):
+        answer = client.post(route) if "watches" in route else client.get(route, params={"line": 3})
+        assert answer.status_code == 400
+        assert answer.json()["error"].endswith("needs expression=EXPR (GLSL names)") and "a " in answer.json()["error"]
+    assert client.post("/api/shader/start").json()["error"].startswith("start a GLSL session with object=N&vertex=I")
+
+
+def test_the_stack_is_the_functions_being_run(frame, client):
+    """Inside blinn_phong (lit.frag's lines 19 to 24), called from main, the stack is main then blinn_phong."""
+    x, y = overlapped_pixel(frame)
+    client.post("/api/shader/start", params={"x": x, "y": y})
+    stacks = {}
+    for _ in range(40):
+        state = client.post("/api/shader/move/step").json()
+        stacks[state["line"]] = state["stack"]
+        if state["finished"]:
+            break
+    inside = [line for line in stacks if 19 < line < 24]
+    assert inside and all(stacks[line][-1] == "blinn_phong" and len(stacks[line]) == 2 for line in inside)
+    assert all(len(stacks[line]) == 1 for line in stacks if line > 26)
+
+
+def test_a_pixel_no_object_drew_has_no_fragment_shader_to_step(frame, client):
+    covered = np.zeros(frame.framebuffer.depth.shape, bool)
+    for o in frame.objects:
+        for f in o.trace.fragments:
+            covered[f.y, f.x] = True
+    y, x = map(int, np.argwhere(~covered)[0])
+    answer = client.post("/api/shader/start", params={"x": x, "y": y})
+    assert answer.status_code == 400
+    assert answer.json() == {"error": f"no object shaded a fragment at pixel ({x}, {y})"}
+
+
+def test_the_heat_map_counts_the_fragments_that_ran_each_line(frame, client, tmp_path):
+    """Each line of lit.frag's main and of blinn_phong (which main calls twice) was run by every fragment the
+    cube shaded: the heat map sends that count per line, worked out here from the cube's shaded fragments."""
+    import base64
+
+    from pipeline.debug.frame_views import heat_map
+
+    o = frame.objects[CUBE]
+    shaded = sum(len(s.fragments.x) - (0 if s.fragments.helper is None else int(s.fragments.helper.sum()))
+                 for s in o.trace.shaded_fragments)
+    got = get(client, f"/api/objects/{CUBE}/heat")
+    lines = {int(k): v for k, v in got["lines"].items()}
+    source = o.call.program.fragment.source.text.splitlines()
+    line = next(i + 1 for i, text in enumerate(source) if "vec3 n = normalize" in text)
+    spec = next(i + 1 for i, text in enumerate(source) if "float diffuse =" in text)
+    assert shaded > 0 and lines[line] == shaded and lines[spec] == shaded
+    result = heat_map(o.call, o.trace)
+    assert got["table"] == result.table()
+    assert np.array_equal(png_pixels(base64.b64decode(got["image"].split(",", 1)[1]), tmp_path), result.image())
