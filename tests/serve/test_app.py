@@ -394,3 +394,32 @@ def test_the_heat_map_counts_the_fragments_that_ran_each_line(frame, client, tmp
     result = heat_map(o.call, o.trace)
     assert got["table"] == result.table()
     assert np.array_equal(png_pixels(base64.b64decode(got["image"].split(",", 1)[1]), tmp_path), result.image())
+
+
+DIVIDES = """#version 330 core
+out vec4 frag_color;
+void main() {
+    int k = int(gl_FragCoord.x) % 4;
+    frag_color = vec4(float(8 / k) / 8.0, 0.0, 0.0, 1.0);
+}
+"""
+
+
+def test_the_check_finds_the_division_by_zero_on_every_fourth_column(tmp_path):
+    """A shader dividing by int(gl_FragCoord.x) % 4 divides by zero exactly on the fragments whose x is a
+    multiple of 4: the check's answer names that line and rule, those fragments' count and some of them."""
+    import pipeline as pl
+
+    (tmp_path / "div.frag").write_text(DIVIDES)
+    (tmp_path / "s.toml").write_text('[camera]\neye = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\n'
+                                     '[[objects]]\nname = "box"\nmesh = "cube"\nfragment_shader = "div.frag"\n')
+    frame = pl.render(tmp_path / "s.toml", size=(24, 16), trace=True)
+    client = TestClient(create_app(frame, TOKEN), headers={"X-Pipeline-Token": TOKEN})
+    (finding,) = get(client, "/api/objects/0/check")["findings"]
+    xs = np.concatenate([s.fragments.x if s.fragments.helper is None else s.fragments.x[~s.fragments.helper]
+                         for s in frame.objects[0].trace.shaded_fragments])
+    assert (finding["rule"], finding["line"]) == ("integer division by zero", 5)
+    assert finding["count"] == int((xs % 4 == 0).sum()) > 0
+    assert finding["examples"] and all(x % 4 == 0 for x, _ in finding["examples"])
+    assert finding["text"].startswith(f"{tmp_path / 'div.frag'}:5: integer division by zero")
+    assert "object 1 does not exist" in client.get("/api/objects/1/check").json()["error"]
