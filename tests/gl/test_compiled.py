@@ -294,3 +294,36 @@ def test_draws_fused_by_bands_are_the_same_bits_as_the_numpy_stages(case):
     assert np.array_equal(color_a, color_b)
     assert np.array_equal(depth_a, depth_b)
     assert counts_a == counts_b
+
+
+COLOR_PROGRAM = Program("in vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = pos; v_col = col; }",
+                        "in vec4 v_col;\nout vec4 c;\nvoid main() { c = v_col; }")
+MASKS = [(True,) * 4] + [tuple(c != k for c in range(4)) for k in range(4)]
+
+
+@pytest.mark.parametrize("blend", [None, Blend()], ids=["replace", "blend"])
+@pytest.mark.parametrize("mask", MASKS, ids=lambda m: "".join("rgba"[c] if on else "-" for c, on in enumerate(m)))
+def test_each_colour_mask_with_and_without_blending_through_the_bands(mask, blend):
+    """Overlapping triangles on the band path under every mask with one channel off, and none: both engines'
+    bits equal, each within one step of llvmpipe, a masked channel left at its cleared value."""
+    from pipeline.reference.draw import reference_draw
+
+    rng = np.random.default_rng(31)
+    n = 6
+    pos = np.concatenate([rng.uniform(-1.2, 1.2, (3 * n, 2)), np.repeat(rng.uniform(-0.5, 0.5, n), 3)[:, None],
+                          np.ones((3 * n, 1))], 1).astype(np.float32)
+    attributes = {"pos": pos, "col": rng.uniform(0, 1, (3 * n, 4)).astype(np.float32)}
+    state = RenderState(depth_test=None, cull="none", blend=blend, color_mask=mask)
+    clear = (0.1, 0.2, 0.3, 0.4)
+    frames = []
+    for name in ("numpy", "compiled"):
+        fb = Framebuffer(32, 24)
+        fb.clear(clear)
+        out = draw(fb, COLOR_PROGRAM, attributes, state=state, engine=name)
+        assert out.chain.bands == (name == "compiled")
+        frames.append(fb.color.copy())
+    assert np.array_equal(frames[0], frames[1])
+    ref = reference_draw((32, 24), COLOR_PROGRAM, attributes, state=state, clear_color=clear)
+    assert np.abs(frames[1].astype(int) - ref.color).max() <= 1
+    for c in range(4):
+        assert np.all(frames[1][..., c] == round(clear[c] * 255)) != mask[c]
