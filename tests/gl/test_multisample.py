@@ -155,8 +155,16 @@ PER_SAMPLE_FS = {
                         "void main() { c = v_col; gl_SampleMask[0] = int(v_col.r * 16.0); }"),
     "mask_in": ("#version 400\nin vec4 v_col;\nout vec4 c;\n"
                 "void main() { c = vec4(v_col.rgb, float(gl_SampleMaskIn[0]) / 16.0); }"),
+    # A sample input after one that is not (declared and named first): only the sample one moves.
+    "sample_input_second": ("#version 400\nin vec4 a_centre;\nsample in vec4 v_col;\nout vec4 c;\n"
+                            "void main() { c = vec4(v_col.rg, a_centre.b, v_col.a); }"),
 }
 SAMPLE_VS = "#version 400\nin vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid main() { gl_Position = pos; v_col = col; }"
+SAMPLE_VS_OF = {
+    "sample_input": SAMPLE_VS.replace("out vec4", "sample out vec4"),
+    "sample_input_second": ("#version 400\nin vec4 pos;\nin vec4 col;\nout vec4 a_centre;\nsample out vec4 v_col;\n"
+                            "void main() { gl_Position = pos; a_centre = col.abgr; v_col = col; }"),
+}
 
 
 @pytest.mark.parametrize("shading", [None, 0.25, 0.5, 1.0], ids=lambda v: f"min_sample_shading={v}")
@@ -167,7 +175,7 @@ def test_per_sample_shading_and_sample_masks_match_llvmpipe(shader, shading, rng
     data = layers(rng)
     data["pos"] = data["pos"] * rng.uniform(0.5, 2.0, (len(data["pos"]), 1)).astype(np.float32)
     state = RenderState(cull="none", min_sample_shading=shading)
-    vs = SAMPLE_VS.replace("out vec4", "sample out vec4") if shader == "sample_input" else SAMPLE_VS
+    vs = SAMPLE_VS_OF.get(shader, SAMPLE_VS)
     fb, ref, resolved = both([DrawCall(Program(vs, PER_SAMPLE_FS[shader]), data, state=state)])
     assert_identical(fb, ref, resolved)
 
