@@ -33,6 +33,7 @@ def test_polygon_mode_lines_run_in_gls_order(program):
 
 def test_a_draw_reports_its_engines_and_why(program, monkeypatch):
     monkeypatch.delenv("PIPELINE_SHADER_ENGINE", raising=False)
+    monkeypatch.delenv("PIPELINE_ENGINE", raising=False)
     fb = Framebuffer(8, 8)
     chain = draw(fb, program, TRIANGLE, engine="numpy").chain
     assert (chain.engine, chain.engine_reason) == ("numpy", "asked for (engine=numpy)")
