@@ -18,6 +18,10 @@ triangle covers it and the sample mask keeps it:
 (inverted: the others), as Mesa's state tracker makes it (st_atom_msaa.c);
 alpha-to-coverage keeps sample s where the fragment's alpha > s / 4, as
 gallivm's lp_build_sample_alpha_to_coverage does.
+
+Lines are llvmpipe's rectangles then (:func:`pipeline.gl.stages.setup.rectangular_quads`),
+tested the same way, but only in the 64x64 tiles their bounding box, rounded
+as for pixel centres, bins them into (:func:`binned_spans`).
 """
 
 from __future__ import annotations
