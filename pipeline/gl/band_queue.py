@@ -127,8 +127,8 @@ class BandQueue:
         with self._cond:
             item = (piece, kind, self._sequence, band, contextvars.copy_context().run, task)
             self._sequence += 1
-            if self._failed is not None and item[:3] > self._failed[0]:
-                return                          # after the error: never run
+            if self._closed or self._failed is not None and item[:3] > self._failed[0]:
+                return                          # after the error (or Ctrl-C): never run
             self._open[piece] = self._open.get(piece, 0) + 1
             if kind == 1 and piece > self._unsealed:
                 self._staged.setdefault(piece, []).append(item)
@@ -155,7 +155,7 @@ class BandQueue:
             while self._unsealed in self._sealed:
                 self._unsealed += 1
                 for item in self._staged.pop(self._unsealed, ()):    # every piece before it now sealed
-                    if self._failed is None or item[:3] < self._failed[0]:
+                    if not self._closed and (self._failed is None or item[:3] < self._failed[0]):
                         self._enqueue(item)
             self._cond.notify_all()
 
