@@ -315,6 +315,19 @@ def not_compiled(state: RenderState, depth_format: str = "depth32f",
     return None
 
 
+def sample_shading(state: RenderState, samples: int) -> bool:
+    """Whether GL_SAMPLE_SHADING runs the fragment shader per sample into a framebuffer of ``samples``:
+    glMinSampleShading's fraction of them is more than one."""
+    return state.min_sample_shading is not None and bool(np.ceil(np.float32(state.min_sample_shading) * samples) > 1)
+
+
+def shades_per_sample(state: RenderState, program: Program, samples: int) -> bool:
+    """Whether the fragment shader runs once per sample (else once per pixel) into a framebuffer of
+    ``samples`` (0: one): multisampling on and :func:`sample_shading`, or a shader reading gl_SampleID or
+    gl_SamplePosition, or with ``sample`` inputs."""
+    return bool(samples) and state.multisample and (sample_shading(state, samples) or program.shades_per_sample)
+
+
 def build_chain(mode: str, state: RenderState, program: Program, engine: str | None = None,
                 trace: bool = False, pixels: int = 0, primitives: int = 0, depth_format: str = "depth32f",
                 color_formats: tuple[str, ...] = ("rgba8",), samples: int = 0) -> Chain:
@@ -355,10 +368,10 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
     if not early_z:
         shading.reverse()
     # Fused by bands: no records between the per-fragment stages (so not traced), triangles as they are set
-    # up here (not polygon mode's lines and points, nor points with gl_PointCoord), no 2x2 quads, one
-    # sample per pixel.
+    # up here (not polygon mode's lines and points, nor points with gl_PointCoord), no 2x2 quads, the shader
+    # once per pixel (multisampled: pipeline.gl.compiled.bands_ms).
     bands = (chosen == "compiled" and not trace and mode == "triangles" and state.polygon_mode == "fill"
-             and not needs_quads(program.fragment) and not samples)
+             and not needs_quads(program.fragment) and not shades_per_sample(state, program, samples))
     return Chain(primitive_stages, early_z,
                  (("rasterise", "coverage"), ("interpolate", "fragments"), *shading, ("blend + write", "")),
                  chosen, reason, ops, shader_engine, shader_reason, bands)

@@ -26,7 +26,7 @@ from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field, replace
 from functools import partial
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -39,6 +39,8 @@ from pipeline.gl.chain import (
     build_chain,
     choose_shader_engine,
     clip_counts,
+    sample_shading,
+    shades_per_sample,
     vertex_ops,
 )
 from pipeline.gl.framebuffer import Framebuffer
@@ -47,8 +49,10 @@ from pipeline.gl.stages import records as r
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
-from pipeline.gl.stages.interpolate import interpolate, value_layout, with_planes
+from pipeline.gl.stages.interpolate import Column, interpolate, value_layout, with_planes
 from pipeline.gl.stages.multisample import (
+    ROW_REACH,
+    SAMPLES,
     SampleRows,
     SampleSpans,
     alpha_coverage,
@@ -358,7 +362,7 @@ def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace,
                          or _split(rasterised))
     depth = trace or tested or "gl_FragCoord" in program.fragment.interface.inputs   # something reads window z
     if chain.bands:
-        _draw_bands(work, rasterised, bounds, interpolation, depth)
+        (_draw_sample_bands if fb.samples else _draw_bands)(work, rasterised, bounds, interpolation, depth)
     else:
         _draw_chunks(work, rasterised, bounds, interpolation, depth)
     fb.write_images()                      # into the textures whose images are attached (render to texture)
@@ -378,7 +382,7 @@ def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tu
     """The per-fragment stages chunk by chunk (a chunk of fragments at a time through each stage): the
     traced draws', and the untraced ones' that the screen-band kernels do not take."""
     fb, state, program, trace = work.fb, work.state, work.program, work.trace
-    chunks = _chunks(rasterised, bounds)
+    chunks = _chunks(rasterised, bounds, ROW_REACH if fb.samples and state.multisample else 0)
     parallel = not trace and len(chunks) > 1
     ahead = WORKERS if parallel else 0
     with _worker_pool() if parallel else nullcontext() as pool:
@@ -678,52 +682,19 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
     if len(tris.primitive_id) == 0 or x1b <= x0b or y1b <= y0b:
         return
     fb, state, out = work.fb, work.state, work.out
-    fixed, window = tris.pos_fixed, np.ascontiguousarray(tris.pos_window, np.float32)
+    fixed = tris.pos_fixed
+    layout, perspective, vary, inv_w, window, offset, func, lo_z, hi_z, factors, equations, mask, col_bounds = \
+        _band_inputs(state, tris, interpolation, bounds)
     with out.timed("bin"):
         edges = fused.bands(y0b, y1b, x1b - x0b, CHUNK_FRAGMENTS)
         start, order = fused.bin_triangles(fixed, window, edges)
-    layout = value_layout(tris, interpolation)
-    columns = sum(c.width for c in layout)
-    perspective = np.zeros(columns, np.bool_)
-    for c in layout:
-        perspective[c.start - 2:c.start - 2 + c.width] = c.perspective
-    count = len(tris.primitive_id)
-    parts = [tris.varyings[c.name].reshape(count, 3, c.width) for c in layout]     # as vertex_values takes them
-    vary = (np.zeros((count, 3, 0), np.float32) if not parts else np.ascontiguousarray(parts[0], np.float32)
-            if len(parts) == 1 else np.concatenate(parts, axis=2, dtype=np.float32))
-    inv_w = np.ascontiguousarray(tris.inv_w, np.float32)
-    func = -1 if state.depth_test is None else fused.DEPTH_FUNC_CODES[state.depth_test]
+    columns = len(perspective)
     early, late = (func, -1) if work.early_z else (-1, func)
-    lo_z, hi_z = (np.float32(v) for v in sorted(state.depth_range))
-    offset = tris.depth_offset if tris.depth_offset is not None else np.zeros(0, np.float32)
     b = state.blend
-    factors = np.array([fused.BLEND_FACTOR_CODES[f] for f in (b.src_rgb, b.dst_rgb, b.src_alpha, b.dst_alpha)]
-                       if b else [0] * 4, np.int64)
-    equations = np.array([fused.BLEND_EQUATION_CODES[b.equation_rgb], fused.BLEND_EQUATION_CODES[b.equation_alpha]]
-                         if b else [0, 0], np.int64)
     flat_depth, frame = fb.depth.reshape(-1), fb.color.reshape(-1, 4)
     ox, oy, width = fb.origin[0], fb.origin[1], fb.width
-    col_bounds = np.array([x0b, x1b], np.int64)
     no_keep = np.zeros(0, np.bool_)
-    mask = np.array(state.color_mask, np.bool_)
-    # A triangle's part of a band fits the buffers; each thread keeps one set of them (a free list), so that
-    # no band pays for fresh pages.
-    capacity = max(CHUNK_FRAGMENTS, int(np.diff(edges).max()) * (x1b - x0b))
-    free: deque[tuple[np.ndarray, ...]] = deque()
-
-    def buffers() -> tuple[np.ndarray, ...]:
-        return (np.empty((int(np.diff(edges).max()), 2), np.int64), np.empty(9, np.int64),
-                np.empty((3, columns + 2)), np.empty(capacity, np.int32), np.empty(capacity, np.int32), np.empty(capacity, np.int64),
-                np.empty(capacity, np.float32), np.empty(capacity, np.float32),
-                np.empty((capacity, columns), np.float32), np.empty(capacity, np.bool_),
-                np.empty(capacity, tris.primitive_id.dtype))
-
-    def band(k: int) -> tuple[int, int]:
-        scratch = free.pop() if free else buffers()
-        try:
-            return run_band(k, scratch)
-        finally:
-            free.append(scratch)
+    buffers = partial(_band_buffers, edges, bounds, columns, tris.primitive_id.dtype)
 
     def run_band(k: int, scratch: tuple[np.ndarray, ...]) -> tuple[int, int]:
         y0, y1 = int(edges[k]), int(edges[k + 1])
@@ -740,14 +711,8 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
                 shaded += n
                 if n == 0:
                     continue
-                varyings = {}
-                for c in layout:
-                    v = table[:n] if len(layout) == 1 else np.ascontiguousarray(table[:n, c.start - 2:c.start - 2 + c.width])
-                    varyings[c.name] = v.reshape((n,) + c.shape).astype(c.dtype, copy=False)
-                for name, provoking in tris.provoking.items():
-                    varyings[name] = provoking[t[:n]]
                 fragments = r.Fragments(x[:n], y[:n], z[:n] if depth else None, oow[:n], facing[:n],
-                                        primitive_id[:n], varyings)
+                                        primitive_id[:n], _band_varyings(table, t, n, layout, tris))
             with out.timed("fragment shader"):
                 result = shade_fragments(fragments, work.program.fragment, work.uniforms, work.gl_primitive_id,
                                          work.engine)
@@ -758,6 +723,174 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
                                   late, state.depth_write, lo_z, hi_z, flat_depth, frame, width, ox, oy, mask,
                                   b is not None, factors, equations)
         return covered, shaded
+
+    _run_bands(work, edges, start, buffers, run_band)
+
+
+def _draw_sample_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
+                       interpolation: Mapping[str, str], depth: bool) -> None:
+    """:func:`_draw_bands` into a multisampled framebuffer (:mod:`pipeline.gl.compiled.bands_ms`), the shader
+    once per pixel: each band rasterised at the 4 samples, the early depth test at each covered sample and
+    the inputs interpolated (``centroid`` ones at the centroid) by one kernel, shaded with the mask of
+    covered samples (gl_SampleMaskIn), then each sample the masks keep tested, blended and written in the
+    sample buffer by another; with GL_MULTISAMPLE off, rasterised as one sample (``bands.band_fragments``)."""
+    from pipeline.gl.compiled import bands as fused
+    from pipeline.gl.compiled import bands_ms
+
+    x0b, y0b, x1b, y1b = bounds
+    if len(tris.primitive_id) == 0 or x1b <= x0b or y1b <= y0b:
+        return
+    fb, state, out, multisample = work.fb, work.state, work.out, work.state.multisample
+    fixed = tris.pos_fixed
+    layout, perspective, vary, inv_w, window, offset, func, lo_z, hi_z, factors, equations, mask, col_bounds = \
+        _band_inputs(state, tris, interpolation, bounds)
+    with out.timed("bin"):
+        edges = fused.bands(y0b, y1b, x1b - x0b, CHUNK_FRAGMENTS)
+        start, order = fused.bin_triangles(bands_ms.reach_grid(fixed) if multisample else fixed, window, edges)
+    early, late = (func, -1) if work.early_z else (-1, func)
+    centroid = np.zeros(len(perspective), np.bool_)
+    for c in layout:
+        centroid[c.start - 2:c.start - 2 + c.width] = c.name in work.program.centroid
+    samples = state_mask(state.sample_mask, state.sample_coverage)
+    buffer = fb.sample_buffer
+    flat_depth, frame, width = buffer.depth.reshape(-1), buffer.color.reshape(-1, 4), buffer.width
+    ox, oy = fb.origin
+    no_keep, no_mask = np.zeros(0, np.bool_), np.zeros(0, np.int64)
+    no_cover, no_depths = np.zeros(0, np.uint8), np.zeros((0, SAMPLES), np.float32)     # GL_MULTISAMPLE off
+
+    def buffers() -> tuple[np.ndarray, ...]:
+        one = _band_buffers(edges, bounds, len(perspective), tris.primitive_id.dtype)
+        if not multisample:
+            return one
+        rows, capacity = one[0].shape[0], one[3].shape[0]
+        return (np.empty((rows, SAMPLES + 1, 2), np.int64), np.empty((SAMPLES, 9), np.int64),
+                np.empty((1, 3, 2), np.int64), *one[2:], np.empty(capacity, np.uint8), np.empty(capacity, np.uint8),
+                np.empty((capacity, SAMPLES), np.float32))
+
+    def run_band(k: int, scratch: tuple[np.ndarray, ...]) -> tuple[int, int]:
+        y0, y1 = int(edges[k]), int(edges[k + 1])
+        x, y, t, z, oow, table, facing, primitive_id = scratch[4:12] if multisample else scratch[3:]
+        cover, passed, sample_z = scratch[12:] if multisample else (no_cover, no_cover, no_depths)
+        mine = order[start[k]:start[k + 1]]
+        position = covered = shaded = 0
+        while position < len(mine):
+            with out.timed("rasterise + interpolate"):
+                if multisample:
+                    position, n, count = bands_ms.band_sample_fragments(
+                        mine, position, fixed, window, inv_w, vary, perspective, centroid, depth, offset,
+                        tris.front_facing, tris.primitive_id, col_bounds, y0, y1, early, state.depth_write, lo_z,
+                        hi_z, samples, flat_depth, width, ox, oy, *scratch)
+                else:
+                    position, n, count = fused.band_fragments(
+                        mine, position, fixed, window, inv_w, vary, perspective, depth, offset, tris.front_facing,
+                        tris.primitive_id, col_bounds, y0, y1, -1, False, lo_z, hi_z, flat_depth, width, ox, oy,
+                        *scratch)
+                covered += count
+                shaded += n
+                if n == 0:
+                    continue
+                fragments = r.Fragments(x[:n], y[:n], z[:n] if depth else None, oow[:n], facing[:n],
+                                        primitive_id[:n], _band_varyings(table, t, n, layout, tris),
+                                        sample_mask=cover[:n] if multisample else None)
+            with out.timed("fragment shader"):
+                result = shade_fragments(fragments, work.program.fragment, work.uniforms, work.gl_primitive_id,
+                                         work.engine)
+            with out.timed("blend + write"):
+                keep = ~result.discarded if result.discarded.any() else no_keep
+                bands_ms.band_sample_writes(
+                    x[:n], y[:n], np.ascontiguousarray(result.color, np.float32), keep,
+                    z[:n] if result.depth is None else np.ascontiguousarray(result.depth, np.float32), sample_z[:n],
+                    cover[:n], passed[:n], multisample, work.early_z, late, state.depth_write, lo_z, hi_z,
+                    work.writes_depth, flat_depth, frame, width, ox, oy, samples, state.alpha_to_coverage,
+                    state.alpha_to_one, no_mask if result.sample_mask is None else result.sample_mask, mask,
+                    state.blend is not None, factors, equations)
+        return covered, shaded
+
+    _run_bands(work, edges, start, buffers, run_band)
+
+
+class _BandInputs(NamedTuple):
+    """What the screen-band kernels take of a draw's triangles and state (:mod:`pipeline.gl.compiled.bands`)."""
+
+    layout: list[Column]            # the varyings' columns (interpolate.value_layout)
+    perspective: np.ndarray         # (V,) bool: each column is perspective-correct
+    vary: np.ndarray                # (T, 3, V) float32 the varyings' components, as vertex_values takes them
+    inv_w: np.ndarray               # (T, 3) float32
+    window: np.ndarray              # (T, 3, 3) float32 window positions
+    offset: np.ndarray              # (T,) float32 polygon offset, or empty
+    func: int                       # the depth test's code (-1: none)
+    lo_z: np.float32                # the depth range, in order
+    hi_z: np.float32
+    factors: np.ndarray             # (4,) int64 blend factors' codes (src_rgb, dst_rgb, src_alpha, dst_alpha)
+    equations: np.ndarray           # (2,) int64 blend equations' codes (rgb, alpha)
+    mask: np.ndarray                # (4,) bool the colour mask
+    col_bounds: np.ndarray          # (2,) int64 the columns drawn, [x0, x1)
+
+
+def _band_inputs(state: RenderState, tris: r.WindowPrimitives, interpolation: Mapping[str, str],
+                 bounds: tuple[int, int, int, int]) -> _BandInputs:
+    from pipeline.gl.compiled import bands as fused
+
+    layout = value_layout(tris, interpolation)
+    columns = sum(c.width for c in layout)
+    perspective = np.zeros(columns, np.bool_)
+    for c in layout:
+        perspective[c.start - 2:c.start - 2 + c.width] = c.perspective
+    count = len(tris.primitive_id)
+    parts = [tris.varyings[c.name].reshape(count, 3, c.width) for c in layout]     # as vertex_values takes them
+    vary = (np.zeros((count, 3, 0), np.float32) if not parts else np.ascontiguousarray(parts[0], np.float32)
+            if len(parts) == 1 else np.concatenate(parts, axis=2, dtype=np.float32))
+    func = -1 if state.depth_test is None else fused.DEPTH_FUNC_CODES[state.depth_test]
+    lo_z, hi_z = (np.float32(v) for v in sorted(state.depth_range))
+    offset = tris.depth_offset if tris.depth_offset is not None else np.zeros(0, np.float32)
+    b = state.blend
+    factors = np.array([fused.BLEND_FACTOR_CODES[f] for f in (b.src_rgb, b.dst_rgb, b.src_alpha, b.dst_alpha)]
+                       if b else [0] * 4, np.int64)
+    equations = np.array([fused.BLEND_EQUATION_CODES[b.equation_rgb], fused.BLEND_EQUATION_CODES[b.equation_alpha]]
+                         if b else [0, 0], np.int64)
+    return _BandInputs(layout, perspective, vary, np.ascontiguousarray(tris.inv_w, np.float32),
+                       np.ascontiguousarray(tris.pos_window, np.float32), offset, func, lo_z, hi_z, factors, equations,
+                       np.array(state.color_mask, np.bool_), np.array([bounds[0], bounds[2]], np.int64))
+
+
+def _band_buffers(edges: np.ndarray, bounds: tuple[int, int, int, int], columns: int,
+                  primitive_dtype: np.dtype) -> tuple[np.ndarray, ...]:
+    """The scratch and fragment buffers ``bands.band_fragments`` takes after its inputs, for bands ``edges`` of
+    ``bounds``: any triangle's part of a band fits them."""
+    rows = int(np.diff(edges).max())
+    capacity = max(CHUNK_FRAGMENTS, rows * (bounds[2] - bounds[0]))
+    return (np.empty((rows, 2), np.int64), np.empty(9, np.int64), np.empty((3, columns + 2)),
+            np.empty(capacity, np.int32), np.empty(capacity, np.int32), np.empty(capacity, np.int64),
+            np.empty(capacity, np.float32), np.empty(capacity, np.float32), np.empty((capacity, columns), np.float32),
+            np.empty(capacity, np.bool_), np.empty(capacity, primitive_dtype))
+
+
+def _band_varyings(table: np.ndarray, t: np.ndarray, n: int, layout: list[Column],
+                   tris: r.WindowPrimitives) -> dict[str, np.ndarray]:
+    """The varyings of a band kernel's first ``n`` fragments (of triangles ``t``) from its value ``table``."""
+    varyings = {}
+    for c in layout:
+        v = table[:n] if len(layout) == 1 else np.ascontiguousarray(table[:n, c.start - 2:c.start - 2 + c.width])
+        varyings[c.name] = v.reshape((n,) + c.shape).astype(c.dtype, copy=False)
+    for name, provoking in tris.provoking.items():
+        varyings[name] = provoking[t[:n]]
+    return varyings
+
+
+def _run_bands(work: _FragmentWork, edges: np.ndarray, start: np.ndarray,
+               buffers: Callable[[], tuple[np.ndarray, ...]],
+               run_band: Callable[[int, tuple[np.ndarray, ...]], tuple[int, int]]) -> None:
+    """Each band k with triangles (start[k] < start[k + 1]) as a task ``run_band(k, scratch)`` -> (fragments
+    covered, shaded) in the worker threads, side by side; each thread keeps one set of ``buffers()`` (a free
+    list), so that no band pays for fresh pages."""
+    free: deque[tuple[np.ndarray, ...]] = deque()
+
+    def band(k: int) -> tuple[int, int]:
+        scratch = free.pop() if free else buffers()
+        try:
+            return run_band(k, scratch)
+        finally:
+            free.append(scratch)
 
     tasks = [k for k in range(len(edges) - 1) if start[k + 1] > start[k]]
     with _worker_pool() if len(tasks) > 1 and WORKERS > 1 else nullcontext() as pool:
@@ -857,18 +990,17 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
 
 def _per_sample(fb: Framebuffer, state: RenderState, program: Program) -> frozenset[str] | None:
     """Into a multisampled framebuffer: the varyings interpolated at each sample when the fragment shader
-    runs once per sample (GL_SAMPLE_SHADING with glMinSampleShading above 1/4: all of them; a shader reading
-    gl_SampleID or gl_SamplePosition, or with ``sample`` inputs: those); None when it runs once per pixel."""
-    if not (fb.samples and state.multisample):
+    runs once per sample (:func:`~pipeline.gl.chain.shades_per_sample`; glMinSampleShading above 1/4: all of
+    them; a shader reading gl_SampleID or gl_SamplePosition, or with ``sample`` inputs: those); None when it
+    runs once per pixel."""
+    if not shades_per_sample(state, program, fb.samples):
         return None
-    if state.min_sample_shading is not None and np.ceil(np.float32(state.min_sample_shading) * fb.samples) > 1:
+    if sample_shading(state, fb.samples):
         return frozenset(name for name, how in program.interpolation.items() if how != "flat")
-    if program.shades_per_sample:
-        if needs_quads(program.fragment):
-            raise InputError("a fragment shader run per sample (gl_SampleID, gl_SamplePosition, sample inputs or "
-                             "min_sample_shading) that takes derivatives is not modelled here")
-        return program.sample_inputs
-    return None
+    if needs_quads(program.fragment):
+        raise InputError("a fragment shader run per sample (gl_SampleID, gl_SamplePosition, sample inputs or "
+                         "min_sample_shading) that takes derivatives is not modelled here")
+    return program.sample_inputs
 
 
 def _chunk(lo: int, coverage: r.Coverage | None, fragments: r.Fragments, shaded_coverage: r.Coverage,
@@ -896,12 +1028,14 @@ def _chunk(lo: int, coverage: r.Coverage | None, fragments: r.Fragments, shaded_
     return _Chunk(lo, coverage, out, centroid=inputs)
 
 
-def _chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list[tuple[int, int, int, int]]:
+def _chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
+            reach: int = 0) -> list[tuple[int, int, int, int]]:
     """Pieces of the work of about CHUNK_FRAGMENTS pixels each: (first, end triangle, first, end row).
 
     Runs of small triangles go together, all rows; a triangle that alone covers
     more is cut into bands of rows, so that memory is set by the chunk and not
-    by the size of any triangle. A triangle covers at most its area plus its
+    by the size of any triangle: the rows its pixel centres cover, and those its
+    samples cover, ``reach`` (1/256 pixels) further up and down (multisampled). A triangle covers at most its area plus its
     bounding box's half-perimeter (and one) pixels, and at most its bounding
     box within ``bounds``: close for small triangles as well as large ones.
 
@@ -916,8 +1050,8 @@ def _chunks(tris: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list
     x0b, y0b, x1b, y1b = bounds
     x, y = tris.pos_fixed[..., 0], tris.pos_fixed[..., 1]
     cols = np.clip(x.max(1) // ONE + 1, x0b, x1b) - np.clip(-((-x.min(1)) // ONE), x0b, x1b)
-    row_lo = np.clip(-((-y.min(1)) // ONE), y0b, y1b)
-    row_hi = np.clip(y.max(1) // ONE + 1, y0b, y1b)
+    row_lo = np.clip(-((reach - y.min(1)) // ONE), y0b, y1b)
+    row_hi = np.clip((y.max(1) + reach) // ONE + 1, y0b, y1b)
     box = np.maximum(cols, 0) * np.maximum(row_hi - row_lo, 0)
     area = np.abs(signed_area(tris.pos_fixed)) // (2 * ONE * ONE) + (x.max(1) - x.min(1) + y.max(1) - y.min(1)) // ONE + 2
     estimate = np.minimum(area, box + 1)

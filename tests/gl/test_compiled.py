@@ -11,6 +11,7 @@ thousands).
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -288,6 +289,49 @@ def test_draws_fused_by_bands_are_the_same_bits_as_the_numpy_stages(case):
             fb.clear((0.1, 0.2, 0.3, 0.6))
             fb.depth[:] = np.linspace(0, 1, fb.depth.size, dtype=np.float32).reshape(fb.depth.shape)
             out = draw(fb, FUSED_PROGRAMS[name], attributes, mode="triangles", state=state, engine=engine_name)
+            images.append((fb.color.copy(), fb.depth.view(np.uint32).copy(), dict(out.counts)))
+            assert (engine_name == "compiled") == out.chain.bands
+    (color_a, depth_a, counts_a), (color_b, depth_b, counts_b) = images
+    assert np.array_equal(color_a, color_b)
+    assert np.array_equal(depth_a, depth_b)
+    assert counts_a == counts_b
+
+
+# The same into a multisampled framebuffer (pipeline.gl.compiled.bands_ms): the fused draws above with centroid
+# inputs (perspective-correct and noperspective), gl_SampleMaskIn read and gl_SampleMask written, the sample
+# mask, sample coverage, alpha-to-coverage and alpha-to-one, and GL_MULTISAMPLE off.
+MS_FRAGMENT = FRAGMENT.replace("#version 330 core", "#version 400")
+MS_SOURCES = {
+    "early": (VERTEX, LATE["early"]),
+    "discard": (VERTEX, LATE["discard"]),
+    "frag-depth": (VERTEX, LATE["frag-depth"]),
+    "centroid": (VERTEX.replace("out vec3 smooth_v;", "centroid out vec3 smooth_v;").replace(
+                     "noperspective out", "noperspective centroid out"),
+                 LATE["early"].replace("in vec3 smooth_v;", "centroid in vec3 smooth_v;").replace(
+                     "noperspective in", "noperspective centroid in")),
+    "sample-mask": (VERTEX.replace("#version 330 core", "#version 400"), MS_FRAGMENT.replace("{z}", "gl_FragCoord.z").replace(
+        "void main() {", "void main() {\n    gl_SampleMask[0] = int(smooth_v.y * 16.0) ^ gl_SampleMaskIn[0];")),
+}
+MS_PROGRAMS = {name: Program(*sources) for name, sources in MS_SOURCES.items()}
+
+
+@fuzz
+@given(fused_draws(), st.sampled_from(sorted(MS_PROGRAMS)), st.one_of(st.none(), st.integers(0, 15)),
+       st.one_of(st.none(), st.tuples(st.floats(0, 1), st.booleans())), st.booleans(), st.booleans(),
+       st.sampled_from([True, True, True, False]))
+def test_multisampled_draws_fused_by_bands_are_the_same_bits_as_the_numpy_stages(case, name, sample_mask, coverage,
+                                                                                 to_coverage, to_one, multisample):
+    _, attributes, state, chunk, origin = case
+    state = replace(state, sample_mask=sample_mask, sample_coverage=coverage, alpha_to_coverage=to_coverage,
+                    alpha_to_one=to_one, multisample=multisample)
+    images = []
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(pipeline.gl.draw, "CHUNK_FRAGMENTS", chunk)        # one band, or bands of two rows
+        for engine_name in ("numpy", "compiled"):
+            fb = Framebuffer(32, 32, origin=origin, samples=4)
+            fb.clear((0.1, 0.2, 0.3, 0.6))
+            fb.depth[:] = np.linspace(0, 1, fb.depth.size, dtype=np.float32).reshape(fb.depth.shape)
+            out = draw(fb, MS_PROGRAMS[name], attributes, mode="triangles", state=state, engine=engine_name)
             images.append((fb.color.copy(), fb.depth.view(np.uint32).copy(), dict(out.counts)))
             assert (engine_name == "compiled") == out.chain.bands
     (color_a, depth_a, counts_a), (color_b, depth_b, counts_b) = images

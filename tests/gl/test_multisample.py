@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import pipeline as pl
+import pipeline.gl.draw
 from pipeline.errors import InputError, InputTypeError
 from pipeline.gl.draw import DrawCall
 from pipeline.gl.framebuffer import MAX_SAMPLES, Framebuffer, to_unorm8
@@ -57,12 +58,13 @@ def layers(rng, n=12):
 
 
 def both(calls, depth_format="depth32f", clear_stencil=0, clear_depth=0.75):
+    """Ours and llvmpipe's samples and resolves of ``calls``, and whether each of our draws went through the
+    screen-band kernels (pipeline.gl.compiled.bands_ms)."""
     fb = Framebuffer(W, H, depth=depth_format, samples=4)
     fb.clear(CLEAR, clear_depth, stencil=clear_stencil)
-    for call in calls:
-        call.run(fb)
+    fused = [call.run(fb).chain.bands for call in calls]
     ref, resolved = reference_samples((W, H), calls, CLEAR, clear_depth, depth_format, clear_stencil, resolve=True)
-    return fb, ref, resolved
+    return fb, ref, resolved, fused
 
 
 def assert_identical(fb, ref, resolved):
@@ -106,27 +108,44 @@ STATES = {
 
 
 @pytest.mark.parametrize("name", STATES)
-def test_multisampled_draw_matches_llvmpipe_sample_by_sample(name, programs, rng):
+def test_multisampled_draw_matches_llvmpipe_sample_by_sample(name, programs, rng, pipeline_engine):
     calls = [DrawCall(programs["plain"], layers(rng), state=STATES[name])]
-    fb, ref, resolved = both(calls)
+    fb, ref, resolved, fused = both(calls)
     assert_identical(fb, ref, resolved)
+    assert fused == [pipeline_engine == "compiled"]           # the compiled engine's through the band kernels
     drawn = np.any(fb.color != to_unorm8(np.array(CLEAR)), -1)
     partly = np.count_nonzero(drawn.any(-1) & ~drawn.all(-1))
     assert partly > 20 or name == "multisample_off"      # edges: pixels with some samples covered, not all
 
 
+def test_triangles_cut_into_bands_keep_the_rows_only_their_samples_cover(programs, rng, monkeypatch, pipeline_engine):
+    """A triangle bigger than a chunk (or a band) is cut into rows: those its samples cover, which reach a row
+    past those of its pixel centres at the top and the bottom, not only the latter."""
+    monkeypatch.setattr(pipeline.gl.draw, "CHUNK_FRAGMENTS", 50)
+    # Window y 3.8 and 16.2: row 3's samples at y + 0.875 and row 16's at y + 0.125 covered, not their centres.
+    window = np.array([[1, 3.8], [27, 3.8], [14, 19], [1, 16.2], [14, 1], [27, 16.2]], np.float32)
+    pos = np.concatenate([window / [W / 2, H / 2] - 1, np.zeros((6, 1)), np.ones((6, 1))], 1).astype(np.float32)
+    wide = {"pos": pos, "col": rng.uniform(0, 1, (6, 4)).astype(np.float32)}
+    calls = [DrawCall(programs["plain"], data, state=RenderState(cull="none")) for data in (wide, layers(rng))]
+    fb, ref, resolved, fused = both(calls)
+    assert_identical(fb, ref, resolved)
+    assert fused == [pipeline_engine == "compiled"] * 2
+
+
 @pytest.mark.parametrize("program", ["discard", "depth", "derivative"])
-@pytest.mark.parametrize("depth_format", ["depth16", "depth32f_stencil8"])
-def test_late_tests_frag_depth_and_quads_match_llvmpipe(program, depth_format, programs, rng):
+@pytest.mark.parametrize("depth_format", ["depth16", "depth32f", "depth32f_stencil8"])
+def test_late_tests_frag_depth_and_quads_match_llvmpipe(program, depth_format, programs, rng, pipeline_engine):
     """A discarding shader, one writing gl_FragDepth (every sample takes it) and one with derivatives (2x2
-    quads, helpers where a pixel of the quad has no sample covered), into integer depth formats, with the
-    stencil test and polygon offset on the last."""
+    quads, helpers where a pixel of the quad has no sample covered), into float and integer depth formats,
+    with the stencil test and polygon offset on the last (the compiled engine's band kernels take the
+    first two into depth32f; the others run its NumPy stages)."""
     stencil = Stencil("notequal", 2, dppass="incr", dpfail="invert") if depth_format.endswith("stencil8") else None
     calls = [DrawCall(programs[program], layers(rng), state=RenderState(cull="none", stencil=stencil)),
              DrawCall(programs[program], layers(rng, 4),
                       state=RenderState(cull="none", stencil=stencil, polygon_offset=(1.0, 2.0)))]
-    fb, ref, resolved = both(calls, depth_format, clear_stencil=1)
+    fb, ref, resolved, fused = both(calls, depth_format, clear_stencil=1)
     assert_identical(fb, ref, resolved)
+    assert fused == [pipeline_engine == "compiled" and depth_format == "depth32f" and program != "derivative"] * 2
     if fb.stencil is not None:
         assert len(np.unique(fb.stencil)) > 2
 
@@ -134,14 +153,15 @@ def test_late_tests_frag_depth_and_quads_match_llvmpipe(program, depth_format, p
 @pytest.mark.parametrize("state", [RenderState(cull="none"), RenderState(cull="none", sample_mask=0b0110),
                                    RenderState(cull="none", alpha_to_coverage=True, sample_mask=0b1101)],
                          ids=["early_tests", "sample_mask", "late_tests"])
-def test_centroid_inputs_match_llvmpipe(state, programs, rng):
+def test_centroid_inputs_match_llvmpipe(state, programs, rng, pipeline_engine):
     """A ``centroid`` varying is interpolated at the first covered sample of a partly covered pixel (its
     difference from the same varying at the centre is drawn, scaled up), perspective-correct; covered
     means passing the sample mask, and an early depth test where there is one."""
     data = layers(rng)
     data["pos"] = data["pos"] * rng.uniform(0.5, 2.0, (len(data["pos"]), 1)).astype(np.float32)
-    fb, ref, resolved = both([DrawCall(programs["centroid"], data, state=state)])
+    fb, ref, resolved, fused = both([DrawCall(programs["centroid"], data, state=state)])
     assert_identical(fb, ref, resolved)
+    assert fused == [pipeline_engine == "compiled"]
 
 
 PER_SAMPLE_FS = {
@@ -161,20 +181,23 @@ SAMPLE_VS = "#version 400\nin vec4 pos;\nin vec4 col;\nout vec4 v_col;\nvoid mai
 
 @pytest.mark.parametrize("shading", [None, 0.25, 0.5, 1.0], ids=lambda v: f"min_sample_shading={v}")
 @pytest.mark.parametrize("shader", PER_SAMPLE_FS)
-def test_per_sample_shading_and_sample_masks_match_llvmpipe(shader, shading, rng):
+def test_per_sample_shading_and_sample_masks_match_llvmpipe(shader, shading, rng, pipeline_engine):
     """The shader once per sample where GL says (gl_SampleID, gl_SamplePosition, sample inputs,
-    glMinSampleShading), with gl_FragCoord at the sample, gl_SampleMaskIn, and gl_SampleMask written."""
+    glMinSampleShading), with gl_FragCoord at the sample, gl_SampleMaskIn, and gl_SampleMask written (once
+    per pixel, the compiled engine's band kernels; per sample, its NumPy stages)."""
     data = layers(rng)
     data["pos"] = data["pos"] * rng.uniform(0.5, 2.0, (len(data["pos"]), 1)).astype(np.float32)
     state = RenderState(cull="none", min_sample_shading=shading)
     vs = SAMPLE_VS.replace("out vec4", "sample out vec4") if shader == "sample_input" else SAMPLE_VS
-    fb, ref, resolved = both([DrawCall(Program(vs, PER_SAMPLE_FS[shader]), data, state=state)])
+    fb, ref, resolved, fused = both([DrawCall(Program(vs, PER_SAMPLE_FS[shader]), data, state=state)])
     assert_identical(fb, ref, resolved)
+    per_pixel = shader not in ("sample_id", "sample_input") and shading in (None, 0.25)
+    assert fused == [pipeline_engine == "compiled" and per_pixel]
 
 
 def test_points_into_a_multisampled_framebuffer_match_llvmpipe_and_lines_are_refused(programs, rng):
     state = RenderState(cull="none", point_size=3.0)
-    fb, ref, resolved = both([DrawCall(programs["plain"], layers(rng), mode="points", state=state)])
+    fb, ref, resolved, _ = both([DrawCall(programs["plain"], layers(rng), mode="points", state=state)])
     assert_identical(fb, ref, resolved)
     with pytest.raises(InputError, match="lines into a multisampled"):
         DrawCall(programs["plain"], layers(rng), mode="lines").run(Framebuffer(4, 4, samples=4))

@@ -128,9 +128,10 @@ def _span(e, y, col_lo, col_hi):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _planes(window, inv_w, vary, perspective, t, ccw, coef):  # pragma: no cover - compiled
-    """Triangle t's planes into coef (3, P) float64, as interpolate.triangle_planes sets them up in float32:
-    z, 1/w, then the varyings vary[t] (3, V) (times 1/w where perspective), vertices in llvmpipe's order."""
+def _planes(window, inv_w, vary, perspective, t, ccw, coef, pixel_offset):  # pragma: no cover - compiled
+    """Triangle t's planes into coef (3, P) float64, as interpolate.triangle_planes sets them up in float32 (from
+    ``pixel_offset``, float32): z, 1/w, then the varyings vary[t] (3, V) (times 1/w where perspective), vertices
+    in llvmpipe's order."""
     one = 1 if ccw else 0                      # wound counter-clockwise (y up): set up as (v1, v0, v2)
     order = (one, 1 - one, 2)
     x0, y0 = window[t, order[0], 0], window[t, order[0], 1]
@@ -140,8 +141,7 @@ def _planes(window, inv_w, vary, perspective, t, ccw, coef):  # pragma: no cover
     dx20, dy20 = x2 - x0, y2 - y0
     ooa = np.float32(1) / (dx01 * dy20 - dy01 * dx20)
     dx20, dy20, dx01, dy01 = dx20 * ooa, dy20 * ooa, dx01 * ooa, dy01 * ooa
-    half = np.float32(0.5)
-    xh, yh = x0 - half, y0 - half
+    xh, yh = x0 - pixel_offset, y0 - pixel_offset
     for p in range(coef.shape[1]):
         if p == 0:
             v0, v1, v2 = window[t, order[0], 2], window[t, order[1], 2], window[t, order[2], 2]
@@ -199,7 +199,7 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, nee
         if count == 0:
             continue
         covered += count
-        _planes(window, inv_w, vary, perspective, t, ccw, coef)
+        _planes(window, inv_w, vary, perspective, t, ccw, coef, np.float32(0.5))
         z_off = offset[t] if has_offset else np.float32(0)
         f_t = front_facing[t]
         q_t = primitive_id[t]

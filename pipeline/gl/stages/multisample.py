@@ -38,6 +38,8 @@ SAMPLES = 4
 SAMPLE_POSITIONS = ((0.375, 0.125), (0.875, 0.375), (0.125, 0.625), (0.625, 0.875))
 # The same on the 1/256 grid.
 FIXED_POSITIONS = np.array([[round(x * ONE), round(y * ONE)] for x, y in SAMPLE_POSITIONS], np.int64)
+# How far (1/256 pixels) the rows a triangle's samples cover reach past those of its pixel centres, up or down.
+ROW_REACH = int(np.abs(ONE // 2 - FIXED_POSITIONS[:, 1]).max())
 
 
 class SampleSpans(NamedTuple):
