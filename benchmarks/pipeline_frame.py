@@ -77,7 +77,9 @@ def gl_mesh(ctx, program: Program, attributes, faces, u) -> Iterator[moderngl.Ve
             obj.release()
 
 
-def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int, state: RenderState | None = None) -> float:
+def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int, state: RenderState | None = None,
+             timer=best_of) -> float:
+    """llvmpipe's frame of the mesh (clear, draw, glFinish): ``timer`` (timing.best_of or cpu_of) of ``repeat``."""
     with gl_mesh(ctx, program, attributes, faces, u) as vao, offscreen(ctx, size, depth=True) as fbo:
         _apply_state(ctx, state or RenderState(), size)
 
@@ -85,7 +87,7 @@ def gl_frame(ctx, program: Program, attributes, faces, u, size, repeat: int, sta
             fbo.clear(0, 0, 0, 1, depth=1.0)
             vao.render(moderngl.TRIANGLES)
             ctx.finish()
-        seconds = best_of(frame, repeat)
+        seconds = timer(frame, repeat)
         ctx.enable_only(0)
     return seconds
 

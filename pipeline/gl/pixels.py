@@ -29,6 +29,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from pipeline.errors import InputError, shown
+from pipeline.gl import compiled
 from pipeline.gl.draw import draw
 from pipeline.gl.framebuffer import COLOR_FORMATS, Framebuffer, converted_color
 from pipeline.gl.program import Program
@@ -158,6 +159,10 @@ def _resolve(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, in
         samples = src.color[of]                                     # (h, w, S, components)
         if COLOR_FORMATS[fmt][2] == "int":
             dst.attachments[0][at] = samples[:, :, 0].astype(dst.attachments[0].dtype)
+        elif fmt == out == "rgba8" and compiled.engine(None, dst.width * dst.height)[0] == "compiled":
+            from pipeline.gl.compiled.pixels import resolve_unorm8
+
+            resolve_unorm8(samples, dst.attachments[0][at])
         else:
             values = _as_float(samples, fmt)                       # (h, w, S, components) float32
             total = values[:, :, 0] + values[:, :, 1]               # 0 + the first sample: the first sample
