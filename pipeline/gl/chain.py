@@ -231,8 +231,9 @@ class Chain:
     ops: EngineOps = NUMPY_OPS         # those stages' functions, of the engine
     shader_engine: Engine = "numpy"      # of the fragment shader (choose_shader_engine)
     shader_engine_reason: str = "the shader executor"
-    # The per-fragment stages fused by screen bands (pipeline.gl.compiled.bands) instead of run chunk by chunk:
-    # an untraced draw of filled triangles on the compiled engine whose shader takes no derivatives.
+    # The per-fragment stages fused by screen bands (pipeline.gl.compiled.bands, multisampled bands_ms) instead
+    # of run chunk by chunk: an untraced draw of filled triangles on the compiled engine whose shader takes no
+    # derivatives and runs once per pixel.
     bands: bool = False
 
     @property
