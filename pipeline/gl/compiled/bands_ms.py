@@ -63,7 +63,7 @@ def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspecti
     float32, the sample buffer's (sample s of pixel (x, y) at (y - oy) * width + 4 (x - ox) + s); scratch
     spans (rows, 5, 2) and e (4, 9) int64, grid (1, 3, 2) int64. Each fragment gets cover_out, its covered
     samples (bit s: sample s), passed_out, those that passed the early test, and sample_z_out (cap, 4) the window
-    z at each sample (with need_z).
+    z at each sample (with need_z and no early test, for the test after the shader).
     """
     cap = x_out.shape[0]
     columns = table.shape[1]
@@ -76,6 +76,10 @@ def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspecti
     row_hi = np.empty(SAMPLES, np.int64)
     sample_z = np.zeros(SAMPLES, np.float32)
     z_row = np.empty(SAMPLES, np.float64)
+    c_row = np.empty(coef.shape[1], np.float64)
+    any_centroid = False
+    for c in range(centroid.shape[0]):
+        any_centroid = any_centroid or centroid[c]
     lo_s = np.empty(SAMPLES, np.int64)
     hi_s = np.empty(SAMPLES, np.int64)
     i = position
@@ -132,17 +136,25 @@ def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspecti
             r = y - y0
             py = np.float64(y)
             row = (y - oy) * width - SAMPLES * ox
+            all_lo, all_hi = spans[r, SAMPLES, 0], spans[r, SAMPLES, 1]     # the columns every sample covers
             for s in range(SAMPLES):                 # each row's part of each sample's z, and its span
                 z_row[s] = coef[2, 0] * (py + POSITION[s, 1])
                 lo_s[s] = spans[r, s, 0]
                 hi_s[s] = spans[r, s, 1]
+                all_lo = max(all_lo, lo_s[s])
+                all_hi = min(all_hi, hi_s[s])
+            cpy = py + 0.5
+            for c in range(columns + 2):             # each row's part of the planes at the pixel centre
+                c_row[c] = coef[2, c] * cpy
             for x in range(spans[r, SAMPLES, 0], spans[r, SAMPLES, 1] + 1):
-                cover = 0
-                for s in range(SAMPLES):
-                    if lo_s[s] <= x <= hi_s[s]:
-                        cover |= 1 << s
-                if cover == 0:
-                    continue
+                cover = (1 << SAMPLES) - 1
+                if x < all_lo or x > all_hi:
+                    cover = 0
+                    for s in range(SAMPLES):
+                        if lo_s[s] <= x <= hi_s[s]:
+                            cover |= 1 << s
+                    if cover == 0:
+                        continue
                 covered += 1
                 px = np.float64(x)
                 if need_z:
@@ -169,22 +181,26 @@ def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspecti
                         continue
                     kept = passed
                 # The centroid: the centre where all samples or none are kept, else the first kept sample.
-                cx, cy = px + 0.5, py + 0.5
-                if kept != 0 and kept != (1 << SAMPLES) - 1:
+                off_centre = any_centroid and kept != 0 and kept != (1 << SAMPLES) - 1
+                cpx = px + 0.5
+                cx, cy = cpx, cpy
+                if off_centre:
                     for s in range(SAMPLES - 1, -1, -1):
                         if (kept >> s) & 1:
                             cx, cy = px + POSITION[s, 0], py + POSITION[s, 1]
-                cpx, cpy = px + 0.5, py + 0.5
                 z = np.float32(0)
                 if need_z:
-                    z = np.float32(coef[2, 0] * cpy + np.float64(np.float32(coef[1, 0] * cpx + coef[0, 0])))
+                    z = np.float32(c_row[0] + np.float64(np.float32(coef[1, 0] * cpx + coef[0, 0])))
                     if has_offset:
                         z = z + z_off
-                o = np.float32(coef[2, 1] * cpy + np.float64(np.float32(coef[1, 1] * cpx + coef[0, 1])))
+                o = np.float32(c_row[1] + np.float64(np.float32(coef[1, 1] * cpx + coef[0, 1])))
                 wf = np.float32(1.0) / o
                 for c in range(columns):
-                    ex, ey = (cx, cy) if centroid[c] else (cpx, cpy)
-                    v = np.float32(coef[2, c + 2] * ey + np.float64(np.float32(coef[1, c + 2] * ex + coef[0, c + 2])))
+                    if off_centre and centroid[c]:
+                        v = np.float32(coef[2, c + 2] * cy + np.float64(np.float32(coef[1, c + 2] * cx
+                                                                                   + coef[0, c + 2])))
+                    else:
+                        v = np.float32(c_row[c + 2] + np.float64(np.float32(coef[1, c + 2] * cpx + coef[0, c + 2])))
                     table[made, c] = v * wf if perspective[c] else v
                 x_out[made] = x
                 y_out[made] = y
@@ -195,8 +211,9 @@ def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspecti
                 pid_out[made] = q_t
                 cover_out[made] = cover
                 passed_out[made] = kept if func >= 0 else 0
-                for s in range(SAMPLES):
-                    sample_z_out[made, s] = sample_z[s]
+                if need_z and func < 0:
+                    for s in range(SAMPLES):
+                        sample_z_out[made, s] = sample_z[s]
                 made += 1
     return i, made, covered
 
