@@ -829,6 +829,7 @@ class _BandInputs(NamedTuple):
 
 def _band_inputs(state: RenderState, tris: r.WindowPrimitives, interpolation: Mapping[str, str],
                  bounds: tuple[int, int, int, int]) -> _BandInputs:
+    """What the band kernels take of ``tris`` drawn under ``state`` inside ``bounds`` (as the state's codes)."""
     from pipeline.gl.compiled import bands as fused
 
     layout = value_layout(tris, interpolation)
