@@ -226,7 +226,7 @@ def test_per_sample_shading_and_sample_masks_match_llvmpipe(shader, shading, rng
     vs = SAMPLE_VS_OF.get(shader, SAMPLE_VS)
     fb, ref, resolved, fused = both([DrawCall(Program(vs, PER_SAMPLE_FS[shader]), data, state=state)])
     assert_identical(fb, ref, resolved)
-    per_pixel = shader not in ("sample_id", "sample_input") and shading in (None, 0.25)
+    per_pixel = shader not in ("sample_id", "sample_input", "sample_input_second") and shading in (None, 0.25)
     assert fused == [pipeline_engine == "compiled" and per_pixel]
 
 
