@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike
 
 from pipeline.errors import InputError, InputTypeError, user_stacklevel
 from pipeline.glsl.executor.execution import Execution, Tracer
+from pipeline.glsl.executor.geometry import Emissions, GeometryLayout, geometry_layout
 from pipeline.glsl.executor.values import Columns, Value, gather, stack, tree_map, zeros
 from pipeline.glsl.executor.watchdog import Budget, Watchdog, budget
 from pipeline.glsl.frontend.adapt import depth_range_uniforms
@@ -53,13 +54,39 @@ from pipeline.simd.fpstate import Denormals, check_denormals, denormal_mode
 # layer and viewport, a draw with no base vertex or instance.
 _BUILTIN_DEFAULTS = {"gl_InstanceID": 0, "gl_FrontFacing": True, "gl_PrimitiveID": 0, "gl_SampleID": 0,
                      "gl_SamplePosition": (0.5, 0.5), "gl_SampleMaskIn": (1,), "gl_HelperInvocation": False,
-                     "gl_Layer": 0, "gl_ViewportIndex": 0, "gl_BaseVertex": 0, "gl_BaseInstance": 0, "gl_DrawID": 0}
+                     "gl_Layer": 0, "gl_ViewportIndex": 0, "gl_BaseVertex": 0, "gl_BaseInstance": 0, "gl_DrawID": 0,
+                     "gl_PrimitiveIDIn": 0, "gl_InvocationID": 0}
 
 
 class Outputs(dict):
     """A shader's outputs by GLSL name; ``discarded`` marks invocations that ran ``discard``."""
 
     discarded: np.ndarray
+
+
+class EmittedVertices(Outputs):
+    """A geometry shader's outputs: one row per vertex it emitted (OpEmitVertex), invocation after
+    invocation and each in the order it emitted them (at most max_vertices each).
+
+    ``primitive`` (M,) is the input primitive whose invocation emitted each vertex, ``invocation`` (M,)
+    its gl_InvocationID, ``strip`` (M,) how many EndPrimitive() that invocation had run before it (a
+    new strip starts where ``primitive``, ``invocation`` or ``strip`` changes); ``emitted`` (N, K) the
+    vertices each input primitive's K invocations emitted.
+    """
+
+    primitive: np.ndarray
+    invocation: np.ndarray
+    strip: np.ndarray
+    emitted: np.ndarray
+
+    @property
+    def strip_starts(self) -> np.ndarray:
+        """(S,) the row where each strip starts, in order."""
+        n = len(self.strip)
+        if n == 0:
+            return np.zeros(0, np.int64)
+        new = (np.diff(self.primitive) != 0) | (np.diff(self.invocation) != 0) | (np.diff(self.strip) != 0)
+        return np.flatnonzero(np.r_[True, new]).astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -115,7 +142,12 @@ def _short(v: Any) -> str:
 
 
 class Shader:
-    """A compiled vertex or fragment shader: its GLSL, SPIR-V module and interface."""
+    """A compiled vertex, geometry or fragment shader: its GLSL, SPIR-V module and interface.
+
+    A geometry shader's :meth:`run` takes each input as an array over the input primitive's vertices,
+    (N, V, ...) for N primitives of V vertices (``gl_Position`` and the other members of ``gl_in[]`` as
+    built-ins), and returns :class:`EmittedVertices`.
+    """
 
     def __init__(self, source: GLSLSource, stage: Stage, spirv: bytes, denormals: Denormals = "flush") -> None:
         check_denormals(denormals)
@@ -127,6 +159,8 @@ class Shader:
         self.interface: Interface = read_interface(self.module, stage)
         self.uniform_defaults: dict[str, np.ndarray] = self._initializers()
         self._writes: dict[str, bool] = {}
+        # layout(... ) in / out of a geometry shader; None for the other stages.
+        self.layout: GeometryLayout | None = geometry_layout(self.module) if stage == "geometry" else None
 
     def __repr__(self) -> str:
         return f"Shader({self.source.name!r}, {self.stage!r})"
@@ -150,7 +184,7 @@ class Shader:
             if var.storage != "Output":
                 continue
             if not is_builtin_block(var.type, self.module):
-                if _variable_name(var) == builtin:
+                if _variable_name(var, self.stage) == builtin:
                     return True
                 continue
             members = [i for i in range(len(var.type.members)) if self._builtin_member(var, i) == builtin]
@@ -398,13 +432,20 @@ class Shader:
         if unknown:
             raise InputError(f"{self.source.name}: no uniform named {sorted(unknown)[0]!r}; "
                              f"the shader's uniforms are {sorted(self.interface.uniforms)}")
-        unknown = set(builtins) - {k for k, s in self.interface.inputs.items() if s.builtin} - {"gl_VertexID"}
+        unknown = set(builtins) - {k for k, s in self.interface.inputs.items() if s.builtin} - {"gl_VertexID"} \
+            - ({"gl_InvocationID"} if self.layout is not None and self.layout.invocations > 1 else set())
         if unknown:
             raise InputError(f"{self.source.name}: the shader reads no built-in {sorted(unknown)[0]!r}")
+        if self.layout is not None and self.layout.invocations > 1:
+            inputs, builtins, n = _per_invocation(inputs, builtins, n, self.layout.invocations)
         storage: dict[int, list] = {}
         for var in self.module.variables.values():
             storage[var.id] = [self._initial(var, inputs, uniforms, builtins, n)]
-        return Execution(self.module, n, storage, tracer, run_budget, quads=quads)
+        execution = Execution(self.module, n, storage, tracer, run_budget, quads=quads)
+        if self.layout is not None:
+            execution.emissions = Emissions(n, self.layout.max_vertices, tuple(
+                vid for vid, var in self.module.variables.items() if var.storage == "Output"))
+        return execution
 
     def _execute(self, execution: Execution) -> Outputs:
         # GLSL defines no exceptions: inf, NaN and wrap-around flow on.
@@ -413,25 +454,54 @@ class Shader:
         return self._outputs(execution)
 
     def _outputs(self, execution: Execution) -> Outputs:
-        """The output variables' values after a run, by GLSL name, and which invocations discarded."""
-        out = Outputs()
+        """The output variables' values after a run, by GLSL name, and which invocations discarded (a
+        geometry shader's: those of each vertex it emitted)."""
+        if execution.emissions is not None:
+            return self._emitted(execution.emissions)
+        out = self._output_values({vid: cell[0] for vid, cell in execution.globals.items()}, execution.lanes)
+        alive = execution.alive
         n = execution.lanes
+        out.discarded = np.zeros(n, dtype=bool) if alive is None else ~np.broadcast_to(alive, (n,))
+        return out
+
+    def _emitted(self, emissions: Emissions) -> EmittedVertices:
+        """The vertices a geometry shader emitted, in GL's order (:class:`EmittedVertices`)."""
+        k = self.layout.invocations          # type: ignore[union-attr]
+        parts = []
+        for lanes, outputs, strips in emissions.events:
+            rows = np.flatnonzero(lanes)
+            values = self._output_values(outputs, emissions.lanes)
+            parts.append(({name: v[rows] for name, v in values.items()}, rows, strips[rows]))
+        none = self._output_values({vid: zeros(self.module.variables[vid].type, 1) for vid in emissions.outputs}, 0)
+        out = EmittedVertices()
+        lane = np.concatenate([p[1] for p in parts]) if parts else np.zeros(0, np.int64)
+        order = np.argsort(lane, kind="stable")          # invocation after invocation, each in emission order
+        for name, empty in none.items():
+            out[name] = np.concatenate([p[0][name] for p in parts])[order] if parts else empty
+        lane = lane[order]
+        out.primitive, out.invocation = lane // k, (lane % k).astype(np.int32)
+        out.strip = np.concatenate([p[2] for p in parts])[order] if parts else np.zeros(0, np.int64)
+        out.emitted = emissions.emitted.reshape(-1, k)
+        out.discarded = np.zeros(len(lane), dtype=bool)
+        return out
+
+    def _output_values(self, cells: Mapping[int, Value], n: int) -> Outputs:
+        """The output variables' values ``cells`` (by variable id), by GLSL name, ``n`` rows each."""
+        out = Outputs()
         for var in self.module.variables.values():
             if var.storage != "Output":
                 continue
-            value = execution.globals[var.id][0]
+            value = cells[var.id]
             if is_builtin_block(var.type, self.module):      # gl_PerVertex
                 for i, member in enumerate(var.type.members):
                     name = self._builtin_member(var, i)
                     if name in self.interface.outputs:
                         out[name] = _to_user(value[i], member, n)
             elif "BuiltIn" in var.decorations:
-                out[_variable_name(var)] = _to_user(value, var.type, n)
+                out[_variable_name(var, self.stage)] = _to_user(value, var.type, n)
             else:                            # one array per leaf of a struct or block: "s.a", "Blk.x"
                 for leaf in variable_leaves(var, self.module):
                     out[leaf.name] = _to_user(_follow(value, leaf.path), leaf.type, n)
-        alive = execution.alive
-        out.discarded = np.zeros(n, dtype=bool) if alive is None else ~np.broadcast_to(alive, (n,))
         return out
 
     def _builtin_member(self, var: Variable, i: int) -> str:
@@ -442,7 +512,9 @@ class Shader:
     def _initial(self, var: Variable, inputs, uniforms, builtins, n) -> Value:
         if var.storage == "Input":
             if "BuiltIn" in var.decorations:
-                return self._builtin_input(_variable_name(var), var.type, builtins, n)
+                return self._builtin_input(_variable_name(var, self.stage), var.type, builtins, n)
+            if var.type.kind == "array" and is_builtin_block(var.type.element, self.module):   # gl_in[]
+                return self._vertices_in(var.type, builtins, n)
             if contains_struct(var.type):    # a struct or block input: built from its leaves
                 given = {leaf.path: self._leaf_input(leaf, inputs, n) for leaf in variable_leaves(var, self.module)}
                 return _assemble(var.type, (), given)
@@ -467,6 +539,19 @@ class Shader:
 
             return constant_values(self.module)[var.initializer]
         return zeros(var.type, 1)
+
+    def _vertices_in(self, t: Type, builtins, n: int) -> Value:
+        """gl_in[]: an array of gl_PerVertex blocks, stored as each member over the vertices, (n, V, ...)
+        (:mod:`pipeline.glsl.executor.values`); a member not given is 0."""
+        block = t.element
+        out = []
+        for i, member in enumerate(block.members):         # type: ignore[union-attr]
+            builtin = self.module.member_decorations.get((block.id, i), {}).get("BuiltIn")  # type: ignore[union-attr]
+            name = BUILTIN_NAMES.get(builtin[0][0], "") if builtin else ""
+            array = Type(-1, "array", element=member, count=t.count)
+            out.append(_from_user(f"built-in {name!r}", builtins[name], array, n) if name in builtins
+                       else zeros(array, 1))
+        return out
 
     def _leaf_input(self, leaf: Leaf, inputs, n: int) -> np.ndarray:
         if leaf.name not in inputs:
@@ -576,10 +661,10 @@ def _texture_array(what: str, name: str, value: Any, t: Type) -> np.ndarray:
     return out
 
 
-def _variable_name(var: Variable) -> str:
+def _variable_name(var: Variable, stage: str = "") -> str:
     """GLSL's name of a variable: ``gl_...`` for built-ins."""
     builtin = var.decorations.get("BuiltIn")
-    return builtin_variable_name(builtin[0][0], var.storage, var.name) if builtin else var.name
+    return builtin_variable_name(builtin[0][0], var.storage, var.name, stage) if builtin else var.name
 
 
 def _value_leaves(name: str, t: Type, v: Value, module: Module) -> list[tuple[str, Type, np.ndarray]]:
@@ -621,6 +706,16 @@ def _build(spirv: bytes, name: str) -> Module:
         if inst.name == "OpString":
             inst.operands[0] = name
     return build_module(instructions)
+
+
+def _per_invocation(inputs, builtins, n: int, k: int) -> tuple[dict, dict, int]:
+    """The inputs of a geometry shader of ``layout(invocations = k)``: each primitive's row ``k`` times,
+    gl_InvocationID 0 .. k-1 (its invocations side by side, as their vertices come out in that order)."""
+    def rows(v: Any) -> Any:
+        return np.repeat(np.asarray(v), k, axis=0) if np.ndim(v) > 0 and np.shape(v)[0] == n else v
+    builtins = {name: rows(v) for name, v in builtins.items()}
+    builtins["gl_InvocationID"] = np.tile(np.arange(k, dtype=np.int32), n)
+    return {name: rows(v) for name, v in inputs.items()}, builtins, n * k
 
 
 def _count(interface: Interface, inputs, builtins, count) -> int:
@@ -726,7 +821,7 @@ def _to_user(v: np.ndarray, t: Type, n: int) -> np.ndarray:
 
 
 def compile_shader(source_or_path: str | os.PathLike[str], stage: Stage, denormals: Denormals = "flush") -> Shader:
-    """Compile GLSL (text or a file path) for ``stage`` ("vertex" or "fragment") with glslang.
+    """Compile GLSL (text or a file path) for ``stage`` ("vertex", "geometry" or "fragment") with glslang.
 
     ``denormals="flush"`` makes float arithmetic flush denormals to zero as
     llvmpipe does; ``"preserve"`` keeps them, as IEEE 754 says.

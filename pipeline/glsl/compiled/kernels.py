@@ -170,6 +170,9 @@ def compile_shader_kernel(module: Module) -> CompiledShader:
     """The kernel of a shader (generated now, compiled on first use), or :class:`NotCompiled`."""
     if not available():
         raise NotCompiled("Numba is not installed")
+    if module.execution_model == "Geometry":
+        raise NotCompiled("geometry shaders are not compiled: the executor runs them (each invocation's "
+                          "EmitVertex list, all invocations at once)")
     plan = Generator(module, {**HANDLERS, **images.HANDLERS}).generate()
     return CompiledShader(plan, kernel_key(plan.source), module)
 

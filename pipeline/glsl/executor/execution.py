@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.glsl.executor import arith, derivatives, expressions, images, std450
+from pipeline.glsl.executor import arith, derivatives, expressions, geometry, images, std450
 from pipeline.glsl.executor.values import (
     Mask,
     Value,
@@ -109,6 +109,7 @@ class Execution:
         self.lanes = lanes
         self.globals = globals_          # variable id -> [value] (a one-cell storage list)
         self.alive: Mask = None          # lanes not discarded
+        self.emissions: geometry.Emissions | None = None   # a geometry shader's emitted vertices so far
         self.tracer = tracer
         self.constants = dict(constant_values(module))
         for vid, cell in globals_.items():      # module-scope variables are pointers to their storage
@@ -748,3 +749,4 @@ _HANDLERS: dict[str, Any] = {
 }
 _HANDLERS.update(derivatives.HANDLERS)
 _HANDLERS.update(images.HANDLERS)
+_HANDLERS.update(geometry.HANDLERS)

@@ -20,9 +20,9 @@ from typing import Literal
 from pipeline.errors import InputError, InputTypeError, PipelineError
 from pipeline.glsl.frontend import adapt
 
-Stage = Literal["vertex", "fragment"]
+Stage = Literal["vertex", "geometry", "fragment"]
 
-STAGE_FLAGS = {"vertex": "vert", "fragment": "frag"}
+STAGE_FLAGS = {"vertex": "vert", "geometry": "geom", "fragment": "frag"}
 
 _ERROR_RE = re.compile(r"^ERROR: (?P<file>[^:\n]*):(?P<line>\d+): (?P<message>.*?)\s*$", re.MULTILINE)
 
@@ -99,7 +99,8 @@ def _unicode(text: str, name: str) -> str:
     return text
 
 
-SHADER_SUFFIXES = (".vert", ".frag", ".glsl", ".vs", ".fs", ".vsh", ".fsh", ".vertex", ".fragment")
+SHADER_SUFFIXES = (".vert", ".frag", ".geom", ".glsl", ".vs", ".fs", ".gs", ".vsh", ".fsh", ".gsh", ".vertex",
+                   ".fragment", ".geometry")
 
 
 def _looks_like_a_path(text: str) -> bool:
@@ -131,8 +132,24 @@ def compile_to_spirv(source: GLSLSource, stage: Stage) -> bytes:
     mostly its own start-up), so a shader compiled again, as by every Program that shares it, is free.
     """
     if stage not in STAGE_FLAGS:
-        raise InputError(f"stage must be 'vertex' or 'fragment' (the two stages this pipeline runs), got {stage!r}")
+        raise InputError(f"stage must be 'vertex', 'geometry' or 'fragment' (the stages this pipeline runs), "
+                         f"got {stage!r}")
     return _compiled(source.compiled_text, source.name, stage)
+
+
+# Geometry shader limits where llvmpipe's (Mesa 22.3) are not glslang's defaults: GL_MAX_GEOMETRY_OUTPUT_VERTICES
+# 1024 (glslang 256) and GL_MAX_GEOMETRY_INPUT_COMPONENTS 128 (glslang 64).
+GEOMETRY_LIMITS = {"MaxGeometryOutputVertices": 1024, "MaxGeometryInputComponents": 128}
+
+
+@lru_cache(maxsize=1)
+def _geometry_limits() -> str:
+    """glslang's resource limits (``glslang -c``, every key: a .conf file given sets them all) with
+    :data:`GEOMETRY_LIMITS`."""
+    exe, env = glslang_executable()
+    lines = subprocess.run([str(exe), "-c"], capture_output=True, text=True, env=env, check=True).stdout.splitlines()
+    return "\n".join(f"{key} {GEOMETRY_LIMITS[key]}" if (key := line.split(" ")[0]) in GEOMETRY_LIMITS else line
+                     for line in lines) + "\n"
 
 
 @lru_cache(maxsize=512)
@@ -145,9 +162,13 @@ def _compiled(text: str, name: str, stage: Stage) -> bytes:
         src = Path(tmp) / f"{base}.{STAGE_FLAGS[stage]}"
         out = Path(tmp) / "out.spv"
         src.write_text(text)
+        limits = []
+        if stage == "geometry":          # llvmpipe's limits, not glslang's defaults (256 output vertices)
+            limits = [Path(tmp) / "limits.conf"]
+            limits[0].write_text(_geometry_limits())
         proc = subprocess.run(
             [str(exe), "-G", "--auto-map-locations", "--auto-map-bindings", "-g",
-             "-S", STAGE_FLAGS[stage], "-o", str(out), str(src)],
+             "-S", STAGE_FLAGS[stage], "-o", str(out), *map(str, limits), str(src)],
             capture_output=True, text=True, env=env, check=False)
         log = (proc.stdout + proc.stderr).replace(str(src), name)
         if proc.returncode != 0 or not out.exists():

@@ -25,14 +25,17 @@ BUILTIN_NAMES = {
     "SampleId": "gl_SampleID", "SamplePosition": "gl_SamplePosition", "SampleMask": "gl_SampleMaskIn",
     "HelperInvocation": "gl_HelperInvocation", "Layer": "gl_Layer", "ViewportIndex": "gl_ViewportIndex",
     "BaseVertex": "gl_BaseVertex", "BaseInstance": "gl_BaseInstance", "DrawIndex": "gl_DrawID",
+    "InvocationId": "gl_InvocationID",
 }
 
 
-def builtin_variable_name(builtin: str, storage: str, fallback: str) -> str:
+def builtin_variable_name(builtin: str, storage: str, fallback: str, stage: str = "") -> str:
     """GLSL's name of a built-in variable of SPIR-V's BuiltIn ``builtin``: SampleMask is gl_SampleMaskIn as an
-    input and gl_SampleMask as an output."""
+    input and gl_SampleMask as an output; PrimitiveId is gl_PrimitiveIDIn as a geometry shader's input."""
     if builtin == "SampleMask" and storage == "Output":
         return "gl_SampleMask"
+    if builtin == "PrimitiveId" and storage == "Input" and stage == "geometry":
+        return "gl_PrimitiveIDIn"
     return BUILTIN_NAMES.get(builtin, fallback)
 
 
@@ -188,9 +191,18 @@ def read_interface(module: Module, stage: str) -> Interface:
                     gl_name = BUILTIN_NAMES.get(builtin[0][0], module.member_names.get((var.type.id, i), ""))
                     table[gl_name] = _slot(gl_name, member, None, gl_name, {})
             continue
+        if var.type.kind == "array" and is_builtin_block(var.type.element, module):   # a geometry shader's gl_in
+            for i, member in enumerate(var.type.element.members):   # type: ignore[union-attr]
+                builtin = module.member_decorations.get((var.type.element.id, i), {}).get("BuiltIn")  # type: ignore[union-attr]
+                if builtin:
+                    gl_name = BUILTIN_NAMES[builtin[0][0]]
+                    per_vertex = Type(-1, "array", element=member, count=var.type.count)
+                    table[gl_name] = Slot(gl_name, per_vertex.glsl, None, user_shape(per_vertex), member.dtype,
+                                          gl_name)
+            continue
         builtin = var.decorations.get("BuiltIn")
         if builtin:
-            gl_name = builtin_variable_name(builtin[0][0], var.storage, var.name)
+            gl_name = builtin_variable_name(builtin[0][0], var.storage, var.name, stage)
             table[gl_name] = _slot(gl_name, var.type, var, gl_name)
             continue
         for leaf in variable_leaves(var, module):
