@@ -30,7 +30,7 @@ def scene_path(name: str) -> Path:
     return _bundled("scenes", name)
 
 
-_SUFFIXES = {"shaders": (".vert", ".frag", ".glsl"), "scenes": (".toml",)}
+_SUFFIXES = {"shaders": (".vert", ".geom", ".frag", ".glsl"), "scenes": (".toml",)}
 
 
 def bundled(kind: str) -> list[str]:

@@ -106,7 +106,8 @@ def _window(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
     """The divide and the viewport transform in one compiled pass (the untraced compiled chain)."""
     from pipeline.gl.compiled.front_end import window_primitives
 
-    return window_primitives(records["clipped"], ctx.state.viewport, ctx.state.depth_range)
+    return window_primitives(records["clipped"], ctx.state.viewport, ctx.state.depth_range,
+                             ctx.program.geometry is not None)
 
 
 def _front_end(ctx: DrawContext, records: Mapping[str, Any]) -> dict[str, Any]:
@@ -122,7 +123,7 @@ def _front_end(ctx: DrawContext, records: Mapping[str, Any]) -> dict[str, Any]:
 def _viewport(transform: Callable[..., r.WindowPrimitives]) -> Callable[[DrawContext, Mapping[str, Any]],
                                                                         r.WindowPrimitives]:
     def run(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
-        return transform(records["ndc"], ctx.state.viewport, ctx.state.depth_range)
+        return transform(records["ndc"], ctx.state.viewport, ctx.state.depth_range, ctx.program.geometry is not None)
     return run
 
 
@@ -344,7 +345,7 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
     primitive_stages = (Stage("clip", "clipped", _clip(clipper)), Stage("ndc", "ndc", _ndc(ops.perspective_divide)),
                         Stage("viewport", "window", _viewport(ops.viewport_transform)), *last)
     if chosen == "compiled" and not trace:      # no record is kept: stages fused into one pass
-        if mode == "triangles" and state.polygon_mode == "fill":
+        if mode == "triangles" and state.polygon_mode == "fill" and program.geometry is None:
             primitive_stages = (Stage("clip + ndc + viewport + cull", "rasterised", _front_end, fused=True),)
         else:
             primitive_stages = (primitive_stages[0], Stage("ndc + viewport", "window", _window), *last)

@@ -47,6 +47,7 @@ from pipeline.gl.stages import records as r
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
+from pipeline.gl.stages.geometry_shader import check_draw_mode, geometry_primitives, shade_geometry
 from pipeline.gl.stages.interpolate import interpolate, value_layout, with_planes
 from pipeline.gl.stages.multisample import (
     SampleRows,
@@ -122,6 +123,8 @@ class DrawTrace:
     geometry: r.GeometryVertices | None = None   # model, world, view, clip space, where the matrices are known
     shaded: r.ShadedVertices | None = None
     primitives: r.Primitives | None = None
+    emitted: r.GeometryShaded | None = None        # a geometry shader's emitted vertices and strips,
+    emitted_primitives: r.Primitives | None = None  # and the primitives made of them (rows of ``emitted``)
     clipped: r.ClipPrimitives | None = None
     ndc: r.NDCPrimitives | None = None
     window: r.WindowPrimitives | None = None
@@ -216,6 +219,10 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     state = state or RenderState()
     vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms or {}, state.depth_range)
     program.fragment.check_uniforms(fs_uniforms)      # now, not after the depth test has written
+    gs_uniforms = program.geometry_uniforms(uniforms or {}, state.depth_range)
+    if program.geometry is not None:
+        check_draw_mode(program.geometry, mode)
+        program.geometry.check_uniforms(gs_uniforms)
     out = DrawTrace()
     with out.timed("fetch"):
         restart = restart_index(indices, state.primitive_restart, state.primitive_restart_fixed_index)
@@ -229,15 +236,20 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
     if trace or len(primitives.primitive_id) <= CHUNK_PRIMITIVES:
         with out.timed("vertex shader"):
-            shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
+            shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine,
+                                    None if program.geometry else program.unwritten_inputs)
         if trace:
             out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
+        shaded, primitives = _geometry_stage(program, shaded, primitives, gs_uniforms, state, shader_engine, out)
         return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine)
     counts: dict[str, int] = {}
+    made = 0                           # a geometry shader's primitives so far: each piece numbers on from them
     for part_vertices, part in _pieces(vertices, primitives):
         with out.timed("vertex shader"):
             shaded = shade_vertices(part_vertices, program.vertex, vs_uniforms, shader_engine,
-                                    program.unwritten_inputs)
+                                    None if program.geometry else program.unwritten_inputs)
+        shaded, part = _geometry_stage(program, shaded, part, gs_uniforms, state, shader_engine, out, made)
+        made += len(part.primitive_id)
         piece = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False,
                                  DrawTrace(seconds=out.seconds), engine, len(primitives.primitive_id))
         for name, value in piece.counts.items():
@@ -245,6 +257,23 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
         out.chain = piece.chain
     out.counts.update(counts)
     return out
+
+
+def _geometry_stage(program: Program, shaded: r.ShadedVertices, primitives: r.Primitives,
+                    gs_uniforms: Mapping[str, Any], state: RenderState, engine: str, out: DrawTrace,
+                    first_id: int = 0) -> tuple[r.ShadedVertices, r.Primitives]:
+    """The vertices and primitives the clipper takes: those of the program's geometry shader
+    (:mod:`pipeline.gl.stages.geometry_shader`, on the executor for either engine), else the vertex shader's.
+    A traced draw keeps both records."""
+    if program.geometry is None:
+        return shaded, primitives
+    with out.timed("geometry shader"):
+        emitted = shade_geometry(shaded, primitives, program.geometry, gs_uniforms, engine, program.unwritten_inputs)
+        shaded, primitives = geometry_primitives(emitted, state.provoking_vertex, first_id)
+    if out.shaded is not None:            # traced
+        out.emitted, out.emitted_primitives = emitted, primitives
+    out.counts.update(emitted_vertices=out.counts.get("emitted_vertices", 0) + len(emitted.pos_clip))
+    return shaded, primitives
 
 
 def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[tuple[r.Vertices, r.Primitives]]:

@@ -145,6 +145,8 @@ class GLPass:
     base_instance: int = 0
     base_vertex: Any = 0
     divisors: Mapping[str, int] = field(default_factory=dict)
+    geometry_source: str | None = None       # the geometry shader's GLSL, where the program has one
+    geometry_shader: Shader | None = None
 
     @classmethod
     def of(cls, call: DrawCall, fragment_source: str | None = None, state: RenderState | None = None) -> GLPass:
@@ -153,14 +155,18 @@ class GLPass:
         return cls(glsl_source(ctx, program.vertex), fragment_source or glsl_source(ctx, program.fragment),
                    program.vertex, None if fragment_source else program.fragment, dict(call.uniforms),
                    call.attributes, call.indices, call.mode, state or call.state, call.first, call.count, call.current,
-                   call.instances, call.base_instance, call.base_vertex, dict(call.divisors))
+                   call.instances, call.base_instance, call.base_vertex, dict(call.divisors),
+                   None if program.geometry is None else glsl_source(ctx, program.geometry), program.geometry)
 
 
 def _draw_pass(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int, int], n_colors: int,
                p: GLPass) -> None:
-    program = ctx.program(vertex_shader=p.vertex_source, fragment_shader=p.fragment_source)
+    program = ctx.program(vertex_shader=p.vertex_source, geometry_shader=p.geometry_source,
+                          fragment_shader=p.fragment_source)
     try:
         blocks = set_uniforms(program, p.vertex_shader, p.uniforms)
+        if p.geometry_shader is not None:
+            blocks += set_uniforms(program, p.geometry_shader, p.uniforms)
         if p.fragment_shader is not None:
             blocks += set_uniforms(program, p.fragment_shader, p.uniforms)
         vao, buffers = _vertex_array(ctx, program, p.vertex_shader, p.attributes, p.indices, p.current, p.divisors)

@@ -232,16 +232,73 @@ def run_vertex_shader(shader: Shader, inputs: Mapping[str, np.ndarray], uniforms
             out.release()
             for buf in buffers:
                 buf.release()
-        result, offset = {}, 0
-        for slot, size in zip(outputs, sizes):
-            chunk = raw[:, offset:offset + 4 * size].copy().view(slot.dtype if slot.dtype.kind != "b" else np.int32)
-            shape = (n,) + slot.shape
-            if slot.glsl_type.startswith("mat"):       # matrices (and arrays of them) come column-major
-                chunk = np.swapaxes(chunk.reshape((n,) + slot.shape[:-2] + slot.shape[-2:][::-1]), -1, -2)
-            result[slot.name] = chunk.reshape(shape)
-            offset += 4 * size
-        return result
+        return _captured(raw, outputs, sizes)
     finally:
+        program.release()
+
+
+def _captured(raw: np.ndarray, outputs: list[Slot], sizes: list[int]) -> dict[str, np.ndarray]:
+    """Interleaved transform feedback rows (n, stride) as one array per output."""
+    n = len(raw)
+    result, offset = {}, 0
+    for slot, size in zip(outputs, sizes):
+        chunk = raw[:, offset:offset + 4 * size].copy().view(slot.dtype if slot.dtype.kind != "b" else np.int32)
+        shape = (n,) + slot.shape
+        if slot.glsl_type.startswith("mat"):       # matrices (and arrays of them) come column-major
+            chunk = np.swapaxes(chunk.reshape((n,) + slot.shape[:-2] + slot.shape[-2:][::-1]), -1, -2)
+        result[slot.name] = chunk.reshape(shape)
+        offset += 4 * size
+    return result
+
+
+_GL_TRANSFORM_FEEDBACK_PRIMITIVES_WRITTEN = 0x8C88
+_PRIMITIVE_VERTICES = {"points": 1, "line_strip": 2, "triangle_strip": 3}
+
+
+def run_geometry_stage(vertex: Shader, geometry: Shader, attributes: Mapping[str, np.ndarray],
+                       uniforms: Mapping[str, Any], mode: str, ctx: moderngl.Context | None = None
+                       ) -> dict[str, np.ndarray]:
+    """The geometry shader's output primitives of a draw of ``mode`` (glDrawArrays over ``attributes``),
+    captured by transform feedback: gl_Position and every user output of each vertex of each point, line
+    or triangle in the order GL writes them (a strip's triangles one by one, k vertices each)."""
+    ctx = ctx or reference_context()
+    reset_state(ctx)
+    outputs = [s for s in geometry.interface.outputs.values() if s.builtin is None or s.name == "gl_Position"]
+    fragment = "#version 330 core\nout vec4 c;\nvoid main() { c = vec4(0.0); }\n"
+    program = ctx.program(vertex_shader=glsl_source(ctx, vertex), geometry_shader=glsl_source(ctx, geometry),
+                          fragment_shader=fragment, varyings=[s.name for s in outputs],
+                          varyings_capture_mode="interleaved")
+    query = ctypes.c_uint(0)
+    try:
+        buffers = set_uniforms(program, vertex, uniforms) + set_uniforms(program, geometry, uniforms)
+        more, content = vertex_inputs(ctx, program, vertex, attributes)
+        buffers += more
+        n = len(next(iter(attributes.values())))
+        sizes = [_components(s) for s in outputs]
+        stride = 4 * sum(sizes)
+        layout = geometry.layout
+        most = n * layout.invocations * layout.max_vertices * _PRIMITIVE_VERTICES[layout.output]  # type: ignore[union-attr]
+        out = ctx.buffer(reserve=max(stride * most, 4))
+        buffers.append(out)
+        vao = ctx.vertex_array(program, content) if content else ctx.vertex_array(program, [])
+        gl_function(ctx, "glGenQueries", None, ctypes.c_int, ctypes.POINTER(ctypes.c_uint))(1, ctypes.byref(query))
+        gl_function(ctx, "glBeginQuery", None, ctypes.c_uint, ctypes.c_uint)(
+            _GL_TRANSFORM_FEEDBACK_PRIMITIVES_WRITTEN, query)
+        try:
+            vao.transform(out, mode=getattr(moderngl, mode.upper()), vertices=n)
+        finally:
+            gl_function(ctx, "glEndQuery", None, ctypes.c_uint)(_GL_TRANSFORM_FEEDBACK_PRIMITIVES_WRITTEN)
+            vao.release()
+        written = ctypes.c_uint(0)
+        gl_function(ctx, "glGetQueryObjectuiv", None, ctypes.c_uint, ctypes.c_uint, ctypes.POINTER(ctypes.c_uint))(
+            query, 0x8866, ctypes.byref(written))                                  # GL_QUERY_RESULT
+        rows = written.value * _PRIMITIVE_VERTICES[layout.output]                   # type: ignore[union-attr]
+        raw = np.frombuffer(out.read(), dtype=np.uint8)[:rows * stride].reshape(rows, stride)
+        for buf in buffers:
+            buf.release()
+        return _captured(raw, outputs, sizes)
+    finally:
+        gl_function(ctx, "glDeleteQueries", None, ctypes.c_int, ctypes.POINTER(ctypes.c_uint))(1, ctypes.byref(query))
         program.release()
 
 

@@ -12,7 +12,8 @@ README = (Path(__file__).resolve().parents[2] / "README.md").read_text()
 
 def table_row(name: str) -> str:
     """The row the README must hold for one bundled shader: description, inputs, outputs, uniforms."""
-    shader = compile_shader(shader_path(name), "vertex" if name.endswith(".vert") else "fragment")
+    stage = {".vert": "vertex", ".geom": "geometry"}.get(Path(name).suffix, "fragment")
+    shader = compile_shader(shader_path(name), stage)
     i = shader.interface
 
     def names(slots, sort=False):

@@ -214,13 +214,15 @@ def _corner_values(varyings: dict[str, np.ndarray], corners: np.ndarray) -> dict
 
 
 def window_primitives(clipped: ClipPrimitives, viewport: tuple[int, int, int, int],
-                      depth_range: tuple[float, float]) -> WindowPrimitives:
+                      depth_range: tuple[float, float], after_geometry_shader: bool = False) -> WindowPrimitives:
     """Bit for bit the NumPy stages' divide then viewport transform of ``clipped`` (any primitive kind), in
-    one pass over the corners: for the chains whose primitives are not all filled triangles."""
+    one pass over the corners: for the chains whose primitives are not all filled triangles, or that run a
+    geometry shader."""
     scale, translate = scale_and_translate(viewport, depth_range)
     pos = np.ascontiguousarray(clipped.pos_clip, F32)
     t, k = pos.shape[:2]
-    made = np.zeros((t, k), np.bool_) if clipped.clipper_made is None else np.ascontiguousarray(clipped.clipper_made)
+    made = (np.ones((t, k), np.bool_) if after_geometry_shader else np.zeros((t, k), np.bool_)
+            if clipped.clipper_made is None else np.ascontiguousarray(clipped.clipper_made))
     inv_w, window, fixed = np.empty(t * k, F32), np.empty((t * k, 3), F32), np.empty((t * k, 2), np.int64)
     _corners(pos.reshape(-1, 4), made.reshape(-1), scale, translate, inv_w, window, fixed)
     return WindowPrimitives(window.reshape(t, k, 3), inv_w.reshape(t, k), np.ones(t, dtype=bool), clipped.varyings,

@@ -30,11 +30,11 @@ def _transform(ndc, scale, translate, made, pos):  # pragma: no cover - compiled
 
 
 def viewport_transform(tris: NDCPrimitives, viewport: tuple[int, int, int, int],
-                       depth_range: tuple[float, float]) -> WindowPrimitives:
+                       depth_range: tuple[float, float], after_geometry_shader: bool = False) -> WindowPrimitives:
     """Bit for bit :func:`pipeline.gl.stages.viewport.viewport_transform`, in one compiled pass."""
     scale, translate = scale_and_translate(viewport, depth_range)
     ndc = np.ascontiguousarray(tris.pos_ndc, F32)
-    made = tris.source.clipper_made
+    made = np.ones(ndc.shape[:-1], np.bool_) if after_geometry_shader else tris.source.clipper_made
     pos = np.empty(ndc.shape, F32)
     _transform(ndc, scale, translate, np.zeros((0, 0), np.bool_) if made is None else made, pos)
     src = tris.source

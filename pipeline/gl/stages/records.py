@@ -87,6 +87,24 @@ class Primitives(Record):
 
 
 @dataclass(frozen=True, repr=False)
+class GeometryShaded(Record):
+    """After the geometry shader: the vertices each input primitive's invocations emitted, invocation after
+    invocation and each in the order it emitted them, and the strips they make (a strip ends at
+    EndPrimitive() and at the end of the invocation)."""
+
+    output: str                         # the shader's output primitive: "points", "line_strip", "triangle_strip"
+    pos_clip: np.ndarray                # (M, 4) float32 gl_Position of each emitted vertex
+    varyings: Varyings                  # name -> (M, ...) the shader's outputs
+    strip_starts: np.ndarray            # (S,) the row where each strip starts
+    primitive: np.ndarray               # (M,) the input primitive (a row of ``source``) that emitted it
+    invocation: np.ndarray              # (M,) int32 gl_InvocationID of the invocation that emitted it
+    source: Primitives                  # the primitives the shader ran on, from primitive assembly
+    emitted: np.ndarray                 # (P, K) the vertices each input primitive's K invocations emitted
+    point_size: np.ndarray | None = None       # (M,) float32 gl_PointSize
+    gl_primitive_id: np.ndarray | None = None  # (M,) int32 gl_PrimitiveID written (None: the shader does not)
+
+
+@dataclass(frozen=True, repr=False)
 class ClipPrimitives(Record):
     """Primitives in homogeneous clip space, after clipping against the view volume.
 

@@ -12,14 +12,15 @@ F32 = np.float32
 
 
 def viewport_transform(tris: NDCPrimitives, viewport: tuple[int, int, int, int],
-                       depth_range: tuple[float, float]) -> WindowPrimitives:
+                       depth_range: tuple[float, float], after_geometry_shader: bool = False) -> WindowPrimitives:
     """window = ndc * scale + translate per axis, in float32, with y up and z in the depth range.
 
     scale = (w/2, h/2, (f-n)/2) and translate = (x + w/2, y + h/2, (f+n)/2); the
     same products and sums that :func:`pipeline.math.camera.viewport` writes as a matrix.
     Rounded as llvmpipe rounds them, which matters on the 1/256-pixel grid: its
     vertex-shader epilogue uses a fused multiply-add, while Mesa's clipper (C code)
-    rounds the product and the sum apart for the vertices it makes.
+    rounds the product and the sum apart for the vertices it makes, and for every vertex
+    ``after_geometry_shader`` (the epilogue runs only without one; then ``draw_pt_post_vs.c`` maps them).
     """
     scale, translate = scale_and_translate(viewport, depth_range)
     ndc = tris.pos_ndc
@@ -27,6 +28,8 @@ def viewport_transform(tris: NDCPrimitives, viewport: tuple[int, int, int, int],
     for axis in range(3):              # one axis at a time: long loops for NumPy
         pos[..., axis] = fma(ndc[..., axis], scale[axis], translate[axis])
     made = tris.source.clipper_made
+    if after_geometry_shader:
+        made = np.ones(ndc.shape[:-1], bool)
     if made is not None and made.any():
         pos[made] = ndc[made] * scale + translate
     src = tris.source

@@ -1,0 +1,220 @@
+"""Geometry shaders against llvmpipe: what they emit (transform feedback of the geometry stage: every
+vertex of every output primitive, in GL's order, identical) and the pictures (colour, depth identical)
+for each input primitive, each draw mode that makes it and each output primitive; max_vertices reached,
+EndPrimitive in the middle, primitives dropped by emitting nothing, points made into quads, triangles
+with flat normals, several invocations; on both engines (the geometry stage is the executor's on both)."""
+
+import numpy as np
+import pytest
+
+from pipeline import Framebuffer, Program, RenderState, draw, shader_path
+from pipeline.errors import InputError
+from pipeline.glsl.frontend.compiler import ShaderCompileError
+from pipeline.reference.draw import reference_draw
+from pipeline.reference.shaders import run_geometry_stage
+
+pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+
+VERTEX = """#version 330 core
+in vec4 pos;
+in vec3 col;
+out vec3 vColor;
+void main() { gl_Position = pos; vColor = col; }
+"""
+
+# One body per output primitive, run for each vertex i of the input primitive (n of them, centre their mean).
+BODIES = {
+    # each vertex and the centre as points of growing size
+    "points": """
+        gl_Position = gl_in[i].gl_Position; gColor = vColor[i]; gl_PointSize = 1.0 + float(i);
+        gl_PrimitiveID = gl_PrimitiveIDIn * 16 + i; EmitVertex();
+        if (i == n - 1) { gl_Position = centre; gColor = vec3(1.0); gl_PrimitiveID = 99; EmitVertex(); }""",
+    # a spoke from the centre to each vertex, a strip of its own (EndPrimitive in the middle)
+    "line_strip": """
+        gl_Position = centre; gColor = vec3(0.5); gl_PrimitiveID = gl_PrimitiveIDIn * 16 + i; EmitVertex();
+        gl_Position = gl_in[i].gl_Position + vec4(0.05, 0.1, 0.0, 0.0); gColor = vColor[i]; EmitVertex();
+        EndPrimitive();""",
+    # a small triangle at each vertex, then a quad of 4 (a strip's odd triangle) around the centre
+    "triangle_strip": """
+        vec4 p = gl_in[i].gl_Position;
+        gl_Position = p; gColor = vColor[i]; gl_PrimitiveID = gl_PrimitiveIDIn * 16 + i; EmitVertex();
+        gl_Position = p + vec4(0.3, 0.0, 0.1, 0.0); gColor = vColor[i].zxy; EmitVertex();
+        gl_Position = p + vec4(0.0, 0.3, -0.2, 0.0); gColor = vColor[i].yzx; EmitVertex();
+        EndPrimitive();
+        if (i == n - 1) {
+            for (int k = 0; k < 4; k++) {
+                gl_Position = centre + vec4(k % 2 == 0 ? -0.2 : 0.2, k < 2 ? -0.2 : 0.2, 0.05 * float(k), 0.0);
+                gColor = vec3(float(k) / 3.0, 0.2, 0.7); gl_PrimitiveID = 40 + k; EmitVertex();
+            }
+        }""",
+}
+
+GEOMETRY = """#version 330 core
+layout({input}) in;
+layout({output}, max_vertices = {most}) out;
+in vec3 vColor[];
+out vec3 gColor;
+void main() {{
+    int n = gl_in.length();
+    vec4 centre = vec4(0.0);
+    for (int i = 0; i < n; i++) centre += gl_in[i].gl_Position / float(n);
+    for (int i = 0; i < n; i++) {{{body}
+    }}
+}}
+"""
+
+FRAGMENT = """#version 330 core
+in vec3 gColor;
+out vec4 color;
+void main() { color = vec4(gColor, float(gl_PrimitiveID % 8) / 7.0); }
+"""
+
+MODES = {"points": ("points",), "lines": ("lines", "line_strip", "line_loop"),
+         "triangles": ("triangles", "triangle_strip", "triangle_fan")}
+CASES = [(given, mode, output) for given, modes in MODES.items() for mode in modes for output in BODIES]
+SIZE = (40, 32)
+
+
+def _program(given: str, output: str, geometry: str | None = None) -> Program:
+    most = {"points": 4, "lines": 6, "triangles": 13}[given]
+    return Program(VERTEX, geometry or GEOMETRY.format(input=given, output=output, most=most, body=BODIES[output]),
+                   FRAGMENT)
+
+
+def _attributes(rng: np.random.Generator, n: int = 6) -> dict[str, np.ndarray]:
+    pos = np.c_[rng.uniform(-0.8, 0.6, (n, 2)), rng.uniform(-0.5, 0.5, n), np.ones(n)].astype(np.float32)
+    return {"pos": pos, "col": rng.uniform(0, 1, (n, 3)).astype(np.float32)}
+
+
+def _emitted(program: Program, attributes, mode: str, uniforms=None) -> dict[str, np.ndarray]:
+    """Our geometry stage's output primitives, vertex by vertex, as transform feedback writes them."""
+    trace = draw(Framebuffer(*SIZE), program, attributes, uniforms or {}, mode=mode, trace=True)
+    rows = trace.emitted_primitives.vertices.reshape(-1)
+    return {"gl_Position": trace.emitted.pos_clip[rows], **{k: v[rows] for k, v in trace.emitted.varyings.items()}}
+
+
+def _assert_emits_as_llvmpipe(program: Program, attributes, mode: str, uniforms=None) -> int:
+    theirs = run_geometry_stage(program.vertex, program.geometry, attributes, uniforms or {}, mode)
+    ours = _emitted(program, attributes, mode, uniforms)
+    assert ours.keys() == theirs.keys()
+    for name in ours:
+        assert np.array_equal(ours[name], theirs[name]), name
+    return len(ours["gl_Position"])
+
+
+def _assert_draws_as_llvmpipe(program: Program, attributes, mode: str, state: RenderState | None = None,
+                              uniforms=None) -> np.ndarray:
+    state = state or RenderState()
+    fb = Framebuffer(*SIZE)
+    fb.clear((0, 0, 0, 0))
+    draw(fb, program, attributes, uniforms or {}, mode=mode, state=state)
+    ref = reference_draw(SIZE, program, attributes, uniforms, mode=mode, state=state, clear_color=(0, 0, 0, 0))
+    assert np.array_equal(fb.color, ref.color), f"{np.count_nonzero(np.any(fb.color != ref.color, -1))} pixels"
+    assert np.array_equal(fb.depth, ref.depth)
+    return fb.color
+
+
+@pytest.mark.parametrize(("given", "mode", "output"), CASES)
+def test_each_input_mode_and_output_primitive_emit_and_draw_as_llvmpipe(rng, given, mode, output):
+    program, attributes = _program(given, output), _attributes(rng)
+    assert _assert_emits_as_llvmpipe(program, attributes, mode) > 0
+    color = _assert_draws_as_llvmpipe(program, attributes, mode, RenderState(program_point_size=True, cull="none"))
+    assert np.count_nonzero(color[..., :3].any(-1)) > 4          # something drawn
+
+
+def test_strips_keep_their_winding_under_culling(rng):
+    attributes = _attributes(rng)
+    for cull in ("back", "front"):
+        _assert_draws_as_llvmpipe(_program("triangles", "triangle_strip"), attributes, "triangles",
+                                  RenderState(cull=cull))
+
+
+LIMITS = """#version 330 core
+layout(triangles) in;
+layout(triangle_strip, max_vertices = 5) out;
+in vec3 vColor[];
+out vec3 gColor;
+void main() {
+    if (gl_PrimitiveIDIn == 1) return;                        // this one emits nothing: dropped
+    for (int k = 0; k < 9; k++) {                             // past max_vertices: the rest are not emitted
+        gl_Position = gl_in[k % 3].gl_Position + vec4(0.0, 0.15 * float(k / 3), 0.0, 0.0);
+        gColor = vColor[k % 3] * float(k + 1) / 9.0;
+        gl_PrimitiveID = k;
+        EmitVertex();
+        if (k == gl_PrimitiveIDIn) EndPrimitive();            // a strip cut where the primitive says
+    }
+}
+"""
+
+
+def test_max_vertices_end_primitive_and_empty_invocations_as_llvmpipe(rng):
+    program, attributes = Program(VERTEX, LIMITS, FRAGMENT), _attributes(rng, 12)
+    trace = draw(Framebuffer(*SIZE), program, attributes, trace=True)
+    assert trace.emitted.emitted.reshape(-1).tolist() == [5, 0, 5, 5]
+    # Strips of 1 and 4 vertices (2 triangles), of 3 and 2 (1), of 4 and 1 (2): 5 triangles.
+    assert _assert_emits_as_llvmpipe(program, attributes, "triangles") == 5 * 3
+    _assert_draws_as_llvmpipe(program, attributes, "triangles", RenderState(cull="none"))
+
+
+MATRICES = {"mM": np.eye(4, dtype=np.float32), "mV": np.eye(4, dtype=np.float32), "mP": np.eye(4, dtype=np.float32),
+            "mN": np.eye(3, dtype=np.float32)}
+
+
+def test_points_expanded_to_quads_as_llvmpipe(rng):
+    program = Program(shader_path("mesh_gs.vert"), shader_path("billboard.geom"), shader_path("vertex_color.frag"))
+    n = 7
+    attributes = {"position": rng.uniform(-1, 1, (n, 3)).astype(np.float32),
+                  "color": rng.uniform(0, 1, (n, 3)).astype(np.float32)}
+    uniforms = {**MATRICES, "size": 0.3}
+    assert _assert_emits_as_llvmpipe(program, attributes, "points", uniforms) == n * 2 * 3
+    color = _assert_draws_as_llvmpipe(program, attributes, "points", uniforms=uniforms)
+    assert np.count_nonzero(color[..., 3]) > 30
+
+
+def test_flat_normals_from_a_passing_through_shader_as_llvmpipe(rng):
+    program = Program(shader_path("mesh_gs.vert"), shader_path("flat_normals.geom"), shader_path("normals.frag"))
+    n = 12
+    attributes = {"position": rng.uniform(-0.9, 0.9, (n, 3)).astype(np.float32),
+                  "normal": rng.normal(size=(n, 3)).astype(np.float32)}
+    assert _assert_emits_as_llvmpipe(program, attributes, "triangles", MATRICES) == n
+    color = _assert_draws_as_llvmpipe(program, attributes, "triangles", RenderState(cull="none"), MATRICES)
+    # One normal, so one colour, per triangle: no more distinct colours than triangles.
+    assert len(np.unique(color[color[..., 3] > 0].reshape(-1, 4), axis=0)) <= n // 3
+
+
+INVOCATIONS = """#version 400 core
+layout(triangles, invocations = 3) in;
+layout(triangle_strip, max_vertices = 3) out;
+in vec3 vColor[];
+out vec3 gColor;
+void main() {
+    for (int i = 0; i < 3; i++) {
+        gl_Position = gl_in[i].gl_Position + vec4(0.3 * float(gl_InvocationID) - 0.3, 0.0, 0.0, 0.0);
+        gColor = vColor[i] * float(gl_InvocationID + 1) / 3.0;
+        gl_PrimitiveID = gl_PrimitiveIDIn * 3 + gl_InvocationID;
+        EmitVertex();
+    }
+}
+"""
+
+
+def test_invocations_as_llvmpipe(rng):
+    program, attributes = Program(VERTEX, INVOCATIONS, FRAGMENT), _attributes(rng)
+    assert _assert_emits_as_llvmpipe(program, attributes, "triangle_strip") == 4 * 3 * 3
+    _assert_draws_as_llvmpipe(program, attributes, "triangle_strip", RenderState(cull="none"))
+
+
+def test_a_draw_mode_that_does_not_make_the_input_primitive_is_refused():
+    program = _program("triangles", "points")
+    fb = Framebuffer(4, 4)
+    with pytest.raises(InputError, match="GL_INVALID_OPERATION"):
+        draw(fb, program, _attributes(np.random.default_rng(0)), mode="lines")
+
+
+def test_max_vertices_over_llvmpipes_limit_is_refused():
+    """GL_MAX_GEOMETRY_OUTPUT_VERTICES is 1024 in llvmpipe (glslang's default is 256: given llvmpipe's)."""
+    source = GEOMETRY.format(input="points", output="points", most=1024, body=BODIES["points"])
+    assert _program("points", "points", source).geometry.layout.max_vertices == 1024
+    with pytest.raises(ShaderCompileError, match="max_vertices.*too large") as caught:
+        _program("points", "points", source.replace("1024", "1025"))
+    assert caught.value.line == 3
