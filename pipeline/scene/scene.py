@@ -24,6 +24,7 @@ from pipeline.errors import InputError, PipelineError, SceneError, shown
 from pipeline.gl.draw import DrawCall
 from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS, Framebuffer
 from pipeline.gl.program import Program
+from pipeline.gl.stages.geometry_shader import check_draw_mode
 from pipeline.gl.state import Blend, RenderState, Stencil
 from pipeline.glsl.frontend.interface import DEFAULT_CURRENT
 from pipeline.math import camera as cam
@@ -582,24 +583,33 @@ def _shader_file(name: str, folder: Path) -> Path:
 
 
 def _program(spec: s.SceneObject, folder: Path, file: str, key: str, fragment: str | None = None) -> Program:
-    """The object's program: its shaders, or its vertex shader and ``fragment`` (a pass's fragment shader)."""
-    paths = {}
-    for stage_key in ("vertex_shader", "fragment_shader"):
+    """The object's program: its shaders, or its vertex (and geometry) shader and ``fragment`` (a pass's
+    fragment shader)."""
+    paths: dict[str, Path | None] = {"geometry_shader": None}
+    for stage_key in ("vertex_shader", "geometry_shader", "fragment_shader"):
         name = fragment if stage_key == "fragment_shader" and fragment is not None else getattr(spec, stage_key)
+        if name is None:
+            continue
         path = _shader_file(name, folder)
         if not path.is_file():
             raise SceneError(file, f"{key}.{stage_key}", f"no shader file {name!r} next to the scene or "
                              f"among the bundled shaders ({', '.join(sorted(p.name for p in data_dir('shaders').iterdir()))})")
         paths[stage_key] = path
     try:
-        return _compiled(paths["vertex_shader"], paths["fragment_shader"])
+        program = _compiled(paths["vertex_shader"], paths["geometry_shader"], paths["fragment_shader"])
     except PipelineError as exc:
         raise SceneError(file, key, str(exc)) from None
+    if program.geometry is not None:
+        try:
+            check_draw_mode(program.geometry, spec.state.mode)
+        except PipelineError as exc:
+            raise SceneError(file, f"{key}.geometry_shader", str(exc)) from None
+    return program
 
 
 @lru_cache(maxsize=64)
-def _compiled(vertex: Path, fragment: Path) -> Program:
-    return Program(vertex, fragment)
+def _compiled(vertex: Path, geometry: Path | None, fragment: Path) -> Program:
+    return Program(vertex, fragment) if geometry is None else Program(vertex, geometry, fragment)
 
 
 def _instance_attributes(spec: s.SceneObject, program: Program, file: str,

@@ -386,7 +386,8 @@ class ObjectKey(Table):
 
 
 # The keys of an object that say how it is drawn: a group node (no mesh) draws nothing, so takes none of them.
-DRAWING_KEYS = ("color", "specular", "shininess", "vertex_shader", "fragment_shader", "uniforms", "state", "instances")
+DRAWING_KEYS = ("color", "specular", "shininess", "vertex_shader", "geometry_shader", "fragment_shader", "uniforms",
+                "state", "instances")
 
 
 class SceneObject(Table):
@@ -407,6 +408,7 @@ class SceneObject(Table):
     transform: Transform | list[Transform] = Transform()
     parent: str | None = None
     vertex_shader: str = "better.vert"
+    geometry_shader: str | None = None       # between the vertex shader and clipping, where named
     fragment_shader: str = "lit.frag"
     uniforms: dict[str, Any] = {}
     state: StateSpec = StateSpec()
