@@ -127,7 +127,7 @@ def _chunks(call: DrawCall, trace: DrawTrace):
     for shaded in trace.shaded_fragments:
         f = shaded.fragments
         if len(f.x):
-            inputs, builtins = shader_inputs(f, program.fragment, trace.primitives.gl_primitive_id)
+            inputs, builtins = shader_inputs(f, program.fragment, trace.drawn_primitives.gl_primitive_id)
             yield f, inputs, builtins, fs_uniforms
 
 

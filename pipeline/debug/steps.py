@@ -207,6 +207,9 @@ def primitive(trace: DrawTrace, k: int) -> PrimitiveReport:
     instance's from 0): its vertices, clipping, facing, culling and fragment count."""
     _traced(trace)
     k = integer("primitive", k)
+    if trace.emitted is not None:
+        raise InputError("a primitive report of a draw with a geometry shader is not made here: its primitives "
+                         "are the geometry shader's (trace.emitted_primitives, rows of trace.emitted)")
     ids = trace.primitives.primitive_id
     if not 0 <= k < len(ids):
         raise InputError(f"primitive {k} is not in this draw, which has primitives 0 to {len(ids) - 1}")
@@ -503,7 +506,7 @@ def shader_trace(call: DrawCall, trace: DrawTrace, vertex: int | None = None, in
     if last is None:
         raise NoFragment(f"no fragment was shaded at pixel ({x}, {y})")
     fragments, row = last
-    inputs, builtins = shader_inputs(fragments, shader, trace.primitives.gl_primitive_id)
+    inputs, builtins = shader_inputs(fragments, shader, trace.drawn_primitives.gl_primitive_id)
     return shader.trace(inputs, fs_uniforms, row, builtins, quads=fragments.helper is not None)
 
 
@@ -526,7 +529,7 @@ def check_draw(call: DrawCall, trace: DrawTrace) -> list[Finding]:
         fragments = shaded.fragments
         if len(fragments.x) == 0:
             continue
-        frag_inputs, frag_builtins = shader_inputs(fragments, program.fragment, trace.primitives.gl_primitive_id)
+        frag_inputs, frag_builtins = shader_inputs(fragments, program.fragment, trace.drawn_primitives.gl_primitive_id)
         quads = fragments.helper is not None
         for f in program.fragment.check(frag_inputs, fs_uniforms, frag_builtins, count=len(fragments.x), quads=quads):
             pixels = [(int(fragments.x[i]), int(fragments.y[i])) for i in f.examples

@@ -47,7 +47,12 @@ from pipeline.gl.stages import records as r
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
-from pipeline.gl.stages.geometry_shader import check_draw_mode, geometry_primitives, shade_geometry
+from pipeline.gl.stages.geometry_shader import (
+    check_draw_mode,
+    geometry_primitives,
+    rasterised_order,
+    shade_geometry,
+)
 from pipeline.gl.stages.interpolate import interpolate, value_layout, with_planes
 from pipeline.gl.stages.multisample import (
     SampleRows,
@@ -146,6 +151,12 @@ class DrawTrace:
     def __str__(self) -> str:
         return "draw: " + ", ".join(f"{k} {v}" for k, v in self.counts.items())
 
+    @property
+    def drawn_primitives(self) -> r.Primitives | None:
+        """The primitives the clipper took, which the records after it number: the geometry shader's where
+        the program has one, else primitive assembly's."""
+        return self.emitted_primitives if self.emitted_primitives is not None else self.primitives
+
     __repr__ = __str__        # the records themselves show their fields' shapes (pipeline.gl.stages.records)
 
     @contextmanager
@@ -243,13 +254,11 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
         shaded, primitives = _geometry_stage(program, shaded, primitives, gs_uniforms, state, shader_engine, out)
         return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine)
     counts: dict[str, int] = {}
-    made = 0                           # a geometry shader's primitives so far: each piece numbers on from them
     for part_vertices, part in _pieces(vertices, primitives):
         with out.timed("vertex shader"):
             shaded = shade_vertices(part_vertices, program.vertex, vs_uniforms, shader_engine,
                                     None if program.geometry else program.unwritten_inputs)
-        shaded, part = _geometry_stage(program, shaded, part, gs_uniforms, state, shader_engine, out, made)
-        made += len(part.primitive_id)
+        shaded, part = _geometry_stage(program, shaded, part, gs_uniforms, state, shader_engine, out)
         piece = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False,
                                  DrawTrace(seconds=out.seconds), engine, len(primitives.primitive_id))
         for name, value in piece.counts.items():
@@ -260,8 +269,8 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
 
 
 def _geometry_stage(program: Program, shaded: r.ShadedVertices, primitives: r.Primitives,
-                    gs_uniforms: Mapping[str, Any], state: RenderState, engine: str, out: DrawTrace,
-                    first_id: int = 0) -> tuple[r.ShadedVertices, r.Primitives]:
+                    gs_uniforms: Mapping[str, Any], state: RenderState,
+                    engine: str, out: DrawTrace) -> tuple[r.ShadedVertices, r.Primitives]:
     """The vertices and primitives the clipper takes: those of the program's geometry shader
     (:mod:`pipeline.gl.stages.geometry_shader`, on the executor for either engine), else the vertex shader's.
     A traced draw keeps both records."""
@@ -269,9 +278,11 @@ def _geometry_stage(program: Program, shaded: r.ShadedVertices, primitives: r.Pr
         return shaded, primitives
     with out.timed("geometry shader"):
         emitted = shade_geometry(shaded, primitives, program.geometry, gs_uniforms, engine, program.unwritten_inputs)
-        shaded, primitives = geometry_primitives(emitted, state.provoking_vertex, first_id)
+        shaded, primitives = geometry_primitives(emitted, state.provoking_vertex)
     if out.shaded is not None:            # traced
         out.emitted, out.emitted_primitives = emitted, primitives
+    flat = frozenset(name for name, qualifier in program.interpolation.items() if qualifier == "flat")
+    shaded, primitives = rasterised_order(shaded, primitives, state.provoking_vertex, flat)
     out.counts.update(emitted_vertices=out.counts.get("emitted_vertices", 0) + len(emitted.pos_clip))
     return shaded, primitives
 

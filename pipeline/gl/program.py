@@ -47,6 +47,11 @@ class Program:
         self.fragment: Shader = compile_shader(stage_sources[-1], "fragment", denormals)
         if self.geometry is not None:
             _link_geometry(self.vertex, self.geometry)
+            if "gl_PrimitiveID" in self.fragment.interface.inputs and not self.geometry.writes("gl_PrimitiveID"):
+                warnings.warn(f"{self.fragment.source.name} reads gl_PrimitiveID, which {self.geometry.source.name} "
+                              "does not write: GL leaves it undefined; it reads 0 here (llvmpipe then draws other "
+                              "pictures altogether, its coverage and depth included)", UnwrittenInputWarning,
+                              stacklevel=user_stacklevel())
         last = self.geometry or self.vertex             # the stage whose outputs the fragment shader reads
         outputs = last.interface.outputs
         version = max(shader.source.version for shader in self.shaders)

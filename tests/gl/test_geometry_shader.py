@@ -9,6 +9,7 @@ import pytest
 
 from pipeline import Framebuffer, Program, RenderState, draw, shader_path
 from pipeline.errors import InputError
+from pipeline.gl.program import UnwrittenInputWarning
 from pipeline.glsl.frontend.compiler import ShaderCompileError
 from pipeline.reference.draw import reference_draw
 from pipeline.reference.shaders import run_geometry_stage
@@ -218,3 +219,79 @@ def test_max_vertices_over_llvmpipes_limit_is_refused():
     with pytest.raises(ShaderCompileError, match="max_vertices.*too large") as caught:
         _program("points", "points", source.replace("1024", "1025"))
     assert caught.value.line == 3
+
+
+FLAT_FRAGMENT = FRAGMENT.replace("in vec3 gColor", "flat in vec3 gColor")
+
+
+@pytest.mark.parametrize(("given", "mode", "output"), [("triangles", "triangle_strip", "triangle_strip"),
+                                                       ("lines", "line_loop", "triangle_strip"),
+                                                       ("points", "points", "line_strip")])
+def test_provoking_vertex_first_with_flat_outputs_as_llvmpipe(rng, given, mode, output):
+    """llvmpipe rasterises a geometry shader's triangle (v0, v1, v2), v0 provoking, as (v2, v0, v1)."""
+    most = {"points": 4, "lines": 6, "triangles": 13}[given]
+    source = GEOMETRY.format(input=given, output=output, most=most, body=BODIES[output])
+    program = Program(VERTEX, source.replace("out vec3 gColor", "flat out vec3 gColor"), FLAT_FRAGMENT)
+    _assert_draws_as_llvmpipe(program, _attributes(rng), mode, RenderState(cull="none", provoking_vertex="first"))
+
+
+CLIPPING = """#version 330 core
+layout(triangles) in;
+layout(triangle_strip, max_vertices = 3) out;
+in vec3 vColor[];
+out vec3 gColor;
+void main() {
+    for (int i = 0; i < 3; i++) {
+        gl_Position = gl_in[i].gl_Position * vec4(1.6, 1.6, 1.0, 1.0);        // partly outside: clipped
+        gl_ClipDistance[0] = 0.2 + gl_Position.x - 0.5 * gl_Position.y;
+        gColor = vColor[i];
+        gl_PrimitiveID = gl_PrimitiveIDIn;
+        EmitVertex();
+    }
+}
+"""
+
+
+def test_clip_distances_and_the_view_volume_clip_what_the_geometry_shader_emits_as_llvmpipe(rng):
+    program = Program(VERTEX, CLIPPING, FRAGMENT)
+    _assert_draws_as_llvmpipe(program, _attributes(rng, 12), "triangles", RenderState(cull="none", clip_distances=(0,)))
+
+
+def test_a_primitive_id_the_geometry_shader_does_not_write_reads_0_with_a_warning_where_llvmpipe_draws_otherwise(rng):
+    """GL leaves the fragment shader's gl_PrimitiveID undefined then; Mesa 22.3's llvmpipe draws another
+    picture altogether (coverage and depth too), shown so that a Mesa that changes is seen."""
+    with pytest.warns(UnwrittenInputWarning, match="gl_PrimitiveID"):
+        program = Program(VERTEX, CLIPPING.replace("gl_PrimitiveID = gl_PrimitiveIDIn;", ""), FRAGMENT)
+    attributes, state = _attributes(rng, 12), RenderState(cull="none")
+    fb = Framebuffer(*SIZE)
+    fb.clear((0, 0, 0, 0))
+    draw(fb, program, attributes, state=state)
+    assert np.count_nonzero(fb.color[..., :3].any(-1)) > 50 and not fb.color[..., 3].any()        # read as 0
+    theirs = reference_draw(SIZE, program, attributes, state=state, clear_color=(0, 0, 0, 0))
+    assert np.count_nonzero(np.any(theirs.color != fb.color, -1)) > 50
+
+
+def test_a_big_draw_in_pieces_is_the_draw_run_whole(rng, monkeypatch):
+    import pipeline.gl.draw as draw_module
+
+    program, attributes = _program("triangles", "triangle_strip"), _attributes(rng, 30)
+    whole = Framebuffer(*SIZE)
+    draw(whole, program, attributes, mode="triangle_strip")
+    monkeypatch.setattr(draw_module, "CHUNK_PRIMITIVES", 4)
+    pieces = Framebuffer(*SIZE)
+    counts = draw(pieces, program, attributes, mode="triangle_strip").counts
+    assert np.array_equal(whole.color, pieces.color) and np.array_equal(whole.depth, pieces.depth)
+    assert counts["emitted_vertices"] == 28 * 13
+
+
+def test_the_debugger_steps_the_fragment_shader_with_the_geometry_shaders_primitive_id(rng):
+    from pipeline.debug.steps import shader_trace
+    from pipeline.gl.draw import DrawCall
+
+    call = DrawCall(_program("triangles", "triangle_strip"), _attributes(rng), state=RenderState(cull="none"))
+    fb = Framebuffer(*SIZE)
+    trace = call.run(fb, trace=True)
+    y, x = np.argwhere(fb.color[..., 3] > 0)[0]
+    steps = shader_trace(call, trace, pixel=(int(x), int(y)))          # fb.color is indexed [window y, x]
+    alpha = np.float32(steps.given_values["gl_PrimitiveID"] % 8) / np.float32(7)
+    assert round(float(alpha) * 255) == fb.color[y, x, 3]

@@ -8,6 +8,9 @@ the same rules as a draw's strips (:mod:`pipeline.gl.stages.assembly`: a triangl
 triangles keep the winding), an incomplete strip dropped. Each output primitive's gl_PrimitiveID is
 the value the shader wrote at its provoking vertex, 0 where the shader writes none (as llvmpipe's
 fragments read it); the records after this stage name the output primitives 0, 1, ... in order.
+With ``provoking_vertex="first"`` llvmpipe rasterises each output triangle (v0, v1, v2) as (v2, v0, v1)
+(measured: the depth planes round differently in any other order), its flat varyings still v0's: so
+do we, each such triangle's corners copied, their flat varyings the provoking vertex's.
 
 A draw's mode must give the primitives the shader takes, or GL refuses the draw
 (GL_INVALID_OPERATION): points for ``points``; lines, line strips and loops for ``lines``;
@@ -17,6 +20,7 @@ triangles, strips and fans for ``triangles``.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -72,10 +76,10 @@ def shade_geometry(shaded: ShadedVertices, primitives: Primitives, shader: Shade
                           out["gl_PrimitiveID"] if shader.writes("gl_PrimitiveID") else None)
 
 
-def geometry_primitives(emitted: GeometryShaded, provoking_vertex: str = "last",
-                        first_id: int = 0) -> tuple[ShadedVertices, Primitives]:
-    """The emitted vertices as the vertices and primitives the clipper takes: each strip assembled on its
-    own (module docstring); output primitives numbered from ``first_id`` (a piece of a big draw)."""
+def geometry_primitives(emitted: GeometryShaded, provoking_vertex: str = "last") -> tuple[ShadedVertices, Primitives]:
+    """The emitted vertices as vertices and primitives: each strip assembled on its own (module docstring);
+    the output primitives numbered 0, 1, ... (each piece of a big draw from 0: the records after it are
+    the piece's)."""
     m = len(emitted.pos_clip)
     vertices = ShadedVertices(emitted.pos_clip, emitted.varyings, np.arange(m, dtype=np.int64), emitted.point_size,
                               emitted.strip_starts if m else np.zeros(1, np.int64))
@@ -84,4 +88,21 @@ def geometry_primitives(emitted: GeometryShaded, provoking_vertex: str = "last",
     provoking = corners[:, 0 if provoking_vertex == "first" else -1] if len(corners) else np.zeros(0, np.int64)
     ids = (np.zeros(len(corners), np.int32) if emitted.gl_primitive_id is None
            else np.asarray(emitted.gl_primitive_id, np.int32)[provoking])
-    return vertices, Primitives(primitives.mode, corners, primitives.primitive_id + first_id, gl_primitive_id=ids)
+    return vertices, Primitives(primitives.mode, corners, primitives.primitive_id, gl_primitive_id=ids)
+
+
+def rasterised_order(vertices: ShadedVertices, primitives: Primitives, provoking_vertex: str,
+                     flat: frozenset[str]) -> tuple[ShadedVertices, Primitives]:
+    """The vertices and primitives the clipper takes, in llvmpipe's order: with ``provoking_vertex="first"``
+    each triangle (v0, v1, v2) as (v2, v0, v1), each corner a vertex of its own whose ``flat`` varyings
+    (those the fragment shader takes flat) are v0's, whichever corner the clipper reads them from."""
+    corners = primitives.vertices
+    if primitives.mode != "triangles" or provoking_vertex != "first" or not len(corners):
+        return vertices, primitives
+    rows = corners[:, [2, 0, 1]].reshape(-1)
+    varyings = {name: (np.repeat(v[corners[:, 0]], 3, axis=0) if name in flat else v[rows])
+                for name, v in vertices.varyings.items()}
+    point_size = None if vertices.point_size is None else vertices.point_size[rows]
+    order = np.arange(len(rows), dtype=np.int64)
+    return (ShadedVertices(vertices.pos_clip[rows], varyings, order, point_size),
+            replace(primitives, vertices=order.reshape(-1, 3)))
