@@ -244,8 +244,8 @@ def test_a_path_and_glsl_text_cannot_be_confused(tmp_path):
     raw.write_bytes(b"#version 330 core\n// caf\xe9\nout vec4 o;\nvoid main() { o = vec4(1.0); }\n")
     with pytest.raises(ShaderCompileError, match=r"latin1.frag:2: not UTF-8 text: byte 0xe9 at offset 24"):
         compile_shader(raw, "fragment")
-    with pytest.raises(InputError, match="stage must be 'vertex' or 'fragment'"):
-        compile_shader(PASS_VS, "geometry")
+    with pytest.raises(InputError, match="stage must be 'vertex', 'geometry' or 'fragment'"):
+        compile_shader(PASS_VS, "tessellation")
     assert compile_shader("void main() { gl_Position = vec4(0.0); }", "vertex").source.name == "<string>"
 
 

@@ -231,8 +231,8 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms or {}, state.depth_range)
     program.fragment.check_uniforms(fs_uniforms)      # now, not after the depth test has written
     gs_uniforms = program.geometry_uniforms(uniforms or {}, state.depth_range)
+    check_draw_mode(program.geometry, mode)
     if program.geometry is not None:
-        check_draw_mode(program.geometry, mode)
         program.geometry.check_uniforms(gs_uniforms)
     out = DrawTrace()
     with out.timed("fetch"):

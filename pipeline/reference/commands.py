@@ -24,7 +24,8 @@ from pipeline.glsl import Shader
 from pipeline.reference.context import gl_calls
 
 _MODES = {"points": 0x0000, "lines": 0x0001, "line_loop": 0x0002, "line_strip": 0x0003, "triangles": 0x0004,
-          "triangle_strip": 0x0005, "triangle_fan": 0x0006}
+          "triangle_strip": 0x0005, "triangle_fan": 0x0006, "lines_adjacency": 0x000A, "line_strip_adjacency": 0x000B,
+          "triangles_adjacency": 0x000C, "triangle_strip_adjacency": 0x000D}
 _INDEX_TYPES = {np.dtype(np.uint8): 0x1401, np.dtype(np.uint16): 0x1403, np.dtype(np.uint32): 0x1405}
 _PRIMITIVE_RESTART, _PRIMITIVE_RESTART_FIXED_INDEX = 0x8F9D, 0x8D69
 _FIRST_VERTEX_CONVENTION, _LAST_VERTEX_CONVENTION = 0x8E4D, 0x8E4E

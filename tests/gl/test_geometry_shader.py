@@ -295,3 +295,37 @@ def test_the_debugger_steps_the_fragment_shader_with_the_geometry_shaders_primit
     steps = shader_trace(call, trace, pixel=(int(x), int(y)))          # fb.color is indexed [window y, x]
     alpha = np.float32(steps.given_values["gl_PrimitiveID"] % 8) / np.float32(7)
     assert round(float(alpha) * 255) == fb.color[y, x, 3]
+
+
+ADJACENT = """#version 330 core
+layout({input}) in;
+layout(triangle_strip, max_vertices = 12) out;
+in vec3 vColor[];
+out vec3 gColor;
+void main() {{
+    int n = gl_in.length();
+    for (int i = 0; i < n; i++) {{          // a small triangle from each vertex towards the next
+        vec4 p = gl_in[i].gl_Position, q = gl_in[(i + 1) % n].gl_Position;
+        gl_Position = p; gColor = vColor[i]; gl_PrimitiveID = gl_PrimitiveIDIn * 8 + i; EmitVertex();
+        gl_Position = mix(p, q, 0.4) + vec4(0.0, 0.1, 0.0, 0.0); gColor = vColor[i].yzx; EmitVertex();
+        gl_Position = mix(p, q, 0.4) - vec4(0.0, 0.1, 0.0, 0.0); gColor = vColor[i].zxy; EmitVertex();
+        EndPrimitive();
+    }}
+}}
+"""
+
+
+@pytest.mark.parametrize(("given", "mode", "count"), [("lines_adjacency", "lines_adjacency", 12),
+                                                      ("lines_adjacency", "line_strip_adjacency", 9),
+                                                      ("triangles_adjacency", "triangles_adjacency", 12),
+                                                      ("triangles_adjacency", "triangle_strip_adjacency", 13)])
+def test_adjacency_primitives_as_llvmpipe(rng, given, mode, count):
+    program, attributes = Program(VERTEX, ADJACENT.format(input=given), FRAGMENT), _attributes(rng, count)
+    assert _assert_emits_as_llvmpipe(program, attributes, mode) > 0
+    _assert_draws_as_llvmpipe(program, attributes, mode, RenderState(cull="none"))
+
+
+def test_an_adjacency_mode_without_a_geometry_shader_is_refused():
+    program = Program(VERTEX, FRAGMENT.replace("gColor", "vColor"))
+    with pytest.raises(InputError, match="without a geometry shader"):
+        draw(Framebuffer(4, 4), program, _attributes(np.random.default_rng(0), 8), mode="lines_adjacency")

@@ -12,6 +12,14 @@ winding and puts the provoking vertex last, or first with
 gl_PrimitiveID counts the primitives of each instance from 0, and, as in
 llvmpipe, goes on counting across a restart and from one draw of a
 multi-draw to the next.
+
+The adjacency modes, which only a geometry shader reads, make primitives of
+4 (``lines_adjacency``: each 4 vertices; ``line_strip_adjacency``: i .. i+3)
+or 6 vertices (``triangles_adjacency``: each 6; ``triangle_strip_adjacency``:
+triangle i from vertices 2i - 2 .. 2i + 6 as GL 4.6's table 10.1 orders them,
+an odd last vertex unused), in the order the geometry shader reads them:
+the line's or triangle's own vertices and their neighbours (each identical
+to llvmpipe's, read back by transform feedback).
 """
 
 from __future__ import annotations
@@ -21,7 +29,12 @@ import numpy as np
 from pipeline.errors import InputError
 from pipeline.gl.stages.records import Primitives, ShadedVertices, Vertices
 
-MODES = ("points", "lines", "line_strip", "line_loop", "triangles", "triangle_strip", "triangle_fan")
+MODES = ("points", "lines", "line_strip", "line_loop", "triangles", "triangle_strip", "triangle_fan",
+         "lines_adjacency", "line_strip_adjacency", "triangles_adjacency", "triangle_strip_adjacency")
+# The adjacency modes: the primitives they make, and each primitive's vertices.
+ADJACENCY = {"lines_adjacency": ("lines_adjacency", 4), "line_strip_adjacency": ("lines_adjacency", 4),
+             "triangles_adjacency": ("triangles_adjacency", 6),
+             "triangle_strip_adjacency": ("triangles_adjacency", 6)}
 
 
 def assemble(shaded: Vertices | ShadedVertices, mode: str, provoking_vertex: str = "last") -> Primitives:
@@ -58,6 +71,12 @@ def _cut(e: np.ndarray, mode: str, j: np.ndarray, length: np.ndarray | int, run_
     ``length[p]`` long that starts at element ``run_start[p]`` (one run: ``length`` is a number, and
     the primitives of a strip, loop or fan start at consecutive elements, read as slices)."""
     one = isinstance(length, int)
+    if mode == "triangle_strip_adjacency":
+        return _strip_adjacency(e, j, length)
+    if mode in ADJACENCY:              # groups of 4 or 6, or a strip's windows of 4
+        k = ADJACENCY[mode][1]
+        p = np.flatnonzero(((j % k == 0) if mode != "line_strip_adjacency" else True) & (j + k - 1 < length))
+        return np.stack([e[p + i] for i in range(k)], axis=1)
     if mode == "lines":
         p = np.flatnonzero((j % 2 == 0) & (j + 1 < length))
         return np.stack([e[p], e[p + 1]], axis=1)
@@ -94,10 +113,28 @@ def _cut(e: np.ndarray, mode: str, j: np.ndarray, length: np.ndarray | int, run_
     return np.stack([b, c, hub] if first else [hub, b, c], axis=1)
 
 
+def _strip_adjacency(e: np.ndarray, j: np.ndarray, length: np.ndarray | int) -> np.ndarray:
+    """triangle_strip_adjacency's triangles, GL 4.6's table 10.1: triangle i of a run is read from its
+    elements 2i - 2 .. 2i + 6, in an order that depends on whether it is the first, the last (or both)
+    and on i's parity."""
+    p = np.flatnonzero((j % 2 == 0) & (j + 5 < length))
+    i = j[p] // 2
+    count = (np.broadcast_to(length, j.shape)[p] - 4) // 2        # the run's triangles
+    first, last = i == 0, i == count - 1
+    case = np.where(first, np.where(last, 0, 1), np.where(i % 2 == 1, 2, 4) + last)
+    return e[p[:, None] + _STRIP_ADJACENCY[case]]
+
+
+# triangle_strip_adjacency's vertices of triangle i, from element 2i, by case: the only triangle, the first
+# of several; a middle and a last one of odd i; a middle and a last one of even i.
+_STRIP_ADJACENCY = np.array([[0, 1, 2, 5, 4, 3], [0, 1, 2, 6, 4, 3], [2, -2, 0, 3, 4, 6], [2, -2, 0, 3, 4, 5],
+                             [0, -2, 2, 6, 4, 3], [0, -2, 2, 5, 4, 3]])
+
+
 def _numbered(shaded: Vertices | ShadedVertices, mode: str, v: np.ndarray) -> Primitives:
     """The primitives with their numbers in the draw and, instanced, their instance and gl_PrimitiveID."""
-    kind = "points" if mode == "points" else "lines" if mode.startswith("line") else "triangles"
-    k = {"points": 1, "lines": 2, "triangles": 3}[kind]
+    kind, k = ADJACENCY[mode] if mode in ADJACENCY else \
+        ("points", 1) if mode == "points" else ("lines", 2) if mode.startswith("line") else ("triangles", 3)
     v = v.astype(np.int64, copy=False).reshape(-1, k)
     count = len(v)
     if shaded.instance_id is None or count == 0:

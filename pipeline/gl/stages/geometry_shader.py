@@ -14,7 +14,11 @@ do we, each such triangle's corners copied, their flat varyings the provoking ve
 
 A draw's mode must give the primitives the shader takes, or GL refuses the draw
 (GL_INVALID_OPERATION): points for ``points``; lines, line strips and loops for ``lines``;
-triangles, strips and fans for ``triangles``.
+triangles, strips and fans for ``triangles``; ``lines_adjacency`` and ``line_strip_adjacency``
+for ``lines_adjacency``, ``triangles_adjacency`` and ``triangle_strip_adjacency`` for
+``triangles_adjacency``. A draw of an
+adjacency mode without a geometry shader is not modelled (GL draws its lines or triangles, the
+neighbours unused): a named error.
 """
 
 from __future__ import annotations
@@ -26,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.errors import InputError
-from pipeline.gl.stages.assembly import assemble
+from pipeline.gl.stages.assembly import ADJACENCY, assemble
 from pipeline.gl.stages.records import GeometryShaded, Primitives, ShadedVertices
 from pipeline.glsl import Shader
 from pipeline.glsl.frontend.interface import Slot
@@ -34,14 +38,21 @@ from pipeline.glsl.frontend.interface import Slot
 # The draw modes each input primitive of a geometry shader accepts (GL 4.6, 11.3.1).
 ACCEPTED_MODES = {"points": ("points",), "lines": ("lines", "line_strip", "line_loop"),
                   "triangles": ("triangles", "triangle_strip", "triangle_fan"),
-                  "lines_adjacency": (), "triangles_adjacency": ()}
+                  "lines_adjacency": ("lines_adjacency", "line_strip_adjacency"),
+                  "triangles_adjacency": ("triangles_adjacency", "triangle_strip_adjacency")}
 
 
-def check_draw_mode(shader: Shader, mode: str) -> None:
-    """Refuse a draw whose mode does not make the geometry shader's input primitives."""
+def check_draw_mode(shader: Shader | None, mode: str) -> None:
+    """Refuse a draw whose mode does not make the geometry shader's input primitives (``shader`` None: the
+    program has none, which an adjacency mode needs here)."""
+    if shader is None:
+        if mode in ADJACENCY:
+            raise InputError(f"mode {mode!r} without a geometry shader is not modelled here (GL would draw its "
+                             "lines or triangles, the neighbours unused): give the Program a geometry shader")
+        return
     taken = shader.layout.input                       # type: ignore[union-attr]
     if mode not in ACCEPTED_MODES[taken]:
-        modes = ", ".join(ACCEPTED_MODES[taken]) or "adjacency modes, which this pipeline does not draw"
+        modes = ", ".join(ACCEPTED_MODES[taken])
         raise InputError(f"{shader.source.name}: the geometry shader takes {taken} (layout({taken}) in), which "
                          f"a draw of mode {mode!r} does not make (GL_INVALID_OPERATION); it takes {modes}")
 
