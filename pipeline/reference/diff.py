@@ -38,13 +38,14 @@ from pipeline.gl.program import Program
 from pipeline.gl.stages import records as r
 from pipeline.gl.stages.assembly import assemble
 from pipeline.gl.stages.fetch import fetch, restart_index
+from pipeline.gl.stages.geometry_shader import geometry_primitives, rasterised_order, shade_geometry
 from pipeline.gl.stages.raster import snap
 from pipeline.gl.stages.vertex import shade_vertices
 from pipeline.gl.stages.viewport import clip_to_window
 from pipeline.gl.state import RenderState
 from pipeline.reference.context import reference_context
 from pipeline.reference.draw import GLPass, ReferenceImages, _render, reference_coverage, reference_draw
-from pipeline.reference.shaders import run_vertex_shader
+from pipeline.reference.shaders import run_geometry_stage, run_vertex_shader
 from pipeline.reference.ulp import ulp_distance
 
 
@@ -177,6 +178,31 @@ def _visible(trace: DrawTrace, size: tuple[int, int]) -> tuple[np.ndarray, dict[
     return depth, values, covered
 
 
+def _geometry_diff(program: Program, shaded: r.ShadedVertices, primitives: r.Primitives, attributes, uniforms,
+                   mode: str, state: RenderState, arrays: bool, stages: list[StageDiff],
+                   notes: list[str]) -> tuple[r.ShadedVertices, r.Primitives]:
+    """Our geometry stage on ``shaded`` (the clipper then takes its primitives, in isolated mode too), its
+    output primitives' vertices compared with llvmpipe's transform feedback of the geometry stage (a draw of
+    arrays only: the capture draws the attributes with glDrawArrays)."""
+    gs_uniforms = program.geometry_uniforms(uniforms, state.depth_range)
+    emitted = shade_geometry(shaded, primitives, program.geometry, gs_uniforms,   # type: ignore[arg-type]
+                             unwritten=program.unwritten_inputs)
+    shaded, primitives = geometry_primitives(emitted, state.provoking_vertex)
+    if arrays:
+        rows = primitives.vertices.reshape(-1)
+        gl = run_geometry_stage(program.vertex, program.geometry, attributes, uniforms, mode)  # type: ignore[arg-type]
+        stages.append(exact_diff("geometry shader: vertices of its primitives", np.array([len(rows)]),
+                                 np.array([len(gl["gl_Position"])])))
+        if len(rows) == len(gl["gl_Position"]):
+            stages.append(float_diff("geometry shader gl_Position", emitted.pos_clip[rows], gl["gl_Position"]))
+            stages += [_compare(f"geometry shader {name}", v[rows], gl[name])
+                       for name, v in emitted.varyings.items() if name in gl]
+    else:
+        notes.append("geometry shader: its output is compared by transform feedback for draws of arrays only")
+    flat = frozenset(name for name, qualifier in program.interpolation.items() if qualifier == "flat")
+    return rasterised_order(shaded, primitives, state.provoking_vertex, flat)
+
+
 def comparable_inputs(program: Program) -> list[tuple[str, Any]]:
     """The fragment shader's inputs read back after interpolation: variables of their own (a struct or block
     member, "s.f", is not one the probe shader can redeclare) of at most four components."""
@@ -270,6 +296,9 @@ def diff_draw(size: tuple[int, int], program: Program, attributes: Mapping[str, 
                                   {k: gl[k] for k in shaded.varyings if k in gl}, shaded.elements, shaded.point_size,
                                   shaded.runs, shaded.instance_id)
     primitives = assemble(shaded, mode, state.provoking_vertex)
+    if program.geometry is not None:
+        shaded, primitives = _geometry_diff(program, shaded, primitives, attributes, uniforms, mode, state,
+                                            indices is None and not command, stages, notes)
     fb = Framebuffer(width, height, depth=depth_format)
     fb.clear(clear_color, clear_depth, stencil=0)
     trace = draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace=True)

@@ -329,3 +329,13 @@ def test_an_adjacency_mode_without_a_geometry_shader_is_refused():
     program = Program(VERTEX, FRAGMENT.replace("gColor", "vColor"))
     with pytest.raises(InputError, match="without a geometry shader"):
         draw(Framebuffer(4, 4), program, _attributes(np.random.default_rng(0), 8), mode="lines_adjacency")
+
+
+def test_the_stage_diff_compares_the_geometry_stage_and_passes(rng):
+    from pipeline.reference.diff import diff_draw
+
+    program = _program("triangles", "triangle_strip")
+    report = diff_draw(SIZE, program, _attributes(rng), state=RenderState(cull="none"))
+    names = [s.stage for s in report.stages]
+    assert "geometry shader gl_Position" in names and "geometry shader gColor" in names
+    assert report.passed, str(report)
