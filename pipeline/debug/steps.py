@@ -40,7 +40,7 @@ from pipeline.math.checks import integer
 # are the lecture's steps between fetch (model space) and the vertex shader (clip space): both read the
 # geometry record a scene render keeps (pos_model, pos_world, pos_view, pos_clip from mM, mV and mP).
 FRONT = (("fetch", "vertices"), ("world", "geometry"), ("view", "geometry"), ("vertex shader", "shaded"),
-         ("assembly", "primitives"))
+         ("assembly", "primitives"), ("geometry shader", "emitted"), ("geometry shader's primitives", "emitted_primitives"))
 
 
 def _traced(trace: DrawTrace) -> None:

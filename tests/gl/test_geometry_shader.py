@@ -291,6 +291,13 @@ def test_the_debugger_steps_the_fragment_shader_with_the_geometry_shaders_primit
     call = DrawCall(_program("triangles", "triangle_strip"), _attributes(rng), state=RenderState(cull="none"))
     fb = Framebuffer(*SIZE)
     trace = call.run(fb, trace=True)
+    from pipeline.debug.steps import Stepper
+
+    stepper = Stepper(trace)
+    at = stepper.stages.index("vertex shader")
+    assert stepper.stages[at:at + 5] == ["vertex shader", "assembly", "geometry shader", "geometry shader's primitives",
+                                         "clip"]
+    assert stepper.goto("geometry shader") and stepper.record is trace.emitted
     y, x = np.argwhere(fb.color[..., 3] > 0)[0]
     steps = shader_trace(call, trace, pixel=(int(x), int(y)))          # fb.color is indexed [window y, x]
     alpha = np.float32(steps.given_values["gl_PrimitiveID"] % 8) / np.float32(7)
