@@ -2,7 +2,9 @@
 vertex of every output primitive, in GL's order, identical) and the pictures (colour, depth identical)
 for each input primitive, each draw mode that makes it and each output primitive; max_vertices reached,
 EndPrimitive in the middle, primitives dropped by emitting nothing, points made into quads, triangles
-with flat normals, several invocations; on both engines (the geometry stage is the executor's on both)."""
+with flat normals, several invocations. The pictures on both engines (the geometry stage is the executor's on
+both; the matrix of modes on the NumPy engine, one draw mode per input and output primitive on the compiled
+one), what does not depend on the engine once."""
 
 import numpy as np
 import pytest
@@ -14,7 +16,7 @@ from pipeline.glsl.frontend.compiler import ShaderCompileError
 from pipeline.reference.draw import reference_draw
 from pipeline.reference.shaders import run_geometry_stage
 
-pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+both_engines = pytest.mark.usefixtures("pipeline_engine")
 
 VERTEX = """#version 330 core
 in vec4 pos;
@@ -73,6 +75,9 @@ void main() { color = vec4(gColor, float(gl_PrimitiveID % 8) / 7.0); }
 MODES = {"points": ("points",), "lines": ("lines", "line_strip", "line_loop"),
          "triangles": ("triangles", "triangle_strip", "triangle_fan")}
 CASES = [(given, mode, output) for given, modes in MODES.items() for mode in modes for output in BODIES]
+# The draws of the matrix on each engine: every case on the NumPy one, each input's first mode on the compiled one.
+ENGINE_CASES = [(*case, "numpy") for case in CASES] + [(*case, "compiled") for case in CASES
+                                                       if case[1] == MODES[case[0]][0]]
 SIZE = (40, 32)
 
 
@@ -115,14 +120,17 @@ def _assert_draws_as_llvmpipe(program: Program, attributes, mode: str, state: Re
     return fb.color
 
 
-@pytest.mark.parametrize(("given", "mode", "output"), CASES)
-def test_each_input_mode_and_output_primitive_emit_and_draw_as_llvmpipe(rng, given, mode, output):
+@pytest.mark.parametrize(("given", "mode", "output", "engine"), ENGINE_CASES)
+def test_each_input_mode_and_output_primitive_emit_and_draw_as_llvmpipe(rng, monkeypatch, given, mode, output, engine):
+    monkeypatch.setenv("PIPELINE_ENGINE", engine)
     program, attributes = _program(given, output), _attributes(rng)
-    assert _assert_emits_as_llvmpipe(program, attributes, mode) > 0
+    if engine == "numpy":
+        assert _assert_emits_as_llvmpipe(program, attributes, mode) > 0
     color = _assert_draws_as_llvmpipe(program, attributes, mode, RenderState(program_point_size=True, cull="none"))
     assert np.count_nonzero(color[..., :3].any(-1)) > 4          # something drawn
 
 
+@both_engines
 def test_strips_keep_their_winding_under_culling(rng):
     attributes = _attributes(rng)
     for cull in ("back", "front"):
@@ -148,6 +156,7 @@ void main() {
 """
 
 
+@both_engines
 def test_max_vertices_end_primitive_and_empty_invocations_as_llvmpipe(rng):
     program, attributes = Program(VERTEX, LIMITS, FRAGMENT), _attributes(rng, 12)
     trace = draw(Framebuffer(*SIZE), program, attributes, trace=True)
@@ -161,6 +170,7 @@ MATRICES = {"mM": np.eye(4, dtype=np.float32), "mV": np.eye(4, dtype=np.float32)
             "mN": np.eye(3, dtype=np.float32)}
 
 
+@both_engines
 def test_points_expanded_to_quads_as_llvmpipe(rng):
     program = Program(shader_path("mesh_gs.vert"), shader_path("billboard.geom"), shader_path("vertex_color.frag"))
     n = 7
@@ -172,6 +182,7 @@ def test_points_expanded_to_quads_as_llvmpipe(rng):
     assert np.count_nonzero(color[..., 3]) > 30
 
 
+@both_engines
 def test_flat_normals_from_a_passing_through_shader_as_llvmpipe(rng):
     program = Program(shader_path("mesh_gs.vert"), shader_path("flat_normals.geom"), shader_path("normals.frag"))
     n = 12
@@ -199,6 +210,7 @@ void main() {
 """
 
 
+@both_engines
 def test_invocations_as_llvmpipe(rng):
     program, attributes = Program(VERTEX, INVOCATIONS, FRAGMENT), _attributes(rng)
     assert _assert_emits_as_llvmpipe(program, attributes, "triangle_strip") == 4 * 3 * 3
@@ -224,6 +236,7 @@ def test_max_vertices_over_llvmpipes_limit_is_refused():
 FLAT_FRAGMENT = FRAGMENT.replace("in vec3 gColor", "flat in vec3 gColor")
 
 
+@both_engines
 @pytest.mark.parametrize(("given", "mode", "output"), [("triangles", "triangle_strip", "triangle_strip"),
                                                        ("lines", "line_loop", "triangle_strip"),
                                                        ("points", "points", "line_strip")])
@@ -252,6 +265,7 @@ void main() {
 """
 
 
+@both_engines
 def test_clip_distances_and_the_view_volume_clip_what_the_geometry_shader_emits_as_llvmpipe(rng):
     program = Program(VERTEX, CLIPPING, FRAGMENT)
     _assert_draws_as_llvmpipe(program, _attributes(rng, 12), "triangles", RenderState(cull="none", clip_distances=(0,)))
@@ -322,6 +336,7 @@ void main() {{
 """
 
 
+@both_engines
 @pytest.mark.parametrize(("given", "mode", "count"), [("lines_adjacency", "lines_adjacency", 12),
                                                       ("lines_adjacency", "line_strip_adjacency", 9),
                                                       ("triangles_adjacency", "triangles_adjacency", 12),
