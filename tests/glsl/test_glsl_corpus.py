@@ -109,7 +109,8 @@ def test_corpus_exercises_every_implemented_instruction():
     """Each instruction the executor implements is emitted by some corpus or shaders/ shader."""
     used, functions = set(), set()
     sources = [(c.source, c.stage) for c in CASES]
-    sources += [(p.read_text(), "vertex" if p.suffix == ".vert" else "fragment") for p in sorted(SHADERS.iterdir())]
+    stages = {".vert": "vertex", ".geom": "geometry"}
+    sources += [(p.read_text(), stages.get(p.suffix, "fragment")) for p in sorted(SHADERS.iterdir())]
     for source, stage in sources:
         for inst in decode(np.frombuffer(compiled(source, stage).spirv, dtype="<u4").tolist()):
             used.add(inst.name)
