@@ -50,6 +50,12 @@ from pipeline.gl.stages import records as r
 from pipeline.gl.stages.cull import signed_area
 from pipeline.gl.stages.fetch import Counts, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
+from pipeline.gl.stages.geometry_shader import (
+    check_draw_mode,
+    geometry_primitives,
+    rasterised_order,
+    shade_geometry,
+)
 from pipeline.gl.stages.interpolate import Column, interpolate, value_layout, with_planes
 from pipeline.gl.stages.multisample import (
     ROW_REACH,
@@ -127,6 +133,8 @@ class DrawTrace:
     geometry: r.GeometryVertices | None = None   # model, world, view, clip space, where the matrices are known
     shaded: r.ShadedVertices | None = None
     primitives: r.Primitives | None = None
+    emitted: r.GeometryShaded | None = None        # a geometry shader's emitted vertices and strips,
+    emitted_primitives: r.Primitives | None = None  # and the primitives made of them (rows of ``emitted``)
     clipped: r.ClipPrimitives | None = None
     ndc: r.NDCPrimitives | None = None
     window: r.WindowPrimitives | None = None
@@ -147,6 +155,12 @@ class DrawTrace:
 
     def __str__(self) -> str:
         return "draw: " + ", ".join(f"{k} {v}" for k, v in self.counts.items())
+
+    @property
+    def drawn_primitives(self) -> r.Primitives | None:
+        """The primitives the clipper took, which the records after it number: the geometry shader's where
+        the program has one, else primitive assembly's."""
+        return self.emitted_primitives if self.emitted_primitives is not None else self.primitives
 
     __repr__ = __str__        # the records themselves show their fields' shapes (pipeline.gl.stages.records)
 
@@ -221,6 +235,10 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     state = state or RenderState()
     vs_uniforms, fs_uniforms = program.stage_uniforms(uniforms or {}, state.depth_range)
     program.fragment.check_uniforms(fs_uniforms)      # now, not after the depth test has written
+    gs_uniforms = program.geometry_uniforms(uniforms or {}, state.depth_range)
+    check_draw_mode(program.geometry, mode)
+    if program.geometry is not None:
+        program.geometry.check_uniforms(gs_uniforms)
     out = DrawTrace()
     with out.timed("fetch"):
         restart = restart_index(indices, state.primitive_restart, state.primitive_restart_fixed_index)
@@ -234,9 +252,11 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     out.counts.update(vertices=len(vertices.vertex_id), primitives=len(primitives.primitive_id))
     if trace or len(primitives.primitive_id) <= CHUNK_PRIMITIVES:
         with out.timed("vertex shader"):
-            shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
+            shaded = shade_vertices(vertices, program.vertex, vs_uniforms, shader_engine,
+                                    None if program.geometry else program.unwritten_inputs)
         if trace:
             out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
+        shaded, primitives = _geometry_stage(program, shaded, primitives, gs_uniforms, state, shader_engine, out)
         with _band_queue(out) as bands:
             return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
                                     bands=bands.piece())
@@ -245,9 +265,12 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
 
     def front_end(piece: Piece, part_vertices: r.Vertices, part: r.Primitives) -> None:
         with out.timed("vertex shader"):
-            shaded = shade_vertices(part_vertices, program.vertex, vs_uniforms, shader_engine, program.unwritten_inputs)
-        made = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False, DrawTrace(seconds=out.seconds),
-                                engine, len(primitives.primitive_id), bands=piece)
+            shaded = shade_vertices(part_vertices, program.vertex, vs_uniforms, shader_engine,
+                                    None if program.geometry else program.unwritten_inputs)
+        made = DrawTrace(seconds=out.seconds)              # the piece's counts
+        shaded, part = _geometry_stage(program, shaded, part, gs_uniforms, state, shader_engine, made)
+        made = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False, made, engine,
+                                len(primitives.primitive_id), bands=piece)
         with counting:
             for name, value in made.counts.items():
                 counts[name] = counts.get(name, 0) + value
@@ -255,8 +278,9 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
 
     # Piece by piece in draw order, at most two in flight. With the band kernels a piece's front end is a task
     # too (the vertex shader to the bands' binning), run beside the bands of the piece before it and the front
-    # end of the next; otherwise it runs here, in turn.
-    tasks = not fb.images and _chain(fb, program, state, primitives.mode, engine, False,
+    # end of the next; otherwise (render to texture, a geometry shader, whose primitives the chain is not built
+    # for here) it runs here, in turn.
+    tasks = not fb.images and program.geometry is None and _chain(fb, program, state, primitives.mode, engine, False,
                                      len(primitives.primitive_id)).bands
     with _band_queue(out) as bands:
         if tasks:
@@ -271,6 +295,25 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
         bands.drain()
         out.counts.update(counts)
     return out
+
+
+def _geometry_stage(program: Program, shaded: r.ShadedVertices, primitives: r.Primitives,
+                    gs_uniforms: Mapping[str, Any], state: RenderState,
+                    engine: str, out: DrawTrace) -> tuple[r.ShadedVertices, r.Primitives]:
+    """The vertices and primitives the clipper takes: those of the program's geometry shader
+    (:mod:`pipeline.gl.stages.geometry_shader`, on the executor for either engine), else the vertex shader's.
+    A traced draw keeps both records."""
+    if program.geometry is None:
+        return shaded, primitives
+    with out.timed("geometry shader"):
+        emitted = shade_geometry(shaded, primitives, program.geometry, gs_uniforms, engine, program.unwritten_inputs)
+        shaded, primitives = geometry_primitives(emitted, state.provoking_vertex)
+    if out.shaded is not None:            # traced
+        out.emitted, out.emitted_primitives = emitted, primitives
+    flat = frozenset(name for name, qualifier in program.interpolation.items() if qualifier == "flat")
+    shaded, primitives = rasterised_order(shaded, primitives, state.provoking_vertex, flat)
+    out.counts.update(emitted_vertices=out.counts.get("emitted_vertices", 0) + len(emitted.pos_clip))
+    return shaded, primitives
 
 
 def _chain(fb: Framebuffer, program: Program, state: RenderState, mode: str, engine: str | None, trace: bool,
