@@ -327,3 +327,27 @@ def test_each_colour_mask_with_and_without_blending_through_the_bands(mask, blen
     assert np.abs(frames[1].astype(int) - ref.color).max() <= 1
     for c in range(4):
         assert np.all(frames[1][..., c] == round(clear[c] * 255)) != mask[c]
+
+
+@pytest.mark.parametrize("sliver_first", [False, True])
+def test_a_draw_with_one_triangle_in_the_bands_draws_it(sliver_first):
+    """One triangle reaching the bands: alone, or after a sliver that crosses no pixel centre's row (kept by
+    culling, binned nowhere): both engines' bits equal and within one step of llvmpipe."""
+    from pipeline.reference.draw import reference_draw
+
+    big = [[-0.8, -0.7, 0.1, 1], [0.7, -0.6, 0.2, 1], [0.1, 0.8, 0.3, 1]]
+    sliver = [[-0.9, 0.01, 0.0, 1], [0.9, 0.02, 0.0, 1], [0.0, 0.03, 0.0, 1]]     # rows 12.1 to 12.4 of 24
+    pos = np.array((sliver + big) if sliver_first else big, np.float32)
+    attributes = {"pos": pos, "col": np.linspace(0.1, 0.9, 4 * len(pos), dtype=np.float32).reshape(-1, 4)}
+    state = RenderState(depth_test=None, cull="none")
+    frames = []
+    for name in ("numpy", "compiled"):
+        fb = Framebuffer(32, 24)
+        fb.clear((0.1, 0.2, 0.3, 0.4))
+        out = draw(fb, COLOR_PROGRAM, attributes, state=state, engine=name)
+        assert out.chain.bands == (name == "compiled")
+        frames.append(fb.color.copy())
+    assert np.array_equal(frames[0], frames[1])
+    ref = reference_draw((32, 24), COLOR_PROGRAM, attributes, state=state, clear_color=(0.1, 0.2, 0.3, 0.4))
+    assert np.abs(frames[1].astype(int) - ref.color).max() <= 1
+    assert (frames[1] != frames[1][0, 0]).any(axis=-1).sum() > 100       # the big triangle is there
