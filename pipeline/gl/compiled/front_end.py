@@ -240,7 +240,7 @@ def _window_and_cull(clipped: ClipPrimitives, scale: np.ndarray, translate: np.n
     """The clipper's triangles through the divide, the viewport and culling (the NumPy stages' bits)."""
     pos = np.ascontiguousarray(clipped.pos_clip, F32)
     t = len(pos)
-    made = np.zeros((t, 3), np.bool_) if clipped.clipper_made is None else clipped.clipper_made
+    made = clipped.clipper_made              # the clipper's own record: it always says which vertices it made
     inv_w, window, fixed = np.empty(3 * t, F32), np.empty((3 * t, 3), F32), np.empty((3 * t, 2), np.int64)
     status = np.empty(t, np.int8)
     _fan(pos, np.ascontiguousarray(made), scale, translate, mode, ccw, inv_w, window, fixed, status)
