@@ -131,6 +131,16 @@ def test_late_tests_frag_depth_and_quads_match_llvmpipe(program, depth_format, p
         assert len(np.unique(fb.stencil)) > 2
 
 
+def test_quads_of_a_draw_whose_rows_start_above_row_0_match_llvmpipe(programs, rng):
+    """Derivatives (2x2 quads, each pixel's samples found by its row) where the draw's rows start at the
+    viewport's, row 5, not at 0. (Not a scissor box: llvmpipe 22.3 writes the samples of the row below and the
+    column left of one whose positions are past the pixel's middle, as if the box were half a pixel lower and
+    further left; GL's scissor test is of the fragment's pixel, as ours.)"""
+    calls = [DrawCall(programs["derivative"], layers(rng), state=RenderState(cull="none", viewport=(3, 5, 22, 13)))]
+    fb, ref, resolved = both(calls)
+    assert_identical(fb, ref, resolved)
+
+
 @pytest.mark.parametrize("state", [RenderState(cull="none"), RenderState(cull="none", sample_mask=0b0110),
                                    RenderState(cull="none", alpha_to_coverage=True, sample_mask=0b1101)],
                          ids=["early_tests", "sample_mask", "late_tests"])
