@@ -133,12 +133,30 @@ def test_late_tests_frag_depth_and_quads_match_llvmpipe(program, depth_format, p
 
 def test_quads_of_a_draw_whose_rows_start_above_row_0_match_llvmpipe(programs, rng):
     """Derivatives (2x2 quads, each pixel's samples found by its row) where the draw's rows start at the
-    viewport's, row 5, not at 0. (Not a scissor box: llvmpipe 22.3 writes the samples of the row below and the
-    column left of one whose positions are past the pixel's middle, as if the box were half a pixel lower and
-    further left; GL's scissor test is of the fragment's pixel, as ours.)"""
+    viewport's, row 5, not at 0 (not a scissor box's: see the next test)."""
     calls = [DrawCall(programs["derivative"], layers(rng), state=RenderState(cull="none", viewport=(3, 5, 22, 13)))]
     fb, ref, resolved = both(calls)
     assert_identical(fb, ref, resolved)
+
+
+def test_the_scissor_test_keeps_every_sample_of_a_pixel_outside_its_box(programs, rng):
+    """GL's scissor test is of the fragment's pixel: no sample outside the box is written, and inside it every
+    sample is llvmpipe's. llvmpipe 22.3 also writes, in the row below the box and the column left of it, the
+    samples whose positions are past the pixel's middle (as if its box reached half a pixel further left and
+    down): those alone differ."""
+    sx, sy, sw, sh = 2, 5, 22, 12
+    calls = [DrawCall(programs["plain"], layers(rng, 30), state=RenderState(cull="none", scissor=(sx, sy, sw, sh)))]
+    fb, ref, _ = both(calls)
+    y, x = np.mgrid[0:H, 0:W]
+    inside = (sx <= x) & (x < sx + sw) & (sy <= y) & (y < sy + sh)
+    clear = to_unorm8(np.array(CLEAR))
+    assert np.all(fb.color[~inside] == clear)
+    assert np.array_equal(fb.color[inside], ref.color[inside])
+    written = np.any(ref.color != clear, -1) & ~inside[..., None]                # (H, W, S) llvmpipe's, outside
+    px = x[..., None] + np.array(SAMPLE_POSITIONS)[:, 0]                        # (H, W, S) sample positions
+    py = y[..., None] + np.array(SAMPLE_POSITIONS)[:, 1]
+    grown = (sx - 0.5 <= px) & (px < sx + sw) & (sy - 0.5 <= py) & (py < sy + sh)
+    assert written.any() and not np.any(written & ~grown)
 
 
 @pytest.mark.parametrize("state", [RenderState(cull="none"), RenderState(cull="none", sample_mask=0b0110),
