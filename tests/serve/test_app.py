@@ -303,7 +303,7 @@ def test_the_framebuffer_is_marked_covered_exactly_where_its_picture_has_the_ove
         # the picture changes with the stage under one address: a browser must not show a cached one
         assert "no-store" in answer.headers["cache-control"].lower()
         marked = not np.array_equal(png_pixels(answer.content, tmp_path), before)
-        assert info["covered"] is marked and not info["written"], stage
+        assert info["covered"] is marked and info["written"] is False, stage
         assert (info["width"], info["height"]) == (96, 72) and info["object"] == CUBE
     assert get(client, f"/api/objects/{CUBE}/framebuffer", stage="rasterise")["covered"]
 
@@ -423,3 +423,218 @@ def test_the_check_finds_the_division_by_zero_on_every_fourth_column(tmp_path):
     assert finding["examples"] and all(x % 4 == 0 for x, _ in finding["examples"])
     assert finding["text"].startswith(f"{tmp_path / 'div.frag'}:5: integer division by zero")
     assert "object 1 does not exist" in client.get("/api/objects/1/check").json()["error"]
+
+
+def test_vertices_behind_the_eye_have_no_ndc_and_those_just_in_front_have_theirs(tmp_path):
+    """The eye inside a unit cube (at z = 0.3): its front corners are behind the eye (w = -0.2: no NDC, no
+    window position, sent as "NaN") and its back corners have 0 < w = 0.8 < 1: NDC is clip / w and the window
+    position glViewport's and glDepthRange's, worked out here in float64."""
+    import pipeline as pl
+
+    scene = pl.load_scene(text='[camera]\neye = [0.0, 0.0, 0.3]\ntarget = [0.0, 0.0, 0.0]\n'
+                               '[[objects]]\nname = "box"\nmesh = "cube"\n')
+    frame = pl.render(scene, size=(32, 24), trace=True)
+    trace = frame.objects[0].trace
+    got = spaces.object_spaces(frame, 0)
+    rows = np.unique(trace.primitives.vertices)
+    assert got["vertex_id"] == trace.vertices.vertex_id[rows].tolist()
+    clip = trace.shaded.pos_clip[rows].astype(np.float64)
+    w = clip[:, 3]
+    assert np.allclose(np.unique(w.round(6)), [-0.2, 0.8])
+    ndc = clip[:, :3] / w[:, None]
+    window = np.c_[(ndc[:, 0] + 1) * 32 / 2, (ndc[:, 1] + 1) * 24 / 2, (ndc[:, 2] + 1) / 2]
+    for space, expected in (("ndc", ndc), ("window", window)):
+        shown = got["positions"][space]
+        for row, ahead in enumerate(w > 0):
+            if ahead:
+                assert np.allclose(shown[row], expected[row], rtol=1e-6, atol=1e-5), space
+            else:
+                assert shown[row] == ["NaN"] * 3, space
+    assert got["mode"] == "triangles"
+
+
+def test_a_big_mesh_is_sent_from_its_first_primitive_to_its_last(frame, monkeypatch):
+    monkeypatch.setattr(spaces, "MOST_PRIMITIVES", 100)
+    ball = frame.objects[2].trace
+    ids = spaces.object_spaces(frame, 2)["primitive_id"]
+    assert ids[0] == ball.primitives.primitive_id[0] and ids[-1] == ball.primitives.primitive_id[-1]
+    gaps = np.diff(np.searchsorted(ball.primitives.primitive_id, ids))
+    assert gaps.max() - gaps.min() <= 1                                 # evenly spread
+
+
+def test_each_objects_mode_and_the_camera_frustum_cut_beyond_the_farthest_vertex(frame, client):
+    """The frustum's far corners lie 1.2 times the farthest vertex's distance in front of the eye (view space
+    z = -1.2 d), its near ones on the near plane (0.1); its 12 edges join corners one axis apart (corner k's
+    bits are x, y, z); the viewport and depth range are the draw's (the whole 96 x 72 frame, 0 to 1)."""
+    assert [get(client, f"/api/objects/{i}/spaces")["mode"] for i in range(len(frame.objects))] == [
+        o.trace.primitives.mode for o in frame.objects]
+    camera = get(client, "/api/camera")
+    farthest = max(float(-o.trace.geometry.pos_view[:, 2].min()) for o in frame.objects)
+    view = np.array(camera["frustum"]["view"])
+    assert np.allclose(view[4:, 2], -1.2 * farthest) and np.allclose(view[:4, 2], -0.1)
+    edges = camera["edges"]
+    assert len(edges) == 12 and len({tuple(sorted(e)) for e in edges}) == 12
+    assert all(bin(a ^ b).count("1") == 1 for a, b in edges)
+    assert camera["viewport"] == [0, 0, 96, 72] and camera["depth_range"] == [0.0, 1.0]
+    assert camera["spaces"] == ["model", "world", "view", "clip", "ndc", "window"]
+
+
+def _flattened(record, prefix=""):
+    """A record's fields by the names the page shows: nested records and dicts as 'a.b'."""
+    import dataclasses
+
+    if isinstance(record, np.ndarray):
+        return {"value": record}
+    out = {}
+    for f in dataclasses.fields(record):
+        value = getattr(record, f.name)
+        if dataclasses.is_dataclass(value):
+            out.update(_flattened(value, prefix + f.name + "."))
+        elif isinstance(value, dict):
+            out.update({f"{prefix}{f.name}.{k}": v for k, v in value.items()})
+        else:
+            out[prefix + f.name] = value
+    return out
+
+
+def test_every_field_of_a_record_is_a_column_of_its_rows_or_a_field_with_its_shape(frame, client):
+    """The arrays with one entry per row are the columns (their per-row shape and type), every other field is
+    listed once with its shape and type, and its value when it has at most 16 numbers; a cube has 24 vertices
+    (4 a face) and 12 triangles."""
+    stepper = steps.Stepper(frame.objects[CUBE].trace)
+    for stage in stepper.stages:
+        stepper.goto(stage)
+        record = stepper.record[0] if isinstance(stepper.record, list) else stepper.record
+        fields = _flattened(record)
+        page = get(client, f"/api/objects/{CUBE}/stages/{stage}", offset=1, limit=2)
+        columns = {c["name"]: c for c in page["columns"]}
+        others = {f["name"]: f for f in page["fields"]}
+        assert sorted([*columns, *others]) == sorted(fields) and len(columns) + len(others) == len(fields), stage
+        assert page["offset"] == 1 and len(page["data"]) == 2
+        for name, column in columns.items():
+            value = fields[name]
+            assert len(value) == page["rows"] and column["shape"] == list(value.shape[1:])
+            assert column["dtype"] == str(value.dtype)
+        for name, field in others.items():
+            value = fields[name]
+            if isinstance(value, np.ndarray):
+                assert value.ndim == 0 or len(value) != page["rows"], (stage, name)
+                assert (field["shape"], field["dtype"]) == (list(value.shape), str(value.dtype))
+                assert field.get("value", "not sent") == (plain(value) if value.size <= 16 else "not sent")
+            else:
+                assert (field["shape"], field["dtype"], field["value"]) == (None, type(value).__name__, plain(value))
+    assert get(client, f"/api/objects/{CUBE}/stages/fetch")["rows"] == 24
+    assert get(client, f"/api/objects/{CUBE}/stages/assembly")["rows"] == 12
+
+
+def test_a_page_of_another_chunk_and_the_offsets_and_limits_refused(monkeypatch):
+    import pipeline as pl
+    import pipeline.gl.draw
+
+    monkeypatch.setattr(pipeline.gl.draw, "CHUNK_FRAGMENTS", 200)        # the floor's fragments in several chunks
+    frame = pl.render(scene_path("default.toml"), size=(48, 36), trace=True)
+    client = TestClient(create_app(frame, TOKEN), headers={"X-Pipeline-Token": TOKEN})
+    floor = frame.objects[0].trace
+    stepper = steps.Stepper(floor)
+    stepper.goto("interpolate")
+    assert len(stepper.record) > 1
+    page = get(client, "/api/objects/0/stages/interpolate", chunk=1, limit=3)
+    assert (page["chunk"], page["chunks"]) == (1, len(stepper.record))
+    assert [row[0] for row in page["data"]] == stepper.record[1].x[:3].tolist() and page["columns"][0]["name"] == "x"
+    assert page["rows"] == len(stepper.record[1].x) and page["summary"] == summary(stepper.record[1])
+    assert get(client, "/api/objects/0/stages/clip")["chunk"] is None
+    for offset, limit in ((-1, 5), (0, 0), (-1, 0)):
+        answer = client.get("/api/objects/0/stages/clip", params={"offset": offset, "limit": limit})
+        assert answer.status_code == 400 and answer.json()["error"] == (
+            f"offset must be 0 or more and limit 1 or more, got offset {offset}, limit {limit}")
+
+
+def test_a_draw_with_no_fragments_has_empty_fragment_stages(tmp_path):
+    """A cube behind the eye: the clipper leaves nothing, so the per-fragment stages have no chunk and no row."""
+    import pipeline as pl
+
+    scene = pl.load_scene(text='[camera]\neye = [0.0, 0.0, 4.0]\ntarget = [0.0, 0.0, 0.0]\n[[objects]]\n'
+                               'name = "behind"\nmesh = "cube"\ntransform = { translate = [0.0, 0.0, 10.0] }\n')
+    frame = pl.render(scene, size=(16, 12), trace=True)
+    client = TestClient(create_app(frame, TOKEN), headers={"X-Pipeline-Token": TOKEN})
+    page = get(client, "/api/objects/0/stages/rasterise")
+    assert {k: page[k] for k in ("chunks", "chunk", "rows", "offset", "columns", "data", "fields")} == {
+        "chunks": 0, "chunk": 0, "rows": 0, "offset": 0, "columns": [], "data": [], "fields": []}
+    assert page["summary"] == summary([])
+    info = get(client, "/api/objects/0/framebuffer", stage="rasterise")
+    assert info["written"] is False and info["depth_range"] is None
+
+
+def test_plain_values_are_strict_json_with_javascripts_spellings():
+    """What the page gets for NaN and the infinities is how JavaScript prints them (String(NaN) is 'NaN'),
+    -0 is 0, dict keys are strings as JSON's are, and everything goes through json.dumps(allow_nan=False)."""
+    import json
+    import math
+    from dataclasses import dataclass
+
+    @dataclass
+    class Record:
+        values: np.ndarray
+        named: dict
+        pair: tuple
+
+    for dtype in (np.float32, np.float64):
+        got = plain(np.array([[1.5, -0.0], [np.nan, np.inf], [-np.inf, 2.0]], dtype))
+        assert got == [[1.5, 0.0], ["NaN", "Infinity"], ["-Infinity", 2.0]]
+        assert math.copysign(1.0, got[0][1]) == 1.0
+        assert math.copysign(1.0, plain(np.array([-0.0], dtype))[0]) == 1.0
+    assert [plain(v) for v in (math.nan, math.inf, -math.inf, np.float32("nan"), np.float64("-inf"))] == [
+        "NaN", "Infinity", "-Infinity", "NaN", "-Infinity"]
+    assert plain(np.array([1.0, math.nan, None, np.float32(2.5)], object)) == [1.0, "NaN", None, 2.5]
+    record = Record(np.array([3, 4], np.int64), {27: np.float32(0.5), "x": (math.inf, 1)}, (np.int32(7), -math.inf))
+    got = plain(record)
+    assert got == {"values": [3, 4], "named": {"27": 0.5, "x": ["Infinity", 1]}, "pair": [7, "-Infinity"]}
+    assert json.loads(json.dumps(got, allow_nan=False)) == got
+    assert type(got["pair"][0]) is int and plain(np.bool_(True)) is True
+
+
+def test_the_first_draw_finds_the_cleared_framebuffer_and_the_last_leaves_the_frames_picture(frame, client, tmp_path):
+    """Before object 0 draws, the framebuffer is the clear: one colour, depth 1 everywhere (a white depth
+    picture, no depth range); after the last object's last stage it is the frame's own image."""
+    first = png_pixels(client.get("/api/objects/0/framebuffer.png", params={"stage": "fetch"}).content, tmp_path)
+    assert len(np.unique(first.reshape(-1, first.shape[-1]), axis=0)) == 1
+    depth = png_pixels(client.get("/api/objects/0/framebuffer.png", params={"stage": "fetch", "buffer": "depth"}).content,
+                       tmp_path)
+    assert (depth[..., :3] == 255).all()
+    assert get(client, "/api/objects/0/framebuffer", stage="fetch")["depth_range"] is None
+    last = len(frame.objects) - 1
+    final = steps.Stepper(frame.objects[last].trace).stages[-1]
+    picture = client.get(f"/api/objects/{last}/framebuffer.png", params={"stage": final})
+    assert np.array_equal(png_pixels(picture.content, tmp_path), frame.image())
+    assert get(client, f"/api/objects/{last}/framebuffer", stage=final)["written"] is True
+    wrong = client.get("/api/objects/0/framebuffer.png", params={"stage": "clip", "buffer": "stencil"})
+    assert wrong.status_code == 400 and wrong.json() == {"error": "buffer must be one of color, depth, got 'stencil'"}
+
+
+def test_servers_take_free_ports_side_by_side_on_ipv4_and_ipv6_each_with_its_own_token_and_quietly(frame, capfd):
+    """Two servers with the default port listen at once (each a free port), one on IPv6's ::1 with its address
+    in brackets; each token is 24 random bytes (as Jupyter's), URL-safe; uvicorn logs nothing below a warning,
+    so `pipeline serve` prints only its address; the serving threads are named for a stack dump, and do not
+    keep Python from exiting."""
+    import base64
+    import threading
+
+    capfd.readouterr()
+    servers = [Served(frame), Served(frame), Served(frame, host="::1")]
+    try:
+        for s in servers:
+            s.start()
+        assert len({s.port for s in servers}) == 3 and len({s.token for s in servers}) == 3
+        for s in servers:
+            assert len(base64.urlsafe_b64decode(s.token + "=" * (-len(s.token) % 4))) == 24
+            with urllib.request.urlopen(s.url.replace("/?", "/api/scene?"), timeout=10) as answer:
+                assert answer.status == 200
+        assert servers[2].url.startswith(f"http://[::1]:{servers[2].port}/?token=")
+        serving = [t for t in threading.enumerate() if t.name == "pipeline serve"]
+        # daemon threads: Python exits when only they are left, so a script that never calls stop() ends
+        assert len(serving) == 3 and all(t.daemon for t in serving)
+    finally:
+        for s in servers:
+            s.stop()
+    assert capfd.readouterr().err == ""
+
