@@ -215,10 +215,11 @@ def compare_folders(tmp_path, *more):
 
 
 @pytest.mark.parametrize("where", ["here", "cluster"])
-def test_compare_two_folders_pair_by_pair(client, tmp_path, capsys, where):
+def test_compare_two_folders_pair_by_pair(request, tmp_path, capsys, where):
     """Each pair's verdict is what comparing its two files says (that command is held to idiff's own), the
     exit status the worst pair's; the failures' heat maps are written, and a file missing on one side is an error."""
-    more = [] if where == "here" else ["--cluster", client.scheduler.address]
+    # the cluster only where it is used (tools/mutate times a mutant by its tests, not by a cluster's start)
+    more = [] if where == "here" else ["--cluster", request.getfixturevalue("client").scheduler.address]
     (tmp_path / "diffs").mkdir()
     assert compare_folders(tmp_path, "--diff", str(tmp_path / "diffs"), *more) == 2
     lines = capsys.readouterr().out.splitlines()
@@ -258,3 +259,99 @@ def test_bad_cluster_and_tile_arguments_are_one_line(tmp_path, capsys, args, mes
     assert main(["render", "-o", str(tmp_path / "x.png"), *args]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
+
+
+def test_the_suites_defaults_are_the_commands_and_a_file_gone_before_it_is_read_is_an_error(client, tmp_path, capsys):
+    """compared() without a metric or diff compares as `pipeline compare` does by default (rms, no heat map);
+    on the cluster a file removed after the pairs were listed is that pair's file error, and the others go on."""
+    from pipeline.cluster.suite import compared, image_pairs
+    from pipeline.images.compare import FILE_ERROR, Thresholds
+
+    compare_folders(tmp_path)
+    lines = capsys.readouterr().out.splitlines()
+    pairs = image_pairs(tmp_path / "a", tmp_path / "b")
+    results = {r.name: r for r in compared(pairs, Thresholds())}
+    for line in lines[1:-1]:
+        verdict, name = line.split()[:2]
+        assert results[name].verdict == verdict and results[name].diff is None
+        assert results[name].lines == tuple(compare_pair_lines(tmp_path, name))
+    (tmp_path / "b" / "changed.png").unlink()
+    got = {r.name: r for r in compared(pairs, Thresholds(), client=client)}
+    assert sorted(got) == ["changed.png", "same.png", "sub/same.png"]
+    assert got["changed.png"].status == FILE_ERROR
+    assert got["changed.png"].error == f"{tmp_path / 'b' / 'changed.png'}: cannot read: No such file or directory"
+    assert got["same.png"].verdict == got["sub/same.png"].verdict == "PASS"
+
+
+def compare_pair_lines(tmp_path, name):
+    """idiff's lines for one pair, as `pipeline compare A B` prints them for two files."""
+    from pipeline.images.compare import Thresholds, compare_images
+    from pipeline.images.files import read_image_file
+
+    files = [read_image_file(tmp_path / side / name, associate_alpha=True) for side in ("a", "b")]
+    return compare_images(*files, Thresholds(), "rms").idiff_lines()
+
+
+def test_a_frame_that_fails_in_a_forked_process_is_its_error_and_the_others_finish():
+    scene = load_scene(ANIMATION).resized(32, 24)
+    jobs = [FrameJob(0, 0.0), FrameJob(1, float("nan")), FrameJob(2, 0.1)]
+    got = dict(rendered(scene, jobs, processes=2))
+    assert isinstance(got[jobs[1]], InputError) and str(got[jobs[1]]) == "time must be finite, got nan"
+    for job in (jobs[0], jobs[2]):
+        assert np.array_equal(got[job].color, render_job(scene, job).color)
+
+
+def test_a_still_and_a_tile_are_named_so_on_the_dashboard(client):
+    from pipeline.cluster.tiles import Tile
+
+    scene = load_scene(ANIMATION).resized(32, 24)
+    since = time.time()
+    tile = tile_grid(scene.size, 2, 2)[3]
+    assert isinstance(tile, Tile)
+    jobs = [FrameJob(None, 0.0), FrameJob(4, 0.2, tile=tile)]
+    assert all(not isinstance(p, PipelineError) for _, p in rendered(scene, jobs, client=client))
+    keys = client.run_on_scheduler(lambda dask_scheduler: {str(t[0]).rsplit("-", 1)[0] for t in
+                                                           dask_scheduler.transition_log if t[-1] > since})
+    assert {"render-still", f"render-frame-4-tile-{tile.x}-{tile.y}"} <= keys
+
+
+def test_a_bundle_unpacks_loads_and_cleans_up_where_the_scene_was_never_loaded(tmp_path, monkeypatch):
+    """A worker's first task of a bundle: the files written to a temporary folder, the scene loaded there at
+    the bundle's size and named as the client named it, the folder removed; its image is the client's."""
+    from pipeline.cluster import bundle as bundles
+
+    scene_dir = tmp_path / "scene"
+    scene_dir.mkdir()
+    shutil.copy(Path(cli.__file__).parents[1] / "shaders" / "flat.frag", scene_dir / "mine.frag")
+    (scene_dir / "s.toml").write_text('[camera]\neye = [0.0, 1.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n'
+                                      '[[objects]]\nmesh = "cube"\nfragment_shader = "mine.frag"\n')
+    scene = load_scene(scene_dir / "s.toml").resized(24, 16)
+    bundle = SceneBundle.of(scene)
+    expected = render_job(scene, FrameJob(None, 0.0)).color
+    shutil.rmtree(scene_dir)
+    temporary = tmp_path / "tmp"
+    temporary.mkdir()
+    monkeypatch.setattr(bundles.tempfile, "tempdir", str(temporary))
+    monkeypatch.setattr(bundles, "_LOADED", {})                       # a fresh worker process
+    loaded = bundle.load()
+    assert loaded.file == str(scene_dir / "s.toml") and loaded.size == (24, 16)
+    assert list(temporary.iterdir()) == []
+    assert bundle.load() is loaded                                    # once per process
+    assert np.array_equal(bundled_job(bundle, FrameJob(None, 0.0)).color, expected)
+
+
+def test_an_error_unpacking_a_bundle_names_the_clients_files(tmp_path, monkeypatch):
+    """A bundle whose mesh file did not travel: the worker's error names the scene and the mesh where the
+    client has them, not the worker's temporary folder."""
+    from pipeline.cluster import bundle as bundles
+
+    monkeypatch.setattr(bundles, "_LOADED", {})
+    client_folder = tmp_path / "client"
+    text = '[camera]\neye = [0.0, 1.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n[[objects]]\nmesh = "quad.obj"\n'
+    bundle = SceneBundle("scene/s.toml", {"scene/s.toml": text.encode()}, str(client_folder / "scene" / "s.toml"),
+                         (16, 12), str(client_folder))
+    with pytest.raises(PipelineError) as error:
+        bundle.load()
+    message = str(error.value)
+    assert str(client_folder / "scene" / "s.toml") in message and "quad.obj" in message
+    assert "pipeline-scene-" not in message
