@@ -352,6 +352,31 @@ def test_an_error_unpacking_a_bundle_names_the_clients_files(tmp_path, monkeypat
                          (16, 12), str(client_folder))
     with pytest.raises(PipelineError) as error:
         bundle.load()
-    message = str(error.value)
-    assert str(client_folder / "scene" / "s.toml") in message and "quad.obj" in message
-    assert "pipeline-scene-" not in message
+    assert str(error.value).startswith(f"{client_folder / 'scene' / 's.toml'}: objects[0].mesh: no such file "
+                                       f"'{client_folder / 'scene' / 'quad.obj'}'")
+
+
+@pytest.mark.filterwarnings("ignore:The default value of `algorithm`")       # pyvista's, reading the glTF
+def test_a_gltf_meshs_own_files_travel_but_not_its_embedded_data(tmp_path):
+    """A glTF file names its buffers by URI, relative to itself: the external one travels beside it, a data: URI
+    is inside the file already."""
+    import base64
+    import json
+    import struct
+
+    (tmp_path / "m").mkdir()
+    positions = struct.pack("9f", 0, 0, 0, 1, 0, 0, 0, 1, 0)
+    (tmp_path / "m" / "tri.bin").write_bytes(positions)
+    embedded = "data:application/octet-stream;base64," + base64.b64encode(positions).decode()
+    (tmp_path / "m" / "tri.gltf").write_text(json.dumps({
+        "asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "scene": 0, "nodes": [{"mesh": 0}],
+        "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+        "buffers": [{"uri": "tri.bin", "byteLength": 36}, {"uri": embedded, "byteLength": 36}],
+        "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}],
+        "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                       "min": [0, 0, 0], "max": [1, 1, 0]}]}))
+    (tmp_path / "s.toml").write_text('[camera]\neye = [0.0, 0.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n'
+                                     '[[objects]]\nmesh = "m/tri.gltf"\n')
+    bundle = SceneBundle.of(load_scene(tmp_path / "s.toml"))
+    assert sorted(bundle.files) == ["m/tri.bin", "m/tri.gltf", "s.toml"]
+    assert bundle.files["m/tri.bin"] == positions
