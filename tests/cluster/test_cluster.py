@@ -91,6 +91,14 @@ def test_an_absolute_path_in_the_scene_is_refused_for_a_cluster(tmp_path):
                                      f'uniforms = {{ tex = "{tmp_path / "grid.png"}" }}\n')
     with pytest.raises(SceneError, match=r"objects\[0\]\.uniforms\.tex: .* is an absolute path"):
         SceneBundle.of(load_scene(tmp_path / "s.toml"))
+    (tmp_path / "quad.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    mesh = tmp_path / "quad.obj"
+    (tmp_path / "m.toml").write_text(f'[camera]\neye = [0, 1, 3]\ntarget = [0, 0, 0]\n[[objects]]\nmesh = "{mesh}"\n')
+    with pytest.raises(SceneError) as error:
+        SceneBundle.of(load_scene(tmp_path / "m.toml"))
+    assert str(error.value) == (f"{tmp_path / 'm.toml'}: objects[0].mesh: {str(mesh)!r} is an absolute path, which a "
+                                "cluster's workers do not have; give it relative to the scene file, which travels with "
+                                "the files it names")
 
 
 def test_a_frame_that_fails_by_its_input_fails_once_with_its_error_and_the_others_finish(client):
