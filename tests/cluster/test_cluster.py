@@ -1,6 +1,7 @@
 """Frames, tiles and regression suites on a Dask cluster: one LocalCluster of 2 worker processes for the module,
 bound to 127.0.0.1, each result checked against the same work done in one plain process."""
 
+import multiprocessing
 import os
 import shutil
 import signal
@@ -272,9 +273,12 @@ def test_bad_cluster_and_tile_arguments_are_one_line(tmp_path, capsys, args, mes
 def test_the_suites_defaults_are_the_commands_and_a_file_gone_before_it_is_read_is_an_error(client, tmp_path, capsys):
     """compared() without a metric or diff compares as `pipeline compare` does by default (rms, no heat map);
     on the cluster a file removed after the pairs were listed is that pair's file error, and the others go on."""
-    from pipeline.cluster.suite import compared, image_pairs
+    import tempfile
+
+    from pipeline.cluster.suite import compare_pair, compared, image_pairs
     from pipeline.images.compare import FILE_ERROR, Thresholds
 
+    before = sorted(p.name for p in Path(tempfile.gettempdir()).glob("pipeline-compare-*"))
     compare_folders(tmp_path)
     lines = capsys.readouterr().out.splitlines()
     pairs = image_pairs(tmp_path / "a", tmp_path / "b")
@@ -283,6 +287,10 @@ def test_the_suites_defaults_are_the_commands_and_a_file_gone_before_it_is_read_
         verdict, name = line.split()[:2]
         assert results[name].verdict == verdict and results[name].diff is None
         assert results[name].lines == tuple(compare_pair_lines(tmp_path, name))
+    for name in results:                   # what a worker does: the files' bytes, here (where mutmut sees it)
+        sent = compare_pair(name, *[(tmp_path / side / name).read_bytes() for side in ("a", "b")], Thresholds())
+        assert (sent.status, sent.lines) == (results[name].status, results[name].lines)
+    assert sorted(p.name for p in Path(tempfile.gettempdir()).glob("pipeline-compare-*")) == before
     (tmp_path / "b" / "changed.png").unlink()
     got = {r.name: r for r in compared(pairs, Thresholds(), client=client)}
     assert sorted(got) == ["changed.png", "same.png", "sub/same.png"]
@@ -303,7 +311,11 @@ def compare_pair_lines(tmp_path, name):
 def test_a_frame_that_fails_in_a_forked_process_is_its_error_and_the_others_finish():
     scene = load_scene(ANIMATION).resized(32, 24)
     jobs = [FrameJob(0, 0.0), FrameJob(1, float("nan")), FrameJob(2, 0.1)]
-    got = dict(rendered(scene, jobs, processes=2))
+    others = set(multiprocessing.active_children())         # a LocalCluster's workers, if one is up
+    results = rendered(scene, jobs, processes=2)
+    first = next(results)
+    assert set(multiprocessing.active_children()) - others  # rendered in forked processes, not here
+    got = dict([first, *results])
     assert isinstance(got[jobs[1]], InputError) and str(got[jobs[1]]) == "time must be finite, got nan"
     for job in (jobs[0], jobs[2]):
         assert np.array_equal(got[job].color, render_job(scene, job).color)
