@@ -278,11 +278,12 @@ def test_a_pixel_on_the_frames_edges_answers_and_one_past_them_is_refused(frame,
     history's fields named as the page reads them), one past either edge is a 400 that says the size."""
     width, height = frame.framebuffer.width, frame.framebuffer.height
     assert (width, height) == (96, 72)
-    for x, y in ((width - 1, height - 1), (0, height - 1), (width - 1, 0)):
+    for x, y in ((width - 1, height - 1), (0, height - 1), (width - 1, 0), overlapped_pixel(frame)):
         got = get(client, "/api/pixel", x=x, y=y)
         assert (got["x"], got["y"]) == (x, y) and got["color"] == frame.framebuffer.color[y, x].tolist()
         drawn = [(i, o.name) for i, o in enumerate(frame.objects) if steps.pixel(o.trace, x, y).fragments]
         assert [(h["object"], h["name"]) for h in got["objects"]] == drawn
+        assert len(drawn) >= 2 or x in (0, width - 1)
         value = get(client, f"/api/objects/{CUBE}/value", x=x, y=y, stage="fetch")
         assert value["color"] == frame.objects[CUBE].trace.before[0][y, x].tolist()
     for x, y in ((width, 0), (0, height), (-1, 0), (0, -1)):
