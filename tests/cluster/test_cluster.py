@@ -400,3 +400,16 @@ def test_a_gltf_meshs_own_files_travel_but_not_its_embedded_data(tmp_path):
     bundle = SceneBundle.of(load_scene(tmp_path / "s.toml"))
     assert sorted(bundle.files) == ["m/tri.bin", "m/tri.gltf", "s.toml"]
     assert bundle.files["m/tri.bin"] == positions
+
+
+def test_a_pair_with_a_file_that_is_no_image_is_its_readers_error(tmp_path):
+    from pipeline.cluster.suite import compare_pair
+    from pipeline.images.compare import FILE_ERROR, Thresholds
+    from pipeline.images.files import ImageFileError, read_image_file
+
+    (tmp_path / "bad.png").write_bytes(b"not a PNG at all")
+    with pytest.raises(ImageFileError) as reading:
+        read_image_file(tmp_path / "bad.png")
+    result = compare_pair("bad.png", tmp_path / "bad.png", tmp_path / "bad.png", Thresholds())
+    assert (result.status, result.verdict, result.error) == (FILE_ERROR, "ERROR", str(reading.value))
+
