@@ -29,9 +29,9 @@ vec3 blinn_phong(vec3 albedo, vec3 n, vec3 to_light, vec3 to_eye, vec3 radiance)
 
 void main() {
     vec4 position = texture(position_map, v_uv);
-    if (position.w == 0.0) discard;
     vec3 albedo = texture(albedo_map, v_uv).rgb;
     vec3 n = texture(normal_map, v_uv).xyz;
+    if (position.w == 0.0) discard;              // after the reads: a shader that samples after discard stays on the executor
     vec3 to_eye = normalize(eye_world - position.xyz);
     vec3 to_point = point_position - position.xyz;
     float falloff = 1.0 / (1.0 + dot(to_point, to_point));

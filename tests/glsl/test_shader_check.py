@@ -125,8 +125,10 @@ def test_pipeline_check_names_a_fragment_input_no_stage_writes(tmp_path, capsys)
                                        "out vec4 color;\nvoid main() {\n    color = vec4(v_uv_never, 0.5, 1.0);\n}\n")
     (tmp_path / "odd.toml").write_text('[camera]\neye = [0.0, 0.0, 3.0]\ntarget = [0.0, 0.0, 0.0]\n\n'
                                        '[[objects]]\nname = "ball"\nmesh = "sphere"\nfragment_shader = "odd.frag"\n')
-    with pytest.warns(UserWarning, match="v_uv_never"):
-        assert main(["check", str(tmp_path / "odd.toml"), "--size", "64x48"]) == 1
-    out = capsys.readouterr().out.splitlines()
+    assert main(["check", str(tmp_path / "odd.toml"), "--size", "64x48"]) == 1
+    captured = capsys.readouterr()
+    out = captured.out.splitlines()
+    assert captured.err.startswith("pipeline check: warning: ") and "'v_uv_never' (vec2)" in captured.err
+    assert captured.err.count("\n") == 1                     # the warning as one line, as the command's errors
     assert out[0].startswith("ball: ") and "input 'v_uv_never' (vec2) is written by no stage" in out[0]
     assert "it reads 0 here; GL leaves it undefined" in out[0] and out[-1] == "1 finding in 1 objects"

@@ -62,7 +62,7 @@ def corner_grid(tris: WindowPrimitives) -> np.ndarray:
     """(T, 3, 2) int64 vertex positions on the 1/256 grid from the pixel corner, as llvmpipe snaps them when
     it multisamples (pixel offset 0): round(c * 256) in float32, ties to even. That is the grid culling
     (triangles) or setup (points and lines) put them on, from the pixel centre, plus 128: the two float32
-    roundings, of (c - 0.5) * 256 and of c * 256, differ by exactly 128 wherever c - 0.5 is exact (|c| < 2^22)."""
+    roundings, of (c - 0.5) * 256 and of c * 256, differ by exactly 128 wherever c - 0.5 is exact (abs(c) < 2^22)."""
     return tris.pos_fixed + ONE // 2                # type: ignore[operator]
 
 
