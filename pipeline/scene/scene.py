@@ -686,8 +686,9 @@ def _fit(a: np.ndarray, n: int) -> np.ndarray:
 
 
 def _uniform_slot(program: Program, name: str):
-    interface = program.vertex.interface.uniforms
-    return interface[name] if name in interface else program.fragment.interface.uniforms[name]
+    """The uniform ``name`` as the first stage declaring it has it (vertex, geometry, fragment: linked, they
+    agree)."""
+    return next(shader.interface.uniforms[name] for shader in program.shaders if name in shader.interface.uniforms)
 
 
 def _user_uniforms(obj: SceneObject) -> dict[str, Any]:

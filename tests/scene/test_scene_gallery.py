@@ -22,7 +22,8 @@ def test_the_gallery_has_a_scene_per_idea_of_the_lecture():
     expected = {"default", "model_vs_world", "translation", "scaling_about_point", "nonuniform_scaling",
                 "rotation_xyz", "rotation_about_point", "order_matters", "euler_xyz", "gimbal_lock",
                 "rotation_about_line", "slerp_lerp_euler", "perspective", "orthographic", "scene_graph",
-                "million_vertices", "example_mesh", "stencil_outline", "gbuffer", "shadow_map", "msaa_on_off", "deferred"}
+                "million_vertices", "example_mesh", "stencil_outline", "gbuffer", "shadow_map", "msaa_on_off", "deferred",
+                "geometry_shader"}
     assert expected <= {name.removesuffix(".toml") for name in SCENES}
 
 

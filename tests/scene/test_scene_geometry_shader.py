@@ -36,3 +36,17 @@ def test_flat_normals_in_a_scene_draw_as_llvmpipe_and_flatten_the_shading():
 def test_a_mode_the_geometry_shader_does_not_take_is_named():
     with pytest.raises(SceneError, match=r"objects\[0\].geometry_shader.*GL_INVALID_OPERATION"):
         load_scene(text=SCENE.format(fragment="normals.frag", state='state = { mode = "points" }'))
+
+
+def test_a_uniform_only_the_geometry_shader_declares_is_set_from_the_scene():
+    """billboard.geom's `size`, which neither the vertex nor the fragment shader declares: the scene's value
+    reaches it (a bigger size, more pixels covered), drawn as llvmpipe draws it."""
+    text = SCENE.format(fragment="vertex_color.frag", state='state = { mode = "points" }\nuniforms = { size = %s }')
+    text = text.replace("flat_normals.geom", "billboard.geom")
+    covered = []
+    for size in ("0.05", "0.15"):
+        scene = load_scene(text=text % size)
+        ours, gl = render(scene), render(scene, backend="gl")
+        np.testing.assert_array_equal(ours.framebuffer.color, gl.framebuffer.color)
+        covered.append(np.count_nonzero(ours.framebuffer.depth != 1.0))
+    assert 0 < covered[0] < covered[1]
