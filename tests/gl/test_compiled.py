@@ -277,18 +277,20 @@ def fused_draws(draw_from):
 @given(fused_draws())
 def test_draws_fused_by_bands_are_the_same_bits_as_the_numpy_stages(case):
     name, attributes, state, chunk, origin = case
-    from pipeline.gl.compiled import bands
+    assert_engines_agree(FUSED_PROGRAMS[name], attributes, state, chunk, origin)
 
-    images, calls = [], []
+
+def assert_engines_agree(program, attributes, state, chunk, origin, samples=0):
+    """One draw into a 32x32 framebuffer (cleared, a depth ramp) by each stage engine, the compiled one through
+    the screen bands: colour, depth bits and counts equal."""
+    images = []
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(pipeline.gl.draw, "CHUNK_FRAGMENTS", chunk)        # one band, or bands of two rows
-        fragments = bands.band_fragments
-        patch.setattr(bands, "band_fragments", lambda *a: calls.append(a[1]) or fragments(*a))
         for engine_name in ("numpy", "compiled"):
-            fb = Framebuffer(32, 32, origin=origin)
+            fb = Framebuffer(32, 32, origin=origin, samples=samples)
             fb.clear((0.1, 0.2, 0.3, 0.6))
             fb.depth[:] = np.linspace(0, 1, fb.depth.size, dtype=np.float32).reshape(fb.depth.shape)
-            out = draw(fb, FUSED_PROGRAMS[name], attributes, mode="triangles", state=state, engine=engine_name)
+            out = draw(fb, program, attributes, mode="triangles", state=state, engine=engine_name)
             images.append((fb.color.copy(), fb.depth.view(np.uint32).copy(), dict(out.counts)))
             assert (engine_name == "compiled") == out.chain.bands
     (color_a, depth_a, counts_a), (color_b, depth_b, counts_b) = images
@@ -381,17 +383,4 @@ def test_multisampled_draws_fused_by_bands_are_the_same_bits_as_the_numpy_stages
     _, attributes, state, chunk, origin = case
     state = replace(state, sample_mask=sample_mask, sample_coverage=coverage, alpha_to_coverage=to_coverage,
                     alpha_to_one=to_one, multisample=multisample)
-    images = []
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(pipeline.gl.draw, "CHUNK_FRAGMENTS", chunk)        # one band, or bands of two rows
-        for engine_name in ("numpy", "compiled"):
-            fb = Framebuffer(32, 32, origin=origin, samples=4)
-            fb.clear((0.1, 0.2, 0.3, 0.6))
-            fb.depth[:] = np.linspace(0, 1, fb.depth.size, dtype=np.float32).reshape(fb.depth.shape)
-            out = draw(fb, MS_PROGRAMS[name], attributes, mode="triangles", state=state, engine=engine_name)
-            images.append((fb.color.copy(), fb.depth.view(np.uint32).copy(), dict(out.counts)))
-            assert (engine_name == "compiled") == out.chain.bands
-    (color_a, depth_a, counts_a), (color_b, depth_b, counts_b) = images
-    assert np.array_equal(color_a, color_b)
-    assert np.array_equal(depth_a, depth_b)
-    assert counts_a == counts_b
+    assert_engines_agree(MS_PROGRAMS[name], attributes, state, chunk, origin, samples=4)
