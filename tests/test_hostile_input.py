@@ -328,7 +328,8 @@ def test_textures_past_gls_limits_are_refused_before_their_data_is_read():
         "(GL_OUT_OF_MEMORY)",
         "mipmaps[14] (level 15): a 2d texture has levels 0 to 14 (log2 of GL_MAX_TEXTURE_SIZE, 16384), as "
         "glTexImage takes them"], proc.stderr
-    assert max(map(float, times)) < 1
+    # Hours before, so a bound far from any machine's load (it took 2.3 s on a loaded machine, under 0.1 s quiet).
+    assert max(map(float, times)) < 60
 
 
 @pytest.mark.parametrize("data, kwargs, message", [
