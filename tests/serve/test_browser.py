@@ -54,7 +54,7 @@ def click_pixel(page, frame, x, y):
 
 
 def test_the_page_opens_with_the_first_objects_stages(page, frame):
-    assert OPENED["seconds"] < 5
+    assert OPENED["seconds"] < 30      # a hang guard, not a timing (benchmarks/serve_pixel.py times the page)
     stages = page.locator("#stages button").all_inner_texts()
     assert stages == steps.Stepper(frame.objects[0].trace).stages
     assert page.locator("#objects option").all_inner_texts() == [f"{i}: {o.name}" for i, o in enumerate(frame.objects)]
