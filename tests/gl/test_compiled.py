@@ -384,3 +384,25 @@ def test_multisampled_draws_fused_by_bands_are_the_same_bits_as_the_numpy_stages
     state = replace(state, sample_mask=sample_mask, sample_coverage=coverage, alpha_to_coverage=to_coverage,
                     alpha_to_one=to_one, multisample=multisample)
     assert_engines_agree(MS_PROGRAMS[name], attributes, state, chunk, origin, samples=4)
+
+
+FRAG_DEPTH = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }",
+                     "uniform float z;\nout vec4 c;\nvoid main() { c = vec4(1.0); gl_FragDepth = z; }")
+
+
+@pytest.mark.parametrize("depth_range", [(0.0, 1.0), (0.0, 0.0)], ids=["full", "zero"])
+def test_a_fragment_depth_of_minus_zero_is_clamped_to_the_numpy_bits_on_multisampled_bands(depth_range):
+    """gl_FragDepth = -0.0 ties the depth range's near bound 0.0: the NumPy stages' clamp (np.maximum, np.minimum)
+    stores the bound's bits (+0.0), and the compiled multisampled band kernels must store the same bits."""
+    pos = np.array([[-1, -1, 0, 1], [3, -1, 0, 1], [-1, 3, 0, 1]], np.float32)
+    state = RenderState(depth_test="always", depth_range=depth_range, cull="none")
+    stored = []
+    for engine_name in ("numpy", "compiled"):
+        fb = Framebuffer(8, 8, depth="depth32f", samples=4)
+        fb.depth[:] = 0.5
+        out = draw(fb, FRAG_DEPTH, {"pos": pos}, mode="triangles", uniforms={"z": -0.0}, state=state,
+                   engine=engine_name)
+        assert (engine_name == "compiled") == out.chain.bands
+        stored.append(fb.depth.view(np.uint32).copy())
+    assert np.all(stored[0] == 0)                       # every sample drawn, +0.0 (the bound's bits)
+    assert np.array_equal(stored[0], stored[1])

@@ -169,9 +169,9 @@ def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspecti
                         if not (kept >> s) & 1:
                             continue
                         zc = sample_z[s]
-                        if zc < lo_z:                # np.maximum(z, lo), then np.minimum(.., hi): NaN stays NaN
-                            zc = lo_z
-                        if zc > hi_z:
+                        if zc <= lo_z:               # np.maximum(z, lo), then np.minimum(.., hi): NaN stays NaN,
+                            zc = lo_z                # a tie (-0.0 at 0.0) takes the bound's bits, as NumPy's do
+                        if zc >= hi_z:
                             zc = hi_z
                         if _passes(func, zc, depth[p + s]):
                             passed |= 1 << s
@@ -276,9 +276,9 @@ def band_sample_writes(x, y, color, keep, z, sample_z, cover, passed, multisampl
                 continue
             if func >= 0:
                 zc = z[i] if frag_depth or not multisample else sample_z[i, s]
-                if zc < lo_z:
+                if zc <= lo_z:                # a tie takes the bound's bits, as in the early test
                     zc = lo_z
-                if zc > hi_z:
+                if zc >= hi_z:
                     zc = hi_z
                 if not _passes(func, zc, depth[p + s]):
                     continue
