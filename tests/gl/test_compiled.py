@@ -390,19 +390,21 @@ FRAG_DEPTH = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }",
                      "uniform float z;\nout vec4 c;\nvoid main() { c = vec4(1.0); gl_FragDepth = z; }")
 
 
-@pytest.mark.parametrize("depth_range", [(0.0, 1.0), (0.0, 0.0)], ids=["full", "zero"])
-def test_a_fragment_depth_of_minus_zero_is_clamped_to_the_numpy_bits_on_multisampled_bands(depth_range):
-    """gl_FragDepth = -0.0 ties the depth range's near bound 0.0: the NumPy stages' clamp (np.maximum, np.minimum)
-    stores the bound's bits (+0.0), and the compiled multisampled band kernels must store the same bits."""
+@pytest.mark.parametrize(("depth_range", "z"), [((0.0, 1.0), -0.0), ((0.0, 0.0), -0.0), ((-0.0, 0.0), 0.0)],
+                         ids=["full", "zero", "signed_zeros"])
+def test_a_fragment_depth_of_a_zero_is_clamped_to_the_numpy_bits_on_multisampled_bands(depth_range, z):
+    """gl_FragDepth a zero that ties a bound of the depth range: the NumPy stages' clamp (np.maximum(z, near),
+    then np.minimum(.., far)) stores the bits of the bound it ties last (+0.0 in each case here; with the range
+    (-0.0, 0.0), z = 0.0 ties both), and the compiled multisampled band kernels must store the same bits."""
     pos = np.array([[-1, -1, 0, 1], [3, -1, 0, 1], [-1, 3, 0, 1]], np.float32)
     state = RenderState(depth_test="always", depth_range=depth_range, cull="none")
     stored = []
     for engine_name in ("numpy", "compiled"):
         fb = Framebuffer(8, 8, depth="depth32f", samples=4)
         fb.depth[:] = 0.5
-        out = draw(fb, FRAG_DEPTH, {"pos": pos}, mode="triangles", uniforms={"z": -0.0}, state=state,
+        out = draw(fb, FRAG_DEPTH, {"pos": pos}, mode="triangles", uniforms={"z": z}, state=state,
                    engine=engine_name)
         assert (engine_name == "compiled") == out.chain.bands
         stored.append(fb.depth.view(np.uint32).copy())
-    assert np.all(stored[0] == 0)                       # every sample drawn, +0.0 (the bound's bits)
+    assert np.all(stored[0] == 0)                       # every sample drawn, +0.0
     assert np.array_equal(stored[0], stored[1])
