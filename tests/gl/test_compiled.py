@@ -389,25 +389,36 @@ def test_multisampled_draws_fused_by_bands_are_the_same_bits_as_the_numpy_stages
 FRAG_DEPTH = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }",
                      "uniform float z;\nout vec4 c;\nvoid main() { c = vec4(1.0); gl_FragDepth = z; }")
 WHITE = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }", "out vec4 c;\nvoid main() { c = vec4(1.0); }")
+# The same with a derivative, which keeps the compiled engine's draw on the chunk path (2x2 quads).
+QUAD_FRAG_DEPTH = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }",
+                          "uniform float z;\nout vec4 c;\n"
+                          "void main() { c = vec4(dFdx(gl_FragCoord.x)); gl_FragDepth = z; }")
+QUAD_WHITE = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }",
+                     "out vec4 c;\nvoid main() { c = vec4(dFdx(gl_FragCoord.x)); }")
 
 
 @pytest.mark.parametrize(("depth_range", "z"), [((0.0, 1.0), -0.0), ((0.0, 0.0), -0.0), ((-0.0, 0.0), 0.0),
                                                  ((-0.0, 0.0), None)],
                          ids=["full", "zero", "signed_zeros", "signed_zeros_early"])
-def test_a_fragment_depth_of_a_zero_is_clamped_to_the_numpy_bits_on_multisampled_bands(depth_range, z):
+@pytest.mark.parametrize("samples, quads", [(0, False), (4, False), (0, True)],
+                         ids=["bands", "multisampled-bands", "chunks"])
+def test_a_fragment_depth_of_a_zero_is_clamped_to_the_numpy_bits_on_the_bands(depth_range, z, samples, quads):
     """gl_FragDepth a zero that ties a bound of the depth range: the NumPy stages' clamp (np.maximum(z, near),
     then np.minimum(.., far)) stores the bits of the bound it ties last (+0.0 in each case here; with the range
-    (-0.0, 0.0), z = 0.0 ties both), and the compiled multisampled band kernels must store the same bits. z None:
-    no gl_FragDepth, the early test's clamp of the interpolated z (+0.0 in the range (-0.0, 0.0))."""
+    (-0.0, 0.0), z = 0.0 ties both), and the compiled band kernels, single- and multisampled, must store the same
+    bits, and so must the compiled depth test of the chunk path (a shader with a derivative). z None: no
+    gl_FragDepth, the early test's clamp of the interpolated z (+0.0 in the range (-0.0, 0.0))."""
     pos = np.array([[-1, -1, 0, 1], [3, -1, 0, 1], [-1, 3, 0, 1]], np.float32)
     state = RenderState(depth_test="always", depth_range=depth_range, cull="none")
     stored = []
     for engine_name in ("numpy", "compiled"):
-        fb = Framebuffer(8, 8, depth="depth32f", samples=4)
+        fb = Framebuffer(8, 8, depth="depth32f", samples=samples)
         fb.depth[:] = 0.5
-        program, uniforms = (FRAG_DEPTH, {"z": z}) if z is not None else (WHITE, {})
+        program, uniforms = ((QUAD_FRAG_DEPTH if quads else FRAG_DEPTH), {"z": z}) if z is not None else \
+            (QUAD_WHITE if quads else WHITE, {})
         out = draw(fb, program, {"pos": pos}, mode="triangles", uniforms=uniforms, state=state, engine=engine_name)
-        assert (engine_name == "compiled") == out.chain.bands
+        assert (engine_name == "compiled" and not quads) == out.chain.bands
+        assert out.chain.engine == engine_name
         stored.append(fb.depth.view(np.uint32).copy())
     assert np.all(stored[0] == 0)                       # every sample drawn, +0.0
     assert np.array_equal(stored[0], stored[1])

@@ -219,9 +219,9 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, nee
                         z = z + z_off
                 if func >= 0:
                     zc = z
-                    if zc < lo_z:            # np.maximum(z, lo), then np.minimum(.., hi): NaN stays NaN
-                        zc = lo_z
-                    if zc > hi_z:
+                    if zc <= lo_z:           # np.maximum(z, lo), then np.minimum(.., hi): NaN stays NaN,
+                        zc = lo_z            # and a tie takes the bound's bits (-0.0 against 0.0)
+                    if zc >= hi_z:
                         zc = hi_z
                     p = row + x
                     if not _passes(func, zc, depth[p]):
@@ -262,9 +262,9 @@ def band_writes(x, y, color, keep, z, func, write, lo_z, hi_z, depth, frame, wid
         p = (np.int64(y[i]) - oy) * width + (np.int64(x[i]) - ox)
         if func >= 0:
             zc = z[i]
-            if zc < lo_z:
+            if zc <= lo_z:                   # as in band_fragments: a tie takes the bound's bits
                 zc = lo_z
-            if zc > hi_z:
+            if zc >= hi_z:
                 zc = hi_z
             if not _passes(func, zc, depth[p]):
                 continue

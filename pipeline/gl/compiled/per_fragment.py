@@ -55,9 +55,9 @@ def _passes(func, z, d):  # pragma: no cover - compiled
 def _depth_test(depth, pixel, z, func, write, lo, hi, passed):  # pragma: no cover - compiled
     for i in range(pixel.shape[0]):
         zi = z[i]
-        if zi < lo:                  # np.maximum(z, lo), then np.minimum(.., hi): NaN stays NaN
-            zi = lo
-        if zi > hi:
+        if zi <= lo:                 # np.maximum(z, lo), then np.minimum(.., hi): NaN stays NaN, and a tie
+            zi = lo                  # takes the bound's bits (-0.0 against 0.0)
+        if zi >= hi:
             zi = hi
         p = pixel[i]
         ok = _passes(func, zi, depth[p])
