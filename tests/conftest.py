@@ -9,6 +9,8 @@
 """
 
 import re
+import signal
+import threading
 import zlib
 
 import numpy as np
@@ -40,3 +42,24 @@ def pipeline_engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPa
     checked against llvmpipe on its own, not only against the other (tests/gl/test_compiled.py)."""
     monkeypatch.setenv("PIPELINE_ENGINE", request.param)
     return request.param
+
+
+@pytest.fixture
+def fails_instead_of_hanging():
+    """A test of threads that fails after a minute instead of hanging: a lost wake-up or a lock never released
+    waits without spending CPU, so mutmut's limit on CPU time never stops it (SIGALRM on the main thread, again
+    each second after, so that a join in a ``with`` block's exit is interrupted too)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def hung(signum, frame):
+        raise TimeoutError("the test waited 60 s: a thread never woke or a lock was never released")
+
+    before = signal.signal(signal.SIGALRM, hung)
+    signal.setitimer(signal.ITIMER_REAL, 60, 1)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, before)

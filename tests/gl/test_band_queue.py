@@ -11,6 +11,7 @@ import pytest
 from pipeline.gl.band_queue import BandQueue
 
 TIMEOUT = 10      # seconds a test waits for another thread before it fails instead of hanging
+pytestmark = pytest.mark.usefixtures("fails_instead_of_hanging")   # a queue that never wakes: a failure
 
 
 class Log:
@@ -121,7 +122,9 @@ def test_one_thread_runs_every_task_on_the_calling_thread():
 
 def test_the_error_raised_is_the_first_in_draw_order():
     """Task 1 fails after task 3 has failed: the draw would have stopped at task 1, so its error is raised; task 1
-    still runs although task 3 failed before, and tasks after the failures do not run."""
+    still runs although task 3 failed before, and tasks after the failures do not run. One worker beside the calling
+    thread: whichever takes task 1 waits in it, so the other runs task 3 before task 5 (with three threads, task 5 could
+    start while task 3 runs, legitimately, and the test failed one run in four)."""
     late_failure_may_go = threading.Event()
     ran: list[int] = []
 
@@ -137,7 +140,7 @@ def test_the_error_raised_is_the_first_in_draw_order():
             return 0, 0
         return run
 
-    with pytest.raises(ValueError, match="task 1"), BandQueue(2) as queue:
+    with pytest.raises(ValueError, match="task 1"), BandQueue(1) as queue:
         piece = queue.piece()
         for band, k in ((0, 0), (1, 1), (2, 2), (3, 3), (1, 4)):   # task 4 behind task 1 in its band: dropped
             piece.put(band, task(k))

@@ -12,7 +12,7 @@ from pipeline.gl.program import Program
 from pipeline.gl.state import Blend, RenderState
 from pipeline.reference.draw import reference_draw
 
-pytestmark = pytest.mark.usefixtures("pipeline_engine")   # every test on both engines
+pytestmark = pytest.mark.usefixtures("pipeline_engine", "fails_instead_of_hanging")   # every test on both engines
 
 W, H = 48, 40
 VS = ("#version 330 core\nin vec4 pos;\nin vec4 col;\nin float size;\n"
