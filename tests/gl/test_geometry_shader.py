@@ -349,7 +349,7 @@ def test_adjacency_primitives_as_llvmpipe(rng, given, mode, count):
 
 def test_an_adjacency_mode_without_a_geometry_shader_is_refused():
     program = Program(VERTEX, FRAGMENT.replace("gColor", "vColor"))
-    with pytest.raises(InputError, match="without a geometry shader"):
+    with pytest.raises(InputError, match=r"'lines_adjacency' without a geometry shader .* give the Program a geometry shader"):
         draw(Framebuffer(4, 4), program, _attributes(np.random.default_rng(0), 8), mode="lines_adjacency")
 
 
@@ -361,3 +361,33 @@ def test_the_stage_diff_compares_the_geometry_stage_and_passes(rng):
     names = [s.stage for s in report.stages]
     assert "geometry shader gl_Position" in names and "geometry shader gColor" in names
     assert report.passed, str(report)
+
+
+CLIP_VERTEX = """#version 330 core
+in vec4 pos;
+in vec3 col;
+out vec3 vColor;
+void main() { gl_Position = pos; gl_ClipDistance[0] = 0.1 + pos.x - pos.y; vColor = col; }
+"""
+
+CLIP_PASSING = """#version 330 core
+layout(triangles) in;
+layout(triangle_strip, max_vertices = 3) out;
+in vec3 vColor[];
+out vec3 gColor;
+void main() {
+    for (int i = 0; i < 3; i++) {
+        gl_Position = gl_in[i].gl_Position;
+        gl_ClipDistance[0] = gl_in[i].gl_ClipDistance[0];      // the vertex shader's distance, read through gl_in
+        gColor = vColor[i];
+        gl_PrimitiveID = gl_PrimitiveIDIn;
+        EmitVertex();
+    }
+}
+"""
+
+
+@both_engines
+def test_clip_distances_of_the_vertex_shader_read_through_gl_in_clip_as_llvmpipe(rng):
+    program = Program(CLIP_VERTEX, CLIP_PASSING, FRAGMENT)
+    _assert_draws_as_llvmpipe(program, _attributes(rng, 12), "triangles", RenderState(cull="none", clip_distances=(0,)))
