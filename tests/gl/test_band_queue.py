@@ -61,6 +61,27 @@ def test_each_band_runs_its_tasks_in_order_and_bands_side_by_side():
     assert len(log.ran) == 31 and queue.fragments == 31 and queue.shaded == sum(b for b, _ in log.ran)
 
 
+@pytest.mark.parametrize("workers", [0, 1, 3])
+def test_the_tasks_run_on_the_calling_thread_and_as_many_threads_as_workers(workers):
+    """``BandQueue(n)``: n worker threads beside the caller, whatever the number of tasks (0: every task on the
+    calling thread)."""
+    threads: set[threading.Thread] = set()
+
+    def task():
+        threads.add(threading.current_thread())
+        return 1, 0
+
+    with BandQueue(workers) as queue:
+        piece = queue.piece()
+        for k in range(12):
+            piece.put(k % 4, task)
+        piece.seal()
+        queue.drain()
+        workers_alive = [t for t in threading.enumerate() if t.name.startswith("pipeline_")]
+    assert len(workers_alive) == workers and threads <= {threading.main_thread(), *workers_alive}
+    assert queue.fragments == 12
+
+
 def test_a_later_front_end_finishing_first_waits_for_the_earlier_piece():
     """Piece 1's front end puts and seals while piece 0's is still running: piece 1's band tasks wait for piece 0's
     to be put and run first, in every band."""

@@ -349,7 +349,7 @@ def test_adjacency_primitives_as_llvmpipe(rng, given, mode, count):
 
 def test_an_adjacency_mode_without_a_geometry_shader_is_refused():
     program = Program(VERTEX, FRAGMENT.replace("gColor", "vColor"))
-    with pytest.raises(InputError, match=r"'lines_adjacency' without a geometry shader .* give the Program a geometry shader"):
+    with pytest.raises(InputError, match=r"'lines_adjacency' without a geometry shader .* give the Program a geometry shader$"):
         draw(Framebuffer(4, 4), program, _attributes(np.random.default_rng(0), 8), mode="lines_adjacency")
 
 
