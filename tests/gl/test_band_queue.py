@@ -184,3 +184,29 @@ def test_an_error_in_a_front_end_reaches_the_caller_and_the_threads_stop():
             queue.front(piece, fail)
         queue.drain()
     assert not any(t.is_alive() for t in queue._threads)
+
+
+def test_a_band_task_failing_while_its_front_end_still_runs_raises_its_error_once_the_front_end_ends():
+    """The front end (on the worker) puts a task that fails (on the calling thread) and goes on: the error is raised
+    after the front end is done, as a draw run in turn would stop there."""
+    failed = threading.Event()
+    front_done: list[bool] = []
+
+    def bad():
+        failed.set()
+        raise ValueError("band task")
+
+    with pytest.raises(ValueError, match="band task"), BandQueue(1) as queue:
+        queue.start()
+        piece = queue.piece()
+
+        def front():
+            piece.put(0, bad)
+            assert failed.wait(TIMEOUT)
+            time.sleep(0.05)                      # the error recorded while this front end runs
+            piece.seal()
+            front_done.append(True)
+        queue.front(piece, front)
+        time.sleep(0.05)                          # the worker takes the front end; the caller runs the band task
+        queue.drain()
+    assert front_done == [True]

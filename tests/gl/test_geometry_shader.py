@@ -391,3 +391,20 @@ void main() {
 def test_clip_distances_of_the_vertex_shader_read_through_gl_in_clip_as_llvmpipe(rng):
     program = Program(CLIP_VERTEX, CLIP_PASSING, FRAGMENT)
     _assert_draws_as_llvmpipe(program, _attributes(rng, 12), "triangles", RenderState(cull="none", clip_distances=(0,)))
+
+
+NOTHING_EMITTED = """#version 330 core
+layout(triangles) in;
+layout(triangle_strip, max_vertices = 3) out;
+in vec3 vColor[];
+out vec3 gColor;
+void main() {
+    if (gl_PrimitiveIDIn < 100) return;                   // every primitive of the draw: nothing emitted
+    gl_Position = gl_in[0].gl_Position; gColor = vColor[0]; gl_PrimitiveID = gl_PrimitiveIDIn; EmitVertex();
+}
+"""
+
+
+def test_a_draw_whose_geometry_shader_emits_nothing_draws_nothing_as_llvmpipe(rng):
+    program = Program(VERTEX, NOTHING_EMITTED, FRAGMENT)
+    assert not _assert_draws_as_llvmpipe(program, _attributes(rng, 6), "triangles").any()
