@@ -11,6 +11,7 @@ import pytest
 from pipeline.gl.band_queue import BandQueue
 
 TIMEOUT = 10      # seconds a test waits for another thread before it fails instead of hanging
+pytestmark = pytest.mark.usefixtures("fails_instead_of_hanging")   # a queue that never wakes: a failure
 
 
 class Log:
@@ -58,6 +59,27 @@ def test_each_band_runs_its_tasks_in_order_and_bands_side_by_side():
         queue.drain()
     assert not log.overlapped and log.in_order()
     assert len(log.ran) == 31 and queue.fragments == 31 and queue.shaded == sum(b for b, _ in log.ran)
+
+
+@pytest.mark.parametrize("workers", [0, 1, 3])
+def test_the_tasks_run_on_the_calling_thread_and_as_many_threads_as_workers(workers):
+    """``BandQueue(n)``: n worker threads beside the caller, whatever the number of tasks (0: every task on the
+    calling thread)."""
+    threads: set[threading.Thread] = set()
+
+    def task():
+        threads.add(threading.current_thread())
+        return 1, 0
+
+    with BandQueue(workers) as queue:
+        piece = queue.piece()
+        for k in range(12):
+            piece.put(k % 4, task)
+        piece.seal()
+        queue.drain()
+        workers_alive = [t for t in threading.enumerate() if t.name.startswith("pipeline_")]
+    assert len(workers_alive) == workers and threads <= {threading.main_thread(), *workers_alive}
+    assert queue.fragments == 12
 
 
 def test_a_later_front_end_finishing_first_waits_for_the_earlier_piece():
@@ -121,7 +143,9 @@ def test_one_thread_runs_every_task_on_the_calling_thread():
 
 def test_the_error_raised_is_the_first_in_draw_order():
     """Task 1 fails after task 3 has failed: the draw would have stopped at task 1, so its error is raised; task 1
-    still runs although task 3 failed before, and tasks after the failures do not run."""
+    still runs although task 3 failed before, and tasks after the failures do not run. One worker beside the calling
+    thread: whichever takes task 1 waits in it, so the other runs task 3 before task 5 (with three threads, task 5 could
+    start while task 3 runs, legitimately, and the test failed one run in four)."""
     late_failure_may_go = threading.Event()
     ran: list[int] = []
 
@@ -137,7 +161,7 @@ def test_the_error_raised_is_the_first_in_draw_order():
             return 0, 0
         return run
 
-    with pytest.raises(ValueError, match="task 1"), BandQueue(2) as queue:
+    with pytest.raises(ValueError, match="task 1"), BandQueue(1) as queue:
         piece = queue.piece()
         for band, k in ((0, 0), (1, 1), (2, 2), (3, 3), (1, 4)):   # task 4 behind task 1 in its band: dropped
             piece.put(band, task(k))
@@ -160,3 +184,29 @@ def test_an_error_in_a_front_end_reaches_the_caller_and_the_threads_stop():
             queue.front(piece, fail)
         queue.drain()
     assert not any(t.is_alive() for t in queue._threads)
+
+
+def test_a_band_task_failing_while_its_front_end_still_runs_raises_its_error_once_the_front_end_ends():
+    """The front end (on the worker) puts a task that fails (on the calling thread) and goes on: the error is raised
+    after the front end is done, as a draw run in turn would stop there."""
+    failed = threading.Event()
+    front_done: list[bool] = []
+
+    def bad():
+        failed.set()
+        raise ValueError("band task")
+
+    with pytest.raises(ValueError, match="band task"), BandQueue(1) as queue:
+        queue.start()
+        piece = queue.piece()
+
+        def front():
+            piece.put(0, bad)
+            assert failed.wait(TIMEOUT)
+            time.sleep(0.05)                      # the error recorded while this front end runs
+            piece.seal()
+            front_done.append(True)
+        queue.front(piece, front)
+        time.sleep(0.05)                          # the worker takes the front end; the caller runs the band task
+        queue.drain()
+    assert front_done == [True]
