@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from pipeline_frame import sphere, uniforms
 from timing import best_of
 
-from pipeline import Framebuffer, Program, RenderState, draw, shader_path
+from pipeline import Framebuffer, Program, RenderState, Texture, draw, shader_path
 from pipeline.glsl import compile_shader
 from pipeline.reference import describe, reference_context
 from pipeline.reference.context import glsl_source, offscreen
@@ -94,7 +94,8 @@ def shaders_alone() -> None:
         n = 1_000_000 if stage == "vertex" else SIZE[0] * SIZE[1]
         inputs = {k: rng.uniform(-1, 1, (n,) + s.shape).astype(s.dtype)
                   for k, s in shader.interface.inputs.items() if not s.builtin}
-        given = {k: rng.uniform(0.1, 1, s.shape).astype(s.dtype) for k, s in shader.interface.uniforms.items()}
+        given = {k: _texture(s.glsl_type, rng) if s.dtype.kind == "O" else rng.uniform(0.1, 1, s.shape).astype(s.dtype)
+                 for k, s in shader.interface.uniforms.items()}
         builtins = {"gl_FragCoord": rng.uniform(0, 1000, (n, 4)).astype(np.float32)} \
             if "gl_FragCoord" in shader.interface.inputs else {}
         run = {e: (lambda e=e, s=shader, i=inputs, u=given, b=builtins, n=n: s.run(i, u, builtins=b, count=n, engine=e))
@@ -104,6 +105,15 @@ def shaders_alone() -> None:
         ours = {e: best_of(f, 2) for e, f in run.items()}
         print(f"  {path.name:<20} {n:>9} invocations: executor {ours['numpy'] * 1e3:7.1f} ms, kernel "
               f"{ours['compiled'] * 1e3:6.1f} ms ({ours['numpy'] / ours['compiled']:4.1f}x), same bits: {same}")
+
+
+def _texture(glsl_type: str, rng: np.random.Generator) -> Texture:
+    """A mipmapped 256x256 texture for a bundled shader's sampler: RGBA8, or depth for a shadow sampler."""
+    if glsl_type.endswith("Shadow"):
+        return Texture(rng.uniform(0, 1, (256, 256)).astype(np.float32), format="depth_component32f",
+                       min_filter="linear", compare_mode="compare_ref_to_texture")
+    return Texture(rng.integers(0, 256, (256, 256, 4), dtype=np.uint8), min_filter="linear_mipmap_linear",
+                   mipmaps="generate")
 
 
 COMPILE = """import time, numpy as np
