@@ -280,8 +280,8 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     # too (the vertex shader to the bands' binning), run beside the bands of the piece before it and the front
     # end of the next; otherwise (render to texture, a geometry shader, whose primitives the chain is not built
     # for here) it runs here, in turn.
-    tasks = not fb.images and program.geometry is None and _chain(fb, program, state, primitives.mode, engine, False,
-                                     len(primitives.primitive_id)).bands
+    tasks = (not fb.images and program.geometry is None
+             and _chain(fb, program, state, primitives.mode, engine, False, len(primitives.primitive_id)).bands)
     with _band_queue(out) as bands:
         if tasks:
             bands.start()                    # the threads, while this one cuts the first pieces
