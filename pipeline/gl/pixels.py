@@ -20,14 +20,17 @@ as a texture (clamped to its edge) at texture coordinates x / width of the
 whole source rectangle's corners, with the filter asked for, scissored to
 the clipped destination, through this pipeline's own stages (so flips and
 any scale round as llvmpipe's do; an integer source through an isampler2D
-or usampler2D). Depth and stencil map each pixel centre of the clipped
-destination to the source's texel, clamped to its edge.
+or usampler2D). Depth and stencil are drawn the same way, nearest: the
+blitter's shader writes the depth it samples (a 16- or 24-bit depth goes
+through the float the sampler returns and back, as in llvmpipe) and exports
+the stencil of the texel the same lookup picks.
 """
 
 from __future__ import annotations
 
 import functools
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -87,15 +90,20 @@ def blit(src: Framebuffer, dst: Framebuffer, src_rect: Sequence[int] | None = No
     clipped = clip_blit(s_rect, d_rect, (src.width, src.height), (dst.width, dst.height))
     if clipped is None:
         return
-    rows, cols, inside = _source_texels(s_rect, d_rect, clipped[1], src, filter)
     if "color" in masks and _drawable(src, dst):
         _draw_blit(src, dst, s_rect, d_rect, filter, clipped[1])
     elif "color" in masks:
-        _blit_color(src, dst, rows, cols, inside, filter)
-    if "depth" in masks:
-        dst.depth[inside] = src.depth[rows[0], cols[0]]
-    if "stencil" in masks and src.stencil is not None and dst.stencil is not None:
-        dst.stencil[inside] = src.stencil[rows[0], cols[0]]
+        _blit_color(src, dst, *_source_texels(s_rect, d_rect, clipped[1], src, filter), filter)
+    depth_stencil = tuple(m for m in masks if m == "depth" or (m == "stencil" and src.stencil is not None
+                                                                and dst.stencil is not None))
+    if depth_stencil and not any(dst.origin):
+        _draw_depth_stencil_blit(src, dst, s_rect, d_rect, clipped[1], depth_stencil)
+    elif depth_stencil:
+        rows, cols, inside = _source_texels(s_rect, d_rect, clipped[1], src, "nearest")
+        if "depth" in depth_stencil:
+            dst.depth[inside] = src.depth[rows[0], cols[0]]
+        if "stencil" in depth_stencil:
+            dst.stencil[inside] = src.stencil[rows[0], cols[0]]
 
 
 _BLIT_VS = "in vec2 pos;\nin vec2 uv;\nout vec2 v_uv;\nvoid main() { gl_Position = vec4(pos, 0, 1); v_uv = uv; }"
@@ -168,8 +176,63 @@ def _clip_low(v: list[int], cut: int, bottom: int) -> None:
 
 def _draw_blit(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, int],
                d_rect: tuple[int, int, int, int], filter: str, clipped: tuple[int, int, int, int]) -> None:
-    """The blit as u_blitter draws it: the whole destination rectangle, the whole source rectangle sampled
-    (see the module's text), scissored to the ``clipped`` destination (:func:`clip_blit`)."""
+    """The colour blit as u_blitter draws it (:func:`_blit_quad`), the source as a texture of its format."""
+    texture = Texture(src.color, format=src.color_formats[0], min_filter=filter, mag_filter=filter,
+                      wrap_s="clamp_to_edge", wrap_t="clamp_to_edge")
+    fmt = src.color_formats[0]
+    prefix = "" if COLOR_FORMATS[fmt][2] != "int" else "u" if COLOR_FORMATS[fmt][1] == np.uint32 else "i"
+    _blit_quad(dst, _blit_program(prefix), {"src": texture}, (src.width, src.height), s_rect, d_rect, clipped,
+               RenderState(depth_test=None, cull="none", draw_buffers=(0,)))
+
+
+_BLIT_DEPTH_FS = """uniform sampler2D src;
+uniform isampler2D texel;
+in vec2 v_uv;
+out ivec4 c;
+void main() { c = texture(texel, v_uv); gl_FragDepth = texture(src, v_uv).r; }"""
+# The depth texture format that samples a depth buffer's stored values as llvmpipe samples that buffer.
+_DEPTH_TEXTURES = {"depth16": "depth_component16", "depth24": "depth_component24",
+                   "depth24_stencil8": "depth_component24", "depth32f": "depth_component32f",
+                   "depth32f_stencil8": "depth_component32f"}
+
+
+def _draw_depth_stencil_blit(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, int],
+                             d_rect: tuple[int, int, int, int], clipped: tuple[int, int, int, int],
+                             masks: tuple[str, ...]) -> None:
+    """A depth and/or stencil blit as u_blitter draws it (:func:`_blit_quad`, nearest): the shader writes the
+    depth it samples, the test always passing, and exports the stencil of the texel it samples (found here by
+    sampling a texture of each texel's own column and row at the same coordinates)."""
+    nearest = {"min_filter": "nearest", "mag_filter": "nearest", "wrap_s": "clamp_to_edge",
+               "wrap_t": "clamp_to_edge"}
+    stored = src.depth_bits().astype(np.uint16 if src.depth_unorm_bits == 16 else np.uint32) \
+        if src.depth_unorm_bits else src.depth
+    depth = Texture(stored[..., None], format=_DEPTH_TEXTURES[src.depth_format], **nearest)
+    rows, cols = np.indices((src.height, src.width), dtype=np.int32)
+    texel = Texture(np.stack([cols, rows], -1), format="rg32i", **nearest)
+    target = Framebuffer(dst.width, dst.height, color=("rgba32i",), depth=dst.depth_format)
+    target.depth[...] = dst.depth
+    target.attachments[0][...] = -1
+    state = RenderState(depth_test="always" if "depth" in masks else None, cull="none", draw_buffers=(0,))
+    _blit_quad(target, _blit_depth_program(), {"src": depth, "texel": texel}, (src.width, src.height), s_rect,
+               d_rect, clipped, state)
+    if "depth" in masks:
+        dst.depth[...] = target.depth
+    if "stencil" in masks:
+        hit = target.attachments[0][..., 0] >= 0
+        dst.stencil[hit] = src.stencil[target.attachments[0][..., 1][hit], target.attachments[0][..., 0][hit]]
+
+
+@functools.cache
+def _blit_depth_program() -> Program:
+    """The depth and stencil blitter's program."""
+    return Program(_BLIT_VS, _BLIT_DEPTH_FS)
+
+
+def _blit_quad(dst: Framebuffer, program: Program, textures: dict[str, Texture], src_size: tuple[int, int],
+               s_rect: tuple[int, int, int, int], d_rect: tuple[int, int, int, int],
+               clipped: tuple[int, int, int, int], state: RenderState) -> None:
+    """The blit's draw, as u_blitter's: the whole destination rectangle, the whole source rectangle sampled
+    (see the module's text), ``state`` scissored to the ``clipped`` destination (:func:`clip_blit`)."""
     sx0, sy0, sx1, sy1 = s_rect
     dx0, dy0, dx1, dy1 = d_rect
     if dx1 < dx0:
@@ -181,19 +244,15 @@ def _draw_blit(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, 
         return F32(v) / F32(size) * F32(2) - F32(1)
 
     xs, ys = (ndc(dx0, dst.width), ndc(dx1, dst.width)), (ndc(dy0, dst.height), ndc(dy1, dst.height))
-    us = (F32(sx0) / F32(src.width), F32(sx1) / F32(src.width))
-    vs = (F32(sy0) / F32(src.height), F32(sy1) / F32(src.height))
+    us = (F32(sx0) / F32(src_size[0]), F32(sx1) / F32(src_size[0]))
+    vs = (F32(sy0) / F32(src_size[1]), F32(sy1) / F32(src_size[1]))
     corners = ((0, 0), (1, 0), (1, 1), (0, 1))
     pos = np.array([[xs[i], ys[j]] for i, j in corners], F32)
     uv = np.array([[us[i], vs[j]] for i, j in corners], F32)
-    texture = Texture(src.color, format=src.color_formats[0], min_filter=filter, mag_filter=filter,
-                      wrap_s="clamp_to_edge", wrap_t="clamp_to_edge")
     x0, y0, x1, y1 = min(clipped[0], clipped[2]), min(clipped[1], clipped[3]), max(clipped[0], clipped[2]), \
         max(clipped[1], clipped[3])
-    fmt = src.color_formats[0]
-    prefix = "" if COLOR_FORMATS[fmt][2] != "int" else "u" if COLOR_FORMATS[fmt][1] == np.uint32 else "i"
-    draw(dst, _blit_program(prefix), {"pos": pos, "uv": uv}, {"src": texture}, indices=np.array([0, 1, 2, 0, 2, 3], np.uint32),
-         state=RenderState(depth_test=None, cull="none", draw_buffers=(0,), scissor=(x0, y0, x1 - x0, y1 - y0)))
+    draw(dst, program, {"pos": pos, "uv": uv}, textures, indices=np.array([0, 1, 2, 0, 2, 3], np.uint32),
+         state=replace(state, scissor=(x0, y0, x1 - x0, y1 - y0)))
 
 
 def _rect(name: str, rect: Sequence[int] | None, fb: Framebuffer) -> tuple[int, int, int, int]:

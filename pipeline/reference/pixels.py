@@ -69,3 +69,78 @@ def reference_read_pixels(ctx: moderngl.Context, rect: tuple[int, int, int, int]
     gl.read_pixels(x, y, w, h, READ_FORMATS[format], gl_type, out.ctypes.data)
     gl.pixel_store(0x0D05, 4)
     return out
+
+
+_GL_TEXTURE_2D, _GL_DEPTH_COMPONENT, _GL_DEPTH_STENCIL = 0x0DE1, 0x1902, 0x84F9
+_GL_UNSIGNED_INT, _GL_FLOAT = 0x1405, 0x1406
+_GL_UNSIGNED_INT_24_8, _GL_FLOAT_32_UNSIGNED_INT_24_8_REV = 0x84FA, 0x8DAD
+
+
+def _depth_stencil_pixels(depth: np.ndarray, stencil: np.ndarray | None, depth_format: str) -> tuple[np.ndarray, int, int]:
+    """``depth`` (H, W) as the framebuffer stores it (float32; k / (2^n - 1) for n-bit unsigned normalised
+    formats) and ``stencil`` (H, W) uint8 as pixels glTexSubImage2D and glReadPixels carry exactly: the data,
+    format, type. (Mesa turns a 32-bit unsigned integer into 24 bits through a float and truncates, so a
+    depth24 goes as a float; a depth16 as the integer whose top 16 bits are k and whose low 16 repeat them.)"""
+    if depth_format == "depth24_stencil8":
+        k = np.rint(depth.astype(np.float64) * ((1 << 24) - 1)).astype(np.uint32)
+        return (k << 8) | stencil, _GL_DEPTH_STENCIL, _GL_UNSIGNED_INT_24_8
+    if depth_format == "depth32f_stencil8":
+        return np.stack([depth.astype(np.float32).view(np.uint32), stencil.astype(np.uint32)], -1), \
+            _GL_DEPTH_STENCIL, _GL_FLOAT_32_UNSIGNED_INT_24_8_REV
+    if depth_format == "depth16":
+        return np.rint(depth.astype(np.float64) * 0xFFFF).astype(np.uint32) * 0x10001, _GL_DEPTH_COMPONENT, \
+            _GL_UNSIGNED_INT
+    return depth.astype(np.float32), _GL_DEPTH_COMPONENT, _GL_FLOAT
+
+
+def _stored(pixels: np.ndarray, depth_format: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """The inverse of :func:`_depth_stencil_pixels`: the depth as the framebuffer stores it and the stencil."""
+    if depth_format == "depth24_stencil8":
+        return ((pixels >> 8).astype(np.float64) / ((1 << 24) - 1)).astype(np.float32), (pixels & 0xFF).astype(np.uint8)
+    if depth_format == "depth32f_stencil8":
+        return pixels[..., 0].view(np.float32).copy(), (pixels[..., 1] & 0xFF).astype(np.uint8)
+    if depth_format == "depth16":
+        return ((pixels >> 16).astype(np.float64) / 0xFFFF).astype(np.float32), None
+    if depth_format == "depth24":
+        return (np.rint(pixels.astype(np.float64) * ((1 << 24) - 1)) / ((1 << 24) - 1)).astype(np.float32), None
+    return pixels, None
+
+
+def reference_depth_stencil_blit(src: tuple[np.ndarray, np.ndarray | None], dst: tuple[np.ndarray, np.ndarray | None],
+                                 depth_format: str, src_rect: tuple[int, int, int, int],
+                                 dst_rect: tuple[int, int, int, int], mask: tuple[str, ...],
+                                 ctx: moderngl.Context | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """llvmpipe's glBlitFramebuffer(``mask`` of "depth", "stencil"; GL_NEAREST) from a framebuffer holding
+    ``src`` = (depth, stencil) of ``depth_format`` into one holding ``dst``: its (depth, stencil) afterwards,
+    as :class:`pipeline.gl.Framebuffer` stores them (row 0 at the bottom; stencil None without one)."""
+    ctx = ctx or reference_context()
+    reset_state(ctx)
+    gl = gl_calls(ctx)
+    sub_image = gl_function(ctx, "glTexSubImage2D", None, ctypes.c_uint, ctypes.c_int, ctypes.c_int, ctypes.c_int,
+                            ctypes.c_int, ctypes.c_int, ctypes.c_uint, ctypes.c_uint, ctypes.c_void_p)
+    bind = gl_function(ctx, "glBindTexture", None, ctypes.c_uint, ctypes.c_uint)
+
+    def upload(fbo: moderngl.Framebuffer, content: tuple[np.ndarray, np.ndarray | None]) -> None:
+        pixels, fmt, kind = _depth_stencil_pixels(*content, depth_format)
+        pixels = np.ascontiguousarray(pixels)
+        h, w = content[0].shape
+        bind(_GL_TEXTURE_2D, fbo.depth_attachment.glo)
+        gl.pixel_store(0x0CF5, 1)                      # GL_UNPACK_ALIGNMENT
+        sub_image(_GL_TEXTURE_2D, 0, 0, 0, w, h, fmt, kind, pixels.ctypes.data)
+        gl.pixel_store(0x0CF5, 4)
+        bind(_GL_TEXTURE_2D, 0)
+
+    bits = sum(BLIT_BITS[m] for m in mask)
+    (sh, sw), (dh, dw) = src[0].shape, dst[0].shape
+    with offscreen(ctx, (sw, sh), depth=True, depth_format=depth_format) as src_fbo:
+        upload(src_fbo, src)
+        with offscreen(ctx, (dw, dh), depth=True, depth_format=depth_format) as dst_fbo:
+            upload(dst_fbo, dst)
+            blit_framebuffer(ctx, src_fbo, dst_fbo, src_rect, dst_rect, bits, FILTERS["nearest"])
+            dst_fbo.use()
+            like, fmt, kind = _depth_stencil_pixels(*dst, depth_format)
+            out = np.zeros_like(like)
+            gl.pixel_store(0x0D05, 1)                  # GL_PACK_ALIGNMENT
+            gl.read_pixels(0, 0, dw, dh, fmt, kind, out.ctypes.data)
+            gl.pixel_store(0x0D05, 4)
+    return _stored(out, depth_format)

@@ -24,7 +24,7 @@ from pipeline.gl.stages.multisample import SAMPLE_POSITIONS, SAMPLES
 from pipeline.gl.state import RenderState, Stencil
 from pipeline.reference.context import gl_calls, gl_function, offscreen, reference_context
 from pipeline.reference.multisample import multisampled, reference_samples, stored_depth
-from pipeline.reference.pixels import reference_blit, reference_read_pixels
+from pipeline.reference.pixels import reference_blit, reference_depth_stencil_blit, reference_read_pixels
 from tests.gl.test_per_fragment_state import assert_identical as same_attachments
 
 pytestmark = pytest.mark.usefixtures("pipeline_engine")
@@ -345,16 +345,50 @@ def test_integer_blits_match_llvmpipe(rects, rng):
     assert np.array_equal(dst.attachments[0], reference_blit(texels, (30, 30), *rects))
 
 
+DEPTH_BLITS = [(fmt, mask) for fmt in ("depth16", "depth24", "depth32f") for mask in (("depth",),)] + \
+    [(fmt, mask) for fmt in ("depth24_stencil8", "depth32f_stencil8")
+     for mask in (("depth",), ("stencil",), ("depth", "stencil"))]
+
+
+def _depth_content(fb: Framebuffer, rng) -> None:
+    """Random stored depths (k / (2^n - 1) for the unsigned normalised formats) and stencil values."""
+    bits = fb.depth_unorm_bits
+    if bits:
+        fb.depth[...] = (rng.integers(0, 1 << bits, fb.depth.shape) / ((1 << bits) - 1)).astype(np.float32)
+    else:
+        fb.depth[...] = rng.uniform(0, 1, fb.depth.shape).astype(np.float32)
+    if fb.stencil is not None:
+        fb.stencil[...] = rng.integers(0, 256, fb.stencil.shape)
+
+
+@pytest.mark.parametrize("depth_format, mask", DEPTH_BLITS, ids=lambda v: v if isinstance(v, str) else "+".join(v))
+def test_depth_and_stencil_blits_match_llvmpipe(depth_format, mask, rng):
+    """Every rectangle of BLITS (scaled, flipped, reaching outside either framebuffer), nearest: llvmpipe draws
+    them as colour blits, its shader writing the sampled depth (16 and 24 bits through a float and back) and
+    exporting the sampled texel's stencil; the destination's other pixels keep what they held."""
+    for rects in BLITS:
+        src, dst = Framebuffer(17, 13, depth=depth_format), Framebuffer(30, 30, depth=depth_format)
+        _depth_content(src, rng)
+        _depth_content(dst, rng)
+        theirs = reference_depth_stencil_blit((src.depth, src.stencil), (dst.depth.copy(), None if dst.stencil is None
+                                                                         else dst.stencil.copy()),
+                                              depth_format, *rects, mask)
+        pl.blit(src, dst, *rects, mask=mask)
+        assert np.array_equal(dst.depth.view(np.uint32), theirs[0].view(np.uint32)), rects
+        assert dst.stencil is None or np.array_equal(dst.stencil, theirs[1]), rects
+
+
 def test_depth_and_stencil_blits_and_resolves(rng):
     src = Framebuffer(6, 5, depth="depth24_stencil8", samples=4)
-    src.depth[...] = rng.uniform(0, 1, src.depth.shape).astype(np.float32)
-    src.stencil[...] = rng.integers(0, 256, src.stencil.shape)
+    _depth_content(src, rng)
     dst = Framebuffer(6, 5, depth="depth24_stencil8")
     pl.blit(src, dst, mask=("depth", "stencil"))
     assert np.array_equal(dst.depth, src.depth[..., 0]) and np.array_equal(dst.stencil, src.stencil[..., 0])
     flipped = Framebuffer(6, 5, depth="depth24_stencil8")
     pl.blit(dst, flipped, (0, 0, 6, 5), (6, 5, 0, 0), mask="depth")
-    assert np.array_equal(flipped.depth, dst.depth[::-1, ::-1]) and not flipped.stencil.any()
+    # A drawn blit's 24-bit depths go through a float and may move a step (the llvmpipe test above has the bits).
+    steps = flipped.depth_bits().astype(np.int64) - dst.depth_bits()[::-1, ::-1]
+    assert np.abs(steps).max() <= 1 and not flipped.stencil.any()
     with pytest.raises(InputError, match="nearest"):
         pl.blit(dst, flipped, mask="depth", filter="linear")
     with pytest.raises(InputError, match="same depth formats"):
