@@ -11,7 +11,8 @@ A blit from a multisampled framebuffer resolves it: Mesa's blitter
 (u_blitter.c, util_make_fs_msaa_resolve) adds the samples as floats in
 order from 0 and multiplies by 1/4, and the sum is written as the
 destination's format takes it; integer colour, depth and stencil take
-sample 0. Other colour blits are what Mesa makes of them: the rectangles
+sample 0 (a 16- or 24-bit depth through the float its fetch gives and
+back). Other colour blits are what Mesa makes of them: the rectangles
 are clipped to the destination, then to the source, each cut taken from
 the other in proportion and rounded (_mesa_clip_blit, :func:`clip_blit`);
 the blitter then draws the whole destination rectangle (a fan of two
@@ -37,7 +38,7 @@ import numpy as np
 from pipeline.errors import InputError, shown
 from pipeline.gl import compiled
 from pipeline.gl.draw import draw
-from pipeline.gl.framebuffer import COLOR_FORMATS, Framebuffer, converted_color
+from pipeline.gl.framebuffer import COLOR_FORMATS, Framebuffer, converted_color, unorm_depth, unorm_depth_value
 from pipeline.gl.program import Program
 from pipeline.gl.state import RenderState
 from pipeline.textures.formats import FORMATS
@@ -297,9 +298,20 @@ def _resolve(src: Framebuffer, dst: Framebuffer, s_rect: tuple[int, int, int, in
             dst.attachments[0][at] = converted_color(full, out, srgb_encode=False).reshape(
                 total.shape[:2] + (-1,))
     if "depth" in masks:
-        dst.depth[at] = src.depth[of][:, :, 0]
+        dst.depth[at] = _through_fetch(src.depth[of][:, :, 0], src.depth_unorm_bits)
     if "stencil" in masks and src.stencil is not None and dst.stencil is not None:
         dst.stencil[at] = src.stencil[of][:, :, 0]
+
+
+def _through_fetch(depth: np.ndarray, bits: int) -> np.ndarray:
+    """Stored depths as the blitter's resolve writes them back: a ``bits``-bit unsigned normalised one is fetched
+    as float32(k) * float32(1 / (2^bits - 1)) and written as fragment depth (:func:`unorm_depth`), which may move
+    it a step; float ones as they are."""
+    if not bits:
+        return depth
+    top = (1 << bits) - 1
+    fetched = np.rint(depth.astype(np.float64) * top).astype(np.float32) * F32(1 / top)
+    return unorm_depth_value(unorm_depth(fetched, bits), bits)
 
 
 def _one_to_one(s0: int, s1: int, d0: int, d1: int, src_size: int, dst_size: int) -> tuple[slice, slice] | None:

@@ -27,7 +27,7 @@ from pipeline.reference.context import DEPTH_TEXTURES, gl_function, offscreen, r
 from pipeline.reference.defaults import reset_state
 from pipeline.reference.draw import GLPass, _draw_pass
 from pipeline.reference.fragment_state import clear_stencil, reset_fragment_state
-from pipeline.reference.pixels import blit_framebuffer
+from pipeline.reference.pixels import BLIT_BITS, blit_framebuffer, read_depth_stencil
 
 SAMPLES = 4
 _GL_TEXTURE_2D_MULTISAMPLE, _GL_FRAMEBUFFER = 0x9100, 0x8D40
@@ -207,6 +207,31 @@ def reference_samples(size: tuple[int, int], calls: Sequence[DrawCall], clear_co
         samples = _read_samples(ctx, size, color, depth, stencil, DEPTH_FORMATS[depth_format][0])
     reset_fragment_state(ctx)
     return samples, resolved
+
+
+def reference_depth_resolve(size: tuple[int, int], calls: Sequence[DrawCall], clear_depth: float = 1.0,
+                            depth_format: str = "depth32f", clear_stencil_value: int = 0,
+                            ctx: moderngl.Context | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """The draw ``calls`` into a 4-sample framebuffer as :func:`reference_samples` draws them, then its depth (and
+    stencil) resolved by glBlitFramebuffer into a single-sample one of ``depth_format``: (depth, stencil) as
+    :class:`pipeline.gl.Framebuffer` stores them."""
+    ctx = ctx or reference_context()
+    reset_state(ctx)
+    reset_fragment_state(ctx)
+    stencil = DEPTH_TEXTURES[depth_format][3]
+    bits = BLIT_BITS["depth"] | (BLIT_BITS["stencil"] if stencil else 0)
+    with multisampled(ctx, size, depth_format) as (fbo, _, _):
+        clear_depth_buffer(ctx, clear_depth)
+        if stencil:
+            clear_stencil(ctx, clear_stencil_value)
+        for call in calls:
+            _draw_pass(ctx, fbo, size, 1, GLPass.of(call))
+        with offscreen(ctx, size, depth=True, depth_format=depth_format) as single:
+            blit_framebuffer(ctx, fbo, single, (0, 0, *size), (0, 0, *size), bits, GL_NEAREST)
+            single.use()
+            out = read_depth_stencil(ctx, size, depth_format)
+    reset_fragment_state(ctx)
+    return out
 
 
 def clear_depth_buffer(ctx: moderngl.Context, depth: float) -> None:

@@ -138,9 +138,18 @@ def reference_depth_stencil_blit(src: tuple[np.ndarray, np.ndarray | None], dst:
             upload(dst_fbo, dst)
             blit_framebuffer(ctx, src_fbo, dst_fbo, src_rect, dst_rect, bits, FILTERS["nearest"])
             dst_fbo.use()
-            like, fmt, kind = _depth_stencil_pixels(*dst, depth_format)
-            out = np.zeros_like(like)
-            gl.pixel_store(0x0D05, 1)                  # GL_PACK_ALIGNMENT
-            gl.read_pixels(0, 0, dw, dh, fmt, kind, out.ctypes.data)
-            gl.pixel_store(0x0D05, 4)
+            return read_depth_stencil(ctx, (dw, dh), depth_format)
+
+
+def read_depth_stencil(ctx: moderngl.Context, size: tuple[int, int],
+                       depth_format: str) -> tuple[np.ndarray, np.ndarray | None]:
+    """glReadPixels of the bound framebuffer's depth (and stencil) buffer of ``depth_format``, exactly: (depth, stencil)
+    as :class:`pipeline.gl.Framebuffer` stores them (row 0 at the bottom; stencil None without one)."""
+    gl = gl_calls(ctx)
+    w, h = size
+    like, fmt, kind = _depth_stencil_pixels(np.zeros((h, w), np.float32), np.zeros((h, w), np.uint8), depth_format)
+    out = np.zeros_like(like)
+    gl.pixel_store(0x0D05, 1)                          # GL_PACK_ALIGNMENT
+    gl.read_pixels(0, 0, w, h, fmt, kind, out.ctypes.data)
+    gl.pixel_store(0x0D05, 4)
     return _stored(out, depth_format)

@@ -17,13 +17,13 @@ import pipeline as pl
 import pipeline.gl.draw
 from pipeline.errors import InputError, InputTypeError
 from pipeline.gl.draw import DrawCall
-from pipeline.gl.framebuffer import MAX_SAMPLES, Framebuffer, to_unorm8, unorm_depth_value
+from pipeline.gl.framebuffer import DEPTH_FORMATS, MAX_SAMPLES, Framebuffer, to_unorm8, unorm_depth_value
 from pipeline.gl.pixels import read_pixels
 from pipeline.gl.program import Program
 from pipeline.gl.stages.multisample import SAMPLE_POSITIONS, SAMPLES
 from pipeline.gl.state import RenderState, Stencil
 from pipeline.reference.context import gl_calls, gl_function, offscreen, reference_context
-from pipeline.reference.multisample import multisampled, reference_samples, stored_depth
+from pipeline.reference.multisample import multisampled, reference_depth_resolve, reference_samples, stored_depth
 from pipeline.reference.pixels import reference_blit, reference_depth_stencil_blit, reference_read_pixels
 from tests.gl.test_per_fragment_state import assert_identical as same_attachments
 
@@ -378,17 +378,32 @@ def test_depth_and_stencil_blits_match_llvmpipe(depth_format, mask, rng):
         assert dst.stencil is None or np.array_equal(dst.stencil, theirs[1]), rects
 
 
-def test_depth_and_stencil_blits_and_resolves(rng):
+@pytest.mark.parametrize("depth_format", DEPTH_FORMATS)
+def test_depth_and_stencil_resolves_match_llvmpipe(depth_format, programs, rng):
+    """The resolve's depth and stencil: sample 0, a 16- or 24-bit depth through the float its fetch gives (a
+    24-bit one may move a step: 1-4 of 560 pixels here did)."""
+    stencil = Stencil(func="always", ref=77, dppass="replace") if DEPTH_FORMATS[depth_format][1] else None
+    calls = [DrawCall(programs["plain"], layers(rng, 24), state=RenderState(cull="none", stencil=stencil))]
+    fb = Framebuffer(W, H, depth=depth_format, samples=4)
+    fb.clear(CLEAR, 0.75, stencil=0 if stencil else None)
+    calls[0].run(fb)
+    out = Framebuffer(W, H, depth=depth_format)
+    pl.blit(fb, out, mask=("depth", "stencil") if stencil else ("depth",))
+    depth, stencil_values = reference_depth_resolve((W, H), calls, 0.75, depth_format)
+    assert np.array_equal(out.depth.view(np.uint32), depth.view(np.uint32))
+    assert stencil is None or (np.array_equal(out.stencil, stencil_values) and (out.stencil == 77).any())
+    assert (out.depth != 0.75).any()
+
+
+def test_depth_and_stencil_blits_write_only_the_buffers_masked_and_check_gl_errors(rng):
     src = Framebuffer(6, 5, depth="depth24_stencil8", samples=4)
     _depth_content(src, rng)
     dst = Framebuffer(6, 5, depth="depth24_stencil8")
-    pl.blit(src, dst, mask=("depth", "stencil"))
-    assert np.array_equal(dst.depth, src.depth[..., 0]) and np.array_equal(dst.stencil, src.stencil[..., 0])
+    pl.blit(src, dst, mask="stencil")
+    assert np.array_equal(dst.stencil, src.stencil[..., 0]) and (dst.depth == 1).all()
     flipped = Framebuffer(6, 5, depth="depth24_stencil8")
     pl.blit(dst, flipped, (0, 0, 6, 5), (6, 5, 0, 0), mask="depth")
-    # A drawn blit's 24-bit depths go through a float and may move a step (the llvmpipe test above has the bits).
-    steps = flipped.depth_bits().astype(np.int64) - dst.depth_bits()[::-1, ::-1]
-    assert np.abs(steps).max() <= 1 and not flipped.stencil.any()
+    assert not flipped.stencil.any()
     with pytest.raises(InputError, match="nearest"):
         pl.blit(dst, flipped, mask="depth", filter="linear")
     with pytest.raises(InputError, match="same depth formats"):
