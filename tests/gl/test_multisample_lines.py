@@ -117,10 +117,12 @@ def test_multisampled_polygon_modes_match_llvmpipe(polygon_mode, program, rng):
 
 
 def test_multisampled_points_match_llvmpipe_sample_by_sample(program, rng):
-    """Points of sizes from one pixel to many, at sub-pixel positions and on the 1/256 grid."""
-    n = 40
-    px = np.where(rng.random((n, 1)) < 0.5, rng.uniform(0, [W, H], (n, 2)),
-                  rng.integers(0, 4 * np.array([W, H]), (n, 2)) / 4.0 + rng.choice([0, 1 / 256, 0.5], (n, 1)))
+    """Points of sizes from one pixel to many, at sub-pixel positions, on the 1/256 grid and half-way between
+    its steps (where the snap to it ties)."""
+    n = 60
+    ties = [0, 1 / 256, 0.5, 1 / 512, -1 / 512, 0.5 + 1 / 512, 3 / 512]
+    px = np.where(rng.random((n, 1)) < 0.4, rng.uniform(0, [W, H], (n, 2)),
+                  rng.integers(0, 4 * np.array([W, H]), (n, 2)) / 4.0 + rng.choice(ties, (n, 2)))
     xy = px / [W / 2, H / 2] - 1
     pos = np.concatenate([xy, rng.uniform(-0.9, 0.9, (n, 1)), np.ones((n, 1))], 1).astype(np.float32)
     col = rng.uniform(0, 1, (n, 4)).astype(np.float32)
