@@ -180,9 +180,17 @@ class PrimitiveReport:
     planes: list[str] = field(default_factory=list)   # the view-volume planes some vertex is outside of
     instance: int | None = None          # in an instanced draw: its gl_InstanceID and gl_PrimitiveID
     gl_primitive_id: int | None = None
+    # Made by a geometry shader: the input primitive (gl_PrimitiveIDIn) and invocation (gl_InvocationID) that
+    # emitted it; ``vertex_ids`` are then rows of the trace's emitted vertices.
+    emitted_by: tuple[int, int] | None = None
 
     def __str__(self) -> str:
-        rows = [("vertices (gl_VertexID)", ", ".join(map(str, self.vertex_ids)))]
+        if self.emitted_by is None:
+            rows = [("vertices (gl_VertexID)", ", ".join(map(str, self.vertex_ids)))]
+        else:
+            rows = [("emitted vertices (rows of trace.emitted)", ", ".join(map(str, self.vertex_ids))),
+                    ("emitted by", f"input primitive {self.emitted_by[0]} (gl_PrimitiveIDIn), "
+                                   f"invocation {self.emitted_by[1]} (gl_InvocationID)")]
         if self.instance is not None:
             rows.append(("instance (gl_InstanceID)", str(self.instance)))
             rows.append(("gl_PrimitiveID", str(self.gl_primitive_id)))
@@ -204,16 +212,17 @@ class PrimitiveReport:
 
 def primitive(trace: DrawTrace, k: int) -> PrimitiveReport:
     """Primitive ``k`` (its number in the draw; gl_PrimitiveID but in an instanced draw, which counts each
-    instance's from 0): its vertices, clipping, facing, culling and fragment count."""
+    instance's from 0; with a geometry shader, the number of the primitive it emitted): its vertices,
+    clipping, facing, culling and fragment count."""
     _traced(trace)
     k = integer("primitive", k)
-    if trace.emitted is not None:
-        raise InputError("a primitive report of a draw with a geometry shader is not made here: its primitives "
-                         "are the geometry shader's (trace.emitted_primitives, rows of trace.emitted)")
-    ids = trace.primitives.primitive_id
+    emitted = trace.emitted
+    ids = trace.drawn_primitives.primitive_id
     if not 0 <= k < len(ids):
-        raise InputError(f"primitive {k} is not in this draw, which has primitives 0 to {len(ids) - 1}")
-    rows = trace.primitives.vertices[k]           # rows of the shaded vertices, as assembly made them
+        made = "the geometry shader emitted" if emitted is not None else "this draw has"
+        raise InputError(f"primitive {k} is not in this draw: {made} primitives 0 to {len(ids) - 1}"
+                         if len(ids) else f"primitive {k} is not in this draw: {made} no primitives")
+    rows = trace.drawn_primitives.vertices[k]     # rows of the vertices the clipper took, as assembled
     pieces = np.flatnonzero(trace.clipped.primitive_id == k)
     made = trace.clipped.clipper_made
     window = area = facing = None
@@ -223,19 +232,26 @@ def primitive(trace: DrawTrace, k: int) -> PrimitiveReport:
             area = float(np.asarray(signed_area(window[None, :, :2].astype(np.float64)))[0]) / 2
             front = (area > 0) == (trace.state.front_face == "ccw")      # y-up window coordinates, as GL's
             facing = "front-facing" if front else "back-facing"
-    clip = trace.shaded.pos_clip[rows].astype(np.float64)
+    pos_clip = trace.shaded.pos_clip if emitted is None else emitted.pos_clip
+    clip = pos_clip[rows].astype(np.float64)
     x, y, z, w = clip.T
     tests = {"x < -w": x < -w, "x > w": x > w, "y < -w": y < -w, "y > w": y > w, "z < -w (near)": z < -w,
              "z > w (far)": z > w}
     planes = [name for name, outside in tests.items() if outside.any()]
     triangles = np.flatnonzero(trace.rasterised.primitive_id == k)
     fragments = sum(int(np.isin(c.triangle, triangles).sum()) for c in trace.coverage)
-    return PrimitiveReport(k, [int(trace.vertices.vertex_id[r]) for r in rows], trace.shaded.pos_clip[rows],
+    if emitted is None:
+        vertex_ids, instance, emitted_by = [int(trace.vertices.vertex_id[r]) for r in rows], _instance_of(trace, k), None
+    else:
+        source = int(emitted.primitive[rows[0]])
+        vertex_ids, instance = [int(r) for r in rows], (None, None)
+        emitted_by = (int(emitted.source.primitive_id[source]), int(emitted.invocation[rows[0]]))
+    return PrimitiveReport(k, vertex_ids, pos_clip[rows],
                            len(pieces), int(made[pieces].sum()) if made is not None and len(pieces) else 0,
                            window, area, facing, bool(np.isin(k, trace.window.culled if trace.rasterised is None
                                                                else trace.rasterised.culled)),
                            bool(np.isin(k, trace.clipped.dropped_nonfinite)), fragments, planes,
-                           *_instance_of(trace, k))
+                           *instance, emitted_by)
 
 
 def _instance_of(trace: DrawTrace, k: int) -> tuple[int | None, int | None]:

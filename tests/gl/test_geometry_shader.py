@@ -408,3 +408,26 @@ void main() {
 def test_a_draw_whose_geometry_shader_emits_nothing_draws_nothing_as_llvmpipe(rng):
     program = Program(VERTEX, NOTHING_EMITTED, FRAGMENT)
     assert not _assert_draws_as_llvmpipe(program, _attributes(rng, 6), "triangles").any()
+
+
+def test_the_primitive_report_of_a_draw_with_a_geometry_shader_is_of_the_primitives_it_emitted(rng):
+    """Primitive k of the report is the geometry shader's k-th output primitive: its corners as llvmpipe's
+    transform feedback of the geometry stage has them, the input primitive and invocation that emitted it (GL
+    runs a primitive's invocations in order), and its fragments, which add up to the draw's."""
+    from pipeline.debug.steps import primitive
+
+    program, attributes = Program(VERTEX, INVOCATIONS, FRAGMENT), _attributes(rng)
+    trace = draw(Framebuffer(*SIZE), program, attributes, mode="triangle_strip", state=RenderState(cull="none"),
+                 trace=True)
+    theirs = run_geometry_stage(program.vertex, program.geometry, attributes, {}, "triangle_strip")["gl_Position"]
+    reports = [primitive(trace, k) for k in range(len(theirs) // 3)]
+    assert len(reports) == 12
+    for k, report in enumerate(reports):
+        assert np.array_equal(report.clip_space, theirs[3 * k:3 * k + 3])
+        assert report.emitted_by == (k // 3, k % 3)
+        assert report.vertex_ids == [3 * k, 3 * k + 1, 3 * k + 2]
+    assert sum(r.fragments for r in reports) == trace.counts["fragments"] > 0
+    assert "input primitive 2 (gl_PrimitiveIDIn), invocation 1 (gl_InvocationID)" in str(reports[7])
+    with pytest.raises(InputError, match=r"^primitive 12 is not in this draw: the geometry shader emitted "
+                                         r"primitives 0 to 11$"):
+        primitive(trace, 12)
