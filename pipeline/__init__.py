@@ -21,6 +21,7 @@ __version__ = "0.1.0"
 _EXPORTS = {
     "DrawCall": "pipeline.gl.draw", "DrawTrace": "pipeline.gl.draw",
     "Program": "pipeline.gl.program", "Framebuffer": "pipeline.gl.framebuffer", "TextureImage": "pipeline.gl.framebuffer",
+    "LayeredImage": "pipeline.gl.framebuffer",
     "blit": "pipeline.gl.pixels", "read_pixels": "pipeline.gl.pixels",
     "RenderState": "pipeline.gl.state", "Blend": "pipeline.gl.state", "Stencil": "pipeline.gl.state",
     "load_scene": "pipeline.scene", "render": "pipeline.scene", "Scene": "pipeline.scene", "Frame": "pipeline.scene",

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.errors import InputError
+from pipeline.errors import InputError, shown
 from pipeline.gl.draw import DrawCall, DrawTrace
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.pixels import blit
@@ -338,13 +338,21 @@ class PixelHistory:
         return lines
 
 
-def pixel(trace: DrawTrace, x: int, y: int) -> PixelHistory:
-    """The history of pixel (x, y) (window coordinates, y up) in this draw.
+def pixel(trace: DrawTrace, x: int, y: int, layer: int | None = None) -> PixelHistory:
+    """The history of pixel (x, y) (window coordinates, y up) in this draw; of a draw into a layered
+    framebuffer, on ``layer`` (``trace.layers`` holds the layers it drew into).
 
     The depth test is replayed against the depth each earlier fragment
     left, and the blend against the colour it left, so the last ``result``
     is the framebuffer's value (``final``), as a test checks.
     """
+    if trace.layers or layer is not None:
+        drawn = ", ".join(str(k) for k in sorted(trace.layers)) or "none"
+        if layer not in trace.layers:
+            raise InputError(f"pixel layer {shown(layer)}: this draw drew into layers {drawn} of a layered "
+                             "framebuffer (trace.layers); name one" if trace.layers else
+                             f"pixel layer {shown(layer)}: this draw's framebuffer is not layered")
+        trace = trace.layers[layer]
     _traced(trace)
     x, y = integer("pixel x", x), integer("pixel y", y)
     color0, depth0 = trace.before

@@ -57,6 +57,7 @@ from pipeline.gl.stages.geometry_shader import (
     shade_geometry,
 )
 from pipeline.gl.stages.interpolate import Column, interpolate, value_layout, with_planes
+from pipeline.gl.stages.layers import by_layer
 from pipeline.gl.stages.multisample import (
     ROW_REACH,
     SAMPLES,
@@ -141,6 +142,9 @@ class DrawTrace:
     rasterised: r.WindowPrimitives | None = None   # triangles after culling, or those covering points and lines
     culled: r.WindowPrimitives | None = None       # polygon mode line or point: the triangles after culling,
     unfilled: r.WindowPrimitives | None = None     # and the lines or points of their edges or corners
+    # Into a layered framebuffer: the records of each layer a primitive was drawn into, by layer (the
+    # records from clipping on, and the pixels, are there; those before it here).
+    layers: dict[int, DrawTrace] = field(default_factory=dict)
 
     chain: Chain | None = None                          # the stages this draw ran, in order
     state: RenderState | None = None                    # the draw's state, viewport resolved
@@ -258,8 +262,8 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
             out.vertices, out.shaded, out.primitives = vertices, shaded, primitives
         shaded, primitives = _geometry_stage(program, shaded, primitives, gs_uniforms, state, shader_engine, out)
         with _band_queue(out) as bands:
-            return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
-                                    bands=bands.piece())
+            return _draw_layers(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
+                                bands=bands.piece())
     counts: dict[str, int] = {}
     counting = threading.Lock()
 
@@ -269,8 +273,8 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
                                     None if program.geometry else program.unwritten_inputs)
         made = DrawTrace(seconds=out.seconds)              # the piece's counts
         shaded, part = _geometry_stage(program, shaded, part, gs_uniforms, state, shader_engine, made)
-        made = _draw_primitives(fb, program, shaded, part, fs_uniforms, state, False, made, engine,
-                                len(primitives.primitive_id), bands=piece)
+        made = _draw_layers(fb, program, shaded, part, fs_uniforms, state, False, made, engine,
+                            len(primitives.primitive_id), bands=piece)
         with counting:
             for name, value in made.counts.items():
                 counts[name] = counts.get(name, 0) + value
@@ -384,17 +388,33 @@ def draw_primitives(fb: Framebuffer, program: Program, shaded: r.ShadedVertices,
     """
     out = out if out is not None else DrawTrace()
     with np.errstate(all="ignore"), denormal_mode("flush"), _band_queue(out) as bands:
-        return _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
-                                bands=bands.piece())
+        return _draw_layers(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
+                            bands=bands.piece())
 
 
-def _draw_primitives(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
-                     in_draw: int | None = None, *, bands: Piece) -> DrawTrace:
+def _draw_layers(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine,
+                 in_draw: int | None = None, *, bands: Piece) -> DrawTrace:
     """:func:`draw_primitives`, of ``primitives`` that are a piece of a draw of ``in_draw`` primitives
     (which picks the engines, as for the whole draw); its band tasks go to the piece ``bands``, sealed
-    here, whose queue's owner waits for them."""
+    here, whose queue's owner waits for them. Into a layered framebuffer, each layer's primitives
+    (:mod:`pipeline.gl.stages.layers`) into that layer's framebuffer, in layer order, each with a record
+    of its own (``out.layers``, traced) and their counts summed in ``out``."""
     try:
-        return _draw_piece(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine, in_draw, bands)
+        if not fb.layers:
+            return _draw_piece(fb, program, shaded, primitives, fs_uniforms, state, trace, out, engine, in_draw,
+                               bands)
+        whole = len(primitives.primitive_id) if in_draw is None else in_draw
+        for layer, part in by_layer(primitives, len(fb.layers)):
+            made = _draw_piece(fb.layers[layer], program, shaded, part, fs_uniforms, state, trace,
+                               DrawTrace(seconds=out.seconds), engine, whole, bands)
+            for name, value in made.counts.items():
+                out.counts[name] = out.counts.get(name, 0) + value
+            out.chain = made.chain
+            if trace:
+                made.vertices, made.shaded, made.primitives = out.vertices, out.shaded, out.primitives
+                made.emitted, made.emitted_primitives = out.emitted, part
+                out.layers[layer], out.state = made, made.state
+        return out
     finally:
         bands.seal()
 

@@ -97,6 +97,53 @@ class TextureImage:
         return self.texture.raw[self.level][self.layer]
 
 
+# The targets a whole level of which can be attached as one layered attachment (glFramebufferTexture), and
+# what a layer of each is called.
+LAYERED_TARGETS = {"2d_array": "layer", "cube": "face", "3d": "slice"}
+
+
+@dataclass(frozen=True)
+class LayeredImage:
+    """A whole level of an array texture, cube map or 3D texture, attached as one layered attachment:
+    glFramebufferTexture(..., texture, level). Layer ``i`` of the framebuffer is the array's layer ``i``,
+    the cube's face ``i`` (+x, -x, +y, -y, +z, -z, GL's order) or the 3D level's slice ``i``; a geometry
+    shader writing ``gl_Layer`` picks the layer each primitive is drawn into (layer 0 without one).
+
+    Checked when made as :class:`TextureImage` is: a layered target, a level the texture has, a colour or
+    depth format."""
+
+    texture: Texture
+    level: int = 0
+
+    def __post_init__(self) -> None:
+        t = self.texture
+        if not isinstance(t, Texture):
+            raise InputTypeError(f"LayeredImage takes a Texture, got {shown(t)}")
+        if t.target not in LAYERED_TARGETS:
+            raise InputError(f"a {t.target} texture has no layers to attach whole; LayeredImage takes "
+                             f"{', '.join(LAYERED_TARGETS)} textures (TextureImage attaches one image)")
+        TextureImage(t, self.level, 0)          # the level and the format, checked as for one image
+
+    @property
+    def depth(self) -> bool:
+        """Whether this is a depth texture (a depth attachment)."""
+        return self.texture.format in DEPTH_TEXTURE_FORMATS
+
+    @property
+    def layers(self) -> int:
+        """The layers (faces, slices) of the attached level."""
+        return int(self.texture.raw[self.level].shape[0])
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """(width, height) of each layer."""
+        return self.image(0).size
+
+    def image(self, layer: int) -> TextureImage:
+        """Layer ``layer`` as one image (what glFramebufferTextureLayer would attach)."""
+        return TextureImage(self.texture, self.level, layer)
+
+
 class Framebuffer:
     """``fb.color`` (H, W, 4) uint8, ``fb.depth`` (H, W) float32 and, with a stencil format, ``fb.stencil``
     (H, W) uint8 (else None); ``fb.image()`` is top-down for files.
@@ -112,6 +159,15 @@ class Framebuffer:
     in the larger frame's window coordinates, only inside the window, so its pixels are the larger frame's
     bit for bit, with memory for the window alone.
 
+    Attachments that are :class:`LayeredImage` (whole array textures, cube maps or 3D textures,
+    glFramebufferTexture) make a layered framebuffer: ``fb.layers`` holds one framebuffer per layer (of
+    each attachment's images of that layer), a draw puts each primitive into the layer its geometry
+    shader's ``gl_Layer`` names (layer 0 without one), and the clears clear every layer. As in GL every
+    attachment is layered or none is (else GL_FRAMEBUFFER_INCOMPLETE_LAYER_TARGETS), the colour ones of
+    one target; here they also have one layer count. What reads the framebuffer itself (``fb.color``,
+    ``fb.depth``, :meth:`image`, a blit from it) reads layer 0, as GL's reads of a layered framebuffer do.
+    A non-layered framebuffer's ``layers`` is empty.
+
     ``samples`` is glRenderbufferStorageMultisample's: 0 (the default) a
     single-sample framebuffer, 1 to :data:`MAX_SAMPLES` one of 4 samples a pixel
     (llvmpipe's only count; ``fb.samples`` is GL_SAMPLES, 0 or 4). A
@@ -120,11 +176,15 @@ class Framebuffer:
     to a single-sample framebuffer (:func:`pipeline.gl.pixels.blit`, the resolve).
     """
 
-    def __init__(self, width: int, height: int, depth: str | TextureImage = "depth32f",
-                 color: str | TextureImage | tuple[str | TextureImage, ...] = "rgba8",
+    def __init__(self, width: int, height: int, depth: str | TextureImage | LayeredImage = "depth32f",
+                 color: str | TextureImage | LayeredImage | tuple[str | TextureImage | LayeredImage, ...] = "rgba8",
                  origin: tuple[int, int] = (0, 0), samples: int = 0) -> None:
         for name, value in (("width", width), ("height", height), ("origin x", origin[0]), ("origin y", origin[1])):
             integer(f"framebuffer {name}", value, int(name in ("width", "height")), MAX_SIZE)
+        given_colors = color if isinstance(color, (tuple, list)) else (color,)
+        if any(isinstance(a, LayeredImage) for a in (depth, *given_colors)):
+            self._layered(int(width), int(height), depth, tuple(given_colors), origin, samples)
+            return
         depth_image = depth if isinstance(depth, TextureImage) else None
         if depth_image is not None:
             if not depth_image.depth:
@@ -167,6 +227,41 @@ class Framebuffer:
             else:
                 self.attachments[i][...] = image.data
 
+    def _layered(self, width: int, height: int, depth: object, colors: tuple[object, ...], origin: tuple[int, int],
+                 samples: object) -> None:
+        """A layered framebuffer (class docstring): one framebuffer per layer, layer 0's buffers its own."""
+        named = [("depth", depth)] + [(f"color[{i}]", c) for i, c in enumerate(colors)]
+        flat = [f"{key} ({shown(a)})" for key, a in named if not isinstance(a, LayeredImage)]
+        if flat:
+            raise InputError(f"framebuffer {', '.join(flat)} is not layered while another attachment is a "
+                             "LayeredImage: GL_FRAMEBUFFER_INCOMPLETE_LAYER_TARGETS (every attachment is a whole "
+                             "array texture, cube map or 3D texture, or none is)")
+        layered: list[LayeredImage] = [a for _, a in named]  # type: ignore[misc]
+        if len({a.texture.target for a in layered[1:]}) > 1:
+            raise InputError("framebuffer color attachments are layered textures of targets "
+                             f"{', '.join(a.texture.target for a in layered[1:])}: "
+                             "GL_FRAMEBUFFER_INCOMPLETE_LAYER_TARGETS (the colour ones take one target)")
+        if len({a.layers for a in layered}) > 1:
+            raise InputError(f"framebuffer attachments of {', '.join(f'{k} {a.layers}' for (k, _), a in zip(named, layered))} "
+                             "layers: a layered framebuffer here takes attachments of one layer count (GL leaves "
+                             "fragments on layers some attachment lacks undefined)")
+        if not layered[0].depth:
+            raise InputError(f"framebuffer depth takes a depth texture, got a {layered[0].texture.format} one "
+                             "(attach it as color)")
+        if integer("framebuffer samples (GL_MAX_SAMPLES)", samples, 0, MAX_SAMPLES):
+            raise InputError("a multisampled framebuffer takes no texture images (GL 3.3's are single-sample; "
+                             "render to a single-sample one, or blit the resolve into it)")
+        depth_image, color_images = layered[0], layered[1:]
+        self.layers = tuple(Framebuffer(width, height, depth_image.image(k), tuple(c.image(k) for c in color_images),
+                                        origin) for k in range(depth_image.layers))
+        first = self.layers[0]
+        self.width, self.height, self.origin, self.samples = width, height, first.origin, 0
+        self.depth_format, self.depth_unorm_bits, self.color_formats = (first.depth_format, first.depth_unorm_bits,
+                                                                        first.color_formats)
+        self.attachments, self.color, self.depth, self.stencil = first.attachments, first.color, first.depth, first.stencil
+        self.sample_buffer, self._scratch = None, None
+        self.images = {i: c for i, c in enumerate(color_images)} | {"depth": depth_image}
+
     def _allocate(self, width: int, height: int, depth: str, formats: tuple[str, ...], origin: tuple[int, int],
                   samples: int) -> None:
         self.width, self.height = width, height
@@ -175,7 +270,8 @@ class Framebuffer:
         self.depth_unorm_bits, has_stencil = DEPTH_FORMATS[depth]
         self.color_formats = formats
         self.samples = samples
-        self.images: dict[int | str, TextureImage] = {}      # set by __init__: the attached texture images
+        self.images: dict[int | str, TextureImage | LayeredImage] = {}   # set by __init__: the attached images
+        self.layers: tuple[Framebuffer, ...] = ()            # a layered framebuffer's, one per layer
         self.sample_buffer: Framebuffer | None = None
         if samples:
             # The samples side by side: sample s of pixel (x, y) is pixel (S x + s, y) of a framebuffer
@@ -197,7 +293,11 @@ class Framebuffer:
     def write_images(self) -> None:
         """Store the attachments that are texture images into their textures (GL shares the storage, so a
         later draw samples what this framebuffer holds): :func:`pipeline.gl.draw.draw` and the clears call it."""
+        for layer in self.layers:
+            layer.write_images()
         for key, image in self.images.items():
+            if isinstance(image, LayeredImage):
+                continue
             if key == "depth":
                 stored = self.depth_bits() if self.depth_unorm_bits else self.depth
                 image.texture.sub_image(image.level, image.layer, stored[..., None].astype(image.data.dtype))
@@ -210,6 +310,8 @@ class Framebuffer:
             extra += f", color={self.color_formats!r}"
         if self.images:
             extra += f", texture images at {', '.join(str(k) for k in self.images)}"
+        if self.layers:
+            extra += f", {len(self.layers)} layers"
         if any(self.origin):
             extra += f", origin={self.origin}"
         if self.samples:
@@ -226,7 +328,12 @@ class Framebuffer:
         """glClear: colour given as floats (clamped to [0, 1] for the 8-bit attachments; an integer attachment
         gets the float32 bits, as llvmpipe clears one), depth clamped to [0, 1] (and stored in the
         depth format), stencil a whole number of which the buffer keeps the low 8 bits; None leaves it.
-        ``scissor`` (x, y, width, height), if given, is the GL_SCISSOR_TEST box, which limits glClear too."""
+        ``scissor`` (x, y, width, height), if given, is the GL_SCISSOR_TEST box, which limits glClear too.
+        A layered framebuffer's every layer is cleared."""
+        if self.layers:
+            for layer in self.layers:
+                layer.clear(color, depth, stencil, scissor)
+            return
         region = (slice(None), slice(None)) if scissor is None else _scissor_region(self, scissor)
         if color is not None:
             c = np.asarray(color, dtype=np.float64)
@@ -257,7 +364,12 @@ class Framebuffer:
 
     def clear_buffer(self, attachment: int, value: ArrayLike) -> None:
         """glClearBuffer(GL_COLOR, attachment, value): ``value`` converted as the attachment's format takes it
-        (an integer attachment takes whole numbers, as glClearBufferiv and glClearBufferuiv)."""
+        (an integer attachment takes whole numbers, as glClearBufferiv and glClearBufferuiv); every layer of
+        a layered framebuffer."""
+        if self.layers:
+            for layer in self.layers:
+                layer.clear_buffer(attachment, value)
+            return
         integer("clear_buffer attachment", attachment, 0, len(self.attachments) - 1)
         fmt = self.color_formats[attachment]
         v = np.asarray(value)

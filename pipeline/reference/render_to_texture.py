@@ -1,5 +1,6 @@
 """Render to texture on the reference GL: draws into a texture's level, cube face or array layer
-(glFramebufferTexture2D, glFramebufferTextureLayer), then draws that sample the same GL texture.
+(glFramebufferTexture2D, glFramebufferTextureLayer) or into every layer of a level (glFramebufferTexture, a
+layered framebuffer), then draws that sample the same GL texture.
 
 The textures are made once from the pipeline's :class:`~pipeline.textures.texture.Texture` objects as they
 are before the first pass (:func:`pipeline.reference.textures.resident`), so every later pass and the final
@@ -17,7 +18,7 @@ import moderngl
 import numpy as np
 
 from pipeline.gl.draw import DrawCall
-from pipeline.gl.framebuffer import COLOR_FORMATS, TextureImage
+from pipeline.gl.framebuffer import COLOR_FORMATS, LayeredImage, TextureImage
 from pipeline.reference import textures
 from pipeline.reference.context import DEPTH_TEXTURES, depth_texture, gl_function, reference_context
 from pipeline.reference.defaults import reset_state
@@ -33,22 +34,29 @@ _CUBE_POSITIVE_X = 0x8515
 @dataclass(frozen=True)
 class TexturePass:
     """Draw calls into one texture image, after an optional clear (colour, depth; None leaves either), as
-    ``Framebuffer(w, h, color=image)`` (a ``depth`` format beside it) or ``depth=image`` would take them."""
+    ``Framebuffer(w, h, color=image)`` (a ``depth`` format beside it) or ``depth=image`` would take them;
+    or, layered, into a colour :class:`LayeredImage` with ``depth_image`` the layered depth beside it, as
+    ``Framebuffer(w, h, color=image, depth=depth_image)``."""
 
-    image: TextureImage
+    image: TextureImage | LayeredImage
     calls: Sequence[DrawCall]
     clear_color: Any = None
     clear_depth: float | None = None
     depth_format: str = "depth32f"          # the depth buffer beside a colour image
+    depth_image: LayeredImage | None = None  # the layered depth beside a layered colour image
 
 
 def _gl(ctx: moderngl.Context, name: str, *args: type) -> Any:
     return gl_function(ctx, name, None, *args)
 
 
-def _attach(ctx: moderngl.Context, point: int, image: TextureImage, name: int) -> None:
-    """glFramebufferTexture2D (2D, rectangle, a cube face) or glFramebufferTextureLayer (array layer, 3D slice)."""
+def _attach(ctx: moderngl.Context, point: int, image: TextureImage | LayeredImage, name: int) -> None:
+    """glFramebufferTexture2D (2D, rectangle, a cube face), glFramebufferTextureLayer (array layer, 3D slice)
+    or glFramebufferTexture (a whole level, layered)."""
     u, i = ctypes.c_uint, ctypes.c_int
+    if isinstance(image, LayeredImage):
+        _gl(ctx, "glFramebufferTexture", u, u, u, i)(_FRAMEBUFFER, point, name, image.level)
+        return
     target = image.texture.target
     if target in ("2d_array", "3d"):
         _gl(ctx, "glFramebufferTextureLayer", u, u, u, i, i)(_FRAMEBUFFER, point, name, image.level, image.layer)
@@ -64,10 +72,13 @@ def _run_pass(ctx: moderngl.Context, p: TexturePass, names: dict[int, int]) -> N
     fbo_name = u(0)
     _gl(ctx, "glGenFramebuffers", ctypes.c_int, ctypes.POINTER(u))(1, ctypes.byref(fbo_name))
     _gl(ctx, "glBindFramebuffer", u, u)(_FRAMEBUFFER, fbo_name.value)
-    beside = (depth_texture(ctx, size, p.depth_format) if not p.image.depth
+    beside = (None if p.depth_image is not None else depth_texture(ctx, size, p.depth_format) if not p.image.depth
               else ctx.texture(size, 4, dtype="f1"))
     try:
-        if p.image.depth:
+        if p.depth_image is not None:
+            _attach(ctx, _COLOR_ATTACHMENT0, p.image, names[id(p.image.texture)])
+            _attach(ctx, _DEPTH_ATTACHMENT, p.depth_image, names[id(p.depth_image.texture)])
+        elif p.image.depth:
             _attach(ctx, _DEPTH_ATTACHMENT, p.image, names[id(p.image.texture)])
             _gl(ctx, "glFramebufferTexture2D", u, u, u, u, ctypes.c_int)(_FRAMEBUFFER, _COLOR_ATTACHMENT0,
                                                                          0x0DE1, beside.glo, 0)
@@ -85,9 +96,10 @@ def _run_pass(ctx: moderngl.Context, p: TexturePass, names: dict[int, int]) -> N
         ctx.error  # noqa: B018 - reading it is glGetError
         fbo.use()
         # The texture image keeps its texels unless cleared; the depth buffer beside a colour image starts at
-        # 1, as a Framebuffer's does.
+        # 1, as a Framebuffer's does (a layered depth texture keeps its texels too). A layered framebuffer's
+        # clear clears every layer.
         color = p.clear_color is not None and not p.image.depth
-        depth = p.clear_depth is not None or not p.image.depth
+        depth = p.clear_depth is not None or not (p.image.depth or p.depth_image is not None)
         if color or depth:
             fbo.color_mask, fbo.depth_mask = (color,) * 4, depth
             fbo.use()
@@ -98,7 +110,8 @@ def _run_pass(ctx: moderngl.Context, p: TexturePass, names: dict[int, int]) -> N
     finally:
         ctx.detect_framebuffer(0).use()
         _gl(ctx, "glDeleteFramebuffers", ctypes.c_int, ctypes.POINTER(u))(1, ctypes.byref(fbo_name))
-        beside.release()
+        if beside is not None:
+            beside.release()
 
 
 def texture_texels(ctx: moderngl.Context, texture: Texture, name: int) -> list[np.ndarray]:
@@ -143,7 +156,10 @@ def reference_render_to_texture(passes: Sequence[TexturePass], size: tuple[int, 
             raise ValueError(f"the reference render-to-texture passes clear with floats; {fmt} is not offered")
         if p.image.depth and DEPTH_TEXTURES.get(p.depth_format) is None:
             raise ValueError(f"unknown depth format {p.depth_format}")
-    targets = list({id(p.image.texture): p.image.texture for p in passes}.values())
+        if isinstance(p.image, LayeredImage) != (p.depth_image is not None):
+            raise ValueError("a layered pass takes a colour LayeredImage and a depth_image, one of each")
+    images_of = [im for p in passes for im in (p.image, p.depth_image) if im is not None]
+    targets = list({id(im.texture): im.texture for im in images_of}.values())
     reset_state(ctx)
     reset_fragment_state(ctx)
     with textures.resident(ctx, targets) as names:

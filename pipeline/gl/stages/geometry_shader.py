@@ -7,7 +7,9 @@ The vertices it emits are then assembled again, strip by strip, into points, lin
 the same rules as a draw's strips (:mod:`pipeline.gl.stages.assembly`: a triangle strip's odd
 triangles keep the winding), an incomplete strip dropped. Each output primitive's gl_PrimitiveID is
 the value the shader wrote at its provoking vertex, 0 where the shader writes none (as llvmpipe's
-fragments read it); the records after this stage name the output primitives 0, 1, ... in order.
+fragments read it), and so is its gl_Layer, the layer of a layered framebuffer it is drawn into
+(:mod:`pipeline.gl.stages.layers`; GL lets the implementation pick the vertex, llvmpipe takes the
+provoking one, measured); the records after this stage name the output primitives 0, 1, ... in order.
 With ``provoking_vertex="first"`` llvmpipe rasterises each output triangle (v0, v1, v2) as (v2, v0, v1)
 (measured: the depth planes round differently in any other order), its flat varyings still v0's: so
 do we, each such triangle's corners copied, their flat varyings the provoking vertex's.
@@ -64,7 +66,7 @@ def shade_geometry(shaded: ShadedVertices, primitives: Primitives, shader: Shade
     corners = primitives.vertices                     # (P, V) rows of ``shaded``
     reads = shader.interface.inputs
     inputs = {name: shaded.varyings[name][corners] for name, slot in reads.items() if not slot.builtin}
-    builtins: dict[str, np.ndarray] = {"gl_Position": shaded.pos_clip[corners]}
+    builtins: dict[str, np.ndarray] = {"gl_Position": shaded.pos_clip[corners]} if "gl_Position" in reads else {}
     if "gl_PointSize" in reads and shaded.point_size is not None:
         builtins["gl_PointSize"] = shaded.point_size[corners]
     if "gl_ClipDistance" in reads and "gl_ClipDistance" in shaded.varyings:
@@ -84,7 +86,8 @@ def shade_geometry(shaded: ShadedVertices, primitives: Primitives, shader: Shade
     return GeometryShaded(shader.layout.output, np.asarray(out["gl_Position"], np.float32), varyings,  # type: ignore[union-attr]
                           out.strip_starts, out.primitive, out.invocation, primitives, out.emitted,
                           np.asarray(out["gl_PointSize"], np.float32).reshape(-1) if "gl_PointSize" in out else None,
-                          out["gl_PrimitiveID"] if shader.writes("gl_PrimitiveID") else None)
+                          out["gl_PrimitiveID"] if shader.writes("gl_PrimitiveID") else None,
+                          np.asarray(out["gl_Layer"], np.int32) if shader.writes("gl_Layer") else None)
 
 
 def geometry_primitives(emitted: GeometryShaded, provoking_vertex: str = "last") -> tuple[ShadedVertices, Primitives]:
@@ -99,7 +102,8 @@ def geometry_primitives(emitted: GeometryShaded, provoking_vertex: str = "last")
     provoking = corners[:, 0 if provoking_vertex == "first" else -1] if len(corners) else np.zeros(0, np.int64)
     ids = (np.zeros(len(corners), np.int32) if emitted.gl_primitive_id is None
            else np.asarray(emitted.gl_primitive_id, np.int32)[provoking])
-    return vertices, Primitives(primitives.mode, corners, primitives.primitive_id, gl_primitive_id=ids)
+    layer = None if emitted.layer is None else emitted.layer[provoking]
+    return vertices, Primitives(primitives.mode, corners, primitives.primitive_id, gl_primitive_id=ids, layer=layer)
 
 
 def rasterised_order(vertices: ShadedVertices, primitives: Primitives, provoking_vertex: str,

@@ -84,6 +84,8 @@ class Primitives(Record):
     instance_id: np.ndarray | None = None   # (P,) gl_InstanceID of the primitive (None: all 0)
     gl_primitive_id: np.ndarray | None = None   # (P,) gl_PrimitiveID: counts from 0 in each instance (None:
                                         # primitive_id, a draw of one instance)
+    layer: np.ndarray | None = None     # (P,) int32 the framebuffer layer each is drawn into, from a geometry
+                                        # shader's gl_Layer (None: layer 0; pipeline.gl.stages.layers)
 
 
 @dataclass(frozen=True, repr=False)
@@ -102,6 +104,7 @@ class GeometryShaded(Record):
     emitted: np.ndarray                 # (P, K) the vertices each input primitive's K invocations emitted
     point_size: np.ndarray | None = None       # (M,) float32 gl_PointSize
     gl_primitive_id: np.ndarray | None = None  # (M,) int32 gl_PrimitiveID written (None: the shader does not)
+    layer: np.ndarray | None = None            # (M,) int32 gl_Layer written (None: the shader does not)
 
 
 @dataclass(frozen=True, repr=False)
