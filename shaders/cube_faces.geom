@@ -1,7 +1,8 @@
 #version 330 core
-// A one-pass cube map (an environment or omnidirectional shadow map), after mesh_gs.vert: each triangle emitted
-// once per face into a layered framebuffer of a cube map (gl_Layer = face: +x, -x, +y, -y, +z, -z), projected by
-// that face's 90-degree camera at `centre` (GL's cube map axes: s, t and the major axis of each face).
+// A cube map's six faces in one pass: each triangle emitted once per face (gl_Layer), after mesh_gs.vert.
+// Into a layered framebuffer of a cube map (face = layer: +x, -x, +y, -y, +z, -z), each face's copy projected by
+// that face's 90-degree camera at `centre` (GL's cube map axes: s, t and the major axis of each face), as an
+// environment map or an omnidirectional shadow map is made.
 layout(triangles) in;
 layout(triangle_strip, max_vertices = 18) out;
 

@@ -7,7 +7,7 @@ A covered enum names the RenderState / Framebuffer value that stands for it; the
 
 from pathlib import Path
 
-from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS, TextureImage
+from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS, LayeredImage, TextureImage
 from pipeline.gl.pixels import BLIT_FILTERS, BLIT_MASKS, READ_FORMATS, READ_TYPES, blit, read_pixels
 from pipeline.gl.state import (
     BLEND_EQUATIONS,
@@ -42,6 +42,8 @@ COVERED = {
     "GL_FRAMEBUFFER_ATTACHMENT_TEXTURE_LEVEL": "texture_image:level",
     "GL_FRAMEBUFFER_ATTACHMENT_TEXTURE_CUBE_MAP_FACE": "texture_image:layer",
     "GL_FRAMEBUFFER_ATTACHMENT_TEXTURE_LAYER": "texture_image:layer",
+    # glFramebufferTexture of a whole array, cube map or 3D texture level: a LayeredImage's.
+    "GL_FRAMEBUFFER_ATTACHMENT_LAYERED": "layered_image:level",
     "GL_MULTISAMPLE": "field:multisample", "GL_SAMPLE_ALPHA_TO_COVERAGE": "field:alpha_to_coverage",
     "GL_SAMPLE_ALPHA_TO_ONE": "field:alpha_to_one", "GL_SAMPLE_COVERAGE": "field:sample_coverage",
     "GL_SAMPLE_MASK": "field:sample_mask", "GL_SAMPLE_SHADING": "field:min_sample_shading",
@@ -56,11 +58,13 @@ LEFT_OUT = {
 }
 KINDS = {"depth_func": DEPTH_FUNCS, "polygon_offset_mode": POLYGON_MODES, "stencil_op": STENCIL_OPS, "blend_factor": BLEND_FACTORS,
          "equation": BLEND_EQUATIONS, "logic_op": LOGIC_OPS, "depth": tuple(DEPTH_FORMATS),
-         "color": tuple(COLOR_FORMATS), "texture_image": ("level", "layer"), "blit_mask": BLIT_MASKS,
+         "color": tuple(COLOR_FORMATS), "texture_image": ("level", "layer"),
+         "layered_image": ("level",), "blit_mask": BLIT_MASKS,
          "blit_filter": BLIT_FILTERS, "read_format": tuple(READ_FORMATS), "read_type": tuple(READ_TYPES)}
 FUNCTIONS = {"blit": blit, "read_pixels": read_pixels}      # glBlitFramebuffer, glReadPixels
 TESTS = [Path(__file__).parent / name for name in ("test_per_fragment_state.py", "test_color_attachments.py",
-                                                   "test_render_to_texture.py", "test_multisample.py")]
+                                                   "test_render_to_texture.py", "test_multisample.py",
+                                                   "test_layered.py")]
 
 
 def meanings():
@@ -74,6 +78,7 @@ def test_every_covered_enum_stands_for_a_value_that_exists():
         assert (value in fields) if kind == "field" else (value in FUNCTIONS) if kind == "function" \
             else (value in KINDS[kind]), enum
     assert set(KINDS["texture_image"]) < set(TextureImage.__dataclass_fields__)
+    assert set(KINDS["layered_image"]) < set(LayeredImage.__dataclass_fields__)
 
 
 def test_every_value_of_every_kind_is_some_gl_enum():

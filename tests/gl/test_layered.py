@@ -262,3 +262,15 @@ def test_gl_completeness_rules_for_layered_attachments(rng):
     fb = Framebuffer(12, 10, color=LayeredImage(color), depth=LayeredImage(depth))
     assert len(fb.layers) == 4 and fb.color is fb.layers[0].color and "4 layers" in repr(fb)
     assert Framebuffer(4, 4).layers == ()
+
+
+def test_reads_and_blits_of_a_layered_framebuffer_take_layer_0(rng):
+    # GL 4.6, 18.2.6 and 18.3.1: a layered read framebuffer is read from layer zero, a layered draw one written there.
+    color, depth = layered_textures(rng)
+    fb = Framebuffer(12, 10, color=LayeredImage(color), depth=LayeredImage(depth))
+    assert np.array_equal(pl.read_pixels(fb, 0, 0, 12, 10), color.raw[0][0])
+    before = color.raw[0].copy()
+    src = Framebuffer(12, 10)
+    src.clear((1.0, 0.5, 0.0, 1.0))
+    pl.blit(src, fb)
+    assert np.all(color.raw[0][0] == [255, 128, 0, 255]) and np.array_equal(color.raw[0][1:], before[1:])
