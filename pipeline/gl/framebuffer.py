@@ -37,9 +37,10 @@ MAX_DRAW_BUFFERS = 8        # GL_MAX_COLOR_ATTACHMENTS as llvmpipe reports it (a
 # with 1 to 4 samples makes 4 (GL_SAMPLES reads 4), and 0 a single-sample buffer.
 MAX_SAMPLES = 4
 
-# The texture formats a depth attachment may be, as the framebuffer's depth format they stand for.
+# The texture formats a depth attachment may be, as the framebuffer's depth format they stand for
+# (depth24_stencil8's texels pack depth << 8 | stencil, GL_UNSIGNED_INT_24_8: a depth-stencil attachment).
 DEPTH_TEXTURE_FORMATS = {"depth_component16": "depth16", "depth_component24": "depth24",
-                         "depth_component32f": "depth32f"}
+                         "depth_component32f": "depth32f", "depth24_stencil8": "depth24_stencil8"}
 # The targets whose images can be attached: glFramebufferTexture2D (2d, rect, a cube's face) and
 # glFramebufferTextureLayer (an array's layer, a 3D texture's slice).
 ATTACHABLE_TARGETS = ("2d", "rect", "cube", "2d_array", "3d")
@@ -222,6 +223,9 @@ class Framebuffer:
         for i, image in images.items():
             if i == "depth":
                 stored = image.data[..., 0]
+                if self.stencil is not None:                  # depth << 8 | stencil
+                    self.stencil[...] = stored & 0xFF
+                    stored = stored >> 8
                 self.depth[...] = unorm_depth_value(stored, self.depth_unorm_bits) if self.depth_unorm_bits \
                     else stored
             else:
@@ -300,6 +304,8 @@ class Framebuffer:
                 continue
             if key == "depth":
                 stored = self.depth_bits() if self.depth_unorm_bits else self.depth
+                if self.stencil is not None:
+                    stored = stored << 8 | self.stencil
                 image.texture.sub_image(image.level, image.layer, stored[..., None].astype(image.data.dtype))
             else:
                 image.texture.sub_image(image.level, image.layer, self.attachments[key])  # type: ignore[index]

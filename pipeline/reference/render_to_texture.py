@@ -26,7 +26,8 @@ from pipeline.reference.draw import GLPass, ReferenceImages, _draw_pass, referen
 from pipeline.reference.fragment_state import reset_fragment_state
 from pipeline.textures.texture import Texture
 
-_FRAMEBUFFER, _COLOR_ATTACHMENT0, _DEPTH_ATTACHMENT = 0x8D40, 0x8CE0, 0x8D00
+_FRAMEBUFFER, _COLOR_ATTACHMENT0, _DEPTH_ATTACHMENT, _DEPTH_STENCIL_ATTACHMENT = 0x8D40, 0x8CE0, 0x8D00, 0x821A
+_STENCIL_BUFFER_BIT = 0x0400
 _FRAMEBUFFER_COMPLETE, _PACK_ALIGNMENT = 0x8CD5, 0x0D05
 _CUBE_POSITIVE_X = 0x8515
 
@@ -43,6 +44,7 @@ class TexturePass:
     clear_color: Any = None
     clear_depth: float | None = None
     depth_format: str = "depth32f"          # the depth buffer beside a colour image
+    clear_stencil: int | None = None        # a depth24_stencil8 image's stencil
     depth_image: LayeredImage | None = None  # the layered depth beside a layered colour image
 
 
@@ -54,6 +56,8 @@ def _attach(ctx: moderngl.Context, point: int, image: TextureImage | LayeredImag
     """glFramebufferTexture2D (2D, rectangle, a cube face), glFramebufferTextureLayer (array layer, 3D slice)
     or glFramebufferTexture (a whole level, layered)."""
     u, i = ctypes.c_uint, ctypes.c_int
+    if point == _DEPTH_ATTACHMENT and image.texture.format == "depth24_stencil8":
+        point = _DEPTH_STENCIL_ATTACHMENT
     if isinstance(image, LayeredImage):
         _gl(ctx, "glFramebufferTexture", u, u, u, i)(_FRAMEBUFFER, point, name, image.level)
         return
@@ -105,6 +109,10 @@ def _run_pass(ctx: moderngl.Context, p: TexturePass, names: dict[int, int]) -> N
             fbo.use()
             fbo.clear(*(p.clear_color if color else (0.0, 0.0, 0.0, 0.0)),
                       depth=1.0 if p.clear_depth is None else p.clear_depth)
+        if p.clear_stencil is not None:
+            _gl(ctx, "glStencilMask", u)(0xFF)
+            _gl(ctx, "glClearStencil", ctypes.c_int)(p.clear_stencil)
+            _gl(ctx, "glClear", u)(_STENCIL_BUFFER_BIT)
         for call in p.calls:
             _draw_pass(ctx, fbo, size, 1, GLPass.of(call))
     finally:
@@ -125,6 +133,8 @@ def texture_texels(ctx: moderngl.Context, texture: Texture, name: int) -> list[n
     fmt = texture.fmt
     pixel_format = 0x1902 if fmt.kind == "depth" else textures._PIXEL_FORMATS[(fmt.components, fmt.integer)]
     pixel_type = textures._PIXEL_TYPES[fmt.dtype.str[1:]]
+    if fmt.packing == "depth24_stencil8":               # GL_DEPTH_STENCIL, GL_UNSIGNED_INT_24_8: as stored
+        pixel_format, pixel_type = textures._PACKED[("depth24_stencil8", False)]
     out = []
     for level, raw in enumerate(texture.raw):
         data = np.zeros(raw.shape, raw.dtype)
@@ -133,7 +143,7 @@ def texture_texels(ctx: moderngl.Context, texture: Texture, name: int) -> list[n
                 get(_CUBE_POSITIVE_X + face, level, pixel_format, pixel_type, data[face].ctypes.data)
         else:
             get(target, level, pixel_format, pixel_type, data.ctypes.data)
-        if fmt.kind == "depth" and fmt.bits == 24:       # GL_UNSIGNED_INT: the 24 bits at the top of the word
+        if fmt.kind == "depth" and fmt.bits == 24 and not fmt.packing:   # GL_UNSIGNED_INT: the top 24 bits
             data >>= np.uint32(8)
         out.append(data)
     _gl(ctx, "glPixelStorei", u, i)(_PACK_ALIGNMENT, 4)

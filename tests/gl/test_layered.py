@@ -14,7 +14,7 @@ from pipeline.gl import draw as draw_module
 from pipeline.gl.draw import DrawCall
 from pipeline.gl.framebuffer import Framebuffer, LayeredImage, TextureImage
 from pipeline.gl.program import Program
-from pipeline.gl.state import RenderState
+from pipeline.gl.state import RenderState, Stencil
 from pipeline.reference.render_to_texture import TexturePass, reference_render_to_texture
 from pipeline.textures.texture import Texture
 
@@ -182,6 +182,38 @@ def test_a_draw_that_writes_no_gl_layer_draws_into_layer_0(geometry, rng):
     assert_layers_equal(depth.raw[0], ref_depth, "depth")
     assert not np.array_equal(color.raw[0][0], before[0][0])
     assert np.array_equal(color.raw[0][1:], before[0][1:]) and np.array_equal(depth.raw[0][1:], before[1][1:])
+
+
+@both_engines
+def test_a_layered_depth_stencil_texture_is_stencil_and_depth_tested_per_layer(rng):
+    color, _ = layered_textures(rng)
+    # depth24_stencil8 texels: depth << 8 | stencil (GL_UNSIGNED_INT_24_8), each layer's own values.
+    packed = (rng.integers(2**22, 2**24, (4, 10, 12, 1)).astype(np.uint32) << 8) \
+        | rng.integers(0, 4, (4, 10, 12, 1)).astype(np.uint32)
+    depth = Texture(packed, "2d_array", "depth24_stencil8", min_filter="nearest", mag_filter="nearest")
+    data = triangles(rng, 30, rng.integers(0, 4, 30))
+    state = RenderState(cull="none", depth_test="less", stencil=Stencil("lequal", 1, 0x03, "incr", "invert", "replace", 0x7F))
+    call = DrawCall(Program(VERTEX, ROUTE, FRAGMENT), data, state=state)
+    ref_color, ref_depth, before, _ = both(rng, color, depth, [call], clear=(None, None))
+    assert_layers_equal(color.raw[0], ref_color, "colour")
+    assert_layers_equal(depth.raw[0], ref_depth, "depth-stencil")
+    for k in range(4):                                   # the stencil and the depth changed on every layer
+        assert np.any((depth.raw[0][k] & 0xFF) != (before[1][k] & 0xFF))
+        assert np.any((depth.raw[0][k] >> 8) != (before[1][k] >> 8))
+
+
+def test_a_depth_stencil_texture_image_not_layered_keeps_depth_and_stencil_as_llvmpipe(rng):
+    # glFramebufferTexture2D of one depth24_stencil8 image at GL_DEPTH_STENCIL_ATTACHMENT, the stencil cleared.
+    packed = (rng.integers(2**22, 2**24, (10, 12, 1)).astype(np.uint32) << 8) | 3
+    depth = Texture(packed.copy(), "2d", "depth24_stencil8", min_filter="nearest", mag_filter="nearest")
+    state = RenderState(cull="none", depth_test="less", stencil=Stencil("equal", 5, dpfail="decr", dppass="incr_wrap"))
+    call = DrawCall(Program(VERTEX, PLAIN_FRAGMENT), triangles(rng, 20, np.zeros(20)), state=state)
+    _, read = reference_render_to_texture([TexturePass(TextureImage(depth), [call], clear_stencil=5)], (12, 10), [])
+    fb = Framebuffer(12, 10, depth=TextureImage(depth))
+    fb.clear(color=None, depth=None, stencil=5)
+    call.run(fb)
+    assert np.array_equal(depth.raw[0], read[id(depth)][0]), np.count_nonzero(depth.raw[0] != read[id(depth)][0])
+    assert len(np.unique(depth.raw[0] & 0xFF)) > 1 and np.any((depth.raw[0] >> 8) != (packed >> 8))
 
 
 @pytest.mark.parametrize("target", ["2d_array", "cube"])
