@@ -83,6 +83,7 @@ def blit(src: Framebuffer, dst: Framebuffer, src_rect: Sequence[int] | None = No
             raise InputError(f"a blit from a multisampled framebuffer (the resolve) needs rectangles of one size, "
                              f"got {s_rect} and {d_rect} (GL_INVALID_OPERATION)")
         _resolve(src, dst, s_rect, d_rect, masks)
+        dst.write_images()
         return
     clipped = clip_blit(s_rect, d_rect, (src.width, src.height), (dst.width, dst.height))
     if clipped is None:
@@ -96,6 +97,7 @@ def blit(src: Framebuffer, dst: Framebuffer, src_rect: Sequence[int] | None = No
         dst.depth[inside] = src.depth[rows[0], cols[0]]
     if "stencil" in masks and src.stencil is not None and dst.stencil is not None:
         dst.stencil[inside] = src.stencil[rows[0], cols[0]]
+    dst.write_images()                   # into the textures whose images dst holds, as GL's shared storage
 
 
 _BLIT_VS = "in vec2 pos;\nin vec2 uv;\nout vec2 v_uv;\nvoid main() { gl_Position = vec4(pos, 0, 1); v_uv = uv; }"

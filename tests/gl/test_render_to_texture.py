@@ -173,3 +173,17 @@ def test_sub_image_takes_a_whole_layer_of_the_stored_type(rng):
 
 def test_texture_image_is_public():
     assert pl.TextureImage is TextureImage
+
+
+def test_a_blit_into_texture_images_stores_them_into_the_textures(rng):
+    """GL shares the storage: what a blit writes (depth, or a resolve's colour) is what the texture then holds."""
+    shadow = Texture(np.ones((10, 12, 1), np.float32), format="depth_component32f")
+    src = Framebuffer(12, 10)
+    src.clear(depth=0.25)
+    pl.blit(src, Framebuffer(12, 10, depth=TextureImage(shadow)), mask=("depth",))
+    assert np.all(shadow.raw[0] == np.float32(0.25))
+    target = Texture(np.zeros((10, 12, 4), np.uint8))
+    many = Framebuffer(12, 10, samples=4)
+    many.clear((1.0, 0.0, 0.5, 1.0))
+    pl.blit(many, Framebuffer(12, 10, color=TextureImage(target)))
+    assert np.all(target.raw[0] == [255, 0, 128, 255])
