@@ -160,7 +160,7 @@ def _offset_vertices(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPr
 
 def _polygon_offset(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
     factor, units = ctx.state.polygon_offset  # type: ignore[misc]
-    return polygon_offset(records["rasterised"], factor, units, ctx.fb.depth_unorm_bits)
+    return polygon_offset(records["rasterised"], factor, units, ctx.fb.depth_unorm_bits, ctx.state.provoking_vertex)
 
 
 def _point_setup(geometry: Callable[..., tuple[np.ndarray, ...]]) -> Callable[[DrawContext, Mapping[str, Any]],

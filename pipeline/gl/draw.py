@@ -53,10 +53,9 @@ from pipeline.gl.stages.fragment import shade_fragments
 from pipeline.gl.stages.geometry_shader import (
     check_draw_mode,
     geometry_primitives,
-    rasterised_order,
     shade_geometry,
 )
-from pipeline.gl.stages.interpolate import Column, interpolate, value_layout, with_planes
+from pipeline.gl.stages.interpolate import Column, interpolate, setup_order, value_layout, with_planes
 from pipeline.gl.stages.layers import by_layer
 from pipeline.gl.stages.multisample import (
     ROW_REACH,
@@ -314,8 +313,6 @@ def _geometry_stage(program: Program, shaded: r.ShadedVertices, primitives: r.Pr
         shaded, primitives = geometry_primitives(emitted, state.provoking_vertex)
     if out.shaded is not None:            # traced
         out.emitted, out.emitted_primitives = emitted, primitives
-    flat = frozenset(name for name, qualifier in program.interpolation.items() if qualifier == "flat")
-    shaded, primitives = rasterised_order(shaded, primitives, state.provoking_vertex, flat)
     out.counts.update(emitted_vertices=out.counts.get("emitted_vertices", 0) + len(emitted.pos_clip))
     return shaded, primitives
 
@@ -509,7 +506,8 @@ def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tu
                                      ahead if work.early_z else 0, then=None if work.early_z else work.shade,
                                      quads=needs_quads(program.fragment), keep_coverage=trace, depth=depth,
                                      multisample=bool(fb.samples) and state.multisample,
-                                     centroid=program.centroid, per_sample=_per_sample(fb, state, program)):
+                                     centroid=program.centroid, per_sample=_per_sample(fb, state, program),
+                                     provoking_vertex=state.provoking_vertex):
             if work.early_z:
                 chunk = task.result()
                 work.early_tests(chunk)
@@ -935,6 +933,7 @@ class _BandInputs(NamedTuple):
 
     layout: list[Column]            # the varyings' columns (interpolate.value_layout)
     perspective: np.ndarray         # (V,) bool: each column is perspective-correct
+    # Each triangle's vertices in setup's order (interpolate.setup_order), which the kernels' planes take:
     vary: np.ndarray                # (T, 3, V) float32 the varyings' components, as vertex_values takes them
     inv_w: np.ndarray               # (T, 3) float32
     window: np.ndarray              # (T, 3, 3) float32 window positions
@@ -970,9 +969,12 @@ def _band_inputs(state: RenderState, tris: r.WindowPrimitives, interpolation: Ma
                        if b else [0] * 4, np.int64)
     equations = np.array([fused.BLEND_EQUATION_CODES[b.equation_rgb], fused.BLEND_EQUATION_CODES[b.equation_alpha]]
                          if b else [0, 0], np.int64)
-    return _BandInputs(layout, perspective, vary, np.ascontiguousarray(tris.inv_w, np.float32),
-                       np.ascontiguousarray(tris.pos_window, np.float32), offset, func, lo_z, hi_z, factors, equations,
-                       np.array(state.color_mask, np.bool_), np.array([bounds[0], bounds[2]], np.int64))
+    order = setup_order(tris, state.provoking_vertex).T
+    return _BandInputs(layout, perspective, np.take_along_axis(vary, order[:, :, None], 1),
+                       np.take_along_axis(tris.inv_w.astype(np.float32, copy=False), order, 1),
+                       np.take_along_axis(tris.pos_window.astype(np.float32, copy=False), order[:, :, None], 1),
+                       offset, func, lo_z, hi_z, factors, equations, np.array(state.color_mask, np.bool_),
+                       np.array([bounds[0], bounds[2]], np.int64))
 
 
 def _band_buffers(edges: np.ndarray, bounds: tuple[int, int, int, int], columns: int,
@@ -1050,7 +1052,7 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
                      run: Callable[..., Future], ahead: int, then: Callable[[_Chunk], Any] | None,
                      quads: bool, keep_coverage: bool, depth: bool,
                      multisample: bool = False, centroid: frozenset[str] = frozenset(),
-                     per_sample: frozenset[str] | None = None) -> Iterator[Future]:
+                     per_sample: frozenset[str] | None = None, provoking_vertex: str = "last") -> Iterator[Future]:
     """Rasterise and interpolate the triangles chunk by chunk (``chunks``, from :func:`_chunks`), and pass
     each chunk on to ``then`` if given: the tasks, in draw order.
 
@@ -1063,6 +1065,7 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
     mask and depths (:mod:`pipeline.gl.stages.multisample`), and their ``centroid``
     varyings interpolated where llvmpipe puts the centroid; with ``per_sample``
     (the varyings interpolated at each sample) one fragment per covered sample.
+    ``provoking_vertex``, the draw's convention, orders setup's vertices.
 
     The triangles' planes are set up chunk by chunk (a band of a big triangle
     sets up its one triangle again), never for all of them at once.
@@ -1083,14 +1086,16 @@ def _fragment_chunks(tris: r.WindowPrimitives, chunks: list[tuple[int, int, int,
             coverage = ops.covered(rows) if keep_coverage or not quads else None
         if not quads:
             with out.timed("interpolate"):
-                fragments = interpolate(coverage, part, interpolation, depth, ops.evaluate_planes, table is not None)
-            return _chunk(lo, coverage, fragments, coverage, part, table, interpolation, centroid, per_sample)
+                fragments = interpolate(coverage, part, interpolation, depth, ops.evaluate_planes, table is not None,
+                                        provoking_vertex)
+            return _chunk(lo, coverage, fragments, coverage, part, table, interpolation, centroid, per_sample,
+                          provoking_vertex)
         with out.timed("quads"):
             grown, helper = quad_coverage(rows)
         with out.timed("interpolate"):
-            fragments = replace(interpolate(grown, part, interpolation, depth, ops.evaluate_planes, table is not None),
-                                helper=helper)
-        return _chunk(lo, coverage, fragments, grown, part, table, interpolation, centroid, per_sample)
+            fragments = replace(interpolate(grown, part, interpolation, depth, ops.evaluate_planes, table is not None,
+                                            provoking_vertex), helper=helper)
+        return _chunk(lo, coverage, fragments, grown, part, table, interpolation, centroid, per_sample, provoking_vertex)
 
     def task(*chunk: int) -> Any:
         prepared = prepare(*chunk)
@@ -1121,14 +1126,14 @@ def _per_sample(fb: Framebuffer, state: RenderState, program: Program) -> frozen
 
 def _chunk(lo: int, coverage: r.Coverage | None, fragments: r.Fragments, shaded_coverage: r.Coverage,
            tris: r.WindowPrimitives, table: SampleSpans | None, interpolation: Mapping[str, str],
-           centroid: frozenset[str], per_sample: frozenset[str] | None = None) -> _Chunk:
+           centroid: frozenset[str], per_sample: frozenset[str] | None = None, provoking_vertex: str = "last") -> _Chunk:
     """A chunk of ``fragments`` (of ``shaded_coverage``); multisampled (``table``), with the samples their
     triangles cover and the window z at each, and what their ``centroid`` varyings need; a pixel of the
     union of the samples' spans that no sample covers is dropped (in quads: made a helper)."""
     if table is None:
         return _Chunk(lo, coverage, fragments)
     mask = coverage_masks(table, shaded_coverage, of_union=fragments.helper is None)
-    tri_planes = with_planes(tris, interpolation, 0.0).planes
+    tri_planes = with_planes(tris, interpolation, 0.0, provoking_vertex).planes
     t = shaded_coverage.triangle
     depth = sample_depths(tri_planes[:, :1], t, shaded_coverage.x, shaded_coverage.y)
     if tris.depth_offset is not None:                          # polygon offset, after the z plane

@@ -38,7 +38,7 @@ from pipeline.gl.program import Program
 from pipeline.gl.stages import records as r
 from pipeline.gl.stages.assembly import assemble
 from pipeline.gl.stages.fetch import fetch, restart_index
-from pipeline.gl.stages.geometry_shader import geometry_primitives, rasterised_order, shade_geometry
+from pipeline.gl.stages.geometry_shader import geometry_primitives, shade_geometry
 from pipeline.gl.stages.raster import snap
 from pipeline.gl.stages.vertex import shade_vertices
 from pipeline.gl.stages.viewport import clip_to_window
@@ -199,8 +199,7 @@ def _geometry_diff(program: Program, shaded: r.ShadedVertices, primitives: r.Pri
                        for name, v in emitted.varyings.items() if name in gl]
     else:
         notes.append("geometry shader: its output is compared by transform feedback for draws of arrays only")
-    flat = frozenset(name for name, qualifier in program.interpolation.items() if qualifier == "flat")
-    return rasterised_order(shaded, primitives, state.provoking_vertex, flat)
+    return shaded, primitives
 
 
 def comparable_inputs(program: Program) -> list[tuple[str, Any]]:

@@ -317,3 +317,52 @@ def test_a_triangles_edges_or_corners_depth_test_each_other_where_they_share_pix
                              clear_depth=clear_depth)
         assert np.abs(fb.color.astype(int) - ref.color).max() <= 1
         assert np.array_equal(fb.depth, ref.depth)
+
+
+SETUP_VS = """#version 330 core
+in vec4 pos;
+in vec3 col;
+out vec3 v;
+flat out vec3 f;
+void main() { gl_Position = pos; v = col; f = col.zxy; }
+"""
+SETUP_GS = """#version 330 core
+layout(triangles) in;
+layout(triangle_strip, max_vertices = 3) out;
+in vec3 v[];
+flat in vec3 f[];
+out vec3 gv;
+flat out vec3 gf;
+void main() { for (int i = 0; i < 3; i++) { gl_Position = gl_in[i].gl_Position; gv = v[i]; gf = f[i]; EmitVertex(); } }
+"""
+SETUP_FS = """#version 330 core
+in vec3 {v};
+flat in vec3 {f};
+out vec4 c;
+void main() {{ c = vec4({v} * 0.5 + {f} * 0.5, 1.0); }}
+"""
+
+
+@pytest.mark.parametrize("offset", [None, (1.5, 2.0)], ids=["plain", "polygon_offset"])
+@pytest.mark.parametrize("geometry", [False, True], ids=["vertex", "geometry"])
+def test_the_provoking_vertex_orders_triangle_setup_as_llvmpipe(rng, geometry, offset):
+    """llvmpipe turns a triangle wound counter-clockwise over before setting up its planes, as (v1, v0, v2), or
+    under the first provoking-vertex convention as (v0, v2, v1) (lp_setup_tri.c): the order rounds the depth
+    planes (and the polygon offset's slope) differently, so depth is compared to the bit, both windings, both
+    conventions, with a geometry shader passing the triangles through too (679 of 3072 depths differed with the
+    first convention before, 361 after a geometry shader)."""
+    program = Program(SETUP_VS, SETUP_GS, SETUP_FS.format(v="gv", f="gf")) if geometry else \
+        Program(SETUP_VS, SETUP_FS.format(v="v", f="f"))
+    n, size = 40, (64, 48)
+    pos = np.c_[rng.uniform(-1, 1, (3 * n, 2)), rng.uniform(-0.9, 0.9, 3 * n), rng.uniform(0.5, 2, 3 * n)]
+    pos[:, :3] *= pos[:, 3:]
+    attributes = {"pos": pos.astype(np.float32), "col": rng.uniform(0, 1, (3 * n, 3)).astype(np.float32)}
+    for provoking in ("last", "first"):
+        state = RenderState(cull="none", depth_test="always", provoking_vertex=provoking, polygon_offset=offset)
+        fb = Framebuffer(*size)
+        fb.clear((0, 0, 0, 0))
+        DrawCall(program, attributes, state=state).run(fb)
+        ref = reference_draw(size, program, attributes, None, state=state, clear_color=(0, 0, 0, 0))
+        assert np.array_equal(fb.depth.view(np.uint32), ref.depth.view(np.uint32)), provoking
+        assert np.array_equal(fb.color, ref.color), provoking
+        assert (fb.depth != 1).mean() > 0.5

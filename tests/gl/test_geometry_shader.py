@@ -241,7 +241,8 @@ FLAT_FRAGMENT = FRAGMENT.replace("in vec3 gColor", "flat in vec3 gColor")
                                                        ("lines", "line_loop", "triangle_strip"),
                                                        ("points", "points", "line_strip")])
 def test_provoking_vertex_first_with_flat_outputs_as_llvmpipe(rng, given, mode, output):
-    """llvmpipe rasterises a geometry shader's triangle (v0, v1, v2), v0 provoking, as (v2, v0, v1)."""
+    """Flat outputs from each output primitive's first vertex (the depth under the first convention:
+    tests/gl/test_drawing_commands.py's setup-order test)."""
     most = {"points": 4, "lines": 6, "triangles": 13}[given]
     source = GEOMETRY.format(input=given, output=output, most=most, body=BODIES[output])
     program = Program(VERTEX, source.replace("out vec3 gColor", "flat out vec3 gColor"), FLAT_FRAGMENT)

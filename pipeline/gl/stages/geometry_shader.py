@@ -10,9 +10,6 @@ the value the shader wrote at its provoking vertex, 0 where the shader writes no
 fragments read it), and so is its gl_Layer, the layer of a layered framebuffer it is drawn into
 (:mod:`pipeline.gl.stages.layers`; GL lets the implementation pick the vertex, llvmpipe takes the
 provoking one, measured); the records after this stage name the output primitives 0, 1, ... in order.
-With ``provoking_vertex="first"`` llvmpipe rasterises each output triangle (v0, v1, v2) as (v2, v0, v1)
-(measured: the depth planes round differently in any other order), its flat varyings still v0's: so
-do we, each such triangle's corners copied, their flat varyings the provoking vertex's.
 
 A draw's mode must give the primitives the shader takes, or GL refuses the draw
 (GL_INVALID_OPERATION): points for ``points``; lines, line strips and loops for ``lines``;
@@ -26,7 +23,6 @@ neighbours unused): a named error.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -104,20 +100,3 @@ def geometry_primitives(emitted: GeometryShaded, provoking_vertex: str = "last")
            else np.asarray(emitted.gl_primitive_id, np.int32)[provoking])
     layer = None if emitted.layer is None else emitted.layer[provoking]
     return vertices, Primitives(primitives.mode, corners, primitives.primitive_id, gl_primitive_id=ids, layer=layer)
-
-
-def rasterised_order(vertices: ShadedVertices, primitives: Primitives, provoking_vertex: str,
-                     flat: frozenset[str]) -> tuple[ShadedVertices, Primitives]:
-    """The vertices and primitives the clipper takes, in llvmpipe's order: with ``provoking_vertex="first"``
-    each triangle (v0, v1, v2) as (v2, v0, v1), each corner a vertex of its own whose ``flat`` varyings
-    (those the fragment shader takes flat) are v0's, whichever corner the clipper reads them from."""
-    corners = primitives.vertices
-    if primitives.mode != "triangles" or provoking_vertex != "first" or not len(corners):
-        return vertices, primitives
-    rows = corners[:, [2, 0, 1]].reshape(-1)
-    varyings = {name: (np.repeat(v[corners[:, 0]], 3, axis=0) if name in flat else v[rows])
-                for name, v in vertices.varyings.items()}
-    point_size = None if vertices.point_size is None else vertices.point_size[rows]
-    order = np.arange(len(rows), dtype=np.int64)
-    return (ShadedVertices(vertices.pos_clip[rows], varyings, order, point_size),
-            replace(primitives, vertices=order.reshape(-1, 3)))

@@ -11,7 +11,8 @@ The arithmetic is llvmpipe's, in float32 and in its order, so that every
 interpolated value is the one llvmpipe computes, bit for bit:
 
 - setup (lp_state_setup.c) takes the vertices in the order its rasteriser
-  gets them: a triangle wound counter-clockwise (y up) arrives as (v1, v0, v2);
+  gets them: a triangle wound counter-clockwise (y up) arrives as (v1, v0, v2),
+  or under the first provoking-vertex convention as (v0, v2, v1) (:func:`setup_order`);
 - the planes are measured from the pixel grid's origin, with a0 moved there
   from vertex 0 (``a0 = a_0 - (dadx (x0 - 0.5) + dady (y0 - 0.5))``);
 - each fragment evaluates fma(dady, Y, fma(dadx, X, a0)) (lp_bld_interp.c),
@@ -49,7 +50,8 @@ class Column(NamedTuple):
 
 
 def counter_clockwise(tris: WindowPrimitives) -> np.ndarray:
-    """(T,) bool: wound counter-clockwise (y up) on the rasteriser's grid; llvmpipe sets these up as (v1, v0, v2)."""
+    """(T,) bool: wound counter-clockwise (y up) on the rasteriser's grid, which llvmpipe's setup turns over
+    (:func:`setup_order`)."""
     fixed = tris.pos_fixed
     if fixed is None:
         fixed = np.stack([snap(tris.pos_window[..., 0]), snap(tris.pos_window[..., 1])], axis=-1)
@@ -109,14 +111,24 @@ def value_layout(tris: WindowPrimitives, interpolation: Mapping[str, str]) -> li
     return layout
 
 
-def triangle_planes(tris: WindowPrimitives, table: np.ndarray, pixel_offset: float = 0.5) -> np.ndarray:
-    """(3, P, T) planes of the per-vertex ``table`` over each triangle, set up in llvmpipe's vertex order."""
-    x, y = tris.pos_window[:, :, 0].T, tris.pos_window[:, :, 1].T
+def setup_order(tris: WindowPrimitives, provoking_vertex: str = "last") -> np.ndarray:
+    """(3, T) which corner of each triangle is setup's v0, v1 and v2, as llvmpipe orders them (lp_setup_tri.c): one
+    wound counter-clockwise (y up) is turned over, as (v1, v0, v2), or under the first provoking-vertex convention
+    as (v0, v2, v1); the others stay (v0, v1, v2). The order decides how the planes round."""
     ccw = counter_clockwise(tris)
-    x = np.stack([np.where(ccw, x[1], x[0]), np.where(ccw, x[0], x[1]), x[2]])
-    y = np.stack([np.where(ccw, y[1], y[0]), np.where(ccw, y[0], y[1]), y[2]])
-    table = np.stack([np.where(ccw, table[1], table[0]), np.where(ccw, table[0], table[1]), table[2]])
-    return planes(x, y, table, pixel_offset)
+    if provoking_vertex == "first":
+        return np.stack([np.zeros_like(ccw, np.intp), np.where(ccw, 2, 1), np.where(ccw, 1, 2)])
+    return np.stack([np.where(ccw, 1, 0), np.where(ccw, 0, 1), np.full(len(ccw), 2, np.intp)])
+
+
+def triangle_planes(tris: WindowPrimitives, table: np.ndarray, pixel_offset: float = 0.5,
+                    provoking_vertex: str = "last") -> np.ndarray:
+    """(3, P, T) planes of the per-vertex ``table`` over each triangle, set up in llvmpipe's vertex order
+    (:func:`setup_order`)."""
+    order = setup_order(tris, provoking_vertex)
+    x = np.take_along_axis(tris.pos_window[:, :, 0].T, order, 0)
+    y = np.take_along_axis(tris.pos_window[:, :, 1].T, order, 0)
+    return planes(x, y, np.take_along_axis(table, order[:, None, :], 0), pixel_offset)
 
 
 def evaluate(coef: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
@@ -135,13 +147,16 @@ def evaluate(coef: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
     return out
 
 
-def with_planes(tris: WindowPrimitives, interpolation: Mapping[str, str], pixel_offset: float = 0.5) -> WindowPrimitives:
-    """``tris`` with their planes set up (``planes``, from ``pixel_offset``), unless a point's or line's setup
-    gave them. Each is its own triangle's, so the planes of a piece of ``tris`` are that piece of theirs, to the
-    bit: a draw sets up each chunk's triangles as it interpolates them."""
+def with_planes(tris: WindowPrimitives, interpolation: Mapping[str, str], pixel_offset: float = 0.5,
+                provoking_vertex: str = "last") -> WindowPrimitives:
+    """``tris`` with their planes set up (``planes``, from ``pixel_offset``, under the ``provoking_vertex``
+    convention), unless a point's or line's setup gave them. Each is its own triangle's, so the planes of a
+    piece of ``tris`` are that piece of theirs, to the bit: a draw sets up each chunk's triangles as it
+    interpolates them."""
     if tris.planes is not None:
         return tris
-    return replace(tris, planes=triangle_planes(tris, vertex_values(tris, interpolation)[0], pixel_offset))
+    return replace(tris, planes=triangle_planes(tris, vertex_values(tris, interpolation)[0], pixel_offset,
+                                                provoking_vertex))
 
 
 class PlaneValues(NamedTuple):
@@ -178,7 +193,7 @@ def plane_values(tri_planes: np.ndarray, t: np.ndarray, x: np.ndarray, y: np.nda
 
 def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mapping[str, str],
                 depth: bool = True, evaluator: Callable[..., PlaneValues] = plane_values,
-                multisample: bool = False) -> Fragments:
+                multisample: bool = False, provoking_vertex: str = "last") -> Fragments:
     """Fragments of ``coverage`` with every varying interpolated as its qualifier says, and their window
     z unless ``depth`` is False (a draw with nothing to read it: its ``Fragments.depth`` is None).
 
@@ -186,10 +201,12 @@ def interpolate(coverage: Coverage, tris: WindowPrimitives, interpolation: Mappi
     (:func:`plane_values`, or its compiled twin, as the draw's chain chose) evaluates them.
     ``multisample``: into a multisampled framebuffer, where llvmpipe sets the planes up from the pixel
     corner and evaluates them at the centre, X + 0.5 (lp_bld_interp.c), which rounds differently.
+    ``provoking_vertex``: the draw's convention, which orders setup's vertices (:func:`setup_order`).
     """
     t = coverage.triangle
     offset = 0.0 if multisample else 0.5
-    tri_planes, layout = with_planes(tris, interpolation, offset).planes, value_layout(tris, interpolation)
+    tri_planes = with_planes(tris, interpolation, offset, provoking_vertex).planes
+    layout = value_layout(tris, interpolation)
     px, py = (coverage.x + 0.5, coverage.y + 0.5) if multisample else (coverage.x, coverage.y)
     z, oow, w, varyings = evaluator(tri_planes, t, px, py, layout, depth)
     if z is not None and tris.depth_offset is not None:          # polygon offset, after the z plane

@@ -28,21 +28,19 @@ from dataclasses import replace
 
 import numpy as np
 
-from pipeline.gl.stages.interpolate import counter_clockwise
+from pipeline.gl.stages.interpolate import setup_order
 from pipeline.gl.stages.records import WindowPrimitives
 
 F32 = np.float32
 
 
-def depth_slope(tris: WindowPrimitives) -> np.ndarray:
+def depth_slope(tris: WindowPrimitives, provoking_vertex: str = "last") -> np.ndarray:
     """(T,) float32 max(abs(dz/dx), abs(dz/dy)) of each triangle's plane, in llvmpipe's arithmetic: its vertices
-    in setup's order (v1, v0, v2 for a counter-clockwise one), d01 = v0 - v1, d20 = v2 - v0, and
+    in setup's order (:func:`~pipeline.gl.stages.interpolate.setup_order`), d01 = v0 - v1, d20 = v2 - v0, and
     dz/dx = (z20 y01 - y20 z01) / (x01 y20 - y01 x20), dz/dy = (x20 z01 - z20 x01) / (the same)."""
     p = tris.pos_window.astype(F32, copy=False)
-    ccw = counter_clockwise(tris)
-    v0 = np.where(ccw[:, None], p[:, 1], p[:, 0])
-    v1 = np.where(ccw[:, None], p[:, 0], p[:, 1])
-    d01, d20 = v0 - v1, p[:, 2] - v0
+    v0, v1, v2 = np.take_along_axis(p, setup_order(tris, provoking_vertex).T[:, :, None], 1).transpose(1, 0, 2)
+    d01, d20 = v0 - v1, v2 - v0
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ooa = F32(1) / (d01[:, 0] * d20[:, 1] - d01[:, 1] * d20[:, 0])
         dzdx = np.abs((d20[:, 2] * d01[:, 1] - d20[:, 1] * d01[:, 2]) * ooa)
@@ -59,11 +57,13 @@ def units_offset(pos_window: np.ndarray, units: float, unorm_bits: int) -> np.nd
     return np.maximum(exponent, 0).view(F32) * F32(units)
 
 
-def polygon_offset(tris: WindowPrimitives, factor: float, units: float, unorm_bits: int) -> WindowPrimitives:
-    """The triangles with their ``depth_offset`` set (GL's o, see the module docstring)."""
+def polygon_offset(tris: WindowPrimitives, factor: float, units: float, unorm_bits: int,
+                   provoking_vertex: str = "last") -> WindowPrimitives:
+    """The triangles with their ``depth_offset`` set (GL's o, see the module docstring), their slope from
+    setup's vertex order under the ``provoking_vertex`` convention."""
     if len(tris.primitive_id) == 0:
         return tris
-    offset = depth_slope(tris) * F32(factor) + units_offset(tris.pos_window, units, unorm_bits)
+    offset = depth_slope(tris, provoking_vertex) * F32(factor) + units_offset(tris.pos_window, units, unorm_bits)
     return replace(tris, depth_offset=offset.astype(F32))
 
 
