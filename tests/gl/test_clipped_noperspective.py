@@ -49,3 +49,7 @@ def test_clipped_noperspective_matches_llvmpipe(name, rng):
     assert np.count_nonzero(trace.clipped.clipper_made) > 20          # the clipper made many of the vertices
     differing = np.any(fb.color != ref.color, axis=-1)
     assert not differing.any(), f"{int(differing.sum())} pixels differ from llvmpipe's"
+    untraced = Framebuffer(W, H)        # the compiled engine's fused front end and clipper, untraced
+    untraced.clear(CLEAR, 1.0)
+    draw(untraced, program, attributes, mode=mode, state=state)
+    assert np.array_equal(untraced.color, ref.color)

@@ -10,9 +10,10 @@ smooth, flat and noperspective varyings. It is drawn traced on both engines
 compiled fetch and divide), untraced on both (framebuffers and counts equal:
 the compiled chain runs the fused front end), and the fused front end is
 compared with the NumPy stages' record at its end. A draw that fails must
-fail alike on every engine (the NumPy clipper, which both run for crossing
-triangles, overruns its polygon for some degenerate ones: an IndexError on
-both). ``PIPELINE_FUZZ_EXAMPLES`` cases; ``make fuzz`` runs thousands.
+fail alike on every engine. Draws of hundreds of triangles around the
+planes (w near 0, huge coordinates, clip distances) compare the compiled
+triangle clipper's record with the NumPy clipper's. ``PIPELINE_FUZZ_EXAMPLES``
+cases; ``make fuzz`` runs thousands.
 """
 
 from __future__ import annotations
@@ -196,9 +197,89 @@ def _fused_is_the_numpy_chain(trace) -> None:
     assert len(trace.clipped.primitive_id) == out.clipped_primitives
 
 
+# Where a crossing draw puts its vertices, in units of w: near a plane (|c| = w), on it, far out, huge.
+PLACES = (st.floats(-1.25, 1.25, width=32), st.floats(-4, 4, width=32), st.sampled_from([1.0, -1.0, 1e30, -3e38]))
+W_NEAR_ZERO = st.sampled_from([1e-30, -1e-30, 1e-7, -1e-7, 0.0, -0.0, 1e-3, 3e38])
+
+
+@st.composite
+def crossing_draws(draw_from):
+    """Draws where most triangles cross planes: hundreds of triangles around the near and far planes, the
+    side planes and the clip distances' zero, some vertices at w near 0 or huge; every qualifier, either
+    provoking vertex, depth clamp, clip distances, culling. A seed makes the arrays; hypothesis the rest."""
+    rng = np.random.default_rng(draw_from(st.integers(0, 2 ** 32 - 1)))
+    n = 3 * draw_from(st.integers(1, 200))
+    w = rng.choice([rng.uniform(0.25, 3, n), rng.uniform(-1, 3, n)], axis=0, p=[0.7, 0.3]).astype(np.float32)
+    tiny = rng.random(n) < draw_from(st.sampled_from([0.0, 0.05, 0.3]))
+    w[tiny] = draw_from(W_NEAR_ZERO)
+    xyz = rng.uniform(-1.4, 1.4, (n, 3)).astype(np.float32)
+    xyz[:, 2] = rng.uniform(*draw_from(st.sampled_from([(-3, 0.5), (-0.5, 3), (-2, 2)])), n)    # near, far, both
+    xyz[rng.random((n, 3)) < 0.1] = draw_from(PLACES[0])
+    xyz[rng.random((n, 3)) < 0.05] = draw_from(PLACES[1])
+    xyz[rng.random((n, 3)) < draw_from(st.sampled_from([0.0, 0.02]))] = draw_from(PLACES[2])
+    with np.errstate(over="ignore"):
+        p = np.concatenate([xyz * np.abs(w)[:, None], w[:, None]], 1).astype(np.float32)
+    p[:3] = [[-1, -1, -2, 1], [3, -1, 0, 1], [-1, 3, 0, 1]]           # one triangle through the near plane
+    d = rng.uniform(-0.5, 1, (n, 2)).astype(np.float32)
+    d[:3] = 0.5
+    attributes = {"p": p, "a": rng.uniform(-4, 4, (n, 3)).astype(np.float32), "d": d,
+                  "per_instance": np.zeros(1, np.float32)}
+    state = RenderState(cull=draw_from(st.sampled_from(["none", "back", "front"])),
+                        front_face=draw_from(st.sampled_from(["ccw", "cw"])),
+                        provoking_vertex=draw_from(st.sampled_from(["last", "first"])),
+                        depth_clamp=draw_from(st.booleans()),
+                        depth_range=draw_from(st.sampled_from([(0.0, 1.0), (0.9, 0.1)])),
+                        clip_distances=draw_from(st.sampled_from([(), (0,), (1,), (0, 1)])),
+                        depth_test=draw_from(st.sampled_from([None, "less"])),
+                        viewport=draw_from(st.sampled_from([None, (-5, 3, 41, 17)])))
+    return attributes, state
+
+
+@fuzz
+@given(crossing_draws())
+def test_triangles_crossing_planes_are_clipped_by_the_compiled_clipper_as_by_the_numpy_one(case):
+    """The compiled clipper's record for a draw's crossing triangles is the NumPy clipper's bit for bit
+    (positions, varyings, flat values, ids, which vertices it made), the fused front end's record is the
+    NumPy chain's, and the framebuffers and counts of both engines are the same."""
+    from pipeline.gl.compiled.clip import clip_crossing_triangles
+    from pipeline.gl.stages.clip import _planes, clip_triangles
+    from pipeline.gl.stages.records import Primitives
+
+    attributes, state = case
+    instanced = {"divisors": {"per_instance": 1}}
+    fb, trace = _framebuffer(attributes, "triangles", state, instanced, "numpy", trace=True)
+    _fused_is_the_numpy_chain(trace)
+    planes = _planes(state.clip_distances, state.depth_clamp)
+    shaded, primitives = trace.shaded, trace.primitives
+    with np.errstate(all="ignore"):
+        codes = np.zeros(len(shaded.pos_clip), np.int64)
+        for bit, (sign, axis) in enumerate(planes):
+            distance = shaded.varyings["gl_ClipDistance"][:, axis] if sign == 0 else sign * shaded.pos_clip[:, axis] + shaded.pos_clip[:, 3]
+            codes |= (distance < 0).astype(np.int64) << bit
+        finite = np.isfinite(shaded.pos_clip).all(axis=1) & np.isfinite(shaded.varyings["gl_ClipDistance"]).all(axis=1)
+    corners = np.take(codes, primitives.vertices)
+    crossing = ((np.bitwise_and.reduce(corners, axis=1) == 0) & (np.bitwise_or.reduce(corners, axis=1) != 0)
+                & np.take(finite, primitives.vertices).all(axis=1))
+    assert crossing[0]
+    vertices, ids = primitives.vertices[crossing], primitives.primitive_id[crossing]
+    carried = {k: v for k, v in shaded.varyings.items() if k in set(PROGRAM.interpolation) | {"gl_ClipDistance"}}
+    shaded = replace(shaded, varyings=carried)
+    with np.errstate(all="ignore"), denormal_mode("flush"):
+        expected = clip_triangles(shaded, Primitives("triangles", vertices, ids), PROGRAM.interpolation,
+                                  state.clip_distances, state.provoking_vertex, depth_clamp=state.depth_clamp)
+        made = clip_crossing_triangles(shaded, vertices, ids, np.bitwise_or.reduce(corners[crossing], axis=1),
+                                       PROGRAM.interpolation, planes, state.provoking_vertex)
+    _same(expected, made, "clipped")
+    compiled, out = _framebuffer(attributes, "triangles", state, instanced, "compiled")
+    assert out.chain.names[0] == "clip + ndc + viewport + cull"
+    assert np.array_equal(fb.color, compiled.color) and np.array_equal(fb.depth.view(np.uint32),
+                                                                       compiled.depth.view(np.uint32))
+    assert dict(trace.counts) == dict(out.counts)
+
+
 def test_many_triangles_crossing_the_planes_merge_back_in_draw_order(rng):
     """A big draw where a part of the triangles crosses the near, far and side planes and a clip distance:
-    the fused front end's record is the NumPy chain's, the crossing ones clipped by the NumPy clipper."""
+    the fused front end's record is the NumPy chain's, the crossing ones clipped by the compiled clipper."""
     n = 3000
     p = np.concatenate([rng.uniform(-1.6, 1.6, (n, 3)), rng.uniform(0.5, 2, (n, 1))], 1).astype(np.float32)
     p[::50, 3] = -1.0

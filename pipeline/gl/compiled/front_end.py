@@ -9,8 +9,9 @@ are functions of one vertex alone, so they run once per vertex here rather
 than once per corner of every triangle, and only the triangles culling
 keeps are gathered. Each vertex's outcode (a bit per plane it is outside,
 the clipper's test) comes from the same pass; a triangle outside one plane
-entirely is rejected and one that crosses a plane goes to the NumPy clipper
-(Mesa's rules, kept in one place), alone with the others that cross, its
+entirely is rejected and one that crosses a plane goes to the compiled
+clipper (:func:`pipeline.gl.compiled.clip.clip_crossing_triangles`, the NumPy
+clipper's rules and roundings), alone with the others that cross, its
 fan triangles through the compiled divide, viewport and cull, and back
 into draw order. In the usual draw no triangle crosses and nothing is
 clipped at all.
@@ -24,7 +25,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from pipeline.gl.stages.clip import CLIP_DISTANCE, _planes, clip_triangles
+from pipeline.gl.compiled.clip import clip_crossing_triangles
+from pipeline.gl.stages.clip import CLIP_DISTANCE, _planes
 from pipeline.gl.stages.raster import ONE
 from pipeline.gl.stages.records import ClipPrimitives, Primitives, ShadedVertices, WindowPrimitives
 from pipeline.gl.stages.viewport import scale_and_translate
@@ -169,8 +171,10 @@ def front_end(shaded: ShadedVertices, primitives: Primitives, interpolation: Map
     clipped = int(np.count_nonzero(status >= CULLED))
     if crossing:
         cut = np.flatnonzero(status == CROSSING)
-        pieces = clip_triangles(shaded, Primitives("triangles", vertices[cut], prim[cut]), interpolation,
-                                user_planes, provoking_vertex, depth_clamp=depth_clamp)
+        crossing_corners = np.take(vertices, cut, axis=0)
+        clipmask = np.bitwise_or.reduce(np.take(code, crossing_corners), axis=1)
+        pieces = clip_crossing_triangles(shaded, crossing_corners, np.take(prim, cut), clipmask, interpolation,
+                                         planes, provoking_vertex)
         parts.append(_window_and_cull(pieces, scale, translate, mode, ccw))
         clipped += len(pieces.primitive_id)
         parts = [_in_draw_order(parts)]
