@@ -27,13 +27,13 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from timing import best_of, cpu_of
 
-import pipeline.gl.draw
 from pipeline import camera
 from pipeline import transforms as tf
 from pipeline.gl.draw import draw
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.state import RenderState
+from pipeline.gl.threads import THREADS_VARIABLE, cores
 from pipeline.reference import describe, reference_context
 from pipeline.reference.context import glsl_source, offscreen
 from pipeline.reference.draw import _apply_state
@@ -127,23 +127,26 @@ def stage_profile(program, attributes, faces, u, size, repeat: int = 3):
 
 def thread_scaling(program, attributes, faces, u, size, theirs: float, repeat: int) -> None:
     """The compiled frame on 1, 2 (and, where the machine has more, one per core) threads at work on its
-    fragments (pipeline.gl.draw.WORKERS: the calling thread, which takes band tasks whenever it waits, and
-    WORKERS - 1 pool threads): best wall time and median CPU time of all threads, against llvmpipe's ``theirs``."""
-    print(f"  threads (pipeline.gl.draw.WORKERS; this machine has {os.cpu_count()} cores):")
-    default = pipeline.gl.draw.WORKERS
+    fragments (``PIPELINE_THREADS``: the calling thread, which takes band tasks whenever it waits, and one pool
+    thread fewer): best wall time and median CPU time of all threads, against llvmpipe's ``theirs``."""
+    print(f"  threads ({THREADS_VARIABLE}; this process may use {cores()} cores, the default):")
+    default = os.environ.get(THREADS_VARIABLE)
     fb = Framebuffer(*size)
 
     def frame():
         fb.clear()
         draw(fb, program, attributes, u, indices=faces, engine="compiled")
     try:
-        for workers in sorted({1, 2, os.cpu_count() or 1}):
-            pipeline.gl.draw.WORKERS = workers
+        for workers in sorted({1, 2, cores()}):
+            os.environ[THREADS_VARIABLE] = str(workers)
             ours, cpu = best_of(frame, repeat), cpu_of(frame, repeat)
             print(f"    {workers:>2} thread{'s' if workers != 1 else ' '} {ours * 1e3:8.1f} ms   ratio {ours / theirs:6.2f}x"
                   f"   CPU {cpu * 1e3:8.1f} ms")
     finally:
-        pipeline.gl.draw.WORKERS = default
+        if default is None:
+            os.environ.pop(THREADS_VARIABLE, None)
+        else:
+            os.environ[THREADS_VARIABLE] = default
 
 
 def threads_only(ctx, program: Program) -> None:

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 from pipeline.errors import PipelineError
 from pipeline.gl.compiled import BIG_DRAW_PIXELS, BIG_DRAW_PRIMITIVES, ENGINES, engine
+from pipeline.gl.threads import threads
 
 if TYPE_CHECKING:
     from pipeline.cluster.frames import FrameJob
@@ -389,6 +390,8 @@ def _info(args: argparse.Namespace) -> int:
     from pipeline.reference import describe, reference_context
 
     print(f"reference GL: {describe(reference_context(args.backend))}")
+    count, why = threads()
+    print(f"threads: {count} ({why}), the calling thread included, for an untraced draw")
     big, reason = engine(pixels=BIG_DRAW_PIXELS)        # what a big draw runs on, and why
     if big == "numpy":
         print(f"engine: the NumPy stages ({reason})")

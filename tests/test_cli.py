@@ -1,5 +1,6 @@
 """The command line as a user runs it: pipeline render, diff and info."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -144,6 +145,19 @@ def test_info_says_which_engine_runs_and_why(capsys, monkeypatch):
     monkeypatch.setattr("pipeline.gl.compiled.available", lambda: False)
     assert main(["info"]) == 0
     assert "engine: the NumPy stages (Numba is not installed)" in capsys.readouterr().out
+
+
+def test_info_says_how_many_threads_a_draw_works_in_and_why(capsys, monkeypatch):
+    monkeypatch.delenv("PIPELINE_THREADS", raising=False)
+    assert main(["info"]) == 0
+    cores = len(os.sched_getaffinity(0))
+    assert f"threads: {cores} (the cores this process may use)" in capsys.readouterr().out
+    monkeypatch.setenv("PIPELINE_THREADS", "3")
+    assert main(["info"]) == 0
+    assert "threads: 3 (PIPELINE_THREADS=3)" in capsys.readouterr().out
+    monkeypatch.setenv("PIPELINE_THREADS", "many")
+    assert main(["info"]) == 2
+    assert "PIPELINE_THREADS must be a whole number of threads, 1 or more, got 'many'" in capsys.readouterr().err
 
 
 def test_render_on_either_engine_writes_the_same_image(tmp_path):

@@ -81,6 +81,7 @@ from pipeline.gl.stages.quads import needs_quads, quad_coverage
 from pipeline.gl.stages.raster import ONE, spans
 from pipeline.gl.stages.vertex import shade_vertices
 from pipeline.gl.state import RenderState
+from pipeline.gl.threads import threads
 from pipeline.glsl.executor.watchdog import Watchdog, budget
 from pipeline.simd.fpstate import denormal_mode
 
@@ -327,7 +328,8 @@ def _chain(fb: Framebuffer, program: Program, state: RenderState, mode: str, eng
 def _band_queue(out: DrawTrace) -> Iterator[BandQueue]:
     """The draw's band tasks (:mod:`pipeline.gl.band_queue`), all done when the block ends, their fragments
     added to ``out``'s counts."""
-    with BandQueue(max(WORKERS - 1, 0)) as bands:      # beside the calling thread
+    workers, _ = threads()          # read (and checked) before anything is drawn
+    with BandQueue(workers - 1) as bands:      # beside the calling thread
         yield bands
         bands.drain()
     if bands.fragments or bands.shaded:
@@ -479,8 +481,9 @@ def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tu
     fb, state, program, trace = work.fb, work.state, work.program, work.trace
     chunks = _chunks(rasterised, bounds, ROW_REACH if fb.samples and state.multisample else 0)
     parallel = not trace and len(chunks) > 1
-    ahead = WORKERS if parallel else 0
-    with _worker_pool() if parallel else nullcontext() as pool:
+    workers, _ = threads()
+    ahead = workers if parallel else 0
+    with _worker_pool(workers) if parallel else nullcontext() as pool:
         run = partial(_submit, pool)
         # Chunks in draw order: rasterised, interpolated and (without an early depth test) shaded in the
         # pool; the early depth test and then, a few chunks behind, the writes on this thread.
@@ -501,19 +504,18 @@ def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tu
             work.write(shading.popleft().result())
 
 
-# Threads at work on a draw's fragments (with trace=False): chunks are rasterised, interpolated and shaded
-# in WORKERS pool threads while the calling thread tests and writes them in order; band tasks run in the
-# calling thread and WORKERS - 1 pool threads (1: all on the calling thread; on 2 cores, one pool thread
-# beside the calling thread was faster than two). NumPy and the kernels let go of the GIL in their loops,
-# so the threads share the cores much as llvmpipe's do.
-WORKERS = 2
+# Threads at work on a draw's fragments (with trace=False), pipeline.gl.threads.threads() of them: chunks
+# are rasterised, interpolated and shaded in that many pool threads while the calling thread tests and
+# writes them in order; band tasks run in the calling thread and one pool thread fewer (1: all on the
+# calling thread). NumPy and the kernels let go of the GIL in their loops, so the threads share the cores
+# much as llvmpipe's do.
 
 
 @contextmanager
-def _worker_pool() -> Iterator[ThreadPoolExecutor]:
-    """The draw's worker threads; on an error (a shader's timeout, Ctrl-C) the chunks not yet started
-    are dropped rather than run."""
-    pool = ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="pipeline")
+def _worker_pool(workers: int) -> Iterator[ThreadPoolExecutor]:
+    """The draw's ``workers`` worker threads; on an error (a shader's timeout, Ctrl-C) the chunks not yet
+    started are dropped rather than run."""
+    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="pipeline")
     try:
         yield pool
     except BaseException:

@@ -2,10 +2,13 @@
 the draw run whole, for every kind of primitive and the state that reads across primitives, and llvmpipe's
 picture."""
 
+import re
+
 import numpy as np
 import pytest
 
 import pipeline.gl.draw as draw_module
+from pipeline.errors import InputError
 from pipeline.gl.draw import draw
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
@@ -76,11 +79,26 @@ def test_a_draw_in_pieces_is_the_whole_draw_bit_for_bit(name, rng, monkeypatch):
         indices[rng.integers(0, len(indices), 12)] = 999
     monkeypatch.setattr(draw_module, "CHUNK_FRAGMENTS", 150)      # several fragment chunks in each piece too
     whole_fb, whole = run(program, attributes, indices, case, 10**9, monkeypatch)
-    pieces_fb, pieces = run(program, attributes, indices, case, 7, monkeypatch)
     assert whole.counts["primitives"] > 7 * 4 and whole.counts["fragments"] > 300   # many pieces, and pictures
-    assert whole.counts == pieces.counts
-    assert whole_fb.color.tobytes() == pieces_fb.color.tobytes()
-    assert whole_fb.depth.tobytes() == pieces_fb.depth.tobytes()
+    for threads in ("1", "2", "3"):                  # PIPELINE_THREADS: the calling thread alone, and beside others
+        monkeypatch.setenv("PIPELINE_THREADS", threads)
+        pieces_fb, pieces = run(program, attributes, indices, case, 7, monkeypatch)
+        assert whole.counts == pieces.counts, threads
+        assert whole_fb.color.tobytes() == pieces_fb.color.tobytes(), threads
+        assert whole_fb.depth.tobytes() == pieces_fb.depth.tobytes(), threads
+
+
+@pytest.mark.parametrize("value", ["0", "-2", "two", "1.5", ""])
+def test_a_thread_count_that_is_no_whole_number_above_0_is_refused_before_anything_is_drawn(value, rng, monkeypatch):
+    attributes, indices = mesh(rng)
+    monkeypatch.setenv("PIPELINE_THREADS", value)
+    for chunk in (10**9, 7):                         # whole, and in pieces
+        monkeypatch.setattr(draw_module, "CHUNK_PRIMITIVES", chunk)
+        fb = Framebuffer(W, H)
+        fb.clear((0.1, 0.2, 0.3, 0.4), 0.9)
+        with pytest.raises(InputError, match=f"PIPELINE_THREADS .*got {re.escape(repr(value))}"):
+            draw(fb, Program(VS, FS), attributes, indices=indices, state=RenderState(cull="none"))
+        assert (fb.color == fb.color[0, 0]).all() and (fb.depth == np.float32(0.9)).all()
 
 
 def test_a_draw_in_pieces_matches_llvmpipe(rng, monkeypatch):
