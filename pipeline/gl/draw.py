@@ -286,8 +286,9 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     with _band_queue(out) as bands:
         if tasks:
             bands.start()                    # the threads, while this one cuts the first pieces
-        for k, (part_vertices, part) in enumerate(_pieces(vertices, primitives)):
+        for k, cut in enumerate(_pieces(vertices, primitives)):
             bands.wait(k - 2)
+            part_vertices, part = cut()      # after the wait: no third piece's vertices held meanwhile
             piece = bands.piece()
             if tasks:
                 bands.front(piece, partial(front_end, piece, part_vertices, part))
@@ -337,18 +338,20 @@ def _band_queue(out: DrawTrace) -> Iterator[BandQueue]:
         out.counts["shaded_fragments"] += bands.shaded
 
 
-def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[tuple[r.Vertices, r.Primitives]]:
+def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[Callable[[], tuple[r.Vertices, r.Primitives]]]:
     """The draw cut into runs of at most CHUNK_PRIMITIVES primitives, all of one size but the last (so that
     pieces whose front ends run side by side end together), in draw order, each with the vertices it uses
     (as llvmpipe's draw module splits a big draw, draw_pt_vsplit.c: a vertex that two pieces share is
-    shaded in each, to the same bits). The primitives keep their numbers in the draw."""
+    shaded in each, to the same bits). The primitives keep their numbers in the draw. Each piece comes as
+    the call that cuts it, to be made in order when the piece is wanted (so that a piece's arrays are made
+    no sooner)."""
     n = len(vertices.vertex_id)
     marked = np.zeros(n, bool)
     rank = np.zeros(n, np.int64)
     count = len(primitives.primitive_id)
     size = -(-count // -(-count // CHUNK_PRIMITIVES)) if count else 1
-    for lo in range(0, count, size):
-        s = slice(lo, lo + size)
+
+    def cut(s: slice) -> tuple[r.Vertices, r.Primitives]:
         # np.unique's sorted vertices and inverse, without its sort: mark the vertices the piece uses, number
         # them in order, look each corner up.
         corners = primitives.vertices[s].reshape(-1)
@@ -363,9 +366,12 @@ def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[tuple[r.
                                    _rows(vertices.vertex_id, which), rows.reshape(-1),
                                    instance_id=None if vertices.instance_id is None
                                    else _rows(vertices.instance_id, which))
-        yield part_vertices, replace(primitives, vertices=rows.reshape(primitives.vertices[s].shape),
-                                     primitive_id=primitives.primitive_id[s],
-                                     instance_id=None if primitives.instance_id is None else primitives.instance_id[s])
+        return part_vertices, replace(primitives, vertices=rows.reshape(primitives.vertices[s].shape),
+                                      primitive_id=primitives.primitive_id[s],
+                                      instance_id=None if primitives.instance_id is None else primitives.instance_id[s])
+
+    for lo in range(0, count, size):
+        yield partial(cut, slice(lo, lo + size))
 
 
 def _rows(a: np.ndarray, which: slice | np.ndarray) -> np.ndarray:

@@ -88,6 +88,33 @@ def test_a_draw_in_pieces_is_the_whole_draw_bit_for_bit(name, rng, monkeypatch):
         assert whole_fb.depth.tobytes() == pieces_fb.depth.tobytes(), threads
 
 
+def test_the_calling_thread_cuts_a_piece_only_once_the_piece_two_before_it_is_done(rng, monkeypatch):
+    """So that no more than two pieces' vertices are held at once (the pieces in flight): each piece's cut
+    (its rows of the arrays, draw._rows) comes after the wait for the piece two before it."""
+    from pipeline.gl.band_queue import BandQueue
+
+    events = []
+    wait, rows = BandQueue.wait, draw_module._rows
+
+    def waited(self, piece):
+        wait(self, piece)
+        events.append(("waited", piece))
+
+    monkeypatch.setattr(BandQueue, "wait", waited)
+    monkeypatch.setattr(draw_module, "_rows", lambda *args: events.append(("cut", None)) or rows(*args))
+    attributes, indices = mesh(rng)
+    run(Program(VS, FS), attributes, indices, {"state": RenderState(cull="none")}, 7, monkeypatch)
+    waits = [i for i, (kind, _) in enumerate(events) if kind == "waited"]
+    assert waits[0] == 0                           # nothing cut before the first wait
+    pieces = 0
+    for k, (i, j) in enumerate(zip(waits, waits[1:])):
+        if events[i][1] != k - 2:                  # past the pieces' waits: the drains
+            break
+        assert j > i + 1 and all(kind == "cut" for kind, _ in events[i + 1:j]), (k, events[i:j + 1])
+        pieces += 1
+    assert pieces > 4
+
+
 @pytest.mark.parametrize("value", ["0", "-2", "two", "1.5", ""])
 def test_a_thread_count_that_is_no_whole_number_above_0_is_refused_before_anything_is_drawn(value, rng, monkeypatch):
     attributes, indices = mesh(rng)

@@ -66,6 +66,20 @@ def test_bound_arrays_have_the_inputs_shapes_and_types():
     assert v.attributes["tag"].dtype == np.int32
 
 
+def test_arrays_that_are_already_as_the_inputs_read_them_are_bound_without_a_copy(rng):
+    """An (N, 4) float32 array for a vec4 input and (N, 2) int32 for an ivec2 are used as they are (a big
+    mesh's arrays are not copied again); one of another type or fewer components, or strided, is filled."""
+    program = Program(VS, FS)
+    pos, tag = rng.uniform(-1, 1, (6, 4)).astype(np.float32), rng.integers(0, 5, (6, 2)).astype(np.int32)
+    for indices in (None, np.array([5, 0, 1, 2, 3, 4], np.uint32)):         # every vertex used, in any order
+        v = fetch({"pos": pos, "tag": tag}, indices, 0, None, program.vertex.interface.inputs)
+        assert np.shares_memory(v.attributes["pos"], pos) and np.shares_memory(v.attributes["tag"], tag)
+        np.testing.assert_array_equal(v.attributes["pos"], pos)
+    for other in (pos.astype(np.float64), pos[:, :3], np.asfortranarray(pos)):
+        v = fetch({"pos": other}, None, 0, None, program.vertex.interface.inputs)
+        assert not np.shares_memory(v.attributes["pos"], other) and v.attributes["pos"].dtype == np.float32
+
+
 def test_integer_inputs_take_integers_only_and_names_must_exist():
     program = Program(VS, FS)
     fb = Framebuffer(4, 4)

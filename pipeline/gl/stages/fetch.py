@@ -243,7 +243,8 @@ NUMPY_INDEXING = Indexing(draw_elements, uses_every_vertex)
 
 def _bind(arrays: dict[str, np.ndarray], n: int, inputs: Mapping[str, Slot],
           current: Mapping[str, ArrayLike], divisors: Mapping[str, int]) -> dict[str, np.ndarray]:
-    """Each input's array as the shader reads it, n rows (an instanced array: its own rows)."""
+    """Each input's array as the shader reads it, n rows (an instanced array: its own rows): the array given
+    itself (a view of it) where it already has the input's components and type, else a filled copy."""
     user = {name: slot for name, slot in inputs.items() if not slot.builtin}
     unknown = set(current) - set(user)
     if unknown:
@@ -268,6 +269,9 @@ def _bind(arrays: dict[str, np.ndarray], n: int, inputs: Mapping[str, Slot],
             if not 1 <= len(value) <= 4 or not np.all(np.isfinite(value)):
                 raise InputError(f"current value of {name!r} must be 1 to 4 finite numbers, got {shown(current[name])}")
             a = value[None, :]
+        if a.shape[1] == comps and a.dtype == slot.dtype and len(a) == n and a.flags.c_contiguous:
+            bound[name] = a if slot.shape else a[:, 0]     # as the shader reads it already: no copy
+            continue
         k = min(comps, a.shape[1])
         filled = np.empty((len(a), comps), slot.dtype)
         filled[:, k:] = np.asarray(DEFAULT_CURRENT[k:comps]).astype(slot.dtype)
