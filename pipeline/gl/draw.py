@@ -81,6 +81,7 @@ from pipeline.gl.stages.quads import needs_quads, quad_coverage
 from pipeline.gl.stages.raster import ONE, spans
 from pipeline.gl.stages.vertex import shade_vertices
 from pipeline.gl.state import RenderState
+from pipeline.gl.threads import threads
 from pipeline.glsl.executor.watchdog import Watchdog, budget
 from pipeline.simd.fpstate import denormal_mode
 
@@ -288,8 +289,9 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     with _band_queue(out) as bands:
         if tasks:
             bands.start()                    # the threads, while this one cuts the first pieces
-        for k, (part_vertices, part) in enumerate(_pieces(vertices, primitives)):
+        for k, cut in enumerate(_pieces(vertices, primitives)):
             bands.wait(k - 2)
+            part_vertices, part = cut()      # after the wait: no third piece's vertices held meanwhile
             piece = bands.piece()
             if tasks:
                 bands.front(piece, partial(front_end, piece, part_vertices, part))
@@ -328,7 +330,8 @@ def _chain(fb: Framebuffer, program: Program, state: RenderState, mode: str, eng
 def _band_queue(out: DrawTrace) -> Iterator[BandQueue]:
     """The draw's band tasks (:mod:`pipeline.gl.band_queue`), all done when the block ends, their fragments
     added to ``out``'s counts."""
-    with BandQueue(max(WORKERS - 1, 0)) as bands:      # beside the calling thread
+    workers, _ = threads()          # read (and checked) before anything is drawn
+    with BandQueue(workers - 1) as bands:      # beside the calling thread
         yield bands
         bands.drain()
     if bands.fragments or bands.shaded:
@@ -336,18 +339,20 @@ def _band_queue(out: DrawTrace) -> Iterator[BandQueue]:
         out.counts["shaded_fragments"] += bands.shaded
 
 
-def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[tuple[r.Vertices, r.Primitives]]:
+def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[Callable[[], tuple[r.Vertices, r.Primitives]]]:
     """The draw cut into runs of at most CHUNK_PRIMITIVES primitives, all of one size but the last (so that
     pieces whose front ends run side by side end together), in draw order, each with the vertices it uses
     (as llvmpipe's draw module splits a big draw, draw_pt_vsplit.c: a vertex that two pieces share is
-    shaded in each, to the same bits). The primitives keep their numbers in the draw."""
+    shaded in each, to the same bits). The primitives keep their numbers in the draw. Each piece comes as
+    the call that cuts it, to be made in order when the piece is wanted (so that a piece's arrays are made
+    no sooner)."""
     n = len(vertices.vertex_id)
     marked = np.zeros(n, bool)
     rank = np.zeros(n, np.int64)
     count = len(primitives.primitive_id)
     size = -(-count // -(-count // CHUNK_PRIMITIVES)) if count else 1
-    for lo in range(0, count, size):
-        s = slice(lo, lo + size)
+
+    def cut(s: slice) -> tuple[r.Vertices, r.Primitives]:
         # np.unique's sorted vertices and inverse, without its sort: mark the vertices the piece uses, number
         # them in order, look each corner up.
         corners = primitives.vertices[s].reshape(-1)
@@ -362,9 +367,12 @@ def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[tuple[r.
                                    _rows(vertices.vertex_id, which), rows.reshape(-1),
                                    instance_id=None if vertices.instance_id is None
                                    else _rows(vertices.instance_id, which))
-        yield part_vertices, replace(primitives, vertices=rows.reshape(primitives.vertices[s].shape),
-                                     primitive_id=primitives.primitive_id[s],
-                                     instance_id=None if primitives.instance_id is None else primitives.instance_id[s])
+        return part_vertices, replace(primitives, vertices=rows.reshape(primitives.vertices[s].shape),
+                                      primitive_id=primitives.primitive_id[s],
+                                      instance_id=None if primitives.instance_id is None else primitives.instance_id[s])
+
+    for lo in range(0, count, size):
+        yield partial(cut, slice(lo, lo + size))
 
 
 def _rows(a: np.ndarray, which: slice | np.ndarray) -> np.ndarray:
@@ -496,8 +504,9 @@ def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tu
     fb, state, program, trace = work.fb, work.state, work.program, work.trace
     chunks = _chunks(rasterised, bounds, ROW_REACH if fb.samples and state.multisample else 0)
     parallel = not trace and len(chunks) > 1
-    ahead = WORKERS if parallel else 0
-    with _worker_pool() if parallel else nullcontext() as pool:
+    workers, _ = threads()
+    ahead = workers if parallel else 0
+    with _worker_pool(workers) if parallel else nullcontext() as pool:
         run = partial(_submit, pool)
         # Chunks in draw order: rasterised, interpolated and (without an early depth test) shaded in the
         # pool; the early depth test and then, a few chunks behind, the writes on this thread.
@@ -519,19 +528,18 @@ def _draw_chunks(work: _FragmentWork, rasterised: r.WindowPrimitives, bounds: tu
             work.write(shading.popleft().result())
 
 
-# Threads at work on a draw's fragments (with trace=False): chunks are rasterised, interpolated and shaded
-# in WORKERS pool threads while the calling thread tests and writes them in order; band tasks run in the
-# calling thread and WORKERS - 1 pool threads (1: all on the calling thread; on 2 cores, one pool thread
-# beside the calling thread was faster than two). NumPy and the kernels let go of the GIL in their loops,
-# so the threads share the cores much as llvmpipe's do.
-WORKERS = 2
+# Threads at work on a draw's fragments (with trace=False), pipeline.gl.threads.threads() of them: chunks
+# are rasterised, interpolated and shaded in that many pool threads while the calling thread tests and
+# writes them in order; band tasks run in the calling thread and one pool thread fewer (1: all on the
+# calling thread). NumPy and the kernels let go of the GIL in their loops, so the threads share the cores
+# much as llvmpipe's do.
 
 
 @contextmanager
-def _worker_pool() -> Iterator[ThreadPoolExecutor]:
-    """The draw's worker threads; on an error (a shader's timeout, Ctrl-C) the chunks not yet started
-    are dropped rather than run."""
-    pool = ThreadPoolExecutor(max_workers=WORKERS, thread_name_prefix="pipeline")
+def _worker_pool(workers: int) -> Iterator[ThreadPoolExecutor]:
+    """The draw's ``workers`` worker threads; on an error (a shader's timeout, Ctrl-C) the chunks not yet
+    started are dropped rather than run."""
+    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="pipeline")
     try:
         yield pool
     except BaseException:
