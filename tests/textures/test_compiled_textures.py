@@ -228,3 +228,32 @@ def test_native_8_bit_sampler_leaves_nan_and_huge_coordinates_to_numpy():
         coords = np.full((8, 2), 0.5, np.float32)
         coords[5, 1] = bad
         assert sampler8.sample(tex, coords) is None
+
+
+def _screen(width: int, height: int, scale: float, slant: float) -> np.ndarray:
+    """The quads (TL, TR, BL, BR) of a width x height screen mapped onto the texture: a flat quad (slant 0:
+    every quad the same level, whole blocks of lanes alike, the sampler's fast case) or a floor seen at a
+    slant (runs of quads sharing a level, which changes down the screen and within some blocks)."""
+    x, y = np.meshgrid(np.arange(width) + 0.5, np.arange(height) + 0.5)
+    depth = 1 + slant * y / height
+    coords = np.stack([x / width * scale / depth, y / height * scale / depth], -1)
+    quads = coords.reshape(height // 2, 2, width // 2, 2, 2).transpose(0, 2, 1, 3, 4)
+    return np.ascontiguousarray(quads.reshape(-1, 2), np.float32)
+
+
+@pytest.mark.parametrize("min_filter", ["nearest", "linear", "linear_mipmap_nearest", "nearest_mipmap_linear",
+                                        "linear_mipmap_linear"])
+def test_native_8_bit_sampler_on_blocks_of_quads_sharing_their_level(min_filter):
+    """Screens whose quads share their level over whole blocks of lanes, or over runs that change within a
+    block, minified and magnified, with the lanes ending part-way through a block: the executor's bits."""
+    from pipeline.glsl.compiled import sampler8
+
+    rng = np.random.default_rng(7)
+    tex = Texture(rng.integers(0, 256, (64, 64, 4), dtype=np.uint8), min_filter=min_filter, mipmaps="generate")
+    for width, height, scale, slant in ((200, 36, 6.0, 0.0), (200, 36, 3.0, 4.0), (132, 18, 0.4, 0.0),
+                                        (132, 18, 0.4, 9.0), (64, 64, 1.0, 0.0)):
+        coords = _screen(width, height, scale, slant)
+        ours = sampler8.sample(tex, coords)
+        assert ours is not None
+        np.testing.assert_array_equal(ours.view(np.uint32), sampler8.numpy_sample(tex, coords).view(np.uint32),
+                                      err_msg=f"{width}x{height} scale {scale} slant {slant}")

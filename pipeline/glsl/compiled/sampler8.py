@@ -4,12 +4,14 @@ A Numba twin of :func:`pipeline.textures.sampling.sample` for one case: a
 2D texture of an 8-bit normalised format (llvmpipe's 8-bit path: r8 ...
 rgba8) under repeat or clamp_to_edge, every filter and mipmap mode, read by
 ``texture()`` without bias, offset or reference in 2x2 quads. Step for step
-the NumPy code's arithmetic in the same order and widths, one quad at a
-time: the quad's derivatives (TR - TL, BL - TL), rho squared scaled by the
-base level's size, the level selection of ``lod.select`` (its three paths,
-gallivm's fast log2 and the state's bias and clamps), then per fragment
-the 8-bit texel addresses of ``wrap.fixed_nearest`` / ``fixed_linear`` and
+the NumPy code's arithmetic in the same order and widths: per quad its
+derivatives (TR - TL, BL - TL), rho squared scaled by the base level's
+size, the level selection of ``lod.select`` (its three paths, gallivm's
+fast log2 and the state's bias and clamps), then per fragment the 8-bit
+texel addresses of ``wrap.fixed_nearest`` / ``fixed_linear`` and
 llvmpipe's 8-bit lerps, and the mip blend with the weight on a 1/256 grid.
+The fragments are worked a block at a time in passes over arrays, which
+LLVM turns into SIMD code (see :func:`_sample`).
 
 Lanes the NumPy code would meet with NaN, infinite or huge coordinates
 (where float to integer conversions leave the defined range) are not
@@ -184,8 +186,18 @@ def _levels(r, path, mip, has_bias, apply_min, apply_max, first, last, min_lod, 
     return minified, l0, l0 + 1, weight
 
 
+# Lanes per block: the passes below run over a block's lanes one array at a time, in scratch arrays that stay
+# in L1 (a multiple of 4: blocks hold whole quads).
+BLOCK = 128
+
+
 @numba.njit(cache=True, nogil=True)
 def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma: no cover - compiled
+    """The lookup, a block of lanes at a time: the quads' levels (scalar, once per distinct rho squared), then
+    per level passes over the block's lanes that LLVM vectorises (the wrap arithmetic, the lerps, the
+    unpacking), with the texel reads (gathers, which it does not vectorise) a pass of their own. A lane with
+    nearest filtering is a linear lookup of one texel twice with weight 0, and a quad without the mip blend
+    a blend with weight 0 (lerp8 of weight 0 is its first operand): the same bits, no branch per lane."""
     limit = floats[5]
     scale_s, scale_t, min_lod, max_lod, bias = floats[0], floats[1], floats[2], floats[3], floats[4]
     path, has_bias, apply_min, apply_max, mip = flags[0], flags[1] != 0, flags[2] != 0, flags[3] != 0, flags[4]
@@ -193,49 +205,146 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
     min_linear = flags[6] != 0
     wrap_s, wrap_t, npot_s, npot_t = flags[7], flags[8], flags[9] != 0, flags[10] != 0
     base, top = flags[11], flags[12]
+    any_linear = mag_linear or min_linear
+    any_nearest = not (mag_linear and min_linear)
     n = coords.shape[0]
     for k in range(n):
         if not (abs(coords[k, 0]) < limit and abs(coords[k, 1]) < limit):
             return 1                                # NaN, infinite or huge: the NumPy sampler's
-    for q in range(n // 4):
-        b = 4 * q
-        s0 = coords[b, 0]
-        t0 = coords[b, 1]
-        rho = F32(0)
-        for other in (b + 1, b + 2):
-            u = F32(F32(coords[other, 0] - s0) * scale_s)
-            v = F32(F32(coords[other, 1] - t0) * scale_t)
+    s_of = np.empty(BLOCK, F32)
+    t_of = np.empty(BLOCK, F32)
+    levels = np.empty((2, 3, BLOCK), np.int64)     # per lane, its two levels' width, height, first texel
+    linear = np.empty(BLOCK, np.int64)              # per lane: 1 linear filtering, 0 nearest
+    blend = np.empty(BLOCK, np.int64)               # per lane: the mip blend's weight (0-255)
+    axes = np.empty((2, 6, BLOCK), np.int64)        # per level: i0, i1, weight of s; j0, j1, weight of t
+    texel = np.empty((2, 4, BLOCK), np.uint64)      # per level: the four texels
+    value = np.empty((2, BLOCK), np.uint64)         # per level: filtered
+    value16 = value[0].view(np.uint16)
+    flat = out.reshape(-1)
+    quad = np.empty((4, BLOCK // 4), np.int64)      # per quad: level, second level, linear, blend weight
+    filled = np.full(4, -1, np.int64)               # the one quad's values every lane holds, if any
+    for b in range(0, n, BLOCK):
+        count = min(BLOCK, n - b)
+        last_rho = F32(-1)                          # rho squared is never negative
+        at = second = base
+        lin = w8 = 0
+        uniform = True
+        for k in range(0, count, 4):
+            q = b + k
+            s0 = coords[q, 0]
+            t0 = coords[q, 1]
+            u = F32(F32(coords[q + 1, 0] - s0) * scale_s)
+            v = F32(F32(coords[q + 1, 1] - t0) * scale_t)
+            rho = F32(F32(u * u) + F32(v * v))
+            u = F32(F32(coords[q + 2, 0] - s0) * scale_s)
+            v = F32(F32(coords[q + 2, 1] - t0) * scale_t)
             total = F32(F32(u * u) + F32(v * v))
-            if other == b + 1 or total > rho:
+            if total > rho:
                 rho = total
-        minified, level, level2, weight = _levels(rho, path, mip, has_bias, apply_min, apply_max, base, top,
-                                                  min_lod, max_lod, bias)
-        if minified:
-            linear = min_linear
-            at = level if mip != 0 else base
-        else:
-            linear = mag_linear
-            at = base
-        blend = minified and mip == 2 and weight > F32(0)
-        w8 = np.int64(F32(weight * F32(256)))            # truncated: the weight is in [0, 1)
-        for lane in range(b, b + 4):
-            s = coords[lane, 0]
-            t = coords[lane, 1]
-            value = np.uint64(0)
-            for m in range(2 if blend else 1):          # the level, then the mip blend's second one
-                lv = at if m == 0 else level2
-                w = width[lv]
-                h = height[lv]
-                first = start[lv]
-                if not linear:
-                    texel = texels[first + _nearest(t, h, wrap_t, npot_t) * w + _nearest(s, w, wrap_s, npot_s)]
-                else:
-                    i0, i1, wi = _linear(s, w, wrap_s, npot_s)
-                    j0, j1, wj = _linear(t, h, wrap_t, npot_t)
-                    low = _lerp8(wi, texels[first + j0 * w + i0], texels[first + j0 * w + i1])
-                    high = _lerp8(wi, texels[first + j1 * w + i0], texels[first + j1 * w + i1])
-                    texel = _lerp8(wj, low, high)
-                value = texel if m == 0 else _lerp8(w8, value, texel)
-            for c in range(4):
-                out[lane, c] = F32(np.int64((value >> np.uint64(16 * c)) & np.uint64(0xFFFF))) * F32(1 / 255)
+            if rho != last_rho:                     # neighbouring quads mostly share it
+                last_rho = rho
+                minified, level, level2, weight = _levels(rho, path, mip, has_bias, apply_min, apply_max, base,
+                                                          top, min_lod, max_lod, bias)
+                at = (level if mip != 0 else base) if minified else base
+                lin = int(min_linear if minified else mag_linear)
+                mixed = minified and mip == 2 and weight > F32(0)
+                second = level2 if mixed else at
+                w8 = np.int64(F32(weight * F32(256))) if mixed else 0     # truncated: the weight is in [0, 1)
+                if k:
+                    uniform &= at == quad[0, 0] and second == quad[1, 0] and lin == quad[2, 0] and w8 == quad[3, 0]
+            quad[0, k >> 2] = at
+            quad[1, k >> 2] = second
+            quad[2, k >> 2] = lin
+            quad[3, k >> 2] = w8
+        # The lanes' copies: left as they are when every quad of this block and the last has the same values.
+        if not (uniform and filled[0] == at and filled[1] == second and filled[2] == lin and filled[3] == w8):
+            for lane in range(count):
+                q = lane >> 2
+                levels[0, 0, lane] = width[quad[0, q]]
+                levels[0, 1, lane] = height[quad[0, q]]
+                levels[0, 2, lane] = start[quad[0, q]]
+                levels[1, 0, lane] = width[quad[1, q]]
+                levels[1, 1, lane] = height[quad[1, q]]
+                levels[1, 2, lane] = start[quad[1, q]]
+                linear[lane] = quad[2, q]
+                blend[lane] = quad[3, q]
+            filled[0] = at if uniform else -1
+            filled[1] = second
+            filled[2] = lin
+            filled[3] = w8
+        two = False
+        for q in range(count >> 2):
+            two |= quad[0, q] != quad[1, q]
+        _split(coords, b, count, s_of, t_of)
+        for m in range(2 if two else 1):
+            size, axis, four = levels[m], axes[m], texel[m]
+            if any_linear:
+                _linear_axis(s_of, size[0], count, wrap_s, npot_s, axis[0], axis[1], axis[2])
+                _linear_axis(t_of, size[1], count, wrap_t, npot_t, axis[3], axis[4], axis[5])
+            if any_nearest:
+                _nearest_axis(s_of, size[0], linear, count, wrap_s, npot_s, axis[0], axis[1], axis[2])
+                _nearest_axis(t_of, size[1], linear, count, wrap_t, npot_t, axis[3], axis[4], axis[5])
+            _fetch(texels, size[0], size[2], axis[0], axis[1], axis[3], axis[4], count, four[0], four[1], four[2],
+                   four[3])
+            _bilinear(axis[2], axis[5], four[0], four[1], four[2], four[3], count, value[m])
+        if two:
+            _mix(blend, value[1], count, value[0])
+        _unpack(value16, 4 * count, flat[4 * b:])
     return 0
+
+
+# The passes over a block's lanes: each a loop over 1-D arrays, few enough of them that LLVM's runtime alias
+# checks stay under its limit and it vectorises the loop.
+
+@numba.njit(cache=True, nogil=True)
+def _split(coords, b, count, s_of, t_of):  # pragma: no cover - compiled
+    for k in range(count):
+        s_of[k] = coords[b + k, 0]
+        t_of[k] = coords[b + k, 1]
+
+
+@numba.njit(cache=True, nogil=True)
+def _linear_axis(x, size, count, mode, npot, i0, i1, weight):  # pragma: no cover - compiled
+    for k in range(count):
+        i0[k], i1[k], weight[k] = _linear(x[k], size[k], mode, npot)
+
+
+@numba.njit(cache=True, nogil=True)
+def _nearest_axis(x, size, linear, count, mode, npot, i0, i1, weight):  # pragma: no cover - compiled
+    """The nearest texel of the lanes that filter nearest, as a linear pair of that texel twice, weight 0."""
+    for k in range(count):
+        i = _nearest(x[k], size[k], mode, npot)
+        if linear[k] == 0:
+            i0[k] = i
+            i1[k] = i
+            weight[k] = 0
+
+
+@numba.njit(cache=True, nogil=True)
+def _fetch(texels, width, first, i0, i1, j0, j1, count, t00, t01, t10, t11):  # pragma: no cover - compiled
+    for k in range(count):
+        low = first[k] + j0[k] * width[k]
+        high = first[k] + j1[k] * width[k]
+        t00[k] = texels[np.uint64(low + i0[k])]         # unsigned: no negative-index wraparound
+        t01[k] = texels[np.uint64(low + i1[k])]
+        t10[k] = texels[np.uint64(high + i0[k])]
+        t11[k] = texels[np.uint64(high + i1[k])]
+
+
+@numba.njit(cache=True, nogil=True)
+def _bilinear(wi, wj, t00, t01, t10, t11, count, value):  # pragma: no cover - compiled
+    for k in range(count):
+        value[k] = _lerp8(wj[k], _lerp8(wi[k], t00[k], t01[k]), _lerp8(wi[k], t10[k], t11[k]))
+
+
+@numba.njit(cache=True, nogil=True)
+def _mix(weight, second, count, value):  # pragma: no cover - compiled
+    for k in range(count):
+        value[k] = _lerp8(weight[k], value[k], second[k])
+
+
+@numba.njit(cache=True, nogil=True)
+def _unpack(value16, count, out):  # pragma: no cover - compiled
+    """sampling.unpack8: each 16-bit lane (little-endian: component c is lane c) times float32(1/255)."""
+    for k in range(count):
+        out[k] = F32(np.int64(value16[k])) * F32(1 / 255)
