@@ -116,25 +116,43 @@ def _texture(glsl_type: str, rng: np.random.Generator) -> Texture:
                    mipmaps="generate")
 
 
-COMPILE = """import time, numpy as np
+COMPILE = """import sys, time, numpy as np
 from pipeline import shader_path
 from pipeline.glsl import compile_shader
 import numba
 s = compile_shader(shader_path("phong.frag"), "fragment")
 t = time.perf_counter()
+if sys.argv[1] == "split":          # Numba's own first-use set-up: a trivial function from its disk cache
+    sys.path.insert(0, sys.argv[2])
+    import trivial
+    trivial.one()
+print(time.perf_counter() - t)
+t = time.perf_counter()
 s.run({"v_position_world": np.ones((4, 3), np.float32), "v_normal_world": np.ones((4, 3), np.float32)},
       {k: np.ones(v.shape, np.float32) for k, v in s.interface.uniforms.items()}, engine="compiled")
 print(time.perf_counter() - t)
 """
+TRIVIAL = "import numba\n\n\n@numba.njit(cache=True)\ndef one():\n    return 1\n"
 
 
 def compile_times() -> None:
+    """phong.frag's kernel in fresh processes: cold, from the disk cache, and from the cache again with Numba's
+    own first-use set-up (its registries, imported on the first function it loads or compiles in a process:
+    a cost of Numba, not of the kernel) timed apart."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "PIPELINE_KERNEL_CACHE": cache, "PYTHONPATH": str(ROOT)}
-        seconds = [float(subprocess.run([sys.executable, "-c", COMPILE], env=env, capture_output=True, text=True,
-                                        check=True).stdout) for _ in range(2)]
-    print(f"phong.frag's kernel, Numba imported: cold {seconds[0]:.2f} s, from the disk cache {seconds[1]:.3f} s "
-          "(each in a fresh process)")
+        Path(cache, "trivial.py").write_text(TRIVIAL)
+
+        def fresh(mode: str) -> list[float]:
+            out = subprocess.run([sys.executable, "-c", COMPILE, mode, cache], env=env, capture_output=True,
+                                 text=True, check=True).stdout
+            return [float(line) for line in out.split()]
+        cold, cached = fresh("whole")[1], fresh("whole")[1]
+        fresh("split")                          # the trivial function compiled into its cache
+        numba_setup, kernel = fresh("split")
+    print(f"phong.frag's kernel, Numba imported: cold {cold:.2f} s, from the disk cache {cached:.3f} s "
+          f"(each in a fresh process); from the cache apart from Numba's first-use set-up {kernel:.3f} s "
+          f"(the set-up, timed first: {numba_setup:.3f} s)")
 
 
 def main() -> None:
