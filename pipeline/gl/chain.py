@@ -241,8 +241,8 @@ class Chain:
     shader_engine: Engine = "numpy"      # of the fragment shader (choose_shader_engine)
     shader_engine_reason: str = "the shader executor"
     # The per-fragment stages fused by screen bands (pipeline.gl.compiled.bands, multisampled bands_ms) instead
-    # of run chunk by chunk: an untraced draw of filled triangles on the compiled engine whose shader takes no
-    # derivatives and runs once per pixel.
+    # of run chunk by chunk: an untraced draw of filled triangles on the compiled engine whose shader runs once
+    # per pixel and, into a multisampled framebuffer, takes no derivatives.
     bands: bool = False
 
     @property
@@ -378,10 +378,11 @@ def build_chain(mode: str, state: RenderState, program: Program, engine: str | N
     if not early_z:
         shading.reverse()
     # Fused by bands: no records between the per-fragment stages (so not traced), triangles as they are set
-    # up here (not polygon mode's lines and points, nor points with gl_PointCoord), no 2x2 quads, the shader
-    # once per pixel (multisampled: pipeline.gl.compiled.bands_ms).
+    # up here (not polygon mode's lines and points, nor points with gl_PointCoord), the shader once per pixel
+    # (multisampled: pipeline.gl.compiled.bands_ms), in 2x2 quads (a shader that takes derivatives) only into
+    # a single-sampled framebuffer.
     bands = (chosen == "compiled" and not trace and mode == "triangles" and state.polygon_mode == "fill"
-             and not needs_quads(program.fragment) and not shades_per_sample(state, program, samples))
+             and not (samples and needs_quads(program.fragment)) and not shades_per_sample(state, program, samples))
     return Chain(primitive_stages, early_z,
                  (("rasterise", "coverage"), ("interpolate", "fragments"), *shading, ("blend + write", "")),
                  chosen, reason, ops, shader_engine, shader_reason, bands)

@@ -774,7 +774,9 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
     a task of the piece ``queue``, rasterised, depth-tested (before the shader) and interpolated by one kernel, a
     buffer of fragments at a time, shaded, then depth-tested (after the shader), blended and written by
     another. A band owns its pixels, so each pixel takes its fragments in primitive order, as chunk by chunk
-    (the bands' rows are the same in every piece of a draw: its bounds are)."""
+    (the bands' rows are the same in every piece of a draw: its bounds are). A fragment shader that takes
+    derivatives runs in 2x2 quads with helper invocations (``bands.band_quads``), which the bands' even edges
+    hold whole."""
     from pipeline.gl.compiled import bands as fused
 
     x0b, y0b, x1b, y1b = bounds
@@ -793,16 +795,19 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
     flat_depth, frame = fb.depth.reshape(-1), fb.color.reshape(-1, 4)
     ox, oy, width = fb.origin[0], fb.origin[1], fb.width
     no_keep = np.zeros(0, np.bool_)
-    buffers = partial(_band_buffers, edges, bounds, columns, tris.primitive_id.dtype)
+    quads = needs_quads(work.program.fragment)
+    kernel = fused.band_quads if quads else fused.band_fragments
+    buffers = partial(_band_buffers, edges, bounds, columns, tris.primitive_id.dtype, quads)
 
     def run_band(k: int, scratch: tuple[np.ndarray, ...]) -> tuple[int, int]:
         y0, y1 = int(edges[k]), int(edges[k + 1])
-        x, y, t, z, oow, table, facing, primitive_id = scratch[3:]
+        x, y, t, z, oow, table, facing, primitive_id = scratch[3:11]
+        helper = scratch[11] if quads else None
         mine = order[start[k]:start[k + 1]]
         position = covered = shaded = 0
         while position < len(mine):
             with out.timed("rasterise + interpolate"):
-                position, n, count = fused.band_fragments(
+                position, n, count = kernel(
                     mine, position, fixed, window, inv_w, vary, perspective, depth, offset, tris.front_facing,
                     tris.primitive_id, col_bounds, y0, y1, early, state.depth_write, lo_z, hi_z, flat_depth, width,
                     ox, oy, *scratch)
@@ -811,20 +816,24 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
                 if n == 0:
                     continue
                 fragments = r.Fragments(x[:n], y[:n], z[:n] if depth else None, oow[:n], facing[:n],
-                                        primitive_id[:n], _band_varyings(table, t, n, layout, tris))
+                                        primitive_id[:n], _band_varyings(table, t, n, layout, tris),
+                                        helper=None if helper is None else helper[:n])
             with out.timed("fragment shader"):
                 result = shade_fragments(fragments, work.program.fragment, work.uniforms, work.gl_primitive_id,
                                          work.engine)
             with out.timed("blend + write"):
-                keep = ~result.discarded if result.discarded.any() else no_keep
+                if helper is not None:              # helpers (and, early, the quads' lanes that failed) never write
+                    keep = ~(helper[:n] | result.discarded)
+                else:
+                    keep = ~result.discarded if result.discarded.any() else no_keep
                 fused.band_writes(x[:n], y[:n], np.ascontiguousarray(result.color, np.float32), keep,
                                   z[:n] if result.depth is None else np.ascontiguousarray(result.depth, np.float32),
                                   late, state.depth_write, lo_z, hi_z, flat_depth, frame, width, ox, oy, mask,
                                   b is not None, factors, equations)
         return covered, shaded
 
-    _put_bands(queue, ("bands", int(np.diff(edges).max()), x1b - x0b, columns, tris.primitive_id.dtype.str), edges,
-               start, buffers, run_band)
+    _put_bands(queue, ("bands", quads, int(np.diff(edges).max()), x1b - x0b, columns, tris.primitive_id.dtype.str),
+               edges, start, buffers, run_band)
 
 
 def _draw_sample_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int, int, int, int],
@@ -956,15 +965,19 @@ def _band_inputs(state: RenderState, tris: r.WindowPrimitives, interpolation: Ma
 
 
 def _band_buffers(edges: np.ndarray, bounds: tuple[int, int, int, int], columns: int,
-                  primitive_dtype: np.dtype) -> tuple[np.ndarray, ...]:
-    """The scratch and fragment buffers ``bands.band_fragments`` takes after its inputs, for bands ``edges`` of
-    ``bounds``: any triangle's part of a band fits them."""
+                  primitive_dtype: np.dtype, quads: bool = False) -> tuple[np.ndarray, ...]:
+    """The scratch and fragment buffers ``bands.band_fragments`` (with ``quads``, ``bands.band_quads``, and its
+    helper flags last) takes after its inputs, for bands ``edges`` of ``bounds``: any triangle's part of a band
+    fits them (in quads: a pair of rows holds at most two runs of quads over the columns, and half a quad more
+    at each end)."""
     rows = int(np.diff(edges).max())
-    capacity = max(CHUNK_FRAGMENTS, rows * (bounds[2] - bounds[0]))
+    width = bounds[2] - bounds[0]
+    capacity = max(CHUNK_FRAGMENTS, (rows // 2 + 1) * 4 * (width // 2 + 2) if quads else rows * width)
     return (np.empty((rows, 2), np.int64), np.empty(9, np.int64), np.empty((3, columns + 2)),
             np.empty(capacity, np.int32), np.empty(capacity, np.int32), np.empty(capacity, np.int64),
             np.empty(capacity, np.float32), np.empty(capacity, np.float32), np.empty((capacity, columns), np.float32),
-            np.empty(capacity, np.bool_), np.empty(capacity, primitive_dtype))
+            np.empty(capacity, np.bool_), np.empty(capacity, primitive_dtype),
+            *((np.empty(capacity, np.bool_),) if quads else ()))
 
 
 def _band_varyings(table: np.ndarray, t: np.ndarray, n: int, layout: list[Column],
@@ -1182,7 +1195,7 @@ def _bands(tri: r.WindowPrimitives, bounds: tuple[int, int, int, int]) -> list[t
     cuts = [y0]
     for k in range(1, bands):
         i = int(np.searchsorted(covered_before, k * total // bands, side="right"))
-        cut = max(int(rows.y[min(i, len(rows.y) - 1)]) & ~1, cuts[-1] + 2)
+        cut = max(int(rows.y[min(i, len(rows.y) - 1)]) & ~1, (cuts[-1] + 2) & ~1)   # even, past an odd first row
         if cut >= y1:
             break
         cuts.append(cut)

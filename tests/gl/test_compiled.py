@@ -280,17 +280,20 @@ def test_draws_fused_by_bands_are_the_same_bits_as_the_numpy_stages(case):
     assert_engines_agree(FUSED_PROGRAMS[name], attributes, state, chunk, origin)
 
 
-def assert_engines_agree(program, attributes, state, chunk, origin, samples=0):
+def assert_engines_agree(program, attributes, state, chunk, origin, samples=0, uniforms=None, shaders="auto"):
     """One draw into a 32x32 framebuffer (cleared, a depth ramp) by each stage engine, the compiled one through
-    the screen bands: colour, depth bits and counts equal."""
+    the screen bands (its fragment shader on the ``shaders`` engine, PIPELINE_SHADER_ENGINE): colour, depth
+    bits and counts equal."""
     images = []
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(pipeline.gl.draw, "CHUNK_FRAGMENTS", chunk)        # one band, or bands of two rows
+        patch.setenv("PIPELINE_SHADER_ENGINE", shaders)
         for engine_name in ("numpy", "compiled"):
             fb = Framebuffer(32, 32, origin=origin, samples=samples)
             fb.clear((0.1, 0.2, 0.3, 0.6))
             fb.depth[:] = np.linspace(0, 1, fb.depth.size, dtype=np.float32).reshape(fb.depth.shape)
-            out = draw(fb, program, attributes, mode="triangles", state=state, engine=engine_name)
+            out = draw(fb, program, attributes, mode="triangles", uniforms=uniforms or {}, state=state,
+                       engine=engine_name)
             images.append((fb.color.copy(), fb.depth.view(np.uint32).copy(), dict(out.counts)))
             assert (engine_name == "compiled") == out.chain.bands
     (color_a, depth_a, counts_a), (color_b, depth_b, counts_b) = images
@@ -386,10 +389,82 @@ def test_multisampled_draws_fused_by_bands_are_the_same_bits_as_the_numpy_stages
     assert_engines_agree(MS_PROGRAMS[name], attributes, state, chunk, origin, samples=4)
 
 
+# The same with fragment shaders that take derivatives: the bands in 2x2 quads with helper invocations
+# (bands.band_quads), dFdx, dFdy, fwidth (of varyings, of gl_FragCoord.z), texture()'s implicit level of
+# detail, discard in a quad, gl_FragDepth, on the executor and as native kernels; bands of two rows (so
+# triangles on band edges) and a framebuffer whose first row is odd (origin (13, 7)).
+QUAD_FRAGMENT = """#version 330 core
+in vec3 smooth_v;
+noperspective in vec2 screen_v;
+flat in vec3 flat_v;
+in float single;
+{uniforms}out vec4 o;
+void main() {{
+    {before}o = vec4(dFdx(smooth_v.x) * 8.0 + flat_v.y, dFdy(screen_v.y) * 8.0, fwidth(single) + {z}, 0.5){extra};
+}}
+"""
+QUAD_SOURCES = {
+    "derivatives": {"z": "fwidth(gl_FragCoord.z) * 64.0"},
+    "texture": {"uniforms": "uniform sampler2D tex;\n", "z": "gl_FragCoord.z",
+                "extra": " + texture(tex, smooth_v.xy * 4.0)"},
+    "discard": {"before": "if (smooth_v.y > 0.5) discard;\n    ", "z": "0.25"},
+    "frag-depth": {"before": "gl_FragDepth = smooth_v.x * 0.4 + dFdx(screen_v.x) + 0.5;\n    ", "z": "0.5"},
+}
+QUAD_PROGRAMS = {name: Program(VERTEX, QUAD_FRAGMENT.format_map({"uniforms": "", "before": "", "extra": "", **parts}))
+                 for name, parts in QUAD_SOURCES.items()}
+
+
+def _mipmapped_texture():
+    from pipeline import Texture
+
+    texels = np.random.default_rng(26).integers(0, 256, (16, 16, 4), dtype=np.uint8)
+    return Texture(texels, min_filter="linear_mipmap_linear", mipmaps="generate")
+
+
+@fuzz
+@given(fused_draws(), st.sampled_from(sorted(QUAD_PROGRAMS)), st.sampled_from(["numpy", "compiled"]))
+def test_draws_with_derivatives_fused_by_bands_in_quads_are_the_same_bits_as_the_numpy_stages(case, name, shaders):
+    _, attributes, state, chunk, origin = case
+    uniforms = {"tex": _mipmapped_texture()} if name == "texture" else None
+    assert_engines_agree(QUAD_PROGRAMS[name], attributes, state, chunk, origin, uniforms=uniforms, shaders=shaders)
+
+
+@pytest.mark.parametrize("chunk", [200_000, 50])
+@pytest.mark.parametrize("first_row", [0, 1], ids=["even", "odd"])
+def test_a_triangle_in_quads_shades_each_quad_once_however_it_is_cut(first_row, chunk):
+    """A big triangle from an odd or an even row, in 2x2 quads, whole or cut into chunks (NumPy) and bands of
+    two rows (compiled): both engines shade the same lanes, as many as when it is drawn in one piece (the
+    chunk path cut a triangle starting on an odd row at odd rows, shading the quads across each cut twice),
+    their pixels identical, and the colour is llvmpipe's (fwidth of a varying that grows by 1/8 a pixel)."""
+    from pipeline.reference.draw import reference_draw
+
+    program = Program("in vec4 pos;\nout float u;\nvoid main() { gl_Position = pos; u = pos.x * 2.0; }",
+                      "in float u;\nout vec4 c;\nvoid main() { c = vec4(fwidth(u) * 4.0, u * 0.5 + 0.5, 0.0, 1.0); }")
+    bottom = (first_row + 0.25) / 16 - 1                    # a quarter pixel below the first row's centres
+    pos = np.array([[-0.9, bottom, 0, 1], [0.95, bottom, 0, 1], [0.0, 0.95, 0, 1]], np.float32)
+    state = RenderState(depth_test=None, cull="none")
+    results = []
+    for engine_name in ("numpy", "compiled"):
+        with pytest.MonkeyPatch.context() as patch:
+            patch.setattr(pipeline.gl.draw, "CHUNK_FRAGMENTS", chunk)
+            fb = Framebuffer(32, 32)
+            fb.clear((0.1, 0.2, 0.3, 0.4))
+            out = draw(fb, program, {"pos": pos}, state=state, engine=engine_name)
+        assert out.chain.bands == (engine_name == "compiled")
+        results.append((fb.color.copy(), dict(out.counts)))
+    whole = Framebuffer(32, 32)
+    counts = draw(whole, program, {"pos": pos}, state=state, engine="numpy").counts
+    assert results[0][1] == results[1][1]
+    assert results[0][1]["shaded_fragments"] == counts["shaded_fragments"]
+    assert np.array_equal(results[0][0], results[1][0])
+    ref = reference_draw((32, 32), program, {"pos": pos}, state=state, clear_color=(0.1, 0.2, 0.3, 0.4))
+    assert np.array_equal(results[1][0], ref.color)
+
+
 FRAG_DEPTH = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }",
                      "uniform float z;\nout vec4 c;\nvoid main() { c = vec4(1.0); gl_FragDepth = z; }")
 WHITE = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }", "out vec4 c;\nvoid main() { c = vec4(1.0); }")
-# The same with a derivative, which keeps the compiled engine's draw on the chunk path (2x2 quads).
+# The same with a derivative: 2x2 quads, on the bands single-sampled, on the chunk path multisampled.
 QUAD_FRAG_DEPTH = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }",
                           "uniform float z;\nout vec4 c;\n"
                           "void main() { c = vec4(dFdx(gl_FragCoord.x)); gl_FragDepth = z; }")
@@ -400,14 +475,15 @@ QUAD_WHITE = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }",
 @pytest.mark.parametrize(("depth_range", "z"), [((0.0, 1.0), -0.0), ((0.0, 0.0), -0.0), ((-0.0, 0.0), 0.0),
                                                  ((-0.0, 0.0), None)],
                          ids=["full", "zero", "signed_zeros", "signed_zeros_early"])
-@pytest.mark.parametrize("samples, quads", [(0, False), (4, False), (0, True)],
-                         ids=["bands", "multisampled-bands", "chunks"])
+@pytest.mark.parametrize("samples, quads", [(0, False), (4, False), (0, True), (4, True)],
+                         ids=["bands", "multisampled-bands", "quad-bands", "chunks"])
 def test_a_fragment_depth_of_a_zero_is_clamped_to_the_numpy_bits_on_the_bands(depth_range, z, samples, quads):
     """gl_FragDepth a zero that ties a bound of the depth range: the NumPy stages' clamp (np.maximum(z, near),
     then np.minimum(.., far)) stores the bits of the bound it ties last (+0.0 in each case here; with the range
-    (-0.0, 0.0), z = 0.0 ties both), and the compiled band kernels, single- and multisampled, must store the same
-    bits, and so must the compiled depth test of the chunk path (a shader with a derivative). z None: no
-    gl_FragDepth, the early test's clamp of the interpolated z (+0.0 in the range (-0.0, 0.0))."""
+    (-0.0, 0.0), z = 0.0 ties both), and the compiled band kernels, single- and multisampled and in quads, must
+    store the same bits, and so must the compiled depth test of the chunk path (a multisampled shader with a
+    derivative). z None: no gl_FragDepth, the early test's clamp of the interpolated z (+0.0 in the range
+    (-0.0, 0.0))."""
     pos = np.array([[-1, -1, 0, 1], [3, -1, 0, 1], [-1, 3, 0, 1]], np.float32)
     state = RenderState(depth_test="always", depth_range=depth_range, cull="none")
     stored = []
@@ -417,7 +493,7 @@ def test_a_fragment_depth_of_a_zero_is_clamped_to_the_numpy_bits_on_the_bands(de
         program, uniforms = ((QUAD_FRAG_DEPTH if quads else FRAG_DEPTH), {"z": z}) if z is not None else \
             (QUAD_WHITE if quads else WHITE, {})
         out = draw(fb, program, {"pos": pos}, mode="triangles", uniforms=uniforms, state=state, engine=engine_name)
-        assert (engine_name == "compiled" and not quads) == out.chain.bands
+        assert (engine_name == "compiled" and not (quads and samples)) == out.chain.bands
         assert out.chain.engine == engine_name
         stored.append(fb.depth.view(np.uint32).copy())
     assert np.all(stored[0] == 0)                       # every sample drawn, +0.0

@@ -33,9 +33,10 @@ DEPTH_FUNC_CODES, BLEND_FACTOR_CODES, BLEND_EQUATION_CODES = _FUNC, _FACTOR, _EQ
 
 def bands(y0: int, y1: int, width: int, fragments: int) -> np.ndarray:
     """Row boundaries (B + 1,) cutting rows [y0, y1) into bands of about ``fragments`` pixels, an even
-    number of rows each."""
+    number of rows each, cut at even rows (the first band one row short where y0 is odd), so that no 2x2
+    quad, rows (2j, 2j + 1), straddles two bands."""
     rows = max(2, (fragments // max(width, 1)) & ~1)
-    return np.r_[np.arange(y0, y1, rows), y1].astype(np.int64)
+    return np.r_[y0, np.arange((y0 & ~1) + rows, y1, rows), y1].astype(np.int64)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -56,12 +57,13 @@ def _bin(fixed, window, edges, start, order):  # pragma: no cover - compiled
     fill = order.shape[0] > 0
     n = edges.shape[0] - 1
     y0, y1 = edges[0], edges[n]
-    rows = edges[1] - edges[0] if n > 0 else 1
+    base = y0 & ~1                                # the bands are cut every ``rows`` rows from here (bands())
+    rows = edges[1] - base if n > 0 else 1
     for t in range(fixed.shape[0]):
         lo, hi = _row_range(fixed, window, t, y0, y1)
         if lo > hi:
             continue
-        for b in range((lo - y0) // rows, min((hi - y0) // rows, n - 1) + 1):
+        for b in range((lo - base) // rows, min((hi - base) // rows, n - 1) + 1):
             if fill:
                 order[start[b]] = t
                 start[b] += 1
@@ -177,7 +179,6 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, nee
     rounded once to float32; perspective-correct varyings times w = 1 / (1/w), in float32.
     """
     cap = x_out.shape[0]
-    columns = table.shape[1]
     made = 0
     covered = 0
     has_offset = offset.shape[0] > 0
@@ -208,40 +209,164 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, nee
             hi = spans[y - y0, 1]
             py = np.float64(y)
             row = (y - oy) * width - ox
-            za, zb, zy = coef[0, 0], coef[1, 0], coef[2, 0] * py
-            oa, ob, wy = coef[0, 1], coef[1, 1], coef[2, 1] * py
             for x in range(lo, hi + 1):
                 px = np.float64(x)
-                z = np.float32(0)
-                if need_z:
-                    z = np.float32(zy + np.float64(np.float32(zb * px + za)))
-                    if has_offset:
-                        z = z + z_off
-                if func >= 0:
-                    zc = z
-                    if zc <= lo_z:           # np.maximum(z, lo), then np.minimum(.., hi): NaN stays NaN,
-                        zc = lo_z            # and a tie takes the bound's bits (-0.0 against 0.0)
-                    if zc >= hi_z:
-                        zc = hi_z
-                    p = row + x
-                    if not _passes(func, zc, depth[p]):
-                        continue
-                    if write:
-                        depth[p] = zc
-                o = np.float32(wy + np.float64(np.float32(ob * px + oa)))
-                wf = np.float32(1.0) / o
-                for c in range(columns):
-                    v = np.float32(coef[2, c + 2] * py + np.float64(np.float32(coef[1, c + 2] * px + coef[0, c + 2])))
-                    table[made, c] = v * wf if perspective[c] else v
+                z = _depth(coef, px, py, need_z, has_offset, z_off)
+                if func >= 0 and not _depth_test(func, write, z, lo_z, hi_z, depth, row + x):
+                    continue
+                oow_out[made] = _interpolate(coef, perspective, px, py, table, made)
                 x_out[made] = x
                 y_out[made] = y
                 t_out[made] = t
                 z_out[made] = z
-                oow_out[made] = o
                 ff_out[made] = f_t
                 pid_out[made] = q_t
                 made += 1
     return i, made, covered
+
+
+@numba.njit(cache=True, nogil=True)
+def _pair(spans, y0, first_row, last_row, j):  # pragma: no cover - compiled
+    """Rows 2j and 2j + 1 of a triangle whose spans (rows first_row..last_row, from row y0) are in ``spans``:
+    (lo0, hi0, lo1, hi1, its runs of quad columns (a0, b0) and (a1, b1)), as quads.quad_coverage finds them: one
+    run over the columns either row touches, or two, left one first, where both rows hold pixels with a gap of
+    a quad or more between them (a sliver); an empty run has b < a, a row without pixels hi < lo."""
+    lo0, hi0, lo1, hi1 = np.int64(1), np.int64(0), np.int64(1), np.int64(0)
+    if first_row <= 2 * j <= last_row:
+        lo0, hi0 = spans[2 * j - y0, 0], spans[2 * j - y0, 1]
+    if first_row <= 2 * j + 1 <= last_row:
+        lo1, hi1 = spans[2 * j + 1 - y0, 0], spans[2 * j + 1 - y0, 1]
+    qa0, qb0, qa1, qb1 = lo0 >> 1, hi0 >> 1, lo1 >> 1, hi1 >> 1
+    if hi0 < lo0 and hi1 < lo1:
+        return lo0, hi0, lo1, hi1, np.int64(1), np.int64(0), np.int64(1), np.int64(0)
+    if hi1 < lo1:
+        return lo0, hi0, lo1, hi1, qa0, qb0, np.int64(1), np.int64(0)
+    if hi0 < lo0:
+        return lo0, hi0, lo1, hi1, qa1, qb1, np.int64(1), np.int64(0)
+    if max(qa0, qa1) > min(qb0, qb1) + 1:          # two runs with a gap between them
+        if qa0 <= qa1:
+            return lo0, hi0, lo1, hi1, qa0, qb0, qa1, qb1
+        return lo0, hi0, lo1, hi1, qa1, qb1, qa0, qb0
+    return lo0, hi0, lo1, hi1, min(qa0, qa1), max(qb0, qb1), np.int64(1), np.int64(0)
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def band_quads(order, position, fixed, window, inv_w, vary, perspective, need_z, offset, front_facing,
+               primitive_id, col_bounds, y0, y1, func, write, lo_z, hi_z, depth, width, ox, oy,
+               spans, e, coef, x_out, y_out, t_out, z_out, oow_out, table, ff_out, pid_out,
+               helper_out):  # pragma: no cover - compiled
+    """:func:`band_fragments` in 2x2 quads with helper invocations, for a fragment shader that takes
+    derivatives: each triangle's quads as quads.quad_coverage makes them (by pairs of rows (2j, 2j + 1), which
+    the band's even edges hold whole, then columns), four lanes each, top-left, top-right, bottom-left,
+    bottom-right, helper_out marking the lanes whose pixel the triangle does not cover. With the early depth
+    test (func >= 0) each quad's covered lanes are tested in turn and the quad is made while any passed, the
+    lanes that failed as helpers too, as draw._FragmentWork.early_tests does. Every lane is interpolated
+    alike. Returns (where to resume, lanes made, fragments covered)."""
+    cap = x_out.shape[0]
+    made = 0
+    covered = 0
+    has_offset = offset.shape[0] > 0
+    i = position
+    while i < order.shape[0]:
+        t = order[i]
+        ok, ccw, col_lo, col_hi = _setup(fixed, t, col_bounds, e)
+        count = 0
+        lanes = 0
+        first_row, last_row = _row_range(fixed, window, t, y0, y1)
+        if ok:
+            for y in range(first_row, last_row + 1):
+                lo, hi = _span(e, y, col_lo, col_hi)
+                spans[y - y0, 0] = lo
+                spans[y - y0, 1] = hi
+                count += hi - lo + 1
+            if count > 0:
+                for j in range(first_row >> 1, (last_row >> 1) + 1):
+                    _, _, _, _, a0, b0, a1, b1 = _pair(spans, y0, first_row, last_row, j)
+                    lanes += 4 * (max(b0 - a0 + 1, 0) + max(b1 - a1 + 1, 0))
+        if made + lanes > cap and made > 0:
+            return i, made, covered
+        i += 1
+        if count == 0:
+            continue
+        covered += count
+        _planes(window, inv_w, vary, perspective, t, ccw, coef, np.float32(0.5))
+        z_off = offset[t] if has_offset else np.float32(0)
+        f_t = front_facing[t]
+        q_t = primitive_id[t]
+        for j in range(first_row >> 1, (last_row >> 1) + 1):
+            lo0, hi0, lo1, hi1, a0, b0, a1, b1 = _pair(spans, y0, first_row, last_row, j)
+            for run in range(2):
+                a, b = (a0, b0) if run == 0 else (a1, b1)
+                for q in range(a, b + 1):
+                    passed = 0
+                    for k in range(4):
+                        x = 2 * q + (k & 1)
+                        y = 2 * j + (k >> 1)
+                        lo, hi = (lo0, hi0) if k < 2 else (lo1, hi1)
+                        z = _depth(coef, np.float64(x), np.float64(y), need_z, has_offset, z_off)
+                        live = lo <= x <= hi
+                        if live and func >= 0:
+                            live = _depth_test(func, write, z, lo_z, hi_z, depth, (y - oy) * width + x - ox)
+                        passed += live
+                        helper_out[made + k] = not live
+                        x_out[made + k] = x
+                        y_out[made + k] = y
+                        z_out[made + k] = z
+                    if passed == 0:
+                        continue                # no lane passed the early test: the quad is not shaded
+                    for _ in range(4):
+                        oow_out[made] = _interpolate(coef, perspective, np.float64(x_out[made]),
+                                                     np.float64(y_out[made]), table, made)
+                        t_out[made] = t
+                        ff_out[made] = f_t
+                        pid_out[made] = q_t
+                        made += 1
+    return i, made, covered
+
+
+@numba.njit(cache=True, nogil=True)
+def _clamp(z, lo_z, hi_z):  # pragma: no cover - compiled
+    """np.maximum(z, lo), then np.minimum(.., hi): NaN stays NaN, and a tie takes the bound's bits (-0.0
+    against 0.0)."""
+    if z <= lo_z:
+        z = lo_z
+    if z >= hi_z:
+        z = hi_z
+    return z
+
+
+@numba.njit(cache=True, nogil=True)
+def _depth_test(func, write, z, lo_z, hi_z, depth, p):  # pragma: no cover - compiled
+    """The depth test (before or after the shader) of z, clamped to the depth range, against depth[p], writing it there if it passes and
+    ``write``: whether it passed."""
+    zc = _clamp(z, lo_z, hi_z)
+    if not _passes(func, zc, depth[p]):
+        return False
+    if write:
+        depth[p] = zc
+    return True
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _depth(coef, px, py, need_z, has_offset, z_off):  # pragma: no cover - compiled
+    """Window z at pixel (px, py) from the z plane coef[:, 0] (plus polygon offset z_off where ``has_offset``:
+    adding a zero would turn -0.0 into 0.0), as interpolate.evaluate gives it; 0 unless ``need_z``."""
+    if not need_z:
+        return np.float32(0)
+    z = np.float32(coef[2, 0] * py + np.float64(np.float32(coef[1, 0] * px + coef[0, 0])))
+    return z + z_off if has_offset else z
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _interpolate(coef, perspective, px, py, table, k):  # pragma: no cover - compiled
+    """The varyings' columns at pixel (px, py) into table[k] as interpolate.plane_values gives them (each plane
+    fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones times w = 1 / (1/w)): returns 1/w."""
+    o = np.float32(coef[2, 1] * py + np.float64(np.float32(coef[1, 1] * px + coef[0, 1])))
+    wf = np.float32(1.0) / o
+    for c in range(table.shape[1]):
+        v = np.float32(coef[2, c + 2] * py + np.float64(np.float32(coef[1, c + 2] * px + coef[0, c + 2])))
+        table[k, c] = v * wf if perspective[c] else v
+    return o
 
 
 @numba.njit(cache=True, nogil=True)
@@ -260,16 +385,8 @@ def band_writes(x, y, color, keep, z, func, write, lo_z, hi_z, depth, frame, wid
         if any_keep and not keep[i]:
             continue
         p = (np.int64(y[i]) - oy) * width + (np.int64(x[i]) - ox)
-        if func >= 0:
-            zc = z[i]
-            if zc <= lo_z:                   # as in band_fragments: a tie takes the bound's bits
-                zc = lo_z
-            if zc >= hi_z:
-                zc = hi_z
-            if not _passes(func, zc, depth[p]):
-                continue
-            if write:
-                depth[p] = zc
+        if func >= 0 and not _depth_test(func, write, z[i], lo_z, hi_z, depth, p):
+            continue
         written += 1
         if not blending and all_mask:
             for c in range(4):
