@@ -324,7 +324,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, need_z,
     return i, made, covered
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _clamp(z, lo_z, hi_z):  # pragma: no cover - compiled
     """np.maximum(z, lo), then np.minimum(.., hi): NaN stays NaN, and a tie takes the bound's bits (-0.0
     against 0.0)."""
@@ -335,7 +335,7 @@ def _clamp(z, lo_z, hi_z):  # pragma: no cover - compiled
     return z
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _depth_test(func, write, z, lo_z, hi_z, depth, p):  # pragma: no cover - compiled
     """The depth test (before or after the shader) of z, clamped to the depth range, against depth[p], writing it there if it passes and
     ``write``: whether it passed."""
@@ -347,7 +347,7 @@ def _depth_test(func, write, z, lo_z, hi_z, depth, p):  # pragma: no cover - com
     return True
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _depth(coef, px, py, need_z, has_offset, z_off):  # pragma: no cover - compiled
     """Window z at pixel (px, py) from the z plane coef[:, 0] (plus polygon offset z_off where ``has_offset``:
     adding a zero would turn -0.0 into 0.0), as interpolate.evaluate gives it; 0 unless ``need_z``."""
@@ -357,7 +357,7 @@ def _depth(coef, px, py, need_z, has_offset, z_off):  # pragma: no cover - compi
     return z + z_off if has_offset else z
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _interpolate(coef, perspective, px, py, table, k):  # pragma: no cover - compiled
     """The varyings' columns at pixel (px, py) into table[k] as interpolate.plane_values gives them (each plane
     fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones times w = 1 / (1/w)): returns 1/w."""
