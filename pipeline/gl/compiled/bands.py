@@ -16,7 +16,10 @@ writes them. A band owns its pixels, so bands run side by side on any
 thread while every pixel still sees its fragments in primitive order: the
 same bits as the chunked stages. A band's fragments that would not fit the
 buffers (``capacity``) are left for the next call, which resumes at that
-triangle.
+triangle. A fragment shader that takes derivatives gets its fragments in 2x2
+quads with helper invocations from :func:`band_quads` instead, the quads of
+:mod:`pipeline.gl.stages.quads`; the bands' edges are even rows, so each quad
+lies in one band.
 """
 
 from __future__ import annotations
