@@ -11,6 +11,7 @@ thousands).
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -23,6 +24,11 @@ from pipeline import Blend, Framebuffer, Program, RenderState, draw
 from pipeline.errors import InputError
 from pipeline.gl.compiled import available, engine
 from pipeline.gl.stages import interpolate as numpy_stage
+from pipeline.gl.stages.quads import needs_quads
+from tests.textures.test_texture_corpus import CASES as CORPUS_CASES
+from tests.textures.test_texture_corpus import SIZE as CORPUS_SIZE
+from tests.textures.test_texture_corpus import grid as corpus_grid
+from tests.textures.texture_corpus import VERTEX as CORPUS_VERTEX
 
 pytestmark = pytest.mark.skipif(not available(), reason="Numba is not installed")
 
@@ -498,3 +504,41 @@ def test_a_fragment_depth_of_a_zero_is_clamped_to_the_numpy_bits_on_the_bands(de
         stored.append(fb.depth.view(np.uint32).copy())
     assert np.all(stored[0] == 0)                       # every sample drawn, +0.0
     assert np.array_equal(stored[0], stored[1])
+
+
+
+# The texture corpus's draws whose shaders take derivatives (implicit-LOD lookups, dFdx/dFdy, textureQueryLod),
+# untraced into RGBA8: through the quad bands on the compiled engine, the chunk path on the NumPy one.
+CORPUS_QUADS = [c for c in CORPUS_CASES if needs_quads(Program(CORPUS_VERTEX, c.fragment).fragment)]
+
+
+@pytest.mark.parametrize("case", CORPUS_QUADS, ids=lambda c: c.id)
+def test_texture_corpus_draws_with_derivatives_take_the_quad_bands_with_the_numpy_bits(case):
+    """Each corpus draw with derivatives, untraced on both engines (the compiled one through the bands in
+    quads): colour bits and counts equal; where the corpus holds the case identical to llvmpipe, the RGBA8
+    image is llvmpipe's too."""
+    import zlib
+
+    from pipeline.reference.draw import reference_draw
+    from pipeline.textures.texture import IncompleteTextureWarning
+
+    rng = np.random.default_rng(zlib.crc32(case.id.encode()))
+    program = Program(CORPUS_VERTEX, case.fragment)
+    attributes, indices = corpus_grid(rng, case.scale)
+    uniforms = case.make_uniforms()
+    state = RenderState(depth_test=None, cull="none")
+    results = []
+    for engine_name in ("numpy", "compiled"):
+        fb = Framebuffer(*CORPUS_SIZE)
+        fb.clear((0.1, 0.2, 0.3, 0.4))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", IncompleteTextureWarning)
+            out = draw(fb, program, attributes, uniforms, indices, state=state, engine=engine_name)
+        assert out.chain.bands == (engine_name == "compiled")
+        results.append((fb.color.copy(), dict(out.counts)))
+    assert results[0][1] == results[1][1]
+    assert np.array_equal(results[0][0], results[1][0])
+    if case.tolerance == 0 and not case.known:
+        ref = reference_draw(CORPUS_SIZE, program, attributes, uniforms, indices, "triangles", state,
+                             clear_color=(0.1, 0.2, 0.3, 0.4))
+        assert np.array_equal(results[1][0], ref.color)
