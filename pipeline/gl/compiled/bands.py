@@ -212,11 +212,21 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, nee
             hi = spans[y - y0, 1]
             py = np.float64(y)
             row = (y - oy) * width - ox
+            za, zb, zy = coef[0, 0], coef[1, 0], coef[2, 0] * py
             for x in range(lo, hi + 1):
                 px = np.float64(x)
-                z = _depth(coef, px, py, need_z, has_offset, z_off)
-                if func >= 0 and not _depth_test(func, write, z, lo_z, hi_z, depth, row + x):
-                    continue
+                z = np.float32(0)
+                if need_z:
+                    z = np.float32(zy + np.float64(np.float32(zb * px + za)))
+                    if has_offset:
+                        z = z + z_off
+                if func >= 0:
+                    zc = _clamp(z, lo_z, hi_z)
+                    p = row + x
+                    if not _passes(func, zc, depth[p]):
+                        continue
+                    if write:
+                        depth[p] = zc
                 oow_out[made] = _interpolate(coef, perspective, px, py, table, made)
                 x_out[made] = x
                 y_out[made] = y
@@ -309,7 +319,11 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, need_z,
                         z = _depth(coef, np.float64(x), np.float64(y), need_z, has_offset, z_off)
                         live = lo <= x <= hi
                         if live and func >= 0:
-                            live = _depth_test(func, write, z, lo_z, hi_z, depth, (y - oy) * width + x - ox)
+                            zc = _clamp(z, lo_z, hi_z)
+                            p = (y - oy) * width + x - ox
+                            live = _passes(func, zc, depth[p])
+                            if live and write:
+                                depth[p] = zc
                         passed += live
                         helper_out[made + k] = not live
                         x_out[made + k] = x
@@ -336,18 +350,6 @@ def _clamp(z, lo_z, hi_z):  # pragma: no cover - compiled
     if z >= hi_z:
         z = hi_z
     return z
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _depth_test(func, write, z, lo_z, hi_z, depth, p):  # pragma: no cover - compiled
-    """The depth test (before or after the shader) of z, clamped to the depth range, against depth[p], writing it there if it passes and
-    ``write``: whether it passed."""
-    zc = _clamp(z, lo_z, hi_z)
-    if not _passes(func, zc, depth[p]):
-        return False
-    if write:
-        depth[p] = zc
-    return True
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -388,8 +390,12 @@ def band_writes(x, y, color, keep, z, func, write, lo_z, hi_z, depth, frame, wid
         if any_keep and not keep[i]:
             continue
         p = (np.int64(y[i]) - oy) * width + (np.int64(x[i]) - ox)
-        if func >= 0 and not _depth_test(func, write, z[i], lo_z, hi_z, depth, p):
-            continue
+        if func >= 0:
+            zc = _clamp(z[i], lo_z, hi_z)       # as band_fragments tests it
+            if not _passes(func, zc, depth[p]):
+                continue
+            if write:
+                depth[p] = zc
         written += 1
         if not blending and all_mask:
             for c in range(4):
