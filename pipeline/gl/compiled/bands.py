@@ -279,7 +279,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, need_z,
     i = position
     while i < order.shape[0]:
         t = order[i]
-        ok, ccw, col_lo, col_hi = _setup(fixed, t, col_bounds, e)
+        ok, col_lo, col_hi = _setup(fixed, t, col_bounds, e)
         count = 0
         lanes = 0
         first_row, last_row = _row_range(fixed, window, t, y0, y1)
@@ -299,7 +299,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, need_z,
         if count == 0:
             continue
         covered += count
-        _planes(window, inv_w, vary, perspective, t, ccw, coef, np.float32(0.5))
+        _planes(window, inv_w, vary, perspective, t, coef, np.float32(0.5))
         z_off = offset[t] if has_offset else np.float32(0)
         f_t = front_facing[t]
         q_t = primitive_id[t]
