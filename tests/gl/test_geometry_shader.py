@@ -408,3 +408,31 @@ void main() {
 def test_a_draw_whose_geometry_shader_emits_nothing_draws_nothing_as_llvmpipe(rng):
     program = Program(VERTEX, NOTHING_EMITTED, FRAGMENT)
     assert not _assert_draws_as_llvmpipe(program, _attributes(rng, 6), "triangles").any()
+
+
+WHO_EMITTED = """#version 400 core
+layout(triangles, invocations = 2) in;
+layout(points, max_vertices = 3) out;
+in vec3 vColor[];
+out vec3 gColor;
+flat out int gFrom;
+flat out int gInvocation;
+void main() {
+    for (int k = 0; k < (gl_PrimitiveIDIn + 2 * gl_InvocationID) % 4; k++) {   // 0 to 3 vertices each
+        gl_Position = gl_in[k].gl_Position; gColor = vColor[k];
+        gFrom = gl_PrimitiveIDIn; gInvocation = gl_InvocationID; gl_PrimitiveID = gl_PrimitiveIDIn;
+        EmitVertex();
+    }
+}
+"""
+
+
+def test_the_trace_says_which_primitive_and_invocation_emitted_each_vertex_as_llvmpipe(rng):
+    """trace.emitted.primitive and .invocation, row by row, against what llvmpipe's transform feedback says the
+    shader itself saw (gl_PrimitiveIDIn, gl_InvocationID) when it emitted the vertex; invocations emit 0 to 3."""
+    program, attributes = Program(VERTEX, WHO_EMITTED, FRAGMENT), _attributes(rng, 12)
+    theirs = run_geometry_stage(program.vertex, program.geometry, attributes, {}, "triangles")
+    emitted = draw(Framebuffer(*SIZE), program, attributes, mode="triangles", trace=True).emitted
+    assert np.array_equal(emitted.primitive, theirs["gFrom"].reshape(-1))
+    assert np.array_equal(emitted.invocation, theirs["gInvocation"].reshape(-1))
+    assert emitted.emitted.tolist() == [[p % 4, (p + 2) % 4] for p in range(4)]
