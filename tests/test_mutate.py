@@ -61,3 +61,13 @@ def test_a_change_clears_the_caches_of_the_module_and_its_importers(tmp_path):
         (package / "__pycache__" / f"{stem}._f-3.py311.1.nbc").touch()
     stale = _tool().numba_caches(tmp_path, "pkg/a.py")
     assert sorted(p.name.split(".")[0] for p in stale) == ["a", "a", "b", "b"]
+
+
+def test_a_mutants_tests_cache_shader_kernels_in_its_copy_of_the_tree(tmp_path, monkeypatch):
+    """A mutant of the shader compiler changes every kernel's key: its kernels go to the copy, not the user's cache."""
+    monkeypatch.setenv("PIPELINE_KERNEL_CACHE", str(tmp_path.parent / "users-cache"))
+    (tmp_path / "test_where.py").write_text(
+        "import os\nfrom pathlib import Path\n\n\ndef test_where():\n"
+        "    assert Path(os.environ['PIPELINE_KERNEL_CACHE']).is_relative_to(Path.cwd())\n")
+    code, _ = _tool().pytest_run(tmp_path, ["test_where.py"], 120)
+    assert code == 0
