@@ -22,6 +22,13 @@ def _span(a, b):  # pragma: no cover - compiled
 
 def plain(x):
     return x * 2
+
+
+class Span:
+    width: int = 1 + 2
+
+    def grown(self, k):
+        return self.width + k
 '''
 
 
@@ -37,7 +44,8 @@ def test_kernels_are_mutated_in_the_source_one_change_each(tmp_path):
     (tmp_path / "pkg").mkdir()
     (tmp_path / "pkg" / "kernels.py").write_text(KERNELS)
     mutants = _tool().compiled_mutants(tmp_path, "pkg/kernels.py")
-    assert {n.rsplit("__mutmut_", 1)[0] for n in mutants} == {"pkg.kernels.x__span", "pkg.kernels.x_plain"}
+    assert {n.rsplit("__mutmut_", 1)[0] for n in mutants} == {"pkg.kernels.x__span", "pkg.kernels.x_plain",
+                                                              "pkg.kernels.xǁSpanǁgrown"}   # a class's field: none
     changed = {}
     for name, (source, diff) in mutants.items():
         ast.parse(source)                                              # each a whole module that parses
