@@ -47,7 +47,8 @@ def test_kernels_are_mutated_in_the_source_one_change_each(tmp_path):
     assert {n.rsplit("__mutmut_", 1)[0] for n in mutants} == {"pkg.kernels.x__span", "pkg.kernels.x_plain",
                                                               "pkg.kernels.xǁSpanǁgrown"}   # a class's field: none
     changed = {}
-    for name, (source, diff) in mutants.items():
+    for name, make in mutants.items():
+        source, diff = make()
         ast.parse(source)                                              # each a whole module that parses
         lines = [k for k, (a, b) in enumerate(zip(KERNELS.splitlines(), source.splitlines())) if a != b]
         assert len(lines) == 1 and len(source.splitlines()) == len(KERNELS.splitlines()), name
