@@ -190,10 +190,39 @@ def test_the_viewport_transform_is_the_numpy_one_bit_for_bit(rng):
     program = Program("in vec4 p;\nvoid main() { gl_Position = p; }", "out vec4 o;\nvoid main() { o = vec4(1.0); }")
     trace = draw(Framebuffer(40, 30), program, {"p": pos}, state=RenderState(cull="none"), trace=True)
     assert trace.ndc.source.clipper_made is not None and trace.ndc.source.clipper_made.any()
+    # One triangle with two corners past x = w: the clipper makes one triangle, two of its vertices new.
+    corners = np.float32([[0.3, -0.7, 0.1, 1], [1.9, 0.2, 0.3, 1], [1.7, 0.9, -0.2, 1]])
+    one = draw(Framebuffer(40, 30), program, {"p": corners}, state=RenderState(cull="none"), trace=True)
+    assert sorted(one.ndc.source.clipper_made.reshape(-1).tolist()) == [False, True, True]
     for viewport, depth_range in (((0, 0, 40, 30), (0.0, 1.0)), ((-7, 3, 123, 77), (0.9, 0.1)), ((5, 5, 1, 1), (2, -1))):
-        a = numpy_stage.viewport_transform(trace.ndc, viewport, depth_range).pos_window
-        b = compiled_stage.viewport_transform(trace.ndc, viewport, depth_range).pos_window
-        assert np.array_equal(a.view(np.uint32), b.view(np.uint32)), viewport
+        for ndc in (trace.ndc, one.ndc):
+            a = numpy_stage.viewport_transform(ndc, viewport, depth_range).pos_window
+            b = compiled_stage.viewport_transform(ndc, viewport, depth_range).pos_window
+            assert np.array_equal(a.view(np.uint32), b.view(np.uint32)), viewport
+
+
+def test_rasterisation_is_the_numpy_one_bit_for_bit(rng):
+    """Spans and covered pixels (their values and types) of triangles of every size and winding, on the pixel
+    centres (the tie rule), with horizontal edges, degenerate and far outside, in whole and partial bounds."""
+    from pipeline.gl.compiled import raster as compiled_stage
+    from pipeline.gl.stages import raster as numpy_stage
+    from pipeline.gl.stages.records import WindowPrimitives
+
+    n = 3000
+    pos = (rng.uniform(-10, 70, (n, 1, 3)) + rng.normal(size=(n, 3, 3)) * rng.choice([0.5, 4, 30, 1e4], size=(n, 1, 1)))
+    pos = pos.astype(np.float32)
+    pos[::3, :, :2] = np.round(pos[::3, :, :2]) + np.float32(0.5)      # vertices on pixel centres
+    pos[::5, 1, 1] = pos[::5, 0, 1]                                    # a horizontal edge
+    pos[::17, 2] = pos[::17, 1]                                        # no area
+    tris = WindowPrimitives(pos, np.ones((n, 3), np.float32), np.ones(n, bool), {}, {}, np.arange(n))
+    for bounds in ((0, 0, 64, 48), (5, 3, 40, 30)):
+        e = numpy_stage.edges(tris, bounds)
+        ours, twin = numpy_stage.row_spans(e), compiled_stage.row_spans(e)
+        mine, theirs = numpy_stage.covered(ours), compiled_stage.covered(twin)
+        for a, b in [(getattr(ours, k), getattr(twin, k)) for k in ("triangle", "y", "lo", "hi")] + \
+                [(getattr(mine, k), getattr(theirs, k)) for k in ("triangle", "x", "y")]:
+            assert a.dtype == b.dtype and np.array_equal(a, b)
+        assert len(mine.x) > 1000 and (ours.hi < ours.lo).any()          # some rows cover nothing
 
 
 def test_culling_measures_the_numpy_way_bit_for_bit(rng):

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import fields, is_dataclass, replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -224,11 +225,17 @@ def _fetched(indexing, *args, **kwargs):
         return str(error)
 
 
-def test_fetch_reads_indices_the_numpy_way_and_refuses_the_same(rng):
+def test_fetch_reads_indices_the_numpy_way_and_refuses_the_same(rng, monkeypatch):
     """Every index type, its largest value and -1 among the indices, restart indices that meet them (or
-    that no index can equal), base vertices, a multi-draw, and an index out of range."""
+    that no index can equal), base vertices, a multi-draw, and an index out of range. The twin reads every
+    draw it accepts itself: it hands the NumPy stage only the draws it refuses, for the stage's words."""
+    from pipeline.gl.compiled import fetch as compiled_stage
     from pipeline.gl.compiled.fetch import INDEXING
+    from pipeline.gl.stages import fetch as numpy_stage
 
+    handed = []
+    monkeypatch.setattr(compiled_stage, "numpy_stage", SimpleNamespace(
+        draw_elements=lambda *args: handed.append(args) or numpy_stage.draw_elements(*args)))
     attributes = {"p": rng.normal(size=(40, 4)).astype(np.float32)}
     outcomes = set()
     for dtype in (np.uint8, np.uint16, np.uint32, np.int32, np.int64):
@@ -237,13 +244,19 @@ def test_fetch_reads_indices_the_numpy_way_and_refuses_the_same(rng):
         for restart in (None, 255, 65535, 2 ** 32 - 1, 5, -1, 70000):
             for base in (0, 2, 3):
                 call = dict(first=[3, 0], count=[50, 120], base_vertex=[base, 0], restart_index=restart)
+                handed.clear()
                 a, b = (_fetched(indexing, attributes, indices, **call) for indexing in (None, INDEXING))
+                assert bool(handed) == isinstance(a, str)
                 if isinstance(a, str):
                     assert a == b
                 else:
                     _same(a, b)
                 outcomes.add(isinstance(a, str))
     assert outcomes == {True, False}
+    handed.clear()
+    only_restarts = np.full(9, RESTART, np.uint16)                     # a draw that keeps no vertex
+    _same(*(_fetched(indexing, attributes, only_restarts, restart_index=RESTART) for indexing in (None, INDEXING)))
+    assert not handed
 
 
 def test_the_line_clippers_fractions_are_the_numpy_ones_bit_for_bit(rng):
@@ -272,7 +285,8 @@ def test_the_line_clippers_fractions_are_the_numpy_ones_bit_for_bit(rng):
 
 
 def test_assembly_cuts_runs_the_numpy_way(rng):
-    """Every mode and provoking vertex over many runs of every length (0, 1, 2, 3...), instanced or not."""
+    """Every mode and provoking vertex over many runs of every length (0, 1, 2, 3...), instanced or not, and
+    over no vertex at all."""
     from pipeline.gl.compiled import assembly as compiled_stage
     from pipeline.gl.stages import assembly as numpy_stage
     from pipeline.gl.stages.records import ShadedVertices
@@ -280,9 +294,11 @@ def test_assembly_cuts_runs_the_numpy_way(rng):
     n = 3000
     lengths = rng.integers(0, 7, 700)
     runs = np.unique(np.r_[0, np.cumsum(lengths)[:-1]].clip(0, n - 1))
-    for instance_id in (None, np.repeat(np.arange(3, dtype=np.int32), n // 3)):
-        shaded = ShadedVertices(np.zeros((n, 4), np.float32), {}, rng.integers(0, n, n), runs=runs,
-                                instance_id=instance_id)
+    records = [ShadedVertices(np.zeros((n, 4), np.float32), {}, rng.integers(0, n, n), runs=runs,
+                              instance_id=instance_id) for instance_id in (None, np.repeat(np.arange(3, dtype=np.int32), n // 3))]
+    records.append(ShadedVertices(np.zeros((0, 4), np.float32), {}, np.zeros(0, np.int64),
+                                  runs=np.zeros(1, np.int64)))      # no vertex: fetch's one run at 0
+    for shaded in records:
         for mode in MODES:
             for provoking in ("last", "first"):
                 _same(numpy_stage.assemble(shaded, mode, provoking), compiled_stage.assemble(shaded, mode, provoking),
