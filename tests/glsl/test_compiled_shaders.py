@@ -54,8 +54,12 @@ def assert_same(numpy_out, compiled_out) -> None:
 
 
 def both(shader: Shader, *args, **kwargs):
+    """The executor's outputs and the kernel's: a kernel that Numba refused would give the executor's too, so
+    the shader must still be on the compiled engine after it ran."""
     assert shader.engine == "compiled", shader.engine_reason
-    return shader.run(*args, **kwargs), shader.run(*args, **kwargs, engine="compiled")
+    outputs = shader.run(*args, **kwargs), shader.run(*args, **kwargs, engine="compiled")
+    assert shader.engine == "compiled", shader.engine_reason
+    return outputs
 
 
 def _sample(cases: list, wanted: tuple[str, ...]) -> list:
@@ -72,8 +76,8 @@ GLSL_SAMPLE = ("special_vec4", "idivneg_ivec2", "fn_pow_vec3", "mat_mat_mat4", "
 def test_glsl_corpus_on_both_engines(case):
     rng = np.random.default_rng(zlib.crc32(case.name.encode()))
     shader = compile_shader(case.source, case.stage)
-    if shader.engine != "compiled":
-        pytest.skip(shader.engine_reason)          # its fallback has a test of its own below
+    if shader.engine != "compiled" and ALL:
+        pytest.skip(shader.engine_reason)          # its fallback has a test of its own below (the sample's compile)
     inputs, uniforms = make_inputs(case, rng), make_uniforms(shader, rng)
     builtins = {"gl_FragCoord": rng.uniform(0, 64, (case.n, 4)).astype(np.float32),
                 "gl_FrontFacing": rng.random(case.n) < 0.5}
@@ -108,6 +112,7 @@ def test_language_corpus_on_both_engines(case):
         assert_same(*both(fs, inputs, uniforms, builtins=builtins, count=len(fragments.x),
                           quads=fragments.helper is not None))
         ran += 1
+    assert ALL or ran == 2, f"{vs.engine_reason}; {fs.engine_reason}"          # the sample's shaders all compile
     if not ran:
         pytest.skip(f"{vs.engine_reason}; {fs.engine_reason}")
 
