@@ -22,9 +22,10 @@ fuzz: setup
 		tests/gl/test_compiled_front_end.py
 
 # Mutation testing, an area at a time against its tests (tools/mutate; areas in pyproject.toml):
-# make mutate [AREAS="textures scene"] [MODULES=pipeline/textures/wrap.py] [SAMPLE=40]
+# make mutate [AREAS="textures scene"] [MODULES=pipeline/textures/wrap.py] [SAMPLE=40] [JOBS=1]
 mutate: setup
-	.venv/bin/python tools/mutate $(AREAS) $(if $(MODULES),--modules "$(MODULES)") $(if $(SAMPLE),--sample $(SAMPLE))
+	.venv/bin/python tools/mutate $(AREAS) $(if $(MODULES),--modules "$(MODULES)") $(if $(SAMPLE),--sample $(SAMPLE)) \
+		$(if $(JOBS),--jobs $(JOBS))
 
 gallery: setup
 	.venv/bin/python tools/gallery
