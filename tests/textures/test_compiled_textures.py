@@ -81,6 +81,7 @@ def test_corpus_draws_on_both_shader_engines(case):
         np.testing.assert_array_equal(a.discarded, b.discarded)
         np.testing.assert_array_equal(_bits(a.color), _bits(b.color))
         np.testing.assert_array_equal(_bits(np.asarray(a.depth)), _bits(np.asarray(b.depth)))
+    assert fs.engine == "compiled", fs.engine_reason          # its kernel ran: a refused one gives the executor's bits
 
 
 QUAD_VERTEX = """#version 330 core
@@ -120,6 +121,7 @@ def test_a_compiled_draw_gives_the_executors_frame(monkeypatch):
         frames.append(fb.color.copy())
     np.testing.assert_array_equal(frames[0], frames[1])
     assert frames[0].any()
+    assert program.fragment.engine == "compiled", program.fragment.engine_reason        # and it did not fall back
 
 
 SELECTIONS = """#version 330 core
@@ -154,6 +156,7 @@ def test_lookups_in_selections_give_the_executors_bits():
             a = shader.run({"uv": uv}, {"t": tex, "use_it": use}, quads=True)
             b = shader.run({"uv": uv}, {"t": tex, "use_it": use}, quads=True, engine="compiled")
             np.testing.assert_array_equal(a["o"].view(np.uint32), b["o"].view(np.uint32))
+    assert shader.engine == "compiled", shader.engine_reason              # the kernel ran, each time
 
 
 # --- what falls back, and why --------------------------------------------------------------------
