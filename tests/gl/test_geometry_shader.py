@@ -436,3 +436,20 @@ def test_the_trace_says_which_primitive_and_invocation_emitted_each_vertex_as_ll
     assert np.array_equal(emitted.primitive, theirs["gFrom"].reshape(-1))
     assert np.array_equal(emitted.invocation, theirs["gInvocation"].reshape(-1))
     assert emitted.emitted.tolist() == [[p % 4, (p + 2) % 4] for p in range(4)]
+
+
+@pytest.mark.parametrize(("given", "mode", "output"), [("triangles", "triangles", "line_strip"), ("points", "points", "points"),
+                                                       ("lines", "lines", "triangle_strip")])
+def test_a_traced_draw_on_the_compiled_engine_keeps_the_numpy_engines_records(rng, given, mode, output):
+    """The compiled twins of the traced chain after a geometry shader (its vertices mapped to the window as
+    llvmpipe's draw_pt_post_vs.c maps them): the window positions and the picture of the NumPy stages, bit for bit."""
+    program, attributes = _program(given, output), _attributes(rng)
+    state = RenderState(program_point_size=True, cull="none")
+    frames = []
+    for engine in ("numpy", "compiled"):
+        fb = Framebuffer(*SIZE)
+        trace = draw(fb, program, attributes, mode=mode, state=state, trace=True, engine=engine)
+        frames.append((trace.window.pos_window.view(np.uint32), fb.color.copy(), fb.depth.view(np.uint32).copy()))
+    for ours, twin in zip(*frames):
+        assert np.array_equal(ours, twin)
+    assert frames[0][1].any()
