@@ -67,9 +67,11 @@ def _sample(cases: list, wanted: tuple[str, ...]) -> list:
 
 
 # A few of each kind: arithmetic and specials, integers and bits, built-ins through NumPy's loops,
-# matrices, control flow, discard.
+# matrices, control flow, discard; and one of each instruction whose code no other sample shader makes
+# (outer products, packing, distance, wide multiplication, selections of vectors, a vector's dynamic insert).
 GLSL_SAMPLE = ("special_vec4", "idivneg_ivec2", "fn_pow_vec3", "mat_mat_mat4", "cf_switch_fallthrough",
-               "frag_discard_in_loop")
+               "frag_discard_in_loop", "outer_mat2x3", "glsl420_packSnorm4x8", "distance_vec3",
+               "glsl420_umulExtended", "mix_bool", "ternary", "vector_dynamic")
 
 
 @pytest.mark.parametrize("case", _sample(GLSL_CASES, GLSL_SAMPLE), ids=lambda c: c.name)
