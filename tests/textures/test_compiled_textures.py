@@ -164,6 +164,8 @@ def test_lookups_in_selections_give_the_executors_bits():
 @pytest.mark.parametrize("declarations, body, reason", [
     ("uniform sampler2D t;", "if (uv.x > 0.5) o = texture(t, uv);",
      "a texture instruction inside a selection on varying values not compiled"),
+    ("uniform sampler2D t;", "if (uv.x > 0.5) o.xy = textureQueryLod(t, uv);",      # implicit LOD too (GLSL 4.00)
+     "a texture instruction inside a selection on varying values not compiled"),
     ("uniform sampler2D t;", "for (int k = 0; k < 2; k++) o += textureLod(t, uv, float(k));",
      "a texture instruction inside a loop or switch not compiled"),
     ("uniform sampler2D t;\nvec4 g(vec2 p) { if (p.x > 1.0) return vec4(0.5); return textureLod(t, p, 0.0); }",
@@ -174,7 +176,8 @@ def test_lookups_in_selections_give_the_executors_bits():
      "o = f(l[1]) * l[0].k;", "a sampler reached through a pointer to part of a struct not compiled"),
 ])
 def test_fallback_reasons(declarations, body, reason):
-    source = (f"#version 330 core\nin vec2 uv;\n{declarations}\nout vec4 o;\n"
+    version = "400" if "textureQueryLod" in body else "330"
+    source = (f"#version {version} core\nin vec2 uv;\n{declarations}\nout vec4 o;\n"
               f"void main() {{ o = vec4(0.0); {body} }}\n")
     shader = compile_shader(source, "fragment")
     assert shader.engine == "numpy"
