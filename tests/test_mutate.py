@@ -80,3 +80,11 @@ def test_a_mutants_tests_cache_shader_kernels_in_its_copy_of_the_tree(tmp_path, 
         "    assert Path(os.environ['PIPELINE_KERNEL_CACHE']).is_relative_to(Path.cwd())\n")
     code, _ = _tool().pytest_run(tmp_path, ["test_where.py"], 120)
     assert code == 0
+
+
+def test_an_area_with_bounds_checks_runs_its_tests_with_numbas(tmp_path, monkeypatch):
+    monkeypatch.delenv("NUMBA_BOUNDSCHECK", raising=False)
+    (tmp_path / "test_checks.py").write_text("import os\n\n\ndef test_checks():\n"
+                                              "    assert os.environ.get('NUMBA_BOUNDSCHECK') == '1'\n")
+    assert _tool().pytest_run(tmp_path, ["test_checks.py"], 120, boundscheck=True)[0] == 0
+    assert _tool().pytest_run(tmp_path, ["test_checks.py"], 120)[0] == 1
