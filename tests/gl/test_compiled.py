@@ -181,6 +181,31 @@ def test_colour_conversion_and_writes_are_the_numpy_ones_bit_for_bit(rng):
         assert np.array_equal(color_a, color_b), state
 
 
+def test_the_depth_test_is_the_numpy_one_bit_for_bit(rng):
+    """Fragments many to a pixel, depths in and out of the depth range (NaN, signed zeros), every function,
+    writes on and off: which pass and the depth buffer after, fragment by fragment against the NumPy stage's."""
+    from pipeline.gl.compiled import per_fragment as compiled_stage
+    from pipeline.gl.stages import per_fragment as numpy_stage
+    from pipeline.gl.state import DEPTH_FUNCS
+
+    n = 3000
+    z = rng.choice(np.array([np.nan, -0.0, 0.0, 0.25, 0.5, 1.0, 1.5, -0.5], np.float32), n)
+    z[: n // 2] = rng.uniform(-0.2, 1.2, n // 2).astype(np.float32)
+    x, y = rng.integers(0, 16, n).astype(np.int32), rng.integers(0, 8, n).astype(np.int32)
+    for func in DEPTH_FUNCS:
+        for write in (True, False):
+            for depth_range in ((0.0, 1.0), (0.75, 0.25)):
+                state = RenderState(depth_test=func, depth_write=write, depth_range=depth_range)
+                start = rng.uniform(0, 1, (8, 16)).astype(np.float32)
+                results = []
+                for module in (numpy_stage, compiled_stage):
+                    fb = Framebuffer(16, 8)
+                    fb.depth[:] = start
+                    results.append((module.depth_test(fb, x, y, z, state), fb.depth.view(np.uint32).copy()))
+                (passed_a, depth_a), (passed_b, depth_b) = results
+                assert np.array_equal(passed_a, passed_b) and np.array_equal(depth_a, depth_b), (func, write)
+
+
 def test_the_viewport_transform_is_the_numpy_one_bit_for_bit(rng):
     """Vertices from the vertex shader (one rounding) and vertices the clipper made (two), any viewport."""
     from pipeline.gl.compiled import viewport as compiled_stage
