@@ -432,3 +432,48 @@ def test_the_primitive_report_of_a_draw_with_a_geometry_shader_is_of_the_primiti
     with pytest.raises(InputError, match=r"^primitive 12 is not in this draw: the geometry shader emitted "
                                          r"primitives 0 to 11$"):
         primitive(trace, 12)
+
+
+WHO_EMITTED = """#version 400 core
+layout(triangles, invocations = 2) in;
+layout(points, max_vertices = 3) out;
+in vec3 vColor[];
+out vec3 gColor;
+flat out int gFrom;
+flat out int gInvocation;
+void main() {
+    for (int k = 0; k < (gl_PrimitiveIDIn + 2 * gl_InvocationID) % 4; k++) {   // 0 to 3 vertices each
+        gl_Position = gl_in[k].gl_Position; gColor = vColor[k];
+        gFrom = gl_PrimitiveIDIn; gInvocation = gl_InvocationID; gl_PrimitiveID = gl_PrimitiveIDIn;
+        EmitVertex();
+    }
+}
+"""
+
+
+def test_the_trace_says_which_primitive_and_invocation_emitted_each_vertex_as_llvmpipe(rng):
+    """trace.emitted.primitive and .invocation, row by row, against what llvmpipe's transform feedback says the
+    shader itself saw (gl_PrimitiveIDIn, gl_InvocationID) when it emitted the vertex; invocations emit 0 to 3."""
+    program, attributes = Program(VERTEX, WHO_EMITTED, FRAGMENT), _attributes(rng, 12)
+    theirs = run_geometry_stage(program.vertex, program.geometry, attributes, {}, "triangles")
+    emitted = draw(Framebuffer(*SIZE), program, attributes, mode="triangles", trace=True).emitted
+    assert np.array_equal(emitted.primitive, theirs["gFrom"].reshape(-1))
+    assert np.array_equal(emitted.invocation, theirs["gInvocation"].reshape(-1))
+    assert emitted.emitted.tolist() == [[p % 4, (p + 2) % 4] for p in range(4)]
+
+
+@pytest.mark.parametrize(("given", "mode", "output"), [("triangles", "triangles", "line_strip"), ("points", "points", "points"),
+                                                       ("lines", "lines", "triangle_strip")])
+def test_a_traced_draw_on_the_compiled_engine_keeps_the_numpy_engines_records(rng, given, mode, output):
+    """The compiled twins of the traced chain after a geometry shader (its vertices mapped to the window as
+    llvmpipe's draw_pt_post_vs.c maps them): the window positions and the picture of the NumPy stages, bit for bit."""
+    program, attributes = _program(given, output), _attributes(rng)
+    state = RenderState(program_point_size=True, cull="none")
+    frames = []
+    for engine in ("numpy", "compiled"):
+        fb = Framebuffer(*SIZE)
+        trace = draw(fb, program, attributes, mode=mode, state=state, trace=True, engine=engine)
+        frames.append((trace.window.pos_window.view(np.uint32), fb.color.copy(), fb.depth.view(np.uint32).copy()))
+    for ours, twin in zip(*frames):
+        assert np.array_equal(ours, twin)
+    assert frames[0][1].any()
