@@ -55,7 +55,7 @@ from pipeline.gl.stages.geometry_shader import (
     geometry_primitives,
     shade_geometry,
 )
-from pipeline.gl.stages.interpolate import Column, interpolate, setup_order, value_layout, with_planes
+from pipeline.gl.stages.interpolate import Column, interpolate, value_layout, with_planes
 from pipeline.gl.stages.layers import by_layer
 from pipeline.gl.stages.multisample import (
     ROW_REACH,
@@ -812,6 +812,7 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
     fixed = tris.pos_fixed
     layout, perspective, vary, inv_w, window, offset, func, lo_z, hi_z, factors, equations, mask, col_bounds = \
         _band_inputs(state, tris, interpolation, bounds)
+    first = state.provoking_vertex == "first"           # setup's vertex order (interpolate.setup_order)
     with out.timed("bin"):
         edges = fused.bands(y0b, y1b, x1b - x0b, CHUNK_FRAGMENTS)
         start, order = fused.bin_triangles(fixed, window, edges)
@@ -834,7 +835,7 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
         while position < len(mine):
             with out.timed("rasterise + interpolate"):
                 position, n, count = kernel(
-                    mine, position, fixed, window, inv_w, vary, perspective, depth, offset, tris.front_facing,
+                    mine, position, fixed, window, inv_w, vary, perspective, first, depth, offset, tris.front_facing,
                     tris.primitive_id, col_bounds, y0, y1, early, state.depth_write, lo_z, hi_z, flat_depth, width,
                     ox, oy, *scratch)
                 covered += count
@@ -879,6 +880,7 @@ def _draw_sample_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tu
     fixed = tris.pos_fixed
     layout, perspective, vary, inv_w, window, offset, func, lo_z, hi_z, factors, equations, mask, col_bounds = \
         _band_inputs(state, tris, interpolation, bounds)
+    first = state.provoking_vertex == "first"           # setup's vertex order (interpolate.setup_order)
     with out.timed("bin"):
         edges = fused.bands(y0b, y1b, x1b - x0b, CHUNK_FRAGMENTS)
         start, order = fused.bin_triangles(bands_ms.reach_grid(fixed) if multisample else fixed, window, edges)
@@ -912,12 +914,12 @@ def _draw_sample_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tu
             with out.timed("rasterise + interpolate"):
                 if multisample:
                     position, n, count = bands_ms.band_sample_fragments(
-                        mine, position, fixed, window, inv_w, vary, perspective, centroid, depth, offset,
+                        mine, position, fixed, window, inv_w, vary, perspective, first, centroid, depth, offset,
                         tris.front_facing, tris.primitive_id, col_bounds, y0, y1, early, state.depth_write, lo_z,
                         hi_z, samples, flat_depth, width, ox, oy, *scratch)
                 else:
                     position, n, count = fused.band_fragments(
-                        mine, position, fixed, window, inv_w, vary, perspective, depth, offset, tris.front_facing,
+                        mine, position, fixed, window, inv_w, vary, perspective, first, depth, offset, tris.front_facing,
                         tris.primitive_id, col_bounds, y0, y1, -1, False, lo_z, hi_z, flat_depth, width, ox, oy,
                         *scratch)
                 covered += count
@@ -950,7 +952,6 @@ class _BandInputs(NamedTuple):
 
     layout: list[Column]            # the varyings' columns (interpolate.value_layout)
     perspective: np.ndarray         # (V,) bool: each column is perspective-correct
-    # Each triangle's vertices in setup's order (interpolate.setup_order), which the kernels' planes take:
     vary: np.ndarray                # (T, 3, V) float32 the varyings' components, as vertex_values takes them
     inv_w: np.ndarray               # (T, 3) float32
     window: np.ndarray              # (T, 3, 3) float32 window positions
@@ -986,12 +987,9 @@ def _band_inputs(state: RenderState, tris: r.WindowPrimitives, interpolation: Ma
                        if b else [0] * 4, np.int64)
     equations = np.array([fused.BLEND_EQUATION_CODES[b.equation_rgb], fused.BLEND_EQUATION_CODES[b.equation_alpha]]
                          if b else [0, 0], np.int64)
-    order = setup_order(tris, state.provoking_vertex).T
-    return _BandInputs(layout, perspective, np.take_along_axis(vary, order[:, :, None], 1),
-                       np.take_along_axis(tris.inv_w.astype(np.float32, copy=False), order, 1),
-                       np.take_along_axis(tris.pos_window.astype(np.float32, copy=False), order[:, :, None], 1),
-                       offset, func, lo_z, hi_z, factors, equations, np.array(state.color_mask, np.bool_),
-                       np.array([bounds[0], bounds[2]], np.int64))
+    return _BandInputs(layout, perspective, vary, np.ascontiguousarray(tris.inv_w, np.float32),
+                       np.ascontiguousarray(tris.pos_window, np.float32), offset, func, lo_z, hi_z, factors, equations,
+                       np.array(state.color_mask, np.bool_), np.array([bounds[0], bounds[2]], np.int64))
 
 
 def _band_buffers(edges: np.ndarray, bounds: tuple[int, int, int, int], columns: int,

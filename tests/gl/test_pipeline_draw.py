@@ -116,7 +116,7 @@ def test_window_z_is_interpolated_when_read_and_only_then(monkeypatch, rng, read
     if compiled.available():                  # the compiled engine's draws fused by bands: its kernel's need_z
         from pipeline.gl.compiled import bands
         fragments = bands.band_fragments
-        monkeypatch.setattr(bands, "band_fragments", lambda *a: made.append(a[7]) or fragments(*a))
+        monkeypatch.setattr(bands, "band_fragments", lambda *a: made.append(a[8]) or fragments(*a))
     z = "gl_FragCoord.z" if reads_z else "0.5"
     program = Program(COLOR_VS, f"in vec4 v_col;\nout vec4 c;\nvoid main() {{ c = vec4(v_col.rg, {z}, 1.0); }}")
     attributes = layers(rng, 12)

@@ -88,13 +88,14 @@ def bin_triangles(fixed: np.ndarray, window: np.ndarray, edges: np.ndarray) -> t
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _setup(fixed, t, col_bounds, e):  # pragma: no cover - compiled
     """Triangle t's edge functions into e (9,) int64 as (dx, dy, c) per edge, as raster.edges makes them, and
-    its columns' range inside col_bounds = (x0, x1): (its snapped area is not zero, first column, last column)."""
+    its columns' range inside col_bounds = (x0, x1): (its snapped area is not zero, it is wound
+    counter-clockwise, first column, last column)."""
     x0, y0 = fixed[t, 0, 0], fixed[t, 0, 1]
     x1, y1 = fixed[t, 1, 0], fixed[t, 1, 1]
     x2, y2 = fixed[t, 2, 0], fixed[t, 2, 1]
     area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
     if area == 0:
-        return False, 0, -1
+        return False, False, 0, -1
     if area > 0:                                  # wound clockwise (y up): vertices 1 and 2 swapped
         x1, x2 = x2, x1
         y1, y2 = y2, y1
@@ -109,7 +110,7 @@ def _setup(fixed, t, col_bounds, e):  # pragma: no cover - compiled
         e[3 * k + 2] = dy * xk - dx * yk + (1 if dy < 0 or (dy == 0 and dx > 0) else 0)   # the tie rule
     col_lo = max(-((-min(x0, x1, x2)) // ONE), col_bounds[0])
     col_hi = min(max(x0, x1, x2) // ONE, col_bounds[1] - 1)
-    return True, col_lo, col_hi
+    return True, area > 0, col_lo, col_hi
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -132,13 +133,20 @@ def _span(e, y, col_lo, col_hi):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _planes(window, inv_w, vary, perspective, t, coef, pixel_offset):  # pragma: no cover - compiled
+def _planes(window, inv_w, vary, perspective, t, ccw, first, coef, pixel_offset):  # pragma: no cover - compiled
     """Triangle t's planes into coef (3, P) float64, as interpolate.triangle_planes sets them up in float32 (from
     ``pixel_offset``, float32): z, 1/w, then the varyings vary[t] (3, V) (times 1/w where perspective), the
-    vertices given in setup's order (interpolate.setup_order)."""
-    x0, y0 = window[t, 0, 0], window[t, 0, 1]
-    x1, y1 = window[t, 1, 0], window[t, 1, 1]
-    x2, y2 = window[t, 2, 0], window[t, 2, 1]
+    vertices in setup's order (interpolate.setup_order: one wound counter-clockwise turned over, as (v1, v0, v2),
+    or under the ``first`` provoking-vertex convention as (v0, v2, v1))."""
+    o0, o1, o2 = 0, 1, 2
+    if ccw:
+        if first:
+            o1, o2 = 2, 1
+        else:
+            o0, o1 = 1, 0
+    x0, y0 = window[t, o0, 0], window[t, o0, 1]
+    x1, y1 = window[t, o1, 0], window[t, o1, 1]
+    x2, y2 = window[t, o2, 0], window[t, o2, 1]
     dx01, dy01 = x0 - x1, y0 - y1
     dx20, dy20 = x2 - x0, y2 - y0
     ooa = np.float32(1) / (dx01 * dy20 - dy01 * dx20)
@@ -146,13 +154,13 @@ def _planes(window, inv_w, vary, perspective, t, coef, pixel_offset):  # pragma:
     xh, yh = x0 - pixel_offset, y0 - pixel_offset
     for p in range(coef.shape[1]):
         if p == 0:
-            v0, v1, v2 = window[t, 0, 2], window[t, 1, 2], window[t, 2, 2]
+            v0, v1, v2 = window[t, o0, 2], window[t, o1, 2], window[t, o2, 2]
         elif p == 1:
-            v0, v1, v2 = inv_w[t, 0], inv_w[t, 1], inv_w[t, 2]
+            v0, v1, v2 = inv_w[t, o0], inv_w[t, o1], inv_w[t, o2]
         else:
-            v0, v1, v2 = vary[t, 0, p - 2], vary[t, 1, p - 2], vary[t, 2, p - 2]
+            v0, v1, v2 = vary[t, o0, p - 2], vary[t, o1, p - 2], vary[t, o2, p - 2]
             if perspective[p - 2]:
-                v0, v1, v2 = v0 * inv_w[t, 0], v1 * inv_w[t, 1], v2 * inv_w[t, 2]
+                v0, v1, v2 = v0 * inv_w[t, o0], v1 * inv_w[t, o1], v2 * inv_w[t, o2]
         da01, da20 = v0 - v1, v2 - v0
         c1 = da01 * dy20 - da20 * dy01
         c2 = da20 * dx01 - da01 * dx20
@@ -162,7 +170,7 @@ def _planes(window, inv_w, vary, perspective, t, coef, pixel_offset):  # pragma:
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def band_fragments(order, position, fixed, window, inv_w, vary, perspective, need_z, offset, front_facing,
+def band_fragments(order, position, fixed, window, inv_w, vary, perspective, first, need_z, offset, front_facing,
                    primitive_id, col_bounds, y0, y1, func, write, lo_z, hi_z, depth, width, ox, oy,
                    spans, e, coef, x_out, y_out, t_out, z_out, oow_out, table, ff_out,
                    pid_out):  # pragma: no cover - compiled
@@ -170,8 +178,8 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, nee
     the next triangle's would not fit: returns (where to resume, fragments made, fragments covered).
 
     window (T, 3, 3) float32 are the window positions, inv_w (T, 3) 1/w and vary (T, 3, V) the varyings'
-    components, perspective (V,) marking those times w (interpolate.vertex_values, set up by _planes);
-    need_z: interpolate z (plus offset[t], polygon offset, where offset is not empty); func >= 0 (a code of
+    components, perspective (V,) marking those times w (interpolate.vertex_values, set up by _planes in setup's
+    vertex order, ``first``: under the first provoking-vertex convention); need_z: interpolate z (plus offset[t], polygon offset, where offset is not empty); func >= 0 (a code of
     per_fragment._passes): the early depth test against depth (H * W,) float32, the framebuffer's from
     window pixel (ox, oy), writing the passing fragments' depth there if ``write``; only those are made.
     spans (rows, 2), e (9,) and coef (3, P) float64 are scratch. Each plane is evaluated as
@@ -185,7 +193,7 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, nee
     i = position
     while i < order.shape[0]:
         t = order[i]
-        ok, col_lo, col_hi = _setup(fixed, t, col_bounds, e)
+        ok, ccw, col_lo, col_hi = _setup(fixed, t, col_bounds, e)
         count = 0
         first_row, last_row = _row_range(fixed, window, t, y0, y1)
         if ok:
@@ -200,7 +208,7 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, nee
         if count == 0:
             continue
         covered += count
-        _planes(window, inv_w, vary, perspective, t, coef, np.float32(0.5))
+        _planes(window, inv_w, vary, perspective, t, ccw, first, coef, np.float32(0.5))
         z_off = offset[t] if has_offset else np.float32(0)
         f_t = front_facing[t]
         q_t = primitive_id[t]
@@ -261,7 +269,7 @@ def _pair(spans, y0, first_row, last_row, j):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def band_quads(order, position, fixed, window, inv_w, vary, perspective, need_z, offset, front_facing,
+def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, need_z, offset, front_facing,
                primitive_id, col_bounds, y0, y1, func, write, lo_z, hi_z, depth, width, ox, oy,
                spans, e, coef, x_out, y_out, t_out, z_out, oow_out, table, ff_out, pid_out,
                helper_out):  # pragma: no cover - compiled
@@ -279,7 +287,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, need_z,
     i = position
     while i < order.shape[0]:
         t = order[i]
-        ok, col_lo, col_hi = _setup(fixed, t, col_bounds, e)
+        ok, ccw, col_lo, col_hi = _setup(fixed, t, col_bounds, e)
         count = 0
         lanes = 0
         first_row, last_row = _row_range(fixed, window, t, y0, y1)
@@ -299,7 +307,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, need_z,
         if count == 0:
             continue
         covered += count
-        _planes(window, inv_w, vary, perspective, t, coef, np.float32(0.5))
+        _planes(window, inv_w, vary, perspective, t, ccw, first, coef, np.float32(0.5))
         z_off = offset[t] if has_offset else np.float32(0)
         f_t = front_facing[t]
         q_t = primitive_id[t]

@@ -50,7 +50,7 @@ def reach_grid(fixed: np.ndarray) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspective, centroid, need_z, offset,
+def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspective, first, centroid, need_z, offset,
                           front_facing, primitive_id, col_bounds, y0, y1, func, write, lo_z, hi_z, state_mask,
                           depth, width, ox, oy, spans, e, grid, coef, x_out, y_out, t_out, z_out, oow_out, table,
                           ff_out, pid_out, cover_out, passed_out, sample_z_out):  # pragma: no cover - compiled
@@ -87,7 +87,7 @@ def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspecti
         t = order[i]
         count = 0
         first_row, last_row = y1, y0 - 1
-        ok, finite = False, True
+        ok, ccw, finite = False, False, True
         for v in range(3):
             for a in range(2):
                 if not np.isfinite(window[t, v, a]):
@@ -97,7 +97,7 @@ def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspecti
                 for v in range(3):
                     grid[0, v, 0] = fixed[t, v, 0] + SHIFT[s, 0]
                     grid[0, v, 1] = fixed[t, v, 1] + SHIFT[s, 1]
-                ok, lo, hi = _setup(grid, 0, col_bounds, e[s])
+                ok, ccw, lo, hi = _setup(grid, 0, col_bounds, e[s])
                 col_lo[s], col_hi[s] = lo, hi
                 ymin = min(grid[0, 0, 1], grid[0, 1, 1], grid[0, 2, 1])
                 ymax = max(grid[0, 0, 1], grid[0, 1, 1], grid[0, 2, 1])
@@ -127,7 +127,7 @@ def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspecti
         i += 1
         if count == 0:
             continue
-        _planes(window, inv_w, vary, perspective, t, coef, np.float32(0))   # from the pixel corner
+        _planes(window, inv_w, vary, perspective, t, ccw, first, coef, np.float32(0))   # from the pixel corner
         z_off = offset[t] if has_offset else np.float32(0)
         f_t = front_facing[t]
         q_t = primitive_id[t]
