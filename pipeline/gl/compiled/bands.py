@@ -179,9 +179,10 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, fir
 
     window (T, 3, 3) float32 are the window positions, inv_w (T, 3) 1/w and vary (T, 3, V) the varyings'
     components, perspective (V,) marking those times w (interpolate.vertex_values, set up by _planes in setup's
-    vertex order, ``first``: under the first provoking-vertex convention); need_z: interpolate z (plus offset[t], polygon offset, where offset is not empty); func >= 0 (a code of
-    per_fragment._passes): the early depth test against depth (H * W,) float32, the framebuffer's from
-    window pixel (ox, oy), writing the passing fragments' depth there if ``write``; only those are made.
+    vertex order, ``first``: under the first provoking-vertex convention); need_z: interpolate z (plus
+    offset[t], polygon offset, where offset is not empty); func >= 0 (a code of per_fragment._passes): the
+    early depth test against depth (H * W,) float32, the framebuffer's from window pixel (ox, oy), writing the
+    passing fragments' depth there if ``write``; only those are made.
     spans (rows, 2), e (9,) and coef (3, P) float64 are scratch. Each plane is evaluated as
     interpolate.evaluate does it, fma(dady, Y, fma(dadx, X, a0)), each fma the float64 product (exact) and sum
     rounded once to float32; perspective-correct varyings times w = 1 / (1/w), in float32.
