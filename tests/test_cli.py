@@ -158,6 +158,28 @@ def test_info_says_how_many_threads_a_draw_works_in_and_why(capsys, monkeypatch)
     monkeypatch.setenv("PIPELINE_THREADS", "many")
     assert main(["info"]) == 2
     assert "PIPELINE_THREADS must be a whole number of threads, 1 or more, got 'many'" in capsys.readouterr().err
+    monkeypatch.setenv("PIPELINE_THREADS", "1")                   # the least there is: every task on the caller
+    assert main(["info"]) == 0
+    assert "threads: 1 (PIPELINE_THREADS=1)" in capsys.readouterr().out
+
+
+def test_info_on_a_system_that_keeps_no_cpu_affinity_counts_every_core(capsys, monkeypatch):
+    monkeypatch.delenv("PIPELINE_THREADS", raising=False)
+    monkeypatch.delattr(os, "sched_getaffinity", raising=False)          # as on macOS and Windows
+    assert main(["info"]) == 0
+    assert f"threads: {os.cpu_count()} (the cores this process may use)" in capsys.readouterr().out
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
+                    reason="needs a process that may run on two cores or more")
+def test_info_of_a_process_pinned_to_one_core_says_one_thread(tmp_path):
+    """The count follows the CPU affinity the process was started with (taskset, a container's cpuset), not the
+    machine's cores."""
+    env = {k: v for k, v in os.environ.items() if k != "PIPELINE_THREADS"}
+    proc = subprocess.run([sys.executable, "-m", "pipeline", "info"], cwd=tmp_path, env=env, capture_output=True,
+                          text=True, preexec_fn=lambda: os.sched_setaffinity(0, {min(os.sched_getaffinity(0))}))
+    assert proc.returncode == 0, proc.stderr
+    assert "threads: 1 (the cores this process may use)" in proc.stdout, proc.stdout
 
 
 def test_render_on_either_engine_writes_the_same_image(tmp_path):

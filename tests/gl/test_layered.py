@@ -185,6 +185,31 @@ def test_a_draw_that_writes_no_gl_layer_draws_into_layer_0(geometry, rng):
 
 
 @both_engines
+@pytest.mark.parametrize("layer", [2, 3])
+def test_a_draw_whose_primitives_all_name_one_layer_draws_only_into_that_layer(layer, rng):
+    color, depth = layered_textures(rng)
+    call = DrawCall(Program(VERTEX, ROUTE, FRAGMENT), triangles(rng, 10, [layer] * 10),
+                    state=RenderState(cull="none", depth_test="less"))
+    ref_color, ref_depth, before, _ = both(rng, color, depth, [call], clear=(None, None))
+    assert_layers_equal(color.raw[0], ref_color, "colour")
+    assert_layers_equal(depth.raw[0], ref_depth, "depth")
+    others = [k for k in range(4) if k != layer]
+    assert not np.array_equal(color.raw[0][layer], before[0][layer])
+    assert np.array_equal(color.raw[0][others], before[0][others]) and np.array_equal(depth.raw[0][others], before[1][others])
+
+
+def test_a_layered_draw_whose_geometry_shader_emits_nothing_changes_no_layer(rng):
+    color, depth = layered_textures(rng)
+    silent = ROUTE.replace("for (int i = 0; i < 3; i++)", "for (int i = 0; i < 0; i++)")
+    data = triangles(rng, 5, [1, 2, 3, 1, 2])
+    fb = Framebuffer(12, 10, color=LayeredImage(color), depth=LayeredImage(depth))
+    before = (color.raw[0].copy(), depth.raw[0].copy())
+    trace = pl.draw(fb, Program(VERTEX, silent, FRAGMENT), data, state=RenderState(cull="none"), trace=True)
+    assert np.array_equal(color.raw[0], before[0]) and np.array_equal(depth.raw[0], before[1])
+    assert sorted(trace.layers) == [0] and trace.counts["fragments"] == 0     # no primitives: layer 0's record
+
+
+@both_engines
 def test_a_layered_depth_stencil_texture_is_stencil_and_depth_tested_per_layer(rng):
     color, _ = layered_textures(rng)
     # depth24_stencil8 texels: depth << 8 | stencil (GL_UNSIGNED_INT_24_8), each layer's own values.
@@ -256,6 +281,9 @@ def test_the_records_name_each_primitives_layer_and_a_layers_pixel_history(rng):
     assert trace.emitted_primitives.layer.tolist() == [0, 2, 2, 9, 0, 2, 1, 2]
     assert sorted(trace.layers) == [0, 1, 2, 3]                   # 9 clamped to the last layer
     assert trace.layers[2].emitted_primitives.primitive_id.tolist() == [1, 2, 5, 7]
+    # Each layer's record keeps its primitives' gl_Layer as written (9 too, drawn into layer 3).
+    assert {k: t.emitted_primitives.layer.tolist() for k, t in trace.layers.items()} == \
+        {0: [0, 0], 1: [1], 2: [2, 2, 2, 2], 3: [9]}
     assert trace.counts["fragments"] == sum(t.counts["fragments"] for t in trace.layers.values())
     covered = np.argwhere(trace.layers[2].depth_passed[0])
     assert len(covered)
