@@ -320,7 +320,7 @@ def test_gl_completeness_rules_for_layered_attachments(rng):
     with pytest.raises(InputError, match="multisampled"):
         Framebuffer(12, 10, color=LayeredImage(color), depth=LayeredImage(depth), samples=4)
     fb = Framebuffer(12, 10, color=LayeredImage(color), depth=LayeredImage(depth))
-    assert len(fb.layers) == 4 and fb.color is fb.layers[0].color and "4 layers" in repr(fb)
+    assert len(fb.layers) == 4 and fb.color is fb.layers[0].color and repr(fb).endswith("texture images at 0, depth, 4 layers)")
     assert Framebuffer(4, 4).layers == ()
 
 

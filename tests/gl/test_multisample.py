@@ -272,6 +272,25 @@ def test_resolves_of_part_of_the_framebuffer_match_llvmpipe(rects, programs, rng
     assert np.array_equal(out.color, theirs)
 
 
+@pytest.mark.parametrize("fmt", ["rgba16f", "rgba32f"])
+def test_a_resolve_of_a_float_colour_buffer_into_an_rgba8_one_is_the_mean_of_the_samples_on_either_engine(
+        fmt, programs, monkeypatch):
+    # The compiled resolve reads 8-bit samples: a float source into an 8-bit destination stays on the NumPy one.
+    results = []
+    for engine in ("numpy", "compiled"):
+        monkeypatch.setenv("PIPELINE_ENGINE", engine)
+        fb = Framebuffer(W, H, color=(fmt,), samples=4)
+        fb.clear(CLEAR, 0.75)
+        DrawCall(programs["plain"], layers(np.random.default_rng(3)), state=RenderState(cull="none")).run(fb)
+        out = Framebuffer(W, H)
+        out.clear((0.0, 0.0, 0.0, 0.0))
+        pl.blit(fb, out)
+        results.append(out.color.copy())
+    mean = to_unorm8(fb.color.astype(np.float64).mean(axis=2))    # by hand: to within the rounding of the sum
+    assert np.array_equal(results[0], results[1])
+    assert np.abs(results[1].astype(int) - mean).max() <= 1 and len(np.unique(results[1])) > 20
+
+
 def test_sample_state_is_checked_when_made():
     with pytest.raises(InputError, match="sample_mask"):
         RenderState(sample_mask=-1)
