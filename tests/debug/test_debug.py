@@ -77,6 +77,24 @@ def test_primitive_report_says_clipped_and_culled():
     assert crossing.planes == ["x < -w"] and inside.planes == [] and "x < -w" in str(crossing)
 
 
+def test_a_vertex_on_a_plane_of_the_view_volume_is_inside_it():
+    # GL's view volume is -w <= x, y, z <= w: vertices on all six planes, none of them outside.
+    pos = np.array([[-1, 1, -1, 1], [1, -1, 1, 1], [0, 0, 0, 1], [-2, 2, -2, 2], [2, -2, 2, 2], [0, 0, 0, 2]],
+                   np.float32)
+    trace = pl.draw(pl.Framebuffer(16, 16), pl.Program(VS, FS), {"pos": pos, "col": np.ones((6, 4), np.float32)},
+                    state=pl.RenderState(cull="none"), trace=True)
+    assert primitive(trace, 0).planes == [] and primitive(trace, 1).planes == []
+
+
+def test_primitive_report_of_an_instanced_draw_names_its_instance_and_gl_primitive_id():
+    # GL counts gl_PrimitiveID from 0 in each instance; the report's number counts on through the draw.
+    trace = pl.draw(pl.Framebuffer(16, 16), pl.Program(VS, FS), {"pos": POS, "col": COL}, instances=3,
+                    state=pl.RenderState(cull="none"), trace=True)
+    reports = [primitive(trace, k) for k in range(6)]
+    assert [(r.instance, r.gl_primitive_id) for r in reports] == [(i, p) for i in range(3) for p in range(2)]
+    assert all(r.vertex_ids == [3 * (k % 2), 3 * (k % 2) + 1, 3 * (k % 2) + 2] for k, r in enumerate(reports))
+
+
 def test_indexed_draw_names_each_primitives_vertices_from_the_index_array(rng):
     """An indexed draw with shuffled indices and unused vertices: primitive k is indices[3k:3k+3], its clip rows
     are those vertices' gl_Position, and vertex i is used by exactly the triangles whose indices hold i."""
