@@ -299,7 +299,8 @@ def test_the_records_name_each_primitives_layer_and_a_layers_pixel_history(rng):
 def test_gl_completeness_rules_for_layered_attachments(rng):
     color, depth = layered_textures(rng)
     flat = Texture(np.zeros((10, 12, 4), np.uint8))
-    with pytest.raises(InputError, match="depth .* not layered.*GL_FRAMEBUFFER_INCOMPLETE_LAYER_TARGETS"):
+    with pytest.raises(InputError, match=r"depth .* not layered.*GL_FRAMEBUFFER_INCOMPLETE_LAYER_TARGETS \(every "
+                                         r"attachment is a whole array texture, cube map or 3D texture, or none is\)"):
         Framebuffer(12, 10, color=LayeredImage(color))                        # a depth renderbuffer beside it
     with pytest.raises(InputError, match=r"color\[1\] .* not layered.*INCOMPLETE_LAYER_TARGETS"):
         Framebuffer(12, 10, color=(LayeredImage(color), TextureImage(color, 0, 1)), depth=LayeredImage(depth))
@@ -317,7 +318,7 @@ def test_gl_completeness_rules_for_layered_attachments(rng):
         LayeredImage("texture")
     with pytest.raises(InputError, match="depth takes a depth texture"):
         Framebuffer(12, 10, color=LayeredImage(color), depth=LayeredImage(color))
-    with pytest.raises(InputError, match="multisampled"):
+    with pytest.raises(InputError, match="multisampled framebuffer takes no texture images \\(GL 3.3's are single"):
         Framebuffer(12, 10, color=LayeredImage(color), depth=LayeredImage(depth), samples=4)
     fb = Framebuffer(12, 10, color=LayeredImage(color), depth=LayeredImage(depth))
     assert len(fb.layers) == 4 and fb.color is fb.layers[0].color and repr(fb).endswith("texture images at 0, depth, 4 layers)")
