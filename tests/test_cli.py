@@ -172,14 +172,16 @@ def test_info_on_a_system_that_keeps_no_cpu_affinity_counts_every_core(capsys, m
 
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
                     reason="needs a process that may run on two cores or more")
-def test_info_of_a_process_pinned_to_one_core_says_one_thread(tmp_path):
-    """The count follows the CPU affinity the process was started with (taskset, a container's cpuset), not the
-    machine's cores."""
-    env = {k: v for k, v in os.environ.items() if k != "PIPELINE_THREADS"}
-    proc = subprocess.run([sys.executable, "-m", "pipeline", "info"], cwd=tmp_path, env=env, capture_output=True,
-                          text=True, preexec_fn=lambda: os.sched_setaffinity(0, {min(os.sched_getaffinity(0))}))
-    assert proc.returncode == 0, proc.stderr
-    assert "threads: 1 (the cores this process may use)" in proc.stdout, proc.stdout
+def test_info_of_a_process_pinned_to_one_core_says_one_thread(capsys, monkeypatch):
+    """The count follows the CPU affinity (taskset, a container's cpuset), not the machine's cores."""
+    monkeypatch.delenv("PIPELINE_THREADS", raising=False)
+    allowed = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {min(allowed)})
+    try:
+        assert main(["info"]) == 0
+    finally:
+        os.sched_setaffinity(0, allowed)
+    assert "threads: 1 (the cores this process may use)" in capsys.readouterr().out
 
 
 def test_render_on_either_engine_writes_the_same_image(tmp_path):
