@@ -467,6 +467,34 @@ def test_a_triangle_in_quads_shades_each_quad_once_however_it_is_cut(first_row, 
     assert np.array_equal(results[1][0], ref.color)
 
 
+def test_many_small_triangles_in_quads_fill_the_band_buffers_and_flush_them_on_either_engine(rng, monkeypatch):
+    """Hundreds of triangles of a few quads each in every band, buffers at their least (CHUNK_FRAGMENTS small):
+    the band kernel hands its lanes over each time the next triangle's would not fit, so none is lost; the same
+    bits and counts as the NumPy stages, and llvmpipe's picture."""
+    from pipeline.reference.draw import reference_draw
+
+    program = Program("in vec4 pos;\nout float u;\nvoid main() { gl_Position = pos; u = pos.x * 2.0 + pos.y; }",
+                      "in float u;\nout vec4 c;\nvoid main() { c = vec4(fwidth(u) * 4.0, u * 0.25 + 0.5, 0.0, 1.0); }")
+    n = 1000
+    centre = rng.uniform(-1, 1, (n, 1, 2))
+    xy = (centre + rng.uniform(-0.15, 0.15, (n, 3, 2))).reshape(-1, 2)
+    pos = np.concatenate([xy, np.zeros((3 * n, 1)), np.ones((3 * n, 1))], axis=1).astype(np.float32)
+    state = RenderState(depth_test=None, cull="none")
+    results = []
+    for engine_name in ("numpy", "compiled"):
+        if engine_name == "compiled":                # the NumPy stages' chunks that small would take minutes
+            monkeypatch.setattr(pipeline.gl.draw, "CHUNK_FRAGMENTS", 50)
+        fb = Framebuffer(32, 32)
+        fb.clear((0.1, 0.2, 0.3, 0.4))
+        out = draw(fb, program, {"pos": pos}, state=state, engine=engine_name)
+        assert out.chain.bands == (engine_name == "compiled")
+        results.append((fb.color.copy(), dict(out.counts)))
+    assert results[0][1] == results[1][1] and results[1][1]["shaded_fragments"] > 32 * 32
+    assert np.array_equal(results[0][0], results[1][0])
+    ref = reference_draw((32, 32), program, {"pos": pos}, state=state, clear_color=(0.1, 0.2, 0.3, 0.4))
+    assert np.array_equal(results[1][0], ref.color)
+
+
 FRAG_DEPTH = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }",
                      "uniform float z;\nout vec4 c;\nvoid main() { c = vec4(1.0); gl_FragDepth = z; }")
 WHITE = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }", "out vec4 c;\nvoid main() { c = vec4(1.0); }")
