@@ -287,7 +287,7 @@ def test_many_triangles_crossing_the_planes_merge_back_in_draw_order(rng):
                   "d": rng.uniform(-0.2, 1, (n, 2)).astype(np.float32)}
     for state in (RenderState(cull="none", clip_distances=(1,)),
                   RenderState(cull="back", provoking_vertex="first", viewport=(-3, 2, 39, 19), depth_range=(0.9, 0.2))):
-        fb, trace = _framebuffer(attributes, "triangles", state, {}, "numpy", trace=True)
+        fb, trace = _framebuffer(attributes, "triangles", state, INSTANCED, "numpy", trace=True)
         assert trace.clipped.clipper_made.any() and len(trace.clipped.primitive_id) > n // 3
         _fused_is_the_numpy_chain(trace)
         compiled, _ = _framebuffer(attributes, "triangles", state, {}, "compiled")
@@ -431,3 +431,26 @@ def test_line_setup_parallelograms_are_the_numpy_ones_bit_for_bit(rng):
                                                   for module in (numpy_stage, compiled_stage))
         assert np.array_equal(quad_a, quad_b) and np.array_equal(keep_a, keep_b)
         assert keep_a.any() and not keep_a.all()
+
+
+INSTANCED = {"divisors": {"per_instance": 1}}
+
+
+def test_a_crossing_triangle_whose_plane_distance_overflows_is_dropped_on_both_engines(rng):
+    """A finite vertex whose distance to a plane overflows float32 (x + w past 3.4e38) in a triangle crossing
+    another plane: both clippers drop it (Mesa's clipper drops a polygon with a non-finite distance), among
+    ordinary crossing triangles; the same records' counts and bits on both engines."""
+    n = 60
+    p = np.concatenate([rng.uniform(-1.5, 1.5, (3 * n, 3)), np.ones((3 * n, 1))], 1).astype(np.float32)
+    p[:3] = [[3e38, 0, 0, 3e38], [-3, -0.5, 0, 1], [0, 0.5, 0, 1]]
+    attributes = {"p": p, "a": rng.uniform(-4, 4, (3 * n, 3)).astype(np.float32),
+                  "d": np.full((3 * n, 2), 0.5, np.float32), "per_instance": np.zeros(1, np.float32)}
+    state = RenderState(cull="none")
+    results = []
+    for engine in ("numpy", "compiled"):
+        fb, out = _framebuffer(attributes, "triangles", state, INSTANCED, engine)
+        results.append((fb.color.copy(), fb.depth.copy(), dict(out.counts)))
+    assert results[0][2] == results[1][2]
+    assert np.array_equal(results[0][0], results[1][0]) and np.array_equal(results[0][1], results[1][1])
+    fb, trace = _framebuffer(attributes, "triangles", state, INSTANCED, "numpy", trace=True)
+    assert 0 not in trace.rasterised.primitive_id and 1 in trace.rasterised.primitive_id
