@@ -494,3 +494,12 @@ def test_glsl_and_shader_pixel_let_a_shaders_own_error_through_as_one_line(tmp_p
                "(pass watchdog=Watchdog(...) to allow more)")
     assert errors == [timeout, timeout, "error: no object shaded a fragment at pixel (0, 0)"]
     assert "fetch" in out.split("(pipeline) stages\n", 1)[1]         # the session went on
+
+
+@pytest.mark.parametrize("mode", ["lines", "points"])
+def test_primitive_report_of_a_line_or_a_point_has_no_area_or_facing(mode):
+    # GL's facing is of polygons only: lines and points are always front-facing and have no area to report.
+    trace = pl.draw(pl.Framebuffer(16, 16), pl.Program(VS, FS), {"pos": POS, "col": COL}, mode=mode,
+                    state=pl.RenderState(cull="none"), trace=True)
+    report = primitive(trace, 0)
+    assert report.signed_area is None and report.facing is None and report.clipped_into == 1
