@@ -77,6 +77,24 @@ def test_primitive_report_says_clipped_and_culled():
     assert crossing.planes == ["x < -w"] and inside.planes == [] and "x < -w" in str(crossing)
 
 
+def test_a_vertex_on_a_plane_of_the_view_volume_is_inside_it():
+    # GL's view volume is -w <= x, y, z <= w: vertices on all six planes, none of them outside.
+    pos = np.array([[-1, 1, -1, 1], [1, -1, 1, 1], [0, 0, 0, 1], [-2, 2, -2, 2], [2, -2, 2, 2], [0, 0, 0, 2]],
+                   np.float32)
+    trace = pl.draw(pl.Framebuffer(16, 16), pl.Program(VS, FS), {"pos": pos, "col": np.ones((6, 4), np.float32)},
+                    state=pl.RenderState(cull="none"), trace=True)
+    assert primitive(trace, 0).planes == [] and primitive(trace, 1).planes == []
+
+
+def test_primitive_report_of_an_instanced_draw_names_its_instance_and_gl_primitive_id():
+    # GL counts gl_PrimitiveID from 0 in each instance; the report's number counts on through the draw.
+    trace = pl.draw(pl.Framebuffer(16, 16), pl.Program(VS, FS), {"pos": POS, "col": COL}, instances=3,
+                    state=pl.RenderState(cull="none"), trace=True)
+    reports = [primitive(trace, k) for k in range(6)]
+    assert [(r.instance, r.gl_primitive_id) for r in reports] == [(i, p) for i in range(3) for p in range(2)]
+    assert all(r.vertex_ids == [3 * (k % 2), 3 * (k % 2) + 1, 3 * (k % 2) + 2] for k, r in enumerate(reports))
+
+
 def test_indexed_draw_names_each_primitives_vertices_from_the_index_array(rng):
     """An indexed draw with shuffled indices and unused vertices: primitive k is indices[3k:3k+3], its clip rows
     are those vertices' gl_Position, and vertex i is used by exactly the triangles whose indices hold i."""
@@ -476,3 +494,12 @@ def test_glsl_and_shader_pixel_let_a_shaders_own_error_through_as_one_line(tmp_p
                "(pass watchdog=Watchdog(...) to allow more)")
     assert errors == [timeout, timeout, "error: no object shaded a fragment at pixel (0, 0)"]
     assert "fetch" in out.split("(pipeline) stages\n", 1)[1]         # the session went on
+
+
+@pytest.mark.parametrize("mode", ["lines", "points"])
+def test_primitive_report_of_a_line_or_a_point_has_no_area_or_facing(mode):
+    # GL's facing is of polygons only: lines and points are always front-facing and have no area to report.
+    trace = pl.draw(pl.Framebuffer(16, 16), pl.Program(VS, FS), {"pos": POS, "col": COL}, mode=mode,
+                    state=pl.RenderState(cull="none"), trace=True)
+    report = primitive(trace, 0)
+    assert report.signed_area is None and report.facing is None and report.clipped_into == 1
