@@ -288,7 +288,7 @@ def test_many_triangles_crossing_the_planes_merge_back_in_draw_order(rng):
                   "d": rng.uniform(-0.2, 1, (n, 2)).astype(np.float32)}
     for state in (RenderState(cull="none", clip_distances=(1,)),
                   RenderState(cull="back", provoking_vertex="first", viewport=(-3, 2, 39, 19), depth_range=(0.9, 0.2))):
-        fb, trace = _framebuffer(attributes, "triangles", state, INSTANCED, "numpy", trace=True)
+        fb, trace = _framebuffer(attributes, "triangles", state, {}, "numpy", trace=True)
         assert trace.clipped.clipper_made.any() and len(trace.clipped.primitive_id) > n // 3
         _fused_is_the_numpy_chain(trace)
         compiled, _ = _framebuffer(attributes, "triangles", state, {}, "compiled")
