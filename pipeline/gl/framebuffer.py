@@ -413,7 +413,7 @@ class Framebuffer:
         """The depth buffer's stored integers (H, W) uint32, for the unsigned normalised formats."""
         if not self.depth_unorm_bits:
             raise InputError(f"framebuffer depth {self.depth_format} stores floats, not integers")
-        return np.rint(self.depth.astype(np.float64) * ((1 << self.depth_unorm_bits) - 1)).astype(np.uint32)
+        return unorm_depth_bits(self.depth, self.depth_unorm_bits)
 
     def scratch(self) -> np.ndarray:
         """A reusable int32 array of one entry per pixel, for the per-fragment stage's bookkeeping."""
@@ -482,6 +482,11 @@ def unorm_depth(z: np.ndarray, bits: int) -> np.ndarray:
 def unorm_depth_value(k: np.ndarray, bits: int) -> np.ndarray:
     """Stored depth integers as the floats they stand for, k / (2^bits - 1) rounded to float32."""
     return (k.astype(np.float64) / ((1 << bits) - 1)).astype(np.float32)
+
+
+def unorm_depth_bits(depth: np.ndarray, bits: int) -> np.ndarray:
+    """The inverse of :func:`unorm_depth_value`: the ``bits``-bit integers (uint32) stored depths stand for."""
+    return np.rint(np.asarray(depth, np.float64) * ((1 << bits) - 1)).astype(np.uint32)
 
 
 def converted_color(values: np.ndarray, fmt: str, srgb_encode: bool) -> np.ndarray:

@@ -38,7 +38,14 @@ import numpy as np
 from pipeline.errors import InputError, shown
 from pipeline.gl import compiled
 from pipeline.gl.draw import draw
-from pipeline.gl.framebuffer import COLOR_FORMATS, Framebuffer, converted_color, unorm_depth, unorm_depth_value
+from pipeline.gl.framebuffer import (
+    COLOR_FORMATS,
+    Framebuffer,
+    converted_color,
+    unorm_depth,
+    unorm_depth_bits,
+    unorm_depth_value,
+)
 from pipeline.gl.program import Program
 from pipeline.gl.state import RenderState
 from pipeline.textures.formats import FORMATS
@@ -312,7 +319,7 @@ def _through_fetch(depth: np.ndarray, bits: int) -> np.ndarray:
     if not bits:
         return depth
     top = (1 << bits) - 1
-    fetched = np.rint(depth.astype(np.float64) * top).astype(np.float32) * F32(1 / top)
+    fetched = unorm_depth_bits(depth, bits).astype(np.float32) * F32(1 / top)
     return unorm_depth_value(unorm_depth(fetched, bits), bits)
 
 

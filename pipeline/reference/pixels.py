@@ -8,6 +8,7 @@ import ctypes
 import moderngl
 import numpy as np
 
+from pipeline.gl.framebuffer import unorm_depth_bits, unorm_depth_value
 from pipeline.reference.context import gl_calls, gl_function, offscreen, reference_context
 from pipeline.reference.defaults import reset_state
 
@@ -82,27 +83,25 @@ def _depth_stencil_pixels(depth: np.ndarray, stencil: np.ndarray | None, depth_f
     format, type. (Mesa turns a 32-bit unsigned integer into 24 bits through a float and truncates, so a
     depth24 goes as a float; a depth16 as the integer whose top 16 bits are k and whose low 16 repeat them.)"""
     if depth_format == "depth24_stencil8":
-        k = np.rint(depth.astype(np.float64) * ((1 << 24) - 1)).astype(np.uint32)
-        return (k << 8) | stencil, _GL_DEPTH_STENCIL, _GL_UNSIGNED_INT_24_8
+        return (unorm_depth_bits(depth, 24) << 8) | stencil, _GL_DEPTH_STENCIL, _GL_UNSIGNED_INT_24_8
     if depth_format == "depth32f_stencil8":
         return np.stack([depth.astype(np.float32).view(np.uint32), stencil.astype(np.uint32)], -1), \
             _GL_DEPTH_STENCIL, _GL_FLOAT_32_UNSIGNED_INT_24_8_REV
     if depth_format == "depth16":
-        return np.rint(depth.astype(np.float64) * 0xFFFF).astype(np.uint32) * 0x10001, _GL_DEPTH_COMPONENT, \
-            _GL_UNSIGNED_INT
+        return unorm_depth_bits(depth, 16) * 0x10001, _GL_DEPTH_COMPONENT, _GL_UNSIGNED_INT
     return depth.astype(np.float32), _GL_DEPTH_COMPONENT, _GL_FLOAT
 
 
 def _stored(pixels: np.ndarray, depth_format: str) -> tuple[np.ndarray, np.ndarray | None]:
     """The inverse of :func:`_depth_stencil_pixels`: the depth as the framebuffer stores it and the stencil."""
     if depth_format == "depth24_stencil8":
-        return ((pixels >> 8).astype(np.float64) / ((1 << 24) - 1)).astype(np.float32), (pixels & 0xFF).astype(np.uint8)
+        return unorm_depth_value(pixels >> 8, 24), (pixels & 0xFF).astype(np.uint8)
     if depth_format == "depth32f_stencil8":
         return pixels[..., 0].view(np.float32).copy(), (pixels[..., 1] & 0xFF).astype(np.uint8)
     if depth_format == "depth16":
-        return ((pixels >> 16).astype(np.float64) / 0xFFFF).astype(np.float32), None
+        return unorm_depth_value(pixels >> 16, 16), None
     if depth_format == "depth24":
-        return (np.rint(pixels.astype(np.float64) * ((1 << 24) - 1)) / ((1 << 24) - 1)).astype(np.float32), None
+        return unorm_depth_value(unorm_depth_bits(pixels, 24), 24), None
     return pixels, None
 
 
