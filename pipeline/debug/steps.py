@@ -219,9 +219,9 @@ def primitive(trace: DrawTrace, k: int) -> PrimitiveReport:
     emitted = trace.emitted
     ids = trace.drawn_primitives.primitive_id
     if not 0 <= k < len(ids):
-        made = "the geometry shader emitted" if emitted is not None else "this draw has"
-        raise InputError(f"primitive {k} is not in this draw: {made} primitives 0 to {len(ids) - 1}"
-                         if len(ids) else f"primitive {k} is not in this draw: {made} no primitives")
+        maker = "the geometry shader emitted" if emitted is not None else "this draw has"
+        raise InputError(f"primitive {k} is not in this draw: {maker} primitives 0 to {len(ids) - 1}"
+                         if len(ids) else f"primitive {k} is not in this draw: {maker} no primitives")
     rows = trace.drawn_primitives.vertices[k]     # rows of the vertices the clipper took, as assembled
     pieces = np.flatnonzero(trace.clipped.primitive_id == k)
     made = trace.clipped.clipper_made

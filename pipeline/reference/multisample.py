@@ -191,12 +191,7 @@ def reference_samples(size: tuple[int, int], calls: Sequence[DrawCall], clear_co
     stencil = DEPTH_TEXTURES[depth_format][3]
     resolved = None
     with multisampled(ctx, size, depth_format) as (fbo, color, depth):
-        fbo.clear(*clear_color)
-        clear_depth_buffer(ctx, clear_depth)       # moderngl clears only the depth attachments it made
-        if stencil:
-            clear_stencil(ctx, clear_stencil_value)
-        for call in calls:
-            _draw_pass(ctx, fbo, size, 1, GLPass.of(call))
+        _clear_and_draw(ctx, fbo, size, calls, clear_color, clear_depth, stencil, clear_stencil_value)
         if resolve:
             with offscreen(ctx, size, [(4, "f1")]) as single:
                 single.clear(0.0, 0.0, 0.0, 0.0)
@@ -221,17 +216,26 @@ def reference_depth_resolve(size: tuple[int, int], calls: Sequence[DrawCall], cl
     stencil = DEPTH_TEXTURES[depth_format][3]
     bits = BLIT_BITS["depth"] | (BLIT_BITS["stencil"] if stencil else 0)
     with multisampled(ctx, size, depth_format) as (fbo, _, _):
-        clear_depth_buffer(ctx, clear_depth)
-        if stencil:
-            clear_stencil(ctx, clear_stencil_value)
-        for call in calls:
-            _draw_pass(ctx, fbo, size, 1, GLPass.of(call))
+        _clear_and_draw(ctx, fbo, size, calls, (0.0, 0.0, 0.0, 1.0), clear_depth, stencil, clear_stencil_value)
         with offscreen(ctx, size, depth=True, depth_format=depth_format) as single:
             blit_framebuffer(ctx, fbo, single, (0, 0, *size), (0, 0, *size), bits, GL_NEAREST)
             single.use()
             out = read_depth_stencil(ctx, size, depth_format)
     reset_fragment_state(ctx)
     return out
+
+
+def _clear_and_draw(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int, int],
+                    calls: Sequence[DrawCall], clear_color, clear_depth: float, stencil: bool,
+                    clear_stencil_value: int) -> None:
+    """Clear the bound 4-sample ``fbo`` (colour, depth, and the stencil where it has one) and draw ``calls``
+    into it."""
+    fbo.clear(*clear_color)
+    clear_depth_buffer(ctx, clear_depth)       # moderngl clears only the depth attachments it made
+    if stencil:
+        clear_stencil(ctx, clear_stencil_value)
+    for call in calls:
+        _draw_pass(ctx, fbo, size, 1, GLPass.of(call))
 
 
 def clear_depth_buffer(ctx: moderngl.Context, depth: float) -> None:
