@@ -381,14 +381,28 @@ def _interpolate(coef, perspective, px, py, table, k):  # pragma: no cover - com
 
 
 @numba.njit(cache=True, nogil=True)
+def _unorm8_all(color, src):  # pragma: no cover - compiled
+    """Every float32 channel of color (F, 4) in 8 bits into src (4 F,) uint8, as _unorm8: one pass, vectorised."""
+    channels = color.reshape(-1)
+    for k in range(channels.shape[0]):
+        src[k] = _unorm8(channels[k])
+
+
+@numba.njit(cache=True, nogil=True)
 def band_writes(x, y, color, keep, z, func, write, lo_z, hi_z, depth, frame, width, ox, oy, mask, blending,
                 factors, equations):  # pragma: no cover - compiled
     """The writes of a band's shaded fragments in draw order: those ``keep`` marks (empty: all), after the
     depth test ``func`` on z (func >= 0; writing depth if ``write``), as band_fragments does it, their colours (F, 4)
     float32 converted to 8 bits and blended into frame (H * W, 4) uint8 through the colour mask, as
-    per_fragment's color_writes and write_colors do. Returns how many were written."""
+    per_fragment's color_writes and write_colors do. Returns how many were written. The colours are converted
+    in one pass first, and a fragment's four channels stored as one 32-bit word where no blending or colour
+    mask needs the pixel's own."""
     any_keep = keep.shape[0] > 0
-    all_mask = mask[0] and mask[1] and mask[2] and mask[3]
+    whole = not blending and mask[0] and mask[1] and mask[2] and mask[3]
+    src = np.empty(4 * x.shape[0], np.uint8)
+    _unorm8_all(color, src)
+    words = src.view(np.uint32)
+    pixels = frame.reshape(-1).view(np.uint32)
     s = np.empty(4, np.int32)
     d = np.empty(4, np.int32)
     written = 0
@@ -403,12 +417,11 @@ def band_writes(x, y, color, keep, z, func, write, lo_z, hi_z, depth, frame, wid
             if write:
                 depth[p] = zc
         written += 1
-        if not blending and all_mask:
-            for c in range(4):
-                frame[p, c] = _unorm8(color[i, c])
+        if whole:
+            pixels[p] = words[i]
             continue
         for c in range(4):
-            s[c] = _unorm8(color[i, c])
+            s[c] = src[4 * i + c]
             d[c] = frame[p, c]
         for c in range(4):
             if not mask[c]:

@@ -19,6 +19,7 @@ from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.stages import per_fragment
 from pipeline.gl.stages.per_fragment import ColorWrites, PixelLayers, _one_primitive
 from pipeline.gl.state import BLEND_EQUATIONS, BLEND_FACTORS, DEPTH_FUNCS, RenderState
+from pipeline.glsl.compiled.runtime import f2u
 
 # The state's names as the codes the kernels take (their positions in pipeline.gl.state's tuples).
 _FUNC = {name: i for i, name in enumerate(DEPTH_FUNCS)}
@@ -163,15 +164,14 @@ def pixel_layers(fb: Framebuffer, x: np.ndarray, y: np.ndarray, primitive_id: np
     return None
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _unorm8(v):  # pragma: no cover - compiled
-    """A float32 colour channel in 8 bits as to_unorm8 converts it: clamped to [0, 1] (NaN to 0), rounded."""
-    if not v >= np.float32(0):                 # fmax(v, 0): NaN and negatives to 0
-        v = np.float32(0)
-    if v > np.float32(1):
-        v = np.float32(1)
-    v = v * np.float32(255.0 / 256.0) + np.float32(32768.0)   # round(255 v) in the low 8 mantissa bits
-    return np.uint8(np.int64((np.float64(v) - 32768.0) * 256.0))
+    """A float32 colour channel in 8 bits as to_unorm8 converts it: clamped to [0, 1] (NaN to 0), rounded.
+    v * 255/256 + 2^15 puts round(255 v) in the low 8 mantissa bits (a float32 of [2^15, 2^15 + 1) steps by
+    1/256), read from the bits with no conversion, so that a loop of it vectorises."""
+    v = v if v >= np.float32(0) else np.float32(0)     # fmax(v, 0): NaN and negatives to 0
+    v = v if v <= np.float32(1) else np.float32(1)
+    return np.uint8(f2u(v * np.float32(255.0 / 256.0) + np.float32(32768.0)) & np.uint32(0xFF))
 
 
 @numba.njit(cache=True, nogil=True)
