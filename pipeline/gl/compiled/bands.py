@@ -233,7 +233,7 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, fir
                         continue
                     if write:
                         depth[p] = zc
-                oow_out[made] = _interpolate(coef, perspective, px, py, table, made)
+                oow_out[made] = _interpolate_one(coef, perspective, px, py, table, made)
                 x_out[made] = x
                 y_out[made] = y
                 t_out[made] = t
@@ -285,6 +285,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, 
     made = 0
     covered = 0
     has_offset = offset.shape[0] > 0
+    w = np.empty(LANES, np.float32)
     i = position
     while i < order.shape[0]:
         t = order[i]
@@ -310,8 +311,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, 
         covered += count
         _planes(window, inv_w, vary, perspective, t, ccw, first, coef, np.float32(0.5))
         z_off = offset[t] if has_offset else np.float32(0)
-        f_t = front_facing[t]
-        q_t = primitive_id[t]
+        begin = made
         for j in range(first_row >> 1, (last_row >> 1) + 1):
             lo0, hi0, lo1, hi1, a0, b0, a1, b1 = _pair(spans, y0, first_row, last_row, j)
             for run in range(2):
@@ -335,15 +335,10 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, 
                         x_out[made + k] = x
                         y_out[made + k] = y
                         z_out[made + k] = z
-                    if passed == 0:
-                        continue                # no lane passed the early test: the quad is not shaded
-                    for _ in range(4):
-                        oow_out[made] = _interpolate(coef, perspective, np.float64(x_out[made]),
-                                                     np.float64(y_out[made]), table, made)
-                        t_out[made] = t
-                        ff_out[made] = f_t
-                        pid_out[made] = q_t
-                        made += 1
+                    if passed > 0 or func < 0:  # no lane passed the early test: the quad is not shaded
+                        made += 4
+        _interpolate(coef, perspective, x_out, y_out, begin, made, oow_out, table, w)
+        _fill(t, front_facing[t], primitive_id[t], begin, made, t_out, ff_out, pid_out)
     return i, made, covered
 
 
@@ -369,15 +364,53 @@ def _depth(coef, px, py, need_z, has_offset, z_off):  # pragma: no cover - compi
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _interpolate(coef, perspective, px, py, table, k):  # pragma: no cover - compiled
+def _interpolate_one(coef, perspective, px, py, table, k):  # pragma: no cover - compiled
     """The varyings' columns at pixel (px, py) into table[k] as interpolate.plane_values gives them (each plane
-    fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones times w = 1 / (1/w)): returns 1/w."""
+    fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones times w = 1 / (1/w)): returns 1/w. One lane, for
+    band_fragments' small triangles; :func:`_interpolate` is the same over runs of lanes."""
     o = np.float32(coef[2, 1] * py + np.float64(np.float32(coef[1, 1] * px + coef[0, 1])))
     wf = np.float32(1.0) / o
     for c in range(table.shape[1]):
         v = np.float32(coef[2, c + 2] * py + np.float64(np.float32(coef[1, c + 2] * px + coef[0, c + 2])))
         table[k, c] = v * wf if perspective[c] else v
     return o
+
+
+# Lanes per block of _interpolate: a block's 1/w stays in L1 between its passes.
+LANES = 512
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _interpolate(coef, perspective, x, y, begin, end, oow, table, w):  # pragma: no cover - compiled
+    """Lanes [begin, end) at pixels (x, y): 1/w into oow and the varyings' columns into table as
+    interpolate.plane_values gives them (each plane fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones
+    times w = 1 / (1/w)), a block of lanes at a time, one pass per plane with its coefficients held, which LLVM
+    vectorises; w (LANES,) float32 is scratch."""
+    a1, b1, c1 = coef[0, 1], coef[1, 1], coef[2, 1]
+    for start in range(begin, end, LANES):
+        stop = min(start + LANES, end)
+        for i in range(start, stop):
+            o = np.float32(c1 * np.float64(y[i]) + np.float64(np.float32(b1 * np.float64(x[i]) + a1)))
+            oow[i] = o
+            w[i - start] = np.float32(1.0) / o
+        for c in range(table.shape[1]):
+            a, b, d = coef[0, c + 2], coef[1, c + 2], coef[2, c + 2]
+            if perspective[c]:
+                for i in range(start, stop):
+                    v = np.float32(d * np.float64(y[i]) + np.float64(np.float32(b * np.float64(x[i]) + a)))
+                    table[i, c] = v * w[i - start]
+            else:
+                for i in range(start, stop):
+                    table[i, c] = np.float32(d * np.float64(y[i]) + np.float64(np.float32(b * np.float64(x[i]) + a)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill(t, facing, primitive, begin, end, t_out, ff_out, pid_out):  # pragma: no cover - compiled
+    """Triangle t's lanes [begin, end): its index, facing and primitive id."""
+    for i in range(begin, end):
+        t_out[i] = t
+        ff_out[i] = facing
+        pid_out[i] = primitive
 
 
 @numba.njit(cache=True, nogil=True)
