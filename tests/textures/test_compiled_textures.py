@@ -231,9 +231,10 @@ def test_native_8_bit_sampler_leaves_nan_and_huge_coordinates_to_numpy():
 
     tex = Texture(np.zeros((8, 8, 4), np.uint8), min_filter="linear")
     for bad in (np.nan, np.inf, 1e9):
-        coords = np.full((8, 2), 0.5, np.float32)
-        coords[5, 1] = bad
-        assert sampler8.sample(tex, coords) is None
+        for lanes, at in ((8, 5), (3 * sampler8.BLOCK + 8, 3 * sampler8.BLOCK + 6)):   # in the first block, a later one
+            coords = np.full((lanes, 2), 0.5, np.float32)
+            coords[at, at % 2] = bad
+            assert sampler8.sample(tex, coords) is None, (bad, at)
 
 
 def _screen(width: int, height: int, scale: float, slant: float) -> np.ndarray:

@@ -208,9 +208,6 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
     any_linear = mag_linear or min_linear
     any_nearest = not (mag_linear and min_linear)
     n = coords.shape[0]
-    for k in range(n):
-        if not (abs(coords[k, 0]) < limit and abs(coords[k, 1]) < limit):
-            return 1                                # NaN, infinite or huge: the NumPy sampler's
     s_of = np.empty(BLOCK, F32)
     t_of = np.empty(BLOCK, F32)
     levels = np.empty((2, 3, BLOCK), np.int64)     # per lane, its two levels' width, height, first texel
@@ -222,25 +219,19 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
     value16 = value[0].view(np.uint16)
     flat = out.reshape(-1)
     quad = np.empty((4, BLOCK // 4), np.int64)      # per quad: level, second level, linear, blend weight
+    rhos = np.empty(BLOCK // 4, F32)                # per quad: rho squared
     filled = np.full(4, -1, np.int64)               # the one quad's values every lane holds, if any
     for b in range(0, n, BLOCK):
         count = min(BLOCK, n - b)
+        if not _split(coords, b, count, limit, s_of, t_of):
+            return 1                                # NaN, infinite or huge: the NumPy sampler's
         last_rho = F32(-1)                          # rho squared is never negative
         at = second = base
         lin = w8 = 0
         uniform = True
+        _rho(s_of, t_of, count >> 2, scale_s, scale_t, rhos)
         for k in range(0, count, 4):
-            q = b + k
-            s0 = coords[q, 0]
-            t0 = coords[q, 1]
-            u = F32(F32(coords[q + 1, 0] - s0) * scale_s)
-            v = F32(F32(coords[q + 1, 1] - t0) * scale_t)
-            rho = F32(F32(u * u) + F32(v * v))
-            u = F32(F32(coords[q + 2, 0] - s0) * scale_s)
-            v = F32(F32(coords[q + 2, 1] - t0) * scale_t)
-            total = F32(F32(u * u) + F32(v * v))
-            if total > rho:
-                rho = total
+            rho = rhos[k >> 2]
             if rho != last_rho:                     # neighbouring quads mostly share it
                 last_rho = rho
                 minified, level, level2, weight = _levels(rho, path, mip, has_bias, apply_min, apply_max, base,
@@ -275,7 +266,6 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
         two = False
         for q in range(count >> 2):
             two |= quad[0, q] != quad[1, q]
-        _split(coords, b, count, s_of, t_of)
         for m in range(2 if two else 1):
             size, axis, four = levels[m], axes[m], texel[m]
             if any_linear:
@@ -297,10 +287,31 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
 # checks stay under its limit and it vectorises the loop.
 
 @numba.njit(cache=True, nogil=True)
-def _split(coords, b, count, s_of, t_of):  # pragma: no cover - compiled
+def _split(coords, b, count, limit, s_of, t_of):  # pragma: no cover - compiled
+    """The block's s and t apart: whether every |s| and |t| is below ``limit`` (NaN is not)."""
+    fits = True
     for k in range(count):
-        s_of[k] = coords[b + k, 0]
-        t_of[k] = coords[b + k, 1]
+        s = coords[b + k, 0]
+        t = coords[b + k, 1]
+        s_of[k] = s
+        t_of[k] = t
+        fits &= (abs(s) < limit) & (abs(t) < limit)
+    return fits
+
+
+@numba.njit(cache=True, nogil=True)
+def _rho(s_of, t_of, quads, scale_s, scale_t, rho):  # pragma: no cover - compiled
+    """Each quad's rho squared (lod.rho_squared): its derivatives TR - TL and BL - TL scaled by the base
+    level's size, the larger length squared."""
+    for q in range(quads):
+        k = 4 * q
+        u = F32(F32(s_of[k + 1] - s_of[k]) * scale_s)
+        v = F32(F32(t_of[k + 1] - t_of[k]) * scale_t)
+        x = F32(F32(u * u) + F32(v * v))
+        u = F32(F32(s_of[k + 2] - s_of[k]) * scale_s)
+        v = F32(F32(t_of[k + 2] - t_of[k]) * scale_t)
+        y = F32(F32(u * u) + F32(v * v))
+        rho[q] = y if y > x else x
 
 
 @numba.njit(cache=True, nogil=True)
