@@ -316,30 +316,75 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, 
             lo0, hi0, lo1, hi1, a0, b0, a1, b1 = _pair(spans, y0, first_row, last_row, j)
             for run in range(2):
                 a, b = (a0, b0) if run == 0 else (a1, b1)
-                for q in range(a, b + 1):
-                    passed = 0
-                    for k in range(4):
-                        x = 2 * q + (k & 1)
-                        y = 2 * j + (k >> 1)
-                        lo, hi = (lo0, hi0) if k < 2 else (lo1, hi1)
-                        z = _depth(coef, np.float64(x), np.float64(y), need_z, has_offset, z_off)
-                        live = lo <= x <= hi
-                        if live and func >= 0:
-                            zc = _clamp(z, lo_z, hi_z)
-                            p = (y - oy) * width + x - ox
-                            live = _passes(func, zc, depth[p])
-                            if live and write:
-                                depth[p] = zc
-                        passed += live
-                        helper_out[made + k] = not live
-                        x_out[made + k] = x
-                        y_out[made + k] = y
-                        z_out[made + k] = z
-                    if passed > 0 or func < 0:  # no lane passed the early test: the quad is not shaded
-                        made += 4
+                end = _quad_run(coef, a, b, j, lo0, hi0, lo1, hi1, need_z, has_offset, z_off, made, x_out, y_out,
+                                z_out, helper_out)
+                if func >= 0:
+                    end = _early_quads(made, end, func, write, lo_z, hi_z, depth, width, ox, oy, x_out, y_out, z_out,
+                                       helper_out)
+                made = end
         _interpolate(coef, perspective, x_out, y_out, begin, made, oow_out, table, w)
         _fill(t, front_facing[t], primitive_id[t], begin, made, t_out, ff_out, pid_out)
     return i, made, covered
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _quad_run(coef, a, b, j, lo0, hi0, lo1, hi1, need_z, has_offset, z_off, made, x_out, y_out, z_out,
+              helper_out):  # pragma: no cover - compiled
+    """The quads of columns a..b on rows (2j, 2j + 1), whose covered columns are [lo0, hi0] and [lo1, hi1], as
+    lanes from ``made`` on: their pixels, window z and helper flags (the lanes the triangle does not cover), one
+    quad after another with no branch. Returns the end of the lanes."""
+    y = 2 * j
+    for q in range(a, b + 1):
+        m = made + 4 * (q - a)
+        x = 2 * q
+        x_out[m] = x
+        x_out[m + 1] = x + 1
+        x_out[m + 2] = x
+        x_out[m + 3] = x + 1
+        y_out[m] = y
+        y_out[m + 1] = y
+        y_out[m + 2] = y + 1
+        y_out[m + 3] = y + 1
+        helper_out[m] = not (lo0 <= x <= hi0)
+        helper_out[m + 1] = not (lo0 <= x + 1 <= hi0)
+        helper_out[m + 2] = not (lo1 <= x <= hi1)
+        helper_out[m + 3] = not (lo1 <= x + 1 <= hi1)
+        z_out[m] = _depth(coef, np.float64(x), np.float64(y), need_z, has_offset, z_off)
+        z_out[m + 1] = _depth(coef, np.float64(x + 1), np.float64(y), need_z, has_offset, z_off)
+        z_out[m + 2] = _depth(coef, np.float64(x), np.float64(y + 1), need_z, has_offset, z_off)
+        z_out[m + 3] = _depth(coef, np.float64(x + 1), np.float64(y + 1), need_z, has_offset, z_off)
+    return made + 4 * max(b - a + 1, 0)
+
+
+@numba.njit(cache=True, nogil=True)
+def _early_quads(begin, end, func, write, lo_z, hi_z, depth, width, ox, oy, x, y, z,
+                 helper):  # pragma: no cover - compiled
+    """The early depth test of the quads in lanes [begin, end): each quad's covered lanes tested in turn
+    (writing depth if ``write``), those that fail made helpers, and the quads where none passed dropped, the
+    others moved down over them in order. Returns the end of the quads kept."""
+    kept = begin
+    for m in range(begin, end, 4):
+        passed = 0
+        for k in range(m, m + 4):
+            if helper[k]:
+                continue
+            zc = _clamp(z[k], lo_z, hi_z)
+            p = (np.int64(y[k]) - oy) * width + np.int64(x[k]) - ox
+            live = _passes(func, zc, depth[p])
+            if live and write:
+                depth[p] = zc
+            helper[k] = not live
+            passed += live
+        if passed == 0:
+            continue                    # no lane passed the early test: the quad is not shaded
+        if kept != m:
+            for k in range(4):
+                x[kept + k] = x[m + k]
+                y[kept + k] = y[m + k]
+                z[kept + k] = z[m + k]
+                helper[kept + k] = helper[m + k]
+        kept += 4
+    return kept
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
