@@ -233,7 +233,7 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, fir
                         continue
                     if write:
                         depth[p] = zc
-                oow_out[made] = _interpolate(coef, perspective, px, py, table, made)
+                oow_out[made] = _interpolate_one(coef, perspective, px, py, table, made)
                 x_out[made] = x
                 y_out[made] = y
                 t_out[made] = t
@@ -285,6 +285,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, 
     made = 0
     covered = 0
     has_offset = offset.shape[0] > 0
+    w = np.empty(LANES, np.float32)
     i = position
     while i < order.shape[0]:
         t = order[i]
@@ -310,41 +311,80 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, 
         covered += count
         _planes(window, inv_w, vary, perspective, t, ccw, first, coef, np.float32(0.5))
         z_off = offset[t] if has_offset else np.float32(0)
-        f_t = front_facing[t]
-        q_t = primitive_id[t]
+        begin = made
         for j in range(first_row >> 1, (last_row >> 1) + 1):
             lo0, hi0, lo1, hi1, a0, b0, a1, b1 = _pair(spans, y0, first_row, last_row, j)
             for run in range(2):
                 a, b = (a0, b0) if run == 0 else (a1, b1)
-                for q in range(a, b + 1):
-                    passed = 0
-                    for k in range(4):
-                        x = 2 * q + (k & 1)
-                        y = 2 * j + (k >> 1)
-                        lo, hi = (lo0, hi0) if k < 2 else (lo1, hi1)
-                        z = _depth(coef, np.float64(x), np.float64(y), need_z, has_offset, z_off)
-                        live = lo <= x <= hi
-                        if live and func >= 0:
-                            zc = _clamp(z, lo_z, hi_z)
-                            p = (y - oy) * width + x - ox
-                            live = _passes(func, zc, depth[p])
-                            if live and write:
-                                depth[p] = zc
-                        passed += live
-                        helper_out[made + k] = not live
-                        x_out[made + k] = x
-                        y_out[made + k] = y
-                        z_out[made + k] = z
-                    if passed == 0:
-                        continue                # no lane passed the early test: the quad is not shaded
-                    for _ in range(4):
-                        oow_out[made] = _interpolate(coef, perspective, np.float64(x_out[made]),
-                                                     np.float64(y_out[made]), table, made)
-                        t_out[made] = t
-                        ff_out[made] = f_t
-                        pid_out[made] = q_t
-                        made += 1
+                end = _quad_run(coef, a, b, j, lo0, hi0, lo1, hi1, need_z, has_offset, z_off, made, x_out, y_out,
+                                z_out, helper_out)
+                if func >= 0:
+                    end = _early_quads(made, end, func, write, lo_z, hi_z, depth, width, ox, oy, x_out, y_out, z_out,
+                                       helper_out)
+                made = end
+        _interpolate(coef, perspective, x_out, y_out, begin, made, oow_out, table, w)
+        _fill(t, front_facing[t], primitive_id[t], begin, made, t_out, ff_out, pid_out)
     return i, made, covered
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _quad_run(coef, a, b, j, lo0, hi0, lo1, hi1, need_z, has_offset, z_off, made, x_out, y_out, z_out,
+              helper_out):  # pragma: no cover - compiled
+    """The quads of columns a..b on rows (2j, 2j + 1), whose covered columns are [lo0, hi0] and [lo1, hi1], as
+    lanes from ``made`` on: their pixels, window z and helper flags (the lanes the triangle does not cover), one
+    quad after another with no branch. Returns the end of the lanes."""
+    y = 2 * j
+    for q in range(a, b + 1):
+        m = made + 4 * (q - a)
+        x = 2 * q
+        x_out[m] = x
+        x_out[m + 1] = x + 1
+        x_out[m + 2] = x
+        x_out[m + 3] = x + 1
+        y_out[m] = y
+        y_out[m + 1] = y
+        y_out[m + 2] = y + 1
+        y_out[m + 3] = y + 1
+        helper_out[m] = not (lo0 <= x <= hi0)
+        helper_out[m + 1] = not (lo0 <= x + 1 <= hi0)
+        helper_out[m + 2] = not (lo1 <= x <= hi1)
+        helper_out[m + 3] = not (lo1 <= x + 1 <= hi1)
+        z_out[m] = _depth(coef, np.float64(x), np.float64(y), need_z, has_offset, z_off)
+        z_out[m + 1] = _depth(coef, np.float64(x + 1), np.float64(y), need_z, has_offset, z_off)
+        z_out[m + 2] = _depth(coef, np.float64(x), np.float64(y + 1), need_z, has_offset, z_off)
+        z_out[m + 3] = _depth(coef, np.float64(x + 1), np.float64(y + 1), need_z, has_offset, z_off)
+    return made + 4 * max(b - a + 1, 0)
+
+
+@numba.njit(cache=True, nogil=True)
+def _early_quads(begin, end, func, write, lo_z, hi_z, depth, width, ox, oy, x, y, z,
+                 helper):  # pragma: no cover - compiled
+    """The early depth test of the quads in lanes [begin, end): each quad's covered lanes tested in turn
+    (writing depth if ``write``), those that fail made helpers, and the quads where none passed dropped, the
+    others moved down over them in order. Returns the end of the quads kept."""
+    kept = begin
+    for m in range(begin, end, 4):
+        passed = 0
+        for k in range(m, m + 4):
+            if helper[k]:
+                continue
+            zc = _clamp(z[k], lo_z, hi_z)
+            p = (np.int64(y[k]) - oy) * width + np.int64(x[k]) - ox
+            live = _passes(func, zc, depth[p])
+            if live and write:
+                depth[p] = zc
+            helper[k] = not live
+            passed += live
+        if passed == 0:
+            continue                    # no lane passed the early test: the quad is not shaded
+        if kept != m:
+            for k in range(4):
+                x[kept + k] = x[m + k]
+                y[kept + k] = y[m + k]
+                z[kept + k] = z[m + k]
+                helper[kept + k] = helper[m + k]
+        kept += 4
+    return kept
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -369,9 +409,10 @@ def _depth(coef, px, py, need_z, has_offset, z_off):  # pragma: no cover - compi
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _interpolate(coef, perspective, px, py, table, k):  # pragma: no cover - compiled
+def _interpolate_one(coef, perspective, px, py, table, k):  # pragma: no cover - compiled
     """The varyings' columns at pixel (px, py) into table[k] as interpolate.plane_values gives them (each plane
-    fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones times w = 1 / (1/w)): returns 1/w."""
+    fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones times w = 1 / (1/w)): returns 1/w. One lane, for
+    band_fragments' small triangles; :func:`_interpolate` is the same over runs of lanes."""
     o = np.float32(coef[2, 1] * py + np.float64(np.float32(coef[1, 1] * px + coef[0, 1])))
     wf = np.float32(1.0) / o
     for c in range(table.shape[1]):
@@ -380,15 +421,66 @@ def _interpolate(coef, perspective, px, py, table, k):  # pragma: no cover - com
     return o
 
 
+# Lanes per block of _interpolate: a block's 1/w stays in L1 between its passes.
+LANES = 512
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _interpolate(coef, perspective, x, y, begin, end, oow, table, w):  # pragma: no cover - compiled
+    """Lanes [begin, end) at pixels (x, y): 1/w into oow and the varyings' columns into table as
+    interpolate.plane_values gives them (each plane fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones
+    times w = 1 / (1/w)), a block of lanes at a time, one pass per plane with its coefficients held, which LLVM
+    vectorises; w (LANES,) float32 is scratch."""
+    a1, b1, c1 = coef[0, 1], coef[1, 1], coef[2, 1]
+    for start in range(begin, end, LANES):
+        stop = min(start + LANES, end)
+        for i in range(start, stop):
+            o = np.float32(c1 * np.float64(y[i]) + np.float64(np.float32(b1 * np.float64(x[i]) + a1)))
+            oow[i] = o
+            w[i - start] = np.float32(1.0) / o
+        for c in range(table.shape[1]):
+            a, b, d = coef[0, c + 2], coef[1, c + 2], coef[2, c + 2]
+            if perspective[c]:
+                for i in range(start, stop):
+                    v = np.float32(d * np.float64(y[i]) + np.float64(np.float32(b * np.float64(x[i]) + a)))
+                    table[i, c] = v * w[i - start]
+            else:
+                for i in range(start, stop):
+                    table[i, c] = np.float32(d * np.float64(y[i]) + np.float64(np.float32(b * np.float64(x[i]) + a)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _fill(t, facing, primitive, begin, end, t_out, ff_out, pid_out):  # pragma: no cover - compiled
+    """Triangle t's lanes [begin, end): its index, facing and primitive id."""
+    for i in range(begin, end):
+        t_out[i] = t
+        ff_out[i] = facing
+        pid_out[i] = primitive
+
+
+@numba.njit(cache=True, nogil=True)
+def _unorm8_all(color, src):  # pragma: no cover - compiled
+    """Every float32 channel of color (F, 4) in 8 bits into src (4 F,) uint8, as _unorm8: one pass, vectorised."""
+    channels = color.reshape(-1)
+    for k in range(channels.shape[0]):
+        src[k] = _unorm8(channels[k])
+
+
 @numba.njit(cache=True, nogil=True)
 def band_writes(x, y, color, keep, z, func, write, lo_z, hi_z, depth, frame, width, ox, oy, mask, blending,
                 factors, equations):  # pragma: no cover - compiled
     """The writes of a band's shaded fragments in draw order: those ``keep`` marks (empty: all), after the
     depth test ``func`` on z (func >= 0; writing depth if ``write``), as band_fragments does it, their colours (F, 4)
     float32 converted to 8 bits and blended into frame (H * W, 4) uint8 through the colour mask, as
-    per_fragment's color_writes and write_colors do. Returns how many were written."""
+    per_fragment's color_writes and write_colors do. Returns how many were written. The colours are converted
+    in one pass first, and a fragment's four channels stored as one 32-bit word where no blending or colour
+    mask needs the pixel's own."""
     any_keep = keep.shape[0] > 0
-    all_mask = mask[0] and mask[1] and mask[2] and mask[3]
+    whole = not blending and mask[0] and mask[1] and mask[2] and mask[3]
+    src = np.empty(4 * x.shape[0], np.uint8)
+    _unorm8_all(color, src)
+    words = src.view(np.uint32)
+    pixels = frame.reshape(-1).view(np.uint32)
     s = np.empty(4, np.int32)
     d = np.empty(4, np.int32)
     written = 0
@@ -403,12 +495,11 @@ def band_writes(x, y, color, keep, z, func, write, lo_z, hi_z, depth, frame, wid
             if write:
                 depth[p] = zc
         written += 1
-        if not blending and all_mask:
-            for c in range(4):
-                frame[p, c] = _unorm8(color[i, c])
+        if whole:
+            pixels[p] = words[i]
             continue
         for c in range(4):
-            s[c] = _unorm8(color[i, c])
+            s[c] = src[4 * i + c]
             d[c] = frame[p, c]
         for c in range(4):
             if not mask[c]:
