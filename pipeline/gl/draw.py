@@ -816,7 +816,6 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
     with out.timed("bin"):
         edges = fused.bands(y0b, y1b, x1b - x0b, CHUNK_FRAGMENTS)
         start, order = fused.bin_triangles(fixed, window, edges)
-    columns = len(perspective)
     early, late = (func, -1) if work.early_z else (-1, func)
     b = state.blend
     flat_depth, frame = fb.depth.reshape(-1), fb.color.reshape(-1, 4)
@@ -824,12 +823,12 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
     no_keep = np.zeros(0, np.bool_)
     quads = needs_quads(work.program.fragment)
     kernel = fused.band_quads if quads else fused.band_fragments
-    buffers = partial(_band_buffers, edges, bounds, columns, tris.primitive_id.dtype, quads)
+    buffers = partial(_band_buffers, edges, bounds, layout, tris.primitive_id.dtype, quads)
 
     def run_band(k: int, scratch: tuple[np.ndarray, ...]) -> tuple[int, int]:
         y0, y1 = int(edges[k]), int(edges[k + 1])
-        x, y, t, z, oow, table, facing, primitive_id = scratch[3:11]
-        helper = scratch[11] if quads else None
+        x, y, t, z, oow, table, _, facing, primitive_id = scratch[3:12]
+        helper = scratch[12] if quads else None
         mine = order[start[k]:start[k + 1]]
         position = covered = shaded = 0
         while position < len(mine):
@@ -859,7 +858,8 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
                                   b is not None, factors, equations)
         return covered, shaded
 
-    _put_bands(queue, ("bands", quads, int(np.diff(edges).max()), x1b - x0b, columns, tris.primitive_id.dtype.str),
+    _put_bands(queue, ("bands", quads, int(np.diff(edges).max()), x1b - x0b, tuple(c.width for c in layout),
+                       tris.primitive_id.dtype.str),
                edges, start, buffers, run_band)
 
 
@@ -896,7 +896,7 @@ def _draw_sample_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tu
     no_cover, no_depths = np.zeros(0, np.uint8), np.zeros((0, SAMPLES), np.float32)     # GL_MULTISAMPLE off
 
     def buffers() -> tuple[np.ndarray, ...]:
-        one = _band_buffers(edges, bounds, len(perspective), tris.primitive_id.dtype)
+        one = _band_buffers(edges, bounds, layout, tris.primitive_id.dtype)
         if not multisample:
             return one
         rows, capacity = one[0].shape[0], one[3].shape[0]
@@ -906,8 +906,8 @@ def _draw_sample_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tu
 
     def run_band(k: int, scratch: tuple[np.ndarray, ...]) -> tuple[int, int]:
         y0, y1 = int(edges[k]), int(edges[k + 1])
-        x, y, t, z, oow, table, facing, primitive_id = scratch[4:12] if multisample else scratch[3:]
-        cover, passed, sample_z = scratch[12:] if multisample else (no_cover, no_cover, no_depths)
+        x, y, t, z, oow, table, _, facing, primitive_id = scratch[4:13] if multisample else scratch[3:]
+        cover, passed, sample_z = scratch[13:] if multisample else (no_cover, no_cover, no_depths)
         mine = order[start[k]:start[k + 1]]
         position = covered = shaded = 0
         while position < len(mine):
@@ -943,8 +943,8 @@ def _draw_sample_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tu
                     state.blend is not None, factors, equations)
         return covered, shaded
 
-    _put_bands(queue, ("sample bands", multisample, int(np.diff(edges).max()), x1b - x0b, len(perspective),
-                       tris.primitive_id.dtype.str), edges, start, buffers, run_band)
+    _put_bands(queue, ("sample bands", multisample, int(np.diff(edges).max()), x1b - x0b,
+                       tuple(c.width for c in layout), tris.primitive_id.dtype.str), edges, start, buffers, run_band)
 
 
 class _BandInputs(NamedTuple):
@@ -992,29 +992,36 @@ def _band_inputs(state: RenderState, tris: r.WindowPrimitives, interpolation: Ma
                        np.array(state.color_mask, np.bool_), np.array([bounds[0], bounds[2]], np.int64))
 
 
-def _band_buffers(edges: np.ndarray, bounds: tuple[int, int, int, int], columns: int,
+def _band_buffers(edges: np.ndarray, bounds: tuple[int, int, int, int], layout: list[Column],
                   primitive_dtype: np.dtype, quads: bool = False) -> tuple[np.ndarray, ...]:
     """The scratch and fragment buffers ``bands.band_fragments`` (with ``quads``, ``bands.band_quads``, and its
     helper flags last) takes after its inputs, for bands ``edges`` of ``bounds``: any triangle's part of a band
     fits them (in quads: a pair of rows holds at most two runs of quads over the columns, and half a quad more
-    at each end)."""
+    at each end). The varyings' table holds each varying of ``layout`` as a (capacity, width) block, so that
+    the shader takes a call's first rows of one without a copy; ``at`` says where each column is."""
     rows = int(np.diff(edges).max())
     width = bounds[2] - bounds[0]
     capacity = max(CHUNK_FRAGMENTS, (rows // 2 + 1) * 4 * (width // 2 + 2) if quads else rows * width)
+    columns = sum(c.width for c in layout)
+    at = np.array([(capacity * (c.start - 2) + j, c.width) for c in layout for j in range(c.width)],
+                  np.int64).reshape(columns, 2)
     return (np.empty((rows, 2), np.int64), np.empty(9, np.int64), np.empty((3, columns + 2)),
             np.empty(capacity, np.int32), np.empty(capacity, np.int32), np.empty(capacity, np.int64),
-            np.empty(capacity, np.float32), np.empty(capacity, np.float32), np.empty((capacity, columns), np.float32),
-            np.empty(capacity, np.bool_), np.empty(capacity, primitive_dtype),
+            np.empty(capacity, np.float32), np.empty(capacity, np.float32), np.empty(capacity * columns, np.float32),
+            at, np.empty(capacity, np.bool_), np.empty(capacity, primitive_dtype),
             *((np.empty(capacity, np.bool_),) if quads else ()))
 
 
 def _band_varyings(table: np.ndarray, t: np.ndarray, n: int, layout: list[Column],
                    tris: r.WindowPrimitives) -> dict[str, np.ndarray]:
-    """The varyings of a band kernel's first ``n`` fragments (of triangles ``t``) from its value ``table``."""
+    """The varyings of a band kernel's first ``n`` fragments (of triangles ``t``) from its value ``table``
+    (each varying a block of it, :func:`_band_buffers`)."""
+    capacity = len(table) // max(sum(c.width for c in layout), 1)
     varyings = {}
     for c in layout:
-        v = table[:n] if len(layout) == 1 else np.ascontiguousarray(table[:n, c.start - 2:c.start - 2 + c.width])
-        varyings[c.name] = v.reshape((n,) + c.shape).astype(c.dtype, copy=False)
+        base = capacity * (c.start - 2)
+        v = table[base:base + n * c.width].reshape((n,) + c.shape)
+        varyings[c.name] = v.astype(c.dtype, copy=False)
     for name, provoking in tris.provoking.items():
         varyings[name] = provoking[t[:n]]
     return varyings

@@ -172,7 +172,7 @@ def _planes(window, inv_w, vary, perspective, t, ccw, first, coef, pixel_offset)
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def band_fragments(order, position, fixed, window, inv_w, vary, perspective, first, need_z, offset, front_facing,
                    primitive_id, col_bounds, y0, y1, func, write, lo_z, hi_z, depth, width, ox, oy,
-                   spans, e, coef, x_out, y_out, t_out, z_out, oow_out, table, ff_out,
+                   spans, e, coef, x_out, y_out, t_out, z_out, oow_out, table, at, ff_out,
                    pid_out):  # pragma: no cover - compiled
     """Fragments of triangles order[position:] on rows [y0, y1), in draw order, into the ``*_out`` buffers until
     the next triangle's would not fit: returns (where to resume, fragments made, fragments covered).
@@ -183,6 +183,9 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, fir
     offset[t], polygon offset, where offset is not empty); func >= 0 (a code of per_fragment._passes): the
     early depth test against depth (H * W,) float32, the framebuffer's from window pixel (ox, oy), writing the
     passing fragments' depth there if ``write``; only those are made.
+    The varyings go into table (cap * V,) float32, each varying's columns a (cap, width) block of it so that a
+    call's first n lanes of one are a contiguous (n, width) array: at (V, 2) int64 gives column c of lane i at
+    table[at[c, 0] + i * at[c, 1]] (draw._band_buffers).
     spans (rows, 2), e (9,) and coef (3, P) float64 are scratch. Each plane is evaluated as
     interpolate.evaluate does it, fma(dady, Y, fma(dadx, X, a0)), each fma the float64 product (exact) and sum
     rounded once to float32; perspective-correct varyings times w = 1 / (1/w), in float32.
@@ -233,7 +236,7 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, fir
                         continue
                     if write:
                         depth[p] = zc
-                oow_out[made] = _interpolate_one(coef, perspective, px, py, table, made)
+                oow_out[made] = _interpolate_one(coef, perspective, px, py, table, at, made)
                 x_out[made] = x
                 y_out[made] = y
                 t_out[made] = t
@@ -272,7 +275,7 @@ def _pair(spans, y0, first_row, last_row, j):  # pragma: no cover - compiled
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, need_z, offset, front_facing,
                primitive_id, col_bounds, y0, y1, func, write, lo_z, hi_z, depth, width, ox, oy,
-               spans, e, coef, x_out, y_out, t_out, z_out, oow_out, table, ff_out, pid_out,
+               spans, e, coef, x_out, y_out, t_out, z_out, oow_out, table, at, ff_out, pid_out,
                helper_out):  # pragma: no cover - compiled
     """:func:`band_fragments` in 2x2 quads with helper invocations, for a fragment shader that takes
     derivatives: each triangle's quads as quads.quad_coverage makes them (by pairs of rows (2j, 2j + 1), which
@@ -322,7 +325,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, 
                     end = _early_quads(made, end, func, write, lo_z, hi_z, depth, width, ox, oy, x_out, y_out, z_out,
                                        helper_out)
                 made = end
-        _interpolate(coef, perspective, x_out, y_out, begin, made, oow_out, table, w)
+        _interpolate(coef, perspective, x_out, y_out, begin, made, oow_out, table, at, w)
         _fill(t, front_facing[t], primitive_id[t], begin, made, t_out, ff_out, pid_out)
     return i, made, covered
 
@@ -409,15 +412,16 @@ def _depth(coef, px, py, need_z, has_offset, z_off):  # pragma: no cover - compi
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _interpolate_one(coef, perspective, px, py, table, k):  # pragma: no cover - compiled
-    """The varyings' columns at pixel (px, py) into table[k] as interpolate.plane_values gives them (each plane
-    fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones times w = 1 / (1/w)): returns 1/w. One lane, for
-    band_fragments' small triangles; :func:`_interpolate` is the same over runs of lanes."""
+def _interpolate_one(coef, perspective, px, py, table, at, k):  # pragma: no cover - compiled
+    """The varyings' columns at pixel (px, py) into lane k of table (column c at table[at[c, 0] + k * at[c, 1]])
+    as interpolate.plane_values gives them (each plane fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones
+    times w = 1 / (1/w)): returns 1/w. One lane, for band_fragments' small triangles; :func:`_interpolate` is
+    the same over runs of lanes."""
     o = np.float32(coef[2, 1] * py + np.float64(np.float32(coef[1, 1] * px + coef[0, 1])))
     wf = np.float32(1.0) / o
-    for c in range(table.shape[1]):
+    for c in range(at.shape[0]):
         v = np.float32(coef[2, c + 2] * py + np.float64(np.float32(coef[1, c + 2] * px + coef[0, c + 2])))
-        table[k, c] = v * wf if perspective[c] else v
+        table[at[c, 0] + k * at[c, 1]] = v * wf if perspective[c] else v
     return o
 
 
@@ -426,8 +430,9 @@ LANES = 512
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _interpolate(coef, perspective, x, y, begin, end, oow, table, w):  # pragma: no cover - compiled
-    """Lanes [begin, end) at pixels (x, y): 1/w into oow and the varyings' columns into table as
+def _interpolate(coef, perspective, x, y, begin, end, oow, table, at, w):  # pragma: no cover - compiled
+    """Lanes [begin, end) at pixels (x, y): 1/w into oow and the varyings' columns into table (laid out as
+    :func:`_interpolate_one` says) as
     interpolate.plane_values gives them (each plane fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones
     times w = 1 / (1/w)), a block of lanes at a time, one pass per plane with its coefficients held, which LLVM
     vectorises; w (LANES,) float32 is scratch."""
@@ -438,15 +443,17 @@ def _interpolate(coef, perspective, x, y, begin, end, oow, table, w):  # pragma:
             o = np.float32(c1 * np.float64(y[i]) + np.float64(np.float32(b1 * np.float64(x[i]) + a1)))
             oow[i] = o
             w[i - start] = np.float32(1.0) / o
-        for c in range(table.shape[1]):
+        for c in range(at.shape[0]):
             a, b, d = coef[0, c + 2], coef[1, c + 2], coef[2, c + 2]
+            base, step = at[c, 0], at[c, 1]
             if perspective[c]:
                 for i in range(start, stop):
                     v = np.float32(d * np.float64(y[i]) + np.float64(np.float32(b * np.float64(x[i]) + a)))
-                    table[i, c] = v * w[i - start]
+                    table[base + i * step] = v * w[i - start]
             else:
                 for i in range(start, stop):
-                    table[i, c] = np.float32(d * np.float64(y[i]) + np.float64(np.float32(b * np.float64(x[i]) + a)))
+                    table[base + i * step] = np.float32(d * np.float64(y[i])
+                                                        + np.float64(np.float32(b * np.float64(x[i]) + a)))
 
 
 @numba.njit(cache=True, nogil=True)

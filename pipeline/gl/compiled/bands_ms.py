@@ -53,7 +53,7 @@ def reach_grid(fixed: np.ndarray) -> np.ndarray:
 def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspective, first, centroid, need_z, offset,
                           front_facing, primitive_id, col_bounds, y0, y1, func, write, lo_z, hi_z, state_mask,
                           depth, width, ox, oy, spans, e, grid, coef, x_out, y_out, t_out, z_out, oow_out, table,
-                          ff_out, pid_out, cover_out, passed_out, sample_z_out):  # pragma: no cover - compiled
+                          at, ff_out, pid_out, cover_out, passed_out, sample_z_out):  # pragma: no cover - compiled
     """Fragments of triangles order[position:] on rows [y0, y1) into a multisampled framebuffer, in draw order,
     into the ``*_out`` buffers until the next triangle's would not fit: returns (where to resume, fragments
     made, fragments covered), as ``bands.band_fragments``.
@@ -66,7 +66,7 @@ def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspecti
     z at each sample (with need_z and no early test, for the test after the shader).
     """
     cap = x_out.shape[0]
-    columns = table.shape[1]
+    columns = at.shape[0]
     made = 0
     covered = 0
     has_offset = offset.shape[0] > 0
@@ -201,7 +201,7 @@ def band_sample_fragments(order, position, fixed, window, inv_w, vary, perspecti
                                                                                    + coef[0, c + 2])))
                     else:
                         v = np.float32(c_row[c + 2] + np.float64(np.float32(coef[1, c + 2] * cpx + coef[0, c + 2])))
-                    table[made, c] = v * wf if perspective[c] else v
+                    table[at[c, 0] + made * at[c, 1]] = v * wf if perspective[c] else v
                 x_out[made] = x
                 y_out[made] = y
                 t_out[made] = t
