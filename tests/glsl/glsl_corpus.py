@@ -26,17 +26,15 @@ class Bound:
 
 EXACT = Bound()
 # GLSL 3.30 4.1.10: + - * are correctly rounded, / is 2.5 ULP, inversesqrt 2 ULP,
-# exp/exp2 (3 + 2|x|) ULP, log/log2 3 ULP (absolute 2^-21 in [0.5, 2]),
 # sin/cos absolute 2^-11 in [-pi, pi]; the rest "inherited" from the formulas
 # they are defined by. The bounds below are those rules made concrete for the
 # input ranges used here; two implementations may each use their whole bound.
+# exp, exp2, log, log2 and pow are EXACT: the executor computes llvmpipe's own
+# polynomials (pipeline.glsl.executor.transcendental, tests/glsl/test_transcendental.py).
 BOUNDS = {
     "arith": Bound(ulp=2),
     "div": Bound(ulp=3),
     "sqrt": Bound(ulp=3), "inversesqrt": Bound(ulp=4),
-    "exp": Bound(ulp=16, rel=2e-6), "exp2": Bound(ulp=16, rel=2e-6),
-    "log": Bound(ulp=6, abs=2 ** -20), "log2": Bound(ulp=6, abs=2 ** -20),
-    "pow": Bound(ulp=32, rel=1e-5),
     "trig": Bound(abs=2 ** -10),         # sin, cos (2^-11 each side)
     "inverse_trig": Bound(abs=2 ** -9, rel=1e-5),
     "hyperbolic": Bound(abs=1e-5, rel=1e-5),
@@ -160,9 +158,9 @@ def corpus() -> list[Case]:
         ("sinh(a)", "unit", BOUNDS["hyperbolic"]), ("cosh(a)", "unit", BOUNDS["hyperbolic"]),
         ("tanh(a)", "unit", BOUNDS["hyperbolic"]), ("asinh(a)", "unit", BOUNDS["hyperbolic"]),
         ("acosh(a)", "gt1", BOUNDS["hyperbolic"]), ("atanh(a * 0.9)", "unit", BOUNDS["hyperbolic"]),
-        ("pow(a, b)", "positive_pow", BOUNDS["pow"]), ("exp(a)", "exp", BOUNDS["exp"]),
-        ("log(a)", "positive", BOUNDS["log"]), ("exp2(a)", "exp", BOUNDS["exp2"]),
-        ("log2(a)", "positive", BOUNDS["log2"]), ("sqrt(a)", "positive", BOUNDS["sqrt"]),
+        ("pow(a, b)", "positive_pow", EXACT), ("exp(a)", "exp", EXACT),
+        ("log(a)", "positive", EXACT), ("exp2(a)", "exp", EXACT),
+        ("log2(a)", "positive", EXACT), ("sqrt(a)", "positive", BOUNDS["sqrt"]),
         ("inversesqrt(a)", "positive", BOUNDS["inversesqrt"]),
         ("abs(a)", "any", EXACT), ("sign(a)", "any", EXACT), ("floor(a)", "any", EXACT),
         ("ceil(a)", "any", EXACT), ("fract(a)", "any", Bound(ulp=2, abs=1e-6)), ("trunc(a)", "any", EXACT),

@@ -132,8 +132,8 @@ SPECIAL = [0.0, -0.0, 1e-40, -1e-40, 1e-45, 3.4e38, -3.4e38, float("inf"), float
            0.5, 2.0 ** 24, 1e30]
 floats = st.one_of(st.sampled_from(SPECIAL), st.floats(width=32, allow_nan=True, allow_infinity=True))
 _LEAVES = ("a", "b", "c", "a.x", "b.y", "c.z", "1.5", "-0.0", "3e38")
-_UNARY = ("abs", "floor", "ceil", "fract", "sqrt", "inversesqrt", "sign", "exp", "log2", "sin", "cos", "trunc",
-          "round", "normalize", "-", "roundEven")
+_UNARY = ("abs", "floor", "ceil", "fract", "sqrt", "inversesqrt", "sign", "exp", "exp2", "log", "log2", "sin", "cos",
+          "trunc", "round", "normalize", "-", "roundEven")
 _BINARY = ("+", "-", "*", "/", "min", "max", "pow", "mod", "step", "atan", "distance_v", "dot_v", "cross_v",
            "reflect")
 

@@ -601,6 +601,8 @@ _SIMPLE = {
     "Fma": lambda a, b, c: f"({a} * {b} + {c})",
     "FindILsb": lambda x: f"find_lsb({x})", "FindUMsb": lambda x: f"find_umsb({x})",
     "FindSMsb": lambda x: f"find_smsb({x})",
+    "Pow": lambda x, y: f"fpow({x}, {y})", "Exp2": lambda x: f"fexp2({x})", "Log2": lambda x: f"flog2({x})",
+    "Exp": lambda x: f"fexp({x})", "Log": lambda x: f"flog({x})",
 }
 
 

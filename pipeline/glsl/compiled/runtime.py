@@ -2,9 +2,11 @@
 :mod:`~pipeline.glsl.executor.std450`) one invocation at a time, rounding for rounding.
 
 Integer helpers compute as the executor's NumPy does (int64 where it widens,
-0 for a division by zero, indices clamped into range). Functions whose
-float32 results are NumPy's own approximations (``sin``, ``exp``,
-``pow``...: NumPy's SIMD loops, not the C library's) are not reimplemented:
+0 for a division by zero, indices clamped into range). ``exp2``, ``log2``,
+``pow``, ``exp`` and ``log`` are llvmpipe's polynomials
+(:mod:`pipeline.glsl.executor.transcendental`), here once more for one
+invocation (:func:`fexp2`...). Functions whose float32 results are NumPy's own
+approximations (``sin``, ``atan``...: NumPy's SIMD loops, not the C library's) are not reimplemented:
 the kernel calls NumPy's inner loop for that ufunc itself, one element at a
 time, through the loop's address (NumPy's ``_get_strided_loop``, made for
 compilers such as Numba), so the bits are NumPy's by construction. The
@@ -23,6 +25,16 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
+from pipeline.glsl.executor.transcendental import (
+    EXP2_HIGH,
+    EXP2_LOW,
+    EXP2_POLYNOMIAL,
+    LN_2,
+    LOG2_E,
+    LOG2_POLYNOMIAL,
+    NAN,
+)
+
 F32 = np.float32
 
 # The NumPy loops kernels may call: (GLSL.std.450 name, ufunc, input dtypes, output dtypes), in table order.
@@ -31,9 +43,7 @@ LOOPS: tuple[tuple[str, np.ufunc, str, str], ...] = (
     ("Asin", np.arcsin, "f", "f"), ("Acos", np.arccos, "f", "f"), ("Atan", np.arctan, "f", "f"),
     ("Sinh", np.sinh, "f", "f"), ("Cosh", np.cosh, "f", "f"), ("Tanh", np.tanh, "f", "f"),
     ("Asinh", np.arcsinh, "f", "f"), ("Acosh", np.arccosh, "f", "f"), ("Atanh", np.arctanh, "f", "f"),
-    ("Atan2", np.arctan2, "ff", "f"), ("Pow", np.power, "ff", "f"), ("Exp", np.exp, "f", "f"),
-    ("Log", np.log, "f", "f"), ("Exp2", np.exp2, "f", "f"), ("Log2", np.log2, "f", "f"),
-    ("Ldexp", np.ldexp, "fi", "f"), ("Modf", np.modf, "f", "ff"), ("Frexp", np.frexp, "f", "fi"),
+    ("Atan2", np.arctan2, "ff", "f"), ("Ldexp", np.ldexp, "fi", "f"), ("Modf", np.modf, "f", "ff"), ("Frexp", np.frexp, "f", "fi"),
     ("FRem", np.fmod, "ff", "f"),
 )
 LOOP_INDEX = {name: i for i, (name, *_) in enumerate(LOOPS)}
@@ -342,7 +352,88 @@ def smoothstep(e0, e1, x):  # pragma: no cover - compiled
     return t * t * (F32(3) - F32(2) * t)
 
 
+@intrinsic
+def fma_fused(typingctx, a, b, c):
+    """a * b + c in float32 rounded once by the machine's fused multiply-add (``llvm.fma.f32``), as gallivm's
+    ``llvm.fmuladd`` is on an FMA machine. Where :func:`fma_once` (the executor's
+    :func:`pipeline.simd.float32.fma`) could round twice this one does not, so the kernels use it only
+    where the two are shown the same for every operand they can get: the polynomials of :func:`fexp2` and
+    :func:`flog2` (tests/glsl/test_transcendental.py tries them all)."""
+    def codegen(context, builder, signature, args):
+        f = ir.FloatType()
+        fn = builder.module.declare_intrinsic("llvm.fma", [f], ir.FunctionType(f, [f, f, f]))
+        return builder.call(fn, list(args))
+    return types.float32(types.float32, types.float32, types.float32), codegen
+
+
 @numba.njit(cache=True, nogil=True)
 def fma_once(a, b, c):  # pragma: no cover - compiled
     """a * b + c rounded once (pipeline.simd.float32.fma: the float64 product is exact)."""
     return F32(np.float64(a) * np.float64(b) + np.float64(c))
+
+
+# The polynomials' coefficients as float32 globals, which Numba compiles in as constants.
+E0, E1, E2, E3, E4, E5 = EXP2_POLYNOMIAL
+L0, L1, L2, L3, L4 = LOG2_POLYNOMIAL
+INF = F32(np.inf)
+
+
+@numba.njit(cache=True, nogil=True)
+def fexp2(x):  # pragma: no cover - compiled
+    """exp2(x) as transcendental.exp2 computes it: the clamp, 2**floor(x) from its exponent bits, the
+    fraction's polynomial by fused multiply-adds (the machine's: for every fraction the same bits as the
+    executor's float64 ones, tests/glsl/test_transcendental.py). A NaN comes back quieted, as the NumPy
+    arithmetic returns it."""
+    if np.isnan(x):
+        return u2f(np.uint32(f2u(x) | np.uint32(0x00400000)))
+    x = min(max(x, EXP2_LOW), EXP2_HIGH)
+    whole = np.floor(x)
+    f = x - whole
+    scale = u2f(np.uint32((np.int64(whole) + 127) << 23))
+    f2 = f * f
+    even = fma_fused(f2, fma_fused(f2, E4, E2), E0)
+    odd = fma_fused(f2, fma_fused(f2, E5, E3), E1)
+    return scale * fma_fused(odd, f, even)
+
+
+@numba.njit(cache=True, nogil=True)
+def flog2(x):  # pragma: no cover - compiled
+    """log2(x) as transcendental.log2: exponent plus y * P(y * y) of the mantissa; NaN (gallivm's) for
+    NaN and x < 0, -inf for 0 (a denormal too, where denormals are flushed), inf for inf."""
+    if np.isnan(x) or x < 0:
+        return NAN
+    if x == 0:
+        return -INF
+    if x == INF:
+        return INF
+    bits = f2u(x)
+    exponent = F32(np.int32((bits >> np.uint32(23)) & np.uint32(0xFF)) - np.int32(127))
+    mantissa = u2f(np.uint32((bits & np.uint32(0x007FFFFF)) | np.uint32(0x3F800000)))
+    y = (mantissa - F32(1)) / (mantissa + F32(1))
+    z = y * y
+    z2 = z * z
+    even = fma_fused(z2, fma_fused(z2, L4, L2), L0)
+    odd = fma_fused(z2, L3, L1)
+    return fma_fused(y, fma_fused(odd, z, even), exponent)
+
+
+@numba.njit(cache=True, nogil=True)
+def fpow(x, y):  # pragma: no cover - compiled
+    """pow(x, y) as transcendental.power: exp2(log2(x) * y), 0 for x 0 or NaN. For x < 0 log2's NaN is the
+    product's whatever y is (the NumPy multiply returns its first NaN operand), and exp2 keeps it."""
+    if x == 0 or np.isnan(x):
+        return F32(0)
+    lg = flog2(x)
+    if np.isnan(lg):
+        return NAN
+    return fexp2(lg * y)
+
+
+@numba.njit(cache=True, nogil=True)
+def fexp(x):  # pragma: no cover - compiled
+    return fexp2(x * LOG2_E)
+
+
+@numba.njit(cache=True, nogil=True)
+def flog(x):  # pragma: no cover - compiled
+    return flog2(x) * LN_2

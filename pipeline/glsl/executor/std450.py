@@ -11,6 +11,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pipeline.glsl.executor import transcendental
+
 F32 = np.float32
 
 
@@ -163,7 +165,9 @@ FUNCTIONS: dict[str, Callable[..., np.ndarray]] = {
     "Sin": np.sin, "Cos": np.cos, "Tan": np.tan, "Asin": np.arcsin, "Acos": np.arccos,
     "Atan": np.arctan, "Sinh": np.sinh, "Cosh": np.cosh, "Tanh": np.tanh,
     "Asinh": np.arcsinh, "Acosh": np.arccosh, "Atanh": np.arctanh, "Atan2": np.arctan2,
-    "Pow": np.power, "Exp": np.exp, "Log": np.log, "Exp2": np.exp2, "Log2": np.log2,
+    # llvmpipe's own approximations (gallivm's polynomials, bit for bit): transcendental.py.
+    "Pow": transcendental.power, "Exp": transcendental.exp, "Log": transcendental.log,
+    "Exp2": transcendental.exp2, "Log2": transcendental.log2,
     "Sqrt": np.sqrt, "InverseSqrt": lambda x: _f(F32(1) / np.sqrt(x)),
     "Determinant": _determinant, "MatrixInverse": _inverse,
     "FMin": np.fmin, "UMin": np.minimum, "SMin": np.minimum,

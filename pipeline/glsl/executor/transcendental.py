@@ -1,0 +1,105 @@
+"""GLSL's exp2, log2, pow, exp and log as llvmpipe computes them: gallivm's polynomial approximations.
+
+llvmpipe (Mesa 22.3, ``gallivm/lp_bld_arit.c``) does not call a C library for these: NIR gives it
+``fexp2``, ``flog2`` and ``fpow`` (``exp(x)`` and ``log(x)`` arrive as ``exp2(x * log2(e))`` and
+``log2(x) * ln(2)``, constants rounded to float32), and gallivm builds each from float32 vector
+operations:
+
+- ``exp2(x)`` (``lp_build_exp2``): x clamped to [-126.99999, 128] (NaN kept), split into
+  ``floor(x)`` and the fraction ``f = x - floor(x)``; the result is ``2**floor(x)``, made by writing
+  ``floor(x) + 127`` into the exponent bits (0 for -127), times a degree-5 polynomial in f.
+- ``log2(x)`` (``lp_build_log2_safe``): x's exponent bits give ``e``, its mantissa with exponent 0 gives
+  ``m`` in [1, 2); with ``y = (m - 1) / (m + 1)`` the result is ``y * P(y * y) + e``, P of degree 4.
+  Then inf for inf, -inf for 0, NaN for x < 0; a NaN x passes all three (unordered) compares and
+  gives NaN.
+- ``pow(x, y)`` (``lp_build_pow``): ``exp2(log2(x) * y)``, and 0 where ``x == 0`` (unordered again:
+  NaN x gives 0 too).
+
+A polynomial (``lp_build_polynomial``) is evaluated as its even and odd halves in ``x * x``
+by multiply-adds, ``odd * x + even`` last; each multiply-add is ``llvm.fmuladd``, which LLVM fuses
+into one FMA instruction on a machine with FMA (one rounding: :func:`pipeline.simd.float32.fma`).
+Denormals follow the shader's float mode (llvmpipe flushes them: a denormal x reads as 0, so
+``log2`` gives -inf and ``pow`` 0). Checked bit for bit against llvmpipe on a grid of inputs and
+NaN payloads (``tests/glsl/test_transcendental.py``); :mod:`pipeline.glsl.compiled.runtime` has the
+kernels' scalar twins.
+
+GLSL allows this: exp2 and log2 within 3 + 2|x| ulp, pow as exp2(y * log2(x)) (GLSL 4.60, 4.7.1).
+NIR also rewrites some calls before gallivm sees them (``pow(x, 2.0)`` becomes ``x * x``, for one);
+the executor computes the call as written.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.simd.float32 import fma
+
+F32 = np.float32
+
+# lp_build_exp2_polynomial (EXP_POLY_DEGREE 5) and lp_build_log2_polynomial (LOG_POLY_DEGREE 4),
+# rounded to float32 as lp_build_const_vec rounds them.
+EXP2_POLYNOMIAL = tuple(F32(c) for c in (1.0, 0.693153073200168932794, 0.240153617044375388211,
+                                          0.0558263180532956664775, 0.00898934009049466391101,
+                                          0.00187757667519147912699))
+LOG2_POLYNOMIAL = tuple(F32(c) for c in (2.88539009343309178325, 0.961791550404184197881,
+                                          0.577440339438736392009, 0.403343858251329912514,
+                                          0.406718052498846252698))
+EXP2_LOW, EXP2_HIGH = F32(-126.99999), F32(128.0)      # exp2's clamp: 0 below, inf at the top
+LOG2_E = F32(1.4426950408889634)                        # exp(x) = exp2(x * LOG2_E)
+LN_2 = F32(0.69314718055994529)                         # log(x) = log2(x) * LN_2
+NAN = F32(np.nan)                                       # the NaN gallivm's selects give (0x7fc00000)
+
+
+def polynomial(x: np.ndarray, coefficients: tuple[np.float32, ...]) -> np.ndarray:
+    """sum(c[i] * x**i) as lp_build_polynomial evaluates it: even and odd terms in x*x by fused
+    multiply-adds from the highest coefficient down, then odd * x + even."""
+    x2 = x * x
+    even = odd = None
+    for i in reversed(range(len(coefficients))):
+        c = coefficients[i]
+        if i % 2 == 0:
+            even = c if even is None else fma(x2, even, c)
+        else:
+            odd = c if odd is None else fma(x2, odd, c)
+    return fma(odd, x, even)
+
+
+def exp2(x: np.ndarray) -> np.ndarray:
+    """2**x (lp_build_exp2)."""
+    x = np.clip(np.asarray(x, F32), EXP2_LOW, EXP2_HIGH)     # NaN stays NaN
+    whole = np.floor(x)
+    with np.errstate(invalid="ignore"):                       # NaN's integer: its exponent field below is 1.0's
+        biased = whole.astype(np.int32) + np.int32(127)
+    scale = (biased.astype(np.uint32) << np.uint32(23)).view(F32)
+    return scale * polynomial(x - whole, EXP2_POLYNOMIAL)
+
+
+def log2(x: np.ndarray) -> np.ndarray:
+    """log2(x) (lp_build_log2_safe)."""
+    x = np.asarray(x, F32)
+    bits = x.view(np.uint32)
+    exponent = ((bits >> np.uint32(23) & np.uint32(0xFF)).astype(np.int32) - np.int32(127)).astype(F32)
+    mantissa = (bits & np.uint32(0x007FFFFF) | np.uint32(0x3F800000)).view(F32)
+    y = (mantissa - F32(1)) / (mantissa + F32(1))
+    result = fma(y, polynomial(y * y, LOG2_POLYNOMIAL), exponent)
+    nan = np.isnan(x)
+    result = np.where((x == np.inf) | nan, F32(np.inf), result)
+    result = np.where((x == 0) | nan, F32(-np.inf), result)
+    return np.where((x < 0) | nan, NAN, result)
+
+
+def power(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """x**y (lp_build_pow): exp2(log2(x) * y), 0 where x is 0 or NaN."""
+    x = np.asarray(x, F32)
+    result = exp2(log2(x) * np.asarray(y, F32))
+    return np.where((x == 0) | np.isnan(x), F32(0), result)
+
+
+def exp(x: np.ndarray) -> np.ndarray:
+    """e**x: NIR's exp2(x * log2(e))."""
+    return exp2(np.asarray(x, F32) * LOG2_E)
+
+
+def log(x: np.ndarray) -> np.ndarray:
+    """ln(x): NIR's log2(x) * ln(2)."""
+    return log2(x) * LN_2
