@@ -23,9 +23,9 @@ Denormals follow the shader's float mode (llvmpipe flushes them: a denormal x re
 NaN payloads (``tests/glsl/test_transcendental.py``); :mod:`pipeline.glsl.compiled.runtime` has the
 kernels' scalar twins.
 
-GLSL allows this: exp2 and log2 within 3 + 2|x| ulp, pow as exp2(y * log2(x)) (GLSL 4.60, 4.7.1).
-NIR also rewrites some calls before gallivm sees them (``pow(x, 2.0)`` becomes ``x * x``, for one);
-the executor computes the call as written.
+GLSL gives these functions error bounds, not results (GLSL 4.60, 4.7.1): this is the reading llvmpipe
+computes. NIR also rewrites some calls before gallivm sees them (``pow(x, 2.0)`` becomes ``x * x``, for
+one); the executor computes the call as written.
 """
 
 from __future__ import annotations
@@ -64,9 +64,8 @@ def polynomial(x: np.ndarray, coefficients: tuple[np.float32, ...]) -> np.ndarra
     return fma(odd, x, even)
 
 
-def exp2(x: np.ndarray) -> np.ndarray:
-    """2**x (lp_build_exp2)."""
-    x = np.clip(np.asarray(x, F32), EXP2_LOW, EXP2_HIGH)     # NaN stays NaN
+def _exp2(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, EXP2_LOW, EXP2_HIGH)                       # NaN stays NaN
     whole = np.floor(x)
     with np.errstate(invalid="ignore"):                       # NaN's integer: its exponent field below is 1.0's
         biased = whole.astype(np.int32) + np.int32(127)
@@ -74,9 +73,7 @@ def exp2(x: np.ndarray) -> np.ndarray:
     return scale * polynomial(x - whole, EXP2_POLYNOMIAL)
 
 
-def log2(x: np.ndarray) -> np.ndarray:
-    """log2(x) (lp_build_log2_safe)."""
-    x = np.asarray(x, F32)
+def _log2(x: np.ndarray) -> np.ndarray:
     bits = x.view(np.uint32)
     exponent = ((bits >> np.uint32(23) & np.uint32(0xFF)).astype(np.int32) - np.int32(127)).astype(F32)
     mantissa = (bits & np.uint32(0x007FFFFF) | np.uint32(0x3F800000)).view(F32)
@@ -88,18 +85,44 @@ def log2(x: np.ndarray) -> np.ndarray:
     return np.where((x < 0) | nan, NAN, result)
 
 
+def _power(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    result = _exp2(_log2(x) * y)
+    return np.where((x == 0) | np.isnan(x), F32(0), result)
+
+
+BLOCK = 65536       # lanes per pass: a block's float64 multiply-adds stay in the CPU's cache (2.4x on 2M lanes)
+
+
+def _by_blocks(function, *arrays: np.ndarray) -> np.ndarray:
+    """``function`` of the float32 ``arrays`` (broadcast together), BLOCK lanes at a time."""
+    arrays = np.broadcast_arrays(*(np.asarray(a, F32) for a in arrays))
+    flat = [a.ravel() for a in arrays]
+    out = np.empty(flat[0].shape, F32)
+    for i in range(0, out.size, BLOCK):
+        out[i:i + BLOCK] = function(*(a[i:i + BLOCK] for a in flat))
+    return out.reshape(arrays[0].shape)
+
+
+def exp2(x: np.ndarray) -> np.ndarray:
+    """2**x (lp_build_exp2)."""
+    return _by_blocks(_exp2, x)
+
+
+def log2(x: np.ndarray) -> np.ndarray:
+    """log2(x) (lp_build_log2_safe)."""
+    return _by_blocks(_log2, x)
+
+
 def power(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """x**y (lp_build_pow): exp2(log2(x) * y), 0 where x is 0 or NaN."""
-    x = np.asarray(x, F32)
-    result = exp2(log2(x) * np.asarray(y, F32))
-    return np.where((x == 0) | np.isnan(x), F32(0), result)
+    return _by_blocks(_power, x, y)
 
 
 def exp(x: np.ndarray) -> np.ndarray:
     """e**x: NIR's exp2(x * log2(e))."""
-    return exp2(np.asarray(x, F32) * LOG2_E)
+    return _by_blocks(lambda v: _exp2(v * LOG2_E), x)
 
 
 def log(x: np.ndarray) -> np.ndarray:
     """ln(x): NIR's log2(x) * ln(2)."""
-    return log2(x) * LN_2
+    return _by_blocks(lambda v: _log2(v) * LN_2, x)
