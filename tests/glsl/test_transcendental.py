@@ -71,9 +71,10 @@ def test_the_executor_computes_llvmpipes_bits(stage, rng):
 
 
 @pytest.mark.skipif(not kernels.available(), reason="Numba is not installed")
-def test_the_kernel_computes_the_executors_bits(rng):
+@pytest.mark.parametrize("denormals", ["flush", "preserve"])
+def test_the_kernel_computes_the_executors_bits(denormals, rng):
     a = grid(rng)
-    shader = compile_shader(FRAGMENT, "fragment")
+    shader = compile_shader(FRAGMENT, "fragment", denormals=denormals)
     assert shader.engine == "compiled", shader.engine_reason
     source = shader.kernel.plan.source
     assert all(f"{twin}(" in source for twin in ("fpow", "fexp2", "flog2", "fexp", "flog")) and "call_loop" not in source

@@ -43,8 +43,8 @@ LOOPS: tuple[tuple[str, np.ufunc, str, str], ...] = (
     ("Asin", np.arcsin, "f", "f"), ("Acos", np.arccos, "f", "f"), ("Atan", np.arctan, "f", "f"),
     ("Sinh", np.sinh, "f", "f"), ("Cosh", np.cosh, "f", "f"), ("Tanh", np.tanh, "f", "f"),
     ("Asinh", np.arcsinh, "f", "f"), ("Acosh", np.arccosh, "f", "f"), ("Atanh", np.arctanh, "f", "f"),
-    ("Atan2", np.arctan2, "ff", "f"), ("Ldexp", np.ldexp, "fi", "f"), ("Modf", np.modf, "f", "ff"), ("Frexp", np.frexp, "f", "fi"),
-    ("FRem", np.fmod, "ff", "f"),
+    ("Atan2", np.arctan2, "ff", "f"), ("Ldexp", np.ldexp, "fi", "f"), ("Modf", np.modf, "f", "ff"),
+    ("Frexp", np.frexp, "f", "fi"), ("FRem", np.fmod, "ff", "f"),
 )
 LOOP_INDEX = {name: i for i, (name, *_) in enumerate(LOOPS)}
 _DTYPES = {"f": np.dtype(np.float32), "i": np.dtype(np.int32)}
