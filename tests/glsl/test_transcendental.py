@@ -77,7 +77,8 @@ def test_the_kernel_computes_the_executors_bits(denormals, rng):
     shader = compile_shader(FRAGMENT, "fragment", denormals=denormals)
     assert shader.engine == "compiled", shader.engine_reason
     source = shader.kernel.plan.source
-    assert all(f"{twin}(" in source for twin in ("fpow", "fexp2", "flog2", "fexp", "flog")) and "call_loop" not in source
+    assert all(f"{twin}(" in source for twin in ("fpow", "fexp2", "flog2", "fexp", "flog"))
+    assert "call_loop" not in source                      # no NumPy loop called element by element
     executor, kernel = shader.run({"a": a}, {}), shader.run({"a": a}, {}, engine="compiled")
     assert shader.engine == "compiled", shader.engine_reason
     problems = [p for name in ("r", "s") if (p := _differ(name, kernel[name], executor[name], a, "executor"))]
@@ -128,7 +129,7 @@ def _polynomial_checks():
 
 @pytest.mark.skipif(not kernels.available(), reason="Numba is not installed")
 def test_the_polynomials_fused_multiply_adds_never_round_twice():
-    """The kernels' machine FMA gives the executor's float64 multiply-add's bits for every operand (3 billion):
+    """The kernels' machine FMA gives the executor's float64 multiply-add's bits for every operand (3.8 billion):
     flushed, every fraction and mantissa; with denormals kept, the fractions below 2^-62 too, the only ones
     whose square is denormal (the rest compute as when flushed)."""
     exp2_fractions, log2_mantissas = _polynomial_checks()
