@@ -1,0 +1,54 @@
+"""Numba's first-use set-up in a process without SciPy's linear algebra, which the kernels never call.
+
+The first function Numba compiles or loads from its disk cache in a process
+sets up its CPU target (``BaseContext.refresh``), which imports
+``numba.np.arraymath``, whose BLAS check (``numba.np.linalg.ensure_blas``,
+Numba 0.61 to 0.68 at least) runs ``import scipy.linalg.cython_blas``
+where SciPy is installed. Importing that submodule runs
+``scipy/linalg/__init__.py`` first, all of ``scipy.linalg`` (and, through
+SciPy's array-API layer, ``numpy.f2py``): about 40% of Numba's set-up, on
+every fresh process that loads a cached kernel. Numba has no switch for
+the check. :func:`prepare` loads the one extension module the check imports
+(``cython_blas``, from SciPy's own folder, after ``import scipy`` so that its
+BLAS library is found) under its own name, so the check finds it in
+``sys.modules`` and ``scipy.linalg`` is imported only by whoever uses it:
+Numba's ``np.dot`` and friends still get their BLAS from that module, and a
+later ``import scipy.linalg`` runs as usual. Where anything differs (no
+SciPy, another layout, Numba set up already) it does nothing and Numba
+imports what it imports. ``tests/test_numba_start.py`` fails if it stops
+working.
+"""
+
+from __future__ import annotations
+
+import importlib.machinery
+import importlib.util
+import sys
+from pathlib import Path
+
+BLAS = "scipy.linalg.cython_blas"
+
+
+def prepare() -> None:
+    """Make Numba's BLAS check cheap in this process (once, before any kernel loads; safe to call again)."""
+    if BLAS in sys.modules or "scipy.linalg" in sys.modules or "numba.np.arraymath" in sys.modules:
+        return
+    try:
+        package = importlib.util.find_spec("scipy")
+        if package is None or not package.submodule_search_locations:
+            return
+        folder = Path(next(iter(package.submodule_search_locations))) / "linalg"
+        path = next((folder / f"cython_blas{suffix}" for suffix in importlib.machinery.EXTENSION_SUFFIXES
+                     if (folder / f"cython_blas{suffix}").is_file()), None)
+        if path is None:
+            return
+        import scipy  # noqa: F401  (its start-up finds the BLAS library the extension links to)
+
+        spec = importlib.util.spec_from_file_location(BLAS, path)
+        if spec is None or spec.loader is None:
+            return
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[BLAS] = module
+        spec.loader.exec_module(module)
+    except Exception:                  # (ImportError, OSError, ...): Numba's own import then runs as before
+        sys.modules.pop(BLAS, None)

@@ -1,0 +1,64 @@
+"""Numba's set-up without scipy.linalg (pipeline.numba_start), in a fresh process: the workaround still works.
+
+A process that loads a shader's kernel must not import ``scipy.linalg`` (Numba's BLAS check would, through
+``import scipy.linalg.cython_blas``), while Numba's BLAS (``np.dot`` in a jitted function) still gives NumPy's
+answer and a later ``import scipy.linalg`` still works. A Numba or SciPy release that changes the check or the
+layout makes the first assertion fail: then :mod:`pipeline.numba_start` is to be mended or removed.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("numba") is None or importlib.util.find_spec("scipy") is None,
+                                reason="needs Numba and SciPy")
+
+ROOT = Path(__file__).resolve().parent.parent
+
+FRESH = """import json, sys
+import numpy as np
+from pipeline.glsl import compile_shader
+shader = compile_shader("#version 330 core\\nin vec2 uv;\\nout vec4 o;\\nvoid main() { o = vec4(uv * 2.0, 0.0, 1.0); }\\n",
+                        "fragment")
+out = shader.run({"uv": np.ones((4, 2), np.float32)}, engine="compiled")
+report = {"engine": shader.engine, "o": out["o"][0].tolist(), "linalg": "scipy.linalg" in sys.modules}
+import numba
+from numba.np import arraymath
+a = np.arange(12, dtype=np.float64).reshape(3, 4)
+report["blas"] = arraymath._HAVE_BLAS
+report["dot"] = bool(np.array_equal(numba.njit(lambda x: np.dot(x, x.T))(a), a @ a.T))
+import scipy.linalg
+from scipy.linalg import cython_blas
+report["same"] = cython_blas is sys.modules["scipy.linalg.cython_blas"]
+report["solve"] = scipy.linalg.solve(np.eye(2), np.ones(2)).tolist()
+print(json.dumps(report))
+"""
+
+
+def test_loading_a_kernel_leaves_scipy_linalg_unimported_and_numba_blas_working(tmp_path):
+    env = {**os.environ, "PIPELINE_KERNEL_CACHE": str(tmp_path), "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, "-c", FRESH], env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout.splitlines()[-1])
+    assert report["engine"] == "compiled"
+    assert report["o"] == [2.0, 2.0, 0.0, 1.0]
+    assert not report["linalg"], "scipy.linalg was imported by Numba's set-up: pipeline.numba_start no longer works"
+    assert report["blas"] and report["dot"]
+    assert report["same"] and report["solve"] == [1.0, 1.0]
+
+
+@pytest.mark.parametrize("package", ["pipeline.gl.compiled", "pipeline.glsl.compiled"])
+def test_each_package_of_kernels_prepares_numba_before_its_first_function(package):
+    code = (f"import sys, numba, {package}\nnumba.njit(lambda: 1)()\n"
+            "print('scipy.linalg' in sys.modules, 'scipy.linalg.cython_blas' in sys.modules)")
+    proc = subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": str(ROOT)},
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["False", "True"]
