@@ -27,7 +27,6 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.glsl.compiled import sampler8
 from pipeline.glsl.compiled.codegen import Generator, Instance, NotCompiled, SamplerVariable, Split
 from pipeline.glsl.executor import derivatives as executor_derivatives
 from pipeline.glsl.executor import images as executor_images
@@ -94,6 +93,10 @@ def run_split(split: Split, module: Module, execution: Any, storage: dict[int, l
         tex = parts[0][0] if len(parts) == 1 else None
         if split.conditional and "Sample" in ins.name and any(reads_vectors(t) for t, _ in parts):
             return None
+        # sampler8 is imported here, by the first lookup: its Numba functions would cost every fresh process
+        # a few milliseconds of a kernel's load from the cache, textured or not.
+        from pipeline.glsl.compiled import sampler8
+
         if ins.name == "OpImageSampleImplicitLod" and len(ins.operands) == 2 and execution.quads \
                 and tex is not None and sampler8.handles(tex, lanes):
             image = module.value_types[ins.operands[0]].image
