@@ -1,4 +1,10 @@
-"""Numba's first-use set-up in a process without SciPy's linear algebra, which the kernels never call.
+"""Numba as the package's kernels import it: set up without SciPy's linear algebra, which they never call.
+
+Every module of the package that defines Numba functions takes ``numba``
+from here (``from pipeline.numba_start import numba``, or imports a module
+that does), so :func:`prepare` has run before Numba sets itself up, and only
+in a process that imports Numba (importing Numba imports SciPy's top package
+already; ``prepare`` then costs about a millisecond).
 
 The first function Numba compiles or loads from its disk cache in a process
 sets up its CPU target (``BaseContext.refresh``), which imports
@@ -13,10 +19,12 @@ the check. :func:`prepare` loads the one extension module the check imports
 BLAS library is found) under its own name, so the check finds it in
 ``sys.modules`` and ``scipy.linalg`` is imported only by whoever uses it:
 Numba's ``np.dot`` and friends still get their BLAS from that module, and a
-later ``import scipy.linalg`` runs as usual. Where anything differs (no
-SciPy, another layout, Numba set up already) it does nothing and Numba
-imports what it imports. ``tests/test_numba_start.py`` fails if it stops
-working.
+later ``import scipy.linalg`` runs as usual (``from scipy.linalg import
+cython_blas`` gives the same module; only the attribute
+``scipy.linalg.cython_blas`` is not set until something imports it so).
+Where anything differs (no SciPy, another layout, Numba set up already) it
+does nothing and Numba imports what it imports.
+``tests/test_numba_start.py`` fails if it stops working.
 """
 
 from __future__ import annotations
@@ -25,6 +33,10 @@ import importlib.machinery
 import importlib.util
 import sys
 from pathlib import Path
+
+import numba
+
+__all__ = ["numba", "prepare"]
 
 BLAS = "scipy.linalg.cython_blas"
 
@@ -52,3 +64,6 @@ def prepare() -> None:
         spec.loader.exec_module(module)
     except Exception:                  # (ImportError, OSError, ...): Numba's own import then runs as before
         sys.modules.pop(BLAS, None)
+
+
+prepare()

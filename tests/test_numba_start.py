@@ -1,9 +1,11 @@
-"""Numba's set-up without scipy.linalg (pipeline.numba_start), in a fresh process: the workaround still works.
+"""Numba's set-up without scipy.linalg (pipeline.numba_start), in fresh processes: the workaround still works.
 
 A process that loads a shader's kernel must not import ``scipy.linalg`` (Numba's BLAS check would, through
 ``import scipy.linalg.cython_blas``), while Numba's BLAS (``np.dot`` in a jitted function) still gives NumPy's
 answer and a later ``import scipy.linalg`` still works. A Numba or SciPy release that changes the check or the
-layout makes the first assertion fail: then :mod:`pipeline.numba_start` is to be mended or removed.
+layout makes the first assertion fail: then :mod:`pipeline.numba_start` is to be mended or removed. Every module
+that defines Numba functions must have prepared it when imported, and choosing an engine (every draw, the CLI)
+must import neither Numba nor SciPy.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -54,11 +57,33 @@ def test_loading_a_kernel_leaves_scipy_linalg_unimported_and_numba_blas_working(
     assert report["same"] and report["solve"] == [1.0, 1.0]
 
 
-@pytest.mark.parametrize("package", ["pipeline.gl.compiled", "pipeline.glsl.compiled"])
-def test_each_package_of_kernels_prepares_numba_before_its_first_function(package):
-    code = (f"import sys, numba, {package}\nnumba.njit(lambda: 1)()\n"
-            "print('scipy.linalg' in sys.modules, 'scipy.linalg.cython_blas' in sys.modules)")
+def _kernel_modules() -> list[str]:
+    """The package's modules that define Numba functions (a decorator at the start of a line)."""
+    found = []
+    for folder in ("gl", "glsl"):
+        for path in sorted((ROOT / "pipeline" / folder / "compiled").glob("*.py")):
+            if re.search(r"^@numba\.", path.read_text(), re.MULTILINE):
+                found.append(f"pipeline.{folder}.compiled.{path.stem}")
+    return found
+
+
+def _fresh(code: str) -> list[str]:
     proc = subprocess.run([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": str(ROOT)},
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.split() == ["False", "True"]
+    return proc.stdout.split()
+
+
+@pytest.mark.parametrize("module", _kernel_modules())
+def test_each_module_of_kernels_prepares_numba_before_its_first_function(module):
+    """Its import alone has loaded the BLAS module Numba's set-up will look for (the test above shows what
+    that saves), before any of its functions can run."""
+    assert _fresh(f"import sys, {module}\nprint('scipy.linalg' in sys.modules, "
+                  "'scipy.linalg.cython_blas' in sys.modules, 'numba.np.arraymath' in sys.modules)") \
+        == ["False", "True", "False"]
+
+
+def test_choosing_an_engine_imports_neither_numba_nor_scipy():
+    code = ("import sys, pipeline, pipeline.cli\nfrom pipeline.gl.compiled import engine\nengine('auto', 16, 1)\n"
+            "print('numba' in sys.modules, 'scipy' in sys.modules)")
+    assert _fresh(code) == ["False", "False"]

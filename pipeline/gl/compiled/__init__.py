@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Literal
 
 from pipeline.errors import InputError
-from pipeline.numba_start import prepare
 
 Engine = Literal["numpy", "compiled"]
 ENGINES = ("auto", "numpy", "compiled")
@@ -78,4 +77,3 @@ def _cache_folder() -> None:
 
 
 _cache_folder()
-prepare()

@@ -3,11 +3,11 @@ lines or triangles in one pass, in Mesa's vertex order, instead of NumPy's masks
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.gl.stages import assembly as numpy_stage
 from pipeline.gl.stages.records import Primitives, ShadedVertices
+from pipeline.numba_start import numba
 
 # The modes cut here, and how many primitives a run of n vertices gives in each.
 CUT_MODES = ("lines", "triangles", "line_strip", "line_loop", "triangle_strip", "triangle_fan")

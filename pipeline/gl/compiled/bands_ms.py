@@ -22,13 +22,13 @@ colour goes to all 4 samples.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.gl.compiled.bands import _planes, _setup, _span
 from pipeline.gl.compiled.per_fragment import _equation, _factor, _passes, _unorm8
 from pipeline.gl.stages.multisample import FIXED_POSITIONS, ROW_REACH, SAMPLE_POSITIONS, SAMPLES
 from pipeline.gl.stages.raster import ONE
+from pipeline.numba_start import numba
 
 # What moves a vertex on the rasteriser's grid (from the pixel centre) to sample s's: to the pixel corner, then
 # back by the sample's position (multisample.corner_grid, sample_spans).

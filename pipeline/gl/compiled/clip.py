@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-import numba
 import numpy as np
 
 from pipeline.gl.stages.clip import CLIP_DISTANCE, MAX_VERTICES
 from pipeline.gl.stages.records import ClipPrimitives, ShadedVertices
+from pipeline.numba_start import numba
 
 F32 = np.float32
 

@@ -3,11 +3,11 @@ and their signed areas there, in one pass (the same float32 snap, rounding halve
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.gl.stages.raster import ONE
 from pipeline.gl.stages.records import WindowPrimitives
+from pipeline.numba_start import numba
 
 
 @numba.njit(cache=True, nogil=True)

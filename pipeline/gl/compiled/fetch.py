@@ -4,11 +4,11 @@ numbers to see whether every vertex is used, instead of a NumPy pass for each.""
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.gl.stages import fetch as numpy_stage
 from pipeline.gl.stages.fetch import Indexing, index_type
+from pipeline.numba_start import numba
 
 
 @numba.njit(cache=True, nogil=True)

@@ -22,7 +22,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
 from pipeline.gl.compiled.clip import clip_crossing_triangles
@@ -30,6 +29,7 @@ from pipeline.gl.stages.clip import CLIP_DISTANCE, _planes
 from pipeline.gl.stages.raster import ONE
 from pipeline.gl.stages.records import ClipPrimitives, Primitives, ShadedVertices, WindowPrimitives
 from pipeline.gl.stages.viewport import scale_and_translate
+from pipeline.numba_start import numba
 
 F32 = np.float32
 # What the triangle pass finds for each triangle.

@@ -10,10 +10,10 @@ NumPy's error model (division by zero gives inf, as in the NumPy path).
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.gl.stages.interpolate import Column, PlaneValues
+from pipeline.numba_start import numba
 
 F32 = np.float32
 

@@ -3,10 +3,10 @@ times it, as the NumPy stage rounds them."""
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.gl.stages.records import ClipPrimitives, NDCPrimitives
+from pipeline.numba_start import numba
 
 F32 = np.float32
 

@@ -12,13 +12,13 @@ are on; its 8-bit colour blended with the same fixed-point arithmetic
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.stages import per_fragment
 from pipeline.gl.stages.per_fragment import ColorWrites, PixelLayers, _one_primitive
 from pipeline.gl.state import BLEND_EQUATIONS, BLEND_FACTORS, DEPTH_FUNCS, RenderState
+from pipeline.numba_start import numba
 
 # The state's names as the codes the kernels take (their positions in pipeline.gl.state's tuples).
 _FUNC = {name: i for i, name in enumerate(DEPTH_FUNCS)}

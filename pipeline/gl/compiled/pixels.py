@@ -4,8 +4,9 @@ sample 0, times 1/S, converted to 8 bits as ``to_unorm8`` does it: the same bits
 
 from __future__ import annotations
 
-import numba
 import numpy as np
+
+from pipeline.numba_start import numba
 
 # Each 8-bit value as a float, as the NumPy resolve converts it.
 UNORM8 = np.arange(256).astype(np.float32) * np.float32(1 / 255)

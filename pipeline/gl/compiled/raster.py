@@ -9,11 +9,11 @@ the row emptied where b == 0 and a <= 0. The triangles' edge functions
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.gl.stages.raster import ONE, Edges, Spans
 from pipeline.gl.stages.records import Coverage
+from pipeline.numba_start import numba
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")

@@ -6,11 +6,11 @@ float32 arithmetic and llvmpipe's roundings (halves away from zero)."""
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.gl.stages.raster import ONE
 from pipeline.gl.state import MAX_POINT_SIZE
+from pipeline.numba_start import numba
 
 F32 = np.float32
 # The square's corners (x, y) in units of its width, by triangle: (0, 1, 2) and (0, 2, 3), as stages.setup.

@@ -8,11 +8,11 @@ Mesa's clipper made.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.gl.stages.records import NDCPrimitives, WindowPrimitives
 from pipeline.gl.stages.viewport import scale_and_translate
+from pipeline.numba_start import numba
 
 F32 = np.float32
 

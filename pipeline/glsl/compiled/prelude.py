@@ -1,6 +1,5 @@
 """The names a generated kernel's source uses besides its registers: NumPy, the casts, the runtime helpers."""
 
-import numba  # noqa: F401
 import numpy as np
 
 from pipeline.glsl.compiled.runtime import (  # noqa: F401
@@ -40,6 +39,7 @@ from pipeline.glsl.compiled.runtime import (  # noqa: F401
     unpack_snorm,
     unpack_unorm,
 )
+from pipeline.numba_start import numba  # noqa: F401
 
 F32, I32, U32, I64, U64 = np.float32, np.int32, np.uint32, np.int64, np.uint64
 ZERO, ONE, TWO = F32(0), F32(1), F32(2)

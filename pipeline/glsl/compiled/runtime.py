@@ -17,11 +17,12 @@ from __future__ import annotations
 import ctypes
 from functools import lru_cache
 
-import numba
 import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
+
+from pipeline.numba_start import numba
 
 F32 = np.float32
 
