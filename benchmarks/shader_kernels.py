@@ -123,7 +123,7 @@ import numba
 s = compile_shader(shader_path("phong.frag"), "fragment")
 t = time.perf_counter()
 if sys.argv[1] == "split":          # Numba's own first-use set-up: a trivial function from its disk cache
-    import pipeline.glsl.compiled      # (which sets Numba up as a kernel's load does: pipeline.numba_start)
+    import pipeline.numba_start        # (Numba as the kernels' modules import it, prepared as a kernel's load has it)
     sys.path.insert(0, sys.argv[2])
     import trivial
     trivial.one()
