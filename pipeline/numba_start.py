@@ -4,24 +4,24 @@ Every module of the package that defines Numba functions takes ``numba``
 from here (``from pipeline.numba_start import numba``, or imports a module
 that does), so :func:`prepare` has run before Numba sets itself up, and only
 in a process that imports Numba (importing Numba imports SciPy's top package
-already; ``prepare`` then costs about a millisecond).
+already; ``prepare`` then costs a few milliseconds, ``numba.np.arraymath``'s
+import, which Numba's set-up no longer does).
 
 The first function Numba compiles or loads from its disk cache in a process
 sets up its CPU target (``BaseContext.refresh``), which imports
 ``numba.np.arraymath``, whose BLAS check (``numba.np.linalg.ensure_blas``,
-Numba 0.61 to 0.68 at least) runs ``import scipy.linalg.cython_blas``
+Numba 0.68.1, which this was written against) runs ``import scipy.linalg.cython_blas``
 where SciPy is installed. Importing that submodule runs
 ``scipy/linalg/__init__.py`` first, all of ``scipy.linalg`` (and, through
 SciPy's array-API layer, ``numpy.f2py``): about 40% of Numba's set-up, on
 every fresh process that loads a cached kernel. Numba has no switch for
 the check. :func:`prepare` loads the one extension module the check imports
 (``cython_blas``, from SciPy's own folder, after ``import scipy`` so that its
-BLAS library is found) under its own name, so the check finds it in
-``sys.modules`` and ``scipy.linalg`` is imported only by whoever uses it:
-Numba's ``np.dot`` and friends still get their BLAS from that module, and a
-later ``import scipy.linalg`` runs as usual (``from scipy.linalg import
-cython_blas`` gives the same module; only the attribute
-``scipy.linalg.cython_blas`` is not set until something imports it so).
+BLAS library is found) under its own name and runs the check then (it imports
+``numba.np.arraymath``, as the set-up would): the check finds the module in
+``sys.modules``, and ``prepare`` takes it out again, so that ``scipy.linalg``
+is imported only by whoever uses it, as usual (Numba's ``np.dot`` and friends
+import it then, and reach the same extension module: one is made per process).
 Where anything differs (no SciPy, another layout, Numba set up already) it
 does nothing and Numba imports what it imports.
 ``tests/test_numba_start.py`` fails if it stops working.
@@ -62,7 +62,12 @@ def prepare() -> None:
         module = importlib.util.module_from_spec(spec)
         sys.modules[BLAS] = module
         spec.loader.exec_module(module)
+        import numba.np.arraymath  # noqa: F401  (its BLAS check, now; the set-up would import it anyway)
     except Exception:                  # (ImportError, OSError, ...): Numba's own import then runs as before
+        pass
+    finally:
+        # Checked: the import system may have the module again, bound to scipy.linalg as usual (an extension
+        # module is made once a process, so it is the same module, and the one Numba's BLAS calls reach).
         sys.modules.pop(BLAS, None)
 
 

@@ -37,9 +37,8 @@ from numba.np import arraymath
 a = np.arange(12, dtype=np.float64).reshape(3, 4)
 report["blas"] = arraymath._HAVE_BLAS
 report["dot"] = bool(np.array_equal(numba.njit(lambda x: np.dot(x, x.T))(a), a @ a.T))
-import scipy.linalg
-from scipy.linalg import cython_blas
-report["same"] = cython_blas is sys.modules["scipy.linalg.cython_blas"]
+import scipy.linalg.cython_blas
+report["same"] = scipy.linalg.cython_blas is sys.modules["scipy.linalg.cython_blas"]
 report["solve"] = scipy.linalg.solve(np.eye(2), np.ones(2)).tolist()
 print(json.dumps(report))
 """
@@ -76,11 +75,10 @@ def _fresh(code: str) -> list[str]:
 
 @pytest.mark.parametrize("module", _kernel_modules())
 def test_each_module_of_kernels_prepares_numba_before_its_first_function(module):
-    """Its import alone has loaded the BLAS module Numba's set-up will look for (the test above shows what
-    that saves), before any of its functions can run."""
-    assert _fresh(f"import sys, {module}\nprint('scipy.linalg' in sys.modules, "
-                  "'scipy.linalg.cython_blas' in sys.modules, 'numba.np.arraymath' in sys.modules)") \
-        == ["False", "True", "False"]
+    """Its import alone has run Numba's BLAS check without scipy.linalg (the test above shows what that saves),
+    before any of its functions can run."""
+    assert _fresh(f"import sys, {module}\nfrom numba.np import arraymath\nprint('scipy.linalg' in sys.modules, "
+                  "'scipy.linalg.cython_blas' in sys.modules, arraymath._HAVE_BLAS)") == ["False", "False", "True"]
 
 
 def test_choosing_an_engine_imports_neither_numba_nor_scipy():
