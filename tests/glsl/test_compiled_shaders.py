@@ -15,7 +15,10 @@ from __future__ import annotations
 
 import os
 import re
+import subprocess
+import sys
 import zlib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -271,6 +274,25 @@ def test_without_numba_every_shader_runs_on_the_executor(monkeypatch):
     assert (shader.engine, shader.engine_reason) == ("numpy", "Numba is not installed")
     out = shader.run({"uv": np.zeros((4, 2), np.float32)}, engine="compiled")
     assert out["o"].shape == (4, 4)
+
+
+def test_in_a_process_without_numba_every_shader_runs_on_the_executor_with_the_reason():
+    """Numba missing for real (not importable at all; the test above only says so): planning a kernel must not
+    import it (the compiler's modules take Numba's tables), and the draw keeps the NumPy engine."""
+    code = """import sys
+sys.modules["numba"] = None             # an import of numba fails; importlib.util.find_spec("numba") is None
+import numpy as np
+import pipeline as pl
+from pipeline.glsl import compile_shader
+shader = compile_shader("#version 330 core\\nin vec2 uv;\\nout vec4 o;\\nvoid main() { o = vec4(uv, 0.0, 1.0); }\\n",
+                        "fragment")
+print(shader.engine, "|", shader.engine_reason, "|", shader.run({"uv": np.ones((4, 2), np.float32)},
+                                                              engine="compiled")["o"][0].tolist())
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
+                          env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])})
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "numpy | Numba is not installed | [1.0, 1.0, 0.0, 1.0]"
 
 
 def test_a_kernel_numba_refuses_falls_back_with_the_reason_and_the_executors_answer(monkeypatch):

@@ -28,7 +28,6 @@ import numpy as np
 
 from pipeline.glsl.compiled import images
 from pipeline.glsl.compiled.codegen import Generator, Kernel, NotCompiled, leaf_types
-from pipeline.glsl.compiled.instructions import HANDLERS
 from pipeline.glsl.executor.values import leaves, tree_map, zeros
 from pipeline.glsl.frontend.module import Module
 
@@ -173,6 +172,8 @@ def compile_shader_kernel(module: Module) -> CompiledShader:
     if module.execution_model == "Geometry":
         raise NotCompiled("geometry shaders are not compiled: the executor runs them (each invocation's "
                           "EmitVertex list, all invocations at once)")
+    from pipeline.glsl.compiled.instructions import HANDLERS  # (imports Numba, through the runtime's tables)
+
     plan = Generator(module, {**HANDLERS, **images.HANDLERS}).generate()
     return CompiledShader(plan, kernel_key(plan.source), module)
 
