@@ -19,7 +19,6 @@ from __future__ import annotations
 import ctypes
 from functools import lru_cache
 
-import numba
 import numpy as np
 from llvmlite import ir
 from numba import types
@@ -34,6 +33,7 @@ from pipeline.glsl.executor.transcendental import (
     LOG2_POLYNOMIAL,
     NAN,
 )
+from pipeline.numba_start import numba
 
 F32 = np.float32
 
