@@ -24,11 +24,11 @@ lies in one band.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.gl.compiled.per_fragment import _EQUATION, _FACTOR, _FUNC, _equation, _factor, _passes, _unorm8
 from pipeline.gl.stages.raster import ONE
+from pipeline.numba_start import numba
 
 # The state's names as the codes the kernels take.
 DEPTH_FUNC_CODES, BLEND_FACTOR_CODES, BLEND_EQUATION_CODES = _FUNC, _FACTOR, _EQUATION

@@ -21,10 +21,10 @@ whole lookup instead, so the bits are the executor's everywhere.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
 from pipeline.glsl.compiled.runtime import f2u, u2f
+from pipeline.numba_start import numba
 from pipeline.textures import lod
 from pipeline.textures.sampling import Request, swizzled, tables
 from pipeline.textures.texture import Texture
