@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.errors import InputError, shown
+from pipeline.glsl.executor import transcendental
 
 
 class WatchError(InputError):
@@ -45,8 +46,10 @@ def _length(v: np.ndarray) -> np.ndarray:
 
 FUNCTIONS: dict[str, Callable[..., np.ndarray]] = {
     "abs": np.abs, "min": np.minimum, "max": np.maximum, "floor": np.floor, "ceil": np.ceil,
-    "fract": lambda x: x - np.floor(x), "sqrt": np.sqrt, "pow": np.power, "sin": np.sin, "cos": np.cos,
-    "exp": np.exp, "log": np.log, "length": _length,
+    "fract": lambda x: x - np.floor(x), "sqrt": np.sqrt, "sin": np.sin, "cos": np.cos, "length": _length,
+    # As the executor computes them (llvmpipe's polynomials, in float32): a watch of pow(x, y) shows what the
+    # shader's pow gave.
+    "pow": transcendental.power, "exp": transcendental.exp, "log": transcendental.log,
     "clamp": lambda x, lo, hi: np.minimum(np.maximum(x, lo), hi),
     "dot": lambda a, b: (a * b).sum(-1) if np.ndim(a) > 1 else a * b,
     "normalize": lambda v: v / _length(v)[..., None] if v.ndim > 1 else np.sign(v),
