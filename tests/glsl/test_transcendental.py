@@ -138,3 +138,35 @@ def test_the_polynomials_fused_multiply_adds_never_round_twice():
         assert log2_mantissas() == 0
     with denormal_mode("preserve"):
         assert exp2_fractions(np.float32(2.0 ** -62)) == 0
+
+
+REWRITTEN = """#version 330 core
+flat in vec4 a;
+out vec4 r;
+out vec4 s;
+out vec3 t;
+const float square = 2.0;
+void main() {
+    r = vec4(pow(a.x, 1.0), pow(a.x, square), pow(a.x, 4.0), pow(2.0, a.y));
+    s = pow(a, vec4(2.0, 3.0, 4.0, 1.0));
+    t = pow(a.xyz, vec3(2.0)) + pow(vec3(2.0, 3.0, 2.0), a.yzw);
+}
+"""
+
+
+@pytest.mark.parametrize("engine", ["numpy", "compiled"])
+def test_pow_of_a_constant_exponent_or_base_is_nirs_rewrite(engine, rng):
+    """NIR rewrites pow(x, 1.0), pow(x, 2.0), pow(x, 4.0) and pow(2.0, y) into x, x * x, (x * x) * (x * x) and
+    exp2(y) before gallivm computes anything (nir_opt_algebraic), component by component of a vector constant:
+    the executor and the kernel give llvmpipe's bits (computed as exp2(log2(x) * y) they differ in most
+    lanes)."""
+    if engine == "compiled" and not kernels.available():
+        pytest.skip("Numba is not installed")
+    a = np.concatenate([grid(rng), grid(rng)[::-1]], axis=1)
+    shader = compile_shader(REWRITTEN, "fragment")
+    theirs, _, _ = run_fragment_shader(shader, {"a": a}, {}, width=512)
+    ours = shader.run({"a": a}, {}, engine=engine)
+    if engine == "compiled":
+        assert shader.engine == "compiled", shader.engine_reason
+    problems = [p for name in ("r", "s", "t") if (p := _differ(name, ours[name], theirs[name], a))]
+    assert not problems, "\n".join(problems)

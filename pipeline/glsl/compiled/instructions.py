@@ -25,6 +25,8 @@ from pipeline.glsl.compiled.codegen import (
     scalar_kind,
 )
 from pipeline.glsl.compiled.runtime import LOOP_INDEX, LOOPS
+from pipeline.glsl.executor.execution import constant_operands
+from pipeline.glsl.executor.transcendental import pow_rewrites
 from pipeline.glsl.frontend.module import Type
 
 
@@ -554,6 +556,10 @@ def _std450(g: Generator, inst, ins) -> None:
     width = max(len(c) for c in comps)
     comps = [_expand(c, width) for c in comps]
     cast = _CAST[kind]
+    if name == "Pow":                     # NIR's rewrites of a constant operand (transcendental.pow_rewrites)
+        rewrites = pow_rewrites(*constant_operands(g.module, ids), width)
+        g.define(inst, ins.result, t, [[_POW[r](x, y) for r, x, y in zip(rewrites, *comps)]])
+        return
     precise = name == "Fma" and "NoContraction" in g.module.decorations.get(ins.result, {})
     simple = _fma_once if precise else _SIMPLE.get(name)   # precise: one rounding (GLSL 4.60, 8.3)
     if simple is not None:
@@ -601,9 +607,12 @@ _SIMPLE = {
     "Fma": lambda a, b, c: f"({a} * {b} + {c})",
     "FindILsb": lambda x: f"find_lsb({x})", "FindUMsb": lambda x: f"find_umsb({x})",
     "FindSMsb": lambda x: f"find_smsb({x})",
-    "Pow": lambda x, y: f"fpow({x}, {y})", "Exp2": lambda x: f"fexp2({x})", "Log2": lambda x: f"flog2({x})",
-    "Exp": lambda x: f"fexp({x})", "Log": lambda x: f"flog({x})",
+    "Exp2": lambda x: f"fexp2({x})", "Log2": lambda x: f"flog2({x})", "Exp": lambda x: f"fexp({x})",
+    "Log": lambda x: f"flog({x})",
 }
+# pow(x, y) per component as transcendental.pow_rewrites decides it.
+_POW = {"pow": lambda x, y: f"fpow({x}, {y})", "x": lambda x, y: x, "x * x": lambda x, y: f"({x} * {x})",
+        "(x * x) * (x * x)": lambda x, y: f"(({x} * {x}) * ({x} * {x}))", "exp2(y)": lambda x, y: f"fexp2({y})"}
 
 
 def _fma_once(a: str, b: str, c: str) -> str:

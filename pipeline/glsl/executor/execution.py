@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.glsl.executor import arith, derivatives, expressions, geometry, images, std450
+from pipeline.glsl.executor import arith, derivatives, expressions, geometry, images, std450, transcendental
 from pipeline.glsl.executor.values import (
     Mask,
     Value,
@@ -472,6 +472,17 @@ def constant_values(module: Module) -> dict[int, Any]:
     return out
 
 
+def constant_operands(module: Module, ids: list[int]) -> list[np.ndarray | None]:
+    """Each operand's value's components where it is a constant of float leaves (its one lane, flattened),
+    else None."""
+    values = constant_values(module)
+    out: list[np.ndarray | None] = []
+    for i in ids:
+        value = values.get(i) if i in module.constant_ops else None
+        out.append(None if not isinstance(value, np.ndarray) else value.reshape(-1))
+    return out
+
+
 def construct(t: Type, parts: list[Any]) -> Value:
     """OpCompositeConstruct: a vector from scalars and vectors, a matrix from columns, an array, a struct."""
     if t.kind == "struct":
@@ -698,6 +709,9 @@ def _op_ext_inst(ex, inst, values, mask, rtype):
     args = [values[i] for i in inst.operands[2:]]
     if name == "Fma" and "NoContraction" in ex.module.decorations.get(inst.result, {}):
         return _as(fma(*broadcast_lanes(*args)), rtype)     # precise: one operation, one rounding (GLSL 4.60, 8.3)
+    if name == "Pow":                                   # NIR's rewrites of a constant operand first
+        rewrites = transcendental.pow_rewrites(*constant_operands(ex.module, inst.operands[2:4]), max(rtype.count, 1))
+        return _as(transcendental.rewritten_power(*broadcast_lanes(*args), rewrites), rtype)
     if name in std450.FUNCTIONS:
         arrays = broadcast_lanes(*args)
         return _as(std450.FUNCTIONS[name](*arrays), rtype)

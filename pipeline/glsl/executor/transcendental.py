@@ -24,8 +24,13 @@ NaN payloads (``tests/glsl/test_transcendental.py``); :mod:`pipeline.glsl.compil
 kernels' scalar twins.
 
 GLSL gives these functions error bounds, not results (GLSL 4.60, 4.7.1): this is the reading llvmpipe
-computes. NIR also rewrites some calls before gallivm sees them (``pow(x, 2.0)`` becomes ``x * x``, for
-one); the executor computes the call as written.
+computes. NIR rewrites some calls before gallivm sees them (``nir_opt_algebraic``): ``pow(x, y)`` whose
+exponent is the constant 1.0, 2.0 or 4.0 becomes ``x``, ``x * x`` or ``(x * x) * (x * x)``, and one whose
+base is the constant 2.0 ``exp2(y)``; :func:`pow_rewrites` decides those, component by component, from the
+SPIR-V's constants, for the executor and the kernels alike. NIR's other rewrites (``exp2(log2(x))`` to
+``x``, ``log2(pow(x, y))`` to ``y * log2(x)``, ...), its folding of calls whose operands are all constants
+(with the C library's ``powf``) and constants it finds only by propagating them are not modelled: those
+calls are computed as written.
 """
 
 from __future__ import annotations
@@ -88,6 +93,49 @@ def _log2(x: np.ndarray) -> np.ndarray:
 def _power(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     result = _exp2(_log2(x) * y)
     return np.where((x == 0) | np.isnan(x), F32(0), result)
+
+
+# NIR's rewrites of pow with a constant operand, in nir_opt_algebraic's order: (operand, its value, result).
+POW_REWRITES = ((1, F32(1.0), "x"), (1, F32(2.0), "x * x"), (1, F32(4.0), "(x * x) * (x * x)"),
+                (0, F32(2.0), "exp2(y)"))
+
+
+def pow_rewrites(x: np.ndarray | None, y: np.ndarray | None, width: int) -> tuple[str, ...]:
+    """What pow(x, y) of ``width`` components is per component after NIR's rewrites: one of POW_REWRITES'
+    results, or "pow". ``x`` and ``y`` are the operands' constant components ((width,) float32), None where the
+    operand is not a constant."""
+    out = []
+    for c in range(width):
+        result = "pow"
+        for operand, value, rewritten in POW_REWRITES:
+            given = (x, y)[operand]
+            if given is not None and given.reshape(-1)[c] == value:
+                result = rewritten
+                break
+        out.append(result)
+    return tuple(out)
+
+
+def rewritten_power(x: np.ndarray, y: np.ndarray, rewrites: tuple[str, ...]) -> np.ndarray:
+    """pow(x, y) (lanes first, components last where a vector) computed as ``rewrites`` (:func:`pow_rewrites`)
+    says, component by component."""
+    if all(r == "pow" for r in rewrites):
+        return power(x, y)
+    x, y = np.broadcast_arrays(np.asarray(x, F32), np.asarray(y, F32))
+    columns = [(x, y)] if x.ndim < 2 else [(x[:, c], y[:, c]) for c in range(x.shape[1])]
+    out = []
+    for (a, b), rule in zip(columns, rewrites):
+        if rule == "x":
+            out.append(a.copy())
+        elif rule == "x * x":
+            out.append(a * a)
+        elif rule == "(x * x) * (x * x)":
+            out.append((a * a) * (a * a))
+        elif rule == "exp2(y)":
+            out.append(exp2(b))
+        else:
+            out.append(power(a, b))
+    return out[0] if x.ndim < 2 else np.stack(out, axis=1)
 
 
 BLOCK = 65536       # lanes per pass: a block's float64 multiply-adds stay in the CPU's cache (2.4x on 2M lanes)
