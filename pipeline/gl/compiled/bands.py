@@ -194,6 +194,8 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, fir
     made = 0
     covered = 0
     has_offset = offset.shape[0] > 0
+    columns = at.shape[0]
+    row_terms = np.empty(columns)                 # each varying plane's dady * Y on the row
     i = position
     while i < order.shape[0]:
         t = order[i]
@@ -216,12 +218,19 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, fir
         z_off = offset[t] if has_offset else np.float32(0)
         f_t = front_facing[t]
         q_t = primitive_id[t]
+        za, zb, zd = coef[0, 0], coef[1, 0], coef[2, 0]
+        wa, wb, wd = coef[0, 1], coef[1, 1], coef[2, 1]
         for y in range(first_row, last_row + 1):
             lo = spans[y - y0, 0]
             hi = spans[y - y0, 1]
+            if hi < lo:
+                continue
             py = np.float64(y)
             row = (y - oy) * width - ox
-            za, zb, zy = coef[0, 0], coef[1, 0], coef[2, 0] * py
+            zy = zd * py
+            wy = wd * py
+            for c in range(columns):
+                row_terms[c] = coef[2, c + 2] * py
             for x in range(lo, hi + 1):
                 px = np.float64(x)
                 z = np.float32(0)
@@ -231,18 +240,24 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, fir
                         z = z + z_off
                 if func >= 0:
                     zc = _clamp(z, lo_z, hi_z)
-                    p = row + x
+                    p = np.uint64(row + x)                # (unsigned: no wraparound check on the index)
                     if not _passes(func, zc, depth[p]):
                         continue
                     if write:
                         depth[p] = zc
-                oow_out[made] = _interpolate_one(coef, perspective, px, py, table, at, made)
-                x_out[made] = x
-                y_out[made] = y
-                t_out[made] = t
-                z_out[made] = z
-                ff_out[made] = f_t
-                pid_out[made] = q_t
+                o = np.float32(wy + np.float64(np.float32(wb * px + wa)))
+                wf = np.float32(1.0) / o
+                for c in range(columns):
+                    v = np.float32(row_terms[c] + np.float64(np.float32(coef[1, c + 2] * px + coef[0, c + 2])))
+                    table[np.uint64(at[c, 0] + made * at[c, 1])] = v * wf if perspective[c] else v
+                k = np.uint64(made)
+                oow_out[k] = o
+                x_out[k] = x
+                y_out[k] = y
+                t_out[k] = t
+                z_out[k] = z
+                ff_out[k] = f_t
+                pid_out[k] = q_t
                 made += 1
     return i, made, covered
 
@@ -411,30 +426,15 @@ def _depth(coef, px, py, need_z, has_offset, z_off):  # pragma: no cover - compi
     return z + z_off if has_offset else z
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _interpolate_one(coef, perspective, px, py, table, at, k):  # pragma: no cover - compiled
-    """The varyings' columns at pixel (px, py) into lane k of table (column c at table[at[c, 0] + k * at[c, 1]])
-    as interpolate.plane_values gives them (each plane fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones
-    times w = 1 / (1/w)): returns 1/w. One lane, for band_fragments' small triangles; :func:`_interpolate` is
-    the same over runs of lanes."""
-    o = np.float32(coef[2, 1] * py + np.float64(np.float32(coef[1, 1] * px + coef[0, 1])))
-    wf = np.float32(1.0) / o
-    for c in range(at.shape[0]):
-        v = np.float32(coef[2, c + 2] * py + np.float64(np.float32(coef[1, c + 2] * px + coef[0, c + 2])))
-        table[at[c, 0] + k * at[c, 1]] = v * wf if perspective[c] else v
-    return o
-
-
 # Lanes per block of _interpolate: a block's 1/w stays in L1 between its passes.
 LANES = 512
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _interpolate(coef, perspective, x, y, begin, end, oow, table, at, w):  # pragma: no cover - compiled
-    """Lanes [begin, end) at pixels (x, y): 1/w into oow and the varyings' columns into table (laid out as
-    :func:`_interpolate_one` says) as
-    interpolate.plane_values gives them (each plane fma(dady, Y, fma(dadx, X, a0)), perspective-correct ones
-    times w = 1 / (1/w)), a block of lanes at a time, one pass per plane with its coefficients held, which LLVM
+    """Lanes [begin, end) at pixels (x, y): 1/w into oow and the varyings' columns into table (column c of lane
+    i at table[at[c, 0] + i * at[c, 1]]) as interpolate.plane_values gives them (each plane fma(dady, Y,
+    fma(dadx, X, a0)), perspective-correct ones times w = 1 / (1/w)), a block of lanes at a time, one pass per plane with its coefficients held, which LLVM
     vectorises; w (LANES,) float32 is scratch."""
     a1, b1, c1 = coef[0, 1], coef[1, 1], coef[2, 1]
     for start in range(begin, end, LANES):
