@@ -170,6 +170,14 @@ def test_info_on_a_system_that_keeps_no_cpu_affinity_counts_every_core(capsys, m
     assert f"threads: {os.cpu_count()} (the cores this process may use)" in capsys.readouterr().out
 
 
+def test_info_on_a_system_that_cannot_count_its_cores_says_one_thread(capsys, monkeypatch):
+    monkeypatch.delenv("PIPELINE_THREADS", raising=False)
+    monkeypatch.delattr(os, "sched_getaffinity", raising=False)
+    monkeypatch.setattr(os, "cpu_count", lambda: None)                    # "None if undetermined" (Python's docs)
+    assert main(["info"]) == 0
+    assert "threads: 1 (the cores this process may use)" in capsys.readouterr().out
+
+
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2,
                     reason="needs a process that may run on two cores or more")
 def test_info_of_a_process_pinned_to_one_core_says_one_thread(capsys, monkeypatch):

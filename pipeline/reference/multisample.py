@@ -7,8 +7,8 @@ GL_DEPTH_STENCIL_TEXTURE_MODE = GL_STENCIL_INDEX) into single-sample float
 and integer targets. A normalised depth's fetch is llvmpipe's float32(k) *
 float32(1 / (2^bits - 1)) (gallivm's lp_build_unsigned_norm_to_float), up to
 one step off k / (2^bits - 1) for 24 bits; the stored integer k is found back
-exactly (:func:`stored_depth`). :func:`reference_resolve` is glBlitFramebuffer from the
-same multisampled framebuffer to a single-sample one, as llvmpipe does it.
+exactly (:func:`stored_depth`). :func:`reference_depth_resolve` and :func:`reference_color_resolve` are
+glBlitFramebuffer from the same multisampled framebuffer to a single-sample one, as llvmpipe does it.
 """
 
 from __future__ import annotations
@@ -22,12 +22,13 @@ import moderngl
 import numpy as np
 
 from pipeline.gl.draw import DrawCall
-from pipeline.gl.framebuffer import DEPTH_FORMATS, unorm_depth_value
+from pipeline.gl.framebuffer import COLOR_FORMATS, DEPTH_FORMATS, unorm_depth_value
 from pipeline.reference.context import DEPTH_TEXTURES, gl_function, offscreen, reference_context
 from pipeline.reference.defaults import reset_state
 from pipeline.reference.draw import GLPass, _draw_pass
 from pipeline.reference.fragment_state import clear_stencil, reset_fragment_state
 from pipeline.reference.pixels import BLIT_BITS, blit_framebuffer, read_depth_stencil
+from pipeline.textures.formats import FORMATS
 
 SAMPLES = 4
 _GL_TEXTURE_2D_MULTISAMPLE, _GL_FRAMEBUFFER = 0x9100, 0x8D40
@@ -87,12 +88,12 @@ def _multisample_texture(ctx: moderngl.Context, size: tuple[int, int], internal:
 
 
 @contextmanager
-def multisampled(ctx: moderngl.Context, size: tuple[int, int],
-                 depth_format: str = "depth32f") -> Iterator[tuple[moderngl.Framebuffer, moderngl.Texture,
-                                                                   moderngl.Texture]]:
-    """A 4-sample framebuffer: an RGBA8 colour texture and a depth texture of ``depth_format`` (its stencil
-    attached too where it has one), bound for the ``with`` block."""
-    color = _multisample_texture(ctx, size, 0x8058)                                   # GL_RGBA8
+def multisampled(ctx: moderngl.Context, size: tuple[int, int], depth_format: str = "depth32f",
+                 color_format: str = "rgba8") -> Iterator[tuple[moderngl.Framebuffer, moderngl.Texture,
+                                                                moderngl.Texture]]:
+    """A 4-sample framebuffer: a colour texture of ``color_format`` and a depth texture of ``depth_format`` (its
+    stencil attached too where it has one), bound for the ``with`` block."""
+    color = _multisample_texture(ctx, size, FORMATS[color_format].gl_enum)
     depth = _multisample_texture(ctx, size, DEPTH_TEXTURES[depth_format][0])
     fbo = ctx.framebuffer(color_attachments=[color])
     attach = gl_function(ctx, "glFramebufferTexture2D", None, ctypes.c_uint, ctypes.c_uint, ctypes.c_uint,
@@ -223,6 +224,27 @@ def reference_depth_resolve(size: tuple[int, int], calls: Sequence[DrawCall], cl
             out = read_depth_stencil(ctx, size, depth_format)
     reset_fragment_state(ctx)
     return out
+
+
+def reference_color_resolve(size: tuple[int, int], calls: Sequence[DrawCall], color_format: str,
+                            target_format: str, clear_color=(0.0, 0.0, 0.0, 1.0),
+                            ctx: moderngl.Context | None = None) -> np.ndarray:
+    """The draw ``calls`` into a 4-sample framebuffer of colour format ``color_format``, resolved by
+    glBlitFramebuffer into a single-sample one of the float ``target_format`` cleared to 0: (H, W, components)
+    float32, row 0 at the bottom."""
+    ctx = ctx or reference_context()
+    reset_state(ctx)
+    reset_fragment_state(ctx)
+    components = COLOR_FORMATS[target_format][0]
+    with multisampled(ctx, size, color_format=color_format) as (fbo, _, _):
+        _clear_and_draw(ctx, fbo, size, calls, clear_color, 1.0, False, 0)
+        with offscreen(ctx, size, [(components, "f4")]) as single:
+            single.clear(0.0, 0.0, 0.0, 0.0)
+            blit_framebuffer(ctx, fbo, single, (0, 0, *size), (0, 0, *size), GL_COLOR_BUFFER_BIT, GL_NEAREST)
+            single.use()
+            out = np.frombuffer(single.read(components=components, dtype="f4"), np.float32)
+    reset_fragment_state(ctx)
+    return out.reshape(size[1], size[0], components).copy()
 
 
 def _clear_and_draw(ctx: moderngl.Context, fbo: moderngl.Framebuffer, size: tuple[int, int],

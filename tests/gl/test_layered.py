@@ -308,7 +308,9 @@ def test_gl_completeness_rules_for_layered_attachments(rng):
     with pytest.raises(InputError, match="targets 2d_array, 3d: GL_FRAMEBUFFER_INCOMPLETE_LAYER_TARGETS"):
         Framebuffer(12, 10, color=(LayeredImage(color), LayeredImage(other)), depth=LayeredImage(depth))
     fewer, _ = layered_textures(rng, layers=3)
-    with pytest.raises(InputError, match="color\\[0\\] 3 layers"):
+    with pytest.raises(InputError, match=r"attachments of depth 4, color\[0\] 3 layers: a layered framebuffer "
+                                         r"here takes attachments of one layer count \(GL leaves fragments on layers "
+                                         r"some attachment lacks undefined\)$"):
         Framebuffer(12, 10, color=LayeredImage(fewer), depth=LayeredImage(depth))
     with pytest.raises(InputError, match="a 2d texture has no layers"):
         LayeredImage(flat)

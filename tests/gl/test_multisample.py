@@ -23,7 +23,13 @@ from pipeline.gl.program import Program
 from pipeline.gl.stages.multisample import SAMPLE_POSITIONS, SAMPLES
 from pipeline.gl.state import RenderState, Stencil
 from pipeline.reference.context import gl_calls, gl_function, offscreen, reference_context
-from pipeline.reference.multisample import multisampled, reference_depth_resolve, reference_samples, stored_depth
+from pipeline.reference.multisample import (
+    multisampled,
+    reference_color_resolve,
+    reference_depth_resolve,
+    reference_samples,
+    stored_depth,
+)
 from pipeline.reference.pixels import reference_blit, reference_depth_stencil_blit, reference_read_pixels
 from tests.gl.test_per_fragment_state import assert_identical as same_attachments
 
@@ -290,6 +296,21 @@ def test_a_resolve_of_a_float_colour_buffer_into_an_rgba8_one_is_the_mean_of_the
     assert np.array_equal(results[0], results[1])
     assert np.abs(results[1].astype(int) - mean).max() <= 1 and len(np.unique(results[1])) > 20
 
+
+
+@pytest.mark.parametrize("fmt", ["r8", "rg8"])
+def test_a_resolve_of_a_buffer_of_fewer_channels_into_an_rgba32f_one_matches_llvmpipe(fmt, programs, rng):
+    """The mean of the samples in the channels the source has, green and blue 0 and alpha 1 in the others."""
+    calls = [DrawCall(programs["plain"], layers(rng), state=RenderState(cull="none"))]
+    fb = Framebuffer(W, H, color=(fmt,), samples=4)
+    fb.clear(CLEAR)
+    calls[0].run(fb)
+    out = Framebuffer(W, H, color=("rgba32f",))
+    out.clear((0.0, 0.0, 0.0, 0.0))
+    pl.blit(fb, out)
+    theirs = reference_color_resolve((W, H), calls, fmt, "rgba32f", CLEAR)
+    assert np.array_equal(out.color.view(np.uint32), theirs.view(np.uint32))
+    assert len(np.unique(theirs[..., 0])) > 20 and (theirs[..., 3] == 1).all()
 
 def test_sample_state_is_checked_when_made():
     with pytest.raises(InputError, match="sample_mask"):

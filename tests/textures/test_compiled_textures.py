@@ -159,6 +159,27 @@ def test_lookups_in_selections_give_the_executors_bits():
     assert shader.engine == "compiled", shader.engine_reason              # the kernel ran, each time
 
 
+@pytest.mark.parametrize("fmt", ["rgba8", "rgba32f"])
+def test_an_explicit_lookup_in_a_varying_selection_of_a_texture_reading_vectors_gives_the_executors_bits(fmt):
+    """textureLod alone in a selection on varying values, its lod on both sides of magnification, of a texture
+    whose filters differ (min nearest, mag linear): in llvmpipe's vector the lanes that skip the selection still
+    count, so the executor runs it; the kernel's zeros for those lanes would make vectors mixed that are not."""
+    shader = compile_shader("#version 330 core\nin vec2 uv;\nuniform sampler2D t;\nout vec4 o;\n"
+                            "void main() { o = vec4(0.25); if (uv.x > 0.0) o = textureLod(t, uv, uv.y * 2.0); }\n",
+                            "fragment")
+    rng = np.random.default_rng(47)
+    uv = rng.uniform(-2, 2, (1024, 2)).astype(np.float32)
+    uv[:, 1] = np.abs(uv[:, 1]) + np.float32(0.01)          # every lane minified: its vector is not mixed
+    data = (rng.integers(0, 256, (16, 16, 4), dtype=np.uint8) if fmt == "rgba8"
+            else rng.uniform(0, 1, (16, 16, 4)).astype(np.float32))
+    for min_filter in ("nearest_mipmap_linear", "nearest_mipmap_nearest"):
+        tex = Texture(data, mipmaps="generate", min_filter=min_filter, mag_filter="linear", wrap_s="mirrored_repeat")
+        a = shader.run({"uv": uv}, {"t": tex}, quads=True)
+        b = shader.run({"uv": uv}, {"t": tex}, quads=True, engine="compiled")
+        np.testing.assert_array_equal(a["o"].view(np.uint32), b["o"].view(np.uint32))
+    assert shader.engine == "compiled", shader.engine_reason
+
+
 # --- what falls back, and why --------------------------------------------------------------------
 
 @pytest.mark.parametrize("declarations, body, reason", [
@@ -263,3 +284,22 @@ def test_native_8_bit_sampler_on_blocks_of_quads_sharing_their_level(min_filter)
         assert ours is not None
         np.testing.assert_array_equal(ours.view(np.uint32), sampler8.numpy_sample(tex, coords).view(np.uint32),
                                       err_msg=f"{width}x{height} scale {scale} slant {slant}")
+
+
+def test_native_8_bit_sampler_where_a_magnified_quad_starts_a_block_of_minified_ones():
+    """Blocks of minified quads, the second and third block led by one magnified quad (mag linear, min nearest:
+    the one quad filtered linearly, the others nearest, both on the base level): the lanes of a block are set
+    again where its quads differ from those of the block before, however alike the other quads are."""
+    from pipeline.glsl.compiled import sampler8
+
+    rng = np.random.default_rng(282)
+    corner = np.array([[0, 0], [1, 0], [0, 1], [1, 1]], np.float32)
+    quads = 3 * sampler8.BLOCK // 4
+    scales = np.full(quads, 0.3, np.float32)            # texture coordinates a pixel: 4.8 texels, minified
+    scales[sampler8.BLOCK // 4] = scales[sampler8.BLOCK // 2] = 0.01     # magnified
+    centres = rng.uniform(0, 1, (quads, 1, 2)).astype(np.float32)
+    coords = np.ascontiguousarray((centres + corner[None] * scales[:, None, None]).reshape(-1, 2), np.float32)
+    tex = Texture(rng.integers(0, 256, (16, 16, 4), dtype=np.uint8), min_filter="nearest", mag_filter="linear")
+    ours = sampler8.sample(tex, coords)
+    assert ours is not None
+    np.testing.assert_array_equal(ours.view(np.uint32), sampler8.numpy_sample(tex, coords).view(np.uint32))
