@@ -1,5 +1,7 @@
 """The geometry stages and the scene's transforms, against numbers worked out independently."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
@@ -258,3 +260,39 @@ def test_projections_are_pyglms_on_a_non_square_output(projection, expected):
     text = CUBE_AT_FIVE.replace("perspective = { fovy = 90, near = 1, far = 10 }", projection)
     scene = load_scene(text=text.replace("width = 100", "width = 160"))
     np.testing.assert_allclose(scene.projection_matrix(), np.array(expected(1.6, glm)), rtol=1e-6, atol=1e-12)
+
+
+SPHERE_IN_MODE = """
+[output]
+width = 40
+height = 30
+[camera]
+eye = [1.5, 1.2, 3]
+target = [0, 0, 0]
+perspective = { fovy = 60, near = 1, far = 10 }
+[[objects]]
+mesh = "sphere"
+state = { mode = "%s", cull = "none" }
+"""
+
+
+@pytest.mark.parametrize("mode", ["points", "lines", "line_strip", "line_loop", "triangles", "triangle_strip",
+                                  "triangle_fan"])
+def test_a_scene_draws_in_each_of_gls_primitive_modes_as_llvmpipe_does(mode):
+    scene = load_scene(text=SPHERE_IN_MODE % mode)
+    assert scene.draw_calls()[0].mode == mode
+    (_, report), = diff_scene(scene)
+    assert report.stage("colour").compared == 40 * 30 and report.stage("colour").differing == 0, str(report)
+
+
+def test_each_built_in_mesh_the_readme_names_is_drawn_as_llvmpipe_draws_it():
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    (line,) = [row for row in readme.splitlines() if "# built-in:" in row]
+    names = [name.strip() for name in line.split("# built-in:")[1].split(",")]
+    assert len(names) == 8
+    for name in names:
+        scene = load_scene(text=(SPHERE_IN_MODE % "triangles").replace('mesh = "sphere"', f'mesh = "{name}"'))
+        (_, report), = diff_scene(scene)
+        colour = report.stage("colour")
+        assert colour.compared == 40 * 30 and colour.differing == 0, f"{name}: {report}"
+        assert len(np.unique(render(scene).framebuffer.color.reshape(-1, 4), axis=0)) > 1, name

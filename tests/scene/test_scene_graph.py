@@ -188,6 +188,11 @@ def test_the_readmes_group_node_example_is_the_bundled_scene():
     ('keyframes_space = "world"\n', "objects[0].keyframes_space", "'model' or 'parent', got 'world'"),
     ("color = [1, 0, 0]\n", "objects[0].color", "no mesh, so it is a group node"),
     ('vertex_shader = "flat.vert"\n', "objects[0].vertex_shader", "no mesh, so it is a group node"),
+    # Every other key that says how an object is drawn (the schema's words: a group node takes none of them).
+    *[(extra, f"objects[0].{extra.split(' ')[0]}", "no mesh, so it is a group node") for extra in (
+        "specular = [1, 1, 1]\n", "shininess = 8.0\n", 'geometry_shader = "billboard.geom"\n',
+        'fragment_shader = "flat.frag"\n', "uniforms = { k = 1.0 }\n", 'state = { cull = "none" }\n',
+        "instances = { count = 2 }\n")],
 ])
 def test_bad_group_keys_name_the_file_and_key(extra, key, words, tmp_path):
     path = tmp_path / "scene.toml"

@@ -47,6 +47,9 @@ def test_a_grid_places_one_instance_per_cell_x_fastest_and_draws_as_llvmpipe():
     ("{ count = 2, attributes = { iColor = [[1, 0, 0], [0, 1, 0]] }, divisors = { iOfset = 1 } }",
      "instanced.vert", "objects[0].instances", "divisors names 'iOfset'"),
     ("{ count = 0 }", "instanced.vert", "objects[0].instances.count", "greater than or equal to 1"),
+    ("{ count = 1000001 }", "instanced.vert", "objects[0].instances.count", "less than or equal to 1000000"),
+    ("{ grid = [1000, 1000, 2] }", "instanced.vert", "objects[0].instances",
+     "a grid of (1000, 1000, 2) is more than 1000000 instances"),
 ])
 def test_bad_instances_name_the_key(instances, shader, key, words):
     with pytest.raises(SceneError) as err:
