@@ -94,11 +94,12 @@ class ShaderSession:
 
     def continue_(self) -> TraceStep:
         """On to the next breakpoint whose condition holds, or the last line."""
-        return self._until(self._stops, to_end=True)
+        return self._until(self._stops)
 
-    def _until(self, stop: Callable[[TraceStep], bool], to_end: bool = False) -> TraceStep:
+    def _until(self, stop: Callable[[TraceStep], bool]) -> TraceStep:
+        """On to the next line where ``stop`` holds or a breakpoint stops, or the last line."""
         for i in range(self.position + 1, len(self.trace)):
-            if stop(self.trace[i]) or (not to_end and self._stops(self.trace[i])):
+            if stop(self.trace[i]) or self._stops(self.trace[i]):
                 return self._move(i)
         return self._move(len(self.trace) - 1)
 
@@ -156,9 +157,9 @@ class ShaderSession:
 
     def __str__(self) -> str:
         step = self.current
-        if step is None:
-            return "before the first line" if self.position < 0 else "finished"
-        lines = [f"{' > '.join(step.stack) or 'main'}: line {step.line}: {step.source.strip()}"]
+        if step is None:                             # (a move never goes past the last line)
+            return "before the first line"
+        lines = [f"{' > '.join(step.stack)}: line {step.line}: {step.source.strip()}"]
         lines += [f"  {k} = {v}" for k, v in step.variables.items()]
         lines += [f"  watch {k} = {v}" for k, v in self.values().items()]
         return "\n".join(lines)
@@ -173,5 +174,4 @@ def _lanes(value: Any) -> Any:
 
 
 def _plain(value: Any) -> Any:
-    value = np.asarray(value)
-    return value.item() if value.ndim == 0 else value.tolist()
+    return np.asarray(value).tolist()                # a 0-d array's is its number

@@ -146,6 +146,45 @@ def test_watches_follow_glsl_precedence_and_swizzles():
     assert parse_watch("v[k]").evaluate(v).tolist() == [2.0, 6.0]
 
 
+
+# Watches written as GLSL writes them (a watch's % is GLSL's mod()), each one the GLSL expression of its value.
+GLSL_OF_WATCH = {
+    "abs(b.x)": None, "min(a.x, b.y)": None, "max(a.x, b.y)": None, "floor(b.z)": None, "ceil(b.z)": None,
+    "fract(b.w)": None, "sqrt(a.y)": None, "pow(a.x, b.x)": None, "sin(b.y)": None, "cos(b.y)": None,
+    "exp(b.x)": None, "log(a.z)": None, "length(b.xyz)": None, "clamp(b.x, -1.0, 0.5)": None,
+    "dot(a.xyz, b.xyz)": None, "normalize(b.xyz)[1]": None, "mix(a.x, b.x, 0.25)": None, "step(0.5, b.x)": None,
+    "b.x % b.y": "mod(b.x, b.y)", "-b.x % a.y": "mod(-b.x, a.y)",
+    "a.x + b.y * b.z": None, "a.x - b.y - b.z": None, "a.x / b.y / a.z": None, "-b.x * -b.y + +a.w": None,
+    "a.r + a.g * a.b - a.a": None, "a.s + a.t * a.p - a.q": None, "b.zy[1]": None,
+    "b.x < b.y == b.z < b.w": None, "b.x <= b.y != b.z >= b.w": None, "b.x > 0.0 || b.y < 0.0 && b.z < 0.0": None,
+    "!(b.x < 0.0) && b.y != b.z": None,
+}
+
+
+def test_each_watch_function_and_operator_is_glsls_as_llvmpipe_computes_it(rng):
+    """Every function and operator of the watch language, its precedence and swizzle sets, against the same
+    expressions in a vertex shader run by llvmpipe (transform feedback): a watch means what GLSL means."""
+    from pipeline.reference.shaders import run_vertex_shader
+
+    texts = list(GLSL_OF_WATCH)
+    lines = [f"    w{k} = float({GLSL_OF_WATCH[t] or t});" for k, t in enumerate(texts)]
+    source = ("#version 330 core\nin vec4 a;\nin vec4 b;\n" + "".join(f"out float w{k};\n" for k in range(len(texts)))
+              + "void main() {\n    gl_Position = vec4(0.0);\n" + "\n".join(lines) + "\n}\n")
+    values = {"a": rng.uniform(0.1, 4.0, (64, 4)).astype(np.float32), "b": rng.uniform(-3, 3, (64, 4)).astype(np.float32)}
+    values["b"][:8, 0] = 0.5                                      # at step's edge
+    values["b"][8:16, 1] = values["b"][8:16, 0]                   # ties of the comparisons
+    values["b"][12:20, 3] = values["b"][12:20, 2]
+    values["b"][20:24, 0] = 0.0
+    theirs = run_vertex_shader(compile_shader(source, "vertex"), values, {})
+    for k, text in enumerate(texts):
+        ours = parse_watch(text).evaluate(values).astype(np.float64)
+        np.testing.assert_allclose(ours, theirs[f"w{k}"].reshape(-1), rtol=2e-6, atol=2e-6, err_msg=text)
+    # any and all take the booleans of a comparison (GLSL would take a bvec): by hand.
+    b = values["b"]
+    assert parse_watch("any(b.xyz > 0.0)").evaluate(values).tolist() == (b[:, :3] > 0).any(1).tolist()
+    assert parse_watch("all(b.xyz > -1.0)").evaluate(values).tolist() == (b[:, :3] > -1).all(1).tolist()
+    assert 0 < (b[:, :3] > -1).all(1).sum() < len(b)
+
 def test_a_line_without_code_or_an_unknown_name_is_refused_up_front(drawn):
     call, trace = drawn
     with pytest.raises(WatchError, match=r":2 has no code; lines near it with code: "):

@@ -113,6 +113,66 @@ def test_bad_requests_are_one_line_errors_and_the_session_goes_on(shader, action
     assert session.step().line == 11
 
 
+
+def test_back_from_the_second_line_is_the_first_and_from_the_first_an_error(shader):
+    session = _session(shader, 1.0)
+    first, _ = session.step(), session.step()
+    assert session.back() is first and session.position == 0
+    with pytest.raises(WatchError, match=r"^already at the first line$"):
+        session.back()
+    with pytest.raises(WatchError, match=r"^'finish' leaves a called function; main has no caller \(use 'continue'\)$"):
+        session.finish()
+
+
+def test_next_from_before_the_first_line_is_the_first_line(shader):
+    assert _session(shader, 1.0).next().line == 11
+
+
+def test_next_and_finish_stop_at_a_breakpoint_in_the_function_they_run_through(shader):
+    """As a debugger's next and finish do: a breakpoint the called function reaches stops them there."""
+    session = _session(shader, 1.0)
+    session.step()                                   # line 11
+    session.break_at(8)                              # f's late return, reached by f(1)
+    assert [session.next().line for _ in range(3)] == [12, 13, 8] and session.stack == ("main", "f")
+    session.clear(8)
+    session.break_at(6)                              # its early return, reached by f(3) only
+    assert session.finish().line == 13 and session.stack == ("main",)       # f(1) returns without it
+    assert session.next().line == 12                 # the loop's test
+    while session.current.line != 5 or session.current.variables["x"] != 3.0:
+        session.step()
+    assert session.finish().line == 6                # f(3) stops at it before it returns
+
+
+def test_watches_before_the_first_line_and_where_a_name_is_not_live_are_none(shader):
+    session = _session(shader, 1.0)
+    session.watch("x - 2.0")
+    session.watch("acc * 2.0")
+    assert session.values() == {"x - 2.0": None, "acc * 2.0": None} and str(session) == "before the first line"
+    while session.step().stack != ("main", "f"):
+        pass
+    assert str(session) == "\n".join(["main > f: line 5: if (x > 2.0) {", "  acc = 0.0", "  i = 0", "  param = 1.0",
+                                      "  x = 1.0", "  c = [0.0, 0.0, 0.0, 0.0]", "  watch x - 2.0 = -1.0",
+                                      "  watch acc * 2.0 = 0.0"])
+    session.finish()
+    assert session.values() == {"x - 2.0": None, "acc * 2.0": 1.0}
+    assert str(session).splitlines()[0] == "main: line 13: acc += f(a + float(i));"
+
+
+def test_a_breakpoint_condition_on_a_name_not_live_at_its_line_is_an_error_naming_both(shader):
+    session = _session(shader, 1.0)
+    session.break_at(13, "x > 1.0")                  # x is f's parameter: not live in main
+    with pytest.raises(WatchError, match=r"^'x > 1.0': 'x' is not live at line 13$"):
+        session.continue_()
+
+
+def test_an_invocation_that_runs_no_line_cannot_be_stepped():
+    empty = compile_shader("#version 330 core\nin float a;\nout vec4 c;\nvoid main() {\n}\n", "fragment")
+    session = ShaderSession(empty.trace({"a": np.zeros(1, np.float32)}), empty)
+    assert session.finished and str(session) == "before the first line"
+    for move in (session.step, session.next, session.continue_):
+        with pytest.raises(WatchError, match=r"^the invocation ran no GLSL line$"):
+            move()
+
 MATRICES = """#version 330 core
 uniform mat2 a;
 uniform mat2 b;
