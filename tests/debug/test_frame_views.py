@@ -157,7 +157,7 @@ GLSL_OF_WATCH = {
     "a.x + b.y * b.z": None, "a.x - b.y - b.z": None, "a.x / b.y / a.z": None, "-b.x * -b.y + +a.w": None,
     "a.r + a.g * a.b - a.a": None, "a.s + a.t * a.p - a.q": None, "b.zy[1]": None,
     "b.x < b.y == b.z < b.w": None, "b.x <= b.y != b.z >= b.w": None, "b.x > 0.0 || b.y < 0.0 && b.z < 0.0": None,
-    "!(b.x < 0.0) && b.y != b.z": None,
+    "!(b.x < 0.0) && b.y != b.z": None, "b.x * 1e-3 + .5 - 2.5E+1 + 3. * .25e1": None,
 }
 
 
