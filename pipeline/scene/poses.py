@@ -105,8 +105,8 @@ def keyed_pose(keys: Sequence[s.ObjectKey], interpolation: str, t: float) -> np.
 
     def channel(get, identity: np.ndarray) -> np.ndarray:
         va, vb = get(a), get(b)
-        return _lerp(identity if va is None else np.asarray(_three(va) if np.ndim(va) == 0 else va, float),
-                     identity if vb is None else np.asarray(_three(vb) if np.ndim(vb) == 0 else vb, float), u)
+        return _lerp(identity if va is None else np.asarray(_three(va), float),
+                     identity if vb is None else np.asarray(_three(vb), float), u)
 
     translate = channel(lambda k: k.translate, np.zeros(3))
     scale = channel(lambda k: k.scale, np.ones(3))

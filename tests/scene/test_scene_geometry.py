@@ -296,3 +296,74 @@ def test_each_built_in_mesh_the_readme_names_is_drawn_as_llvmpipe_draws_it():
         colour = report.stage("colour")
         assert colour.compared == 40 * 30 and colour.differing == 0, f"{name}: {report}"
         assert len(np.unique(render(scene).framebuffer.color.reshape(-1, 4), axis=0)) > 1, name
+
+
+def test_euler_keyframes_with_keys_lacking_a_rotation_take_each_angle_from_zero():
+    """Fixed (extrinsic) angles in zyx order keyed on some keys only: each angle np.interp's of the keys' (0 where
+    a key has none), the rotation scipy's of those angles; a segment of two keys without one is the identity. A
+    uniform scale keyed on two keys is interpolated too."""
+    times = [0.0, 1.0, 3.0, 4.0, 6.0]
+    a, b = (10.0, 20.0, 30.0), (50.0, -40.0, 90.0)
+    rotations = [a, None, b, None, None]
+    keys = [s.ObjectKey(time=t, rotate=None if r is None else s.Rotation(fixed=r, order="zyx"), scale=sc)
+            for t, r, sc in zip(times, rotations, [None, None, None, 2.0, 0.5])]
+    angles = np.array([r or (0.0, 0.0, 0.0) for r in rotations])
+    for t in (0.4, 1.0, 2.2, 3.5, 5.0):
+        m = poses.keyed_pose(keys, "euler", t)
+        scale = np.interp(t, times, [1, 1, 1, 2, 0.5])
+        expected = Rotation.from_euler("zyx", [np.interp(t, times, angles[:, i]) for i in range(3)], degrees=True)
+        np.testing.assert_allclose(m[:3, :3], expected.as_matrix() * scale, atol=1e-12, err_msg=f"t = {t}")
+
+
+@pytest.mark.parametrize("interpolation", ["slerp", "lerp"])
+def test_quaternion_keyframes_interpolate_the_unit_quaternions(interpolation, rng):
+    """Keys given as quaternions (not of unit length): slerp is scipy's Slerp, lerp the normalised lerp of the
+    unit quaternions on one hemisphere."""
+    q = rng.normal(size=(2, 4)) * [[2.0], [0.5]]
+    keys = [s.ObjectKey(time=t, rotate=s.Rotation(quaternion=tuple(v))) for t, v in zip((0.0, 2.0), q)]
+    ends = Rotation.from_quat(q)
+    for t in (0.3, 1.0, 1.9):
+        m = poses.keyed_pose(keys, interpolation, t)[:3, :3]
+        if interpolation == "slerp":
+            expected = Slerp([0.0, 2.0], ends)(t)
+        else:
+            qa, qb = ends.as_quat()
+            qb = qb if np.dot(qa, qb) >= 0 else -qb
+            expected = Rotation.from_quat((1 - t / 2) * qa + t / 2 * qb)
+        np.testing.assert_allclose(m, expected.as_matrix(), atol=1e-12)
+
+
+def test_a_posed_camera_with_keyframes_is_the_inverse_of_its_interpolated_pose():
+    """position linear and rotate slerped (scipy's Slerp) between the keys, the camera's own where a key has
+    none; mV is the inverse of T(position) R."""
+    scene = load_scene(text="""
+[camera]
+position = [1, 2, 3]
+rotate = { quaternion = [0.1, 0.7, 0.0, 0.7] }
+keyframes = [{ time = 0, rotate = { y = 30 } }, { time = 1, position = [0, 0, 5] },
+             { time = 3, position = [2, 0, 0], rotate = { axis = [1, 1, 0], angle = 80 } }]
+[[objects]]
+mesh = "cube"
+""")
+    times = [0.0, 1.0, 3.0]
+    positions = np.array([[1, 2, 3], [0, 0, 5], [2, 0, 0]], float)
+    own = Rotation.from_quat([0.1, 0.7, 0.0, 0.7])
+    keyed = Rotation.concatenate([Rotation.from_euler("y", 30, degrees=True), own,
+                                  Rotation.from_rotvec(np.radians(80) * np.array([1, 1, 0]) / np.sqrt(2))])
+    for t in (0.0, 0.5, 1.0, 2.5, 4.0):
+        tc = min(t, 3.0)
+        pose = np.eye(4)
+        pose[:3, :3] = Slerp(times, keyed)(tc).as_matrix()
+        pose[:3, 3] = [np.interp(tc, times, positions[:, i]) for i in range(3)]
+        np.testing.assert_allclose(scene.view_matrix(t), np.linalg.inv(pose), atol=1e-12, err_msg=f"t = {t}")
+    np.testing.assert_allclose(poses.view_matrix(scene.spec.camera), scene.view_matrix(0.0))   # time 0 by default
+
+
+def test_a_camera_of_one_keyframe_holds_it_and_looks_along_its_own_up():
+    from pyglm import glm
+
+    scene = load_scene(text=CUBE_AT_FIVE.replace("target = [0, 0, 0]", "target = [0, 0, 0]\nup = [1, 1, 0]\n"
+                                                 "keyframes = [{ time = 1, eye = [3, 1, 4] }]"))
+    expected = np.array(glm.lookAt(glm.dvec3(3, 1, 4), glm.dvec3(0, 0, 0), glm.dvec3(1, 1, 0)))
+    for t in (0.0, 1.0, 2.0):
+        np.testing.assert_allclose(scene.view_matrix(t), expected, atol=1e-12)
