@@ -3,6 +3,9 @@ checked against the draw's own records and independent NumPy counts."""
 
 from __future__ import annotations
 
+import re
+import warnings
+
 import numpy as np
 import pytest
 
@@ -10,7 +13,7 @@ import pipeline as pl
 from pipeline.debug.frame_views import MASKED, frame_view, heat_map, where
 from pipeline.gl.draw import DrawCall
 from pipeline.glsl import compile_shader
-from pipeline.glsl.observers.watch import WatchError, parse_watch
+from pipeline.glsl.observers.watch import FUNCTIONS, WatchError, parse_watch
 
 VERTEX = """#version 330 core
 in vec4 position;
@@ -320,3 +323,101 @@ def test_a_scalar_view_runs_the_colour_map_from_its_lowest_to_its_highest_value(
     image = view.image()[::-1]
     np.testing.assert_array_equal(image[covered][:, :3], np.round(rgb[covered] * 255))
     np.testing.assert_array_equal(image[~covered], np.broadcast_to(MASKED, image[~covered].shape))
+
+
+LANES = {"v": np.array([[1.0, 2.0, 3.0, 4.0], [-5.0, 6.0, -7.0, 8.0]]), "k": np.array([2.0, -0.5])}
+
+
+def test_a_scalar_per_invocation_meets_a_vector_on_every_component():
+    """Two invocations of a vec4 and a float: the float applies to its own invocation's components, on either
+    side; length, normalize and dot of the float are GLSL's of a scalar."""
+    v, k = LANES["v"], LANES["k"]
+    for text, expected in [("k * v", k[:, None] * v), ("v - k", v - k[:, None]), ("k < v", k[:, None] < v),
+                           ("v * 2.0", v * 2.0), ("length(k)", np.abs(k)), ("normalize(k)", np.sign(k)),
+                           ("dot(k, k)", k * k), ("length(v)", np.sqrt((v * v).sum(1))), ("v.xyzw", v)]:
+        np.testing.assert_array_equal(parse_watch(text).evaluate(LANES), expected, err_msg=text)
+
+
+def test_struct_members_are_read_wherever_they_stand():
+    s = {"a": LANES["v"], "b": LANES["k"]}
+    lanes = {"s": s}
+
+    def member(value, name):
+        return value[name]
+
+    for text, expected in [("-s.b", -s["b"]), ("1.0 + s.b", 1.0 + s["b"]), ("s.b + 1.0", s["b"] + 1.0),
+                           ("abs(s.b)", np.abs(s["b"])), ("s.a.y", s["a"][:, 1]), ("s.a[1]", s["a"][:, 1]),
+                           ("s.a[0] < s.b", s["a"][:, 0] < s["b"])]:
+        np.testing.assert_array_equal(parse_watch(text).evaluate(lanes, member), expected, err_msg=text)
+    with pytest.raises(WatchError, match=r"^'s\.a': no member 'a'$"):
+        parse_watch("s.a").evaluate(lanes)                  # struct values, but no way to read their members
+
+
+@pytest.mark.parametrize("text", ["nope + v.x", "v.x + nope", "abs(nope)", "nope.x", "-nope", "v[nope]", "nope[0]",
+                                  "(nope)"])
+def test_a_missing_name_anywhere_in_a_watch_is_named_with_the_whole_watch(text):
+    with pytest.raises(WatchError, match=rf"^{re.escape(repr(text))}: no variable 'nope' here; there are k, v$"):
+        parse_watch(text).evaluate(LANES)
+
+
+def test_watch_errors_say_the_whole_watch_and_what_is_wrong():
+    with pytest.raises(WatchError, match=r"^'min\(v\.x\)': min\(\) cannot take these arguments \(.+\)$"):
+        parse_watch("min(v.x)").evaluate(LANES)
+    with pytest.raises(WatchError, match=r"^'k\.y': \.y of a value with 1 component\(s\)$"):
+        parse_watch("k.y").evaluate(LANES)
+    with pytest.raises(WatchError, match=r"^'v\.xyzwx': \.xyzwx is not a swizzle of a vector$"):
+        parse_watch("v.xyzwx").evaluate(LANES)
+    deep = "(" * 33 + "k" + ")" * 33
+    with pytest.raises(WatchError, match=rf"^{re.escape(repr(deep)[:57])}\.\.\.: nested more than 32 deep at column "
+                                         r"33; a watch is a short expression$"):
+        parse_watch(deep)
+
+
+def test_a_watch_dividing_by_zero_gives_glsls_infinity_without_a_warning():
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        value = parse_watch("1.0 / (k - k)").evaluate(LANES)
+    assert np.isinf(value).all()
+
+
+@pytest.mark.parametrize("text, message", [
+    ("", "a watch expression is needed, e.g. 'normal.z' or 'color.r > 0.5'"),
+    ("k k", "'k k': unexpected 'k' at column 3"),
+    ("k +", "'k +': ends too soon"),
+    ("abs(k", "'abs(k': ends too soon, ')' expected"),
+    ("abs(k k)", "'abs(k k)': ')' expected at column 7, got 'k'"),
+    ("v[0 k]", "'v[0 k]': ']' expected at column 5, got 'k'"),
+    ("k + *", "'k + *': unexpected '*' at column 5"),
+    ("v.+k", "'v.+k': a member or swizzle name expected at column 3"),
+    ("frob(k)", f"'frob(k)': no function 'frob' in watches; they have {', '.join(sorted(FUNCTIONS))}"),
+    ("v[0][0]", "'v[0][0]': only vectors, matrices and arrays can be indexed"),
+])
+def test_watches_that_do_not_parse_or_evaluate_say_exactly_where(text, message):
+    with pytest.raises(WatchError, match=f"^{re.escape(message)}$"):
+        parse_watch(text).evaluate(LANES)
+
+
+@pytest.mark.parametrize("opening, closing", [("(", ")"), ("abs(", ")"), ("v[", "]"), ("-", "")])
+def test_nesting_counts_only_what_encloses(opening, closing):
+    """Forty enclosed terms side by side nest one deep; 32 levels after a term two deep parse, 33 after a term one
+    deep do not."""
+    parse_watch(" + ".join([f"{opening}k{closing}"] * 40))
+    parse_watch(f"{opening}{opening}k{closing}{closing} + " + opening * 32 + "k" + closing * 32)
+    with pytest.raises(WatchError, match="nested more than 32 deep"):
+        parse_watch(f"{opening}k{closing} + " + opening * 33 + "k" + closing * 33)
+
+
+def test_watches_read_whole_expressions_inside_calls_parentheses_and_indices_and_glsls_literals():
+    k = LANES["k"]
+    for text, expected in [("min(k < 0.0 || k > 1.0, 2.0)", np.minimum((k < 0) | (k > 1), 2.0)),
+                           ("max(2.0, k < 0.0 || k > 1.0)", np.maximum(2.0, (k < 0) | (k > 1))),
+                           ("(k < 0.0 || k > 1.0) && true", (k < 0) | (k > 1)), ("!false && k > 0.0", k > 0),
+                           ("v[k < 0.0 || k > 1.0]", LANES["v"][[0, 1], [1, 1]]), ("k * 1E2  ", k * 100.0)]:
+        np.testing.assert_array_equal(parse_watch(text).evaluate(LANES), expected, err_msg=text)
+
+
+def test_a_watch_of_256_operations_parses_and_of_257_does_not_inside_a_call_too():
+    parse_watch(" + ".join(["k"] * 256))
+    for deep in (" + ".join(["k"] * 257), "abs(" + " + ".join(["k"] * 256) + ")"):
+        with pytest.raises(WatchError, match=r"more than 256 operations deep; a watch is a short expression$"):
+            parse_watch(deep)
