@@ -419,5 +419,15 @@ def test_watches_read_whole_expressions_inside_calls_parentheses_and_indices_and
 def test_a_watch_of_256_operations_parses_and_of_257_does_not_inside_a_call_too():
     parse_watch(" + ".join(["k"] * 256))
     for deep in (" + ".join(["k"] * 257), "abs(" + " + ".join(["k"] * 256) + ")"):
-        with pytest.raises(WatchError, match=r"more than 256 operations deep; a watch is a short expression$"):
+        with pytest.raises(WatchError, match=rf"^{re.escape(repr(deep)[:57])}\.\.\.: more than 256 operations deep; "
+                                             r"a watch is a short expression$"):
             parse_watch(deep)
+
+
+def test_a_watch_index_past_either_end_reads_the_nearest_component():
+    v = LANES["v"]
+    for text, column in [("v[3]", 3), ("v[7]", 3), ("v[0 - 2]", 0), ("v[k * 2.0]", [3, 0])]:
+        np.testing.assert_array_equal(parse_watch(text).evaluate(LANES), v[[0, 1], column], err_msg=text)
+    s = {"a": v, "b": np.array([1.0, 2.0])}
+    np.testing.assert_array_equal(parse_watch("s.a[s.b]").evaluate({"s": s}, lambda value, name: value[name]),
+                                  v[[0, 1], [1, 2]])
