@@ -92,6 +92,23 @@ def test_sizes_levels_and_completeness_follow_gl():
     assert "base_level" in pl.Texture(np.zeros((4, 4), np.uint8), min_filter="linear", base_level=2).incomplete()
 
 
+
+def test_why_a_texture_is_incomplete_is_said_in_full():
+    """GL 4.6, 8.17: the base level must be one the texture has, a mipmapped filter needs every level up to q,
+    and a cube map's faces must be square."""
+    one = pl.Texture(np.zeros((4, 4), np.uint8), min_filter="linear", base_level=1)
+    assert one.incomplete() == "base_level 1 is not a level the texture has (1 level)"
+    two = pl.Texture(np.zeros((4, 4), np.uint8), min_filter="linear", base_level=2,
+                     mipmaps=[np.zeros((2, 2), np.uint8)])
+    assert two.incomplete() == "base_level 2 is not a level the texture has (2 levels)"
+    assert pl.Texture(np.zeros((4, 4), np.uint8)).incomplete() == (
+        "min_filter 'nearest_mipmap_linear' reads mip levels 0-2, but the texture has 1 level: pass "
+        "mipmaps='generate', the levels, or min_filter='linear' (GL's default min filter needs mipmaps)")
+    assert "2 levels:" in pl.Texture(np.zeros((4, 4), np.uint8), mipmaps=[np.zeros((2, 2), np.uint8)]).incomplete()
+    faces = np.zeros((6, 4, 8, 4), np.uint8)                 # 8 wide, 4 high
+    assert pl.Texture(faces, target="cube", min_filter="linear").incomplete() == "cube map faces must be square"
+    assert pl.Texture(np.zeros((6, 8, 8, 4), np.uint8), target="cube", min_filter="linear").incomplete() is None
+
 def test_incomplete_texture_samples_black_and_draw_warns_naming_the_uniform():
     program = pl.Program(VERTEX, FRAGMENT)
     tex = pl.Texture(np.full((4, 4, 4), 200, np.uint8))               # no mipmaps, default min filter
