@@ -149,7 +149,6 @@ def test_watches_follow_glsl_precedence_and_swizzles():
     assert parse_watch("v[k]").evaluate(v).tolist() == [2.0, 6.0]
 
 
-
 # Watches written as GLSL writes them (a watch's % is GLSL's mod()), each one the GLSL expression of its value.
 GLSL_OF_WATCH = {
     "abs(b.x)": None, "min(a.x, b.y)": None, "max(a.x, b.y)": None, "floor(b.z)": None, "ceil(b.z)": None,
@@ -187,6 +186,7 @@ def test_each_watch_function_and_operator_is_glsls_as_llvmpipe_computes_it(rng):
     assert parse_watch("any(b.xyz > 0.0)").evaluate(values).tolist() == (b[:, :3] > 0).any(1).tolist()
     assert parse_watch("all(b.xyz > -1.0)").evaluate(values).tolist() == (b[:, :3] > -1).all(1).tolist()
     assert 0 < (b[:, :3] > -1).all(1).sum() < len(b)
+
 
 def test_a_line_without_code_or_an_unknown_name_is_refused_up_front(drawn):
     call, trace = drawn
