@@ -329,10 +329,12 @@ def test_a_watch_of_pow_exp_and_log_gives_the_shaders_bits(rng):
     """pow, exp and log in a watch are the executor's (llvmpipe's polynomials), so a watch of the call a line
     made equals the variable it set, lane for lane (NumPy's float32 pow differs in most lanes)."""
     fragment = ("#version 330 core\nin vec2 ab;\nout vec4 color;\nvoid main() {\n    float p = pow(ab.x, ab.y);\n"
-                "    float e = exp(ab.x);\n    float l = log(ab.y);\n    color = vec4(p, e, l, 1.0);\n}\n")
+                "    float e = exp(ab.x);\n    float l = log(ab.y);\n    float q = pow(ab.y, 3.0);\n"
+                "    color = vec4(p, e, l, q);\n}\n")
     shader = compile_shader(fragment, "fragment")
     ab = np.c_[rng.uniform(0, 1, 2000), rng.uniform(1, 64, 2000)].astype(np.float32)
-    same, reached = shader.view(8, "pow(ab.x, ab.y) == p && exp(ab.x) == e && log(ab.y) == l", {"ab": ab})
+    same, reached = shader.view(9, "pow(ab.x, ab.y) == p && exp(ab.x) == e && log(ab.y) == l && pow(ab.y, 3.0) == q",
+                                {"ab": ab})             # the watch's 3.0 a float32, as the shader's is
     assert reached.all() and same.all()
 
 

@@ -46,8 +46,12 @@ def grid(rng: np.random.Generator) -> np.ndarray:
     return np.stack([x, y], axis=1)
 
 
-def _differ(name: str, ours: np.ndarray, theirs: np.ndarray, a: np.ndarray, against: str = "llvmpipe") -> str | None:
-    """None where every bit is the same, else how many lanes differ and the first of them."""
+def _differ(name: str, ours: np.ndarray, theirs: np.ndarray, a: np.ndarray, against: str = "llvmpipe",
+            payloads: bool = True) -> str | None:
+    """None where every bit is the same (any NaN the same as any other unless ``payloads``), else how many lanes
+    differ and the first of them."""
+    if not payloads:
+        ours, theirs = (np.where(np.isnan(v), np.float32(np.nan), v) for v in (ours, theirs))
     bad = np.flatnonzero(np.any((ours.view(np.uint32) != theirs.view(np.uint32)).reshape(len(a), -1), axis=1))
     if not len(bad):
         return None
@@ -145,11 +149,13 @@ flat in vec4 a;
 out vec4 r;
 out vec4 s;
 out vec3 t;
+out vec3 u;
 const float square = 2.0;
 void main() {
     r = vec4(pow(a.x, 1.0), pow(a.x, square), pow(a.x, 4.0), pow(2.0, a.y));
     s = pow(a, vec4(2.0, 3.0, 4.0, 1.0));
     t = pow(a.xyz, vec3(2.0)) + pow(vec3(2.0, 3.0, 2.0), a.yzw);
+    u = vec3(pow(a.xy, a.zw), pow(a.z, 2.0) - a.w);
 }
 """
 
@@ -159,7 +165,8 @@ def test_pow_of_a_constant_exponent_or_base_is_nirs_rewrite(engine, rng):
     """NIR rewrites pow(x, 1.0), pow(x, 2.0), pow(x, 4.0) and pow(2.0, y) into x, x * x, (x * x) * (x * x) and
     exp2(y) before gallivm computes anything (nir_opt_algebraic), component by component of a vector constant:
     the executor and the kernel give llvmpipe's bits (computed as exp2(log2(x) * y) they differ in most
-    lanes)."""
+    lanes). A vector pow of two inputs (u) is there for its shape; which NaN's payload llvmpipe's multiply keeps
+    there depends on the operand order LLVM chose for it, so its NaNs are compared as NaNs."""
     if engine == "compiled" and not kernels.available():
         pytest.skip("Numba is not installed")
     a = np.concatenate([grid(rng), grid(rng)[::-1]], axis=1)
@@ -168,5 +175,6 @@ def test_pow_of_a_constant_exponent_or_base_is_nirs_rewrite(engine, rng):
     ours = shader.run({"a": a}, {}, engine=engine)
     if engine == "compiled":
         assert shader.engine == "compiled", shader.engine_reason
-    problems = [p for name in ("r", "s", "t") if (p := _differ(name, ours[name], theirs[name], a))]
+    problems = [p for name in ("r", "s", "t", "u") if (p := _differ(name, ours[name], theirs[name], a,
+                                                                     payloads=name != "u"))]
     assert not problems, "\n".join(problems)

@@ -109,7 +109,7 @@ def pow_rewrites(x: np.ndarray | None, y: np.ndarray | None, width: int) -> tupl
         result = "pow"
         for operand, value, rewritten in POW_REWRITES:
             given = (x, y)[operand]
-            if given is not None and given.reshape(-1)[c] == value:
+            if given is not None and given[c] == value:
                 result = rewritten
                 break
         out.append(result)
@@ -117,11 +117,10 @@ def pow_rewrites(x: np.ndarray | None, y: np.ndarray | None, width: int) -> tupl
 
 
 def rewritten_power(x: np.ndarray, y: np.ndarray, rewrites: tuple[str, ...]) -> np.ndarray:
-    """pow(x, y) (lanes first, components last where a vector) computed as ``rewrites`` (:func:`pow_rewrites`)
-    says, component by component."""
+    """pow(x, y) (float32 of one shape, lanes first, components last where a vector) computed as ``rewrites``
+    (:func:`pow_rewrites`) says, component by component."""
     if all(r == "pow" for r in rewrites):
         return power(x, y)
-    x, y = np.broadcast_arrays(np.asarray(x, F32), np.asarray(y, F32))
     columns = [(x, y)] if x.ndim < 2 else [(x[:, c], y[:, c]) for c in range(x.shape[1])]
     out = []
     for (a, b), rule in zip(columns, rewrites):
