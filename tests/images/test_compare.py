@@ -307,3 +307,48 @@ def test_images_of_many_bands_give_imagebufalgo_compares_numbers_and_location(dt
         d = np.abs(actual.astype(np.float64) - expected.astype(np.float64)) / (1 if dtype == np.float32 else top)
         y, x, c = np.unravel_index(np.argmax(d), d.shape)
         assert r.max_at == (x, y, c) and r.failing == 2
+
+
+@pytest.mark.parametrize("channels", [1, 2])
+def test_flip_of_grey_and_out_of_range_images_is_flips_own_of_their_clipped_rgb(channels, rng):
+    """A grey image (with or without alpha) is FLIP'd as its grey in R, G and B, values clipped to [0, 1] (LDR):
+    the same mean and map as flip_evaluator's own evaluation of those RGB images (reference: the expected)."""
+    flip_evaluator = pytest.importorskip("flip_evaluator")
+    expected = rng.uniform(-0.5, 1.5, (24, 32, channels)).astype(np.float32)
+    actual = (expected + rng.normal(0, 0.2, expected.shape)).astype(np.float32)
+    r = compare_images(actual, expected, metric="flip")
+
+    def rgb(x):
+        return np.ascontiguousarray(np.repeat(np.clip(x[..., :1], 0, 1), 3, axis=2), np.float32)
+
+    error, mean, _ = flip_evaluator.evaluate(rgb(expected), rgb(actual), "LDR", applyMagma=False)
+    assert r.flip_mean == mean
+    assert r.max_error == np.float32(np.max(error))
+
+
+def test_flip_without_flip_evaluator_says_what_to_install(monkeypatch, picture):
+    import sys
+
+    from pipeline.errors import PipelineError
+
+    monkeypatch.setitem(sys.modules, "flip_evaluator", None)          # import flip_evaluator raises ImportError
+    with pytest.raises(PipelineError, match=r"^metric 'flip' needs NVIDIA's FLIP: pip install flip-evaluator$"):
+        compare_images(picture, picture, metric="flip")
+
+
+def test_the_verdicts_words_name_the_thresholds_as_given():
+    """The reason of a verdict: the allowed failures as the integer given (or "any number" for -1), the share
+    of failing pixels where failpercent is set, and idiff's strict "more than warnpercent" for warnings."""
+    expected = np.zeros((10, 10, 3), np.float32)
+    actual = expected.copy()
+    actual.reshape(-1, 3)[:12] = 0.5                      # 12 of 100 pixels 0.5 off
+    r = compare_images(actual, expected, Thresholds(fail=0.1, allowfailures=3))
+    assert r.status == FAILURE and r.reason == "12 pixels over 0.1, 3 allowed"
+    r = compare_images(actual, expected, Thresholds(fail=0.1, failpercent=5, allowfailures=3))
+    assert r.status == FAILURE and r.reason == "12 pixels over 0.1 (more than 5% of 100), 3 allowed"
+    r = compare_images(actual, expected, Thresholds(fail=0.1, allowfailures=-1))
+    assert r.status == OK and r.reason == "12 pixels over 0.1, any number allowed"
+    at_share = compare_images(actual, expected, Thresholds(fail=0.1, failpercent=20, warn=0.1, warnpercent=12))
+    over_share = compare_images(actual, expected, Thresholds(fail=0.1, failpercent=20, warn=0.1, warnpercent=11))
+    assert at_share.status == OK and at_share.reason == "12 pixels over 0.1, within 20%"   # not more than 12%
+    assert over_share.status == WARNING and over_share.reason == "12 pixels over 0.1, 11% allowed"
