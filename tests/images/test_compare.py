@@ -1,6 +1,7 @@
 """Image comparison as idiff does it, against ImageBufAlgo.compare's own numbers and numbers worked out here."""
 
 import math
+import re
 
 import numpy as np
 import OpenImageIO as oiio
@@ -352,3 +353,28 @@ def test_the_verdicts_words_name_the_thresholds_as_given():
     over_share = compare_images(actual, expected, Thresholds(fail=0.1, failpercent=20, warn=0.1, warnpercent=11))
     assert at_share.status == OK and at_share.reason == "12 pixels over 0.1, within 20%"   # not more than 12%
     assert over_share.status == WARNING and over_share.reason == "12 pixels over 0.1, 11% allowed"
+
+
+def test_the_diff_image_is_its_heat_map_over_the_dimmed_grey_by_hand():
+    """Worked by hand: an unchanged pixel is a quarter of the expected RGB's grey (alpha not in it), the
+    largest error white, half of it t = 0.3 + 0.7 / 2 = 0.65 -> (1, 3t - 1, 0) = (255, 242, 0)."""
+    expected = np.zeros((2, 3, 4), np.float32)
+    expected[..., 3] = 1.0
+    expected[0, 0, :3] = 0.8
+    actual = expected.copy()
+    actual[1, 0, :3] += 0.5                     # the largest error
+    actual[1, 1, 0] += 0.25                     # half of it
+    out = diff_image(compare_images(actual, expected))
+    assert out.dtype == np.uint8 and out.shape == (2, 3, 3)
+    assert out[0, 0].tolist() == [51, 51, 51]   # 0.25 * 0.8 * 255
+    assert out[1, 0].tolist() == [255, 255, 255] and out[1, 1].tolist() == [255, 242, 0]
+    assert out[0, 1:].tolist() == [[0, 0, 0]] * 2 and out[1, 2].tolist() == [0, 0, 0]
+
+
+@pytest.mark.parametrize("shape", [(6,), (2, 2, 2, 2), (2, 2, 0), (0, 3, 3)])
+def test_an_array_of_no_image_shape_is_refused_by_name(shape):
+    from pipeline.errors import PipelineError
+
+    with pytest.raises(PipelineError, match=r"an image must have shape \(H, W\) or \(H, W, C\) with H, W, C >= 1, "
+                                            rf"got {re.escape(str(shape))}"):
+        compare_images(np.zeros(shape, np.float32), np.zeros((2, 2, 3), np.float32))
