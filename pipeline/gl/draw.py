@@ -827,7 +827,7 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
 
     def run_band(k: int, scratch: tuple[np.ndarray, ...]) -> tuple[int, int]:
         y0, y1 = int(edges[k]), int(edges[k + 1])
-        x, y, t, z, oow, table, _, facing, primitive_id = scratch[3:12]
+        x, y, t, z, oow, table, at, facing, primitive_id = scratch[3:12]
         helper = scratch[12] if quads else None
         mine = order[start[k]:start[k + 1]]
         position = covered = shaded = 0
@@ -842,7 +842,7 @@ def _draw_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tuple[int
                 if n == 0:
                     continue
                 fragments = r.Fragments(x[:n], y[:n], z[:n] if depth else None, oow[:n], facing[:n],
-                                        primitive_id[:n], _band_varyings(table, t, n, layout, tris),
+                                        primitive_id[:n], _band_varyings(table, at, t, n, layout, tris),
                                         helper=None if helper is None else helper[:n])
             with out.timed("fragment shader"):
                 result = shade_fragments(fragments, work.program.fragment, work.uniforms, work.gl_primitive_id,
@@ -906,7 +906,7 @@ def _draw_sample_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tu
 
     def run_band(k: int, scratch: tuple[np.ndarray, ...]) -> tuple[int, int]:
         y0, y1 = int(edges[k]), int(edges[k + 1])
-        x, y, t, z, oow, table, _, facing, primitive_id = scratch[4:13] if multisample else scratch[3:]
+        x, y, t, z, oow, table, at, facing, primitive_id = scratch[4:13] if multisample else scratch[3:]
         cover, passed, sample_z = scratch[13:] if multisample else (no_cover, no_cover, no_depths)
         mine = order[start[k]:start[k + 1]]
         position = covered = shaded = 0
@@ -927,7 +927,7 @@ def _draw_sample_bands(work: _FragmentWork, tris: r.WindowPrimitives, bounds: tu
                 if n == 0:
                     continue
                 fragments = r.Fragments(x[:n], y[:n], z[:n] if depth else None, oow[:n], facing[:n],
-                                        primitive_id[:n], _band_varyings(table, t, n, layout, tris),
+                                        primitive_id[:n], _band_varyings(table, at, t, n, layout, tris),
                                         sample_mask=cover[:n] if multisample else None)
             with out.timed("fragment shader"):
                 result = shade_fragments(fragments, work.program.fragment, work.uniforms, work.gl_primitive_id,
@@ -1012,14 +1012,13 @@ def _band_buffers(edges: np.ndarray, bounds: tuple[int, int, int, int], layout: 
             *((np.empty(capacity, np.bool_),) if quads else ()))
 
 
-def _band_varyings(table: np.ndarray, t: np.ndarray, n: int, layout: list[Column],
+def _band_varyings(table: np.ndarray, at: np.ndarray, t: np.ndarray, n: int, layout: list[Column],
                    tris: r.WindowPrimitives) -> dict[str, np.ndarray]:
     """The varyings of a band kernel's first ``n`` fragments (of triangles ``t``) from its value ``table``
-    (each varying a block of it, :func:`_band_buffers`)."""
-    capacity = len(table) // max(sum(c.width for c in layout), 1)
+    (each varying a block of it, starting where ``at`` puts its first column: :func:`_band_buffers`)."""
     varyings = {}
     for c in layout:
-        base = capacity * (c.start - 2)
+        base = int(at[c.start - 2, 0])
         v = table[base:base + n * c.width].reshape((n,) + c.shape)
         varyings[c.name] = v.astype(c.dtype, copy=False)
     for name, provoking in tris.provoking.items():
