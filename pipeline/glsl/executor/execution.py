@@ -473,14 +473,9 @@ def constant_values(module: Module) -> dict[int, Any]:
 
 
 def constant_operands(module: Module, ids: list[int]) -> list[np.ndarray | None]:
-    """Each operand's value's components where it is a constant of float leaves (its one lane, flattened),
-    else None."""
+    """Each operand's components (its one lane, flattened) where it is a constant scalar or vector, else None."""
     values = constant_values(module)
-    out: list[np.ndarray | None] = []
-    for i in ids:
-        value = values.get(i) if i in module.constant_ops else None
-        out.append(None if not isinstance(value, np.ndarray) else value.reshape(-1))
-    return out
+    return [value.reshape(-1) if isinstance(value := values.get(i), np.ndarray) else None for i in ids]
 
 
 def construct(t: Type, parts: list[Any]) -> Value:
