@@ -97,6 +97,15 @@ class Value:
     leaves: list[list[str]]
 
 
+def flat(array: str, row: str, width: int, column: int | str) -> str:
+    """Element (``row``, ``column``) of a (rows, ``width``) argument, which the kernel is given flat: the
+    row's stride a constant of the source, so that LLVM vectorises the invocations' loop (a 2-D array's
+    row stride is known only at run time, and a loop reading through one stays scalar)."""
+    if row == "0":
+        return f"{array}[{column}]"
+    return f"{array}[{row}]" if width == 1 and column in (0, "0") else f"{array}[{width} * {row} + {column}]"
+
+
 @dataclass
 class Storage:
     """Where a variable lives: registers (``prefix_leaf_j``), or a read-only argument array per leaf."""
@@ -106,9 +115,9 @@ class Storage:
     arrays: list[str] = field(default_factory=list)   # argument arrays, one (rows, size) per leaf
     row: str = "i"                       # the row arrays are read at: the invocation, or 0 (uniforms)
 
-    def element(self, leaf: int, j: int) -> str:
+    def element(self, leaf: int, j: int | str) -> str:
         if self.arrays:
-            return f"{self.arrays[leaf]}[{self.row}, {j}]"
+            return flat(self.arrays[leaf], self.row, leaf_types(self.type)[leaf].size, j)
         return f"{self.prefix}_{leaf}_{j}"
 
 
@@ -280,8 +289,9 @@ class Generator:
         self.inline(entry, [])
         for k, (vid, leaf) in enumerate(self.outputs):
             store = self.globals[vid].storage
-            for j in range(leaf_types(store.type)[leaf].size):
-                self.emit(f"o{k}[i, {j}] = {store.element(leaf, j)}")
+            size = leaf_types(store.type)[leaf].size
+            for j in range(size):
+                self.emit(f"{flat(f'o{k}', 'i', size, j)} = {store.element(leaf, j)}")
         self.emit("D[i] = disc")
         pieces: list[list[str]] = [[]]
         for line in self.lines[body_start:]:
@@ -324,7 +334,7 @@ class Generator:
             for j in range(len(self.const_arrays[kind])):
                 self.emit(f"k{kind}{j} = {array}[{j}]")
         for array, j in sorted(self.uniform_loads):
-            self.emit(f"{array}_{j} = {array}[0, {j}]")
+            self.emit(f"{array}_{j} = {array}[{j}]")
         zeroed = {n for n, _ in self.registers}
         for n, kind in self.registers:
             self.emit(f"{n} = {_ZERO[kind]}")
@@ -342,7 +352,7 @@ class Generator:
             self.emit("qp = i & 3")
             for kind, names in before.carried.items():
                 for c, name in enumerate(names):
-                    self.emit(f"{name} = {_SPILLS[kind].replace('S', 'L', 1)}[i, {c}]")
+                    self.emit(f"{name} = {flat(_SPILLS[kind].replace('S', 'L', 1), 'i', len(names), c)}")
             for d, header in enumerate(before.reopen, start=2):
                 self.lines.append("    " * d + header)
         self.lines += piece
@@ -352,7 +362,7 @@ class Generator:
                     self.lines.append("    " * (d + 1) + "break")
             for kind, names in after.carried.items():
                 for c, name in enumerate(names):
-                    self.emit(f"{_SPILLS[kind]}[i, {c}] = {name}")
+                    self.emit(f"{flat(_SPILLS[kind], 'i', len(names), c)} = {name}")
         self.depth = 1
         self.emit("return 0")
         self.lines.append("")
@@ -411,7 +421,7 @@ class Generator:
             kind = scalar_kind(v.type)
             spilled.append((vid, kind, len(v.leaves[0])))
             for j, e in enumerate(v.leaves[0]):
-                self.emit(f"P{m}[i, {j}] = {e}")
+                self.emit(f"{flat(f'P{m}', 'i', len(v.leaves[0]), j)} = {e}")
         rtype = self.module.types[ins.result_type]
         result = self.fresh(rtype, f"s{inst.number}x{ins.result}", zeroed=False)
         if len(result.leaves) != 1:
@@ -421,7 +431,7 @@ class Generator:
                                                      for b in self.blocks], conditional=conditional))
         self.lines.append(_SPLIT)
         for j, r in enumerate(result.leaves[0]):
-            self.emit(f"{r} = R[i, {j}]")
+            self.emit(f"{r} = {flat('R', 'i', len(result.leaves[0]), j)}")
         inst.values[ins.result] = result
 
     def _constants(self) -> None:

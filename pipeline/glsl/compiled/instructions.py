@@ -209,11 +209,7 @@ def _read(g: Generator, p: Pointer) -> list[list[str]]:
             for j in range(size):
                 reg = g.name("l")
                 g.kinds[reg] = kind
-                if p.storage.arrays:
-                    at = f"{offset} + {j}" if dynamic else str(static + j)
-                    g.emit(f"{reg} = {p.storage.arrays[leaf]}[{p.storage.row}, {at}]")
-                else:
-                    g.emit(f"{reg} = {p.storage.element(leaf, static + j)}")
+                g.emit(f"{reg} = {p.storage.element(leaf, f'{offset} + {j}' if dynamic else static + j)}")
                 regs.append(reg)
         else:
             regs = [g.name("l") for _ in range(size)]

@@ -116,7 +116,8 @@ class CompiledShader:
         trips = np.zeros(len(plan.loops) + 1, np.int64)
         table, _ = loop_table()
         c = plan.constants
-        common = (lanes, c["f"], c["i"], c["u"], c["b"], table, trips, remaining, int(quads), discarded, *args, *outs)
+        common = (lanes, c["f"], c["i"], c["u"], c["b"], table, trips, remaining, int(quads), discarded,
+                  *_flat(args), *_flat(outs))
         kept: tuple = ()
         for k, function in enumerate(self.functions()):
             if k == len(plan.splits):
@@ -126,7 +127,7 @@ class CompiledShader:
             spills = [np.empty((lanes, len(split.carried.get(kind, ()))), dtype) for kind, dtype in _DTYPES.items()]
             # Zeros for the invocations a selection keeps from the split (their lanes are computed, not used).
             operands = [np.zeros((lanes, size), _DTYPES[kind]) for _, kind, size in split.operands]
-            status = function(*common, *kept, *spills, *operands)
+            status = function(*common, *kept, *_flat(spills), *_flat(operands))
             if status != 0:
                 return None
             if execution is None:
@@ -134,7 +135,7 @@ class CompiledShader:
             result = images.run_split(split, self.module, execution, storage, operands, lanes)
             if result is None:
                 return None
-            kept = (*spills, result)
+            kept = (*_flat(spills), result.reshape(-1))
         if status != 0:
             return None
         passes = _passes(trips, plan.loops)
@@ -149,6 +150,11 @@ class CompiledShader:
             finals = iter([a.reshape((lanes,) + s) for a, s in zip(arrays, shapes)])
             storage[vid][0] = tree_map(lambda _, finals=finals: next(finals), zeros(var.type, 1))
         return discarded, passes
+
+
+def _flat(arrays: list[np.ndarray]) -> list[np.ndarray]:
+    """The (rows, size) arrays as the kernel reads them: flat, each row ``size`` elements on (views)."""
+    return [a.reshape(-1) for a in arrays]
 
 
 def _passes(trips: np.ndarray, parents: list[int]) -> int:
