@@ -47,56 +47,60 @@ class FrontEnd(NamedTuple):
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def window_and_grid(pos, i, scale, translate, made, inv_w, window, fixed):  # pragma: no cover - compiled
-    """Vertex ``i`` of ``pos`` (N, 4) clip space to 1/w, window coordinates and the 1/256 grid, in float32 as
-    the NumPy stages round them: 1/w, then each coordinate times it; ndc * scale + translate with one
-    rounding (llvmpipe's fused multiply-add, emulated in float64) or, for a vertex the clipper ``made``,
-    two; (c - 0.5) * 256, rounded half to even. (Here, not in a module of its own: Numba's cache of a
-    kernel does not see a change in another module's function it inlines.)"""
-    iw = np.float32(1.0) / pos[i, 3]
+    """Vertex ``i`` of ``pos`` (flat, 4 a vertex) clip space to 1/w, window coordinates (flat, 3 a vertex) and
+    the 1/256 grid (flat, 2 a vertex), in float32 as the NumPy stages round them: 1/w, then each coordinate
+    times it; ndc * scale + translate with one rounding (llvmpipe's fused multiply-add, emulated in float64)
+    or, for a vertex the clipper ``made``, two; (c - 0.5) * 256, rounded half to even. The arrays are flat
+    so that their strides are constants and LLVM vectorises the loops over vertices. (Here, not in a module
+    of its own: Numba's cache of a kernel does not see a change in another module's function it inlines.)"""
+    iw = np.float32(1.0) / pos[4 * i + 3]
     inv_w[i] = iw
     for a in range(3):
-        ndc = pos[i, a] * iw
+        ndc = pos[4 * i + a] * iw
         if made:
-            window[i, a] = ndc * scale[a] + translate[a]
+            window[3 * i + a] = ndc * scale[a] + translate[a]
         else:
-            window[i, a] = np.float32(np.float64(ndc) * np.float64(scale[a]) + np.float64(translate[a]))
+            window[3 * i + a] = np.float32(np.float64(ndc) * np.float64(scale[a]) + np.float64(translate[a]))
     for a in range(2):
-        fixed[i, a] = np.int64(np.rint((window[i, a] - np.float32(0.5)) * np.float32(ONE)))
+        fixed[2 * i + a] = np.int64(np.rint((window[3 * i + a] - np.float32(0.5)) * np.float32(ONE)))
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _vertices(pos, clip_distance, signs, axes, user, scale, translate,
               code, finite, inv_w, window, fixed):  # pragma: no cover - compiled
     """Per vertex: finite (position and enabled clip distances), the outcode over the planes (bit b: the
-    plane signs[b], axes[b] as clip._distance measures it, < 0), and the divide, viewport and snap."""
-    for i in range(pos.shape[0]):
-        ok = True
-        for a in range(4):
-            ok = ok and np.isfinite(pos[i, a])
-        for u in user:
-            ok = ok and np.isfinite(clip_distance[i, u])
-        finite[i] = ok
-        bits = 0
-        for b in range(signs.shape[0]):
-            if signs[b] == 0:
-                dp = np.float32(clip_distance[i, axes[b]])
-            elif signs[b] > 0:
-                dp = pos[i, axes[b]] + pos[i, 3]
-            else:
-                dp = -pos[i, axes[b]] + pos[i, 3]
-            if dp < 0:
-                bits |= 1 << b
-        code[i] = bits
+    plane signs[b], axes[b] as clip._distance measures it, < 0), and the divide, viewport and snap. One
+    pass over the vertices per plane, each a loop LLVM vectorises (arrays flat, as window_and_grid's)."""
+    n = pos.shape[0] // 4
+    for i in range(n):
+        finite[i] = (np.isfinite(pos[4 * i]) & np.isfinite(pos[4 * i + 1]) & np.isfinite(pos[4 * i + 2])
+                     & np.isfinite(pos[4 * i + 3]))
+        code[i] = 0
         window_and_grid(pos, i, scale, translate, False, inv_w, window, fixed)
+    for u in user:
+        for i in range(n):
+            finite[i] &= np.isfinite(clip_distance[i, u])
+    for b in range(signs.shape[0]):
+        bit, axis = np.int64(1) << b, axes[b]
+        if signs[b] == 0:
+            for i in range(n):
+                code[i] |= bit if np.float32(clip_distance[i, axis]) < 0 else 0
+        elif signs[b] > 0:
+            for i in range(n):
+                code[i] |= bit if pos[4 * i + axis] + pos[4 * i + 3] < 0 else 0
+        else:
+            for i in range(n):
+                code[i] |= bit if -pos[4 * i + axis] + pos[4 * i + 3] < 0 else 0
 
 
 @numba.njit(cache=True, nogil=True)
 def _triangles(vertices, code, finite, fixed, cull, ccw, status):  # pragma: no cover - compiled
-    """Per triangle: DROPPED (a non-finite vertex), REJECTED (outside one plane), CROSSING, else its
-    facing from the signed area on the grid and whether culling drops it; returns how many cross."""
+    """Per triangle (``vertices`` and the grid positions ``fixed`` flat): DROPPED (a non-finite vertex),
+    REJECTED (outside one plane), CROSSING, else its facing from the signed area on the grid and whether
+    culling drops it; returns how many cross."""
     crossing = 0
-    for t in range(vertices.shape[0]):
-        a, b, c = vertices[t, 0], vertices[t, 1], vertices[t, 2]
+    for t in range(status.shape[0]):
+        a, b, c = vertices[3 * t], vertices[3 * t + 1], vertices[3 * t + 2]
         if not (finite[a] and finite[b] and finite[c]):
             status[t] = DROPPED
         elif code[a] & code[b] & code[c]:
@@ -105,8 +109,8 @@ def _triangles(vertices, code, finite, fixed, cull, ccw, status):  # pragma: no 
             status[t] = CROSSING
             crossing += 1
         else:
-            status[t] = _facing(fixed[a, 0], fixed[a, 1], fixed[b, 0], fixed[b, 1], fixed[c, 0], fixed[c, 1],
-                                cull, ccw)
+            status[t] = _facing(fixed[2 * a], fixed[2 * a + 1], fixed[2 * b], fixed[2 * b + 1], fixed[2 * c],
+                                fixed[2 * c + 1], cull, ccw)
     return crossing
 
 
@@ -124,10 +128,10 @@ def _facing(x0, y0, x1, y1, x2, y2, cull, ccw):  # pragma: no cover - compiled
 def _fan(pos, made, scale, translate, cull, ccw, inv_w, window, fixed, status):  # pragma: no cover - compiled
     """The clipper's triangles (T, 3, 4), each corner divided, transformed (two roundings for the corners
     the clipper made, as stages.viewport) and snapped, then measured and culled."""
-    flat = pos.reshape(-1, 4)
+    flat, window_flat, fixed_flat = pos.reshape(-1), window.reshape(-1), fixed.reshape(-1)
     for t in range(pos.shape[0]):
         for v in range(3):
-            window_and_grid(flat, 3 * t + v, scale, translate, made[t, v], inv_w, window, fixed)
+            window_and_grid(flat, 3 * t + v, scale, translate, made[t, v], inv_w, window_flat, fixed_flat)
         k = 3 * t
         status[t] = _facing(fixed[k, 0], fixed[k, 1], fixed[k + 1, 0], fixed[k + 1, 1], fixed[k + 2, 0],
                             fixed[k + 2, 1], cull, ccw)
@@ -150,20 +154,21 @@ def front_end(shaded: ShadedVertices, primitives: Primitives, interpolation: Map
     distances = np.zeros((n, 1), F32) if distances is None else np.ascontiguousarray(distances.reshape(n, -1))
     code, finite = np.empty(n, np.int64), np.empty(n, np.bool_)
     inv_w, window, fixed = np.empty(n, F32), np.empty((n, 3), F32), np.empty((n, 2), np.int64)
-    _vertices(pos, distances, signs, axes, np.array(user_planes, np.int64), scale, translate,
-              code, finite, inv_w, window, fixed)
+    _vertices(pos.reshape(-1), distances, signs, axes, np.array(user_planes, np.int64), scale, translate,
+              code, finite, inv_w, window.reshape(-1), fixed.reshape(-1))
     vertices = np.ascontiguousarray(primitives.vertices, np.int64)
     prim = primitives.primitive_id
     status = np.empty(len(vertices), np.int8)
     ccw, mode = front_face == "ccw", CULL_CODES[cull]
-    crossing = _triangles(vertices, code, finite, fixed, mode, ccw, status)
+    crossing = _triangles(vertices.reshape(-1), code, finite, fixed.reshape(-1), mode, ccw, status)
 
     kept = np.flatnonzero(status >= FRONT)
     corners = np.take(vertices, kept, axis=0)                       # (K, 3) vertex rows
     provoking_row = corners[:, 0 if provoking_vertex == "first" else 2]
     k = len(kept)
     pos_window, inv_w_kept, fixed_kept = np.empty((k, 3, 3), F32), np.empty((k, 3), F32), np.empty((k, 3, 2), np.int64)
-    _gather(corners, window, inv_w, fixed, pos_window, inv_w_kept, fixed_kept)
+    _gather(corners.reshape(-1), window.reshape(-1), inv_w, fixed.reshape(-1), pos_window.reshape(-1),
+            inv_w_kept.reshape(-1), fixed_kept.reshape(-1))
     parts = [WindowPrimitives(pos_window, inv_w_kept, status[kept] == FRONT,
                               _corner_values({k: a for k, a in shaded.varyings.items() if k not in flat}, corners),
                               {k: np.take(a, provoking_row, axis=0) for k, a in shaded.varyings.items() if k in flat},
@@ -183,15 +188,15 @@ def front_end(shaded: ShadedVertices, primitives: Primitives, interpolation: Map
 
 @numba.njit(cache=True, nogil=True)
 def _gather(corners, window, inv_w, fixed, out_window, out_inv_w, out_fixed):  # pragma: no cover - compiled
-    """The kept triangles' corners: window position, 1/w and grid position of each corner's vertex."""
-    for t in range(corners.shape[0]):
-        for v in range(3):
-            i = corners[t, v]
-            out_inv_w[t, v] = inv_w[i]
-            for a in range(3):
-                out_window[t, v, a] = window[i, a]
-            out_fixed[t, v, 0] = fixed[i, 0]
-            out_fixed[t, v, 1] = fixed[i, 1]
+    """The kept triangles' corners (flat, as every array here): window position, 1/w and grid position of
+    each corner's vertex."""
+    for k in range(corners.shape[0]):
+        i = corners[k]
+        out_inv_w[k] = inv_w[i]
+        for a in range(3):
+            out_window[3 * k + a] = window[3 * i + a]
+        out_fixed[2 * k] = fixed[2 * i]
+        out_fixed[2 * k + 1] = fixed[2 * i + 1]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -228,14 +233,14 @@ def window_primitives(clipped: ClipPrimitives, viewport: tuple[int, int, int, in
     made = (np.ones((t, k), np.bool_) if after_geometry_shader else np.zeros((t, k), np.bool_)
             if clipped.clipper_made is None else np.ascontiguousarray(clipped.clipper_made))
     inv_w, window, fixed = np.empty(t * k, F32), np.empty((t * k, 3), F32), np.empty((t * k, 2), np.int64)
-    _corners(pos.reshape(-1, 4), made.reshape(-1), scale, translate, inv_w, window, fixed)
+    _corners(pos.reshape(-1), made.reshape(-1), scale, translate, inv_w, window.reshape(-1), fixed.reshape(-1))
     return WindowPrimitives(window.reshape(t, k, 3), inv_w.reshape(t, k), np.ones(t, dtype=bool), clipped.varyings,
                             clipped.provoking, clipped.primitive_id)
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _corners(pos, made, scale, translate, inv_w, window, fixed):  # pragma: no cover - compiled
-    for i in range(pos.shape[0]):
+    for i in range(made.shape[0]):
         window_and_grid(pos, i, scale, translate, made[i], inv_w, window, fixed)
 
 
