@@ -25,6 +25,11 @@ import it then, and reach the same extension module: one is made per process).
 Where anything differs (no SciPy, another layout, Numba set up already) it
 does nothing and Numba imports what it imports.
 ``tests/test_numba_start.py`` fails if it stops working.
+
+It also lets LLVM's loop vectoriser make more run-time checks (:data:`SCEV_CHECKS`): a loop
+whose indices need more than its default of 16 checks on their arithmetic (SCEV assumptions,
+about one for each array the loop reads or writes at a stride) stays scalar, and a kernel of
+a shader with five inputs and six outputs needs more (tests/glsl/test_vectorised.py).
 """
 
 from __future__ import annotations
@@ -34,11 +39,13 @@ import importlib.util
 import sys
 from pathlib import Path
 
+import llvmlite.binding
 import numba
 
 __all__ = ["numba", "prepare"]
 
 BLAS = "scipy.linalg.cython_blas"
+SCEV_CHECKS = 64         # run-time checks the loop vectoriser may add to a loop (LLVM's default: 16)
 
 
 def prepare() -> None:
@@ -72,3 +79,4 @@ def prepare() -> None:
 
 
 prepare()
+llvmlite.binding.set_option("pipeline", f"-vectorize-scev-check-threshold={SCEV_CHECKS}")

@@ -60,7 +60,8 @@ def compiler_version() -> str:
     except PackageNotFoundError:
         package = "unknown"
     digest = hashlib.sha256(package.encode())
-    for name in ("codegen.py", "instructions.py", "images.py", "runtime.py", "prelude.py", "kernels.py"):
+    for name in ("codegen.py", "instructions.py", "images.py", "runtime.py", "prelude.py", "kernels.py",
+                 "../../numba_start.py"):
         digest.update((Path(__file__).parent / name).read_bytes())
     return digest.hexdigest()[:16]
 
