@@ -161,7 +161,10 @@ class _Branch:
 class Split:
     """Where the kernel stops for an instruction that needs every invocation at once (a texture lookup, a
     derivative of a general value): the executor's handler runs it on the operands the segment before
-    wrote (one array ``P<m>`` per operand id, (lanes, size)), and the next segment reads its result (``R``)."""
+    wrote (one array ``P<m>`` per operand id, (lanes, size); or, for an operand that is an input's value
+    unchanged, that input's argument, which the segment then need not copy), and the next segment reads its
+    result (``R``). A register that holds its initial value at the split (an output not written yet) is set
+    to it again by the next segment rather than kept in the arrays between them."""
 
     instruction: Instruction
     operands: list[tuple[int, str, int]]  # (id, kind, size) of each operand the segment writes
@@ -169,6 +172,8 @@ class Split:
     result: tuple[str, int]               # (kind, size) of the result
     depth: int = 0                        # the Python indentation of the split point
     carried: dict[str, list[str]] = field(default_factory=dict)   # kind -> registers kept across it
+    restarted: list[str] = field(default_factory=list)  # lines setting registers that hold their first value
+    from_inputs: dict[int, int] = field(default_factory=dict)   # operand -> the input argument it is, row by row
     reopen: list[str] = field(default_factory=list)   # the headers of the blocks around it, outermost first
     conditional: bool = False             # some invocations may not reach it (a selection on varying values)
 
@@ -235,6 +240,7 @@ class Generator:
         self.splits: list[Split] = []
         self.samplers: dict[int, SamplerVariable] = {}
         self.blocks: list[_Loop | _Branch] = []   # the Python blocks being emitted, outermost first
+        self.loaded: dict[str, tuple[int, int, int]] = {}   # register -> (input argument, width, column) read
 
     # --- output ------------------------------------------------------------
     def emit(self, line: str) -> None:
@@ -286,6 +292,7 @@ class Generator:
         for vid, p in self.globals.items():
             if p.storage.prefix:
                 self._initialise(p.storage, m.variables[vid].initializer)
+        starts = len(self.lines) - body_start      # the body's first lines: per invocation, before any other
         self.inline(entry, [])
         for k, (vid, leaf) in enumerate(self.outputs):
             store = self.globals[vid].storage
@@ -300,7 +307,7 @@ class Generator:
             else:
                 pieces[-1].append(line)
         self.lines = self.lines[:body_start]
-        self._carry(pieces)
+        self._carry(pieces, starts)
         base = (["n", "KF", "KI", "KU", "KB", "FP", "T", "limit", "Q", "D"]
                 + [f"a{k}" for k in range(len(self.inputs))] + [f"o{k}" for k in range(len(self.outputs))])
         for k, piece in enumerate(pieces):
@@ -353,6 +360,8 @@ class Generator:
             for kind, names in before.carried.items():
                 for c, name in enumerate(names):
                     self.emit(f"{name} = {flat(_SPILLS[kind].replace('S', 'L', 1), 'i', len(names), c)}")
+            for line in before.restarted:
+                self.emit(line)
             for d, header in enumerate(before.reopen, start=2):
                 self.lines.append("    " * d + header)
         self.lines += piece
@@ -367,12 +376,15 @@ class Generator:
         self.emit("return 0")
         self.lines.append("")
 
-    def _carry(self, pieces: list[list[str]]) -> None:
+    def _carry(self, pieces: list[list[str]], starts: int) -> None:
         """The registers each split keeps for the segments after it: those a later piece names that an
-        earlier one assigns (each kernel is its own function; its registers end with it)."""
+        earlier one assigns (each kernel is its own function; its registers end with it). Those the first
+        ``starts`` lines alone assign (each invocation's initial values) the next segment sets again."""
+        initial = {m.group(1): line.strip() for line in pieces[0][:starts]
+                   if (m := _ASSIGNED.match(line)) and m.group(1) not in _PER_INVOCATION}
         assigned: set[str] = set()
         for k, split in enumerate(self.splits):
-            for line in pieces[k]:
+            for line in pieces[k][starts if k == 0 else 0:]:
                 match = _ASSIGNED.match(line)
                 if match:
                     assigned.add(match.group(1))
@@ -387,6 +399,7 @@ class Generator:
                 kind = self.kinds[name]
                 by_kind.setdefault("i" if kind == "x" else kind, []).append(name)   # indices fit int32
             split.carried = by_kind
+            split.restarted = [initial[name] for name in sorted((later & initial.keys()) - assigned)]
 
     def _uniform(self, branch: _Branch) -> bool:
         """Whether a selection's condition is made from uniforms and constants alone."""
@@ -413,22 +426,28 @@ class Generator:
         conditional = any(isinstance(b, _Branch) and not self._uniform(b) for b in self.blocks)
         if conditional and quads:
             raise NotCompiled(f"{what} inside a selection on varying values not compiled")
-        spilled = []
+        spilled, from_inputs = [], {}
         for m, vid in enumerate(operands):
             v = self.value(inst, vid)
             if len(v.leaves) != 1:
                 raise NotCompiled(f"{what} of a composite operand not compiled")
             kind = scalar_kind(v.type)
-            spilled.append((vid, kind, len(v.leaves[0])))
+            size = len(v.leaves[0])
+            spilled.append((vid, kind, size))
+            loads = [self.loaded.get(e) for e in v.leaves[0]]
+            if not conditional and loads[0] is not None and loads == [(loads[0][0], size, j) for j in range(size)]:
+                from_inputs[m] = loads[0][0]     # every invocation's row of that input, as it is
+                continue
             for j, e in enumerate(v.leaves[0]):
-                self.emit(f"{flat(f'P{m}', 'i', len(v.leaves[0]), j)} = {e}")
+                self.emit(f"{flat(f'P{m}', 'i', size, j)} = {e}")
         rtype = self.module.types[ins.result_type]
         result = self.fresh(rtype, f"s{inst.number}x{ins.result}", zeroed=False)
         if len(result.leaves) != 1:
             raise NotCompiled(f"{what} with a composite result not compiled")
         self.splits.append(Split(ins, spilled, sampler, (leaf_types(rtype)[0].kind, len(result.leaves[0])),
                                  self.depth, reopen=[b.reopen() if isinstance(b, _Branch) else "while True:"
-                                                     for b in self.blocks], conditional=conditional))
+                                                     for b in self.blocks], conditional=conditional,
+                                 from_inputs=from_inputs))
         self.lines.append(_SPLIT)
         for j, r in enumerate(result.leaves[0]):
             self.emit(f"{r} = {flat('R', 'i', len(result.leaves[0]), j)}")

@@ -210,6 +210,9 @@ def _read(g: Generator, p: Pointer) -> list[list[str]]:
                 reg = g.name("l")
                 g.kinds[reg] = kind
                 g.emit(f"{reg} = {p.storage.element(leaf, f'{offset} + {j}' if dynamic else static + j)}")
+                if p.storage.arrays and p.storage.row == "i" and not dynamic:
+                    g.loaded[reg] = (int(p.storage.arrays[leaf][1:]), leaf_types(p.storage.type)[leaf].size,
+                                     static + j)
                 regs.append(reg)
         else:
             regs = [g.name("l") for _ in range(size)]

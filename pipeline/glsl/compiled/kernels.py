@@ -127,7 +127,8 @@ class CompiledShader:
             split = plan.splits[k]
             spills = [np.empty((lanes, len(split.carried.get(kind, ()))), dtype) for kind, dtype in _DTYPES.items()]
             # Zeros for the invocations a selection keeps from the split (their lanes are computed, not used).
-            operands = [np.zeros((lanes, size), _DTYPES[kind]) for _, kind, size in split.operands]
+            operands = [args[split.from_inputs[m]] if m in split.from_inputs else np.zeros((lanes, size), _DTYPES[kind])
+                        for m, (_, kind, size) in enumerate(split.operands)]
             status = function(*common, *kept, *_flat(spills), *_flat(operands))
             if status != 0:
                 return None
