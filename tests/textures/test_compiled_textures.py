@@ -166,29 +166,39 @@ in vec3 w;
 uniform sampler2D t;
 out vec4 o;
 out vec4 p;
+out vec4 q;
 void main() {
     o = texture(t, uv);                   // an input as it is: the lookup reads its rows, no copy
     vec4 a = texture(t, st.yx);           // not as it is: copied
     o += textureLod(t, w.xy, 1.0);        // part of one: copied
     if (w.z > 0.0) p = a * w.x;           // p set after the lookups only, on some invocations
+    LAST
 }
 """
 
 
-def test_lookups_of_inputs_as_they_are_and_outputs_set_after_them_give_the_executors_bits():
-    """A lookup whose coordinates are an input unchanged reads the input's own rows, and an output not yet
+@pytest.mark.parametrize("last, results", [
+    ("q = texture(t, uv * 0.5);", [2]),                                        # q is the last lookup's result
+    ("vec4 r = texture(t, uv * 0.5); if (w.y > 0.5) return; q = r;", []),    # not where a return comes between
+    ("vec4 r = texture(t, uv * 0.5); q = r * 2.0;", []),
+])
+def test_lookups_of_inputs_as_they_are_and_outputs_set_after_them_give_the_executors_bits(last, results):
+    """A lookup whose coordinates are an input unchanged reads the input's own rows; an output not yet
     written at a lookup starts again from its initial value after it rather than being kept across (the
-    kernel's segments): the executor's bits, on the compiled engine throughout."""
-    shader = compile_shader(PASSED_THROUGH, "fragment")
+    kernel's segments); an output that is the last lookup's result is that result's array. The executor's
+    bits, discarded invocations included, on the compiled engine throughout."""
+    shader = compile_shader(PASSED_THROUGH.replace("LAST", last), "fragment")
     assert shader.engine == "compiled", shader.engine_reason
-    assert [bool(s.from_inputs) for s in shader.kernel.plan.splits] == [True, False, False]
+    assert [bool(s.from_inputs) for s in shader.kernel.plan.splits] == [True, False, False, False]
+    assert shader.kernel.plan.results == results
     rng = np.random.default_rng(5)
     inputs = {"st": rng.uniform(-2, 2, (256, 2)).astype(np.float32), "uv": rng.uniform(-2, 2, (256, 2)).astype(np.float32),
               "w": rng.uniform(-2, 2, (256, 3)).astype(np.float32)}
     tex = Texture(rng.integers(0, 256, (16, 16, 4), dtype=np.uint8), mipmaps="generate", min_filter="linear_mipmap_linear")
     a = shader.run(inputs, {"t": tex}, quads=True)
     b = shader.run(inputs, {"t": tex}, quads=True, engine="compiled")
-    for name in ("o", "p"):
+    np.testing.assert_array_equal(a.discarded, b.discarded)
+    for name in ("o", "p", "q"):
         np.testing.assert_array_equal(a[name].view(np.uint32), b[name].view(np.uint32), err_msg=name)
     assert shader.engine == "compiled", shader.engine_reason
 

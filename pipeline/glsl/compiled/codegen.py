@@ -199,6 +199,7 @@ class Kernel:
     loops: list[int]                     # per loop, the index of its enclosing loop, or -1
     derivatives: bool                    # the shader takes derivatives (zero outside quads, Q = 0)
     splits: list[Split] = field(default_factory=list)   # the kernel's segments are kernel0 .. kernel<len>
+    results: list[int] = field(default_factory=list)    # the outputs that are the last split's result itself
 
 
 class Instance:
@@ -307,6 +308,7 @@ class Generator:
             else:
                 pieces[-1].append(line)
         self.lines = self.lines[:body_start]
+        results = self._results_as_outputs(pieces[-1]) if self.splits else []
         self._carry(pieces, starts)
         base = (["n", "KF", "KI", "KU", "KB", "FP", "T", "limit", "Q", "D"]
                 + [f"a{k}" for k in range(len(self.inputs))] + [f"o{k}" for k in range(len(self.outputs))])
@@ -318,7 +320,7 @@ class Generator:
             if v.size == 0:
                 constants[k] = np.zeros(1, v.dtype)
         return Kernel("\n".join(self.lines) + "\n", self.inputs, self.outputs, constants, self.loop_parents,
-                      self.derivatives, self.splits)
+                      self.derivatives, self.splits, results)
 
     def _segment(self, k: int, piece: list[str], base: list[str]) -> None:
         """Emit ``kernel<k>``: the invocations' loop over piece ``k`` of the body, reading the registers kept
@@ -400,6 +402,34 @@ class Generator:
                 by_kind.setdefault("i" if kind == "x" else kind, []).append(name)   # indices fit int32
             split.carried = by_kind
             split.restarted = [initial[name] for name in sorted((later & initial.keys()) - assigned)]
+
+    def _results_as_outputs(self, piece: list[str]) -> list[int]:
+        """The outputs whose final value is the last split's result for every invocation (``o = texture(t, uv)``
+        at the top of main, nothing that can jump between), whose stores ``piece`` then drops: the kernel
+        gives the result's own array instead of copying it."""
+        split = self.splits[-1]
+        kind, size = split.result
+        if split.conditional or split.reopen != ["while True:"] or len(piece) < size:
+            return []
+        indent = piece[0][:len(piece[0]) - len(piece[0].lstrip())]
+        results = [line.split(" = ")[0].strip() for line in piece[:size]]
+        assigned = [m.group(1) if (m := _ASSIGNED.match(line)) else None for line in piece]
+        out = []
+        for k, (vid, leaf) in enumerate(self.outputs):
+            storage = self.globals[vid].storage
+            t = leaf_types(storage.type)[leaf]
+            registers = [storage.element(leaf, j) for j in range(t.size)]
+            if (t.kind, t.size) != (kind, size) or any(assigned.count(r) != 1 for r in registers):
+                continue
+            at = [assigned.index(r) for r in registers]
+            straight = all(piece[n] == f"{indent}{r} = {results[j]}" for j, (n, r) in enumerate(zip(at, registers)))
+            between = piece[size:max(at)]
+            if straight and all(line.startswith(indent) and not line[len(indent)].isspace() and a is not None
+                                and a not in results for line, a in zip(between, assigned[size:max(at)])):
+                out.append(k)
+        stores = {f"o{k}" for k in out}
+        piece[:] = [line for line in piece if line.strip().split("[")[0] not in stores]
+        return out
 
     def _uniform(self, branch: _Branch) -> bool:
         """Whether a selection's condition is made from uniforms and constants alone."""

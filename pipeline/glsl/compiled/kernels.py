@@ -110,9 +110,9 @@ class CompiledShader:
                 rows = lanes
             args.append(np.ascontiguousarray(leaf.reshape(rows, -1) if leaf.size else leaf.reshape(rows, 0)))
         outs = []
-        for vid, k in plan.outputs:
+        for m, (vid, k) in enumerate(plan.outputs):
             t = leaf_types(self.module.variables[vid].type)[k]
-            outs.append(np.empty((lanes, t.size), _DTYPES[t.kind]))
+            outs.append(np.empty((0 if m in plan.results else lanes, t.size), _DTYPES[t.kind]))
         discarded = np.zeros(lanes, np.bool_)
         trips = np.zeros(len(plan.loops) + 1, np.int64)
         table, _ = loop_table()
@@ -140,6 +140,8 @@ class CompiledShader:
             kept = (*_flat(spills), result.reshape(-1))
         if status != 0:
             return None
+        for m in plan.results:                   # outputs the last split's result is (kept[-1]: its array)
+            outs[m] = kept[-1].reshape(lanes, outs[m].shape[1])
         passes = _passes(trips, plan.loops)
         if passes > remaining:
             return None
