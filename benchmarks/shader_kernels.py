@@ -55,8 +55,10 @@ def lit_frame(ctx, attributes, faces, u) -> None:
     for label, program in (("shaders on the executor", on_executor(Program(shader_path("better.vert"),
                                                                           shader_path("phong.frag")))),
                            ("shaders as kernels", Program(shader_path("better.vert"), shader_path("phong.frag")))):
-        def frame(program=program):
-            fb = Framebuffer(*SIZE)
+        fb = Framebuffer(*SIZE)
+
+        def frame(program=program, fb=fb):      # as llvmpipe's frame below: clear, draw
+            fb.clear()
             draw(fb, program, attrs, u, indices=faces, state=state, engine="compiled")
         times[label] = best_of(frame, 3)
     program = Program(shader_path("better.vert"), shader_path("phong.frag"))

@@ -57,7 +57,9 @@ def main() -> None:
     same = np.all(fb.color == ref, axis=-1).mean()
     print(f"1080p trilinear quad: {same * 100:.3f}% of pixels identical to llvmpipe's")
 
-    frame = lambda: draw(fb, program, attributes, uniforms, INDICES, state=state)
+    def frame():                                # as llvmpipe's frame: clear, draw
+        fb.clear()
+        draw(fb, program, attributes, uniforms, INDICES, state=state)
     ours, ours_cpu = best_of(frame, repeat=3), cpu_of(frame, repeat=3)
     theirs, theirs_cpu = _llvmpipe(ctx, program, attributes, uniforms, state, size)
     print(f"  fragment shader: {program.fragment.engine} ({program.fragment.engine_reason})")
