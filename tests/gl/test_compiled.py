@@ -549,6 +549,39 @@ def test_many_small_triangles_in_quads_fill_the_band_buffers_and_flush_them_on_e
     assert np.array_equal(results[1][0], ref.color)
 
 
+WIDE_VERTEX = """#version 330 core
+in vec4 p;
+in vec3 a;
+out mat3 m;
+noperspective out vec4 q;
+void main() { gl_Position = p; m = mat3(a, a.yzx * 2.0, a.zxy - 1.0); q = vec4(a, a.x * a.y); }
+"""
+WIDE_FRAGMENT = """#version 330 core
+in mat3 m;
+noperspective in vec4 q;
+out vec4 o;
+void main() {{ o = vec4(m[0].x + m[2].z, m[1].y * q.w, {derivative} + q.x, m[2].x * 0.25 + q.z); }}
+"""
+WIDE_PROGRAMS = {"pixels": Program(WIDE_VERTEX, WIDE_FRAGMENT.format(derivative="m[1].z")),
+                 "quads": Program(WIDE_VERTEX, WIDE_FRAGMENT.format(derivative="dFdx(m[2].y) * 8.0"))}
+
+
+@pytest.mark.parametrize("chunk", [200_000, 50])
+@pytest.mark.parametrize("name", sorted(WIDE_PROGRAMS))
+def test_varyings_wider_than_a_vec4_through_the_bands_are_the_same_bits_as_the_numpy_stages(name, chunk):
+    """A mat3 (9 columns, perspective-correct) and a noperspective vec4 interpolated by the band kernels, pixel
+    by pixel and in 2x2 quads (where each varying's columns are interleaved into its block of the table, a
+    width of 1 to 4 as a constant and any other as a count): colour, depth and counts as the NumPy stages'."""
+    rng = np.random.default_rng(27)
+    n = 8
+    xyz = (rng.uniform(-1, 1, (n, 1, 3)) + rng.uniform(-0.9, 0.9, (n, 3, 3))) * [1, 1, 0.5]
+    w = rng.uniform(0.5, 2.0, (n, 3, 1))
+    attributes = {"p": np.concatenate([xyz * w, w], 2).reshape(-1, 4).astype(np.float32),
+                  "a": rng.uniform(-1, 2, (3 * n, 3)).astype(np.float32)}
+    state = RenderState(depth_test="less", cull="none")
+    assert_engines_agree(WIDE_PROGRAMS[name], attributes, state, chunk, (0, 0))
+
+
 FRAG_DEPTH = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }",
                      "uniform float z;\nout vec4 c;\nvoid main() { c = vec4(1.0); gl_FragDepth = z; }")
 WHITE = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }", "out vec4 c;\nvoid main() { c = vec4(1.0); }")

@@ -304,6 +304,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, 
     covered = 0
     has_offset = offset.shape[0] > 0
     w = np.empty(LANES, np.float32)
+    values = np.empty(LANES * at.shape[0], np.float32)
     i = position
     while i < order.shape[0]:
         t = order[i]
@@ -340,7 +341,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, 
                     end = _early_quads(made, end, func, write, lo_z, hi_z, depth, width, ox, oy, x_out, y_out, z_out,
                                        helper_out)
                 made = end
-        _interpolate(coef, perspective, x_out, y_out, begin, made, oow_out, table, at, w)
+        _interpolate(coef, perspective, x_out, y_out, begin, made, oow_out, table, at, w, values)
         _fill(t, front_facing[t], primitive_id[t], begin, made, t_out, ff_out, pid_out)
     return i, made, covered
 
@@ -349,29 +350,27 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, 
 def _quad_run(coef, a, b, j, lo0, hi0, lo1, hi1, need_z, has_offset, z_off, made, x_out, y_out, z_out,
               helper_out):  # pragma: no cover - compiled
     """The quads of columns a..b on rows (2j, 2j + 1), whose covered columns are [lo0, hi0] and [lo1, hi1], as
-    lanes from ``made`` on: their pixels, window z and helper flags (the lanes the triangle does not cover), one
-    quad after another with no branch. Returns the end of the lanes."""
-    y = 2 * j
-    for q in range(a, b + 1):
-        m = made + 4 * (q - a)
-        x = 2 * q
+    lanes from ``made`` on: their pixels, window z (only where ``need_z``) and helper flags (the lanes the
+    triangle does not cover). Lane k of the run is corner k & 3 of quad a + k // 4, worked out from k alone, so
+    that the loop has no branch and no value carried from lane to lane, which LLVM vectorises. Returns the end
+    of the lanes."""
+    lanes = 4 * max(b - a + 1, 0)
+    x_first, y_top = 2 * a, 2 * j
+    za, zb, zd = coef[0, 0], coef[1, 0], coef[2, 0]
+    for k in range(lanes):
+        m = np.uint64(made + k)                   # (unsigned: no wraparound check on the index)
+        bottom = (k >> 1) & 1
+        x = x_first + ((k >> 2) << 1) + (k & 1)
+        y = y_top + bottom
+        lo = lo1 if bottom else lo0
+        hi = hi1 if bottom else hi0
         x_out[m] = x
-        x_out[m + 1] = x + 1
-        x_out[m + 2] = x
-        x_out[m + 3] = x + 1
         y_out[m] = y
-        y_out[m + 1] = y
-        y_out[m + 2] = y + 1
-        y_out[m + 3] = y + 1
-        helper_out[m] = not (lo0 <= x <= hi0)
-        helper_out[m + 1] = not (lo0 <= x + 1 <= hi0)
-        helper_out[m + 2] = not (lo1 <= x <= hi1)
-        helper_out[m + 3] = not (lo1 <= x + 1 <= hi1)
-        z_out[m] = _depth(coef, np.float64(x), np.float64(y), need_z, has_offset, z_off)
-        z_out[m + 1] = _depth(coef, np.float64(x + 1), np.float64(y), need_z, has_offset, z_off)
-        z_out[m + 2] = _depth(coef, np.float64(x), np.float64(y + 1), need_z, has_offset, z_off)
-        z_out[m + 3] = _depth(coef, np.float64(x + 1), np.float64(y + 1), need_z, has_offset, z_off)
-    return made + 4 * max(b - a + 1, 0)
+        helper_out[m] = (x < lo) | (x > hi)
+        if need_z:
+            z = _plane(za, zb, zd, np.float64(x), np.float64(y))
+            z_out[m] = z + z_off if has_offset else z     # (adding a zero would turn -0.0 into 0.0)
+    return made + lanes
 
 
 @numba.njit(cache=True, nogil=True)
@@ -417,43 +416,69 @@ def _clamp(z, lo_z, hi_z):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def _depth(coef, px, py, need_z, has_offset, z_off):  # pragma: no cover - compiled
-    """Window z at pixel (px, py) from the z plane coef[:, 0] (plus polygon offset z_off where ``has_offset``:
-    adding a zero would turn -0.0 into 0.0), as interpolate.evaluate gives it; 0 unless ``need_z``."""
-    if not need_z:
-        return np.float32(0)
-    z = np.float32(coef[2, 0] * py + np.float64(np.float32(coef[1, 0] * px + coef[0, 0])))
-    return z + z_off if has_offset else z
+def _plane(a, b, d, px, py):  # pragma: no cover - compiled
+    """The plane (a0, dadx, dady) = (a, b, d) at pixel (px, py) float64, as interpolate.evaluate gives it:
+    fma(dady, Y, fma(dadx, X, a0)), each fma the float64 product (exact) and sum rounded once to float32."""
+    return np.float32(d * py + np.float64(np.float32(b * px + a)))
 
 
-# Lanes per block of _interpolate: a block's 1/w stays in L1 between its passes.
+# Lanes per block of _interpolate: a block's 1/w and values stay in L1 between its passes.
 LANES = 512
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _interpolate(coef, perspective, x, y, begin, end, oow, table, at, w):  # pragma: no cover - compiled
+def _interpolate(coef, perspective, x, y, begin, end, oow, table, at, w, values):  # pragma: no cover - compiled
     """Lanes [begin, end) at pixels (x, y): 1/w into oow and the varyings' columns into table (column c of lane
-    i at table[at[c, 0] + i * at[c, 1]]) as interpolate.plane_values gives them (each plane fma(dady, Y,
-    fma(dadx, X, a0)), perspective-correct ones times w = 1 / (1/w)), a block of lanes at a time, one pass per plane with its coefficients held, which LLVM
-    vectorises; w (LANES,) float32 is scratch."""
+    i at table[at[c, 0] + i * at[c, 1]]) as interpolate.plane_values gives them (each plane :func:`_plane`,
+    perspective-correct ones times w = 1 / (1/w)), a block of LANES lanes at a time: 1/w, then each column's
+    values into values (LANES * V,) float32, one contiguous pass per column with its coefficients held, then
+    each varying's columns interleaved into its block of the table (its width a constant where it is 1 to 4), so
+    that LLVM vectorises every pass; w (LANES,) float32 is scratch."""
     a1, b1, c1 = coef[0, 1], coef[1, 1], coef[2, 1]
+    columns = at.shape[0]
     for start in range(begin, end, LANES):
-        stop = min(start + LANES, end)
-        for i in range(start, stop):
-            o = np.float32(c1 * np.float64(y[i]) + np.float64(np.float32(b1 * np.float64(x[i]) + a1)))
+        n = min(LANES, end - start)
+        for k in range(n):
+            i = np.uint64(start + k)              # (unsigned: no wraparound check on the index)
+            o = _plane(a1, b1, c1, np.float64(x[i]), np.float64(y[i]))
             oow[i] = o
-            w[i - start] = np.float32(1.0) / o
-        for c in range(at.shape[0]):
+            w[k] = np.float32(1.0) / o
+        for c in range(columns):
             a, b, d = coef[0, c + 2], coef[1, c + 2], coef[2, c + 2]
-            base, step = at[c, 0], at[c, 1]
+            out = values[c * LANES:c * LANES + n]
             if perspective[c]:
-                for i in range(start, stop):
-                    v = np.float32(d * np.float64(y[i]) + np.float64(np.float32(b * np.float64(x[i]) + a)))
-                    table[base + i * step] = v * w[i - start]
+                for k in range(n):
+                    i = np.uint64(start + k)
+                    out[k] = _plane(a, b, d, np.float64(x[i]), np.float64(y[i])) * w[k]
             else:
-                for i in range(start, stop):
-                    table[base + i * step] = np.float32(d * np.float64(y[i])
-                                                        + np.float64(np.float32(b * np.float64(x[i]) + a)))
+                for k in range(n):
+                    i = np.uint64(start + k)
+                    out[k] = _plane(a, b, d, np.float64(x[i]), np.float64(y[i]))
+        c = 0
+        while c < columns:
+            width = at[c, 1]
+            block = table[at[c, 0] + start * width:at[c, 0] + (start + n) * width]
+            lanes = values[c * LANES:(c + width) * LANES]
+            if width == 1:
+                _interleave(lanes, block, n, 1)
+            elif width == 2:
+                _interleave(lanes, block, n, 2)
+            elif width == 3:
+                _interleave(lanes, block, n, 3)
+            elif width == 4:
+                _interleave(lanes, block, n, 4)
+            else:
+                _interleave(lanes, block, n, width)
+            c += width
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _interleave(lanes, block, n, width):  # pragma: no cover - compiled
+    """Columns j < width of n lanes, lanes[j * LANES + k], into block[k * width + j] (lane-major): inlined
+    where width is a literal, so that the stores' stride is a constant."""
+    for k in range(n):
+        for j in range(width):
+            block[np.uint64(k * width + j)] = lanes[np.uint64(j * LANES + k)]
 
 
 @numba.njit(cache=True, nogil=True)
