@@ -103,7 +103,8 @@ def main() -> None:
     for module, name in kernels:
         kernel = getattr(module, name)
         runs = calls[name]
-        framebuffer = [a for a in runs[0] if isinstance(a, np.ndarray) and a.size >= 1920 * 1080]   # depth, colour
+        framebuffer = list({id(a): a for args in runs for a in args       # depth, colour: each piece's own copy
+                            if isinstance(a, np.ndarray) and a.size >= 1920 * 1080}.values())
         before = [a.copy() for a in framebuffer]
         lanes = sum(LANES[name](a, kernel(*a)) for a in runs)
         best = float("inf")
