@@ -187,15 +187,17 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, fir
     call's first n lanes of one are a contiguous (n, width) array: at (V, 2) int64 gives column c of lane i at
     table[at[c, 0] + i * at[c, 1]] (draw._band_buffers).
     spans (rows, 2), e (9,) and coef (3, P) float64 are scratch. Each plane is evaluated as
-    interpolate.evaluate does it, fma(dady, Y, fma(dadx, X, a0)), each fma the float64 product (exact) and sum
-    rounded once to float32; perspective-correct varyings times w = 1 / (1/w), in float32.
+    interpolate.evaluate does it (:func:`_plane`); perspective-correct varyings times w = 1 / (1/w), in float32.
+    A triangle's pixels are walked first (window z, the early test, each kept pixel a lane), then its lanes
+    interpolated together by :func:`_interpolate`, whose passes LLVM vectorises.
+    z_out is written only where ``need_z``.
     """
     cap = x_out.shape[0]
     made = 0
     covered = 0
     has_offset = offset.shape[0] > 0
-    columns = at.shape[0]
-    row_terms = np.empty(columns)                 # each varying plane's dady * Y on the row
+    w = np.empty(LANES, np.float32)
+    values = np.empty(LANES * at.shape[0], np.float32)
     i = position
     while i < order.shape[0]:
         t = order[i]
@@ -216,49 +218,37 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, fir
         covered += count
         _planes(window, inv_w, vary, perspective, t, ccw, first, coef, np.float32(0.5))
         z_off = offset[t] if has_offset else np.float32(0)
+        za, zb, zd = coef[0, 0], coef[1, 0], coef[2, 0]
         f_t = front_facing[t]
         q_t = primitive_id[t]
-        za, zb, zd = coef[0, 0], coef[1, 0], coef[2, 0]
-        wa, wb, wd = coef[0, 1], coef[1, 1], coef[2, 1]
+        begin = made
         for y in range(first_row, last_row + 1):
             lo = spans[y - y0, 0]
             hi = spans[y - y0, 1]
-            if hi < lo:
-                continue
             py = np.float64(y)
             row = (y - oy) * width - ox
-            zy = zd * py
-            wy = wd * py
-            for c in range(columns):
-                row_terms[c] = coef[2, c + 2] * py
             for x in range(lo, hi + 1):
-                px = np.float64(x)
+                m = np.uint64(made)                   # (unsigned: no wraparound check on the index)
                 z = np.float32(0)
                 if need_z:
-                    z = np.float32(zy + np.float64(np.float32(zb * px + za)))
+                    z = _plane(za, zb, zd, np.float64(x), py)
                     if has_offset:
                         z = z + z_off
+                    z_out[m] = z
+                x_out[m] = x
+                y_out[m] = y
+                t_out[m] = t
+                ff_out[m] = f_t
+                pid_out[m] = q_t
                 if func >= 0:
                     zc = _clamp(z, lo_z, hi_z)
-                    p = np.uint64(row + x)                # (unsigned: no wraparound check on the index)
+                    p = np.uint64(row + x)
                     if not _passes(func, zc, depth[p]):
-                        continue
+                        continue                      # (a branch: made carried through the load would wait on it)
                     if write:
                         depth[p] = zc
-                o = np.float32(wy + np.float64(np.float32(wb * px + wa)))
-                wf = np.float32(1.0) / o
-                for c in range(columns):
-                    v = np.float32(row_terms[c] + np.float64(np.float32(coef[1, c + 2] * px + coef[0, c + 2])))
-                    table[np.uint64(at[c, 0] + made * at[c, 1])] = v * wf if perspective[c] else v
-                k = np.uint64(made)
-                oow_out[k] = o
-                x_out[k] = x
-                y_out[k] = y
-                t_out[k] = t
-                z_out[k] = z
-                ff_out[k] = f_t
-                pid_out[k] = q_t
                 made += 1
+        _interpolate(coef, perspective, x_out, y_out, begin, made, oow_out, table, at, w, values)
     return i, made, covered
 
 
@@ -426,7 +416,7 @@ def _plane(a, b, d, px, py):  # pragma: no cover - compiled
 LANES = 512
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy")
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _interpolate(coef, perspective, x, y, begin, end, oow, table, at, w, values):  # pragma: no cover - compiled
     """Lanes [begin, end) at pixels (x, y): 1/w into oow and the varyings' columns into table (column c of lane
     i at table[at[c, 0] + i * at[c, 1]]) as interpolate.plane_values gives them (each plane :func:`_plane`,
@@ -445,40 +435,40 @@ def _interpolate(coef, perspective, x, y, begin, end, oow, table, at, w, values)
             w[k] = np.float32(1.0) / o
         for c in range(columns):
             a, b, d = coef[0, c + 2], coef[1, c + 2], coef[2, c + 2]
-            out = values[c * LANES:c * LANES + n]
+            out = c * LANES
             if perspective[c]:
                 for k in range(n):
                     i = np.uint64(start + k)
-                    out[k] = _plane(a, b, d, np.float64(x[i]), np.float64(y[i])) * w[k]
+                    v = _plane(a, b, d, np.float64(x[i]), np.float64(y[i]))
+                    values[np.uint64(out + k)] = v * w[k]
             else:
                 for k in range(n):
                     i = np.uint64(start + k)
-                    out[k] = _plane(a, b, d, np.float64(x[i]), np.float64(y[i]))
+                    values[np.uint64(out + k)] = _plane(a, b, d, np.float64(x[i]), np.float64(y[i]))
         c = 0
         while c < columns:
             width = at[c, 1]
-            block = table[at[c, 0] + start * width:at[c, 0] + (start + n) * width]
-            lanes = values[c * LANES:(c + width) * LANES]
+            base = at[c, 0] + start * width
             if width == 1:
-                _interleave(lanes, block, n, 1)
+                _interleave(values, c * LANES, table, base, n, 1)
             elif width == 2:
-                _interleave(lanes, block, n, 2)
+                _interleave(values, c * LANES, table, base, n, 2)
             elif width == 3:
-                _interleave(lanes, block, n, 3)
+                _interleave(values, c * LANES, table, base, n, 3)
             elif width == 4:
-                _interleave(lanes, block, n, 4)
+                _interleave(values, c * LANES, table, base, n, 4)
             else:
-                _interleave(lanes, block, n, width)
+                _interleave(values, c * LANES, table, base, n, width)
             c += width
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _interleave(lanes, block, n, width):  # pragma: no cover - compiled
-    """Columns j < width of n lanes, lanes[j * LANES + k], into block[k * width + j] (lane-major): inlined
-    where width is a literal, so that the stores' stride is a constant."""
+def _interleave(values, first, table, base, n, width):  # pragma: no cover - compiled
+    """Columns j < width of n lanes, values[first + j * LANES + k], into table[base + k * width + j] (lane-major):
+    inlined where width is a literal, so that the stores' stride is a constant."""
     for k in range(n):
         for j in range(width):
-            block[np.uint64(k * width + j)] = lanes[np.uint64(j * LANES + k)]
+            table[np.uint64(base + k * width + j)] = values[np.uint64(first + j * LANES + k)]
 
 
 @numba.njit(cache=True, nogil=True)
