@@ -998,18 +998,22 @@ def _band_buffers(edges: np.ndarray, bounds: tuple[int, int, int, int], layout: 
     helper flags last) takes after its inputs, for bands ``edges`` of ``bounds``: any triangle's part of a band
     fits them (in quads: a pair of rows holds at most two runs of quads over the columns, and half a quad more
     at each end). The varyings' table holds each varying of ``layout`` as a (capacity, width) block, so that
-    the shader takes a call's first rows of one without a copy; ``at`` says where each column is."""
+    the shader takes a call's first rows of one without a copy; ``at`` says where each column is. Each lane
+    buffer and block has ``bands.SPARE`` lanes past the capacity, which the kernels' vector passes may run into."""
+    from pipeline.gl.compiled import bands as fused
+
     rows = int(np.diff(edges).max())
     width = bounds[2] - bounds[0]
     capacity = max(CHUNK_FRAGMENTS, (rows // 2 + 1) * 4 * (width // 2 + 2) if quads else rows * width)
     columns = sum(c.width for c in layout)
-    at = np.array([(capacity * (c.start - 2) + j, c.width) for c in layout for j in range(c.width)],
+    lanes = capacity + fused.SPARE                     # the lanes a pass may run past the last (bands._interpolate)
+    at = np.array([(lanes * (c.start - 2) + j, c.width) for c in layout for j in range(c.width)],
                   np.int64).reshape(columns, 2)
     return (np.empty((rows, 2), np.int64), np.empty(9, np.int64), np.empty((3, columns + 2)),
-            np.empty(capacity, np.int32), np.empty(capacity, np.int32), np.empty(capacity, np.int64),
-            np.empty(capacity, np.float32), np.empty(capacity, np.float32), np.empty(capacity * columns, np.float32),
-            at, np.empty(capacity, np.bool_), np.empty(capacity, primitive_dtype),
-            *((np.empty(capacity, np.bool_),) if quads else ()))
+            np.empty(lanes, np.int32), np.empty(lanes, np.int32), np.empty(lanes, np.int64),
+            np.empty(lanes, np.float32), np.empty(lanes, np.float32), np.empty(lanes * columns, np.float32),
+            at, np.empty(lanes, np.bool_), np.empty(lanes, primitive_dtype),
+            *((np.empty(lanes, np.bool_),) if quads else ()))
 
 
 def _band_varyings(table: np.ndarray, at: np.ndarray, t: np.ndarray, n: int, layout: list[Column],

@@ -582,6 +582,18 @@ def test_varyings_wider_than_a_vec4_through_the_bands_are_the_same_bits_as_the_n
     assert_engines_agree(WIDE_PROGRAMS[name], attributes, state, chunk, (0, 0))
 
 
+def test_a_band_filled_to_its_capacity_keeps_each_varying_in_its_own_block():
+    """A screen-filling quad whose 1024 fragments fill one band's buffers (capacity 1024) to the last lane: the
+    band kernel's passes run up to SPARE lanes past a triangle's last (bands._interpolate), which must land in
+    the spare lanes after each varying's block, not in the next varying's first lanes; the same bits as the
+    NumPy stages."""
+    corners = np.array([[-1, -1, 0.2, 1], [1, -1, 0.4, 1], [-1, 1, 0.6, 1], [1, 1, 0.8, 1]], np.float32)
+    values = np.array([[0.1, 0.9, 0.3], [0.7, 0.2, 0.5], [0.4, 0.6, 0.8], [0.95, 0.05, 0.25]], np.float32)
+    order = [0, 1, 2, 2, 1, 3]
+    attributes = {"p": corners[order], "a": values[order]}
+    assert_engines_agree(PROGRAMS["0.5"], attributes, RenderState(depth_test=None, cull="none"), 1024, (0, 0))
+
+
 FRAG_DEPTH = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }",
                      "uniform float z;\nout vec4 c;\nvoid main() { c = vec4(1.0); gl_FragDepth = z; }")
 WHITE = Program("in vec4 pos;\nvoid main() { gl_Position = pos; }", "out vec4 c;\nvoid main() { c = vec4(1.0); }")

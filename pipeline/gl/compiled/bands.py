@@ -192,7 +192,7 @@ def band_fragments(order, position, fixed, window, inv_w, vary, perspective, fir
     interpolated together by :func:`_interpolate`, whose passes LLVM vectorises.
     z_out is written only where ``need_z``.
     """
-    cap = x_out.shape[0]
+    cap = x_out.shape[0] - SPARE                # (the lanes past the capacity: _interpolate's)
     made = 0
     covered = 0
     has_offset = offset.shape[0] > 0
@@ -289,7 +289,7 @@ def band_quads(order, position, fixed, window, inv_w, vary, perspective, first, 
     test (func >= 0) each quad's covered lanes are tested in turn and the quad is made while any passed, the
     lanes that failed as helpers too, as draw._FragmentWork.early_tests does. Every lane is interpolated
     alike. Returns (where to resume, lanes made, fragments covered)."""
-    cap = x_out.shape[0]
+    cap = x_out.shape[0] - SPARE                # (the lanes past the capacity: _interpolate's)
     made = 0
     covered = 0
     has_offset = offset.shape[0] > 0
@@ -412,8 +412,12 @@ def _plane(a, b, d, px, py):  # pragma: no cover - compiled
     return np.float32(d * py + np.float64(np.float32(b * px + a)))
 
 
-# Lanes per block of _interpolate: a block's 1/w and values stay in L1 between its passes.
+# Lanes per block of _interpolate (a block's 1/w and values stay in L1 between its passes), and the lanes it may
+# run past the last one, so that each pass runs whole vector iterations (LLVM's: 8 lanes, 4 at a time), never its
+# scalar remainder, however few lanes a triangle has: every lane buffer and every varying's block of the table has
+# SPARE lanes past the capacity the kernels fill (draw._band_buffers).
 LANES = 512
+SPARE = 32
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
@@ -427,7 +431,7 @@ def _interpolate(coef, perspective, x, y, begin, end, oow, table, at, w, values)
     a1, b1, c1 = coef[0, 1], coef[1, 1], coef[2, 1]
     columns = at.shape[0]
     for start in range(begin, end, LANES):
-        n = min(LANES, end - start)
+        n = (min(LANES, end - start) + SPARE - 1) & -SPARE    # the lanes past end are any values, never read
         for k in range(n):
             i = np.uint64(start + k)              # (unsigned: no wraparound check on the index)
             o = _plane(a1, b1, c1, np.float64(x[i]), np.float64(y[i]))
