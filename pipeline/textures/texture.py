@@ -246,9 +246,9 @@ class Texture:
 
     @property
     def top_level(self) -> int:
-        """The last level lookups and fetches may read: GL's q for mipmapped filters (and the levels the
-        texture holds), else the last level given (texelFetch may name any)."""
-        return min(self.last_level(), self.levels - 1) if self.mipmapped else self.levels - 1
+        """The last level lookups, fetches and size queries may read: GL's q (8.14.3, whatever the filter: a
+        texelFetch past max_level is outside, as in llvmpipe), and a level the texture holds."""
+        return min(self.last_level(), self.levels - 1)
 
     def incomplete(self) -> str | None:
         """Why GL calls this texture incomplete (it then samples as (0, 0, 0, 1)), or None (GL 4.6, 8.17)."""

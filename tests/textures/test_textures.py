@@ -109,6 +109,20 @@ def test_why_a_texture_is_incomplete_is_said_in_full():
     assert pl.Texture(faces, target="cube", min_filter="linear").incomplete() == "cube map faces must be square"
     assert pl.Texture(np.zeros((6, 8, 8, 4), np.uint8), target="cube", min_filter="linear").incomplete() is None
 
+
+@pytest.mark.parametrize("min_filter", ["linear", "nearest_mipmap_nearest"])
+def test_the_check_finds_every_texel_fetch_of_a_base_level_the_texture_lacks(min_filter):
+    """A base level past the levels given (here 4 of levels 0-3) is no level to fetch from: each fetch, whatever
+    its lod, is outside the texture's levels, and Shader.check says so for all of them."""
+    from pipeline.glsl import compile_shader
+
+    source = ("#version 330 core\nuniform sampler2D tex;\nflat in int i;\nout vec4 c;\nvoid main() {\n"
+              "    c = texelFetch(tex, ivec2(0), i);\n}\n")
+    levels = [np.zeros((n, n, 4), np.uint8) for n in (4, 2, 1)]
+    tex = pl.Texture(np.zeros((8, 8, 4), np.uint8), min_filter=min_filter, mipmaps=levels, base_level=4)
+    findings = compile_shader(source, "fragment").check({"i": np.arange(-2, 6, dtype=np.int32)}, {"tex": tex})
+    assert [(f.line, f.rule, f.count) for f in findings] == [(6, "texelFetch outside the texture's levels or size", 8)]
+
 def test_incomplete_texture_samples_black_and_draw_warns_naming_the_uniform():
     program = pl.Program(VERTEX, FRAGMENT)
     tex = pl.Texture(np.full((4, 4, 4), 200, np.uint8))               # no mipmaps, default min filter

@@ -46,7 +46,12 @@ INCOMPLETE_FETCH = ("texelFetch of an incomplete texture: GL 4.6 (8.17) reads (0
 
 BASE_ABOVE_MAX = ("base_level above max_level under a min filter without mipmaps: GL 4.6 (8.17) makes that only "
                   "mipmap-incomplete, so the texture is complete and reads level_base; we call it incomplete and "
-                  "read (0, 0, 0, 1), llvmpipe reads (0, 0, 0, 0) everywhere")
+                  "read (0, 0, 0, 1) (its size that of a 1x1 texture), llvmpipe reads (0, 0, 0, 0) everywhere (and "
+                  "0 for its size)")
+
+
+INCOMPLETE_LEVELS = ("textureQueryLevels of an incomplete texture: GLSL 4.60 (8.9.1) returns 0, as we do; llvmpipe "
+                     "answers 1, the levels of the 1x1 texture Mesa binds in an incomplete one's place")
 
 
 @dataclass(frozen=True)
@@ -421,8 +426,20 @@ def corpus() -> list[Case]:
                          compare_mode="compare_ref_to_texture", compare_func="less"), scale=2.0))
     add(Case("depth-as-color", "sampler2D", "texture(tex, coord.xy)",
              texture("2d", "depth_component32f", (8, 8), min_filter="linear"), scale=2.0))
-    # Incomplete: GL's default min filter and no mipmaps samples (0, 0, 0, 1).
+    # Incomplete: GL's default min filter and no mipmaps samples (0, 0, 0, 1); its size is that of a 1x1 texture
+    # of one level and one layer, at lod 0 only.
     add(Case("incomplete", "sampler2D", "texture(tex, coord.xy)", texture("2d", "rgba8", (8, 8)), scale=2.0))
+    for sampler, target, size, expr in (
+            ("sampler1D", "1d", (8,), "textureSize(tex, 0), textureSize(tex, 1), 0.0, 0.0"),
+            ("sampler2D", "2d", (8, 4), "textureSize(tex, 0), textureSize(tex, 1)"),
+            ("sampler3D", "3d", (8, 4, 2), "textureSize(tex, 0), textureSize(tex, 1).x"),
+            ("samplerCube", "cube", (8,), "textureSize(tex, 0), textureSize(tex, 1)"),
+            ("sampler1DArray", "1d_array", (8, 3), "textureSize(tex, 0), textureSize(tex, 1)"),
+            ("sampler2DArray", "2d_array", (8, 4, 3), "textureSize(tex, 0), textureSize(tex, 1).z")):
+        add(Case(f"incomplete-size-{target}", sampler, f"vec4({expr}) / 8.0", texture(target, "rgba8", size),
+                 scale=1.0))
+    add(Case("incomplete-size-integer", "usampler2D", "vec4(textureSize(tex, 0), textureSize(tex, 1)) / 8.0",
+             texture("2d", "rgba8ui", (8, 8), min_filter="linear", mag_filter="nearest"), scale=1.0))
     # The formats beyond the 8-bit and 32-bit float ones: each fetched (its texels exactly), filtered, and read
     # past a border colour outside its range (llvmpipe clamps it to the format's); integer ones nearest.
     wide_border = (1.5, -1.5, 0.25, 2.0)
@@ -518,9 +535,17 @@ def corpus() -> list[Case]:
                                                                                                        max_level=2))):
         for f in ("linear", "nearest_mipmap_linear"):
             known = BASE_ABOVE_MAX if name == "base-above-max" and f == "linear" else ""
-            add(Case(f"complete-{name}-{f}", "sampler2D", "texture(tex, coord.xy)",
-                     texture("2d", "rgba8", (8, 8), min_filter=f, mag_filter="linear", mipmaps="given", **state),
-                     scale=2.0, known=known))
+            made = texture("2d", "rgba8", (8, 8), min_filter=f, mag_filter="linear", mipmaps="given", **state)
+            add(Case(f"complete-{name}-{f}", "sampler2D", "texture(tex, coord.xy)", made, scale=2.0, known=known))
+            # textureSize of the base level and the next, and the levels: max_level bounds them under either
+            # filter; an incomplete texture answers as the 1x1 texture Mesa binds in its place.
+            add(Case(f"complete-{name}-{f}-size", "sampler2D", "vec4(textureSize(tex, 0), textureSize(tex, 1)) / 8.0",
+                     made, scale=2.0, known=known))
+            incomplete = name in ("base-past-last", "base-above-max")
+            add(Case(f"complete-{name}-{f}-levels", "sampler2D", "vec4(textureQueryLevels(tex)) / 8.0", made,
+                     scale=2.0, version=430, known=INCOMPLETE_LEVELS if incomplete else ""))
+    add(Case("fetch-past-max-level-linear", "sampler2D", "texelFetch(tex, ivec2(coord.xy * 4.0), int(coord.z + 1.5))",
+             texture("2d", "rgba32f", (8, 8), min_filter="linear", mipmaps="given", max_level=1), scale=2.5))
     # Derivatives of varyings, every form.
     for fn in ("dFdx", "dFdy", "fwidth"):
         add(Case(f"derivative-{fn}", "sampler2D", f"{fn}(coord * coord) * 10.0",

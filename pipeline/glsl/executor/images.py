@@ -156,14 +156,18 @@ def _fetch(ex, inst, values, mask, rtype, tex):
 def _query_size(ex, inst, values, mask, rtype, tex):
     image = _image(ex, inst)
     level = values[inst.operands[1]] if len(inst.operands) > 1 else np.zeros(1, np.int32)
-    # llvmpipe: max(1, size >> (lod + base level)) of level 0's size, 0 past the last level.
-    at = level.astype(np.int64) + tex.base_level
-    last = tex.top_level
-    inside = (at >= tex.base_level) & (at <= last)
+    # llvmpipe: max(1, size >> (lod + base level)) of level 0's size, 0 past the last level. In an incomplete
+    # texture's place Mesa binds its fallback texture, 1x1 (one layer) of one level: lod 0 gives 1s, others 0.
+    if tex.incomplete() is None:
+        size, layers, first, last = tex.size(0), tex.layers, tex.base_level, tex.top_level
+    else:
+        size, layers, first, last = (1,) * len(tex.size(0)), 1, 0, 0
+    at = level.astype(np.int64) + first
+    inside = (at >= first) & (at <= last)
     shift = np.clip(at, 0, 63)
-    sizes = [np.where(inside, np.maximum(1, np.int64(s) >> shift), 0) for s in tex.size(0)]
+    sizes = [np.where(inside, np.maximum(1, np.int64(s) >> shift), 0) for s in size]
     if image.arrayed:
-        sizes.append(np.where(inside, tex.layers, 0))
+        sizes.append(np.where(inside, layers, 0))
     out = np.stack(sizes, axis=1).astype(np.int32)
     return out[:, 0] if rtype.kind != "vector" else out[:, :rtype.count]
 
