@@ -111,6 +111,23 @@ def test_a_nan_makes_the_largest_error_infinite_and_counts_nowhere(rng):
     same_numbers(compare_images(b, a), oiio_numbers(b, a))
 
 
+def test_nans_and_infinities_anywhere_give_imagebufalgo_compares_numbers(rng):
+    """Small images with NaNs, infinities and values whose difference overflows float32 at random places (the
+    first value among them, and runs of finite values of random sizes between them, their largest anywhere):
+    idiff follows them in scan order; every number, where the largest error is included, is ImageBufAlgo's."""
+    specials = np.array([np.nan, np.inf, -np.inf, 3e38, -3e38], np.float32)
+    for trial in range(300):
+        h, w, c = rng.integers(1, 4), rng.integers(1, 6), rng.choice([1, 3])
+        a = rng.random((h, w, c)).astype(np.float32)
+        b = (a + rng.normal(0, 0.1, a.shape)).astype(np.float32)
+        for image in (a, b):
+            where = rng.random(a.shape) < rng.choice([0.1, 0.3])
+            where.flat[0] |= trial % 3 == 0
+            image[where] = rng.choice(specials, int(where.sum()))
+        with np.errstate(over="ignore", invalid="ignore"):
+            same_numbers(compare_images(b, a), oiio_numbers(b, a))
+
+
 def test_relative_thresholds_are_imagebufalgo_compares(rng):
     a = (rng.random((20, 30, 4)) * 4).astype(np.float32)
     b = a * np.float32(1.01) + np.float32(0.001)
