@@ -103,6 +103,17 @@ def test_transform_lists_compose_as_written_and_a_table_is_t_r_s():
     np.testing.assert_allclose(srt @ p, [2 * -2, 2, 3, 1], atol=1e-12)           # T: (2,2,3), R: (-2,2,3), S
 
 
+def test_an_empty_transform_list_is_the_identity_the_empty_product():
+    """``transform = []`` composes no step: the model matrix is I, and the object is drawn where no transform
+    draws it."""
+    bare = load_scene(text=CUBE_AT_FIVE)
+    empty = load_scene(text=CUBE_AT_FIVE + "transform = []\n")
+    assert np.array_equal(empty.model_matrix(0, 0.0), np.eye(4))
+    drawn, expected = render(empty).framebuffer, render(bare).framebuffer
+    assert np.array_equal(drawn.color, expected.color) and np.array_equal(drawn.depth, expected.depth)
+    assert (expected.depth < 1).any()
+
+
 def test_scale_about_a_point_keeps_the_point():
     m = poses.scale_matrix(s.Scale(factor=(2, 3, 4), about=(1, 1, 1)))
     np.testing.assert_allclose(m @ [1, 1, 1, 1], [1, 1, 1, 1])
