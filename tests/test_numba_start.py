@@ -56,6 +56,33 @@ def test_loading_a_kernel_leaves_scipy_linalg_unimported_and_numba_blas_working(
     assert report["same"] and report["solve"] == [1.0, 1.0]
 
 
+WITHOUT_SCIPY = """import importlib.abc, json, sys
+class HideSciPy(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if name == "scipy" or name.startswith("scipy."):
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+sys.meta_path.insert(0, HideSciPy())
+import numpy as np
+from pipeline.glsl import compile_shader
+shader = compile_shader("#version 330 core\\nin vec2 uv;\\nout vec4 o;\\nvoid main() { o = vec4(uv * 2.0, 0.0, 1.0); }\\n",
+                        "fragment")
+out = shader.run({"uv": np.ones((4, 2), np.float32)}, engine="compiled")
+from numba.np import arraymath
+print(json.dumps({"engine": shader.engine, "o": out["o"][0].tolist(), "blas": arraymath._HAVE_BLAS,
+                  "scipy": sorted(m for m in sys.modules if m.split(".")[0] == "scipy")}))
+"""
+
+
+def test_without_scipy_the_kernels_load_and_run_with_numbas_blas_off(tmp_path):
+    """Where SciPy cannot be imported (hidden here from the import system), prepare does nothing and Numba
+    sets itself up as it does without SciPy: the kernel loads and runs, Numba says it has no BLAS."""
+    env = {**os.environ, "PIPELINE_KERNEL_CACHE": str(tmp_path), "PYTHONPATH": str(ROOT)}
+    proc = subprocess.run([sys.executable, "-c", WITHOUT_SCIPY], env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout.splitlines()[-1])
+    assert report == {"engine": "compiled", "o": [2.0, 2.0, 0.0, 1.0], "blas": False, "scipy": []}
+
+
 def _kernel_modules() -> list[str]:
     """The package's modules that define Numba functions (a decorator at the start of a line)."""
     found = []
