@@ -32,7 +32,14 @@ from pipeline.gl.program import Program
 from pipeline.gl.stages import per_fragment, raster
 from pipeline.gl.stages import records as r
 from pipeline.gl.stages.assembly import assemble
-from pipeline.gl.stages.clip import clip_lines, clip_points, clip_triangles, line_fractions, point_visibility
+from pipeline.gl.stages.clip import (
+    CLIP_DISTANCE,
+    clip_lines,
+    clip_points,
+    clip_triangles,
+    line_fractions,
+    point_visibility,
+)
 from pipeline.gl.stages.cull import cull, snapped_area, window_determinant
 from pipeline.gl.stages.fetch import NUMPY_INDEXING, Indexing
 from pipeline.gl.stages.fragment import writes_depth_or_discards
@@ -111,11 +118,18 @@ def _window(ctx: DrawContext, records: Mapping[str, Any]) -> r.WindowPrimitives:
 
 
 def _front_end(ctx: DrawContext, records: Mapping[str, Any]) -> dict[str, Any]:
-    """Clip, divide, viewport and cull of filled triangles in one compiled pass (the untraced compiled chain)."""
+    """Clip, divide, viewport and cull of filled triangles in one compiled pass (the untraced compiled chain).
+    The varyings the fragment shader does not read go no further, as GL's linker removes them (Mesa's does):
+    no record of this chain is kept, and they would be clipped, gathered and interpolated for nothing."""
     from pipeline.gl.compiled.front_end import front_end
 
     s = ctx.state
-    out = front_end(records["shaded"], records["primitives"], ctx.interpolation, s.clip_distances,
+    shaded = records["shaded"]
+    reads = ctx.program.fragment.interface.inputs
+    if any(name not in reads and name != CLIP_DISTANCE for name in shaded.varyings):
+        shaded = replace(shaded, varyings={name: v for name, v in shaded.varyings.items()
+                                           if name in reads or name == CLIP_DISTANCE})
+    out = front_end(shaded, records["primitives"], ctx.interpolation, s.clip_distances,
                     s.provoking_vertex, s.depth_clamp, s.viewport, s.depth_range, s.cull, s.front_face)
     return {"rasterised": out.rasterised, "clip_counts": ClipCounts(out.dropped_nonfinite, out.clipped_primitives)}
 
