@@ -94,24 +94,42 @@ def _vertices(pos, clip_distance, signs, axes, user, scale, translate,
 
 
 @numba.njit(cache=True, nogil=True)
-def _triangles(vertices, code, finite, fixed, cull, ccw, status):  # pragma: no cover - compiled
-    """Per triangle (``vertices`` and the grid positions ``fixed`` flat): DROPPED (a non-finite vertex),
-    REJECTED (outside one plane), CROSSING, else its facing from the signed area on the grid and whether
-    culling drops it; returns how many cross."""
-    crossing = 0
+def _triangles(vertices, prim, code, finite, window, inv_w, fixed, cull, ccw, status, corners, out_window, out_inv_w,
+               out_fixed, front, kept_prim, culled):  # pragma: no cover - compiled
+    """Per triangle (every array flat): DROPPED (a non-finite vertex), REJECTED (outside one plane), CROSSING,
+    else its facing from the signed area on the grid and whether culling drops it; a kept triangle's corners,
+    their window position, 1/w and grid position, its facing and primitive id go to the next row of the
+    outputs, a culled one's id to ``culled``, in the same pass. Returns how many are kept, culled and cross."""
+    k = c = crossing = 0
     for t in range(status.shape[0]):
-        a, b, c = vertices[3 * t], vertices[3 * t + 1], vertices[3 * t + 2]
-        if not (finite[a] and finite[b] and finite[c]):
+        a, b, d = vertices[3 * t], vertices[3 * t + 1], vertices[3 * t + 2]
+        if not (finite[a] and finite[b] and finite[d]):
             status[t] = DROPPED
-        elif code[a] & code[b] & code[c]:
+        elif code[a] & code[b] & code[d]:
             status[t] = REJECTED
-        elif code[a] | code[b] | code[c]:
+        elif code[a] | code[b] | code[d]:
             status[t] = CROSSING
             crossing += 1
         else:
-            status[t] = _facing(fixed[2 * a], fixed[2 * a + 1], fixed[2 * b], fixed[2 * b + 1], fixed[2 * c],
-                                fixed[2 * c + 1], cull, ccw)
-    return crossing
+            s = _facing(fixed[2 * a], fixed[2 * a + 1], fixed[2 * b], fixed[2 * b + 1], fixed[2 * d],
+                        fixed[2 * d + 1], cull, ccw)
+            status[t] = s
+            if s == CULLED:
+                culled[c] = prim[t]
+                c += 1
+                continue
+            for v in range(3):
+                i = vertices[3 * t + v]
+                corners[3 * k + v] = i
+                out_inv_w[3 * k + v] = inv_w[i]
+                for axis in range(3):
+                    out_window[9 * k + 3 * v + axis] = window[3 * i + axis]
+                out_fixed[6 * k + 2 * v] = fixed[2 * i]
+                out_fixed[6 * k + 2 * v + 1] = fixed[2 * i + 1]
+            front[k] = s == FRONT
+            kept_prim[k] = prim[t]
+            k += 1
+    return k, c, crossing
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -158,22 +176,22 @@ def front_end(shaded: ShadedVertices, primitives: Primitives, interpolation: Map
               code, finite, inv_w, window.reshape(-1), fixed.reshape(-1))
     vertices = np.ascontiguousarray(primitives.vertices, np.int64)
     prim = primitives.primitive_id
-    status = np.empty(len(vertices), np.int8)
+    t = len(vertices)
+    status, corners, front = np.empty(t, np.int8), np.empty((t, 3), np.int64), np.empty(t, np.bool_)
+    pos_window, inv_w_kept, fixed_kept = np.empty((t, 3, 3), F32), np.empty((t, 3), F32), np.empty((t, 3, 2), np.int64)
+    kept_prim, culled = np.empty(t, prim.dtype), np.empty(t, prim.dtype)
     ccw, mode = front_face == "ccw", CULL_CODES[cull]
-    crossing = _triangles(vertices.reshape(-1), code, finite, fixed.reshape(-1), mode, ccw, status)
-
-    kept = np.flatnonzero(status >= FRONT)
-    corners = np.take(vertices, kept, axis=0)                       # (K, 3) vertex rows
+    kept, culls, crossing = _triangles(vertices.reshape(-1), prim, code, finite, window.reshape(-1), inv_w,
+                                       fixed.reshape(-1), mode, ccw, status, corners.reshape(-1),
+                                       pos_window.reshape(-1), inv_w_kept.reshape(-1), fixed_kept.reshape(-1),
+                                       front, kept_prim, culled)
+    corners = corners[:kept]                                        # (K, 3) vertex rows
     provoking_row = corners[:, 0 if provoking_vertex == "first" else 2]
-    k = len(kept)
-    pos_window, inv_w_kept, fixed_kept = np.empty((k, 3, 3), F32), np.empty((k, 3), F32), np.empty((k, 3, 2), np.int64)
-    _gather(corners.reshape(-1), window.reshape(-1), inv_w, fixed.reshape(-1), pos_window.reshape(-1),
-            inv_w_kept.reshape(-1), fixed_kept.reshape(-1))
-    parts = [WindowPrimitives(pos_window, inv_w_kept, status[kept] == FRONT,
+    parts = [WindowPrimitives(pos_window[:kept], inv_w_kept[:kept], front[:kept],
                               _corner_values({k: a for k, a in shaded.varyings.items() if k not in flat}, corners),
                               {k: np.take(a, provoking_row, axis=0) for k, a in shaded.varyings.items() if k in flat},
-                              np.take(prim, kept), prim[status == CULLED], fixed_kept)]
-    clipped = int(np.count_nonzero(status >= CULLED))
+                              kept_prim[:kept], culled[:culls], fixed_kept[:kept])]
+    clipped = kept + culls
     if crossing:
         cut = np.flatnonzero(status == CROSSING)
         crossing_corners = np.take(vertices, cut, axis=0)
@@ -184,19 +202,6 @@ def front_end(shaded: ShadedVertices, primitives: Primitives, interpolation: Map
         clipped += len(pieces.primitive_id)
         parts = [_in_draw_order(parts)]
     return FrontEnd(parts[0], prim[status == DROPPED], clipped)
-
-
-@numba.njit(cache=True, nogil=True)
-def _gather(corners, window, inv_w, fixed, out_window, out_inv_w, out_fixed):  # pragma: no cover - compiled
-    """The kept triangles' corners (flat, as every array here): window position, 1/w and grid position of
-    each corner's vertex."""
-    for k in range(corners.shape[0]):
-        i = corners[k]
-        out_inv_w[k] = inv_w[i]
-        for a in range(3):
-            out_window[3 * k + a] = window[3 * i + a]
-        out_fixed[2 * k] = fixed[2 * i]
-        out_fixed[2 * k + 1] = fixed[2 * i + 1]
 
 
 @numba.njit(cache=True, nogil=True)
