@@ -566,3 +566,22 @@ def test_libpng_and_vtk_print_nothing_beside_our_one_line(tmp_path, capfd, name)
         err = capfd.readouterr().err
         assert len(err.splitlines()) == 1 and err.startswith(start) and name in err, err
         assert any(word in err for word in ("PNG", "XML", "IHDR")), err
+
+
+@pytest.mark.parametrize("dtype", [np.int8, np.uint8, np.int16, np.uint16, np.int32, np.uint32, np.int64, np.uint64])
+def test_integer_arrays_of_any_width_are_refused_exactly_where_a_value_does_not_fit(dtype):
+    # An input of a type the leaf's holds every value of is taken unchecked (a draw's int32 gl_VertexID); any
+    # other is checked value by value: the ends of each integer type against an int's and a uint's range.
+    shader = compile_shader("#version 330 core\nin int i;\nin uint u;\nflat out int o;\nflat out uint q;\n"
+                            "void main() { o = i; q = u; gl_Position = vec4(0.0); }", "vertex")
+    info = np.iinfo(dtype)
+    for name, target in (("i", np.int32), ("u", np.uint32)):
+        fits = np.iinfo(target)
+        for value in (info.min, info.max):
+            given = {"i": np.zeros(2, np.int32), "u": np.zeros(2, np.uint32), name: np.array([0, value], dtype)}
+            if fits.min <= value <= fits.max:
+                out = shader.run(given)
+                assert out["o" if name == "i" else "q"][1] == value
+            else:
+                with pytest.raises(InputError, match=rf"input '{name}': an? u?int takes whole numbers .*, got {value}$"):
+                    shader.run(given)

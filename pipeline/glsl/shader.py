@@ -774,8 +774,9 @@ def _from_user(what: str, value: ArrayLike, t: Type, n: int, allow_scalar: bool 
 
 
 def _check_representable(what: str, arr: np.ndarray, dtype: np.dtype) -> None:
-    """Refuse values an integer or boolean type cannot hold exactly: 2.7 for an int, 2**31, -1 for a uint."""
-    if dtype.kind not in "iub" or arr.size == 0 or arr.dtype.kind == "b":
+    """Refuse values an integer or boolean type cannot hold exactly: 2.7 for an int, 2**31, -1 for a uint.
+    An array of a type the leaf's holds every value of (int32 for an int: a draw's gl_VertexID) has none."""
+    if dtype.kind not in "iub" or arr.size == 0 or arr.dtype.kind == "b" or np.can_cast(arr.dtype, dtype, "safe"):
         return
     if dtype.kind == "b":
         bad = (arr != 0) & (arr != 1)
