@@ -48,7 +48,7 @@ from pipeline.gl.framebuffer import Framebuffer
 from pipeline.gl.program import Program
 from pipeline.gl.stages import records as r
 from pipeline.gl.stages.cull import signed_area
-from pipeline.gl.stages.fetch import Counts, fetch, restart_index
+from pipeline.gl.stages.fetch import Counts, Indexing, fetch, restart_index
 from pipeline.gl.stages.fragment import shade_fragments
 from pipeline.gl.stages.geometry_shader import (
     check_draw_mode,
@@ -289,7 +289,7 @@ def _draw(fb, program, attributes, uniforms, indices, mode, state, trace, first,
     with _band_queue(out) as bands:
         if tasks:
             bands.start()                    # the threads, while this one cuts the first pieces
-        for k, cut in enumerate(_pieces(vertices, primitives)):
+        for k, cut in enumerate(_pieces(vertices, primitives, ops.indexing)):
             bands.wait(k - 2)
             part_vertices, part = cut()      # after the wait: no third piece's vertices held meanwhile
             piece = bands.piece()
@@ -339,32 +339,23 @@ def _band_queue(out: DrawTrace) -> Iterator[BandQueue]:
         out.counts["shaded_fragments"] += bands.shaded
 
 
-def _pieces(vertices: r.Vertices, primitives: r.Primitives) -> Iterator[Callable[[], tuple[r.Vertices, r.Primitives]]]:
+def _pieces(vertices: r.Vertices, primitives: r.Primitives,
+            indexing: Indexing) -> Iterator[Callable[[], tuple[r.Vertices, r.Primitives]]]:
     """The draw cut into runs of at most CHUNK_PRIMITIVES primitives, all of one size but the last (so that
     pieces whose front ends run side by side end together), in draw order, each with the vertices it uses
     (as llvmpipe's draw module splits a big draw, draw_pt_vsplit.c: a vertex that two pieces share is
-    shaded in each, to the same bits). The primitives keep their numbers in the draw. Each piece comes as
-    the call that cuts it, to be made in order when the piece is wanted (so that a piece's arrays are made
-    no sooner)."""
-    n = len(vertices.vertex_id)
-    marked = np.zeros(n, bool)
-    rank = np.zeros(n, np.int64)
+    shaded in each, to the same bits), renumbered by ``indexing.piece_vertices``. The primitives keep their
+    numbers in the draw. Each piece comes as the call that cuts it, to be made in order when the piece is
+    wanted (so that a piece's arrays are made no sooner)."""
     count = len(primitives.primitive_id)
     size = -(-count // -(-count // CHUNK_PRIMITIVES)) if count else 1
 
     def cut(s: slice) -> tuple[r.Vertices, r.Primitives]:
-        # np.unique's sorted vertices and inverse, without its sort: mark the vertices the piece uses, number
-        # them in order, look each corner up.
-        corners = primitives.vertices[s].reshape(-1)
-        marked[corners] = True
-        used = np.flatnonzero(marked)
-        rank[used] = np.arange(len(used))
-        rows = rank[corners]
-        marked[used] = False
+        used, rows = indexing.piece_vertices(primitives.vertices[s].reshape(-1))
         # The piece's rows of each array: a view where they follow each other (a mesh's pieces mostly do).
         which = slice(int(used[0]), int(used[-1]) + 1) if len(used) and used[-1] - used[0] + 1 == len(used) else used
         part_vertices = r.Vertices({k: _rows(a, which) for k, a in vertices.attributes.items()},
-                                   _rows(vertices.vertex_id, which), rows.reshape(-1),
+                                   _rows(vertices.vertex_id, which), rows,
                                    instance_id=None if vertices.instance_id is None
                                    else _rows(vertices.instance_id, which))
         return part_vertices, replace(primitives, vertices=rows.reshape(primitives.vertices[s].shape),

@@ -340,6 +340,21 @@ def test_fetch_reads_indices_the_numpy_way_and_refuses_the_same(rng, monkeypatch
     assert not handed
 
 
+def test_a_pieces_vertices_are_renumbered_as_np_unique_numbers_them_on_both_engines(rng):
+    """np.unique's sorted vertices and inverse for the pieces' corners: a span used whole, one with holes, one
+    vertex again and again, two far apart, and none."""
+    from pipeline.gl.compiled.fetch import INDEXING
+    from pipeline.gl.stages.fetch import NUMPY_INDEXING
+
+    for corners in (rng.permutation(np.arange(5, 305).repeat(3)), rng.integers(1000, 3000, 600),
+                    np.full(9, 7), np.array([100_000, 3, 99_999]), np.zeros(0, np.int64)):
+        expected = np.unique(corners, return_inverse=True)
+        for indexing in (NUMPY_INDEXING, INDEXING):
+            used, rows = indexing.piece_vertices(corners.astype(np.int64))
+            assert np.array_equal(used, expected[0]) and np.array_equal(rows, expected[1].reshape(-1))
+            assert used.dtype == rows.dtype == np.int64
+
+
 def test_the_line_clippers_fractions_are_the_numpy_ones_bit_for_bit(rng):
     """Lines crossing every plane and clip distances, ends at w <= 0, on a plane, huge, infinite and NaN."""
     from pipeline.gl.compiled import clip as compiled_stage

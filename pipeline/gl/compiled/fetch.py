@@ -1,6 +1,7 @@
 """Compiled twin of vertex fetch's index reading (:class:`pipeline.gl.stages.fetch.Indexing`): one pass over
 a draw's indices for the restart test, the base vertex and the range check, and one over the vertex
-numbers to see whether every vertex is used, instead of a NumPy pass for each."""
+numbers to see whether every vertex is used, instead of a NumPy pass for each; and a piece of a big draw's
+vertices renumbered in three compiled passes."""
 
 from __future__ import annotations
 
@@ -59,4 +60,35 @@ def uses_every_vertex(sequence: np.ndarray, n: int) -> bool:
     return bool(len(sequence)) and bool(_every_vertex(sequence, n))
 
 
-INDEXING = Indexing(draw_elements, uses_every_vertex)
+@numba.njit(cache=True, nogil=True)
+def _piece_vertices(corners, used, rows):  # pragma: no cover - compiled
+    """The corners' span marked, its marked vertices numbered in order into ``used`` (how many returned),
+    each corner's number into ``rows``."""
+    lo = hi = corners[0]
+    for c in corners:
+        lo, hi = min(lo, c), max(hi, c)
+    marked = np.zeros(hi - lo + 1, np.bool_)
+    for c in corners:
+        marked[c - lo] = True
+    rank = np.empty(hi - lo + 1, np.int64)
+    count = 0
+    for i in range(marked.shape[0]):
+        if marked[i]:
+            used[count] = lo + i
+            rank[i] = count
+            count += 1
+    for j in range(corners.shape[0]):
+        rows[j] = rank[corners[j] - lo]
+    return count
+
+
+def piece_vertices(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bit for bit :func:`pipeline.gl.stages.fetch.piece_vertices`."""
+    if not len(corners):
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    corners = np.ascontiguousarray(corners, np.int64)
+    used, rows = np.empty(len(corners), np.int64), np.empty(len(corners), np.int64)
+    return used[:_piece_vertices(corners, used, rows)], rows
+
+
+INDEXING = Indexing(draw_elements, uses_every_vertex, piece_vertices)

@@ -230,15 +230,32 @@ def uses_every_vertex(sequence: np.ndarray, n: int) -> bool:
     return bool(len(sequence)) and bool(np.bincount(sequence, minlength=n).all())
 
 
+def piece_vertices(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The vertices a piece of a draw uses (its primitives' ``corners``, vertex numbers) in order, and each
+    corner's row among them: np.unique's sorted values and inverse, without its sort (the vertices are marked
+    over the span the corners cover, numbered in order, each corner looked up)."""
+    if not len(corners):
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    lo = int(corners.min())
+    marked = np.zeros(int(corners.max()) - lo + 1, bool)
+    marked[corners - lo] = True
+    used = np.flatnonzero(marked)
+    rank = np.zeros(len(marked), np.int64)
+    rank[used] = np.arange(len(used))
+    return used + lo, rank[corners - lo]
+
+
 class Indexing(NamedTuple):
-    """How :func:`fetch` reads a draw's indices: these functions or their compiled twins
-    (:mod:`pipeline.gl.compiled.fetch`), the same results."""
+    """How :func:`fetch` reads a draw's indices, and how a draw in pieces renumbers each piece's
+    (:func:`pipeline.gl.draw`): these functions or their compiled twins (:mod:`pipeline.gl.compiled.fetch`),
+    the same results."""
 
     draw_elements: Callable[[np.ndarray, int, int, int, int | None], tuple[np.ndarray, np.ndarray]]
     uses_every_vertex: Callable[[np.ndarray, int], bool]
+    piece_vertices: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 
-NUMPY_INDEXING = Indexing(draw_elements, uses_every_vertex)
+NUMPY_INDEXING = Indexing(draw_elements, uses_every_vertex, piece_vertices)
 
 
 def _bind(arrays: dict[str, np.ndarray], n: int, inputs: Mapping[str, Slot],
