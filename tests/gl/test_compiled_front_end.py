@@ -18,6 +18,7 @@ cases; ``make fuzz`` runs thousands.
 
 from __future__ import annotations
 
+import itertools
 import os
 from dataclasses import fields, is_dataclass, replace
 from types import SimpleNamespace
@@ -307,9 +308,10 @@ def _fetched(indexing, *args, **kwargs):
 
 
 def test_fetch_reads_indices_the_numpy_way_and_refuses_the_same(rng, monkeypatch):
-    """Every index type, its largest value and -1 among the indices, restart indices that meet them (or
-    that no index can equal), base vertices, a multi-draw, and an index out of range. The twin reads every
-    draw it accepts itself: it hands the NumPy stage only the draws it refuses, for the stage's words."""
+    """Every index type, its largest value and -1 among the indices or not, restart indices that meet them
+    (or that no index can equal), base vertices, a multi-draw, an index out of range and the last in range.
+    The twin reads every draw it accepts itself: it hands the NumPy stage only the draws it refuses, for the
+    stage's words."""
     from pipeline.gl.compiled import fetch as compiled_stage
     from pipeline.gl.compiled.fetch import INDEXING
     from pipeline.gl.stages import fetch as numpy_stage
@@ -319,11 +321,11 @@ def test_fetch_reads_indices_the_numpy_way_and_refuses_the_same(rng, monkeypatch
         draw_elements=lambda *args: handed.append(args) or numpy_stage.draw_elements(*args)))
     attributes = {"p": rng.normal(size=(40, 4)).astype(np.float32)}
     outcomes = set()
-    for dtype in (np.uint8, np.uint16, np.uint32, np.int32, np.int64):
-        indices = rng.integers(0, 38, 200).astype(dtype)
-        indices[::7] = np.iinfo(dtype).max if np.iinfo(dtype).min == 0 else -1
-        for restart in (None, 255, 65535, 2 ** 32 - 1, 5, -1, 70000):
-            for base in (0, 2, 3):
+    for dtype, top in itertools.product((np.uint8, np.uint16, np.uint32, np.int32, np.int64), (37, 39)):
+        full = rng.integers(0, top + 1, 200).astype(dtype)
+        full[::7] = np.iinfo(dtype).max if np.iinfo(dtype).min == 0 else -1
+        for restart, base in itertools.product((None, 255, 65535, 2 ** 32 - 1, 5, -1, 70000), (0, 2, 3)):
+            for indices in (full, full[(full >= 0) & (full < 40)]):      # and without the largest value or -1
                 call = dict(first=[3, 0], count=[50, 120], base_vertex=[base, 0], restart_index=restart)
                 handed.clear()
                 a, b = (_fetched(indexing, attributes, indices, **call) for indexing in (None, INDEXING))
