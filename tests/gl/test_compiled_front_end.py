@@ -184,6 +184,30 @@ def test_random_draws_give_the_same_records_counts_and_bits_on_both_engines(case
         _same(numpy_trace.window, window, "window")
 
 
+@pytest.mark.parametrize("cull, front_face, provoking_vertex", [("none", "ccw", "last"), ("back", "ccw", "first"),
+                                                               ("front", "cw", "last"), ("both", "cw", "first")])
+def test_the_fused_front_end_keeps_and_culls_hundreds_of_triangles_as_the_numpy_stages_do(rng, cull, front_face,
+                                                                                           provoking_vertex):
+    """Triangles of both windings over the view volume, those with a vertex past the right plane crossing it or
+    rejected, one with a NaN vertex: the kept ones' corners, facing, ids and varyings and the culled ids are
+    the NumPy stages' rasterised record (the random draws are too few and small to keep many)."""
+    n = 600
+    p = np.concatenate([rng.uniform(-0.9, 0.9, (n, 3)), np.ones((n, 1))], 1).astype(np.float32)
+    p[::40, 0] = 3.0
+    p[7, 3] = np.nan
+    attributes = {"p": p, "a": rng.normal(size=(n, 3)).astype(np.float32), "d": np.zeros((n, 2), np.float32),
+                  "per_instance": np.zeros(2, np.float32)}
+    state = RenderState(cull=cull, front_face=front_face, provoking_vertex=provoking_vertex)
+    _, trace = _framebuffer(attributes, "triangles", state, {"divisors": {"per_instance": 1}}, "numpy", trace=True)
+    kept, culled = trace.rasterised.front_facing, trace.rasterised.culled
+    if cull == "both":
+        assert len(kept) == 0 and len(culled) > 100
+    else:
+        assert np.count_nonzero(kept == (cull != "front")) > 50 and (cull == "none") == (len(culled) == 0)
+    assert len(trace.clipped.dropped_nonfinite) == 1 and len(trace.clipped.primitive_id) > n // 3
+    _fused_is_the_numpy_chain(trace)
+
+
 def _fused_is_the_numpy_chain(trace) -> None:
     """The fused front end on the traced draw's vertices and primitives gives its rasterised record."""
     from pipeline.gl.compiled.front_end import front_end
