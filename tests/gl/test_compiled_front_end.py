@@ -18,6 +18,7 @@ cases; ``make fuzz`` runs thousands.
 
 from __future__ import annotations
 
+import itertools
 import os
 from dataclasses import fields, is_dataclass, replace
 from types import SimpleNamespace
@@ -183,6 +184,30 @@ def test_random_draws_give_the_same_records_counts_and_bits_on_both_engines(case
         _same(numpy_trace.window, window, "window")
 
 
+@pytest.mark.parametrize("cull, front_face, provoking_vertex", [("none", "ccw", "last"), ("back", "ccw", "first"),
+                                                               ("front", "cw", "last"), ("both", "cw", "first")])
+def test_the_fused_front_end_keeps_and_culls_hundreds_of_triangles_as_the_numpy_stages_do(rng, cull, front_face,
+                                                                                           provoking_vertex):
+    """Triangles of both windings over the view volume, those with a vertex past the right plane crossing it or
+    rejected, one with a NaN vertex: the kept ones' corners, facing, ids and varyings and the culled ids are
+    the NumPy stages' rasterised record (the random draws are too few and small to keep many)."""
+    n = 600
+    p = np.concatenate([rng.uniform(-0.9, 0.9, (n, 3)), np.ones((n, 1))], 1).astype(np.float32)
+    p[::40, 0] = 3.0
+    p[7, 3] = np.nan
+    attributes = {"p": p, "a": rng.normal(size=(n, 3)).astype(np.float32), "d": np.zeros((n, 2), np.float32),
+                  "per_instance": np.zeros(2, np.float32)}
+    state = RenderState(cull=cull, front_face=front_face, provoking_vertex=provoking_vertex)
+    _, trace = _framebuffer(attributes, "triangles", state, {"divisors": {"per_instance": 1}}, "numpy", trace=True)
+    kept, culled = trace.rasterised.front_facing, trace.rasterised.culled
+    if cull == "both":
+        assert len(kept) == 0 and len(culled) > 100
+    else:
+        assert np.count_nonzero(kept == (cull != "front")) > 50 and (cull == "none") == (len(culled) == 0)
+    assert len(trace.clipped.dropped_nonfinite) == 1 and len(trace.clipped.primitive_id) > n // 3
+    _fused_is_the_numpy_chain(trace)
+
+
 def _fused_is_the_numpy_chain(trace) -> None:
     """The fused front end on the traced draw's vertices and primitives gives its rasterised record."""
     from pipeline.gl.compiled.front_end import front_end
@@ -307,9 +332,10 @@ def _fetched(indexing, *args, **kwargs):
 
 
 def test_fetch_reads_indices_the_numpy_way_and_refuses_the_same(rng, monkeypatch):
-    """Every index type, its largest value and -1 among the indices, restart indices that meet them (or
-    that no index can equal), base vertices, a multi-draw, and an index out of range. The twin reads every
-    draw it accepts itself: it hands the NumPy stage only the draws it refuses, for the stage's words."""
+    """Every index type, its largest value and -1 among the indices or not, restart indices that meet them
+    (or that no index can equal), base vertices, a multi-draw, an index out of range and the last in range.
+    The twin reads every draw it accepts itself: it hands the NumPy stage only the draws it refuses, for the
+    stage's words."""
     from pipeline.gl.compiled import fetch as compiled_stage
     from pipeline.gl.compiled.fetch import INDEXING
     from pipeline.gl.stages import fetch as numpy_stage
@@ -319,11 +345,11 @@ def test_fetch_reads_indices_the_numpy_way_and_refuses_the_same(rng, monkeypatch
         draw_elements=lambda *args: handed.append(args) or numpy_stage.draw_elements(*args)))
     attributes = {"p": rng.normal(size=(40, 4)).astype(np.float32)}
     outcomes = set()
-    for dtype in (np.uint8, np.uint16, np.uint32, np.int32, np.int64):
-        indices = rng.integers(0, 38, 200).astype(dtype)
-        indices[::7] = np.iinfo(dtype).max if np.iinfo(dtype).min == 0 else -1
-        for restart in (None, 255, 65535, 2 ** 32 - 1, 5, -1, 70000):
-            for base in (0, 2, 3):
+    for dtype, top in itertools.product((np.uint8, np.uint16, np.uint32, np.int32, np.int64), (37, 39)):
+        full = rng.integers(0, top + 1, 200).astype(dtype)
+        full[::7] = np.iinfo(dtype).max if np.iinfo(dtype).min == 0 else -1
+        for restart, base in itertools.product((None, 255, 65535, 2 ** 32 - 1, 5, -1, 70000), (0, 2, 3)):
+            for indices in (full, full[(full >= 0) & (full < 40)]):      # and without the largest value or -1
                 call = dict(first=[3, 0], count=[50, 120], base_vertex=[base, 0], restart_index=restart)
                 handed.clear()
                 a, b = (_fetched(indexing, attributes, indices, **call) for indexing in (None, INDEXING))
@@ -338,6 +364,21 @@ def test_fetch_reads_indices_the_numpy_way_and_refuses_the_same(rng, monkeypatch
     only_restarts = np.full(9, RESTART, np.uint16)                     # a draw that keeps no vertex
     _same(*(_fetched(indexing, attributes, only_restarts, restart_index=RESTART) for indexing in (None, INDEXING)))
     assert not handed
+
+
+def test_a_pieces_vertices_are_renumbered_as_np_unique_numbers_them_on_both_engines(rng):
+    """np.unique's sorted vertices and inverse for the pieces' corners: a span used whole, one with holes, one
+    vertex again and again, two far apart, and none."""
+    from pipeline.gl.compiled.fetch import INDEXING
+    from pipeline.gl.stages.fetch import NUMPY_INDEXING
+
+    for corners in (rng.permutation(np.arange(5, 305).repeat(3)), rng.integers(1000, 3000, 600),
+                    np.full(9, 7), np.array([100_000, 3, 99_999]), np.zeros(0, np.int64)):
+        expected = np.unique(corners, return_inverse=True)
+        for indexing in (NUMPY_INDEXING, INDEXING):
+            used, rows = indexing.piece_vertices(corners.astype(np.int64))
+            assert np.array_equal(used, expected[0]) and np.array_equal(rows, expected[1].reshape(-1))
+            assert used.dtype == rows.dtype == np.int64
 
 
 def test_the_line_clippers_fractions_are_the_numpy_ones_bit_for_bit(rng):
