@@ -242,6 +242,7 @@ class Generator:
         self.samplers: dict[int, SamplerVariable] = {}
         self.blocks: list[_Loop | _Branch] = []   # the Python blocks being emitted, outermost first
         self.loaded: dict[str, tuple[int, int, int]] = {}   # register -> (input argument, width, column) read
+        self.named: set[int] | None = None   # the ids the instructions name (_used)
 
     # --- output ------------------------------------------------------------
     def emit(self, line: str) -> None:
@@ -505,15 +506,12 @@ class Generator:
     def _global(self, var) -> None:
         t = var.type
         if var.storage in ("Input", "Uniform", "UniformConstant"):
+            if not self._used(var.id):       # (glslang declares gl_VertexID and gl_InstanceID unread): no argument
+                return
             if var.storage == "UniformConstant" and _is_sampler(t):
                 self.samplers[var.id] = SamplerVariable(var.id)
                 return
-            try:
-                kinds = leaf_types(t)
-            except NotCompiled:
-                if self._used(var.id):
-                    raise
-                return
+            kinds = leaf_types(t)
             names = []
             for k, leaf in enumerate(kinds):
                 if leaf.kind == "s":             # a struct's sampler: no argument (the split reads it)
@@ -533,8 +531,11 @@ class Generator:
             raise NotCompiled(f"{var.storage} variables not compiled")
 
     def _used(self, vid: int) -> bool:
-        return any(vid in (inst.operands if isinstance(inst.operands, list) else ())
-                   for fn in self.module.functions.values() for b in fn.blocks.values() for inst in b.body)
+        """Whether an instruction of the module names ``vid``."""
+        if self.named is None:
+            self.named = {op for fn in self.module.functions.values() for b in fn.blocks.values() for inst in b.body
+                          if isinstance(inst.operands, list) for op in inst.operands if isinstance(op, int)}
+        return vid in self.named
 
     def _initialise(self, storage: Storage, initializer: int | None) -> None:
         if initializer is not None:
