@@ -63,11 +63,20 @@ def sample(tex: Texture, coords: np.ndarray) -> np.ndarray | None:
                       tex.base_level, tex.top_level], np.int64)
     coords = np.ascontiguousarray(coords, F32)
     out = np.empty((len(coords), 4), F32)
-    texels = table.fixed
-    if _sample(coords, texels, table.width.astype(np.int64), table.height.astype(np.int64),
-               table.start.astype(np.int64), floats, flags, out):
+    texels = _rgba8(table)
+    if len(texels) >= 2**31 or _sample(coords, texels, table.width.astype(np.int32), table.height.astype(np.int32),
+                                        table.start.astype(np.int32), floats, flags, out):
         return None
     return swizzled(tex, out)
+
+
+def _rgba8(table) -> np.ndarray:
+    """The table's 8-bit texels as one RGBA8 word each (component c in byte c): a texel is one 32-bit load and
+    the filter works on 32-bit lanes. Made once per table, kept on it."""
+    words = getattr(table, "rgba8", None)
+    if words is None:
+        words = table.rgba8 = table.fixed.view(np.uint16).reshape(-1, 4).astype(np.uint8).view(np.uint32).ravel()
+    return words
 
 
 def numpy_sample(tex: Texture, coords: np.ndarray) -> np.ndarray:
@@ -95,109 +104,123 @@ def _rint(x):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
+def _floor32(x):  # pragma: no cover - compiled
+    """floor(x) as an int32, for |x| < 2^31: :func:`_floor` in 32-bit lanes, twice as many to a SIMD register
+    (the lanes' coordinates are below the call's limit, so their products with a level's size fit)."""
+    i = np.int32(x)
+    return np.int32(i - 1) if F32(i) > x else i
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
 def _fract(x):  # pragma: no cover - compiled
-    return F32(x - F32(_floor(x)))
+    return F32(x - F32(_floor32(x)))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _nearest(s, size, mode, npot):  # pragma: no cover - compiled
-    """wrap.fixed_nearest."""
+    """wrap.fixed_nearest, int32."""
     size_f = F32(size)
-    last = size - 1
+    last = np.int32(size - 1)
     if mode == 0 and npot:
-        f = _fract(s)
-        if f > F32(0.99999994):
-            f = F32(0.99999994)
-        return np.int64(F32(f * size_f))                 # truncated: f * size is not negative
-    i = _floor(F32(s * size_f))
+        return np.int32(F32(min(_fract(s), F32(0.99999994)) * size_f))     # truncated: not negative
+    i = _floor32(F32(s * size_f))
     if mode == 0:
-        return i & last
-    return min(max(i, 0), last)
+        return np.int32(i & last)
+    return np.int32(min(max(i, np.int32(0)), last))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _linear(s, size, mode, npot):  # pragma: no cover - compiled
-    """wrap.fixed_linear and fixed_next: (i0, i1, weight 0-255)."""
-    size_f = F32(size)
-    last = size - 1
+    """wrap.fixed_linear and fixed_next: (i0, i1, weight 0-255), int32; the rounding to nearest even of
+    np.rint is the conversion's own (cvtps2dq)."""
+    last = np.int32(size - 1)
     if mode == 0 and npot:
         s = _fract(s)
-    u = _rint(F32(s * F32(size_f * F32(256)))) - 128
-    weight = u & 255
-    i0 = u >> 8
+    u = np.int32(np.int32(np.rint(F32(s * F32(F32(size) * F32(256))))) - np.int32(128))
+    weight = np.int32(u & np.int32(255))
+    i0 = np.int32(u >> np.int32(8))
     if mode == 0:
         if npot:
             i0 = min(last if i0 < 0 else i0, last)
         else:
-            i0 = i0 & last
-        return i0, (0 if i0 == last else i0 + 1), weight
-    if i0 < 0:
-        weight = 0
-    i0 = min(max(i0, 0), last)
-    return i0, min(i0 + 1, last), weight
+            i0 = np.int32(i0 & last)
+        return i0, (np.int32(0) if i0 == last else np.int32(i0 + 1)), weight
+    weight = np.int32(0) if i0 < 0 else weight
+    i0 = min(max(i0, np.int32(0)), last)
+    return i0, min(np.int32(i0 + 1), last), weight
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _lerp8(w, a, b):  # pragma: no cover - compiled
-    """sampling.lerp8 on one packed texel (four 16-bit lanes): floor((a (256 - w) + b w + 128) / 256) in each
-    lane; at most 65408 before the shift, so no lane carries into the next."""
-    x = a * np.uint64(256 - w) + b * np.uint64(w) + np.uint64(0x0080_0080_0080_0080)
-    return (x >> np.uint64(8)) & np.uint64(0x00FF_00FF_00FF_00FF)
+    """sampling.lerp8 on two components of a texel, each in a 16-bit lane of a uint32 (red and blue, or
+    green and alpha): floor((a (256 - w) + b w + 128) / 256) in each lane; at most 65408 before the shift, so
+    no lane carries into the next."""
+    x = np.uint32(np.uint32(a * np.uint32(256 - w)) + np.uint32(b * w) + np.uint32(0x0080_0080))
+    return np.uint32((x >> np.uint32(8)) & np.uint32(0x00FF_00FF))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _bilinear(four, corner, m, k):  # pragma: no cover - compiled
+    """One level's bilinear blend of lane k: its four texels (RGBA8 words) lerped in s, then in t, as
+    (red and blue, green and alpha) in 16-bit lanes."""
+    wi = np.uint32(corner[m, 4 * BLOCK + k])
+    wj = np.uint32(corner[m, 5 * BLOCK + k])
+    mask = np.uint32(0x00FF_00FF)
+    t00, t01, t10, t11 = four[m, k], four[m, BLOCK + k], four[m, 2 * BLOCK + k], four[m, 3 * BLOCK + k]
+    rb = _lerp8(wj, _lerp8(wi, t00 & mask, t01 & mask), _lerp8(wi, t10 & mask, t11 & mask))
+    ga = _lerp8(wj, _lerp8(wi, (t00 >> np.uint32(8)) & mask, (t01 >> np.uint32(8)) & mask),
+                _lerp8(wi, (t10 >> np.uint32(8)) & mask, (t11 >> np.uint32(8)) & mask))
+    return rb, ga
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _levels(r, path, mip, has_bias, apply_min, apply_max, first, last, min_lod, max_lod,
             bias):  # pragma: no cover - compiled
-    """lod.select for one quad's rho squared: (minified, level, second level, weight of the second). Scalars
-    only: arrays passed to a helper cost Numba reference counts per call."""
-    if path == 1:                                   # straight from the exponent
-        bits = np.int64(f2u(r))
-        ipart = ((((bits >> 23) & 0xFF) - 127) + 1) >> 1
-        level = min(max(first + ipart, first), last) if mip == 1 else first
-        return r > F32(1), level, level, F32(0)
-    if path == 0:
-        x = min_lod
-    else:                                           # 0.5 * fast_log2(rho^2), then the biases and clamps
-        bits = np.int64(f2u(r))
-        exponent = ((bits >> 23) & 0xFF) - 127
-        mantissa = u2f(np.uint32((bits & 0x007FFFFF) | 0x3F800000))
-        x = F32(F32(0.5) * F32(F32(exponent - 1) + mantissa))
-        if has_bias:
-            x = F32(x + bias)
-        if apply_max and not x <= max_lod:
-            x = max_lod
-        if apply_min and not x >= min_lod:
-            x = min_lod
-    minified = x > F32(0)
-    if mip == 0:
-        return minified, first, first, F32(0)
-    if mip == 1:
-        level = min(max(first + _rint(x), first), last)
-        return minified, level, level, F32(0)
+    """lod.select for one quad's rho squared: (minified, level, second level, weight of the second). Every
+    path's values are worked out and the state's picked by selects, with no branch: the quads' pass is then
+    one loop LLVM vectorises (with branches on the state, it did not, and ran 10 ns a quad)."""
+    bits = np.int64(f2u(r))
+    exponent = ((bits >> 23) & 0xFF) - 127
+    # path 1: straight from the exponent
+    ipart = (exponent + 1) >> 1
+    straight = min(max(first + ipart, first), last) if mip == 1 else first
+    # path 2: 0.5 * fast_log2(rho^2), then the biases and clamps; path 0: min_lod
+    mantissa = u2f(np.uint32((bits & 0x007FFFFF) | 0x3F800000))
+    x = F32(F32(0.5) * F32(F32(exponent - 1) + mantissa))
+    x = F32(x + bias) if has_bias else x
+    x = max_lod if apply_max and not x <= max_lod else x
+    x = min_lod if apply_min and not x >= min_lod else x
+    x = min_lod if path == 0 else x
+    nearest = min(max(first + _rint(x), first), last)
     floor = _floor(x)
     weight = F32(x - F32(floor))
-    if weight < F32(0):
-        weight = F32(0)
+    weight = F32(0) if weight < F32(0) else weight
     l0 = first + floor
-    if l0 < first:
-        return minified, first, first, F32(0)
-    if l0 >= last:
-        return minified, last, last, F32(0)
-    return minified, l0, l0 + 1, weight
+    below, above = l0 < first, l0 >= last
+    low = first if below else last if above else l0
+    high = first if below else last if above else l0 + 1
+    weight = F32(0) if below or above else weight
+    if path == 1:
+        return r > F32(1), straight, straight, F32(0)
+    level = first if mip == 0 else nearest if mip == 1 else low
+    return x > F32(0), level, (high if mip == 2 else level), (weight if mip == 2 else F32(0))
 
 
 # Lanes per block: the passes below run over a block's lanes one array at a time, in scratch arrays that stay
 # in L1 (a multiple of 4: blocks hold whole quads).
 BLOCK = 128
+QUADS = BLOCK // 4
 
 
 @numba.njit(cache=True, nogil=True)
 def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma: no cover - compiled
     """The lookup, a block of lanes at a time: the quads' levels (scalar, once per distinct rho squared), then
-    per level passes over the block's lanes that LLVM vectorises (the wrap arithmetic, the lerps, the
-    unpacking), with the texel reads (gathers, which it does not vectorise) a pass of their own. A lane with
-    nearest filtering is a linear lookup of one texel twice with weight 0, and a quad without the mip blend
-    a blend with weight 0 (lerp8 of weight 0 is its first operand): the same bits, no branch per lane."""
+    per level a pass over the block's lanes that works out each lane's four texel addresses and two weights,
+    a pass that reads the texels, and one pass that filters both levels and blends them, then the unpacking.
+    Every pass but the texel reads is a loop LLVM vectorises: 32-bit lanes, arrays indexed by the lane with
+    offsets known at compile time, helpers inlined, no branch that stores. A lane with nearest filtering is a
+    linear lookup of one texel twice with weight 0, and a quad without the mip blend a blend with weight 0
+    (lerp8 of weight 0 is its first operand): the same bits, no branch per lane."""
     limit = floats[5]
     scale_s, scale_t, min_lod, max_lod, bias = floats[0], floats[1], floats[2], floats[3], floats[4]
     path, has_bias, apply_min, apply_max, mip = flags[0], flags[1] != 0, flags[2] != 0, flags[3] != 0, flags[4]
@@ -208,154 +231,173 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
     any_linear = mag_linear or min_linear
     any_nearest = not (mag_linear and min_linear)
     n = coords.shape[0]
-    s_of = np.empty(BLOCK, F32)
-    t_of = np.empty(BLOCK, F32)
-    levels = np.empty((2, 3, BLOCK), np.int64)     # per lane, its two levels' width, height, first texel
-    linear = np.empty(BLOCK, np.int64)              # per lane: 1 linear filtering, 0 nearest
-    blend = np.empty(BLOCK, np.int64)               # per lane: the mip blend's weight (0-255)
-    axes = np.empty((2, 6, BLOCK), np.int64)        # per level: i0, i1, weight of s; j0, j1, weight of t
-    texel = np.empty((2, 4, BLOCK), np.uint64)      # per level: the four texels
-    value = np.empty((2, BLOCK), np.uint64)         # per level: filtered
-    value16 = value[0].view(np.uint16)
+    pairs = coords.reshape(-1)
+    st = np.empty(2 * BLOCK, F32)                   # the block's s, then its t
+    lanes = np.empty((2, 4 * BLOCK), np.int32)      # per level, per lane: width, height, first texel, linear
+    blend = np.empty(BLOCK, np.int32)               # per lane: the mip blend's weight (0-255)
+    corners = np.empty((2, 6 * BLOCK), np.int32)    # per level, per lane: four texel addresses, weights of s, t
+    four = np.empty((2, 4 * BLOCK), np.uint32)      # per level, per lane: the four texels
+    packed = np.empty(BLOCK, np.uint32)             # per lane: the filtered RGBA8 texel
+    bytes8 = packed.view(np.uint8)
     flat = out.reshape(-1)
-    quad = np.empty((4, BLOCK // 4), np.int64)      # per quad: level, second level, linear, blend weight
-    rhos = np.empty(BLOCK // 4, F32)                # per quad: rho squared
+    quad = np.empty(4 * QUADS, np.int32)            # per quad: level, second level, linear, blend weight
+    rhos = np.empty(QUADS, F32)                     # per quad: rho squared
     filled = np.full(4, -1, np.int64)               # the one quad's values every lane holds, if any
     for b in range(0, n, BLOCK):
         count = min(BLOCK, n - b)
-        if not _split(coords, b, count, limit, s_of, t_of):
+        if not _split(pairs, b, count, limit, st):
             return 1                                # NaN, infinite or huge: the NumPy sampler's
-        last_rho = F32(-1)                          # rho squared is never negative
-        at = second = base
-        lin = w8 = 0
-        uniform = True
-        _rho(s_of, t_of, count >> 2, scale_s, scale_t, rhos)
-        for k in range(0, count, 4):
-            rho = rhos[k >> 2]
-            if rho != last_rho:                     # neighbouring quads mostly share it
-                last_rho = rho
-                minified, level, level2, weight = _levels(rho, path, mip, has_bias, apply_min, apply_max, base,
-                                                          top, min_lod, max_lod, bias)
-                at = (level if mip != 0 else base) if minified else base
-                lin = int(min_linear if minified else mag_linear)
-                mixed = minified and mip == 2 and weight > F32(0)
-                second = level2 if mixed else at
-                w8 = np.int64(F32(weight * F32(256))) if mixed else 0     # truncated: the weight is in [0, 1)
-                if k:
-                    uniform &= at == quad[0, 0] and second == quad[1, 0] and lin == quad[2, 0] and w8 == quad[3, 0]
-            quad[0, k >> 2] = at
-            quad[1, k >> 2] = second
-            quad[2, k >> 2] = lin
-            quad[3, k >> 2] = w8
+        _rho(st, count >> 2, scale_s, scale_t, rhos)
+        _quads(rhos, count >> 2, path, mip, has_bias, apply_min, apply_max, base, top, min_lod, max_lod, bias,
+               min_linear, mag_linear, quad)
+        uniform = _uniform(quad, count >> 2)
+        at, second, lin, w8 = quad[0], quad[QUADS], quad[2 * QUADS], quad[3 * QUADS]
         # The lanes' copies: left as they are when every quad of this block and the last has the same values.
         if not (uniform and filled[0] == at and filled[1] == second and filled[2] == lin and filled[3] == w8):
             for lane in range(count):
                 q = lane >> 2
-                levels[0, 0, lane] = width[quad[0, q]]
-                levels[0, 1, lane] = height[quad[0, q]]
-                levels[0, 2, lane] = start[quad[0, q]]
-                levels[1, 0, lane] = width[quad[1, q]]
-                levels[1, 1, lane] = height[quad[1, q]]
-                levels[1, 2, lane] = start[quad[1, q]]
-                linear[lane] = quad[2, q]
-                blend[lane] = quad[3, q]
+                for m in range(2):
+                    level = quad[m * QUADS + q]
+                    lanes[m, lane] = width[level]
+                    lanes[m, BLOCK + lane] = height[level]
+                    lanes[m, 2 * BLOCK + lane] = start[level]
+                    lanes[m, 3 * BLOCK + lane] = quad[2 * QUADS + q]
+                blend[lane] = quad[3 * QUADS + q]
             filled[0] = at if uniform else -1
             filled[1] = second
             filled[2] = lin
             filled[3] = w8
         two = False
         for q in range(count >> 2):
-            two |= quad[0, q] != quad[1, q]
+            two |= quad[q] != quad[QUADS + q]
         for m in range(2 if two else 1):
-            size, axis, four = levels[m], axes[m], texel[m]
-            if any_linear:
-                _linear_axis(s_of, size[0], count, wrap_s, npot_s, axis[0], axis[1], axis[2])
-                _linear_axis(t_of, size[1], count, wrap_t, npot_t, axis[3], axis[4], axis[5])
-            if any_nearest:
-                _nearest_axis(s_of, size[0], linear, count, wrap_s, npot_s, axis[0], axis[1], axis[2])
-                _nearest_axis(t_of, size[1], linear, count, wrap_t, npot_t, axis[3], axis[4], axis[5])
-            _fetch(texels, size[0], size[2], axis[0], axis[1], axis[3], axis[4], count, four[0], four[1], four[2],
-                   four[3])
-            _bilinear(axis[2], axis[5], four[0], four[1], four[2], four[3], count, value[m])
-        if two:
-            _mix(blend, value[1], count, value[0])
-        _unpack(value16, 4 * count, flat[4 * b:])
+            _addresses(st, lanes, m, count, wrap_s, wrap_t, npot_s, npot_t, any_linear, any_nearest, corners)
+            _fetch(texels, corners, m, count, four)
+        _filter(four, corners, blend, count, two, packed)
+        _unpack(bytes8, 4 * b, 4 * count, flat)
     return 0
 
 
-# The passes over a block's lanes: each a loop over 1-D arrays, few enough of them that LLVM's runtime alias
-# checks stay under its limit and it vectorises the loop.
+# The passes over a block's lanes: each a loop over 1-D arrays (or rows of 2-D ones), few enough of them that
+# LLVM's runtime alias checks stay under its limit and it vectorises the loop.
 
 @numba.njit(cache=True, nogil=True)
-def _split(coords, b, count, limit, s_of, t_of):  # pragma: no cover - compiled
-    """The block's s and t apart: whether every |s| and |t| is below ``limit`` (NaN is not)."""
+def _split(pairs, b, count, limit, st):  # pragma: no cover - compiled
+    """The block's s and t apart: whether every |s| and |t| is below ``limit`` (NaN is not). Indices are
+    unsigned wherever an offset is added to the loop's: Numba's wraparound of negative indices would keep
+    LLVM from vectorising."""
     fits = True
     for k in range(count):
-        s = coords[b + k, 0]
-        t = coords[b + k, 1]
-        s_of[k] = s
-        t_of[k] = t
+        s = pairs[np.uint64(2 * (b + k))]
+        t = pairs[np.uint64(2 * (b + k) + 1)]
+        st[k] = s
+        st[BLOCK + k] = t
         fits &= (abs(s) < limit) & (abs(t) < limit)
     return fits
 
 
 @numba.njit(cache=True, nogil=True)
-def _rho(s_of, t_of, quads, scale_s, scale_t, rho):  # pragma: no cover - compiled
+def _rho(st, quads, scale_s, scale_t, rho):  # pragma: no cover - compiled
     """Each quad's rho squared (lod.rho_squared): its derivatives TR - TL and BL - TL scaled by the base
     level's size, the larger length squared."""
     for q in range(quads):
         k = 4 * q
-        u = F32(F32(s_of[k + 1] - s_of[k]) * scale_s)
-        v = F32(F32(t_of[k + 1] - t_of[k]) * scale_t)
+        u = F32(F32(st[k + 1] - st[k]) * scale_s)
+        v = F32(F32(st[BLOCK + k + 1] - st[BLOCK + k]) * scale_t)
         x = F32(F32(u * u) + F32(v * v))
-        u = F32(F32(s_of[k + 2] - s_of[k]) * scale_s)
-        v = F32(F32(t_of[k + 2] - t_of[k]) * scale_t)
+        u = F32(F32(st[k + 2] - st[k]) * scale_s)
+        v = F32(F32(st[BLOCK + k + 2] - st[BLOCK + k]) * scale_t)
         y = F32(F32(u * u) + F32(v * v))
         rho[q] = y if y > x else x
 
 
 @numba.njit(cache=True, nogil=True)
-def _linear_axis(x, size, count, mode, npot, i0, i1, weight):  # pragma: no cover - compiled
-    for k in range(count):
-        i0[k], i1[k], weight[k] = _linear(x[k], size[k], mode, npot)
+def _quads(rhos, quads, path, mip, has_bias, apply_min, apply_max, base, top, min_lod, max_lod, bias, min_linear,
+           mag_linear, quad):  # pragma: no cover - compiled
+    """Each quad's level, second level (its level where it reads one), linear filtering (1) or nearest (0) and
+    the mip blend's weight on the 1/256 grid (0 where it reads one level)."""
+    for q in range(quads):
+        minified, level, level2, weight = _levels(rhos[q], path, mip, has_bias, apply_min, apply_max, base, top,
+                                                  min_lod, max_lod, bias)
+        at = (level if mip != 0 else base) if minified else base
+        mixed = minified and mip == 2 and weight > F32(0)
+        quad[q] = at
+        quad[QUADS + q] = level2 if mixed else at
+        quad[2 * QUADS + q] = min_linear if minified else mag_linear
+        quad[3 * QUADS + q] = np.int32(F32(weight * F32(256))) if mixed else 0     # truncated: the weight is in [0, 1)
 
 
 @numba.njit(cache=True, nogil=True)
-def _nearest_axis(x, size, linear, count, mode, npot, i0, i1, weight):  # pragma: no cover - compiled
-    """The nearest texel of the lanes that filter nearest, as a linear pair of that texel twice, weight 0."""
-    for k in range(count):
-        i = _nearest(x[k], size[k], mode, npot)
-        if linear[k] == 0:
-            i0[k] = i
-            i1[k] = i
-            weight[k] = 0
+def _uniform(quad, quads):  # pragma: no cover - compiled
+    """Whether every quad has the first one's values."""
+    same = True
+    for q in range(quads):
+        same &= (quad[q] == quad[0]) & (quad[QUADS + q] == quad[QUADS]) & (quad[2 * QUADS + q] == quad[2 * QUADS]) \
+            & (quad[3 * QUADS + q] == quad[3 * QUADS])
+    return same
 
 
 @numba.njit(cache=True, nogil=True)
-def _fetch(texels, width, first, i0, i1, j0, j1, count, t00, t01, t10, t11):  # pragma: no cover - compiled
+def _addresses(st, level, m, count, wrap_s, wrap_t, npot_s, npot_t, any_linear, any_nearest,
+               corner):  # pragma: no cover - compiled
+    """Each lane's four texel addresses in its level ``m`` (texels (i0, j0), (i1, j0), (i0, j1), (i1, j1)) and its
+    weights in s and t; a lane that filters nearest gets its one texel four times and weights 0."""
     for k in range(count):
-        low = first[k] + j0[k] * width[k]
-        high = first[k] + j1[k] * width[k]
-        t00[k] = texels[np.uint64(low + i0[k])]         # unsigned: no negative-index wraparound
-        t01[k] = texels[np.uint64(low + i1[k])]
-        t10[k] = texels[np.uint64(high + i0[k])]
-        t11[k] = texels[np.uint64(high + i1[k])]
+        s = st[k]
+        t = st[BLOCK + k]
+        width = level[m, k]
+        height = level[m, BLOCK + k]
+        first = level[m, 2 * BLOCK + k]
+        i0 = i1 = wi = j0 = j1 = wj = np.int32(0)
+        if any_linear:
+            i0, i1, wi = _linear(s, width, wrap_s, npot_s)
+            j0, j1, wj = _linear(t, height, wrap_t, npot_t)
+        if any_nearest:
+            nearest = level[m, 3 * BLOCK + k] == 0
+            i = _nearest(s, width, wrap_s, npot_s)
+            j = _nearest(t, height, wrap_t, npot_t)
+            i0 = i if nearest else i0
+            i1 = i if nearest else i1
+            wi = np.int32(0) if nearest else wi
+            j0 = j if nearest else j0
+            j1 = j if nearest else j1
+            wj = np.int32(0) if nearest else wj
+        low = np.int32(first + np.int32(j0 * width))
+        high = np.int32(first + np.int32(j1 * width))
+        corner[m, k] = np.int32(low + i0)
+        corner[m, 1 * BLOCK + k] = np.int32(low + i1)
+        corner[m, 2 * BLOCK + k] = np.int32(high + i0)
+        corner[m, 3 * BLOCK + k] = np.int32(high + i1)
+        corner[m, 4 * BLOCK + k] = wi
+        corner[m, 5 * BLOCK + k] = wj
 
 
 @numba.njit(cache=True, nogil=True)
-def _bilinear(wi, wj, t00, t01, t10, t11, count, value):  # pragma: no cover - compiled
-    for k in range(count):
-        value[k] = _lerp8(wj[k], _lerp8(wi[k], t00[k], t01[k]), _lerp8(wi[k], t10[k], t11[k]))
+def _fetch(texels, corner, m, count, four):  # pragma: no cover - compiled
+    """The texels at the lanes' addresses (a scalar loop: LLVM does not vectorise a read through an index
+    beside stores it cannot prove apart, and scalar loads are as fast as its gathers here)."""
+    for c in range(4):
+        for k in range(count):
+            four[m, c * BLOCK + k] = texels[np.uint32(corner[m, c * BLOCK + k])]     # unsigned: no negative-index wraparound
 
 
 @numba.njit(cache=True, nogil=True)
-def _mix(weight, second, count, value):  # pragma: no cover - compiled
+def _filter(four, corners, blend, count, two, packed):  # pragma: no cover - compiled
+    """Each lane's filtered texel: its level's bilinear blend, or with ``two`` the blend of its two levels'
+    (weight 0 where a quad reads one), packed back into an RGBA8 word."""
     for k in range(count):
-        value[k] = _lerp8(weight[k], value[k], second[k])
+        rb, ga = _bilinear(four, corners, 0, k)
+        if two:
+            rb1, ga1 = _bilinear(four, corners, 1, k)
+            w = np.uint32(blend[k])
+            rb = _lerp8(w, rb, rb1)
+            ga = _lerp8(w, ga, ga1)
+        packed[k] = rb | (ga << np.uint32(8))
 
 
 @numba.njit(cache=True, nogil=True)
-def _unpack(value16, count, out):  # pragma: no cover - compiled
-    """sampling.unpack8: each 16-bit lane (little-endian: component c is lane c) times float32(1/255)."""
+def _unpack(bytes8, at, count, out):  # pragma: no cover - compiled
+    """sampling.unpack8: each component (byte c of a lane's word, little-endian) times float32(1/255), into
+    ``out`` from ``at`` on."""
     for k in range(count):
-        out[k] = F32(np.int64(value16[k])) * F32(1 / 255)
+        out[np.uint64(at + k)] = F32(np.int32(bytes8[k])) * F32(1 / 255)
