@@ -22,6 +22,9 @@ whole lookup instead, so the bits are the executor's everywhere.
 from __future__ import annotations
 
 import numpy as np
+from numba.core.compiler import CompilerBase, DefaultPassBuilder
+from numba.core.compiler_machinery import FunctionPass, register_pass
+from numba.core.typed_passes import NopythonTypeInference
 
 from pipeline.glsl.compiled.runtime import f2u, u2f
 from pipeline.numba_start import numba
@@ -87,6 +90,35 @@ def numpy_sample(tex: Texture, coords: np.ndarray) -> np.ndarray:
 
 
 # --- the kernel ---------------------------------------------------------------------------------
+
+@register_pass(mutates_CFG=False, analysis_only=True)
+class _NoAliasArguments(FunctionPass):
+    """Marks the function's pointer arguments noalias (Numba's own flag, which its parallel loops set where they
+    prove it): LLVM then knows that the texel table is not one of the arrays a loop stores to, and vectorises the
+    loop's texel reads (as gathers), which it cannot bound for a runtime check."""
+
+    _name = "sampler8_noalias_arguments"
+
+    def __init__(self) -> None:
+        FunctionPass.__init__(self)
+
+    def run_pass(self, state) -> bool:
+        state.flags.noalias = True
+        return False
+
+
+class NoAliasCompiler(CompilerBase):
+    """Numba's nopython pipeline with :class:`_NoAliasArguments`: for a function whose array arguments never
+    overlap."""
+
+    def define_pipelines(self):
+        pm = DefaultPassBuilder.define_nopython_pipeline(self.state)
+        pm.add_pass_after(_NoAliasArguments, NopythonTypeInference)
+        pm.finalize()
+        return [pm]
+
+
+# The arithmetic of one lane, inlined into the passes below: scalars in, scalars out.
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _floor(x):  # pragma: no cover - compiled
@@ -160,13 +192,38 @@ def _lerp8(w, a, b):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
-def _bilinear(four, corner, m, k):  # pragma: no cover - compiled
-    """One level's bilinear blend of lane k: its four texels (RGBA8 words) lerped in s, then in t, as
-    (red and blue, green and alpha) in 16-bit lanes."""
-    wi = np.uint32(corner[m, 4 * BLOCK + k])
-    wj = np.uint32(corner[m, 5 * BLOCK + k])
+def _corners(s, t, width, height, first, nearest, wrap_s, wrap_t, npot_s, npot_t, any_linear,
+             any_nearest):  # pragma: no cover - compiled
+    """A lane's four texel addresses in a level of ``width`` x ``height`` from texel ``first`` ((i0, j0), (i1,
+    j0), (i0, j1), (i1, j1)) and its weights in s and t; a lane that filters nearest gets its one texel four
+    times and weights 0. Scalars only: arrays passed to an inlined helper cost Numba reference counts per lane,
+    and the loop would not vectorise."""
+    i0 = i1 = wi = j0 = j1 = wj = np.int32(0)
+    if any_linear:
+        i0, i1, wi = _linear(s, width, wrap_s, npot_s)
+        j0, j1, wj = _linear(t, height, wrap_t, npot_t)
+    if any_nearest:
+        i = _nearest(s, width, wrap_s, npot_s)
+        j = _nearest(t, height, wrap_t, npot_t)
+        i0 = i if nearest else i0
+        i1 = i if nearest else i1
+        wi = np.int32(0) if nearest else wi
+        j0 = j if nearest else j0
+        j1 = j if nearest else j1
+        wj = np.int32(0) if nearest else wj
+    low = np.int32(first + np.int32(j0 * width))
+    high = np.int32(first + np.int32(j1 * width))
+    # Unsigned and below 2^31 (the table is smaller, and the sign bit known clear lets x86 gather with 32-bit
+    # indices, 8 to a register): no negative-index wraparound.
+    top = np.int32(0x7FFF_FFFF)
+    return (np.uint32((low + i0) & top), np.uint32((low + i1) & top), np.uint32((high + i0) & top),
+            np.uint32((high + i1) & top), np.uint32(wi), np.uint32(wj))
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _bilinear(t00, t01, t10, t11, wi, wj):  # pragma: no cover - compiled
+    """Four texels (RGBA8 words) lerped in s, then in t, as (red and blue, green and alpha) in 16-bit lanes."""
     mask = np.uint32(0x00FF_00FF)
-    t00, t01, t10, t11 = four[m, k], four[m, BLOCK + k], four[m, 2 * BLOCK + k], four[m, 3 * BLOCK + k]
     rb = _lerp8(wj, _lerp8(wi, t00 & mask, t01 & mask), _lerp8(wi, t10 & mask, t11 & mask))
     ga = _lerp8(wj, _lerp8(wi, (t00 >> np.uint32(8)) & mask, (t01 >> np.uint32(8)) & mask),
                 _lerp8(wi, (t10 >> np.uint32(8)) & mask, (t11 >> np.uint32(8)) & mask))
@@ -214,13 +271,13 @@ QUADS = BLOCK // 4
 
 @numba.njit(cache=True, nogil=True)
 def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma: no cover - compiled
-    """The lookup, a block of lanes at a time: the quads' levels (scalar, once per distinct rho squared), then
-    per level a pass over the block's lanes that works out each lane's four texel addresses and two weights,
-    a pass that reads the texels, and one pass that filters both levels and blends them, then the unpacking.
-    Every pass but the texel reads is a loop LLVM vectorises: 32-bit lanes, arrays indexed by the lane with
-    offsets known at compile time, helpers inlined, no branch that stores. A lane with nearest filtering is a
-    linear lookup of one texel twice with weight 0, and a quad without the mip blend a blend with weight 0
-    (lerp8 of weight 0 is its first operand): the same bits, no branch per lane."""
+    """The lookup, a block of lanes at a time, in passes that LLVM vectorises (32-bit lanes, arrays indexed by
+    the lane with offsets known at compile time, helpers inlined, no branch on a lane that stores): s and t
+    apart, the quads' rho squared, their levels, then (where the block's quads differ from the last block's)
+    the lanes' copies of their quads' levels, then one pass that works out each lane's texel addresses, reads
+    the texels (gathers), filters and blends the levels, and the unpacking into floats. A lane with nearest
+    filtering is a linear lookup of one texel four times with weights 0 (lerp8 of weight 0 is its first
+    operand): the same bits, no branch per lane."""
     limit = floats[5]
     scale_s, scale_t, min_lod, max_lod, bias = floats[0], floats[1], floats[2], floats[3], floats[4]
     path, has_bias, apply_min, apply_max, mip = flags[0], flags[1] != 0, flags[2] != 0, flags[3] != 0, flags[4]
@@ -235,8 +292,6 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
     st = np.empty(2 * BLOCK, F32)                   # the block's s, then its t
     lanes = np.empty((2, 4 * BLOCK), np.int32)      # per level, per lane: width, height, first texel, linear
     blend = np.empty(BLOCK, np.int32)               # per lane: the mip blend's weight (0-255)
-    corners = np.empty((2, 6 * BLOCK), np.int32)    # per level, per lane: four texel addresses, weights of s, t
-    four = np.empty((2, 4 * BLOCK), np.uint32)      # per level, per lane: the four texels
     packed = np.empty(BLOCK, np.uint32)             # per lane: the filtered RGBA8 texel
     bytes8 = packed.view(np.uint8)
     flat = out.reshape(-1)
@@ -270,16 +325,16 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
         two = False
         for q in range(count >> 2):
             two |= quad[q] != quad[QUADS + q]
-        for m in range(2 if two else 1):
-            _addresses(st, lanes, m, count, wrap_s, wrap_t, npot_s, npot_t, any_linear, any_nearest, corners)
-            _fetch(texels, corners, m, count, four)
-        _filter(four, corners, blend, count, two, packed)
+        if any_nearest:
+            _MIXED_LOOKUP(st, lanes, blend, texels, count, two, wrap_s, wrap_t, npot_s, npot_t, any_linear, packed)
+        else:
+            _LINEAR_LOOKUP(st, lanes, blend, texels, count, two, wrap_s, wrap_t, npot_s, npot_t, True, packed)
         _unpack(bytes8, 4 * b, 4 * count, flat)
     return 0
 
 
-# The passes over a block's lanes: each a loop over 1-D arrays (or rows of 2-D ones), few enough of them that
-# LLVM's runtime alias checks stay under its limit and it vectorises the loop.
+# The passes over a block's lanes: each a loop over 1-D arrays (or rows of 2-D ones) that LLVM vectorises, with
+# few enough arrays that its runtime alias checks stay under its limit (or, for the texel reads, none needed).
 
 @numba.njit(cache=True, nogil=True)
 def _split(pairs, b, count, limit, st):  # pragma: no cover - compiled
@@ -337,62 +392,39 @@ def _uniform(quad, quads):  # pragma: no cover - compiled
     return same
 
 
-@numba.njit(cache=True, nogil=True)
-def _addresses(st, level, m, count, wrap_s, wrap_t, npot_s, npot_t, any_linear, any_nearest,
-               corner):  # pragma: no cover - compiled
-    """Each lane's four texel addresses in its level ``m`` (texels (i0, j0), (i1, j0), (i0, j1), (i1, j1)) and its
-    weights in s and t; a lane that filters nearest gets its one texel four times and weights 0."""
-    for k in range(count):
-        s = st[k]
-        t = st[BLOCK + k]
-        width = level[m, k]
-        height = level[m, BLOCK + k]
-        first = level[m, 2 * BLOCK + k]
-        i0 = i1 = wi = j0 = j1 = wj = np.int32(0)
-        if any_linear:
-            i0, i1, wi = _linear(s, width, wrap_s, npot_s)
-            j0, j1, wj = _linear(t, height, wrap_t, npot_t)
-        if any_nearest:
-            nearest = level[m, 3 * BLOCK + k] == 0
-            i = _nearest(s, width, wrap_s, npot_s)
-            j = _nearest(t, height, wrap_t, npot_t)
-            i0 = i if nearest else i0
-            i1 = i if nearest else i1
-            wi = np.int32(0) if nearest else wi
-            j0 = j if nearest else j0
-            j1 = j if nearest else j1
-            wj = np.int32(0) if nearest else wj
-        low = np.int32(first + np.int32(j0 * width))
-        high = np.int32(first + np.int32(j1 * width))
-        corner[m, k] = np.int32(low + i0)
-        corner[m, 1 * BLOCK + k] = np.int32(low + i1)
-        corner[m, 2 * BLOCK + k] = np.int32(high + i0)
-        corner[m, 3 * BLOCK + k] = np.int32(high + i1)
-        corner[m, 4 * BLOCK + k] = wi
-        corner[m, 5 * BLOCK + k] = wj
+def _lookups(any_nearest: bool):
+    """The lookup's loop for blocks where some lane filters nearest, or none does (``any_nearest`` a constant
+    in it: LLVM computes both sides of a branch for every lane, and linear filtering alone, the common case,
+    then skips the nearest texel's arithmetic)."""
 
-
-@numba.njit(cache=True, nogil=True)
-def _fetch(texels, corner, m, count, four):  # pragma: no cover - compiled
-    """The texels at the lanes' addresses (a scalar loop: LLVM does not vectorise a read through an index
-    beside stores it cannot prove apart, and scalar loads are as fast as its gathers here)."""
-    for c in range(4):
-        for k in range(count):
-            four[m, c * BLOCK + k] = texels[np.uint32(corner[m, c * BLOCK + k])]     # unsigned: no negative-index wraparound
-
-
-@numba.njit(cache=True, nogil=True)
-def _filter(four, corners, blend, count, two, packed):  # pragma: no cover - compiled
-    """Each lane's filtered texel: its level's bilinear blend, or with ``two`` the blend of its two levels'
-    (weight 0 where a quad reads one), packed back into an RGBA8 word."""
-    for k in range(count):
-        rb, ga = _bilinear(four, corners, 0, k)
-        if two:
-            rb1, ga1 = _bilinear(four, corners, 1, k)
+    @numba.njit(cache=True, nogil=True, pipeline_class=NoAliasCompiler)
+    def lookup(st, lanes, blend, texels, count, two, wrap_s, wrap_t, npot_s, npot_t, any_linear,
+               packed):  # pragma: no cover - compiled
+        """Each lane's filtered texel, packed into an RGBA8 word: its level's bilinear blend, or with ``two``
+        the blend of its two levels' (weight 0 where a quad reads one). One loop with the texel reads inside
+        (the arguments do not alias, so LLVM vectorises them as gathers), in two versions by ``two``."""
+        for k in range(count if two else 0):
+            a00, a01, a10, a11, wi, wj = _corners(st[k], st[BLOCK + k], lanes[0, k], lanes[0, BLOCK + k],
+                                                  lanes[0, 2 * BLOCK + k], lanes[0, 3 * BLOCK + k] == 0, wrap_s,
+                                                  wrap_t, npot_s, npot_t, any_linear, any_nearest)
+            rb, ga = _bilinear(texels[a00], texels[a01], texels[a10], texels[a11], wi, wj)
+            a00, a01, a10, a11, wi, wj = _corners(st[k], st[BLOCK + k], lanes[1, k], lanes[1, BLOCK + k],
+                                                  lanes[1, 2 * BLOCK + k], lanes[1, 3 * BLOCK + k] == 0, wrap_s,
+                                                  wrap_t, npot_s, npot_t, any_linear, any_nearest)
+            rb1, ga1 = _bilinear(texels[a00], texels[a01], texels[a10], texels[a11], wi, wj)
             w = np.uint32(blend[k])
-            rb = _lerp8(w, rb, rb1)
-            ga = _lerp8(w, ga, ga1)
-        packed[k] = rb | (ga << np.uint32(8))
+            packed[k] = _lerp8(w, rb, rb1) | (_lerp8(w, ga, ga1) << np.uint32(8))
+        for k in range(0 if two else count):
+            a00, a01, a10, a11, wi, wj = _corners(st[k], st[BLOCK + k], lanes[0, k], lanes[0, BLOCK + k],
+                                                  lanes[0, 2 * BLOCK + k], lanes[0, 3 * BLOCK + k] == 0, wrap_s,
+                                                  wrap_t, npot_s, npot_t, any_linear, any_nearest)
+            rb, ga = _bilinear(texels[a00], texels[a01], texels[a10], texels[a11], wi, wj)
+            packed[k] = rb | (ga << np.uint32(8))
+    return lookup
+
+
+_LINEAR_LOOKUP = _lookups(False)
+_MIXED_LOOKUP = _lookups(True)
 
 
 @numba.njit(cache=True, nogil=True)
