@@ -118,9 +118,11 @@ class NoAliasCompiler(CompilerBase):
         return [pm]
 
 
-# The arithmetic of one lane, inlined into the passes below: scalars in, scalars out.
+# The arithmetic of one lane, inlined into the passes below: scalars in, scalars out. Inlined by LLVM
+# (forceinline: its alwaysinline attribute), not by Numba (inline="always" copies and types the helper's IR at
+# every call, nested: the lookup's two versions took 25 s of CPU to compile that way, 6 now).
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, forceinline=True)
 def _floor(x):  # pragma: no cover - compiled
     """floor(x) as an int64, for a float32 well inside int64's range: a truncating conversion and a step
     down below zero (no call to the C library in the loop)."""
@@ -128,14 +130,14 @@ def _floor(x):  # pragma: no cover - compiled
     return i - 1 if F32(i) > x else i
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, forceinline=True)
 def _rint(x):  # pragma: no cover - compiled
     """np.rint(x) (halves to even) as an int64, for |x| < 2^31: the float64 sum with 1.5 * 2^52 rounds x to
     an integer as the FPU rounds, exactly (a float32 is exact in float64)."""
     return np.int64((np.float64(x) + 6755399441055744.0) - 6755399441055744.0)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, forceinline=True)
 def _floor32(x):  # pragma: no cover - compiled
     """floor(x) as an int32, for |x| < 2^31: :func:`_floor` in 32-bit lanes, twice as many to a SIMD register
     (the lanes' coordinates are below the call's limit, so their products with a level's size fit)."""
@@ -143,12 +145,12 @@ def _floor32(x):  # pragma: no cover - compiled
     return np.int32(i - 1) if F32(i) > x else i
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, forceinline=True)
 def _fract(x):  # pragma: no cover - compiled
     return F32(x - F32(_floor32(x)))
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, forceinline=True)
 def _nearest(s, size, mode, npot):  # pragma: no cover - compiled
     """wrap.fixed_nearest, int32."""
     size_f = F32(size)
@@ -161,7 +163,7 @@ def _nearest(s, size, mode, npot):  # pragma: no cover - compiled
     return np.int32(min(max(i, np.int32(0)), last))
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, forceinline=True)
 def _linear(s, size, mode, npot):  # pragma: no cover - compiled
     """wrap.fixed_linear and fixed_next: (i0, i1, weight 0-255), int32; the rounding to nearest even of
     np.rint is the conversion's own (cvtps2dq)."""
@@ -182,7 +184,7 @@ def _linear(s, size, mode, npot):  # pragma: no cover - compiled
     return i0, min(np.int32(i0 + 1), last), weight
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, forceinline=True)
 def _lerp8(w, a, b):  # pragma: no cover - compiled
     """sampling.lerp8 on two components of a texel, each in a 16-bit lane of a uint32 (red and blue, or
     green and alpha): floor((a (256 - w) + b w + 128) / 256) in each lane; at most 65408 before the shift, so
@@ -191,7 +193,7 @@ def _lerp8(w, a, b):  # pragma: no cover - compiled
     return np.uint32((x >> np.uint32(8)) & np.uint32(0x00FF_00FF))
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, forceinline=True)
 def _corners(s, t, width, height, first, nearest, wrap_s, wrap_t, npot_s, npot_t, any_linear,
              any_nearest):  # pragma: no cover - compiled
     """A lane's four texel addresses in a level of ``width`` x ``height`` from texel ``first`` ((i0, j0), (i1,
@@ -220,7 +222,7 @@ def _corners(s, t, width, height, first, nearest, wrap_s, wrap_t, npot_s, npot_t
             np.uint32((high + i1) & top), np.uint32(wi), np.uint32(wj))
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, forceinline=True)
 def _bilinear(t00, t01, t10, t11, wi, wj):  # pragma: no cover - compiled
     """Four texels (RGBA8 words) lerped in s, then in t, as (red and blue, green and alpha) in 16-bit lanes."""
     mask = np.uint32(0x00FF_00FF)
@@ -230,7 +232,7 @@ def _bilinear(t00, t01, t10, t11, wi, wj):  # pragma: no cover - compiled
     return rb, ga
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, forceinline=True)
 def _levels(r, path, mip, has_bias, apply_min, apply_max, first, last, min_lod, max_lod,
             bias):  # pragma: no cover - compiled
     """lod.select for one quad's rho squared: (minified, level, second level, weight of the second). Every
