@@ -223,6 +223,17 @@ def _corners(s, t, width, height, first, nearest, wrap_s, wrap_t, npot_s, npot_t
 
 
 @numba.njit(cache=True, nogil=True, forceinline=True)
+def _store(rb, ga, out, at):  # pragma: no cover - compiled
+    """sampling.unpack8 of a filtered texel given as (red and blue, green and alpha) into out[at:at + 4]: each
+    component times float32(1/255)."""
+    mask = np.uint32(0xFF)
+    out[np.uint64(at)] = F32(np.int32(rb & mask)) * F32(1 / 255)
+    out[np.uint64(at + 1)] = F32(np.int32(ga & mask)) * F32(1 / 255)
+    out[np.uint64(at + 2)] = F32(np.int32(rb >> np.uint32(16))) * F32(1 / 255)
+    out[np.uint64(at + 3)] = F32(np.int32(ga >> np.uint32(16))) * F32(1 / 255)
+
+
+@numba.njit(cache=True, nogil=True, forceinline=True)
 def _bilinear(t00, t01, t10, t11, wi, wj):  # pragma: no cover - compiled
     """Four texels (RGBA8 words) lerped in s, then in t, as (red and blue, green and alpha) in 16-bit lanes."""
     mask = np.uint32(0x00FF_00FF)
@@ -277,7 +288,7 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
     the lane with offsets known at compile time, helpers inlined, no branch on a lane that stores): s and t
     apart, the quads' rho squared, their levels, then (where the block's quads differ from the last block's)
     the lanes' copies of their quads' levels, then one pass that works out each lane's texel addresses, reads
-    the texels (gathers), filters and blends the levels, and the unpacking into floats. A lane with nearest
+    the texels (gathers), filters and blends the levels and writes the floats. A lane with nearest
     filtering is a linear lookup of one texel four times with weights 0 (lerp8 of weight 0 is its first
     operand): the same bits, no branch per lane."""
     limit = floats[5]
@@ -294,8 +305,6 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
     st = np.empty(2 * BLOCK, F32)                   # the block's s, then its t
     lanes = np.empty((2, 4 * BLOCK), np.int32)      # per level, per lane: width, height, first texel, linear
     blend = np.empty(BLOCK, np.int32)               # per lane: the mip blend's weight (0-255)
-    packed = np.empty(BLOCK, np.uint32)             # per lane: the filtered RGBA8 texel
-    bytes8 = packed.view(np.uint8)
     flat = out.reshape(-1)
     quad = np.empty(4 * QUADS, np.int32)            # per quad: level, second level, linear, blend weight
     rhos = np.empty(QUADS, F32)                     # per quad: rho squared
@@ -328,10 +337,9 @@ def _sample(coords, texels, width, height, start, floats, flags, out):  # pragma
         for q in range(count >> 2):
             two |= quad[q] != quad[QUADS + q]
         if any_nearest:
-            _MIXED_LOOKUP(st, lanes, blend, texels, count, two, wrap_s, wrap_t, npot_s, npot_t, any_linear, packed)
+            _MIXED_LOOKUP(st, lanes, blend, texels, count, two, wrap_s, wrap_t, npot_s, npot_t, any_linear, b, flat)
         else:
-            _LINEAR_LOOKUP(st, lanes, blend, texels, count, two, wrap_s, wrap_t, npot_s, npot_t, True, packed)
-        _unpack(bytes8, 4 * b, 4 * count, flat)
+            _LINEAR_LOOKUP(st, lanes, blend, texels, count, two, wrap_s, wrap_t, npot_s, npot_t, True, b, flat)
     return 0
 
 
@@ -400,11 +408,12 @@ def _lookups(any_nearest: bool):
     then skips the nearest texel's arithmetic)."""
 
     @numba.njit(cache=True, nogil=True, pipeline_class=NoAliasCompiler)
-    def lookup(st, lanes, blend, texels, count, two, wrap_s, wrap_t, npot_s, npot_t, any_linear,
-               packed):  # pragma: no cover - compiled
-        """Each lane's filtered texel, packed into an RGBA8 word: its level's bilinear blend, or with ``two``
-        the blend of its two levels' (weight 0 where a quad reads one). One loop with the texel reads inside
-        (the arguments do not alias, so LLVM vectorises them as gathers), in two versions by ``two``."""
+    def lookup(st, lanes, blend, texels, count, two, wrap_s, wrap_t, npot_s, npot_t, any_linear, b,
+               out):  # pragma: no cover - compiled
+        """Each lane's filtered texel, as floats into ``out`` (flat) from lane ``b`` on: its level's bilinear
+        blend, or with ``two`` the blend of its two levels' (weight 0 where a quad reads one). One loop with the
+        texel reads inside (the arguments do not alias, so LLVM vectorises them as gathers), in two versions by
+        ``two``."""
         for k in range(count if two else 0):
             a00, a01, a10, a11, wi, wj = _corners(st[k], st[BLOCK + k], lanes[0, k], lanes[0, BLOCK + k],
                                                   lanes[0, 2 * BLOCK + k], lanes[0, 3 * BLOCK + k] == 0, wrap_s,
@@ -415,23 +424,15 @@ def _lookups(any_nearest: bool):
                                                   wrap_t, npot_s, npot_t, any_linear, any_nearest)
             rb1, ga1 = _bilinear(texels[a00], texels[a01], texels[a10], texels[a11], wi, wj)
             w = np.uint32(blend[k])
-            packed[k] = _lerp8(w, rb, rb1) | (_lerp8(w, ga, ga1) << np.uint32(8))
+            _store(_lerp8(w, rb, rb1), _lerp8(w, ga, ga1), out, 4 * (b + k))
         for k in range(0 if two else count):
             a00, a01, a10, a11, wi, wj = _corners(st[k], st[BLOCK + k], lanes[0, k], lanes[0, BLOCK + k],
                                                   lanes[0, 2 * BLOCK + k], lanes[0, 3 * BLOCK + k] == 0, wrap_s,
                                                   wrap_t, npot_s, npot_t, any_linear, any_nearest)
             rb, ga = _bilinear(texels[a00], texels[a01], texels[a10], texels[a11], wi, wj)
-            packed[k] = rb | (ga << np.uint32(8))
+            _store(rb, ga, out, 4 * (b + k))
     return lookup
 
 
 _LINEAR_LOOKUP = _lookups(False)
 _MIXED_LOOKUP = _lookups(True)
-
-
-@numba.njit(cache=True, nogil=True)
-def _unpack(bytes8, at, count, out):  # pragma: no cover - compiled
-    """sampling.unpack8: each component (byte c of a lane's word, little-endian) times float32(1/255), into
-    ``out`` from ``at`` on."""
-    for k in range(count):
-        out[np.uint64(at + k)] = F32(np.int32(bytes8[k])) * F32(1 / 255)
