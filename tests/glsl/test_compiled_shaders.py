@@ -247,6 +247,21 @@ def test_kernels_are_cached_by_their_source_and_the_compiler(tmp_path, monkeypat
     assert list(tmp_path.rglob("*.nbi")), "Numba wrote no cache index beside the kernel"
 
 
+def test_kernels_are_cached_in_the_users_cache_unless_told_where(tmp_path, monkeypatch):
+    """Without PIPELINE_KERNEL_CACHE a kernel goes to $XDG_CACHE_HOME/pipeline/shaders, else to
+    ~/.cache/pipeline/shaders (the README's place)."""
+    monkeypatch.delenv("PIPELINE_KERNEL_CACHE", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    monkeypatch.setattr(kernels, "_LOADED", {})
+    shader = _fragment("o = vec4(uv, 0.5, 1.0);")
+    shader.run({"uv": np.ones((4, 2), np.float32)}, engine="compiled")
+    assert shader.engine == "compiled", shader.engine_reason
+    assert (tmp_path / "xdg" / "pipeline" / "shaders" / f"kernel_{shader.kernel.key}.py").exists()
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert kernels.cache_folder() == tmp_path / "home" / ".cache" / "pipeline" / "shaders"
+
+
 # --- fallbacks, one per reason ----------------------------------------------------------------------
 
 def _fragment(body: str, decl: str = "", version: str = "330") -> Shader:
@@ -328,6 +343,20 @@ def test_loop_passes_count_against_the_watchdog_as_on_the_executor():
     assert counted[0] == counted[1] == 40
 
 
+NESTED = "float s = 0.0; for (int j = 0; j < n; j++) for (int k = 0; k < n; k++) s += uv.x; o = vec4(s);"
+
+
+def test_nested_loops_past_the_watchdog_stop_as_on_the_executor():
+    """Two loops each within the budget, their passes together past it (10 outer, 10 inner each time, against
+    50): the kernel's count of the inner loop's passes is times the outer loop's."""
+    shader = _fragment(NESTED, "uniform int n;")
+    inputs = {"uv": np.ones((8, 2), np.float32)}
+    for engine in ("numpy", "compiled"):
+        with pytest.raises(ShaderTimeout, match="after 50 loop passes"):
+            shader.run(inputs, {"n": 10}, watchdog=Watchdog(iterations=50), engine=engine)
+    assert_same(*both(shader, inputs, {"n": 10}, watchdog=Watchdog(iterations=200)))
+
+
 DERIVATIVES = """#version 450 core
 in vec2 uv;
 in vec3 c;
@@ -351,6 +380,18 @@ def test_derivatives_in_quads_and_outside_them_are_the_executors(quads):
     numpy_out, compiled_out = both(shader, inputs, {"k": 1.5}, quads=quads)
     assert_same(numpy_out, compiled_out)
     assert (compiled_out["o"][:, 0] != 0).any() == quads
+
+
+def test_a_vector_built_in_left_at_its_default_is_every_invocations_on_the_kernel():
+    """gl_SamplePosition not given is GL's (0.5, 0.5), one row for every invocation: the kernel reads it for each."""
+    shader = compile_shader("#version 400 core\nin vec2 uv;\nout vec4 o;\n"
+                            "void main() { o = vec4(uv * gl_SamplePosition, gl_FragCoord.xy); }\n", "fragment")
+    rng = np.random.default_rng(11)
+    inputs = {"uv": rng.uniform(-4, 4, (8, 2)).astype(np.float32)}
+    builtins = {"gl_FragCoord": rng.uniform(0, 64, (8, 4)).astype(np.float32)}
+    numpy_out, compiled_out = both(shader, inputs, {}, builtins=builtins)
+    assert_same(numpy_out, compiled_out)
+    np.testing.assert_array_equal(compiled_out["o"][:, :2], inputs["uv"] * np.float32(0.5))
 
 
 def test_unknown_engine_is_refused():
