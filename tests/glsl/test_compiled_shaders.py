@@ -348,7 +348,7 @@ NESTED = "float s = 0.0; for (int j = 0; j < n; j++) for (int k = 0; k < n; k++)
 
 def test_nested_loops_past_the_watchdog_stop_as_on_the_executor():
     """Two loops each within the budget, their passes together past it (10 outer, 10 inner each time, against
-    50): the kernel's count of the inner loop's passes is times the outer loop's."""
+    50): the kernel counts the inner loop's passes times the outer loop's."""
     shader = _fragment(NESTED, "uniform int n;")
     inputs = {"uv": np.ones((8, 2), np.float32)}
     for engine in ("numpy", "compiled"):
