@@ -382,6 +382,32 @@ def test_derivatives_in_quads_and_outside_them_are_the_executors(quads):
     assert (compiled_out["o"][:, 0] != 0).any() == quads
 
 
+AFTER_A_LOOKUP = """#version 330 core
+in vec2 uv;
+uniform sampler2D t;
+out vec4 o;
+void main() {
+    vec4 s = texture(t, uv);
+    float v = s.r * uv.x * 1000.3 + uv.y;
+    o = vec4(fwidth(v), dFdx(v * uv.y), dFdy(s.g + uv.x), fwidth(s.b * uv.y));
+}
+"""
+
+
+def test_derivatives_of_values_computed_after_a_lookup_give_the_executors_bits():
+    """A derivative of a value the kernel computed from a lookup's result is a split of its own: the executor's
+    handler takes the operands as the float32 values they are (fwidth's sum rounded from float64 differs in
+    about one lane in six)."""
+    shader = compile_shader(AFTER_A_LOOKUP, "fragment")
+    assert [s.instruction.name for s in shader.kernel.plan.splits] == [
+        "OpImageSampleImplicitLod", "OpFwidth", "OpDPdx", "OpDPdy", "OpFwidth"]
+    rng = np.random.default_rng(4)
+    tex = Texture(rng.integers(0, 256, (16, 16, 4), dtype=np.uint8), mipmaps="generate",
+                  min_filter="linear_mipmap_linear")
+    inputs = {"uv": rng.uniform(-2, 2, (1024, 2)).astype(np.float32)}
+    assert_same(*both(shader, inputs, {"t": tex}, quads=True))
+
+
 def test_a_vector_built_in_left_at_its_default_is_every_invocations_on_the_kernel():
     """gl_SamplePosition not given is GL's (0.5, 0.5), one row for every invocation: the kernel reads it for each."""
     shader = compile_shader("#version 400 core\nin vec2 uv;\nout vec4 o;\n"
