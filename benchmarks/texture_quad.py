@@ -57,8 +57,8 @@ def main() -> None:
     same = np.all(fb.color == ref, axis=-1).mean()
     print(f"1080p trilinear quad: {same * 100:.3f}% of pixels identical to llvmpipe's")
 
-    def frame():                                # as llvmpipe's frame: clear, draw
-        fb.clear()
+    def frame():                                # as llvmpipe's frame: clear the colour (it has no depth), draw
+        fb.clear(depth=None)
         draw(fb, program, attributes, uniforms, INDICES, state=state)
     ours, ours_cpu = best_of(frame, repeat=3), cpu_of(frame, repeat=3)
     theirs, theirs_cpu = _llvmpipe(ctx, program, attributes, uniforms, state, size)
